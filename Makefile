@@ -1,0 +1,30 @@
+# The README's two commands: `make demo` and `make test`.
+# Both create (or reuse) the virtual environment $(VENV) and install the project into it.
+PYTHON ?= python3
+VENV ?= .venv
+OUT ?= out
+BIN := $(VENV)/bin
+
+.PHONY: install install-test demo test benchmarks clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip
+
+install: $(BIN)/python
+	$(BIN)/python -m pip install -e .
+
+install-test: $(BIN)/python
+	$(BIN)/python -m pip install -e ".[test]"
+
+demo: install
+	MPLBACKEND=Agg $(BIN)/python -m diagrams demo --out $(OUT)
+
+test: install-test
+	$(BIN)/python -m pytest -q
+
+benchmarks: install
+	$(BIN)/python benchmarks/dribbling_1dof.py
+
+clean:
+	rm -rf $(OUT) .pytest_cache

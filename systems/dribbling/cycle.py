@@ -1,0 +1,829 @@
+"""Limit-cycle theory of 1-DoF elastic dribbling, Section III of Haddadin et al. (T-RO 2018).
+
+Contents
+    analytic_cycle        the approximate analytic periodic solution (24)-(31) with the
+                          parabola fit (27)-(28) and the time shift (29), and the error map
+                          (32)-(45) with its eigenvalues.
+    poincare_eigenvalues  the exact route: shooting on the period map of the Drake diagram
+                          (implemented in ``systems.dribbling.poincare``).
+    stability_region      grids of cycle existence and spectral radius over (A, T) (Fig. 15).
+    inscribed_circle      the largest circle inside the stable region (Fig. 16).
+    operating_point_table the columns of Table I.
+    energy_terms, cycle_energy, peak_power_curve, same_energy_cycles   eqs. (46)-(49),
+                          Figs. 11, 13, 14 and 17.
+    fit_hand_model        the human-dribbling fit of Section V-B / Table II
+                          (implemented in ``systems.dribbling.fitting``).
+
+Conventions of the analytic cycle (Fig. 8). Cycle time ``t`` starts at the end of hand
+contact (t1 = 0) with the ball state ``z_BI = [z_1BI, z_2BI]``, z_2BI < 0. Free flight (24) to
+the floor at t2, impact (25), free flight (26) up to the hand at t3, hand contact until
+t4 = T, where the state must return to ``z_BI``. The hand moves on its slow half-wave during
+contact; in cycle time this half-wave starts at ``t_off`` (29), so that the hand is at the
+ball top at t = T: ``z_H(t) = A sin(w1 (t - t_off)) + z0`` with
+``t_off = (1 - p) T + arcsin((z_1BI + r_B - z0) / A) / w1``. (The paper's (29) also adds the
+time shift t0 of (21); t0 only moves the cycle along absolute time and is accounted for in
+``AnalyticCycle.t_separation``.)
+
+Where the printed equations needed repair (documented, tested against simulation):
+    * (28) is printed without a square; it is read as the least-squares fit of the parabola
+      a + b (t - pi/(2 w))^2 to the slow half-wave over [0, pi/w].
+    * (31) as printed omits the constant part ``z0 - r_B - g m_B/K_H`` of the particular
+      solution and writes the sinusoid's argument as w (t - t3); the contact solution used here
+      is the exact solution of (30) for the sine hand,
+      ``z(t) = P(t) + C cos(c (t - t3)) + S sin(c (t - t3))``,
+      ``P(t) = z0 - r_B - g/c^2 + Phi13 sin(w (t - t_off))``, ``Phi13 = c^2 A / (c^2 - w^2)``,
+      whose C and S are the paper's Phi12 and Phi11 (they agree with the printed ones).
+    * The fixed point ``z_HC(T) = z_BI`` is solved by Newton's method (the paper only states the
+      condition).
+
+Error map (45): ``M = M44 M43 M40 M35``. The paper's floor matrix (40) is diag(-1, COR); the
+exact first-order (saltation) matrix of the impact (3) at the impact state is
+``[[-COR, 0], [-(1 + COR) g / z_2BII^-, -COR]]``. ``AnalyticCycle.error_map()`` returns the
+paper's product; ``error_map("saltation")`` the product with the exact impact matrix, which is
+the true linearised period map of the analytic cycle. Both are compared with the Poincare
+multipliers of the Drake simulation in the tests and the notebook.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from systems._validation import require_positive, require_range
+from systems.dribbling.ball import BallParams
+from systems.dribbling.hand import HandParams, periodic_hand_state
+
+
+class NoCycleError(ValueError):
+    """The parameters admit no valid analytic dribbling cycle; ``condition`` says which check failed."""
+
+    def __init__(self, condition: str, message: str):
+        super().__init__(message)
+        self.condition = condition
+
+
+# Failure codes of the vectorised solver (index into CONDITIONS).
+VALID = 0
+CONDITIONS = {
+    0: ("valid", "a valid cycle"),
+    1: ("no_fixed_point", "Newton's method found no periodic solution z_HC(T) = z_BI"),
+    2: ("separation_upwards", "the ball would leave the hand moving upwards (z_2BI >= 0)"),
+    3: ("separation_outside_slow_wave",
+        "separation height outside the descending slow half-wave (argument of arcsin in (29) not in [0, 1])"),
+    4: ("no_hand_contact", "the rising ball does not reach the hand parabola (27)"),
+    5: ("contact_outside_slow_wave", "hand contact would start outside the slow half-wave [t_off, T]"),
+    6: ("resonance", "K_H/m_B equals w1^2: the contact solution (31) is singular"),
+    7: ("contact_lost", "the ball loses hand contact before T (spring would pull)"),
+    8: ("hand_hits_ball_in_flight", "the hand touches the ball during the flight phases"),
+    9: ("ordering", "the transition times are not ordered 0 < t2 < t3 < T (or the ball starts below the floor)"),
+}
+
+_NEWTON_ITERATIONS = 40
+_NEWTON_TOL = 1e-10
+_CHECK_SAMPLES = 48
+_GEOM_TOL = 1e-6
+
+
+def parabola_fit(A, omega):
+    """Least-squares parabola (27)-(28) of the slow half-wave ``A sin(w t) + z0`` on [0, pi/w].
+
+    Returns ``(a - z0, b)`` so that ``z_appr = a + b (t - pi/(2 w))^2``; vectorised.
+    With u = t - pi/(2w), L = pi/(2w) the normal equations use the moments
+    int u^0,2,4 du = 2L, 2L^3/3, 2L^5/5 and int cos(w u) u^0,2 du = 2/w, 2(L^2/w - 2/w^3).
+    """
+    A = np.asarray(A, dtype=float)
+    w = np.asarray(omega, dtype=float)
+    L = np.pi / (2.0 * w)
+    m0, m2, m4 = 2 * L, 2 * L**3 / 3, 2 * L**5 / 5
+    c0, c2 = 2.0 / w, 2.0 * (L**2 / w - 2.0 / w**3)
+    det = m0 * m4 - m2 * m2
+    a_rel = A * (m4 * c0 - m2 * c2) / det
+    b = A * (m0 * c2 - m2 * c0) / det
+    return a_rel, b
+
+
+@dataclass
+class _Grid:
+    """Broadcast parameter arrays of the vectorised solver."""
+
+    m: np.ndarray
+    r: np.ndarray
+    COR: np.ndarray
+    K: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    z0: np.ndarray
+    T: np.ndarray
+    p: np.ndarray
+
+    @property
+    def w1(self):
+        return np.pi / (self.p * self.T)
+
+    @property
+    def c(self):
+        return np.sqrt(self.K / self.m)
+
+
+def _period_map(x1, x2, P: _Grid, onset: str):
+    """The analytic cycle map z_BI -> z_HC(T) and its intermediates (vectorised).
+
+    ``x1, x2`` are trial values of z_1BI, z_2BI. Returns a dict of arrays.
+    """
+    r, g, A, z0, T, p = P.r, P.g, P.A, P.z0, P.T, P.p
+    w1, c = P.w1, P.c
+    cs = (x1 + r - z0) / A
+    cs_cl = np.clip(cs, 0.0, 1.0)
+    sigma_sep = p * T - np.arcsin(cs_cl) / w1          # slow-wave time at separation
+    t_off = T - sigma_sep                                # (29): next slow wave starts here
+    disc = np.maximum(x2 * x2 + 2.0 * g * (x1 - r), 0.0)
+    s = np.sqrt(disc)
+    t2 = (x2 + s) / g                                    # (24) meets z = r_B
+    v2m = -s
+    v2p = P.COR * s                                      # (25)
+    # Contact onset with the parabola (27).
+    a_rel, b = parabola_fit(A, w1)
+    a = z0 + a_rel
+    t_m = t_off + np.pi / (2.0 * w1)
+    D = t2 - t_m
+    alpha = -0.5 * g - b
+    beta = v2p - 2.0 * b * D
+    gamma = 2.0 * r - a - b * D * D
+    disc2 = beta * beta - 4.0 * alpha * gamma
+    sq = np.sqrt(np.maximum(disc2, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = np.abs(alpha) < 1e-12
+        safe_alpha = np.where(small, 1.0, alpha)
+        r1 = np.where(small, -gamma / np.where(beta == 0, 1.0, beta), (-beta - sq) / (2 * safe_alpha))
+        r2 = np.where(small, np.inf, (-beta + sq) / (2 * safe_alpha))
+    r1 = np.where(r1 > 0, r1, np.inf)
+    r2 = np.where(r2 > 0, r2, np.inf)
+    tau3 = np.minimum(r1, r2)
+    has_contact = (disc2 >= 0) & np.isfinite(tau3)
+    tau3 = np.where(has_contact, tau3, 0.5 * (T - t2))
+    if onset == "exact":
+        # Refine the onset on the true sine hand (Newton on the gap, started at the parabola root).
+        for _ in range(6):
+            t3 = t2 + tau3
+            zb = r + v2p * tau3 - 0.5 * g * tau3 * tau3
+            vb = v2p - g * tau3
+            ph = w1 * (t3 - t_off)
+            gap = zb + r - (A * np.sin(ph) + z0)
+            dgap = vb - A * w1 * np.cos(ph)
+            step = np.where(np.abs(dgap) > 1e-9, gap / np.where(dgap == 0, 1.0, dgap), 0.0)
+            tau3 = tau3 - np.clip(step, -0.05, 0.05)
+    elif onset != "parabola":
+        raise ValueError(f"onset = {onset!r} is not one of ('parabola', 'exact')")
+    t3 = t2 + tau3
+    z3 = r + v2p * tau3 - 0.5 * g * tau3 * tau3
+    v3 = v2p - g * tau3
+    # Contact (30)-(31), exact solution for the sine hand.
+    den = c * c - w1 * w1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi13 = np.where(np.abs(den) > 1e-9, c * c * A / den, 0.0)
+    const = z0 - r - g / (c * c)
+    ph3 = w1 * (t3 - t_off)
+    phT = w1 * (T - t_off)
+    Pc3 = const + phi13 * np.sin(ph3)
+    Pd3 = phi13 * w1 * np.cos(ph3)
+    C = z3 - Pc3
+    S = (v3 - Pd3) / c
+    dt = T - t3
+    zT = const + phi13 * np.sin(phT) + C * np.cos(c * dt) + S * np.sin(c * dt)
+    vT = phi13 * w1 * np.cos(phT) - C * c * np.sin(c * dt) + S * c * np.cos(c * dt)
+    return dict(cs=cs, t_off=t_off, sigma_sep=sigma_sep, t2=t2, v2m=v2m, v2p=v2p, t3=t3, z3=z3,
+                v3=v3, zT=zT, vT=vT, C=C, S=S, phi13=phi13, const=const, has_contact=has_contact,
+                den=den, a=a, b=b, F1=zT - x1, F2=vT - x2)
+
+
+def _newton(x1, x2, P: _Grid, onset: str):
+    """Vectorised damped Newton on F(z_BI) = z_HC(T) - z_BI with a finite-difference Jacobian."""
+    h = 1e-7
+    for _ in range(_NEWTON_ITERATIONS):
+        m = _period_map(x1, x2, P, onset)
+        F1, F2 = m["F1"], m["F2"]
+        if np.all(np.abs(F1) + np.abs(F2) < _NEWTON_TOL):
+            break
+        ma = _period_map(x1 + h, x2, P, onset)
+        mb = _period_map(x1, x2 + h, P, onset)
+        J11 = (ma["F1"] - F1) / h
+        J21 = (ma["F2"] - F2) / h
+        J12 = (mb["F1"] - F1) / h
+        J22 = (mb["F2"] - F2) / h
+        det = J11 * J22 - J12 * J21
+        ok = np.abs(det) > 1e-14
+        det = np.where(ok, det, 1.0)
+        d1 = np.where(ok, (J22 * F1 - J12 * F2) / det, 0.0)
+        d2 = np.where(ok, (-J21 * F1 + J11 * F2) / det, 0.0)
+        # Damping: limit the step (Newton may leave the domain where the map is smooth).
+        scale = np.minimum(1.0, np.minimum(0.05 / (np.abs(d1) + 1e-300), 0.5 / (np.abs(d2) + 1e-300)))
+        x1 = x1 - scale * d1
+        x2 = x2 - scale * d2
+    m = _period_map(x1, x2, P, onset)
+    return x1, x2, m
+
+
+def _exact_hand(P: _Grid, sigma_sep, t):
+    """Exact hand (22) at cycle times ``t`` (t0 = 0 frame: slow wave k starts at -sigma_sep)."""
+    ts = np.mod(sigma_sep + t, P.T)
+    slow = ts <= P.p * P.T
+    w1 = P.w1
+    w2 = np.pi / ((1 - P.p) * P.T)
+    q = w1 / w2
+    z = np.where(slow, P.A * np.sin(w1 * ts), -q * P.A * np.sin(w2 * (ts - P.p * P.T))) + P.z0
+    return z
+
+
+def _classify(x1, x2, m, P: _Grid, onset: str):
+    """Failure code per element (0 = valid) of converged Newton results."""
+    code = np.zeros(np.broadcast(x1, x2).shape, dtype=int)
+
+    def mark(cond, k):
+        nonlocal code
+        code = np.where((code == 0) & cond, k, code)
+
+    F = np.abs(m["F1"]) + np.abs(m["F2"])
+    mark(~np.isfinite(F) | (F > 1e-7), 1)
+    mark(np.abs(m["den"]) <= 1e-9, 6)
+    mark(x2 >= 0.0, 2)
+    mark((m["cs"] < 0.0) | (m["cs"] > 1.0), 3)
+    mark(x1 < P.r, 9)
+    mark(~m["has_contact"], 4)
+    t2, t3, T, t_off = m["t2"], m["t3"], P.T, m["t_off"]
+    mark(~((t2 > 0) & (t3 > t2) & (t3 < T)), 9)
+    mark((t3 < t_off - 1e-9) | (t3 > T), 5)
+    # Contact phase: compression >= 0 on (t3, T) and the ball leaves the hand at T.
+    s = np.linspace(0.0, 1.0, _CHECK_SAMPLES)[1:-1]
+    shape = np.broadcast(x1, x2).shape
+    ex = (slice(None),) + (None,) * len(shape)
+    tc = t3[None] + s[ex] * (T - t3)[None]
+    c = P.c
+    zc = (m["const"][None] + m["phi13"][None] * np.sin(P.w1[None] * (tc - t_off[None]))
+          + m["C"][None] * np.cos(c[None] * (tc - t3[None])) + m["S"][None] * np.sin(c[None] * (tc - t3[None])))
+    zh = P.A[None] * np.sin(P.w1[None] * (tc - t_off[None])) + P.z0[None]
+    compression = zc + P.r[None] - zh
+    mark(np.any(compression < -_GEOM_TOL * 10, axis=0), 7)
+    vH_T = P.A * P.w1 * np.cos(P.w1 * (T - t_off))
+    mark(m["vT"] - vH_T > 1e-9, 7)
+    # Flight phases: ball top below the exact hand on (0, t_off) (and on (0, t3) for exact onset).
+    t_end = t3 if onset == "exact" else np.minimum(t_off, t3)
+    tf = s[ex] * t_end[None]
+    before = tf <= t2[None]
+    zb = np.where(before,
+                  x1[None] + x2[None] * tf - 0.5 * P.g[None] * tf * tf,
+                  P.r[None] + m["v2p"][None] * (tf - t2[None]) - 0.5 * P.g[None] * (tf - t2[None]) ** 2)
+    zhf = _exact_hand(_Grid(*[np.asarray(v)[None] for v in (P.m, P.r, P.COR, P.K, P.g, P.A, P.z0, P.T, P.p)]),
+                      m["sigma_sep"][None], tf)
+    mark(np.any(zb + P.r[None] - zhf > 1e-4, axis=0), 8)
+    return code
+
+
+def _error_maps(m, P: _Grid):
+    """Partial error maps (35), (40) [paper and saltation], (43), (44) as arrays (..., 2, 2)."""
+    t2, t3, T = m["t2"], m["t3"], P.T
+    shape = np.shape(t2)
+    one = np.ones(shape)
+    zero = np.zeros(shape)
+
+    def mat(a, b, c, d):
+        return np.stack([np.stack([a, b], -1), np.stack([c, d], -1)], -2)
+
+    M35 = mat(one, t2, zero, one)
+    M40 = mat(-one, zero, zero, P.COR * one)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        salt = -(1 + P.COR) * P.g / m["v2m"]
+    S40 = mat(-P.COR * one, zero, salt, -P.COR * one)
+    M43 = mat(one, t3 - t2, zero, one)
+    c = P.c * one
+    d = T - t3
+    M44 = mat(np.cos(c * d), np.sin(c * d) / c, -c * np.sin(c * d), np.cos(c * d))
+    return M35, M40, S40, M43, M44
+
+
+def _spectral_radius(M):
+    tr = M[..., 0, 0] + M[..., 1, 1]
+    det = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0]
+    disc = tr * tr / 4 - det
+    sq = np.sqrt(np.abs(disc))
+    real = disc >= 0
+    rho_real = np.maximum(np.abs(tr / 2 + sq), np.abs(tr / 2 - sq))
+    rho_cplx = np.sqrt(np.abs(det))
+    return np.where(real, rho_real, rho_cplx)
+
+
+def _initial_guesses(P: _Grid):
+    """Starting points (z_1BI, z_2BI) for Newton: separation heights and speeds that cover the
+    usual cycles (separation on the descending slow wave, ball faster than the hand)."""
+    guesses = []
+    for cs in (0.3, 0.6, 0.85):
+        for fac in (1.2, 2.0, 3.0):
+            x1 = P.z0 - P.r + cs * P.A
+            vh = P.A * P.w1 * np.sqrt(1 - cs * cs)
+            guesses.append((x1, -fac * vh - 0.3))
+    return guesses
+
+
+def _solve(P: _Grid, onset: str, variant: str = "paper"):
+    """Solve the cycle for every grid element; keep the valid solution with the smallest
+    spectral radius of the chosen error map. Returns (x1, x2, m, code, rho)."""
+    shape = np.broadcast(*[P.m, P.r, P.COR, P.K, P.g, P.A, P.z0, P.T, P.p]).shape
+    Pb = _Grid(*[np.broadcast_to(np.asarray(v, dtype=float), shape) for v in
+                 (P.m, P.r, P.COR, P.K, P.g, P.A, P.z0, P.T, P.p)])
+    best = None
+    for g1, g2 in _initial_guesses(Pb):
+        x1, x2, m = _newton(np.array(g1, dtype=float), np.array(g2, dtype=float), Pb, onset)
+        code = _classify(x1, x2, m, Pb, onset)
+        maps = _error_maps(m, Pb)
+        rho = _spectral_radius(_compose(maps, variant))
+        rho = np.where(code == VALID, rho, np.inf)
+        if best is None:
+            best = [x1, x2, m, code, rho]
+            continue
+        bx1, bx2, bm, bcode, brho = best
+        # Prefer valid over invalid; among valid the smaller spectral radius.
+        take = (code == VALID) & ((bcode != VALID) | (rho < brho - 1e-9))
+        # Among invalid keep the "most advanced" failure (larger code = passed more checks).
+        take |= (code != VALID) & (bcode != VALID) & (code > bcode)
+        bx1 = np.where(take, x1, bx1)
+        bx2 = np.where(take, x2, bx2)
+        bm = {k: np.where(take, m[k], bm[k]) for k in m}
+        bcode = np.where(take, code, bcode)
+        brho = np.where(take, rho, brho)
+        best = [bx1, bx2, bm, bcode, brho]
+    return best, Pb
+
+
+def _compose(maps, variant):
+    M35, M40, S40, M43, M44 = maps
+    if variant == "paper":
+        floor = M40
+    elif variant == "saltation":
+        floor = S40
+    else:
+        raise ValueError(f"variant = {variant!r} is not one of ('paper', 'saltation')")
+    return M44 @ M43 @ floor @ M35
+
+
+def _grid_from(ball: BallParams, hand: HandParams, **overrides) -> _Grid:
+    vals = dict(m=ball.m_B, r=ball.r_B, COR=ball.COR, K=ball.K_H, g=ball.g,
+                A=hand.A, z0=hand.z0, T=hand.T, p=hand.p)
+    vals.update(overrides)
+    return _Grid(**{k: np.asarray(v, dtype=float) for k, v in vals.items()})
+
+
+@dataclass
+class AnalyticCycle:
+    """The approximate analytic dribbling cycle (24)-(31) and its error map (45).
+
+    Times are cycle times (t1 = 0 at the end of hand contact). States are ``[z_B, zdot_B]``.
+
+    Attributes:
+        t2: floor impact time; t3: start of hand contact; T: period (= t4).
+        t_off: start of the hand's slow half-wave in cycle time, eq. (29).
+        t_separation: absolute time (hand-trajectory clock, including t0) of a separation
+            instant, i.e. where cycle time 0 lies on the simulation clock (mod T).
+        z_BI, z_BII_minus, z_BII_plus, z_BIII, z_BIV: states at I-IV (Fig. 8).
+        parabola: (a, b) of (27).
+        onset: "parabola" (paper) or "exact" (contact onset solved on the sine hand).
+    """
+
+    ball: BallParams
+    hand: HandParams
+    t2: float
+    t3: float
+    T: float
+    t_off: float
+    t_separation: float
+    z_BI: np.ndarray
+    z_BII_minus: np.ndarray
+    z_BII_plus: np.ndarray
+    z_BIII: np.ndarray
+    z_BIV: np.ndarray
+    parabola: tuple
+    onset: str
+    _contact: dict = field(repr=False, default_factory=dict)
+
+    # ---- error map ----------------------------------------------------------------------
+    def partial_maps(self) -> dict:
+        """The partial maps ``{"35", "40", "40_saltation", "43", "44"}`` as 2x2 arrays."""
+        m = dict(t2=np.float64(self.t2), t3=np.float64(self.t3), v2m=np.float64(self.z_BII_minus[1]))
+        P = _grid_from(self.ball, self.hand)
+        M35, M40, S40, M43, M44 = _error_maps(m, P)
+        return {"35": M35, "40": M40, "40_saltation": S40, "43": M43, "44": M44}
+
+    def error_map(self, variant: str = "paper") -> np.ndarray:
+        """IV_M_I of (45) = M44 M43 M40 M35 (``variant="paper"``), or with the exact impact
+        (saltation) matrix instead of (40) (``variant="saltation"``)."""
+        maps = self.partial_maps()
+        floor = {"paper": maps["40"], "saltation": maps["40_saltation"]}
+        if variant not in floor:
+            raise ValueError(f"variant = {variant!r} is not one of ('paper', 'saltation')")
+        return maps["44"] @ maps["43"] @ floor[variant] @ maps["35"]
+
+    def eigenvalues(self, variant: str = "paper") -> np.ndarray:
+        """Eigenvalues of ``error_map(variant)``; the cycle is stable if all |lambda| < 1."""
+        return np.linalg.eigvals(self.error_map(variant))
+
+    def spectral_radius(self, variant: str = "paper") -> float:
+        return float(np.max(np.abs(self.eigenvalues(variant))))
+
+    def is_stable(self, variant: str = "paper") -> bool:
+        return self.spectral_radius(variant) < 1.0
+
+    # ---- trajectories -------------------------------------------------------------------
+    def ball_state(self, t):
+        """Ball ``(z_B, zdot_B)`` of the analytic cycle at cycle times ``t`` in [0, T]."""
+        t = np.asarray(t, dtype=float)
+        b, x1, x2 = self.ball, self.z_BI[0], self.z_BI[1]
+        g, r = b.g, b.r_B
+        v2p = self.z_BII_plus[1]
+        k = self._contact
+        c = b.contact_frequency
+        w1 = self.hand.omega1
+        f1 = t <= self.t2
+        f2 = (t > self.t2) & (t < self.t3)
+        tau = t - self.t2
+        tc = t - self.t3
+        ph = w1 * (t - self.t_off)
+        zc = k["const"] + k["phi13"] * np.sin(ph) + k["C"] * np.cos(c * tc) + k["S"] * np.sin(c * tc)
+        vc = k["phi13"] * w1 * np.cos(ph) - k["C"] * c * np.sin(c * tc) + k["S"] * c * np.cos(c * tc)
+        z = np.where(f1, x1 + x2 * t - 0.5 * g * t * t, np.where(f2, r + v2p * tau - 0.5 * g * tau * tau, zc))
+        v = np.where(f1, x2 - g * t, np.where(f2, v2p - g * tau, vc))
+        return z, v
+
+    def hand_state(self, t):
+        """Exact hand (22) ``(z, zdot, zddot)`` at cycle times ``t``."""
+        return periodic_hand_state(self.hand, self.t_separation + np.asarray(t, dtype=float))
+
+    def sample(self, n: int = 1001) -> dict:
+        """Arrays over one cycle: t, z_ball, zdot_ball, z_hand, zdot_hand (exact sine hand)."""
+        t = np.linspace(0.0, self.T, int(n))
+        z, v = self.ball_state(t)
+        zh, zhd, _ = self.hand_state(t)
+        return dict(t=t, z_ball=z, zdot_ball=v, z_hand=zh, zdot_hand=zhd)
+
+    def energy(self, n: int = 2001) -> dict:
+        """E_B, E_S, W_S, P_S along the cycle, eqs. (46)-(49) (see ``energy_terms``)."""
+        s = self.sample(n)
+        out = energy_terms(self.ball, s["t"], s["z_ball"], s["zdot_ball"], s["z_hand"], s["zdot_hand"])
+        out.update(s)
+        return out
+
+    @property
+    def contact_duration(self) -> float:
+        return self.T - self.t3
+
+
+def analytic_cycle(ball: BallParams = BallParams(), hand: HandParams = HandParams(), *,
+                   onset: str = "parabola") -> AnalyticCycle:
+    """The paper's approximate analytic periodic solution, eqs. (24)-(31), and its error map.
+
+    Args:
+        ball, hand: model parameters (``hand.ramp_duration`` is ignored: the cycle is periodic).
+        onset: "parabola" (the paper: contact onset from the parabola (27)-(28)) or "exact"
+            (onset solved on the sine hand; removes the parabola approximation).
+
+    Raises:
+        NoCycleError (a ValueError): the parameters admit no valid cycle; ``.condition``
+        names the failed check (see ``CONDITIONS``).
+    """
+    if not isinstance(ball, BallParams) or not isinstance(hand, HandParams):
+        raise ValueError("analytic_cycle(ball, hand) needs a BallParams and a HandParams")
+    (x1, x2, m, code, rho), P = _solve(_grid_from(ball, hand), onset)
+    code = int(code)
+    if code != VALID:
+        name, text = CONDITIONS[code]
+        raise NoCycleError(
+            name, f"no valid dribbling cycle for K_H={ball.K_H:g} N/m, A={hand.A:g} m, "
+                  f"z0={hand.z0:g} m, T={hand.T:g} s, p={hand.p:g}: {text}")
+    f = {k: float(np.asarray(v)) for k, v in m.items()}
+    x1, x2 = float(x1), float(x2)
+    t_sep = hand.t0 + f["sigma_sep"]
+    t2, t3 = f["t2"], f["t3"]
+    return AnalyticCycle(
+        ball=ball, hand=hand, t2=t2, t3=t3, T=hand.T, t_off=f["t_off"], t_separation=t_sep,
+        z_BI=np.array([x1, x2]),
+        z_BII_minus=np.array([ball.r_B, f["v2m"]]),
+        z_BII_plus=np.array([ball.r_B, f["v2p"]]),
+        z_BIII=np.array([f["z3"], f["v3"]]),
+        z_BIV=np.array([f["zT"], f["vT"]]),
+        parabola=(f["a"], f["b"]), onset=onset,
+        _contact=dict(const=f["const"], phi13=f["phi13"], C=f["C"], S=f["S"]))
+
+
+# ---- Stability regions (Fig. 15) and inscribed circles (Fig. 16) -----------------------------
+
+@dataclass
+class StabilityRegion:
+    """Result of ``stability_region``: arrays of shape (len(T_values), len(A_values)).
+
+    ``exists``: a valid dribbling cycle was found; ``spectral_radius``: of the error map (NaN
+    where no cycle); ``stable = exists & spectral_radius < 1``; ``condition``: failure code of
+    ``CONDITIONS`` per point (analytic route) or -1 (Poincare route, see ``reason``).
+    """
+
+    K_H: float
+    z0: float
+    A_values: np.ndarray
+    T_values: np.ndarray
+    exists: np.ndarray
+    spectral_radius: np.ndarray
+    condition: np.ndarray
+    method: str
+    variant: str
+    reason: np.ndarray | None = None
+
+    @property
+    def stable(self) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            return self.exists & (np.nan_to_num(self.spectral_radius, nan=np.inf) < 1.0)
+
+
+def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
+                     ball: BallParams | None = None, p: float = 0.8, variant: str = "paper",
+                     onset: str = "parabola", progress: bool = False) -> StabilityRegion:
+    """Cycle existence and spectral radius over a grid of hand amplitudes and periods (Fig. 15).
+
+    Args:
+        K_H: hand stiffness [N/m]; z0: hand offset [m]; A_values, T_values: 1-D grids.
+        method: "analytic" (vectorised analytic cycle + error map (45)) or "poincare"
+            (shooting on the Drake diagram per grid point; slow).
+        ball: other ball parameters (K_H overrides ``ball.K_H``); p: slow-wave share.
+        variant: error map used by the analytic route ("paper" or "saltation").
+    """
+    ball = (ball or BallParams()).with_(K_H=float(K_H))
+    HandParams(z0=float(z0), p=float(p))  # validates z0 and p
+    A_values = np.asarray(A_values, dtype=float).ravel()
+    T_values = np.asarray(T_values, dtype=float).ravel()
+    for name, arr in (("A_values", A_values), ("T_values", T_values)):
+        if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            raise ValueError(f"{name} must be a non-empty array of finite positive values; got {arr!r}")
+    if method == "analytic":
+        AA, TT = np.meshgrid(A_values, T_values)
+        P = _grid_from(ball, HandParams(z0=float(z0), p=float(p)), A=AA, T=TT)
+        (x1, x2, m, code, rho), _ = _solve(P, onset, variant)
+        exists = code == VALID
+        rho = np.where(exists, rho, np.nan)
+        return StabilityRegion(float(K_H), float(z0), A_values, T_values, exists, rho, code,
+                               method, variant)
+    if method == "poincare":
+        from systems.dribbling.poincare import poincare_eigenvalues
+
+        shape = (T_values.size, A_values.size)
+        exists = np.zeros(shape, bool)
+        rho = np.full(shape, np.nan)
+        reason = np.empty(shape, dtype=object)
+        n = shape[0] * shape[1]
+        k = 0
+        for i, T in enumerate(T_values):
+            for j, A in enumerate(A_values):
+                res = poincare_eigenvalues(ball, HandParams(A=float(A), z0=float(z0), T=float(T), p=float(p)))
+                exists[i, j] = res.found
+                rho[i, j] = res.spectral_radius if res.found else np.nan
+                reason[i, j] = res.reason
+                k += 1
+                if progress:
+                    import sys
+                    print(f"\rpoincare grid {k}/{n}", end="", file=sys.stderr)
+        if progress:
+            print(file=sys.stderr)
+        return StabilityRegion(float(K_H), float(z0), A_values, T_values, exists, rho,
+                               np.full(shape, -1), method, "poincare", reason)
+    raise ValueError(f"method = {method!r} is not one of ('analytic', 'poincare')")
+
+
+@dataclass
+class Circle:
+    """Largest circle inscribed in a stable region, in (A [m], T [s]) coordinates (Fig. 16)."""
+
+    A_C: float
+    T_C: float
+    r_C: float
+
+
+def inscribed_circle(region: StabilityRegion, *, domain_bounded: bool = False) -> Circle:
+    """The largest circle inside ``region.stable`` (Fig. 16), centre on a grid point.
+
+    The radius is the Euclidean distance in the (A, T) plane (m and s mixed, as in the paper's
+    Table I) from the centre to the nearest grid point that is not stable. With
+    ``domain_bounded=True`` the grid edges also bound the circle (use it when the grid does not
+    enclose the region). Returns NaNs if nothing is stable.
+    """
+    stable = region.stable
+    if not np.any(stable):
+        return Circle(np.nan, np.nan, np.nan)
+    AA, TT = np.meshgrid(region.A_values, region.T_values)
+    # Boundary candidates: unstable points with a stable 4-neighbour.
+    unstable = ~stable
+    pad = np.pad(stable, 1, constant_values=False)
+    neigh = pad[:-2, 1:-1] | pad[2:, 1:-1] | pad[1:-1, :-2] | pad[1:-1, 2:]
+    border = unstable & neigh
+    cA, cT = AA[stable], TT[stable]
+    if np.any(border):
+        bA, bT = AA[border], TT[border]
+        # Chunked nearest-border distance.
+        d = np.empty(cA.size)
+        for s in range(0, cA.size, 2048):
+            dA = cA[s:s + 2048, None] - bA[None]
+            dT = cT[s:s + 2048, None] - bT[None]
+            d[s:s + 2048] = np.sqrt(np.min(dA * dA + dT * dT, axis=1))
+    else:
+        d = np.full(cA.size, np.inf)
+    if domain_bounded or not np.any(border):
+        edge = np.minimum.reduce([cA - region.A_values.min(), region.A_values.max() - cA,
+                                  cT - region.T_values.min(), region.T_values.max() - cT])
+        d = np.minimum(d, edge)
+    k = int(np.argmax(d))
+    return Circle(float(cA[k]), float(cT[k]), float(d[k]))
+
+
+# ---- Energy (46)-(49) ---------------------------------------------------------------------
+
+def energy_terms(ball: BallParams, t, z_ball, zdot_ball, z_hand, zdot_hand) -> dict:
+    """Energy bookkeeping (46)-(49) along sampled trajectories.
+
+    E_B = m g z_B + m zdot_B^2 / 2 (47); E_S = K_H d^2 / 2 with the compression
+    d = max(0, z_B + r_B - z) (48); P_S = -K_H d zdot (49), the power the robot puts into the
+    spring anchor; W_S = int P_S dt (trapezoidal), so that (46) reads
+    E_B + E_S - E_0 = W_S (up to quadrature error). Returns a dict of arrays.
+    """
+    t = np.asarray(t, float)
+    zb = np.asarray(z_ball, float)
+    vb = np.asarray(zdot_ball, float)
+    zh = np.asarray(z_hand, float)
+    vh = np.asarray(zdot_hand, float)
+    d = np.maximum(0.0, zb + ball.r_B - zh)
+    E_B = ball.m_B * ball.g * zb + 0.5 * ball.m_B * vb * vb
+    E_S = 0.5 * ball.K_H * d * d
+    P_S = -ball.K_H * d * vh
+    W_S = np.concatenate([[0.0], np.cumsum(0.5 * (P_S[1:] + P_S[:-1]) * np.diff(t))])
+    F = ball.K_H * d
+    return dict(E_B=E_B, E_S=E_S, W_S=W_S, P_S=P_S, F=F, E_total=E_B + E_S)
+
+
+def cycle_energy(ball: BallParams, hand: HandParams, *, n: int = 4001, onset: str = "parabola") -> dict:
+    """E_B, E_S, W_S, P_S (46)-(49) over one analytic cycle, plus ``P_max`` and ``F_max``."""
+    cyc = analytic_cycle(ball, hand, onset=onset)
+    e = cyc.energy(n)
+    e["P_max"] = float(np.max(e["P_S"]))
+    e["F_max"] = float(np.max(e["F"]))
+    e["cycle"] = cyc
+    return e
+
+
+def peak_power_curve(K_H_values, hand: HandParams = HandParams(), *, ball: BallParams | None = None,
+                     onset: str = "parabola") -> dict:
+    """Peak power P_max (and F_max) over hand stiffness for a fixed hand trajectory (Fig. 14).
+
+    Returns arrays ``K_H, P_max, F_max`` (NaN where no valid cycle exists) and the minimiser
+    ``K_H_opt`` of P_max on the given grid, refined by a parabola through its neighbours.
+    """
+    ball = ball or BallParams()
+    K = np.asarray(K_H_values, float).ravel()
+    Pm = np.full(K.size, np.nan)
+    Fm = np.full(K.size, np.nan)
+    for i, k in enumerate(K):
+        try:
+            e = cycle_energy(ball.with_(K_H=float(k)), hand, onset=onset)
+        except NoCycleError:
+            continue
+        Pm[i], Fm[i] = e["P_max"], e["F_max"]
+    K_opt = np.nan
+    if np.any(np.isfinite(Pm)):
+        i = int(np.nanargmin(Pm))
+        K_opt = float(K[i])
+        if 0 < i < K.size - 1 and np.all(np.isfinite(Pm[i - 1:i + 2])):
+            x = np.log(K[i - 1:i + 2])
+            a, b, _ = np.polyfit(x, Pm[i - 1:i + 2], 2)
+            if a > 0:
+                K_opt = float(np.exp(-b / (2 * a)))
+    return dict(K_H=K, P_max=Pm, F_max=Fm, K_H_opt=K_opt)
+
+
+def same_energy_cycles(E_target: float, K_H_values, *, A: float = 0.17, z0: float = 0.6, p: float = 0.8,
+                       T_bounds=(0.2, 1.0), ball: BallParams | None = None) -> list:
+    """Dribbling at the same energy level with different stiffnesses (Fig. 17).
+
+    For each K_H, the hand period T (amplitude ``A`` and offset ``z0`` fixed) is found by
+    bisection such that the ball energy E_B at separation (cycle state I) equals ``E_target``.
+    Returns a list of ``AnalyticCycle`` (None where no cycle with that energy exists).
+    """
+    ball = ball or BallParams()
+    require_positive("E_target", E_target)
+    out = []
+    for k in np.atleast_1d(K_H_values):
+        b = ball.with_(K_H=float(k))
+        Ts = np.linspace(T_bounds[0], T_bounds[1], 161)
+        E = np.full(Ts.size, np.nan)
+        for i, T in enumerate(Ts):
+            try:
+                c = analytic_cycle(b, HandParams(A=A, z0=z0, T=float(T), p=p))
+            except NoCycleError:
+                continue
+            E[i] = b.m_B * b.g * c.z_BI[0] + 0.5 * b.m_B * c.z_BI[1] ** 2
+        f = E - E_target
+        idx = np.where(np.isfinite(f[:-1]) & np.isfinite(f[1:]) & (np.sign(f[:-1]) != np.sign(f[1:])))[0]
+        if idx.size == 0:
+            out.append(None)
+            continue
+        lo, hi = Ts[idx[0]], Ts[idx[0] + 1]
+        flo = f[idx[0]]
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            try:
+                c = analytic_cycle(b, HandParams(A=A, z0=z0, T=float(mid), p=p))
+                fm = b.m_B * b.g * c.z_BI[0] + 0.5 * b.m_B * c.z_BI[1] ** 2 - E_target
+            except NoCycleError:
+                break
+            if np.sign(fm) == np.sign(flo):
+                lo, flo = mid, fm
+            else:
+                hi = mid
+        out.append(analytic_cycle(b, HandParams(A=A, z0=z0, T=float(0.5 * (lo + hi)), p=p)))
+    return out
+
+
+# ---- Table I -------------------------------------------------------------------------------
+
+#: Table I of the paper (K_H, A_C, T_C, f_C, r_C, zdot_Cmax, zddot_Cmax, P_max, F_max).
+PAPER_TABLE_I = np.array([
+    [50, 0.2027, 0.5200, 2.4040, 0.0538, 1.5305, 11.5590, 13.6918, 12.7022],
+    [100, 0.1715, 0.4606, 2.7137, 0.0756, 1.4617, 12.4620, 10.4531, 11.4802],
+    [200, 0.1348, 0.4045, 3.0905, 0.0767, 1.3086, 12.70533, 10.5489, 12.8450],
+    [500, 0.1474, 0.4102, 3.0470, 0.0805, 1.4113, 13.5093, 12.9995, 17.0401],
+    [1000, 0.1045, 0.3574, 3.4972, 0.0650, 1.1485, 12.6185, 16.5415, 22.2808],
+    [5000, 0.0583, 0.3200, 3.9066, 0.0296, 0.7153, 8.7794, 32.9895, 44.7021],
+])
+TABLE_I_COLUMNS = ("K_H", "A_C", "T_C", "f_C", "r_C", "zdot_Cmax", "zddot_Cmax", "P_max", "F_max")
+
+
+def operating_point_table(K_H_values=(50, 100, 200, 500, 1000, 5000), z0: float = 0.6, *,
+                          A_values=None, T_values=None, p: float = 0.8,
+                          fig11_hand: HandParams = HandParams(A=0.17, z0=0.6, T=0.52),
+                          ball: BallParams | None = None, variant: str = "paper") -> dict:
+    """Table I: robust operating point per stiffness and the Fig. 11 peak power and force.
+
+    For each K_H: the analytic stability region (``stability_region``) on the grid
+    ``A_values x T_values`` (default 0.01..0.40 m x 0.15..0.90 s, 120 x 120), its inscribed
+    circle (A_C, T_C, r_C), f_C = 1/(p T_C) (the paper's column equals 1/(p T_C), the frequency
+    of the slow half-wave's full sine, not 1/T_C), the hand's maximal velocity A w1 and the
+    slow-wave acceleration A w1^2 at the centre (the paper's columns; the fast half-wave reaches
+    A w1 w2 = A w1^2 p/(1-p), reported as ``zddot_Cmax_fast``), and P_max, F_max of the analytic
+    cycle with ``fig11_hand`` (NaN where that cycle does not exist).
+
+    Returns a dict of column arrays, keys as ``TABLE_I_COLUMNS`` plus ``zddot_Cmax_fast``,
+    ``f_cycle`` (= 1/T_C) and ``regions``.
+    """
+    ball = ball or BallParams()
+    require_range("p", p, 0.5, 1.0, hi_open=True)
+    A_values = np.linspace(0.01, 0.40, 120) if A_values is None else np.asarray(A_values, float)
+    T_values = np.linspace(0.15, 0.90, 120) if T_values is None else np.asarray(T_values, float)
+    cols = {k: [] for k in TABLE_I_COLUMNS}
+    cols["zddot_Cmax_fast"] = []
+    cols["f_cycle"] = []
+    regions = []
+    for K in K_H_values:
+        reg = stability_region(K, z0, A_values, T_values, ball=ball, p=p, variant=variant)
+        regions.append(reg)
+        circ = inscribed_circle(reg)
+        w1 = np.pi / (p * circ.T_C)
+        w2 = np.pi / ((1 - p) * circ.T_C)
+        try:
+            e = cycle_energy(ball.with_(K_H=float(K)), fig11_hand)
+            Pm, Fm = e["P_max"], e["F_max"]
+        except NoCycleError:
+            Pm, Fm = np.nan, np.nan
+        for k, v in (("K_H", K), ("A_C", circ.A_C), ("T_C", circ.T_C), ("f_C", 1 / (p * circ.T_C)),
+                     ("r_C", circ.r_C), ("zdot_Cmax", circ.A_C * w1), ("zddot_Cmax", circ.A_C * w1 ** 2),
+                     ("P_max", Pm), ("F_max", Fm), ("zddot_Cmax_fast", circ.A_C * w1 * w2),
+                     ("f_cycle", 1 / circ.T_C)):
+            cols[k].append(float(v))
+    out = {k: np.array(v) for k, v in cols.items()}
+    out["regions"] = regions
+    return out
+
+
+# ---- Re-exports of the routes that live in their own modules ------------------------------
+
+def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = HandParams(), **kwargs):
+    """Multipliers of the dribbling orbit of the Drake diagram; see
+    ``systems.dribbling.poincare.poincare_eigenvalues`` for arguments and the result."""
+    from systems.dribbling.poincare import poincare_eigenvalues as _impl
+
+    return _impl(ball, hand, **kwargs)
+
+
+def fit_hand_model(t, z_ball, T, free=("K_H", "z0"), bounds=None, **kwargs):
+    """Fit of the hand model to a measured ball trajectory (Section V-B, Table II); see
+    ``systems.dribbling.fitting.fit_hand_model``."""
+    from systems.dribbling.fitting import fit_hand_model as _impl
+
+    return _impl(t, z_ball, T, free=free, bounds=bounds, **kwargs)
+
+
+__all__ = [
+    "AnalyticCycle", "NoCycleError", "CONDITIONS", "analytic_cycle", "parabola_fit",
+    "poincare_eigenvalues", "stability_region", "StabilityRegion", "inscribed_circle", "Circle",
+    "operating_point_table", "PAPER_TABLE_I", "TABLE_I_COLUMNS", "energy_terms", "cycle_energy",
+    "peak_power_curve", "same_energy_cycles", "fit_hand_model",
+]

@@ -1,0 +1,195 @@
+"""Hand reference trajectory of the elastic dribbling hand, eqs. (21)-(23) of Haddadin et al.
+(T-RO 2018), with an optional fifth-order polynomial ramp-in from rest (used for Fig. 20).
+
+The trajectory is the position ``z(t)`` of the anchor of the hand spring (world vertical, m).
+With ``t* = (t - t0) mod T`` (21) it is a slow positive sine half-wave followed by a fast
+negative one (22)::
+
+    z = A sin(w1 t*) + z0                    for t* in [0, pT]
+    z = -q A sin(w2 (t* - pT)) + z0          for t* in (pT, T)
+
+    w1 = pi / (pT),   w2 = pi / ((1 - p) T),   q = w1 / w2 = (1 - p) / p.
+
+The choice of q makes z continuous and continuously differentiable at t* = pT (and at t* = T);
+the acceleration vanishes at both junctions, so z is even C^2 (only the jerk jumps).
+``p = 4/5, t0 = 0`` gives (23).
+
+Ramp-in (optional, ``ramp_duration > 0``): for ``t < ramp_duration`` the hand follows the
+fifth-order polynomial that starts at rest at ``z_start`` (zero velocity and acceleration) and
+reaches position, velocity and acceleration of (22) at ``t = ramp_duration``, so the complete
+trajectory stays C^2. The paper uses such a ramp for ``t <= 0.5 s`` in Fig. 20 without giving
+its start point; ``z_start`` defaults to ``z0``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from systems._validation import require_finite, require_positive, require_range
+
+HAND_STATE_SIZE = 3  # [z, zdot, zddot]
+
+
+@dataclass(frozen=True)
+class HandParams:
+    """Parameters of the hand trajectory (22).
+
+    Attributes:
+        A: amplitude of the slow half-wave [m], > 0 (Fig. 11: 0.17 m).
+        z0: offset [m] (Fig. 11: 0.6 m).
+        T: period [s], > 0 (Fig. 11: 0.52 s).
+        p: share of the period taken by the slow half-wave, in [0.5, 1) (paper: 4/5).
+        t0: time shift (21) [s].
+        ramp_duration: length of the fifth-order ramp-in from rest [s]; 0 disables it.
+        z_start: hand height at rest at t = 0 when a ramp is used [m]; None means ``z0``.
+    """
+
+    A: float = 0.17
+    z0: float = 0.6
+    T: float = 0.52
+    p: float = 0.8
+    t0: float = 0.0
+    ramp_duration: float = 0.0
+    z_start: float | None = None
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        require_positive("HandParams.A", self.A)
+        require_finite("HandParams.z0", self.z0)
+        require_positive("HandParams.T", self.T)
+        require_range("HandParams.p", self.p, 0.5, 1.0, hi_open=True)
+        require_finite("HandParams.t0", self.t0)
+        require_range("HandParams.ramp_duration", self.ramp_duration, 0.0, None)
+        if self.z_start is not None:
+            require_finite("HandParams.z_start", self.z_start)
+
+    # Derived quantities of (22).
+    @property
+    def omega1(self) -> float:
+        """Angular frequency of the slow half-wave, w1 = pi / (pT)."""
+        return np.pi / (self.p * self.T)
+
+    @property
+    def omega2(self) -> float:
+        """Angular frequency of the fast half-wave, w2 = pi / ((1 - p) T)."""
+        return np.pi / ((1.0 - self.p) * self.T)
+
+    @property
+    def q(self) -> float:
+        """Amplitude ratio q = w1 / w2 of the fast half-wave."""
+        return self.omega1 / self.omega2
+
+    def with_(self, **changes) -> "HandParams":
+        """A copy with some fields replaced (validated)."""
+        return replace(self, **changes)
+
+
+def periodic_hand_state(params: HandParams, t):
+    """Position, velocity and acceleration of (22) at time(s) ``t`` (no ramp).
+
+    Vectorised over ``t``; returns three arrays of ``t``'s shape.
+    """
+    t = np.asarray(t, dtype=float)
+    A, z0, T, p = params.A, params.z0, params.T, params.p
+    w1, w2, q = params.omega1, params.omega2, params.q
+    ts = np.mod(t - params.t0, T)
+    slow = ts <= p * T
+    s1 = w1 * ts
+    s2 = w2 * (ts - p * T)
+    z = np.where(slow, A * np.sin(s1), -q * A * np.sin(s2)) + z0
+    zd = np.where(slow, A * w1 * np.cos(s1), -q * A * w2 * np.cos(s2))
+    zdd = np.where(slow, -A * w1**2 * np.sin(s1), q * A * w2**2 * np.sin(s2))
+    return z, zd, zdd
+
+
+def _quintic_coefficients(x0, xf, duration):
+    """Coefficients c0..c5 of the quintic with boundary values x0 = (p, v, a) and xf at ``duration``."""
+    p0, v0, a0 = x0
+    pf, vf, af = xf
+    d = duration
+    c0, c1, c2 = p0, v0, 0.5 * a0
+    # Remaining three from the end conditions (closed form of the 3x3 linear system).
+    h = pf - (c0 + c1 * d + c2 * d**2)
+    hv = vf - (c1 + 2 * c2 * d)
+    ha = af - 2 * c2
+    c3 = (10 * h - 4 * hv * d + 0.5 * ha * d**2) / d**3
+    c4 = (-15 * h + 7 * hv * d - ha * d**2) / d**4
+    c5 = (6 * h - 3 * hv * d + 0.5 * ha * d**2) / d**5
+    return np.array([c0, c1, c2, c3, c4, c5])
+
+
+def ramp_coefficients(params: HandParams):
+    """Coefficients c0..c5 (ascending powers of t) of the ramp-in quintic, or None without ramp."""
+    if params.ramp_duration <= 0.0:
+        return None
+    z_start = params.z0 if params.z_start is None else params.z_start
+    end = [float(v) for v in periodic_hand_state(params, params.ramp_duration)]
+    return _quintic_coefficients((z_start, 0.0, 0.0), end, params.ramp_duration)
+
+
+def hand_state(params: HandParams, t):
+    """Hand state ``[z, zdot, zddot]`` at time(s) ``t`` including the optional ramp-in.
+
+    Returns three arrays of ``t``'s shape.
+    """
+    t = np.asarray(t, dtype=float)
+    z, zd, zdd = periodic_hand_state(params, t)
+    c = ramp_coefficients(params)
+    if c is not None:
+        tr = params.ramp_duration
+        ramp = t < tr
+        if np.any(ramp):
+            tt = np.clip(t, 0.0, tr)
+            powers = np.stack([tt**k for k in range(6)])
+            zr = np.tensordot(c, powers, axes=1)
+            zdr = np.tensordot(c[1:] * np.arange(1, 6), powers[:5], axes=1)
+            zddr = np.tensordot(c[2:] * np.array([2.0, 6.0, 12.0, 20.0]), powers[:4], axes=1)
+            z = np.where(ramp, zr, z)
+            zd = np.where(ramp, zdr, zd)
+            zdd = np.where(ramp, zddr, zdd)
+    return z, zd, zdd
+
+
+class HandTrajectory(LeafSystem):
+    """Source system of the hand reference (22)-(23) with optional ramp-in.
+
+    Output port ``hand_state`` (size 3): ``[z, zdot, zddot]`` of the spring anchor, world
+    vertical (+z up), in m, m/s, m/s^2. It depends on time only.
+    """
+
+    def __init__(self, params: HandParams = HandParams()):
+        super().__init__()
+        if not isinstance(params, HandParams):
+            raise ValueError(f"params must be a HandParams, got {type(params).__name__}")
+        self.params = params
+        self._c_ramp = ramp_coefficients(params)
+        self.DeclareVectorOutputPort(
+            "hand_state", HAND_STATE_SIZE, self._calc_hand_state,
+            prerequisites_of_calc={self.time_ticket()})
+
+    def _calc_hand_state(self, context, output):
+        t = context.get_time()
+        pr = self.params
+        if self._c_ramp is not None and t < pr.ramp_duration:
+            c = self._c_ramp
+            z = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))))
+            zd = c[1] + t * (2 * c[2] + t * (3 * c[3] + t * (4 * c[4] + t * 5 * c[5])))
+            zdd = 2 * c[2] + t * (6 * c[3] + t * (12 * c[4] + t * 20 * c[5]))
+            output.SetFromVector([z, zd, zdd])
+            return
+        # Scalar fast path of periodic_hand_state (this runs at every integrator stage).
+        ts = (t - pr.t0) % pr.T
+        pT = pr.p * pr.T
+        if ts <= pT:
+            s = pr.omega1 * ts
+            w = pr.omega1
+            output.SetFromVector([pr.A * np.sin(s) + pr.z0, pr.A * w * np.cos(s), -pr.A * w * w * np.sin(s)])
+        else:
+            s = pr.omega2 * (ts - pT)
+            w = pr.omega2
+            qa = pr.q * pr.A
+            output.SetFromVector([-qa * np.sin(s) + pr.z0, -qa * w * np.cos(s), qa * w * w * np.sin(s)])

@@ -1,0 +1,42 @@
+"""The one place that knows where the project's models live (``urdf/``).
+
+All models are addressed as ``package://compliant_manipulation/<file>``; the package is
+registered from ``urdf/package.xml``. Nothing here downloads anything, so the helpers work
+with ``DRAKE_ALLOW_NETWORK=none``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+PACKAGE_NAME = "compliant_manipulation"
+MODELS_DIR = Path(__file__).resolve().parent.parent / "urdf"
+
+
+def model_path(filename: str) -> Path:
+    """Absolute path of a model file in ``urdf/``; ``FileNotFoundError`` if absent."""
+    path = MODELS_DIR / filename
+    if not path.is_file():
+        available = sorted(p.name for p in MODELS_DIR.iterdir() if p.suffix in (".urdf", ".sdf", ".xml"))
+        raise FileNotFoundError(f"model {filename!r} not found in {MODELS_DIR}; available: {available}")
+    return path
+
+
+def make_parser(plant):
+    """A ``pydrake.multibody.parsing.Parser`` for ``plant`` that knows the project package."""
+    from pydrake.multibody.parsing import Parser
+
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+    return parser
+
+
+def add_model(plant, filename: str, model_name: str | None = None):
+    """Load ``urdf/<filename>`` into ``plant``; returns the list of model instances."""
+    parser = make_parser(plant)
+    if model_name is not None:
+        parser.SetAutoRenaming(True)
+    url = f"package://{PACKAGE_NAME}/{model_path(filename).name}"
+    instances = parser.AddModels(url=url)
+    if model_name is not None and len(instances) == 1:
+        plant.RenameModelInstance(instances[0], model_name)
+    return instances
