@@ -1,11 +1,11 @@
 """HybridBall1D, eqs. (1)-(3): flight, impact law, contact closed form, Zeno rest, bad input."""
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from systems.dribbling.ball import BallParams, BallPhase, HybridBall1D, hand_force_on_ball
+from systems.simulation import make_simulator
 
 FAR = 100.0  # hand height that the ball never reaches
 
@@ -17,9 +17,8 @@ def _fixed_hand_sim(params, z_hand, x0, accuracy=1e-9):
     builder.Connect(src.get_output_port(), ball.GetInputPort("hand_state"))
     log = LogVectorOutput(ball.GetOutputPort("ball_state"), builder, 1e-3)
     diagram = builder.Build()
-    sim = Simulator(diagram)
+    sim = make_simulator(diagram, accuracy=accuracy)
     ctx = sim.get_mutable_context()
-    ctx.SetAccuracy(accuracy)
     bctx = ball.GetMyMutableContextFromRoot(ctx)
     ball.set_ball_state(bctx, *x0)
     return sim, ball, bctx, log

@@ -20,9 +20,11 @@ bounce height v^2/(2g) = 5 um, remaining bounce time 2 v COR / (g (1 - COR)) = 1
 COR = 0.85) the ball switches to RESTING: it stays on the floor at zero velocity. The hand can
 only push downwards, so RESTING is absorbing for this model.
 
-The hand contact switch needs no reset (the spring force is zero on the switching surface),
-but a second witness function localises it so the error-controlled integrator does not step
-across the kink of the vector field.
+The hand contact switch needs no reset (the spring force is zero on the switching surface).
+With ``localize_contact=True`` (default) a second witness function localises it so that the
+integrator never steps across the kink of the vector field; error control alone handles the
+kink to the requested accuracy, which is cheaper at 1 kHz (the dribbling diagram turns the
+witness off; measured event-time differences < 1e-6 s at accuracy 1e-6).
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.systems.framework import (
+    ContinuousStateIndex,
     LeafSystem,
     PublishEvent,
     UnrestrictedUpdateEvent,
@@ -127,17 +130,16 @@ class HybridBall1D(LeafSystem):
     DISCRETE_N_IMPACTS = 1
     DISCRETE_T_IMPACT = 2
 
-    def __init__(self, params: BallParams = BallParams()):
+    def __init__(self, params: BallParams = BallParams(), *, localize_contact: bool = True):
         super().__init__()
         if not isinstance(params, BallParams):
             raise ValueError(f"params must be a BallParams, got {type(params).__name__}")
         self.params = params
+        self._r, self._g, self._k_over_m = params.r_B, params.g, params.K_H / params.m_B
         self.DeclareContinuousState(1, 1, 0)
         self._discrete = self.DeclareDiscreteState(np.array([0.0, 0.0, np.nan]))
-        self.DeclareVectorInputPort("hand_state", HAND_STATE_SIZE)
-        self.DeclareVectorOutputPort(
-            "ball_state", 2, self._calc_ball_state,
-            prerequisites_of_calc={self.xc_ticket()})
+        self._hand_port = self.DeclareVectorInputPort("hand_state", HAND_STATE_SIZE)
+        self.DeclareStateOutputPort("ball_state", ContinuousStateIndex(0))
         self.DeclareVectorOutputPort("contact_force", 1, self._calc_contact_force)
         self.DeclareVectorOutputPort("phase", 1, self._calc_phase)
         self._floor_witness = self.MakeWitnessFunction(
@@ -147,32 +149,31 @@ class HybridBall1D(LeafSystem):
         self._hand_witness = self.MakeWitnessFunction(
             "hand contact switch", WitnessFunctionDirection.kCrossesZero,
             self._hand_gap, PublishEvent(self._noop))
+        self._witnesses = [self._floor_witness] + ([self._hand_witness] if localize_contact else [])
 
     # ---- helpers -------------------------------------------------------------------------
     def _is_resting(self, context) -> bool:
         return context.get_discrete_state(self._discrete).GetAtIndex(self.DISCRETE_RESTING) > 0.5
 
     def _hand_z(self, context) -> float:
-        return self.get_input_port(0).Eval(context)[0]
+        return self._hand_port.Eval(context)[0]
 
     # ---- dynamics ------------------------------------------------------------------------
     def DoCalcTimeDerivatives(self, context, derivatives):
-        x = context.get_continuous_state_vector()
         v = derivatives.get_mutable_vector()
         if self._is_resting(context):
             v.SetFromVector([0.0, 0.0])
             return
-        pr = self.params
-        zb, zbd = x.GetAtIndex(0), x.GetAtIndex(1)
-        d = zb + pr.r_B - self._hand_z(context)
-        acc = -pr.g - (pr.K_H / pr.m_B) * d if d > 0.0 else -pr.g  # (2) / (1)
-        v.SetFromVector([zbd, acc])
+        x = context.get_continuous_state_vector()
+        d = x.GetAtIndex(0) + self._r - self._hand_port.Eval(context)[0]
+        acc = -self._g - self._k_over_m * d if d > 0.0 else -self._g  # (2) / (1)
+        v.SetFromVector([x.GetAtIndex(1), acc])
 
     # ---- guards and resets ---------------------------------------------------------------
     def DoGetWitnessFunctions(self, context):
         if self._is_resting(context):
             return []
-        return [self._floor_witness, self._hand_witness]
+        return self._witnesses
 
     def _floor_gap(self, context) -> float:
         return context.get_continuous_state_vector().GetAtIndex(0) - self.params.r_B
@@ -199,9 +200,6 @@ class HybridBall1D(LeafSystem):
         state.get_mutable_discrete_state(self._discrete).SetFromVector(xd)
 
     # ---- outputs -------------------------------------------------------------------------
-    def _calc_ball_state(self, context, output):
-        output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
-
     def _calc_contact_force(self, context, output):
         zb = context.get_continuous_state_vector().GetAtIndex(0)
         d = zb + self.params.r_B - self._hand_z(context)
@@ -231,7 +229,7 @@ class HybridBall1D(LeafSystem):
         context.SetDiscreteState(self._discrete, np.array([0.0, 0.0, np.nan]))
 
 
-def add_ball_and_hand(builder, ball: BallParams, hand):
+def add_ball_and_hand(builder, ball: BallParams, hand, *, localize_contact: bool = True):
     """Add a ``HandTrajectory`` and a ``HybridBall1D`` to ``builder`` and connect them.
 
     Returns ``(ball_system, hand_system)``. Shared by the dribbling diagram and the Poincare
@@ -240,6 +238,6 @@ def add_ball_and_hand(builder, ball: BallParams, hand):
     from systems.dribbling.hand import HandTrajectory
 
     hand_sys = builder.AddNamedSystem("hand", HandTrajectory(hand))
-    ball_sys = builder.AddNamedSystem("ball", HybridBall1D(ball))
+    ball_sys = builder.AddNamedSystem("ball", HybridBall1D(ball, localize_contact=localize_contact))
     builder.Connect(hand_sys.get_output_port(), ball_sys.GetInputPort("hand_state"))
     return ball_sys, hand_sys

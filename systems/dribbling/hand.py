@@ -22,6 +22,7 @@ its start point; ``z_start`` defaults to ``z0``.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -167,14 +168,17 @@ class HandTrajectory(LeafSystem):
             raise ValueError(f"params must be a HandParams, got {type(params).__name__}")
         self.params = params
         self._c_ramp = ramp_coefficients(params)
+        self._t_ramp = params.ramp_duration
+        self._t0, self._T = params.t0, params.T
+        self._consts = (params.A, params.z0, params.omega1, params.omega2, params.q * params.A,
+                        params.p * params.T)
         self.DeclareVectorOutputPort(
             "hand_state", HAND_STATE_SIZE, self._calc_hand_state,
             prerequisites_of_calc={self.time_ticket()})
 
     def _calc_hand_state(self, context, output):
         t = context.get_time()
-        pr = self.params
-        if self._c_ramp is not None and t < pr.ramp_duration:
+        if self._c_ramp is not None and t < self._t_ramp:
             c = self._c_ramp
             z = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))))
             zd = c[1] + t * (2 * c[2] + t * (3 * c[3] + t * (4 * c[4] + t * 5 * c[5])))
@@ -182,14 +186,13 @@ class HandTrajectory(LeafSystem):
             output.SetFromVector([z, zd, zdd])
             return
         # Scalar fast path of periodic_hand_state (this runs at every integrator stage).
-        ts = (t - pr.t0) % pr.T
-        pT = pr.p * pr.T
+        A, z0, w1, w2, qA, pT = self._consts
+        ts = (t - self._t0) % self._T
         if ts <= pT:
-            s = pr.omega1 * ts
-            w = pr.omega1
-            output.SetFromVector([pr.A * np.sin(s) + pr.z0, pr.A * w * np.cos(s), -pr.A * w * w * np.sin(s)])
+            s = w1 * ts
+            sn = math.sin(s)
+            output.SetFromVector([A * sn + z0, A * w1 * math.cos(s), -A * w1 * w1 * sn])
         else:
-            s = pr.omega2 * (ts - pT)
-            w = pr.omega2
-            qa = pr.q * pr.A
-            output.SetFromVector([-qa * np.sin(s) + pr.z0, -qa * w * np.cos(s), qa * w * w * np.sin(s)])
+            s = w2 * (ts - pT)
+            sn = math.sin(s)
+            output.SetFromVector([z0 - qA * sn, -qA * w2 * math.cos(s), qA * w2 * w2 * sn])

@@ -21,11 +21,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 
 from systems.dribbling.ball import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
 from systems.dribbling.hand import HandParams
+from systems.simulation import make_simulator
 
 
 @dataclass
@@ -65,11 +65,9 @@ class _PeriodMap:
         builder = DiagramBuilder()
         self.ball_sys, _ = add_ball_and_hand(builder, ball, hand.with_(ramp_duration=0.0))
         self.diagram = builder.Build()
-        self.simulator = Simulator(self.diagram)
-        ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=accuracy,
-                                             max_step_size=0.01), self.simulator)
+        self.simulator = make_simulator(self.diagram, accuracy=accuracy, integrator="runge_kutta5",
+                                        max_step_size=0.01)
         self.context = self.simulator.get_mutable_context()
-        self.context.SetAccuracy(accuracy)
         self.ball_context = self.ball_sys.GetMyMutableContextFromRoot(self.context)
         self.T = hand.T
         self.phase_port = self.ball_sys.GetOutputPort("phase")
@@ -111,10 +109,12 @@ def _count_contacts(rec) -> int:
 
 def _flight_section(pmap: _PeriodMap, t_start: float, x):
     """Simulate one period and return a section (time, state) in the middle of the longest
-    free-flight interval, or None if the ball rests."""
+    free-flight interval; None if the ball rests, "no_contact" if it never meets the hand."""
     xf, xd, rec = pmap.run(t_start, x, pmap.T, record=True)
     if xd[HybridBall1D.DISCRETE_RESTING] > 0.5 or not rec:
         return None
+    if _count_contacts(rec) == 0:
+        return "no_contact"
     t = np.array([r[0] for r in rec])
     ph = np.array([r[1] for r in rec])
     flight = ph == int(BallPhase.FREE_FLIGHT)
@@ -201,6 +201,9 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
         if sec is None:
             last_reason = "the ball comes to rest or never flies freely"
             continue
+        if isinstance(sec, str):
+            last_reason = "the ball never reaches the hand (no hand contact within a period)"
+            continue
         t_sec, x = sec
         t_sec = float(np.mod(t_sec, T))
         res = _newton(pmap, t_sec, x, fd_step, max_iterations, tol)
@@ -239,6 +242,9 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
         # Damped step: the map is only piecewise smooth globally.
         scale = min(1.0, 0.05 / max(abs(dx[0]), 1e-300), 0.5 / max(abs(dx[1]), 1e-300))
         x = x + scale * dx
+        if x[0] - h < pmap.ball_sys.params.r_B:
+            return PoincareResult(found=False, reason="Newton left the domain (ball below the floor)",
+                                  iterations=it)
     Px, xd = pmap(t_sec, x)
     resid = float(np.linalg.norm(Px - x))
     if resid > max(tol, 1e-7):

@@ -1,0 +1,280 @@
+"""1-DoF elastic dribbling diagram: hand trajectory -> hybrid ball -> (noisy) hand force ->
+sliding-mode observer (Fig. 18), and its runner ``simulate_dribbling_1dof`` (Fig. 20).
+
+Diagram::
+
+    HandTrajectory --hand_state--> HybridBall1D --contact_force--> Gain(-1) --+--> Adder --hand_force--> Observer
+          |                                                RandomSource*std --+                         ^
+          +-------------------------------------------------------------------------hand_state---------+
+
+The force sensor measures the force the ball exerts on the hand, F = -contact_force >= 0,
+plus zero-mean Gaussian noise (``force_noise_std``, a Drake ``RandomSource`` sampled at the
+observer period, seeded by ``seed``). The observer runs at 1 kHz.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSource
+
+from systems._validation import require_positive, require_range
+from systems.dribbling.ball import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
+from systems.dribbling.hand import HandParams
+from systems.dribbling.observer import OBSERVER_PERIOD, ObserverGains, SlidingModeBallObserver1D
+from systems.simulation import make_simulator
+
+
+@dataclass
+class DribblingResult:
+    """Logs of ``simulate_dribbling_1dof`` (arrays sampled every ``log_period``).
+
+    Arrays: ``t, z_ball, zdot_ball, z_hand, zdot_hand, z_hat, zdot_hat, contact_force`` (force
+    of the hand on the ball, world +z, <= 0), ``measured_force`` (observer input, >= 0 plus
+    noise), ``phase`` (``BallPhase`` values), ``observer_mode`` (0 flight, 1 contact).
+    Events: ``floor_impact_times`` (exact, from the free-flight parabola of the sample before
+    each impact; impacts closer than one log period, as in the Zeno tail, are merged),
+    ``n_floor_impacts`` (exact count from the ball's state), ``contact_start_times`` and
+    ``contact_end_times`` (Hermite interpolation of the sampled gap), ``came_to_rest`` and
+    ``rest_time`` (NaN unless the ball came to rest).
+    """
+
+    t: np.ndarray
+    z_ball: np.ndarray
+    zdot_ball: np.ndarray
+    z_hand: np.ndarray
+    zdot_hand: np.ndarray
+    z_hat: np.ndarray
+    zdot_hat: np.ndarray
+    contact_force: np.ndarray
+    measured_force: np.ndarray
+    phase: np.ndarray
+    observer_mode: np.ndarray
+    floor_impact_times: np.ndarray
+    n_floor_impacts: int
+    contact_start_times: np.ndarray
+    contact_end_times: np.ndarray
+    came_to_rest: bool
+    rest_time: float
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def event_times(self) -> dict:
+        return dict(floor_impact=self.floor_impact_times, contact_start=self.contact_start_times,
+                    contact_end=self.contact_end_times)
+
+    def save(self, path) -> Path:
+        """Write all arrays and the metadata (JSON string) to an ``.npz`` file."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {k: v for k, v in asdict(self).items() if isinstance(v, np.ndarray)}
+        np.savez(path, came_to_rest=self.came_to_rest, rest_time=self.rest_time,
+                 n_floor_impacts=self.n_floor_impacts,
+                 metadata=json.dumps(self.metadata), **arrays)
+        return path
+
+
+def build_dribbling_1dof_diagram(ball: BallParams, hand: HandParams, *, gains: ObserverGains | None = None,
+                                 force_noise_std: float = 0.0, contact_threshold: float | None = None,
+                                 log_period: float = OBSERVER_PERIOD):
+    """Build the diagram; returns ``(diagram, systems)`` with ``systems`` a dict of the parts
+    and loggers (keys: ball, hand, observer, and ``log_<name>``)."""
+    builder = DiagramBuilder()
+    ball_sys, hand_sys = add_ball_and_hand(builder, ball, hand, localize_contact=False)
+    if contact_threshold is None:
+        contact_threshold = max(0.05, 5.0 * force_noise_std)
+    observer = builder.AddNamedSystem("observer", SlidingModeBallObserver1D(
+        ball, gains, contact_threshold=contact_threshold))
+    negate = builder.AddNamedSystem("force_sensor_sign", Gain(-1.0, 1))
+    builder.Connect(ball_sys.GetOutputPort("contact_force"), negate.get_input_port())
+    force_port = negate.get_output_port()
+    if force_noise_std > 0.0:
+        noise = builder.AddNamedSystem("force_noise", RandomSource(
+            RandomDistribution.kGaussian, 1, OBSERVER_PERIOD))
+        scale = builder.AddNamedSystem("force_noise_std", Gain(float(force_noise_std), 1))
+        add = builder.AddNamedSystem("force_sensor", Adder(2, 1))
+        builder.Connect(noise.get_output_port(), scale.get_input_port())
+        builder.Connect(force_port, add.get_input_port(0))
+        builder.Connect(scale.get_output_port(), add.get_input_port(1))
+        force_port = add.get_output_port()
+    builder.Connect(force_port, observer.GetInputPort("hand_force"))
+    builder.Connect(hand_sys.get_output_port(), observer.GetInputPort("hand_state"))
+    parts = dict(ball=ball_sys, hand=hand_sys, observer=observer)
+    for name, port in (("ball_state", ball_sys.GetOutputPort("ball_state")),
+                       ("hand_state", hand_sys.get_output_port()),
+                       ("contact_force", ball_sys.GetOutputPort("contact_force")),
+                       ("phase", ball_sys.GetOutputPort("phase")),
+                       ("estimate", observer.GetOutputPort("ball_state_estimate")),
+                       ("observer_mode", observer.GetOutputPort("observer_mode")),
+                       ("measured_force", force_port)):
+        parts["log_" + name] = LogVectorOutput(port, builder, log_period)
+    diagram = builder.Build()
+    diagram.set_name("dribbling_1dof")
+    return diagram, parts
+
+
+def _gap_crossings(t, gap, gap_rate, rising: bool):
+    """Zero crossings of the sampled contact gap, located on the cubic Hermite interpolant of
+    (gap, gap_rate) between samples (error O(h^4) for a smooth gap)."""
+    t, g, d = (np.asarray(a, float) for a in (t, gap, gap_rate))
+    if t.size < 2:
+        return np.array([])
+    if rising:
+        idx = np.where((g[:-1] <= 0) & (g[1:] > 0))[0]
+    else:
+        idx = np.where((g[:-1] > 0) & (g[1:] <= 0))[0]
+    h = t[idx + 1] - t[idx]
+    g0, g1, d0, d1 = g[idx], g[idx + 1], d[idx] * h, d[idx + 1] * h
+    s = np.where(g1 != g0, -g0 / np.where(g1 != g0, g1 - g0, 1.0), 0.0)
+    for _ in range(8):
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        f = h00 * g0 + h10 * d0 + h01 * g1 + h11 * d1
+        df = (6 * s**2 - 6 * s) * g0 + (3 * s**2 - 4 * s + 1) * d0 + (-6 * s**2 + 6 * s) * g1 + (3 * s**2 - 2 * s) * d1
+        s = np.clip(s - np.where(df != 0, f / np.where(df != 0, df, 1.0), 0.0), 0.0, 1.0)
+    return t[idx] + s * h
+
+
+def _floor_impacts(ball: BallParams, t, z, v, phase):
+    """Floor impact times from the logs: a velocity jump from down to up between two samples in
+    free flight; the exact time follows from the free-flight parabola of the earlier sample."""
+    t, z, v = (np.asarray(a, float) for a in (t, z, v))
+    if t.size < 2:
+        return np.array([])
+    flight = np.asarray(phase)[:-1] != int(BallPhase.HAND_CONTACT)
+    idx = np.where((v[:-1] < 0) & (v[1:] >= 0) & flight)[0]
+    disc = v[idx] ** 2 + 2 * ball.g * np.maximum(z[idx] - ball.r_B, 0.0)
+    tau = (v[idx] + np.sqrt(disc)) / ball.g
+    ok = tau <= (t[idx + 1] - t[idx]) + 1e-12
+    return (t[idx] + tau)[ok]
+
+
+def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams = HandParams(),
+                            duration: float, ball_initial_state, observer_initial_state=None,
+                            force_noise_std: float = 0.0, seed: int = 0,
+                            gains: ObserverGains | None = None, contact_threshold: float | None = None,
+                            log_period: float = OBSERVER_PERIOD, accuracy: float = 1e-6) -> DribblingResult:
+    """Simulate the 1-DoF dribbling diagram from t = 0 to ``duration``.
+
+    Args:
+        ball, hand: model parameters.
+        duration: simulated time [s], > 0.
+        ball_initial_state: ``[z_B, zdot_B]`` at t = 0 (z_B >= r_B).
+        observer_initial_state: ``[zhat_B, zhatdot_B]``; default the true initial state.
+        force_noise_std: standard deviation of the force-sensor noise [N] (>= 0).
+        seed: seed of the noise (same seed, same numbers).
+        gains: observer gains (default ``ObserverGains.design(ball)``).
+        contact_threshold: force above which the observer declares contact [N]
+            (default max(0.05, 5 force_noise_std)).
+        log_period: sampling period of the returned arrays [s].
+        accuracy: integrator accuracy (Runge-Kutta 3, error controlled).
+
+    A hand that never reaches the ball is not an error: the ball comes to rest on the floor
+    and the result says so (``came_to_rest``, ``rest_time``).
+    """
+    if not isinstance(ball, BallParams) or not isinstance(hand, HandParams):
+        raise ValueError("ball must be a BallParams and hand a HandParams")
+    require_positive("duration", duration)
+    require_range("force_noise_std", force_noise_std, 0.0, None)
+    require_positive("log_period", log_period)
+    require_positive("accuracy", accuracy)
+    x0 = np.asarray(ball_initial_state, dtype=float).ravel()
+    if x0.size != 2 or not np.all(np.isfinite(x0)):
+        raise ValueError(f"ball_initial_state = {ball_initial_state!r} must be two finite numbers [z_B, zdot_B]")
+    if x0[0] < ball.r_B:
+        raise ValueError(f"ball_initial_state z_B = {x0[0]!r} is below the floor; valid range [r_B = {ball.r_B}, inf)")
+    xh0 = x0 if observer_initial_state is None else np.asarray(observer_initial_state, dtype=float).ravel()
+    if xh0.size != 2 or not np.all(np.isfinite(xh0)):
+        raise ValueError(f"observer_initial_state = {observer_initial_state!r} must be two finite numbers")
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed = {seed!r} must be a non-negative integer")
+
+    diagram, parts = build_dribbling_1dof_diagram(
+        ball, hand, gains=gains, force_noise_std=force_noise_std,
+        contact_threshold=contact_threshold, log_period=log_period)
+    simulator = make_simulator(diagram, accuracy=accuracy, max_step_size=OBSERVER_PERIOD)
+    context = simulator.get_mutable_context()
+    diagram.SetRandomContext(context, RandomGenerator(int(seed)))
+    ball_sys: HybridBall1D = parts["ball"]
+    obs: SlidingModeBallObserver1D = parts["observer"]
+    bctx = ball_sys.GetMyMutableContextFromRoot(context)
+    ball_sys.set_ball_state(bctx, x0[0], x0[1])
+    obs.set_initial_estimate(obs.GetMyMutableContextFromRoot(context), xh0[0], xh0[1])
+
+    simulator.Initialize()
+    simulator.AdvanceTo(float(duration))
+
+    def log(name):
+        return parts["log_" + name].FindLog(context)
+
+    lb = log("ball_state")
+    t = lb.sample_times()
+    xd = bctx.get_discrete_state_vector().CopyToVector()
+    came_to_rest = bool(xd[HybridBall1D.DISCRETE_RESTING] > 0.5)
+    rest_time = float(xd[HybridBall1D.DISCRETE_T_IMPACT]) if came_to_rest else float("nan")
+    hand_data = log("hand_state").data()
+    phase = log("phase").data()[0].astype(int)
+    z_ball, zdot_ball = lb.data()[0], lb.data()[1]
+    gap = z_ball + ball.r_B - hand_data[0]
+    gap_rate = zdot_ball - hand_data[1]
+    est = log("estimate").data()
+    meta = dict(ball=asdict(ball), hand=asdict(hand), duration=float(duration),
+                force_noise_std=float(force_noise_std), seed=int(seed),
+                gains=asdict(obs.gains), contact_threshold=obs.contact_threshold,
+                ball_initial_state=x0.tolist(), observer_initial_state=xh0.tolist(),
+                integrator_steps=int(simulator.get_num_steps_taken()))
+    return DribblingResult(
+        t=t, z_ball=z_ball, zdot_ball=zdot_ball, z_hand=hand_data[0], zdot_hand=hand_data[1],
+        z_hat=est[0], zdot_hat=est[1], contact_force=log("contact_force").data()[0],
+        measured_force=log("measured_force").data()[0], phase=phase,
+        observer_mode=log("observer_mode").data()[0].astype(int),
+        floor_impact_times=_floor_impacts(ball, t, z_ball, zdot_ball, phase),
+        n_floor_impacts=int(round(xd[HybridBall1D.DISCRETE_N_IMPACTS])),
+        contact_start_times=_gap_crossings(t, gap, gap_rate, rising=True),
+        contact_end_times=_gap_crossings(t, gap, gap_rate, rising=False),
+        came_to_rest=came_to_rest, rest_time=rest_time, metadata=meta)
+
+
+def plot_dribbling(result: DribblingResult, path=None, *, title: str | None = None):
+    """Fig. 20 style plot: hand (shifted by -r_B), ball and observer position and velocity."""
+    import matplotlib.pyplot as plt
+
+    r_B = result.metadata.get("ball", {}).get("r_B", BallParams().r_B)
+    fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    ax[0].plot(result.t, result.z_hand - r_B, "k", lw=1, label="hand z - r_B")
+    ax[0].plot(result.t, result.z_ball, "b", lw=1.2, label="ball z_B")
+    ax[0].plot(result.t, result.z_hat, "r--", lw=1, label="observer")
+    ax[0].set_ylabel("position [m]")
+    ax[0].legend(loc="upper right", fontsize=8)
+    ax[1].plot(result.t, result.zdot_hand, "k", lw=1, label="hand")
+    ax[1].plot(result.t, result.zdot_ball, "b", lw=1.2, label="ball")
+    ax[1].plot(result.t, result.zdot_hat, "r--", lw=1, label="observer")
+    ax[1].set_ylabel("velocity [m/s]")
+    ax[1].set_xlabel("t [s]")
+    contact = result.phase == int(BallPhase.HAND_CONTACT)
+    for a in ax:
+        a.fill_between(result.t, 0, 1, where=contact, color="0.9", transform=a.get_xaxis_transform(), lw=0)
+        a.grid(alpha=0.3)
+    ax[0].set_title(title or "1-DoF elastic dribbling with force-only sliding-mode observer (cf. Fig. 20)")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+#: Scenario of the Fig. 20 reproduction (CLI ``dribble-1dof``): the paper's hand
+#: (A = 0.17 m, z0 = 0.6 m, T = 0.52 s, p = 4/5) with a 0.5 s fifth-order ramp-in from rest,
+#: K_H = 200 N/m. The ball is thrown up into the hand at t = 0 (first contact after 10 ms,
+#: during the ramp); the observer starts at the true height with a +2.5 m/s velocity error.
+FIG20_SCENARIO = dict(
+    ball=BallParams(K_H=200.0),
+    hand=HandParams(A=0.17, z0=0.6, T=0.52, p=0.8, ramp_duration=0.5, z_start=0.6),
+    duration=6.0,
+    ball_initial_state=(0.45, 3.5),
+    observer_initial_state=(0.45, 6.0),
+)
