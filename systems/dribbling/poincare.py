@@ -266,3 +266,49 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
             found=False, reason=f"periodic orbit is not a dribbling orbit ({impacts} floor impacts, "
                                 f"{contacts} hand contacts per period)", **base)
     return PoincareResult(found=True, reason="dribbling orbit found", **base)
+
+
+def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult, *, dt: float = 2e-4,
+                     start_at_floor_impact: bool = True, accuracy: float = 1e-10) -> dict:
+    """Sample one period of the orbit found by ``poincare_eigenvalues``.
+
+    Returns arrays ``t`` (from 0 to T), ``t_abs`` (hand clock), ``z_ball, zdot_ball, z_hand,
+    zdot_hand``. With ``start_at_floor_impact`` the period starts right after the floor impact
+    (as in Fig. 11), otherwise at the section.
+    """
+    if not result.found:
+        raise ValueError(f"no dribbling orbit to sample: {result.reason}")
+    from pydrake.systems.primitives import LogVectorOutput
+
+    builder = DiagramBuilder()
+    ball_sys, hand_sys = add_ball_and_hand(builder, ball, hand.with_(ramp_duration=0.0))
+    log_b = LogVectorOutput(ball_sys.GetOutputPort("ball_state"), builder, dt)
+    log_h = LogVectorOutput(hand_sys.get_output_port(), builder, dt)
+    diagram = builder.Build()
+    sim = make_simulator(diagram, accuracy=accuracy, integrator="runge_kutta5", max_step_size=dt)
+    ctx = sim.get_mutable_context()
+    bctx = ball_sys.GetMyMutableContextFromRoot(ctx)
+    t_start = result.section_time
+    x = result.fixed_point
+    if start_at_floor_impact:
+        ctx.SetTime(t_start)
+        ball_sys.set_ball_state(bctx, *x)
+        sim.Initialize()
+        sim.AdvanceTo(t_start + hand.T)
+        t_imp = bctx.get_discrete_state_vector()[HybridBall1D.DISCRETE_T_IMPACT]
+        ctx.SetTime(t_start)
+        ball_sys.set_ball_state(bctx, *x)
+        sim.Initialize()
+        sim.AdvanceTo(t_imp)
+        x = bctx.get_continuous_state_vector().CopyToVector()
+        t_start = t_imp
+        log_b.FindMutableLog(ctx).Clear()
+        log_h.FindMutableLog(ctx).Clear()
+    ctx.SetTime(t_start)
+    ball_sys.set_ball_state(bctx, *x)
+    sim.Initialize()
+    sim.AdvanceTo(t_start + hand.T)
+    lb, lh = log_b.FindLog(ctx), log_h.FindLog(ctx)
+    t_abs = lb.sample_times()
+    return dict(t=t_abs - t_start, t_abs=t_abs, z_ball=lb.data()[0], zdot_ball=lb.data()[1],
+                z_hand=lh.data()[0], zdot_hand=lh.data()[1])

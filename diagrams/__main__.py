@@ -1,0 +1,101 @@
+"""Command-line interface: ``python -m diagrams <subcommand> --out DIR``.
+
+Every subcommand writes plots (PNG) and data (``.npz``) into ``--out`` (created if needed),
+never into the source tree.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+
+def _dribble_1dof(args) -> None:
+    from diagrams.dribbling_1dof import FIG20_SCENARIO, plot_dribbling, simulate_dribbling_1dof
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    kw = dict(FIG20_SCENARIO)
+    kw["duration"] = args.duration
+    kw["force_noise_std"] = args.noise
+    kw["seed"] = args.seed
+    t0 = time.perf_counter()
+    res = simulate_dribbling_1dof(**kw)
+    wall = time.perf_counter() - t0
+    res.save(out / "fig20_dribbling_1dof.npz")
+    plot_dribbling(res, out / "fig20_dribbling_1dof.png")
+    after = res.t > res.contact_end_times[0] if res.contact_end_times.size else res.t > 0
+    print(f"dribble-1dof: {args.duration:g} s simulated in {wall:.2f} s "
+          f"({args.duration / wall:.1f}x real time); {res.n_floor_impacts} floor impacts, "
+          f"{res.contact_start_times.size} hand contacts, came to rest: {res.came_to_rest}")
+    if after.any():
+        import numpy as np
+
+        print(f"  observer after the first contact: max |z error| = {np.max(np.abs(res.z_hat - res.z_ball)[after]):.2e} m, "
+              f"median |zdot error| = {np.median(np.abs(res.zdot_hat - res.zdot_ball)[after]):.2e} m/s")
+    print(f"  wrote {out / 'fig20_dribbling_1dof.png'} and .npz")
+
+
+def _dribble_cycle(args) -> None:
+    from diagrams import dribbling_figures as F
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    r11 = F.fig11_13_14(out)
+    cycles = dict(r11["cycles"])
+    missing = [K for K in F.TABLE_I_STIFFNESSES if float(K) not in cycles]
+    if missing:
+        cycles.update(F.simulated_cycles(missing))
+    r15 = F.fig15_16_table1(out, n_grid=args.grid, fig11_cycles=cycles)
+    F.fig17(out)
+    F.fig19(out)
+    F.stability_route_comparison(out)
+    print(r15["markdown"])
+    print(f"Fig. 14: peak power minimised at K_H = {r11['K_H_opt']:.0f} N/m on the grid")
+    print(f"wrote figures 11, 13-17, 19, stability_routes and table_I.md into {out}")
+
+
+def _demo(args) -> None:
+    out = Path(args.out)
+    ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0)
+    _dribble_1dof(ns)
+    ns = argparse.Namespace(out=str(out / "dribbling_cycle"), grid=args.grid)
+    _dribble_cycle(ns)
+
+
+def main(argv=None) -> int:
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    parser = argparse.ArgumentParser(prog="python -m diagrams",
+                                     description="Compliant dynamic manipulation: scenarios and paper figures.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("dribble-1dof", help="1-DoF dribbling with the force-only observer (Fig. 20)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--duration", type=float, default=6.0, help="simulated time [s]")
+    p.add_argument("--noise", type=float, default=0.0, help="force-sensor noise std [N]")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.set_defaults(func=_dribble_1dof)
+
+    p = sub.add_parser("dribble-cycle", help="cycle analysis: Figs. 11, 13-17, 19 and Table I")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--grid", type=int, default=120, help="points per axis of the (A, T) maps")
+    p.set_defaults(func=_dribble_cycle)
+
+    p = sub.add_parser("demo", help="the main demo: dribble-1dof and dribble-cycle into --out")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--grid", type=int, default=100, help="points per axis of the (A, T) maps")
+    p.set_defaults(func=_demo)
+
+    args = parser.parse_args(argv)
+    if getattr(args, "grid", 10) < 10:
+        parser.error(f"--grid = {args.grid} must be >= 10")
+    if getattr(args, "duration", 1.0) <= 0:
+        parser.error(f"--duration = {args.duration} must be > 0")
+    args.func(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,363 @@
+"""Figures and tables of the 1-DoF dribbling analysis (Haddadin et al., T-RO 2018), computed from
+the library: Figs. 11, 13, 14 (energy and power over the limit cycle), 15-16 (stability regions
+and inscribed circles), 17 (same energy, two stiffnesses), 19 (observer epsilon-delta
+regions), 20 (simulation with observer), Table I, and the comparison of the analytic error map
+with the Poincare multipliers of the Drake diagram.
+
+Every ``figN`` function takes an output folder, writes ``figN_*.png`` and ``figN_*.npz`` there,
+and returns the data it plotted.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from systems.dribbling.ball import BallParams
+from systems.dribbling.cycle import (
+    PAPER_TABLE_I,
+    TABLE_I_COLUMNS,
+    NoCycleError,
+    analytic_cycle,
+    energy_terms,
+    inscribed_circle,
+    operating_point_table,
+    same_energy_cycles,
+)
+from systems.dribbling.hand import HandParams
+from systems.dribbling.observer import observer_delta, observer_error_map
+from systems.dribbling.poincare import orbit_trajectory, poincare_eigenvalues
+
+FIG11_HAND = HandParams(A=0.17, z0=0.6, T=0.52, p=0.8)
+FIG11_STIFFNESSES = (50.0, 100.0, 200.0, 500.0)
+TABLE_I_STIFFNESSES = (50.0, 100.0, 200.0, 500.0, 1000.0, 5000.0)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams | None = None) -> dict:
+    """Limit cycles of the Drake diagram (Poincare route, continuation in K_H) sampled over one
+    period from the floor impact, with the energy terms (46)-(49). Missing K_H map to None."""
+    ball = ball or BallParams()
+    out = {}
+    prev = None
+    for K in K_values:
+        b = ball.with_(K_H=float(K))
+        res = None
+        if prev is not None:
+            res = poincare_eigenvalues(b, hand, initial_state=prev.fixed_point, initial_time=prev.section_time)
+        if res is None or not res.found:
+            res = poincare_eigenvalues(b, hand)
+        if not res.found:
+            _log(f"  K_H = {K:g}: no dribbling orbit ({res.reason})")
+            out[float(K)] = None
+            continue
+        prev = res
+        o = orbit_trajectory(b, hand, res)
+        o.update(energy_terms(b, o["t"], o["z_ball"], o["zdot_ball"], o["z_hand"], o["zdot_hand"]))
+        o["spectral_radius"] = res.spectral_radius
+        out[float(K)] = o
+        _log(f"  K_H = {K:g}: orbit found, |lambda| = {res.spectral_radius:.4f}, P_max = {o['P_S'].max():.2f} W")
+    return out
+
+
+def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
+    """Fig. 11 (ball trajectory and energy per stiffness), Fig. 13 (work, power), Fig. 14
+    (peak power over K_H) for the hand A = 0.17 m, z0 = 0.6 m, T = 0.52 s."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _log("Figs. 11/13: limit cycles of the Drake diagram")
+    cycles = simulated_cycles(K_values)
+    fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    fig2, ax2 = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    for K, o in cycles.items():
+        if o is None:
+            continue
+        ax[0].plot(o["t"], o["z_ball"], label=f"K_H = {K:g} N/m")
+        ax[1].plot(o["t"], o["E_total"], label=f"K_H = {K:g}")
+        ax2[0].plot(o["t"], o["W_S"], label=f"K_H = {K:g}")
+        ax2[1].plot(o["t"], o["P_S"], label=f"K_H = {K:g}")
+    first = next((o for o in cycles.values() if o is not None), None)
+    if first is not None:
+        ax[0].plot(first["t"], first["z_hand"] - BallParams().r_B, "k--", lw=1, label="hand z - r_B")
+    ax[0].set_ylabel("z_B [m]")
+    ax[1].set_ylabel("E_B + E_S [J]")
+    ax[1].set_xlabel("t since floor impact [s]")
+    ax[0].legend(fontsize=8)
+    ax[0].set_title("Fig. 11: limit cycles for one hand trajectory and several stiffnesses")
+    ax2[0].set_ylabel("W_S [J]")
+    ax2[1].set_ylabel("P_S [W]")
+    ax2[1].set_xlabel("t since floor impact [s]")
+    ax2[0].legend(fontsize=8)
+    ax2[0].set_title("Fig. 13: work and power of the hand over one cycle")
+    for a in (*ax, *ax2):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig2.tight_layout()
+    fig.savefig(out / "fig11_cycles_energy.png", dpi=120)
+    fig2.savefig(out / "fig13_work_power.png", dpi=120)
+    plt.close(fig)
+    plt.close(fig2)
+    # Fig. 14
+    if K_curve is None:
+        K_curve = np.geomspace(45, 650, 14)
+    _log("Fig. 14: peak power over stiffness")
+    curve = simulated_cycles(K_curve)
+    Ks = np.array(list(curve.keys()))
+    P = np.array([np.nan if o is None else o["P_S"].max() for o in curve.values()])
+    F = np.array([np.nan if o is None else o["F"].max() for o in curve.values()])
+    ok = np.isfinite(P)
+    K_opt = float(Ks[ok][np.argmin(P[ok])]) if ok.any() else np.nan
+    fig, axp = plt.subplots(figsize=(7, 4))
+    axp.semilogx(Ks, P, "o-", label="P_max, Drake limit cycle")
+    axp.semilogx(PAPER_TABLE_I[:, 0], PAPER_TABLE_I[:, 7], "ks", mfc="none", label="paper, Table I")
+    axp.axvline(K_opt, color="0.5", ls=":", label=f"minimiser on grid: {K_opt:.0f} N/m")
+    axp.set_xlabel("K_H [N/m]")
+    axp.set_ylabel("peak power P_max [W]")
+    axp.set_title("Fig. 14: peak power versus hand stiffness")
+    axp.legend(fontsize=8)
+    axp.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    fig.savefig(out / "fig14_peak_power.png", dpi=120)
+    plt.close(fig)
+    np.savez(out / "fig14_peak_power.npz", K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt)
+    np.savez(out / "fig11_13_cycles.npz", **{f"{k}_{int(K)}": v for K, o in cycles.items() if o is not None
+                                            for k, v in o.items() if isinstance(v, np.ndarray)})
+    return dict(cycles=cycles, K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt)
+
+
+def fig15_16_table1(out, n_grid: int = 120, K_values=TABLE_I_STIFFNESSES, fig11_cycles=None) -> dict:
+    """Figs. 15-16 and Table I: analytic stability regions (paper's error map, and the exact
+    impact map as contours), inscribed circles, and the table beside the paper's."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    A = np.linspace(0.01, 0.40, n_grid)
+    T = np.linspace(0.15, 0.90, n_grid)
+    _log(f"Figs. 15/16, Table I: {len(K_values)} analytic {n_grid}x{n_grid} maps (paper error map)")
+    tab = operating_point_table(K_values, 0.6, A_values=A, T_values=T, variant="paper")
+    tab_s = operating_point_table(K_values, 0.6, A_values=A, T_values=T, variant="saltation")
+    n = len(K_values)
+    cols = 3
+    rows = int(np.ceil(n / cols))
+    fig, axs = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False, layout="constrained")
+    for ax, reg, reg_s in zip(axs.ravel(), tab["regions"], tab_s["regions"]):
+        img = np.where(reg.exists, reg.spectral_radius, np.nan)
+        pc = ax.pcolormesh(reg.A_values, reg.T_values, img, vmin=0.0, vmax=2.0, shading="auto", cmap="viridis")
+        if reg.stable.any():
+            ax.contour(reg.A_values, reg.T_values, reg.stable.astype(float), [0.5], colors="w", linewidths=1.2)
+        if reg_s.stable.any():
+            ax.contour(reg_s.A_values, reg_s.T_values, reg_s.stable.astype(float), [0.5], colors="r",
+                       linewidths=0.8, linestyles="--")
+        ax.set_title(f"K_H = {reg.K_H:g} N/m", fontsize=9)
+        ax.set_xlabel("A [m]", fontsize=8)
+        ax.set_ylabel("T [s]", fontsize=8)
+    for ax in axs.ravel()[n:]:
+        ax.axis("off")
+    fig.colorbar(pc, ax=axs.ravel().tolist(), label="spectral radius of (45)")
+    fig.suptitle("Fig. 15: cycle existence (coloured) and stability (white: paper's (40); red dashed: exact impact map)",
+                 fontsize=9)
+    fig.savefig(out / "fig15_stability_regions.png", dpi=120)
+    plt.close(fig)
+    # Fig. 16: circles
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for i, reg in enumerate(tab["regions"]):
+        c = inscribed_circle(reg)
+        color = f"C{i}"
+        if reg.stable.any():
+            ax.contour(reg.A_values, reg.T_values, reg.stable.astype(float), [0.5], colors=color, linewidths=0.8)
+        if np.isfinite(c.r_C):
+            ax.add_patch(plt.Circle((c.A_C, c.T_C), c.r_C, fill=False, color=color, lw=2))
+            ax.plot(c.A_C, c.T_C, "x", color=color, label=f"K_H = {reg.K_H:g}: r_C = {c.r_C:.4f}")
+    ax.plot(PAPER_TABLE_I[:, 1], PAPER_TABLE_I[:, 2], "ks", mfc="none", label="paper centres (Table I)")
+    ax.set_xlim(A[0], A[-1])
+    ax.set_ylim(T[0], T[-1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("A [m]")
+    ax.set_ylabel("T [s]")
+    ax.set_title("Fig. 16: inscribed circles of the stable regions (paper's error map)")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(out / "fig16_inscribed_circles.png", dpi=120)
+    plt.close(fig)
+    # Table I: analytic P_max/F_max where the Fig. 11 analytic cycle exists, and the exact
+    # route (Drake limit cycle) where an orbit exists.
+    if fig11_cycles is None:
+        fig11_cycles = simulated_cycles(K_values)
+    P_sim = np.array([np.nan if fig11_cycles.get(float(K)) is None else fig11_cycles[float(K)]["P_S"].max()
+                      for K in K_values])
+    F_sim = np.array([np.nan if fig11_cycles.get(float(K)) is None else fig11_cycles[float(K)]["F"].max()
+                      for K in K_values])
+    table = dict(paper=PAPER_TABLE_I, project={k: tab[k] for k in TABLE_I_COLUMNS},
+                 project_saltation={k: tab_s[k] for k in TABLE_I_COLUMNS},
+                 P_max_sim=P_sim, F_max_sim=F_sim, zddot_Cmax_fast=tab["zddot_Cmax_fast"])
+    md = table_i_markdown(table)
+    (out / "table_I.md").write_text(md)
+    np.savez(out / "table_I.npz", paper=PAPER_TABLE_I,
+             **{f"project_{k}": v for k, v in table["project"].items()},
+             **{f"saltation_{k}": v for k, v in table["project_saltation"].items()},
+             P_max_sim=P_sim, F_max_sim=F_sim)
+    return dict(table=table, markdown=md, regions=tab["regions"], regions_saltation=tab_s["regions"])
+
+
+def table_i_markdown(table) -> str:
+    """Table I of the paper beside the project's, row by row (markdown)."""
+    paper = table["paper"]
+    proj = table["project"]
+    salt = table["project_saltation"]
+    lines = ["| K_H | source | A_C [m] | T_C [s] | f_C [Hz] | r_C | zdot_Cmax [m/s] | zddot_Cmax [m/s^2] | P_max [W] | F_max [N] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+
+    def fmt(v):
+        return "n/a" if not np.isfinite(v) else f"{v:.4g}"
+
+    for i, row in enumerate(paper):
+        lines.append("| " + f"{row[0]:g} | paper | " + " | ".join(fmt(v) for v in row[1:]) + " |")
+        if i < len(proj["K_H"]):
+            p = [proj[k][i] for k in TABLE_I_COLUMNS[1:7]]
+            lines.append(f"| {row[0]:g} | project, paper map (40) | " + " | ".join(fmt(v) for v in p)
+                         + f" | {fmt(proj['P_max'][i])} / {fmt(table['P_max_sim'][i])} | "
+                         f"{fmt(proj['F_max'][i])} / {fmt(table['F_max_sim'][i])} |")
+            s = [salt[k][i] for k in TABLE_I_COLUMNS[1:7]]
+            lines.append(f"| {row[0]:g} | project, exact impact map | " + " | ".join(fmt(v) for v in s) + " | | |")
+    lines.append("")
+    lines.append("P_max / F_max of the project: analytic cycle (24)-(31) / Drake limit cycle (Poincare route), "
+                 "both for the Fig. 11 hand (A = 0.17 m, z0 = 0.6 m, T = 0.52 s); n/a: no such cycle.")
+    lines.append("zddot_Cmax follows the paper's column (slow half-wave, A w1^2); the fast half-wave reaches "
+                 "A w1 w2 = 4 A w1^2 for p = 4/5. f_C = 1/(p T_C) as in the paper's column.")
+    return "\n".join(lines) + "\n"
+
+
+def fig17(out, E_target: float | None = None, K_pair=(200.0, 500.0), A: float = 0.17) -> dict:
+    """Fig. 17: two analytic cycles with the same ball energy and different stiffnesses."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ball = BallParams()
+    if E_target is None:
+        c = analytic_cycle(ball.with_(K_H=K_pair[0]), FIG11_HAND)
+        E_target = ball.m_B * ball.g * c.z_BI[0] + 0.5 * ball.m_B * c.z_BI[1] ** 2
+    cycles = same_energy_cycles(E_target, K_pair, A=A)
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    data = {}
+    for K, c in zip(K_pair, cycles):
+        if c is None:
+            continue
+        e = c.energy(1501)
+        ax[0].plot(e["t"], e["z_ball"], label=f"ball, K_H = {K:g}, T = {c.T:.3f} s")
+        ax[0].plot(e["t"], e["z_hand"] - ball.r_B, "--", lw=1, label=f"hand - r_B, K_H = {K:g}")
+        ax[1].plot(e["t"], e["E_B"], label=f"E_B, K_H = {K:g}")
+        data[K] = dict(T=c.T, t=e["t"], z_ball=e["z_ball"], E_B=e["E_B"])
+    ax[0].set_ylabel("z [m]")
+    ax[1].set_ylabel("E_B [J]")
+    ax[1].set_xlabel("cycle time [s]")
+    ax[0].legend(fontsize=7)
+    ax[0].set_title(f"Fig. 17: same energy at separation ({E_target:.3f} J), two stiffnesses (A = {A} m)")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "fig17_same_energy.png", dpi=120)
+    plt.close(fig)
+    np.savez(out / "fig17_same_energy.npz", E_target=E_target,
+             **{f"T_{int(K)}": d["T"] for K, d in data.items()})
+    return dict(E_target=E_target, cycles=cycles)
+
+
+def fig19(out, eps: float = 1.0, K_H: float = 200.0) -> dict:
+    """Fig. 19: epsilon-delta regions (57)-(63) of the observer for the Fig. 11 cycle."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ball = BallParams(K_H=K_H)
+    c = analytic_cycle(ball, FIG11_HAND)
+    M = observer_error_map(ball.COR, c.t3)
+    delta = observer_delta(eps, ball.COR, c.t3)
+    phi = np.linspace(0, 2 * np.pi, 721)
+    circle = np.stack([np.cos(phi), np.sin(phi)])
+    B_III = eps * circle
+    E_I = np.linalg.solve(M, B_III)          # border of B_III mapped back to t1 (60)-(61)
+    B_I = delta * circle                      # inscribed circle, delta = eps a1 (62)-(63)
+    fwd = M @ B_I                             # mapped forward: inside B_III
+    fig, ax = plt.subplots(1, 3, figsize=(12, 4))
+    ax[0].plot(*B_III, "k")
+    ax[0].set_title("B_III (radius eps) at t3")
+    ax[1].plot(*E_I, "k", label="E_I: B_III mapped to t1")
+    ax[1].plot(*B_I, "b", label=f"B_I, delta = {delta:.3f}")
+    ax[1].set_title("t1")
+    ax[1].legend(fontsize=7)
+    ax[2].plot(*B_III, "k", label="B_III")
+    ax[2].fill(*fwd, color="b", alpha=0.3, label="B_I mapped to t3")
+    ax[2].set_title("t3")
+    ax[2].legend(fontsize=7)
+    for a in ax:
+        a.set_aspect("equal")
+        a.set_xlabel("e_1")
+        a.set_ylabel("e_2")
+        a.grid(alpha=0.3)
+    fig.suptitle(f"Fig. 19: observer epsilon-delta regions, COR = {ball.COR}, t3 = {c.t3:.3f} s", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "fig19_eps_delta.png", dpi=120)
+    plt.close(fig)
+    np.savez(out / "fig19_eps_delta.npz", eps=eps, delta=delta, t3=c.t3, M=M)
+    return dict(eps=eps, delta=delta, t3=c.t3, max_forward_norm=float(np.max(np.linalg.norm(fwd, axis=0))))
+
+
+def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_values=None) -> dict:
+    """Spectral radius along T (A fixed): paper's error map (45), the exact impact map, and the
+    Poincare multipliers of the Drake diagram; where and by how much they disagree."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if T_values is None:
+        T_values = np.linspace(0.42, 0.62, 11)
+    ball = BallParams(K_H=K_H)
+    rows = []
+    prev = None
+    _log(f"stability routes along T at K_H = {K_H:g}, A = {A:g}")
+    for T in T_values:
+        hand = HandParams(A=A, z0=0.6, T=float(T))
+        row = dict(T=float(T), paper=np.nan, paper_exact_onset=np.nan, saltation=np.nan, poincare=np.nan)
+        for key, onset, variant in (("paper", "parabola", "paper"), ("paper_exact_onset", "exact", "paper"),
+                                    ("saltation", "exact", "saltation")):
+            try:
+                row[key] = analytic_cycle(ball, hand, onset=onset).spectral_radius(variant)
+            except NoCycleError:
+                pass
+        kw = {} if prev is None else dict(initial_state=prev.fixed_point, initial_time=prev.section_time)
+        res = poincare_eigenvalues(ball, hand, **kw)
+        if not res.found and prev is not None:
+            res = poincare_eigenvalues(ball, hand)
+        if res.found:
+            row["poincare"] = res.spectral_radius
+            prev = res
+        rows.append(row)
+    keys = ("paper", "paper_exact_onset", "saltation", "poincare")
+    arr = {k: np.array([r[k] for r in rows]) for k in ("T",) + keys}
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(arr["T"], arr["paper"], "o-", label="paper: (45) with (40), parabola onset")
+    ax.plot(arr["T"], arr["saltation"], "s-", label="exact impact map, exact onset")
+    ax.plot(arr["T"], arr["poincare"], "k+", ms=10, label="Poincare multipliers (Drake)")
+    ax.axhline(1.0, color="0.5", ls=":")
+    ax.set_xlabel("T [s]")
+    ax.set_ylabel("spectral radius")
+    ax.set_title(f"Stability routes, K_H = {K_H:g} N/m, A = {A} m, z0 = 0.6 m")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "stability_routes.png", dpi=120)
+    plt.close(fig)
+    np.savez(out / "stability_routes.npz", **arr)
+    return arr
