@@ -26,6 +26,11 @@ def _dribble_1dof(args) -> None:
     wall = time.perf_counter() - t0
     res.save(out / "fig20_dribbling_1dof.npz")
     plot_dribbling(res, out / "fig20_dribbling_1dof.png")
+    if args.html:
+        from diagrams.replay import dribbling_1dof_replay
+
+        html = dribbling_1dof_replay(res, out / "dribbling_1dof_replay.html")
+        print(f"  wrote replay {html}")
     after = res.t > res.contact_end_times[0] if res.contact_end_times.size else res.t > 0
     print(f"dribble-1dof: {args.duration:g} s simulated in {wall:.2f} s "
           f"({args.duration / wall:.1f}x real time); {res.n_floor_impacts} floor impacts, "
@@ -59,7 +64,7 @@ def _dribble_cycle(args) -> None:
 
 def _demo(args) -> None:
     out = Path(args.out)
-    ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0)
+    ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0, html=True)
     _dribble_1dof(ns)
     ns = argparse.Namespace(out=str(out / "dribbling_cycle"), grid=args.grid)
     _dribble_cycle(ns)
@@ -76,6 +81,7 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=6.0, help="simulated time [s]")
     p.add_argument("--noise", type=float, default=0.0, help="force-sensor noise std [N]")
     p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.add_argument("--html", action="store_true", help="also write a Meshcat HTML replay")
     p.set_defaults(func=_dribble_1dof)
 
     p = sub.add_parser("dribble-cycle", help="cycle analysis: Figs. 11, 13-17, 19 and Table I")

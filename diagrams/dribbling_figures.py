@@ -253,13 +253,14 @@ def fig17(out, E_target: float | None = None, K_pair=(200.0, 500.0), A: float = 
     cycles = same_energy_cycles(E_target, K_pair, A=A)
     fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     data = {}
-    for K, c in zip(K_pair, cycles):
+    for i, (K, c) in enumerate(zip(K_pair, cycles)):
         if c is None:
             continue
         e = c.energy(1501)
-        ax[0].plot(e["t"], e["z_ball"], label=f"ball, K_H = {K:g}, T = {c.T:.3f} s")
-        ax[0].plot(e["t"], e["z_hand"] - ball.r_B, "--", lw=1, label=f"hand - r_B, K_H = {K:g}")
-        ax[1].plot(e["t"], e["E_B"], label=f"E_B, K_H = {K:g}")
+        col = f"C{i}"
+        ax[0].plot(e["t"], e["z_ball"], color=col, label=f"ball, K_H = {K:g}, T = {c.T:.3f} s")
+        ax[0].plot(e["t"], e["z_hand"] - ball.r_B, "--", color=col, lw=1, label=f"hand - r_B, K_H = {K:g}")
+        ax[1].plot(e["t"], e["E_B"], color=col, label=f"E_B, K_H = {K:g}")
         data[K] = dict(T=c.T, t=e["t"], z_ball=e["z_ball"], E_B=e["E_B"])
     ax[0].set_ylabel("z [m]")
     ax[1].set_ylabel("E_B [J]")

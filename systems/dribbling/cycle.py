@@ -731,18 +731,17 @@ def same_energy_cycles(E_target: float, K_H_values, *, A: float = 0.17, z0: floa
     """
     ball = ball or BallParams()
     require_positive("E_target", E_target)
+
+    def energy(b, T):
+        (x1, x2, m, code, rho), _ = _solve(_grid_from(b, HandParams(A=A, z0=z0, p=p), T=np.asarray(T, float)),
+                                           "parabola")
+        return np.where(code == VALID, b.m_B * b.g * x1 + 0.5 * b.m_B * x2 * x2, np.nan)
+
     out = []
     for k in np.atleast_1d(K_H_values):
         b = ball.with_(K_H=float(k))
         Ts = np.linspace(T_bounds[0], T_bounds[1], 161)
-        E = np.full(Ts.size, np.nan)
-        for i, T in enumerate(Ts):
-            try:
-                c = analytic_cycle(b, HandParams(A=A, z0=z0, T=float(T), p=p))
-            except NoCycleError:
-                continue
-            E[i] = b.m_B * b.g * c.z_BI[0] + 0.5 * b.m_B * c.z_BI[1] ** 2
-        f = E - E_target
+        f = energy(b, Ts) - E_target
         idx = np.where(np.isfinite(f[:-1]) & np.isfinite(f[1:]) & (np.sign(f[:-1]) != np.sign(f[1:])))[0]
         if idx.size == 0:
             out.append(None)
@@ -751,10 +750,8 @@ def same_energy_cycles(E_target: float, K_H_values, *, A: float = 0.17, z0: floa
         flo = f[idx[0]]
         for _ in range(40):
             mid = 0.5 * (lo + hi)
-            try:
-                c = analytic_cycle(b, HandParams(A=A, z0=z0, T=float(mid), p=p))
-                fm = b.m_B * b.g * c.z_BI[0] + 0.5 * b.m_B * c.z_BI[1] ** 2 - E_target
-            except NoCycleError:
+            fm = float(energy(b, [mid])[0]) - E_target
+            if not np.isfinite(fm):
                 break
             if np.sign(fm) == np.sign(flo):
                 lo, flo = mid, fm

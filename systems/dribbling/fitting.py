@@ -40,6 +40,10 @@ PAPER_TABLE_II = [
     dict(free=("K_H", "z0", "t0", "p"), K_H=77.0, z0=0.790, A=0.267, t0=0.123, p=0.601, mse=2.8e-4),
 ]
 _SCALE = {"K_H": 100.0, "z0": 1.0, "t0": 1.0, "p": 1.0}
+#: SNOPT's default (1e-6) sits at the round-off level of the RK4 cost and made SNOPT stop with
+#: "current point cannot be improved" on some noisy data sets; 1e-5 is still far below the
+#: parameter resolution the data support.
+SNOPT_OPTIMALITY_TOL = 1e-5
 
 
 @dataclass
@@ -116,6 +120,18 @@ def _simulate(theta: dict, t, ball: BallParams, T, n_sub):
             tt = tt + h
         out.append(z)
     return out
+
+
+def _solver_options(name: str):
+    from pydrake.solvers import SolverOptions
+
+    opts = SolverOptions()
+    if name == "snopt":
+        opts.SetOption(SnoptSolver().solver_id(), "Major optimality tolerance", SNOPT_OPTIMALITY_TOL)
+    else:
+        opts.SetOption(IpoptSolver().solver_id(), "max_iter", 300)
+        opts.SetOption(IpoptSolver().solver_id(), "tol", 1e-8)
+    return opts
 
 
 def fit_hand_model(t, z_ball, T, free=("K_H", "z0"), bounds=None, *, ball: BallParams | None = None,
@@ -227,7 +243,7 @@ def fit_hand_model(t, z_ball, T, free=("K_H", "z0"), bounds=None, *, ball: BallP
         s = SnoptSolver() if name == "snopt" else IpoptSolver()
         if not s.available() or not s.enabled():
             continue
-        result = s.Solve(prog, x0, None)
+        result = s.Solve(prog, x0, _solver_options(name))
         used = name
         if result.is_success():
             break

@@ -1,0 +1,64 @@
+"""CLI: subcommands exist, take --out, write PNG and NPZ there; figure helpers; HTML replay."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from diagrams.__main__ import main
+
+
+def test_help_lists_subcommands():
+    out = subprocess.run([sys.executable, "-m", "diagrams", "--help"], capture_output=True, text=True, check=True)
+    for cmd in ("dribble-1dof", "dribble-cycle", "demo"):
+        assert cmd in out.stdout
+
+
+def test_dribble_1dof_writes_outputs(tmp_path):
+    assert main(["dribble-1dof", "--out", str(tmp_path), "--duration", "1.0"]) == 0
+    assert (tmp_path / "fig20_dribbling_1dof.png").stat().st_size > 10_000
+    d = np.load(tmp_path / "fig20_dribbling_1dof.npz")
+    assert d["t"][-1] == pytest.approx(1.0)
+
+
+def test_bad_cli_arguments(tmp_path):
+    with pytest.raises(SystemExit):
+        main(["dribble-1dof", "--out", str(tmp_path), "--duration", "-1"])
+    with pytest.raises(SystemExit):
+        main(["dribble-cycle", "--out", str(tmp_path), "--grid", "3"])
+
+
+def test_fig19_eps_delta(tmp_path):
+    from diagrams.dribbling_figures import fig19
+
+    r = fig19(tmp_path)
+    assert r["max_forward_norm"] == pytest.approx(r["eps"], rel=1e-3)  # B_I touches the border of B_III
+    assert 0 < r["delta"] < r["eps"]
+    assert (tmp_path / "fig19_eps_delta.png").exists()
+
+
+def test_fig17_same_energy(tmp_path):
+    from diagrams.dribbling_figures import fig17
+
+    r = fig17(tmp_path)
+    c_soft, c_stiff = r["cycles"]
+    b = c_soft.ball
+    for c in (c_soft, c_stiff):
+        E = b.m_B * b.g * c.z_BI[0] + 0.5 * b.m_B * c.z_BI[1] ** 2
+        assert E == pytest.approx(r["E_target"], rel=1e-6)
+    assert c_stiff.T < c_soft.T  # the stiffer hand needs a faster trajectory (Fig. 17)
+
+
+def test_html_replay(tmp_path, monkeypatch):
+    """Meshcat needs its localhost server; only that is allowed (no package downloads)."""
+    monkeypatch.setenv("DRAKE_ALLOW_NETWORK", "meshcat")
+    from diagrams.dribbling_1dof import FIG20_SCENARIO, simulate_dribbling_1dof
+    from diagrams.replay import dribbling_1dof_replay
+
+    res = simulate_dribbling_1dof(**dict(FIG20_SCENARIO, duration=0.5))
+    try:
+        path = dribbling_1dof_replay(res, tmp_path / "replay.html", fps=30)
+    except RuntimeError as err:  # Meshcat could not open its local server here
+        pytest.skip(f"Meshcat unavailable: {err}")
+    html = path.read_text()
+    assert "<html" in html.lower() and "animation" in html
