@@ -57,6 +57,9 @@ def _dribble_cycle(args) -> None:
     F.fig17(out)
     F.fig19(out)
     F.stability_route_comparison(out)
+    if args.poincare_grid:
+        summary = F.stability_map_comparison(out, n=args.poincare_grid)
+        print("route comparison:", summary)
     print(r15["markdown"])
     print(f"Fig. 14: peak power minimised at K_H = {r11['K_H_opt']:.0f} N/m on the grid")
     print(f"wrote figures 11, 13-17, 19, stability_routes and table_I.md into {out}")
@@ -66,7 +69,7 @@ def _demo(args) -> None:
     out = Path(args.out)
     ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0, html=True)
     _dribble_1dof(ns)
-    ns = argparse.Namespace(out=str(out / "dribbling_cycle"), grid=args.grid)
+    ns = argparse.Namespace(out=str(out / "dribbling_cycle"), grid=args.grid, poincare_grid=0)
     _dribble_cycle(ns)
 
 
@@ -87,6 +90,9 @@ def main(argv=None) -> int:
     p = sub.add_parser("dribble-cycle", help="cycle analysis: Figs. 11, 13-17, 19 and Table I")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--grid", type=int, default=120, help="points per axis of the (A, T) maps")
+    p.add_argument("--poincare-grid", type=int, default=0,
+                   help="points per axis of a Poincare-route map compared with the analytic routes "
+                        "(0: skip; each point takes about 1.6 s)")
     p.set_defaults(func=_dribble_cycle)
 
     p = sub.add_parser("demo", help="the main demo: dribble-1dof and dribble-cycle into --out")

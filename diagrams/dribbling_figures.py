@@ -20,14 +20,13 @@ from systems.dribbling.cycle import (
     TABLE_I_COLUMNS,
     NoCycleError,
     analytic_cycle,
-    energy_terms,
     inscribed_circle,
     operating_point_table,
     same_energy_cycles,
 )
 from systems.dribbling.hand import HandParams
 from systems.dribbling.observer import observer_delta, observer_error_map
-from systems.dribbling.poincare import orbit_trajectory, poincare_eigenvalues
+from systems.dribbling.poincare import limit_cycle, poincare_eigenvalues
 
 FIG11_HAND = HandParams(A=0.17, z0=0.6, T=0.52, p=0.8)
 FIG11_STIFFNESSES = (50.0, 100.0, 200.0, 500.0)
@@ -48,28 +47,19 @@ def _log(msg):
 
 
 def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams | None = None) -> dict:
-    """Limit cycles of the Drake diagram (Poincare route, continuation in K_H) sampled over one
-    period from the floor impact, with the energy terms (46)-(49). Missing K_H map to None."""
+    """Drake limit cycles (``systems.dribbling.poincare.limit_cycle``, continuation in K_H)
+    keyed by K_H; None where there is no dribbling orbit. Progress on stderr."""
     ball = ball or BallParams()
     out = {}
     prev = None
     for K in K_values:
-        b = ball.with_(K_H=float(K))
-        res = None
-        if prev is not None:
-            res = poincare_eigenvalues(b, hand, initial_state=prev.fixed_point, initial_time=prev.section_time)
-        if res is None or not res.found:
-            res = poincare_eigenvalues(b, hand)
-        if not res.found:
-            _log(f"  K_H = {K:g}: no dribbling orbit ({res.reason})")
-            out[float(K)] = None
-            continue
-        prev = res
-        o = orbit_trajectory(b, hand, res)
-        o.update(energy_terms(b, o["t"], o["z_ball"], o["zdot_ball"], o["z_hand"], o["zdot_hand"]))
-        o["spectral_radius"] = res.spectral_radius
+        o = limit_cycle(ball.with_(K_H=float(K)), hand, previous=prev)
         out[float(K)] = o
-        _log(f"  K_H = {K:g}: orbit found, |lambda| = {res.spectral_radius:.4f}, P_max = {o['P_S'].max():.2f} W")
+        if o is None:
+            _log(f"  K_H = {K:g}: no dribbling orbit")
+            continue
+        prev = o["poincare"]
+        _log(f"  K_H = {K:g}: orbit found, |lambda| = {o['spectral_radius']:.4f}, P_max = {o['P_max']:.2f} W")
     return out
 
 
@@ -117,8 +107,8 @@ def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
     _log("Fig. 14: peak power over stiffness")
     curve = simulated_cycles(K_curve)
     Ks = np.array(list(curve.keys()))
-    P = np.array([np.nan if o is None else o["P_S"].max() for o in curve.values()])
-    F = np.array([np.nan if o is None else o["F"].max() for o in curve.values()])
+    P = np.array([np.nan if o is None else o["P_max"] for o in curve.values()])
+    F = np.array([np.nan if o is None else o["F_max"] for o in curve.values()])
     ok = np.isfinite(P)
     K_opt = float(Ks[ok][np.argmin(P[ok])]) if ok.any() else np.nan
     fig, axp = plt.subplots(figsize=(7, 4))
@@ -135,7 +125,7 @@ def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
     plt.close(fig)
     np.savez(out / "fig14_peak_power.npz", K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt)
     np.savez(out / "fig11_13_cycles.npz", **{f"{k}_{int(K)}": v for K, o in cycles.items() if o is not None
-                                            for k, v in o.items() if isinstance(v, np.ndarray)})
+                                            for k, v in o.items() if isinstance(v, np.ndarray) and v.ndim == 1})
     return dict(cycles=cycles, K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt)
 
 
@@ -197,9 +187,9 @@ def fig15_16_table1(out, n_grid: int = 120, K_values=TABLE_I_STIFFNESSES, fig11_
     # route (Drake limit cycle) where an orbit exists.
     if fig11_cycles is None:
         fig11_cycles = simulated_cycles(K_values)
-    P_sim = np.array([np.nan if fig11_cycles.get(float(K)) is None else fig11_cycles[float(K)]["P_S"].max()
+    P_sim = np.array([np.nan if fig11_cycles.get(float(K)) is None else fig11_cycles[float(K)]["P_max"]
                       for K in K_values])
-    F_sim = np.array([np.nan if fig11_cycles.get(float(K)) is None else fig11_cycles[float(K)]["F"].max()
+    F_sim = np.array([np.nan if fig11_cycles.get(float(K)) is None else fig11_cycles[float(K)]["F_max"]
                       for K in K_values])
     table = dict(paper=PAPER_TABLE_I, project={k: tab[k] for k in TABLE_I_COLUMNS},
                  project_saltation={k: tab_s[k] for k in TABLE_I_COLUMNS},
@@ -362,3 +352,47 @@ def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_value
     plt.close(fig)
     np.savez(out / "stability_routes.npz", **arr)
     return arr
+
+
+def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08, 0.32),
+                             T_range=(0.32, 0.60)) -> dict:
+    """Where the routes disagree in the (A, T) plane: on an n x n grid, the classification
+    (no cycle / stable / unstable) by the paper's error map, by the exact impact map, and by
+    the Poincare multipliers of the Drake diagram, with the disagreement counts."""
+    from systems.dribbling.cycle import stability_region
+
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    A = np.linspace(*A_range, n)
+    T = np.linspace(*T_range, n)
+    _log(f"route comparison map: {n}x{n} Poincare grid at K_H = {K_H:g}")
+    paper = stability_region(K_H, 0.6, A, T, variant="paper")
+    exact = stability_region(K_H, 0.6, A, T, variant="saltation", onset="exact")
+    poinc = stability_region(K_H, 0.6, A, T, method="poincare", progress=True)
+
+    def cls(reg):
+        return np.where(~reg.exists, 0, np.where(reg.stable, 1, 2))
+
+    c_p, c_e, c_s = cls(paper), cls(exact), cls(poinc)
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4), layout="constrained")
+    cmap = plt.matplotlib.colors.ListedColormap(["0.9", "tab:green", "tab:red"])
+    for a, c, title in zip(ax, (c_p, c_e, c_s), ("paper: (45) with (40)", "exact impact map", "Poincare (Drake)")):
+        a.pcolormesh(A, T, c, cmap=cmap, vmin=-0.5, vmax=2.5, shading="nearest")
+        a.set_title(title, fontsize=9)
+        a.set_xlabel("A [m]")
+        a.set_ylabel("T [s]")
+    fig.suptitle(f"K_H = {K_H:g} N/m: grey no cycle, green stable, red unstable", fontsize=9)
+    fig.savefig(out / "stability_map_routes.png", dpi=120)
+    plt.close(fig)
+    both = (c_p > 0) & (c_s > 0)
+    summary = dict(
+        n_points=int(n * n),
+        exists_paper=int((c_p > 0).sum()), exists_exact=int((c_e > 0).sum()), exists_poincare=int((c_s > 0).sum()),
+        stability_disagree_paper_vs_poincare=int(((c_p != c_s) & both).sum()),
+        stability_disagree_exact_vs_poincare=int(((c_e != c_s) & (c_e > 0) & (c_s > 0)).sum()),
+        max_radius_diff_exact_vs_poincare=float(np.nanmax(np.abs(exact.spectral_radius - poinc.spectral_radius)))
+        if np.any(np.isfinite(exact.spectral_radius - poinc.spectral_radius)) else np.nan)
+    np.savez(out / "stability_map_routes.npz", A=A, T=T, paper=c_p, exact=c_e, poincare=c_s,
+             rho_paper=paper.spectral_radius, rho_exact=exact.spectral_radius, rho_poincare=poinc.spectral_radius)
+    return summary

@@ -165,3 +165,30 @@ def test_operating_point_table_columns():
     np.testing.assert_allclose(tab["f_C"], 1 / (p * tab["T_C"]))
     np.testing.assert_allclose(tab["zdot_Cmax"], tab["A_C"] * np.pi / (p * tab["T_C"]))
     np.testing.assert_allclose(tab["zddot_Cmax_fast"] / tab["zddot_Cmax"], p / (1 - p))
+
+
+def test_peak_power_two_routes_agree_where_both_exist():
+    """P_max and F_max of the Fig. 11 cycle: analytic (exact onset) and Drake limit cycle."""
+    sim = peak_power_curve([100.0, 200.0], HAND, route="simulation")
+    ana = peak_power_curve([100.0, 200.0], HAND, route="analytic", onset="exact")
+    assert np.isnan(ana["P_max"][0]) and np.isfinite(sim["P_max"][0])  # K_H = 100: analytic invalid
+    assert sim["P_max"][1] == pytest.approx(ana["P_max"][1], rel=2e-3)
+    assert sim["F_max"][1] == pytest.approx(ana["F_max"][1], rel=2e-3)
+    with pytest.raises(ValueError, match="route"):
+        peak_power_curve([100.0], HAND, route="nope")
+
+
+def test_result_conveniences():
+    res = poincare_eigenvalues(BALL, HAND)
+    np.testing.assert_array_equal(np.asarray(res), res.multipliers)
+    assert len(res) == 2 and np.max(np.abs(res)) == pytest.approx(res.spectral_radius)
+    c = analytic_cycle(BALL, HAND)
+    assert set(c.states) == {"I", "II-", "II+", "III", "IV"}
+    np.testing.assert_allclose(c.states["IV"], c.states["I"], atol=1e-9)  # periodicity
+    A = np.linspace(0, 1, 51)
+    mask = np.zeros((51, 51), bool)
+    mask[10:41, 10:41] = True
+    circ = inscribed_circle(A, A, mask)
+    assert circ.A_C == pytest.approx(0.5) and circ.r_C == pytest.approx(0.32, abs=0.02)
+    with pytest.raises(ValueError, match="shape"):
+        inscribed_circle(A, A[:-1], mask)

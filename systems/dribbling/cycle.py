@@ -424,6 +424,17 @@ class AnalyticCycle:
     onset: str
     _contact: dict = field(repr=False, default_factory=dict)
 
+    @property
+    def states(self) -> dict:
+        """States at the instants of Fig. 8: keys "I", "II-", "II+", "III", "IV"."""
+        return {"I": self.z_BI, "II-": self.z_BII_minus, "II+": self.z_BII_plus,
+                "III": self.z_BIII, "IV": self.z_BIV}
+
+    @property
+    def times(self) -> dict:
+        """Transition times of Fig. 8 (cycle time): t1 = 0, t2, t3, t4 = T."""
+        return {"t1": 0.0, "t2": self.t2, "t3": self.t3, "t4": self.T}
+
     # ---- error map ----------------------------------------------------------------------
     def partial_maps(self) -> dict:
         """The partial maps ``{"35", "40", "40_saltation", "43", "44"}`` as 2x2 arrays."""
@@ -622,14 +633,26 @@ class Circle:
     r_C: float
 
 
-def inscribed_circle(region: StabilityRegion, *, domain_bounded: bool = False) -> Circle:
-    """The largest circle inside ``region.stable`` (Fig. 16), centre on a grid point.
+def inscribed_circle(region, T_values=None, stable=None, *, domain_bounded: bool = False) -> Circle:
+    """The largest circle inside the stable region (Fig. 16), centre on a grid point.
+
+    Call with a ``StabilityRegion``, or with ``(A_values, T_values, stable)`` where ``stable``
+    is a boolean array of shape (len(T_values), len(A_values)).
 
     The radius is the Euclidean distance in the (A, T) plane (m and s mixed, as in the paper's
     Table I) from the centre to the nearest grid point that is not stable. With
     ``domain_bounded=True`` the grid edges also bound the circle (use it when the grid does not
     enclose the region). Returns NaNs if nothing is stable.
     """
+    if not isinstance(region, StabilityRegion):
+        A_values = np.asarray(region, float).ravel()
+        T_values = np.asarray(T_values, float).ravel()
+        stable = np.asarray(stable, bool)
+        if stable.shape != (T_values.size, A_values.size):
+            raise ValueError(f"stable has shape {stable.shape}; expected (len(T_values), len(A_values)) = "
+                             f"{(T_values.size, A_values.size)}")
+        region = StabilityRegion(np.nan, np.nan, A_values, T_values, stable, np.where(stable, 0.0, np.nan),
+                                 np.zeros(stable.shape, int), "given", "given")
     stable = region.stable
     if not np.any(stable):
         return Circle(np.nan, np.nan, np.nan)
@@ -693,17 +716,31 @@ def cycle_energy(ball: BallParams, hand: HandParams, *, n: int = 4001, onset: st
 
 
 def peak_power_curve(K_H_values, hand: HandParams = HandParams(), *, ball: BallParams | None = None,
-                     onset: str = "parabola") -> dict:
+                     onset: str = "parabola", route: str = "analytic") -> dict:
     """Peak power P_max (and F_max) over hand stiffness for a fixed hand trajectory (Fig. 14).
 
-    Returns arrays ``K_H, P_max, F_max`` (NaN where no valid cycle exists) and the minimiser
-    ``K_H_opt`` of P_max on the given grid, refined by a parabola through its neighbours.
+    ``route="analytic"`` uses the analytic cycle (24)-(31); ``route="simulation"`` the limit
+    cycle of the Drake diagram (Poincare route, continuation along K_H), which also exists where
+    the analytic method's assumptions fail. Returns arrays ``K_H, P_max, F_max`` (NaN where no
+    cycle exists) and the minimiser ``K_H_opt`` of P_max on the grid, refined by a parabola in
+    log K_H through its neighbours.
     """
     ball = ball or BallParams()
     K = np.asarray(K_H_values, float).ravel()
     Pm = np.full(K.size, np.nan)
     Fm = np.full(K.size, np.nan)
+    if route not in ("analytic", "simulation"):
+        raise ValueError(f"route = {route!r} is not one of ('analytic', 'simulation')")
+    prev = None
     for i, k in enumerate(K):
+        if route == "simulation":
+            from systems.dribbling.poincare import limit_cycle
+
+            o = limit_cycle(ball.with_(K_H=float(k)), hand, previous=prev)
+            if o is not None:
+                prev = o["poincare"]
+                Pm[i], Fm[i] = o["P_max"], o["F_max"]
+            continue
         try:
             e = cycle_energy(ball.with_(K_H=float(k)), hand, onset=onset)
         except NoCycleError:
@@ -778,7 +815,8 @@ TABLE_I_COLUMNS = ("K_H", "A_C", "T_C", "f_C", "r_C", "zdot_Cmax", "zddot_Cmax",
 def operating_point_table(K_H_values=(50, 100, 200, 500, 1000, 5000), z0: float = 0.6, *,
                           A_values=None, T_values=None, p: float = 0.8,
                           fig11_hand: HandParams = HandParams(A=0.17, z0=0.6, T=0.52),
-                          ball: BallParams | None = None, variant: str = "paper") -> dict:
+                          ball: BallParams | None = None, variant: str = "paper",
+                          simulate: bool = False) -> dict:
     """Table I: robust operating point per stiffness and the Fig. 11 peak power and force.
 
     For each K_H: the analytic stability region (``stability_region``) on the grid
@@ -788,6 +826,10 @@ def operating_point_table(K_H_values=(50, 100, 200, 500, 1000, 5000), z0: float 
     slow-wave acceleration A w1^2 at the centre (the paper's columns; the fast half-wave reaches
     A w1 w2 = A w1^2 p/(1-p), reported as ``zddot_Cmax_fast``), and P_max, F_max of the analytic
     cycle with ``fig11_hand`` (NaN where that cycle does not exist).
+
+    With ``simulate=True`` the P_max and F_max of the Drake limit cycle for ``fig11_hand``
+    (Poincare route; it exists also where the analytic cycle does not) are added as
+    ``P_max_sim`` and ``F_max_sim``.
 
     Returns a dict of column arrays, keys as ``TABLE_I_COLUMNS`` plus ``zddot_Cmax_fast``,
     ``f_cycle`` (= 1/T_C) and ``regions``.
@@ -818,6 +860,9 @@ def operating_point_table(K_H_values=(50, 100, 200, 500, 1000, 5000), z0: float 
             cols[k].append(float(v))
     out = {k: np.array(v) for k, v in cols.items()}
     out["regions"] = regions
+    if simulate:
+        sim = peak_power_curve(K_H_values, fig11_hand, ball=ball, route="simulation")
+        out["P_max_sim"], out["F_max_sim"] = sim["P_max"], sim["F_max"]
     return out
 
 
@@ -829,6 +874,13 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
     from systems.dribbling.poincare import poincare_eigenvalues as _impl
 
     return _impl(ball, hand, **kwargs)
+
+
+def observer_delta(eps: float, COR: float, t3: float) -> float:
+    """delta(eps) = eps a1 of (57)-(63); see ``systems.dribbling.observer.observer_delta``."""
+    from systems.dribbling.observer import observer_delta as _impl
+
+    return _impl(eps, COR, t3)
 
 
 def fit_hand_model(t, z_ball, T, free=("K_H", "z0"), bounds=None, **kwargs):
@@ -843,5 +895,5 @@ __all__ = [
     "AnalyticCycle", "NoCycleError", "CONDITIONS", "analytic_cycle", "parabola_fit",
     "poincare_eigenvalues", "stability_region", "StabilityRegion", "inscribed_circle", "Circle",
     "operating_point_table", "PAPER_TABLE_I", "TABLE_I_COLUMNS", "energy_terms", "cycle_energy",
-    "peak_power_curve", "same_energy_cycles", "fit_hand_model",
+    "peak_power_curve", "same_energy_cycles", "fit_hand_model", "observer_delta",
 ]

@@ -57,6 +57,23 @@ class PoincareResult:
     floor_impacts: int = 0
     hand_contacts: int = 0
 
+    # The result also behaves like the array of its multipliers (np.abs(result), result[0]).
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        return self.multipliers
+
+    def __array__(self, dtype=None, copy=None):
+        return np.asarray(self.multipliers, dtype=dtype)
+
+    def __len__(self):
+        return len(self.multipliers)
+
+    def __getitem__(self, i):
+        return self.multipliers[i]
+
+    def __iter__(self):
+        return iter(self.multipliers)
+
 
 class _PeriodMap:
     """One reusable simulator of the ball + hand diagram; evaluates P and counts events."""
@@ -312,3 +329,30 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
     t_abs = lb.sample_times()
     return dict(t=t_abs - t_start, t_abs=t_abs, z_ball=lb.data()[0], zdot_ball=lb.data()[1],
                 z_hand=lh.data()[0], zdot_hand=lh.data()[1])
+
+
+def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult | None = None,
+                dt: float = 2e-4) -> dict | None:
+    """The dribbling limit cycle of the Drake diagram over one period from the floor impact,
+    with the energy terms (46)-(49) (``systems.dribbling.cycle.energy_terms``), its
+    ``PoincareResult`` (key ``poincare``), ``P_max`` and ``F_max``; None if there is none.
+
+    ``previous`` (an orbit of nearby parameters) is tried first as the initial guess.
+    """
+    from systems.dribbling.cycle import energy_terms
+
+    res = None
+    if previous is not None and previous.found:
+        res = poincare_eigenvalues(ball, hand, initial_state=previous.fixed_point,
+                                   initial_time=previous.section_time)
+    if res is None or not res.found:
+        res = poincare_eigenvalues(ball, hand)
+    if not res.found:
+        return None
+    o = orbit_trajectory(ball, hand, res, dt=dt)
+    o.update(energy_terms(ball, o["t"], o["z_ball"], o["zdot_ball"], o["z_hand"], o["zdot_hand"]))
+    o["poincare"] = res
+    o["spectral_radius"] = res.spectral_radius
+    o["P_max"] = float(np.max(o["P_S"]))
+    o["F_max"] = float(np.max(o["F"]))
+    return o
