@@ -192,3 +192,18 @@ def test_result_conveniences():
     assert circ.A_C == pytest.approx(0.5) and circ.r_C == pytest.approx(0.32, abs=0.02)
     with pytest.raises(ValueError, match="shape"):
         inscribed_circle(A, A[:-1], mask)
+
+
+def test_coexisting_orbits_limit_cycle_returns_the_attracting_one():
+    """For the Fig. 11 hand at K_H = 500 an unstable orbit (reached by continuation from
+    K_H = 200) coexists with the attracting one; limit_cycle returns the attracting one."""
+    from systems.dribbling.poincare import limit_cycle
+
+    b500 = BallParams(K_H=500.0)
+    prev = poincare_eigenvalues(BALL, HAND)
+    cont = poincare_eigenvalues(b500, HAND, initial_state=prev.fixed_point, initial_time=prev.section_time)
+    direct = poincare_eigenvalues(b500, HAND)
+    assert cont.found and direct.found
+    assert cont.spectral_radius > 1.0 > direct.spectral_radius
+    o = limit_cycle(b500, HAND, previous=prev)
+    assert o["stable"] and o["spectral_radius"] == pytest.approx(direct.spectral_radius)

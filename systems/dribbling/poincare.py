@@ -333,11 +333,16 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
 
 def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult | None = None,
                 dt: float = 2e-4) -> dict | None:
-    """The dribbling limit cycle of the Drake diagram over one period from the floor impact,
-    with the energy terms (46)-(49) (``systems.dribbling.cycle.energy_terms``), its
-    ``PoincareResult`` (key ``poincare``), ``P_max`` and ``F_max``; None if there is none.
+    """The attracting dribbling cycle of the Drake diagram over one period from the floor
+    impact, with the energy terms (46)-(49) (``systems.dribbling.cycle.energy_terms``), its
+    ``PoincareResult`` (key ``poincare``), ``stable``, ``P_max`` and ``F_max``; None if there
+    is no dribbling orbit.
 
-    ``previous`` (an orbit of nearby parameters) is tried first as the initial guess.
+    ``previous`` (an orbit of nearby parameters) is tried first as the initial guess. Several
+    orbits can coexist (for the Fig. 11 hand at K_H = 500 N/m a stable one with |lambda| = 0.85
+    and an unstable one with |lambda| = 1.67); an unstable orbit found by continuation is only
+    kept if the default search (analytic guess, then transients that settle on attracting
+    orbits) finds no stable one.
     """
     from systems.dribbling.cycle import energy_terms
 
@@ -345,14 +350,17 @@ def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult 
     if previous is not None and previous.found:
         res = poincare_eigenvalues(ball, hand, initial_state=previous.fixed_point,
                                    initial_time=previous.section_time)
+    if res is None or not res.found or res.spectral_radius >= 1.0:
+        alt = poincare_eigenvalues(ball, hand)
+        if alt.found and (res is None or not res.found or alt.spectral_radius < res.spectral_radius):
+            res = alt
     if res is None or not res.found:
-        res = poincare_eigenvalues(ball, hand)
-    if not res.found:
         return None
     o = orbit_trajectory(ball, hand, res, dt=dt)
     o.update(energy_terms(ball, o["t"], o["z_ball"], o["zdot_ball"], o["z_hand"], o["zdot_hand"]))
     o["poincare"] = res
     o["spectral_radius"] = res.spectral_radius
+    o["stable"] = bool(res.spectral_radius < 1.0)
     o["P_max"] = float(np.max(o["P_S"]))
     o["F_max"] = float(np.max(o["F"]))
     return o

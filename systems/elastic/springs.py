@@ -1,0 +1,222 @@
+"""Elastic transmission characteristics psi(phi) = dU_s/dphi, Keppler et al., "Elastic Structure
+Preserving (ESP) Control for Compliantly Actuated Robots", IEEE T-RO 2018, eqs. (3)-(5).
+
+Every characteristic is one joint's spring: a scalar C^4 potential U_s(phi) (phi = theta - q,
+motor minus link angle, rad), the torque psi(phi) = U_s'(phi) (3), the local stiffness
+kappa(phi) = psi'(phi) (5) and its derivatives, and a numerical inverse psi^-1 (Newton with
+bisection safeguard, bounded iterations, convergence check). Assumption 1 (U_s strongly convex
+and positive definite) is enforced by the constructors: the parameters must guarantee
+kappa(phi) >= c > 0 for all phi and psi(0) = 0.
+
+Characteristics
+    LinearSpring(K)                     psi = K phi.
+    ProgressiveSpring(k0, tau_c, phi_c)  psi = k0 phi + tau_c sinh(phi / phi_c): stiffening
+                                         (kappa = k0 + tau_c/phi_c cosh(phi/phi_c) >= k0 + tau_c/phi_c).
+    floating_spring_joint(sigma)        FSJ-like progressive spring (shoulder/elbow joints of the
+                                         DLR Hand Arm System, Fig. 1(b)) with stiffness setting
+                                         sigma in [0, 10] deg.
+    bavs_joint(sigma)                   BAVS-like antagonistic spring (forearm rotation, Fig. 1(c)),
+                                         co-contraction sigma in [0, 10] deg.
+
+The paper shows the DLR curves only as plots and gives no formulas. The FSJ and BAVS models
+here reproduce their documented shape and ranges, not measured data: progressive, symmetric
+characteristics whose local stiffness grows with deflection and with sigma; FSJ local stiffness
+40 Nm/rad at zero deflection for sigma = 0 (the paper's K_min of joint 1) rising to about
+840 Nm/rad (near K_max = 900) at the 65 Nm torque limit for sigma = 10 deg; BAVS stiffness of
+a few Nm/rad with its 4 Nm limit reached at roughly 0.18-0.34 rad. Parameters are in the
+factory functions.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from systems._validation import require_positive, require_range
+
+
+class SpringInverseError(ValueError):
+    """psi^-1 did not converge within its iteration bound (never returned as a value)."""
+
+
+class SpringCharacteristic:
+    """Base class of a scalar, odd, strongly convex elastic characteristic (Assumption 1).
+
+    Subclasses implement ``derivatives(phi, order)`` returning the list
+    ``[psi, psi', psi'', ..., psi^(order)]`` (``psi' = kappa``) and ``potential(phi)``; both
+    vectorise over numpy arrays.
+    """
+
+    #: lower bound c of the local stiffness, (4)
+    min_stiffness: float
+
+    def derivatives(self, phi, order: int = 1) -> list:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def potential(self, phi):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # Convenience accessors ---------------------------------------------------------------
+    def torque(self, phi):
+        """psi(phi) (3) [Nm]."""
+        return self.derivatives(phi, 0)[0]
+
+    def stiffness(self, phi):
+        """kappa(phi) = dpsi/dphi (5) [Nm/rad]."""
+        return self.derivatives(phi, 1)[1]
+
+    def __call__(self, phi):
+        return self.torque(phi)
+
+    def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 100):
+        """phi = psi^-1(tau) by safeguarded Newton (rtsafe: bisection whenever the Newton step
+        leaves the bracket or does not halve the previous step).
+
+        Converged when |psi(phi) - tau| <= tol (1 + |tau|) or the step is below round-off;
+        raises ``SpringInverseError`` otherwise after ``max_iter`` iterations (an unconverged
+        value is never returned)."""
+        tau_arr = np.asarray(tau, dtype=float)
+        if not np.all(np.isfinite(tau_arr)):
+            raise ValueError(f"tau = {tau!r} must be finite")
+        c = self.min_stiffness
+        # Bracket: |psi(phi)| >= c |phi| for an odd strongly convex characteristic.
+        hi = np.abs(tau_arr) / c + 1e-12
+        lo = -hi
+        x = np.clip(tau_arr / self.stiffness(0.0), lo, hi)
+        dx_old = hi - lo
+        done = np.zeros(np.shape(x), dtype=bool)
+        for _ in range(max_iter):
+            f, df = self.derivatives(x, 1)[:2]
+            r = f - tau_arr
+            done = done | (np.abs(r) <= tol * (1.0 + np.abs(tau_arr)))
+            if np.all(done):
+                return x if tau_arr.ndim else float(x)
+            lo = np.where(r < 0, x, lo)
+            hi = np.where(r > 0, x, hi)
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                step = r / df
+                xn = x - step
+            bisect = (xn <= lo) | (xn >= hi) | ~np.isfinite(xn) | (np.abs(2 * step) > np.abs(dx_old))
+            xn = np.where(bisect, 0.5 * (lo + hi), xn)
+            dx_old = np.where(done, dx_old, np.abs(xn - x))
+            tiny = np.abs(xn - x) <= 4 * np.finfo(float).eps * (1.0 + np.abs(x))
+            done = done | tiny
+            x = np.where(done, x, xn)
+        f = self.torque(x)
+        resid = float(np.max(np.abs(np.asarray(f) - tau_arr)))
+        raise SpringInverseError(
+            f"psi^-1 did not converge in {max_iter} iterations (max residual {resid:.3e} Nm)")
+
+
+@dataclass(frozen=True)
+class LinearSpring(SpringCharacteristic):
+    """psi(phi) = K phi, U_s = K phi^2 / 2; K > 0 [Nm/rad]."""
+
+    K: float
+
+    def __post_init__(self):
+        require_positive("LinearSpring.K", self.K)
+
+    @property
+    def min_stiffness(self) -> float:
+        return float(self.K)
+
+    def derivatives(self, phi, order: int = 1) -> list:
+        phi = np.asarray(phi, dtype=float)
+        out = [self.K * phi, self.K + 0.0 * phi]
+        out += [0.0 * phi] * max(0, order - 1)
+        return out[: order + 1]
+
+    def potential(self, phi):
+        phi = np.asarray(phi, dtype=float)
+        return 0.5 * self.K * phi * phi
+
+    def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 100):
+        tau_arr = np.asarray(tau, dtype=float)
+        if not np.all(np.isfinite(tau_arr)):
+            raise ValueError(f"tau = {tau!r} must be finite")
+        x = tau_arr / self.K
+        return x if tau_arr.ndim else float(x)
+
+
+@dataclass(frozen=True)
+class ProgressiveSpring(SpringCharacteristic):
+    """psi(phi) = k0 phi + tau_c sinh(phi / phi_c): a C^infinity progressive characteristic.
+
+    U_s = k0 phi^2/2 + tau_c phi_c (cosh(phi/phi_c) - 1);
+    kappa = k0 + (tau_c/phi_c) cosh(phi/phi_c) >= k0 + tau_c/phi_c > 0.
+
+    Attributes:
+        k0: linear part [Nm/rad], >= 0.
+        tau_c: amplitude of the stiffening part [Nm], >= 0 (k0 + tau_c > 0).
+        phi_c: deflection scale of the stiffening [rad], > 0.
+    """
+
+    k0: float
+    tau_c: float
+    phi_c: float
+
+    def __post_init__(self):
+        require_range("ProgressiveSpring.k0", self.k0, 0.0, None)
+        require_range("ProgressiveSpring.tau_c", self.tau_c, 0.0, None)
+        require_positive("ProgressiveSpring.phi_c", self.phi_c)
+        if self.min_stiffness <= 0.0:
+            raise ValueError(
+                f"ProgressiveSpring(k0={self.k0}, tau_c={self.tau_c}) is not strongly convex: "
+                f"the minimum stiffness k0 + tau_c/phi_c must be > 0 (Assumption 1)")
+
+    @property
+    def min_stiffness(self) -> float:
+        return float(self.k0 + self.tau_c / self.phi_c)
+
+    def derivatives(self, phi, order: int = 1) -> list:
+        phi = np.asarray(phi, dtype=float)
+        s = phi / self.phi_c
+        sh, ch = np.sinh(s), np.cosh(s)
+        out = [self.k0 * phi + self.tau_c * sh]
+        for k in range(1, order + 1):
+            base = self.tau_c / self.phi_c**k * (ch if k % 2 == 1 else sh)
+            out.append(base + (self.k0 if k == 1 else 0.0))
+        return out
+
+    def potential(self, phi):
+        phi = np.asarray(phi, dtype=float)
+        return 0.5 * self.k0 * phi * phi + self.tau_c * self.phi_c * (np.cosh(phi / self.phi_c) - 1.0)
+
+
+#: Torque limits of the DLR Hand Arm System motors (Sec. VII-B).
+FSJ_TORQUE_LIMIT = 65.0
+BAVS_TORQUE_LIMIT = 4.0
+SIGMA_RANGE_DEG = (0.0, 10.0)
+
+
+def floating_spring_joint(sigma_deg: float) -> ProgressiveSpring:
+    """FSJ-like characteristic for stiffness setting ``sigma_deg`` in [0, 10] deg.
+
+    Zero-deflection stiffness kappa(0) = 40 + 26 sigma Nm/rad (40 ... 300 Nm/rad); at the
+    65 Nm torque limit the local stiffness is about 500 Nm/rad (sigma = 0, deflection 0.44 rad)
+    to 840 Nm/rad (sigma = 10 deg, 0.14 rad), within the paper's 40 ... 900 Nm/rad range of
+    joint 1 (parameters fitted to these targets, not to measured curves).
+    """
+    s = require_range("sigma_deg", sigma_deg, *SIGMA_RANGE_DEG)
+    k_zero = 40.0 + 26.0 * s
+    phi_c = 0.12 - 0.006 * s          # stiffening sets in earlier for stiffer settings
+    tau_c = 3.0 + 0.4 * s             # Nm
+    k0 = k_zero - tau_c / phi_c
+    return ProgressiveSpring(k0=k0, tau_c=tau_c, phi_c=phi_c)
+
+
+def bavs_joint(sigma_deg: float) -> ProgressiveSpring:
+    """BAVS-like antagonistic characteristic for co-contraction ``sigma_deg`` in [0, 10] deg.
+
+    Two pre-tensioned exponential springs pulling against each other,
+    psi = tau_b (exp((sigma' + phi)/x_b) - exp((sigma' - phi)/x_b))
+        = 2 tau_b exp(sigma'/x_b) sinh(phi/x_b),
+    i.e. a ``ProgressiveSpring`` with k0 = 0 whose stiffness grows with co-contraction sigma'.
+    kappa(0) = 4 ... 16 Nm/rad over sigma.
+    """
+    s = require_range("sigma_deg", sigma_deg, *SIGMA_RANGE_DEG)
+    x_b = 0.12  # rad
+    k_zero = 4.0 * math.exp(math.log(4.0) * s / 10.0)  # 4 .. 16 Nm/rad
+    return ProgressiveSpring(k0=0.0, tau_c=k_zero * x_b, phi_c=x_b)
