@@ -1,0 +1,142 @@
+"""Desired link trajectories q_d(t) in C^4 with analytic derivatives up to order 4
+(Assumption 3 of Keppler et al., T-RO 2018), and the Drake source system that outputs them.
+
+A trajectory object provides ``derivatives(t) -> array (5, n)`` with rows
+q_d, qdot_d, qddot_d, q_d^(3), q_d^(4) and the attribute ``n`` (number of joints).
+
+    ConstantTrajectory(q)                       holds a pose (all derivatives zero).
+    SinusoidTrajectory(q0, amplitude, omega)    q0 + a sin(w t + phase), C^infinity.
+    PointToPointTrajectory(q_start, q_goal, t_start, duration)
+                                                rest-to-rest ninth-order polynomial with zero
+                                                velocity ... fourth derivative at both ends, so
+                                                the whole trajectory (holds + move) is C^4.
+    SumTrajectory(a, b)                         a + b (e.g. a move plus a small sinusoid).
+
+``DesiredTrajectorySource(trajectory)`` outputs ``desired_trajectory`` (5n): the rows above
+concatenated, [q_d, qdot_d, qddot_d, q_d3, q_d4].
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from systems._validation import require_positive
+
+N_DERIVATIVES = 4
+
+
+def _vector(name, value, n=None) -> np.ndarray:
+    v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} = {value!r} must be finite")
+    if n is not None and v.size != n:
+        raise ValueError(f"{name} has {v.size} entries; expected {n}")
+    return v
+
+
+class ConstantTrajectory:
+    """q_d(t) = q (a pose to hold)."""
+
+    def __init__(self, q):
+        self.q = _vector("q", q)
+        self.n = self.q.size
+
+    def derivatives(self, t) -> np.ndarray:
+        out = np.zeros((N_DERIVATIVES + 1, self.n))
+        out[0] = self.q
+        return out
+
+
+class SinusoidTrajectory:
+    """q_d(t) = q0 + amplitude * sin(omega t + phase) per joint (C^infinity)."""
+
+    def __init__(self, q0, amplitude, omega, phase=0.0):
+        self.q0 = _vector("q0", q0)
+        self.n = self.q0.size
+        self.amplitude = _vector("amplitude", np.broadcast_to(amplitude, (self.n,)), self.n)
+        self.omega = _vector("omega", np.broadcast_to(omega, (self.n,)), self.n)
+        self.phase = _vector("phase", np.broadcast_to(phase, (self.n,)), self.n)
+
+    def derivatives(self, t) -> np.ndarray:
+        s = self.omega * t + self.phase
+        a, w = self.amplitude, self.omega
+        sn, cs = np.sin(s), np.cos(s)
+        return np.stack([self.q0 + a * sn, a * w * cs, -a * w**2 * sn, -a * w**3 * cs, a * w**4 * sn])
+
+
+# Ninth-order rest-to-rest profile: s(0) = 0, s(1) = 1, derivatives 1..4 zero at both ends.
+# s(x) = x^5 (126 - 420 x + 540 x^2 - 315 x^3 + 70 x^4).
+_P9 = np.array([0, 0, 0, 0, 0, 126, -420, 540, -315, 70], dtype=float)
+
+
+def _poly_derivs(coeffs, x, order):
+    out = []
+    c = coeffs.copy()
+    for _ in range(order + 1):
+        out.append(np.polyval(c[::-1], x))
+        c = c[1:] * np.arange(1, c.size)
+    return out
+
+
+class PointToPointTrajectory:
+    """Rest-to-rest move from ``q_start`` (held before ``t_start``) to ``q_goal`` (held after
+    ``t_start + duration``) with the ninth-order profile s(x), x = (t - t_start)/duration:
+    C^4 everywhere, peak velocity 315/128 (q_goal - q_start)/duration at mid-move."""
+
+    def __init__(self, q_start, q_goal, t_start: float, duration: float):
+        self.q_start = _vector("q_start", q_start)
+        self.n = self.q_start.size
+        self.q_goal = _vector("q_goal", q_goal, self.n)
+        self.t_start = float(t_start)
+        self.duration = require_positive("duration", duration)
+
+    def derivatives(self, t) -> np.ndarray:
+        x = np.clip((t - self.t_start) / self.duration, 0.0, 1.0)
+        inside = 0.0 < (t - self.t_start) / self.duration < 1.0
+        d = _poly_derivs(_P9, x, N_DERIVATIVES)
+        delta = self.q_goal - self.q_start
+        out = np.zeros((N_DERIVATIVES + 1, self.n))
+        out[0] = self.q_start + d[0] * delta
+        if inside:
+            for k in range(1, N_DERIVATIVES + 1):
+                out[k] = d[k] * delta / self.duration**k
+        return out
+
+
+class SumTrajectory:
+    """The sum of two trajectories with the same number of joints."""
+
+    def __init__(self, a, b):
+        if a.n != b.n:
+            raise ValueError(f"trajectories have {a.n} and {b.n} joints")
+        self.a, self.b, self.n = a, b, a.n
+
+    def derivatives(self, t) -> np.ndarray:
+        return self.a.derivatives(t) + self.b.derivatives(t)
+
+
+def check_trajectory(trajectory, n: int | None = None):
+    """``ValueError`` unless ``trajectory`` provides ``derivatives(t)`` of shape (5, n)."""
+    if not hasattr(trajectory, "derivatives") or not hasattr(trajectory, "n"):
+        raise ValueError(f"trajectory {trajectory!r} must provide .n and .derivatives(t) up to order 4")
+    d = np.asarray(trajectory.derivatives(0.0), dtype=float)
+    if d.shape != (N_DERIVATIVES + 1, trajectory.n):
+        raise ValueError(f"trajectory.derivatives(t) must return shape (5, n) = (5, {trajectory.n}) "
+                         f"[q_d, qdot_d, qddot_d, q_d3, q_d4]; got {d.shape}")
+    if n is not None and trajectory.n != n:
+        raise ValueError(f"trajectory has {trajectory.n} joints; expected {n}")
+    return trajectory
+
+
+class DesiredTrajectorySource(LeafSystem):
+    """Output port ``desired_trajectory`` (5n): [q_d, qdot_d, qddot_d, q_d3, q_d4] at time t."""
+
+    def __init__(self, trajectory):
+        super().__init__()
+        self.trajectory = check_trajectory(trajectory)
+        n = trajectory.n
+        self.DeclareVectorOutputPort("desired_trajectory", (N_DERIVATIVES + 1) * n, self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        output.SetFromVector(np.asarray(self.trajectory.derivatives(context.get_time())).ravel())
