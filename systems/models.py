@@ -22,10 +22,30 @@ def model_path(filename: str) -> Path:
 
 
 def make_parser(plant):
-    """A ``pydrake.multibody.parsing.Parser`` for ``plant`` that knows the project package."""
+    """A ``pydrake.multibody.parsing.Parser`` for ``plant`` that knows the project package.
+
+    Drake's default package map registers the remote package ``drake_models``, and with
+    ``DRAKE_ALLOW_NETWORK=none`` (the tests' setting) Drake refuses that registration, so no
+    Parser could be made at all. The parser is therefore constructed with ``package_map``
+    allowed (registration only; nothing is downloaded), the caller's setting is restored, and
+    the remote ``drake_models`` package is removed from the parser's package map: a
+    ``package://drake_models`` URL then fails as an unknown package instead of downloading.
+    """
+    import os
+
     from pydrake.multibody.parsing import Parser
 
-    parser = Parser(plant)
+    key = "DRAKE_ALLOW_NETWORK"
+    saved = os.environ.get(key)
+    if saved is not None and "package_map" not in saved.split(":"):
+        os.environ[key] = "package_map"
+    try:
+        parser = Parser(plant)
+    finally:
+        if saved is not None:
+            os.environ[key] = saved
+    if parser.package_map().Contains("drake_models"):
+        parser.package_map().Remove("drake_models")
     parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
     return parser
 

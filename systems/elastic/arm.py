@@ -1,0 +1,271 @@
+"""Elastic-joint robot arm, eqs. (1)-(2) of Keppler et al. (T-RO 2018), as a Drake Diagram.
+
+    M(q) qddot + C(q, qdot) qdot = -g(q) + psi(theta - q) + d_J (thetadot - qdot) + tau_ext   (1)
+    B thetaddot + psi(theta - q) + d_J (thetadot - qdot) = sat(u) - f_M(thetadot)            (2)
+
+Route (DESIGN.md "Flexible joints in Drake", route (a)): the link side is a continuous
+MultibodyPlant loaded from ``urdf/`` whose actuation input receives the joint torque; the motor
+side (inertia B, springs psi, optional joint damping d_J in parallel to the spring, optional
+motor friction f_M, motor torque saturation) is the LeafSystem ``ElasticTransmission``. This
+route takes any spring characteristic psi (the DLR FSJ/BAVS springs are nonlinear), so it is
+used for every joint type; an all-Drake route with ``RevoluteSpring`` would only cover linear
+springs. d_J = 0 and f_M = 0 reproduce (1)-(2) exactly.
+
+Diagram ports (``ElasticJointArm``):
+    input  ``motor_torque`` (n): u [Nm], saturated at the motor torque limits.
+    input  ``external_generalized_force`` (nv of the plant): tau_ext on the link side.
+    input  ``external_spatial_force`` (abstract): spatial forces on bodies (contact, pushes).
+    output ``link_state`` (2n): [q, qdot].
+    output ``motor_state`` (2n): [theta, thetadot].
+    output ``joint_torque`` (n): psi(theta - q) + d_J (thetadot - qdot), the torque on the links.
+    output ``plant_state`` (whole plant, including extra models such as an impactor).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import BasicVector, ContinuousStateIndex, DiagramBuilder, InputPort, LeafSystem
+from systems.elastic.springs import (
+    BAVS_TORQUE_LIMIT,
+    FSJ_TORQUE_LIMIT,
+    SpringCharacteristic,
+    bavs_joint,
+    floating_spring_joint,
+)
+from systems.models import add_model
+
+#: Stiffness settings of the impact experiment (Sec. VII-B): sigma of Fig. 1 in degrees.
+STIFFNESS_SETTINGS = {"soft": 0.0, "medium": 5.0, "stiff": 10.0}
+#: Reflected motor inertias [kg m^2] (not stated in the paper): FSJ joints a 1:100 Harmonic
+#: Drive behind a ~3e-5 kg m^2 rotor; the smaller BAVS forearm drive 0.02 kg m^2.
+HASY_MOTOR_INERTIA = (0.3, 0.3, 0.3, 0.3, 0.02)
+HASY_TORQUE_LIMITS = (FSJ_TORQUE_LIMIT,) * 4 + (BAVS_TORQUE_LIMIT,)
+
+
+def _vec(name, value, n):
+    v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+    if v.size == 1:
+        v = np.full(n, float(v[0]))
+    if v.size != n or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} = {value!r} must be {n} finite values")
+    return v
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """Motor-side parameters of an n-joint elastic arm.
+
+    Attributes:
+        springs: one ``SpringCharacteristic`` per joint (psi_i acts on theta_i - q_i).
+        B: reflected motor inertias [kg m^2], > 0 (diagonal B of (2)).
+        joint_damping: viscous damping d_J in parallel to each spring [Nm s/rad], >= 0.
+        motor_viscous: motor viscous friction [Nm s/rad], >= 0.
+        motor_coulomb: motor Coulomb friction [Nm], >= 0 (smoothed: tanh(thetadot / 0.01)).
+        torque_limits: |u_i| <= limit_i [Nm] (inf: no saturation).
+        model: URDF/SDF file in ``urdf/`` for the link side.
+    """
+
+    springs: tuple
+    B: tuple
+    joint_damping: tuple = ()
+    motor_viscous: tuple = ()
+    motor_coulomb: tuple = ()
+    torque_limits: tuple = ()
+    model: str = "hasy_arm_5dof.urdf"
+    name: str = field(default="arm")
+
+    def __post_init__(self):
+        n = len(self.springs)
+        if n == 0:
+            raise ValueError("ArmParams.springs must hold one spring per joint")
+        for i, s in enumerate(self.springs):
+            if not isinstance(s, SpringCharacteristic):
+                raise ValueError(f"ArmParams.springs[{i}] = {s!r} is not a SpringCharacteristic")
+        B = _vec("ArmParams.B", self.B, n)
+        if np.any(B <= 0):
+            raise ValueError(f"ArmParams.B = {self.B!r} must be > 0 for every joint")
+        for fname in ("joint_damping", "motor_viscous", "motor_coulomb"):
+            v = _vec(f"ArmParams.{fname}", getattr(self, fname) or 0.0, n)
+            if np.any(v < 0):
+                raise ValueError(f"ArmParams.{fname} = {getattr(self, fname)!r} must be >= 0")
+        lim = _vec("ArmParams.torque_limits", self.torque_limits, n) if self.torque_limits else np.full(n, np.inf)
+        if np.any(lim <= 0):
+            raise ValueError(f"ArmParams.torque_limits = {self.torque_limits!r} must be > 0")
+
+    @property
+    def n(self) -> int:
+        return len(self.springs)
+
+    def vector(self, fname: str) -> np.ndarray:
+        """A motor-side field as an array of length n (defaults filled in)."""
+        val = getattr(self, fname)
+        if fname == "torque_limits" and not val:
+            return np.full(self.n, np.inf)
+        return _vec(fname, val if (val != () and val is not None) else 0.0, self.n)
+
+
+def hasy_arm_params(stiffness: str = "medium", **overrides) -> ArmParams:
+    """Parameters of the 5-DoF HASy-like arm: FSJ springs on joints 1-4 and a BAVS spring on
+    joint 5 at the stiffness setting "soft" (sigma = 0), "medium" (5 deg) or "stiff" (10 deg)."""
+    if stiffness not in STIFFNESS_SETTINGS:
+        raise ValueError(f"stiffness = {stiffness!r} is not one of {tuple(STIFFNESS_SETTINGS)}")
+    sigma = STIFFNESS_SETTINGS[stiffness]
+    springs = tuple(floating_spring_joint(sigma) for _ in range(4)) + (bavs_joint(sigma),)
+    kw = dict(springs=springs, B=HASY_MOTOR_INERTIA, torque_limits=HASY_TORQUE_LIMITS)
+    kw.update(overrides)
+    return ArmParams(**kw)
+
+
+class ElasticTransmission(LeafSystem):
+    """Motors and springs of (2): state [theta, thetadot]; computes the joint torque fed to the
+    link-side MultibodyPlant.
+
+    Inputs ``motor_torque`` (n), ``link_state`` (2n). Outputs ``joint_torque`` (n),
+    ``motor_state`` (2n), ``applied_motor_torque`` (n, after saturation).
+    """
+
+    def __init__(self, params: ArmParams):
+        super().__init__()
+        self.params = params
+        n = params.n
+        self.n = n
+        self._B = params.vector("B")
+        self._dJ = params.vector("joint_damping")
+        self._fv = params.vector("motor_viscous")
+        self._fc = params.vector("motor_coulomb")
+        self._lim = params.vector("torque_limits")
+        self._springs = params.springs
+        self.DeclareContinuousState(n, n, 0)
+        self._u_port = self.DeclareVectorInputPort("motor_torque", n)
+        self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
+        self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
+        self.DeclareStateOutputPort("motor_state", ContinuousStateIndex(0))
+        self.DeclareVectorOutputPort("applied_motor_torque", n, self._calc_applied)
+
+    def spring_torque(self, phi) -> np.ndarray:
+        """psi(phi) per joint."""
+        return np.array([s.torque(p) for s, p in zip(self._springs, phi)], dtype=float)
+
+    def _joint_torque(self, context):
+        x = context.get_continuous_state_vector().CopyToVector()
+        xl = self._x_port.Eval(context)
+        n = self.n
+        phi = x[:n] - xl[:n]
+        return self.spring_torque(phi) + self._dJ * (x[n:] - xl[n:])
+
+    def _applied(self, context):
+        return np.clip(self._u_port.Eval(context), -self._lim, self._lim)
+
+    def _calc_joint_torque(self, context, output: BasicVector):
+        output.SetFromVector(self._joint_torque(context))
+
+    def _calc_applied(self, context, output: BasicVector):
+        output.SetFromVector(self._applied(context))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        n = self.n
+        x = context.get_continuous_state_vector().CopyToVector()
+        thd = x[n:]
+        tau_j = self._joint_torque(context)
+        friction = self._fv * thd + self._fc * np.tanh(thd / 0.01)
+        thdd = (self._applied(context) - tau_j - friction) / self._B
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, thdd]))
+
+
+class ElasticJointArm:
+    """Builder of the elastic-joint arm Diagram (1)-(2); see the module docstring for ports.
+
+    Args:
+        params: ``ArmParams`` (e.g. ``hasy_arm_params("medium")``).
+        gravity: include gravity on the link side.
+        add_models: optional callback ``f(plant, scene_graph)`` adding further models (an
+            impactor, obstacles, contact geometry) before the plant is finalised.
+        builder: add into an existing ``DiagramBuilder`` (then ``diagram`` is None and the
+            ports are reachable through ``ports``); otherwise a Diagram is built.
+
+    Attributes: ``plant``, ``scene_graph``, ``transmission``, ``arm_instance``, ``diagram``,
+    ``ports`` (name -> port of the built diagram or of the subsystems).
+    """
+
+    def __init__(self, params: ArmParams, *, gravity: bool = True, add_models=None, builder=None):
+        if not isinstance(params, ArmParams):
+            raise ValueError(f"params must be an ArmParams, got {type(params).__name__}")
+        self.params = params
+        own = builder is None
+        builder = builder or DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+        self.arm_instance = add_model(plant, params.model)[0]
+        if plant.num_actuators() == 0:
+            for j in _arm_joints(plant, self.arm_instance):
+                plant.AddJointActuator(f"{j.name()}_actuator", j)
+        if not gravity:
+            plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+        if add_models is not None:
+            add_models(plant, scene_graph)
+        plant.Finalize()
+        n = plant.num_positions(self.arm_instance)
+        if n != params.n:
+            raise ValueError(f"model {params.model!r} has {n} joints but ArmParams has {params.n} springs")
+        self.plant, self.scene_graph = plant, scene_graph
+        self.transmission = builder.AddNamedSystem(f"{params.name}_transmission", ElasticTransmission(params))
+        builder.Connect(plant.get_state_output_port(self.arm_instance), self.transmission.GetInputPort("link_state"))
+        builder.Connect(self.transmission.GetOutputPort("joint_torque"), plant.get_actuation_input_port(self.arm_instance))
+        internal = {
+            "motor_torque": self.transmission.GetInputPort("motor_torque"),
+            "external_generalized_force": plant.get_applied_generalized_force_input_port(),
+            "external_spatial_force": plant.get_applied_spatial_force_input_port(),
+            "link_state": plant.get_state_output_port(self.arm_instance),
+            "motor_state": self.transmission.GetOutputPort("motor_state"),
+            "joint_torque": self.transmission.GetOutputPort("joint_torque"),
+            "applied_motor_torque": self.transmission.GetOutputPort("applied_motor_torque"),
+            "plant_state": plant.get_state_output_port(),
+        }
+        self.diagram = None
+        if own:
+            for name, port in internal.items():
+                if isinstance(port, InputPort):
+                    builder.ExportInput(port, name)
+                else:
+                    builder.ExportOutput(port, name)
+            self.diagram = builder.Build()
+            self.diagram.set_name(f"{params.name}_elastic")
+            self.ports = {name: (self.diagram.GetInputPort(name) if self.diagram.HasInputPort(name)
+                                 else self.diagram.GetOutputPort(name)) for name in internal}
+        else:
+            self.ports = internal
+
+    # ---- model quantities used by controllers and tests --------------------------------
+    def link_dynamics_terms(self, plant_context, q, v):
+        """M(q), C(q, v) v, g(q) of (1) (paper's sign: g appears as -g on the RHS)."""
+        self.plant.SetPositions(plant_context, self.arm_instance, q)
+        self.plant.SetVelocities(plant_context, self.arm_instance, v)
+        M = self.plant.CalcMassMatrix(plant_context)
+        Cv = self.plant.CalcBiasTerm(plant_context)
+        g = -self.plant.CalcGravityGeneralizedForces(plant_context)
+        return M, Cv, g
+
+    def set_state(self, root_context, q, qdot, theta, thetadot):
+        """Set link and motor states in a context of the built diagram."""
+        pc = self.plant.GetMyMutableContextFromRoot(root_context)
+        self.plant.SetPositions(pc, self.arm_instance, np.asarray(q, float))
+        self.plant.SetVelocities(pc, self.arm_instance, np.asarray(qdot, float))
+        tc = self.transmission.GetMyMutableContextFromRoot(root_context)
+        tc.SetContinuousState(np.concatenate([np.asarray(theta, float), np.asarray(thetadot, float)]))
+
+    def static_equilibrium_motor_positions(self, q) -> np.ndarray:
+        """theta with psi(theta - q) = g(q): the motor positions that hold the links at q."""
+        ctx = self.plant.CreateDefaultContext()
+        _, _, g = self.link_dynamics_terms(ctx, np.asarray(q, float), np.zeros(self.params.n))
+        return np.asarray(q, float) + np.array([s.inverse(gi) for s, gi in zip(self.params.springs, g)])
+
+
+def _arm_joints(plant, instance):
+    out = []
+    for ji in plant.GetJointIndices(instance):
+        j = plant.get_joint(ji)
+        if j.num_velocities() == 1:
+            out.append(j)
+    return out
+
