@@ -1,0 +1,150 @@
+"""Baseline controllers of Keppler et al. (T-RO 2018), discrete at 1 kHz.
+
+``TomeiMotorPD``: Tomei's motor PD with static gravity compensation [4] (reference of the impact
+experiment, Fig. 12): u = -K_P (theta - theta_d) - K_D thetadot + g(q_d) with the motor
+set-point theta_d = q_d + psi^-1(g(q_d)) (for linear springs psi^-1(g) = K^-1 g, Tomei's
+form). Its only equilibrium with q = q_d is theta = theta_d: psi(theta_d - q_d) = g(q_d) holds
+the links and the PD term vanishes. Regulation only: q_d is the (constant) first block of the
+desired trajectory input.
+
+``PDPlus``: the PD+ controller of Paden and Panja [27] for rigid robots,
+u = M(q) qddot_d + C(q, qdot) qdot_d + g(q) - K_P (q - q_d) - K_D (qdot - qdot_d), which is
+the quasi-rigid limit of ESP/ESP+ (Sec. IV-F). C(q, qdot) qdot_d with Christoffel-symbol C is
+obtained from Drake's bias term c(q, v) = C(q, v) v by polarisation:
+C(q, a) b = (c(q, a + b) - c(q, a - b)) / 4 (C is bilinear and symmetric in its arguments).
+
+Both read ``link_state`` [q, qdot] (PD+) or ``motor_state`` [theta, thetadot] (Tomei) and
+``desired_trajectory`` (5n, see ``systems.elastic.trajectory``) and output ``motor_torque``
+(held between the 1 kHz updates). Model terms come from a private context of the arm's plant.
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+CONTROL_PERIOD = 1e-3
+
+
+def spd_matrix(name: str, value, n: int) -> np.ndarray:
+    """``value`` (scalar, length-n vector or n x n matrix) as a symmetric positive definite
+    n x n matrix; ``ValueError`` naming ``name`` otherwise."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.ndim == 1:
+        if a.size != n:
+            raise ValueError(f"{name} has {a.size} entries; expected {n}")
+        a = np.diag(a)
+    if a.shape != (n, n) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a finite scalar, length-{n} vector or {n}x{n} matrix; got shape {a.shape}")
+    if not np.allclose(a, a.T, atol=1e-12 * max(1.0, np.abs(a).max())):
+        raise ValueError(f"{name} must be symmetric")
+    lam = np.linalg.eigvalsh(a)
+    if lam.min() <= 0:
+        raise ValueError(f"{name} must be positive definite; smallest eigenvalue {lam.min():.3g}")
+    return a
+
+
+class _ArmModel:
+    """Private, mutable-free view of an ``ElasticJointArm``'s link model for controllers."""
+
+    def __init__(self, arm):
+        self.arm = arm
+        self.plant = arm.plant
+        self.instance = arm.arm_instance
+        self.n = arm.params.n
+        self.context = self.plant.CreateDefaultContext()
+
+    def terms(self, q, v):
+        """M(q), c(q, v) = C(q, v) v, g(q) (paper's sign convention)."""
+        return self.arm.link_dynamics_terms(self.context, q, v)
+
+    def gravity(self, q):
+        self.plant.SetPositions(self.context, self.instance, q)
+        return -self.plant.CalcGravityGeneralizedForces(self.context)
+
+    def bias(self, q, v):
+        self.plant.SetPositions(self.context, self.instance, q)
+        self.plant.SetVelocities(self.context, self.instance, v)
+        return self.plant.CalcBiasTerm(self.context)
+
+    def coriolis_times(self, q, a, b):
+        """C(q, a) b with the Christoffel-symbol C, by polarisation of the bias term."""
+        return 0.25 * (self.bias(q, a + b) - self.bias(q, a - b))
+
+
+class TomeiMotorPD(LeafSystem):
+    """Tomei's motor PD with gravity compensation (see module docstring).
+
+    Args:
+        arm: ``ElasticJointArm`` (model of g and the springs).
+        K_P, K_D: motor gains (scalar, vector or SPD matrix) [Nm/rad], [Nm s/rad].
+        period: control period [s].
+    """
+
+    def __init__(self, arm, K_P, K_D, *, period: float = CONTROL_PERIOD):
+        super().__init__()
+        self.model = _ArmModel(arm)
+        n = self.model.n
+        self.n = n
+        self.K_P = spd_matrix("K_P", K_P, n)
+        self.K_D = spd_matrix("K_D", K_D, n)
+        self.period = float(period)
+        self._springs = arm.params.springs
+        self._motor = self.DeclareVectorInputPort("motor_state", 2 * n)
+        self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
+        self._u = self.DeclareDiscreteState(n)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+        self.DeclareStateOutputPort("motor_torque", self._u)
+
+    def motor_setpoint(self, q_d):
+        """theta_d = q_d + psi^-1(g(q_d)) and g(q_d)."""
+        g = self.model.gravity(q_d)
+        return q_d + np.array([s.inverse(gi) for s, gi in zip(self._springs, g)]), g
+
+    def control(self, theta, thetadot, q_d):
+        """u = -K_P (theta - theta_d) - K_D thetadot + g(q_d)."""
+        theta_d, g = self.motor_setpoint(q_d)
+        return -self.K_P @ (theta - theta_d) - self.K_D @ thetadot + g
+
+    def _update(self, context, discrete_state):
+        n = self.n
+        xm = self._motor.Eval(context)
+        q_d = self._des.Eval(context)[:n]
+        discrete_state.get_mutable_vector(self._u).SetFromVector(self.control(xm[:n], xm[n:], q_d))
+
+
+class PDPlus(LeafSystem):
+    """PD+ of Paden and Panja (rigid-robot tracking), the quasi-rigid limit of ESP.
+
+    Args:
+        arm: ``ElasticJointArm`` (its link model gives M, C, g).
+        K_P, K_D: link-side gains (scalar, vector or SPD matrix).
+    """
+
+    def __init__(self, arm, K_P, K_D, *, period: float = CONTROL_PERIOD):
+        super().__init__()
+        self.model = _ArmModel(arm)
+        n = self.model.n
+        self.n = n
+        self.K_P = spd_matrix("K_P", K_P, n)
+        self.K_D = spd_matrix("K_D", K_D, n)
+        self.period = float(period)
+        self._link = self.DeclareVectorInputPort("link_state", 2 * n)
+        self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
+        self._u = self.DeclareDiscreteState(n)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+        self.DeclareStateOutputPort("motor_torque", self._u)
+
+    def control(self, q, qdot, desired):
+        """u = M qddot_d + C(q, qdot) qdot_d + g - K_P qtilde - K_D qtildedot."""
+        q_d, qdot_d, qddot_d = desired[0], desired[1], desired[2]
+        M, _, g = self.model.terms(q, qdot)
+        return (M @ qddot_d + self.model.coriolis_times(q, qdot, qdot_d) + g
+                - self.K_P @ (q - q_d) - self.K_D @ (qdot - qdot_d))
+
+    def _update(self, context, discrete_state):
+        n = self.n
+        x = self._link.Eval(context)
+        d = self._des.Eval(context).reshape(5, n)
+        discrete_state.get_mutable_vector(self._u).SetFromVector(self.control(x[:n], x[n:], d))
