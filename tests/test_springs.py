@@ -75,3 +75,22 @@ def test_paper_ranges():
 def test_bad_springs(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+def test_spring_set_matches_the_individual_springs():
+    from systems.elastic.springs import SpringSet
+
+    springs = [floating_spring_joint(0.0), floating_spring_joint(10.0), LinearSpring(250.0), bavs_joint(5.0)]
+    S = SpringSet(springs)
+    rng = np.random.default_rng(1)
+    phi = rng.uniform(-0.3, 0.3, size=4)
+    d = S.derivatives(phi, 4)
+    for k in range(5):
+        np.testing.assert_allclose(d[k], [s.derivatives(p, 4)[k] for s, p in zip(springs, phi)], rtol=1e-12)
+    np.testing.assert_allclose(S.potential(phi), [s.potential(p) for s, p in zip(springs, phi)], rtol=1e-12)
+    for tau in (np.array([30.0, -64.0, 10.0, -3.9]), np.zeros(4), np.array([1e-12, 1e3, -1e3, 50.0])):
+        x = S.inverse(tau)
+        assert np.all(np.abs(S.torque(x) - tau) <= 1e-9 * (1 + np.abs(tau)))
+    assert not S.is_linear and SpringSet([LinearSpring(1.0)] * 2).is_linear
+    with pytest.raises(ValueError, match="finite"):
+        S.inverse(np.array([np.nan, 0, 0, 0]))

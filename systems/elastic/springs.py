@@ -220,3 +220,75 @@ def bavs_joint(sigma_deg: float) -> ProgressiveSpring:
     x_b = 0.12  # rad
     k_zero = 4.0 * math.exp(math.log(4.0) * s / 10.0)  # 4 .. 16 Nm/rad
     return ProgressiveSpring(k0=0.0, tau_c=k_zero * x_b, phi_c=x_b)
+
+
+class SpringSet:
+    """The n springs of an arm evaluated together (vectorised over joints).
+
+    Linear and progressive characteristics share the form k0 phi + tau_c sinh(phi / phi_c)
+    (a linear spring is k0 = K, tau_c = 0), so one set of arrays serves all joints.
+    ``derivatives(phi, order)`` returns arrays of shape (order + 1, n); ``inverse(tau)`` is the
+    joint-wise psi^-1 (safeguarded Newton, bounded, raises ``SpringInverseError``).
+    """
+
+    def __init__(self, springs):
+        springs = tuple(springs)
+        if not springs:
+            raise ValueError("SpringSet needs at least one spring")
+        k0, tc, pc = [], [], []
+        for i, s in enumerate(springs):
+            if isinstance(s, LinearSpring):
+                k0.append(s.K), tc.append(0.0), pc.append(1.0)
+            elif isinstance(s, ProgressiveSpring):
+                k0.append(s.k0), tc.append(s.tau_c), pc.append(s.phi_c)
+            else:
+                raise ValueError(f"springs[{i}] = {s!r}: SpringSet supports LinearSpring and ProgressiveSpring")
+        self.springs = springs
+        self.n = len(springs)
+        self._k0, self._tc, self._pc = np.array(k0), np.array(tc), np.array(pc)
+        self.min_stiffness = self._k0 + self._tc / self._pc
+        self.is_linear = bool(np.all(self._tc == 0.0))
+
+    def derivatives(self, phi, order: int = 1) -> np.ndarray:
+        phi = np.asarray(phi, dtype=float)
+        s = phi / self._pc
+        sh, ch = np.sinh(s), np.cosh(s)
+        out = [self._k0 * phi + self._tc * sh]
+        for k in range(1, order + 1):
+            base = self._tc / self._pc**k * (ch if k % 2 == 1 else sh)
+            out.append(base + (self._k0 if k == 1 else 0.0))
+        return np.array(out)
+
+    def torque(self, phi) -> np.ndarray:
+        return self.derivatives(phi, 0)[0]
+
+    def stiffness(self, phi) -> np.ndarray:
+        return self.derivatives(phi, 1)[1]
+
+    def potential(self, phi) -> np.ndarray:
+        phi = np.asarray(phi, dtype=float)
+        return 0.5 * self._k0 * phi * phi + self._tc * self._pc * (np.cosh(phi / self._pc) - 1.0)
+
+    def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
+        """Joint-wise psi^-1 by Newton from the upper bound
+        |phi*| <= min(|tau|/k0, phi_c asinh(|tau|/tau_c)) (both terms of psi are odd and
+        increasing), from where Newton on the convex branch decreases monotonically to the
+        root. Raises ``SpringInverseError`` if |psi(phi) - tau| > tol (1 + |tau|) after
+        ``max_iter`` iterations."""
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self.n,) or not np.all(np.isfinite(tau)):
+            raise ValueError(f"tau must be {self.n} finite values; got {tau!r}")
+        a = np.abs(tau)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b1 = np.where(self._k0 > 0, a / np.where(self._k0 > 0, self._k0, 1.0), np.inf)
+            b2 = np.where(self._tc > 0, self._pc * np.arcsinh(a / np.where(self._tc > 0, self._tc, 1.0)), np.inf)
+        x = np.minimum(b1, b2)
+        lim = tol * (1.0 + a)
+        for _ in range(max_iter):
+            s = x / self._pc
+            f = self._k0 * x + self._tc * np.sinh(s) - a
+            if np.all(np.abs(f) <= lim):
+                return np.sign(tau) * x
+            x = x - f / (self._k0 + self._tc / self._pc * np.cosh(s))
+        raise SpringInverseError(f"psi^-1 did not converge in {max_iter} iterations "
+                                 f"(max residual {np.max(np.abs(f)):.3e} Nm)")
