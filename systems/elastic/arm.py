@@ -87,10 +87,10 @@ class ArmParams:
         if np.any(B <= 0):
             raise ValueError(f"ArmParams.B = {self.B!r} must be > 0 for every joint")
         for fname in ("joint_damping", "motor_viscous", "motor_coulomb"):
-            v = _vec(f"ArmParams.{fname}", getattr(self, fname) or 0.0, n)
+            v = self.vector(fname)
             if np.any(v < 0):
                 raise ValueError(f"ArmParams.{fname} = {getattr(self, fname)!r} must be >= 0")
-        lim = _vec("ArmParams.torque_limits", self.torque_limits, n) if self.torque_limits else np.full(n, np.inf)
+        lim = self.vector("torque_limits")
         if np.any(lim <= 0):
             raise ValueError(f"ArmParams.torque_limits = {self.torque_limits!r} must be > 0")
 
@@ -101,9 +101,10 @@ class ArmParams:
     def vector(self, fname: str) -> np.ndarray:
         """A motor-side field as an array of length n (defaults filled in)."""
         val = getattr(self, fname)
-        if fname == "torque_limits" and not val:
-            return np.full(self.n, np.inf)
-        return _vec(fname, val if (val != () and val is not None) else 0.0, self.n)
+        empty = val is None or (isinstance(val, tuple) and len(val) == 0)
+        if empty:
+            return np.full(self.n, np.inf if fname == "torque_limits" else 0.0)
+        return _vec(fname, val, self.n)
 
 
 def hasy_arm_params(stiffness: str = "medium", **overrides) -> ArmParams:
@@ -193,6 +194,7 @@ class ElasticJointArm:
         if not isinstance(params, ArmParams):
             raise ValueError(f"params must be an ArmParams, got {type(params).__name__}")
         self.params = params
+        self.gravity = bool(gravity)
         own = builder is None
         builder = builder or DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)

@@ -122,7 +122,7 @@ class PDPlus(LeafSystem):
         K_P, K_D: link-side gains (scalar, vector or SPD matrix).
     """
 
-    def __init__(self, arm, K_P, K_D, *, period: float = CONTROL_PERIOD):
+    def __init__(self, arm, K_P, K_D, *, period: float = CONTROL_PERIOD, motor_inertia=None):
         super().__init__()
         self.model = _ArmModel(arm)
         n = self.model.n
@@ -130,6 +130,8 @@ class PDPlus(LeafSystem):
         self.K_P = spd_matrix("K_P", K_P, n)
         self.K_D = spd_matrix("K_D", K_D, n)
         self.period = float(period)
+        # Optional reflected motor inertias added to M (the rigid limit of an elastic arm).
+        self.motor_inertia = np.zeros(n) if motor_inertia is None else np.asarray(motor_inertia, float).reshape(n)
         self._link = self.DeclareVectorInputPort("link_state", 2 * n)
         self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
         self._u = self.DeclareDiscreteState(n)
@@ -140,6 +142,7 @@ class PDPlus(LeafSystem):
         """u = M qddot_d + C(q, qdot) qdot_d + g - K_P qtilde - K_D qtildedot."""
         q_d, qdot_d, qddot_d = desired[0], desired[1], desired[2]
         M, _, g = self.model.terms(q, qdot)
+        M = M + np.diag(self.motor_inertia)
         return (M @ qddot_d + self.model.coriolis_times(q, qdot, qdot_d) + g
                 - self.K_P @ (q - q_d) - self.K_D @ (qdot - qdot_d))
 

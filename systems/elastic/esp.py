@@ -1,0 +1,279 @@
+"""Elastic Structure Preserving control, ESP (46)-(52) and ESP+ (53)-(60), Keppler et al.
+(T-RO 2018), for an ``ElasticJointArm`` with joint-wise springs psi.
+
+Coordinate transformation (38)-(44). With n(t, qt, qtdot) = g - D qtdot + M qddot_d + C qdot_d
+(39) (the printed M qdot_d is read as M qddot_d: only then do (1) and (37) agree),
+
+    psi(eta - qt) = psi(theta - q) - n                                         (38)
+    etadot = qtdot + kappa(eta - qt)^-1 (kappa(theta - q)(thetadot - qdot) - ndot)   (40)-(41)
+    A = kappa(theta - q)^-1 kappa(eta - qt)        (89; diagonal for joint-wise springs)
+    thetaddot = A etaddot + [Adot etadot + adot], where the bracket, thetaddot at etaddot = 0, is
+      qddot + (kappa'(e)(etadot - qtdot)^2 - kappa(e) qtddot + nddot - kappa'(phi) phidot^2) / kappa(phi)
+    with e = eta - qt, phi = theta - q (derivative of theta = q + psi^-1(psi(e) + n)).
+
+ESP (46)-(51):  u = B (Adot etadot + adot) + psi(phi) - B A B^-1 (psi(e) + K_D etadot + K_P eta)
+                gives B etaddot + psi(e) = -K_D etadot - K_P eta                        (52)
+ESP+ (56)-(59): u = B adot + psi(phi) - A^-T (psi(e) + K_D etadot + K_P eta)
+                gives B_eta etaddot + C_eta etadot + psi(e) = -K_D etadot - K_P eta     (60)
+For diagonal B and A, B A B^-1 = A. For linear springs A = I, Adot = 0 and both are the law
+of Fig. 9, u = B (qddot_d + K^-1 nddot) + n - K_D etadot - K_P eta with
+eta = theta - q_d - K^-1 n (``_linear_law``, used to cross-check the general path).
+
+eta is found from (38) by fixed-point iteration over the damping matrix D(q, eta) (with a
+constant D a single step is exact), psi^-1 by monotone Newton; both have bounded iteration
+counts and raise ``EtaSolverError`` instead of returning an unconverged value.
+
+Damping (84)-(87), ``ModalDamping(xi_D=0.5, xi_KD=0.7)``: with M = L L^T and the generalised
+eigen-decomposition of kappa(e) with respect to M, D = 2 Q^T D_xi Lambda^(1/2) Q, i.e.
+D = 2 xi_D L (L^-1 kappa L^-T)^(1/2) L^T; K_D the same with the motor inertia (B for ESP,
+B_eta = A^T B A for ESP+) and the stiffness kappa(e) + K_P. As in Remark 5 the terms with Ddot
+and Dddot are neglected. ``ConstantDamping(D, K_D)`` gives the exact structure of the theory.
+
+Model-based derivatives (footnote 13): qddot, qdddot, n, ndot, nddot come from
+``systems.elastic.link_model.LinkModel`` (AutoDiffXd for first derivatives; see there).
+The controller assumes tau_ext = 0 and the paper's model (1)-(2): joint damping and motor
+friction of the plant are unmodelled.
+
+Inputs ``link_state`` (2n), ``motor_state`` (2n), ``desired_trajectory`` (5n: q_d ... q_d^(4));
+output ``motor_torque`` (n). Discrete with period ``period`` (1 ms, zero-order hold), or
+continuous (output computed at every evaluation) with ``period=0`` for analyses.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from systems._validation import require_positive, require_range
+from systems.elastic.baselines import spd_matrix
+from systems.elastic.link_model import LinkModel
+from systems.elastic.springs import SpringSet
+
+#: K_P of the experiments, Sec. VII-B.
+PAPER_K_P = (1000.0, 900.0, 750.0, 750.0, 750.0)
+VARIANTS = ("esp", "esp+")
+
+
+class EtaSolverError(RuntimeError):
+    """The implicit relation (38) was not solved to tolerance within the iteration bound."""
+
+
+@dataclass(frozen=True)
+class ModalDamping:
+    """Modal damping design (84)-(87) with damping factors in [0, 1]."""
+
+    xi_D: float = 0.5
+    xi_KD: float = 0.7
+
+    def __post_init__(self):
+        require_range("ModalDamping.xi_D", self.xi_D, 0.0, 1.0)
+        require_range("ModalDamping.xi_KD", self.xi_KD, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class ConstantDamping:
+    """Constant link damping D and motor damping K_D (symmetric positive definite)."""
+
+    D: object
+    K_D: object
+
+
+@dataclass
+class EspTerms:
+    """Quantities of one controller evaluation (for analyses and tests)."""
+
+    u: np.ndarray
+    eta: np.ndarray
+    etadot: np.ndarray
+    qtilde: np.ndarray
+    qtildedot: np.ndarray
+    A: np.ndarray
+    D: np.ndarray
+    K_D: np.ndarray
+    n: np.ndarray
+    ndot: np.ndarray
+    nddot: np.ndarray
+    qddot: np.ndarray
+    qdddot: np.ndarray
+    iterations: int
+    extra: dict = field(default_factory=dict)
+
+
+def sqrtm_spd(S: np.ndarray) -> np.ndarray:
+    lam, V = np.linalg.eigh(0.5 * (S + S.T))
+    return (V * np.sqrt(np.maximum(lam, 0.0))) @ V.T
+
+
+def modal_damping_matrix(mass: np.ndarray, stiffness: np.ndarray, xi: float) -> np.ndarray:
+    """2 xi L (L^-1 K L^-T)^(1/2) L^T with mass = L L^T: damping xi in every mode of (mass, K)."""
+    L = np.linalg.cholesky(mass)
+    Li = np.linalg.inv(L)
+    return 2.0 * xi * L @ sqrtm_spd(Li @ stiffness @ Li.T) @ L.T
+
+
+class EspController(LeafSystem):
+    """ESP / ESP+ link-side tracking and damping control (see the module docstring).
+
+    Args:
+        arm: ``ElasticJointArm`` (its link model, B and springs are the controller's model).
+        variant: "esp" or "esp+".
+        K_P: motor-side stiffness gain (scalar, vector or SPD matrix); default the paper's
+            diag(1000, 900, 750, 750, 750) for 5 joints.
+        damping: ``ModalDamping`` (default xi_D = 0.5, xi_KD = 0.7) or ``ConstantDamping``.
+        period: control period [s]; 0 makes the controller continuous (direct feedthrough).
+        eta_tol, eta_max_iter: fixed-point tolerance [rad] and iteration bound for (38).
+        derivatives: "autodiff" or "stencil", how ``LinkModel`` forms the model's time
+            derivatives (both model-based; "stencil" is about 8x cheaper).
+        external_torque_input: declare an input ``external_torque`` (n) with a measured or
+            estimated tau_ext that enters the model's qddot (footnote 13 assumes tau_ext = 0;
+            with an unknown tau_ext the loop deviates from (65)-(66) by M^-1 tau_ext terms).
+    """
+
+    def __init__(self, arm, variant: str = "esp", K_P=None, damping=ModalDamping(), *,
+                 period: float = 1e-3, eta_tol: float = 1e-9, eta_max_iter: int = 30,
+                 derivatives: str = "autodiff", external_torque_input: bool = False):
+        super().__init__()
+        if variant not in VARIANTS:
+            raise ValueError(f"variant = {variant!r} is not one of {VARIANTS}")
+        self.variant = variant
+        self.arm = arm
+        n = arm.params.n
+        self.n = n
+        if K_P is None:
+            if n != len(PAPER_K_P):
+                raise ValueError(f"K_P must be given for a {n}-joint arm")
+            K_P = np.array(PAPER_K_P)
+        self.K_P = spd_matrix("K_P", K_P, n)
+        if isinstance(damping, ConstantDamping):
+            self._D_const = spd_matrix("D", damping.D, n)
+            self._KD_const = spd_matrix("K_D", damping.K_D, n)
+        elif isinstance(damping, ModalDamping):
+            self._D_const = self._KD_const = None
+        else:
+            raise ValueError(f"damping must be ModalDamping or ConstantDamping, got {damping!r}")
+        self.damping = damping
+        self.period = require_range("period", period, 0.0, None)
+        self.eta_tol = require_positive("eta_tol", eta_tol)
+        self.eta_max_iter = int(eta_max_iter)
+        if self.eta_max_iter < 1:
+            raise ValueError(f"eta_max_iter = {eta_max_iter!r} must be >= 1")
+        self.model = LinkModel(arm, derivatives=derivatives)
+        self.springs = SpringSet(arm.params.springs)
+        self.B = arm.params.vector("B")
+        self._link = self.DeclareVectorInputPort("link_state", 2 * n)
+        self._motor = self.DeclareVectorInputPort("motor_state", 2 * n)
+        self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
+        self._ext = self.DeclareVectorInputPort("external_torque", n) if external_torque_input else None
+        if self.period > 0:
+            self._u = self.DeclareDiscreteState(n)
+            self._eta = self.DeclareDiscreteState(np.full(n, np.nan))  # warm start of (38)
+            self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+            self.DeclareStateOutputPort("motor_torque", self._u)
+        else:
+            self.DeclareVectorOutputPort("motor_torque", n, self._calc_continuous)
+
+    # ---- damping design ------------------------------------------------------------------
+    def _link_damping(self, M, kappa_e):
+        if self._D_const is not None:
+            return self._D_const
+        return modal_damping_matrix(M, np.diag(kappa_e), self.damping.xi_D)
+
+    def _motor_damping(self, kappa_e, A):
+        if self._KD_const is not None:
+            return self._KD_const
+        motor_mass = np.diag(self.B) if self.variant == "esp" else np.diag(A * self.B * A)
+        return modal_damping_matrix(motor_mass, np.diag(kappa_e) + self.K_P, self.damping.xi_KD)
+
+    # ---- the control law -----------------------------------------------------------------
+    def compute(self, q, qdot, theta, thetadot, desired, eta_guess=None, tau_ext=None) -> EspTerms:
+        """Evaluate the control law; ``desired`` is the (5, n) array [q_d, ..., q_d^(4)];
+        ``eta_guess`` warm-starts the fixed point of (38) (default theta - q_d); ``tau_ext`` is
+        the known external link torque (default 0), assumed constant over the tick."""
+        S = self.springs
+        des = np.asarray(desired, float).reshape(5, self.n)
+        q_d, qdot_d, qddot_d, q_d3, _ = des
+        qt, qtd = q - q_d, qdot - qdot_d
+        phi, phid = theta - q, thetadot - qdot
+        psi_phi, kap_phi, dkap_phi = S.derivatives(phi, 2)
+        M, _, _ = self.model.terms(q, qdot)
+        tau_link = psi_phi if tau_ext is None else psi_phi + np.asarray(tau_ext, float)
+        qdd = self.model.qddot(q, qdot, tau_link)
+        qddd = self.model.qdddot(q, qdot, qdd, kap_phi * phid)
+        F0, F1, F2 = self.model.F_derivatives(q, qdot, qdd, qddd, des)
+        qtdd, qtddd = qdd - qddot_d, qddd - q_d3
+        # (38): fixed point over D(q, eta).
+        # start from n = 0 (eta - qt = theta - q, i.e. eta = theta - q_d) or the warm start
+        eta = qt + phi if eta_guess is None else np.asarray(eta_guess, float)
+        it, step = 0, np.inf
+        for it in range(1, self.eta_max_iter + 1):
+            D = self._link_damping(M, S.stiffness(eta - qt))
+            nn = F0 - D @ qtd
+            eta_new = qt + S.inverse(psi_phi - nn)
+            step = np.max(np.abs(eta_new - eta))
+            eta = eta_new
+            if self._D_const is not None or step <= self.eta_tol:
+                break
+        else:
+            raise EtaSolverError(f"eta fixed point (38) not converged after {self.eta_max_iter} iterations "
+                                 f"(last step {step:.3e} rad > tol {self.eta_tol:.1e})")
+        e = eta - qt
+        psi_e, kap_e, dkap_e = S.derivatives(e, 2)
+        A = kap_e / kap_phi
+        D = self._link_damping(M, kap_e)
+        K_D = self._motor_damping(kap_e, A)
+        nn = F0 - D @ qtd
+        nd = F1 - D @ qtdd          # Remark 5: Ddot neglected (exact for constant D)
+        ndd = F2 - D @ qtddd        # Ddot, Dddot neglected
+        etad = qtd + (kap_phi * phid - nd) / kap_e
+        ed = etad - qtd
+        thdd0 = qdd + (dkap_e * ed * ed - kap_e * qtdd + ndd - dkap_phi * phid * phid) / kap_phi
+        pd = psi_e + K_D @ etad + self.K_P @ eta
+        if self.variant == "esp":
+            u = self.B * thdd0 + psi_phi - A * pd
+        else:
+            Adot = (dkap_e * ed * kap_phi - kap_e * dkap_phi * phid) / kap_phi**2
+            adot = thdd0 - Adot * etad
+            u = self.B * adot + psi_phi - pd / A
+        return EspTerms(u=u, eta=eta, etadot=etad, qtilde=qt, qtildedot=qtd, A=A, D=D, K_D=K_D, n=nn,
+                        ndot=nd, nddot=ndd, qddot=qdd, qdddot=qddd, iterations=it,
+                        extra=dict(thetaddot_eta0=thdd0, psi_e=psi_e))
+
+    def _linear_law(self, q, qdot, theta, thetadot, desired) -> np.ndarray:
+        """Fig. 9: the linear-spring form (requires linear springs and ConstantDamping)."""
+        if not self.springs.is_linear or self._D_const is None:
+            raise ValueError("the Fig. 9 form needs linear springs and ConstantDamping")
+        K = self.springs.stiffness(np.zeros(self.n))
+        des = np.asarray(desired, float).reshape(5, self.n)
+        q_d, qdot_d, qddot_d, q_d3, _ = des
+        qt, qtd = q - q_d, qdot - qdot_d
+        qdd = self.model.qddot(q, qdot, K * (theta - q))
+        qddd = self.model.qdddot(q, qdot, qdd, K * (thetadot - qdot))
+        F0, F1, F2 = self.model.F_derivatives(q, qdot, qdd, qddd, des)
+        D, K_D = self._D_const, self._KD_const
+        nn = F0 - D @ qtd
+        nd = F1 - D @ (qdd - qddot_d)
+        ndd = F2 - D @ (qddd - q_d3)
+        eta = theta - q_d - nn / K
+        etad = thetadot - qdot_d - nd / K
+        return self.B * (qddot_d + ndd / K) + nn - K_D @ etad - self.K_P @ eta
+
+    # ---- system plumbing -----------------------------------------------------------------
+    def _inputs(self, context):
+        n = self.n
+        xl = self._link.Eval(context)
+        xm = self._motor.Eval(context)
+        return xl[:n], xl[n:], xm[:n], xm[n:], self._des.Eval(context).reshape(5, n)
+
+    def _tau_ext(self, context):
+        return None if self._ext is None else self._ext.Eval(context)
+
+    def _update(self, context, discrete_state):
+        guess = context.get_discrete_state(self._eta).CopyToVector()
+        terms = self.compute(*self._inputs(context), eta_guess=None if np.isnan(guess[0]) else guess,
+                             tau_ext=self._tau_ext(context))
+        discrete_state.get_mutable_vector(self._u).SetFromVector(terms.u)
+        discrete_state.get_mutable_vector(self._eta).SetFromVector(terms.eta)
+
+    def _calc_continuous(self, context, output):
+        output.SetFromVector(self.compute(*self._inputs(context), tau_ext=self._tau_ext(context)).u)

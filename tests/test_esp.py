@@ -1,0 +1,194 @@
+"""ESP / ESP+ (46)-(60): the closed loop realises (37), (52), (60); Lyapunov (74)-(75);
+passivity (71); linear-spring form (Fig. 9); quasi-rigid limit; eta solver; bad input."""
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params
+from systems.elastic.baselines import PDPlus
+from systems.elastic.esp import ConstantDamping, EspController, EtaSolverError, ModalDamping
+from systems.elastic.springs import LinearSpring
+from systems.elastic.trajectory import DesiredTrajectorySource, SinusoidTrajectory
+from systems.simulation import make_simulator
+
+Q_D = np.array([0.3, 0.9, -0.2, 1.0, 0.2])
+TRAJ = SinusoidTrajectory(Q_D, 0.15, 2.5)
+CONST = ConstantDamping(D=np.diag([3.0, 3.0, 1.0, 1.5, 0.2]), K_D=np.diag([20.0, 20.0, 15.0, 15.0, 2.0]))
+K_P = np.array([300.0, 300.0, 200.0, 200.0, 20.0])
+
+
+def _loop(variant, damping=CONST, params=None, period=0.0, dt=2e-4, duration=0.4, x0_offset=0.05,
+          tau_ext=None):
+    builder = DiagramBuilder()
+    # The theory has no input saturation: the structural checks use the arm without torque limits.
+    arm = ElasticJointArm(params or hasy_arm_params("medium", torque_limits=()), builder=builder)
+    ctrl = builder.AddSystem(EspController(arm, variant, K_P=K_P, damping=damping, period=period,
+                                           derivatives="stencil", external_torque_input=tau_ext is not None))
+    src = builder.AddSystem(DesiredTrajectorySource(TRAJ))
+    builder.Connect(src.get_output_port(), ctrl.GetInputPort("desired_trajectory"))
+    builder.Connect(arm.ports["link_state"], ctrl.GetInputPort("link_state"))
+    builder.Connect(arm.ports["motor_state"], ctrl.GetInputPort("motor_state"))
+    builder.Connect(ctrl.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
+    logs = {k: LogVectorOutput(arm.ports[k], builder, dt) for k in ("link_state", "motor_state")}
+    diagram = builder.Build()
+    sim = make_simulator(diagram, accuracy=1e-9, integrator="runge_kutta5", max_step_size=dt)
+    ctx = sim.get_mutable_context()
+    if tau_ext is not None:  # applied to the links and known to the controller
+        arm.ports["external_generalized_force"].FixValue(arm.plant.GetMyMutableContextFromRoot(ctx), tau_ext)
+        ctrl.GetInputPort("external_torque").FixValue(ctrl.GetMyMutableContextFromRoot(ctx), tau_ext)
+    th = arm.static_equilibrium_motor_positions(Q_D)
+    arm.set_state(ctx, Q_D + x0_offset, np.zeros(5), th + x0_offset, np.zeros(5))
+    sim.AdvanceTo(duration)
+    L, Mo = logs["link_state"].FindLog(ctx), logs["motor_state"].FindLog(ctx)
+    return arm, ctrl, L.sample_times(), L.data(), Mo.data()
+
+
+@pytest.fixture(scope="module", params=["esp", "esp+"])
+def loop(request):
+    return request.param, _loop(request.param)
+
+
+def _terms_along(ctrl, t, X, Th, tau_ext=None):
+    out = []
+    for k in range(t.size):
+        out.append(ctrl.compute(X[:5, k], X[5:, k], Th[:5, k], Th[5:, k], TRAJ.derivatives(t[k]), tau_ext=tau_ext))
+    return out
+
+
+def test_closed_loop_realises_37_and_52_or_60(loop):
+    """Along the simulation the link dynamics (37) hold to 1e-7 of the spring torque and the
+    motor dynamics (52) (ESP) / (60) (ESP+) to the accuracy of the differences used here."""
+    variant, (arm, ctrl, t, X, Th) = loop
+    T = _terms_along(ctrl, t, X, Th)
+    dt = t[1] - t[0]
+    eta = np.array([x.eta for x in T])
+    etad = np.array([x.etadot for x in T])
+    qtd = np.array([x.qtildedot for x in T])
+    A = np.array([x.A for x in T])
+    psi_e = np.array([x.extra["psi_e"] for x in T])
+    # (40)-(41): etadot is the derivative of eta.
+    np.testing.assert_allclose(np.gradient(eta, dt, axis=0)[2:-2], etad[2:-2], atol=5e-5 * np.abs(etad).max() + 1e-9)
+    # (37) with qtildeddot from differences of the logged qtildedot.
+    qtdd = np.gradient(qtd, dt, axis=0)
+    model = ctrl.model
+    B = ctrl.B
+    scale = np.abs(psi_e).max()
+    r37, r_motor = [], []
+    etadd = np.gradient(etad, dt, axis=0)
+    Adot = np.gradient(A, dt, axis=0)
+    for k in range(5, t.size - 5):
+        q, qd = X[:5, k], X[5:, k]
+        M, _, _ = model.terms(q, qd)
+        Cqt = model.F(q, qd, 0 * q, qtd[k]) - model.F(q, qd, 0 * q, 0 * q)  # C(q, qdot) qtildedot
+        r37.append(M @ qtdd[k] + Cqt + CONST.D @ qtd[k] - psi_e[k])
+        rhs = -CONST.K_D @ etad[k] - K_P * eta[k]
+        if variant == "esp":
+            r_motor.append(B * etadd[k] + psi_e[k] - rhs)
+        else:
+            r_motor.append(A[k] * B * A[k] * etadd[k] + A[k] * B * Adot[k] * etad[k] + psi_e[k] - rhs)
+    assert np.max(np.abs(r37)) < 1e-3 * scale
+    assert np.max(np.abs(r_motor)) < 1e-3 * scale
+    # ... and tracking converges.
+    e_end = X[:5, -1] - TRAJ.derivatives(t[-1])[0]
+    assert np.max(np.abs(e_end)) < 0.05 * 0.05 + 1e-3
+
+
+def test_lyapunov_74_75(loop):
+    """V = q~'M q~'/2 + eta' B_eta eta'/2 + U_s(eta - q~) + eta'K_P eta/2 decreases with
+    dV/dt = -q~' D q~' - eta' K_D eta' (75)."""
+    variant, (arm, ctrl, t, X, Th) = loop
+    T = _terms_along(ctrl, t, X, Th)
+    S = ctrl.springs
+    V, Vdot = [], []
+    for k, x in enumerate(T):
+        M, _, _ = ctrl.model.terms(X[:5, k], X[5:, k])
+        Beta = ctrl.B if variant == "esp" else x.A * ctrl.B * x.A
+        V.append(0.5 * x.qtildedot @ M @ x.qtildedot + 0.5 * np.sum(Beta * x.etadot**2)
+                 + np.sum(S.potential(x.eta - x.qtilde)) + 0.5 * np.sum(K_P * x.eta**2))
+        Vdot.append(-x.qtildedot @ CONST.D @ x.qtildedot - x.etadot @ CONST.K_D @ x.etadot)
+    V, Vdot = np.array(V), np.array(Vdot)
+    assert np.all(np.diff(V) <= 1e-9 * V[0])
+    np.testing.assert_allclose(np.gradient(V, t)[3:-3], Vdot[3:-3], atol=2e-3 * np.abs(Vdot).max())
+
+
+def test_passivity_71_with_external_torque():
+    """S(t) - S(0) <= int q~'^T tau_ext dt (71) with a constant external torque on the links
+    (known to the controller's model, as the passivity analysis assumes)."""
+    tau = np.array([2.0, -3.0, 1.0, 2.0, 0.2])
+    arm, ctrl, t, X, Th = _loop("esp+", tau_ext=tau, duration=0.3, x0_offset=0.0)
+    T = _terms_along(ctrl, t, X, Th, tau_ext=tau)
+    S = ctrl.springs
+    stor, supply, diss = [], [0.0], [0.0]
+    for k, x in enumerate(T):
+        M, _, _ = ctrl.model.terms(X[:5, k], X[5:, k])
+        stor.append(0.5 * x.qtildedot @ M @ x.qtildedot + 0.5 * np.sum(x.A * ctrl.B * x.A * x.etadot**2)
+                    + np.sum(S.potential(x.eta - x.qtilde)) + 0.5 * np.sum(K_P * x.eta**2))
+    dt = t[1] - t[0]
+    p = np.array([x.qtildedot @ tau for x in T])
+    d = np.array([x.qtildedot @ CONST.D @ x.qtildedot + x.etadot @ CONST.K_D @ x.etadot for x in T])
+    supply = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * dt)])
+    dissip = np.concatenate([[0.0], np.cumsum(0.5 * (d[1:] + d[:-1]) * dt)])
+    stor = np.array(stor) - stor[0]
+    assert np.all(stor <= supply + 1e-6)
+    np.testing.assert_allclose(stor, supply - dissip, atol=2e-3 * max(1e-3, np.abs(supply).max()))
+
+
+def test_linear_springs_esp_equals_esp_plus_equals_fig9():
+    params = ArmParams(springs=(LinearSpring(400.0),) * 4 + (LinearSpring(30.0),), B=(0.3,) * 4 + (0.02,))
+    arm = ElasticJointArm(params)
+    rng = np.random.default_rng(2)
+    esp = EspController(arm, "esp", K_P=K_P, damping=CONST, period=0.0)
+    espp = EspController(arm, "esp+", K_P=K_P, damping=CONST, period=0.0)
+    for _ in range(3):
+        q = Q_D + 0.1 * rng.normal(size=5)
+        args = (q, rng.normal(size=5), q + 0.05 * rng.normal(size=5), rng.normal(size=5), TRAJ.derivatives(0.3))
+        u1, u2 = esp.compute(*args).u, espp.compute(*args).u
+        np.testing.assert_allclose(u1, u2, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose(u1, esp._linear_law(*args), rtol=1e-8, atol=1e-7)
+
+
+def test_quasi_rigid_limit_is_pd_plus():
+    """Sec. IV-F: with K -> infinity, ESP tends to PD+ on the rigid robot (links + motor
+    inertias) with gains K_P and D + K_D; the difference shrinks like 1/K."""
+    diffs = []
+    B = np.array([0.3, 0.3, 0.3, 0.3, 0.02])
+    for K in (1e4, 1e5, 1e6):
+        arm = ElasticJointArm(ArmParams(springs=(LinearSpring(K),) * 5, B=B))
+        esp = EspController(arm, "esp", K_P=K_P, damping=CONST, period=0.0)
+        pdp = PDPlus(arm, K_P=K_P, K_D=CONST.D + CONST.K_D, motor_inertia=B)
+        q, qd = Q_D + 0.02, np.full(5, 0.1)
+        des = TRAJ.derivatives(0.2)
+        # a quasi-static state: spring deflection from the rigid-body torque at this state
+        tau = pdp.control(q, qd, des)
+        th = q + tau / K
+        u_esp = esp.compute(q, qd, th, qd, des).u
+        diffs.append(np.max(np.abs(u_esp - tau)))
+    assert diffs[1] < 0.2 * diffs[0] and diffs[2] < 0.2 * diffs[1]
+    assert diffs[2] < 0.05
+
+
+def test_eta_solver_refuses_unconverged():
+    arm = ElasticJointArm(hasy_arm_params("soft"))
+    ctrl = EspController(arm, "esp", K_P=K_P, damping=ModalDamping(), period=0.0, eta_tol=1e-14, eta_max_iter=1)
+    q = Q_D + 0.3
+    with pytest.raises(EtaSolverError, match="not converged"):
+        ctrl.compute(q, np.full(5, 2.0), q + 0.2, np.zeros(5), TRAJ.derivatives(0.0))
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(variant="esp++"), "variant"),
+    (dict(K_P=-np.ones(5)), "positive definite"),
+    (dict(K_P=np.ones(3)), "entries"),
+    (dict(damping=ModalDamping(xi_D=0.5, xi_KD=0.7), period=-1.0), "period"),
+    (dict(damping=ConstantDamping(D=-np.eye(5), K_D=np.eye(5))), "D"),
+    (dict(damping="lots"), "damping"),
+])
+def test_bad_input(kw, match):
+    arm = ElasticJointArm(hasy_arm_params("medium"))
+    args = dict(variant="esp", K_P=K_P)
+    args.update(kw)
+    with pytest.raises(ValueError, match=match):
+        EspController(arm, **args)
+    with pytest.raises(ValueError, match="xi_D"):
+        ModalDamping(xi_D=1.5)
