@@ -1,0 +1,284 @@
+"""Experiments of Sec. VII-B of Keppler et al. (T-RO 2018) on the 5-DoF HASy-like arm:
+impact (Figs. 11-13), tracking (Fig. 14), disturbance while moving (Fig. 15).
+
+Controllers: "esp", "esp+" (``EspController``, modal damping xi_D = 0.5, xi_KD = 0.7,
+K_P = diag(1000, 900, 750, 750, 750), the paper's values) and "tomei" (``TomeiMotorPD`` with the
+same K_P and K_D = 2 * 0.7 * sqrt(B K_P), a choice: the paper gives no Tomei gains), all at
+1 kHz with the motor torque limits (65 Nm FSJ, 4 Nm BAVS) as saturations. Stiffness settings
+"soft", "medium", "stiff" = sigma 0, 5, 10 deg (Fig. 1).
+
+Impact model (documented substitute for the rope pendulum): a 3 kg mass on a 1 m rope
+released from 30 deg reaches v = sqrt(2 g L (1 - cos 30 deg)) = 1.62 m/s and hits the forearm
+0.2 m below the elbow, horizontally and perpendicular to the forearm. With the arm's link-side
+effective mass m_eff at that point and direction (computed from the model at the pose) and a
+restitution e = 0.5 (padded contact), the impulse is J = (1 + e) m m_eff / (m + m_eff) v,
+applied as a half-sine force of 10 ms duration (peak pi J / (2 tau)). During so short a
+contact the springs decouple the links from the motors, hence the link-side effective mass.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.primitives import LogVectorOutput
+
+from systems._validation import require_positive
+from systems.elastic.arm import ElasticJointArm, hasy_arm_params
+from systems.elastic.baselines import TomeiMotorPD
+from systems.elastic.esp import EspController, ModalDamping, PAPER_K_P
+from systems.elastic.trajectory import (
+    ConstantTrajectory,
+    DesiredTrajectorySource,
+    PointToPointTrajectory,
+    SumTrajectory,
+)
+from systems.simulation import make_simulator
+
+CONTROLLERS = ("esp", "esp+", "tomei")
+STIFFNESSES = ("soft", "medium", "stiff")
+#: Pose held in the impact experiment (shoulder raised, elbow bent) [rad].
+IMPACT_POSE = np.array([0.0, 0.5, 0.0, 1.2, 0.0])
+BAND_DEG = 1.0
+#: Unmodelled motor friction for ``friction=True`` (the paper's robot ran without friction
+#: compensation; its values are not given): viscous [Nm s/rad] and Coulomb [Nm] per joint.
+MOTOR_FRICTION = dict(motor_viscous=(0.5, 0.5, 0.5, 0.5, 0.02), motor_coulomb=(0.3, 0.3, 0.3, 0.3, 0.02))
+#: Joint speeds of the tracking experiment (Fig. 14) [deg/s].
+PAPER_TRACKING_SPEEDS_DEG = np.array([218.0, 79.0, 117.0, 128.0, 329.0])
+
+
+@dataclass(frozen=True)
+class ImpactParams:
+    """The pendulum impact (see module docstring)."""
+
+    mass: float = 3.0
+    rope_length: float = 1.0
+    release_angle_deg: float = 30.0
+    restitution: float = 0.5
+    duration: float = 0.01
+    time: float = 0.2
+    point_below_elbow: float = 0.2
+
+    @property
+    def speed(self) -> float:
+        return float(np.sqrt(2 * 9.81 * self.rope_length * (1 - np.cos(np.radians(self.release_angle_deg)))))
+
+
+class ForcePulse(LeafSystem):
+    """Half-sine force ``F(t) = F_peak sin(pi (t - t0) / tau)`` on a body point, as the abstract
+    ``externally applied spatial forces`` list of a MultibodyPlant."""
+
+    def __init__(self, body_index, p_BoBq_B, direction_W, peak: float, t0: float, tau: float):
+        super().__init__()
+        self._body = body_index
+        self._p = np.asarray(p_BoBq_B, float)
+        self._d = np.asarray(direction_W, float) / np.linalg.norm(direction_W)
+        self.peak, self.t0, self.tau = float(peak), float(t0), float(tau)
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       self._calc)
+
+    def force(self, t: float) -> float:
+        s = (t - self.t0) / self.tau
+        return self.peak * np.sin(np.pi * s) if 0.0 <= s <= 1.0 else 0.0
+
+    def _calc(self, context, output):
+        f = ExternallyAppliedSpatialForce()
+        f.body_index = self._body
+        f.p_BoBq_B = self._p
+        f.F_Bq_W = SpatialForce(np.zeros(3), self.force(context.get_time()) * self._d)
+        output.set_value([f])
+
+
+@dataclass
+class ExperimentResult:
+    """Logs (1 ms) and figures of an experiment.
+
+    Arrays: ``t``, ``q`` (n x N), ``q_desired``, ``theta``, ``u`` (applied, saturated motor torque),
+    ``joint_torque`` (psi). ``settle_time``: seconds from the event (impact or end of the push)
+    until every joint enters and stays in the +-1 deg band (inf if it never does);
+    ``peak_torque``: max |u| per joint; ``metadata``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    q_desired: np.ndarray
+    theta: np.ndarray
+    u: np.ndarray
+    joint_torque: np.ndarray
+    settle_time: float
+    peak_torque: np.ndarray
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def error_deg(self) -> np.ndarray:
+        return np.degrees(self.q - self.q_desired)
+
+    def save(self, path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {k: v for k, v in asdict(self).items() if isinstance(v, np.ndarray)}
+        np.savez(path, settle_time=self.settle_time, metadata=json.dumps(self.metadata, default=str), **arrays)
+        return path
+
+
+def settle_time(t, error_rad, t_event: float, band_deg: float = BAND_DEG) -> float:
+    """Time after ``t_event`` from which every joint error stays within +-band (inf if the last
+    sample is outside)."""
+    t = np.asarray(t)
+    out = np.any(np.abs(np.degrees(error_rad)) > band_deg, axis=0) & (t >= t_event)
+    if not np.any(out):
+        return 0.0
+    last = np.max(np.where(out)[0])
+    if last >= t.size - 1:
+        return float("inf")
+    return float(t[last + 1] - t_event)
+
+
+def make_controller(name: str, arm, *, period: float = 1e-3):
+    """The experiment's controller ``name`` in {"esp", "esp+", "tomei"} for ``arm``."""
+    if name in ("esp", "esp+"):
+        return EspController(arm, name, K_P=np.array(PAPER_K_P), damping=ModalDamping(0.5, 0.7), period=period,
+                             derivatives="stencil")
+    if name == "tomei":
+        B = arm.params.vector("B")
+        K_P = np.array(PAPER_K_P)
+        return TomeiMotorPD(arm, K_P=K_P, K_D=2 * 0.7 * np.sqrt(B * K_P), period=period)
+    raise ValueError(f"controller = {name!r} is not one of {CONTROLLERS}")
+
+
+def _check(controller, stiffness, duration):
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller = {controller!r} is not one of {CONTROLLERS}")
+    if stiffness not in STIFFNESSES:
+        raise ValueError(f"stiffness = {stiffness!r} is not one of {STIFFNESSES}")
+    require_positive("duration", duration)
+
+
+def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_period=1e-3, friction=False):
+    builder = DiagramBuilder()
+    arm = ElasticJointArm(hasy_arm_params(stiffness, **(MOTOR_FRICTION if friction else {})), builder=builder)
+    ctrl = builder.AddNamedSystem("controller", make_controller(controller, arm))
+    src = builder.AddNamedSystem("desired", DesiredTrajectorySource(trajectory))
+    builder.Connect(src.get_output_port(), ctrl.GetInputPort("desired_trajectory"))
+    for name in ("link_state", "motor_state"):
+        if ctrl.HasInputPort(name):
+            builder.Connect(arm.ports[name], ctrl.GetInputPort(name))
+    builder.Connect(ctrl.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
+    meta = {}
+    if pulse is not None:
+        pulse_sys, meta = pulse(arm)
+        builder.AddNamedSystem("impact", pulse_sys)
+        builder.Connect(pulse_sys.get_output_port(), arm.ports["external_spatial_force"])
+    logs = {k: LogVectorOutput(arm.ports[k], builder, log_period)
+            for k in ("link_state", "motor_state", "applied_motor_torque", "joint_torque")}
+    logs["desired"] = LogVectorOutput(src.get_output_port(), builder, log_period)
+    diagram = builder.Build()
+    sim = make_simulator(diagram, accuracy=1e-6, max_step_size=1e-3)
+    ctx = sim.get_mutable_context()
+    th0 = arm.static_equilibrium_motor_positions(q0)
+    arm.set_state(ctx, q0, trajectory.derivatives(0.0)[1], th0, trajectory.derivatives(0.0)[1])
+    sim.AdvanceTo(duration)
+    n = arm.params.n
+    L = {k: v.FindLog(ctx) for k, v in logs.items()}
+    t = L["link_state"].sample_times()
+    return t, dict(q=L["link_state"].data()[:n], theta=L["motor_state"].data()[:n],
+                   u=L["applied_motor_torque"].data(), joint_torque=L["joint_torque"].data(),
+                   q_desired=L["desired"].data()[:n]), meta
+
+
+def _impact_pulse(impact: ImpactParams, q_pose):
+    def make(arm):
+        plant = arm.plant
+        ctx = plant.CreateDefaultContext()
+        plant.SetPositions(ctx, arm.arm_instance, q_pose)
+        fore = plant.GetBodyByName("forearm", arm.arm_instance)
+        p = np.array([0.0, 0.0, -impact.point_below_elbow])
+        X = plant.EvalBodyPoseInWorld(ctx, fore)
+        axis = X.rotation().matrix()[:, 2]
+        d = np.cross([0.0, 0.0, 1.0], axis)
+        d /= np.linalg.norm(d)
+        J = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, fore.body_frame(), p,
+                                                    plant.world_frame(), plant.world_frame())
+        M = plant.CalcMassMatrix(ctx)
+        m_eff = 1.0 / float(d @ J @ np.linalg.solve(M, J.T) @ d)
+        m, v = impact.mass, impact.speed
+        impulse = (1 + impact.restitution) * m * m_eff / (m + m_eff) * v
+        peak = np.pi * impulse / (2 * impact.duration)
+        meta = dict(impact_speed=v, effective_mass=m_eff, impulse=impulse, peak_force=peak,
+                    direction=d.tolist(), point_forearm=p.tolist(), impact_time=impact.time)
+        return ForcePulse(fore.index(), p, d, peak, impact.time, impact.duration), meta
+    return make
+
+
+def run_impact_experiment(*, controller: str, stiffness: str, duration: float = 1.5, seed: int = 0,
+                          impact: ImpactParams = ImpactParams(), friction: bool = False) -> ExperimentResult:
+    """Figs. 11-13: the arm holds ``IMPACT_POSE`` and is hit on the forearm (module docstring).
+
+    ``seed`` is accepted for the public API; the experiment is deterministic (no noise model).
+    ``friction`` adds the unmodelled motor friction ``MOTOR_FRICTION`` to the plant.
+    """
+    _check(controller, stiffness, duration)
+    if not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"seed = {seed!r} must be an integer")
+    t, d, meta = _run(controller, stiffness, ConstantTrajectory(IMPACT_POSE), duration, IMPACT_POSE,
+                      pulse=_impact_pulse(impact, IMPACT_POSE), friction=friction)
+    t_event = impact.time + impact.duration
+    st = settle_time(t, d["q"] - d["q_desired"], t_event)
+    meta.update(controller=controller, stiffness=stiffness, duration=duration, seed=int(seed),
+                impact=asdict(impact), settle_from="end of the impact pulse", friction=friction)
+    return ExperimentResult(t=t, settle_time=st, peak_torque=np.max(np.abs(d["u"]), axis=1), metadata=meta, **d)
+
+
+def tracking_trajectory(q0=IMPACT_POSE, speeds_deg=PAPER_TRACKING_SPEEDS_DEG, move_time: float = 1.0,
+                        t_start: float = 0.2, pause: float = 0.4):
+    """Out-and-back ninth-order moves whose peak joint speeds are ``speeds_deg`` (Fig. 14):
+    amplitude Delta = v T 128 / 315 per joint."""
+    delta = np.radians(speeds_deg) * move_time * 128.0 / 315.0
+    q0 = np.asarray(q0, float)
+    out = PointToPointTrajectory(q0, q0 + delta, t_start, move_time)
+    back = PointToPointTrajectory(np.zeros_like(q0), -delta, t_start + move_time + pause, move_time)
+    return SumTrajectory(out, back)
+
+
+def run_tracking_experiment(*, controller: str, stiffness: str, duration: float = 3.0,
+                            friction: bool = False) -> ExperimentResult:
+    """Fig. 14: out-and-back moves with the paper's peak joint speeds; ``settle_time`` is
+    measured from the end of the return move. Without ``friction`` the plant equals the
+    controller's model and ESP tracks exactly (up to integration error)."""
+    _check(controller, stiffness, duration)
+    traj = tracking_trajectory()
+    t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, friction=friction)
+    t_end = 0.2 + 1.0 + 0.4 + 1.0
+    e = d["q"] - d["q_desired"]
+    meta.update(controller=controller, stiffness=stiffness, duration=duration, friction=friction,
+                peak_speed_deg=np.degrees(np.max(np.abs(np.gradient(d["q_desired"], t, axis=1)), axis=1)).tolist(),
+                max_error_deg=np.degrees(np.max(np.abs(e), axis=1)).tolist(),
+                rms_error_deg=np.degrees(np.sqrt(np.mean(e**2, axis=1))).tolist(), settle_from="end of the return move")
+    return ExperimentResult(t=t, settle_time=settle_time(t, e, t_end), peak_torque=np.max(np.abs(d["u"]), axis=1),
+                            metadata=meta, **d)
+
+
+def run_disturbance_experiment(*, controller: str, stiffness: str, duration: float = 3.0,
+                               push_force: float = 40.0, push_time: float = 1.0,
+                               push_duration: float = 0.15, friction: bool = False) -> ExperimentResult:
+    """Fig. 15: a push on the forearm (half-sine, ``push_force`` N peak) during a slower
+    out-and-back move (half the Fig. 14 speeds); ``settle_time`` from the end of the push."""
+    _check(controller, stiffness, duration)
+    traj = tracking_trajectory(speeds_deg=0.5 * PAPER_TRACKING_SPEEDS_DEG, move_time=1.2)
+
+    def pulse(arm):
+        fore = arm.plant.GetBodyByName("forearm", arm.arm_instance)
+        return (ForcePulse(fore.index(), [0.0, 0.0, -0.2], [0.0, 1.0, 0.0], push_force, push_time, push_duration),
+                dict(push_force=push_force, push_time=push_time, push_duration=push_duration))
+
+    t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, pulse=pulse, friction=friction)
+    meta.update(controller=controller, stiffness=stiffness, duration=duration, settle_from="end of the push",
+                friction=friction)
+    st = settle_time(t, d["q"] - d["q_desired"], push_time + push_duration)
+    return ExperimentResult(t=t, settle_time=st, peak_torque=np.max(np.abs(d["u"]), axis=1), metadata=meta, **d)
