@@ -151,3 +151,42 @@ class PDPlus(LeafSystem):
         x = self._link.Eval(context)
         d = self._des.Eval(context).reshape(5, n)
         discrete_state.get_mutable_vector(self._u).SetFromVector(self.control(x[:n], x[n:], d))
+
+
+class FeedbackLinearizationFSF(LeafSystem):
+    """Feedback-linearisation full-state feedback (24)-(28) for one elastic joint with a linear
+    spring K and no gravity, regulating q to 0: with x = [q, qdot, qddot, q^(3)] and
+    qddot = K (theta - q)/M, q^(3) = K (thetadot - qdot)/M (the joint model),
+    u = B M / K v + (B + M) qddot, v = -k x   (25), (27).
+
+    The default gains k are matched to the ESP gains at (M_ref, K_ref) (``gains.fl_reference_gains``).
+    """
+
+    def __init__(self, arm, k=None, *, period: float = CONTROL_PERIOD):
+        super().__init__()
+        from systems.elastic.gains import fl_reference_gains
+        from systems.elastic.springs import LinearSpring
+
+        if arm.params.n != 1 or not isinstance(arm.params.springs[0], LinearSpring):
+            raise ValueError("FeedbackLinearizationFSF needs a one-joint arm with a LinearSpring")
+        model = _ArmModel(arm)
+        M, _, _ = model.terms(np.zeros(1), np.zeros(1))
+        self.M = float(M[0, 0])
+        self.K = float(arm.params.springs[0].K)
+        self.B = float(arm.params.vector("B")[0])
+        self.k = np.asarray(fl_reference_gains(B=self.B) if k is None else k, float).reshape(4)
+        self._link = self.DeclareVectorInputPort("link_state", 2)
+        self._motor = self.DeclareVectorInputPort("motor_state", 2)
+        self._u = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(float(period), 0.0, self._update)
+        self.DeclareStateOutputPort("motor_torque", self._u)
+
+    def control(self, q, qdot, theta, thetadot) -> float:
+        M, K, B = self.M, self.K, self.B
+        x = np.array([q, qdot, K * (theta - q) / M, K * (thetadot - qdot) / M])
+        return B * M / K * float(-self.k @ x) + (B + M) * x[2]
+
+    def _update(self, context, discrete_state):
+        xl = self._link.Eval(context)
+        xm = self._motor.Eval(context)
+        discrete_state.get_mutable_vector(self._u).SetAtIndex(0, self.control(xl[0], xl[1], xm[0], xm[1]))
