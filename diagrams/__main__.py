@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import argparse
 import os
+
+import numpy as np
 import sys
 import time
 from pathlib import Path
@@ -65,12 +67,46 @@ def _dribble_cycle(args) -> None:
     print(f"wrote figures 11, 13-17, 19, stability_routes and table_I.md into {out}")
 
 
+def _esp_gains(args) -> None:
+    from diagrams import esp_figures as F
+
+    r = F.fig5_6_gains(args.out)
+    for name in ("esp", "fl"):
+        print(f"{name} gain ranges over M in [0.01, 1.1], K in [40, 900]:",
+              ", ".join(f"k{i + 1} [{lo:.3g}, {hi:.3g}]" for i, (lo, hi) in enumerate(r["ranges"][name])))
+    print(f"wrote fig05_gains.png, fig06_gain_cuts.png into {args.out}")
+
+
+def _esp_impact(args) -> None:
+    from diagrams import esp_figures as F
+
+    r = F.fig12_13_impact(args.out, stiffnesses=args.stiffness, duration=args.duration)
+    print(r["table"])
+    print(f"wrote fig12_impact.png, fig13_local_stiffness.png, impact_*.npz into {args.out}")
+
+
+def _esp_tracking(args) -> None:
+    from diagrams import esp_figures as F
+
+    r = F.fig14_15_tracking(args.out, stiffness=args.stiffness)
+    for c, res in r["tracking"].items():
+        rf, rd = r["tracking_friction"][c], r["disturbance"][c]
+        print(f"{c}: tracking max error {max(res.metadata['max_error_deg']):.3f} deg (ideal), "
+              f"{max(rf.metadata['max_error_deg']):.3f} deg (unmodelled friction); "
+              f"push rejected into +-1 deg after {rd.settle_time:.3f} s")
+    q = F.quasi_rigid_limit(args.out)
+    print("quasi-rigid limit, max |u_ESP - u_PD+| [Nm] for K =", q["K"].tolist(), ":", np.round(q["max_difference"], 5).tolist())
+    print(f"wrote fig14_tracking.png, fig15_disturbance.png, quasi_rigid_limit.png into {args.out}")
+
+
 def _demo(args) -> None:
     out = Path(args.out)
     ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0, html=True)
     _dribble_1dof(ns)
     ns = argparse.Namespace(out=str(out / "dribbling_cycle"), grid=args.grid, poincare_grid=0)
     _dribble_cycle(ns)
+    _esp_gains(argparse.Namespace(out=str(out / "esp")))
+    _esp_impact(argparse.Namespace(out=str(out / "esp"), stiffness=["medium"], duration=1.5))
 
 
 def main(argv=None) -> int:
@@ -95,7 +131,23 @@ def main(argv=None) -> int:
                         "(0: skip; each point takes about 1.6 s)")
     p.set_defaults(func=_dribble_cycle)
 
-    p = sub.add_parser("demo", help="the main demo: dribble-1dof and dribble-cycle into --out")
+    p = sub.add_parser("esp-gains", help="ESP vs feedback-linearisation gain analysis (Figs. 5-6)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=_esp_gains)
+
+    p = sub.add_parser("esp-impact", help="impact experiment, ESP / ESP+ / Tomei PD (Figs. 12-13)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--stiffness", nargs="+", default=["soft", "medium", "stiff"],
+                   choices=["soft", "medium", "stiff"], help="stiffness settings")
+    p.add_argument("--duration", type=float, default=2.0, help="simulated time [s]")
+    p.set_defaults(func=_esp_impact)
+
+    p = sub.add_parser("esp-tracking", help="tracking, push while moving, quasi-rigid limit (Figs. 14-15)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--stiffness", default="medium", choices=["soft", "medium", "stiff"])
+    p.set_defaults(func=_esp_tracking)
+
+    p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis) and ESP (gains, impact)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--grid", type=int, default=100, help="points per axis of the (A, T) maps")
     p.set_defaults(func=_demo)

@@ -62,3 +62,12 @@ def test_html_replay(tmp_path, monkeypatch):
         pytest.skip(f"Meshcat unavailable: {err}")
     html = path.read_text()
     assert "<html" in html.lower() and "animation" in html
+
+
+def test_esp_gains_cli(tmp_path):
+    assert main(["esp-gains", "--out", str(tmp_path)]) == 0
+    d = np.load(tmp_path / "fig05_06_gains.npz")
+    assert d["k_esp"].shape == d["k_fl"].shape and (tmp_path / "fig06_gain_cuts.png").exists()
+    out = subprocess.run([sys.executable, "-m", "diagrams", "--help"], capture_output=True, text=True, check=True)
+    for cmd in ("esp-gains", "esp-impact", "esp-tracking"):
+        assert cmd in out.stdout

@@ -1,0 +1,235 @@
+"""Figures of Keppler et al. (T-RO 2018) from the library: Figs. 5-6 (gain analysis), 12-13
+(impact experiment), 14 (tracking), 15 (disturbance while moving), the quasi-rigid limit and
+the settle-time table. Each function writes PNG and NPZ files into ``out`` and returns data.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from diagrams.esp_experiments import (
+    CONTROLLERS,
+    STIFFNESSES,
+    run_disturbance_experiment,
+    run_impact_experiment,
+    run_tracking_experiment,
+)
+from systems.elastic.gains import K_REF, M_REF, esp_gains, fl_gains, fl_reference_gains
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def fig5_6_gains(out, n: int = 60) -> dict:
+    """Figs. 5-6: ESP gains k^d and FL gains k^f over M in [0.01, 1.1] kg m^2 and
+    K in [40, 900] Nm/rad (log colour scale), and cuts through (M_ref, K_ref)."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    M = np.geomspace(0.01, 1.1, n)
+    K = np.geomspace(40.0, 900.0, n)
+    MM, KK = np.meshgrid(M, K)
+    kd = esp_gains(MM, KK)
+    kf = fl_gains(MM, KK, fl_reference_gains())
+    fig, ax = plt.subplots(2, 4, figsize=(15, 6.5), layout="constrained")
+    names = ("k1 (q)", "k2 (qdot)", "k3 (qddot)", "k4 (q^(3))")
+    for i in range(4):
+        for row, (kk, label) in enumerate(((kd, "ESP k^d"), (kf, "FL k^f"))):
+            a = ax[row, i]
+            vals = np.abs(kk[..., i])
+            pc = a.pcolormesh(M, K, np.log10(np.maximum(vals, 1e-6)), shading="auto", cmap="viridis",
+                              vmin=np.log10(max(np.abs(kf[..., i]).min(), 1e-6)), vmax=np.log10(np.abs(kf[..., i]).max()))
+            a.set_xscale("log")
+            a.set_yscale("log")
+            a.plot(M_REF, K_REF, "wo", mec="k")
+            a.set_title(f"{label}: {names[i]}", fontsize=9)
+            a.set_xlabel("M [kg m^2]")
+            a.set_ylabel("K [Nm/rad]")
+            fig.colorbar(pc, ax=a, label="log10 |gain|")
+    fig.suptitle("Fig. 5: full-state-feedback gains, ESP vs feedback linearisation (equal at the white dot)")
+    fig.savefig(out / "fig05_gains.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(2, 4, figsize=(15, 6), layout="constrained")
+    for i in range(4):
+        ax[0, i].loglog(M, np.abs(esp_gains(M, K_REF)[..., i]), label="ESP")
+        ax[0, i].loglog(M, np.abs(fl_gains(M, K_REF, fl_reference_gains())[..., i]), label="FL")
+        ax[0, i].axvline(M_REF, color="0.6", ls=":")
+        ax[0, i].set_xlabel("M [kg m^2] (K = K_ref)")
+        ax[1, i].loglog(K, np.abs(esp_gains(M_REF, K)[..., i]), label="ESP")
+        ax[1, i].loglog(K, np.abs(fl_gains(M_REF, K, fl_reference_gains())[..., i]), label="FL")
+        ax[1, i].axvline(K_REF, color="0.6", ls=":")
+        ax[1, i].set_xlabel("K [Nm/rad] (M = M_ref)")
+        ax[0, i].set_title(names[i], fontsize=9)
+        for a in ax[:, i]:
+            a.grid(alpha=0.3, which="both")
+    ax[0, 0].legend()
+    fig.suptitle("Fig. 6: cuts through the reference point (|gain|, log scales)")
+    fig.savefig(out / "fig06_gain_cuts.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / "fig05_06_gains.npz", M=M, K=K, k_esp=kd, k_fl=kf)
+    return dict(M=M, K=K, k_esp=kd, k_fl=kf,
+                ranges={"esp": [(float(np.abs(kd[..., i]).min()), float(np.abs(kd[..., i]).max())) for i in range(4)],
+                        "fl": [(float(kf[..., i].min()), float(kf[..., i].max())) for i in range(4)]})
+
+
+def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, duration: float = 2.0) -> dict:
+    """Figs. 12-13: impact experiment; link errors and motor torques per controller and stiffness,
+    local spring stiffness over time; returns the results and a settle-time table."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    res = {}
+    for s in stiffnesses:
+        for c in controllers:
+            _log(f"impact experiment: {c}, {s}")
+            res[(c, s)] = run_impact_experiment(controller=c, stiffness=s, duration=duration)
+            res[(c, s)].save(out / f"impact_{c.replace('+', 'plus')}_{s}.npz")
+    fig, ax = plt.subplots(2 * len(stiffnesses), len(controllers), figsize=(4.2 * len(controllers), 3.0 * 2 * len(stiffnesses)),
+                           sharex=True, squeeze=False, layout="constrained")
+    for i, s in enumerate(stiffnesses):
+        for j, c in enumerate(controllers):
+            r = res[(c, s)]
+            a, b = ax[2 * i, j], ax[2 * i + 1, j]
+            a.plot(r.t, r.error_deg.T)
+            a.axhspan(-1, 1, color="0.9")
+            a.set_ylim(-10, 10)
+            a.set_title(f"{c}, {s}: settle {r.settle_time:.3f} s", fontsize=9)
+            a.set_ylabel("q - q_d [deg]")
+            b.plot(r.t, r.u.T)
+            b.set_ylabel("u [Nm]")
+    for a in ax[-1]:
+        a.set_xlabel("t [s]")
+    fig.suptitle("Fig. 12: impact on the forearm (3 kg pendulum); +-1 deg band shaded")
+    fig.savefig(out / "fig12_impact.png", dpi=100)
+    plt.close(fig)
+    # Fig. 13: local stiffness kappa(theta - q) of each joint (ESP+ runs)
+    from systems.elastic.arm import hasy_arm_params
+    from systems.elastic.springs import SpringSet
+
+    fig, ax = plt.subplots(1, len(stiffnesses), figsize=(4.5 * len(stiffnesses), 3.4), squeeze=False, layout="constrained")
+    for i, s in enumerate(stiffnesses):
+        c = "esp+" if "esp+" in controllers else controllers[0]
+        r = res[(c, s)]
+        S = SpringSet(hasy_arm_params(s).springs)
+        kap = np.array([S.stiffness(r.theta[:, k] - r.q[:, k]) for k in range(r.t.size)]).T
+        ax[0, i].semilogy(r.t, kap.T)
+        ax[0, i].set_title(f"local stiffness, {c}, {s}", fontsize=9)
+        ax[0, i].set_xlabel("t [s]")
+        ax[0, i].set_ylabel("kappa [Nm/rad]")
+    fig.suptitle("Fig. 13: local joint stiffness during the impact experiment")
+    fig.savefig(out / "fig13_local_stiffness.png", dpi=100)
+    plt.close(fig)
+    table = settle_table_markdown(res, controllers, stiffnesses)
+    (out / "impact_settle_times.md").write_text(table)
+    return dict(results=res, table=table)
+
+
+def settle_table_markdown(res, controllers, stiffnesses) -> str:
+    lines = ["| stiffness | " + " | ".join(f"{c}: settle [s] / peak |u| joint 1-4 [Nm]" for c in controllers) + " |",
+             "|---|" + "---|" * len(controllers)]
+    for s in stiffnesses:
+        cells = []
+        for c in controllers:
+            r = res[(c, s)]
+            st = "never" if not np.isfinite(r.settle_time) else f"{r.settle_time:.3f}"
+            cells.append(f"{st} / {np.max(r.peak_torque[:4]):.1f}")
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append("Settle time: from the end of the impact pulse until every joint stays within +-1 deg "
+                 "(paper: < 0.25 s for ESP and ESP+ at medium stiffness). Peak |u| is limited to 65 Nm.")
+    return "\n".join(lines) + "\n"
+
+
+def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium") -> dict:
+    """Fig. 14 (tracking with the paper's joint speeds, ideal and with unmodelled motor friction)
+    and Fig. 15 (push while moving)."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    track, track_f, dist = {}, {}, {}
+    for c in controllers:
+        _log(f"tracking / disturbance experiments: {c}, {stiffness}")
+        track[c] = run_tracking_experiment(controller=c, stiffness=stiffness)
+        track_f[c] = run_tracking_experiment(controller=c, stiffness=stiffness, friction=True)
+        dist[c] = run_disturbance_experiment(controller=c, stiffness=stiffness)
+    fig, ax = plt.subplots(3, len(controllers), figsize=(4.4 * len(controllers), 8), sharex=True, squeeze=False,
+                           layout="constrained")
+    for j, c in enumerate(controllers):
+        ax[0, j].plot(track[c].t, np.degrees(track[c].q_desired).T)
+        ax[0, j].set_title(f"{c}: desired [deg]", fontsize=9)
+        ax[1, j].plot(track[c].t, track[c].error_deg.T)
+        ax[1, j].set_title(f"error, ideal plant: max {max(track[c].metadata['max_error_deg']):.2f} deg", fontsize=9)
+        ax[2, j].plot(track_f[c].t, track_f[c].error_deg.T)
+        ax[2, j].set_title(f"error, unmodelled friction: max {max(track_f[c].metadata['max_error_deg']):.2f} deg",
+                           fontsize=9)
+        ax[2, j].set_xlabel("t [s]")
+    fig.suptitle(f"Fig. 14: tracking, peak speeds {np.round(track[controllers[0]].metadata['peak_speed_deg'])} deg/s")
+    fig.savefig(out / "fig14_tracking.png", dpi=100)
+    plt.close(fig)
+    fig, ax = plt.subplots(2, len(controllers), figsize=(4.4 * len(controllers), 5.5), sharex=True, squeeze=False,
+                           layout="constrained")
+    for j, c in enumerate(controllers):
+        r = dist[c]
+        ax[0, j].plot(r.t, r.error_deg.T)
+        ax[0, j].axhspan(-1, 1, color="0.9")
+        ax[0, j].set_title(f"{c}: back in +-1 deg {r.settle_time:.3f} s after the push", fontsize=9)
+        ax[1, j].plot(r.t, r.joint_torque.T)
+        ax[1, j].set_ylabel("joint torque [Nm]")
+        ax[1, j].set_xlabel("t [s]")
+    fig.suptitle("Fig. 15: push on the forearm while moving")
+    fig.savefig(out / "fig15_disturbance.png", dpi=100)
+    plt.close(fig)
+    return dict(tracking=track, tracking_friction=track_f, disturbance=dist)
+
+
+def quasi_rigid_limit(out, stiffnesses=(1e3, 1e4, 1e5, 1e6)) -> dict:
+    """Sec. IV-F: max |u_ESP - u_PD+| along a tracking trajectory as the (linear) joint
+    stiffness grows; PD+ on the rigid robot with motor inertias, gains K_P and D + K_D."""
+    from systems.elastic.arm import ArmParams, ElasticJointArm
+    from systems.elastic.baselines import PDPlus
+    from systems.elastic.esp import ConstantDamping, EspController
+    from systems.elastic.springs import LinearSpring
+    from systems.elastic.trajectory import SinusoidTrajectory
+
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    B = np.array([0.3, 0.3, 0.3, 0.3, 0.02])
+    K_P = np.array([300.0, 300.0, 200.0, 200.0, 20.0])
+    damp = ConstantDamping(D=np.diag([3.0, 3.0, 1.0, 1.5, 0.2]), K_D=np.diag([20.0, 20.0, 15.0, 15.0, 2.0]))
+    traj = SinusoidTrajectory([0.3, 0.9, -0.2, 1.0, 0.2], 0.2, 2.0)
+    diffs = []
+    for K in stiffnesses:
+        arm = ElasticJointArm(ArmParams(springs=(LinearSpring(K),) * 5, B=B))
+        esp = EspController(arm, "esp", K_P=K_P, damping=damp, period=0.0, derivatives="stencil")
+        pdp = PDPlus(arm, K_P=K_P, K_D=damp.D + damp.K_D, motor_inertia=B)
+        worst = 0.0
+        for t in np.linspace(0, 2.0, 21):
+            des = traj.derivatives(t)
+            q, qd = des[0] + 0.02, des[1] + 0.05
+            tau = pdp.control(q, qd, des)
+            worst = max(worst, float(np.max(np.abs(esp.compute(q, qd, q + tau / K, qd, des).u - tau))))
+        diffs.append(worst)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.loglog(stiffnesses, diffs, "o-")
+    ax.set_xlabel("joint stiffness K [Nm/rad]")
+    ax.set_ylabel("max |u_ESP - u_PD+| [Nm]")
+    ax.set_title("Quasi-rigid limit (Sec. IV-F)")
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    fig.savefig(out / "quasi_rigid_limit.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / "quasi_rigid_limit.npz", K=np.array(stiffnesses), max_difference=np.array(diffs))
+    return dict(K=np.array(stiffnesses), max_difference=np.array(diffs))
