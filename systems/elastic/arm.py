@@ -31,6 +31,7 @@ from systems.elastic.springs import (
     BAVS_TORQUE_LIMIT,
     FSJ_TORQUE_LIMIT,
     SpringCharacteristic,
+    SpringSet,
     bavs_joint,
     floating_spring_joint,
 )
@@ -138,6 +139,10 @@ class ElasticTransmission(LeafSystem):
         self._fc = params.vector("motor_coulomb")
         self._lim = params.vector("torque_limits")
         self._springs = params.springs
+        try:
+            self._spring_set = SpringSet(params.springs)
+        except ValueError:
+            self._spring_set = None  # other characteristics: evaluated joint by joint
         self.DeclareContinuousState(n, n, 0)
         self._u_port = self.DeclareVectorInputPort("motor_torque", n)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
@@ -147,7 +152,15 @@ class ElasticTransmission(LeafSystem):
 
     def spring_torque(self, phi) -> np.ndarray:
         """psi(phi) per joint."""
+        if self._spring_set is not None:
+            return self._spring_set.torque(phi)
         return np.array([s.torque(p) for s, p in zip(self._springs, phi)], dtype=float)
+
+    def spring_inverse(self, tau) -> np.ndarray:
+        """psi^-1(tau) per joint."""
+        if self._spring_set is not None:
+            return self._spring_set.inverse(np.asarray(tau, float))
+        return np.array([s.inverse(t) for s, t in zip(self._springs, tau)], dtype=float)
 
     def _joint_torque(self, context):
         x = context.get_continuous_state_vector().CopyToVector()
@@ -260,7 +273,7 @@ class ElasticJointArm:
         """theta with psi(theta - q) = g(q): the motor positions that hold the links at q."""
         ctx = self.plant.CreateDefaultContext()
         _, _, g = self.link_dynamics_terms(ctx, np.asarray(q, float), np.zeros(self.params.n))
-        return np.asarray(q, float) + np.array([s.inverse(gi) for s, gi in zip(self.params.springs, g)])
+        return np.asarray(q, float) + self.transmission.spring_inverse(g)
 
 
 def _arm_joints(plant, instance):

@@ -90,7 +90,7 @@ class TomeiMotorPD(LeafSystem):
         self.K_P = spd_matrix("K_P", K_P, n)
         self.K_D = spd_matrix("K_D", K_D, n)
         self.period = float(period)
-        self._springs = arm.params.springs
+        self._inverse = arm.transmission.spring_inverse
         self._motor = self.DeclareVectorInputPort("motor_state", 2 * n)
         self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
         self._u = self.DeclareDiscreteState(n)
@@ -100,7 +100,7 @@ class TomeiMotorPD(LeafSystem):
     def motor_setpoint(self, q_d):
         """theta_d = q_d + psi^-1(g(q_d)) and g(q_d)."""
         g = self.model.gravity(q_d)
-        return q_d + np.array([s.inverse(gi) for s, gi in zip(self._springs, g)]), g
+        return q_d + self._inverse(g), g
 
     def control(self, theta, thetadot, q_d):
         """u = -K_P (theta - theta_d) - K_D thetadot + g(q_d)."""
