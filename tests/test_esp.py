@@ -57,8 +57,9 @@ def _terms_along(ctrl, t, X, Th, tau_ext=None):
 
 
 def test_closed_loop_realises_37_and_52_or_60(loop):
-    """Along the simulation the link dynamics (37) hold to 1e-7 of the spring torque and the
-    motor dynamics (52) (ESP) / (60) (ESP+) to the accuracy of the differences used here."""
+    """Along the simulation the link dynamics (37) and the motor dynamics (52) (ESP) / (60)
+    (ESP+) hold to the accuracy of the second-order differences of the logs used here
+    (measured: 2.1e-5 and 1.3e-4 / 2.0e-4 Nm against spring torques up to 2.45 Nm)."""
     variant, (arm, ctrl, t, X, Th) = loop
     T = _terms_along(ctrl, t, X, Th)
     dt = t[1] - t[0]
@@ -87,8 +88,8 @@ def test_closed_loop_realises_37_and_52_or_60(loop):
             r_motor.append(B * etadd[k] + psi_e[k] - rhs)
         else:
             r_motor.append(A[k] * B * A[k] * etadd[k] + A[k] * B * Adot[k] * etad[k] + psi_e[k] - rhs)
-    assert np.max(np.abs(r37)) < 1e-3 * scale
-    assert np.max(np.abs(r_motor)) < 1e-3 * scale
+    assert np.max(np.abs(r37)) < 5e-5 * scale
+    assert np.max(np.abs(r_motor)) < 2e-4 * scale
     # ... and tracking converges.
     e_end = X[:5, -1] - TRAJ.derivatives(t[-1])[0]
     assert np.max(np.abs(e_end)) < 0.05 * 0.05 + 1e-3
@@ -192,3 +193,14 @@ def test_bad_input(kw, match):
         EspController(arm, **args)
     with pytest.raises(ValueError, match="xi_D"):
         ModalDamping(xi_D=1.5)
+
+
+@pytest.mark.parametrize("variant", ["esp", "esp+"])
+def test_uniform_convergence_from_large_errors(variant):
+    """From 0.5 rad link errors (and motors at rest elsewhere) with the paper's modal damping,
+    the discrete 1 kHz loop converges to the trajectory (no saturation)."""
+    arm, ctrl, t, X, Th = _loop(variant, damping=ModalDamping(), period=1e-3, dt=1e-3, duration=3.0,
+                                x0_offset=0.5)
+    e = np.abs(X[:5] - np.array([TRAJ.derivatives(tt)[0] for tt in t]).T)
+    assert e[:, 0].max() == pytest.approx(0.5)
+    assert e[:, t > 2.5].max() < 1e-4
