@@ -8,8 +8,12 @@ MultibodyPlant loaded from ``urdf/`` whose actuation input receives the joint to
 side (inertia B, springs psi, optional joint damping d_J in parallel to the spring, optional
 motor friction f_M, motor torque saturation) is the LeafSystem ``ElasticTransmission``. This
 route takes any spring characteristic psi (the DLR FSJ/BAVS springs are nonlinear), so it is
-used for every joint type; an all-Drake route with ``RevoluteSpring`` would only cover linear
-springs. d_J = 0 and f_M = 0 reproduce (1)-(2) exactly.
+used for every joint type. The all-Drake route (b), rotor bodies with reflected inertia and a
+``RevoluteSpring`` per joint, is not used even for linear springs: a rotor body mounted on the
+preceding link adds the rotor-link inertial (gyroscopic) coupling of the complete elastic-joint
+model, whereas (1)-(2) are the reduced model of [13] ("the angular part of the kinetic energy
+of each rotor is due only to its own rotation") that the ESP derivation and the controllers'
+model assume. d_J = 0 and f_M = 0 reproduce (1)-(2) exactly.
 
 Diagram ports (``ElasticJointArm``):
     input  ``motor_torque`` (n): u [Nm], saturated at the motor torque limits.
