@@ -52,14 +52,14 @@ def test_pd_plus_equals_inverse_dynamics_plus_pd():
     q, qd = Q_D + 0.1 * rng.normal(size=5), rng.normal(size=5)
     des = SinusoidTrajectory(Q_D, 0.2, 3.0).derivatives(0.4)
     u = pdp.control(q, qd, des)
-    M, _, g = pdp.model.terms(q, qd)
-    Cqd = pdp.model.coriolis_times(q, qd, des[1])
-    np.testing.assert_allclose(u, M @ des[2] + Cqd + g - 300.0 * (q - des[0]) - 20.0 * (qd - des[1]))
+    M, Cv, g = pdp.model.terms(q, qd)
+    Cqd = pdp.model.coriolis(q, qd, des[1])
+    np.testing.assert_allclose(u, M @ des[2] + Cqd + g - 300.0 * (q - des[0]) - 20.0 * (qd - des[1]), atol=1e-9)
     # Christoffel C: C(q, v) v equals the bias term, and Mdot = C + C^T along v.
-    np.testing.assert_allclose(pdp.model.coriolis_times(q, qd, qd), pdp.model.bias(q, qd), atol=1e-10)
+    np.testing.assert_allclose(pdp.model.coriolis(q, qd, qd), Cv, atol=1e-10)
     h = 1e-6
     Mdot = (pdp.model.terms(q + h * qd, qd)[0] - pdp.model.terms(q - h * qd, qd)[0]) / (2 * h)
-    C = np.column_stack([pdp.model.coriolis_times(q, qd, e) for e in np.eye(5)])
+    C = np.column_stack([pdp.model.coriolis(q, qd, e) for e in np.eye(5)])
     np.testing.assert_allclose(Mdot, C + C.T, atol=1e-6)
 
 

@@ -81,7 +81,7 @@ def test_closed_loop_realises_37_and_52_or_60(loop):
     for k in range(5, t.size - 5):
         q, qd = X[:5, k], X[5:, k]
         M, _, _ = model.terms(q, qd)
-        Cqt = model.F(q, qd, 0 * q, qtd[k]) - model.F(q, qd, 0 * q, 0 * q)  # C(q, qdot) qtildedot
+        Cqt = model.coriolis(q, qd, qtd[k])
         r37.append(M @ qtdd[k] + Cqt + CONST.D @ qtd[k] - psi_e[k])
         rhs = -CONST.K_D @ etad[k] - K_P * eta[k]
         if variant == "esp":

@@ -11,16 +11,19 @@ desired trajectory input.
 u = M(q) qddot_d + C(q, qdot) qdot_d + g(q) - K_P (q - q_d) - K_D (qdot - qdot_d), which is
 the quasi-rigid limit of ESP/ESP+ (Sec. IV-F). C(q, qdot) qdot_d with Christoffel-symbol C is
 obtained from Drake's bias term c(q, v) = C(q, v) v by polarisation:
-C(q, a) b = (c(q, a + b) - c(q, a - b)) / 4 (C is bilinear and symmetric in its arguments).
+C(q, a) b = (c(q, a + b) - c(q, a - b)) / 4 (C is bilinear and symmetric in its arguments); this
+is ``LinkModel.F``.
 
 Both read ``link_state`` [q, qdot] (PD+) or ``motor_state`` [theta, thetadot] (Tomei) and
 ``desired_trajectory`` (5n, see ``systems.elastic.trajectory``) and output ``motor_torque``
-(held between the 1 kHz updates). Model terms come from a private context of the arm's plant.
+(held between the 1 kHz updates). Model terms come from ``systems.elastic.link_model.LinkModel``.
 """
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
+
+from systems.elastic.link_model import LinkModel
 
 CONTROL_PERIOD = 1e-3
 
@@ -45,35 +48,27 @@ def spd_matrix(name: str, value, n: int) -> np.ndarray:
     return a
 
 
-class _ArmModel:
-    """Private, mutable-free view of an ``ElasticJointArm``'s link model for controllers."""
+class _GainController(LeafSystem):
+    """Shared set-up of the 1 kHz baselines: link model, SPD gains, held torque output."""
 
-    def __init__(self, arm):
-        self.arm = arm
-        self.plant = arm.plant
-        self.instance = arm.arm_instance
-        self.n = arm.params.n
-        self.context = self.plant.CreateDefaultContext()
+    def __init__(self, arm, K_P, K_D, period: float):
+        super().__init__()
+        self.model = LinkModel(arm)
+        n = self.model.n
+        self.n = n
+        self.K_P = spd_matrix("K_P", K_P, n)
+        self.K_D = spd_matrix("K_D", K_D, n)
+        self.period = float(period)
+        self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
+        self._u = self.DeclareDiscreteState(n)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+        self.DeclareStateOutputPort("motor_torque", self._u)
 
-    def terms(self, q, v):
-        """M(q), c(q, v) = C(q, v) v, g(q) (paper's sign convention)."""
-        return self.arm.link_dynamics_terms(self.context, q, v)
-
-    def gravity(self, q):
-        self.plant.SetPositions(self.context, self.instance, q)
-        return -self.plant.CalcGravityGeneralizedForces(self.context)
-
-    def bias(self, q, v):
-        self.plant.SetPositions(self.context, self.instance, q)
-        self.plant.SetVelocities(self.context, self.instance, v)
-        return self.plant.CalcBiasTerm(self.context)
-
-    def coriolis_times(self, q, a, b):
-        """C(q, a) b with the Christoffel-symbol C, by polarisation of the bias term."""
-        return 0.25 * (self.bias(q, a + b) - self.bias(q, a - b))
+    def _update(self, context, discrete_state):  # pragma: no cover - overridden
+        raise NotImplementedError
 
 
-class TomeiMotorPD(LeafSystem):
+class TomeiMotorPD(_GainController):
     """Tomei's motor PD with gravity compensation (see module docstring).
 
     Args:
@@ -83,23 +78,13 @@ class TomeiMotorPD(LeafSystem):
     """
 
     def __init__(self, arm, K_P, K_D, *, period: float = CONTROL_PERIOD):
-        super().__init__()
-        self.model = _ArmModel(arm)
-        n = self.model.n
-        self.n = n
-        self.K_P = spd_matrix("K_P", K_P, n)
-        self.K_D = spd_matrix("K_D", K_D, n)
-        self.period = float(period)
+        super().__init__(arm, K_P, K_D, period)
         self._inverse = arm.transmission.spring_inverse
-        self._motor = self.DeclareVectorInputPort("motor_state", 2 * n)
-        self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
-        self._u = self.DeclareDiscreteState(n)
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
-        self.DeclareStateOutputPort("motor_torque", self._u)
+        self._motor = self.DeclareVectorInputPort("motor_state", 2 * self.n)
 
     def motor_setpoint(self, q_d):
         """theta_d = q_d + psi^-1(g(q_d)) and g(q_d)."""
-        g = self.model.gravity(q_d)
+        g = self.model.terms(q_d, np.zeros(self.n))[2]
         return q_d + self._inverse(g), g
 
     def control(self, theta, thetadot, q_d):
@@ -114,7 +99,7 @@ class TomeiMotorPD(LeafSystem):
         discrete_state.get_mutable_vector(self._u).SetFromVector(self.control(xm[:n], xm[n:], q_d))
 
 
-class PDPlus(LeafSystem):
+class PDPlus(_GainController):
     """PD+ of Paden and Panja (rigid-robot tracking), the quasi-rigid limit of ESP.
 
     Args:
@@ -123,27 +108,17 @@ class PDPlus(LeafSystem):
     """
 
     def __init__(self, arm, K_P, K_D, *, period: float = CONTROL_PERIOD, motor_inertia=None):
-        super().__init__()
-        self.model = _ArmModel(arm)
-        n = self.model.n
-        self.n = n
-        self.K_P = spd_matrix("K_P", K_P, n)
-        self.K_D = spd_matrix("K_D", K_D, n)
-        self.period = float(period)
+        super().__init__(arm, K_P, K_D, period)
+        n = self.n
         # Optional reflected motor inertias added to M (the rigid limit of an elastic arm).
         self.motor_inertia = np.zeros(n) if motor_inertia is None else np.asarray(motor_inertia, float).reshape(n)
         self._link = self.DeclareVectorInputPort("link_state", 2 * n)
-        self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
-        self._u = self.DeclareDiscreteState(n)
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
-        self.DeclareStateOutputPort("motor_torque", self._u)
 
     def control(self, q, qdot, desired):
         """u = M qddot_d + C(q, qdot) qdot_d + g - K_P qtilde - K_D qtildedot."""
         q_d, qdot_d, qddot_d = desired[0], desired[1], desired[2]
-        M, _, g = self.model.terms(q, qdot)
-        M = M + np.diag(self.motor_inertia)
-        return (M @ qddot_d + self.model.coriolis_times(q, qdot, qdot_d) + g
+        # g + M qddot_d + C(q, qdot) qdot_d is F of the link model, plus B qddot_d
+        return (self.model.F(q, qdot, qddot_d, qdot_d) + self.motor_inertia * qddot_d
                 - self.K_P @ (q - q_d) - self.K_D @ (qdot - qdot_d))
 
     def _update(self, context, discrete_state):
@@ -169,8 +144,7 @@ class FeedbackLinearizationFSF(LeafSystem):
 
         if arm.params.n != 1 or not isinstance(arm.params.springs[0], LinearSpring):
             raise ValueError("FeedbackLinearizationFSF needs a one-joint arm with a LinearSpring")
-        model = _ArmModel(arm)
-        M, _, _ = model.terms(np.zeros(1), np.zeros(1))
+        M, _, _ = LinkModel(arm).terms(np.zeros(1), np.zeros(1))
         self.M = float(M[0, 0])
         self.K = float(arm.params.springs[0].K)
         self.B = float(arm.params.vector("B")[0])

@@ -94,6 +94,11 @@ class LinkModel:
         g = -self.plant.CalcGravityGeneralizedForces(self.context)
         return 0.25 * (self._id(q, v + w, 2 * a) - self._id(q, v - w, -2 * a)) + g
 
+    def coriolis(self, q, v, w):
+        """C(q, v) w with the Christoffel-symbol C (C(q, v) v is the bias term)."""
+        z = np.zeros(self.n)
+        return self.F(q, v, z, w) - self.F(q, v, z, z)
+
     # ---- AutoDiffXd (one derivative direction: d/dt) -----------------------------------
     def _ad(self, x, xdot):
         return InitializeAutoDiff(np.asarray(x, float), np.asarray(xdot, float).reshape(-1, 1)).ravel()

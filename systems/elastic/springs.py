@@ -36,6 +36,22 @@ import numpy as np
 from systems._validation import require_positive, require_range
 
 
+def _progressive_derivatives(phi, k0, tau_c, phi_c, order: int) -> list:
+    """[psi, psi', ..., psi^(order)] of psi = k0 phi + tau_c sinh(phi / phi_c) (vectorised)."""
+    phi = np.asarray(phi, dtype=float)
+    s = phi / phi_c
+    sh, ch = np.sinh(s), np.cosh(s)
+    out = [k0 * phi + tau_c * sh]
+    for k in range(1, order + 1):
+        out.append(tau_c / phi_c**k * (ch if k % 2 == 1 else sh) + (k0 if k == 1 else 0.0))
+    return out
+
+
+def _progressive_potential(phi, k0, tau_c, phi_c):
+    phi = np.asarray(phi, dtype=float)
+    return 0.5 * k0 * phi * phi + tau_c * phi_c * (np.cosh(phi / phi_c) - 1.0)
+
+
 class SpringInverseError(ValueError):
     """psi^-1 did not converge within its iteration bound (never returned as a value)."""
 
@@ -171,18 +187,10 @@ class ProgressiveSpring(SpringCharacteristic):
         return float(self.k0 + self.tau_c / self.phi_c)
 
     def derivatives(self, phi, order: int = 1) -> list:
-        phi = np.asarray(phi, dtype=float)
-        s = phi / self.phi_c
-        sh, ch = np.sinh(s), np.cosh(s)
-        out = [self.k0 * phi + self.tau_c * sh]
-        for k in range(1, order + 1):
-            base = self.tau_c / self.phi_c**k * (ch if k % 2 == 1 else sh)
-            out.append(base + (self.k0 if k == 1 else 0.0))
-        return out
+        return _progressive_derivatives(phi, self.k0, self.tau_c, self.phi_c, order)
 
     def potential(self, phi):
-        phi = np.asarray(phi, dtype=float)
-        return 0.5 * self.k0 * phi * phi + self.tau_c * self.phi_c * (np.cosh(phi / self.phi_c) - 1.0)
+        return _progressive_potential(phi, self.k0, self.tau_c, self.phi_c)
 
 
 #: Torque limits of the DLR Hand Arm System motors (Sec. VII-B).
@@ -250,14 +258,7 @@ class SpringSet:
         self.is_linear = bool(np.all(self._tc == 0.0))
 
     def derivatives(self, phi, order: int = 1) -> np.ndarray:
-        phi = np.asarray(phi, dtype=float)
-        s = phi / self._pc
-        sh, ch = np.sinh(s), np.cosh(s)
-        out = [self._k0 * phi + self._tc * sh]
-        for k in range(1, order + 1):
-            base = self._tc / self._pc**k * (ch if k % 2 == 1 else sh)
-            out.append(base + (self._k0 if k == 1 else 0.0))
-        return np.array(out)
+        return np.array(_progressive_derivatives(phi, self._k0, self._tc, self._pc, order))
 
     def torque(self, phi) -> np.ndarray:
         return self.derivatives(phi, 0)[0]
@@ -266,8 +267,7 @@ class SpringSet:
         return self.derivatives(phi, 1)[1]
 
     def potential(self, phi) -> np.ndarray:
-        phi = np.asarray(phi, dtype=float)
-        return 0.5 * self._k0 * phi * phi + self._tc * self._pc * (np.cosh(phi / self._pc) - 1.0)
+        return _progressive_potential(phi, self._k0, self._tc, self._pc)
 
     def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
         """Joint-wise psi^-1 by Newton from the upper bound
