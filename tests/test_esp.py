@@ -177,6 +177,16 @@ def test_eta_solver_refuses_unconverged():
         ctrl.compute(q, np.full(5, 2.0), q + 0.2, np.zeros(5), TRAJ.derivatives(0.0))
 
 
+def test_wrong_sizes_at_evaluation():
+    arm = ElasticJointArm(hasy_arm_params("medium"))
+    c = EspController(arm, "esp", K_P=K_P)
+    good = (Q_D, np.zeros(5), Q_D, np.zeros(5), TRAJ.derivatives(0.0))
+    with pytest.raises(ValueError, match="theta"):
+        c.compute(good[0], good[1], np.zeros(4), good[3], good[4])
+    with pytest.raises(ValueError, match="desired"):
+        c.compute(*good[:4], np.zeros((3, 5)))
+
+
 @pytest.mark.parametrize("kw,match", [
     (dict(variant="esp++"), "variant"),
     (dict(K_P=-np.ones(5)), "positive definite"),

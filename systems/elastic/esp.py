@@ -100,6 +100,13 @@ class EspTerms:
     extra: dict = field(default_factory=dict)
 
 
+def _checked(name: str, value, n: int) -> np.ndarray:
+    v = np.asarray(value, dtype=float).ravel()
+    if v.size != n or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be {n} finite values; got {np.shape(value)}")
+    return v
+
+
 def sqrtm_spd(S: np.ndarray) -> np.ndarray:
     lam, V = np.linalg.eigh(0.5 * (S + S.T))
     return (V * np.sqrt(np.maximum(lam, 0.0))) @ V.T
@@ -191,7 +198,13 @@ class EspController(LeafSystem):
         ``eta_guess`` warm-starts the fixed point of (38) (default theta - q_d); ``tau_ext`` is
         the known external link torque (default 0), assumed constant over the tick."""
         S = self.springs
-        des = np.asarray(desired, float).reshape(5, self.n)
+        n = self.n
+        q, qdot, theta, thetadot = (_checked(name, v, n) for name, v in
+                                    (("q", q), ("qdot", qdot), ("theta", theta), ("thetadot", thetadot)))
+        des = np.asarray(desired, float)
+        if des.size != 5 * n or not np.all(np.isfinite(des)):
+            raise ValueError(f"desired must hold 5 x {n} finite values [q_d, ..., q_d^(4)]; got shape {des.shape}")
+        des = des.reshape(5, n)
         q_d, qdot_d, qddot_d, q_d3, _ = des
         qt, qtd = q - q_d, qdot - qdot_d
         phi, phid = theta - q, thetadot - qdot
