@@ -1,0 +1,141 @@
+"""Zeno stability theory of the 1-D bouncing ball with set-valued relative acceleration,
+Section III-IV of Schill and Buss, "Robust Ballistic Catching: A Hybrid System Stabilization
+Problem", IEEE T-RO 2018, after Or et al. [35].
+
+The relative state is x = [h, nu] (distance and relative velocity), the flow
+xdot = [nu, -gamma] with gamma(t) in [gamma_min, gamma_max], 0 < gamma_min <= gamma_max (19),
+and Newtonian restitution nu+ = -rho nu- with rho in [0, 1) at h = 0 (3)-(8).
+
+    uzas_holds            (20)  rho^2 < gamma_min / gamma_max
+    p, kappa, W, lyapunov (21)  V = kappa nu + sqrt(W), W = nu^2 / (2 p(nu)) + h
+    lyapunov_rate         <grad V, f> for a given gamma; flow_decrease_bound (23) -kappa gamma_min
+    rebound_bound         (24)  maximal rebound height after (h', nu')
+    zeno_time_max         (27)-(28) maximal Zeno time
+    robust_initial_velocity (30) nominal initial relative velocity
+
+All functions take scalars or numpy arrays (broadcast) and validate rho in [0, 1) and
+0 < gamma_min <= gamma_max, raising ``ValueError`` naming the argument.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _check(rho, gamma_min, gamma_max):
+    rho = np.asarray(rho, dtype=float)
+    gmin = np.asarray(gamma_min, dtype=float)
+    gmax = np.asarray(gamma_max, dtype=float)
+    for name, v in (("rho", rho), ("gamma_min", gmin), ("gamma_max", gmax)):
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} = {v!r} must be finite")
+    if np.any((rho < 0) | (rho >= 1)):
+        raise ValueError(f"rho = {rho!r} is outside the valid range [0, 1)")
+    if np.any(gmin <= 0):
+        raise ValueError(f"gamma_min = {gmin!r} must be > 0 (0 < gamma_min <= gamma_max)")
+    if np.any(gmax < gmin):
+        raise ValueError(f"gamma_max = {gmax!r} must be >= gamma_min = {gmin!r}")
+    return rho, gmin, gmax
+
+
+def _out(x):
+    x = np.asarray(x)
+    return x.item() if x.ndim == 0 else x
+
+
+def uzas_holds(rho, gamma_min, gamma_max):
+    """Theorem 1, (20): uniform Zeno asymptotic stability iff rho^2 < gamma_min / gamma_max."""
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    return _out(rho * rho < gmin / gmax)
+
+
+def p(nu, gamma_min, gamma_max):
+    """p(nu) of (21): gamma_max for nu <= 0, gamma_min for nu > 0 (the most unstable pattern)."""
+    nu = np.asarray(nu, dtype=float)
+    return _out(np.where(nu <= 0, np.asarray(gamma_max, float), np.asarray(gamma_min, float)))
+
+
+def kappa(rho, gamma_min, gamma_max):
+    """kappa of (21); positive exactly when (20) holds."""
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    return _out((1 / np.sqrt(2 * gmax) - rho / np.sqrt(2 * gmin)) / (1 + rho))
+
+
+def W(h, nu, gamma_min, gamma_max):
+    """W(x) = nu^2 / (2 p(nu)) + h of (21)."""
+    h = np.asarray(h, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    return _out(nu * nu / (2 * np.asarray(p(nu, gamma_min, gamma_max))) + h)
+
+
+def lyapunov(h, nu, rho, gamma_min, gamma_max):
+    """V(x) = kappa nu + sqrt(W(x)) of (21); continuous, V(g(x)) = V(x) on the jump set (22)."""
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    k = np.asarray(kappa(rho, gmin, gmax))
+    return _out(k * np.asarray(nu, float) + np.sqrt(np.asarray(W(h, nu, gmin, gmax))))
+
+
+def lyapunov_rate(h, nu, gamma, rho, gamma_min, gamma_max):
+    """<grad V, f> along the flow f = [nu, -gamma]; <= -kappa gamma_min (23) for gamma in the bounds."""
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    h = np.asarray(h, float)
+    nu = np.asarray(nu, float)
+    gamma = np.asarray(gamma, float)
+    pp = np.asarray(p(nu, gmin, gmax))
+    w = np.asarray(W(h, nu, gmin, gmax))
+    dW = nu - nu / pp * gamma            # dW/dh * nu + dW/dnu * (-gamma)
+    k = np.asarray(kappa(rho, gmin, gmax))
+    return _out(-k * gamma + dW / (2 * np.sqrt(w)))
+
+
+def flow_decrease_bound(rho, gamma_min, gamma_max):
+    """The right-hand side -kappa gamma_min of (23)."""
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    return _out(-np.asarray(kappa(rho, gmin, gmax)) * gmin)
+
+
+def rebound_bound(h, nu, rho, gamma_min, gamma_max):
+    """Corollary 1, (24): maximal rebound height after the state (h', nu')."""
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    h = np.asarray(h, float)
+    nu = np.asarray(nu, float)
+    rising = h + nu * nu / (2 * gmin)
+    falling = np.maximum(h, rho * rho * (nu * nu + 2 * gmax * h) / (2 * gmin))
+    return _out(np.where(nu >= 0, rising, falling))
+
+
+def _beta_sigma_delta(rho, gmin, gmax):
+    delta = gmax / gmin
+    beta = 2 * rho * (1 + rho) / (1 - rho * rho * delta)
+    sigma = np.sqrt(1 + 2 * beta + delta * beta * beta)
+    return beta, sigma, delta
+
+
+def zeno_time_max(h, nu, rho, gamma_min, gamma_max):
+    """Theorem 2, (27)-(28): maximal Zeno time from the state (h', nu') (requires (20))."""
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    if not np.all(np.asarray(uzas_holds(rho, gmin, gmax))):
+        raise ValueError("zeno_time_max needs the UZAS condition (20) rho^2 < gamma_min / gamma_max")
+    h = np.asarray(h, float)
+    nu = np.asarray(nu, float)
+    if np.any(h < 0):
+        raise ValueError(f"h = {h!r} must be >= 0 (flow set (5))")
+    beta, sigma, delta = _beta_sigma_delta(rho, gmin, gmax)
+    U_max = np.sqrt(nu * nu + 2 * gmax * h)
+    U_min = np.sqrt(nu * nu + 2 * gmin * h)
+    nu_c = -np.sqrt(2 * gmin * h / (sigma * sigma - 1))
+    z1 = (nu + sigma * U_min) / gmin
+    z2 = (nu + U_max * (1 + beta * delta)) / gmax
+    return _out(np.where(nu >= nu_c, z1, z2))
+
+
+def robust_initial_velocity(rho, gamma_min, gamma_max, Z_max):
+    """Corollary 2, (30): x2_rob(0) = -gamma_min Z_max / (2 beta + delta beta^2)."""
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    Z = np.asarray(Z_max, float)
+    if np.any(Z <= 0) or not np.all(np.isfinite(Z)):
+        raise ValueError(f"Z_max = {Z!r} must be > 0")
+    if not np.all(np.asarray(uzas_holds(rho, gmin, gmax))):
+        raise ValueError("robust_initial_velocity needs the UZAS condition (20)")
+    beta, sigma, delta = _beta_sigma_delta(rho, gmin, gmax)
+    with np.errstate(divide="ignore"):
+        return _out(np.where(beta > 0, -gmin * Z / (2 * beta + delta * beta * beta), -np.inf))
