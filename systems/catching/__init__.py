@@ -4,6 +4,8 @@ Stabilization Problem", IEEE T-RO 2018.
 Modules:
     zeno          -- UZAS condition, Lyapunov function, rebound bound, maximal Zeno time (20)-(30)
     relative_ball -- RelativeBouncingBall, the hybrid system (3)-(8) with Zeno completion
+    ballistic     -- BallisticPath, the flight-path parameterisation (9)-(16)
+    motion_generator -- EndEffectorMotionGenerator, the dynamical system (17)-(18)
 
-In progress (issue 4): ballistic path, motion generator, planner, phases, diagrams.
+In progress (issue 4): 2-DoF robot, planner, phases, diagrams, Monte Carlo.
 """
