@@ -99,6 +99,19 @@ def _esp_tracking(args) -> None:
     print(f"wrote fig14_tracking.png, fig15_disturbance.png, quasi_rigid_limit.png into {args.out}")
 
 
+def _catch_theory(args) -> None:
+    from diagrams import catching_examples as C
+
+    z7 = C.fig7(args.out)
+    r8, r15, r11 = C.fig8(args.out), C.fig15(args.out), C.fig11(args.out)
+    print(f"Example 1 (Fig. 7): Zeno time {z7['unstable']:.3f} s for the most unstable pattern (paper 0.34 s), "
+          f"{z7['sine']:.3f} s for the noisy sine")
+    print(f"Fig. 8: max Z_max in the subspace {r8['max_Z']:.3f} s; Fig. 15 (Example 3 bounds): {r15['max_Z']:.3f} s "
+          f"(paper: 0.28 s -> 0.22 s); Corollary 2 x2_rob = {r8['v_rob']:.3f} / {r15['v_rob']:.3f} m/s")
+    print(f"Fig. 11: {100 * r11['zero_fraction']:.0f} % of the grid is in contact at t_f")
+    print(f"wrote fig07, fig08, fig11, fig15 into {args.out}")
+
+
 def _demo(args) -> None:
     out = Path(args.out)
     ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0, html=True)
@@ -107,6 +120,7 @@ def _demo(args) -> None:
     _dribble_cycle(ns)
     _esp_gains(argparse.Namespace(out=str(out / "esp")))
     _esp_impact(argparse.Namespace(out=str(out / "esp"), stiffness=["medium"], duration=1.5))
+    _catch_theory(argparse.Namespace(out=str(out / "catching")))
 
 
 def main(argv=None) -> int:
@@ -147,7 +161,11 @@ def main(argv=None) -> int:
     p.add_argument("--stiffness", default="medium", choices=["soft", "medium", "stiff"])
     p.set_defaults(func=_esp_tracking)
 
-    p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis) and ESP (gains, impact)")
+    p = sub.add_parser("catch-theory", help="catching theory: Example 1 and Figs. 7, 8, 11, 15")
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=_catch_theory)
+
+    p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis), ESP (gains, impact), catching theory")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--grid", type=int, default=100, help="points per axis of the (A, T) maps")
     p.set_defaults(func=_demo)

@@ -145,3 +145,14 @@ def test_bad_arguments(args, match):
         zeno_time_max(0.0, 0.5, 0.9, 20.0, 30.0)
     with pytest.raises(ValueError, match="rho"):
         RelativeBouncingBall(1.0)
+
+
+@pytest.mark.parametrize("x0", [(0.0, 0.9), (0.01, -0.5), (0.02, 0.3)])
+def test_closed_form_most_unstable_flow_matches_simulation(x0):
+    from systems.catching.zeno import most_unstable_flow
+
+    ball, ctx, t, X = _sim(x0, RHO, (GMIN, GMAX), T=0.3)
+    for k in [np.searchsorted(t, te) for te in (0.03, 0.07, 0.1)]:
+        hk, vk, _ = most_unstable_flow(*x0, t[k], RHO, GMIN, GMAX)
+        np.testing.assert_allclose([hk, vk], X[:, k], atol=2e-6)
+    assert most_unstable_flow(*x0, 5.0, RHO, GMIN, GMAX)[2] == pytest.approx(ball.zeno_time(ctx), abs=1e-5)

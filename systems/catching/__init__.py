@@ -7,5 +7,7 @@ Modules:
     ballistic     -- BallisticPath, the flight-path parameterisation (9)-(16)
     motion_generator -- EndEffectorMotionGenerator, the dynamical system (17)-(18)
 
-In progress (issue 4): 2-DoF robot, planner, phases, diagrams, Monte Carlo.
+    (closed-form most-unstable flow in zeno.most_unstable_flow)
+
+In progress (issue 4): 2-DoF robot, planner, phases, throw-and-catch, Monte Carlo.
 """

@@ -139,3 +139,71 @@ def robust_initial_velocity(rho, gamma_min, gamma_max, Z_max):
     beta, sigma, delta = _beta_sigma_delta(rho, gmin, gmax)
     with np.errstate(divide="ignore"):
         return _out(np.where(beta > 0, -gmin * Z / (2 * beta + delta * beta * beta), -np.inf))
+
+
+def most_unstable_flow(h, nu, t_end, rho, gamma_min, gamma_max, *, max_bounces: int = 200):
+    """State [h, nu] at time ``t_end`` and the Zeno time under the most unstable acceleration
+    gamma = p(nu) (Fig. 6: gamma_min while rising, gamma_max while falling), in closed form:
+    rise to the apex h + nu^2/(2 gamma_min), fall to the impact speed sqrt(2 gamma_max h_apex),
+    bounce with rho. Vectorised over (h, nu). Returns (h(t_end), nu(t_end), zeno_time) with
+    zeno_time = inf only if the iteration bound is reached without the (geometric) tail estimate.
+    Cross-checked against the simulated ``RelativeBouncingBall`` in the tests.
+    """
+    rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
+    h = np.array(h, dtype=float, copy=True)
+    nu = np.array(nu, dtype=float, copy=True)
+    h, nu = np.broadcast_arrays(h, nu)
+    h, nu = h.copy(), nu.copy()
+    if np.any(h < 0):
+        raise ValueError(f"h = {h!r} must be >= 0")
+    t = np.zeros(h.shape)
+    t_end = float(t_end)
+    zeno = np.full(h.shape, np.inf)
+    done = np.zeros(h.shape, bool)
+    for _ in range(max_bounces):
+        active = ~done
+        if not np.any(active):
+            break
+        # rising part (nu > 0) at gamma_min up to the apex
+        t_up = np.where(nu > 0, nu / gmin, 0.0)
+        h_ap = h + np.where(nu > 0, nu * nu / (2 * gmin), 0.0)
+        # falling part from the apex (or from the current downward state) at gamma_max
+        v0 = np.where(nu > 0, 0.0, nu)                      # downward speed at the start of the fall
+        h0 = np.where(nu > 0, h_ap, h)
+        t_fall = (v0 + np.sqrt(v0 * v0 + 2 * gmax * h0)) / gmax
+        v_imp = np.sqrt(v0 * v0 + 2 * gmax * h0)
+        t_cycle = t_up + t_fall
+        ends = active & (t + t_cycle >= t_end)
+        # state at t_end inside this cycle
+        s = t_end - t
+        rising_now = ends & (s < t_up)
+        sr = np.where(rising_now, s, 0.0)
+        h_r = h + nu * sr - 0.5 * gmin * sr * sr
+        v_r = nu - gmin * sr
+        sf = np.where(ends & ~rising_now, s - t_up, 0.0)
+        h_f = h0 + v0 * sf - 0.5 * gmax * sf * sf
+        v_f = v0 - gmax * sf
+        h = np.where(rising_now, h_r, np.where(ends, np.maximum(h_f, 0.0), h))
+        nu = np.where(rising_now, v_r, np.where(ends, v_f, nu))
+        done |= ends
+        # impact and next cycle for the others
+        cont = active & ~ends
+        t = np.where(cont, t + t_cycle, t)
+        v_plus = rho * v_imp
+        settled = cont & (v_plus <= 1e-12)
+        zeno = np.where(settled, t, zeno)
+        h = np.where(cont, 0.0, h)
+        nu = np.where(cont, np.where(settled, 0.0, v_plus), nu)
+        done |= settled
+    # Points still bouncing at max_bounces: geometric tail of the most unstable pattern,
+    # each cycle lasting v (1/gmin + 1/sqrt(gmin gmax)) and the speed shrinking by
+    # rho sqrt(gmax/gmin) per cycle (< 1 under (20)).
+    left = ~done
+    if np.any(left):
+        q = rho * np.sqrt(gmax / gmin)
+        tail = nu * (1 / gmin + 1 / np.sqrt(gmin * gmax)) / (1 - q)
+        zeno = np.where(left, t + tail, zeno)
+        over = left & (t + tail <= t_end)
+        h = np.where(over, 0.0, h)
+        nu = np.where(over, 0.0, nu)
+    return _out(h), _out(nu), _out(zeno)

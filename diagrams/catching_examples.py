@@ -1,0 +1,183 @@
+"""Theory examples of Schill and Buss (T-RO 2018): Example 1 (Fig. 7), the maximal-Zeno-time
+contours of Fig. 8 and Fig. 15, and the rebound-bound contours of Fig. 11. Each function
+writes PNG/NPZ files into ``out`` and returns its data.
+
+Conventions of the figures: relative initial state x(0) = [x1(0), x2(0)] = [h, nu] on a grid
+x1 in [0, 30] mm, x2 in [-1.5, 1.5] m/s. The paper does not state its axes; with this range
+the maximal Zeno time in the depicted subspace is 0.289 s for Fig. 8 and 0.214 s for Fig. 15,
+matching the paper's "from 0.28 s to 0.22 s" (a narrower x2 range, e.g. [-1.5, 0.5], gives
+0.18 and 0.15 s). Restitution
+rho = 0.35; Example 1 bounds gamma in [20, 30] m/s^2 during P3 (t_f = 0.1 s), Example 3 bounds
+[29.5, 49.5] m/s^2 (gamma* = 39.5 +- 2 Delta gamma) with t_f = 0.101 s.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import LogVectorOutput
+
+from systems.catching.relative_ball import RelativeBouncingBall
+from systems.catching.zeno import lyapunov, most_unstable_flow, rebound_bound, robust_initial_velocity, zeno_time_max
+from systems.simulation import make_simulator
+
+RHO = 0.35
+X1_RANGE = (0.0, 0.03)
+X2_RANGE = (-1.5, 1.5)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+class AccelerationPattern(LeafSystem):
+    """gamma(t): the most unstable pattern p(nu) or a fast sine between time-dependent bounds
+    ``bounds(t) -> (gamma_min, gamma_max)``; input the relative state, output gamma."""
+
+    def __init__(self, bounds, kind: str = "unstable", freq: float = 150.0):
+        super().__init__()
+        if kind not in ("unstable", "sine"):
+            raise ValueError(f"kind = {kind!r} is not one of ('unstable', 'sine')")
+        self.bounds, self.kind, self.freq = bounds, kind, float(freq)
+        self._x = self.DeclareVectorInputPort("relative_state", 2)
+        self.DeclareVectorOutputPort("gamma", 1, self._calc)
+
+    def _calc(self, context, output):
+        lo, hi = self.bounds(context.get_time())
+        if self.kind == "unstable":
+            output.SetAtIndex(0, hi if self._x.Eval(context)[1] <= 0 else lo)
+        else:
+            output.SetAtIndex(0, lo + (hi - lo) * 0.5 * (1 + np.sin(2 * np.pi * self.freq * context.get_time())))
+
+
+def simulate_relative_ball(x0, rho, bounds, *, kind="unstable", duration=0.5, log_period=2e-4):
+    """Simulate ``RelativeBouncingBall`` under ``AccelerationPattern``; returns a dict of arrays
+    t, h, nu, gamma and the Zeno time."""
+    b = DiagramBuilder()
+    ball = b.AddSystem(RelativeBouncingBall(rho))
+    pat = b.AddSystem(AccelerationPattern(bounds, kind))
+    b.Connect(ball.get_output_port(0), pat.get_input_port(0))
+    b.Connect(pat.get_output_port(0), ball.get_input_port(0))
+    lx = LogVectorOutput(ball.get_output_port(0), b, log_period)
+    lg = LogVectorOutput(pat.get_output_port(0), b, log_period)
+    sim = make_simulator(b.Build(), accuracy=1e-10, integrator="runge_kutta5", max_step_size=1e-3)
+    ctx = sim.get_mutable_context()
+    ball.set_relative_state(ctx, *x0)
+    sim.Initialize()
+    sim.AdvanceTo(duration)
+    X, G = lx.FindLog(ctx), lg.FindLog(ctx)
+    return dict(t=X.sample_times(), h=X.data()[0], nu=X.data()[1], gamma=G.data()[0], zeno_time=ball.zeno_time(ctx))
+
+
+def example1_bounds(t):
+    """Example 1: gamma in [20, 30] in P3 (t < 0.1 s), [4, 20] in P4."""
+    return (20.0, 30.0) if t < 0.1 else (4.0, 20.0)
+
+
+def fig7(out, rho: float = RHO) -> dict:
+    """Example 1 / Fig. 7: noisy (fast sine) and most unstable accelerations from x(0) = [0, 0.9];
+    height with the Corollary-1 bounds, Lyapunov value (21) with the P3 and P4 bounds."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    res = {k: simulate_relative_ball((0.0, 0.9), rho, example1_bounds, kind=k, duration=0.5) for k in ("sine", "unstable")}
+    # Corollary 1 with the conservative Example-1 bounds: [4, 30] in P3, [4, 20] in P4.
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True, layout="constrained")
+    for k, style in (("sine", "-"), ("unstable", ":")):
+        r = res[k]
+        lo = np.where(r["t"] < 0.1, 4.0, 4.0)
+        hi = np.where(r["t"] < 0.1, 30.0, 20.0)
+        bound = np.array([rebound_bound(h, v, rho, a, b) for h, v, a, b in zip(r["h"], r["nu"], lo, hi)])
+        V = np.array([lyapunov(h, v, rho, a, b) for h, v, a, b in zip(r["h"], r["nu"], lo, hi)])
+        label = f"{k} (Zeno time {r['zeno_time']:.3f} s)" if r["zeno_time"] else k
+        ax[0].plot(r["t"], 1e3 * r["h"], style, label=label)
+        ax[0].plot(r["t"], 1e3 * np.minimum.accumulate(bound), "--", lw=0.8)
+        ax[1].plot(r["t"], V, style)
+        ax[2].plot(r["t"], r["gamma"], style, lw=0.6)
+    ax[0].axhline(5.0, color="0.5", lw=0.8)
+    ax[0].set_ylabel("h [mm]")
+    ax[0].set_ylim(0, 40)
+    ax[0].legend(fontsize=8)
+    ax[1].set_ylabel("V (21)")
+    ax[2].set_ylabel("gamma [m/s^2]")
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle("Fig. 7: Example 1, x(0) = [0, 0.9], rho = 0.35 (dashed: Corollary 1 bound)")
+    fig.savefig(out / "fig07_example1.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / "fig07_example1.npz", **{f"{k}_{q}": v for k, r in res.items() for q, v in r.items() if isinstance(v, np.ndarray)})
+    return {k: r["zeno_time"] for k, r in res.items()}
+
+
+def _grid(n):
+    x1 = np.linspace(*X1_RANGE, n)
+    x2 = np.linspace(*X2_RANGE, n)
+    return x1, x2, *np.meshgrid(x1, x2)
+
+
+def zeno_contours(out, name: str, gmin: float, gmax: float, t_f: float, *, rho: float = RHO,
+                  rho_trend: float = 0.2, n: int = 161, title: str = "") -> dict:
+    """Contours of the maximal Zeno time (27) over x(0) (Figs. 8 and 15): solid Z_max = t_f, and
+    the same contour for a smaller restitution (dash-dotted); marks Corollary 2's x2_rob."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    x1, x2, X1, X2 = _grid(n)
+    Z = np.asarray(zeno_time_max(X1, X2, rho, gmin, gmax))
+    Zt = np.asarray(zeno_time_max(X1, X2, rho_trend, gmin, gmax))
+    v_rob = float(robust_initial_velocity(rho, gmin, gmax, t_f))
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    cs = ax.contourf(X2, 1e3 * X1, Z, levels=20, cmap="viridis")
+    fig.colorbar(cs, label="Z_max [s]")
+    ax.contour(X2, 1e3 * X1, Z, [t_f], colors="w", linewidths=2)
+    ax.contour(X2, 1e3 * X1, Zt, [t_f], colors="w", linestyles="-.", linewidths=1.2)
+    ax.axvline(v_rob, color="r", ls=":", label=f"Corollary 2: x2_rob = {v_rob:.3f} m/s")
+    ax.set_xlabel("x2(0) [m/s]")
+    ax.set_ylabel("x1(0) [mm]")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(title or f"Z_max, gamma in [{gmin:g}, {gmax:g}], rho = {rho}; solid Z_max = {t_f} s, dash-dot rho = {rho_trend}",
+                 fontsize=9)
+    fig.savefig(out / f"{name}.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / f"{name}.npz", x1=x1, x2=x2, Z_max=Z, Z_max_trend=Zt, v_rob=v_rob)
+    return dict(x1=x1, x2=x2, Z_max=Z, max_Z=float(Z.max()), v_rob=v_rob,
+                admissible_fraction=float(np.mean(Z < t_f)))
+
+
+def fig8(out, **kw) -> dict:
+    return zeno_contours(out, "fig08_zeno_contours", 20.0, 30.0, 0.1,
+                         title="Fig. 8: Z_max (27), gamma in [20, 30], rho = 0.35; solid: Z_max = 0.1 s", **kw)
+
+
+def fig15(out, **kw) -> dict:
+    return zeno_contours(out, "fig15_zeno_contours_example3", 29.5, 49.5, 0.101,
+                         title="Fig. 15: Z_max (27), gamma in [29.5, 49.5], rho = 0.35; solid: Z_max = 0.101 s", **kw)
+
+
+def fig11(out, rho: float = RHO, t_f: float = 0.1, n: int = 121) -> dict:
+    """Fig. 11: maximal rebound height (24) at the end of P3 (t' = t_f) over x(0), with the state
+    at t_f from the most unstable acceleration in [20, 30] m/s^2 (closed form); contours 0 mm
+    (contact established in P3) and 5 mm."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    x1, x2, X1, X2 = _grid(n)
+    hf, vf, _ = most_unstable_flow(X1, X2, t_f, rho, 20.0, 30.0)
+    R = 1e3 * np.asarray(rebound_bound(hf, vf, rho, 20.0, 30.0))
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    cs = ax.contourf(X2, 1e3 * X1, np.minimum(R, 20.0), levels=20, cmap="magma")
+    fig.colorbar(cs, label="rebound bound at t_f [mm] (clipped at 20)")
+    ax.contour(X2, 1e3 * X1, R, [1e-6], colors="c", linewidths=2)
+    ax.contour(X2, 1e3 * X1, R, [5.0], colors="c", linestyles="-.", linewidths=1.2)
+    ax.set_xlabel("x2(0) [m/s]")
+    ax.set_ylabel("x1(0) [mm]")
+    ax.set_title("Fig. 11: rebound bound (24) at t_f = 0.1 s; solid: 0 mm, dash-dot: 5 mm", fontsize=9)
+    fig.savefig(out / "fig11_rebound_contours.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / "fig11_rebound_contours.npz", x1=x1, x2=x2, rebound_mm=R)
+    return dict(x1=x1, x2=x2, rebound_mm=R, zero_fraction=float(np.mean(R <= 1e-6)))
