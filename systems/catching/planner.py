@@ -1,0 +1,255 @@
+"""Motion planning for the following phase P3, problem (42) of Schill and Buss (T-RO 2018),
+with Drake's MathematicalProgram (SNOPT, IPOPT as fallback).
+
+Decision variables z = [p1, p2, p3, p4, t_f, gamma]: the Hermite spline (36) of the virtual
+prismatic joint q3 (p = [q3(0), q3(t_f), q3dot(0), q3dot(t_f)]), the duration t_f of P3 and a
+constant relative acceleration gamma with gamma_min = gamma - Delta_gamma, gamma_max = gamma +
+Delta_gamma. For given z the end-effector motion follows from the motion generator (17)-(18)
+(fourth-order Runge-Kutta, 4 steps per constraint interval; pddot analytically from (17) rather
+than the paper's numeric forward differentiation), the joint motion from the augmented
+kinematics (37)-(39) (``systems.catching.robot``) and the torques from the plant's inverse
+dynamics (35). Constraints (40)-(41) are evaluated at N = 50 instants t_k = t_f k / (N - 1):
+torque |tau_i| <= tau_max_i, power tau_i qdot_i <= P_max, speed |qdot_i| <= qdot_max, box
+orientation q_min <= q1 + q2 <= q_max, virtual joint 0 <= q3 <= q3_max, reach of the augmented
+arm, and |qdot_i(t_f)| <= qdot_min at the transition to P4 (the printed h^(3) row
+qdot(t_f) - qdot_min <= 0, read for the joint speed). Cost: -kappa gamma_min t_f with kappa of
+(21) (rho = 0.35). Bounds of Table II.
+
+The constraint Jacobian is formed by central differences of the (double-precision) constraint
+evaluation inside an AutoDiffXd-aware wrapper; the cost is evaluated in AutoDiffXd directly.
+A failed solve returns its status and the names of the violated constraints; it never returns
+an infeasible trajectory as a plan (``PlanResult.success`` is False then).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+
+from systems.catching.ballistic import BallisticPath
+from systems.catching.motion_generator import initial_end_effector_state
+from systems.catching.robot import TABLE_I, CatchingRobot
+
+#: Table II: bounds on the optimisation variables [p1, p2, p3, p4, t_f, gamma].
+TABLE_II_LOWER = np.array([0.0, 0.0, -2.0, -2.0, 0.05, 15.0])
+TABLE_II_UPPER = np.array([0.015, 0.015, 2.0, 2.0, 0.25, 45.0])
+VARIABLES = ("p1", "p2", "p3", "p4", "t_f", "gamma")
+#: Example 3 of the paper.
+PAPER_EXAMPLE_3 = dict(objective=0.12, gamma=39.5, t_f=0.101, p=(0.013, 0.003, -0.57, 0.055))
+
+
+def hermite(t, t_f, p):
+    """q3(t) of (36) and its first two derivatives (vectorised over t)."""
+    p1, p2, p3, p4 = p
+    a3 = (2 * p1 - 2 * p2 + t_f * p3 + t_f * p4) / t_f**3
+    a2 = -(3 * p1 - 3 * p2 + 2 * t_f * p3 + t_f * p4) / t_f**2
+    t = np.asarray(t, float)
+    return a3 * t**3 + a2 * t**2 + p3 * t + p1, 3 * a3 * t**2 + 2 * a2 * t + p3, 6 * a3 * t + 2 * a2
+
+
+def kappa_cost(gamma, delta_gamma, rho):
+    """kappa (21) gamma_min with gamma_min/max = gamma -+ Delta_gamma (works on AutoDiffXd)."""
+    gmin, gmax = gamma - delta_gamma, gamma + delta_gamma
+    kap = (1.0 / np.sqrt(2.0 * gmax) - rho / np.sqrt(2.0 * gmin)) / (1.0 + rho)
+    return kap * gmin
+
+
+@dataclass
+class PlanResult:
+    """Outcome of ``plan_following_motion``.
+
+    ``objective`` is kappa gamma_min t_f (the paper's reported value; the program minimises its
+    negative), ``p``, ``t_f``, ``gamma`` the solution, ``t, q, qdot, qddot, tau`` the sampled
+    joint trajectory (2 x N), ``q3`` the virtual joint, ``violated_constraints`` names with the
+    amount of violation (empty on success), ``status`` the solver's result code.
+    """
+
+    success: bool
+    status: str
+    solver: str
+    objective: float
+    p: np.ndarray
+    t_f: float
+    gamma: float
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+    tau: np.ndarray
+    q3: np.ndarray
+    end_effector: np.ndarray
+    violated_constraints: list = field(default_factory=list)
+    settings: dict = field(default_factory=dict)
+
+
+class FollowingMotion:
+    """Evaluates the P3 motion and the constraints (40)-(41) for a decision vector z."""
+
+    def __init__(self, settings: dict, robot: CatchingRobot | None = None):
+        self.s = settings
+        self.robot = robot or CatchingRobot(l1=settings["l1"], l2=settings["l2"])
+        self.path = BallisticPath(u_r=settings["u_r"], w_r=settings["w_r"], nu_r=settings["nu_r"],
+                                  alpha_r=settings["alpha_r"], t_r=settings["t_r"], g=settings["g"])
+        self.xi0 = initial_end_effector_state(self.path, (settings["x1_0"], settings["x2_0"]), settings["r"])
+        self.N = int(settings["N"])
+
+    def end_effector(self, t_f: float, gamma: float, substeps: int = 4):
+        """(17) from (18) with constant gamma: arrays t, xi (3 x N), pdot, pddot (2 x N)."""
+        path, N = self.path, self.N
+        t = np.linspace(0.0, t_f, N)
+        h = t_f / (N - 1) / substeps
+        # Scalar fast path of (17) with (12)-(15): tan(alpha) = wdot(u) / udot, linear in u.
+        import math
+        ud = path.udot()
+        c0 = path.nu_r * math.sin(path.alpha_r) / ud
+        c1 = path.g / (ud * ud)
+        g, ur = path.g, path.u_r
+
+        def f(nu, u):
+            tn = c0 - c1 * (u - ur)
+            ca = 1.0 / math.sqrt(1.0 + tn * tn)
+            sa = tn * ca
+            return -g * sa - gamma, nu * ca, nu * sa
+
+        xs = [tuple(self.xi0)]
+        x0, x1, x2 = (float(v) for v in self.xi0)
+        for _ in range(N - 1):
+            for _ in range(substeps):
+                a1, b1, c1_ = f(x0, x1)
+                a2, b2, c2 = f(x0 + 0.5 * h * a1, x1 + 0.5 * h * b1)
+                a3, b3, c3 = f(x0 + 0.5 * h * a2, x1 + 0.5 * h * b2)
+                a4, b4, c4 = f(x0 + h * a3, x1 + h * b3)
+                x0 += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+                x1 += h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+                x2 += h / 6 * (c1_ + 2 * c2 + 2 * c3 + c4)
+            xs.append((x0, x1, x2))
+        xi = np.array(xs).T
+        nu, u = xi[0], xi[1]
+        a = path.alpha_of_u(u)
+        ea, ep = np.stack([np.cos(a), np.sin(a)]), np.stack([-np.sin(a), np.cos(a)])
+        nud = path.gamma_O(u) - gamma
+        adot = -path.g * np.cos(a) ** 2 / path.udot() ** 2 * nu * np.cos(a)   # alpha'(u) udot_E
+        return t, xi, nu * ea, nud * ea + nu * adot * ep
+
+    def evaluate(self, z, augmented: bool = True) -> dict:
+        """Joint motion, torques and the named constraint values (<= 0 feasible) for z."""
+        s = self.s
+        z = np.asarray(z, float)
+        p, t_f, gamma = (z[:4] if augmented else np.zeros(4)), z[4], z[5]
+        t, xi, pd, pdd = self.end_effector(t_f, gamma)
+        q3, q3d, q3dd = hermite(t, t_f, p)
+        target = xi[1:]
+        L2 = self.robot.l2 + q3
+        d2 = target[0] ** 2 + target[1] ** 2
+        reach_out = d2 - (self.robot.l1 + L2) ** 2
+        reach_in = (self.robot.l1 - L2) ** 2 - d2
+        # evaluate inside the reachable annulus (the reach constraints report any excess)
+        scale = np.clip(np.sqrt(d2), abs(self.robot.l1 - L2) + 1e-9, self.robot.l1 + L2 - 1e-9) / np.sqrt(d2)
+        q = self.robot.inverse_kinematics(target * scale, q3)
+        qd, qdd = self.robot.differential_ik(q, q3, q3d, q3dd, pd, pdd)
+        tau = self.robot.inverse_dynamics(q, qd, qdd)
+        tmax = np.asarray(s["tau_max"], float)[:, None]
+        qsum = q[0] + q[1]
+        cons = {
+            "torque upper": (tau - tmax).ravel(), "torque lower": (-tau - tmax).ravel(),
+            "power": (tau * qd - s["P_max"]).ravel(),
+            "speed upper": (qd - s["qdot_max"]).ravel(), "speed lower": (-qd - s["qdot_max"]).ravel(),
+            "box orientation upper": qsum - s["q_max"], "box orientation lower": s["q_min"] - qsum,
+            "virtual joint lower": -q3, "virtual joint upper": q3 - s["q3_max"],
+            "reach": np.concatenate([reach_out, reach_in]),
+            "transition speed": np.abs(qd[:, -1]) - s["qdot_min"],
+        }
+        return dict(t=t, xi=xi, q=q, qdot=qd, qddot=qdd, tau=tau, q3=q3, constraints=cons)
+
+    def constraint_vector(self, z) -> np.ndarray:
+        return np.concatenate(list(self.evaluate(z)["constraints"].values()))
+
+
+def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
+    """An AutoDiffXd-aware constraint function with central-difference gradients."""
+
+    def g(z):
+        if z.dtype == object:
+            zv = ExtractValue(z).ravel()
+            val = motion.constraint_vector(zv)
+            J = np.empty((val.size, zv.size))
+            span = TABLE_II_UPPER - TABLE_II_LOWER
+            for i in range(zv.size):
+                dz = np.zeros(zv.size)
+                dz[i] = rel_step * span[i]
+                J[:, i] = (motion.constraint_vector(zv + dz) - motion.constraint_vector(zv - dz)) / (2 * dz[i])
+            dzdx = np.vstack([zi.derivatives() for zi in z])
+            return InitializeAutoDiff(val, J @ dzdx).ravel()
+        return motion.constraint_vector(z)
+
+    return g
+
+
+def default_settings(**overrides) -> dict:
+    """Table I values plus Table II bounds, with overrides."""
+    s = dict(TABLE_I)
+    s.update(lower=TABLE_II_LOWER.copy(), upper=TABLE_II_UPPER.copy(),
+             initial_guess=np.array([0.0075, 0.0075, 0.0, 0.0, 0.1, 30.0]), solver="snopt", tolerance=1e-6)
+    unknown = set(overrides) - set(s)
+    if unknown:
+        raise ValueError(f"unknown setting(s) {sorted(unknown)}; valid: {sorted(s)}")
+    s.update(overrides)
+    for name in ("lower", "upper", "initial_guess"):
+        s[name] = np.asarray(s[name], float).reshape(6)
+    if np.any(s["lower"] > s["upper"]):
+        raise ValueError(f"lower = {s['lower']!r} must be <= upper = {s['upper']!r}")
+    if not (s["delta_gamma"] >= 0 and s["lower"][5] - s["delta_gamma"] > 0):
+        raise ValueError(f"delta_gamma = {s['delta_gamma']!r} must be >= 0 and below the lower gamma bound")
+    if int(s["N"]) < 3:
+        raise ValueError(f"N = {s['N']!r} must be >= 3")
+    return s
+
+
+def plan_following_motion(**overrides) -> PlanResult:
+    """Solve (42). With no arguments: Example 3 (Tables I and II). Any Table I/II setting can be
+    overridden by name (e.g. ``nu_r=4.3``, ``upper=[...]``, ``solver="ipopt"``)."""
+    s = default_settings(**overrides)
+    motion = FollowingMotion(s)
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(6, "z")
+    prog.AddBoundingBoxConstraint(s["lower"], s["upper"], z)
+    dg, rho = float(s["delta_gamma"]), float(s["rho"])
+    prog.AddCost(lambda x: -kappa_cost(x[5], dg, rho) * x[4], z)
+    n_con = motion.constraint_vector(s["initial_guess"]).size
+    prog.AddConstraint(_fd_constraint(motion), np.full(n_con, -np.inf), np.zeros(n_con), z)
+    prog.SetInitialGuess(z, s["initial_guess"])
+    order = ["snopt", "ipopt"] if s["solver"] == "snopt" else ["ipopt", "snopt"]
+    result, used = None, None
+    for name in order:
+        solver = SnoptSolver() if name == "snopt" else IpoptSolver()
+        if not (solver.available() and solver.enabled()):
+            continue
+        opts = SolverOptions()
+        if name == "snopt":
+            opts.SetOption(solver.solver_id(), "Major feasibility tolerance", float(s["tolerance"]))
+        result, used = solver.Solve(prog, s["initial_guess"], opts), name
+        if result.is_success():
+            break
+    if result is None:
+        raise RuntimeError("neither SNOPT nor IPOPT is available in this Drake build")
+    zs = result.GetSolution(z)
+    ev = motion.evaluate(zs)
+    tol = 1e-6
+    violated = [f"{k}: max {np.max(v):.3g}" for k, v in ev["constraints"].items() if np.max(v) > tol]
+    success = bool(result.is_success()) and not violated
+    return PlanResult(success=success, status=str(result.get_solution_result()), solver=used,
+                      objective=float(kappa_cost(zs[5], dg, rho) * zs[4]), p=zs[:4], t_f=float(zs[4]),
+                      gamma=float(zs[5]), t=ev["t"], q=ev["q"], qdot=ev["qdot"], qddot=ev["qddot"], tau=ev["tau"],
+                      q3=ev["q3"], end_effector=ev["xi"], violated_constraints=violated, settings=s)
+
+
+def standard_kinematics_violations(plan: PlanResult) -> dict:
+    """Fig. 13: the same gamma and t_f followed with the standard kinematics (q3 = 0): the
+    maximal torque excess per constraint (positive = violated) and the torques."""
+    motion = FollowingMotion(plan.settings)
+    ev = motion.evaluate(np.concatenate([np.zeros(4), [plan.t_f, plan.gamma]]), augmented=False)
+    return dict(tau=ev["tau"], t=ev["t"], excess={k: float(np.max(v)) for k, v in ev["constraints"].items()})
+
+

@@ -1,0 +1,133 @@
+"""2-DoF catching robot (37)-(39), (35) and the P3 planner (42) (Example 3, Tables I-II)."""
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from systems.catching.motion_generator import EndEffectorMotionGenerator
+from systems.catching.planner import (
+    PAPER_EXAMPLE_3,
+    FollowingMotion,
+    default_settings,
+    hermite,
+    plan_following_motion,
+    standard_kinematics_violations,
+)
+from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.catching.zeno import kappa
+from systems.simulation import make_simulator
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return CatchingRobot()
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return plan_following_motion()
+
+
+def test_kinematics_round_trip_and_differential_ik(robot):
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q3 = rng.uniform(0, 0.015)
+        q = np.array([rng.uniform(1.2, 2.0), rng.uniform(-1.2, -0.3)])
+        np.testing.assert_allclose(robot.inverse_kinematics(robot.contact_point(q, q3), q3), q, atol=1e-12)
+    # (38)-(39) against differences of the inverse kinematics along a smooth path
+    traj = lambda t: (np.array([0.3 + 0.1 * np.sin(3 * t), 0.4 + 0.05 * np.cos(2 * t)]), 0.005 + 0.003 * np.sin(5 * t))  # noqa: E731
+    t, h = 0.3, 1e-4
+    p, q3 = traj(t)
+    pd = np.array([0.3 * np.cos(3 * t), -0.1 * np.sin(2 * t)])
+    pdd = np.array([-0.9 * np.sin(3 * t), -0.2 * np.cos(2 * t)])
+    q3d, q3dd = 0.015 * np.cos(5 * t), -0.075 * np.sin(5 * t)
+    qs = [robot.inverse_kinematics(*traj(t + k * h)) for k in (-1, 0, 1)]
+    qd, qdd = robot.differential_ik(qs[1], q3, q3d, q3dd, pd, pdd)
+    np.testing.assert_allclose(qd, (qs[2] - qs[0]) / (2 * h), rtol=1e-6)
+    np.testing.assert_allclose(qdd, (qs[2] - 2 * qs[1] + qs[0]) / h**2, rtol=1e-4)
+
+
+def test_inverse_dynamics_power_balance(robot):
+    """tau . qdot = d/dt (kinetic + potential energy) along a trajectory; Drake's kinetic
+    energy includes the reflected rotor inertia, as the mass matrix does."""
+    plant, ctx = robot.plant, robot.context
+
+    def state(t):
+        return (np.array([1.5 + 0.4 * np.sin(4 * t), -0.8 + 0.3 * np.cos(3 * t)]),
+                np.array([1.6 * np.cos(4 * t), -0.9 * np.sin(3 * t)]),
+                np.array([-6.4 * np.sin(4 * t), -2.7 * np.cos(3 * t)]))
+
+    def energy(t):
+        q, qd, _ = state(t)
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, qd)
+        return plant.CalcKineticEnergy(ctx) + plant.CalcPotentialEnergy(ctx)
+
+    t, h = 0.37, 1e-5
+    q, qd, qdd = state(t)
+    tau = robot.inverse_dynamics(q, qd, qdd)[:, 0]
+    assert tau @ qd == pytest.approx((energy(t + h) - energy(t - h)) / (2 * h), rel=1e-6)
+    assert robot.mass_matrix(q)[1, 1] > robot.reflected_inertia   # reflected inertia is in M
+
+
+def test_planner_motion_generator_matches_the_drake_system():
+    s = default_settings()
+    m = FollowingMotion(s)
+    t, xi, _, _ = m.end_effector(0.12, 35.0)
+    b = DiagramBuilder()
+    mg = b.AddSystem(EndEffectorMotionGenerator(m.path, x0=(s["x1_0"], s["x2_0"]), r=s["r"]))
+    src = b.AddSystem(ConstantVectorSource([35.0]))
+    b.Connect(src.get_output_port(), mg.get_input_port(0))
+    sim = make_simulator(b.Build(), accuracy=1e-12, integrator="runge_kutta5")
+    sim.AdvanceTo(0.12)
+    np.testing.assert_allclose(xi[:, -1], sim.get_context().get_continuous_state_vector().CopyToVector(), atol=1e-9)
+
+
+def test_hermite_spline_boundary_values():
+    p = np.array([0.013, 0.003, -0.57, 0.055])
+    q, qd, _ = hermite(np.array([0.0, 0.101]), 0.101, p)
+    np.testing.assert_allclose([q[0], q[1], qd[0], qd[1]], p, atol=1e-12)
+
+
+def test_example3_plan_is_feasible_and_reports_its_objective(plan):
+    """Example 3: the program converges to a plan that satisfies (40)-(41) and Table II, and
+    whose objective is kappa gamma_min t_f with kappa of (21). The paper reports 0.12 with
+    gamma* = 39.5 and t_f = 0.101 s; with this project's (assumed) robot inertias the torque
+    limits do not bind and the optimum is 0.148 (gamma* = 36.3, t_f = 0.136 s)."""
+    assert plan.success and plan.violated_constraints == []
+    s = plan.settings
+    assert np.all(np.abs(plan.tau) <= np.array(TABLE_I["tau_max"])[:, None] + 1e-6)
+    assert np.all(np.abs(plan.qdot) <= TABLE_I["qdot_max"] + 1e-6)
+    assert np.all(np.abs(plan.qdot[:, -1]) <= TABLE_I["qdot_min"] + 1e-6)
+    assert np.all((plan.q3 >= -1e-9) & (plan.q3 <= TABLE_I["q3_max"] + 1e-9))
+    z = np.concatenate([plan.p, [plan.t_f, plan.gamma]])
+    assert np.all(z >= s["lower"] - 1e-9) and np.all(z <= s["upper"] + 1e-9)
+    k = kappa(TABLE_I["rho"], plan.gamma - 10.0, plan.gamma + 10.0)
+    assert plan.objective == pytest.approx(k * (plan.gamma - 10.0) * plan.t_f)
+    assert plan.objective == pytest.approx(0.148, abs=0.005)
+    # The paper's own solution is (almost) feasible in this model: only the transition speed
+    # is exceeded, by < 0.01 rad/s; its objective is 0.12 in the same cost.
+    ev = FollowingMotion(s).evaluate(list(PAPER_EXAMPLE_3["p"]) + [PAPER_EXAMPLE_3["t_f"], PAPER_EXAMPLE_3["gamma"]])
+    excess = {kk: float(np.max(v)) for kk, v in ev["constraints"].items()}
+    assert all(v <= 1e-9 for kk, v in excess.items() if kk != "transition speed")
+    assert excess["transition speed"] < 0.01
+    assert kappa(0.35, 29.5, 49.5) * 29.5 * 0.101 == pytest.approx(0.12, abs=0.002)
+
+
+def test_standard_kinematics_are_infeasible(plan):
+    """Fig. 13: following with the standard 2-DoF kinematics (q3 = 0) violates the limits."""
+    sk = standard_kinematics_violations(plan)
+    assert max(sk["excess"].values()) > 0.1
+
+
+def test_failed_plan_reports_status_and_violations():
+    r = plan_following_motion(qdot_max=2.0)   # far too slow to follow the ball
+    assert not r.success and r.violated_constraints
+    assert any("speed" in v for v in r.violated_constraints)
+
+
+def test_bad_settings():
+    with pytest.raises(ValueError, match="unknown"):
+        plan_following_motion(gravity=9.81)
+    with pytest.raises(ValueError, match="lower"):
+        plan_following_motion(lower=[0, 0, 0, 0, 0.3, 15], upper=[0.015, 0.015, 2, 2, 0.25, 45])
