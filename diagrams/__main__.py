@@ -112,6 +112,37 @@ def _catch_theory(args) -> None:
     print(f"wrote fig07, fig08, fig11, fig15 into {args.out}")
 
 
+def _catch_plan(args) -> None:
+    from diagrams import catching_examples as C
+
+    r = C.fig13_14_plan(args.out)
+    print(f"P3 plan (Example 3): {r['status']}; kappa gamma_min t_f = {r['objective']:.3f} (paper 0.12), "
+          f"gamma* = {r['gamma']:.2f} m/s^2 (paper 39.5), t_f = {r['t_f']:.3f} s (paper 0.101), "
+          f"p = {np.round(r['p'], 4).tolist()} (paper [0.013, 0.003, -0.57, 0.055])")
+    print("standard kinematics, largest limit excess:", {k: round(v, 2) for k, v in r["sk_excess"].items() if v > 0})
+    print(f"wrote fig13_torques.png, fig14_virtual_joint.png into {args.out}")
+
+
+def _catch_monte_carlo(args) -> None:
+    from concurrent.futures import ProcessPoolExecutor
+    from pathlib import Path
+
+    from diagrams.catch_monte_carlo import run_success_rates, table_iii_markdown
+
+    with ProcessPoolExecutor(args.workers) as ex:
+        rates = run_success_rates(trials=args.trials, seed=args.seed, executor=ex, progress=True)
+    md = table_iii_markdown(rates)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    from diagrams.catching_examples import fig19
+
+    fig19(out, rates)
+    (out / "table_III.md").write_text(md)
+    np.savez(out / "table_III.npz", **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()})
+    print(md)
+    print(f"wrote table_III.md / .npz into {out}")
+
+
 def _demo(args) -> None:
     out = Path(args.out)
     ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0, html=True)
@@ -164,6 +195,17 @@ def main(argv=None) -> int:
     p = sub.add_parser("catch-theory", help="catching theory: Example 1 and Figs. 7, 8, 11, 15")
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=_catch_theory)
+
+    p = sub.add_parser("catch-plan", help="P3 motion planning, Example 3 (Figs. 13-14)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=_catch_plan)
+
+    p = sub.add_parser("catch-monte-carlo", help="Table III success rates, relative 1-D route")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--trials", type=int, default=80, help="trials per set")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=2, help="worker processes")
+    p.set_defaults(func=_catch_monte_carlo)
 
     p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis), ESP (gains, impact), catching theory")
     p.add_argument("--out", required=True, help="output folder")

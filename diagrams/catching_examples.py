@@ -181,3 +181,73 @@ def fig11(out, rho: float = RHO, t_f: float = 0.1, n: int = 121) -> dict:
     plt.close(fig)
     np.savez(out / "fig11_rebound_contours.npz", x1=x1, x2=x2, rebound_mm=R)
     return dict(x1=x1, x2=x2, rebound_mm=R, zero_fraction=float(np.mean(R <= 1e-6)))
+
+
+def fig13_14_plan(out) -> dict:
+    """Figs. 13-14: the Example 3 plan (P3): joint torques with the augmented kinematics against
+    the standard kinematics (q3 = 0) at the same gamma, t_f, and the virtual joint q3(t)."""
+    from systems.catching.planner import PAPER_EXAMPLE_3, plan_following_motion, standard_kinematics_violations
+    from systems.catching.robot import TABLE_I
+
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = plan_following_motion()
+    sk = standard_kinematics_violations(plan)
+    fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True, layout="constrained")
+    for i in range(2):
+        ax[i].plot(plan.t, plan.tau[i], label="augmented kinematics (planned)")
+        ax[i].plot(sk["t"], sk["tau"][i], "--", label="standard kinematics")
+        lim = TABLE_I["tau_max"][i]
+        ax[i].axhline(lim, color="r", lw=0.8)
+        ax[i].axhline(-lim, color="r", lw=0.8)
+        ax[i].set_ylabel(f"tau_{i + 1} [Nm]")
+    ax[0].legend(fontsize=8)
+    ax[1].set_xlabel("t [s]")
+    fig.suptitle(f"Fig. 13: P3 torques (gamma* = {plan.gamma:.1f} m/s^2, t_f = {plan.t_f:.3f} s)")
+    fig.savefig(out / "fig13_torques.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    ax[0].plot(plan.t, 1e3 * plan.q3)
+    ax[0].set_xlabel("t [s]")
+    ax[0].set_ylabel("q3 [mm]")
+    ax[0].set_title("virtual prismatic joint (36)", fontsize=9)
+    robot_l1 = TABLE_I["l1"]
+    for k in range(0, plan.t.size, 7):
+        q1, q2 = plan.q[:, k]
+        elbow = robot_l1 * np.array([np.cos(q1), np.sin(q1)])
+        tip = elbow + (TABLE_I["l2"] + plan.q3[k]) * np.array([np.cos(q1 + q2), np.sin(q1 + q2)])
+        ax[1].plot([0, elbow[0], tip[0]], [0, elbow[1], tip[1]], "-o", ms=2, color=plt.cm.viridis(k / plan.t.size))
+    ax[1].plot(plan.end_effector[1], plan.end_effector[2], "k--", lw=0.8, label="end-effector path (17)")
+    ax[1].set_aspect("equal")
+    ax[1].legend(fontsize=8)
+    ax[1].set_title("Fig. 14: arm frames during P3", fontsize=9)
+    fig.savefig(out / "fig14_virtual_joint.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / "fig13_14_plan.npz", t=plan.t, q=plan.q, qdot=plan.qdot, tau=plan.tau, q3=plan.q3, p=plan.p,
+             t_f=plan.t_f, gamma=plan.gamma, objective=plan.objective, tau_standard=sk["tau"])
+    return dict(status=plan.status, success=plan.success, objective=plan.objective, gamma=plan.gamma, t_f=plan.t_f,
+                p=plan.p, sk_excess=sk["excess"], paper=PAPER_EXAMPLE_3)
+
+
+def fig19(out, rates: dict) -> Path:
+    """Fig. 19: successful trials per set (project, relative route) beside Table III."""
+    from diagrams.catch_monte_carlo import PAPER_TABLE_III
+
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(rates)
+    x = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    ax.bar(x - 0.2, [100 * rates[n]["rate"] for n in names], 0.4, label="project (relative 1-D route)")
+    ax.bar(x + 0.2, [100 * PAPER_TABLE_III[n] / 80 for n in names], 0.4, label="paper (Table III, robot)")
+    ax.set_xticks(x, [f"x_{n}(0)" for n in names])
+    ax.set_ylabel("success [%]")
+    ax.set_ylim(0, 105)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Fig. 19: success rates ({rates[names[0]]['trials']} trials per set)", fontsize=9)
+    path = out / "fig19_success_rates.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,59 @@
+"""Monte-Carlo success rates (Table III), relative 1-D route."""
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from diagrams.catch_monte_carlo import (
+    MOTIONS,
+    SETS,
+    perturbed_initial_state,
+    predicted_zeno_time,
+    run_success_rates,
+    table_iii_markdown,
+)
+
+
+@pytest.fixture(scope="module")
+def rates():
+    return run_success_rates(trials=20, seed=0)
+
+
+def test_theory_predicts_the_papers_grouping():
+    """Z_max (27) < t_f (29) for the Corollary-2 sets a and e (f), > t_f for b, c (and d, which
+    the 5 mm box rescues by Corollary 1)."""
+    for name in ("a", "e", "f"):
+        assert predicted_zeno_time(name) < MOTIONS[SETS[name]["motion"]]["t_f"]
+    for name in ("b", "c", "d"):
+        assert predicted_zeno_time(name) > MOTIONS[SETS[name]["motion"]]["t_f"]
+
+
+def test_success_ordering_follows_the_theory(rates):
+    s = {k: v["successes"] for k, v in rates.items()}
+    assert s["a"] > s["b"] and s["a"] > s["c"]          # Corollary 2 vs long Zeno time / velocity matching
+    assert s["d"] > s["b"]                              # Corollary 1: a 5 mm box rescues set b
+    assert s["e"] >= s["a"] and s["e"] == rates["e"]["trials"]
+    assert "| e |" in table_iii_markdown(rates)
+
+
+def test_reproducible_and_executor_independent(rates):
+    again = run_success_rates(sets=("b", "c"), trials=20, seed=0)
+    with ProcessPoolExecutor(2) as ex:
+        par = run_success_rates(sets=("b", "c"), trials=20, seed=0, executor=ex)
+    for name in ("b", "c"):
+        assert [r["success"] for r in again[name]["results"]] == [r["success"] for r in par[name]["results"]]
+    other = run_success_rates(sets=("b",), trials=20, seed=1)
+    assert [r["h0"] for r in other["b"]["results"]] != [r["h0"] for r in again["b"]["results"]]
+
+
+def test_release_uncertainty_mapping():
+    np.testing.assert_allclose(perturbed_initial_state((0.02, -0.46), 0.0, 0.0), (0.02, -0.46), atol=1e-12)
+    h, nu = perturbed_initial_state((0.02, -0.46), 0.0, 0.01)  # faster throw: the ball is further along
+    assert h < 0.02 and nu < -0.46
+
+
+@pytest.mark.parametrize("kw,exc", [(dict(route="full"), NotImplementedError), (dict(route="fast"), ValueError),
+                                    (dict(sets=("z",)), ValueError), (dict(trials=0), ValueError)])
+def test_bad_input(kw, exc):
+    with pytest.raises(exc):
+        run_success_rates(**kw)
