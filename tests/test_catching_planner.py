@@ -131,3 +131,29 @@ def test_bad_settings():
         plan_following_motion(gravity=9.81)
     with pytest.raises(ValueError, match="lower"):
         plan_following_motion(lower=[0, 0, 0, 0, 0.3, 15], upper=[0.015, 0.015, 2, 2, 0.25, 45])
+
+
+def test_catch_planner_system_replans_warm_started(plan):
+    """The LeafSystem plans at initialisation, keeps the plan while the estimate is unchanged,
+    and re-plans (warm-started) when the release estimate changes."""
+    from systems.catching.planner import CatchPlanner
+    from systems.simulation import make_simulator
+
+    T = TABLE_I
+    cp = CatchPlanner(period=0.01)
+    ctx = cp.CreateDefaultContext()
+    est = np.array([T["u_r"], T["w_r"], T["nu_r"], T["alpha_r"], T["t_r"]])
+    cp.get_input_port(0).FixValue(ctx, est)
+    sim = make_simulator(cp, context=ctx, max_step_size=0.01)
+    sim.Initialize()
+    sim.AdvanceTo(0.03)
+    p1, n1 = cp.plan(sim.get_context())
+    assert n1 == 1 and p1.success and p1.t_f == pytest.approx(plan.t_f, rel=1e-6)
+    traj = cp.GetOutputPort("joint_trajectory").Eval(sim.get_context())
+    np.testing.assert_allclose(traj.value(p1.t[10]).ravel(), p1.q[:, 10], atol=1e-12)
+    info = cp.GetOutputPort("plan_info").Eval(sim.get_context())
+    assert info[0] == 1.0 and info[1] == pytest.approx(p1.t_f)
+    cp.get_input_port(0).FixValue(sim.get_mutable_context(), est + np.array([0, 0, 0.02, 0, 0]))
+    sim.AdvanceTo(0.05)
+    p2, n2 = cp.plan(sim.get_context())
+    assert n2 == 2 and p2.success and not np.allclose(p2.q, p1.q)

@@ -27,6 +27,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.ballistic import BallisticPath
 from systems.catching.motion_generator import initial_end_effector_state
@@ -253,3 +256,61 @@ def standard_kinematics_violations(plan: PlanResult) -> dict:
     return dict(tau=ev["tau"], t=ev["t"], excess={k: float(np.max(v)) for k, v in ev["constraints"].items()})
 
 
+class CatchPlanner(LeafSystem):
+    """P3 planning as a system: input ``release_estimate`` (5) = [u_r, w_r, nu_r, alpha_r, t_r]
+    (release position [m], speed [m/s], flight path angle [rad], time [s]); outputs
+    ``joint_trajectory`` (abstract ``PiecewisePolynomial`` of q(t) on [0, t_f], cubic Hermite
+    through the N planned samples with their velocities) and ``plan_info`` (4) =
+    [success, t_f, gamma, objective].
+
+    A periodic unrestricted update (``period``) re-plans whenever the estimate differs from the
+    one of the current plan by more than ``tolerance`` (max-norm), warm-started from the current
+    solution; the plan and its estimate live in abstract state (nothing mutable on ``self``).
+    Other settings of ``plan_following_motion`` pass through ``settings``.
+    """
+
+    def __init__(self, *, period: float = 0.01, tolerance: float = 1e-6, **settings):
+        super().__init__()
+        self._settings = dict(settings)
+        default_settings(**self._settings)  # validate early
+        self.tolerance = float(tolerance)
+        self._est = self.DeclareVectorInputPort("release_estimate", 5)
+        self._state = self.DeclareAbstractState(AbstractValue.Make({"estimate": None, "plan": None, "plans": 0}))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(float(period), 0.0, self._maybe_replan)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._maybe_replan)
+        self.DeclareAbstractOutputPort("joint_trajectory", lambda: AbstractValue.Make(PiecewisePolynomial()),
+                                       self._calc_trajectory)
+        self.DeclareVectorOutputPort("plan_info", 4, self._calc_info)
+
+    def _maybe_replan(self, context, state):
+        st = context.get_abstract_state(int(self._state)).get_value()
+        est = np.asarray(self._est.Eval(context), float).copy()
+        if st["estimate"] is not None and np.max(np.abs(est - st["estimate"])) <= self.tolerance:
+            return
+        kw = dict(self._settings)
+        kw.update(u_r=est[0], w_r=est[1], nu_r=est[2], alpha_r=est[3], t_r=est[4])
+        if st["plan"] is not None:
+            prev = st["plan"]
+            kw["initial_guess"] = np.concatenate([prev.p, [prev.t_f, prev.gamma]])
+        plan = plan_following_motion(**kw)
+        state.get_mutable_abstract_state(int(self._state)).set_value(
+            {"estimate": est, "plan": plan, "plans": st["plans"] + 1})
+
+    def plan(self, context):
+        """The current ``PlanResult`` (or None) and the number of plans made so far."""
+        st = context.get_abstract_state(int(self._state)).get_value()
+        return st["plan"], st["plans"]
+
+    def _calc_trajectory(self, context, output):
+        plan, _ = self.plan(context)
+        if plan is None:
+            output.set_value(PiecewisePolynomial())
+            return
+        output.set_value(PiecewisePolynomial.CubicHermite(plan.t, plan.q, plan.qdot))
+
+    def _calc_info(self, context, output):
+        plan, _ = self.plan(context)
+        if plan is None:
+            output.SetFromVector([0.0, np.nan, np.nan, np.nan])
+        else:
+            output.SetFromVector([float(plan.success), plan.t_f, plan.gamma, plan.objective])
