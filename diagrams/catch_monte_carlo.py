@@ -26,6 +26,7 @@ not implemented yet (``route="full"`` raises).
 """
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass
 
@@ -48,6 +49,8 @@ SETS = {
 }
 PAPER_TABLE_III = {"a": 75, "b": 38, "c": 43, "d": 75, "e": 80, "f": 78}
 P4_BAND = (4.0, 20.0)
+#: End of a trial [s] if the impacts have not accumulated.
+T_END = 0.6
 
 
 @dataclass(frozen=True)
@@ -58,27 +61,58 @@ class Uncertainty:
     release_speed_rel: float = 0.01
 
 
+@dataclass(frozen=True)
+class AccelerationProfile:
+    """U2: gamma(t) = c_k + b_k s(t) with s(t) = mean_i sin(omega_i t + phi_i) in [-1, 1]:
+    phase P3 (k = 0, t < t_f) with the set's centre and band, phase P4 (k = 1) in [4, 20] m/s^2.
+    The primitives S1 (gamma) and S2 (S1) are closed form, which the event-driven route uses."""
+
+    centre: float
+    band: float
+    t_f: float
+    freqs: tuple
+    phases: tuple
+
+    def phase(self, t: float) -> int:
+        return 0 if t < self.t_f else 1
+
+    def centre_band(self, k: int):
+        if k == 0:
+            return self.centre, self.band
+        lo, hi = P4_BAND
+        return 0.5 * (lo + hi), 0.5 * (hi - lo)
+
+    def bounds(self, k: int):
+        c, b = self.centre_band(k)
+        return c - b, c + b
+
+    def signal(self, t: float) -> float:
+        return sum(math.sin(2 * math.pi * f * t + ph) for f, ph in zip(self.freqs, self.phases)) / len(self.freqs)
+
+    def value(self, t: float, k: int | None = None) -> float:
+        c, b = self.centre_band(self.phase(t) if k is None else k)
+        return c + b * self.signal(t)
+
+    def primitives(self, t: float, k: int):
+        """(S1, S2) of phase k's formula at t: S1' = gamma, S2' = S1."""
+        c, b = self.centre_band(k)
+        s1 = s2 = 0.0
+        for f, ph in zip(self.freqs, self.phases):
+            w = 2 * math.pi * f
+            s1 -= math.cos(w * t + ph) / w
+            s2 -= math.sin(w * t + ph) / (w * w)
+        n = len(self.freqs)
+        return c * t + b * s1 / n, 0.5 * c * t * t + b * s2 / n
+
+
 class RandomAcceleration(LeafSystem):
-    """gamma(t) = centre + band s(t) in P3 (t < t_f) and in [4, 20] m/s^2 afterwards, with
-    s(t) = sum of three sines (random frequency and phase), scaled into [-1, 1]."""
+    """The ``AccelerationProfile`` as a Drake source of gamma(t) (output 0)."""
 
-    def __init__(self, centre, band, t_f, freqs, phases):
+    def __init__(self, profile: AccelerationProfile):
         super().__init__()
-        self.centre, self.band, self.t_f = float(centre), float(band), float(t_f)
-        self.freqs, self.phases = np.asarray(freqs, float), np.asarray(phases, float)
-        self.DeclareVectorOutputPort("gamma", 1, self._calc, prerequisites_of_calc={self.time_ticket()})
-
-    def signal(self, t):
-        return float(np.mean(np.sin(2 * np.pi * self.freqs * t + self.phases)))
-
-    def _calc(self, context, output):
-        t = context.get_time()
-        s = self.signal(t)
-        if t < self.t_f:
-            output.SetAtIndex(0, self.centre + self.band * s)
-        else:
-            lo, hi = P4_BAND
-            output.SetAtIndex(0, 0.5 * (lo + hi) + 0.5 * (hi - lo) * s)
+        self.profile = profile
+        self.DeclareVectorOutputPort("gamma", 1, lambda c, o: o.SetAtIndex(0, profile.value(c.get_time())),
+                                     prerequisites_of_calc={self.time_ticket()})
 
 
 def perturbed_initial_state(x0, d_alpha, d_speed_rel, path: BallisticPath | None = None):
@@ -94,49 +128,146 @@ def perturbed_initial_state(x0, d_alpha, d_speed_rel, path: BallisticPath | None
     return max(0.0, x0[0] - float((p1 - p0) @ e)), x0[1] - float((v1 - v0) @ e)
 
 
-def _trial(args):
-    """One relative-route trial (module-level so that process executors can pickle it)."""
-    set_name, seed, unc = args
+def _draw(set_name, seed, unc):
+    """The random quantities of one trial (same draws for both engines)."""
     spec = SETS[set_name]
     mot = MOTIONS[spec["motion"]]
     rng = np.random.default_rng(seed)
     d_alpha = np.radians(rng.uniform(-unc.release_angle_deg, unc.release_angle_deg))
     d_speed = rng.uniform(-unc.release_speed_rel, unc.release_speed_rel)
-    rho = rng.uniform(*spec["rho"])
+    rho = float(rng.uniform(*spec["rho"]))
     freqs, phases = rng.uniform(20, 200, 3), rng.uniform(0, 2 * np.pi, 3)
     h0, nu0 = perturbed_initial_state(spec["x0"], d_alpha, d_speed)
+    prof = AccelerationProfile(mot["gamma"], mot["band"], mot["t_f"], tuple(map(float, freqs)), tuple(map(float, phases)))
+    return h0, nu0, rho, prof
+
+
+def _success(spec, t_f, zeno, h_peak):
+    return (h_peak <= spec["h_max"] + 1e-9) if spec["h_max"] > 0 else (zeno is not None and zeno <= t_f)
+
+
+def _trial(args):
+    """One relative-route trial (module-level so that process executors can pickle it).
+    ``args`` = (set, seed, uncertainty[, engine]) with engine "events" (default) or "drake"."""
+    set_name, seed, unc = args[:3]
+    engine = args[3] if len(args) > 3 else "events"
+    spec = SETS[set_name]
+    h0, nu0, rho, prof = _draw(set_name, seed, unc)
+    if engine == "events":
+        z, h_peak = relative_events(h0, nu0, rho, prof, t_end=T_END)
+    else:
+        z, h_peak = _relative_drake(h0, nu0, rho, prof)
+    return dict(set=set_name, seed=int(seed), success=bool(_success(spec, prof.t_f, z, h_peak)), zeno_time=z,
+                h0=h0, nu0=nu0, rho=rho, h_peak_after_tf=h_peak)
+
+
+def _relative_drake(h0, nu0, rho, prof):
+    """Drake route: ``RelativeBouncingBall`` driven by ``RandomAcceleration`` (error-controlled
+    RK3, witness-located impacts); the peak after t_f is sampled every 2 ms."""
     b = DiagramBuilder()
     ball = b.AddSystem(RelativeBouncingBall(rho))
-    acc = b.AddSystem(RandomAcceleration(mot["gamma"], mot["band"], mot["t_f"], freqs, phases))
+    acc = b.AddSystem(RandomAcceleration(prof))
     b.Connect(acc.get_output_port(0), ball.get_input_port(0))
     sim = make_simulator(b.Build(), accuracy=1e-8, integrator="runge_kutta3", max_step_size=1e-3)
     ctx = sim.get_mutable_context()
     ball.set_relative_state(ctx, h0, nu0)
     sim.Initialize()
-    sim.AdvanceTo(mot["t_f"])
+    sim.AdvanceTo(prof.t_f)
     bctx = ball.GetMyContextFromRoot(ctx)
-    # after P3: track the highest rebound until the Zeno time (or 0.6 s)
     h_peak = float(bctx.get_continuous_state_vector()[0])
-    t = mot["t_f"]
-    while t < 0.6 and ball.zeno_time(ctx) is None:
-        t = min(0.6, t + 2e-3)
+    t = prof.t_f
+    while t < T_END and ball.zeno_time(ctx) is None:
+        t = min(T_END, t + 2e-3)
         sim.AdvanceTo(t)
         h_peak = max(h_peak, float(bctx.get_continuous_state_vector()[0]))
-    z = ball.zeno_time(ctx)
-    success = (h_peak <= spec["h_max"] + 1e-9) if spec["h_max"] > 0 else (z is not None and z <= mot["t_f"])
-    return dict(set=set_name, seed=int(seed), success=bool(success), zeno_time=z, h0=h0, nu0=nu0, rho=rho,
-                h_peak_after_tf=h_peak)
+    return ball.zeno_time(ctx), h_peak
+
+
+def _root(f, lo, hi, tol=1e-14):
+    """The single sign change of f(tau) = (value, slope) on [lo, hi] (f(lo) >= 0 >= f(hi)):
+    Newton steps kept inside the bracket, bisection otherwise."""
+    x = hi
+    for _ in range(100):
+        v, d = f(x)
+        if v > 0:
+            lo = x
+        else:
+            hi = x
+        if hi - lo < tol:
+            break
+        step = x - v / d if d != 0 else 0.5 * (lo + hi)
+        x = step if lo < step < hi else 0.5 * (lo + hi)
+    return hi
+
+
+def relative_events(h0, nu0, rho, profile: AccelerationProfile, *, v_zeno: float = 1e-4, t_end: float = 0.6):
+    """Event-driven closed-form route of the relative ball (3)-(8) for an ``AccelerationProfile``:
+    between impacts h and nu are closed form through the primitives of gamma; with gamma in
+    [gamma_min, gamma_max], gamma_min > 0, h is concave, so each flight from h >= 0 has exactly
+    one landing in [tau_lo, tau_hi] = roots of h0 + nu0 tau - gamma_max|min tau^2 / 2, found to
+    1e-14 s by bracketed Newton. Impacts apply (4); Zeno completion exactly as
+    ``RelativeBouncingBall`` (|nu-| < v_zeno, Zeno time extrapolated by the geometric series).
+    Returns (Zeno time or None, highest h for t >= t_f up to the Zeno time or t_end)."""
+    for k in (0, 1):
+        if profile.bounds(k)[0] <= 0:
+            raise ValueError(f"gamma_min = {profile.bounds(k)[0]!r} of phase {k} must be > 0 (concave flights)")
+    t, h, nu = 0.0, float(h0), float(nu0)
+    if h == 0.0 and nu < 0.0:
+        if -nu < v_zeno:
+            return 0.0, 0.0
+        nu = -rho * nu
+    peak = -np.inf if profile.t_f > 0 else h
+    while t < t_end:
+        k = profile.phase(t)
+        t_phase_end = profile.t_f if k == 0 else t_end
+        g_lo, g_hi = profile.bounds(k)
+        S1_0, S2_0 = profile.primitives(t, k)
+        t0, h0_, nu0_ = t, h, nu
+
+        def state(tt):
+            S1, S2 = profile.primitives(tt, k)
+            tau = tt - t0
+            return h0_ + (nu0_ + S1_0) * tau - (S2 - S2_0), nu0_ - (S1 - S1_0)
+
+        tau_lo = (nu + math.sqrt(nu * nu + 2 * g_hi * h)) / g_hi
+        tau_hi = (nu + math.sqrt(nu * nu + 2 * g_lo * h)) / g_lo
+        if k == 1 and nu > 0:   # apex of this flight (nu decreasing), for the rebound height
+            t_apex = t0 + _root(lambda x: (state(t0 + x)[1], -profile.value(t0 + x, k)), nu / g_hi, nu / g_lo)
+            if t_apex <= t_end:
+                peak = max(peak, state(t_apex)[0])
+        elif k == 1:
+            peak = max(peak, h)
+        if t0 + tau_lo >= t_phase_end or (t0 + tau_hi > t_phase_end and state(t_phase_end)[0] > 0):
+            # no landing in this phase: continue from its end
+            h, nu = state(t_phase_end)
+            t = t_phase_end
+            if k == 1:
+                break
+            peak = h
+            continue
+        hi = min(tau_hi, t_phase_end - t0)
+        tau = _root(lambda x: (state(t0 + x)[0], state(t0 + x)[1]), tau_lo, hi)
+        t = t0 + tau
+        nu_minus = state(t)[1]
+        if -nu_minus < v_zeno:
+            return t + 2 * rho * abs(nu_minus) / (profile.value(t, k) * (1 - rho)), max(peak, 0.0) if t >= profile.t_f else 0.0
+        h, nu = 0.0, -rho * nu_minus
+    return None, peak
 
 
 def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, route: str = "relative",
                       seed: int = 0, executor=None, uncertainty: Uncertainty = Uncertainty(),
-                      progress: bool = False) -> dict:
+                      engine: str = "events", progress: bool = False) -> dict:
     """Success rates per set (Table III). Returns {set: dict(successes, trials, rate, paper,
-    results)}; reproducible for a given seed (trial seeds are derived from it)."""
+    results)}; reproducible for a given seed (trial seeds are derived from it). The relative
+    route runs on ``engine`` "events" (closed-form event-driven, ``relative_events``) or
+    "drake" (the ``RelativeBouncingBall`` diagram); both use the same random draws."""
     if route == "full":
         raise NotImplementedError("the full-diagram route (two robots with ball contact) is not implemented yet")
     if route != "relative":
         raise ValueError(f"route = {route!r} is not one of ('relative', 'full')")
+    if engine not in ("events", "drake"):
+        raise ValueError(f"engine = {engine!r} is not one of ('events', 'drake')")
     unknown = [s for s in sets if s not in SETS]
     if unknown:
         raise ValueError(f"sets {unknown} are not among {sorted(SETS)}")
@@ -146,7 +277,7 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
     jobs = []
     for name, ss in zip(sets, seeds):
         trial_seeds = ss.generate_state(int(trials))
-        jobs += [(name, int(s), uncertainty) for s in trial_seeds]
+        jobs += [(name, int(s), uncertainty, engine) for s in trial_seeds]
     mapper = executor.map if executor is not None else map
     results = []
     for k, r in enumerate(mapper(_trial, jobs)):

@@ -7,6 +7,10 @@ import pytest
 from diagrams.catch_monte_carlo import (
     MOTIONS,
     SETS,
+    AccelerationProfile,
+    Uncertainty,
+    _trial,
+    relative_events,
     perturbed_initial_state,
     predicted_zeno_time,
     run_success_rates,
@@ -52,8 +56,37 @@ def test_release_uncertainty_mapping():
     assert h < 0.02 and nu < -0.46
 
 
+def test_event_route_matches_the_drake_diagram():
+    """Two independent integrations of the same draws: the closed-form event-driven route and
+    the RelativeBouncingBall diagram (error-controlled RK3 with witness functions)."""
+    unc = Uncertainty()
+    for name in SETS:
+        for seed in range(4):
+            a, b = _trial((name, seed, unc, "events")), _trial((name, seed, unc, "drake"))
+            assert a["success"] == b["success"]
+            assert (a["zeno_time"] is None) == (b["zeno_time"] is None)
+            if a["zeno_time"] is not None:
+                assert a["zeno_time"] == pytest.approx(b["zeno_time"], abs=1e-6)
+            # exact apex >= the diagram's 2 ms samples of h, and close to them
+            assert b["h_peak_after_tf"] - 1e-9 <= a["h_peak_after_tf"] <= b["h_peak_after_tf"] + 2e-4
+
+
+def test_event_route_constant_acceleration_closed_form():
+    """gamma constant (band 0): first landing at t1 = (nu0 + sqrt(nu0^2 + 2 gamma h0)) / gamma
+    with speed sqrt(nu0^2 + 2 gamma h0), then the geometric series: Z = t1 + 2 rho v1 /
+    (gamma (1 - rho))."""
+    g, rho, h0, nu0 = 30.0, 0.35, 0.02, -0.4
+    prof = AccelerationProfile(g, 0.0, 5.0, (50.0, 90.0, 130.0), (0.1, 0.2, 0.3))
+    z, _ = relative_events(h0, nu0, rho, prof, t_end=5.0)
+    v1 = np.sqrt(nu0**2 + 2 * g * h0)
+    assert z == pytest.approx((nu0 + v1) / g + 2 * rho * v1 / (g * (1 - rho)), rel=1e-9)
+    with pytest.raises(ValueError, match="gamma_min"):
+        relative_events(h0, nu0, rho, AccelerationProfile(5.0, 6.0, 1.0, (50.0,), (0.0,)))
+
+
 @pytest.mark.parametrize("kw,exc", [(dict(route="full"), NotImplementedError), (dict(route="fast"), ValueError),
-                                    (dict(sets=("z",)), ValueError), (dict(trials=0), ValueError)])
+                                    (dict(sets=("z",)), ValueError), (dict(trials=0), ValueError),
+                                    (dict(engine="scipy"), ValueError)])
 def test_bad_input(kw, exc):
     with pytest.raises(exc):
         run_success_rates(**kw)

@@ -7,6 +7,8 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from systems.catching.motion_generator import EndEffectorMotionGenerator
 from systems.catching.planner import (
     PAPER_EXAMPLE_3,
+    TABLE_II_LOWER,
+    TABLE_II_UPPER,
     FollowingMotion,
     default_settings,
     hermite,
@@ -70,6 +72,32 @@ def test_inverse_dynamics_power_balance(robot):
     assert robot.mass_matrix(q)[1, 1] > robot.reflected_inertia   # reflected inertia is in M
 
 
+def test_regressor_inverse_dynamics_matches_the_plant(robot):
+    """The vectorised route (base parameters identified from the plant) equals
+    MultibodyPlant.CalcInverseDynamics at states it was not fitted on, including the reflected
+    rotor inertia (a second plant with another gear ratio gives other parameters)."""
+    rng = np.random.default_rng(11)
+    q, qd, qdd = (rng.uniform(-6, 6, (2, 64)) for _ in range(3))
+    np.testing.assert_allclose(robot.inverse_dynamics(q, qd, qdd), robot.inverse_dynamics_plant(q, qd, qdd),
+                               atol=1e-11)
+    other = CatchingRobot(gear_ratio=50.0)
+    dtheta = other.base_parameters - robot.base_parameters
+    # rotor inertia enters M11 (theta1) and M22 (theta5) only: 1e-5 (50^2 - 100^2)
+    np.testing.assert_allclose(dtheta[[0, 4]], 1e-5 * (50.0**2 - 100.0**2), rtol=1e-9)
+    np.testing.assert_allclose(np.delete(dtheta, [0, 4]), 0.0, atol=1e-12)
+
+
+def test_batched_constraints_equal_row_by_row_evaluation():
+    """The finite-difference Jacobian evaluates 13 decision vectors as one batch: rows with
+    different t_f, gamma and p must not mix (broadcasting), so a batch equals B single rows."""
+    m = FollowingMotion(default_settings())
+    rng = np.random.default_rng(2)
+    Z = TABLE_II_LOWER + rng.uniform(0, 1, (5, 6)) * (TABLE_II_UPPER - TABLE_II_LOWER)
+    G = m.constraint_matrix(Z)
+    for k in range(5):
+        np.testing.assert_allclose(G[k], m.constraint_vector(Z[k]), rtol=0, atol=1e-12)
+
+
 def test_planner_motion_generator_matches_the_drake_system():
     s = default_settings()
     m = FollowingMotion(s)
@@ -99,7 +127,7 @@ def test_example3_plan_is_feasible_and_reports_its_objective(plan):
     assert np.all(np.abs(plan.tau) <= np.array(TABLE_I["tau_max"])[:, None] + 1e-6)
     assert np.all(np.abs(plan.qdot) <= TABLE_I["qdot_max"] + 1e-6)
     assert np.all(np.abs(plan.qdot[:, -1]) <= TABLE_I["qdot_min"] + 1e-6)
-    assert np.all((plan.q3 >= -1e-9) & (plan.q3 <= TABLE_I["q3_max"] + 1e-9))
+    assert np.all((plan.q3 >= -1e-6) & (plan.q3 <= TABLE_I["q3_max"] + 1e-6))  # SNOPT feasibility tol
     z = np.concatenate([plan.p, [plan.t_f, plan.gamma]])
     assert np.all(z >= s["lower"] - 1e-9) and np.all(z <= s["upper"] + 1e-9)
     k = kappa(TABLE_I["rho"], plan.gamma - 10.0, plan.gamma + 10.0)

@@ -5,10 +5,12 @@ Decision variables z = [p1, p2, p3, p4, t_f, gamma]: the Hermite spline (36) of 
 prismatic joint q3 (p = [q3(0), q3(t_f), q3dot(0), q3dot(t_f)]), the duration t_f of P3 and a
 constant relative acceleration gamma with gamma_min = gamma - Delta_gamma, gamma_max = gamma +
 Delta_gamma. For given z the end-effector motion follows from the motion generator (17)-(18)
-(fourth-order Runge-Kutta, 4 steps per constraint interval; pddot analytically from (17) rather
+(classical Runge-Kutta, one step per constraint interval: 5e-9 from a 64-substep reference at
+t_f = 0.2 s, gamma = 45 m/s^2; pddot analytically from (17) rather
 than the paper's numeric forward differentiation), the joint motion from the augmented
 kinematics (37)-(39) (``systems.catching.robot``) and the torques from the plant's inverse
-dynamics (35). Constraints (40)-(41) are evaluated at N = 50 instants t_k = t_f k / (N - 1):
+dynamics (35) (through base parameters identified from the plant, vectorised over samples).
+Constraints (40)-(41) are evaluated at N = 50 instants t_k = t_f k / (N - 1):
 torque |tau_i| <= tau_max_i, power tau_i qdot_i <= P_max, speed |qdot_i| <= qdot_max, box
 orientation q_min <= q1 + q2 <= q_max, virtual joint 0 <= q3 <= q3_max, reach of the augmented
 arm, and |qdot_i(t_f)| <= qdot_min at the transition to P4 (the printed h^(3) row
@@ -16,7 +18,8 @@ qdot(t_f) - qdot_min <= 0, read for the joint speed). Cost: -kappa gamma_min t_f
 (21) (rho = 0.35). Bounds of Table II.
 
 The constraint Jacobian is formed by central differences of the (double-precision) constraint
-evaluation inside an AutoDiffXd-aware wrapper; the cost is evaluated in AutoDiffXd directly.
+evaluation inside an AutoDiffXd-aware wrapper (the 13 evaluations as one batch,
+``FollowingMotion.evaluate_batch``); the cost is evaluated in AutoDiffXd directly.
 A failed solve returns its status and the names of the violated constraints; it never returns
 an infeasible trajectory as a plan (``PlanResult.success`` is False then).
 """
@@ -97,9 +100,19 @@ class FollowingMotion:
                                   alpha_r=settings["alpha_r"], t_r=settings["t_r"], g=settings["g"])
         self.xi0 = initial_end_effector_state(self.path, (settings["x1_0"], settings["x2_0"]), settings["r"])
         self.N = int(settings["N"])
+        self._cache: dict = {}
 
-    def end_effector(self, t_f: float, gamma: float, substeps: int = 4):
-        """(17) from (18) with constant gamma: arrays t, xi (3 x N), pdot, pddot (2 x N)."""
+    def end_effector(self, t_f: float, gamma: float, substeps: int = 1):
+        """(17) from (18) with constant gamma: arrays t, xi (3 x N), pdot, pddot (2 x N).
+        The last few results are cached: the finite-difference columns of p1..p4 share them."""
+        key = (float(t_f), float(gamma), int(substeps))
+        if key not in self._cache:
+            if len(self._cache) >= 8:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = self._end_effector(*key)
+        return self._cache[key]
+
+    def _end_effector(self, t_f: float, gamma: float, substeps: int):
         path, N = self.path, self.N
         t = np.linspace(0.0, t_f, N)
         h = t_f / (N - 1) / substeps
@@ -138,36 +151,54 @@ class FollowingMotion:
 
     def evaluate(self, z, augmented: bool = True) -> dict:
         """Joint motion, torques and the named constraint values (<= 0 feasible) for z."""
-        s = self.s
-        z = np.asarray(z, float)
-        p, t_f, gamma = (z[:4] if augmented else np.zeros(4)), z[4], z[5]
-        t, xi, pd, pdd = self.end_effector(t_f, gamma)
-        q3, q3d, q3dd = hermite(t, t_f, p)
+        ev = self.evaluate_batch(np.asarray(z, float)[None, :], augmented)
+        out = {k: (v[:, 0] if v.ndim == 3 else v[0]) for k, v in ev.items() if k != "constraints"}
+        out["constraints"] = {k: v[0] for k, v in ev["constraints"].items()}
+        return out
+
+    def evaluate_batch(self, Z, augmented: bool = True) -> dict:
+        """``evaluate`` for the rows of Z (B x 6) at once: arrays (2, B, N) or (B, N), the
+        constraints as (B, m) per name (the finite-difference Jacobian evaluates 13 rows)."""
+        s, rb = self.s, self.robot
+        Z = np.atleast_2d(np.asarray(Z, float))
+        P = Z[:, :4] if augmented else np.zeros((Z.shape[0], 4))
+        ee = [self.end_effector(zr[4], zr[5]) for zr in Z]
+        t, xi, pd, pdd = (np.stack([e[i] for e in ee], axis=-2) for i in range(4))   # (B, N), (3|2, B, N)
+        q3, q3d, q3dd = hermite(t, Z[:, 4:5], P.T[:, :, None])
         target = xi[1:]
-        L2 = self.robot.l2 + q3
+        L2 = rb.l2 + q3
         d2 = target[0] ** 2 + target[1] ** 2
-        reach_out = d2 - (self.robot.l1 + L2) ** 2
-        reach_in = (self.robot.l1 - L2) ** 2 - d2
+        reach_out = d2 - (rb.l1 + L2) ** 2
+        reach_in = (rb.l1 - L2) ** 2 - d2
         # evaluate inside the reachable annulus (the reach constraints report any excess)
-        scale = np.clip(np.sqrt(d2), abs(self.robot.l1 - L2) + 1e-9, self.robot.l1 + L2 - 1e-9) / np.sqrt(d2)
-        q = self.robot.inverse_kinematics(target * scale, q3)
-        qd, qdd = self.robot.differential_ik(q, q3, q3d, q3dd, pd, pdd)
-        tau = self.robot.inverse_dynamics(q, qd, qdd)
-        tmax = np.asarray(s["tau_max"], float)[:, None]
+        scale = np.clip(np.sqrt(d2), np.abs(rb.l1 - L2) + 1e-9, rb.l1 + L2 - 1e-9) / np.sqrt(d2)
+        q = rb.inverse_kinematics(target * scale, q3)
+        qd, qdd = rb.differential_ik(q, q3, q3d, q3dd, pd, pdd)
+        tau = rb.inverse_dynamics(q, qd, qdd)
+        tmax = np.asarray(s["tau_max"], float)[:, None, None]
         qsum = q[0] + q[1]
+        B = Z.shape[0]
+
+        def per_row(a):  # (2, B, N) -> (B, 2N), joint-major like a (2, N) ravel
+            return np.transpose(a, (1, 0, 2)).reshape(B, -1)
+
         cons = {
-            "torque upper": (tau - tmax).ravel(), "torque lower": (-tau - tmax).ravel(),
-            "power": (tau * qd - s["P_max"]).ravel(),
-            "speed upper": (qd - s["qdot_max"]).ravel(), "speed lower": (-qd - s["qdot_max"]).ravel(),
+            "torque upper": per_row(tau - tmax), "torque lower": per_row(-tau - tmax),
+            "power": per_row(tau * qd - s["P_max"]),
+            "speed upper": per_row(qd - s["qdot_max"]), "speed lower": per_row(-qd - s["qdot_max"]),
             "box orientation upper": qsum - s["q_max"], "box orientation lower": s["q_min"] - qsum,
             "virtual joint lower": -q3, "virtual joint upper": q3 - s["q3_max"],
-            "reach": np.concatenate([reach_out, reach_in]),
-            "transition speed": np.abs(qd[:, -1]) - s["qdot_min"],
+            "reach": np.concatenate([reach_out, reach_in], axis=1),
+            "transition speed": np.abs(qd[:, :, -1]).T - s["qdot_min"],
         }
         return dict(t=t, xi=xi, q=q, qdot=qd, qddot=qdd, tau=tau, q3=q3, constraints=cons)
 
     def constraint_vector(self, z) -> np.ndarray:
-        return np.concatenate(list(self.evaluate(z)["constraints"].values()))
+        return self.constraint_matrix(np.asarray(z, float)[None, :])[0]
+
+    def constraint_matrix(self, Z) -> np.ndarray:
+        """Stacked constraint values (B x m) for the rows of Z."""
+        return np.concatenate(list(self.evaluate_batch(Z)["constraints"].values()), axis=1)
 
 
 def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
@@ -176,13 +207,12 @@ def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
     def g(z):
         if z.dtype == object:
             zv = ExtractValue(z).ravel()
-            val = motion.constraint_vector(zv)
-            J = np.empty((val.size, zv.size))
-            span = TABLE_II_UPPER - TABLE_II_LOWER
-            for i in range(zv.size):
-                dz = np.zeros(zv.size)
-                dz[i] = rel_step * span[i]
-                J[:, i] = (motion.constraint_vector(zv + dz) - motion.constraint_vector(zv - dz)) / (2 * dz[i])
+            dz = rel_step * (TABLE_II_UPPER - TABLE_II_LOWER)
+            D = np.diag(dz)
+            G = motion.constraint_matrix(np.vstack([zv[None, :], zv + D, zv - D]))
+            n = zv.size
+            val = G[0]
+            J = (G[1:n + 1] - G[n + 1:]).T / (2 * dz)
             dzdx = np.vstack([zi.derivatives() for zi in z])
             return InitializeAutoDiff(val, J @ dzdx).ravel()
         return motion.constraint_vector(z)

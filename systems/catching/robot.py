@@ -61,6 +61,7 @@ class CatchingRobot:
         self.context = plant.CreateDefaultContext()
         self._forces = MultibodyForces_[float](plant)
         self.reflected_inertia = float(rotor_inertia) * float(gear_ratio) ** 2
+        self.base_parameters = self._identify_base_parameters()
 
     # ---- kinematics (37)-(39) ----------------------------------------------------------
     def contact_point(self, q, q3=0.0):
@@ -104,8 +105,17 @@ class CatchingRobot:
 
     # ---- dynamics (35) -----------------------------------------------------------------
     def inverse_dynamics(self, q, qdot, qddot):
-        """tau = M(q) qddot + C(q, qdot) qdot + G(q) (35) from the plant (M includes the
-        reflected rotor inertias); arrays of shape (2, N)."""
+        """tau = M(q) qddot + C(q, qdot) qdot + G(q) (35), vectorised over samples (arrays of
+        shape (2, ...); a single sample of shape (2,) gives shape (2, 1)): tau = Y(q, qdot, qddot) theta with the base parameters theta identified
+        from the plant (see ``_identify_base_parameters``)."""
+        shape = np.shape(q)
+        q, qd, qdd = (np.asarray(a, float).reshape(2, -1) for a in (q, qdot, qddot))
+        tau = np.einsum("ijk,j->ik", _regressor(q, qd, qdd), self.base_parameters)
+        return tau.reshape(shape) if len(shape) > 1 else tau
+
+    def inverse_dynamics_plant(self, q, qdot, qddot):
+        """(35) directly from ``MultibodyPlant.CalcInverseDynamics`` (M includes the reflected
+        rotor inertias), one sample at a time: the reference route of ``inverse_dynamics``."""
         q, qd, qdd = (np.atleast_2d(np.asarray(a, float).reshape(2, -1)) for a in (q, qdot, qddot))
         tau = np.empty_like(q)
         for k in range(q.shape[1]):
@@ -116,9 +126,41 @@ class CatchingRobot:
             tau[:, k] = self.plant.CalcInverseDynamics(self.context, qdd[:, k], self._forces)
         return tau
 
+    def _identify_base_parameters(self, samples: int = 40, seed: int = 0) -> np.ndarray:
+        """The 9 base parameters of a planar 2R arm with arbitrary centres of mass and rotor
+        inertias, by least squares on plant inverse dynamics at random states. The dynamics
+        are exactly linear in them, so the fit residual is at round-off; a larger residual
+        (e.g. joint friction added to the URDF) raises, since the regressor would be wrong."""
+        rng = np.random.default_rng(seed)
+        q, qd, qdd = (rng.uniform(-3, 3, (2, samples)) for _ in range(3))
+        tau = self.inverse_dynamics_plant(q, qd, qdd)
+        Y = _regressor(q, qd, qdd)                      # (2, 9, samples)
+        A = np.concatenate([Y[0].T, Y[1].T])
+        b = np.concatenate([tau[0], tau[1]])
+        theta = np.linalg.lstsq(A, b, rcond=None)[0]
+        residual = np.max(np.abs(A @ theta - b))
+        if residual > 1e-9 * max(1.0, np.max(np.abs(b))):
+            raise RuntimeError(f"the plant's dynamics are not those of a planar 2R arm (residual {residual:.3g} N m)")
+        return theta
+
     def mass_matrix(self, q):
         self.plant.SetPositions(self.context, np.asarray(q, float))
         return self.plant.CalcMassMatrix(self.context)
+
+
+def _regressor(q, qd, qdd):
+    """Y (2, 9, N) with tau = Y theta for a planar 2R arm: M11 = t1 + 2 beta, M12 = t4 + beta,
+    M22 = t5, beta = t2 cos q2 - t3 sin q2, Coriolis from beta' (Christoffel symbols), gravity
+    t6..t9 on cos/sin of q1 and q1 + q2."""
+    c, s = np.cos(q[1]), np.sin(q[1])
+    c1, s1, c12, s12 = np.cos(q[0]), np.sin(q[0]), np.cos(q[0] + q[1]), np.sin(q[0] + q[1])
+    a1 = 2 * qd[0] * qd[1] + qd[1] ** 2
+    a2 = qd[0] ** 2
+    z = np.zeros_like(c)
+    row1 = [qdd[0], 2 * c * qdd[0] + c * qdd[1] - s * a1, -2 * s * qdd[0] - s * qdd[1] - c * a1, qdd[1], z,
+            c1, s1, c12, s12]
+    row2 = [z, c * qdd[0] + s * a2, -s * qdd[0] + c * a2, qdd[0], qdd[1], z, z, c12, s12]
+    return np.stack([np.stack(row1), np.stack(row2)])
 
 
 def _solve2(J, b):

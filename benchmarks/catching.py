@@ -1,0 +1,70 @@
+"""Speed figures of the catching issue (printed, not asserted), measured in one run:
+
+1. Cold P3 solve (42) of Example 3 from the default initial guess (target <= 1 s).
+2. Warm re-solve after a 2 % change of the release speed nu_r, started from the cold solution
+   (target <= 100 ms: re-planning within the 0.53 s flight).
+3. Relative-model Monte-Carlo trials per second on one core (set e, serial; target >= 1000),
+   for both engines of the relative route on the same draws: the closed-form event-driven
+   one (the default) and the RelativeBouncingBall Drake diagram.
+
+Each timing is the median of ``--repeat`` runs. Run: ``python benchmarks/catching.py [--quick]``.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def _median_time(fn, repeat):
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    from diagrams.catch_monte_carlo import Uncertainty, _trial
+    from systems.catching.planner import plan_following_motion
+    from systems.catching.robot import TABLE_I
+
+    repeat = 1 if args.quick else args.repeat
+    t_cold, cold = _median_time(plan_following_motion, repeat)
+    guess = np.concatenate([cold.p, [cold.t_f, cold.gamma]])
+    t_warm, warm = _median_time(lambda: plan_following_motion(nu_r=1.02 * TABLE_I["nu_r"], initial_guess=guess), repeat)
+
+    unc = Uncertainty()
+    rate = {}
+    for engine, n in (("events", 300 if args.quick else 3000), ("drake", 20 if args.quick else 100)):
+        seeds = np.random.SeedSequence(0).generate_state(n)
+        _trial(("e", int(seeds[0]), unc, engine))  # warm-up (imports, first diagram)
+        t0 = time.perf_counter()
+        for s in seeds:
+            _trial(("e", int(s), unc, engine))
+        rate[engine] = n / (time.perf_counter() - t0)
+
+    print(f"machine: {platform.machine()}, Python {platform.python_version()}, one process")
+    print("| benchmark | figure | target |")
+    print("|---|---|---|")
+    print(f"| cold P3 solve (Example 3, {cold.solver}, {cold.status.split('.')[-1]}) | {t_cold:.2f} s | <= 1 s |")
+    print(f"| warm re-solve, nu_r +2 % ({warm.status.split('.')[-1]}) | {1e3 * t_warm:.0f} ms | <= 100 ms |")
+    print(f"| relative-model Monte Carlo, event-driven closed form (set e, one core) | {rate['events']:.0f} trials/s "
+          f"({rate['events'] / rate['drake']:.0f}x the diagram) | >= 1000 trials/s |")
+    print(f"| relative-model Monte Carlo, RelativeBouncingBall diagram (set e, one core) | {rate['drake']:.1f} trials/s "
+          "| (reference engine) |")
+
+
+if __name__ == "__main__":
+    main()
