@@ -106,12 +106,26 @@ class CatchingRobot:
     # ---- dynamics (35) -----------------------------------------------------------------
     def inverse_dynamics(self, q, qdot, qddot):
         """tau = M(q) qddot + C(q, qdot) qdot + G(q) (35), vectorised over samples (arrays of
-        shape (2, ...); a single sample of shape (2,) gives shape (2, 1)): tau = Y(q, qdot, qddot) theta with the base parameters theta identified
-        from the plant (see ``_identify_base_parameters``)."""
+        shape (2, ...); a single sample of shape (2,) gives shape (2, 1)): tau = Y(q, qdot,
+        qddot) theta with the base parameters theta identified from the plant (see
+        ``_identify_base_parameters``)."""
         shape = np.shape(q)
         q, qd, qdd = (np.asarray(a, float).reshape(2, -1) for a in (q, qdot, qddot))
-        tau = np.einsum("ijk,j->ik", _regressor(q, qd, qdd), self.base_parameters)
+        tau = np.tensordot(_regressor(q, qd, qdd), self.base_parameters, axes=([1], [0]))
         return tau.reshape(shape) if len(shape) > 1 else tau
+
+    def forward_dynamics(self, q, qdot, tau):
+        """qddot = M(q)^-1 (tau - C(q, qdot) qdot - G(q)) of (35) in closed form from the base
+        parameters: M11 = t1 + 2 beta, M12 = t4 + beta, M22 = t5, beta = t2 cos q2 - t3 sin q2.
+        Elementwise over trailing axes; works on floats, AutoDiffXd and symbolic expressions."""
+        th = self.base_parameters
+        q, qdot, tau = np.asarray(q), np.asarray(qdot), np.asarray(tau)
+        beta = th[1] * np.cos(q[1]) - th[2] * np.sin(q[1])
+        M11, M12, M22 = th[0] + 2 * beta, th[3] + beta, th[4]
+        bias = np.tensordot(_regressor(q, qdot, 0 * qdot), th, axes=([1], [0]))
+        r0, r1 = tau[0] - bias[0], tau[1] - bias[1]
+        det = M11 * M22 - M12 * M12
+        return np.stack([(M22 * r0 - M12 * r1) / det, (-M12 * r0 + M11 * r1) / det])
 
     def inverse_dynamics_plant(self, q, qdot, qddot):
         """(35) directly from ``MultibodyPlant.CalcInverseDynamics`` (M includes the reflected
