@@ -123,6 +123,23 @@ def _catch_plan(args) -> None:
     print(f"wrote fig13_torques.png, fig14_virtual_joint.png into {args.out}")
 
 
+def _throw_and_catch(args) -> None:
+    from diagrams.throw_and_catch import plot_throw_and_catch, run_throw_and_catch
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    r = run_throw_and_catch(calibrate=not args.no_calibration)
+    plot_throw_and_catch(r, out / "fig17_throw_and_catch.png")
+    np.savez(out / "throw_and_catch.npz", t=r.t, ball_uw=r.ball_uw, catcher_q=r.catcher_q,
+             catcher_q_desired=r.catcher_q_desired, thrower_q=r.thrower_q, thrower_q_desired=r.thrower_q_desired,
+             catcher_tau=r.catcher_tau, thrower_tau=r.thrower_tau)
+    p3 = r.plan.p3
+    print(f"throw-and-catch: success {r.success}; ball at {np.round(1e3 * r.ball_in_box, 1).tolist()} mm in the box "
+          f"frame; P3 t_f = {p3.t_f:.3f} s, gamma* = {p3.gamma:.1f} m/s^2; "
+          f"{r.plan.t_end - r.plan.t_start:.2f} s simulated at {r.real_time_factor:.2f}x real time")
+    print(f"wrote fig17_throw_and_catch.png and throw_and_catch.npz into {out}")
+
+
 def _catch_monte_carlo(args) -> None:
     from concurrent.futures import ProcessPoolExecutor
     from pathlib import Path
@@ -152,6 +169,7 @@ def _demo(args) -> None:
     _esp_gains(argparse.Namespace(out=str(out / "esp")))
     _esp_impact(argparse.Namespace(out=str(out / "esp"), stiffness=["medium"], duration=1.5))
     _catch_theory(argparse.Namespace(out=str(out / "catching")))
+    _throw_and_catch(argparse.Namespace(out=str(out / "catching"), no_calibration=False))
 
 
 def main(argv=None) -> int:
@@ -195,6 +213,12 @@ def main(argv=None) -> int:
     p = sub.add_parser("catch-theory", help="catching theory: Example 1 and Figs. 7, 8, 11, 15")
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=_catch_theory)
+
+    p = sub.add_parser("throw-and-catch", help="two robots, ball contact: throw, flight and catch (Fig. 17)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--no-calibration", action="store_true",
+                   help="plan the catch for the nominal Table I path instead of the measured throw")
+    p.set_defaults(func=_throw_and_catch)
 
     p = sub.add_parser("catch-plan", help="P3 motion planning, Example 3 (Figs. 13-14)")
     p.add_argument("--out", required=True, help="output folder")

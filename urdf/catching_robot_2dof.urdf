@@ -7,7 +7,9 @@
      Inertias are not given in the paper (documented choices, urdf/README.md): link 1 is a
      1.0 kg aluminium tube (uniform rod, I = m l^2 / 12 about its centre), link 2 a 0.6 kg tube
      plus the 0.2 kg box at the tip. Reflected motor inertias (Harmonic Drive 1:100) are set on
-     the joint actuators by systems.catching.robot. -->
+     the joint actuators and the base is welded to the world (at any pose) by
+     systems.catching.robot.add_catching_robot; the box collision geometry (plate and walls,
+     wall height a parameter) is added by diagrams.throw_and_catch. -->
 <robot name="catching_robot_2dof">
   <link name="base">
     <inertial><mass value="2.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -36,5 +38,4 @@
     <limit lower="-3.2" upper="3.2" effort="38" velocity="6.5"/>
   </joint>
   <joint name="box_weld" type="fixed"><parent link="link2"/><child link="box"/><origin xyz="0.32 0 0"/></joint>
-  <joint name="base_weld" type="fixed"><parent link="world"/><child link="base"/></joint>
 </robot>

@@ -36,6 +36,23 @@ ROTOR_INERTIA = 1e-5
 GEAR_RATIO = 100.0
 
 
+def add_catching_robot(plant, name: str | None = None, X_WB=None, *, rotor_inertia: float = ROTOR_INERTIA,
+                       gear_ratio: float = GEAR_RATIO):
+    """Add one robot of ``urdf/catching_robot_2dof.urdf`` to an unfinalised ``plant``: base
+    welded at ``X_WB`` (a RigidTransform; identity by default), joint actuators with the
+    reflected rotor inertia (rotor inertia x gear ratio^2). Returns the model instance."""
+    from pydrake.math import RigidTransform
+
+    inst = add_model(plant, "catching_robot_2dof.urdf", model_name=name)[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", inst), X_WB or RigidTransform())
+    for joint in ("joint1", "joint2"):
+        act = plant.AddJointActuator(f"{joint}_motor" if name is None else f"{name}_{joint}_motor",
+                                     plant.GetJointByName(joint, inst))
+        act.set_default_rotor_inertia(float(rotor_inertia))
+        act.set_default_gear_ratio(float(gear_ratio))
+    return inst
+
+
 def _e(a):
     return np.stack([np.cos(a), np.sin(a)])
 
@@ -51,11 +68,7 @@ class CatchingRobot:
                  l1: float = TABLE_I["l1"], l2: float = TABLE_I["l2"]):
         self.l1, self.l2 = float(l1), float(l2)
         plant = MultibodyPlant(0.0)
-        inst = add_model(plant, "catching_robot_2dof.urdf")[0]
-        for name in ("joint1", "joint2"):
-            act = plant.AddJointActuator(f"{name}_motor", plant.GetJointByName(name, inst))
-            act.set_default_rotor_inertia(float(rotor_inertia))
-            act.set_default_gear_ratio(float(gear_ratio))
+        inst = add_catching_robot(plant, rotor_inertia=rotor_inertia, gear_ratio=gear_ratio)
         plant.Finalize()
         self.plant, self.instance = plant, inst
         self.context = plant.CreateDefaultContext()
