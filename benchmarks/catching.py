@@ -6,6 +6,9 @@
 3. Relative-model Monte-Carlo trials per second on one core (set e, serial; target >= 1000),
    for both engines of the relative route on the same draws: the closed-form event-driven
    one (the default) and the RelativeBouncingBall Drake diagram.
+4. Real-time factor of the throw-and-catch diagram (two plants, ball contact at 1e-4 s steps,
+   1 kHz PD; simulation only, plan made beforehand; target >= 1x), and the planning time
+   (calibration throw + P1-P4).
 
 Each timing is the median of ``--repeat`` runs. Run: ``python benchmarks/catching.py [--quick]``.
 """
@@ -55,6 +58,13 @@ def main():
             _trial(("e", int(s), unc, engine))
         rate[engine] = n / (time.perf_counter() - t0)
 
+    from diagrams.throw_and_catch import plan_throw_and_catch, run_throw_and_catch
+
+    t0 = time.perf_counter()
+    tc_plan = plan_throw_and_catch()
+    t_plan = time.perf_counter() - t0
+    tc = run_throw_and_catch(plan=tc_plan)
+
     print(f"machine: {platform.machine()}, Python {platform.python_version()}, one process")
     print("| benchmark | figure | target |")
     print("|---|---|---|")
@@ -64,6 +74,9 @@ def main():
           f"({rate['events'] / rate['drake']:.0f}x the diagram) | >= 1000 trials/s |")
     print(f"| relative-model Monte Carlo, RelativeBouncingBall diagram (set e, one core) | {rate['drake']:.1f} trials/s "
           "| (reference engine) |")
+    print(f"| throw-and-catch diagram, {tc_plan.t_end - tc_plan.t_start:.2f} s simulated (success {tc.success}) | "
+          f"{tc.real_time_factor:.2f}x real time | >= 1x |")
+    print(f"| throw-and-catch planning (calibration throw, P1, P2, P3, P4) | {t_plan:.1f} s | - |")
 
 
 if __name__ == "__main__":

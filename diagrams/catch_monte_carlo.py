@@ -21,8 +21,11 @@ is established within P3, goal (29)), simulated until the Zeno time or 0.6 s.
 
 Trials run in parallel through any ``concurrent.futures.Executor`` (``ProcessPoolExecutor``, or
 a cluster executor such as dask.distributed's ``Client.get_executor()``); the same seed gives the
-same numbers regardless of the executor. The full-diagram route (two robots, ball contact) is
-not implemented yet (``route="full"`` raises).
+same numbers regardless of the executor.
+
+Full route (``route="full"``): the throw-and-catch diagram (``diagrams.throw_and_catch``) per
+trial, with U1 applied to the physical release and U3 to the contact (``_full_trial``); the catch
+is planned once per set and process for the set's x(0) (``full_route_plan``).
 """
 from __future__ import annotations
 
@@ -261,10 +264,9 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
     """Success rates per set (Table III). Returns {set: dict(successes, trials, rate, paper,
     results)}; reproducible for a given seed (trial seeds are derived from it). The relative
     route runs on ``engine`` "events" (closed-form event-driven, ``relative_events``) or
-    "drake" (the ``RelativeBouncingBall`` diagram); both use the same random draws."""
-    if route == "full":
-        raise NotImplementedError("the full-diagram route (two robots with ball contact) is not implemented yet")
-    if route != "relative":
+    "drake" (the ``RelativeBouncingBall`` diagram); both use the same random draws. The full
+    route (``_full_trial``) simulates the throw-and-catch diagram per trial (about 2 s each)."""
+    if route not in ("relative", "full"):
         raise ValueError(f"route = {route!r} is not one of ('relative', 'full')")
     if engine not in ("events", "drake"):
         raise ValueError(f"engine = {engine!r} is not one of ('events', 'drake')")
@@ -279,8 +281,9 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
         trial_seeds = ss.generate_state(int(trials))
         jobs += [(name, int(s), uncertainty, engine) for s in trial_seeds]
     mapper = executor.map if executor is not None else map
+    fn = _trial if route == "relative" else _full_trial
     results = []
-    for k, r in enumerate(mapper(_trial, jobs)):
+    for k, r in enumerate(mapper(fn, jobs)):
         results.append(r)
         if progress:
             print(f"\rcatch Monte Carlo: {k + 1}/{len(jobs)} trials", end="", file=sys.stderr)
@@ -292,6 +295,59 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
         n_ok = sum(r["success"] for r in rs)
         out[name] = dict(successes=n_ok, trials=len(rs), rate=n_ok / len(rs), paper=PAPER_TABLE_III[name] / 80, results=rs)
     return out
+
+
+# ---- full route: the throw-and-catch diagram ----------------------------------------------
+#: P3 settings per motion for the full route. Example 1 (sets a-d) fixes gamma* = 25 m/s^2
+#: (band +-5) and t_f = 0.1 s, without the cost and without the transition-speed row of (41)
+#: (the paper used (42) only "to find a dynamically feasible joint trajectory" for them; with
+#: the row, no such plan exists in this model). Example 3 (e, f) is this project's optimum of (42).
+FULL_P3 = {"example1": dict(delta_gamma=5.0, lower=[0, 0, -2, -2, 0.1, 25.0], upper=[0.015, 0.015, 2, 2, 0.1, 25.0],
+                            qdot_min=TABLE_I["qdot_max"]),
+           "example3": dict()}
+
+
+def full_route_wall_height(set_name: str) -> float:
+    """Catcher box walls: a low-edge box (r) for h_max = 0, r + h_max otherwise (set d: the
+    ball may rebound h_max above its resting height and stay in the box)."""
+    return TABLE_I["r"] + SETS[set_name]["h_max"]
+
+
+_FULL_CACHE: dict = {}
+
+
+def full_route_plan(set_name: str):
+    """The calibrated throw and the catch planned for the set's x(0) (cached per process)."""
+    from diagrams.throw_and_catch import measure_throw, plan_throw_and_catch
+
+    if "throw" not in _FULL_CACHE:
+        _FULL_CACHE["throw"] = measure_throw()
+    if set_name not in _FULL_CACHE:
+        spec = SETS[set_name]
+        _FULL_CACHE[set_name] = plan_throw_and_catch(throw=_FULL_CACHE["throw"], x1_0=spec["x0"][0],
+                                                     x2_0=spec["x0"][1], **FULL_P3[spec["motion"]])
+    return _FULL_CACHE[set_name]
+
+
+def _full_trial(args):
+    """One full-route trial: U1 turns/scales the ball velocity 10 ms after release, U3 sets the
+    contact dissipation for the drawn restitution (``calibrate_dissipation`` at 0.68 m/s), U2
+    is what PD tracking and contact produce (no extra noise). Same U1/U3 draws as the relative
+    route for the same seed."""
+    from dataclasses import replace
+
+    from diagrams.throw_and_catch import BallContact, calibrate_dissipation, run_throw_and_catch
+
+    set_name, seed, unc = args[:3]
+    rng = np.random.default_rng(seed)
+    d_alpha = np.radians(rng.uniform(-unc.release_angle_deg, unc.release_angle_deg))
+    d_speed = rng.uniform(-unc.release_speed_rel, unc.release_speed_rel)
+    rho = float(rng.uniform(*SETS[set_name]["rho"]))
+    contact = replace(BallContact(), dissipation=calibrate_dissipation(rho))
+    res = run_throw_and_catch(plan=full_route_plan(set_name), contact=contact,
+                              wall_height=full_route_wall_height(set_name), release_perturbation=(d_alpha, d_speed))
+    return dict(set=set_name, seed=int(seed), success=bool(res.success), zeno_time=None, rho=rho, d_alpha=float(d_alpha),
+                d_speed=float(d_speed), ball_in_box=res.ball_in_box.tolist())
 
 
 def predicted_zeno_time(set_name: str, rho: float = 0.35) -> float:

@@ -232,16 +232,27 @@ def _trajectory(t_grid, X, t_start):
     return PiecewisePolynomial.FirstOrderHold(t_grid - t_start, X)
 
 
-def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallContact(),
-                         wall_height: float = LOW_EDGE, t_after: float = 0.3, **p3_overrides) -> ThrowCatchPlan:
-    """P1 for the thrower (base at ``thrower_base()``), then P3 (42), P2 and P4 (43) for the
-    catcher; with ``calibrate`` the catcher plans for the flight path measured in a throw-only
-    simulation (module docstring). ``p3_overrides`` go to ``plan_following_motion``.
-    ``RuntimeError`` (with the solver status and violated constraints) if a phase fails."""
+@dataclass
+class Throw:
+    """The thrower's P1 plan, its base ``u_T``, P1 start ``t1``, simulation start ``t_start`` and
+    the flight ``path`` (catcher frame) the catcher plans for: measured or nominal."""
+
+    u_T: float
+    p1: object
+    t1: float
+    t_start: float
+    path: object
+    calibrated: bool
+
+    def segments(self):
+        return [(self.t1, float(TABLE_I["t_r"]), _phase_fn(self.p1, self.t1))]
+
+
+def measure_throw(*, calibrate: bool = True, contact: BallContact = BallContact()) -> Throw:
+    """Plan P1 and, with ``calibrate``, simulate the throw alone (catcher at rest) and read the
+    flight path from the ball state 0.2 s after release; otherwise the nominal Table I path."""
     from systems.catching.ballistic import BallisticPath
-    from systems.catching.phases import REST_POSITION, catch_acceleration, catch_deceleration, throw_acceleration
-    from systems.catching.phases import thrower_base
-    from systems.catching.planner import plan_following_motion
+    from systems.catching.phases import REST_POSITION, throw_acceleration, thrower_base
     from systems.catching.robot import CatchingRobot
 
     contact.validate()
@@ -249,22 +260,38 @@ def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallC
     u_T = thrower_base(robot)
     p1 = throw_acceleration(u_T=u_T, robot=robot)
     _require(p1, "P1")
-    t_r = float(TABLE_I["t_r"])
-    t1 = t_r - p1.duration
-    t_start = np.floor((t1 - SETTLE) / CONTROL_PERIOD) * CONTROL_PERIOD
-    seg_thrower = [(t1, t_r, _phase_fn(p1, t1))]
     T = TABLE_I
-    path = BallisticPath(u_r=T["u_r"], w_r=T["w_r"], nu_r=T["nu_r"], alpha_r=T["alpha_r"], t_r=t_r)
+    t_r = float(T["t_r"])
+    t1 = t_r - p1.duration
+    t_start = float(np.floor((t1 - SETTLE) / CONTROL_PERIOD) * CONTROL_PERIOD)
+    throw = Throw(u_T=u_T, p1=p1, t1=t1, t_start=t_start, calibrated=bool(calibrate),
+                  path=BallisticPath(u_r=T["u_r"], w_r=T["w_r"], nu_r=T["nu_r"], alpha_r=T["alpha_r"], t_r=t_r))
     if calibrate:
         t_m = t_r + 0.2
         grid = np.arange(t_start, t_m + 2 * CONTROL_PERIOD, CONTROL_PERIOD)
-        thrower_desired = _trajectory(grid, _desired_samples(grid, seg_thrower, REST_POSITION), t_start)
+        thrower_desired = _trajectory(grid, _desired_samples(grid, throw.segments(), REST_POSITION), t_start)
         catcher_desired = _trajectory(grid, _desired_samples(grid, [], REST_POSITION), t_start)
-        sim, h = _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start, REST_POSITION)
+        sim, h = _build(u_T, thrower_desired, catcher_desired, contact, LOW_EDGE, t_start, REST_POSITION)
         sim.AdvanceTo(t_m - t_start)
         p_b, v_b = h.ball_position_velocity(sim.get_context())
-        path = BallisticPath(u_r=p_b[0], w_r=p_b[2], nu_r=float(np.hypot(v_b[0], v_b[2])),
-                             alpha_r=float(np.arctan2(v_b[2], v_b[0])), t_r=t_m)
+        throw.path = BallisticPath(u_r=p_b[0], w_r=p_b[2], nu_r=float(np.hypot(v_b[0], v_b[2])),
+                                   alpha_r=float(np.arctan2(v_b[2], v_b[0])), t_r=t_m)
+    return throw
+
+
+def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallContact(), throw: Throw | None = None,
+                         t_after: float = 0.3, **p3_overrides) -> ThrowCatchPlan:
+    """P1 for the thrower (base at ``thrower_base()``), then P3 (42), P2 and P4 (43) for the
+    catcher for the flight path of ``throw`` (default ``measure_throw(calibrate=...)``, module
+    docstring). ``p3_overrides`` go to ``plan_following_motion`` (e.g. ``x1_0``, ``x2_0``).
+    ``RuntimeError`` (with the solver status and violated constraints) if a phase fails."""
+    from systems.catching.phases import REST_POSITION, catch_acceleration, catch_deceleration
+    from systems.catching.planner import plan_following_motion
+    from systems.catching.robot import CatchingRobot
+
+    throw = throw or measure_throw(calibrate=calibrate, contact=contact)
+    robot = CatchingRobot()
+    path = throw.path
     p3 = plan_following_motion(u_r=path.u_r, w_r=path.w_r, nu_r=path.nu_r, alpha_r=path.alpha_r, t_r=path.t_r,
                                **p3_overrides)
     _require(p3, "P3")
@@ -274,13 +301,15 @@ def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallC
     _require(p4, "P4")
     seg_catcher = [(-p2.duration, 0.0, _phase_fn(p2, -p2.duration)), (0.0, p3.t_f, _p3_state(p3)),
                    (p3.t_f, p3.t_f + p4.duration, _phase_fn(p4, p3.t_f))]
+    t_start = throw.t_start
     t_end = p3.t_f + p4.duration + float(t_after)
     grid = np.arange(t_start, t_end + 2 * CONTROL_PERIOD, CONTROL_PERIOD)
-    return ThrowCatchPlan(u_T=u_T, t_r=t_r, path=path, p1=p1, p2=p2, p3=p3, p4=p4, t_start=float(t_start),
-                          t_end=float(t_end),
-                          thrower_desired=_trajectory(grid, _desired_samples(grid, seg_thrower, REST_POSITION), t_start),
+    return ThrowCatchPlan(u_T=throw.u_T, t_r=float(TABLE_I["t_r"]), path=path, p1=throw.p1, p2=p2, p3=p3, p4=p4,
+                          t_start=t_start, t_end=float(t_end),
+                          thrower_desired=_trajectory(grid, _desired_samples(grid, throw.segments(), REST_POSITION),
+                                                      t_start),
                           catcher_desired=_trajectory(grid, _desired_samples(grid, seg_catcher, REST_POSITION), t_start),
-                          calibrated=bool(calibrate))
+                          calibrated=throw.calibrated)
 
 
 def _require(result, name):
@@ -405,7 +434,7 @@ def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool =
     require_positive("log_period", log_period)
     if not wall_height >= 0:
         raise ValueError(f"wall_height = {wall_height!r} must be >= 0 [m]")
-    plan = plan or plan_throw_and_catch(calibrate=calibrate, contact=contact, wall_height=wall_height)
+    plan = plan or plan_throw_and_catch(calibrate=calibrate, contact=contact)
     sim, h = _build(plan.u_T, plan.thrower_desired, plan.catcher_desired, contact, wall_height, plan.t_start,
                     REST_POSITION, log_period=log_period)
     t0 = time.perf_counter()

@@ -84,9 +84,23 @@ def test_event_route_constant_acceleration_closed_form():
         relative_events(h0, nu0, rho, AccelerationProfile(5.0, 6.0, 1.0, (50.0,), (0.0,)))
 
 
-@pytest.mark.parametrize("kw,exc", [(dict(route="full"), NotImplementedError), (dict(route="fast"), ValueError),
+@pytest.mark.parametrize("kw,exc", [(dict(route="fast"), ValueError),
                                     (dict(sets=("z",)), ValueError), (dict(trials=0), ValueError),
                                     (dict(engine="scipy"), ValueError)])
 def test_bad_input(kw, exc):
     with pytest.raises(exc):
         run_success_rates(**kw)
+
+
+def test_full_route_reproducible_and_nominal_catch_succeeds():
+    """The full diagram per trial (throw, flight, catch under U1 and U3): the same seed gives
+    the same outcomes and final ball positions; without perturbation the set-e catch succeeds."""
+    from diagrams.catch_monte_carlo import full_route_plan, full_route_wall_height
+    from diagrams.throw_and_catch import run_throw_and_catch
+
+    a = run_success_rates(sets=("e",), trials=2, route="full", seed=3)
+    b = run_success_rates(sets=("e",), trials=2, route="full", seed=3)
+    assert [r["ball_in_box"] for r in a["e"]["results"]] == [r["ball_in_box"] for r in b["e"]["results"]]
+    assert [r["success"] for r in a["e"]["results"]] == [r["success"] for r in b["e"]["results"]]
+    assert len({r["d_speed"] for r in a["e"]["results"]}) == 2
+    assert run_throw_and_catch(plan=full_route_plan("e"), wall_height=full_route_wall_height("e")).success

@@ -155,8 +155,11 @@ def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GA
         require_positive("gamma_min", gamma_min)
     vmax, tmax, pmax = float(s["qdot_max"]), np.asarray(s["tau_max"], float), float(s["P_max"])
     for name, v in (("start", v0), ("end", vf)):
-        if np.any(np.abs(v) > vmax + 1e-9):
+        if np.any(np.abs(v) > vmax + 1e-6):
             raise ValueError(f"{name} joint speeds {v!r} exceed qdot_max = {vmax} rad/s")
+    # boundary states on the speed limit within the P3 planner's feasibility tolerance (1e-6)
+    # would make the boundary equality and the speed bound contradict each other
+    v0, vf = np.clip(v0, -vmax, vmax), np.clip(vf, -vmax, vmax)
 
     plant = robot.plant
     ctx = plant.CreateDefaultContext()
@@ -201,6 +204,12 @@ def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GA
         raise RuntimeError("neither SNOPT nor IPOPT is available in this Drake build")
     t = dircol.GetSampleTimes(result)
     X, U = dircol.GetStateSamples(result), dircol.GetInputSamples(result)
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U)) and np.all(np.isfinite(t))):
+        nan = np.full((2, int(N)), np.nan)
+        return PhaseResult(phase=phase, success=False, status=str(result.get_solution_result()), solver=used,
+                           duration=np.nan, cost=np.nan, t=t, q=nan, qdot=nan, qddot=nan, tau=nan,
+                           normal_acceleration=np.full(int(N), np.nan), state_trajectory=None, input_trajectory=None,
+                           violated_constraints=["solver returned non-finite values"])
     q, qd = X[:2], X[2:]
     qdd = robot.forward_dynamics(q, qd, U)
     hdd = relative_normal_acceleration(robot, q, qd, qdd, q3=q3, r=s["r"], g=s["g"])
