@@ -147,17 +147,17 @@ def _catch_monte_carlo(args) -> None:
     from diagrams.catch_monte_carlo import run_success_rates, table_iii_markdown
 
     with ProcessPoolExecutor(args.workers) as ex:
-        rates = run_success_rates(trials=args.trials, seed=args.seed, executor=ex, progress=True)
+        rates = run_success_rates(trials=args.trials, seed=args.seed, executor=ex, route=args.route, progress=True)
     md = table_iii_markdown(rates)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     from diagrams.catching_examples import fig19
 
-    fig19(out, rates)
-    (out / "table_III.md").write_text(md)
-    np.savez(out / "table_III.npz", **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()})
+    fig19(out, rates, route=args.route)
+    (out / f"table_III_{args.route}.md").write_text(md)
+    np.savez(out / f"table_III_{args.route}.npz", **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()})
     print(md)
-    print(f"wrote table_III.md / .npz into {out}")
+    print(f"wrote table_III_{args.route}.md / .npz into {out}")
 
 
 def _demo(args) -> None:
@@ -224,14 +224,15 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=_catch_plan)
 
-    p = sub.add_parser("catch-monte-carlo", help="Table III success rates, relative 1-D route")
+    p = sub.add_parser("catch-monte-carlo", help="Table III success rates (relative 1-D or full-diagram route)")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--trials", type=int, default=80, help="trials per set")
+    p.add_argument("--trials", type=int, default=80, help="trials per set (full route: about 2 s each)")
+    p.add_argument("--route", default="relative", choices=["relative", "full"])
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2, help="worker processes")
     p.set_defaults(func=_catch_monte_carlo)
 
-    p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis), ESP (gains, impact), catching theory")
+    p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis), ESP (gains, impact), catching theory, throw-and-catch")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--grid", type=int, default=100, help="points per axis of the (A, T) maps")
     p.set_defaults(func=_demo)

@@ -230,8 +230,8 @@ def fig13_14_plan(out) -> dict:
                 p=plan.p, sk_excess=sk["excess"], paper=PAPER_EXAMPLE_3)
 
 
-def fig19(out, rates: dict) -> Path:
-    """Fig. 19: successful trials per set (project, relative route) beside Table III."""
+def fig19(out, rates: dict, route: str = "relative") -> Path:
+    """Fig. 19: successful trials per set (project, ``route``) beside Table III."""
     from diagrams.catch_monte_carlo import PAPER_TABLE_III
 
     plt = _plt()
@@ -240,14 +240,14 @@ def fig19(out, rates: dict) -> Path:
     names = list(rates)
     x = np.arange(len(names))
     fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
-    ax.bar(x - 0.2, [100 * rates[n]["rate"] for n in names], 0.4, label="project (relative 1-D route)")
+    ax.bar(x - 0.2, [100 * rates[n]["rate"] for n in names], 0.4, label=f"project ({'relative 1-D' if route == 'relative' else 'full-diagram'} route)")
     ax.bar(x + 0.2, [100 * PAPER_TABLE_III[n] / 80 for n in names], 0.4, label="paper (Table III, robot)")
     ax.set_xticks(x, [f"x_{n}(0)" for n in names])
     ax.set_ylabel("success [%]")
     ax.set_ylim(0, 105)
     ax.legend(fontsize=8)
     ax.set_title(f"Fig. 19: success rates ({rates[names[0]]['trials']} trials per set)", fontsize=9)
-    path = out / "fig19_success_rates.png"
+    path = out / ("fig19_success_rates.png" if route == "relative" else f"fig19_success_rates_{route}.png")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

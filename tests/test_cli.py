@@ -71,3 +71,10 @@ def test_esp_gains_cli(tmp_path):
     out = subprocess.run([sys.executable, "-m", "diagrams", "--help"], capture_output=True, text=True, check=True)
     for cmd in ("esp-gains", "esp-impact", "esp-tracking"):
         assert cmd in out.stdout
+
+
+def test_throw_and_catch_cli_writes_outputs(tmp_path):
+    assert main(["throw-and-catch", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fig17_throw_and_catch.png").stat().st_size > 10_000
+    d = np.load(tmp_path / "throw_and_catch.npz")
+    assert d["ball_uw"].shape[0] == 2 and d["t"].size == d["ball_uw"].shape[1]
