@@ -109,7 +109,10 @@ def _catch_theory(args) -> None:
     print(f"Fig. 8: max Z_max in the subspace {r8['max_Z']:.3f} s; Fig. 15 (Example 3 bounds): {r15['max_Z']:.3f} s "
           f"(paper: 0.28 s -> 0.22 s); Corollary 2 x2_rob = {r8['v_rob']:.3f} / {r15['v_rob']:.3f} m/s")
     print(f"Fig. 11: {100 * r11['zero_fraction']:.0f} % of the grid is in contact at t_f")
-    print(f"wrote fig07, fig08, fig11, fig15 into {args.out}")
+    r9 = C.fig9(args.out)
+    print("Example 2 (Fig. 9), gamma before the first impact [m/s^2] (gamma* = 25): " + ", ".join(
+        f"({s}) {lo:.1f}..{hi:.1f}" for s, (lo, hi) in ((s, r["gamma_range_before_impact"]) for s, r in r9.items())))
+    print(f"wrote fig07, fig08, fig09, fig11, fig15 into {args.out}")
 
 
 def _catch_plan(args) -> None:
@@ -210,7 +213,7 @@ def main(argv=None) -> int:
     p.add_argument("--stiffness", default="medium", choices=["soft", "medium", "stiff"])
     p.set_defaults(func=_esp_tracking)
 
-    p = sub.add_parser("catch-theory", help="catching theory: Example 1 and Figs. 7, 8, 11, 15")
+    p = sub.add_parser("catch-theory", help="catching theory: Examples 1-2 and Figs. 7, 8, 9, 11, 15")
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=_catch_theory)
 

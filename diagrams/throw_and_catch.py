@@ -92,7 +92,8 @@ class BallContact:
         return self
 
 
-def _props(c: BallContact) -> ProximityProperties:
+def contact_properties(c: BallContact) -> ProximityProperties:
+    """Point-contact properties (stiffness, Hunt-Crossley dissipation, friction) of ``c``."""
     props = ProximityProperties()
     AddContactMaterial(dissipation=c.dissipation, point_stiffness=c.stiffness,
                        friction=CoulombFriction(c.friction, c.friction), properties=props)
@@ -109,7 +110,7 @@ def add_ball(plant, c: BallContact):
     inertia = SpatialInertia(c.mass, np.zeros(3), UnitInertia.SolidSphere(c.radius))
     inst = plant.AddModelInstance("ball")
     ball = plant.AddRigidBody("ball", inst, inertia)
-    plant.RegisterCollisionGeometry(ball, RigidTransform(), Sphere(c.radius), "ball_collision", _props(c))
+    plant.RegisterCollisionGeometry(ball, RigidTransform(), Sphere(c.radius), "ball_collision", contact_properties(c))
     return ball
 
 
@@ -122,12 +123,12 @@ def add_box_collision(plant, body, c: BallContact, *, wall_height: float = TABLE
     t, depth, r = 0.002, 0.04, c.radius
     length = q3_max + 2 * r
     plate = RigidTransform([0.5 * q3_max, 0.0, -0.5 * t])
-    plant.RegisterCollisionGeometry(body, X_BF @ plate, Box(length, depth, t), f"{body.name()}_plate", _props(c))
+    plant.RegisterCollisionGeometry(body, X_BF @ plate, Box(length, depth, t), f"{body.name()}_plate", contact_properties(c))
     if wall_height > 0:
         for k, x in enumerate((-r - 0.5 * t, q3_max + r + 0.5 * t)):
             X = RigidTransform([x, 0.0, 0.5 * wall_height])
             plant.RegisterCollisionGeometry(body, X_BF @ X, Box(t, depth, wall_height), f"{body.name()}_wall{k}",
-                                            _props(c))
+                                            contact_properties(c))
 
 
 def measure_restitution(contact: BallContact = BallContact(), impact_speed: float = 0.68) -> float:
