@@ -241,3 +241,214 @@ def add_ball_and_hand(builder, ball: BallParams, hand, *, localize_contact: bool
     ball_sys = builder.AddNamedSystem("ball", HybridBall1D(ball, localize_contact=localize_contact))
     builder.Connect(hand_sys.get_output_port(), ball_sys.GetInputPort("hand_state"))
     return ball_sys, hand_sys
+
+
+# ==== 6-DoF ball, Sec. II-B ===============================================================
+#: Layout of ``Ball6D``'s state and ``ball_state`` output.
+BALL6D_STATE_SIZE = 13  # [x_B (3), xi_B (4, w x y z), xdot_B (3), omega_B (3)] in {W}
+#: Layout of the pose input: p_WE (3) followed by R_WE flattened column by column (9).
+POSE_SIZE = 12
+
+
+def pose_vector(p_WE, R_WE) -> np.ndarray:
+    """The 12-vector [p_WE, R_WE flattened column-major] used by pose ports."""
+    return np.concatenate([np.asarray(p_WE, float).ravel(), np.asarray(R_WE, float).ravel(order="F")])
+
+
+def pose_from_vector(x) -> tuple:
+    """Inverse of ``pose_vector``: ``(p_WE (3,), R_WE (3, 3))``."""
+    x = np.asarray(x, float)
+    return x[:3], x[3:12].reshape(3, 3, order="F")
+
+
+def cylindrical_coordinates(x_B):
+    """(5): [phi_B, d_B, z_B] = [atan2(-x_B, y_B), sqrt(x_B^2 + y_B^2), z_B], vectorised over rows."""
+    x_B = np.asarray(x_B, float)
+    return np.stack([np.arctan2(-x_B[..., 0], x_B[..., 1]), np.hypot(x_B[..., 0], x_B[..., 1]),
+                     x_B[..., 2]], axis=-1)
+
+
+def quaternion_rate(xi, omega_W) -> np.ndarray:
+    """xi_dot = 1/2 Q(xi) omega of (4) for the world-frame angular velocity: 1/2 [0, omega] (x) xi."""
+    w, u = xi[0], xi[1:]
+    return 0.5 * np.concatenate([[-float(omega_W @ u)], w * omega_W + np.cross(omega_W, u)])
+
+
+class Ball6D(LeafSystem):
+    """Free 6-DoF ball (4) with floor contact (6)-(12) and elastic-hand contact (13)-(17).
+
+    The contact laws live in ``systems.dribbling.contact`` (shared with the observers). The
+    ball is a thin spherical shell, I_B = (2/3) m_B r_B^2 (a basketball), diagonal as in (4).
+
+    Input ports:
+        ``hand_pose`` (12): p_WE (3), R_WE column-major (9) of the end-effector frame {EE}.
+        ``hand_spatial_velocity`` (6): [omega_WE, v_WE] of the {EE} origin in {W} (Drake's
+            SpatialVelocity order, rotational first).
+    Output ports:
+        ``ball_state`` (13): [x_B, xi_B (unit quaternion w x y z), xdot_B, omega_B] in {W}.
+        ``contact_wrench_EE`` (6): wrench the ball exerts on the hand, force first
+            [F, M], moment about the {EE} origin, expressed in {EE} (EE_F_ext of Sec. II-B3;
+            the ball pushes the hand along -x_EE).
+        ``contact_flags`` (2): [floor contact (6), hand contact (13)] as 0/1.
+        ``ball_cylindrical`` (3): (5) [phi_B, d_B, z_B].
+        ``hand_spatial_force`` (abstract, only with ``hand_body_index``): the same contact force
+            as ``ExternallyAppliedSpatialForce`` on that body, for the plant's applied spatial
+            force input (``X_BodyEE`` is the pose of {EE} in that body's frame).
+    State (continuous, 15): the 13 of ``ball_state`` (quaternion unnormalised in the state;
+    a stabilising term lambda (1 - |xi|^2) xi, lambda = 10 1/s, keeps it on the unit sphere)
+    and the LuGre slips [s_floor, s_hand] of (8).
+
+    Contact onsets are not localised by witness functions: the forces are continuous in the
+    state (Hunt-Crossley and the finger spring start at zero), so error control handles the
+    kinks; set the simulator accuracy accordingly (``make_simulator``).
+    """
+
+    QUAT_STABILISATION = 10.0
+
+    def __init__(self, params: BallParams = BallParams(), contact=None, *, inertia_factor: float = 2.0 / 3.0,
+                 hand_body_index=None, X_BodyEE=None):
+        super().__init__()
+        from systems.dribbling.contact import ContactParams
+
+        if not isinstance(params, BallParams):
+            raise ValueError(f"params must be a BallParams, got {type(params).__name__}")
+        contact = ContactParams() if contact is None else contact
+        if not isinstance(contact, ContactParams):
+            raise ValueError(f"contact must be a ContactParams, got {type(contact).__name__}")
+        require_range("inertia_factor", inertia_factor, 0.0, 1.0, lo_open=True)
+        self.params, self.contact = params, contact
+        self._m, self._r = params.m_B, params.r_B
+        self._I = inertia_factor * params.m_B * params.r_B ** 2
+        self._gvec = np.array([0.0, 0.0, -params.g])
+        self.DeclareContinuousState(BALL6D_STATE_SIZE + 2)
+        self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
+        self._vel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
+        self.DeclareVectorOutputPort("ball_state", BALL6D_STATE_SIZE, self._calc_state)
+        self.DeclareVectorOutputPort("contact_wrench_EE", 6, self._calc_wrench)
+        self.DeclareVectorOutputPort("contact_flags", 2, self._calc_flags)
+        self.DeclareVectorOutputPort("ball_cylindrical", 3, self._calc_cyl)
+        self._hand_body_index = hand_body_index
+        if hand_body_index is not None:
+            from pydrake.math import RigidTransform
+            from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+            from pydrake.common.value import AbstractValue
+
+            self._X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
+            self.DeclareAbstractOutputPort(
+                "hand_spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                self._calc_spatial_force)
+
+    # ---- contact evaluation (one place for derivatives and outputs) ---------------------------
+    def contact_terms(self, x, hand_pose, hand_velocity) -> dict:
+        """Forces of (6)-(17) for ball state ``x`` (15) and hand pose/velocity; see the class doc.
+
+        Returns a dict with ``force_W``, ``torque_W`` (on the ball), ``sdot`` (2), ``flags`` (2),
+        ``wrench_EE`` (on the hand), ``hand_force_W`` and ``contact_point_W``.
+        """
+        from systems.dribbling.contact import finger_contact, finger_stiffness, hunt_crossley_force, lugre_tangential_force
+
+        cp = self.contact
+        r = self._r
+        pos, vel, omega = x[0:3], x[7:10], x[10:13]
+        s_floor, s_hand = x[13], x[14]
+        force = np.zeros(3)
+        torque = np.zeros(3)
+        sdot = np.zeros(2)
+        flags = np.zeros(2)
+        # Floor (6)-(12)
+        delta = r - pos[2]
+        if delta > 0.0:
+            fn = float(hunt_crossley_force(delta, -vel[2], cp.floor))
+            r_cp = np.array([0.0, 0.0, -r])
+            v_r = vel + np.cross(omega, r_cp)  # material velocity of the contact point, (12)
+            v_r[2] = 0.0
+            f_t, sdot[0] = lugre_tangential_force(s_floor, v_r, fn, cp.floor_friction)
+            force += f_t
+            force[2] += fn
+            torque += np.cross(r_cp, f_t)
+            flags[0] = 1.0
+        else:
+            sdot[0] = -cp.floor_friction.sigma_0 * s_floor  # slip relaxes out of contact
+        # Hand (13)-(17)
+        p_WE, R_WE = pose_from_vector(hand_pose)
+        p_EB = R_WE.T @ (pos - p_WE)
+        d, r_C, z_F = finger_contact(p_EB, cp.finger, r)
+        wrench = np.zeros(6)
+        hand_force_W = np.zeros(3)
+        p_C_W = p_WE + R_WE @ r_C
+        if d > 0.0:
+            n_W = R_WE[:, 0]
+            fn = float(finger_stiffness(z_F, cp.finger)) * d  # (14), (17)
+            w_E, v_E = hand_velocity[:3], hand_velocity[3:]
+            r_bp = -r * n_W
+            v_ball_pt = vel + np.cross(omega, r_bp)
+            v_hand_pt = v_E + np.cross(w_E, p_C_W - p_WE)
+            v_r = v_ball_pt - v_hand_pt
+            v_r = v_r - (v_r @ n_W) * n_W
+            f_t, sdot[1] = lugre_tangential_force(s_hand, v_r, fn, cp.hand_friction)
+            f_ball = fn * n_W + f_t
+            force += f_ball
+            torque += np.cross(r_bp, f_t)
+            hand_force_W = -f_ball
+            f_E = R_WE.T @ hand_force_W
+            wrench = np.concatenate([f_E, np.cross(r_C, f_E)])
+            flags[1] = 1.0
+        else:
+            sdot[1] = -cp.hand_friction.sigma_0 * s_hand
+        return dict(force_W=force, torque_W=torque, sdot=sdot, flags=flags, wrench_EE=wrench,
+                    hand_force_W=hand_force_W, contact_point_W=p_C_W)
+
+    def _terms(self, context):
+        return self.contact_terms(context.get_continuous_state_vector().CopyToVector(),
+                                  self._pose_port.Eval(context), self._vel_port.Eval(context))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector().CopyToVector()
+        t = self.contact_terms(x, self._pose_port.Eval(context), self._vel_port.Eval(context))
+        xi, vel, omega = x[3:7], x[7:10], x[10:13]
+        xi_dot = quaternion_rate(xi, omega) + self.QUAT_STABILISATION * (1.0 - float(xi @ xi)) * xi
+        acc = t["force_W"] / self._m + self._gvec  # (4)
+        alpha = t["torque_W"] / self._I  # (4), I_B = I 1 (sphere: no gyroscopic term)
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([vel, xi_dot, acc, alpha, t["sdot"]]))
+
+    # ---- outputs ---------------------------------------------------------------------------
+    def _calc_state(self, context, output):
+        x = context.get_continuous_state_vector().CopyToVector()[:BALL6D_STATE_SIZE]
+        x[3:7] /= np.linalg.norm(x[3:7])
+        output.SetFromVector(x)
+
+    def _calc_wrench(self, context, output):
+        output.SetFromVector(self._terms(context)["wrench_EE"])
+
+    def _calc_flags(self, context, output):
+        output.SetFromVector(self._terms(context)["flags"])
+
+    def _calc_cyl(self, context, output):
+        output.SetFromVector(cylindrical_coordinates(context.get_continuous_state_vector().CopyToVector()[:3]))
+
+    def _calc_spatial_force(self, context, output):
+        from pydrake.multibody.math import SpatialForce
+        from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+
+        t = self._terms(context)
+        p_WE, R_WE = pose_from_vector(self._pose_port.Eval(context))
+        f = ExternallyAppliedSpatialForce()
+        f.body_index = self._hand_body_index
+        # contact point in the body frame: X_BE * r_C, r_C = R_WE^T (p_C - p_WE)
+        r_C_E = R_WE.T @ (t["contact_point_W"] - p_WE)
+        f.p_BoBq_B = self._X_BE.multiply(r_C_E)
+        f.F_Bq_W = SpatialForce(np.zeros(3), t["hand_force_W"])
+        output.set_value([f])
+
+    # ---- convenience -----------------------------------------------------------------------
+    def set_ball_state(self, context, position, velocity=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0),
+                       quaternion=(1.0, 0.0, 0.0, 0.0)) -> None:
+        """Set the ball's state (slips zero); rejects non-finite values and a ball below the floor."""
+        parts = [np.asarray(v, float).ravel() for v in (position, quaternion, velocity, omega)]
+        for name, v, n in zip(("position", "quaternion", "velocity", "omega"), parts, (3, 4, 3, 3)):
+            if v.size != n or not np.all(np.isfinite(v)):
+                raise ValueError(f"{name} = {v.tolist()!r} must be {n} finite values")
+        if parts[0][2] < 0.0:
+            raise ValueError(f"position z = {parts[0][2]!r} is below the floor; valid range [0, inf)")
+        q = parts[1] / np.linalg.norm(parts[1])
+        context.SetContinuousState(np.concatenate([parts[0], q, parts[2], parts[3], [0.0, 0.0]]))

@@ -1,0 +1,293 @@
+"""Contact-force laws of the 6-DoF dribbling model, Sec. II-B of Haddadin et al. (T-RO 2018).
+
+One module holds the laws; the ball (``systems.dribbling.ball.Ball6D``) and the observers
+(``systems.dribbling.observer.BallObserver3D``) use the same functions.
+
+Floor normal force, Hunt-Crossley (7), for penetration delta = r_B - z_B > 0:
+
+    F_n = K_F delta + D_F delta deltadot,   clipped at F_n >= 0,    K_F = 35000 N/m, D_F = 1600 Ns/m
+
+The printed (7), ``[-K_F (z_B - r_B) - D_F (z_B - r_B) zdot_B] e_z``, has the sign of the
+damping term reversed: with z_B - r_B < 0 and zdot_B < 0 (compression) it *lowers* the force,
+i.e. it adds energy. The dissipative Hunt-Crossley form above is what the model describes
+(the energy balance in ``tests/test_contact.py`` fails for the printed sign). Its restitution
+is about 1 - 2 D_F v / (3 K_F) = 0.87 at 4 m/s (Hunt and Crossley's relation), close to the ball's COR.
+The clip removes the sticking pull Hunt-Crossley produces when the ball separates quickly.
+
+Tangential force, lumped LuGre (8)-(11) with internal slip state s:
+
+    sdot = |v_r| - sigma_0 |v_r| s / g(v_r)                                           (8)
+    F_t  = (sigma_0 s + sigma_1 sdot + sigma_2 |v_r|) |F_n|   opposite to v_r          (9)
+    g(v_r) = mu_c + (mu_s - mu_c) exp(-|v_r / v_s|^alpha)                             (10)
+    [sigma_0, sigma_1, sigma_2, mu_c, mu_s, v_s, alpha] = [1000 1/m, 100 s/m, 0.1 s/m, 0.8, 0.9, 20 m/s, 1]   (11)
+
+The steady state s = g / sigma_0 gives the friction coefficient g(v_r) + sigma_2 |v_r|. The
+direction v_r / |v_r| is regularised as v_r / max(|v_r|, v_reg) (``LuGreParams.v_reg``,
+default 1 mm/s): below v_reg the friction acts as a stiff viscous law, so the ODE stays
+integrable when the contact point rolls (v_r -> 0); the paper leaves this open.
+Relative velocity at the floor (12): v_r = [e_x e_y 0] xdot_B + [0 0 -r_B]^T x omega_B.
+
+Hand (finger) normal force (13)-(14): the finger plane is x = delta_x of {EE}; the ball lies on
+the +x side of {EE} (x_EE is the palm normal pointing towards the ball); penetration
+d = delta_x + r_B - x_B^EE > 0 means contact and the finger pushes the ball with
+K(z_F) d along +x_EE. (The printed (13)-(14) and Sec. IV-D put the plane at +delta_x and at
+-delta_x respectively; this module fixes one convention.) The fingers are massless and
+undamped (spring steel).
+
+Finger stiffness (15)-(17): a cantilever of length L clamped at z = delta_z of {EE} (along
++z_EE), loaded at distance z_F from the clamp. Integrating (15) with the moment (16) and
+w(0) = w'(0) = 0 gives w(z_F) = F z_F^3 / (3 E I_y), i.e.
+
+    K(z_F) = 3 E I_y / z_F^3,   I_y = b h^3 / 12.                                      (17)
+
+The printed (17), E I_y / (3 z_F^3), is 9 times smaller than the integral of (15)-(16)
+(``beam_deflection_numeric`` integrates (15)-(16) independently; the test compares both).
+With E = 210000 N/mm^2, b = 30 mm, h = 1 mm (Sec. V-C), E I_y = 0.525 N m^2 and
+K = 197 N/m at z_F = 0.2 m, the hand stiffness range the 1-DoF analysis favours.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from systems._validation import require_positive, require_range
+
+
+@dataclass(frozen=True)
+class HuntCrossleyParams:
+    """Floor normal contact (7): stiffness K [N/m] > 0 and Hunt-Crossley damping D [Ns/m^2] >= 0."""
+
+    K: float = 35000.0
+    D: float = 1600.0
+
+    def __post_init__(self):
+        require_positive("HuntCrossleyParams.K", self.K)
+        require_range("HuntCrossleyParams.D", self.D, 0.0, None)
+
+
+@dataclass(frozen=True)
+class LuGreParams:
+    """Lumped LuGre tangential model (8)-(11); defaults are the paper's values (11).
+
+    Attributes:
+        sigma_0: lumped rubber stiffness [1/m] > 0.
+        sigma_1: lumped rubber damping [s/m] >= 0.
+        sigma_2: viscous relative damping [s/m] >= 0.
+        mu_c: normalised Coulomb friction > 0.
+        mu_s: normalised static friction >= mu_c.
+        v_s: Stribeck velocity [m/s] > 0.
+        alpha: steady-state shape exponent > 0.
+        v_reg: regularisation speed [m/s] > 0 of the force direction (not in the paper).
+    """
+
+    sigma_0: float = 1000.0
+    sigma_1: float = 100.0
+    sigma_2: float = 0.1
+    mu_c: float = 0.8
+    mu_s: float = 0.9
+    v_s: float = 20.0
+    alpha: float = 1.0
+    v_reg: float = 1e-3
+
+    def __post_init__(self):
+        require_positive("LuGreParams.sigma_0", self.sigma_0)
+        require_range("LuGreParams.sigma_1", self.sigma_1, 0.0, None)
+        require_range("LuGreParams.sigma_2", self.sigma_2, 0.0, None)
+        require_positive("LuGreParams.mu_c", self.mu_c)
+        require_range("LuGreParams.mu_s", self.mu_s, self.mu_c, None)
+        require_positive("LuGreParams.v_s", self.v_s)
+        require_positive("LuGreParams.alpha", self.alpha)
+        require_positive("LuGreParams.v_reg", self.v_reg)
+
+
+@dataclass(frozen=True)
+class FingerParams:
+    """Elastic hand of Figs. 4, 5, 7 as one documented equivalent finger plane.
+
+    The paper's hand has three spring-steel fingers in one plane (outer ones slightly tilted,
+    Fig. 5). The model uses one equivalent finger: the ball loads the finger it touches
+    (the middle one under the controller (85)), so the bending stiffness is that of one
+    finger, b = 30 mm wide; the plane is ``width`` wide (three fingers and their gaps) so a
+    ball off the middle finger still finds a support. The tilt of the outer fingers is not
+    modelled (the lateral stabilisation comes from the controller (86)-(87)).
+
+    Attributes:
+        E: Young's modulus [N/m^2] (spring steel, 210000 N/mm^2).
+        b, h: finger cross-section width and thickness [m] (30 mm, 1 mm; Sec. V-C).
+        length: free finger length L [m] (not stated; 0.25 m).
+        width: lateral extent of the finger plane along y_EE [m] (0.10 m).
+        delta_x: finger plane x_EE = delta_x [m] (0.03 m: mounting plate and foam).
+        delta_z: clamp position along z_EE [m] (0.05 m).
+        z_F_min: smallest lever arm [m] used in K(z_F) (K is capped near the clamp, where the
+            mounting is rigid; 0.02 m).
+        nominal_contact: distance from the clamp to the intended contact point [m] (0.2 m;
+            Delta_H = delta_z + nominal_contact is the offset of (85)).
+    """
+
+    E: float = 210e9
+    b: float = 0.030
+    h: float = 0.001
+    length: float = 0.25
+    width: float = 0.10
+    delta_x: float = 0.03
+    delta_z: float = 0.05
+    z_F_min: float = 0.02
+    nominal_contact: float = 0.20
+
+    def __post_init__(self):
+        for f in ("E", "b", "h", "length", "width", "z_F_min", "nominal_contact"):
+            require_positive(f"FingerParams.{f}", getattr(self, f))
+        require_range("FingerParams.delta_x", self.delta_x, -1.0, 1.0)
+        require_range("FingerParams.delta_z", self.delta_z, -1.0, 1.0)
+        require_range("FingerParams.z_F_min", self.z_F_min, 0.0, self.length, lo_open=True, hi_open=True)
+        require_range("FingerParams.nominal_contact", self.nominal_contact, self.z_F_min, self.length)
+
+    @property
+    def I_y(self) -> float:
+        """Area moment of the finger section b h^3 / 12 [m^4]."""
+        return self.b * self.h ** 3 / 12.0
+
+    @property
+    def Delta_H(self) -> float:
+        """Offset from {EE} to the intended contact point along z_EE [m] ((85))."""
+        return self.delta_z + self.nominal_contact
+
+    def with_(self, **changes) -> "FingerParams":
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """All contact laws of the 6-DoF ball: floor (7)-(12) and hand (13)-(17)."""
+
+    floor: HuntCrossleyParams = HuntCrossleyParams()
+    floor_friction: LuGreParams = LuGreParams()
+    finger: FingerParams = FingerParams()
+    hand_friction: LuGreParams = LuGreParams()
+
+    def __post_init__(self):
+        for f, cls in (("floor", HuntCrossleyParams), ("floor_friction", LuGreParams),
+                       ("finger", FingerParams), ("hand_friction", LuGreParams)):
+            if not isinstance(getattr(self, f), cls):
+                raise ValueError(f"ContactParams.{f} = {getattr(self, f)!r} must be a {cls.__name__}")
+
+
+# ---- laws ---------------------------------------------------------------------------------
+def hunt_crossley_force(delta, delta_dot, p: HuntCrossleyParams = HuntCrossleyParams()):
+    """Normal force magnitude (7), dissipative sign: K delta + D delta deltadot, >= 0, 0 for delta <= 0."""
+    delta = np.asarray(delta, float)
+    f = p.K * delta + p.D * delta * np.asarray(delta_dot, float)
+    return np.where(delta > 0.0, np.maximum(f, 0.0), 0.0)
+
+
+def lugre_g(speed, p: LuGreParams = LuGreParams()):
+    """Stribeck curve (10): g = mu_c + (mu_s - mu_c) exp(-|v/v_s|^alpha)."""
+    return p.mu_c + (p.mu_s - p.mu_c) * np.exp(-np.abs(np.asarray(speed, float) / p.v_s) ** p.alpha)
+
+
+def lugre_slip_rate(s, speed, p: LuGreParams = LuGreParams()):
+    """(8): sdot = |v_r| - sigma_0 |v_r| s / g(v_r)."""
+    speed = np.abs(np.asarray(speed, float))
+    return speed - p.sigma_0 * speed * np.asarray(s, float) / lugre_g(speed, p)
+
+
+def lugre_force_magnitude(s, speed, normal_force, p: LuGreParams = LuGreParams()):
+    """(9): |F_t| = (sigma_0 s + sigma_1 sdot + sigma_2 |v_r|) |F_n| (may be < 0 in transients)."""
+    speed = np.abs(np.asarray(speed, float))
+    sdot = lugre_slip_rate(s, speed, p)
+    return (p.sigma_0 * np.asarray(s, float) + p.sigma_1 * sdot + p.sigma_2 * speed) * np.abs(normal_force)
+
+
+def lugre_steady_state(speed, p: LuGreParams = LuGreParams()):
+    """Steady slip s = g / sigma_0 and friction coefficient g + sigma_2 |v| of (8)-(9)."""
+    g = lugre_g(speed, p)
+    return g / p.sigma_0, g + p.sigma_2 * np.abs(np.asarray(speed, float))
+
+
+def lugre_tangential_force(s, v_r, normal_force, p: LuGreParams = LuGreParams()):
+    """Tangential force vector (9) opposite to ``v_r`` and the slip rate (8): ``(F_t, sdot)``.
+
+    The direction is ``v_r / max(|v_r|, v_reg)`` (regularised, see the module docstring).
+    """
+    v_r = np.asarray(v_r, float)
+    speed = math.sqrt(float(v_r @ v_r))
+    g = p.mu_c + (p.mu_s - p.mu_c) * math.exp(-(speed / p.v_s) ** p.alpha)
+    sdot = speed - p.sigma_0 * speed * s / g
+    mag = (p.sigma_0 * s + p.sigma_1 * sdot + p.sigma_2 * speed) * abs(normal_force)
+    return -mag * v_r / max(speed, p.v_reg), sdot
+
+
+def finger_stiffness(z_F, p: FingerParams = FingerParams()):
+    """K(z_F) = 3 E I_y / z_F^3 (17, integrated from (15)-(16)); z_F clipped to [z_F_min, L]."""
+    z = np.clip(np.asarray(z_F, float), p.z_F_min, p.length)
+    return 3.0 * p.E * p.I_y / z ** 3
+
+
+def finger_stiffness_printed(z_F, p: FingerParams = FingerParams()):
+    """The printed (17), E I_y / (3 z_F^3), kept for comparison (9x softer than (15)-(16))."""
+    return p.E * p.I_y / (3.0 * np.asarray(z_F, float) ** 3)
+
+
+def beam_deflection_numeric(F: float, z_F: float, p: FingerParams = FingerParams(), n: int = 2001):
+    """Deflection w(z_F) [m] of the cantilever under F at z_F by integrating (15) with (16).
+
+    Independent of ``finger_stiffness``: trapezoidal double integration of -M_y / (E I_y)
+    from the clamp with w(0) = w'(0) = 0.
+    """
+    z = np.linspace(0.0, z_F, n)
+    M = F * z_F - F * z  # (16) for z <= z_F
+    curv = -M / (p.E * p.I_y)  # (15)
+    slope = np.concatenate([[0.0], np.cumsum(0.5 * (curv[1:] + curv[:-1]) * np.diff(z))])
+    w = np.concatenate([[0.0], np.cumsum(0.5 * (slope[1:] + slope[:-1]) * np.diff(z))])
+    return float(w[-1])
+
+
+def finger_contact(ball_center_EE, p: FingerParams, r_B: float):
+    """Geometry of the hand contact (13) for a ball centre in {EE}.
+
+    Returns ``(d, r_C, z_F)``: penetration d = delta_x + r_B - x_B (> 0 in contact, 0 when the
+    ball is off the finger plane), the contact point r_C = (delta_x, y_B, z_B) on the plane
+    (in {EE}) and the lever arm z_F = z_B - delta_z from the clamp.
+    """
+    x, y, z = ball_center_EE
+    d = p.delta_x + r_B - x
+    z_F = z - p.delta_z
+    on_plane = (0.0 <= z_F <= p.length) and (abs(y) <= 0.5 * p.width) and (x > p.delta_x - r_B)
+    if d <= 0.0 or not on_plane:
+        d = 0.0
+    return d, np.array([p.delta_x, y, z]), z_F
+
+
+def solidification_contact_point(wrench_EE, p: FingerParams):
+    """Contact point on the finger plane from a wrench (64): the line of action of the force
+    ``r_S(lambda) = (F x M) / |F|^2 + lambda F`` intersected with x_EE = delta_x.
+
+    ``wrench_EE`` = [F, M] (force first) acting on the hand, moment about the {EE} origin.
+    Returns None when the force is zero or parallel to the plane.
+    """
+    w = np.asarray(wrench_EE, float)
+    F, M = w[:3], w[3:]
+    F2 = float(F @ F)
+    if F2 <= 0.0 or abs(F[0]) < 1e-9 * math.sqrt(F2):
+        return None
+    r0 = np.cross(F, M) / F2
+    lam = (p.delta_x - r0[0]) / F[0]
+    return r0 + lam * F
+
+
+def ball_position_from_wrench(wrench_EE, p: FingerParams, r_B: float):
+    """Ball centre in {EE} from the contact wrench on the hand, (64)-(65):
+
+        r_B = r_C + F / |F| (-r_B + |F| / K(r_C)),   K from (17) at z_F = z_C - delta_z.
+
+    Returns None when no contact point exists (zero force or force parallel to the plane).
+    """
+    r_C = solidification_contact_point(wrench_EE, p)
+    if r_C is None:
+        return None
+    F = np.asarray(wrench_EE, float)[:3]
+    nF = math.sqrt(float(F @ F))
+    K = float(finger_stiffness(r_C[2] - p.delta_z, p))
+    return r_C + F / nF * (-r_B + nF / K)

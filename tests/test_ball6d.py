@@ -1,0 +1,179 @@
+"""Ball6D (eq. 4 with the contact laws (6)-(17)): each behaviour against a closed form."""
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from systems.dribbling.ball import BallParams, Ball6D, cylindrical_coordinates, pose_vector
+from systems.dribbling.contact import ContactParams, FingerParams, ball_position_from_wrench, finger_stiffness
+from systems.simulation import make_simulator
+
+FAR = pose_vector([10.0, 10.0, 10.0], np.eye(3))
+# hand facing up (x_EE = +z_W), fingers along -x_W: a tray under the ball
+R_UP = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
+
+
+def build(pose=FAR, twist=np.zeros(6), contact=None):
+    b = DiagramBuilder()
+    ball = b.AddSystem(Ball6D(BallParams(), contact))
+    src = b.AddSystem(ConstantVectorSource(np.asarray(pose, float)))
+    vel = b.AddSystem(ConstantVectorSource(np.asarray(twist, float)))
+    b.Connect(src.get_output_port(), ball.GetInputPort("hand_pose"))
+    b.Connect(vel.get_output_port(), ball.GetInputPort("hand_spatial_velocity"))
+    d = b.Build()
+    sim = make_simulator(d, accuracy=1e-8, max_step_size=1e-3)
+    return ball, sim
+
+
+def ball_ctx(ball, sim):
+    return ball.GetMyMutableContextFromRoot(sim.get_mutable_context())
+
+
+def test_ports_and_sizes():
+    ball = Ball6D()
+    assert ball.GetInputPort("hand_pose").size() == 12
+    assert ball.GetInputPort("hand_spatial_velocity").size() == 6
+    assert ball.GetOutputPort("ball_state").size() == 13
+    assert ball.GetOutputPort("contact_wrench_EE").size() == 6
+    assert ball.GetOutputPort("contact_flags").size() == 2
+    assert ball.num_continuous_states() == 15
+
+
+def test_free_flight_parabola_and_spin_quaternion():
+    ball, sim = build()
+    w = np.array([0.3, -2.0, 5.0])
+    ball.set_ball_state(ball_ctx(ball, sim), [0.1, 0.2, 3.0], velocity=[1.0, -0.5, 2.0], omega=w)
+    t = 0.6
+    sim.AdvanceTo(t)
+    x = ball.GetOutputPort("ball_state").Eval(ball_ctx(ball, sim))
+    g = BallParams().g
+    assert np.allclose(x[:3], [0.1 + 1.0 * t, 0.2 - 0.5 * t, 3.0 + 2.0 * t - 0.5 * g * t * t], atol=1e-7)
+    assert np.allclose(x[10:13], w)
+    # constant world angular velocity: xi(t) = exp(w t / 2) (x) xi0 (axis-angle closed form)
+    ang = np.linalg.norm(w) * t
+    q_exact = np.concatenate([[np.cos(ang / 2)], np.sin(ang / 2) * w / np.linalg.norm(w)])
+    assert np.allclose(x[3:7], q_exact, atol=1e-6)
+    state_norm = np.linalg.norm(sim.get_context().get_continuous_state_vector().CopyToVector()[3:7])
+    assert abs(state_norm - 1.0) < 1e-7
+    assert np.allclose(cylindrical_coordinates(x[:3]), [np.arctan2(-x[0], x[1]), np.hypot(x[0], x[1]), x[2]])
+
+
+def test_floor_bounce_rolls_without_slipping():
+    """A sliding ball hitting the floor leaves rolling: thin shell v = v0 / (1 + 2/3) when the
+    friction (mu ~ 0.8-0.9) is large enough, and the contact-point velocity (12) vanishes."""
+    ball, sim = build()
+    ball.set_ball_state(ball_ctx(ball, sim), [0.0, 0.0, 0.6], velocity=[1.5, 0.0, 0.0])
+    sim.AdvanceTo(0.5)
+    x = ball.GetOutputPort("ball_state").Eval(ball_ctx(ball, sim))
+    r = BallParams().r_B
+    assert x[7] == pytest.approx(1.5 / (1 + 2 / 3), rel=1e-3)
+    assert x[7] - r * x[11] == pytest.approx(0.0, abs=1e-4)  # v_x + (omega x r_cp)_x = v_x - r omega_y
+
+
+def test_floor_restitution_follows_hunt_crossley():
+    """Vertical drop: rebound speed ratio ~ 1 - 2 D v / (3 K) (Hunt and Crossley) for (7)."""
+    ball, sim = build()
+    ctx = ball_ctx(ball, sim)
+    r, g = BallParams().r_B, BallParams().g
+    h0 = 1.0
+    ball.set_ball_state(ctx, [0.0, 0.0, r + h0])
+    apex = 0.0
+    for t in np.linspace(0.3, 1.2, 901):
+        sim.AdvanceTo(t)
+        apex = max(apex, ball.GetOutputPort("ball_state").Eval(ctx)[2] - r) if t > 0.5 else apex
+    v_in = np.sqrt(2 * g * h0)
+    e = np.sqrt(apex / h0)
+    hc = ContactParams().floor
+    assert e == pytest.approx(1 - 2 * hc.D * v_in / (3 * hc.K), abs=0.03)
+    assert 0.8 < e < 0.95
+
+
+def test_ball_rests_on_upward_hand_at_spring_equilibrium():
+    """Static hand contact (14): d = m g / K(z_F); the wrench on the hand is -m g x_EE at r_C and
+    (64)-(65) recover the ball centre from it."""
+    fp = FingerParams()
+    r = BallParams().r_B
+    p_WE = np.array([0.0, 0.0, 0.5])
+    ball, sim = build(pose_vector(p_WE, R_UP))
+    z_F = 0.15
+    # ball centre in {EE}: (delta_x + r, 0, delta_z + z_F) -> world
+    c_E = np.array([fp.delta_x + r, 0.0, fp.delta_z + z_F])
+    ball.set_ball_state(ball_ctx(ball, sim), p_WE + R_UP @ c_E)
+    ctx = ball_ctx(ball, sim)
+    sim.AdvanceTo(4.0)  # undamped finger: drive to rest by reading the average over a period
+    # without damping the ball oscillates about the equilibrium; integrate and average
+    K = float(finger_stiffness(z_F, fp))
+    m, g = BallParams().m_B, BallParams().g
+    zs = []
+    for t in np.linspace(4.0, 4.0 + 2 * np.pi * np.sqrt(m / K), 400, endpoint=False):
+        sim.AdvanceTo(t)
+        zs.append(ball.GetOutputPort("ball_state").Eval(ctx)[2])
+    z_eq = (p_WE + R_UP @ c_E)[2] - m * g / K
+    assert np.mean(zs) == pytest.approx(z_eq, abs=2e-4)
+    # oscillation amplitude is exactly m g / K (released from the unloaded spring, no damping)
+    assert (max(zs) - min(zs)) / 2 == pytest.approx(m * g / K, rel=2e-3)
+    w = ball.GetOutputPort("contact_wrench_EE").Eval(ctx)
+    x = ball.GetOutputPort("ball_state").Eval(ctx)
+    c_now = R_UP.T @ (x[:3] - p_WE)
+    assert w[1] == pytest.approx(0.0, abs=1e-9) and w[2] == pytest.approx(0.0, abs=1e-6)
+    assert np.allclose(ball_position_from_wrench(w, fp, r), c_now, atol=1e-9)
+    assert ball.GetOutputPort("contact_flags").Eval(ctx)[1] == 1.0
+
+
+def test_energy_conserved_on_undamped_finger_without_floor():
+    """No damping in the hand (Sec. II-B3): a ball bouncing on the finger spring (no
+    tangential motion) keeps m g z + m v^2 / 2 + K d^2 / 2 constant."""
+    fp = FingerParams()
+    r = BallParams().r_B
+    m, g = BallParams().m_B, BallParams().g
+    p_WE = np.array([0.0, 0.0, 0.5])
+    ball, sim = build(pose_vector(p_WE, R_UP))
+    z_F = 0.2
+    K = float(finger_stiffness(z_F, fp))
+    c_E = np.array([fp.delta_x + r + 0.05, 0.0, fp.delta_z + z_F])
+    ctx = ball_ctx(ball, sim)
+    ball.set_ball_state(ctx, p_WE + R_UP @ c_E, velocity=[0, 0, 1.0])
+    z_touch = (p_WE + R_UP @ np.array([fp.delta_x + r, 0, 0]))[2]
+
+    def energy():
+        x = ball.GetOutputPort("ball_state").Eval(ctx)
+        d = max(0.0, z_touch - x[2])
+        return m * g * x[2] + 0.5 * m * x[7:10] @ x[7:10] + 0.5 * K * d * d
+    E0 = energy()
+    for t in np.linspace(0.05, 1.5, 30):
+        sim.AdvanceTo(t)
+        assert energy() == pytest.approx(E0, rel=1e-6)
+
+
+def test_spatial_force_output_matches_wrench():
+    from pydrake.multibody.plant import MultibodyPlant
+    fp = FingerParams()
+    r = BallParams().r_B
+    ball = Ball6D(hand_body_index=MultibodyPlant(0.0).world_body().index())
+    ctx = ball.CreateDefaultContext()
+    p_WE = np.array([0.2, -0.1, 0.5])
+    ball.GetInputPort("hand_pose").FixValue(ctx, pose_vector(p_WE, R_UP))
+    ball.GetInputPort("hand_spatial_velocity").FixValue(ctx, np.zeros(6))
+    c_E = np.array([fp.delta_x + r - 0.01, 0.02, fp.delta_z + 0.1])
+    ball.set_ball_state(ctx, p_WE + R_UP @ c_E)
+    w = ball.GetOutputPort("contact_wrench_EE").Eval(ctx)
+    K = float(finger_stiffness(0.1, fp))
+    assert np.allclose(w[:3], [-K * 0.01, 0, 0])
+    f = ball.GetOutputPort("hand_spatial_force").Eval(ctx)[0]
+    assert np.allclose(f.F_Bq_W.translational(), R_UP @ w[:3])
+    assert np.allclose(f.p_BoBq_B, [fp.delta_x, 0.02, fp.delta_z + 0.1])
+
+
+def test_bad_input_rejected():
+    with pytest.raises(ValueError, match="params"):
+        Ball6D(params="x")
+    with pytest.raises(ValueError, match="contact"):
+        Ball6D(contact=3)
+    with pytest.raises(ValueError, match="inertia_factor"):
+        Ball6D(inertia_factor=0.0)
+    ball = Ball6D()
+    ctx = ball.CreateDefaultContext()
+    with pytest.raises(ValueError, match="position"):
+        ball.set_ball_state(ctx, [0, 0, -1.0])
+    with pytest.raises(ValueError, match="velocity"):
+        ball.set_ball_state(ctx, [0, 0, 1.0], velocity=[np.nan, 0, 0])

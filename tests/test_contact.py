@@ -1,0 +1,130 @@
+"""Contact laws of the 6-DoF model (systems.dribbling.contact), against closed forms."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from systems.dribbling.contact import (
+    ContactParams,
+    FingerParams,
+    HuntCrossleyParams,
+    LuGreParams,
+    ball_position_from_wrench,
+    beam_deflection_numeric,
+    finger_contact,
+    finger_stiffness,
+    finger_stiffness_printed,
+    hunt_crossley_force,
+    lugre_g,
+    lugre_slip_rate,
+    lugre_steady_state,
+    lugre_tangential_force,
+    solidification_contact_point,
+)
+
+
+def test_beam_stiffness_matches_integrated_bending_line():
+    p = FingerParams()
+    for z_F in (0.05, 0.1, 0.2, 0.25):
+        w = beam_deflection_numeric(1.0, z_F, p)
+        K_numeric = 1.0 / abs(w)
+        assert K_numeric == pytest.approx(float(finger_stiffness(z_F, p)), rel=1e-5)
+        # the printed (17) is exactly 9 times softer
+        assert float(finger_stiffness_printed(z_F, p)) * 9 == pytest.approx(float(finger_stiffness(z_F, p)))
+    # paper's material numbers: E I = 210e9 * 0.03 * 1e-3^3 / 12 = 0.525 N m^2
+    assert p.E * p.I_y == pytest.approx(0.525)
+    assert float(finger_stiffness(0.2, p)) == pytest.approx(3 * 0.525 / 0.008)
+
+
+def test_hunt_crossley_drop_energy_and_restitution():
+    """Dissipative (7): energy decreases monotonically during contact; the restitution follows
+    Hunt and Crossley's e ~ 1 - 2 D v / (3 K) for small D v / K; the printed sign gains energy."""
+    hc = HuntCrossleyParams()
+    m = 0.6
+
+    def run(sign):
+        def f(t, y):
+            d, dd = y
+            F = hc.K * d + sign * hc.D * d * dd
+            return [dd, -F / m]
+        ev = lambda t, y: y[0]
+        ev.terminal, ev.direction = True, -1
+        sol = solve_ivp(f, [0, 1], [1e-12, 2.0], events=ev, rtol=1e-10, atol=1e-13, max_step=1e-4)
+        return sol
+    sol = run(+1.0)
+    E = 0.5 * m * sol.y[1] ** 2 + 0.5 * hc.K * sol.y[0] ** 2
+    assert np.all(np.diff(E) <= 1e-12)
+    e = -sol.y_events[0][0][1] / 2.0
+    assert e == pytest.approx(1 - 2 * hc.D * 2.0 / (3 * hc.K), abs=0.01)
+    printed = run(-1.0)
+    assert -printed.y_events[0][0][1] > 2.0  # the printed sign adds energy
+    # the clip: no pull while separating fast; zero outside contact
+    assert float(hunt_crossley_force(1e-3, -100.0, hc)) == 0.0
+    assert float(hunt_crossley_force(-1e-3, 1.0, hc)) == 0.0
+
+
+def test_lugre_steady_state_and_rate():
+    p = LuGreParams()
+    for v in (0.01, 0.5, 3.0):
+        s_ss, mu = lugre_steady_state(v, p)
+        assert float(lugre_slip_rate(s_ss, v, p)) == pytest.approx(0.0, abs=1e-12)
+        F, sdot = lugre_tangential_force(float(s_ss), np.array([v, 0.0, 0.0]), 10.0, p)
+        assert sdot == pytest.approx(0.0, abs=1e-12)
+        assert F[0] == pytest.approx(-10.0 * (float(lugre_g(v, p)) + p.sigma_2 * v))
+        assert F[1] == 0.0
+    # (10) at the limits: mu_s at zero speed, -> mu_c for |v| >> v_s
+    assert float(lugre_g(0.0, p)) == pytest.approx(p.mu_s)
+    assert float(lugre_g(1e4, p)) == pytest.approx(p.mu_c)
+    # (8) integrates to its closed form at constant speed: s(t) = s_ss (1 - exp(-sigma0 v t / g))
+    v = 0.7
+    s_ss, _ = lugre_steady_state(v, p)
+    sol = solve_ivp(lambda t, s: [float(lugre_slip_rate(s[0], v, p))], [0, 3e-3], [0.0], rtol=1e-10, atol=1e-14)
+    g = float(lugre_g(v, p))
+    assert sol.y[0, -1] == pytest.approx(float(s_ss) * (1 - np.exp(-p.sigma_0 * v * 3e-3 / g)), rel=1e-6)
+
+
+def test_solidification_recovers_contact_point_and_ball():
+    """(64)-(65): the wrench a known contact produces gives back its point and the ball centre."""
+    p = FingerParams()
+    r_B = 0.121
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        y, z = rng.uniform(-0.04, 0.04), p.delta_z + rng.uniform(0.05, 0.24)
+        d = rng.uniform(0.001, 0.05)
+        ball = np.array([p.delta_x + r_B - d, y, z])
+        d_c, r_C, z_F = finger_contact(ball, p, r_B)
+        assert d_c == pytest.approx(d)
+        K = float(finger_stiffness(z_F, p))
+        # force on the hand (normal -x plus a tangential part in the plane)
+        F = np.array([-K * d, rng.uniform(-1, 1), rng.uniform(-1, 1)])
+        wrench = np.concatenate([F, np.cross(r_C, F)])
+        assert np.allclose(solidification_contact_point(wrench, p), r_C, atol=1e-12)
+        F_n_only = np.array([-K * d, 0.0, 0.0])
+        est = ball_position_from_wrench(np.concatenate([F_n_only, np.cross(r_C, F_n_only)]), p, r_B)
+        assert np.allclose(est, ball, atol=1e-12)
+    assert solidification_contact_point(np.zeros(6), p) is None
+
+
+def test_finger_contact_geometry_limits():
+    p = FingerParams()
+    r_B = 0.121
+    # beyond the finger tip or beside the plane: no contact even when "penetrating"
+    assert finger_contact(np.array([0.1, 0.0, p.delta_z + p.length + 0.01]), p, r_B)[0] == 0.0
+    assert finger_contact(np.array([0.1, p.width, p.delta_z + 0.1]), p, r_B)[0] == 0.0
+    assert finger_contact(np.array([p.delta_x + r_B + 0.01, 0.0, p.delta_z + 0.1]), p, r_B)[0] == 0.0
+
+
+@pytest.mark.parametrize("cls,field,value", [
+    (HuntCrossleyParams, "K", 0.0), (HuntCrossleyParams, "D", -1.0),
+    (LuGreParams, "sigma_0", -1.0), (LuGreParams, "mu_s", 0.5), (LuGreParams, "v_s", 0.0),
+    (LuGreParams, "sigma_1", -1.0), (LuGreParams, "v_reg", 0.0),
+    (FingerParams, "E", -1.0), (FingerParams, "h", 0.0), (FingerParams, "length", 0.0),
+    (FingerParams, "nominal_contact", 0.3), (FingerParams, "z_F_min", 0.3),
+])
+def test_bad_parameters_name_the_field(cls, field, value):
+    with pytest.raises(ValueError, match=field):
+        cls(**{field: value})
+
+
+def test_contact_params_type_checked():
+    with pytest.raises(ValueError, match="floor"):
+        ContactParams(floor=LuGreParams())
