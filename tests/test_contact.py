@@ -118,7 +118,7 @@ def test_finger_contact_geometry_limits():
     (LuGreParams, "sigma_0", -1.0), (LuGreParams, "mu_s", 0.5), (LuGreParams, "v_s", 0.0),
     (LuGreParams, "sigma_1", -1.0), (LuGreParams, "v_reg", 0.0),
     (FingerParams, "E", -1.0), (FingerParams, "h", 0.0), (FingerParams, "length", 0.0),
-    (FingerParams, "nominal_contact", 0.3), (FingerParams, "z_F_min", 0.3),
+    (FingerParams, "nominal_contact", 0.35), (FingerParams, "z_F_min", 0.35),
 ])
 def test_bad_parameters_name_the_field(cls, field, value):
     with pytest.raises(ValueError, match=field):
@@ -128,3 +128,23 @@ def test_bad_parameters_name_the_field(cls, field, value):
 def test_contact_params_type_checked():
     with pytest.raises(ValueError, match="floor"):
         ContactParams(floor=LuGreParams())
+
+
+def test_ball_position_with_friction_normal_route_exact_force_route_biased():
+    """With a tangential force the printed (65) (step along F) is biased by ~ r_B |F_t| / |F|;
+    the normal route (centre on the plane normal through r_C) stays exact."""
+    p = FingerParams()
+    r_B = 0.121
+    d, z_F = 0.02, 0.2
+    ball = np.array([p.delta_x + r_B - d, 0.01, p.delta_z + z_F])
+    _, r_C, _ = finger_contact(ball, p, r_B)
+    K = float(finger_stiffness(z_F, p))
+    F = np.array([-K * d, 0.0, 0.7 * K * d])  # sliding: |F_t| = 0.7 |F_n|
+    wrench = np.concatenate([F, np.cross(r_C, F)])
+    assert np.allclose(ball_position_from_wrench(wrench, p, r_B), ball, atol=1e-12)
+    biased = ball_position_from_wrench(wrench, p, r_B, direction="force")
+    shift = np.linalg.norm(biased - ball)
+    assert shift == pytest.approx((r_B - np.linalg.norm(F) / K) * 0.7 / np.sqrt(1.49), rel=0.2)
+    assert shift > 0.05
+    with pytest.raises(ValueError, match="direction"):
+        ball_position_from_wrench(wrench, p, r_B, direction="x")

@@ -23,8 +23,10 @@ Tangential force, lumped LuGre (8)-(11) with internal slip state s:
 
 The steady state s = g / sigma_0 gives the friction coefficient g(v_r) + sigma_2 |v_r|. The
 direction v_r / |v_r| is regularised as v_r / max(|v_r|, v_reg) (``LuGreParams.v_reg``,
-default 1 mm/s): below v_reg the friction acts as a stiff viscous law, so the ODE stays
-integrable when the contact point rolls (v_r -> 0); the paper leaves this open.
+default 1 cm/s): below v_reg the friction acts as a viscous law (micro-slip), so the ODE stays
+integrable when the contact point rolls or sticks (v_r -> 0); the paper leaves this open.
+With 1 mm/s the rolling contact has a 44 us time constant and the planar dribbling diagram
+needs twice the integrator steps; its trajectory changes by 4e-5 m over 2.5 s.
 Relative velocity at the floor (12): v_r = [e_x e_y 0] xdot_B + [0 0 -r_B]^T x omega_B.
 
 Hand (finger) normal force (13)-(14): the finger plane is x = delta_x of {EE}; the ball lies on
@@ -79,7 +81,7 @@ class LuGreParams:
         mu_s: normalised static friction >= mu_c.
         v_s: Stribeck velocity [m/s] > 0.
         alpha: steady-state shape exponent > 0.
-        v_reg: regularisation speed [m/s] > 0 of the force direction (not in the paper).
+        v_reg: regularisation speed [m/s] > 0 of the force direction (not in the paper; 1 cm/s).
     """
 
     sigma_0: float = 1000.0
@@ -89,7 +91,7 @@ class LuGreParams:
     mu_s: float = 0.9
     v_s: float = 20.0
     alpha: float = 1.0
-    v_reg: float = 1e-3
+    v_reg: float = 1e-2
 
     def __post_init__(self):
         require_positive("LuGreParams.sigma_0", self.sigma_0)
@@ -116,7 +118,7 @@ class FingerParams:
     Attributes:
         E: Young's modulus [N/m^2] (spring steel, 210000 N/mm^2).
         b, h: finger cross-section width and thickness [m] (30 mm, 1 mm; Sec. V-C).
-        length: free finger length L [m] (not stated; 0.25 m).
+        length: free finger length L [m] (not stated; 0.30 m).
         width: lateral extent of the finger plane along y_EE [m] (0.10 m).
         delta_x: finger plane x_EE = delta_x [m] (0.03 m: mounting plate and foam).
         delta_z: clamp position along z_EE [m] (0.05 m).
@@ -129,7 +131,7 @@ class FingerParams:
     E: float = 210e9
     b: float = 0.030
     h: float = 0.001
-    length: float = 0.25
+    length: float = 0.30
     width: float = 0.10
     delta_x: float = 0.03
     delta_z: float = 0.05
@@ -160,12 +162,20 @@ class FingerParams:
 
 @dataclass(frozen=True)
 class ContactParams:
-    """All contact laws of the 6-DoF ball: floor (7)-(12) and hand (13)-(17)."""
+    """All contact laws of the 6-DoF ball: floor (7)-(12) and hand (13)-(17).
+
+    The floor uses the paper's LuGre values (11). The paper gives none for the hand ("calculated
+    analog"); the hand uses (11) except sigma_1 = 1 s/m: with sigma_1 = 100 s/m the bristle
+    damping term sigma_1 sdot ~ sigma_1 |v_r| dominates at contact onset (s = 0), and in the
+    slow, lightly loaded finger contact it produced tangential forces of up to 6 |F_n| that
+    oscillated in sign (about 30 |F_n| for 0.3 m/s sliding), which no foam-on-leather contact
+    shows and which corrupts the solidification (64)-(65) the observer relies on.
+    """
 
     floor: HuntCrossleyParams = HuntCrossleyParams()
     floor_friction: LuGreParams = LuGreParams()
     finger: FingerParams = FingerParams()
-    hand_friction: LuGreParams = LuGreParams()
+    hand_friction: LuGreParams = LuGreParams(sigma_1=1.0)
 
     def __post_init__(self):
         for f, cls in (("floor", HuntCrossleyParams), ("floor_friction", LuGreParams),
@@ -277,17 +287,33 @@ def solidification_contact_point(wrench_EE, p: FingerParams):
     return r0 + lam * F
 
 
-def ball_position_from_wrench(wrench_EE, p: FingerParams, r_B: float):
-    """Ball centre in {EE} from the contact wrench on the hand, (64)-(65):
+def ball_position_from_wrench(wrench_EE, p: FingerParams, r_B: float, direction: str = "normal"):
+    """Ball centre in {EE} from the contact wrench on the hand, (64)-(65).
+
+    ``direction="force"`` is the printed (65):
 
         r_B = r_C + F / |F| (-r_B + |F| / K(r_C)),   K from (17) at z_F = z_C - delta_z.
 
-    Returns None when no contact point exists (zero force or force parallel to the plane).
+    It steps from the contact point along the force, which is the plane normal only without
+    friction; a tangential force F_t shifts the estimate by about r_B |F_t| / |F| (8 cm at
+    |F_t| = 0.7 |F|, which the sliding finger produces when the hand moves under the ball).
+    ``direction="normal"`` (default) uses what the geometry gives exactly: a sphere touching
+    the plane x_EE = delta_x has its centre on the plane normal through the contact point,
+    at the distance r_B - d with the compression d = |F_n| / K, F_n = F . e_x:
+
+        r_B = r_C + (r_B - |F_n| / K(r_C)) e_x.
+
+    Both agree when F is normal to the plane. Returns None when no contact point exists
+    (zero force or force parallel to the plane).
     """
+    if direction not in ("normal", "force"):
+        raise ValueError(f"direction = {direction!r} must be 'normal' or 'force'")
     r_C = solidification_contact_point(wrench_EE, p)
     if r_C is None:
         return None
     F = np.asarray(wrench_EE, float)[:3]
-    nF = math.sqrt(float(F @ F))
     K = float(finger_stiffness(r_C[2] - p.delta_z, p))
+    if direction == "normal":
+        return r_C + np.array([r_B - abs(F[0]) / K, 0.0, 0.0])
+    nF = math.sqrt(float(F @ F))
     return r_C + F / nF * (-r_B + nF / K)

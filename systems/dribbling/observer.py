@@ -261,3 +261,220 @@ def observer_delta(eps: float, COR: float, t3: float) -> float:
     lam_max = float(np.max(np.linalg.eigvalsh(M.T @ M)))
     return float(eps / np.sqrt(lam_max))
 
+
+
+# ==== 3-D ball observer from the contact wrench, Sec. IV-D =================================
+def _pt1_alpha(cutoff_hz: float, h: float) -> float:
+    """Step factor of a first-order lag 1 / (tau s + 1), tau = 1 / (2 pi f), discretised exactly (ZOH)."""
+    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * h)
+
+
+@dataclass(frozen=True)
+class BallObserver3DParams:
+    """Parameters of ``BallObserver3D``.
+
+    Attributes:
+        pre_filter_hz: corner of the second-order delay element (two equal first-order lags,
+            critically damped) on the raw wrench [Hz] (Sec. IV-D: "second-order delay
+            element"; the corner is not stated; 200 Hz keeps the group delay at 1.6 ms).
+        post_filter_hz: corner of the third-order delay element (three equal first-order
+            lags) on the position estimate [Hz] (not stated; 25 Hz: group delay 19 ms).
+        contact_threshold: |F| [N] above which the hand is in contact (sliding mode).
+        lateral_threshold: |F| [N] below which only the vertical channel is corrected: for a
+            weak contact the direction F / |F| in (65) is dominated by the tangential
+            (friction) part and shifts the horizontal position by r_B |F_t| / |F| (5 N).
+        gains: sliding-mode gains (m1, m2) per axis; default ``ObserverGains.design`` for the
+            finger stiffness at the nominal contact point.
+        period: update period [s] (1 ms).
+    """
+
+    pre_filter_hz: float = 200.0
+    post_filter_hz: float = 25.0
+    contact_threshold: float = 1.0
+    lateral_threshold: float = 5.0
+    gains: ObserverGains | None = None
+    period: float = OBSERVER_PERIOD
+
+    def __post_init__(self):
+        require_positive("BallObserver3DParams.pre_filter_hz", self.pre_filter_hz)
+        require_positive("BallObserver3DParams.post_filter_hz", self.post_filter_hz)
+        require_range("BallObserver3DParams.contact_threshold", self.contact_threshold, 0.0, None, lo_open=True)
+        require_range("BallObserver3DParams.lateral_threshold", self.lateral_threshold, 0.0, None)
+        require_positive("BallObserver3DParams.period", self.period)
+        nyquist = 0.5 / self.period
+        for f in ("pre_filter_hz", "post_filter_hz"):
+            if getattr(self, f) >= nyquist:
+                raise ValueError(f"BallObserver3DParams.{f} = {getattr(self, f)!r} must be below the "
+                                 f"Nyquist frequency {nyquist:g} Hz of period {self.period!r} s")
+        if self.gains is not None and not isinstance(self.gains, ObserverGains):
+            raise ValueError(f"BallObserver3DParams.gains = {self.gains!r} must be an ObserverGains")
+
+
+class BallObserver3D(LeafSystem):
+    """Hybrid 3-D ball observer from the contact wrench only (Sec. IV-D, Fig. 24 Sigma_Fil, Sigma_Obs).
+
+    Every 1 ms (predictor form, as ``SlidingModeBallObserver1D``):
+      1. the raw wrench is filtered by the second-order delay element (Sigma_Fil);
+      2. in contact (|F| > threshold) the contact point follows from solidification (64) and
+         the ball centre from (65) (``systems.dribbling.contact.ball_position_from_wrench``),
+         mapped to {W} with the hand pose; each translation gets the sliding-mode correction of
+         (51)-(55) (implicit sign discretisation, equivalent value as the velocity
+         correction), then the model (4) predicts the next sample with the measured force:
+         xddot = g - R_WE F_EE / m_B (the hand force on the ball is minus the wrench on the hand);
+      3. in flight the model predicts: free flight and the plant's Hunt-Crossley floor law (7)
+         vertically (``floor``), constant horizontal velocity (the observer knows no spin, so the floor's
+         friction on the horizontal motion is left to the next contact's correction);
+      4. the position estimate passes the third-order delay element (three equal first-order
+         lags); its velocity output is the exact derivative of the last lag,
+         (y_2 - y_3) / tau, so position and velocity of the filtered estimate are consistent.
+
+    Input ports:
+        ``contact_wrench_EE`` (6): wrench of the ball on the hand, force first, about the {EE}
+            origin, in {EE} (``ContactWrenchEstimator`` output or ``Ball6D.contact_wrench_EE``).
+        ``hand_pose`` (12): p_WE, R_WE column-major of {EE} (measured).
+    Output ports:
+        ``ball_state_estimate`` (6): [x_B_hat, xdot_B_hat] in {W} (raw observer).
+        ``ball_position_filtered`` (3), ``ball_velocity_filtered`` (3): post-filtered, {W}.
+        ``observer_mode`` (1): 0 flight (prediction), 1 contact (sliding mode).
+    """
+
+    FLOOR_SUBSTEPS = 8
+
+    def __init__(self, ball: BallParams = BallParams(), finger=None, params: BallObserver3DParams | None = None, *,
+                 floor=None, initial_estimate=((0.0, 0.6, 0.6), (0.0, 0.0, 0.0))):
+        super().__init__()
+        from systems.dribbling.contact import FingerParams, HuntCrossleyParams, finger_stiffness
+
+        self.floor = HuntCrossleyParams() if floor is None else floor
+        if not isinstance(self.floor, HuntCrossleyParams):
+            raise ValueError(f"floor must be a HuntCrossleyParams, got {type(self.floor).__name__}")
+
+        if not isinstance(ball, BallParams):
+            raise ValueError(f"ball must be a BallParams, got {type(ball).__name__}")
+        finger = FingerParams() if finger is None else finger
+        if not isinstance(finger, FingerParams):
+            raise ValueError(f"finger must be a FingerParams, got {type(finger).__name__}")
+        params = BallObserver3DParams() if params is None else params
+        if not isinstance(params, BallObserver3DParams):
+            raise ValueError(f"params must be a BallObserver3DParams, got {type(params).__name__}")
+        self.ball, self.finger, self.params = ball, finger, params
+        K_nom = float(finger_stiffness(finger.nominal_contact, finger))
+        self.gains = params.gains or ObserverGains.design(ball.with_(K_H=K_nom))
+        x0 = np.concatenate([np.asarray(initial_estimate[0], float), np.asarray(initial_estimate[1], float)])
+        if x0.size != 6 or not np.all(np.isfinite(x0)):
+            raise ValueError(f"initial_estimate = {initial_estimate!r} must be (position (3), velocity (3)), finite")
+        h = params.period
+        self._h = h
+        self._a_pre = _pt1_alpha(params.pre_filter_hz, h)
+        self._a_post = _pt1_alpha(params.post_filter_hz, h)
+        self._tau_post = 1.0 / (2.0 * math.pi * params.post_filter_hz)
+        self._lim1 = h * self.gains.m1
+        self._lim2 = h * self.gains.m2
+        self._alpha_eq = 1.0 if self.gains.tau_eq == 0 else h / (self.gains.tau_eq + h)
+        self._gvec = np.array([0.0, 0.0, -ball.g])
+        self._lateral_threshold2 = params.lateral_threshold ** 2
+        self._est = self.DeclareDiscreteState(x0)
+        self._mode = self.DeclareDiscreteState(np.array([float(FLIGHT)]))
+        self._w = self.DeclareDiscreteState(np.zeros(3))
+        self._pre = self.DeclareDiscreteState(np.zeros(12))
+        self._post = self.DeclareDiscreteState(np.tile(x0[:3], 3))
+        self._wrench_port = self.DeclareVectorInputPort("contact_wrench_EE", 6)
+        self._pose_port = self.DeclareVectorInputPort("hand_pose", 12)
+        self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
+        self.DeclareStateOutputPort("ball_state_estimate", self._est)
+        deps = {self.xd_ticket()}  # outputs are functions of the state only
+        self.DeclareVectorOutputPort("ball_position_filtered", 3, self._calc_pos, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("ball_velocity_filtered", 3, self._calc_vel, prerequisites_of_calc=deps)
+        self.DeclareStateOutputPort("observer_mode", self._mode)
+
+    def set_initial_estimate(self, context, position, velocity=(0.0, 0.0, 0.0)) -> None:
+        """Estimate of the ball at the context's time (flight mode, filters at rest there)."""
+        p = np.asarray(position, float)
+        context.SetDiscreteState(self._est, np.concatenate([p, np.asarray(velocity, float)]))
+        context.SetDiscreteState(self._mode, np.array([float(FLIGHT)]))
+        context.SetDiscreteState(self._w, np.zeros(3))
+        context.SetDiscreteState(self._pre, np.zeros(12))
+        context.SetDiscreteState(self._post, np.tile(p, 3))
+
+    def _vertical_flight_step(self, z, v, h):
+        """Vertical prediction over h: free flight (4) and, below z = r_B, the same Hunt-Crossley
+        floor law (7) as the plant (``contact.hunt_crossley_force``), integrated with RK4 on
+        ``FLOOR_SUBSTEPS`` substeps (the floor contact lasts ~13 ms; its period 26 ms)."""
+        from systems.dribbling.contact import hunt_crossley_force
+
+        r, g, m, hc = self.ball.r_B, self.ball.g, self.ball.m_B, self.floor
+        z_free = z + v * h - 0.5 * g * h * h
+        if z >= r and z_free >= r:
+            return z_free, v - g * h
+
+        def acc(zz, vv):
+            return -g + float(hunt_crossley_force(r - zz, -vv, hc)) / m
+
+        dt = h / self.FLOOR_SUBSTEPS
+        for _ in range(self.FLOOR_SUBSTEPS):
+            k1z, k1v = v, acc(z, v)
+            k2z, k2v = v + 0.5 * dt * k1v, acc(z + 0.5 * dt * k1z, v + 0.5 * dt * k1v)
+            k3z, k3v = v + 0.5 * dt * k2v, acc(z + 0.5 * dt * k2z, v + 0.5 * dt * k2v)
+            k4z, k4v = v + dt * k3v, acc(z + dt * k3z, v + dt * k3v)
+            z += dt * (k1z + 2 * k2z + 2 * k3z + k4z) / 6.0
+            v += dt * (k1v + 2 * k2v + 2 * k3v + k4v) / 6.0
+        return z, v
+
+    def _calc_pos(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._post).get_value()[6:9])
+
+    def _calc_vel(self, context, output):
+        y = context.get_discrete_state(self._post).get_value()
+        output.SetFromVector((y[3:6] - y[6:9]) / self._tau_post)
+
+    def _update(self, context, discrete_state):
+        from systems.dribbling.ball import pose_from_vector
+        from systems.dribbling.contact import ball_position_from_wrench
+
+        est = context.get_discrete_state(self._est).get_value().copy()
+        pos, vel = est[:3], est[3:]
+        was_contact = context.get_discrete_state(self._mode).GetAtIndex(0) == CONTACT
+        w = context.get_discrete_state(self._w).get_value().copy()
+        pre = context.get_discrete_state(self._pre).get_value().copy()
+        post = context.get_discrete_state(self._post).get_value().copy()
+        raw = self._wrench_port.Eval(context)
+        p_WE, R_WE = pose_from_vector(self._pose_port.Eval(context))
+        h, b = self._h, self.ball
+        # 1. second-order delay element on the raw wrench
+        pre[:6] += self._a_pre * (raw - pre[:6])
+        pre[6:] += self._a_pre * (pre[:6] - pre[6:])
+        wrench = pre[6:]
+        r_EB = None
+        F2 = float(wrench[:3] @ wrench[:3])
+        if F2 > self.params.contact_threshold ** 2:
+            r_EB = ball_position_from_wrench(wrench, self.finger, b.r_B)  # (64)-(65)
+        if r_EB is not None:
+            mode = CONTACT
+            if not was_contact:
+                w[:] = 0.0
+            y = p_WE + R_WE @ r_EB
+            dz = np.clip(y - pos, -self._lim1, self._lim1)   # implicit m1 sgn(y - xhat1)
+            if F2 < self._lateral_threshold2:
+                dz[:2] = 0.0  # weak contact: (65) is unreliable tangentially (see lateral_threshold)
+            pos = pos + dz
+            w += self._alpha_eq * (dz / h - w)
+            dv = np.clip(w, -self._lim2, self._lim2)         # implicit m2 sgn(v2 - xhat2)
+            vel = vel + dv
+            w -= dv
+            acc = self._gvec - (R_WE @ wrench[:3]) / b.m_B   # model (4) driven by the measured force
+            pos = pos + vel * h + 0.5 * acc * h * h
+            vel = vel + acc * h
+        else:
+            mode = FLIGHT
+            w[:] = 0.0
+            pos[:2] = pos[:2] + vel[:2] * h
+            pos[2], vel[2] = self._vertical_flight_step(pos[2], vel[2], h)
+        # 4. third-order delay element on the position estimate
+        post[0:3] += self._a_post * (pos - post[0:3])
+        post[3:6] += self._a_post * (post[0:3] - post[3:6])
+        post[6:9] += self._a_post * (post[3:6] - post[6:9])
+        discrete_state.get_mutable_vector(self._est).SetFromVector(np.concatenate([pos, vel]))
+        discrete_state.get_mutable_vector(self._mode).SetAtIndex(0, float(mode))
+        discrete_state.get_mutable_vector(self._w).SetFromVector(w)
+        discrete_state.get_mutable_vector(self._pre).SetFromVector(pre)
+        discrete_state.get_mutable_vector(self._post).SetFromVector(post)

@@ -1,0 +1,292 @@
+"""6-DoF dribbling diagrams, Sec. V-C to V-E of Haddadin et al. (T-RO 2018).
+
+* ``simulate_dribbling_planar``: Fig. 32, the hand an ideal position/velocity source (Sec. V-C):
+  ``DribblingController`` -> hand pose/velocity -> ``Ball6D`` -> contact wrench ->
+  ``BallObserver3D`` -> controller. The ball starts in the y-z plane with no spin about
+  other axes and the set-point is phi_B = 0, so by symmetry it stays a 3-DoF ball (y, z and
+  the rotation about x), the paper's planar case.
+
+Only force information reaches the controller: the observer sees the contact wrench and the
+hand pose, never the ball state.
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import SimulatorStatus
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import VectorLogSink
+
+from systems._validation import require_positive
+from systems.dribbling.ball import BallParams, Ball6D
+from systems.dribbling.contact import ContactParams
+from systems.dribbling.controller import DribblingController, DribblingControllerParams
+from systems.dribbling.observer import BallObserver3D, BallObserver3DParams
+from systems.simulation import make_simulator
+
+LOG_PERIOD = 1e-3
+
+
+@dataclass
+class DribblingArmResult:
+    """Logs of a 6-DoF dribbling run (1 ms samples).
+
+    Attributes:
+        t (N,), ball_position (N, 3) true, {W}; ball_position_estimate (N, 3) observer output
+        (post-filtered), {W}; hand_pose (N, 12) p_WE + R_WE column-major; contact_wrench (N, 6)
+        ball on hand, force first, {EE} (true, from the contact model); contact_flags (N, 2)
+        [floor, hand]; tilts (N, 2) [beta, gamma]; ball_velocity (N, 3) true; observer_raw
+        (N, 6) unfiltered observer [x, xdot]; observer_mode (N,) 0 flight, 1 contact; ball_lost (bool): no hand contact for longer
+        than two nominal cycles (the run then stops); setpoints (N, 2) [phi_des, d_des];
+        wall_time [s]; meta (dict).
+    """
+
+    t: np.ndarray
+    ball_position: np.ndarray
+    ball_position_estimate: np.ndarray
+    hand_pose: np.ndarray
+    contact_wrench: np.ndarray
+    contact_flags: np.ndarray
+    tilts: np.ndarray
+    setpoints: np.ndarray
+    ball_lost: bool
+    wall_time: float
+    ball_velocity: np.ndarray | None = None
+    observer_raw: np.ndarray | None = None
+    observer_mode: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def ball_cylindrical(self) -> np.ndarray:
+        from systems.dribbling.ball import cylindrical_coordinates
+
+        return cylindrical_coordinates(self.ball_position)
+
+    @property
+    def estimate_cylindrical(self) -> np.ndarray:
+        from systems.dribbling.ball import cylindrical_coordinates
+
+        return cylindrical_coordinates(self.ball_position_estimate)
+
+    def save(self, path) -> None:
+        np.savez(path, t=self.t, ball_position=self.ball_position, ball_position_estimate=self.ball_position_estimate,
+                 hand_pose=self.hand_pose, contact_wrench=self.contact_wrench, contact_flags=self.contact_flags,
+                 tilts=self.tilts, setpoints=self.setpoints, ball_lost=self.ball_lost)
+
+
+class _Setpoints:
+    """Piecewise-constant set-point schedule [(t, phi_des, d_des), ...] as a Drake source."""
+
+    def __init__(self, schedule):
+        rows = sorted((float(t), float(p), float(d)) for (t, p, d) in schedule)
+        if not rows:
+            raise ValueError("setpoints must hold at least one (t, phi_des, d_des) row")
+        for t, p, d in rows:
+            if not (np.isfinite(t) and np.isfinite(p) and np.isfinite(d)):
+                raise ValueError(f"setpoints row {(t, p, d)!r} must be finite")
+        self.rows = rows
+
+    def value(self, t):
+        out = self.rows[0][1:]
+        for row in self.rows:
+            if t >= row[0]:
+                out = row[1:]
+        return np.array(out)
+
+    def system(self):
+        from pydrake.systems.framework import LeafSystem
+
+        rows = self
+
+        class SetpointSource(LeafSystem):
+            def __init__(self):
+                super().__init__()
+                self.DeclareVectorOutputPort("setpoint", 2, lambda c, o: o.SetFromVector(rows.value(c.get_time())),
+                                             prerequisites_of_calc={self.time_ticket()})
+
+        return SetpointSource()
+
+
+def _lost_ball_monitor(ball, flags_port_ctx, T, t_first_contact_max=3.0):
+    """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact)."""
+    memory = {"last": None, "lost": False}
+
+    def monitor(root_context):
+        ctx = ball.GetMyContextFromRoot(root_context)
+        t = root_context.get_time()
+        if ball.GetOutputPort("contact_flags").Eval(ctx)[1] > 0.5:
+            memory["last"] = t
+        last = memory["last"]
+        if (last is None and t > t_first_contact_max) or (last is not None and t - last > 2.0 * T):
+            memory["lost"] = True
+            return EventStatus.ReachedTermination(None, "ball lost: no hand contact for more than two cycles")
+        return EventStatus.Succeeded()
+
+    return monitor, memory
+
+
+def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: int = 0,
+                              ball: BallParams | None = None, contact: ContactParams | None = None,
+                              controller: DribblingControllerParams | None = None,
+                              observer: BallObserver3DParams | None = None,
+                              ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
+                              estimate_error=(0.0, -0.03, 0.05), feedback: str = "observer",
+                              accuracy: float = 1e-4) -> DribblingArmResult:
+    """Fig. 32: dribbling with the hand as an ideal position/velocity source (Sec. V-C).
+
+    The ball is released below the hand at ``ball_start`` (world, in the y-z plane) with
+    ``ball_start_velocity``; the observer starts with ``estimate_error`` on the position.
+    ``setpoints``: optional schedule [(t, phi_des, d_des), ...]. ``seed`` is unused here
+    (no noise in the ideal case) and kept for the common signature. ``feedback="truth"``
+    feeds the true ball position/velocity to the controller instead of the observer's
+    estimate (an ablation; the observer still runs and is logged).
+    """
+    if feedback not in ("observer", "truth"):
+        raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
+    require_positive("duration", duration)
+    ball = BallParams() if ball is None else ball
+    contact = ContactParams() if contact is None else contact
+    ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
+    if ctrl_params.finger != contact.finger:
+        raise ValueError("controller.finger must equal contact.finger (one hand geometry)")
+    start = np.asarray(ball_start, float)
+    if start.shape != (3,) or start[2] < ball.r_B:
+        raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
+    b = DiagramBuilder()
+    ball_sys = b.AddNamedSystem("ball", Ball6D(ball, contact))
+    obs = b.AddNamedSystem("observer", BallObserver3D(ball, contact.finger, observer,
+                                                      initial_estimate=(start + np.asarray(estimate_error, float),
+                                                                        ball_start_velocity)))
+    ctrl = b.AddNamedSystem("controller", DribblingController(ctrl_params))
+    b.Connect(ctrl.GetOutputPort("desired_hand_pose"), ball_sys.GetInputPort("hand_pose"))
+    b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))
+    b.Connect(ball_sys.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
+    b.Connect(ctrl.GetOutputPort("desired_hand_pose"), obs.GetInputPort("hand_pose"))
+    if feedback == "observer":
+        b.Connect(obs.GetOutputPort("ball_position_filtered"), ctrl.GetInputPort("ball_position_estimate"))
+        b.Connect(obs.GetOutputPort("ball_velocity_filtered"), ctrl.GetInputPort("ball_velocity_estimate"))
+    else:
+        from pydrake.systems.primitives import MatrixGain
+
+        sel_p = np.zeros((3, 13))
+        sel_p[:, 0:3] = np.eye(3)
+        sel_v = np.zeros((3, 13))
+        sel_v[:, 7:10] = np.eye(3)
+        gp = b.AddNamedSystem("true_position", MatrixGain(sel_p))
+        gv = b.AddNamedSystem("true_velocity", MatrixGain(sel_v))
+        b.Connect(ball_sys.GetOutputPort("ball_state"), gp.get_input_port())
+        b.Connect(ball_sys.GetOutputPort("ball_state"), gv.get_input_port())
+        b.Connect(gp.get_output_port(), ctrl.GetInputPort("ball_position_estimate"))
+        b.Connect(gv.get_output_port(), ctrl.GetInputPort("ball_velocity_estimate"))
+    sched = _Setpoints(setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)])
+    sp = b.AddNamedSystem("setpoints", sched.system())
+    b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
+    logs = {}
+    for name, port in (("ball", ball_sys.GetOutputPort("ball_state")),
+                       ("est", obs.GetOutputPort("ball_position_filtered")),
+                       ("raw", obs.GetOutputPort("ball_state_estimate")),
+                       ("mode", obs.GetOutputPort("observer_mode")),
+                       ("pose", ctrl.GetOutputPort("desired_hand_pose")),
+                       ("wrench", ball_sys.GetOutputPort("contact_wrench_EE")),
+                       ("flags", ball_sys.GetOutputPort("contact_flags")),
+                       ("tilts", ctrl.GetOutputPort("tilts")),
+                       ("sp", sp.get_output_port())):
+        sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), LOG_PERIOD))
+        b.Connect(port, sink.get_input_port())
+        logs[name] = sink
+    diagram = b.Build()
+    sim = make_simulator(diagram, accuracy=accuracy, max_step_size=1e-3)
+    root = sim.get_mutable_context()
+    ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
+    monitor, memory = _lost_ball_monitor(ball_sys, None, ctrl_params.hand.T,
+                                         t_first_contact_max=ctrl_params.hand.ramp_duration + 3 * ctrl_params.hand.T)
+    sim.set_monitor(monitor)
+    wall = _time.perf_counter()
+    status = sim.AdvanceTo(duration)
+    wall = _time.perf_counter() - wall
+    lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+
+    def get(name):
+        return logs[name].FindLog(root)
+
+    ball_log = get("ball")
+    t = ball_log.sample_times()
+
+    def data(name):
+        return get(name).data().T
+
+    return DribblingArmResult(
+        t=t, ball_position=data("ball")[:, :3], ball_position_estimate=data("est"), hand_pose=data("pose"),
+        contact_wrench=data("wrench"), contact_flags=data("flags"), tilts=data("tilts"), setpoints=data("sp"),
+        ball_lost=bool(lost), wall_time=wall, ball_velocity=data("ball")[:, 7:10],
+        observer_raw=data("raw"), observer_mode=data("mode")[:, 0],
+        meta=dict(case="planar", duration=duration, simulated=float(root.get_time()), seed=seed,
+                  steps=sim.get_num_steps_taken()))
+
+
+def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.ndarray:
+    """Height of the intended contact point (delta_x, 0, Delta_H) of {EE} in {W} (the finger
+    plane's height above the ball), from the logged hand pose."""
+    from systems.dribbling.contact import FingerParams
+
+    fp = FingerParams() if finger is None else finger
+    R = result.hand_pose[:, 3:12].reshape(-1, 3, 3, order="F")
+    return result.hand_pose[:, 2] + R[:, 2, :] @ np.array([fp.delta_x, 0.0, fp.Delta_H])
+
+
+def observer_errors(result: DribblingArmResult, *, after: float = 1.0) -> dict:
+    """Errors of the observer against the truth after ``after`` seconds [m].
+
+    ``raw_contact``: max |raw estimate - truth| over samples in hand contact (the raw estimate
+    at t_k predicts t_k + 1 ms, so it is compared with the next sample); ``raw_all``: max
+    over all samples; ``filtered_rms``: RMS of the post-filtered estimate (includes the 3rd-order
+    filter's lag, ~19 ms at 25 Hz).
+    """
+    t = result.t
+    sel = t[:-1] >= after
+    err = np.linalg.norm(result.observer_raw[:-1, :3] - result.ball_position[1:], axis=1)
+    contact = result.contact_flags[:-1, 1] > 0.5
+    filt = np.linalg.norm(result.ball_position_estimate - result.ball_position, axis=1)[t >= after]
+    return dict(raw_contact=float(err[sel & contact].max()) if np.any(sel & contact) else float("nan"),
+                raw_all=float(err[sel].max()) if np.any(sel) else float("nan"),
+                filtered_rms=float(np.sqrt(np.mean(filt ** 2))) if filt.size else float("nan"))
+
+
+def plot_dribbling(result: DribblingArmResult, path=None, *, title: str = "", forces: bool = False):
+    """Figs. 32-35: d_B, phi_B and z_B of the ball (true, observed, set-point) and the hand;
+    with ``forces`` a fourth panel of the contact force in {EE} (Fig. 34)."""
+    import matplotlib.pyplot as plt
+
+    t = result.t
+    cyl, cyl_hat = result.ball_cylindrical, result.estimate_cylindrical
+    n = 4 if forces else 3
+    fig, ax = plt.subplots(n, 1, figsize=(9, 2.3 * n), sharex=True)
+    ax[0].plot(t, cyl[:, 1], label="ball d_B")
+    ax[0].plot(t, cyl_hat[:, 1], "--", label="observer")
+    ax[0].plot(t, result.setpoints[:, 1], "k:", label="set-point")
+    ax[0].plot(t, np.hypot(result.hand_pose[:, 0], result.hand_pose[:, 1]), alpha=0.6, label="hand {EE} origin")
+    ax[0].set_ylabel("d_B [m]")
+    ax[1].plot(t, np.degrees(cyl[:, 0]), label="ball phi_B")
+    ax[1].plot(t, np.degrees(cyl_hat[:, 0]), "--", label="observer")
+    ax[1].plot(t, np.degrees(result.setpoints[:, 0]), "k:", label="set-point")
+    ax[1].set_ylabel("phi_B [deg]")
+    ax[2].plot(t, cyl[:, 2], label="ball z_B")
+    ax[2].plot(t, cyl_hat[:, 2], "--", label="observer")
+    ax[2].plot(t, hand_contact_point_height(result), alpha=0.6, label="finger contact point")
+    ax[2].set_ylabel("z [m]")
+    if forces:
+        for i, lab in enumerate("xyz"):
+            ax[3].plot(t, result.contact_wrench[:, i], label=f"F_{lab} (EE)")
+        ax[3].set_ylabel("contact force [N]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=7, ncol=4)
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(title or f"dribbling ({result.meta.get('case', '')})" + (" - ball lost" if result.ball_lost else ""))
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig

@@ -1,0 +1,208 @@
+"""6-DoF dribbling reference control, Sec. IV-E (eqs. 84-87, Figs. 6, 24) of Haddadin et al. (T-RO 2018).
+
+The hand is commanded as a frame {EE} (Fig. 6). Its finger plane (x_EE = delta_x, x_EE the palm
+normal towards the ball) is kept at the height of the 1-DoF hand trajectory (84), i.e. (22)
+with p = 4/5 and t0 = 0 (``systems.dribbling.hand``, including its optional ramp-in):
+
+    z_plane(t) = z(t),   p_WE,z = z(t) + delta_x cos(tilt)   (the plane lies delta_x below {EE}).
+
+Horizontally the hand follows the observed ball in cylindrical coordinates (5), (85):
+
+    [x_des, y_des] = (d_B - Delta_H) [-sin phi_B, cos phi_B],   phi_des = phi_B,
+
+with Delta_H the offset from {EE} to the intended contact point on the finger
+(``FingerParams.Delta_H``): the fingers point radially outwards (z_EE), so the contact point
+sits above the ball. The two remaining rotations are PID laws (86)-(87):
+
+    beta  = K_Pb (d_des - d_B) + K_Db (ddot_des - ddot_B) + K_Ib int (d_des - d_B)
+    gamma = K_Pg (phi_des - phi_B) + K_Dg (phidot_des - phidot_B) + K_Ig int (phi_des - phi_B)
+
+((86) prints K_D_gamma and phidot in the beta law; the derivative of the controlled
+coordinate d_B is meant). Rotation order of Fig. 6 (intrinsic, about the hand's own axes):
+
+    R_WE = R_z(phi_des) R_0 R_y(-beta) R_z(gamma),   R_0 = [x_E, y_E, z_E] = [-e_z, -e_x, e_y],
+
+R_0 the nominal hand at phi = 0 (palm down, fingers along +y_W). The signs are chosen so that
+positive beta tilts the palm normal (the direction the finger pushes the ball) towards larger
+d_B and positive gamma towards larger phi_B. Tilts are limited to +-``max_tilt``.
+
+The controller is a 1 kHz discrete system. Between samples its outputs extrapolate the sampled
+set-point with the sampled velocity (first-order hold), so an ideal position/velocity source
+(Sec. V-C) moves smoothly; an impedance controller reads them at its own 1 kHz samples.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from systems._validation import require_finite, require_positive, require_range
+from systems.dribbling.ball import pose_vector
+from systems.dribbling.contact import FingerParams
+from systems.dribbling.hand import HandParams, hand_state
+
+CONTROL_PERIOD = 1e-3
+R_0 = np.column_stack([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def rot_y(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_z(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def hand_rotation(phi: float, beta: float, gamma: float) -> np.ndarray:
+    """R_WE of Fig. 6: R_z(phi) R_0 R_y(-beta) R_z(gamma) (see the module docstring)."""
+    return rot_z(phi) @ R_0 @ rot_y(-beta) @ rot_z(gamma)
+
+
+@dataclass(frozen=True)
+class DribblingControllerParams:
+    """Parameters of ``DribblingController``.
+
+    Attributes:
+        hand: vertical trajectory (84) = (22) with p = 4/5 (A, z0, T, ramp); z is the height
+            of the finger plane. Default: the Fig. 11 cycle (A 0.17 m, z0 0.6 m, T 0.52 s) with
+            the 0.5 s ramp-in from rest at 0.6 m of the 1-DoF Fig. 20 scenario.
+        finger: hand geometry (delta_x, Delta_H).
+        phi_des, d_des: default set-point [rad, m] (the ``setpoint`` input overrides it).
+        K_P_beta, K_I_beta, K_D_beta: PID gains of (86) [rad/m, rad/(m s), rad s/m].
+        K_P_gamma, K_I_gamma, K_D_gamma: PID gains of (87) [1, 1/s, s].
+        max_tilt: limit of |beta|, |gamma| [rad] (0.35 rad = 20 deg).
+        integral_limit: anti-windup bound of the integrals (|K_I int| <= this) [rad].
+        period: update period [s].
+    """
+
+    hand: HandParams = field(default_factory=lambda: HandParams(ramp_duration=0.5, z_start=0.6))
+    finger: FingerParams = FingerParams()
+    phi_des: float = 0.0
+    d_des: float = 0.6
+    K_P_beta: float = 0.15
+    K_I_beta: float = 0.02
+    K_D_beta: float = 0.10
+    K_P_gamma: float = 0.09
+    K_I_gamma: float = 0.012
+    K_D_gamma: float = 0.06
+    max_tilt: float = 0.35
+    integral_limit: float = 0.1
+    period: float = CONTROL_PERIOD
+
+    def __post_init__(self):
+        if not isinstance(self.hand, HandParams):
+            raise ValueError(f"DribblingControllerParams.hand = {self.hand!r} must be a HandParams")
+        if abs(self.hand.p - 0.8) > 1e-12 or self.hand.t0 != 0.0:
+            raise ValueError(f"DribblingControllerParams.hand.p = {self.hand.p!r}, t0 = {self.hand.t0!r}: "
+                             "(84) fixes p = 4/5 and t0 = 0")
+        if not isinstance(self.finger, FingerParams):
+            raise ValueError(f"DribblingControllerParams.finger = {self.finger!r} must be a FingerParams")
+        require_finite("DribblingControllerParams.phi_des", self.phi_des)
+        require_range("DribblingControllerParams.d_des", self.d_des, self.finger.Delta_H, None, lo_open=True)
+        for f in ("K_P_beta", "K_I_beta", "K_D_beta", "K_P_gamma", "K_I_gamma", "K_D_gamma"):
+            require_range(f"DribblingControllerParams.{f}", getattr(self, f), 0.0, None)
+        require_range("DribblingControllerParams.max_tilt", self.max_tilt, 0.0, math.pi / 2, lo_open=True, hi_open=True)
+        require_range("DribblingControllerParams.integral_limit", self.integral_limit, 0.0, None)
+        require_positive("DribblingControllerParams.period", self.period)
+
+
+class DribblingController(LeafSystem):
+    """Trajectory generator of Fig. 24: (84) vertically, (85) following the ball, (86)-(87) tilts.
+
+    Input ports:
+        ``ball_position_estimate`` (3), ``ball_velocity_estimate`` (3): observed ball in {W}
+            (``BallObserver3D`` filtered outputs); never the true ball.
+        ``setpoint`` (2, optional): [phi_B_des, d_B_des]; unconnected -> the params' values.
+    Output ports:
+        ``desired_hand_pose`` (12): p_WE, R_WE column-major (first-order hold between samples).
+        ``desired_hand_velocity`` (6): [omega_WE, v_WE] (Drake order).
+        ``tilts`` (2): [beta, gamma] [rad].
+    Discrete state: sampled pose (12) and velocity (6), sample time, integrals (2), tilts (2).
+    """
+
+    def __init__(self, params: DribblingControllerParams | None = None):
+        super().__init__()
+        params = DribblingControllerParams() if params is None else params
+        if not isinstance(params, DribblingControllerParams):
+            raise ValueError(f"params must be a DribblingControllerParams, got {type(params).__name__}")
+        self.params = params
+        p0, v0 = self.reference(0.0, np.array([0.0, params.d_des, 0.3]), np.zeros(3), np.zeros(2),
+                                (params.phi_des, params.d_des))[:2]
+        self._sample = self.DeclareDiscreteState(np.concatenate([p0, v0, [0.0]]))
+        self._integral = self.DeclareDiscreteState(np.zeros(2))
+        self._tilts = self.DeclareDiscreteState(np.zeros(2))
+        self._pos_port = self.DeclareVectorInputPort("ball_position_estimate", 3)
+        self._vel_port = self.DeclareVectorInputPort("ball_velocity_estimate", 3)
+        self._sp_port = self.DeclareVectorInputPort("setpoint", 2)
+        self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
+        deps = {self.time_ticket(), self.xd_ticket()}  # no direct feedthrough (no algebraic loops)
+        self.DeclareVectorOutputPort("desired_hand_pose", 12, self._calc_pose, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("desired_hand_velocity", 6, self._calc_vel, prerequisites_of_calc=deps)
+        self.DeclareStateOutputPort("tilts", self._tilts)
+
+    # ---- the control law, a pure function (used by the update and by tests) ------------------
+    def reference(self, t, x_B, xdot_B, integral, setpoint):
+        """(84)-(87) at time t for the observed ball; returns (pose (12), velocity (6), tilts, errors)."""
+        pr = self.params
+        fp = pr.finger
+        phi_des, d_des = float(setpoint[0]), float(setpoint[1])
+        x, y = float(x_B[0]), float(x_B[1])
+        d_B = math.hypot(x, y)
+        phi_B = math.atan2(-x, y)  # (5)
+        if d_B > 1e-9:
+            d_dot = (x * xdot_B[0] + y * xdot_B[1]) / d_B
+            phi_dot = (-y * xdot_B[0] + x * xdot_B[1]) / (d_B * d_B)
+        else:
+            d_dot = phi_dot = 0.0
+        e_d = d_des - d_B
+        e_phi = math.atan2(math.sin(phi_des - phi_B), math.cos(phi_des - phi_B))
+        beta = pr.K_P_beta * e_d - pr.K_D_beta * d_dot + pr.K_I_beta * integral[0]      # (86), d_des const
+        gamma = pr.K_P_gamma * e_phi - pr.K_D_gamma * phi_dot + pr.K_I_gamma * integral[1]  # (87)
+        beta = min(max(beta, -pr.max_tilt), pr.max_tilt)
+        gamma = min(max(gamma, -pr.max_tilt), pr.max_tilt)
+        R = hand_rotation(phi_B, beta, gamma)
+        z, zd, _ = hand_state(pr.hand, t)
+        rho = d_B - fp.Delta_H  # (85)
+        s, c = math.sin(phi_B), math.cos(phi_B)
+        # (85) with the finger plane at z(t): the intended contact point r_C = (delta_x, 0,
+        # Delta_H) of {EE} is put above the ball at height z(t); untilted this is exactly
+        # p_WE = [-(d_B - Delta_H) sin phi_B, (d_B - Delta_H) cos phi_B, z + delta_x].
+        p = np.array([-d_B * s, d_B * c, float(z)]) - R @ np.array([fp.delta_x, 0.0, fp.Delta_H])
+        v = np.array([-d_dot * s - rho * c * phi_dot, d_dot * c - rho * s * phi_dot, float(zd)])
+        omega = np.array([0.0, 0.0, phi_dot])
+        return pose_vector(p, R), np.concatenate([omega, v]), np.array([beta, gamma]), np.array([e_d, e_phi])
+
+    def _setpoint(self, context):
+        if self._sp_port.HasValue(context):
+            return self._sp_port.Eval(context)
+        return (self.params.phi_des, self.params.d_des)
+
+    def _update(self, context, discrete_state):
+        t = context.get_time()
+        integral = context.get_discrete_state(self._integral).get_value().copy()
+        pose, vel, tilts, err = self.reference(t, self._pos_port.Eval(context), self._vel_port.Eval(context),
+                                               integral, self._setpoint(context))
+        pr = self.params
+        integral += pr.period * err
+        lim = pr.integral_limit
+        if pr.K_I_beta > 0:
+            integral[0] = min(max(integral[0], -lim / pr.K_I_beta), lim / pr.K_I_beta)
+        if pr.K_I_gamma > 0:
+            integral[1] = min(max(integral[1], -lim / pr.K_I_gamma), lim / pr.K_I_gamma)
+        discrete_state.get_mutable_vector(self._sample).SetFromVector(np.concatenate([pose, vel, [t]]))
+        discrete_state.get_mutable_vector(self._integral).SetFromVector(integral)
+        discrete_state.get_mutable_vector(self._tilts).SetFromVector(tilts)
+
+    def _calc_pose(self, context, output):
+        s = context.get_discrete_state(self._sample).get_value()
+        dt = context.get_time() - s[18]
+        pose = s[:12].copy()
+        pose[:3] += s[15:18] * dt
+        output.SetFromVector(pose)
+
+    def _calc_vel(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._sample).get_value()[12:18])

@@ -1,0 +1,96 @@
+"""BallObserver3D (Sec. IV-D): finite-time convergence in contact, exact flight/floor prediction."""
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from systems.dribbling.ball import BallParams, Ball6D, pose_vector
+from systems.dribbling.contact import FingerParams, finger_contact, finger_stiffness
+from systems.dribbling.observer import BallObserver3D, BallObserver3DParams, ObserverGains
+from systems.simulation import make_simulator
+
+R_UP = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
+
+
+def test_converges_on_a_ball_resting_in_the_hand():
+    """Static ball on an upward hand: the wrench is -m g x_EE at r_C. From a 3 cm / 0.5 m/s
+    error the sliding mode reaches the true centre (to 1e-6 m) within the gains' bound."""
+    ball, fp = BallParams(), FingerParams()
+    m, g, r = ball.m_B, ball.g, ball.r_B
+    p_WE = np.array([0.1, 0.2, 0.4])
+    z_F = 0.15
+    K = float(finger_stiffness(z_F, fp))
+    d = m * g / K
+    c_E = np.array([fp.delta_x + r - d, 0.01, fp.delta_z + z_F])
+    c_W = p_WE + R_UP @ c_E
+    _, r_C, _ = finger_contact(c_E, fp, r)
+    F = np.array([-m * g, 0.0, 0.0])
+    wrench = np.concatenate([F, np.cross(r_C, F)])
+    obs = BallObserver3D(ball, fp, BallObserver3DParams(post_filter_hz=50.0),
+                         initial_estimate=(c_W + [0.03, -0.02, 0.03], (0.5, 0.0, -0.3)))
+    ctx = obs.CreateDefaultContext()
+    obs.GetInputPort("contact_wrench_EE").FixValue(ctx, wrench)
+    obs.GetInputPort("hand_pose").FixValue(ctx, pose_vector(p_WE, R_UP))
+    sim = Simulator(obs, ctx)
+    bound = obs.gains.convergence_time(ball.with_(K_H=float(finger_stiffness(fp.nominal_contact, fp))), 0.05, 3.0)
+    sim.AdvanceTo(0.3)
+    est = obs.GetOutputPort("ball_state_estimate").Eval(ctx)
+    assert np.allclose(est[:3], c_W, atol=1e-6)
+    assert np.allclose(est[3:], 0.0, atol=1e-4)
+    assert obs.GetOutputPort("observer_mode").Eval(ctx)[0] == 1.0
+    assert bound < 0.3
+    # the third-order post-filter converges to the same point
+    sim.AdvanceTo(0.6)
+    assert np.allclose(obs.GetOutputPort("ball_position_filtered").Eval(ctx), c_W, atol=1e-5)
+    assert np.allclose(obs.GetOutputPort("ball_velocity_filtered").Eval(ctx), 0.0, atol=1e-3)
+
+
+def test_flight_prediction_matches_ball6d_including_floor_bounce():
+    """No hand contact: the observer's prediction (free flight + the shared Hunt-Crossley floor
+    law) follows the simulated Ball6D drop, vertical and horizontal (no spin), to < 1 mm."""
+    ball = BallParams()
+    b = DiagramBuilder()
+    plant = b.AddSystem(Ball6D(ball))
+    far = b.AddSystem(ConstantVectorSource(pose_vector([10, 10, 10], np.eye(3))))
+    zero6 = b.AddSystem(ConstantVectorSource(np.zeros(6)))
+    b.Connect(far.get_output_port(), plant.GetInputPort("hand_pose"))
+    b.Connect(zero6.get_output_port(), plant.GetInputPort("hand_spatial_velocity"))
+    x0, v0 = np.array([0.0, 0.5, 1.0]), np.array([0.0, 0.0, -1.0])
+    obs = b.AddSystem(BallObserver3D(ball, initial_estimate=(x0, v0)))
+    b.Connect(plant.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
+    b.Connect(far.get_output_port(), obs.GetInputPort("hand_pose"))
+    d = b.Build()
+    sim = make_simulator(d, accuracy=1e-9, max_step_size=1e-4)
+    root = sim.get_mutable_context()
+    plant.set_ball_state(plant.GetMyMutableContextFromRoot(root), x0, velocity=v0)
+    worst = 0.0
+    bounced = False
+    for k in range(1, 900):
+        sim.AdvanceTo(k * 1e-3 + 1e-7)
+        est = obs.GetOutputPort("ball_state_estimate").Eval(obs.GetMyContextFromRoot(root))
+        # predictor form: the state updated at t_k holds the estimate of x(t_k + h)
+        if k > 1:
+            worst = max(worst, float(np.abs(prev_est[:3] - plant.GetOutputPort("ball_state").Eval(
+                plant.GetMyContextFromRoot(root))[:3]).max()))
+        prev_est = est.copy()
+        bounced |= plant.GetOutputPort("contact_flags").Eval(plant.GetMyContextFromRoot(root))[0] > 0
+    assert bounced
+    assert worst < 1e-3
+
+
+@pytest.mark.parametrize("field,value", [("pre_filter_hz", 0.0), ("post_filter_hz", 600.0),
+                                         ("contact_threshold", 0.0), ("lateral_threshold", -1.0),
+                                         ("period", 0.0), ("gains", 3)])
+def test_bad_params(field, value):
+    with pytest.raises(ValueError, match=field):
+        BallObserver3DParams(**{field: value})
+
+
+def test_bad_constructor_arguments():
+    with pytest.raises(ValueError, match="finger"):
+        BallObserver3D(finger="x")
+    with pytest.raises(ValueError, match="initial_estimate"):
+        BallObserver3D(initial_estimate=((0, 0), (0, 0, 0)))
+    with pytest.raises(ValueError, match="floor"):
+        BallObserver3D(floor=1.0)
