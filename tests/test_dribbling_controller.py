@@ -66,9 +66,12 @@ def test_first_order_hold_and_setpoint_input():
     assert np.allclose(p1[3:], p0[3:])
     # a set-point change shows up in the tilts at the next sample
     ctx.SetTime(0.7 + 1e-9)
+    beta_before = ctrl.GetOutputPort("tilts").Eval(ctx)[0]
     sp.GetMutableData().set_value(np.array([0.0, 0.8]))
-    sim.AdvanceTo(0.702)
-    assert ctrl.GetOutputPort("tilts").Eval(ctx)[0] > 0
+    sim.AdvanceTo(0.701 + 1e-9)
+    beta_after = ctrl.GetOutputPort("tilts").Eval(ctx)[0]
+    # (86): the proportional part jumps by K_P_beta * 0.2 (the integral moves by K_I h e only)
+    assert beta_after - beta_before == pytest.approx(ctrl.params.K_P_beta * 0.2, rel=1e-2)
 
 
 @pytest.mark.parametrize("kw,field", [

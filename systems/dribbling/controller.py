@@ -84,11 +84,11 @@ class DribblingControllerParams:
     phi_des: float = 0.0
     d_des: float = 0.6
     K_P_beta: float = 0.15
-    K_I_beta: float = 0.02
-    K_D_beta: float = 0.10
+    K_I_beta: float = 0.005
+    K_D_beta: float = 0.15
     K_P_gamma: float = 0.09
-    K_I_gamma: float = 0.012
-    K_D_gamma: float = 0.06
+    K_I_gamma: float = 0.003
+    K_D_gamma: float = 0.10
     max_tilt: float = 0.35
     integral_limit: float = 0.1
     period: float = CONTROL_PERIOD
