@@ -38,7 +38,8 @@ class DribblingArmResult:
         (post-filtered), {W}; hand_pose (N, 12) p_WE + R_WE column-major; contact_wrench (N, 6)
         ball on hand, force first, {EE} (true, from the contact model); contact_flags (N, 2)
         [floor, hand]; tilts (N, 2) [beta, gamma]; ball_velocity (N, 3) true; observer_raw
-        (N, 6) unfiltered observer [x, xdot]; observer_mode (N,) 0 flight, 1 contact; ball_lost (bool): no hand contact for longer
+        (N, 6) unfiltered observer [x, xdot]; observer_mode (N,) 0 flight, 1 contact;
+        ball_quaternion (N, 4); arm_q (N, 7) link positions (full case only); ball_lost (bool): no hand contact for longer
         than two nominal cycles (the run then stops); setpoints (N, 2) [phi_des, d_des];
         wall_time [s]; meta (dict).
     """
@@ -54,8 +55,10 @@ class DribblingArmResult:
     ball_lost: bool
     wall_time: float
     ball_velocity: np.ndarray | None = None
+    ball_quaternion: np.ndarray | None = None
     observer_raw: np.ndarray | None = None
     observer_mode: np.ndarray | None = None
+    arm_q: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
 
     @property
@@ -220,7 +223,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     return DribblingArmResult(
         t=t, ball_position=data("ball")[:, :3], ball_position_estimate=data("est"), hand_pose=data("pose"),
         contact_wrench=data("wrench"), contact_flags=data("flags"), tilts=data("tilts"), setpoints=data("sp"),
-        ball_lost=bool(lost), wall_time=wall, ball_velocity=data("ball")[:, 7:10],
+        ball_lost=bool(lost), wall_time=wall, ball_velocity=data("ball")[:, 7:10], ball_quaternion=data("ball")[:, 3:7],
         observer_raw=data("raw"), observer_mode=data("mode")[:, 0],
         meta=dict(case="planar", duration=duration, simulated=float(root.get_time()), seed=seed,
                   steps=sim.get_num_steps_taken()))
@@ -290,3 +293,69 @@ def plot_dribbling(result: DribblingArmResult, path=None, *, title: str = "", fo
         fig.savefig(path, dpi=120)
         plt.close(fig)
     return fig
+
+
+# ==== full case: flexible-joint arm + impedance control (Sec. V-D, Figs. 33-35) ============
+class HandKinematics:
+    """Builder of a LeafSystem reading {EE} (the plant body ``hand``) from the plant's body
+    poses and spatial velocities: outputs ``hand_pose`` (12, p_WE + R_WE column-major) and
+    ``hand_spatial_velocity`` (6, [omega_WE, v_WE]). These are the link-side (measured)
+    kinematics the ball contact and the ball observer use."""
+
+    @staticmethod
+    def make(plant, body):
+        from pydrake.common.value import AbstractValue
+        from pydrake.math import RigidTransform
+        from pydrake.multibody.math import SpatialVelocity
+        from pydrake.systems.framework import LeafSystem
+
+        from systems.dribbling.ball import pose_vector
+
+        idx = int(body.index())
+
+        class _HandKinematics(LeafSystem):
+            def __init__(self):
+                super().__init__()
+                self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+                self._vels = self.DeclareAbstractInputPort("body_spatial_velocities",
+                                                           AbstractValue.Make([SpatialVelocity()]))
+                self.DeclareVectorOutputPort("hand_pose", 12, self._calc_pose)
+                self.DeclareVectorOutputPort("hand_spatial_velocity", 6, self._calc_vel)
+
+            def _calc_pose(self, context, output):
+                X = self._poses.Eval(context)[idx]
+                output.SetFromVector(pose_vector(X.translation(), X.rotation().matrix()))
+
+            def _calc_vel(self, context, output):
+                output.SetFromVector(self._vels.Eval(context)[idx].get_coeffs())
+
+        return _HandKinematics()
+
+
+#: Nominal arm posture [rad] used as the IK seed and the posture cost's centre: shoulder turned
+#: towards +y (phi = 0), elbow bent, palm down. Not from the paper (it shows no joint values).
+NOMINAL_POSTURE = (np.pi / 2, 0.5, 0.0, -1.6, 0.0, -1.0, 0.0)
+
+
+def hand_inverse_kinematics(plant, p_WE, R_WE, *, q_nominal=NOMINAL_POSTURE, tol: float = 1e-6):
+    """Arm configuration q with the hand frame at (p_WE, R_WE): Drake's InverseKinematics with
+    exact position/orientation constraints (tolerance ``tol``) and the cost |q - q_nominal|^2
+    (the 7th DoF). ``ValueError`` with the solver status when no solution is found."""
+    from pydrake.math import RotationMatrix
+    from pydrake.multibody.inverse_kinematics import InverseKinematics
+    from pydrake.solvers import Solve
+
+    ctx = plant.CreateDefaultContext()
+    ik = InverseKinematics(plant, ctx)
+    hand = plant.GetFrameByName("hand")
+    ik.AddPositionConstraint(hand, np.zeros(3), plant.world_frame(), np.asarray(p_WE) - tol, np.asarray(p_WE) + tol)
+    ik.AddOrientationConstraint(hand, RotationMatrix(), plant.world_frame(), RotationMatrix(np.asarray(R_WE)), tol)
+    q = ik.q()
+    qn = np.asarray(q_nominal, float)
+    ik.prog().AddQuadraticErrorCost(np.eye(qn.size), qn, q)
+    ik.prog().SetInitialGuess(q, qn)
+    res = Solve(ik.prog())
+    if not res.is_success():
+        raise ValueError(f"hand pose p_WE = {np.round(p_WE, 4).tolist()} is not reachable "
+                         f"(IK: {res.get_solution_result()})")
+    return res.GetSolution(q)

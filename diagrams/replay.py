@@ -36,3 +36,64 @@ def dribbling_1dof_replay(result, path, *, fps: float = 60.0, hand_width: float 
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())
     return path
+
+
+def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: float = 0.121,
+                         arm_model: str = "lwr3_7dof.urdf") -> Path:
+    """HTML replay of a 6-DoF dribbling run (``diagrams.dribbling_arm.DribblingArmResult``):
+    the ball (orange, with a stripe so its spin shows), the observer's estimate (translucent
+    blue), the finger plane (grey) from the logged hand pose, the floor and, for the full case
+    (``result.arm_q``), the arm drawn by a MeshcatVisualizer of ``urdf/<arm_model>``."""
+    from pydrake.geometry import Box, Meshcat, MeshcatAnimation, Rgba, Sphere
+    from pydrake.math import RigidTransform, RotationMatrix
+    from pydrake.common.eigen_geometry import Quaternion
+
+    from systems.dribbling.contact import FingerParams
+
+    fp = FingerParams() if finger is None else finger
+    meshcat = Meshcat()
+    meshcat.Delete()
+    times = np.arange(result.t[0], result.t[-1], 1.0 / fps)
+    idx = np.minimum(np.searchsorted(result.t, times), result.t.size - 1)
+    anim = MeshcatAnimation(frames_per_second=fps)
+    if getattr(result, "arm_q", None) is not None:
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+        from pydrake.systems.framework import DiagramBuilder
+
+        from systems.models import add_model
+
+        b = DiagramBuilder()
+        plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
+        add_model(plant, arm_model)
+        plant.Finalize()
+        vis = MeshcatVisualizer.AddToBuilder(b, sg, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+        diagram = b.Build()
+        ctx = diagram.CreateDefaultContext()
+        pc = plant.GetMyMutableContextFromRoot(ctx)
+        rec = vis.StartRecording(set_transforms_while_recording=False)
+        for k, i in enumerate(idx):
+            ctx.SetTime(k / fps)
+            plant.SetPositions(pc, result.arm_q[i])
+            vis.ForcedPublish(vis.GetMyContextFromRoot(ctx))
+        vis.StopRecording()
+        anim = rec
+    meshcat.SetObject("floor", Box(2.0, 2.0, 0.01), Rgba(0.6, 0.6, 0.55, 1.0))
+    meshcat.SetTransform("floor", RigidTransform([0.0, 0.5, -0.005]))
+    meshcat.SetObject("ball/sphere", Sphere(r_B), Rgba(0.9, 0.45, 0.1, 1.0))
+    meshcat.SetObject("ball/stripe", Box(0.01, 2.02 * r_B, 0.02), Rgba(0.1, 0.1, 0.1, 1.0))
+    meshcat.SetObject("observer", Sphere(r_B * 1.02), Rgba(0.2, 0.4, 0.9, 0.3))
+    meshcat.SetObject("fingers/plane", Box(0.004, fp.width, fp.length), Rgba(0.5, 0.5, 0.5, 0.8))
+    meshcat.SetTransform("fingers/plane", RigidTransform([fp.delta_x, 0.0, fp.delta_z + 0.5 * fp.length]))
+    for k, i in enumerate(idx):
+        q = result.ball_quaternion[i] if getattr(result, "ball_quaternion", None) is not None else [1, 0, 0, 0]
+        R = RotationMatrix(Quaternion(np.asarray(q) / np.linalg.norm(q)))
+        anim.SetTransform(k, "ball", RigidTransform(R, result.ball_position[i]))
+        anim.SetTransform(k, "observer", RigidTransform(result.ball_position_estimate[i]))
+        p, Rm = result.hand_pose[i, :3], result.hand_pose[i, 3:12].reshape(3, 3, order="F")
+        anim.SetTransform(k, "fingers", RigidTransform(RotationMatrix(Rm), p))
+    meshcat.SetAnimation(anim)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    return path
