@@ -34,6 +34,7 @@ from pydrake.systems.framework import BasicVector, ContinuousStateIndex, Diagram
 from systems.elastic.springs import (
     BAVS_TORQUE_LIMIT,
     FSJ_TORQUE_LIMIT,
+    LinearSpring,
     SpringCharacteristic,
     SpringSet,
     bavs_joint,
@@ -47,6 +48,24 @@ STIFFNESS_SETTINGS = {"soft": 0.0, "medium": 5.0, "stiff": 10.0}
 #: Drive behind a ~3e-5 kg m^2 rotor; the smaller BAVS forearm drive 0.02 kg m^2.
 HASY_MOTOR_INERTIA = (0.3, 0.3, 0.3, 0.3, 0.02)
 HASY_TORQUE_LIMITS = (FSJ_TORQUE_LIMIT,) * 4 + (BAVS_TORQUE_LIMIT,)
+
+#: DLR LWR-III / KUKA LWR4 (``urdf/lwr3_7dof.urdf``), Haddadin et al. T-RO 2018 eqs. (18)-(20).
+#: Joint stiffness K_J [Nm/rad]: Harmonic Drive + joint torque sensor of the LWR-III, about 1e4
+#: Nm/rad for the big joints (Albu-Schaeffer, Ott, Hirzinger, IJRR 26(1), 2007, report
+#: stiffnesses of this order; the value is not given in the dribbling paper); the wrist drives
+#: are smaller and softer. Values chosen, not measured.
+LWR_JOINT_STIFFNESS = (15000.0, 15000.0, 10000.0, 10000.0, 5000.0, 3000.0, 3000.0)
+#: Reflected motor inertias B [kg m^2]: rotor inertia times gear ratio^2 (ratio 160 Harmonic
+#: Drives; ~1.2e-4 kg m^2 rotors for joints 1-2, smaller motors further out). Chosen, plausible.
+LWR_MOTOR_INERTIA = (3.0, 3.0, 1.5, 1.5, 0.8, 0.3, 0.3)
+#: Viscous joint damping d_J in parallel to the spring [Nm s/rad] (structural damping of the
+#: gear/torque sensor; link-mode damping ratios ~0.02 (joint 1) ... 0.14 (joint 7)).
+LWR_JOINT_DAMPING = (10.0, 10.0, 5.0, 5.0, 3.0, 1.0, 1.0)
+#: Motor viscous [Nm s/rad] and Coulomb [Nm] friction (paper footnote 5: both are simulated).
+LWR_MOTOR_VISCOUS = (5.0, 5.0, 3.0, 3.0, 2.0, 1.0, 1.0)
+LWR_MOTOR_COULOMB = (1.0, 1.0, 0.6, 0.6, 0.4, 0.2, 0.2)
+#: Torque limits of the LWR [Nm].
+LWR_TORQUE_LIMITS = (176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0)
 
 
 def _vec(name, value, n):
@@ -120,6 +139,19 @@ def hasy_arm_params(stiffness: str = "medium", **overrides) -> ArmParams:
     sigma = STIFFNESS_SETTINGS[stiffness]
     springs = tuple(floating_spring_joint(sigma) for _ in range(4)) + (bavs_joint(sigma),)
     kw = dict(springs=springs, B=HASY_MOTOR_INERTIA, torque_limits=HASY_TORQUE_LIMITS)
+    kw.update(overrides)
+    return ArmParams(**kw)
+
+
+def lwr_arm_params(**overrides) -> ArmParams:
+    """Parameters of the 7-DoF LWR-III-class arm ``urdf/lwr3_7dof.urdf`` with linear joint
+    springs, eqs. (18)-(20) of Haddadin et al. (T-RO 2018), plus joint damping and motor
+    viscous + Coulomb friction (footnote 5). Values and their reasoning: the ``LWR_*``
+    constants of this module. Any ``ArmParams`` field can be overridden."""
+    kw = dict(springs=tuple(LinearSpring(k) for k in LWR_JOINT_STIFFNESS), B=LWR_MOTOR_INERTIA,
+              joint_damping=LWR_JOINT_DAMPING, motor_viscous=LWR_MOTOR_VISCOUS,
+              motor_coulomb=LWR_MOTOR_COULOMB, torque_limits=LWR_TORQUE_LIMITS,
+              model="lwr3_7dof.urdf", name="lwr")
     kw.update(overrides)
     return ArmParams(**kw)
 
