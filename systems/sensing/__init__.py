@@ -1,0 +1,20 @@
+"""Wrist force/torque sensing, acceleration observer and contact wrench estimation after
+Haddadin et al., "Dribbling with an elastic..." T-RO 2018, Section IV-D (eqs. 66-83, Fig. 21).
+
+Modules:
+    force_sensor          -- WristForceTorqueSensor: weld-joint reaction -> sensed wrench, (77)-(78)
+    acceleration_observer -- AccelerationObserver: velocity disturbance observer (66), (76), (83)
+    wrench_estimator      -- ContactWrenchEstimator: load and gravity compensation (79)-(81), (83)
+
+Conventions shared by all three: every wrench is FORCE FIRST, [f (3); m (3)]; every spatial
+acceleration is TRANSLATION FIRST, [a (3); alpha (3)]; the sensor frame {S} is the child frame
+of the weld joint ``wrist_sensor`` which, for ``urdf/lwr3_7dof.urdf``, is the hand body frame
+itself, i.e. {S} = {EE} (identity rotation, zero offset). The code handles a general constant
+X_EE_S nevertheless.
+"""
+from systems.sensing.force_sensor import ForceSensorParams, WristForceTorqueSensor, add_wrist_sensor
+from systems.sensing.acceleration_observer import AccelerationObserver, AccelerationObserverParams
+from systems.sensing.wrench_estimator import ContactWrenchEstimator, HandLoad
+
+__all__ = ["ForceSensorParams", "WristForceTorqueSensor", "add_wrist_sensor", "AccelerationObserver",
+           "AccelerationObserverParams", "ContactWrenchEstimator", "HandLoad"]
