@@ -1,0 +1,180 @@
+"""Contact wrench estimation with load and gravity compensation, eqs. (77)-(83) of Haddadin et al.
+(T-RO 2018), Fig. 21 (lower dashed box).
+
+The sensor (``WristForceTorqueSensor``) measures (77)-(78)
+    S_F_meas = S_R_EE EE_F_ext + S_F_load,g,
+the contact wrench plus what the hand's own inertia and weight put on the sensor. The estimate
+(79) is
+    EE_F_ext_hat = EE_R_S (S_F_meas - S_F_load,g_hat)
+(with the moment shifted from the sensor origin So to the EE origin when they differ; for
+``lwr3_7dof.urdf`` {S} = {EE}, so EE_R_S = I and no shift).
+
+S_F_load,g_hat, (80)-(81), is computed here in its COMPLETE Newton-Euler form, from the hand
+mass m*, COM c (offset r = p_SoC) and the rotational inertia I_C about the COM, with the
+observed joint acceleration qddot_hat turned into the hand's spatial acceleration by (76),
+a_Bo = J_v qddot_hat + Jdot_v qdot, alpha = J_w qddot_hat + Jdot_w qdot (Drake
+``CalcJacobianSpatialVelocity`` + ``CalcBiasSpatialAcceleration``), and the measured angular
+velocity omega:
+
+    a_C   = a_Bo + alpha x r_BoC + omega x (omega x r_BoC)
+    f_lg  = m* (g - a_C)                                  (weight minus inertial force)
+    m_lg  = r x f_lg - (I_C alpha + omega x I_C omega)    (about So)
+
+in the sensor's sign convention (the wrench the hand exerts on the flange, FORCE FIRST, see
+``systems.sensing.force_sensor``). Eq. (81), I*_EE xddot_hat + (m* R g; x_S,EE x m* R g), is the
+same expression without the velocity-product terms (omega x (omega x r), omega x I omega) and
+with the paper's sign convention for the inertial part (its sensor reports the opposite
+inertial sign); here signs follow the physics of the chosen convention.
+
+The external joint torque (83) is tau_ext_hat = J^T EE_F_ext_hat, with J the {EE}-origin
+Jacobian (no link contacts, (82)).
+
+Ports:
+    input  ``wrench_S`` (6): [f; m] from the sensor, hand on flange, about So, in {S}.
+    input  ``link_state`` (2n): [q, qdot].
+    input  ``joint_acceleration`` (n): qddot_hat (from ``AccelerationObserver``, or the true
+           acceleration for checks).
+    output ``contact_wrench_EE`` (6): [f; m], the wrench the environment (ball) exerts ON THE
+           HAND, about the EE origin, expressed in {EE}.
+    output ``tau_ext_estimate`` (n): J^T EE_F_ext_hat (83) [Nm].
+    output ``load_wrench_S`` (6): S_F_load,g_hat, [f; m] in {S} (diagnostics).
+Stateless, direct feedthrough; per evaluation one kinematics pass of a private plant.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems._validation import require_positive
+from systems.sensing.acceleration_observer import make_private_plant
+
+
+@dataclass(frozen=True)
+class HandLoad:
+    """Load behind the wrist sensor (m*_EE, COM, I*_EE of (81)), in the {EE} = hand body frame.
+
+    Attributes:
+        mass: m* [kg], > 0.
+        com: COM position in the hand body frame [m] (3 finite values).
+        inertia: rotational inertia about the COM, in the hand body frame [kg m^2] (3x3,
+            symmetric positive semidefinite; given as 9 values row-major or a nested tuple).
+    """
+
+    mass: float
+    com: tuple
+    inertia: tuple
+
+    def __post_init__(self):
+        require_positive("HandLoad.mass", self.mass)
+        c = np.asarray(self.com, dtype=float)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            raise ValueError(f"HandLoad.com = {self.com!r} must be 3 finite values")
+        I = np.asarray(self.inertia, dtype=float)
+        if I.size != 9 or not np.all(np.isfinite(I)):
+            raise ValueError(f"HandLoad.inertia = {self.inertia!r} must be a finite 3x3 matrix")
+        I = I.reshape(3, 3)
+        if not np.allclose(I, I.T, atol=1e-12) or np.min(np.linalg.eigvalsh(0.5 * (I + I.T))) < -1e-12:
+            raise ValueError(f"HandLoad.inertia = {self.inertia!r} must be symmetric positive semidefinite")
+
+    @property
+    def com_vector(self) -> np.ndarray:
+        return np.asarray(self.com, dtype=float)
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        return np.asarray(self.inertia, dtype=float).reshape(3, 3)
+
+    @classmethod
+    def from_model(cls, model: str = "lwr3_7dof.urdf", body: str = "hand") -> "HandLoad":
+        """The inertial data of ``body`` in ``model`` (consistent with the simulated plant)."""
+        plant, ctx = make_private_plant(model)
+        return cls.from_plant(plant, ctx, body)
+
+    @classmethod
+    def from_plant(cls, plant, context, body: str = "hand") -> "HandLoad":
+        M = plant.GetBodyByName(body).CalcSpatialInertiaInBodyFrame(context)
+        c = M.get_com()
+        Ic = M.Shift(c).CalcRotationalInertia().CopyToFullMatrix3()
+        return cls(mass=float(M.get_mass()), com=tuple(c), inertia=tuple(Ic.ravel()))
+
+
+class ContactWrenchEstimator(LeafSystem):
+    """(79)-(83): contact wrench on the hand from the wrist sensor; see the module docstring.
+
+    Args:
+        load: ``HandLoad`` used for compensation; default: the ``ee_body`` of ``model`` (pass
+            different values to study model error).
+        model: URDF in ``urdf/`` for the kinematics (and the default load).
+        ee_body: the hand body, whose frame is {EE}.
+        sensor_joint: weld joint of the sensor; its child frame is {S}.
+    """
+
+    def __init__(self, load: HandLoad | None = None, *, model: str = "lwr3_7dof.urdf", ee_body: str = "hand",
+                 sensor_joint: str = "wrist_sensor"):
+        super().__init__()
+        self._plant, self._pctx = make_private_plant(model)
+        p = self._plant
+        if not p.HasBodyNamed(ee_body):
+            raise ValueError(f"ee_body = {ee_body!r} is not a body of {model!r}")
+        if not p.HasJointNamed(sensor_joint):
+            raise ValueError(f"sensor_joint = {sensor_joint!r} is not a joint of {model!r}")
+        if load is None:
+            load = HandLoad.from_plant(p, self._pctx, ee_body)
+        if not isinstance(load, HandLoad):
+            raise ValueError(f"load must be a HandLoad, got {type(load).__name__}")
+        self.load = load
+        self._body = p.GetBodyByName(ee_body)
+        joint = p.GetJointByName(sensor_joint)
+        if joint.child_body().index() != self._body.index():
+            raise ValueError(f"sensor_joint = {sensor_joint!r} does not carry ee_body = {ee_body!r}")
+        X_BS = joint.frame_on_child().GetFixedPoseInBodyFrame()
+        self._R_BS = X_BS.rotation().matrix()
+        self._p_BS = X_BS.translation()
+        self._m = float(load.mass)
+        self._c_B = load.com_vector
+        self._Ic_B = load.inertia_matrix
+        self._g = np.asarray(p.gravity_field().gravity_vector(), float)
+        n = p.num_velocities()
+        self.n = n
+        self._F = self._body.body_frame()
+        self._W = p.world_frame()
+        self._w_port = self.DeclareVectorInputPort("wrench_S", 6)
+        self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
+        self._a_port = self.DeclareVectorInputPort("joint_acceleration", n)
+        self.DeclareVectorOutputPort("contact_wrench_EE", 6, lambda c, o: o.SetFromVector(self._calc(c)[0]))
+        self.DeclareVectorOutputPort("tau_ext_estimate", n, lambda c, o: o.SetFromVector(self._calc(c)[1]))
+        self.DeclareVectorOutputPort("load_wrench_S", 6, lambda c, o: o.SetFromVector(self._calc(c)[2]))
+
+    def estimate(self, wrench_S, q, v, qddot):
+        """(contact_wrench_EE, tau_ext_estimate, load_wrench_S) for given inputs."""
+        p, c = self._plant, self._pctx
+        p.SetPositions(c, q)
+        p.SetVelocities(c, v)
+        R_WB = p.EvalBodyPoseInWorld(c, self._body).rotation().matrix()
+        w = p.EvalBodySpatialVelocityInWorld(c, self._body).rotational()
+        J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, self._F, np.zeros(3), self._W, self._W)
+        bias = p.CalcBiasSpatialAcceleration(c, JacobianWrtVariable.kV, self._F, np.zeros(3), self._W, self._W)
+        A = J @ qddot
+        alpha = A[:3] + bias.rotational()
+        a_Bo = A[3:] + bias.translational()
+        r = R_WB @ self._c_B                        # Bo -> C, in W
+        a_C = a_Bo + np.cross(alpha, r) + np.cross(w, np.cross(w, r))
+        Ic = R_WB @ self._Ic_B @ R_WB.T
+        f_lg = self._m * (self._g - a_C)
+        r_S = R_WB @ (self._c_B - self._p_BS)       # So -> C, in W
+        m_lg = np.cross(r_S, f_lg) - (Ic @ alpha + np.cross(w, Ic @ w))
+        R_WS = R_WB @ self._R_BS
+        load_S = np.concatenate([R_WS.T @ f_lg, R_WS.T @ m_lg])
+        ext_S = np.asarray(wrench_S, float) - load_S                      # (79), in {S} about So
+        f_B = self._R_BS @ ext_S[:3]
+        m_B = self._R_BS @ ext_S[3:] + np.cross(self._p_BS, f_B)         # about the EE origin
+        tau = J[:3].T @ (R_WB @ m_B) + J[3:].T @ (R_WB @ f_B)             # (83)
+        return np.concatenate([f_B, m_B]), tau, load_S
+
+    def _calc(self, context):
+        x = self._x_port.Eval(context)
+        n = self.n
+        return self.estimate(self._w_port.Eval(context), x[:n], x[n:], self._a_port.Eval(context))
