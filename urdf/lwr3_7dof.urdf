@@ -40,11 +40,10 @@
   </link>
   <link name="hand">
     <!-- sensor moving half + mounting plate + foam palm + spring-steel fingers -->
-    <inertial><origin xyz="0.025000 0.000000 0.061667"/><mass value="0.660"/><inertia ixx="3.716167e-03" iyy="3.292151e-03" izz="5.459842e-04" ixy="0.000000e+00" ixz="-2.025000e-04" iyz="0.000000e+00"/></inertial>
+    <inertial><origin xyz="0.021116 0.000000 0.097857"/><mass value="0.560"/><inertia ixx="7.203429e-03" iyy="6.839794e-03" izz="4.396991e-04" ixy="0.000000e+00" ixz="-3.638393e-04" iyz="0.000000e+00"/></inertial>
     <visual name="sensor_moving_half"><origin xyz="0.01 0.0 0.0" rpy="0 1.5708 0"/><geometry><cylinder radius="0.04" length="0.02"/></geometry></visual>
-    <visual name="mounting_plate"><origin xyz="0.025 0.0 0.02" rpy="0 0 0"/><geometry><box size="0.006 0.1 0.12"/></geometry></visual>
-    <visual name="foam_palm"><origin xyz="0.04 0.0 0.03" rpy="0 0 0"/><geometry><box size="0.025 0.1 0.12"/></geometry></visual>
-    <visual name="spring_steel_fingers"><origin xyz="0.03 0.0 0.12" rpy="0 0 0"/><geometry><box size="0.004 0.1 0.2"/></geometry></visual>
+    <visual name="mounting_plate_and_clamp"><origin xyz="0.02 0.0 0.030000000000000002" rpy="0 0 0"/><geometry><box size="0.006 0.1 0.08"/></geometry></visual>
+    <visual name="spring_steel_fingers"><origin xyz="0.028499999999999998 0.0 0.2" rpy="0 0 0"/><geometry><box size="0.003 0.1 0.3"/></geometry></visual>
   </link>
   <joint name="joint1" type="revolute">
     <parent link="base"/><child link="link1"/>

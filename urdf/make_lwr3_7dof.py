@@ -43,12 +43,22 @@ JOINTS = [
 ]
 
 # Hand, in the hand frame {EE}: x = palm normal (= flange z, away from the flange), fingers
-# along +z. Parts: (name, mass, centre xyz, box size xyz). Solid boxes / a cylinder.
+# along +z. The finger geometry is systems.dribbling.contact.FingerParams (the contact model's
+# one source): three spring-steel fingers 30 x 1 x L mm side by side (plane width 0.10 m),
+# clamped at z = delta_z, their foam-covered face at x = delta_x. Parts: (name, mass, centre
+# xyz, kind, dims). Steel 7850 kg/m^3: 3 x 0.03 x 0.001 x 0.30 m^3 = 0.21 kg, + 2 mm foam.
+import sys as _sys  # noqa: E402
+
+_sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from systems.dribbling.contact import FingerParams  # noqa: E402
+
+FINGER = FingerParams()
 HAND_PARTS = [
     ("sensor_moving_half", 0.15, (0.010, 0.0, 0.0), "cyl", (0.040, 0.020)),   # r, length along x
-    ("mounting_plate", 0.16, (0.025, 0.0, 0.02), "box", (0.006, 0.10, 0.12)),  # aluminium 6 mm
-    ("foam_palm", 0.05, (0.040, 0.0, 0.03), "box", (0.025, 0.10, 0.12)),       # foam pad
-    ("spring_steel_fingers", 0.30, (0.030, 0.0, 0.12), "box", (0.004, 0.10, 0.20)),  # 4 fingers
+    ("mounting_plate_and_clamp", 0.16, (0.020, 0.0, 0.5 * FINGER.delta_z + 0.005), "box",
+     (0.006, FINGER.width, FINGER.delta_z + 0.03)),                           # aluminium 6 mm
+    ("spring_steel_fingers", 0.25, (FINGER.delta_x - 0.0015, 0.0, FINGER.delta_z + 0.5 * FINGER.length), "box",
+     (0.003, FINGER.width, FINGER.length)),                                    # steel + foam face at delta_x
 ]
 
 

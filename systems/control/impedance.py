@@ -49,6 +49,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from systems._validation import require_positive, require_range
 from systems.elastic.arm import ArmParams
 from systems.elastic.springs import LinearSpring, SpringSet
+from systems.poses import pose_vector  # noqa: F401  (the pose layout of desired_pose, re-exported)
 from systems.sensing.acceleration_observer import make_private_plant
 
 DEFAULT_STIFFNESS = (1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0)
@@ -119,11 +120,6 @@ class ImpedanceParams:
         L = np.diag([self.nominal_mass] * 3 + [self.nominal_inertia] * 3)
         Ls, Ks = _sqrtm_spd(L), _sqrtm_spd(K)
         return self.damping_ratio * (Ls @ Ks + Ks @ Ls)
-
-
-def pose_vector(p, R) -> np.ndarray:
-    """The 12-vector of ``desired_pose``: p (3) then R flattened column-major."""
-    return np.concatenate([np.asarray(p, float).ravel(), np.asarray(R, float).reshape(3, 3).ravel(order="F")])
 
 
 def quaternion_vector_part(R) -> np.ndarray:

@@ -246,19 +246,7 @@ def add_ball_and_hand(builder, ball: BallParams, hand, *, localize_contact: bool
 # ==== 6-DoF ball, Sec. II-B ===============================================================
 #: Layout of ``Ball6D``'s state and ``ball_state`` output.
 BALL6D_STATE_SIZE = 13  # [x_B (3), xi_B (4, w x y z), xdot_B (3), omega_B (3)] in {W}
-#: Layout of the pose input: p_WE (3) followed by R_WE flattened column by column (9).
-POSE_SIZE = 12
-
-
-def pose_vector(p_WE, R_WE) -> np.ndarray:
-    """The 12-vector [p_WE, R_WE flattened column-major] used by pose ports."""
-    return np.concatenate([np.asarray(p_WE, float).ravel(), np.asarray(R_WE, float).ravel(order="F")])
-
-
-def pose_from_vector(x) -> tuple:
-    """Inverse of ``pose_vector``: ``(p_WE (3,), R_WE (3, 3))``."""
-    x = np.asarray(x, float)
-    return x[:3], x[3:12].reshape(3, 3, order="F")
+from systems.poses import POSE_SIZE, pose_from_vector, pose_vector  # noqa: E402  (pose layout, re-exported)
 
 
 def cylindrical_coordinates(x_B):
