@@ -20,7 +20,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import VectorLogSink
 
 from systems._validation import require_positive
-from systems.dribbling.ball import BallParams, Ball6D
+from systems.dribbling.ball import BallParams, Ball6D, pose_from_vector
 from systems.dribbling.contact import ContactParams
 from systems.dribbling.controller import DribblingController, DribblingControllerParams
 from systems.dribbling.observer import BallObserver3D, BallObserver3DParams
@@ -130,6 +130,26 @@ def _lost_ball_monitor(ball, flags_port_ctx, T, t_first_contact_max=3.0):
     return monitor, memory
 
 
+def _connect_feedback(b, feedback, obs, ball_sys, ctrl):
+    """Observer estimate -> controller, or (ablation ``feedback="truth"``) the true ball state."""
+    if feedback == "observer":
+        b.Connect(obs.GetOutputPort("ball_position_filtered"), ctrl.GetInputPort("ball_position_estimate"))
+        b.Connect(obs.GetOutputPort("ball_velocity_filtered"), ctrl.GetInputPort("ball_velocity_estimate"))
+        return
+    from pydrake.systems.primitives import MatrixGain
+
+    sel_p = np.zeros((3, 13))
+    sel_p[:, 0:3] = np.eye(3)
+    sel_v = np.zeros((3, 13))
+    sel_v[:, 7:10] = np.eye(3)
+    gp = b.AddNamedSystem("true_position", MatrixGain(sel_p))
+    gv = b.AddNamedSystem("true_velocity", MatrixGain(sel_v))
+    b.Connect(ball_sys.GetOutputPort("ball_state"), gp.get_input_port())
+    b.Connect(ball_sys.GetOutputPort("ball_state"), gv.get_input_port())
+    b.Connect(gp.get_output_port(), ctrl.GetInputPort("ball_position_estimate"))
+    b.Connect(gv.get_output_port(), ctrl.GetInputPort("ball_velocity_estimate"))
+
+
 def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: int = 0,
                               ball: BallParams | None = None, contact: ContactParams | None = None,
                               controller: DribblingControllerParams | None = None,
@@ -167,22 +187,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))
     b.Connect(ball_sys.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), obs.GetInputPort("hand_pose"))
-    if feedback == "observer":
-        b.Connect(obs.GetOutputPort("ball_position_filtered"), ctrl.GetInputPort("ball_position_estimate"))
-        b.Connect(obs.GetOutputPort("ball_velocity_filtered"), ctrl.GetInputPort("ball_velocity_estimate"))
-    else:
-        from pydrake.systems.primitives import MatrixGain
-
-        sel_p = np.zeros((3, 13))
-        sel_p[:, 0:3] = np.eye(3)
-        sel_v = np.zeros((3, 13))
-        sel_v[:, 7:10] = np.eye(3)
-        gp = b.AddNamedSystem("true_position", MatrixGain(sel_p))
-        gv = b.AddNamedSystem("true_velocity", MatrixGain(sel_v))
-        b.Connect(ball_sys.GetOutputPort("ball_state"), gp.get_input_port())
-        b.Connect(ball_sys.GetOutputPort("ball_state"), gv.get_input_port())
-        b.Connect(gp.get_output_port(), ctrl.GetInputPort("ball_position_estimate"))
-        b.Connect(gv.get_output_port(), ctrl.GetInputPort("ball_velocity_estimate"))
+    _connect_feedback(b, feedback, obs, ball_sys, ctrl)
     sched = _Setpoints(setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)])
     sp = b.AddNamedSystem("setpoints", sched.system())
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
@@ -332,9 +337,11 @@ class HandKinematics:
         return _HandKinematics()
 
 
-#: Nominal arm posture [rad] used as the IK seed and the posture cost's centre: shoulder turned
-#: towards +y (phi = 0), elbow bent, palm down. Not from the paper (it shows no joint values).
-NOMINAL_POSTURE = (np.pi / 2, 0.5, 0.0, -1.6, 0.0, -1.0, 0.0)
+#: Nominal arm posture [rad], the IK seed and the posture cost's centre: joint 1 turned towards
+#: +y (phi = 0), the upper arm horizontal (q2), the forearm down (q4), the palm down
+#: (q2 + q4 + q6 = pi), i.e. the planar solution for the hand at d = 0.37 m, z = 0.63 m. The paper
+#: shows no joint values.
+NOMINAL_POSTURE = (np.pi / 2, 1.555, 0.0, 1.663, 0.0, -0.077, 0.0)
 
 
 def hand_inverse_kinematics(plant, p_WE, R_WE, *, q_nominal=NOMINAL_POSTURE, tol: float = 1e-6):
@@ -353,9 +360,181 @@ def hand_inverse_kinematics(plant, p_WE, R_WE, *, q_nominal=NOMINAL_POSTURE, tol
     q = ik.q()
     qn = np.asarray(q_nominal, float)
     ik.prog().AddQuadraticErrorCost(np.eye(qn.size), qn, q)
-    ik.prog().SetInitialGuess(q, qn)
-    res = Solve(ik.prog())
-    if not res.is_success():
+    rng = np.random.default_rng(0)
+    seeds = [qn] + [qn + rng.uniform(-0.6, 0.6, qn.size) for _ in range(15)]
+    best = None
+    for seed in seeds:  # multistart: the nonlinear constraints need a seed in the right basin
+        res = Solve(ik.prog(), seed)
+        if res.is_success() and (best is None or res.get_optimal_cost() < best.get_optimal_cost()):
+            best = res
+    if best is None:
         raise ValueError(f"hand pose p_WE = {np.round(p_WE, 4).tolist()} is not reachable "
-                         f"(IK: {res.get_solution_result()})")
-    return res.GetSolution(q)
+                         f"(IK from {len(seeds)} seeds: {res.get_solution_result()})")
+    return best.GetSolution(q)
+
+
+def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
+                           ball: BallParams | None = None, contact: ContactParams | None = None,
+                           controller: DribblingControllerParams | None = None,
+                           observer: BallObserver3DParams | None = None, impedance=None, arm=None,
+                           k_O: float = 50.0, compensate_external_torque: bool = True,
+                           sensor_noise=(0.0, 0.0), ball_start=(0.0, 0.65, 0.45),
+                           ball_start_velocity=(0.0, 0.0, 3.5), estimate_error=(0.0, -0.03, 0.05),
+                           acceleration_feedforward: bool = True, feedback: str = "observer",
+                           accuracy: float = 1e-4, html=None) -> DribblingArmResult:
+    """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
+
+    Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
+    ``ElasticJointArm(lwr_arm_params())`` (18)-(20) with joint damping and motor friction ->
+    ``HandKinematics`` -> ``Ball6D`` (contact force applied to the plant's ``hand`` body) ->
+    plant weld reaction -> ``WristForceTorqueSensor`` (500 Hz lag, optional noise) ->
+    ``ContactWrenchEstimator`` (79)-(83) with ``AccelerationObserver`` (66), (76) (k_O, optional
+    tau_ext compensation (83)) -> ``BallObserver3D`` (64)-(65) + sliding mode -> 
+    ``DribblingController`` (84)-(87) -> ``CartesianImpedanceController`` (88) at 1 kHz -> motors.
+    Only the estimated contact wrench and the arm's own kinematics reach the observer and the
+    controller; no ball state does.
+
+    The ball starts at ``ball_start`` with ``ball_start_velocity`` (thrown up into the hand, as in
+    the 1-DoF Fig. 20 scenario); the observer starts with ``estimate_error``; the arm starts at
+    rest in static equilibrium at the IK solution of the controller's first set-point.
+    ``setpoints``: optional schedule [(t, phi_des, d_des), ...] (Fig. 35). ``sensor_noise``:
+    (force std [N], torque std [Nm]) of the wrist sensor, seeded by ``seed``.
+    ``acceleration_feedforward``: feed the vertical acceleration of (84) forward through the
+    impedance controller's ``desired_acceleration`` input (see ``CartesianImpedanceController``;
+    without it (88) cannot follow the fast half-wave). ``html``: path of a
+    Meshcat replay to write (needs Meshcat's local server). Returns ``DribblingArmResult`` with
+    ``contact_wrench`` the true wrench on the hand, ``meta["contact_wrench_estimate"]`` the
+    estimator's, and ``arm_q``. The run stops early with ``ball_lost`` when the hand has no
+    contact for more than two nominal cycles.
+    """
+    from pydrake.systems.primitives import MatrixGain
+
+    from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
+    from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
+    from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
+
+    require_positive("duration", duration)
+    if feedback not in ("observer", "truth"):
+        raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
+    ball = BallParams() if ball is None else ball
+    contact = ContactParams() if contact is None else contact
+    ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
+    if ctrl_params.finger != contact.finger:
+        raise ValueError("controller.finger must equal contact.finger (one hand geometry)")
+    arm_params = lwr_arm_params() if arm is None else arm
+    if not isinstance(arm_params, ArmParams):
+        raise ValueError(f"arm = {arm!r} must be an ArmParams (e.g. lwr_arm_params())")
+    imp_params = ImpedanceParams() if impedance is None else impedance
+    if not isinstance(imp_params, ImpedanceParams):
+        raise ValueError(f"impedance = {impedance!r} must be an ImpedanceParams")
+    noise = np.asarray(sensor_noise, float)
+    if noise.shape != (2,) or np.any(~np.isfinite(noise)) or np.any(noise < 0):
+        raise ValueError(f"sensor_noise = {sensor_noise!r} must be (force std >= 0, torque std >= 0)")
+    start = np.asarray(ball_start, float)
+    if start.shape != (3,) or start[2] < ball.r_B:
+        raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
+    est0 = start + np.asarray(estimate_error, float)
+
+    b = DiagramBuilder()
+    arm_sys = ElasticJointArm(arm_params, builder=b)
+    plant = arm_sys.plant
+    hand = plant.GetBodyByName("hand")
+    kin = b.AddNamedSystem("hand_kinematics", HandKinematics.make(plant, hand))
+    b.Connect(plant.get_body_poses_output_port(), kin.GetInputPort("body_poses"))
+    b.Connect(plant.get_body_spatial_velocities_output_port(), kin.GetInputPort("body_spatial_velocities"))
+    ball_sys = b.AddNamedSystem("ball", Ball6D(ball, contact, hand_body_index=hand.index()))
+    b.Connect(kin.GetOutputPort("hand_pose"), ball_sys.GetInputPort("hand_pose"))
+    b.Connect(kin.GetOutputPort("hand_spatial_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))
+    b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
+    sensor = add_wrist_sensor(b, plant, params=ForceSensorParams(noise_std_force=float(noise[0]),
+                                                                 noise_std_torque=float(noise[1]), seed=int(seed)))
+    acc = b.AddNamedSystem("acceleration_observer", AccelerationObserver(
+        k_O, compensate_external_torque=compensate_external_torque, model=arm_params.model))
+    b.Connect(arm_sys.ports["link_state"], acc.GetInputPort("link_state"))
+    b.Connect(arm_sys.ports["joint_torque"], acc.GetInputPort("joint_torque"))
+    est = b.AddNamedSystem("wrench_estimator", ContactWrenchEstimator(model=arm_params.model))
+    b.Connect(sensor.GetOutputPort("wrench_S"), est.GetInputPort("wrench_S"))
+    b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
+    b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))
+    b.Connect(est.GetOutputPort("tau_ext_estimate"), acc.GetInputPort("tau_ext_estimate"))
+    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, contact.finger, observer, floor=contact.floor,
+                                                           initial_estimate=(est0, ball_start_velocity)))
+    b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
+    b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
+    ctrl = b.AddNamedSystem("dribbling_controller", DribblingController(ctrl_params))
+    _connect_feedback(b, feedback, obs, ball_sys, ctrl)
+    sched = _Setpoints(setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)])
+    sp = b.AddNamedSystem("setpoints", sched.system())
+    b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
+    imp = b.AddNamedSystem("impedance_controller", CartesianImpedanceController(arm_params, imp_params))
+    b.Connect(ctrl.GetOutputPort("desired_hand_pose"), imp.GetInputPort("desired_pose"))
+    swap = np.zeros((6, 6))  # [omega; v] (controller, Drake order) -> [v; omega] (impedance input)
+    swap[:3, 3:] = np.eye(3)
+    swap[3:, :3] = np.eye(3)
+    reorder = b.AddNamedSystem("velocity_reorder", MatrixGain(swap))
+    b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), reorder.get_input_port())
+    b.Connect(reorder.get_output_port(), imp.GetInputPort("desired_velocity"))
+    if acceleration_feedforward:
+        reorder_a = b.AddNamedSystem("acceleration_reorder", MatrixGain(swap))
+        b.Connect(ctrl.GetOutputPort("desired_hand_acceleration"), reorder_a.get_input_port())
+        b.Connect(reorder_a.get_output_port(), imp.GetInputPort("desired_acceleration"))
+    b.Connect(arm_sys.ports["motor_state"], imp.GetInputPort("motor_state"))
+    b.Connect(imp.GetOutputPort("motor_torque"), arm_sys.ports["motor_torque"])
+    logs = {}
+    for name, port in (("ball", ball_sys.GetOutputPort("ball_state")),
+                       ("est", obs.GetOutputPort("ball_position_filtered")),
+                       ("raw", obs.GetOutputPort("ball_state_estimate")),
+                       ("mode", obs.GetOutputPort("observer_mode")),
+                       ("pose", kin.GetOutputPort("hand_pose")),
+                       ("wrench", ball_sys.GetOutputPort("contact_wrench_EE")),
+                       ("wrench_hat", est.GetOutputPort("contact_wrench_EE")),
+                       ("pose_des", ctrl.GetOutputPort("desired_hand_pose")),
+                       ("u", imp.GetOutputPort("motor_torque")),
+                       ("flags", ball_sys.GetOutputPort("contact_flags")),
+                       ("tilts", ctrl.GetOutputPort("tilts")),
+                       ("sp", sp.get_output_port()),
+                       ("x", arm_sys.ports["link_state"])):
+        sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), LOG_PERIOD))
+        b.Connect(port, sink.get_input_port())
+        logs[name] = sink
+    diagram = b.Build()
+    diagram.set_name("dribbling_arm")
+
+    # initial state: arm at rest in static equilibrium at the first commanded pose
+    p0, R0 = pose_from_vector(DribblingController(ctrl_params).reference(
+        0.0, est0, np.asarray(ball_start_velocity, float), np.zeros(2), sched.value(0.0))[0])
+    q0 = hand_inverse_kinematics(plant, p0, R0)
+    sim = make_simulator(diagram, accuracy=accuracy, max_step_size=1e-3)
+    root = sim.get_mutable_context()
+    arm_sys.set_state(root, q0, np.zeros(7), arm_sys.static_equilibrium_motor_positions(q0), np.zeros(7))
+    ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
+    # the sensor's lag starts at the static reading (the arm has been resting with its hand)
+    sctx = sensor.GetMyMutableContextFromRoot(root)
+    sensor.set_wrench(sctx, sensor.GetOutputPort("wrench_S_ideal").Eval(sctx))
+    monitor, memory = _lost_ball_monitor(ball_sys, None, ctrl_params.hand.T,
+                                         t_first_contact_max=ctrl_params.hand.ramp_duration + 3 * ctrl_params.hand.T)
+    sim.set_monitor(monitor)
+    wall = _time.perf_counter()
+    status = sim.AdvanceTo(duration)
+    wall = _time.perf_counter() - wall
+    lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+
+    def data(name):
+        return logs[name].FindLog(root).data().T
+
+    t = logs["ball"].FindLog(root).sample_times()
+    ball_log = data("ball")
+    result = DribblingArmResult(
+        t=t, ball_position=ball_log[:, :3], ball_position_estimate=data("est"), hand_pose=data("pose"),
+        contact_wrench=data("wrench"), contact_flags=data("flags"), tilts=data("tilts"), setpoints=data("sp"),
+        ball_lost=bool(lost), wall_time=wall, ball_velocity=ball_log[:, 7:10], ball_quaternion=ball_log[:, 3:7],
+        observer_raw=data("raw"), observer_mode=data("mode")[:, 0], arm_q=data("x")[:, :7],
+        meta=dict(case="arm", duration=duration, simulated=float(root.get_time()), seed=seed,
+                  steps=sim.get_num_steps_taken(), contact_wrench_estimate=data("wrench_hat"), q0=q0,
+                  hand_pose_desired=data("pose_des"), motor_torque=data("u"),
+                  k_O=k_O, compensate_external_torque=compensate_external_torque))
+    if html is not None:
+        from diagrams.replay import dribbling_arm_replay
+
+        dribbling_arm_replay(result, html)
+    return result

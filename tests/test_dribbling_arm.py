@@ -40,3 +40,63 @@ def test_bad_arguments():
         simulate_dribbling_planar(duration=1.0, ball_start=(0, 0.6, 0.05))
     with pytest.raises(ValueError, match="setpoints"):
         simulate_dribbling_planar(duration=1.0, setpoints=[])
+
+
+def test_hand_urdf_matches_the_contact_model():
+    """The finger plate drawn and weighed in urdf/lwr3_7dof.urdf is the FingerParams plane."""
+    import re
+    from pathlib import Path
+
+    from systems.dribbling.contact import FingerParams
+
+    fp = FingerParams()
+    text = (Path(__file__).resolve().parent.parent / "urdf" / "lwr3_7dof.urdf").read_text()
+    m = re.search(r'<visual name="spring_steel_fingers"><origin xyz="([^"]+)"[^>]*/><geometry><box size="([^"]+)"', text)
+    assert m, "finger visual missing"
+    c = np.array(m.group(1).split(), float)
+    size = np.array(m.group(2).split(), float)
+    assert c[0] + size[0] / 2 == pytest.approx(fp.delta_x)  # foam face on the contact plane
+    assert c[2] - size[2] / 2 == pytest.approx(fp.delta_z) and size[2] == pytest.approx(fp.length)
+    assert size[1] == pytest.approx(fp.width)
+
+
+@pytest.fixture(scope="module")
+def arm_run():
+    from diagrams.dribbling_arm import simulate_dribbling_arm
+
+    return simulate_dribbling_arm(duration=2.0)
+
+
+def test_full_arm_diagram_dribbles_from_force_only(arm_run):
+    """Flexible-joint LWR + impedance control + sensor + observers (Figs. 33-34), 2 s."""
+    r = arm_run
+    assert not r.ball_lost and r.t[-1] == pytest.approx(2.0, abs=2e-3)
+    rises = np.sum(np.diff(r.contact_flags[:, 1]) > 0.5)
+    assert rises >= 3
+    # the estimated contact wrench (sensor + acceleration observer + load compensation) follows
+    # the true one: errors of the order of the load-compensation error, far below the peak force
+    W, Wh = r.contact_wrench, r.meta["contact_wrench_estimate"]
+    err = np.linalg.norm(Wh[:, :3] - W[:, :3], axis=1)
+    contact = np.linalg.norm(W[:, :3], axis=1) > 0
+    assert np.abs(W[:, 0]).max() > 10.0
+    assert np.median(err[contact]) < 1.5  # measured 0.9 N (peaks: wrist ringing, stick-slip)
+    assert np.percentile(err[~contact], 99) < 3.0  # no phantom contact above the 3 N threshold
+    # the contact force acts along -x_EE (the ball pushes the hand back)
+    assert W[:, 0].max() <= 1e-9
+    e = observer_errors(r, after=0.5)
+    assert e["raw_contact"] < 0.1
+
+
+def test_arm_diagram_rejects_bad_input():
+    from diagrams.dribbling_arm import simulate_dribbling_arm
+
+    with pytest.raises(ValueError, match="duration"):
+        simulate_dribbling_arm(duration=-1.0)
+    with pytest.raises(ValueError, match="sensor_noise"):
+        simulate_dribbling_arm(duration=1.0, sensor_noise=(-1.0, 0.0))
+    with pytest.raises(ValueError, match="arm"):
+        simulate_dribbling_arm(duration=1.0, arm="lwr")
+    with pytest.raises(ValueError, match="feedback"):
+        simulate_dribbling_arm(duration=1.0, feedback="vision")
+    with pytest.raises(ValueError, match="impedance"):
+        simulate_dribbling_arm(duration=1.0, impedance={"K_x": 1})

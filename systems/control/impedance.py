@@ -35,6 +35,12 @@ Ports:
     input  ``desired_pose`` (12): p_d (3, world) followed by R_d (3x3, world from desired
            frame) flattened COLUMN-MAJOR (R_d[:, 0], R_d[:, 1], R_d[:, 2]); see ``pose_vector``.
     input  ``desired_velocity`` (6): [v_d; omega_d] in world.
+    input  ``desired_acceleration`` (6, optional): [a_d; alpha_d] in world. When connected, the
+           feed-forward (M(qbar) + B) J^+ (a_d - Jdot thetadot) is added (not part of (88): the
+           paper's "simplified view" (footnote 8) omits the lower-level full-state controller
+           and the feed-forward that let the real LWR follow the dribbling trajectory; with (88)
+           alone and K_x = 1500 N/m the hand lags the fast half-wave (38 m/s^2) by up to 23 cm
+           in the full dribbling simulation).
     output ``motor_torque`` (n): u, to ``ElasticJointArm``'s ``motor_torque``.
     output ``static_equivalent_position`` (n): qbar at the last update.
 """
@@ -182,6 +188,8 @@ class CartesianImpedanceController(LeafSystem):
         self._th_port = self.DeclareVectorInputPort("motor_state", 2 * n)
         self._pose_port = self.DeclareVectorInputPort("desired_pose", 12)
         self._vel_port = self.DeclareVectorInputPort("desired_velocity", 6)
+        self._acc_port = self.DeclareVectorInputPort("desired_acceleration", 6)
+        self._B = arm_params.vector("B")
         self.DeclareDiscreteState(2 * n)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
         deps = {self.xd_ticket()}
@@ -236,8 +244,8 @@ class CartesianImpedanceController(LeafSystem):
                                                     self._W, self._W)
         return np.vstack([J[3:], J[:3]])
 
-    def control(self, theta, thetadot, pose12, vel6):
-        """u of (88) (+ nullspace damping) and qbar, for given inputs."""
+    def control(self, theta, thetadot, pose12, vel6, acc6=None):
+        """u of (88) (+ nullspace damping, + the optional acceleration feed-forward) and qbar."""
         qbar, g, _ = self.static_equivalent(theta)
         p, R = self.ee_pose(qbar)
         pose12 = np.asarray(pose12, float)
@@ -246,15 +254,29 @@ class CartesianImpedanceController(LeafSystem):
         J = self.jacobian(qbar)
         xt_dot = J @ thetadot - np.asarray(vel6, float)
         u = -J.T @ (self._K @ xt + self._D @ xt_dot) + g
+        Jp = None
+        if self._dnull > 0.0 or acc6 is not None:
+            Jp = np.linalg.pinv(J, rcond=1e-6)
         if self._dnull > 0.0:
-            N = np.eye(self.n) - np.linalg.pinv(J, rcond=1e-6) @ J
+            N = np.eye(self.n) - Jp @ J
             u = u - self._dnull * (N @ thetadot)
+        if acc6 is not None:
+            # feed-forward (M(qbar) + B) qddot_d with qddot_d = J^+ (a_d - Jdot qdot): the rigid-
+            # equivalent inertia of links and motors accelerates along the desired path
+            self._plant.SetVelocities(self._pctx, thetadot)
+            bias = self._plant.CalcBiasSpatialAcceleration(self._pctx, JacobianWrtVariable.kV, self._F, np.zeros(3),
+                                                           self._W, self._W)
+            Jdqd = np.concatenate([bias.translational(), bias.rotational()])
+            qdd = Jp @ (np.asarray(acc6, float) - Jdqd)
+            M = self._plant.CalcMassMatrix(self._pctx)
+            u = u + M @ qdd + self._B * qdd
         return u, qbar
 
     def _update(self, context, discrete_state):
         x = self._th_port.Eval(context)
         n = self.n
-        u, qbar = self.control(x[:n], x[n:], self._pose_port.Eval(context), self._vel_port.Eval(context))
+        acc = self._acc_port.Eval(context) if self._acc_port.HasValue(context) else None
+        u, qbar = self.control(x[:n], x[n:], self._pose_port.Eval(context), self._vel_port.Eval(context), acc)
         discrete_state.set_value(0, np.concatenate([u, qbar]))
 
     def initialize(self, context, theta, thetadot=None):

@@ -75,6 +75,11 @@ class DribblingControllerParams:
         K_P_beta, K_I_beta, K_D_beta: PID gains of (86) [rad/m, rad/(m s), rad s/m].
         K_P_gamma, K_I_gamma, K_D_gamma: PID gains of (87) [1, 1/s, s].
         max_tilt: limit of |beta|, |gamma| [rad] (0.35 rad = 20 deg).
+        max_follow_speed: rate limit [m/s] of the horizontal hand reference of (85) (not in the
+            paper; 0.3 m/s, inf disables it). The observer's horizontal estimate can jump by a
+            few cm when a contact begins; following such a jump at once slides the finger under
+            the ball, and the finger's friction drags the ball along (measured in the arm
+            simulation: 5 cm in 50 ms, then the ball is lost within 3 s).
         integral_limit: anti-windup bound of the integrals (|K_I int| <= this) [rad].
         period: update period [s].
     """
@@ -90,6 +95,7 @@ class DribblingControllerParams:
     K_I_gamma: float = 0.003
     K_D_gamma: float = 0.10
     max_tilt: float = 0.35
+    max_follow_speed: float = 0.3
     integral_limit: float = 0.1
     period: float = CONTROL_PERIOD
 
@@ -107,6 +113,9 @@ class DribblingControllerParams:
             require_range(f"DribblingControllerParams.{f}", getattr(self, f), 0.0, None)
         require_range("DribblingControllerParams.max_tilt", self.max_tilt, 0.0, math.pi / 2, lo_open=True, hi_open=True)
         require_range("DribblingControllerParams.integral_limit", self.integral_limit, 0.0, None)
+        if not (self.max_follow_speed > 0):
+            raise ValueError(f"DribblingControllerParams.max_follow_speed = {self.max_follow_speed!r} "
+                             "is outside the valid range (0, inf]")
         require_positive("DribblingControllerParams.period", self.period)
 
 
@@ -120,6 +129,7 @@ class DribblingController(LeafSystem):
     Output ports:
         ``desired_hand_pose`` (12): p_WE, R_WE column-major (first-order hold between samples).
         ``desired_hand_velocity`` (6): [omega_WE, v_WE] (Drake order).
+        ``desired_hand_acceleration`` (6): [alpha, a], only the vertical zddot(t) of (84).
         ``tilts`` (2): [beta, gamma] [rad].
     Discrete state: sampled pose (12) and velocity (6), sample time, integrals (2), tilts (2).
     """
@@ -132,7 +142,8 @@ class DribblingController(LeafSystem):
         self.params = params
         p0, v0 = self.reference(0.0, np.array([0.0, params.d_des, 0.3]), np.zeros(3), np.zeros(2),
                                 (params.phi_des, params.d_des))[:2]
-        self._sample = self.DeclareDiscreteState(np.concatenate([p0, v0, [0.0]]))
+        # sample time -1 marks "no sample yet" (the first update is not rate limited)
+        self._sample = self.DeclareDiscreteState(np.concatenate([p0, v0, [-1.0]]))
         self._integral = self.DeclareDiscreteState(np.zeros(2))
         self._tilts = self.DeclareDiscreteState(np.zeros(2))
         self._pos_port = self.DeclareVectorInputPort("ball_position_estimate", 3)
@@ -142,6 +153,7 @@ class DribblingController(LeafSystem):
         deps = {self.time_ticket(), self.xd_ticket()}  # no direct feedthrough (no algebraic loops)
         self.DeclareVectorOutputPort("desired_hand_pose", 12, self._calc_pose, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("desired_hand_velocity", 6, self._calc_vel, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("desired_hand_acceleration", 6, self._calc_acc, prerequisites_of_calc=deps)
         self.DeclareStateOutputPort("tilts", self._tilts)
 
     # ---- the control law, a pure function (used by the update and by tests) ------------------
@@ -193,6 +205,19 @@ class DribblingController(LeafSystem):
             integral[0] = min(max(integral[0], -lim / pr.K_I_beta), lim / pr.K_I_beta)
         if pr.K_I_gamma > 0:
             integral[1] = min(max(integral[1], -lim / pr.K_I_gamma), lim / pr.K_I_gamma)
+        prev = context.get_discrete_state(self._sample).get_value()
+        if prev[18] >= 0.0 and pr.max_follow_speed < math.inf:
+            # rate limit of the horizontal following (85): see DribblingControllerParams
+            xy_prev = prev[0:2] + prev[15:17] * (t - prev[18])
+            step = pose[0:2] - xy_prev
+            n = math.hypot(step[0], step[1])
+            lim = pr.max_follow_speed * pr.period
+            if n > lim:
+                pose[0:2] = xy_prev + step * (lim / n)
+            v = vel[3:5]
+            nv = math.hypot(v[0], v[1])
+            if nv > pr.max_follow_speed:
+                vel[3:5] = v * (pr.max_follow_speed / nv)
         discrete_state.get_mutable_vector(self._sample).SetFromVector(np.concatenate([pose, vel, [t]]))
         discrete_state.get_mutable_vector(self._integral).SetFromVector(integral)
         discrete_state.get_mutable_vector(self._tilts).SetFromVector(tilts)
@@ -203,6 +228,12 @@ class DribblingController(LeafSystem):
         pose = s[:12].copy()
         pose[:3] += s[15:18] * dt
         output.SetFromVector(pose)
+
+    def _calc_acc(self, context, output):
+        """[alpha; a] = [0, 0, 0, 0, 0, zddot(t)]: the vertical acceleration of (84) (the
+        horizontal following (85) and the tilts change slowly and are not fed forward)."""
+        zdd = float(hand_state(self.params.hand, context.get_time())[2])
+        output.SetFromVector([0.0, 0.0, 0.0, 0.0, 0.0, zdd])
 
     def _calc_vel(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._sample).get_value()[12:18])

@@ -279,20 +279,36 @@ class BallObserver3DParams:
             element"; the corner is not stated; 200 Hz keeps the group delay at 1.6 ms).
         post_filter_hz: corner of the third-order delay element (three equal first-order
             lags) on the position estimate [Hz] (not stated; 25 Hz: group delay 19 ms).
-        contact_threshold: |F| [N] above which the hand is in contact (sliding mode).
-        lateral_threshold: |F| [N] below which only the vertical channel is corrected: for a
-            weak contact the direction F / |F| in (65) is dominated by the tangential
-            (friction) part and shifts the horizontal position by r_B |F_t| / |F| (5 N).
+        contact_threshold: |F| [N] above which the hand is in contact (sliding mode); 3 N is
+            above the wrench estimator's error out of contact in the arm simulation (1.4 N max).
+        lateral_threshold: |F| [N] below which only the vertical channel is corrected (10 N):
+            the contact point of (64) moves by |Delta M| / |F| for a moment error Delta M of the
+            estimated wrench; in the full arm simulation the horizontal error of (64)-(65) is
+            up to 27 mm for |F| = 3-5 N, 17 mm for 8-12 N, 7 mm for 12-20 N and 0.7 mm above 20 N.
+        lateral_tau_eq: equivalent-value filter of the horizontal channels [s] (0.1 s): their
+            measurement (64) scatters by ~1 cm between samples at moderate forces, which the
+            vertical channel's 20 ms filter would turn into velocity errors of ~0.5 m/s; the
+            horizontal ball velocity changes slowly (only through the hand tilt).
+        lateral_fraction: the horizontal channels are also off while |F| is below this share of
+            the largest |F| of the current contact (0.6): the falling edge of a contact, where the
+            load-compensation error is largest relative to |F|.
         gains: sliding-mode gains (m1, m2) per axis; default ``ObserverGains.design`` for the
-            finger stiffness at the nominal contact point.
+            finger stiffness at the nominal contact point with ``tau_eq``.
+        tau_eq: equivalent-value filter time constant [s] of the default gains (20 ms, the
+            1-DoF observer's recommendation with a noisy force: the contact point of (64) moves
+            by |Delta M| / |F| for a moment error Delta M of the estimated wrench, and without the
+            filter a 1 cm jump at the end of a contact becomes a 1 m/s velocity error).
         period: update period [s] (1 ms).
     """
 
     pre_filter_hz: float = 200.0
     post_filter_hz: float = 25.0
-    contact_threshold: float = 1.0
-    lateral_threshold: float = 5.0
+    contact_threshold: float = 3.0
+    lateral_threshold: float = 10.0
+    lateral_fraction: float = 0.6
+    lateral_tau_eq: float = 0.1
     gains: ObserverGains | None = None
+    tau_eq: float = 0.02
     period: float = OBSERVER_PERIOD
 
     def __post_init__(self):
@@ -300,6 +316,9 @@ class BallObserver3DParams:
         require_positive("BallObserver3DParams.post_filter_hz", self.post_filter_hz)
         require_range("BallObserver3DParams.contact_threshold", self.contact_threshold, 0.0, None, lo_open=True)
         require_range("BallObserver3DParams.lateral_threshold", self.lateral_threshold, 0.0, None)
+        require_range("BallObserver3DParams.lateral_fraction", self.lateral_fraction, 0.0, 1.0)
+        require_range("BallObserver3DParams.lateral_tau_eq", self.lateral_tau_eq, 0.0, None)
+        require_range("BallObserver3DParams.tau_eq", self.tau_eq, 0.0, None)
         require_positive("BallObserver3DParams.period", self.period)
         nyquist = 0.5 / self.period
         for f in ("pre_filter_hz", "post_filter_hz"):
@@ -319,8 +338,9 @@ class BallObserver3D(LeafSystem):
          the ball centre from (65) (``systems.dribbling.contact.ball_position_from_wrench``),
          mapped to {W} with the hand pose; each translation gets the sliding-mode correction of
          (51)-(55) (implicit sign discretisation, equivalent value as the velocity
-         correction), then the model (4) predicts the next sample with the measured force:
-         xddot = g - R_WE F_EE / m_B (the hand force on the ball is minus the wrench on the hand);
+         correction), then the model (4) predicts the next sample with the measured normal
+         force: xddot = g + max(-F_x, 0) x_EE / m_B (the finger pushes the ball along +x_EE with
+         minus the wrench's normal component; its tangential part is not used, see ``_update``);
       3. in flight the model predicts: free flight and the plant's Hunt-Crossley floor law (7)
          vertically (``floor``), constant horizontal velocity (the observer knows no spin, so the floor's
          friction on the horizontal motion is left to the next contact's correction);
@@ -359,7 +379,7 @@ class BallObserver3D(LeafSystem):
             raise ValueError(f"params must be a BallObserver3DParams, got {type(params).__name__}")
         self.ball, self.finger, self.params = ball, finger, params
         K_nom = float(finger_stiffness(finger.nominal_contact, finger))
-        self.gains = params.gains or ObserverGains.design(ball.with_(K_H=K_nom))
+        self.gains = params.gains or ObserverGains.design(ball.with_(K_H=K_nom), tau_eq=params.tau_eq)
         x0 = np.concatenate([np.asarray(initial_estimate[0], float), np.asarray(initial_estimate[1], float)])
         if x0.size != 6 or not np.all(np.isfinite(x0)):
             raise ValueError(f"initial_estimate = {initial_estimate!r} must be (position (3), velocity (3)), finite")
@@ -373,11 +393,14 @@ class BallObserver3D(LeafSystem):
         self._alpha_eq = 1.0 if self.gains.tau_eq == 0 else h / (self.gains.tau_eq + h)
         self._gvec = np.array([0.0, 0.0, -ball.g])
         self._lateral_threshold2 = params.lateral_threshold ** 2
+        a_lat = h / (params.lateral_tau_eq + h)
+        self._alpha_eq_axes = np.array([a_lat, a_lat, self._alpha_eq])
         self._est = self.DeclareDiscreteState(x0)
         self._mode = self.DeclareDiscreteState(np.array([float(FLIGHT)]))
         self._w = self.DeclareDiscreteState(np.zeros(3))
         self._pre = self.DeclareDiscreteState(np.zeros(12))
         self._post = self.DeclareDiscreteState(np.tile(x0[:3], 3))
+        self._peak = self.DeclareDiscreteState(np.zeros(1))  # largest |F| of the current contact
         self._wrench_port = self.DeclareVectorInputPort("contact_wrench_EE", 6)
         self._pose_port = self.DeclareVectorInputPort("hand_pose", 12)
         self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
@@ -395,6 +418,7 @@ class BallObserver3D(LeafSystem):
         context.SetDiscreteState(self._w, np.zeros(3))
         context.SetDiscreteState(self._pre, np.zeros(12))
         context.SetDiscreteState(self._post, np.tile(p, 3))
+        context.SetDiscreteState(self._peak, np.zeros(1))
 
     def _vertical_flight_step(self, z, v, h):
         """Vertical prediction over h: free flight (4) and, below z = r_B, the same Hunt-Crossley
@@ -448,20 +472,33 @@ class BallObserver3D(LeafSystem):
         F2 = float(wrench[:3] @ wrench[:3])
         if F2 > self.params.contact_threshold ** 2:
             r_EB = ball_position_from_wrench(wrench, self.finger, b.r_B)  # (64)-(65)
+        peak = context.get_discrete_state(self._peak).GetAtIndex(0)
         if r_EB is not None:
             mode = CONTACT
             if not was_contact:
                 w[:] = 0.0
             y = p_WE + R_WE @ r_EB
-            dz = np.clip(y - pos, -self._lim1, self._lim1)   # implicit m1 sgn(y - xhat1)
-            if F2 < self._lateral_threshold2:
-                dz[:2] = 0.0  # weak contact: (65) is unreliable tangentially (see lateral_threshold)
+            e1 = y - pos
+            dz = np.clip(e1, -self._lim1, self._lim1)        # implicit m1 sgn(y - xhat1)
             pos = pos + dz
-            w += self._alpha_eq * (dz / h - w)
+            # equivalent value: defined on the first sliding surface only (the step reached it);
+            # off the surface the saturated rate m1 says nothing about the velocity error
+            on_surface = np.abs(e1) <= self._lim1
+            w = np.where(on_surface, w + self._alpha_eq_axes * (dz / h - w), 0.0)
+            F_abs = math.sqrt(F2)
+            peak = F_abs if not was_contact else max(peak, F_abs)
+            if F2 < self._lateral_threshold2 or F_abs < self.params.lateral_fraction * peak:
+                # weak contact: (65) is unreliable tangentially (see lateral_threshold): no
+                # horizontal correction and no remaining horizontal equivalent value
+                pos[:2] -= dz[:2]
+                w[:2] = 0.0
             dv = np.clip(w, -self._lim2, self._lim2)         # implicit m2 sgn(v2 - xhat2)
             vel = vel + dv
             w -= dv
-            acc = self._gvec - (R_WE @ wrench[:3]) / b.m_B   # model (4) driven by the measured force
+            # model (4) driven by the measured normal force (the finger pushes along +x_EE);
+            # the tangential part of an estimated wrench is mostly load-compensation error
+            # (~1 N in the arm simulation, i.e. 1.7 m/s^2 of spurious lateral acceleration)
+            acc = self._gvec + max(-float(wrench[0]), 0.0) * R_WE[:, 0] / b.m_B
             pos = pos + vel * h + 0.5 * acc * h * h
             vel = vel + acc * h
         else:
@@ -478,3 +515,4 @@ class BallObserver3D(LeafSystem):
         discrete_state.get_mutable_vector(self._w).SetFromVector(w)
         discrete_state.get_mutable_vector(self._pre).SetFromVector(pre)
         discrete_state.get_mutable_vector(self._post).SetFromVector(post)
+        discrete_state.get_mutable_vector(self._peak).SetAtIndex(0, peak if mode == CONTACT else 0.0)

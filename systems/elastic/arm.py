@@ -55,9 +55,13 @@ HASY_TORQUE_LIMITS = (FSJ_TORQUE_LIMIT,) * 4 + (BAVS_TORQUE_LIMIT,)
 #: stiffnesses of this order; the value is not given in the dribbling paper); the wrist drives
 #: are smaller and softer. Values chosen, not measured.
 LWR_JOINT_STIFFNESS = (15000.0, 15000.0, 10000.0, 10000.0, 5000.0, 3000.0, 3000.0)
-#: Reflected motor inertias B [kg m^2]: rotor inertia times gear ratio^2 (ratio 160 Harmonic
-#: Drives; ~1.2e-4 kg m^2 rotors for joints 1-2, smaller motors further out). Chosen, plausible.
-LWR_MOTOR_INERTIA = (3.0, 3.0, 1.5, 1.5, 0.8, 0.3, 0.3)
+#: Reflected motor inertias B [kg m^2]: rotor inertia times gear ratio^2 with ratio-160 Harmonic
+#: Drives and the three DLR/RoboDrive-class motor sizes of the LWR-III (85, 70, 50 mm; rotor
+#: inertias of the order 2.7e-5, 1.2e-5 and 2e-6 kg m^2): 0.7, 0.3, 0.05 kg m^2. Chosen, not
+#: measured. An earlier choice of 3 kg m^2 for joints 1-2 made the dribbling trajectory (84)
+#: infeasible: following its fast half-wave then needs 515 Nm at joint 2 (limit 176 Nm), and
+#: the saturated arm loses the ball within 3 s even with the true ball state fed back.
+LWR_MOTOR_INERTIA = (0.7, 0.7, 0.3, 0.3, 0.3, 0.05, 0.05)
 #: Viscous joint damping d_J in parallel to the spring [Nm s/rad] (structural damping of the
 #: gear/torque sensor; link-mode damping ratios ~0.02 (joint 1) ... 0.14 (joint 7)).
 LWR_JOINT_DAMPING = (10.0, 10.0, 5.0, 5.0, 3.0, 1.0, 1.0)
