@@ -163,6 +163,57 @@ def _catch_monte_carlo(args) -> None:
     print(f"wrote table_III_{args.route}.md / .npz into {out}")
 
 
+def _dribble_arm(args) -> None:
+    from diagrams import dribbling_arm as D
+    from diagrams.observer_study import Q01, Q02, plot_observer_study, run_observer_study
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = {"planar", "arm", "tracking", "observer"} if args.case == "all" else {args.case}
+    if "observer" in cases:
+        results = {}
+        for qname, q0 in (("q01", Q01), ("q02", Q02)):
+            for comp in (False, True):
+                results[(qname, comp)] = run_observer_study(q0=q0, k_O=50.0, compensate=comp)
+        plot_observer_study(list(results.values()), out / "fig22_23_observer_study.png")
+        for key, res in results.items():
+            sm = res.summary()
+            print(f"observer study {key[0]}, tau_ext compensation {key[1]}: peak accel. error axes 1-4 "
+                  f"{np.round(sm['peak_acc_error'][:4], 2).tolist()} rad/s^2, settled peak force error "
+                  f"{np.round(sm['settled_peak_force_error'], 2).tolist()} N")
+    if "planar" in cases:
+        r = D.simulate_dribbling_planar(duration=args.duration)
+        D.plot_dribbling(r, out / "fig32_planar.png", title="Fig. 32: planar case, hand as ideal source")
+        r.save(out / "fig32_planar.npz")
+        print(f"planar (Fig. 32): ball lost {r.ball_lost}; observer {D.observer_errors(r)}; "
+              f"{r.meta['simulated']:.1f} s in {r.wall_time:.1f} s")
+        if args.html:
+            from diagrams.replay import dribbling_arm_replay
+
+            print(f"  wrote replay {dribbling_arm_replay(r, out / 'dribbling_planar_replay.html')}")
+    if "arm" in cases:
+        html = out / "dribbling_arm_replay.html" if args.html else None
+        r = D.simulate_dribbling_arm(duration=args.duration, seed=args.seed, html=html)
+        D.plot_dribbling(r, out / "fig33_34_arm.png", title="Figs. 33-34: flexible-joint LWR, impedance control",
+                         forces=True)
+        r.save(out / "fig33_34_arm.npz")
+        F = np.abs(r.contact_wrench[:, 0])
+        print(f"arm (Figs. 33-34): ball lost {r.ball_lost} at {r.t[-1]:.2f} s; max contact force "
+              f"{F.max():.1f} N (after 2 s: {F[r.t > 2].max() if (r.t > 2).any() else float('nan'):.1f} N; "
+              f"paper ~20 N along x of EE); observer {D.observer_errors(r)}; "
+              f"{r.meta['simulated']:.1f} s in {r.wall_time:.1f} s")
+    if "tracking" in cases:
+        sp = [(0.0, 0.0, 0.6), (4.0, np.radians(45.0), 0.67)]
+        r = D.simulate_dribbling_planar(duration=max(args.duration, 14.0), setpoints=sp)
+        D.plot_dribbling(r, out / "fig35_tracking.png",
+                         title="Fig. 35: set-point change 45 deg / 7 cm (hand as ideal source)")
+        r.save(out / "fig35_tracking.npz")
+        cyl = r.ball_cylindrical[r.t > r.t[-1] - 2.0]
+        print(f"tracking (Fig. 35, ideal hand): ball lost {r.ball_lost}; last 2 s phi_B "
+              f"{np.degrees(cyl[:, 0]).mean():.1f} deg (set 45), d_B {cyl[:, 1].mean():.3f} m (set 0.67)")
+    print(f"wrote {sorted(p.name for p in out.iterdir())} into {out}")
+
+
 def _demo(args) -> None:
     out = Path(args.out)
     ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0, html=True)
@@ -235,6 +286,14 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=2, help="worker processes")
     p.set_defaults(func=_catch_monte_carlo)
 
+    p = sub.add_parser("dribble-arm", help="6-DoF dribbling: planar (Fig. 32), LWR arm (Figs. 33-34), "
+                                            "tracking (Fig. 35), observer study (Figs. 22-23)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--case", default="all", choices=["all", "planar", "arm", "tracking", "observer"])
+    p.add_argument("--duration", type=float, default=8.0, help="simulated time of each run [s]")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
+    p.add_argument("--html", action="store_true", help="also write Meshcat HTML replays")
+    p.set_defaults(func=_dribble_arm)
     p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis), ESP (gains, impact), catching theory, throw-and-catch")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--grid", type=int, default=100, help="points per axis of the (A, T) maps")

@@ -78,3 +78,12 @@ def test_throw_and_catch_cli_writes_outputs(tmp_path):
     assert (tmp_path / "fig17_throw_and_catch.png").stat().st_size > 10_000
     d = np.load(tmp_path / "throw_and_catch.npz")
     assert d["ball_uw"].shape[0] == 2 and d["t"].size == d["ball_uw"].shape[1]
+
+
+def test_dribble_arm_cli_planar_and_observer(tmp_path):
+    assert main(["dribble-arm", "--out", str(tmp_path), "--case", "planar", "--duration", "1.0"]) == 0
+    assert (tmp_path / "fig32_planar.png").stat().st_size > 10_000
+    d = np.load(tmp_path / "fig32_planar.npz")
+    assert d["t"][-1] == pytest.approx(1.0, abs=2e-3) and d["ball_position"].shape[1] == 3
+    assert main(["dribble-arm", "--out", str(tmp_path), "--case", "observer"]) == 0
+    assert (tmp_path / "fig22_23_observer_study.png").stat().st_size > 10_000

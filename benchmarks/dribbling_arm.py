@@ -1,0 +1,116 @@
+"""Speed figures of the 6-DoF dribbling issue (printed, not asserted), measured in one run:
+
+1. Real-time factor of the full diagram (``diagrams.dribbling_arm.simulate_dribbling_arm``:
+   flexible-joint LWR, Ball6D, wrist sensor, acceleration observer, wrench estimator, ball
+   observer, dribbling and impedance controllers, 1 ms logging; target >= 1x on one core) and,
+   with the same integrator settings, of the bare arm (``ElasticJointArm`` holding its static
+   equilibrium with constant motor torques), and their ratio.
+2. The planar diagram (Fig. 32, hand as ideal source).
+3. Cost per 1 ms tick of each discrete/evaluated component (sensor derivative, acceleration
+   observer, wrench estimator, ball observer, dribbling controller, impedance controller),
+   timed on contexts of the full diagram, and their sum.
+
+Run: ``python benchmarks/dribbling_arm.py [--quick]``.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from diagrams.dribbling_arm import NOMINAL_POSTURE
+    from systems.elastic.arm import ElasticJointArm, lwr_arm_params
+    from systems.simulation import make_simulator
+
+    b = DiagramBuilder()
+    arm = ElasticJointArm(lwr_arm_params(), builder=b)
+    q0 = np.array(NOMINAL_POSTURE)
+    ctx = arm.plant.CreateDefaultContext()
+    _, _, g = arm.link_dynamics_terms(ctx, q0, np.zeros(7))
+    src = b.AddSystem(ConstantVectorSource(g))
+    b.Connect(src.get_output_port(), arm.ports["motor_torque"])
+    d = b.Build()
+    sim = make_simulator(d, accuracy=accuracy, max_step_size=1e-3)
+    arm.set_state(sim.get_mutable_context(), q0, np.zeros(7), arm.static_equilibrium_motor_positions(q0), np.zeros(7))
+    # a small initial velocity so the integrator has dynamics to resolve
+    arm.plant.SetVelocities(arm.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), 0.2 * np.ones(7))
+    t0 = time.perf_counter()
+    sim.AdvanceTo(duration)
+    return duration / (time.perf_counter() - t0)
+
+
+def tick_costs(n: int = 300) -> dict:
+    """Median cost [us] per call of each component's 1 kHz work on a context of the full diagram."""
+    from diagrams.dribbling_arm import simulate_dribbling_arm  # noqa: F401  (imports warm)
+    import diagrams.dribbling_arm as D
+
+    out = {}
+    # build the diagram through the runner's own code by a very short simulation, keeping it
+    captured = {}
+    orig = D.make_simulator
+
+    def grab(diagram, **kw):
+        sim = orig(diagram, **kw)
+        captured["sim"], captured["diagram"] = sim, diagram
+        return sim
+
+    D.make_simulator = grab
+    try:
+        D.simulate_dribbling_arm(duration=0.05)
+    finally:
+        D.make_simulator = orig
+    diagram, root = captured["diagram"], captured["sim"].get_mutable_context()
+    names = {"wrist_ft_sensor": "derivatives", "acceleration_observer": "update", "wrench_estimator": "output",
+             "ball_observer": "update", "dribbling_controller": "update", "impedance_controller": "update"}
+    for name, kind in names.items():
+        sys_ = diagram.GetSubsystemByName(name)
+        ctx = sys_.GetMyMutableContextFromRoot(root)
+        times = []
+        t_root = root.get_time()
+        for k in range(n):
+            root.SetTime(t_root + 1e-9 * (k % 2))  # a time change invalidates the cached outputs
+            t0 = time.perf_counter()
+            if kind == "derivatives":
+                sys_.EvalTimeDerivatives(ctx)
+            elif kind == "output":
+                sys_.GetOutputPort("contact_wrench_EE").Eval(ctx)
+                sys_.GetOutputPort("tau_ext_estimate").Eval(ctx)
+            else:
+                sys_.EvalUniquePeriodicDiscreteUpdate(ctx)
+            times.append(time.perf_counter() - t0)
+        out[name] = 1e6 * float(np.median(times))
+    return out
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    from diagrams.dribbling_arm import simulate_dribbling_arm, simulate_dribbling_planar
+
+    T = 1.0 if args.quick else 3.0
+    r = simulate_dribbling_arm(duration=T)
+    rtf_full = r.meta["simulated"] / r.wall_time
+    rtf_bare = bare_arm_rtf(T)
+    p = simulate_dribbling_planar(duration=4 * T)
+    rtf_planar = p.meta["simulated"] / p.wall_time
+    costs = tick_costs(100 if args.quick else 300)
+    print(f"full 6-DoF dribbling diagram: {rtf_full:.2f}x real time ({r.meta['steps']} steps for "
+          f"{r.meta['simulated']:.1f} s; target >= 1x)")
+    print(f"bare elastic LWR, same integrator: {rtf_bare:.2f}x real time; full / bare = {rtf_full / rtf_bare:.3f}")
+    print(f"planar diagram (Fig. 32, ideal hand): {rtf_planar:.2f}x real time")
+    print("cost per 1 ms tick [us]: " + ", ".join(f"{k} {v:.0f}" for k, v in costs.items())
+          + f"; sum {sum(costs.values()):.0f} us")
+
+
+if __name__ == "__main__":
+    main()
