@@ -2,7 +2,6 @@
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
-from scipy.linalg import expm
 
 from systems.sensing import AccelerationObserver, AccelerationObserverParams
 from systems.simulation import make_simulator
@@ -53,7 +52,12 @@ def test_ideal_error_dynamics_discrete_and_closed_form():
             np.testing.assert_allclose(obs.GetOutputPort("joint_acceleration").Eval(ctx), -np.linalg.solve(M, K @ e),
                                        rtol=1e-9, atol=1e-9)
         else:
-            ref = expm(-np.linalg.solve(M, K) * steps * h) @ e0
+            # exact flow of (69) through the symmetric form (71)-(73): M^-1 K = K^-1/2 S K^1/2
+            # with S = K^1/2 M^-1 K^1/2 symmetric positive definite (K diagonal)
+            ks = np.sqrt(np.diag(K))
+            S = (ks[:, None] * np.linalg.inv(M)) * ks[None, :]
+            lam_S, V = np.linalg.eigh(S)
+            ref = (V @ (np.exp(-lam_S * steps * h) * (V.T @ (ks * e0)))) / ks
             lam = np.max(np.linalg.eigvals(np.linalg.solve(M, K)).real)
             assert lam * h < 0.1  # backward Euler within a few % of the exact flow
             np.testing.assert_allclose(e, ref, atol=0.05 * np.abs(e0).max())

@@ -1,7 +1,6 @@
 """Contact laws of the 6-DoF model (systems.dribbling.contact), against closed forms."""
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from systems.dribbling.contact import (
     ContactParams,
@@ -20,6 +19,23 @@ from systems.dribbling.contact import (
     lugre_tangential_force,
     solidification_contact_point,
 )
+
+
+def _rk4(f, y0, dt, n_max, stop=None):
+    """Fixed-step RK4 of y' = f(y); stops after the step where ``stop(y)`` becomes true and
+    returns the trajectory (the last state linearly interpolated onto stop's boundary by the caller)."""
+    ys = [np.asarray(y0, float)]
+    y = ys[0]
+    for _ in range(n_max):
+        k1 = f(y)
+        k2 = f(y + 0.5 * dt * k1)
+        k3 = f(y + 0.5 * dt * k2)
+        k4 = f(y + dt * k3)
+        y = y + dt * (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
+        ys.append(y)
+        if stop is not None and stop(y):
+            break
+    return np.array(ys)
 
 
 def test_beam_stiffness_matches_integrated_bending_line():
@@ -42,21 +58,20 @@ def test_hunt_crossley_drop_energy_and_restitution():
     m = 0.6
 
     def run(sign):
-        def f(t, y):
+        def f(y):
             d, dd = y
             F = hc.K * d + sign * hc.D * d * dd
-            return [dd, -F / m]
-        ev = lambda t, y: y[0]
-        ev.terminal, ev.direction = True, -1
-        sol = solve_ivp(f, [0, 1], [1e-12, 2.0], events=ev, rtol=1e-10, atol=1e-13, max_step=1e-4)
-        return sol
-    sol = run(+1.0)
-    E = 0.5 * m * sol.y[1] ** 2 + 0.5 * hc.K * sol.y[0] ** 2
+            return np.array([dd, -F / m])
+        ys = _rk4(f, [0.0, 2.0], 1e-6, 200000, stop=lambda y: y[0] < 0.0)
+        a, b = ys[-2], ys[-1]  # interpolate the exit velocity at d = 0
+        return ys, a[1] + (b[1] - a[1]) * a[0] / (a[0] - b[0])
+    ys, v_out = run(+1.0)
+    E = 0.5 * m * ys[:, 1] ** 2 + 0.5 * hc.K * ys[:, 0] ** 2
     assert np.all(np.diff(E) <= 1e-12)
-    e = -sol.y_events[0][0][1] / 2.0
+    e = -v_out / 2.0
     assert e == pytest.approx(1 - 2 * hc.D * 2.0 / (3 * hc.K), abs=0.01)
-    printed = run(-1.0)
-    assert -printed.y_events[0][0][1] > 2.0  # the printed sign adds energy
+    _, v_printed = run(-1.0)
+    assert -v_printed > 2.0  # the printed sign adds energy
     # the clip: no pull while separating fast; zero outside contact
     assert float(hunt_crossley_force(1e-3, -100.0, hc)) == 0.0
     assert float(hunt_crossley_force(-1e-3, 1.0, hc)) == 0.0
@@ -77,9 +92,9 @@ def test_lugre_steady_state_and_rate():
     # (8) integrates to its closed form at constant speed: s(t) = s_ss (1 - exp(-sigma0 v t / g))
     v = 0.7
     s_ss, _ = lugre_steady_state(v, p)
-    sol = solve_ivp(lambda t, s: [float(lugre_slip_rate(s[0], v, p))], [0, 3e-3], [0.0], rtol=1e-10, atol=1e-14)
+    ys = _rk4(lambda s: np.array([float(lugre_slip_rate(s[0], v, p))]), [0.0], 1e-6, 3000)
     g = float(lugre_g(v, p))
-    assert sol.y[0, -1] == pytest.approx(float(s_ss) * (1 - np.exp(-p.sigma_0 * v * 3e-3 / g)), rel=1e-6)
+    assert ys[-1, 0] == pytest.approx(float(s_ss) * (1 - np.exp(-p.sigma_0 * v * 3e-3 / g)), rel=1e-6)
 
 
 def test_solidification_recovers_contact_point_and_ball():
