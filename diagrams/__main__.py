@@ -224,6 +224,8 @@ def _demo(args) -> None:
     _esp_impact(argparse.Namespace(out=str(out / "esp"), stiffness=["medium"], duration=1.5))
     _catch_theory(argparse.Namespace(out=str(out / "catching")))
     _throw_and_catch(argparse.Namespace(out=str(out / "catching"), no_calibration=False))
+    _dribble_arm(argparse.Namespace(out=str(out / "dribbling_arm"), case="planar", duration=6.0, seed=0, html=False))
+    _dribble_arm(argparse.Namespace(out=str(out / "dribbling_arm"), case="observer", duration=6.0, seed=0, html=False))
 
 
 def main(argv=None) -> int:
@@ -294,7 +296,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
     p.add_argument("--html", action="store_true", help="also write Meshcat HTML replays")
     p.set_defaults(func=_dribble_arm)
-    p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis), ESP (gains, impact), catching theory, throw-and-catch")
+    p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis, 6-DoF planar, observer study), ESP (gains, impact), catching theory, throw-and-catch")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--grid", type=int, default=100, help="points per axis of the (A, T) maps")
     p.set_defaults(func=_demo)

@@ -117,3 +117,36 @@ def test_weak_contact_corrects_only_the_vertical_channel():
     # R_UP maps world x, y to the finger plane: those stay at the start; world z converges
     assert np.allclose(est[:2], start[:2], atol=1e-9)
     assert est[2] == pytest.approx(c_W[2], abs=1e-6)
+
+
+@pytest.mark.parametrize("spin_model", [True, False])
+def test_floor_bounce_with_spin_against_ball6d(spin_model):
+    """A spinning ball bouncing on the floor (Ball6D with LuGre friction) and the observer's
+    prediction (ideal rolling: v+ = v- - k/(1+k) v_c, k = 2/3): the horizontal velocity after
+    the bounce agrees to 3 % of the change with the spin model; without it the change is missed."""
+    ball = BallParams()
+    b = DiagramBuilder()
+    plant = b.AddSystem(Ball6D(ball))
+    far = b.AddSystem(ConstantVectorSource(pose_vector([10, 10, 10], np.eye(3))))
+    zero6 = b.AddSystem(ConstantVectorSource(np.zeros(6)))
+    b.Connect(far.get_output_port(), plant.GetInputPort("hand_pose"))
+    b.Connect(zero6.get_output_port(), plant.GetInputPort("hand_spatial_velocity"))
+    obs = b.AddSystem(BallObserver3D(ball, params=BallObserver3DParams(spin_model=spin_model)))
+    b.Connect(plant.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
+    b.Connect(far.get_output_port(), obs.GetInputPort("hand_pose"))
+    b.Connect(zero6.get_output_port(), obs.GetInputPort("hand_spatial_velocity"))
+    d = b.Build()
+    sim = make_simulator(d, accuracy=1e-8, max_step_size=1e-4)
+    root = sim.get_mutable_context()
+    x0, v0, w0 = np.array([0.0, 0.5, 0.5]), np.array([0.3, -0.2, -1.0]), np.array([8.0, 3.0, 0.0])
+    plant.set_ball_state(plant.GetMyMutableContextFromRoot(root), x0, velocity=v0, omega=w0)
+    obs.set_initial_estimate(obs.GetMyMutableContextFromRoot(root), x0, v0, omega=w0)
+    sim.AdvanceTo(0.5)
+    true_v = plant.GetOutputPort("ball_state").Eval(plant.GetMyContextFromRoot(root))[7:9]
+    est_v = obs.GetOutputPort("ball_state_estimate").Eval(obs.GetMyContextFromRoot(root))[3:5]
+    change = np.linalg.norm(true_v - v0[:2])
+    assert change > 0.3  # the spin matters: r omega ~ 1 m/s at the contact point
+    if spin_model:
+        assert np.linalg.norm(est_v - true_v) < 0.03 * change
+    else:
+        assert np.allclose(est_v, v0[:2]) and np.linalg.norm(est_v - true_v) > 0.9 * change

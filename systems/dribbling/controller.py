@@ -89,7 +89,7 @@ class DribblingControllerParams:
     phi_des: float = 0.0
     d_des: float = 0.6
     K_P_beta: float = 0.15
-    K_I_beta: float = 0.005
+    K_I_beta: float = 0.03
     K_D_beta: float = 0.15
     K_P_gamma: float = 0.09
     K_I_gamma: float = 0.003

@@ -289,6 +289,9 @@ class BallObserver3DParams:
             measurement (64) scatters by ~1 cm between samples at moderate forces, which the
             vertical channel's 20 ms filter would turn into velocity errors of ~0.5 m/s; the
             horizontal ball velocity changes slowly (only through the hand tilt).
+        spin_model: predict the ball's spin and its effect on the floor bounce (needs the
+            ``hand_spatial_velocity`` input; see the class docstring). Not in the paper.
+        inertia_factor: I_B / (m_B r_B^2) of the ball (2/3, thin shell, as ``Ball6D``).
         lateral_fraction: the horizontal channels are also off while |F| is below this share of
             the largest |F| of the current contact (0.6): the falling edge of a contact, where the
             load-compensation error is largest relative to |F|.
@@ -307,6 +310,8 @@ class BallObserver3DParams:
     lateral_threshold: float = 10.0
     lateral_fraction: float = 0.6
     lateral_tau_eq: float = 0.1
+    spin_model: bool = True
+    inertia_factor: float = 2.0 / 3.0
     gains: ObserverGains | None = None
     tau_eq: float = 0.02
     period: float = OBSERVER_PERIOD
@@ -318,6 +323,7 @@ class BallObserver3DParams:
         require_range("BallObserver3DParams.lateral_threshold", self.lateral_threshold, 0.0, None)
         require_range("BallObserver3DParams.lateral_fraction", self.lateral_fraction, 0.0, 1.0)
         require_range("BallObserver3DParams.lateral_tau_eq", self.lateral_tau_eq, 0.0, None)
+        require_range("BallObserver3DParams.inertia_factor", self.inertia_factor, 0.0, 1.0, lo_open=True)
         require_range("BallObserver3DParams.tau_eq", self.tau_eq, 0.0, None)
         require_positive("BallObserver3DParams.period", self.period)
         nyquist = 0.5 / self.period
@@ -352,6 +358,14 @@ class BallObserver3D(LeafSystem):
         ``contact_wrench_EE`` (6): wrench of the ball on the hand, force first, about the {EE}
             origin, in {EE} (``ContactWrenchEstimator`` output or ``Ball6D.contact_wrench_EE``).
         ``hand_pose`` (12): p_WE, R_WE column-major of {EE} (measured).
+        ``hand_spatial_velocity`` (6, optional): [omega_WE, v_WE] of {EE} (measured); enables
+            the spin model (``BallObserver3DParams.spin_model``): in contact the ball is taken
+            to roll on the finger (its surface point moves with the finger), which fixes the
+            spin components perpendicular to the finger normal; at the predicted floor bounce
+            the horizontal velocity changes as for a ball that reaches rolling on the floor,
+            v+ = v- - k / (1 + k) v_c with v_c the contact-point velocity (12). Without it the
+            finger friction's spin, turned into horizontal velocity at each bounce, makes the
+            horizontal prediction drift (measured: 0.05-0.08 m/s per bounce in the arm case).
     Output ports:
         ``ball_state_estimate`` (6): [x_B_hat, xdot_B_hat] in {W} (raw observer).
         ``ball_position_filtered`` (3), ``ball_velocity_filtered`` (3): post-filtered, {W}.
@@ -403,6 +417,9 @@ class BallObserver3D(LeafSystem):
         self._peak = self.DeclareDiscreteState(np.zeros(1))  # largest |F| of the current contact
         self._wrench_port = self.DeclareVectorInputPort("contact_wrench_EE", 6)
         self._pose_port = self.DeclareVectorInputPort("hand_pose", 12)
+        self._hvel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
+        self._spin = self.DeclareDiscreteState(np.zeros(4))  # [omega_hat (3), on-floor flag]
+        self._k_roll = params.inertia_factor / (1.0 + params.inertia_factor)
         self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
         self.DeclareStateOutputPort("ball_state_estimate", self._est)
         deps = {self.xd_ticket()}  # outputs are functions of the state only
@@ -410,8 +427,9 @@ class BallObserver3D(LeafSystem):
         self.DeclareVectorOutputPort("ball_velocity_filtered", 3, self._calc_vel, prerequisites_of_calc=deps)
         self.DeclareStateOutputPort("observer_mode", self._mode)
 
-    def set_initial_estimate(self, context, position, velocity=(0.0, 0.0, 0.0)) -> None:
-        """Estimate of the ball at the context's time (flight mode, filters at rest there)."""
+    def set_initial_estimate(self, context, position, velocity=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0)) -> None:
+        """Estimate of the ball at the context's time (flight mode, filters at rest there;
+        ``omega`` the spin estimate of the spin model)."""
         p = np.asarray(position, float)
         context.SetDiscreteState(self._est, np.concatenate([p, np.asarray(velocity, float)]))
         context.SetDiscreteState(self._mode, np.array([float(FLIGHT)]))
@@ -419,6 +437,7 @@ class BallObserver3D(LeafSystem):
         context.SetDiscreteState(self._pre, np.zeros(12))
         context.SetDiscreteState(self._post, np.tile(p, 3))
         context.SetDiscreteState(self._peak, np.zeros(1))
+        context.SetDiscreteState(self._spin, np.concatenate([np.asarray(omega, float), [0.0]]))
 
     def _vertical_flight_step(self, z, v, h):
         """Vertical prediction over h: free flight (4) and, below z = r_B, the same Hunt-Crossley
@@ -473,6 +492,9 @@ class BallObserver3D(LeafSystem):
         if F2 > self.params.contact_threshold ** 2:
             r_EB = ball_position_from_wrench(wrench, self.finger, b.r_B)  # (64)-(65)
         peak = context.get_discrete_state(self._peak).GetAtIndex(0)
+        spin = context.get_discrete_state(self._spin).get_value()
+        omega, on_floor = spin[:3].copy(), spin[3] > 0.5
+        use_spin = self.params.spin_model and self._hvel_port.HasValue(context)
         if r_EB is not None:
             mode = CONTACT
             if not was_contact:
@@ -501,11 +523,32 @@ class BallObserver3D(LeafSystem):
             acc = self._gvec + max(-float(wrench[0]), 0.0) * R_WE[:, 0] / b.m_B
             pos = pos + vel * h + 0.5 * acc * h * h
             vel = vel + acc * h
+            if use_spin:
+                # spin model: the ball rolls on (sticks to) the finger, so its surface point at
+                # the contact moves with the finger: r n x omega = (v_finger - v_ball)_t, i.e.
+                # omega_perp = -n x (v_finger - v_ball)_t / r (the part along n is unobservable)
+                n = R_WE[:, 0]
+                hv = self._hvel_port.Eval(context)
+                p_c = pos - b.r_B * n
+                dv_t = hv[3:] + np.cross(hv[:3], p_c - p_WE) - vel
+                dv_t = dv_t - (dv_t @ n) * n
+                omega = -np.cross(n, dv_t) / b.r_B + (omega @ n) * n
         else:
             mode = FLIGHT
             w[:] = 0.0
             pos[:2] = pos[:2] + vel[:2] * h
             pos[2], vel[2] = self._vertical_flight_step(pos[2], vel[2], h)
+            if use_spin:
+                if pos[2] < b.r_B and not on_floor:
+                    # floor bounce with friction (12): the contact point's horizontal velocity
+                    # v_c = v + omega x (0, 0, -r) goes to zero (rolling), the ball keeping
+                    # k / (1 + k) of it as a change of its velocity, k = I / (m r^2)
+                    v_c = np.array([vel[0] - b.r_B * omega[1], vel[1] + b.r_B * omega[0]])
+                    vel[:2] -= self._k_roll * v_c
+                    omega[0], omega[1] = -vel[1] / b.r_B, vel[0] / b.r_B
+                    on_floor = True
+                elif pos[2] >= b.r_B:
+                    on_floor = False
         # 4. third-order delay element on the position estimate
         post[0:3] += self._a_post * (pos - post[0:3])
         post[3:6] += self._a_post * (post[0:3] - post[3:6])
@@ -516,3 +559,4 @@ class BallObserver3D(LeafSystem):
         discrete_state.get_mutable_vector(self._pre).SetFromVector(pre)
         discrete_state.get_mutable_vector(self._post).SetFromVector(post)
         discrete_state.get_mutable_vector(self._peak).SetAtIndex(0, peak if mode == CONTACT else 0.0)
+        discrete_state.get_mutable_vector(self._spin).SetFromVector(np.concatenate([omega, [float(on_floor)]]))
