@@ -112,7 +112,7 @@ class _Setpoints:
         return SetpointSource()
 
 
-def _lost_ball_monitor(ball, flags_port_ctx, T, t_first_contact_max=3.0):
+def _lost_ball_monitor(ball, T, t_first_contact_max=3.0):
     """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact)."""
     memory = {"last": None, "lost": False}
 
@@ -128,6 +128,43 @@ def _lost_ball_monitor(ball, flags_port_ctx, T, t_first_contact_max=3.0):
         return EventStatus.Succeeded()
 
     return monitor, memory
+
+
+def _add_logs(b, ports: dict) -> dict:
+    """A 1 ms ``VectorLogSink`` per named output port."""
+    logs = {}
+    for name, port in ports.items():
+        sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), LOG_PERIOD))
+        b.Connect(port, sink.get_input_port())
+        logs[name] = sink
+    return logs
+
+
+def _run(sim, ball_sys, ctrl_params, duration):
+    """Advance with the lost-ball monitor; returns (wall time [s], ball_lost)."""
+    hand = ctrl_params.hand
+    monitor, memory = _lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T)
+    sim.set_monitor(monitor)
+    wall = _time.perf_counter()
+    status = sim.AdvanceTo(duration)
+    wall = _time.perf_counter() - wall
+    lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+    return wall, bool(lost)
+
+
+def _result(logs, root, sim, wall, lost, **meta) -> DribblingArmResult:
+    """The common result fields from the logs ``ball, est, raw, mode, pose, wrench, flags, tilts, sp``."""
+    def data(name):
+        return logs[name].FindLog(root).data().T
+
+    ball_log = data("ball")
+    meta.update(simulated=float(root.get_time()), steps=sim.get_num_steps_taken())
+    return DribblingArmResult(
+        t=logs["ball"].FindLog(root).sample_times(), ball_position=ball_log[:, :3],
+        ball_position_estimate=data("est"), hand_pose=data("pose"), contact_wrench=data("wrench"),
+        contact_flags=data("flags"), tilts=data("tilts"), setpoints=data("sp"), ball_lost=lost, wall_time=wall,
+        ball_velocity=ball_log[:, 7:10], ball_quaternion=ball_log[:, 3:7], observer_raw=data("raw"),
+        observer_mode=data("mode")[:, 0], arm_q=data("x")[:, :7] if "x" in logs else None, meta=meta)
 
 
 def _connect_feedback(b, feedback, obs, ball_sys, ctrl):
@@ -192,47 +229,21 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     sched = _Setpoints(setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)])
     sp = b.AddNamedSystem("setpoints", sched.system())
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
-    logs = {}
-    for name, port in (("ball", ball_sys.GetOutputPort("ball_state")),
-                       ("est", obs.GetOutputPort("ball_position_filtered")),
-                       ("raw", obs.GetOutputPort("ball_state_estimate")),
-                       ("mode", obs.GetOutputPort("observer_mode")),
-                       ("pose", ctrl.GetOutputPort("desired_hand_pose")),
-                       ("wrench", ball_sys.GetOutputPort("contact_wrench_EE")),
-                       ("flags", ball_sys.GetOutputPort("contact_flags")),
-                       ("tilts", ctrl.GetOutputPort("tilts")),
-                       ("sp", sp.get_output_port())):
-        sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), LOG_PERIOD))
-        b.Connect(port, sink.get_input_port())
-        logs[name] = sink
+    logs = _add_logs(b, {"ball": ball_sys.GetOutputPort("ball_state"),
+                         "est": obs.GetOutputPort("ball_position_filtered"),
+                         "raw": obs.GetOutputPort("ball_state_estimate"),
+                         "mode": obs.GetOutputPort("observer_mode"),
+                         "pose": ctrl.GetOutputPort("desired_hand_pose"),
+                         "wrench": ball_sys.GetOutputPort("contact_wrench_EE"),
+                         "flags": ball_sys.GetOutputPort("contact_flags"),
+                         "tilts": ctrl.GetOutputPort("tilts"),
+                         "sp": sp.get_output_port()})
     diagram = b.Build()
     sim = make_simulator(diagram, accuracy=accuracy, max_step_size=1e-3)
     root = sim.get_mutable_context()
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
-    monitor, memory = _lost_ball_monitor(ball_sys, None, ctrl_params.hand.T,
-                                         t_first_contact_max=ctrl_params.hand.ramp_duration + 3 * ctrl_params.hand.T)
-    sim.set_monitor(monitor)
-    wall = _time.perf_counter()
-    status = sim.AdvanceTo(duration)
-    wall = _time.perf_counter() - wall
-    lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
-
-    def get(name):
-        return logs[name].FindLog(root)
-
-    ball_log = get("ball")
-    t = ball_log.sample_times()
-
-    def data(name):
-        return get(name).data().T
-
-    return DribblingArmResult(
-        t=t, ball_position=data("ball")[:, :3], ball_position_estimate=data("est"), hand_pose=data("pose"),
-        contact_wrench=data("wrench"), contact_flags=data("flags"), tilts=data("tilts"), setpoints=data("sp"),
-        ball_lost=bool(lost), wall_time=wall, ball_velocity=data("ball")[:, 7:10], ball_quaternion=data("ball")[:, 3:7],
-        observer_raw=data("raw"), observer_mode=data("mode")[:, 0],
-        meta=dict(case="planar", duration=duration, simulated=float(root.get_time()), seed=seed,
-                  steps=sim.get_num_steps_taken()))
+    wall, lost = _run(sim, ball_sys, ctrl_params, duration)
+    return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed)
 
 
 def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.ndarray:
@@ -482,23 +493,19 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
         b.Connect(reorder_a.get_output_port(), imp.GetInputPort("desired_acceleration"))
     b.Connect(arm_sys.ports["motor_state"], imp.GetInputPort("motor_state"))
     b.Connect(imp.GetOutputPort("motor_torque"), arm_sys.ports["motor_torque"])
-    logs = {}
-    for name, port in (("ball", ball_sys.GetOutputPort("ball_state")),
-                       ("est", obs.GetOutputPort("ball_position_filtered")),
-                       ("raw", obs.GetOutputPort("ball_state_estimate")),
-                       ("mode", obs.GetOutputPort("observer_mode")),
-                       ("pose", kin.GetOutputPort("hand_pose")),
-                       ("wrench", ball_sys.GetOutputPort("contact_wrench_EE")),
-                       ("wrench_hat", est.GetOutputPort("contact_wrench_EE")),
-                       ("pose_des", ctrl.GetOutputPort("desired_hand_pose")),
-                       ("u", imp.GetOutputPort("motor_torque")),
-                       ("flags", ball_sys.GetOutputPort("contact_flags")),
-                       ("tilts", ctrl.GetOutputPort("tilts")),
-                       ("sp", sp.get_output_port()),
-                       ("x", arm_sys.ports["link_state"])):
-        sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), LOG_PERIOD))
-        b.Connect(port, sink.get_input_port())
-        logs[name] = sink
+    logs = _add_logs(b, {"ball": ball_sys.GetOutputPort("ball_state"),
+                         "est": obs.GetOutputPort("ball_position_filtered"),
+                         "raw": obs.GetOutputPort("ball_state_estimate"),
+                         "mode": obs.GetOutputPort("observer_mode"),
+                         "pose": kin.GetOutputPort("hand_pose"),
+                         "wrench": ball_sys.GetOutputPort("contact_wrench_EE"),
+                         "wrench_hat": est.GetOutputPort("contact_wrench_EE"),
+                         "pose_des": ctrl.GetOutputPort("desired_hand_pose"),
+                         "u": imp.GetOutputPort("motor_torque"),
+                         "flags": ball_sys.GetOutputPort("contact_flags"),
+                         "tilts": ctrl.GetOutputPort("tilts"),
+                         "sp": sp.get_output_port(),
+                         "x": arm_sys.ports["link_state"]})
     diagram = b.Build()
     diagram.set_name("dribbling_arm")
 
@@ -513,28 +520,14 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     # the sensor's lag starts at the static reading (the arm has been resting with its hand)
     sctx = sensor.GetMyMutableContextFromRoot(root)
     sensor.set_wrench(sctx, sensor.GetOutputPort("wrench_S_ideal").Eval(sctx))
-    monitor, memory = _lost_ball_monitor(ball_sys, None, ctrl_params.hand.T,
-                                         t_first_contact_max=ctrl_params.hand.ramp_duration + 3 * ctrl_params.hand.T)
-    sim.set_monitor(monitor)
-    wall = _time.perf_counter()
-    status = sim.AdvanceTo(duration)
-    wall = _time.perf_counter() - wall
-    lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+    wall, lost = _run(sim, ball_sys, ctrl_params, duration)
 
     def data(name):
         return logs[name].FindLog(root).data().T
 
-    t = logs["ball"].FindLog(root).sample_times()
-    ball_log = data("ball")
-    result = DribblingArmResult(
-        t=t, ball_position=ball_log[:, :3], ball_position_estimate=data("est"), hand_pose=data("pose"),
-        contact_wrench=data("wrench"), contact_flags=data("flags"), tilts=data("tilts"), setpoints=data("sp"),
-        ball_lost=bool(lost), wall_time=wall, ball_velocity=ball_log[:, 7:10], ball_quaternion=ball_log[:, 3:7],
-        observer_raw=data("raw"), observer_mode=data("mode")[:, 0], arm_q=data("x")[:, :7],
-        meta=dict(case="arm", duration=duration, simulated=float(root.get_time()), seed=seed,
-                  steps=sim.get_num_steps_taken(), contact_wrench_estimate=data("wrench_hat"), q0=q0,
-                  hand_pose_desired=data("pose_des"), motor_torque=data("u"),
-                  k_O=k_O, compensate_external_torque=compensate_external_torque))
+    result = _result(logs, root, sim, wall, lost, case="arm", duration=duration, seed=seed,
+                     contact_wrench_estimate=data("wrench_hat"), q0=q0, hand_pose_desired=data("pose_des"),
+                     motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque)
     if html is not None:
         from diagrams.replay import dribbling_arm_replay
 
