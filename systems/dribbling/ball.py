@@ -42,6 +42,7 @@ from pydrake.systems.framework import (
 
 from systems._validation import require_positive, require_range
 from systems.dribbling.hand import HAND_STATE_SIZE
+from systems.poses import POSE_SIZE, pose_from_vector, pose_vector  # noqa: F401  (pose layout, re-exported)
 
 #: Height above the floor [m] at which the ball is put after an impact reset.
 FLOOR_EPSILON = 1e-10
@@ -246,7 +247,6 @@ def add_ball_and_hand(builder, ball: BallParams, hand, *, localize_contact: bool
 # ==== 6-DoF ball, Sec. II-B ===============================================================
 #: Layout of ``Ball6D``'s state and ``ball_state`` output.
 BALL6D_STATE_SIZE = 13  # [x_B (3), xi_B (4, w x y z), xdot_B (3), omega_B (3)] in {W}
-from systems.poses import POSE_SIZE, pose_from_vector, pose_vector  # noqa: E402  (pose layout, re-exported)
 
 
 def cylindrical_coordinates(x_B):
@@ -285,6 +285,11 @@ class Ball6D(LeafSystem):
     State (continuous, 15): the 13 of ``ball_state`` (quaternion unnormalised in the state;
     a stabilising term lambda (1 - |xi|^2) xi, lambda = 10 1/s, keeps it on the unit sphere)
     and the LuGre slips [s_floor, s_hand] of (8).
+
+    The hand wrench acts at the contact point projected on the undeflected finger plane,
+    r_C = (delta_x, y_B, z_B) of {EE}, as the observer's solidification (64) assumes; the ball's
+    friction acts at its surface point, a distance d (the finger's deflection) away, so the
+    moment d e_x x F_t is not transmitted to the hand (F_t is small in the cycle).
 
     Contact onsets are not localised by witness functions: the forces are continuous in the
     state (Hunt-Crossley and the finger spring start at zero), so error control handles the
