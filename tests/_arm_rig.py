@@ -51,3 +51,24 @@ def newton_euler_reading(plant, pc, F_W, M_W=(0.0, 0.0, 0.0), p_B=(0.0, 0.0, 0.0
     f = F_W + m * (g - a_c)
     mo = M_ext_O + np.cross(c, m * (g - a_c)) - (Ic @ al + np.cross(w, Ic @ w))
     return np.concatenate([R.T @ f, R.T @ mo])
+
+
+def hand_parts():
+    """The URDF generator's hand parts (name, mass, centre, ...), independent of the parsed model."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "urdf" / "make_lwr3_7dof.py"
+    spec = importlib.util.spec_from_file_location("make_lwr3_7dof", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.HAND_PARTS
+
+
+def hand_mass():
+    return sum(part[1] for part in hand_parts())
+
+
+def hand_com():
+    parts = hand_parts()
+    return sum(part[1] * np.array(part[2]) for part in parts) / hand_mass()

@@ -4,22 +4,11 @@ import math
 import numpy as np
 import pytest
 
-
-def _hand_mass():
-    """Hand mass as the URDF generator sums its parts (independent of the parsed model)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parent.parent / "urdf" / "make_lwr3_7dof.py"
-    spec = importlib.util.spec_from_file_location("make_lwr3_7dof", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return sum(part[1] for part in mod.HAND_PARTS)
 from pydrake.multibody.math import SpatialForce
 
 from systems.sensing import ForceSensorParams, WristForceTorqueSensor
 from systems.simulation import make_simulator
-from tests._arm_rig import Q, build_rig, hand_force, newton_euler_reading
+from tests._arm_rig import Q, build_rig, hand_force, hand_mass, newton_euler_reading
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +47,7 @@ def test_static_reading_is_hand_weight(rig):
     w = s.GetOutputPort("wrench_S_ideal").Eval(s.GetMyContextFromRoot(ctx))
     np.testing.assert_allclose(w[:3], mg_S, atol=1e-9)
     np.testing.assert_allclose(w[3:], np.cross(Mi.get_com(), mg_S), atol=1e-9)
-    assert np.linalg.norm(w[:3]) == pytest.approx(_hand_mass() * 9.81, rel=1e-6)
+    assert np.linalg.norm(w[:3]) == pytest.approx(hand_mass() * 9.81, rel=1e-6)
     # accelerations vanish in the static equilibrium
     assert np.abs(plant.get_generalized_acceleration_output_port().Eval(pc)).max() < 1e-8
 

@@ -2,35 +2,11 @@
 the observer; model error; (83)."""
 import numpy as np
 import pytest
-
-
-def _hand_mass():
-    """Hand mass as the URDF generator sums its parts (independent of the parsed model)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parent.parent / "urdf" / "make_lwr3_7dof.py"
-    spec = importlib.util.spec_from_file_location("make_lwr3_7dof", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return sum(part[1] for part in mod.HAND_PARTS)
-
-
-def _hand_com():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parent.parent / "urdf" / "make_lwr3_7dof.py"
-    spec = importlib.util.spec_from_file_location("make_lwr3_7dof", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    m = sum(part[1] for part in mod.HAND_PARTS)
-    return sum(part[1] * np.array(part[2]) for part in mod.HAND_PARTS) / m
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from systems.sensing import AccelerationObserver, ContactWrenchEstimator, HandLoad
 from systems.simulation import make_simulator
-from tests._arm_rig import Q, build_rig, hand_force
+from tests._arm_rig import Q, build_rig, hand_com, hand_force, hand_mass
 
 N = 7
 
@@ -46,8 +22,8 @@ def est():
 
 
 def test_default_load_from_urdf(est):
-    assert est.load.mass == pytest.approx(_hand_mass())
-    np.testing.assert_allclose(est.load.com_vector, _hand_com(), atol=1e-6)
+    assert est.load.mass == pytest.approx(hand_mass())
+    np.testing.assert_allclose(est.load.com_vector, hand_com(), atol=1e-6)
 
 
 def test_recovers_known_wrench_with_true_acceleration(rig, est):
