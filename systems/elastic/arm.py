@@ -60,7 +60,7 @@ LWR_JOINT_STIFFNESS = (15000.0, 15000.0, 10000.0, 10000.0, 5000.0, 3000.0, 3000.
 #: inertias of the order 2.7e-5, 1.2e-5 and 2e-6 kg m^2): 0.7, 0.3, 0.05 kg m^2. Chosen, not
 #: measured. An earlier choice of 3 kg m^2 for joints 1-2 made the dribbling trajectory (84)
 #: infeasible: following its fast half-wave then needs 515 Nm at joint 2 (limit 176 Nm), and
-#: the saturated arm loses the ball within 3 s even with the true ball state fed back.
+#: the saturated arm loses the ball after 4 s even with the true ball state fed back.
 LWR_MOTOR_INERTIA = (0.7, 0.7, 0.3, 0.3, 0.3, 0.05, 0.05)
 #: Viscous joint damping d_J in parallel to the spring [Nm s/rad] (structural damping of the
 #: gear/torque sensor; link-mode damping ratios ~0.02 (joint 1) ... 0.14 (joint 7)).
