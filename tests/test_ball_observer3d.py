@@ -47,16 +47,22 @@ def test_converges_on_a_ball_resting_in_the_hand():
     assert np.allclose(obs.GetOutputPort("ball_velocity_filtered").Eval(ctx), 0.0, atol=1e-3)
 
 
-def test_flight_prediction_matches_ball6d_including_floor_bounce():
-    """No hand contact: the observer's prediction (free flight + the shared Hunt-Crossley floor
-    law) follows the simulated Ball6D drop, vertical and horizontal (no spin), to < 1 mm."""
-    ball = BallParams()
+def _ball_far_from_hand(ball):
+    """Diagram builder with a Ball6D whose hand is far away (no hand contact) and the sources."""
     b = DiagramBuilder()
     plant = b.AddSystem(Ball6D(ball))
     far = b.AddSystem(ConstantVectorSource(pose_vector([10, 10, 10], np.eye(3))))
     zero6 = b.AddSystem(ConstantVectorSource(np.zeros(6)))
     b.Connect(far.get_output_port(), plant.GetInputPort("hand_pose"))
     b.Connect(zero6.get_output_port(), plant.GetInputPort("hand_spatial_velocity"))
+    return b, plant, far, zero6
+
+
+def test_flight_prediction_matches_ball6d_including_floor_bounce():
+    """No hand contact: the observer's prediction (free flight + the shared Hunt-Crossley floor
+    law) follows the simulated Ball6D drop, vertical and horizontal (no spin), to < 1 mm."""
+    ball = BallParams()
+    b, plant, far, zero6 = _ball_far_from_hand(ball)
     x0, v0 = np.array([0.0, 0.5, 1.0]), np.array([0.0, 0.0, -1.0])
     obs = b.AddSystem(BallObserver3D(ball, initial_estimate=(x0, v0)))
     b.Connect(plant.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
@@ -125,12 +131,7 @@ def test_floor_bounce_with_spin_against_ball6d(spin_model):
     prediction (ideal rolling: v+ = v- - k/(1+k) v_c, k = 2/3): the horizontal velocity after
     the bounce agrees to 3 % of the change with the spin model; without it the change is missed."""
     ball = BallParams()
-    b = DiagramBuilder()
-    plant = b.AddSystem(Ball6D(ball))
-    far = b.AddSystem(ConstantVectorSource(pose_vector([10, 10, 10], np.eye(3))))
-    zero6 = b.AddSystem(ConstantVectorSource(np.zeros(6)))
-    b.Connect(far.get_output_port(), plant.GetInputPort("hand_pose"))
-    b.Connect(zero6.get_output_port(), plant.GetInputPort("hand_spatial_velocity"))
+    b, plant, far, zero6 = _ball_far_from_hand(ball)
     obs = b.AddSystem(BallObserver3D(ball, params=BallObserver3DParams(spin_model=spin_model)))
     b.Connect(plant.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(far.get_output_port(), obs.GetInputPort("hand_pose"))
