@@ -106,7 +106,8 @@ def test_first_order_lag_closed_form():
     s.GetInputPort("reaction_forces").FixValue(ctx, rf)
     w_ss = -np.array([1.0, 2.0, -3.0, 0.1, -0.2, 0.3])
     T = 1.0 / (2 * math.pi * 500.0)
-    np.testing.assert_allclose(s.EvalTimeDerivatives(ctx).CopyToVector(), w_ss / T)
+    # the state is w / STATE_UNIT (error-control scaling): its rate is w_ss / (T STATE_UNIT)
+    np.testing.assert_allclose(s.EvalTimeDerivatives(ctx).CopyToVector(), w_ss / (T * s.STATE_UNIT))
     sim = make_simulator(s, context=ctx, accuracy=1e-10, integrator="runge_kutta5")
     for t in (T, 3 * T):
         sim.AdvanceTo(t)

@@ -32,17 +32,23 @@ import enum
 from dataclasses import dataclass, replace
 
 import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import (
     ContinuousStateIndex,
     LeafSystem,
     PublishEvent,
     UnrestrictedUpdateEvent,
+    ValueProducer,
     WitnessFunctionDirection,
 )
 
 from systems._validation import require_positive, require_range
 from systems.dribbling.hand import HAND_STATE_SIZE
 from systems.poses import POSE_SIZE, pose_from_vector, pose_vector  # noqa: F401  (pose layout, re-exported)
+from systems.vec3 import cross
 
 #: Height above the floor [m] at which the ball is put after an impact reset.
 FLOOR_EPSILON = 1e-10
@@ -245,6 +251,7 @@ def add_ball_and_hand(builder, ball: BallParams, hand, *, localize_contact: bool
 
 
 # ==== 6-DoF ball, Sec. II-B ===============================================================
+_ZERO3 = np.zeros(3)
 #: Layout of ``Ball6D``'s state and ``ball_state`` output.
 BALL6D_STATE_SIZE = 13  # [x_B (3), xi_B (4, w x y z), xdot_B (3), omega_B (3)] in {W}
 
@@ -259,7 +266,7 @@ def cylindrical_coordinates(x_B):
 def quaternion_rate(xi, omega_W) -> np.ndarray:
     """xi_dot = 1/2 Q(xi) omega of (4) for the world-frame angular velocity: 1/2 [0, omega] (x) xi."""
     w, u = xi[0], xi[1:]
-    return 0.5 * np.concatenate([[-float(omega_W @ u)], w * omega_W + np.cross(omega_W, u)])
+    return 0.5 * np.concatenate([[-float(omega_W @ u)], w * omega_W + cross(omega_W, u)])
 
 
 class Ball6D(LeafSystem):
@@ -316,17 +323,19 @@ class Ball6D(LeafSystem):
         self.DeclareContinuousState(BALL6D_STATE_SIZE + 2)
         self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
         self._vel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
+        # one evaluation of the contact laws per change of state or inputs, shared by the
+        # derivatives and every output (the plant evaluates the hand force at each of its stages)
+        self._terms_cache = self.DeclareCacheEntry(
+            "contact_terms", ValueProducer(allocate=AbstractValue.Make(dict()).Clone, calc=self._calc_terms),
+            {self.xc_ticket(), self._pose_port.ticket(), self._vel_port.ticket()})
         self.DeclareVectorOutputPort("ball_state", BALL6D_STATE_SIZE, self._calc_state)
         self.DeclareVectorOutputPort("contact_wrench_EE", 6, self._calc_wrench)
         self.DeclareVectorOutputPort("contact_flags", 2, self._calc_flags)
         self.DeclareVectorOutputPort("ball_cylindrical", 3, self._calc_cyl)
         self._hand_body_index = hand_body_index
         if hand_body_index is not None:
-            from pydrake.math import RigidTransform
-            from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-            from pydrake.common.value import AbstractValue
-
-            self._X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
+            X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
+            self._R_BE, self._p_BE = X_BE.rotation().matrix(), X_BE.translation()
             self.DeclareAbstractOutputPort(
                 "hand_spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
                 self._calc_spatial_force)
@@ -353,12 +362,12 @@ class Ball6D(LeafSystem):
         if delta > 0.0:
             fn = float(hunt_crossley_force(delta, -vel[2], cp.floor))
             r_cp = np.array([0.0, 0.0, -r])
-            v_r = vel + np.cross(omega, r_cp)  # material velocity of the contact point, (12)
+            v_r = vel + cross(omega, r_cp)  # material velocity of the contact point, (12)
             v_r[2] = 0.0
             f_t, sdot[0] = lugre_tangential_force(s_floor, v_r, fn, cp.floor_friction)
             force += f_t
             force[2] += fn
-            torque += np.cross(r_cp, f_t)
+            torque += cross(r_cp, f_t)
             flags[0] = 1.0
         else:
             sdot[0] = -cp.floor_friction.sigma_0 * s_floor  # slip relaxes out of contact
@@ -374,30 +383,34 @@ class Ball6D(LeafSystem):
             fn = float(finger_stiffness(z_F, cp.finger)) * d  # (14), (17)
             w_E, v_E = hand_velocity[:3], hand_velocity[3:]
             r_bp = -r * n_W
-            v_ball_pt = vel + np.cross(omega, r_bp)
-            v_hand_pt = v_E + np.cross(w_E, p_C_W - p_WE)
+            v_ball_pt = vel + cross(omega, r_bp)
+            v_hand_pt = v_E + cross(w_E, p_C_W - p_WE)
             v_r = v_ball_pt - v_hand_pt
             v_r = v_r - (v_r @ n_W) * n_W
             f_t, sdot[1] = lugre_tangential_force(s_hand, v_r, fn, cp.hand_friction)
             f_ball = fn * n_W + f_t
             force += f_ball
-            torque += np.cross(r_bp, f_t)
+            torque += cross(r_bp, f_t)
             hand_force_W = -f_ball
             f_E = R_WE.T @ hand_force_W
-            wrench = np.concatenate([f_E, np.cross(r_C, f_E)])
+            wrench = np.concatenate([f_E, cross(r_C, f_E)])
             flags[1] = 1.0
         else:
             sdot[1] = -cp.hand_friction.sigma_0 * s_hand
         return dict(force_W=force, torque_W=torque, sdot=sdot, flags=flags, wrench_EE=wrench,
                     hand_force_W=hand_force_W, contact_point_W=p_C_W)
 
-    def _terms(self, context):
-        return self.contact_terms(context.get_continuous_state_vector().CopyToVector(),
-                                  self._pose_port.Eval(context), self._vel_port.Eval(context))
+    def _calc_terms(self, context, value):
+        value.set_value(self.contact_terms(context.get_continuous_state_vector().CopyToVector(),
+                                           self._pose_port.Eval(context), self._vel_port.Eval(context)))
+
+    def _terms(self, context) -> dict:
+        """``contact_terms`` of the context's state and inputs (cached)."""
+        return self._terms_cache.Eval(context)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         x = context.get_continuous_state_vector().CopyToVector()
-        t = self.contact_terms(x, self._pose_port.Eval(context), self._vel_port.Eval(context))
+        t = self._terms(context)
         xi, vel, omega = x[3:7], x[7:10], x[10:13]
         xi_dot = quaternion_rate(xi, omega) + self.QUAT_STABILISATION * (1.0 - float(xi @ xi)) * xi
         acc = t["force_W"] / self._m + self._gvec  # (4)
@@ -420,17 +433,14 @@ class Ball6D(LeafSystem):
         output.SetFromVector(cylindrical_coordinates(context.get_continuous_state_vector().CopyToVector()[:3]))
 
     def _calc_spatial_force(self, context, output):
-        from pydrake.multibody.math import SpatialForce
-        from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-
         t = self._terms(context)
         p_WE, R_WE = pose_from_vector(self._pose_port.Eval(context))
         f = ExternallyAppliedSpatialForce()
         f.body_index = self._hand_body_index
         # contact point in the body frame: X_BE * r_C, r_C = R_WE^T (p_C - p_WE)
         r_C_E = R_WE.T @ (t["contact_point_W"] - p_WE)
-        f.p_BoBq_B = self._X_BE.multiply(r_C_E)
-        f.F_Bq_W = SpatialForce(np.zeros(3), t["hand_force_W"])
+        f.p_BoBq_B = self._R_BE @ r_C_E + self._p_BE
+        f.F_Bq_W = SpatialForce(_ZERO3, t["hand_force_W"])
         output.set_value([f])
 
     # ---- convenience -----------------------------------------------------------------------

@@ -55,6 +55,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from systems._validation import require_positive, require_range
+from systems.vec3 import cross
 
 
 @dataclass(frozen=True)
@@ -282,7 +283,7 @@ def solidification_contact_point(wrench_EE, p: FingerParams):
     F2 = float(F @ F)
     if F2 <= 0.0 or abs(F[0]) < 1e-9 * math.sqrt(F2):
         return None
-    r0 = np.cross(F, M) / F2
+    r0 = cross(F, M) / F2
     lam = (p.delta_x - r0[0]) / F[0]
     return r0 + lam * F
 

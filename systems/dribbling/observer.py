@@ -47,6 +47,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from systems._validation import require_positive, require_range
+from systems.vec3 import cross
 from systems.dribbling.ball import BallParams
 from systems.dribbling.hand import HAND_STATE_SIZE
 
@@ -530,9 +531,9 @@ class BallObserver3D(LeafSystem):
                 n = R_WE[:, 0]
                 hv = self._hvel_port.Eval(context)
                 p_c = pos - b.r_B * n
-                dv_t = hv[3:] + np.cross(hv[:3], p_c - p_WE) - vel
+                dv_t = hv[3:] + cross(hv[:3], p_c - p_WE) - vel
                 dv_t = dv_t - (dv_t @ n) * n
-                omega = -np.cross(n, dv_t) / b.r_B + (omega @ n) * n
+                omega = -cross(n, dv_t) / b.r_B + (omega @ n) * n
         else:
             mode = FLIGHT
             w[:] = 0.0

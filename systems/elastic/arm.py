@@ -186,7 +186,7 @@ class ElasticTransmission(LeafSystem):
         self.DeclareContinuousState(n, n, 0)
         self._u_port = self.DeclareVectorInputPort("motor_torque", n)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
-        self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
+        self._tau_port = self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
         self.DeclareStateOutputPort("motor_state", ContinuousStateIndex(0))
         self.DeclareVectorOutputPort("applied_motor_torque", n, self._calc_applied)
 
@@ -222,7 +222,7 @@ class ElasticTransmission(LeafSystem):
         n = self.n
         x = context.get_continuous_state_vector().CopyToVector()
         thd = x[n:]
-        tau_j = self._joint_torque(context)
+        tau_j = self._tau_port.Eval(context)  # the cached output the plant reads as well
         friction = self._fv * thd + self._fc * np.tanh(thd / 0.01)
         thdd = (self._applied(context) - tau_j - friction) / self._B
         derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, thdd]))

@@ -21,7 +21,13 @@ Newton-Euler (hand COM c, offset r = p_SoC):
     f = F_ext + m (g - a_C),   m = M_ext + r x m (g - a_C) - (I_C alpha + omega x I_C omega).
 
 Dynamics. A first-order lag of bandwidth ``bandwidth_hz`` (paper, Sec. IV-D: 500 Hz): state
-w (6), dw/dt = (wrench_S_ideal - w) / T with T = 1 / (2 pi bandwidth_hz). Optional Gaussian
+w (6), dw/dt = (wrench_S_ideal - w) / T with T = 1 / (2 pi bandwidth_hz). The context holds
+w / ``STATE_UNIT`` (10 N, 10 Nm): Drake's error-controlled integrators weigh every such state
+alike, so a wrench in N would be integrated to the accuracy of a length in m (1e-4 N at the
+dribbling runs' 1e-4) and its fast lag would set the step size of the whole diagram (14 500
+steps for 3 s of the 6-DoF dribbling run; 8 400 with the unit, the ball within 1.5 mm of a
+1e-5 reference run; 100 N per unit lets the run drift by 4 cm). Ports and ``set_wrench``
+use N and Nm. Optional Gaussian
 noise, zero-order held at ``noise_rate_hz``: sample k (t in [k/rate, (k+1)/rate)) is drawn
 from ``numpy.random.default_rng([seed, k])``, so the same seed gives the same numbers and no
 generator lives on ``self``. Noise off (std 0) by default; then no discrete update exists.
@@ -88,8 +94,12 @@ class WristForceTorqueSensor(LeafSystem):
 
     Ports: input ``reaction_forces`` (abstract); outputs ``wrench_S`` (6, [f; m], hand on
     flange, about So, in {S}), ``wrench_S_ideal`` (6, same without lag and noise).
-    Continuous state: the lagged wrench (6), zero by default (use ``set_wrench``).
+    Continuous state: the lagged wrench (6) divided by ``STATE_UNIT``, zero by default (use
+    ``set_wrench``).
     """
+
+    #: Unit of the lag state [N, Nm] (see the module docstring).
+    STATE_UNIT = 10.0
 
     def __init__(self, plant, *, joint_name: str = "wrist_sensor", params: ForceSensorParams = ForceSensorParams()):
         super().__init__()
@@ -135,22 +145,22 @@ class WristForceTorqueSensor(LeafSystem):
 
     def set_wrench(self, context, wrench_S):
         """Set the lag state (e.g. to the static reading, to start without a transient)."""
-        context.SetContinuousState(np.asarray(wrench_S, float))
+        context.SetContinuousState(np.asarray(wrench_S, float) / self.STATE_UNIT)
 
     # ---- calcs ------------------------------------------------------------------------------
     def _calc_ideal(self, context, output: BasicVector):
         output.SetFromVector(self.ideal_wrench(self._rf_port.Eval(context)))
 
     def _calc_wrench(self, context, output: BasicVector):
-        w = context.get_continuous_state_vector().CopyToVector()
+        w = self.STATE_UNIT * context.get_continuous_state_vector().CopyToVector()
         if self.params.has_noise:
             w = w + context.get_discrete_state(0).get_value()
         output.SetFromVector(w)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        w = context.get_continuous_state_vector().CopyToVector()
+        w = self.STATE_UNIT * context.get_continuous_state_vector().CopyToVector()
         target = self.ideal_wrench(self._rf_port.Eval(context))
-        derivatives.get_mutable_vector().SetFromVector(self._inv_T * (target - w))
+        derivatives.get_mutable_vector().SetFromVector(self._inv_T / self.STATE_UNIT * (target - w))
 
     def _update_noise(self, context, discrete_state):
         k = int(round(context.get_time() * self._rate))

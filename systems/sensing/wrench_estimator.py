@@ -50,11 +50,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems._validation import require_positive
 from systems.sensing.acceleration_observer import make_private_plant
-
-
-def _cross(a, b):
-    """3-vector cross product (np.cross costs ~10 us per call; this ~1 us)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+from systems.vec3 import cross as _cross
 
 
 @dataclass(frozen=True)

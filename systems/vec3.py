@@ -1,0 +1,15 @@
+"""Small 3-vector helpers for the per-integrator-stage Python code.
+
+``numpy.cross`` handles arbitrary shapes and axes and costs about 10 us per call on 3-vectors
+(axis normalisation, ``moveaxis``); the contact laws evaluate it several times at every
+integrator stage, where it was 40 % of the 6-DoF dribbling diagram's wall time. ``cross`` is the
+same product for two 3-vectors (about 1 us).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def cross(a, b) -> np.ndarray:
+    """a x b for two 3-vectors (equal to ``numpy.cross(a, b)``)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
