@@ -106,7 +106,7 @@ def test_arm_diagram_rejects_bad_input():
 def test_full_arm_dribbles_30_s_and_follows_a_setpoint_change():
     """Issue acceptance: the full diagram dribbles >= 30 s from force sensing only (no ball state
     reaches the controller), with the observer within a stated error, and follows the online
-    set-point change of Fig. 35 (45 deg in phi_B, 7 cm in d_B at t = 12 s). About 3 min."""
+    set-point change of Fig. 35 (45 deg in phi_B, 7 cm in d_B at t = 12 s). About 75 s."""
     from diagrams.dribbling_arm import simulate_dribbling_arm
 
     r = simulate_dribbling_arm(duration=30.0, setpoints=[(0.0, 0.0, 0.6), (12.0, np.radians(45.0), 0.67)])
@@ -119,7 +119,7 @@ def test_full_arm_dribbles_30_s_and_follows_a_setpoint_change():
     before = cyl[(r.t > 9.0) & (r.t < 12.0)]
     last = cyl[r.t > 26.0]
     assert abs(np.degrees(before[:, 0]).mean()) < 1.0
-    assert abs(np.degrees(last[:, 0]).mean() - 45.0) < 8.0  # measured 49 deg (overshoot decaying)
+    assert abs(np.degrees(last[:, 0]).mean() - 45.0) < 8.0  # measured 50 deg (overshoot decaying)
     assert last[:, 1].mean() - before[:, 1].mean() > 0.035  # measured +0.065 m of the 0.07 m step
     # contact force in the cycle (paper: about 20 N along x of EE)
     F = np.abs(r.contact_wrench[r.t > 3.0, 0])
