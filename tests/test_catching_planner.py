@@ -124,8 +124,9 @@ def test_example3_plan_is_feasible_and_reports_its_objective(plan):
     limits do not bind and the optimum is 0.148 (gamma* = 36.3, t_f = 0.136 s)."""
     assert plan.success and plan.violated_constraints == []
     s = plan.settings
-    assert np.all(np.abs(plan.tau) <= np.array(TABLE_I["tau_max"])[:, None] + 1e-6)
-    assert np.all(np.abs(plan.qdot) <= TABLE_I["qdot_max"] + 1e-6)
+    # rows hold to 1e-6 of their scale (the limit for torques and speeds: SNOPT feasibility tol)
+    assert np.all(np.abs(plan.tau) <= np.array(TABLE_I["tau_max"])[:, None] * (1 + 1e-6))
+    assert np.all(np.abs(plan.qdot) <= TABLE_I["qdot_max"] * (1 + 1e-6))
     assert np.all(np.abs(plan.qdot[:, -1]) <= TABLE_I["qdot_min"] + 1e-6)
     assert np.all((plan.q3 >= -1e-6) & (plan.q3 <= TABLE_I["q3_max"] + 1e-6))  # SNOPT feasibility tol
     z = np.concatenate([plan.p, [plan.t_f, plan.gamma]])
@@ -137,8 +138,8 @@ def test_example3_plan_is_feasible_and_reports_its_objective(plan):
     # is exceeded, by < 0.01 rad/s; its objective is 0.12 in the same cost.
     ev = FollowingMotion(s).evaluate(list(PAPER_EXAMPLE_3["p"]) + [PAPER_EXAMPLE_3["t_f"], PAPER_EXAMPLE_3["gamma"]])
     excess = {kk: float(np.max(v)) for kk, v in ev["constraints"].items()}
-    assert all(v <= 1e-9 for kk, v in excess.items() if kk != "transition speed")
-    assert excess["transition speed"] < 0.01
+    assert all(v <= 1e-9 for kk, v in excess.items() if not kk.startswith("transition speed"))
+    assert max(excess["transition speed upper"], excess["transition speed lower"]) < 0.01
     assert kappa(0.35, 29.5, 49.5) * 29.5 * 0.101 == pytest.approx(0.12, abs=0.002)
 
 

@@ -14,8 +14,18 @@ Constraints (40)-(41) are evaluated at N = 50 instants t_k = t_f k / (N - 1):
 torque |tau_i| <= tau_max_i, power tau_i qdot_i <= P_max, speed |qdot_i| <= qdot_max, box
 orientation q_min <= q1 + q2 <= q_max, virtual joint 0 <= q3 <= q3_max, reach of the augmented
 arm, and |qdot_i(t_f)| <= qdot_min at the transition to P4 (the printed h^(3) row
-qdot(t_f) - qdot_min <= 0, read for the joint speed). Cost: -kappa gamma_min t_f with kappa of
-(21) (rho = 0.35). Bounds of Table II.
+qdot(t_f) - qdot_min <= 0, read for the joint speed; posed as the two smooth rows
++-qdot_i(t_f) - qdot_min <= 0, since |.| has no derivative where the speed crosses zero). Cost:
+-kappa gamma_min t_f with kappa of (21) (rho = 0.35). Bounds of Table II.
+
+Scaling. The solver sees every row divided by ``FollowingMotion.constraint_scales`` (the limit
+for torques, power and joint speeds, the squared arm length for the reach, 1 for angles and
+lengths), so that 1 Nm and 1 rad/s weigh alike in its feasibility measure; a row of the
+returned plan counts as violated when it exceeds ``tolerance`` times its scale (1e-6 of the
+limit). Measured on 15 release states around Example 3 (speed -6 ... +3 %, angle +-0.02 rad), one
+process: the unscaled program with the |.| row needed 58.7 s in all (worst 36 s, 12 solved),
+with the split rows alone 99.5 s, with split and scaled rows 40.6 s (median 0.09 s per solve;
+the slow and failing cases are the fastest releases, which the robot cannot follow).
 
 The constraint Jacobian is formed by central differences of the (double-precision) constraint
 evaluation inside an AutoDiffXd-aware wrapper (the 13 evaluations as one batch,
@@ -189,33 +199,52 @@ class FollowingMotion:
             "box orientation upper": qsum - s["q_max"], "box orientation lower": s["q_min"] - qsum,
             "virtual joint lower": -q3, "virtual joint upper": q3 - s["q3_max"],
             "reach": np.concatenate([reach_out, reach_in], axis=1),
-            "transition speed": np.abs(qd[:, :, -1]).T - s["qdot_min"],
+            "transition speed upper": qd[:, :, -1].T - s["qdot_min"],
+            "transition speed lower": -qd[:, :, -1].T - s["qdot_min"],
         }
         return dict(t=t, xi=xi, q=q, qdot=qd, qddot=qdd, tau=tau, q3=q3, constraints=cons)
 
-    def constraint_vector(self, z) -> np.ndarray:
-        return self.constraint_matrix(np.asarray(z, float)[None, :])[0]
+    def constraint_scales(self) -> dict:
+        """Characteristic magnitude of each named constraint (see the module docstring):
+        scalars, or per-row arrays laid out as the constraint (torques: joint-major)."""
+        s, N = self.s, self.N
+        tau = np.repeat(np.asarray(s["tau_max"], float), N)
+        return {"torque upper": tau, "torque lower": tau, "power": float(s["P_max"]),
+                "speed upper": float(s["qdot_max"]), "speed lower": float(s["qdot_max"]),
+                "reach": (self.robot.l1 + self.robot.l2) ** 2}
 
-    def constraint_matrix(self, Z) -> np.ndarray:
-        """Stacked constraint values (B x m) for the rows of Z."""
-        return np.concatenate(list(self.evaluate_batch(Z)["constraints"].values()), axis=1)
+    def scaled_constraints(self, constraints: dict) -> dict:
+        """``constraints`` (name -> values) divided by ``constraint_scales`` (1 where none)."""
+        sc = self.constraint_scales()
+        return {k: v / sc.get(k, 1.0) for k, v in constraints.items()}
+
+    def constraint_vector(self, z, scaled: bool = False) -> np.ndarray:
+        return self.constraint_matrix(np.asarray(z, float)[None, :], scaled)[0]
+
+    def constraint_matrix(self, Z, scaled: bool = False) -> np.ndarray:
+        """Stacked constraint values (B x m) for the rows of Z (divided by the scales if
+        ``scaled``: what the solver sees)."""
+        cons = self.evaluate_batch(Z)["constraints"]
+        if scaled:
+            cons = self.scaled_constraints(cons)
+        return np.concatenate(list(cons.values()), axis=1)
 
 
 def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
-    """An AutoDiffXd-aware constraint function with central-difference gradients."""
+    """An AutoDiffXd-aware function of the scaled constraints with central-difference gradients."""
 
     def g(z):
         if z.dtype == object:
             zv = ExtractValue(z).ravel()
             dz = rel_step * (TABLE_II_UPPER - TABLE_II_LOWER)
             D = np.diag(dz)
-            G = motion.constraint_matrix(np.vstack([zv[None, :], zv + D, zv - D]))
+            G = motion.constraint_matrix(np.vstack([zv[None, :], zv + D, zv - D]), scaled=True)
             n = zv.size
             val = G[0]
             J = (G[1:n + 1] - G[n + 1:]).T / (2 * dz)
             dzdx = np.vstack([zi.derivatives() for zi in z])
             return InitializeAutoDiff(val, J @ dzdx).ravel()
-        return motion.constraint_vector(z)
+        return motion.constraint_vector(z, scaled=True)
 
     return g
 
@@ -250,7 +279,7 @@ def plan_following_motion(**overrides) -> PlanResult:
     prog.AddBoundingBoxConstraint(s["lower"], s["upper"], z)
     dg, rho = float(s["delta_gamma"]), float(s["rho"])
     prog.AddCost(lambda x: -kappa_cost(x[5], dg, rho) * x[4], z)
-    n_con = motion.constraint_vector(s["initial_guess"]).size
+    n_con = motion.constraint_vector(s["initial_guess"], scaled=True).size
     prog.AddConstraint(_fd_constraint(motion), np.full(n_con, -np.inf), np.zeros(n_con), z)
     prog.SetInitialGuess(z, s["initial_guess"])
     order = ["snopt", "ipopt"] if s["solver"] == "snopt" else ["ipopt", "snopt"]
@@ -261,7 +290,7 @@ def plan_following_motion(**overrides) -> PlanResult:
             continue
         opts = SolverOptions()
         if name == "snopt":
-            opts.SetOption(solver.solver_id(), "Major feasibility tolerance", float(s["tolerance"]))
+            opts.SetOption(solver.solver_id(), "Major feasibility tolerance", 0.1 * float(s["tolerance"]))
         result, used = solver.Solve(prog, s["initial_guess"], opts), name
         if result.is_success():
             break
@@ -269,8 +298,9 @@ def plan_following_motion(**overrides) -> PlanResult:
         raise RuntimeError("neither SNOPT nor IPOPT is available in this Drake build")
     zs = result.GetSolution(z)
     ev = motion.evaluate(zs)
-    tol = 1e-6
-    violated = [f"{k}: max {np.max(v):.3g}" for k, v in ev["constraints"].items() if np.max(v) > tol]
+    tol = 1e-6  # of each row's scale, the solver's feasibility tolerance
+    scaled = motion.scaled_constraints(ev["constraints"])
+    violated = [f"{k}: max {np.max(v):.3g}" for k, v in ev["constraints"].items() if np.max(scaled[k]) > tol]
     success = bool(result.is_success()) and not violated
     return PlanResult(success=success, status=str(result.get_solution_result()), solver=used,
                       objective=float(kappa_cost(zs[5], dg, rho) * zs[4]), p=zs[:4], t_f=float(zs[4]),
