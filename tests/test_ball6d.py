@@ -177,3 +177,38 @@ def test_bad_input_rejected():
         ball.set_ball_state(ctx, [0, 0, -1.0])
     with pytest.raises(ValueError, match="velocity"):
         ball.set_ball_state(ctx, [0, 0, 1.0], velocity=[np.nan, 0, 0])
+
+
+def test_contact_cache_follows_state_and_inputs():
+    """The contact laws are cached per context: after a change of the state or of either input
+    alone, the derivatives and outputs equal those of a fresh context with the same values."""
+    ball = Ball6D(BallParams())
+    ctx = ball.CreateDefaultContext()
+    fp, r = FingerParams(), BallParams().r_B
+    p_WE = np.array([0.0, 0.0, 0.5])
+    pose_in = pose_vector(p_WE, R_UP)  # tray at z = 0.5 m
+    on_finger = p_WE + R_UP @ np.array([fp.delta_x + r - 0.01, 0.0, fp.delta_z + 0.15])  # 1 cm deflection
+
+    def check():
+        fresh = ball.CreateDefaultContext()
+        fresh.SetContinuousState(ctx.get_continuous_state_vector().CopyToVector())
+        for port in ("hand_pose", "hand_spatial_velocity"):
+            ball.GetInputPort(port).FixValue(fresh, ball.GetInputPort(port).Eval(ctx))
+        np.testing.assert_array_equal(ball.EvalTimeDerivatives(ctx).CopyToVector(),
+                                      ball.EvalTimeDerivatives(fresh).CopyToVector())
+        for port in ("contact_wrench_EE", "contact_flags"):
+            np.testing.assert_array_equal(ball.GetOutputPort(port).Eval(ctx), ball.GetOutputPort(port).Eval(fresh))
+        return ball.GetOutputPort("contact_wrench_EE").Eval(ctx).copy()
+
+    ball.GetInputPort("hand_pose").FixValue(ctx, FAR)
+    ball.GetInputPort("hand_spatial_velocity").FixValue(ctx, np.zeros(6))
+    ball.set_ball_state(ctx, [0.0, 0.0, 0.1], velocity=[0.1, 0.0, -1.0], omega=[0.0, 2.0, 0.0])
+    check()                                                   # in the floor, no hand
+    ball.set_ball_state(ctx, on_finger, velocity=[0.1, 0.0, -1.0], omega=[0.0, 2.0, 0.0])
+    assert not np.any(check())                                # state changed: flight
+    ball.GetInputPort("hand_pose").FixValue(ctx, pose_in)
+    w_static = check()                                        # pose alone changed: hand under the ball
+    assert ball.GetOutputPort("contact_flags").Eval(ctx)[1] == 1.0
+    ball.GetInputPort("hand_spatial_velocity").FixValue(ctx, [0, 0, 0, 0.5, 0, 0])
+    w_sliding = check()                                       # velocity alone changed: friction changes
+    assert not np.allclose(w_static, w_sliding)

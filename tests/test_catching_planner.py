@@ -87,6 +87,25 @@ def test_regressor_inverse_dynamics_matches_the_plant(robot):
     np.testing.assert_allclose(np.delete(dtheta, [0, 4]), 0.0, atol=1e-12)
 
 
+def test_transition_rows_and_scaling():
+    """The two smooth transition rows are |qdot_i(t_f)| - qdot_min, and what the solver sees is
+    each row divided by its limit (torques by tau_max of their joint, power by P_max)."""
+    s = default_settings()
+    m = FollowingMotion(s)
+    z = np.array([0.01, 0.012, -0.5, 0.05, 0.12, 35.0])
+    ev = m.evaluate(z)
+    c = ev["constraints"]
+    np.testing.assert_allclose(np.maximum(c["transition speed upper"], c["transition speed lower"]),
+                               np.abs(ev["qdot"][:, -1]) - s["qdot_min"], rtol=0, atol=1e-15)
+    sc = m.scaled_constraints(c)
+    N = m.N
+    np.testing.assert_allclose(sc["torque upper"][:N] * s["tau_max"][0], ev["tau"][0] - s["tau_max"][0], rtol=1e-12)
+    np.testing.assert_allclose(sc["torque upper"][N:] * s["tau_max"][1], ev["tau"][1] - s["tau_max"][1], rtol=1e-12)
+    np.testing.assert_allclose(sc["power"] * s["P_max"], c["power"], rtol=1e-12)
+    np.testing.assert_array_equal(sc["virtual joint lower"], c["virtual joint lower"])
+    np.testing.assert_allclose(m.constraint_vector(z, scaled=True), np.concatenate(list(sc.values())), rtol=0, atol=0)
+
+
 def test_batched_constraints_equal_row_by_row_evaluation():
     """The finite-difference Jacobian evaluates 13 decision vectors as one batch: rows with
     different t_f, gamma and p must not mix (broadcasting), so a batch equals B single rows."""
