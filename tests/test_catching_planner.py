@@ -177,6 +177,12 @@ def test_failed_plan_reports_status_and_violations():
 def test_bad_settings():
     with pytest.raises(ValueError, match="unknown"):
         plan_following_motion(gravity=9.81)
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="max_iterations"):
+            plan_following_motion(max_iterations=bad)
+    for bad in (0.0, -1e-6, 1.0, float("nan")):
+        with pytest.raises(ValueError, match="tolerance"):
+            plan_following_motion(tolerance=bad)
     with pytest.raises(ValueError, match="lower"):
         plan_following_motion(lower=[0, 0, 0, 0, 0.3, 15], upper=[0.015, 0.015, 2, 2, 0.25, 45])
 

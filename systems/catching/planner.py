@@ -27,6 +27,13 @@ process: the unscaled program with the |.| row needed 58.7 s in all (worst 36 s,
 with the split rows alone 99.5 s, with split and scaled rows 40.6 s (median 0.09 s per solve;
 the slow and failing cases are the fastest releases, which the robot cannot follow).
 
+Iteration limit. Each solver stops after ``max_iterations`` (default ``MAX_ITERATIONS`` = 200
+SNOPT major iterations, or IPOPT iterations; SNOPT first, IPOPT if SNOPT fails): the solved
+cases need 13-60 constraint evaluations, while the releases the robot cannot follow had
+wandered for 25-34 s through near-singular arm configurations (torques of 1e11 Nm) before
+reporting failure. On the 15 states above plus a release 5 % faster: 8.0 s in all, worst 2.1 s,
+the same 12 solved as without the limit (72 s, worst 34 s).
+
 The constraint Jacobian is formed by central differences of the (double-precision) constraint
 evaluation inside an AutoDiffXd-aware wrapper (the 13 evaluations as one batch,
 ``FollowingMotion.evaluate_batch``); the cost is evaluated in AutoDiffXd directly.
@@ -52,6 +59,8 @@ from systems.catching.robot import TABLE_I, CatchingRobot
 TABLE_II_LOWER = np.array([0.0, 0.0, -2.0, -2.0, 0.05, 15.0])
 TABLE_II_UPPER = np.array([0.015, 0.015, 2.0, 2.0, 0.25, 45.0])
 VARIABLES = ("p1", "p2", "p3", "p4", "t_f", "gamma")
+#: Iteration limit of each solver (SNOPT major iterations, IPOPT iterations); see the module doc.
+MAX_ITERATIONS = 200
 #: Example 3 of the paper.
 PAPER_EXAMPLE_3 = dict(objective=0.12, gamma=39.5, t_f=0.101, p=(0.013, 0.003, -0.57, 0.055))
 
@@ -253,7 +262,8 @@ def default_settings(**overrides) -> dict:
     """Table I values plus Table II bounds, with overrides."""
     s = dict(TABLE_I)
     s.update(lower=TABLE_II_LOWER.copy(), upper=TABLE_II_UPPER.copy(),
-             initial_guess=np.array([0.0075, 0.0075, 0.0, 0.0, 0.1, 30.0]), solver="snopt", tolerance=1e-6)
+             initial_guess=np.array([0.0075, 0.0075, 0.0, 0.0, 0.1, 30.0]), solver="snopt", tolerance=1e-6,
+             max_iterations=MAX_ITERATIONS)
     unknown = set(overrides) - set(s)
     if unknown:
         raise ValueError(f"unknown setting(s) {sorted(unknown)}; valid: {sorted(s)}")
@@ -266,6 +276,11 @@ def default_settings(**overrides) -> dict:
         raise ValueError(f"delta_gamma = {s['delta_gamma']!r} must be >= 0 and below the lower gamma bound")
     if int(s["N"]) < 3:
         raise ValueError(f"N = {s['N']!r} must be >= 3")
+    mi = s["max_iterations"]
+    if isinstance(mi, bool) or not isinstance(mi, (int, np.integer)) or mi < 1:
+        raise ValueError(f"max_iterations = {mi!r} must be an integer in [1, inf)")
+    if not (np.isfinite(s["tolerance"]) and 0 < s["tolerance"] < 1):
+        raise ValueError(f"tolerance = {s['tolerance']!r} must be in (0, 1)")
     return s
 
 
@@ -291,6 +306,9 @@ def plan_following_motion(**overrides) -> PlanResult:
         opts = SolverOptions()
         if name == "snopt":
             opts.SetOption(solver.solver_id(), "Major feasibility tolerance", 0.1 * float(s["tolerance"]))
+            opts.SetOption(solver.solver_id(), "Major iterations limit", int(s["max_iterations"]))
+        else:
+            opts.SetOption(solver.solver_id(), "max_iter", int(s["max_iterations"]))
         result, used = solver.Solve(prog, s["initial_guess"], opts), name
         if result.is_success():
             break
@@ -298,7 +316,7 @@ def plan_following_motion(**overrides) -> PlanResult:
         raise RuntimeError("neither SNOPT nor IPOPT is available in this Drake build")
     zs = result.GetSolution(z)
     ev = motion.evaluate(zs)
-    tol = 1e-6  # of each row's scale, the solver's feasibility tolerance
+    tol = float(s["tolerance"])  # of each row's scale (the solver is asked for a tenth of it)
     scaled = motion.scaled_constraints(ev["constraints"])
     violated = [f"{k}: max {np.max(v):.3g}" for k, v in ev["constraints"].items() if np.max(scaled[k]) > tol]
     success = bool(result.is_success()) and not violated
