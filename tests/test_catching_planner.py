@@ -143,9 +143,8 @@ def test_example3_plan_is_feasible_and_reports_its_objective(plan):
     limits do not bind and the optimum is 0.148 (gamma* = 36.3, t_f = 0.136 s)."""
     assert plan.success and plan.violated_constraints == []
     s = plan.settings
-    # rows hold to 1e-6 of their scale (the limit for torques and speeds: SNOPT feasibility tol)
-    assert np.all(np.abs(plan.tau) <= np.array(TABLE_I["tau_max"])[:, None] * (1 + 1e-6))
-    assert np.all(np.abs(plan.qdot) <= TABLE_I["qdot_max"] * (1 + 1e-6))
+    assert np.all(np.abs(plan.tau) <= np.array(TABLE_I["tau_max"])[:, None] + 1e-6)
+    assert np.all(np.abs(plan.qdot) <= TABLE_I["qdot_max"] + 1e-6)
     assert np.all(np.abs(plan.qdot[:, -1]) <= TABLE_I["qdot_min"] + 1e-6)
     assert np.all((plan.q3 >= -1e-6) & (plan.q3 <= TABLE_I["q3_max"] + 1e-6))  # SNOPT feasibility tol
     z = np.concatenate([plan.p, [plan.t_f, plan.gamma]])

@@ -19,8 +19,9 @@ qdot(t_f) - qdot_min <= 0, read for the joint speed; posed as the two smooth row
 -kappa gamma_min t_f with kappa of (21) (rho = 0.35). Bounds of Table II.
 
 Scaling. The solver sees every row divided by ``FollowingMotion.constraint_scales`` (the limit
-for torques, power and joint speeds, the squared arm length for the reach, 1 for angles and
-lengths), so that 1 Nm and 1 rad/s weigh alike in its feasibility measure; a row of the
+for torques, power and joint speeds along the motion, the squared arm length for the reach, 1
+for angles, lengths and the transition speeds, whose limit is 0.4 rad/s), so that 50 Nm of
+torque no longer outweighs 1 rad/s of speed in its feasibility measure; a row of the
 returned plan counts as violated when it exceeds ``tolerance`` times its scale (1e-6 of the
 limit). Measured on 15 release states around Example 3 (speed -6 ... +3 %, angle +-0.02 rad), one
 process: the unscaled program with the |.| row needed 58.7 s in all (worst 36 s, 12 solved),

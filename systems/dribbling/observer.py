@@ -47,9 +47,9 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from systems._validation import require_positive, require_range
-from systems.vec3 import cross
 from systems.dribbling.ball import BallParams
 from systems.dribbling.hand import HAND_STATE_SIZE
+from systems.vec3 import cross
 
 OBSERVER_PERIOD = 1e-3
 
