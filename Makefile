@@ -24,7 +24,7 @@ test: install-test
 	$(BIN)/python -m pytest -q
 
 benchmarks: install
-	$(BIN)/python benchmarks/dribbling_1dof.py
+	for b in benchmarks/*.py; do echo "== $$b"; MPLBACKEND=Agg $(BIN)/python $$b || exit 1; done
 
 clean:
 	rm -rf $(OUT) .pytest_cache
