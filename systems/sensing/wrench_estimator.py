@@ -50,7 +50,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems._validation import require_positive
 from systems.sensing.acceleration_observer import make_private_plant
-from systems.vec3 import cross as _cross
+from systems.vec3 import cross
 
 
 @dataclass(frozen=True)
@@ -162,16 +162,16 @@ class ContactWrenchEstimator(LeafSystem):
         alpha = A[:3] + bias.rotational()
         a_Bo = A[3:] + bias.translational()
         r = R_WB @ self._c_B                        # Bo -> C, in W
-        a_C = a_Bo + _cross(alpha, r) + _cross(w, _cross(w, r))
+        a_C = a_Bo + cross(alpha, r) + cross(w, cross(w, r))
         Ic = R_WB @ self._Ic_B @ R_WB.T
         f_lg = self._m * (self._g - a_C)
         r_S = R_WB @ (self._c_B - self._p_BS)       # So -> C, in W
-        m_lg = _cross(r_S, f_lg) - (Ic @ alpha + _cross(w, Ic @ w))
+        m_lg = cross(r_S, f_lg) - (Ic @ alpha + cross(w, Ic @ w))
         R_WS = R_WB @ self._R_BS
         load_S = np.concatenate([R_WS.T @ f_lg, R_WS.T @ m_lg])
         ext_S = np.asarray(wrench_S, float) - load_S                      # (79), in {S} about So
         f_B = self._R_BS @ ext_S[:3]
-        m_B = self._R_BS @ ext_S[3:] + _cross(self._p_BS, f_B)         # about the EE origin
+        m_B = self._R_BS @ ext_S[3:] + cross(self._p_BS, f_B)         # about the EE origin
         tau = J[:3].T @ (R_WB @ m_B) + J[3:].T @ (R_WB @ f_B)             # (83)
         return np.concatenate([f_B, m_B]), tau, load_S
 
