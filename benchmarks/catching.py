@@ -39,7 +39,7 @@ def main():
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    from diagrams.catch_monte_carlo import Uncertainty, _trial
+    from diagrams.catching.monte_carlo import Uncertainty, _trial
     from systems.catching.planner import plan_following_motion
     from systems.catching.robot import TABLE_I
 
@@ -58,7 +58,7 @@ def main():
             _trial(("e", int(s), unc, engine))
         rate[engine] = n / (time.perf_counter() - t0)
 
-    from diagrams.throw_and_catch import plan_throw_and_catch, run_throw_and_catch
+    from diagrams.catching.throw_and_catch import plan_throw_and_catch, run_throw_and_catch
 
     t0 = time.perf_counter()
     tc_plan = plan_throw_and_catch()

@@ -25,8 +25,8 @@ def main():
     parser.add_argument("--quick", action="store_true", help="shorter runs (smoke test)")
     args = parser.parse_args()
 
-    from diagrams.dribbling_1dof import FIG20_SCENARIO, simulate_dribbling_1dof
-    from systems.dribbling.ball import BallParams
+    from diagrams.dribbling.one_dof import FIG20_SCENARIO, simulate_dribbling_1dof
+    from systems.dribbling.ball1d import BallParams
     from systems.dribbling.cycle import poincare_eigenvalues, stability_region
     from systems.dribbling.hand import HandParams
 

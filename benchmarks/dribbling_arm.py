@@ -1,6 +1,6 @@
 """Speed figures of the 6-DoF dribbling issue (printed, not asserted), measured in one run:
 
-1. Real-time factor of the full diagram (``diagrams.dribbling_arm.simulate_dribbling_arm``:
+1. Real-time factor of the full diagram (``diagrams.dribbling.arm.simulate_dribbling_arm``:
    flexible-joint LWR, Ball6D, wrist sensor, acceleration observer, wrench estimator, ball
    observer, dribbling and impedance controllers, 1 ms logging; target >= 1x on one core) and,
    with the same integrator settings, of the bare arm (``ElasticJointArm`` holding its static
@@ -27,9 +27,9 @@ def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from diagrams.dribbling_arm import NOMINAL_POSTURE
+    from diagrams.dribbling.arm import NOMINAL_POSTURE
     from systems.elastic.arm import ElasticJointArm, lwr_arm_params
-    from systems.simulation import make_simulator
+    from systems.common.simulation import make_simulator
 
     b = DiagramBuilder()
     arm = ElasticJointArm(lwr_arm_params(), builder=b)
@@ -50,8 +50,8 @@ def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
 
 def tick_costs(n: int = 300) -> dict:
     """Median cost [us] per call of each component's 1 kHz work on a context of the full diagram."""
-    from diagrams.dribbling_arm import simulate_dribbling_arm  # noqa: F401  (imports warm)
-    import diagrams.dribbling_arm as D
+    from diagrams.dribbling.arm import simulate_dribbling_arm  # noqa: F401  (imports warm)
+    import diagrams.dribbling.arm as D
 
     out = {}
     # build the diagram through the runner's own code by a very short simulation, keeping it
@@ -95,7 +95,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
-    from diagrams.dribbling_arm import simulate_dribbling_arm, simulate_dribbling_planar
+    from diagrams.dribbling.arm import simulate_dribbling_arm, simulate_dribbling_planar
 
     T = 1.0 if args.quick else 3.0
     r = simulate_dribbling_arm(duration=T)

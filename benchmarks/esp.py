@@ -23,7 +23,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
-    from diagrams import esp_experiments as X
+    from diagrams.esp import experiments as X
     from systems.elastic.arm import ElasticJointArm, hasy_arm_params
     from systems.elastic.baselines import TomeiMotorPD
     from systems.elastic.esp import PAPER_K_P, EspController, ModalDamping

@@ -4,7 +4,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from systems.sensing import AccelerationObserver, AccelerationObserverParams
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 from tests._arm_rig import Q, build_rig
 
 N = 7
@@ -105,7 +105,7 @@ def test_ee_acceleration_is_eq_76():
     pc = plant.GetMyContextFromRoot(ctx)
     vdot = plant.get_generalized_acceleration_output_port().Eval(pc)
     A = plant.EvalBodySpatialAccelerationInWorld(pc, plant.GetBodyByName("hand"))
-    np.testing.assert_allclose(obs.ee_acceleration(q, v, vdot), np.concatenate([A.translational(), A.rotational()]),
+    np.testing.assert_allclose(obs.ee_acceleration(q, v, vdot), np.concatenate([A.rotational(), A.translational()]),
                                rtol=1e-9, atol=1e-8)
 
 

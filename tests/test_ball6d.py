@@ -4,9 +4,10 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from systems.dribbling.ball import BallParams, Ball6D, cylindrical_coordinates, pose_vector
+from systems.common.poses import pose_vector
+from systems.dribbling.ball6d import Ball6D, Ball6DParams, cylindrical_coordinates
 from systems.dribbling.contact import ContactParams, FingerParams, ball_position_from_wrench, finger_stiffness
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 
 FAR = pose_vector([10.0, 10.0, 10.0], np.eye(3))
 # hand facing up (x_EE = +z_W), fingers along -x_W: a tray under the ball
@@ -15,7 +16,7 @@ R_UP = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
 
 def build(pose=FAR, twist=np.zeros(6), contact=None):
     b = DiagramBuilder()
-    ball = b.AddSystem(Ball6D(BallParams(), contact))
+    ball = b.AddSystem(Ball6D(Ball6DParams(), contact))
     src = b.AddSystem(ConstantVectorSource(np.asarray(pose, float)))
     vel = b.AddSystem(ConstantVectorSource(np.asarray(twist, float)))
     b.Connect(src.get_output_port(), ball.GetInputPort("hand_pose"))
@@ -46,7 +47,7 @@ def test_free_flight_parabola_and_spin_quaternion():
     t = 0.6
     sim.AdvanceTo(t)
     x = ball.GetOutputPort("ball_state").Eval(ball_ctx(ball, sim))
-    g = BallParams().g
+    g = Ball6DParams().g
     assert np.allclose(x[:3], [0.1 + 1.0 * t, 0.2 - 0.5 * t, 3.0 + 2.0 * t - 0.5 * g * t * t], atol=1e-7)
     assert np.allclose(x[10:13], w)
     # constant world angular velocity: xi(t) = exp(w t / 2) (x) xi0 (axis-angle closed form)
@@ -65,7 +66,7 @@ def test_floor_bounce_rolls_without_slipping():
     ball.set_ball_state(ball_ctx(ball, sim), [0.0, 0.0, 0.6], velocity=[1.5, 0.0, 0.0])
     sim.AdvanceTo(0.5)
     x = ball.GetOutputPort("ball_state").Eval(ball_ctx(ball, sim))
-    r = BallParams().r_B
+    r = Ball6DParams().r_B
     assert x[7] == pytest.approx(1.5 / (1 + 2 / 3), rel=1e-3)
     assert x[7] - r * x[11] == pytest.approx(0.0, abs=1e-4)  # v_x + (omega x r_cp)_x = v_x - r omega_y
 
@@ -74,7 +75,7 @@ def test_floor_restitution_follows_hunt_crossley():
     """Vertical drop: rebound speed ratio ~ 1 - 2 D v / (3 K) (Hunt and Crossley) for (7)."""
     ball, sim = build()
     ctx = ball_ctx(ball, sim)
-    r, g = BallParams().r_B, BallParams().g
+    r, g = Ball6DParams().r_B, Ball6DParams().g
     h0 = 1.0
     ball.set_ball_state(ctx, [0.0, 0.0, r + h0])
     apex = 0.0
@@ -92,7 +93,7 @@ def test_ball_rests_on_upward_hand_at_spring_equilibrium():
     """Static hand contact (14): d = m g / K(z_F); the wrench on the hand is -m g x_EE at r_C and
     (64)-(65) recover the ball centre from it."""
     fp = FingerParams()
-    r = BallParams().r_B
+    r = Ball6DParams().r_B
     p_WE = np.array([0.0, 0.0, 0.5])
     ball, sim = build(pose_vector(p_WE, R_UP))
     z_F = 0.15
@@ -103,7 +104,7 @@ def test_ball_rests_on_upward_hand_at_spring_equilibrium():
     sim.AdvanceTo(4.0)  # undamped finger: drive to rest by reading the average over a period
     # without damping the ball oscillates about the equilibrium; integrate and average
     K = float(finger_stiffness(z_F, fp))
-    m, g = BallParams().m_B, BallParams().g
+    m, g = Ball6DParams().m_B, Ball6DParams().g
     zs = []
     for t in np.linspace(4.0, 4.0 + 2 * np.pi * np.sqrt(m / K), 400, endpoint=False):
         sim.AdvanceTo(t)
@@ -124,8 +125,8 @@ def test_energy_conserved_on_undamped_finger_without_floor():
     """No damping in the hand (Sec. II-B3): a ball bouncing on the finger spring (no
     tangential motion) keeps m g z + m v^2 / 2 + K d^2 / 2 constant."""
     fp = FingerParams()
-    r = BallParams().r_B
-    m, g = BallParams().m_B, BallParams().g
+    r = Ball6DParams().r_B
+    m, g = Ball6DParams().m_B, Ball6DParams().g
     p_WE = np.array([0.0, 0.0, 0.5])
     ball, sim = build(pose_vector(p_WE, R_UP))
     z_F = 0.2
@@ -148,7 +149,7 @@ def test_energy_conserved_on_undamped_finger_without_floor():
 def test_spatial_force_output_matches_wrench():
     from pydrake.multibody.plant import MultibodyPlant
     fp = FingerParams()
-    r = BallParams().r_B
+    r = Ball6DParams().r_B
     ball = Ball6D(hand_body_index=MultibodyPlant(0.0).world_body().index())
     ctx = ball.CreateDefaultContext()
     p_WE = np.array([0.2, -0.1, 0.5])
@@ -170,7 +171,7 @@ def test_bad_input_rejected():
     with pytest.raises(ValueError, match="contact"):
         Ball6D(contact=3)
     with pytest.raises(ValueError, match="inertia_factor"):
-        Ball6D(inertia_factor=0.0)
+        Ball6DParams(inertia_factor=0.0)
     ball = Ball6D()
     ctx = ball.CreateDefaultContext()
     with pytest.raises(ValueError, match="position"):
@@ -182,9 +183,9 @@ def test_bad_input_rejected():
 def test_contact_cache_follows_state_and_inputs():
     """The contact laws are cached per context: after a change of the state or of either input
     alone, the derivatives and outputs equal those of a fresh context with the same values."""
-    ball = Ball6D(BallParams())
+    ball = Ball6D(Ball6DParams())
     ctx = ball.CreateDefaultContext()
-    fp, r = FingerParams(), BallParams().r_B
+    fp, r = FingerParams(), Ball6DParams().r_B
     p_WE = np.array([0.0, 0.0, 0.5])
     pose_in = pose_vector(p_WE, R_UP)  # tray at z = 0.5 m
     on_finger = p_WE + R_UP @ np.array([fp.delta_x + r - 0.01, 0.0, fp.delta_z + 0.15])  # 1 cm deflection

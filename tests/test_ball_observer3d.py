@@ -5,10 +5,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from systems.dribbling.ball import BallParams, Ball6D, pose_vector
+from systems.common.poses import pose_vector
+from systems.dribbling.ball1d import BallParams
+from systems.dribbling.ball6d import Ball6D, Ball6DParams
 from systems.dribbling.contact import FingerParams, finger_contact, finger_stiffness
-from systems.dribbling.observer import BallObserver3D, BallObserver3DParams, ObserverGains
-from systems.simulation import make_simulator
+from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+from systems.common.simulation import make_simulator
 
 R_UP = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
 
@@ -16,7 +18,7 @@ R_UP = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
 def test_converges_on_a_ball_resting_in_the_hand():
     """Static ball on an upward hand: the wrench is -m g x_EE at r_C. From a 3 cm / 0.5 m/s
     error the sliding mode reaches the true centre (to 1e-6 m) and zero velocity."""
-    ball, fp = BallParams(), FingerParams()
+    ball, fp = Ball6DParams(), FingerParams()
     m, g, r = ball.m_B, ball.g, ball.r_B
     p_WE = np.array([0.1, 0.2, 0.4])
     z_F = 0.15
@@ -34,7 +36,7 @@ def test_converges_on_a_ball_resting_in_the_hand():
     obs.GetInputPort("contact_wrench_EE").FixValue(ctx, wrench)
     obs.GetInputPort("hand_pose").FixValue(ctx, pose_vector(p_WE, R_UP))
     sim = Simulator(obs, ctx)
-    bound = obs.gains.convergence_time(ball.with_(K_H=float(finger_stiffness(fp.nominal_contact, fp))), 0.05, 3.0)
+    bound = obs.gains.convergence_time(BallParams(m_B=ball.m_B, r_B=ball.r_B, g=ball.g, K_H=float(finger_stiffness(fp.nominal_contact, fp))), 0.05, 3.0)
     sim.AdvanceTo(1.0)
     est = obs.GetOutputPort("ball_state_estimate").Eval(ctx)
     assert np.allclose(est[:3], c_W, atol=1e-6)
@@ -61,7 +63,7 @@ def _ball_far_from_hand(ball):
 def test_flight_prediction_matches_ball6d_including_floor_bounce():
     """No hand contact: the observer's prediction (free flight + the shared Hunt-Crossley floor
     law) follows the simulated Ball6D drop, vertical and horizontal (no spin), to < 1 mm."""
-    ball = BallParams()
+    ball = Ball6DParams()
     b, plant, far, zero6 = _ball_far_from_hand(ball)
     x0, v0 = np.array([0.0, 0.5, 1.0]), np.array([0.0, 0.0, -1.0])
     obs = b.AddSystem(BallObserver3D(ball, initial_estimate=(x0, v0)))
@@ -105,7 +107,7 @@ def test_bad_constructor_arguments():
 
 def test_weak_contact_corrects_only_the_vertical_channel():
     """Below lateral_threshold the horizontal estimate is left to the model (documented)."""
-    ball, fp = BallParams(), FingerParams()
+    ball, fp = Ball6DParams(), FingerParams()
     m, g, r = ball.m_B, ball.g, ball.r_B
     p_WE = np.array([0.1, 0.2, 0.4])
     K = float(finger_stiffness(0.15, fp))
@@ -130,7 +132,7 @@ def test_floor_bounce_with_spin_against_ball6d(spin_model):
     """A spinning ball bouncing on the floor (Ball6D with LuGre friction) and the observer's
     prediction (ideal rolling: v+ = v- - k/(1+k) v_c, k = 2/3): the horizontal velocity after
     the bounce agrees to 3 % of the change with the spin model; without it the change is missed."""
-    ball = BallParams()
+    ball = Ball6DParams()
     b, plant, far, zero6 = _ball_far_from_hand(ball)
     obs = b.AddSystem(BallObserver3D(ball, params=BallObserver3DParams(spin_model=spin_model)))
     b.Connect(plant.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))

@@ -6,7 +6,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from systems.catching.ballistic import BallisticPath
 from systems.catching.motion_generator import EndEffectorMotionGenerator, initial_end_effector_state
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 
 PATH = BallisticPath(u_r=0.1, w_r=0.2, nu_r=3.5, alpha_r=np.radians(50), t_r=-0.35)
 

@@ -7,7 +7,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import PDPlus, TomeiMotorPD, spd_matrix
 from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource, SinusoidTrajectory
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 
 Q_D = np.array([0.3, 0.9, -0.2, 1.0, 0.2])
 

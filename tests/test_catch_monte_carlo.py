@@ -4,10 +4,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from diagrams.catch_monte_carlo import (
+from diagrams.catching.monte_carlo import (
     MOTIONS,
     SETS,
-    AccelerationProfile,
     Uncertainty,
     _trial,
     relative_events,
@@ -16,6 +15,7 @@ from diagrams.catch_monte_carlo import (
     run_success_rates,
     table_iii_markdown,
 )
+from systems.disturbances import AccelerationProfile
 
 
 @pytest.fixture(scope="module")
@@ -95,8 +95,8 @@ def test_bad_input(kw, exc):
 def test_full_route_reproducible_and_nominal_catch_succeeds():
     """The full diagram per trial (throw, flight, catch under U1 and U3): the same seed gives
     the same outcomes and final ball positions; without perturbation the set-e catch succeeds."""
-    from diagrams.catch_monte_carlo import full_route_plan, full_route_wall_height
-    from diagrams.throw_and_catch import run_throw_and_catch
+    from diagrams.catching.monte_carlo import full_route_plan, full_route_wall_height
+    from diagrams.catching.throw_and_catch import run_throw_and_catch
 
     a = run_success_rates(sets=("e",), trials=2, route="full", seed=3)
     b = run_success_rates(sets=("e",), trials=2, route="full", seed=3)

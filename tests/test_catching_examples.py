@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from diagrams.catching_examples import fig7, fig8, fig11, fig15
-from diagrams.__main__ import main
+from diagrams.catching.figures import fig7, fig8, fig11, fig15
+from diagrams.cli import main
 from systems.catching.zeno import zeno_time_max
 
 
@@ -42,7 +42,7 @@ def test_catch_theory_cli(tmp_path):
 
 @pytest.fixture(scope="module")
 def example2_runs():
-    from diagrams.catching_examples import example2
+    from diagrams.catching.examples import example2
 
     return {s: example2(s) for s in ("0", "a", "b", "c", "d")}
 
@@ -51,7 +51,7 @@ def test_example2_flight_matches_kinematics(example2_runs):
     """Before the first impact, h(t) of the MultibodyPlant simulation equals the kinematic
     route: the cube on its parabola (spinning at a constant rate) against the reference plate
     motion from the motion generator (17)-(18)."""
-    from diagrams.catching_examples import EXAMPLE2, EXAMPLE2_SCENARIOS, _example2_path
+    from diagrams.catching.examples import EXAMPLE2, EXAMPLE2_SCENARIOS, _example2_path
 
     E = EXAMPLE2
     path = _example2_path(E["nu_O"], E["alpha0"])

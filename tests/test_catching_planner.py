@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.primitives import ConstantVectorSource
 
 from systems.catching.motion_generator import EndEffectorMotionGenerator
 from systems.catching.planner import (
@@ -17,7 +17,7 @@ from systems.catching.planner import (
 )
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.zeno import kappa
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 
 
 @pytest.fixture(scope="module")
@@ -190,7 +190,7 @@ def test_catch_planner_system_replans_warm_started(plan):
     """The LeafSystem plans at initialisation, keeps the plan while the estimate is unchanged,
     and re-plans (warm-started) when the release estimate changes."""
     from systems.catching.planner import CatchPlanner
-    from systems.simulation import make_simulator
+    from systems.common.simulation import make_simulator
 
     T = TABLE_I
     cp = CatchPlanner(period=0.01)

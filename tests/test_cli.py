@@ -5,7 +5,7 @@ import sys
 import numpy as np
 import pytest
 
-from diagrams.__main__ import main
+from diagrams.cli import main
 
 
 def test_help_lists_subcommands():
@@ -29,7 +29,7 @@ def test_bad_cli_arguments(tmp_path):
 
 
 def test_fig19_eps_delta(tmp_path):
-    from diagrams.dribbling_figures import fig19
+    from diagrams.dribbling.figures import fig19
 
     r = fig19(tmp_path)
     assert r["max_forward_norm"] == pytest.approx(r["eps"], rel=1e-3)  # B_I touches the border of B_III
@@ -38,7 +38,7 @@ def test_fig19_eps_delta(tmp_path):
 
 
 def test_fig17_same_energy(tmp_path):
-    from diagrams.dribbling_figures import fig17
+    from diagrams.dribbling.figures import fig17
 
     r = fig17(tmp_path)
     c_soft, c_stiff = r["cycles"]
@@ -52,8 +52,8 @@ def test_fig17_same_energy(tmp_path):
 def test_html_replay(tmp_path, monkeypatch):
     """Meshcat needs its localhost server; only that is allowed (no package downloads)."""
     monkeypatch.setenv("DRAKE_ALLOW_NETWORK", "meshcat")
-    from diagrams.dribbling_1dof import FIG20_SCENARIO, simulate_dribbling_1dof
-    from diagrams.replay import dribbling_1dof_replay
+    from diagrams.dribbling.one_dof import FIG20_SCENARIO, simulate_dribbling_1dof
+    from diagrams.dribbling.replay import dribbling_1dof_replay
 
     res = simulate_dribbling_1dof(**dict(FIG20_SCENARIO, duration=0.5))
     try:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from systems.dribbling.ball import BallParams, add_ball_and_hand
+from systems.dribbling.ball1d import BallParams, add_ball_and_hand
 from systems.dribbling.cycle import (
     CONDITIONS,
     NoCycleError,
@@ -19,7 +19,7 @@ from systems.dribbling.cycle import (
     stability_region,
 )
 from systems.dribbling.hand import HandParams
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 
 BALL = BallParams(K_H=200.0)
 HAND = HandParams(A=0.17, z0=0.6, T=0.52)  # the Fig. 11 / Fig. 20 hand
@@ -197,7 +197,7 @@ def test_result_conveniences():
 def test_coexisting_orbits_limit_cycle_returns_the_attracting_one():
     """For the Fig. 11 hand at K_H = 500 an unstable orbit (reached by continuation from
     K_H = 200) coexists with the attracting one; limit_cycle returns the attracting one."""
-    from systems.dribbling.poincare import limit_cycle
+    from systems.dribbling.cycle.poincare import limit_cycle
 
     b500 = BallParams(K_H=500.0)
     prev = poincare_eigenvalues(BALL, HAND)

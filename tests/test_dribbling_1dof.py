@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from diagrams.dribbling_1dof import FIG20_SCENARIO, simulate_dribbling_1dof
-from systems.dribbling.ball import BallParams, BallPhase
+from diagrams.dribbling.one_dof import FIG20_SCENARIO, simulate_dribbling_1dof
+from systems.dribbling.ball1d import BallParams, BallPhase
 from systems.dribbling.cycle import analytic_cycle, energy_terms
 from systems.dribbling.hand import HandParams
-from systems.dribbling.observer import ObserverGains
+from systems.dribbling.observer1d import ObserverGains
 
 
 @pytest.fixture(scope="module")

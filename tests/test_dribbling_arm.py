@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from diagrams.dribbling_arm import observer_errors, simulate_dribbling_planar
+from diagrams.dribbling.arm import observer_errors, simulate_dribbling_planar
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +62,7 @@ def test_hand_urdf_matches_the_contact_model():
 
 @pytest.fixture(scope="module")
 def arm_run():
-    from diagrams.dribbling_arm import simulate_dribbling_arm
+    from diagrams.dribbling.arm import simulate_dribbling_arm
 
     return simulate_dribbling_arm(duration=2.0)
 
@@ -88,7 +88,7 @@ def test_full_arm_diagram_dribbles_from_force_only(arm_run):
 
 
 def test_arm_diagram_rejects_bad_input():
-    from diagrams.dribbling_arm import simulate_dribbling_arm
+    from diagrams.dribbling.arm import simulate_dribbling_arm
 
     with pytest.raises(ValueError, match="duration"):
         simulate_dribbling_arm(duration=-1.0)
@@ -107,7 +107,7 @@ def test_full_arm_dribbles_30_s_and_follows_a_setpoint_change():
     """Issue acceptance: the full diagram dribbles >= 30 s from force sensing only (no ball state
     reaches the controller), with the observer within a stated error, and follows the online
     set-point change of Fig. 35 (45 deg in phi_B, 7 cm in d_B at t = 12 s). About 75 s."""
-    from diagrams.dribbling_arm import simulate_dribbling_arm
+    from diagrams.dribbling.arm import simulate_dribbling_arm
 
     r = simulate_dribbling_arm(duration=30.0, setpoints=[(0.0, 0.0, 0.6), (12.0, np.radians(45.0), 0.67)])
     assert not r.ball_lost and r.t[-1] == pytest.approx(30.0, abs=2e-3)

@@ -4,8 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from systems.dribbling.ball import pose_from_vector
-from systems.dribbling.contact import FingerParams
+from systems.common.poses import pose_from_vector
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, hand_rotation
 from systems.dribbling.hand import HandParams, hand_state
 

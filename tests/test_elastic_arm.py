@@ -6,7 +6,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from systems.elastic.arm import ArmParams, ElasticJointArm, HASY_TORQUE_LIMITS, hasy_arm_params
 from systems.elastic.springs import LinearSpring, floating_spring_joint
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 
 Q = np.array([0.2, 0.8, -0.3, 0.9, 0.1])
 
@@ -130,7 +130,7 @@ def test_model_loading_never_reaches_drake_models():
 
     from pydrake.multibody.plant import MultibodyPlant
 
-    from systems.models import make_parser
+    from systems.common.models import make_parser
 
     assert os.environ["DRAKE_ALLOW_NETWORK"] == "none"
     parser = make_parser(MultibodyPlant(0.0))

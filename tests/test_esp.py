@@ -10,7 +10,7 @@ from systems.elastic.baselines import PDPlus
 from systems.elastic.esp import ConstantDamping, EspController, EtaSolverError, ModalDamping
 from systems.elastic.springs import LinearSpring
 from systems.elastic.trajectory import DesiredTrajectorySource, SinusoidTrajectory
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 
 Q_D = np.array([0.3, 0.9, -0.2, 1.0, 0.2])
 TRAJ = SinusoidTrajectory(Q_D, 0.15, 2.5)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from diagrams.esp_experiments import (
+from diagrams.esp.experiments import (
     PAPER_TRACKING_SPEEDS_DEG,
     ImpactParams,
     run_disturbance_experiment,

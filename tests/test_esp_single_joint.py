@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from diagrams.esp_single_joint import M_JOINT, simulate_single_joint
+from diagrams.esp.single_joint import M_JOINT, simulate_single_joint
 from systems.elastic.gains import B_DEFAULT, K_P_DEFAULT, fl_reference_gains
 from systems.elastic.trajectory import SinusoidTrajectory
 

@@ -7,7 +7,7 @@ import pytest
 from pydrake.multibody.math import SpatialForce
 
 from systems.sensing import ForceSensorParams, WristForceTorqueSensor
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
 from tests._arm_rig import Q, build_rig, hand_force, hand_mass, newton_euler_reading
 
 

@@ -1,5 +1,4 @@
 """The notebooks run from top to bottom (coarse grids: NOTEBOOK_FAST=1)."""
-import os
 from pathlib import Path
 
 import pytest

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from systems.dribbling.ball import BallParams
-from systems.dribbling.observer import (
+from systems.dribbling.ball1d import BallParams
+from systems.dribbling.observer1d import (
     CONTACT,
     FLIGHT,
     ObserverGains,

@@ -2,10 +2,9 @@
 import numpy as np
 import pytest
 
-from diagrams.observer_study import Q01, Q02, plot_observer_study, run_observer_study
+from diagrams.dribbling.observer_study import Q01, Q02, plot_observer_study, run_observer_study
 from systems.control import CartesianImpedanceController
 from systems.elastic.arm import lwr_arm_params
-from pydrake.multibody.tree import JacobianWrtVariable
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from diagrams.throw_and_catch import (
+from diagrams.catching.throw_and_catch import (
     BallContact,
     calibrate_dissipation,
     measure_restitution,

@@ -1,7 +1,7 @@
-"""systems.vec3.cross against numpy.cross, and the algebra of the cross product."""
+"""systems.common.vec3.cross against numpy.cross, and the algebra of the cross product."""
 import numpy as np
 
-from systems.vec3 import cross
+from systems.common.vec3 import cross
 
 
 def test_cross_equals_numpy_and_is_anticommutative():

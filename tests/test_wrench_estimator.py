@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from systems.sensing import AccelerationObserver, ContactWrenchEstimator, HandLoad
-from systems.simulation import make_simulator
+from systems.sensing import ContactWrenchEstimator, HandLoad
 from tests._arm_rig import Q, build_rig, hand_com, hand_force, hand_mass
 
 N = 7
@@ -70,7 +69,7 @@ def test_static_no_contact_is_zero_and_model_error(rig, est):
 def test_with_observer_in_closed_loop():
     """Constant push on the moving arm: sensor (500 Hz lag) + observer (k_O = 50) + estimator
     recover the push within a fraction of its size once the lag and observer transients decay."""
-    from diagrams.observer_study import Q02, run_observer_study
+    from diagrams.dribbling.observer_study import Q02, run_observer_study
     r = run_observer_study(q0=Q02, k_O=50.0, compensate=True, duration=0.03, pulse=(15.0, -5.0, 8.0, 0, 0, 0),
                            pulse_window=(0.005, 0.1))
     sel = r.t >= 0.015

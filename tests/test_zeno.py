@@ -1,8 +1,8 @@
 """Zeno theory (20)-(30) and the hybrid bouncing ball (3)-(8) against simulation."""
 import numpy as np
 import pytest
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
 
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.zeno import (
@@ -15,32 +15,17 @@ from systems.catching.zeno import (
     uzas_holds,
     zeno_time_max,
 )
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
+from systems.disturbances import AccelerationPattern
 
 RHO, GMIN, GMAX = 0.35, 20.0, 30.0
-
-
-class _Pattern(LeafSystem):
-    """gamma = p(nu) (most unstable, Fig. 6) or a fast sine between the bounds; bounds switch at t_s."""
-
-    def __init__(self, b1, b2, t_s, kind="unstable", freq=200.0):
-        super().__init__()
-        self.b1, self.b2, self.t_s, self.kind, self.freq = b1, b2, t_s, kind, freq
-        self.x = self.DeclareVectorInputPort("x", 2)
-        self.DeclareVectorOutputPort("gamma", 1, self._calc)
-
-    def _calc(self, c, o):
-        lo, hi = self.b1 if c.get_time() < self.t_s else self.b2
-        if self.kind == "unstable":
-            o.SetAtIndex(0, hi if self.x.Eval(c)[1] <= 0 else lo)
-        else:
-            o.SetAtIndex(0, lo + (hi - lo) * 0.5 * (1 + np.sin(2 * np.pi * self.freq * c.get_time())))
 
 
 def _sim(x0, rho, b1, b2=None, t_s=np.inf, kind="unstable", T=1.0, dt=2e-4):
     b = DiagramBuilder()
     ball = b.AddSystem(RelativeBouncingBall(rho))
-    g = b.AddSystem(_Pattern(b1, b2 or b1, t_s, kind))
+    b2 = b2 or b1
+    g = b.AddSystem(AccelerationPattern(lambda t: b1 if t < t_s else b2, kind, freq=200.0))
     b.Connect(ball.get_output_port(0), g.get_input_port(0))
     b.Connect(g.get_output_port(0), ball.get_input_port(0))
     log = LogVectorOutput(ball.get_output_port(0), b, dt)

@@ -1,6 +1,5 @@
 """Generates hasy_arm_5dof.urdf (run: python urdf/make_hasy_arm_5dof.py). The numbers and
 their reasoning are documented in urdf/README.md; the generated URDF is committed."""
-import numpy as np
 
 def cyl(m, r, l):  # solid cylinder along its z axis
     return (m*(3*r*r+l*l)/12, m*(3*r*r+l*l)/12, 0.5*m*r*r)

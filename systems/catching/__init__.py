@@ -2,12 +2,13 @@
 Stabilization Problem", IEEE T-RO 2018.
 
 Modules:
-    zeno          -- UZAS condition, Lyapunov function, rebound bound, maximal Zeno time (20)-(30)
-    relative_ball -- RelativeBouncingBall, the hybrid system (3)-(8) with Zeno completion
-    ballistic     -- BallisticPath, the flight-path parameterisation (9)-(16)
+    zeno             -- UZAS condition, Lyapunov function, rebound bound, maximal Zeno time (20)-(30),
+                        closed-form most-unstable flow
+    relative_ball    -- RelativeBouncingBall, the hybrid system (3)-(8) with Zeno completion
+    ballistic        -- BallisticPath, the flight-path parameterisation (9)-(16)
     motion_generator -- EndEffectorMotionGenerator, the dynamical system (17)-(18)
-
-    (closed-form most-unstable flow in zeno.most_unstable_flow)
-
-In progress (issue 4): 2-DoF robot, planner, phases, throw-and-catch, Monte Carlo.
+    robot            -- the 2-DoF catching robot (Table I): augmented kinematics (36)-(39),
+                        inverse dynamics (35) from identified base parameters
+    planner          -- plan_following_motion (42) with MathematicalProgram, CatchPlanner system
+    phases           -- P1, P2, P4 (43) as DirectCollocation programs on the plant
 """

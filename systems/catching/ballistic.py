@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems._validation import require_finite, require_positive, require_range
+from systems.common.validation import require_finite, require_positive, require_range
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, ContinuousStateIndex, LeafSystem
 
-from systems._validation import require_range
+from systems.common.validation import require_range
 from systems.catching.ballistic import BallisticPath
 
 

@@ -33,11 +33,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.planning import DirectCollocation
-from pydrake.solvers import IpoptSolver, SnoptSolver
 from pydrake.trajectories import PiecewisePolynomial
 
-from systems._validation import require_positive
+from systems.common.validation import require_positive
 from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.common.solvers import solve_with_fallback
 
 #: Rest position [rad] at the start of P1/P2 and the end of P4 (box bottom horizontal, open up).
 REST_POSITION = np.array([np.pi / 3, -np.pi / 3])
@@ -191,17 +191,7 @@ def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GA
                     np.hstack([guess.derivative(1).value(t) for t in knots])])
     dircol.SetInitialTrajectory(PiecewisePolynomial(), PiecewisePolynomial.FirstOrderHold(knots, xg))
 
-    order = ["snopt", "ipopt"] if solver == "snopt" else ["ipopt", "snopt"]
-    result, used = None, None
-    for name in order:
-        slv = SnoptSolver() if name == "snopt" else IpoptSolver()
-        if not (slv.available() and slv.enabled()):
-            continue
-        result, used = slv.Solve(prog), name
-        if result.is_success():
-            break
-    if result is None:
-        raise RuntimeError("neither SNOPT nor IPOPT is available in this Drake build")
+    result, used = solve_with_fallback(prog, prefer=solver)
     t = dircol.GetSampleTimes(result)
     X, U = dircol.GetStateSamples(result), dircol.GetInputSamples(result)
     if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U)) and np.all(np.isfinite(t))):

@@ -43,11 +43,12 @@ an infeasible trajectory as a plan (``PlanResult.success`` is False then).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
-from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+from pydrake.solvers import MathematicalProgram
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
@@ -55,6 +56,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from systems.catching.ballistic import BallisticPath
 from systems.catching.motion_generator import initial_end_effector_state
 from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.common.solvers import solve_with_fallback
 
 #: Table II: bounds on the optimisation variables [p1, p2, p3, p4, t_f, gamma].
 TABLE_II_LOWER = np.array([0.0, 0.0, -2.0, -2.0, 0.05, 15.0])
@@ -137,7 +139,6 @@ class FollowingMotion:
         t = np.linspace(0.0, t_f, N)
         h = t_f / (N - 1) / substeps
         # Scalar fast path of (17) with (12)-(15): tan(alpha) = wdot(u) / udot, linear in u.
-        import math
         ud = path.udot()
         c0 = path.nu_r * math.sin(path.alpha_r) / ud
         c1 = path.g / (ud * ud)
@@ -298,23 +299,10 @@ def plan_following_motion(**overrides) -> PlanResult:
     n_con = motion.constraint_vector(s["initial_guess"], scaled=True).size
     prog.AddConstraint(_fd_constraint(motion), np.full(n_con, -np.inf), np.zeros(n_con), z)
     prog.SetInitialGuess(z, s["initial_guess"])
-    order = ["snopt", "ipopt"] if s["solver"] == "snopt" else ["ipopt", "snopt"]
-    result, used = None, None
-    for name in order:
-        solver = SnoptSolver() if name == "snopt" else IpoptSolver()
-        if not (solver.available() and solver.enabled()):
-            continue
-        opts = SolverOptions()
-        if name == "snopt":
-            opts.SetOption(solver.solver_id(), "Major feasibility tolerance", 0.1 * float(s["tolerance"]))
-            opts.SetOption(solver.solver_id(), "Major iterations limit", int(s["max_iterations"]))
-        else:
-            opts.SetOption(solver.solver_id(), "max_iter", int(s["max_iterations"]))
-        result, used = solver.Solve(prog, s["initial_guess"], opts), name
-        if result.is_success():
-            break
-    if result is None:
-        raise RuntimeError("neither SNOPT nor IPOPT is available in this Drake build")
+    options = {"snopt": {"Major feasibility tolerance": 0.1 * float(s["tolerance"]),
+                         "Major iterations limit": int(s["max_iterations"])},
+               "ipopt": {"max_iter": int(s["max_iterations"])}}
+    result, used = solve_with_fallback(prog, s["initial_guess"], prefer=s["solver"], options=options)
     zs = result.GetSolution(z)
     ev = motion.evaluate(zs)
     tol = float(s["tolerance"])  # of each row's scale (the solver is asked for a tenth of it)

@@ -27,7 +27,7 @@ from pydrake.systems.framework import (
     WitnessFunctionDirection,
 )
 
-from systems._validation import require_positive, require_range
+from systems.common.validation import require_positive, require_range
 
 _CONTACT, _N, _ZENO = 0, 1, 2
 #: Height [m] at which the ball is put after an impact, strictly inside the flow set so that the

@@ -22,10 +22,11 @@ per joint) set on the plant's joint actuators, so it is part of M in (35).
 from __future__ import annotations
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces_
 
-from systems.models import add_model
+from systems.common.models import add_model
 
 #: Table I of the paper.
 TABLE_I = dict(
@@ -41,8 +42,6 @@ def add_catching_robot(plant, name: str | None = None, X_WB=None, *, rotor_inert
     """Add one robot of ``urdf/catching_robot_2dof.urdf`` to an unfinalised ``plant``: base
     welded at ``X_WB`` (a RigidTransform; identity by default), joint actuators with the
     reflected rotor inertia (rotor inertia x gear ratio^2). Returns the model instance."""
-    from pydrake.math import RigidTransform
-
     inst = add_model(plant, "catching_robot_2dof.urdf", model_name=name)[0]
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", inst), X_WB or RigidTransform())
     for joint in ("joint1", "joint2"):

@@ -34,8 +34,9 @@ Ports:
     input  ``motor_state`` (2n): [theta, thetadot].
     input  ``desired_pose`` (12): p_d (3, world) followed by R_d (3x3, world from desired
            frame) flattened COLUMN-MAJOR (R_d[:, 0], R_d[:, 1], R_d[:, 2]); see ``pose_vector``.
-    input  ``desired_velocity`` (6): [v_d; omega_d] in world.
-    input  ``desired_acceleration`` (6, optional): [a_d; alpha_d] in world. When connected, the
+    input  ``desired_velocity`` (6): [omega_d; v_d] in world (Drake's SpatialVelocity order).
+    input  ``desired_acceleration`` (6, optional): [alpha_d; a_d] in world (Drake's
+           SpatialAcceleration order). When connected, the
            feed-forward (M(qbar) + B) J^+ (a_d - Jdot thetadot) is added (not part of (88): the
            paper's "simplified view" (footnote 8) omits the lower-level full-state controller
            and the feed-forward that let the real LWR follow the dribbling trajectory; with (88)
@@ -50,12 +51,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
-from systems._validation import require_positive, require_range
+from systems.common.validation import require_positive, require_range
 from systems.elastic.arm import ArmParams
 from systems.elastic.springs import LinearSpring, SpringSet
-from systems.poses import pose_vector  # noqa: F401  (the pose layout of desired_pose, re-exported)
+from systems.common.poses import pose_vector  # noqa: F401  (the pose layout of desired_pose, re-exported)
 from systems.sensing.acceleration_observer import make_private_plant
 
 DEFAULT_STIFFNESS = (1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0)
@@ -245,14 +246,19 @@ class CartesianImpedanceController(LeafSystem):
         return np.vstack([J[3:], J[:3]])
 
     def control(self, theta, thetadot, pose12, vel6, acc6=None):
-        """u of (88) (+ nullspace damping, + the optional acceleration feed-forward) and qbar."""
+        """u of (88) (+ nullspace damping, + the optional acceleration feed-forward) and qbar.
+
+        ``vel6`` = [omega_d; v_d] and ``acc6`` = [alpha_d; a_d] in Drake's order (the ports'
+        layout); internally (88) works translation first, like ``K_x`` and ``jacobian``.
+        """
         qbar, g, _ = self.static_equivalent(theta)
         p, R = self.ee_pose(qbar)
         pose12 = np.asarray(pose12, float)
         p_d, R_d = pose12[:3], pose12[3:].reshape(3, 3, order="F")
         xt = np.concatenate([p - p_d, R_d @ (2.0 * quaternion_vector_part(R_d.T @ R))])
         J = self.jacobian(qbar)
-        xt_dot = J @ thetadot - np.asarray(vel6, float)
+        vel6 = np.asarray(vel6, float)
+        xt_dot = J @ thetadot - np.concatenate([vel6[3:], vel6[:3]])
         u = -J.T @ (self._K @ xt + self._D @ xt_dot) + g
         Jp = None
         if self._dnull > 0.0 or acc6 is not None:
@@ -267,7 +273,8 @@ class CartesianImpedanceController(LeafSystem):
             bias = self._plant.CalcBiasSpatialAcceleration(self._pctx, JacobianWrtVariable.kV, self._F, np.zeros(3),
                                                            self._W, self._W)
             Jdqd = np.concatenate([bias.translational(), bias.rotational()])
-            qdd = Jp @ (np.asarray(acc6, float) - Jdqd)
+            acc6 = np.asarray(acc6, float)
+            qdd = Jp @ (np.concatenate([acc6[3:], acc6[:3]]) - Jdqd)
             M = self._plant.CalcMassMatrix(self._pctx)
             u = u + M @ qdd + self._B * qdd
         return u, qbar

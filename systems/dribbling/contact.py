@@ -1,7 +1,7 @@
 """Contact-force laws of the 6-DoF dribbling model, Sec. II-B of Haddadin et al. (T-RO 2018).
 
-One module holds the laws; the ball (``systems.dribbling.ball.Ball6D``) and the observers
-(``systems.dribbling.observer.BallObserver3D``) use the same functions.
+One module holds the laws; the ball (``systems.dribbling.ball6d.Ball6D``) and the observers
+(``systems.dribbling.observer3d.BallObserver3D``) use the same functions.
 
 Floor normal force, Hunt-Crossley (7), for penetration delta = r_B - z_B > 0:
 
@@ -54,8 +54,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from systems._validation import require_positive, require_range
-from systems.vec3 import cross
+from systems.common.validation import require_positive, require_range
+from systems.common.vec3 import cross
 
 
 @dataclass(frozen=True)

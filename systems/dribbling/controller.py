@@ -38,8 +38,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from systems._validation import require_finite, require_positive, require_range
-from systems.dribbling.ball import pose_vector
+from systems.common.validation import require_finite, require_positive, require_range
+from systems.common.poses import pose_vector
 from systems.dribbling.contact import FingerParams
 from systems.dribbling.hand import HandParams, hand_state
 
@@ -237,3 +237,39 @@ class DribblingController(LeafSystem):
 
     def _calc_vel(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._sample).get_value()[12:18])
+
+
+class SetpointSchedule(LeafSystem):
+    """Piecewise-constant set-point schedule of the ``DribblingController`` (Fig. 35).
+
+    ``schedule``: rows ``(t, phi_des [rad], d_des [m])``; from time t on the row's set-point
+    holds (the first row also before its time).
+
+    .. pydrake_system::
+
+        name: SetpointSchedule
+        output_ports:
+        - setpoint
+
+    ``setpoint`` (2): [phi_des, d_des], a function of time only.
+    """
+
+    def __init__(self, schedule):
+        super().__init__()
+        rows = sorted((float(t), float(p), float(d)) for (t, p, d) in schedule)
+        if not rows:
+            raise ValueError("setpoints must hold at least one (t, phi_des, d_des) row")
+        for row in rows:
+            if not all(math.isfinite(v) for v in row):
+                raise ValueError(f"setpoints row {row!r} must be finite")
+        self.rows = tuple(rows)
+        self.DeclareVectorOutputPort("setpoint", 2, lambda c, o: o.SetFromVector(self.value(c.get_time())),
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def value(self, t: float) -> np.ndarray:
+        """[phi_des, d_des] at time ``t``."""
+        out = self.rows[0][1:]
+        for row in self.rows:
+            if t >= row[0]:
+                out = row[1:]
+        return np.array(out)

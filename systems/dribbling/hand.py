@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from systems._validation import require_finite, require_positive, require_range
+from systems.common.validation import require_finite, require_positive, require_range
 
 HAND_STATE_SIZE = 3  # [z, zdot, zddot]
 

@@ -3,7 +3,7 @@
     M(q) qddot + C(q, qdot) qdot = -g(q) + psi(theta - q) + d_J (thetadot - qdot) + tau_ext   (1)
     B thetaddot + psi(theta - q) + d_J (thetadot - qdot) = sat(u) - f_M(thetadot)            (2)
 
-Route (DESIGN.md "Flexible joints in Drake", route (a)): the link side is a continuous
+Route (``docs/architecture.md``, "Flexible joints", route (a)): the link side is a continuous
 MultibodyPlant loaded from ``urdf/`` whose actuation input receives the joint torque; the motor
 side (inertia B, springs psi, optional joint damping d_J in parallel to the spring, optional
 motor friction f_M, motor torque saturation) is the LeafSystem ``ElasticTransmission``. This
@@ -40,7 +40,7 @@ from systems.elastic.springs import (
     bavs_joint,
     floating_spring_joint,
 )
-from systems.models import add_model
+from systems.common.models import add_model
 
 #: Stiffness settings of the impact experiment (Sec. VII-B): sigma of Fig. 1 in degrees.
 STIFFNESS_SETTINGS = {"soft": 0.0, "medium": 5.0, "stiff": 10.0}

@@ -23,7 +23,9 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from systems.elastic.gains import fl_reference_gains
 from systems.elastic.link_model import LinkModel
+from systems.elastic.springs import LinearSpring
 
 CONTROL_PERIOD = 1e-3
 
@@ -139,9 +141,6 @@ class FeedbackLinearizationFSF(LeafSystem):
 
     def __init__(self, arm, k=None, *, period: float = CONTROL_PERIOD):
         super().__init__()
-        from systems.elastic.gains import fl_reference_gains
-        from systems.elastic.springs import LinearSpring
-
         if arm.params.n != 1 or not isinstance(arm.params.springs[0], LinearSpring):
             raise ValueError("FeedbackLinearizationFSF needs a one-joint arm with a LinearSpring")
         M, _, _ = LinkModel(arm).terms(np.zeros(1), np.zeros(1))

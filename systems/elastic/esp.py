@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from systems._validation import require_positive, require_range
+from systems.common.validation import require_positive, require_range
 from systems.elastic.baselines import spd_matrix
 from systems.elastic.link_model import LinkModel
 from systems.elastic.springs import SpringSet

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from systems._validation import require_positive, require_range
+from systems.common.validation import require_positive, require_range
 
 M_REF = 0.1
 K_REF = 200.0

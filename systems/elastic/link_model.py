@@ -36,7 +36,7 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces_
 
-from systems.models import add_model
+from systems.common.models import add_model
 
 FD_STEP = 1e-4
 

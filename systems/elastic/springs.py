@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems._validation import require_positive, require_range
+from systems.common.validation import require_positive, require_range
 
 
 def _progressive_derivatives(phi, k0, tau_c, phi_c, order: int) -> list:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from systems._validation import require_positive
+from systems.common.validation import require_positive
 
 N_DERIVATIVES = 4
 

@@ -6,8 +6,9 @@ Modules:
     acceleration_observer -- AccelerationObserver: velocity disturbance observer (66), (76), (83)
     wrench_estimator      -- ContactWrenchEstimator: load and gravity compensation (79)-(81), (83)
 
-Conventions shared by all three: every wrench is FORCE FIRST, [f (3); m (3)]; every spatial
-acceleration is TRANSLATION FIRST, [a (3); alpha (3)]; the sensor frame {S} is the child frame
+Conventions shared by all three: every wrench is FORCE FIRST, [f (3); m (3)], as the paper
+writes EE_F_ext (77)-(83); every spatial acceleration is in Drake's order, rotational first,
+[alpha (3); a (3)]; the sensor frame {S} is the child frame
 of the weld joint ``wrist_sensor`` which, for ``urdf/lwr3_7dof.urdf``, is the hand body frame
 itself, i.e. {S} = {EE} (identity rotation, zero offset). The code handles a general constant
 X_EE_S nevertheless.

@@ -30,8 +30,8 @@ fixed point -K_O^-1 tau_ext (70).
 The Cartesian acceleration (76), xddot_hat = Jdot qdot + J qddot_hat, is the spatial
 acceleration of the origin of the end-effector frame {EE} (the ``hand`` body frame) measured
 and expressed in the world frame, computed with Drake's ``CalcBiasSpatialAcceleration`` (the
-Jdot qdot term, with the MEASURED qdot) and ``CalcJacobianSpatialVelocity``. Layout
-TRANSLATION FIRST: [a (3); alpha (3)].
+Jdot qdot term, with the MEASURED qdot) and ``CalcJacobianSpatialVelocity``. Layout as Drake's
+SpatialAcceleration, rotational first: [alpha (3); a (3)].
 
 Ports:
     input  ``link_state`` (2n): [q, qdot] measured.
@@ -39,7 +39,7 @@ Ports:
     input  ``tau_ext_estimate`` (n): tau_ext_hat (83); read only when constructed with
            ``compensate_external_torque=True`` (may stay unconnected otherwise).
     output ``joint_acceleration`` (n): qddot_hat[k].
-    output ``ee_acceleration`` (6): [a; alpha] of {EE} in world.
+    output ``ee_acceleration`` (6): [alpha; a] of {EE} in world.
     output ``velocity_estimate`` (n): qdot_hat.
 All outputs are zero-order held discrete state (updated at t_k from inputs sampled at t_k),
 so none has direct feedthrough: the compensation loop through the wrench estimator is not an
@@ -55,8 +55,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems._validation import require_positive
-from systems.models import add_model
+from systems.common.validation import require_positive
+from systems.common.models import add_model
 
 
 @dataclass(frozen=True)
@@ -165,14 +165,14 @@ class AccelerationObserver(LeafSystem):
         return p.CalcMassMatrix(c), p.CalcBiasTerm(c) - p.CalcGravityGeneralizedForces(c)
 
     def ee_acceleration(self, q, v, qddot) -> np.ndarray:
-        """(76): Jdot v + J qddot of the {EE} origin in world, [a; alpha]."""
+        """(76): Jdot v + J qddot of the {EE} origin in world, [alpha; a]."""
         p, c = self._plant, self._pctx
         p.SetPositions(c, q)
         p.SetVelocities(c, v)
         J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, self._frame_EE, np.zeros(3), self._W, self._W)
         bias = p.CalcBiasSpatialAcceleration(c, JacobianWrtVariable.kV, self._frame_EE, np.zeros(3), self._W, self._W)
         A = J @ qddot
-        return np.concatenate([A[3:] + bias.translational(), A[:3] + bias.rotational()])
+        return A + bias.get_coeffs()
 
     def _update(self, context, discrete_state):
         n, h, K = self.n, self._h, self._K
@@ -193,6 +193,5 @@ class AccelerationObserver(LeafSystem):
         J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, self._frame_EE, np.zeros(3), self._W, self._W)
         bias = p.CalcBiasSpatialAcceleration(c, JacobianWrtVariable.kV, self._frame_EE, np.zeros(3), self._W, self._W)
         A = J @ qdd
-        out[2 * n:2 * n + 3] = A[3:] + bias.translational()
-        out[2 * n + 3:] = A[:3] + bias.rotational()
+        out[2 * n:] = A + bias.get_coeffs()
         discrete_state.set_value(0, out)

@@ -46,7 +46,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems._validation import require_positive, require_range
+from systems.common.validation import require_positive, require_range
 
 
 @dataclass(frozen=True)

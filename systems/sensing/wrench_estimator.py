@@ -46,11 +46,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from systems._validation import require_positive
+from systems.common.validation import require_positive
 from systems.sensing.acceleration_observer import make_private_plant
-from systems.vec3 import cross
+from systems.common.vec3 import cross
 
 
 @dataclass(frozen=True)
@@ -145,9 +146,13 @@ class ContactWrenchEstimator(LeafSystem):
         self._w_port = self.DeclareVectorInputPort("wrench_S", 6)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
         self._a_port = self.DeclareVectorInputPort("joint_acceleration", n)
-        self.DeclareVectorOutputPort("contact_wrench_EE", 6, lambda c, o: o.SetFromVector(self._calc(c)[0]))
-        self.DeclareVectorOutputPort("tau_ext_estimate", n, lambda c, o: o.SetFromVector(self._calc(c)[1]))
-        self.DeclareVectorOutputPort("load_wrench_S", 6, lambda c, o: o.SetFromVector(self._calc(c)[2]))
+        # one estimate per change of the inputs, shared by the three outputs
+        self._estimate_cache = self.DeclareCacheEntry(
+            "estimate", ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_estimate),
+            {self._w_port.ticket(), self._x_port.ticket(), self._a_port.ticket()})
+        for i, (name, size) in enumerate((("contact_wrench_EE", 6), ("tau_ext_estimate", n), ("load_wrench_S", 6))):
+            self.DeclareVectorOutputPort(name, size, lambda c, o, i=i: o.SetFromVector(self._estimate_cache.Eval(c)[i]),
+                                         prerequisites_of_calc={self._estimate_cache.ticket()})
 
     def estimate(self, wrench_S, q, v, qddot):
         """(contact_wrench_EE, tau_ext_estimate, load_wrench_S) for given inputs."""
@@ -175,7 +180,7 @@ class ContactWrenchEstimator(LeafSystem):
         tau = J[:3].T @ (R_WB @ m_B) + J[3:].T @ (R_WB @ f_B)             # (83)
         return np.concatenate([f_B, m_B]), tau, load_S
 
-    def _calc(self, context):
+    def _calc_estimate(self, context, value):
         x = self._x_port.Eval(context)
         n = self.n
-        return self.estimate(self._w_port.Eval(context), x[:n], x[n:], self._a_port.Eval(context))
+        value.set_value(self.estimate(self._w_port.Eval(context), x[:n], x[n:], self._a_port.Eval(context)))

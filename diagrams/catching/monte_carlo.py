@@ -23,7 +23,7 @@ Trials run in parallel through any ``concurrent.futures.Executor`` (``ProcessPoo
 a cluster executor such as dask.distributed's ``Client.get_executor()``); the same seed gives the
 same numbers regardless of the executor.
 
-Full route (``route="full"``): the throw-and-catch diagram (``diagrams.throw_and_catch``) per
+Full route (``route="full"``): the throw-and-catch diagram (``diagrams.catching.throw_and_catch``) per
 trial, with U1 applied to the physical release and U3 to the contact (``_full_trial``); the catch
 is planned once per set and process for the set's x(0) (``full_route_plan``).
 """
@@ -31,15 +31,24 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.catching.throw_and_catch import (
+    BallContact,
+    calibrate_dissipation,
+    measure_throw,
+    plan_throw_and_catch,
+    run_throw_and_catch,
+)
 from systems.catching.ballistic import BallisticPath
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.robot import TABLE_I
-from systems.simulation import make_simulator
+from systems.catching.zeno import zeno_time_max
+from systems.common.simulation import make_simulator
+from systems.disturbances import AccelerationProfile, RandomAcceleration
 
 MOTIONS = {"example1": dict(gamma=25.0, band=5.0, t_f=0.1), "example3": dict(gamma=39.5, band=10.0, t_f=0.101)}
 SETS = {
@@ -51,7 +60,6 @@ SETS = {
     "f": dict(x0=(0.020, -0.68), h_max=0.0, motion="example3", rho=(0.25, 0.45)),
 }
 PAPER_TABLE_III = {"a": 75, "b": 38, "c": 43, "d": 75, "e": 80, "f": 78}
-P4_BAND = (4.0, 20.0)
 #: End of a trial [s] if the impacts have not accumulated.
 T_END = 0.6
 
@@ -62,60 +70,6 @@ class Uncertainty:
 
     release_angle_deg: float = 0.5
     release_speed_rel: float = 0.01
-
-
-@dataclass(frozen=True)
-class AccelerationProfile:
-    """U2: gamma(t) = c_k + b_k s(t) with s(t) = mean_i sin(omega_i t + phi_i) in [-1, 1]:
-    phase P3 (k = 0, t < t_f) with the set's centre and band, phase P4 (k = 1) in [4, 20] m/s^2.
-    The primitives S1 (gamma) and S2 (S1) are closed form, which the event-driven route uses."""
-
-    centre: float
-    band: float
-    t_f: float
-    freqs: tuple
-    phases: tuple
-
-    def phase(self, t: float) -> int:
-        return 0 if t < self.t_f else 1
-
-    def centre_band(self, k: int):
-        if k == 0:
-            return self.centre, self.band
-        lo, hi = P4_BAND
-        return 0.5 * (lo + hi), 0.5 * (hi - lo)
-
-    def bounds(self, k: int):
-        c, b = self.centre_band(k)
-        return c - b, c + b
-
-    def signal(self, t: float) -> float:
-        return sum(math.sin(2 * math.pi * f * t + ph) for f, ph in zip(self.freqs, self.phases)) / len(self.freqs)
-
-    def value(self, t: float, k: int | None = None) -> float:
-        c, b = self.centre_band(self.phase(t) if k is None else k)
-        return c + b * self.signal(t)
-
-    def primitives(self, t: float, k: int):
-        """(S1, S2) of phase k's formula at t: S1' = gamma, S2' = S1."""
-        c, b = self.centre_band(k)
-        s1 = s2 = 0.0
-        for f, ph in zip(self.freqs, self.phases):
-            w = 2 * math.pi * f
-            s1 -= math.cos(w * t + ph) / w
-            s2 -= math.sin(w * t + ph) / (w * w)
-        n = len(self.freqs)
-        return c * t + b * s1 / n, 0.5 * c * t * t + b * s2 / n
-
-
-class RandomAcceleration(LeafSystem):
-    """The ``AccelerationProfile`` as a Drake source of gamma(t) (output 0)."""
-
-    def __init__(self, profile: AccelerationProfile):
-        super().__init__()
-        self.profile = profile
-        self.DeclareVectorOutputPort("gamma", 1, lambda c, o: o.SetAtIndex(0, profile.value(c.get_time())),
-                                     prerequisites_of_calc={self.time_ticket()})
 
 
 def perturbed_initial_state(x0, d_alpha, d_speed_rel, path: BallisticPath | None = None):
@@ -318,8 +272,6 @@ _FULL_CACHE: dict = {}
 
 def full_route_plan(set_name: str):
     """The calibrated throw and the catch planned for the set's x(0) (cached per process)."""
-    from diagrams.throw_and_catch import measure_throw, plan_throw_and_catch
-
     if "throw" not in _FULL_CACHE:
         _FULL_CACHE["throw"] = measure_throw()
     if set_name not in _FULL_CACHE:
@@ -334,10 +286,6 @@ def _full_trial(args):
     contact dissipation for the drawn restitution (``calibrate_dissipation`` at 0.68 m/s), U2
     is what PD tracking and contact produce (no extra noise). Same U1/U3 draws as the relative
     route for the same seed."""
-    from dataclasses import replace
-
-    from diagrams.throw_and_catch import BallContact, calibrate_dissipation, run_throw_and_catch
-
     set_name, seed, unc = args[:3]
     rng = np.random.default_rng(seed)
     d_alpha = np.radians(rng.uniform(-unc.release_angle_deg, unc.release_angle_deg))
@@ -353,8 +301,6 @@ def _full_trial(args):
 def predicted_zeno_time(set_name: str, rho: float = 0.35) -> float:
     """Theorem 2's Z_max (27) at the set's nominal x(0) with its P3 acceleration band: the
     theory predicts success for Z_max < t_f (29)."""
-    from systems.catching.zeno import zeno_time_max
-
     s, m = SETS[set_name], MOTIONS[SETS[set_name]["motion"]]
     return float(zeno_time_max(*s["x0"], rho, m["gamma"] - m["band"], m["gamma"] + m["band"]))
 

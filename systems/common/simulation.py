@@ -3,13 +3,13 @@
 Drake's default ``Simulator`` integrator keeps its own target accuracy (1e-4) even when the
 context accuracy is set later, so every simulator is made here: the integrator scheme,
 accuracy and maximum step come from one ``SimulatorConfig`` and the context accuracy is set to
-the same value (DESIGN.md: error-controlled integrators need ``context.SetAccuracy``).
+the same value (``docs/architecture.md``: error-controlled integrators need ``context.SetAccuracy``).
 """
 from __future__ import annotations
 
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from systems._validation import require_positive
+from systems.common.validation import require_positive
 
 
 def make_simulator(diagram, *, accuracy: float = 1e-6, integrator: str = "runge_kutta3",

@@ -8,14 +8,28 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.geometry import (
+    Box,
+    Meshcat,
+    MeshcatAnimation,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Rgba,
+    Role,
+    Sphere,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from systems.common.models import add_model
+from systems.dribbling.contact import FingerParams
 
 
 def dribbling_1dof_replay(result, path, *, fps: float = 60.0, hand_width: float = 0.3) -> Path:
     """Write an HTML replay of a ``DribblingResult``: the ball (orange), the observer's estimate
     (translucent blue), the hand plate at the spring anchor height (grey) and the floor."""
-    from pydrake.geometry import Box, Meshcat, MeshcatAnimation, Rgba, Sphere
-    from pydrake.math import RigidTransform
-
     r_B = result.metadata.get("ball", {}).get("r_B", 0.121)
     meshcat = Meshcat()
     meshcat.Delete()
@@ -40,16 +54,10 @@ def dribbling_1dof_replay(result, path, *, fps: float = 60.0, hand_width: float 
 
 def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: float = 0.121,
                          arm_model: str = "lwr3_7dof.urdf") -> Path:
-    """HTML replay of a 6-DoF dribbling run (``diagrams.dribbling_arm.DribblingArmResult``):
+    """HTML replay of a 6-DoF dribbling run (``diagrams.dribbling.arm.DribblingArmResult``):
     the ball (orange, with a stripe so its spin shows), the observer's estimate (translucent
     blue), the finger plane (grey) from the logged hand pose, the floor and, for the full case
     (``result.arm_q``), the arm drawn by a MeshcatVisualizer of ``urdf/<arm_model>``."""
-    from pydrake.geometry import Box, Meshcat, MeshcatAnimation, Rgba, Sphere
-    from pydrake.math import RigidTransform, RotationMatrix
-    from pydrake.common.eigen_geometry import Quaternion
-
-    from systems.dribbling.contact import FingerParams
-
     fp = FingerParams() if finger is None else finger
     meshcat = Meshcat()
     meshcat.Delete()
@@ -57,12 +65,6 @@ def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: f
     idx = np.minimum(np.searchsorted(result.t, times), result.t.size - 1)
     anim = MeshcatAnimation(frames_per_second=fps)
     if getattr(result, "arm_q", None) is not None:
-        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-        from pydrake.systems.framework import DiagramBuilder
-
-        from systems.models import add_model
-
         b = DiagramBuilder()
         plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
         add_model(plant, arm_model)

@@ -35,7 +35,8 @@ milliseconds, which real drives would clip.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, Sphere
@@ -55,8 +56,11 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from systems._validation import require_positive
-from systems.catching.robot import TABLE_I, add_catching_robot
+from systems.catching.ballistic import BallisticPath
+from systems.catching.phases import REST_POSITION, catch_acceleration, catch_deceleration, throw_acceleration, thrower_base
+from systems.catching.planner import plan_following_motion
+from systems.catching.robot import TABLE_I, CatchingRobot, add_catching_robot
+from systems.common.validation import require_positive
 
 K_P, K_D = 12000.0, 100.0
 CONTROL_PERIOD = 1e-3
@@ -167,8 +171,6 @@ def calibrate_dissipation(target: float = TABLE_I["rho"], impact_speed: float = 
     restitution falls monotonically with dissipation)."""
     if not 0 < target < 1:
         raise ValueError(f"target = {target!r} must lie in (0, 1)")
-    from dataclasses import replace
-
     lo, hi = 0.0, 20.0
     for _ in range(40):
         mid = 0.5 * (lo + hi)
@@ -252,10 +254,6 @@ class Throw:
 def measure_throw(*, calibrate: bool = True, contact: BallContact = BallContact()) -> Throw:
     """Plan P1 and, with ``calibrate``, simulate the throw alone (catcher at rest) and read the
     flight path from the ball state 0.2 s after release; otherwise the nominal Table I path."""
-    from systems.catching.ballistic import BallisticPath
-    from systems.catching.phases import REST_POSITION, throw_acceleration, thrower_base
-    from systems.catching.robot import CatchingRobot
-
     contact.validate()
     robot = CatchingRobot()
     u_T = thrower_base(robot)
@@ -286,10 +284,6 @@ def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallC
     catcher for the flight path of ``throw`` (default ``measure_throw(calibrate=...)``, module
     docstring). ``p3_overrides`` go to ``plan_following_motion`` (e.g. ``x1_0``, ``x2_0``).
     ``RuntimeError`` (with the solver status and violated constraints) if a phase fails."""
-    from systems.catching.phases import REST_POSITION, catch_acceleration, catch_deceleration
-    from systems.catching.planner import plan_following_motion
-    from systems.catching.robot import CatchingRobot
-
     throw = throw or measure_throw(calibrate=calibrate, contact=contact)
     robot = CatchingRobot()
     path = throw.path
@@ -427,10 +421,6 @@ def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool =
     """Simulate the whole throw, flight and catch (module docstring). ``release_perturbation``
     = (d_alpha [rad], d_speed_rel) turns and scales the ball's velocity 10 ms after release
     (uncertainty U1 of the full Monte-Carlo route)."""
-    import time
-
-    from systems.catching.phases import REST_POSITION
-
     contact.validate()
     require_positive("log_period", log_period)
     if not wall_height >= 0:
@@ -459,51 +449,3 @@ def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool =
         thrower_q_desired=logs["thrower_desired"].data()[:2], thrower_tau=logs["thrower_torque"].data(),
         ball_in_box=p_B, ball_speed_in_box=speed, success=rests, wall_time=wall,
         real_time_factor=(plan.t_end - plan.t_start) / wall)
-
-
-def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
-    """Fig. 17-like snapshots of both robots and the ball path, and Fig. 20-like catcher joint
-    errors during P3 (workspace error of the box point too)."""
-    import matplotlib.pyplot as plt
-
-    from systems.catching.robot import CatchingRobot
-
-    rb = CatchingRobot()
-    plan = result.plan
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
-    a = ax[0]
-    a.plot(result.ball_uw[0], result.ball_uw[1], "k-", lw=0.8, label="ball")
-    a.plot(*np.array([plan.path.position(t) for t in np.linspace(plan.t_r, plan.p3.t_f, 50)]).T, "k:", lw=0.8,
-           label="planned flight path")
-    times = [plan.t_r - plan.p1.duration, plan.t_r - 0.3, plan.t_r, 0.0, plan.p3.t_f, plan.t_end]
-    for k, t in enumerate(times):
-        i = int(np.argmin(np.abs(result.t - t)))
-        c = plt.cm.viridis(k / (len(times) - 1))
-        for q, sign, base in ((result.catcher_q[:, i], 1.0, 0.0), (result.thrower_q[:, i], -1.0, plan.u_T)):
-            e1 = rb.l1 * np.array([np.cos(q[0]), np.sin(q[0])])
-            e2 = e1 + (rb.l2 + 0.015) * np.array([np.cos(q.sum()), np.sin(q.sum())])
-            pts = np.array([[0, 0], e1, e2])
-            a.plot(base + sign * pts[:, 0], pts[:, 1], "-o", color=c, ms=3, lw=1.5)
-        a.plot(*result.ball_uw[:, i], "o", color=c, ms=6, label=f"t = {t:+.3f} s")
-    a.set_aspect("equal")
-    a.set_xlabel("u [m]")
-    a.set_ylabel("w [m]")
-    a.set_title("throw (left robot) and catch (right robot)")
-    a.legend(fontsize=7, loc="lower center", ncol=2)
-    b = ax[1]
-    i = (result.t >= 0) & (result.t <= plan.p3.t_f)
-    err = result.catcher_q[:, i] - result.catcher_q_desired[:, i]
-    b.plot(result.t[i], 1e3 * err[0], label="joint 1")
-    b.plot(result.t[i], 1e3 * err[1], label="joint 2")
-    p = rb.contact_point(result.catcher_q[:, i])
-    pd = rb.contact_point(result.catcher_q_desired[:, i])
-    b.plot(result.t[i], 1e3 * np.linalg.norm(p - pd, axis=0), "k--", label="workspace error [mm]")
-    b.set_xlabel("t [s] (P3)")
-    b.set_ylabel("error [mrad] / [mm]")
-    b.set_title(f"P3 tracking, PD K_P = {K_P:g}, K_D = {K_D:g} at 1 kHz")
-    b.legend(fontsize=8)
-    fig.suptitle(f"success: {result.success}; ball in box at {1e3 * result.ball_in_box.round(4)} mm "
-                 f"(box frame); {result.real_time_factor:.2f}x real time")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)

@@ -22,14 +22,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from systems._validation import require_positive
+from systems.common.validation import require_positive
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import TomeiMotorPD
 from systems.elastic.esp import EspController, ModalDamping, PAPER_K_P
@@ -39,7 +36,8 @@ from systems.elastic.trajectory import (
     PointToPointTrajectory,
     SumTrajectory,
 )
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
+from systems.disturbances import ForcePulse
 
 CONTROLLERS = ("esp", "esp+", "tomei")
 STIFFNESSES = ("soft", "medium", "stiff")
@@ -68,31 +66,6 @@ class ImpactParams:
     @property
     def speed(self) -> float:
         return float(np.sqrt(2 * 9.81 * self.rope_length * (1 - np.cos(np.radians(self.release_angle_deg)))))
-
-
-class ForcePulse(LeafSystem):
-    """Half-sine force ``F(t) = F_peak sin(pi (t - t0) / tau)`` on a body point, as the abstract
-    ``externally applied spatial forces`` list of a MultibodyPlant."""
-
-    def __init__(self, body_index, p_BoBq_B, direction_W, peak: float, t0: float, tau: float):
-        super().__init__()
-        self._body = body_index
-        self._p = np.asarray(p_BoBq_B, float)
-        self._d = np.asarray(direction_W, float) / np.linalg.norm(direction_W)
-        self.peak, self.t0, self.tau = float(peak), float(t0), float(tau)
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                                       self._calc)
-
-    def force(self, t: float) -> float:
-        s = (t - self.t0) / self.tau
-        return self.peak * np.sin(np.pi * s) if 0.0 <= s <= 1.0 else 0.0
-
-    def _calc(self, context, output):
-        f = ExternallyAppliedSpatialForce()
-        f.body_index = self._body
-        f.p_BoBq_B = self._p
-        f.F_Bq_W = SpatialForce(np.zeros(3), self.force(context.get_time()) * self._d)
-        output.set_value([f])
 
 
 @dataclass

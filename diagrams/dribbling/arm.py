@@ -19,12 +19,23 @@ from pydrake.systems.analysis import SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import VectorLogSink
 
-from systems._validation import require_positive
-from systems.dribbling.ball import BallParams, Ball6D, pose_from_vector
-from systems.dribbling.contact import ContactParams
-from systems.dribbling.controller import DribblingController, DribblingControllerParams
-from systems.dribbling.observer import BallObserver3D, BallObserver3DParams
-from systems.simulation import make_simulator
+from pydrake.math import RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.solvers import Solve
+from pydrake.systems.primitives import MatrixGain
+
+from diagrams.dribbling.replay import dribbling_arm_replay
+from systems.common.poses import pose_from_vector
+from systems.common.simulation import make_simulator
+from systems.common.validation import require_positive
+from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
+from systems.dribbling.ball6d import Ball6D, Ball6DParams, cylindrical_coordinates
+from systems.dribbling.contact import ContactParams, FingerParams
+from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
+from systems.dribbling.hand_kinematics import HandKinematics
+from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
+from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
 
 LOG_PERIOD = 1e-3
 
@@ -63,53 +74,16 @@ class DribblingArmResult:
 
     @property
     def ball_cylindrical(self) -> np.ndarray:
-        from systems.dribbling.ball import cylindrical_coordinates
-
         return cylindrical_coordinates(self.ball_position)
 
     @property
     def estimate_cylindrical(self) -> np.ndarray:
-        from systems.dribbling.ball import cylindrical_coordinates
-
         return cylindrical_coordinates(self.ball_position_estimate)
 
     def save(self, path) -> None:
         np.savez(path, t=self.t, ball_position=self.ball_position, ball_position_estimate=self.ball_position_estimate,
                  hand_pose=self.hand_pose, contact_wrench=self.contact_wrench, contact_flags=self.contact_flags,
                  tilts=self.tilts, setpoints=self.setpoints, ball_lost=self.ball_lost)
-
-
-class _Setpoints:
-    """Piecewise-constant set-point schedule [(t, phi_des, d_des), ...] as a Drake source."""
-
-    def __init__(self, schedule):
-        rows = sorted((float(t), float(p), float(d)) for (t, p, d) in schedule)
-        if not rows:
-            raise ValueError("setpoints must hold at least one (t, phi_des, d_des) row")
-        for t, p, d in rows:
-            if not (np.isfinite(t) and np.isfinite(p) and np.isfinite(d)):
-                raise ValueError(f"setpoints row {(t, p, d)!r} must be finite")
-        self.rows = rows
-
-    def value(self, t):
-        out = self.rows[0][1:]
-        for row in self.rows:
-            if t >= row[0]:
-                out = row[1:]
-        return np.array(out)
-
-    def system(self):
-        from pydrake.systems.framework import LeafSystem
-
-        rows = self
-
-        class SetpointSource(LeafSystem):
-            def __init__(self):
-                super().__init__()
-                self.DeclareVectorOutputPort("setpoint", 2, lambda c, o: o.SetFromVector(rows.value(c.get_time())),
-                                             prerequisites_of_calc={self.time_ticket()})
-
-        return SetpointSource()
 
 
 def _lost_ball_monitor(ball, T, t_first_contact_max=3.0):
@@ -173,8 +147,6 @@ def _connect_feedback(b, feedback, obs, ball_sys, ctrl):
         b.Connect(obs.GetOutputPort("ball_position_filtered"), ctrl.GetInputPort("ball_position_estimate"))
         b.Connect(obs.GetOutputPort("ball_velocity_filtered"), ctrl.GetInputPort("ball_velocity_estimate"))
         return
-    from pydrake.systems.primitives import MatrixGain
-
     sel_p = np.zeros((3, 13))
     sel_p[:, 0:3] = np.eye(3)
     sel_v = np.zeros((3, 13))
@@ -188,7 +160,7 @@ def _connect_feedback(b, feedback, obs, ball_sys, ctrl):
 
 
 def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: int = 0,
-                              ball: BallParams | None = None, contact: ContactParams | None = None,
+                              ball: Ball6DParams | None = None, contact: ContactParams | None = None,
                               controller: DribblingControllerParams | None = None,
                               observer: BallObserver3DParams | None = None,
                               ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
@@ -206,7 +178,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     if feedback not in ("observer", "truth"):
         raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
     require_positive("duration", duration)
-    ball = BallParams() if ball is None else ball
+    ball = Ball6DParams() if ball is None else ball
     contact = ContactParams() if contact is None else contact
     ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
     if ctrl_params.finger != contact.finger:
@@ -226,8 +198,8 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), obs.GetInputPort("hand_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), obs.GetInputPort("hand_spatial_velocity"))
     _connect_feedback(b, feedback, obs, ball_sys, ctrl)
-    sched = _Setpoints(setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)])
-    sp = b.AddNamedSystem("setpoints", sched.system())
+    sp = b.AddNamedSystem("setpoints", SetpointSchedule(
+        setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
     logs = _add_logs(b, {"ball": ball_sys.GetOutputPort("ball_state"),
                          "est": obs.GetOutputPort("ball_position_filtered"),
@@ -249,8 +221,6 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
 def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.ndarray:
     """Height of the intended contact point (delta_x, 0, Delta_H) of {EE} in {W} (the finger
     plane's height above the ball), from the logged hand pose."""
-    from systems.dribbling.contact import FingerParams
-
     fp = FingerParams() if finger is None else finger
     R = result.hand_pose[:, 3:12].reshape(-1, 3, 3, order="F")
     return result.hand_pose[:, 2] + R[:, 2, :] @ np.array([fp.delta_x, 0.0, fp.Delta_H])
@@ -313,42 +283,6 @@ def plot_dribbling(result: DribblingArmResult, path=None, *, title: str = "", fo
 
 
 # ==== full case: flexible-joint arm + impedance control (Sec. V-D, Figs. 33-35) ============
-class HandKinematics:
-    """Builder of a LeafSystem reading {EE} (the plant body ``hand``) from the plant's body
-    poses and spatial velocities: outputs ``hand_pose`` (12, p_WE + R_WE column-major) and
-    ``hand_spatial_velocity`` (6, [omega_WE, v_WE]). These are the link-side (measured)
-    kinematics the ball contact and the ball observer use."""
-
-    @staticmethod
-    def make(plant, body):
-        from pydrake.common.value import AbstractValue
-        from pydrake.math import RigidTransform
-        from pydrake.multibody.math import SpatialVelocity
-        from pydrake.systems.framework import LeafSystem
-
-        from systems.dribbling.ball import pose_vector
-
-        idx = int(body.index())
-
-        class _HandKinematics(LeafSystem):
-            def __init__(self):
-                super().__init__()
-                self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-                self._vels = self.DeclareAbstractInputPort("body_spatial_velocities",
-                                                           AbstractValue.Make([SpatialVelocity()]))
-                self.DeclareVectorOutputPort("hand_pose", 12, self._calc_pose)
-                self.DeclareVectorOutputPort("hand_spatial_velocity", 6, self._calc_vel)
-
-            def _calc_pose(self, context, output):
-                X = self._poses.Eval(context)[idx]
-                output.SetFromVector(pose_vector(X.translation(), X.rotation().matrix()))
-
-            def _calc_vel(self, context, output):
-                output.SetFromVector(self._vels.Eval(context)[idx].get_coeffs())
-
-        return _HandKinematics()
-
-
 #: Nominal arm posture [rad], the IK seed and the posture cost's centre: joint 1 turned towards
 #: +y (phi = 0), the upper arm horizontal (q2), the forearm down (q4), the palm down
 #: (q2 + q4 + q6 = pi), i.e. the planar solution for the hand at d = 0.37 m, z = 0.63 m. The paper
@@ -360,10 +294,6 @@ def hand_inverse_kinematics(plant, p_WE, R_WE, *, q_nominal=NOMINAL_POSTURE, tol
     """Arm configuration q with the hand frame at (p_WE, R_WE): Drake's InverseKinematics with
     exact position/orientation constraints (tolerance ``tol``) and the cost |q - q_nominal|^2
     (the 7th DoF). ``ValueError`` with the solver status when no solution is found."""
-    from pydrake.math import RotationMatrix
-    from pydrake.multibody.inverse_kinematics import InverseKinematics
-    from pydrake.solvers import Solve
-
     ctx = plant.CreateDefaultContext()
     ik = InverseKinematics(plant, ctx)
     hand = plant.GetFrameByName("hand")
@@ -386,7 +316,7 @@ def hand_inverse_kinematics(plant, p_WE, R_WE, *, q_nominal=NOMINAL_POSTURE, tol
 
 
 def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
-                           ball: BallParams | None = None, contact: ContactParams | None = None,
+                           ball: Ball6DParams | None = None, contact: ContactParams | None = None,
                            controller: DribblingControllerParams | None = None,
                            observer: BallObserver3DParams | None = None, impedance=None, arm=None,
                            k_O: float = 50.0, compensate_external_torque: bool = True,
@@ -419,16 +349,10 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     estimator's, and ``arm_q``. The run stops early with ``ball_lost`` when the hand has no
     contact for more than two nominal cycles.
     """
-    from pydrake.systems.primitives import MatrixGain
-
-    from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
-    from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
-    from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
-
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
         raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
-    ball = BallParams() if ball is None else ball
+    ball = Ball6DParams() if ball is None else ball
     contact = ContactParams() if contact is None else contact
     ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
     if ctrl_params.finger != contact.finger:
@@ -451,7 +375,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     arm_sys = ElasticJointArm(arm_params, builder=b)
     plant = arm_sys.plant
     hand = plant.GetBodyByName("hand")
-    kin = b.AddNamedSystem("hand_kinematics", HandKinematics.make(plant, hand))
+    kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand))
     b.Connect(plant.get_body_poses_output_port(), kin.GetInputPort("body_poses"))
     b.Connect(plant.get_body_spatial_velocities_output_port(), kin.GetInputPort("body_spatial_velocities"))
     ball_sys = b.AddNamedSystem("ball", Ball6D(ball, contact, hand_body_index=hand.index()))
@@ -476,21 +400,14 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     b.Connect(kin.GetOutputPort("hand_spatial_velocity"), obs.GetInputPort("hand_spatial_velocity"))
     ctrl = b.AddNamedSystem("dribbling_controller", DribblingController(ctrl_params))
     _connect_feedback(b, feedback, obs, ball_sys, ctrl)
-    sched = _Setpoints(setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)])
-    sp = b.AddNamedSystem("setpoints", sched.system())
+    sp = b.AddNamedSystem("setpoints", SetpointSchedule(
+        setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
     imp = b.AddNamedSystem("impedance_controller", CartesianImpedanceController(arm_params, imp_params))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), imp.GetInputPort("desired_pose"))
-    swap = np.zeros((6, 6))  # [omega; v] (controller, Drake order) -> [v; omega] (impedance input)
-    swap[:3, 3:] = np.eye(3)
-    swap[3:, :3] = np.eye(3)
-    reorder = b.AddNamedSystem("velocity_reorder", MatrixGain(swap))
-    b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), reorder.get_input_port())
-    b.Connect(reorder.get_output_port(), imp.GetInputPort("desired_velocity"))
+    b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), imp.GetInputPort("desired_velocity"))
     if acceleration_feedforward:
-        reorder_a = b.AddNamedSystem("acceleration_reorder", MatrixGain(swap))
-        b.Connect(ctrl.GetOutputPort("desired_hand_acceleration"), reorder_a.get_input_port())
-        b.Connect(reorder_a.get_output_port(), imp.GetInputPort("desired_acceleration"))
+        b.Connect(ctrl.GetOutputPort("desired_hand_acceleration"), imp.GetInputPort("desired_acceleration"))
     b.Connect(arm_sys.ports["motor_state"], imp.GetInputPort("motor_state"))
     b.Connect(imp.GetOutputPort("motor_torque"), arm_sys.ports["motor_torque"])
     logs = _add_logs(b, {"ball": ball_sys.GetOutputPort("ball_state"),
@@ -511,7 +428,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
 
     # initial state: arm at rest in static equilibrium at the first commanded pose
     p0, R0 = pose_from_vector(DribblingController(ctrl_params).reference(
-        0.0, est0, np.asarray(ball_start_velocity, float), np.zeros(2), sched.value(0.0))[0])
+        0.0, est0, np.asarray(ball_start_velocity, float), np.zeros(2), sp.value(0.0))[0])
     q0 = hand_inverse_kinematics(plant, p0, R0)
     sim = make_simulator(diagram, accuracy=accuracy, max_step_size=1e-3)
     root = sim.get_mutable_context()
@@ -529,7 +446,5 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                      contact_wrench_estimate=data("wrench_hat"), q0=q0, hand_pose_desired=data("pose_des"),
                      motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque)
     if html is not None:
-        from diagrams.replay import dribbling_arm_replay
-
         dribbling_arm_replay(result, html)
     return result

@@ -9,14 +9,19 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams.esp_experiments import (
+from diagrams.esp.experiments import (
     CONTROLLERS,
     STIFFNESSES,
     run_disturbance_experiment,
     run_impact_experiment,
     run_tracking_experiment,
 )
+from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params
+from systems.elastic.baselines import PDPlus
+from systems.elastic.esp import ConstantDamping, EspController
 from systems.elastic.gains import K_REF, M_REF, esp_gains, fl_gains, fl_reference_gains
+from systems.elastic.springs import LinearSpring, SpringSet
+from systems.elastic.trajectory import SinusoidTrajectory
 
 
 def _plt():
@@ -115,9 +120,6 @@ def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, durat
     fig.savefig(out / "fig12_impact.png", dpi=100)
     plt.close(fig)
     # Fig. 13: local stiffness kappa(theta - q) of each joint (ESP+ runs)
-    from systems.elastic.arm import hasy_arm_params
-    from systems.elastic.springs import SpringSet
-
     fig, ax = plt.subplots(1, len(stiffnesses), figsize=(4.5 * len(stiffnesses), 3.4), squeeze=False, layout="constrained")
     for i, s in enumerate(stiffnesses):
         c = "esp+" if "esp+" in controllers else controllers[0]
@@ -197,12 +199,6 @@ def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium") -
 def quasi_rigid_limit(out, stiffnesses=(1e3, 1e4, 1e5, 1e6)) -> dict:
     """Sec. IV-F: max |u_ESP - u_PD+| along a tracking trajectory as the (linear) joint
     stiffness grows; PD+ on the rigid robot with motor inertias, gains K_P and D + K_D."""
-    from systems.elastic.arm import ArmParams, ElasticJointArm
-    from systems.elastic.baselines import PDPlus
-    from systems.elastic.esp import ConstantDamping, EspController
-    from systems.elastic.springs import LinearSpring
-    from systems.elastic.trajectory import SinusoidTrajectory
-
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from systems.dribbling.ball import BallParams
+from systems.dribbling.ball1d import BallParams
 from systems.dribbling.cycle import (
     PAPER_TABLE_I,
     TABLE_I_COLUMNS,
@@ -22,11 +22,13 @@ from systems.dribbling.cycle import (
     analytic_cycle,
     inscribed_circle,
     operating_point_table,
+    limit_cycle,
+    poincare_eigenvalues,
     same_energy_cycles,
+    stability_region,
 )
 from systems.dribbling.hand import HandParams
-from systems.dribbling.observer import observer_delta, observer_error_map
-from systems.dribbling.poincare import limit_cycle, poincare_eigenvalues
+from systems.dribbling.observer1d import observer_delta, observer_error_map
 
 FIG11_HAND = HandParams(A=0.17, z0=0.6, T=0.52, p=0.8)
 FIG11_STIFFNESSES = (50.0, 100.0, 200.0, 500.0)
@@ -47,7 +49,7 @@ def _log(msg):
 
 
 def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams | None = None) -> dict:
-    """Drake limit cycles (``systems.dribbling.poincare.limit_cycle``, continuation in K_H)
+    """Drake limit cycles (``systems.dribbling.cycle.poincare.limit_cycle``, continuation in K_H)
     keyed by K_H; None where there is no dribbling orbit. Progress on stderr."""
     ball = ball or BallParams()
     out = {}
@@ -359,8 +361,6 @@ def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08,
     """Where the routes disagree in the (A, T) plane: on an n x n grid, the classification
     (no cycle / stable / unstable) by the paper's error map, by the exact impact map, and by
     the Poincare multipliers of the Drake diagram, with the disagreement counts."""
-    from systems.dribbling.cycle import stability_region
-
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

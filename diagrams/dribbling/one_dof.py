@@ -22,11 +22,11 @@ from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSource
 
-from systems._validation import require_positive, require_range
-from systems.dribbling.ball import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
+from systems.common.validation import require_positive, require_range
+from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
 from systems.dribbling.hand import HandParams
-from systems.dribbling.observer import OBSERVER_PERIOD, ObserverGains, SlidingModeBallObserver1D
-from systems.simulation import make_simulator
+from systems.dribbling.observer1d import OBSERVER_PERIOD, ObserverGains, SlidingModeBallObserver1D
+from systems.common.simulation import make_simulator
 
 
 @dataclass

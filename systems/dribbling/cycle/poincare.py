@@ -22,10 +22,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
 
-from systems.dribbling.ball import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
+from systems.common.simulation import make_simulator
+from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
+from systems.dribbling.cycle.analytic import NoCycleError, analytic_cycle
+from systems.dribbling.cycle.energy import energy_terms
 from systems.dribbling.hand import HandParams
-from systems.simulation import make_simulator
 
 
 @dataclass
@@ -186,8 +189,6 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
         x0 = np.asarray(initial_state, float).reshape(2)
         starts.append((float(initial_time), x0, 2))
     else:
-        from systems.dribbling.cycle import NoCycleError, analytic_cycle
-
         for onset in ("exact", "parabola"):
             try:
                 cyc = analytic_cycle(ball, hand, onset=onset)
@@ -295,8 +296,6 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
     """
     if not result.found:
         raise ValueError(f"no dribbling orbit to sample: {result.reason}")
-    from pydrake.systems.primitives import LogVectorOutput
-
     builder = DiagramBuilder()
     ball_sys, hand_sys = add_ball_and_hand(builder, ball, hand.with_(ramp_duration=0.0))
     log_b = LogVectorOutput(ball_sys.GetOutputPort("ball_state"), builder, dt)
@@ -334,7 +333,7 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
 def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult | None = None,
                 dt: float = 2e-4) -> dict | None:
     """The attracting dribbling cycle of the Drake diagram over one period from the floor
-    impact, with the energy terms (46)-(49) (``systems.dribbling.cycle.energy_terms``), its
+    impact, with the energy terms (46)-(49) (``systems.dribbling.cycle.energy.energy_terms``), its
     ``PoincareResult`` (key ``poincare``), ``stable``, ``P_max`` and ``F_max``; None if there
     is no dribbling orbit.
 
@@ -344,8 +343,6 @@ def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult 
     kept if the default search (analytic guess, then transients that settle on attracting
     orbits) finds no stable one.
     """
-    from systems.dribbling.cycle import energy_terms
-
     res = None
     if previous is not None and previous.found:
         res = poincare_eigenvalues(ball, hand, initial_state=previous.fixed_point,

@@ -26,10 +26,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver
+from pydrake.solvers import MathematicalProgram
 
-from systems._validation import require_positive
-from systems.dribbling.ball import BallParams
+from systems.common.solvers import solve_with_fallback
+from systems.common.validation import require_positive
+from systems.dribbling.ball1d import BallParams
 
 FITTABLE = ("K_H", "z0", "t0", "p")
 #: Bounds of Table II (K_H [N/m], z0 [m], t0 [s], p).
@@ -122,16 +123,9 @@ def _simulate(theta: dict, t, ball: BallParams, T, n_sub):
     return out
 
 
-def _solver_options(name: str):
-    from pydrake.solvers import SolverOptions
-
-    opts = SolverOptions()
-    if name == "snopt":
-        opts.SetOption(SnoptSolver().solver_id(), "Major optimality tolerance", SNOPT_OPTIMALITY_TOL)
-    else:
-        opts.SetOption(IpoptSolver().solver_id(), "max_iter", 300)
-        opts.SetOption(IpoptSolver().solver_id(), "tol", 1e-8)
-    return opts
+#: Solver options of the fit (SNOPT's optimality tolerance; IPOPT's iteration limit and tolerance).
+SOLVER_OPTIONS = {"snopt": {"Major optimality tolerance": SNOPT_OPTIMALITY_TOL},
+                  "ipopt": {"max_iter": 300, "tol": 1e-8}}
 
 
 def fit_hand_model(t, z_ball, T, free=("K_H", "z0"), bounds=None, *, ball: BallParams | None = None,
@@ -234,21 +228,7 @@ def fit_hand_model(t, z_ball, T, free=("K_H", "z0"), bounds=None, *, ball: BallP
     x0 = np.array([start[k] / _SCALE[k] for k in free] + [z_meas[0], v_guess, -0.5 * dt_max])
     prog.SetInitialGuess(xall, x0)
 
-    order = ["snopt", "ipopt"] if solver == "snopt" else ["ipopt", "snopt"]
-    if solver not in ("snopt", "ipopt"):
-        raise ValueError(f"solver = {solver!r} is not one of ('snopt', 'ipopt')")
-    result = None
-    used = None
-    for name in order:
-        s = SnoptSolver() if name == "snopt" else IpoptSolver()
-        if not s.available() or not s.enabled():
-            continue
-        result = s.Solve(prog, x0, _solver_options(name))
-        used = name
-        if result.is_success():
-            break
-    if result is None:
-        raise RuntimeError("neither SNOPT nor IPOPT is available in this Drake build")
+    result, used = solve_with_fallback(prog, x0, prefer=solver, options=SOLVER_OPTIONS)
     x = result.GetSolution(xall)
     th = unpack(x)
     zs = np.array(_simulate(th, t, ball, T, n_sub), dtype=float)

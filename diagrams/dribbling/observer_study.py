@@ -23,64 +23,19 @@ import sys
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.math import RigidTransform
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams, pose_vector
 from systems.elastic.arm import ElasticJointArm, lwr_arm_params
 from systems.sensing import (AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor)
-from systems.simulation import make_simulator
+from systems.common.simulation import make_simulator
+from systems.disturbances import WrenchPulse
 
 Q01 = np.zeros(7)
 Q02 = np.array([0.0, 1.3, 0.0, 1.3, 0.0, 1.0, 0.0])
 PULSE = (20.0, 10.0, 0.0, 0.0, 0.0, 0.0)
 PULSE_WINDOW = (0.01, 0.03)
-
-
-class WrenchPulse(LeafSystem):
-    """A wrench [f; m] given in the frame of ``body`` (about its origin), active on
-    [t0, t1). The on/off flag is discrete state switched at the ``period`` grid (the pulse
-    edges must lie on it), so every integration step sees a constant wrench.
-
-    Input ``body_poses`` (abstract, the plant's). Outputs ``spatial_forces`` (abstract list of
-    ExternallyAppliedSpatialForce, force in world) and ``wrench_B`` (6, the wrench in the body
-    frame, i.e. the true contact wrench when ``body`` is the hand).
-    """
-
-    def __init__(self, plant, body_name: str, wrench_B, window, *, period: float = 1e-3):
-        super().__init__()
-        self._body = plant.GetBodyByName(body_name)
-        self._idx = int(self._body.index())
-        self._w = np.asarray(wrench_B, float)
-        self._t0, self._t1 = float(window[0]), float(window[1])
-        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareDiscreteState(1)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self._half = 0.5 * period
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                                       self._calc_forces)
-        self.DeclareVectorOutputPort("wrench_B", 6, lambda c, o: o.SetFromVector(self._on(c) * self._w),
-                                     prerequisites_of_calc={self.xd_ticket()})
-
-    def _on(self, context):
-        return float(context.get_discrete_state(0).get_value()[0])
-
-    def _update(self, context, state):
-        t = context.get_time()
-        state.set_value(0, [1.0 if (self._t0 - self._half <= t < self._t1 - self._half) else 0.0])
-
-    def _calc_forces(self, context, output):
-        R = self._poses.Eval(context)[self._idx].rotation().matrix()
-        w = self._on(context) * self._w
-        F = ExternallyAppliedSpatialForce()
-        F.body_index = self._body.index()
-        F.p_BoBq_B = np.zeros(3)
-        F.F_Bq_W = SpatialForce(R @ w[3:], R @ w[:3])
-        output.set_value([F])
 
 
 @dataclass

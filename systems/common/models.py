@@ -1,15 +1,22 @@
 """The one place that knows where the project's models live (``urdf/``).
 
 All models are addressed as ``package://compliant_manipulation/<file>``; the package is
-registered from ``urdf/package.xml``. Nothing here downloads anything, so the helpers work
-with ``DRAKE_ALLOW_NETWORK=none``.
+registered from ``urdf/package.xml``. The folder is the Python package ``urdf`` whose model
+files are package data, found with ``importlib.resources``, so the same code works from the
+source tree, an editable install and a regular ``pip install .``. Nothing here downloads
+anything, so the helpers work with ``DRAKE_ALLOW_NETWORK=none``.
 """
 from __future__ import annotations
 
+import importlib.resources
+import os
 from pathlib import Path
 
+from pydrake.multibody.parsing import Parser
+
 PACKAGE_NAME = "compliant_manipulation"
-MODELS_DIR = Path(__file__).resolve().parent.parent / "urdf"
+#: The installed ``urdf`` package folder (a real directory: Drake's parser needs file paths).
+MODELS_DIR = Path(str(importlib.resources.files("urdf")))
 
 
 def model_path(filename: str) -> Path:
@@ -31,10 +38,6 @@ def make_parser(plant):
     the remote ``drake_models`` package is removed from the parser's package map: a
     ``package://drake_models`` URL then fails as an unknown package instead of downloading.
     """
-    import os
-
-    from pydrake.multibody.parsing import Parser
-
     key = "DRAKE_ALLOW_NETWORK"
     saved = os.environ.get(key)
     if saved is not None and "package_map" not in saved.split(":"):

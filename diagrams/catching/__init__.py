@@ -1,0 +1,1 @@
+"""Catching diagrams, Monte Carlo runner, examples and figures (Schill and Buss, T-RO 2018)."""

@@ -1,0 +1,276 @@
+"""Figures of Schill and Buss (T-RO 2018): Example 1 (Fig. 7), the maximal-Zeno-time contours
+of Figs. 8 and 15, the rebound-bound contours of Fig. 11, the Example 3 plan (Figs. 13-14),
+Example 2 (Fig. 9), the success rates (Fig. 19) and the throw-and-catch snapshots (Fig. 17).
+Each function writes PNG/NPZ files into ``out`` and returns its data.
+
+Conventions of the figures: relative initial state x(0) = [x1(0), x2(0)] = [h, nu] on a grid
+x1 in [0, 30] mm, x2 in [-1.5, 1.5] m/s. The paper does not state its axes; with this range
+the maximal Zeno time in the depicted subspace is 0.289 s for Fig. 8 and 0.214 s for Fig. 15,
+matching the paper's "from 0.28 s to 0.22 s" (a narrower x2 range, e.g. [-1.5, 0.5], gives
+0.18 and 0.15 s). Example 3 bounds [29.5, 49.5] m/s^2 (gamma* = 39.5 +- 2 Delta gamma) with
+t_f = 0.101 s.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from diagrams.catching.examples import EXAMPLE2_SCENARIOS, RHO, example1_bounds, example2, simulate_relative_ball
+from diagrams.catching.monte_carlo import PAPER_TABLE_III
+from diagrams.catching.throw_and_catch import K_D, K_P, ThrowCatchResult
+from systems.catching.planner import PAPER_EXAMPLE_3, plan_following_motion, standard_kinematics_violations
+from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.catching.zeno import lyapunov, most_unstable_flow, rebound_bound, robust_initial_velocity, zeno_time_max
+
+X1_RANGE = (0.0, 0.03)
+X2_RANGE = (-1.5, 1.5)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def fig7(out, rho: float = RHO) -> dict:
+    """Example 1 / Fig. 7: noisy (fast sine) and most unstable accelerations from x(0) = [0, 0.9];
+    height with the Corollary-1 bounds, Lyapunov value (21) with the P3 and P4 bounds."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    res = {k: simulate_relative_ball((0.0, 0.9), rho, example1_bounds, kind=k, duration=0.5) for k in ("sine", "unstable")}
+    # Corollary 1 with the conservative Example-1 bounds: [4, 30] in P3, [4, 20] in P4.
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True, layout="constrained")
+    for k, style in (("sine", "-"), ("unstable", ":")):
+        r = res[k]
+        lo = np.where(r["t"] < 0.1, 4.0, 4.0)
+        hi = np.where(r["t"] < 0.1, 30.0, 20.0)
+        bound = np.array([rebound_bound(h, v, rho, a, b) for h, v, a, b in zip(r["h"], r["nu"], lo, hi)])
+        V = np.array([lyapunov(h, v, rho, a, b) for h, v, a, b in zip(r["h"], r["nu"], lo, hi)])
+        label = f"{k} (Zeno time {r['zeno_time']:.3f} s)" if r["zeno_time"] else k
+        ax[0].plot(r["t"], 1e3 * r["h"], style, label=label)
+        ax[0].plot(r["t"], 1e3 * np.minimum.accumulate(bound), "--", lw=0.8)
+        ax[1].plot(r["t"], V, style)
+        ax[2].plot(r["t"], r["gamma"], style, lw=0.6)
+    ax[0].axhline(5.0, color="0.5", lw=0.8)
+    ax[0].set_ylabel("h [mm]")
+    ax[0].set_ylim(0, 40)
+    ax[0].legend(fontsize=8)
+    ax[1].set_ylabel("V (21)")
+    ax[2].set_ylabel("gamma [m/s^2]")
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle("Fig. 7: Example 1, x(0) = [0, 0.9], rho = 0.35 (dashed: Corollary 1 bound)")
+    fig.savefig(out / "fig07_example1.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / "fig07_example1.npz", **{f"{k}_{q}": v for k, r in res.items() for q, v in r.items() if isinstance(v, np.ndarray)})
+    return {k: r["zeno_time"] for k, r in res.items()}
+
+
+def _grid(n):
+    x1 = np.linspace(*X1_RANGE, n)
+    x2 = np.linspace(*X2_RANGE, n)
+    return x1, x2, *np.meshgrid(x1, x2)
+
+
+def zeno_contours(out, name: str, gmin: float, gmax: float, t_f: float, *, rho: float = RHO,
+                  rho_trend: float = 0.2, n: int = 161, title: str = "") -> dict:
+    """Contours of the maximal Zeno time (27) over x(0) (Figs. 8 and 15): solid Z_max = t_f, and
+    the same contour for a smaller restitution (dash-dotted); marks Corollary 2's x2_rob."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    x1, x2, X1, X2 = _grid(n)
+    Z = np.asarray(zeno_time_max(X1, X2, rho, gmin, gmax))
+    Zt = np.asarray(zeno_time_max(X1, X2, rho_trend, gmin, gmax))
+    v_rob = float(robust_initial_velocity(rho, gmin, gmax, t_f))
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    cs = ax.contourf(X2, 1e3 * X1, Z, levels=20, cmap="viridis")
+    fig.colorbar(cs, label="Z_max [s]")
+    ax.contour(X2, 1e3 * X1, Z, [t_f], colors="w", linewidths=2)
+    ax.contour(X2, 1e3 * X1, Zt, [t_f], colors="w", linestyles="-.", linewidths=1.2)
+    ax.axvline(v_rob, color="r", ls=":", label=f"Corollary 2: x2_rob = {v_rob:.3f} m/s")
+    ax.set_xlabel("x2(0) [m/s]")
+    ax.set_ylabel("x1(0) [mm]")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(title or f"Z_max, gamma in [{gmin:g}, {gmax:g}], rho = {rho}; solid Z_max = {t_f} s, dash-dot rho = {rho_trend}",
+                 fontsize=9)
+    fig.savefig(out / f"{name}.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / f"{name}.npz", x1=x1, x2=x2, Z_max=Z, Z_max_trend=Zt, v_rob=v_rob)
+    return dict(x1=x1, x2=x2, Z_max=Z, max_Z=float(Z.max()), v_rob=v_rob,
+                admissible_fraction=float(np.mean(Z < t_f)))
+
+
+def fig8(out, **kw) -> dict:
+    return zeno_contours(out, "fig08_zeno_contours", 20.0, 30.0, 0.1,
+                         title="Fig. 8: Z_max (27), gamma in [20, 30], rho = 0.35; solid: Z_max = 0.1 s", **kw)
+
+
+def fig15(out, **kw) -> dict:
+    return zeno_contours(out, "fig15_zeno_contours_example3", 29.5, 49.5, 0.101,
+                         title="Fig. 15: Z_max (27), gamma in [29.5, 49.5], rho = 0.35; solid: Z_max = 0.101 s", **kw)
+
+
+def fig11(out, rho: float = RHO, t_f: float = 0.1, n: int = 121) -> dict:
+    """Fig. 11: maximal rebound height (24) at the end of P3 (t' = t_f) over x(0), with the state
+    at t_f from the most unstable acceleration in [20, 30] m/s^2 (closed form); contours 0 mm
+    (contact established in P3) and 5 mm."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    x1, x2, X1, X2 = _grid(n)
+    hf, vf, _ = most_unstable_flow(X1, X2, t_f, rho, 20.0, 30.0)
+    R = 1e3 * np.asarray(rebound_bound(hf, vf, rho, 20.0, 30.0))
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    cs = ax.contourf(X2, 1e3 * X1, np.minimum(R, 20.0), levels=20, cmap="magma")
+    fig.colorbar(cs, label="rebound bound at t_f [mm] (clipped at 20)")
+    ax.contour(X2, 1e3 * X1, R, [1e-6], colors="c", linewidths=2)
+    ax.contour(X2, 1e3 * X1, R, [5.0], colors="c", linestyles="-.", linewidths=1.2)
+    ax.set_xlabel("x2(0) [m/s]")
+    ax.set_ylabel("x1(0) [mm]")
+    ax.set_title("Fig. 11: rebound bound (24) at t_f = 0.1 s; solid: 0 mm, dash-dot: 5 mm", fontsize=9)
+    fig.savefig(out / "fig11_rebound_contours.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / "fig11_rebound_contours.npz", x1=x1, x2=x2, rebound_mm=R)
+    return dict(x1=x1, x2=x2, rebound_mm=R, zero_fraction=float(np.mean(R <= 1e-6)))
+
+
+def fig13_14_plan(out) -> dict:
+    """Figs. 13-14: the Example 3 plan (P3): joint torques with the augmented kinematics against
+    the standard kinematics (q3 = 0) at the same gamma, t_f, and the virtual joint q3(t)."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = plan_following_motion()
+    sk = standard_kinematics_violations(plan)
+    fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True, layout="constrained")
+    for i in range(2):
+        ax[i].plot(plan.t, plan.tau[i], label="augmented kinematics (planned)")
+        ax[i].plot(sk["t"], sk["tau"][i], "--", label="standard kinematics")
+        lim = TABLE_I["tau_max"][i]
+        ax[i].axhline(lim, color="r", lw=0.8)
+        ax[i].axhline(-lim, color="r", lw=0.8)
+        ax[i].set_ylabel(f"tau_{i + 1} [Nm]")
+    ax[0].legend(fontsize=8)
+    ax[1].set_xlabel("t [s]")
+    fig.suptitle(f"Fig. 13: P3 torques (gamma* = {plan.gamma:.1f} m/s^2, t_f = {plan.t_f:.3f} s)")
+    fig.savefig(out / "fig13_torques.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    ax[0].plot(plan.t, 1e3 * plan.q3)
+    ax[0].set_xlabel("t [s]")
+    ax[0].set_ylabel("q3 [mm]")
+    ax[0].set_title("virtual prismatic joint (36)", fontsize=9)
+    robot_l1 = TABLE_I["l1"]
+    for k in range(0, plan.t.size, 7):
+        q1, q2 = plan.q[:, k]
+        elbow = robot_l1 * np.array([np.cos(q1), np.sin(q1)])
+        tip = elbow + (TABLE_I["l2"] + plan.q3[k]) * np.array([np.cos(q1 + q2), np.sin(q1 + q2)])
+        ax[1].plot([0, elbow[0], tip[0]], [0, elbow[1], tip[1]], "-o", ms=2, color=plt.cm.viridis(k / plan.t.size))
+    ax[1].plot(plan.end_effector[1], plan.end_effector[2], "k--", lw=0.8, label="end-effector path (17)")
+    ax[1].set_aspect("equal")
+    ax[1].legend(fontsize=8)
+    ax[1].set_title("Fig. 14: arm frames during P3", fontsize=9)
+    fig.savefig(out / "fig14_virtual_joint.png", dpi=110)
+    plt.close(fig)
+    np.savez(out / "fig13_14_plan.npz", t=plan.t, q=plan.q, qdot=plan.qdot, tau=plan.tau, q3=plan.q3, p=plan.p,
+             t_f=plan.t_f, gamma=plan.gamma, objective=plan.objective, tau_standard=sk["tau"])
+    return dict(status=plan.status, success=plan.success, objective=plan.objective, gamma=plan.gamma, t_f=plan.t_f,
+                p=plan.p, sk_excess=sk["excess"], paper=PAPER_EXAMPLE_3)
+
+
+def fig19(out, rates: dict, route: str = "relative") -> Path:
+    """Fig. 19: successful trials per set (project, ``route``) beside Table III."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(rates)
+    x = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    ax.bar(x - 0.2, [100 * rates[n]["rate"] for n in names], 0.4, label=f"project ({'relative 1-D' if route == 'relative' else 'full-diagram'} route)")
+    ax.bar(x + 0.2, [100 * PAPER_TABLE_III[n] / 80 for n in names], 0.4, label="paper (Table III, robot)")
+    ax.set_xticks(x, [f"x_{n}(0)" for n in names])
+    ax.set_ylabel("success [%]")
+    ax.set_ylim(0, 105)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Fig. 19: success rates ({rates[names[0]]['trials']} trials per set)", fontsize=9)
+    path = out / ("fig19_success_rates.png" if route == "relative" else f"fig19_success_rates_{route}.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def fig9(out, scenarios=("a", "b", "c", "d")) -> dict:
+    """Fig. 9: relative acceleration gamma(t) (in flight) and distance h(t) for the Example 2
+    scenarios, with the unperturbed reference "0" dashed."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    res = {s: example2(s) for s in ("0",) + tuple(scenarios)}
+    fig, ax = plt.subplots(2, len(scenarios), figsize=(3.2 * len(scenarios), 5), sharex=True, squeeze=False)
+    for j, s in enumerate(scenarios):
+        r = res[s]
+        ax[0, j].plot(res["0"]["t"], res["0"]["gamma"], color="0.5", lw=0.6, ls="--", label="reference (0)")
+        ax[0, j].plot(r["t"], r["gamma"], lw=0.8)
+        ax[0, j].axhspan(r["gamma_star"] - 5, r["gamma_star"] + 5, color="0.9", label="gamma* +- 5")
+        ax[0, j].set_ylim(0, 60)
+        ax[0, j].set_title(f"({s}) " + ("v_perp = %+.1f m/s" % EXAMPLE2_SCENARIOS[s]["v_perp"] if EXAMPLE2_SCENARIOS[s]["omega"] == 0
+                                        else "omega = %g rad/s" % EXAMPLE2_SCENARIOS[s]["omega"]), fontsize=9)
+        ax[1, j].plot(r["t"], 1e3 * r["h"], lw=0.8)
+        ax[1, j].set_xlabel("t [s]")
+    ax[0, 0].set_ylabel("gamma [m/s^2] (flight)")
+    ax[1, 0].set_ylabel("h [mm]")
+    ax[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "fig09_example2.png", dpi=110)
+    plt.close(fig)
+    return res
+
+
+def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
+    """Fig. 17-like snapshots of both robots and the ball path, and Fig. 20-like catcher joint
+    errors during P3 (workspace error of the box point too)."""
+    plt = _plt()
+    rb = CatchingRobot()
+    plan = result.plan
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    a = ax[0]
+    a.plot(result.ball_uw[0], result.ball_uw[1], "k-", lw=0.8, label="ball")
+    a.plot(*np.array([plan.path.position(t) for t in np.linspace(plan.t_r, plan.p3.t_f, 50)]).T, "k:", lw=0.8,
+           label="planned flight path")
+    times = [plan.t_r - plan.p1.duration, plan.t_r - 0.3, plan.t_r, 0.0, plan.p3.t_f, plan.t_end]
+    for k, t in enumerate(times):
+        i = int(np.argmin(np.abs(result.t - t)))
+        c = plt.cm.viridis(k / (len(times) - 1))
+        for q, sign, base in ((result.catcher_q[:, i], 1.0, 0.0), (result.thrower_q[:, i], -1.0, plan.u_T)):
+            e1 = rb.l1 * np.array([np.cos(q[0]), np.sin(q[0])])
+            e2 = e1 + (rb.l2 + 0.015) * np.array([np.cos(q.sum()), np.sin(q.sum())])
+            pts = np.array([[0, 0], e1, e2])
+            a.plot(base + sign * pts[:, 0], pts[:, 1], "-o", color=c, ms=3, lw=1.5)
+        a.plot(*result.ball_uw[:, i], "o", color=c, ms=6, label=f"t = {t:+.3f} s")
+    a.set_aspect("equal")
+    a.set_xlabel("u [m]")
+    a.set_ylabel("w [m]")
+    a.set_title("throw (left robot) and catch (right robot)")
+    a.legend(fontsize=7, loc="lower center", ncol=2)
+    b = ax[1]
+    i = (result.t >= 0) & (result.t <= plan.p3.t_f)
+    err = result.catcher_q[:, i] - result.catcher_q_desired[:, i]
+    b.plot(result.t[i], 1e3 * err[0], label="joint 1")
+    b.plot(result.t[i], 1e3 * err[1], label="joint 2")
+    p = rb.contact_point(result.catcher_q[:, i])
+    pd = rb.contact_point(result.catcher_q_desired[:, i])
+    b.plot(result.t[i], 1e3 * np.linalg.norm(p - pd, axis=0), "k--", label="workspace error [mm]")
+    b.set_xlabel("t [s] (P3)")
+    b.set_ylabel("error [mrad] / [mm]")
+    b.set_title(f"P3 tracking, PD K_P = {K_P:g}, K_D = {K_D:g} at 1 kHz")
+    b.legend(fontsize=8)
+    fig.suptitle(f"success: {result.success}; ball in box at {1e3 * result.ball_in_box.round(4)} mm "
+                 f"(box frame); {result.real_time_factor:.2f}x real time")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

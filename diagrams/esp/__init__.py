@@ -1,0 +1,1 @@
+"""ESP experiments, single-joint examples and figures (Keppler et al., T-RO 2018)."""

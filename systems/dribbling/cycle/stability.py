@@ -1,0 +1,148 @@
+"""Stability regions of the dribbling cycle over (A, T) (Fig. 15) and their inscribed circles
+(Fig. 16), Section III-C of Haddadin et al. (T-RO 2018), by the analytic route (error map (45))
+or the exact route (Poincare multipliers of the Drake diagram).
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from systems.dribbling.ball1d import BallParams
+from systems.dribbling.cycle.analytic import VALID, cycle_grid, solve_cycles
+from systems.dribbling.cycle.poincare import poincare_eigenvalues
+from systems.dribbling.hand import HandParams
+
+
+@dataclass
+class StabilityRegion:
+    """Result of ``stability_region``: arrays of shape (len(T_values), len(A_values)).
+
+    ``exists``: a valid dribbling cycle was found; ``spectral_radius``: of the error map (NaN
+    where no cycle); ``stable = exists & spectral_radius < 1``; ``condition``: failure code of
+    ``CONDITIONS`` per point (analytic route) or -1 (Poincare route, see ``reason``).
+    """
+
+    K_H: float
+    z0: float
+    A_values: np.ndarray
+    T_values: np.ndarray
+    exists: np.ndarray
+    spectral_radius: np.ndarray
+    condition: np.ndarray
+    method: str
+    variant: str
+    reason: np.ndarray | None = None
+
+    @property
+    def stable(self) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            return self.exists & (np.nan_to_num(self.spectral_radius, nan=np.inf) < 1.0)
+
+
+def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
+                     ball: BallParams | None = None, p: float = 0.8, variant: str = "paper",
+                     onset: str = "parabola", progress: bool = False) -> StabilityRegion:
+    """Cycle existence and spectral radius over a grid of hand amplitudes and periods (Fig. 15).
+
+    Args:
+        K_H: hand stiffness [N/m]; z0: hand offset [m]; A_values, T_values: 1-D grids.
+        method: "analytic" (vectorised analytic cycle + error map (45)) or "poincare"
+            (shooting on the Drake diagram per grid point; slow).
+        ball: other ball parameters (K_H overrides ``ball.K_H``); p: slow-wave share.
+        variant: error map used by the analytic route ("paper" or "saltation").
+    """
+    ball = (ball or BallParams()).with_(K_H=float(K_H))
+    HandParams(z0=float(z0), p=float(p))  # validates z0 and p
+    A_values = np.asarray(A_values, dtype=float).ravel()
+    T_values = np.asarray(T_values, dtype=float).ravel()
+    for name, arr in (("A_values", A_values), ("T_values", T_values)):
+        if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            raise ValueError(f"{name} must be a non-empty array of finite positive values; got {arr!r}")
+    if method == "analytic":
+        AA, TT = np.meshgrid(A_values, T_values)
+        P = cycle_grid(ball, HandParams(z0=float(z0), p=float(p)), A=AA, T=TT)
+        (x1, x2, m, code, rho), _ = solve_cycles(P, onset, variant)
+        exists = code == VALID
+        rho = np.where(exists, rho, np.nan)
+        return StabilityRegion(float(K_H), float(z0), A_values, T_values, exists, rho, code,
+                               method, variant)
+    if method == "poincare":
+        shape = (T_values.size, A_values.size)
+        exists = np.zeros(shape, bool)
+        rho = np.full(shape, np.nan)
+        reason = np.empty(shape, dtype=object)
+        n = shape[0] * shape[1]
+        k = 0
+        for i, T in enumerate(T_values):
+            for j, A in enumerate(A_values):
+                res = poincare_eigenvalues(ball, HandParams(A=float(A), z0=float(z0), T=float(T), p=float(p)))
+                exists[i, j] = res.found
+                rho[i, j] = res.spectral_radius if res.found else np.nan
+                reason[i, j] = res.reason
+                k += 1
+                if progress:
+                    print(f"\rpoincare grid {k}/{n}", end="", file=sys.stderr)
+        if progress:
+            print(file=sys.stderr)
+        return StabilityRegion(float(K_H), float(z0), A_values, T_values, exists, rho,
+                               np.full(shape, -1), method, "poincare", reason)
+    raise ValueError(f"method = {method!r} is not one of ('analytic', 'poincare')")
+
+
+@dataclass
+class Circle:
+    """Largest circle inscribed in a stable region, in (A [m], T [s]) coordinates (Fig. 16)."""
+
+    A_C: float
+    T_C: float
+    r_C: float
+
+
+def inscribed_circle(region, T_values=None, stable=None, *, domain_bounded: bool = False) -> Circle:
+    """The largest circle inside the stable region (Fig. 16), centre on a grid point.
+
+    Call with a ``StabilityRegion``, or with ``(A_values, T_values, stable)`` where ``stable``
+    is a boolean array of shape (len(T_values), len(A_values)).
+
+    The radius is the Euclidean distance in the (A, T) plane (m and s mixed, as in the paper's
+    Table I) from the centre to the nearest grid point that is not stable. With
+    ``domain_bounded=True`` the grid edges also bound the circle (use it when the grid does not
+    enclose the region). Returns NaNs if nothing is stable.
+    """
+    if not isinstance(region, StabilityRegion):
+        A_values = np.asarray(region, float).ravel()
+        T_values = np.asarray(T_values, float).ravel()
+        stable = np.asarray(stable, bool)
+        if stable.shape != (T_values.size, A_values.size):
+            raise ValueError(f"stable has shape {stable.shape}; expected (len(T_values), len(A_values)) = "
+                             f"{(T_values.size, A_values.size)}")
+        region = StabilityRegion(np.nan, np.nan, A_values, T_values, stable, np.where(stable, 0.0, np.nan),
+                                 np.zeros(stable.shape, int), "given", "given")
+    stable = region.stable
+    if not np.any(stable):
+        return Circle(np.nan, np.nan, np.nan)
+    AA, TT = np.meshgrid(region.A_values, region.T_values)
+    # Boundary candidates: unstable points with a stable 4-neighbour.
+    unstable = ~stable
+    pad = np.pad(stable, 1, constant_values=False)
+    neigh = pad[:-2, 1:-1] | pad[2:, 1:-1] | pad[1:-1, :-2] | pad[1:-1, 2:]
+    border = unstable & neigh
+    cA, cT = AA[stable], TT[stable]
+    if np.any(border):
+        bA, bT = AA[border], TT[border]
+        # Chunked nearest-border distance.
+        d = np.empty(cA.size)
+        for s in range(0, cA.size, 2048):
+            dA = cA[s:s + 2048, None] - bA[None]
+            dT = cT[s:s + 2048, None] - bT[None]
+            d[s:s + 2048] = np.sqrt(np.min(dA * dA + dT * dT, axis=1))
+    else:
+        d = np.full(cA.size, np.inf)
+    if domain_bounded or not np.any(border):
+        edge = np.minimum.reduce([cA - region.A_values.min(), region.A_values.max() - cA,
+                                  cT - region.T_values.min(), region.T_values.max() - cT])
+        d = np.minimum(d, edge)
+    k = int(np.argmax(d))
+    return Circle(float(cA[k]), float(cT[k]), float(d[k]))
