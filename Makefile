@@ -1,27 +1,35 @@
 # The README's two commands: `make demo` and `make test`.
-# Both create (or reuse) the virtual environment $(VENV) and install the project into it.
+# Both create (or reuse) the virtual environment $(VENV) and install the project into it, with the
+# versions of constraints.txt (the ones the test suite was run with).
 PYTHON ?= python3
 VENV ?= .venv
 OUT ?= out
 BIN := $(VENV)/bin
+PIP := $(BIN)/python -m pip install -c constraints.txt
 
-.PHONY: install install-test demo test benchmarks clean
+.PHONY: install install-test demo test lint notebooks benchmarks clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip
 
 install: $(BIN)/python
-	$(BIN)/python -m pip install -e .
+	$(PIP) -e .
 
 install-test: $(BIN)/python
-	$(BIN)/python -m pip install -e ".[test]"
+	$(PIP) -e ".[test]"
 
 demo: install
 	MPLBACKEND=Agg $(BIN)/python -m diagrams demo --out $(OUT)
 
-test: install-test
+lint: install-test
+	$(BIN)/ruff check .
+
+test: lint
 	$(BIN)/python -m pytest -q
+
+notebooks: install-test
+	MPLBACKEND=Agg $(BIN)/python notebooks/execute.py --out $(OUT)/notebooks
 
 benchmarks: install
 	for b in benchmarks/*.py; do echo "== $$b"; MPLBACKEND=Agg $(BIN)/python $$b || exit 1; done

@@ -25,15 +25,15 @@ def main():
     parser.add_argument("--quick", action="store_true", help="shorter runs (smoke test)")
     args = parser.parse_args()
 
-    from diagrams.dribbling.one_dof import FIG20_SCENARIO, simulate_dribbling_1dof
+    from diagrams.dribbling.one_dof import Dribble1DofScenario, simulate_dribbling_1dof
     from systems.dribbling.ball1d import BallParams
     from systems.dribbling.cycle import poincare_eigenvalues, stability_region
     from systems.dribbling.hand import HandParams
 
     duration = 4.0 if args.quick else 20.0
-    simulate_dribbling_1dof(**dict(FIG20_SCENARIO, duration=0.5))  # warm-up (imports, JIT-free)
+    simulate_dribbling_1dof(**dict(Dribble1DofScenario().simulate_kwargs(), duration=0.5))  # warm-up (imports, JIT-free)
     t0 = time.perf_counter()
-    r = simulate_dribbling_1dof(**dict(FIG20_SCENARIO, duration=duration))
+    r = simulate_dribbling_1dof(**dict(Dribble1DofScenario().simulate_kwargs(), duration=duration))
     wall = time.perf_counter() - t0
     rtf = duration / wall
 

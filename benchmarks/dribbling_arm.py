@@ -28,8 +28,8 @@ def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
     from pydrake.systems.primitives import ConstantVectorSource
 
     from diagrams.dribbling.arm import NOMINAL_POSTURE
-    from systems.elastic.arm import ElasticJointArm, lwr_arm_params
     from systems.common.simulation import make_simulator
+    from systems.elastic.arm import ElasticJointArm, lwr_arm_params
 
     b = DiagramBuilder()
     arm = ElasticJointArm(lwr_arm_params(), builder=b)
@@ -50,8 +50,8 @@ def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
 
 def tick_costs(n: int = 300) -> dict:
     """Median cost [us] per call of each component's 1 kHz work on a context of the full diagram."""
-    from diagrams.dribbling.arm import simulate_dribbling_arm  # noqa: F401  (imports warm)
     import diagrams.dribbling.arm as D
+    from diagrams.dribbling.arm import simulate_dribbling_arm  # noqa: F401  (imports warm)
 
     out = {}
     # build the diagram through the runner's own code by a very short simulation, keeping it

@@ -1,142 +1,159 @@
-"""Command-line interface: ``python -m diagrams <subcommand> --out DIR``.
+"""Command-line interface: ``python -m diagrams <command> --out DIR [--scenario FILE] [--set PATH=VALUE ...]``.
 
-Every subcommand writes plots (PNG) and data (``.npz``) into ``--out`` (created if needed),
-never into the source tree.
+Every command runs one scenario, a dataclass of the papers' defaults (``python -m diagrams
+scenario <command>`` prints it as YAML; the shipped files are in ``diagrams/scenarios/``). The
+scenario is read in this order: its defaults, the ``--scenario`` file, the command's shortcut
+options (``--duration`` ...), the ``--set`` overrides. Every command writes plots (PNG) and data
+(``.npz``) into ``--out`` (created if needed), never into the source tree; every ``.npz`` it
+writes holds an entry ``scenario`` with the YAML text of the full scenario it ran.
+
+Bad arguments end with one line naming the argument and the valid range, exit status 2.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import os
-
-import numpy as np
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
 
-def _dribble_1dof(args) -> None:
-    from diagrams.dribbling.one_dof import FIG20_SCENARIO, plot_dribbling, simulate_dribbling_1dof
+from diagrams.catching import figures as catching_figures
+from diagrams.catching.examples import CatchPlanScenario, CatchTheoryScenario
+from diagrams.catching.monte_carlo import CatchMonteCarloScenario, run_success_rates, table_iii_markdown
+from diagrams.catching.throw_and_catch import ThrowAndCatchScenario
+from diagrams.dribbling import arm as dribbling_arm
+from diagrams.dribbling import figures as dribbling_figures
+from diagrams.dribbling.observer_study import Q01, Q02, plot_observer_study, run_observer_study
+from diagrams.dribbling.one_dof import Dribble1DofScenario, plot_dribbling
+from diagrams.dribbling.replay import dribbling_1dof_replay, dribbling_arm_replay
+from diagrams.esp import figures as esp_figures
+from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
+from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    kw = dict(FIG20_SCENARIO)
-    kw["duration"] = args.duration
-    kw["force_noise_std"] = args.noise
-    kw["seed"] = args.seed
+
+@dataclasses.dataclass(frozen=True)
+class DemoScenario:
+    """The main demo (``make demo``): one scenario per part, shortened where the full figure
+    takes minutes (cycle maps on a 100 x 100 grid, the impact experiment at medium stiffness
+    only, 6 s 6-DoF runs)."""
+
+    dribble_1dof: Dribble1DofScenario = Dribble1DofScenario()
+    dribble_cycle: dribbling_figures.DribbleCycleScenario = dribbling_figures.DribbleCycleScenario(grid=100)
+    esp_gains: EspGainsScenario = EspGainsScenario()
+    esp_impact: EspImpactScenario = EspImpactScenario(stiffnesses=("medium",), duration=1.5)
+    catch_theory: CatchTheoryScenario = CatchTheoryScenario()
+    throw_and_catch: ThrowAndCatchScenario = ThrowAndCatchScenario()
+    dribble_arm: dribbling_arm.DribbleArmScenario = dribbling_arm.DribbleArmScenario(duration=6.0)
+
+
+# ---- commands: (scenario, out folder, options) -> None ------------------------------------
+
+def _dribble_1dof(s: Dribble1DofScenario, out: Path, opts) -> None:
     t0 = time.perf_counter()
-    res = simulate_dribbling_1dof(**kw)
+    res = s.simulate()
     wall = time.perf_counter() - t0
     res.save(out / "fig20_dribbling_1dof.npz")
     plot_dribbling(res, out / "fig20_dribbling_1dof.png")
-    if args.html:
-        from diagrams.dribbling.replay import dribbling_1dof_replay
-
-        html = dribbling_1dof_replay(res, out / "dribbling_1dof_replay.html")
-        print(f"  wrote replay {html}")
+    if opts.html:
+        print(f"  wrote replay {dribbling_1dof_replay(res, out / 'dribbling_1dof_replay.html')}")
+    print(f"dribble-1dof: {s.duration:g} s simulated in {wall:.2f} s ({s.duration / wall:.1f}x real time); "
+          f"{res.n_floor_impacts} floor impacts, {res.contact_start_times.size} hand contacts, "
+          f"came to rest: {res.came_to_rest}")
     after = res.t > res.contact_end_times[0] if res.contact_end_times.size else res.t > 0
-    print(f"dribble-1dof: {args.duration:g} s simulated in {wall:.2f} s "
-          f"({args.duration / wall:.1f}x real time); {res.n_floor_impacts} floor impacts, "
-          f"{res.contact_start_times.size} hand contacts, came to rest: {res.came_to_rest}")
     if after.any():
-        import numpy as np
-
-        print(f"  observer after the first contact: max |z error| = {np.max(np.abs(res.z_hat - res.z_ball)[after]):.2e} m, "
-              f"median |zdot error| = {np.median(np.abs(res.zdot_hat - res.zdot_ball)[after]):.2e} m/s")
+        print(f"  observer after the first contact: max |z error| = "
+              f"{np.max(np.abs(res.z_hat - res.z_ball)[after]):.2e} m, median |zdot error| = "
+              f"{np.median(np.abs(res.zdot_hat - res.zdot_ball)[after]):.2e} m/s")
     print(f"  wrote {out / 'fig20_dribbling_1dof.png'} and .npz")
 
 
-def _dribble_cycle(args) -> None:
-    from diagrams.dribbling import figures as F
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    r11 = F.fig11_13_14(out)
+def _dribble_cycle(s, out: Path, opts) -> None:
+    F = dribbling_figures
+    r11 = F.fig11_13_14(out, K_values=s.fig11_stiffnesses)
     cycles = dict(r11["cycles"])
-    missing = [K for K in F.TABLE_I_STIFFNESSES if float(K) not in cycles]
+    missing = [K for K in s.table_stiffnesses if float(K) not in cycles]
     if missing:
         cycles.update(F.simulated_cycles(missing))
-    r15 = F.fig15_16_table1(out, n_grid=args.grid, fig11_cycles=cycles)
+    r15 = F.fig15_16_table1(out, n_grid=s.grid, K_values=s.table_stiffnesses, fig11_cycles=cycles)
     F.fig17(out)
-    F.fig19(out)
+    F.fig19(out, eps=s.observer_eps)
     F.stability_route_comparison(out)
-    if args.poincare_grid:
-        summary = F.stability_map_comparison(out, n=args.poincare_grid)
-        print("route comparison:", summary)
+    if s.poincare_grid:
+        print("route comparison:", F.stability_map_comparison(out, n=s.poincare_grid))
     print(r15["markdown"])
     print(f"Fig. 14: peak power minimised at K_H = {r11['K_H_opt']:.0f} N/m on the grid")
     print(f"wrote figures 11, 13-17, 19, stability_routes and table_I.md into {out}")
 
 
-def _esp_gains(args) -> None:
-    from diagrams.esp import figures as F
-
-    r = F.fig5_6_gains(args.out)
+def _esp_gains(s: EspGainsScenario, out: Path, opts) -> None:
+    r = esp_figures.fig5_6_gains(out, n=s.n)
     for name in ("esp", "fl"):
         print(f"{name} gain ranges over M in [0.01, 1.1], K in [40, 900]:",
               ", ".join(f"k{i + 1} [{lo:.3g}, {hi:.3g}]" for i, (lo, hi) in enumerate(r["ranges"][name])))
-    print(f"wrote fig05_gains.png, fig06_gain_cuts.png into {args.out}")
+    print(f"wrote fig05_gains.png, fig06_gain_cuts.png into {out}")
 
 
-def _esp_impact(args) -> None:
-    from diagrams.esp import figures as F
-
-    r = F.fig12_13_impact(args.out, stiffnesses=args.stiffness, duration=args.duration)
+def _esp_impact(s: EspImpactScenario, out: Path, opts) -> None:
+    r = esp_figures.fig12_13_impact(out, controllers=s.controllers, stiffnesses=s.stiffnesses, duration=s.duration,
+                                    impact=s.impact)
     print(r["table"])
-    print(f"wrote fig12_impact.png, fig13_local_stiffness.png, impact_*.npz into {args.out}")
+    print(f"wrote fig12_impact.png, fig13_local_stiffness.png, impact_*.npz into {out}")
 
 
-def _esp_tracking(args) -> None:
-    from diagrams.esp import figures as F
-
-    r = F.fig14_15_tracking(args.out, stiffness=args.stiffness)
+def _esp_tracking(s: EspTrackingScenario, out: Path, opts) -> None:
+    r = esp_figures.fig14_15_tracking(out, controllers=s.controllers, stiffness=s.stiffness)
+    for kind in ("tracking", "tracking_friction", "disturbance"):
+        for c, res in r[kind].items():
+            res.save(out / f"{kind}_{c.replace('+', 'plus')}_{s.stiffness}.npz")
     for c, res in r["tracking"].items():
         rf, rd = r["tracking_friction"][c], r["disturbance"][c]
         print(f"{c}: tracking max error {max(res.metadata['max_error_deg']):.3f} deg (ideal), "
               f"{max(rf.metadata['max_error_deg']):.3f} deg (unmodelled friction); "
               f"push rejected into +-1 deg after {rd.settle_time:.3f} s")
-    q = F.quasi_rigid_limit(args.out)
-    print("quasi-rigid limit, max |u_ESP - u_PD+| [Nm] for K =", q["K"].tolist(), ":", np.round(q["max_difference"], 5).tolist())
-    print(f"wrote fig14_tracking.png, fig15_disturbance.png, quasi_rigid_limit.png into {args.out}")
+    q = esp_figures.quasi_rigid_limit(out)
+    print("quasi-rigid limit, max |u_ESP - u_PD+| [Nm] for K =", q["K"].tolist(), ":",
+          np.round(q["max_difference"], 5).tolist())
+    print(f"wrote fig14_tracking.png, fig15_disturbance.png, quasi_rigid_limit.png into {out}")
 
 
-def _catch_theory(args) -> None:
-    from diagrams.catching import figures as C
-
-    z7 = C.fig7(args.out)
-    r8, r15, r11 = C.fig8(args.out), C.fig15(args.out), C.fig11(args.out)
+def _catch_theory(s: CatchTheoryScenario, out: Path, opts) -> None:
+    C = catching_figures
+    z7 = C.fig7(out, rho=s.rho)
+    r8, r15, r11 = C.fig8(out, rho=s.rho), C.fig15(out, rho=s.rho), C.fig11(out, rho=s.rho)
     print(f"Example 1 (Fig. 7): Zeno time {z7['unstable']:.3f} s for the most unstable pattern (paper 0.34 s), "
           f"{z7['sine']:.3f} s for the noisy sine")
     print(f"Fig. 8: max Z_max in the subspace {r8['max_Z']:.3f} s; Fig. 15 (Example 3 bounds): {r15['max_Z']:.3f} s "
           f"(paper: 0.28 s -> 0.22 s); Corollary 2 x2_rob = {r8['v_rob']:.3f} / {r15['v_rob']:.3f} m/s")
     print(f"Fig. 11: {100 * r11['zero_fraction']:.0f} % of the grid is in contact at t_f")
-    r9 = C.fig9(args.out)
+    r9 = C.fig9(out)
+    np.savez(out / "fig09_example2.npz", **{f"{k}_{q}": v for k, r in r9.items() for q, v in r.items()
+                                             if isinstance(v, np.ndarray)})
     print("Example 2 (Fig. 9), gamma before the first impact [m/s^2] (gamma* = 25): " + ", ".join(
-        f"({s}) {lo:.1f}..{hi:.1f}" for s, (lo, hi) in ((s, r["gamma_range_before_impact"]) for s, r in r9.items())))
-    print(f"wrote fig07, fig08, fig09, fig11, fig15 into {args.out}")
+        f"({k}) {lo:.1f}..{hi:.1f}" for k, (lo, hi) in ((k, v["gamma_range_before_impact"]) for k, v in r9.items())))
+    print(f"wrote fig07, fig08, fig09, fig11, fig15 into {out}")
 
 
-def _catch_plan(args) -> None:
-    from diagrams.catching import figures as C
-
-    r = C.fig13_14_plan(args.out)
+def _catch_plan(s: CatchPlanScenario, out: Path, opts) -> None:
+    r = catching_figures.fig13_14_plan(out, **s.settings())
     print(f"P3 plan (Example 3): {r['status']}; kappa gamma_min t_f = {r['objective']:.3f} (paper 0.12), "
           f"gamma* = {r['gamma']:.2f} m/s^2 (paper 39.5), t_f = {r['t_f']:.3f} s (paper 0.101), "
           f"p = {np.round(r['p'], 4).tolist()} (paper [0.013, 0.003, -0.57, 0.055])")
     print("standard kinematics, largest limit excess:", {k: round(v, 2) for k, v in r["sk_excess"].items() if v > 0})
-    print(f"wrote fig13_torques.png, fig14_virtual_joint.png into {args.out}")
+    print(f"wrote fig13_torques.png, fig14_virtual_joint.png into {out}")
 
 
-def _throw_and_catch(args) -> None:
-    from diagrams.catching.figures import plot_throw_and_catch
-    from diagrams.catching.throw_and_catch import run_throw_and_catch
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    r = run_throw_and_catch(calibrate=not args.no_calibration)
-    plot_throw_and_catch(r, out / "fig17_throw_and_catch.png")
-    np.savez(out / "throw_and_catch.npz", t=r.t, ball_uw=r.ball_uw, catcher_q=r.catcher_q,
-             catcher_q_desired=r.catcher_q_desired, thrower_q=r.thrower_q, thrower_q_desired=r.thrower_q_desired,
-             catcher_tau=r.catcher_tau, thrower_tau=r.thrower_tau)
+def _throw_and_catch(s: ThrowAndCatchScenario, out: Path, opts) -> None:
+    r = s.run()
+    catching_figures.plot_throw_and_catch(r, out / "fig17_throw_and_catch.png")
+    np.savez(out / "throw_and_catch.npz", t=r.t, ball_uw=r.ball_uw, ball_velocity_uw=r.ball_velocity_uw,
+             catcher_q=r.catcher_q, catcher_q_desired=r.catcher_q_desired, thrower_q=r.thrower_q,
+             thrower_q_desired=r.thrower_q_desired, catcher_tau=r.catcher_tau, thrower_tau=r.thrower_tau,
+             ball_in_box=r.ball_in_box, success=r.success)
     p3 = r.plan.p3
     print(f"throw-and-catch: success {r.success}; ball at {np.round(1e3 * r.ball_in_box, 1).tolist()} mm in the box "
           f"frame; P3 t_f = {p3.t_f:.3f} s, gamma* = {p3.gamma:.1f} m/s^2; "
@@ -144,170 +161,276 @@ def _throw_and_catch(args) -> None:
     print(f"wrote fig17_throw_and_catch.png and throw_and_catch.npz into {out}")
 
 
-def _catch_monte_carlo(args) -> None:
-    from concurrent.futures import ProcessPoolExecutor
-    from pathlib import Path
-
-    from diagrams.catching.monte_carlo import run_success_rates, table_iii_markdown
-
-    with ProcessPoolExecutor(args.workers) as ex:
-        rates = run_success_rates(trials=args.trials, seed=args.seed, executor=ex, route=args.route, progress=True)
+def _catch_monte_carlo(s: CatchMonteCarloScenario, out: Path, opts) -> None:
+    with ProcessPoolExecutor(s.workers) as ex:
+        rates = run_success_rates(sets=s.sets, trials=s.trials, seed=s.seed, executor=ex, route=s.route,
+                                  uncertainty=s.uncertainty, progress=True)
     md = table_iii_markdown(rates)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    from diagrams.catching.figures import fig19
-
-    fig19(out, rates, route=args.route)
-    (out / f"table_III_{args.route}.md").write_text(md)
-    np.savez(out / f"table_III_{args.route}.npz", **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()})
+    catching_figures.fig19(out, rates, route=s.route)
+    (out / f"table_III_{s.route}.md").write_text(md)
+    np.savez(out / f"table_III_{s.route}.npz",
+             **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()})
     print(md)
-    print(f"wrote table_III_{args.route}.md / .npz into {out}")
+    print(f"wrote table_III_{s.route}.md / .npz into {out}")
 
 
-def _dribble_arm(args) -> None:
-    from diagrams.dribbling import arm as D
-    from diagrams.dribbling.observer_study import Q01, Q02, plot_observer_study, run_observer_study
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    cases = {"planar", "arm", "tracking", "observer"} if args.case == "all" else {args.case}
+def _dribble_arm(s, out: Path, opts) -> None:
+    D = dribbling_arm
+    case = getattr(opts, "case", "all")
+    html = getattr(opts, "html", False)
+    cases = {"planar", "arm", "tracking", "observer"} if case == "all" else {case}
     if "observer" in cases:
         results = {}
         for qname, q0 in (("q01", Q01), ("q02", Q02)):
             for comp in (False, True):
-                results[(qname, comp)] = run_observer_study(q0=q0, k_O=50.0, compensate=comp)
+                results[(qname, comp)] = run_observer_study(q0=q0, k_O=s.k_O, compensate=comp)
         plot_observer_study(list(results.values()), out / "fig22_23_observer_study.png")
+        for (qname, comp), res in results.items():
+            res.save(out / f"fig22_23_observer_study_{qname}_{'compensated' if comp else 'plain'}.npz")
         for key, res in results.items():
             sm = res.summary()
             print(f"observer study {key[0]}, tau_ext compensation {key[1]}: peak accel. error axes 1-4 "
                   f"{np.round(sm['peak_acc_error'][:4], 2).tolist()} rad/s^2, settled peak force error "
                   f"{np.round(sm['settled_peak_force_error'], 2).tolist()} N")
     if "planar" in cases:
-        r = D.simulate_dribbling_planar(duration=args.duration)
+        r = D.simulate_dribbling_planar(**s.planar_kwargs(), progress=True)
         D.plot_dribbling(r, out / "fig32_planar.png", title="Fig. 32: planar case, hand as ideal source")
         r.save(out / "fig32_planar.npz")
-        print(f"planar (Fig. 32): ball lost {r.ball_lost}; observer {D.observer_errors(r)}; "
+        print(f"planar (Fig. 32): ball lost {r.ball_lost}; observer {_errors_text(D.observer_errors(r))}; "
               f"{r.meta['simulated']:.1f} s in {r.wall_time:.1f} s")
-        if args.html:
-            from diagrams.dribbling.replay import dribbling_arm_replay
-
+        if html:
             print(f"  wrote replay {dribbling_arm_replay(r, out / 'dribbling_planar_replay.html')}")
     if "arm" in cases:
-        html = out / "dribbling_arm_replay.html" if args.html else None
-        r = D.simulate_dribbling_arm(duration=args.duration, seed=args.seed, html=html)
+        r = D.simulate_dribbling_arm(**s.arm_kwargs(), html=out / "dribbling_arm_replay.html" if html else None,
+                                     progress=True)
         D.plot_dribbling(r, out / "fig33_34_arm.png", title="Figs. 33-34: flexible-joint LWR, impedance control",
                          forces=True)
         r.save(out / "fig33_34_arm.npz")
         F = np.abs(r.contact_wrench[:, 0])
+        late = r.t > 2.0
+        late_text = f"{F[late].max():.1f} N" if late.any() else "no samples after 2 s"
         print(f"arm (Figs. 33-34): ball lost {r.ball_lost} at {r.t[-1]:.2f} s; max contact force "
-              f"{F.max():.1f} N (after 2 s: {F[r.t > 2].max() if (r.t > 2).any() else float('nan'):.1f} N; "
-              f"paper ~20 N along x of EE); observer {D.observer_errors(r)}; "
-              f"{r.meta['simulated']:.1f} s in {r.wall_time:.1f} s")
+              f"{F.max():.1f} N (after 2 s: {late_text}; paper ~20 N along x of EE); observer "
+              f"{_errors_text(D.observer_errors(r))}; {r.meta['simulated']:.1f} s in {r.wall_time:.1f} s")
     if "tracking" in cases:
-        sp = [(0.0, 0.0, 0.6), (4.0, np.radians(45.0), 0.67)]
-        r = D.simulate_dribbling_planar(duration=max(args.duration, 14.0), setpoints=sp)
+        r = D.simulate_dribbling_planar(**s.tracking_kwargs(), progress=True)
         D.plot_dribbling(r, out / "fig35_tracking.png",
-                         title="Fig. 35: set-point change 45 deg / 7 cm (hand as ideal source)")
+                         title=f"Fig. 35: set-point change {s.tracking_phi_deg:g} deg / {s.tracking_d:g} m "
+                               "(hand as ideal source)")
         r.save(out / "fig35_tracking.npz")
         cyl = r.ball_cylindrical[r.t > r.t[-1] - 2.0]
         print(f"tracking (Fig. 35, ideal hand): ball lost {r.ball_lost}; last 2 s phi_B "
-              f"{np.degrees(cyl[:, 0]).mean():.1f} deg (set 45), d_B {cyl[:, 1].mean():.3f} m (set 0.67)")
+              f"{np.degrees(cyl[:, 0]).mean():.1f} deg (set {s.tracking_phi_deg:g}), d_B {cyl[:, 1].mean():.3f} m "
+              f"(set {s.tracking_d:g})")
     print(f"wrote {sorted(p.name for p in out.iterdir())} into {out}")
 
 
-def _demo(args) -> None:
-    out = Path(args.out)
-    ns = argparse.Namespace(out=str(out / "dribbling_1dof"), duration=6.0, noise=0.0, seed=0, html=True)
-    _dribble_1dof(ns)
-    ns = argparse.Namespace(out=str(out / "dribbling_cycle"), grid=args.grid, poincare_grid=0)
-    _dribble_cycle(ns)
-    _esp_gains(argparse.Namespace(out=str(out / "esp")))
-    _esp_impact(argparse.Namespace(out=str(out / "esp"), stiffness=["medium"], duration=1.5))
-    _catch_theory(argparse.Namespace(out=str(out / "catching")))
-    _throw_and_catch(argparse.Namespace(out=str(out / "catching"), no_calibration=False))
-    _dribble_arm(argparse.Namespace(out=str(out / "dribbling_arm"), case="planar", duration=6.0, seed=0, html=False))
-    _dribble_arm(argparse.Namespace(out=str(out / "dribbling_arm"), case="observer", duration=6.0, seed=0, html=False))
+def _errors_text(errors: dict) -> str:
+    """Observer errors [m] as mm, 'n/a' where the run is too short to have samples."""
+    return ", ".join(f"{k} {1e3 * v:.1f} mm" if np.isfinite(v) else f"{k} n/a (no samples after 1 s)"
+                     for k, v in errors.items())
+
+
+def _demo(s: DemoScenario, out: Path, opts) -> None:
+    parts = ((_dribble_1dof, s.dribble_1dof, "dribbling_1dof", dict(html=True)),
+             (_dribble_cycle, s.dribble_cycle, "dribbling_cycle", {}),
+             (_esp_gains, s.esp_gains, "esp", {}),
+             (_esp_impact, s.esp_impact, "esp", {}),
+             (_catch_theory, s.catch_theory, "catching", {}),
+             (_throw_and_catch, s.throw_and_catch, "catching", {}),
+             (_dribble_arm, s.dribble_arm, "dribbling_arm", dict(case="planar")),
+             (_dribble_arm, s.dribble_arm, "dribbling_arm", dict(case="observer")))
+    for fn, scenario, folder, extra in parts:
+        sub = out / folder
+        sub.mkdir(parents=True, exist_ok=True)
+        _run_stamped(fn, scenario, sub, argparse.Namespace(**extra))
+
+
+# ---- the command table ------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class _Option:
+    """A shortcut option: ``flags`` set the scenario field ``path``."""
+
+    flags: tuple
+    path: str
+    help: str
+    type: type = float
+
+
+@dataclasses.dataclass(frozen=True)
+class _Command:
+    name: str
+    help: str
+    scenario: type
+    run: object
+    options: tuple = ()
+
+
+COMMANDS = (
+    _Command("dribble-1dof", "1-DoF dribbling with the force-only observer (Fig. 20)", Dribble1DofScenario,
+             _dribble_1dof, (_Option(("--duration",), "duration", "simulated time [s], > 0"),
+                             _Option(("--noise",), "force_noise_std", "force-sensor noise std [N], >= 0"),
+                             _Option(("--seed",), "seed", "noise seed, integer >= 0", int))),
+    _Command("dribble-cycle", "cycle analysis: Figs. 11, 13-17, 19 and Table I",
+             dribbling_figures.DribbleCycleScenario, _dribble_cycle,
+             (_Option(("--grid",), "grid", "points per axis of the (A, T) maps, >= 10", int),
+              _Option(("--poincare-grid",), "poincare_grid",
+                      "points per axis of a Poincare-route map compared with the analytic routes "
+                      "(0: skip; about 1.6 s per point), >= 0", int))),
+    _Command("esp-gains", "ESP vs feedback-linearisation gain analysis (Figs. 5-6)", EspGainsScenario, _esp_gains),
+    _Command("esp-impact", "impact experiment, ESP / ESP+ / Tomei PD (Figs. 12-13)", EspImpactScenario, _esp_impact,
+             (_Option(("--duration",), "duration", "simulated time of each run [s], > 0"),)),
+    _Command("esp-tracking", "tracking, push while moving, quasi-rigid limit (Figs. 14-15)", EspTrackingScenario,
+             _esp_tracking, (_Option(("--stiffness",), "stiffness", "stiffness setting: soft, medium or stiff", str),)),
+    _Command("catch-theory", "catching theory: Examples 1-2 and Figs. 7, 8, 9, 11, 15", CatchTheoryScenario,
+             _catch_theory),
+    _Command("catch-plan", "P3 motion planning, Example 3 (Figs. 13-14)", CatchPlanScenario, _catch_plan),
+    _Command("throw-and-catch", "two robots, ball contact: throw, flight and catch (Fig. 17)", ThrowAndCatchScenario,
+             _throw_and_catch),
+    _Command("catch-monte-carlo", "Table III success rates (relative 1-D or full-diagram route)",
+             CatchMonteCarloScenario, _catch_monte_carlo,
+             (_Option(("--trials",), "trials", "trials per set, integer >= 1 (full route: about 2 s each)", int),
+              _Option(("--route",), "route", "relative or full", str),
+              _Option(("--seed",), "seed", "seed, integer >= 0", int),
+              _Option(("--workers",), "workers", "worker processes, integer >= 1", int))),
+    _Command("dribble-arm", "6-DoF dribbling: planar (Fig. 32), LWR arm (Figs. 33-34), tracking (Fig. 35), "
+             "observer study (Figs. 22-23)", dribbling_arm.DribbleArmScenario, _dribble_arm,
+             (_Option(("--duration",), "duration", "simulated time of each run [s], > 0"),
+              _Option(("--seed",), "seed", "sensor-noise seed, integer >= 0", int))),
+    _Command("demo", "the main demo: dribbling (1-DoF, cycle analysis, 6-DoF planar, observer study), ESP "
+             "(gains, impact), catching theory, throw-and-catch", DemoScenario, _demo),
+)
+
+
+def _scenario_value(field_type, text: str, flag: str):
+    """A shortcut option's value, checked before any scenario is built."""
+    if field_type is str:
+        return text
+    try:
+        value = field_type(text)
+    except ValueError:
+        raise ScenarioError(f"{flag} = {text!r} is not a{'n integer' if field_type is int else ' number'}") from None
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ScenarioError(f"{flag} = {text!r} must be finite")
+    return value
+
+
+def _load(cmd: _Command, args) -> object:
+    sets = []
+    for opt in cmd.options:
+        raw = getattr(args, opt.path)
+        if raw is not None:
+            value = _scenario_value(opt.type, raw, opt.flags[0])
+            sets.append((f"{opt.flags[0]} {raw}", f"{opt.path}={value!r}" if opt.type is str else f"{opt.path}={value}"))
+    return load_scenario(cmd.scenario, args.scenario, sets + list(args.set or []))
+
+
+def _stamp_npz(folder: Path, since: float, text: str) -> None:
+    """Add the entry ``scenario`` (the YAML text) to every ``.npz`` written into ``folder`` after
+    ``since`` (one place for all writers: results' ``save`` methods and figure functions)."""
+    for path in folder.glob("*.npz"):
+        if path.stat().st_mtime < since:
+            continue
+        with np.load(path, allow_pickle=True) as d:
+            data = {k: d[k] for k in d.files}
+        data["scenario"] = np.array(text)
+        np.savez(path, **data)
+
+
+def _run_stamped(fn, scenario, out: Path, opts) -> None:
+    since = time.time() - 1.0
+    fn(scenario, out, opts)
+    _stamp_npz(out, since, dump_scenario(scenario))
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows a default only where there is one (scenario options state theirs in the text)."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False or action.required:
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _parser() -> argparse.ArgumentParser:
+    fmt = _HelpFormatter
+    parser = argparse.ArgumentParser(prog="python -m diagrams", formatter_class=fmt,
+                                     description="Compliant dynamic manipulation: scenarios and paper figures. "
+                                                 "Each command runs a scenario of the papers' defaults; "
+                                                 "'python -m diagrams scenario COMMAND' prints it as YAML.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for cmd in COMMANDS:
+        defaults = cmd.scenario()
+        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help, formatter_class=fmt)
+        p.add_argument("--out", required=True, help="output folder (created if needed)")
+        p.add_argument("--scenario", metavar="FILE", default=None,
+                       help="YAML scenario file (see diagrams/scenarios/); fields it sets replace the defaults")
+        p.add_argument("--set", action="append", metavar="PATH=VALUE", default=None,
+                       help=f"override one scenario field, e.g. '{_example_path(cmd.scenario)}'; repeatable; "
+                            f"applied after --scenario and the options below")
+        for opt in cmd.options:
+            default = _get_path(defaults, opt.path)
+            p.add_argument(*opt.flags, dest=opt.path, default=None, metavar=opt.path.split(".")[-1].upper(),
+                           help=f"{opt.help} (default {default!r}: scenario field {opt.path})")
+        if cmd.name in ("dribble-1dof", "dribble-arm"):
+            p.add_argument("--html", action="store_true", default=False, help="also write Meshcat HTML replays")
+        if cmd.name == "dribble-arm":
+            p.add_argument("--case", default="all", choices=["all", "planar", "arm", "tracking", "observer"],
+                           help="which runs")
+        p.set_defaults(_command=cmd)
+    p = sub.add_parser("scenario", help="print the default scenario of a command as YAML", formatter_class=fmt)
+    p.add_argument("name", choices=[c.name for c in COMMANDS], help="command")
+    p.add_argument("--scenario", metavar="FILE", default=None, help="start from this YAML file")
+    p.add_argument("--set", action="append", metavar="PATH=VALUE", default=None, help="override a field")
+    p.set_defaults(_command=None)
+    return parser
+
+
+def _get_path(obj, path: str):
+    for key in path.split("."):
+        obj = getattr(obj, key)
+    return obj
+
+
+def _example_path(scenario_type) -> str:
+    obj = scenario_type()
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            g = dataclasses.fields(v)[0]
+            return f"{f.name}.{g.name}={getattr(v, g.name)!r}"
+    f = dataclasses.fields(obj)[0]
+    return f"{f.name}={getattr(obj, f.name)!r}"
 
 
 def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
-    parser = argparse.ArgumentParser(prog="python -m diagrams",
-                                     description="Compliant dynamic manipulation: scenarios and paper figures.")
-    sub = parser.add_subparsers(dest="command", required=True)
-
-    p = sub.add_parser("dribble-1dof", help="1-DoF dribbling with the force-only observer (Fig. 20)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--duration", type=float, default=6.0, help="simulated time [s]")
-    p.add_argument("--noise", type=float, default=0.0, help="force-sensor noise std [N]")
-    p.add_argument("--seed", type=int, default=0, help="noise seed")
-    p.add_argument("--html", action="store_true", help="also write a Meshcat HTML replay")
-    p.set_defaults(func=_dribble_1dof)
-
-    p = sub.add_parser("dribble-cycle", help="cycle analysis: Figs. 11, 13-17, 19 and Table I")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--grid", type=int, default=120, help="points per axis of the (A, T) maps")
-    p.add_argument("--poincare-grid", type=int, default=0,
-                   help="points per axis of a Poincare-route map compared with the analytic routes "
-                        "(0: skip; each point takes about 1.6 s)")
-    p.set_defaults(func=_dribble_cycle)
-
-    p = sub.add_parser("esp-gains", help="ESP vs feedback-linearisation gain analysis (Figs. 5-6)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.set_defaults(func=_esp_gains)
-
-    p = sub.add_parser("esp-impact", help="impact experiment, ESP / ESP+ / Tomei PD (Figs. 12-13)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--stiffness", nargs="+", default=["soft", "medium", "stiff"],
-                   choices=["soft", "medium", "stiff"], help="stiffness settings")
-    p.add_argument("--duration", type=float, default=2.0, help="simulated time [s]")
-    p.set_defaults(func=_esp_impact)
-
-    p = sub.add_parser("esp-tracking", help="tracking, push while moving, quasi-rigid limit (Figs. 14-15)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--stiffness", default="medium", choices=["soft", "medium", "stiff"])
-    p.set_defaults(func=_esp_tracking)
-
-    p = sub.add_parser("catch-theory", help="catching theory: Examples 1-2 and Figs. 7, 8, 9, 11, 15")
-    p.add_argument("--out", required=True, help="output folder")
-    p.set_defaults(func=_catch_theory)
-
-    p = sub.add_parser("throw-and-catch", help="two robots, ball contact: throw, flight and catch (Fig. 17)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--no-calibration", action="store_true",
-                   help="plan the catch for the nominal Table I path instead of the measured throw")
-    p.set_defaults(func=_throw_and_catch)
-
-    p = sub.add_parser("catch-plan", help="P3 motion planning, Example 3 (Figs. 13-14)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.set_defaults(func=_catch_plan)
-
-    p = sub.add_parser("catch-monte-carlo", help="Table III success rates (relative 1-D or full-diagram route)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--trials", type=int, default=80, help="trials per set (full route: about 2 s each)")
-    p.add_argument("--route", default="relative", choices=["relative", "full"])
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=2, help="worker processes")
-    p.set_defaults(func=_catch_monte_carlo)
-
-    p = sub.add_parser("dribble-arm", help="6-DoF dribbling: planar (Fig. 32), LWR arm (Figs. 33-34), "
-                                            "tracking (Fig. 35), observer study (Figs. 22-23)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--case", default="all", choices=["all", "planar", "arm", "tracking", "observer"])
-    p.add_argument("--duration", type=float, default=8.0, help="simulated time of each run [s]")
-    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
-    p.add_argument("--html", action="store_true", help="also write Meshcat HTML replays")
-    p.set_defaults(func=_dribble_arm)
-    p = sub.add_parser("demo", help="the main demo: dribbling (1-DoF, cycle analysis, 6-DoF planar, observer study), ESP (gains, impact), catching theory, throw-and-catch")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--grid", type=int, default=100, help="points per axis of the (A, T) maps")
-    p.set_defaults(func=_demo)
-
+    parser = _parser()
     args = parser.parse_args(argv)
-    if getattr(args, "grid", 10) < 10:
-        parser.error(f"--grid = {args.grid} must be >= 10")
-    if getattr(args, "duration", 1.0) <= 0:
-        parser.error(f"--duration = {args.duration} must be > 0")
-    args.func(args)
+    if args._command is None:  # python -m diagrams scenario NAME
+        cmd = next(c for c in COMMANDS if c.name == args.name)
+        args_like = argparse.Namespace(scenario=args.scenario, set=args.set, **{o.path: None for o in cmd.options})
+        try:
+            print(dump_scenario(_load(cmd, args_like)), end="")
+        except ValueError as e:
+            parser.exit(2, f"{parser.prog} scenario: error: {e}\n")
+        return 0
+    cmd = args._command
+    try:
+        scenario = _load(cmd, args)
+    except ValueError as e:
+        parser.exit(2, f"{parser.prog} {cmd.name}: error: {e}\n")
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        parser.exit(2, f"{parser.prog} {cmd.name}: error: --out {args.out}: cannot create or write there "
+                       f"({e.strerror or e})\n")
+    _run_stamped(cmd.run, scenario, out, args)
     return 0
 
 

@@ -34,6 +34,15 @@ class WrenchPulse(LeafSystem):
     [t0, t1). The on/off flag is discrete state switched at the ``period`` grid (the pulse
     edges must lie on it), so every integration step sees a constant wrench.
 
+    .. pydrake_system::
+
+        name: WrenchPulse
+        input_ports:
+        - body_poses
+        output_ports:
+        - spatial_forces
+        - wrench_B
+
     Input ``body_poses`` (abstract, the plant's). Outputs ``spatial_forces`` (abstract list of
     ExternallyAppliedSpatialForce, force in world) and ``wrench_B`` (6, the wrench in the body
     frame, i.e. the true contact wrench when ``body`` is the hand).
@@ -72,8 +81,18 @@ class WrenchPulse(LeafSystem):
 
 
 class ForcePulse(LeafSystem):
-    """Half-sine force ``F(t) = F_peak sin(pi (t - t0) / tau)`` on a body point, as the abstract
-    ``externally applied spatial forces`` list of a MultibodyPlant."""
+    """Half-sine force ``F(t) = F_peak sin(pi (t - t0) / tau)`` on a body point.
+
+    .. pydrake_system::
+
+        name: ForcePulse
+        output_ports:
+        - spatial_forces
+
+    ``spatial_forces`` (abstract): a one-element list of ``ExternallyAppliedSpatialForce`` for a
+    MultibodyPlant's applied spatial force input: force F(t) along ``direction_W`` (in world)
+    at the point ``p_BoBq_B`` of the body ``body_index``, no moment.
+    """
 
     def __init__(self, body_index, p_BoBq_B, direction_W, peak: float, t0: float, tau: float):
         super().__init__()
@@ -98,7 +117,19 @@ class ForcePulse(LeafSystem):
 
 class AccelerationPattern(LeafSystem):
     """gamma(t): the most unstable pattern p(nu) or a fast sine between time-dependent bounds
-    ``bounds(t) -> (gamma_min, gamma_max)``; input the relative state, output gamma."""
+    ``bounds(t) -> (gamma_min, gamma_max)``; input the relative state, output gamma.
+
+    .. pydrake_system::
+
+        name: AccelerationPattern
+        input_ports:
+        - relative_state
+        output_ports:
+        - gamma
+
+    Input ``relative_state`` (2) = [h, nu] (``kind="unstable"`` reads nu, the sine ignores it);
+    output ``gamma`` (1) [m/s^2].
+    """
 
     def __init__(self, bounds, kind: str = "unstable", freq: float = 150.0):
         super().__init__()
@@ -161,7 +192,16 @@ class AccelerationProfile:
 
 
 class RandomAcceleration(LeafSystem):
-    """The ``AccelerationProfile`` as a Drake source of gamma(t) (output 0)."""
+    """The ``AccelerationProfile`` as a Drake source of gamma(t) (output 0).
+
+    .. pydrake_system::
+
+        name: RandomAcceleration
+        output_ports:
+        - gamma
+
+    ``gamma`` (1) [m/s^2], a function of time only.
+    """
 
     def __init__(self, profile: AccelerationProfile):
         super().__init__()

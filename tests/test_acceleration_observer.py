@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from systems.sensing import AccelerationObserver, AccelerationObserverParams
 from systems.common.simulation import make_simulator
+from systems.sensing import AccelerationObserver, AccelerationObserverParams
 from tests._arm_rig import Q, build_rig
 
 N = 7

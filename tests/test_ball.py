@@ -4,8 +4,8 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, hand_force_on_ball
 from systems.common.simulation import make_simulator
+from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, hand_force_on_ball
 
 FAR = 100.0  # hand height that the ball never reaches
 

@@ -5,9 +5,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from systems.common.poses import pose_vector
+from systems.common.simulation import make_simulator
 from systems.dribbling.ball6d import Ball6D, Ball6DParams, cylindrical_coordinates
 from systems.dribbling.contact import ContactParams, FingerParams, ball_position_from_wrench, finger_stiffness
-from systems.common.simulation import make_simulator
 
 FAR = pose_vector([10.0, 10.0, 10.0], np.eye(3))
 # hand facing up (x_EE = +z_W), fingers along -x_W: a tray under the ball

@@ -6,11 +6,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from systems.common.poses import pose_vector
+from systems.common.simulation import make_simulator
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import Ball6D, Ball6DParams
 from systems.dribbling.contact import FingerParams, finger_contact, finger_stiffness
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
-from systems.common.simulation import make_simulator
 
 R_UP = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
 
@@ -75,11 +75,12 @@ def test_flight_prediction_matches_ball6d_including_floor_bounce():
     plant.set_ball_state(plant.GetMyMutableContextFromRoot(root), x0, velocity=v0)
     worst = 0.0
     bounced = False
+    prev_est = None
     for k in range(1, 900):
         sim.AdvanceTo(k * 1e-3 + 1e-7)
         est = obs.GetOutputPort("ball_state_estimate").Eval(obs.GetMyContextFromRoot(root))
         # predictor form: the state updated at t_k holds the estimate of x(t_k + h)
-        if k > 1:
+        if prev_est is not None:
             worst = max(worst, float(np.abs(prev_est[:3] - plant.GetOutputPort("ball_state").Eval(
                 plant.GetMyContextFromRoot(root))[:3]).max()))
         prev_est = est.copy()

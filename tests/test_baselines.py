@@ -4,10 +4,10 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from systems.common.simulation import make_simulator
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import PDPlus, TomeiMotorPD, spd_matrix
 from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource, SinusoidTrajectory
-from systems.common.simulation import make_simulator
 
 Q_D = np.array([0.3, 0.9, -0.2, 1.0, 0.2])
 

@@ -9,9 +9,9 @@ from diagrams.catching.monte_carlo import (
     SETS,
     Uncertainty,
     _trial,
-    relative_events,
     perturbed_initial_state,
     predicted_zeno_time,
+    relative_events,
     run_success_rates,
     table_iii_markdown,
 )

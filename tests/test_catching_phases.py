@@ -13,8 +13,8 @@ from systems.catching.phases import (
     catch_acceleration,
     catch_deceleration,
     plan_phase,
-    release_state_in_thrower_frame,
     relative_normal_acceleration,
+    release_state_in_thrower_frame,
     throw_acceleration,
     thrower_base,
 )

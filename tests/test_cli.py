@@ -52,10 +52,10 @@ def test_fig17_same_energy(tmp_path):
 def test_html_replay(tmp_path, monkeypatch):
     """Meshcat needs its localhost server; only that is allowed (no package downloads)."""
     monkeypatch.setenv("DRAKE_ALLOW_NETWORK", "meshcat")
-    from diagrams.dribbling.one_dof import FIG20_SCENARIO, simulate_dribbling_1dof
+    from diagrams.dribbling.one_dof import Dribble1DofScenario, simulate_dribbling_1dof
     from diagrams.dribbling.replay import dribbling_1dof_replay
 
-    res = simulate_dribbling_1dof(**dict(FIG20_SCENARIO, duration=0.5))
+    res = simulate_dribbling_1dof(**dict(Dribble1DofScenario().simulate_kwargs(), duration=0.5))
     try:
         path = dribbling_1dof_replay(res, tmp_path / "replay.html", fps=30)
     except RuntimeError as err:  # Meshcat could not open its local server here

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
+from systems.common.simulation import make_simulator
 from systems.dribbling.ball1d import BallParams, add_ball_and_hand
 from systems.dribbling.cycle import (
     CONDITIONS,
@@ -19,7 +20,6 @@ from systems.dribbling.cycle import (
     stability_region,
 )
 from systems.dribbling.hand import HandParams
-from systems.common.simulation import make_simulator
 
 BALL = BallParams(K_H=200.0)
 HAND = HandParams(A=0.17, z0=0.6, T=0.52)  # the Fig. 11 / Fig. 20 hand

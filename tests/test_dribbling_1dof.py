@@ -2,22 +2,24 @@
 import numpy as np
 import pytest
 
-from diagrams.dribbling.one_dof import FIG20_SCENARIO, simulate_dribbling_1dof
+from diagrams.dribbling.one_dof import Dribble1DofScenario, simulate_dribbling_1dof
 from systems.dribbling.ball1d import BallParams, BallPhase
 from systems.dribbling.cycle import analytic_cycle, energy_terms
 from systems.dribbling.hand import HandParams
 from systems.dribbling.observer1d import ObserverGains
 
+FIG20 = Dribble1DofScenario()
+
 
 @pytest.fixture(scope="module")
 def fig20():
-    return simulate_dribbling_1dof(**FIG20_SCENARIO)
+    return simulate_dribbling_1dof(**FIG20.simulate_kwargs())
 
 
 def test_fig20_dribbles_and_events_are_consistent(fig20):
     r = fig20
     assert not r.came_to_rest
-    T = FIG20_SCENARIO["hand"].T
+    T = FIG20.hand.T
     # After the transient: one floor impact and one contact per hand period.
     late = r.floor_impact_times[r.floor_impact_times > 2.0]
     np.testing.assert_allclose(np.diff(late), T, atol=0.03)
@@ -28,7 +30,7 @@ def test_fig20_dribbles_and_events_are_consistent(fig20):
         mid = np.searchsorted(r.t, 0.5 * (s + e))
         assert r.phase[mid] == BallPhase.HAND_CONTACT
     # Impact times: the sample before each impact predicts it exactly (free flight).
-    pr = FIG20_SCENARIO["ball"]
+    pr = FIG20.ball
     for ti in r.floor_impact_times:
         k = np.searchsorted(r.t, ti) - 1
         assert r.z_ball[k] - pr.r_B < 4.0 * 1e-3 * 5.0
@@ -45,8 +47,8 @@ def test_observer_converges_in_first_contact_then_tracks(fig20):
     conv = np.where(in_first & (err_v < 1e-6) & (err_z < 1e-7))[0]
     assert conv.size > 0
     t_conv = r.t[conv[0]]
-    gains = ObserverGains.design(FIG20_SCENARIO["ball"])
-    assert t_conv - s0 <= gains.convergence_time(FIG20_SCENARIO["ball"], 0.05, 3.0) + 2e-3
+    gains = ObserverGains.design(FIG20.ball)
+    assert t_conv - s0 <= gains.convergence_time(FIG20.ball, 0.05, 3.0) + 2e-3
     # Afterwards it tracks: flight prediction plus re-convergence in every contact. The only
     # visible errors are one-sample transients where contact starts between two samples
     # (measured max 0.053 m/s, decaying within the contact).
@@ -96,11 +98,11 @@ def test_hand_that_never_reaches_the_ball_is_not_an_error():
 def test_noise_is_seeded():
     """Same seed, same numbers. With force noise the equivalent value needs the low-pass
     filter (tau_eq = 20 ms here; without it the 1/h velocity estimate amplifies the noise)."""
-    gains = ObserverGains.design(FIG20_SCENARIO["ball"], tau_eq=0.02)
-    kw = dict(FIG20_SCENARIO, duration=1.5, force_noise_std=0.05, gains=gains)
-    a = simulate_dribbling_1dof(**kw, seed=3)
-    b = simulate_dribbling_1dof(**kw, seed=3)
-    c = simulate_dribbling_1dof(**kw, seed=4)
+    gains = ObserverGains.design(FIG20.ball, tau_eq=0.02)
+    kw = dict(FIG20.simulate_kwargs(), duration=1.5, force_noise_std=0.05, gains=gains)
+    a = simulate_dribbling_1dof(**dict(kw, seed=3))
+    b = simulate_dribbling_1dof(**dict(kw, seed=3))
+    c = simulate_dribbling_1dof(**dict(kw, seed=4))
     np.testing.assert_array_equal(a.measured_force, b.measured_force)
     assert not np.array_equal(a.measured_force, c.measured_force)
     noise = a.measured_force + a.contact_force

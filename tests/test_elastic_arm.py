@@ -4,9 +4,9 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from systems.elastic.arm import ArmParams, ElasticJointArm, HASY_TORQUE_LIMITS, hasy_arm_params
-from systems.elastic.springs import LinearSpring, floating_spring_joint
 from systems.common.simulation import make_simulator
+from systems.elastic.arm import HASY_TORQUE_LIMITS, ArmParams, ElasticJointArm, hasy_arm_params
+from systems.elastic.springs import LinearSpring, floating_spring_joint
 
 Q = np.array([0.2, 0.8, -0.3, 0.9, 0.1])
 

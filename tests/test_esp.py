@@ -5,12 +5,12 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from systems.common.simulation import make_simulator
 from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import PDPlus
 from systems.elastic.esp import ConstantDamping, EspController, EtaSolverError, ModalDamping
 from systems.elastic.springs import LinearSpring
 from systems.elastic.trajectory import DesiredTrajectorySource, SinusoidTrajectory
-from systems.common.simulation import make_simulator
 
 Q_D = np.array([0.3, 0.9, -0.2, 1.0, 0.2])
 TRAJ = SinusoidTrajectory(Q_D, 0.15, 2.5)
@@ -120,7 +120,7 @@ def test_passivity_71_with_external_torque():
     arm, ctrl, t, X, Th = _loop("esp+", tau_ext=tau, duration=0.3, x0_offset=0.0)
     T = _terms_along(ctrl, t, X, Th, tau_ext=tau)
     S = ctrl.springs
-    stor, supply, diss = [], [0.0], [0.0]
+    stor = []
     for k, x in enumerate(T):
         M, _, _ = ctrl.model.terms(X[:5, k], X[5:, k])
         stor.append(0.5 * x.qtildedot @ M @ x.qtildedot + 0.5 * np.sum(x.A * ctrl.B * x.A * x.etadot**2)

@@ -4,10 +4,10 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from systems.common.simulation import make_simulator
 from systems.dribbling.ball1d import BallParams, add_ball_and_hand
 from systems.dribbling.cycle import analytic_cycle, fit_hand_model
 from systems.dribbling.hand import HandParams, periodic_hand_state
-from systems.common.simulation import make_simulator
 
 BALL = BallParams(K_H=200.0)
 HAND = HandParams(A=0.17, z0=0.6, T=0.52, p=0.8)

@@ -3,11 +3,10 @@ import math
 
 import numpy as np
 import pytest
-
 from pydrake.multibody.math import SpatialForce
 
-from systems.sensing import ForceSensorParams, WristForceTorqueSensor
 from systems.common.simulation import make_simulator
+from systems.sensing import ForceSensorParams, WristForceTorqueSensor
 from tests._arm_rig import Q, build_rig, hand_force, hand_mass, newton_euler_reading
 
 

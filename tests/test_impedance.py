@@ -6,10 +6,10 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from diagrams.dribbling.observer_study import Q02
-from systems.disturbances import WrenchPulse
-from systems.control import CartesianImpedanceController, ImpedanceParams, pose_vector
-from systems.elastic.arm import ElasticJointArm, LWR_JOINT_STIFFNESS, lwr_arm_params
 from systems.common.simulation import make_simulator
+from systems.control import CartesianImpedanceController, ImpedanceParams, pose_vector
+from systems.disturbances import WrenchPulse
+from systems.elastic.arm import LWR_JOINT_STIFFNESS, ElasticJointArm, lwr_arm_params
 
 N = 7
 Q3 = np.array([0.4, 0.9, -0.3, 1.1, 0.2, 0.9, -0.2])

@@ -70,7 +70,12 @@ def test_the_ball_leaves_the_box_without_the_catch():
     assert not miss.success
 
 
-@pytest.mark.parametrize("kw", [dict(wall_height=-0.01), dict(log_period=0.0), dict(contact=BallContact(mass=-1.0))])
+@pytest.mark.parametrize("kw", [dict(wall_height=-0.01), dict(log_period=0.0)])
 def test_bad_input(kw):
     with pytest.raises(ValueError):
         run_throw_and_catch(**kw)
+
+
+def test_bad_contact_is_refused_when_made():
+    with pytest.raises(ValueError, match="BallContact.mass"):
+        BallContact(mass=-1.0)

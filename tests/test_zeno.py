@@ -1,8 +1,9 @@
 """Zeno theory (20)-(30) and the hybrid bouncing ball (3)-(8) against simulation."""
 import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.zeno import (
@@ -141,3 +142,40 @@ def test_closed_form_most_unstable_flow_matches_simulation(x0):
         hk, vk, _ = most_unstable_flow(*x0, t[k], RHO, GMIN, GMAX)
         np.testing.assert_allclose([hk, vk], X[:, k], atol=2e-6)
     assert most_unstable_flow(*x0, 5.0, RHO, GMIN, GMAX)[2] == pytest.approx(ball.zeno_time(ctx), abs=1e-5)
+
+
+def _constant_gamma_diagram(gamma):
+    b = DiagramBuilder()
+    ball = b.AddSystem(RelativeBouncingBall(RHO))
+    g = b.AddSystem(ConstantVectorSource([gamma]))
+    b.Connect(g.get_output_port(0), ball.get_input_port(0))
+    return ball, b.Build()
+
+
+def _plain_simulator_with_context_accuracy(diagram):
+    simulator = Simulator(diagram)
+    simulator.get_mutable_context().SetAccuracy(1e-8)  # the call of the class docstring
+    return simulator
+
+
+@pytest.mark.parametrize("make", [_plain_simulator_with_context_accuracy,
+                                  lambda diagram: make_simulator(diagram, accuracy=1e-8)],
+                         ids=["Simulator+SetAccuracy", "make_simulator"])
+def test_simulator_recipes_of_the_class_docstring(make):
+    """A plain ``Simulator`` raises at the first impact while the context has no accuracy (the
+    witnesses are isolated to 0.01 x the accuracy); both documented remedies run to the Zeno time."""
+    assert "SetAccuracy(" in RelativeBouncingBall.__doc__ and "make_simulator(" in RelativeBouncingBall.__doc__
+    gamma, v1 = 25.0, 0.9
+    ball, diagram = _constant_gamma_diagram(gamma)
+    bare = Simulator(diagram)
+    ball.set_relative_state(bare.get_mutable_context(), 0.0, v1)
+    with pytest.raises(RuntimeError, match="accuracy is not set in the context"):
+        bare.AdvanceTo(0.5)
+
+    simulator = make(diagram)
+    ctx = simulator.get_mutable_context()
+    ball.set_relative_state(ctx, 0.0, v1)
+    simulator.AdvanceTo(0.5)
+    t_z = 2 * v1 / gamma + 2 * RHO * v1 / (gamma * (1 - RHO))
+    assert ball.zeno_time(ctx) == pytest.approx(t_z, abs=1e-6)
+    assert ball.num_impacts(ctx) > 5

@@ -8,6 +8,8 @@ Restitution rho = 0.35; Example 1 bounds gamma in [20, 30] m/s^2 during P3 (t_f 
 """
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -24,8 +26,11 @@ from pydrake.trajectories import PiecewisePolynomial
 from diagrams.catching.throw_and_catch import BallContact, contact_properties
 from systems.catching.ballistic import BallisticPath
 from systems.catching.motion_generator import EndEffectorMotionGenerator
+from systems.catching.planner import MAX_ITERATIONS, default_settings
 from systems.catching.relative_ball import RelativeBouncingBall
+from systems.catching.robot import TABLE_I
 from systems.common.simulation import make_simulator
+from systems.common.validation import require_range
 from systems.disturbances import AccelerationPattern
 
 RHO = 0.35
@@ -183,3 +188,41 @@ def example2(scenario: str, *, gamma_star: float | None = None, duration: float 
                 gamma_range_in_flight=(float(flight.min()), float(flight.max())) if flight.size else (np.nan, np.nan))
 
 
+
+
+@dataclass(frozen=True)
+class CatchTheoryScenario:
+    """The theory figures of the CLI ``catch-theory`` (Figs. 7, 8, 9, 11, 15): restitution
+    ``rho`` of the relative ball (Table I: 0.35)."""
+
+    rho: float = RHO
+
+    def __post_init__(self):
+        require_range("CatchTheoryScenario.rho", self.rho, 0.0, 1.0, lo_open=True, hi_open=True)
+
+
+@dataclass(frozen=True)
+class CatchPlanScenario:
+    """The P3 plan of the CLI ``catch-plan`` (Example 3, Figs. 13-14): the release of the ball
+    (Table I: u_r, w_r [m], nu_r [m/s], alpha_r [rad], t_r [s]), the relative-acceleration band
+    ``delta_gamma`` [m/s^2], the restitution ``rho``, the knots ``N``, the solver tried first and
+    its limits (``systems.catching.planner.default_settings`` holds every setting)."""
+
+    u_r: float = TABLE_I["u_r"]
+    w_r: float = TABLE_I["w_r"]
+    nu_r: float = TABLE_I["nu_r"]
+    alpha_r: float = float(TABLE_I["alpha_r"])
+    t_r: float = TABLE_I["t_r"]
+    delta_gamma: float = TABLE_I["delta_gamma"]
+    rho: float = TABLE_I["rho"]
+    N: int = TABLE_I["N"]
+    solver: str = "snopt"
+    tolerance: float = 1e-6
+    max_iterations: int = MAX_ITERATIONS
+
+    def __post_init__(self):
+        default_settings(**self.settings())  # validates every value
+
+    def settings(self) -> dict:
+        """The overrides of ``plan_following_motion`` for this scenario."""
+        return dataclasses.asdict(self)

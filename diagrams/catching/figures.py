@@ -36,6 +36,43 @@ def _plt():
     return plt
 
 
+FIG7_COLOURS = {"sine": "C0", "unstable": "C1"}
+
+
+def draw_fig7(res, rho: float = RHO):
+    """The Fig. 7 matplotlib figure of ``fig7`` from its simulations ``res[kind]`` (not saved,
+    not closed). Each pattern has one colour in all panels; its Corollary-1 bound is dashed in
+    the same colour."""
+    plt = _plt()
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True, layout="constrained")
+    for k, style, lw_gamma in (("sine", "-", 0.6), ("unstable", ":", 1.3)):
+        r = res[k]
+        col = FIG7_COLOURS[k]
+        lo = np.where(r["t"] < 0.1, 4.0, 4.0)
+        hi = np.where(r["t"] < 0.1, 30.0, 20.0)
+        bound = np.array([rebound_bound(h, v, rho, a, b) for h, v, a, b in zip(r["h"], r["nu"], lo, hi)])
+        V = np.array([lyapunov(h, v, rho, a, b) for h, v, a, b in zip(r["h"], r["nu"], lo, hi)])
+        label = f"{k} (Zeno time {r['zeno_time']:.3f} s)" if r["zeno_time"] else k
+        ax[0].plot(r["t"], 1e3 * r["h"], style, color=col, label=label)
+        ax[0].plot(r["t"], 1e3 * np.minimum.accumulate(bound), "--", color=col, lw=0.8,
+                   label=f"Corollary 1 bound, {k}")
+        ax[1].plot(r["t"], V, style, color=col, label=k)
+        ax[2].plot(r["t"], r["gamma"], style, color=col, lw=lw_gamma, label=k,
+                   zorder=3 if k == "unstable" else 2)
+    ax[0].axhline(1e3 * TABLE_I["h_max"], color="0.5", lw=0.8, label=f"h_max = {1e3 * TABLE_I['h_max']:g} mm")
+    ax[0].set_ylabel("h [mm]")
+    ax[0].set_ylim(0, 40)
+    ax[0].legend(fontsize=8, ncol=2)
+    ax[1].set_ylabel("V (21)")
+    ax[1].legend(fontsize=8)
+    ax[2].set_ylabel("gamma [m/s^2]")
+    ax[2].set_xlabel("t [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle(f"Fig. 7: Example 1, x(0) = [0, 0.9], rho = {rho:g} (dashed: Corollary 1 bound)")
+    return fig
+
+
 def fig7(out, rho: float = RHO) -> dict:
     """Example 1 / Fig. 7: noisy (fast sine) and most unstable accelerations from x(0) = [0, 0.9];
     height with the Corollary-1 bounds, Lyapunov value (21) with the P3 and P4 bounds."""
@@ -44,26 +81,7 @@ def fig7(out, rho: float = RHO) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     res = {k: simulate_relative_ball((0.0, 0.9), rho, example1_bounds, kind=k, duration=0.5) for k in ("sine", "unstable")}
     # Corollary 1 with the conservative Example-1 bounds: [4, 30] in P3, [4, 20] in P4.
-    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True, layout="constrained")
-    for k, style in (("sine", "-"), ("unstable", ":")):
-        r = res[k]
-        lo = np.where(r["t"] < 0.1, 4.0, 4.0)
-        hi = np.where(r["t"] < 0.1, 30.0, 20.0)
-        bound = np.array([rebound_bound(h, v, rho, a, b) for h, v, a, b in zip(r["h"], r["nu"], lo, hi)])
-        V = np.array([lyapunov(h, v, rho, a, b) for h, v, a, b in zip(r["h"], r["nu"], lo, hi)])
-        label = f"{k} (Zeno time {r['zeno_time']:.3f} s)" if r["zeno_time"] else k
-        ax[0].plot(r["t"], 1e3 * r["h"], style, label=label)
-        ax[0].plot(r["t"], 1e3 * np.minimum.accumulate(bound), "--", lw=0.8)
-        ax[1].plot(r["t"], V, style)
-        ax[2].plot(r["t"], r["gamma"], style, lw=0.6)
-    ax[0].axhline(5.0, color="0.5", lw=0.8)
-    ax[0].set_ylabel("h [mm]")
-    ax[0].set_ylim(0, 40)
-    ax[0].legend(fontsize=8)
-    ax[1].set_ylabel("V (21)")
-    ax[2].set_ylabel("gamma [m/s^2]")
-    ax[2].set_xlabel("t [s]")
-    fig.suptitle("Fig. 7: Example 1, x(0) = [0, 0.9], rho = 0.35 (dashed: Corollary 1 bound)")
+    fig = draw_fig7(res, rho)
     fig.savefig(out / "fig07_example1.png", dpi=110)
     plt.close(fig)
     np.savez(out / "fig07_example1.npz", **{f"{k}_{q}": v for k, r in res.items() for q, v in r.items() if isinstance(v, np.ndarray)})
@@ -93,9 +111,13 @@ def zeno_contours(out, name: str, gmin: float, gmax: float, t_f: float, *, rho: 
     ax.contour(X2, 1e3 * X1, Z, [t_f], colors="w", linewidths=2)
     ax.contour(X2, 1e3 * X1, Zt, [t_f], colors="w", linestyles="-.", linewidths=1.2)
     ax.axvline(v_rob, color="r", ls=":", label=f"Corollary 2: x2_rob = {v_rob:.3f} m/s")
+    ax.plot([], [], "w-", lw=2, label=f"Z_max = {t_f:g} s, rho = {rho:g}")
+    ax.plot([], [], "w-.", lw=1.2, label=f"Z_max = {t_f:g} s, rho = {rho_trend:g}")
     ax.set_xlabel("x2(0) [m/s]")
     ax.set_ylabel("x1(0) [mm]")
-    ax.legend(fontsize=8, loc="upper right")
+    # below the axes (the contours fill the whole plane); grey so that the white lines show
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center", ncol=3, facecolor="0.55",
+               labelcolor="w", framealpha=1.0)
     ax.set_title(title or f"Z_max, gamma in [{gmin:g}, {gmax:g}], rho = {rho}; solid Z_max = {t_f} s, dash-dot rho = {rho_trend}",
                  fontsize=9)
     fig.savefig(out / f"{name}.png", dpi=110)
@@ -130,6 +152,9 @@ def fig11(out, rho: float = RHO, t_f: float = 0.1, n: int = 121) -> dict:
     fig.colorbar(cs, label="rebound bound at t_f [mm] (clipped at 20)")
     ax.contour(X2, 1e3 * X1, R, [1e-6], colors="c", linewidths=2)
     ax.contour(X2, 1e3 * X1, R, [5.0], colors="c", linestyles="-.", linewidths=1.2)
+    ax.plot([], [], "c-", lw=2, label="bound = 0 mm (contact in P3)")
+    ax.plot([], [], "c-.", lw=1.2, label="bound = 5 mm")
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center", ncol=2)
     ax.set_xlabel("x2(0) [m/s]")
     ax.set_ylabel("x1(0) [mm]")
     ax.set_title("Fig. 11: rebound bound (24) at t_f = 0.1 s; solid: 0 mm, dash-dot: 5 mm", fontsize=9)
@@ -139,44 +164,66 @@ def fig11(out, rho: float = RHO, t_f: float = 0.1, n: int = 121) -> dict:
     return dict(x1=x1, x2=x2, rebound_mm=R, zero_fraction=float(np.mean(R <= 1e-6)))
 
 
-def fig13_14_plan(out) -> dict:
-    """Figs. 13-14: the Example 3 plan (P3): joint torques with the augmented kinematics against
-    the standard kinematics (q3 = 0) at the same gamma, t_f, and the virtual joint q3(t)."""
+def draw_fig13_14(plan, sk):
+    """The Fig. 13 and Fig. 14 matplotlib figures of ``fig13_14_plan`` from the plan and the
+    standard-kinematics comparison (not saved, not closed): ``(fig13, fig14)``. The arm frames
+    are drawn in the robot's plane of motion u-w (world x-z, base at the origin) and coloured
+    by time."""
     plt = _plt()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    plan = plan_following_motion()
-    sk = standard_kinematics_violations(plan)
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True, layout="constrained")
     for i in range(2):
         ax[i].plot(plan.t, plan.tau[i], label="augmented kinematics (planned)")
         ax[i].plot(sk["t"], sk["tau"][i], "--", label="standard kinematics")
         lim = TABLE_I["tau_max"][i]
-        ax[i].axhline(lim, color="r", lw=0.8)
+        ax[i].axhline(lim, color="r", lw=0.8, label="torque limit (Table I)")
         ax[i].axhline(-lim, color="r", lw=0.8)
         ax[i].set_ylabel(f"tau_{i + 1} [Nm]")
-    ax[0].legend(fontsize=8)
+        ax[i].grid(alpha=0.3)
+    ax[0].legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 0.08))  # between the data and -tau_max
     ax[1].set_xlabel("t [s]")
     fig.suptitle(f"Fig. 13: P3 torques (gamma* = {plan.gamma:.1f} m/s^2, t_f = {plan.t_f:.3f} s)")
-    fig.savefig(out / "fig13_torques.png", dpi=110)
-    plt.close(fig)
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    fig14, ax = plt.subplots(1, 2, figsize=(11, 4.5), layout="constrained")
     ax[0].plot(plan.t, 1e3 * plan.q3)
     ax[0].set_xlabel("t [s]")
     ax[0].set_ylabel("q3 [mm]")
     ax[0].set_title("virtual prismatic joint (36)", fontsize=9)
+    ax[0].grid(alpha=0.3)
     robot_l1 = TABLE_I["l1"]
+    norm = Normalize(float(plan.t[0]), float(plan.t[-1]))
+    cmap = plt.cm.viridis
     for k in range(0, plan.t.size, 7):
         q1, q2 = plan.q[:, k]
         elbow = robot_l1 * np.array([np.cos(q1), np.sin(q1)])
         tip = elbow + (TABLE_I["l2"] + plan.q3[k]) * np.array([np.cos(q1 + q2), np.sin(q1 + q2)])
-        ax[1].plot([0, elbow[0], tip[0]], [0, elbow[1], tip[1]], "-o", ms=2, color=plt.cm.viridis(k / plan.t.size))
+        ax[1].plot([0, elbow[0], tip[0]], [0, elbow[1], tip[1]], "-o", ms=2, color=cmap(norm(plan.t[k])))
     ax[1].plot(plan.end_effector[1], plan.end_effector[2], "k--", lw=0.8, label="end-effector path (17)")
+    ax[1].plot(0.0, 0.0, "ks", ms=6, label="base (joint 1)")
     ax[1].set_aspect("equal")
-    ax[1].legend(fontsize=8)
-    ax[1].set_title("Fig. 14: arm frames during P3", fontsize=9)
-    fig.savefig(out / "fig14_virtual_joint.png", dpi=110)
-    plt.close(fig)
+    ax[1].set_xlabel("u [m]")
+    ax[1].set_ylabel("w [m]")
+    ax[1].legend(fontsize=8, loc="lower right")
+    ax[1].grid(alpha=0.3)
+    fig14.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax[1], label="t [s] (P3)")
+    ax[1].set_title("Fig. 14: arm frames during P3 (plane of motion u-w)", fontsize=9)
+    return fig, fig14
+
+
+def fig13_14_plan(out, **settings) -> dict:
+    """Figs. 13-14: the Example 3 plan (P3): joint torques with the augmented kinematics against
+    the standard kinematics (q3 = 0) at the same gamma, t_f, and the virtual joint q3(t)."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = plan_following_motion(**settings)
+    sk = standard_kinematics_violations(plan)
+    fig13, fig14 = draw_fig13_14(plan, sk)
+    fig13.savefig(out / "fig13_torques.png", dpi=110)
+    fig14.savefig(out / "fig14_virtual_joint.png", dpi=110)
+    plt.close(fig13)
+    plt.close(fig14)
     np.savez(out / "fig13_14_plan.npz", t=plan.t, q=plan.q, qdot=plan.qdot, tau=plan.tau, q3=plan.q3, p=plan.p,
              t_f=plan.t_f, gamma=plan.gamma, objective=plan.objective, tau_standard=sk["tau"])
     return dict(status=plan.status, success=plan.success, objective=plan.objective, gamma=plan.gamma, t_f=plan.t_f,
@@ -196,7 +243,7 @@ def fig19(out, rates: dict, route: str = "relative") -> Path:
     ax.set_xticks(x, [f"x_{n}(0)" for n in names])
     ax.set_ylabel("success [%]")
     ax.set_ylim(0, 105)
-    ax.legend(fontsize=8)
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center", ncol=2)  # bars reach 100 %
     ax.set_title(f"Fig. 19: success rates ({rates[names[0]]['trials']} trials per set)", fontsize=9)
     path = out / ("fig19_success_rates.png" if route == "relative" else f"fig19_success_rates_{route}.png")
     fig.savefig(path, dpi=110)
@@ -231,14 +278,25 @@ def fig9(out, scenarios=("a", "b", "c", "d")) -> dict:
     return res
 
 
-def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
-    """Fig. 17-like snapshots of both robots and the ball path, and Fig. 20-like catcher joint
-    errors during P3 (workspace error of the box point too)."""
+def format_ball_in_box(ball_in_box) -> str:
+    """The ball position [x, z] in the box frame [m] as "(x, z) mm" with 0.1 mm resolution."""
+    x, z = (float(v) for v in np.ravel(ball_in_box)[:2])
+    return f"({1e3 * x:.1f}, {1e3 * z:.1f}) mm"
+
+
+def draw_throw_and_catch(result: ThrowCatchResult):
+    """The Fig. 17 matplotlib figure of ``plot_throw_and_catch`` (not saved, not closed): left
+    the snapshots of both robots and the ball in the plane u-w (legend below the axes), right
+    the catcher's joint errors [mrad] and the workspace error of the box point [mm] during P3
+    on separate axes."""
     plt = _plt()
     rb = CatchingRobot()
     plan = result.plan
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
-    a = ax[0]
+    fig = plt.figure(figsize=(13, 5.6), layout="constrained")
+    gs = fig.add_gridspec(2, 2, width_ratios=(1.7, 1.0))
+    a = fig.add_subplot(gs[:, 0])
+    b = fig.add_subplot(gs[0, 1])
+    w = fig.add_subplot(gs[1, 1], sharex=b)
     a.plot(result.ball_uw[0], result.ball_uw[1], "k-", lw=0.8, label="ball")
     a.plot(*np.array([plan.path.position(t) for t in np.linspace(plan.t_r, plan.p3.t_f, 50)]).T, "k:", lw=0.8,
            label="planned flight path")
@@ -255,22 +313,36 @@ def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
     a.set_aspect("equal")
     a.set_xlabel("u [m]")
     a.set_ylabel("w [m]")
-    a.set_title("throw (left robot) and catch (right robot)")
-    a.legend(fontsize=7, loc="lower center", ncol=2)
-    b = ax[1]
+    a.set_title("throw (left robot) and catch (right robot)", fontsize=10)
+    a.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=4,
+             title="lines: ball; markers and arms: snapshot at time t", title_fontsize=8)
+    a.grid(alpha=0.3)
     i = (result.t >= 0) & (result.t <= plan.p3.t_f)
     err = result.catcher_q[:, i] - result.catcher_q_desired[:, i]
     b.plot(result.t[i], 1e3 * err[0], label="joint 1")
     b.plot(result.t[i], 1e3 * err[1], label="joint 2")
+    b.set_ylabel("joint error q - q_d [mrad]")
+    b.set_title(f"P3 tracking, PD K_P = {K_P:g}, K_D = {K_D:g} at 1 kHz", fontsize=10)
+    b.legend(fontsize=8)
+    b.tick_params(labelbottom=False)
     p = rb.contact_point(result.catcher_q[:, i])
     pd = rb.contact_point(result.catcher_q_desired[:, i])
-    b.plot(result.t[i], 1e3 * np.linalg.norm(p - pd, axis=0), "k--", label="workspace error [mm]")
-    b.set_xlabel("t [s] (P3)")
-    b.set_ylabel("error [mrad] / [mm]")
-    b.set_title(f"P3 tracking, PD K_P = {K_P:g}, K_D = {K_D:g} at 1 kHz")
-    b.legend(fontsize=8)
-    fig.suptitle(f"success: {result.success}; ball in box at {1e3 * result.ball_in_box.round(4)} mm "
-                 f"(box frame); {result.real_time_factor:.2f}x real time")
-    fig.tight_layout()
+    w.plot(result.t[i], 1e3 * np.linalg.norm(p - pd, axis=0), "k-", label="box point |p - p_d|")
+    w.set_ylabel("workspace error [mm]")
+    w.set_xlabel("t [s] (P3)")
+    w.set_ylim(bottom=0.0)
+    w.legend(fontsize=8)
+    for x in (b, w):
+        x.grid(alpha=0.3)
+    fig.suptitle(f"Fig. 17: success: {result.success}; ball in box at {format_ball_in_box(result.ball_in_box)} "
+                 f"(box frame x, z); {result.real_time_factor:.2f}x real time")
+    return fig
+
+
+def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
+    """Fig. 17-like snapshots of both robots and the ball path, and Fig. 20-like catcher joint
+    errors during P3 (workspace error of the box point too)."""
+    plt = _plt()
+    fig = draw_throw_and_catch(result)
     fig.savefig(path, dpi=120)
     plt.close(fig)

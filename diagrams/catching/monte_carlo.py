@@ -30,7 +30,6 @@ is planned once per set and process for the set's x(0) (``full_route_plan``).
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -47,7 +46,9 @@ from systems.catching.ballistic import BallisticPath
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.robot import TABLE_I
 from systems.catching.zeno import zeno_time_max
+from systems.common.progress import progress_or_none
 from systems.common.simulation import make_simulator
+from systems.common.validation import require_int, require_range
 from systems.disturbances import AccelerationProfile, RandomAcceleration
 
 MOTIONS = {"example1": dict(gamma=25.0, band=5.0, t_f=0.1), "example3": dict(gamma=39.5, band=10.0, t_f=0.101)}
@@ -70,6 +71,10 @@ class Uncertainty:
 
     release_angle_deg: float = 0.5
     release_speed_rel: float = 0.01
+
+    def __post_init__(self):
+        require_range("Uncertainty.release_angle_deg", self.release_angle_deg, 0.0, None)
+        require_range("Uncertainty.release_speed_rel", self.release_speed_rel, 0.0, 1.0, hi_open=True)
 
 
 def perturbed_initial_state(x0, d_alpha, d_speed_rel, path: BallisticPath | None = None):
@@ -237,12 +242,13 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
     mapper = executor.map if executor is not None else map
     fn = _trial if route == "relative" else _full_trial
     results = []
-    for k, r in enumerate(mapper(fn, jobs)):
+    bar = progress_or_none(progress, len(jobs), f"catch Monte Carlo ({route} route), trials")
+    for r in mapper(fn, jobs):
         results.append(r)
-        if progress:
-            print(f"\rcatch Monte Carlo: {k + 1}/{len(jobs)} trials", end="", file=sys.stderr)
-    if progress:
-        print(file=sys.stderr)
+        if bar:
+            bar.advance()
+    if bar:
+        bar.close()
     out = {}
     for name in sets:
         rs = [r for r in results if r["set"] == name]
@@ -315,3 +321,28 @@ def table_iii_markdown(rates: dict) -> str:
                      f"{predicted_zeno_time(name):.3f} | {r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %) | "
                      f"{PAPER_TABLE_III[name]}/80 ({100 * r['paper']:.0f} %) |")
     return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class CatchMonteCarloScenario:
+    """Table III / Fig. 19 (CLI ``catch-monte-carlo``): ``trials`` per set (full route: about
+    2 s each), ``route`` "relative" (1-D relative ball) or "full" (throw-and-catch diagram),
+    ``sets`` among a-f, the seed, the release uncertainty U1 and the number of ``workers``
+    (processes)."""
+
+    trials: int = 80
+    route: str = "relative"
+    sets: tuple[str, ...] = tuple(SETS)
+    seed: int = 0
+    workers: int = 2
+    uncertainty: Uncertainty = Uncertainty()
+
+    def __post_init__(self):
+        require_int("CatchMonteCarloScenario.trials", self.trials, 1)
+        require_int("CatchMonteCarloScenario.workers", self.workers, 1)
+        require_int("CatchMonteCarloScenario.seed", self.seed, 0)
+        if self.route not in ("relative", "full"):
+            raise ValueError(f"CatchMonteCarloScenario.route = {self.route!r} must be 'relative' or 'full'")
+        if not self.sets or any(s not in SETS for s in self.sets):
+            raise ValueError(f"CatchMonteCarloScenario.sets = {list(self.sets)!r} must be a non-empty selection of "
+                             f"{sorted(SETS)}")

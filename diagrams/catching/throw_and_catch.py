@@ -57,10 +57,16 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.ballistic import BallisticPath
-from systems.catching.phases import REST_POSITION, catch_acceleration, catch_deceleration, throw_acceleration, thrower_base
+from systems.catching.phases import (
+    REST_POSITION,
+    catch_acceleration,
+    catch_deceleration,
+    throw_acceleration,
+    thrower_base,
+)
 from systems.catching.planner import plan_following_motion
 from systems.catching.robot import TABLE_I, CatchingRobot, add_catching_robot
-from systems.common.validation import require_positive
+from systems.common.validation import require_positive, require_range
 
 K_P, K_D = 12000.0, 100.0
 CONTROL_PERIOD = 1e-3
@@ -88,11 +94,14 @@ class BallContact:
     friction: float = 0.5
     time_step: float = 1e-4
 
+    def __post_init__(self):
+        self.validate()
+
     def validate(self):
         for name in ("mass", "radius", "stiffness", "time_step"):
-            require_positive(name, getattr(self, name))
-        if not (self.dissipation >= 0 and self.friction >= 0):
-            raise ValueError(f"dissipation = {self.dissipation!r} and friction = {self.friction!r} must be >= 0")
+            require_positive(f"BallContact.{name}", getattr(self, name))
+        require_range("BallContact.dissipation", self.dissipation, 0.0, None)
+        require_range("BallContact.friction", self.friction, 0.0, None)
         return self
 
 
@@ -449,3 +458,21 @@ def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool =
         thrower_q_desired=logs["thrower_desired"].data()[:2], thrower_tau=logs["thrower_torque"].data(),
         ball_in_box=p_B, ball_speed_in_box=speed, success=rests, wall_time=wall,
         real_time_factor=(plan.t_end - plan.t_start) / wall)
+
+
+@dataclass(frozen=True)
+class ThrowAndCatchScenario:
+    """The throw-and-catch run of the CLI ``throw-and-catch``: ``calibrate`` plans the catch
+    for the path measured in a throw-only run (the paper's one-off calibration) instead of the
+    nominal Table I path; ``contact`` the ball and its contact; ``wall_height`` [m] of the
+    catcher box."""
+
+    calibrate: bool = True
+    contact: BallContact = BallContact()
+    wall_height: float = LOW_EDGE
+
+    def __post_init__(self):
+        require_range("ThrowAndCatchScenario.wall_height", self.wall_height, 0.0, None)
+
+    def run(self) -> ThrowCatchResult:
+        return run_throw_and_catch(calibrate=self.calibrate, contact=self.contact, wall_height=self.wall_height)

@@ -11,23 +11,23 @@ hand pose, never the ball state.
 """
 from __future__ import annotations
 
+import dataclasses
 import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.analysis import SimulatorStatus
-from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import VectorLogSink
-
 from pydrake.math import RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
-from pydrake.systems.primitives import MatrixGain
+from pydrake.systems.analysis import SimulatorStatus
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import MatrixGain, VectorLogSink
 
 from diagrams.dribbling.replay import dribbling_arm_replay
 from systems.common.poses import pose_from_vector
+from systems.common.progress import Progress
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_positive
+from systems.common.validation import require_int, require_positive, require_range
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
 from systems.dribbling.ball6d import Ball6D, Ball6DParams, cylindrical_coordinates
 from systems.dribbling.contact import ContactParams, FingerParams
@@ -81,9 +81,12 @@ class DribblingArmResult:
         return cylindrical_coordinates(self.ball_position_estimate)
 
     def save(self, path) -> None:
-        np.savez(path, t=self.t, ball_position=self.ball_position, ball_position_estimate=self.ball_position_estimate,
-                 hand_pose=self.hand_pose, contact_wrench=self.contact_wrench, contact_flags=self.contact_flags,
-                 tilts=self.tilts, setpoints=self.setpoints, ball_lost=self.ball_lost)
+        """Every array field, ``ball_lost``, ``wall_time`` and the array-valued ``meta`` entries
+        (prefixed ``meta_``, e.g. ``meta_contact_wrench_estimate`` of the arm case)."""
+        arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                  if isinstance(getattr(self, f.name), np.ndarray)}
+        arrays.update({f"meta_{k}": v for k, v in self.meta.items() if isinstance(v, np.ndarray)})
+        np.savez(path, ball_lost=self.ball_lost, wall_time=self.wall_time, **arrays)
 
 
 def _lost_ball_monitor(ball, T, t_first_contact_max=3.0):
@@ -114,13 +117,25 @@ def _add_logs(b, ports: dict) -> dict:
     return logs
 
 
-def _run(sim, ball_sys, ctrl_params, duration):
-    """Advance with the lost-ball monitor; returns (wall time [s], ball_lost)."""
+def _run(sim, ball_sys, ctrl_params, duration, progress=False):
+    """Advance with the lost-ball monitor; returns (wall time [s], ball_lost). With ``progress``
+    the run advances in 0.5 s pieces and reports each (the piece ends are extra integrator step
+    ends, so the trajectory differs from an uninterrupted run at round-off level)."""
     hand = ctrl_params.hand
     monitor, memory = _lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T)
     sim.set_monitor(monitor)
     wall = _time.perf_counter()
-    status = sim.AdvanceTo(duration)
+    if progress:
+        bar = Progress(duration, "dribbling arm, simulated", unit=" s")
+        ends = list(np.arange(0.5, duration, 0.5)) + [duration]
+        for t_end in ends:
+            status = sim.AdvanceTo(t_end)
+            bar.update(sim.get_context().get_time())
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                break
+        bar.close()
+    else:
+        status = sim.AdvanceTo(duration)
     wall = _time.perf_counter() - wall
     lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
     return wall, bool(lost)
@@ -165,7 +180,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                               observer: BallObserver3DParams | None = None,
                               ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
                               estimate_error=(0.0, -0.03, 0.05), feedback: str = "observer",
-                              accuracy: float = 1e-4) -> DribblingArmResult:
+                              accuracy: float = 1e-4, progress: bool = False) -> DribblingArmResult:
     """Fig. 32: dribbling with the hand as an ideal position/velocity source (Sec. V-C).
 
     The ball is released below the hand at ``ball_start`` (world, in the y-z plane) with
@@ -214,7 +229,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     sim = make_simulator(diagram, accuracy=accuracy, max_step_size=1e-3)
     root = sim.get_mutable_context()
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
-    wall, lost = _run(sim, ball_sys, ctrl_params, duration)
+    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress)
     return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed)
 
 
@@ -252,7 +267,7 @@ def plot_dribbling(result: DribblingArmResult, path=None, *, title: str = "", fo
     t = result.t
     cyl, cyl_hat = result.ball_cylindrical, result.estimate_cylindrical
     n = 4 if forces else 3
-    fig, ax = plt.subplots(n, 1, figsize=(9, 2.3 * n), sharex=True)
+    fig, ax = plt.subplots(n, 1, figsize=(11, 2.3 * n), sharex=True)
     ax[0].plot(t, cyl[:, 1], label="ball d_B")
     ax[0].plot(t, cyl_hat[:, 1], "--", label="observer")
     ax[0].plot(t, result.setpoints[:, 1], "k:", label="set-point")
@@ -272,7 +287,7 @@ def plot_dribbling(result: DribblingArmResult, path=None, *, title: str = "", fo
         ax[3].set_ylabel("contact force [N]")
     for a in ax:
         a.grid(alpha=0.3)
-        a.legend(loc="upper right", fontsize=7, ncol=4)
+        a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)   # outside: no data hidden
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(title or f"dribbling ({result.meta.get('case', '')})" + (" - ball lost" if result.ball_lost else ""))
     fig.tight_layout()
@@ -323,7 +338,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                            sensor_noise=(0.0, 0.0), ball_start=(0.0, 0.65, 0.45),
                            ball_start_velocity=(0.0, 0.0, 3.5), estimate_error=(0.0, -0.03, 0.05),
                            acceleration_feedforward: bool = True, feedback: str = "observer",
-                           accuracy: float = 1e-4, html=None) -> DribblingArmResult:
+                           accuracy: float = 1e-4, html=None, progress: bool = False) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -331,7 +346,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     ``HandKinematics`` -> ``Ball6D`` (contact force applied to the plant's ``hand`` body) ->
     plant weld reaction -> ``WristForceTorqueSensor`` (500 Hz lag, optional noise) ->
     ``ContactWrenchEstimator`` (79)-(83) with ``AccelerationObserver`` (66), (76) (k_O, optional
-    tau_ext compensation (83)) -> ``BallObserver3D`` (64)-(65) + sliding mode -> 
+    tau_ext compensation (83)) -> ``BallObserver3D`` (64)-(65) + sliding mode ->
     ``DribblingController`` (84)-(87) -> ``CartesianImpedanceController`` (88) at 1 kHz -> motors.
     Only the estimated contact wrench and the arm's own kinematics reach the observer and the
     controller; no ball state does.
@@ -437,7 +452,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     # the sensor's lag starts at the static reading (the arm has been resting with its hand)
     sctx = sensor.GetMyMutableContextFromRoot(root)
     sensor.set_wrench(sctx, sensor.GetOutputPort("wrench_S_ideal").Eval(sctx))
-    wall, lost = _run(sim, ball_sys, ctrl_params, duration)
+    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress)
 
     def data(name):
         return logs[name].FindLog(root).data().T
@@ -448,3 +463,80 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     if html is not None:
         dribbling_arm_replay(result, html)
     return result
+
+
+#: The Fig. 35 set-point change: 45 deg / 7 cm at t = 4 s (ideal hand).
+FIG35_SETPOINTS = ((0.0, 0.0, 0.6), (4.0, float(np.radians(45.0)), 0.67))
+
+
+@dataclass(frozen=True)
+class DribbleArmScenario:
+    """The 6-DoF dribbling runs of the CLI ``dribble-arm`` (Figs. 32-35): the Fig. 20 ball thrown
+    up into the hand, the 1-DoF Fig. 11 hand trajectory with a 0.5 s ramp-in, the LWR-III-class
+    arm under Cartesian impedance control (full case).
+
+    Fields: ``duration`` [s] of each run; ``seed`` of the wrist-sensor noise; the model
+    parameters ``ball``, ``contact`` (floor, finger and their friction), ``controller`` (its
+    ``finger`` must equal ``contact.finger``: one hand), ``observer``, ``impedance``; ``k_O``
+    [1/s] and ``compensate_external_torque`` of the acceleration observer; ``sensor_noise``
+    (force std [N], torque std [Nm]); ``ball_start`` [m], ``ball_start_velocity`` [m/s],
+    ``estimate_error`` [m] of the observer's initial estimate; ``acceleration_feedforward``;
+    ``feedback`` ("observer" or the "truth" ablation); ``accuracy`` of the integrator; the
+    Fig. 35 step (``tracking_time`` [s], ``tracking_phi_deg`` [deg], ``tracking_d`` [m]) and
+    ``tracking_duration`` [s] of that run (default 14 s; more than 2 s beyond the step).
+    """
+
+    duration: float = 8.0
+    seed: int = 0
+    ball: Ball6DParams = Ball6DParams()
+    contact: ContactParams = ContactParams()
+    controller: DribblingControllerParams = DribblingControllerParams()
+    observer: BallObserver3DParams = BallObserver3DParams()
+    impedance: ImpedanceParams = ImpedanceParams()
+    k_O: float = 50.0
+    compensate_external_torque: bool = True
+    sensor_noise: tuple[float, ...] = (0.0, 0.0)
+    ball_start: tuple[float, ...] = (0.0, 0.65, 0.45)
+    ball_start_velocity: tuple[float, ...] = (0.0, 0.0, 3.5)
+    estimate_error: tuple[float, ...] = (0.0, -0.03, 0.05)
+    acceleration_feedforward: bool = True
+    feedback: str = "observer"
+    accuracy: float = 1e-4
+    tracking_time: float = FIG35_SETPOINTS[1][0]
+    tracking_phi_deg: float = 45.0
+    tracking_d: float = FIG35_SETPOINTS[1][2]
+    tracking_duration: float = 14.0
+
+    def __post_init__(self):
+        require_positive("DribbleArmScenario.duration", self.duration)
+        require_range("DribbleArmScenario.tracking_time", self.tracking_time, 0.0, None)
+        if not self.tracking_duration > self.tracking_time + 2.0:
+            raise ValueError(f"DribbleArmScenario.tracking_duration = {self.tracking_duration!r} must exceed "
+                             f"tracking_time + 2 s = {self.tracking_time + 2.0:g} s (the step and 2 s after it)")
+        require_int("DribbleArmScenario.seed", self.seed, 0)
+        if self.controller.finger != self.contact.finger:
+            raise ValueError("DribbleArmScenario: controller.finger must equal contact.finger (one hand); "
+                             "set both when changing the finger")
+        if self.feedback not in ("observer", "truth"):
+            raise ValueError(f"DribbleArmScenario.feedback = {self.feedback!r} must be 'observer' or 'truth'")
+
+    def _common(self) -> dict:
+        return dict(seed=self.seed, ball=self.ball, contact=self.contact, controller=self.controller,
+                    observer=self.observer, ball_start=self.ball_start, ball_start_velocity=self.ball_start_velocity,
+                    estimate_error=self.estimate_error, feedback=self.feedback, accuracy=self.accuracy)
+
+    def planar_kwargs(self) -> dict:
+        """Keyword arguments of ``simulate_dribbling_planar`` (Fig. 32)."""
+        return dict(self._common(), duration=self.duration)
+
+    def tracking_kwargs(self) -> dict:
+        """Keyword arguments of ``simulate_dribbling_planar`` for the Fig. 35 set-point change."""
+        c = self.controller
+        steps = [(0.0, c.phi_des, c.d_des), (self.tracking_time, float(np.radians(self.tracking_phi_deg)), self.tracking_d)]
+        return dict(self._common(), duration=max(self.duration, self.tracking_duration), setpoints=steps)
+
+    def arm_kwargs(self) -> dict:
+        """Keyword arguments of ``simulate_dribbling_arm`` (Figs. 33-34)."""
+        return dict(self._common(), duration=self.duration, impedance=self.impedance, k_O=self.k_O,
+                    compensate_external_torque=self.compensate_external_torque, sensor_noise=self.sensor_noise,
+                    acceleration_feedforward=self.acceleration_feedforward)

@@ -9,11 +9,14 @@ and returns the data it plotted.
 """
 from __future__ import annotations
 
+import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from systems.common.validation import require_int, require_positive
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.cycle import (
     PAPER_TABLE_I,
@@ -21,8 +24,8 @@ from systems.dribbling.cycle import (
     NoCycleError,
     analytic_cycle,
     inscribed_circle,
-    operating_point_table,
     limit_cycle,
+    operating_point_table,
     poincare_eigenvalues,
     same_energy_cycles,
     stability_region,
@@ -65,30 +68,50 @@ def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams |
     return out
 
 
-def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
-    """Fig. 11 (ball trajectory and energy per stiffness), Fig. 13 (work, power), Fig. 14
-    (peak power over K_H) for the hand A = 0.17 m, z0 = 0.6 m, T = 0.52 s."""
+def contact_intervals(t, in_contact) -> list[tuple[float, float]]:
+    """[(t_start, t_end), ...] of the runs of True in the sampled boolean ``in_contact`` (the
+    sample times where the run starts and ends; a run open at either end is closed there)."""
+    t = np.asarray(t, float)
+    m = np.asarray(in_contact, bool)
+    if t.size == 0 or not m.any():
+        return []
+    d = np.diff(np.concatenate(([0], m.astype(int), [0])))
+    starts, ends = np.where(d == 1)[0], np.where(d == -1)[0] - 1
+    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends)]
+
+
+def draw_fig11_13(cycles, r_B: float | None = None):
+    """The Fig. 11 and Fig. 13 matplotlib figures of ``fig11_13_14`` from the limit cycles
+    ``cycles[K_H]`` (None: no orbit); returns ``(fig11, fig13)``, not saved, not closed. In
+    Fig. 11 the hand-contact interval of each cycle (spring compression z_B + r_B - z_hand > 0)
+    is shaded grey (nested intervals add up) with its start and end dotted in the cycle's colour."""
     plt = _plt()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    _log("Figs. 11/13: limit cycles of the Drake diagram")
-    cycles = simulated_cycles(K_values)
+    r_B = BallParams().r_B if r_B is None else float(r_B)
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     fig2, ax2 = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-    for K, o in cycles.items():
+    for i, (K, o) in enumerate(cycles.items()):
         if o is None:
             continue
-        ax[0].plot(o["t"], o["z_ball"], label=f"K_H = {K:g} N/m")
-        ax[1].plot(o["t"], o["E_total"], label=f"K_H = {K:g}")
-        ax2[0].plot(o["t"], o["W_S"], label=f"K_H = {K:g}")
-        ax2[1].plot(o["t"], o["P_S"], label=f"K_H = {K:g}")
+        col = f"C{i}"
+        ax[0].plot(o["t"], o["z_ball"], color=col, label=f"K_H = {K:g} N/m")
+        ax[1].plot(o["t"], o["E_total"], color=col, label=f"K_H = {K:g}")
+        ax2[0].plot(o["t"], o["W_S"], color=col, label=f"K_H = {K:g}")
+        ax2[1].plot(o["t"], o["P_S"], color=col, label=f"K_H = {K:g}")
+        compression = np.asarray(o["z_ball"]) + r_B - np.asarray(o["z_hand"])
+        for t0, t1 in contact_intervals(o["t"], compression > 0):
+            for a in ax:
+                a.axvspan(t0, t1, color="0.5", alpha=0.09, lw=0)
+                a.axvline(t0, color=col, lw=0.9, ls=":")
+                a.axvline(t1, color=col, lw=0.9, ls=":")
     first = next((o for o in cycles.values() if o is not None), None)
     if first is not None:
-        ax[0].plot(first["t"], first["z_hand"] - BallParams().r_B, "k--", lw=1, label="hand z - r_B")
+        ax[0].plot(first["t"], first["z_hand"] - r_B, "k--", lw=1, label="hand z - r_B")
+        ax[0].axvspan(np.nan, np.nan, color="0.5", alpha=0.18, lw=0,
+                      label="hand contact (z_B + r_B > z_hand);\nstart/end dotted in the K_H colour")
     ax[0].set_ylabel("z_B [m]")
     ax[1].set_ylabel("E_B + E_S [J]")
     ax[1].set_xlabel("t since floor impact [s]")
-    ax[0].legend(fontsize=8)
+    ax[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax[0].set_title("Fig. 11: limit cycles for one hand trajectory and several stiffnesses")
     ax2[0].set_ylabel("W_S [J]")
     ax2[1].set_ylabel("P_S [W]")
@@ -99,6 +122,18 @@ def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
         a.grid(alpha=0.3)
     fig.tight_layout()
     fig2.tight_layout()
+    return fig, fig2
+
+
+def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
+    """Fig. 11 (ball trajectory and energy per stiffness), Fig. 13 (work, power), Fig. 14
+    (peak power over K_H) for the hand A = 0.17 m, z0 = 0.6 m, T = 0.52 s."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _log("Figs. 11/13: limit cycles of the Drake diagram")
+    cycles = simulated_cycles(K_values)
+    fig, fig2 = draw_fig11_13(cycles)
     fig.savefig(out / "fig11_cycles_energy.png", dpi=120)
     fig2.savefig(out / "fig13_work_power.png", dpi=120)
     plt.close(fig)
@@ -131,6 +166,87 @@ def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
     return dict(cycles=cycles, K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt)
 
 
+#: Colours of Fig. 15's layers: no cycle (axes background), the paper's stable region (filled)
+#: and the exact impact map's stable-region border (dashed).
+FIG15_NO_CYCLE = "0.85"
+FIG15_STABLE_PAPER = "magenta"
+FIG15_STABLE_EXACT = "k"
+
+
+def draw_fig15(regions, regions_saltation):
+    """The Fig. 15 matplotlib figure of ``fig15_16_table1`` (not saved, not closed): per stiffness
+    the spectral radius where a cycle exists (viridis; grey: no cycle), the paper's stable
+    region (40) hatched and outlined in magenta, the exact impact map's stable region outlined black dashed;
+    a legend below the panels names the layers."""
+    plt = _plt()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    n = len(regions)
+    cols = 3
+    rows = int(np.ceil(n / cols))
+    fig, axs = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows + 0.6), squeeze=False, layout="constrained")
+    pc = None
+    for ax, reg, reg_s in zip(axs.ravel(), regions, regions_saltation):
+        ax.set_facecolor(FIG15_NO_CYCLE)
+        img = np.where(reg.exists, reg.spectral_radius, np.nan)
+        pc = ax.pcolormesh(reg.A_values, reg.T_values, img, vmin=0.0, vmax=2.0, shading="auto", cmap="viridis")
+        if reg.stable.any():
+            stable = reg.stable.astype(float)
+            # hatched, so the spectral radius underneath stays readable
+            cs = ax.contourf(reg.A_values, reg.T_values, stable, [0.5, 1.5], colors="none", hatches=["////"])
+            cs.set_edgecolor(FIG15_STABLE_PAPER)
+            cs.set_linewidth(0.0)
+            ax.contour(reg.A_values, reg.T_values, stable, [0.5], colors=FIG15_STABLE_PAPER, linewidths=1.4)
+        if reg_s.stable.any():
+            ax.contour(reg_s.A_values, reg_s.T_values, reg_s.stable.astype(float), [0.5], colors=FIG15_STABLE_EXACT,
+                       linewidths=0.9, linestyles="--")
+        if not np.asarray(reg.exists).any():
+            ax.text(0.5, 0.5, "no cycle in this (A, T) range", transform=ax.transAxes, ha="center", va="center",
+                    fontsize=8)
+        ax.set_title(f"K_H = {reg.K_H:g} N/m", fontsize=9)
+        ax.set_xlabel("A [m]", fontsize=8)
+        ax.set_ylabel("T [s]", fontsize=8)
+    for ax in axs.ravel()[n:]:
+        ax.axis("off")
+    if pc is not None:
+        fig.colorbar(pc, ax=axs.ravel().tolist(), label="spectral radius of (45) (where a cycle exists)")
+    handles = [Patch(facecolor=FIG15_NO_CYCLE, edgecolor="0.5", label="no cycle"),
+               Patch(facecolor="none", hatch="////", edgecolor=FIG15_STABLE_PAPER, lw=1.4,
+                     label="stable, paper's error map (40)"),
+               Line2D([], [], color=FIG15_STABLE_EXACT, ls="--", lw=0.9, label="stable-region border, exact impact map")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8)
+    fig.suptitle("Fig. 15: cycle existence (coloured by spectral radius) and stability regions", fontsize=10)
+    return fig
+
+
+def draw_fig16(regions, A, T):
+    """The Fig. 16 matplotlib figure (inscribed circles of the paper-map stable regions), not
+    saved, not closed."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.4, 8))
+    for i, reg in enumerate(regions):
+        c = inscribed_circle(reg)
+        color = f"C{i}"
+        if reg.stable.any():
+            ax.contour(reg.A_values, reg.T_values, reg.stable.astype(float), [0.5], colors=color, linewidths=0.8)
+        if np.isfinite(c.r_C):
+            ax.add_patch(plt.Circle((c.A_C, c.T_C), c.r_C, fill=False, color=color, lw=2))
+            ax.plot(c.A_C, c.T_C, "x", color=color, label=f"K_H = {reg.K_H:g} N/m: r_C = {c.r_C:.4f}")
+    ax.plot(PAPER_TABLE_I[:, 1], PAPER_TABLE_I[:, 2], "ks", mfc="none", label="paper centres (Table I)")
+    ax.set_xlim(A[0], A[-1])
+    ax.set_ylim(T[0], T[-1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("A [m]")
+    ax.set_ylabel("T [s]")
+    ax.grid(alpha=0.3)
+    ax.set_title("Fig. 16: inscribed circles of the stable regions\n(paper's error map; thin lines: region borders)",
+                 fontsize=10)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
 def fig15_16_table1(out, n_grid: int = 120, K_values=TABLE_I_STIFFNESSES, fig11_cycles=None) -> dict:
     """Figs. 15-16 and Table I: analytic stability regions (paper's error map, and the exact
     impact map as contours), inscribed circles, and the table beside the paper's."""
@@ -142,47 +258,10 @@ def fig15_16_table1(out, n_grid: int = 120, K_values=TABLE_I_STIFFNESSES, fig11_
     _log(f"Figs. 15/16, Table I: {len(K_values)} analytic {n_grid}x{n_grid} maps (paper error map)")
     tab = operating_point_table(K_values, 0.6, A_values=A, T_values=T, variant="paper")
     tab_s = operating_point_table(K_values, 0.6, A_values=A, T_values=T, variant="saltation")
-    n = len(K_values)
-    cols = 3
-    rows = int(np.ceil(n / cols))
-    fig, axs = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False, layout="constrained")
-    for ax, reg, reg_s in zip(axs.ravel(), tab["regions"], tab_s["regions"]):
-        img = np.where(reg.exists, reg.spectral_radius, np.nan)
-        pc = ax.pcolormesh(reg.A_values, reg.T_values, img, vmin=0.0, vmax=2.0, shading="auto", cmap="viridis")
-        if reg.stable.any():
-            ax.contour(reg.A_values, reg.T_values, reg.stable.astype(float), [0.5], colors="w", linewidths=1.2)
-        if reg_s.stable.any():
-            ax.contour(reg_s.A_values, reg_s.T_values, reg_s.stable.astype(float), [0.5], colors="r",
-                       linewidths=0.8, linestyles="--")
-        ax.set_title(f"K_H = {reg.K_H:g} N/m", fontsize=9)
-        ax.set_xlabel("A [m]", fontsize=8)
-        ax.set_ylabel("T [s]", fontsize=8)
-    for ax in axs.ravel()[n:]:
-        ax.axis("off")
-    fig.colorbar(pc, ax=axs.ravel().tolist(), label="spectral radius of (45)")
-    fig.suptitle("Fig. 15: cycle existence (coloured) and stability (white: paper's (40); red dashed: exact impact map)",
-                 fontsize=9)
+    fig = draw_fig15(tab["regions"], tab_s["regions"])
     fig.savefig(out / "fig15_stability_regions.png", dpi=120)
     plt.close(fig)
-    # Fig. 16: circles
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for i, reg in enumerate(tab["regions"]):
-        c = inscribed_circle(reg)
-        color = f"C{i}"
-        if reg.stable.any():
-            ax.contour(reg.A_values, reg.T_values, reg.stable.astype(float), [0.5], colors=color, linewidths=0.8)
-        if np.isfinite(c.r_C):
-            ax.add_patch(plt.Circle((c.A_C, c.T_C), c.r_C, fill=False, color=color, lw=2))
-            ax.plot(c.A_C, c.T_C, "x", color=color, label=f"K_H = {reg.K_H:g}: r_C = {c.r_C:.4f}")
-    ax.plot(PAPER_TABLE_I[:, 1], PAPER_TABLE_I[:, 2], "ks", mfc="none", label="paper centres (Table I)")
-    ax.set_xlim(A[0], A[-1])
-    ax.set_ylim(T[0], T[-1])
-    ax.set_aspect("equal")
-    ax.set_xlabel("A [m]")
-    ax.set_ylabel("T [s]")
-    ax.set_title("Fig. 16: inscribed circles of the stable regions (paper's error map)")
-    ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
+    fig = draw_fig16(tab["regions"], A, T)
     fig.savefig(out / "fig16_inscribed_circles.png", dpi=120)
     plt.close(fig)
     # Table I: analytic P_max/F_max where the Fig. 11 analytic cycle exists, and the exact
@@ -343,7 +422,7 @@ def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_value
     ax.plot(arr["T"], arr["paper"], "o-", label="paper: (45) with (40), parabola onset")
     ax.plot(arr["T"], arr["saltation"], "s-", label="exact impact map, exact onset")
     ax.plot(arr["T"], arr["poincare"], "k+", ms=10, label="Poincare multipliers (Drake)")
-    ax.axhline(1.0, color="0.5", ls=":")
+    ax.axhline(1.0, color="0.5", ls=":", label="stability limit (spectral radius 1)")
     ax.set_xlabel("T [s]")
     ax.set_ylabel("spectral radius")
     ax.set_title(f"Stability routes, K_H = {K_H:g} N/m, A = {A} m, z0 = 0.6 m")
@@ -396,3 +475,27 @@ def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08,
     np.savez(out / "stability_map_routes.npz", A=A, T=T, paper=c_p, exact=c_e, poincare=c_s,
              rho_paper=paper.spectral_radius, rho_exact=exact.spectral_radius, rho_poincare=poinc.spectral_radius)
     return summary
+
+
+@dataclass(frozen=True)
+class DribbleCycleScenario:
+    """The cycle analysis of the CLI ``dribble-cycle``: Figs. 11, 13-14 for ``fig11_stiffnesses``
+    [N/m] with the Fig. 11 hand, the (A, T) maps of Figs. 15-16 and Table I for
+    ``table_stiffnesses`` on a ``grid`` x ``grid`` grid, Fig. 19 for the error bound
+    ``observer_eps`` [m], and, with ``poincare_grid`` > 0, a Poincare-route map of that many points
+    per axis (about 1.6 s per point)."""
+
+    grid: int = 120
+    poincare_grid: int = 0
+    fig11_stiffnesses: tuple[float, ...] = FIG11_STIFFNESSES
+    table_stiffnesses: tuple[float, ...] = TABLE_I_STIFFNESSES
+    observer_eps: float = 1.0
+
+    def __post_init__(self):
+        require_int("DribbleCycleScenario.grid", self.grid, 10)
+        require_int("DribbleCycleScenario.poincare_grid", self.poincare_grid, 0)
+        for name in ("fig11_stiffnesses", "table_stiffnesses"):
+            values = getattr(self, name)
+            if not values or any(not (math.isfinite(k) and k > 0) for k in values):
+                raise ValueError(f"DribbleCycleScenario.{name} = {list(values)!r} must be positive stiffnesses [N/m]")
+        require_positive("DribbleCycleScenario.observer_eps", self.observer_eps)

@@ -26,11 +26,11 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from systems.control.impedance import CartesianImpedanceController, ImpedanceParams, pose_vector
-from systems.elastic.arm import ElasticJointArm, lwr_arm_params
-from systems.sensing import (AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor)
 from systems.common.simulation import make_simulator
+from systems.control.impedance import CartesianImpedanceController, ImpedanceParams, pose_vector
 from systems.disturbances import WrenchPulse
+from systems.elastic.arm import ElasticJointArm, lwr_arm_params
+from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
 
 Q01 = np.zeros(7)
 Q02 = np.array([0.0, 1.3, 0.0, 1.3, 0.0, 1.0, 0.0])

@@ -14,6 +14,7 @@ observer period, seeded by ``seed``). The observer runs at 1 kHz.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -22,11 +23,11 @@ from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSource
 
-from systems.common.validation import require_positive, require_range
+from systems.common.simulation import make_simulator
+from systems.common.validation import require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
 from systems.dribbling.hand import HandParams
-from systems.dribbling.observer1d import OBSERVER_PERIOD, ObserverGains, SlidingModeBallObserver1D
-from systems.common.simulation import make_simulator
+from systems.dribbling.observer1d import OBSERVER_PERIOD, ObserverDesign, ObserverGains, SlidingModeBallObserver1D
 
 
 @dataclass
@@ -240,25 +241,31 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
 
 
 def plot_dribbling(result: DribblingResult, path=None, *, title: str | None = None):
-    """Fig. 20 style plot: hand (shifted by -r_B), ball and observer position and velocity."""
+    """Fig. 20 style plot: hand (shifted by -r_B), ball and observer position and velocity; the
+    hand-contact intervals (``phase`` == HAND_CONTACT) shaded, legends outside the axes."""
     import matplotlib.pyplot as plt
 
     r_B = result.metadata.get("ball", {}).get("r_B", BallParams().r_B)
-    fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    fig, ax = plt.subplots(2, 1, figsize=(10.5, 6), sharex=True)
     ax[0].plot(result.t, result.z_hand - r_B, "k", lw=1, label="hand z - r_B")
     ax[0].plot(result.t, result.z_ball, "b", lw=1.2, label="ball z_B")
     ax[0].plot(result.t, result.z_hat, "r--", lw=1, label="observer")
     ax[0].set_ylabel("position [m]")
-    ax[0].legend(loc="upper right", fontsize=8)
     ax[1].plot(result.t, result.zdot_hand, "k", lw=1, label="hand")
     ax[1].plot(result.t, result.zdot_ball, "b", lw=1.2, label="ball")
     ax[1].plot(result.t, result.zdot_hat, "r--", lw=1, label="observer")
     ax[1].set_ylabel("velocity [m/s]")
     ax[1].set_xlabel("t [s]")
-    contact = result.phase == int(BallPhase.HAND_CONTACT)
+    t = np.asarray(result.t, float)
+    contact = np.asarray(result.phase) == int(BallPhase.HAND_CONTACT)
+    edges = np.diff(np.concatenate(([0], contact.astype(int), [0])))
+    starts, ends = np.where(edges == 1)[0], np.where(edges == -1)[0]   # run [start, end) of samples
+    spans = [(t[a], t[min(b, t.size - 1)]) for a, b in zip(starts, ends)]
     for a in ax:
-        a.fill_between(result.t, 0, 1, where=contact, color="0.9", transform=a.get_xaxis_transform(), lw=0)
+        for k, (t0, t1) in enumerate(spans):
+            a.axvspan(t0, t1, color="0.85", lw=0, zorder=0, label="hand contact" if k == 0 else None)
         a.grid(alpha=0.3)
+        a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     ax[0].set_title(title or "1-DoF elastic dribbling with force-only sliding-mode observer (cf. Fig. 20)")
     fig.tight_layout()
     if path is not None:
@@ -267,14 +274,47 @@ def plot_dribbling(result: DribblingResult, path=None, *, title: str | None = No
     return fig
 
 
-#: Scenario of the Fig. 20 reproduction (CLI ``dribble-1dof``): the paper's hand
-#: (A = 0.17 m, z0 = 0.6 m, T = 0.52 s, p = 4/5) with a 0.5 s fifth-order ramp-in from rest,
-#: K_H = 200 N/m. The ball is thrown up into the hand at t = 0 (first contact after 10 ms,
-#: during the ramp); the observer starts at the true height with a +2.5 m/s velocity error.
-FIG20_SCENARIO = dict(
-    ball=BallParams(K_H=200.0),
-    hand=HandParams(A=0.17, z0=0.6, T=0.52, p=0.8, ramp_duration=0.5, z_start=0.6),
-    duration=6.0,
-    ball_initial_state=(0.45, 3.5),
-    observer_initial_state=(0.45, 6.0),
-)
+@dataclass(frozen=True)
+class Dribble1DofScenario:
+    """The Fig. 20 reproduction (CLI ``dribble-1dof``): the paper's hand (A = 0.17 m, z0 = 0.6 m,
+    T = 0.52 s, p = 4/5) with a 0.5 s fifth-order ramp-in from rest, K_H = 200 N/m. The ball is
+    thrown up into the hand at t = 0 (first contact after 10 ms, during the ramp); the observer
+    starts at the true height with a +2.5 m/s velocity error.
+
+    Fields: ``ball``, ``hand`` (model), ``observer`` (gain design and contact threshold),
+    ``duration`` [s], ``ball_initial_state`` / ``observer_initial_state`` [m, m/s],
+    ``force_noise_std`` [N], ``seed``, ``accuracy`` (integrator).
+    """
+
+    ball: BallParams = BallParams(K_H=200.0)
+    hand: HandParams = HandParams(A=0.17, z0=0.6, T=0.52, p=0.8, ramp_duration=0.5, z_start=0.6)
+    observer: ObserverDesign = ObserverDesign()
+    duration: float = 6.0
+    ball_initial_state: tuple[float, ...] = (0.45, 3.5)
+    observer_initial_state: tuple[float, ...] = (0.45, 6.0)
+    force_noise_std: float = 0.0
+    seed: int = 0
+    accuracy: float = 1e-6
+
+    def __post_init__(self):
+        require_positive("Dribble1DofScenario.duration", self.duration)
+        require_range("Dribble1DofScenario.force_noise_std", self.force_noise_std, 0.0, None)
+        require_int("Dribble1DofScenario.seed", self.seed, 0)
+        require_positive("Dribble1DofScenario.accuracy", self.accuracy)
+        for name in ("ball_initial_state", "observer_initial_state"):
+            v = getattr(self, name)
+            if len(v) != 2 or not all(math.isfinite(x) for x in v):
+                raise ValueError(f"Dribble1DofScenario.{name} = {list(v)!r} must be [z [m], zdot [m/s]], finite")
+        if self.ball_initial_state[0] < self.ball.r_B:
+            raise ValueError(f"Dribble1DofScenario.ball_initial_state z = {self.ball_initial_state[0]!r} is below the "
+                             f"floor; valid range [r_B = {self.ball.r_B}, inf)")
+
+    def simulate_kwargs(self) -> dict:
+        """The keyword arguments of ``simulate_dribbling_1dof`` for this scenario."""
+        return dict(ball=self.ball, hand=self.hand, duration=self.duration,
+                    ball_initial_state=self.ball_initial_state, observer_initial_state=self.observer_initial_state,
+                    force_noise_std=self.force_noise_std, seed=self.seed, gains=self.observer.gains(self.ball),
+                    contact_threshold=self.observer.contact_threshold, accuracy=self.accuracy)
+
+    def simulate(self) -> DribblingResult:
+        return simulate_dribbling_1dof(**self.simulate_kwargs())

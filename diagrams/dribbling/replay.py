@@ -52,12 +52,28 @@ def dribbling_1dof_replay(result, path, *, fps: float = 60.0, hand_width: float 
     return path
 
 
+def arm_replay_camera(result, distance: float = 2.0, direction=(1.0, 0.3, 0.45)):
+    """Default camera of ``dribbling_arm_replay``: ``(camera_in_world, target_in_world)`` [m].
+    The target is the middle of the ball's and the hand's mean positions at the middle height
+    of the ball's path (so the hand, the bouncing ball and the arm between the base and the
+    hand are in view); the camera is ``distance`` away along ``direction`` (mostly along world
+    x, i.e. facing the y-z plane of the planar motion, slightly from the side and above)."""
+    hand = np.asarray(result.hand_pose)[:, :3]
+    ball = np.asarray(result.ball_position)
+    target = 0.5 * (np.mean(hand, axis=0) + np.mean(ball, axis=0))
+    target[2] = 0.5 * (float(np.min(ball[:, 2])) + float(np.max(np.concatenate([ball[:, 2], hand[:, 2]]))))
+    d = np.asarray(direction, float)
+    return target + distance * d / np.linalg.norm(d), target
+
+
 def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: float = 0.121,
                          arm_model: str = "lwr3_7dof.urdf") -> Path:
     """HTML replay of a 6-DoF dribbling run (``diagrams.dribbling.arm.DribblingArmResult``):
     the ball (orange, with a stripe so its spin shows), the observer's estimate (translucent
     blue), the finger plane (grey) from the logged hand pose, the floor and, for the full case
-    (``result.arm_q``), the arm drawn by a MeshcatVisualizer of ``urdf/<arm_model>``."""
+    (``result.arm_q``), the arm drawn by a MeshcatVisualizer of ``urdf/<arm_model>``. The
+    default camera (``arm_replay_camera``) looks at the ball's and the hand's workspace from
+    2 m."""
     fp = FingerParams() if finger is None else finger
     meshcat = Meshcat()
     meshcat.Delete()
@@ -95,6 +111,8 @@ def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: f
         p, Rm = result.hand_pose[i, :3], result.hand_pose[i, 3:12].reshape(3, 3, order="F")
         anim.SetTransform(k, "fingers", RigidTransform(RotationMatrix(Rm), p))
     meshcat.SetAnimation(anim)
+    camera, target = arm_replay_camera(result)
+    meshcat.SetCameraPose(camera, target)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())

@@ -26,18 +26,18 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from systems.common.validation import require_positive
+from systems.common.simulation import make_simulator
+from systems.common.validation import require_int, require_positive, require_range
+from systems.disturbances import ForcePulse
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import TomeiMotorPD
-from systems.elastic.esp import EspController, ModalDamping, PAPER_K_P
+from systems.elastic.esp import PAPER_K_P, EspController, ModalDamping
 from systems.elastic.trajectory import (
     ConstantTrajectory,
     DesiredTrajectorySource,
     PointToPointTrajectory,
     SumTrajectory,
 )
-from systems.common.simulation import make_simulator
-from systems.disturbances import ForcePulse
 
 CONTROLLERS = ("esp", "esp+", "tomei")
 STIFFNESSES = ("soft", "medium", "stiff")
@@ -62,6 +62,14 @@ class ImpactParams:
     duration: float = 0.01
     time: float = 0.2
     point_below_elbow: float = 0.2
+
+    def __post_init__(self):
+        for name in ("mass", "rope_length", "duration"):
+            require_positive(f"ImpactParams.{name}", getattr(self, name))
+        require_range("ImpactParams.release_angle_deg", self.release_angle_deg, 0.0, 90.0, lo_open=True)
+        require_range("ImpactParams.restitution", self.restitution, 0.0, 1.0)
+        require_range("ImpactParams.time", self.time, 0.0, None)
+        require_range("ImpactParams.point_below_elbow", self.point_below_elbow, 0.0, None)
 
     @property
     def speed(self) -> float:
@@ -255,3 +263,47 @@ def run_disturbance_experiment(*, controller: str, stiffness: str, duration: flo
                 friction=friction)
     st = settle_time(t, d["q"] - d["q_desired"], push_time + push_duration)
     return ExperimentResult(t=t, settle_time=st, peak_torque=np.max(np.abs(d["u"]), axis=1), metadata=meta, **d)
+
+
+def _check_names(owner: str, field_name: str, values, valid) -> None:
+    if not values or any(v not in valid for v in values):
+        raise ValueError(f"{owner}.{field_name} = {list(values)!r} must be a non-empty selection of {list(valid)}")
+
+
+@dataclass(frozen=True)
+class EspGainsScenario:
+    """Figs. 5-6 (CLI ``esp-gains``): the gain maps over M in [0.01, 1.1] kg m^2 and K in
+    [40, 900] Nm/rad on an ``n`` x ``n`` grid."""
+
+    n: int = 60
+
+    def __post_init__(self):
+        require_int("EspGainsScenario.n", self.n, 5)
+
+
+@dataclass(frozen=True)
+class EspImpactScenario:
+    """Figs. 12-13 (CLI ``esp-impact``): the pendulum impact on the forearm for each controller
+    and stiffness setting; ``duration`` [s] of each run."""
+
+    stiffnesses: tuple[str, ...] = STIFFNESSES
+    controllers: tuple[str, ...] = CONTROLLERS
+    duration: float = 2.0
+    impact: ImpactParams = ImpactParams()
+
+    def __post_init__(self):
+        _check_names("EspImpactScenario", "stiffnesses", self.stiffnesses, STIFFNESSES)
+        _check_names("EspImpactScenario", "controllers", self.controllers, CONTROLLERS)
+        require_positive("EspImpactScenario.duration", self.duration)
+
+
+@dataclass(frozen=True)
+class EspTrackingScenario:
+    """Figs. 14-15 and the quasi-rigid limit (CLI ``esp-tracking``) at one stiffness setting."""
+
+    stiffness: str = "medium"
+    controllers: tuple[str, ...] = CONTROLLERS
+
+    def __post_init__(self):
+        _check_names("EspTrackingScenario", "stiffness", (self.stiffness,), STIFFNESSES)
+        _check_names("EspTrackingScenario", "controllers", self.controllers, CONTROLLERS)

@@ -12,6 +12,7 @@ import numpy as np
 from diagrams.esp.experiments import (
     CONTROLLERS,
     STIFFNESSES,
+    ImpactParams,
     run_disturbance_experiment,
     run_impact_experiment,
     run_tracking_experiment,
@@ -49,7 +50,7 @@ def fig5_6_gains(out, n: int = 60) -> dict:
     kd = esp_gains(MM, KK)
     kf = fl_gains(MM, KK, fl_reference_gains())
     fig, ax = plt.subplots(2, 4, figsize=(15, 6.5), layout="constrained")
-    names = ("k1 (q)", "k2 (qdot)", "k3 (qddot)", "k4 (q^(3))")
+    names = ("k1 (q) [Nm/rad]", "k2 (qdot) [Nm s/rad]", "k3 (qddot) [Nm s^2/rad]", "k4 (q^(3)) [Nm s^3/rad]")
     for i in range(4):
         for row, (kk, label) in enumerate(((kd, "ESP k^d"), (kf, "FL k^f"))):
             a = ax[row, i]
@@ -77,6 +78,8 @@ def fig5_6_gains(out, n: int = 60) -> dict:
         ax[1, i].axvline(K_REF, color="0.6", ls=":")
         ax[1, i].set_xlabel("K [Nm/rad] (M = M_ref)")
         ax[0, i].set_title(names[i], fontsize=9)
+        ax[0, i].set_ylabel(f"|k{i + 1}|")
+        ax[1, i].set_ylabel(f"|k{i + 1}|")
         for a in ax[:, i]:
             a.grid(alpha=0.3, which="both")
     ax[0, 0].legend()
@@ -89,7 +92,65 @@ def fig5_6_gains(out, n: int = 60) -> dict:
                         "fl": [(float(kf[..., i].min()), float(kf[..., i].max())) for i in range(4)]})
 
 
-def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, duration: float = 2.0) -> dict:
+def format_settle_time(settle_time: float, unit: str = "") -> str:
+    """Settle time as written in the figures and the settle table: "never" when the run does not
+    settle (inf), else three decimals followed by ``unit`` (e.g. " s")."""
+    return "never" if not np.isfinite(settle_time) else f"{settle_time:.3f}{unit}"
+
+
+def joint_labels(n: int) -> list[str]:
+    return [f"joint {k + 1}" for k in range(n)]
+
+
+def _joint_legend(fig, lines, **kw):
+    """One legend for the whole figure naming the joints (the line colours are the same in
+    every panel), outside the axes."""
+    kw.setdefault("loc", "outside lower center")
+    return fig.legend(lines, joint_labels(len(lines)), ncol=len(lines), fontsize=8, **kw)
+
+
+def draw_impact_figures(res, controllers, stiffnesses):
+    """The Fig. 12 and Fig. 13 matplotlib figures of ``fig12_13_impact`` from its results
+    ``res[(controller, stiffness)]``; returns ``(fig12, fig13)`` (not saved, not closed)."""
+    plt = _plt()
+    fig, ax = plt.subplots(2 * len(stiffnesses), len(controllers), figsize=(4.2 * len(controllers), 3.0 * 2 * len(stiffnesses) + 0.5),
+                           sharex=True, squeeze=False, layout="constrained")
+    lines = []
+    for i, s in enumerate(stiffnesses):
+        for j, c in enumerate(controllers):
+            r = res[(c, s)]
+            a, b = ax[2 * i, j], ax[2 * i + 1, j]
+            lines = a.plot(r.t, r.error_deg.T)
+            a.axhspan(-1, 1, color="0.9")
+            a.set_ylim(-10, 10)
+            a.set_title(f"{c}, {s}: settle time {format_settle_time(r.settle_time, ' s')}", fontsize=9)
+            a.set_ylabel("q - q_d [deg]")
+            b.plot(r.t, r.u.T)
+            b.set_ylabel("u [Nm]")
+    for a in ax[-1]:
+        a.set_xlabel("t [s]")
+    _joint_legend(fig, lines)
+    fig.suptitle("Fig. 12: impact on the forearm (3 kg pendulum); +-1 deg band shaded")
+    # Fig. 13: local stiffness kappa(theta - q) of each joint (ESP+ runs)
+    n = len(stiffnesses)
+    fig13, ax = plt.subplots(1, n, figsize=(max(8.0, 5.0 * n), 4.8), squeeze=False, layout="constrained")
+    for i, s in enumerate(stiffnesses):
+        c = "esp+" if "esp+" in controllers else controllers[0]
+        r = res[(c, s)]
+        S = SpringSet(hasy_arm_params(s).springs)
+        kap = np.array([S.stiffness(r.theta[:, k] - r.q[:, k]) for k in range(r.t.size)]).T
+        lines = ax[0, i].semilogy(r.t, kap.T)
+        ax[0, i].set_title(f"local stiffness, {c}, {s}", fontsize=9)
+        ax[0, i].set_xlabel("t [s]")
+        ax[0, i].set_ylabel("kappa [Nm/rad]")
+        ax[0, i].grid(alpha=0.3, which="both")
+    _joint_legend(fig13, lines)
+    fig13.suptitle("Fig. 13: local joint stiffness during the impact experiment", fontsize=11)
+    return fig, fig13
+
+
+def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, duration: float = 2.0,
+                    impact: ImpactParams = ImpactParams()) -> dict:
     """Figs. 12-13: impact experiment; link errors and motor torques per controller and stiffness,
     local spring stiffness over time; returns the results and a settle-time table."""
     plt = _plt()
@@ -99,40 +160,13 @@ def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, durat
     for s in stiffnesses:
         for c in controllers:
             _log(f"impact experiment: {c}, {s}")
-            res[(c, s)] = run_impact_experiment(controller=c, stiffness=s, duration=duration)
+            res[(c, s)] = run_impact_experiment(controller=c, stiffness=s, duration=duration, impact=impact)
             res[(c, s)].save(out / f"impact_{c.replace('+', 'plus')}_{s}.npz")
-    fig, ax = plt.subplots(2 * len(stiffnesses), len(controllers), figsize=(4.2 * len(controllers), 3.0 * 2 * len(stiffnesses)),
-                           sharex=True, squeeze=False, layout="constrained")
-    for i, s in enumerate(stiffnesses):
-        for j, c in enumerate(controllers):
-            r = res[(c, s)]
-            a, b = ax[2 * i, j], ax[2 * i + 1, j]
-            a.plot(r.t, r.error_deg.T)
-            a.axhspan(-1, 1, color="0.9")
-            a.set_ylim(-10, 10)
-            a.set_title(f"{c}, {s}: settle {r.settle_time:.3f} s", fontsize=9)
-            a.set_ylabel("q - q_d [deg]")
-            b.plot(r.t, r.u.T)
-            b.set_ylabel("u [Nm]")
-    for a in ax[-1]:
-        a.set_xlabel("t [s]")
-    fig.suptitle("Fig. 12: impact on the forearm (3 kg pendulum); +-1 deg band shaded")
-    fig.savefig(out / "fig12_impact.png", dpi=100)
-    plt.close(fig)
-    # Fig. 13: local stiffness kappa(theta - q) of each joint (ESP+ runs)
-    fig, ax = plt.subplots(1, len(stiffnesses), figsize=(4.5 * len(stiffnesses), 3.4), squeeze=False, layout="constrained")
-    for i, s in enumerate(stiffnesses):
-        c = "esp+" if "esp+" in controllers else controllers[0]
-        r = res[(c, s)]
-        S = SpringSet(hasy_arm_params(s).springs)
-        kap = np.array([S.stiffness(r.theta[:, k] - r.q[:, k]) for k in range(r.t.size)]).T
-        ax[0, i].semilogy(r.t, kap.T)
-        ax[0, i].set_title(f"local stiffness, {c}, {s}", fontsize=9)
-        ax[0, i].set_xlabel("t [s]")
-        ax[0, i].set_ylabel("kappa [Nm/rad]")
-    fig.suptitle("Fig. 13: local joint stiffness during the impact experiment")
-    fig.savefig(out / "fig13_local_stiffness.png", dpi=100)
-    plt.close(fig)
+    fig12, fig13 = draw_impact_figures(res, controllers, stiffnesses)
+    fig12.savefig(out / "fig12_impact.png", dpi=100)
+    fig13.savefig(out / "fig13_local_stiffness.png", dpi=100)
+    plt.close(fig12)
+    plt.close(fig13)
     table = settle_table_markdown(res, controllers, stiffnesses)
     (out / "impact_settle_times.md").write_text(table)
     return dict(results=res, table=table)
@@ -145,13 +179,51 @@ def settle_table_markdown(res, controllers, stiffnesses) -> str:
         cells = []
         for c in controllers:
             r = res[(c, s)]
-            st = "never" if not np.isfinite(r.settle_time) else f"{r.settle_time:.3f}"
+            st = format_settle_time(r.settle_time)
             cells.append(f"{st} / {np.max(r.peak_torque[:4]):.1f}")
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append("Settle time: from the end of the impact pulse until every joint stays within +-1 deg "
                  "(paper: < 0.25 s for ESP and ESP+ at medium stiffness). Peak |u| is limited to 65 Nm.")
     return "\n".join(lines) + "\n"
+
+
+def draw_tracking_figures(track, track_f, dist, controllers):
+    """The Fig. 14 and Fig. 15 matplotlib figures of ``fig14_15_tracking`` (not saved, not
+    closed): ``(fig14, fig15)``."""
+    plt = _plt()
+    fig, ax = plt.subplots(3, len(controllers), figsize=(4.4 * len(controllers), 8.5), sharex=True, squeeze=False,
+                           layout="constrained")
+    lines = []
+    for j, c in enumerate(controllers):
+        lines = ax[0, j].plot(track[c].t, np.degrees(track[c].q_desired).T)
+        ax[0, j].set_title(f"{c}: desired", fontsize=9)
+        ax[1, j].plot(track[c].t, track[c].error_deg.T)
+        ax[1, j].set_title(f"error, ideal plant: max {max(track[c].metadata['max_error_deg']):.3g} deg", fontsize=9)
+        ax[2, j].plot(track_f[c].t, track_f[c].error_deg.T)
+        ax[2, j].set_title(f"error, unmodelled friction: max {max(track_f[c].metadata['max_error_deg']):.3g} deg",
+                           fontsize=9)
+        ax[2, j].set_xlabel("t [s]")
+    ax[0, 0].set_ylabel("q_d [deg]")
+    ax[1, 0].set_ylabel("q - q_d [deg]")
+    ax[2, 0].set_ylabel("q - q_d [deg]")
+    _joint_legend(fig, lines)
+    peak = ", ".join(f"{v:.0f}" for v in np.ravel(track[controllers[0]].metadata["peak_speed_deg"]))
+    fig.suptitle(f"Fig. 14: tracking, peak joint speeds ({peak}) deg/s")
+    fig15, ax = plt.subplots(2, len(controllers), figsize=(4.4 * len(controllers), 6), sharex=True, squeeze=False,
+                             layout="constrained")
+    for j, c in enumerate(controllers):
+        r = dist[c]
+        lines = ax[0, j].plot(r.t, r.error_deg.T)
+        ax[0, j].axhspan(-1, 1, color="0.9")
+        ax[0, j].set_title(f"{c}: back in +-1 deg after the push: {format_settle_time(r.settle_time, ' s')}", fontsize=9)
+        ax[1, j].plot(r.t, r.joint_torque.T)
+        ax[1, j].set_xlabel("t [s]")
+    ax[0, 0].set_ylabel("q - q_d [deg]")
+    ax[1, 0].set_ylabel("joint torque [Nm]")
+    _joint_legend(fig15, lines)
+    fig15.suptitle("Fig. 15: push on the forearm while moving; +-1 deg band shaded")
+    return fig, fig15
 
 
 def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium") -> dict:
@@ -166,33 +238,11 @@ def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium") -
         track[c] = run_tracking_experiment(controller=c, stiffness=stiffness)
         track_f[c] = run_tracking_experiment(controller=c, stiffness=stiffness, friction=True)
         dist[c] = run_disturbance_experiment(controller=c, stiffness=stiffness)
-    fig, ax = plt.subplots(3, len(controllers), figsize=(4.4 * len(controllers), 8), sharex=True, squeeze=False,
-                           layout="constrained")
-    for j, c in enumerate(controllers):
-        ax[0, j].plot(track[c].t, np.degrees(track[c].q_desired).T)
-        ax[0, j].set_title(f"{c}: desired [deg]", fontsize=9)
-        ax[1, j].plot(track[c].t, track[c].error_deg.T)
-        ax[1, j].set_title(f"error, ideal plant: max {max(track[c].metadata['max_error_deg']):.2f} deg", fontsize=9)
-        ax[2, j].plot(track_f[c].t, track_f[c].error_deg.T)
-        ax[2, j].set_title(f"error, unmodelled friction: max {max(track_f[c].metadata['max_error_deg']):.2f} deg",
-                           fontsize=9)
-        ax[2, j].set_xlabel("t [s]")
-    fig.suptitle(f"Fig. 14: tracking, peak speeds {np.round(track[controllers[0]].metadata['peak_speed_deg'])} deg/s")
+    fig, fig15 = draw_tracking_figures(track, track_f, dist, controllers)
     fig.savefig(out / "fig14_tracking.png", dpi=100)
+    fig15.savefig(out / "fig15_disturbance.png", dpi=100)
     plt.close(fig)
-    fig, ax = plt.subplots(2, len(controllers), figsize=(4.4 * len(controllers), 5.5), sharex=True, squeeze=False,
-                           layout="constrained")
-    for j, c in enumerate(controllers):
-        r = dist[c]
-        ax[0, j].plot(r.t, r.error_deg.T)
-        ax[0, j].axhspan(-1, 1, color="0.9")
-        ax[0, j].set_title(f"{c}: back in +-1 deg {r.settle_time:.3f} s after the push", fontsize=9)
-        ax[1, j].plot(r.t, r.joint_torque.T)
-        ax[1, j].set_ylabel("joint torque [Nm]")
-        ax[1, j].set_xlabel("t [s]")
-    fig.suptitle("Fig. 15: push on the forearm while moving")
-    fig.savefig(out / "fig15_disturbance.png", dpi=100)
-    plt.close(fig)
+    plt.close(fig15)
     return dict(tracking=track, tracking_friction=track_f, disturbance=dist)
 
 

@@ -15,13 +15,13 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from systems.common.simulation import make_simulator
 from systems.elastic.arm import ArmParams, ElasticJointArm
 from systems.elastic.baselines import FeedbackLinearizationFSF
 from systems.elastic.esp import ConstantDamping, EspController
 from systems.elastic.gains import B_DEFAULT, K_P_DEFAULT, XI
 from systems.elastic.springs import LinearSpring
 from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource
-from systems.common.simulation import make_simulator
 
 M_JOINT = 0.1  # link inertia of urdf/single_elastic_joint.urdf
 

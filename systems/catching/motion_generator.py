@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, ContinuousStateIndex, LeafSystem
 
-from systems.common.validation import require_range
 from systems.catching.ballistic import BallisticPath
+from systems.common.validation import require_range
 
 
 def initial_end_effector_state(path: BallisticPath, x0, r: float) -> np.ndarray:
@@ -34,6 +34,17 @@ def initial_end_effector_state(path: BallisticPath, x0, r: float) -> np.ndarray:
 
 class EndEffectorMotionGenerator(LeafSystem):
     """The dynamical system (17) with initial state (18) (see module docstring).
+
+    .. pydrake_system::
+
+        name: EndEffectorMotionGenerator
+        input_ports:
+        - gamma
+        output_ports:
+        - end_effector_state
+        - end_effector_kinematics
+
+    Port layouts: see the module docstring.
 
     Args:
         path: the object's ``BallisticPath``.

@@ -35,9 +35,9 @@ import numpy as np
 from pydrake.planning import DirectCollocation
 from pydrake.trajectories import PiecewisePolynomial
 
-from systems.common.validation import require_positive
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.common.solvers import solve_with_fallback
+from systems.common.validation import require_positive
 
 #: Rest position [rad] at the start of P1/P2 and the end of P4 (box bottom horizontal, open up).
 REST_POSITION = np.array([np.pi / 3, -np.pi / 3])

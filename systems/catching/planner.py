@@ -23,17 +23,15 @@ for torques, power and joint speeds along the motion, the squared arm length for
 for angles, lengths and the transition speeds, whose limit is 0.4 rad/s), so that 50 Nm of
 torque no longer outweighs 1 rad/s of speed in its feasibility measure; a row of the
 returned plan counts as violated when it exceeds ``tolerance`` times its scale (1e-6 of the
-limit). Measured on 15 release states around Example 3 (speed -6 ... +3 %, angle +-0.02 rad), one
-process: the unscaled program with the |.| row needed 58.7 s in all (worst 36 s, 12 solved),
-with the split rows alone 99.5 s, with split and scaled rows 40.6 s (median 0.09 s per solve;
-the slow and failing cases are the fastest releases, which the robot cannot follow).
+limit). Scaling and the split rows cut the solve time several-fold (README, "Benchmarks"); the
+slow and failing cases are the fastest releases, which the robot cannot follow.
 
 Iteration limit. Each solver stops after ``max_iterations`` (default ``MAX_ITERATIONS`` = 200
 SNOPT major iterations, or IPOPT iterations; SNOPT first, IPOPT if SNOPT fails): the solved
-cases need 13-60 constraint evaluations, while the releases the robot cannot follow had
-wandered for 25-34 s through near-singular arm configurations (torques of 1e11 Nm) before
-reporting failure. On the 15 states above plus a release 5 % faster: 8.0 s in all, worst 2.1 s,
-the same 12 solved as without the limit (72 s, worst 34 s).
+cases need 13-60 constraint evaluations, while without the limit the releases the robot cannot
+follow wandered through near-singular arm configurations (torques of 1e11 Nm) for many
+thousands of evaluations before reporting failure; with it they fail quickly and the same cases
+are solved (measured figures in the README's benchmark section).
 
 The constraint Jacobian is formed by central differences of the (double-precision) constraint
 evaluation inside an AutoDiffXd-aware wrapper (the 13 evaluations as one batch,
@@ -48,8 +46,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
-from pydrake.solvers import MathematicalProgram
 from pydrake.common.value import AbstractValue
+from pydrake.solvers import MathematicalProgram
 from pydrake.systems.framework import LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -329,6 +327,15 @@ class CatchPlanner(LeafSystem):
     ``joint_trajectory`` (abstract ``PiecewisePolynomial`` of q(t) on [0, t_f], cubic Hermite
     through the N planned samples with their velocities) and ``plan_info`` (4) =
     [success, t_f, gamma, objective].
+
+    .. pydrake_system::
+
+        name: CatchPlanner
+        input_ports:
+        - release_estimate
+        output_ports:
+        - joint_trajectory
+        - plan_info
 
     A periodic unrestricted update (``period``) re-plans whenever the estimate differs from the
     one of the current plan by more than ``tolerance`` (max-norm), warm-started from the current

@@ -36,7 +36,36 @@ FLOW_EPSILON = 1e-12
 
 
 class RelativeBouncingBall(LeafSystem):
-    """The hybrid bouncing ball (3)-(8) with relative acceleration input (see module docstring)."""
+    """The hybrid bouncing ball (3)-(8) with relative acceleration input (see module docstring).
+
+    .. pydrake_system::
+
+        name: RelativeBouncingBall
+        input_ports:
+        - gamma
+        output_ports:
+        - relative_state
+        - in_contact
+
+    ``gamma`` (1): relative acceleration [m/s^2]; ``relative_state`` (2): [h, nu] (the
+    continuous state); ``in_contact`` (1): 1 in persistent contact (the impacts have
+    accumulated, see "Zeno completion" in the module docstring), else 0.
+
+    Simulator accuracy. The simulator isolates the ``impact`` and ``release`` witnesses to
+    0.01 x the context's accuracy, so with an error-controlled integrator (the default RK3 of a
+    plain ``Simulator``) ``AdvanceTo`` raises "Integrator is not operating in fixed step mode
+    and accuracy is not set in the context" at the first impact unless the ROOT context's
+    accuracy is set (a LeafSystem cannot set it: ``SetAccuracy`` is allowed only on the root
+    context, and no system hook provides a default). Either set it on the simulator's context::
+
+        simulator.get_mutable_context().SetAccuracy(1e-8)
+
+    (this sets the witness isolation only; the integrator keeps its own target accuracy, 1e-4
+    by default), or build the simulator with ``systems.common.simulation.make_simulator``,
+    which sets the integrator's and the context's accuracy together::
+
+        simulator = make_simulator(diagram, accuracy=1e-8)
+    """
 
     def __init__(self, rho: float, *, v_zeno: float = 1e-4):
         super().__init__()

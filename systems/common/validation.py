@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from numbers import Real
+from numbers import Integral, Real
 
 
 def require_finite(name: str, value) -> float:
@@ -41,3 +41,15 @@ def require_range(name: str, value, lo=None, hi=None, *, lo_open=False, hi_open=
 
 def require_positive(name: str, value) -> float:
     return require_range(name, value, 0.0, None, lo_open=True)
+
+
+def require_int(name: str, value, lo=None, hi=None) -> int:
+    """``value`` as int; ``ValueError`` naming ``name`` when it is not an integer in [lo, hi]."""
+    if isinstance(value, bool) or not (isinstance(value, Integral) or (isinstance(value, Real) and float(value).is_integer())):
+        raise ValueError(f"{name} = {value!r} must be an integer")
+    value = int(value)
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        lo_s = "-inf" if lo is None else str(lo)
+        hi_s = "inf" if hi is None else str(hi)
+        raise ValueError(f"{name} = {value!r} is outside the valid range [{lo_s}, {hi_s}]")
+    return value

@@ -1,9 +1,9 @@
 """Small 3-vector helpers for the per-integrator-stage Python code.
 
-``numpy.cross`` handles arbitrary shapes and axes and costs about 10 us per call on 3-vectors
-(axis normalisation, ``moveaxis``); the contact laws evaluate it several times at every
-integrator stage, where it was 40 % of the 6-DoF dribbling diagram's wall time. ``cross`` is the
-same product for two 3-vectors (about 1 us).
+``numpy.cross`` handles arbitrary shapes and axes (axis normalisation, ``moveaxis``), which on
+3-vectors costs about ten times the product itself; the contact laws evaluate it several times
+at every integrator stage of the 6-DoF dribbling diagram. ``cross`` is the same product for two
+3-vectors, written out (README, "Benchmarks", for the measured effect).
 """
 from __future__ import annotations
 

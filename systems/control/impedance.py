@@ -53,10 +53,10 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
+from systems.common.poses import pose_vector  # noqa: F401  (the pose layout of desired_pose, re-exported)
 from systems.common.validation import require_positive, require_range
 from systems.elastic.arm import ArmParams
 from systems.elastic.springs import LinearSpring, SpringSet
-from systems.common.poses import pose_vector  # noqa: F401  (the pose layout of desired_pose, re-exported)
 from systems.sensing.acceleration_observer import make_private_plant
 
 DEFAULT_STIFFNESS = (1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0)
@@ -152,6 +152,18 @@ def quaternion_vector_part(R) -> np.ndarray:
 
 class CartesianImpedanceController(LeafSystem):
     """Eq. (88) at a fixed period; see the module docstring for ports and conventions.
+
+    .. pydrake_system::
+
+        name: CartesianImpedanceController
+        input_ports:
+        - motor_state
+        - desired_pose
+        - desired_velocity
+        - desired_acceleration
+        output_ports:
+        - motor_torque
+        - static_equivalent_position
 
     Args:
         arm_params: the arm's ``ArmParams`` (springs for h^-1, model for J, g, kinematics).

@@ -113,6 +113,16 @@ def hand_force_on_ball(params: BallParams, z_ball, z_hand):
 class HybridBall1D(LeafSystem):
     """The hybrid 1-DoF ball of Fig. 3 with the elastic hand (1)-(3).
 
+    .. pydrake_system::
+
+        name: HybridBall1D
+        input_ports:
+        - hand_state
+        output_ports:
+        - ball_state
+        - contact_force
+        - phase
+
     Input port:
         ``hand_state`` (3): ``[z, zdot, zddot]`` of the hand-spring anchor, world vertical
         (the layout ``HandTrajectory`` outputs); only ``z`` enters the dynamics.
@@ -124,6 +134,9 @@ class HybridBall1D(LeafSystem):
     State:
         continuous ``[z_B, zdot_B]``; discrete ``[resting, n_floor_impacts,
         t_last_floor_impact]`` changed only by the floor-impact reset (``resting`` is 0/1).
+
+    The floor-impact and hand-contact witnesses need the root context's accuracy with an
+    error-controlled integrator, as for ``RelativeBouncingBall`` (``make_simulator`` sets it).
     """
 
     DISCRETE_RESTING = 0

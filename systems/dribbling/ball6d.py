@@ -85,6 +85,19 @@ def quaternion_rate(xi, omega_W) -> np.ndarray:
 class Ball6D(LeafSystem):
     """Free 6-DoF ball (4) with floor contact (6)-(12) and elastic-hand contact (13)-(17).
 
+    .. pydrake_system::
+
+        name: Ball6D
+        input_ports:
+        - hand_pose
+        - hand_spatial_velocity
+        output_ports:
+        - ball_state
+        - contact_wrench_EE
+        - contact_flags
+        - ball_cylindrical
+        - hand_spatial_force
+
     The contact laws live in ``systems.dribbling.contact`` (shared with the observers). The
     ball is a thin spherical shell, I_B = (2/3) m_B r_B^2 (a basketball, ``Ball6DParams.inertia_factor``), diagonal as in (4).
 

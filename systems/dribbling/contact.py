@@ -27,7 +27,8 @@ default 1 cm/s): below v_reg the friction acts as a viscous law (micro-slip), so
 integrable when the contact point rolls or sticks (v_r -> 0); the paper leaves this open.
 With 1 mm/s the rolling contact has a 44 us time constant and the planar dribbling diagram
 needs twice the integrator steps; its trajectory changes by 4e-5 m over 2.5 s.
-Relative velocity at the floor (12): v_r = [e_x e_y 0] xdot_B + [0 0 -r_B]^T x omega_B.
+Relative velocity at the floor (12), with the product in the order that makes a rolling ball slip-free
+(the printed [0 0 -r_B]^T x omega_B gives slip 2v): v_r = [e_x e_y 0] (xdot_B + omega_B x [0 0 -r_B]^T).
 
 Hand (finger) normal force (13)-(14): the finger plane is x = delta_x of {EE}; the ball lies on
 the +x side of {EE} (x_EE is the palm normal pointing towards the ball); penetration

@@ -38,8 +38,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from systems.common.validation import require_finite, require_positive, require_range
 from systems.common.poses import pose_vector
+from systems.common.validation import require_finite, require_positive, require_range
 from systems.dribbling.contact import FingerParams
 from systems.dribbling.hand import HandParams, hand_state
 
@@ -121,6 +121,19 @@ class DribblingControllerParams:
 
 class DribblingController(LeafSystem):
     """Trajectory generator of Fig. 24: (84) vertically, (85) following the ball, (86)-(87) tilts.
+
+    .. pydrake_system::
+
+        name: DribblingController
+        input_ports:
+        - ball_position_estimate
+        - ball_velocity_estimate
+        - setpoint
+        output_ports:
+        - desired_hand_pose
+        - desired_hand_velocity
+        - desired_hand_acceleration
+        - tilts
 
     Input ports:
         ``ball_position_estimate`` (3), ``ball_velocity_estimate`` (3): observed ball in {W}

@@ -158,6 +158,12 @@ def hand_state(params: HandParams, t):
 class HandTrajectory(LeafSystem):
     """Source system of the hand reference (22)-(23) with optional ramp-in.
 
+    .. pydrake_system::
+
+        name: HandTrajectory
+        output_ports:
+        - hand_state
+
     Output port ``hand_state`` (size 3): ``[z, zdot, zddot]`` of the spring anchor, world
     vertical (+z up), in m, m/s, m/s^2. It depends on time only.
     """

@@ -113,6 +113,33 @@ class ObserverGains:
                          f"e2_max = {e2_max} m/s (no gains found)")
 
 
+@dataclass(frozen=True)
+class ObserverDesign:
+    """What the observer gains are designed for (``ObserverGains.design``) and when it declares
+    contact: the error bound at the start of a contact (|e1| <= e1_max [m], |e2| <= e2_max
+    [m/s]), the required convergence time [s], the equivalent-value filter ``tau_eq`` [s] and
+    the contact threshold [N] (None: max(0.05, 5 x the force-noise std)). The defaults are the
+    module's: 5 cm, 3 m/s, 80 ms, no filter."""
+
+    e1_max: float = 0.05
+    e2_max: float = 3.0
+    t_converge: float = 0.08
+    tau_eq: float = 0.0
+    contact_threshold: float | None = None
+
+    def __post_init__(self):
+        require_range("ObserverDesign.e1_max", self.e1_max, 0.0, None)
+        require_positive("ObserverDesign.e2_max", self.e2_max)
+        require_positive("ObserverDesign.t_converge", self.t_converge)
+        require_range("ObserverDesign.tau_eq", self.tau_eq, 0.0, None)
+        if self.contact_threshold is not None:
+            require_positive("ObserverDesign.contact_threshold", self.contact_threshold)
+
+    def gains(self, ball: BallParams) -> ObserverGains:
+        """``ObserverGains.design`` for ``ball`` with this design's bounds."""
+        return ObserverGains.design(ball, self.e1_max, self.e2_max, self.t_converge, self.tau_eq)
+
+
 def measured_ball_position(ball: BallParams, force, z_hand):
     """y_B of (54): ball position from the hand force F (>= 0, compressive) and hand position."""
     return np.asarray(force) / ball.K_H - ball.r_B + np.asarray(z_hand)
@@ -156,6 +183,16 @@ def _contact_step(ball: BallParams, z, v, h, hand):
 
 class SlidingModeBallObserver1D(LeafSystem):
     """Hybrid observer of Fig. 18: sliding mode (51)-(55) in contact, prediction in flight.
+
+    .. pydrake_system::
+
+        name: SlidingModeBallObserver1D
+        input_ports:
+        - hand_force
+        - hand_state
+        output_ports:
+        - ball_state_estimate
+        - observer_mode
 
     Discrete system with period ``period`` (default 1 ms), in predictor form: the update at
     t_k corrects the estimate of x(t_k) with the sample y(t_k) and stores the model prediction

@@ -96,6 +96,19 @@ class BallObserver3DParams:
 class BallObserver3D(LeafSystem):
     """Hybrid 3-D ball observer from the contact wrench only (Sec. IV-D, Fig. 24 Sigma_Fil, Sigma_Obs).
 
+    .. pydrake_system::
+
+        name: BallObserver3D
+        input_ports:
+        - contact_wrench_EE
+        - hand_pose
+        - hand_spatial_velocity
+        output_ports:
+        - ball_state_estimate
+        - ball_position_filtered
+        - ball_velocity_filtered
+        - observer_mode
+
     Every 1 ms (predictor form, as ``SlidingModeBallObserver1D``):
       1. the raw wrench is filtered by the second-order delay element (Sigma_Fil);
       2. in contact (|F| > threshold) the contact point follows from solidification (64) and

@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import BasicVector, ContinuousStateIndex, DiagramBuilder, InputPort, LeafSystem
+
+from systems.common.models import add_model
 from systems.elastic.springs import (
     BAVS_TORQUE_LIMIT,
     FSJ_TORQUE_LIMIT,
@@ -40,7 +42,6 @@ from systems.elastic.springs import (
     bavs_joint,
     floating_spring_joint,
 )
-from systems.common.models import add_model
 
 #: Stiffness settings of the impact experiment (Sec. VII-B): sigma of Fig. 1 in degrees.
 STIFFNESS_SETTINGS = {"soft": 0.0, "medium": 5.0, "stiff": 10.0}
@@ -163,6 +164,17 @@ def lwr_arm_params(**overrides) -> ArmParams:
 class ElasticTransmission(LeafSystem):
     """Motors and springs of (2): state [theta, thetadot]; computes the joint torque fed to the
     link-side MultibodyPlant.
+
+    .. pydrake_system::
+
+        name: ElasticTransmission
+        input_ports:
+        - motor_torque
+        - link_state
+        output_ports:
+        - joint_torque
+        - motor_state
+        - applied_motor_torque
 
     Inputs ``motor_torque`` (n), ``link_state`` (2n). Outputs ``joint_torque`` (n),
     ``motor_state`` (2n), ``applied_motor_torque`` (n, after saturation).

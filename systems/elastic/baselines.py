@@ -73,6 +73,15 @@ class _GainController(LeafSystem):
 class TomeiMotorPD(_GainController):
     """Tomei's motor PD with gravity compensation (see module docstring).
 
+    .. pydrake_system::
+
+        name: TomeiMotorPD
+        input_ports:
+        - desired_trajectory
+        - motor_state
+        output_ports:
+        - motor_torque
+
     Args:
         arm: ``ElasticJointArm`` (model of g and the springs).
         K_P, K_D: motor gains (scalar, vector or SPD matrix) [Nm/rad], [Nm s/rad].
@@ -103,6 +112,15 @@ class TomeiMotorPD(_GainController):
 
 class PDPlus(_GainController):
     """PD+ of Paden and Panja (rigid-robot tracking), the quasi-rigid limit of ESP.
+
+    .. pydrake_system::
+
+        name: PDPlus
+        input_ports:
+        - desired_trajectory
+        - link_state
+        output_ports:
+        - motor_torque
 
     Args:
         arm: ``ElasticJointArm`` (its link model gives M, C, g).
@@ -135,6 +153,18 @@ class FeedbackLinearizationFSF(LeafSystem):
     spring K and no gravity, regulating q to 0: with x = [q, qdot, qddot, q^(3)] and
     qddot = K (theta - q)/M, q^(3) = K (thetadot - qdot)/M (the joint model),
     u = B M / K v + (B + M) qddot, v = -k x   (25), (27).
+
+    .. pydrake_system::
+
+        name: FeedbackLinearizationFSF
+        input_ports:
+        - link_state
+        - motor_state
+        output_ports:
+        - motor_torque
+
+    Inputs ``link_state`` (2) = [q, qdot], ``motor_state`` (2) = [theta, thetadot]; output
+    ``motor_torque`` (1) = u, held between the updates (period ``period``).
 
     The default gains k are matched to the ESP gains at (M_ref, K_ref) (``gains.fl_reference_gains``).
     """

@@ -122,6 +122,20 @@ def modal_damping_matrix(mass: np.ndarray, stiffness: np.ndarray, xi: float) -> 
 class EspController(LeafSystem):
     """ESP / ESP+ link-side tracking and damping control (see the module docstring).
 
+    .. pydrake_system::
+
+        name: EspController
+        input_ports:
+        - link_state
+        - motor_state
+        - desired_trajectory
+        - external_torque
+        output_ports:
+        - motor_torque
+
+    Port layouts: see the module docstring; ``external_torque`` (n) exists only with
+    ``external_torque_input=True``.
+
     Args:
         arm: ``ElasticJointArm`` (its link model, B and springs are the controller's model).
         variant: "esp" or "esp+".
@@ -131,7 +145,7 @@ class EspController(LeafSystem):
         period: control period [s]; 0 makes the controller continuous (direct feedthrough).
         eta_tol, eta_max_iter: fixed-point tolerance [rad] and iteration bound for (38).
         derivatives: "autodiff" or "stencil", how ``LinkModel`` forms the model's time
-            derivatives (both model-based; "stencil" is about 8x cheaper).
+            derivatives (both model-based; "stencil" is several times cheaper per tick; README, "Benchmarks").
         external_torque_input: declare an input ``external_torque`` (n) with a measured or
             estimated tau_ext that enters the model's qddot (footnote 13 assumes tau_ext = 0;
             with an unknown tau_ext the loop deviates from (65)-(66) by M^-1 tau_ext terms).
@@ -259,7 +273,7 @@ class EspController(LeafSystem):
         K = self.springs.stiffness(np.zeros(self.n))
         des = np.asarray(desired, float).reshape(5, self.n)
         q_d, qdot_d, qddot_d, q_d3, _ = des
-        qt, qtd = q - q_d, qdot - qdot_d
+        qtd = qdot - qdot_d
         qdd = self.model.qddot(q, qdot, K * (theta - q))
         qddd = self.model.qdddot(q, qdot, qdd, K * (thetadot - qdot))
         F0, F1, F2 = self.model.F_derivatives(q, qdot, qdd, qddd, des)

@@ -23,8 +23,8 @@ Two methods (``derivatives=``):
   error ~1e-6 on d^2F/dt^2 (an effect of ~1e-5 Nm on the ESP torque).
 * ``"stencil"``: the same time derivatives from double-precision model evaluations along the
   same model-predicted trajectory (central differences for qdddot, five-point stencils for
-  dF/dt and d^2F/dt^2), about 8x cheaper (AutoDiffXd plant calls cost ~100 us, double ones
-  ~6 us); the two agree to 1e-6 (tests).
+  dF/dt and d^2F/dt^2), several times cheaper (an AutoDiffXd plant call costs more than
+  ten double ones; README, "Benchmarks"); the two agree to 1e-6 (tests).
 
 Neither differentiates a measured signal: every difference is taken of the model along its own
 predicted trajectory.

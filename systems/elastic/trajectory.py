@@ -129,7 +129,14 @@ def check_trajectory(trajectory, n: int | None = None):
 
 
 class DesiredTrajectorySource(LeafSystem):
-    """Output port ``desired_trajectory`` (5n): [q_d, qdot_d, qddot_d, q_d3, q_d4] at time t."""
+    """Output port ``desired_trajectory`` (5n): [q_d, qdot_d, qddot_d, q_d3, q_d4] at time t.
+
+    .. pydrake_system::
+
+        name: DesiredTrajectorySource
+        output_ports:
+        - desired_trajectory
+    """
 
     def __init__(self, trajectory):
         super().__init__()

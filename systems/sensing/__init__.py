@@ -13,8 +13,8 @@ of the weld joint ``wrist_sensor`` which, for ``urdf/lwr3_7dof.urdf``, is the ha
 itself, i.e. {S} = {EE} (identity rotation, zero offset). The code handles a general constant
 X_EE_S nevertheless.
 """
-from systems.sensing.force_sensor import ForceSensorParams, WristForceTorqueSensor, add_wrist_sensor
 from systems.sensing.acceleration_observer import AccelerationObserver, AccelerationObserverParams
+from systems.sensing.force_sensor import ForceSensorParams, WristForceTorqueSensor, add_wrist_sensor
 from systems.sensing.wrench_estimator import ContactWrenchEstimator, HandLoad
 
 __all__ = ["ForceSensorParams", "WristForceTorqueSensor", "add_wrist_sensor", "AccelerationObserver",

@@ -55,8 +55,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems.common.validation import require_positive
 from systems.common.models import add_model
+from systems.common.validation import require_positive
 
 
 @dataclass(frozen=True)
@@ -105,6 +105,21 @@ def make_private_plant(model: str, *, gravity: bool = True):
 
 class AccelerationObserver(LeafSystem):
     """Velocity disturbance observer (66) at a fixed period; see the module docstring.
+
+    .. pydrake_system::
+
+        name: AccelerationObserver
+        input_ports:
+        - link_state
+        - joint_torque
+        - tau_ext_estimate
+        output_ports:
+        - joint_acceleration
+        - ee_acceleration
+        - velocity_estimate
+
+    Port layouts: see the module docstring (``tau_ext_estimate`` is read only with
+    ``compensate_external_torque=True``).
 
     ``AccelerationObserver(k_O=50.0, *, compensate_external_torque=False, period=1e-3,
     model="lwr3_7dof.urdf", ee_body="hand")`` or ``AccelerationObserver(params=...)``.

@@ -87,6 +87,15 @@ class ForceSensorParams:
 class WristForceTorqueSensor(LeafSystem):
     """Wrist F/T sensor on the weld joint ``joint_name`` of ``plant`` (see module docstring).
 
+    .. pydrake_system::
+
+        name: WristForceTorqueSensor
+        input_ports:
+        - reaction_forces
+        output_ports:
+        - wrench_S
+        - wrench_S_ideal
+
     Args:
         plant: the (finalised) MultibodyPlant holding the weld joint.
         joint_name: name of the weld joint between flange (parent) and hand (child).

@@ -45,13 +45,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.common.value import AbstractValue
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.common.validation import require_positive
-from systems.sensing.acceleration_observer import make_private_plant
 from systems.common.vec3 import cross
+from systems.sensing.acceleration_observer import make_private_plant
 
 
 @dataclass(frozen=True)
@@ -105,6 +105,20 @@ class HandLoad:
 
 class ContactWrenchEstimator(LeafSystem):
     """(79)-(83): contact wrench on the hand from the wrist sensor; see the module docstring.
+
+    .. pydrake_system::
+
+        name: ContactWrenchEstimator
+        input_ports:
+        - wrench_S
+        - link_state
+        - joint_acceleration
+        output_ports:
+        - contact_wrench_EE
+        - tau_ext_estimate
+        - load_wrench_S
+
+    Port layouts: see the module docstring.
 
     Args:
         load: ``HandLoad`` used for compensation; default: the ``ee_body`` of ``model`` (pass

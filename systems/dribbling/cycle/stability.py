@@ -4,11 +4,11 @@ or the exact route (Poincare multipliers of the Drake diagram).
 """
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 
 import numpy as np
 
+from systems.common.progress import progress_or_none
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.cycle.analytic import VALID, cycle_grid, solve_cycles
 from systems.dribbling.cycle.poincare import poincare_eigenvalues
@@ -73,19 +73,17 @@ def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
         exists = np.zeros(shape, bool)
         rho = np.full(shape, np.nan)
         reason = np.empty(shape, dtype=object)
-        n = shape[0] * shape[1]
-        k = 0
+        bar = progress_or_none(progress, shape[0] * shape[1], "Poincare grid, points")
         for i, T in enumerate(T_values):
             for j, A in enumerate(A_values):
                 res = poincare_eigenvalues(ball, HandParams(A=float(A), z0=float(z0), T=float(T), p=float(p)))
                 exists[i, j] = res.found
                 rho[i, j] = res.spectral_radius if res.found else np.nan
                 reason[i, j] = res.reason
-                k += 1
-                if progress:
-                    print(f"\rpoincare grid {k}/{n}", end="", file=sys.stderr)
-        if progress:
-            print(file=sys.stderr)
+                if bar:
+                    bar.advance()
+        if bar:
+            bar.close()
         return StabilityRegion(float(K_H), float(z0), A_values, T_values, exists, rho,
                                np.full(shape, -1), method, "poincare", reason)
     raise ValueError(f"method = {method!r} is not one of ('analytic', 'poincare')")

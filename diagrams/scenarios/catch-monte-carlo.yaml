@@ -1,0 +1,10 @@
+# Scenario of `python -m diagrams catch-monte-carlo` (the defaults; CatchMonteCarloScenario).
+# Run: python -m diagrams catch-monte-carlo --out DIR --scenario catch-monte-carlo.yaml [--set PATH=VALUE ...]
+trials: 80
+route: relative
+sets: [a, b, c, d, e, f]
+seed: 0
+workers: 2
+uncertainty:
+  release_angle_deg: 0.5
+  release_speed_rel: 0.01
