@@ -139,7 +139,7 @@ def _catch_theory(s: CatchTheoryScenario, out: Path, opts) -> None:
 
 
 def _catch_plan(s: CatchPlanScenario, out: Path, opts) -> None:
-    r = catching_figures.fig13_14_plan(out, **s.settings())
+    r = catching_figures.fig13_14_plan(out, s.settings)
     print(f"P3 plan (Example 3): {r['status']}; kappa gamma_min t_f = {r['objective']:.3f} (paper 0.12), "
           f"gamma* = {r['gamma']:.2f} m/s^2 (paper 39.5), t_f = {r['t_f']:.3f} s (paper 0.101), "
           f"p = {np.round(r['p'], 4).tolist()} (paper [0.013, 0.003, -0.57, 0.055])")

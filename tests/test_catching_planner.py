@@ -7,15 +7,13 @@ from pydrake.systems.primitives import ConstantVectorSource
 from systems.catching.motion_generator import EndEffectorMotionGenerator
 from systems.catching.planner import (
     PAPER_EXAMPLE_3,
-    TABLE_II_LOWER,
-    TABLE_II_UPPER,
     FollowingMotion,
-    default_settings,
     hermite,
     plan_following_motion,
     standard_kinematics_violations,
 )
 from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.catching.settings import TABLE_II_LOWER, TABLE_II_UPPER, CatchSettings
 from systems.catching.zeno import kappa
 from systems.common.simulation import make_simulator
 
@@ -90,18 +88,18 @@ def test_regressor_inverse_dynamics_matches_the_plant(robot):
 def test_transition_rows_and_scaling():
     """The two smooth transition rows are |qdot_i(t_f)| - qdot_min, and what the solver sees is
     each row divided by its limit (torques by tau_max of their joint, power by P_max)."""
-    s = default_settings()
+    s = CatchSettings()
     m = FollowingMotion(s)
     z = np.array([0.01, 0.012, -0.5, 0.05, 0.12, 35.0])
     ev = m.evaluate(z)
     c = ev["constraints"]
     np.testing.assert_allclose(np.maximum(c["transition speed upper"], c["transition speed lower"]),
-                               np.abs(ev["qdot"][:, -1]) - s["qdot_min"], rtol=0, atol=1e-15)
+                               np.abs(ev["qdot"][:, -1]) - s.qdot_min, rtol=0, atol=1e-15)
     sc = m.scaled_constraints(c)
     N = m.N
-    np.testing.assert_allclose(sc["torque upper"][:N] * s["tau_max"][0], ev["tau"][0] - s["tau_max"][0], rtol=1e-12)
-    np.testing.assert_allclose(sc["torque upper"][N:] * s["tau_max"][1], ev["tau"][1] - s["tau_max"][1], rtol=1e-12)
-    np.testing.assert_allclose(sc["power"] * s["P_max"], c["power"], rtol=1e-12)
+    np.testing.assert_allclose(sc["torque upper"][:N] * s.tau_max[0], ev["tau"][0] - s.tau_max[0], rtol=1e-12)
+    np.testing.assert_allclose(sc["torque upper"][N:] * s.tau_max[1], ev["tau"][1] - s.tau_max[1], rtol=1e-12)
+    np.testing.assert_allclose(sc["power"] * s.P_max, c["power"], rtol=1e-12)
     np.testing.assert_array_equal(sc["virtual joint lower"], c["virtual joint lower"])
     np.testing.assert_allclose(m.constraint_vector(z, scaled=True), np.concatenate(list(sc.values())), rtol=0, atol=0)
 
@@ -109,20 +107,21 @@ def test_transition_rows_and_scaling():
 def test_batched_constraints_equal_row_by_row_evaluation():
     """The finite-difference Jacobian evaluates 13 decision vectors as one batch: rows with
     different t_f, gamma and p must not mix (broadcasting), so a batch equals B single rows."""
-    m = FollowingMotion(default_settings())
+    m = FollowingMotion(CatchSettings())
     rng = np.random.default_rng(2)
-    Z = TABLE_II_LOWER + rng.uniform(0, 1, (5, 6)) * (TABLE_II_UPPER - TABLE_II_LOWER)
+    lo, hi = np.asarray(TABLE_II_LOWER), np.asarray(TABLE_II_UPPER)
+    Z = lo + rng.uniform(0, 1, (5, 6)) * (hi - lo)
     G = m.constraint_matrix(Z)
     for k in range(5):
         np.testing.assert_allclose(G[k], m.constraint_vector(Z[k]), rtol=0, atol=1e-12)
 
 
 def test_planner_motion_generator_matches_the_drake_system():
-    s = default_settings()
+    s = CatchSettings()
     m = FollowingMotion(s)
     t, xi, _, _ = m.end_effector(0.12, 35.0)
     b = DiagramBuilder()
-    mg = b.AddSystem(EndEffectorMotionGenerator(m.path, x0=(s["x1_0"], s["x2_0"]), r=s["r"]))
+    mg = b.AddSystem(EndEffectorMotionGenerator(m.path, x0=(s.x1_0, s.x2_0), r=s.r))
     src = b.AddSystem(ConstantVectorSource([35.0]))
     b.Connect(src.get_output_port(), mg.get_input_port(0))
     sim = make_simulator(b.Build(), accuracy=1e-12, integrator="runge_kutta5")
@@ -148,7 +147,7 @@ def test_example3_plan_is_feasible_and_reports_its_objective(plan):
     assert np.all(np.abs(plan.qdot[:, -1]) <= TABLE_I["qdot_min"] + 1e-6)
     assert np.all((plan.q3 >= -1e-6) & (plan.q3 <= TABLE_I["q3_max"] + 1e-6))  # SNOPT feasibility tol
     z = np.concatenate([plan.p, [plan.t_f, plan.gamma]])
-    assert np.all(z >= s["lower"] - 1e-9) and np.all(z <= s["upper"] + 1e-9)
+    assert np.all(z >= np.asarray(s.lower) - 1e-9) and np.all(z <= np.asarray(s.upper) + 1e-9)
     k = kappa(TABLE_I["rho"], plan.gamma - 10.0, plan.gamma + 10.0)
     assert plan.objective == pytest.approx(k * (plan.gamma - 10.0) * plan.t_f)
     assert plan.objective == pytest.approx(0.148, abs=0.005)

@@ -8,7 +8,6 @@ Restitution rho = 0.35; Example 1 bounds gamma in [20, 30] m/s^2 during P3 (t_f 
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,9 +25,8 @@ from pydrake.trajectories import PiecewisePolynomial
 from diagrams.catching.throw_and_catch import BallContact, contact_properties
 from systems.catching.ballistic import BallisticPath
 from systems.catching.motion_generator import EndEffectorMotionGenerator
-from systems.catching.planner import MAX_ITERATIONS, default_settings
 from systems.catching.relative_ball import RelativeBouncingBall
-from systems.catching.robot import TABLE_I
+from systems.catching.settings import CatchSettings
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_range
 from systems.disturbances import AccelerationPattern
@@ -203,26 +201,7 @@ class CatchTheoryScenario:
 
 @dataclass(frozen=True)
 class CatchPlanScenario:
-    """The P3 plan of the CLI ``catch-plan`` (Example 3, Figs. 13-14): the release of the ball
-    (Table I: u_r, w_r [m], nu_r [m/s], alpha_r [rad], t_r [s]), the relative-acceleration band
-    ``delta_gamma`` [m/s^2], the restitution ``rho``, the knots ``N``, the solver tried first and
-    its limits (``systems.catching.planner.default_settings`` holds every setting)."""
+    """The P3 plan of the CLI ``catch-plan`` (Example 3, Figs. 13-14): Table I, the Table II
+    bounds and the solver limits as ``CatchSettings`` (e.g. ``--set settings.nu_r=4.6``)."""
 
-    u_r: float = TABLE_I["u_r"]
-    w_r: float = TABLE_I["w_r"]
-    nu_r: float = TABLE_I["nu_r"]
-    alpha_r: float = float(TABLE_I["alpha_r"])
-    t_r: float = TABLE_I["t_r"]
-    delta_gamma: float = TABLE_I["delta_gamma"]
-    rho: float = TABLE_I["rho"]
-    N: int = TABLE_I["N"]
-    solver: str = "snopt"
-    tolerance: float = 1e-6
-    max_iterations: int = MAX_ITERATIONS
-
-    def __post_init__(self):
-        default_settings(**self.settings())  # validates every value
-
-    def settings(self) -> dict:
-        """The overrides of ``plan_following_motion`` for this scenario."""
-        return dataclasses.asdict(self)
+    settings: CatchSettings = CatchSettings()

@@ -21,6 +21,7 @@ from diagrams.catching.monte_carlo import PAPER_TABLE_III
 from diagrams.catching.throw_and_catch import K_D, K_P, ThrowCatchResult
 from systems.catching.planner import PAPER_EXAMPLE_3, plan_following_motion, standard_kinematics_violations
 from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.catching.settings import CatchSettings
 from systems.catching.zeno import lyapunov, most_unstable_flow, rebound_bound, robust_initial_velocity, zeno_time_max
 
 X1_RANGE = (0.0, 0.03)
@@ -211,13 +212,13 @@ def draw_fig13_14(plan, sk):
     return fig, fig14
 
 
-def fig13_14_plan(out, **settings) -> dict:
+def fig13_14_plan(out, settings: CatchSettings | None = None) -> dict:
     """Figs. 13-14: the Example 3 plan (P3): joint torques with the augmented kinematics against
     the standard kinematics (q3 = 0) at the same gamma, t_f, and the virtual joint q3(t)."""
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    plan = plan_following_motion(**settings)
+    plan = plan_following_motion(settings)
     sk = standard_kinematics_violations(plan)
     fig13, fig14 = draw_fig13_14(plan, sk)
     fig13.savefig(out / "fig13_torques.png", dpi=110)

@@ -36,6 +36,7 @@ from pydrake.planning import DirectCollocation
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.catching.settings import CatchSettings
 from systems.common.solvers import solve_with_fallback
 from systems.common.validation import require_positive
 
@@ -105,25 +106,27 @@ def ball_centre_inverse_kinematics(robot: CatchingRobot, p, v, *, q3: float = 0.
     return np.array([qp[0], qp[1] - phi]), qdot
 
 
-def release_state_in_thrower_frame(u_T: float, *, settings: dict | None = None):
-    """Ball centre position and velocity at release (Table I: u_r, w_r, nu_r, alpha_r) in the
-    frame of a thrower whose base is at (u_T, 0) with its x axis along -u (mirrored mounting)."""
-    s = settings or TABLE_I
-    p = np.array([u_T - s["u_r"], s["w_r"]])
-    v = s["nu_r"] * np.array([-np.cos(s["alpha_r"]), np.sin(s["alpha_r"])])
+def release_state_in_thrower_frame(u_T: float, *, settings: CatchSettings | None = None):
+    """Ball centre position and velocity at release (u_r, w_r, nu_r, alpha_r of ``settings``,
+    default Table I) in the frame of a thrower whose base is at (u_T, 0) with its x axis along
+    -u (mirrored mounting)."""
+    s = settings or CatchSettings()
+    p = np.array([u_T - s.u_r, s.w_r])
+    v = s.nu_r * np.array([-np.cos(s.alpha_r), np.sin(s.alpha_r)])
     return p, v
 
 
-def thrower_base(robot: CatchingRobot | None = None, *, settings: dict | None = None, samples: int = 241) -> float:
+def thrower_base(robot: CatchingRobot | None = None, *, settings: CatchSettings | None = None,
+                 samples: int = 241) -> float:
     """u position of the thrower's base (on w = 0, mirrored) that minimises the largest release
     joint speed of the Table I throw, scanning u_r -+ 0.6 m (1 = elbow-up reach only)."""
     robot = robot or CatchingRobot()
-    s = settings or TABLE_I
+    s = settings or CatchSettings()
     best, best_u = np.inf, None
-    for u_T in np.linspace(s["u_r"] - 0.6, s["u_r"] + 0.6, int(samples)):
+    for u_T in np.linspace(s.u_r - 0.6, s.u_r + 0.6, int(samples)):
         p, v = release_state_in_thrower_frame(u_T, settings=s)
         try:
-            _, qd = ball_centre_inverse_kinematics(robot, p, v, r=s["r"])
+            _, qd = ball_centre_inverse_kinematics(robot, p, v, r=s.r)
         except (ValueError, np.linalg.LinAlgError):
             continue
         if np.max(np.abs(qd)) < best:
@@ -135,15 +138,16 @@ def thrower_base(robot: CatchingRobot | None = None, *, settings: dict | None = 
 
 def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GAMMA_MIN_P14,
                duration=(0.2, 0.8), N: int = 21, robot: CatchingRobot | None = None,
-               settings: dict | None = None, solver: str = "snopt") -> PhaseResult:
+               settings: CatchSettings | None = None, solver: str = "snopt") -> PhaseResult:
     """Solve (43) for ``phase`` in PHASES between the joint states ``start`` = (q, qdot) and
     ``end`` = (q, qdot); P1 and P4 add the pressing constraint hddot <= -gamma_min for a ball
     q3 beyond the link-2 tip. ``duration`` = (min, max) [s] of the free phase duration."""
     if phase not in PHASES:
         raise ValueError(f"phase = {phase!r} is not one of {PHASES}")
-    s = dict(TABLE_I)
-    s.update(settings or {})
-    robot = robot or CatchingRobot(l1=s["l1"], l2=s["l2"])
+    s = settings or CatchSettings()
+    if not isinstance(s, CatchSettings):
+        raise ValueError(f"settings must be a CatchSettings, got {type(s).__name__}")
+    robot = robot or CatchingRobot(l1=s.l1, l2=s.l2)
     q0, v0 = (np.asarray(a, float).reshape(2) for a in start)
     qf, vf = (np.asarray(a, float).reshape(2) for a in end)
     T_lo, T_hi = (float(x) for x in duration)
@@ -153,7 +157,7 @@ def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GA
         raise ValueError(f"N = {N!r} must be >= 5")
     if phase in ("P1", "P4"):
         require_positive("gamma_min", gamma_min)
-    vmax, tmax, pmax = float(s["qdot_max"]), np.asarray(s["tau_max"], float), float(s["P_max"])
+    vmax, tmax, pmax = float(s.qdot_max), np.asarray(s.tau_max, float), float(s.P_max)
     for name, v in (("start", v0), ("end", vf)):
         if np.any(np.abs(v) > vmax + 1e-6):
             raise ValueError(f"{name} joint speeds {v!r} exceed qdot_max = {vmax} rad/s")
@@ -178,7 +182,7 @@ def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GA
     if phase in ("P1", "P4"):
         with np.errstate(invalid="ignore"):   # numpy's FP flags on object arrays of Expressions
             qdd = robot.forward_dynamics(x[:2], x[2:], u)
-            hdd = relative_normal_acceleration(robot, x[:2], x[2:], qdd, q3=q3, r=s["r"], g=s["g"])
+            hdd = relative_normal_acceleration(robot, x[:2], x[2:], qdd, q3=q3, r=s.r, g=s.g)
         dircol.AddConstraintToAllKnotPoints(np.asarray(hdd).item() <= -float(gamma_min))
     prog.AddBoundingBoxConstraint(np.r_[q0, v0], np.r_[q0, v0], dircol.initial_state())
     prog.AddBoundingBoxConstraint(np.r_[qf, vf], np.r_[qf, vf], dircol.final_state())
@@ -202,7 +206,7 @@ def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GA
                            violated_constraints=["solver returned non-finite values"])
     q, qd = X[:2], X[2:]
     qdd = robot.forward_dynamics(q, qd, U)
-    hdd = relative_normal_acceleration(robot, q, qd, qdd, q3=q3, r=s["r"], g=s["g"])
+    hdd = relative_normal_acceleration(robot, q, qd, qdd, q3=q3, r=s.r, g=s.g)
     # independent re-evaluation of every constraint at the knots, and of the dynamics (35)
     # through the Hermite-Simpson defect with the closed-form forward dynamics
     excess = {

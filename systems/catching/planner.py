@@ -26,7 +26,7 @@ returned plan counts as violated when it exceeds ``tolerance`` times its scale (
 limit). Scaling and the split rows cut the solve time several-fold (README, "Benchmarks"); the
 slow and failing cases are the fastest releases, which the robot cannot follow.
 
-Iteration limit. Each solver stops after ``max_iterations`` (default ``MAX_ITERATIONS`` = 200
+Iteration limit. Each solver stops after ``max_iterations`` (default ``systems.catching.settings.MAX_ITERATIONS`` = 200
 SNOPT major iterations, or IPOPT iterations; SNOPT first, IPOPT if SNOPT fails): the solved
 cases need 13-60 constraint evaluations, while without the limit the releases the robot cannot
 follow wandered through near-singular arm configurations (torques of 1e11 Nm) for many
@@ -53,15 +53,12 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.ballistic import BallisticPath
 from systems.catching.motion_generator import initial_end_effector_state
-from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.catching.robot import CatchingRobot
+from systems.catching.settings import TABLE_II_LOWER, TABLE_II_UPPER, CatchSettings
 from systems.common.solvers import solve_with_fallback
+from systems.common.validation import require_positive
 
-#: Table II: bounds on the optimisation variables [p1, p2, p3, p4, t_f, gamma].
-TABLE_II_LOWER = np.array([0.0, 0.0, -2.0, -2.0, 0.05, 15.0])
-TABLE_II_UPPER = np.array([0.015, 0.015, 2.0, 2.0, 0.25, 45.0])
 VARIABLES = ("p1", "p2", "p3", "p4", "t_f", "gamma")
-#: Iteration limit of each solver (SNOPT major iterations, IPOPT iterations); see the module doc.
-MAX_ITERATIONS = 200
 #: Example 3 of the paper.
 PAPER_EXAMPLE_3 = dict(objective=0.12, gamma=39.5, t_f=0.101, p=(0.013, 0.003, -0.57, 0.055))
 
@@ -107,19 +104,21 @@ class PlanResult:
     q3: np.ndarray
     end_effector: np.ndarray
     violated_constraints: list = field(default_factory=list)
-    settings: dict = field(default_factory=dict)
+    settings: CatchSettings = field(default_factory=CatchSettings)
 
 
 class FollowingMotion:
     """Evaluates the P3 motion and the constraints (40)-(41) for a decision vector z."""
 
-    def __init__(self, settings: dict, robot: CatchingRobot | None = None):
+    def __init__(self, settings: CatchSettings, robot: CatchingRobot | None = None):
+        if not isinstance(settings, CatchSettings):
+            raise ValueError(f"settings must be a CatchSettings, got {type(settings).__name__}")
         self.s = settings
-        self.robot = robot or CatchingRobot(l1=settings["l1"], l2=settings["l2"])
-        self.path = BallisticPath(u_r=settings["u_r"], w_r=settings["w_r"], nu_r=settings["nu_r"],
-                                  alpha_r=settings["alpha_r"], t_r=settings["t_r"], g=settings["g"])
-        self.xi0 = initial_end_effector_state(self.path, (settings["x1_0"], settings["x2_0"]), settings["r"])
-        self.N = int(settings["N"])
+        self.robot = robot or CatchingRobot(l1=settings.l1, l2=settings.l2)
+        self.path = BallisticPath(u_r=settings.u_r, w_r=settings.w_r, nu_r=settings.nu_r,
+                                  alpha_r=settings.alpha_r, t_r=settings.t_r, g=settings.g)
+        self.xi0 = initial_end_effector_state(self.path, (settings.x1_0, settings.x2_0), settings.r)
+        self.N = int(settings.N)
         self._cache: dict = {}
 
     def end_effector(self, t_f: float, gamma: float, substeps: int = 1):
@@ -194,7 +193,7 @@ class FollowingMotion:
         q = rb.inverse_kinematics(target * scale, q3)
         qd, qdd = rb.differential_ik(q, q3, q3d, q3dd, pd, pdd)
         tau = rb.inverse_dynamics(q, qd, qdd)
-        tmax = np.asarray(s["tau_max"], float)[:, None, None]
+        tmax = np.asarray(s.tau_max, float)[:, None, None]
         qsum = q[0] + q[1]
         B = Z.shape[0]
 
@@ -203,13 +202,13 @@ class FollowingMotion:
 
         cons = {
             "torque upper": per_row(tau - tmax), "torque lower": per_row(-tau - tmax),
-            "power": per_row(tau * qd - s["P_max"]),
-            "speed upper": per_row(qd - s["qdot_max"]), "speed lower": per_row(-qd - s["qdot_max"]),
-            "box orientation upper": qsum - s["q_max"], "box orientation lower": s["q_min"] - qsum,
-            "virtual joint lower": -q3, "virtual joint upper": q3 - s["q3_max"],
+            "power": per_row(tau * qd - s.P_max),
+            "speed upper": per_row(qd - s.qdot_max), "speed lower": per_row(-qd - s.qdot_max),
+            "box orientation upper": qsum - s.q_max, "box orientation lower": s.q_min - qsum,
+            "virtual joint lower": -q3, "virtual joint upper": q3 - s.q3_max,
             "reach": np.concatenate([reach_out, reach_in], axis=1),
-            "transition speed upper": qd[:, :, -1].T - s["qdot_min"],
-            "transition speed lower": -qd[:, :, -1].T - s["qdot_min"],
+            "transition speed upper": qd[:, :, -1].T - s.qdot_min,
+            "transition speed lower": -qd[:, :, -1].T - s.qdot_min,
         }
         return dict(t=t, xi=xi, q=q, qdot=qd, qddot=qdd, tau=tau, q3=q3, constraints=cons)
 
@@ -217,9 +216,9 @@ class FollowingMotion:
         """Characteristic magnitude of each named constraint (see the module docstring):
         scalars, or per-row arrays laid out as the constraint (torques: joint-major)."""
         s, N = self.s, self.N
-        tau = np.repeat(np.asarray(s["tau_max"], float), N)
-        return {"torque upper": tau, "torque lower": tau, "power": float(s["P_max"]),
-                "speed upper": float(s["qdot_max"]), "speed lower": float(s["qdot_max"]),
+        tau = np.repeat(np.asarray(s.tau_max, float), N)
+        return {"torque upper": tau, "torque lower": tau, "power": float(s.P_max),
+                "speed upper": float(s.qdot_max), "speed lower": float(s.qdot_max),
                 "reach": (self.robot.l1 + self.robot.l2) ** 2}
 
     def scaled_constraints(self, constraints: dict) -> dict:
@@ -245,7 +244,7 @@ def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
     def g(z):
         if z.dtype == object:
             zv = ExtractValue(z).ravel()
-            dz = rel_step * (TABLE_II_UPPER - TABLE_II_LOWER)
+            dz = rel_step * (np.asarray(TABLE_II_UPPER) - np.asarray(TABLE_II_LOWER))
             D = np.diag(dz)
             G = motion.constraint_matrix(np.vstack([zv[None, :], zv + D, zv - D]), scaled=True)
             n = zv.size
@@ -258,52 +257,27 @@ def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
     return g
 
 
-def default_settings(**overrides) -> dict:
-    """Table I values plus Table II bounds, with overrides."""
-    s = dict(TABLE_I)
-    s.update(lower=TABLE_II_LOWER.copy(), upper=TABLE_II_UPPER.copy(),
-             initial_guess=np.array([0.0075, 0.0075, 0.0, 0.0, 0.1, 30.0]), solver="snopt", tolerance=1e-6,
-             max_iterations=MAX_ITERATIONS)
-    unknown = set(overrides) - set(s)
-    if unknown:
-        raise ValueError(f"unknown setting(s) {sorted(unknown)}; valid: {sorted(s)}")
-    s.update(overrides)
-    for name in ("lower", "upper", "initial_guess"):
-        s[name] = np.asarray(s[name], float).reshape(6)
-    if np.any(s["lower"] > s["upper"]):
-        raise ValueError(f"lower = {s['lower']!r} must be <= upper = {s['upper']!r}")
-    if not (s["delta_gamma"] >= 0 and s["lower"][5] - s["delta_gamma"] > 0):
-        raise ValueError(f"delta_gamma = {s['delta_gamma']!r} must be >= 0 and below the lower gamma bound")
-    if int(s["N"]) < 3:
-        raise ValueError(f"N = {s['N']!r} must be >= 3")
-    mi = s["max_iterations"]
-    if isinstance(mi, bool) or not isinstance(mi, (int, np.integer)) or mi < 1:
-        raise ValueError(f"max_iterations = {mi!r} must be an integer in [1, inf)")
-    if not (np.isfinite(s["tolerance"]) and 0 < s["tolerance"] < 1):
-        raise ValueError(f"tolerance = {s['tolerance']!r} must be in (0, 1)")
-    return s
-
-
-def plan_following_motion(**overrides) -> PlanResult:
-    """Solve (42). With no arguments: Example 3 (Tables I and II). Any Table I/II setting can be
-    overridden by name (e.g. ``nu_r=4.3``, ``upper=[...]``, ``solver="ipopt"``)."""
-    s = default_settings(**overrides)
+def plan_following_motion(settings: CatchSettings | None = None, **overrides) -> PlanResult:
+    """Solve (42). With no arguments: Example 3 (Tables I and II). ``settings`` (default
+    ``CatchSettings()``) with any setting overridden by name (e.g. ``nu_r=4.3``, ``upper=[...]``,
+    ``solver="ipopt"``; ``ValueError`` for an unknown name or a refused value)."""
+    s = (CatchSettings() if settings is None else settings).with_(**overrides)
     motion = FollowingMotion(s)
     prog = MathematicalProgram()
     z = prog.NewContinuousVariables(6, "z")
-    prog.AddBoundingBoxConstraint(s["lower"], s["upper"], z)
-    dg, rho = float(s["delta_gamma"]), float(s["rho"])
+    prog.AddBoundingBoxConstraint(np.asarray(s.lower), np.asarray(s.upper), z)
+    dg, rho = float(s.delta_gamma), float(s.rho)
     prog.AddCost(lambda x: -kappa_cost(x[5], dg, rho) * x[4], z)
-    n_con = motion.constraint_vector(s["initial_guess"], scaled=True).size
+    n_con = motion.constraint_vector(s.initial_guess, scaled=True).size
     prog.AddConstraint(_fd_constraint(motion), np.full(n_con, -np.inf), np.zeros(n_con), z)
-    prog.SetInitialGuess(z, s["initial_guess"])
-    options = {"snopt": {"Major feasibility tolerance": 0.1 * float(s["tolerance"]),
-                         "Major iterations limit": int(s["max_iterations"])},
-               "ipopt": {"max_iter": int(s["max_iterations"])}}
-    result, used = solve_with_fallback(prog, s["initial_guess"], prefer=s["solver"], options=options)
+    prog.SetInitialGuess(z, np.asarray(s.initial_guess))
+    options = {"snopt": {"Major feasibility tolerance": 0.1 * float(s.tolerance),
+                         "Major iterations limit": int(s.max_iterations)},
+               "ipopt": {"max_iter": int(s.max_iterations)}}
+    result, used = solve_with_fallback(prog, np.asarray(s.initial_guess), prefer=s.solver, options=options)
     zs = result.GetSolution(z)
     ev = motion.evaluate(zs)
-    tol = float(s["tolerance"])  # of each row's scale (the solver is asked for a tenth of it)
+    tol = float(s.tolerance)  # of each row's scale (the solver is asked for a tenth of it)
     scaled = motion.scaled_constraints(ev["constraints"])
     violated = [f"{k}: max {np.max(v):.3g}" for k, v in ev["constraints"].items() if np.max(scaled[k]) > tol]
     success = bool(result.is_success()) and not violated
@@ -340,14 +314,17 @@ class CatchPlanner(LeafSystem):
     A periodic unrestricted update (``period``) re-plans whenever the estimate differs from the
     one of the current plan by more than ``tolerance`` (max-norm), warm-started from the current
     solution; the plan and its estimate live in abstract state (nothing mutable on ``self``).
-    Other settings of ``plan_following_motion`` pass through ``settings``.
+    The other settings of ``plan_following_motion`` come from ``settings`` (a ``CatchSettings``;
+    its release is replaced by the estimate).
     """
 
-    def __init__(self, *, period: float = 0.01, tolerance: float = 1e-6, **settings):
+    def __init__(self, settings: CatchSettings | None = None, *, period: float = 0.01, tolerance: float = 1e-6):
         super().__init__()
-        self._settings = dict(settings)
-        default_settings(**self._settings)  # validate early
-        self.tolerance = float(tolerance)
+        settings = CatchSettings() if settings is None else settings
+        if not isinstance(settings, CatchSettings):
+            raise ValueError(f"settings must be a CatchSettings, got {type(settings).__name__}")
+        self.settings = settings
+        self.tolerance = require_positive("tolerance", tolerance)
         self._est = self.DeclareVectorInputPort("release_estimate", 5)
         self._state = self.DeclareAbstractState(AbstractValue.Make({"estimate": None, "plan": None, "plans": 0}))
         self.DeclarePeriodicUnrestrictedUpdateEvent(float(period), 0.0, self._maybe_replan)
@@ -361,12 +338,11 @@ class CatchPlanner(LeafSystem):
         est = np.asarray(self._est.Eval(context), float).copy()
         if st["estimate"] is not None and np.max(np.abs(est - st["estimate"])) <= self.tolerance:
             return
-        kw = dict(self._settings)
-        kw.update(u_r=est[0], w_r=est[1], nu_r=est[2], alpha_r=est[3], t_r=est[4])
+        kw = dict(u_r=est[0], w_r=est[1], nu_r=est[2], alpha_r=est[3], t_r=est[4])
         if st["plan"] is not None:
             prev = st["plan"]
-            kw["initial_guess"] = np.concatenate([prev.p, [prev.t_f, prev.gamma]])
-        plan = plan_following_motion(**kw)
+            kw["initial_guess"] = tuple(np.concatenate([prev.p, [prev.t_f, prev.gamma]]))
+        plan = plan_following_motion(self.settings, **kw)
         state.get_mutable_abstract_state(int(self._state)).set_value(
             {"estimate": est, "plan": plan, "plans": st["plans"] + 1})
 
