@@ -13,6 +13,8 @@ from pydrake.systems.framework import LeafSystem
 
 import systems
 from systems.catching.ballistic import BallisticPath
+from systems.catching.camera import BallCamera
+from systems.catching.estimator import BallisticEstimator
 from systems.catching.motion_generator import EndEffectorMotionGenerator
 from systems.catching.planner import CatchPlanner
 from systems.catching.relative_ball import RelativeBouncingBall
@@ -73,6 +75,8 @@ FACTORIES = {
     "EndEffectorMotionGenerator": lambda: EndEffectorMotionGenerator(
         BallisticPath(u_r=0.1, w_r=0.2, nu_r=3.5, alpha_r=np.radians(50), t_r=-0.35)),
     "CatchPlanner": lambda: CatchPlanner(),
+    "BallCamera": lambda: BallCamera(body_index=_hand().index()),
+    "BallisticEstimator": lambda: BallisticEstimator([-1.77, 0.525, 4.5, 0.65, -0.534]),
     "ElasticTransmission": lambda: ElasticTransmission(hasy_arm_params()),
     "EspController": lambda: EspController(_hasy(), external_torque_input=True),
     "DesiredTrajectorySource": lambda: DesiredTrajectorySource(ConstantTrajectory(np.zeros(5))),

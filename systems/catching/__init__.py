@@ -11,4 +11,7 @@ Modules:
                         inverse dynamics (35) from identified base parameters
     planner          -- plan_following_motion (42) with MathematicalProgram, CatchPlanner system
     phases           -- P1, P2, P4 (43) as DirectCollocation programs on the plant
+    settings         -- CatchSettings: Table I, Table II bounds, solver limits
+    camera           -- BallCamera, CameraParams: sampled, delayed, noisy ball measurements (online catching)
+    estimator        -- BallisticEstimator: recursive least-squares fit of the flight, release estimate
 """
