@@ -209,3 +209,18 @@ def test_catch_planner_system_replans_warm_started(plan):
     sim.AdvanceTo(0.05)
     p2, n2 = cp.plan(sim.get_context())
     assert n2 == 2 and p2.success and not np.allclose(p2.q, p1.q)
+
+
+def test_proximity_keeps_the_optimum_and_picks_the_nearest_spline(plan):
+    """(42)'s cost depends on t_f and gamma only; the proximity term selects, among (nearly) equal
+    optima, the spline nearest the initial guess: same objective, smaller distance to the guess."""
+    guess = tuple(np.concatenate([plan.p, [plan.t_f, plan.gamma]]))
+    s = CatchSettings().with_(nu_r=0.997 * TABLE_I["nu_r"], initial_guess=guess)
+    free = plan_following_motion(s)
+    near = plan_following_motion(s, proximity=1e-3)
+    assert free.success and near.success
+    assert near.objective == pytest.approx(free.objective, abs=2e-4)
+    width = np.asarray(s.upper[:4]) - np.asarray(s.lower[:4])
+    assert np.linalg.norm((near.p - plan.p) / width) <= np.linalg.norm((free.p - plan.p) / width) + 1e-9
+    with pytest.raises(ValueError, match="proximity"):
+        plan_following_motion(s, proximity=-1.0)

@@ -15,9 +15,12 @@ import systems
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import BallCamera
 from systems.catching.estimator import BallisticEstimator
+from systems.catching.joint_path import JointPath, Segment, quintic_coefficients
 from systems.catching.motion_generator import EndEffectorMotionGenerator
-from systems.catching.planner import CatchPlanner
+from systems.catching.online_planner import OnlineCatchPlanner
+from systems.catching.planner import CatchPlanner, plan_following_motion
 from systems.catching.relative_ball import RelativeBouncingBall
+from systems.catching.settings import CatchSettings
 from systems.control.impedance import CartesianImpedanceController
 from systems.disturbances import (
     AccelerationPattern,
@@ -64,6 +67,12 @@ def _one_joint():
                                      model="single_elastic_joint.urdf", name="joint"))
 
 
+def _online_planner():
+    c = quintic_coefficients(np.zeros(2), np.zeros(2), np.zeros(2), np.ones(2), np.zeros(2), np.zeros(2), 0.5)
+    path = JointPath(tuple(Segment(t, t + 0.5, "quintic", c) for t in (-0.5, 0.0, 0.5)))
+    return OnlineCatchPlanner(CatchSettings(), path, plan_following_motion())
+
+
 def _hand():
     return _lwr().plant.GetBodyByName("hand")
 
@@ -76,6 +85,7 @@ FACTORIES = {
         BallisticPath(u_r=0.1, w_r=0.2, nu_r=3.5, alpha_r=np.radians(50), t_r=-0.35)),
     "CatchPlanner": lambda: CatchPlanner(),
     "BallCamera": lambda: BallCamera(body_index=_hand().index()),
+    "OnlineCatchPlanner": lambda: _online_planner(),
     "BallisticEstimator": lambda: BallisticEstimator([-1.77, 0.525, 4.5, 0.65, -0.534]),
     "ElasticTransmission": lambda: ElasticTransmission(hasy_arm_params()),
     "EspController": lambda: EspController(_hasy(), external_torque_input=True),

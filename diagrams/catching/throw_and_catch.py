@@ -58,6 +58,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.ballistic import BallisticPath
 from systems.catching.phases import (
+    GAMMA_MIN_P14,
     REST_POSITION,
     catch_acceleration,
     catch_deceleration,
@@ -288,10 +289,12 @@ def measure_throw(*, calibrate: bool = True, contact: BallContact = BallContact(
 
 
 def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallContact(), throw: Throw | None = None,
-                         t_after: float = 0.3, **p3_overrides) -> ThrowCatchPlan:
+                         t_after: float = 0.3, p4_gamma_min: float = GAMMA_MIN_P14, **p3_overrides) -> ThrowCatchPlan:
     """P1 for the thrower (base at ``thrower_base()``), then P3 (42), P2 and P4 (43) for the
     catcher for the flight path of ``throw`` (default ``measure_throw(calibrate=...)``, module
-    docstring). ``p3_overrides`` go to ``plan_following_motion`` (e.g. ``x1_0``, ``x2_0``).
+    docstring). ``p3_overrides`` go to ``plan_following_motion`` (e.g. ``x1_0``, ``x2_0``);
+    ``p4_gamma_min`` is P4's pressing bound [m/s^2] (a larger one leaves a margin for in-flight
+    corrections of P4, ``diagrams.catching.online``).
     ``RuntimeError`` (with the solver status and violated constraints) if a phase fails."""
     throw = throw or measure_throw(calibrate=calibrate, contact=contact)
     robot = CatchingRobot()
@@ -301,7 +304,7 @@ def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallC
     _require(p3, "P3")
     p2 = catch_acceleration(p3, robot=robot)
     _require(p2, "P2")
-    p4 = catch_deceleration(p3, robot=robot)
+    p4 = catch_deceleration(p3, robot=robot, gamma_min=p4_gamma_min)
     _require(p4, "P4")
     seg_catcher = [(-p2.duration, 0.0, _phase_fn(p2, -p2.duration)), (0.0, p3.t_f, _p3_state(p3)),
                    (p3.t_f, p3.t_f + p4.duration, _phase_fn(p4, p3.t_f))]
@@ -337,6 +340,9 @@ class _Handles:
 
 
 def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start, rest, log_period=None):
+    """The throw-and-catch diagram. ``thrower_desired``/``catcher_desired``: a trajectory of the
+    desired [q; qdot] in simulation time, or a function ``(builder, plant, ball_body) -> port`` that
+    adds the system producing it (the online catcher)."""
     b = DiagramBuilder()
     plant, _ = _make_plant(b, contact)
     catcher = add_catching_robot(plant, "catcher", RigidTransform())
@@ -348,21 +354,24 @@ def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start,
     plant.Finalize()
     h = _Handles(plant, ball, catcher, thrower)
     K = np.hstack([K_P * np.eye(2), K_D * np.eye(2)])
-    for name, inst, traj in (("catcher", catcher, catcher_desired), ("thrower", thrower, thrower_desired)):
-        src = b.AddSystem(TrajectorySource(traj))
+    for name, inst, desired in (("catcher", catcher, catcher_desired), ("thrower", thrower, thrower_desired)):
+        if callable(desired):
+            src_port = desired(b, plant, ball)
+        else:
+            src_port = b.AddSystem(TrajectorySource(desired)).get_output_port()
         neg = b.AddSystem(Gain(-1.0, 4))
         err = b.AddSystem(Adder(2, 4))
         pd = b.AddSystem(MatrixGain(K))
         zoh = b.AddSystem(ZeroOrderHold(CONTROL_PERIOD, 2))   # the 1 kHz PD: tau held for 1 ms
         b.Connect(plant.get_state_output_port(inst), neg.get_input_port())
-        b.Connect(src.get_output_port(), err.get_input_port(0))
+        b.Connect(src_port, err.get_input_port(0))
         b.Connect(neg.get_output_port(), err.get_input_port(1))
         b.Connect(err.get_output_port(), pd.get_input_port())
         b.Connect(pd.get_output_port(), zoh.get_input_port())
         b.Connect(zoh.get_output_port(), plant.get_actuation_input_port(inst))
         if log_period:
             h.loggers[name] = LogVectorOutput(plant.get_state_output_port(inst), b, log_period)
-            h.loggers[name + "_desired"] = LogVectorOutput(src.get_output_port(), b, log_period)
+            h.loggers[name + "_desired"] = LogVectorOutput(src_port, b, log_period)
             h.loggers[name + "_torque"] = LogVectorOutput(zoh.get_output_port(), b, log_period)
     if log_period:
         h.loggers["ball"] = LogVectorOutput(plant.get_state_output_port(plant.GetModelInstanceByName("ball")), b,

@@ -86,10 +86,12 @@ class BallisticEstimator(LeafSystem):
         prior: release [u_r, w_r, nu_r, alpha_r, t_r] output while not valid; its t_r is t_ref.
         sigma: measurement noise standard deviation per axis [m] the covariance assumes (>= 0).
         g: gravity [m/s^2]; min_measurements: valid images needed (>= 2); period [s].
+        t_min, t_max: only images taken in [t_min, t_max] are used [s] (the flight starts at the
+            release, before it the ball moves with the thrower; it ends at the catch).
     """
 
     def __init__(self, prior, *, sigma: float = 0.002, g: float = 9.81, min_measurements: int = 3,
-                 period: float = 1e-3):
+                 period: float = 1e-3, t_min: float = -np.inf, t_max: float = np.inf):
         super().__init__()
         prior = np.asarray(prior, float).ravel()
         if prior.size != RELEASE_SIZE or not np.all(np.isfinite(prior)):
@@ -100,6 +102,9 @@ class BallisticEstimator(LeafSystem):
         self.g = require_positive("g", g)
         self.min_measurements = require_int("min_measurements", min_measurements, 2)
         self.period = require_positive("period", period)
+        self.t_min, self.t_max = float(t_min), float(t_max)
+        if not self.t_min < self.t_max:
+            raise ValueError(f"t_min = {t_min!r} and t_max = {t_max!r} must satisfy t_min < t_max [s]")
         self._m = self.DeclareVectorInputPort("measurement", MEASUREMENT_SIZE)
         # [sums (7), n, t_last]
         self._xd = self.DeclareDiscreteState(np.concatenate([np.zeros(_SUMS), [0.0, -np.inf]]))
@@ -131,7 +136,8 @@ class BallisticEstimator(LeafSystem):
     def _update(self, context, discrete_state):
         m = self._m.Eval(context)
         x = context.get_discrete_state_vector().CopyToVector()
-        if not (m[3] > 0.5 and np.all(np.isfinite(m[:3])) and m[0] > x[_SUMS + 1]):
+        if not (m[3] > 0.5 and np.all(np.isfinite(m[:3])) and m[0] > x[_SUMS + 1]
+                and self.t_min <= m[0] <= self.t_max):
             return
         discrete_state.get_mutable_vector().SetFromVector(self.add_measurement(x, m[0], m[1], m[2]))
 

@@ -56,7 +56,7 @@ from systems.catching.motion_generator import initial_end_effector_state
 from systems.catching.robot import CatchingRobot
 from systems.catching.settings import TABLE_II_LOWER, TABLE_II_UPPER, CatchSettings
 from systems.common.solvers import solve_with_fallback
-from systems.common.validation import require_positive
+from systems.common.validation import require_positive, require_range
 
 VARIABLES = ("p1", "p2", "p3", "p4", "t_f", "gamma")
 #: Example 3 of the paper.
@@ -257,10 +257,18 @@ def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
     return g
 
 
-def plan_following_motion(settings: CatchSettings | None = None, **overrides) -> PlanResult:
+def plan_following_motion(settings: CatchSettings | None = None, *, proximity: float = 0.0,
+                          **overrides) -> PlanResult:
     """Solve (42). With no arguments: Example 3 (Tables I and II). ``settings`` (default
     ``CatchSettings()``) with any setting overridden by name (e.g. ``nu_r=4.3``, ``upper=[...]``,
-    ``solver="ipopt"``; ``ValueError`` for an unknown name or a refused value)."""
+    ``solver="ipopt"``; ``ValueError`` for an unknown name or a refused value).
+
+    ``proximity`` > 0 adds proximity * sum_i ((p_i - p_i0) / range_i)^2 over the spline
+    parameters p (p0 the initial guess, range_i the Table II width) to the cost. (42)'s cost
+    depends on t_f and gamma only, so p is not unique at the optimum and a solver may wander
+    among equivalent splines; for a re-plan the term picks the one nearest the current plan (not
+    in the paper; 0, the default, is (42) as printed)."""
+    require_range("proximity", proximity, 0.0, None)
     s = (CatchSettings() if settings is None else settings).with_(**overrides)
     motion = FollowingMotion(s)
     prog = MathematicalProgram()
@@ -268,6 +276,10 @@ def plan_following_motion(settings: CatchSettings | None = None, **overrides) ->
     prog.AddBoundingBoxConstraint(np.asarray(s.lower), np.asarray(s.upper), z)
     dg, rho = float(s.delta_gamma), float(s.rho)
     prog.AddCost(lambda x: -kappa_cost(x[5], dg, rho) * x[4], z)
+    if proximity > 0.0:
+        width = np.asarray(s.upper[:4]) - np.asarray(s.lower[:4])
+        Q = 2.0 * proximity * np.diag(1.0 / width ** 2)
+        prog.AddQuadraticErrorCost(0.5 * Q, np.asarray(s.initial_guess[:4]), z[:4])
     n_con = motion.constraint_vector(s.initial_guess, scaled=True).size
     prog.AddConstraint(_fd_constraint(motion), np.full(n_con, -np.inf), np.zeros(n_con), z)
     prog.SetInitialGuess(z, np.asarray(s.initial_guess))

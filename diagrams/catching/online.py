@@ -1,0 +1,216 @@
+"""Catching what a camera sees: the throw-and-catch diagram with camera -> estimator -> in-flight
+re-planning -> catcher (not in Schill and Buss, T-RO 2018, who plan offline for a calibrated,
+repeatable throw).
+
+Diagram (``diagrams.catching.throw_and_catch`` with the catcher's trajectory source replaced):
+
+    plant body_poses -> BallCamera (rate, latency, noise, dropouts) -> measurement
+      -> BallisticEstimator (least squares of the flight) -> release_estimate, valid
+      -> OnlineCatchPlanner (P3 (42) warm-started, P2 rest and P4 in closed form) -> desired_state
+      -> catcher joint PD (1 kHz) -> plant;     thrower: its P1 trajectory, as offline.
+
+Choices (the issue leaves them open):
+* The catcher starts P2 from the nominal plan before the throw, as offline: P2 must begin about
+  half a second before P3, before any estimate of the flight exists; re-plans then replace the
+  rest of P2 from the switch time on.
+* The thrower is the robot of the offline diagram; the human-like spread of a throw
+  (``ThrowSpread``) is applied to the ball 10 ms after the release: its velocity is turned by
+  d_angle and scaled by (1 + d_speed), its position shifted by (d_u, d_w). The estimator uses the
+  images taken from 1 ms after that instant until the P3 start t = 0 (a camera tracker would detect
+  the release and the catch; the robot's release time and the plan stand in for it).
+* ``replan=False`` is the paper's route: the offline plan for the calibrated throw, never changed.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RotationMatrix
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.systems.primitives import LogVectorOutput
+
+from diagrams.catching.throw_and_catch import (
+    LOW_EDGE,
+    BallContact,
+    ThrowCatchPlan,
+    _build,
+    ball_in_catcher_box,
+    plan_throw_and_catch,
+)
+from systems.catching.camera import BallCamera, CameraParams
+from systems.catching.estimator import BallisticEstimator
+from systems.catching.online_planner import OnlineCatchPlanner, nominal_path
+from systems.catching.phases import REST_POSITION
+from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.catching.settings import CatchSettings
+from systems.common.validation import require_int, require_range
+
+#: The spread is applied this long after the release [s].
+PERTURB_DELAY = 0.01
+
+
+@dataclass(frozen=True)
+class ThrowSpread:
+    """Spread of a throw: each trial draws uniformly within +-``speed`` (relative), +-``angle_deg``
+    [deg] and +-``position`` [m] per axis (u, w). The defaults are a human-like spread;
+    ``ThrowSpread.paper()`` is U1 of the paper (+-1 %, +-0.5 deg)."""
+
+    speed: float = 0.05
+    angle_deg: float = 3.0
+    position: float = 0.02
+
+    def __post_init__(self):
+        require_range("ThrowSpread.speed", self.speed, 0.0, 1.0, hi_open=True)
+        require_range("ThrowSpread.angle_deg", self.angle_deg, 0.0, 45.0)
+        require_range("ThrowSpread.position", self.position, 0.0, None)
+
+    @classmethod
+    def paper(cls) -> "ThrowSpread":
+        return cls(speed=0.01, angle_deg=0.5, position=0.0)
+
+    def draw(self, seed: int) -> dict:
+        """One throw's deviation: ``d_speed`` (relative), ``d_angle`` [rad], ``d_u``, ``d_w`` [m]."""
+        rng = np.random.default_rng([int(seed), 1])
+        a, b, c, d = rng.uniform(-1.0, 1.0, 4)
+        return dict(d_speed=float(a * self.speed), d_angle=float(np.radians(b * self.angle_deg)),
+                    d_u=float(c * self.position), d_w=float(d * self.position))
+
+
+@dataclass
+class OnlineCatchResult:
+    """Outcome of ``run_online_catch``.
+
+    ``t`` (N,) catching time [s] (t = 0 at the start of P3); ``ball_position`` (N, 2) and
+    ``box_position`` (N, 2) [m]: the ball centre and the catcher's box point (37) in the plane of
+    flight (u, w); ``estimates``: list of (time [s], release estimate (5), covariance (5 x 5)) at
+    each change of the estimate; ``plans``: list of dicts (time made, solve time [s], switch
+    time, t_f, gamma, success, reason); ``true_release`` (5): the thrown ball's release in the
+    estimator's convention [u_r, w_r, nu_r, alpha_r, t_r]; ``peak_torque`` (2,) [N m] of the
+    catcher; ``success``: the ball rests in the box at the end; ``reason``: why not.
+    """
+
+    success: bool
+    t: np.ndarray
+    ball_position: np.ndarray
+    box_position: np.ndarray
+    estimates: list
+    plans: list
+    true_release: np.ndarray
+    peak_torque: np.ndarray
+    replan: bool
+    reason: str = ""
+    throw: dict = field(default_factory=dict)
+    wall_time: float = float("nan")
+
+
+_PLAN_CACHE: dict = {}
+#: P4 of the nominal plan presses with at least this [m/s^2]; in flight P4 is checked against the
+#: paper's 4 m/s^2 (``GAMMA_MIN_P14``): the margin lets corrected P4s stay feasible.
+NOMINAL_P4_GAMMA_MIN = 6.0
+
+
+def nominal_plan(contact: BallContact = BallContact()) -> ThrowCatchPlan:
+    """The offline plan for the calibrated robot throw (cached per contact: it costs about 2 s),
+    with P4 pressing at ``NOMINAL_P4_GAMMA_MIN``."""
+    if contact not in _PLAN_CACHE:
+        _PLAN_CACHE[contact] = plan_throw_and_catch(calibrate=True, contact=contact,
+                                                    p4_gamma_min=NOMINAL_P4_GAMMA_MIN)
+    return _PLAN_CACHE[contact]
+
+
+def release_in_convention(p, v, t_p: float, t_ref: float, g: float = TABLE_I["g"]) -> np.ndarray:
+    """[u_r, w_r, nu_r, alpha_r, t_r = t_ref] of the ballistic flight through (p, v) at t_p ((u, w))."""
+    dt = t_ref - t_p
+    u, w = p[0] + v[0] * dt, p[1] + v[1] * dt - 0.5 * g * dt * dt
+    vu, vw = v[0], v[1] - g * dt
+    return np.array([u, w, np.hypot(vu, vw), np.arctan2(vw, vu), t_ref])
+
+
+def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams = CameraParams(),
+                     replan: bool = True, seed: int = 0, contact: BallContact = BallContact(),
+                     wall_height: float = LOW_EDGE, budget: float = 0.1, tolerance: float = 2e-3,
+                     min_measurements: int = 10, log_period: float = 1e-3) -> OnlineCatchResult:
+    """One throw with the spread drawn from ``seed``, seen by ``camera`` (noise seeded by ``seed``),
+    caught with in-flight re-planning (``replan=True``) or on the offline plan. See the module
+    docstring; ``budget``/``tolerance`` are the ``OnlineCatchPlanner``'s, ``min_measurements`` the
+    estimator's (10 images: 50 ms of flight at 200 Hz before the first re-plan)."""
+    if not isinstance(throw, ThrowSpread):
+        raise ValueError(f"throw must be a ThrowSpread, got {type(throw).__name__}")
+    if not isinstance(camera, CameraParams):
+        raise ValueError(f"camera must be a CameraParams, got {type(camera).__name__}")
+    seed = require_int("seed", seed, 0)
+    plan = nominal_plan(contact)
+    settings = CatchSettings()
+    t_r = float(TABLE_I["t_r"])
+    t_perturb = t_r + PERTURB_DELAY
+    nominal = nominal_path(plan.p2, plan.p3, plan.p4)
+    prior = release_in_convention((plan.path.u_r, plan.path.w_r), plan.path.velocity(plan.path.t_r),
+                                  plan.path.t_r, t_r)
+    parts = {}
+
+    def catcher_source(b, plant, ball):
+        cam = b.AddNamedSystem("camera", BallCamera(camera, body_index=ball.index(), seed=seed,
+                                                    clock_offset=plan.t_start))
+        est = b.AddNamedSystem("estimator", BallisticEstimator(prior, sigma=camera.sigma, g=settings.g,
+                                                               t_min=t_perturb + 1e-3, t_max=0.0,
+                                                               min_measurements=min_measurements))
+        planner = b.AddNamedSystem("online_planner", OnlineCatchPlanner(
+            settings, nominal, plan.p3, replan=replan, clock_offset=plan.t_start, tolerance=tolerance,
+            budget=budget))
+        b.Connect(plant.get_body_poses_output_port(), cam.get_input_port())
+        b.Connect(cam.get_output_port(), est.get_input_port())
+        b.Connect(est.GetOutputPort("release_estimate"), planner.GetInputPort("release_estimate"))
+        b.Connect(est.GetOutputPort("valid"), planner.GetInputPort("estimate_valid"))
+        parts.update(camera=cam, estimator=est, planner=planner)
+        parts["log_est"] = LogVectorOutput(est.GetOutputPort("release_estimate"), b, log_period)
+        parts["log_cov"] = LogVectorOutput(est.GetOutputPort("release_covariance"), b, log_period)
+        parts["log_valid"] = LogVectorOutput(est.GetOutputPort("valid"), b, log_period)
+        return planner.get_output_port()
+
+    sim, h = _build(plan.u_T, plan.thrower_desired, catcher_source, contact, wall_height, plan.t_start,
+                    REST_POSITION, log_period=log_period)
+    wall = time.perf_counter()
+    # the throw's spread, 10 ms after the release
+    sim.AdvanceTo(t_perturb - plan.t_start)
+    d = throw.draw(seed)
+    ctx = h.plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    X = h.plant.EvalBodyPoseInWorld(ctx, h.ball)
+    V = h.plant.EvalBodySpatialVelocityInWorld(ctx, h.ball)
+    R = RotationMatrix.MakeYRotation(-d["d_angle"])     # turns x towards z by d_angle
+    v_new = (1.0 + d["d_speed"]) * (R @ V.translational())
+    p_new = X.translation() + np.array([d["d_u"], 0.0, d["d_w"]])
+    h.plant.SetFreeBodyPose(ctx, h.ball, type(X)(X.rotation(), p_new))
+    h.plant.SetFreeBodySpatialVelocity(ctx, h.ball, SpatialVelocity(V.rotational(), v_new))
+    true_release = release_in_convention(p_new[[0, 2]], v_new[[0, 2]], t_perturb, t_r, settings.g)
+    sim.AdvanceTo(plan.t_end - plan.t_start)
+    wall = time.perf_counter() - wall
+    root = sim.get_context()
+    p_B, _, rests = ball_in_catcher_box(h, root, contact)
+    logs = {k: lg.FindLog(root) for k, lg in h.loggers.items()}
+    t = logs["ball"].sample_times() + plan.t_start
+    ball = logs["ball"].data()
+    q_c = logs["catcher"].data()[:2]
+    box = CatchingRobot().contact_point(q_c).T
+    plans = list(parts["planner"].plans(parts["planner"].GetMyContextFromRoot(root)))
+    est_log, cov_log, valid_log = (parts[k].FindLog(root) for k in ("log_est", "log_cov", "log_valid"))
+    estimates = []
+    E, C, Vd = est_log.data(), cov_log.data(), valid_log.data()[0]
+    for k in range(E.shape[1]):
+        if Vd[k] > 0.5 and (not estimates or np.any(E[:, k] != estimates[-1][1])):
+            estimates.append((float(est_log.sample_times()[k] + plan.t_start), E[:, k].copy(),
+                              C[:, k].reshape(5, 5).copy()))
+    reason = ""
+    if not rests:
+        if not replan:
+            reason = "the offline plan missed the ball"
+        elif not plans:
+            reason = "no re-plan was made (no valid estimate)"
+        elif not any(p["success"] for p in plans):
+            reason = "every re-plan failed: " + "; ".join(sorted({p["reason"] for p in plans}))
+        else:
+            reason = "the ball is not in the box at the end"
+    return OnlineCatchResult(success=bool(rests), t=t, ball_position=ball[[4, 6]].T, box_position=box,
+                             estimates=estimates, plans=plans, true_release=true_release,
+                             peak_torque=np.max(np.abs(logs["catcher_torque"].data()), axis=1), replan=bool(replan),
+                             reason=reason, throw=d, wall_time=wall)

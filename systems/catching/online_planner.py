@@ -1,0 +1,194 @@
+"""In-flight re-planning of the catch (not in Schill and Buss, T-RO 2018, who plan offline).
+
+``OnlineCatchPlanner`` drives the catcher's joint PD with a desired joint state. It starts on a
+nominal plan (P2, P3, P4 computed before the throw for the expected flight) and, while the ball
+flies, re-plans whenever the camera's release estimate has moved by more than ``tolerance``:
+
+1. P3 (42) for the estimate, warm-started from the current P3 solution and kept near it
+   (``plan_following_motion`` with ``proximity``);
+2. the switch time t_s = t + max(planning budget, measured solve time), on the 1 ms grid: the
+   plan computed from the estimate at t is used from t_s, never earlier (no planning in zero time);
+3. the rest of P2 and the P4 in closed form (``systems.catching.joint_path.corrected_segment``):
+   the active plan's P2 from t_s plus the quintic that moves its end onto the new P3 start
+   (position and velocity), and the active P4 shifted to the new t_f plus the quintic that takes
+   the new P3 end's offset back to zero; both checked against the limits of (43). The phase
+   programs (DirectCollocation) take about a second, too long for the flight; a correction of a
+   feasible motion stays feasible for the small changes a re-estimate brings, and where it does
+   not, the check says so.
+
+Re-plans are attempted only while the switch can still come before P3 (t + budget < 0), at most
+every ``min_interval``, and with at most ``max_iterations`` per solver (a hopeless estimate fails
+quickly). The switch is continuous in position, velocity and acceleration (the new P2 segment
+equals the active plan at t_s). A plan whose P3 fails, whose switch would come at or after the
+P3 start (t = 0), or whose P2/P4 segment violates a limit is refused and recorded; the previous
+plan stays. With a budget above the measured solve times the switch times, and so
+the runs, are deterministic (the solve time enters only when it exceeds the budget).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
+
+from systems.catching.estimator import RELEASE_SIZE
+from systems.catching.joint_path import JointPath, Segment, corrected_segment, trajectory_segment
+from systems.catching.phases import GAMMA_MIN_P14
+from systems.catching.planner import PlanResult, plan_following_motion
+from systems.catching.robot import CatchingRobot
+from systems.catching.settings import CatchSettings
+from systems.common.validation import require_finite, require_int, require_positive, require_range
+
+
+def p3_segment(p3: PlanResult) -> Segment:
+    """P3 as a segment on [0, t_f]: the cubic Hermite through the planned samples."""
+    return trajectory_segment(PiecewisePolynomial.CubicHermite(p3.t, p3.q, p3.qdot), 0.0)
+
+
+def nominal_path(p2, p3: PlanResult, p4) -> JointPath:
+    """The offline plan as a ``JointPath``: P2 (its DirectCollocation trajectory) ending at t = 0,
+    P3 on [0, t_f], P4 after it (``PhaseResult``s of ``systems.catching.phases``)."""
+    def phase(res, t0):
+        traj = res.state_trajectory
+        q = PiecewisePolynomial.CubicHermite(np.linspace(traj.start_time(), traj.end_time(), 41),
+                                             np.hstack([traj.value(t)[:2] for t in
+                                                        np.linspace(traj.start_time(), traj.end_time(), 41)]),
+                                             np.hstack([traj.value(t)[2:] for t in
+                                                        np.linspace(traj.start_time(), traj.end_time(), 41)]))
+        return trajectory_segment(q, t0)
+
+    return JointPath((phase(p2, -p2.duration), p3_segment(p3), phase(p4, p3.t_f)))
+
+
+class OnlineCatchPlanner(LeafSystem):
+    """The catcher's desired joint state from a nominal plan and in-flight re-plans (module docstring).
+
+    .. pydrake_system::
+
+        name: OnlineCatchPlanner
+        input_ports:
+        - release_estimate
+        - estimate_valid
+        output_ports:
+        - desired_state
+
+    Inputs: ``release_estimate`` (5) [u_r, w_r, nu_r, alpha_r, t_r] and ``estimate_valid`` (1)
+    (``BallisticEstimator``). Output ``desired_state`` (4): [q; qdot] of the active plan at the
+    last 1 ms update (held). Abstract state: the active plan, a pending plan with its switch time,
+    the last planned estimate, the current P3 and the log of plans (``plans(context)``).
+
+    Args:
+        settings: ``CatchSettings`` of P3 (its release is replaced by the estimate).
+        nominal: the offline ``JointPath``; nominal_p3: its P3 ``PlanResult`` (warm start).
+        replan: False follows the nominal plan throughout (the paper's route).
+        clock_offset: catching time minus simulation time [s] (as ``BallCamera``).
+        tolerance: max-norm change of the estimate that triggers a re-plan.
+        budget: time a plan is assumed to take [s] (used from t + budget at the earliest).
+        period: output update period [s]; gamma_min: pressing bound of P4 [m/s^2].
+        min_interval: least time between re-plan attempts [s]; max_iterations: per solver in flight.
+        proximity: weight of the spline's distance to the current plan in the P3 cost
+            (``plan_following_motion``): picks, among the equivalent optima of (42), the one nearest
+            the motion already under way, which also keeps SNOPT from wandering (warm solves
+            35-110 ms instead of up to 0.8 s with IPOPT as the fallback, measured).
+    """
+
+    def __init__(self, settings: CatchSettings, nominal: JointPath, nominal_p3: PlanResult, *,
+                 replan: bool = True, clock_offset: float = 0.0, tolerance: float = 2e-3, budget: float = 0.1,
+                 period: float = 1e-3, gamma_min: float = GAMMA_MIN_P14, min_interval: float = 0.02,
+                 max_iterations: int = 60, proximity: float = 1e-3, robot: CatchingRobot | None = None):
+        super().__init__()
+        if not isinstance(settings, CatchSettings):
+            raise ValueError(f"settings must be a CatchSettings, got {type(settings).__name__}")
+        if not isinstance(nominal, JointPath):
+            raise ValueError(f"nominal must be a JointPath, got {type(nominal).__name__}")
+        self.settings, self.replan = settings, bool(replan)
+        self.robot = robot or CatchingRobot(l1=settings.l1, l2=settings.l2)
+        self.clock_offset = require_finite("clock_offset", clock_offset)
+        self.tolerance = require_range("tolerance", tolerance, 0.0, None)
+        self.budget = require_range("budget", budget, 0.0, None)
+        self.period = require_positive("period", period)
+        self.gamma_min = require_positive("gamma_min", gamma_min)
+        self.min_interval = require_range("min_interval", min_interval, 0.0, None)
+        self.max_iterations = require_int("max_iterations", max_iterations, 1)
+        self.proximity = require_range("proximity", proximity, 0.0, None)
+        if len(nominal.segments) < 3:
+            raise ValueError("nominal must end with its P3 and P4 segments (see nominal_path)")
+        self._est = self.DeclareVectorInputPort("release_estimate", RELEASE_SIZE)
+        self._valid = self.DeclareVectorInputPort("estimate_valid", 1)
+        self._plan_state = self.DeclareAbstractState(AbstractValue.Make(dict(
+            active=nominal, pending=None, estimate=None, p3=nominal_p3, plans=(), last_attempt=-np.inf)))
+        q0, qd0, _ = nominal.state(self.clock_offset)
+        self._out = self.DeclareDiscreteState(np.concatenate([q0, qd0]))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self.period, 0.0, self._update)
+        self.DeclareStateOutputPort("desired_state", self._out)
+
+    def plans(self, context) -> tuple:
+        """The plans made so far: dicts with ``time`` (estimate time t), ``solve_time`` [s]
+        (wall clock), ``switch_time``, ``t_f``, ``gamma``, ``success`` and ``reason``."""
+        return context.get_abstract_state(int(self._plan_state)).get_value()["plans"]
+
+    def active_path(self, context) -> JointPath:
+        return context.get_abstract_state(int(self._plan_state)).get_value()["active"]
+
+    def _update(self, context, state):
+        t = context.get_time() + self.clock_offset
+        st = dict(context.get_abstract_state(int(self._plan_state)).get_value())
+        if st["pending"] is not None and t >= st["pending"][0] - 1e-9:
+            st["active"], st["pending"] = st["pending"][1], None
+        if (self.replan and st["pending"] is None and t + self.budget < 0.0
+                and t - st["last_attempt"] >= self.min_interval - 1e-9 and self._valid.Eval(context)[0] > 0.5):
+            est = np.asarray(self._est.Eval(context), float)
+            if st["estimate"] is None or np.max(np.abs(est - st["estimate"])) > self.tolerance:
+                st = self._replan(t, est, st)
+        q, qd, _ = st["active"].state(t)
+        state.get_mutable_abstract_state(int(self._plan_state)).set_value(st)
+        state.get_mutable_discrete_state(int(self._out)).SetFromVector(np.concatenate([q, qd]))
+
+    def _replan(self, t: float, est, st: dict) -> dict:
+        """A new plan from the estimate at t (see the module docstring); the log records it."""
+        prev = st["p3"]
+        guess = tuple(np.concatenate([prev.p, [prev.t_f, prev.gamma]]))
+        wall = time.perf_counter()
+        try:
+            settings = self.settings.with_(u_r=est[0], w_r=est[1], nu_r=est[2], alpha_r=est[3], t_r=est[4],
+                                           initial_guess=guess, max_iterations=self.max_iterations)
+            p3 = plan_following_motion(settings, proximity=self.proximity)
+            error = None
+        except ValueError as e:   # an estimate outside the planner's domain (e.g. t_r >= 0)
+            p3, error = None, str(e)
+        solve = time.perf_counter() - wall
+        t_s = t + max(self.budget, solve)
+        t_s = math.ceil(t_s / self.period - 1e-9) * self.period
+        entry = dict(time=float(t), solve_time=float(solve), switch_time=float(t_s), t_f=np.nan, gamma=np.nan,
+                     success=False, reason="")
+        st = dict(st, estimate=np.array(est), last_attempt=float(t))
+        if p3 is None or not p3.success:
+            entry["reason"] = f"P3: {error or p3.status}; violated: {[] if p3 is None else p3.violated_constraints}"
+        elif t_s >= 0.0:
+            entry.update(t_f=p3.t_f, gamma=p3.gamma, reason=f"too late: the switch at {t_s:.3f} s is not before P3 (t = 0)")
+        else:
+            entry.update(t_f=p3.t_f, gamma=p3.gamma)
+            path = st["active"]
+            old3, old4 = path.segments[-2], path.segments[-1]   # the active P3 and P4
+            new3 = p3_segment(p3)
+            # P2 rest: the active motion plus the quintic that moves its end (the old P3 start) to the
+            # new P3 start in position and velocity; P4: the active P4 shifted to the new t_f plus the
+            # quintic that takes the new P3 end's offset back to the active P4's rest
+            a, b = new3.state(0.0), old3.state(old3.t0)
+            p2, v2 = corrected_segment(self.robot, self.settings, path, t_s, 0.0,
+                                       end_offset=(a[0] - b[0], a[1] - b[1], np.zeros(2)))
+            a, b = new3.state(p3.t_f), old4.state(old4.t0)
+            p4, v4 = corrected_segment(self.robot, self.settings, old4, p3.t_f, p3.t_f + (old4.t1 - old4.t0),
+                                       start_offset=(a[0] - b[0], a[1] - b[1], np.zeros(2)),
+                                       shift=p3.t_f - old4.t0, gamma_min=self.gamma_min, q3=float(p3.q3[-1]))
+            if v2 or v4:
+                entry["reason"] = "; ".join([f"P2 rest: {v2}"] * bool(v2) + [f"P4: {v4}"] * bool(v4))
+            else:
+                new = JointPath(path.until(t_s) + (p2, new3, p4))
+                st.update(pending=(t_s, new), p3=p3)
+                entry["success"] = True
+        st["plans"] = st["plans"] + (entry,)
+        return st

@@ -1,0 +1,193 @@
+"""In-flight re-planning: the closed-form segments, the OnlineCatchPlanner system, and the online
+throw-and-catch diagram (offline plan vs camera + estimator + re-planning)."""
+import numpy as np
+import pytest
+
+from diagrams.catching.online import (
+    ThrowSpread,
+    nominal_plan,
+    release_in_convention,
+    run_online_catch,
+)
+from systems.catching.joint_path import (
+    JointPath,
+    Segment,
+    corrected_segment,
+    quintic_coefficients,
+    quintic_eval,
+)
+from systems.catching.online_planner import OnlineCatchPlanner, nominal_path
+from systems.catching.robot import TABLE_I, CatchingRobot
+from systems.catching.settings import CatchSettings
+
+
+def test_quintic_meets_its_boundary_states_and_is_a_quintic():
+    x0, v0, a0 = np.array([0.1, -0.2]), np.array([1.0, 0.3]), np.array([-2.0, 4.0])
+    x1, v1, a1 = np.array([0.4, 0.1]), np.array([0.0, -0.5]), np.array([1.0, 0.0])
+    T = 0.37
+    c = quintic_coefficients(x0, v0, a0, x1, v1, a1, T)
+    for got, want in zip(quintic_eval(c, 0.0), (x0, v0, a0)):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    for got, want in zip(quintic_eval(c, T), (x1, v1, a1)):
+        np.testing.assert_allclose(got, want, atol=1e-10)
+    # the derivatives are the derivatives (central differences), the 6th derivative is zero
+    s, h = 0.2, 1e-6
+    x_p, v_p, _ = quintic_eval(c, s + h)
+    x_m, v_m, _ = quintic_eval(c, s - h)
+    _, v, a = quintic_eval(c, s)
+    np.testing.assert_allclose((x_p - x_m) / (2 * h), v, rtol=1e-7)
+    np.testing.assert_allclose((v_p - v_m) / (2 * h), a, rtol=1e-6)
+    ss = np.linspace(0, T, 9)
+    X = quintic_eval(c, ss)[0]
+    assert np.allclose(np.polyfit(ss, X[0], 6)[0], 0.0, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return nominal_plan()
+
+
+def test_nominal_path_and_a_zero_correction(plan):
+    path = nominal_path(plan.p2, plan.p3, plan.p4)
+    # continuous in position and velocity at the phase junctions (t = 0 and t_f)
+    for t in (0.0, plan.p3.t_f):
+        before, after = path.state(t - 1e-9), path.state(t + 1e-9)
+        np.testing.assert_allclose(before[0], after[0], atol=1e-6)
+        np.testing.assert_allclose(before[1], after[1], atol=1e-3)
+    # before P2: its start held at rest; after P4: the rest position
+    q, qd, _ = path.state(-5.0)
+    np.testing.assert_allclose(qd, 0.0)
+    q_end, qd_end, _ = path.state(10.0)
+    np.testing.assert_allclose(q_end, path.state(path.t_end)[0]) and np.testing.assert_allclose(qd_end, 0.0)
+    # a correction with zero offsets is the base motion, and within the limits of (43)
+    seg, violated = corrected_segment(CatchingRobot(), CatchSettings(), path, -0.3, 0.0)
+    assert violated == []
+    for t in np.linspace(-0.3, 0.0, 7):
+        for a, b in zip(seg.state(t), path.state(t)):
+            np.testing.assert_allclose(a, b, atol=1e-12)
+    with pytest.raises(ValueError, match="consecutive"):
+        JointPath((Segment(0.0, 1.0, "quintic", seg.data[2]), Segment(1.5, 2.0, "quintic", seg.data[2])))
+
+
+def test_a_correction_reaches_the_new_boundary_state_and_is_checked(plan):
+    path = nominal_path(plan.p2, plan.p3, plan.p4)
+    off = (np.array([0.01, -0.02]), np.array([0.05, 0.1]), np.zeros(2))
+    seg, violated = corrected_segment(CatchingRobot(), CatchSettings(), path, -0.3, 0.0, end_offset=off)
+    assert violated == []
+    end, base = seg.state(0.0), path.state(0.0)
+    for k in range(3):
+        np.testing.assert_allclose(end[k] - base[k], off[k], atol=1e-9)
+    start, base0 = seg.state(-0.3), path.state(-0.3)
+    for k in range(3):
+        np.testing.assert_allclose(start[k], base0[k], atol=1e-9)   # continuous where it starts
+    # the same offset in 20 ms needs far more than the torque limits allow: refused, not clipped
+    _, violated = corrected_segment(CatchingRobot(), CatchSettings(), path, -0.02, 0.0, end_offset=off)
+    assert any(v.startswith("torque") or v.startswith("speed") for v in violated)
+
+
+def _drive(planner, estimate, valid, t_from, t_to, clock_offset):
+    """Run the planner alone with fixed inputs from catching time t_from to t_to; the desired states."""
+    from systems.common.simulation import make_simulator
+
+    ctx = planner.CreateDefaultContext()
+    planner.GetInputPort("release_estimate").FixValue(ctx, estimate)
+    planner.GetInputPort("estimate_valid").FixValue(ctx, [float(valid)])
+    sim = make_simulator(planner, context=ctx, max_step_size=1e-3)
+    ctx.SetTime(t_from - clock_offset)
+    sim.Initialize()
+    out = []
+    for t in np.arange(t_from, t_to, 1e-3):
+        sim.AdvanceTo(t - clock_offset + 1e-7)
+        out.append((t, planner.get_output_port().Eval(sim.get_context()).copy()))
+    return sim, out
+
+
+def test_planner_follows_the_nominal_plan_without_re_planning(plan):
+    nominal = nominal_path(plan.p2, plan.p3, plan.p4)
+    offset = -1.0
+    planner = OnlineCatchPlanner(CatchSettings(), nominal, plan.p3, replan=False, clock_offset=offset)
+    prior = release_in_convention((plan.path.u_r, plan.path.w_r), plan.path.velocity(plan.path.t_r), plan.path.t_r,
+                                  TABLE_I["t_r"])
+    sim, out = _drive(planner, prior * 1.05, True, -0.5, -0.3, offset)
+    for t, x in out:
+        q, qd, _ = nominal.state(round(t, 6))
+        np.testing.assert_allclose(x, np.r_[q, qd], atol=1e-9)
+    assert planner.plans(sim.get_context()) == ()
+
+
+def test_re_plan_is_used_from_t_plus_budget_and_switches_continuously(plan):
+    nominal = nominal_path(plan.p2, plan.p3, plan.p4)
+    offset, budget = -1.0, 0.05
+    planner = OnlineCatchPlanner(CatchSettings(), nominal, plan.p3, clock_offset=offset, budget=budget)
+    est = release_in_convention((plan.path.u_r, plan.path.w_r), plan.path.velocity(plan.path.t_r), plan.path.t_r,
+                                TABLE_I["t_r"])
+    est[2] *= 0.997   # a slightly slower throw than planned for
+    sim, out = _drive(planner, est, True, -0.45, -0.2, offset)
+    plans = planner.plans(sim.get_context())
+    assert plans and plans[0]["success"], plans
+    first = plans[0]
+    assert first["switch_time"] >= first["time"] + max(budget, first["solve_time"]) - 1e-9
+    ts = np.array([t for t, _ in out])
+    X = np.array([x for _, x in out])
+    # before the switch: the nominal plan; after it: a different motion
+    before = ts < first["switch_time"] - 1e-9
+    for t, x in zip(ts[before], X[before]):
+        q, qd, _ = nominal.state(round(t, 6))
+        np.testing.assert_allclose(x, np.r_[q, qd], atol=1e-9)
+    after = ts > first["switch_time"] + 0.05
+    assert np.max(np.abs(X[after, :2] - np.array([nominal.state(round(t, 6))[0] for t in ts[after]]))) > 1e-4
+    # continuous across the switch: per 1 ms the desired position moves by about qdot * 1 ms
+    dq = np.abs(np.diff(X[:, :2], axis=0))
+    assert np.all(dq <= np.abs(X[1:, 2:4]) * 1e-3 + 2e-4)
+    # the estimate did not change again: exactly one plan
+    assert len(plans) == 1
+
+
+def test_no_re_plan_once_the_switch_could_not_come_before_p3(plan):
+    nominal = nominal_path(plan.p2, plan.p3, plan.p4)
+    planner = OnlineCatchPlanner(CatchSettings(), nominal, plan.p3, clock_offset=-1.0, budget=0.05)
+    est = release_in_convention((plan.path.u_r, plan.path.w_r), plan.path.velocity(plan.path.t_r), plan.path.t_r,
+                                TABLE_I["t_r"]) * 1.01
+    sim, _ = _drive(planner, est, True, -0.04, 0.02, -1.0)
+    assert planner.plans(sim.get_context()) == ()
+
+
+def test_bad_planner_and_spread_arguments(plan):
+    nominal = nominal_path(plan.p2, plan.p3, plan.p4)
+    with pytest.raises(ValueError, match="settings"):
+        OnlineCatchPlanner(dict(), nominal, plan.p3)
+    with pytest.raises(ValueError, match="budget"):
+        OnlineCatchPlanner(CatchSettings(), nominal, plan.p3, budget=-1.0)
+    for kw, name in ((dict(speed=-0.1), "speed"), (dict(angle_deg=90.0), "angle_deg"), (dict(position=-1.0), "position")):
+        with pytest.raises(ValueError, match=f"ThrowSpread.{name}"):
+            ThrowSpread(**kw)
+    with pytest.raises(ValueError, match="seed"):
+        run_online_catch(seed=-1)
+
+
+def test_draws_are_seeded_and_within_the_spread():
+    s = ThrowSpread()
+    draws = [s.draw(k) for k in range(200)]
+    assert draws[3] == s.draw(3) and draws[3] != draws[4]
+    assert max(abs(d["d_speed"]) for d in draws) <= s.speed
+    assert max(abs(d["d_angle"]) for d in draws) <= np.radians(s.angle_deg)
+    assert max(max(abs(d["d_u"]), abs(d["d_w"])) for d in draws) <= s.position
+    assert ThrowSpread.paper() == ThrowSpread(speed=0.01, angle_deg=0.5, position=0.0)
+
+
+@pytest.mark.slow
+def test_human_throw_missed_offline_caught_online():
+    """A human-like throw (seed 1: 1.7 % slower, 0.7 deg steeper, 14 mm low) misses the offline plan;
+    with the camera and in-flight re-planning the ball is caught; every plan is used no earlier than
+    its estimate time plus the budget, and the estimate ends near the true release."""
+    off = run_online_catch(throw=ThrowSpread(), replan=False, seed=1)
+    on = run_online_catch(throw=ThrowSpread(), replan=True, seed=1)
+    assert not off.success and on.success
+    ok = [p for p in on.plans if p["success"]]
+    assert ok and all(p["switch_time"] >= p["time"] + max(0.1, p["solve_time"]) - 1e-9 for p in on.plans)
+    t_last, est, cov = on.estimates[-1]
+    err = est - on.true_release
+    assert abs(err[2]) < 0.02 and abs(err[3]) < 0.01          # speed [m/s], angle [rad]
+    assert cov.shape == (5, 5) and np.all(np.linalg.eigvalsh(cov) >= -1e-15)
+    assert np.all(on.peak_torque <= np.array(TABLE_I["tau_max"]) * 1.5)
+    assert on.ball_position.shape == (on.t.size, 2) and on.box_position.shape == (on.t.size, 2)
