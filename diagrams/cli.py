@@ -12,6 +12,7 @@ Bad arguments end with one line naming the argument and the valid range, exit st
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import os
@@ -24,7 +25,13 @@ import numpy as np
 
 from diagrams.catching import figures as catching_figures
 from diagrams.catching.examples import CatchPlanScenario, CatchTheoryScenario
-from diagrams.catching.monte_carlo import CatchMonteCarloScenario, run_success_rates, table_iii_markdown
+from diagrams.catching.monte_carlo import (
+    CatchMonteCarloScenario,
+    CatchOnlineTableScenario,
+    online_success_table,
+    run_success_rates,
+    table_iii_markdown,
+)
 from diagrams.catching.throw_and_catch import ThrowAndCatchScenario
 from diagrams.dribbling import arm as dribbling_arm
 from diagrams.dribbling import figures as dribbling_figures
@@ -161,10 +168,43 @@ def _throw_and_catch(s: ThrowAndCatchScenario, out: Path, opts) -> None:
     print(f"wrote fig17_throw_and_catch.png and throw_and_catch.npz into {out}")
 
 
+@contextlib.contextmanager
+def _executor(scheduler, workers: int):
+    """``concurrent.futures``-style executor: local processes, a dask LocalCluster ("local") or a
+    dask.distributed scheduler at an address."""
+    if not scheduler:
+        with ProcessPoolExecutor(workers) as ex:
+            yield ex
+        return
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ScenarioError("--scheduler needs dask.distributed: pip install '.[cluster]'") from None
+    if scheduler == "local":
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+                Client(cl) as client:
+            yield client.get_executor()
+    else:
+        with Client(scheduler) as client:
+            yield client.get_executor()
+
+
 def _catch_monte_carlo(s: CatchMonteCarloScenario, out: Path, opts) -> None:
-    with ProcessPoolExecutor(s.workers) as ex:
+    with _executor(getattr(opts, "scheduler", None), s.workers) as ex:
         rates = run_success_rates(sets=s.sets, trials=s.trials, seed=s.seed, executor=ex, route=s.route,
-                                  uncertainty=s.uncertainty, progress=True)
+                                  uncertainty=s.uncertainty, progress=True, replan=s.replan, throw=s.throw,
+                                  camera=s.camera)
+    if s.route == "online":
+        (key, r), = rates.items()
+        lo, hi = r["ci95"]
+        md = (f"{key}: {r['successes']}/{r['trials']} caught ({100 * r['rate']:.0f} %, 95 % CI {100 * lo:.0f}-"
+              f"{100 * hi:.0f} %); throw spread {s.throw}, camera {s.camera}\n")
+        np.savez(out / f"online_{key}.npz", success=np.array([x["success"] for x in r["results"]]),
+                 seed=np.array([x["seed"] for x in r["results"]]),
+                 plans_ok=np.array([x["plans_ok"] for x in r["results"]]))
+        (out / f"online_{key}.md").write_text(md)
+        print(md)
+        return
     md = table_iii_markdown(rates)
     catching_figures.fig19(out, rates, route=s.route)
     (out / f"table_III_{s.route}.md").write_text(md)
@@ -172,6 +212,25 @@ def _catch_monte_carlo(s: CatchMonteCarloScenario, out: Path, opts) -> None:
              **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()})
     print(md)
     print(f"wrote table_III_{s.route}.md / .npz into {out}")
+
+
+def _catch_online_table(s: CatchOnlineTableScenario, out: Path, opts) -> None:
+    with _executor(getattr(opts, "scheduler", None), s.workers) as ex:
+        t0 = time.perf_counter()
+        table = online_success_table(trials=s.trials, sigmas=s.sigmas, camera=s.camera, seed=s.seed, executor=ex,
+                                     progress=True)
+        wall = time.perf_counter() - t0
+    (out / "online_table.md").write_text(table["markdown"])
+    arrays = {}
+    for k, row in enumerate(table["rows"]):
+        for route in ("offline", "online"):
+            arrays[f"row{k}_{route}_success"] = np.array([x["success"] for x in row[route]["results"]])
+        arrays[f"row{k}_sigma"] = np.array(row["sigma"])
+    np.savez(out / "online_table.npz", **arrays)
+    print(table["markdown"])
+    print(f"{sum(r['online']['trials'] for r in table['rows'])} online and "
+          f"{sum(r['offline']['trials'] for r in table['rows'][::len(s.sigmas)])} offline trials in {wall / 60:.1f} min "
+          f"on {s.workers} workers; wrote online_table.md / .npz into {out}")
 
 
 def _dribble_arm(s, out: Path, opts) -> None:
@@ -291,8 +350,12 @@ COMMANDS = (
     _Command("catch-monte-carlo", "Table III success rates (relative 1-D or full-diagram route)",
              CatchMonteCarloScenario, _catch_monte_carlo,
              (_Option(("--trials",), "trials", "trials per set, integer >= 1 (full route: about 2 s each)", int),
-              _Option(("--route",), "route", "relative or full", str),
+              _Option(("--route",), "route", "relative, full or online", str),
               _Option(("--seed",), "seed", "seed, integer >= 0", int),
+              _Option(("--workers",), "workers", "worker processes, integer >= 1", int))),
+    _Command("catch-online-table", "offline vs online catching (camera + re-planning): success rates with 95 % "
+             "intervals over camera noise and throw spread", CatchOnlineTableScenario, _catch_online_table,
+             (_Option(("--trials",), "trials", "trials per cell, integer >= 1 (about 5 s each)", int),
               _Option(("--workers",), "workers", "worker processes, integer >= 1", int))),
     _Command("dribble-arm", "6-DoF dribbling: planar (Fig. 32), LWR arm (Figs. 33-34), tracking (Fig. 35), "
              "observer study (Figs. 22-23)", dribbling_arm.DribbleArmScenario, _dribble_arm,
@@ -375,6 +438,10 @@ def _parser() -> argparse.ArgumentParser:
                            help=f"{opt.help} (default {default!r}: scenario field {opt.path})")
         if cmd.name in ("dribble-1dof", "dribble-arm"):
             p.add_argument("--html", action="store_true", default=False, help="also write Meshcat HTML replays")
+        if cmd.name in ("catch-monte-carlo", "catch-online-table"):
+            p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
+                           help="run on dask.distributed: a scheduler address, or 'local' for a LocalCluster of "
+                                "--workers processes (default: a local process pool)")
         if cmd.name == "dribble-arm":
             p.add_argument("--case", default="all", choices=["all", "planar", "arm", "tracking", "observer"],
                            help="which runs")

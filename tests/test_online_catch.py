@@ -191,3 +191,33 @@ def test_human_throw_missed_offline_caught_online():
     assert cov.shape == (5, 5) and np.all(np.linalg.eigvalsh(cov) >= -1e-15)
     assert np.all(on.peak_torque <= np.array(TABLE_I["tau_max"]) * 1.5)
     assert on.ball_position.shape == (on.t.size, 2) and on.box_position.shape == (on.t.size, 2)
+
+
+@pytest.mark.slow
+def test_online_success_rates_equal_on_a_dask_cluster_and_serially():
+    """The same seed gives the same trials on a LocalCluster of 2 worker processes as in this
+    process (a generous planning budget keeps the switch times independent of the solve times)."""
+    distributed = pytest.importorskip("dask.distributed")
+    from diagrams.catching.monte_carlo import run_success_rates
+
+    kw = dict(route="online", trials=4, seed=5, throw=ThrowSpread.paper(), budget=0.3, batch_size=2)
+    serial = run_success_rates(**kw)["online"]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+            distributed.Client(cl) as client:
+        parallel = run_success_rates(**kw, executor=client.get_executor())["online"]
+    assert [r["seed"] for r in parallel["results"]] == [r["seed"] for r in serial["results"]]
+    assert [r["success"] for r in parallel["results"]] == [r["success"] for r in serial["results"]]
+    assert [r["plans_ok"] for r in parallel["results"]] == [r["plans_ok"] for r in serial["results"]]
+    np.testing.assert_array_equal([r["true_release"] for r in parallel["results"]],
+                                  [r["true_release"] for r in serial["results"]])
+    lo, hi = serial["ci95"]
+    assert 0.0 <= lo <= serial["rate"] <= hi <= 1.0
+
+
+def test_wilson_interval_closed_form():
+    from diagrams.catching.monte_carlo import wilson_interval
+
+    lo, hi = wilson_interval(50, 100)
+    assert lo == pytest.approx(0.4038, abs=1e-4) and hi == pytest.approx(0.5962, abs=1e-4)
+    lo, hi = wilson_interval(100, 100)
+    assert hi == pytest.approx(1.0, abs=1e-12) and lo == pytest.approx(0.9630, abs=1e-4)

@@ -35,6 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.catching.online import ThrowSpread, run_online_catch
 from diagrams.catching.throw_and_catch import (
     BallContact,
     calibrate_dissipation,
@@ -43,6 +44,7 @@ from diagrams.catching.throw_and_catch import (
     run_throw_and_catch,
 )
 from systems.catching.ballistic import BallisticPath
+from systems.catching.camera import CameraParams
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.robot import TABLE_I
 from systems.catching.zeno import zeno_time_max
@@ -219,21 +221,38 @@ def relative_events(h0, nu0, rho, profile: AccelerationProfile, *, v_zeno: float
 
 def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, route: str = "relative",
                       seed: int = 0, executor=None, uncertainty: Uncertainty = Uncertainty(),
-                      engine: str = "events", progress: bool = False) -> dict:
-    """Success rates per set (Table III). Returns {set: dict(successes, trials, rate, paper,
-    results)}; reproducible for a given seed (trial seeds are derived from it). The relative
-    route runs on ``engine`` "events" (closed-form event-driven, ``relative_events``) or
-    "drake" (the ``RelativeBouncingBall`` diagram); both use the same random draws. The full
-    route (``_full_trial``) simulates the throw-and-catch diagram per trial (about 2 s each)."""
-    if route not in ("relative", "full"):
-        raise ValueError(f"route = {route!r} is not one of ('relative', 'full')")
+                      engine: str = "events", progress: bool = False, replan: bool = True,
+                      throw: ThrowSpread | None = None, camera: CameraParams | None = None,
+                      budget: float = 0.1, batch_size: int = 5) -> dict:
+    """Success rates, reproducible for a given seed (trial seeds are derived from it) whatever the
+    executor (``executor.map``: a ``concurrent.futures`` executor or dask.distributed's
+    ``Client.get_executor()``; None runs in this process).
+
+    ``route="relative"`` / ``"full"`` (Table III): {set: dict(successes, trials, rate, paper,
+    results)} for ``sets``; the relative route runs on ``engine`` "events" (closed-form
+    event-driven, ``relative_events``) or "drake" (the ``RelativeBouncingBall`` diagram) with the
+    same random draws; the full route simulates the throw-and-catch diagram per trial.
+
+    ``route="online"``: ``trials`` throws of spread ``throw`` (default ``ThrowSpread()``, human-
+    like) seen by ``camera`` (default ``CameraParams()``), caught with in-flight re-planning
+    (``replan=True``, ``budget`` of the planner) or on the offline plan
+    (``diagrams.catching.online.run_online_catch``). The trials go to the executor in batches of
+    ``batch_size`` (one trial is seconds of work, so a task's overhead on a cluster is well below
+    5 %); returns {"online" or "offline": dict(successes, trials, rate, ci95 (Wilson), results)}.
+    """
+    if route not in ("relative", "full", "online"):
+        raise ValueError(f"route = {route!r} is not one of ('relative', 'full', 'online')")
+    trials = require_int("trials", trials, 1)
+    if route == "online":
+        return _online_rates(trials=trials, seed=seed, executor=executor, replan=replan,
+                             throw=ThrowSpread() if throw is None else throw,
+                             camera=CameraParams() if camera is None else camera, budget=budget,
+                             batch_size=require_int("batch_size", batch_size, 1), progress=progress)
     if engine not in ("events", "drake"):
         raise ValueError(f"engine = {engine!r} is not one of ('events', 'drake')")
     unknown = [s for s in sets if s not in SETS]
     if unknown:
         raise ValueError(f"sets {unknown} are not among {sorted(SETS)}")
-    if not isinstance(trials, (int, np.integer)) or trials < 1:
-        raise ValueError(f"trials = {trials!r} must be a positive integer")
     seeds = np.random.SeedSequence(int(seed)).spawn(len(sets))
     jobs = []
     for name, ss in zip(sets, seeds):
@@ -255,6 +274,77 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
         n_ok = sum(r["success"] for r in rs)
         out[name] = dict(successes=n_ok, trials=len(rs), rate=n_ok / len(rs), paper=PAPER_TABLE_III[name] / 80, results=rs)
     return out
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple:
+    """The Wilson score interval of a success rate (95 % for z = 1.96)."""
+    n, p = float(trials), successes / float(trials)
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _online_batch(args) -> list:
+    """Trials of the online route (one task): the seeds, with the common settings."""
+    seeds, throw, camera, replan, budget = args
+    out = []
+    for s in seeds:
+        r = run_online_catch(throw=throw, camera=camera, replan=replan, seed=int(s), budget=budget)
+        out.append(dict(seed=int(s), success=bool(r.success), reason=r.reason, plans=len(r.plans),
+                        plans_ok=sum(p["success"] for p in r.plans),
+                        solve_times=[float(p["solve_time"]) for p in r.plans], throw=r.throw,
+                        true_release=r.true_release, wall_time=float(r.wall_time)))
+    return out
+
+
+def _online_rates(*, trials, seed, executor, replan, throw, camera, budget, batch_size, progress) -> dict:
+    seeds = [int(x) for x in np.random.SeedSequence(int(seed)).generate_state(int(trials))]
+    batches = [seeds[k:k + batch_size] for k in range(0, len(seeds), batch_size)]
+    mapper = executor.map if executor is not None else map
+    results = []
+    bar = progress_or_none(progress, len(seeds), f"online catching ({'re-planning' if replan else 'offline plan'}), trials")
+    for batch in mapper(_online_batch, [(b, throw, camera, bool(replan), float(budget)) for b in batches]):
+        results += batch
+        if bar:
+            bar.advance(len(batch))
+    if bar:
+        bar.close()
+    n_ok = sum(r["success"] for r in results)
+    return {"online" if replan else "offline": dict(successes=n_ok, trials=len(results), rate=n_ok / len(results),
+                                                      ci95=wilson_interval(n_ok, len(results)), results=results)}
+
+
+#: The throw spreads of the online table: the paper's U1 and a human-like throw.
+TABLE_SPREADS = (("paper U1 (+-1 %, +-0.5 deg)", ThrowSpread.paper()), ("human-like (+-5 %, +-3 deg, +-2 cm)", ThrowSpread()))
+TABLE_SIGMAS = (0.001, 0.003, 0.01)
+
+
+def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABLE_SPREADS, seed: int = 0,
+                         executor=None, progress: bool = False, camera: CameraParams = CameraParams(),
+                         budget: float = 0.1) -> dict:
+    """Success rate offline vs online for each throw spread and camera noise ``sigmas`` [m]
+    (the other camera settings from ``camera``), ``trials`` per cell, with 95 % intervals. The
+    offline route does not use the camera: one cell per spread. Every cell throws the same seeds,
+    so offline and online see the same throws. Returns ``rows`` (dicts) and ``markdown``."""
+    rows = []
+    for name, spread in spreads:
+        off = run_success_rates(route="online", replan=False, throw=spread, camera=camera, trials=trials, seed=seed,
+                                executor=executor, progress=progress, budget=budget)["offline"]
+        for sigma in sigmas:
+            cam = CameraParams(rate=camera.rate, latency=camera.latency, sigma=float(sigma), dropout=camera.dropout)
+            on = run_success_rates(route="online", replan=True, throw=spread, camera=cam, trials=trials, seed=seed,
+                                   executor=executor, progress=progress, budget=budget)["online"]
+            rows.append(dict(spread=name, sigma=float(sigma), offline=off, online=on))
+    lines = ["| throw spread | camera sigma [mm] | offline (plan for the calibrated throw) | online (camera + re-planning) |",
+             "|---|---|---|---|"]
+
+    def cell(r):
+        lo, hi = r["ci95"]
+        return f"{r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %, 95 % CI {100 * lo:.0f}-{100 * hi:.0f} %)"
+
+    for row in rows:
+        lines.append(f"| {row['spread']} | {1e3 * row['sigma']:g} | {cell(row['offline'])} | {cell(row['online'])} |")
+    return dict(rows=rows, markdown="\n".join(lines) + "\n")
 
 
 # ---- full route: the throw-and-catch diagram ----------------------------------------------
@@ -326,9 +416,10 @@ def table_iii_markdown(rates: dict) -> str:
 @dataclass(frozen=True)
 class CatchMonteCarloScenario:
     """Table III / Fig. 19 (CLI ``catch-monte-carlo``): ``trials`` per set (full route: about
-    2 s each), ``route`` "relative" (1-D relative ball) or "full" (throw-and-catch diagram),
-    ``sets`` among a-f, the seed, the release uncertainty U1 and the number of ``workers``
-    (processes)."""
+    2 s each), ``route`` "relative" (1-D relative ball), "full" (throw-and-catch diagram) or
+    "online" (camera, estimator and in-flight re-planning with ``replan``, throws of spread
+    ``throw`` seen by ``camera``; about 5 s per trial), ``sets`` among a-f (not online), the
+    seed, the release uncertainty U1 and the number of ``workers`` (processes)."""
 
     trials: int = 80
     route: str = "relative"
@@ -336,13 +427,36 @@ class CatchMonteCarloScenario:
     seed: int = 0
     workers: int = 2
     uncertainty: Uncertainty = Uncertainty()
+    replan: bool = True
+    throw: ThrowSpread = ThrowSpread()
+    camera: CameraParams = CameraParams()
 
     def __post_init__(self):
         require_int("CatchMonteCarloScenario.trials", self.trials, 1)
         require_int("CatchMonteCarloScenario.workers", self.workers, 1)
         require_int("CatchMonteCarloScenario.seed", self.seed, 0)
-        if self.route not in ("relative", "full"):
-            raise ValueError(f"CatchMonteCarloScenario.route = {self.route!r} must be 'relative' or 'full'")
+        if self.route not in ("relative", "full", "online"):
+            raise ValueError(f"CatchMonteCarloScenario.route = {self.route!r} must be 'relative', 'full' or 'online'")
         if not self.sets or any(s not in SETS for s in self.sets):
             raise ValueError(f"CatchMonteCarloScenario.sets = {list(self.sets)!r} must be a non-empty selection of "
                              f"{sorted(SETS)}")
+
+
+@dataclass(frozen=True)
+class CatchOnlineTableScenario:
+    """The offline-vs-online table (CLI ``catch-online-table``): ``trials`` per cell, camera noise
+    ``sigmas`` [m] (the other camera settings from ``camera``), both throw spreads
+    (``TABLE_SPREADS``), the seed and the number of ``workers``."""
+
+    trials: int = 100
+    sigmas: tuple[float, ...] = TABLE_SIGMAS
+    camera: CameraParams = CameraParams()
+    seed: int = 0
+    workers: int = 2
+
+    def __post_init__(self):
+        require_int("CatchOnlineTableScenario.trials", self.trials, 1)
+        require_int("CatchOnlineTableScenario.workers", self.workers, 1)
+        require_int("CatchOnlineTableScenario.seed", self.seed, 0)
+        if not self.sigmas or any(not (math.isfinite(x) and x >= 0) for x in self.sigmas):
+            raise ValueError(f"CatchOnlineTableScenario.sigmas = {list(self.sigmas)!r} must be camera noise levels >= 0 [m]")

@@ -8,3 +8,13 @@ workers: 2
 uncertainty:
   release_angle_deg: 0.5
   release_speed_rel: 0.01
+replan: true
+throw:
+  speed: 0.05
+  angle_deg: 3.0
+  position: 0.02
+camera:
+  rate: 200.0
+  latency: 0.01
+  sigma: 0.002
+  dropout: 0.0
