@@ -163,3 +163,23 @@ def test_bad_estimator_arguments():
         BallisticEstimator(_true_release(), min_measurements=1)
     with pytest.raises(ValueError, match="sigma"):
         BallisticEstimator(_true_release(), sigma=-1.0)
+
+
+def test_camera_on_a_position_input_and_the_default_estimator():
+    """Without a plant: ``BallCamera(params, seed)`` reads a ``ball_position`` input; the default
+    estimator prior is the Table I release."""
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from systems.catching.settings import CatchSettings
+
+    b = DiagramBuilder()
+    src = b.AddSystem(ConstantVectorSource([0.3, 0.1, 0.7]))
+    cam = b.AddSystem(BallCamera(CameraParams(sigma=0.0, latency=0.0), 0))
+    b.Connect(src.get_output_port(), cam.GetInputPort("ball_position"))
+    est = b.AddSystem(BallisticEstimator())
+    b.Connect(cam.get_output_port(), est.get_input_port())
+    sim = make_simulator(b.Build())
+    sim.AdvanceTo(0.0201)
+    m = cam.get_output_port().Eval(cam.GetMyContextFromRoot(sim.get_context()))
+    np.testing.assert_allclose(m, [0.02, 0.3, 0.7, 1.0], atol=1e-12)
+    np.testing.assert_array_equal(est.prior, CatchSettings().release())

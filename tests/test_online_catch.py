@@ -221,3 +221,17 @@ def test_wilson_interval_closed_form():
     assert lo == pytest.approx(0.4038, abs=1e-4) and hi == pytest.approx(0.5962, abs=1e-4)
     lo, hi = wilson_interval(100, 100)
     assert hi == pytest.approx(1.0, abs=1e-12) and lo == pytest.approx(0.9630, abs=1e-4)
+
+
+def test_a_failed_re_plan_is_recorded_and_the_previous_plan_kept(plan):
+    nominal = nominal_path(plan.p2, plan.p3, plan.p4)
+    planner = OnlineCatchPlanner(CatchSettings(), nominal, plan.p3, clock_offset=-1.0)
+    est = release_in_convention((plan.path.u_r, plan.path.w_r), plan.path.velocity(plan.path.t_r), plan.path.t_r,
+                                TABLE_I["t_r"])
+    est[2] *= 1.08   # far faster than the robot can follow
+    sim, out = _drive(planner, est, True, -0.45, -0.3, -1.0)
+    plans = planner.plans(sim.get_context())
+    assert len(plans) == 1 and not plans[0]["success"] and plans[0]["reason"]
+    for t, x in out:
+        q, qd, _ = nominal.state(round(t, 6))
+        np.testing.assert_allclose(x, np.r_[q, qd], atol=1e-9)

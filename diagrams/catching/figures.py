@@ -347,3 +347,58 @@ def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
     fig = draw_throw_and_catch(result)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def draw_online_catch(offline, online):
+    """Online catching (not in the paper): the ball and the box point in the plane of flight for
+    the offline plan and with re-planning (left), the release estimate's error in speed and angle
+    with its 2-sigma band and the plan switch times (right). ``OnlineCatchResult``s of the same
+    throw."""
+    plt = _plt()
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.4), layout="constrained")
+    a = ax[0]
+    for r, name, style in ((offline, "offline plan", "--"), (online, "camera + re-planning", "-")):
+        sel = r.t >= -0.6
+        a.plot(r.ball_position[sel, 0], r.ball_position[sel, 1], style, color="C0", lw=1.0,
+               label=f"ball ({name}): {'caught' if r.success else 'missed'}")
+        a.plot(r.box_position[sel, 0], r.box_position[sel, 1], style, color="C3", lw=1.2, label=f"box point ({name})")
+    a.set_xlabel("u [m]")
+    a.set_ylabel("w [m]")
+    a.set_aspect("equal")
+    a.grid(alpha=0.3)
+    a.legend(fontsize=7, loc="lower left")
+    a.set_title("plane of flight", fontsize=9)
+    if online.estimates:
+        t = np.array([e[0] for e in online.estimates])
+        E = np.array([e[1] for e in online.estimates])
+        C = np.array([e[2] for e in online.estimates])
+        for k, (i, label, scale, unit) in enumerate(((2, "speed nu_r", 1.0, "m/s"), (3, "angle alpha_r", 1e3, "mrad"))):
+            b = ax[1 + k]
+            err = (E[:, i] - online.true_release[i]) * scale
+            sd = np.sqrt(np.maximum(C[:, i, i], 0.0)) * scale
+            b.fill_between(t, -2 * sd, 2 * sd, color="0.85", label="+-2 sigma (estimator)")
+            b.plot(t, err, color="C2", label="estimate - truth")
+            for p in online.plans:
+                b.axvline(p["switch_time"] if p["success"] else p["time"], color="C1" if p["success"] else "0.6",
+                          lw=0.8, ls="-" if p["success"] else ":")
+            b.plot([], [], color="C1", lw=0.8, label="plan switch")
+            b.plot([], [], color="0.6", lw=0.8, ls=":", label="refused re-plan")
+            b.set_xlabel("t [s] (0: start of P3)")
+            b.set_ylabel(f"{label} error [{unit}]")
+            lim = 4 * max(float(np.median(sd)), float(np.abs(err[-1])), 1e-12)
+            b.set_ylim(-lim, lim)
+            b.grid(alpha=0.3)
+            b.legend(fontsize=7, loc="upper right")
+    fig.suptitle("Online catching: a human-like throw seen by the camera (not in the paper)")
+    return fig
+
+
+def plot_online_catch(offline, online, path) -> Path:
+    """``draw_online_catch`` saved to ``path``."""
+    plt = _plt()
+    fig = draw_online_catch(offline, online)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -14,4 +14,6 @@ Modules:
     settings         -- CatchSettings: Table I, Table II bounds, solver limits
     camera           -- BallCamera, CameraParams: sampled, delayed, noisy ball measurements (online catching)
     estimator        -- BallisticEstimator: recursive least-squares fit of the flight, release estimate
+    joint_path       -- catcher motions as segments; quintic corrections checked against the limits of (43)
+    online_planner   -- OnlineCatchPlanner: in-flight re-planning, each plan used after its solve time
 """

@@ -61,7 +61,7 @@ def camera_sample(params: CameraParams, seed: int, k: int, u: float, w: float):
 
 
 class BallCamera(LeafSystem):
-    """Sampled, delayed, noisy measurement of a plant body's position in the (u, w) = (x, z) plane.
+    """Sampled, delayed, noisy measurement of the ball's position in the (u, w) = (x, z) plane.
 
     .. pydrake_system::
 
@@ -71,24 +71,27 @@ class BallCamera(LeafSystem):
         output_ports:
         - measurement
 
-    Input ``body_poses``: the plant's body-pose output (abstract list of RigidTransform).
-    Output ``measurement`` (4): [t_capture, u, w, valid] of the latest delivered image, held
-    between deliveries; before the first delivery [nan, nan, nan, 0]. Image k is taken at
-    simulation time k / rate (stamped t_k = k / rate + clock_offset) and delivered at t_k + latency (a periodic event with that offset); the images
+    Input: with ``body_index`` (a plant diagram), ``body_poses``, the plant's body-pose output
+    (abstract list of RigidTransform), of which the camera reads that body; without it,
+    ``ball_position`` (3), the ball centre in {W}. Output ``measurement`` (4): [t_capture, u, w,
+    valid] of the latest delivered image, held between deliveries; before the first delivery
+    [nan, nan, nan, 0]. Image k is taken at simulation time k / rate (stamped t_k = k / rate +
+    clock_offset) and delivered at t_k + latency (a periodic event with that offset); the images
     in flight live in abstract state. Both events read the state being updated, so a capture
     and a delivery at the same instant (latency a multiple of the period) compose.
 
     Args:
         params: ``CameraParams``.
-        body_index: index of the observed body (e.g. ``plant.GetBodyByName("ball").index()``).
         seed: noise and dropout seed, integer >= 0.
+        body_index: index of the observed plant body (e.g. ``plant.GetBodyByName("ball").index()``);
+            None gives the ``ball_position`` input instead.
         clock_offset: added to the simulation time in the stamp ``t_capture`` [s]. Drake's periodic
             events start at t = 0 (simulation time); a diagram whose own clock starts at t0 != 0
             (the catching diagrams: t = 0 at the start of P3) simulates from 0 and passes
             clock_offset = t0, so the camera stamps in that clock.
     """
 
-    def __init__(self, params: CameraParams = CameraParams(), *, body_index, seed: int = 0,
+    def __init__(self, params: CameraParams = CameraParams(), seed: int = 0, *, body_index=None,
                  clock_offset: float = 0.0):
         super().__init__()
         if not isinstance(params, CameraParams):
@@ -96,19 +99,28 @@ class BallCamera(LeafSystem):
         self.params = params
         self.seed = require_int("seed", seed, 0)
         self.clock_offset = require_finite("clock_offset", clock_offset)
-        self._idx = int(body_index)
         h = params.period
-        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        if body_index is None:
+            self._idx = None
+            self._in = self.DeclareVectorInputPort("ball_position", 3)
+        else:
+            self._idx = int(body_index)
+            self._in = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._pending = self.DeclareAbstractState(AbstractValue.Make(()))
         self._out = self.DeclareDiscreteState(np.array([np.nan, np.nan, np.nan, 0.0]))
         self.DeclarePeriodicUnrestrictedUpdateEvent(h, 0.0, self._capture)
         self.DeclarePeriodicUnrestrictedUpdateEvent(h, params.latency, self._deliver)
         self.DeclareStateOutputPort("measurement", self._out)
 
+    def _position(self, context):
+        if self._idx is None:
+            return self._in.Eval(context)
+        return self._in.Eval(context)[self._idx].translation()
+
     def _capture(self, context, state):
         t = context.get_time()
         k = int(round(t * self.params.rate))
-        p = self._poses.Eval(context)[self._idx].translation()
+        p = self._position(context)
         u, w, valid = camera_sample(self.params, self.seed, k, p[0], p[2])
         t += self.clock_offset
         # read what is being written: a delivery at the same instant shares this ``state``
@@ -116,10 +128,9 @@ class BallCamera(LeafSystem):
         slot.set_value(slot.get_value() + ((t, u, w, float(valid)),))
 
     def _deliver(self, context, state):
-        t = context.get_time()
+        t = context.get_time() + self.clock_offset
         slot = state.get_mutable_abstract_state(int(self._pending))
         pending = slot.get_value()
-        t += self.clock_offset
         due = [m for m in pending if m[0] + self.params.latency <= t + 1e-9]
         if not due:
             return

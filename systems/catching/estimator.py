@@ -29,6 +29,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.catching.camera import MEASUREMENT_SIZE
+from systems.catching.settings import CatchSettings
 from systems.common.validation import require_finite, require_int, require_positive, require_range
 
 RELEASE_SIZE = 5  # [u_r, w_r, nu_r, alpha_r, t_r]
@@ -83,17 +84,18 @@ class BallisticEstimator(LeafSystem):
     camera faster than 1 kHz needs a shorter period).
 
     Args:
-        prior: release [u_r, w_r, nu_r, alpha_r, t_r] output while not valid; its t_r is t_ref.
+        prior: release [u_r, w_r, nu_r, alpha_r, t_r] output while not valid; its t_r is t_ref
+            (default: the Table I release, ``CatchSettings().release()``).
         sigma: measurement noise standard deviation per axis [m] the covariance assumes (>= 0).
         g: gravity [m/s^2]; min_measurements: valid images needed (>= 2); period [s].
         t_min, t_max: only images taken in [t_min, t_max] are used [s] (the flight starts at the
             release, before it the ball moves with the thrower; it ends at the catch).
     """
 
-    def __init__(self, prior, *, sigma: float = 0.002, g: float = 9.81, min_measurements: int = 3,
+    def __init__(self, prior=None, *, sigma: float = 0.002, g: float = 9.81, min_measurements: int = 3,
                  period: float = 1e-3, t_min: float = -np.inf, t_max: float = np.inf):
         super().__init__()
-        prior = np.asarray(prior, float).ravel()
+        prior = np.asarray(CatchSettings().release() if prior is None else prior, float).ravel()
         if prior.size != RELEASE_SIZE or not np.all(np.isfinite(prior)):
             raise ValueError(f"prior = {prior.tolist()!r} must be 5 finite values [u_r, w_r, nu_r, alpha_r, t_r]")
         self.prior = prior
