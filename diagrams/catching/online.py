@@ -154,6 +154,7 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
                                                     clock_offset=plan.t_start))
         est = b.AddNamedSystem("estimator", BallisticEstimator(prior, sigma=camera.sigma, g=settings.g,
                                                                t_min=t_perturb + 1e-3, t_max=0.0,
+                                                               period=camera.period,
                                                                min_measurements=min_measurements))
         planner = b.AddNamedSystem("online_planner", OnlineCatchPlanner(
             settings, nominal, plan.p3, replan=replan, clock_offset=plan.t_start, tolerance=tolerance,

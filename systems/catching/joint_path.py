@@ -62,6 +62,9 @@ class Segment:
     kind: str
     data: object
 
+    def __deepcopy__(self, memo):
+        return self   # immutable (its arrays are never written): copies of a state may share it
+
     def state(self, t: float):
         if self.kind == "quintic":
             return quintic_eval(self.data, t - self.t0)
@@ -83,6 +86,9 @@ class JointPath:
     position with zero velocity."""
 
     segments: tuple
+
+    def __deepcopy__(self, memo):
+        return self   # immutable, like its segments
 
     def __post_init__(self):
         segs = self.segments

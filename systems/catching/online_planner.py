@@ -6,7 +6,7 @@ flies, re-plans whenever the camera's release estimate has moved by more than ``
 
 1. P3 (42) for the estimate, warm-started from the current P3 solution and kept near it
    (``plan_following_motion`` with ``proximity``);
-2. the switch time t_s = t + max(planning budget, measured solve time), on the 1 ms grid: the
+2. the switch time t_s = t + max(planning budget, measured solve time), on the 1 ms output grid: the
    plan computed from the estimate at t is used from t_s, never earlier (no planning in zero time);
 3. the rest of P2 and the P4 in closed form (``systems.catching.joint_path.corrected_segment``):
    the active plan's P2 from t_s plus the quintic that moves its end onto the new P3 start
@@ -78,7 +78,8 @@ class OnlineCatchPlanner(LeafSystem):
     Inputs: ``release_estimate`` (5) [u_r, w_r, nu_r, alpha_r, t_r] and ``estimate_valid`` (1)
     (``BallisticEstimator``). Output ``desired_state`` (4): [q; qdot] of the active plan at the
     last 1 ms update (held). Abstract state: the active plan, a pending plan with its switch time,
-    the last planned estimate, the current P3 and the log of plans (``plans(context)``).
+    the last planned estimate, the warm start (the current P3's z) and the log of plans
+    (``plans(context)``). The plans are immutable objects, shared (not copied) between states.
 
     Args:
         settings: ``CatchSettings`` of P3 (its release is replaced by the estimate).
@@ -87,7 +88,8 @@ class OnlineCatchPlanner(LeafSystem):
         clock_offset: catching time minus simulation time [s] (as ``BallCamera``).
         tolerance: max-norm change of the estimate that triggers a re-plan.
         budget: time a plan is assumed to take [s] (used from t + budget at the earliest).
-        period: output update period [s]; gamma_min: pressing bound of P4 [m/s^2].
+        period: output update period [s]; plan_period: period of the plan logic (switches and
+            re-plan attempts) [s], 5 ms (a 200 Hz camera's pace); gamma_min: P4's pressing bound [m/s^2].
         min_interval: least time between re-plan attempts [s]; max_iterations: per solver in flight.
         proximity: weight of the spline's distance to the current plan in the P3 cost
             (``plan_following_motion``): picks, among the equivalent optima of (42), the one nearest
@@ -97,7 +99,8 @@ class OnlineCatchPlanner(LeafSystem):
 
     def __init__(self, settings: CatchSettings, nominal: JointPath, nominal_p3: PlanResult, *,
                  replan: bool = True, clock_offset: float = 0.0, tolerance: float = 2e-3, budget: float = 0.1,
-                 period: float = 1e-3, gamma_min: float = GAMMA_MIN_P14, min_interval: float = 0.02,
+                 period: float = 1e-3, plan_period: float = 5e-3, gamma_min: float = GAMMA_MIN_P14,
+                 min_interval: float = 0.02,
                  max_iterations: int = 60, proximity: float = 1e-3, robot: CatchingRobot | None = None):
         super().__init__()
         if not isinstance(settings, CatchSettings):
@@ -110,6 +113,7 @@ class OnlineCatchPlanner(LeafSystem):
         self.tolerance = require_range("tolerance", tolerance, 0.0, None)
         self.budget = require_range("budget", budget, 0.0, None)
         self.period = require_positive("period", period)
+        self.plan_period = require_positive("plan_period", plan_period)
         self.gamma_min = require_positive("gamma_min", gamma_min)
         self.min_interval = require_range("min_interval", min_interval, 0.0, None)
         self.max_iterations = require_int("max_iterations", max_iterations, 1)
@@ -119,10 +123,14 @@ class OnlineCatchPlanner(LeafSystem):
         self._est = self.DeclareVectorInputPort("release_estimate", RELEASE_SIZE)
         self._valid = self.DeclareVectorInputPort("estimate_valid", 1)
         self._plan_state = self.DeclareAbstractState(AbstractValue.Make(dict(
-            active=nominal, pending=None, estimate=None, p3=nominal_p3, plans=(), last_attempt=-np.inf)))
+            active=nominal, pending=None, estimate=None, plans=(), last_attempt=-np.inf,
+            guess=tuple(np.concatenate([nominal_p3.p, [nominal_p3.t_f, nominal_p3.gamma]])))))
         q0, qd0, _ = nominal.state(self.clock_offset)
         self._out = self.DeclareDiscreteState(np.concatenate([q0, qd0]))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self.period, 0.0, self._update)
+        # the plan logic changes abstract state (copied by every unrestricted update) at the
+        # camera's pace; the 1 ms output is a discrete update that only reads it
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self.plan_period, 0.0, self._update_plan)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update_output)
         self.DeclareStateOutputPort("desired_state", self._out)
 
     def plans(self, context) -> tuple:
@@ -133,9 +141,22 @@ class OnlineCatchPlanner(LeafSystem):
     def active_path(self, context) -> JointPath:
         return context.get_abstract_state(int(self._plan_state)).get_value()["active"]
 
-    def _update(self, context, state):
+    @staticmethod
+    def _path_at(st: dict, t: float) -> JointPath:
+        """The plan in force at t: the pending one from its switch time on."""
+        if st["pending"] is not None and t >= st["pending"][0] - 1e-9:
+            return st["pending"][1]
+        return st["active"]
+
+    def _update_output(self, context, discrete_state):
         t = context.get_time() + self.clock_offset
-        st = dict(context.get_abstract_state(int(self._plan_state)).get_value())
+        q, qd, _ = self._path_at(context.get_abstract_state(int(self._plan_state)).get_value(), t).state(t)
+        discrete_state.get_mutable_vector(int(self._out)).SetFromVector(np.concatenate([q, qd]))
+
+    def _update_plan(self, context, state):
+        t = context.get_time() + self.clock_offset
+        old = context.get_abstract_state(int(self._plan_state)).get_value()
+        st = dict(old)
         if st["pending"] is not None and t >= st["pending"][0] - 1e-9:
             st["active"], st["pending"] = st["pending"][1], None
         if (self.replan and st["pending"] is None and t + self.budget < 0.0
@@ -143,14 +164,12 @@ class OnlineCatchPlanner(LeafSystem):
             est = np.asarray(self._est.Eval(context), float)
             if st["estimate"] is None or np.max(np.abs(est - st["estimate"])) > self.tolerance:
                 st = self._replan(t, est, st)
-        q, qd, _ = st["active"].state(t)
-        state.get_mutable_abstract_state(int(self._plan_state)).set_value(st)
-        state.get_mutable_discrete_state(int(self._out)).SetFromVector(np.concatenate([q, qd]))
+        if any(st[k] is not old[k] for k in st):
+            state.get_mutable_abstract_state(int(self._plan_state)).set_value(st)
 
     def _replan(self, t: float, est, st: dict) -> dict:
         """A new plan from the estimate at t (see the module docstring); the log records it."""
-        prev = st["p3"]
-        guess = tuple(np.concatenate([prev.p, [prev.t_f, prev.gamma]]))
+        guess = st["guess"]
         wall = time.perf_counter()
         try:
             settings = self.settings.with_(u_r=est[0], w_r=est[1], nu_r=est[2], alpha_r=est[3], t_r=est[4],
@@ -188,7 +207,7 @@ class OnlineCatchPlanner(LeafSystem):
                 entry["reason"] = "; ".join([f"P2 rest: {v2}"] * bool(v2) + [f"P4: {v4}"] * bool(v4))
             else:
                 new = JointPath(path.until(t_s) + (p2, new3, p4))
-                st.update(pending=(t_s, new), p3=p3)
+                st.update(pending=(t_s, new), guess=tuple(np.concatenate([p3.p, [p3.t_f, p3.gamma]])))
                 entry["success"] = True
         st["plans"] = st["plans"] + (entry,)
         return st
