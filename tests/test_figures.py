@@ -212,3 +212,26 @@ def test_arm_replay_camera_frames_ball_and_hand(tmp_path, monkeypatch):
     commands = [base64.b64decode(b) for b in re.findall(r"base64,([A-Za-z0-9+/=]+)\"", path.read_text())]
     assert any(b"set_target" in c for c in commands)
     assert any(b"/Cameras/default/rotated/<object>" in c and b"position" in c for c in commands)
+
+
+def test_online_catch_figure_axes_and_bands():
+    from diagrams.catching.figures import draw_online_catch
+    from diagrams.catching.online import OnlineCatchResult
+
+    t = np.linspace(-0.6, 0.3, 50)
+    ball = np.c_[np.linspace(-1.8, 0.4, 50), 0.5 + 0.3 * np.sin(np.linspace(0, 3, 50))]
+    box = np.c_[np.linspace(0.2, 0.4, 50), np.linspace(0.5, 0.3, 50)]
+    truth = np.array([-1.77, 0.53, 4.56, 0.64, -0.534])
+    est = [(tt, truth + [0, 0, 0.01 * np.exp(-k / 5), 0.002, 0], np.diag([1e-6, 1e-6, 1e-4, 1e-6, 0.0]))
+           for k, tt in enumerate(np.linspace(-0.45, -0.1, 10))]
+    plans = [dict(time=-0.4, solve_time=0.03, switch_time=-0.3, t_f=0.13, gamma=36.0, success=True, reason=""),
+             dict(time=-0.25, solve_time=0.5, switch_time=0.25, t_f=np.nan, gamma=np.nan, success=False, reason="x")]
+    r = OnlineCatchResult(success=True, t=t, ball_position=ball, box_position=box, estimates=est, plans=plans,
+                          true_release=truth, peak_torque=np.zeros(2), replan=True)
+    fig = draw_online_catch(r, r)
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert labels[0] == "w [m]" and "m/s" in labels[1] and "mrad" in labels[2]
+    assert all("[" not in a.get_title().replace("[m]", "") for a in fig.axes)
+    # the error panels draw the 2-sigma band and mark the used plan's switch
+    assert fig.axes[1].collections and any(abs(line.get_xdata()[0] + 0.3) < 1e-12 for line in fig.axes[1].lines
+                                           if len(line.get_xdata()) == 2)

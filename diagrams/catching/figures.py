@@ -365,9 +365,13 @@ def draw_online_catch(offline, online):
     a.set_xlabel("u [m]")
     a.set_ylabel("w [m]")
     a.set_aspect("equal")
+    # the workspace: a missed ball falls on (there is no floor in the model)
+    top = float(np.max(online.ball_position[:, 1])) + 0.15
+    a.set_xlim(float(np.min(online.ball_position[:, 0])) - 0.1, 1.0)
+    a.set_ylim(-0.3, top)
     a.grid(alpha=0.3)
     a.legend(fontsize=7, loc="lower left")
-    a.set_title("plane of flight", fontsize=9)
+    a.set_title("plane of flight (catcher base at the origin)", fontsize=9)
     if online.estimates:
         t = np.array([e[0] for e in online.estimates])
         E = np.array([e[1] for e in online.estimates])
