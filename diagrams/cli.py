@@ -228,15 +228,20 @@ def _catch_online_table(s: CatchOnlineTableScenario, out: Path, opts) -> None:
             arrays[f"row{k}_{route}_success"] = np.array([x["success"] for x in res])
             arrays[f"row{k}_{route}_wall_time"] = np.array([x["wall_time"] for x in res])
         arrays[f"row{k}_online_solve_times"] = np.array([t for x in row["online"]["results"] for t in x["solve_times"]])
+        arrays[f"row{k}_online_solve_times_used"] = np.array([t for x in row["online"]["results"]
+                                                              for t in x["solve_times_used"]])
         arrays[f"row{k}_sigma"] = np.array(row["sigma"])
     np.savez(out / "online_table.npz", **arrays)
     print(table["markdown"])
     solve = np.concatenate([arrays[f"row{k}_online_solve_times"] for k in range(len(table["rows"]))])
+    used = np.concatenate([arrays[f"row{k}_online_solve_times_used"] for k in range(len(table["rows"]))])
     wall_on = np.concatenate([arrays[f"row{k}_online_wall_time"] for k in range(len(table["rows"]))])
     wall_off = np.concatenate([arrays[f"row{k}_offline_wall_time"] for k in range(len(table["rows"]))])
     if solve.size:
         print(f"re-plan solve times: median {1e3 * np.median(solve):.0f} ms, 90 % {1e3 * np.quantile(solve, 0.9):.0f} ms, "
-              f"max {1e3 * solve.max():.0f} ms ({solve.size} plans); simulated trial: online median "
+              f"max {1e3 * solve.max():.0f} ms ({solve.size} plans); of the plans used: median "
+              f"{1e3 * np.median(used) if used.size else float('nan'):.0f} ms, 90 % "
+              f"{1e3 * np.quantile(used, 0.9) if used.size else float('nan'):.0f} ms ({used.size}); simulated trial: online median "
               f"{np.median(wall_on):.1f} s, offline median {np.median(wall_off):.1f} s")
     print(f"{sum(r['online']['trials'] for r in table['rows'])} online and "
           f"{sum(r['offline']['trials'] for r in table['rows'][::len(s.sigmas)])} offline trials in {wall / 60:.1f} min "

@@ -292,7 +292,8 @@ def _online_batch(args) -> list:
         r = run_online_catch(throw=throw, camera=camera, replan=replan, seed=int(s), budget=budget)
         out.append(dict(seed=int(s), success=bool(r.success), reason=r.reason, plans=len(r.plans),
                         plans_ok=sum(p["success"] for p in r.plans),
-                        solve_times=[float(p["solve_time"]) for p in r.plans], throw=r.throw,
+                        solve_times=[float(p["solve_time"]) for p in r.plans],
+                        solve_times_used=[float(p["solve_time"]) for p in r.plans if p["success"]], throw=r.throw,
                         true_release=r.true_release, wall_time=float(r.wall_time)))
     return out
 
