@@ -9,6 +9,9 @@
 4. Real-time factor of the throw-and-catch diagram (two plants, ball contact at 1e-4 s steps,
    1 kHz PD; simulation only, plan made beforehand; target >= 1x), and the planning time
    (calibration throw + P1-P4).
+5. Online catching (``diagrams.catching.online``): one trial with camera, estimator and in-flight
+   re-planning against one on the offline plan (same human-like throw; target <= 2x), and the
+   solve times of the re-plans used (target <= 50 ms).
 
 Each timing is the median of ``--repeat`` runs. Run: ``python benchmarks/catching.py [--quick]``.
 """
@@ -65,6 +68,16 @@ def main():
     t_plan = time.perf_counter() - t0
     tc = run_throw_and_catch(plan=tc_plan)
 
+    from diagrams.catching.online import ThrowSpread, nominal_plan, run_online_catch
+
+    nominal_plan()   # cached per process, as in the Monte Carlo workers
+    online = {}
+    for replan in (False, True):
+        t0 = time.perf_counter()
+        r = run_online_catch(throw=ThrowSpread(), replan=replan, seed=1)
+        online[replan] = (time.perf_counter() - t0, r)
+    used = [p["solve_time"] for p in online[True][1].plans if p["success"]]
+
     print(f"machine: {platform.machine()}, Python {platform.python_version()}, one process")
     print("| benchmark | figure | target |")
     print("|---|---|---|")
@@ -77,6 +90,11 @@ def main():
     print(f"| throw-and-catch diagram, {tc_plan.t_end - tc_plan.t_start:.2f} s simulated (success {tc.success}) | "
           f"{tc.real_time_factor:.2f}x real time | >= 1x |")
     print(f"| throw-and-catch planning (calibration throw, P1, P2, P3, P4) | {t_plan:.1f} s | - |")
+    print(f"| online catching trial (camera + estimator + re-planning, human-like throw seed 1, caught "
+          f"{online[True][1].success}) / offline trial | {online[True][0]:.1f} s / {online[False][0]:.1f} s "
+          f"({online[True][0] / online[False][0]:.2f}x) | <= 2x |")
+    print(f"| warm re-plans used in that trial (P3 + closed-form P2/P4) | "
+          f"{', '.join(f'{1e3 * t:.0f}' for t in used)} ms | <= 50 ms |")
 
 
 if __name__ == "__main__":
