@@ -440,7 +440,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for cmd in COMMANDS:
         defaults = cmd.scenario()
-        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help, formatter_class=fmt)
+        p = sub.add_parser(cmd.name, help=cmd.help.replace("%", "%%"), description=cmd.help, formatter_class=fmt)
         p.add_argument("--out", required=True, help="output folder (created if needed)")
         p.add_argument("--scenario", metavar="FILE", default=None,
                        help="YAML scenario file (see diagrams/scenarios/); fields it sets replace the defaults")

@@ -100,3 +100,12 @@ def test_help_shows_defaults_and_units():
     out = subprocess.run([sys.executable, "-m", "diagrams", "scenario", "dribble-1dof", "--set", "ball.K_H=300"],
                          capture_output=True, text=True, check=True).stdout
     assert "K_H: 300.0" in out
+
+
+@pytest.mark.parametrize("cmd", COMMANDS, ids=[c.name for c in COMMANDS])
+def test_every_command_help_renders(cmd, capsys):
+    with pytest.raises(SystemExit) as ex:
+        main([cmd.name, "--help"])
+    assert ex.value.code == 0
+    out = capsys.readouterr().out
+    assert "--out" in out and "--set" in out
