@@ -3,7 +3,8 @@
 1. Controller evaluation time per 1 ms tick on the 5-DoF arm with nonlinear (FSJ/BAVS) springs:
    ESP and ESP+ with both derivative routes ("autodiff", "stencil") and Tomei's motor PD.
 2. Real-time factor of the full closed loop (arm + controller at 1 kHz, impact experiment,
-   medium stiffness), same controllers; ratios to Tomei PD.
+   medium stiffness), same controllers; ratios to Tomei PD; the bare arm; and the skeleton of the
+   closed loop (``benchmarks/skeletons.py``), the ceiling of the design in pydrake.
 
 Run: ``python benchmarks/esp.py [--quick]``.
 """
@@ -53,11 +54,44 @@ def main():
     per_tick["Tomei PD"] = (time.perf_counter() - t0) / n_eval
 
     dur = 0.5 if args.quick else 1.5
-    rtf = {}
+    rtf, steps = {}, {}
     for c in ("esp", "esp+", "tomei"):
         t0 = time.perf_counter()
-        X.run_impact_experiment(controller=c, stiffness="medium", duration=dur)
+        res = X.run_impact_experiment(controller=c, stiffness="medium", duration=dur)
         rtf[c] = dur / (time.perf_counter() - t0)
+        steps[c] = res.metadata["integrator_steps"]
+
+    # the bare plant: the elastic arm (real transmission) held by its static motor torque g(q0),
+    # hit by the same impact, same integrator; and the skeleton of the closed loop (Python
+    # callbacks that do nothing; its joint torque holds the links), taken at the project's steps
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+    from skeletons import ceiling_rtf, esp_closed_loop_skeleton, run
+
+    from systems.common.simulation import make_simulator
+
+    params = hasy_arm_params("medium")
+    b = DiagramBuilder()
+    bare = ElasticJointArm(params, builder=b)
+    th0 = bare.static_equilibrium_motor_positions(q_d)
+    g0 = bare.link_dynamics_terms(bare.plant.CreateDefaultContext(), q_d, np.zeros(5))[2]
+    src = b.AddSystem(ConstantVectorSource(g0))
+    b.Connect(src.get_output_port(), bare.ports["motor_torque"])
+    pulse, _ = X._impact_pulse(X.ImpactParams(), q_d)(bare)
+    b.AddSystem(pulse)
+    b.Connect(pulse.get_output_port(), bare.ports["external_spatial_force"])
+    rtf_bare, steps_bare, _ = run(b.Build(), lambda d: make_simulator(d, accuracy=1e-6, max_step_size=1e-3), dur,
+                                  prepare=lambda sim: bare.set_state(sim.get_mutable_context(), q_d, np.zeros(5), th0,
+                                                                     np.zeros(5)))
+    d_sk, plant, inst = esp_closed_loop_skeleton(params, q_d, holding_torque=g0)
+
+    def hold(sim):
+        pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+        plant.SetPositions(pc, inst, q_d)
+
+    rtf_sk, steps_sk, per_step_sk = run(d_sk, lambda d: make_simulator(d, accuracy=1e-6, max_step_size=1e-3), dur,
+                                        prepare=hold)
+    ceiling = ceiling_rtf(dur, steps["esp+"], per_step_sk)
 
     print(f"machine: {platform.machine()}, Python {platform.python_version()}, one process")
     print("| benchmark | figure | target |")
@@ -66,7 +100,13 @@ def main():
     for k, v in per_tick.items():
         print(f"| controller evaluation per 1 ms tick, {k} | {v * 1e6:.0f} us ({v / base:.0f}x Tomei PD) | <= 200 us |")
     for c, v in rtf.items():
-        print(f"| closed loop (arm + {c}, 1 kHz, impact experiment) | {v:.2f}x real time ({v / rtf['tomei']:.2f} of Tomei's) | >= 2x |")
+        print(f"| closed loop (arm + {c}, 1 kHz, impact experiment) | {v:.2f}x real time ({v / rtf['tomei']:.2f} of "
+              f"Tomei's, {steps[c]} steps) | >= 2x |")
+    print(f"| bare elastic arm (real transmission, constant motor torque, impact pulse) | {rtf_bare:.2f}x real time "
+          f"({steps_bare} steps) | - |")
+    print(f"| skeleton of the closed loop (same ports, rates, loggers; Python callbacks do nothing), at the ESP+ "
+          f"loop's {steps['esp+']} steps | {ceiling:.2f}x real time ({rtf_sk:.1f}x over its own {steps_sk} steps) | "
+          "ceiling |")
     print("(closed loops use the stencil route, as the experiments do)")
 
 

@@ -165,6 +165,7 @@ def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_per
     th0 = arm.static_equilibrium_motor_positions(q0)
     arm.set_state(ctx, q0, trajectory.derivatives(0.0)[1], th0, trajectory.derivatives(0.0)[1])
     sim.AdvanceTo(duration)
+    meta["integrator_steps"] = int(sim.get_num_steps_taken())
     n = arm.params.n
     L = {k: v.FindLog(ctx) for k, v in logs.items()}
     t = L["link_state"].sample_times()
