@@ -5,6 +5,9 @@
    observer, dribbling and impedance controllers, 1 ms logging; target >= 1x on one core) and,
    with the same integrator settings, of the bare arm (``ElasticJointArm`` holding its static
    equilibrium with constant motor torques), and their ratio.
+   The skeleton of the full diagram (``benchmarks/skeletons.py``: every Python system replaced by
+   one with the same ports, states and rates whose callbacks do nothing), at the full diagram's
+   integrator step count: the ceiling of the design in pydrake.
 2. The planar diagram (Fig. 32, hand as ideal source).
 3. Cost per 1 ms tick of each discrete/evaluated component (sensor derivative, acceleration
    observer, wrench estimator, ball observer, dribbling controller, impedance controller),
@@ -48,6 +51,52 @@ def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
     return duration / (time.perf_counter() - t0)
 
 
+def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4) -> float:
+    """The full diagram's skeleton (``benchmarks/skeletons.py``) at the project's step count."""
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import EventStatus
+    from skeletons import ceiling_rtf, skeleton_of
+
+    import diagrams.dribbling.arm as D
+    from systems.common.models import add_model
+    from systems.common.simulation import make_simulator
+    from systems.elastic.arm import _arm_joints
+
+    captured = {}
+    orig = D.make_simulator
+
+    def grab(diagram, **kw):
+        sim = orig(diagram, **kw)
+        captured["sim"], captured["diagram"] = sim, diagram
+        return sim
+
+    D.make_simulator = grab
+    try:
+        D.simulate_dribbling_arm(duration=0.002)
+    finally:
+        D.make_simulator = orig
+
+    def cpp(b):   # the plant and scene graph as ElasticJointArm makes them
+        plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
+        inst = add_model(plant, "lwr3_7dof.urdf")[0]
+        if plant.num_actuators() == 0:
+            for j in _arm_joints(plant, inst):
+                plant.AddJointActuator(f"{j.name()}_actuator", j)
+        plant.Finalize()
+        return {"plant": plant, "scene_graph": sg}
+
+    d, parts = skeleton_of(captured["diagram"], captured["sim"].get_context(), cpp)
+    sim = make_simulator(d, accuracy=accuracy, max_step_size=1e-3)
+    plant = parts["plant"]
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), np.array(D.NOMINAL_POSTURE))
+    sim.set_monitor(lambda c: EventStatus.Succeeded())   # the project's run has its lost-ball monitor
+    sim.Initialize()
+    t0 = time.perf_counter()
+    sim.AdvanceTo(duration)
+    wall = time.perf_counter() - t0
+    return ceiling_rtf(duration, project_steps, wall / max(sim.get_num_steps_taken(), 1))
+
+
 def tick_costs(n: int = 300) -> dict:
     """Median cost [us] per call of each component's 1 kHz work on a context of the full diagram."""
     import diagrams.dribbling.arm as D
@@ -81,9 +130,10 @@ def tick_costs(n: int = 300) -> dict:
             t0 = time.perf_counter()
             if kind == "derivatives":
                 sys_.EvalTimeDerivatives(ctx)
-            elif kind == "output":
-                sys_.GetOutputPort("contact_wrench_EE").Eval(ctx)
-                sys_.GetOutputPort("tau_ext_estimate").Eval(ctx)
+            elif kind == "output":   # its outputs share one cached estimate: time the estimate itself
+                x = sys_.GetInputPort("link_state").Eval(ctx)
+                sys_.estimate(sys_.GetInputPort("wrench_S").Eval(ctx), x[:7], x[7:],
+                              sys_.GetInputPort("joint_acceleration").Eval(ctx))
             else:
                 sys_.EvalUniquePeriodicDiscreteUpdate(ctx)
             times.append(time.perf_counter() - t0)
@@ -101,12 +151,15 @@ def main():
     r = simulate_dribbling_arm(duration=T)
     rtf_full = r.meta["simulated"] / r.wall_time
     rtf_bare = bare_arm_rtf(T)
+    rtf_skel = arm_skeleton_rtf(T, r.meta["steps"])
     p = simulate_dribbling_planar(duration=4 * T)
     rtf_planar = p.meta["simulated"] / p.wall_time
     costs = tick_costs(100 if args.quick else 300)
     print(f"full 6-DoF dribbling diagram: {rtf_full:.2f}x real time ({r.meta['steps']} steps for "
           f"{r.meta['simulated']:.1f} s; target >= 1x)")
     print(f"bare elastic LWR, same integrator: {rtf_bare:.2f}x real time; full / bare = {rtf_full / rtf_bare:.3f}")
+    print(f"skeleton of the full diagram (same ports, rates, loggers; Python callbacks do nothing), at its "
+          f"{r.meta['steps']} steps: {rtf_skel:.2f}x real time (the ceiling of the design)")
     print(f"planar diagram (Fig. 32, ideal hand): {rtf_planar:.2f}x real time")
     print("cost per 1 ms tick [us]: " + ", ".join(f"{k} {v:.0f}" for k, v in costs.items())
           + f"; sum {sum(costs.values()):.0f} us")

@@ -18,6 +18,7 @@ import time
 import numpy as np
 from pydrake.systems.framework import (
     DiagramBuilder,
+    InputPortIndex,
     LeafSystem,
     PublishEvent,
     WitnessFunctionDirection,
@@ -176,3 +177,81 @@ def esp_closed_loop_skeleton(arm_params, q0, log_period: float = 1e-3, holding_t
                  tr.GetOutputPort("y0"), des.get_output_port()):
         LogVectorOutput(port, b, log_period)
     return b.Build(), plant, inst
+
+
+class GenericSkeleton(LeafSystem):
+    """The skeleton of a Python LeafSystem ``real``, built from its ports and its ``context`` (in a
+    context of the real diagram): the same input and output ports (vector sizes, abstract values),
+    direct feedthrough, continuous state size, discrete groups and unique periodic discrete update;
+    derivatives zero, vector outputs zero, abstract outputs the real system's present value."""
+
+    def __init__(self, real, context):
+        super().__init__()
+        from pydrake.systems.framework import PortDataType
+
+        self.set_name(real.get_name())
+        self._inputs = []
+        for i in range(real.num_input_ports()):
+            p = real.get_input_port(i)
+            if p.get_data_type() == PortDataType.kVectorValued:
+                self._inputs.append(self.DeclareVectorInputPort(p.get_name(), p.size()))
+            else:
+                self._inputs.append(self.DeclareAbstractInputPort(p.get_name(), p.Allocate()))
+        for j in range(real.num_output_ports()):
+            p = real.get_output_port(j)
+            # the same direct feedthrough as the real system (else the skeleton has algebraic loops)
+            deps = {self.all_state_ticket(), self.time_ticket()}
+            deps |= {self.input_port_ticket(InputPortIndex(i)) for i in range(real.num_input_ports())
+                     if real.HasDirectFeedthrough(i, j)}
+            if p.get_data_type() == PortDataType.kVectorValued:
+                value = np.zeros(p.size())
+                self.DeclareVectorOutputPort(p.get_name(), p.size(), lambda c, o, v=value: o.SetFromVector(v),
+                                             prerequisites_of_calc=deps)
+            else:   # the real system's present value (a valid body index, say), held constant
+                model = p.EvalAbstract(context).Clone()
+                self.DeclareAbstractOutputPort(p.get_name(), model.Clone, lambda c, o, m=model: o.SetFrom(m),
+                                               prerequisites_of_calc=deps)
+        n = context.num_continuous_states()
+        if n:
+            self.DeclareContinuousState(n)
+        self._zero = np.zeros(n)
+        for g in range(context.num_discrete_state_groups()):
+            self.DeclareDiscreteState(context.get_discrete_state(g).size())
+        event = real.GetUniquePeriodicDiscreteUpdateAttribute()
+        if event is not None:
+            self.DeclarePeriodicDiscreteUpdateEvent(event.period_sec(), event.offset_sec(), self._update)
+
+    def _read(self, context):
+        for port in self._inputs:
+            if port.HasValue(context):
+                port.Eval(context)
+
+    def _update(self, context, discrete_state):
+        self._read(context)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        self._read(context)
+        derivatives.get_mutable_vector().SetFromVector(self._zero)
+
+
+def skeleton_of(diagram, root_context, cpp_systems, log_period: float = 1e-3):
+    """The skeleton of a built flat ``diagram``: every Python LeafSystem replaced by its
+    ``GenericSkeleton``, the C++ systems by those ``cpp_systems(builder)`` adds anew (a dict
+    name -> system, built the same way so their ports match by index; connections among them are
+    theirs), loggers re-added with ``log_period``, every connection of ``diagram`` repeated."""
+    from pydrake.systems.primitives import VectorLogSink
+
+    b = DiagramBuilder()
+    cpp = cpp_systems(b)
+    new = {}
+    for s in diagram.GetSystems():
+        if s.get_name() in cpp:
+            new[s] = cpp[s.get_name()]
+        elif not isinstance(s, VectorLogSink):
+            new[s] = b.AddSystem(GenericSkeleton(s, s.GetMyContextFromRoot(root_context)))
+    for (in_sys, in_idx), (out_sys, out_idx) in diagram.connection_map().items():
+        if isinstance(in_sys, VectorLogSink):
+            LogVectorOutput(new[out_sys].get_output_port(int(out_idx)), b, log_period)
+        elif not (in_sys.get_name() in cpp and out_sys.get_name() in cpp):
+            b.Connect(new[out_sys].get_output_port(int(out_idx)), new[in_sys].get_input_port(int(in_idx)))
+    return b.Build(), cpp
