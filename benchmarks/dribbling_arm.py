@@ -51,16 +51,10 @@ def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
     return duration / (time.perf_counter() - t0)
 
 
-def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4) -> float:
-    """The full diagram's skeleton (``benchmarks/skeletons.py``) at the project's step count."""
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.systems.framework import EventStatus
-    from skeletons import ceiling_rtf, skeleton_of
-
+def captured_arm_diagram(duration: float) -> dict:
+    """The full diagram as ``simulate_dribbling_arm`` builds it, after ``duration`` simulated:
+    {"diagram", "sim"} (the runner's own code, its simulator factory intercepted)."""
     import diagrams.dribbling.arm as D
-    from systems.common.models import add_model
-    from systems.common.simulation import make_simulator
-    from systems.elastic.arm import _arm_joints
 
     captured = {}
     orig = D.make_simulator
@@ -72,9 +66,24 @@ def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4
 
     D.make_simulator = grab
     try:
-        D.simulate_dribbling_arm(duration=0.002)
+        D.simulate_dribbling_arm(duration=duration)
     finally:
         D.make_simulator = orig
+    return captured
+
+
+def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4) -> float:
+    """The full diagram's skeleton (``benchmarks/skeletons.py``) at the project's step count."""
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import EventStatus
+    from skeletons import ceiling_rtf, skeleton_of
+
+    import diagrams.dribbling.arm as D
+    from systems.common.models import add_model
+    from systems.common.simulation import make_simulator
+    from systems.elastic.arm import _arm_joints
+
+    captured = captured_arm_diagram(0.002)
 
     def cpp(b):   # the plant and scene graph as ElasticJointArm makes them
         plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
@@ -99,24 +108,10 @@ def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4
 
 def tick_costs(n: int = 300) -> dict:
     """Median cost [us] per call of each component's 1 kHz work on a context of the full diagram."""
-    import diagrams.dribbling.arm as D
     from diagrams.dribbling.arm import simulate_dribbling_arm  # noqa: F401  (imports warm)
 
     out = {}
-    # build the diagram through the runner's own code by a very short simulation, keeping it
-    captured = {}
-    orig = D.make_simulator
-
-    def grab(diagram, **kw):
-        sim = orig(diagram, **kw)
-        captured["sim"], captured["diagram"] = sim, diagram
-        return sim
-
-    D.make_simulator = grab
-    try:
-        D.simulate_dribbling_arm(duration=0.05)
-    finally:
-        D.make_simulator = orig
+    captured = captured_arm_diagram(0.05)
     diagram, root = captured["diagram"], captured["sim"].get_mutable_context()
     names = {"wrist_ft_sensor": "derivatives", "acceleration_observer": "update", "wrench_estimator": "output",
              "ball_observer": "update", "dribbling_controller": "update", "impedance_controller": "update"}
