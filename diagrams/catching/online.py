@@ -39,7 +39,7 @@ from diagrams.catching.throw_and_catch import (
     plan_throw_and_catch,
 )
 from systems.catching.camera import BallCamera, CameraParams
-from systems.catching.estimator import BallisticEstimator
+from systems.catching.estimator import BallisticEstimator, release_from_theta
 from systems.catching.online_planner import OnlineCatchPlanner, nominal_path
 from systems.catching.phases import REST_POSITION
 from systems.catching.robot import TABLE_I, CatchingRobot
@@ -122,9 +122,8 @@ def nominal_plan(contact: BallContact = BallContact()) -> ThrowCatchPlan:
 def release_in_convention(p, v, t_p: float, t_ref: float, g: float = TABLE_I["g"]) -> np.ndarray:
     """[u_r, w_r, nu_r, alpha_r, t_r = t_ref] of the ballistic flight through (p, v) at t_p ((u, w))."""
     dt = t_ref - t_p
-    u, w = p[0] + v[0] * dt, p[1] + v[1] * dt - 0.5 * g * dt * dt
-    vu, vw = v[0], v[1] - g * dt
-    return np.array([u, w, np.hypot(vu, vw), np.arctan2(vw, vu), t_ref])
+    theta = (p[0] + v[0] * dt, v[0], p[1] + v[1] * dt - 0.5 * g * dt * dt, v[1] - g * dt)
+    return release_from_theta(theta, t_ref)
 
 
 def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams = CameraParams(),

@@ -129,9 +129,7 @@ def _read(schema, text: str, default, what: str):
 def _build(schema, value, what: str):
     try:
         return from_twin(value, schema)
-    except ValueError as e:
-        raise ScenarioError(f"{what}: {e}") from None
-    except TypeError as e:
+    except (ValueError, TypeError) as e:
         raise ScenarioError(f"{what}: {e}") from None
 
 

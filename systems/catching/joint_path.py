@@ -129,7 +129,7 @@ def trajectory_segment(traj: PiecewisePolynomial, t0: float) -> Segment:
     return Segment(float(t0), float(t0 + traj.end_time() - traj.start_time()), "trajectory", traj)
 
 
-def check_motion(robot: CatchingRobot, settings: CatchSettings, t, q, qd, qdd, *, gamma_min=None,
+def check_motion(robot: CatchingRobot, settings: CatchSettings, q, qd, qdd, *, gamma_min=None,
                  q3: float = 0.0) -> list:
     """The limits of (43) violated by the sampled motion (names with the excess); [] if none."""
     tau = robot.inverse_dynamics(q, qd, qdd)
@@ -157,4 +157,4 @@ def corrected_segment(robot: CatchingRobot, settings: CatchSettings, base, t0: f
     seg = Segment(float(t0), float(t1), "corrected", (base, float(shift), c))
     ts = np.linspace(t0, t1, int(samples))
     q, qd, qdd = (np.stack(a, axis=1) for a in zip(*(seg.state(t) for t in ts)))
-    return seg, check_motion(robot, settings, ts, q, qd, qdd, gamma_min=gamma_min, q3=q3)
+    return seg, check_motion(robot, settings, q, qd, qdd, gamma_min=gamma_min, q3=q3)

@@ -52,13 +52,10 @@ def nominal_path(p2, p3: PlanResult, p4) -> JointPath:
     """The offline plan as a ``JointPath``: P2 (its DirectCollocation trajectory) ending at t = 0,
     P3 on [0, t_f], P4 after it (``PhaseResult``s of ``systems.catching.phases``)."""
     def phase(res, t0):
-        traj = res.state_trajectory
-        q = PiecewisePolynomial.CubicHermite(np.linspace(traj.start_time(), traj.end_time(), 41),
-                                             np.hstack([traj.value(t)[:2] for t in
-                                                        np.linspace(traj.start_time(), traj.end_time(), 41)]),
-                                             np.hstack([traj.value(t)[2:] for t in
-                                                        np.linspace(traj.start_time(), traj.end_time(), 41)]))
-        return trajectory_segment(q, t0)
+        traj = res.state_trajectory   # cubic in [q; qdot]: resampled as a Hermite spline of q
+        knots = np.linspace(traj.start_time(), traj.end_time(), 41)
+        X = np.hstack([traj.value(t) for t in knots])
+        return trajectory_segment(PiecewisePolynomial.CubicHermite(knots, X[:2], X[2:]), t0)
 
     return JointPath((phase(p2, -p2.duration), p3_segment(p3), phase(p4, p3.t_f)))
 

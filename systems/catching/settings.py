@@ -92,8 +92,6 @@ class CatchSettings:
                              f"gamma bound {self.lower[5]!r}")
         require_int("CatchSettings.N", self.N, 3)
         require_int("CatchSettings.max_iterations", self.max_iterations, 1)
-        if isinstance(self.max_iterations, bool):
-            raise ValueError(f"CatchSettings.max_iterations = {self.max_iterations!r} must be an integer")
         require_range("CatchSettings.tolerance", self.tolerance, 0.0, 1.0, lo_open=True, hi_open=True)
         if self.solver not in SOLVERS:
             raise ValueError(f"CatchSettings.solver = {self.solver!r} is not one of {SOLVERS}")
