@@ -10,4 +10,5 @@ Modules:
     baselines  -- Tomei motor PD, PD+, feedback-linearisation FSF (24)-(28)
     gains      -- 1-DoF gain analysis ESP vs. feedback linearisation (18)-(28), Figs. 5-6
     trajectory -- C^4 desired trajectories with analytic derivatives (Assumption 3)
+    hand_stiffness -- closed-loop Cartesian stiffness of ESP/ESP+ at a hand point (K_eff)
 """

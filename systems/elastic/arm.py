@@ -136,13 +136,23 @@ class ArmParams:
         return _vec(fname, val, self.n)
 
 
-def hasy_arm_params(stiffness: str = "medium", **overrides) -> ArmParams:
+def hasy_springs(sigma_deg: float, n: int = 5) -> tuple:
+    """The HASy-like springs at stiffness setting ``sigma_deg`` in [0, 10] deg: FSJ
+    characteristics on joints 1 ... n-1 and the BAVS forearm spring on joint n (Fig. 1)."""
+    if n < 1:
+        raise ValueError(f"n = {n!r} must be >= 1")
+    return tuple(floating_spring_joint(sigma_deg) for _ in range(n - 1)) + (bavs_joint(sigma_deg),)
+
+
+def hasy_arm_params(stiffness: str = "medium", *, sigma_deg: float | None = None, **overrides) -> ArmParams:
     """Parameters of the 5-DoF HASy-like arm: FSJ springs on joints 1-4 and a BAVS spring on
-    joint 5 at the stiffness setting "soft" (sigma = 0), "medium" (5 deg) or "stiff" (10 deg)."""
-    if stiffness not in STIFFNESS_SETTINGS:
-        raise ValueError(f"stiffness = {stiffness!r} is not one of {tuple(STIFFNESS_SETTINGS)}")
-    sigma = STIFFNESS_SETTINGS[stiffness]
-    springs = tuple(floating_spring_joint(sigma) for _ in range(4)) + (bavs_joint(sigma),)
+    joint 5 at the stiffness setting "soft" (sigma = 0), "medium" (5 deg) or "stiff" (10 deg),
+    or at any ``sigma_deg`` in [0, 10] deg (which then replaces ``stiffness``)."""
+    if sigma_deg is None:
+        if stiffness not in STIFFNESS_SETTINGS:
+            raise ValueError(f"stiffness = {stiffness!r} is not one of {tuple(STIFFNESS_SETTINGS)}")
+        sigma_deg = STIFFNESS_SETTINGS[stiffness]
+    springs = hasy_springs(sigma_deg)
     kw = dict(springs=springs, B=HASY_MOTOR_INERTIA, torque_limits=HASY_TORQUE_LIMITS)
     kw.update(overrides)
     return ArmParams(**kw)

@@ -1,0 +1,100 @@
+"""effective_hand_stiffness: the static closed-loop stiffness of ESP+ at the hand, checked
+against a static push on the simulated arm (issue 10, item 3)."""
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
+
+from systems.common.simulation import make_simulator
+from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs
+from systems.elastic.esp import PAPER_K_P, EspController
+from systems.elastic.hand_stiffness import HAND_TIP_H, HandStiffnessModel, effective_hand_stiffness
+from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource
+
+Q = np.array([0.0, 0.5, 0.0, 1.2, 0.0])
+
+
+def _static_push(sigma_deg, force_W, *, know_external_torque=True, duration=5.0):
+    """Displacement of the hand tip when ESP+ holds Q and a constant force pushes the tip."""
+    params = hasy_arm_params(sigma_deg=sigma_deg)
+    b = DiagramBuilder()
+    arm = ElasticJointArm(params, builder=b)
+    plant = arm.plant
+    ctrl = b.AddSystem(EspController(arm, "esp+", K_P=np.array(PAPER_K_P), derivatives="stencil",
+                                     external_torque_input=know_external_torque))
+    src = b.AddSystem(DesiredTrajectorySource(ConstantTrajectory(Q)))
+    b.Connect(src.get_output_port(), ctrl.GetInputPort("desired_trajectory"))
+    b.Connect(arm.ports["link_state"], ctrl.GetInputPort("link_state"))
+    b.Connect(arm.ports["motor_state"], ctrl.GetInputPort("motor_state"))
+    b.Connect(ctrl.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
+    hand = plant.GetBodyByName("hand")
+    f = ExternallyAppliedSpatialForce()
+    f.body_index = hand.index()
+    f.p_BoBq_B = np.array(HAND_TIP_H)
+    f.F_Bq_W = SpatialForce(np.zeros(3), np.asarray(force_W, float))
+    push = b.AddSystem(ConstantValueSource(AbstractValue.Make([f])))
+    b.Connect(push.get_output_port(), arm.ports["external_spatial_force"])
+    model = HandStiffnessModel(params, PAPER_K_P)
+    before = model.at(Q, sigma_deg)
+    if know_external_torque:   # the torque the push exerts at Q (known to the controller)
+        ext = b.AddSystem(ConstantVectorSource(before.jacobian.T @ np.asarray(force_W, float)))
+        b.Connect(ext.get_output_port(), ctrl.GetInputPort("external_torque"))
+    sim = make_simulator(b.Build(), accuracy=1e-8, max_step_size=1e-3)
+    ctx = sim.get_mutable_context()
+    arm.set_state(ctx, Q, np.zeros(5), arm.static_equilibrium_motor_positions(Q), np.zeros(5))
+    sim.AdvanceTo(duration)
+    q_end = plant.GetPositions(plant.GetMyContextFromRoot(ctx))
+    v_end = plant.GetVelocities(plant.GetMyContextFromRoot(ctx))
+    assert np.max(np.abs(v_end)) < 1e-4, "the push did not come to rest"
+    return model.at(q_end, sigma_deg).point_W - before.point_W, before
+
+
+@pytest.mark.parametrize("sigma_deg", [0.0, 10.0])
+def test_static_push_gives_the_predicted_deflection(sigma_deg):
+    F = np.array([0.0, 0.0, 0.3])
+    dx, pred = _static_push(sigma_deg, F)
+    # the vertical push moves the tip by C_x F: vertically 1 / K_eff per newton, to 2 %
+    assert dx[2] == pytest.approx(F[2] / pred.K_eff, rel=0.02)
+    np.testing.assert_allclose(dx, pred.deflection(F), atol=0.02 * np.linalg.norm(pred.deflection(F)))
+
+
+def test_unknown_external_torque_softens_the_loop():
+    """With tau_ext = 0 assumed (footnote 13) the model's qddot = -M^-1 tau_ext shifts the
+    equilibrium: the same push deflects the hand more than the series stiffness predicts."""
+    F = np.array([0.0, 0.0, 0.3])
+    dx, pred = _static_push(0.0, F, know_external_torque=False)
+    assert dx[2] > 1.15 * F[2] / pred.K_eff
+
+
+def test_series_stiffness_closed_forms():
+    params = hasy_arm_params()
+    K_P = np.array(PAPER_K_P)
+    h = effective_hand_stiffness(params, Q, 0.0, K_P)
+    kappa0 = np.array([s.stiffness(0.0) for s in hasy_springs(0.0)])
+    np.testing.assert_allclose(h.spring_stiffness, kappa0)
+    np.testing.assert_allclose(h.C_joint, np.diag(1 / K_P + 1 / kappa0))
+    np.testing.assert_allclose(h.C_cartesian, h.jacobian @ h.C_joint @ h.jacobian.T)
+    assert float(h) == pytest.approx(1.0 / h.C_cartesian[2, 2])
+    # a much stiffer motor side leaves the springs alone: K_eff approaches the springs' value
+    stiff_motor = effective_hand_stiffness(params, Q, 0.0, 1e9)
+    springs_only = 1.0 / (h.jacobian @ np.diag(1 / kappa0) @ h.jacobian.T)[2, 2]
+    assert float(stiff_motor) == pytest.approx(springs_only, rel=1e-6)
+    # the stiffness grows with the setting sigma, and with load on the progressive springs
+    values = [float(effective_hand_stiffness(params, Q, s, K_P)) for s in (0.0, 2.5, 5.0, 10.0)]
+    assert np.all(np.diff(values) > 0)
+    assert float(effective_hand_stiffness(params, Q, 0.0, K_P, load_W=[0, 0, 20.0])) > values[0]
+    # None takes the ArmParams' own springs (medium = 5 deg)
+    assert float(effective_hand_stiffness(params, Q, None, K_P)) == pytest.approx(values[2])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(sigma_deg=-1.0), "sigma_deg"), (dict(sigma_deg=10.5), "sigma_deg"),
+    (dict(q=np.zeros(4)), "q = "), (dict(K_P=-1.0), "K_P"), (dict(load_W=[0, 1]), "load_W"),
+])
+def test_bad_input(kwargs, match):
+    args = dict(arm_params=hasy_arm_params(), q=Q, sigma_deg=0.0, K_P=PAPER_K_P) | kwargs
+    with pytest.raises(ValueError, match=match):
+        effective_hand_stiffness(**args)
