@@ -7,16 +7,23 @@ from pydrake.systems.primitives import ConstantVectorSource
 from systems.common.poses import pose_vector
 from systems.common.simulation import make_simulator
 from systems.dribbling.ball6d import Ball6D, Ball6DParams, cylindrical_coordinates
-from systems.dribbling.contact import ContactParams, FingerParams, ball_position_from_wrench, finger_stiffness
+from systems.dribbling.contact import (
+    ContactParams,
+    FingerParams,
+    PlateParams,
+    ball_position_from_wrench,
+    finger_stiffness,
+    plate_ball_position_from_wrench,
+)
 
 FAR = pose_vector([10.0, 10.0, 10.0], np.eye(3))
 # hand facing up (x_EE = +z_W), fingers along -x_W: a tray under the ball
 R_UP = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
 
 
-def build(pose=FAR, twist=np.zeros(6), contact=None):
+def build(pose=FAR, twist=np.zeros(6), contact=None, plate=None):
     b = DiagramBuilder()
-    ball = b.AddSystem(Ball6D(Ball6DParams(), contact))
+    ball = b.AddSystem(Ball6D(Ball6DParams(), contact, plate=plate))
     src = b.AddSystem(ConstantVectorSource(np.asarray(pose, float)))
     vel = b.AddSystem(ConstantVectorSource(np.asarray(twist, float)))
     b.Connect(src.get_output_port(), ball.GetInputPort("hand_pose"))
@@ -213,3 +220,49 @@ def test_contact_cache_follows_state_and_inputs():
     ball.GetInputPort("hand_spatial_velocity").FixValue(ctx, [0, 0, 0, 0.5, 0, 0])
     w_sliding = check()                                       # velocity alone changed: friction changes
     assert not np.allclose(w_static, w_sliding)
+
+
+def _apex_after_drop(ball, sim, start, surface_z, t_end=1.2):
+    ctx = ball_ctx(ball, sim)
+    ball.set_ball_state(ctx, start)
+    apex = -np.inf
+    for t in np.linspace(0.3, t_end, 901):
+        sim.AdvanceTo(t)
+        if t > 0.5:
+            apex = max(apex, ball.GetOutputPort("ball_state").Eval(ctx)[2])
+    return apex - surface_z
+
+
+def test_plate_bounce_equals_floor_bounce():
+    """A rigid plate facing up uses the ball's Hunt-Crossley law (7): a drop onto it from the
+    same height rebounds as from the floor (same law, same impact speed)."""
+    r = Ball6DParams().r_B
+    plate = PlateParams()
+    p_WE = np.array([0.0, 0.0, 0.4 - plate.delta_x])  # plate surface at z = 0.4
+    ball, sim = build(pose_vector(p_WE, R_UP), plate=plate)
+    on_plate = _apex_after_drop(ball, sim, [0.0, 0.05, 0.4 + r + 1.0], 0.4 + r)
+    ball_f, sim_f = build()
+    on_floor = _apex_after_drop(ball_f, sim_f, [0.0, 0.0, r + 1.0], r)
+    assert on_plate == pytest.approx(on_floor, rel=1e-4)
+    assert 0.6 < on_plate < 0.95
+
+
+def test_plate_wrench_recovers_the_ball_and_misses_off_the_disk():
+    """At rest on the plate (ddot = 0) the Hunt-Crossley compression is m g / K, and the
+    solidification (64) with that compression returns the ball centre exactly."""
+    plate = PlateParams()
+    r, m, g = Ball6DParams().r_B, Ball6DParams().m_B, Ball6DParams().g
+    p_WE = np.array([0.0, 0.0, 0.5])
+    ball, sim = build(pose_vector(p_WE, R_UP), plate=plate)
+    ctx = ball_ctx(ball, sim)
+    d = m * g / plate.contact.K
+    c_E = np.array([plate.delta_x + r - d, 0.04, -0.03])
+    ball.set_ball_state(ctx, p_WE + R_UP @ c_E)
+    w = ball.GetOutputPort("contact_wrench_EE").Eval(ctx)
+    assert w[0] == pytest.approx(-m * g, rel=1e-12)
+    assert np.allclose(plate_ball_position_from_wrench(w, plate, r), c_E, atol=1e-12)
+    off = np.array([plate.delta_x + r - d, plate.radius + 1e-3, 0.0])   # beyond the rim
+    ball.set_ball_state(ctx, p_WE + R_UP @ off)
+    assert ball.GetOutputPort("contact_flags").Eval(ctx)[1] == 0.0
+    with pytest.raises(ValueError, match="plate"):
+        Ball6D(plate=FingerParams())

@@ -21,10 +21,12 @@ from systems.common.validation import require_positive, require_range
 from systems.common.vec3 import cross
 from systems.dribbling.contact import (
     ContactParams,
+    PlateParams,
     finger_contact,
     finger_stiffness,
     hunt_crossley_force,
     lugre_tangential_force,
+    plate_contact,
 )
 
 
@@ -83,7 +85,8 @@ def quaternion_rate(xi, omega_W) -> np.ndarray:
 
 
 class Ball6D(LeafSystem):
-    """Free 6-DoF ball (4) with floor contact (6)-(12) and elastic-hand contact (13)-(17).
+    """Free 6-DoF ball (4) with floor contact (6)-(12) and elastic-hand contact (13)-(17), or
+    with a rigid plate hand (``plate=PlateParams()``, ``systems.dribbling.contact``).
 
     .. pydrake_system::
 
@@ -124,6 +127,9 @@ class Ball6D(LeafSystem):
     friction acts at its surface point, a distance d (the finger's deflection) away, so the
     moment d e_x x F_t is not transmitted to the hand (F_t is small in the cycle).
 
+    With ``plate`` the hand is the rigid disk of ``PlateParams`` in the plane x_EE = delta_x
+    (Hunt-Crossley normal force, the hand's LuGre friction); ``contact.finger`` is then unused.
+
     Contact onsets are not localised by witness functions: the forces are continuous in the
     state (Hunt-Crossley and the finger spring start at zero), so error control handles the
     kinks; set the simulator accuracy accordingly (``make_simulator``).
@@ -132,14 +138,16 @@ class Ball6D(LeafSystem):
     QUAT_STABILISATION = 10.0
 
     def __init__(self, params: Ball6DParams = Ball6DParams(), contact: ContactParams | None = None, *,
-                 hand_body_index=None, X_BodyEE=None):
+                 hand_body_index=None, X_BodyEE=None, plate: PlateParams | None = None):
         super().__init__()
         if not isinstance(params, Ball6DParams):
             raise ValueError(f"params must be a Ball6DParams, got {type(params).__name__}")
         contact = ContactParams() if contact is None else contact
         if not isinstance(contact, ContactParams):
             raise ValueError(f"contact must be a ContactParams, got {type(contact).__name__}")
-        self.params, self.contact = params, contact
+        if plate is not None and not isinstance(plate, PlateParams):
+            raise ValueError(f"plate = {plate!r} must be a PlateParams or None")
+        self.params, self.contact, self.plate = params, contact, plate
         self._m, self._r = params.m_B, params.r_B
         self._I = params.inertia
         self._gvec = np.array([0.0, 0.0, -params.g])
@@ -195,17 +203,23 @@ class Ball6D(LeafSystem):
         # Hand (13)-(17)
         p_WE, R_WE = pose_from_vector(hand_pose)
         p_EB = R_WE.T @ (pos - p_WE)
-        d, r_C, z_F = finger_contact(p_EB, cp.finger, r)
+        if self.plate is None:
+            d, r_C, z_F = finger_contact(p_EB, cp.finger, r)
+        else:
+            d, r_C = plate_contact(p_EB, self.plate, r)
         wrench = np.zeros(6)
         hand_force_W = np.zeros(3)
         p_C_W = p_WE + R_WE @ r_C
         if d > 0.0:
             n_W = R_WE[:, 0]
-            fn = float(finger_stiffness(z_F, cp.finger)) * d  # (14), (17)
             w_E, v_E = hand_velocity[:3], hand_velocity[3:]
+            v_hand_pt = v_E + cross(w_E, p_C_W - p_WE)
+            if self.plate is None:
+                fn = float(finger_stiffness(z_F, cp.finger)) * d  # (14), (17)
+            else:  # Hunt-Crossley (7) on the rigid plate, ddot = -n . (v_B - v_hand(r_C))
+                fn = float(hunt_crossley_force(d, -float(n_W @ (vel - v_hand_pt)), self.plate.contact))
             r_bp = -r * n_W
             v_ball_pt = vel + cross(omega, r_bp)
-            v_hand_pt = v_E + cross(w_E, p_C_W - p_WE)
             v_r = v_ball_pt - v_hand_pt
             v_r = v_r - (v_r @ n_W) * n_W
             f_t, sdot[1] = lugre_tangential_force(s_hand, v_r, fn, cp.hand_friction)

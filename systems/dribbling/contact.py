@@ -47,6 +47,14 @@ The printed (17), E I_y / (3 z_F^3), is 9 times smaller than the integral of (15
 (``beam_deflection_numeric`` integrates (15)-(16) independently; the test compares both).
 With E = 210000 N/mm^2, b = 30 mm, h = 1 mm (Sec. V-C), E I_y = 0.525 N m^2 and
 K = 197 N/m at z_F = 0.2 m, the hand stiffness range the 1-DoF analysis favours.
+
+Rigid plate hand (not in the paper; the hand of ``diagrams/dribbling/elastic_arm.py``, where
+the arm's joint springs are the only elasticity): a disk of radius ``radius`` in the plane
+x_EE = delta_x of {EE}, centred on the x_EE axis, with the ball touching it from the +x side
+as on the finger plane. Penetration d = delta_x + r_B - x_B^EE > 0 (ball centre within the
+disk's radius) gives the Hunt-Crossley normal force (7) of the ball's own compliance,
+K d + D d ddot with ddot = -n . (v_B - v_hand(r_C)), along +x_EE; the tangential force is the
+hand's LuGre law (8)-(11).
 """
 from __future__ import annotations
 
@@ -163,6 +171,29 @@ class FingerParams:
 
 
 @dataclass(frozen=True)
+class PlateParams:
+    """Rigid plate hand (module docstring): the ball's own Hunt-Crossley compliance is the
+    contact's only elasticity.
+
+    Attributes:
+        delta_x: plate surface x_EE = delta_x [m] (0.04 m: half the hand's thickness).
+        radius: disk radius [m] (0.12 m).
+        contact: Hunt-Crossley normal law (7) of the ball on the plate (default: the floor's,
+            the same ball on a rigid surface).
+    """
+
+    delta_x: float = 0.04
+    radius: float = 0.12
+    contact: HuntCrossleyParams = HuntCrossleyParams()
+
+    def __post_init__(self):
+        require_range("PlateParams.delta_x", self.delta_x, -1.0, 1.0)
+        require_positive("PlateParams.radius", self.radius)
+        if not isinstance(self.contact, HuntCrossleyParams):
+            raise ValueError(f"PlateParams.contact = {self.contact!r} must be a HuntCrossleyParams")
+
+
+@dataclass(frozen=True)
 class ContactParams:
     """All contact laws of the 6-DoF ball: floor (7)-(12) and hand (13)-(17).
 
@@ -272,9 +303,32 @@ def finger_contact(ball_center_EE, p: FingerParams, r_B: float):
     return d, np.array([p.delta_x, y, z]), z_F
 
 
-def solidification_contact_point(wrench_EE, p: FingerParams):
+def plate_contact(ball_center_EE, p: PlateParams, r_B: float):
+    """Geometry of the plate contact for a ball centre in {EE}: ``(d, r_C)`` with the
+    penetration d = delta_x + r_B - x_B (> 0 in contact; 0 off the disk or behind it) and the
+    contact point r_C = (delta_x, y_B, z_B) on the plate (in {EE})."""
+    x, y, z = ball_center_EE
+    d = p.delta_x + r_B - x
+    if d <= 0.0 or y * y + z * z > p.radius * p.radius or x <= p.delta_x - r_B:
+        d = 0.0
+    return d, np.array([p.delta_x, y, z])
+
+
+def plate_ball_position_from_wrench(wrench_EE, p: PlateParams, r_B: float):
+    """Ball centre in {EE} from the contact wrench on a plate hand: the contact point of the
+    solidification (64) on the plane x_EE = delta_x, then r_B - d along the normal with the
+    static Hunt-Crossley compression d = |F_n| / K (0.6 mm at 20 N). None without a contact point."""
+    r_C = solidification_contact_point(wrench_EE, p)
+    if r_C is None:
+        return None
+    F_n = abs(float(np.asarray(wrench_EE, float)[0]))
+    return r_C + np.array([r_B - F_n / p.contact.K, 0.0, 0.0])
+
+
+def solidification_contact_point(wrench_EE, p):
     """Contact point on the finger plane from a wrench (64): the line of action of the force
-    ``r_S(lambda) = (F x M) / |F|^2 + lambda F`` intersected with x_EE = delta_x.
+    ``r_S(lambda) = (F x M) / |F|^2 + lambda F`` intersected with x_EE = delta_x (``p``: the
+    ``FingerParams`` or ``PlateParams`` whose ``delta_x`` places the plane).
 
     ``wrench_EE`` = [F, M] (force first) acting on the hand, moment about the {EE} origin.
     Returns None when the force is zero or parallel to the plane.

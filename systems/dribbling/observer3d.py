@@ -18,9 +18,11 @@ from systems.dribbling.ball6d import Ball6DParams
 from systems.dribbling.contact import (
     FingerParams,
     HuntCrossleyParams,
+    PlateParams,
     ball_position_from_wrench,
     finger_stiffness,
     hunt_crossley_force,
+    plate_ball_position_from_wrench,
 )
 from systems.dribbling.observer1d import CONTACT, FLIGHT, OBSERVER_PERIOD, ObserverGains
 
@@ -137,6 +139,10 @@ class BallObserver3D(LeafSystem):
             v+ = v- - k / (1 + k) v_c with v_c the contact-point velocity (12). Without it the
             finger friction's spin, turned into horizontal velocity at each bounce, makes the
             horizontal prediction drift (measured: 0.05-0.08 m/s per bounce in the arm case).
+    Hand: ``finger`` is the ``FingerParams`` of the elastic hand (default) or a rigid
+    ``PlateParams`` (then (65) uses the plate's Hunt-Crossley compression,
+    ``contact.plate_ball_position_from_wrench``, and ``params.gains`` must be given).
+
     Output ports:
         ``ball_state_estimate`` (6): [x_B_hat, xdot_B_hat] in {W} (raw observer).
         ``ball_position_filtered`` (3), ``ball_velocity_filtered`` (3): post-filtered, {W}.
@@ -155,17 +161,24 @@ class BallObserver3D(LeafSystem):
         if not isinstance(ball, Ball6DParams):
             raise ValueError(f"ball must be a Ball6DParams, got {type(ball).__name__}")
         finger = FingerParams() if finger is None else finger
-        if not isinstance(finger, FingerParams):
-            raise ValueError(f"finger must be a FingerParams, got {type(finger).__name__}")
+        if not isinstance(finger, (FingerParams, PlateParams)):
+            raise ValueError(f"finger must be a FingerParams or PlateParams, got {type(finger).__name__}")
         params = BallObserver3DParams() if params is None else params
         if not isinstance(params, BallObserver3DParams):
             raise ValueError(f"params must be a BallObserver3DParams, got {type(params).__name__}")
         self.ball, self.finger, self.params = ball, finger, params
-        K_nom = float(finger_stiffness(finger.nominal_contact, finger))
+        if isinstance(finger, PlateParams):
+            if params.gains is None:
+                raise ValueError("a plate hand needs BallObserver3DParams.gains (designed for the stiffness "
+                                 "behind the plate, e.g. the arm's K_eff)")
+            self._ball_from_wrench = plate_ball_position_from_wrench
+        else:
+            self._ball_from_wrench = ball_position_from_wrench
         # default gains: designed for the 1-DoF model of the ball on the finger spring at its
         # nominal contact point (K_H := the finger stiffness (17) there)
         self.gains = params.gains or ObserverGains.design(
-            BallParams(m_B=ball.m_B, r_B=ball.r_B, g=ball.g, K_H=K_nom), tau_eq=params.tau_eq)
+            BallParams(m_B=ball.m_B, r_B=ball.r_B, g=ball.g,
+                       K_H=float(finger_stiffness(finger.nominal_contact, finger))), tau_eq=params.tau_eq)
         x0 = np.concatenate([np.asarray(initial_estimate[0], float), np.asarray(initial_estimate[1], float)])
         if x0.size != 6 or not np.all(np.isfinite(x0)):
             raise ValueError(f"initial_estimate = {initial_estimate!r} must be (position (3), velocity (3)), finite")
@@ -257,7 +270,7 @@ class BallObserver3D(LeafSystem):
         r_EB = None
         F2 = float(wrench[:3] @ wrench[:3])
         if F2 > self.params.contact_threshold ** 2:
-            r_EB = ball_position_from_wrench(wrench, self.finger, b.r_B)  # (64)-(65)
+            r_EB = self._ball_from_wrench(wrench, self.finger, b.r_B)  # (64)-(65)
         peak = context.get_discrete_state(self._peak).GetAtIndex(0)
         spin = context.get_discrete_state(self._spin).get_value()
         omega, on_floor = spin[:3].copy(), spin[3] > 0.5
