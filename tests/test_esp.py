@@ -169,12 +169,20 @@ def test_quasi_rigid_limit_is_pd_plus():
     assert diffs[2] < 0.05
 
 
-def test_eta_solver_refuses_unconverged():
+def test_eta_solver_falls_back_to_newton_and_refuses_unconverged():
+    """When the fixed point of (38) stops early, Newton finishes it: the same eta as the
+    fixed point run to convergence; a Newton that cannot converge raises, never returns."""
     arm = ElasticJointArm(hasy_arm_params("soft"))
-    ctrl = EspController(arm, "esp", K_P=K_P, damping=ModalDamping(), period=0.0, eta_tol=1e-14, eta_max_iter=1)
     q = Q_D + 0.3
-    with pytest.raises(EtaSolverError, match="not converged"):
-        ctrl.compute(q, np.full(5, 2.0), q + 0.2, np.zeros(5), TRAJ.derivatives(0.0))
+    args = (q, np.full(5, 2.0), q + 0.2, np.zeros(5), TRAJ.derivatives(0.0))
+    ref = EspController(arm, "esp", K_P=K_P, damping=ModalDamping(), period=0.0, eta_tol=1e-12).compute(*args)
+    short = EspController(arm, "esp", K_P=K_P, damping=ModalDamping(), period=0.0, eta_tol=1e-12, eta_max_iter=1)
+    terms = short.compute(*args)
+    np.testing.assert_allclose(terms.eta, ref.eta, atol=1e-10)
+    np.testing.assert_allclose(terms.u, ref.u, atol=1e-7)
+    M = short.model.terms(q, args[1])[0]
+    with pytest.raises(EtaSolverError, match="not solved"):
+        short._eta_newton(M, np.full(5, 0.5), np.zeros(5), args[1] - TRAJ.derivatives(0.0)[1], 1.0, max_iter=1)
 
 
 def test_wrong_sizes_at_evaluation():

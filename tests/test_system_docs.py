@@ -46,9 +46,11 @@ from systems.elastic.arm import (
 from systems.elastic.baselines import FeedbackLinearizationFSF, PDPlus, TomeiMotorPD
 from systems.elastic.esp import EspController
 from systems.elastic.springs import LinearSpring
+from systems.elastic.task_correction import TaskCorrectedTrajectory
 from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource
 from systems.sensing.acceleration_observer import AccelerationObserver
 from systems.sensing.force_sensor import WristForceTorqueSensor
+from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
 from systems.sensing.wrench_estimator import ContactWrenchEstimator
 
 
@@ -102,6 +104,8 @@ FACTORIES = {
     "BallObserver3D": lambda: BallObserver3D(),
     "HybridBall1D": lambda: HybridBall1D(),
     "ContactWrenchEstimator": lambda: ContactWrenchEstimator(),
+    "JointTorqueWrenchEstimator": lambda: JointTorqueWrenchEstimator(50.0, model="hasy_arm_5dof.urdf"),
+    "TaskCorrectedTrajectory": lambda: TaskCorrectedTrajectory("hasy_arm_5dof.urdf", "hand", [0, 0, -0.1], [1, 0, 0]),
     "WristForceTorqueSensor": lambda: WristForceTorqueSensor(_lwr().plant),
     "AccelerationObserver": lambda: AccelerationObserver(),
     "CartesianImpedanceController": lambda: CartesianImpedanceController(lwr_arm_params()),

@@ -89,7 +89,7 @@ class DribblingArmResult:
         np.savez(path, ball_lost=self.ball_lost, wall_time=self.wall_time, **arrays)
 
 
-def _lost_ball_monitor(ball, T, t_first_contact_max=3.0):
+def lost_ball_monitor(ball, T, t_first_contact_max=3.0):
     """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact)."""
     memory = {"last": None, "lost": False}
 
@@ -107,7 +107,7 @@ def _lost_ball_monitor(ball, T, t_first_contact_max=3.0):
     return monitor, memory
 
 
-def _add_logs(b, ports: dict) -> dict:
+def add_logs(b, ports: dict) -> dict:
     """A 1 ms ``VectorLogSink`` per named output port."""
     logs = {}
     for name, port in ports.items():
@@ -122,7 +122,7 @@ def _run(sim, ball_sys, ctrl_params, duration, progress=False):
     the run advances in 0.5 s pieces and reports each (the piece ends are extra integrator step
     ends, so the trajectory differs from an uninterrupted run at round-off level)."""
     hand = ctrl_params.hand
-    monitor, memory = _lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T)
+    monitor, memory = lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T)
     sim.set_monitor(monitor)
     wall = _time.perf_counter()
     if progress:
@@ -216,7 +216,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     sp = b.AddNamedSystem("setpoints", SetpointSchedule(
         setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
-    logs = _add_logs(b, {"ball": ball_sys.GetOutputPort("ball_state"),
+    logs = add_logs(b, {"ball": ball_sys.GetOutputPort("ball_state"),
                          "est": obs.GetOutputPort("ball_position_filtered"),
                          "raw": obs.GetOutputPort("ball_state_estimate"),
                          "mode": obs.GetOutputPort("observer_mode"),
@@ -425,7 +425,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
         b.Connect(ctrl.GetOutputPort("desired_hand_acceleration"), imp.GetInputPort("desired_acceleration"))
     b.Connect(arm_sys.ports["motor_state"], imp.GetInputPort("motor_state"))
     b.Connect(imp.GetOutputPort("motor_torque"), arm_sys.ports["motor_torque"])
-    logs = _add_logs(b, {"ball": ball_sys.GetOutputPort("ball_state"),
+    logs = add_logs(b, {"ball": ball_sys.GetOutputPort("ball_state"),
                          "est": obs.GetOutputPort("ball_position_filtered"),
                          "raw": obs.GetOutputPort("ball_state_estimate"),
                          "mode": obs.GetOutputPort("observer_mode"),

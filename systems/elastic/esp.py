@@ -20,8 +20,10 @@ of Fig. 9, u = B (qddot_d + K^-1 nddot) + n - K_D etadot - K_P eta with
 eta = theta - q_d - K^-1 n (``_linear_law``, used to cross-check the general path).
 
 eta is found from (38) by fixed-point iteration over the damping matrix D(q, eta) (with a
-constant D a single step is exact), psi^-1 by monotone Newton; both have bounded iteration
-counts and raise ``EtaSolverError`` instead of returning an unconverged value.
+constant D a single step is exact), followed by Newton where the iteration does not contract
+(large tracking velocities on soft stiffening springs, e.g. after a ball impact), psi^-1 by
+monotone Newton; all have bounded iteration counts and raise ``EtaSolverError`` instead of
+returning an unconverged value.
 
 Damping (84)-(87), ``ModalDamping(xi_D=0.5, xi_KD=0.7)``: with M = L L^T and the generalised
 eigen-decomposition of kappa(e) with respect to M, D = 2 Q^T D_xi Lambda^(1/2) Q, i.e.
@@ -242,8 +244,7 @@ class EspController(LeafSystem):
             if self._D_const is not None or step <= self.eta_tol:
                 break
         else:
-            raise EtaSolverError(f"eta fixed point (38) not converged after {self.eta_max_iter} iterations "
-                                 f"(last step {step:.3e} rad > tol {self.eta_tol:.1e})")
+            eta = qt + self._eta_newton(M, eta - qt, psi_phi - F0, qtd, step)
         e = eta - qt
         psi_e, kap_e, dkap_e = S.derivatives(e, 2)
         A = kap_e / kap_phi
@@ -265,6 +266,43 @@ class EspController(LeafSystem):
         return EspTerms(u=u, eta=eta, etadot=etad, qtilde=qt, qtildedot=qtd, A=A, D=D, K_D=K_D, n=nn,
                         ndot=nd, nddot=ndd, qddot=qdd, qdddot=qddd, iterations=it,
                         extra=dict(thetaddot_eta0=thdd0, psi_e=psi_e))
+
+    def _eta_newton(self, M, e, rhs, qtd, last_step, max_iter: int = 50) -> np.ndarray:
+        """Newton on H(e) = psi(e) - rhs - D(M, kappa(e)) qtd = 0, i.e. (38) with e = eta - qt and
+        rhs = psi(theta - q) - F0, from the fixed point's last iterate. The fixed point contracts
+        with the factor ~ |dD/de qtd| / kappa(e), which exceeds 1 when an impact gives large
+        tracking velocities on soft, stiffening springs; Newton (Jacobian by central
+        differences of the damping design, steps of at most 0.05 rad, halved until |H|
+        decreases) converges there."""
+        S = self.springs
+
+        def H(x):
+            return S.torque(x) - rhs - self._link_damping(M, S.stiffness(x)) @ qtd
+
+        h = 1e-7
+        step = last_step
+        for _ in range(max_iter):
+            r = H(e)
+            J = np.empty((self.n, self.n))
+            for j in range(self.n):
+                d = np.zeros(self.n)
+                d[j] = h
+                J[:, j] = (H(e + d) - H(e - d)) / (2.0 * h)
+            de = np.linalg.solve(J, r)
+            norm = float(np.max(np.abs(r)))
+            lam = min(1.0, 0.05 / max(float(np.max(np.abs(de))), 1e-300))   # at most 0.05 rad per step
+            while lam > 1e-6:   # backtracking: accept only steps that reduce |H|
+                trial = np.max(np.abs(H(e - lam * de)))
+                if np.isfinite(trial) and trial < norm:
+                    break
+                lam *= 0.5
+            e = e - lam * de
+            step = float(np.max(np.abs(lam * de)))
+            if step <= self.eta_tol:
+                return e
+        raise EtaSolverError(f"eta relation (38) not solved: the fixed point stopped after {self.eta_max_iter} "
+                             f"iterations (step {last_step:.3e} rad) and Newton after {max_iter} "
+                             f"(step {step:.3e} rad > tol {self.eta_tol:.1e})")
 
     def _linear_law(self, q, qdot, theta, thetadot, desired) -> np.ndarray:
         """Fig. 9: the linear-spring form (requires linear springs and ConstantDamping)."""

@@ -11,6 +11,10 @@ q_d, qdot_d, qddot_d, q_d^(3), q_d^(4) and the attribute ``n`` (number of joints
                                                 velocity ... fourth derivative at both ends, so
                                                 the whole trajectory (holds + move) is C^4.
     SumTrajectory(a, b)                         a + b (e.g. a move plus a small sinusoid).
+    SmoothedSampledTrajectory(t0, dt, samples, sigma)
+                                                samples q_j at t_j = t0 + j dt (e.g. inverse
+                                                kinematics of a hand path) blended by a Gaussian
+                                                of width sigma: C^infinity with exact derivatives.
 
 ``DesiredTrajectorySource(trajectory)`` outputs ``desired_trajectory`` (5n): the rows above
 concatenated, [q_d, qdot_d, qddot_d, q_d3, q_d4].
@@ -113,6 +117,51 @@ class SumTrajectory:
 
     def derivatives(self, t) -> np.ndarray:
         return self.a.derivatives(t) + self.b.derivatives(t)
+
+
+class SmoothedSampledTrajectory:
+    """q_d(t) = sum_j q_j G(t - t_j) dt with G the Gaussian of standard deviation ``sigma``,
+    t_j = t0 + j dt; the samples are held constant beyond both ends.
+
+    The sum is an exact C^infinity function, so its derivatives (sum_j q_j G^(k)(t - t_j) dt,
+    with G^(k) = He_k-type Hermite polynomials times G) are exact and Assumption 3 holds even
+    when the samples come from a trajectory that is only C^2 (the dribbling hand (22): its
+    jerk jumps). The blend is a zero-phase low-pass filter: amplitude factor
+    exp(-(omega sigma)^2 / 2) at angular frequency omega (0.84 at 30 rad/s for sigma = 20 ms),
+    and for sigma >= 3 dt the sum reproduces constants and straight lines to round-off (the
+    sampling error of the Gaussian is of order exp(-2 pi^2 sigma^2 / dt^2)). The kernel is cut
+    at +-10 sigma (relative weight 2e-22: a cut at 6 sigma left fourth derivatives of order
+    q 1e-5 / sigma^4 on a constant offset q).
+    """
+
+    CUT = 10.0
+
+    def __init__(self, t0: float, dt: float, samples, sigma: float):
+        self.t0 = float(t0)
+        self.dt = require_positive("dt", dt)
+        q = np.asarray(samples, dtype=float)
+        if q.ndim != 2 or q.shape[0] < 2 or not np.all(np.isfinite(q)):
+            raise ValueError(f"samples must be a finite (N >= 2, n) array; got shape {q.shape}")
+        self.sigma = require_positive("sigma", sigma)
+        if sigma < 3.0 * dt:
+            raise ValueError(f"sigma = {sigma!r} s must be >= 3 dt = {3 * dt:g} s (else the blend is not smooth)")
+        self.n = q.shape[1]
+        self.m = int(np.ceil(self.CUT * sigma / dt))
+        # hold the end values over the kernel's reach
+        self._q = np.concatenate([np.repeat(q[:1], self.m + 1, 0), q, np.repeat(q[-1:], self.m + 1, 0)])
+        self._offset = self.m + 1
+        self.t_end = self.t0 + (q.shape[0] - 1) * dt
+
+    def derivatives(self, t) -> np.ndarray:
+        c = int(np.floor((float(t) - self.t0) / self.dt))
+        j = np.arange(c - self.m, c + self.m + 2)
+        s = (float(t) - (self.t0 + j * self.dt)) / self.sigma      # (t - t_j) / sigma
+        g = np.exp(-0.5 * s * s) * (self.dt / (self.sigma * np.sqrt(2.0 * np.pi)))
+        w = np.stack([g, -s * g, (s * s - 1.0) * g, (3.0 * s - s ** 3) * g,
+                      (s ** 4 - 6.0 * s * s + 3.0) * g])
+        w /= (self.sigma ** np.arange(N_DERIVATIVES + 1))[:, None]
+        # indices beyond the padding repeat the end values: the hold extends indefinitely
+        return w @ self._q[np.clip(j + self._offset, 0, self._q.shape[0] - 1)]
 
 
 def check_trajectory(trajectory, n: int | None = None):

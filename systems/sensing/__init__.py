@@ -5,6 +5,8 @@ Modules:
     force_sensor          -- WristForceTorqueSensor: weld-joint reaction -> sensed wrench, (77)-(78)
     acceleration_observer -- AccelerationObserver: velocity disturbance observer (66), (76), (83)
     wrench_estimator      -- ContactWrenchEstimator: load and gravity compensation (79)-(81), (83)
+    joint_torque_wrench   -- JointTorqueWrenchEstimator: tau_ext and the hand wrench from joint
+                             torques psi(theta - q) (no wrist sensor; the elastic arm)
 
 Conventions shared by all three: every wrench is FORCE FIRST, [f (3); m (3)], as the paper
 writes EE_F_ext (77)-(83); every spatial acceleration is in Drake's order, rotational first,
@@ -15,7 +17,8 @@ X_EE_S nevertheless.
 """
 from systems.sensing.acceleration_observer import AccelerationObserver, AccelerationObserverParams
 from systems.sensing.force_sensor import ForceSensorParams, WristForceTorqueSensor, add_wrist_sensor
+from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
 from systems.sensing.wrench_estimator import ContactWrenchEstimator, HandLoad
 
 __all__ = ["ForceSensorParams", "WristForceTorqueSensor", "add_wrist_sensor", "AccelerationObserver",
-           "AccelerationObserverParams", "ContactWrenchEstimator", "HandLoad"]
+           "AccelerationObserverParams", "ContactWrenchEstimator", "HandLoad", "JointTorqueWrenchEstimator"]

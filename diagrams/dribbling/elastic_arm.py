@@ -1,0 +1,419 @@
+"""Dribbling with an intrinsically elastic arm: the 5-DoF Hand Arm System-like arm under ESP+,
+its joint springs as the hand's elasticity, sensed through its joint torques (issue 10).
+
+The dribbling paper interfaces a rigid LWR-III through Cartesian impedance control "in order to
+prepare future experiments with intrinsically elastic systems such as the DLR hand-arm system"
+(Haddadin et al., T-RO 2018, Sec. IV-F); the ESP paper (Keppler et al., T-RO 2018) controls that
+arm. This diagram combines them:
+
+    DesiredTrajectorySource (q_d from the hand trajectory by IK, C^infinity blend)
+      -> EspController("esp+") (53)-(60), tau_ext from the joint torques (footnote 13 relaxed)
+      -> ElasticJointArm(hasy springs at sigma) (1)-(2), hand = rigid plate or elastic fingers
+      -> Ball6D (4)-(17) (plate: Hunt-Crossley (7))  -> contact force on the hand body
+    joint torques psi(theta - q) -> JointTorqueWrenchEstimator (momentum form of (66)-(70))
+      -> BallObserver3D (64)-(65) (the ball estimate; no true ball state enters the loop)
+
+Hand trajectory (22) with p = 4/5 (84), the Fig. 11 cycle (A 0.17 m, z0 0.6 m, T 0.52 s) with
+the 0.5 s quintic ramp-in from rest of Fig. 20: z(t) is the height of the plate (or of the
+finger contact point) above the ball. Vertically the hand follows (22); horizontally it stays
+above the dribbling point (0, 0.4 m): this first version has no horizontal following (85)-(87)
+(the ball starts below the hand with no horizontal velocity and stays there while the plate
+tracks its path; ``meta["ball_drift"]`` reports how far it wandered).
+
+Placement (stated, as the issue asks). ``urdf/hasy_arm_5dof_dribbling.urdf`` welds the base 0.8 m
+above the floor (the ESP experiments' 1.2 m leaves the 0.42 m upper arm plus the 0.44 m forearm
+and hand nearly stretched at the trajectory's low point, z = z0 - A (1 - p)/p = 0.5575 m, and
+the plate could not stay horizontal there). The plate {EE} sits 0.10 m down the hand, its normal
+x_EE perpendicular to the hand axis: the forearm is held roughly horizontal, palm down, like a
+waiter's, the dribbling point 0.4 m from the base axis. Over the cycle joint 2 (shoulder) moves
+0.36 rad, joint 4 (elbow) 0.28 rad.
+
+Why the link-side plan is blended. ESP/ESP+ need q_d in C^4 (Assumption 3), the hand trajectory
+(22) is only C^2 (its jerk jumps at t* = pT and T), and the motor must deflect the springs ahead
+of the link: u = B thetaddot + tau with theta = q + psi^-1(tau) contains B M q^(4) / kappa.
+Followed as sampled (a 4 ms blend), the Fig. 11 cycle needs 918 Nm at joint 2 for sigma = 10 deg
+and 5822 Nm for sigma = 0 (limit 65 Nm); the link torque itself peaks at 80 Nm with the base at
+1 m. The IK samples are therefore blended by a Gaussian of sigma_t = 15 ms
+(``SmoothedSampledTrajectory``): amplitude factor exp(-(omega sigma_t)^2/2) = 0.90 at the fast
+half-wave's 30 rad/s. With it the plan needs at most 0.95 of the motor torque limits for every
+sigma (``plan_torques``, reported in ``meta["plan"]``; a plan above a limit is reported, the
+transmission saturates, nothing is silently changed).
+"""
+from __future__ import annotations
+
+import dataclasses
+import time as _time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.analysis import SimulatorStatus
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, MatrixGain, RandomSource, VectorLogSink
+
+from diagrams.dribbling.arm import LOG_PERIOD, lost_ball_monitor
+from systems.common.simulation import make_simulator
+from systems.common.validation import require_positive, require_range
+from systems.dribbling.ball1d import BallParams
+from systems.dribbling.ball6d import Ball6D, Ball6DParams
+from systems.dribbling.contact import ContactParams, FingerParams, PlateParams, finger_stiffness
+from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
+from systems.dribbling.cycle import analytic_cycle
+from systems.dribbling.hand import HandParams, hand_state
+from systems.dribbling.hand_kinematics import HandKinematics
+from systems.dribbling.observer1d import ObserverGains
+from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+from systems.elastic.arm import ElasticJointArm, hasy_arm_params
+from systems.elastic.esp import PAPER_K_P, EspController, EtaSolverError, ModalDamping
+from systems.elastic.hand_path import HandPathIK, plan_torques
+from systems.elastic.hand_stiffness import HandStiffnessModel
+from systems.elastic.springs import SIGMA_RANGE_DEG
+from systems.elastic.task_correction import TaskCorrectedTrajectory
+from systems.elastic.trajectory import DesiredTrajectorySource, SmoothedSampledTrajectory
+from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
+
+MODEL = "hasy_arm_5dof_dribbling.urdf"
+HANDS = ("plate", "fingers")
+#: {EE} in the hand body frame: 0.10 m down the hand axis, x_EE = x_H (the palm normal, towards
+#: the ball), z_EE = -z_H (along the hand, outwards), y_EE = -y_H.
+X_HAND_EE = RigidTransform(RotationMatrix(np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])), [0.0, 0.0, -0.10])
+#: The IK seed: shoulder turned towards +y, upper arm raised, elbow bent, palm down.
+Q_SEED = (np.pi / 2, 0.3, 0.0, -1.2, 0.0)
+#: Tolerance and iteration bound of the fixed point (38) over the modal damping D(q, eta): after
+#: ball impacts (tau_ext of tens of Nm) the iteration contracts slowly (200 steps left 1.6e-8 rad
+#: at sigma = 0); 1e-7 rad moves the torque by at most kappa 1e-7 < 1e-4 Nm.
+ETA_TOL = 1e-9
+ETA_MAX_ITER = 40
+
+
+@dataclass(frozen=True)
+class ElasticArmDribbleParams:
+    """Everything of ``simulate_elastic_arm_dribbling`` besides its headline arguments.
+
+    Attributes:
+        hand_trajectory: (22)/(84), the Fig. 11 cycle (A 0.17, z0 0.6, T 0.52, p 0.8), shifted
+            (t0 = -pT/2) so that the run starts at the hand's apex, at rest (a ramp-in from rest,
+            ``ramp_duration``, is allowed too).
+        ball_start_cycle_K_H: start the ball where the 1-DoF analytic cycle with this hand
+            stiffness [N/m] has it at t = 0 (default 200 N/m, the Fig. 11 cycle: in flight,
+            rising), so every stiffness setting starts from the same ball state; None uses
+            ``ball_start`` / ``ball_start_velocity`` (vertical components; the horizontal
+            position is the dribble point).
+        dribble_point: horizontal position (x, y) [m] of the ball and the hand (0, 0.4).
+        smoothing: the Gaussian blend sigma_t [s] of the link-side plan (15 ms, module docstring).
+        K_P: ESP+ motor-side stiffness (the paper's diag(1000, 900, 750, 750, 750)) [Nm/rad].
+        damping: ``ModalDamping`` (xi_D 0.5, xi_KD 0.7, Sec. VII-B).
+        k_O: gain of the joint-torque momentum observer [1/s] (200: the estimate lags tau_ext
+            by 5 ms, against ball contacts of about 0.1 s).
+        feed_external_torque: give ESP+ the estimated tau_ext (its ``external_torque`` input);
+            without it the static hand stiffness is 34 % below K_eff (``hand_stiffness``).
+        ball, contact (floor laws, hand friction), plate (the rigid plate), finger (the elastic
+            hand's geometry for ``hand="fingers"``).
+        ball_start [m], ball_start_velocity [m/s]: thrown up into the hand as in Fig. 20.
+        estimate_error [m]: the observer's initial position error.
+        joint_torque_noise: white noise std [Nm] on the measured joint torques (seeded).
+        accuracy: integrator accuracy.
+    """
+
+    hand_trajectory: HandParams = HandParams(t0=-0.5 * 0.8 * 0.52)
+    ball_start_cycle_K_H: float | None = 200.0
+    dribble_point: tuple[float, ...] = (0.0, 0.4)
+    smoothing: float = 0.02
+    K_P: tuple[float, ...] = PAPER_K_P
+    damping: ModalDamping = ModalDamping(0.5, 0.7)
+    k_O: float = 200.0
+    feed_external_torque: bool = True
+    ball: Ball6DParams = Ball6DParams()
+    contact: ContactParams = ContactParams()
+    plate: PlateParams = PlateParams()
+    finger: FingerParams = FingerParams()
+    ball_start: tuple[float, ...] = (0.0, 0.4, 0.45)
+    ball_start_velocity: tuple[float, ...] = (0.0, 0.0, 3.5)
+    estimate_error: tuple[float, ...] = (0.0, -0.03, 0.05)
+    joint_torque_noise: float = 0.0
+    follow_omega: float = 20.0
+    accuracy: float = 1e-4
+
+    def __post_init__(self):
+        if len(self.dribble_point) != 2 or not np.all(np.isfinite(self.dribble_point)):
+            raise ValueError(f"ElasticArmDribbleParams.dribble_point = {self.dribble_point!r} must be (x, y) [m]")
+        require_positive("ElasticArmDribbleParams.smoothing", self.smoothing)
+        require_positive("ElasticArmDribbleParams.k_O", self.k_O)
+        require_range("ElasticArmDribbleParams.joint_torque_noise", self.joint_torque_noise, 0.0, None)
+        require_positive("ElasticArmDribbleParams.accuracy", self.accuracy)
+        for name in ("ball_start", "ball_start_velocity", "estimate_error"):
+            v = getattr(self, name)
+            if len(v) != 3 or not np.all(np.isfinite(v)):
+                raise ValueError(f"ElasticArmDribbleParams.{name} = {v!r} must be 3 finite values")
+        if self.ball_start[2] < self.ball.r_B:
+            raise ValueError(f"ElasticArmDribbleParams.ball_start = {self.ball_start!r}: z below r_B = {self.ball.r_B}")
+
+
+@dataclass
+class ElasticArmDribbleResult:
+    """Logs of ``simulate_elastic_arm_dribbling`` (1 ms samples, {W}, SI units).
+
+    Attributes:
+        t (N,); ball_position (N, 3) true; ball_position_estimate (N, 3) observer (filtered);
+        hand_pose (N, 12) {EE} p_WE + R_WE column-major (measured, link side); q, theta (N, n)
+        link and motor positions; q_desired (N, n) the plan; joint_torque (N, n) psi(theta - q);
+        motor_torque (N, n) applied (saturated) u; motor_power (N,) sum_i u_i thetadot_i [W];
+        contact_force (N, 3) force of the ball on the hand; contact_flags (N, 2) [floor, hand];
+        contact_wrench_estimate (N, 6) from the joint torques, {EE}; sigma_deg (N,) the
+        stiffness setting; K_eff (N,) the arm's vertical closed-loop stiffness at the hand's
+        contact point and the measured q (``effective_hand_stiffness``) [N/m] (with the fingers
+        the ball sees it in series with the finger stiffness (17): ``meta["K_hand_nominal"]``); ball_lost (bool) and lost_time [s] (nan if kept);
+        wall_time [s]; meta (dict: the plan's torque report, integrator steps, ...).
+    """
+
+    t: np.ndarray
+    ball_position: np.ndarray
+    ball_position_estimate: np.ndarray
+    hand_pose: np.ndarray
+    q: np.ndarray
+    theta: np.ndarray
+    q_desired: np.ndarray
+    joint_torque: np.ndarray
+    motor_torque: np.ndarray
+    motor_power: np.ndarray
+    contact_force: np.ndarray
+    contact_flags: np.ndarray
+    contact_wrench_estimate: np.ndarray
+    sigma_deg: np.ndarray
+    K_eff: np.ndarray
+    ball_lost: bool
+    lost_time: float
+    wall_time: float
+    meta: dict = field(default_factory=dict)
+
+    def save(self, path) -> None:
+        """Every array field, ``ball_lost``, ``lost_time`` and ``wall_time`` as an ``.npz``."""
+        arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                  if isinstance(getattr(self, f.name), np.ndarray)}
+        np.savez(path, ball_lost=self.ball_lost, lost_time=self.lost_time, wall_time=self.wall_time, **arrays)
+
+
+def _contact_point_EE(hand: str, params: ElasticArmDribbleParams) -> np.ndarray:
+    """The point of {EE} that follows z(t) above the ball: the plate centre or the fingers'
+    intended contact point (delta_x, 0, Delta_H)."""
+    if hand == "plate":
+        return np.array([params.plate.delta_x, 0.0, 0.0])
+    return np.array([params.finger.delta_x, 0.0, params.finger.Delta_H])
+
+
+def _ball_start(params: ElasticArmDribbleParams):
+    """Initial ball position and velocity ({W}) of the run (``ball_start_cycle_K_H``)."""
+    x, y = params.dribble_point
+    if params.ball_start_cycle_K_H is None:
+        return (np.array([x, y, params.ball_start[2]]), np.array([0.0, 0.0, params.ball_start_velocity[2]]))
+    hp = params.hand_trajectory
+    b = params.ball
+    cyc = analytic_cycle(BallParams(m_B=b.m_B, r_B=b.r_B, g=b.g, K_H=params.ball_start_cycle_K_H),
+                         HandParams(A=hp.A, z0=hp.z0, T=hp.T, p=hp.p))
+    z, zd = cyc.ball_state(np.mod(-hp.t0, hp.T))
+    return np.array([x, y, float(z)]), np.array([0.0, 0.0, float(zd)])
+
+
+def link_plan(hand: str = "plate", params: ElasticArmDribbleParams | None = None, *, duration: float,
+              model: str = MODEL):
+    """IK of the hand path over [0, duration] and its blended C^infinity link trajectory.
+
+    Returns ``(trajectory, samples_t, samples_q)``. The path is periodic after the ramp, so one
+    ramp and one period are solved and the rest repeats them. ``HandPathError`` names the first
+    unreachable time.
+    """
+    params = ElasticArmDribbleParams() if params is None else params
+    hp = params.hand_trajectory
+    dt = LOG_PERIOD
+    t_solve = np.arange(0.0, hp.ramp_duration + hp.T + 0.5 * dt, dt)
+    z = hand_state(hp, t_solve)[0]
+    X = X_HAND_EE
+    point_H = X.multiply(_contact_point_EE(hand, params))
+    normal_H = X.rotation().matrix()[:, 0]
+    ik = HandPathIK(model, "hand", point_H, normal_H)
+    P = np.column_stack([np.full_like(z, params.dribble_point[0]), np.full_like(z, params.dribble_point[1]), z])
+    normals = np.tile([0.0, 0.0, -1.0], (z.size, 1))
+    q_solve = ik.path(t_solve, P, normals, [np.array(Q_SEED)])
+    n_total = int(round((duration + 20 * params.smoothing) / dt)) + 1
+    t_all = np.arange(n_total) * dt
+    n_ramp = int(round(hp.ramp_duration / dt))
+    n_per = int(round(hp.T / dt))
+    if abs(n_per * dt - hp.T) > 1e-9 or abs(n_ramp * dt - hp.ramp_duration) > 1e-9:
+        raise ValueError(f"hand_trajectory.T = {hp.T!r} and ramp_duration = {hp.ramp_duration!r} must be "
+                         f"multiples of {dt} s (the plan's grid)")
+    idx = np.arange(n_total)
+    idx = np.where(idx < n_ramp, idx, n_ramp + (idx - n_ramp) % n_per)
+    q_all = q_solve[idx]
+    return SmoothedSampledTrajectory(0.0, dt, q_all, params.smoothing), t_all, q_all
+
+
+def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str = "plate",
+                                   adapt_stiffness: bool = False, setpoints=None, seed: int = 0,
+                                   params: ElasticArmDribbleParams | None = None) -> ElasticArmDribbleResult:
+    """Dribble with the elastic arm (module docstring) for ``duration`` seconds at the HASy
+    stiffness setting ``sigma_deg`` in [0, 10] deg, with the rigid ``"plate"`` or the elastic
+    ``"fingers"`` hand.
+
+    ``seed`` seeds the joint-torque noise (``params.joint_torque_noise``). ESP+ receives the
+    tau_ext estimated from the joint torques (``params.feed_external_torque``). The run ends early with
+    ``ball_lost`` when the hand has had no contact for two cycles. ``adapt_stiffness`` and
+    ``setpoints`` (horizontal set-points (85)-(87)) are not built yet and raise
+    ``NotImplementedError`` when used.
+    """
+    require_positive("duration", duration)
+    require_range("sigma_deg", sigma_deg, *SIGMA_RANGE_DEG)
+    if hand not in HANDS:
+        raise ValueError(f"hand = {hand!r} is not one of {HANDS}")
+    if adapt_stiffness:
+        raise NotImplementedError("adapt_stiffness=True: the online stiffness adaptation (issue 10, item 5) "
+                                  "is not built yet")
+    params = ElasticArmDribbleParams() if params is None else params
+    if not isinstance(params, ElasticArmDribbleParams):
+        raise ValueError(f"params = {params!r} must be an ElasticArmDribbleParams")
+    trajectory, t_plan, _ = link_plan(hand, params, duration=duration)
+    arm_params = hasy_arm_params(sigma_deg=sigma_deg, model=MODEL)
+    plan = plan_torques(arm_params, trajectory, t_plan[t_plan <= duration])
+    if plan.exceeded:
+        warnings.warn(f"the link-side plan exceeds the motor torque limits at joints {plan.exceeded} "
+                      f"(the transmission saturates): {plan.report()}", stacklevel=2)
+
+    b = DiagramBuilder()
+    arm = ElasticJointArm(arm_params, builder=b)
+    plant = arm.plant
+    hand_body = plant.GetBodyByName("hand")
+    esp = b.AddNamedSystem("esp_plus", EspController(arm, "esp+", K_P=np.array(params.K_P), damping=params.damping,
+                                                     derivatives="stencil", external_torque_input=True,
+                                                     eta_max_iter=ETA_MAX_ITER, eta_tol=ETA_TOL))
+    src = b.AddNamedSystem("link_plan", DesiredTrajectorySource(trajectory))
+    point_H = X_HAND_EE.multiply(_contact_point_EE(hand, params))
+    normal_H = X_HAND_EE.rotation().matrix()[:, 0]
+    follow = b.AddNamedSystem("hand_following", TaskCorrectedTrajectory(MODEL, "hand", point_H, normal_H,
+                                                                          omega=params.follow_omega))
+    b.Connect(src.get_output_port(), follow.GetInputPort("nominal_trajectory"))
+    b.Connect(follow.GetOutputPort("desired_trajectory"), esp.GetInputPort("desired_trajectory"))
+    b.Connect(arm.ports["link_state"], esp.GetInputPort("link_state"))
+    b.Connect(arm.ports["motor_state"], esp.GetInputPort("motor_state"))
+    b.Connect(esp.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
+    kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand_body, X_BodyEE=X_HAND_EE))
+    b.Connect(plant.get_body_poses_output_port(), kin.GetInputPort("body_poses"))
+    b.Connect(plant.get_body_spatial_velocities_output_port(), kin.GetInputPort("body_spatial_velocities"))
+    contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=params.finger)
+    ball = b.AddNamedSystem("ball", Ball6D(params.ball, contact, hand_body_index=hand_body.index(),
+                                           X_BodyEE=X_HAND_EE, plate=params.plate if hand == "plate" else None))
+    b.Connect(kin.GetOutputPort("hand_pose"), ball.GetInputPort("hand_pose"))
+    b.Connect(kin.GetOutputPort("hand_spatial_velocity"), ball.GetInputPort("hand_spatial_velocity"))
+    b.Connect(ball.GetOutputPort("hand_spatial_force"), arm.ports["external_spatial_force"])
+    # joint-torque sensing: psi(theta - q) (+ noise) -> disturbance observer -> tau_ext, wrench
+    tau_meas = arm.ports["joint_torque"]
+    if params.joint_torque_noise > 0:
+        noise = b.AddNamedSystem("joint_torque_noise", RandomSource(RandomDistribution.kGaussian, arm_params.n, LOG_PERIOD))
+        scale = b.AddNamedSystem("joint_torque_noise_std", Gain(params.joint_torque_noise, arm_params.n))
+        add = b.AddNamedSystem("measured_joint_torque", Adder(2, arm_params.n))
+        b.Connect(noise.get_output_port(), scale.get_input_port())
+        b.Connect(tau_meas, add.get_input_port(0))
+        b.Connect(scale.get_output_port(), add.get_input_port(1))
+        tau_meas = add.get_output_port()
+    est = b.AddNamedSystem("wrench_from_joint_torques", JointTorqueWrenchEstimator(params.k_O, model=MODEL,
+                                                                                      X_BodyEE=X_HAND_EE))
+    b.Connect(arm.ports["link_state"], est.GetInputPort("link_state"))
+    b.Connect(tau_meas, est.GetInputPort("joint_torque"))
+    stiffness = HandStiffnessModel(arm_params, params.K_P, point_H=X_HAND_EE.multiply(_contact_point_EE(hand, params)))
+    q0 = trajectory.derivatives(0.0)[0]
+    K_eff0 = stiffness.at(q0).K_eff
+    K_hand0 = K_eff0 if hand == "plate" else 1.0 / (1.0 / K_eff0 + 1.0 / float(
+        finger_stiffness(params.finger.nominal_contact, params.finger)))
+    finger_like = params.plate if hand == "plate" else params.finger
+    gains = ObserverGains.design(BallParams(m_B=params.ball.m_B, r_B=params.ball.r_B, g=params.ball.g, K_H=K_hand0),
+                                 tau_eq=BallObserver3DParams().tau_eq)
+    ball_p, ball_v = _ball_start(params)
+    est0 = ball_p + np.asarray(params.estimate_error, float)
+    obs = b.AddNamedSystem("ball_observer", BallObserver3D(params.ball, finger_like, BallObserver3DParams(gains=gains),
+                                                           floor=params.contact.floor,
+                                                           initial_estimate=(est0, ball_v)))
+    b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
+    b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
+    b.Connect(kin.GetOutputPort("hand_spatial_velocity"), obs.GetInputPort("hand_spatial_velocity"))
+    # (85)-(87): the dribbling controller's hand reference -> target of the contact point and normal
+    ctrl_params = DribblingControllerParams(phi_des=float(np.arctan2(-params.dribble_point[0], params.dribble_point[1])),
+                                            d_des=float(np.hypot(*params.dribble_point)))
+    ctrl = b.AddNamedSystem("dribbling_controller", DribblingController(ctrl_params))
+    b.Connect(obs.GetOutputPort("ball_position_filtered"), ctrl.GetInputPort("ball_position_estimate"))
+    b.Connect(obs.GetOutputPort("ball_velocity_filtered"), ctrl.GetInputPort("ball_velocity_estimate"))
+    sp = b.AddNamedSystem("setpoints", SetpointSchedule(
+        setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
+    b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
+    fp = ctrl_params.finger
+    G = np.zeros((6, 12))
+    G[0:3, 0:3] = np.eye(3)                      # p_C = p_WE + delta_x x_EE + Delta_H z_EE (85)
+    G[0:3, 3:6] = fp.delta_x * np.eye(3)
+    G[0:3, 9:12] = fp.Delta_H * np.eye(3)
+    G[3:6, 3:6] = np.eye(3)                      # the push direction x_EE, tilted by (86)-(87)
+    target = b.AddNamedSystem("hand_target", MatrixGain(G))
+    b.Connect(ctrl.GetOutputPort("desired_hand_pose"), target.get_input_port())
+    b.Connect(target.get_output_port(), follow.GetInputPort("task_target"))
+    if params.feed_external_torque:
+        b.Connect(est.GetOutputPort("tau_ext_estimate"), esp.GetInputPort("external_torque"))
+    else:
+        zero = b.AddNamedSystem("no_external_torque", ConstantVectorSource(np.zeros(arm_params.n)))
+        b.Connect(zero.get_output_port(), esp.GetInputPort("external_torque"))
+    ports = {"ball": ball.GetOutputPort("ball_state"), "est": obs.GetOutputPort("ball_position_filtered"),
+             "pose": kin.GetOutputPort("hand_pose"), "x": arm.ports["link_state"], "m": arm.ports["motor_state"],
+             "tau": arm.ports["joint_torque"], "u": arm.ports["applied_motor_torque"],
+             "flags": ball.GetOutputPort("contact_flags"), "wrench": ball.GetOutputPort("contact_wrench_EE"),
+             "wrench_hat": est.GetOutputPort("contact_wrench_EE"), "qd": follow.GetOutputPort("desired_trajectory"),
+             "sp": sp.get_output_port()}
+    logs = {}
+    for name, port in ports.items():
+        sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), LOG_PERIOD))
+        b.Connect(port, sink.get_input_port())
+        logs[name] = sink
+    diagram = b.Build()
+    diagram.set_name("elastic_arm_dribbling")
+
+    sim = make_simulator(diagram, accuracy=params.accuracy, max_step_size=1e-3)
+    root = sim.get_mutable_context()
+    d0 = trajectory.derivatives(0.0)
+    arm.set_state(root, d0[0], d0[1], arm.static_equilibrium_motor_positions(d0[0]), d0[1])
+    if params.joint_torque_noise > 0:
+        diagram.SetRandomContext(root, RandomGenerator(int(seed)))
+    ball.set_ball_state(ball.GetMyMutableContextFromRoot(root), ball_p, velocity=ball_v)
+    hp = params.hand_trajectory
+    monitor, memory = lost_ball_monitor(ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T)
+    sim.set_monitor(monitor)
+    wall = _time.perf_counter()
+    failure = None
+    try:
+        status = sim.AdvanceTo(duration)
+        lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+    except EtaSolverError as err:     # the controller cannot solve (38): the run ends there
+        failure, lost = f"ESP+ failed at t = {root.get_time():.3f} s: {err}", True
+    wall = _time.perf_counter() - wall
+
+    def data(name):
+        return logs[name].FindLog(root).data().T
+
+    n = arm_params.n
+    t = logs["ball"].FindLog(root).sample_times()
+    x, m, u = data("x"), data("m"), data("u")
+    wrench = data("wrench")
+    pose = data("pose")
+    R = pose[:, 3:12].reshape(-1, 3, 3, order="F")
+    force_W = np.einsum("kij,kj->ki", R, wrench[:, :3])
+    K_eff = np.array([stiffness.at(qq).K_eff for qq in x[::10, :n]])
+    K_eff = np.interp(t, t[::10], K_eff)
+    ball_pos = data("ball")[:, :3]
+    meta = dict(sigma_deg=float(sigma_deg), hand=hand, seed=int(seed), duration=float(duration),
+                simulated=float(root.get_time()), steps=int(sim.get_num_steps_taken()),
+                plan_peak_ratio=plan.peak_ratio.tolist(), plan_link_peak_ratio=plan.link_peak_ratio.tolist(),
+                plan_exceeded=plan.exceeded, plan_report=plan.report(), K_eff_nominal=float(K_eff0),
+                K_hand_nominal=float(K_hand0), failure=failure,
+                ball_drift=float(np.max(np.hypot(ball_pos[:, 0] - params.dribble_point[0],
+                                                  ball_pos[:, 1] - params.dribble_point[1]))))
+    return ElasticArmDribbleResult(
+        t=t, ball_position=ball_pos, ball_position_estimate=data("est"), hand_pose=pose, q=x[:, :n],
+        theta=m[:, :n], q_desired=data("qd")[:, :n], joint_torque=data("tau"), motor_torque=u,
+        motor_power=np.sum(u * m[:, n:], axis=1), contact_force=force_W, contact_flags=data("flags"),
+        contact_wrench_estimate=data("wrench_hat"), sigma_deg=np.full(t.size, float(sigma_deg)), K_eff=K_eff,
+        ball_lost=bool(lost), lost_time=float(root.get_time()) if lost else float("nan"), wall_time=wall, meta=meta)

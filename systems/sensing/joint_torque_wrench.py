@@ -1,0 +1,140 @@
+"""The contact wrench on the hand from joint-torque sensing, without a wrist sensor: the
+Hand Arm System's measurement tau_J = psi(theta - q) with the link-side model removed.
+
+External joint torque: the velocity disturbance observer (66)-(70) in its momentum form
+(generalized-momentum observer, De Luca and Mattone, ICRA 2005). With p = M(q) qdot and the
+link dynamics M qddot + C qdot + g = tau_J + tau_ext (1), Mdot = C + C^T gives
+pdot = tau_J + tau_ext + C^T qdot - g, and the residual
+
+    r(t) = K_O (p(t) - p(0) - int_0^t (tau_J + C^T qdot - g + r) ds)                         (i)
+
+obeys rdot = K_O (tau_ext - r): a first-order lag of tau_ext with time constant 1 / K_O,
+the same error dynamics as (69)-(70) of the velocity form (there M^-1 K_O), but without any
+acceleration and without sampling lag: the velocity form's backward-Euler update uses qdot at
+t_k for the step to t_{k+1}, which in the dribbling motion leaves errors of K_O h qddot
+(measured 8.6 Nm at joint 2 for K_O = 100 Nm s/rad, i.e. 50 N at the hand). Here (i) is
+sampled with the trapezoidal rule (second order, A-stable for every K_O h):
+
+    I_{k+1} = I_k + h/2 (f_k + f_{k+1}),   f = beta + r,   beta = tau_J + C^T qdot - g
+    r_{k+1} (1 + K_O h / 2) = K_O (p_{k+1} - p_0 - I_k - h/2 (f_k + beta_{k+1})).
+
+C^T qdot = Mdot qdot - C qdot, with Mdot qdot the central difference of M along qdot
+(M(q + eps qdot) - M(q - eps qdot)) qdot / (2 eps) and C qdot Drake's bias term.
+
+Wrench at {EE}. A 5-DoF arm gives five equations tau_ext = J_v^T F + J_w^T M for the six
+wrench components (J the {EE}-origin Jacobian). The plate transmits no moment about its normal
+(no torsional friction): M . x_EE = 0. With F = R_WE F_E, M = R_WE M_E and M_E,x = 0 the five
+unknowns [F_E (3), M_E,y, M_E,z] solve
+
+    [J_v^T R_WE,  J_w^T R_WE[:, 1:3]] x = tau_ext_hat
+
+(least squares for a redundant arm; the condition number is an output). The result is the
+wrench the environment exerts on the hand, force first, about the {EE} origin, in {EE}: the
+input of ``BallObserver3D`` and its solidification (64).
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import LeafSystem
+
+from systems.common.validation import require_positive
+from systems.sensing.acceleration_observer import make_private_plant
+
+MDOT_STEP = 1e-6
+
+
+class JointTorqueWrenchEstimator(LeafSystem):
+    """tau_ext and the hand wrench from the measured joint torques (module docstring).
+
+    .. pydrake_system::
+
+        name: JointTorqueWrenchEstimator
+        input_ports:
+        - link_state
+        - joint_torque
+        output_ports:
+        - tau_ext_estimate
+        - contact_wrench_EE
+        - condition_number
+
+    Inputs: ``link_state`` (2n) [q, qdot] measured; ``joint_torque`` (n) tau_J = psi(theta - q)
+    (measured, e.g. with noise). Outputs: ``tau_ext_estimate`` (n) r of (i); ``contact_wrench_EE``
+    (6) [F; M] on the hand at the {EE} origin in {EE}, M_x = 0; ``condition_number`` (1) of
+    the 5-column map. Discrete (``period``): state [r (n), I (n), f (n), p_0 (n), started (1),
+    wrench (6), condition (1)]; the outputs are state, so none has direct feedthrough.
+
+    Args:
+        k_O: observer gain K_O [1/s] (scalar or per joint): the estimate lags tau_ext by 1/K_O.
+        model: URDF of the arm; ee_body: the hand body; X_BodyEE: {EE} in the body frame.
+        period: sampling period [s] (1 ms).
+    """
+
+    def __init__(self, k_O, *, model: str, ee_body: str = "hand", X_BodyEE=None, period: float = 1e-3):
+        super().__init__()
+        self._plant, self._ctx = make_private_plant(model)
+        n = self._plant.num_velocities()
+        self.n = n
+        k = np.atleast_1d(np.asarray(k_O, float)).ravel()
+        k = np.full(n, k[0]) if k.size == 1 else k
+        if k.size != n:
+            raise ValueError(f"k_O has {k.size} entries; expected 1 or {n}")
+        for v in k:
+            require_positive("k_O", v)
+        self.k_O = k
+        self._h = require_positive("period", period)
+        self._frame = self._plant.GetBodyByName(ee_body).body_frame()
+        self._X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
+        self._x = self.DeclareVectorInputPort("link_state", 2 * n)
+        self._tau = self.DeclareVectorInputPort("joint_torque", n)
+        self._state = self.DeclareDiscreteState(4 * n + 8)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        lo = 4 * n + 1
+        for name, a, b in (("tau_ext_estimate", 0, n), ("contact_wrench_EE", lo, lo + 6),
+                           ("condition_number", lo + 6, lo + 7)):
+            self.DeclareVectorOutputPort(name, b - a, lambda c, o, a=a, b=b: o.SetFromVector(
+                c.get_discrete_state(self._state).get_value()[a:b]), prerequisites_of_calc={self.xd_ticket()})
+
+    def momentum_terms(self, q, v, tau_J):
+        """(p, beta) = (M(q) qdot, tau_J + C^T qdot - g) of (i)."""
+        plant, ctx = self._plant, self._ctx
+        plant.SetPositions(ctx, q + MDOT_STEP * v)
+        M_plus = plant.CalcMassMatrix(ctx)
+        plant.SetPositions(ctx, q - MDOT_STEP * v)
+        M_minus = plant.CalcMassMatrix(ctx)
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, v)
+        M = plant.CalcMassMatrix(ctx)
+        Mdot_v = (M_plus - M_minus) @ v / (2.0 * MDOT_STEP)
+        CT_v = Mdot_v - plant.CalcBiasTerm(ctx)
+        return M @ v, tau_J + CT_v + plant.CalcGravityGeneralizedForces(ctx)
+
+    def wrench(self, q, tau_ext):
+        """(wrench_EE (6), condition number) of the map in the module docstring at q (the
+        context must hold q: ``momentum_terms`` sets it)."""
+        plant, ctx = self._plant, self._ctx
+        plant.SetPositions(ctx, q)
+        X_WE = self._frame.CalcPoseInWorld(ctx).multiply(self._X_BE)
+        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame, self._X_BE.translation(),
+                                              plant.world_frame(), plant.world_frame())
+        R = X_WE.rotation().matrix()
+        A = np.hstack([J[3:].T @ R, J[:3].T @ R[:, 1:3]])
+        x = np.linalg.lstsq(A, tau_ext, rcond=None)[0]
+        return np.array([x[0], x[1], x[2], 0.0, x[3], x[4]]), np.linalg.cond(A)
+
+    def _update(self, context, discrete_state):
+        n, h, K = self.n, self._h, self.k_O
+        xl = self._x.Eval(context)
+        q, v = xl[:n], xl[n:]
+        s = context.get_discrete_state(self._state).get_value()
+        I, f, p0, started = s[n:2 * n], s[2 * n:3 * n], s[3 * n:4 * n], s[4 * n] > 0.5
+        p, beta = self.momentum_terms(q, v, self._tau.Eval(context))
+        if not started:           # the first sample defines p(0); r = 0 there
+            r_new, I_new, p0 = np.zeros(n), np.zeros(n), p
+        else:
+            r_new = K * (p - p0 - I - 0.5 * h * (f + beta)) / (1.0 + 0.5 * h * K)
+            I_new = I + 0.5 * h * (f + beta + r_new)
+        w, cond = self.wrench(q, r_new)
+        out = np.concatenate([r_new, I_new, beta + r_new, p0, [1.0], w, [cond]])
+        discrete_state.get_mutable_vector(self._state).SetFromVector(out)

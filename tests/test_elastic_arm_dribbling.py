@@ -1,0 +1,222 @@
+"""Issue 10: the elastic arm's link plan, joint-torque sensing, task correction and the
+dribbling diagram, each against a closed form or an independent route."""
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+from diagrams.dribbling.elastic_arm import (
+    MODEL,
+    X_HAND_EE,
+    ElasticArmDribbleParams,
+    link_plan,
+    simulate_elastic_arm_dribbling,
+)
+from systems.common.simulation import make_simulator
+from systems.elastic.arm import ElasticJointArm, hasy_arm_params
+from systems.elastic.esp import PAPER_K_P, EspController
+from systems.elastic.hand_path import HandPathError, HandPathIK, plan_torques
+from systems.elastic.hand_stiffness import HandStiffnessModel
+from systems.elastic.task_correction import TaskCorrectedTrajectory, filter_discretisation
+from systems.elastic.trajectory import DesiredTrajectorySource, SmoothedSampledTrajectory
+from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
+
+PERIOD = 1e-3
+PLATE_POINT_H = X_HAND_EE.multiply([0.04, 0.0, 0.0])
+NORMAL_H = X_HAND_EE.rotation().matrix()[:, 0]
+
+
+def test_smoothed_samples_are_a_gaussian_blend_with_exact_derivatives():
+    dt, sigma, w = 1e-3, 0.01, 3.0
+    t = np.arange(0.0, 2.0, dt)
+    tr = SmoothedSampledTrajectory(0.0, dt, np.column_stack([np.sin(w * t), 2.0 + 0.5 * t]), sigma)
+    a = np.exp(-0.5 * (w * sigma) ** 2)     # the blend's amplitude factor at omega
+    for tt in (0.5, 1.0, 1.37):
+        d = tr.derivatives(tt)
+        exact = a * np.array([np.sin(w * tt), w * np.cos(w * tt), -w**2 * np.sin(w * tt),
+                              -w**3 * np.cos(w * tt), w**4 * np.sin(w * tt)])
+        np.testing.assert_allclose(d[:, 0], exact, atol=1e-6 * np.abs(exact).max() + 1e-9)
+        np.testing.assert_allclose(d[:, 1], [2.0 + 0.5 * tt, 0.5, 0, 0, 0], atol=2e-6)   # lines stay lines
+    h = 1e-6
+    for k in range(3):    # each row is the derivative of the previous one
+        fd = (tr.derivatives(0.7 + h)[k] - tr.derivatives(0.7 - h)[k]) / (2 * h)
+        np.testing.assert_allclose(fd, tr.derivatives(0.7)[k + 1], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(tr.derivatives(-5.0)[0], [0.0, 2.0], atol=1e-12)    # the ends are held
+    np.testing.assert_allclose(tr.derivatives(-5.0)[1:], 0.0, atol=1e-5)   # round-off of sigma^-4 sums
+    with pytest.raises(ValueError, match="sigma"):
+        SmoothedSampledTrajectory(0.0, dt, np.zeros((10, 2)), 2e-3)
+
+
+def test_hand_path_ik_reaches_every_sample_and_names_the_unreachable_time():
+    ik = HandPathIK(MODEL, "hand", PLATE_POINT_H, NORMAL_H)
+    t = np.linspace(0.0, 0.2, 21)
+    P = np.column_stack([np.zeros_like(t), np.full_like(t, 0.4), 0.6 + 0.1 * t])
+    N = np.tile([0.0, 0.0, -1.0], (t.size, 1))
+    q = ik.path(t, P, N, [np.array([np.pi / 2, 0.3, 0.0, -1.2, 0.0])])
+    for qk, pk in zip(q, P):
+        p, nrm, _ = ik.task(qk)
+        np.testing.assert_allclose(p, pk, atol=1e-9)
+        np.testing.assert_allclose(nrm, [0, 0, -1.0], atol=1e-9)
+    P[15, 1] = 2.0        # far outside the 0.86 m arm
+    with pytest.raises(HandPathError, match=r"t = 0\.1500 s"):
+        ik.path(t, P, N, [np.array([np.pi / 2, 0.3, 0.0, -1.2, 0.0])])
+
+
+def _esp_tracking_run(trajectory, sigma_deg, duration, k_O=200.0):
+    """ESP+ on the dribbling arm following ``trajectory`` with no ball, plus the joint-torque
+    estimator; returns the logs."""
+    params = hasy_arm_params(sigma_deg=sigma_deg, model=MODEL)
+    b = DiagramBuilder()
+    arm = ElasticJointArm(params, builder=b)
+    esp = b.AddSystem(EspController(arm, "esp+", K_P=np.array(PAPER_K_P), derivatives="stencil", eta_max_iter=60, period=PERIOD))
+    src = b.AddSystem(DesiredTrajectorySource(trajectory))
+    b.Connect(src.get_output_port(), esp.GetInputPort("desired_trajectory"))
+    b.Connect(arm.ports["link_state"], esp.GetInputPort("link_state"))
+    b.Connect(arm.ports["motor_state"], esp.GetInputPort("motor_state"))
+    b.Connect(esp.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
+    est = b.AddSystem(JointTorqueWrenchEstimator(k_O, model=MODEL, X_BodyEE=X_HAND_EE))
+    b.Connect(arm.ports["link_state"], est.GetInputPort("link_state"))
+    b.Connect(arm.ports["joint_torque"], est.GetInputPort("joint_torque"))
+    logs = {}
+    for name, port in (("u", arm.ports["applied_motor_torque"]), ("x", arm.ports["link_state"]),
+                       ("tau", est.GetOutputPort("tau_ext_estimate")), ("w", est.GetOutputPort("contact_wrench_EE"))):
+        logs[name] = b.AddSystem(VectorLogSink(port.size(), 1e-3))
+        b.Connect(port, logs[name].get_input_port())
+    sim = make_simulator(b.Build(), accuracy=1e-6, max_step_size=1e-3)
+    ctx = sim.get_mutable_context()
+    d0 = trajectory.derivatives(0.0)
+    arm.set_state(ctx, d0[0], d0[1], arm.static_equilibrium_motor_positions(d0[0]), d0[1])
+    sim.AdvanceTo(duration)
+    out = {k: v.FindLog(ctx).data().T for k, v in logs.items()}
+    out["t"] = logs["u"].FindLog(ctx).sample_times()
+    return out, params
+
+
+def test_plan_torques_equal_what_esp_plus_applies_and_the_joint_torque_estimate_is_zero_in_free_motion():
+    """Two routes to the motor torque of the dribbling plan: (2) with theta = q + psi^-1(tau)
+    on the plan (``plan_torques``), and the ESP+ controller tracking it in simulation. And with
+    no contact the momentum observer's tau_ext estimate stays at round-off of the motion."""
+    trajectory, _, _ = link_plan("plate", duration=1.2)
+    logs, params = _esp_tracking_run(trajectory, 5.0, 1.2)
+    sel = (logs["t"] > 0.5) & (logs["t"] < 1.2)   # after the start transient (the springs start unloaded by the acceleration)
+    plan = plan_torques(params, trajectory, logs["t"][sel])
+    err = np.abs(plan.motor_torque - logs["u"][sel])
+    # the controller holds u for 1 ms: the routes differ by 1.7 % of the peak at the fast
+    # half-wave, first order in the hold (0.4 % with a 0.25 ms controller)
+    assert err.max() < 0.025 * np.abs(plan.motor_torque).max()
+    q_plan = np.array([trajectory.derivatives(t)[0] for t in logs["t"][sel]])
+    assert np.abs(logs["x"][sel, :5] - q_plan).max() < 2e-3
+    assert np.abs(logs["tau"][sel]).max() < 0.02          # Nm, during the full dribbling motion
+    assert np.abs(logs["w"][sel, :3]).max() < 0.2         # N at the hand
+
+
+def test_joint_torque_observer_converges_with_its_closed_form_and_the_wrench_map_inverts_j_transpose():
+    """At rest under a constant tau_ext (tau_J = g(q) - tau_ext) the trapezoidal momentum
+    observer gives r_k = tau_ext (1 - ((1 - K h / 2) / (1 + K h / 2))^k); the 5-column map
+    returns a wrench [F; 0, M_y, M_z] from tau = J_v^T F + J_w^T M."""
+    K, h = 200.0, 1e-3
+    est = JointTorqueWrenchEstimator(K, model=MODEL, X_BodyEE=X_HAND_EE)
+    ik = HandPathIK(MODEL, "hand", PLATE_POINT_H, NORMAL_H)
+    q = ik.path([0.0], [[0.0, 0.4, 0.65]], [[0, 0, -1.0]], [np.array([np.pi / 2, 0.3, 0.0, -1.2, 0.0])])[0]
+    plant, ctx = est._plant, est._ctx
+    plant.SetPositions(ctx, q)
+    g = -plant.CalcGravityGeneralizedForces(ctx)
+    from pydrake.multibody.tree import JacobianWrtVariable
+    frame = plant.GetBodyByName("hand").body_frame()
+    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, X_HAND_EE.translation(),
+                                          plant.world_frame(), plant.world_frame())
+    R = frame.CalcPoseInWorld(ctx).multiply(X_HAND_EE).rotation().matrix()
+    F_E, M_E = np.array([-12.0, 1.5, 0.8]), np.array([0.0, 0.3, -0.2])
+    tau_ext = J[3:].T @ R @ F_E + J[:3].T @ R @ M_E
+    b = DiagramBuilder()
+    s = b.AddSystem(est)
+    b.Connect(b.AddSystem(ConstantVectorSource(np.concatenate([q, np.zeros(5)]))).get_output_port(),
+              s.GetInputPort("link_state"))
+    b.Connect(b.AddSystem(ConstantVectorSource(g - tau_ext)).get_output_port(), s.GetInputPort("joint_torque"))
+    sim = make_simulator(b.Build())
+    sc = s.GetMyContextFromRoot(sim.get_context())
+    rho = (1 - K * h / 2) / (1 + K * h / 2)
+    for k in (1, 5, 20, 100):
+        sim.AdvanceTo(k * h + 1e-9)   # the update at t = k h is the k-th after the first (r = 0 there)
+        np.testing.assert_allclose(s.GetOutputPort("tau_ext_estimate").Eval(sc), tau_ext * (1 - rho ** k),
+                                   rtol=1e-9, atol=1e-9)
+    w = s.GetOutputPort("contact_wrench_EE").Eval(sc)
+    np.testing.assert_allclose(w, np.concatenate([F_E, M_E]) * (1 - rho ** 100), atol=1e-8)
+    assert s.GetOutputPort("condition_number").Eval(sc)[0] < 100
+
+
+def test_task_correction_filter_is_the_fourth_order_lag():
+    w, h = 20.0, 1e-3
+    Ad, Bd, c4 = filter_discretisation(w, h)
+    x = np.zeros(4)
+    for _ in range(200):
+        x = Ad @ x + Bd * 1.0
+    t = 0.2
+    wt = w * t
+    exact = 1 - np.exp(-wt) * (1 + wt + wt**2 / 2 + wt**3 / 6)      # step response of w^4/(s+w)^4
+    exact_d1 = w * np.exp(-wt) * wt**3 / 6
+    assert x[0] == pytest.approx(exact, abs=1e-12)
+    assert x[1] == pytest.approx(exact_d1, abs=1e-10)
+    d4 = c4 @ np.concatenate([x, [1.0]])
+    exact_d4 = w**4 * np.exp(-wt) * (1 - 3 * wt + 1.5 * wt**2 - wt**3 / 6)
+    assert d4 == pytest.approx(exact_d4, rel=1e-8)
+
+
+def test_task_correction_moves_the_hand_towards_the_target():
+    sys_ = TaskCorrectedTrajectory(MODEL, "hand", PLATE_POINT_H, NORMAL_H)
+    ik = sys_.ik
+    q0 = ik.path([0.0], [[0.0, 0.4, 0.65]], [[0, 0, -1.0]], [np.array([np.pi / 2, 0.3, 0.0, -1.2, 0.0])])[0]
+    target = np.array([0.01, 0.41, 0.9, 0.0, 0.0, -1.0])      # 1 cm in x and y; z is not corrected
+    dq = sys_.correction(q0, target)
+    p, nrm, _ = ik.task(q0 + dq)
+    np.testing.assert_allclose(p[:2], [0.01, 0.41], atol=5e-4)   # first order in 1.4 cm
+    assert abs(p[2] - 0.65) < 5e-4 and np.linalg.norm(nrm - [0, 0, -1]) < 5e-3
+    # in a diagram the output converges to nominal + correction
+    b = DiagramBuilder()
+    s = b.AddSystem(sys_)
+    nom = np.concatenate([q0, np.zeros(20)])
+    b.Connect(b.AddSystem(ConstantVectorSource(nom)).get_output_port(), s.GetInputPort("nominal_trajectory"))
+    b.Connect(b.AddSystem(ConstantVectorSource(target)).get_output_port(), s.GetInputPort("task_target"))
+    sim = make_simulator(b.Build())
+    sim.AdvanceTo(2.0)
+    out = s.GetOutputPort("desired_trajectory").Eval(s.GetMyContextFromRoot(sim.get_context()))
+    np.testing.assert_allclose(out[:5], q0 + dq, atol=1e-6)
+    np.testing.assert_allclose(out[5:], 0.0, atol=1e-4)
+
+
+def test_bad_input_is_refused_before_simulating():
+    with pytest.raises(ValueError, match="sigma_deg"):
+        simulate_elastic_arm_dribbling(duration=1.0, sigma_deg=10.5)
+    with pytest.raises(ValueError, match="hand"):
+        simulate_elastic_arm_dribbling(duration=1.0, sigma_deg=0.0, hand="glove")
+    with pytest.raises(ValueError, match="duration"):
+        simulate_elastic_arm_dribbling(duration=-1.0, sigma_deg=0.0)
+    with pytest.raises(HandPathError, match="out of reach"):
+        simulate_elastic_arm_dribbling(duration=1.0, sigma_deg=0.0,
+                                       params=ElasticArmDribbleParams(dribble_point=(0.0, 1.5)))
+    with pytest.raises(NotImplementedError, match="adapt"):
+        simulate_elastic_arm_dribbling(duration=1.0, sigma_deg=0.0, adapt_stiffness=True)
+
+
+def test_fingers_dribble_from_joint_torques_with_k_eff_logged():
+    """3 s at sigma = 0 with the elastic fingers: the ball keeps bouncing between the floor
+    and the hand, the hand follows it horizontally, the logged K_eff is the model's at the
+    logged configuration, and the contact wrench estimated from the joint torques follows
+    the true contact force."""
+    r = simulate_elastic_arm_dribbling(duration=3.0, sigma_deg=0.0, hand="fingers")
+    assert not r.ball_lost and r.meta["failure"] is None
+    t = r.t
+    hand_contacts = np.diff(r.contact_flags[:, 1]) > 0.5
+    assert hand_contacts.sum() >= 5                     # one hand contact per 0.52 s cycle
+    assert r.meta["ball_drift"] < 0.12
+    model = HandStiffnessModel(hasy_arm_params(sigma_deg=0.0, model=MODEL), PAPER_K_P,
+                               point_H=X_HAND_EE.multiply([0.03, 0.0, 0.25]))
+    k = 1500
+    assert r.K_eff[k] == pytest.approx(model.at(r.q[k]).K_eff, rel=1e-3)
+    # estimated normal force (on the hand, -x_EE) against the true one, in contact, after the start
+    R = r.hand_pose[:, 3:12].reshape(-1, 3, 3, order="F")
+    f_true = np.einsum("kji,kj->ki", R, r.contact_force)[:, 0]
+    sel = (t > 1.0) & (r.contact_flags[:, 1] > 0.5)
+    err = np.abs(r.contact_wrench_estimate[sel, 0] - f_true[sel])
+    assert np.median(err) < 0.15 * np.abs(f_true[sel]).max()
+    assert np.all(np.isfinite(r.motor_power)) and r.sigma_deg.shape == t.shape
