@@ -32,6 +32,7 @@ from systems.disturbances import (
 from systems.dribbling.ball1d import HybridBall1D
 from systems.dribbling.ball6d import Ball6D
 from systems.dribbling.controller import DribblingController, SetpointSchedule
+from systems.dribbling.exact_ball1d import ExactBall1D
 from systems.dribbling.hand import HandTrajectory
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.observer1d import SlidingModeBallObserver1D
@@ -101,6 +102,7 @@ FACTORIES = {
     "HandKinematics": lambda: HandKinematics(_lwr().plant, _hand()),
     "BallObserver3D": lambda: BallObserver3D(),
     "HybridBall1D": lambda: HybridBall1D(),
+    "ExactBall1D": lambda: ExactBall1D(),
     "ContactWrenchEstimator": lambda: ContactWrenchEstimator(),
     "WristForceTorqueSensor": lambda: WristForceTorqueSensor(_lwr().plant),
     "AccelerationObserver": lambda: AccelerationObserver(),

@@ -1,6 +1,13 @@
 """1-DoF elastic dribbling diagram: hand trajectory -> hybrid ball -> (noisy) hand force ->
 sliding-mode observer (Fig. 18), and its runner ``simulate_dribbling_1dof`` (Fig. 20).
 
+Two ball models (``ball_model``): ``"exact"`` (default) is ``ExactBall1D``, the ball advanced by
+its exact closed-form flow for the known hand trajectory as a 1 kHz discrete system, so the
+diagram has no continuous state and no integrator; ``"hybrid"`` is ``HybridBall1D`` driven by
+the hand's output port and integrated (Runge-Kutta 3, error control at ``accuracy``, the floor
+witness). Both simulate (1)-(3); the exact one is about three times faster and exact at the
+samples.
+
 Diagram::
 
     HandTrajectory --hand_state--> HybridBall1D --contact_force--> Gain(-1) --+--> Adder --hand_force--> Observer
@@ -25,8 +32,9 @@ from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSourc
 
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
-from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
-from systems.dribbling.hand import HandParams
+from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
+from systems.dribbling.exact_ball1d import ExactBall1D
+from systems.dribbling.hand import HandParams, HandTrajectory
 from systems.dribbling.observer1d import OBSERVER_PERIOD, ObserverDesign, ObserverGains, SlidingModeBallObserver1D
 
 
@@ -79,13 +87,35 @@ class DribblingResult:
         return path
 
 
+BALL_MODELS = ("exact", "hybrid")
+
+
+def exact_ball_period(log_period: float) -> float:
+    """Sample period of ``ExactBall1D`` in the diagram: the observer's 1 ms, or the log period
+    when that is shorter, so that every reader (observer, loggers) samples the ball on its grid
+    (the ball is exact at its samples and holds the next one in between). ``log_period`` must
+    be 1 ms times or divided by an integer."""
+    ratio = OBSERVER_PERIOD / log_period if log_period < OBSERVER_PERIOD else log_period / OBSERVER_PERIOD
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ValueError(f"log_period = {log_period!r} must be {OBSERVER_PERIOD:g} s times or divided by an "
+                         f"integer with ball_model='exact' (the ball is sampled on the observer's grid)")
+    return min(log_period, OBSERVER_PERIOD)
+
+
 def build_dribbling_1dof_diagram(ball: BallParams, hand: HandParams, *, gains: ObserverGains | None = None,
                                  force_noise_std: float = 0.0, contact_threshold: float | None = None,
-                                 log_period: float = OBSERVER_PERIOD):
+                                 log_period: float = OBSERVER_PERIOD, ball_model: str = "exact"):
     """Build the diagram; returns ``(diagram, systems)`` with ``systems`` a dict of the parts
-    and loggers (keys: ball, hand, observer, and ``log_<name>``)."""
+    and loggers (keys: ball, hand, observer, and ``log_<name>``). ``ball_model`` is "exact"
+    (``ExactBall1D``, 1 kHz) or "hybrid" (``HybridBall1D``, continuous)."""
     builder = DiagramBuilder()
-    ball_sys, hand_sys = add_ball_and_hand(builder, ball, hand, localize_contact=False)
+    if ball_model == "hybrid":
+        ball_sys, hand_sys = add_ball_and_hand(builder, ball, hand, localize_contact=False)
+    elif ball_model == "exact":
+        hand_sys = builder.AddNamedSystem("hand", HandTrajectory(hand))
+        ball_sys = builder.AddNamedSystem("ball", ExactBall1D(ball, hand, period=exact_ball_period(log_period)))
+    else:
+        raise ValueError(f"ball_model = {ball_model!r} is not one of {BALL_MODELS}")
     if contact_threshold is None:
         contact_threshold = max(0.05, 5.0 * force_noise_std)
     observer = builder.AddNamedSystem("observer", SlidingModeBallObserver1D(
@@ -158,7 +188,8 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
                             duration: float, ball_initial_state, observer_initial_state=None,
                             force_noise_std: float = 0.0, seed: int = 0,
                             gains: ObserverGains | None = None, contact_threshold: float | None = None,
-                            log_period: float = OBSERVER_PERIOD, accuracy: float = 1e-6) -> DribblingResult:
+                            log_period: float = OBSERVER_PERIOD, accuracy: float = 1e-6,
+                            ball_model: str = "exact") -> DribblingResult:
     """Simulate the 1-DoF dribbling diagram from t = 0 to ``duration``.
 
     Args:
@@ -172,7 +203,8 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
         contact_threshold: force above which the observer declares contact [N]
             (default max(0.05, 5 force_noise_std)).
         log_period: sampling period of the returned arrays [s].
-        accuracy: integrator accuracy (Runge-Kutta 3, error controlled).
+        accuracy: integrator accuracy (Runge-Kutta 3, error controlled) of the "hybrid" ball.
+        ball_model: "exact" (``ExactBall1D``, default) or "hybrid" (``HybridBall1D``).
 
     A hand that never reaches the ball is not an error: the ball comes to rest on the floor
     and the result says so (``came_to_rest``, ``rest_time``).
@@ -196,11 +228,11 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
 
     diagram, parts = build_dribbling_1dof_diagram(
         ball, hand, gains=gains, force_noise_std=force_noise_std,
-        contact_threshold=contact_threshold, log_period=log_period)
+        contact_threshold=contact_threshold, log_period=log_period, ball_model=ball_model)
     simulator = make_simulator(diagram, accuracy=accuracy, max_step_size=OBSERVER_PERIOD)
     context = simulator.get_mutable_context()
     diagram.SetRandomContext(context, RandomGenerator(int(seed)))
-    ball_sys: HybridBall1D = parts["ball"]
+    ball_sys = parts["ball"]
     obs: SlidingModeBallObserver1D = parts["observer"]
     bctx = ball_sys.GetMyMutableContextFromRoot(context)
     ball_sys.set_ball_state(bctx, x0[0], x0[1])
@@ -214,9 +246,8 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
 
     lb = log("ball_state")
     t = lb.sample_times()
-    xd = bctx.get_discrete_state_vector().CopyToVector()
-    came_to_rest = bool(xd[HybridBall1D.DISCRETE_RESTING] > 0.5)
-    rest_time = float(xd[HybridBall1D.DISCRETE_T_IMPACT]) if came_to_rest else float("nan")
+    came_to_rest, n_impacts, t_impact = ball_sys.floor_events(bctx)
+    rest_time = t_impact if came_to_rest else float("nan")
     hand_data = log("hand_state").data()
     phase = log("phase").data()[0].astype(int)
     z_ball, zdot_ball = lb.data()[0], lb.data()[1]
@@ -226,7 +257,7 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
     meta = dict(ball=asdict(ball), hand=asdict(hand), duration=float(duration),
                 force_noise_std=float(force_noise_std), seed=int(seed),
                 gains=asdict(obs.gains), contact_threshold=obs.contact_threshold,
-                ball_initial_state=x0.tolist(), observer_initial_state=xh0.tolist(),
+                ball_initial_state=x0.tolist(), observer_initial_state=xh0.tolist(), ball_model=ball_model,
                 integrator_steps=int(simulator.get_num_steps_taken()))
     return DribblingResult(
         t=t, z_ball=z_ball, zdot_ball=zdot_ball, z_hand=hand_data[0], zdot_hand=hand_data[1],
@@ -234,7 +265,7 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
         measured_force=log("measured_force").data()[0], phase=phase,
         observer_mode=log("observer_mode").data()[0].astype(int),
         floor_impact_times=_floor_impacts(ball, t, z_ball, zdot_ball, phase),
-        n_floor_impacts=int(round(xd[HybridBall1D.DISCRETE_N_IMPACTS])),
+        n_floor_impacts=n_impacts,
         contact_start_times=_gap_crossings(t, gap, gap_rate, rising=True),
         contact_end_times=_gap_crossings(t, gap, gap_rate, rising=False),
         came_to_rest=came_to_rest, rest_time=rest_time, metadata=meta)
@@ -283,7 +314,8 @@ class Dribble1DofScenario:
 
     Fields: ``ball``, ``hand`` (model), ``observer`` (gain design and contact threshold),
     ``duration`` [s], ``ball_initial_state`` / ``observer_initial_state`` [m, m/s],
-    ``force_noise_std`` [N], ``seed``, ``accuracy`` (integrator).
+    ``force_noise_std`` [N], ``seed``, ``accuracy`` (integrator of the hybrid ball),
+    ``ball_model`` ("exact": ``ExactBall1D``, "hybrid": ``HybridBall1D``).
     """
 
     ball: BallParams = BallParams(K_H=200.0)
@@ -295,8 +327,11 @@ class Dribble1DofScenario:
     force_noise_std: float = 0.0
     seed: int = 0
     accuracy: float = 1e-6
+    ball_model: str = "exact"
 
     def __post_init__(self):
+        if self.ball_model not in BALL_MODELS:
+            raise ValueError(f"Dribble1DofScenario.ball_model = {self.ball_model!r} is not one of {BALL_MODELS}")
         require_positive("Dribble1DofScenario.duration", self.duration)
         require_range("Dribble1DofScenario.force_noise_std", self.force_noise_std, 0.0, None)
         require_int("Dribble1DofScenario.seed", self.seed, 0)
@@ -314,7 +349,8 @@ class Dribble1DofScenario:
         return dict(ball=self.ball, hand=self.hand, duration=self.duration,
                     ball_initial_state=self.ball_initial_state, observer_initial_state=self.observer_initial_state,
                     force_noise_std=self.force_noise_std, seed=self.seed, gains=self.observer.gains(self.ball),
-                    contact_threshold=self.observer.contact_threshold, accuracy=self.accuracy)
+                    contact_threshold=self.observer.contact_threshold, accuracy=self.accuracy,
+                    ball_model=self.ball_model)
 
     def simulate(self) -> DribblingResult:
         return simulate_dribbling_1dof(**self.simulate_kwargs())

@@ -27,6 +27,7 @@ dribble_1dof:
   force_noise_std: 0.0
   seed: 0
   accuracy: 1.0e-06
+  ball_model: exact
 dribble_cycle:
   grid: 100
   poincare_grid: 0

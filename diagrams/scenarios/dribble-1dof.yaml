@@ -26,3 +26,4 @@ observer_initial_state: [0.45, 6.0]
 force_noise_std: 0.0
 seed: 0
 accuracy: 1.0e-06
+ball_model: exact

@@ -241,6 +241,16 @@ class HybridBall1D(LeafSystem):
         context.SetContinuousState([z_ball, zdot_ball])
         context.SetDiscreteState(self._discrete, np.array([0.0, 0.0, np.nan]))
 
+    def ball_state(self, context) -> np.ndarray:
+        """``[z_B, zdot_B]`` in ``context``."""
+        return context.get_continuous_state_vector().CopyToVector()
+
+    def floor_events(self, context) -> tuple[bool, int, float]:
+        """``(resting, n_floor_impacts, t_last_floor_impact)`` (NaN time before any impact)."""
+        xd = context.get_discrete_state(self._discrete).CopyToVector()
+        return (bool(xd[self.DISCRETE_RESTING] > 0.5), int(round(xd[self.DISCRETE_N_IMPACTS])),
+                float(xd[self.DISCRETE_T_IMPACT]))
+
 
 def add_ball_and_hand(builder, ball: BallParams, hand, *, localize_contact: bool = True):
     """Add a ``HandTrajectory`` and a ``HybridBall1D`` to ``builder`` and connect them.

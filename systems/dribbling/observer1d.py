@@ -243,10 +243,13 @@ class SlidingModeBallObserver1D(LeafSystem):
         context.SetDiscreteState(self._filter, np.array([0.0]))
 
     def _update(self, context, discrete_state):
-        est = context.get_discrete_state(self._estimate)
-        z, v = est.GetAtIndex(0), est.GetAtIndex(1)
-        was_contact = context.get_discrete_state(self._mode).GetAtIndex(0) == CONTACT
-        w = context.get_discrete_state(self._filter).GetAtIndex(0)
+        # ``discrete_state`` arrives holding the context's values: read and write its views.
+        est = discrete_state.get_mutable_value(self._estimate)
+        mode_v = discrete_state.get_mutable_value(self._mode)
+        filt = discrete_state.get_mutable_value(self._filter)
+        z, v = est[0], est[1]
+        was_contact = mode_v[0] == CONTACT
+        w = filt[0]
         force = self._force_port.Eval(context)[0]
         hand = self._hand_port.Eval(context)
         h = self.period
@@ -267,9 +270,9 @@ class SlidingModeBallObserver1D(LeafSystem):
             mode = FLIGHT
             w = 0.0
             z, v = _flight_step(b, z, v, h)
-        discrete_state.get_mutable_vector(self._estimate).SetFromVector([z, v])
-        discrete_state.get_mutable_vector(self._mode).SetAtIndex(0, float(mode))
-        discrete_state.get_mutable_vector(self._filter).SetAtIndex(0, w)
+        est[0], est[1] = z, v
+        mode_v[0] = mode
+        filt[0] = w
 
 
 # ---- Observer stability over the unobserved phase, Section IV-B -------------------------

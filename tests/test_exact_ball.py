@@ -1,0 +1,197 @@
+"""ExactBall1D and its closed-form flow (systems/dribbling/exact_flow.py), eqs. (1)-(3) with the
+hand (21)-(23): cross-checks against HybridBall1D integrated tightly on the same hand, against
+the repaired contact solution (31) of the analytic cycle, and the 1 kHz system against the
+event-to-event flow."""
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from diagrams.dribbling.one_dof import Dribble1DofScenario, simulate_dribbling_1dof
+from systems.common.simulation import make_simulator
+from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
+from systems.dribbling.cycle import analytic_cycle
+from systems.dribbling.exact_ball1d import ExactBall1D
+from systems.dribbling.exact_flow import CONTACT_END, CONTACT_START, FLOOR_IMPACT, BallFlow
+from systems.dribbling.hand import HandParams, hand_state
+
+FIG11 = HandParams(A=0.17, z0=0.6, T=0.52)
+FIG20 = HandParams(A=0.17, z0=0.6, T=0.52, ramp_duration=0.5, z_start=0.6)
+
+
+def _hybrid(ball, hand, x0, ts, accuracy=1e-12):
+    """HybridBall1D (both witnesses on) on the HandTrajectory of ``hand``: states at ``ts``
+    and the floor-impact times from its discrete state."""
+    b = DiagramBuilder()
+    bs, _ = add_ball_and_hand(b, ball, hand)
+    d = b.Build()
+    sim = make_simulator(d, accuracy=accuracy, integrator="runge_kutta5", max_step_size=1e-3)
+    ctx = sim.get_mutable_context()
+    bctx = bs.GetMyMutableContextFromRoot(ctx)
+    bs.set_ball_state(bctx, *x0)
+    sim.Initialize()
+    out, impacts = [], []
+    for t in ts:
+        sim.AdvanceTo(t)
+        out.append(bs.ball_state(bctx))
+        _, n, t_imp = bs.floor_events(bctx)
+        if n > len(impacts):
+            impacts.append(t_imp)
+    return np.array(out), np.array(impacts)
+
+
+def _stepped(flow, x0, ts):
+    """The flow sampled at ``ts`` (one advance per sample, as ExactBall1D does) with all events."""
+    t, (z, v) = 0.0, x0
+    phase = flow.phase_of(t, z, v)
+    out, events = [], []
+    for tk in ts:
+        z, v, phase, *_ = flow.advance(t, z, v, phase, tk - t, events)
+        t = tk
+        out.append((z, v))
+    return np.array(out), events
+
+
+@pytest.mark.parametrize("K_H, hand", [
+    (200.0, FIG20),                                        # the Fig. 20 hand, quintic ramp-in
+    (500.0, FIG11),
+    (0.6 * FIG11.omega1 ** 2, FIG11),                      # resonance c = w1 of the slow half-wave
+    (2000.0, HandParams(A=0.12, z0=0.55, T=0.4, p=0.7)),
+])
+def test_flow_matches_hybrid_ball_on_the_same_hand(K_H, hand):
+    """States every 1 ms over 3 s, bounce times and apex heights agree with HybridBall1D
+    integrated at accuracy 1e-12 (both witnesses localised) to 5e-8 m, 1e-6 m/s and 1e-7 s."""
+    ball = BallParams(K_H=K_H)
+    flow = BallFlow(ball, hand)
+    x0 = (0.45, 3.5)
+    ts = np.arange(1, 3001) * 1e-3
+    ex, events = _stepped(flow, x0, ts)
+    ref, ref_impacts = _hybrid(ball, hand, x0, ts)
+    assert np.max(np.abs(ex[:, 0] - ref[:, 0])) < 5e-8
+    assert np.max(np.abs(ex[:, 1] - ref[:, 1])) < 1e-6
+    impacts = np.array([t for t, k in events if k == FLOOR_IMPACT])
+    assert impacts.size == ref_impacts.size >= 4
+    np.testing.assert_allclose(impacts, ref_impacts, atol=1e-7)
+    kinds = [k for _, k in events]
+    assert CONTACT_START in kinds and CONTACT_END in kinds
+    # apex heights z + zdot^2 / (2 g) of each rebound, from the first sample after the impact
+    # (free flight: no contact between the impact and that sample)
+    contact_starts = np.array([t for t, kind in events if kind == CONTACT_START])
+    for t_imp in impacts:
+        k = int(np.searchsorted(ts, t_imp))
+        if k < ts.size and not np.any((contact_starts > t_imp) & (contact_starts <= ts[k])):
+            apex_ex = ex[k, 0] + ex[k, 1] ** 2 / (2 * ball.g)
+            apex_ref = ref[k, 0] + ref[k, 1] ** 2 / (2 * ball.g)
+            assert apex_ex == pytest.approx(apex_ref, abs=1e-7)
+
+
+def test_event_to_event_flow_equals_the_1khz_stepping():
+    """One advance over 3 s and 3000 advances of 1 ms give the same state and events to round-off."""
+    ball, x0 = BallParams(K_H=200.0), (0.45, 3.5)
+    flow = BallFlow(ball, FIG20)
+    stepped, ev_s = _stepped(flow, x0, np.arange(1, 3001) * 1e-3)
+    ev_1 = []
+    z, v, *_ = flow.advance(0.0, *x0, flow.phase_of(0.0, *x0), 3.0, ev_1)
+    assert abs(z - stepped[-1, 0]) < 1e-12 and abs(v - stepped[-1, 1]) < 1e-11
+    assert [k for _, k in ev_1] == [k for _, k in ev_s]
+    np.testing.assert_allclose([t for t, _ in ev_1], [t for t, _ in ev_s], atol=1e-12)
+
+
+def test_contact_phase_equals_the_closed_form_31_of_the_analytic_cycle():
+    """From state III (contact start) of the exact-onset analytic cycle the flow follows (31)
+    and leaves the hand at the cycle's separation, one period after it, in state I."""
+    ball = BallParams(K_H=200.0)
+    c = analytic_cycle(ball, FIG11, onset="exact")
+    flow = BallFlow(ball, FIG11)
+    t3 = c.t_separation + c.t3
+    tt = np.linspace(c.t3, c.T, 9)[1:-1]
+    for s in tt:
+        z, v, phase, *_ = flow.advance(t3, *c.z_BIII, BallPhase.HAND_CONTACT, s - c.t3)
+        zc, vc = c.ball_state(s)
+        assert phase == BallPhase.HAND_CONTACT
+        assert z == pytest.approx(float(zc), abs=1e-12) and v == pytest.approx(float(vc), abs=1e-11)
+    ev = []
+    z, v, *_ = flow.advance(t3, *c.z_BIII, BallPhase.HAND_CONTACT, c.T - c.t3 + 1e-3, ev)
+    assert ev[0][1] == CONTACT_END and ev[0][0] == pytest.approx(c.t_separation + c.T, abs=1e-12)
+
+
+def test_flight_parabola_impact_law_and_zeno_rest():
+    """A ball dropped below a hand it never reaches: impacts at the closed-form times of (1),
+    (3), then RESTING at the first impact slower than v_rest (as HybridBall1D)."""
+    ball = BallParams()
+    flow = BallFlow(ball, HandParams(z0=3.0))
+    h = 1.0
+    ev = []
+    z, v, phase, n, t_last, n_con = flow.advance(0.0, h, 0.0, BallPhase.FREE_FLIGHT, 10.0, ev)
+    v_k, t_k, expected = math.sqrt(2 * ball.g * (h - ball.r_B)), math.sqrt(2 * (h - ball.r_B) / ball.g), []
+    while v_k >= ball.v_rest:
+        expected.append(t_k)
+        v_k *= ball.COR
+        t_k += 2 * v_k / ball.g
+    expected.append(t_k)
+    impacts = [t for t, k in ev if k in (FLOOR_IMPACT, "rest")]
+    np.testing.assert_allclose(impacts, expected, rtol=1e-12)
+    assert (z, v, phase, n_con) == (ball.r_B, 0.0, BallPhase.RESTING, 0) and n == len(expected)
+
+
+def test_exact_ball_system_outputs_the_flow_at_its_samples():
+    ball = BallParams(K_H=200.0)
+    sys_ = ExactBall1D(ball, FIG20)
+    assert sys_.num_input_ports() == 0
+    assert [sys_.get_output_port(i).get_name() for i in range(3)] == ["ball_state", "contact_force", "phase"]
+    assert sys_.num_continuous_states() == 0
+    b = DiagramBuilder()
+    bs = b.AddSystem(sys_)
+    logs = [LogVectorOutput(bs.get_output_port(i), b, 1e-3) for i in range(3)]
+    d = b.Build()
+    sim = make_simulator(d)
+    ctx = sim.get_mutable_context()
+    bctx = bs.GetMyMutableContextFromRoot(ctx)
+    bs.set_ball_state(bctx, 0.45, 3.5)
+    sim.Initialize()
+    sim.AdvanceTo(2.0)
+    t = logs[0].FindLog(ctx).sample_times()
+    ref, _ = _stepped(BallFlow(ball, FIG20), (0.45, 3.5), t[1:])
+    x = logs[0].FindLog(ctx).data()
+    np.testing.assert_allclose(x[:, 1:].T, ref, atol=1e-14)
+    z_hand = hand_state(FIG20, t)[0]
+    d_comp = x[0] + ball.r_B - z_hand
+    np.testing.assert_allclose(logs[1].FindLog(ctx).data()[0], np.where(d_comp > 0, -ball.K_H * d_comp, 0.0),
+                               atol=1e-9)
+    phase = logs[2].FindLog(ctx).data()[0]
+    assert set(np.unique(phase)) == {BallPhase.FREE_FLIGHT, BallPhase.HAND_CONTACT}
+    np.testing.assert_array_equal(phase == BallPhase.HAND_CONTACT, d_comp > 0)
+    resting, n, _ = bs.floor_events(bctx)
+    assert not resting and n >= 3
+
+
+def test_fig20_diagram_exact_and_hybrid_balls_agree():
+    """The Fig. 20 run with either ball: the same bounce and contact times (the hybrid ball at
+    its default accuracy 1e-6, without the contact witness, to 2e-6 s), heights to 5e-6 m and
+    observer estimates to 2e-5 m."""
+    kw = dict(Dribble1DofScenario().simulate_kwargs(), duration=3.0)
+    ex = simulate_dribbling_1dof(**kw)
+    hy = simulate_dribbling_1dof(**dict(kw, ball_model="hybrid"))
+    assert ex.metadata["ball_model"] == "exact" and hy.metadata["ball_model"] == "hybrid"
+    assert ex.n_floor_impacts == hy.n_floor_impacts >= 5
+    np.testing.assert_allclose(ex.floor_impact_times, hy.floor_impact_times, atol=2e-6)
+    np.testing.assert_allclose(ex.contact_start_times, hy.contact_start_times, atol=2e-6)
+    np.testing.assert_allclose(ex.contact_end_times, hy.contact_end_times, atol=2e-6)
+    np.testing.assert_allclose(ex.z_ball, hy.z_ball, atol=5e-6)
+    np.testing.assert_allclose(ex.z_hat, hy.z_hat, atol=2e-5)
+
+
+def test_bad_input_names_the_parameter():
+    with pytest.raises(ValueError, match="period"):
+        ExactBall1D(BallParams(), FIG11, period=0.0)
+    with pytest.raises(ValueError, match="hand must be a HandParams"):
+        ExactBall1D(BallParams(), hand=None)
+    sys_ = ExactBall1D()
+    with pytest.raises(ValueError, match="below the floor"):
+        sys_.set_ball_state(sys_.CreateDefaultContext(), 0.0, 0.0)
+    with pytest.raises(ValueError, match="ball_model"):
+        simulate_dribbling_1dof(duration=0.1, ball_initial_state=(0.5, 0.0), ball_model="nope")
+    with pytest.raises(ValueError, match="log_period"):
+        simulate_dribbling_1dof(duration=0.1, ball_initial_state=(0.5, 0.0), log_period=3e-4)
