@@ -196,14 +196,102 @@ def test_result_conveniences():
 
 def test_coexisting_orbits_limit_cycle_returns_the_attracting_one():
     """For the Fig. 11 hand at K_H = 500 an unstable orbit (reached by continuation from
-    K_H = 200) coexists with the attracting one; limit_cycle returns the attracting one."""
+    K_H = 200 on the Drake engine; the event engine's Newton, with its exact Jacobian, goes to
+    the attracting one from there) coexists with the attracting one; both engines find the
+    unstable orbit's multipliers alike; limit_cycle returns the attracting one."""
     from systems.dribbling.cycle.poincare import limit_cycle
 
     b500 = BallParams(K_H=500.0)
-    prev = poincare_eigenvalues(BALL, HAND)
-    cont = poincare_eigenvalues(b500, HAND, initial_state=prev.fixed_point, initial_time=prev.section_time)
+    prev = poincare_eigenvalues(BALL, HAND, engine="drake")
+    cont = poincare_eigenvalues(b500, HAND, initial_state=prev.fixed_point, initial_time=prev.section_time,
+                                engine="drake")
     direct = poincare_eigenvalues(b500, HAND)
     assert cont.found and direct.found
     assert cont.spectral_radius > 1.0 > direct.spectral_radius
+    same = poincare_eigenvalues(b500, HAND, initial_state=cont.fixed_point, initial_time=cont.section_time)
+    assert same.spectral_radius == pytest.approx(cont.spectral_radius, abs=1e-4)
     o = limit_cycle(b500, HAND, previous=prev)
     assert o["stable"] and o["spectral_radius"] == pytest.approx(direct.spectral_radius)
+
+
+@pytest.mark.parametrize("K_H", [45.0, 102.34, 125.68])
+def test_attracting_orbit_found_without_continuation(K_H):
+    """At these stiffnesses of the Fig. 11 hand the analytic guess and the drops miss the
+    attracting orbit (before the post-impact scan, a call for K_H = 125.68 alone returned NaN,
+    102.34 an unstable orbit with |lambda| = 1.79, 45 nothing). The call for K_H alone finds
+    the same attracting orbit as continuation down from K_H = 200: the same P_max, F_max and
+    multipliers (|lambda| = COR, a complex pair)."""
+    from systems.dribbling.cycle.poincare import limit_cycle
+
+    ball = BallParams(K_H=K_H)
+    direct = limit_cycle(ball, HAND)
+    assert direct is not None and direct["stable"]
+    assert direct["poincare"].floor_impacts == 1 and direct["poincare"].hand_contacts == 1
+    assert direct["spectral_radius"] == pytest.approx(BALL.COR, abs=1e-6)
+    prev = poincare_eigenvalues(BALL, HAND)
+    for K in np.geomspace(200.0, K_H, 8)[1:]:
+        prev = poincare_eigenvalues(BallParams(K_H=float(K)), HAND, initial_state=prev.fixed_point,
+                                    initial_time=prev.section_time)
+        assert prev.found
+    cont = limit_cycle(ball, HAND, previous=prev)
+    assert cont["P_max"] == pytest.approx(direct["P_max"], rel=1e-6)
+    assert cont["F_max"] == pytest.approx(direct["F_max"], rel=1e-6)
+    np.testing.assert_allclose(np.sort_complex(cont["poincare"].multipliers),
+                               np.sort_complex(direct["poincare"].multipliers), atol=1e-6)
+
+
+def test_peak_power_curve_does_not_depend_on_the_first_stiffness():
+    a = peak_power_curve([45.0, 102.34, 125.68, 200.0], HAND, route="simulation")
+    b = peak_power_curve([200.0, 125.68, 102.34, 45.0], HAND, route="simulation")
+    c = peak_power_curve([125.68], HAND, route="simulation")
+    assert np.all(np.isfinite(a["P_max"]))
+    np.testing.assert_allclose(a["P_max"], b["P_max"][::-1], rtol=1e-7)   # Newton tol 1e-9 on the state
+    assert c["P_max"][0] == pytest.approx(a["P_max"][2], rel=1e-7)
+
+
+def test_event_engine_agrees_with_the_drake_engine():
+    """The exact event-driven period map and the HybridBall1D diagram (accuracy 1e-10) give the
+    same orbit and multipliers (to the Drake route's finite-difference error)."""
+    ev = poincare_eigenvalues(BALL, HAND)
+    dr = poincare_eigenvalues(BALL, HAND, engine="drake")
+    assert ev.found and dr.found
+    assert ev.section_time == pytest.approx(dr.section_time, abs=1e-6)
+    np.testing.assert_allclose(ev.fixed_point, dr.fixed_point, atol=1e-7)
+    np.testing.assert_allclose(np.sort_complex(ev.multipliers), np.sort_complex(dr.multipliers), atol=2e-5)
+    with pytest.raises(ValueError, match="engine"):
+        poincare_eigenvalues(BALL, HAND, engine="nope")
+
+
+def test_analytic_guesses_on_a_grid_equal_the_scalar_guess():
+    from systems.dribbling.cycle.poincare import analytic_guesses
+
+    A = np.array([[0.17, 0.05], [0.22, 0.3]])
+    T = np.array([[0.52, 0.3], [0.4, 0.6]])
+    t, z, v = analytic_guesses(BALL, HAND, A, T)
+    for idx in np.ndindex(A.shape):
+        hand = HAND.with_(A=float(A[idx]), T=float(T[idx]))
+        try:
+            cyc = analytic_cycle(BALL, hand, onset="exact")
+        except NoCycleError:
+            try:
+                cyc = analytic_cycle(BALL, hand, onset="parabola")
+            except NoCycleError:
+                assert np.isnan(t[idx])
+                continue
+        zz, vv = cyc.ball_state(0.5 * cyc.t2)
+        assert t[idx] == pytest.approx(cyc.t_separation + 0.5 * cyc.t2, abs=1e-12)
+        assert (z[idx], v[idx]) == pytest.approx((float(zz), float(vv)), abs=1e-12)
+
+
+def test_poincare_grid_is_the_same_through_an_executor():
+    from concurrent.futures import ProcessPoolExecutor
+
+    A = np.linspace(0.1, 0.3, 3)
+    T = np.linspace(0.35, 0.6, 3)
+    here = stability_region(200.0, 0.6, A, T, method="poincare")
+    with ProcessPoolExecutor(max_workers=2) as ex:
+        there = stability_region(200.0, 0.6, A, T, method="poincare", executor=ex)
+    assert here.exists.any()
+    np.testing.assert_array_equal(here.exists, there.exists)
+    np.testing.assert_array_equal(here.spectral_radius, there.spectral_radius)
+    np.testing.assert_array_equal(here.reason, there.reason)

@@ -6,11 +6,23 @@ fixed point, whatever section time ``t_s`` is chosen; its Jacobian's eigenvalues
 multipliers) do not depend on ``t_s``. They are what the analytic error map (45) approximates.
 
 ``poincare_eigenvalues`` locates the fixed point by Newton's method on ``P(x) - x`` with a
-central-difference Jacobian of ``P`` (each evaluation is one Drake simulation of one period with
-a fifth-order error-controlled integrator and witness-localised events), then checks that the
-orbit is a *dribbling* orbit: exactly one floor impact and one hand-contact interval per period
-and the ball never at rest. The section is put in the middle of a free-flight phase so that the
-finite differences never straddle an event.
+central-difference Jacobian of ``P``, then checks that the orbit is a *dribbling* orbit: exactly
+one floor impact and one hand-contact interval per period and the ball never at rest. The
+section is put in the middle of a free-flight phase so that the finite differences never
+straddle an event. Two engines evaluate ``P``:
+
+* ``engine="events"`` (default): the exact closed-form flow of the ball between events
+  (``systems.dribbling.exact_flow.BallFlow``, the flow of ``ExactBall1D``), event to event, no
+  integrator; P is exact to round-off, so the central differences are accurate to about 1e-9.
+* ``engine="drake"``: one Drake simulation of the ``HybridBall1D`` + ``HandTrajectory`` diagram
+  per period (fifth-order error-controlled integrator at ``accuracy``, witness-localised
+  events); about 100x slower, kept as the independent cross-check.
+
+Search (``poincare_eigenvalues`` without ``initial_state``): the analytic cycle's state first
+(Newton from there may converge to an unstable orbit), then transients of ``transient_periods``
+periods from heuristic drops and from releases out of the hand at phases spread over the period;
+transients settle on attracting orbits, and Newton polishes the first that does. An attracting
+orbit is returned whenever one of these finds it; an unstable one only when none is attracting.
 
 When no dribbling orbit is found the result has ``found=False``, NaN multipliers and a
 ``reason`` saying why (no initial guess dribbles, Newton diverged, or the converged orbit is not
@@ -26,9 +38,12 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from systems.common.simulation import make_simulator
 from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
-from systems.dribbling.cycle.analytic import NoCycleError, analytic_cycle
+from systems.dribbling.cycle.analytic import VALID, NoCycleError, analytic_cycle, cycle_grid, solve_cycles
 from systems.dribbling.cycle.energy import energy_terms
-from systems.dribbling.hand import HandParams
+from systems.dribbling.exact_flow import CONTACT_START, FLOOR_IMPACT, BallFlow
+from systems.dribbling.hand import HandParams, periodic_hand_state
+
+ENGINES = ("events", "drake")
 
 
 @dataclass
@@ -90,6 +105,7 @@ class _PeriodMap:
         self.context = self.simulator.get_mutable_context()
         self.ball_context = self.ball_sys.GetMyMutableContextFromRoot(self.context)
         self.T = hand.T
+        self.r_B = ball.r_B
         self.phase_port = self.ball_sys.GetOutputPort("phase")
         self._record = None
         self.simulator.set_monitor(self._monitor)
@@ -114,6 +130,67 @@ class _PeriodMap:
     def __call__(self, t_start, x):
         xf, xd, _ = self.run(t_start, x, self.T)
         return xf, xd
+
+    def flight_section(self, t_start: float, x):
+        return _flight_section(self, t_start, x)
+
+
+class _EventPeriodMap:
+    """P by the exact event-driven flow (``BallFlow``); the same interface as ``_PeriodMap``."""
+
+    def __init__(self, ball: BallParams, hand: HandParams):
+        self.flow = BallFlow(ball, hand.with_(ramp_duration=0.0))
+        self.r_B = ball.r_B
+        self.T = hand.T
+
+    def run(self, t_start: float, x, duration: float, record: bool = False):
+        """From ``(t_start, x)`` (phase from the state) for ``duration``: final state,
+        ``[resting, n_floor_impacts, t_last_floor_impact]`` and, with ``record``, the list
+        ``[(t, phase from t on)]`` from ``t_start`` over every event to the end."""
+        flow = self.flow
+        phase0 = flow.phase_of(t_start, x[0], x[1])
+        events = [] if record else None
+        z, v, phase, n, t_imp, _ = flow.advance(t_start, float(x[0]), float(x[1]), phase0, duration, events)
+        xd = np.array([1.0 if phase == int(BallPhase.RESTING) else 0.0, float(n), t_imp])
+        rec = None
+        if record:
+            rec, ph = [(t_start, phase0)], phase0
+            for t, kind in events:
+                ph = (int(BallPhase.HAND_CONTACT) if kind == CONTACT_START else
+                      int(BallPhase.FREE_FLIGHT) if kind != FLOOR_IMPACT else ph)
+                if kind == "rest":
+                    ph = int(BallPhase.RESTING)
+                rec.append((t, ph))
+            rec.append((t_start + duration, phase))
+        return np.array([z, v]), xd, rec
+
+    def __call__(self, t_start, x):
+        xf, xd, _ = self.run(t_start, x, self.T)
+        return xf, xd
+
+    def flight_section(self, t_start: float, x):
+        """As ``_flight_section``: the middle of the longest free flight between two events."""
+        xf, xd, rec = self.run(t_start, x, self.T, record=True)
+        if xd[0] > 0.5:
+            return None
+        if _count_contacts(rec) == 0:
+            return "no_contact"
+        best, best_len = None, 0.0
+        for (ta, ph), (tb, _) in zip(rec[:-1], rec[1:]):
+            if ph == int(BallPhase.FREE_FLIGHT) and tb - ta > best_len:
+                best, best_len = 0.5 * (ta + tb), tb - ta
+        if best is None:
+            return None
+        xs, _, _ = self.run(t_start, x, best - t_start)
+        return best, xs
+
+
+def _make_period_map(ball, hand, engine, accuracy):
+    if engine == "events":
+        return _EventPeriodMap(ball, hand)
+    if engine == "drake":
+        return _PeriodMap(ball, hand, accuracy)
+    raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
 
 
 def _count_contacts(rec) -> int:
@@ -164,46 +241,150 @@ def _flight_section(pmap: _PeriodMap, t_start: float, x):
 def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = HandParams(), *,
                          initial_state=None, initial_time: float = 0.0, accuracy: float = 1e-10,
                          fd_step: float = 1e-6, max_iterations: int = 15, tol: float = 1e-9,
-                         transient_periods: int = 12) -> PoincareResult:
-    """Floquet multipliers of the dribbling orbit of the Drake ball + hand diagram.
+                         transient_periods: int = 12, engine: str = "events",
+                         scan_periods: int = 30, scan_phases: int = 24, scan_speeds: int = 15,
+                         analytic_guess=None) -> PoincareResult:
+    """Floquet multipliers of the attracting dribbling orbit of the ball + hand model (1)-(3),
+    (22); an unstable orbit only if no attracting one is found (module docstring: the search).
 
     Args:
         ball, hand: model parameters (the hand's ramp-in is ignored).
-        initial_state: optional ball state ``[z_B, zdot_B]`` at ``initial_time`` to start from;
-            by default the analytic cycle (exact onset, then the paper's parabola) provides the
-            guess, and failing that a few heuristic states are simulated for
-            ``transient_periods`` periods.
-        accuracy: integrator accuracy of each period simulation.
+        initial_state: optional ball state ``[z_B, zdot_B]`` at ``initial_time`` to start from
+            (continuation: only this start, two transient periods, the orbit it leads to
+            whatever its stability); by default the search of the module docstring.
+        accuracy: integrator accuracy of each period simulation (``engine="drake"``).
         fd_step: finite-difference step of the Jacobian (m and m/s).
         max_iterations, tol: Newton limits; convergence when |P(x) - x| < tol.
+        transient_periods: periods simulated from each heuristic drop before Newton.
+        engine: "events" (exact closed-form flow, default) or "drake" (``HybridBall1D`` diagram).
+        analytic_guess: the first start: None computes it from ``analytic_cycle`` (exact onset,
+            then the parabola), False skips it, ``(t, [z_B, zdot_B])`` gives it (as
+            ``analytic_guesses`` computes it for a whole grid at once).
+        scan_periods, scan_phases, scan_speeds: the widened search when neither the analytic
+            guess nor the drops give an attracting orbit: the ball leaving the floor at
+            ``scan_phases`` phases of the period with ``scan_speeds`` speeds from the least that
+            reaches the hand's lowest point, sqrt(2 g (z0 - q A - 2 r_B)), to 3.5 m/s more,
+            each simulated ``scan_periods`` periods; Newton runs from those that settle
+            (|P(x) - x| < 1e-2), the best first. Only with ``engine="events"`` (about 0.1 s
+            there; the Drake engine would need minutes).
 
     Returns:
         ``PoincareResult`` (``found=False`` with a ``reason`` when there is no dribbling orbit).
     """
     if not isinstance(ball, BallParams) or not isinstance(hand, HandParams):
         raise ValueError("poincare_eigenvalues(ball, hand) needs a BallParams and a HandParams")
-    pmap = _PeriodMap(ball, hand, accuracy)
-    T = hand.T
+    pmap = _make_period_map(ball, hand, engine, accuracy)
     starts = []
     if initial_state is not None:
         x0 = np.asarray(initial_state, float).reshape(2)
-        starts.append((float(initial_time), x0, 2))
+        starts.append((float(initial_time), x0, 2, False))
     else:
-        for onset in ("exact", "parabola"):
-            try:
-                cyc = analytic_cycle(ball, hand, onset=onset)
-            except NoCycleError:
-                continue
-            tm = 0.5 * cyc.t2
-            z, v = cyc.ball_state(tm)
-            starts.append((cyc.t_separation + tm, np.array([float(z), float(v)]), 1))
-            break
+        if analytic_guess is None:
+            for onset in ("exact", "parabola"):
+                try:
+                    cyc = analytic_cycle(ball, hand, onset=onset)
+                except NoCycleError:
+                    continue
+                tm = 0.5 * cyc.t2
+                z, v = cyc.ball_state(tm)
+                starts.append((cyc.t_separation + tm, np.array([float(z), float(v)]), 1, False))
+                break
+        elif analytic_guess is not False:
+            t_g, x_g = analytic_guess
+            starts.append((float(t_g), np.asarray(x_g, float).reshape(2), 1, False))
         for z_rel, v in ((0.5, -2.5), (0.3, -1.5), (0.7, -3.5), (0.5, 2.0)):
             z = ball.r_B + z_rel * max(hand.z0 - ball.r_B, 0.05)
-            starts.append((0.0, np.array([z, v]), transient_periods))
+            starts.append((0.0, np.array([z, v]), transient_periods, False))
+    res = _search(pmap, starts, fd_step, max_iterations, tol, initial_state is not None)
+    orbit = res if isinstance(res, PoincareResult) else None
+    reason = res if isinstance(res, str) else ""
+    if orbit is not None and (initial_state is not None or orbit.spectral_radius < 1.0):
+        return orbit
+    if initial_state is None and engine == "events" and not reason.startswith("the ball never reaches"):
+        reasons = []
+
+        def try_seed(t, x):
+            res = _search(pmap, [(t, x, 0, True)], fd_step, max_iterations, tol, False)
+            if isinstance(res, str):
+                reasons.append(res)
+            return res
+
+        stable, unstable, n_settled = _scan(pmap, ball, hand, scan_periods, scan_phases, scan_speeds, try_seed)
+        for res in (stable, unstable):
+            if res is not None and (orbit is None or res.spectral_radius < orbit.spectral_radius):
+                orbit = res
+        if n_settled and reasons:
+            reason = reasons[-1]
+    if orbit is not None:
+        return orbit
+    return PoincareResult(found=False, reason=reason)
+
+
+def analytic_guesses(ball: BallParams, hand: HandParams, A, T):
+    """The first start of ``poincare_eigenvalues`` for every point of a grid at once: the
+    analytic cycle (24)-(31) (exact onset, else the parabola) solved vectorised over the arrays
+    ``A``, ``T`` (one shape), and on it the middle of the flight from separation to the floor.
+    Returns arrays ``t, z, zdot`` of that shape, NaN where neither onset gives a cycle."""
+    A, T = np.broadcast_arrays(np.asarray(A, float), np.asarray(T, float))
+    t = np.full(A.shape, np.nan)
+    z, v = t.copy(), t.copy()
+    todo = np.ones(A.shape, bool)
+    for onset in ("exact", "parabola"):
+        (x1, x2, m, code, _), _ = solve_cycles(cycle_grid(ball, hand, A=A, T=T), onset)
+        ok = todo & (code == VALID)
+        tm = 0.5 * m["t2"]
+        t[ok] = (hand.t0 + m["sigma_sep"] + tm)[ok]
+        z[ok] = (x1 + x2 * tm - 0.5 * ball.g * tm * tm)[ok]
+        v[ok] = (x2 - ball.g * tm)[ok]
+        todo &= ~ok
+    return t, z, v
+
+
+def _out_of_reach(ball, hand, x) -> bool:
+    """A ball in free flight whose energy g (z_B - r_B) + zdot_B^2 / 2 is below what reaching the
+    hand's lowest point z0 - q A needs never touches the hand again: it comes to rest."""
+    z_low = hand.z0 - hand.q * hand.A
+    return (x[0] + ball.r_B < z_low and
+            ball.g * (x[0] - ball.r_B) + 0.5 * x[1] * x[1] < ball.g * (z_low - 2.0 * ball.r_B))
+
+
+def _scan(pmap, ball, hand, periods, n_phase, n_speed, try_seed):
+    """Post-impact states (floor, speeds x phases) simulated ``periods`` periods; each that
+    settles (|P(x) - x| < 1e-2) goes to ``try_seed(t, x)``, and the scan stops at the first
+    attracting orbit it returns. Returns (attracting orbit or None, least unstable orbit or
+    None, number of seeds that settled)."""
+    T, g, r = hand.T, ball.g, ball.r_B
+    v_lo = np.sqrt(2 * g * max(hand.z0 - hand.q * hand.A - 2 * r, 0.01))
+    unstable, n_settled = None, 0
+    for v in v_lo + np.linspace(0.0, 3.5, n_speed):
+        for k in range(n_phase):
+            t, x, prev = k * T / n_phase, np.array([r, float(v)]), None
+            for _ in range(periods):
+                prev = x
+                x, xd = pmap(t, x)
+                t += T
+                if xd[HybridBall1D.DISCRETE_RESTING] > 0.5 or _out_of_reach(ball, hand, x):
+                    break
+            else:
+                if float(np.linalg.norm(x - prev)) < 1e-2:
+                    n_settled += 1
+                    res = try_seed(t, x)
+                    if isinstance(res, PoincareResult):
+                        if res.spectral_radius < 1.0:
+                            return res, unstable, n_settled
+                        if unstable is None or res.spectral_radius < unstable.spectral_radius:
+                            unstable = res
+    return None, unstable, n_settled
+
+
+def _search(pmap, starts, fd_step, max_iterations, tol, continuation):
+    """Transient + section + Newton from each start; the first attracting orbit (or, with
+    ``continuation``, the first orbit), else the least unstable orbit, else the last reason."""
+    T = pmap.T
     last_reason = "no initial guess settles into dribbling"
-    for t_start, x, n_transient in starts:
-        # Transient: a few periods towards the attracting orbit (helps Newton's basin).
+    unstable = None
+    for t_start, x, n_transient, gated in starts:
+        # Transient: periods towards the attracting orbit (helps Newton's basin).
         t = t_start
         resting = False
         for _ in range(n_transient):
@@ -215,7 +396,7 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
         if resting:
             last_reason = "the ball comes to rest on the floor (no dribbling orbit from this guess)"
             continue
-        sec = _flight_section(pmap, t, x)
+        sec = pmap.flight_section(t, x)
         if sec is None:
             last_reason = "the ball comes to rest or never flies freely"
             continue
@@ -224,11 +405,20 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
             continue
         t_sec, x = sec
         t_sec = float(np.mod(t_sec, T))
+        if gated:
+            Px, _ = pmap(t_sec, x)
+            if not np.linalg.norm(Px - x) < 1e-2:
+                last_reason = "no transient settles on a periodic orbit"
+                continue
         res = _newton(pmap, t_sec, x, fd_step, max_iterations, tol)
         if res.found:
-            return res
+            if continuation or res.spectral_radius < 1.0:
+                return res
+            if unstable is None or res.spectral_radius < unstable.spectral_radius:
+                unstable = res
+            continue
         last_reason = res.reason
-    return PoincareResult(found=False, reason=last_reason)
+    return unstable if unstable is not None else last_reason
 
 
 def _jacobian(pmap: _PeriodMap, t_sec, x, h):
@@ -260,7 +450,7 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
         # Damped step: the map is only piecewise smooth globally.
         scale = min(1.0, 0.05 / max(abs(dx[0]), 1e-300), 0.5 / max(abs(dx[1]), 1e-300))
         x = x + scale * dx
-        if x[0] - h < pmap.ball_sys.params.r_B:
+        if x[0] - h < pmap.r_B:
             return PoincareResult(found=False, reason="Newton left the domain (ball below the floor)",
                                   iterations=it)
     Px, xd = pmap(t_sec, x)
@@ -287,15 +477,21 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
 
 
 def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult, *, dt: float = 2e-4,
-                     start_at_floor_impact: bool = True, accuracy: float = 1e-10) -> dict:
+                     start_at_floor_impact: bool = True, accuracy: float = 1e-10,
+                     engine: str = "events") -> dict:
     """Sample one period of the orbit found by ``poincare_eigenvalues``.
 
     Returns arrays ``t`` (from 0 to T), ``t_abs`` (hand clock), ``z_ball, zdot_ball, z_hand,
     zdot_hand``. With ``start_at_floor_impact`` the period starts right after the floor impact
-    (as in Fig. 11), otherwise at the section.
+    (as in Fig. 11), otherwise at the section. ``engine``: "events" samples the exact flow,
+    "drake" logs a simulation of the ``HybridBall1D`` diagram at ``accuracy``.
     """
     if not result.found:
         raise ValueError(f"no dribbling orbit to sample: {result.reason}")
+    if engine == "events":
+        return _orbit_by_events(ball, hand, result, dt, start_at_floor_impact)
+    if engine != "drake":
+        raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
     builder = DiagramBuilder()
     ball_sys, hand_sys = add_ball_and_hand(builder, ball, hand.with_(ramp_duration=0.0))
     log_b = LogVectorOutput(ball_sys.GetOutputPort("ball_state"), builder, dt)
@@ -330,8 +526,31 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
                 z_hand=lh.data()[0], zdot_hand=lh.data()[1])
 
 
+def _orbit_by_events(ball, hand, result, dt, start_at_floor_impact):
+    pmap = _EventPeriodMap(ball, hand)
+    flow = pmap.flow
+    t_start, x = result.section_time, np.asarray(result.fixed_point, float)
+    zz, vv = float(x[0]), float(x[1])
+    if start_at_floor_impact:
+        t_imp = pmap.run(t_start, x, hand.T)[1][2]
+        (zz, vv), _, _ = pmap.run(t_start, x, t_imp - 1e-7 - t_start)   # free flight to the floor:
+        v_minus = -np.sqrt(vv * vv + 2.0 * ball.g * max(zz - ball.r_B, 0.0))   # (1), then (3)
+        zz, vv, t_start = ball.r_B, -ball.COR * float(v_minus), t_imp
+    n = int(round(hand.T / dt))
+    t_abs = t_start + dt * np.arange(n + 1)
+    z = np.empty(n + 1)
+    v = np.empty(n + 1)
+    z[0], v[0] = zz, vv
+    phase = flow.phase_of(t_start, zz, vv)
+    for k in range(1, n + 1):
+        zz, vv, phase, *_ = flow.advance(t_abs[k - 1], zz, vv, phase, t_abs[k] - t_abs[k - 1])
+        z[k], v[k] = zz, vv
+    zh, zdh = periodic_hand_state(hand.with_(ramp_duration=0.0), t_abs)[:2]
+    return dict(t=t_abs - t_start, t_abs=t_abs, z_ball=z, zdot_ball=v, z_hand=zh, zdot_hand=zdh)
+
+
 def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult | None = None,
-                dt: float = 2e-4) -> dict | None:
+                dt: float = 2e-4, engine: str = "events") -> dict | None:
     """The attracting dribbling cycle of the Drake diagram over one period from the floor
     impact, with the energy terms (46)-(49) (``systems.dribbling.cycle.energy.energy_terms``), its
     ``PoincareResult`` (key ``poincare``), ``stable``, ``P_max`` and ``F_max``; None if there
@@ -346,14 +565,14 @@ def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult 
     res = None
     if previous is not None and previous.found:
         res = poincare_eigenvalues(ball, hand, initial_state=previous.fixed_point,
-                                   initial_time=previous.section_time)
+                                   initial_time=previous.section_time, engine=engine)
     if res is None or not res.found or res.spectral_radius >= 1.0:
-        alt = poincare_eigenvalues(ball, hand)
+        alt = poincare_eigenvalues(ball, hand, engine=engine)
         if alt.found and (res is None or not res.found or alt.spectral_radius < res.spectral_radius):
             res = alt
     if res is None or not res.found:
         return None
-    o = orbit_trajectory(ball, hand, res, dt=dt)
+    o = orbit_trajectory(ball, hand, res, dt=dt, engine=engine)
     o.update(energy_terms(ball, o["t"], o["z_ball"], o["zdot_ball"], o["z_hand"], o["zdot_hand"]))
     o["poincare"] = res
     o["spectral_radius"] = res.spectral_radius

@@ -11,7 +11,7 @@ import numpy as np
 from systems.common.progress import progress_or_none
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.cycle.analytic import VALID, cycle_grid, solve_cycles
-from systems.dribbling.cycle.poincare import poincare_eigenvalues
+from systems.dribbling.cycle.poincare import ENGINES, analytic_guesses, poincare_eigenvalues
 from systems.dribbling.hand import HandParams
 
 
@@ -41,17 +41,29 @@ class StabilityRegion:
             return self.exists & (np.nan_to_num(self.spectral_radius, nan=np.inf) < 1.0)
 
 
+def _poincare_point(args):
+    """One grid point of the Poincare route (module level so that process executors can pickle it)."""
+    ball, A, z0, T, p, engine, guess = args
+    res = poincare_eigenvalues(ball, HandParams(A=A, z0=z0, T=T, p=p), engine=engine, analytic_guess=guess)
+    return res.found, (res.spectral_radius if res.found else np.nan), res.reason
+
+
 def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
                      ball: BallParams | None = None, p: float = 0.8, variant: str = "paper",
-                     onset: str = "parabola", progress: bool = False) -> StabilityRegion:
+                     onset: str = "parabola", progress: bool = False, executor=None,
+                     engine: str = "events") -> StabilityRegion:
     """Cycle existence and spectral radius over a grid of hand amplitudes and periods (Fig. 15).
 
     Args:
         K_H: hand stiffness [N/m]; z0: hand offset [m]; A_values, T_values: 1-D grids.
         method: "analytic" (vectorised analytic cycle + error map (45)) or "poincare"
-            (shooting on the Drake diagram per grid point; slow).
+            (``poincare_eigenvalues`` per grid point: the multipliers of the attracting orbit).
         ball: other ball parameters (K_H overrides ``ball.K_H``); p: slow-wave share.
         variant: error map used by the analytic route ("paper" or "saltation").
+        executor: for the Poincare route, any ``concurrent.futures.Executor`` (or dask.distributed's
+            ``Client.get_executor()``): the grid points go to ``executor.map``; None runs them
+            in this process. The result does not depend on the executor.
+        engine: the Poincare route's period map, "events" (exact flow) or "drake".
     """
     ball = (ball or BallParams()).with_(K_H=float(K_H))
     HandParams(z0=float(z0), p=float(p))  # validates z0 and p
@@ -73,15 +85,22 @@ def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
         exists = np.zeros(shape, bool)
         rho = np.full(shape, np.nan)
         reason = np.empty(shape, dtype=object)
+        if engine not in ENGINES:
+            raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
         bar = progress_or_none(progress, shape[0] * shape[1], "Poincare grid, points")
-        for i, T in enumerate(T_values):
-            for j, A in enumerate(A_values):
-                res = poincare_eigenvalues(ball, HandParams(A=float(A), z0=float(z0), T=float(T), p=float(p)))
-                exists[i, j] = res.found
-                rho[i, j] = res.spectral_radius if res.found else np.nan
-                reason[i, j] = res.reason
-                if bar:
-                    bar.advance()
+        # the analytic first guesses of all points in one vectorised solve
+        AA, TT = np.meshgrid(A_values, T_values)
+        tg, zg, vg = analytic_guesses(ball, HandParams(z0=float(z0), p=float(p)), AA, TT)
+        guesses = [False if np.isnan(a) else (float(a), (float(b), float(c)))
+                   for a, b, c in zip(tg.ravel(), zg.ravel(), vg.ravel())]
+        points = [(ball, float(A), float(z0), float(T), float(p), engine, g)
+                  for (T, A), g in zip(((T, A) for T in T_values for A in A_values), guesses)]
+        mapper = executor.map if executor is not None else map
+        for k, (found, r, why) in enumerate(mapper(_poincare_point, points)):
+            i, j = divmod(k, shape[1])
+            exists[i, j], rho[i, j], reason[i, j] = found, r, why
+            if bar:
+                bar.advance()
         if bar:
             bar.close()
         return StabilityRegion(float(K_H), float(z0), A_values, T_values, exists, rho,
