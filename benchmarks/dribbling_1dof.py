@@ -1,12 +1,14 @@
 """Speed figures of the 1-DoF dribbling issue (printed, not asserted).
 
-1. Real-time factor of the 1-DoF diagram (hand + hybrid ball + force sensor + 1 kHz
-   sliding-mode observer), Fig. 20 scenario, 20 s simulated, one process, and of its skeleton
-   (``benchmarks/skeletons.py``: the same ports, rates, witness and loggers, callbacks that do
-   nothing), the ceiling of the design in pydrake.
-2. Time of a 100 x 100 (A, T) stability map for one K_H by the analytic route.
-3. In the same run, the time per grid point of the Poincare route on points of that grid, and
-   the ratio to the analytic time per point.
+1. Real-time factor of the Fig. 20 diagram (hand + ball + force sensor + 1 kHz sliding-mode
+   observer, seven loggers), 20 s simulated, one process, with the exact 1 kHz ball
+   (``ExactBall1D``, the default) and with the continuous ``HybridBall1D``; and the skeleton of
+   each design (``benchmarks/skeletons.py``: the same ports, rates, witness and loggers,
+   callbacks that do nothing), the ceiling of that design in pydrake. The exact design's
+   skeleton is ``skeleton_of`` the built diagram.
+2. A 10 x 10 ``stability_region(method="poincare")`` grid (K_H = 200, A 0.01..0.40 m, T
+   0.15..0.90 s) in one process, per point, and the Drake engine per point on a few points.
+3. Time of a 100 x 100 (A, T) stability map by the analytic route.
 
 Run: ``python benchmarks/dribbling_1dof.py [--quick]``.
 """
@@ -22,65 +24,92 @@ import numpy as np
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+def _best(f, repeats):
+    """min wall time of ``f()`` over ``repeats`` runs and the last result."""
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="shorter runs (smoke test)")
     args = parser.parse_args()
 
-    from skeletons import ceiling_rtf, dribbling_1dof_skeleton, run
+    from pydrake.systems.primitives import Gain
+    from skeletons import ceiling_rtf, dribbling_1dof_skeleton, run, skeleton_of
 
-    from diagrams.dribbling.one_dof import Dribble1DofScenario, simulate_dribbling_1dof
+    from diagrams.dribbling.one_dof import Dribble1DofScenario, build_dribbling_1dof_diagram, simulate_dribbling_1dof
     from systems.common.simulation import make_simulator
     from systems.dribbling.ball1d import BallParams
     from systems.dribbling.cycle import poincare_eigenvalues, stability_region
     from systems.dribbling.hand import HandParams
 
     duration = 4.0 if args.quick else 20.0
-    simulate_dribbling_1dof(**dict(Dribble1DofScenario().simulate_kwargs(), duration=0.5))  # warm-up (imports, JIT-free)
+    repeats = 1 if args.quick else 3
+    scen = Dribble1DofScenario()
+    kw = scen.simulate_kwargs()
+    for model in ("exact", "hybrid"):     # warm-up (imports)
+        simulate_dribbling_1dof(**dict(kw, duration=0.5, ball_model=model))
+    rows = {}
+    for model in ("exact", "hybrid"):
+        wall, r = _best(lambda: simulate_dribbling_1dof(**dict(kw, duration=duration, ball_model=model)), repeats)
+        rows[model] = (duration / wall, wall, r.metadata["integrator_steps"])
+    # ceilings: the exact design's skeleton from the built diagram; the hybrid design's skeleton
+    # (continuous ball, floor witness) at the hybrid diagram's step count
+    d, _ = build_dribbling_1dof_diagram(scen.ball, scen.hand, gains=kw["gains"], ball_model="exact")
+    ctx = make_simulator(d, max_step_size=1e-3).get_mutable_context()
+    sk, _ = skeleton_of(d, ctx, lambda b: {"force_sensor_sign": b.AddNamedSystem("force_sensor_sign", Gain(-1.0, 1))})
+    rtf_sk_exact = max(run(sk, lambda dd: make_simulator(dd, max_step_size=1e-3), duration)[0] for _ in range(repeats))
+    per_step = min(run(dribbling_1dof_skeleton(), lambda dd: make_simulator(dd, accuracy=1e-6, max_step_size=1e-3),
+                       duration)[2] for _ in range(repeats))
+    ceiling_hybrid = ceiling_rtf(duration, rows["hybrid"][2], per_step)
+
+    n_p = 10
+    A = np.linspace(0.01, 0.40, n_p)
+    T = np.linspace(0.15, 0.90, n_p)
+    stability_region(200.0, 0.6, A[:2], T[4:6], method="poincare")   # warm-up
+    t_grid, reg = _best(lambda: stability_region(200.0, 0.6, A, T, method="poincare"), 1)
+    ball = BallParams(K_H=200.0)
+    picks = [(i, j) for i, j in np.argwhere(reg.exists)][: (1 if args.quick else 3)]
     t0 = time.perf_counter()
-    r = simulate_dribbling_1dof(**dict(Dribble1DofScenario().simulate_kwargs(), duration=duration))
-    wall = time.perf_counter() - t0
-    rtf = duration / wall
-    # the ceiling: the same ports, rates, witness and loggers with callbacks that do nothing
-    rtf_sk, steps_sk, per_step_sk = run(dribbling_1dof_skeleton(),
-                                         lambda d: make_simulator(d, accuracy=1e-6, max_step_size=1e-3), duration)
-    ceiling = ceiling_rtf(duration, r.metadata["integrator_steps"], per_step_sk)
+    for i, j in picks:
+        poincare_eigenvalues(ball, HandParams(A=float(A[j]), z0=0.6, T=float(T[i])), engine="drake")
+    t_drake = (time.perf_counter() - t0) / len(picks)
+    t0 = time.perf_counter()
+    for i, j in picks:
+        poincare_eigenvalues(ball, HandParams(A=float(A[j]), z0=0.6, T=float(T[i])))
+    t_events = (time.perf_counter() - t0) / len(picks)
 
     n = 100
-    A = np.linspace(0.01, 0.40, n)
-    T = np.linspace(0.15, 0.90, n)
-    stability_region(200.0, 0.6, A[:10], T[:10])  # warm-up
-    t0 = time.perf_counter()
-    reg = stability_region(200.0, 0.6, A, T)
-    t_map = time.perf_counter() - t0
+    Aa = np.linspace(0.01, 0.40, n)
+    Ta = np.linspace(0.15, 0.90, n)
+    stability_region(200.0, 0.6, Aa[:10], Ta[:10])  # warm-up
+    t_map, _ = _best(lambda: stability_region(200.0, 0.6, Aa, Ta), 1)
 
-    rng = np.random.default_rng(0)
-    exist = np.argwhere(reg.exists)
-    none = np.argwhere(~reg.exists)
-    k_e, k_n = (2, 1) if args.quick else (6, 3)
-    picks = [tuple(exist[i]) for i in rng.choice(len(exist), k_e, replace=False)]
-    picks += [tuple(none[i]) for i in rng.choice(len(none), k_n, replace=False)]
-    ball = BallParams(K_H=200.0)
-    t0 = time.perf_counter()
-    agree = 0
-    for i, j in picks:
-        res = poincare_eigenvalues(ball, HandParams(A=float(A[j]), z0=0.6, T=float(T[i])))
-        agree += int(res.found == bool(reg.exists[i, j]))
-    t_poinc = (time.perf_counter() - t0) / len(picks)
-    per_point = t_map / (n * n)
-
+    rtf_e, wall_e, steps_e = rows["exact"]
+    rtf_h, wall_h, steps_h = rows["hybrid"]
     print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
-          f"{os.cpu_count()} cores (benchmarks use one)")
+          f"{os.cpu_count()} cores (benchmarks use one); min of {repeats} runs")
     print("| benchmark | figure | target |")
     print("|---|---|---|")
-    print(f"| 1-DoF diagram with 1 kHz observer, real-time factor | {rtf:.1f}x ({duration:g} s simulated in "
-          f"{wall:.2f} s, {r.metadata['integrator_steps']} steps) | >= 35x |")
-    print(f"| its skeleton (same ports, rates, witness, loggers; callbacks do nothing), at the diagram's steps | "
-          f"{ceiling:.1f}x ({rtf_sk:.1f}x over its own {steps_sk} steps) | ceiling |")
-    print(f"| analytic 100 x 100 (A, T) stability map, K_H = 200 | {t_map:.2f} s ({per_point * 1e6:.0f} us/point) | <= 2 s |")
-    print(f"| Poincare route per grid point ({len(picks)} points of the same grid) | {t_poinc:.2f} s/point | - |")
-    print(f"| ratio Poincare / analytic per point | {t_poinc / per_point:.0f}x | - |")
-    print(f"(existence agreed between the routes at {agree}/{len(picks)} sampled points)")
+    print(f"| Fig. 20 diagram, exact 1 kHz ball (`ExactBall1D`, default) + 1 kHz observer | {rtf_e:.1f}x real time "
+          f"({duration:g} s simulated in {wall_e:.2f} s, {steps_e} steps) | >= 35x |")
+    print(f"| its skeleton (`skeleton_of` the diagram: same ports, rates, 7 loggers; callbacks do nothing) | "
+          f"{rtf_sk_exact:.1f}x | ceiling of the design |")
+    print(f"| Fig. 20 diagram, continuous `HybridBall1D` (`ball_model=\"hybrid\"`) | {rtf_h:.1f}x ({wall_h:.2f} s, "
+          f"{steps_h} steps) | - |")
+    print(f"| its skeleton (continuous ball, floor witness) at the diagram's steps | {ceiling_hybrid:.1f}x | "
+          f"ceiling of that design |")
+    print(f"| 10 x 10 `stability_region(method=\"poincare\")`, K_H = 200, one process | {t_grid:.1f} s "
+          f"({t_grid / n_p ** 2 * 1e3:.0f} ms per point; {int(reg.exists.sum())} orbits) | <= 30 s |")
+    print(f"| Poincare per point with an orbit ({len(picks)} points): events / drake engine | "
+          f"{t_events * 1e3:.0f} ms / {t_drake:.2f} s | - |")
+    print(f"| analytic 100 x 100 (A, T) stability map, K_H = 200 | {t_map:.2f} s ({t_map / n ** 2 * 1e6:.0f} us/point) "
+          f"| <= 2 s |")
 
 
 if __name__ == "__main__":

@@ -421,7 +421,7 @@ def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_value
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(arr["T"], arr["paper"], "o-", label="paper: (45) with (40), parabola onset")
     ax.plot(arr["T"], arr["saltation"], "s-", label="exact impact map, exact onset")
-    ax.plot(arr["T"], arr["poincare"], "k+", ms=10, label="Poincare multipliers (Drake)")
+    ax.plot(arr["T"], arr["poincare"], "k+", ms=10, label="Poincare multipliers (exact flow)")
     ax.axhline(1.0, color="0.5", ls=":", label="stability limit (spectral radius 1)")
     ax.set_xlabel("T [s]")
     ax.set_ylabel("spectral radius")
@@ -456,7 +456,7 @@ def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08,
     c_p, c_e, c_s = cls(paper), cls(exact), cls(poinc)
     fig, ax = plt.subplots(1, 3, figsize=(13, 4), layout="constrained")
     cmap = plt.matplotlib.colors.ListedColormap(["0.9", "tab:green", "tab:red"])
-    for a, c, title in zip(ax, (c_p, c_e, c_s), ("paper: (45) with (40)", "exact impact map", "Poincare (Drake)")):
+    for a, c, title in zip(ax, (c_p, c_e, c_s), ("paper: (45) with (40)", "exact impact map", "Poincare (exact flow)")):
         a.pcolormesh(A, T, c, cmap=cmap, vmin=-0.5, vmax=2.5, shading="nearest")
         a.set_title(title, fontsize=9)
         a.set_xlabel("A [m]")
@@ -483,7 +483,7 @@ class DribbleCycleScenario:
     [N/m] with the Fig. 11 hand, the (A, T) maps of Figs. 15-16 and Table I for
     ``table_stiffnesses`` on a ``grid`` x ``grid`` grid, Fig. 19 for the error bound
     ``observer_eps`` [m], and, with ``poincare_grid`` > 0, a Poincare-route map of that many points
-    per axis (about 1.6 s per point)."""
+    per axis (about 50 ms per point)."""
 
     grid: int = 120
     poincare_grid: int = 0

@@ -29,8 +29,9 @@ def peak_power_curve(K_H_values, hand: HandParams = HandParams(), *, ball: BallP
                      onset: str = "parabola", route: str = "analytic") -> dict:
     """Peak power P_max (and F_max) over hand stiffness for a fixed hand trajectory (Fig. 14).
 
-    ``route="analytic"`` uses the analytic cycle (24)-(31); ``route="simulation"`` the limit
-    cycle of the Drake diagram (Poincare route, continuation along K_H), which also exists where
+    ``route="analytic"`` uses the analytic cycle (24)-(31); ``route="simulation"`` the
+    attracting limit cycle (Poincare route, continuation along K_H; each K_H is also searched
+    on its own, so the result does not depend on the first stiffness), which also exists where
     the analytic method's assumptions fail. Returns arrays ``K_H, P_max, F_max`` (NaN where no
     cycle exists) and the minimiser ``K_H_opt`` of P_max on the grid, refined by a parabola in
     log K_H through its neighbours.

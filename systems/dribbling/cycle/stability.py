@@ -1,6 +1,6 @@
 """Stability regions of the dribbling cycle over (A, T) (Fig. 15) and their inscribed circles
 (Fig. 16), Section III-C of Haddadin et al. (T-RO 2018), by the analytic route (error map (45))
-or the exact route (Poincare multipliers of the Drake diagram).
+or the exact route (Poincare multipliers of the attracting orbit, ``poincare_eigenvalues``).
 """
 from __future__ import annotations
 
