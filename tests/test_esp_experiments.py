@@ -61,3 +61,23 @@ def test_disturbance_is_rejected():
 def test_bad_input(kw, match):
     with pytest.raises(ValueError, match=match):
         run_impact_experiment(**kw)
+
+
+def test_stencil_route_gives_the_autodiff_torques_through_the_impact(impacts):
+    """States of the ESP+ impact run (velocities from the 1 ms logs) around and after the
+    impact, where qdddot reaches ~5e3 rad/s^3: the two derivative routes' torques agree to 1e-8 Nm."""
+    from systems.elastic.arm import ElasticJointArm, hasy_arm_params
+    from systems.elastic.esp import PAPER_K_P, EspController, ModalDamping
+    from systems.elastic.trajectory import ConstantTrajectory
+
+    r = impacts["esp+"]
+    arm = ElasticJointArm(hasy_arm_params("medium"))
+    make = lambda route: EspController(arm, "esp+", K_P=np.array(PAPER_K_P), damping=ModalDamping(),  # noqa: E731
+                                       derivatives=route)
+    st, ad = make("stencil"), make("autodiff")
+    qd, thd = np.gradient(r.q, r.t, axis=1), np.gradient(r.theta, r.t, axis=1)
+    des = ConstantTrajectory(r.q_desired[:, 0]).derivatives(0.0)
+    du = [np.max(np.abs(st.compute(r.q[:, k], qd[:, k], r.theta[:, k], thd[:, k], des).u
+                        - ad.compute(r.q[:, k], qd[:, k], r.theta[:, k], thd[:, k], des).u))
+          for k in range(190, 400, 3)]
+    assert max(du) < 1e-8

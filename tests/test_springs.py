@@ -94,3 +94,21 @@ def test_spring_set_matches_the_individual_springs():
     assert not S.is_linear and SpringSet([LinearSpring(1.0)] * 2).is_linear
     with pytest.raises(ValueError, match="finite"):
         S.inverse(np.array([np.nan, 0, 0, 0]))
+
+
+def test_spring_set_fast_forms_and_warm_started_inverse():
+    """torque_stiffness equals the rows of derivatives(phi, 2); psi^-1 from any guess (wrong sign,
+    far beyond the root, zero, the root itself) returns the cold-start root."""
+    from systems.elastic.springs import SpringSet
+
+    springs = [floating_spring_joint(5.0), LinearSpring(250.0), bavs_joint(5.0)]
+    S = SpringSet(springs)
+    phi = np.array([0.2, -0.1, -0.3])
+    for row, fast in zip(S.derivatives(phi, 2), S.torque_stiffness(phi)):
+        np.testing.assert_allclose(fast, row, rtol=1e-15)
+    np.testing.assert_allclose(S.stiffness(phi), S.derivatives(phi, 1)[1], rtol=1e-15)
+    tau = np.array([40.0, -12.0, 3.5])
+    cold = S.inverse(tau)
+    for guess in (-cold, 10 * cold, np.zeros(3), cold, np.array([5.0, 5.0, -5.0])):
+        np.testing.assert_allclose(S.inverse(tau, guess=guess), cold, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(S.inverse(np.zeros(3), guess=cold), np.zeros(3))

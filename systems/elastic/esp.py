@@ -40,6 +40,7 @@ continuous (output computed at every evaluation) with ``period=0`` for analyses.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -102,7 +103,8 @@ class EspTerms:
 
 def _checked(name: str, value, n: int) -> np.ndarray:
     v = np.asarray(value, dtype=float).ravel()
-    if v.size != n or not np.all(np.isfinite(v)):
+    # v @ v is finite exactly when every entry is (or it overflows: refused as well)
+    if v.size != n or not math.isfinite(v @ v):
         raise ValueError(f"{name} must be {n} finite values; got {np.shape(value)}")
     return v
 
@@ -113,10 +115,21 @@ def sqrtm_spd(S: np.ndarray) -> np.ndarray:
 
 
 def modal_damping_matrix(mass: np.ndarray, stiffness: np.ndarray, xi: float) -> np.ndarray:
-    """2 xi L (L^-1 K L^-T)^(1/2) L^T with mass = L L^T: damping xi in every mode of (mass, K)."""
+    """2 xi L (L^-1 K L^-T)^(1/2) L^T with mass = L L^T: damping xi in every mode of (mass, K)
+    (84)-(87)."""
     L = np.linalg.cholesky(mass)
     Li = np.linalg.inv(L)
     return 2.0 * xi * L @ sqrtm_spd(Li @ stiffness @ Li.T) @ L.T
+
+
+def modal_damping_diagonal_stiffness(L: np.ndarray, L_inv: np.ndarray, kappa: np.ndarray, xi: float) -> np.ndarray:
+    """``modal_damping_matrix(L L^T, diag(kappa), xi)`` for a given Cholesky factor L of the mass
+    and its inverse (one factorisation per tick serves every fixed-point iteration of (38)):
+    with L^-1 diag(kappa) L^-T = V Lambda V^T (eigh reads the lower triangle) and W = L V,
+    D = 2 xi W Lambda^(1/2) W^T."""
+    lam, V = np.linalg.eigh((L_inv * kappa) @ L_inv.T)
+    W = L @ V
+    return (2.0 * xi) * (W * np.sqrt(np.maximum(lam, 0.0))) @ W.T
 
 
 class EspController(LeafSystem):
@@ -166,6 +179,9 @@ class EspController(LeafSystem):
                 raise ValueError(f"K_P must be given for a {n}-joint arm")
             K_P = np.array(PAPER_K_P)
         self.K_P = spd_matrix("K_P", K_P, n)
+        K_P_diag = np.diag(self.K_P).copy()
+        # diagonal K_P: the motor damping (86)-(87) has a closed form (diagonal motor inertia)
+        self._K_P_diag = K_P_diag if np.array_equal(self.K_P, np.diag(K_P_diag)) else None
         if isinstance(damping, ConstantDamping):
             self._D_const = spd_matrix("D", damping.D, n)
             self._KD_const = spd_matrix("K_D", damping.K_D, n)
@@ -195,16 +211,21 @@ class EspController(LeafSystem):
             self.DeclareVectorOutputPort("motor_torque", n, self._calc_continuous)
 
     # ---- damping design ------------------------------------------------------------------
-    def _link_damping(self, M, kappa_e):
+    def _link_damping(self, L, L_inv, kappa_e):
+        """D of (84)-(85) from the Cholesky factor L of M (and L^-1) and kappa(e)."""
         if self._D_const is not None:
             return self._D_const
-        return modal_damping_matrix(M, np.diag(kappa_e), self.damping.xi_D)
+        return modal_damping_diagonal_stiffness(L, L_inv, kappa_e, self.damping.xi_D)
 
     def _motor_damping(self, kappa_e, A):
+        """K_D of (86)-(87) with the motor inertia B (ESP) or B_eta = A^T B A (ESP+), both
+        diagonal: for a diagonal K_P the modes decouple, K_D = 2 xi_KD diag(sqrt(B (kappa + K_P)))."""
         if self._KD_const is not None:
             return self._KD_const
-        motor_mass = np.diag(self.B) if self.variant == "esp" else np.diag(A * self.B * A)
-        return modal_damping_matrix(motor_mass, np.diag(kappa_e) + self.K_P, self.damping.xi_KD)
+        motor_mass = self.B if self.variant == "esp" else A * self.B * A
+        if self._K_P_diag is not None:
+            return np.diag((2.0 * self.damping.xi_KD) * np.sqrt(motor_mass * (kappa_e + self._K_P_diag)))
+        return modal_damping_matrix(np.diag(motor_mass), np.diag(kappa_e) + self.K_P, self.damping.xi_KD)
 
     # ---- the control law -----------------------------------------------------------------
     def compute(self, q, qdot, theta, thetadot, desired, eta_guess=None, tau_ext=None) -> EspTerms:
@@ -216,38 +237,37 @@ class EspController(LeafSystem):
         q, qdot, theta, thetadot = (_checked(name, v, n) for name, v in
                                     (("q", q), ("qdot", qdot), ("theta", theta), ("thetadot", thetadot)))
         des = np.asarray(desired, float)
-        if des.size != 5 * n or not np.all(np.isfinite(des)):
+        if des.size != 5 * n or not math.isfinite(des.ravel() @ des.ravel()):
             raise ValueError(f"desired must hold 5 x {n} finite values [q_d, ..., q_d^(4)]; got shape {des.shape}")
         des = des.reshape(5, n)
         q_d, qdot_d, qddot_d, q_d3, _ = des
         qt, qtd = q - q_d, qdot - qdot_d
         phi, phid = theta - q, thetadot - qdot
-        psi_phi, kap_phi, dkap_phi = S.derivatives(phi, 2)
-        M, _, _ = self.model.terms(q, qdot)
+        psi_phi, kap_phi, dkap_phi = S.torque_stiffness(phi)
         tau_link = psi_phi if tau_ext is None else psi_phi + np.asarray(tau_ext, float)
-        qdd = self.model.qddot(q, qdot, tau_link)
-        qddd = self.model.qdddot(q, qdot, qdd, kap_phi * phid)
-        F0, F1, F2 = self.model.F_derivatives(q, qdot, qdd, qddd, des)
+        mt = self.model.trajectory_terms(q, qdot, tau_link, kap_phi * phid, des)
+        L, Li, qdd, qddd, F0, F1, F2 = mt.L, mt.L_inv, mt.qddot, mt.qdddot, mt.F, mt.F_dot, mt.F_ddot
         qtdd, qtddd = qdd - qddot_d, qddd - q_d3
         # (38): fixed point over D(q, eta).
-        # start from n = 0 (eta - qt = theta - q, i.e. eta = theta - q_d) or the warm start
+        # start from n = 0 (eta - qt = theta - q, i.e. eta = theta - q_d) or the warm start;
+        # psi^-1 starts from the previous e = eta - qt
         eta = qt + phi if eta_guess is None else np.asarray(eta_guess, float)
-        it, step = 0, np.inf
+        e = eta - qt
+        it, step = 0, math.inf
         for it in range(1, self.eta_max_iter + 1):
-            D = self._link_damping(M, S.stiffness(eta - qt))
-            nn = F0 - D @ qtd
-            eta_new = qt + S.inverse(psi_phi - nn)
-            step = np.max(np.abs(eta_new - eta))
-            eta = eta_new
+            D = self._link_damping(L, Li, S.stiffness(e))
+            e_new = S.inverse(psi_phi - (F0 - D @ qtd), guess=e)
+            step = float(np.max(np.abs(e_new - e)))   # = max |eta_new - eta|
+            e = e_new
             if self._D_const is not None or step <= self.eta_tol:
                 break
         else:
             raise EtaSolverError(f"eta fixed point (38) not converged after {self.eta_max_iter} iterations "
                                  f"(last step {step:.3e} rad > tol {self.eta_tol:.1e})")
-        e = eta - qt
-        psi_e, kap_e, dkap_e = S.derivatives(e, 2)
+        eta = qt + e
+        psi_e, kap_e, dkap_e = S.torque_stiffness(e)
         A = kap_e / kap_phi
-        D = self._link_damping(M, kap_e)
+        D = self._link_damping(L, Li, kap_e)
         K_D = self._motor_damping(kap_e, A)
         nn = F0 - D @ qtd
         nd = F1 - D @ qtdd          # Remark 5: Ddot neglected (exact for constant D)

@@ -19,17 +19,33 @@ Two methods (``derivatives=``):
   derivatives of (q, v, a, w) as seed). pydrake's AutoDiffXd is first order, so d^2F/dt^2 is
   the central difference of those exact first derivatives at t +- h along the model-predicted
   trajectory (q, v from their Taylor expansions with qddot and qdddot, a and w from the desired
-  trajectory): truncation O(h^2) (the state prediction lacks q^(4)), h = 1e-4 s, relative
-  error ~1e-6 on d^2F/dt^2 (an effect of ~1e-5 Nm on the ESP torque).
+  trajectory; the prediction is exact to the order that d^2F/dt^2 needs), h = ``AUTODIFF_STEP``
+  = 1e-6 s. Its truncation error h^2/6 d^4F/dt^4 is largest right after an impact (qdddot ~ 5e3
+  rad/s^3): against a four-point stencil of the exact dF/dt the ESP torque is off by 6e-11 Nm at
+  h = 1e-6 s, by 7e-9 Nm at 1e-5 s and by 7e-7 Nm at 1e-4 s (the step used before).
 * ``"stencil"``: the same time derivatives from double-precision model evaluations along the
-  same model-predicted trajectory (central differences for qdddot, five-point stencils for
-  dF/dt and d^2F/dt^2), several times cheaper (an AutoDiffXd plant call costs more than
-  ten double ones; README, "Benchmarks"); the two agree to 1e-6 (tests).
+  same model-predicted trajectory, at the four offsets s = +-h, +-2h (h = ``STENCIL_STEP`` =
+  2e-4 s) of q~(s) = q + v s + qddot s^2/2, v~(s) = v + qddot s: qdddot from the four-point
+  stencil of inverse dynamics H(s) = M qddot + C v~ + g (a central difference is
+  truncation-bound right after an impact), dF/dt and d^2F/dt^2 from the five-point stencils of
+  F~(s) = F(q~, v~, a, w) with the centre F(q, v, a, w) plus C(q, qdddot) qdot_d for the
+  qdddot s^2/2 term that v~ lacks (F is bilinear in (v, w)). Each offset costs one
+  SetPositionsAndVelocities, one gravity term and three inverse dynamics calls. Several times
+  cheaper than "autodiff" (an AutoDiffXd plant call costs more than ten double ones; README,
+  "Benchmarks"). The ESP torques of the two routes agree to below 1e-9 Nm along the impact and
+  tracking experiments (tests check 1e-8 Nm along a closed-loop trajectory).
+
+``trajectory_terms`` evaluates everything one controller tick needs with the fewest plant calls
+(one ``terms``, one Cholesky factor of M shared by qddot, qdddot and the caller's damping
+design, the centre of the stencil from the already set positions and their gravity term).
 
 Neither differentiates a measured signal: every difference is taken of the model along its own
 predicted trajectory.
 """
 from __future__ import annotations
+
+import functools
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
@@ -38,7 +54,36 @@ from pydrake.multibody.tree import MultibodyForces_
 
 from systems.common.models import add_model
 
-FD_STEP = 1e-4
+#: Step [s] of the central difference of the exact (AutoDiffXd) dF/dt for d^2F/dt^2.
+AUTODIFF_STEP = 1e-6
+#: Step [s] of the stencils of the ``"stencil"`` route (qdddot, dF/dt, d^2F/dt^2).
+STENCIL_STEP = 2e-4
+#: Offsets (in steps) of the stencil points besides the centre s = 0.
+_OFFSETS = (-2.0, -1.0, 1.0, 2.0)
+#: Weights on the offsets: 12 h dY/ds = _D1 @ Y (truncation h^4/30 Y^(5), round-off ~1.5 eps
+#: |Y| / h); 12 h^2 d^2Y/ds^2 = _D2 @ Y - 30 Y(0) (truncation h^4/90 Y^(6)).
+_D1 = np.array([1.0, -8.0, 8.0, -1.0])
+_D2 = np.array([-1.0, 16.0, 16.0, -1.0])
+
+
+@functools.lru_cache(maxsize=8)
+def _taylor(h: float) -> np.ndarray:
+    """Rows [1, s, s^2/2] at the offsets s = k h (Taylor coefficients of the model trajectory)."""
+    return np.array([[1.0, k * h, (k * h) ** 2 / 2] for k in _OFFSETS])
+
+
+class ModelTerms(NamedTuple):
+    """What ``LinkModel.trajectory_terms`` returns: M(q) and its Cholesky factor L (M = L L^T)
+    with L^-1, qddot, qdddot, and F, dF/dt, d^2F/dt^2 along the model trajectory."""
+
+    M: np.ndarray
+    L: np.ndarray
+    L_inv: np.ndarray
+    qddot: np.ndarray
+    qdddot: np.ndarray
+    F: np.ndarray
+    F_dot: np.ndarray
+    F_ddot: np.ndarray
 
 
 class LinkModel:
@@ -84,15 +129,19 @@ class LinkModel:
         M, Cv, g = self.terms(q, v)
         return np.linalg.solve(M, tau - Cv - g)
 
-    def _id(self, q, v, vdot):
-        self._set(q, v)
-        return self.plant.CalcInverseDynamics(self.context, vdot, self._forces)
-
     def F(self, q, v, a, w):
         """g(q) + M(q) a + C(q, v) w (polarised inverse dynamics)."""
         self.plant.SetPositions(self.context, q)
-        g = -self.plant.CalcGravityGeneralizedForces(self.context)
-        return 0.25 * (self._id(q, v + w, 2 * a) - self._id(q, v - w, -2 * a)) + g
+        return self._F_here(v, a, w, -self.plant.CalcGravityGeneralizedForces(self.context))
+
+    def _F_here(self, v, a, w, g):
+        """F at the positions already set in the context, whose gravity term is g: the two
+        inverse dynamics calls change only the velocities."""
+        plant, ctx, forces = self.plant, self.context, self._forces
+        plant.SetVelocities(ctx, v + w)
+        id1 = plant.CalcInverseDynamics(ctx, 2 * a, forces)
+        plant.SetVelocities(ctx, v - w)
+        return 0.25 * (id1 - plant.CalcInverseDynamics(ctx, -2 * a, forces)) + g
 
     def coriolis(self, q, v, w):
         """C(q, v) w with the Christoffel-symbol C (C(q, v) v is the bias term)."""
@@ -114,14 +163,12 @@ class LinkModel:
 
     def qdddot(self, q, v, qdd, tau_dot):
         """d/dt qddot along the trajectory: from M qddot + C v + g = tau,
-        M qdddot = tau_dot - [Mdot qddot + d/dt (C v) + d/dt g] (AutoDiffXd, or the central
-        difference of H(s) = M(q(s)) qddot + C(q(s), v(s)) v(s) + g(q(s)) with the stencil)."""
+        M qdddot = tau_dot - [Mdot qddot + d/dt (C v) + d/dt g] (AutoDiffXd, or the four-point
+        stencil of H(s) = M(q(s)) qddot + C(q(s), v(s)) v(s) + g(q(s)), ``_offsets``)."""
         if self.derivatives == "stencil":
-            h = 1e-5  # first difference: truncation 8e-9, round-off ~1e-10 (relative)
-            Hp = self.F(q + v * h + qdd * h * h / 2, v + qdd * h, qdd, v + qdd * h)
-            Hm = self.F(q - v * h + qdd * h * h / 2, v - qdd * h, qdd, v - qdd * h)
+            H, _ = self._offsets(q, v, qdd, None, STENCIL_STEP)
             M, _, _ = self.terms(q, v)
-            return np.linalg.solve(M, tau_dot - (Hp - Hm) / (2 * h))
+            return np.linalg.solve(M, tau_dot - (_D1 @ H) / (12 * STENCIL_STEP))
         qa, va = self._ad(q, v), self._ad(v, qdd)
         self._set_ad(qa, va)
         M = self.plant_ad.CalcMassMatrix(self.context_ad)
@@ -145,11 +192,19 @@ class LinkModel:
         Fa = 0.25 * (id1 - id2) + g
         return self._split(Fa)
 
-    def F_derivatives(self, q, v, qdd, qddd, des, h: float = FD_STEP):
+    def F_derivatives(self, q, v, qdd, qddd, des, h: float | None = None):
         """F, dF/dt, d^2F/dt^2 with a = qddot_d, w = qdot_d along the model trajectory.
 
-        ``des`` is the (5, n) desired-trajectory array [q_d, qdot_d, qddot_d, q_d3, q_d4].
+        ``des`` is the (5, n) desired-trajectory array [q_d, qdot_d, qddot_d, q_d3, q_d4]; ``h``
+        defaults to ``AUTODIFF_STEP`` or ``STENCIL_STEP``.
         """
+        if self.derivatives == "stencil":
+            h = STENCIL_STEP if h is None else h
+            _, Ft = self._offsets(q, v, qdd, des, h, with_H=False)
+            self.plant.SetPositions(self.context, q)
+            g = -self.plant.CalcGravityGeneralizedForces(self.context)
+            return self._F_centre_and_derivatives(q, v, qddd, des, Ft, g, h)
+        h = AUTODIFF_STEP if h is None else h
         _, qdot_d, qddot_d, q_d3, q_d4 = des
 
         def state(s):
@@ -159,13 +214,75 @@ class LinkModel:
                   qddot_d + q_d3 * s + q_d4 * s * s / 2)
             return x, xd
 
-        if self.derivatives == "stencil":
-            Fs = [self.F(*state(k * h)[0]) for k in (-2, -1, 0, 1, 2)]
-            F1 = (Fs[0] - 8 * Fs[1] + 8 * Fs[3] - Fs[4]) / (12 * h)
-            F2 = (-Fs[0] + 16 * Fs[1] - 30 * Fs[2] + 16 * Fs[3] - Fs[4]) / (12 * h * h)
-            return Fs[2], F1, F2
         F0, F1 = self.F_dot(*state(0.0))
         _, Fp = self.F_dot(*state(h))
         _, Fm = self.F_dot(*state(-h))
         return F0, F1, (Fp - Fm) / (2 * h)
 
+    # ---- stencil route and the per-tick bundle ------------------------------------------
+    def _offsets(self, q, v, qdd, des, h, with_H=True):
+        """At s = -2h, -h, h, 2h along q~(s) = q + v s + qddot s^2/2, v~(s) = v + qddot s (the model
+        trajectory to the order that qdddot and d^2F/dt^2 need): H(s) = M qddot + C v~ + g =
+        inverse dynamics (one call; the plant's CalcInverseDynamics leaves gravity out) and
+        F~(s) = F(q~, v~, a(s), w(s)) (polarised, two calls) with a, w from the desired trajectory
+        (``des``, None: H only); one SetPositionsAndVelocities and one gravity term per point.
+        Returns two (4, n) arrays (H is None without ``with_H``, F~ None without ``des``)."""
+        plant, ctx, forces = self.plant, self.context, self._forces
+        P = _taylor(h)                                   # rows [1, s, s^2/2] per offset
+        X = np.concatenate((P @ np.array((q, v, qdd)), P[:, :2] @ np.array((v, qdd))), axis=1)  # [q~, v~]
+        Vt = X[:, self.n:]
+        if des is not None:
+            W = P @ des[1:4]                             # w(s) = qdot_d(s)
+            A2 = (2 * P) @ des[2:5]                      # 2 a(s) = 2 qddot_d(s)
+            VpW, VmW = Vt + W, Vt - W
+        G, IH, I1, I2 = [], [], [], []
+        for k in range(4):
+            plant.SetPositionsAndVelocities(ctx, X[k])
+            G.append(plant.CalcGravityGeneralizedForces(ctx))     # -g
+            if with_H:
+                IH.append(plant.CalcInverseDynamics(ctx, qdd, forces))
+            if des is not None:
+                a2 = A2[k]
+                plant.SetVelocities(ctx, VpW[k])
+                I1.append(plant.CalcInverseDynamics(ctx, a2, forces))
+                plant.SetVelocities(ctx, VmW[k])
+                I2.append(plant.CalcInverseDynamics(ctx, -a2, forces))
+        G = np.array(G)
+        H = np.array(IH) - G if with_H else None
+        Ft = 0.25 * (np.array(I1) - np.array(I2)) - G if des is not None else None
+        return H, Ft
+
+    def _F_centre_and_derivatives(self, q, v, qddd, des, Ft, g, h):
+        """F, dF/dt, d^2F/dt^2 from the offsets F~ and the centre s = 0 (positions q set here).
+        F~ lacks the qdddot s^2/2 term of v(s); F is bilinear in (v, w) through the Christoffel
+        form, so d^2F/dt^2 = d^2F~/ds^2 + C(q, qdddot) qdot_d (two inverse dynamics calls at q,
+        none when qdot_d = 0)."""
+        self.plant.SetPositions(self.context, q)
+        F0 = self._F_here(v, des[2], des[1], g)
+        F2 = (_D2 @ Ft - 30 * F0) / (12 * h * h)
+        if des[1].any():
+            F2 += self._F_here(qddd, np.zeros(self.n), des[1], 0.0)
+        return F0, (_D1 @ Ft) / (12 * h), F2
+
+    def trajectory_terms(self, q, v, tau, tau_dot, des) -> ModelTerms:
+        """Everything a controller tick needs (footnote 13): M(q) = L L^T, qddot = M^-1 (tau - C v
+        - g), qdddot (``qdddot``) for d/dt tau = ``tau_dot``, and F, dF/dt, d^2F/dt^2
+        (``F_derivatives``) with a = qddot_d, w = qdot_d, ``des`` = [q_d, ..., q_d^(4)] (5, n).
+
+        The same values as those methods with fewer plant calls: M, C v and g once; on the
+        stencil route H and F~ share the positions, velocities and gravity term of each offset
+        (``_offsets``); one Cholesky factor of M for every solve (returned for the caller's
+        damping design)."""
+        M, Cv, g = self.terms(q, v)
+        L = np.linalg.cholesky(M)
+        Li = np.linalg.inv(L)
+        qdd = Li.T @ (Li @ (tau - Cv - g))
+        if self.derivatives == "stencil":
+            h = STENCIL_STEP
+            H, Ft = self._offsets(q, v, qdd, des, h)
+            qddd = Li.T @ (Li @ (tau_dot - (_D1 @ H) / (12 * h)))
+            F0, F1, F2 = self._F_centre_and_derivatives(q, v, qddd, des, Ft, g, h)
+        else:
+            qddd = self.qdddot(q, v, qdd, tau_dot)
+            F0, F1, F2 = self.F_derivatives(q, v, qdd, qddd, des)
+        return ModelTerms(M, L, Li, qdd, qddd, F0, F1, F2)

@@ -254,41 +254,68 @@ class SpringSet:
         self.springs = springs
         self.n = len(springs)
         self._k0, self._tc, self._pc = np.array(k0), np.array(tc), np.array(pc)
+        self._tc1 = self._tc / self._pc           # kappa = k0 + tc1 cosh(s), s = phi / phi_c
+        self._tc2 = self._tc / self._pc**2        # kappa' = tc2 sinh(s)
         self.min_stiffness = self._k0 + self._tc / self._pc
         self.is_linear = bool(np.all(self._tc == 0.0))
+        # per joint (k0, tau_c, phi_c, tau_c / phi_c) as Python floats for the scalar psi^-1
+        self._scalar = tuple(zip(k0, tc, pc, (float(x) for x in self._tc1)))
 
     def derivatives(self, phi, order: int = 1) -> np.ndarray:
         return np.array(_progressive_derivatives(phi, self._k0, self._tc, self._pc, order))
 
     def torque(self, phi) -> np.ndarray:
-        return self.derivatives(phi, 0)[0]
+        """psi(phi) (3)."""
+        return self._k0 * phi + self._tc * np.sinh(phi / self._pc)
 
     def stiffness(self, phi) -> np.ndarray:
-        return self.derivatives(phi, 1)[1]
+        """kappa(phi) (5)."""
+        return self._tc1 * np.cosh(phi / self._pc) + self._k0
+
+    def torque_stiffness(self, phi):
+        """psi, kappa = psi', kappa' = psi'' (3), (5) at phi: the rows of ``derivatives(phi, 2)``
+        as three arrays, without building the stacked array."""
+        s = phi / self._pc
+        sh = np.sinh(s)
+        return self._k0 * phi + self._tc * sh, self._tc1 * np.cosh(s) + self._k0, self._tc2 * sh
 
     def potential(self, phi) -> np.ndarray:
         return _progressive_potential(phi, self._k0, self._tc, self._pc)
 
-    def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
-        """Joint-wise psi^-1 by Newton from the upper bound
-        |phi*| <= min(|tau|/k0, phi_c asinh(|tau|/tau_c)) (both terms of psi are odd and
-        increasing), from where Newton on the convex branch decreases monotonically to the
-        root. Raises ``SpringInverseError`` if |psi(phi) - tau| > tol (1 + |tau|) after
-        ``max_iter`` iterations."""
+    def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 50, guess=None) -> np.ndarray:
+        """Joint-wise psi^-1 by Newton on |tau| (psi is odd). The upper bound
+        b = min(|tau|/k0, phi_c asinh(|tau|/tau_c)) >= |phi*| holds because both terms of psi are
+        odd and increasing; on [0, b] psi is convex, so Newton from any start in [0, b] reaches
+        [|phi*|, b] after at most one step (the tangent lies below psi) and then decreases
+        monotonically to the root. The start is b, or ``guess`` (e.g. the previous solution,
+        clipped to [0, b] on the side of tau); iterates are clipped to b. Once converged one more
+        Newton step is taken, so the result is the root to round-off for any start. Raises
+        ``SpringInverseError`` if |psi(phi) - tau| > tol (1 + |tau|) after ``max_iter`` iterations.
+        Scalar math per joint: for n ~ 5 it is several times cheaper than numpy on arrays."""
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.n,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (self.n,):
             raise ValueError(f"tau must be {self.n} finite values; got {tau!r}")
-        a = np.abs(tau)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            b1 = np.where(self._k0 > 0, a / np.where(self._k0 > 0, self._k0, 1.0), np.inf)
-            b2 = np.where(self._tc > 0, self._pc * np.arcsinh(a / np.where(self._tc > 0, self._tc, 1.0)), np.inf)
-        x = np.minimum(b1, b2)
-        lim = tol * (1.0 + a)
-        for _ in range(max_iter):
-            s = x / self._pc
-            f = self._k0 * x + self._tc * np.sinh(s) - a
-            if np.all(np.abs(f) <= lim):
-                return np.sign(tau) * x
-            x = x - f / (self._k0 + self._tc / self._pc * np.cosh(s))
-        raise SpringInverseError(f"psi^-1 did not converge in {max_iter} iterations "
-                                 f"(max residual {np.max(np.abs(f)):.3e} Nm)")
+        taus = tau.tolist()
+        guesses = [None] * self.n if guess is None else np.asarray(guess, float).tolist()
+        out = []
+        sinh, cosh = math.sinh, math.cosh
+        for t, x0, (k0, tc, pc, tc1) in zip(taus, guesses, self._scalar):
+            if not math.isfinite(t):
+                raise ValueError(f"tau must be {self.n} finite values; got {tau!r}")
+            a = abs(t)
+            b = min(a / k0 if k0 > 0 else math.inf, pc * math.asinh(a / tc) if tc > 0 else math.inf)
+            x = b if x0 is None else min(max(x0 if t >= 0.0 else -x0, 0.0), b)
+            lim = tol * (1.0 + a)
+            for _ in range(max_iter):
+                s = x / pc
+                f = k0 * x + tc * sinh(s) - a
+                x_new = min(x - f / (k0 + tc1 * cosh(s)), b)
+                if abs(f) <= lim:
+                    x = x_new   # one more (quadratic) step: the root to round-off, whatever the start
+                    break
+                x = x_new
+            else:
+                raise SpringInverseError(f"psi^-1 did not converge in {max_iter} iterations "
+                                         f"(residual {abs(f):.3e} Nm)")
+            out.append(math.copysign(x, t))
+        return np.array(out)
