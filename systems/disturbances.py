@@ -100,8 +100,10 @@ class ForcePulse(LeafSystem):
         self._p = np.asarray(p_BoBq_B, float)
         self._d = np.asarray(direction_W, float) / np.linalg.norm(direction_W)
         self.peak, self.t0, self.tau = float(peak), float(t0), float(tau)
+        # the output depends on time only (a time-only prerequisite keeps its cache entry valid
+        # when only the state changes, e.g. after the controllers' discrete updates)
         self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                                       self._calc)
+                                       self._calc, prerequisites_of_calc={self.time_ticket()})
 
     def force(self, t: float) -> float:
         s = (t - self.t0) / self.tau

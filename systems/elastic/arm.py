@@ -200,7 +200,14 @@ class ElasticTransmission(LeafSystem):
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
         self._tau_port = self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
         self.DeclareStateOutputPort("motor_state", ContinuousStateIndex(0))
-        self.DeclareVectorOutputPort("applied_motor_torque", n, self._calc_applied)
+        # sat(u) depends on the motor torque input only: with that single prerequisite its cache
+        # entry survives the integrator stages between two controller ticks
+        self._applied_port = self.DeclareVectorOutputPort(
+            "applied_motor_torque", n, self._calc_applied,
+            prerequisites_of_calc={self.input_port_ticket(self._u_port.get_index())})
+        # terms that vanish for the parameters are skipped (the same values, fewer numpy calls)
+        self._has_dJ = bool(np.any(self._dJ))
+        self._has_friction = bool(np.any(self._fv) or np.any(self._fc))
 
     def spring_torque(self, phi) -> np.ndarray:
         """psi(phi) per joint."""
@@ -218,11 +225,12 @@ class ElasticTransmission(LeafSystem):
         x = context.get_continuous_state_vector().CopyToVector()
         xl = self._x_port.Eval(context)
         n = self.n
-        phi = x[:n] - xl[:n]
-        return self.spring_torque(phi) + self._dJ * (x[n:] - xl[n:])
+        tau = self.spring_torque(x[:n] - xl[:n])
+        return tau + self._dJ * (x[n:] - xl[n:]) if self._has_dJ else tau
 
     def _applied(self, context):
-        return np.clip(self._u_port.Eval(context), -self._lim, self._lim)
+        lim = self._lim
+        return np.minimum(np.maximum(self._u_port.Eval(context), -lim), lim)
 
     def _calc_joint_torque(self, context, output: BasicVector):
         output.SetFromVector(self._joint_torque(context))
@@ -231,13 +239,15 @@ class ElasticTransmission(LeafSystem):
         output.SetFromVector(self._applied(context))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
+        """(2): B thetaddot = sat(u) - psi(phi) - d_J phidot - f_M(thetadot)."""
         n = self.n
         x = context.get_continuous_state_vector().CopyToVector()
         thd = x[n:]
         tau_j = self._tau_port.Eval(context)  # the cached output the plant reads as well
-        friction = self._fv * thd + self._fc * np.tanh(thd / 0.01)
-        thdd = (self._applied(context) - tau_j - friction) / self._B
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, thdd]))
+        rhs = self._applied_port.Eval(context) - tau_j
+        if self._has_friction:
+            rhs = rhs - (self._fv * thd + self._fc * np.tanh(thd / 0.01))
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, rhs / self._B]))
 
 
 class ElasticJointArm:
