@@ -2,9 +2,11 @@
 
 1. Controller evaluation time per 1 ms tick on the 5-DoF arm with nonlinear (FSJ/BAVS) springs:
    ESP and ESP+ with both derivative routes ("autodiff", "stencil") and Tomei's motor PD.
-2. Real-time factor of the full closed loop (arm + controller at 1 kHz, impact experiment,
-   medium stiffness), same controllers; ratios to Tomei PD; the bare arm; and the skeleton of the
-   closed loop (``benchmarks/skeletons.py``), the ceiling of the design in pydrake.
+2. Real-time factor of the full closed loop (arm + controller at 1 kHz, impact and tracking
+   experiments, medium stiffness), same controllers; ratios to Tomei PD; the bare arm; and the
+   skeleton of the closed loop (``benchmarks/skeletons.py``), the ceiling of the design in pydrake.
+
+Timings are the best of ``--repeat`` runs (other processes share the machine).
 
 Run: ``python benchmarks/esp.py [--quick]``.
 """
@@ -23,6 +25,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     from diagrams.esp import experiments as X
     from systems.elastic.arm import ElasticJointArm, hasy_arm_params
@@ -43,10 +46,13 @@ def main():
             ("ESP (stencil)", EspController(arm, "esp", K_P=np.array(PAPER_K_P), damping=ModalDamping(), derivatives="stencil")),
             ("ESP+ (stencil)", EspController(arm, "esp+", K_P=np.array(PAPER_K_P), damping=ModalDamping(), derivatives="stencil"))):
         r = ctrl.compute(*state, des)
-        t0 = time.perf_counter()
-        for _ in range(n_eval):
-            ctrl.compute(*state, des, eta_guess=r.eta)
-        per_tick[name] = (time.perf_counter() - t0) / n_eval
+        best = np.inf
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            for _ in range(n_eval):
+                ctrl.compute(*state, des, eta_guess=r.eta)
+            best = min(best, (time.perf_counter() - t0) / n_eval)
+        per_tick[name] = best
     tomei = TomeiMotorPD(arm, K_P=np.array(PAPER_K_P), K_D=10.0)
     t0 = time.perf_counter()
     for _ in range(n_eval):
@@ -55,11 +61,15 @@ def main():
 
     dur = 0.5 if args.quick else 1.5
     rtf, steps = {}, {}
-    for c in ("esp", "esp+", "tomei"):
-        t0 = time.perf_counter()
-        res = X.run_impact_experiment(controller=c, stiffness="medium", duration=dur)
-        rtf[c] = dur / (time.perf_counter() - t0)
-        steps[c] = res.metadata["integrator_steps"]
+    for exp, run, d in (("impact", X.run_impact_experiment, dur), ("tracking", X.run_tracking_experiment, 2 * dur)):
+        for c in ("esp", "esp+", "tomei"):
+            best = 0.0
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                res = run(controller=c, stiffness="medium", duration=d)
+                best = max(best, d / (time.perf_counter() - t0))
+            rtf[exp, c] = best
+            steps[exp, c] = res.metadata["integrator_steps"]
 
     # the bare plant: the elastic arm (real transmission) held by its static motor torque g(q0),
     # hit by the same impact, same integrator; and the skeleton of the closed loop (Python
@@ -91,7 +101,7 @@ def main():
 
     rtf_sk, steps_sk, per_step_sk = run(d_sk, lambda d: make_simulator(d, accuracy=1e-6, max_step_size=1e-3), dur,
                                         prepare=hold)
-    ceiling = ceiling_rtf(dur, steps["esp+"], per_step_sk)
+    ceiling = ceiling_rtf(dur, steps["impact", "esp+"], per_step_sk)
 
     print(f"machine: {platform.machine()}, Python {platform.python_version()}, one process")
     print("| benchmark | figure | target |")
@@ -99,13 +109,13 @@ def main():
     base = per_tick["Tomei PD"]
     for k, v in per_tick.items():
         print(f"| controller evaluation per 1 ms tick, {k} | {v * 1e6:.0f} us ({v / base:.0f}x Tomei PD) | <= 200 us |")
-    for c, v in rtf.items():
-        print(f"| closed loop (arm + {c}, 1 kHz, impact experiment) | {v:.2f}x real time ({v / rtf['tomei']:.2f} of "
-              f"Tomei's, {steps[c]} steps) | >= 2x |")
+    for (exp, c), v in rtf.items():
+        print(f"| closed loop (arm + {c}, 1 kHz, {exp} experiment) | {v:.2f}x real time ({v / rtf[exp, 'tomei']:.2f} "
+              f"of Tomei's, {steps[exp, c]} steps) | {'-' if c == 'tomei' else '>= 2x'} |")
     print(f"| bare elastic arm (real transmission, constant motor torque, impact pulse) | {rtf_bare:.2f}x real time "
           f"({steps_bare} steps) | - |")
     print(f"| skeleton of the closed loop (same ports, rates, loggers; Python callbacks do nothing), at the ESP+ "
-          f"loop's {steps['esp+']} steps | {ceiling:.2f}x real time ({rtf_sk:.1f}x over its own {steps_sk} steps) | "
+          f"impact loop's {steps['impact', 'esp+']} steps | {ceiling:.2f}x real time ({rtf_sk:.1f}x over its own {steps_sk} steps) | "
           "ceiling |")
     print("(closed loops use the stencil route, as the experiments do)")
 

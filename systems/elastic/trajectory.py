@@ -70,11 +70,17 @@ _P9 = np.array([0, 0, 0, 0, 0, 126, -420, 540, -315, 70], dtype=float)
 
 
 def _poly_derivs(coeffs, x, order):
+    """[p(x), p'(x), ..., p^(order)(x)] for p = sum_k coeffs[k] x^k, by Horner's scheme in scalar
+    math (the operations of ``np.polyval``, without its per-call array overhead)."""
     out = []
-    c = coeffs.copy()
+    c = [float(v) for v in coeffs]
+    x = float(x)
     for _ in range(order + 1):
-        out.append(np.polyval(c[::-1], x))
-        c = c[1:] * np.arange(1, c.size)
+        y = 0.0
+        for pv in reversed(c):
+            y = y * x + pv
+        out.append(y)
+        c = [c[k] * k for k in range(1, len(c))]
     return out
 
 
@@ -93,7 +99,7 @@ class PointToPointTrajectory:
     def derivatives(self, t) -> np.ndarray:
         x = np.clip((t - self.t_start) / self.duration, 0.0, 1.0)
         inside = 0.0 < (t - self.t_start) / self.duration < 1.0
-        d = _poly_derivs(_P9, x, N_DERIVATIVES)
+        d = _poly_derivs(_P9, x, N_DERIVATIVES if inside else 0)   # at rest: position only
         delta = self.q_goal - self.q_start
         out = np.zeros((N_DERIVATIVES + 1, self.n))
         out[0] = self.q_start + d[0] * delta
