@@ -35,6 +35,7 @@ from diagrams.catching.monte_carlo import (
 from diagrams.catching.throw_and_catch import ThrowAndCatchScenario
 from diagrams.dribbling import arm as dribbling_arm
 from diagrams.dribbling import figures as dribbling_figures
+from diagrams.dribbling.elastic_arm import DribbleElasticArmScenario
 from diagrams.dribbling.observer_study import Q01, Q02, plot_observer_study, run_observer_study
 from diagrams.dribbling.one_dof import Dribble1DofScenario, plot_dribbling
 from diagrams.dribbling.replay import dribbling_1dof_replay, dribbling_arm_replay
@@ -299,6 +300,33 @@ def _dribble_arm(s, out: Path, opts) -> None:
     print(f"wrote {sorted(p.name for p in out.iterdir())} into {out}")
 
 
+def _dribble_elastic_arm(s, out: Path, opts) -> None:
+    from diagrams.dribbling import elastic_arm as E
+    from diagrams.dribbling import elastic_arm_study as S
+
+    r = E.simulate_elastic_arm_dribbling(duration=s.duration, sigma_deg=s.sigma_deg, hand=s.hand, seed=s.seed,
+                                         params=s.params)
+    S.plot_elastic_arm(r, out / "elastic_arm_dribbling.png")
+    r.save(out / "elastic_arm_dribbling.npz")
+    err = np.linalg.norm(r.ball_position_estimate - r.ball_position, axis=1)[r.t >= 3.0]
+    rms = f"{1000 * np.sqrt(np.mean(err ** 2)):.1f} mm" if err.size else "n/a (run shorter than 3 s)"
+    print(f"elastic arm, {s.hand}, sigma {s.sigma_deg:g} deg: ball lost {r.ball_lost}"
+          f"{f' at {r.lost_time:.2f} s' if r.ball_lost else ''}; {r.meta['simulated']:.1f} s in {r.wall_time:.1f} s "
+          f"({r.meta['simulated'] / r.wall_time:.2f}x real time); estimate RMS after 3 s {rms}; "
+          f"K_eff {r.meta['K_eff_nominal']:.0f} N/m (hand {r.meta['K_hand_nominal']:.0f} N/m)")
+    if r.meta["failure"]:
+        print(f"  {r.meta['failure']}")
+    if r.meta["plan_exceeded"]:
+        print(f"  the plan exceeds the torque limits: {r.meta['plan_report']}")
+    if s.compare:
+        rows = S.prediction_table(s.compare_sigmas, hand=s.hand, duration=s.compare_duration, params=s.params)
+        table = S.format_table(rows)
+        (out / "elastic_arm_prediction.md").write_text(table + "\n")
+        S.plot_prediction(rows, out / "elastic_arm_prediction.png")
+        print(table)
+    print(f"wrote {sorted(p.name for p in out.iterdir())} into {out}")
+
+
 def _errors_text(errors: dict) -> str:
     """Observer errors [m] as mm, 'n/a' where the run is too short to have samples."""
     return ", ".join(f"{k} {1e3 * v:.1f} mm" if np.isfinite(v) else f"{k} n/a (no samples after 1 s)"
@@ -372,6 +400,12 @@ COMMANDS = (
              "intervals over camera noise and throw spread", CatchOnlineTableScenario, _catch_online_table,
              (_Option(("--trials",), "trials", "trials per cell, integer >= 1 (about 5 s each)", int),
               _Option(("--workers",), "workers", "worker processes, integer >= 1", int))),
+    _Command("dribble-elastic-arm", "dribbling with the elastic HASy-like arm under ESP+, sensed through its "
+             "joint torques, and the 1-DoF prediction table (issue 10)", DribbleElasticArmScenario, _dribble_elastic_arm,
+             (_Option(("--duration",), "duration", "simulated time [s], > 0"),
+              _Option(("--sigma",), "sigma_deg", "stiffness setting sigma [deg], in [0, 10]"),
+              _Option(("--hand",), "hand", "fingers or plate", str),
+              _Option(("--seed",), "seed", "noise seed, integer >= 0", int))),
     _Command("dribble-arm", "6-DoF dribbling: planar (Fig. 32), LWR arm (Figs. 33-34), tracking (Fig. 35), "
              "observer study (Figs. 22-23)", dribbling_arm.DribbleArmScenario, _dribble_arm,
              (_Option(("--duration",), "duration", "simulated time of each run [s], > 0"),

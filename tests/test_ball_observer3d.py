@@ -154,3 +154,39 @@ def test_floor_bounce_with_spin_against_ball6d(spin_model):
         assert np.linalg.norm(est_v - true_v) < 0.03 * change
     else:
         assert np.allclose(est_v, v0[:2]) and np.linalg.norm(est_v - true_v) > 0.9 * change
+
+
+def test_lag_compensation_is_exact_on_a_parabola():
+    """The post filter (three lags) delays a parabola by 3 tau xdot - 6 tau^2 a; the lag
+    compensation p = y + 3 tau v + 3 tau^2 a, v = v3 + 3 tau a removes it (free flight, the
+    observer predicting from the true initial state)."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from systems.common.poses import pose_vector
+    from systems.common.simulation import make_simulator
+    from systems.dribbling.ball6d import Ball6DParams
+    from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+
+    g = Ball6DParams().g
+    p0, v0 = np.array([0.1, 0.5, 3.0]), np.array([0.3, -0.2, 2.0])
+    errors = {}
+    for comp in (False, True):
+        b = DiagramBuilder()
+        obs = b.AddSystem(BallObserver3D(Ball6DParams(), params=BallObserver3DParams(lag_compensation=comp),
+                                         initial_estimate=(p0, v0)))
+        b.Connect(b.AddSystem(ConstantVectorSource(np.zeros(6))).get_output_port(), obs.GetInputPort("contact_wrench_EE"))
+        b.Connect(b.AddSystem(ConstantVectorSource(pose_vector([9, 9, 9], np.eye(3)))).get_output_port(),
+                  obs.GetInputPort("hand_pose"))
+        sim = make_simulator(b.Build())
+        ctx = obs.GetMyContextFromRoot(sim.get_context())
+        t = 0.4          # the filters (tau = 6.4 ms) have settled; the ball is still in the air
+        sim.AdvanceTo(t + 1e-9)
+        # the last update at t wrote the prediction for t + 1 ms (predictor form)
+        tp = t + 1e-3
+        truth_p = p0 + v0 * tp + 0.5 * np.array([0, 0, -g]) * tp ** 2
+        truth_v = v0 + np.array([0, 0, -g]) * tp
+        errors[comp] = (np.linalg.norm(obs.GetOutputPort("ball_position_filtered").Eval(ctx) - truth_p),
+                        np.linalg.norm(obs.GetOutputPort("ball_velocity_filtered").Eval(ctx) - truth_v))
+    assert errors[False][0] > 0.01                     # 3 tau |v| = 19 ms x 2.1 m/s
+    assert errors[True][0] < 1e-9 and errors[True][1] < 1e-8        # exact for the sampled lags

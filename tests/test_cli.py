@@ -87,3 +87,13 @@ def test_dribble_arm_cli_planar_and_observer(tmp_path):
     assert d["t"][-1] == pytest.approx(1.0, abs=2e-3) and d["ball_position"].shape[1] == 3
     assert main(["dribble-arm", "--out", str(tmp_path), "--case", "observer"]) == 0
     assert (tmp_path / "fig22_23_observer_study.png").stat().st_size > 10_000
+
+
+def test_dribble_elastic_arm_cli(tmp_path):
+    assert main(["dribble-elastic-arm", "--out", str(tmp_path), "--duration", "1.0", "--set", "compare=false"]) == 0
+    for name in ("elastic_arm_dribbling.png", "elastic_arm_dribbling.npz"):
+        assert (tmp_path / name).is_file()
+    data = np.load(tmp_path / "elastic_arm_dribbling.npz")
+    assert {"K_eff", "sigma_deg", "joint_torque", "motor_power", "scenario"} <= set(data.files)
+    with pytest.raises(SystemExit):
+        main(["dribble-elastic-arm", "--out", str(tmp_path), "--sigma", "12"])

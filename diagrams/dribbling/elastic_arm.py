@@ -55,7 +55,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, Matrix
 
 from diagrams.dribbling.arm import LOG_PERIOD, lost_ball_monitor
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import Ball6D, Ball6DParams
 from systems.dribbling.contact import ContactParams, FingerParams, PlateParams, finger_stiffness
@@ -99,8 +99,7 @@ class ElasticArmDribbleParams:
         ball_start_cycle_K_H: start the ball where the 1-DoF analytic cycle with this hand
             stiffness [N/m] has it at t = 0 (default 200 N/m, the Fig. 11 cycle: in flight,
             rising), so every stiffness setting starts from the same ball state; None uses
-            ``ball_start`` / ``ball_start_velocity`` (vertical components; the horizontal
-            position is the dribble point).
+            ``ball_start`` / ``ball_start_velocity``.
         dribble_point: horizontal position (x, y) [m] of the ball and the hand (0, 0.4).
         smoothing: the Gaussian blend sigma_t [s] of the link-side plan (15 ms, module docstring).
         K_P: ESP+ motor-side stiffness (the paper's diag(1000, 900, 750, 750, 750)) [Nm/rad].
@@ -115,9 +114,14 @@ class ElasticArmDribbleParams:
         estimate_error [m]: the observer's initial position error.
         joint_torque_noise: white noise std [Nm] on the measured joint torques (seeded).
         accuracy: integrator accuracy.
+        follow_omega: corner [rad/s] of the filter of the horizontal following (``TaskCorrectedTrajectory``).
+        stop_when_lost: end the run when the hand has had no contact for two cycles.
+        lag_compensation: the ball observer's post-filter delay compensation
+            (``BallObserver3DParams.lag_compensation``; estimate RMS after 3 s at sigma = 0
+            with the fingers: 1.4 cm with it, 3.6 cm without).
     """
 
-    hand_trajectory: HandParams = HandParams(t0=-0.5 * 0.8 * 0.52)
+    hand_trajectory: HandParams = HandParams(t0=-0.208)   # -pT/2: start at the apex
     ball_start_cycle_K_H: float | None = 200.0
     dribble_point: tuple[float, ...] = (0.0, 0.4)
     smoothing: float = 0.02
@@ -134,6 +138,8 @@ class ElasticArmDribbleParams:
     estimate_error: tuple[float, ...] = (0.0, -0.03, 0.05)
     joint_torque_noise: float = 0.0
     follow_omega: float = 20.0
+    stop_when_lost: bool = True
+    lag_compensation: bool = True
     accuracy: float = 1e-4
 
     def __post_init__(self):
@@ -207,7 +213,7 @@ def _ball_start(params: ElasticArmDribbleParams):
     """Initial ball position and velocity ({W}) of the run (``ball_start_cycle_K_H``)."""
     x, y = params.dribble_point
     if params.ball_start_cycle_K_H is None:
-        return (np.array([x, y, params.ball_start[2]]), np.array([0.0, 0.0, params.ball_start_velocity[2]]))
+        return np.array(params.ball_start, float), np.array(params.ball_start_velocity, float)
     hp = params.hand_trajectory
     b = params.ball
     cyc = analytic_cycle(BallParams(m_B=b.m_B, r_B=b.r_B, g=b.g, K_H=params.ball_start_cycle_K_H),
@@ -329,7 +335,8 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
                                  tau_eq=BallObserver3DParams().tau_eq)
     ball_p, ball_v = _ball_start(params)
     est0 = ball_p + np.asarray(params.estimate_error, float)
-    obs = b.AddNamedSystem("ball_observer", BallObserver3D(params.ball, finger_like, BallObserver3DParams(gains=gains),
+    obs = b.AddNamedSystem("ball_observer", BallObserver3D(params.ball, finger_like, BallObserver3DParams(
+                                                               gains=gains, lag_compensation=params.lag_compensation),
                                                            floor=params.contact.floor,
                                                            initial_estimate=(est0, ball_v)))
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
@@ -381,7 +388,8 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     ball.set_ball_state(ball.GetMyMutableContextFromRoot(root), ball_p, velocity=ball_v)
     hp = params.hand_trajectory
     monitor, memory = lost_ball_monitor(ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T)
-    sim.set_monitor(monitor)
+    if params.stop_when_lost:
+        sim.set_monitor(monitor)
     wall = _time.perf_counter()
     failure = None
     try:
@@ -417,3 +425,29 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
         motor_power=np.sum(u * m[:, n:], axis=1), contact_force=force_W, contact_flags=data("flags"),
         contact_wrench_estimate=data("wrench_hat"), sigma_deg=np.full(t.size, float(sigma_deg)), K_eff=K_eff,
         ball_lost=bool(lost), lost_time=float(root.get_time()) if lost else float("nan"), wall_time=wall, meta=meta)
+
+
+@dataclass(frozen=True)
+class DribbleElasticArmScenario:
+    """The CLI ``dribble-elastic-arm``: one run of ``duration`` s at ``sigma_deg`` with ``hand``
+    ("fingers" or "plate") and ``seed``, and (``compare``) the 1-DoF prediction table at
+    ``compare_sigmas`` with runs of ``compare_duration`` s (``elastic_arm_study``)."""
+
+    duration: float = 10.0
+    sigma_deg: float = 0.0
+    hand: str = "fingers"
+    seed: int = 0
+    params: ElasticArmDribbleParams = ElasticArmDribbleParams()
+    compare: bool = True
+    compare_sigmas: tuple[float, ...] = (0.0, 2.5, 5.0, 10.0)
+    compare_duration: float = 10.0
+
+    def __post_init__(self):
+        require_positive("DribbleElasticArmScenario.duration", self.duration)
+        require_range("DribbleElasticArmScenario.sigma_deg", self.sigma_deg, *SIGMA_RANGE_DEG)
+        if self.hand not in HANDS:
+            raise ValueError(f"DribbleElasticArmScenario.hand = {self.hand!r} is not one of {HANDS}")
+        require_int("DribbleElasticArmScenario.seed", self.seed, 0)
+        for s in self.compare_sigmas:
+            require_range("DribbleElasticArmScenario.compare_sigmas[i]", s, *SIGMA_RANGE_DEG)
+        require_positive("DribbleElasticArmScenario.compare_duration", self.compare_duration)

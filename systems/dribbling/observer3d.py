@@ -54,6 +54,17 @@ class BallObserver3DParams:
             horizontal ball velocity changes slowly (only through the hand tilt).
         spin_model: predict the ball's spin and its effect on the floor bounce (needs the
             ``hand_spatial_velocity`` input; see the class docstring). Not in the paper.
+        lag_compensation: remove the post filter's delay from the filtered outputs (not in the
+            paper; its 19 ms at 3 m/s are a 6 cm error). Each sampled lag
+            y[k] = y[k-1] + alpha (u[k] - y[k-1]) acts on smooth inputs as
+            1 - tau_e s + (tau_e h / 2 + tau_e^2) s^2 + ..., tau_e = h (1 - alpha) / alpha, so for a
+            motion of constant acceleration a, with v3 = (y2 - y3) / tau_e,
+
+                x = y3 + 3 tau_e v3 + 3 tau_e^2 a,     xdot = v3 + (3 tau_e + h / 2) a
+
+            exactly; a is the model acceleration of the last update (g in flight,
+            g + F_n x_EE / m_B in contact). Default off (the LWR diagram's figures); on in the
+            elastic-arm diagram.
         lateral_fraction: the horizontal channels are also off while |F| is below this share of
             the largest |F| of the current contact (0.6): the falling edge of a contact, where the
             load-compensation error is largest relative to |F|.
@@ -73,6 +84,7 @@ class BallObserver3DParams:
     lateral_fraction: float = 0.6
     lateral_tau_eq: float = 0.1
     spin_model: bool = True
+    lag_compensation: bool = False
     gains: ObserverGains | None = None
     tau_eq: float = 0.02
     period: float = OBSERVER_PERIOD
@@ -204,6 +216,9 @@ class BallObserver3D(LeafSystem):
         self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
         self._hvel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
         self._spin = self.DeclareDiscreteState(np.zeros(4))  # [omega_hat (3), on-floor flag]
+        self._acc = self.DeclareDiscreteState(self._gvec.copy())  # model acceleration of the last update
+        self._lead = 1.0 if params.lag_compensation else 0.0
+        self._tau_e = h * (1.0 - self._a_post) / self._a_post   # the sampled lag's time constant
         self._k_roll = ball.inertia_factor / (1.0 + ball.inertia_factor)
         self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
         self.DeclareStateOutputPort("ball_state_estimate", self._est)
@@ -223,6 +238,7 @@ class BallObserver3D(LeafSystem):
         context.SetDiscreteState(self._post, np.tile(p, 3))
         context.SetDiscreteState(self._peak, np.zeros(1))
         context.SetDiscreteState(self._spin, np.concatenate([np.asarray(omega, float), [0.0]]))
+        context.SetDiscreteState(self._acc, self._gvec.copy())
 
     def _vertical_flight_step(self, z, v, h):
         """Vertical prediction over h: free flight (4) and, below z = r_B, the same Hunt-Crossley
@@ -247,10 +263,20 @@ class BallObserver3D(LeafSystem):
         return z, v
 
     def _calc_pos(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._post).get_value()[6:9])
+        y = context.get_discrete_state(self._post).get_value()
+        p = y[6:9]
+        if self._lead > 0.0:
+            te = self._tau_e
+            a = context.get_discrete_state(self._acc).get_value()
+            p = p + 3.0 * (y[3:6] - y[6:9]) + 3.0 * te * te * a    # y3 + 3 tau_e v3 + 3 tau_e^2 a
+        output.SetFromVector(p)
 
     def _calc_vel(self, context, output):
         y = context.get_discrete_state(self._post).get_value()
+        if self._lead > 0.0:
+            a = context.get_discrete_state(self._acc).get_value()
+            output.SetFromVector((y[3:6] - y[6:9]) / self._tau_e + (3.0 * self._tau_e + 0.5 * self._h) * a)
+            return
         output.SetFromVector((y[3:6] - y[6:9]) / self._tau_post)
 
     def _update(self, context, discrete_state):
@@ -315,6 +341,7 @@ class BallObserver3D(LeafSystem):
                 omega = -cross(n, dv_t) / b.r_B + (omega @ n) * n
         else:
             mode = FLIGHT
+            acc = self._gvec
             w[:] = 0.0
             pos[:2] = pos[:2] + vel[:2] * h
             pos[2], vel[2] = self._vertical_flight_step(pos[2], vel[2], h)
@@ -340,3 +367,4 @@ class BallObserver3D(LeafSystem):
         discrete_state.get_mutable_vector(self._post).SetFromVector(post)
         discrete_state.get_mutable_vector(self._peak).SetAtIndex(0, peak if mode == CONTACT else 0.0)
         discrete_state.get_mutable_vector(self._spin).SetFromVector(np.concatenate([omega, [float(on_floor)]]))
+        discrete_state.get_mutable_vector(self._acc).SetFromVector(acc)

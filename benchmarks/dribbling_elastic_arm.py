@@ -1,0 +1,127 @@
+"""Speed figures of the elastic-arm dribbling diagram (issue 10; printed, not asserted), in one run:
+
+1. Real-time factor of ``simulate_elastic_arm_dribbling`` (fingers hand, sigma = 0; target
+   >= 0.3x), of the same arm and plan without a ball (``ball far away``), and of the diagram's
+   skeleton (``benchmarks/skeletons.py``: every Python system replaced by one with the same
+   ports, states and rates whose callbacks do nothing; C++ plant, scene graph and gain kept) at
+   the project's integrator step count: the ceiling of the design in pydrake.
+2. Cost per 1 ms tick of each discrete Python system (ESP+, the hand-following correction, the
+   joint-torque wrench estimator, the ball observer, the dribbling controller) and the ball's
+   derivative per integrator stage, timed on contexts of the running diagram.
+
+Run: ``python benchmarks/dribbling_elastic_arm.py [--quick]``.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+
+import numpy as np
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def captured(duration: float, **kw) -> dict:
+    """The diagram as ``simulate_elastic_arm_dribbling`` builds it, after ``duration`` simulated."""
+    import diagrams.dribbling.elastic_arm as E
+
+    out = {}
+    orig = E.make_simulator
+
+    def grab(diagram, **k):
+        sim = orig(diagram, **k)
+        out["sim"], out["diagram"] = sim, diagram
+        return sim
+
+    E.make_simulator = grab
+    try:
+        out["result"] = E.simulate_elastic_arm_dribbling(duration=duration, sigma_deg=0.0, hand="fingers", **kw)
+    finally:
+        E.make_simulator = orig
+    return out
+
+
+def skeleton_rtf(duration: float, project_steps: int) -> float:
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import EventStatus
+    from pydrake.systems.primitives import MatrixGain
+    from skeletons import ceiling_rtf, skeleton_of
+
+    from diagrams.dribbling.elastic_arm import MODEL
+    from systems.common.models import add_model
+    from systems.common.simulation import make_simulator
+    from systems.elastic.arm import _arm_joints
+
+    cap = captured(0.002)
+    gain = cap["diagram"].GetSubsystemByName("hand_target")
+
+    def cpp(b):
+        plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
+        inst = add_model(plant, MODEL)[0]
+        for j in _arm_joints(plant, inst):
+            plant.AddJointActuator(f"{j.name()}_actuator", j)
+        plant.Finalize()
+        return {"plant": plant, "scene_graph": sg, "hand_target": b.AddSystem(MatrixGain(gain.D()))}
+
+    d, parts = skeleton_of(cap["diagram"], cap["sim"].get_context(), cpp)
+    sim = make_simulator(d, accuracy=1e-4, max_step_size=1e-3)
+    sim.set_monitor(lambda c: EventStatus.Succeeded())
+    sim.Initialize()
+    t0 = time.perf_counter()
+    sim.AdvanceTo(duration)
+    wall = time.perf_counter() - t0
+    return ceiling_rtf(duration, project_steps, wall / max(sim.get_num_steps_taken(), 1))
+
+
+def tick_costs(n: int = 200) -> dict:
+    cap = captured(1.0)
+    diagram, root = cap["diagram"], cap["sim"].get_mutable_context()
+    out = {}
+    for name in ("esp_plus", "hand_following", "wrench_from_joint_torques", "ball_observer", "dribbling_controller",
+                 "ball"):
+        s = diagram.GetSubsystemByName(name)
+        ctx = s.GetMyMutableContextFromRoot(root)
+        times = []
+        t_root = root.get_time()
+        for k in range(n):
+            root.SetTime(t_root + 1e-9 * (k % 2))
+            t0 = time.perf_counter()
+            if name == "ball":
+                s.EvalTimeDerivatives(ctx)
+            else:
+                s.EvalUniquePeriodicDiscreteUpdate(ctx)
+            times.append(time.perf_counter() - t0)
+        out[name] = 1e6 * float(np.median(times))
+    return out
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, simulate_elastic_arm_dribbling
+
+    T = 2.0 if args.quick else 6.0
+    cap = captured(T)
+    r = cap["result"]
+    rtf = r.meta["simulated"] / r.wall_time
+    p = ElasticArmDribbleParams()
+    far = dataclasses.replace(p, ball_start_cycle_K_H=None, ball_start=(3.0, 3.0, p.ball.r_B),
+                              ball_start_velocity=(0.0, 0.0, 0.0), stop_when_lost=False)
+    free = simulate_elastic_arm_dribbling(duration=T, sigma_deg=0.0, hand="fingers", params=far)
+    rtf_free = free.meta["simulated"] / free.wall_time
+    rtf_skel = skeleton_rtf(T, r.meta["steps"])
+    costs = tick_costs(60 if args.quick else 200)
+    print(f"elastic-arm dribbling (fingers, sigma 0): {rtf:.2f}x real time ({r.meta['steps']} steps for "
+          f"{r.meta['simulated']:.1f} s; target >= 0.3x); ball lost: {r.ball_lost}")
+    print(f"same arm, plan and controllers, no ball contact: {rtf_free:.2f}x real time ({free.meta['steps']} steps)")
+    print(f"skeleton at the project's {r.meta['steps']} steps: {rtf_skel:.2f}x real time (the ceiling of the design)")
+    print("cost per call [us] (1 kHz updates; the ball per integrator stage): "
+          + ", ".join(f"{k} {v:.0f}" for k, v in costs.items())
+          + f"; 1 kHz sum {sum(v for k, v in costs.items() if k != 'ball'):.0f} us")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,216 @@
+"""The elastic arm against the 1-DoF theory (issue 10, item 4): map the arm to the 1-DoF model of
+Haddadin et al. (T-RO 2018, Sec. III) with K_H := the hand stiffness the ball sees and the hand
+trajectory as commanded, and compare cycle period, apex, peak contact force, peak power and the
+exact-route stability verdict with the simulated arm.
+
+Mapping. The ball sees the arm's closed-loop stiffness K_eff (``effective_hand_stiffness``) at
+its contact point, in series with the finger stiffness (17) at the nominal contact point for
+the finger hand: K_H = 1 / (1 / K_eff + 1 / K_finger). K_eff is taken as the mean of the logged
+K_eff over the hand contacts. The hand trajectory is (22) with the diagram's A, z0, T, p. The
+1-DoF floor restitution is the Hunt-Crossley one (7) of the 6-DoF ball at the predicted impact
+speed v: COR = 1 - 2 D v / (3 K) (Hunt and Crossley), iterated with the orbit (two passes).
+
+What the 1-DoF model leaves out, and the comparison shows: the link inertia behind the springs
+(at an impact the ball meets the hand's effective link mass first: higher, shorter force peaks),
+the configuration-dependent K_eff (logged), the blend of the link plan (the fast half-wave is
+followed at exp(-(omega sigma_t)^2/2) of its amplitude), the horizontal motion and its coupling
+through the lateral compliance, and the arm's own motion in the motor power (so the table also
+gives the power the same plan costs without a ball).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, simulate_elastic_arm_dribbling
+from systems.dribbling.ball1d import BallParams
+from systems.dribbling.contact import finger_stiffness
+from systems.dribbling.cycle import limit_cycle
+from systems.dribbling.hand import HandParams
+from systems.elastic.springs import SIGMA_RANGE_DEG
+
+PAPER_SIGMAS = (0.0, 2.5, 5.0, 10.0)
+METRICS = ("period", "apex", "F_max", "P_max")
+
+
+def cycle_metrics(result, *, after: float = 3.0) -> dict:
+    """Per-cycle means of a run after ``after`` seconds: ``period`` [s] (between hand-contact
+    onsets), ``apex`` [m] (ball centre), ``F_max`` [N] (peak |contact force|), ``P_max`` [W]
+    (peak motor power sum u thetadot), ``K_eff`` [N/m] (mean over contact samples) and the
+    number of ``cycles``; NaN where the run has fewer than two cycles after ``after``."""
+    t = result.t
+    onset = np.where(np.diff(result.contact_flags[:, 1]) > 0.5)[0] + 1
+    onset = onset[t[onset] >= after]
+    out = dict(period=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan, K_eff=np.nan, cycles=0)
+    if onset.size < 3:
+        return out
+    spans = list(zip(onset[:-1], onset[1:]))
+    F = np.linalg.norm(result.contact_force, axis=1)
+    z = result.ball_position[:, 2]
+    contact = result.contact_flags[:, 1] > 0.5
+    out.update(period=float(np.mean(np.diff(t[onset]))), apex=float(np.mean([z[a:b].max() for a, b in spans])),
+               F_max=float(np.mean([F[a:b].max() for a, b in spans])),
+               P_max=float(np.mean([result.motor_power[a:b].max() for a, b in spans])),
+               K_eff=float(np.mean(result.K_eff[onset[0]:][contact[onset[0]:]])), cycles=len(spans))
+    return out
+
+
+def predict_1dof(K_H: float, params: ElasticArmDribbleParams | None = None) -> dict:
+    """The 1-DoF prediction at hand stiffness ``K_H`` (module docstring): ``period``, ``apex``,
+    ``F_max``, ``P_max`` (the hand's peak power P_S of (49)), ``stable``, ``spectral_radius``,
+    ``COR``; NaN and ``stable=False`` where the exact route finds no dribbling orbit."""
+    params = ElasticArmDribbleParams() if params is None else params
+    hp, b, hc = params.hand_trajectory, params.ball, params.contact.floor
+    hand = HandParams(A=hp.A, z0=hp.z0, T=hp.T, p=hp.p)
+    cor = 0.85
+    orbit = None
+    for _ in range(2):
+        ball = BallParams(m_B=b.m_B, r_B=b.r_B, g=b.g, K_H=float(K_H), COR=cor)
+        orbit = limit_cycle(ball, hand, previous=orbit["poincare"] if orbit else None)
+        if orbit is None:
+            break
+        v = float(np.sqrt(2 * b.g * max(np.max(orbit["z_ball"]) - b.r_B, 0.0)))
+        cor = float(np.clip(1.0 - 2.0 * hc.D * v / (3.0 * hc.K), 0.05, 0.99))
+    if orbit is None:
+        return dict(period=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan, stable=False,
+                    spectral_radius=np.nan, COR=cor, K_H=float(K_H))
+    n_contacts = orbit["poincare"].hand_contacts
+    return dict(period=float(hp.T) if n_contacts else np.nan, apex=float(np.max(orbit["z_ball"])),
+                F_max=orbit["F_max"], P_max=orbit["P_max"], stable=orbit["stable"],
+                spectral_radius=float(orbit["spectral_radius"]), COR=cor, K_H=float(K_H))
+
+
+@dataclass
+class PredictionRow:
+    """One stiffness setting: ``sigma_deg``, the simulated ``simulated`` metrics
+    (``cycle_metrics``), ``ball_kept``, ``P_max_no_ball`` [W] (the same plan without a ball),
+    the mapped ``K_H`` [N/m] and the ``predicted`` dict (``predict_1dof``)."""
+
+    sigma_deg: float
+    simulated: dict
+    ball_kept: bool
+    P_max_no_ball: float
+    K_H: float
+    predicted: dict
+
+
+def prediction_table(sigmas=PAPER_SIGMAS, *, hand: str = "fingers", duration: float = 10.0,
+                     params: ElasticArmDribbleParams | None = None) -> list[PredictionRow]:
+    """Simulate the arm at each ``sigma_deg`` and predict it with the 1-DoF model (module docstring)."""
+    params = ElasticArmDribbleParams() if params is None else params
+    rows = []
+    for s in sigmas:
+        lo, hi = SIGMA_RANGE_DEG
+        if not lo <= s <= hi:
+            raise ValueError(f"sigmas contains {s!r}, outside the valid range [{lo}, {hi}] deg")
+        r = simulate_elastic_arm_dribbling(duration=duration, sigma_deg=s, hand=hand, params=params)
+        m = cycle_metrics(r)
+        free = simulate_elastic_arm_dribbling(duration=3.0 + 2 * params.hand_trajectory.T,
+                                              sigma_deg=s, hand=hand,
+                                              params=_without_ball(params))
+        fm = cycle_metrics_free(free, params.hand_trajectory.T)
+        K_eff = m["K_eff"] if np.isfinite(m["K_eff"]) else r.meta["K_eff_nominal"]
+        K_H = K_eff if hand == "plate" else 1.0 / (1.0 / K_eff + 1.0 / float(
+            finger_stiffness(params.finger.nominal_contact, params.finger)))
+        rows.append(PredictionRow(sigma_deg=float(s), simulated=m, ball_kept=not r.ball_lost,
+                                  P_max_no_ball=fm, K_H=float(K_H), predicted=predict_1dof(K_H, params)))
+    return rows
+
+
+def _without_ball(params: ElasticArmDribbleParams) -> ElasticArmDribbleParams:
+    """The same run with the ball far from the hand (at rest on the floor 3 m away)."""
+    import dataclasses
+    return dataclasses.replace(params, ball_start_cycle_K_H=None, ball_start=(3.0, 3.0, params.ball.r_B),
+                               ball_start_velocity=(0.0, 0.0, 0.0), stop_when_lost=False)
+
+
+def cycle_metrics_free(result, T: float, *, after: float = 3.0) -> float:
+    """Peak motor power per period of a run without ball contacts (mean over whole periods after ``after``)."""
+    t = result.t
+    peaks = []
+    start = after
+    while start + T <= t[-1] + 1e-9:
+        sel = (t >= start) & (t < start + T)
+        peaks.append(result.motor_power[sel].max())
+        start += T
+    return float(np.mean(peaks)) if peaks else float("nan")
+
+
+def format_table(rows) -> str:
+    """The comparison as a Markdown table (simulated / predicted per metric)."""
+    lines = ["| sigma [deg] | K_H [N/m] | kept | period [s] sim / 1-DoF | apex [m] | F_max [N] | "
+             "P_max [W] (no ball) / 1-DoF P_S | 1-DoF verdict (|lambda|) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        s, p = r.simulated, r.predicted
+        lines.append(
+            f"| {r.sigma_deg:g} | {r.K_H:.0f} | {'yes' if r.ball_kept else 'no'} | {s['period']:.3f} / {p['period']:.3f} "
+            f"| {s['apex']:.3f} / {p['apex']:.3f} | {s['F_max']:.1f} / {p['F_max']:.1f} "
+            f"| {s['P_max']:.0f} ({r.P_max_no_ball:.0f}) / {p['P_max']:.1f} "
+            f"| {'stable' if p['stable'] else 'unstable/none'} ({p['spectral_radius']:.2f}) |")
+    return "\n".join(lines)
+
+
+def plot_elastic_arm(result, path=None, *, title: str = ""):
+    """The run over time: ball and hand contact-point height, the contact force (true and from
+    the joint torques), the joint torques psi(theta - q), the motor power and K_eff."""
+    import matplotlib.pyplot as plt
+
+    t = result.t
+    R = result.hand_pose[:, 3:12].reshape(-1, 3, 3, order="F")
+    f_true = -np.einsum("kji,kj->ki", R, result.contact_force)[:, 0]     # pushing the ball, along x_EE
+    fig, ax = plt.subplots(5, 1, figsize=(11, 11), sharex=True)
+    ax[0].plot(t, result.ball_position[:, 2], label="ball z (true)")
+    ax[0].plot(t, result.ball_position_estimate[:, 2], "--", label="ball z (observer, joint torques)")
+    ax[0].plot(t, result.hand_pose[:, 2], alpha=0.7, label="hand {EE} origin z")
+    ax[0].set_ylabel("z [m]")
+    ax[1].plot(t, f_true, label="normal force on the ball (true)")
+    ax[1].plot(t, -result.contact_wrench_estimate[:, 0], "--", label="estimated from joint torques")
+    ax[1].set_ylabel("force [N]")
+    for i in range(result.joint_torque.shape[1]):
+        ax[2].plot(t, result.joint_torque[:, i], label=f"psi_{i + 1}")
+    ax[2].set_ylabel("joint torque [Nm]")
+    ax[3].plot(t, result.motor_power, label="sum u thetadot")
+    ax[3].set_ylabel("motor power [W]")
+    ax[4].plot(t, result.K_eff, label="K_eff (arm, vertical, at the contact point)")
+    ax[4].set_ylabel("K_eff [N/m]")
+    ax[4].set_xlabel("t [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
+    lost = f" - ball lost at {result.lost_time:.2f} s" if result.ball_lost else ""
+    fig.suptitle(title or f"elastic arm, {result.meta.get('hand')} hand, sigma = {result.meta.get('sigma_deg'):g} deg{lost}")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return fig
+
+
+def plot_prediction(rows, path=None):
+    """Simulated against predicted apex, peak contact force and peak power over the mapped K_H."""
+    import matplotlib.pyplot as plt
+
+    K = np.array([r.K_H for r in rows])
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    for a, key, label in zip(ax, ("apex", "F_max", "P_max"), ("ball apex [m]", "peak contact force [N]",
+                                                              "peak power [W]")):
+        a.plot(K, [r.simulated[key] for r in rows], "o-", label="elastic arm (simulated)")
+        a.plot(K, [r.predicted[key] for r in rows], "s--", label="1-DoF, K_H := mapped")
+        if key == "P_max":
+            a.plot(K, [r.P_max_no_ball for r in rows], "x:", label="arm, same plan, no ball")
+            a.set_yscale("log")
+        for r in rows:
+            a.annotate(f"{r.sigma_deg:g} deg", (r.K_H, r.simulated[key]), fontsize=7, xytext=(3, 3),
+                       textcoords="offset points")
+        a.set_xlabel("K_H [N/m]")
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.suptitle("elastic arm vs 1-DoF prediction (annotations: stiffness setting sigma)")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return fig
