@@ -54,22 +54,11 @@ def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
 def captured_arm_diagram(duration: float) -> dict:
     """The full diagram as ``simulate_dribbling_arm`` builds it, after ``duration`` simulated:
     {"diagram", "sim"} (the runner's own code, its simulator factory intercepted)."""
+    from skeletons import captured_run
+
     import diagrams.dribbling.arm as D
 
-    captured = {}
-    orig = D.make_simulator
-
-    def grab(diagram, **kw):
-        sim = orig(diagram, **kw)
-        captured["sim"], captured["diagram"] = sim, diagram
-        return sim
-
-    D.make_simulator = grab
-    try:
-        D.simulate_dribbling_arm(duration=duration)
-    finally:
-        D.make_simulator = orig
-    return captured
+    return captured_run(D, D.simulate_dribbling_arm, duration=duration)
 
 
 def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4) -> float:
@@ -108,32 +97,18 @@ def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4
 
 def tick_costs(n: int = 300) -> dict:
     """Median cost [us] per call of each component's 1 kHz work on a context of the full diagram."""
-    from diagrams.dribbling.arm import simulate_dribbling_arm  # noqa: F401  (imports warm)
+    from skeletons import discrete_update, tick_costs, time_derivatives
 
-    out = {}
+    def estimate(sys_, ctx):   # the estimator's outputs share one cached estimate: time the estimate itself
+        x = sys_.GetInputPort("link_state").Eval(ctx)
+        sys_.estimate(sys_.GetInputPort("wrench_S").Eval(ctx), x[:7], x[7:],
+                      sys_.GetInputPort("joint_acceleration").Eval(ctx))
+
     captured = captured_arm_diagram(0.05)
-    diagram, root = captured["diagram"], captured["sim"].get_mutable_context()
-    names = {"wrist_ft_sensor": "derivatives", "acceleration_observer": "update", "wrench_estimator": "output",
-             "ball_observer": "update", "dribbling_controller": "update", "impedance_controller": "update"}
-    for name, kind in names.items():
-        sys_ = diagram.GetSubsystemByName(name)
-        ctx = sys_.GetMyMutableContextFromRoot(root)
-        times = []
-        t_root = root.get_time()
-        for k in range(n):
-            root.SetTime(t_root + 1e-9 * (k % 2))  # a time change invalidates the cached outputs
-            t0 = time.perf_counter()
-            if kind == "derivatives":
-                sys_.EvalTimeDerivatives(ctx)
-            elif kind == "output":   # its outputs share one cached estimate: time the estimate itself
-                x = sys_.GetInputPort("link_state").Eval(ctx)
-                sys_.estimate(sys_.GetInputPort("wrench_S").Eval(ctx), x[:7], x[7:],
-                              sys_.GetInputPort("joint_acceleration").Eval(ctx))
-            else:
-                sys_.EvalUniquePeriodicDiscreteUpdate(ctx)
-            times.append(time.perf_counter() - t0)
-        out[name] = 1e6 * float(np.median(times))
-    return out
+    calls = {"wrist_ft_sensor": time_derivatives, "acceleration_observer": discrete_update,
+             "wrench_estimator": estimate, "ball_observer": discrete_update,
+             "dribbling_controller": discrete_update, "impedance_controller": discrete_update}
+    return tick_costs(captured["diagram"], captured["sim"].get_mutable_context(), calls, n)
 
 
 def main():

@@ -1,7 +1,7 @@
 """Speed figures of the elastic-arm dribbling diagram (issue 10; printed, not asserted), in one run:
 
 1. Real-time factor of ``simulate_elastic_arm_dribbling`` (fingers hand, sigma = 0; target
-   >= 0.3x), of the same arm and plan without a ball (``ball far away``), and of the diagram's
+   >= 0.3x), of the same arm and plan without ball contacts (the ball resting below), and of the diagram's
    skeleton (``benchmarks/skeletons.py``: every Python system replaced by one with the same
    ports, states and rates whose callbacks do nothing; C++ plant, scene graph and gain kept) at
    the project's integrator step count: the ceiling of the design in pydrake.
@@ -14,33 +14,19 @@ Run: ``python benchmarks/dribbling_elastic_arm.py [--quick]``.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import time
-
-import numpy as np
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
 def captured(duration: float, **kw) -> dict:
     """The diagram as ``simulate_elastic_arm_dribbling`` builds it, after ``duration`` simulated."""
+    from skeletons import captured_run
+
     import diagrams.dribbling.elastic_arm as E
 
-    out = {}
-    orig = E.make_simulator
-
-    def grab(diagram, **k):
-        sim = orig(diagram, **k)
-        out["sim"], out["diagram"] = sim, diagram
-        return sim
-
-    E.make_simulator = grab
-    try:
-        out["result"] = E.simulate_elastic_arm_dribbling(duration=duration, sigma_deg=0.0, hand="fingers", **kw)
-    finally:
-        E.make_simulator = orig
-    return out
+    return captured_run(E, E.simulate_elastic_arm_dribbling, duration=duration, sigma_deg=0.0, hand="fingers", **kw)
 
 
 def skeleton_rtf(duration: float, project_steps: int) -> float:
@@ -76,25 +62,13 @@ def skeleton_rtf(duration: float, project_steps: int) -> float:
 
 
 def tick_costs(n: int = 200) -> dict:
+    from skeletons import discrete_update, tick_costs, time_derivatives
+
     cap = captured(1.0)
-    diagram, root = cap["diagram"], cap["sim"].get_mutable_context()
-    out = {}
-    for name in ("esp_plus", "hand_following", "wrench_from_joint_torques", "ball_observer", "dribbling_controller",
-                 "ball"):
-        s = diagram.GetSubsystemByName(name)
-        ctx = s.GetMyMutableContextFromRoot(root)
-        times = []
-        t_root = root.get_time()
-        for k in range(n):
-            root.SetTime(t_root + 1e-9 * (k % 2))
-            t0 = time.perf_counter()
-            if name == "ball":
-                s.EvalTimeDerivatives(ctx)
-            else:
-                s.EvalUniquePeriodicDiscreteUpdate(ctx)
-            times.append(time.perf_counter() - t0)
-        out[name] = 1e6 * float(np.median(times))
-    return out
+    calls = {name: discrete_update for name in ("esp_plus", "hand_following", "wrench_from_joint_torques",
+                                                "ball_observer", "dribbling_controller")}
+    calls["ball"] = time_derivatives
+    return tick_costs(cap["diagram"], cap["sim"].get_mutable_context(), calls, n)
 
 
 def main():
@@ -102,14 +76,14 @@ def main():
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
     from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, simulate_elastic_arm_dribbling
+    from diagrams.dribbling.elastic_arm_study import without_ball
 
     T = 2.0 if args.quick else 6.0
     cap = captured(T)
     r = cap["result"]
     rtf = r.meta["simulated"] / r.wall_time
     p = ElasticArmDribbleParams()
-    far = dataclasses.replace(p, ball_start_cycle_K_H=None, ball_start=(3.0, 3.0, p.ball.r_B),
-                              ball_start_velocity=(0.0, 0.0, 0.0), stop_when_lost=False)
+    far = without_ball(p)
     free = simulate_elastic_arm_dribbling(duration=T, sigma_deg=0.0, hand="fingers", params=far)
     rtf_free = free.meta["simulated"] / free.wall_time
     rtf_skel = skeleton_rtf(T, r.meta["steps"])

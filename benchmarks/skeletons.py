@@ -255,3 +255,52 @@ def skeleton_of(diagram, root_context, cpp_systems, log_period: float = 1e-3):
         elif not (in_sys.get_name() in cpp and out_sys.get_name() in cpp):
             b.Connect(new[out_sys].get_output_port(int(out_idx)), new[in_sys].get_input_port(int(in_idx)))
     return b.Build(), cpp
+
+
+def captured_run(module, runner, *args, **kwargs) -> dict:
+    """Run ``runner(*args, **kwargs)`` (a project runner that builds its simulator through
+    ``module.make_simulator``) and return {"diagram", "sim", "result"} of that run."""
+    out = {}
+    orig = module.make_simulator
+
+    def grab(diagram, **kw):
+        sim = orig(diagram, **kw)
+        out["sim"], out["diagram"] = sim, diagram
+        return sim
+
+    module.make_simulator = grab
+    try:
+        out["result"] = runner(*args, **kwargs)
+    finally:
+        module.make_simulator = orig
+    return out
+
+
+def tick_costs(diagram, root, calls: dict, n: int = 200) -> dict:
+    """Median cost [us] of ``calls`` (subsystem name -> function(system, context)) on the
+    contexts of a running ``diagram``; the root time is toggled by 1 ns between calls so that
+    cached values are recomputed."""
+    out = {}
+    for name, call in calls.items():
+        sys_ = diagram.GetSubsystemByName(name)
+        ctx = sys_.GetMyMutableContextFromRoot(root)
+        times = []
+        t_root = root.get_time()
+        for k in range(n):
+            root.SetTime(t_root + 1e-9 * (k % 2))
+            t0 = time.perf_counter()
+            call(sys_, ctx)
+            times.append(time.perf_counter() - t0)
+        root.SetTime(t_root)
+        out[name] = 1e6 * float(np.median(times))
+    return out
+
+
+def discrete_update(system, context):
+    """The 1 kHz work of a discrete system (for ``tick_costs``)."""
+    system.EvalUniquePeriodicDiscreteUpdate(context)
+
+
+def time_derivatives(system, context):
+    """The per-stage work of a continuous system (for ``tick_costs``)."""
+    system.EvalTimeDerivatives(context)

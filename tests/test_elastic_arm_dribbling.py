@@ -194,8 +194,10 @@ def test_bad_input_is_refused_before_simulating():
     with pytest.raises(HandPathError, match="out of reach"):
         simulate_elastic_arm_dribbling(duration=1.0, sigma_deg=0.0,
                                        params=ElasticArmDribbleParams(dribble_point=(0.0, 1.5)))
-    with pytest.raises(NotImplementedError, match="adapt"):
-        simulate_elastic_arm_dribbling(duration=1.0, sigma_deg=0.0, adapt_stiffness=True)
+    with pytest.raises(ValueError, match="vsa_rate"):
+        ElasticArmDribbleParams(vsa_rate=0.0)
+    with pytest.raises(ValueError, match="ball_push"):
+        ElasticArmDribbleParams(ball_push=(1.0, 0.5))
 
 
 def test_fingers_dribble_from_joint_torques_with_k_eff_logged():
@@ -220,3 +222,54 @@ def test_fingers_dribble_from_joint_torques_with_k_eff_logged():
     err = np.abs(r.contact_wrench_estimate[sel, 0] - f_true[sel])
     assert np.median(err) < 0.15 * np.abs(f_true[sel]).max()
     assert np.all(np.isfinite(r.motor_power)) and r.sigma_deg.shape == t.shape
+
+
+def test_admissible_stiffness_follows_the_1dof_map():
+    """The plate hand: K_H = K_eff grows from ~200 N/m (sigma 0) to above 1000 N/m (sigma 10),
+    where the Fig. 11 cycle is unstable or gone; the admissible interval is where the exact
+    1-DoF spectral radius stays below 1 - margin, and it contains sigma = 0."""
+    from diagrams.dribbling.elastic_arm import admissible_stiffness, predict_1dof
+    params = ElasticArmDribbleParams()
+    trajectory, _, _ = link_plan("plate", params, duration=0.1)
+    lo, hi, grid, rho = admissible_stiffness("plate", params, trajectory.derivatives(0.0)[0])
+    assert lo == 0.0 and hi < 10.0
+    inside = (grid >= lo) & (grid <= hi)
+    assert np.all(rho[inside] <= 0.95)
+    nxt = grid[grid > hi][0]
+    assert not (rho[grid == nxt][0] <= 0.95)           # the first setting beyond is not admissible
+    assert predict_1dof(200.0, params)["stable"]
+
+
+@pytest.mark.slow
+def test_thirty_seconds_from_joint_torques_and_the_adapted_stiffness_costs_less_power():
+    """Targets of issue 10: 30 s at sigma = 0 from joint-torque sensing only with the estimate
+    RMS <= 2 cm after 3 s; with the online adaptation the ball is kept too, sigma settles inside
+    the admissible settings, and its per-cycle peak motor power is below the sigma = 0 run's."""
+    from diagrams.dribbling.elastic_arm_study import cycle_metrics
+    fixed = simulate_elastic_arm_dribbling(duration=30.0, sigma_deg=0.0, hand="fingers")
+    assert not fixed.ball_lost
+    err = np.linalg.norm(fixed.ball_position_estimate - fixed.ball_position, axis=1)[fixed.t >= 3.0]
+    assert np.sqrt(np.mean(err ** 2)) <= 0.02
+    adapted = simulate_elastic_arm_dribbling(duration=30.0, sigma_deg=0.0, hand="fingers", adapt_stiffness=True)
+    assert not adapted.ball_lost
+    late = adapted.t >= 22.0
+    s_end = adapted.sigma_deg[late]
+    assert np.ptp(s_end) < 1e-9                              # settled
+    lo, hi = adapted.meta["admissible_sigma"]
+    assert lo <= s_end[0] <= hi and s_end[0] > 0.0
+    assert cycle_metrics(adapted, after=22.0)["P_max"] < cycle_metrics(fixed, after=3.0)["P_max"]
+
+
+@pytest.mark.slow
+def test_noise_targets_both_arms_keep_the_ball_thirty_seconds():
+    """White sensing noise at 1 kHz: 0.05 Nm on each joint torque of the elastic arm; 0.5 N /
+    0.05 Nm on the LWR's wrist sensor with the ball observer's pre-filter at 50 Hz (at the
+    default 200 Hz the LWR loses the ball at 6.2 s)."""
+    from diagrams.dribbling.arm import simulate_dribbling_arm
+    from systems.dribbling.observer3d import BallObserver3DParams
+    r = simulate_elastic_arm_dribbling(duration=30.0, sigma_deg=0.0, hand="fingers", seed=1,
+                                       params=ElasticArmDribbleParams(joint_torque_noise=0.05))
+    assert not r.ball_lost
+    lwr = simulate_dribbling_arm(duration=30.0, sensor_noise=(0.5, 0.05), seed=1,
+                                 observer=BallObserver3DParams(pre_filter_hz=50.0))
+    assert not lwr.ball_lost

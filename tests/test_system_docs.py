@@ -42,11 +42,13 @@ from systems.elastic.arm import (
     ElasticJointArm,
     ElasticTransmission,
     hasy_arm_params,
+    hasy_springs,
     lwr_arm_params,
 )
 from systems.elastic.baselines import FeedbackLinearizationFSF, PDPlus, TomeiMotorPD
 from systems.elastic.esp import EspController
 from systems.elastic.springs import LinearSpring
+from systems.elastic.stiffness_adaptation import StiffnessAdaptation
 from systems.elastic.task_correction import TaskCorrectedTrajectory
 from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource
 from systems.sensing.acceleration_observer import AccelerationObserver
@@ -90,8 +92,9 @@ FACTORIES = {
     "BallCamera": lambda: BallCamera(body_index=_hand().index()),
     "OnlineCatchPlanner": lambda: _online_planner(),
     "BallisticEstimator": lambda: BallisticEstimator([-1.77, 0.525, 4.5, 0.65, -0.534]),
-    "ElasticTransmission": lambda: ElasticTransmission(hasy_arm_params()),
-    "EspController": lambda: EspController(_hasy(), external_torque_input=True),
+    "ElasticTransmission": lambda: ElasticTransmission(hasy_arm_params(), spring_family=hasy_springs),
+    "EspController": lambda: EspController(ElasticJointArm(hasy_arm_params(), spring_family=hasy_springs),
+                                           external_torque_input=True, stiffness_input=True),
     "DesiredTrajectorySource": lambda: DesiredTrajectorySource(ConstantTrajectory(np.zeros(5))),
     "TomeiMotorPD": lambda: TomeiMotorPD(_hasy(), K_P=200.0, K_D=10.0),
     "PDPlus": lambda: PDPlus(_hasy(), K_P=300.0, K_D=20.0),
@@ -107,6 +110,7 @@ FACTORIES = {
     "ExactBall1D": lambda: ExactBall1D(),
     "ContactWrenchEstimator": lambda: ContactWrenchEstimator(),
     "JointTorqueWrenchEstimator": lambda: JointTorqueWrenchEstimator(50.0, model="hasy_arm_5dof.urdf"),
+    "StiffnessAdaptation": lambda: StiffnessAdaptation(5, 0.0, 0.0, 10.0, cycle=0.52),
     "TaskCorrectedTrajectory": lambda: TaskCorrectedTrajectory("hasy_arm_5dof.urdf", "hand", [0, 0, -0.1], [1, 0, 0]),
     "WristForceTorqueSensor": lambda: WristForceTorqueSensor(_lwr().plant),
     "AccelerationObserver": lambda: AccelerationObserver(),

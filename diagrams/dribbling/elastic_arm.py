@@ -7,18 +7,21 @@ prepare future experiments with intrinsically elastic systems such as the DLR ha
 arm. This diagram combines them:
 
     DesiredTrajectorySource (q_d from the hand trajectory by IK, C^infinity blend)
+      -> TaskCorrectedTrajectory (+ the horizontal following of DribblingController (85)-(87))
       -> EspController("esp+") (53)-(60), tau_ext from the joint torques (footnote 13 relaxed)
       -> ElasticJointArm(hasy springs at sigma) (1)-(2), hand = rigid plate or elastic fingers
       -> Ball6D (4)-(17) (plate: Hunt-Crossley (7))  -> contact force on the hand body
     joint torques psi(theta - q) -> JointTorqueWrenchEstimator (momentum form of (66)-(70))
       -> BallObserver3D (64)-(65) (the ball estimate; no true ball state enters the loop)
+      -> DribblingController;  optional StiffnessAdaptation -> sigma(t) (``adapt_stiffness``)
 
-Hand trajectory (22) with p = 4/5 (84), the Fig. 11 cycle (A 0.17 m, z0 0.6 m, T 0.52 s) with
-the 0.5 s quintic ramp-in from rest of Fig. 20: z(t) is the height of the plate (or of the
-finger contact point) above the ball. Vertically the hand follows (22); horizontally it stays
-above the dribbling point (0, 0.4 m): this first version has no horizontal following (85)-(87)
-(the ball starts below the hand with no horizontal velocity and stays there while the plate
-tracks its path; ``meta["ball_drift"]`` reports how far it wandered).
+Hand trajectory (22) with p = 4/5 (84), the Fig. 11 cycle (A 0.17 m, z0 0.6 m, T 0.52 s), shifted
+so that the run starts at the hand's apex at rest, the ball in flight where the 1-DoF cycle
+(K_H = 200 N/m) has it: z(t) is the height of the plate (or of the finger contact point) above
+the ball. Vertically the hand follows (22); horizontally it stays
+above the ball: the horizontal following (85) and the tilts (86)-(87) of ``DribblingController``
+on the ball estimate, mapped to a joint correction of the plan (``TaskCorrectedTrajectory``);
+``meta["ball_drift"]`` reports how far the ball wandered from the dribbling point (0, 0.4 m).
 
 Placement (stated, as the issue asks). ``urdf/hasy_arm_5dof_dribbling.urdf`` welds the base 0.8 m
 above the floor (the ESP experiments' 1.2 m leaves the 0.42 m upper arm plus the 0.44 m forearm
@@ -31,13 +34,13 @@ waiter's, the dribbling point 0.4 m from the base axis. Over the cycle joint 2 (
 Why the link-side plan is blended. ESP/ESP+ need q_d in C^4 (Assumption 3), the hand trajectory
 (22) is only C^2 (its jerk jumps at t* = pT and T), and the motor must deflect the springs ahead
 of the link: u = B thetaddot + tau with theta = q + psi^-1(tau) contains B M q^(4) / kappa.
-Followed as sampled (a 4 ms blend), the Fig. 11 cycle needs 918 Nm at joint 2 for sigma = 10 deg
-and 5822 Nm for sigma = 0 (limit 65 Nm); the link torque itself peaks at 80 Nm with the base at
-1 m. The IK samples are therefore blended by a Gaussian of sigma_t = 15 ms
-(``SmoothedSampledTrajectory``): amplitude factor exp(-(omega sigma_t)^2/2) = 0.90 at the fast
-half-wave's 30 rad/s. With it the plan needs at most 0.95 of the motor torque limits for every
-sigma (``plan_torques``, reported in ``meta["plan"]``; a plan above a limit is reported, the
-transmission saturates, nothing is silently changed).
+Followed nearly as sampled (a 4 ms blend), the Fig. 11 cycle needs 119 Nm at the shoulder for
+sigma = 10 deg and 302 Nm for sigma = 0 (limit 65 Nm; 918-5822 Nm with the base at 1.0 m). The IK
+samples are therefore blended by a Gaussian of sigma_t = 20 ms (``SmoothedSampledTrajectory``):
+amplitude factor exp(-(omega sigma_t)^2/2) = 0.84 at the fast half-wave's 30 rad/s. With it the
+plan needs 47-58 Nm, at most 0.89 of the motor torque limits, for every sigma (``plan_torques``,
+reported in ``meta["plan_report"]``; a plan above a limit is reported, the transmission
+saturates, nothing is silently changed).
 """
 from __future__ import annotations
 
@@ -58,18 +61,19 @@ from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import Ball6D, Ball6DParams
-from systems.dribbling.contact import ContactParams, FingerParams, PlateParams, finger_stiffness
+from systems.dribbling.contact import ContactParams, FingerParams, HuntCrossleyParams, PlateParams, finger_stiffness
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
-from systems.dribbling.cycle import analytic_cycle
+from systems.dribbling.cycle import analytic_cycle, limit_cycle
 from systems.dribbling.hand import HandParams, hand_state
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.observer1d import ObserverGains
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
-from systems.elastic.arm import ElasticJointArm, hasy_arm_params
+from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs
 from systems.elastic.esp import PAPER_K_P, EspController, EtaSolverError, ModalDamping
 from systems.elastic.hand_path import HandPathIK, plan_torques
 from systems.elastic.hand_stiffness import HandStiffnessModel
-from systems.elastic.springs import SIGMA_RANGE_DEG
+from systems.elastic.springs import SIGMA_RANGE_DEG, LinearSpring
+from systems.elastic.stiffness_adaptation import StiffnessAdaptation
 from systems.elastic.task_correction import TaskCorrectedTrajectory
 from systems.elastic.trajectory import DesiredTrajectorySource, SmoothedSampledTrajectory
 from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
@@ -86,6 +90,8 @@ Q_SEED = (np.pi / 2, 0.3, 0.0, -1.2, 0.0)
 #: at sigma = 0); 1e-7 rad moves the torque by at most kappa 1e-7 < 1e-4 Nm.
 ETA_TOL = 1e-9
 ETA_MAX_ITER = 40
+#: Impact speed [m/s] at which ``ball_cor_error`` scales the floor restitution (the cycle's ~4 m/s).
+COR_REFERENCE_SPEED = 4.0
 
 
 @dataclass(frozen=True)
@@ -116,6 +122,21 @@ class ElasticArmDribbleParams:
         accuracy: integrator accuracy.
         follow_omega: corner [rad/s] of the filter of the horizontal following (``TaskCorrectedTrajectory``).
         stop_when_lost: end the run when the hand has had no contact for two cycles.
+        vsa_rate: the stiffness adjusters' rate [deg/s] for ``adapt_stiffness`` (20: the full
+            range in 0.5 s; an assumption, the paper states none).
+        adaptation_tol: bracket [deg] at which the golden-section search stops (1).
+        adaptation_start: time [s] of the first cycle boundary of the adaptation (two periods).
+        stability_margin: admissible settings have a 1-DoF spectral radius <= 1 - margin (0.05).
+        rigid_stiffness: the quasi-rigid limit [Nm/rad]: linear joint springs of this stiffness
+            replace the HASy springs (``sigma_deg`` is then unused); ESP+ on them tends to PD+ on
+            the rigid arm as the stiffness grows (Sec. IV-F; ``diagrams.esp.figures.quasi_rigid_limit``).
+            PD+ itself (``PDPlus``, link-side feedback through the stiff springs, 1 kHz) was
+            unstable in this loop at 2e4 Nm/rad: joint errors of 2 rad within 1.3 s.
+        ball_cor_error: relative error of the true ball's floor restitution against the model
+            (-0.2: the ball bounces with 0.8 of the nominal COR at 4 m/s; the plan and the
+            observer keep the nominal floor law).
+        ball_push: (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by
+            (dv_x, dv_y) at t (a push); () for none.
         lag_compensation: the ball observer's post-filter delay compensation
             (``BallObserver3DParams.lag_compensation``; estimate RMS after 3 s at sigma = 0
             with the fingers: 1.4 cm with it, 3.6 cm without).
@@ -140,9 +161,26 @@ class ElasticArmDribbleParams:
     follow_omega: float = 20.0
     stop_when_lost: bool = True
     lag_compensation: bool = True
+    rigid_stiffness: float | None = None
+    vsa_rate: float = 20.0
+    adaptation_tol: float = 1.0
+    adaptation_start: float = 1.04
+    stability_margin: float = 0.05
+    ball_cor_error: float = 0.0
+    ball_push: tuple[float, ...] = ()
     accuracy: float = 1e-4
 
     def __post_init__(self):
+        if self.rigid_stiffness is not None:
+            require_positive("ElasticArmDribbleParams.rigid_stiffness", self.rigid_stiffness)
+        require_range("ElasticArmDribbleParams.ball_cor_error", self.ball_cor_error, -0.9, 0.1)
+        require_positive("ElasticArmDribbleParams.vsa_rate", self.vsa_rate)
+        require_positive("ElasticArmDribbleParams.adaptation_tol", self.adaptation_tol)
+        require_range("ElasticArmDribbleParams.adaptation_start", self.adaptation_start, 0.0, None)
+        require_range("ElasticArmDribbleParams.stability_margin", self.stability_margin, 0.0, 1.0, hi_open=True)
+        if self.ball_push and (len(self.ball_push) != 3 or not np.all(np.isfinite(self.ball_push))
+                               or self.ball_push[0] < 0):
+            raise ValueError(f"ElasticArmDribbleParams.ball_push = {self.ball_push!r} must be (t >= 0, dv_x, dv_y) or ()")
         if len(self.dribble_point) != 2 or not np.all(np.isfinite(self.dribble_point)):
             raise ValueError(f"ElasticArmDribbleParams.dribble_point = {self.dribble_point!r} must be (x, y) [m]")
         require_positive("ElasticArmDribbleParams.smoothing", self.smoothing)
@@ -209,6 +247,17 @@ def _contact_point_EE(hand: str, params: ElasticArmDribbleParams) -> np.ndarray:
     return np.array([params.finger.delta_x, 0.0, params.finger.Delta_H])
 
 
+def _floor_with_cor_error(floor: HuntCrossleyParams, error: float) -> HuntCrossleyParams:
+    """The floor law whose Hunt-Crossley restitution 1 - 2 D v / (3 K) at the reference impact
+    speed ``COR_REFERENCE_SPEED`` is (1 + error) times that of ``floor`` (D changed, K kept)."""
+    v = COR_REFERENCE_SPEED
+    e0 = 1.0 - 2.0 * floor.D * v / (3.0 * floor.K)
+    e1 = (1.0 + error) * e0
+    if not 0.0 < e1 < 1.0:
+        raise ValueError(f"ball_cor_error = {error!r} gives a restitution {e1:.3f} outside (0, 1)")
+    return HuntCrossleyParams(K=floor.K, D=3.0 * floor.K * (1.0 - e1) / (2.0 * v))
+
+
 def _ball_start(params: ElasticArmDribbleParams):
     """Initial ball position and velocity ({W}) of the run (``ball_start_cycle_K_H``)."""
     x, y = params.dribble_point
@@ -220,6 +269,64 @@ def _ball_start(params: ElasticArmDribbleParams):
                          HandParams(A=hp.A, z0=hp.z0, T=hp.T, p=hp.p))
     z, zd = cyc.ball_state(np.mod(-hp.t0, hp.T))
     return np.array([x, y, float(z)]), np.array([0.0, 0.0, float(zd)])
+
+
+def predict_1dof(K_H: float, params: ElasticArmDribbleParams | None = None) -> dict:
+    """The 1-DoF prediction at hand stiffness ``K_H`` (``elastic_arm_study``'s module docstring): ``period``, ``apex``,
+    ``F_max``, ``P_max`` (the hand's peak power P_S of (49)), ``stable``, ``spectral_radius``,
+    ``COR``; NaN and ``stable=False`` where the exact route finds no dribbling orbit."""
+    params = ElasticArmDribbleParams() if params is None else params
+    hp, b, hc = params.hand_trajectory, params.ball, params.contact.floor
+    hand = HandParams(A=hp.A, z0=hp.z0, T=hp.T, p=hp.p)
+    cor = 0.85
+    orbit = None
+    for _ in range(2):
+        ball = BallParams(m_B=b.m_B, r_B=b.r_B, g=b.g, K_H=float(K_H), COR=cor)
+        orbit = limit_cycle(ball, hand, previous=orbit["poincare"] if orbit else None)
+        if orbit is None:
+            break
+        v = float(np.sqrt(2 * b.g * max(np.max(orbit["z_ball"]) - b.r_B, 0.0)))
+        cor = float(np.clip(1.0 - 2.0 * hc.D * v / (3.0 * hc.K), 0.05, 0.99))
+    if orbit is None:
+        return dict(period=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan, stable=False,
+                    spectral_radius=np.nan, COR=cor, K_H=float(K_H))
+    n_contacts = orbit["poincare"].hand_contacts
+    return dict(period=float(hp.T) if n_contacts else np.nan, apex=float(np.max(orbit["z_ball"])),
+                F_max=orbit["F_max"], P_max=orbit["P_max"], stable=orbit["stable"],
+                spectral_radius=float(orbit["spectral_radius"]), COR=cor, K_H=float(K_H))
+
+
+def admissible_stiffness(hand: str, params: ElasticArmDribbleParams, q, grid=None):
+    """(lo, hi, grid, spectral radius): the settings sigma whose 1-DoF exact map at
+    K_H(sigma) (K_eff at ``q``, in series with the fingers for ``hand="fingers"``) has
+    |lambda| <= 1 - stability_margin; the longest run of admissible grid points.
+    ``ValueError`` when no setting is admissible."""
+    grid = np.linspace(SIGMA_RANGE_DEG[0], SIGMA_RANGE_DEG[1], 11) if grid is None else np.asarray(grid, float)
+    model = HandStiffnessModel(hasy_arm_params(model=MODEL), params.K_P,
+                               point_H=X_HAND_EE.multiply(_contact_point_EE(hand, params)))
+    rho = []
+    for s in grid:
+        K = model.at(np.asarray(q, float), float(s)).K_eff
+        if hand == "fingers":
+            K = 1.0 / (1.0 / K + 1.0 / float(finger_stiffness(params.finger.nominal_contact, params.finger)))
+        rho.append(predict_1dof(K, params)["spectral_radius"])
+    rho = np.array(rho)
+    ok = np.isfinite(rho) & (rho <= 1.0 - params.stability_margin)
+    best, start = (0, -1), None
+    for i, flag in enumerate(list(ok) + [False]):
+        if flag and start is None:
+            start = i
+        elif not flag and start is not None:
+            if i - start > best[0]:
+                best = (i - start, start)
+            start = None
+    if best[0] == 0:
+        raise ValueError(f"no stiffness setting in {grid.tolist()} deg keeps the 1-DoF map stable with margin "
+                         f"{params.stability_margin} (spectral radii {np.round(rho, 3).tolist()})")
+    lo, hi = float(grid[best[1]]), float(grid[best[1] + best[0] - 1])
+    if hi - lo < params.adaptation_tol:
+        raise ValueError(f"the admissible settings [{lo}, {hi}] deg are narrower than adaptation_tol")
+    return lo, hi, grid, rho
 
 
 def link_plan(hand: str = "plate", params: ElasticArmDribbleParams | None = None, *, duration: float,
@@ -264,34 +371,40 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
 
     ``seed`` seeds the joint-torque noise (``params.joint_torque_noise``). ESP+ receives the
     tau_ext estimated from the joint torques (``params.feed_external_torque``). The run ends early with
-    ``ball_lost`` when the hand has had no contact for two cycles. ``adapt_stiffness`` and
-    ``setpoints`` (horizontal set-points (85)-(87)) are not built yet and raise
-    ``NotImplementedError`` when used.
+    ``ball_lost`` when the hand has had no contact for two cycles. ``setpoints``: a schedule
+    [(t, phi_des, d_des), ...] of the horizontal set-point of (85)-(87) (default the dribbling point).
+
+    ``adapt_stiffness``: the springs become variable (``hasy_springs`` at the setting sigma(t),
+    ``ElasticTransmission(spring_family=...)``, ESP+ with the same springs each tick) and a
+    ``StiffnessAdaptation`` searches, cycle by cycle, the sigma of least measured peak motor power
+    within the settings whose 1-DoF exact map (``limit_cycle`` at K_H(sigma), K_eff at the start
+    posture, in series with the fingers) has |lambda| <= 1 - ``params.stability_margin``;
+    ``sigma_deg`` is the start value. ``meta["admissible_sigma"]`` holds the interval and
+    ``meta["sigma_spectral_radius"]`` the map over the sigma grid.
     """
     require_positive("duration", duration)
     require_range("sigma_deg", sigma_deg, *SIGMA_RANGE_DEG)
     if hand not in HANDS:
         raise ValueError(f"hand = {hand!r} is not one of {HANDS}")
-    if adapt_stiffness:
-        raise NotImplementedError("adapt_stiffness=True: the online stiffness adaptation (issue 10, item 5) "
-                                  "is not built yet")
     params = ElasticArmDribbleParams() if params is None else params
     if not isinstance(params, ElasticArmDribbleParams):
         raise ValueError(f"params = {params!r} must be an ElasticArmDribbleParams")
     trajectory, t_plan, _ = link_plan(hand, params, duration=duration)
     arm_params = hasy_arm_params(sigma_deg=sigma_deg, model=MODEL)
+    if params.rigid_stiffness is not None:   # the quasi-rigid limit: stiff linear joints under PD+
+        arm_params = dataclasses.replace(arm_params, springs=(LinearSpring(params.rigid_stiffness),) * arm_params.n)
     plan = plan_torques(arm_params, trajectory, t_plan[t_plan <= duration])
     if plan.exceeded:
         warnings.warn(f"the link-side plan exceeds the motor torque limits at joints {plan.exceeded} "
                       f"(the transmission saturates): {plan.report()}", stacklevel=2)
 
     b = DiagramBuilder()
-    arm = ElasticJointArm(arm_params, builder=b)
+    arm = ElasticJointArm(arm_params, builder=b, spring_family=hasy_springs if adapt_stiffness else None)
     plant = arm.plant
     hand_body = plant.GetBodyByName("hand")
-    esp = b.AddNamedSystem("esp_plus", EspController(arm, "esp+", K_P=np.array(params.K_P), damping=params.damping,
-                                                     derivatives="stencil", external_torque_input=True,
-                                                     eta_max_iter=ETA_MAX_ITER, eta_tol=ETA_TOL))
+    esp = b.AddNamedSystem("esp_plus", EspController(
+        arm, "esp+", K_P=np.array(params.K_P), damping=params.damping, derivatives="stencil",
+        external_torque_input=True, eta_max_iter=ETA_MAX_ITER, eta_tol=ETA_TOL, stiffness_input=adapt_stiffness))
     src = b.AddNamedSystem("link_plan", DesiredTrajectorySource(trajectory))
     point_H = X_HAND_EE.multiply(_contact_point_EE(hand, params))
     normal_H = X_HAND_EE.rotation().matrix()[:, 0]
@@ -306,6 +419,8 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     b.Connect(plant.get_body_poses_output_port(), kin.GetInputPort("body_poses"))
     b.Connect(plant.get_body_spatial_velocities_output_port(), kin.GetInputPort("body_spatial_velocities"))
     contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=params.finger)
+    if params.ball_cor_error:
+        contact = dataclasses.replace(contact, floor=_floor_with_cor_error(params.contact.floor, params.ball_cor_error))
     ball = b.AddNamedSystem("ball", Ball6D(params.ball, contact, hand_body_index=hand_body.index(),
                                            X_BodyEE=X_HAND_EE, plate=params.plate if hand == "plate" else None))
     b.Connect(kin.GetOutputPort("hand_pose"), ball.GetInputPort("hand_pose"))
@@ -365,7 +480,21 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     else:
         zero = b.AddNamedSystem("no_external_torque", ConstantVectorSource(np.zeros(arm_params.n)))
         b.Connect(zero.get_output_port(), esp.GetInputPort("external_torque"))
-    ports = {"ball": ball.GetOutputPort("ball_state"), "est": obs.GetOutputPort("ball_position_filtered"),
+    adaptation_meta = {}
+    if adapt_stiffness:
+        lo, hi, grid, rho = admissible_stiffness(hand, params, trajectory.derivatives(0.0)[0])
+        adaptation_meta = dict(admissible_sigma=(lo, hi), sigma_grid=grid, sigma_spectral_radius=rho)
+        adapt = b.AddNamedSystem("stiffness_adaptation", StiffnessAdaptation(
+            arm_params.n, float(np.clip(sigma_deg, lo, hi)), lo, hi, cycle=params.hand_trajectory.T,
+            t_first=params.adaptation_start, rate=params.vsa_rate, tol=params.adaptation_tol))
+        b.Connect(arm.ports["applied_motor_torque"], adapt.GetInputPort("motor_torque"))
+        b.Connect(arm.ports["motor_state"], adapt.GetInputPort("motor_state"))
+        b.Connect(adapt.GetOutputPort("stiffness_setting"), arm.ports["stiffness_setting"])
+        b.Connect(adapt.GetOutputPort("stiffness_setting"), esp.GetInputPort("stiffness_setting"))
+        sigma_port = adapt.GetOutputPort("stiffness_setting")
+    else:
+        sigma_port = b.AddNamedSystem("stiffness_setting", ConstantVectorSource([float(sigma_deg)])).get_output_port()
+    ports = {"ball": ball.GetOutputPort("ball_state"), "sigma": sigma_port, "est": obs.GetOutputPort("ball_position_filtered"),
              "pose": kin.GetOutputPort("hand_pose"), "x": arm.ports["link_state"], "m": arm.ports["motor_state"],
              "tau": arm.ports["joint_torque"], "u": arm.ports["applied_motor_torque"],
              "flags": ball.GetOutputPort("contact_flags"), "wrench": ball.GetOutputPort("contact_wrench_EE"),
@@ -381,10 +510,10 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
 
     sim = make_simulator(diagram, accuracy=params.accuracy, max_step_size=1e-3)
     root = sim.get_mutable_context()
+    if params.joint_torque_noise > 0:   # seeds the noise source; it also resets every state: set them after
+        diagram.SetRandomContext(root, RandomGenerator(int(seed)))
     d0 = trajectory.derivatives(0.0)
     arm.set_state(root, d0[0], d0[1], arm.static_equilibrium_motor_positions(d0[0]), d0[1])
-    if params.joint_torque_noise > 0:
-        diagram.SetRandomContext(root, RandomGenerator(int(seed)))
     ball.set_ball_state(ball.GetMyMutableContextFromRoot(root), ball_p, velocity=ball_v)
     hp = params.hand_trajectory
     monitor, memory = lost_ball_monitor(ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T)
@@ -393,7 +522,16 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     wall = _time.perf_counter()
     failure = None
     try:
-        status = sim.AdvanceTo(duration)
+        status = None
+        if params.ball_push and params.ball_push[0] < duration:   # a horizontal push on the ball
+            status = sim.AdvanceTo(params.ball_push[0])
+            if status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                bc = ball.GetMyMutableContextFromRoot(root)
+                x = bc.get_continuous_state_vector().CopyToVector()
+                x[7:9] += np.asarray(params.ball_push[1:3], float)
+                bc.SetContinuousState(x)
+        if status is None or status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            status = sim.AdvanceTo(duration)
         lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
     except EtaSolverError as err:     # the controller cannot solve (38): the run ends there
         failure, lost = f"ESP+ failed at t = {root.get_time():.3f} s: {err}", True
@@ -409,21 +547,23 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     pose = data("pose")
     R = pose[:, 3:12].reshape(-1, 3, 3, order="F")
     force_W = np.einsum("kij,kj->ki", R, wrench[:, :3])
-    K_eff = np.array([stiffness.at(qq).K_eff for qq in x[::10, :n]])
+    sigma_t = data("sigma")[:, 0]
+    K_eff = np.array([stiffness.at(qq, ss).K_eff for qq, ss in zip(x[::10, :n], sigma_t[::10])])
     K_eff = np.interp(t, t[::10], K_eff)
     ball_pos = data("ball")[:, :3]
     meta = dict(sigma_deg=float(sigma_deg), hand=hand, seed=int(seed), duration=float(duration),
                 simulated=float(root.get_time()), steps=int(sim.get_num_steps_taken()),
                 plan_peak_ratio=plan.peak_ratio.tolist(), plan_link_peak_ratio=plan.link_peak_ratio.tolist(),
                 plan_exceeded=plan.exceeded, plan_report=plan.report(), K_eff_nominal=float(K_eff0),
-                K_hand_nominal=float(K_hand0), failure=failure,
+                K_hand_nominal=float(K_hand0), failure=failure, adapt_stiffness=bool(adapt_stiffness),
+                **adaptation_meta,
                 ball_drift=float(np.max(np.hypot(ball_pos[:, 0] - params.dribble_point[0],
                                                   ball_pos[:, 1] - params.dribble_point[1]))))
     return ElasticArmDribbleResult(
         t=t, ball_position=ball_pos, ball_position_estimate=data("est"), hand_pose=pose, q=x[:, :n],
         theta=m[:, :n], q_desired=data("qd")[:, :n], joint_torque=data("tau"), motor_torque=u,
         motor_power=np.sum(u * m[:, n:], axis=1), contact_force=force_W, contact_flags=data("flags"),
-        contact_wrench_estimate=data("wrench_hat"), sigma_deg=np.full(t.size, float(sigma_deg)), K_eff=K_eff,
+        contact_wrench_estimate=data("wrench_hat"), sigma_deg=sigma_t, K_eff=K_eff,
         ball_lost=bool(lost), lost_time=float(root.get_time()) if lost else float("nan"), wall_time=wall, meta=meta)
 
 

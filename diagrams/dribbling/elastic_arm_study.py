@@ -23,11 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, simulate_elastic_arm_dribbling
-from systems.dribbling.ball1d import BallParams
+from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, predict_1dof, simulate_elastic_arm_dribbling
 from systems.dribbling.contact import finger_stiffness
-from systems.dribbling.cycle import limit_cycle
-from systems.dribbling.hand import HandParams
 from systems.elastic.springs import SIGMA_RANGE_DEG
 
 PAPER_SIGMAS = (0.0, 2.5, 5.0, 10.0)
@@ -54,31 +51,6 @@ def cycle_metrics(result, *, after: float = 3.0) -> dict:
                P_max=float(np.mean([result.motor_power[a:b].max() for a, b in spans])),
                K_eff=float(np.mean(result.K_eff[onset[0]:][contact[onset[0]:]])), cycles=len(spans))
     return out
-
-
-def predict_1dof(K_H: float, params: ElasticArmDribbleParams | None = None) -> dict:
-    """The 1-DoF prediction at hand stiffness ``K_H`` (module docstring): ``period``, ``apex``,
-    ``F_max``, ``P_max`` (the hand's peak power P_S of (49)), ``stable``, ``spectral_radius``,
-    ``COR``; NaN and ``stable=False`` where the exact route finds no dribbling orbit."""
-    params = ElasticArmDribbleParams() if params is None else params
-    hp, b, hc = params.hand_trajectory, params.ball, params.contact.floor
-    hand = HandParams(A=hp.A, z0=hp.z0, T=hp.T, p=hp.p)
-    cor = 0.85
-    orbit = None
-    for _ in range(2):
-        ball = BallParams(m_B=b.m_B, r_B=b.r_B, g=b.g, K_H=float(K_H), COR=cor)
-        orbit = limit_cycle(ball, hand, previous=orbit["poincare"] if orbit else None)
-        if orbit is None:
-            break
-        v = float(np.sqrt(2 * b.g * max(np.max(orbit["z_ball"]) - b.r_B, 0.0)))
-        cor = float(np.clip(1.0 - 2.0 * hc.D * v / (3.0 * hc.K), 0.05, 0.99))
-    if orbit is None:
-        return dict(period=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan, stable=False,
-                    spectral_radius=np.nan, COR=cor, K_H=float(K_H))
-    n_contacts = orbit["poincare"].hand_contacts
-    return dict(period=float(hp.T) if n_contacts else np.nan, apex=float(np.max(orbit["z_ball"])),
-                F_max=orbit["F_max"], P_max=orbit["P_max"], stable=orbit["stable"],
-                spectral_radius=float(orbit["spectral_radius"]), COR=cor, K_H=float(K_H))
 
 
 @dataclass
@@ -108,7 +80,7 @@ def prediction_table(sigmas=PAPER_SIGMAS, *, hand: str = "fingers", duration: fl
         m = cycle_metrics(r)
         free = simulate_elastic_arm_dribbling(duration=3.0 + 2 * params.hand_trajectory.T,
                                               sigma_deg=s, hand=hand,
-                                              params=_without_ball(params))
+                                              params=without_ball(params))
         fm = cycle_metrics_free(free, params.hand_trajectory.T)
         K_eff = m["K_eff"] if np.isfinite(m["K_eff"]) else r.meta["K_eff_nominal"]
         K_H = K_eff if hand == "plate" else 1.0 / (1.0 / K_eff + 1.0 / float(
@@ -118,11 +90,14 @@ def prediction_table(sigmas=PAPER_SIGMAS, *, hand: str = "fingers", duration: fl
     return rows
 
 
-def _without_ball(params: ElasticArmDribbleParams) -> ElasticArmDribbleParams:
-    """The same run with the ball far from the hand (at rest on the floor 3 m away)."""
+def without_ball(params: ElasticArmDribbleParams) -> ElasticArmDribbleParams:
+    """The same run with the ball at rest on the floor below the hand (its top 0.3 m below the
+    hand's lowest point: no contact; the hand keeps following it at the dribbling point)."""
     import dataclasses
-    return dataclasses.replace(params, ball_start_cycle_K_H=None, ball_start=(3.0, 3.0, params.ball.r_B),
-                               ball_start_velocity=(0.0, 0.0, 0.0), stop_when_lost=False)
+    x, y = params.dribble_point
+    return dataclasses.replace(params, ball_start_cycle_K_H=None, ball_start=(x, y, params.ball.r_B),
+                               ball_start_velocity=(0.0, 0.0, 0.0), estimate_error=(0.0, 0.0, 0.0),
+                               stop_when_lost=False)
 
 
 def cycle_metrics_free(result, T: float, *, after: float = 3.0) -> float:
@@ -214,3 +189,38 @@ def plot_prediction(rows, path=None):
         fig.savefig(path, dpi=110)
         plt.close(fig)
     return fig
+
+
+#: Item 6's disturbances: none, the ball's floor restitution 20 % below the model, a horizontal push
+#: of 0.5 m/s on the ball at t = 5 s.
+DISTURBANCES = {"nominal": {}, "COR -20 %": dict(ball_cor_error=-0.2), "push 0.5 m/s": dict(ball_push=(5.0, 0.5, 0.0))}
+
+
+def benefit_table(arms: dict, *, hand: str = "fingers", duration: float = 10.0,
+                  params: ElasticArmDribbleParams | None = None) -> list[dict]:
+    """Same ball and hand trajectory for each arm in ``arms`` (name -> (sigma_deg, params
+    overrides), e.g. {"elastic": (2.5, {}), "stiff": (10.0, {}), "quasi-rigid": (10.0,
+    {"rigid_stiffness": 5e3})}) under each of ``DISTURBANCES``: peak motor power and contact
+    force (per-cycle means after 3 s), ball kept, lost time."""
+    import dataclasses
+    params = ElasticArmDribbleParams() if params is None else params
+    rows = []
+    for name, (sigma, over) in arms.items():
+        for dname, dist in DISTURBANCES.items():
+            p = dataclasses.replace(params, **over, **dist)
+            r = simulate_elastic_arm_dribbling(duration=duration, sigma_deg=sigma, hand=hand, params=p)
+            m = cycle_metrics(r)
+            rows.append(dict(arm=name, sigma_deg=sigma, disturbance=dname, kept=not r.ball_lost,
+                             lost_time=r.lost_time, P_max=m["P_max"], F_max=m["F_max"],
+                             F_peak=float(np.linalg.norm(r.contact_force, axis=1).max()), wall=r.wall_time))
+    return rows
+
+
+def format_benefit(rows) -> str:
+    lines = ["| arm | sigma [deg] | disturbance | ball kept | peak motor power [W] | peak contact force [N] (largest) |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        kept = "yes" if r["kept"] else f"lost at {r['lost_time']:.1f} s"
+        lines.append(f"| {r['arm']} | {r['sigma_deg']:g} | {r['disturbance']} | {kept} | {r['P_max']:.0f} | "
+                     f"{r['F_max']:.1f} ({r['F_peak']:.1f}) |")
+    return "\n".join(lines)

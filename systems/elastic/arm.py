@@ -19,6 +19,7 @@ Diagram ports (``ElasticJointArm``):
     input  ``motor_torque`` (n): u [Nm], saturated at the motor torque limits.
     input  ``external_generalized_force`` (nv of the plant): tau_ext on the link side.
     input  ``external_spatial_force`` (abstract): spatial forces on bodies (contact, pushes).
+    input  ``stiffness_setting`` (1, only with ``spring_family``): sigma [deg] of variable springs.
     output ``link_state`` (2n): [q, qdot].
     output ``motor_state`` (2n): [theta, thetadot].
     output ``joint_torque`` (n): psi(theta - q) + d_J (thetadot - qdot), the torque on the links.
@@ -181,16 +182,23 @@ class ElasticTransmission(LeafSystem):
         input_ports:
         - motor_torque
         - link_state
+        - stiffness_setting
         output_ports:
         - joint_torque
         - motor_state
         - applied_motor_torque
 
-    Inputs ``motor_torque`` (n), ``link_state`` (2n). Outputs ``joint_torque`` (n),
-    ``motor_state`` (2n), ``applied_motor_torque`` (n, after saturation).
+    Inputs ``motor_torque`` (n), ``link_state`` (2n), ``stiffness_setting`` (1, sigma [deg];
+    only with ``spring_family``). Outputs ``joint_torque`` (n), ``motor_state`` (2n),
+    ``applied_motor_torque`` (n, after saturation).
+
+    Variable stiffness (``spring_family``, a function sigma_deg -> springs, e.g. ``hasy_springs``):
+    the springs are psi(phi; sigma) at the input's sigma, the stiffness-adjusting mechanism taken
+    as quasi-static (the torque changes with sigma at fixed deflection; the adjuster's own
+    dynamics and energy are not modelled). Without it the springs of ``params`` are used.
     """
 
-    def __init__(self, params: ArmParams):
+    def __init__(self, params: ArmParams, *, spring_family=None):
         super().__init__()
         self.params = params
         n = params.n
@@ -208,6 +216,9 @@ class ElasticTransmission(LeafSystem):
         self.DeclareContinuousState(n, n, 0)
         self._u_port = self.DeclareVectorInputPort("motor_torque", n)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
+        self._family = spring_family
+        self._family_sets = {}
+        self._sigma_port = self.DeclareVectorInputPort("stiffness_setting", 1) if spring_family is not None else None
         self._tau_port = self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
         self.DeclareStateOutputPort("motor_state", ContinuousStateIndex(0))
         # sat(u) depends on the motor torque input only: with that single prerequisite its cache
@@ -231,11 +242,24 @@ class ElasticTransmission(LeafSystem):
             return self._spring_set.inverse(np.asarray(tau, float))
         return np.array([s.inverse(t) for s, t in zip(self._springs, tau)], dtype=float)
 
+    def spring_set_at(self, sigma_deg: float) -> SpringSet:
+        """The ``SpringSet`` of ``spring_family`` at ``sigma_deg`` (cached per value)."""
+        key = float(sigma_deg)
+        S = self._family_sets.get(key)
+        if S is None:
+            if len(self._family_sets) > 4096:
+                self._family_sets.clear()
+            S = self._family_sets[key] = SpringSet(self._family(key))
+        return S
+
     def _joint_torque(self, context):
         x = context.get_continuous_state_vector().CopyToVector()
         xl = self._x_port.Eval(context)
         n = self.n
-        tau = self.spring_torque(x[:n] - xl[:n])
+        if self._sigma_port is not None:
+            tau = self.spring_set_at(self._sigma_port.Eval(context)[0]).torque(x[:n] - xl[:n])
+        else:
+            tau = self.spring_torque(x[:n] - xl[:n])
         return tau + self._dJ * (x[n:] - xl[n:]) if self._has_dJ else tau
 
     def _applied(self, context):
@@ -266,6 +290,8 @@ class ElasticJointArm:
     Args:
         params: ``ArmParams`` (e.g. ``hasy_arm_params("medium")``).
         gravity: include gravity on the link side.
+        spring_family: optional sigma_deg -> springs (``hasy_springs``): variable stiffness, an
+            input ``stiffness_setting`` (``ElasticTransmission``).
         add_models: optional callback ``f(plant, scene_graph)`` adding further models (an
             impactor, obstacles, contact geometry) before the plant is finalised.
         builder: add into an existing ``DiagramBuilder`` (then ``diagram`` is None and the
@@ -275,7 +301,8 @@ class ElasticJointArm:
     ``ports`` (name -> port of the built diagram or of the subsystems).
     """
 
-    def __init__(self, params: ArmParams, *, gravity: bool = True, add_models=None, builder=None):
+    def __init__(self, params: ArmParams, *, gravity: bool = True, add_models=None, builder=None,
+                 spring_family=None):
         if not isinstance(params, ArmParams):
             raise ValueError(f"params must be an ArmParams, got {type(params).__name__}")
         self.params = params
@@ -296,7 +323,8 @@ class ElasticJointArm:
         if n != params.n:
             raise ValueError(f"model {params.model!r} has {n} joints but ArmParams has {params.n} springs")
         self.plant, self.scene_graph = plant, scene_graph
-        self.transmission = builder.AddNamedSystem(f"{params.name}_transmission", ElasticTransmission(params))
+        self.transmission = builder.AddNamedSystem(f"{params.name}_transmission",
+                                                   ElasticTransmission(params, spring_family=spring_family))
         builder.Connect(plant.get_state_output_port(self.arm_instance), self.transmission.GetInputPort("link_state"))
         builder.Connect(self.transmission.GetOutputPort("joint_torque"), plant.get_actuation_input_port(self.arm_instance))
         internal = {
@@ -309,6 +337,8 @@ class ElasticJointArm:
             "applied_motor_torque": self.transmission.GetOutputPort("applied_motor_torque"),
             "plant_state": plant.get_state_output_port(),
         }
+        if spring_family is not None:
+            internal["stiffness_setting"] = self.transmission.GetInputPort("stiffness_setting")
         self.diagram = None
         if own:
             for name, port in internal.items():

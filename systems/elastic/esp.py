@@ -145,11 +145,13 @@ class EspController(LeafSystem):
         - motor_state
         - desired_trajectory
         - external_torque
+        - stiffness_setting
         output_ports:
         - motor_torque
 
     Port layouts: see the module docstring; ``external_torque`` (n) exists only with
-    ``external_torque_input=True``.
+    ``external_torque_input=True``, ``stiffness_setting`` (1, sigma [deg]) only with
+    ``stiffness_input=True``.
 
     Args:
         arm: ``ElasticJointArm`` (its link model, B and springs are the controller's model).
@@ -164,11 +166,16 @@ class EspController(LeafSystem):
         external_torque_input: declare an input ``external_torque`` (n) with a measured or
             estimated tau_ext that enters the model's qddot (footnote 13 assumes tau_ext = 0;
             with an unknown tau_ext the loop deviates from (65)-(66) by M^-1 tau_ext terms).
+        stiffness_input: declare an input ``stiffness_setting`` with the arm's current sigma
+            (an arm built with ``spring_family``); each tick then uses the springs at that
+            sigma. The law is the one for constant springs: the terms of dpsi/dsigma sigmadot
+            are neglected (quasi-static stiffness changes, the VSA's rate being slow).
     """
 
     def __init__(self, arm, variant: str = "esp", K_P=None, damping=ModalDamping(), *,
                  period: float = 1e-3, eta_tol: float = 1e-9, eta_max_iter: int = 30,
-                 derivatives: str = "autodiff", external_torque_input: bool = False):
+                 derivatives: str = "autodiff", external_torque_input: bool = False,
+                 stiffness_input: bool = False):
         super().__init__()
         if variant not in VARIANTS:
             raise ValueError(f"variant = {variant!r} is not one of {VARIANTS}")
@@ -204,6 +211,11 @@ class EspController(LeafSystem):
         self._motor = self.DeclareVectorInputPort("motor_state", 2 * n)
         self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
         self._ext = self.DeclareVectorInputPort("external_torque", n) if external_torque_input else None
+        self._sigma = None
+        if stiffness_input:
+            if arm.transmission._family is None:
+                raise ValueError("stiffness_input=True needs an ElasticJointArm built with spring_family")
+            self._sigma = self.DeclareVectorInputPort("stiffness_setting", 1)
         if self.period > 0:
             self._u = self.DeclareDiscreteState(n)
             self._eta = self.DeclareDiscreteState(np.full(n, np.nan))  # warm start of (38)
@@ -354,6 +366,8 @@ class EspController(LeafSystem):
         return None if self._ext is None else self._ext.Eval(context)
 
     def _update(self, context, discrete_state):
+        if self._sigma is not None:
+            self.springs = self.arm.transmission.spring_set_at(self._sigma.Eval(context)[0])
         guess = context.get_discrete_state(self._eta).CopyToVector()
         terms = self.compute(*self._inputs(context), eta_guess=None if np.isnan(guess[0]) else guess,
                              tau_ext=self._tau_ext(context))
