@@ -308,6 +308,10 @@ def _dribble_elastic_arm(s, out: Path, opts) -> None:
                                          params=s.params)
     S.plot_elastic_arm(r, out / "elastic_arm_dribbling.png")
     r.save(out / "elastic_arm_dribbling.npz")
+    if getattr(opts, "html", False):
+        path = dribbling_arm_replay(r, out / "elastic_arm_replay.html", arm_q=r.q, arm_model=E.MODEL,
+                                    finger=s.params.finger, draw_fingers=s.hand == "fingers")
+        print(f"  wrote replay {path}")
     err = np.linalg.norm(r.ball_position_estimate - r.ball_position, axis=1)[r.t >= 3.0]
     rms = f"{1000 * np.sqrt(np.mean(err ** 2)):.1f} mm" if err.size else "n/a (run shorter than 3 s)"
     print(f"elastic arm, {s.hand}, sigma {s.sigma_deg:g} deg: ball lost {r.ball_lost}"
@@ -485,7 +489,7 @@ def _parser() -> argparse.ArgumentParser:
             default = _get_path(defaults, opt.path)
             p.add_argument(*opt.flags, dest=opt.path, default=None, metavar=opt.path.split(".")[-1].upper(),
                            help=f"{opt.help} (default {default!r}: scenario field {opt.path})")
-        if cmd.name in ("dribble-1dof", "dribble-arm"):
+        if cmd.name in ("dribble-1dof", "dribble-arm", "dribble-elastic-arm"):
             p.add_argument("--html", action="store_true", default=False, help="also write Meshcat HTML replays")
         if cmd.name in ("catch-monte-carlo", "catch-online-table"):
             p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",

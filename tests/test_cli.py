@@ -97,3 +97,14 @@ def test_dribble_elastic_arm_cli(tmp_path):
     assert {"K_eff", "sigma_deg", "joint_torque", "motor_power", "scenario"} <= set(data.files)
     with pytest.raises(SystemExit):
         main(["dribble-elastic-arm", "--out", str(tmp_path), "--sigma", "12"])
+
+
+def test_elastic_arm_replay(tmp_path, monkeypatch):
+    monkeypatch.setenv("DRAKE_ALLOW_NETWORK", "meshcat")
+    try:
+        assert main(["dribble-elastic-arm", "--out", str(tmp_path), "--duration", "0.3", "--set", "compare=false",
+                     "--html"]) == 0
+    except RuntimeError as err:  # Meshcat could not open its local server here
+        pytest.skip(f"Meshcat unavailable: {err}")
+    html = (tmp_path / "elastic_arm_replay.html").read_text()
+    assert "<html" in html.lower() and "animation" in html

@@ -273,3 +273,31 @@ def test_noise_targets_both_arms_keep_the_ball_thirty_seconds():
     lwr = simulate_dribbling_arm(duration=30.0, sensor_noise=(0.5, 0.05), seed=1,
                                  observer=BallObserver3DParams(pre_filter_hz=50.0))
     assert not lwr.ball_lost
+
+
+def test_truth_ablation_runs_the_same_loop_with_the_true_ball():
+    """feedback="truth" gives the dribbling controller the true ball: the hand follows the true
+    horizontal position, so the drift from the dribbling point stays at most that of the
+    estimate-fed run (both short runs keep the ball)."""
+    est = simulate_elastic_arm_dribbling(duration=2.0, sigma_deg=5.0, hand="fingers")
+    tru = simulate_elastic_arm_dribbling(duration=2.0, sigma_deg=5.0, hand="fingers",
+                                         params=ElasticArmDribbleParams(feedback="truth"))
+    assert not est.ball_lost and not tru.ball_lost
+    assert tru.meta["ball_drift"] <= est.meta["ball_drift"] + 0.01
+    with pytest.raises(ValueError, match="feedback"):
+        ElasticArmDribbleParams(feedback="oracle")
+
+
+@pytest.mark.slow
+def test_prediction_matches_the_simulated_arm_where_the_1dof_model_applies():
+    """sigma = 5 deg with the fingers: the 1-DoF model at K_H = K_eff (series fingers) predicts the
+    period and the apex (measured: 0.516 / 0.520 s, 0.709 / 0.708 m); the contact-force peaks of
+    the arm are above the massless-hand prediction (link inertia behind the springs)."""
+    from diagrams.dribbling.elastic_arm_study import prediction_table
+    (row,) = prediction_table((5.0,), duration=8.0)
+    sim, pred = row.simulated, row.predicted
+    assert row.ball_kept and pred["stable"] and sim["cycles"] >= 8
+    assert sim["period"] == pytest.approx(pred["period"], rel=0.015)
+    assert sim["apex"] == pytest.approx(pred["apex"], rel=0.03)
+    assert pred["F_max"] < sim["F_max"] < 1.3 * pred["F_max"]
+    assert 100.0 < row.K_H < 200.0

@@ -156,7 +156,7 @@ def _result(logs, root, sim, wall, lost, **meta) -> DribblingArmResult:
         observer_mode=data("mode")[:, 0], arm_q=data("x")[:, :7] if "x" in logs else None, meta=meta)
 
 
-def _connect_feedback(b, feedback, obs, ball_sys, ctrl):
+def connect_ball_feedback(b, feedback, obs, ball_sys, ctrl):
     """Observer estimate -> controller, or (ablation ``feedback="truth"``) the true ball state."""
     if feedback == "observer":
         b.Connect(obs.GetOutputPort("ball_position_filtered"), ctrl.GetInputPort("ball_position_estimate"))
@@ -212,7 +212,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     b.Connect(ball_sys.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), obs.GetInputPort("hand_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), obs.GetInputPort("hand_spatial_velocity"))
-    _connect_feedback(b, feedback, obs, ball_sys, ctrl)
+    connect_ball_feedback(b, feedback, obs, ball_sys, ctrl)
     sp = b.AddNamedSystem("setpoints", SetpointSchedule(
         setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
@@ -414,7 +414,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
     b.Connect(kin.GetOutputPort("hand_spatial_velocity"), obs.GetInputPort("hand_spatial_velocity"))
     ctrl = b.AddNamedSystem("dribbling_controller", DribblingController(ctrl_params))
-    _connect_feedback(b, feedback, obs, ball_sys, ctrl)
+    connect_ball_feedback(b, feedback, obs, ball_sys, ctrl)
     sp = b.AddNamedSystem("setpoints", SetpointSchedule(
         setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))

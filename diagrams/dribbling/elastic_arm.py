@@ -56,7 +56,7 @@ from pydrake.systems.analysis import SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, MatrixGain, RandomSource, VectorLogSink
 
-from diagrams.dribbling.arm import LOG_PERIOD, lost_ball_monitor
+from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
@@ -127,6 +127,9 @@ class ElasticArmDribbleParams:
         adaptation_tol: bracket [deg] at which the golden-section search stops (1).
         adaptation_start: time [s] of the first cycle boundary of the adaptation (two periods).
         stability_margin: admissible settings have a 1-DoF spectral radius <= 1 - margin (0.05).
+        feedback: "observer" (default: the dribbling controller follows the ball estimate from
+            the joint torques) or "truth" (the ablation: it gets the true ball position and
+            velocity; ESP+ still gets the estimated tau_ext).
         rigid_stiffness: the quasi-rigid limit [Nm/rad]: linear joint springs of this stiffness
             replace the HASy springs (``sigma_deg`` is then unused); ESP+ on them tends to PD+ on
             the rigid arm as the stiffness grows (Sec. IV-F; ``diagrams.esp.figures.quasi_rigid_limit``).
@@ -166,6 +169,7 @@ class ElasticArmDribbleParams:
     adaptation_tol: float = 1.0
     adaptation_start: float = 1.04
     stability_margin: float = 0.05
+    feedback: str = "observer"
     ball_cor_error: float = 0.0
     ball_push: tuple[float, ...] = ()
     accuracy: float = 1e-4
@@ -175,6 +179,8 @@ class ElasticArmDribbleParams:
             require_positive("ElasticArmDribbleParams.rigid_stiffness", self.rigid_stiffness)
         require_range("ElasticArmDribbleParams.ball_cor_error", self.ball_cor_error, -0.9, 0.1)
         require_positive("ElasticArmDribbleParams.vsa_rate", self.vsa_rate)
+        if self.feedback not in ("observer", "truth"):
+            raise ValueError(f"ElasticArmDribbleParams.feedback = {self.feedback!r} must be 'observer' or 'truth'")
         require_positive("ElasticArmDribbleParams.adaptation_tol", self.adaptation_tol)
         require_range("ElasticArmDribbleParams.adaptation_start", self.adaptation_start, 0.0, None)
         require_range("ElasticArmDribbleParams.stability_margin", self.stability_margin, 0.0, 1.0, hi_open=True)
@@ -461,8 +467,7 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     ctrl_params = DribblingControllerParams(phi_des=float(np.arctan2(-params.dribble_point[0], params.dribble_point[1])),
                                             d_des=float(np.hypot(*params.dribble_point)))
     ctrl = b.AddNamedSystem("dribbling_controller", DribblingController(ctrl_params))
-    b.Connect(obs.GetOutputPort("ball_position_filtered"), ctrl.GetInputPort("ball_position_estimate"))
-    b.Connect(obs.GetOutputPort("ball_velocity_filtered"), ctrl.GetInputPort("ball_velocity_estimate"))
+    connect_ball_feedback(b, params.feedback, obs, ball, ctrl)
     sp = b.AddNamedSystem("setpoints", SetpointSchedule(
         setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))

@@ -191,22 +191,25 @@ def plot_prediction(rows, path=None):
     return fig
 
 
-#: Item 6's disturbances: none, the ball's floor restitution 20 % below the model, a horizontal push
-#: of 0.5 m/s on the ball at t = 5 s.
-DISTURBANCES = {"nominal": {}, "COR -20 %": dict(ball_cor_error=-0.2), "push 0.5 m/s": dict(ball_push=(5.0, 0.5, 0.0))}
+#: Item 6's disturbances: none, the ball's floor restitution 20 % / 10 % below the model, a
+#: horizontal push of 0.5 m/s / 0.2 m/s on the ball at t = 5 s.
+DISTURBANCES = {"nominal": {}, "COR -20 %": dict(ball_cor_error=-0.2), "COR -10 %": dict(ball_cor_error=-0.1),
+                "push 0.5 m/s": dict(ball_push=(5.0, 0.5, 0.0)), "push 0.2 m/s": dict(ball_push=(5.0, 0.2, 0.0))}
 
 
 def benefit_table(arms: dict, *, hand: str = "fingers", duration: float = 10.0,
-                  params: ElasticArmDribbleParams | None = None) -> list[dict]:
+                  params: ElasticArmDribbleParams | None = None, disturbances=None) -> list[dict]:
     """Same ball and hand trajectory for each arm in ``arms`` (name -> (sigma_deg, params
     overrides), e.g. {"elastic": (2.5, {}), "stiff": (10.0, {}), "quasi-rigid": (10.0,
-    {"rigid_stiffness": 5e3})}) under each of ``DISTURBANCES``: peak motor power and contact
-    force (per-cycle means after 3 s), ball kept, lost time."""
+    {"rigid_stiffness": 3e3})}) under each of ``disturbances`` (names of ``DISTURBANCES``,
+    default all): peak motor power and contact force (per-cycle means after 3 s), ball kept,
+    lost time."""
     import dataclasses
     params = ElasticArmDribbleParams() if params is None else params
     rows = []
     for name, (sigma, over) in arms.items():
-        for dname, dist in DISTURBANCES.items():
+        for dname in (DISTURBANCES if disturbances is None else disturbances):
+            dist = DISTURBANCES[dname]
             p = dataclasses.replace(params, **over, **dist)
             r = simulate_elastic_arm_dribbling(duration=duration, sigma_deg=sigma, hand=hand, params=p)
             m = cycle_metrics(r)

@@ -67,12 +67,13 @@ def arm_replay_camera(result, distance: float = 2.0, direction=(1.0, 0.3, 0.45))
 
 
 def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: float = 0.121,
-                         arm_model: str = "lwr3_7dof.urdf") -> Path:
+                         arm_model: str = "lwr3_7dof.urdf", arm_q=None, draw_fingers: bool = True) -> Path:
     """HTML replay of a 6-DoF dribbling run (``diagrams.dribbling.arm.DribblingArmResult``):
     the ball (orange, with a stripe so its spin shows), the observer's estimate (translucent
     blue), the finger plane (grey) from the logged hand pose, the floor and, for the full case
-    (``result.arm_q``), the arm drawn by a MeshcatVisualizer of ``urdf/<arm_model>``. The
-    default camera (``arm_replay_camera``) looks at the ball's and the hand's workspace from
+    (``result.arm_q``, or ``arm_q``: the elastic arm's ``result.q``), the arm drawn by a
+    MeshcatVisualizer of ``urdf/<arm_model>``; ``draw_fingers=False`` leaves the finger plane out
+    (the plate hand is part of its model's drawing). The default camera (``arm_replay_camera``) looks at the ball's and the hand's workspace from
     2 m."""
     fp = FingerParams() if finger is None else finger
     meshcat = Meshcat()
@@ -80,7 +81,8 @@ def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: f
     times = np.arange(result.t[0], result.t[-1], 1.0 / fps)
     idx = np.minimum(np.searchsorted(result.t, times), result.t.size - 1)
     anim = MeshcatAnimation(frames_per_second=fps)
-    if getattr(result, "arm_q", None) is not None:
+    arm_q = getattr(result, "arm_q", None) if arm_q is None else np.asarray(arm_q)
+    if arm_q is not None:
         b = DiagramBuilder()
         plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
         add_model(plant, arm_model)
@@ -92,7 +94,7 @@ def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: f
         rec = vis.StartRecording(set_transforms_while_recording=False)
         for k, i in enumerate(idx):
             ctx.SetTime(k / fps)
-            plant.SetPositions(pc, result.arm_q[i])
+            plant.SetPositions(pc, arm_q[i])
             vis.ForcedPublish(vis.GetMyContextFromRoot(ctx))
         vis.StopRecording()
         anim = rec
@@ -101,8 +103,9 @@ def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: f
     meshcat.SetObject("ball/sphere", Sphere(r_B), Rgba(0.9, 0.45, 0.1, 1.0))
     meshcat.SetObject("ball/stripe", Box(0.01, 2.02 * r_B, 0.02), Rgba(0.1, 0.1, 0.1, 1.0))
     meshcat.SetObject("observer", Sphere(r_B * 1.02), Rgba(0.2, 0.4, 0.9, 0.3))
-    meshcat.SetObject("fingers/plane", Box(0.004, fp.width, fp.length), Rgba(0.5, 0.5, 0.5, 0.8))
-    meshcat.SetTransform("fingers/plane", RigidTransform([fp.delta_x, 0.0, fp.delta_z + 0.5 * fp.length]))
+    if draw_fingers:
+        meshcat.SetObject("fingers/plane", Box(0.004, fp.width, fp.length), Rgba(0.5, 0.5, 0.5, 0.8))
+        meshcat.SetTransform("fingers/plane", RigidTransform([fp.delta_x, 0.0, fp.delta_z + 0.5 * fp.length]))
     for k, i in enumerate(idx):
         q = result.ball_quaternion[i] if getattr(result, "ball_quaternion", None) is not None else [1, 0, 0, 0]
         R = RotationMatrix(Quaternion(np.asarray(q) / np.linalg.norm(q)))

@@ -81,6 +81,13 @@ params:
   follow_omega: 20.0
   stop_when_lost: true
   lag_compensation: true
+  vsa_rate: 20.0
+  adaptation_tol: 1.0
+  adaptation_start: 1.04
+  stability_margin: 0.05
+  feedback: observer
+  ball_cor_error: 0.0
+  ball_push: []
   accuracy: 0.0001
 compare: true
 compare_sigmas: [0.0, 2.5, 5.0, 10.0]
