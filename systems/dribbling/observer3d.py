@@ -63,8 +63,10 @@ class BallObserver3DParams:
                 x = y3 + 3 tau_e v3 + 3 tau_e^2 a,     xdot = v3 + (3 tau_e + h / 2) a
 
             exactly; a is the model acceleration of the last update (g in flight,
-            g + F_n x_EE / m_B in contact). Default off (the LWR diagram's figures); on in the
-            elastic-arm diagram.
+            g + F_n x_EE / m_B in contact). On in the elastic-arm diagram (estimate RMS 3.6 ->
+            1.4 cm); off by default: in the LWR diagram, whose raw estimate errs by 2-3 cm in
+            contact, the lead passes those errors to the controller and the ball is lost at 4.1 s
+            (RMS 4.2 cm without it, ball kept).
         lateral_fraction: the horizontal channels are also off while |F| is below this share of
             the largest |F| of the current contact (0.6): the falling edge of a contact, where the
             load-compensation error is largest relative to |F|.
