@@ -26,7 +26,7 @@ lint: install-test
 	$(BIN)/ruff check .
 
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
 notebooks: install-test
 	MPLBACKEND=Agg $(BIN)/python notebooks/execute.py --out $(OUT)/notebooks
