@@ -85,9 +85,9 @@ HANDS = ("plate", "fingers")
 X_HAND_EE = RigidTransform(RotationMatrix(np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])), [0.0, 0.0, -0.10])
 #: The IK seed: shoulder turned towards +y, upper arm raised, elbow bent, palm down.
 Q_SEED = (np.pi / 2, 0.3, 0.0, -1.2, 0.0)
-#: Tolerance and iteration bound of the fixed point (38) over the modal damping D(q, eta): after
-#: ball impacts (tau_ext of tens of Nm) the iteration contracts slowly (200 steps left 1.6e-8 rad
-#: at sigma = 0); 1e-7 rad moves the torque by at most kappa 1e-7 < 1e-4 Nm.
+#: Tolerance and iteration bound of the fixed point (38) over the modal damping D(q, eta); after
+#: ball impacts the iteration contracts slowly (200 steps left 1.6e-8 rad at sigma = 0) or not at
+#: all, and ``EspController`` finishes (38) with its damped Newton after ``ETA_MAX_ITER`` steps.
 ETA_TOL = 1e-9
 ETA_MAX_ITER = 40
 #: Impact speed [m/s] at which ``ball_cor_error`` scales the floor restitution (the cycle's ~4 m/s).
@@ -107,7 +107,7 @@ class ElasticArmDribbleParams:
             rising), so every stiffness setting starts from the same ball state; None uses
             ``ball_start`` / ``ball_start_velocity``.
         dribble_point: horizontal position (x, y) [m] of the ball and the hand (0, 0.4).
-        smoothing: the Gaussian blend sigma_t [s] of the link-side plan (15 ms, module docstring).
+        smoothing: the Gaussian blend sigma_t [s] of the link-side plan (20 ms, module docstring).
         K_P: ESP+ motor-side stiffness (the paper's diag(1000, 900, 750, 750, 750)) [Nm/rad].
         damping: ``ModalDamping`` (xi_D 0.5, xi_KD 0.7, Sec. VII-B).
         k_O: gain of the joint-torque momentum observer [1/s] (200: the estimate lags tau_ext
@@ -116,7 +116,8 @@ class ElasticArmDribbleParams:
             without it the static hand stiffness is 34 % below K_eff (``hand_stiffness``).
         ball, contact (floor laws, hand friction), plate (the rigid plate), finger (the elastic
             hand's geometry for ``hand="fingers"``).
-        ball_start [m], ball_start_velocity [m/s]: thrown up into the hand as in Fig. 20.
+        ball_start [m], ball_start_velocity [m/s]: the ball's initial state when
+            ``ball_start_cycle_K_H`` is None (default: thrown up into the hand as in Fig. 20).
         estimate_error [m]: the observer's initial position error.
         joint_torque_noise: white noise std [Nm] on the measured joint torques (seeded).
         accuracy: integrator accuracy.
