@@ -12,3 +12,7 @@ Modules:
     trajectory -- C^4 desired trajectories with analytic derivatives (Assumption 3)
     hand_stiffness -- closed-loop Cartesian stiffness of ESP/ESP+ at a hand point (K_eff)
 """
+
+from systems.elastic.hand_stiffness import HandStiffness, effective_hand_stiffness  # noqa: E402
+
+__all__ = ["HandStiffness", "effective_hand_stiffness"]
