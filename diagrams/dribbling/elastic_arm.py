@@ -28,8 +28,10 @@ above the floor (the ESP experiments' 1.2 m leaves the 0.42 m upper arm plus the
 and hand nearly stretched at the trajectory's low point, z = z0 - A (1 - p)/p = 0.5575 m, and
 the plate could not stay horizontal there). The plate {EE} sits 0.10 m down the hand, its normal
 x_EE perpendicular to the hand axis: the forearm is held roughly horizontal, palm down, like a
-waiter's, the dribbling point 0.4 m from the base axis. Over the cycle joint 2 (shoulder) moves
-0.36 rad, joint 4 (elbow) 0.28 rad.
+waiter's, the dribbling point 0.4 m from the base axis. Over a cycle of the plate hand's plan
+joint 2 (shoulder) moves 0.51 rad, joint 3 (humeral rotation) 0.28 rad, joint 5 (forearm
+rotation, keeping the palm level) 0.58 rad and the elbow only 0.05 rad (fingers hand: 0.51,
+0.62, 0.80 and 0.05 rad).
 
 Why the link-side plan is blended. ESP/ESP+ need q_d in C^4 (Assumption 3), the hand trajectory
 (22) is only C^2 (its jerk jumps at t* = pT and T), and the motor must deflect the springs ahead
@@ -554,7 +556,10 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     R = pose[:, 3:12].reshape(-1, 3, 3, order="F")
     force_W = np.einsum("kij,kj->ki", R, wrench[:, :3])
     sigma_t = data("sigma")[:, 0]
-    K_eff = np.array([stiffness.at(qq, ss).K_eff for qq, ss in zip(x[::10, :n], sigma_t[::10])])
+    if adapt_stiffness:   # the springs at the logged setting
+        K_eff = np.array([stiffness.at(qq, ss).K_eff for qq, ss in zip(x[::10, :n], sigma_t[::10])])
+    else:                 # the arm's own springs (the HASy ones at sigma_deg, or the quasi-rigid ones)
+        K_eff = np.array([stiffness.at(qq).K_eff for qq in x[::10, :n]])
     K_eff = np.interp(t, t[::10], K_eff)
     ball_pos = data("ball")[:, :3]
     meta = dict(sigma_deg=float(sigma_deg), hand=hand, seed=int(seed), duration=float(duration),

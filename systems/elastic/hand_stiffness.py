@@ -114,6 +114,8 @@ class HandStiffnessModel:
     def _spring_set(self, sigma_deg):
         key = None if sigma_deg is None else float(sigma_deg)
         if key not in self._springs:
+            if len(self._springs) > 4096:   # settings sampled along an adaptation: keep it bounded
+                self._springs.clear()
             springs = self.arm_params.springs if key is None else hasy_springs(key, self.arm_params.n)
             self._springs[key] = SpringSet(springs)
         return self._springs[key]
