@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from systems.common import small_linalg
 from systems.common.validation import require_positive, require_range
 from systems.elastic.baselines import spd_matrix
 from systems.elastic.link_model import LinkModel
@@ -129,9 +130,15 @@ def modal_damping_diagonal_stiffness(L: np.ndarray, L_inv: np.ndarray, kappa: np
     and its inverse (one factorisation per tick serves every fixed-point iteration of (38)):
     with L^-1 diag(kappa) L^-T = V Lambda V^T (eigh reads the lower triangle) and W = L V,
     D = 2 xi W Lambda^(1/2) W^T."""
-    lam, V = np.linalg.eigh((L_inv * kappa) @ L_inv.T)
-    W = L @ V
-    return (2.0 * xi) * (W * np.sqrt(np.maximum(lam, 0.0))) @ W.T
+    W, r = modal_factors(L, L_inv, kappa, xi)
+    return (W * r) @ W.T
+
+
+def modal_factors(L: np.ndarray, L_inv: np.ndarray, kappa: np.ndarray, xi: float):
+    """W = L V and r = 2 xi Lambda^(1/2) of ``modal_damping_diagonal_stiffness``: D = W diag(r) W^T,
+    so that D x = W (r * (W^T x)) costs two matrix-vector products instead of forming D."""
+    lam, V = small_linalg.eigh((L_inv * kappa) @ L_inv.T)
+    return L @ V, (2.0 * xi) * np.sqrt(np.maximum(lam, 0.0))
 
 
 class EspController(LeafSystem):
@@ -234,12 +241,17 @@ class EspController(LeafSystem):
     def _motor_damping(self, kappa_e, A):
         """K_D of (86)-(87) with the motor inertia B (ESP) or B_eta = A^T B A (ESP+), both
         diagonal: for a diagonal K_P the modes decouple, K_D = 2 xi_KD diag(sqrt(B (kappa + K_P)))."""
+        return self._motor_damping_and_diagonal(kappa_e, A)[0]
+
+    def _motor_damping_and_diagonal(self, kappa_e, A):
+        """(K_D, its diagonal if K_D is diagonal by construction, else None)."""
         if self._KD_const is not None:
-            return self._KD_const
+            return self._KD_const, None
         motor_mass = self.B if self.variant == "esp" else A * self.B * A
         if self._K_P_diag is not None:
-            return np.diag((2.0 * self.damping.xi_KD) * np.sqrt(motor_mass * (kappa_e + self._K_P_diag)))
-        return modal_damping_matrix(np.diag(motor_mass), np.diag(kappa_e) + self.K_P, self.damping.xi_KD)
+            kd = (2.0 * self.damping.xi_KD) * np.sqrt(motor_mass * (kappa_e + self._K_P_diag))
+            return np.diag(kd), kd
+        return modal_damping_matrix(np.diag(motor_mass), np.diag(kappa_e) + self.K_P, self.damping.xi_KD), None
 
     # ---- the control law -----------------------------------------------------------------
     def compute(self, q, qdot, theta, thetadot, desired, eta_guess=None, tau_ext=None) -> EspTerms:
@@ -259,40 +271,56 @@ class EspController(LeafSystem):
         phi, phid = theta - q, thetadot - qdot
         psi_phi, kap_phi, dkap_phi = S.torque_stiffness(phi)
         tau_link = psi_phi if tau_ext is None else psi_phi + np.asarray(tau_ext, float)
-        mt = self.model.trajectory_terms(q, qdot, tau_link, kap_phi * phid, des)
+        kap_phid = kap_phi * phid
+        mt = self.model.trajectory_terms(q, qdot, tau_link, kap_phid, des)
         L, Li, qdd, qddd, F0, F1, F2 = mt.L, mt.L_inv, mt.qddot, mt.qdddot, mt.F, mt.F_dot, mt.F_ddot
         qtdd, qtddd = qdd - qddot_d, qddd - q_d3
-        # (38): fixed point over D(q, eta).
+        # (38): fixed point over D(q, eta), psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd.
         # start from n = 0 (eta - qt = theta - q, i.e. eta = theta - q_d) or the warm start;
-        # psi^-1 starts from the previous e = eta - qt
+        # psi^-1 starts from the previous e = eta - qt. D qtd = W (r * (W^T qtd)) (modal_factors).
         eta = qt + phi if eta_guess is None else np.asarray(eta_guess, float)
         e = eta - qt
-        it, step = 0, math.inf
+        rhs = psi_phi - F0
+        xi_D = None if self._D_const is not None else self.damping.xi_D
+        kap = S.stiffness(e)
+        it, step, W = 0, math.inf, None
         for it in range(1, self.eta_max_iter + 1):
-            D = self._link_damping(L, Li, S.stiffness(e))
-            e_new = S.inverse(psi_phi - (F0 - D @ qtd), guess=e)
-            step = float(np.max(np.abs(e_new - e)))   # = max |eta_new - eta|
-            e = e_new
-            if self._D_const is not None or step <= self.eta_tol:
+            if xi_D is None:
+                Dq = self._D_const @ qtd
+            else:
+                W, r = modal_factors(L, Li, kap, xi_D)
+                Dq = W @ (r * (qtd @ W))
+            e, kap_new, step = S.inverse_and_stiffness(rhs + Dq, e)   # step = max |eta_new - eta|
+            if xi_D is None or step <= self.eta_tol:
                 break
+            kap = kap_new
         else:
-            e = self._eta_newton(L, Li, e, psi_phi - F0, qtd, step)
+            e = self._eta_newton(L, Li, e, rhs, qtd, step)
+            W = None
         eta = qt + e
         psi_e, kap_e, dkap_e = S.torque_stiffness(e)
         A = kap_e / kap_phi
-        D = self._link_damping(L, Li, kap_e)
-        K_D = self._motor_damping(kap_e, A)
-        nn = F0 - D @ qtd
-        nd = F1 - D @ qtdd          # Remark 5: Ddot neglected (exact for constant D)
-        ndd = F2 - D @ qtddd        # Ddot, Dddot neglected
-        etad = qtd + (kap_phi * phid - nd) / kap_e
-        ed = etad - qtd
+        if xi_D is None:
+            D = self._D_const
+        else:
+            # D at kappa(e): the last iteration's factors where its step changed no kappa by more
+            # than 1e-14 relative (D, the geometric mean of M and diag(kappa), by at most half
+            # that: below the round-off of its evaluation), else evaluated anew
+            if W is None or step * S.max_relative_stiffness_slope > 1e-14:
+                W, r = modal_factors(L, Li, kap_e, xi_D)
+            D = (W * r) @ W.T
+        K_D, kd = self._motor_damping_and_diagonal(kap_e, A)
+        # rows D qtd, D qtdd, D qtddd; Remark 5: Ddot and Dddot neglected (exact for constant D)
+        nn, nd, ndd = np.array((F0, F1, F2)) - np.array((qtd, qtdd, qtddd)) @ D.T
+        ed = (kap_phid - nd) / kap_e     # etadot - qtdot
+        etad = qtd + ed
         thdd0 = qdd + (dkap_e * ed * ed - kap_e * qtdd + ndd - dkap_phi * phid * phid) / kap_phi
-        pd = psi_e + K_D @ etad + self.K_P @ eta
+        pd = psi_e + (K_D @ etad if kd is None else kd * etad) + (
+            self.K_P @ eta if self._K_P_diag is None else self._K_P_diag * eta)
         if self.variant == "esp":
             u = self.B * thdd0 + psi_phi - A * pd
         else:
-            Adot = (dkap_e * ed * kap_phi - kap_e * dkap_phi * phid) / kap_phi**2
+            Adot = (dkap_e * ed * kap_phi - kap_e * dkap_phi * phid) / (kap_phi * kap_phi)
             adot = thdd0 - Adot * etad
             u = self.B * adot + psi_phi - pd / A
         return EspTerms(u=u, eta=eta, etadot=etad, qtilde=qt, qtildedot=qtd, A=A, D=D, K_D=K_D, n=nn,

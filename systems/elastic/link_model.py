@@ -52,24 +52,34 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces_
 
+from systems.common import small_linalg
 from systems.common.models import add_model
 
 #: Step [s] of the central difference of the exact (AutoDiffXd) dF/dt for d^2F/dt^2.
 AUTODIFF_STEP = 1e-6
 #: Step [s] of the stencils of the ``"stencil"`` route (qdddot, dF/dt, d^2F/dt^2).
 STENCIL_STEP = 2e-4
-#: Offsets (in steps) of the stencil points besides the centre s = 0.
-_OFFSETS = (-2.0, -1.0, 1.0, 2.0)
-#: Weights on the offsets: 12 h dY/ds = _D1 @ Y (truncation h^4/30 Y^(5), round-off ~1.5 eps
-#: |Y| / h); 12 h^2 d^2Y/ds^2 = _D2 @ Y - 30 Y(0) (truncation h^4/90 Y^(6)).
-_D1 = np.array([1.0, -8.0, 8.0, -1.0])
-_D2 = np.array([-1.0, 16.0, 16.0, -1.0])
+#: The stencil points s = k h (k in steps), the centre s = 0 included.
+_POINTS = (-2.0, -1.0, 0.0, 1.0, 2.0)
+#: Weights on the points: 12 h dY/ds = _D1 @ Y (truncation h^4/30 Y^(5), round-off ~1.5 eps
+#: |Y| / h); 12 h^2 d^2Y/ds^2 = _D2 @ Y (truncation h^4/90 Y^(6)).
+_D1 = np.array([1.0, -8.0, 0.0, 8.0, -1.0])
+_D2 = np.array([-1.0, 16.0, -30.0, 16.0, -1.0])
+_CENTRE = 2
+#: An offset's plant outputs [-g, ID_H, ID_+, ID_-] -> its rows [H, F~] (``LinkModel._points``)
+_COMBINE = np.array([[-1.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.25, -0.25]])
 
 
 @functools.lru_cache(maxsize=8)
 def _taylor(h: float) -> np.ndarray:
-    """Rows [1, s, s^2/2] at the offsets s = k h (Taylor coefficients of the model trajectory)."""
-    return np.array([[1.0, k * h, (k * h) ** 2 / 2] for k in _OFFSETS])
+    """Rows [1, s, s^2/2] at the points s = k h (Taylor coefficients of the model trajectory)."""
+    return np.array([[1.0, k * h, (k * h) ** 2 / 2] for k in _POINTS])
+
+
+@functools.lru_cache(maxsize=8)
+def _derivative_weights(h: float) -> np.ndarray:
+    """Rows d/ds, d^2/ds^2 of the five-point stencils with step h (weights on the points)."""
+    return np.array([_D1 / (12 * h), _D2 / (12 * h * h)])
 
 
 class ModelTerms(NamedTuple):
@@ -112,6 +122,7 @@ class LinkModel:
         self._forces = MultibodyForces_[float](plant)
         self._forces_ad = MultibodyForces_[AutoDiffXd](self.plant_ad)
         self._instance = inst
+        self._zeros = np.zeros(self.n)
 
     # ---- double ----------------------------------------------------------------------
     def _set(self, q, v):
@@ -164,11 +175,11 @@ class LinkModel:
     def qdddot(self, q, v, qdd, tau_dot):
         """d/dt qddot along the trajectory: from M qddot + C v + g = tau,
         M qdddot = tau_dot - [Mdot qddot + d/dt (C v) + d/dt g] (AutoDiffXd, or the four-point
-        stencil of H(s) = M(q(s)) qddot + C(q(s), v(s)) v(s) + g(q(s)), ``_offsets``)."""
+        stencil of H(s) = M(q(s)) qddot + C(q(s), v(s)) v(s) + g(q(s)), ``_points``)."""
         if self.derivatives == "stencil":
-            H, _ = self._offsets(q, v, qdd, None, STENCIL_STEP)
+            Y, _ = self._points(q, v, qdd, None, STENCIL_STEP)
             M, _, _ = self.terms(q, v)
-            return np.linalg.solve(M, tau_dot - (_D1 @ H) / (12 * STENCIL_STEP))
+            return np.linalg.solve(M, tau_dot - Y[0, :self.n])
         qa, va = self._ad(q, v), self._ad(v, qdd)
         self._set_ad(qa, va)
         M = self.plant_ad.CalcMassMatrix(self.context_ad)
@@ -200,10 +211,9 @@ class LinkModel:
         """
         if self.derivatives == "stencil":
             h = STENCIL_STEP if h is None else h
-            _, Ft = self._offsets(q, v, qdd, des, h, with_H=False)
-            self.plant.SetPositions(self.context, q)
-            g = -self.plant.CalcGravityGeneralizedForces(self.context)
-            return self._F_centre_and_derivatives(q, v, qddd, des, Ft, g, h)
+            Y, F0 = self._points(q, v, qdd, des, h, with_H=False)
+            n = self.n
+            return F0, Y[0, n:], Y[1, n:] + self._qdddot_term(q, qddd, des)
         h = AUTODIFF_STEP if h is None else h
         _, qdot_d, qddot_d, q_d3, q_d4 = des
 
@@ -220,49 +230,73 @@ class LinkModel:
         return F0, F1, (Fp - Fm) / (2 * h)
 
     # ---- stencil route and the per-tick bundle ------------------------------------------
-    def _offsets(self, q, v, qdd, des, h, with_H=True):
-        """At s = -2h, -h, h, 2h along q~(s) = q + v s + qddot s^2/2, v~(s) = v + qddot s (the model
-        trajectory to the order that qdddot and d^2F/dt^2 need): H(s) = M qddot + C v~ + g =
-        inverse dynamics (one call; the plant's CalcInverseDynamics leaves gravity out) and
-        F~(s) = F(q~, v~, a(s), w(s)) (polarised, two calls) with a, w from the desired trajectory
-        (``des``, None: H only); one SetPositionsAndVelocities and one gravity term per point.
-        Returns two (4, n) arrays (H is None without ``with_H``, F~ None without ``des``)."""
+    def _points(self, q, v, qdd, des, h, with_H=True, centre_gravity=None):
+        """The stencils along q~(s) = q + v s + qddot s^2/2, v~(s) = v + qddot s (the model trajectory
+        to the order that qdddot and d^2F/dt^2 need) at s = -2h, -h, 0, h, 2h: of H(s) = M qddot +
+        C v~ + g = inverse dynamics + g (one call; the plant's CalcInverseDynamics leaves gravity
+        out; not at the centre, whose weight is 0) and of F~(s) = F(q~, v~, a(s), w(s)) (polarised,
+        two calls) with a, w from the desired trajectory ``des`` (None: H only). One
+        SetPositionsAndVelocities and one gravity term per offset; at the centre none with
+        ``centre_gravity`` (the plant's gravity output at q, the context holding q and v). A
+        resting desired trajectory (``des[1:]`` = 0: a = w = 0 at every point) makes F~ = g(q~)
+        without inverse dynamics (the polarised pair would give exactly that as well).
+
+        An offset's outputs [-g, ID_H, ID_+, ID_-] are combined into [H, F~] by one matrix
+        product and the stencils by another. Returns (Y, F(q, v, a, w)): Y = [[dH/dt, dF~/dt],
+        [-, d^2F~/dt^2]] (2, 2n) (the H columns are meaningless without ``with_H``, the F
+        columns and F without ``des``)."""
         plant, ctx, forces = self.plant, self.context, self._forces
-        P = _taylor(h)                                   # rows [1, s, s^2/2] per offset
-        X = np.concatenate((P @ np.array((q, v, qdd)), P[:, :2] @ np.array((v, qdd))), axis=1)  # [q~, v~]
-        Vt = X[:, self.n:]
-        if des is not None:
+        set_qv, set_v = plant.SetPositionsAndVelocities, plant.SetVelocities
+        gravity, inverse_dynamics = plant.CalcGravityGeneralizedForces, plant.CalcInverseDynamics
+        n = self.n
+        zero = self._zeros
+        P = _taylor(h)                                   # rows [1, s, s^2/2] per point
+        X = P @ np.concatenate((q, v, v, qdd, qdd, zero)).reshape(3, 2 * n)   # [q~, v~] per point
+        moving = des is not None and bool(des[1:].any())
+        # the centre first: with centre_gravity the context holds its positions and velocities
+        order = (_CENTRE, 0, 1, 3, 4) if centre_gravity is not None else range(5)
+        out = [None] * 5
+        if moving:
             W = P @ des[1:4]                             # w(s) = qdot_d(s)
             A2 = (2 * P) @ des[2:5]                      # 2 a(s) = 2 qddot_d(s)
-            VpW, VmW = Vt + W, Vt - W
-        G, IH, I1, I2 = [], [], [], []
-        for k in range(4):
-            plant.SetPositionsAndVelocities(ctx, X[k])
-            G.append(plant.CalcGravityGeneralizedForces(ctx))     # -g
-            if with_H:
-                IH.append(plant.CalcInverseDynamics(ctx, qdd, forces))
-            if des is not None:
-                a2 = A2[k]
-                plant.SetVelocities(ctx, VpW[k])
-                I1.append(plant.CalcInverseDynamics(ctx, a2, forces))
-                plant.SetVelocities(ctx, VmW[k])
-                I2.append(plant.CalcInverseDynamics(ctx, -a2, forces))
-        G = np.array(G)
-        H = np.array(IH) - G if with_H else None
-        Ft = 0.25 * (np.array(I1) - np.array(I2)) - G if des is not None else None
-        return H, Ft
+            Vt = X[:, n:]
+            pts = tuple(zip(X, Vt + W, Vt - W, A2, -A2))
+            for k in order:
+                x, vp, vm, a2, ma2 = pts[k]
+                if k == _CENTRE and centre_gravity is not None:
+                    G, IH = centre_gravity, zero
+                else:
+                    set_qv(ctx, x)
+                    G = gravity(ctx)
+                    IH = inverse_dynamics(ctx, qdd, forces) if with_H and k != _CENTRE else zero
+                set_v(ctx, vp)
+                Ip = inverse_dynamics(ctx, a2, forces)
+                set_v(ctx, vm)
+                out[k] = (G, IH, Ip, inverse_dynamics(ctx, ma2, forces))
+        else:
+            for k in order:
+                if k == _CENTRE and centre_gravity is not None:
+                    out[k] = (centre_gravity, zero, zero, zero)
+                else:
+                    set_qv(ctx, X[k])
+                    out[k] = (gravity(ctx), inverse_dynamics(ctx, qdd, forces) if with_H and k != _CENTRE else zero,
+                              zero, zero)
+        Z = _COMBINE @ np.array(out).reshape(5, 4, n)    # (5, 2, n): [H(s), F~(s)] per point
+        return _derivative_weights(h) @ Z.reshape(5, 2 * n), Z[_CENTRE, 1]
 
-    def _F_centre_and_derivatives(self, q, v, qddd, des, Ft, g, h):
-        """F, dF/dt, d^2F/dt^2 from the offsets F~ and the centre s = 0 (positions q set here).
-        F~ lacks the qdddot s^2/2 term of v(s); F is bilinear in (v, w) through the Christoffel
-        form, so d^2F/dt^2 = d^2F~/ds^2 + C(q, qdddot) qdot_d (two inverse dynamics calls at q,
-        none when qdot_d = 0)."""
-        self.plant.SetPositions(self.context, q)
-        F0 = self._F_here(v, des[2], des[1], g)
-        F2 = (_D2 @ Ft - 30 * F0) / (12 * h * h)
-        if des[1].any():
-            F2 += self._F_here(qddd, np.zeros(self.n), des[1], 0.0)
-        return F0, (_D1 @ Ft) / (12 * h), F2
+    def _qdddot_term(self, q, qddd, des):
+        """C(q, qdddot) qdot_d: the qdddot s^2/2 term of v(s) that v~ lacks in d^2F/dt^2 (F is
+        bilinear in (v, w) through the Christoffel form); two inverse dynamics calls at q (the
+        positions are set), none when qdot_d = 0."""
+        w = des[1]
+        if not w.any():
+            return 0.0
+        plant, ctx, forces = self.plant, self.context, self._forces
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, qddd + w)
+        id1 = plant.CalcInverseDynamics(ctx, self._zeros, forces)
+        plant.SetVelocities(ctx, qddd - w)
+        return 0.25 * (id1 - plant.CalcInverseDynamics(ctx, self._zeros, forces))
 
     def trajectory_terms(self, q, v, tau, tau_dot, des) -> ModelTerms:
         """Everything a controller tick needs (footnote 13): M(q) = L L^T, qddot = M^-1 (tau - C v
@@ -270,18 +304,24 @@ class LinkModel:
         (``F_derivatives``) with a = qddot_d, w = qdot_d, ``des`` = [q_d, ..., q_d^(4)] (5, n).
 
         The same values as those methods with fewer plant calls: M, C v and g once; on the
-        stencil route H and F~ share the positions, velocities and gravity term of each offset
-        (``_offsets``); one Cholesky factor of M for every solve (returned for the caller's
-        damping design)."""
-        M, Cv, g = self.terms(q, v)
-        L = np.linalg.cholesky(M)
-        Li = np.linalg.inv(L)
-        qdd = Li.T @ (Li @ (tau - Cv - g))
+        stencil route the centre at the positions and velocities set for them, H and F~ sharing
+        the positions, velocities and gravity term of each offset (``_points``) and one matrix
+        product forming the derivatives of both; one Cholesky factor of M for every solve
+        (returned for the caller's damping design)."""
+        plant, ctx = self.plant, self.context
+        self._set(q, v)
+        M = plant.CalcMassMatrix(ctx)
+        Cv = plant.CalcBiasTerm(ctx)
+        G = plant.CalcGravityGeneralizedForces(ctx)      # -g
+        L = small_linalg.cholesky(M)
+        Li = small_linalg.inv(L)
+        LiT = Li.T
+        qdd = LiT @ (Li @ (tau - Cv + G))
         if self.derivatives == "stencil":
-            h = STENCIL_STEP
-            H, Ft = self._offsets(q, v, qdd, des, h)
-            qddd = Li.T @ (Li @ (tau_dot - (_D1 @ H) / (12 * h)))
-            F0, F1, F2 = self._F_centre_and_derivatives(q, v, qddd, des, Ft, g, h)
+            Y, F0 = self._points(q, v, qdd, des, STENCIL_STEP, centre_gravity=G)
+            n = self.n
+            qddd = LiT @ (Li @ (tau_dot - Y[0, :n]))
+            F1, F2 = Y[0, n:], Y[1, n:] + self._qdddot_term(q, qddd, des)
         else:
             qddd = self.qdddot(q, v, qdd, tau_dot)
             F0, F1, F2 = self.F_derivatives(q, v, qdd, qddd, des)

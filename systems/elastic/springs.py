@@ -258,6 +258,10 @@ class SpringSet:
         self._tc2 = self._tc / self._pc**2        # kappa' = tc2 sinh(s)
         self.min_stiffness = self._k0 + self._tc / self._pc
         self.is_linear = bool(np.all(self._tc == 0.0))
+        #: sup over phi and the joints of |kappa'(phi)| / kappa(phi) [1/rad]: tau_c sinh / phi_c^2
+        #: over k0 + tau_c cosh / phi_c is below 1 / phi_c (k0 >= 0), 0 for a linear spring; a step
+        #: d in phi changes every kappa by at most the factor exp(d * this)
+        self.max_relative_stiffness_slope = float(max((1.0 / p if t > 0 else 0.0) for t, p in zip(tc, pc)))
         # per joint (k0, tau_c, phi_c, tau_c / phi_c) as Python floats for the scalar psi^-1
         self._scalar = tuple(zip(k0, tc, pc, (float(x) for x in self._tc1)))
 
@@ -292,13 +296,21 @@ class SpringSet:
         Newton step is taken, so the result is the root to round-off for any start. Raises
         ``SpringInverseError`` if |psi(phi) - tau| > tol (1 + |tau|) after ``max_iter`` iterations.
         Scalar math per joint: for n ~ 5 it is several times cheaper than numpy on arrays."""
+        return self._inverse(tau, guess, tol, max_iter)[0]
+
+    def inverse_and_stiffness(self, tau, guess, *, tol: float = 1e-10, max_iter: int = 50):
+        """(phi = ``inverse(tau, guess=guess)``, kappa(phi), max |phi - guess|) in one scalar pass:
+        the step and the next stiffness of a fixed-point iteration over phi."""
+        return self._inverse(tau, guess, tol, max_iter, True)
+
+    def _inverse(self, tau, guess, tol, max_iter, with_stiffness=False):
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (self.n,):
             raise ValueError(f"tau must be {self.n} finite values; got {tau!r}")
         taus = tau.tolist()
         guesses = [None] * self.n if guess is None else np.asarray(guess, float).tolist()
-        out = []
-        sinh, cosh = math.sinh, math.cosh
+        out, kappa, step = [], [], 0.0
+        sinh, cosh, copysign = math.sinh, math.cosh, math.copysign
         for t, x0, (k0, tc, pc, tc1) in zip(taus, guesses, self._scalar):
             if not math.isfinite(t):
                 raise ValueError(f"tau must be {self.n} finite values; got {tau!r}")
@@ -317,5 +329,13 @@ class SpringSet:
             else:
                 raise SpringInverseError(f"psi^-1 did not converge in {max_iter} iterations "
                                          f"(residual {abs(f):.3e} Nm)")
-            out.append(math.copysign(x, t))
-        return np.array(out)
+            x = copysign(x, t)
+            out.append(x)
+            if with_stiffness:
+                kappa.append(tc1 * cosh(x / pc) + k0)
+                d = abs(x - x0) if x0 is not None else math.inf
+                if not d <= step:   # (a NaN propagates)
+                    step = d
+        if with_stiffness:
+            return np.array(out), np.array(kappa), step
+        return np.array(out), None, None

@@ -1,0 +1,48 @@
+"""Dense linear algebra on small matrices (5 x 5) for per-tick code.
+
+``numpy.linalg.eigh``, ``cholesky`` and ``inv`` spend most of their time on a 5 x 5 matrix in
+Python before and after the LAPACK call (type checks, ``errstate``, result wrapping): 6.3, 3.2
+and 3.8 us against 2.8, 0.7 and 1.3 us for the gufuncs they call. These functions call the same
+gufuncs (``numpy.linalg._umath_linalg``, present in numpy 1.x and 2.x) with the same arguments,
+so the results are bitwise those of ``numpy.linalg``. numpy.linalg turns a LAPACK failure, which
+fills the gufunc's output with NaN, into ``LinAlgError`` through an ``errstate`` (1.5-2 us by
+itself); here the failure passes numpy's default error state (a RuntimeWarning), the NaN is
+detected and the numpy.linalg function re-run, which raises that error. For the matrices of the
+controllers (a mass matrix, a symmetric matrix, its Cholesky factor) LAPACK does not fail.
+Without those gufuncs (another numpy layout) the numpy.linalg functions are used.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+try:  # the gufuncs numpy.linalg itself calls (UPLO="L" for eigh and cholesky)
+    from numpy.linalg import _umath_linalg as _ul
+
+    _EIGH, _CHOLESKY, _INV = _ul.eigh_lo, _ul.cholesky_lo, _ul.inv
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _EIGH = _CHOLESKY = _INV = None
+
+
+def _direct(gufunc, fallback, a, out_index=None):
+    if gufunc is None:  # pragma: no cover
+        return fallback(a)
+    r = gufunc(a)
+    probe = r[0] if out_index is None else r[out_index]
+    if probe.flat[0] != probe.flat[0]:    # NaN: LAPACK failed (or the input held NaN)
+        return fallback(a)                # raises numpy.linalg.LinAlgError (or returns NaN as numpy does)
+    return r
+
+
+def eigh(a: np.ndarray):
+    """``numpy.linalg.eigh(a)`` (lower triangle): ascending eigenvalues w and eigenvectors V."""
+    return _direct(_EIGH, np.linalg.eigh, a, 0)
+
+
+def cholesky(a: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.cholesky(a)``: the lower factor L with a = L L^T."""
+    return _direct(_CHOLESKY, np.linalg.cholesky, a)
+
+
+def inv(a: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.inv(a)``."""
+    return _direct(_INV, np.linalg.inv, a)
