@@ -112,6 +112,20 @@ def _checked(name: str, value, n: int) -> np.ndarray:
     return v
 
 
+def _checked_inputs(n: int, q, qdot, theta, thetadot, desired):
+    """q, qdot, theta, thetadot (n each) and desired (5 n, as (5, n)) as float arrays; one sum of
+    squares checks them all (finite exactly when every entry is), the names for the message."""
+    vs = [np.asarray(x, dtype=float).ravel() for x in (q, qdot, theta, thetadot, desired)]
+    if [v.size for v in vs] == [n, n, n, n, 5 * n]:
+        x = np.concatenate(vs)
+        if math.isfinite(x @ x):
+            return vs[0], vs[1], vs[2], vs[3], vs[4].reshape(5, n)
+    for name, v in zip(("q", "qdot", "theta", "thetadot"), (q, qdot, theta, thetadot)):
+        _checked(name, v, n)
+    des = np.asarray(desired, float)
+    raise ValueError(f"desired must hold 5 x {n} finite values [q_d, ..., q_d^(4)]; got shape {des.shape}")
+
+
 def sqrtm_spd(S: np.ndarray) -> np.ndarray:
     lam, V = np.linalg.eigh(0.5 * (S + S.T))
     return (V * np.sqrt(np.maximum(lam, 0.0))) @ V.T
@@ -130,15 +144,28 @@ def modal_damping_diagonal_stiffness(L: np.ndarray, L_inv: np.ndarray, kappa: np
     and its inverse (one factorisation per tick serves every fixed-point iteration of (38)):
     with L^-1 diag(kappa) L^-T = V Lambda V^T (eigh reads the lower triangle) and W = L V,
     D = 2 xi W Lambda^(1/2) W^T."""
-    W, r = modal_factors(L, L_inv, kappa, xi)
+    W, r, _ = modal_factors(L, (2.0 * xi) * L_inv, kappa)
     return (W * r) @ W.T
 
 
-def modal_factors(L: np.ndarray, L_inv: np.ndarray, kappa: np.ndarray, xi: float):
-    """W = L V and r = 2 xi Lambda^(1/2) of ``modal_damping_diagonal_stiffness``: D = W diag(r) W^T,
-    so that D x = W (r * (W^T x)) costs two matrix-vector products instead of forming D."""
-    lam, V = small_linalg.eigh((L_inv * kappa) @ L_inv.T)
-    return L @ V, (2.0 * xi) * np.sqrt(np.maximum(lam, 0.0))
+def modal_factors(L: np.ndarray, L_inv_scaled: np.ndarray, kappa: np.ndarray):
+    """(W, r, V) of ``modal_damping_diagonal_stiffness`` with ``L_inv_scaled`` = 2 xi L^-1:
+    (2 xi)^2 L^-1 diag(kappa) L^-T = V diag(r^2) V^T, W = L V, and D = W diag(r) W^T, so that
+    D x = W (r * (W^T x)) costs two matrix-vector products instead of forming D."""
+    lam, V = small_linalg.eigh((L_inv_scaled * kappa) @ L_inv_scaled.T)
+    return L @ V, np.sqrt(np.maximum(lam, 0.0)), V
+
+
+def modal_damping_change(W: np.ndarray, r: np.ndarray, V: np.ndarray, L_inv_scaled: np.ndarray,
+                         dkappa: np.ndarray) -> np.ndarray:
+    """The first-order change of D = W diag(r) W^T (``modal_factors``) when kappa changes by
+    ``dkappa``: in the eigenbasis V the derivative of the square root divides the change of
+    (2 xi)^2 L^-1 diag(kappa) L^-T by r_a + r_b (Daleckii-Krein), so with U = V^T (2 xi L^-1),
+    dD = W ((U diag(dkappa) U^T) / (r_a + r_b)) W^T. Where no kappa changes by more than a factor
+    1 +- eps, (1 - eps) S <= S + dS <= (1 + eps) S and the second-order remainder is of the order
+    eps^2 |D| (eps = 1e-8: below the round-off of D itself). Needs r > 0 (xi > 0)."""
+    U = V.T @ L_inv_scaled
+    return W @ (((U * dkappa) @ U.T) / (r[:, None] + r)) @ W.T
 
 
 class EspController(LeafSystem):
@@ -203,9 +230,16 @@ class EspController(LeafSystem):
             self._KD_const = spd_matrix("K_D", damping.K_D, n)
         elif isinstance(damping, ModalDamping):
             self._D_const = self._KD_const = None
+            if damping.xi_D == 0.0:      # D = 0 whatever kappa: (38) is solved in one step
+                self._D_const = np.zeros((n, n))
         else:
             raise ValueError(f"damping must be ModalDamping or ConstantDamping, got {damping!r}")
         self.damping = damping
+        self.B = arm.params.vector("B")
+        # modal K_D with a diagonal K_P: K_D = diag(c sqrt(kappa + K_P)) (ESP), A times that (ESP+),
+        # c = 2 xi_KD sqrt(B) (_motor_damping_and_diagonal)
+        self._kd_coef = (2.0 * damping.xi_KD) * np.sqrt(self.B) if (
+            self._KD_const is None and self._K_P_diag is not None) else None
         self.period = require_range("period", period, 0.0, None)
         self.eta_tol = require_positive("eta_tol", eta_tol)
         self.eta_max_iter = int(eta_max_iter)
@@ -213,7 +247,6 @@ class EspController(LeafSystem):
             raise ValueError(f"eta_max_iter = {eta_max_iter!r} must be >= 1")
         self.model = LinkModel(arm, derivatives=derivatives)
         self.springs = SpringSet(arm.params.springs)
-        self.B = arm.params.vector("B")
         self._link = self.DeclareVectorInputPort("link_state", 2 * n)
         self._motor = self.DeclareVectorInputPort("motor_state", 2 * n)
         self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
@@ -247,10 +280,12 @@ class EspController(LeafSystem):
         """(K_D, its diagonal if K_D is diagonal by construction, else None)."""
         if self._KD_const is not None:
             return self._KD_const, None
-        motor_mass = self.B if self.variant == "esp" else A * self.B * A
-        if self._K_P_diag is not None:
-            kd = (2.0 * self.damping.xi_KD) * np.sqrt(motor_mass * (kappa_e + self._K_P_diag))
+        if self._kd_coef is not None:   # sqrt(B_eta) = A sqrt(B) for ESP+ (A > 0)
+            kd = self._kd_coef * np.sqrt(kappa_e + self._K_P_diag)
+            if self.variant != "esp":
+                kd = A * kd
             return np.diag(kd), kd
+        motor_mass = self.B if self.variant == "esp" else A * self.B * A
         return modal_damping_matrix(np.diag(motor_mass), np.diag(kappa_e) + self.K_P, self.damping.xi_KD), None
 
     # ---- the control law -----------------------------------------------------------------
@@ -259,73 +294,84 @@ class EspController(LeafSystem):
         ``eta_guess`` warm-starts the fixed point of (38) (default theta - q_d); ``tau_ext`` is
         the known external link torque (default 0), assumed constant over the tick."""
         S = self.springs
-        n = self.n
-        q, qdot, theta, thetadot = (_checked(name, v, n) for name, v in
-                                    (("q", q), ("qdot", qdot), ("theta", theta), ("thetadot", thetadot)))
-        des = np.asarray(desired, float)
-        if des.size != 5 * n or not math.isfinite(des.ravel() @ des.ravel()):
-            raise ValueError(f"desired must hold 5 x {n} finite values [q_d, ..., q_d^(4)]; got shape {des.shape}")
-        des = des.reshape(5, n)
-        q_d, qdot_d, qddot_d, q_d3, _ = des
-        qt, qtd = q - q_d, qdot - qdot_d
+        q, qdot, theta, thetadot, des = _checked_inputs(self.n, q, qdot, theta, thetadot, desired)
+        qt = q - des[0]
         phi, phid = theta - q, thetadot - qdot
         psi_phi, kap_phi, dkap_phi = S.torque_stiffness(phi)
         tau_link = psi_phi if tau_ext is None else psi_phi + np.asarray(tau_ext, float)
         kap_phid = kap_phi * phid
         mt = self.model.trajectory_terms(q, qdot, tau_link, kap_phid, des)
-        L, Li, qdd, qddd, F0, F1, F2 = mt.L, mt.L_inv, mt.qddot, mt.qdddot, mt.F, mt.F_dot, mt.F_ddot
-        qtdd, qtddd = qdd - qddot_d, qddd - q_d3
-        # (38): fixed point over D(q, eta), psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd.
-        # start from n = 0 (eta - qt = theta - q, i.e. eta = theta - q_d) or the warm start;
-        # psi^-1 starts from the previous e = eta - qt. D qtd = W (r * (W^T qtd)) (modal_factors).
-        eta = qt + phi if eta_guess is None else np.asarray(eta_guess, float)
-        e = eta - qt
-        rhs = psi_phi - F0
-        xi_D = None if self._D_const is not None else self.damping.xi_D
-        kap = S.stiffness(e)
-        it, step, W = 0, math.inf, None
-        for it in range(1, self.eta_max_iter + 1):
-            if xi_D is None:
-                Dq = self._D_const @ qtd
-            else:
-                W, r = modal_factors(L, Li, kap, xi_D)
-                Dq = W @ (r * (qtd @ W))
-            e, kap_new, step = S.inverse_and_stiffness(rhs + Dq, e)   # step = max |eta_new - eta|
-            if xi_D is None or step <= self.eta_tol:
-                break
-            kap = kap_new
-        else:
-            e = self._eta_newton(L, Li, e, rhs, qtd, step)
-            W = None
+        L, Li, qdd, qddd = mt.L, mt.L_inv, mt.qddot, mt.qdddot
+        Qt = np.array((qdot, qdd, qddd)) - des[1:4]     # rows: first, second, third derivative of qtilde
+        qtd, qtdd, qtddd = Qt
+        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(qt, phi, qtd, psi_phi - mt.F, L, Li, eta_guess)
         eta = qt + e
-        psi_e, kap_e, dkap_e = S.torque_stiffness(e)
-        A = kap_e / kap_phi
-        if xi_D is None:
-            D = self._D_const
-        else:
-            # D at kappa(e): the last iteration's factors where its step changed no kappa by more
-            # than 1e-14 relative (D, the geometric mean of M and diag(kappa), by at most half
-            # that: below the round-off of its evaluation), else evaluated anew
-            if W is None or step * S.max_relative_stiffness_slope > 1e-14:
-                W, r = modal_factors(L, Li, kap_e, xi_D)
-            D = (W * r) @ W.T
+        inv_kp = 1.0 / kap_phi
+        A = kap_e * inv_kp
         K_D, kd = self._motor_damping_and_diagonal(kap_e, A)
-        # rows D qtd, D qtdd, D qtddd; Remark 5: Ddot and Dddot neglected (exact for constant D)
-        nn, nd, ndd = np.array((F0, F1, F2)) - np.array((qtd, qtdd, qtddd)) @ D.T
+        # rows n, ndot, nddot (D qtd, D qtdd, D qtddd); Remark 5: Ddot, Dddot neglected (exact for constant D)
+        nn, nd, ndd = mt.F_rows - Qt @ D.T
         ed = (kap_phid - nd) / kap_e     # etadot - qtdot
         etad = qtd + ed
-        thdd0 = qdd + (dkap_e * ed * ed - kap_e * qtdd + ndd - dkap_phi * phid * phid) / kap_phi
+        dkp_phid = dkap_phi * phid
+        thdd0 = qdd + (dkap_e * ed * ed - kap_e * qtdd + ndd - dkp_phid * phid) * inv_kp
         pd = psi_e + (K_D @ etad if kd is None else kd * etad) + (
             self.K_P @ eta if self._K_P_diag is None else self._K_P_diag * eta)
         if self.variant == "esp":
             u = self.B * thdd0 + psi_phi - A * pd
-        else:
-            Adot = (dkap_e * ed * kap_phi - kap_e * dkap_phi * phid) / (kap_phi * kap_phi)
-            adot = thdd0 - Adot * etad
+        else:   # Adot = (kappa'(e) ed kappa(phi) - kappa(e) kappa'(phi) phid) / kappa(phi)^2
+            adot = thdd0 - (dkap_e * ed - A * dkp_phid) * inv_kp * etad
             u = self.B * adot + psi_phi - pd / A
         return EspTerms(u=u, eta=eta, etadot=etad, qtilde=qt, qtildedot=qtd, A=A, D=D, K_D=K_D, n=nn,
                         ndot=nd, nddot=ndd, qddot=qdd, qdddot=qddd, iterations=it,
                         extra=dict(thetaddot_eta0=thdd0, psi_e=psi_e))
+
+    def _solve_eta(self, qt, phi, qtd, rhs, L, Li, eta_guess):
+        """e = eta - qt from (38), psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd (``rhs`` = psi(theta
+        - q) - F0), by a fixed point over D: each iteration takes D at the current e and one
+        Newton step of psi(e) = rhs + D qtd (psi^-1 in one step: its residual is quadratic in the
+        step, kappa'/(2 kappa) ~ 10 / rad times its square), or, for a step above 1e-2 rad, psi^-1
+        itself (safeguarded, ``SpringSet.inverse``); converged when the step is <= eta_tol. Start:
+        n = 0 (e = theta - q, eta = theta - q_d) or ``eta_guess``. If the fixed point does not
+        contract (``eta_max_iter``), damped Newton on the whole relation (``_eta_newton``).
+        Returns (e, psi(e), kappa(e), kappa'(e), D at e, iterations)."""
+        S = self.springs
+        e = phi.copy() if eta_guess is None else np.asarray(eta_guess, float) - qt
+        psi_e, kap_e, dkap_e = S.torque_stiffness(e)
+        if self._D_const is not None:     # constant D: one psi^-1 is exact
+            e = S.inverse(rhs + self._D_const @ qtd, guess=e)
+            return (e,) + tuple(S.torque_stiffness(e)) + (self._D_const, 1)
+        Lis = (2.0 * self.damping.xi_D) * Li
+        step = math.inf
+        for it in range(1, self.eta_max_iter + 1):
+            kap = kap_e
+            W, r, V = modal_factors(L, Lis, kap)
+            target = rhs + W @ (r * (qtd @ W))          # psi(e_new) = rhs + D(e) qtd
+            de = (psi_e - target) / kap
+            step = float(abs(de).max())                 # = max |eta_new - eta|
+            if step <= 1e-2:
+                e = e - de
+            else:
+                e_new = S.inverse(target, guess=e)
+                step = float(abs(e_new - e).max())
+                e = e_new
+            psi_e, kap_e, dkap_e = S.torque_stiffness(e)
+            if step <= self.eta_tol:
+                break
+        else:
+            e = self._eta_newton(L, Li, e, rhs, qtd, step)
+            psi_e, kap_e, dkap_e = S.torque_stiffness(e)
+            W, r, _ = modal_factors(L, Lis, kap_e)
+            return e, psi_e, kap_e, dkap_e, (W * r) @ W.T, it
+        # D at kappa(e): from the last iteration's factors (at kappa) and the first-order change
+        # (modal_damping_change) where that step changed no kappa by more than 1e-8 relative
+        D = (W * r) @ W.T
+        if step * S.max_relative_stiffness_slope <= 1e-8:
+            D = D + modal_damping_change(W, r, V, Lis, kap_e - kap)
+        else:
+            W, r, _ = modal_factors(L, Lis, kap_e)
+            D = (W * r) @ W.T
+        return e, psi_e, kap_e, dkap_e, D, it
 
     def _eta_newton(self, L, Li, e, rhs, qtd, last_step, max_iter: int = 50) -> np.ndarray:
         """Newton on H(e) = psi(e) - rhs - D(M, kappa(e)) qtd = 0 (M = L L^T, Li = L^-1), i.e. (38) with e = eta - qt and

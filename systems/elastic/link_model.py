@@ -66,8 +66,6 @@ _POINTS = (-2.0, -1.0, 0.0, 1.0, 2.0)
 _D1 = np.array([1.0, -8.0, 0.0, 8.0, -1.0])
 _D2 = np.array([-1.0, 16.0, -30.0, 16.0, -1.0])
 _CENTRE = 2
-#: An offset's plant outputs [-g, ID_H, ID_+, ID_-] -> its rows [H, F~] (``LinkModel._points``)
-_COMBINE = np.array([[-1.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.25, -0.25]])
 
 
 @functools.lru_cache(maxsize=8)
@@ -77,23 +75,56 @@ def _taylor(h: float) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
-def _derivative_weights(h: float) -> np.ndarray:
-    """Rows d/ds, d^2/ds^2 of the five-point stencils with step h (weights on the points)."""
-    return np.array([_D1 / (12 * h), _D2 / (12 * h * h)])
+def _point_map(n: int) -> np.ndarray:
+    """[q, v, w, a] -> [q, v, v + w/4, v - w/4, a/2, -a/2] (blocks of n): the positions, velocities
+    and accelerations of a point's inverse dynamics calls (``LinkModel._points``)."""
+    I, Z = np.eye(n), np.zeros((n, n))
+    return np.block([[I, Z, Z, Z, Z, Z], [Z, I, I, I, Z, Z], [Z, Z, I / 4, -I / 4, Z, Z],
+                     [Z, Z, Z, Z, I / 2, -I / 2]])
+
+
+#: the order in which ``LinkModel._points`` visits the points: the centre first (with
+#: ``centre_gravity`` the context holds its positions and velocities)
+_ORDER = (_CENTRE, 0, 1, 3, 4)
+
+
+@functools.lru_cache(maxsize=8)
+def _weights(h: float, moving: bool) -> np.ndarray:
+    """Rows F(0), dF/dt, d^2F/dt^2, dH/dt as weights on the plant outputs of the five points
+    stacked in the order ``_ORDER`` (``LinkModel._points``): moving, per point [ID_H, E_+, E_-]
+    with H = ID_H and F~ = E_+ - E_-; resting, per point [-g, ID_H] with H = ID_H + g, F~ = g."""
+    d1, d2 = _D1 / (12 * h), _D2 / (12 * h * h)
+    c = np.zeros(5)
+    c[_CENTRE] = 1.0
+    per = (np.array([[1.0, 0, 0], [0, 1, -1], [0, 1, -1], [0, 1, -1]]) if moving else
+           np.array([[-1.0, 1], [-1, 0], [-1, 0], [-1, 0]]))
+    k = list(_ORDER)
+    return np.array([np.kron(w[k], p) for w, p in zip((c, d1, d2, d1), per[[3, 1, 2, 0]])])
 
 
 class ModelTerms(NamedTuple):
     """What ``LinkModel.trajectory_terms`` returns: M(q) and its Cholesky factor L (M = L L^T)
-    with L^-1, qddot, qdddot, and F, dF/dt, d^2F/dt^2 along the model trajectory."""
+    with L^-1, qddot, qdddot, and the rows F, dF/dt, d^2F/dt^2 along the model trajectory
+    (``F_rows``, (3, n); also as ``F``, ``F_dot``, ``F_ddot``)."""
 
     M: np.ndarray
     L: np.ndarray
     L_inv: np.ndarray
     qddot: np.ndarray
     qdddot: np.ndarray
-    F: np.ndarray
-    F_dot: np.ndarray
-    F_ddot: np.ndarray
+    F_rows: np.ndarray
+
+    @property
+    def F(self) -> np.ndarray:
+        return self.F_rows[0]
+
+    @property
+    def F_dot(self) -> np.ndarray:
+        return self.F_rows[1]
+
+    @property
+    def F_ddot(self) -> np.ndarray:
+        return self.F_rows[2]
 
 
 class LinkModel:
@@ -113,6 +144,9 @@ class LinkModel:
         inst = add_model(plant, model)[0]
         if gravity is False:
             plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+        for j in plant.GetJointIndices():   # (1) has no joint damping (its terms: never in ID or C v)
+            joint = plant.get_joint(j)
+            joint.set_default_damping_vector(np.zeros(joint.num_velocities()))
         plant.Finalize()
         self.plant = plant
         self.n = plant.num_velocities()
@@ -123,6 +157,22 @@ class LinkModel:
         self._forces_ad = MultibodyForces_[AutoDiffXd](self.plant_ad)
         self._instance = inst
         self._zeros = np.zeros(self.n)
+        self._forces_g = MultibodyForces_[float](plant)
+        self._check_force_elements()
+
+    def _check_force_elements(self):
+        """The stencil route takes g from the plant's force elements (``_points``): they must be
+        gravity alone, as in (1)."""
+        rng = np.random.default_rng(0)
+        q, v, a = (rng.uniform(-1.0, 1.0, self.n) for _ in range(3))
+        self._set(q, v)
+        self.plant.CalcForceElementsContribution(self.context, self._forces_g)
+        with_fe = self.plant.CalcInverseDynamics(self.context, a, self._forces_g)
+        g = -self.plant.CalcGravityGeneralizedForces(self.context)
+        ref = self.plant.CalcInverseDynamics(self.context, a, self._forces) + g
+        if not np.allclose(with_fe, ref, rtol=1e-12, atol=1e-12 * (1.0 + np.abs(ref).max())):
+            raise ValueError("LinkModel: the model's force elements are not gravity alone (model (1) has "
+                             "no springs, dampers or bushings on the link side)")
 
     # ---- double ----------------------------------------------------------------------
     def _set(self, q, v):
@@ -177,9 +227,9 @@ class LinkModel:
         M qdddot = tau_dot - [Mdot qddot + d/dt (C v) + d/dt g] (AutoDiffXd, or the four-point
         stencil of H(s) = M(q(s)) qddot + C(q(s), v(s)) v(s) + g(q(s)), ``_points``)."""
         if self.derivatives == "stencil":
-            Y, _ = self._points(q, v, qdd, None, STENCIL_STEP)
+            Y = self._points(q, v, qdd, None, STENCIL_STEP)
             M, _, _ = self.terms(q, v)
-            return np.linalg.solve(M, tau_dot - Y[0, :self.n])
+            return np.linalg.solve(M, tau_dot - Y[3])
         qa, va = self._ad(q, v), self._ad(v, qdd)
         self._set_ad(qa, va)
         M = self.plant_ad.CalcMassMatrix(self.context_ad)
@@ -211,9 +261,8 @@ class LinkModel:
         """
         if self.derivatives == "stencil":
             h = STENCIL_STEP if h is None else h
-            Y, F0 = self._points(q, v, qdd, des, h, with_H=False)
-            n = self.n
-            return F0, Y[0, n:], Y[1, n:] + self._qdddot_term(q, qddd, des)
+            F0, F1, F2, _ = self._points(q, v, qdd, des, h, with_H=False)
+            return F0, F1, F2 + self._qdddot_term(q, qddd, des)
         h = AUTODIFF_STEP if h is None else h
         _, qdot_d, qddot_d, q_d3, q_d4 = des
 
@@ -232,57 +281,66 @@ class LinkModel:
     # ---- stencil route and the per-tick bundle ------------------------------------------
     def _points(self, q, v, qdd, des, h, with_H=True, centre_gravity=None):
         """The stencils along q~(s) = q + v s + qddot s^2/2, v~(s) = v + qddot s (the model trajectory
-        to the order that qdddot and d^2F/dt^2 need) at s = -2h, -h, 0, h, 2h: of H(s) = M qddot +
-        C v~ + g = inverse dynamics + g (one call; the plant's CalcInverseDynamics leaves gravity
-        out; not at the centre, whose weight is 0) and of F~(s) = F(q~, v~, a(s), w(s)) (polarised,
-        two calls) with a, w from the desired trajectory ``des`` (None: H only). One
-        SetPositionsAndVelocities and one gravity term per offset; at the centre none with
-        ``centre_gravity`` (the plant's gravity output at q, the context holding q and v). A
-        resting desired trajectory (``des[1:]`` = 0: a = w = 0 at every point) makes F~ = g(q~)
-        without inverse dynamics (the polarised pair would give exactly that as well).
+        to the order that qdddot and d^2F/dt^2 need) at s = -2h, -h, 0, h, 2h, of H(s) = M qddot +
+        C v~ + g and of F~(s) = F(q~, v~, a(s), w(s)) with a, w from the desired trajectory ``des``
+        (None: H only). Returns the rows [F~(0), dF~/dt, d^2F~/dt^2, dH/dt] (4, n) (dH/dt is
+        meaningless without ``with_H``, the F rows without ``des``).
 
-        An offset's outputs [-g, ID_H, ID_+, ID_-] are combined into [H, F~] by one matrix
-        product and the stencils by another. Returns (Y, F(q, v, a, w)): Y = [[dH/dt, dF~/dt],
-        [-, d^2F~/dt^2]] (2, 2n) (the H columns are meaningless without ``with_H``, the F
-        columns and F without ``des``)."""
-        plant, ctx, forces = self.plant, self.context, self._forces
+        Per offset one SetPositionsAndVelocities and, with the gravity forces of the plant's force
+        elements (``CalcForceElementsContribution``, cheaper than the generalized gravity term),
+        H = ID(q~, v~, qddot) + g in one inverse dynamics call (the plant's CalcInverseDynamics
+        takes gravity from the forces it is given) and F~ by polarisation at a quarter of w,
+        E_+ - E_- with E_+ = ID(q~, v~ + w/4, a/2) + g, E_- = ID(q~, v~ - w/4, -a/2): M a + C(v~, w) + g.
+        At the centre no H (its weight is 0), and no SetPositionsAndVelocities with
+        ``centre_gravity`` (the plant's gravity output at q; the context holds q and v). A resting
+        desired trajectory (``des[1:]`` = 0: a = w = 0 at every point) makes F~ = g(q~), the
+        generalized gravity term, without the pair. The outputs are stacked and combined with the
+        stencil weights by one matrix product (``_weights``)."""
+        plant, ctx, forces, fg = self.plant, self.context, self._forces, self._forces_g
         set_qv, set_v = plant.SetPositionsAndVelocities, plant.SetVelocities
-        gravity, inverse_dynamics = plant.CalcGravityGeneralizedForces, plant.CalcInverseDynamics
+        inverse_dynamics = plant.CalcInverseDynamics
         n = self.n
         zero = self._zeros
-        P = _taylor(h)                                   # rows [1, s, s^2/2] per point
-        X = P @ np.concatenate((q, v, v, qdd, qdd, zero)).reshape(3, 2 * n)   # [q~, v~] per point
         moving = des is not None and bool(des[1:].any())
-        # the centre first: with centre_gravity the context holds its positions and velocities
-        order = (_CENTRE, 0, 1, 3, 4) if centre_gravity is not None else range(5)
-        out = [None] * 5
+        P = _taylor(h)                                   # rows [1, s, s^2/2] per point
         if moving:
-            W = P @ des[1:4]                             # w(s) = qdot_d(s)
-            A2 = (2 * P) @ des[2:5]                      # 2 a(s) = 2 qddot_d(s)
-            Vt = X[:, n:]
-            pts = tuple(zip(X, Vt + W, Vt - W, A2, -A2))
-            for k in order:
-                x, vp, vm, a2, ma2 = pts[k]
-                if k == _CENTRE and centre_gravity is not None:
-                    G, IH = centre_gravity, zero
+            # [q~, v~ | v~ + w/4 | v~ - w/4 | a/2 | -a/2] per point, w(s) = qdot_d(s), a(s) = qddot_d(s)
+            X = (P @ np.concatenate((q, v, des[1:3].ravel(), v, qdd, des[2:4].ravel(), qdd, zero,
+                                     des[3:5].ravel())).reshape(3, 4 * n)) @ _point_map(n)
+            pts = tuple(zip(X[:, :2 * n], X[:, 2 * n:3 * n], X[:, 3 * n:4 * n], X[:, 4 * n:5 * n], X[:, 5 * n:]))
+            forces_in = plant.CalcForceElementsContribution
+            out = []
+            for k in _ORDER:
+                x, vp, vm, ap, am = pts[k]
+                if k == _CENTRE:
+                    if centre_gravity is None:
+                        set_qv(ctx, x)
+                    forces_in(ctx, fg)
+                    out.append(zero)
                 else:
                     set_qv(ctx, x)
-                    G = gravity(ctx)
-                    IH = inverse_dynamics(ctx, qdd, forces) if with_H and k != _CENTRE else zero
+                    forces_in(ctx, fg)
+                    out.append(inverse_dynamics(ctx, qdd, fg) if with_H else zero)
                 set_v(ctx, vp)
-                Ip = inverse_dynamics(ctx, a2, forces)
+                out.append(inverse_dynamics(ctx, ap, fg))
                 set_v(ctx, vm)
-                out[k] = (G, IH, Ip, inverse_dynamics(ctx, ma2, forces))
+                out.append(inverse_dynamics(ctx, am, forces))
         else:
-            for k in order:
-                if k == _CENTRE and centre_gravity is not None:
-                    out[k] = (centre_gravity, zero, zero, zero)
+            X = P @ np.concatenate((q, v, v, qdd, qdd, zero)).reshape(3, 2 * n)   # [q~, v~] per point
+            gravity = plant.CalcGravityGeneralizedForces
+            out = []
+            for k in _ORDER:
+                x = X[k]
+                if k == _CENTRE:
+                    if centre_gravity is None:
+                        set_qv(ctx, x)
+                        out += (gravity(ctx), zero)
+                    else:
+                        out += (centre_gravity, zero)
                 else:
-                    set_qv(ctx, X[k])
-                    out[k] = (gravity(ctx), inverse_dynamics(ctx, qdd, forces) if with_H and k != _CENTRE else zero,
-                              zero, zero)
-        Z = _COMBINE @ np.array(out).reshape(5, 4, n)    # (5, 2, n): [H(s), F~(s)] per point
-        return _derivative_weights(h) @ Z.reshape(5, 2 * n), Z[_CENTRE, 1]
+                    set_qv(ctx, x)
+                    out += (gravity(ctx), inverse_dynamics(ctx, qdd, forces) if with_H else zero)
+        return _weights(h, moving) @ np.array(out)
 
     def _qdddot_term(self, q, qddd, des):
         """C(q, qdddot) qdot_d: the qdddot s^2/2 term of v(s) that v~ lacks in d^2F/dt^2 (F is
@@ -318,11 +376,11 @@ class LinkModel:
         LiT = Li.T
         qdd = LiT @ (Li @ (tau - Cv + G))
         if self.derivatives == "stencil":
-            Y, F0 = self._points(q, v, qdd, des, STENCIL_STEP, centre_gravity=G)
-            n = self.n
-            qddd = LiT @ (Li @ (tau_dot - Y[0, :n]))
-            F1, F2 = Y[0, n:], Y[1, n:] + self._qdddot_term(q, qddd, des)
+            Y = self._points(q, v, qdd, des, STENCIL_STEP, centre_gravity=G)   # F, F', F'' (no qdddot term), H'
+            qddd = LiT @ (Li @ (tau_dot - Y[3]))
+            F_rows = Y[:3]
+            F_rows[2] += self._qdddot_term(q, qddd, des)
         else:
             qddd = self.qdddot(q, v, qdd, tau_dot)
-            F0, F1, F2 = self.F_derivatives(q, v, qdd, qddd, des)
-        return ModelTerms(M, L, Li, qdd, qddd, F0, F1, F2)
+            F_rows = np.array(self.F_derivatives(q, v, qdd, qddd, des))
+        return ModelTerms(M, L, Li, qdd, qddd, F_rows)
