@@ -240,3 +240,45 @@ def test_stencil_route_gives_the_autodiff_torques(variant):
         guess = s.eta
     assert max(du) < 1e-8
     assert np.abs(s.u).max() > 1.0
+
+
+def test_modal_damping_change_is_the_first_order_change():
+    """D at kappa + dkappa from the factors at kappa and the first-order change equals D evaluated
+    anew to round-off for relative changes up to 1e-8 (the controller's threshold); the error is
+    of second order."""
+    from systems.elastic.esp import modal_damping_change, modal_damping_diagonal_stiffness, modal_factors
+    from systems.elastic.link_model import LinkModel
+
+    arm = ElasticJointArm(hasy_arm_params("medium"))
+    M = LinkModel(arm).terms(Q_D, np.zeros(5))[0]
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    kappa = np.array([300.0, 500.0, 120.0, 800.0, 9.0])
+    W, r, V = modal_factors(L, 2 * 0.5 * Li, kappa)
+    D0 = (W * r) @ W.T
+    np.testing.assert_allclose(D0, modal_damping_diagonal_stiffness(L, Li, kappa, 0.5), rtol=1e-14)
+    rng = np.random.default_rng(1)
+    for eps, tol in ((1e-8, 1e-14), (1e-5, 1e-9)):
+        dk = kappa * eps * rng.uniform(-1.0, 1.0, 5)
+        D1 = D0 + modal_damping_change(W, r, V, 2 * 0.5 * Li, dk)
+        ref = modal_damping_diagonal_stiffness(L, Li, kappa + dk, 0.5)
+        assert np.abs(D1 - ref).max() <= tol * np.abs(ref).max()
+        assert np.abs(D0 - ref).max() > 10 * np.abs(D1 - ref).max()
+
+
+def test_eta_solver_from_far_and_near_starts_and_zero_link_damping():
+    """The fixed point (38) reaches the same eta from the cold start, from a start 0.2 rad off
+    (safeguarded psi^-1 steps) and from its own solution (one iteration); xi_D = 0 gives D = 0."""
+    arm = ElasticJointArm(hasy_arm_params("medium"))
+    ctrl = EspController(arm, "esp+", K_P=K_P, damping=ModalDamping(), period=0.0, derivatives="stencil")
+    q = Q_D + 0.05
+    args = (q, np.full(5, 0.5), q + 0.03, np.full(5, -0.2), TRAJ.derivatives(0.1))
+    cold = ctrl.compute(*args)
+    far = ctrl.compute(*args, eta_guess=cold.eta + 0.2)
+    near = ctrl.compute(*args, eta_guess=cold.eta)
+    assert near.iterations == 1 and far.iterations > 2
+    for x in (far, near):
+        np.testing.assert_allclose(x.eta, cold.eta, atol=1e-12)
+        np.testing.assert_allclose(x.u, cold.u, atol=1e-8)
+    zero = EspController(arm, "esp", K_P=K_P, damping=ModalDamping(xi_D=0.0), period=0.0).compute(*args)
+    assert zero.iterations == 1 and not zero.D.any()

@@ -82,3 +82,28 @@ def test_stencil_and_autodiff_routes_agree():
         np.testing.assert_allclose(y, x, atol=tol * np.abs(x).max())
     with pytest.raises(ValueError, match="derivatives"):
         LinkModel(arm, derivatives="guess")
+
+
+@pytest.mark.parametrize("derivatives", ["stencil", "autodiff"])
+@pytest.mark.parametrize("resting", [False, True])
+def test_trajectory_terms_equal_the_separate_methods(derivatives, resting):
+    """The per-tick bundle (shared offsets, the centre from the tick's own plant state, gravity
+    from the force elements, no inverse dynamics for a resting desired trajectory) gives what
+    qddot, qdddot and F_derivatives give one by one."""
+    model = LinkModel(ElasticJointArm(hasy_arm_params("medium")), derivatives=derivatives)
+    X = _traj(0.61)
+    D = _traj(0.2)
+    if resting:
+        D[1:] = 0.0
+    tau, tau_dot = np.array([1.0, 15.0, -2.0, 6.0, 0.3]), np.array([3.0, -2.0, 1.0, 0.5, 0.1])
+    mt = model.trajectory_terms(X[0], X[1], tau, tau_dot, D)
+    qdd = model.qddot(X[0], X[1], tau)
+    qddd = model.qdddot(X[0], X[1], qdd, tau_dot)
+    F0, F1, F2 = model.F_derivatives(X[0], X[1], qdd, qddd, D)
+    np.testing.assert_allclose(mt.M, model.terms(X[0], X[1])[0], rtol=1e-14)
+    np.testing.assert_allclose(mt.L @ mt.L.T, mt.M, rtol=0, atol=1e-14 * np.abs(mt.M).max())
+    np.testing.assert_allclose(mt.L_inv @ mt.L, np.eye(5), atol=1e-13)
+    for got, ref in ((mt.qddot, qdd), (mt.qdddot, qddd), (mt.F, F0), (mt.F_dot, F1), (mt.F_ddot, F2)):
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+    if resting and derivatives == "stencil":   # F = g(q) exactly
+        np.testing.assert_array_equal(mt.F, model.terms(X[0], X[1])[2])

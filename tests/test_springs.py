@@ -112,3 +112,19 @@ def test_spring_set_fast_forms_and_warm_started_inverse():
     for guess in (-cold, 10 * cold, np.zeros(3), cold, np.array([5.0, 5.0, -5.0])):
         np.testing.assert_allclose(S.inverse(tau, guess=guess), cold, rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(S.inverse(np.zeros(3), guess=cold), np.zeros(3))
+
+
+def test_inverse_and_stiffness_is_inverse_with_kappa_and_step():
+    from systems.elastic.springs import SpringSet
+
+    S = SpringSet([floating_spring_joint(5.0), LinearSpring(250.0), bavs_joint(5.0)])
+    tau = np.array([40.0, -12.0, 3.5])
+    guess = S.inverse(tau) + np.array([1e-3, -2e-3, 5e-4])
+    phi, kappa, step = S.inverse_and_stiffness(tau, guess)
+    np.testing.assert_array_equal(phi, S.inverse(tau, guess=guess))
+    np.testing.assert_allclose(kappa, S.stiffness(phi), rtol=1e-14)
+    assert step == np.abs(phi - guess).max()
+    # the bound on |kappa'| / kappa that ESP's fixed point relies on
+    x = np.linspace(-0.6, 0.6, 121)[:, None] * np.ones(3)
+    _, k, dk = S.torque_stiffness(x)
+    assert np.abs(dk / k).max() <= S.max_relative_stiffness_slope

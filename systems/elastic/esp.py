@@ -258,7 +258,8 @@ class EspController(LeafSystem):
             self._sigma = self.DeclareVectorInputPort("stiffness_setting", 1)
         if self.period > 0:
             self._u = self.DeclareDiscreteState(n)
-            self._eta = self.DeclareDiscreteState(np.full(n, np.nan))  # warm start of (38)
+            # eta and etadot of the last tick: the warm start eta + period etadot of (38)
+            self._eta = self.DeclareDiscreteState(np.full(2 * n, np.nan))
             self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
             self.DeclareStateOutputPort("motor_torque", self._u)
         else:
@@ -442,11 +443,14 @@ class EspController(LeafSystem):
     def _update(self, context, discrete_state):
         if self._sigma is not None:
             self.springs = self.arm.transmission.spring_set_at(self._sigma.Eval(context)[0])
-        guess = context.get_discrete_state(self._eta).CopyToVector()
-        terms = self.compute(*self._inputs(context), eta_guess=None if np.isnan(guess[0]) else guess,
-                             tau_ext=self._tau_ext(context))
-        discrete_state.get_mutable_vector(self._u).SetFromVector(terms.u)
-        discrete_state.get_mutable_vector(self._eta).SetFromVector(terms.eta)
+        # discrete_state holds the context's values: read and write its views
+        last = discrete_state.get_mutable_value(self._eta)     # [eta, etadot], NaN before the first tick
+        n = self.n
+        guess = None if last[0] != last[0] else last[:n] + self.period * last[n:]
+        terms = self.compute(*self._inputs(context), eta_guess=guess, tau_ext=self._tau_ext(context))
+        discrete_state.get_mutable_value(self._u)[:] = terms.u
+        last[:n] = terms.eta
+        last[n:] = terms.etadot
 
     def _calc_continuous(self, context, output):
         output.SetFromVector(self.compute(*self._inputs(context), tau_ext=self._tau_ext(context)).u)
