@@ -100,6 +100,9 @@ class ForcePulse(LeafSystem):
         self._p = np.asarray(p_BoBq_B, float)
         self._d = np.asarray(direction_W, float) / np.linalg.norm(direction_W)
         self.peak, self.t0, self.tau = float(peak), float(t0), float(tau)
+        # outside the pulse the output is this prebuilt zero force (the plant reads the port at
+        # every integrator stage: building the force there cost about 8 us a call)
+        self._quiet = [self._spatial_force(0.0)]
         # the output depends on time only (a time-only prerequisite keeps its cache entry valid
         # when only the state changes, e.g. after the controllers' discrete updates)
         self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -107,14 +110,18 @@ class ForcePulse(LeafSystem):
 
     def force(self, t: float) -> float:
         s = (t - self.t0) / self.tau
-        return self.peak * np.sin(np.pi * s) if 0.0 <= s <= 1.0 else 0.0
+        return self.peak * math.sin(math.pi * s) if 0.0 <= s <= 1.0 else 0.0
 
-    def _calc(self, context, output):
+    def _spatial_force(self, magnitude: float) -> ExternallyAppliedSpatialForce:
         f = ExternallyAppliedSpatialForce()
         f.body_index = self._body
         f.p_BoBq_B = self._p
-        f.F_Bq_W = SpatialForce(np.zeros(3), self.force(context.get_time()) * self._d)
-        output.set_value([f])
+        f.F_Bq_W = SpatialForce(np.zeros(3), magnitude * self._d)
+        return f
+
+    def _calc(self, context, output):
+        F = self.force(context.get_time())
+        output.set_value([self._spatial_force(F)] if F != 0.0 else self._quiet)
 
 
 class AccelerationPattern(LeafSystem):

@@ -253,7 +253,7 @@ class ElasticTransmission(LeafSystem):
         return S
 
     def _joint_torque(self, context):
-        x = context.get_continuous_state_vector().CopyToVector()
+        x = context.get_continuous_state_vector().get_value()    # a view: only read here
         xl = self._x_port.Eval(context)
         n = self.n
         if self._sigma_port is not None:
@@ -275,13 +275,14 @@ class ElasticTransmission(LeafSystem):
     def DoCalcTimeDerivatives(self, context, derivatives):
         """(2): B thetaddot = sat(u) - psi(phi) - d_J phidot - f_M(thetadot)."""
         n = self.n
-        x = context.get_continuous_state_vector().CopyToVector()
-        thd = x[n:]
+        thd = context.get_continuous_state_vector().get_value()[n:]
         tau_j = self._tau_port.Eval(context)  # the cached output the plant reads as well
         rhs = self._applied_port.Eval(context) - tau_j
         if self._has_friction:
             rhs = rhs - (self._fv * thd + self._fc * np.tanh(thd / 0.01))
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, rhs / self._B]))
+        xdot = derivatives.get_mutable_vector().get_mutable_value()   # written in place
+        xdot[:n] = thd
+        xdot[n:] = rhs / self._B
 
 
 class ElasticJointArm:

@@ -305,7 +305,8 @@ class EspController(LeafSystem):
         L, Li, qdd, qddd = mt.L, mt.L_inv, mt.qddot, mt.qdddot
         Qt = np.array((qdot, qdd, qddd)) - des[1:4]     # rows: first, second, third derivative of qtilde
         qtd, qtdd, qtddd = Qt
-        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(qt, phi, qtd, psi_phi - mt.F, L, Li, eta_guess)
+        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(qt, phi, qtd, psi_phi - mt.F, L, Li, eta_guess,
+                                                         float(np.trace(mt.M)))
         eta = qt + e
         inv_kp = 1.0 / kap_phi
         A = kap_e * inv_kp
@@ -327,15 +328,25 @@ class EspController(LeafSystem):
                         ndot=nd, nddot=ndd, qddot=qdd, qdddot=qddd, iterations=it,
                         extra=dict(thetaddot_eta0=thdd0, psi_e=psi_e))
 
-    def _solve_eta(self, qt, phi, qtd, rhs, L, Li, eta_guess):
+    def _solve_eta(self, qt, phi, qtd, rhs, L, Li, eta_guess, trace_M):
         """e = eta - qt from (38), psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd (``rhs`` = psi(theta
         - q) - F0), by a fixed point over D: each iteration takes D at the current e and one
-        Newton step of psi(e) = rhs + D qtd (psi^-1 in one step: its residual is quadratic in the
-        step, kappa'/(2 kappa) ~ 10 / rad times its square), or, for a step above 1e-2 rad, psi^-1
-        itself (safeguarded, ``SpringSet.inverse``); converged when the step is <= eta_tol. Start:
-        n = 0 (e = theta - q, eta = theta - q_d) or ``eta_guess``. If the fixed point does not
-        contract (``eta_max_iter``), damped Newton on the whole relation (``_eta_newton``).
-        Returns (e, psi(e), kappa(e), kappa'(e), D at e, iterations)."""
+        Newton step of psi(e) = rhs + D qtd, or, for a step above 1e-2 rad, psi^-1 itself
+        (safeguarded, ``SpringSet.inverse``). Start: n = 0 (e = theta - q, eta = theta - q_d) or
+        ``eta_guess``.
+
+        Converged when the error left after a step s, c s / (1 - c) + sigma s^2 (sigma = sup
+        |kappa'| / kappa; sigma s^2 bounds the Newton remainder with a factor 2 to spare), is
+        <= 1e-3 eta_tol, c bounding the contraction of the fixed point: a relative change eps of
+        every kappa changes D by at most eps/2 |D| (D/(2 xi) is the geometric mean of M and
+        diag(kappa), monotone and of degree 1/2), |D| <= 2 xi (trace(M) kappa_max)^(1/2) and
+        eps <= sigma s, so c <= sigma xi (trace(M) kappa_max)^(1/2) |qtd| / kappa_min (small near
+        the trajectory: one iteration then certifies the result). Where that bound is not below 1
+        (fast tracking errors after an impact), once the step is <= eta_tol c is the observed
+        ratio of the last two steps. (The step <= eta_tol alone, the rule before, left
+        c eta_tol / (1 - c) rad: up to 1.5e-7 Nm in the torques where c ~ 0.2 after an impact.) If the fixed point does not contract (``eta_max_iter``), damped Newton on the
+        whole relation (``_eta_newton``). Returns (e, psi(e), kappa(e), kappa'(e), D at e,
+        iterations)."""
         S = self.springs
         e = phi.copy() if eta_guess is None else np.asarray(eta_guess, float) - qt
         psi_e, kap_e, dkap_e = S.torque_stiffness(e)
@@ -343,7 +354,10 @@ class EspController(LeafSystem):
             e = S.inverse(rhs + self._D_const @ qtd, guess=e)
             return (e,) + tuple(S.torque_stiffness(e)) + (self._D_const, 1)
         Lis = (2.0 * self.damping.xi_D) * Li
-        step = math.inf
+        sigma = S.max_relative_stiffness_slope
+        c_D = sigma * self.damping.xi_D * math.sqrt(trace_M * float(qtd @ qtd))   # c <= c_D kmax^1/2 / kmin
+        tol, err_tol = self.eta_tol, 1e-3 * self.eta_tol
+        step = last = math.inf
         for it in range(1, self.eta_max_iter + 1):
             kap = kap_e
             W, r, V = modal_factors(L, Lis, kap)
@@ -357,8 +371,15 @@ class EspController(LeafSystem):
                 step = float(abs(e_new - e).max())
                 e = e_new
             psi_e, kap_e, dkap_e = S.torque_stiffness(e)
-            if step <= self.eta_tol:
-                break
+            c = c_D * math.sqrt(float(kap.max())) / float(kap.min())
+            newton_left = sigma * step * step
+            if c < 1.0 and c * step / (1.0 - c) + newton_left <= err_tol:
+                break       # the bound alone certifies the error
+            if step <= tol:
+                c = min(c, step / last)
+                if c < 1.0 and c * step / (1.0 - c) + newton_left <= err_tol:
+                    break
+            last = step
         else:
             e = self._eta_newton(L, Li, e, rhs, qtd, step)
             psi_e, kap_e, dkap_e = S.torque_stiffness(e)
