@@ -343,8 +343,10 @@ class EspController(LeafSystem):
         eps <= sigma s, so c <= sigma xi (trace(M) kappa_max)^(1/2) |qtd| / kappa_min (small near
         the trajectory: one iteration then certifies the result). Where that bound is not below 1
         (fast tracking errors after an impact), once the step is <= eta_tol c is the observed
-        ratio of the last two steps. (The step <= eta_tol alone, the rule before, left
-        c eta_tol / (1 - c) rad: up to 1.5e-7 Nm in the torques where c ~ 0.2 after an impact.) If the fixed point does not contract (``eta_max_iter``), damped Newton on the
+        ratio of the last two steps; after the first iteration, without an observed ratio, the
+        step itself must be <= 1e-3 eta_tol (c <= 1/2 taken). (The step <= eta_tol alone, the
+        rule before, left c eta_tol / (1 - c) rad: up to 1.5e-7 Nm in the torques where c ~ 0.2
+        after an impact.) If the fixed point does not contract (``eta_max_iter``), damped Newton on the
         whole relation (``_eta_newton``). Returns (e, psi(e), kappa(e), kappa'(e), D at e,
         iterations)."""
         S = self.springs
@@ -371,24 +373,28 @@ class EspController(LeafSystem):
                 step = float(abs(e_new - e).max())
                 e = e_new
             psi_e, kap_e, dkap_e = S.torque_stiffness(e)
-            c = c_D * math.sqrt(float(kap.max())) / float(kap.min())
             newton_left = sigma * step * step
-            if c < 1.0 and c * step / (1.0 - c) + newton_left <= err_tol:
-                break       # the bound alone certifies the error
-            if step <= tol:
+            if it == 1 and step + newton_left <= err_tol:
+                break       # no contraction observed yet: c <= 1/2 taken, the error is then <= the step
+            c = c_D * math.sqrt(float(kap.max())) / float(kap.min())
+            if step <= tol and it > 1:
                 c = min(c, step / last)
-                if c < 1.0 and c * step / (1.0 - c) + newton_left <= err_tol:
-                    break
+            if c < 1.0 and c * step / (1.0 - c) + newton_left <= err_tol:
+                break
             last = step
         else:
             e = self._eta_newton(L, Li, e, rhs, qtd, step)
             psi_e, kap_e, dkap_e = S.torque_stiffness(e)
             W, r, _ = modal_factors(L, Lis, kap_e)
             return e, psi_e, kap_e, dkap_e, (W * r) @ W.T, it
-        # D at kappa(e): from the last iteration's factors (at kappa) and the first-order change
-        # (modal_damping_change) where that step changed no kappa by more than 1e-8 relative
+        # D at kappa(e) from the last iteration's factors (at kappa): as they are where its step
+        # changed no kappa by more than 1e-12 relative (D by at most half that: a torque change
+        # below 1e-10 Nm even after the impact), with the first-order change (modal_damping_change)
+        # where it changed none by more than 1e-8, else anew
         D = (W * r) @ W.T
-        if step * S.max_relative_stiffness_slope <= 1e-8:
+        if sigma * step <= 1e-12:
+            pass
+        elif sigma * step <= 1e-8:
             D = D + modal_damping_change(W, r, V, Lis, kap_e - kap)
         else:
             W, r, _ = modal_factors(L, Lis, kap_e)
