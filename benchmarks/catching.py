@@ -11,7 +11,12 @@
    (calibration throw + P1-P4).
 5. Online catching (``diagrams.catching.online``): one trial with camera, estimator and in-flight
    re-planning against one on the offline plan (same human-like throw; target <= 2x), and the
-   solve times of the re-plans used (target <= 50 ms).
+   solve times of the re-plans used (target <= 50 ms); the real-time factor of that trial's
+   diagram, of its bare plant (the same plant and C++ PD loops on the offline trajectories, no
+   Python systems: the throw-and-catch diagram on the nominal plan) and of its skeleton
+   (``benchmarks/skeletons.py``: camera, estimator and planner replaced by systems with the same
+   ports, state, rates and feedthrough whose callbacks do nothing; the plant, scene graph, PD
+   primitives, thrower source and loggers as they are), at the trial's step count.
 
 Each timing is the median of ``--repeat`` runs. Run: ``python benchmarks/catching.py [--quick]``.
 """
@@ -68,15 +73,21 @@ def main():
     t_plan = time.perf_counter() - t0
     tc = run_throw_and_catch(plan=tc_plan)
 
-    from diagrams.catching.online import ThrowSpread, nominal_plan, run_online_catch
+    from skeletons import captured_run
 
-    nominal_plan()   # cached per process, as in the Monte Carlo workers
+    import diagrams.catching.online as O
+
+    nominal = O.nominal_plan()   # cached per process, as in the Monte Carlo workers
     online = {}
     for replan in (False, True):
         t0 = time.perf_counter()
-        r = run_online_catch(throw=ThrowSpread(), replan=replan, seed=1)
-        online[replan] = (time.perf_counter() - t0, r)
+        cap = captured_run(O, O.run_online_catch, throw=O.ThrowSpread(), replan=replan, seed=1, intercept="_build")
+        online[replan] = (time.perf_counter() - t0, cap["result"])
     used = [p["solve_time"] for p in online[True][1].plans if p["success"]]
+    span = nominal.t_end - nominal.t_start
+    rtf_online, steps_online = span / online[True][1].wall_time, cap["sim"].get_num_steps_taken()
+    rtf_online_bare = run_throw_and_catch(plan=nominal).real_time_factor
+    rtf_online_sk, steps_sk = online_skeleton_rtf(cap, span, steps_online)
 
     print(f"machine: {platform.machine()}, Python {platform.python_version()}, one process")
     print("| benchmark | figure | target |")
@@ -95,6 +106,35 @@ def main():
           f"({online[True][0] / online[False][0]:.2f}x) | <= 2x |")
     print(f"| warm re-plans used in that trial (P3 + closed-form P2/P4) | "
           f"{', '.join(f'{1e3 * t:.0f}' for t in used)} ms | <= 50 ms |")
+    print(f"| online catching diagram in that trial ({span:.2f} s simulated, {steps_online} steps) | "
+          f"{rtf_online:.2f}x real time | - |")
+    print(f"| its bare plant (same plant and C++ PD loops on the offline trajectories, no Python systems) | "
+          f"{rtf_online_bare:.2f}x real time | - |")
+    print(f"| its skeleton (camera, estimator, planner: same ports, state, rates, callbacks that do nothing), at "
+          f"the trial's {steps_online} steps | {rtf_online_sk:.2f}x real time ({steps_sk} steps of its own) | "
+          "ceiling of the design |")
+
+
+def online_skeleton_rtf(cap: dict, span: float, project_steps: int):
+    """The real-time factor of the online trial's skeleton at the trial's step count, and its own
+    steps. ``cap``: ``captured_run`` of ``run_online_catch`` through ``_build``."""
+    from pydrake.systems.analysis import Simulator
+    from skeletons import ceiling_rtf, cloned_primitives, run, skeleton_of
+
+    from diagrams.catching.throw_and_catch import add_catch_plant, set_start_state
+
+    (u_T, _, _, contact, wall_height, _, rest), _ = cap["args"]
+    handles = {}
+
+    def cpp(b):   # the plant and scene graph as _build makes them, and copies of its primitives
+        plant, scene_graph, h = add_catch_plant(b, u_T, contact, wall_height)
+        handles["h"] = h
+        return {plant.get_name(): plant, scene_graph.get_name(): scene_graph, **cloned_primitives(cap["diagram"], b)}
+
+    d, _ = skeleton_of(cap["diagram"], cap["sim"].get_context(), cpp)
+    _, steps, per_step = run(d, Simulator, span,
+                             prepare=lambda sim: set_start_state(handles["h"], sim.get_mutable_context(), rest, contact))
+    return ceiling_rtf(span, project_steps, per_step), steps
 
 
 if __name__ == "__main__":

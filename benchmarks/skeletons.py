@@ -237,8 +237,9 @@ class GenericSkeleton(LeafSystem):
 def skeleton_of(diagram, root_context, cpp_systems, log_period: float = 1e-3):
     """The skeleton of a built flat ``diagram``: every Python LeafSystem replaced by its
     ``GenericSkeleton``, the C++ systems by those ``cpp_systems(builder)`` adds anew (a dict
-    name -> system, built the same way so their ports match by index; connections among them are
-    theirs), loggers re-added with ``log_period``, every connection of ``diagram`` repeated."""
+    name -> system, built the same way so their ports match by index; the connections they make
+    among themselves, e.g. plant and scene graph, are theirs), loggers re-added with
+    ``log_period``, every other connection of ``diagram`` repeated."""
     from pydrake.systems.primitives import VectorLogSink
 
     b = DiagramBuilder()
@@ -252,27 +253,46 @@ def skeleton_of(diagram, root_context, cpp_systems, log_period: float = 1e-3):
     for (in_sys, in_idx), (out_sys, out_idx) in diagram.connection_map().items():
         if isinstance(in_sys, VectorLogSink):
             LogVectorOutput(new[out_sys].get_output_port(int(out_idx)), b, log_period)
-        elif not (in_sys.get_name() in cpp and out_sys.get_name() in cpp):
+        elif not b.IsConnectedOrExported(new[in_sys].get_input_port(int(in_idx))):
             b.Connect(new[out_sys].get_output_port(int(out_idx)), new[in_sys].get_input_port(int(in_idx)))
     return b.Build(), cpp
 
 
-def captured_run(module, runner, *args, **kwargs) -> dict:
-    """Run ``runner(*args, **kwargs)`` (a project runner that builds its simulator through
-    ``module.make_simulator``) and return {"diagram", "sim", "result"} of that run."""
+def cloned_primitives(diagram, builder) -> dict:
+    """Copies (``System.Clone``) of the Drake primitives of ``diagram`` (Gain, Adder, MatrixGain,
+    ZeroOrderHold, TrajectorySource, ...; not the loggers) added to ``builder`` under their names:
+    a part of ``skeleton_of``'s ``cpp_systems``."""
+    from pydrake.systems.primitives import VectorLogSink
+
     out = {}
-    orig = module.make_simulator
+    for s in diagram.GetSystems():
+        if type(s).__module__ == "pydrake.systems.primitives" and not isinstance(s, VectorLogSink):
+            c = s.Clone()
+            c.set_name(s.get_name())
+            out[s.get_name()] = builder.AddSystem(c)
+    return out
 
-    def grab(diagram, **kw):
-        sim = orig(diagram, **kw)
-        out["sim"], out["diagram"] = sim, diagram
-        return sim
 
-    module.make_simulator = grab
+def captured_run(module, runner, *args, intercept: str = "make_simulator", **kwargs) -> dict:
+    """Run ``runner(*args, **kwargs)`` (a project runner that builds its simulator through
+    ``module.<intercept>``: ``make_simulator``, or a builder that returns the simulator first, such
+    as the catching diagrams' ``_build`` -> (simulator, handles)) and return {"diagram", "sim",
+    "result", "built", "args"} of that run ("built": what the intercepted function returned,
+    "args": its (positional, keyword) arguments)."""
+    out = {}
+    orig = getattr(module, intercept)
+
+    def grab(*a, **kw):
+        built = orig(*a, **kw)
+        sim = built[0] if isinstance(built, tuple) else built
+        out.update(sim=sim, diagram=sim.get_system(), built=built, args=(a, kw))
+        return built
+
+    setattr(module, intercept, grab)
     try:
         out["result"] = runner(*args, **kwargs)
     finally:
-        module.make_simulator = orig
+        setattr(module, intercept, orig)
     return out
 
 

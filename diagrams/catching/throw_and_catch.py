@@ -339,12 +339,11 @@ class _Handles:
                 self.plant.EvalBodySpatialVelocityInWorld(ctx, self.ball).translational())
 
 
-def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start, rest, log_period=None):
-    """The throw-and-catch diagram. ``thrower_desired``/``catcher_desired``: a trajectory of the
-    desired [q; qdot] in simulation time, or a function ``(builder, plant, ball_body) -> port`` that
-    adds the system producing it (the online catcher)."""
-    b = DiagramBuilder()
-    plant, _ = _make_plant(b, contact)
+def add_catch_plant(b, u_T, contact, wall_height):
+    """The diagram's plant (and scene graph) in builder ``b``: both robots, the thrower at u_T
+    facing the catcher, their boxes' collision geometry, the ball; finalized. Returns
+    (plant, scene_graph, handles)."""
+    plant, scene_graph = _make_plant(b, contact)
     catcher = add_catching_robot(plant, "catcher", RigidTransform())
     thrower = add_catching_robot(plant, "thrower", RigidTransform(RotationMatrix.MakeZRotation(np.pi), [u_T, 0.0, 0.0]))
     add_box_collision(plant, plant.GetBodyByName("box", catcher), contact, wall_height=wall_height)
@@ -352,7 +351,16 @@ def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start,
                       q3_max=THROWER_POCKET[0])
     ball = add_ball(plant, contact)
     plant.Finalize()
-    h = _Handles(plant, ball, catcher, thrower)
+    return plant, scene_graph, _Handles(plant, ball, catcher, thrower)
+
+
+def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start, rest, log_period=None):
+    """The throw-and-catch diagram. ``thrower_desired``/``catcher_desired``: a trajectory of the
+    desired [q; qdot] in simulation time, or a function ``(builder, plant, ball_body) -> port`` that
+    adds the system producing it (the online catcher)."""
+    b = DiagramBuilder()
+    plant, _, h = add_catch_plant(b, u_T, contact, wall_height)
+    catcher, thrower, ball = h.catcher, h.thrower, h.ball
     K = np.hstack([K_P * np.eye(2), K_D * np.eye(2)])
     for name, inst, desired in (("catcher", catcher, catcher_desired), ("thrower", thrower, thrower_desired)):
         if callable(desired):
@@ -378,14 +386,19 @@ def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start,
                                             log_period)
     diagram = b.Build()
     sim = Simulator(diagram)
-    root = sim.get_mutable_context()
-    ctx = plant.GetMyMutableContextFromRoot(root)
-    for inst in (catcher, thrower):
-        plant.SetPositions(ctx, inst, rest)
-    X_WBox = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("box", thrower))
-    plant.SetFreeBodyPose(ctx, ball, RigidTransform(X_WBox @ np.array([1e-4, 0.0, contact.radius])))
+    set_start_state(h, sim.get_mutable_context(), rest, contact)
     sim.Initialize()
     return sim, h
+
+
+def set_start_state(h: _Handles, root_context, rest, contact: BallContact):
+    """Both robots at ``rest``, the ball resting in the thrower's box."""
+    plant = h.plant
+    ctx = plant.GetMyMutableContextFromRoot(root_context)
+    for inst in (h.catcher, h.thrower):
+        plant.SetPositions(ctx, inst, rest)
+    X_WBox = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("box", h.thrower))
+    plant.SetFreeBodyPose(ctx, h.ball, RigidTransform(X_WBox @ np.array([1e-4, 0.0, contact.radius])))
 
 
 # ---- running -------------------------------------------------------------------------------
