@@ -20,10 +20,12 @@ of Fig. 9, u = B (qddot_d + K^-1 nddot) + n - K_D etadot - K_P eta with
 eta = theta - q_d - K^-1 n (``_linear_law``, used to cross-check the general path).
 
 eta is found from (38) by fixed-point iteration over the damping matrix D(q, eta) (with a
-constant D a single step is exact), followed by Newton where the iteration does not contract
-(large tracking velocities on soft stiffening springs, e.g. after a ball impact), psi^-1 by
-monotone Newton; all have bounded iteration counts and raise ``EtaSolverError`` instead of
-returning an unconverged value.
+constant D a single step is exact), each iteration one Newton step of psi (psi^-1 itself for
+large steps), stopped on a bound of the error left (``EspController._solve_eta``), followed by
+Newton on the whole relation where the iteration does not contract (large tracking velocities on
+soft stiffening springs, e.g. after a ball impact), psi^-1 by monotone Newton; all have bounded
+iteration counts and raise ``EtaSolverError`` instead of returning an unconverged value. The
+discrete controller starts each tick from eta + period etadot of the last.
 
 Damping (84)-(87), ``ModalDamping(xi_D=0.5, xi_KD=0.7)``: with M = L L^T and the generalised
 eigen-decomposition of kappa(e) with respect to M, D = 2 Q^T D_xi Lambda^(1/2) Q, i.e.
@@ -194,7 +196,8 @@ class EspController(LeafSystem):
             diag(1000, 900, 750, 750, 750) for 5 joints.
         damping: ``ModalDamping`` (default xi_D = 0.5, xi_KD = 0.7) or ``ConstantDamping``.
         period: control period [s]; 0 makes the controller continuous (direct feedthrough).
-        eta_tol, eta_max_iter: fixed-point tolerance [rad] and iteration bound for (38).
+        eta_tol, eta_max_iter: fixed-point tolerance [rad] (the error left in eta is bounded by
+            1e-3 eta_tol, ``_solve_eta``) and iteration bound for (38).
         derivatives: "autodiff" or "stencil", how ``LinkModel`` forms the model's time
             derivatives (both model-based; "stencil" is several times cheaper per tick; README, "Benchmarks").
         external_torque_input: declare an input ``external_torque`` (n) with a measured or
@@ -298,14 +301,20 @@ class EspController(LeafSystem):
         q, qdot, theta, thetadot, des = _checked_inputs(self.n, q, qdot, theta, thetadot, desired)
         qt = q - des[0]
         phi, phid = theta - q, thetadot - qdot
-        psi_phi, kap_phi, dkap_phi = S.torque_stiffness(phi)
+        # psi, kappa, kappa' at phi and at the start e0 = eta - qt of (38) (n = 0: e0 = phi)
+        if eta_guess is None:
+            e0 = phi
+            psi_phi, kap_phi, dkap_phi = psi_0, kap_0, _ = S.torque_stiffness(phi)
+        else:
+            e0 = np.asarray(eta_guess, float) - qt
+            (psi_phi, psi_0), (kap_phi, kap_0), (dkap_phi, _) = S.torque_stiffness(np.array((phi, e0)))
         tau_link = psi_phi if tau_ext is None else psi_phi + np.asarray(tau_ext, float)
         kap_phid = kap_phi * phid
         mt = self.model.trajectory_terms(q, qdot, tau_link, kap_phid, des)
         L, Li, qdd, qddd = mt.L, mt.L_inv, mt.qddot, mt.qdddot
         Qt = np.array((qdot, qdd, qddd)) - des[1:4]     # rows: first, second, third derivative of qtilde
         qtd, qtdd, qtddd = Qt
-        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(qt, phi, qtd, psi_phi - mt.F, L, Li, eta_guess,
+        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(e0, psi_0, kap_0, qtd, psi_phi - mt.F, L, Li,
                                                          float(np.trace(mt.M)))
         eta = qt + e
         inv_kp = 1.0 / kap_phi
@@ -328,12 +337,12 @@ class EspController(LeafSystem):
                         ndot=nd, nddot=ndd, qddot=qdd, qdddot=qddd, iterations=it,
                         extra=dict(thetaddot_eta0=thdd0, psi_e=psi_e))
 
-    def _solve_eta(self, qt, phi, qtd, rhs, L, Li, eta_guess, trace_M):
+    def _solve_eta(self, e, psi_e, kap_e, qtd, rhs, L, Li, trace_M):
         """e = eta - qt from (38), psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd (``rhs`` = psi(theta
         - q) - F0), by a fixed point over D: each iteration takes D at the current e and one
         Newton step of psi(e) = rhs + D qtd, or, for a step above 1e-2 rad, psi^-1 itself
-        (safeguarded, ``SpringSet.inverse``). Start: n = 0 (e = theta - q, eta = theta - q_d) or
-        ``eta_guess``.
+        (safeguarded, ``SpringSet.inverse``), from e with psi(e) and kappa(e) given (the caller's
+        start: n = 0, e = theta - q, i.e. eta = theta - q_d, or its warm start).
 
         Converged when the error left after a step s, c s / (1 - c) + sigma s^2 (sigma = sup
         |kappa'| / kappa; sigma s^2 bounds the Newton remainder with a factor 2 to spare), is
@@ -350,8 +359,6 @@ class EspController(LeafSystem):
         whole relation (``_eta_newton``). Returns (e, psi(e), kappa(e), kappa'(e), D at e,
         iterations)."""
         S = self.springs
-        e = phi.copy() if eta_guess is None else np.asarray(eta_guess, float) - qt
-        psi_e, kap_e, dkap_e = S.torque_stiffness(e)
         if self._D_const is not None:     # constant D: one psi^-1 is exact
             e = S.inverse(rhs + self._D_const @ qtd, guess=e)
             return (e,) + tuple(S.torque_stiffness(e)) + (self._D_const, 1)

@@ -30,14 +30,15 @@ Two methods (``derivatives=``):
   truncation-bound right after an impact), dF/dt and d^2F/dt^2 from the five-point stencils of
   F~(s) = F(q~, v~, a, w) with the centre F(q, v, a, w) plus C(q, qdddot) qdot_d for the
   qdddot s^2/2 term that v~ lacks (F is bilinear in (v, w)). Each offset costs one
-  SetPositionsAndVelocities, one gravity term and three inverse dynamics calls. Several times
-  cheaper than "autodiff" (an AutoDiffXd plant call costs more than ten double ones; README,
+  SetPositionsAndVelocities, one force-element evaluation (gravity, taken up by the inverse
+  dynamics) and three inverse dynamics calls (``_points``). Several times cheaper than "autodiff" (an AutoDiffXd plant call costs more than ten double ones; README,
   "Benchmarks"). The ESP torques of the two routes agree to below 1e-9 Nm along the impact and
   tracking experiments (tests check 1e-8 Nm along a closed-loop trajectory).
 
 ``trajectory_terms`` evaluates everything one controller tick needs with the fewest plant calls
-(one ``terms``, one Cholesky factor of M shared by qddot, qdddot and the caller's damping
-design, the centre of the stencil from the already set positions and their gravity term).
+(M, C v and g once, one Cholesky factor of M shared by qddot, qdddot and the caller's damping
+design, the centre of the stencil at the positions and velocities already set; a resting desired
+trajectory needs no inverse dynamics for F).
 
 Neither differentiates a measured signal: every difference is taken of the model along its own
 predicted trajectory.
