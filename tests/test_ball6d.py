@@ -266,3 +266,90 @@ def test_plate_wrench_recovers_the_ball_and_misses_off_the_disk():
     assert ball.GetOutputPort("contact_flags").Eval(ctx)[1] == 0.0
     with pytest.raises(ValueError, match="plate"):
         Ball6D(plate=FingerParams())
+
+
+def _reference_contact_terms(ball, x, hand_pose, hand_velocity):
+    """The contact laws (6)-(17) written with 3-vector numpy from the contact module's vector
+    functions: an independent route for the scalar per-stage kernel of ``Ball6D``."""
+    from systems.common.poses import pose_from_vector
+    from systems.dribbling.contact import (
+        finger_contact,
+        hunt_crossley_force,
+        lugre_tangential_force,
+        plate_contact,
+    )
+
+    cp, r = ball.contact, ball.params.r_B
+    pos, vel, omega = x[0:3], x[7:10], x[10:13]
+    force, torque, sdot, flags = np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(2)
+    if r - pos[2] > 0.0:
+        fn = float(hunt_crossley_force(np.array(r - pos[2]), np.array(-vel[2]), cp.floor))
+        r_cp = np.array([0.0, 0.0, -r])
+        v_r = vel + np.cross(omega, r_cp)
+        v_r[2] = 0.0
+        f_t, sdot[0] = lugre_tangential_force(x[13], v_r, fn, cp.floor_friction)
+        force += f_t + [0.0, 0.0, fn]
+        torque += np.cross(r_cp, f_t)
+        flags[0] = 1.0
+    else:
+        sdot[0] = -cp.floor_friction.sigma_0 * x[13]
+    p_WE, R_WE = pose_from_vector(hand_pose)
+    p_EB = R_WE.T @ (pos - p_WE)
+    if ball.plate is None:
+        d, r_C, z_F = finger_contact(p_EB, cp.finger, r)
+    else:
+        d, r_C = plate_contact(p_EB, ball.plate, r)
+    wrench, hand_force = np.zeros(6), np.zeros(3)
+    if d > 0.0:
+        n_W = R_WE[:, 0]
+        v_hand = hand_velocity[3:] + np.cross(hand_velocity[:3], R_WE @ r_C)
+        if ball.plate is None:
+            fn = float(finger_stiffness(np.array(z_F), cp.finger)) * d
+        else:
+            fn = float(hunt_crossley_force(np.array(d), np.array(-n_W @ (vel - v_hand)), ball.plate.contact))
+        r_bp = -r * n_W
+        v_r = vel + np.cross(omega, r_bp) - v_hand
+        v_r = v_r - (v_r @ n_W) * n_W
+        f_t, sdot[1] = lugre_tangential_force(x[14], v_r, fn, cp.hand_friction)
+        force += fn * n_W + f_t
+        torque += np.cross(r_bp, f_t)
+        hand_force = -(fn * n_W + f_t)
+        f_E = R_WE.T @ hand_force
+        wrench = np.concatenate([f_E, np.cross(r_C, f_E)])
+        flags[1] = 1.0
+    else:
+        sdot[1] = -cp.hand_friction.sigma_0 * x[14]
+    return dict(force_W=force, torque_W=torque, sdot=sdot, flags=flags, wrench_EE=wrench,
+                hand_force_W=hand_force, contact_point_W=p_WE + R_WE @ r_C, contact_point_EE=r_C)
+
+
+@pytest.mark.parametrize("plate", [None, PlateParams()])
+def test_scalar_contact_kernel_equals_vector_route(plate):
+    """The per-stage scalar kernel against the numpy route built from the contact module's
+    vector laws, over random hand poses, twists and ball states in and out of contact."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    ball = Ball6D(Ball6DParams(), plate=plate)
+    r = ball.params.r_B
+    fp = ball.contact.finger
+    rng = np.random.default_rng(3)
+    kinds = {"floor": 0, "hand": 0, "free": 0}
+    for k in range(300):
+        q = rng.normal(size=4)
+        R = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        p_WE = rng.uniform(-0.5, 0.5, 3) + [0, 0, 0.8]
+        dxp = fp.delta_x if plate is None else plate.delta_x
+        # a ball centre near the hand's contact plane (penetration up to 2 cm) or near the floor
+        c_E = np.array([dxp + r - rng.uniform(-0.01, 0.02), rng.uniform(-0.06, 0.06),
+                        rng.uniform(-0.05, 0.3) if plate is None else rng.uniform(-0.1, 0.1)])
+        pos = p_WE + R @ c_E if k % 3 else np.array([*rng.uniform(-1, 1, 2), r - rng.uniform(-0.005, 0.01)])
+        x = np.concatenate([pos, q / np.linalg.norm(q), rng.normal(size=3), rng.normal(scale=5.0, size=3),
+                            rng.uniform(-1e-3, 1e-3, 2)])
+        twist = rng.normal(size=6)
+        got = ball.contact_terms(x, pose_vector(p_WE, R), twist)
+        ref = _reference_contact_terms(ball, x, pose_vector(p_WE, R), twist)
+        for key, value in ref.items():
+            assert np.allclose(got[key], value, rtol=1e-12, atol=1e-12), (k, key, got[key], value)
+        kinds["hand" if ref["flags"][1] else ("floor" if ref["flags"][0] else "free")] += 1
+    assert min(kinds.values()) > 20, kinds     # every branch was exercised

@@ -12,6 +12,7 @@ hand pose, never the ball state.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -89,13 +90,22 @@ class DribblingArmResult:
         np.savez(path, ball_lost=self.ball_lost, wall_time=self.wall_time, **arrays)
 
 
-def lost_ball_monitor(ball, T, t_first_contact_max=3.0):
-    """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact)."""
-    memory = {"last": None, "lost": False}
+def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD):
+    """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact).
+
+    The hand-contact flag is read at the first step end at or after each multiple of
+    ``check_period`` (1 ms, the log period), not after every integrator step (about 3 per ms):
+    reading it costs one evaluation of the contact laws and the hand kinematics at the step's
+    end state, which the next step does not reuse. A contact lasts about 0.1 s, so none is
+    missed; the monitor never changes the trajectory."""
+    memory = {"last": None, "lost": False, "next": 0.0}
 
     def monitor(root_context):
-        ctx = ball.GetMyContextFromRoot(root_context)
         t = root_context.get_time()
+        if t < memory["next"]:
+            return EventStatus.Succeeded()
+        memory["next"] = (math.floor(t / check_period + 1e-9) + 1.0) * check_period
+        ctx = ball.GetMyContextFromRoot(root_context)
         if ball.GetOutputPort("contact_flags").Eval(ctx)[1] > 0.5:
             memory["last"] = t
         last = memory["last"]
@@ -391,8 +401,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     plant = arm_sys.plant
     hand = plant.GetBodyByName("hand")
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand))
-    b.Connect(plant.get_body_poses_output_port(), kin.GetInputPort("body_poses"))
-    b.Connect(plant.get_body_spatial_velocities_output_port(), kin.GetInputPort("body_spatial_velocities"))
+    b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
     ball_sys = b.AddNamedSystem("ball", Ball6D(ball, contact, hand_body_index=hand.index()))
     b.Connect(kin.GetOutputPort("hand_pose"), ball_sys.GetInputPort("hand_pose"))
     b.Connect(kin.GetOutputPort("hand_spatial_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))

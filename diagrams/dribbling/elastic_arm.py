@@ -425,8 +425,7 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     b.Connect(arm.ports["motor_state"], esp.GetInputPort("motor_state"))
     b.Connect(esp.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand_body, X_BodyEE=X_HAND_EE))
-    b.Connect(plant.get_body_poses_output_port(), kin.GetInputPort("body_poses"))
-    b.Connect(plant.get_body_spatial_velocities_output_port(), kin.GetInputPort("body_spatial_velocities"))
+    b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
     contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=params.finger)
     if params.ball_cor_error:
         contact = dataclasses.replace(contact, floor=_floor_with_cor_error(params.contact.floor, params.ball_cor_error))

@@ -7,6 +7,7 @@ their parameters live in ``systems.dribbling.contact`` and are shared with the o
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -16,17 +17,17 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from systems.common.poses import POSE_SIZE, pose_from_vector
+from systems.common.poses import POSE_SIZE
 from systems.common.validation import require_positive, require_range
 from systems.common.vec3 import cross
 from systems.dribbling.contact import (
     ContactParams,
     PlateParams,
-    finger_contact,
+    finger_penetration,
     finger_stiffness,
     hunt_crossley_force,
-    lugre_tangential_force,
-    plate_contact,
+    lugre_tangential_scale,
+    plate_penetration,
 )
 
 
@@ -151,6 +152,7 @@ class Ball6D(LeafSystem):
         self._m, self._r = params.m_B, params.r_B
         self._I = params.inertia
         self._gvec = np.array([0.0, 0.0, -params.g])
+        self._g, self._inv_m, self._inv_I = params.g, 1.0 / params.m_B, 1.0 / params.inertia
         self.DeclareContinuousState(BALL6D_STATE_SIZE + 2)
         self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
         self._vel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
@@ -159,98 +161,140 @@ class Ball6D(LeafSystem):
         self._terms_cache = self.DeclareCacheEntry(
             "contact_terms", ValueProducer(allocate=AbstractValue.Make(dict()).Clone, calc=self._calc_terms),
             {self.xc_ticket(), self._pose_port.ticket(), self._vel_port.ticket()})
-        self.DeclareVectorOutputPort("ball_state", BALL6D_STATE_SIZE, self._calc_state)
-        self.DeclareVectorOutputPort("contact_wrench_EE", 6, self._calc_wrench)
-        self.DeclareVectorOutputPort("contact_flags", 2, self._calc_flags)
-        self.DeclareVectorOutputPort("ball_cylindrical", 3, self._calc_cyl)
+        self.DeclareVectorOutputPort("ball_state", BALL6D_STATE_SIZE, self._calc_state,
+                                     prerequisites_of_calc={self.xc_ticket()})
+        # the contact outputs depend on what the contact terms depend on (not on time)
+        self.DeclareVectorOutputPort("contact_wrench_EE", 6, self._calc_wrench,
+                                     prerequisites_of_calc={self._terms_cache.ticket()})
+        self.DeclareVectorOutputPort("contact_flags", 2, self._calc_flags,
+                                     prerequisites_of_calc={self._terms_cache.ticket()})
+        self.DeclareVectorOutputPort("ball_cylindrical", 3, self._calc_cyl, prerequisites_of_calc={self.xc_ticket()})
         self._hand_body_index = hand_body_index
         if hand_body_index is not None:
             X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
             self._R_BE, self._p_BE = X_BE.rotation().matrix(), X_BE.translation()
+            self._spatial_force = ExternallyAppliedSpatialForce()
+            self._spatial_force.body_index = hand_body_index
             self.DeclareAbstractOutputPort(
                 "hand_spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                self._calc_spatial_force)
+                self._calc_spatial_force, prerequisites_of_calc={self._terms_cache.ticket()})
 
     # ---- contact evaluation (one place for derivatives and outputs) ---------------------------
     def contact_terms(self, x, hand_pose, hand_velocity) -> dict:
         """Forces of (6)-(17) for ball state ``x`` (15) and hand pose/velocity; see the class doc.
 
         Returns a dict with ``force_W``, ``torque_W`` (on the ball), ``sdot`` (2), ``flags`` (2),
-        ``wrench_EE`` (on the hand), ``hand_force_W`` and ``contact_point_W``.
+        ``wrench_EE`` (on the hand), ``hand_force_W``, ``contact_point_W`` and
+        ``contact_point_EE`` (r_C); the arrays of ``_contact`` (the cached per-stage route).
         """
+        c = self._contact(np.asarray(x, float).tolist(), np.asarray(hand_pose, float).tolist(),
+                          np.asarray(hand_velocity, float).tolist())
+        return dict(force_W=np.array(c[0:3]), torque_W=np.array(c[3:6]), sdot=np.array(c[6:8]),
+                    flags=np.array(c[8:10]), wrench_EE=np.array(c[10:16]), hand_force_W=np.array(c[16:19]),
+                    contact_point_W=np.array(c[19:22]), contact_point_EE=np.array(c[22:25]))
+
+    def _contact(self, x, P, V) -> tuple:
+        """(6)-(17) in scalar arithmetic (it runs at every integrator stage; 3-vector numpy
+        costs several times the arithmetic): ``x`` the 15 state values, ``P`` the 12 pose
+        values (p_WE, R_WE column-major), ``V`` the 6 twist values [w_E, v_E], all Python
+        floats. Returns the 25-tuple (force_W 3, torque_W 3, sdot 2, flags 2, wrench_EE 6,
+        hand_force_W 3, contact_point_W 3, contact_point_EE 3)."""
         cp = self.contact
         r = self._r
-        pos, vel, omega = x[0:3], x[7:10], x[10:13]
-        s_floor, s_hand = x[13], x[14]
-        force = np.zeros(3)
-        torque = np.zeros(3)
-        sdot = np.zeros(2)
-        flags = np.zeros(2)
+        px, py, pz, _, _, _, _, vx, vy, vz, wx, wy, wz, s_floor, s_hand = x
+        fx = fy = fz = tx = ty = tz = 0.0
+        floor_flag = hand_flag = 0.0
         # Floor (6)-(12)
-        delta = r - pos[2]
+        delta = r - pz
         if delta > 0.0:
-            fn = float(hunt_crossley_force(delta, -vel[2], cp.floor))
-            r_cp = np.array([0.0, 0.0, -r])
-            v_r = vel + cross(omega, r_cp)  # material velocity of the contact point, (12)
-            v_r[2] = 0.0
-            f_t, sdot[0] = lugre_tangential_force(s_floor, v_r, fn, cp.floor_friction)
-            force += f_t
-            force[2] += fn
-            torque += cross(r_cp, f_t)
-            flags[0] = 1.0
+            fn = hunt_crossley_force(delta, -vz, cp.floor)
+            # material velocity of the contact point (12): xdot + omega x (0, 0, -r), tangential part
+            vrx, vry = vx - r * wy, vy + r * wx
+            c, sdot_f = lugre_tangential_scale(s_floor, math.sqrt(vrx * vrx + vry * vry), fn, cp.floor_friction)
+            ftx, fty = c * vrx, c * vry
+            fx, fy, fz = ftx, fty, fn
+            tx, ty = r * fty, -r * ftx     # (0, 0, -r) x (ftx, fty, 0)
+            floor_flag = 1.0
         else:
-            sdot[0] = -cp.floor_friction.sigma_0 * s_floor  # slip relaxes out of contact
+            sdot_f = -cp.floor_friction.sigma_0 * s_floor  # slip relaxes out of contact
         # Hand (13)-(17)
-        p_WE, R_WE = pose_from_vector(hand_pose)
-        p_EB = R_WE.T @ (pos - p_WE)
+        ox, oy, oz, r00, r10, r20, r01, r11, r21, r02, r12, r22 = P
+        dx, dy, dz = px - ox, py - oy, pz - oz
+        xe = r00 * dx + r10 * dy + r20 * dz   # p_EB = R_WE^T (x_B - p_WE)
+        ye = r01 * dx + r11 * dy + r21 * dz
+        ze = r02 * dx + r12 * dy + r22 * dz
         if self.plate is None:
-            d, r_C, z_F = finger_contact(p_EB, cp.finger, r)
+            dxp = cp.finger.delta_x
+            d, z_F = finger_penetration(xe, ye, ze, cp.finger, r)
         else:
-            d, r_C = plate_contact(p_EB, self.plate, r)
-        wrench = np.zeros(6)
-        hand_force_W = np.zeros(3)
-        p_C_W = p_WE + R_WE @ r_C
+            dxp = self.plate.delta_x
+            d = plate_penetration(xe, ye, ze, self.plate, r)
+        # contact point r_C = (delta_x, y_E, z_E) on the plane, in {W} relative to p_WE: R r_C
+        qx = r00 * dxp + r01 * ye + r02 * ze
+        qy = r10 * dxp + r11 * ye + r12 * ze
+        qz = r20 * dxp + r21 * ye + r22 * ze
+        wrench = (0.0,) * 6
+        hfx = hfy = hfz = 0.0
         if d > 0.0:
-            n_W = R_WE[:, 0]
-            w_E, v_E = hand_velocity[:3], hand_velocity[3:]
-            v_hand_pt = v_E + cross(w_E, p_C_W - p_WE)
+            nx, ny, nz = r00, r10, r20     # palm normal x_EE in {W}
+            awx, awy, awz, avx, avy, avz = V
+            # hand material velocity at the contact point: v_E + w_E x (R r_C)
+            hx = avx + awy * qz - awz * qy
+            hy = avy + awz * qx - awx * qz
+            hz = avz + awx * qy - awy * qx
             if self.plate is None:
-                fn = float(finger_stiffness(z_F, cp.finger)) * d  # (14), (17)
-            else:  # Hunt-Crossley (7) on the rigid plate, ddot = -n . (v_B - v_hand(r_C))
-                fn = float(hunt_crossley_force(d, -float(n_W @ (vel - v_hand_pt)), self.plate.contact))
-            r_bp = -r * n_W
-            v_ball_pt = vel + cross(omega, r_bp)
-            v_r = v_ball_pt - v_hand_pt
-            v_r = v_r - (v_r @ n_W) * n_W
-            f_t, sdot[1] = lugre_tangential_force(s_hand, v_r, fn, cp.hand_friction)
-            f_ball = fn * n_W + f_t
-            force += f_ball
-            torque += cross(r_bp, f_t)
-            hand_force_W = -f_ball
-            f_E = R_WE.T @ hand_force_W
-            wrench = np.concatenate([f_E, cross(r_C, f_E)])
-            flags[1] = 1.0
+                fn = finger_stiffness(z_F, cp.finger) * d   # (14), (17)
+            else:   # Hunt-Crossley (7) on the rigid plate, ddot = -n . (v_B - v_hand(r_C))
+                fn = hunt_crossley_force(d, -(nx * (vx - hx) + ny * (vy - hy) + nz * (vz - hz)), self.plate.contact)
+            # ball material velocity at its surface point r_bp = -r n: xdot + omega x r_bp
+            bx = vx - r * (wy * nz - wz * ny)
+            by = vy - r * (wz * nx - wx * nz)
+            bz = vz - r * (wx * ny - wy * nx)
+            ux, uy, uz = bx - hx, by - hy, bz - hz
+            un = ux * nx + uy * ny + uz * nz
+            ux, uy, uz = ux - un * nx, uy - un * ny, uz - un * nz     # tangential relative velocity
+            c, sdot_h = lugre_tangential_scale(s_hand, math.sqrt(ux * ux + uy * uy + uz * uz), fn, cp.hand_friction)
+            ftx, fty, ftz = c * ux, c * uy, c * uz
+            bfx, bfy, bfz = fn * nx + ftx, fn * ny + fty, fn * nz + ftz
+            fx, fy, fz = fx + bfx, fy + bfy, fz + bfz
+            # torque of the friction at r_bp = -r n: -r n x f_t
+            tx -= r * (ny * ftz - nz * fty)
+            ty -= r * (nz * ftx - nx * ftz)
+            tz -= r * (nx * fty - ny * ftx)
+            hfx, hfy, hfz = -bfx, -bfy, -bfz
+            ex = r00 * hfx + r10 * hfy + r20 * hfz   # R_WE^T f
+            ey = r01 * hfx + r11 * hfy + r21 * hfz
+            ez = r02 * hfx + r12 * hfy + r22 * hfz
+            wrench = (ex, ey, ez, ye * ez - ze * ey, ze * ex - dxp * ez, dxp * ey - ye * ex)   # [f; r_C x f]
+            hand_flag = 1.0
         else:
-            sdot[1] = -cp.hand_friction.sigma_0 * s_hand
-        return dict(force_W=force, torque_W=torque, sdot=sdot, flags=flags, wrench_EE=wrench,
-                    hand_force_W=hand_force_W, contact_point_W=p_C_W)
+            sdot_h = -cp.hand_friction.sigma_0 * s_hand
+        return (fx, fy, fz, tx, ty, tz, sdot_f, sdot_h, floor_flag, hand_flag) + wrench + (
+            hfx, hfy, hfz, ox + qx, oy + qy, oz + qz, dxp, ye, ze)
 
     def _calc_terms(self, context, value):
-        value.set_value(self.contact_terms(context.get_continuous_state_vector().CopyToVector(),
-                                           self._pose_port.Eval(context), self._vel_port.Eval(context)))
+        value.set_value(self._contact(context.get_continuous_state_vector().CopyToVector().tolist(),
+                                      self._pose_port.Eval(context).tolist(), self._vel_port.Eval(context).tolist()))
 
-    def _terms(self, context) -> dict:
-        """``contact_terms`` of the context's state and inputs (cached)."""
+    def _terms(self, context) -> tuple:
+        """``_contact`` of the context's state and inputs (cached)."""
         return self._terms_cache.Eval(context)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        x = context.get_continuous_state_vector().CopyToVector()
-        t = self._terms(context)
-        xi, vel, omega = x[3:7], x[7:10], x[10:13]
-        xi_dot = quaternion_rate(xi, omega) + self.QUAT_STABILISATION * (1.0 - float(xi @ xi)) * xi
-        acc = t["force_W"] / self._m + self._gvec  # (4)
-        alpha = t["torque_W"] / self._I  # (4), I_B = I 1 (sphere: no gyroscopic term)
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([vel, xi_dot, acc, alpha, t["sdot"]]))
+        x = context.get_continuous_state_vector().CopyToVector().tolist()
+        c = self._terms_cache.Eval(context)
+        qw, qx, qy, qz = x[3:7]
+        vx, vy, vz, wx, wy, wz = x[7:13]
+        k = self.QUAT_STABILISATION * (1.0 - (qw * qw + qx * qx + qy * qy + qz * qz))
+        # quaternion_rate (4): 1/2 [0, omega] (x) xi, plus the stabilising term
+        xi_dot = (-0.5 * (wx * qx + wy * qy + wz * qz) + k * qw,
+                  0.5 * (qw * wx + wy * qz - wz * qy) + k * qx,
+                  0.5 * (qw * wy + wz * qx - wx * qz) + k * qy,
+                  0.5 * (qw * wz + wx * qy - wy * qx) + k * qz)
+        im, iI = self._inv_m, self._inv_I
+        derivatives.get_mutable_vector().SetFromVector(np.array(
+            (vx, vy, vz) + xi_dot + (c[0] * im, c[1] * im, c[2] * im - self._g,   # (4)
+                                     c[3] * iI, c[4] * iI, c[5] * iI, c[6], c[7])))  # I_B = I 1: no gyroscopic term
 
     # ---- outputs ---------------------------------------------------------------------------
     def _calc_state(self, context, output):
@@ -259,23 +303,20 @@ class Ball6D(LeafSystem):
         output.SetFromVector(x)
 
     def _calc_wrench(self, context, output):
-        output.SetFromVector(self._terms(context)["wrench_EE"])
+        output.SetFromVector(np.array(self._terms_cache.Eval(context)[10:16]))
 
     def _calc_flags(self, context, output):
-        output.SetFromVector(self._terms(context)["flags"])
+        output.SetFromVector(np.array(self._terms_cache.Eval(context)[8:10]))
 
     def _calc_cyl(self, context, output):
         output.SetFromVector(cylindrical_coordinates(context.get_continuous_state_vector().CopyToVector()[:3]))
 
     def _calc_spatial_force(self, context, output):
-        t = self._terms(context)
-        p_WE, R_WE = pose_from_vector(self._pose_port.Eval(context))
-        f = ExternallyAppliedSpatialForce()
-        f.body_index = self._hand_body_index
-        # contact point in the body frame: X_BE * r_C, r_C = R_WE^T (p_C - p_WE)
-        r_C_E = R_WE.T @ (t["contact_point_W"] - p_WE)
-        f.p_BoBq_B = self._R_BE @ r_C_E + self._p_BE
-        f.F_Bq_W = SpatialForce(_ZERO3, t["hand_force_W"])
+        c = self._terms_cache.Eval(context)
+        f = self._spatial_force
+        # contact point in the body frame: X_BE * r_C
+        f.p_BoBq_B = self._R_BE @ np.array(c[22:25]) + self._p_BE
+        f.F_Bq_W = SpatialForce(_ZERO3, np.array(c[16:19]))
         output.set_value([f])
 
     # ---- convenience -----------------------------------------------------------------------

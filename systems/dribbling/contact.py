@@ -219,7 +219,15 @@ class ContactParams:
 
 # ---- laws ---------------------------------------------------------------------------------
 def hunt_crossley_force(delta, delta_dot, p: HuntCrossleyParams = HuntCrossleyParams()):
-    """Normal force magnitude (7), dissipative sign: K delta + D delta deltadot, >= 0, 0 for delta <= 0."""
+    """Normal force magnitude (7), dissipative sign: K delta + D delta deltadot, >= 0, 0 for delta <= 0.
+
+    Vectorised over arrays; two Python floats take a scalar path (the per-integrator-stage
+    route of ``Ball6D``) and return a float."""
+    if type(delta) is float and type(delta_dot) is float:
+        if delta <= 0.0:
+            return 0.0
+        f = p.K * delta + p.D * delta * delta_dot
+        return f if f > 0.0 else 0.0
     delta = np.asarray(delta, float)
     f = p.K * delta + p.D * delta * np.asarray(delta_dot, float)
     return np.where(delta > 0.0, np.maximum(f, 0.0), 0.0)
@@ -249,22 +257,34 @@ def lugre_steady_state(speed, p: LuGreParams = LuGreParams()):
     return g / p.sigma_0, g + p.sigma_2 * np.abs(np.asarray(speed, float))
 
 
-def lugre_tangential_force(s, v_r, normal_force, p: LuGreParams = LuGreParams()):
-    """Tangential force vector (9) opposite to ``v_r`` and the slip rate (8): ``(F_t, sdot)``.
-
-    The direction is ``v_r / max(|v_r|, v_reg)`` (regularised, see the module docstring).
-    """
-    v_r = np.asarray(v_r, float)
-    speed = math.sqrt(float(v_r @ v_r))
+def lugre_tangential_scale(s: float, speed: float, normal_force: float, p: LuGreParams = LuGreParams()):
+    """The scalar core of (8)-(10) for a slip ``s`` and relative speed |v_r| = ``speed``:
+    ``(c, sdot)`` with the tangential force F_t = c v_r (c <= 0 while the force magnitude (9)
+    is positive; the direction regularised as v_r / max(|v_r|, v_reg)) and the slip rate (8)."""
     g = p.mu_c + (p.mu_s - p.mu_c) * math.exp(-(speed / p.v_s) ** p.alpha)
     sdot = speed - p.sigma_0 * speed * s / g
     mag = (p.sigma_0 * s + p.sigma_1 * sdot + p.sigma_2 * speed) * abs(normal_force)
-    return -mag * v_r / max(speed, p.v_reg), sdot
+    return -mag / (speed if speed > p.v_reg else p.v_reg), sdot
+
+
+def lugre_tangential_force(s, v_r, normal_force, p: LuGreParams = LuGreParams()):
+    """Tangential force vector (9) opposite to ``v_r`` and the slip rate (8): ``(F_t, sdot)``.
+
+    The direction is ``v_r / max(|v_r|, v_reg)`` (regularised, see the module docstring);
+    ``lugre_tangential_scale`` is the scalar core.
+    """
+    v_r = np.asarray(v_r, float)
+    c, sdot = lugre_tangential_scale(float(s), math.sqrt(float(v_r @ v_r)), float(normal_force), p)
+    return c * v_r, sdot
 
 
 def finger_stiffness(z_F, p: FingerParams = FingerParams()):
-    """K(z_F) = 3 E I_y / z_F^3 (17, integrated from (15)-(16)); z_F clipped to [z_F_min, L]."""
-    z = np.clip(np.asarray(z_F, float), p.z_F_min, p.length)
+    """K(z_F) = 3 E I_y / z_F^3 (17, integrated from (15)-(16)); z_F clipped to [z_F_min, L].
+    Vectorised; a Python float takes a scalar path and returns a float."""
+    if type(z_F) is float:
+        z = p.z_F_min if z_F < p.z_F_min else (p.length if z_F > p.length else z_F)
+    else:
+        z = np.clip(np.asarray(z_F, float), p.z_F_min, p.length)
     return 3.0 * p.E * p.I_y / z ** 3
 
 
@@ -287,6 +307,15 @@ def beam_deflection_numeric(F: float, z_F: float, p: FingerParams = FingerParams
     return float(w[-1])
 
 
+def finger_penetration(x: float, y: float, z: float, p: FingerParams, r_B: float):
+    """The scalar core of ``finger_contact`` for a ball centre (x, y, z) in {EE}: ``(d, z_F)``."""
+    z_F = z - p.delta_z
+    d = p.delta_x + r_B - x
+    if d <= 0.0 or not (0.0 <= z_F <= p.length and abs(y) <= 0.5 * p.width and x > p.delta_x - r_B):
+        d = 0.0
+    return d, z_F
+
+
 def finger_contact(ball_center_EE, p: FingerParams, r_B: float):
     """Geometry of the hand contact (13) for a ball centre in {EE}.
 
@@ -294,24 +323,25 @@ def finger_contact(ball_center_EE, p: FingerParams, r_B: float):
     ball is off the finger plane), the contact point r_C = (delta_x, y_B, z_B) on the plane
     (in {EE}) and the lever arm z_F = z_B - delta_z from the clamp.
     """
-    x, y, z = ball_center_EE
-    d = p.delta_x + r_B - x
-    z_F = z - p.delta_z
-    on_plane = (0.0 <= z_F <= p.length) and (abs(y) <= 0.5 * p.width) and (x > p.delta_x - r_B)
-    if d <= 0.0 or not on_plane:
-        d = 0.0
+    x, y, z = (float(v) for v in ball_center_EE)
+    d, z_F = finger_penetration(x, y, z, p, r_B)
     return d, np.array([p.delta_x, y, z]), z_F
+
+
+def plate_penetration(x: float, y: float, z: float, p: PlateParams, r_B: float) -> float:
+    """The scalar core of ``plate_contact`` for a ball centre (x, y, z) in {EE}: d."""
+    d = p.delta_x + r_B - x
+    if d <= 0.0 or y * y + z * z > p.radius * p.radius or x <= p.delta_x - r_B:
+        d = 0.0
+    return d
 
 
 def plate_contact(ball_center_EE, p: PlateParams, r_B: float):
     """Geometry of the plate contact for a ball centre in {EE}: ``(d, r_C)`` with the
     penetration d = delta_x + r_B - x_B (> 0 in contact; 0 off the disk or behind it) and the
     contact point r_C = (delta_x, y_B, z_B) on the plate (in {EE})."""
-    x, y, z = ball_center_EE
-    d = p.delta_x + r_B - x
-    if d <= 0.0 or y * y + z * z > p.radius * p.radius or x <= p.delta_x - r_B:
-        d = 0.0
-    return d, np.array([p.delta_x, y, z])
+    x, y, z = (float(v) for v in ball_center_EE)
+    return plate_penetration(x, y, z, p, r_B), np.array([p.delta_x, y, z])
 
 
 def plate_ball_position_from_wrench(wrench_EE, p: PlateParams, r_B: float):

@@ -3,15 +3,22 @@
 The ball contact (``Ball6D``) and the ball observer (``BallObserver3D``) read the link-side
 (measured) kinematics of the hand body: its pose as the 12-vector of ``systems.common.poses``
 and its spatial velocity in Drake's order [w; v].
+
+Speed: the contact force is evaluated at every integrator stage, so these outputs are too. They
+are computed from the plant's state vector in a private plant context (one
+``SetPositionsAndVelocities`` and two kinematics evaluations, about 6 us) instead of from the
+plant's ``body_poses`` / ``body_spatial_velocities`` ports, whose lists of every body cost about
+4 us each to hand to Python; both outputs come from one cache entry that depends on the state
+alone (a time step with an unchanged state reuses it).
 """
 from __future__ import annotations
 
+import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialVelocity
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from systems.common.poses import POSE_SIZE, pose_vector
+from systems.common.poses import POSE_SIZE
 
 
 class HandKinematics(LeafSystem):
@@ -21,37 +28,45 @@ class HandKinematics(LeafSystem):
 
         name: HandKinematics
         input_ports:
-        - body_poses
-        - body_spatial_velocities
+        - plant_state
         output_ports:
         - hand_pose
         - hand_spatial_velocity
 
-    Inputs: the plant's ``body_poses`` and ``body_spatial_velocities`` output ports (abstract).
-    Outputs: ``hand_pose`` (12): p_WE, R_WE column-major; ``hand_spatial_velocity`` (6):
-    [omega_WE, v_WE] of the {EE} origin in {W}. {EE} is the body frame, or the frame at
+    Input: ``plant_state`` (the plant's ``get_state_output_port()``, [q; v] of every model
+    instance). Outputs: ``hand_pose`` (12): p_WE, R_WE column-major; ``hand_spatial_velocity``
+    (6): [omega_WE, v_WE] of the {EE} origin in {W}. {EE} is the body frame, or the frame at
     ``X_BodyEE`` (a ``RigidTransform`` in the body frame): X_WE = X_WB X_BE and
     v_E = v_B + omega x R_WB p_BE.
     """
 
     def __init__(self, plant, body, X_BodyEE=None):
         super().__init__()
-        self._idx = int(body.index())
+        self._plant = plant
+        self._body = body
+        self._ctx = plant.CreateDefaultContext()
         self._X_BE = None if X_BodyEE is None else RigidTransform(X_BodyEE)
-        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self._vels = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
-        self.DeclareVectorOutputPort("hand_pose", POSE_SIZE, self._calc_pose)
-        self.DeclareVectorOutputPort("hand_spatial_velocity", 6, self._calc_vel)
+        self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
+        self._cache = self.DeclareCacheEntry(
+            "hand_kinematics", ValueProducer(allocate=AbstractValue.Make((np.zeros(POSE_SIZE), np.zeros(6))).Clone,
+                                             calc=self._calc_kinematics), {self._state.ticket()})
+        deps = {self._cache.ticket()}
+        self.DeclareVectorOutputPort("hand_pose", POSE_SIZE,
+                                     lambda c, o: o.SetFromVector(self._cache.Eval(c)[0]), prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("hand_spatial_velocity", 6,
+                                     lambda c, o: o.SetFromVector(self._cache.Eval(c)[1]), prerequisites_of_calc=deps)
 
-    def _calc_pose(self, context, output):
-        X = self._poses.Eval(context)[self._idx]
+    def kinematics(self, plant_state) -> tuple:
+        """(hand pose 12-vector, [w; v] 6-vector) at the plant state [q; v]."""
+        plant, ctx = self._plant, self._ctx
+        plant.SetPositionsAndVelocities(ctx, plant_state)
+        X = plant.EvalBodyPoseInWorld(ctx, self._body)
+        V = plant.EvalBodySpatialVelocityInWorld(ctx, self._body)
         if self._X_BE is not None:
+            V = V.Shift(X.rotation().multiply(self._X_BE.translation()))
             X = X.multiply(self._X_BE)
-        output.SetFromVector(pose_vector(X.translation(), X.rotation().matrix()))
+        m = X.GetAsMatrix34().ravel(order="F")     # [R[:, 0], R[:, 1], R[:, 2], p]
+        return np.concatenate((m[9:], m[:9])), V.get_coeffs().copy()
 
-    def _calc_vel(self, context, output):
-        V = self._vels.Eval(context)[self._idx]
-        if self._X_BE is not None:
-            R_WB = self._poses.Eval(context)[self._idx].rotation()
-            V = V.Shift(R_WB.multiply(self._X_BE.translation()))
-        output.SetFromVector(V.get_coeffs())
+    def _calc_kinematics(self, context, value):
+        value.set_value(self.kinematics(self._state.Eval(context)))
