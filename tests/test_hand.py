@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from systems.dribbling.hand import HandParams, HandTrajectory, hand_state, periodic_hand_state
+from systems.dribbling.hand import HandParams, HandReference, HandTrajectory, hand_state, periodic_hand_state
 
 
 def test_paper_form_23():
@@ -61,6 +61,15 @@ def test_leaf_system_matches_function():
     for t in np.linspace(0, 1.5, 37):
         ctx.SetTime(t)
         np.testing.assert_allclose(port.Eval(ctx), np.array(hand_state(hp, t)).ravel(), atol=1e-12)
+
+
+@pytest.mark.parametrize("ramp", [0.0, 0.3])
+def test_scalar_reference_equals_vectorised_hand_state(ramp):
+    hp = HandParams(A=0.17, z0=0.6, T=0.52, p=0.8, t0=-0.1, ramp_duration=ramp, z_start=0.5 if ramp else None)
+    ref = HandReference(hp)
+    t = np.concatenate([[-0.2, 0.0, ramp, hp.t0 + hp.p * hp.T, hp.t0 + hp.T], np.linspace(-0.1, 2.0, 401)])
+    got = np.array([ref(float(tk)) for tk in t])
+    np.testing.assert_allclose(got, np.array(hand_state(hp, t)).T, rtol=1e-13, atol=1e-11)
 
 
 @pytest.mark.parametrize("field,value", [

@@ -138,3 +138,28 @@ def test_bad_constructor_args():
         CartesianImpedanceController(lwr_arm_params(), 1.0)
     with pytest.raises(ValueError, match="ee_body"):
         CartesianImpedanceController(lwr_arm_params(), ee_body="nope")
+
+
+def test_pseudo_inverse_equals_svd_pinv(ctrl):
+    """J^T (J J^T)^+ from the 6 x 6 eigen-decomposition against numpy's SVD pinv (rcond 1e-6),
+    at regular poses and at the stretched singular pose (rank 5), where the cut matters."""
+    from systems.control.impedance import quaternion_vector_part
+
+    for q in (Q3, Q4, np.zeros(N)):
+        J = ctrl.jacobian(q)
+        ref = np.linalg.pinv(J, rcond=1e-6)
+        np.testing.assert_allclose(ctrl.pseudo_inverse(J), ref, atol=1e-9 * np.abs(ref).max())
+    assert np.linalg.matrix_rank(ctrl.jacobian(np.zeros(N)), tol=1e-9) < 6
+    # Shepperd's four branches against the rotation's own quaternion
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    rng = np.random.default_rng(0)
+    for q in [*rng.normal(size=(20, 4)), [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-0.1, 0.9, 0.3, 0.2]]:
+        q = np.asarray(q, float) / np.linalg.norm(q)
+        q = q if q[0] >= 0 else -q
+        eps = quaternion_vector_part(RotationMatrix(Quaternion(q)).matrix())
+        if q[0] > 1e-12:
+            np.testing.assert_allclose(eps, q[1:], atol=1e-12)
+        else:   # eta = 0: eps is defined up to its sign
+            assert min(np.abs(eps - q[1:]).max(), np.abs(eps + q[1:]).max()) < 1e-12

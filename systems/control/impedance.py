@@ -47,6 +47,7 @@ Ports:
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +60,7 @@ from systems.elastic.arm import ArmParams
 from systems.elastic.springs import LinearSpring, SpringSet
 from systems.sensing.acceleration_observer import make_private_plant
 
+_ZERO3 = np.zeros(3)
 DEFAULT_STIFFNESS = (1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0)
 
 
@@ -131,23 +133,21 @@ class ImpedanceParams:
 
 def quaternion_vector_part(R) -> np.ndarray:
     """eps of the unit quaternion (eta, eps), eta >= 0, of rotation matrix R (Shepperd)."""
-    tr = np.trace(R)
-    d = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    i = int(np.argmax(d))
-    if i == 0:
-        s = 2.0 * np.sqrt(1.0 + tr)
-        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
-    elif i == 1:
-        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        w, x, y, z = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
-    elif i == 2:
-        s = 2.0 * np.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2])
-        w, x, y, z = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, float).tolist()
+    tr = r00 + r11 + r22
+    if tr >= r00 and tr >= r11 and tr >= r22:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        w, x, y, z = 0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s
+    elif r00 >= r11 and r00 >= r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        w, x, y, z = (r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s
+    elif r11 >= r22:
+        s = 2.0 * math.sqrt(1.0 - r00 + r11 - r22)
+        w, x, y, z = (r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s
     else:
-        s = 2.0 * np.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2])
-        w, x, y, z = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s
-    eps = np.array([x, y, z])
-    return -eps if w < 0 else eps
+        s = 2.0 * math.sqrt(1.0 - r00 - r11 + r22)
+        w, x, y, z = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
+    return np.array([-x, -y, -z] if w < 0 else [x, y, z])
 
 
 class CartesianImpedanceController(LeafSystem):
@@ -257,38 +257,48 @@ class CartesianImpedanceController(LeafSystem):
                                                     self._W, self._W)
         return np.vstack([J[3:], J[:3]])
 
+    def pseudo_inverse(self, J) -> np.ndarray:
+        """J^+ of the SVD pseudo-inverse with rcond 1e-6 (``numpy.linalg.pinv(J, rcond=1e-6)``),
+        computed as J^T A^+ from the eigen-decomposition of A = J J^T (6 x 6): with
+        J = U S W^T, A = U S^2 U^T, so J^T A^+ = W S^+ U^T, the singular values cut at
+        s_i <= rcond s_max being the eigenvalues at lambda_i <= rcond^2 lambda_max. A third of
+        pinv's cost at 1 kHz (equal to 1e-12 relative on the arm; ``tests/test_impedance.py``)."""
+        lam, U = np.linalg.eigh(J @ J.T)
+        keep = lam > 1e-12 * lam[-1]
+        inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
+        return J.T @ ((U * inv) @ U.T)
+
     def control(self, theta, thetadot, pose12, vel6, acc6=None):
         """u of (88) (+ nullspace damping, + the optional acceleration feed-forward) and qbar.
 
         ``vel6`` = [omega_d; v_d] and ``acc6`` = [alpha_d; a_d] in Drake's order (the ports'
         layout); internally (88) works translation first, like ``K_x`` and ``jacobian``.
         """
-        qbar, g, _ = self.static_equivalent(theta)
-        p, R = self.ee_pose(qbar)
+        qbar, g, _ = self.static_equivalent(theta)   # leaves the private context at qbar
+        plant, ctx = self._plant, self._pctx
+        X = plant.EvalBodyPoseInWorld(ctx, self._body)
+        p, R = X.translation(), X.rotation().matrix()
         pose12 = np.asarray(pose12, float)
         p_d, R_d = pose12[:3], pose12[3:].reshape(3, 3, order="F")
         xt = np.concatenate([p - p_d, R_d @ (2.0 * quaternion_vector_part(R_d.T @ R))])
-        J = self.jacobian(qbar)
+        Jw = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._F, _ZERO3, self._W, self._W)
+        J = np.concatenate((Jw[3:], Jw[:3]))     # rows [v; omega]
         vel6 = np.asarray(vel6, float)
         xt_dot = J @ thetadot - np.concatenate([vel6[3:], vel6[:3]])
         u = -J.T @ (self._K @ xt + self._D @ xt_dot) + g
         Jp = None
         if self._dnull > 0.0 or acc6 is not None:
-            Jp = np.linalg.pinv(J, rcond=1e-6)
+            Jp = self.pseudo_inverse(J)
         if self._dnull > 0.0:
-            N = np.eye(self.n) - Jp @ J
-            u = u - self._dnull * (N @ thetadot)
+            u = u - self._dnull * (thetadot - Jp @ (J @ thetadot))     # (I - J^+ J) thetadot
         if acc6 is not None:
             # feed-forward (M(qbar) + B) qddot_d with qddot_d = J^+ (a_d - Jdot qdot): the rigid-
             # equivalent inertia of links and motors accelerates along the desired path
-            self._plant.SetVelocities(self._pctx, thetadot)
-            bias = self._plant.CalcBiasSpatialAcceleration(self._pctx, JacobianWrtVariable.kV, self._F, np.zeros(3),
-                                                           self._W, self._W)
-            Jdqd = np.concatenate([bias.translational(), bias.rotational()])
+            plant.SetVelocities(ctx, thetadot)
+            bias = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, self._F, _ZERO3, self._W, self._W)
             acc6 = np.asarray(acc6, float)
-            qdd = Jp @ (np.concatenate([acc6[3:], acc6[:3]]) - Jdqd)
-            M = self._plant.CalcMassMatrix(self._pctx)
-            u = u + M @ qdd + self._B * qdd
+            qdd = Jp @ (np.concatenate([acc6[3:] - bias.translational(), acc6[:3] - bias.rotational()]))
+            u = u + plant.CalcMassMatrix(ctx) @ qdd + self._B * qdd
         return u, qbar
 
     def _update(self, context, discrete_state):

@@ -173,6 +173,7 @@ class Ball6D(LeafSystem):
         if hand_body_index is not None:
             X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
             self._R_BE, self._p_BE = X_BE.rotation().matrix(), X_BE.translation()
+            self._X_BE_identity = X_BE.IsExactlyIdentity()
             self._spatial_force = ExternallyAppliedSpatialForce()
             self._spatial_force.body_index = hand_body_index
             self.DeclareAbstractOutputPort(
@@ -315,7 +316,8 @@ class Ball6D(LeafSystem):
         c = self._terms_cache.Eval(context)
         f = self._spatial_force
         # contact point in the body frame: X_BE * r_C
-        f.p_BoBq_B = self._R_BE @ np.array(c[22:25]) + self._p_BE
+        r_C = np.array(c[22:25])
+        f.p_BoBq_B = r_C if self._X_BE_identity else self._R_BE @ r_C + self._p_BE
         f.F_Bq_W = SpatialForce(_ZERO3, np.array(c[16:19]))
         output.set_value([f])
 

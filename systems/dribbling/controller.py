@@ -41,7 +41,7 @@ from pydrake.systems.framework import LeafSystem
 from systems.common.poses import pose_vector
 from systems.common.validation import require_finite, require_positive, require_range
 from systems.dribbling.contact import FingerParams
-from systems.dribbling.hand import HandParams, hand_state
+from systems.dribbling.hand import HandParams, HandReference
 
 CONTROL_PERIOD = 1e-3
 R_0 = np.column_stack([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -153,6 +153,7 @@ class DribblingController(LeafSystem):
         if not isinstance(params, DribblingControllerParams):
             raise ValueError(f"params must be a DribblingControllerParams, got {type(params).__name__}")
         self.params = params
+        self._hand_reference = HandReference(params.hand)
         p0, v0 = self.reference(0.0, np.array([0.0, params.d_des, 0.3]), np.zeros(3), np.zeros(2),
                                 (params.phi_des, params.d_des))[:2]
         # sample time -1 marks "no sample yet" (the first update is not rate limited)
@@ -190,7 +191,7 @@ class DribblingController(LeafSystem):
         beta = min(max(beta, -pr.max_tilt), pr.max_tilt)
         gamma = min(max(gamma, -pr.max_tilt), pr.max_tilt)
         R = hand_rotation(phi_B, beta, gamma)
-        z, zd, _ = hand_state(pr.hand, t)
+        z, zd, _ = self._hand_reference(t)
         rho = d_B - fp.Delta_H  # (85)
         s, c = math.sin(phi_B), math.cos(phi_B)
         # (85) with the finger plane at z(t): the intended contact point r_C = (delta_x, 0,
@@ -245,7 +246,7 @@ class DribblingController(LeafSystem):
     def _calc_acc(self, context, output):
         """[alpha; a] = [0, 0, 0, 0, 0, zddot(t)]: the vertical acceleration of (84) (the
         horizontal following (85) and the tilts change slowly and are not fed forward)."""
-        zdd = float(hand_state(self.params.hand, context.get_time())[2])
+        zdd = self._hand_reference(context.get_time())[2]
         output.SetFromVector([0.0, 0.0, 0.0, 0.0, 0.0, zdd])
 
     def _calc_vel(self, context, output):

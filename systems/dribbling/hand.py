@@ -155,6 +155,37 @@ def hand_state(params: HandParams, t):
     return z, zd, zdd
 
 
+class HandReference:
+    """``hand_state`` at one time in scalar arithmetic: ``HandReference(params)(t)`` returns the
+    floats ``(z, zdot, zddot)`` of (22)-(23) with the ramp-in (Horner form of the quintic). The
+    per-call route of the systems that read the hand reference at every integrator stage or
+    1 kHz tick (``HandTrajectory``, ``DribblingController``): the vectorised ``hand_state``
+    costs about 50 us per scalar call, this about 1 us."""
+
+    def __init__(self, params: HandParams):
+        self._c = None if (c := ramp_coefficients(params)) is None else tuple(float(v) for v in c)
+        self._t_ramp = params.ramp_duration
+        self._t0, self._T = params.t0, params.T
+        self._consts = (params.A, params.z0, params.omega1, params.omega2, params.q * params.A,
+                        params.p * params.T)
+
+    def __call__(self, t: float) -> tuple:
+        if self._c is not None and t < self._t_ramp:
+            c0, c1, c2, c3, c4, c5 = self._c
+            tt = t if t > 0.0 else 0.0
+            return (c0 + tt * (c1 + tt * (c2 + tt * (c3 + tt * (c4 + tt * c5)))),
+                    c1 + tt * (2 * c2 + tt * (3 * c3 + tt * (4 * c4 + tt * 5 * c5))),
+                    2 * c2 + tt * (6 * c3 + tt * (12 * c4 + tt * 20 * c5)))
+        A, z0, w1, w2, qA, pT = self._consts
+        ts = (t - self._t0) % self._T
+        if ts <= pT:
+            sn = math.sin(w1 * ts)
+            return A * sn + z0, A * w1 * math.cos(w1 * ts), -A * w1 * w1 * sn
+        s = w2 * (ts - pT)
+        sn = math.sin(s)
+        return z0 - qA * sn, -qA * w2 * math.cos(s), qA * w2 * w2 * sn
+
+
 class HandTrajectory(LeafSystem):
     """Source system of the hand reference (22)-(23) with optional ramp-in.
 
@@ -173,32 +204,10 @@ class HandTrajectory(LeafSystem):
         if not isinstance(params, HandParams):
             raise ValueError(f"params must be a HandParams, got {type(params).__name__}")
         self.params = params
-        self._c_ramp = ramp_coefficients(params)
-        self._t_ramp = params.ramp_duration
-        self._t0, self._T = params.t0, params.T
-        self._consts = (params.A, params.z0, params.omega1, params.omega2, params.q * params.A,
-                        params.p * params.T)
+        self._reference = HandReference(params)
         self.DeclareVectorOutputPort(
             "hand_state", HAND_STATE_SIZE, self._calc_hand_state,
             prerequisites_of_calc={self.time_ticket()})
 
     def _calc_hand_state(self, context, output):
-        t = context.get_time()
-        if self._c_ramp is not None and t < self._t_ramp:
-            c = self._c_ramp
-            z = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))))
-            zd = c[1] + t * (2 * c[2] + t * (3 * c[3] + t * (4 * c[4] + t * 5 * c[5])))
-            zdd = 2 * c[2] + t * (6 * c[3] + t * (12 * c[4] + t * 20 * c[5]))
-            output.SetFromVector([z, zd, zdd])
-            return
-        # Scalar fast path of periodic_hand_state (this runs at every integrator stage).
-        A, z0, w1, w2, qA, pT = self._consts
-        ts = (t - self._t0) % self._T
-        if ts <= pT:
-            s = w1 * ts
-            sn = math.sin(s)
-            output.SetFromVector([A * sn + z0, A * w1 * math.cos(s), -A * w1 * w1 * sn])
-        else:
-            s = w2 * (ts - pT)
-            sn = math.sin(s)
-            output.SetFromVector([z0 - qA * sn, -qA * w2 * math.cos(s), qA * w2 * w2 * sn])
+        output.SetFromVector(np.array(self._reference(context.get_time())))

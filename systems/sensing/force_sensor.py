@@ -123,6 +123,7 @@ class WristForceTorqueSensor(LeafSystem):
         self.joint_name = joint_name
         self._joint_index = int(joint.index())
         self._inv_T = 1.0 / params.time_constant
+        self._rate_gain = self._inv_T / self.STATE_UNIT   # d(w/U)/dt = (w_ideal - w) / (T U)
         self._std = np.array([params.noise_std_force] * 3 + [params.noise_std_torque] * 3)
         self._rate = float(params.noise_rate_hz)
         self._seed = int(params.seed)
@@ -142,9 +143,9 @@ class WristForceTorqueSensor(LeafSystem):
     # ---- model ------------------------------------------------------------------------------
     def ideal_wrench(self, reaction_forces) -> np.ndarray:
         """-F_CJc_Jc as [f; m]: the hand's wrench on the flange about So, in {S}."""
-        F = reaction_forces[self._joint_index]
-        w = -np.concatenate([F.translational(), F.rotational()])
-        if not np.all(np.isfinite(w)):
+        c = reaction_forces[self._joint_index].get_coeffs()    # [m; f] (Drake's order)
+        w = np.array((-c[3], -c[4], -c[5], -c[0], -c[1], -c[2]))
+        if not math.isfinite(w.sum()):      # one check per stage (np.all(np.isfinite) costs 9 us)
             raise RuntimeError(f"WristForceTorqueSensor: non-finite reaction at joint {self.joint_name!r}: {w}")
         return w
 
@@ -167,9 +168,9 @@ class WristForceTorqueSensor(LeafSystem):
         output.SetFromVector(w)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        w = self.STATE_UNIT * context.get_continuous_state_vector().CopyToVector()
+        x = context.get_continuous_state_vector().CopyToVector()
         target = self.ideal_wrench(self._rf_port.Eval(context))
-        derivatives.get_mutable_vector().SetFromVector(self._inv_T / self.STATE_UNIT * (target - w))
+        derivatives.get_mutable_vector().SetFromVector(self._rate_gain * target - self._inv_T * x)
 
     def _update_noise(self, context, discrete_state):
         k = int(round(context.get_time() * self._rate))
