@@ -153,23 +153,45 @@ def test_energy_conserved_on_undamped_finger_without_floor():
         assert energy() == pytest.approx(E0, rel=1e-6)
 
 
-def test_spatial_force_output_matches_wrench():
-    from pydrake.multibody.plant import MultibodyPlant
-    fp = FingerParams()
-    r = Ball6DParams().r_B
-    ball = Ball6D(hand_body_index=MultibodyPlant(0.0).world_body().index())
-    ctx = ball.CreateDefaultContext()
-    p_WE = np.array([0.2, -0.1, 0.5])
-    ball.GetInputPort("hand_pose").FixValue(ctx, pose_vector(p_WE, R_UP))
-    ball.GetInputPort("hand_spatial_velocity").FixValue(ctx, np.zeros(6))
+def test_arm_ball_reads_the_hand_body_and_applies_the_force_there():
+    """ArmBall6D: the hand frame {EE} (at an offset X_BodyEE on the LWR's hand body) from the
+    plant state, the contact wrench equal to Ball6D's for the same pose and twist, and the
+    spatial force on the body at r_C (its moment about the body origin is X_BE r_C x F)."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from systems.dribbling.ball6d import ArmBall6D
+    from systems.dribbling.hand_kinematics import BodyFrameKinematics
+    from systems.elastic.arm import ElasticJointArm, lwr_arm_params
+
+    arm = ElasticJointArm(lwr_arm_params())
+    plant = arm.plant
+    body = plant.GetBodyByName("hand")
+    X_BE = RigidTransform(RollPitchYaw(0.2, 0.1, -0.3), [0.01, 0.02, 0.05])
+    kin = BodyFrameKinematics(plant, body, X_BE)
+    ball = ArmBall6D(kin)
+    x_plant = np.concatenate([[1.5, 1.4, 0.1, 1.6, 0.1, -0.2, 0.1], 0.3 * np.ones(7)])
+    pose, twist = kin(x_plant)
+    fp, r = FingerParams(), Ball6DParams().r_B
+    p_WE, R_WE = np.array(pose[:3]), np.array(pose[3:]).reshape(3, 3, order="F")
     c_E = np.array([fp.delta_x + r - 0.01, 0.02, fp.delta_z + 0.1])
-    ball.set_ball_state(ctx, p_WE + R_UP @ c_E)
+    ctx = ball.CreateDefaultContext()
+    ball.GetInputPort("plant_state").FixValue(ctx, x_plant)
+    ball.set_ball_state(ctx, p_WE + R_WE @ c_E, velocity=[0.1, -0.2, 0.3])
+    ref = Ball6D()
+    rctx = ref.CreateDefaultContext()
+    ref.GetInputPort("hand_pose").FixValue(rctx, pose)
+    ref.GetInputPort("hand_spatial_velocity").FixValue(rctx, twist)
+    ref.set_ball_state(rctx, p_WE + R_WE @ c_E, velocity=[0.1, -0.2, 0.3])
     w = ball.GetOutputPort("contact_wrench_EE").Eval(ctx)
-    K = float(finger_stiffness(0.1, fp))
-    assert np.allclose(w[:3], [-K * 0.01, 0, 0])
+    assert np.array_equal(w, ref.GetOutputPort("contact_wrench_EE").Eval(rctx))
+    assert w[0] < -0.5 * float(finger_stiffness(0.1, fp)) * 0.01      # pushed along -x_EE
     f = ball.GetOutputPort("hand_spatial_force").Eval(ctx)[0]
-    assert np.allclose(f.F_Bq_W.translational(), R_UP @ w[:3])
-    assert np.allclose(f.p_BoBq_B, [fp.delta_x, 0.02, fp.delta_z + 0.1])
+    assert f.body_index == body.index()
+    assert np.allclose(f.F_Bq_W.translational(), R_WE @ w[:3], atol=1e-12)
+    assert np.allclose(f.F_Bq_W.rotational(), 0.0)
+    assert np.allclose(f.p_BoBq_B, X_BE.multiply([fp.delta_x, 0.02, fp.delta_z + 0.1]), atol=1e-12)
+    with pytest.raises(ValueError, match="BodyFrameKinematics"):
+        ArmBall6D(body)
 
 
 def test_bad_input_rejected():

@@ -30,11 +30,11 @@ from systems.disturbances import (
     WrenchPulse,
 )
 from systems.dribbling.ball1d import HybridBall1D
-from systems.dribbling.ball6d import Ball6D
+from systems.dribbling.ball6d import ArmBall6D, Ball6D
 from systems.dribbling.controller import DribblingController, SetpointSchedule
 from systems.dribbling.exact_ball1d import ExactBall1D
 from systems.dribbling.hand import HandTrajectory
-from systems.dribbling.hand_kinematics import HandKinematics
+from systems.dribbling.hand_kinematics import BodyFrameKinematics, HandKinematics
 from systems.dribbling.observer1d import SlidingModeBallObserver1D
 from systems.dribbling.observer3d import BallObserver3D
 from systems.elastic.arm import (
@@ -99,7 +99,8 @@ FACTORIES = {
     "TomeiMotorPD": lambda: TomeiMotorPD(_hasy(), K_P=200.0, K_D=10.0),
     "PDPlus": lambda: PDPlus(_hasy(), K_P=300.0, K_D=20.0),
     "FeedbackLinearizationFSF": lambda: FeedbackLinearizationFSF(_one_joint()),
-    "Ball6D": lambda: Ball6D(hand_body_index=_hand().index()),
+    "Ball6D": lambda: Ball6D(),
+    "ArmBall6D": lambda: ArmBall6D(BodyFrameKinematics(_lwr().plant, _hand())),
     "DribblingController": lambda: DribblingController(),
     "SetpointSchedule": lambda: SetpointSchedule([(0.0, 0.0, 0.6)]),
     "SlidingModeBallObserver1D": lambda: SlidingModeBallObserver1D(),

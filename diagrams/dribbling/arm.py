@@ -30,7 +30,7 @@ from systems.common.progress import Progress
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
-from systems.dribbling.ball6d import Ball6D, Ball6DParams, cylindrical_coordinates
+from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrical_coordinates
 from systems.dribbling.contact import ContactParams, FingerParams
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
@@ -353,7 +353,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
     ``ElasticJointArm(lwr_arm_params())`` (18)-(20) with joint damping and motor friction ->
-    ``HandKinematics`` -> ``Ball6D`` (contact force applied to the plant's ``hand`` body) ->
+    ``ArmBall6D`` (hand kinematics from the plant state, contact force applied to the plant's
+    ``hand`` body) ->
     plant weld reaction -> ``WristForceTorqueSensor`` (500 Hz lag, optional noise) ->
     ``ContactWrenchEstimator`` (79)-(83) with ``AccelerationObserver`` (66), (76) (k_O, optional
     tau_ext compensation (83)) -> ``BallObserver3D`` (64)-(65) + sliding mode ->
@@ -402,9 +403,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     hand = plant.GetBodyByName("hand")
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
-    ball_sys = b.AddNamedSystem("ball", Ball6D(ball, contact, hand_body_index=hand.index()))
-    b.Connect(kin.GetOutputPort("hand_pose"), ball_sys.GetInputPort("hand_pose"))
-    b.Connect(kin.GetOutputPort("hand_spatial_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))
+    ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, ball, contact))
+    b.Connect(plant.get_state_output_port(), ball_sys.GetInputPort("plant_state"))
     b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
     sensor = add_wrist_sensor(b, plant, params=ForceSensorParams(noise_std_force=float(noise[0]),
                                                                  noise_std_torque=float(noise[1]), seed=int(seed)))

@@ -10,7 +10,7 @@ arm. This diagram combines them:
       -> TaskCorrectedTrajectory (+ the horizontal following of DribblingController (85)-(87))
       -> EspController("esp+") (53)-(60), tau_ext from the joint torques (footnote 13 relaxed)
       -> ElasticJointArm(hasy springs at sigma) (1)-(2), hand = rigid plate or elastic fingers
-      -> Ball6D (4)-(17) (plate: Hunt-Crossley (7))  -> contact force on the hand body
+      -> ArmBall6D (4)-(17) (plate: Hunt-Crossley (7))  -> contact force on the hand body
     joint torques psi(theta - q) -> JointTorqueWrenchEstimator (momentum form of (66)-(70))
       -> BallObserver3D (64)-(65) (the ball estimate; no true ball state enters the loop)
       -> DribblingController;  optional StiffnessAdaptation -> sigma(t) (``adapt_stiffness``)
@@ -62,7 +62,7 @@ from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
-from systems.dribbling.ball6d import Ball6D, Ball6DParams
+from systems.dribbling.ball6d import ArmBall6D, Ball6DParams
 from systems.dribbling.contact import ContactParams, FingerParams, HuntCrossleyParams, PlateParams, finger_stiffness
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.cycle import analytic_cycle, limit_cycle
@@ -429,10 +429,9 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=params.finger)
     if params.ball_cor_error:
         contact = dataclasses.replace(contact, floor=_floor_with_cor_error(params.contact.floor, params.ball_cor_error))
-    ball = b.AddNamedSystem("ball", Ball6D(params.ball, contact, hand_body_index=hand_body.index(),
-                                           X_BodyEE=X_HAND_EE, plate=params.plate if hand == "plate" else None))
-    b.Connect(kin.GetOutputPort("hand_pose"), ball.GetInputPort("hand_pose"))
-    b.Connect(kin.GetOutputPort("hand_spatial_velocity"), ball.GetInputPort("hand_spatial_velocity"))
+    ball = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, params.ball, contact,
+                                              plate=params.plate if hand == "plate" else None))
+    b.Connect(plant.get_state_output_port(), ball.GetInputPort("plant_state"))
     b.Connect(ball.GetOutputPort("hand_spatial_force"), arm.ports["external_spatial_force"])
     # joint-torque sensing: psi(theta - q) (+ noise) -> disturbance observer -> tau_ext, wrench
     tau_meas = arm.ports["joint_torque"]

@@ -12,7 +12,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem, ValueProducer
@@ -29,6 +28,7 @@ from systems.dribbling.contact import (
     lugre_tangential_scale,
     plate_penetration,
 )
+from systems.dribbling.hand_kinematics import BodyFrameKinematics
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,6 @@ class Ball6D(LeafSystem):
         - contact_wrench_EE
         - contact_flags
         - ball_cylindrical
-        - hand_spatial_force
 
     The contact laws live in ``systems.dribbling.contact`` (shared with the observers). The
     ball is a thin spherical shell, I_B = (2/3) m_B r_B^2 (a basketball, ``Ball6DParams.inertia_factor``), diagonal as in (4).
@@ -116,9 +115,6 @@ class Ball6D(LeafSystem):
             the ball pushes the hand along -x_EE).
         ``contact_flags`` (2): [floor contact (6), hand contact (13)] as 0/1.
         ``ball_cylindrical`` (3): (5) [phi_B, d_B, z_B].
-        ``hand_spatial_force`` (abstract, only with ``hand_body_index``): the same contact force
-            as ``ExternallyAppliedSpatialForce`` on that body, for the plant's applied spatial
-            force input (``X_BodyEE`` is the pose of {EE} in that body's frame).
     State (continuous, 15): the 13 of ``ball_state`` (quaternion unnormalised in the state;
     a stabilising term lambda (1 - |xi|^2) xi, lambda = 10 1/s, keeps it on the unit sphere)
     and the LuGre slips [s_floor, s_hand] of (8).
@@ -134,13 +130,22 @@ class Ball6D(LeafSystem):
     Contact onsets are not localised by witness functions: the forces are continuous in the
     state (Hunt-Crossley and the finger spring start at zero), so error control handles the
     kinks; set the simulator accuracy accordingly (``make_simulator``).
+
+    A hand that is a body of a MultibodyPlant: ``ArmBall6D`` (the same ball, its hand read from
+    the plant's state and the contact force applied back to the body).
     """
 
     QUAT_STABILISATION = 10.0
 
     def __init__(self, params: Ball6DParams = Ball6DParams(), contact: ContactParams | None = None, *,
-                 hand_body_index=None, X_BodyEE=None, plate: PlateParams | None = None):
+                 plate: PlateParams | None = None):
         super().__init__()
+        self._init_model(params, contact, plate)
+        self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
+        self._vel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
+        self._init_outputs({self._pose_port.ticket(), self._vel_port.ticket()})
+
+    def _init_model(self, params, contact, plate):
         if not isinstance(params, Ball6DParams):
             raise ValueError(f"params must be a Ball6DParams, got {type(params).__name__}")
         contact = ContactParams() if contact is None else contact
@@ -151,16 +156,15 @@ class Ball6D(LeafSystem):
         self.params, self.contact, self.plate = params, contact, plate
         self._m, self._r = params.m_B, params.r_B
         self._I = params.inertia
-        self._gvec = np.array([0.0, 0.0, -params.g])
         self._g, self._inv_m, self._inv_I = params.g, 1.0 / params.m_B, 1.0 / params.inertia
         self.DeclareContinuousState(BALL6D_STATE_SIZE + 2)
-        self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
-        self._vel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
-        # one evaluation of the contact laws per change of state or inputs, shared by the
+
+    def _init_outputs(self, hand_tickets):
+        # one evaluation of the contact laws per change of state or hand, shared by the
         # derivatives and every output (the plant evaluates the hand force at each of its stages)
         self._terms_cache = self.DeclareCacheEntry(
-            "contact_terms", ValueProducer(allocate=AbstractValue.Make(dict()).Clone, calc=self._calc_terms),
-            {self.xc_ticket(), self._pose_port.ticket(), self._vel_port.ticket()})
+            "contact_terms", ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_terms),
+            {self.xc_ticket(), *hand_tickets})
         self.DeclareVectorOutputPort("ball_state", BALL6D_STATE_SIZE, self._calc_state,
                                      prerequisites_of_calc={self.xc_ticket()})
         # the contact outputs depend on what the contact terms depend on (not on time)
@@ -169,16 +173,10 @@ class Ball6D(LeafSystem):
         self.DeclareVectorOutputPort("contact_flags", 2, self._calc_flags,
                                      prerequisites_of_calc={self._terms_cache.ticket()})
         self.DeclareVectorOutputPort("ball_cylindrical", 3, self._calc_cyl, prerequisites_of_calc={self.xc_ticket()})
-        self._hand_body_index = hand_body_index
-        if hand_body_index is not None:
-            X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
-            self._R_BE, self._p_BE = X_BE.rotation().matrix(), X_BE.translation()
-            self._X_BE_identity = X_BE.IsExactlyIdentity()
-            self._spatial_force = ExternallyAppliedSpatialForce()
-            self._spatial_force.body_index = hand_body_index
-            self.DeclareAbstractOutputPort(
-                "hand_spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                self._calc_spatial_force, prerequisites_of_calc={self._terms_cache.ticket()})
+
+    def _hand(self, context) -> tuple:
+        """(pose, twist) of the hand at the context, as lists of floats."""
+        return self._pose_port.Eval(context).tolist(), self._vel_port.Eval(context).tolist()
 
     # ---- contact evaluation (one place for derivatives and outputs) ---------------------------
     def contact_terms(self, x, hand_pose, hand_velocity) -> dict:
@@ -274,8 +272,8 @@ class Ball6D(LeafSystem):
             hfx, hfy, hfz, ox + qx, oy + qy, oz + qz, dxp, ye, ze)
 
     def _calc_terms(self, context, value):
-        value.set_value(self._contact(context.get_continuous_state_vector().CopyToVector().tolist(),
-                                      self._pose_port.Eval(context).tolist(), self._vel_port.Eval(context).tolist()))
+        pose, twist = self._hand(context)
+        value.set_value(self._contact(context.get_continuous_state_vector().CopyToVector().tolist(), pose, twist))
 
     def _terms(self, context) -> tuple:
         """``_contact`` of the context's state and inputs (cached)."""
@@ -312,15 +310,6 @@ class Ball6D(LeafSystem):
     def _calc_cyl(self, context, output):
         output.SetFromVector(cylindrical_coordinates(context.get_continuous_state_vector().CopyToVector()[:3]))
 
-    def _calc_spatial_force(self, context, output):
-        c = self._terms_cache.Eval(context)
-        f = self._spatial_force
-        # contact point in the body frame: X_BE * r_C
-        r_C = np.array(c[22:25])
-        f.p_BoBq_B = r_C if self._X_BE_identity else self._R_BE @ r_C + self._p_BE
-        f.F_Bq_W = SpatialForce(_ZERO3, np.array(c[16:19]))
-        output.set_value([f])
-
     # ---- convenience -----------------------------------------------------------------------
     def set_ball_state(self, context, position, velocity=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0),
                        quaternion=(1.0, 0.0, 0.0, 0.0)) -> None:
@@ -333,3 +322,63 @@ class Ball6D(LeafSystem):
             raise ValueError(f"position z = {parts[0][2]!r} is below the floor; valid range [0, inf)")
         q = parts[1] / np.linalg.norm(parts[1])
         context.SetContinuousState(np.concatenate([parts[0], q, parts[2], parts[3], [0.0, 0.0]]))
+
+
+class ArmBall6D(Ball6D):
+    """``Ball6D`` dribbled by an arm: the hand {EE} is a frame on a body of a MultibodyPlant,
+    read from the plant's state, and the contact force acts back on that body.
+
+    .. pydrake_system::
+
+        name: ArmBall6D
+        input_ports:
+        - plant_state
+        output_ports:
+        - ball_state
+        - contact_wrench_EE
+        - contact_flags
+        - ball_cylindrical
+        - hand_spatial_force
+
+    Args:
+        hand: ``BodyFrameKinematics(plant, body, X_BodyEE)`` of the hand frame {EE}.
+        params, contact, plate: as ``Ball6D``.
+
+    Input ``plant_state``: the plant's ``get_state_output_port()``. Outputs: those of ``Ball6D``
+    and ``hand_spatial_force`` (abstract): the contact force on the hand as an
+    ``ExternallyAppliedSpatialForce`` on ``hand.body`` at the contact point r_C, for the plant's
+    applied-spatial-force input. The plant evaluates that force at every integrator stage; the
+    hand kinematics are computed inside the contact cache (``BodyFrameKinematics``), which
+    saves the three callbacks and four port evaluations of a separate kinematics system per
+    stage (README, "Benchmarks").
+    """
+
+    def __init__(self, hand: BodyFrameKinematics, params: Ball6DParams = Ball6DParams(),
+                 contact: ContactParams | None = None, *, plate: PlateParams | None = None):
+        LeafSystem.__init__(self)
+        if not isinstance(hand, BodyFrameKinematics):
+            raise ValueError(f"hand = {hand!r} must be a BodyFrameKinematics (plant, body, X_BodyEE)")
+        self._init_model(params, contact, plate)
+        self.hand = hand
+        self._state_port = self.DeclareVectorInputPort("plant_state", hand.num_states)
+        self._init_outputs({self._state_port.ticket()})
+        X_BE = hand.X_BodyEE
+        self._R_BE, self._p_BE = X_BE.rotation().matrix(), X_BE.translation()
+        self._X_BE_identity = X_BE.IsExactlyIdentity()
+        self._spatial_force = ExternallyAppliedSpatialForce()
+        self._spatial_force.body_index = hand.body.index()
+        self.DeclareAbstractOutputPort(
+            "hand_spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_spatial_force, prerequisites_of_calc={self._terms_cache.ticket()})
+
+    def _hand(self, context) -> tuple:
+        return self.hand(self._state_port.Eval(context))
+
+    def _calc_spatial_force(self, context, output):
+        c = self._terms_cache.Eval(context)
+        f = self._spatial_force
+        # contact point in the body frame: X_BE * r_C
+        r_C = np.array(c[22:25])
+        f.p_BoBq_B = r_C if self._X_BE_identity else self._R_BE @ r_C + self._p_BE
+        f.F_Bq_W = SpatialForce(_ZERO3, np.array(c[16:19]))
+        output.set_value([f])

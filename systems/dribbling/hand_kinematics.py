@@ -1,15 +1,16 @@
 """The measured hand frame {EE} of a MultibodyPlant arm in the project's pose layout.
 
-The ball contact (``Ball6D``) and the ball observer (``BallObserver3D``) read the link-side
-(measured) kinematics of the hand body: its pose as the 12-vector of ``systems.common.poses``
-and its spatial velocity in Drake's order [w; v].
+The ball contact (``Ball6D`` / ``ArmBall6D``) and the ball observer (``BallObserver3D``) read the
+link-side (measured) kinematics of the hand body: its pose as the 12-vector of
+``systems.common.poses`` and its spatial velocity in Drake's order [w; v].
 
-Speed: the contact force is evaluated at every integrator stage, so these outputs are too. They
-are computed from the plant's state vector in a private plant context (one
-``SetPositionsAndVelocities`` and two kinematics evaluations, about 6 us) instead of from the
-plant's ``body_poses`` / ``body_spatial_velocities`` ports, whose lists of every body cost about
-4 us each to hand to Python; both outputs come from one cache entry that depends on the state
-alone (a time step with an unchanged state reuses it).
+Speed: the contact force is evaluated at every integrator stage, so the hand kinematics are
+too. ``BodyFrameKinematics`` computes them from the plant's state vector in a private plant
+context (one ``SetPositionsAndVelocities`` and two kinematics evaluations, about 6 us) instead
+of from the plant's ``body_poses`` / ``body_spatial_velocities`` ports, whose lists of every
+body cost about 4 us each to hand to Python. ``ArmBall6D`` calls it inside its contact cache;
+the ``HandKinematics`` system wraps it for the 1 kHz readers (observer, logs) in one cache
+entry that depends on the state alone.
 """
 from __future__ import annotations
 
@@ -19,6 +20,34 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.common.poses import POSE_SIZE
+
+
+class BodyFrameKinematics:
+    """Pose and spatial velocity in {W} of the frame {EE} fixed on ``body`` of ``plant`` (at
+    ``X_BodyEE`` in the body frame; the body frame itself by default), from the plant's state.
+
+    ``kin(plant_state)`` returns ``(pose, twist)`` as lists of floats: the 12 pose values
+    (p_WE, R_WE column-major) and [omega_WE, v_WE] of the {EE} origin, with X_WE = X_WB X_BE and
+    v_E = v_B + omega x R_WB p_BE. Attributes: ``plant``, ``body``, ``X_BodyEE``
+    (``RigidTransform``), ``num_states`` (the size of the plant's state)."""
+
+    def __init__(self, plant, body, X_BodyEE=None):
+        self.plant, self.body = plant, body
+        self.X_BodyEE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
+        self._offset = not self.X_BodyEE.IsExactlyIdentity()
+        self.num_states = plant.num_multibody_states()
+        self._ctx = plant.CreateDefaultContext()
+
+    def __call__(self, plant_state) -> tuple:
+        plant, ctx = self.plant, self._ctx
+        plant.SetPositionsAndVelocities(ctx, plant_state)
+        X = plant.EvalBodyPoseInWorld(ctx, self.body)
+        V = plant.EvalBodySpatialVelocityInWorld(ctx, self.body)
+        if self._offset:
+            V = V.Shift(X.rotation().multiply(self.X_BodyEE.translation()))
+            X = X.multiply(self.X_BodyEE)
+        m = X.GetAsMatrix34().ravel(order="F").tolist()     # [R[:, 0], R[:, 1], R[:, 2], p]
+        return m[9:] + m[:9], V.get_coeffs().tolist()
 
 
 class HandKinematics(LeafSystem):
@@ -36,17 +65,13 @@ class HandKinematics(LeafSystem):
     Input: ``plant_state`` (the plant's ``get_state_output_port()``, [q; v] of every model
     instance). Outputs: ``hand_pose`` (12): p_WE, R_WE column-major; ``hand_spatial_velocity``
     (6): [omega_WE, v_WE] of the {EE} origin in {W}. {EE} is the body frame, or the frame at
-    ``X_BodyEE`` (a ``RigidTransform`` in the body frame): X_WE = X_WB X_BE and
-    v_E = v_B + omega x R_WB p_BE.
+    ``X_BodyEE`` (a ``RigidTransform`` in the body frame); see ``BodyFrameKinematics``.
     """
 
     def __init__(self, plant, body, X_BodyEE=None):
         super().__init__()
-        self._plant = plant
-        self._body = body
-        self._ctx = plant.CreateDefaultContext()
-        self._X_BE = None if X_BodyEE is None else RigidTransform(X_BodyEE)
-        self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
+        self.kinematics = BodyFrameKinematics(plant, body, X_BodyEE)
+        self._state = self.DeclareVectorInputPort("plant_state", self.kinematics.num_states)
         self._cache = self.DeclareCacheEntry(
             "hand_kinematics", ValueProducer(allocate=AbstractValue.Make((np.zeros(POSE_SIZE), np.zeros(6))).Clone,
                                              calc=self._calc_kinematics), {self._state.ticket()})
@@ -56,17 +81,6 @@ class HandKinematics(LeafSystem):
         self.DeclareVectorOutputPort("hand_spatial_velocity", 6,
                                      lambda c, o: o.SetFromVector(self._cache.Eval(c)[1]), prerequisites_of_calc=deps)
 
-    def kinematics(self, plant_state) -> tuple:
-        """(hand pose 12-vector, [w; v] 6-vector) at the plant state [q; v]."""
-        plant, ctx = self._plant, self._ctx
-        plant.SetPositionsAndVelocities(ctx, plant_state)
-        X = plant.EvalBodyPoseInWorld(ctx, self._body)
-        V = plant.EvalBodySpatialVelocityInWorld(ctx, self._body)
-        if self._X_BE is not None:
-            V = V.Shift(X.rotation().multiply(self._X_BE.translation()))
-            X = X.multiply(self._X_BE)
-        m = X.GetAsMatrix34().ravel(order="F")     # [R[:, 0], R[:, 1], R[:, 2], p]
-        return np.concatenate((m[9:], m[:9])), V.get_coeffs().copy()
-
     def _calc_kinematics(self, context, value):
-        value.set_value(self.kinematics(self._state.Eval(context)))
+        pose, twist = self.kinematics(self._state.Eval(context))
+        value.set_value((np.array(pose), np.array(twist)))
