@@ -251,6 +251,36 @@ def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.nda
     return result.hand_pose[:, 2] + R[:, 2, :] @ np.array([fp.delta_x, 0.0, fp.Delta_H])
 
 
+#: The per-cycle metrics of ``cycle_metrics``.
+CYCLE_METRICS = ("apex", "peak_force", "d_B", "phi_B")
+
+
+def cycle_metrics(result, *, after: float = 3.0) -> dict:
+    """Per-cycle metrics of a dribbling run after ``after`` seconds, a cycle running from one
+    onset of hand contact to the next: ``apex`` [m] (highest ball centre), ``peak_force`` [N]
+    (largest |contact force| on the hand), ``d_B`` [m] and ``phi_B`` [rad] (means of (5) over
+    the cycle, phi_B the circular mean), each an array with one value per whole cycle (empty
+    when the run has fewer than two onsets after ``after``), plus ``onsets`` [s]. ``result``: a
+    ``DribblingArmResult`` or anything with its ``t``, ``ball_position``, ``contact_wrench`` and
+    ``contact_flags``.
+
+    The closed loop amplifies round-off (a change of summation order moves the ball by 1e-4 m
+    within 3 s), so two runs are compared by these distributions, not sample by sample
+    (``benchmarks/dribbling_arm_spread.py``)."""
+    t = result.t
+    onset = np.where(np.diff(result.contact_flags[:, 1]) > 0.5)[0] + 1
+    onset = onset[t[onset] >= after]
+    spans = list(zip(onset[:-1], onset[1:]))
+    F = np.linalg.norm(result.contact_wrench[:, :3], axis=1)
+    cyl = cylindrical_coordinates(result.ball_position)
+    out = {"onsets": t[onset]}
+    out["apex"] = np.array([result.ball_position[a:b, 2].max() for a, b in spans])
+    out["peak_force"] = np.array([F[a:b].max() for a, b in spans])
+    out["d_B"] = np.array([cyl[a:b, 1].mean() for a, b in spans])
+    out["phi_B"] = np.array([np.angle(np.exp(1j * cyl[a:b, 0]).mean()) for a, b in spans])   # circular mean
+    return out
+
+
 def observer_errors(result: DribblingArmResult, *, after: float = 1.0) -> dict:
     """Errors of the observer against the truth after ``after`` seconds [m].
 

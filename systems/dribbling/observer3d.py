@@ -282,12 +282,13 @@ class BallObserver3D(LeafSystem):
         output.SetFromVector((y[3:6] - y[6:9]) / self._tau_post)
 
     def _update(self, context, discrete_state):
-        est = context.get_discrete_state(self._est).get_value().copy()
-        pos, vel = est[:3], est[3:]
-        was_contact = context.get_discrete_state(self._mode).GetAtIndex(0) == CONTACT
-        w = context.get_discrete_state(self._w).get_value().copy()
-        pre = context.get_discrete_state(self._pre).get_value().copy()
-        post = context.get_discrete_state(self._post).get_value().copy()
+        # the views of the discrete state handed over (it holds the context's values)
+        est_v, mode_v, w_v, pre, post, peak_v, spin_v, acc_v = (
+            discrete_state.get_mutable_vector(g).get_mutable_value()
+            for g in (self._est, self._mode, self._w, self._pre, self._post, self._peak, self._spin, self._acc))
+        pos, vel = est_v[:3].copy(), est_v[3:].copy()
+        was_contact = mode_v[0] == CONTACT
+        w = w_v.copy()
         raw = self._wrench_port.Eval(context)
         p_WE, R_WE = pose_from_vector(self._pose_port.Eval(context))
         h, b = self._h, self.ball
@@ -299,9 +300,8 @@ class BallObserver3D(LeafSystem):
         F2 = float(wrench[:3] @ wrench[:3])
         if F2 > self.params.contact_threshold ** 2:
             r_EB = self._ball_from_wrench(wrench, self.finger, b.r_B)  # (64)-(65)
-        peak = context.get_discrete_state(self._peak).GetAtIndex(0)
-        spin = context.get_discrete_state(self._spin).get_value()
-        omega, on_floor = spin[:3].copy(), spin[3] > 0.5
+        peak = peak_v[0]
+        omega, on_floor = spin_v[:3].copy(), spin_v[3] > 0.5
         use_spin = self.params.spin_model and self._hvel_port.HasValue(context)
         if r_EB is not None:
             mode = CONTACT
@@ -362,11 +362,9 @@ class BallObserver3D(LeafSystem):
         post[0:3] += self._a_post * (pos - post[0:3])
         post[3:6] += self._a_post * (post[0:3] - post[3:6])
         post[6:9] += self._a_post * (post[3:6] - post[6:9])
-        discrete_state.get_mutable_vector(self._est).SetFromVector(np.concatenate([pos, vel]))
-        discrete_state.get_mutable_vector(self._mode).SetAtIndex(0, float(mode))
-        discrete_state.get_mutable_vector(self._w).SetFromVector(w)
-        discrete_state.get_mutable_vector(self._pre).SetFromVector(pre)
-        discrete_state.get_mutable_vector(self._post).SetFromVector(post)
-        discrete_state.get_mutable_vector(self._peak).SetAtIndex(0, peak if mode == CONTACT else 0.0)
-        discrete_state.get_mutable_vector(self._spin).SetFromVector(np.concatenate([omega, [float(on_floor)]]))
-        discrete_state.get_mutable_vector(self._acc).SetFromVector(acc)
+        est_v[:3], est_v[3:] = pos, vel
+        mode_v[0] = float(mode)
+        w_v[:] = w
+        peak_v[0] = peak if mode == CONTACT else 0.0
+        spin_v[:3], spin_v[3] = omega, float(on_floor)
+        acc_v[:] = acc

@@ -204,6 +204,7 @@ class ElasticTransmission(LeafSystem):
         n = params.n
         self.n = n
         self._B = params.vector("B")
+        self._inv_B = 1.0 / self._B
         self._dJ = params.vector("joint_damping")
         self._fv = params.vector("motor_viscous")
         self._fc = params.vector("motor_coulomb")
@@ -280,8 +281,8 @@ class ElasticTransmission(LeafSystem):
         tau_j = self._tau_port.Eval(context)  # the cached output the plant reads as well
         rhs = self._applied_port.Eval(context) - tau_j
         if self._has_friction:
-            rhs = rhs - (self._fv * thd + self._fc * np.tanh(thd / 0.01))
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, rhs / self._B]))
+            rhs = rhs - (self._fv * thd + self._fc * np.tanh(thd * 100.0))   # tanh(thetadot / 0.01)
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate((thd, rhs * self._inv_B)))
 
 
 class ElasticJointArm:

@@ -103,6 +103,9 @@ def make_private_plant(model: str, *, gravity: bool = True):
     return plant, plant.CreateDefaultContext()
 
 
+_ZERO3 = np.zeros(3)
+
+
 class AccelerationObserver(LeafSystem):
     """Velocity disturbance observer (66) at a fixed period; see the module docstring.
 
@@ -140,6 +143,7 @@ class AccelerationObserver(LeafSystem):
         self.n = n
         self._K = params.gains(n)
         self._h = float(params.period)
+        self._hK = self._h * np.diag(self._K)
         self._comp = bool(params.compensate_external_torque)
         if not self._plant.HasBodyNamed(params.ee_body):
             raise ValueError(f"ee_body = {params.ee_body!r} is not a body of {params.model!r}")
@@ -192,21 +196,20 @@ class AccelerationObserver(LeafSystem):
     def _update(self, context, discrete_state):
         n, h, K = self.n, self._h, self._K
         x = self._x_port.Eval(context)
-        q, v = x[:n], x[n:]
-        qdh = context.get_discrete_state(0).get_value()[:n]
-        M, nh = self.model_terms(q, v)
-        rhs = self._tau_port.Eval(context) - nh
+        v = x[n:]
+        out = discrete_state.get_mutable_vector(0).get_mutable_value()    # holds qdot_hat of t_k
+        qdh = out[:n].copy()
+        p, c = self._plant, self._pctx
+        p.SetPositionsAndVelocities(c, x)
+        M = p.CalcMassMatrix(c)
+        rhs = self._tau_port.Eval(context) - p.CalcBiasTerm(c) + p.CalcGravityGeneralizedForces(c)
         if self._comp:
             rhs = rhs + self._ext_port.Eval(context)
-        qdh_next = np.linalg.solve(M + h * np.diag(K), M @ qdh + h * (rhs + K * v))
+        qdh_next = np.linalg.solve(M + self._hK, M @ qdh + h * (rhs + K * v))
         qdd = (qdh_next - qdh) / h
-        out = np.empty(2 * n + 6)
         out[:n] = qdh_next
         out[n:2 * n] = qdd
         # (76) with the context already at (q, v).
-        p, c = self._plant, self._pctx
-        J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, self._frame_EE, np.zeros(3), self._W, self._W)
-        bias = p.CalcBiasSpatialAcceleration(c, JacobianWrtVariable.kV, self._frame_EE, np.zeros(3), self._W, self._W)
-        A = J @ qdd
-        out[2 * n:] = A + bias.get_coeffs()
-        discrete_state.set_value(0, out)
+        J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, self._frame_EE, _ZERO3, self._W, self._W)
+        bias = p.CalcBiasSpatialAcceleration(c, JacobianWrtVariable.kV, self._frame_EE, _ZERO3, self._W, self._W)
+        out[2 * n:] = J @ qdd + bias.get_coeffs()

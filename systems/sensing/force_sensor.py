@@ -145,7 +145,7 @@ class WristForceTorqueSensor(LeafSystem):
         """-F_CJc_Jc as [f; m]: the hand's wrench on the flange about So, in {S}."""
         c = reaction_forces[self._joint_index].get_coeffs()    # [m; f] (Drake's order)
         w = np.array((-c[3], -c[4], -c[5], -c[0], -c[1], -c[2]))
-        if not math.isfinite(w.sum()):      # one check per stage (np.all(np.isfinite) costs 9 us)
+        if not math.isfinite(w.dot(w)):      # one check per stage (np.all(np.isfinite) costs 9 us)
             raise RuntimeError(f"WristForceTorqueSensor: non-finite reaction at joint {self.joint_name!r}: {w}")
         return w
 

@@ -103,6 +103,9 @@ class HandLoad:
         return cls(mass=float(M.get_mass()), com=tuple(c), inertia=tuple(Ic.ravel()))
 
 
+_ZERO3 = np.zeros(3)
+
+
 class ContactWrenchEstimator(LeafSystem):
     """(79)-(83): contact wrench on the hand from the wrist sensor; see the module docstring.
 
@@ -171,12 +174,11 @@ class ContactWrenchEstimator(LeafSystem):
     def estimate(self, wrench_S, q, v, qddot):
         """(contact_wrench_EE, tau_ext_estimate, load_wrench_S) for given inputs."""
         p, c = self._plant, self._pctx
-        p.SetPositions(c, q)
-        p.SetVelocities(c, v)
+        p.SetPositionsAndVelocities(c, np.concatenate((q, v)))
         R_WB = p.EvalBodyPoseInWorld(c, self._body).rotation().matrix()
         w = p.EvalBodySpatialVelocityInWorld(c, self._body).rotational()
-        J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, self._F, np.zeros(3), self._W, self._W)
-        bias = p.CalcBiasSpatialAcceleration(c, JacobianWrtVariable.kV, self._F, np.zeros(3), self._W, self._W)
+        J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, self._F, _ZERO3, self._W, self._W)
+        bias = p.CalcBiasSpatialAcceleration(c, JacobianWrtVariable.kV, self._F, _ZERO3, self._W, self._W)
         A = J @ qddot
         alpha = A[:3] + bias.rotational()
         a_Bo = A[3:] + bias.translational()
