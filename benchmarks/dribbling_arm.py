@@ -95,9 +95,11 @@ def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4
     return ceiling_rtf(duration, project_steps, wall / max(sim.get_num_steps_taken(), 1))
 
 
-def tick_costs(n: int = 300) -> dict:
-    """Median cost [us] per call of each component's 1 kHz work on a context of the full diagram."""
-    from skeletons import discrete_update, tick_costs, time_derivatives
+def tick_costs(n: int = 300) -> tuple[dict, dict]:
+    """Median cost [us] of each component's own work on a context of the full diagram (its
+    inputs fixed, ``skeletons.tick_costs``): ({1 kHz system: update}, {continuous system: one
+    integrator stage, its derivatives and the outputs read at every stage})."""
+    from skeletons import derivatives_and_outputs, discrete_update, tick_costs, time_derivatives
 
     def estimate(sys_, ctx):   # the estimator's outputs share one cached estimate: time the estimate itself
         x = sys_.GetInputPort("link_state").Eval(ctx)
@@ -105,10 +107,12 @@ def tick_costs(n: int = 300) -> dict:
                       sys_.GetInputPort("joint_acceleration").Eval(ctx))
 
     captured = captured_arm_diagram(0.05)
-    calls = {"wrist_ft_sensor": time_derivatives, "acceleration_observer": discrete_update,
-             "wrench_estimator": estimate, "ball_observer": discrete_update,
+    diagram, root = captured["diagram"], captured["sim"].get_mutable_context()
+    ticks = {"acceleration_observer": discrete_update, "wrench_estimator": estimate, "ball_observer": discrete_update,
              "dribbling_controller": discrete_update, "impedance_controller": discrete_update}
-    return tick_costs(captured["diagram"], captured["sim"].get_mutable_context(), calls, n)
+    stages = {"ball": derivatives_and_outputs("hand_spatial_force"),
+              "lwr_transmission": derivatives_and_outputs("joint_torque"), "wrist_ft_sensor": time_derivatives}
+    return tick_costs(diagram, root, ticks, n), tick_costs(diagram, root, stages, n)
 
 
 def main():
@@ -124,15 +128,19 @@ def main():
     rtf_skel = arm_skeleton_rtf(T, r.meta["steps"])
     p = simulate_dribbling_planar(duration=4 * T)
     rtf_planar = p.meta["simulated"] / p.wall_time
-    costs = tick_costs(100 if args.quick else 300)
+    ticks, stages = tick_costs(100 if args.quick else 300)
     print(f"full 6-DoF dribbling diagram: {rtf_full:.2f}x real time ({r.meta['steps']} steps for "
           f"{r.meta['simulated']:.1f} s; target >= 1x)")
     print(f"bare elastic LWR, same integrator: {rtf_bare:.2f}x real time; full / bare = {rtf_full / rtf_bare:.3f}")
     print(f"skeleton of the full diagram (same ports, rates, loggers; Python callbacks do nothing), at its "
           f"{r.meta['steps']} steps: {rtf_skel:.2f}x real time (the ceiling of the design)")
     print(f"planar diagram (Fig. 32, ideal hand): {rtf_planar:.2f}x real time")
-    print("cost per 1 ms tick [us]: " + ", ".join(f"{k} {v:.0f}" for k, v in costs.items())
-          + f"; sum {sum(costs.values()):.0f} us")
+    print("own cost per 1 ms tick [us]: " + ", ".join(f"{k} {v:.0f}" for k, v in ticks.items())
+          + f"; sum {sum(ticks.values()):.0f} us")
+    stages_per_s = r.meta["derivative_evaluations"] / r.meta["simulated"] if "derivative_evaluations" in r.meta else None
+    print("own cost per integrator stage [us]: " + ", ".join(f"{k} {v:.0f}" for k, v in stages.items())
+          + f"; sum {sum(stages.values()):.0f} us"
+          + (f" (x {stages_per_s:.0f} stages per simulated second)" if stages_per_s else ""))
 
 
 if __name__ == "__main__":

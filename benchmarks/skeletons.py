@@ -277,21 +277,27 @@ def captured_run(module, runner, *args, **kwargs) -> dict:
 
 
 def tick_costs(diagram, root, calls: dict, n: int = 200) -> dict:
-    """Median cost [us] of ``calls`` (subsystem name -> function(system, context)) on the
-    contexts of a running ``diagram``; the root time is toggled by 1 ns between calls so that
-    cached values are recomputed."""
+    """Median cost [us] of ``calls`` (subsystem name -> function(system, context)), each on a
+    context of its own system whose inputs are fixed at their values in the running ``diagram``
+    (time, state and parameters copied from it): only the system's own work is timed, not the
+    upstream outputs it reads (no double counting between systems). Time, state and parameters
+    are copied in again before each call, so that the system's own cached values are recomputed."""
     out = {}
     for name, call in calls.items():
         sys_ = diagram.GetSubsystemByName(name)
-        ctx = sys_.GetMyMutableContextFromRoot(root)
+        live = sys_.GetMyContextFromRoot(root)
+        ctx = sys_.CreateDefaultContext()
+        ctx.SetTimeStateAndParametersFrom(live)
+        for i in range(sys_.num_input_ports()):
+            port = sys_.get_input_port(i)
+            if port.HasValue(live):
+                port.FixValue(ctx, port.EvalAbstract(live))
         times = []
-        t_root = root.get_time()
-        for k in range(n):
-            root.SetTime(t_root + 1e-9 * (k % 2))
+        for _ in range(n):
+            ctx.SetTimeStateAndParametersFrom(live)     # invalidates the system's own cached values
             t0 = time.perf_counter()
             call(sys_, ctx)
             times.append(time.perf_counter() - t0)
-        root.SetTime(t_root)
         out[name] = 1e6 * float(np.median(times))
     return out
 
@@ -304,3 +310,13 @@ def discrete_update(system, context):
 def time_derivatives(system, context):
     """The per-stage work of a continuous system (for ``tick_costs``)."""
     system.EvalTimeDerivatives(context)
+
+
+def derivatives_and_outputs(*ports):
+    """The per-stage work of a continuous system whose outputs ``ports`` (names) the plant or
+    another system reads at every stage as well (for ``tick_costs``)."""
+    def call(system, context):
+        system.EvalTimeDerivatives(context)
+        for name in ports:
+            system.GetOutputPort(name).Eval(context)
+    return call

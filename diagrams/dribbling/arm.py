@@ -157,7 +157,8 @@ def _result(logs, root, sim, wall, lost, **meta) -> DribblingArmResult:
         return logs[name].FindLog(root).data().T
 
     ball_log = data("ball")
-    meta.update(simulated=float(root.get_time()), steps=sim.get_num_steps_taken())
+    meta.update(simulated=float(root.get_time()), steps=sim.get_num_steps_taken(),
+                derivative_evaluations=sim.get_integrator().get_num_derivative_evaluations())
     return DribblingArmResult(
         t=logs["ball"].FindLog(root).sample_times(), ball_position=ball_log[:, :3],
         ball_position_estimate=data("est"), hand_pose=data("pose"), contact_wrench=data("wrench"),

@@ -214,6 +214,8 @@ class ElasticTransmission(LeafSystem):
             self._spring_set = SpringSet(params.springs)
         except ValueError:
             self._spring_set = None  # other characteristics: evaluated joint by joint
+        self._K_linear = (np.array([sp.K for sp in params.springs])
+                          if all(isinstance(sp, LinearSpring) for sp in params.springs) else None)
         self.DeclareContinuousState(n, n, 0)
         self._u_port = self.DeclareVectorInputPort("motor_torque", n)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
@@ -259,6 +261,8 @@ class ElasticTransmission(LeafSystem):
         n = self.n
         if self._sigma_port is not None:
             tau = self.spring_set_at(self._sigma_port.Eval(context)[0]).torque(x[:n] - xl[:n])
+        elif self._K_linear is not None:     # linear springs (the LWR): psi = K phi, no sinh term
+            tau = self._K_linear * (x[:n] - xl[:n])
         else:
             tau = self.spring_torque(x[:n] - xl[:n])
         return tau + self._dJ * (x[n:] - xl[n:]) if self._has_dJ else tau
