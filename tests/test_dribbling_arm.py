@@ -124,3 +124,33 @@ def test_full_arm_dribbles_30_s_and_follows_a_setpoint_change():
     # contact force in the cycle (paper: about 20 N along x of EE)
     F = np.abs(r.contact_wrench[r.t > 3.0, 0])
     assert 8.0 < F.max() < 25.0
+
+
+def test_cycle_metrics_of_a_synthetic_run():
+    """Per-cycle apex, peak force, d_B and phi_B (circular mean across +-pi) from onsets of hand
+    contact, on logs built with known values."""
+    from types import SimpleNamespace
+
+    from diagrams.dribbling.arm import cycle_metrics
+
+    t = np.arange(0.0, 10.0, 1e-3)
+    period, k = 0.5, np.floor((t - 0.2) / 0.5)
+    phase = (t - 0.2) - k * period
+    hand = ((phase >= 0) & (phase < 0.1) & (t >= 0.2)).astype(float)
+    apex = 0.6 + 0.01 * k                       # cycle k: apex 0.6 + 0.01 k at mid-cycle
+    z = apex - 4.0 * (phase - 0.3) ** 2
+    phi = np.pi - 0.01 + 0.02 * (phase > 0.25)  # straddles +-pi: circular mean pi
+    d = 0.55 + 0.02 * np.sin(2 * np.pi * phase / period)
+    pos = np.column_stack([-d * np.sin(phi), d * np.cos(phi), z])
+    F = np.zeros((t.size, 6))
+    F[:, 0] = hand * (10.0 + k)                  # peak 10 + k in cycle k
+    flags = np.column_stack([np.zeros_like(t), hand])
+    m = cycle_metrics(SimpleNamespace(t=t, ball_position=pos, contact_wrench=F, contact_flags=flags), after=3.0)
+    ks = np.arange(6, 19)                        # whole cycles starting at 3.2 s ... 9.2 s
+    np.testing.assert_allclose(m["onsets"][:-1], 0.2 + 0.5 * ks, atol=1.5e-3)   # within a sample
+    np.testing.assert_allclose(m["apex"], 0.6 + 0.01 * ks, atol=1e-5)
+    np.testing.assert_allclose(m["peak_force"], 10.0 + ks)
+    np.testing.assert_allclose(m["d_B"], 0.55, atol=1e-4)
+    np.testing.assert_allclose(np.abs(m["phi_B"]), np.pi, atol=1e-3)
+    assert cycle_metrics(SimpleNamespace(t=t, ball_position=pos, contact_wrench=F, contact_flags=flags),
+                         after=9.8)["apex"].size == 0
