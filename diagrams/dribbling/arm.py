@@ -12,6 +12,7 @@ hand pose, never the ball state.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -29,7 +30,7 @@ from systems.common.progress import Progress
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
-from systems.dribbling.ball6d import Ball6D, Ball6DParams, cylindrical_coordinates
+from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrical_coordinates
 from systems.dribbling.contact import ContactParams, FingerParams
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
@@ -89,13 +90,22 @@ class DribblingArmResult:
         np.savez(path, ball_lost=self.ball_lost, wall_time=self.wall_time, **arrays)
 
 
-def lost_ball_monitor(ball, T, t_first_contact_max=3.0):
-    """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact)."""
-    memory = {"last": None, "lost": False}
+def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD):
+    """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact).
+
+    The hand-contact flag is read at the first step end at or after each multiple of
+    ``check_period`` (1 ms, the log period), not after every integrator step (about 3 per ms):
+    reading it costs one evaluation of the contact laws and the hand kinematics at the step's
+    end state, which the next step does not reuse. A contact lasts about 0.1 s, so none is
+    missed; the monitor never changes the trajectory."""
+    memory = {"last": None, "lost": False, "next": 0.0}
 
     def monitor(root_context):
-        ctx = ball.GetMyContextFromRoot(root_context)
         t = root_context.get_time()
+        if t < memory["next"]:
+            return EventStatus.Succeeded()
+        memory["next"] = (math.floor(t / check_period + 1e-9) + 1.0) * check_period
+        ctx = ball.GetMyContextFromRoot(root_context)
         if ball.GetOutputPort("contact_flags").Eval(ctx)[1] > 0.5:
             memory["last"] = t
         last = memory["last"]
@@ -147,7 +157,8 @@ def _result(logs, root, sim, wall, lost, **meta) -> DribblingArmResult:
         return logs[name].FindLog(root).data().T
 
     ball_log = data("ball")
-    meta.update(simulated=float(root.get_time()), steps=sim.get_num_steps_taken())
+    meta.update(simulated=float(root.get_time()), steps=sim.get_num_steps_taken(),
+                derivative_evaluations=sim.get_integrator().get_num_derivative_evaluations())
     return DribblingArmResult(
         t=logs["ball"].FindLog(root).sample_times(), ball_position=ball_log[:, :3],
         ball_position_estimate=data("est"), hand_pose=data("pose"), contact_wrench=data("wrench"),
@@ -239,6 +250,36 @@ def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.nda
     fp = FingerParams() if finger is None else finger
     R = result.hand_pose[:, 3:12].reshape(-1, 3, 3, order="F")
     return result.hand_pose[:, 2] + R[:, 2, :] @ np.array([fp.delta_x, 0.0, fp.Delta_H])
+
+
+#: The per-cycle metrics of ``cycle_metrics``.
+CYCLE_METRICS = ("apex", "peak_force", "d_B", "phi_B")
+
+
+def cycle_metrics(result, *, after: float = 3.0) -> dict:
+    """Per-cycle metrics of a dribbling run after ``after`` seconds, a cycle running from one
+    onset of hand contact to the next: ``apex`` [m] (highest ball centre), ``peak_force`` [N]
+    (largest |contact force| on the hand), ``d_B`` [m] and ``phi_B`` [rad] (means of (5) over
+    the cycle, phi_B the circular mean), each an array with one value per whole cycle (empty
+    when the run has fewer than two onsets after ``after``), plus ``onsets`` [s]. ``result``: a
+    ``DribblingArmResult`` or anything with its ``t``, ``ball_position``, ``contact_wrench`` and
+    ``contact_flags``.
+
+    The closed loop amplifies round-off (a change of summation order moves the ball by 1e-4 m
+    within 3 s), so two runs are compared by these distributions, not sample by sample
+    (``benchmarks/dribbling_arm_spread.py``)."""
+    t = result.t
+    onset = np.where(np.diff(result.contact_flags[:, 1]) > 0.5)[0] + 1
+    onset = onset[t[onset] >= after]
+    spans = list(zip(onset[:-1], onset[1:]))
+    F = np.linalg.norm(result.contact_wrench[:, :3], axis=1)
+    cyl = cylindrical_coordinates(result.ball_position)
+    out = {"onsets": t[onset]}
+    out["apex"] = np.array([result.ball_position[a:b, 2].max() for a, b in spans])
+    out["peak_force"] = np.array([F[a:b].max() for a, b in spans])
+    out["d_B"] = np.array([cyl[a:b, 1].mean() for a, b in spans])
+    out["phi_B"] = np.array([np.angle(np.exp(1j * cyl[a:b, 0]).mean()) for a, b in spans])   # circular mean
+    return out
 
 
 def observer_errors(result: DribblingArmResult, *, after: float = 1.0) -> dict:
@@ -343,7 +384,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
     ``ElasticJointArm(lwr_arm_params())`` (18)-(20) with joint damping and motor friction ->
-    ``HandKinematics`` -> ``Ball6D`` (contact force applied to the plant's ``hand`` body) ->
+    ``ArmBall6D`` (hand kinematics from the plant state, contact force applied to the plant's
+    ``hand`` body) ->
     plant weld reaction -> ``WristForceTorqueSensor`` (500 Hz lag, optional noise) ->
     ``ContactWrenchEstimator`` (79)-(83) with ``AccelerationObserver`` (66), (76) (k_O, optional
     tau_ext compensation (83)) -> ``BallObserver3D`` (64)-(65) + sliding mode ->
@@ -391,11 +433,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     plant = arm_sys.plant
     hand = plant.GetBodyByName("hand")
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand))
-    b.Connect(plant.get_body_poses_output_port(), kin.GetInputPort("body_poses"))
-    b.Connect(plant.get_body_spatial_velocities_output_port(), kin.GetInputPort("body_spatial_velocities"))
-    ball_sys = b.AddNamedSystem("ball", Ball6D(ball, contact, hand_body_index=hand.index()))
-    b.Connect(kin.GetOutputPort("hand_pose"), ball_sys.GetInputPort("hand_pose"))
-    b.Connect(kin.GetOutputPort("hand_spatial_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))
+    b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
+    ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, ball, contact))
+    b.Connect(plant.get_state_output_port(), ball_sys.GetInputPort("plant_state"))
     b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
     sensor = add_wrist_sensor(b, plant, params=ForceSensorParams(noise_std_force=float(noise[0]),
                                                                  noise_std_torque=float(noise[1]), seed=int(seed)))

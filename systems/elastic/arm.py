@@ -204,6 +204,7 @@ class ElasticTransmission(LeafSystem):
         n = params.n
         self.n = n
         self._B = params.vector("B")
+        self._inv_B = 1.0 / self._B
         self._dJ = params.vector("joint_damping")
         self._fv = params.vector("motor_viscous")
         self._fc = params.vector("motor_coulomb")
@@ -213,6 +214,8 @@ class ElasticTransmission(LeafSystem):
             self._spring_set = SpringSet(params.springs)
         except ValueError:
             self._spring_set = None  # other characteristics: evaluated joint by joint
+        self._K_linear = (np.array([sp.K for sp in params.springs])
+                          if all(isinstance(sp, LinearSpring) for sp in params.springs) else None)
         self.DeclareContinuousState(n, n, 0)
         self._u_port = self.DeclareVectorInputPort("motor_torque", n)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
@@ -258,6 +261,8 @@ class ElasticTransmission(LeafSystem):
         n = self.n
         if self._sigma_port is not None:
             tau = self.spring_set_at(self._sigma_port.Eval(context)[0]).torque(x[:n] - xl[:n])
+        elif self._K_linear is not None:     # linear springs (the LWR): psi = K phi, no sinh term
+            tau = self._K_linear * (x[:n] - xl[:n])
         else:
             tau = self.spring_torque(x[:n] - xl[:n])
         return tau + self._dJ * (x[n:] - xl[n:]) if self._has_dJ else tau
@@ -279,10 +284,10 @@ class ElasticTransmission(LeafSystem):
         tau_j = self._tau_port.Eval(context)  # the cached output the plant reads as well
         rhs = self._applied_port.Eval(context) - tau_j
         if self._has_friction:
-            rhs = rhs - (self._fv * thd + self._fc * np.tanh(thd / 0.01))
+            rhs = rhs - (self._fv * thd + self._fc * np.tanh(thd * 100.0))   # tanh(thetadot / 0.01)
         xdot = derivatives.get_mutable_vector().get_mutable_value()   # written in place
         xdot[:n] = thd
-        xdot[n:] = rhs / self._B
+        xdot[n:] = rhs * self._inv_B
 
 
 class ElasticJointArm:
