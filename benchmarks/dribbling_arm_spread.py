@@ -15,8 +15,9 @@ per variant, whether the ball was kept and the metrics' mean and standard deviat
 cycles. The spread is the largest distance of a perturbed variant's mean from the nominal mean.
 
 With ``--reference DIR`` (the saved runs of another version, e.g. the code before a change) it
-prints the reference's spread and checks every variant of this run against it:
-|mean - reference nominal mean| <= reference spread, metric by metric.
+prints the reference's spread and the acceptance test of issue 12: |this nominal mean -
+reference nominal mean| <= reference spread, metric by metric; and each perturbed variant
+against the reference's same variant, in units of the larger of the two versions' spreads.
 
 Run: ``python benchmarks/dribbling_arm_spread.py [--save DIR] [--reference DIR] [--workers 2]``.
 """
@@ -113,12 +114,17 @@ def main():
         print_table(f"reference {args.reference}", ref)
         S = spread(ref)
         print("reference spread: " + ", ".join(f"{k} {v:.3g}" for k, v in S.items()))
-        for name, s in stats.items():
-            d = {k: abs(s[k][0] - ref["nom"][k][0]) for k in S}
-            verdict = all(d[k] <= S[k] for k in S) and s["kept"]
-            print(f"{name} vs reference nom: " + ", ".join(f"{k} {d[k]:.3g} ({d[k] / S[k]:.2f} of the spread)"
-                                                         for k in S) + f" -> {'within' if verdict else 'OUTSIDE'}")
-
+        d = {k: abs(stats["nom"][k][0] - ref["nom"][k][0]) for k in S}
+        ok = all(d[k] <= S[k] for k in S) and stats["nom"]["kept"]
+        print("acceptance, this nominal run vs the reference nominal run: "
+              + ", ".join(f"{k} {d[k]:.3g} ({d[k] / S[k]:.2f} of the spread)" for k in S)
+              + f" -> {'within the spread' if ok else 'OUTSIDE the spread'}")
+        both = {k: max(S[k], spread(stats)[k]) if len(stats) > 1 else S[k] for k in S}
+        for name in stats:
+            if name != "nom" and name in ref:
+                d = {k: abs(stats[name][k][0] - ref[name][k][0]) for k in S}
+                print(f"same perturbation {name}, this vs the reference (in units of the larger spread): "
+                      + ", ".join(f"{k} {d[k] / both[k]:.2f}" for k in S))
 
 if __name__ == "__main__":
     main()

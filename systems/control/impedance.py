@@ -54,6 +54,7 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
+from systems.common import small_linalg
 from systems.common.poses import pose_vector  # noqa: F401  (the pose layout of desired_pose, re-exported)
 from systems.common.validation import require_positive, require_range
 from systems.elastic.arm import ArmParams
@@ -263,7 +264,7 @@ class CartesianImpedanceController(LeafSystem):
         J = U S W^T, A = U S^2 U^T, so J^T A^+ = W S^+ U^T, the singular values cut at
         s_i <= rcond s_max being the eigenvalues at lambda_i <= rcond^2 lambda_max. A third of
         pinv's cost at 1 kHz (equal to 1e-12 relative on the arm; ``tests/test_impedance.py``)."""
-        lam, U = np.linalg.eigh(J @ J.T)
+        lam, U = small_linalg.eigh(J @ J.T)
         keep = lam > 1e-12 * lam[-1]
         inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
         return J.T @ ((U * inv) @ U.T)
