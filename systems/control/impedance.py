@@ -238,7 +238,7 @@ class CartesianImpedanceController(LeafSystem):
         g = self.gravity(qbar)
         for it in range(1, self._iters + 1):
             new = theta - self._psi_inv(g)
-            step = np.max(np.abs(new - qbar))
+            step = max(map(abs, (new - qbar).tolist()))     # np.max costs 4 us through its wrappers
             qbar = new
             g = self.gravity(qbar)
             if step < 1e-12:

@@ -283,9 +283,10 @@ class BallObserver3D(LeafSystem):
 
     def _update(self, context, discrete_state):
         # the views of the discrete state handed over (it holds the context's values)
+        get = discrete_state.get_mutable_value
         est_v, mode_v, w_v, pre, post, peak_v, spin_v, acc_v = (
-            discrete_state.get_mutable_vector(g).get_mutable_value()
-            for g in (self._est, self._mode, self._w, self._pre, self._post, self._peak, self._spin, self._acc))
+            get(self._est), get(self._mode), get(self._w), get(self._pre), get(self._post), get(self._peak),
+            get(self._spin), get(self._acc))
         pos, vel = est_v[:3].copy(), est_v[3:].copy()
         was_contact = mode_v[0] == CONTACT
         w = w_v.copy()
