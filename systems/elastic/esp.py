@@ -314,8 +314,7 @@ class EspController(LeafSystem):
         L, Li, qdd, qddd = mt.L, mt.L_inv, mt.qddot, mt.qdddot
         Qt = np.array((qdot, qdd, qddd)) - des[1:4]     # rows: first, second, third derivative of qtilde
         qtd, qtdd, qtddd = Qt
-        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(e0, psi_0, kap_0, qtd, psi_phi - mt.F, L, Li,
-                                                         float(np.trace(mt.M)))
+        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(e0, psi_0, kap_0, qtd, psi_phi - mt.F, mt.M, L, Li)
         eta = qt + e
         inv_kp = 1.0 / kap_phi
         A = kap_e * inv_kp
@@ -337,7 +336,7 @@ class EspController(LeafSystem):
                         ndot=nd, nddot=ndd, qddot=qdd, qdddot=qddd, iterations=it,
                         extra=dict(thetaddot_eta0=thdd0, psi_e=psi_e))
 
-    def _solve_eta(self, e, psi_e, kap_e, qtd, rhs, L, Li, trace_M):
+    def _solve_eta(self, e, psi_e, kap_e, qtd, rhs, M, L, Li):
         """e = eta - qt from (38), psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd (``rhs`` = psi(theta
         - q) - F0), by a fixed point over D: each iteration takes D at the current e and one
         Newton step of psi(e) = rhs + D qtd, or, for a step above 1e-2 rad, psi^-1 itself
@@ -364,7 +363,7 @@ class EspController(LeafSystem):
             return (e,) + tuple(S.torque_stiffness(e)) + (self._D_const, 1)
         Lis = (2.0 * self.damping.xi_D) * Li
         sigma = S.max_relative_stiffness_slope
-        c_D = sigma * self.damping.xi_D * math.sqrt(trace_M * float(qtd @ qtd))   # c <= c_D kmax^1/2 / kmin
+        c_D = None      # c <= c_D kmax^1/2 / kmin, computed where needed
         tol, err_tol = self.eta_tol, 1e-3 * self.eta_tol
         step = last = math.inf
         for it in range(1, self.eta_max_iter + 1):
@@ -383,6 +382,8 @@ class EspController(LeafSystem):
             newton_left = sigma * step * step
             if it == 1 and step + newton_left <= err_tol:
                 break       # no contraction observed yet: c <= 1/2 taken, the error is then <= the step
+            if c_D is None:
+                c_D = sigma * self.damping.xi_D * math.sqrt(float(np.trace(M)) * float(qtd @ qtd))
             c = c_D * math.sqrt(float(kap.max())) / float(kap.min())
             if step <= tol and it > 1:
                 c = min(c, step / last)

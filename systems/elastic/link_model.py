@@ -85,7 +85,7 @@ def _point_map(n: int) -> np.ndarray:
 
 
 #: the order in which ``LinkModel._points`` visits the points: the centre first (with
-#: ``centre_gravity`` the context holds its positions and velocities)
+#: ``centre_set`` the context holds its positions and velocities)
 _ORDER = (_CENTRE, 0, 1, 3, 4)
 
 
@@ -280,7 +280,7 @@ class LinkModel:
         return F0, F1, (Fp - Fm) / (2 * h)
 
     # ---- stencil route and the per-tick bundle ------------------------------------------
-    def _points(self, q, v, qdd, des, h, with_H=True, centre_gravity=None):
+    def _points(self, q, v, qdd, des, h, with_H=True, centre_set=False, centre_gravity=None, moving=None):
         """The stencils along q~(s) = q + v s + qddot s^2/2, v~(s) = v + qddot s (the model trajectory
         to the order that qdddot and d^2F/dt^2 need) at s = -2h, -h, 0, h, 2h, of H(s) = M qddot +
         C v~ + g and of F~(s) = F(q~, v~, a(s), w(s)) with a, w from the desired trajectory ``des``
@@ -292,8 +292,10 @@ class LinkModel:
         H = ID(q~, v~, qddot) + g in one inverse dynamics call (the plant's CalcInverseDynamics
         takes gravity from the forces it is given) and F~ by polarisation at a quarter of w,
         E_+ - E_- with E_+ = ID(q~, v~ + w/4, a/2) + g, E_- = ID(q~, v~ - w/4, -a/2): M a + C(v~, w) + g.
-        At the centre no H (its weight is 0), and no SetPositionsAndVelocities with
-        ``centre_gravity`` (the plant's gravity output at q; the context holds q and v). A resting
+        At the centre no H (its weight is 0), and with ``centre_set`` (the context holds q and v;
+        for a moving desired trajectory the force elements are filled at q, for a resting one
+        ``centre_gravity`` is the plant's gravity output there) no SetPositionsAndVelocities and no
+        gravity. ``moving``: whether ``des[1:]`` is nonzero (computed if None). A resting
         desired trajectory (``des[1:]`` = 0: a = w = 0 at every point) makes F~ = g(q~), the
         generalized gravity term, without the pair. The outputs are stacked and combined with the
         stencil weights by one matrix product (``_weights``)."""
@@ -302,7 +304,8 @@ class LinkModel:
         inverse_dynamics = plant.CalcInverseDynamics
         n = self.n
         zero = self._zeros
-        moving = des is not None and bool(des[1:].any())
+        if moving is None:
+            moving = des is not None and bool(des[1:].any())
         P = _taylor(h)                                   # rows [1, s, s^2/2] per point
         if moving:
             # [q~, v~ | v~ + w/4 | v~ - w/4 | a/2 | -a/2] per point, w(s) = qdot_d(s), a(s) = qddot_d(s)
@@ -314,9 +317,9 @@ class LinkModel:
             for k in _ORDER:
                 x, vp, vm, ap, am = pts[k]
                 if k == _CENTRE:
-                    if centre_gravity is None:
+                    if not centre_set:
                         set_qv(ctx, x)
-                    forces_in(ctx, fg)
+                        forces_in(ctx, fg)
                     out.append(zero)
                 else:
                     set_qv(ctx, x)
@@ -333,7 +336,7 @@ class LinkModel:
             for k in _ORDER:
                 x = X[k]
                 if k == _CENTRE:
-                    if centre_gravity is None:
+                    if not centre_set:
                         set_qv(ctx, x)
                         out += (gravity(ctx), zero)
                     else:
@@ -370,14 +373,20 @@ class LinkModel:
         plant, ctx = self.plant, self.context
         self._set(q, v)
         M = plant.CalcMassMatrix(ctx)
-        Cv = plant.CalcBiasTerm(ctx)
-        G = plant.CalcGravityGeneralizedForces(ctx)      # -g
+        moving = self.derivatives == "stencil" and bool(des[1:].any())
+        if moving:   # C v + g in one call with the force elements, which the stencil's centre reuses
+            plant.CalcForceElementsContribution(ctx, self._forces_g)
+            G, bias = None, plant.CalcInverseDynamics(ctx, self._zeros, self._forces_g)
+        else:
+            G = plant.CalcGravityGeneralizedForces(ctx)      # -g
+            bias = plant.CalcBiasTerm(ctx) - G               # C v + g
         L = small_linalg.cholesky(M)
         Li = small_linalg.inv(L)
         LiT = Li.T
-        qdd = LiT @ (Li @ (tau - Cv + G))
+        qdd = LiT @ (Li @ (tau - bias))
         if self.derivatives == "stencil":
-            Y = self._points(q, v, qdd, des, STENCIL_STEP, centre_gravity=G)   # F, F', F'' (no qdddot term), H'
+            # rows F, F', F'' (without the qdddot term), H'
+            Y = self._points(q, v, qdd, des, STENCIL_STEP, centre_set=True, centre_gravity=G, moving=moving)
             qddd = LiT @ (Li @ (tau_dot - Y[3]))
             F_rows = Y[:3]
             F_rows[2] += self._qdddot_term(q, qddd, des)
