@@ -1,9 +1,10 @@
 """Small 3-vector helpers for the per-integrator-stage Python code.
 
 ``numpy.cross`` handles arbitrary shapes and axes (axis normalisation, ``moveaxis``), which on
-3-vectors costs about ten times the product itself; the contact laws evaluate it several times
-at every integrator stage of the 6-DoF dribbling diagram. ``cross`` is the same product for two
-3-vectors, written out (README, "Benchmarks", for the measured effect).
+3-vectors costs about ten times the product itself. ``cross`` is the same product for two
+3-vectors, written out, for the 1 kHz code on numpy 3-vectors (observers, wrench estimator,
+solidification). The per-stage contact laws of ``Ball6D`` go further and work on Python floats
+(``Ball6D._contact``).
 """
 from __future__ import annotations
 

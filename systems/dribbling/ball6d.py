@@ -18,7 +18,6 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.common.poses import POSE_SIZE
 from systems.common.validation import require_positive, require_range
-from systems.common.vec3 import cross
 from systems.dribbling.contact import (
     ContactParams,
     PlateParams,
@@ -77,12 +76,6 @@ def cylindrical_coordinates(x_B):
     x_B = np.asarray(x_B, float)
     return np.stack([np.arctan2(-x_B[..., 0], x_B[..., 1]), np.hypot(x_B[..., 0], x_B[..., 1]),
                      x_B[..., 2]], axis=-1)
-
-
-def quaternion_rate(xi, omega_W) -> np.ndarray:
-    """xi_dot = 1/2 Q(xi) omega of (4) for the world-frame angular velocity: 1/2 [0, omega] (x) xi."""
-    w, u = xi[0], xi[1:]
-    return 0.5 * np.concatenate([[-float(omega_W @ u)], w * omega_W + cross(omega_W, u)])
 
 
 class Ball6D(LeafSystem):
@@ -154,8 +147,7 @@ class Ball6D(LeafSystem):
         if plate is not None and not isinstance(plate, PlateParams):
             raise ValueError(f"plate = {plate!r} must be a PlateParams or None")
         self.params, self.contact, self.plate = params, contact, plate
-        self._m, self._r = params.m_B, params.r_B
-        self._I = params.inertia
+        self._r = params.r_B
         self._g, self._inv_m, self._inv_I = params.g, 1.0 / params.m_B, 1.0 / params.inertia
         self.DeclareContinuousState(BALL6D_STATE_SIZE + 2)
 
@@ -285,7 +277,7 @@ class Ball6D(LeafSystem):
         qw, qx, qy, qz = x[3:7]
         vx, vy, vz, wx, wy, wz = x[7:13]
         k = self.QUAT_STABILISATION * (1.0 - (qw * qw + qx * qx + qy * qy + qz * qz))
-        # quaternion_rate (4): 1/2 [0, omega] (x) xi, plus the stabilising term
+        # (4): xi_dot = 1/2 [0, omega] (x) xi (omega in {W}), plus the stabilising term
         xi_dot = (-0.5 * (wx * qx + wy * qy + wz * qz) + k * qw,
                   0.5 * (qw * wx + wy * qz - wz * qy) + k * qx,
                   0.5 * (qw * wy + wz * qx - wx * qz) + k * qy,
