@@ -18,7 +18,6 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +41,7 @@ from diagrams.dribbling.replay import dribbling_1dof_replay, dribbling_arm_repla
 from diagrams.esp import figures as esp_figures
 from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
 from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
+from systems.common.long_runs import process_pool
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,10 +171,10 @@ def _throw_and_catch(s: ThrowAndCatchScenario, out: Path, opts) -> None:
 
 @contextlib.contextmanager
 def _executor(scheduler, workers: int):
-    """``concurrent.futures``-style executor: local processes, a dask LocalCluster ("local") or a
-    dask.distributed scheduler at an address."""
+    """``concurrent.futures``-style executor: local processes (which die with this process, even
+    when it is killed), a dask LocalCluster ("local") or a dask.distributed scheduler at an address."""
     if not scheduler:
-        with ProcessPoolExecutor(workers) as ex:
+        with process_pool(workers) as ex:
             yield ex
         return
     try:
@@ -331,6 +331,11 @@ def _dribble_elastic_arm(s, out: Path, opts) -> None:
     print(f"wrote {sorted(p.name for p in out.iterdir())} into {out}")
 
 
+def journal_path(out: Path, command: str) -> Path:
+    """Where a resumable command keeps the journal of its finished batches (``--resume`` reads it)."""
+    return out / f"{command}.journal.jsonl"
+
+
 def _errors_text(errors: dict) -> str:
     """Observer errors [m] as mm, 'n/a' where the run is too short to have samples."""
     return ", ".join(f"{k} {1e3 * v:.1f} mm" if np.isfinite(v) else f"{k} n/a (no samples after 1 s)"
@@ -371,6 +376,8 @@ class _Command:
     scenario: type
     run: object
     options: tuple = ()
+    #: the command keeps a journal of its finished batches in --out and takes --resume
+    resumable: bool = False
 
 
 COMMANDS = (
@@ -495,6 +502,10 @@ def _parser() -> argparse.ArgumentParser:
             p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
                            help="run on dask.distributed: a scheduler address, or 'local' for a LocalCluster of "
                                 "--workers processes (default: a local process pool)")
+        if cmd.resumable:
+            p.add_argument("--resume", action="store_true", default=False,
+                           help=f"continue an interrupted run from the journal of finished batches it left in --out "
+                                f"({journal_path(Path('OUT'), cmd.name).name}); without it a run starts anew")
         if cmd.name == "dribble-arm":
             p.add_argument("--case", default="all", choices=["all", "planar", "arm", "tracking", "observer"],
                            help="which runs")
