@@ -87,11 +87,22 @@ def test_variable_springs_follow_the_setting_in_the_transmission_and_in_esp():
     arm_var = ElasticJointArm(hasy_arm_params(), spring_family=hasy_springs)
     esp_var = EspController(arm_var, "esp+", K_P=PAPER_K_P, derivatives="stencil", stiffness_input=True)
     esp_fix = EspController(ElasticJointArm(hasy_arm_params(sigma_deg=7.0)), "esp+", K_P=PAPER_K_P, derivatives="stencil")
-    esp_var.springs = arm_var.transmission.spring_set_at(7.0)   # what its update does with sigma = 7
     q = np.array([0.1, 0.5, 0.0, 1.2, 0.0])
     des = np.zeros((5, 5))
     des[0] = q + 0.01
     args = (q, np.full(5, 0.1), q + 0.05, np.zeros(5), des)
-    np.testing.assert_allclose(esp_var.compute(*args).u, esp_fix.compute(*args).u, rtol=1e-12, atol=1e-10)
+    u_fix = esp_fix.compute(*args).u
+    np.testing.assert_allclose(esp_var.compute(*args, sigma=7.0).u, u_fix, rtol=1e-12, atol=1e-10)
+    # the system reads the setting from its input: its first tick at sigma = 7 applies the same law
+    ctx = esp_var.CreateDefaultContext()
+    for port, value in (("link_state", np.concatenate(args[:2])), ("motor_state", np.concatenate(args[2:4])),
+                        ("desired_trajectory", des.ravel()), ("stiffness_setting", [7.0])):
+        esp_var.GetInputPort(port).FixValue(ctx, value)
+    u_tick = esp_var.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
+    np.testing.assert_allclose(u_tick, u_fix, rtol=1e-12, atol=1e-10)
+    with pytest.raises(ValueError, match="sigma"):
+        esp_var.compute(*args)            # the setting is an explicit argument: no hidden default
+    with pytest.raises(ValueError, match="spring_family"):
+        esp_fix.compute(*args, sigma=7.0)
     with pytest.raises(ValueError, match="spring_family"):
         EspController(ElasticJointArm(hasy_arm_params()), "esp+", K_P=PAPER_K_P, stiffness_input=True)

@@ -41,6 +41,7 @@ from systems.elastic.springs import (
     SpringCharacteristic,
     SpringSet,
     bavs_joint,
+    family_spring_set,
     floating_spring_joint,
 )
 
@@ -220,7 +221,6 @@ class ElasticTransmission(LeafSystem):
         self._u_port = self.DeclareVectorInputPort("motor_torque", n)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
         self._family = spring_family
-        self._family_sets = {}
         self._sigma_port = self.DeclareVectorInputPort("stiffness_setting", 1) if spring_family is not None else None
         self._tau_port = self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
         self.DeclareStateOutputPort("motor_state", ContinuousStateIndex(0))
@@ -245,15 +245,18 @@ class ElasticTransmission(LeafSystem):
             return self._spring_set.inverse(np.asarray(tau, float))
         return np.array([s.inverse(t) for s, t in zip(self._springs, tau)], dtype=float)
 
+    @property
+    def spring_family(self):
+        """The ``spring_family`` (sigma_deg -> springs) or None."""
+        return self._family
+
     def spring_set_at(self, sigma_deg: float) -> SpringSet:
-        """The ``SpringSet`` of ``spring_family`` at ``sigma_deg`` (cached per value)."""
-        key = float(sigma_deg)
-        S = self._family_sets.get(key)
-        if S is None:
-            if len(self._family_sets) > 4096:
-                self._family_sets.clear()
-            S = self._family_sets[key] = SpringSet(self._family(key))
-        return S
+        """The immutable ``SpringSet`` of ``spring_family`` at ``sigma_deg``
+        (``systems.elastic.springs.family_spring_set``: cached per value, which cannot change a
+        result)."""
+        if self._family is None:
+            raise ValueError("spring_set_at needs an ElasticTransmission built with spring_family")
+        return family_spring_set(self._family, sigma_deg)
 
     def _joint_torque(self, context):
         x = context.get_continuous_state_vector().get_value()    # a view: only read here

@@ -41,6 +41,14 @@ friction of the plant are unmodelled.
 Inputs ``link_state`` (2n), ``motor_state`` (2n), ``desired_trajectory`` (5n: q_d ... q_d^(4));
 output ``motor_torque`` (n). Discrete with period ``period`` (1 ms, zero-order hold), or
 continuous (output computed at every evaluation) with ``period=0`` for analyses.
+
+State lives in the context. The law ``EspController.compute`` is a pure function of its
+arguments: the springs come from its ``sigma`` argument (the ``stiffness_setting`` input's value,
+read in every callback, discrete and continuous) or are the arm's own, and the warm start of (38)
+is the discrete state [eta, etadot]. Nothing on the controller changes after construction; the
+scratch plant contexts of ``LinkModel`` are set in full before every read (see there), and the
+spring sets per setting come from ``systems.elastic.springs.family_spring_set`` (immutable
+values, a cache that cannot change a result).
 """
 from __future__ import annotations
 
@@ -54,7 +62,7 @@ from systems.common import small_linalg
 from systems.common.validation import require_positive, require_range
 from systems.elastic.baselines import spd_matrix
 from systems.elastic.link_model import LinkModel
-from systems.elastic.springs import SpringSet
+from systems.elastic.springs import SpringSet, family_spring_set
 
 #: K_P of the experiments, Sec. VII-B.
 PAPER_K_P = (1000.0, 900.0, 750.0, 750.0, 750.0)
@@ -204,9 +212,13 @@ class EspController(LeafSystem):
             estimated tau_ext that enters the model's qddot (footnote 13 assumes tau_ext = 0;
             with an unknown tau_ext the loop deviates from (65)-(66) by M^-1 tau_ext terms).
         stiffness_input: declare an input ``stiffness_setting`` with the arm's current sigma
-            (an arm built with ``spring_family``); each tick then uses the springs at that
-            sigma. The law is the one for constant springs: the terms of dpsi/dsigma sigmadot
-            are neglected (quasi-static stiffness changes, the VSA's rate being slow).
+            (an arm built with ``spring_family``); every evaluation (each tick, or each output
+            evaluation of the continuous mode) then uses the springs at that sigma. The law is
+            the one for constant springs: the terms of dpsi/dsigma sigmadot are neglected
+            (quasi-static stiffness changes, the VSA's rate being slow).
+
+    Attributes: ``springs``, the ``SpringSet`` of the arm's ``params.springs`` (the model when
+    no setting is given; never changed); ``springs_at(sigma)``, the set at a setting.
     """
 
     def __init__(self, arm, variant: str = "esp", K_P=None, damping=ModalDamping(), *,
@@ -249,14 +261,16 @@ class EspController(LeafSystem):
         if self.eta_max_iter < 1:
             raise ValueError(f"eta_max_iter = {eta_max_iter!r} must be >= 1")
         self.model = LinkModel(arm, derivatives=derivatives)
+        #: the arm's own springs (``params.springs``); a setting's springs: ``springs_at``
         self.springs = SpringSet(arm.params.springs)
+        self._family = arm.transmission.spring_family
         self._link = self.DeclareVectorInputPort("link_state", 2 * n)
         self._motor = self.DeclareVectorInputPort("motor_state", 2 * n)
         self._des = self.DeclareVectorInputPort("desired_trajectory", 5 * n)
         self._ext = self.DeclareVectorInputPort("external_torque", n) if external_torque_input else None
         self._sigma = None
         if stiffness_input:
-            if arm.transmission._family is None:
+            if self._family is None:
                 raise ValueError("stiffness_input=True needs an ElasticJointArm built with spring_family")
             self._sigma = self.DeclareVectorInputPort("stiffness_setting", 1)
         if self.period > 0:
@@ -293,11 +307,32 @@ class EspController(LeafSystem):
         return modal_damping_matrix(np.diag(motor_mass), np.diag(kappa_e) + self.K_P, self.damping.xi_KD), None
 
     # ---- the control law -----------------------------------------------------------------
-    def compute(self, q, qdot, theta, thetadot, desired, eta_guess=None, tau_ext=None) -> EspTerms:
+    def springs_at(self, sigma=None) -> SpringSet:
+        """The springs of the law at the stiffness setting ``sigma`` [deg] (the arm's
+        ``spring_family``), or the arm's own ``params.springs`` for None. A controller with
+        ``stiffness_input`` needs the setting: its springs are those of the input's value."""
+        if sigma is None:
+            if self._sigma is not None:
+                raise ValueError("sigma = None: this EspController reads its springs from the stiffness "
+                                 "setting (stiffness_input=True); pass sigma [deg]")
+            return self.springs
+        if self._family is None:
+            raise ValueError(f"sigma = {sigma!r} needs an ElasticJointArm built with spring_family "
+                             "(the arm's springs are fixed)")
+        return family_spring_set(self._family, sigma)
+
+    def compute(self, q, qdot, theta, thetadot, desired, eta_guess=None, tau_ext=None, *,
+                sigma=None) -> EspTerms:
         """Evaluate the control law; ``desired`` is the (5, n) array [q_d, ..., q_d^(4)];
         ``eta_guess`` warm-starts the fixed point of (38) (default theta - q_d); ``tau_ext`` is
-        the known external link torque (default 0), assumed constant over the tick."""
-        S = self.springs
+        the known external link torque (default 0), assumed constant over the tick; ``sigma``
+        the stiffness setting [deg] whose springs the law uses (``springs_at``: required with
+        ``stiffness_input``, the value of the ``stiffness_setting`` input; None: the arm's own
+        springs).
+
+        Pure: the result depends on the arguments only (never on earlier calls or on any
+        context), which is what the discrete update and the continuous output call."""
+        S = self.springs_at(sigma)
         q, qdot, theta, thetadot, des = _checked_inputs(self.n, q, qdot, theta, thetadot, desired)
         qt = q - des[0]
         phi, phid = theta - q, thetadot - qdot
@@ -314,7 +349,7 @@ class EspController(LeafSystem):
         L, Li, qdd, qddd = mt.L, mt.L_inv, mt.qddot, mt.qdddot
         Qt = np.array((qdot, qdd, qddd)) - des[1:4]     # rows: first, second, third derivative of qtilde
         qtd, qtdd, qtddd = Qt
-        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(e0, psi_0, kap_0, qtd, psi_phi - mt.F, mt.M, L, Li)
+        e, psi_e, kap_e, dkap_e, D, it = self._solve_eta(S, e0, psi_0, kap_0, qtd, psi_phi - mt.F, mt.M, L, Li)
         eta = qt + e
         inv_kp = 1.0 / kap_phi
         A = kap_e * inv_kp
@@ -336,8 +371,8 @@ class EspController(LeafSystem):
                         ndot=nd, nddot=ndd, qddot=qdd, qdddot=qddd, iterations=it,
                         extra=dict(thetaddot_eta0=thdd0, psi_e=psi_e))
 
-    def _solve_eta(self, e, psi_e, kap_e, qtd, rhs, M, L, Li):
-        """e = eta - qt from (38), psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd (``rhs`` = psi(theta
+    def _solve_eta(self, S, e, psi_e, kap_e, qtd, rhs, M, L, Li):
+        """e = eta - qt from (38) for the springs ``S``, psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd (``rhs`` = psi(theta
         - q) - F0), by a fixed point over D: each iteration takes D at the current e and one
         Newton step of psi(e) = rhs + D qtd, or, for a step above 1e-2 rad, psi^-1 itself
         (safeguarded, ``SpringSet.inverse``), from e with psi(e) and kappa(e) given (the caller's
@@ -357,7 +392,6 @@ class EspController(LeafSystem):
         after an impact.) If the fixed point does not contract (``eta_max_iter``), damped Newton on the
         whole relation (``_eta_newton``). Returns (e, psi(e), kappa(e), kappa'(e), D at e,
         iterations)."""
-        S = self.springs
         if self._D_const is not None:     # constant D: one psi^-1 is exact
             e = S.inverse(rhs + self._D_const @ qtd, guess=e)
             return (e,) + tuple(S.torque_stiffness(e)) + (self._D_const, 1)
@@ -391,7 +425,7 @@ class EspController(LeafSystem):
                 break
             last = step
         else:
-            e = self._eta_newton(L, Li, e, rhs, qtd, step)
+            e = self._eta_newton(L, Li, e, rhs, qtd, step, springs=S)
             psi_e, kap_e, dkap_e = S.torque_stiffness(e)
             W, r, _ = modal_factors(L, Lis, kap_e)
             return e, psi_e, kap_e, dkap_e, (W * r) @ W.T, it
@@ -409,14 +443,14 @@ class EspController(LeafSystem):
             D = (W * r) @ W.T
         return e, psi_e, kap_e, dkap_e, D, it
 
-    def _eta_newton(self, L, Li, e, rhs, qtd, last_step, max_iter: int = 50) -> np.ndarray:
+    def _eta_newton(self, L, Li, e, rhs, qtd, last_step, max_iter: int = 50, *, springs=None) -> np.ndarray:
         """Newton on H(e) = psi(e) - rhs - D(M, kappa(e)) qtd = 0 (M = L L^T, Li = L^-1), i.e. (38) with e = eta - qt and
         rhs = psi(theta - q) - F0, from the fixed point's last iterate. The fixed point contracts
         with the factor ~ |dD/de qtd| / kappa(e), which exceeds 1 when an impact gives large
         tracking velocities on soft, stiffening springs; Newton (Jacobian by central
         differences of the damping design, steps of at most 0.05 rad, halved until |H|
-        decreases) converges there."""
-        S = self.springs
+        decreases) converges there. ``springs``: the law's ``SpringSet`` (default the arm's own)."""
+        S = self.springs if springs is None else springs
 
         def H(x):
             return S.torque(x) - rhs - self._link_damping(L, Li, S.stiffness(x)) @ qtd
@@ -475,17 +509,21 @@ class EspController(LeafSystem):
     def _tau_ext(self, context):
         return None if self._ext is None else self._ext.Eval(context)
 
+    def _sigma_of(self, context):
+        """The stiffness setting [deg] of the input (None without ``stiffness_input``)."""
+        return None if self._sigma is None else self._sigma.Eval(context)[0]
+
     def _update(self, context, discrete_state):
-        if self._sigma is not None:
-            self.springs = self.arm.transmission.spring_set_at(self._sigma.Eval(context)[0])
         # discrete_state holds the context's values: read and write its views
         last = discrete_state.get_mutable_value(self._eta)     # [eta, etadot], NaN before the first tick
         n = self.n
         guess = None if last[0] != last[0] else last[:n] + self.period * last[n:]
-        terms = self.compute(*self._inputs(context), eta_guess=guess, tau_ext=self._tau_ext(context))
+        terms = self.compute(*self._inputs(context), eta_guess=guess, tau_ext=self._tau_ext(context),
+                             sigma=self._sigma_of(context))
         discrete_state.get_mutable_value(self._u)[:] = terms.u
         last[:n] = terms.eta
         last[n:] = terms.etadot
 
     def _calc_continuous(self, context, output):
-        output.SetFromVector(self.compute(*self._inputs(context), tau_ext=self._tau_ext(context)).u)
+        output.SetFromVector(self.compute(*self._inputs(context), tau_ext=self._tau_ext(context),
+                                          sigma=self._sigma_of(context)).u)

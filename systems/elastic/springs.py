@@ -28,6 +28,7 @@ factory functions.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -237,6 +238,9 @@ class SpringSet:
     (a linear spring is k0 = K, tau_c = 0), so one set of arrays serves all joints.
     ``derivatives(phi, order)`` returns arrays of shape (order + 1, n); ``inverse(tau)`` is the
     joint-wise psi^-1 (safeguarded Newton, bounded, raises ``SpringInverseError``).
+
+    Immutable: its arrays are read-only and its attributes cannot be rebound, so one instance can
+    be shared between contexts and simulations (``family_spring_set`` caches them per setting).
     """
 
     def __init__(self, springs):
@@ -264,6 +268,14 @@ class SpringSet:
         self.max_relative_stiffness_slope = float(max((1.0 / p if t > 0 else 0.0) for t, p in zip(tc, pc)))
         # per joint (k0, tau_c, phi_c, tau_c / phi_c) as Python floats for the scalar psi^-1
         self._scalar = tuple(zip(k0, tc, pc, (float(x) for x in self._tc1)))
+        for a in (self._k0, self._tc, self._pc, self._tc1, self._tc2, self.min_stiffness):
+            a.flags.writeable = False
+        object.__setattr__(self, "_frozen", True)
+
+    def __setattr__(self, name, value):
+        if getattr(self, "_frozen", False):
+            raise AttributeError(f"SpringSet is immutable (cannot set {name!r})")
+        object.__setattr__(self, name, value)
 
     def derivatives(self, phi, order: int = 1) -> np.ndarray:
         return np.array(_progressive_derivatives(phi, self._k0, self._tc, self._pc, order))
@@ -339,3 +351,19 @@ class SpringSet:
         if with_stiffness:
             return np.array(out), np.array(kappa), step
         return np.array(out), None, None
+
+
+def family_spring_set(family, sigma_deg: float) -> SpringSet:
+    """``SpringSet(family(sigma_deg))`` for a spring family (a function sigma_deg -> springs, e.g.
+    ``systems.elastic.arm.hasy_springs``), cached per (family, float(sigma_deg)).
+
+    The cache cannot change a result: the value is a pure function of the key (-0.0 is read as
+    0.0, so equal keys mean equal arguments) and the ``SpringSet`` is immutable, so a hit returns
+    what a fresh construction would; callbacks of different contexts and simulations may share
+    it, and the call order only decides which call builds it."""
+    return _family_spring_set(family, float(sigma_deg) + 0.0)
+
+
+@functools.lru_cache(maxsize=4096)
+def _family_spring_set(family, sigma_deg: float) -> SpringSet:
+    return SpringSet(family(sigma_deg))
