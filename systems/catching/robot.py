@@ -61,7 +61,11 @@ def _e_perp(a):
 
 
 class CatchingRobot:
-    """Kinematics and dynamics of the 2-DoF robot (see module docstring)."""
+    """Kinematics and dynamics of the 2-DoF robot (see module docstring).
+
+    Its plant context and force buffer are scratch space (the planners run inside system
+    callbacks): ``inverse_dynamics_plant`` sets q, qdot and refills the forces per sample,
+    ``mass_matrix`` sets q before reading it. Order-independent."""
 
     def __init__(self, *, rotor_inertia: float = ROTOR_INERTIA, gear_ratio: float = GEAR_RATIO,
                  l1: float = TABLE_I["l1"], l2: float = TABLE_I["l2"]):

@@ -62,6 +62,7 @@ from systems.elastic.springs import LinearSpring, SpringSet
 from systems.sensing.acceleration_observer import make_private_plant
 
 _ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False     # shared by every context: read-only
 DEFAULT_STIFFNESS = (1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0)
 
 
@@ -170,6 +171,11 @@ class CartesianImpedanceController(LeafSystem):
         arm_params: the arm's ``ArmParams`` (springs for h^-1, model for J, g, kinematics).
         params: ``ImpedanceParams``.
         ee_body: body whose frame is {EE}.
+
+    Its private plant context (``make_private_plant``) is scratch space: ``gravity``, ``ee_pose``
+    and ``jacobian`` set q before reading position kinematics; ``control`` leaves it at qbar
+    (``static_equivalent``) before the pose and Jacobian and sets the velocities before the one
+    velocity-dependent read (the feed-forward's bias acceleration). Order-independent.
     """
 
     def __init__(self, arm_params: ArmParams, params: ImpedanceParams = ImpedanceParams(), *, ee_body: str = "hand"):

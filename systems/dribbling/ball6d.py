@@ -67,6 +67,7 @@ class Ball6DParams:
 
 
 _ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False     # shared by every context: read-only
 #: Layout of ``Ball6D``'s state and ``ball_state`` output.
 BALL6D_STATE_SIZE = 13  # [x_B (3), xi_B (4, w x y z), xdot_B (3), omega_B (3)] in {W}
 
@@ -342,7 +343,8 @@ class ArmBall6D(Ball6D):
     applied-spatial-force input. The plant evaluates that force at every integrator stage; the
     hand kinematics are computed inside the contact cache (``BodyFrameKinematics``), which
     saves the three callbacks and four port evaluations of a separate kinematics system per
-    stage (README, "Benchmarks").
+    stage (README, "Benchmarks"). Its private plant context is set in full from ``plant_state``
+    before each read, so no result depends on the order of evaluations (``BodyFrameKinematics``).
     """
 
     def __init__(self, hand: BodyFrameKinematics, params: Ball6DParams = Ball6DParams(),
@@ -357,8 +359,7 @@ class ArmBall6D(Ball6D):
         X_BE = hand.X_BodyEE
         self._R_BE, self._p_BE = X_BE.rotation().matrix(), X_BE.translation()
         self._X_BE_identity = X_BE.IsExactlyIdentity()
-        self._spatial_force = ExternallyAppliedSpatialForce()
-        self._spatial_force.body_index = hand.body.index()
+        self._body_index = hand.body.index()
         self.DeclareAbstractOutputPort(
             "hand_spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial_force, prerequisites_of_calc={self._terms_cache.ticket()})
@@ -368,7 +369,9 @@ class ArmBall6D(Ball6D):
 
     def _calc_spatial_force(self, context, output):
         c = self._terms_cache.Eval(context)
-        f = self._spatial_force
+        # a new force per evaluation (a prebuilt one refilled here would be state on ``self``)
+        f = ExternallyAppliedSpatialForce()
+        f.body_index = self._body_index
         # contact point in the body frame: X_BE * r_C
         r_C = np.array(c[22:25])
         f.p_BoBq_B = r_C if self._X_BE_identity else self._R_BE @ r_C + self._p_BE

@@ -45,6 +45,7 @@ from systems.dribbling.hand import HandParams, HandReference
 
 CONTROL_PERIOD = 1e-3
 R_0 = np.column_stack([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+R_0.flags.writeable = False
 
 
 def rot_y(a):

@@ -29,7 +29,11 @@ class BodyFrameKinematics:
     ``kin(plant_state)`` returns ``(pose, twist)`` as lists of floats: the 12 pose values
     (p_WE, R_WE column-major) and [omega_WE, v_WE] of the {EE} origin, with X_WE = X_WB X_BE and
     v_E = v_B + omega x R_WB p_BE. Attributes: ``plant``, ``body``, ``X_BodyEE``
-    (``RigidTransform``), ``num_states`` (the size of the plant's state)."""
+    (``RigidTransform``), ``num_states`` (the size of the plant's state).
+
+    Its private plant context is scratch space shared by every caller and context: each call sets
+    all of its positions and velocities (``SetPositionsAndVelocities``) before reading poses and
+    velocities, which depend on nothing else, so no result depends on the order of calls."""
 
     def __init__(self, plant, body, X_BodyEE=None):
         self.plant, self.body = plant, body

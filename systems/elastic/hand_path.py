@@ -50,6 +50,9 @@ class HandPathIK:
         model: URDF in ``urdf/`` (its base weld places the arm).
         body: name of the body carrying the point (e.g. "hand").
         point_B: the point in the body frame [m]; normal_B: the direction in the body frame.
+
+    Its plant context is scratch space (``TaskCorrectedTrajectory`` calls ``task`` in its update):
+    ``task`` sets the positions before reading position kinematics only. Order-independent.
     """
 
     def __init__(self, model: str, body: str, point_B, normal_B):

@@ -67,12 +67,19 @@ _POINTS = (-2.0, -1.0, 0.0, 1.0, 2.0)
 _D1 = np.array([1.0, -8.0, 0.0, 8.0, -1.0])
 _D2 = np.array([-1.0, 16.0, -30.0, 16.0, -1.0])
 _CENTRE = 2
+_D1.flags.writeable = _D2.flags.writeable = False
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """``a`` made read-only: the lru caches below hand the same array to every caller and context."""
+    a.flags.writeable = False
+    return a
 
 
 @functools.lru_cache(maxsize=8)
 def _taylor(h: float) -> np.ndarray:
     """Rows [1, s, s^2/2] at the points s = k h (Taylor coefficients of the model trajectory)."""
-    return np.array([[1.0, k * h, (k * h) ** 2 / 2] for k in _POINTS])
+    return _read_only(np.array([[1.0, k * h, (k * h) ** 2 / 2] for k in _POINTS]))
 
 
 @functools.lru_cache(maxsize=8)
@@ -80,8 +87,8 @@ def _point_map(n: int) -> np.ndarray:
     """[q, v, w, a] -> [q, v, v + w/4, v - w/4, a/2, -a/2] (blocks of n): the positions, velocities
     and accelerations of a point's inverse dynamics calls (``LinkModel._points``)."""
     I, Z = np.eye(n), np.zeros((n, n))
-    return np.block([[I, Z, Z, Z, Z, Z], [Z, I, I, I, Z, Z], [Z, Z, I / 4, -I / 4, Z, Z],
-                     [Z, Z, Z, Z, I / 2, -I / 2]])
+    return _read_only(np.block([[I, Z, Z, Z, Z, Z], [Z, I, I, I, Z, Z], [Z, Z, I / 4, -I / 4, Z, Z],
+                                [Z, Z, Z, Z, I / 2, -I / 2]]))
 
 
 #: the order in which ``LinkModel._points`` visits the points: the centre first (with
@@ -100,7 +107,7 @@ def _weights(h: float, moving: bool) -> np.ndarray:
     per = (np.array([[1.0, 0, 0], [0, 1, -1], [0, 1, -1], [0, 1, -1]]) if moving else
            np.array([[-1.0, 1], [-1, 0], [-1, 0], [-1, 0]]))
     k = list(_ORDER)
-    return np.array([np.kron(w[k], p) for w, p in zip((c, d1, d2, d1), per[[3, 1, 2, 0]])])
+    return _read_only(np.array([np.kron(w[k], p) for w, p in zip((c, d1, d2, d1), per[[3, 1, 2, 0]])]))
 
 
 class ModelTerms(NamedTuple):
@@ -129,7 +136,13 @@ class ModelTerms(NamedTuple):
 
 
 class LinkModel:
-    """Arm-only link dynamics of an ``ElasticJointArm`` (or a model file) for controllers."""
+    """Arm-only link dynamics of an ``ElasticJointArm`` (or a model file) for controllers.
+
+    Its plant contexts (double and AutoDiffXd) and force buffers are scratch space shared by every
+    caller: each method sets the positions and velocities it evaluates at before reading anything
+    (the parameters never change), ``CalcForceElementsContribution`` overwrites the buffer it is
+    read from in the same call, and the zero-force buffer is never written, so no result depends
+    on the order of calls or on the contexts of earlier calls."""
 
     def __init__(self, arm=None, *, model: str | None = None, gravity: bool | None = None,
                  derivatives: str = "autodiff"):
@@ -158,6 +171,7 @@ class LinkModel:
         self._forces_ad = MultibodyForces_[AutoDiffXd](self.plant_ad)
         self._instance = inst
         self._zeros = np.zeros(self.n)
+        self._zeros.flags.writeable = False
         self._forces_g = MultibodyForces_[float](plant)
         self._check_force_elements()
 

@@ -84,6 +84,9 @@ class TaskCorrectedTrajectory(LeafSystem):
         max_correction: bound on |dq*| per joint [rad] (0.5), a guard against a target far
             outside the linearisation.
         period: sample period [s] (1 ms).
+
+    The update evaluates the task in ``HandPathIK``'s scratch plant context, whose positions it
+    sets before every read (order-independent).
     """
 
     def __init__(self, model: str, body: str, point_B, normal_B, *, omega: float = 20.0,

@@ -71,6 +71,7 @@ class SinusoidTrajectory:
 # Ninth-order rest-to-rest profile: s(0) = 0, s(1) = 1, derivatives 1..4 zero at both ends.
 # s(x) = x^5 (126 - 420 x + 540 x^2 - 315 x^3 + 70 x^4).
 _P9 = np.array([0, 0, 0, 0, 0, 126, -420, 540, -315, 70], dtype=float)
+_P9.flags.writeable = False
 
 
 def _poly_derivs(coeffs, x, order):

@@ -94,7 +94,11 @@ class AccelerationObserverParams:
 
 def make_private_plant(model: str, *, gravity: bool = True):
     """A finalised continuous MultibodyPlant of ``model`` (for controllers/observers) and a
-    context of it that the owning system reuses for every update."""
+    context of it that the owning system reuses for every update.
+
+    The context is scratch space shared by every context of the owning system: an owner must set
+    all the state it reads (positions, and velocities where it reads them) before each read, so
+    that no result depends on the order of calls; each owner's docstring says how it does."""
     plant = MultibodyPlant(0.0)
     add_model(plant, model)
     if not gravity:
@@ -104,6 +108,7 @@ def make_private_plant(model: str, *, gravity: bool = True):
 
 
 _ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False     # shared by every context: read-only
 
 
 class AccelerationObserver(LeafSystem):
@@ -126,6 +131,9 @@ class AccelerationObserver(LeafSystem):
 
     ``AccelerationObserver(k_O=50.0, *, compensate_external_torque=False, period=1e-3,
     model="lwr3_7dof.urdf", ee_body="hand")`` or ``AccelerationObserver(params=...)``.
+
+    Its private plant context (``make_private_plant``) is set to the input's [q; qdot] in full
+    before every read (update, ``model_terms``, ``ee_acceleration``): order-independent.
     """
 
     def __init__(self, k_O=50.0, *, compensate_external_torque: bool = False, period: float = 1e-3,

@@ -69,6 +69,10 @@ class JointTorqueWrenchEstimator(LeafSystem):
         k_O: observer gain K_O [1/s] (scalar or per joint): the estimate lags tau_ext by 1/K_O.
         model: URDF of the arm; ee_body: the hand body; X_BodyEE: {EE} in the body frame.
         period: sampling period [s] (1 ms).
+
+    Its private plant context (``make_private_plant``) is set before each read:
+    ``momentum_terms`` sets the positions of each mass-matrix evaluation and q, qdot before the
+    bias and gravity terms; ``wrench`` sets q and reads only position kinematics. Order-independent.
     """
 
     def __init__(self, k_O, *, model: str, ee_body: str = "hand", X_BodyEE=None, period: float = 1e-3):
@@ -111,8 +115,8 @@ class JointTorqueWrenchEstimator(LeafSystem):
         return M @ v, tau_J + CT_v + plant.CalcGravityGeneralizedForces(ctx)
 
     def wrench(self, q, tau_ext):
-        """(wrench_EE (6), condition number) of the map in the module docstring at q (the
-        context must hold q: ``momentum_terms`` sets it)."""
+        """(wrench_EE (6), condition number) of the map in the module docstring at q (set here:
+        the pose and the Jacobian depend on the positions only)."""
         plant, ctx = self._plant, self._ctx
         plant.SetPositions(ctx, q)
         X_WE = self._frame.CalcPoseInWorld(ctx).multiply(self._X_BE)

@@ -104,6 +104,7 @@ class HandLoad:
 
 
 _ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False     # shared by every context: read-only
 
 
 class ContactWrenchEstimator(LeafSystem):
@@ -129,6 +130,9 @@ class ContactWrenchEstimator(LeafSystem):
         model: URDF in ``urdf/`` for the kinematics (and the default load).
         ee_body: the hand body, whose frame is {EE}.
         sensor_joint: weld joint of the sensor; its child frame is {S}.
+
+    Its private plant context (``make_private_plant``) is set to [q; qdot] in full
+    (``SetPositionsAndVelocities``) at the start of every ``estimate``: order-independent.
     """
 
     def __init__(self, load: HandLoad | None = None, *, model: str = "lwr3_7dof.urdf", ee_body: str = "hand",
