@@ -136,8 +136,9 @@ class AccelerationPattern(LeafSystem):
         output_ports:
         - gamma
 
-    Input ``relative_state`` (2) = [h, nu] (``kind="unstable"`` reads nu, the sine ignores it);
-    output ``gamma`` (1) [m/s^2].
+    Input ``relative_state`` (2) = [h, nu] (``kind="unstable"`` reads nu, the sine ignores it:
+    then ``gamma`` has no direct feedthrough, its only prerequisite being time); output
+    ``gamma`` (1) [m/s^2].
     """
 
     def __init__(self, bounds, kind: str = "unstable", freq: float = 150.0):
@@ -146,7 +147,8 @@ class AccelerationPattern(LeafSystem):
             raise ValueError(f"kind = {kind!r} is not one of ('unstable', 'sine')")
         self.bounds, self.kind, self.freq = bounds, kind, float(freq)
         self._x = self.DeclareVectorInputPort("relative_state", 2)
-        self.DeclareVectorOutputPort("gamma", 1, self._calc)
+        deps = {self.time_ticket()} | ({self._x.ticket()} if kind == "unstable" else set())
+        self.DeclareVectorOutputPort("gamma", 1, self._calc, prerequisites_of_calc=deps)
 
     def _calc(self, context, output):
         lo, hi = self.bounds(context.get_time())

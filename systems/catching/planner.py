@@ -326,6 +326,9 @@ class CatchPlanner(LeafSystem):
     A periodic unrestricted update (``period``) re-plans whenever the estimate differs from the
     one of the current plan by more than ``tolerance`` (max-norm), warm-started from the current
     solution; the plan and its estimate live in abstract state (nothing mutable on ``self``).
+    Both outputs are functions of that state alone (no direct feedthrough from the estimate): they
+    declare the abstract state as their only prerequisite, so the trajectory is built once per
+    state change and served from the output's cache in between.
     The other settings of ``plan_following_motion`` come from ``settings`` (a ``CatchSettings``;
     its release is replaced by the estimate).
     """
@@ -341,9 +344,10 @@ class CatchPlanner(LeafSystem):
         self._state = self.DeclareAbstractState(AbstractValue.Make({"estimate": None, "plan": None, "plans": 0}))
         self.DeclarePeriodicUnrestrictedUpdateEvent(float(period), 0.0, self._maybe_replan)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._maybe_replan)
+        state_only = {self.abstract_state_ticket(self._state)}
         self.DeclareAbstractOutputPort("joint_trajectory", lambda: AbstractValue.Make(PiecewisePolynomial()),
-                                       self._calc_trajectory)
-        self.DeclareVectorOutputPort("plan_info", 4, self._calc_info)
+                                       self._calc_trajectory, prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("plan_info", 4, self._calc_info, prerequisites_of_calc=state_only)
 
     def _maybe_replan(self, context, state):
         st = context.get_abstract_state(int(self._state)).get_value()

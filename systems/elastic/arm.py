@@ -222,7 +222,12 @@ class ElasticTransmission(LeafSystem):
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
         self._family = spring_family
         self._sigma_port = self.DeclareVectorInputPort("stiffness_setting", 1) if spring_family is not None else None
-        self._tau_port = self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
+        # psi(theta - q) (+ d_J phidot): the motor state, the link state and the setting, never
+        # the motor torque (no direct feedthrough from it; the cache survives a controller tick)
+        tau_deps = {self.xc_ticket(), self._x_port.ticket()} | (
+            {self._sigma_port.ticket()} if self._sigma_port is not None else set())
+        self._tau_port = self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque,
+                                                      prerequisites_of_calc=tau_deps)
         self.DeclareStateOutputPort("motor_state", ContinuousStateIndex(0))
         # sat(u) depends on the motor torque input only: with that single prerequisite its cache
         # entry survives the integrator stages between two controller ticks

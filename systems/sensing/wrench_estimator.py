@@ -167,16 +167,28 @@ class ContactWrenchEstimator(LeafSystem):
         self._w_port = self.DeclareVectorInputPort("wrench_S", 6)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
         self._a_port = self.DeclareVectorInputPort("joint_acceleration", n)
-        # one estimate per change of the inputs, shared by the three outputs
+        # the hand's load (81) per change of the kinematics, the estimate per change of the load or
+        # the sensor: load_wrench_S has no direct feedthrough from wrench_S
+        self._load_cache = self.DeclareCacheEntry(
+            "load", ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_load),
+            {self._x_port.ticket(), self._a_port.ticket()})
         self._estimate_cache = self.DeclareCacheEntry(
             "estimate", ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_estimate),
-            {self._w_port.ticket(), self._x_port.ticket(), self._a_port.ticket()})
-        for i, (name, size) in enumerate((("contact_wrench_EE", 6), ("tau_ext_estimate", n), ("load_wrench_S", 6))):
+            {self._w_port.ticket(), self._load_cache.ticket()})
+        for i, (name, size) in enumerate((("contact_wrench_EE", 6), ("tau_ext_estimate", n))):
             self.DeclareVectorOutputPort(name, size, lambda c, o, i=i: o.SetFromVector(self._estimate_cache.Eval(c)[i]),
                                          prerequisites_of_calc={self._estimate_cache.ticket()})
+        self.DeclareVectorOutputPort("load_wrench_S", 6, lambda c, o: o.SetFromVector(self._load_cache.Eval(c)[0]),
+                                     prerequisites_of_calc={self._load_cache.ticket()})
 
     def estimate(self, wrench_S, q, v, qddot):
         """(contact_wrench_EE, tau_ext_estimate, load_wrench_S) for given inputs."""
+        return self._from_load(wrench_S, *self.load_terms(q, v, qddot))
+
+    def load_terms(self, q, v, qddot):
+        """(load_wrench_S, R_WB, J): the hand's gravity and inertia wrench on the sensor (81), in
+        {S} about So as [f; m], with the hand's rotation and its spatial-velocity Jacobian
+        ([w; v] rows, of the body origin in {W}) at (q, v, qddot)."""
         p, c = self._plant, self._pctx
         p.SetPositionsAndVelocities(c, np.concatenate((q, v)))
         R_WB = p.EvalBodyPoseInWorld(c, self._body).rotation().matrix()
@@ -193,14 +205,20 @@ class ContactWrenchEstimator(LeafSystem):
         r_S = R_WB @ (self._c_B - self._p_BS)       # So -> C, in W
         m_lg = cross(r_S, f_lg) - (Ic @ alpha + cross(w, Ic @ w))
         R_WS = R_WB @ self._R_BS
-        load_S = np.concatenate([R_WS.T @ f_lg, R_WS.T @ m_lg])
+        return np.concatenate([R_WS.T @ f_lg, R_WS.T @ m_lg]), R_WB, J
+
+    def _from_load(self, wrench_S, load_S, R_WB, J):
+        """(contact_wrench_EE, tau_ext_estimate, load_wrench_S) from the sensor and the load."""
         ext_S = np.asarray(wrench_S, float) - load_S                      # (79), in {S} about So
         f_B = self._R_BS @ ext_S[:3]
         m_B = self._R_BS @ ext_S[3:] + cross(self._p_BS, f_B)         # about the EE origin
         tau = J[:3].T @ (R_WB @ m_B) + J[3:].T @ (R_WB @ f_B)             # (83)
         return np.concatenate([f_B, m_B]), tau, load_S
 
-    def _calc_estimate(self, context, value):
+    def _calc_load(self, context, value):
         x = self._x_port.Eval(context)
         n = self.n
-        value.set_value(self.estimate(self._w_port.Eval(context), x[:n], x[n:], self._a_port.Eval(context)))
+        value.set_value(self.load_terms(x[:n], x[n:], self._a_port.Eval(context)))
+
+    def _calc_estimate(self, context, value):
+        value.set_value(self._from_load(self._w_port.Eval(context), *self._load_cache.Eval(context)))
