@@ -36,7 +36,7 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from systems.common.simulation import make_simulator
+from systems.common.simulation import make_simulator, restart
 from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
 from systems.dribbling.cycle.analytic import VALID, NoCycleError, analytic_cycle, cycle_grid, solve_cycles
 from systems.dribbling.cycle.energy import energy_terms
@@ -120,7 +120,7 @@ class _PeriodMap:
         self.context.SetTime(t_start)
         self.ball_sys.set_ball_state(self.ball_context, x[0], x[1])
         self._record = [] if record else None
-        self.simulator.Initialize()
+        restart(self.simulator)       # a new integrator: no run depends on the runs before it
         self.simulator.AdvanceTo(t_start + duration)
         xf = self.ball_context.get_continuous_state_vector().CopyToVector()
         xd = self.ball_context.get_discrete_state_vector().CopyToVector()
@@ -510,7 +510,7 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
         t_imp = bctx.get_discrete_state_vector()[HybridBall1D.DISCRETE_T_IMPACT]
         ctx.SetTime(t_start)
         ball_sys.set_ball_state(bctx, *x)
-        sim.Initialize()
+        restart(sim)
         sim.AdvanceTo(t_imp)
         x = bctx.get_continuous_state_vector().CopyToVector()
         t_start = t_imp
@@ -518,7 +518,7 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
         log_h.FindMutableLog(ctx).Clear()
     ctx.SetTime(t_start)
     ball_sys.set_ball_state(bctx, *x)
-    sim.Initialize()
+    restart(sim)
     sim.AdvanceTo(t_start + hand.T)
     lb, lh = log_b.FindLog(ctx), log_h.FindLog(ctx)
     t_abs = lb.sample_times()
