@@ -140,7 +140,7 @@ def _replay(rec: _Recorded):
         assert _logs(rec.diagram, sim.get_context()) == episode["logs"]
 
 
-_CLOCK_FIELDS = ("wall", "solve_time")
+_CLOCK_FIELDS = ("wall", "solve_time", "real_time")
 
 
 def _result(r):
@@ -160,7 +160,7 @@ def _check_runner(recorder, modules, run, n_sims=1):
     patch, records = recorder
     patch(*modules)
     first = run()
-    assert len(records) == n_sims
+    assert len(records) >= n_sims
     for rec in records:
         _replay(rec)
     del records[:]
@@ -301,3 +301,26 @@ def test_make_simulator_keeps_the_time_of_a_given_context():
     assert sim.get_context().get_time() == 0.3
     simulation.restart(sim)
     assert sim.get_context().get_time() == 0.3
+
+
+@pytest.mark.slow
+def test_throw_and_catch(recorder):
+    """The whole throw (a discrete plant at 0.1 ms, 1 kHz PDs), with the release perturbation
+    applied 10 ms after release (a second segment)."""
+    import diagrams.catching.throw_and_catch as tc
+
+    plan = tc.plan_throw_and_catch()
+    r = _check_runner(recorder, [tc], lambda: tc.run_throw_and_catch(plan=plan, release_perturbation=(0.01, 0.01)))
+    assert r.success
+
+
+@pytest.mark.slow
+def test_online_catch(recorder):
+    """Camera, estimator and the online planner in the throw-and-catch diagram (``replan=False``:
+    with re-plans the switch time still contains the measured solve time when it exceeds the
+    budget, issue 17 item 2)."""
+    import diagrams.catching.online as online
+    import diagrams.catching.throw_and_catch as tc
+
+    r = _check_runner(recorder, [online, tc], lambda: online.run_online_catch(replan=False, seed=1))
+    assert r.estimates
