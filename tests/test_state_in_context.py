@@ -317,8 +317,8 @@ def _attributes(obj, depth: int = 1) -> dict:
     out = {}
     for k, v in vars(obj).items():
         entry = [id(v)]
-        if isinstance(v, np.ndarray):
-            entry.append(freeze(v))
+        if isinstance(v, (np.ndarray, ExternallyAppliedSpatialForce, SpatialForce, RigidTransform, BasicVector)):
+            entry.append(freeze(v))          # values refilled in place show up here
         elif isinstance(v, (dict, list, set)):
             entry.append(tuple(sorted(map(id, v.items() if isinstance(v, dict) else v))) if isinstance(v, set)
                          else tuple((id(a), id(b)) for a, b in v.items()) if isinstance(v, dict)
