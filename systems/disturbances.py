@@ -24,6 +24,8 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
+from systems.common.validation import check_fields, require_positive, require_range
+
 #: Bounds of the relative acceleration gamma during the deceleration phase P4 [m/s^2]
 #: (Example 1 of Schill and Buss).
 P4_BAND = (4.0, 20.0)
@@ -167,8 +169,18 @@ class AccelerationProfile:
     centre: float
     band: float
     t_f: float
-    freqs: tuple
-    phases: tuple
+    freqs: tuple[float, ...]
+    phases: tuple[float, ...]
+
+    def __post_init__(self):
+        check_fields(self)
+        require_range("AccelerationProfile.band", self.band, 0.0, None)
+        require_range("AccelerationProfile.t_f", self.t_f, 0.0, None)
+        if not self.freqs or len(self.phases) != len(self.freqs):
+            raise ValueError(f"AccelerationProfile.freqs = {self.freqs!r} and AccelerationProfile.phases = "
+                             f"{self.phases!r} must be non-empty and of one length")
+        for i, f in enumerate(self.freqs):
+            require_positive(f"AccelerationProfile.freqs[{i}]", f)
 
     def phase(self, t: float) -> int:
         return 0 if t < self.t_f else 1

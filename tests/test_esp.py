@@ -200,7 +200,7 @@ def test_wrong_sizes_at_evaluation():
     (dict(K_P=-np.ones(5)), "positive definite"),
     (dict(K_P=np.ones(3)), "entries"),
     (dict(damping=ModalDamping(xi_D=0.5, xi_KD=0.7), period=-1.0), "period"),
-    (dict(damping=ConstantDamping(D=-np.eye(5), K_D=np.eye(5))), "D"),
+    (dict(damping=ConstantDamping(D=np.eye(3), K_D=np.eye(5))), "D"),
     (dict(damping="lots"), "damping"),
 ])
 def test_bad_input(kw, match):
@@ -211,6 +211,8 @@ def test_bad_input(kw, match):
         EspController(arm, **args)
     with pytest.raises(ValueError, match="xi_D"):
         ModalDamping(xi_D=1.5)
+    with pytest.raises(ValueError, match="ConstantDamping.D must be positive definite"):
+        ConstantDamping(D=-np.eye(5), K_D=np.eye(5))
 
 
 @pytest.mark.parametrize("variant", ["esp", "esp+"])

@@ -28,7 +28,7 @@ from systems.catching.motion_generator import EndEffectorMotionGenerator
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.settings import CatchSettings
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_range
+from systems.common.validation import check_fields, require_range
 from systems.disturbances import AccelerationPattern
 
 RHO = 0.35
@@ -196,6 +196,7 @@ class CatchTheoryScenario:
     rho: float = RHO
 
     def __post_init__(self):
+        check_fields(self)
         require_range("CatchTheoryScenario.rho", self.rho, 0.0, 1.0, lo_open=True, hi_open=True)
 
 
@@ -205,3 +206,6 @@ class CatchPlanScenario:
     bounds and the solver limits as ``CatchSettings`` (e.g. ``--set settings.nu_r=4.6``)."""
 
     settings: CatchSettings = CatchSettings()
+
+    def __post_init__(self):
+        check_fields(self)

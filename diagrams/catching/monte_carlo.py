@@ -50,7 +50,7 @@ from systems.catching.robot import TABLE_I
 from systems.catching.zeno import zeno_time_max
 from systems.common.progress import progress_or_none
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_int, require_range
+from systems.common.validation import check_fields, require_int, require_range
 from systems.disturbances import AccelerationProfile, RandomAcceleration
 
 MOTIONS = {"example1": dict(gamma=25.0, band=5.0, t_f=0.1), "example3": dict(gamma=39.5, band=10.0, t_f=0.101)}
@@ -75,6 +75,7 @@ class Uncertainty:
     release_speed_rel: float = 0.01
 
     def __post_init__(self):
+        check_fields(self)
         require_range("Uncertainty.release_angle_deg", self.release_angle_deg, 0.0, None)
         require_range("Uncertainty.release_speed_rel", self.release_speed_rel, 0.0, 1.0, hi_open=True)
 
@@ -433,6 +434,7 @@ class CatchMonteCarloScenario:
     camera: CameraParams = CameraParams()
 
     def __post_init__(self):
+        check_fields(self)
         require_int("CatchMonteCarloScenario.trials", self.trials, 1)
         require_int("CatchMonteCarloScenario.workers", self.workers, 1)
         require_int("CatchMonteCarloScenario.seed", self.seed, 0)
@@ -456,6 +458,7 @@ class CatchOnlineTableScenario:
     workers: int = 2
 
     def __post_init__(self):
+        check_fields(self)
         require_int("CatchOnlineTableScenario.trials", self.trials, 1)
         require_int("CatchOnlineTableScenario.workers", self.workers, 1)
         require_int("CatchOnlineTableScenario.seed", self.seed, 0)

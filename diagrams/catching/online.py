@@ -44,7 +44,7 @@ from systems.catching.online_planner import OnlineCatchPlanner, nominal_path
 from systems.catching.phases import REST_POSITION
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
-from systems.common.validation import require_int, require_range
+from systems.common.validation import check_fields, require_int, require_range
 
 #: The spread is applied this long after the release [s].
 PERTURB_DELAY = 0.01
@@ -61,6 +61,7 @@ class ThrowSpread:
     position: float = 0.02
 
     def __post_init__(self):
+        check_fields(self)
         require_range("ThrowSpread.speed", self.speed, 0.0, 1.0, hi_open=True)
         require_range("ThrowSpread.angle_deg", self.angle_deg, 0.0, 45.0)
         require_range("ThrowSpread.position", self.position, 0.0, None)

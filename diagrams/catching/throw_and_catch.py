@@ -67,7 +67,7 @@ from systems.catching.phases import (
 )
 from systems.catching.planner import plan_following_motion
 from systems.catching.robot import TABLE_I, CatchingRobot, add_catching_robot
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 
 K_P, K_D = 12000.0, 100.0
 CONTROL_PERIOD = 1e-3
@@ -96,6 +96,7 @@ class BallContact:
     time_step: float = 1e-4
 
     def __post_init__(self):
+        check_fields(self)
         self.validate()
 
     def validate(self):
@@ -494,6 +495,7 @@ class ThrowAndCatchScenario:
     wall_height: float = LOW_EDGE
 
     def __post_init__(self):
+        check_fields(self)
         require_range("ThrowAndCatchScenario.wall_height", self.wall_height, 0.0, None)
 
     def run(self) -> ThrowCatchResult:

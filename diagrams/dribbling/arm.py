@@ -28,7 +28,7 @@ from diagrams.dribbling.replay import dribbling_arm_replay
 from systems.common.poses import pose_from_vector
 from systems.common.progress import Progress
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_int, require_positive, require_range
+from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrical_coordinates
 from systems.dribbling.contact import ContactParams, FingerParams
@@ -548,6 +548,7 @@ class DribbleArmScenario:
     tracking_duration: float = 14.0
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("DribbleArmScenario.duration", self.duration)
         require_range("DribbleArmScenario.tracking_time", self.tracking_time, 0.0, None)
         if not self.tracking_duration > self.tracking_time + 2.0:
@@ -555,10 +556,23 @@ class DribbleArmScenario:
                              f"tracking_time + 2 s = {self.tracking_time + 2.0:g} s (the step and 2 s after it)")
         require_int("DribbleArmScenario.seed", self.seed, 0)
         if self.controller.finger != self.contact.finger:
-            raise ValueError("DribbleArmScenario: controller.finger must equal contact.finger (one hand); "
-                             "set both when changing the finger")
+            a, b = self.controller.finger, self.contact.finger
+            diff = ", ".join(f"{f.name} ({getattr(a, f.name)!r} vs {getattr(b, f.name)!r})" for f in dataclasses.fields(a)
+                             if getattr(a, f.name) != getattr(b, f.name))
+            raise ValueError(f"DribbleArmScenario.controller.finger must equal DribbleArmScenario.contact.finger (one "
+                             f"hand); they differ in {diff}: set both when changing the finger")
         if self.feedback not in ("observer", "truth"):
             raise ValueError(f"DribbleArmScenario.feedback = {self.feedback!r} must be 'observer' or 'truth'")
+        require_positive("DribbleArmScenario.k_O", self.k_O)
+        require_positive("DribbleArmScenario.accuracy", self.accuracy)
+        require_vector("DribbleArmScenario.sensor_noise", self.sensor_noise, 2, 0.0, None)
+        for name in ("ball_start", "ball_start_velocity", "estimate_error"):
+            require_vector(f"DribbleArmScenario.{name}", getattr(self, name), 3)
+        if self.ball_start[2] < self.ball.r_B:
+            raise ValueError(f"DribbleArmScenario.ball_start = {self.ball_start!r}: z below the floor; valid range "
+                             f"[ball.r_B = {self.ball.r_B}, inf)")
+        require_range("DribbleArmScenario.tracking_d", self.tracking_d, self.controller.finger.Delta_H, None,
+                      lo_open=True, lo_name="controller.finger.Delta_H")
 
     def _common(self) -> dict:
         return dict(seed=self.seed, ball=self.ball, contact=self.contact, controller=self.controller,

@@ -60,7 +60,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, Matrix
 
 from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_int, require_positive, require_range
+from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6DParams
 from systems.dribbling.contact import ContactParams, FingerParams, HuntCrossleyParams, PlateParams, finger_stiffness
@@ -178,8 +178,13 @@ class ElasticArmDribbleParams:
     accuracy: float = 1e-4
 
     def __post_init__(self):
+        check_fields(self)
         if self.rigid_stiffness is not None:
             require_positive("ElasticArmDribbleParams.rigid_stiffness", self.rigid_stiffness)
+        if self.ball_start_cycle_K_H is not None:
+            require_positive("ElasticArmDribbleParams.ball_start_cycle_K_H", self.ball_start_cycle_K_H)
+        require_vector("ElasticArmDribbleParams.K_P", self.K_P, len(PAPER_K_P), 0.0, None, lo_open=True)
+        require_positive("ElasticArmDribbleParams.follow_omega", self.follow_omega)
         require_range("ElasticArmDribbleParams.ball_cor_error", self.ball_cor_error, -0.9, 0.1)
         require_positive("ElasticArmDribbleParams.vsa_rate", self.vsa_rate)
         if self.feedback not in ("observer", "truth"):
@@ -592,6 +597,7 @@ class DribbleElasticArmScenario:
     compare_duration: float = 10.0
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("DribbleElasticArmScenario.duration", self.duration)
         require_range("DribbleElasticArmScenario.sigma_deg", self.sigma_deg, *SIGMA_RANGE_DEG)
         if self.hand not in HANDS:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from systems.common.validation import require_int, require_positive
+from systems.common.validation import check_fields, require_int, require_positive
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.cycle import (
     PAPER_TABLE_I,
@@ -492,6 +492,7 @@ class DribbleCycleScenario:
     observer_eps: float = 1.0
 
     def __post_init__(self):
+        check_fields(self)
         require_int("DribbleCycleScenario.grid", self.grid, 10)
         require_int("DribbleCycleScenario.poincare_grid", self.poincare_grid, 0)
         for name in ("fig11_stiffnesses", "table_stiffnesses"):

@@ -31,7 +31,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSource
 
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_int, require_positive, require_range
+from systems.common.validation import check_fields, require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
 from systems.dribbling.exact_ball1d import ExactBall1D
 from systems.dribbling.hand import HandParams, HandTrajectory
@@ -330,6 +330,7 @@ class Dribble1DofScenario:
     ball_model: str = "exact"
 
     def __post_init__(self):
+        check_fields(self)
         if self.ball_model not in BALL_MODELS:
             raise ValueError(f"Dribble1DofScenario.ball_model = {self.ball_model!r} is not one of {BALL_MODELS}")
         require_positive("Dribble1DofScenario.duration", self.duration)

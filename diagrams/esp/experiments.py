@@ -27,7 +27,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_int, require_positive, require_range
+from systems.common.validation import check_fields, require_int, require_positive, require_range
 from systems.disturbances import ForcePulse
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import TomeiMotorPD
@@ -64,6 +64,7 @@ class ImpactParams:
     point_below_elbow: float = 0.2
 
     def __post_init__(self):
+        check_fields(self)
         for name in ("mass", "rope_length", "duration"):
             require_positive(f"ImpactParams.{name}", getattr(self, name))
         require_range("ImpactParams.release_angle_deg", self.release_angle_deg, 0.0, 90.0, lo_open=True)
@@ -279,6 +280,7 @@ class EspGainsScenario:
     n: int = 60
 
     def __post_init__(self):
+        check_fields(self)
         require_int("EspGainsScenario.n", self.n, 5)
 
 
@@ -293,6 +295,7 @@ class EspImpactScenario:
     impact: ImpactParams = ImpactParams()
 
     def __post_init__(self):
+        check_fields(self)
         _check_names("EspImpactScenario", "stiffnesses", self.stiffnesses, STIFFNESSES)
         _check_names("EspImpactScenario", "controllers", self.controllers, CONTROLLERS)
         require_positive("EspImpactScenario.duration", self.duration)
@@ -306,5 +309,6 @@ class EspTrackingScenario:
     controllers: tuple[str, ...] = CONTROLLERS
 
     def __post_init__(self):
+        check_fields(self)
         _check_names("EspTrackingScenario", "stiffness", (self.stiffness,), STIFFNESSES)
         _check_names("EspTrackingScenario", "controllers", self.controllers, CONTROLLERS)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.common.validation import require_finite, require_positive, require_range
+from systems.common.validation import check_fields, require_finite, require_positive, require_range
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,7 @@ class BallisticPath:
     g: float = 9.81
 
     def __post_init__(self):
+        check_fields(self)
         require_finite("BallisticPath.u_r", self.u_r)
         require_finite("BallisticPath.w_r", self.w_r)
         require_positive("BallisticPath.nu_r", self.nu_r)

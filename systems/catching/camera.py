@@ -19,7 +19,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from systems.common.validation import require_finite, require_int, require_positive, require_range
+from systems.common.validation import check_fields, require_finite, require_int, require_positive, require_range
 
 #: Layout of the ``measurement`` port.
 MEASUREMENT_SIZE = 4  # [t_capture [s], u [m], w [m], valid (0/1)]
@@ -42,6 +42,7 @@ class CameraParams:
     dropout: float = 0.0
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("CameraParams.rate", self.rate)
         require_range("CameraParams.latency", self.latency, 0.0, None)
         require_range("CameraParams.sigma", self.sigma, 0.0, None)

@@ -21,7 +21,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from systems.catching.phases import relative_normal_acceleration
 from systems.catching.robot import CatchingRobot
 from systems.catching.settings import CatchSettings
-from systems.common.validation import require_positive
+from systems.common.validation import check_fields, real_array, require_choice, require_positive
 
 
 def quintic_coefficients(x0, v0, a0, x1, v1, a1, T: float) -> np.ndarray:
@@ -52,6 +52,11 @@ def quintic_eval(c: np.ndarray, s):
     return (x[:, 0], v[:, 0], a[:, 0]) if scalar else (x, v, a)
 
 
+#: What ``Segment.data`` holds per kind: "quintic" a 6 x 2 coefficient array, "corrected" (base
+#: with ``.state``, time shift, 6 x 2 quintic), "trajectory" a ``PiecewisePolynomial`` of q.
+SEGMENT_KINDS = ("quintic", "corrected", "trajectory")
+
+
 @dataclass(frozen=True)
 class Segment:
     """One piece of a joint motion on [t0, t1] (catching time), evaluated by ``state(t)`` ->
@@ -61,6 +66,22 @@ class Segment:
     t1: float
     kind: str
     data: object
+
+    def __post_init__(self):
+        check_fields(self)
+        require_choice("Segment.kind", self.kind, SEGMENT_KINDS)
+        if not self.t1 >= self.t0:
+            raise ValueError(f"Segment.t1 = {self.t1!r} must be >= Segment.t0 = {self.t0!r}")
+        d = self.data
+        if self.kind == "quintic":
+            c = real_array("Segment.data", d)
+            if c.ndim != 2 or c.shape[0] != 6 or not np.all(np.isfinite(c)):
+                raise ValueError(f"Segment.data = {d!r} must be a finite 6 x n quintic coefficient array")
+        elif self.kind == "corrected":
+            if not (isinstance(d, tuple) and len(d) == 3 and hasattr(d[0], "state")):
+                raise ValueError(f"Segment.data = {d!r} must be (base with .state, time shift, 6 x n quintic)")
+        elif not (hasattr(d, "start_time") and hasattr(d, "end_time")):
+            raise ValueError(f"Segment.data = {d!r} must be a PiecewisePolynomial of q")
 
     def __deepcopy__(self, memo):
         return self   # immutable (its arrays are never written): copies of a state may share it
@@ -85,18 +106,19 @@ class JointPath:
     """Consecutive segments; before the first its start state is held, after the last its end
     position with zero velocity."""
 
-    segments: tuple
+    segments: tuple[Segment, ...]
 
     def __deepcopy__(self, memo):
         return self   # immutable, like its segments
 
     def __post_init__(self):
+        check_fields(self)
         segs = self.segments
         if not segs:
-            raise ValueError("a JointPath needs at least one segment")
+            raise ValueError("JointPath.segments = () must hold at least one segment")
         for a, b in zip(segs[:-1], segs[1:]):
             if abs(a.t1 - b.t0) > 1e-9:
-                raise ValueError(f"segments must be consecutive: one ends at {a.t1}, the next starts at {b.t0}")
+                raise ValueError(f"JointPath.segments must be consecutive: one ends at {a.t1}, the next starts at {b.t0}")
 
     @property
     def t_end(self) -> float:

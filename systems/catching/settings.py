@@ -13,7 +13,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from systems.catching.robot import TABLE_I
-from systems.common.validation import require_int, require_positive, require_range
+from systems.common.validation import check_fields, require_int, require_positive, require_range
 
 #: Table II: bounds on the optimisation variables [p1, p2, p3, p4, t_f, gamma].
 TABLE_II_LOWER = (0.0, 0.0, -2.0, -2.0, 0.05, 15.0)
@@ -69,9 +69,7 @@ class CatchSettings:
     max_iterations: int = MAX_ITERATIONS
 
     def __post_init__(self):
-        for name in ("lower", "upper", "initial_guess", "tau_max"):
-            value = tuple(float(v) for v in np.asarray(getattr(self, name), float).ravel())
-            object.__setattr__(self, name, value)
+        check_fields(self)   # the tuples are tuples of floats from here on
         for name in ("l1", "l2", "r", "g", "nu_r", "qdot_max", "P_max", "q3_max"):
             require_positive(f"CatchSettings.{name}", getattr(self, name))
         for name in ("u_r", "w_r", "alpha_r", "t_r", "x1_0", "x2_0", "q_min", "q_max"):

@@ -28,6 +28,16 @@ def model_path(filename: str) -> Path:
     return path
 
 
+def require_model_file(name: str, value) -> str:
+    """``value`` if it names a model file of ``urdf/``; ``ValueError`` naming the parameter
+    ``name`` and the available files otherwise (checked where the parameter is set, before a
+    plant is built)."""
+    if not isinstance(value, str) or not value or Path(value).name != value or not (MODELS_DIR / value).is_file():
+        available = sorted(p.name for p in MODELS_DIR.iterdir() if p.suffix in (".urdf", ".sdf"))
+        raise ValueError(f"{name} = {value!r} is not a model file of urdf/; available: {available}")
+    return value
+
+
 def make_parser(plant):
     """A ``pydrake.multibody.parsing.Parser`` for ``plant`` that knows the project package.
 

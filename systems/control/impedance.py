@@ -56,7 +56,7 @@ from pydrake.systems.framework import LeafSystem
 
 from systems.common import small_linalg
 from systems.common.poses import pose_vector  # noqa: F401  (the pose layout of desired_pose, re-exported)
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, real_array, require_positive, require_range
 from systems.elastic.arm import ArmParams
 from systems.elastic.springs import LinearSpring, SpringSet
 from systems.sensing.acceleration_observer import make_private_plant
@@ -67,7 +67,7 @@ DEFAULT_STIFFNESS = (1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0)
 
 
 def _spd(name, value):
-    M = np.asarray(value, dtype=float)
+    M = real_array(name, value)
     if M.ndim == 1 and M.size == 6:
         M = np.diag(M)
     if M.shape != (6, 6) or not np.all(np.isfinite(M)):
@@ -109,6 +109,7 @@ class ImpedanceParams:
     static_iterations: int = 10
 
     def __post_init__(self):
+        check_fields(self)
         _spd("ImpedanceParams.K_x", self.K_x)
         if self.D_x is not None:
             _spd("ImpedanceParams.D_x", self.D_x)

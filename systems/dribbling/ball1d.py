@@ -40,7 +40,7 @@ from pydrake.systems.framework import (
     WitnessFunctionDirection,
 )
 
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 from systems.dribbling.hand import HAND_STATE_SIZE, HandTrajectory
 
 #: Height above the floor [m] at which the ball is put after an impact reset.
@@ -76,6 +76,7 @@ class BallParams:
     v_rest: float = 0.01
 
     def __post_init__(self):
+        check_fields(self)
         self.validate()
 
     def validate(self) -> None:

@@ -17,7 +17,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.common.poses import POSE_SIZE
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 from systems.dribbling.contact import (
     ContactParams,
     PlateParams,
@@ -48,6 +48,7 @@ class Ball6DParams:
     inertia_factor: float = 2.0 / 3.0
 
     def __post_init__(self):
+        check_fields(self)
         self.validate()
 
     def validate(self) -> None:

@@ -63,7 +63,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 from systems.common.vec3 import cross
 
 
@@ -75,6 +75,7 @@ class HuntCrossleyParams:
     D: float = 1600.0
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("HuntCrossleyParams.K", self.K)
         require_range("HuntCrossleyParams.D", self.D, 0.0, None)
 
@@ -104,11 +105,12 @@ class LuGreParams:
     v_reg: float = 1e-2
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("LuGreParams.sigma_0", self.sigma_0)
         require_range("LuGreParams.sigma_1", self.sigma_1, 0.0, None)
         require_range("LuGreParams.sigma_2", self.sigma_2, 0.0, None)
         require_positive("LuGreParams.mu_c", self.mu_c)
-        require_range("LuGreParams.mu_s", self.mu_s, self.mu_c, None)
+        require_range("LuGreParams.mu_s", self.mu_s, self.mu_c, None, lo_name="LuGreParams.mu_c")
         require_positive("LuGreParams.v_s", self.v_s)
         require_positive("LuGreParams.alpha", self.alpha)
         require_positive("LuGreParams.v_reg", self.v_reg)
@@ -149,12 +151,15 @@ class FingerParams:
     nominal_contact: float = 0.20
 
     def __post_init__(self):
+        check_fields(self)
         for f in ("E", "b", "h", "length", "width", "z_F_min", "nominal_contact"):
             require_positive(f"FingerParams.{f}", getattr(self, f))
         require_range("FingerParams.delta_x", self.delta_x, -1.0, 1.0)
         require_range("FingerParams.delta_z", self.delta_z, -1.0, 1.0)
-        require_range("FingerParams.z_F_min", self.z_F_min, 0.0, self.length, lo_open=True, hi_open=True)
-        require_range("FingerParams.nominal_contact", self.nominal_contact, self.z_F_min, self.length)
+        require_range("FingerParams.z_F_min", self.z_F_min, 0.0, self.length, lo_open=True, hi_open=True,
+                      hi_name="FingerParams.length")
+        require_range("FingerParams.nominal_contact", self.nominal_contact, self.z_F_min, self.length,
+                      lo_name="FingerParams.z_F_min", hi_name="FingerParams.length")
 
     @property
     def I_y(self) -> float:
@@ -187,6 +192,7 @@ class PlateParams:
     contact: HuntCrossleyParams = HuntCrossleyParams()
 
     def __post_init__(self):
+        check_fields(self)
         require_range("PlateParams.delta_x", self.delta_x, -1.0, 1.0)
         require_positive("PlateParams.radius", self.radius)
         if not isinstance(self.contact, HuntCrossleyParams):
@@ -211,6 +217,7 @@ class ContactParams:
     hand_friction: LuGreParams = LuGreParams(sigma_1=1.0)
 
     def __post_init__(self):
+        check_fields(self)
         for f, cls in (("floor", HuntCrossleyParams), ("floor_friction", LuGreParams),
                        ("finger", FingerParams), ("hand_friction", LuGreParams)):
             if not isinstance(getattr(self, f), cls):

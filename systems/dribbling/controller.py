@@ -39,7 +39,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.poses import pose_vector
-from systems.common.validation import require_finite, require_positive, require_range
+from systems.common.validation import check_fields, require_finite, require_positive, require_range
 from systems.dribbling.contact import FingerParams
 from systems.dribbling.hand import HandParams, HandReference
 
@@ -101,6 +101,7 @@ class DribblingControllerParams:
     period: float = CONTROL_PERIOD
 
     def __post_init__(self):
+        check_fields(self, allow_inf=("max_follow_speed",))
         if not isinstance(self.hand, HandParams):
             raise ValueError(f"DribblingControllerParams.hand = {self.hand!r} must be a HandParams")
         if abs(self.hand.p - 0.8) > 1e-12 or self.hand.t0 != 0.0:
@@ -109,7 +110,8 @@ class DribblingControllerParams:
         if not isinstance(self.finger, FingerParams):
             raise ValueError(f"DribblingControllerParams.finger = {self.finger!r} must be a FingerParams")
         require_finite("DribblingControllerParams.phi_des", self.phi_des)
-        require_range("DribblingControllerParams.d_des", self.d_des, self.finger.Delta_H, None, lo_open=True)
+        require_range("DribblingControllerParams.d_des", self.d_des, self.finger.Delta_H, None, lo_open=True,
+                      lo_name="finger.Delta_H (DribblingControllerParams.finger)")
         for f in ("K_P_beta", "K_I_beta", "K_D_beta", "K_P_gamma", "K_I_gamma", "K_D_gamma"):
             require_range(f"DribblingControllerParams.{f}", getattr(self, f), 0.0, None)
         require_range("DribblingControllerParams.max_tilt", self.max_tilt, 0.0, math.pi / 2, lo_open=True, hi_open=True)

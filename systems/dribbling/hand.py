@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from systems.common.validation import require_finite, require_positive, require_range
+from systems.common.validation import check_fields, require_finite, require_positive, require_range
 
 HAND_STATE_SIZE = 3  # [z, zdot, zddot]
 
@@ -56,6 +56,7 @@ class HandParams:
     z_start: float | None = None
 
     def __post_init__(self):
+        check_fields(self)
         self.validate()
 
     def validate(self) -> None:

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.hand import HAND_STATE_SIZE
 
@@ -71,6 +71,7 @@ class ObserverGains:
     tau_eq: float = 0.0
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("ObserverGains.m1", self.m1)
         require_positive("ObserverGains.m2", self.m2)
         require_range("ObserverGains.tau_eq", self.tau_eq, 0.0, None)
@@ -128,6 +129,7 @@ class ObserverDesign:
     contact_threshold: float | None = None
 
     def __post_init__(self):
+        check_fields(self)
         require_range("ObserverDesign.e1_max", self.e1_max, 0.0, None)
         require_positive("ObserverDesign.e2_max", self.e2_max)
         require_positive("ObserverDesign.t_converge", self.t_converge)

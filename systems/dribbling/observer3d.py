@@ -11,7 +11,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.poses import POSE_SIZE, pose_from_vector
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 from systems.common.vec3 import cross
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import Ball6DParams
@@ -92,6 +92,7 @@ class BallObserver3DParams:
     period: float = OBSERVER_PERIOD
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("BallObserver3DParams.pre_filter_hz", self.pre_filter_hz)
         require_positive("BallObserver3DParams.post_filter_hz", self.post_filter_hz)
         require_range("BallObserver3DParams.contact_threshold", self.contact_threshold, 0.0, None, lo_open=True)

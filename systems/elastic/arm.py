@@ -33,7 +33,8 @@ import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import BasicVector, ContinuousStateIndex, DiagramBuilder, InputPort, LeafSystem
 
-from systems.common.models import add_model
+from systems.common.models import add_model, require_model_file
+from systems.common.validation import check_fields, real_array
 from systems.elastic.springs import (
     BAVS_TORQUE_LIMIT,
     FSJ_TORQUE_LIMIT,
@@ -75,12 +76,12 @@ LWR_MOTOR_COULOMB = (1.0, 1.0, 0.6, 0.6, 0.4, 0.2, 0.2)
 LWR_TORQUE_LIMITS = (176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0)
 
 
-def _vec(name, value, n):
-    v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+def _vec(name, value, n, allow_inf=False):
+    v = np.atleast_1d(real_array(name, value)).ravel()
     if v.size == 1:
         v = np.full(n, float(v[0]))
-    if v.size != n or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} = {value!r} must be {n} finite values")
+    if v.size != n or np.any(np.isnan(v)) or not np.all(np.isfinite(v) | (allow_inf & (v == np.inf))):
+        raise ValueError(f"{name} = {value!r} must be {n} {'values, not NaN' if allow_inf else 'finite values'}")
     return v
 
 
@@ -94,48 +95,53 @@ class ArmParams:
         joint_damping: viscous damping d_J in parallel to each spring [Nm s/rad], >= 0.
         motor_viscous: motor viscous friction [Nm s/rad], >= 0.
         motor_coulomb: motor Coulomb friction [Nm], >= 0 (smoothed: tanh(thetadot / 0.01)).
-        torque_limits: |u_i| <= limit_i [Nm] (inf: no saturation).
+        torque_limits: |u_i| <= limit_i [Nm], > 0 (inf: no saturation).
+        The four motor-side fields take one value per joint, one value for all, or () (none:
+        zero; for the torque limits inf).
         model: URDF/SDF file in ``urdf/`` for the link side.
     """
 
-    springs: tuple
-    B: tuple
-    joint_damping: tuple = ()
-    motor_viscous: tuple = ()
-    motor_coulomb: tuple = ()
-    torque_limits: tuple = ()
+    springs: tuple[SpringCharacteristic, ...]
+    B: tuple[float, ...]
+    joint_damping: float | tuple[float, ...] = ()
+    motor_viscous: float | tuple[float, ...] = ()
+    motor_coulomb: float | tuple[float, ...] = ()
+    torque_limits: float | tuple[float, ...] = ()
     model: str = "hasy_arm_5dof.urdf"
     name: str = field(default="arm")
 
     def __post_init__(self):
+        check_fields(self, allow_inf=("torque_limits",))
         n = len(self.springs)
         if n == 0:
-            raise ValueError("ArmParams.springs must hold one spring per joint")
-        for i, s in enumerate(self.springs):
-            if not isinstance(s, SpringCharacteristic):
-                raise ValueError(f"ArmParams.springs[{i}] = {s!r} is not a SpringCharacteristic")
-        B = _vec("ArmParams.B", self.B, n)
+            raise ValueError("ArmParams.springs = () must hold one spring per joint")
+        B = _vec(f"ArmParams.B (one per spring of ArmParams.springs, {n})", self.B, n)
         if np.any(B <= 0):
             raise ValueError(f"ArmParams.B = {self.B!r} must be > 0 for every joint")
         for fname in ("joint_damping", "motor_viscous", "motor_coulomb"):
-            v = self.vector(fname)
+            v = self._vector(f"ArmParams.{fname} (a scalar or one per spring of ArmParams.springs, {n})", fname)
             if np.any(v < 0):
                 raise ValueError(f"ArmParams.{fname} = {getattr(self, fname)!r} must be >= 0")
-        lim = self.vector("torque_limits")
+        lim = self._vector(f"ArmParams.torque_limits (a scalar or one per spring of ArmParams.springs, {n})",
+                           "torque_limits")
         if np.any(lim <= 0):
             raise ValueError(f"ArmParams.torque_limits = {self.torque_limits!r} must be > 0")
+        require_model_file("ArmParams.model", self.model)
 
     @property
     def n(self) -> int:
         return len(self.springs)
 
     def vector(self, fname: str) -> np.ndarray:
-        """A motor-side field as an array of length n (defaults filled in)."""
+        """A motor-side field as an array of length n (defaults filled in: () is 0, for the
+        torque limits inf)."""
+        return self._vector(fname, fname)
+
+    def _vector(self, label: str, fname: str) -> np.ndarray:
         val = getattr(self, fname)
-        empty = val is None or (isinstance(val, tuple) and len(val) == 0)
-        if empty:
+        if isinstance(val, tuple) and len(val) == 0:
             return np.full(self.n, np.inf if fname == "torque_limits" else 0.0)
-        return _vec(fname, val, self.n)
+        return _vec(label, val, self.n, allow_inf=fname == "torque_limits")
 
 
 def hasy_springs(sigma_deg: float, n: int = 5) -> tuple:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from systems.common.validation import real_array
 from systems.elastic.gains import fl_reference_gains
 from systems.elastic.link_model import LinkModel
 from systems.elastic.springs import LinearSpring
@@ -33,7 +34,7 @@ CONTROL_PERIOD = 1e-3
 def spd_matrix(name: str, value, n: int) -> np.ndarray:
     """``value`` (scalar, length-n vector or n x n matrix) as a symmetric positive definite
     n x n matrix; ``ValueError`` naming ``name`` otherwise."""
-    a = np.asarray(value, dtype=float)
+    a = real_array(name, value)
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.ndim == 1:

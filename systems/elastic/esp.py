@@ -59,7 +59,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from systems.common import small_linalg
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, real_array, require_positive, require_range
 from systems.elastic.baselines import spd_matrix
 from systems.elastic.link_model import LinkModel
 from systems.elastic.springs import SpringSet, family_spring_set
@@ -81,8 +81,19 @@ class ModalDamping:
     xi_KD: float = 0.7
 
     def __post_init__(self):
+        check_fields(self)
         require_range("ModalDamping.xi_D", self.xi_D, 0.0, 1.0)
         require_range("ModalDamping.xi_KD", self.xi_KD, 0.0, 1.0)
+
+
+def _spd_any(name: str, value) -> np.ndarray:
+    """``value`` (positive scalar, positive vector or SPD matrix, of any size) as an SPD matrix."""
+    a = real_array(name, value)
+    if a.ndim <= 1:
+        a = np.diag(np.atleast_1d(a))
+    if a.ndim != 2 or a.shape[0] != a.shape[1] or a.shape[0] == 0:
+        raise ValueError(f"{name} = {value!r} must be a positive scalar or vector, or a square SPD matrix")
+    return spd_matrix(name, a, a.shape[0])
 
 
 @dataclass(frozen=True)
@@ -91,6 +102,10 @@ class ConstantDamping:
 
     D: object
     K_D: object
+
+    def __post_init__(self):
+        for name in ("D", "K_D"):
+            _spd_any(f"ConstantDamping.{name}", getattr(self, name))
 
 
 @dataclass

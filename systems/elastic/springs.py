@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 
 
 def _progressive_derivatives(phi, k0, tau_c, phi_c, order: int) -> list:
@@ -133,6 +133,7 @@ class LinearSpring(SpringCharacteristic):
     K: float
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("LinearSpring.K", self.K)
 
     @property
@@ -175,6 +176,7 @@ class ProgressiveSpring(SpringCharacteristic):
     phi_c: float
 
     def __post_init__(self):
+        check_fields(self)
         require_range("ProgressiveSpring.k0", self.k0, 0.0, None)
         require_range("ProgressiveSpring.tau_c", self.tau_c, 0.0, None)
         require_positive("ProgressiveSpring.phi_c", self.phi_c)

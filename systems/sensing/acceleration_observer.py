@@ -55,8 +55,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems.common.models import add_model
-from systems.common.validation import require_positive
+from systems.common.models import add_model, require_model_file
+from systems.common.validation import check_fields, real_array, require_positive
 
 
 @dataclass(frozen=True)
@@ -77,11 +77,15 @@ class AccelerationObserverParams:
     ee_body: str = "hand"
 
     def __post_init__(self):
-        k = np.atleast_1d(np.asarray(self.k_O, dtype=float)).ravel()
-        if k.size == 0 or not np.all(np.isfinite(k)) or np.any(k <= 0):
+        check_fields(self)
+        k = real_array("AccelerationObserverParams.k_O", self.k_O)
+        if k.ndim > 1 or k.size == 0 or not np.all(np.isfinite(k)) or np.any(k <= 0):
             raise ValueError(f"AccelerationObserverParams.k_O = {self.k_O!r} must be > 0 (scalar or per joint), "
                              "valid range (0, inf)")
         require_positive("AccelerationObserverParams.period", self.period)
+        require_model_file("AccelerationObserverParams.model", self.model)
+        if not self.ee_body:
+            raise ValueError("AccelerationObserverParams.ee_body = '' must name a body of the model")
 
     def gains(self, n: int) -> np.ndarray:
         k = np.atleast_1d(np.asarray(self.k_O, dtype=float)).ravel()

@@ -46,7 +46,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,7 @@ class ForceSensorParams:
     seed: int = 0
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("ForceSensorParams.bandwidth_hz", self.bandwidth_hz)
         require_range("ForceSensorParams.noise_std_force", self.noise_std_force, 0.0, None)
         require_range("ForceSensorParams.noise_std_torque", self.noise_std_torque, 0.0, None)

@@ -49,7 +49,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from systems.common.validation import require_positive
+from systems.common.validation import check_fields, real_array, require_positive
 from systems.common.vec3 import cross
 from systems.sensing.acceleration_observer import make_private_plant
 
@@ -70,11 +70,12 @@ class HandLoad:
     inertia: tuple
 
     def __post_init__(self):
+        check_fields(self)
         require_positive("HandLoad.mass", self.mass)
-        c = np.asarray(self.com, dtype=float)
+        c = real_array("HandLoad.com", self.com)
         if c.shape != (3,) or not np.all(np.isfinite(c)):
             raise ValueError(f"HandLoad.com = {self.com!r} must be 3 finite values")
-        I = np.asarray(self.inertia, dtype=float)
+        I = real_array("HandLoad.inertia", self.inertia)
         if I.size != 9 or not np.all(np.isfinite(I)):
             raise ValueError(f"HandLoad.inertia = {self.inertia!r} must be a finite 3x3 matrix")
         I = I.reshape(3, 3)
