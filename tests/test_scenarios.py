@@ -37,7 +37,7 @@ def test_overrides_reach_the_model_and_survive_a_round_trip(tmp_path):
 @pytest.mark.parametrize("override, message", [
     ("ball.K_X=3", "unknown path"),
     ("ball.K_H=-3", "BallParams.K_H = -3.0 is outside the valid range (0, inf)"),
-    ("ball.K_H=abc", "could not convert"),
+    ("ball.K_H=abc", "ball.K_H: expected a number, got 'abc'"),
     ("duration", "must be PATH=VALUE"),
     ("duration=[1, 2]", "duration"),
     ("seed=1.5", "seed"),

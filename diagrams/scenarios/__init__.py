@@ -9,19 +9,32 @@ objects through their constructors, so every value passes the same validation as
 ``--set path=value`` overrides go through the same reader (one YAML mapping per override), so an
 unknown path or a value of the wrong type fails the same way as in a file.
 
+Every problem is a ``ScenarioError`` (a ``ValueError``) with a one-line message that names the
+file or override and the dotted path of the field (``contact.hand_friction.mu_s``): the text
+is first parsed on its own (syntax errors give the line and column; duplicate keys, an empty
+file or a root that is not a mapping are refused), then checked against the scenario's field
+types (an unknown key names its parent and the closest valid names; a value of the wrong kind
+names its path and the expected kind), and only then handed to ``yaml_load_typed``; the
+objects are built through their constructors, whose ``ValueError`` is prefixed with the path
+of the object that refused its value.
+
 The shipped scenarios are the ``*.yaml`` files of this folder (``scenario_files()``); each is the
 ``yaml_dump_typed`` text of a scenario class's defaults.
 """
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
 import importlib.resources
+import math
+import re
 import types
 import typing
 from pathlib import Path
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 __all__ = ["ScenarioError", "load_scenario", "dump_scenario", "apply_overrides", "scenario_files"]
@@ -48,10 +61,10 @@ def _twin_type(tp):
     if tp is tuple or origin is tuple:
         args = [a for a in typing.get_args(tp) if a is not Ellipsis]
         elem = args[0] if args and all(a == args[0] for a in args) else float
-        return typing.List[_twin_type(elem)]
+        return list[_twin_type(elem)]   # builtin list: Drake cannot instantiate typing.List in an Optional
     if tp is list or origin is list:
         args = typing.get_args(tp)
-        return typing.List[_twin_type(args[0]) if args else float]
+        return list[_twin_type(args[0]) if args else float]
     return tp
 
 
@@ -92,17 +105,40 @@ def to_twin(obj):
     return obj
 
 
-def from_twin(obj, cls):
-    """Build the real (validated) object of type ``cls`` from its twin ``obj``."""
+def _failed_path(path: str, cls, message: str) -> str:
+    """The dotted path of the field of ``cls`` (at ``path``) that an error message names first
+    (``Class.field`` or ``Class.group.field``, the project's convention), else ``path`` itself."""
+    for m in re.finditer(rf"\b{re.escape(cls.__name__)}((?:\.\w+)+)", message):
+        keys, tp = [], cls
+        for key in m.group(1).split(".")[1:]:
+            if not (dataclasses.is_dataclass(tp) and key in {f.name for f in dataclasses.fields(tp)}):
+                break
+            keys.append(key)
+            tp = typing.get_type_hints(tp)[key]
+            if _is_union(tp):
+                inner = [a for a in typing.get_args(tp) if a is not type(None)]
+                tp = inner[0] if len(inner) == 1 else tp
+        if keys:
+            return ".".join([path] + keys if path else keys)
+    return path or "(the scenario)"
+
+
+def from_twin(obj, cls, path: str = ""):
+    """Build the real (validated) object of type ``cls`` from its twin ``obj``; a constructor's
+    ``ValueError`` becomes a ``ScenarioError`` that starts with the dotted path of the field."""
     if obj is None:
         return None
     if _is_union(cls):
         (inner,) = [a for a in typing.get_args(cls) if a is not type(None)]
-        return from_twin(obj, inner)
+        return from_twin(obj, inner, path)
     if dataclasses.is_dataclass(cls):
         hints = typing.get_type_hints(cls)
-        kwargs = {f.name: from_twin(getattr(obj, f.name), hints[f.name]) for f in dataclasses.fields(cls) if f.init}
-        return cls(**kwargs)
+        kwargs = {f.name: from_twin(getattr(obj, f.name), hints[f.name], _join(path, f.name))
+                  for f in dataclasses.fields(cls) if f.init}
+        try:
+            return cls(**kwargs)
+        except ValueError as e:
+            raise ScenarioError(f"{_failed_path(path, cls, str(e))}: {e}") from None
     origin = typing.get_origin(cls)
     if cls is tuple or origin is tuple:
         args = [a for a in typing.get_args(cls) if a is not Ellipsis]
@@ -119,17 +155,133 @@ def dump_scenario(scenario) -> str:
     return yaml_dump_typed(to_twin(scenario))
 
 
-def _read(schema, text: str, default, what: str):
+def _join(path: str, key) -> str:
+    return f"{path}.{key}" if path else str(key)
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses duplicate keys (PyYAML keeps the last one silently)."""
+
+
+def _construct_mapping(loader, node, deep=False):
+    seen = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if isinstance(key, typing.Hashable) and key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} (first at line {seen[key] + 1})", key_node.start_mark)
+        if isinstance(key, typing.Hashable):
+            seen[key] = key_node.start_mark.line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _parse(text: str, what: str):
+    """The YAML ``text`` parsed (plain data); ``ScenarioError`` with line and column if it is not YAML."""
     try:
-        return yaml_load_typed(schema=twin(schema), data=text, defaults=default)
-    except (RuntimeError, TypeError, ValueError) as e:
-        raise ScenarioError(f"{what}: {e}") from None
+        return yaml.load(text, Loader=_StrictLoader)
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = " ".join(str(p) for p in (e.context, e.problem) if p)
+        raise ScenarioError(f"{what}: not valid YAML{where}: {problem}".replace("\n", " ")) from None
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"{what}: not valid YAML: {' '.join(str(e).split())}") from None
+
+
+def _closest(key, names) -> list:
+    """Up to three of ``names`` closest to ``key`` (case-insensitive): the "did you mean" list."""
+    lower = {n.lower(): n for n in names}
+    return [lower[h] for h in difflib.get_close_matches(str(key).lower(), list(lower), n=3, cutoff=0.5)]
+
+
+def _kind(value) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    return repr(value)
+
+
+def _check(tp, node, path: str, what: str) -> None:
+    """Check the parsed YAML ``node`` against the field type ``tp`` (the real class's hint) at
+    ``path``; ``ScenarioError`` naming the dotted path and what was expected."""
+    if _is_union(tp):
+        if node is None:
+            return
+        (tp,) = [a for a in typing.get_args(tp) if a is not type(None)]
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{what}: {path or 'the root'}: expected a mapping of {tp.__name__} fields, "
+                                f"got {_kind(node)}")
+        fields = [f.name for f in dataclasses.fields(tp) if f.init]
+        hints = typing.get_type_hints(tp)
+        for key, sub in node.items():
+            if not path and isinstance(key, str) and key.startswith("_"):
+                continue   # Drake's reader drops private root keys (anchors, templates)
+            if key not in fields:
+                close = _closest(key, fields)
+                hint = f"did you mean {' or '.join(close)}? " if close else ""
+                owner = f"{path} ({tp.__name__})" if path else tp.__name__
+                raise ScenarioError(f"{what}: {_join(path, key)}: {owner} has no field {key!r}; {hint}"
+                                    f"valid: {', '.join(fields)}")
+            _check(hints[key], sub, _join(path, key), what)
+        return
+    origin = typing.get_origin(tp)
+    if tp is tuple or origin is tuple or tp is list or origin is list:
+        if not isinstance(node, list):
+            raise ScenarioError(f"{what}: {path}: expected a list, got {_kind(node)}")
+        args = [a for a in typing.get_args(tp) if a is not Ellipsis]
+        elem = args[0] if args and all(a == args[0] for a in args) else float
+        for i, sub in enumerate(node):
+            _check(elem, sub, f"{path}[{i}]", what)
+        return
+    if tp is float:
+        ok = isinstance(node, (int, float)) and not isinstance(node, bool)
+        if isinstance(node, str):
+            try:
+                float(node)
+                ok = True
+            except ValueError:
+                ok = False
+        if not ok:
+            raise ScenarioError(f"{what}: {path}: expected a number, got {_kind(node)}")
+    elif tp is int:
+        ok = isinstance(node, int) and not isinstance(node, bool)
+        ok |= isinstance(node, float) and math.isfinite(node) and node.is_integer()
+        if isinstance(node, str):
+            try:
+                int(node)
+                ok = True
+            except ValueError:
+                ok = False
+        if not ok:
+            raise ScenarioError(f"{what}: {path}: expected an integer, got {_kind(node)}")
+    elif tp is bool:
+        if not (isinstance(node, bool) or node in ("true", "false")):
+            raise ScenarioError(f"{what}: {path}: expected true or false, got {_kind(node)}")
+    elif tp is str:
+        if not isinstance(node, str):
+            raise ScenarioError(f"{what}: {path}: expected a string, got {_kind(node)}")
+
+
+def _read(schema, document, default, what: str):
+    """Merge the parsed, checked ``document`` (a mapping) into the twin ``default``."""
+    _check(schema, document, "", what)
+    try:
+        return yaml_load_typed(schema=twin(schema), data=yaml.safe_dump(document), defaults=default)
+    except (RuntimeError, TypeError, ValueError) as e:   # not expected after _check: named as well as Drake can
+        raise ScenarioError(f"{what}: {' '.join(str(e).split())}") from None
 
 
 def _build(schema, value, what: str):
     try:
         return from_twin(value, schema)
-    except (ValueError, TypeError) as e:
+    except ScenarioError as e:
         raise ScenarioError(f"{what}: {e}") from None
 
 
@@ -158,7 +310,6 @@ def apply_overrides(schema, value, overrides) -> object:
     ``true``, ``null``). An override may also be a pair ``(label, "path=value")``, ``label``
     naming it in errors (the CLI's shortcut options: ``--duration -1``).
     """
-    valid = _field_paths(schema)
     for item in overrides:
         label, item = item if isinstance(item, tuple) else (f"--set {item}", item)
         path, sep, raw = item.partition("=")
@@ -166,14 +317,36 @@ def apply_overrides(schema, value, overrides) -> object:
         if not sep or not path:
             raise ScenarioError(f"--set {item!r} must be PATH=VALUE (e.g. ball.K_H=300)")
         keys = path.split(".")
-        if path not in valid and not any(v.startswith(path + ".") for v in valid):
-            raise ScenarioError(f"--set {path}: unknown path; valid paths: {', '.join(valid)}")
-        doc = raw.strip() if raw.strip() else "null"
+        _check_path(schema, keys, label)
+        doc = _parse(raw, f"{label}: the value of {path}") if raw.strip() else None
         for k in reversed(keys):
-            doc = f"{{{k}: {doc}}}"
+            doc = {k: doc}
         value = _read(schema, doc, value, label)
         _build(schema, value, label)
     return value
+
+
+def _check_path(schema, keys, label: str) -> None:
+    """``ScenarioError`` unless ``keys`` is a field path of ``schema``; names the first wrong key,
+    its parent and the closest valid names."""
+    cls, done = schema, []
+    for key in keys:
+        tp = cls if dataclasses.is_dataclass(cls) else None
+        if tp is None:
+            raise ScenarioError(f"{label}: unknown path {'.'.join(keys)}: {'.'.join(done)} is not a group of fields")
+        fields = [f.name for f in dataclasses.fields(tp) if f.init]
+        if key not in fields:
+            close = _closest(key, fields)
+            hint = f"did you mean {' or '.join(_join('.'.join(done), c) for c in close)}? " if close else ""
+            owner = f"{'.'.join(done)} ({tp.__name__})" if done else tp.__name__
+            raise ScenarioError(f"{label}: unknown path {'.'.join(keys)}: {owner} has no field {key!r}; {hint}"
+                                f"valid: {', '.join(fields)}")
+        done.append(key)
+        hint_t = typing.get_type_hints(tp)[key]
+        if _is_union(hint_t):
+            inner = [a for a in typing.get_args(hint_t) if a is not type(None)]
+            hint_t = inner[0] if len(inner) == 1 else hint_t
+        cls = hint_t
 
 
 def load_scenario(schema, path=None, overrides=()):
@@ -184,11 +357,24 @@ def load_scenario(schema, path=None, overrides=()):
     """
     value = to_twin(schema())
     if path is not None:
+        what = f"--scenario {path}"
         p = Path(path)
+        if p.is_dir():
+            raise ScenarioError(f"{what}: is a directory, not a YAML file")
         if not p.is_file():
-            raise ScenarioError(f"--scenario {path}: no such file")
-        value = _read(schema, p.read_text(), value, f"--scenario {path}")
-        _build(schema, value, f"--scenario {path}")
+            raise ScenarioError(f"{what}: no such file")
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(f"{what}: cannot read it ({getattr(e, 'strerror', None) or e})") from None
+        document = _parse(text, what)
+        if document is None:
+            raise ScenarioError(f"{what}: the file is empty; a scenario file is a YAML mapping of fields "
+                                f"(e.g. 'python -m diagrams scenario COMMAND' prints one)")
+        if not isinstance(document, dict):
+            raise ScenarioError(f"{what}: the file holds {_kind(document)}, not a mapping of {schema.__name__} fields")
+        value = _read(schema, document, value, what)
+        _build(schema, value, what)
     value = apply_overrides(schema, value, overrides)
     return _build(schema, value, "scenario")
 
