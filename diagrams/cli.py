@@ -7,15 +7,23 @@ options (``--duration`` ...), the ``--set`` overrides. Every command writes plot
 (``.npz``) into ``--out`` (created if needed), never into the source tree; every ``.npz`` it
 writes holds an entry ``scenario`` with the YAML text of the full scenario it ran.
 
-Bad arguments end with one line naming the argument and the valid range, exit status 2.
+Bad arguments end with one line naming the argument and the valid range, exit status 2: a
+scenario file that is not YAML, is empty or names an unknown field (the message gives its
+dotted path and the closest valid names), a ``--set`` of the wrong kind, an empty ``--out``, a
+``--scheduler`` that is not an address (``tcp://HOST:PORT``, ``HOST:PORT`` or ``local``) or
+where no scheduler answers within ``SCHEDULER_TIMEOUT_S``. All of them are checked before the
+``--out`` folder is created.
 """
 from __future__ import annotations
 
 import argparse
+import asyncio
 import contextlib
 import dataclasses
 import math
 import os
+import re
+import socket
 import sys
 import time
 from pathlib import Path
@@ -42,6 +50,7 @@ from diagrams.esp import figures as esp_figures
 from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
 from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
 from systems.common.long_runs import process_pool
+from systems.common.validation import check_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,6 +66,9 @@ class DemoScenario:
     catch_theory: CatchTheoryScenario = CatchTheoryScenario()
     throw_and_catch: ThrowAndCatchScenario = ThrowAndCatchScenario()
     dribble_arm: dribbling_arm.DribbleArmScenario = dribbling_arm.DribbleArmScenario(duration=6.0)
+
+    def __post_init__(self):
+        check_fields(self)
 
 
 # ---- commands: (scenario, out folder, options) -> None ------------------------------------
@@ -169,6 +181,61 @@ def _throw_and_catch(s: ThrowAndCatchScenario, out: Path, opts) -> None:
     print(f"wrote fig17_throw_and_catch.png and throw_and_catch.npz into {out}")
 
 
+#: Seconds to wait for a dask scheduler to answer (the TCP probe before --out is created, and
+#: the client's connection) before the run ends with one line.
+SCHEDULER_TIMEOUT_S = 10.0
+_ADDRESS = re.compile(r"(?:tcp://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?):([0-9]{1,5})")
+
+
+def _scheduler_address(text: str) -> str:
+    """``--scheduler`` as ``"local"`` or ``tcp://HOST:PORT``; ``ScenarioError`` for any other form."""
+    if text == "local":
+        return text
+    m = _ADDRESS.fullmatch(text.strip())
+    if not m or not 1 <= int(m.group(2)) <= 65535:
+        raise ScenarioError(f"--scheduler {text!r} is not an address: expected tcp://HOST:PORT, HOST:PORT "
+                            "(port 1-65535) or 'local'")
+    return f"tcp://{m.group(1)}:{int(m.group(2))}"
+
+
+async def _dask_handshake(address: str, timeout: float) -> None:
+    from distributed.comm import connect
+
+    comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+    await comm.close()
+
+
+def _check_scheduler(text: str) -> str:
+    """The ``--scheduler`` address, checked before anything is written: its form, that
+    dask.distributed is installed, and (an address) that a dask scheduler there completes the
+    comm handshake within ``SCHEDULER_TIMEOUT_S``: first a plain TCP connection (a refused or
+    unknown host fails at once), then dask's handshake under a time-out of ours (the client's
+    own ``timeout`` does not cover the handshake read: a listener that never answers would
+    hang it forever)."""
+    address = _scheduler_address(text)
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise ScenarioError("--scheduler needs dask.distributed: pip install '.[cluster]'") from None
+    if address == "local":
+        return address
+    host, _, port = address[len("tcp://"):].rpartition(":")
+    no_answer = f"--scheduler {text}: no dask scheduler answers at {address}"
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=SCHEDULER_TIMEOUT_S):
+            pass
+    except TimeoutError:
+        raise ScenarioError(f"{no_answer} within {SCHEDULER_TIMEOUT_S:g} s") from None
+    except OSError as e:
+        raise ScenarioError(f"{no_answer} ({e.strerror or e})") from None
+    try:
+        asyncio.run(_dask_handshake(address, SCHEDULER_TIMEOUT_S))
+    except (OSError, asyncio.TimeoutError) as e:
+        raise ScenarioError(f"{no_answer}: something listens there but did not complete dask's handshake within "
+                            f"{SCHEDULER_TIMEOUT_S:g} s ({type(e).__name__})") from None
+    return address
+
+
 @contextlib.contextmanager
 def _executor(scheduler, workers: int):
     """``concurrent.futures``-style executor: local processes (which die with this process, even
@@ -186,7 +253,12 @@ def _executor(scheduler, workers: int):
                 Client(cl) as client:
             yield client.get_executor()
     else:
-        with Client(scheduler) as client:
+        try:
+            client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+        except OSError as e:   # dask's connection time-out is an OSError
+            raise ScenarioError(f"--scheduler {scheduler}: no dask scheduler answered within "
+                                f"{SCHEDULER_TIMEOUT_S:g} s ({' '.join(str(e).split())})") from None
+        with client:
             yield client.get_executor()
 
 
@@ -535,6 +607,10 @@ def _example_path(scenario_type) -> str:
     return f"{f.name}={getattr(obj, f.name)!r}"
 
 
+def _one_line(message) -> str:
+    return " ".join(str(message).splitlines())
+
+
 def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     parser = _parser()
@@ -545,13 +621,21 @@ def main(argv=None) -> int:
         try:
             print(dump_scenario(_load(cmd, args_like)), end="")
         except ValueError as e:
-            parser.exit(2, f"{parser.prog} scenario: error: {e}\n")
+            parser.exit(2, f"{parser.prog} scenario: error: {_one_line(e)}\n")
         return 0
     cmd = args._command
+
+    def fail(message):
+        parser.exit(2, f"{parser.prog} {cmd.name}: error: {_one_line(message)}\n")
+
+    if not args.out.strip():
+        fail("--out '' is empty: give the output folder (it is created if needed)")
     try:
         scenario = _load(cmd, args)
+        if getattr(args, "scheduler", None) is not None:
+            args.scheduler = _check_scheduler(args.scheduler)
     except ValueError as e:
-        parser.exit(2, f"{parser.prog} {cmd.name}: error: {e}\n")
+        fail(e)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -559,9 +643,11 @@ def main(argv=None) -> int:
         probe.write_text("")
         probe.unlink()
     except OSError as e:
-        parser.exit(2, f"{parser.prog} {cmd.name}: error: --out {args.out}: cannot create or write there "
-                       f"({e.strerror or e})\n")
-    _run_stamped(cmd.run, scenario, out, args)
+        fail(f"--out {args.out}: cannot create or write there ({e.strerror or e})")
+    try:
+        _run_stamped(cmd.run, scenario, out, args)
+    except ScenarioError as e:   # found only when the run starts (a scheduler that stops answering)
+        fail(e)
     return 0
 
 
