@@ -1,17 +1,19 @@
 # The README's two commands: `make demo` and `make test`.
 # Both create (or reuse) the virtual environment $(VENV) and install the project into it, with the
-# versions of constraints.txt (the ones the test suite was run with).
+# versions of constraints.txt (the ones the test suite was run with): pip itself first (the pinned
+# pip, which has --build-constraint), then the project, whose isolated build environment gets the
+# pinned build backend (setuptools) through --build-constraint (a plain -c does not reach it).
 PYTHON ?= python3
 VENV ?= .venv
 OUT ?= out
 BIN := $(VENV)/bin
-PIP := $(BIN)/python -m pip install -c constraints.txt
+PIP := $(BIN)/python -m pip install -c constraints.txt --build-constraint constraints.txt
 
 .PHONY: install install-test demo test lint notebooks benchmarks clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --upgrade pip
+	$(BIN)/python -m pip install -c constraints.txt --upgrade pip
 
 install: $(BIN)/python
 	$(PIP) -e .
