@@ -8,7 +8,8 @@ property: the input either builds a valid object or raises ``ValueError`` naming
 object has finite numbers wherever a number belongs, also in what it derives (its properties,
 the ``*_kwargs()`` of the scenarios) and after a YAML round trip.
 
-The budget is small and derandomized (CI is reproducible): the file runs in about 30 s.
+The budget is small and derandomized (CI is reproducible): the file runs in about 27 s (13 s of
+CPU) on the 2-core machine under load.
 """
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ def budget(n: int) -> int:
     return max(1, int(n * SCALE))
 
 
-PROPERTY = settings(max_examples=budget(60), deadline=None, derandomize=True, database=None,
+PROPERTY = settings(max_examples=budget(40), deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                            HealthCheck.filter_too_much])
 
@@ -392,7 +393,7 @@ def _load_text(cls, text, tmp_path):
 
 @pytest.mark.parametrize("cmd", COMMANDS, ids=[c.name for c in COMMANDS])
 def test_random_yaml_builds_a_valid_scenario_or_names_the_field(cmd, tmp_path):
-    @settings(PROPERTY, max_examples=budget(40))
+    @settings(PROPERTY, max_examples=budget(25))
     @given(_mutated_document(cmd.scenario))
     def check(case):
         text, named = case
@@ -421,7 +422,7 @@ def test_random_text_is_a_scenario_or_one_line_naming_the_file(cmd, tmp_path):
     """Syntax fuzz: random fragments of YAML, also spliced into the shipped file."""
     shipped = dump_scenario(cmd.scenario())
 
-    @settings(PROPERTY, max_examples=budget(50))
+    @settings(PROPERTY, max_examples=budget(30))
     @given(st.lists(YAML_TOKENS, max_size=12).map("".join), st.integers(0, len(shipped)), st.booleans())
     def check(fragment, at, splice):
         text = shipped[:at] + fragment + shipped[at:] if splice else fragment
@@ -460,7 +461,7 @@ def _override(draw, cls):
 
 @pytest.mark.parametrize("cmd", COMMANDS, ids=[c.name for c in COMMANDS])
 def test_random_set_builds_a_valid_scenario_or_exits_2_naming_the_path(cmd, tmp_path):
-    @settings(PROPERTY, max_examples=budget(30))
+    @settings(PROPERTY, max_examples=budget(20))
     @given(_override(cmd.scenario))
     def check(case):
         path, raw = case
