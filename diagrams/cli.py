@@ -41,7 +41,7 @@ from diagrams.dribbling.replay import dribbling_1dof_replay, dribbling_arm_repla
 from diagrams.esp import figures as esp_figures
 from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
 from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
-from systems.common.long_runs import process_pool
+from systems.common.long_runs import journal_part, process_pool
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,8 +70,8 @@ def _dribble_1dof(s: Dribble1DofScenario, out: Path, opts) -> None:
     if opts.html:
         print(f"  wrote replay {dribbling_1dof_replay(res, out / 'dribbling_1dof_replay.html')}")
     print(f"dribble-1dof: {s.duration:g} s simulated in {wall:.2f} s ({s.duration / wall:.1f}x real time); "
-          f"{res.n_floor_impacts} floor impacts, {res.contact_start_times.size} hand contacts, "
-          f"came to rest: {res.came_to_rest}")
+          f"{res.n_floor_impacts} floor impacts, {res.contact_start_times.size} hand contacts; "
+          f"{'kept' if res.failure is None else f'{res.failure}: {res.reason}'}")
     after = res.t > res.contact_end_times[0] if res.contact_end_times.size else res.t > 0
     if after.any():
         print(f"  observer after the first contact: max |z error| = "
@@ -82,19 +82,25 @@ def _dribble_1dof(s: Dribble1DofScenario, out: Path, opts) -> None:
 
 def _dribble_cycle(s, out: Path, opts) -> None:
     F = dribbling_figures
-    r11 = F.fig11_13_14(out, K_values=s.fig11_stiffnesses)
+    journal, resume = journal_path(out, "dribble-cycle"), getattr(opts, "resume", False)
+    r11 = F.fig11_13_14(out, K_values=s.fig11_stiffnesses, journal=journal, resume=resume)
     cycles = dict(r11["cycles"])
     missing = [K for K in s.table_stiffnesses if float(K) not in cycles]
     if missing:
-        cycles.update(F.simulated_cycles(missing))
+        cycles.update(F.simulated_cycles(missing, journal=journal_part(journal, "table1"), resume=resume))
     r15 = F.fig15_16_table1(out, n_grid=s.grid, K_values=s.table_stiffnesses, fig11_cycles=cycles)
     F.fig17(out)
     F.fig19(out, eps=s.observer_eps)
     F.stability_route_comparison(out)
     if s.poincare_grid:
-        print("route comparison:", F.stability_map_comparison(out, n=s.poincare_grid))
+        print("route comparison:", F.stability_map_comparison(out, n=s.poincare_grid,
+                                                              journal=journal_part(journal, "poincare"), resume=resume))
     print(r15["markdown"])
-    print(f"Fig. 14: peak power minimised at K_H = {r11['K_H_opt']:.0f} N/m on the grid")
+    if r11["K_H_opt_bound"]:
+        print(f"Fig. 14: peak power smallest at the {r11['K_H_opt_bound']} end of the K_H grid, {r11['K_H_opt']:.0f} N/m "
+              "(a bound of the grid, not a minimum)")
+    else:
+        print(f"Fig. 14: peak power minimised at K_H = {r11['K_H_opt']:.0f} N/m on the grid")
     print(f"wrote figures 11, 13-17, 19, stability_routes and table_I.md into {out}")
 
 
@@ -122,7 +128,7 @@ def _esp_tracking(s: EspTrackingScenario, out: Path, opts) -> None:
         rf, rd = r["tracking_friction"][c], r["disturbance"][c]
         print(f"{c}: tracking max error {max(res.metadata['max_error_deg']):.3f} deg (ideal), "
               f"{max(rf.metadata['max_error_deg']):.3f} deg (unmodelled friction); "
-              f"push rejected into +-1 deg after {rd.settle_time:.3f} s")
+              f"push rejected into +-1 deg after {esp_figures.format_settle_time(rd.settle_time, ' s', rd.failure)}")
     q = esp_figures.quasi_rigid_limit(out)
     print("quasi-rigid limit, max |u_ESP - u_PD+| [Nm] for K =", q["K"].tolist(), ":",
           np.round(q["max_difference"], 5).tolist())
@@ -271,7 +277,7 @@ def _dribble_arm(s, out: Path, opts) -> None:
         r = D.simulate_dribbling_planar(**s.planar_kwargs(), progress=True)
         D.plot_dribbling(r, out / "fig32_planar.png", title="Fig. 32: planar case, hand as ideal source")
         r.save(out / "fig32_planar.npz")
-        print(f"planar (Fig. 32): ball lost {r.ball_lost}; observer {_errors_text(D.observer_errors(r))}; "
+        print(f"planar (Fig. 32): {_outcome(r)}; observer {_errors_text(D.observer_errors(r))}; "
               f"{r.meta['simulated']:.1f} s in {r.wall_time:.1f} s")
         if html:
             print(f"  wrote replay {dribbling_arm_replay(r, out / 'dribbling_planar_replay.html')}")
@@ -284,7 +290,7 @@ def _dribble_arm(s, out: Path, opts) -> None:
         F = np.abs(r.contact_wrench[:, 0])
         late = r.t > 2.0
         late_text = f"{F[late].max():.1f} N" if late.any() else "no samples after 2 s"
-        print(f"arm (Figs. 33-34): ball lost {r.ball_lost} at {r.t[-1]:.2f} s; max contact force "
+        print(f"arm (Figs. 33-34): {_outcome(r)}, run ended at {r.t[-1]:.2f} s; max contact force "
               f"{F.max():.1f} N (after 2 s: {late_text}; paper ~20 N along x of EE); observer "
               f"{_errors_text(D.observer_errors(r))}; {r.meta['simulated']:.1f} s in {r.wall_time:.1f} s")
     if "tracking" in cases:
@@ -294,7 +300,7 @@ def _dribble_arm(s, out: Path, opts) -> None:
                                "(hand as ideal source)")
         r.save(out / "fig35_tracking.npz")
         cyl = r.ball_cylindrical[r.t > r.t[-1] - 2.0]
-        print(f"tracking (Fig. 35, ideal hand): ball lost {r.ball_lost}; last 2 s phi_B "
+        print(f"tracking (Fig. 35, ideal hand): {_outcome(r)}; last 2 s phi_B "
               f"{np.degrees(cyl[:, 0]).mean():.1f} deg (set {s.tracking_phi_deg:g}), d_B {cyl[:, 1].mean():.3f} m "
               f"(set {s.tracking_d:g})")
     print(f"wrote {sorted(p.name for p in out.iterdir())} into {out}")
@@ -314,19 +320,21 @@ def _dribble_elastic_arm(s, out: Path, opts) -> None:
         print(f"  wrote replay {path}")
     err = np.linalg.norm(r.ball_position_estimate - r.ball_position, axis=1)[r.t >= 3.0]
     rms = f"{1000 * np.sqrt(np.mean(err ** 2)):.1f} mm" if err.size else "n/a (run shorter than 3 s)"
-    print(f"elastic arm, {s.hand}, sigma {s.sigma_deg:g} deg: ball lost {r.ball_lost}"
-          f"{f' at {r.lost_time:.2f} s' if r.ball_lost else ''}; {r.meta['simulated']:.1f} s in {r.wall_time:.1f} s "
-          f"({r.meta['simulated'] / r.wall_time:.2f}x real time); estimate RMS after 3 s {rms}; "
+    outcome = S.outcome_text(r.failure, r.reason, r.lost_time)
+    print(f"elastic arm, {s.hand}, sigma {s.sigma_deg:g} deg: {outcome}; {r.meta['simulated']:.1f} s in "
+          f"{r.wall_time:.1f} s ({r.meta['simulated'] / r.wall_time:.2f}x real time); estimate RMS after 3 s {rms}; "
           f"K_eff {r.meta['K_eff_nominal']:.0f} N/m (hand {r.meta['K_hand_nominal']:.0f} N/m)")
-    if r.meta["failure"]:
-        print(f"  {r.meta['failure']}")
+    if r.failure:
+        print(f"  {r.failure}: {r.reason}")
     if r.meta["plan_exceeded"]:
         print(f"  the plan exceeds the torque limits: {r.meta['plan_report']}")
     if s.compare:
-        rows = S.prediction_table(s.compare_sigmas, hand=s.hand, duration=s.compare_duration, params=s.params)
+        rows = S.prediction_table(s.compare_sigmas, hand=s.hand, duration=s.compare_duration, params=s.params,
+                                  journal=journal_path(out, "dribble-elastic-arm"), resume=opts.resume)
         table = S.format_table(rows)
         (out / "elastic_arm_prediction.md").write_text(table + "\n")
         S.plot_prediction(rows, out / "elastic_arm_prediction.png")
+        S.save_prediction(rows, out / "elastic_arm_prediction.npz")
         print(table)
     print(f"wrote {sorted(p.name for p in out.iterdir())} into {out}")
 
@@ -334,6 +342,11 @@ def _dribble_elastic_arm(s, out: Path, opts) -> None:
 def journal_path(out: Path, command: str) -> Path:
     """Where a resumable command keeps the journal of its finished batches (``--resume`` reads it)."""
     return out / f"{command}.journal.jsonl"
+
+
+def _outcome(r) -> str:
+    """A dribbling run's outcome: "ball kept" or its failure and reason."""
+    return "ball kept" if r.failure is None else f"{r.failure} ({r.reason})"
 
 
 def _errors_text(errors: dict) -> str:
@@ -390,7 +403,7 @@ COMMANDS = (
              (_Option(("--grid",), "grid", "points per axis of the (A, T) maps, >= 10", int),
               _Option(("--poincare-grid",), "poincare_grid",
                       "points per axis of a Poincare-route map compared with the analytic routes "
-                      "(0: skip; about 1.6 s per point), >= 0", int))),
+                      "(0: skip; about 50-80 ms per point), >= 0", int)), resumable=True),
     _Command("esp-gains", "ESP vs feedback-linearisation gain analysis (Figs. 5-6)", EspGainsScenario, _esp_gains),
     _Command("esp-impact", "impact experiment, ESP / ESP+ / Tomei PD (Figs. 12-13)", EspImpactScenario, _esp_impact,
              (_Option(("--duration",), "duration", "simulated time of each run [s], > 0"),)),
@@ -416,7 +429,7 @@ COMMANDS = (
              (_Option(("--duration",), "duration", "simulated time [s], > 0"),
               _Option(("--sigma",), "sigma_deg", "stiffness setting sigma [deg], in [0, 10]"),
               _Option(("--hand",), "hand", "fingers or plate", str),
-              _Option(("--seed",), "seed", "noise seed, integer >= 0", int))),
+              _Option(("--seed",), "seed", "noise seed, integer >= 0", int)), resumable=True),
     _Command("dribble-arm", "6-DoF dribbling: planar (Fig. 32), LWR arm (Figs. 33-34), tracking (Fig. 35), "
              "observer study (Figs. 22-23)", dribbling_arm.DribbleArmScenario, _dribble_arm,
              (_Option(("--duration",), "duration", "simulated time of each run [s], > 0"),

@@ -33,30 +33,34 @@ def all_titles(fig) -> list[str]:
 
 
 # ---- ESP: Figs. 12-15 -------------------------------------------------------------------
-def _esp_result(settle_time, n_joints=5, n=200):
+def _esp_result(settle_time, n_joints=5, n=200, failure=None):
     from diagrams.esp.experiments import ExperimentResult
 
     t = np.linspace(0.0, 1.0, n)
     q_d = np.zeros((n_joints, n))
     q = 0.01 * np.sin(np.outer(np.arange(1, n_joints + 1), 6 * t))
     return ExperimentResult(t=t, q=q, q_desired=q_d, theta=q + 0.001, u=np.cos(q), joint_torque=np.sin(q),
-                            settle_time=settle_time, peak_torque=np.ones(n_joints),
+                            settle_time=settle_time, peak_torque=np.ones(n_joints), failure=failure,
+                            reason=None if failure is None else "esp+ failed at t = 0.300 s: (38) not solved",
                             metadata=dict(max_error_deg=[0.0021, 0.0004], peak_speed_deg=[218.0, 79.0, 117.0]))
 
 
-def test_impact_figures_name_the_joints_and_write_never_like_the_table():
+def test_impact_figures_name_the_joints_and_write_not_settled_like_the_table():
     from diagrams.esp.figures import draw_impact_figures, format_settle_time, settle_table_markdown
 
-    controllers, stiffnesses = ("esp", "tomei"), ("medium",)
-    res = {("esp", "medium"): _esp_result(0.255), ("tomei", "medium"): _esp_result(np.inf)}
+    controllers, stiffnesses = ("esp", "tomei", "esp+"), ("medium",)
+    res = {("esp", "medium"): _esp_result(0.255), ("tomei", "medium"): _esp_result(np.inf),
+           ("esp+", "medium"): _esp_result(np.nan, failure="controller")}
     fig12, fig13 = draw_impact_figures(res, controllers, stiffnesses)
     for fig in (fig12, fig13):
         labels = legend_texts(fig)
         assert [f"joint {k}" for k in range(1, 6)] == labels
     titles = " ".join(all_titles(fig12))
-    assert "never" in titles and "inf" not in titles and "0.255 s" in titles
-    assert "| never / " in settle_table_markdown(res, controllers, stiffnesses)
-    assert format_settle_time(np.inf, " s") == "never" and format_settle_time(0.1234, " s") == "0.123 s"
+    assert "not settled" in titles and "inf" not in titles and "0.255 s" in titles and "controller failed" in titles
+    table = settle_table_markdown(res, controllers, stiffnesses)
+    assert "| not settled / " in table and "controller failed / " in table
+    assert "1 settled, 1 not settled, 1 controller failures" in table     # counted apart
+    assert format_settle_time(np.inf, " s") == "not settled" and format_settle_time(0.1234, " s") == "0.123 s"
     # Fig. 13 is readable: at least 7 x 4 inches, the suptitle inside the figure
     w, h = fig13.get_size_inches()
     assert w >= 7.0 and h >= 4.0
@@ -74,7 +78,7 @@ def test_tracking_figures_have_units_and_joint_legends():
         assert "joint 1" in legend_texts(fig)
         assert all(a.get_ylabel().endswith("]") for a in fig.axes)
     assert "[" not in fig14._suptitle.get_text() and "0.0021" in " ".join(all_titles(fig14))   # no numpy repr
-    assert "never" in " ".join(all_titles(fig15))
+    assert "not settled" in " ".join(all_titles(fig15))
 
 
 # ---- catching: Figs. 7, 13-14, 17 ----------------------------------------------------

@@ -25,6 +25,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import MatrixGain, VectorLogSink
 
 from diagrams.dribbling.replay import dribbling_arm_replay
+from systems.common.failures import BALL_LOST, check_failure
 from systems.common.poses import pose_from_vector
 from systems.common.progress import Progress
 from systems.common.simulation import make_simulator
@@ -52,7 +53,9 @@ class DribblingArmResult:
         [floor, hand]; tilts (N, 2) [beta, gamma]; ball_velocity (N, 3) true; observer_raw
         (N, 6) unfiltered observer [x, xdot]; observer_mode (N,) 0 flight, 1 contact;
         ball_quaternion (N, 4); arm_q (N, 7) link positions (full case only); ball_lost (bool): no hand contact for longer
-        than two nominal cycles (the run then stops); setpoints (N, 2) [phi_des, d_des];
+        than two nominal cycles (the run then stops); failure: None or ``"ball_lost"``
+        (``systems.common.failures``; these runs have no other way to fail) and reason (when
+        the loss was detected; None on success); setpoints (N, 2) [phi_des, d_des];
         wall_time [s]; meta (dict).
     """
 
@@ -71,7 +74,14 @@ class DribblingArmResult:
     observer_raw: np.ndarray | None = None
     observer_mode: np.ndarray | None = None
     arm_q: np.ndarray | None = None
+    failure: str | None = None
+    reason: str | None = None
     meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        check_failure(self.failure)
+        if self.ball_lost != (self.failure == BALL_LOST):
+            raise ValueError(f"ball_lost = {self.ball_lost} contradicts failure = {self.failure!r}")
 
     @property
     def ball_cylindrical(self) -> np.ndarray:
@@ -82,12 +92,14 @@ class DribblingArmResult:
         return cylindrical_coordinates(self.ball_position_estimate)
 
     def save(self, path) -> None:
-        """Every array field, ``ball_lost``, ``wall_time`` and the array-valued ``meta`` entries
-        (prefixed ``meta_``, e.g. ``meta_contact_wrench_estimate`` of the arm case)."""
+        """Every array field, ``failure`` and ``reason`` ("" on success), ``ball_lost``,
+        ``wall_time`` and the array-valued ``meta`` entries (prefixed ``meta_``, e.g.
+        ``meta_contact_wrench_estimate`` of the arm case)."""
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                   if isinstance(getattr(self, f.name), np.ndarray)}
         arrays.update({f"meta_{k}": v for k, v in self.meta.items() if isinstance(v, np.ndarray)})
-        np.savez(path, ball_lost=self.ball_lost, wall_time=self.wall_time, **arrays)
+        np.savez(path, failure=self.failure or "", reason=self.reason or "", ball_lost=self.ball_lost,
+                 wall_time=self.wall_time, **arrays)
 
 
 def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD):
@@ -164,7 +176,10 @@ def _result(logs, root, sim, wall, lost, **meta) -> DribblingArmResult:
         ball_position_estimate=data("est"), hand_pose=data("pose"), contact_wrench=data("wrench"),
         contact_flags=data("flags"), tilts=data("tilts"), setpoints=data("sp"), ball_lost=lost, wall_time=wall,
         ball_velocity=ball_log[:, 7:10], ball_quaternion=ball_log[:, 3:7], observer_raw=data("raw"),
-        observer_mode=data("mode")[:, 0], arm_q=data("x")[:, :7] if "x" in logs else None, meta=meta)
+        observer_mode=data("mode")[:, 0], arm_q=data("x")[:, :7] if "x" in logs else None,
+        failure=BALL_LOST if lost else None,
+        reason=f"no hand contact for more than two cycles (detected at t = {root.get_time():.3f} s)" if lost else None,
+        meta=meta)
 
 
 def connect_ball_feedback(b, feedback, obs, ball_sys, ctrl):

@@ -59,6 +59,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, MatrixGain, RandomSource, VectorLogSink
 
 from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
+from systems.common.failures import BALL_LOST, CONTROLLER, check_failure
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
@@ -123,6 +124,9 @@ class ElasticArmDribbleParams:
         estimate_error [m]: the observer's initial position error.
         joint_torque_noise: white noise std [Nm] on the measured joint torques (seeded).
         accuracy: integrator accuracy.
+        eta_tol [rad], eta_max_iter: ESP+'s tolerance and iteration bound of the fixed point (38)
+            (``ETA_TOL``, ``ETA_MAX_ITER``); a step that cannot meet them ends the run with
+            ``failure="controller"``.
         follow_omega: corner [rad/s] of the filter of the horizontal following (``TaskCorrectedTrajectory``).
         stop_when_lost: end the run when the hand has had no contact for two cycles.
         vsa_rate: the stiffness adjusters' rate [deg/s] for ``adapt_stiffness`` (20: the full
@@ -176,6 +180,8 @@ class ElasticArmDribbleParams:
     ball_cor_error: float = 0.0
     ball_push: tuple[float, ...] = ()
     accuracy: float = 1e-4
+    eta_tol: float = ETA_TOL
+    eta_max_iter: int = ETA_MAX_ITER
 
     def __post_init__(self):
         if self.rigid_stiffness is not None:
@@ -190,6 +196,8 @@ class ElasticArmDribbleParams:
         if self.ball_push and (len(self.ball_push) != 3 or not np.all(np.isfinite(self.ball_push))
                                or self.ball_push[0] < 0):
             raise ValueError(f"ElasticArmDribbleParams.ball_push = {self.ball_push!r} must be (t >= 0, dv_x, dv_y) or ()")
+        require_positive("ElasticArmDribbleParams.eta_tol", self.eta_tol)
+        require_int("ElasticArmDribbleParams.eta_max_iter", self.eta_max_iter, 1)
         if len(self.dribble_point) != 2 or not np.all(np.isfinite(self.dribble_point)):
             raise ValueError(f"ElasticArmDribbleParams.dribble_point = {self.dribble_point!r} must be (x, y) [m]")
         require_positive("ElasticArmDribbleParams.smoothing", self.smoothing)
@@ -217,8 +225,12 @@ class ElasticArmDribbleResult:
         contact_wrench_estimate (N, 6) from the joint torques, {EE}; sigma_deg (N,) the
         stiffness setting; K_eff (N,) the arm's vertical closed-loop stiffness at the hand's
         contact point and the measured q (``effective_hand_stiffness``) [N/m] (with the fingers
-        the ball sees it in series with the finger stiffness (17): ``meta["K_hand_nominal"]``); ball_lost (bool) and lost_time [s] (nan if kept);
-        wall_time [s]; meta (dict: the plan's torque report, integrator steps, ...).
+        the ball sees it in series with the finger stiffness (17): ``meta["K_hand_nominal"]``);
+        failure: None, ``"ball_lost"`` or ``"controller"`` (``systems.common.failures``; the run
+        stops at either) and reason (the detail, None on success); ball_lost (bool, True exactly
+        when failure is "ball_lost", never for a controller failure) and lost_time [s] (when
+        the loss was detected: no hand contact for two cycles; NaN unless lost); wall_time [s];
+        meta (dict: the plan's torque report, integrator steps, ...).
     """
 
     t: np.ndarray
@@ -239,13 +251,22 @@ class ElasticArmDribbleResult:
     ball_lost: bool
     lost_time: float
     wall_time: float
+    failure: str | None = None
+    reason: str | None = None
     meta: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        check_failure(self.failure)
+        if self.ball_lost != (self.failure == BALL_LOST):
+            raise ValueError(f"ball_lost = {self.ball_lost} contradicts failure = {self.failure!r}")
+
     def save(self, path) -> None:
-        """Every array field, ``ball_lost``, ``lost_time`` and ``wall_time`` as an ``.npz``."""
+        """Every array field, ``failure`` and ``reason`` ("" on success), ``ball_lost``,
+        ``lost_time`` and ``wall_time`` as an ``.npz``."""
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                   if isinstance(getattr(self, f.name), np.ndarray)}
-        np.savez(path, ball_lost=self.ball_lost, lost_time=self.lost_time, wall_time=self.wall_time, **arrays)
+        np.savez(path, failure=self.failure or "", reason=self.reason or "", ball_lost=self.ball_lost,
+                 lost_time=self.lost_time, wall_time=self.wall_time, **arrays)
 
 
 def _contact_point_EE(hand: str, params: ElasticArmDribbleParams) -> np.ndarray:
@@ -281,12 +302,16 @@ def _ball_start(params: ElasticArmDribbleParams):
 
 
 def predict_1dof(K_H: float, params: ElasticArmDribbleParams | None = None) -> dict:
-    """The 1-DoF prediction at hand stiffness ``K_H`` (``elastic_arm_study``'s module docstring): ``period``, ``apex``,
-    ``F_max``, ``P_max`` (the hand's peak power P_S of (49)), ``stable``, ``spectral_radius``,
-    ``COR``; NaN and ``stable=False`` where the exact route finds no dribbling orbit."""
+    """The 1-DoF prediction at hand stiffness ``K_H`` (``elastic_arm_study``'s module docstring):
+    ``contact_duration`` [s] (the hand-contact interval of the orbit, spring compression
+    z_B + r_B - z_H > 0), ``onset_phase`` [s] (the contact's start as the phase of the hand
+    trajectory (22), t - t0 mod T, in [0, T)), ``apex`` [m], ``F_max``, ``P_max`` (the hand's peak power P_S of (49)),
+    ``stable``, ``spectral_radius``, ``COR``; NaN and ``stable=False`` where the exact route finds
+    no dribbling orbit. (No period: a dribbling orbit of the 1-DoF model has one floor impact and
+    one hand contact per hand period T by construction, so its period is T, not a prediction.)"""
     params = ElasticArmDribbleParams() if params is None else params
     hp, b, hc = params.hand_trajectory, params.ball, params.contact.floor
-    hand = HandParams(A=hp.A, z0=hp.z0, T=hp.T, p=hp.p)
+    hand = HandParams(A=hp.A, z0=hp.z0, T=hp.T, p=hp.p)     # its clock: the phase of (22), t0 = 0
     cor = 0.85
     orbit = None
     for _ in range(2):
@@ -297,12 +322,15 @@ def predict_1dof(K_H: float, params: ElasticArmDribbleParams | None = None) -> d
         v = float(np.sqrt(2 * b.g * max(np.max(orbit["z_ball"]) - b.r_B, 0.0)))
         cor = float(np.clip(1.0 - 2.0 * hc.D * v / (3.0 * hc.K), 0.05, 0.99))
     if orbit is None:
-        return dict(period=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan, stable=False,
-                    spectral_radius=np.nan, COR=cor, K_H=float(K_H))
-    n_contacts = orbit["poincare"].hand_contacts
-    return dict(period=float(hp.T) if n_contacts else np.nan, apex=float(np.max(orbit["z_ball"])),
-                F_max=orbit["F_max"], P_max=orbit["P_max"], stable=orbit["stable"],
-                spectral_radius=float(orbit["spectral_radius"]), COR=cor, K_H=float(K_H))
+        return dict(contact_duration=np.nan, onset_phase=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan,
+                    stable=False, spectral_radius=np.nan, COR=cor, K_H=float(K_H))
+    contact = np.asarray(orbit["z_ball"]) + b.r_B - np.asarray(orbit["z_hand"]) > 0.0
+    dt = float(orbit["t"][1] - orbit["t"][0])
+    onset = int(np.argmax(contact[1:] & ~contact[:-1])) + 1 if contact.any() else None
+    return dict(contact_duration=float(np.count_nonzero(contact) * dt),
+                onset_phase=float(np.mod(orbit["t_abs"][onset], hp.T)) if onset else np.nan,
+                apex=float(np.max(orbit["z_ball"])), F_max=orbit["F_max"], P_max=orbit["P_max"],
+                stable=orbit["stable"], spectral_radius=float(orbit["spectral_radius"]), COR=cor, K_H=float(K_H))
 
 
 def admissible_stiffness(hand: str, params: ElasticArmDribbleParams, q, grid=None):
@@ -388,8 +416,12 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     ``StiffnessAdaptation`` searches, cycle by cycle, the sigma of least measured peak motor power
     within the settings whose 1-DoF exact map (``limit_cycle`` at K_H(sigma), K_eff at the start
     posture, in series with the fingers) has |lambda| <= 1 - ``params.stability_margin``;
-    ``sigma_deg`` is the start value. ``meta["admissible_sigma"]`` holds the interval and
-    ``meta["sigma_spectral_radius"]`` the map over the sigma grid.
+    ``sigma_deg`` is the start value. ``meta["admissible_sigma"]`` holds the interval,
+    ``meta["sigma_spectral_radius"]`` the map over the sigma grid and ``meta["adaptation"]`` the
+    search's outcome at the end of the run: ``sigma`` (its present target or result),
+    ``evaluations``, ``done`` (False: the run ended before the search did, ``sigma`` is no
+    optimum) and ``bound`` ("lo" / "hi" when the search closed in on an end of the admissible
+    interval: the optimum is at or beyond that end, a bound, not an interior minimum; else None).
     """
     require_positive("duration", duration)
     require_range("sigma_deg", sigma_deg, *SIGMA_RANGE_DEG)
@@ -413,7 +445,8 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     hand_body = plant.GetBodyByName("hand")
     esp = b.AddNamedSystem("esp_plus", EspController(
         arm, "esp+", K_P=np.array(params.K_P), damping=params.damping, derivatives="stencil",
-        external_torque_input=True, eta_max_iter=ETA_MAX_ITER, eta_tol=ETA_TOL, stiffness_input=adapt_stiffness))
+        external_torque_input=True, eta_max_iter=params.eta_max_iter, eta_tol=params.eta_tol,
+        stiffness_input=adapt_stiffness))
     src = b.AddNamedSystem("link_plan", DesiredTrajectorySource(trajectory))
     point_H = X_HAND_EE.multiply(_contact_point_EE(hand, params))
     normal_H = X_HAND_EE.rotation().matrix()[:, 0]
@@ -526,7 +559,7 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     if params.stop_when_lost:
         sim.set_monitor(monitor)
     wall = _time.perf_counter()
-    failure = None
+    failure = reason = None
     try:
         status = None
         if params.ball_push and params.ball_push[0] < duration:   # a horizontal push on the ball
@@ -538,10 +571,12 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
                 bc.SetContinuousState(x)
         if status is None or status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
             status = sim.AdvanceTo(duration)
-        lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
-    except EtaSolverError as err:     # the controller cannot solve (38): the run ends there
-        failure, lost = f"ESP+ failed at t = {root.get_time():.3f} s: {err}", True
+        if memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            failure, reason = BALL_LOST, f"no hand contact for more than two cycles (detected at t = {root.get_time():.3f} s)"
+    except EtaSolverError as err:     # the controller cannot solve (38): the run ends there, the ball is not lost
+        failure, reason = CONTROLLER, f"ESP+ failed at t = {root.get_time():.3f} s: {err}"
     wall = _time.perf_counter() - wall
+    lost = failure == BALL_LOST
 
     def data(name):
         return logs[name].FindLog(root).data().T
@@ -560,11 +595,15 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
         K_eff = np.array([stiffness.at(qq).K_eff for qq in x[::10, :n]])
     K_eff = np.interp(t, t[::10], K_eff)
     ball_pos = data("ball")[:, :3]
+    if adapt_stiffness:   # the search's outcome: a result at an end of the interval is a bound
+        st = adapt.GetOutputPort("adaptation_state").Eval(adapt.GetMyContextFromRoot(root))
+        adaptation_meta["adaptation"] = dict(sigma=float(st[0]), evaluations=int(st[2]), done=bool(st[3] > 0.5),
+                                             bound={-1.0: "lo", 1.0: "hi"}.get(float(st[4])))
     meta = dict(sigma_deg=float(sigma_deg), hand=hand, seed=int(seed), duration=float(duration),
                 simulated=float(root.get_time()), steps=int(sim.get_num_steps_taken()),
                 plan_peak_ratio=plan.peak_ratio.tolist(), plan_link_peak_ratio=plan.link_peak_ratio.tolist(),
                 plan_exceeded=plan.exceeded, plan_report=plan.report(), K_eff_nominal=float(K_eff0),
-                K_hand_nominal=float(K_hand0), failure=failure, adapt_stiffness=bool(adapt_stiffness),
+                K_hand_nominal=float(K_hand0), adapt_stiffness=bool(adapt_stiffness),
                 **adaptation_meta,
                 ball_drift=float(np.max(np.hypot(ball_pos[:, 0] - params.dribble_point[0],
                                                   ball_pos[:, 1] - params.dribble_point[1]))))
@@ -573,7 +612,8 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
         theta=m[:, :n], q_desired=data("qd")[:, :n], joint_torque=data("tau"), motor_torque=u,
         motor_power=np.sum(u * m[:, n:], axis=1), contact_force=force_W, contact_flags=data("flags"),
         contact_wrench_estimate=data("wrench_hat"), sigma_deg=sigma_t, K_eff=K_eff,
-        ball_lost=bool(lost), lost_time=float(root.get_time()) if lost else float("nan"), wall_time=wall, meta=meta)
+        ball_lost=lost, lost_time=float(root.get_time()) if lost else float("nan"), wall_time=wall,
+        failure=failure, reason=reason, meta=meta)
 
 
 @dataclass(frozen=True)

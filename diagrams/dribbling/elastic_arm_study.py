@@ -1,7 +1,8 @@
 """The elastic arm against the 1-DoF theory (issue 10, item 4): map the arm to the 1-DoF model of
 Haddadin et al. (T-RO 2018, Sec. III) with K_H := the hand stiffness the ball sees and the hand
-trajectory as commanded, and compare cycle period, apex, peak contact force, peak power and the
-exact-route stability verdict with the simulated arm.
+trajectory as commanded, and compare the contact duration and phase, apex, peak contact force,
+peak power and the exact-route stability verdict with the simulated arm (and the arm's cycle
+period with the hand period: a 1-DoF dribbling orbit has the hand period by construction).
 
 Mapping. The ball sees the arm's closed-loop stiffness K_eff (``effective_hand_stiffness``) at
 its contact point, in series with the finger stiffness (17) at the nominal contact point for
@@ -19,34 +20,49 @@ gives the power the same plan costs without a ball).
 """
 from __future__ import annotations
 
+import dataclasses
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 
 from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, predict_1dof, simulate_elastic_arm_dribbling
+from systems.common.failures import BALL_LOST, check_failure, failure_counts
+from systems.common.long_runs import identity_of, open_journal, run_batches
 from systems.dribbling.contact import finger_stiffness
 from systems.elastic.springs import SIGMA_RANGE_DEG
 
+_log = logging.getLogger(__name__)
+
 PAPER_SIGMAS = (0.0, 2.5, 5.0, 10.0)
-METRICS = ("period", "apex", "F_max", "P_max")
+METRICS = ("period", "contact_duration", "onset_phase", "apex", "F_max", "P_max")
 
 
-def cycle_metrics(result, *, after: float = 3.0) -> dict:
+def cycle_metrics(result, *, after: float = 3.0, hand=None) -> dict:
     """Per-cycle means of a run after ``after`` seconds: ``period`` [s] (between hand-contact
-    onsets), ``apex`` [m] (ball centre), ``F_max`` [N] (peak |contact force|), ``P_max`` [W]
-    (peak motor power sum u thetadot), ``K_eff`` [N/m] (mean over contact samples) and the
-    number of ``cycles``; NaN where the run has fewer than two cycles after ``after``."""
+    onsets), ``contact_duration`` [s] (hand-contact samples per cycle), ``onset_phase`` [s] (the
+    onsets as phases t - t0 mod T of the hand trajectory ``hand`` (a ``HandParams``), circular
+    mean; NaN without ``hand``), ``apex`` [m] (ball centre), ``F_max`` [N] (peak |contact
+    force|), ``P_max`` [W] (peak motor power sum u thetadot), ``K_eff`` [N/m] (mean over contact
+    samples) and the number of ``cycles``; NaN where the run has fewer than two cycles after
+    ``after``."""
     t = result.t
     onset = np.where(np.diff(result.contact_flags[:, 1]) > 0.5)[0] + 1
     onset = onset[t[onset] >= after]
-    out = dict(period=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan, K_eff=np.nan, cycles=0)
+    out = dict(period=np.nan, contact_duration=np.nan, onset_phase=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan,
+               K_eff=np.nan, cycles=0)
     if onset.size < 3:
         return out
     spans = list(zip(onset[:-1], onset[1:]))
     F = np.linalg.norm(result.contact_force, axis=1)
     z = result.ball_position[:, 2]
     contact = result.contact_flags[:, 1] > 0.5
+    dt = float(np.median(np.diff(t)))
+    if hand is not None:
+        ang = 2 * np.pi * (t[onset] - hand.t0) / hand.T
+        out["onset_phase"] = float(np.mod(np.angle(np.exp(1j * ang).mean()), 2 * np.pi) * hand.T / (2 * np.pi))
     out.update(period=float(np.mean(np.diff(t[onset]))), apex=float(np.mean([z[a:b].max() for a, b in spans])),
+               contact_duration=float(np.mean([np.count_nonzero(contact[a:b]) * dt for a, b in spans])),
                F_max=float(np.mean([F[a:b].max() for a, b in spans])),
                P_max=float(np.mean([result.motor_power[a:b].max() for a, b in spans])),
                K_eff=float(np.mean(result.K_eff[onset[0]:][contact[onset[0]:]])), cycles=len(spans))
@@ -56,44 +72,66 @@ def cycle_metrics(result, *, after: float = 3.0) -> dict:
 @dataclass
 class PredictionRow:
     """One stiffness setting: ``sigma_deg``, the simulated ``simulated`` metrics
-    (``cycle_metrics``), ``ball_kept``, ``P_max_no_ball`` [W] (the same plan without a ball),
-    the mapped ``K_H`` [N/m] and the ``predicted`` dict (``predict_1dof``)."""
+    (``cycle_metrics``), ``failure`` / ``reason`` of the run with the ball (None on success;
+    ``systems.common.failures``), ``P_max_no_ball`` [W] (the same plan without a ball; NaN if
+    that run failed too), the mapped ``K_H`` [N/m] and the ``predicted`` dict (``predict_1dof``)."""
 
     sigma_deg: float
     simulated: dict
-    ball_kept: bool
+    failure: str | None
+    reason: str | None
     P_max_no_ball: float
     K_H: float
     predicted: dict
 
+    def __post_init__(self):
+        check_failure(self.failure)
+
+    @property
+    def ball_lost(self) -> bool:
+        return self.failure == BALL_LOST
+
+
+def _prediction_row(task) -> dict:
+    """One row of ``prediction_table`` as plain data (a journal batch)."""
+    s, hand, duration, params = task
+    r = simulate_elastic_arm_dribbling(duration=duration, sigma_deg=s, hand=hand, params=params)
+    m = cycle_metrics(r, hand=params.hand_trajectory)
+    T = params.hand_trajectory.T
+    free = simulate_elastic_arm_dribbling(duration=min(duration, 3.0 + 2 * T), sigma_deg=s, hand=hand,
+                                          params=without_ball(params))
+    fm = cycle_metrics_free(free, T) if free.failure is None else float("nan")
+    K_eff = m["K_eff"] if np.isfinite(m["K_eff"]) else r.meta["K_eff_nominal"]
+    K_H = K_eff if hand == "plate" else 1.0 / (1.0 / K_eff + 1.0 / float(
+        finger_stiffness(params.finger.nominal_contact, params.finger)))
+    _log.info("prediction table: sigma %g deg done (%s)", s, r.failure or "kept")
+    return dict(sigma_deg=float(s), simulated=m, failure=r.failure, reason=r.reason, P_max_no_ball=fm,
+                K_H=float(K_H), predicted=predict_1dof(K_H, params))
+
 
 def prediction_table(sigmas=PAPER_SIGMAS, *, hand: str = "fingers", duration: float = 10.0,
-                     params: ElasticArmDribbleParams | None = None) -> list[PredictionRow]:
-    """Simulate the arm at each ``sigma_deg`` and predict it with the 1-DoF model (module docstring)."""
+                     params: ElasticArmDribbleParams | None = None, journal=None,
+                     resume: bool = False) -> list[PredictionRow]:
+    """Simulate the arm at each ``sigma_deg`` and predict it with the 1-DoF model (module docstring).
+
+    ``journal``: a path where each finished setting is written as it finishes
+    (``systems.common.long_runs``); ``resume=True`` continues the journal of an interrupted run
+    with the same arguments and computes only the missing settings (the table equals that of
+    an uninterrupted run)."""
     params = ElasticArmDribbleParams() if params is None else params
-    rows = []
+    lo, hi = SIGMA_RANGE_DEG
     for s in sigmas:
-        lo, hi = SIGMA_RANGE_DEG
         if not lo <= s <= hi:
             raise ValueError(f"sigmas contains {s!r}, outside the valid range [{lo}, {hi}] deg")
-        r = simulate_elastic_arm_dribbling(duration=duration, sigma_deg=s, hand=hand, params=params)
-        m = cycle_metrics(r)
-        free = simulate_elastic_arm_dribbling(duration=3.0 + 2 * params.hand_trajectory.T,
-                                              sigma_deg=s, hand=hand,
-                                              params=without_ball(params))
-        fm = cycle_metrics_free(free, params.hand_trajectory.T)
-        K_eff = m["K_eff"] if np.isfinite(m["K_eff"]) else r.meta["K_eff_nominal"]
-        K_H = K_eff if hand == "plate" else 1.0 / (1.0 / K_eff + 1.0 / float(
-            finger_stiffness(params.finger.nominal_contact, params.finger)))
-        rows.append(PredictionRow(sigma_deg=float(s), simulated=m, ball_kept=not r.ball_lost,
-                                  P_max_no_ball=fm, K_H=float(K_H), predicted=predict_1dof(K_H, params)))
-    return rows
+    j = open_journal(journal, dict(runner="prediction_table", sigmas=[float(s) for s in sigmas], hand=hand,
+                                   duration=float(duration), params=identity_of(params)), resume=resume)
+    tasks = [(k, (float(s), hand, float(duration), params)) for k, s in enumerate(sigmas)]
+    return [PredictionRow(**row) for row in run_batches(_prediction_row, tasks, journal=j)]
 
 
 def without_ball(params: ElasticArmDribbleParams) -> ElasticArmDribbleParams:
     """The same run with the ball at rest on the floor below the hand (its top 0.3 m below the
     hand's lowest point: no contact; the hand keeps following it at the dribbling point)."""
-    import dataclasses
     x, y = params.dribble_point
     return dataclasses.replace(params, ball_start_cycle_K_H=None, ball_start=(x, y, params.ball.r_B),
                                ball_start_velocity=(0.0, 0.0, 0.0), estimate_error=(0.0, 0.0, 0.0),
@@ -112,18 +150,58 @@ def cycle_metrics_free(result, T: float, *, after: float = 3.0) -> float:
     return float(np.mean(peaks)) if peaks else float("nan")
 
 
+def save_prediction(rows, path) -> None:
+    """The prediction table as an ``.npz``: ``sigma_deg``, ``K_H``, ``failure`` ("" where the run
+    kept the ball) and ``reason`` per row, ``sim_<metric>`` and ``pred_<metric>`` arrays (NaN
+    where missing), ``P_max_no_ball``, ``pred_stable``, ``pred_spectral_radius``, and the counts of
+    each outcome (``count_ok``, ``count_ball_lost``, ``count_controller``)."""
+    arrays = dict(sigma_deg=np.array([r.sigma_deg for r in rows]), K_H=np.array([r.K_H for r in rows]),
+                  failure=np.array([r.failure or "" for r in rows]), reason=np.array([r.reason or "" for r in rows]),
+                  P_max_no_ball=np.array([r.P_max_no_ball for r in rows]),
+                  pred_stable=np.array([bool(r.predicted["stable"]) for r in rows]),
+                  pred_spectral_radius=np.array([r.predicted["spectral_radius"] for r in rows]))
+    for k in METRICS:
+        arrays[f"sim_{k}"] = np.array([r.simulated[k] for r in rows], float)
+        if k != "period":
+            arrays[f"pred_{k}"] = np.array([r.predicted[k] for r in rows], float)
+    arrays.update({f"count_{k}": v for k, v in failure_counts(r.failure for r in rows).items()})
+    np.savez(path, **arrays)
+
+
+def outcome_text(failure, reason=None, lost_time=float("nan")) -> str:
+    """A run's outcome in a table cell: "kept", "lost at 4.2 s" or "controller failed at 0.31 s"."""
+    if failure is None:
+        return "kept"
+    if failure == BALL_LOST:
+        return f"lost at {lost_time:.1f} s" if np.isfinite(lost_time) else "lost"
+    at = reason.split(" at t = ")[1].split(" s")[0] if reason and " at t = " in reason else None
+    return f"{failure} failed" + (f" at {at} s" if at else "")
+
+
+def counts_text(failures) -> str:
+    """The outcomes of a table's runs, each failure name counted on its own."""
+    c = failure_counts(failures)
+    return ", ".join(f"{v} {'kept' if k == 'ok' else k.replace('_', ' ')}" for k, v in c.items())
+
+
 def format_table(rows) -> str:
-    """The comparison as a Markdown table (simulated / predicted per metric)."""
-    lines = ["| sigma [deg] | K_H [N/m] | kept | period [s] sim / 1-DoF | apex [m] | F_max [N] | "
-             "P_max [W] (no ball) / 1-DoF P_S | 1-DoF verdict (|lambda|) |",
-             "|---|---|---|---|---|---|---|---|"]
+    """The comparison as a Markdown table (simulated / predicted per metric): the period of the
+    arm's cycles beside the hand period T (the 1-DoF orbit has period T by construction), the
+    contact duration and onset phase, apex, peak contact force and peak power, simulated / 1-DoF."""
+    lines = ["| sigma [deg] | K_H [N/m] | outcome | period [s] sim | contact [s] sim / 1-DoF | onset phase [s] "
+             "sim / 1-DoF | apex [m] | F_max [N] | P_max [W] (no ball) / 1-DoF P_S | 1-DoF verdict (|lambda|) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         s, p = r.simulated, r.predicted
         lines.append(
-            f"| {r.sigma_deg:g} | {r.K_H:.0f} | {'yes' if r.ball_kept else 'no'} | {s['period']:.3f} / {p['period']:.3f} "
+            f"| {r.sigma_deg:g} | {r.K_H:.0f} | {outcome_text(r.failure, r.reason)} | {s['period']:.3f} "
+            f"| {s['contact_duration']:.3f} / {p['contact_duration']:.3f} | {s['onset_phase']:.3f} / {p['onset_phase']:.3f} "
             f"| {s['apex']:.3f} / {p['apex']:.3f} | {s['F_max']:.1f} / {p['F_max']:.1f} "
             f"| {s['P_max']:.0f} ({r.P_max_no_ball:.0f}) / {p['P_max']:.1f} "
             f"| {'stable' if p['stable'] else 'unstable/none'} ({p['spectral_radius']:.2f}) |")
+    lines.append("")
+    lines.append(f"Runs: {counts_text(r.failure for r in rows)}. Metrics are per-cycle means after 3 s; the "
+                 "1-DoF orbit's period is the hand period by construction.")
     return "\n".join(lines)
 
 
@@ -197,33 +275,48 @@ DISTURBANCES = {"nominal": {}, "COR -20 %": dict(ball_cor_error=-0.2), "COR -10 
                 "push 0.5 m/s": dict(ball_push=(5.0, 0.5, 0.0)), "push 0.2 m/s": dict(ball_push=(5.0, 0.2, 0.0))}
 
 
+def _benefit_row(task) -> dict:
+    name, sigma, dname, hand, duration, p = task
+    r = simulate_elastic_arm_dribbling(duration=duration, sigma_deg=sigma, hand=hand, params=p)
+    m = cycle_metrics(r)
+    _log.info("benefit table: %s, %s done (%s)", name, dname, r.failure or "kept")
+    return dict(arm=name, sigma_deg=float(sigma), disturbance=dname, failure=r.failure, reason=r.reason,
+                kept=r.failure is None, lost_time=r.lost_time, P_max=m["P_max"], F_max=m["F_max"],
+                F_peak=float(np.linalg.norm(r.contact_force, axis=1).max()), wall=r.wall_time)
+
+
 def benefit_table(arms: dict, *, hand: str = "fingers", duration: float = 10.0,
-                  params: ElasticArmDribbleParams | None = None, disturbances=None) -> list[dict]:
+                  params: ElasticArmDribbleParams | None = None, disturbances=None, journal=None,
+                  resume: bool = False) -> list[dict]:
     """Same ball and hand trajectory for each arm in ``arms`` (name -> (sigma_deg, params
     overrides), e.g. {"elastic": (2.5, {}), "stiff": (10.0, {}), "quasi-rigid": (10.0,
     {"rigid_stiffness": 3e3})}) under each of ``disturbances`` (names of ``DISTURBANCES``,
-    default all): peak motor power and contact force (per-cycle means after 3 s), ball kept,
-    lost time."""
-    import dataclasses
+    default all): peak motor power and contact force (per-cycle means after 3 s), ``failure`` /
+    ``reason`` (``kept`` when None), the lost time, the run's wall time.
+
+    ``journal`` / ``resume``: as ``prediction_table``, one batch per (arm, disturbance)."""
     params = ElasticArmDribbleParams() if params is None else params
-    rows = []
+    names = list(DISTURBANCES if disturbances is None else disturbances)
+    for d in names:
+        if d not in DISTURBANCES:
+            raise ValueError(f"disturbances contains {d!r}, not one of {list(DISTURBANCES)}")
+    tasks = []
     for name, (sigma, over) in arms.items():
-        for dname in (DISTURBANCES if disturbances is None else disturbances):
-            dist = DISTURBANCES[dname]
-            p = dataclasses.replace(params, **over, **dist)
-            r = simulate_elastic_arm_dribbling(duration=duration, sigma_deg=sigma, hand=hand, params=p)
-            m = cycle_metrics(r)
-            rows.append(dict(arm=name, sigma_deg=sigma, disturbance=dname, kept=not r.ball_lost,
-                             lost_time=r.lost_time, P_max=m["P_max"], F_max=m["F_max"],
-                             F_peak=float(np.linalg.norm(r.contact_force, axis=1).max()), wall=r.wall_time))
-    return rows
+        for dname in names:
+            p = dataclasses.replace(params, **over, **DISTURBANCES[dname])
+            tasks.append(((name, dname), (name, float(sigma), dname, hand, float(duration), p)))
+    j = open_journal(journal, dict(runner="benefit_table", arms=identity_of(arms), hand=hand, duration=float(duration),
+                                   params=identity_of(params), disturbances=names), resume=resume)
+    return run_batches(_benefit_row, tasks, journal=j)
 
 
 def format_benefit(rows) -> str:
-    lines = ["| arm | sigma [deg] | disturbance | ball kept | peak motor power [W] | peak contact force [N] (largest) |",
+    lines = ["| arm | sigma [deg] | disturbance | outcome | peak motor power [W] | peak contact force [N] (largest) |",
              "|---|---|---|---|---|---|"]
     for r in rows:
-        kept = "yes" if r["kept"] else f"lost at {r['lost_time']:.1f} s"
-        lines.append(f"| {r['arm']} | {r['sigma_deg']:g} | {r['disturbance']} | {kept} | {r['P_max']:.0f} | "
+        lines.append(f"| {r['arm']} | {r['sigma_deg']:g} | {r['disturbance']} | "
+                     f"{outcome_text(r['failure'], r['reason'], r['lost_time'])} | {r['P_max']:.0f} | "
                      f"{r['F_max']:.1f} ({r['F_peak']:.1f}) |")
+    lines.append("")
+    lines.append(f"Runs: {counts_text(r['failure'] for r in rows)}.")
     return "\n".join(lines)

@@ -30,6 +30,7 @@ from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSource
 
+from systems.common.failures import BALL_LOST, check_failure
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
@@ -50,6 +51,10 @@ class DribblingResult:
     ``n_floor_impacts`` (exact count from the ball's state), ``contact_start_times`` and
     ``contact_end_times`` (Hermite interpolation of the sampled gap), ``came_to_rest`` and
     ``rest_time`` (NaN unless the ball came to rest).
+    Outcome: ``failure`` None or ``"ball_lost"`` (``systems.common.failures``): the ball came to
+    rest, or had no hand contact for more than two hand periods after a contact (or none by the
+    end of the ramp-in plus three periods), the rule of the 6-DoF runs' monitor; ``reason`` says
+    which and when (None on success); ``ball_lost`` is ``failure == "ball_lost"``.
     """
 
     t: np.ndarray
@@ -69,7 +74,16 @@ class DribblingResult:
     contact_end_times: np.ndarray
     came_to_rest: bool
     rest_time: float
+    failure: str | None = None
+    reason: str | None = None
     metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        check_failure(self.failure)
+
+    @property
+    def ball_lost(self) -> bool:
+        return self.failure == BALL_LOST
 
     @property
     def event_times(self) -> dict:
@@ -77,11 +91,13 @@ class DribblingResult:
                     contact_end=self.contact_end_times)
 
     def save(self, path) -> Path:
-        """Write all arrays and the metadata (JSON string) to an ``.npz`` file."""
+        """Write all arrays, ``failure`` and ``reason`` ("" on success) and the metadata (JSON
+        string) to an ``.npz`` file."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: v for k, v in asdict(self).items() if isinstance(v, np.ndarray)}
-        np.savez(path, came_to_rest=self.came_to_rest, rest_time=self.rest_time,
+        np.savez(path, failure=self.failure or "", reason=self.reason or "",
+                 came_to_rest=self.came_to_rest, rest_time=self.rest_time,
                  n_floor_impacts=self.n_floor_impacts,
                  metadata=json.dumps(self.metadata), **arrays)
         return path
@@ -184,6 +200,22 @@ def _floor_impacts(ball: BallParams, t, z, v, phase):
     return (t[idx] + tau)[ok]
 
 
+def _ball_lost(t, phase, hand: HandParams, came_to_rest: bool, rest_time: float):
+    """(failure, reason) of a 1-DoF run from its logs (``DribblingResult``'s outcome rule)."""
+    if came_to_rest:
+        return BALL_LOST, f"the ball came to rest on the floor at t = {rest_time:.3f} s"
+    contact = np.asarray(phase) == int(BallPhase.HAND_CONTACT)
+    t_end = float(t[-1]) if len(t) else 0.0
+    if not contact.any():
+        if t_end > hand.ramp_duration + 3 * hand.T:
+            return BALL_LOST, f"no hand contact within the ramp-in and three periods ({hand.ramp_duration + 3 * hand.T:.3f} s)"
+        return None, None
+    last = float(np.asarray(t)[contact][-1])
+    if t_end - last > 2.0 * hand.T:
+        return BALL_LOST, f"no hand contact for more than two periods after t = {last:.3f} s"
+    return None, None
+
+
 def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams = HandParams(),
                             duration: float, ball_initial_state, observer_initial_state=None,
                             force_noise_std: float = 0.0, seed: int = 0,
@@ -207,7 +239,7 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
         ball_model: "exact" (``ExactBall1D``, default) or "hybrid" (``HybridBall1D``).
 
     A hand that never reaches the ball is not an error: the ball comes to rest on the floor
-    and the result says so (``came_to_rest``, ``rest_time``).
+    and the result says so (``came_to_rest``, ``rest_time``, ``failure="ball_lost"``).
     """
     if not isinstance(ball, BallParams) or not isinstance(hand, HandParams):
         raise ValueError("ball must be a BallParams and hand a HandParams")
@@ -268,7 +300,8 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
         n_floor_impacts=n_impacts,
         contact_start_times=_gap_crossings(t, gap, gap_rate, rising=True),
         contact_end_times=_gap_crossings(t, gap, gap_rate, rising=False),
-        came_to_rest=came_to_rest, rest_time=rest_time, metadata=meta)
+        came_to_rest=came_to_rest, rest_time=rest_time, metadata=meta,
+        **dict(zip(("failure", "reason"), _ball_lost(t, phase, hand, came_to_rest, rest_time))))
 
 
 def plot_dribbling(result: DribblingResult, path=None, *, title: str | None = None):

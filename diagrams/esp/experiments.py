@@ -26,12 +26,13 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from systems.common.failures import CONTROLLER, check_failure
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_positive, require_range
 from systems.disturbances import ForcePulse
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import TomeiMotorPD
-from systems.elastic.esp import PAPER_K_P, EspController, ModalDamping
+from systems.elastic.esp import PAPER_K_P, EspController, EtaSolverError, ModalDamping
 from systems.elastic.trajectory import (
     ConstantTrajectory,
     DesiredTrajectorySource,
@@ -82,8 +83,12 @@ class ExperimentResult:
 
     Arrays: ``t``, ``q`` (n x N), ``q_desired``, ``theta``, ``u`` (applied, saturated motor torque),
     ``joint_torque`` (psi). ``settle_time``: seconds from the event (impact or end of the push)
-    until every joint enters and stays in the +-1 deg band (inf if it never does);
-    ``peak_torque``: max |u| per joint; ``metadata``.
+    until every joint enters and stays in the +-1 deg band (``settle_time``: inf when the run
+    does not show it staying there for ``SETTLE_DWELL`` before its end: not settled, never a
+    value equal to the run's duration; NaN when the run failed); ``peak_torque``: max |u| per
+    joint; ``failure``: None or ``"controller"`` (ESP / ESP+ did not solve its fixed point (38)
+    and the run stopped there; ``systems.common.failures``), ``reason`` the detail (None on
+    success); ``metadata``.
     """
 
     t: np.ndarray
@@ -94,38 +99,64 @@ class ExperimentResult:
     joint_torque: np.ndarray
     settle_time: float
     peak_torque: np.ndarray
+    failure: str | None = None
+    reason: str | None = None
     metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        check_failure(self.failure)
 
     @property
     def error_deg(self) -> np.ndarray:
         return np.degrees(self.q - self.q_desired)
 
+    @property
+    def settled(self) -> bool:
+        """The errors entered the band and stayed there (a finite ``settle_time``)."""
+        return bool(np.isfinite(self.settle_time))
+
     def save(self, path) -> Path:
+        """All arrays, ``settle_time``, ``failure`` and ``reason`` ("" on success) and the
+        metadata (JSON string) as an ``.npz``."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: v for k, v in asdict(self).items() if isinstance(v, np.ndarray)}
-        np.savez(path, settle_time=self.settle_time, metadata=json.dumps(self.metadata, default=str), **arrays)
+        np.savez(path, settle_time=self.settle_time, failure=self.failure or "", reason=self.reason or "",
+                 metadata=json.dumps(self.metadata, default=str), **arrays)
         return path
 
 
-def settle_time(t, error_rad, t_event: float, band_deg: float = BAND_DEG) -> float:
-    """Time after ``t_event`` from which every joint error stays within +-band (inf if the last
-    sample is outside)."""
+#: How long [s] the errors must be seen inside the band before the end of a run for the run
+#: to count as settled: an error that enters the band in the run's last 0.1 s has not shown
+#: that it stays there (its "settle time" would be about the run's duration, a bound of the
+#: run, not a result).
+SETTLE_DWELL = 0.1
+
+
+def settle_time(t, error_rad, t_event: float, band_deg: float = BAND_DEG, *, dwell: float = SETTLE_DWELL) -> float:
+    """Time after ``t_event`` from which every joint error stays within +-band; inf (not
+    settled) when that time is less than ``dwell`` seconds before the last sample."""
     t = np.asarray(t)
     out = np.any(np.abs(np.degrees(error_rad)) > band_deg, axis=0) & (t >= t_event)
+    if t.size == 0 or t[-1] - t_event < dwell:
+        return float("inf")
     if not np.any(out):
         return 0.0
     last = np.max(np.where(out)[0])
-    if last >= t.size - 1:
+    if last >= t.size - 1 or t[-1] - t[last + 1] < dwell:
         return float("inf")
     return float(t[last + 1] - t_event)
 
 
-def make_controller(name: str, arm, *, period: float = 1e-3):
-    """The experiment's controller ``name`` in {"esp", "esp+", "tomei"} for ``arm``."""
+def make_controller(name: str, arm, *, period: float = 1e-3, esp_options: dict | None = None):
+    """The experiment's controller ``name`` in {"esp", "esp+", "tomei"} for ``arm``;
+    ``esp_options``: further keyword arguments of ``EspController`` (e.g. ``eta_tol``,
+    ``eta_max_iter``), for "esp" and "esp+" only."""
     if name in ("esp", "esp+"):
         return EspController(arm, name, K_P=np.array(PAPER_K_P), damping=ModalDamping(0.5, 0.7), period=period,
-                             derivatives="stencil")
+                             derivatives="stencil", **(esp_options or {}))
+    if esp_options:
+        raise ValueError(f"esp_options = {esp_options!r} are for the ESP controllers, not {name!r}")
     if name == "tomei":
         B = arm.params.vector("B")
         K_P = np.array(PAPER_K_P)
@@ -141,10 +172,13 @@ def _check(controller, stiffness, duration):
     require_positive("duration", duration)
 
 
-def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_period=1e-3, friction=False):
+def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_period=1e-3, friction=False,
+         esp_options=None):
+    """Simulate; returns ``(t, logs, meta)`` with ``meta["failure"]``, ``meta["reason"]`` (the
+    run stops at an ``EtaSolverError``: failure "controller", the logs up to there)."""
     builder = DiagramBuilder()
     arm = ElasticJointArm(hasy_arm_params(stiffness, **(MOTOR_FRICTION if friction else {})), builder=builder)
-    ctrl = builder.AddNamedSystem("controller", make_controller(controller, arm))
+    ctrl = builder.AddNamedSystem("controller", make_controller(controller, arm, esp_options=esp_options))
     src = builder.AddNamedSystem("desired", DesiredTrajectorySource(trajectory))
     builder.Connect(src.get_output_port(), ctrl.GetInputPort("desired_trajectory"))
     for name in ("link_state", "motor_state"):
@@ -164,7 +198,11 @@ def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_per
     ctx = sim.get_mutable_context()
     th0 = arm.static_equilibrium_motor_positions(q0)
     arm.set_state(ctx, q0, trajectory.derivatives(0.0)[1], th0, trajectory.derivatives(0.0)[1])
-    sim.AdvanceTo(duration)
+    meta["failure"] = meta["reason"] = None
+    try:
+        sim.AdvanceTo(duration)
+    except EtaSolverError as err:
+        meta["failure"], meta["reason"] = CONTROLLER, f"{controller} failed at t = {ctx.get_time():.3f} s: {err}"
     meta["integrator_steps"] = int(sim.get_num_steps_taken())
     n = arm.params.n
     L = {k: v.FindLog(ctx) for k, v in logs.items()}
@@ -198,23 +236,30 @@ def _impact_pulse(impact: ImpactParams, q_pose):
     return make
 
 
+def _result(t, d, meta, t_event) -> ExperimentResult:
+    failure, reason = meta.pop("failure"), meta.pop("reason")
+    st = float("nan") if failure else settle_time(t, d["q"] - d["q_desired"], t_event)
+    return ExperimentResult(t=t, settle_time=st, peak_torque=np.max(np.abs(d["u"]), axis=1), failure=failure,
+                            reason=reason, metadata=meta, **d)
+
+
 def run_impact_experiment(*, controller: str, stiffness: str, duration: float = 1.5, seed: int = 0,
-                          impact: ImpactParams = ImpactParams(), friction: bool = False) -> ExperimentResult:
+                          impact: ImpactParams = ImpactParams(), friction: bool = False,
+                          esp_options: dict | None = None) -> ExperimentResult:
     """Figs. 11-13: the arm holds ``IMPACT_POSE`` and is hit on the forearm (module docstring).
 
     ``seed`` is accepted for the public API; the experiment is deterministic (no noise model).
-    ``friction`` adds the unmodelled motor friction ``MOTOR_FRICTION`` to the plant.
+    ``friction`` adds the unmodelled motor friction ``MOTOR_FRICTION`` to the plant;
+    ``esp_options`` go to ``EspController`` (``make_controller``).
     """
     _check(controller, stiffness, duration)
     if not isinstance(seed, (int, np.integer)):
         raise ValueError(f"seed = {seed!r} must be an integer")
     t, d, meta = _run(controller, stiffness, ConstantTrajectory(IMPACT_POSE), duration, IMPACT_POSE,
-                      pulse=_impact_pulse(impact, IMPACT_POSE), friction=friction)
-    t_event = impact.time + impact.duration
-    st = settle_time(t, d["q"] - d["q_desired"], t_event)
+                      pulse=_impact_pulse(impact, IMPACT_POSE), friction=friction, esp_options=esp_options)
     meta.update(controller=controller, stiffness=stiffness, duration=duration, seed=int(seed),
                 impact=asdict(impact), settle_from="end of the impact pulse", friction=friction)
-    return ExperimentResult(t=t, settle_time=st, peak_torque=np.max(np.abs(d["u"]), axis=1), metadata=meta, **d)
+    return _result(t, d, meta, impact.time + impact.duration)
 
 
 def tracking_trajectory(q0=IMPACT_POSE, speeds_deg=PAPER_TRACKING_SPEEDS_DEG, move_time: float = 1.0,
@@ -229,26 +274,26 @@ def tracking_trajectory(q0=IMPACT_POSE, speeds_deg=PAPER_TRACKING_SPEEDS_DEG, mo
 
 
 def run_tracking_experiment(*, controller: str, stiffness: str, duration: float = 3.0,
-                            friction: bool = False) -> ExperimentResult:
+                            friction: bool = False, esp_options: dict | None = None) -> ExperimentResult:
     """Fig. 14: out-and-back moves with the paper's peak joint speeds; ``settle_time`` is
     measured from the end of the return move. Without ``friction`` the plant equals the
     controller's model and ESP tracks exactly (up to integration error)."""
     _check(controller, stiffness, duration)
     traj = tracking_trajectory()
-    t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, friction=friction)
+    t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, friction=friction, esp_options=esp_options)
     t_end = 0.2 + 1.0 + 0.4 + 1.0
     e = d["q"] - d["q_desired"]
     meta.update(controller=controller, stiffness=stiffness, duration=duration, friction=friction,
                 peak_speed_deg=np.degrees(np.max(np.abs(np.gradient(d["q_desired"], t, axis=1)), axis=1)).tolist(),
                 max_error_deg=np.degrees(np.max(np.abs(e), axis=1)).tolist(),
                 rms_error_deg=np.degrees(np.sqrt(np.mean(e**2, axis=1))).tolist(), settle_from="end of the return move")
-    return ExperimentResult(t=t, settle_time=settle_time(t, e, t_end), peak_torque=np.max(np.abs(d["u"]), axis=1),
-                            metadata=meta, **d)
+    return _result(t, d, meta, t_end)
 
 
 def run_disturbance_experiment(*, controller: str, stiffness: str, duration: float = 3.0,
                                push_force: float = 40.0, push_time: float = 1.0,
-                               push_duration: float = 0.15, friction: bool = False) -> ExperimentResult:
+                               push_duration: float = 0.15, friction: bool = False,
+                               esp_options: dict | None = None) -> ExperimentResult:
     """Fig. 15: a push on the forearm (half-sine, ``push_force`` N peak) during a slower
     out-and-back move (half the Fig. 14 speeds); ``settle_time`` from the end of the push."""
     _check(controller, stiffness, duration)
@@ -259,11 +304,11 @@ def run_disturbance_experiment(*, controller: str, stiffness: str, duration: flo
         return (ForcePulse(fore.index(), [0.0, 0.0, -0.2], [0.0, 1.0, 0.0], push_force, push_time, push_duration),
                 dict(push_force=push_force, push_time=push_time, push_duration=push_duration))
 
-    t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, pulse=pulse, friction=friction)
+    t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, pulse=pulse, friction=friction,
+                      esp_options=esp_options)
     meta.update(controller=controller, stiffness=stiffness, duration=duration, settle_from="end of the push",
                 friction=friction)
-    st = settle_time(t, d["q"] - d["q_desired"], push_time + push_duration)
-    return ExperimentResult(t=t, settle_time=st, peak_torque=np.max(np.abs(d["u"]), axis=1), metadata=meta, **d)
+    return _result(t, d, meta, push_time + push_duration)
 
 
 def _check_names(owner: str, field_name: str, values, valid) -> None:

@@ -4,19 +4,21 @@ the settle-time table. Each function writes PNG and NPZ files into ``out`` and r
 """
 from __future__ import annotations
 
-import sys
+import logging
 from pathlib import Path
 
 import numpy as np
 
 from diagrams.esp.experiments import (
     CONTROLLERS,
+    SETTLE_DWELL,
     STIFFNESSES,
     ImpactParams,
     run_disturbance_experiment,
     run_impact_experiment,
     run_tracking_experiment,
 )
+from systems.common.failures import failure_counts
 from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import PDPlus
 from systems.elastic.esp import ConstantDamping, EspController
@@ -34,8 +36,11 @@ def _plt():
     return plt
 
 
+_logger = logging.getLogger(__name__)
+
+
 def _log(msg):
-    print(msg, file=sys.stderr, flush=True)
+    _logger.info(msg)
 
 
 def fig5_6_gains(out, n: int = 60) -> dict:
@@ -92,10 +97,14 @@ def fig5_6_gains(out, n: int = 60) -> dict:
                         "fl": [(float(kf[..., i].min()), float(kf[..., i].max())) for i in range(4)]})
 
 
-def format_settle_time(settle_time: float, unit: str = "") -> str:
-    """Settle time as written in the figures and the settle table: "never" when the run does not
-    settle (inf), else three decimals followed by ``unit`` (e.g. " s")."""
-    return "never" if not np.isfinite(settle_time) else f"{settle_time:.3f}{unit}"
+def format_settle_time(settle_time: float, unit: str = "", failure: str | None = None) -> str:
+    """Settle time as written in the figures and the settle table: the failure's name when the
+    run failed (``failure``, or a NaN settle time), "not settled" when the run does not show the
+    errors staying in the band before its end (inf), else three decimals followed by ``unit``
+    (e.g. " s")."""
+    if failure is not None or np.isnan(settle_time):
+        return f"{failure or 'run'} failed"
+    return "not settled" if not np.isfinite(settle_time) else f"{settle_time:.3f}{unit}"
 
 
 def joint_labels(n: int) -> list[str]:
@@ -123,7 +132,7 @@ def draw_impact_figures(res, controllers, stiffnesses):
             lines = a.plot(r.t, r.error_deg.T)
             a.axhspan(-1, 1, color="0.9")
             a.set_ylim(-10, 10)
-            a.set_title(f"{c}, {s}: settle time {format_settle_time(r.settle_time, ' s')}", fontsize=9)
+            a.set_title(f"{c}, {s}: settle time {format_settle_time(r.settle_time, ' s', r.failure)}", fontsize=9)
             a.set_ylabel("q - q_d [deg]")
             b.plot(r.t, r.u.T)
             b.set_ylabel("u [Nm]")
@@ -179,12 +188,18 @@ def settle_table_markdown(res, controllers, stiffnesses) -> str:
         cells = []
         for c in controllers:
             r = res[(c, s)]
-            st = format_settle_time(r.settle_time)
+            st = format_settle_time(r.settle_time, failure=r.failure)
             cells.append(f"{st} / {np.max(r.peak_torque[:4]):.1f}")
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    runs = [res[(c, s)] for s in stiffnesses for c in controllers]
+    counts = failure_counts(r.failure for r in runs)
+    settled = sum(r.failure is None and r.settled for r in runs)
     lines.append("")
     lines.append("Settle time: from the end of the impact pulse until every joint stays within +-1 deg "
-                 "(paper: < 0.25 s for ESP and ESP+ at medium stiffness). Peak |u| is limited to 65 Nm.")
+                 f"(paper: < 0.25 s for ESP and ESP+ at medium stiffness); \"not settled\": the errors are not seen "
+                 f"inside the band for the last {SETTLE_DWELL:g} s of the run. Peak |u| is limited to 65 Nm. "
+                 f"Runs: {settled} settled, {counts['ok'] - settled} not settled, {counts['controller']} controller "
+                 "failures (ESP's fixed point (38) not solved; the run stopped there).")
     return "\n".join(lines) + "\n"
 
 
@@ -216,7 +231,8 @@ def draw_tracking_figures(track, track_f, dist, controllers):
         r = dist[c]
         lines = ax[0, j].plot(r.t, r.error_deg.T)
         ax[0, j].axhspan(-1, 1, color="0.9")
-        ax[0, j].set_title(f"{c}: back in +-1 deg after the push: {format_settle_time(r.settle_time, ' s')}", fontsize=9)
+        ax[0, j].set_title(f"{c}: back in +-1 deg after the push: {format_settle_time(r.settle_time, ' s', r.failure)}",
+                           fontsize=9)
         ax[1, j].plot(r.t, r.joint_torque.T)
         ax[1, j].set_xlabel("t [s]")
     ax[0, 0].set_ylabel("q - q_d [deg]")
