@@ -6,7 +6,11 @@ computes it, ``diagrams/dribbling/elastic_arm.py``).
 Search: golden section on [lo, hi] (unimodal objective assumed; each evaluation is the mean of
 ``measure`` cycles after the VSA has reached the new setting and ``settle`` more cycles have
 passed). It stops when the bracket is shorter than ``tol`` and settles on the better of its two
-interior points. ``GoldenSectionSearch`` holds the arithmetic (tested on the 1-DoF peak-power
+interior points. A minimum at an end of the interval is not bracketed: the search then closes
+in on that end and its result is a bound (the optimum is at or beyond the end, within ``tol``),
+which ``GoldenSectionSearch.bound`` and the system's ``adaptation_state`` say (issue 17, item
+10). The search has no iteration cap: each evaluation shrinks the bracket by 0.618, so it ends
+after at most ceil(log(tol / (hi - lo)) / log(0.618)) + 1 evaluations. ``GoldenSectionSearch`` holds the arithmetic (tested on the 1-DoF peak-power
 curve, whose minimum is known); ``StiffnessAdaptation`` runs it as a 1 kHz Drake system whose
 discrete state is the search's state, the VSA's setting and the cycle's running peak.
 
@@ -55,6 +59,20 @@ class GoldenSectionSearch:
     @property
     def done(self) -> bool:
         return int(self.state[6]) == _DONE
+
+    def bound(self, lo: float, hi: float) -> str | None:
+        """Whether the search (started on [lo, hi]) closes in on an end: "lo" when every
+        comparison moved the bracket towards lo (its left end is still lo: the minimum is at
+        or below lo + the bracket), "hi" likewise, None when the minimum was bracketed inside
+        (the result is then interior, not a bound), and None while the search runs."""
+        if not self.done:
+            return None
+        a, b = self.state[0], self.state[1]
+        if a == lo:
+            return "lo"
+        if b == hi:
+            return "hi"
+        return None
 
     def propose(self) -> float:
         """The point to measure next (the best point once done)."""
@@ -112,8 +130,11 @@ class StiffnessAdaptation(LeafSystem):
 
     Inputs: ``motor_torque`` (n) the applied u, ``motor_state`` (2n) [theta, thetadot]; the power
     is P = sum_i u_i thetadot_i. Outputs: ``stiffness_setting`` (1) sigma [deg], the VSA's
-    present setting (rate limited towards the target); ``adaptation_state`` (4) [target,
-    last measured mean peak power [W], evaluations, done].
+    present setting (rate limited towards the target); ``adaptation_state`` (5) [target,
+    last measured mean peak power [W], evaluations, done, bound] with bound -1 when the search
+    closes in on ``lo``, +1 on ``hi`` (the result is then a bound, not an interior minimum: the
+    optimum is at or beyond that end), 0 while the minimum is bracketed inside
+    (``GoldenSectionSearch.bound``).
 
     Args:
         n: joints. sigma0: the setting at t = 0 [deg]. lo, hi: the admissible interval [deg].
@@ -144,12 +165,14 @@ class StiffnessAdaptation(LeafSystem):
         deps = {self.xd_ticket()}
         self.DeclareVectorOutputPort("stiffness_setting", 1, lambda c, o: o.SetAtIndex(
             0, c.get_discrete_state(self._vsa).GetAtIndex(0)), prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("adaptation_state", 4, self._calc_state, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("adaptation_state", 5, self._calc_state, prerequisites_of_calc=deps)
 
     def _calc_state(self, context, output):
         v = context.get_discrete_state(self._vsa).get_value()
         srch = GoldenSectionSearch.from_state(context.get_discrete_state(self._search).get_value(), self.tol)
-        output.SetFromVector([srch.propose(), v[5], srch.state[7], float(srch.done)])
+        bound = srch.bound(self.search0.state[0], self.search0.state[1])
+        output.SetFromVector([srch.propose(), v[5], srch.state[7], float(srch.done),
+                              {"lo": -1.0, "hi": 1.0, None: 0.0}[bound]])
 
     def _update(self, context, discrete_state):
         t = context.get_time()

@@ -62,10 +62,15 @@ CONDITIONS = {
     7: ("contact_lost", "the ball loses hand contact before T (spring would pull)"),
     8: ("hand_hits_ball_in_flight", "the hand touches the ball during the flight phases"),
     9: ("ordering", "the transition times are not ordered 0 < t2 < t3 < T (or the ball starts below the floor)"),
+    10: ("newton_cap", "Newton's method stopped at its iteration cap (40) before |z_HC(T) - z_BI| < 1e-10"),
+    11: ("onset_not_converged", "the contact-onset search on the sine hand (onset='exact') stopped at its cap (16) "
+                                "with the gap above 1e-9 m (the rising ball grazes the hand)"),
 }
 
 _NEWTON_ITERATIONS = 40
 _NEWTON_TOL = 1e-10
+_ONSET_ITERATIONS = 16
+_ONSET_TOL = 1e-9
 _CHECK_SAMPLES = 48
 _GEOM_TOL = 1e-6
 
@@ -147,17 +152,30 @@ def _period_map(x1, x2, P: CycleGrid, onset: str):
     tau3 = np.minimum(r1, r2)
     has_contact = (disc2 >= 0) & np.isfinite(tau3)
     tau3 = np.where(has_contact, tau3, 0.5 * (T - t2))
+    onset_gap = np.zeros(np.shape(tau3))
     if onset == "exact":
-        # Refine the onset on the true sine hand (Newton on the gap, started at the parabola root).
-        for _ in range(6):
-            t3 = t2 + tau3
-            zb = r + v2p * tau3 - 0.5 * g * tau3 * tau3
-            vb = v2p - g * tau3
-            ph = w1 * (t3 - t_off)
-            gap = zb + r - (A * np.sin(ph) + z0)
-            dgap = vb - A * w1 * np.cos(ph)
-            step = np.where(np.abs(dgap) > 1e-9, gap / np.where(dgap == 0, 1.0, dgap), 0.0)
-            tau3 = tau3 - np.clip(step, -0.05, 0.05)
+        # Refine the onset on the true sine hand (Newton on the gap, started at the parabola root,
+        # steps of at most 50 ms), each point until its step is below 1e-13 s or at the cap;
+        # ``onset_gap`` keeps the gap left, which ``_classify`` checks (a capped search is no onset).
+        # Points where the parabola has no contact are refused as "no_hand_contact" anyway.
+        t2b, v2b, Ab, z0b, w1b, toffb, rb, gb, tau3, hc = (np.array(x, dtype=float).ravel() for x in np.broadcast_arrays(
+            t2, v2p, A, z0, w1, t_off, r, g, tau3, has_contact))
+        act = np.flatnonzero(hc > 0.5)
+        for _ in range(_ONSET_ITERATIONS):
+            if act.size == 0:
+                break
+            ta = tau3[act]
+            zb = rb[act] + v2b[act] * ta - 0.5 * gb[act] * ta * ta
+            vb = v2b[act] - gb[act] * ta
+            ph = w1b[act] * (t2b[act] + ta - toffb[act])
+            gap = zb + rb[act] - (Ab[act] * np.sin(ph) + z0b[act])
+            dgap = vb - Ab[act] * w1b[act] * np.cos(ph)
+            step = np.clip(np.where(np.abs(dgap) > 1e-9, gap / np.where(dgap == 0, 1.0, dgap), 0.0), -0.05, 0.05)
+            tau3[act] = ta - step
+            act = act[np.abs(step) > 1e-13]
+        tau3 = tau3.reshape(np.shape(onset_gap))
+        t3 = t2 + tau3
+        onset_gap = (r + v2p * tau3 - 0.5 * g * tau3 * tau3) + r - (A * np.sin(w1 * (t3 - t_off)) + z0)
     elif onset != "parabola":
         raise ValueError(f"onset = {onset!r} is not one of ('parabola', 'exact')")
     t3 = t2 + tau3
@@ -179,14 +197,15 @@ def _period_map(x1, x2, P: CycleGrid, onset: str):
     vT = phi13 * w1 * np.cos(phT) - C * c * np.sin(c * dt) + S * c * np.cos(c * dt)
     return dict(cs=cs, t_off=t_off, sigma_sep=sigma_sep, t2=t2, v2m=v2m, v2p=v2p, t3=t3, z3=z3,
                 v3=v3, zT=zT, vT=vT, C=C, S=S, phi13=phi13, const=const, has_contact=has_contact,
-                den=den, a=a, b=b, F1=zT - x1, F2=vT - x2)
+                den=den, a=a, b=b, F1=zT - x1, F2=vT - x2, onset_gap=onset_gap)
 
 
 def _newton(x1, x2, P: CycleGrid, onset: str):
     """Vectorised damped Newton on F(z_BI) = z_HC(T) - z_BI with a finite-difference Jacobian.
 
     Works on 1-D arrays; converged points leave the active set, so each iteration only
-    evaluates the map where it is still needed."""
+    evaluates the map where it is still needed. Returns ``(x1, x2, m, capped)``, ``capped``
+    the points still iterating at the cap ``_NEWTON_ITERATIONS``."""
     h = 1e-7
     x1 = np.array(x1, dtype=float)
     x2 = np.array(x2, dtype=float)
@@ -218,7 +237,9 @@ def _newton(x1, x2, P: CycleGrid, onset: str):
         x2[active[step]] = a2[step] - scale[step] * d2[step]
         active = active[step & ok]
     m = _period_map(x1, x2, P, onset)
-    return x1, x2, m
+    capped = np.zeros(x1.size, bool)
+    capped[active] = True
+    return x1, x2, m, capped
 
 
 def _exact_hand(P: CycleGrid, sigma_sep, t):
@@ -232,8 +253,9 @@ def _exact_hand(P: CycleGrid, sigma_sep, t):
     return z
 
 
-def _classify(x1, x2, m, P: CycleGrid, onset: str):
-    """Failure code per element (0 = valid) of converged Newton results."""
+def _classify(x1, x2, m, P: CycleGrid, onset: str, capped=None):
+    """Failure code per element (0 = valid) of the Newton results (``capped``: the points
+    Newton left at its iteration cap)."""
     code = np.zeros(np.broadcast(x1, x2).shape, dtype=int)
 
     def mark(cond, k):
@@ -242,6 +264,10 @@ def _classify(x1, x2, m, P: CycleGrid, onset: str):
 
     F = np.abs(m["F1"]) + np.abs(m["F2"])
     mark(~np.isfinite(F) | (F > 1e-7), 1)
+    if capped is not None:   # the cap, not the tolerance, ended Newton there
+        mark(capped & ~(F < _NEWTON_TOL), 10)
+    mark(~(F < _NEWTON_TOL), 1)    # left Newton unconverged (singular Jacobian, non-finite step)
+    mark(np.abs(m["onset_gap"]) > _ONSET_TOL, 11)
     mark(np.abs(m["den"]) <= 1e-9, 6)
     mark(x2 >= 0.0, 2)
     mark((m["cs"] < 0.0) | (m["cs"] > 1.0), 3)
@@ -308,8 +334,8 @@ def solve_cycles(P: CycleGrid, onset: str, variant: str = "paper"):
         if todo.size == 0:
             break
         sub = CycleGrid(*[getattr(flat, f)[todo] for f in fields])
-        y1, y2, m = _newton(np.broadcast_to(g1, (n,))[todo], np.broadcast_to(g2, (n,))[todo], sub, onset)
-        c = _classify(y1, y2, m, sub, onset)
+        y1, y2, m, capped = _newton(np.broadcast_to(g1, (n,))[todo], np.broadcast_to(g2, (n,))[todo], sub, onset)
+        c = _classify(y1, y2, m, sub, onset, capped)
         if m_all is None:
             m_all = {k: np.full(n, np.nan) for k in m}
         # Keep valid results, and for still-invalid points the "most advanced" failure code.

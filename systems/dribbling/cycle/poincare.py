@@ -60,6 +60,9 @@ class PoincareResult:
         section_time: absolute time (hand clock) of the section, in [0, T).
         residual: |P(x) - x| at the returned point.
         iterations: Newton iterations used.
+        capped: Newton stopped at its iteration cap ``max_iterations`` with |P(x) - x| still
+            above ``tol``: the orbit is kept only when the residual is below 1e-7 (``found``,
+            ``reason`` says so), else ``found=False`` with a reason naming the cap.
         floor_impacts, hand_contacts: events per period on the orbit.
     """
 
@@ -72,6 +75,7 @@ class PoincareResult:
     section_time: float = np.nan
     residual: float = np.nan
     iterations: int = 0
+    capped: bool = False
     floor_impacts: int = 0
     hand_contacts: int = 0
 
@@ -91,6 +95,21 @@ class PoincareResult:
 
     def __iter__(self):
         return iter(self.multipliers)
+
+    def as_plain(self) -> dict:
+        """The fields as plain data (complex multipliers as real and imaginary parts), e.g. for
+        a ``systems.common.long_runs`` journal; ``from_plain`` rebuilds the result exactly."""
+        out = {f: getattr(self, f) for f in self.__dataclass_fields__ if f != "multipliers"}
+        m = np.asarray(self.multipliers, complex)
+        out.update(multipliers_re=m.real.copy(), multipliers_im=m.imag.copy())
+        return out
+
+    @classmethod
+    def from_plain(cls, data: dict) -> "PoincareResult":
+        d = dict(data)
+        m = np.asarray(d.pop("multipliers_re"), float) + 1j * np.asarray(d.pop("multipliers_im"), float)
+        return cls(multipliers=m, **{k: (np.asarray(v, float) if k in ("jacobian", "fixed_point") else v)
+                                     for k, v in d.items()})
 
 
 class _PeriodMap:
@@ -270,6 +289,9 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
 
     Returns:
         ``PoincareResult`` (``found=False`` with a ``reason`` when there is no dribbling orbit).
+        An unstable orbit returned by the default search says in its ``reason`` that the search
+        for an attracting one ended at its caps (the scan's seeds and periods); Newton's own
+        cap is ``capped``.
     """
     if not isinstance(ball, BallParams) or not isinstance(hand, HandParams):
         raise ValueError("poincare_eigenvalues(ball, hand) needs a BallParams and a HandParams")
@@ -316,6 +338,10 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
         if n_settled and reasons:
             reason = reasons[-1]
     if orbit is not None:
+        if initial_state is None and not orbit.spectral_radius < 1.0:   # the search ran to its caps
+            orbit.reason += ("; no attracting orbit found: the search ended at its caps (analytic guess, drops"
+                             + (f", {scan_phases} x {scan_speeds} scan seeds of {scan_periods} periods" if engine == "events"
+                                else "") + "), so this unstable orbit is the least unstable one found")
         return orbit
     return PoincareResult(found=False, reason=reason)
 
@@ -435,12 +461,14 @@ def _jacobian(pmap: _PeriodMap, t_sec, x, h):
 
 def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResult:
     it = 0
+    converged = False
     for it in range(1, max_iterations + 1):
         Px, xd = pmap(t_sec, x)
         G = Px - x
         if not np.all(np.isfinite(G)):
             return PoincareResult(found=False, reason="period map produced non-finite values", iterations=it)
         if np.linalg.norm(G) < tol:
+            converged = True
             break
         J = _jacobian(pmap, t_sec, x, h)
         try:
@@ -455,9 +483,12 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
                                   iterations=it)
     Px, xd = pmap(t_sec, x)
     resid = float(np.linalg.norm(Px - x))
+    capped = not converged and not resid < tol     # the cap, not the tolerance, ended the iteration
+    cap_text = f"Newton stopped at its iteration cap ({max_iterations}) with |P(x)-x| = {resid:.2e} > tol = {tol:g}"
     if resid > max(tol, 1e-7):
-        return PoincareResult(found=False, reason=f"Newton did not converge (|P(x)-x| = {resid:.2e})",
-                              iterations=it, residual=resid)
+        return PoincareResult(found=False, reason=cap_text if capped else
+                              f"Newton did not converge (|P(x)-x| = {resid:.2e})",
+                              iterations=it, residual=resid, capped=capped)
     J = _jacobian(pmap, t_sec, x, h)
     _, xd, rec = pmap.run(t_sec, x, pmap.T, record=True)
     impacts = int(round(xd[HybridBall1D.DISCRETE_N_IMPACTS]))
@@ -465,7 +496,7 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
     resting = xd[HybridBall1D.DISCRETE_RESTING] > 0.5
     mult = np.linalg.eigvals(J)
     base = dict(multipliers=mult, spectral_radius=float(np.max(np.abs(mult))), jacobian=J,
-                fixed_point=x, section_time=float(t_sec), residual=resid, iterations=it,
+                fixed_point=x, section_time=float(t_sec), residual=resid, iterations=it, capped=capped,
                 floor_impacts=impacts, hand_contacts=contacts)
     if resting:
         return PoincareResult(found=False, reason="converged to the ball at rest", **base)
@@ -473,7 +504,8 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
         return PoincareResult(
             found=False, reason=f"periodic orbit is not a dribbling orbit ({impacts} floor impacts, "
                                 f"{contacts} hand contacts per period)", **base)
-    return PoincareResult(found=True, reason="dribbling orbit found", **base)
+    return PoincareResult(found=True, reason="dribbling orbit found" + (
+        f" ({cap_text}; kept: below 1e-7)" if capped else ""), **base)
 
 
 def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult, *, dt: float = 2e-4,
@@ -572,6 +604,15 @@ def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult 
             res = alt
     if res is None or not res.found:
         return None
+    return cycle_of_orbit(ball, hand, res, dt=dt, engine=engine)
+
+
+def cycle_of_orbit(ball: BallParams, hand: HandParams, res: PoincareResult, *, dt: float = 2e-4,
+                   engine: str = "events") -> dict:
+    """``limit_cycle``'s dict for the orbit ``res`` found by ``poincare_eigenvalues``: the period
+    from the floor impact (``orbit_trajectory``), the energy terms (46)-(49), ``poincare``,
+    ``spectral_radius``, ``stable``, ``P_max``, ``F_max``. A function of ``res``'s fixed point and
+    section time alone (how a journal of limit cycles rebuilds them, bit for bit)."""
     o = orbit_trajectory(ball, hand, res, dt=dt, engine=engine)
     o.update(energy_terms(ball, o["t"], o["z_ball"], o["zdot_ball"], o["z_hand"], o["zdot_hand"]))
     o["poincare"] = res
