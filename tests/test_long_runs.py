@@ -15,7 +15,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from systems.common.long_runs import JournalMismatch, RunJournal, open_journal, plain, process_pool, run_batches
+from systems.common.long_runs import (
+    JournalMismatch,
+    RunJournal,
+    journal_part,
+    open_journal,
+    plain,
+    process_pool,
+    run_batches,
+)
 from systems.common.progress import Progress
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -120,6 +128,18 @@ def test_a_line_cut_in_mid_write_is_dropped(tmp_path):
     j2.record(3, _value(3))
     lines = path.read_text().splitlines()
     assert len(lines) == 5 and all(json.loads(line) for line in lines)
+
+
+def test_a_runner_with_several_sweeps_keeps_one_journal_per_sweep(tmp_path):
+    base = tmp_path / "dribble-cycle.journal.jsonl"
+    a, b = journal_part(base, "fig11"), journal_part(base, "poincare")
+    assert a == tmp_path / "dribble-cycle.journal.fig11.jsonl" and a != b and journal_part(None, "x") is None
+    RunJournal(a, {"K": [50.0]}).record(0, 1.0)
+    RunJournal(b, {"grid": 4}).record(0, 2.0)      # another identity beside it: both resume
+    assert RunJournal(a, {"K": [50.0]}, resume=True).completed[0] == 1.0
+    assert RunJournal(b, {"grid": 4}, resume=True).completed[0] == 2.0
+    with pytest.raises(ValueError, match="part"):
+        journal_part(base, "../x")
 
 
 def test_repeated_keys_are_refused():

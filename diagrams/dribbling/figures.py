@@ -9,13 +9,14 @@ and returns the data it plotted.
 """
 from __future__ import annotations
 
+import logging
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from systems.common.long_runs import identity_of, journal_part, open_journal
 from systems.common.validation import require_int, require_positive
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.cycle import (
@@ -30,6 +31,8 @@ from systems.dribbling.cycle import (
     same_energy_cycles,
     stability_region,
 )
+from systems.dribbling.cycle.operating_points import TABLE_I_A_RANGE, TABLE_I_T_RANGE, grid_minimum
+from systems.dribbling.cycle.poincare import PoincareResult, cycle_of_orbit
 from systems.dribbling.hand import HandParams
 from systems.dribbling.observer1d import observer_delta, observer_error_map
 
@@ -47,18 +50,36 @@ def _plt():
     return plt
 
 
+_logger = logging.getLogger(__name__)
+
+
 def _log(msg):
-    print(msg, file=sys.stderr, flush=True)
+    _logger.info(msg)
 
 
-def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams | None = None) -> dict:
+def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams | None = None, *,
+                     journal=None, resume: bool = False) -> dict:
     """Drake limit cycles (``systems.dribbling.cycle.poincare.limit_cycle``, continuation in K_H)
-    keyed by K_H; None where there is no dribbling orbit. Progress on stderr."""
+    keyed by K_H; None where there is no dribbling orbit. Progress in the module's log.
+
+    ``journal``: a path (``systems.common.long_runs``) where each stiffness's orbit (its
+    ``PoincareResult``: the cycle is rebuilt from the fixed point, ``cycle_of_orbit``) is written
+    as it is found; ``resume=True`` continues an interrupted sweep with the same arguments: the
+    finished stiffnesses are read back (and continue the continuation) instead of searched."""
     ball = ball or BallParams()
+    j = open_journal(journal, dict(runner="simulated_cycles", K_values=[float(K) for K in K_values],
+                                   hand=identity_of(hand), ball=identity_of(ball)), resume=resume)
     out = {}
     prev = None
     for K in K_values:
-        o = limit_cycle(ball.with_(K_H=float(K)), hand, previous=prev)
+        b, key = ball.with_(K_H=float(K)), ("K_H", repr(float(K)))
+        if j is not None and key in j:      # finished before the interruption: rebuilt from its fixed point
+            res = j.completed[key]
+            o = None if res is None else cycle_of_orbit(b, hand, PoincareResult.from_plain(res))
+        else:
+            o = limit_cycle(b, hand, previous=prev)
+            if j is not None:    # floats go through the journal exactly: the rebuilt cycle is this one
+                j.record(key, None if o is None else o["poincare"].as_plain())
         out[float(K)] = o
         if o is None:
             _log(f"  K_H = {K:g}: no dribbling orbit")
@@ -125,14 +146,19 @@ def draw_fig11_13(cycles, r_B: float | None = None):
     return fig, fig2
 
 
-def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
+def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None, *, journal=None, resume: bool = False) -> dict:
     """Fig. 11 (ball trajectory and energy per stiffness), Fig. 13 (work, power), Fig. 14
-    (peak power over K_H) for the hand A = 0.17 m, z0 = 0.6 m, T = 0.52 s."""
+    (peak power over K_H) for the hand A = 0.17 m, z0 = 0.6 m, T = 0.52 s.
+
+    The minimiser of the peak power on the K_H grid is ``K_H_opt``; ``K_H_opt_bound`` is "lo" /
+    "hi" when it is the first / last stiffness with a cycle (a bound of the grid, not a minimum;
+    ``grid_minimum``), else None. ``journal`` / ``resume``: the two stiffness sweeps keep their
+    journals beside the path ``journal`` (``journal_part``: "fig11", "fig14")."""
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     _log("Figs. 11/13: limit cycles of the Drake diagram")
-    cycles = simulated_cycles(K_values)
+    cycles = simulated_cycles(K_values, journal=journal_part(journal, "fig11"), resume=resume)
     fig, fig2 = draw_fig11_13(cycles)
     fig.savefig(out / "fig11_cycles_energy.png", dpi=120)
     fig2.savefig(out / "fig13_work_power.png", dpi=120)
@@ -142,16 +168,20 @@ def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
     if K_curve is None:
         K_curve = np.geomspace(45, 650, 14)
     _log("Fig. 14: peak power over stiffness")
-    curve = simulated_cycles(K_curve)
+    curve = simulated_cycles(K_curve, journal=journal_part(journal, "fig14"), resume=resume)
     Ks = np.array(list(curve.keys()))
     P = np.array([np.nan if o is None else o["P_max"] for o in curve.values()])
     F = np.array([np.nan if o is None else o["F_max"] for o in curve.values()])
-    ok = np.isfinite(P)
-    K_opt = float(Ks[ok][np.argmin(P[ok])]) if ok.any() else np.nan
+    order = np.argsort(Ks)
+    K_opt, K_bound = grid_minimum(Ks[order], P[order], refine=False)
+    if K_bound:
+        _logger.warning("Fig. 14: the peak power is smallest at the %s end of the K_H grid (%g N/m): a bound, "
+                        "not a minimum", K_bound, K_opt)
     fig, axp = plt.subplots(figsize=(7, 4))
     axp.semilogx(Ks, P, "o-", label="P_max, Drake limit cycle")
     axp.semilogx(PAPER_TABLE_I[:, 0], PAPER_TABLE_I[:, 7], "ks", mfc="none", label="paper, Table I")
-    axp.axvline(K_opt, color="0.5", ls=":", label=f"minimiser on grid: {K_opt:.0f} N/m")
+    axp.axvline(K_opt, color="0.5", ls=":", label=(f"minimiser on grid: {K_opt:.0f} N/m" if not K_bound else
+                                                   f"smallest at the grid's {K_bound} end: {K_opt:.0f} N/m (a bound)"))
     axp.set_xlabel("K_H [N/m]")
     axp.set_ylabel("peak power P_max [W]")
     axp.set_title("Fig. 14: peak power versus hand stiffness")
@@ -160,10 +190,10 @@ def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None) -> dict:
     fig.tight_layout()
     fig.savefig(out / "fig14_peak_power.png", dpi=120)
     plt.close(fig)
-    np.savez(out / "fig14_peak_power.npz", K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt)
+    np.savez(out / "fig14_peak_power.npz", K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt, K_H_opt_bound=K_bound or "")
     np.savez(out / "fig11_13_cycles.npz", **{f"{k}_{int(K)}": v for K, o in cycles.items() if o is not None
                                             for k, v in o.items() if isinstance(v, np.ndarray) and v.ndim == 1})
-    return dict(cycles=cycles, K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt)
+    return dict(cycles=cycles, K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt, K_H_opt_bound=K_bound)
 
 
 #: Colours of Fig. 15's layers: no cycle (axes background), the paper's stable region (filled)
@@ -247,14 +277,17 @@ def draw_fig16(regions, A, T):
     return fig
 
 
-def fig15_16_table1(out, n_grid: int = 120, K_values=TABLE_I_STIFFNESSES, fig11_cycles=None) -> dict:
+def fig15_16_table1(out, n_grid: int = 160, K_values=TABLE_I_STIFFNESSES, fig11_cycles=None) -> dict:
     """Figs. 15-16 and Table I: analytic stability regions (paper's error map, and the exact
-    impact map as contours), inscribed circles, and the table beside the paper's."""
+    impact map as contours) on ``n_grid`` x ``n_grid`` points of ``TABLE_I_A_RANGE`` x
+    ``TABLE_I_T_RANGE`` (they enclose every region; a circle limited by the grid edge is marked
+    as a bound in the table and in ``table_I.npz``), inscribed circles, and the table beside the
+    paper's."""
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    A = np.linspace(0.01, 0.40, n_grid)
-    T = np.linspace(0.15, 0.90, n_grid)
+    A = np.linspace(*TABLE_I_A_RANGE, n_grid)
+    T = np.linspace(*TABLE_I_T_RANGE, n_grid)
     _log(f"Figs. 15/16, Table I: {len(K_values)} analytic {n_grid}x{n_grid} maps (paper error map)")
     tab = operating_point_table(K_values, 0.6, A_values=A, T_values=T, variant="paper")
     tab_s = operating_point_table(K_values, 0.6, A_values=A, T_values=T, variant="saltation")
@@ -274,12 +307,16 @@ def fig15_16_table1(out, n_grid: int = 120, K_values=TABLE_I_STIFFNESSES, fig11_
                       for K in K_values])
     table = dict(paper=PAPER_TABLE_I, project={k: tab[k] for k in TABLE_I_COLUMNS},
                  project_saltation={k: tab_s[k] for k in TABLE_I_COLUMNS},
+                 edges=tab["circle_edge"], edges_saltation=tab_s["circle_edge"], grid=(A, T),
                  P_max_sim=P_sim, F_max_sim=F_sim, zddot_Cmax_fast=tab["zddot_Cmax_fast"])
     md = table_i_markdown(table)
     (out / "table_I.md").write_text(md)
     np.savez(out / "table_I.npz", paper=PAPER_TABLE_I,
              **{f"project_{k}": v for k, v in table["project"].items()},
              **{f"saltation_{k}": v for k, v in table["project_saltation"].items()},
+             project_circle_edge=np.array([",".join(e or ()) for e in tab["circle_edge"]]),
+             saltation_circle_edge=np.array([",".join(e or ()) for e in tab_s["circle_edge"]]),
+             A_range=np.array([A[0], A[-1]]), T_range=np.array([T[0], T[-1]]), n_grid=n_grid,
              P_max_sim=P_sim, F_max_sim=F_sim)
     return dict(table=table, markdown=md, regions=tab["regions"], regions_saltation=tab_s["regions"])
 
@@ -295,16 +332,33 @@ def table_i_markdown(table) -> str:
     def fmt(v):
         return "n/a" if not np.isfinite(v) else f"{v:.4g}"
 
+    def circle(values, edge):
+        """The circle's columns; where the grid edge limits the circle they are a bound of the
+        grid, not a result: marked so (issue 17, item 10)."""
+        cells = [fmt(v) for v in values]
+        if edge:
+            cells = [f"{c} (grid edge {'/'.join(edge)})" for c in cells]
+        return " | ".join(cells)
+
+    edges = table.get("edges") or [None] * len(proj["K_H"])
+    edges_s = table.get("edges_saltation") or [None] * len(proj["K_H"])
     for i, row in enumerate(paper):
         lines.append("| " + f"{row[0]:g} | paper | " + " | ".join(fmt(v) for v in row[1:]) + " |")
         if i < len(proj["K_H"]):
             p = [proj[k][i] for k in TABLE_I_COLUMNS[1:7]]
-            lines.append(f"| {row[0]:g} | project, paper map (40) | " + " | ".join(fmt(v) for v in p)
+            lines.append(f"| {row[0]:g} | project, paper map (40) | " + circle(p, edges[i])
                          + f" | {fmt(proj['P_max'][i])} / {fmt(table['P_max_sim'][i])} | "
                          f"{fmt(proj['F_max'][i])} / {fmt(table['F_max_sim'][i])} |")
             s = [salt[k][i] for k in TABLE_I_COLUMNS[1:7]]
-            lines.append(f"| {row[0]:g} | project, exact impact map | " + " | ".join(fmt(v) for v in s) + " | | |")
+            lines.append(f"| {row[0]:g} | project, exact impact map | " + circle(s, edges_s[i]) + " | | |")
     lines.append("")
+    if "grid" in table:
+        A, T = table["grid"]
+        lines.append(f"Grid: A in [{A[0]:g}, {A[-1]:g}] m x T in [{T[0]:g}, {T[-1]:g}] s, {A.size} x {T.size} points. "
+                     + ("Every circle is inscribed in its stable region (no region reaches the grid's edge)."
+                        if not any(edges) and not any(edges_s) else
+                        "\"grid edge\": the stable region runs into that edge of the grid, so its circle is limited by "
+                        "the grid (a bound of the search range), not inscribed in the region."))
     lines.append("P_max / F_max of the project: analytic cycle (24)-(31) / Drake limit cycle (Poincare route), "
                  "both for the Fig. 11 hand (A = 0.17 m, z0 = 0.6 m, T = 0.52 s); n/a: no such cycle.")
     lines.append("zddot_Cmax follows the paper's column (slow half-wave, A w1^2); the fast half-wave reaches "
@@ -436,10 +490,17 @@ def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_value
 
 
 def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08, 0.32),
-                             T_range=(0.32, 0.60)) -> dict:
+                             T_range=(0.32, 0.60), *, journal=None, resume: bool = False,
+                             executor=None) -> dict:
     """Where the routes disagree in the (A, T) plane: on an n x n grid, the classification
     (no cycle / stable / unstable) by the paper's error map, by the exact impact map, and by
-    the Poincare multipliers of the Drake diagram, with the disagreement counts."""
+    the Poincare multipliers of the Drake diagram, with the disagreement counts, and the grid
+    edges each route's stable region touches (``edges_<route>``: the comparison covers the grid
+    only; a region that touches an edge continues beyond it).
+
+    ``journal``: a path where each finished Poincare point is written as it finishes
+    (``stability_region``); ``resume=True`` continues an interrupted map with the same
+    arguments. ``executor``: any ``concurrent.futures`` executor for the Poincare points."""
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -448,7 +509,8 @@ def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08,
     _log(f"route comparison map: {n}x{n} Poincare grid at K_H = {K_H:g}")
     paper = stability_region(K_H, 0.6, A, T, variant="paper")
     exact = stability_region(K_H, 0.6, A, T, variant="saltation", onset="exact")
-    poinc = stability_region(K_H, 0.6, A, T, method="poincare", progress=True)
+    poinc = stability_region(K_H, 0.6, A, T, method="poincare", progress=True, journal=journal, resume=resume,
+                             executor=executor)
 
     def cls(reg):
         return np.where(~reg.exists, 0, np.where(reg.stable, 1, 2))
@@ -471,7 +533,8 @@ def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08,
         stability_disagree_paper_vs_poincare=int(((c_p != c_s) & both).sum()),
         stability_disagree_exact_vs_poincare=int(((c_e != c_s) & (c_e > 0) & (c_s > 0)).sum()),
         max_radius_diff_exact_vs_poincare=float(np.nanmax(np.abs(exact.spectral_radius - poinc.spectral_radius)))
-        if np.any(np.isfinite(exact.spectral_radius - poinc.spectral_radius)) else np.nan)
+        if np.any(np.isfinite(exact.spectral_radius - poinc.spectral_radius)) else np.nan,
+        edges_paper=paper.edges, edges_exact=exact.edges, edges_poincare=poinc.edges)
     np.savez(out / "stability_map_routes.npz", A=A, T=T, paper=c_p, exact=c_e, poincare=c_s,
              rho_paper=paper.spectral_radius, rho_exact=exact.spectral_radius, rho_poincare=poinc.spectral_radius)
     return summary
@@ -483,9 +546,10 @@ class DribbleCycleScenario:
     [N/m] with the Fig. 11 hand, the (A, T) maps of Figs. 15-16 and Table I for
     ``table_stiffnesses`` on a ``grid`` x ``grid`` grid, Fig. 19 for the error bound
     ``observer_eps`` [m], and, with ``poincare_grid`` > 0, a Poincare-route map of that many points
-    per axis (about 50 ms per point)."""
+    per axis (about 50-80 ms per point). The CLI keeps journals of the stiffness sweeps and of
+    the Poincare map in ``--out`` and continues them with ``--resume``."""
 
-    grid: int = 120
+    grid: int = 160
     poincare_grid: int = 0
     fig11_stiffnesses: tuple[float, ...] = FIG11_STIFFNESSES
     table_stiffnesses: tuple[float, ...] = TABLE_I_STIFFNESSES

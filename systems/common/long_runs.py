@@ -246,6 +246,18 @@ def _difference(a, b, path: str = "identity") -> str:
 
 # ---- running batches -----------------------------------------------------------------------------
 
+def journal_part(path, part: str) -> Path | None:
+    """The journal of one sweep ``part`` of a runner that makes several (each sweep has its own
+    identity): ``<path without .jsonl>.<part>.jsonl`` beside ``path``; None when ``path`` is None."""
+    if path is None:
+        return None
+    if not part or not all(c.isalnum() or c in "-_" for c in part):
+        raise ValueError(f"part = {part!r} must be a non-empty name of letters, digits, '-' and '_'")
+    path = Path(path)
+    stem = path.name[:-len(".jsonl")] if path.name.endswith(".jsonl") else path.name
+    return path.with_name(f"{stem}.{part}.jsonl")
+
+
 def open_journal(path, identity, *, resume: bool = False) -> RunJournal | None:
     """``RunJournal(path, identity, resume=resume)``, or None when ``path`` is None (no journal)."""
     if path is None:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from systems.common.long_runs import identity_of, open_journal, run_batches
 from systems.common.progress import progress_or_none
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.cycle.analytic import VALID, cycle_grid, solve_cycles
@@ -21,7 +22,9 @@ class StabilityRegion:
 
     ``exists``: a valid dribbling cycle was found; ``spectral_radius``: of the error map (NaN
     where no cycle); ``stable = exists & spectral_radius < 1``; ``condition``: failure code of
-    ``CONDITIONS`` per point (analytic route) or -1 (Poincare route, see ``reason``).
+    ``CONDITIONS`` per point (analytic route) or -1 (Poincare route, see ``reason``);
+    ``edges`` (property): the grid edges the stable region touches (``region_edges``; a region
+    that touches one is not enclosed by the grid).
     """
 
     K_H: float
@@ -40,18 +43,24 @@ class StabilityRegion:
         with np.errstate(invalid="ignore"):
             return self.exists & (np.nan_to_num(self.spectral_radius, nan=np.inf) < 1.0)
 
+    @property
+    def edges(self) -> tuple:
+        return region_edges(self)
 
-def _poincare_point(args):
-    """One grid point of the Poincare route (module level so that process executors can pickle it)."""
+
+def _poincare_point(args) -> dict:
+    """One grid point of the Poincare route (module level so that process executors can pickle
+    it), as plain data (a journal batch)."""
     ball, A, z0, T, p, engine, guess = args
     res = poincare_eigenvalues(ball, HandParams(A=A, z0=z0, T=T, p=p), engine=engine, analytic_guess=guess)
-    return res.found, (res.spectral_radius if res.found else np.nan), res.reason
+    return dict(found=bool(res.found), spectral_radius=float(res.spectral_radius) if res.found else float("nan"),
+                reason=res.reason)
 
 
 def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
                      ball: BallParams | None = None, p: float = 0.8, variant: str = "paper",
                      onset: str = "parabola", progress: bool = False, executor=None,
-                     engine: str = "events") -> StabilityRegion:
+                     engine: str = "events", journal=None, resume: bool = False) -> StabilityRegion:
     """Cycle existence and spectral radius over a grid of hand amplitudes and periods (Fig. 15).
 
     Args:
@@ -64,6 +73,10 @@ def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
             ``Client.get_executor()``): the grid points go to ``executor.map``; None runs them
             in this process. The result does not depend on the executor.
         engine: the Poincare route's period map, "events" (exact flow) or "drake".
+        journal, resume: the Poincare route keeps each finished grid point in the journal at the
+            path ``journal`` (``systems.common.long_runs``) as it finishes; ``resume=True``
+            continues the journal of an interrupted run with the same arguments, computing only
+            the missing points (the region equals that of an uninterrupted run).
     """
     ball = (ball or BallParams()).with_(K_H=float(K_H))
     HandParams(z0=float(z0), p=float(p))  # validates z0 and p
@@ -95,12 +108,13 @@ def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
                    for a, b, c in zip(tg.ravel(), zg.ravel(), vg.ravel())]
         points = [(ball, float(A), float(z0), float(T), float(p), engine, g)
                   for (T, A), g in zip(((T, A) for T in T_values for A in A_values), guesses)]
-        mapper = executor.map if executor is not None else map
-        for k, (found, r, why) in enumerate(mapper(_poincare_point, points)):
-            i, j = divmod(k, shape[1])
-            exists[i, j], rho[i, j], reason[i, j] = found, r, why
-            if bar:
-                bar.advance()
+        jour = open_journal(journal, dict(runner="stability_region", method="poincare", ball=identity_of(ball),
+                                          z0=float(z0), p=float(p), A_values=A_values, T_values=T_values,
+                                          engine=engine), resume=resume)
+        tasks = [(divmod(k, shape[1]), pt) for k, pt in enumerate(points)]
+        values = run_batches(_poincare_point, tasks, journal=jour, executor=executor, progress=bar)
+        for ((i, j), _), v in zip(tasks, values):
+            exists[i, j], rho[i, j], reason[i, j] = v["found"], v["spectral_radius"], v["reason"]
         if bar:
             bar.close()
         return StabilityRegion(float(K_H), float(z0), A_values, T_values, exists, rho,
@@ -108,13 +122,35 @@ def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
     raise ValueError(f"method = {method!r} is not one of ('analytic', 'poincare')")
 
 
+#: Names of the grid edges in ``Circle.edge``.
+GRID_EDGES = ("A_min", "A_max", "T_min", "T_max")
+
+
 @dataclass
 class Circle:
-    """Largest circle inscribed in a stable region, in (A [m], T [s]) coordinates (Fig. 16)."""
+    """Largest circle inscribed in a stable region, in (A [m], T [s]) coordinates (Fig. 16).
+
+    ``edge``: None when the circle is bounded by computed points that are not stable (an
+    inscribed circle of the region); else the names of the grid edges (``GRID_EDGES``) that
+    limit it: the stable region runs into that edge of the grid, so the circle is not known to
+    be inscribed (``domain_bounded=False``: it reaches beyond the grid, where nothing was
+    computed) or is cut by the grid (``domain_bounded=True``: ``r_C`` is a lower bound). A
+    circle with an ``edge`` is a bound of the search range, not a result (issue 17, item 10).
+    """
 
     A_C: float
     T_C: float
     r_C: float
+    edge: tuple | None = None
+
+
+def region_edges(region) -> tuple:
+    """The grid edges (``GRID_EDGES``) that the stable region of ``region`` touches."""
+    st = region.stable
+    if not st.any():
+        return ()
+    touch = (st[:, 0].any(), st[:, -1].any(), st[0, :].any(), st[-1, :].any())
+    return tuple(name for name, t in zip(GRID_EDGES, touch) if t)
 
 
 def inscribed_circle(region, T_values=None, stable=None, *, domain_bounded: bool = False) -> Circle:
@@ -126,7 +162,9 @@ def inscribed_circle(region, T_values=None, stable=None, *, domain_bounded: bool
     The radius is the Euclidean distance in the (A, T) plane (m and s mixed, as in the paper's
     Table I) from the centre to the nearest grid point that is not stable. With
     ``domain_bounded=True`` the grid edges also bound the circle (use it when the grid does not
-    enclose the region). Returns NaNs if nothing is stable.
+    enclose the region). Either way ``Circle.edge`` names the grid edges the circle reaches
+    (the region is not enclosed there: the circle is a bound, not a result). Returns NaNs if
+    nothing is stable.
     """
     if not isinstance(region, StabilityRegion):
         A_values = np.asarray(region, float).ravel()
@@ -157,9 +195,10 @@ def inscribed_circle(region, T_values=None, stable=None, *, domain_bounded: bool
             d[s:s + 2048] = np.sqrt(np.min(dA * dA + dT * dT, axis=1))
     else:
         d = np.full(cA.size, np.inf)
+    edges = np.stack([cA - region.A_values.min(), region.A_values.max() - cA,
+                      cT - region.T_values.min(), region.T_values.max() - cT])
     if domain_bounded or not np.any(border):
-        edge = np.minimum.reduce([cA - region.A_values.min(), region.A_values.max() - cA,
-                                  cT - region.T_values.min(), region.T_values.max() - cT])
-        d = np.minimum(d, edge)
+        d = np.minimum(d, edges.min(axis=0))
     k = int(np.argmax(d))
-    return Circle(float(cA[k]), float(cT[k]), float(d[k]))
+    crossed = tuple(name for name, e in zip(GRID_EDGES, edges[:, k]) if e <= d[k] * (1 + 1e-12))
+    return Circle(float(cA[k]), float(cT[k]), float(d[k]), crossed or None)
