@@ -146,10 +146,15 @@ def measured_ball_position(ball: BallParams, force, z_hand):
 
 
 def _flight_step(ball: BallParams, z, v, h):
-    """Exact free flight (1) over ``h`` with the floor impact (3) and the Zeno rest rule."""
+    """Exact free flight (1) over ``h`` with the floor impacts (3) and the Zeno rest rule.
+
+    Every impact within the step is taken (no cap): after an impact at speed v the bounces that
+    follow last 2 v COR / (g (1 - COR)) in all (the Zeno time of (3)); when the rest of the step
+    covers them the ball is at rest at its end, otherwise each bounce is shorter than the rest
+    of the step only finitely often (COR^k v >= v_rest)."""
     g, r = ball.g, ball.r_B
     remaining = h
-    for _ in range(8):
+    while True:
         z_end = z + v * remaining - 0.5 * g * remaining * remaining
         if z_end >= r:
             return z_end, v - g * remaining
@@ -161,7 +166,8 @@ def _flight_step(ball: BallParams, z, v, h):
         if -v_minus < ball.v_rest:
             return r, 0.0
         z, v = r, -ball.COR * v_minus
-    return max(z, r), v
+        if ball.COR < 1.0 and remaining >= 2.0 * v / (g * (1.0 - ball.COR)):   # all further bounces end in the step
+            return r, 0.0
 
 
 def _contact_step(ball: BallParams, z, v, h, hand):

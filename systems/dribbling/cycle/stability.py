@@ -197,8 +197,14 @@ def inscribed_circle(region, T_values=None, stable=None, *, domain_bounded: bool
         d = np.full(cA.size, np.inf)
     edges = np.stack([cA - region.A_values.min(), region.A_values.max() - cA,
                       cT - region.T_values.min(), region.T_values.max() - cT])
+    d_border = d
     if domain_bounded or not np.any(border):
         d = np.minimum(d, edges.min(axis=0))
     k = int(np.argmax(d))
-    crossed = tuple(name for name, e in zip(GRID_EDGES, edges[:, k]) if e <= d[k] * (1 + 1e-12))
+    # a grid edge limits the circle where it is nearer than every computed point that is not
+    # stable (the circle reaches beyond the grid, or, domain_bounded, is cut by it), or where the
+    # circle touches an edge that the region runs into (a larger circle may lie beyond it)
+    touched = region_edges(region)
+    crossed = tuple(name for name, e in zip(GRID_EDGES, edges[:, k])
+                    if e <= d[k] * (1 + 1e-12) and (e < d_border[k] * (1 - 1e-12) or name in touched))
     return Circle(float(cA[k]), float(cT[k]), float(d[k]), crossed or None)
