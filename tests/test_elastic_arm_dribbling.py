@@ -13,10 +13,9 @@ from diagrams.dribbling.elastic_arm import (
     simulate_elastic_arm_dribbling,
 )
 from systems.common.simulation import make_simulator
-from systems.elastic.arm import ElasticJointArm, hasy_arm_params
+from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs
 from systems.elastic.esp import PAPER_K_P, EspController
 from systems.elastic.hand_path import HandPathError, HandPathIK, plan_torques
-from systems.elastic.hand_stiffness import HandStiffnessModel
 from systems.elastic.task_correction import TaskCorrectedTrajectory, filter_discretisation
 from systems.elastic.trajectory import DesiredTrajectorySource, SmoothedSampledTrajectory
 from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
@@ -206,15 +205,23 @@ def test_fingers_dribble_from_joint_torques_with_k_eff_logged():
     logged configuration, and the contact wrench estimated from the joint torques follows
     the true contact force."""
     r = simulate_elastic_arm_dribbling(duration=3.0, sigma_deg=0.0, hand="fingers")
-    assert not r.ball_lost and r.meta["failure"] is None
+    assert not r.ball_lost and r.failure is None
     t = r.t
     hand_contacts = np.diff(r.contact_flags[:, 1]) > 0.5
     assert hand_contacts.sum() >= 5                     # one hand contact per 0.52 s cycle
     assert r.meta["ball_drift"] < 0.12
-    model = HandStiffnessModel(hasy_arm_params(sigma_deg=0.0, model=MODEL), PAPER_K_P,
-                               point_H=X_HAND_EE.multiply([0.03, 0.0, 0.25]))
-    k = 1500
-    assert r.K_eff[k] == pytest.approx(model.at(r.q[k]).K_eff, rel=1e-3)
+    # the logged K_eff against the closed form of the springs in series (K_P^-1 + 1/kappa per
+    # joint, mapped by the lever arm dz/dq_i of the finger contact point), with the lever arms
+    # by finite differences of the point's height on a plant of our own and kappa by finite
+    # differences of the HASy torque curves at sigma = 0: 1/K = sum_i (dz/dq_i)^2 (1/K_P,i + 1/kappa_i)
+    fp = ElasticArmDribbleParams().finger
+    height = _point_height(X_HAND_EE.multiply([fp.delta_x, 0.0, fp.Delta_H]))
+    kappa = np.array([(s.torque(1e-6) - s.torque(-1e-6)) / 2e-6 for s in hasy_springs(0.0, 5)])
+    for k in (500, 1500, 2500):      # samples where K_eff is evaluated, not interpolated
+        h = 1e-6
+        lever = np.array([(height(r.q[k] + h * e) - height(r.q[k] - h * e)) / (2 * h) for e in np.eye(5)])
+        K_series = 1.0 / np.sum(lever ** 2 * (1.0 / np.array(PAPER_K_P) + 1.0 / kappa))
+        assert r.K_eff[k] == pytest.approx(K_series, rel=1e-6)
     # estimated normal force (on the hand, -x_EE) against the true one, in contact, after the start
     R = r.hand_pose[:, 3:12].reshape(-1, 3, 3, order="F")
     f_true = np.einsum("kji,kj->ki", R, r.contact_force)[:, 0]
@@ -224,19 +231,65 @@ def test_fingers_dribble_from_joint_torques_with_k_eff_logged():
     assert np.all(np.isfinite(r.motor_power)) and r.sigma_deg.shape == t.shape
 
 
+def _point_height(point_H):
+    """z [m] in {W} of ``point_H`` (hand frame) at q, on a plant of the test's own."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from systems.common.models import add_model
+    plant = MultibodyPlant(0.0)
+    add_model(plant, MODEL)
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    frame = plant.GetBodyByName("hand").body_frame()
+
+    def height(q):
+        plant.SetPositions(ctx, q)
+        return float(plant.CalcPointsPositions(ctx, frame, point_H, plant.world_frame())[2, 0])
+
+    return height
+
+
 def test_admissible_stiffness_follows_the_1dof_map():
-    """The plate hand: K_H = K_eff grows from ~200 N/m (sigma 0) to above 1000 N/m (sigma 10),
-    where the Fig. 11 cycle is unstable or gone; the admissible interval is where the exact
-    1-DoF spectral radius stays below 1 - margin, and it contains sigma = 0."""
+    """The plate hand: K_H = K_eff grows from ~230 N/m (sigma 0) to above 1000 N/m (sigma 10),
+    where the Fig. 11 cycle is gone. Checked against an independent route: K_H from the springs
+    in series at the start posture (finite differences of the contact point's height and of the
+    torque curves) and the spectral radius of the analytic cycle with the exact onset and the
+    exact impact map (the route the Poincare multipliers agree with to 2e-9, README), the floor
+    restitution from the Hunt-Crossley law at the cycle's impact speed: the same admissible
+    settings, spectral radii within 0.03."""
     from diagrams.dribbling.elastic_arm import admissible_stiffness, predict_1dof
+    from systems.dribbling.ball1d import BallParams
+    from systems.dribbling.cycle import NoCycleError, analytic_cycle
+    from systems.dribbling.hand import HandParams
     params = ElasticArmDribbleParams()
     trajectory, _, _ = link_plan("plate", params, duration=0.1)
-    lo, hi, grid, rho = admissible_stiffness("plate", params, trajectory.derivatives(0.0)[0])
+    q0 = trajectory.derivatives(0.0)[0]
+    lo, hi, grid, rho = admissible_stiffness("plate", params, q0)
+    height = _point_height(X_HAND_EE.multiply([params.plate.delta_x, 0.0, 0.0]))
+    lever = np.array([(height(q0 + 1e-6 * e) - height(q0 - 1e-6 * e)) / 2e-6 for e in np.eye(5)])
+    hp, b, floor = params.hand_trajectory, params.ball, params.contact.floor
+    hand = HandParams(A=hp.A, z0=hp.z0, T=hp.T, p=hp.p)
+    indep = []
+    for s in grid:
+        kappa = np.array([(sp.torque(1e-6) - sp.torque(-1e-6)) / 2e-6 for sp in hasy_springs(float(s), 5)])
+        K = 1.0 / np.sum(lever ** 2 * (1.0 / np.array(PAPER_K_P) + 1.0 / kappa))
+        cor, r = 0.85, np.inf
+        for _ in range(2):
+            try:
+                c = analytic_cycle(BallParams(m_B=b.m_B, r_B=b.r_B, g=b.g, K_H=K, COR=cor), hand, onset="exact")
+            except NoCycleError:
+                r = np.inf
+                break
+            r = c.spectral_radius("saltation")
+            v = -c.z_BII_minus[1]                                          # impact speed
+            cor = float(np.clip(1.0 - 2.0 * floor.D * v / (3.0 * floor.K), 0.05, 0.99))
+        indep.append(r)
+    indep = np.array(indep)
+    admissible = (grid >= lo) & (grid <= hi)
     assert lo == 0.0 and hi < 10.0
-    inside = (grid >= lo) & (grid <= hi)
-    assert np.all(rho[inside] <= 0.95)
-    nxt = grid[grid > hi][0]
-    assert not (rho[grid == nxt][0] <= 0.95)           # the first setting beyond is not admissible
+    np.testing.assert_array_equal(admissible, indep <= 1.0 - params.stability_margin)
+    assert np.all(np.abs(rho[admissible] - indep[admissible]) < 0.03)
+    assert np.all(~np.isfinite(rho) == ~np.isfinite(indep))            # the cycle ends at the same setting
     assert predict_1dof(200.0, params)["stable"]
 
 
@@ -290,14 +343,20 @@ def test_truth_ablation_runs_the_same_loop_with_the_true_ball():
 
 @pytest.mark.slow
 def test_prediction_matches_the_simulated_arm_where_the_1dof_model_applies():
-    """sigma = 5 deg with the fingers: the 1-DoF model at K_H = K_eff (series fingers) predicts the
-    period and the apex (measured: 0.516 / 0.520 s, 0.709 / 0.708 m); the contact-force peaks of
-    the arm are above the massless-hand prediction (link inertia behind the springs)."""
+    """sigma = 5 deg with the fingers: the 1-DoF orbit at K_H = K_eff (series fingers) predicts
+    the contact duration and the apex (measured: 0.185 / 0.185 s, 0.708 / 0.709 m) and the
+    contact's phase on the hand trajectory to 20 ms (0.204 / 0.185 s); the arm's cycles keep the
+    hand period (0.513 s against T = 0.52 s; the 1-DoF orbit has period T by construction, so
+    that is a check of the arm, not a prediction); its contact-force peaks are above the
+    massless-hand prediction (link inertia behind the springs)."""
     from diagrams.dribbling.elastic_arm_study import prediction_table
     (row,) = prediction_table((5.0,), duration=8.0)
     sim, pred = row.simulated, row.predicted
-    assert row.ball_kept and pred["stable"] and sim["cycles"] >= 8
-    assert sim["period"] == pytest.approx(pred["period"], rel=0.015)
+    T = ElasticArmDribbleParams().hand_trajectory.T
+    assert row.failure is None and pred["stable"] and sim["cycles"] >= 8
+    assert sim["period"] == pytest.approx(T, rel=0.015)
+    assert sim["contact_duration"] == pytest.approx(pred["contact_duration"], rel=0.02)
+    assert abs(sim["onset_phase"] - pred["onset_phase"]) < 0.03
     assert sim["apex"] == pytest.approx(pred["apex"], rel=0.03)
     assert pred["F_max"] < sim["F_max"] < 1.3 * pred["F_max"]
     assert 100.0 < row.K_H < 200.0
