@@ -95,3 +95,23 @@ def test_variable_springs_follow_the_setting_in_the_transmission_and_in_esp():
     np.testing.assert_allclose(esp_var.compute(*args).u, esp_fix.compute(*args).u, rtol=1e-12, atol=1e-10)
     with pytest.raises(ValueError, match="spring_family"):
         EspController(ElasticJointArm(hasy_arm_params()), "esp+", K_P=PAPER_K_P, stiffness_input=True)
+
+
+def test_adaptation_reports_a_minimum_at_an_end_of_the_interval_as_a_bound():
+    """Power falling with sigma over the whole interval: the search closes in on hi = 10 deg;
+    adaptation_state says it is a bound (+1), not an interior minimum (0 for the bowl above)."""
+    for f, flag in ((lambda s: 20.0 - s, 1.0), (lambda s: (s - 6.3) ** 2 + 5.0, 0.0)):
+        b = DiagramBuilder()
+        ad = b.AddSystem(StiffnessAdaptation(2, 0.0, 0.0, 10.0, cycle=0.1, rate=20.0, settle=1, measure=1, tol=0.3))
+        rig = b.AddSystem(_PowerOfSigma(f))
+        b.Connect(ad.GetOutputPort("stiffness_setting"), rig.GetInputPort("sigma"))
+        b.Connect(rig.GetOutputPort("u"), ad.GetInputPort("motor_torque"))
+        b.Connect(rig.GetOutputPort("m"), ad.GetInputPort("motor_state"))
+        sim = make_simulator(b.Build())
+        ctx = ad.GetMyContextFromRoot(sim.get_context())
+        assert ad.GetOutputPort("adaptation_state").Eval(ctx)[4] == 0.0      # running: no verdict
+        sim.AdvanceTo(5.0)
+        st = ad.GetOutputPort("adaptation_state").Eval(ctx)
+        assert st[3] == 1.0 and st[4] == flag
+        if flag:
+            assert st[0] > 9.7
