@@ -16,9 +16,13 @@ wrist sensor (500 Hz lag), the acceleration observer (66) (k_O) and the wrench e
 ``result.sampled()`` aligns qddot_hat[k] with qddot(t_k) on the 1 kHz grid (the error figures
 use it: comparing a held sample with the current truth would mostly measure the hold).
 ``plot_observer_study(results, path)`` draws Fig. 22/23-style panels.
+
+The study cannot fail in the sense of ``systems.common.failures``: there is no ball to lose and
+no iterative controller (the impedance law (88) is explicit), so its result has no ``failure``.
 """
 from __future__ import annotations
 
+import logging
 import sys
 from dataclasses import dataclass, field
 
@@ -36,6 +40,8 @@ Q01 = np.zeros(7)
 Q02 = np.array([0.0, 1.3, 0.0, 1.3, 0.0, 1.0, 0.0])
 PULSE = (20.0, 10.0, 0.0, 0.0, 0.0, 0.0)
 PULSE_WINDOW = (0.01, 0.03)
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -199,7 +205,7 @@ def main(out="observer_study_out"):
     for name, q0 in (("q01", Q01), ("q02", Q02)):
         res = []
         for k_O, comp in ((50.0, False), (50.0, True), (5.0, False)):
-            print(f"{name} k_O={k_O} compensate={comp}", file=sys.stderr)
+            _log.info("%s k_O=%g compensate=%s", name, k_O, comp)
             r = run_observer_study(q0=q0, k_O=k_O, compensate=comp)
             r.save(out / f"{name}_k{k_O:g}_{'comp' if comp else 'nocomp'}.npz")
             res.append(r)
