@@ -57,6 +57,17 @@ def test_two_parameter_fit_recovers_K_H_and_z0(synthetic):
     assert r0.mse < 1e-11
 
 
+def test_a_fit_that_ends_on_its_bound_says_so(synthetic):
+    """K_H limited to [100, 150] N/m for data made at 200 N/m: the fit ends on 150 N/m and names
+    K_H in ``at_bounds``; the free fit inside the Table II bounds has none."""
+    t, z, t0_rel = synthetic
+    r = fit_hand_model(t, z, HAND.T, free=("K_H", "z0"), t0=t0_rel, p=0.8, bounds=dict(K_H=(100.0, 150.0)),
+                       initial=dict(K_H=120.0, z0=0.75))
+    assert r.params["K_H"] == pytest.approx(150.0, abs=1e-4) and r.at_bounds == ("K_H",)
+    free = fit_hand_model(t, z, HAND.T, free=("K_H", "z0"), t0=t0_rel, p=0.8, initial=dict(K_H=100.0, z0=0.75))
+    assert free.success and free.at_bounds == ()
+
+
 def test_four_parameter_fit_matches_trajectory_and_hand_arc(synthetic):
     """With t0 and p free the problem is nearly unidentifiable from one contact segment: the fit
     reproduces the ball to < 1e-8 m^2 but (K_H, z0, t0, p) move along a flat valley. What is

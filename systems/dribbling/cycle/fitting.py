@@ -56,7 +56,9 @@ class FitResult:
     interval before the first sample) and the ball state there; ``mse``: mean squared
     error per data point E{e^2} [m^2]; ``z_model``: model heights at the sample times;
     ``success``, ``solver``, ``status``: solver outcome; ``violated_constraints``: names of
-    constraints violated at the returned point (empty on success).
+    constraints violated at the returned point (empty on success); ``at_bounds``: the free
+    parameters that ended on a bound of the search (within 1e-6 of the interval): their value is
+    that bound, not a fitted optimum (the data ask for a value at or beyond it).
     """
 
     success: bool
@@ -70,6 +72,7 @@ class FitResult:
     z_model: np.ndarray
     free: tuple
     violated_constraints: list = field(default_factory=list)
+    at_bounds: tuple = ()
 
 
 def _hand_z(t, z0, A, t0, p, T):
@@ -237,11 +240,14 @@ def fit_hand_model(t, z_ball, T, free=("K_H", "z0"), bounds=None, *, ball: BallP
         b.evaluator().get_description() for b in result.GetInfeasibleConstraints(prog)]
     params = {k: float(th[k]) for k in FITTABLE}
     params["A"] = A
+    at_bounds = tuple(k for k in free if min(params[k] - bnds[k][0], bnds[k][1] - params[k])
+                      <= 1e-6 * (bnds[k][1] - bnds[k][0]))
     return FitResult(
         success=bool(result.is_success()), solver=used, status=str(result.get_solution_result()),
         params=params, t_contact=float(t[0] + th["dt_c"]), z_contact=float(th["z_c"]),
         zdot_contact=float(th["v_c"]),
-        mse=float(np.mean((zs - z_meas) ** 2)), z_model=zs, free=free, violated_constraints=violated)
+        mse=float(np.mean((zs - z_meas) ** 2)), z_model=zs, free=free, violated_constraints=violated,
+        at_bounds=at_bounds)
 
 
 __all__ = ["fit_hand_model", "FitResult", "TABLE_II_BOUNDS", "PAPER_TABLE_II", "FITTABLE"]
