@@ -337,7 +337,8 @@ def admissible_stiffness(hand: str, params: ElasticArmDribbleParams, q, grid=Non
     """(lo, hi, grid, spectral radius): the settings sigma whose 1-DoF exact map at
     K_H(sigma) (K_eff at ``q``, in series with the fingers for ``hand="fingers"``) has
     |lambda| <= 1 - stability_margin; the longest run of admissible grid points.
-    ``ValueError`` when no setting is admissible."""
+    ``ValueError`` when no setting is admissible. An interval ending at 0 or 10 deg ends at the
+    VSA's own range (``SIGMA_RANGE_DEG``), which bounds the hardware, not a search."""
     grid = np.linspace(SIGMA_RANGE_DEG[0], SIGMA_RANGE_DEG[1], 11) if grid is None else np.asarray(grid, float)
     model = HandStiffnessModel(hasy_arm_params(model=MODEL), params.K_P,
                                point_H=X_HAND_EE.multiply(_contact_point_EE(hand, params)))
