@@ -19,7 +19,7 @@ def test_the_failure_names_are_one_documented_set():
 
 
 def test_elastic_arm_table_keeps_a_controller_failure_apart_from_a_lost_ball(tmp_path):
-    """ESP+ asked for a fixed-point tolerance below round-off (1e-300 rad) cannot solve (38):
+    """ESP+ asked for a fixed-point tolerance below round-off (1e-99 rad) cannot solve (38):
     the run stops with failure "controller" at the first tick, the ball is not lost (it used to
     be reported as ball_lost=True). A ball left on the floor is lost (no contact within the
     ramp-in and three cycles). The benefit table and its outcome counts keep them apart."""
@@ -28,7 +28,7 @@ def test_elastic_arm_table_keeps_a_controller_failure_apart_from_a_lost_ball(tmp
     from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, simulate_elastic_arm_dribbling
     from diagrams.dribbling.elastic_arm_study import benefit_table, format_benefit
 
-    rows = benefit_table({"tolerance below round-off": (0.0, dict(eta_tol=1e-300)), "ball on the floor": (0.0, BALL_ON_FLOOR)},
+    rows = benefit_table({"tolerance below round-off": (0.0, dict(eta_tol=1e-99)), "ball on the floor": (0.0, BALL_ON_FLOOR)},
                          duration=2.0, disturbances=["nominal"])
     bad, lost = rows
     assert bad["failure"] == CONTROLLER and "(38) not solved" in bad["reason"] and np.isnan(bad["lost_time"])
@@ -38,7 +38,7 @@ def test_elastic_arm_table_keeps_a_controller_failure_apart_from_a_lost_ball(tmp
     assert "controller failed at 0.001 s" in table and "lost at 1.6 s" in table
     assert "0 kept, 1 ball lost, 1 controller" in table
     r = simulate_elastic_arm_dribbling(duration=0.05, sigma_deg=0.0, hand="fingers",
-                                       params=ElasticArmDribbleParams(eta_tol=1e-300))
+                                       params=ElasticArmDribbleParams(eta_tol=1e-99))
     assert r.failure == CONTROLLER and not r.ball_lost and r.meta["simulated"] < 0.01
     r.save(tmp_path / "run.npz")
     with np.load(tmp_path / "run.npz") as d:
@@ -53,7 +53,7 @@ def test_esp_experiment_controller_failure_is_named_and_has_no_settle_time():
 
     ok = run_impact_experiment(controller="esp+", stiffness="medium", duration=0.4)
     assert ok.failure is None and ok.reason is None and ok.t[-1] == pytest.approx(0.4, abs=1e-3)
-    bad = run_impact_experiment(controller="esp+", stiffness="medium", duration=0.4, esp_options=dict(eta_tol=1e-300))
+    bad = run_impact_experiment(controller="esp+", stiffness="medium", duration=0.4, esp_options=dict(eta_tol=1e-99))
     assert bad.failure == CONTROLLER and "esp+ failed at t = " in bad.reason and bad.t[-1] < 0.01
     assert np.isnan(bad.settle_time) and not bad.settled and format_settle_time(bad.settle_time, failure=bad.failure) \
         == "controller failed"
