@@ -5,15 +5,55 @@ P1/P2/P4 phase programs) is nonlinear and smooth. SNOPT (in the drake wheel) is 
 initial guess; IPOPT is tried next when SNOPT fails or is not available (or first, on request).
 A failed solve is returned, never hidden: the caller reports ``result.get_solution_result()``
 and the violated constraints.
+
+Quiet unless asked. A Monte Carlo run solves thousands of programs, so a solve writes nothing to
+stdout or stderr by default: IPOPT gets ``print_level`` 0 and ``sb`` = "yes" (no banner), SNOPT
+writes no print or summary file, and Drake's warning that IPOPT stopped at its iteration limit
+(a status the caller receives in the result) goes to this module's logger at DEBUG level instead
+of the ``drake`` logger. ``verbose=True`` lets both solvers print their iteration logs to the
+console (Drake's ``CommonSolverOption.kPrintToConsole``) and keeps Drake's warnings. No time
+limit is set on either solver: a result never depends on how fast the machine is (iteration
+limits, which count work, bound the solves).
 """
 from __future__ import annotations
 
-from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
+import contextlib
+import logging
+
+from pydrake.solvers import CommonSolverOption, IpoptSolver, SnoptSolver, SolverOptions
 
 SOLVERS = ("snopt", "ipopt")
+_log = logging.getLogger(__name__)
+
+#: Options that keep each solver silent (``verbose=False``); the caller's options come after them.
+QUIET_OPTIONS = {"snopt": {"Major print level": 0, "Minor print level": 0},
+                 "ipopt": {"print_level": 0, "sb": "yes"}}
 
 
-def solve_with_fallback(prog, initial_guess=None, *, prefer: str = "snopt", options: dict | None = None):
+class _DrakeSolverNotes(logging.Filter):
+    """Moves Drake's per-solve solver warnings (e.g. "IPOPT terminated after exceeding the
+    maximum iteration limit") from the ``drake`` logger to this module's DEBUG log."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        message = record.getMessage()
+        if message.startswith(("IPOPT terminated", "SNOPT")):
+            _log.debug("solver note: %s", message)
+            return False
+        return True
+
+
+@contextlib.contextmanager
+def _quiet_drake_log():
+    drake_log, note = logging.getLogger("drake"), _DrakeSolverNotes()
+    drake_log.addFilter(note)
+    try:
+        yield
+    finally:
+        drake_log.removeFilter(note)
+
+
+def solve_with_fallback(prog, initial_guess=None, *, prefer: str = "snopt", options: dict | None = None,
+                        verbose: bool = False):
     """Solve ``prog`` with ``prefer`` and, if it fails, the other solver.
 
     Args:
@@ -21,6 +61,8 @@ def solve_with_fallback(prog, initial_guess=None, *, prefer: str = "snopt", opti
         initial_guess: decision-variable vector, or None for the program's own initial guess.
         prefer: "snopt" or "ipopt", the solver tried first.
         options: ``{"snopt": {name: value}, "ipopt": {name: value}}``, options per solver.
+        verbose: print the solvers' logs to the console (default: nothing is printed, see the
+            module docstring).
 
     Returns ``(result, solver_name)``: the first successful result, else the last one tried.
     ``RuntimeError`` if neither solver is available in this Drake build.
@@ -38,9 +80,13 @@ def solve_with_fallback(prog, initial_guess=None, *, prefer: str = "snopt", opti
         if not (solver.available() and solver.enabled()):
             continue
         opts = SolverOptions()
-        for key, value in options.get(name, {}).items():
+        if verbose:
+            opts.SetOption(CommonSolverOption.kPrintToConsole, 1)
+        for key, value in {**({} if verbose else QUIET_OPTIONS[name]), **options.get(name, {})}.items():
             opts.SetOption(solver.solver_id(), key, value)
-        result, used = solver.Solve(prog, initial_guess, opts), name
+        with contextlib.nullcontext() if verbose else _quiet_drake_log():
+            result, used = solver.Solve(prog, initial_guess, opts), name
+        _log.debug("%s: %s", name, result.get_solution_result())
         if result.is_success():
             break
     if result is None:
