@@ -12,6 +12,8 @@ from diagrams.catching.online import (
 from systems.catching.joint_path import (
     JointPath,
     Segment,
+    check_motion,
+    check_segment,
     corrected_segment,
     quintic_coefficients,
     quintic_eval,
@@ -58,7 +60,8 @@ def test_nominal_path_and_a_zero_correction(plan):
     q, qd, _ = path.state(-5.0)
     np.testing.assert_allclose(qd, 0.0)
     q_end, qd_end, _ = path.state(10.0)
-    np.testing.assert_allclose(q_end, path.state(path.t_end)[0]) and np.testing.assert_allclose(qd_end, 0.0)
+    np.testing.assert_allclose(q_end, path.state(path.t_end)[0])
+    np.testing.assert_allclose(qd_end, 0.0)
     # a correction with zero offsets is the base motion, and within the limits of (43)
     seg, violated = corrected_segment(CatchingRobot(), CatchSettings(), path, -0.3, 0.0)
     assert violated == []
@@ -83,6 +86,56 @@ def test_a_correction_reaches_the_new_boundary_state_and_is_checked(plan):
     # the same offset in 20 ms needs far more than the torque limits allow: refused, not clipped
     _, violated = corrected_segment(CatchingRobot(), CatchSettings(), path, -0.02, 0.0, end_offset=off)
     assert any(v.startswith("torque") or v.startswith("speed") for v in violated)
+
+
+def _dense_excess(seg, settings, samples=20001, **kw):
+    """The limits' largest excesses on a dense grid (brute force, the reference for check_segment)."""
+    ts = np.linspace(seg.t0, seg.t1, samples)
+    q, qd, qdd = (np.stack(a, axis=1) for a in zip(*(seg.state(t) for t in ts)))
+    from systems.catching.joint_path import _excesses
+    return _excesses(CatchingRobot(), settings, q, qd, qdd, kw.get("gamma_min"), kw.get("q3", 0.0), reduce=True)
+
+
+def test_segment_limits_are_checked_between_samples(plan):
+    """check_segment finds each limit's largest excess over the whole segment: never below a
+    20001-point brute force and within 1e-7 of it (the speed exactly, from the roots of qddot);
+    where a limit lies between the 41-sample maximum (the old check) and the true one, the old
+    check passed the segment and check_segment refuses it."""
+    path = nominal_path(plan.p2, plan.p3, plan.p4)
+    settings = CatchSettings()
+    off = (np.array([0.01, -0.02]), np.array([0.05, 0.1]), np.zeros(2))
+    p2, _ = corrected_segment(CatchingRobot(), settings, path, -0.6, 0.0, end_offset=off)
+    old4 = path.segments[-1]
+    q3 = float(plan.p3.q3[-1])
+    p4, _ = corrected_segment(CatchingRobot(), settings, old4, plan.p3.t_f, old4.t1, gamma_min=4.0, q3=q3,
+                              start_offset=(np.array([2e-3, -1e-3]), np.array([0.02, 0.0]), np.zeros(2)))
+    for seg, kw in ((p2, {}), (p4, dict(gamma_min=4.0, q3=q3))):
+        assert len(seg.breaks()) > 3           # several polynomial pieces
+        _, exact = check_segment(CatchingRobot(), settings, seg, **kw)
+        dense = _dense_excess(seg, settings, **kw)
+        for k in dense:
+            assert dense[k] - 1e-9 <= exact[k] <= dense[k] + 1e-7, (k, exact[k], dense[k])
+    # limits between the 41-sample maximum and the true maximum of the P4 correction (its speed
+    # and torque peak between samples; P2's lie at its end, t = 0)
+    kw = dict(gamma_min=4.0, q3=q3)
+    ts = np.linspace(p4.t0, p4.t1, 41)
+    q, qd, qdd = (np.stack(a, axis=1) for a in zip(*(p4.state(t) for t in ts)))
+    tau = CatchingRobot().inverse_dynamics(q, qd, qdd)
+    sampled_speed, sampled_torque = np.max(np.abs(qd)), np.max(np.abs(tau), axis=1)
+    _, exact = check_segment(CatchingRobot(), settings, p4, **kw)
+    true_speed = exact["speed"] + settings.qdot_max
+    assert true_speed > sampled_speed + 1e-4
+    tight = settings.with_(qdot_max=0.5 * (sampled_speed + true_speed))
+    assert check_motion(CatchingRobot(), tight, q, qd, qdd, **kw) == []             # the 41 samples pass it
+    assert [v for v in check_segment(CatchingRobot(), tight, p4, **kw)[0] if v.startswith("speed")]
+    worst = int(np.argmax(sampled_torque - np.asarray(settings.tau_max)))
+    true_torque = exact["torque"] + settings.tau_max[worst]
+    assert true_torque > sampled_torque[worst] + 1e-6
+    limits = list(settings.tau_max)
+    limits[worst] = 0.5 * (sampled_torque[worst] + true_torque)
+    tight = settings.with_(tau_max=tuple(limits))
+    assert check_motion(CatchingRobot(), tight, q, qd, qdd, **kw) == []
+    assert [v for v in check_segment(CatchingRobot(), tight, p4, **kw)[0] if v.startswith("torque")]
 
 
 def _drive(planner, estimate, valid, t_from, t_to, clock_offset):

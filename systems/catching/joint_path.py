@@ -6,7 +6,8 @@ longer than the flight after a re-estimate leaves. In flight the project therefo
 rest of P2 and the P4 as *corrections* of the active (feasible) motion: the active segment plus
 a quintic per joint that moves its boundary state by the change the new P3 asks for, matching
 position, velocity and acceleration at both ends of the correction (``corrected_segment``).
-The result is checked against the same limits as (43): torque |tau_i| <= tau_max_i through the
+The result is checked over its whole duration (``check_segment``: exact for the speeds, refined dense
+samples for the rest) against the same limits as (43): torque |tau_i| <= tau_max_i through the
 inverse dynamics (35), speed |qdot_i| <= qdot_max, power tau_i qdot_i <= P_max and, for P4, the
 pressing constraint hddot <= -gamma_min of the ball resting at q3(t_f). A segment that violates
 a limit is refused, never clipped.
@@ -79,6 +80,20 @@ class Segment:
                     self.data.EvalDerivative(s, 2).ravel())
         raise ValueError(f"unknown segment kind {self.kind!r}")
 
+    def breaks(self) -> np.ndarray:
+        """The times in [t0, t1] where the motion's polynomial pieces meet (both ends included)."""
+        if self.kind == "quintic":
+            inner = np.array([])
+        elif self.kind == "corrected":
+            base, shift, _ = self.data
+            inner = base.breaks() + shift
+        elif self.kind == "trajectory":
+            inner = self.t0 + np.asarray(self.data.get_segment_times()) - self.data.start_time()
+        else:
+            raise ValueError(f"unknown segment kind {self.kind!r}")
+        inner = inner[(inner > self.t0) & (inner < self.t1)]
+        return np.unique(np.concatenate([[self.t0], inner, [self.t1]]))
+
 
 @dataclass(frozen=True)
 class JointPath:
@@ -114,6 +129,10 @@ class JointPath:
         q, _, _ = segs[-1].state(segs[-1].t1)
         return q, np.zeros(2), np.zeros(2)
 
+    def breaks(self) -> np.ndarray:
+        """The times where the polynomial pieces of the segments meet (``Segment.breaks``)."""
+        return np.unique(np.concatenate([seg.breaks() for seg in self.segments]))
+
     def until(self, t: float) -> tuple:
         """The segments up to ``t``, the last one cut at ``t``."""
         out = []
@@ -131,30 +150,156 @@ def trajectory_segment(traj: PiecewisePolynomial, t0: float) -> Segment:
 
 def check_motion(robot: CatchingRobot, settings: CatchSettings, q, qd, qdd, *, gamma_min=None,
                  q3: float = 0.0) -> list:
-    """The limits of (43) violated by the sampled motion (names with the excess); [] if none."""
+    """The limits of (43) violated by the sampled motion (names with the excess); [] if none.
+    ``check_segment`` checks a whole segment between its samples too."""
+    return _violations(_excesses(robot, settings, np.asarray(q, float), np.asarray(qd, float),
+                                 np.asarray(qdd, float), gamma_min, q3, reduce=True))
+
+
+def _excesses(robot, settings, q, qd, qdd, gamma_min, q3, reduce: bool):
+    """Excess of each limit of (43) over the samples (2, m): {name: (m,) array} (or its max)."""
     tau = robot.inverse_dynamics(q, qd, qdd)
     tmax = np.asarray(settings.tau_max, float)[:, None]
-    excess = {"torque": float(np.max(np.abs(tau) - tmax)),
-              "speed": float(np.max(np.abs(qd) - settings.qdot_max)),
-              "power": float(np.max(tau * qd - settings.P_max))}
+    ex = {"torque": np.max(np.abs(tau) - tmax, axis=0),
+          "speed": np.max(np.abs(qd) - settings.qdot_max, axis=0),
+          "power": np.max(tau * qd - settings.P_max, axis=0)}
     if gamma_min is not None:
-        hdd = relative_normal_acceleration(robot, q, qd, qdd, q3=q3, r=settings.r, g=settings.g)
-        excess["normal acceleration"] = float(np.max(hdd + gamma_min))
+        ex["normal acceleration"] = relative_normal_acceleration(robot, q, qd, qdd, q3=q3, r=settings.r,
+                                                                 g=settings.g) + gamma_min
+    return {k: float(np.max(v)) for k, v in ex.items()} if reduce else ex
+
+
+def _violations(excess: dict) -> list:
     return [f"{k}: max {v:.3g}" for k, v in excess.items() if v > 1e-6]
 
 
+#: Degree of the joint motion on each piece of a segment: cubic Hermite splines (the phases and
+#: P3) plus quintic corrections.
+PIECE_DEGREE = 5
+
+
+def _piece_polynomials(seg, a: float, b: float, depth: int = 0) -> list:
+    """q of ``seg`` on [a, b] as Chebyshev series in x = (2 t - a - b) / (b - a), one per piece:
+    [(a, b, coefficients (2, 6))]. The piece is interpolated at 6 Chebyshev points, which is exact
+    for the degree-5 pieces of a joint path; the interpolant is verified against the segment's
+    own position, velocity and acceleration at three more points, and a piece that does not
+    agree (a breakpoint the segment did not report) is split in halves (``ValueError`` after 12
+    halvings: not a piecewise polynomial motion)."""
+    n = PIECE_DEGREE + 1
+    x = np.concatenate([np.cos(np.pi * (np.arange(n) + 0.5) / n), [-0.77, 0.13, 0.91]])
+    states = [seg.state(float(0.5 * (a + b) + 0.5 * (b - a) * xk)) for xk in x]
+    Q, Qd, Qdd = (np.array([st[k] for st in states]).T for k in range(3))       # (2, 9) each
+    coef = np.polynomial.chebyshev.chebfit(x[:n], Q[:, :n].T, PIECE_DEGREE).T    # (2, 6)
+    got = _cheb_state(coef, x[n:], b - a)
+    ok = all(np.max(np.abs(g - w[:, n:])) <= 1e-7 * (1.0 + np.max(np.abs(w))) for g, w in zip(got, (Q, Qd, Qdd)))
+    if ok:
+        return [(a, b, coef)]
+    if depth >= 12:
+        raise ValueError(f"the segment is not piecewise polynomial of degree {PIECE_DEGREE} on [{a}, {b}]")
+    m = 0.5 * (a + b)
+    return _piece_polynomials(seg, a, m, depth + 1) + _piece_polynomials(seg, m, b, depth + 1)
+
+
+def _cheb_state(coef, x, width: float):
+    """(q, qdot, qddot), each (2, m), of the Chebyshev series ``coef`` (2, 6) at local x in [-1, 1]."""
+    C = np.polynomial.chebyshev
+    c = coef.T
+    return (C.chebval(x, c), C.chebval(x, C.chebder(c, 1)) * (2.0 / width),
+            C.chebval(x, C.chebder(c, 2)) * (2.0 / width) ** 2)
+
+
+def check_segment(robot: CatchingRobot, settings: CatchSettings, seg, *, gamma_min=None, q3: float = 0.0,
+                  samples_per_piece: int = 16, refine: int = 40) -> tuple:
+    """The limits of (43) checked over the whole of ``seg`` (a ``Segment``), not at samples.
+
+    Each polynomial piece (``Segment.breaks``) is recovered exactly (``_piece_polynomials``). The
+    speed limit is checked exactly: |qdot_i| is largest at a piece end or at a real root of
+    qddot_i (a cubic) inside it. Torque, power and the pressing bound are smooth functions of
+    (q, qdot, qddot) without closed-form extremes: each is sampled at ``samples_per_piece``
+    points per piece and every sampled local maximum is refined by ``refine`` golden-section
+    steps in its bracket (to 0.618^40 = 4e-9 of it). Returns ``(violated, excess)``: the
+    violated limits as names with the excess (like ``check_motion``) and the largest excess of
+    each limit (<= 0 within the limits)."""
+    C = np.polynomial.chebyshev
+    pieces = []
+    br = seg.breaks()
+    for a, b in zip(br[:-1], br[1:]):
+        if b - a > 1e-12:
+            pieces += _piece_polynomials(seg, float(a), float(b))
+    width = np.array([b - a for a, b, _ in pieces])
+    P0 = np.stack([c for _, _, c in pieces])                                   # (n, 2, 6)
+    P1 = np.moveaxis(C.chebder(P0, 1, axis=2), 0, 0) * (2.0 / width)[:, None, None]
+    P2 = C.chebder(P0, 2, axis=2) * ((2.0 / width) ** 2)[:, None, None]
+
+    # speed: exact, from the real roots of qddot on each piece
+    speed = -np.inf
+    for k in range(len(pieces)):
+        xs = [-1.0, 1.0]
+        for i in range(2):
+            if np.any(P2[k, i]):
+                xs += [float(z.real) for z in np.atleast_1d(C.chebroots(P2[k, i]))
+                       if abs(z.imag) < 1e-9 and -1.0 < z.real < 1.0]
+        speed = max(speed, float(np.max(np.abs(C.chebval(np.array(xs), P1[k].T)))))
+    speed -= settings.qdot_max
+
+    def values(idx, x):
+        """The excesses other than speed at local x of the pieces idx (both (m,))."""
+        T = C.chebvander(x, PIECE_DEGREE)
+        q = np.einsum("mik,mk->im", P0[idx], T)
+        qd = np.einsum("mik,mk->im", P1[idx], T[:, :-1])
+        qdd = np.einsum("mik,mk->im", P2[idx], T[:, :-2])
+        ex = _excesses(robot, settings, q, qd, qdd, gamma_min, q3, reduce=False)
+        ex.pop("speed")
+        return ex
+
+    # the others: dense samples, every sampled local maximum refined by golden section
+    n, m = len(pieces), int(samples_per_piece)
+    xs = np.linspace(-1.0, 1.0, m)
+    ex = values(np.repeat(np.arange(n), m), np.tile(xs, n))
+    names = list(ex)
+    kk, jj, ff = [], [], []
+    for fi, name in enumerate(names):
+        F = ex[name].reshape(n, m)
+        left = np.concatenate([np.full((n, 1), -np.inf), F[:, :-1]], axis=1)
+        right = np.concatenate([F[:, 1:], np.full((n, 1), -np.inf)], axis=1)
+        k, j = np.nonzero((F >= left) & (F >= right))
+        kk.append(k), jj.append(j), ff.append(np.full(k.size, fi))
+    kk, jj, ff = (np.concatenate(v) for v in (kk, jj, ff))
+    pick = np.arange(kk.size)
+
+    def f_at(x):
+        v = values(kk, x)
+        return np.stack([v[name] for name in names])[ff, pick]
+
+    invphi = (np.sqrt(5.0) - 1.0) / 2.0
+    lo, hi = xs[np.maximum(jj - 1, 0)], xs[np.minimum(jj + 1, m - 1)]
+    c, d = hi - invphi * (hi - lo), lo + invphi * (hi - lo)
+    fc, fd = f_at(c), f_at(d)
+    for _ in range(int(refine)):
+        go_left = fc > fd                                   # the maximum lies in [lo, d]
+        lo, hi = np.where(go_left, lo, c), np.where(go_left, d, hi)
+        new = np.where(go_left, hi - invphi * (hi - lo), lo + invphi * (hi - lo))
+        f_new = f_at(new)
+        c, d, fc, fd = (np.where(go_left, new, d), np.where(go_left, c, new),
+                        np.where(go_left, f_new, fd), np.where(go_left, fc, f_new))
+    top = np.maximum(fc, fd)
+    excess = {"torque": None, "speed": speed, "power": None}
+    for fi, name in enumerate(names):
+        excess[name] = float(max(np.max(ex[name]), np.max(top[ff == fi], initial=-np.inf)))
+    return _violations(excess), excess
+
+
 def corrected_segment(robot: CatchingRobot, settings: CatchSettings, base, t0: float, t1: float, *,
-                      start_offset=None, end_offset=None, shift: float = 0.0, gamma_min=None, q3: float = 0.0,
-                      samples: int = 41):
-    """``base`` (anything with ``state(t)``) shifted by ``shift`` in time, plus the quintic that
-    takes the offset (dq, dqdot, dqddot) from ``start_offset`` at t0 to ``end_offset`` at t1 (zeros
-    when None): a re-planned segment that stays close to a feasible one when its boundary states
-    change a little. Returns ``(Segment, violated)`` like ``quintic_segment``."""
+                      start_offset=None, end_offset=None, shift: float = 0.0, gamma_min=None, q3: float = 0.0):
+    """``base`` (a ``Segment`` or ``JointPath``) shifted by ``shift`` in time, plus the quintic
+    that takes the offset (dq, dqdot, dqddot) from ``start_offset`` at t0 to ``end_offset`` at t1
+    (zeros when None): a re-planned segment that stays close to a feasible one when its boundary
+    states change a little. Returns ``(Segment, violated)``: the limits of (43) it violates
+    anywhere on [t0, t1] (``check_segment``), [] if none."""
     if not t1 > t0:
         return None, [f"no time left: t0 = {t0:.4f} s >= t1 = {t1:.4f} s"]
     zero = (np.zeros(2), np.zeros(2), np.zeros(2))
     c = quintic_coefficients(*(start_offset or zero), *(end_offset or zero), t1 - t0)
     seg = Segment(float(t0), float(t1), "corrected", (base, float(shift), c))
-    ts = np.linspace(t0, t1, int(samples))
-    q, qd, qdd = (np.stack(a, axis=1) for a in zip(*(seg.state(t) for t in ts)))
-    return seg, check_motion(robot, settings, q, qd, qdd, gamma_min=gamma_min, q3=q3)
+    violated, _ = check_segment(robot, settings, seg, gamma_min=gamma_min, q3=q3)
+    return seg, violated
