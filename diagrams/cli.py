@@ -25,6 +25,7 @@ import numpy as np
 from diagrams.catching import figures as catching_figures
 from diagrams.catching.examples import CatchPlanScenario, CatchTheoryScenario
 from diagrams.catching.monte_carlo import (
+    T_END,
     CatchMonteCarloScenario,
     CatchOnlineTableScenario,
     online_success_table,
@@ -41,6 +42,7 @@ from diagrams.dribbling.replay import dribbling_1dof_replay, dribbling_arm_repla
 from diagrams.esp import figures as esp_figures
 from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
 from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
+from systems.catching.failures import failure_summary
 from systems.common.long_runs import process_pool
 
 
@@ -190,18 +192,26 @@ def _executor(scheduler, workers: int):
             yield client.get_executor()
 
 
+def _failure_array(results) -> np.ndarray:
+    """The trials' failure names ("" on success) for an .npz."""
+    return np.array([r["failure"] or "" for r in results], dtype=str)
+
+
 def _catch_monte_carlo(s: CatchMonteCarloScenario, out: Path, opts) -> None:
     with _executor(getattr(opts, "scheduler", None), s.workers) as ex:
         rates = run_success_rates(sets=s.sets, trials=s.trials, seed=s.seed, executor=ex, route=s.route,
-                                  uncertainty=s.uncertainty, progress=True, replan=s.replan, throw=s.throw,
-                                  camera=s.camera)
+                                  uncertainty=s.uncertainty, engine=s.engine, progress=True, replan=s.replan,
+                                  throw=s.throw, camera=s.camera, latency=s.latency, batch_size=s.batch_size or None,
+                                  journal=journal_path(out, "catch-monte-carlo"),
+                                  resume=bool(getattr(opts, "resume", False)))
     if s.route == "online":
         (key, r), = rates.items()
         lo, hi = r["ci95"]
         md = (f"{key}: {r['successes']}/{r['trials']} caught ({100 * r['rate']:.0f} %, 95 % CI {100 * lo:.0f}-"
-              f"{100 * hi:.0f} %); throw spread {s.throw}, camera {s.camera}\n")
+              f"{100 * hi:.0f} %); not caught: {failure_summary(r['failures'])}; {s.latency} latency; "
+              f"throw spread {s.throw}, camera {s.camera}\n")
         np.savez(out / f"online_{key}.npz", success=np.array([x["success"] for x in r["results"]]),
-                 seed=np.array([x["seed"] for x in r["results"]]),
+                 failure=_failure_array(r["results"]), seed=np.array([x["seed"] for x in r["results"]]),
                  plans_ok=np.array([x["plans_ok"] for x in r["results"]]))
         (out / f"online_{key}.md").write_text(md)
         print(md)
@@ -210,8 +220,12 @@ def _catch_monte_carlo(s: CatchMonteCarloScenario, out: Path, opts) -> None:
     catching_figures.fig19(out, rates, route=s.route)
     (out / f"table_III_{s.route}.md").write_text(md)
     np.savez(out / f"table_III_{s.route}.npz",
-             **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()})
+             **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()},
+             **{f"{k}_failure": _failure_array(v["results"]) for k, v in rates.items()})
     print(md)
+    horizon = {k: v["horizon_reached"] for k, v in rates.items() if v["horizon_reached"]}
+    if horizon:
+        print(f"trials still bouncing at the end of the simulated time ({T_END} s), per set: {horizon}")
     print(f"wrote table_III_{s.route}.md / .npz into {out}")
 
 
@@ -219,7 +233,8 @@ def _catch_online_table(s: CatchOnlineTableScenario, out: Path, opts) -> None:
     with _executor(getattr(opts, "scheduler", None), s.workers) as ex:
         t0 = time.perf_counter()
         table = online_success_table(trials=s.trials, sigmas=s.sigmas, camera=s.camera, seed=s.seed, executor=ex,
-                                     progress=True)
+                                     latency=s.latency, progress=True, journal=journal_path(out, "catch-online-table"),
+                                     resume=bool(getattr(opts, "resume", False)))
         wall = time.perf_counter() - t0
     (out / "online_table.md").write_text(table["markdown"])
     arrays = {}
@@ -227,22 +242,29 @@ def _catch_online_table(s: CatchOnlineTableScenario, out: Path, opts) -> None:
         for route in ("offline", "online"):
             res = row[route]["results"]
             arrays[f"row{k}_{route}_success"] = np.array([x["success"] for x in res])
+            arrays[f"row{k}_{route}_failure"] = _failure_array(res)
             arrays[f"row{k}_{route}_wall_time"] = np.array([x["wall_time"] for x in res])
-        arrays[f"row{k}_online_solve_times"] = np.array([t for x in row["online"]["results"] for t in x["solve_times"]])
-        arrays[f"row{k}_online_solve_times_used"] = np.array([t for x in row["online"]["results"]
-                                                              for t in x["solve_times_used"]])
+        on = row["online"]["results"]
+        for name in ("solve_times", "modelled_solve_times", "measured_solve_times", "solve_times_used"):
+            arrays[f"row{k}_online_{name}"] = np.array([t for x in on for t in x[name]])
         arrays[f"row{k}_sigma"] = np.array(row["sigma"])
     np.savez(out / "online_table.npz", **arrays)
     print(table["markdown"])
-    solve = np.concatenate([arrays[f"row{k}_online_solve_times"] for k in range(len(table["rows"]))])
-    used = np.concatenate([arrays[f"row{k}_online_solve_times_used"] for k in range(len(table["rows"]))])
-    wall_on = np.concatenate([arrays[f"row{k}_online_wall_time"] for k in range(len(table["rows"]))])
-    wall_off = np.concatenate([arrays[f"row{k}_offline_wall_time"] for k in range(len(table["rows"]))])
+    rows = range(len(table["rows"]))
+    solve = np.concatenate([arrays[f"row{k}_online_solve_times"] for k in rows])
+    used = np.concatenate([arrays[f"row{k}_online_solve_times_used"] for k in rows])
+    measured = np.concatenate([arrays[f"row{k}_online_measured_solve_times"] for k in rows])
+    wall_on = np.concatenate([arrays[f"row{k}_online_wall_time"] for k in rows])
+    wall_off = np.concatenate([arrays[f"row{k}_offline_wall_time"] for k in rows])
+
+    def ms(x, q):
+        return f"{1e3 * np.quantile(x, q):.0f}" if x.size else "n/a"
+
     if solve.size:
-        print(f"re-plan solve times: median {1e3 * np.median(solve):.0f} ms, 90 % {1e3 * np.quantile(solve, 0.9):.0f} ms, "
-              f"max {1e3 * solve.max():.0f} ms ({solve.size} plans); of the plans used: median "
-              f"{1e3 * np.median(used) if used.size else float('nan'):.0f} ms, 90 % "
-              f"{1e3 * np.quantile(used, 0.9) if used.size else float('nan'):.0f} ms ({used.size}); simulated trial: online median "
+        print(f"re-plan solve times ({s.latency}, the latency used): median {ms(solve, 0.5)} ms, 90 % {ms(solve, 0.9)} ms, "
+              f"max {ms(solve, 1.0)} ms ({solve.size} plans); of the plans used: median {ms(used, 0.5)} ms, "
+              f"90 % {ms(used, 0.9)} ms ({used.size}); measured on this machine (metadata): median "
+              f"{ms(measured, 0.5)} ms, 90 % {ms(measured, 0.9)} ms; simulated trial: online median "
               f"{np.median(wall_on):.1f} s, offline median {np.median(wall_off):.1f} s")
     print(f"{sum(r['online']['trials'] for r in table['rows'])} online and "
           f"{sum(r['offline']['trials'] for r in table['rows'][::len(s.sigmas)])} offline trials in {wall / 60:.1f} min "
@@ -406,11 +428,11 @@ COMMANDS = (
              (_Option(("--trials",), "trials", "trials per set, integer >= 1 (full route: about 2 s each)", int),
               _Option(("--route",), "route", "relative, full or online", str),
               _Option(("--seed",), "seed", "seed, integer >= 0", int),
-              _Option(("--workers",), "workers", "worker processes, integer >= 1", int))),
+              _Option(("--workers",), "workers", "worker processes, integer >= 1", int)), resumable=True),
     _Command("catch-online-table", "offline vs online catching (camera + re-planning): success rates with 95 % "
              "intervals over camera noise and throw spread", CatchOnlineTableScenario, _catch_online_table,
              (_Option(("--trials",), "trials", "trials per cell, integer >= 1 (about 5 s each)", int),
-              _Option(("--workers",), "workers", "worker processes, integer >= 1", int))),
+              _Option(("--workers",), "workers", "worker processes, integer >= 1", int)), resumable=True),
     _Command("dribble-elastic-arm", "dribbling with the elastic HASy-like arm under ESP+, sensed through its "
              "joint torques, and the 1-DoF prediction table (issue 10)", DribbleElasticArmScenario, _dribble_elastic_arm,
              (_Option(("--duration",), "duration", "simulated time [s], > 0"),

@@ -1,14 +1,20 @@
 """In-flight re-planning: the closed-form segments, the OnlineCatchPlanner system, and the online
 throw-and-catch diagram (offline plan vs camera + estimator + re-planning)."""
+import math
+
 import numpy as np
 import pytest
 
 from diagrams.catching.online import (
+    PERTURB_DELAY,
     ThrowSpread,
     nominal_plan,
     release_in_convention,
     run_online_catch,
 )
+from systems.catching.camera import CameraParams
+from systems.catching.estimator import release_from_theta
+from systems.catching.failures import BALL_LOST
 from systems.catching.joint_path import (
     JointPath,
     Segment,
@@ -18,7 +24,7 @@ from systems.catching.joint_path import (
     quintic_coefficients,
     quintic_eval,
 )
-from systems.catching.online_planner import OnlineCatchPlanner, nominal_path
+from systems.catching.online_planner import OnlineCatchPlanner, SolveTimeModel, nominal_path
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
 
@@ -228,32 +234,100 @@ def test_draws_are_seeded_and_within_the_spread():
     assert ThrowSpread.paper() == ThrowSpread(speed=0.01, angle_deg=0.5, position=0.0)
 
 
+def _closed_form_release_covariance(est, capture_times, sigma):
+    """sigma^2 S^-1 per axis (S = sum [1, tau; tau, tau^2] over the images' capture times) mapped to
+    the release by a central-difference Jacobian of release_from_theta: the covariance of the least
+    squares fit computed without the estimator."""
+    t_ref = est[4]
+    tau = np.asarray(capture_times) - t_ref
+    S = np.array([[tau.size, tau.sum()], [tau.sum(), (tau * tau).sum()]])
+    cov_theta = np.zeros((4, 4))
+    cov_theta[:2, :2] = cov_theta[2:, 2:] = sigma ** 2 * np.linalg.inv(S)
+    theta = np.array([est[0], est[2] * np.cos(est[3]), est[1], est[2] * np.sin(est[3])])
+    J = np.zeros((5, 4))
+    for k in range(4):
+        h = np.zeros(4)
+        h[k] = 1e-6
+        J[:, k] = (release_from_theta(theta + h, t_ref) - release_from_theta(theta - h, t_ref)) / 2e-6
+    return J @ cov_theta @ J.T
+
+
 @pytest.mark.slow
 def test_human_throw_missed_offline_caught_online():
-    """A human-like throw (seed 1: 1.7 % slower, 0.7 deg steeper, 14 mm low) misses the offline plan;
-    with the camera and in-flight re-planning the ball is caught; every plan is used no earlier than
-    its estimate time plus the budget, and the estimate ends near the true release."""
+    """A human-like throw (seed 1: 1.7 % slower, 0.7 deg steeper, 14 mm low) misses the offline plan
+    (a lost ball: the throw is feasible, the re-planning catches it); with the camera and in-flight
+    re-planning the ball is caught. Every plan is used from its estimate time plus max(budget, its
+    modelled solve time) on the 1 ms grid; the final estimate is near the true release and its
+    covariance is the least-squares closed form over the images taken in flight; the catcher's PD
+    torques stay within Table I's limits."""
+    camera = CameraParams()
     off = run_online_catch(throw=ThrowSpread(), replan=False, seed=1)
     on = run_online_catch(throw=ThrowSpread(), replan=True, seed=1)
     assert not off.success and on.success
-    ok = [p for p in on.plans if p["success"]]
-    assert ok and all(p["switch_time"] >= p["time"] + max(0.1, p["solve_time"]) - 1e-9 for p in on.plans)
+    assert off.failure == BALL_LOST and "solved" in off.reason and on.failure is None and on.reason == ""
+    assert [p for p in on.plans if p["success"]]
+    model = SolveTimeModel()
+    for p in on.plans:
+        assert p["solve_time"] == p["modelled_solve_time"] == model.seconds(p["gradient_evaluations"],
+                                                                            p["value_evaluations"])
+        assert p["switch_time"] == math.ceil((p["time"] + max(0.1, p["solve_time"])) / 1e-3 - 1e-9) * 1e-3
     t_last, est, cov = on.estimates[-1]
     err = est - on.true_release
     assert abs(err[2]) < 0.02 and abs(err[3]) < 0.01          # speed [m/s], angle [rad]
-    assert cov.shape == (5, 5) and np.all(np.linalg.eigvalsh(cov) >= -1e-15)
-    assert np.all(on.peak_torque <= np.array(TABLE_I["tau_max"]) * 1.5)
+    # the covariance against its closed form: the images taken in [t_min, t_max] = [release + 11 ms, 0]
+    plan = nominal_plan()
+    t_min = TABLE_I["t_r"] + PERTURB_DELAY + 1e-3
+    grid = plan.t_start + np.arange(0, 400) * camera.period
+    inside = grid[(grid >= t_min + 1e-9) & (grid <= -1e-9)]
+    edges = [grid[np.abs(grid - t_min) < 1e-9], grid[np.abs(grid) < 1e-9]]
+    options = [np.concatenate([e0, inside, e1]) for e0 in (edges[0][:0], edges[0]) for e1 in (edges[1][:0], edges[1])]
+    assert min(np.max(np.abs(cov - _closed_form_release_covariance(est, times, camera.sigma))) for times in options) \
+        <= 1e-8 * np.max(np.abs(cov))
+    assert np.max(np.abs(cov)) > 0
+    # the estimate's error is consistent with it (Mahalanobis distance below the chi^2(4) 99.9 % point)
+    d2 = err[:4] @ np.linalg.solve(cov[:4, :4], err[:4])
+    assert d2 < 18.47
+    assert np.all(on.peak_torque <= np.array(TABLE_I["tau_max"]))
     assert on.ball_position.shape == (on.t.size, 2) and on.box_position.shape == (on.t.size, 2)
+
+
+def _trial_record(r):
+    """Everything an online trial computes, without the wall-clock metadata."""
+    plans = [{k: v for k, v in p.items() if not k.startswith("measured_")} for p in r.plans]
+    return dict(success=r.success, failure=r.failure, reason=r.reason, plans=plans, t=r.t.tobytes(),
+                ball=r.ball_position.tobytes(), box=r.box_position.tobytes(), torque=r.peak_torque.tobytes(),
+                estimates=[(t, e.tobytes(), c.tobytes()) for t, e, c in r.estimates])
+
+
+@pytest.mark.slow
+def test_modelled_latency_gives_the_same_trial_under_load():
+    """The same online trial alone and beside two CPU-bound processes (one per core): with the
+    modelled latency the logs, plans and outcome are bit-identical (the measured solve times, kept
+    as metadata, differ). With latency="measured" the switch times follow the wall clock."""
+    import subprocess
+    import sys
+
+    kw = dict(throw=ThrowSpread(), seed=1)
+    alone = run_online_catch(**kw)
+    spin = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        loaded = run_online_catch(**kw)
+    finally:
+        for p in spin:
+            p.kill()
+            p.wait()
+    assert alone.plans and _trial_record(alone) == _trial_record(loaded)
+    assert [p["measured_solve_time"] for p in alone.plans] != [p["measured_solve_time"] for p in loaded.plans]
 
 
 @pytest.mark.slow
 def test_online_success_rates_equal_on_a_dask_cluster_and_serially():
     """The same seed gives the same trials on a LocalCluster of 2 worker processes as in this
-    process (a generous planning budget keeps the switch times independent of the solve times)."""
+    process (the modelled latency keeps the switch times independent of the machine)."""
     distributed = pytest.importorskip("dask.distributed")
     from diagrams.catching.monte_carlo import run_success_rates
 
-    kw = dict(route="online", trials=4, seed=5, throw=ThrowSpread.paper(), budget=0.3, batch_size=2)
+    kw = dict(route="online", trials=4, seed=5, throw=ThrowSpread.paper(), batch_size=2)
     serial = run_success_rates(**kw)["online"]
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
             distributed.Client(cl) as client:
@@ -261,6 +335,8 @@ def test_online_success_rates_equal_on_a_dask_cluster_and_serially():
     assert [r["seed"] for r in parallel["results"]] == [r["seed"] for r in serial["results"]]
     assert [r["success"] for r in parallel["results"]] == [r["success"] for r in serial["results"]]
     assert [r["plans_ok"] for r in parallel["results"]] == [r["plans_ok"] for r in serial["results"]]
+    assert [r["switch_times"] for r in parallel["results"]] == [r["switch_times"] for r in serial["results"]]
+    assert [r["failure"] for r in parallel["results"]] == [r["failure"] for r in serial["results"]]
     np.testing.assert_array_equal([r["true_release"] for r in parallel["results"]],
                                   [r["true_release"] for r in serial["results"]])
     lo, hi = serial["ci95"]
@@ -288,3 +364,24 @@ def test_a_failed_re_plan_is_recorded_and_the_previous_plan_kept(plan):
     for t, x in out:
         q, qd, _ = nominal.state(round(t, 6))
         np.testing.assert_allclose(x, np.r_[q, qd], atol=1e-9)
+
+
+def test_a_changed_plan_changes_no_other_run(plan):
+    """nominal_plan hands out copies of its cached plan: a caller that writes into the plan's arrays
+    and trajectories (or tries to reassign its fields: frozen) leaves the next run bit-identical to
+    the run before (what a fresh process gives)."""
+    import dataclasses
+
+    before = _trial_record(run_online_catch(throw=ThrowSpread(), replan=False, seed=3))
+    mine = nominal_plan()
+    assert mine is not nominal_plan() and mine.p3.q is not nominal_plan().p3.q
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        mine.t_start = 0.0
+    mine.p3.q[:] = 0.0
+    mine.p3.p[:] = 1.0
+    mine.p2.q[:] *= 2.0
+    mine.catcher_desired.shiftRight(0.05)
+    mine.p2.state_trajectory.shiftRight(0.05)
+    again = nominal_plan()
+    assert np.array_equal(again.p3.q, plan.p3.q) and again.catcher_desired.start_time() == plan.catcher_desired.start_time()
+    assert _trial_record(run_online_catch(throw=ThrowSpread(), replan=False, seed=3)) == before

@@ -32,6 +32,31 @@ def test_failed_solves_print_nothing_and_return_the_failure(prefer, capfd, caplo
     assert not [r for r in caplog.records if r.name == "drake"]
 
 
+def test_output_of_the_solver_itself_is_dropped(capfd):
+    """What the solver's native code writes to file descriptor 1 during a quiet solve (SNOPT's
+    "XXX Singular basis" lines) is dropped: here a constraint that writes there itself; Python's
+    own print before the solve arrives. (SNOPT's lines are buffered by its Fortran runtime, which
+    the solve flushes before fd 1 is restored: without that, a hopeless online trial, human-like
+    seed 2, printed 14 of them at exit; with it none.)"""
+    import os
+
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(2, "x")
+
+    def circle(z):
+        os.write(1, b"XXX from inside the solve\n")
+        return np.array([z[0] ** 2 + z[1] ** 2])
+
+    prog.AddCost(lambda z: (z[0] - 1) ** 2 + (z[1] - 2) ** 2, x)
+    prog.AddConstraint(circle, [1.0], [1.0], x)
+    print("before the solve")
+    for prefer in ("snopt", "ipopt"):
+        result, _ = solve_with_fallback(prog, np.array([0.5, 0.5]), prefer=prefer)
+        assert result.is_success()
+    out, err = capfd.readouterr()
+    assert out == "before the solve\n" and err == ""
+
+
 def test_verbose_prints_the_solver_log(capfd):
     solve_with_fallback(_infeasible_program(), np.array([0.5, 0.5]), prefer="ipopt",
                         options={"ipopt": {"max_iter": 5}}, verbose=True)

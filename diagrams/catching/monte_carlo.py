@@ -29,6 +29,8 @@ is planned once per set and process for the set's x(0) (``full_route_plan``).
 """
 from __future__ import annotations
 
+import copy
+import logging
 import math
 from dataclasses import dataclass, replace
 
@@ -45,9 +47,12 @@ from diagrams.catching.throw_and_catch import (
 )
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import CameraParams
+from systems.catching.failures import BALL_LOST, failure_counts, failure_summary
+from systems.catching.online_planner import LATENCIES
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.robot import TABLE_I
 from systems.catching.zeno import zeno_time_max
+from systems.common.long_runs import open_journal, run_batches
 from systems.common.progress import progress_or_none
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_int, require_range
@@ -65,6 +70,21 @@ SETS = {
 PAPER_TABLE_III = {"a": 75, "b": 38, "c": 43, "d": 75, "e": 80, "f": 78}
 #: End of a trial [s] if the impacts have not accumulated.
 T_END = 0.6
+#: The routes of ``run_success_rates``.
+ROUTES = ("relative", "full", "online")
+#: Trials per batch (one journal line, one executor task) per route when ``batch_size`` is None:
+#: a relative trial takes about a millisecond, a full one about 2 s, an online one about 5 s.
+BATCH_SIZES = {"relative": 50, "full": 1, "online": 5}
+#: Most impacts ``relative_events`` follows in one trial (Zeno completion ends a trial after a
+#: few dozen; more means the event search is not converging, which raises ``EventSearchError``).
+MAX_EVENTS = 10_000
+
+_log = logging.getLogger(__name__)
+
+
+class EventSearchError(RuntimeError):
+    """An event search of the closed-form relative route stopped at its iteration cap (a
+    numerical failure, not an outcome of the trial)."""
 
 
 @dataclass(frozen=True)
@@ -112,7 +132,10 @@ def _success(spec, t_f, zeno, h_peak):
 
 def _trial(args):
     """One relative-route trial (module-level so that process executors can pickle it).
-    ``args`` = (set, seed, uncertainty[, engine]) with engine "events" (default) or "drake"."""
+    ``args`` = (set, seed, uncertainty[, engine]) with engine "events" (default) or "drake".
+    ``failure`` is None or ``BALL_LOST`` (``systems.catching.failures``); ``horizon_reached``
+    says that the impacts had not accumulated by ``T_END``, so ``h_peak_after_tf`` is the highest
+    rebound up to ``T_END`` (the bound of the trial, not of the motion)."""
     set_name, seed, unc = args[:3]
     engine = args[3] if len(args) > 3 else "events"
     spec = SETS[set_name]
@@ -121,8 +144,9 @@ def _trial(args):
         z, h_peak = relative_events(h0, nu0, rho, prof, t_end=T_END)
     else:
         z, h_peak = _relative_drake(h0, nu0, rho, prof)
-    return dict(set=set_name, seed=int(seed), success=bool(_success(spec, prof.t_f, z, h_peak)), zeno_time=z,
-                h0=h0, nu0=nu0, rho=rho, h_peak_after_tf=h_peak)
+    ok = bool(_success(spec, prof.t_f, z, h_peak))
+    return dict(set=set_name, seed=int(seed), success=ok, failure=None if ok else BALL_LOST, zeno_time=z,
+                h0=h0, nu0=nu0, rho=rho, h_peak_after_tf=h_peak, horizon_reached=z is None)
 
 
 def _relative_drake(h0, nu0, rho, prof):
@@ -149,19 +173,23 @@ def _relative_drake(h0, nu0, rho, prof):
 
 def _root(f, lo, hi, tol=1e-14):
     """The single sign change of f(tau) = (value, slope) on [lo, hi] (f(lo) >= 0 >= f(hi)):
-    Newton steps kept inside the bracket, bisection otherwise."""
+    Newton steps kept inside the bracket, bisection otherwise, until the bracket is below
+    ``tol`` (or a floating-point spacing). ``EventSearchError`` after 200 steps without that
+    (never met: a bisection alone halves a 1 s bracket to 1e-14 s in 47 steps)."""
+    lo0, hi0 = lo, hi
     x = hi
-    for _ in range(100):
+    for _ in range(200):
         v, d = f(x)
         if v > 0:
             lo = x
         else:
             hi = x
-        if hi - lo < tol:
-            break
+        if hi - lo < max(tol, 4 * math.ulp(hi)):
+            return hi
         step = x - v / d if d != 0 else 0.5 * (lo + hi)
         x = step if lo < step < hi else 0.5 * (lo + hi)
-    return hi
+    raise EventSearchError(f"the event search on [{lo0!r}, {hi0!r}] s did not converge in 200 steps "
+                           f"(bracket [{lo!r}, {hi!r}])")
 
 
 def relative_events(h0, nu0, rho, profile: AccelerationProfile, *, v_zeno: float = 1e-4, t_end: float = 0.6):
@@ -171,7 +199,8 @@ def relative_events(h0, nu0, rho, profile: AccelerationProfile, *, v_zeno: float
     one landing in [tau_lo, tau_hi] = roots of h0 + nu0 tau - gamma_max|min tau^2 / 2, found to
     1e-14 s by bracketed Newton. Impacts apply (4); Zeno completion exactly as
     ``RelativeBouncingBall`` (|nu-| < v_zeno, Zeno time extrapolated by the geometric series).
-    Returns (Zeno time or None, highest h for t >= t_f up to the Zeno time or t_end)."""
+    Returns (Zeno time or None, highest h for t >= t_f up to the Zeno time or t_end).
+    ``EventSearchError`` if a landing search or the event loop hits its cap (``MAX_EVENTS``)."""
     for k in (0, 1):
         if profile.bounds(k)[0] <= 0:
             raise ValueError(f"gamma_min = {profile.bounds(k)[0]!r} of phase {k} must be > 0 (concave flights)")
@@ -181,7 +210,12 @@ def relative_events(h0, nu0, rho, profile: AccelerationProfile, *, v_zeno: float
             return 0.0, 0.0
         nu = -rho * nu
     peak = -np.inf if profile.t_f > 0 else h
+    events = 0
     while t < t_end:
+        events += 1
+        if events > MAX_EVENTS:
+            raise EventSearchError(f"relative_events: more than {MAX_EVENTS} flights before t = {t!r} s "
+                                   f"(h0 = {h0!r}, nu0 = {nu0!r}, rho = {rho!r}): the impacts do not accumulate")
         k = profile.phase(t)
         t_phase_end = profile.t_f if k == 0 else t_end
         g_lo, g_hi = profile.bounds(k)
@@ -223,57 +257,112 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
                       seed: int = 0, executor=None, uncertainty: Uncertainty = Uncertainty(),
                       engine: str = "events", progress: bool = False, replan: bool = True,
                       throw: ThrowSpread | None = None, camera: CameraParams | None = None,
-                      budget: float = 0.1, batch_size: int = 5) -> dict:
+                      budget: float = 0.1, latency: str = "modelled", batch_size: int | None = None,
+                      journal=None, resume: bool = False) -> dict:
     """Success rates, reproducible for a given seed (trial seeds are derived from it) whatever the
-    executor (``executor.map``: a ``concurrent.futures`` executor or dask.distributed's
-    ``Client.get_executor()``; None runs in this process).
+    executor (a ``concurrent.futures`` executor or dask.distributed's ``Client.get_executor()``;
+    None runs in this process) and however often the run was interrupted and resumed.
 
     ``route="relative"`` / ``"full"`` (Table III): {set: dict(successes, trials, rate, paper,
-    results)} for ``sets``; the relative route runs on ``engine`` "events" (closed-form
-    event-driven, ``relative_events``) or "drake" (the ``RelativeBouncingBall`` diagram) with the
-    same random draws; the full route simulates the throw-and-catch diagram per trial.
+    failures, horizon_reached, results)} for ``sets``; the relative route runs on ``engine``
+    "events" (closed-form event-driven, ``relative_events``) or "drake" (the
+    ``RelativeBouncingBall`` diagram) with the same random draws; the full route simulates the
+    throw-and-catch diagram per trial.
 
     ``route="online"``: ``trials`` throws of spread ``throw`` (default ``ThrowSpread()``, human-
     like) seen by ``camera`` (default ``CameraParams()``), caught with in-flight re-planning
-    (``replan=True``, ``budget`` of the planner) or on the offline plan
-    (``diagrams.catching.online.run_online_catch``). The trials go to the executor in batches of
-    ``batch_size`` (one trial is seconds of work, so a task's overhead on a cluster is well below
-    5 %); returns {"online" or "offline": dict(successes, trials, rate, ci95 (Wilson), results)}.
+    (``replan=True``; ``budget`` and ``latency`` of the planner, ``run_online_catch``) or on the
+    offline plan; returns {"online" or "offline": dict(successes, trials, rate, ci95 (Wilson),
+    failures, results)}.
+
+    ``failures`` counts each failure name of ``systems.catching.failures`` (``failure_counts``).
+    The trials go to the executor in batches of ``batch_size`` (default ``BATCH_SIZES[route]``);
+    with ``journal`` (a path) each finished batch is appended there (``systems.common.long_runs``)
+    and ``resume=True`` continues the journal of an interrupted run with the same arguments and
+    seed, computing only the missing batches.
     """
-    if route not in ("relative", "full", "online"):
-        raise ValueError(f"route = {route!r} is not one of ('relative', 'full', 'online')")
+    if route not in ROUTES:
+        raise ValueError(f"route = {route!r} is not one of {ROUTES}")
     trials = require_int("trials", trials, 1)
+    batch_size = require_int("batch_size", BATCH_SIZES[route] if batch_size is None else batch_size, 1)
     if route == "online":
-        return _online_rates(trials=trials, seed=seed, executor=executor, replan=replan,
-                             throw=ThrowSpread() if throw is None else throw,
-                             camera=CameraParams() if camera is None else camera, budget=budget,
-                             batch_size=require_int("batch_size", batch_size, 1), progress=progress)
+        throw = ThrowSpread() if throw is None else throw
+        camera = CameraParams() if camera is None else camera
+        _check_online(throw, camera, budget, latency)
+        identity = dict(runner="run_success_rates", route=route, trials=trials, seed=int(seed), replan=bool(replan),
+                        throw=throw, camera=camera, budget=float(budget), latency=latency, batch_size=batch_size)
+        key = "online" if replan else "offline"
+        tasks = _online_tasks((key,), seed, trials, batch_size, throw, camera, bool(replan), budget, latency)
+        bar = progress_or_none(progress, trials, f"online catching ({'re-planning' if replan else 'offline plan'}), "
+                                                 "trials")
+        values = _run(tasks, identity, journal, resume, executor, bar)
+        return {key: _online_summary([r for batch in values for r in batch])}
     if engine not in ("events", "drake"):
         raise ValueError(f"engine = {engine!r} is not one of ('events', 'drake')")
     unknown = [s for s in sets if s not in SETS]
     if unknown:
         raise ValueError(f"sets {unknown} are not among {sorted(SETS)}")
+    sets = tuple(sets)
+    identity = dict(runner="run_success_rates", route=route, sets=sets, trials=trials, seed=int(seed),
+                    uncertainty=uncertainty, engine=engine if route == "relative" else None, batch_size=batch_size)
     seeds = np.random.SeedSequence(int(seed)).spawn(len(sets))
-    jobs = []
+    tasks = []
     for name, ss in zip(sets, seeds):
-        trial_seeds = ss.generate_state(int(trials))
-        jobs += [(name, int(s), uncertainty, engine) for s in trial_seeds]
-    mapper = executor.map if executor is not None else map
-    fn = _trial if route == "relative" else _full_trial
-    results = []
-    bar = progress_or_none(progress, len(jobs), f"catch Monte Carlo ({route} route), trials")
-    for r in mapper(fn, jobs):
-        results.append(r)
-        if bar:
-            bar.advance()
-    if bar:
-        bar.close()
+        trial_seeds = [int(x) for x in ss.generate_state(int(trials))]
+        for k in range(0, trials, batch_size):
+            jobs = tuple((name, s, uncertainty, engine) for s in trial_seeds[k:k + batch_size])
+            tasks.append(((name, k // batch_size), (route, jobs)))
+    bar = progress_or_none(progress, len(sets) * trials, f"catch Monte Carlo ({route} route), trials")
+    values = _run(tasks, identity, journal, resume, executor, bar)
+    results = [r for batch in values for r in batch]
     out = {}
     for name in sets:
         rs = [r for r in results if r["set"] == name]
         n_ok = sum(r["success"] for r in rs)
-        out[name] = dict(successes=n_ok, trials=len(rs), rate=n_ok / len(rs), paper=PAPER_TABLE_III[name] / 80, results=rs)
+        out[name] = dict(successes=n_ok, trials=len(rs), rate=n_ok / len(rs), paper=PAPER_TABLE_III[name] / 80,
+                         failures=failure_counts(rs), horizon_reached=sum(bool(r.get("horizon_reached")) for r in rs),
+                         results=rs)
     return out
+
+
+def _run(tasks, identity, journal, resume, executor, bar) -> list:
+    """``run_batches`` of ``_batch`` over ``tasks`` with the journal and progress bar."""
+    j = open_journal(journal, identity, resume=resume)
+    try:
+        return run_batches(_batch, tasks, journal=j, executor=executor, progress=bar, weight=_batch_weight)
+    finally:
+        if bar:
+            bar.close()
+
+
+def _batch(task) -> list:
+    """One batch of trials (one executor task, one journal line): ``(route, jobs)``."""
+    route, jobs = task
+    fn = {"relative": _trial, "full": _full_trial, "online": _online_batch}[route]
+    if route == "online":
+        return fn(jobs)
+    out = []
+    for job in jobs:
+        try:
+            out.append(fn(job))
+        except EventSearchError as e:
+            raise EventSearchError(f"set {job[0]}, trial seed {job[1]}: {e}") from e
+    return out
+
+
+def _batch_weight(task) -> int:
+    route, jobs = task
+    return len(jobs[0]) if route == "online" else len(jobs)
+
+
+def _check_online(throw, camera, budget, latency) -> None:
+    if not isinstance(throw, ThrowSpread):
+        raise ValueError(f"throw must be a ThrowSpread, got {type(throw).__name__}")
+    if not isinstance(camera, CameraParams):
+        raise ValueError(f"camera must be a CameraParams, got {type(camera).__name__}")
+    require_range("budget", budget, 0.0, None)
+    if latency not in LATENCIES:
+        raise ValueError(f"latency = {latency!r} is not one of {LATENCIES}")
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple:
@@ -285,34 +374,36 @@ def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple:
 
 
 def _online_batch(args) -> list:
-    """Trials of the online route (one task): the seeds, with the common settings."""
-    seeds, throw, camera, replan, budget = args
+    """Trials of the online route (one task): the seeds, with the common settings. The solve
+    times kept per plan: ``solve_times`` (the latency used), ``modelled_solve_times``,
+    ``measured_solve_times`` (wall clock, metadata) and ``solve_times_used`` (of the plans used)."""
+    seeds, throw, camera, replan, budget, latency = args
     out = []
     for s in seeds:
-        r = run_online_catch(throw=throw, camera=camera, replan=replan, seed=int(s), budget=budget)
-        out.append(dict(seed=int(s), success=bool(r.success), reason=r.reason, plans=len(r.plans),
+        r = run_online_catch(throw=throw, camera=camera, replan=replan, seed=int(s), budget=budget, latency=latency)
+        out.append(dict(seed=int(s), success=bool(r.success), failure=r.failure, reason=r.reason, plans=len(r.plans),
                         plans_ok=sum(p["success"] for p in r.plans),
                         solve_times=[float(p["solve_time"]) for p in r.plans],
-                        solve_times_used=[float(p["solve_time"]) for p in r.plans if p["success"]], throw=r.throw,
+                        modelled_solve_times=[float(p["modelled_solve_time"]) for p in r.plans],
+                        measured_solve_times=[float(p["measured_solve_time"]) for p in r.plans],
+                        solve_times_used=[float(p["solve_time"]) for p in r.plans if p["success"]],
+                        switch_times=[float(p["switch_time"]) for p in r.plans], throw=r.throw,
                         true_release=r.true_release, wall_time=float(r.wall_time)))
     return out
 
 
-def _online_rates(*, trials, seed, executor, replan, throw, camera, budget, batch_size, progress) -> dict:
+def _online_tasks(prefix: tuple, seed, trials, batch_size, throw, camera, replan, budget, latency) -> list:
+    """The batches of one online cell: keys prefix + (batch index,), the same seeds in every cell."""
     seeds = [int(x) for x in np.random.SeedSequence(int(seed)).generate_state(int(trials))]
-    batches = [seeds[k:k + batch_size] for k in range(0, len(seeds), batch_size)]
-    mapper = executor.map if executor is not None else map
-    results = []
-    bar = progress_or_none(progress, len(seeds), f"online catching ({'re-planning' if replan else 'offline plan'}), trials")
-    for batch in mapper(_online_batch, [(b, throw, camera, bool(replan), float(budget)) for b in batches]):
-        results += batch
-        if bar:
-            bar.advance(len(batch))
-    if bar:
-        bar.close()
+    return [(prefix + (k // batch_size,), ("online", (tuple(seeds[k:k + batch_size]), throw, camera, bool(replan),
+                                                     float(budget), latency)))
+            for k in range(0, len(seeds), batch_size)]
+
+
+def _online_summary(results: list) -> dict:
     n_ok = sum(r["success"] for r in results)
-    return {"online" if replan else "offline": dict(successes=n_ok, trials=len(results), rate=n_ok / len(results),
-                                                      ci95=wilson_interval(n_ok, len(results)), results=results)}
+    return dict(successes=n_ok, trials=len(results), rate=n_ok / len(results),
+                ci95=wilson_interval(n_ok, len(results)), failures=failure_counts(results), results=results)
 
 
 #: The throw spreads of the online table: the paper's U1 and a human-like throw.
@@ -322,30 +413,59 @@ TABLE_SIGMAS = (0.001, 0.003, 0.01)
 
 def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABLE_SPREADS, seed: int = 0,
                          executor=None, progress: bool = False, camera: CameraParams = CameraParams(),
-                         budget: float = 0.1) -> dict:
+                         budget: float = 0.1, latency: str = "modelled", batch_size: int = BATCH_SIZES["online"],
+                         journal=None, resume: bool = False) -> dict:
     """Success rate offline vs online for each throw spread and camera noise ``sigmas`` [m]
-    (the other camera settings from ``camera``), ``trials`` per cell, with 95 % intervals. The
-    offline route does not use the camera: one cell per spread. Every cell throws the same seeds,
-    so offline and online see the same throws. Returns ``rows`` (dicts) and ``markdown``."""
-    rows = []
-    for name, spread in spreads:
-        off = run_success_rates(route="online", replan=False, throw=spread, camera=camera, trials=trials, seed=seed,
-                                executor=executor, progress=progress, budget=budget)["offline"]
-        for sigma in sigmas:
-            cam = CameraParams(rate=camera.rate, latency=camera.latency, sigma=float(sigma), dropout=camera.dropout)
-            on = run_success_rates(route="online", replan=True, throw=spread, camera=cam, trials=trials, seed=seed,
-                                   executor=executor, progress=progress, budget=budget)["online"]
-            rows.append(dict(spread=name, sigma=float(sigma), offline=off, online=on))
-    lines = ["| throw spread | camera sigma [mm] | offline (plan for the calibrated throw) | online (camera + re-planning) |",
-             "|---|---|---|---|"]
+    (the other camera settings from ``camera``), ``trials`` per cell, with 95 % intervals and
+    the failures counted by name (``systems.catching.failures``). The offline route does not use
+    the camera: one cell per spread. Every cell throws the same seeds, so offline and online see
+    the same throws. All cells go to the executor as one list of batches (``batch_size``
+    trials each); ``journal``/``resume`` as ``run_success_rates``. Returns ``rows`` (dicts) and
+    ``markdown``."""
+    trials = require_int("trials", trials, 1)
+    batch_size = require_int("batch_size", batch_size, 1)
+    _check_online(ThrowSpread(), camera, budget, latency)
+    spreads = tuple((str(name), spread) for name, spread in spreads)
+    sigmas = tuple(float(x) for x in sigmas)
+    identity = dict(runner="online_success_table", trials=trials, sigmas=sigmas, spreads=spreads, seed=int(seed),
+                    camera=camera, budget=float(budget), latency=latency, batch_size=batch_size)
+    tasks, cells = [], []
+    for i, (_, spread) in enumerate(spreads):
+        _check_online(spread, camera, budget, latency)
+        part = _online_tasks(("offline", i), seed, trials, batch_size, spread, camera, False, budget, latency)
+        cells.append((("offline", i), len(tasks), len(tasks) + len(part)))
+        tasks += part
+        for j, sigma in enumerate(sigmas):
+            cam = replace(camera, sigma=sigma)
+            part = _online_tasks(("online", i, j), seed, trials, batch_size, spread, cam, True, budget, latency)
+            cells.append((("online", i, j), len(tasks), len(tasks) + len(part)))
+            tasks += part
+    n_cells = len(spreads) * (1 + len(sigmas))
+    bar = progress_or_none(progress, n_cells * trials, "offline-vs-online table, trials")
+    values = _run(tasks, identity, journal, resume, executor, bar)
+    summary = {key: _online_summary([r for batch in values[a:b] for r in batch]) for key, a, b in cells}
+    rows = [dict(spread=name, sigma=sigma, offline=summary[("offline", i)], online=summary[("online", i, j)])
+            for i, (name, _) in enumerate(spreads) for j, sigma in enumerate(sigmas)]
+    return dict(rows=rows, markdown=online_table_markdown(rows, latency=latency))
+
+
+def online_table_markdown(rows: list, *, latency: str = "modelled") -> str:
+    """The offline-vs-online table of ``online_success_table``'s rows, with the failures by name."""
+    lines = ["| throw spread | camera sigma [mm] | offline (plan for the calibrated throw) | online (camera + re-planning, "
+             f"{latency} latency) | offline not caught: lost, planner, infeasible | online not caught: lost, planner, "
+             "infeasible |", "|---|---|---|---|---|---|"]
 
     def cell(r):
         lo, hi = r["ci95"]
         return f"{r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %, 95 % CI {100 * lo:.0f}-{100 * hi:.0f} %)"
 
+    def fails(r):
+        return ", ".join(str(v) for v in r["failures"].values())
+
     for row in rows:
-        lines.append(f"| {row['spread']} | {1e3 * row['sigma']:g} | {cell(row['offline'])} | {cell(row['online'])} |")
-    return dict(rows=rows, markdown="\n".join(lines) + "\n")
+        lines.append(f"| {row['spread']} | {1e3 * row['sigma']:g} | {cell(row['offline'])} | {cell(row['online'])} | "
+                     f"{fails(row['offline'])} | {fails(row['online'])} |")
+    return "\n".join(lines) + "\n"
 
 
 # ---- full route: the throw-and-catch diagram ----------------------------------------------
@@ -368,14 +488,15 @@ _FULL_CACHE: dict = {}
 
 
 def full_route_plan(set_name: str):
-    """The calibrated throw and the catch planned for the set's x(0) (cached per process)."""
+    """The calibrated throw and the catch planned for the set's x(0), planned once per set and
+    process; every call returns its own deep copy (a caller that changes it changes no other run)."""
     if "throw" not in _FULL_CACHE:
         _FULL_CACHE["throw"] = measure_throw()
     if set_name not in _FULL_CACHE:
         spec = SETS[set_name]
         _FULL_CACHE[set_name] = plan_throw_and_catch(throw=_FULL_CACHE["throw"], x1_0=spec["x0"][0],
                                                      x2_0=spec["x0"][1], **FULL_P3[spec["motion"]])
-    return _FULL_CACHE[set_name]
+    return copy.deepcopy(_FULL_CACHE[set_name])
 
 
 def _full_trial(args):
@@ -391,8 +512,9 @@ def _full_trial(args):
     contact = replace(BallContact(), dissipation=calibrate_dissipation(rho))
     res = run_throw_and_catch(plan=full_route_plan(set_name), contact=contact,
                               wall_height=full_route_wall_height(set_name), release_perturbation=(d_alpha, d_speed))
-    return dict(set=set_name, seed=int(seed), success=bool(res.success), zeno_time=None, rho=rho, d_alpha=float(d_alpha),
-                d_speed=float(d_speed), ball_in_box=res.ball_in_box.tolist())
+    return dict(set=set_name, seed=int(seed), success=bool(res.success), failure=res.failure, reason=res.reason,
+                zeno_time=None, rho=rho, d_alpha=float(d_alpha), d_speed=float(d_speed),
+                ball_in_box=res.ball_in_box.tolist())
 
 
 def predicted_zeno_time(set_name: str, rho: float = 0.35) -> float:
@@ -403,24 +525,27 @@ def predicted_zeno_time(set_name: str, rho: float = 0.35) -> float:
 
 
 def table_iii_markdown(rates: dict) -> str:
-    lines = ["| set | h(0) [m] | nu(0) [m/s] | h_max [m] | motion (t_f) | Z_max (27) [s] | project | paper |",
-             "|---|---|---|---|---|---|---|---|"]
+    """Table III of ``run_success_rates`` (relative or full route), the failures by name."""
+    lines = ["| set | h(0) [m] | nu(0) [m/s] | h_max [m] | motion (t_f) | Z_max (27) [s] | project | not caught | paper |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, r in rates.items():
         s = SETS[name]
         m = MOTIONS[s["motion"]]
         lines.append(f"| {name} | {s['x0'][0]:.3f} | {s['x0'][1]:.2f} | {s['h_max']:.3f} | {s['motion']} ({m['t_f']} s) | "
                      f"{predicted_zeno_time(name):.3f} | {r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %) | "
-                     f"{PAPER_TABLE_III[name]}/80 ({100 * r['paper']:.0f} %) |")
+                     f"{failure_summary(r['failures'])} | {PAPER_TABLE_III[name]}/80 ({100 * r['paper']:.0f} %) |")
     return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)
 class CatchMonteCarloScenario:
     """Table III / Fig. 19 (CLI ``catch-monte-carlo``): ``trials`` per set (full route: about
-    2 s each), ``route`` "relative" (1-D relative ball), "full" (throw-and-catch diagram) or
-    "online" (camera, estimator and in-flight re-planning with ``replan``, throws of spread
+    2 s each), ``route`` "relative" (1-D relative ball, on ``engine`` "events" or "drake"),
+    "full" (throw-and-catch diagram) or "online" (camera, estimator and in-flight re-planning
+    with ``replan`` and the planner's ``latency`` "modelled" or "measured", throws of spread
     ``throw`` seen by ``camera``; about 5 s per trial), ``sets`` among a-f (not online), the
-    seed, the release uncertainty U1 and the number of ``workers`` (processes)."""
+    seed, the release uncertainty U1, the number of ``workers`` (processes) and the trials per
+    journal batch ``batch_size`` (0: the route's default, ``BATCH_SIZES``)."""
 
     trials: int = 80
     route: str = "relative"
@@ -428,16 +553,24 @@ class CatchMonteCarloScenario:
     seed: int = 0
     workers: int = 2
     uncertainty: Uncertainty = Uncertainty()
+    engine: str = "events"
     replan: bool = True
+    latency: str = "modelled"
     throw: ThrowSpread = ThrowSpread()
     camera: CameraParams = CameraParams()
+    batch_size: int = 0
 
     def __post_init__(self):
         require_int("CatchMonteCarloScenario.trials", self.trials, 1)
         require_int("CatchMonteCarloScenario.workers", self.workers, 1)
         require_int("CatchMonteCarloScenario.seed", self.seed, 0)
-        if self.route not in ("relative", "full", "online"):
+        require_int("CatchMonteCarloScenario.batch_size", self.batch_size, 0)
+        if self.route not in ROUTES:
             raise ValueError(f"CatchMonteCarloScenario.route = {self.route!r} must be 'relative', 'full' or 'online'")
+        if self.engine not in ("events", "drake"):
+            raise ValueError(f"CatchMonteCarloScenario.engine = {self.engine!r} must be 'events' or 'drake'")
+        if self.latency not in LATENCIES:
+            raise ValueError(f"CatchMonteCarloScenario.latency = {self.latency!r} must be 'modelled' or 'measured'")
         if not self.sets or any(s not in SETS for s in self.sets):
             raise ValueError(f"CatchMonteCarloScenario.sets = {list(self.sets)!r} must be a non-empty selection of "
                              f"{sorted(SETS)}")
@@ -447,15 +580,19 @@ class CatchMonteCarloScenario:
 class CatchOnlineTableScenario:
     """The offline-vs-online table (CLI ``catch-online-table``): ``trials`` per cell, camera noise
     ``sigmas`` [m] (the other camera settings from ``camera``), both throw spreads
-    (``TABLE_SPREADS``), the seed and the number of ``workers``."""
+    (``TABLE_SPREADS``), the planner's ``latency`` ("modelled" or "measured"), the seed and the
+    number of ``workers``."""
 
     trials: int = 100
     sigmas: tuple[float, ...] = TABLE_SIGMAS
     camera: CameraParams = CameraParams()
+    latency: str = "modelled"
     seed: int = 0
     workers: int = 2
 
     def __post_init__(self):
+        if self.latency not in LATENCIES:
+            raise ValueError(f"CatchOnlineTableScenario.latency = {self.latency!r} must be 'modelled' or 'measured'")
         require_int("CatchOnlineTableScenario.trials", self.trials, 1)
         require_int("CatchOnlineTableScenario.workers", self.workers, 1)
         require_int("CatchOnlineTableScenario.seed", self.seed, 0)

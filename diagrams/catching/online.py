@@ -22,6 +22,8 @@ Choices (the issue leaves them open):
 """
 from __future__ import annotations
 
+import copy
+import logging
 import time
 from dataclasses import dataclass, field
 
@@ -39,12 +41,16 @@ from diagrams.catching.throw_and_catch import (
     plan_throw_and_catch,
 )
 from systems.catching.camera import BallCamera, CameraParams
-from systems.catching.estimator import BallisticEstimator, release_from_theta
-from systems.catching.online_planner import OnlineCatchPlanner, nominal_path
+from systems.catching.estimator import BallisticEstimator, release_from_theta, update_offset
+from systems.catching.failures import BALL_LOST, INFEASIBLE_THROW, PLANNER_FAILED
+from systems.catching.online_planner import LATENCIES, OnlineCatchPlanner, nominal_path
 from systems.catching.phases import REST_POSITION
+from systems.catching.planner import plan_following_motion
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
 from systems.common.validation import require_int, require_range
+
+_log = logging.getLogger(__name__)
 
 #: The spread is applied this long after the release [s].
 PERTURB_DELAY = 0.01
@@ -84,13 +90,18 @@ class OnlineCatchResult:
     ``t`` (N,) catching time [s] (t = 0 at the start of P3); ``ball_position`` (N, 2) and
     ``box_position`` (N, 2) [m]: the ball centre and the catcher's box point (37) in the plane of
     flight (u, w); ``estimates``: list of (time [s], release estimate (5), covariance (5 x 5)) at
-    each change of the estimate; ``plans``: list of dicts (time made, solve time [s], switch
-    time, t_f, gamma, success, reason); ``true_release`` (5): the thrown ball's release in the
-    estimator's convention [u_r, w_r, nu_r, alpha_r, t_r]; ``peak_torque`` (2,) [N m] of the
-    catcher; ``success``: the ball rests in the box at the end; ``reason``: why not.
+    each change of the estimate; ``plans``: the planner's log (``OnlineCatchPlanner.plans``:
+    time made, the solve time used, its modelled and measured values, switch time, t_f, gamma,
+    success, reason); ``true_release`` (5): the thrown ball's release in the estimator's
+    convention [u_r, w_r, nu_r, alpha_r, t_r]; ``peak_torque`` (2,) [N m] of the catcher;
+    ``success``: the ball rests in the box at the end; ``failure``: None on success, else a name
+    of ``systems.catching.failures`` (ball lost, planner failed, infeasible throw); ``reason``:
+    the detail; ``latency``: the planner's latency mode. ``wall_time`` [s] (the simulation's
+    duration on this machine) is metadata: nothing is decided from it.
     """
 
     success: bool
+    failure: str | None
     t: np.ndarray
     ball_position: np.ndarray
     box_position: np.ndarray
@@ -101,6 +112,7 @@ class OnlineCatchResult:
     replan: bool
     reason: str = ""
     throw: dict = field(default_factory=dict)
+    latency: str = "modelled"
     wall_time: float = float("nan")
 
 
@@ -111,12 +123,36 @@ NOMINAL_P4_GAMMA_MIN = 6.0
 
 
 def nominal_plan(contact: BallContact = BallContact()) -> ThrowCatchPlan:
-    """The offline plan for the calibrated robot throw (cached per contact: it costs about 2 s),
-    with P4 pressing at ``NOMINAL_P4_GAMMA_MIN``."""
+    """The offline plan for the calibrated robot throw, with P4 pressing at
+    ``NOMINAL_P4_GAMMA_MIN``. Planned once per contact and process (it costs about 2 s); every
+    call returns its own deep copy, so a caller that changes the plan's arrays or trajectories
+    changes no other run."""
     if contact not in _PLAN_CACHE:
         _PLAN_CACHE[contact] = plan_throw_and_catch(calibrate=True, contact=contact,
                                                     p4_gamma_min=NOMINAL_P4_GAMMA_MIN)
-    return _PLAN_CACHE[contact]
+    return copy.deepcopy(_PLAN_CACHE[contact])
+
+
+def throw_is_feasible(release, nominal_p3) -> tuple:
+    """Whether P3 (42) has a feasible plan for the release [u_r, w_r, nu_r, alpha_r, t_r] within
+    Table I's limits and Table II's bounds, as the offline solver finds it (SNOPT, IPOPT as
+    fallback, ``MAX_ITERATIONS`` each) from the nominal plan's solution and, failing that, from
+    the default initial guess: ``(feasible, detail)`` (``systems.catching.failures``,
+    ``INFEASIBLE_THROW``)."""
+    u_r, w_r, nu_r, alpha_r, t_r = (float(x) for x in release)
+    base = CatchSettings()
+    details = []
+    for name, guess in (("nominal plan", tuple(np.concatenate([nominal_p3.p, [nominal_p3.t_f, nominal_p3.gamma]]))),
+                        ("default guess", base.initial_guess)):
+        try:
+            res = plan_following_motion(base.with_(u_r=u_r, w_r=w_r, nu_r=nu_r, alpha_r=alpha_r, t_r=t_r,
+                                                   initial_guess=guess))
+        except ValueError as e:      # a release outside the planner's domain
+            return False, f"P3 for the true release: {e}"
+        if res.success:
+            return True, f"P3 for the true release solved from the {name} ({res.solver})"
+        details.append(f"from the {name}: {res.status}, violated {res.violated_constraints}")
+    return False, "P3 for the true release has no feasible solution (" + "; ".join(details) + ")"
 
 
 def release_in_convention(p, v, t_p: float, t_ref: float, g: float = TABLE_I["g"]) -> np.ndarray:
@@ -129,16 +165,24 @@ def release_in_convention(p, v, t_p: float, t_ref: float, g: float = TABLE_I["g"
 def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams = CameraParams(),
                      replan: bool = True, seed: int = 0, contact: BallContact = BallContact(),
                      wall_height: float = LOW_EDGE, budget: float = 0.1, tolerance: float = 2e-3,
-                     min_measurements: int = 10, log_period: float = 1e-3) -> OnlineCatchResult:
+                     latency: str = "modelled", min_measurements: int = 10,
+                     log_period: float = 1e-3) -> OnlineCatchResult:
     """One throw with the spread drawn from ``seed``, seen by ``camera`` (noise seeded by ``seed``),
     caught with in-flight re-planning (``replan=True``) or on the offline plan. See the module
     docstring; ``budget``/``tolerance`` are the ``OnlineCatchPlanner``'s, ``min_measurements`` the
-    estimator's (10 images: 50 ms of flight at 200 Hz before the first re-plan)."""
+    estimator's (10 images: 50 ms of flight at 200 Hz before the first re-plan), ``latency``
+    the planner's latency mode ("modelled", the default: a re-plan is used after its modelled
+    solve time, the same on any machine under any load; "measured": after its wall-clock solve
+    time, for hardware-in-the-loop studies; ``OnlineCatchPlanner``). A ball not caught is named
+    (``failure``, ``systems.catching.failures``): with no re-plan in use the true release is
+    planned offline (``throw_is_feasible``) to tell a planner failure from an infeasible throw."""
     if not isinstance(throw, ThrowSpread):
         raise ValueError(f"throw must be a ThrowSpread, got {type(throw).__name__}")
     if not isinstance(camera, CameraParams):
         raise ValueError(f"camera must be a CameraParams, got {type(camera).__name__}")
     seed = require_int("seed", seed, 0)
+    if latency not in LATENCIES:
+        raise ValueError(f"latency = {latency!r} is not one of {LATENCIES}")
     plan = nominal_plan(contact)
     settings = CatchSettings()
     t_r = float(TABLE_I["t_r"])
@@ -154,10 +198,11 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
         est = b.AddNamedSystem("estimator", BallisticEstimator(prior, sigma=camera.sigma, g=settings.g,
                                                                t_min=t_perturb + 1e-3, t_max=0.0,
                                                                period=camera.period,
+                                                               offset=update_offset(camera.period, camera.latency),
                                                                min_measurements=min_measurements))
         planner = b.AddNamedSystem("online_planner", OnlineCatchPlanner(
             settings, nominal, plan.p3, replan=replan, clock_offset=plan.t_start, tolerance=tolerance,
-            budget=budget))
+            budget=budget, latency=latency))
         b.Connect(plant.get_body_poses_output_port(), cam.get_input_port())
         b.Connect(cam.get_output_port(), est.get_input_port())
         b.Connect(est.GetOutputPort("release_estimate"), planner.GetInputPort("release_estimate"))
@@ -200,17 +245,23 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
         if Vd[k] > 0.5 and (not estimates or np.any(E[:, k] != estimates[-1][1])):
             estimates.append((float(est_log.sample_times()[k] + plan.t_start), E[:, k].copy(),
                               C[:, k].reshape(5, 5).copy()))
-    reason = ""
+    failure, reason = None, ""
     if not rests:
-        if not replan:
-            reason = "the offline plan missed the ball"
-        elif not plans:
-            reason = "no re-plan was made (no valid estimate)"
-        elif not any(p["success"] for p in plans):
-            reason = "every re-plan failed: " + "; ".join(sorted({p["reason"] for p in plans}))
+        used = any(p["success"] for p in plans)   # a successful re-plan switches before P3
+        if replan and used:
+            failure, reason = BALL_LOST, "the ball is not at rest in the box at the end (a re-plan was in use)"
         else:
-            reason = "the ball is not in the box at the end"
-    return OnlineCatchResult(success=bool(rests), t=t, ball_position=ball[[4, 6]].T, box_position=box,
+            feasible, detail = throw_is_feasible(true_release, plan.p3)
+            if not replan:
+                failure = BALL_LOST if feasible else INFEASIBLE_THROW
+                reason = f"the offline plan missed the ball; {detail}"
+            else:
+                failure = PLANNER_FAILED if feasible else INFEASIBLE_THROW
+                made = ("no re-plan was made (no valid estimate)" if not plans else
+                        "every re-plan failed: " + "; ".join(sorted({p["reason"] for p in plans})))
+                reason = f"{made}; {detail}"
+        _log.debug("online trial seed %d: %s (%s)", seed, failure, reason)
+    return OnlineCatchResult(success=bool(rests), failure=failure, t=t, ball_position=ball[[4, 6]].T, box_position=box,
                              estimates=estimates, plans=plans, true_release=true_release,
                              peak_torque=np.max(np.abs(logs["catcher_torque"].data()), axis=1), replan=bool(replan),
-                             reason=reason, throw=d, wall_time=wall)
+                             reason=reason, throw=d, latency=latency, wall_time=wall)

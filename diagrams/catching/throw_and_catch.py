@@ -57,6 +57,7 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.ballistic import BallisticPath
+from systems.catching.failures import BALL_LOST
 from systems.catching.phases import (
     GAMMA_MIN_P14,
     REST_POSITION,
@@ -192,7 +193,7 @@ def calibrate_dissipation(target: float = TABLE_I["rho"], impact_speed: float = 
 
 
 # ---- planning ------------------------------------------------------------------------------
-@dataclass
+@dataclass(frozen=True)
 class ThrowCatchPlan:
     """Plans of all phases, the thrower's base ``u_T``, the ball's flight path (catcher frame)
     the catcher planned for, the simulation start ``t_start`` (global time, t = 0 at the start
@@ -245,7 +246,7 @@ def _trajectory(t_grid, X, t_start):
     return PiecewisePolynomial.FirstOrderHold(t_grid - t_start, X)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Throw:
     """The thrower's P1 plan, its base ``u_T``, P1 start ``t1``, simulation start ``t_start`` and
     the flight ``path`` (catcher frame) the catcher plans for: measured or nominal."""
@@ -283,8 +284,8 @@ def measure_throw(*, calibrate: bool = True, contact: BallContact = BallContact(
         sim, h = _build(u_T, thrower_desired, catcher_desired, contact, LOW_EDGE, t_start, REST_POSITION)
         sim.AdvanceTo(t_m - t_start)
         p_b, v_b = h.ball_position_velocity(sim.get_context())
-        throw.path = BallisticPath(u_r=p_b[0], w_r=p_b[2], nu_r=float(np.hypot(v_b[0], v_b[2])),
-                                   alpha_r=float(np.arctan2(v_b[2], v_b[0])), t_r=t_m)
+        throw = replace(throw, path=BallisticPath(u_r=p_b[0], w_r=p_b[2], nu_r=float(np.hypot(v_b[0], v_b[2])),
+                                                  alpha_r=float(np.arctan2(v_b[2], v_b[0])), t_r=t_m))
     return throw
 
 
@@ -408,7 +409,10 @@ class ThrowCatchResult:
     velocity in the plane (``ball_uw``, ``ball_velocity_uw``, 2 x n), joint positions and their
     desired values, PD torques of both robots; the final ball position in the catcher's box
     frame (``ball_in_box`` = [x, z]), the ball's speed relative to the box there, ``success``,
-    and timing (``wall_time`` [s] of the simulation alone, ``real_time_factor``)."""
+    ``failure`` (None on success, else ``systems.catching.failures.BALL_LOST``: the plan is
+    given, so a ball not at rest in the box is a lost ball; a phase that cannot be planned
+    raises in ``plan_throw_and_catch``), ``reason`` and timing (``wall_time`` [s] of the
+    simulation alone, ``real_time_factor``: metadata, never used in a decision)."""
 
     plan: ThrowCatchPlan
     t: np.ndarray
@@ -423,6 +427,8 @@ class ThrowCatchResult:
     ball_in_box: np.ndarray
     ball_speed_in_box: float
     success: bool
+    failure: str | None
+    reason: str
     wall_time: float
     real_time_factor: float
 
@@ -478,7 +484,9 @@ def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool =
         catcher_q=logs["catcher"].data()[:2], catcher_q_desired=logs["catcher_desired"].data()[:2],
         catcher_tau=logs["catcher_torque"].data(), thrower_q=logs["thrower"].data()[:2],
         thrower_q_desired=logs["thrower_desired"].data()[:2], thrower_tau=logs["thrower_torque"].data(),
-        ball_in_box=p_B, ball_speed_in_box=speed, success=rests, wall_time=wall,
+        ball_in_box=p_B, ball_speed_in_box=speed, success=rests, failure=None if rests else BALL_LOST,
+        reason="" if rests else (f"the ball is not at rest in the box at the end: at {np.round(1e3 * p_B, 1).tolist()} mm "
+                                 f"in the box frame, {speed:.3f} m/s relative to the box"), wall_time=wall,
         real_time_factor=(plan.t_end - plan.t_start) / wall)
 
 

@@ -64,6 +64,12 @@ def least_squares_theta(sums):
     return np.array([tu[0], tu[1], tw[0], tw[1]]), Sinv
 
 
+def update_offset(camera_period: float, latency: float) -> float:
+    """The offset [s] of an estimator updating every ``camera_period`` half a period after each
+    delivery of a camera with that period and ``latency`` (``BallisticEstimator``)."""
+    return float((latency % camera_period + 0.5 * camera_period) % camera_period)
+
+
 class BallisticEstimator(LeafSystem):
     """Recursive least-squares fit of the ballistic flight to camera measurements (module docstring).
 
@@ -80,20 +86,26 @@ class BallisticEstimator(LeafSystem):
     Input ``measurement`` (4): [t_capture, u, w, valid] (``BallCamera``'s output). Outputs
     ``release_estimate`` (5) [u_r, w_r, nu_r, alpha_r, t_r]; ``release_covariance`` (25): its
     5 x 5 covariance, row-major; ``valid`` (1): 1 once ``min_measurements`` valid images are in.
-    All three are functions of the discrete state, updated every ``period`` (default 1 ms: a
-    camera faster than 1 kHz needs a shorter period).
+    All three are functions of the discrete state, updated every ``period`` from ``offset``
+    (default 1 ms from 0: a camera faster than 1 kHz needs a shorter period). The input holds
+    only the latest image, so an estimator running at the camera's rate must update between the
+    deliveries, never at the same instants: at equal times the order of the two events follows
+    the floating-point rounding of their times, and an image the camera replaced before the
+    estimator read it is lost (``update_offset`` gives the offset half a period after each
+    delivery).
 
     Args:
         prior: release [u_r, w_r, nu_r, alpha_r, t_r] output while not valid; its t_r is t_ref
             (default: the Table I release, ``CatchSettings().release()``).
         sigma: measurement noise standard deviation per axis [m] the covariance assumes (>= 0).
-        g: gravity [m/s^2]; min_measurements: valid images needed (>= 2); period [s].
+        g: gravity [m/s^2]; min_measurements: valid images needed (>= 2); period [s]; offset:
+            of the periodic update, in [0, period) [s].
         t_min, t_max: only images taken in [t_min, t_max] are used [s] (the flight starts at the
             release, before it the ball moves with the thrower; it ends at the catch).
     """
 
     def __init__(self, prior=None, *, sigma: float = 0.002, g: float = 9.81, min_measurements: int = 3,
-                 period: float = 1e-3, t_min: float = -np.inf, t_max: float = np.inf):
+                 period: float = 1e-3, offset: float = 0.0, t_min: float = -np.inf, t_max: float = np.inf):
         super().__init__()
         prior = np.asarray(CatchSettings().release() if prior is None else prior, float).ravel()
         if prior.size != RELEASE_SIZE or not np.all(np.isfinite(prior)):
@@ -104,13 +116,14 @@ class BallisticEstimator(LeafSystem):
         self.g = require_positive("g", g)
         self.min_measurements = require_int("min_measurements", min_measurements, 2)
         self.period = require_positive("period", period)
+        self.offset = require_range("offset", offset, 0.0, self.period, hi_open=True)
         self.t_min, self.t_max = float(t_min), float(t_max)
         if not self.t_min < self.t_max:
             raise ValueError(f"t_min = {t_min!r} and t_max = {t_max!r} must satisfy t_min < t_max [s]")
         self._m = self.DeclareVectorInputPort("measurement", MEASUREMENT_SIZE)
         # [sums (7), n, t_last]
         self._xd = self.DeclareDiscreteState(np.concatenate([np.zeros(_SUMS), [0.0, -np.inf]]))
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, self.offset, self._update)
         # one solve per state change, shared by the three outputs
         self._cache = self.DeclareCacheEntry(
             "estimate", ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_estimate),

@@ -6,8 +6,9 @@ flies, re-plans whenever the camera's release estimate has moved by more than ``
 
 1. P3 (42) for the estimate, warm-started from the current P3 solution and kept near it
    (``plan_following_motion`` with ``proximity``);
-2. the switch time t_s = t + max(planning budget, measured solve time), on the 1 ms output grid: the
-   plan computed from the estimate at t is used from t_s, never earlier (no planning in zero time);
+2. the switch time t_s = t + max(planning budget, solve time), on the 1 ms output grid: the plan
+   computed from the estimate at t is used from t_s, never earlier (no planning in zero time); the
+   solve time is modelled by default (see "Latency");
 3. the rest of P2 and the P4 in closed form (``systems.catching.joint_path.corrected_segment``):
    the active plan's P2 from t_s plus the quintic that moves its end onto the new P3 start
    (position and velocity), and the active P4 shifted to the new t_f plus the quintic that takes
@@ -21,13 +22,31 @@ every ``min_interval``, and with at most ``max_iterations`` per solver (a hopele
 quickly). The switch is continuous in position, velocity and acceleration (the new P2 segment
 equals the active plan at t_s). A plan whose P3 fails, whose switch would come at or after the
 P3 start (t = 0), or whose P2/P4 segment violates a limit is refused and recorded; the previous
-plan stays. With a budget above the measured solve times the switch times, and so
-the runs, are deterministic (the solve time enters only when it exceeds the budget).
+plan stays.
+
+Latency. ``latency="modelled"`` (the default) gives a re-plan the solve time of
+``SolveTimeModel``: a function of the solve's work alone, the constraint evaluations the solvers
+asked for (``PlanResult.gradient_evaluations``, each a batch of 13 motions for the central
+differences, and ``value_evaluations``), so the switch times, and with them the whole run, are
+the same on any machine under any load. The default model, 5.0 ms per gradient evaluation and
+5.3 ms per value-only evaluation (IPOPT's fallback solves; it absorbs IPOPT's own overhead), no
+constant, is the least-squares fit to 51 re-plans of 10 online trials (human-like and U1 throws,
+sigma = 3 mm), each solve repeated five times and timed by its thread's CPU time (the least of
+the five: the machine was shared): R^2 0.955, median |residual| 14 % of the solve, largest 50 %.
+A wall-clock fit on the same solves gave R^2 0.71 (its times spread 1.3x between repeats, CPU
+times 1.2x); the evaluation count alone explains 0.76 (10.2 ms each). The warm solves that
+succeed take 5-30 gradient evaluations: 25-150 ms, the 35-110 ms measured on a quiet machine
+before; the hopeless ones (SNOPT and IPOPT both at the in-flight limit) about 1 s.
+``latency="measured"`` uses the solve's wall-clock time instead (the behaviour before issue 17):
+for hardware-in-the-loop studies, where the computer's real speed is the point; its runs depend
+on the machine and its load. Both times are logged with every plan (``plans``), with the CPU
+time, as metadata.
 """
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -41,6 +60,28 @@ from systems.catching.planner import PlanResult, plan_following_motion
 from systems.catching.robot import CatchingRobot
 from systems.catching.settings import CatchSettings
 from systems.common.validation import require_finite, require_int, require_positive, require_range
+
+#: The two latency modes of ``OnlineCatchPlanner`` (module docstring, "Latency").
+LATENCIES = ("modelled", "measured")
+
+
+@dataclass(frozen=True)
+class SolveTimeModel:
+    """Modelled duration [s] of one in-flight P3 solve from its work alone: ``overhead`` plus
+    ``per_gradient`` per constraint evaluation with gradient (13 motions) plus ``per_value`` per
+    evaluation without (``PlanResult.gradient_evaluations`` / ``value_evaluations``). The
+    defaults are calibrated on this project's machine (module docstring, "Latency")."""
+
+    overhead: float = 0.0
+    per_gradient: float = 5.0e-3
+    per_value: float = 5.3e-3
+
+    def __post_init__(self):
+        for name in ("overhead", "per_gradient", "per_value"):
+            require_range(f"SolveTimeModel.{name}", getattr(self, name), 0.0, None)
+
+    def seconds(self, gradient_evaluations: int, value_evaluations: int) -> float:
+        return self.overhead + self.per_gradient * gradient_evaluations + self.per_value * value_evaluations
 
 
 def p3_segment(p3: PlanResult) -> Segment:
@@ -84,7 +125,10 @@ class OnlineCatchPlanner(LeafSystem):
         replan: False follows the nominal plan throughout (the paper's route).
         clock_offset: catching time minus simulation time [s] (as ``BallCamera``).
         tolerance: max-norm change of the estimate that triggers a re-plan.
-        budget: time a plan is assumed to take [s] (used from t + budget at the earliest).
+        budget: time a plan is assumed to take at least [s] (used from t + budget at the earliest).
+        latency: "modelled" (default: the solve time of ``solve_time_model``) or "measured" (its
+            wall-clock time); the module docstring, "Latency".
+        solve_time_model: the ``SolveTimeModel`` of the modelled latency.
         period: output update period [s]; plan_period: period of the plan logic (switches and
             re-plan attempts) [s], 5 ms (a 200 Hz camera's pace); gamma_min: P4's pressing bound [m/s^2].
         min_interval: least time between re-plan attempts [s]; max_iterations: per solver in flight.
@@ -98,7 +142,8 @@ class OnlineCatchPlanner(LeafSystem):
                  replan: bool = True, clock_offset: float = 0.0, tolerance: float = 2e-3, budget: float = 0.1,
                  period: float = 1e-3, plan_period: float = 5e-3, gamma_min: float = GAMMA_MIN_P14,
                  min_interval: float = 0.02,
-                 max_iterations: int = 60, proximity: float = 1e-3, robot: CatchingRobot | None = None):
+                 max_iterations: int = 60, proximity: float = 1e-3, latency: str = "modelled",
+                 solve_time_model: SolveTimeModel = SolveTimeModel(), robot: CatchingRobot | None = None):
         super().__init__()
         if not isinstance(settings, CatchSettings):
             raise ValueError(f"settings must be a CatchSettings, got {type(settings).__name__}")
@@ -115,6 +160,11 @@ class OnlineCatchPlanner(LeafSystem):
         self.min_interval = require_range("min_interval", min_interval, 0.0, None)
         self.max_iterations = require_int("max_iterations", max_iterations, 1)
         self.proximity = require_range("proximity", proximity, 0.0, None)
+        if latency not in LATENCIES:
+            raise ValueError(f"latency = {latency!r} is not one of {LATENCIES}")
+        if not isinstance(solve_time_model, SolveTimeModel):
+            raise ValueError(f"solve_time_model must be a SolveTimeModel, got {type(solve_time_model).__name__}")
+        self.latency, self.solve_time_model = latency, solve_time_model
         if len(nominal.segments) < 3:
             raise ValueError("nominal must end with its P3 and P4 segments (see nominal_path)")
         self._est = self.DeclareVectorInputPort("release_estimate", RELEASE_SIZE)
@@ -131,8 +181,12 @@ class OnlineCatchPlanner(LeafSystem):
         self.DeclareStateOutputPort("desired_state", self._out)
 
     def plans(self, context) -> tuple:
-        """The plans made so far: dicts with ``time`` (estimate time t), ``solve_time`` [s]
-        (wall clock), ``switch_time``, ``t_f``, ``gamma``, ``success`` and ``reason``."""
+        """The plans made so far: dicts with ``time`` (estimate time t), ``solve_time`` [s] (the
+        one used for the switch: modelled or measured, ``latency``), ``modelled_solve_time``,
+        ``measured_solve_time`` (wall clock) and ``measured_cpu_time`` (this thread's CPU time)
+        [s], ``gradient_evaluations``, ``value_evaluations``, ``switch_time``, ``t_f``, ``gamma``,
+        ``success`` and ``reason``. The measured times are metadata: with the modelled latency
+        nothing depends on them."""
         return context.get_abstract_state(int(self._plan_state)).get_value()["plans"]
 
     def active_path(self, context) -> JointPath:
@@ -167,7 +221,7 @@ class OnlineCatchPlanner(LeafSystem):
     def _replan(self, t: float, est, st: dict) -> dict:
         """A new plan from the estimate at t (see the module docstring); the log records it."""
         guess = st["guess"]
-        wall = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.thread_time()
         try:
             settings = self.settings.with_(u_r=est[0], w_r=est[1], nu_r=est[2], alpha_r=est[3], t_r=est[4],
                                            initial_guess=guess, max_iterations=self.max_iterations)
@@ -175,10 +229,15 @@ class OnlineCatchPlanner(LeafSystem):
             error = None
         except ValueError as e:   # an estimate outside the planner's domain (e.g. t_r >= 0)
             p3, error = None, str(e)
-        solve = time.perf_counter() - wall
+        wall, cpu = time.perf_counter() - wall, time.thread_time() - cpu
+        n_grad, n_value = (0, 0) if p3 is None else (p3.gradient_evaluations, p3.value_evaluations)
+        modelled = self.solve_time_model.seconds(n_grad, n_value)
+        solve = modelled if self.latency == "modelled" else wall
         t_s = t + max(self.budget, solve)
         t_s = math.ceil(t_s / self.period - 1e-9) * self.period
-        entry = dict(time=float(t), solve_time=float(solve), switch_time=float(t_s), t_f=np.nan, gamma=np.nan,
+        entry = dict(time=float(t), solve_time=float(solve), modelled_solve_time=float(modelled),
+                     measured_solve_time=float(wall), measured_cpu_time=float(cpu), gradient_evaluations=int(n_grad),
+                     value_evaluations=int(n_value), switch_time=float(t_s), t_f=np.nan, gamma=np.nan,
                      success=False, reason="")
         st = dict(st, estimate=np.array(est), last_attempt=float(t))
         if p3 is None or not p3.success:

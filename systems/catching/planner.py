@@ -105,6 +105,11 @@ class PlanResult:
     end_effector: np.ndarray
     violated_constraints: list = field(default_factory=list)
     settings: CatchSettings = field(default_factory=CatchSettings)
+    #: the solve's work: constraint evaluations with gradients (each a batch of 13 motions, the
+    #: central differences) and without (one motion), over both solvers tried; a function of the
+    #: computation alone, the base of ``OnlineCatchPlanner``'s modelled latency
+    gradient_evaluations: int = 0
+    value_evaluations: int = 0
 
 
 class FollowingMotion:
@@ -238,11 +243,14 @@ class FollowingMotion:
         return np.concatenate(list(cons.values()), axis=1)
 
 
-def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
-    """An AutoDiffXd-aware function of the scaled constraints with central-difference gradients."""
+def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6, counts: list | None = None):
+    """An AutoDiffXd-aware function of the scaled constraints with central-difference gradients;
+    ``counts`` ([gradient, value], if given) counts its calls."""
+    counts = [0, 0] if counts is None else counts
 
     def g(z):
         if z.dtype == object:
+            counts[0] += 1
             zv = ExtractValue(z).ravel()
             dz = rel_step * (np.asarray(TABLE_II_UPPER) - np.asarray(TABLE_II_LOWER))
             D = np.diag(dz)
@@ -252,6 +260,7 @@ def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6):
             J = (G[1:n + 1] - G[n + 1:]).T / (2 * dz)
             dzdx = np.vstack([zi.derivatives() for zi in z])
             return InitializeAutoDiff(val, J @ dzdx).ravel()
+        counts[1] += 1
         return motion.constraint_vector(z, scaled=True)
 
     return g
@@ -281,7 +290,8 @@ def plan_following_motion(settings: CatchSettings | None = None, *, proximity: f
         Q = 2.0 * proximity * np.diag(1.0 / width ** 2)
         prog.AddQuadraticErrorCost(0.5 * Q, np.asarray(s.initial_guess[:4]), z[:4])
     n_con = motion.constraint_vector(s.initial_guess, scaled=True).size
-    prog.AddConstraint(_fd_constraint(motion), np.full(n_con, -np.inf), np.zeros(n_con), z)
+    counts = [0, 0]
+    prog.AddConstraint(_fd_constraint(motion, counts=counts), np.full(n_con, -np.inf), np.zeros(n_con), z)
     prog.SetInitialGuess(z, np.asarray(s.initial_guess))
     options = {"snopt": {"Major feasibility tolerance": 0.1 * float(s.tolerance),
                          "Major iterations limit": int(s.max_iterations)},
@@ -296,7 +306,8 @@ def plan_following_motion(settings: CatchSettings | None = None, *, proximity: f
     return PlanResult(success=success, status=str(result.get_solution_result()), solver=used,
                       objective=float(kappa_cost(zs[5], dg, rho) * zs[4]), p=zs[:4], t_f=float(zs[4]),
                       gamma=float(zs[5]), t=ev["t"], q=ev["q"], qdot=ev["qdot"], qddot=ev["qddot"], tau=ev["tau"],
-                      q3=ev["q3"], end_effector=ev["xi"], violated_constraints=violated, settings=s)
+                      q3=ev["q3"], end_effector=ev["xi"], violated_constraints=violated, settings=s,
+                      gradient_evaluations=counts[0], value_evaluations=counts[1])
 
 
 def standard_kinematics_violations(plan: PlanResult) -> dict:

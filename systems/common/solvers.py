@@ -8,9 +8,12 @@ and the violated constraints.
 
 Quiet unless asked. A Monte Carlo run solves thousands of programs, so a solve writes nothing to
 stdout or stderr by default: IPOPT gets ``print_level`` 0 and ``sb`` = "yes" (no banner), SNOPT
-writes no print or summary file, and Drake's warning that IPOPT stopped at its iteration limit
-(a status the caller receives in the result) goes to this module's logger at DEBUG level instead
-of the ``drake`` logger. ``verbose=True`` lets both solvers print their iteration logs to the
+print levels 0, and Drake's warning that IPOPT stopped at its iteration limit (a status the
+caller receives in the result) goes to this module's logger at DEBUG level instead of the
+``drake`` logger. SNOPT still writes some messages to file descriptor 1 whatever its options
+("XXX Singular basis after 40 factorization attempts", seen in Monte Carlo logs), so file
+descriptor 1 points to /dev/null during a quiet solve (Python's own ``sys.stdout`` is flushed
+before and keeps its buffer; a thread that writes to fd 1 during a solve loses that output). ``verbose=True`` lets both solvers print their iteration logs to the
 console (Drake's ``CommonSolverOption.kPrintToConsole``) and keeps Drake's warnings. No time
 limit is set on either solver: a result never depends on how fast the machine is (iteration
 limits, which count work, bound the solves).
@@ -18,7 +21,11 @@ limits, which count work, bound the solves).
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import logging
+import os
+import sys
+from pathlib import Path
 
 from pydrake.solvers import CommonSolverOption, IpoptSolver, SnoptSolver, SolverOptions
 
@@ -40,6 +47,57 @@ class _DrakeSolverNotes(logging.Filter):
             _log.debug("solver note: %s", message)
             return False
         return True
+
+
+def _native_flushers() -> list:
+    """Functions that flush the buffered output of the solvers' native code: C stdio and the
+    Fortran runtime SNOPT is built with (drake wheels bundle their libgfortran). Without them
+    SNOPT's buffered lines would reach the terminal at the next flush or at exit, after fd 1 is
+    restored."""
+    out = []
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None)
+        out.append(lambda: libc.fflush(None))
+    import pydrake
+
+    root = Path(pydrake.__file__).resolve().parent
+    for lib in sorted((root.parent / "drake.libs").glob("libgfortran*.so*")) + sorted(root.glob("lib/libgfortran*.so*")):
+        with contextlib.suppress(OSError, AttributeError):
+            flush = ctypes.CDLL(str(lib))._gfortran_flush_i4
+            flush.argtypes = [ctypes.c_void_p]
+            out.append(lambda f=flush: f(None))   # FLUSH of every unit
+            break
+    return out
+
+
+_FLUSHERS: list | None = None
+
+
+def _flush_native() -> None:
+    global _FLUSHERS
+    if _FLUSHERS is None:
+        _FLUSHERS = _native_flushers()
+    for f in _FLUSHERS:
+        f()
+
+
+@contextlib.contextmanager
+def _stdout_to_devnull():
+    """File descriptor 1 redirected to /dev/null (the solvers' own C/Fortran output, flushed
+    before fd 1 is restored)."""
+    with contextlib.suppress(AttributeError, ValueError):
+        sys.stdout.flush()
+    _flush_native()
+    saved = os.dup(1)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        yield
+    finally:
+        _flush_native()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(null)
 
 
 @contextlib.contextmanager
@@ -84,7 +142,10 @@ def solve_with_fallback(prog, initial_guess=None, *, prefer: str = "snopt", opti
             opts.SetOption(CommonSolverOption.kPrintToConsole, 1)
         for key, value in {**({} if verbose else QUIET_OPTIONS[name]), **options.get(name, {})}.items():
             opts.SetOption(solver.solver_id(), key, value)
-        with contextlib.nullcontext() if verbose else _quiet_drake_log():
+        with contextlib.ExitStack() as quiet:
+            if not verbose:
+                quiet.enter_context(_quiet_drake_log())
+                quiet.enter_context(_stdout_to_devnull())
             result, used = solver.Solve(prog, initial_guess, opts), name
         _log.debug("%s: %s", name, result.get_solution_result())
         if result.is_success():
