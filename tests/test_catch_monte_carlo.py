@@ -104,3 +104,34 @@ def test_full_route_reproducible_and_nominal_catch_succeeds():
     assert [r["success"] for r in a["e"]["results"]] == [r["success"] for r in b["e"]["results"]]
     assert len({r["d_speed"] for r in a["e"]["results"]}) == 2
     assert run_throw_and_catch(plan=full_route_plan("e"), wall_height=full_route_wall_height("e")).success
+
+
+@pytest.mark.parametrize("name,seed", [("b", 10), ("c", 51), ("f", 176)])
+def test_event_search_closes_its_bracket(name, seed):
+    """Trials whose landing or apex search used to wander: near the root the value is rounding
+    noise and Newton steps stayed inside a 1e-13 s bracket until the old cap (100 steps) ended the
+    search silently. The safeguarded search bisects and closes the bracket; the trial agrees with
+    the Drake diagram."""
+    unc = Uncertainty()
+    a, b = _trial((name, seed, unc, "events")), _trial((name, seed, unc, "drake"))
+    assert a["success"] == b["success"] and a["failure"] == b["failure"]
+    if a["zeno_time"] is not None:
+        assert a["zeno_time"] == pytest.approx(b["zeno_time"], abs=1e-6)
+
+
+def test_an_event_search_at_its_cap_raises():
+    from diagrams.catching.monte_carlo import EventSearchError, _root
+
+    assert _root(lambda x: (0.3 - x, -1.0), 0.0, 1.0) == pytest.approx(0.3, abs=1e-14)
+    with pytest.raises(EventSearchError, match="did not converge"):
+        _root(lambda x: (0.3 - x, -1.0), 0.0, 1.0, tol=0.0)
+
+
+def test_failures_are_named_and_counted(rates):
+    from systems.catching.failures import BALL_LOST, FAILURES
+
+    for r in rates.values():
+        assert set(r["failures"]) == set(FAILURES)
+        assert r["failures"][BALL_LOST] == r["trials"] - r["successes"]
+        assert all((t["failure"] is None) == t["success"] for t in r["results"])
+    assert "lost" in table_iii_markdown(rates)

@@ -173,21 +173,26 @@ def _relative_drake(h0, nu0, rho, prof):
 
 def _root(f, lo, hi, tol=1e-14):
     """The single sign change of f(tau) = (value, slope) on [lo, hi] (f(lo) >= 0 >= f(hi)):
-    Newton steps kept inside the bracket, bisection otherwise, until the bracket is below
-    ``tol`` (or a floating-point spacing). ``EventSearchError`` after 200 steps without that
-    (never met: a bisection alone halves a 1 s bracket to 1e-14 s in 47 steps)."""
+    Newton steps kept inside the bracket, a bisection whenever a step leaves it or shrinks it by
+    less than half (near the root the value is rounding noise, and Newton steps can then wander
+    inside a bracket of 1e-13 s without closing it: before issue 17 the search stopped there
+    silently after 100 steps), until the bracket is below ``tol``. ``EventSearchError`` after
+    ``200`` steps without that (never met: the bisections alone halve a 1 s bracket to 1e-14 s
+    in 47 steps)."""
     lo0, hi0 = lo, hi
-    x = hi
+    x, bisect = hi, False
     for _ in range(200):
+        width = hi - lo
         v, d = f(x)
         if v > 0:
             lo = x
         else:
             hi = x
-        if hi - lo < max(tol, 4 * math.ulp(hi)):
+        if hi - lo < tol:
             return hi
-        step = x - v / d if d != 0 else 0.5 * (lo + hi)
+        step = x - v / d if (d != 0 and not bisect) else 0.5 * (lo + hi)
         x = step if lo < step < hi else 0.5 * (lo + hi)
+        bisect = hi - lo > 0.5 * width
     raise EventSearchError(f"the event search on [{lo0!r}, {hi0!r}] s did not converge in 200 steps "
                            f"(bracket [{lo!r}, {hi!r}])")
 
