@@ -434,21 +434,20 @@ def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABL
     sigmas = tuple(float(x) for x in sigmas)
     identity = dict(runner="online_success_table", trials=trials, sigmas=sigmas, spreads=spreads, seed=int(seed),
                     camera=camera, budget=float(budget), latency=latency, batch_size=batch_size)
-    tasks, cells = [], []
+    cells = {}
     for i, (_, spread) in enumerate(spreads):
         _check_online(spread, camera, budget, latency)
-        part = _online_tasks(("offline", i), seed, trials, batch_size, spread, camera, False, budget, latency)
-        cells.append((("offline", i), len(tasks), len(tasks) + len(part)))
-        tasks += part
+        cells[("offline", i)] = _online_tasks(("offline", i), seed, trials, batch_size, spread, camera, False, budget,
+                                              latency)
         for j, sigma in enumerate(sigmas):
             cam = replace(camera, sigma=sigma)
-            part = _online_tasks(("online", i, j), seed, trials, batch_size, spread, cam, True, budget, latency)
-            cells.append((("online", i, j), len(tasks), len(tasks) + len(part)))
-            tasks += part
-    n_cells = len(spreads) * (1 + len(sigmas))
-    bar = progress_or_none(progress, n_cells * trials, "offline-vs-online table, trials")
-    values = _run(tasks, identity, journal, resume, executor, bar)
-    summary = {key: _online_summary([r for batch in values[a:b] for r in batch]) for key, a, b in cells}
+            cells[("online", i, j)] = _online_tasks(("online", i, j), seed, trials, batch_size, spread, cam, True,
+                                                    budget, latency)
+    # round robin over the cells: an interrupted run has about as many trials in every cell
+    tasks = [c[k] for k in range(max(len(c) for c in cells.values())) for c in cells.values() if k < len(c)]
+    bar = progress_or_none(progress, len(cells) * trials, "offline-vs-online table, trials")
+    values = dict(zip((key for key, _ in tasks), _run(tasks, identity, journal, resume, executor, bar)))
+    summary = {cell: _online_summary([r for key, _ in part for r in values[key]]) for cell, part in cells.items()}
     rows = [dict(spread=name, sigma=sigma, offline=summary[("offline", i)], online=summary[("online", i, j)])
             for i, (name, _) in enumerate(spreads) for j, sigma in enumerate(sigmas)]
     return dict(rows=rows, markdown=online_table_markdown(rows, latency=latency))
