@@ -83,7 +83,8 @@ def main():
         t0 = time.perf_counter()
         cap = captured_run(O, O.run_online_catch, throw=O.ThrowSpread(), replan=replan, seed=1, intercept="_build")
         online[replan] = (time.perf_counter() - t0, cap["result"])
-    used = [p["solve_time"] for p in online[True][1].plans if p["success"]]
+    used = [p["measured_solve_time"] for p in online[True][1].plans if p["success"]]
+    modelled = [p["modelled_solve_time"] for p in online[True][1].plans if p["success"]]
     span = nominal.t_end - nominal.t_start
     rtf_online, steps_online = span / online[True][1].wall_time, cap["sim"].get_num_steps_taken()
     rtf_online_bare = run_throw_and_catch(plan=nominal).real_time_factor
@@ -101,11 +102,14 @@ def main():
     print(f"| throw-and-catch diagram, {tc_plan.t_end - tc_plan.t_start:.2f} s simulated (success {tc.success}) | "
           f"{tc.real_time_factor:.2f}x real time | >= 1x |")
     print(f"| throw-and-catch planning (calibration throw, P1, P2, P3, P4) | {t_plan:.1f} s | - |")
+    sim_on, sim_off = online[True][1].wall_time, online[False][1].wall_time
     print(f"| online catching trial (camera + estimator + re-planning, human-like throw seed 1, caught "
-          f"{online[True][1].success}) / offline trial | {online[True][0]:.1f} s / {online[False][0]:.1f} s "
-          f"({online[True][0] / online[False][0]:.2f}x) | <= 2x |")
-    print(f"| warm re-plans used in that trial (P3 + closed-form P2/P4) | "
-          f"{', '.join(f'{1e3 * t:.0f}' for t in used)} ms | <= 50 ms |")
+          f"{online[True][1].success}) / offline trial, simulation only | {sim_on:.1f} s / {sim_off:.1f} s "
+          f"({sim_on / sim_off:.2f}x) | <= 2x |")
+    print(f"| the same runs whole (the offline miss includes the P3 solve for the true release that names "
+          f"its failure, {online[False][1].failure}) | {online[True][0]:.1f} s / {online[False][0]:.1f} s | - |")
+    print(f"| warm re-plans used in that trial (P3 + closed-form P2/P4), measured (modelled) | "
+          f"{', '.join(f'{1e3 * t:.0f} ({1e3 * m:.0f})' for t, m in zip(used, modelled))} ms | <= 50 ms |")
     print(f"| online catching diagram in that trial ({span:.2f} s simulated, {steps_online} steps) | "
           f"{rtf_online:.2f}x real time | - |")
     print(f"| its bare plant (same plant and C++ PD loops on the offline trajectories, no Python systems) | "

@@ -103,7 +103,15 @@ def test_full_route_reproducible_and_nominal_catch_succeeds():
     assert [r["ball_in_box"] for r in a["e"]["results"]] == [r["ball_in_box"] for r in b["e"]["results"]]
     assert [r["success"] for r in a["e"]["results"]] == [r["success"] for r in b["e"]["results"]]
     assert len({r["d_speed"] for r in a["e"]["results"]}) == 2
-    assert run_throw_and_catch(plan=full_route_plan("e"), wall_height=full_route_wall_height("e")).success
+    nominal = run_throw_and_catch(plan=full_route_plan("e"), wall_height=full_route_wall_height("e"))
+    assert nominal.success and nominal.failure is None and nominal.reason == ""
+    # the cached plan is handed out as a copy: writing into one changes no later trial
+    mine = full_route_plan("e")
+    mine.p3.q[:] = 0.0
+    mine.catcher_desired.shiftRight(0.05)
+    c = run_success_rates(sets=("e",), trials=2, route="full", seed=3)
+    assert [r["ball_in_box"] for r in c["e"]["results"]] == [r["ball_in_box"] for r in a["e"]["results"]]
+    assert [r["failure"] for r in c["e"]["results"]] == [None if r["success"] else "ball_lost" for r in a["e"]["results"]]
 
 
 @pytest.mark.parametrize("name,seed", [("b", 10), ("c", 51), ("f", 176)])

@@ -30,7 +30,7 @@ def test_contact_restitution_is_calibrated_to_table_i():
 
 
 def test_full_throw_and_catch_succeeds(result):
-    assert result.success
+    assert result.success and result.failure is None and result.reason == ""
     r = TABLE_I["r"]
     assert -r <= result.ball_in_box[0] <= TABLE_I["q3_max"] + r
     assert result.ball_in_box[1] == pytest.approx(r, abs=2e-3)
@@ -67,7 +67,7 @@ def test_pd_tracking_during_p3(result):
 def test_the_ball_leaves_the_box_without_the_catch():
     """Cross-check of the success test: with a 4 % release-speed error the same catch fails."""
     miss = run_throw_and_catch(release_perturbation=(0.0, 0.04))
-    assert not miss.success
+    assert not miss.success and miss.failure == "ball_lost" and "not at rest in the box" in miss.reason
 
 
 @pytest.mark.parametrize("kw", [dict(wall_height=-0.01), dict(log_period=0.0)])

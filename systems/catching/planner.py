@@ -86,7 +86,9 @@ class PlanResult:
     ``objective`` is kappa gamma_min t_f (the paper's reported value; the program minimises its
     negative), ``p``, ``t_f``, ``gamma`` the solution, ``t, q, qdot, qddot, tau`` the sampled
     joint trajectory (2 x N), ``q3`` the virtual joint, ``violated_constraints`` names with the
-    amount of violation (empty on success), ``status`` the solver's result code.
+    amount of violation (empty on success), ``status`` the solver's result code,
+    ``gradient_evaluations`` / ``value_evaluations`` the constraint evaluations the solvers asked
+    for (the solve's work, independent of the machine).
     """
 
     success: bool
