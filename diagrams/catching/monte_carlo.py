@@ -333,6 +333,8 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
 def _run(tasks, identity, journal, resume, executor, bar) -> list:
     """``run_batches`` of ``_batch`` over ``tasks`` with the journal and progress bar."""
     j = open_journal(journal, identity, resume=resume)
+    _log.info("%s: %d batches, %d in the journal %s", identity["runner"], len(tasks),
+              0 if j is None else sum(k in j for k, _ in tasks), journal)
     try:
         return run_batches(_batch, tasks, journal=j, executor=executor, progress=bar, weight=_batch_weight)
     finally:

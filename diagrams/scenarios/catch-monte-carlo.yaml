@@ -8,7 +8,9 @@ workers: 2
 uncertainty:
   release_angle_deg: 0.5
   release_speed_rel: 0.01
+engine: events
 replan: true
+latency: modelled
 throw:
   speed: 0.05
   angle_deg: 3.0
@@ -18,3 +20,4 @@ camera:
   latency: 0.01
   sigma: 0.002
   dropout: 0.0
+batch_size: 0

@@ -7,5 +7,6 @@ camera:
   latency: 0.01
   sigma: 0.002
   dropout: 0.0
+latency: modelled
 seed: 0
 workers: 2

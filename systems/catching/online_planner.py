@@ -44,6 +44,7 @@ time, as metadata.
 """
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import dataclass
@@ -60,6 +61,8 @@ from systems.catching.planner import PlanResult, plan_following_motion
 from systems.catching.robot import CatchingRobot
 from systems.catching.settings import CatchSettings
 from systems.common.validation import require_finite, require_int, require_positive, require_range
+
+_log = logging.getLogger(__name__)
 
 #: The two latency modes of ``OnlineCatchPlanner`` (module docstring, "Latency").
 LATENCIES = ("modelled", "measured")
@@ -266,4 +269,5 @@ class OnlineCatchPlanner(LeafSystem):
                 st.update(pending=(t_s, new), guess=tuple(np.concatenate([p3.p, [p3.t_f, p3.gamma]])))
                 entry["success"] = True
         st["plans"] = st["plans"] + (entry,)
+        _log.debug("re-plan at t = %.3f s: %s", t, "used from %.3f s" % t_s if entry["success"] else entry["reason"])
         return st
