@@ -140,7 +140,7 @@ def _replay(rec: _Recorded):
         assert _logs(rec.diagram, sim.get_context()) == episode["logs"]
 
 
-_CLOCK_FIELDS = ("wall", "solve_time", "real_time")
+_CLOCK_FIELDS = ("wall", "solve_time", "real_time", "measured")
 
 
 def _result(r):
@@ -316,11 +316,10 @@ def test_throw_and_catch(recorder):
 
 @pytest.mark.slow
 def test_online_catch(recorder):
-    """Camera, estimator and the online planner in the throw-and-catch diagram (``replan=False``:
-    with re-plans the switch time still contains the measured solve time when it exceeds the
-    budget, issue 17 item 2)."""
+    """Camera, estimator and the online planner re-planning in flight in the throw-and-catch
+    diagram (the modelled latency keeps the switch times off the wall clock, issue 17 item 2)."""
     import diagrams.catching.online as online
     import diagrams.catching.throw_and_catch as tc
 
-    r = _check_runner(recorder, [online, tc], lambda: online.run_online_catch(replan=False, seed=1))
-    assert r.estimates
+    r = _check_runner(recorder, [online, tc], lambda: online.run_online_catch(replan=True, seed=1))
+    assert r.estimates and [p for p in r.plans if p["success"]]
