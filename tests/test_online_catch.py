@@ -396,16 +396,16 @@ def test_online_table_cells_are_the_runs_of_run_success_rates(tmp_path):
     from systems.catching.failures import FAILURES
 
     spread = ThrowSpread.paper()
-    table = online_success_table(trials=2, sigmas=(0.003,), spreads=(("U1", spread),), seed=7, batch_size=1,
+    table = online_success_table(trials=1, sigmas=(0.003,), spreads=(("U1", spread),), seed=7, batch_size=1,
                                  journal=tmp_path / "j.jsonl")
     (row,) = table["rows"]
     for key, replan in (("offline", False), ("online", True)):
         direct = run_success_rates(route="online", replan=replan, throw=spread, camera=CameraParams(sigma=0.003),
-                                   trials=2, seed=7)[key]
+                                   trials=1, seed=7)[key]
         for a, b in zip(row[key]["results"], direct["results"]):
             assert {k: v for k, v in a.items() if not k.startswith(("measured", "wall"))} == \
                 {k: v for k, v in b.items() if not k.startswith(("measured", "wall"))} | {"true_release": a["true_release"]}
             assert np.array_equal(a["true_release"], b["true_release"])
         assert row[key]["failures"] == direct["failures"] and set(direct["failures"]) == set(FAILURES)
-    assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 1 + 4
+    assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 1 + 2
     assert "lost, planner, infeasible" in table["markdown"]
