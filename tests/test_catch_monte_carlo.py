@@ -92,6 +92,7 @@ def test_bad_input(kw, exc):
         run_success_rates(**kw)
 
 
+@pytest.mark.slow
 def test_full_route_reproducible_and_nominal_catch_succeeds():
     """The full diagram per trial (throw, flight, catch under U1 and U3): the same seed gives
     the same outcomes and final ball positions; without perturbation the set-e catch succeeds."""
@@ -103,4 +104,43 @@ def test_full_route_reproducible_and_nominal_catch_succeeds():
     assert [r["ball_in_box"] for r in a["e"]["results"]] == [r["ball_in_box"] for r in b["e"]["results"]]
     assert [r["success"] for r in a["e"]["results"]] == [r["success"] for r in b["e"]["results"]]
     assert len({r["d_speed"] for r in a["e"]["results"]}) == 2
-    assert run_throw_and_catch(plan=full_route_plan("e"), wall_height=full_route_wall_height("e")).success
+    nominal = run_throw_and_catch(plan=full_route_plan("e"), wall_height=full_route_wall_height("e"))
+    assert nominal.success and nominal.failure is None and nominal.reason == ""
+    # the cached plan is handed out as a copy: writing into one changes no later trial
+    mine = full_route_plan("e")
+    mine.p3.q[:] = 0.0
+    mine.catcher_desired.shiftRight(0.05)
+    c = run_success_rates(sets=("e",), trials=1, route="full", seed=3)     # the first of the two seeds
+    assert c["e"]["results"][0]["ball_in_box"] == a["e"]["results"][0]["ball_in_box"]
+    assert [r["failure"] for r in a["e"]["results"]] == [None if r["success"] else "ball_lost" for r in a["e"]["results"]]
+
+
+@pytest.mark.parametrize("name,seed", [("b", 10), ("c", 51), ("f", 176)])
+def test_event_search_closes_its_bracket(name, seed):
+    """Trials whose landing or apex search used to wander: near the root the value is rounding
+    noise and Newton steps stayed inside a 1e-13 s bracket until the old cap (100 steps) ended the
+    search silently. The safeguarded search bisects and closes the bracket; the trial agrees with
+    the Drake diagram."""
+    unc = Uncertainty()
+    a, b = _trial((name, seed, unc, "events")), _trial((name, seed, unc, "drake"))
+    assert a["success"] == b["success"] and a["failure"] == b["failure"]
+    if a["zeno_time"] is not None:
+        assert a["zeno_time"] == pytest.approx(b["zeno_time"], abs=1e-6)
+
+
+def test_an_event_search_at_its_cap_raises():
+    from diagrams.catching.monte_carlo import EventSearchError, _root
+
+    assert _root(lambda x: (0.3 - x, -1.0), 0.0, 1.0) == pytest.approx(0.3, abs=1e-14)
+    with pytest.raises(EventSearchError, match="did not converge"):
+        _root(lambda x: (0.3 - x, -1.0), 0.0, 1.0, tol=0.0)
+
+
+def test_failures_are_named_and_counted(rates):
+    from systems.catching.failures import BALL_LOST, FAILURES
+
+    for r in rates.values():
+        assert set(r["failures"]) == set(FAILURES)
+        assert r["failures"][BALL_LOST] == r["trials"] - r["successes"]
+        assert all((t["failure"] is None) == t["success"] for t in r["results"])
+    assert "lost" in table_iii_markdown(rates)

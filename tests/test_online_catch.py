@@ -1,22 +1,30 @@
 """In-flight re-planning: the closed-form segments, the OnlineCatchPlanner system, and the online
 throw-and-catch diagram (offline plan vs camera + estimator + re-planning)."""
+import math
+
 import numpy as np
 import pytest
 
 from diagrams.catching.online import (
+    PERTURB_DELAY,
     ThrowSpread,
     nominal_plan,
     release_in_convention,
     run_online_catch,
 )
+from systems.catching.camera import CameraParams
+from systems.catching.estimator import release_from_theta
+from systems.catching.failures import BALL_LOST
 from systems.catching.joint_path import (
     JointPath,
     Segment,
+    check_motion,
+    check_segment,
     corrected_segment,
     quintic_coefficients,
     quintic_eval,
 )
-from systems.catching.online_planner import OnlineCatchPlanner, nominal_path
+from systems.catching.online_planner import OnlineCatchPlanner, SolveTimeModel, nominal_path
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
 
@@ -58,7 +66,8 @@ def test_nominal_path_and_a_zero_correction(plan):
     q, qd, _ = path.state(-5.0)
     np.testing.assert_allclose(qd, 0.0)
     q_end, qd_end, _ = path.state(10.0)
-    np.testing.assert_allclose(q_end, path.state(path.t_end)[0]) and np.testing.assert_allclose(qd_end, 0.0)
+    np.testing.assert_allclose(q_end, path.state(path.t_end)[0])
+    np.testing.assert_allclose(qd_end, 0.0)
     # a correction with zero offsets is the base motion, and within the limits of (43)
     seg, violated = corrected_segment(CatchingRobot(), CatchSettings(), path, -0.3, 0.0)
     assert violated == []
@@ -83,6 +92,56 @@ def test_a_correction_reaches_the_new_boundary_state_and_is_checked(plan):
     # the same offset in 20 ms needs far more than the torque limits allow: refused, not clipped
     _, violated = corrected_segment(CatchingRobot(), CatchSettings(), path, -0.02, 0.0, end_offset=off)
     assert any(v.startswith("torque") or v.startswith("speed") for v in violated)
+
+
+def _dense_excess(seg, settings, samples=20001, **kw):
+    """The limits' largest excesses on a dense grid (brute force, the reference for check_segment)."""
+    ts = np.linspace(seg.t0, seg.t1, samples)
+    q, qd, qdd = (np.stack(a, axis=1) for a in zip(*(seg.state(t) for t in ts)))
+    from systems.catching.joint_path import _excesses
+    return _excesses(CatchingRobot(), settings, q, qd, qdd, kw.get("gamma_min"), kw.get("q3", 0.0), reduce=True)
+
+
+def test_segment_limits_are_checked_between_samples(plan):
+    """check_segment finds each limit's largest excess over the whole segment: never below a
+    20001-point brute force and within 1e-7 of it (the speed exactly, from the roots of qddot);
+    where a limit lies between the 41-sample maximum (the old check) and the true one, the old
+    check passed the segment and check_segment refuses it."""
+    path = nominal_path(plan.p2, plan.p3, plan.p4)
+    settings = CatchSettings()
+    off = (np.array([0.01, -0.02]), np.array([0.05, 0.1]), np.zeros(2))
+    p2, _ = corrected_segment(CatchingRobot(), settings, path, -0.6, 0.0, end_offset=off)
+    old4 = path.segments[-1]
+    q3 = float(plan.p3.q3[-1])
+    p4, _ = corrected_segment(CatchingRobot(), settings, old4, plan.p3.t_f, old4.t1, gamma_min=4.0, q3=q3,
+                              start_offset=(np.array([2e-3, -1e-3]), np.array([0.02, 0.0]), np.zeros(2)))
+    for seg, kw in ((p2, {}), (p4, dict(gamma_min=4.0, q3=q3))):
+        assert len(seg.breaks()) > 3           # several polynomial pieces
+        _, exact = check_segment(CatchingRobot(), settings, seg, **kw)
+        dense = _dense_excess(seg, settings, **kw)
+        for k in dense:
+            assert dense[k] - 1e-9 <= exact[k] <= dense[k] + 1e-7, (k, exact[k], dense[k])
+    # limits between the 41-sample maximum and the true maximum of the P4 correction (its speed
+    # and torque peak between samples; P2's lie at its end, t = 0)
+    kw = dict(gamma_min=4.0, q3=q3)
+    ts = np.linspace(p4.t0, p4.t1, 41)
+    q, qd, qdd = (np.stack(a, axis=1) for a in zip(*(p4.state(t) for t in ts)))
+    tau = CatchingRobot().inverse_dynamics(q, qd, qdd)
+    sampled_speed, sampled_torque = np.max(np.abs(qd)), np.max(np.abs(tau), axis=1)
+    _, exact = check_segment(CatchingRobot(), settings, p4, **kw)
+    true_speed = exact["speed"] + settings.qdot_max
+    assert true_speed > sampled_speed + 1e-4
+    tight = settings.with_(qdot_max=0.5 * (sampled_speed + true_speed))
+    assert check_motion(CatchingRobot(), tight, q, qd, qdd, **kw) == []             # the 41 samples pass it
+    assert [v for v in check_segment(CatchingRobot(), tight, p4, **kw)[0] if v.startswith("speed")]
+    worst = int(np.argmax(sampled_torque - np.asarray(settings.tau_max)))
+    true_torque = exact["torque"] + settings.tau_max[worst]
+    assert true_torque > sampled_torque[worst] + 1e-6
+    limits = list(settings.tau_max)
+    limits[worst] = 0.5 * (sampled_torque[worst] + true_torque)
+    tight = settings.with_(tau_max=tuple(limits))
+    assert check_motion(CatchingRobot(), tight, q, qd, qdd, **kw) == []
+    assert [v for v in check_segment(CatchingRobot(), tight, p4, **kw)[0] if v.startswith("torque")]
 
 
 def _drive(planner, estimate, valid, t_from, t_to, clock_offset):
@@ -175,32 +234,100 @@ def test_draws_are_seeded_and_within_the_spread():
     assert ThrowSpread.paper() == ThrowSpread(speed=0.01, angle_deg=0.5, position=0.0)
 
 
+def _closed_form_release_covariance(est, capture_times, sigma):
+    """sigma^2 S^-1 per axis (S = sum [1, tau; tau, tau^2] over the images' capture times) mapped to
+    the release by a central-difference Jacobian of release_from_theta: the covariance of the least
+    squares fit computed without the estimator."""
+    t_ref = est[4]
+    tau = np.asarray(capture_times) - t_ref
+    S = np.array([[tau.size, tau.sum()], [tau.sum(), (tau * tau).sum()]])
+    cov_theta = np.zeros((4, 4))
+    cov_theta[:2, :2] = cov_theta[2:, 2:] = sigma ** 2 * np.linalg.inv(S)
+    theta = np.array([est[0], est[2] * np.cos(est[3]), est[1], est[2] * np.sin(est[3])])
+    J = np.zeros((5, 4))
+    for k in range(4):
+        h = np.zeros(4)
+        h[k] = 1e-6
+        J[:, k] = (release_from_theta(theta + h, t_ref) - release_from_theta(theta - h, t_ref)) / 2e-6
+    return J @ cov_theta @ J.T
+
+
 @pytest.mark.slow
 def test_human_throw_missed_offline_caught_online():
-    """A human-like throw (seed 1: 1.7 % slower, 0.7 deg steeper, 14 mm low) misses the offline plan;
-    with the camera and in-flight re-planning the ball is caught; every plan is used no earlier than
-    its estimate time plus the budget, and the estimate ends near the true release."""
+    """A human-like throw (seed 1: 1.7 % slower, 0.7 deg steeper, 14 mm low) misses the offline plan
+    (a lost ball: the throw is feasible, the re-planning catches it); with the camera and in-flight
+    re-planning the ball is caught. Every plan is used from its estimate time plus max(budget, its
+    modelled solve time) on the 1 ms grid; the final estimate is near the true release and its
+    covariance is the least-squares closed form over the images taken in flight; the catcher's PD
+    torques stay within Table I's limits."""
+    camera = CameraParams()
     off = run_online_catch(throw=ThrowSpread(), replan=False, seed=1)
     on = run_online_catch(throw=ThrowSpread(), replan=True, seed=1)
     assert not off.success and on.success
-    ok = [p for p in on.plans if p["success"]]
-    assert ok and all(p["switch_time"] >= p["time"] + max(0.1, p["solve_time"]) - 1e-9 for p in on.plans)
+    assert off.failure == BALL_LOST and "solved" in off.reason and on.failure is None and on.reason == ""
+    assert [p for p in on.plans if p["success"]]
+    model = SolveTimeModel()
+    for p in on.plans:
+        assert p["solve_time"] == p["modelled_solve_time"] == model.seconds(p["gradient_evaluations"],
+                                                                            p["value_evaluations"])
+        assert p["switch_time"] == math.ceil((p["time"] + max(0.1, p["solve_time"])) / 1e-3 - 1e-9) * 1e-3
     t_last, est, cov = on.estimates[-1]
     err = est - on.true_release
     assert abs(err[2]) < 0.02 and abs(err[3]) < 0.01          # speed [m/s], angle [rad]
-    assert cov.shape == (5, 5) and np.all(np.linalg.eigvalsh(cov) >= -1e-15)
-    assert np.all(on.peak_torque <= np.array(TABLE_I["tau_max"]) * 1.5)
+    # the covariance against its closed form: the images taken in [t_min, t_max] = [release + 11 ms, 0]
+    plan = nominal_plan()
+    t_min = TABLE_I["t_r"] + PERTURB_DELAY + 1e-3
+    grid = plan.t_start + np.arange(0, 400) * camera.period
+    inside = grid[(grid >= t_min + 1e-9) & (grid <= -1e-9)]
+    edges = [grid[np.abs(grid - t_min) < 1e-9], grid[np.abs(grid) < 1e-9]]
+    options = [np.concatenate([e0, inside, e1]) for e0 in (edges[0][:0], edges[0]) for e1 in (edges[1][:0], edges[1])]
+    assert min(np.max(np.abs(cov - _closed_form_release_covariance(est, times, camera.sigma))) for times in options) \
+        <= 1e-8 * np.max(np.abs(cov))
+    assert np.max(np.abs(cov)) > 0
+    # the estimate's error is consistent with it (Mahalanobis distance below the chi^2(4) 99.9 % point)
+    d2 = err[:4] @ np.linalg.solve(cov[:4, :4], err[:4])
+    assert d2 < 18.47
+    assert np.all(on.peak_torque <= np.array(TABLE_I["tau_max"]))
     assert on.ball_position.shape == (on.t.size, 2) and on.box_position.shape == (on.t.size, 2)
+
+
+def _trial_record(r):
+    """Everything an online trial computes, without the wall-clock metadata."""
+    plans = [{k: v for k, v in p.items() if not k.startswith("measured_")} for p in r.plans]
+    return dict(success=r.success, failure=r.failure, reason=r.reason, plans=plans, t=r.t.tobytes(),
+                ball=r.ball_position.tobytes(), box=r.box_position.tobytes(), torque=r.peak_torque.tobytes(),
+                estimates=[(t, e.tobytes(), c.tobytes()) for t, e, c in r.estimates])
+
+
+@pytest.mark.slow
+def test_modelled_latency_gives_the_same_trial_under_load():
+    """The same online trial alone and beside two CPU-bound processes (one per core): with the
+    modelled latency the logs, plans and outcome are bit-identical (the measured solve times, kept
+    as metadata, differ). With latency="measured" the switch times follow the wall clock."""
+    import subprocess
+    import sys
+
+    kw = dict(throw=ThrowSpread(), seed=1)
+    alone = run_online_catch(**kw)
+    spin = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        loaded = run_online_catch(**kw)
+    finally:
+        for p in spin:
+            p.kill()
+            p.wait()
+    assert alone.plans and _trial_record(alone) == _trial_record(loaded)
+    assert [p["measured_solve_time"] for p in alone.plans] != [p["measured_solve_time"] for p in loaded.plans]
 
 
 @pytest.mark.slow
 def test_online_success_rates_equal_on_a_dask_cluster_and_serially():
     """The same seed gives the same trials on a LocalCluster of 2 worker processes as in this
-    process (a generous planning budget keeps the switch times independent of the solve times)."""
+    process (the modelled latency keeps the switch times independent of the machine)."""
     distributed = pytest.importorskip("dask.distributed")
     from diagrams.catching.monte_carlo import run_success_rates
 
-    kw = dict(route="online", trials=4, seed=5, throw=ThrowSpread.paper(), budget=0.3, batch_size=2)
+    kw = dict(route="online", trials=4, seed=5, throw=ThrowSpread.paper(), batch_size=2)
     serial = run_success_rates(**kw)["online"]
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
             distributed.Client(cl) as client:
@@ -208,6 +335,8 @@ def test_online_success_rates_equal_on_a_dask_cluster_and_serially():
     assert [r["seed"] for r in parallel["results"]] == [r["seed"] for r in serial["results"]]
     assert [r["success"] for r in parallel["results"]] == [r["success"] for r in serial["results"]]
     assert [r["plans_ok"] for r in parallel["results"]] == [r["plans_ok"] for r in serial["results"]]
+    assert [r["switch_times"] for r in parallel["results"]] == [r["switch_times"] for r in serial["results"]]
+    assert [r["failure"] for r in parallel["results"]] == [r["failure"] for r in serial["results"]]
     np.testing.assert_array_equal([r["true_release"] for r in parallel["results"]],
                                   [r["true_release"] for r in serial["results"]])
     lo, hi = serial["ci95"]
@@ -235,3 +364,48 @@ def test_a_failed_re_plan_is_recorded_and_the_previous_plan_kept(plan):
     for t, x in out:
         q, qd, _ = nominal.state(round(t, 6))
         np.testing.assert_allclose(x, np.r_[q, qd], atol=1e-9)
+
+
+def test_a_changed_plan_changes_no_other_run(plan):
+    """nominal_plan hands out copies of its cached plan: a caller that writes into the plan's arrays
+    and trajectories (or tries to reassign its fields: frozen) leaves the next run bit-identical to
+    the run before (what a fresh process gives)."""
+    import dataclasses
+
+    before = _trial_record(run_online_catch(throw=ThrowSpread(), replan=False, seed=3))
+    mine = nominal_plan()
+    assert mine is not nominal_plan() and mine.p3.q is not nominal_plan().p3.q
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        mine.t_start = 0.0
+    mine.p3.q[:] = 0.0
+    mine.p3.p[:] = 1.0
+    mine.p2.q[:] *= 2.0
+    mine.catcher_desired.shiftRight(0.05)
+    mine.p2.state_trajectory.shiftRight(0.05)
+    again = nominal_plan()
+    assert np.array_equal(again.p3.q, plan.p3.q) and again.catcher_desired.start_time() == plan.catcher_desired.start_time()
+    assert _trial_record(run_online_catch(throw=ThrowSpread(), replan=False, seed=3)) == before
+
+
+@pytest.mark.slow
+def test_online_table_cells_are_the_runs_of_run_success_rates(tmp_path):
+    """Each cell of the offline-vs-online table (its batches run round robin over the cells, in
+    one journal) holds the trials run_success_rates gives for that spread and camera; the
+    failures are counted by name in the markdown."""
+    from diagrams.catching.monte_carlo import online_success_table, run_success_rates
+    from systems.catching.failures import FAILURES
+
+    spread = ThrowSpread.paper()
+    table = online_success_table(trials=1, sigmas=(0.003,), spreads=(("U1", spread),), seed=7, batch_size=1,
+                                 journal=tmp_path / "j.jsonl")
+    (row,) = table["rows"]
+    for key, replan in (("offline", False), ("online", True)):
+        direct = run_success_rates(route="online", replan=replan, throw=spread, camera=CameraParams(sigma=0.003),
+                                   trials=1, seed=7)[key]
+        for a, b in zip(row[key]["results"], direct["results"]):
+            assert {k: v for k, v in a.items() if not k.startswith(("measured", "wall"))} == \
+                {k: v for k, v in b.items() if not k.startswith(("measured", "wall"))} | {"true_release": a["true_release"]}
+            assert np.array_equal(a["true_release"], b["true_release"])
+        assert row[key]["failures"] == direct["failures"] and set(direct["failures"]) == set(FAILURES)
+    assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 1 + 2
+    assert "lost, planner, infeasible" in table["markdown"]
