@@ -49,7 +49,9 @@ PROPERTY = settings(max_examples=budget(40), deadline=None, derandomize=True, da
 
 #: Frozen dataclasses that are results (computed by the library, never given by a user): not
 #: parameters. HandStiffness may hold inf (a singular C_x) by design.
-RESULTS = {"HandStiffness": "the output of effective_hand_stiffness"}
+RESULTS = {"HandStiffness": "the output of effective_hand_stiffness",
+           "Throw": "the thrower's plan and the measured flight (diagrams.catching.throw_and_catch)",
+           "ThrowCatchPlan": "the plans of all phases (diagrams.catching.throw_and_catch)"}
 
 #: The only numbers that may be +inf in a valid object (documented as "inf: no limit").
 MAY_BE_INF = {"DribblingControllerParams.max_follow_speed", "ArmParams.torque_limits"}

@@ -60,7 +60,7 @@ from systems.catching.phases import GAMMA_MIN_P14
 from systems.catching.planner import PlanResult, plan_following_motion
 from systems.catching.robot import CatchingRobot
 from systems.catching.settings import CatchSettings
-from systems.common.validation import require_finite, require_int, require_positive, require_range
+from systems.common.validation import check_fields, require_finite, require_int, require_positive, require_range
 
 _log = logging.getLogger(__name__)
 
@@ -80,6 +80,7 @@ class SolveTimeModel:
     per_value: float = 5.3e-3
 
     def __post_init__(self):
+        check_fields(self)
         for name in ("overhead", "per_gradient", "per_value"):
             require_range(f"SolveTimeModel.{name}", getattr(self, name), 0.0, None)
 
