@@ -50,7 +50,7 @@ from diagrams.dribbling.replay import dribbling_1dof_replay, dribbling_arm_repla
 from diagrams.esp import figures as esp_figures
 from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
 from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
-from systems.catching.failures import failure_summary
+from systems.common.failures import failure_summary
 from systems.common.long_runs import journal_part, process_pool
 from systems.common.validation import check_fields
 

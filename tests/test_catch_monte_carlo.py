@@ -137,10 +137,10 @@ def test_an_event_search_at_its_cap_raises():
 
 
 def test_failures_are_named_and_counted(rates):
-    from systems.catching.failures import BALL_LOST, FAILURES
+    from systems.common.failures import BALL_LOST, CATCHING
 
     for r in rates.values():
-        assert set(r["failures"]) == set(FAILURES)
+        assert set(r["failures"]) == {"ok", *CATCHING}
         assert r["failures"][BALL_LOST] == r["trials"] - r["successes"]
         assert all((t["failure"] is None) == t["success"] for t in r["results"])
     assert "lost" in table_iii_markdown(rates)

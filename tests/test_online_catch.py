@@ -14,7 +14,6 @@ from diagrams.catching.online import (
 )
 from systems.catching.camera import CameraParams
 from systems.catching.estimator import release_from_theta
-from systems.catching.failures import BALL_LOST
 from systems.catching.joint_path import (
     JointPath,
     Segment,
@@ -27,6 +26,7 @@ from systems.catching.joint_path import (
 from systems.catching.online_planner import OnlineCatchPlanner, SolveTimeModel, nominal_path
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
+from systems.common.failures import BALL_LOST
 
 
 def test_quintic_meets_its_boundary_states_and_is_a_quintic():
@@ -393,7 +393,7 @@ def test_online_table_cells_are_the_runs_of_run_success_rates(tmp_path):
     one journal) holds the trials run_success_rates gives for that spread and camera; the
     failures are counted by name in the markdown."""
     from diagrams.catching.monte_carlo import online_success_table, run_success_rates
-    from systems.catching.failures import FAILURES
+    from systems.common.failures import CATCHING
 
     spread = ThrowSpread.paper()
     table = online_success_table(trials=1, sigmas=(0.003,), spreads=(("U1", spread),), seed=7, batch_size=1,
@@ -406,6 +406,6 @@ def test_online_table_cells_are_the_runs_of_run_success_rates(tmp_path):
             assert {k: v for k, v in a.items() if not k.startswith(("measured", "wall"))} == \
                 {k: v for k, v in b.items() if not k.startswith(("measured", "wall"))} | {"true_release": a["true_release"]}
             assert np.array_equal(a["true_release"], b["true_release"])
-        assert row[key]["failures"] == direct["failures"] and set(direct["failures"]) == set(FAILURES)
+        assert row[key]["failures"] == direct["failures"] and set(direct["failures"]) == {"ok", *CATCHING}
     assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 1 + 2
     assert "lost, planner, infeasible" in table["markdown"]

@@ -3,7 +3,18 @@ outcomes of a dribbling or ESP run, each with its documented name, and tables co
 import numpy as np
 import pytest
 
-from systems.common.failures import BALL_LOST, CONTROLLER, FAILURES, check_failure, failure_counts
+from systems.common.failures import (
+    BALL_LOST,
+    CATCHING,
+    CONTROLLER,
+    DRIBBLING,
+    FAILURES,
+    INFEASIBLE_THROW,
+    PLANNER_FAILED,
+    check_failure,
+    failure_counts,
+    failure_summary,
+)
 
 #: The elastic arm with the ball resting on the floor below the hand: the hand never touches it.
 BALL_ON_FLOOR = dict(ball_start_cycle_K_H=None, ball_start=(0.0, 0.4, 0.121), ball_start_velocity=(0.0, 0.0, 0.0),
@@ -11,11 +22,16 @@ BALL_ON_FLOOR = dict(ball_start_cycle_K_H=None, ball_start=(0.0, 0.4, 0.121), ba
 
 
 def test_the_failure_names_are_one_documented_set():
-    assert set(FAILURES) == {BALL_LOST, CONTROLLER}
+    assert set(FAILURES) == {BALL_LOST, CONTROLLER, PLANNER_FAILED, INFEASIBLE_THROW} == {*DRIBBLING, *CATCHING}
     assert check_failure(None) is None and check_failure("controller") == "controller"
     with pytest.raises(ValueError, match="ball_lost"):
         check_failure("lost")
-    assert failure_counts([None, "ball_lost", None, "controller"]) == {"ok": 2, "ball_lost": 1, "controller": 1}
+    assert failure_counts([None, "ball_lost", None, "controller"], DRIBBLING) == {"ok": 2, "ball_lost": 1, "controller": 1}
+    counts = failure_counts(["planner_failed", None, "infeasible_throw", "planner_failed"], CATCHING)
+    assert counts == {"ok": 1, "ball_lost": 0, "planner_failed": 2, "infeasible_throw": 1}
+    assert failure_summary(counts) == "lost 0, planner 2, infeasible 1"
+    with pytest.raises(ValueError, match="controller"):
+        failure_counts(["controller"], CATCHING)   # a catching run has no ESP controller
 
 
 def test_elastic_arm_table_keeps_a_controller_failure_apart_from_a_lost_ball(tmp_path):

@@ -47,11 +47,11 @@ from diagrams.catching.throw_and_catch import (
 )
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import CameraParams
-from systems.catching.failures import BALL_LOST, failure_counts, failure_summary
 from systems.catching.online_planner import LATENCIES
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.robot import TABLE_I
 from systems.catching.zeno import zeno_time_max
+from systems.common.failures import BALL_LOST, CATCHING, failure_counts, failure_summary
 from systems.common.long_runs import open_journal, run_batches
 from systems.common.progress import progress_or_none
 from systems.common.simulation import make_simulator
@@ -134,7 +134,7 @@ def _success(spec, t_f, zeno, h_peak):
 def _trial(args):
     """One relative-route trial (module-level so that process executors can pickle it).
     ``args`` = (set, seed, uncertainty[, engine]) with engine "events" (default) or "drake".
-    ``failure`` is None or ``BALL_LOST`` (``systems.catching.failures``); ``horizon_reached``
+    ``failure`` is None or ``BALL_LOST`` (``systems.common.failures``); ``horizon_reached``
     says that the impacts had not accumulated by ``T_END``, so ``h_peak_after_tf`` is the highest
     rebound up to ``T_END`` (the bound of the trial, not of the motion)."""
     set_name, seed, unc = args[:3]
@@ -281,7 +281,7 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
     offline plan; returns {"online" or "offline": dict(successes, trials, rate, ci95 (Wilson),
     failures, results)}.
 
-    ``failures`` counts each failure name of ``systems.catching.failures`` (``failure_counts``).
+    ``failures`` counts each failure name of ``systems.common.failures`` (``failure_counts``).
     The trials go to the executor in batches of ``batch_size`` (default ``BATCH_SIZES[route]``);
     with ``journal`` (a path) each finished batch is appended there (``systems.common.long_runs``)
     and ``resume=True`` continues the journal of an interrupted run with the same arguments and
@@ -326,7 +326,7 @@ def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, 
         rs = [r for r in results if r["set"] == name]
         n_ok = sum(r["success"] for r in rs)
         out[name] = dict(successes=n_ok, trials=len(rs), rate=n_ok / len(rs), paper=PAPER_TABLE_III[name] / 80,
-                         failures=failure_counts(rs), horizon_reached=sum(bool(r.get("horizon_reached")) for r in rs),
+                         failures=failure_counts((r["failure"] for r in rs), CATCHING), horizon_reached=sum(bool(r.get("horizon_reached")) for r in rs),
                          results=rs)
     return out
 
@@ -411,7 +411,7 @@ def _online_tasks(prefix: tuple, seed, trials, batch_size, throw, camera, replan
 def _online_summary(results: list) -> dict:
     n_ok = sum(r["success"] for r in results)
     return dict(successes=n_ok, trials=len(results), rate=n_ok / len(results),
-                ci95=wilson_interval(n_ok, len(results)), failures=failure_counts(results), results=results)
+                ci95=wilson_interval(n_ok, len(results)), failures=failure_counts((r["failure"] for r in results), CATCHING), results=results)
 
 
 #: The throw spreads of the online table: the paper's U1 and a human-like throw.
@@ -425,7 +425,7 @@ def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABL
                          journal=None, resume: bool = False) -> dict:
     """Success rate offline vs online for each throw spread and camera noise ``sigmas`` [m]
     (the other camera settings from ``camera``), ``trials`` per cell, with 95 % intervals and
-    the failures counted by name (``systems.catching.failures``). The offline route does not use
+    the failures counted by name (``systems.common.failures``). The offline route does not use
     the camera: one cell per spread. Every cell throws the same seeds, so offline and online see
     the same throws. All cells go to the executor as one list of batches (``batch_size``
     trials each); ``journal``/``resume`` as ``run_success_rates``. Returns ``rows`` (dicts) and

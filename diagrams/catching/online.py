@@ -42,12 +42,12 @@ from diagrams.catching.throw_and_catch import (
 )
 from systems.catching.camera import BallCamera, CameraParams
 from systems.catching.estimator import BallisticEstimator, release_from_theta, update_offset
-from systems.catching.failures import BALL_LOST, INFEASIBLE_THROW, PLANNER_FAILED
 from systems.catching.online_planner import LATENCIES, OnlineCatchPlanner, nominal_path
 from systems.catching.phases import REST_POSITION
 from systems.catching.planner import plan_following_motion
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
+from systems.common.failures import BALL_LOST, INFEASIBLE_THROW, PLANNER_FAILED
 from systems.common.validation import check_fields, require_int, require_range
 
 _log = logging.getLogger(__name__)
@@ -96,7 +96,7 @@ class OnlineCatchResult:
     success, reason); ``true_release`` (5): the thrown ball's release in the estimator's
     convention [u_r, w_r, nu_r, alpha_r, t_r]; ``peak_torque`` (2,) [N m] of the catcher;
     ``success``: the ball rests in the box at the end; ``failure``: None on success, else a name
-    of ``systems.catching.failures`` (ball lost, planner failed, infeasible throw); ``reason``:
+    of ``systems.common.failures`` (ball lost, planner failed, infeasible throw); ``reason``:
     the detail; ``latency``: the planner's latency mode. ``wall_time`` [s] (the simulation's
     duration on this machine) is metadata: nothing is decided from it.
     """
@@ -138,7 +138,7 @@ def throw_is_feasible(release, nominal_p3) -> tuple:
     """Whether P3 (42) has a feasible plan for the release [u_r, w_r, nu_r, alpha_r, t_r] within
     Table I's limits and Table II's bounds, as the offline solver finds it (SNOPT, IPOPT as
     fallback, ``MAX_ITERATIONS`` each) from the nominal plan's solution and, failing that, from
-    the default initial guess: ``(feasible, detail)`` (``systems.catching.failures``,
+    the default initial guess: ``(feasible, detail)`` (``systems.common.failures``,
     ``INFEASIBLE_THROW``)."""
     u_r, w_r, nu_r, alpha_r, t_r = (float(x) for x in release)
     base = CatchSettings()
@@ -175,7 +175,7 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
     the planner's latency mode ("modelled", the default: a re-plan is used after its modelled
     solve time, the same on any machine under any load; "measured": after its wall-clock solve
     time, for hardware-in-the-loop studies; ``OnlineCatchPlanner``). A ball not caught is named
-    (``failure``, ``systems.catching.failures``): with no re-plan in use the true release is
+    (``failure``, ``systems.common.failures``): with no re-plan in use the true release is
     planned offline (``throw_is_feasible``) to tell a planner failure from an infeasible throw."""
     if not isinstance(throw, ThrowSpread):
         raise ValueError(f"throw must be a ThrowSpread, got {type(throw).__name__}")

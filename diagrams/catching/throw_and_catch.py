@@ -57,7 +57,6 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.ballistic import BallisticPath
-from systems.catching.failures import BALL_LOST
 from systems.catching.phases import (
     GAMMA_MIN_P14,
     REST_POSITION,
@@ -68,6 +67,7 @@ from systems.catching.phases import (
 )
 from systems.catching.planner import plan_following_motion
 from systems.catching.robot import TABLE_I, CatchingRobot, add_catching_robot
+from systems.common.failures import BALL_LOST
 from systems.common.validation import check_fields, require_positive, require_range
 
 K_P, K_D = 12000.0, 100.0
@@ -410,7 +410,7 @@ class ThrowCatchResult:
     velocity in the plane (``ball_uw``, ``ball_velocity_uw``, 2 x n), joint positions and their
     desired values, PD torques of both robots; the final ball position in the catcher's box
     frame (``ball_in_box`` = [x, z]), the ball's speed relative to the box there, ``success``,
-    ``failure`` (None on success, else ``systems.catching.failures.BALL_LOST``: the plan is
+    ``failure`` (None on success, else ``systems.common.failures.BALL_LOST``: the plan is
     given, so a ball not at rest in the box is a lost ball; a phase that cannot be planned
     raises in ``plan_throw_and_catch``), ``reason`` and timing (``wall_time`` [s] of the
     simulation alone, ``real_time_factor``: metadata, never used in a decision)."""

@@ -25,7 +25,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import MatrixGain, VectorLogSink
 
 from diagrams.dribbling.replay import dribbling_arm_replay
-from systems.common.failures import BALL_LOST, check_failure
+from systems.common.failures import BALL_LOST, DRIBBLING, check_failure
 from systems.common.poses import pose_from_vector
 from systems.common.progress import Progress
 from systems.common.simulation import make_simulator
@@ -79,7 +79,7 @@ class DribblingArmResult:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        check_failure(self.failure)
+        check_failure(self.failure, DRIBBLING)
         if self.ball_lost != (self.failure == BALL_LOST):
             raise ValueError(f"ball_lost = {self.ball_lost} contradicts failure = {self.failure!r}")
 

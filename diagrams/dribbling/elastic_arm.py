@@ -59,7 +59,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, MatrixGain, RandomSource, VectorLogSink
 
 from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
-from systems.common.failures import BALL_LOST, CONTROLLER, check_failure
+from systems.common.failures import BALL_LOST, CONTROLLER, DRIBBLING, check_failure
 from systems.common.simulation import make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.dribbling.ball1d import BallParams
@@ -261,7 +261,7 @@ class ElasticArmDribbleResult:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        check_failure(self.failure)
+        check_failure(self.failure, DRIBBLING)
         if self.ball_lost != (self.failure == BALL_LOST):
             raise ValueError(f"ball_lost = {self.ball_lost} contradicts failure = {self.failure!r}")
 

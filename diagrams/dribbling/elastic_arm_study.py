@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, predict_1dof, simulate_elastic_arm_dribbling
-from systems.common.failures import BALL_LOST, check_failure, failure_counts
+from systems.common.failures import BALL_LOST, DRIBBLING, check_failure, failure_counts
 from systems.common.long_runs import identity_of, open_journal, run_batches
 from systems.dribbling.contact import finger_stiffness
 from systems.elastic.springs import SIGMA_RANGE_DEG
@@ -85,7 +85,7 @@ class PredictionRow:
     predicted: dict
 
     def __post_init__(self):
-        check_failure(self.failure)
+        check_failure(self.failure, DRIBBLING)
 
     @property
     def ball_lost(self) -> bool:
@@ -164,7 +164,7 @@ def save_prediction(rows, path) -> None:
         arrays[f"sim_{k}"] = np.array([r.simulated[k] for r in rows], float)
         if k != "period":
             arrays[f"pred_{k}"] = np.array([r.predicted[k] for r in rows], float)
-    arrays.update({f"count_{k}": v for k, v in failure_counts(r.failure for r in rows).items()})
+    arrays.update({f"count_{k}": v for k, v in failure_counts((r.failure for r in rows), DRIBBLING).items()})
     np.savez(path, **arrays)
 
 
@@ -180,7 +180,7 @@ def outcome_text(failure, reason=None, lost_time=float("nan")) -> str:
 
 def counts_text(failures) -> str:
     """The outcomes of a table's runs, each failure name counted on its own."""
-    c = failure_counts(failures)
+    c = failure_counts(failures, DRIBBLING)
     return ", ".join(f"{v} {'kept' if k == 'ok' else k.replace('_', ' ')}" for k, v in c.items())
 
 

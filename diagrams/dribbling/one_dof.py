@@ -30,7 +30,7 @@ from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSource
 
-from systems.common.failures import BALL_LOST, check_failure
+from systems.common.failures import BALL_LOST, DRIBBLING, check_failure
 from systems.common.simulation import make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
@@ -79,7 +79,7 @@ class DribblingResult:
     metadata: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        check_failure(self.failure)
+        check_failure(self.failure, DRIBBLING)
 
     @property
     def ball_lost(self) -> bool:

@@ -26,7 +26,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from systems.common.failures import CONTROLLER, check_failure
+from systems.common.failures import CONTROLLER, DRIBBLING, check_failure
 from systems.common.simulation import make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range
 from systems.disturbances import ForcePulse
@@ -105,7 +105,7 @@ class ExperimentResult:
     metadata: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        check_failure(self.failure)
+        check_failure(self.failure, DRIBBLING)
 
     @property
     def error_deg(self) -> np.ndarray:

@@ -18,7 +18,7 @@ from diagrams.esp.experiments import (
     run_impact_experiment,
     run_tracking_experiment,
 )
-from systems.common.failures import failure_counts
+from systems.common.failures import DRIBBLING, failure_counts
 from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import PDPlus
 from systems.elastic.esp import ConstantDamping, EspController
@@ -192,7 +192,7 @@ def settle_table_markdown(res, controllers, stiffnesses) -> str:
             cells.append(f"{st} / {np.max(r.peak_torque[:4]):.1f}")
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
     runs = [res[(c, s)] for s in stiffnesses for c in controllers]
-    counts = failure_counts(r.failure for r in runs)
+    counts = failure_counts((r.failure for r in runs), DRIBBLING)
     settled = sum(r.failure is None and r.settled for r in runs)
     lines.append("")
     lines.append("Settle time: from the end of the impact pulse until every joint stays within +-1 deg "

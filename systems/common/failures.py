@@ -1,27 +1,55 @@
-"""Named failures of run results: the one documented set of names (issue 17, item 5).
+"""Named failures of run results: the one documented set of names for every subject.
 
 A run result that can fail carries ``failure``: None when the run did what it was asked to do,
 else one of the names of ``FAILURES``; and ``reason``: the detail in words (an exception's
-message, the time it happened), None on success. A failure is an outcome of the run, not an
-error of its arguments: bad arguments still raise ``ValueError`` before anything is simulated.
-Statistics count each name on its own (``failure_counts``): a lost ball (physics) is never
-folded into a controller failure (numerics), or the other way round.
+message, the solver status, the limit that was violated, where the ball ended), None on
+success. A failure is an outcome of the run, not an error of its arguments: bad arguments still
+raise ``ValueError`` before anything is simulated, and a failure of the simulation itself (an
+event search at its iteration cap) raises, naming the run. Statistics count each name on its own
+(``failure_counts``): a lost ball (physics) is never folded into a controller or planner failure
+(numerics), nor a throw that nothing could catch into a planner's failure.
 
 Names:
 
-* ``"ball_lost"``: the ball left the hand for good: no hand contact for more than two nominal
-  cycles after a contact, or no first contact by the end of the ramp-in plus three cycles
-  (``diagrams.dribbling.arm.lost_ball_monitor``); for the 1-DoF run also a ball that came to
-  rest on the floor. The results keep ``ball_lost`` (True exactly for this failure).
-* ``"controller"``: the controller could not compute a command and the run stopped there:
-  ESP / ESP+ did not solve its fixed point (38) (``systems.elastic.esp.EtaSolverError``).
-  The ball was not lost: ``ball_lost`` is False and ``lost_time`` NaN.
+``"ball_lost"`` (``BALL_LOST``)
+    Dribbling: the ball left the hand for good: no hand contact for more than two nominal cycles
+    after a contact, or no first contact by the end of the ramp-in plus three cycles
+    (``diagrams.dribbling.arm.lost_ball_monitor``); for the 1-DoF run also a ball that came to
+    rest on the floor. The dribbling results keep ``ball_lost`` (True exactly for this failure).
+    Catching: a feasible plan was followed and the ball was not caught anyway (the offline plan
+    for a throw a plan could have caught, or an in-flight re-plan that was put into use): it
+    missed the box or bounced out. In the relative 1-D model (Table III of [C]): the impacts did
+    not accumulate within P3 (goal (29)), or the ball rose above h_max after P3.
+``"controller"`` (``CONTROLLER``)
+    The controller could not compute a command and the run stopped there: ESP / ESP+ did not
+    solve its fixed point (38) of [E] (``systems.elastic.esp.EtaSolverError``). The ball was not
+    lost: ``ball_lost`` is False and ``lost_time`` NaN.
+``"planner_failed"`` (``PLANNER_FAILED``)
+    The in-flight catch planner put no plan into use although one exists: P3 (42) of [C] has a
+    feasible solution for the true release (decided as for ``"infeasible_throw"``), but every
+    re-plan failed (the solver stopped at its in-flight iteration limit from the estimate, a
+    corrected P2 or P4 exceeded a limit of (43), the switch would have come too late) or none was
+    made.
+``"infeasible_throw"`` (``INFEASIBLE_THROW``)
+    No plan can catch this throw within the limits: P3 (42) for the true release has no solution
+    within Table I's limits and Table II's bounds of [C]. Decided by the offline solver (SNOPT,
+    IPOPT as fallback, ``systems.catching.settings.MAX_ITERATIONS`` iterations each), started from
+    the nominal plan and from the default initial guess: neither finds a feasible plan. Used for
+    the online route's trials (offline plan and re-planning alike) whose ball was not caught; the
+    Table III routes plan for the set's own x(0) and never have it.
 
-Which result can end how: the 1-DoF dribbling run (``diagrams.dribbling.one_dof``) and the
-ideal-hand and LWR arm runs (``diagrams.dribbling.arm``): ``"ball_lost"``; the elastic-arm run
-(``diagrams.dribbling.elastic_arm``): ``"ball_lost"`` or ``"controller"``; the ESP experiments
-(``diagrams.esp.experiments``): ``"controller"``. The acceleration-observer study
-(``diagrams.dribbling.observer_study``) has no ball and no iterative controller: it cannot fail.
+Which result can end how (``DRIBBLING``, ``CATCHING``): the 1-DoF dribbling run
+(``diagrams.dribbling.one_dof``) and the ideal-hand and LWR arm runs (``diagrams.dribbling.arm``):
+``"ball_lost"``; the elastic-arm run (``diagrams.dribbling.elastic_arm``): ``"ball_lost"`` or
+``"controller"``; the ESP experiments (``diagrams.esp.experiments``): ``"controller"``. The
+acceleration-observer study (``diagrams.dribbling.observer_study``) has no ball and no iterative
+controller: it cannot fail. ``OnlineCatchResult`` (``diagrams.catching.online``) and the online
+Monte Carlo route: ``"ball_lost"``, ``"planner_failed"`` or ``"infeasible_throw"``;
+``ThrowCatchResult`` (``diagrams.catching.throw_and_catch``) and the relative and full Monte Carlo
+routes (``diagrams.catching.monte_carlo``): ``"ball_lost"``.
+
+Papers: [E] Keppler et al., ESP control, T-RO 2018; [C] Schill & Buss, robust ballistic catching,
+T-RO 2018.
 """
 from __future__ import annotations
 
@@ -29,25 +57,46 @@ from collections.abc import Iterable
 
 BALL_LOST = "ball_lost"
 CONTROLLER = "controller"
+PLANNER_FAILED = "planner_failed"
+INFEASIBLE_THROW = "infeasible_throw"
 
-#: Every failure name with what it means (module docstring).
+#: Every failure name with what it means (module docstring), in the order tables list them.
 FAILURES = {
-    BALL_LOST: "the ball left the hand for good (no hand contact for more than two cycles, or it came to rest)",
+    BALL_LOST: "the ball was lost: it left the hand for good (dribbling), or was not caught on a feasible plan "
+               "(catching)",
     CONTROLLER: "the controller could not compute a command (ESP's fixed point (38) not solved); the run stopped",
+    PLANNER_FAILED: "the catch planner put no plan into use although a feasible plan exists for the throw",
+    INFEASIBLE_THROW: "no plan within the limits can catch this throw",
 }
 
+#: The names a dribbling or ESP run can end with, and those of a catching run.
+DRIBBLING = (BALL_LOST, CONTROLLER)
+CATCHING = (BALL_LOST, PLANNER_FAILED, INFEASIBLE_THROW)
 
-def check_failure(failure) -> str | None:
-    """``failure`` if it is None or a documented name, else ``ValueError`` naming the valid ones."""
-    if failure is not None and failure not in FAILURES:
-        raise ValueError(f"failure = {failure!r} is not None or one of {sorted(FAILURES)}")
+#: Short labels of the table columns.
+LABELS = {BALL_LOST: "lost", CONTROLLER: "controller", PLANNER_FAILED: "planner", INFEASIBLE_THROW: "infeasible"}
+
+
+def check_failure(failure, names: Iterable = tuple(FAILURES)) -> str | None:
+    """``failure`` if it is None or one of ``names`` (default: every documented name), else
+    ``ValueError`` naming the valid ones."""
+    names = tuple(names)
+    if failure is not None and failure not in names:
+        raise ValueError(f"failure = {failure!r} is not None or one of {sorted(names)}")
     return failure
 
 
-def failure_counts(failures: Iterable) -> dict:
-    """How many runs ended how: ``{"ok": n, "ball_lost": n, "controller": n}`` (every name,
-    zeros included) from an iterable of ``failure`` values (None counts as "ok")."""
-    counts = {"ok": 0, **{name: 0 for name in FAILURES}}
+def failure_counts(failures: Iterable, names: Iterable = tuple(FAILURES)) -> dict:
+    """How many runs ended how: ``{"ok": n, name: n, ...}`` for every name of ``names`` (zeros
+    included) from an iterable of ``failure`` values (None counts as "ok"); ``ValueError`` for a
+    name outside ``names``."""
+    names = tuple(names)
+    counts = {"ok": 0, **{name: 0 for name in names}}
     for f in failures:
-        counts["ok" if check_failure(f) is None else f] += 1
+        counts["ok" if check_failure(f, names) is None else f] += 1
     return counts
+
+
+def failure_summary(counts: dict) -> str:
+    """'lost 3, planner 1, infeasible 0' for the failure names of ``failure_counts`` (not "ok")."""
+    return ", ".join(f"{LABELS[k]} {v}" for k, v in counts.items() if k != "ok")
