@@ -230,7 +230,7 @@ def test_online_catch_figure_axes_and_bands():
            for k, tt in enumerate(np.linspace(-0.45, -0.1, 10))]
     plans = [dict(time=-0.4, solve_time=0.03, switch_time=-0.3, t_f=0.13, gamma=36.0, success=True, reason=""),
              dict(time=-0.25, solve_time=0.5, switch_time=0.25, t_f=np.nan, gamma=np.nan, success=False, reason="x")]
-    r = OnlineCatchResult(success=True, t=t, ball_position=ball, box_position=box, estimates=est, plans=plans,
+    r = OnlineCatchResult(success=True, failure=None, t=t, ball_position=ball, box_position=box, estimates=est, plans=plans,
                           true_release=truth, peak_torque=np.zeros(2), replan=True)
     fig = draw_online_catch(r, r)
     labels = [a.get_ylabel() for a in fig.axes]
