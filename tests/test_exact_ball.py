@@ -14,7 +14,7 @@ from systems.common.simulation import make_simulator
 from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
 from systems.dribbling.cycle import analytic_cycle
 from systems.dribbling.exact_ball1d import ExactBall1D
-from systems.dribbling.exact_flow import CONTACT_END, CONTACT_START, FLOOR_IMPACT, BallFlow
+from systems.dribbling.exact_flow import CONTACT_END, CONTACT_START, FLOOR_IMPACT, BallFlow, EventSearchError
 from systems.dribbling.hand import HandParams, hand_state
 
 FIG11 = HandParams(A=0.17, z0=0.6, T=0.52)
@@ -195,3 +195,83 @@ def test_bad_input_names_the_parameter():
         simulate_dribbling_1dof(duration=0.1, ball_initial_state=(0.5, 0.0), ball_model="nope")
     with pytest.raises(ValueError, match="log_period"):
         simulate_dribbling_1dof(duration=0.1, ball_initial_state=(0.5, 0.0), log_period=3e-4)
+
+
+# ---- iteration caps of the event searches (issue 17, item 5) ----------------------------------
+def _grazing_start(ball, hand, a, lead):
+    """A free flight that touches the hand tangentially at t* (same height and velocity) with
+    the gap's second derivative 2 a there (a > 0: the ball only grazes), started ``lead`` s
+    before t* on the slow half-wave (rising, decelerating hand)."""
+    w, A = hand.omega1, hand.A
+    t_star = hand.t0 + math.asin((ball.g - 2.0 * a) / (A * w * w)) / w
+    z_h = hand.z0 + A * math.sin(w * (t_star - hand.t0))
+    v_h = A * w * math.cos(w * (t_star - hand.t0))
+    z_star = z_h - ball.r_B
+    return t_star, t_star - lead, z_star - v_h * lead - 0.5 * ball.g * lead ** 2, v_h + ball.g * lead
+
+
+@pytest.mark.parametrize("a, search", [(1e-3, CONTACT_START), (0.1, CONTACT_END)])
+def test_grazing_touch_raises_instead_of_guessing_an_event(a, search):
+    """A flight tangent to the hand (gap curvature 2a much below the search's bound |B| w^2 - g)
+    makes conservative advancement creep geometrically: the search stops at its cap, before the
+    tangency (a = 1e-3: ahead of the contact start) or on it (a = 0.1: the contact it entered does
+    not end within the cap). It raises EventSearchError with the state it reached, which lies on
+    the flight parabola within 1e-5 s of the tangency; no event is reported."""
+    ball, hand = BallParams(K_H=500.0), HandParams(A=0.3, z0=0.6, T=0.52)
+    flow = BallFlow(ball, hand)
+    t_star, t, z, v = _grazing_start(ball, hand, a, 0.05)
+    assert flow.gap(t, z) < -1e-3                                  # in flight, clear of the hand
+    events = []
+    with pytest.raises(EventSearchError) as err:
+        flow.advance(t, z, v, flow.phase_of(t, z, v), 0.1, events)
+    e = err.value
+    assert e.search == search and e.iterations == 200 and abs(e.t - t_star) < 1e-5
+    assert abs(e.distance) < 1e-12                                 # creeping along the tangency
+    s = e.t - t
+    assert e.z == pytest.approx(z + v * s - 0.5 * ball.g * s * s, abs=1e-12)
+    assert e.zdot == pytest.approx(v - ball.g * s, abs=1e-9)
+    assert search in str(e) and "no event is reported" in str(e)
+    assert [k for _, k in events] == ([] if search == CONTACT_START else [CONTACT_START])
+
+
+def test_a_stiff_contact_is_not_ended_by_the_iteration_cap():
+    """At K_H = 1e5 N/m the contact search's bound of the compression (its amplitude) decides the
+    step: with the ball's height above the hand's centre as the bound (1e5 times too loose) the
+    search ran into its cap and reported a contact end with the ball 5.7e-5 m deep in the hand
+    (and a contact start at the same instant). Every contact end is where the compression is 0,
+    every contact start too, and contact and flight alternate."""
+    ball, hand = BallParams(K_H=1e5), HandParams(A=0.4, z0=0.6, T=0.3375, p=0.8)
+    flow = BallFlow(ball, hand)
+    t0, x0 = 2.19376389854113, (0.8485331819496479, -1.79597159663966)
+    assert flow.gap(t0, x0[0]) > 5e-6                        # in the hand
+    events = []
+    z, v, phase, *_ = flow.advance(t0, *x0, BallPhase.HAND_CONTACT, hand.T, events)
+    kinds = [k for _, k in events if k != FLOOR_IMPACT]
+    assert kinds[0] == CONTACT_END and len(kinds) >= 6
+    assert all(a != b for a, b in zip(kinds[:-1], kinds[1:]))     # contact and flight alternate
+    for t_ev, kind in events:
+        if kind in (CONTACT_START, CONTACT_END):
+            ze, ve, *_ = flow.advance(t0, *x0, BallPhase.HAND_CONTACT, t_ev - t0)
+            assert abs(flow.gap(t_ev, ze)) < 1e-10
+            rate = ve - flow.hand_zdot(t_ev)                       # d' > 0 entering, < 0 leaving
+            assert (rate > 0) if kind == CONTACT_START else (rate < 0)
+
+
+def test_callers_handle_the_iteration_cap(monkeypatch):
+    """With a cap of 1 step every search that needs more stops: ExactBall1D's simulation stops with
+    EventSearchError (not with a guessed event); the Poincare search drops every start and scan
+    seed that meets it and returns found=False with the reason, without raising."""
+    import systems.dribbling.exact_flow as ef
+    from systems.dribbling.cycle import poincare_eigenvalues
+
+    monkeypatch.setattr(ef, "_MAX_ITER", 1)
+    ball = BallParams(K_H=200.0)
+    sys_ = ExactBall1D(ball, FIG11)
+    b = DiagramBuilder()
+    b.AddSystem(sys_)
+    sim = make_simulator(b.Build())
+    sys_.set_ball_state(sys_.GetMyMutableContextFromRoot(sim.get_mutable_context()), 0.45, 3.5)
+    with pytest.raises(EventSearchError):
+        sim.AdvanceTo(1.0)
+    res = poincare_eigenvalues(ball, FIG11, scan_speeds=2, scan_phases=2)
+    assert not res.found and "iteration cap" in res.reason

@@ -9,6 +9,10 @@ instant it holds the exact state (up to round-off; event times to about 1e-15 s)
 of 1 kHz systems around it has no continuous state, so no integrator stages, error control or
 witness evaluations. It has no hand input; connect a ``HandTrajectory`` of the same
 ``HandParams`` wherever another system needs the hand.
+
+An event search of the flow that stops at its iteration cap (a grazing touch of the hand) raises
+``exact_flow.EventSearchError`` from the discrete update: the simulation stops with that error
+instead of sampling a guessed event.
 """
 from __future__ import annotations
 

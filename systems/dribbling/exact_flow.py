@@ -28,7 +28,18 @@ and ``M`` a bound of ``-u''`` over a window (from the closed forms: hand acceler
 ``|B| w^2`` or the ramp's ``max |P''|``, and in contact the amplitude bound of ``y``), ``u``
 cannot vanish before the smallest positive root of ``u + u' s - M s^2 / 2``. Stepping by that
 root never steps over an event and converges quadratically onto a transversal one, to
-round-off (event times to about 1e-15 s relative to the gap's rate).
+round-off (event times to about 1e-15 s relative to the gap's rate). In hand contact the bound
+comes from the deviation ``e = y - B sin(w s + psi)`` of the ball from the hand, which obeys
+``e'' + c^2 e = B w^2 sin(w s + psi)``: ``d = e - g/c^2`` and ``|e| <= E0 + |B| w^2 L / c`` over a
+window ``L`` (``E0`` the amplitude of the free oscillation from ``(e, e')`` at the window start),
+a bound of the compression itself rather than of the ball's height above the hand's centre (that
+one was 1e5 times too loose at K_H = 1e5 N/m and ran the contact-end search into its cap).
+
+A search that has not decided within ``_MAX_ITER`` steps of one window (a grazing touch, where
+the advancement converges only geometrically) raises ``EventSearchError`` with the state it
+stopped at; no event is reported for it. ``ExactBall1D`` lets it propagate (the simulation
+stops with that error); the Poincare search (``systems.dribbling.cycle.poincare``) drops the start
+or scan seed that met it and says so in its ``reason``.
 
 ``BallFlow.advance`` is used by the 1 kHz ``ExactBall1D`` (one sample period per call) and,
 jumping from event to event over whole periods, by the Poincare route
@@ -49,8 +60,30 @@ RESTING = int(BallPhase.RESTING)
 CONTACT_START, CONTACT_END, FLOOR_IMPACT, REST = "contact_start", "contact_end", "floor_impact", "rest"
 
 _POLY, _SINE = 0, 1
-_MAX_ITER = 200          # conservative-advancement steps per window before a grazing touch is accepted
+_MAX_ITER = 200          # conservative-advancement steps per window before the search gives up
 _U_TOL = 1e-14           # [m] distance at which a guard counts as reached
+
+
+class EventSearchError(RuntimeError):
+    """A guard search of ``BallFlow`` reached its iteration cap without finding the event or
+    ruling it out in its window (a grazing touch of the hand, or a bound too loose).
+
+    Attributes:
+        search: ``CONTACT_START`` (the flight's search for the hand) or ``CONTACT_END`` (the
+            contact's search for separation or the floor).
+        t, z, zdot: time [s] and ball state [m, m/s] where the search stopped.
+        distance: the distance to the guard there [m] (> 0: not reached).
+        iterations: the cap ``_MAX_ITER``.
+    """
+
+    def __init__(self, search: str, t: float, z: float, zdot: float, distance: float, iterations: int):
+        t, z, zdot, distance = float(t), float(z), float(zdot), float(distance)
+        self.search, self.t, self.z, self.zdot = search, t, z, zdot
+        self.distance, self.iterations = distance, int(iterations)
+        super().__init__(
+            f"BallFlow: the {search} search stopped at its cap of {iterations} steps at t = {t!r} s "
+            f"(z_B = {z!r} m, zdot_B = {zdot!r} m/s, {distance:.3e} m from the guard): no event is "
+            "reported (a grazing touch of the hand?)")
 
 
 def _safe_step(u, du, M):
@@ -177,13 +210,16 @@ class BallFlow:
                             - math.cos(c * s + psi) + w * math.sin(a) * sc)
                 return K + y0 * cs + v0 / c * sn + cB * J, -c * y0 * sn + v0 * cs + cB * Jp
 
-            R0 = math.sqrt(y0 * y0 + (v0 / c) ** 2)
-            absB = abs(B)
+            # d = e - g/c^2 with e = y - B sin(w s + psi): e'' + c^2 e = B w^2 sin(w s + psi), so
+            # |e(s)| <= E0 + |B| w^2 s / c (free oscillation plus Duhamel's integral of the forcing)
+            e0, ed0 = y0 - B * math.sin(psi), v0 - B * w * math.cos(psi)
+            E0 = math.sqrt(e0 * e0 + (ed0 / c) ** 2)
+            acc = abs(B) * w * w
 
-            def dmax(L):   # d = y - g/c^2 - B sin(.), |y| <= R0 + c |B| L
-                return max(0.0, R0 + absB * (1.0 + c * L) - self._g / c2)
+            def dmax(L):
+                return max(0.0, E0 + acc * L / c - self._g / c2)
 
-            return at, dmax, absB * w * w
+            return at, dmax, acc
         _, _, xp, xpd, p2max, p4max = self._ramp
         xpa = xp[0] + ta * (xp[1] + ta * (xp[2] + ta * (xp[3] + ta * (xp[4] + ta * xp[5]))))
         xpda = xpd[0] + ta * (xpd[1] + ta * (xpd[2] + ta * (xpd[3] + ta * xpd[4])))
@@ -229,7 +265,7 @@ class BallFlow:
             s += max(step, 1e-15)
             zx, zv = x + v * s - 0.5 * g * s * s, v - g * s
         else:
-            return s, CONTACT_START     # grazing touch: accepted as a contact start
+            raise EventSearchError(CONTACT_START, t + s, zx, zv, self._hand(piece, t + s)[0] - zx - r, _MAX_ITER)
         if s_floor <= L:
             return s_floor, FLOOR_IMPACT
         return L, None
@@ -260,7 +296,8 @@ class BallFlow:
             s += max(step, 1e-15)
             zx, zv = at(s)
         else:
-            return s, (zx, zv), CONTACT_END
+            raise EventSearchError(CONTACT_END, t + s, zx, zv,
+                                   min(zx + r - self._hand(piece, t + s)[0], zx - r), _MAX_ITER)
         return L, at(L), None
 
     # ---- the hybrid flow ------------------------------------------------------------------

@@ -26,7 +26,10 @@ orbit is returned whenever one of these finds it; an unstable one only when none
 
 When no dribbling orbit is found the result has ``found=False``, NaN multipliers and a
 ``reason`` saying why (no initial guess dribbles, Newton diverged, or the converged orbit is not
-a dribbling orbit); it never raises for a parameter set that simply does not dribble.
+a dribbling orbit); it never raises for a parameter set that simply does not dribble. A start
+or scan seed whose period map meets an event search stopped at its iteration cap
+(``exact_flow.EventSearchError``: a grazing touch of the hand) is dropped, and when no other
+start gives an orbit the ``reason`` says so.
 """
 from __future__ import annotations
 
@@ -40,7 +43,7 @@ from systems.common.simulation import make_simulator
 from systems.dribbling.ball1d import BallParams, BallPhase, HybridBall1D, add_ball_and_hand
 from systems.dribbling.cycle.analytic import VALID, NoCycleError, analytic_cycle, cycle_grid, solve_cycles
 from systems.dribbling.cycle.energy import energy_terms
-from systems.dribbling.exact_flow import CONTACT_START, FLOOR_IMPACT, BallFlow
+from systems.dribbling.exact_flow import CONTACT_START, FLOOR_IMPACT, BallFlow, EventSearchError
 from systems.dribbling.hand import HandParams, periodic_hand_state
 
 ENGINES = ("events", "drake")
@@ -359,21 +362,24 @@ def _scan(pmap, ball, hand, periods, n_phase, n_speed, try_seed):
     for v in v_lo + np.linspace(0.0, 3.5, n_speed):
         for k in range(n_phase):
             t, x, prev = k * T / n_phase, np.array([r, float(v)]), None
-            for _ in range(periods):
-                prev = x
-                x, xd = pmap(t, x)
-                t += T
-                if xd[HybridBall1D.DISCRETE_RESTING] > 0.5 or _out_of_reach(ball, hand, x):
-                    break
-            else:
-                if float(np.linalg.norm(x - prev)) < 1e-2:
-                    n_settled += 1
-                    res = try_seed(t, x)
-                    if isinstance(res, PoincareResult):
-                        if res.spectral_radius < 1.0:
-                            return res, unstable, n_settled
-                        if unstable is None or res.spectral_radius < unstable.spectral_radius:
-                            unstable = res
+            try:
+                for _ in range(periods):
+                    prev = x
+                    x, xd = pmap(t, x)
+                    t += T
+                    if xd[HybridBall1D.DISCRETE_RESTING] > 0.5 or _out_of_reach(ball, hand, x):
+                        break
+                else:
+                    if float(np.linalg.norm(x - prev)) < 1e-2:
+                        n_settled += 1
+                        res = try_seed(t, x)
+                        if isinstance(res, PoincareResult):
+                            if res.spectral_radius < 1.0:
+                                return res, unstable, n_settled
+                            if unstable is None or res.spectral_radius < unstable.spectral_radius:
+                                unstable = res
+            except EventSearchError:    # a grazing touch on the way: this seed decides nothing
+                continue
     return None, unstable, n_settled
 
 
@@ -384,40 +390,43 @@ def _search(pmap, starts, fd_step, max_iterations, tol, continuation):
     last_reason = "no initial guess settles into dribbling"
     unstable = None
     for t_start, x, n_transient, gated in starts:
-        # Transient: periods towards the attracting orbit (helps Newton's basin).
-        t = t_start
-        resting = False
-        for _ in range(n_transient):
-            x, xd = pmap(t, x)
-            t += T
-            if xd[HybridBall1D.DISCRETE_RESTING] > 0.5:
-                resting = True
-                break
-        if resting:
-            last_reason = "the ball comes to rest on the floor (no dribbling orbit from this guess)"
-            continue
-        sec = pmap.flight_section(t, x)
-        if sec is None:
-            last_reason = "the ball comes to rest or never flies freely"
-            continue
-        if isinstance(sec, str):
-            last_reason = "the ball never reaches the hand (no hand contact within a period)"
-            continue
-        t_sec, x = sec
-        t_sec = float(np.mod(t_sec, T))
-        if gated:
-            Px, _ = pmap(t_sec, x)
-            if not np.linalg.norm(Px - x) < 1e-2:
-                last_reason = "no transient settles on a periodic orbit"
+        try:
+            # Transient: periods towards the attracting orbit (helps Newton's basin).
+            t = t_start
+            resting = False
+            for _ in range(n_transient):
+                x, xd = pmap(t, x)
+                t += T
+                if xd[HybridBall1D.DISCRETE_RESTING] > 0.5:
+                    resting = True
+                    break
+            if resting:
+                last_reason = "the ball comes to rest on the floor (no dribbling orbit from this guess)"
                 continue
-        res = _newton(pmap, t_sec, x, fd_step, max_iterations, tol)
-        if res.found:
-            if continuation or res.spectral_radius < 1.0:
-                return res
-            if unstable is None or res.spectral_radius < unstable.spectral_radius:
-                unstable = res
-            continue
-        last_reason = res.reason
+            sec = pmap.flight_section(t, x)
+            if sec is None:
+                last_reason = "the ball comes to rest or never flies freely"
+                continue
+            if isinstance(sec, str):
+                last_reason = "the ball never reaches the hand (no hand contact within a period)"
+                continue
+            t_sec, x = sec
+            t_sec = float(np.mod(t_sec, T))
+            if gated:
+                Px, _ = pmap(t_sec, x)
+                if not np.linalg.norm(Px - x) < 1e-2:
+                    last_reason = "no transient settles on a periodic orbit"
+                    continue
+            res = _newton(pmap, t_sec, x, fd_step, max_iterations, tol)
+            if res.found:
+                if continuation or res.spectral_radius < 1.0:
+                    return res
+                if unstable is None or res.spectral_radius < unstable.spectral_radius:
+                    unstable = res
+                continue
+            last_reason = res.reason
+        except EventSearchError as err:   # a grazing touch: this start decides nothing
+            last_reason = f"an event search of the exact flow stopped at its iteration cap ({err})"
     return unstable if unstable is not None else last_reason
 
 
@@ -484,7 +493,9 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
     Returns arrays ``t`` (from 0 to T), ``t_abs`` (hand clock), ``z_ball, zdot_ball, z_hand,
     zdot_hand``. With ``start_at_floor_impact`` the period starts right after the floor impact
     (as in Fig. 11), otherwise at the section. ``engine``: "events" samples the exact flow,
-    "drake" logs a simulation of the ``HybridBall1D`` diagram at ``accuracy``.
+    "drake" logs a simulation of the ``HybridBall1D`` diagram at ``accuracy``. The "events"
+    engine raises ``exact_flow.EventSearchError`` if an event search on the orbit stops at its
+    iteration cap (the orbit grazes the hand), instead of sampling a guessed event.
     """
     if not result.found:
         raise ValueError(f"no dribbling orbit to sample: {result.reason}")
