@@ -12,7 +12,12 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import BallCamera, CameraParams, camera_sample
-from systems.catching.estimator import BallisticEstimator, least_squares_theta, release_from_theta
+from systems.catching.estimator import (
+    BallisticEstimator,
+    least_squares_theta,
+    release_from_theta,
+    release_jacobian,
+)
 from systems.common.simulation import make_simulator
 
 PATH = BallisticPath(u_r=-1.77, w_r=0.525, nu_r=4.5, alpha_r=np.radians(37.0), t_r=-0.534)
@@ -110,23 +115,31 @@ def test_estimate_is_exact_without_noise_despite_latency_and_dropouts():
     assert np.all(np.isfinite(rel))
 
 
-def test_noisy_estimate_has_the_least_squares_covariance():
-    """theta-hat = S^-1 A^T y is unbiased with covariance sigma^2 S^-1 per axis: checked over 400
-    seeds of the same 20 images against the closed form (and the reported covariance)."""
-    sigma, g = 0.003, 9.81
-    est = BallisticEstimator(_true_release(), sigma=sigma, g=g)
-    times = -0.5 + np.arange(20) / 200.0
+def _fits(est, times, seeds, sigma):
+    """theta-hat of the estimator's recursion and its reported (release, covariance) for the
+    images of ``PATH`` at ``times`` with camera noise ``sigma``, one row per seed."""
     u, w = PATH.position(times)
-    thetas, reported = [], None
-    for seed in range(400):
+    thetas, releases, reported = [], [], None
+    for seed in seeds:
         state = np.concatenate([np.zeros(7), [0.0, -np.inf]])
         for k, t in enumerate(times):
             um, wm, _ = camera_sample(CameraParams(sigma=sigma), seed, k, u[k], w[k])
             state = est.add_measurement(state, t, um, wm)
-        theta, Sinv = least_squares_theta(state[:7])
+        theta, _ = least_squares_theta(state[:7])
         thetas.append(theta)
-        reported = est.estimate(state)[1]
-    thetas = np.array(thetas)
+        release, reported, _ = est.estimate(state)
+        releases.append(release)
+    return np.array(thetas), np.array(releases), reported
+
+
+def test_noisy_estimate_has_the_least_squares_covariance():
+    """theta-hat = S^-1 A^T y is unbiased with covariance sigma^2 S^-1 per axis: checked over 400
+    seeds of the same 20 images against the closed form (and the reported covariance, all five
+    release rows: nu_r and alpha_r through the Jacobian of the release map)."""
+    sigma, g = 0.003, 9.81
+    est = BallisticEstimator(_true_release(), sigma=sigma, g=g)
+    times = -0.5 + np.arange(20) / 200.0
+    thetas, releases, reported = _fits(est, times, range(400), sigma)
     (u_r, w_r), (vu, vw) = PATH.position(PATH.t_r), PATH.velocity(PATH.t_r)
     theta_true = np.array([u_r, vu, w_r, vw], float)
     tau = times - PATH.t_r
@@ -142,11 +155,54 @@ def test_noisy_estimate_has_the_least_squares_covariance():
     # the reported release covariance is the same C mapped through the Jacobian (u_r, w_r rows)
     np.testing.assert_allclose(reported[0, 0], C[0, 0], rtol=1e-9)
     np.testing.assert_allclose(reported[1, 1], C[0, 0], rtol=1e-9)
-    # error shrinks like sigma / sqrt(n): four times the images on the same spacing and window start
-    times4 = -0.5 + np.arange(80) / 800.0
-    tau4 = times4 - PATH.t_r
-    S4 = np.array([[tau4.size, tau4.sum()], [tau4.sum(), (tau4 ** 2).sum()]])
-    assert np.sqrt(np.linalg.inv(S4)[0, 0] / np.linalg.inv(S)[0, 0]) == pytest.approx(0.5, rel=0.02)
+    # ... and the spread of the release estimates themselves, nu_r and alpha_r included (first
+    # order in sigma: the delta method is exact to about sigma / (nu_r * tau) = 1e-3 here)
+    emp = np.cov(releases[:, :4].T)
+    np.testing.assert_allclose(np.diag(emp), np.diag(reported)[:4], rtol=0.25)
+    corr = emp[2, 3] / np.sqrt(emp[2, 2] * emp[3, 3])
+    corr_reported = reported[2, 3] / np.sqrt(reported[2, 2] * reported[3, 3])
+    assert abs(corr - corr_reported) < 0.15        # standard error of a correlation: (1 - r^2) / 20
+    assert np.all(reported[4] == 0.0) and np.all(reported[:, 4] == 0.0)   # t_r is chosen
+
+
+def test_estimate_error_shrinks_like_sigma_over_root_n():
+    """Four times the images over the same window (800 Hz instead of 200 Hz): the estimator's
+    reported standard deviation of u_r halves as sigma^2 S^-1 says, and so does the spread of its
+    estimates over 400 seeds (each standard deviation has a sampling error of 3.5 %)."""
+    sigma = 0.003
+    est = BallisticEstimator(_true_release(), sigma=sigma)
+    spread, reported = [], []
+    for rate, n in ((200.0, 20), (800.0, 80)):
+        _, releases, cov = _fits(est, -0.5 + np.arange(n) / rate, range(400), sigma)
+        spread.append(releases[:, :2].std(axis=0, ddof=1))
+        reported.append(np.sqrt(np.diag(cov)[:2]))
+    tau = -0.5 + np.arange(80) / 800.0 - PATH.t_r
+    S4 = np.array([[tau.size, tau.sum()], [tau.sum(), (tau ** 2).sum()]])
+    np.testing.assert_allclose(reported[1], sigma * np.sqrt(np.linalg.inv(S4)[0, 0]), rtol=1e-9)
+    np.testing.assert_allclose(reported[1] / reported[0], 0.5, rtol=0.02)
+    np.testing.assert_allclose(spread[1] / spread[0], 0.5, rtol=0.12)
+    np.testing.assert_allclose(spread[1], reported[1], rtol=0.12)
+
+
+def test_release_jacobian_matches_central_differences():
+    """d[u_r, w_r, nu_r, alpha_r, t_r] / d[u0, v_u, w0, v_w] of ``release_jacobian`` against
+    central differences of ``release_from_theta`` (h = 1e-6, error ~1e-11) at throws in every
+    direction of the plane and at speeds from 0.3 to 12 m/s; the nu_r row is the unit velocity
+    vector and the alpha_r row is orthogonal to it with length 1 / nu_r."""
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        nu, alpha = rng.uniform(0.3, 12.0), rng.uniform(-0.97 * np.pi, 0.97 * np.pi)
+        theta = np.array([rng.normal(), nu * np.cos(alpha), rng.normal(), nu * np.sin(alpha)])
+        J = release_jacobian(theta)
+        fd = np.empty((5, 4))
+        for j in range(4):
+            h = np.zeros(4)
+            h[j] = 1e-6
+            fd[:, j] = (release_from_theta(theta + h, -0.5) - release_from_theta(theta - h, -0.5)) / 2e-6
+        np.testing.assert_allclose(J, fd, rtol=0.0, atol=1e-8 * max(1.0, 1.0 / nu ** 2))
+        vel = theta[[1, 3]]
+        np.testing.assert_allclose(J[2, [1, 3]], vel / nu, atol=1e-15)
+        assert abs(J[3, [1, 3]] @ vel) < 1e-12 and np.linalg.norm(J[3, [1, 3]]) == pytest.approx(1.0 / nu)
 
 
 def test_release_map_round_trip():
