@@ -76,8 +76,7 @@ def test_series_stiffness_closed_forms():
     kappa0 = np.array([s.stiffness(0.0) for s in hasy_springs(0.0)])
     np.testing.assert_allclose(h.spring_stiffness, kappa0)
     np.testing.assert_allclose(h.C_joint, np.diag(1 / K_P + 1 / kappa0))
-    np.testing.assert_allclose(h.C_cartesian, h.jacobian @ h.C_joint @ h.jacobian.T)
-    assert float(h) == pytest.approx(1.0 / h.C_cartesian[2, 2])
+    assert float(h) == h.K_eff
     # a much stiffer motor side leaves the springs alone: K_eff approaches the springs' value
     stiff_motor = effective_hand_stiffness(params, Q, 0.0, 1e9)
     springs_only = 1.0 / (h.jacobian @ np.diag(1 / kappa0) @ h.jacobian.T)[2, 2]
@@ -88,6 +87,52 @@ def test_series_stiffness_closed_forms():
     assert float(effective_hand_stiffness(params, Q, 0.0, K_P, load_W=[0, 0, 20.0])) > values[0]
     # None takes the ArmParams' own springs (medium = 5 deg)
     assert float(effective_hand_stiffness(params, Q, None, K_P)) == pytest.approx(values[2])
+
+
+def _series_push(model, q, sigma_deg, K_P, force_W, load_W=np.zeros(3)):
+    """Hand-point displacement when the force ``force_W`` is added to ``load_W`` already acting
+    at the point in the configuration ``q``, from forward kinematics alone: the Jacobian by
+    central differences of the point's position, the joint deflection K_P^-1 tau + psi^-1(tau)
+    of the motor side and the springs in series (psi^-1 of each spring, not its stiffness), and
+    the displacement as a central difference of the point's position over load_W +- force_W
+    (second-order terms cancel; the torque J^T F at q, as in the model: no geometric stiffness)."""
+    h = 1e-6
+    J = np.column_stack([(model.at(q + h * e, sigma_deg).point_W - model.at(q - h * e, sigma_deg).point_W) / (2 * h)
+                         for e in np.eye(q.size)])
+    springs = hasy_springs(sigma_deg)
+
+    def deflection(f):
+        tau = J.T @ f
+        return tau / K_P + np.array([s.inverse(t) for s, t in zip(springs, tau)])
+
+    q0 = deflection(load_W)
+    return 0.5 * (model.at(q + deflection(load_W + force_W) - q0, sigma_deg).point_W
+                  - model.at(q + deflection(load_W - force_W) - q0, sigma_deg).point_W), J
+
+
+@pytest.mark.parametrize("sigma_deg", [0.0, 10.0])
+def test_cartesian_compliance_against_the_series_springs_and_forward_kinematics(sigma_deg):
+    """C_x = J C_q J^T and K_eff = 1 / C_x[2, 2] against an independent route (``_series_push``):
+    a small push (0.02 N) in each direction moves the point by C_x F to 1e-5 of |C_x F|, a
+    vertical push by F / K_eff vertically; J against central differences of the position."""
+    params = hasy_arm_params()
+    K_P = np.array(PAPER_K_P)
+    model = HandStiffnessModel(params, K_P)
+    h = model.at(Q, sigma_deg)
+    for axis in range(3):
+        F = 0.02 * np.eye(3)[axis]
+        dx, J = _series_push(model, Q, sigma_deg, K_P, F)
+        np.testing.assert_allclose(h.jacobian, J, atol=1e-8)
+        np.testing.assert_allclose(h.deflection(F), dx, rtol=0, atol=1e-5 * np.linalg.norm(dx))
+        if axis == 2:
+            assert dx[2] == pytest.approx(F[2] / h.K_eff, rel=1e-5)
+    np.testing.assert_allclose(h.K_cartesian @ h.C_cartesian, np.eye(3), atol=1e-9)
+    # linearised at a 20 N load on the progressive springs: stiffer, and the same route agrees
+    load = np.array([0.0, 0.0, 20.0])
+    hl = model.at(Q, sigma_deg, load_W=load)
+    dx, _ = _series_push(model, Q, sigma_deg, K_P, np.array([0.0, 0.0, 0.02]), load)
+    assert dx[2] == pytest.approx(0.02 / hl.K_eff, rel=1e-6)
+    assert hl.K_eff > 1.01 * h.K_eff
 
 
 @pytest.mark.parametrize("kwargs, match", [
