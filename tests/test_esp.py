@@ -282,3 +282,121 @@ def test_eta_solver_from_far_and_near_starts_and_zero_link_damping():
         np.testing.assert_allclose(x.u, cold.u, atol=1e-8)
     zero = EspController(arm, "esp", K_P=K_P, damping=ModalDamping(xi_D=0.0), period=0.0).compute(*args)
     assert zero.iterations == 1 and not zero.D.any()
+
+
+# ---- the modal damping design (84)-(87) against independent routes (issue 17, item 7) ---------
+def _sqrtm_denman_beavers(X, tol=1e-15, max_iter=100):
+    """Principal square root of a matrix with positive real eigenvalues by the Denman-Beavers
+    iteration Y <- (Y + Z^-1) / 2, Z <- (Z + Y^-1) / 2 (Y -> X^(1/2), Z -> X^(-1/2)); no eigen
+    decomposition, no symmetry assumed."""
+    Y, Z = np.array(X, float), np.eye(len(X))
+    for _ in range(max_iter):
+        Y, Z, Y_old = 0.5 * (Y + np.linalg.inv(Z)), 0.5 * (Z + np.linalg.inv(Y)), Y
+        if np.abs(Y - Y_old).max() <= tol * np.abs(Y).max():
+            return Y
+    raise AssertionError("Denman-Beavers did not converge")
+
+
+def _modal_damping_reference(M, K, xi):
+    """D = 2 xi M (M^-1 K)^(1/2), equal to 2 xi M^(1/2) (M^-1/2 K M^-1/2)^(1/2) M^(1/2) and to
+    (85): with Q^T Q = M and K = Q^T Lambda Q, M^-1 K = Q^-1 Lambda Q."""
+    return 2.0 * xi * M @ _sqrtm_denman_beavers(np.linalg.solve(M, K))
+
+
+def _random_spd(rng, n, spread):
+    U, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return (U * np.exp(rng.uniform(-spread, spread, n))) @ U.T
+
+
+def _modal_damping_ratios(M, K, D):
+    """(omega, zeta) of every mode of M x'' + D x' + K x = 0 from the eigenvalues of its
+    first-order form (complex pairs omega (-zeta +- i sqrt(1 - zeta^2)) when underdamped)."""
+    n = len(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, D)]])
+    lam = np.linalg.eigvals(A)
+    lam = lam[lam.imag > 0]
+    order = np.argsort(np.abs(lam))
+    return np.abs(lam[order]), -lam[order].real / np.abs(lam[order])
+
+
+def test_modal_damping_closed_forms_for_diagonal_and_commuting_pairs():
+    """Diagonal M, K: D_ii = 2 xi sqrt(m_i k_i). Commuting M = U diag(m) U^T, K = U diag(k) U^T:
+    D = U diag(2 xi sqrt(m k)) U^T. Both from modal_damping_matrix and from the diagonal-stiffness
+    form the controller uses (modal_damping_diagonal_stiffness with the Cholesky factor)."""
+    from systems.elastic.esp import modal_damping_diagonal_stiffness, modal_damping_matrix
+
+    rng = np.random.default_rng(3)
+    m, k = rng.uniform(0.01, 3.0, 5), rng.uniform(5.0, 2000.0, 5)
+    for xi in (0.0, 0.5, 0.7, 1.0):
+        ref = np.diag(2 * xi * np.sqrt(m * k))
+        np.testing.assert_allclose(modal_damping_matrix(np.diag(m), np.diag(k), xi), ref, rtol=1e-13, atol=0)
+        L = np.diag(np.sqrt(m))
+        np.testing.assert_allclose(modal_damping_diagonal_stiffness(L, np.linalg.inv(L), k, xi), ref,
+                                   rtol=1e-13, atol=0)
+        U, _ = np.linalg.qr(rng.normal(size=(5, 5)))
+        ref_c = (U * (2 * xi * np.sqrt(m * k))) @ U.T
+        got = modal_damping_matrix((U * m) @ U.T, (U * k) @ U.T, xi)
+        np.testing.assert_allclose(got, ref_c, rtol=0, atol=1e-12 * np.abs(ref_c).max() + 1e-300)
+
+
+def test_modal_damping_against_a_matrix_square_root_and_its_damping_ratios():
+    """Random SPD pairs (eigenvalues over three to four decades): D equals 2 xi M (M^-1 K)^(1/2)
+    with the square root by Denman-Beavers (no eigh); D is symmetric positive definite; and the
+    damped system M x'' + D x' + K x = 0 has damping ratio xi in every mode at the undamped
+    frequencies (generalised eigenvalues of (K, M), here from eigvals of M^-1 K)."""
+    from systems.elastic.esp import modal_damping_diagonal_stiffness, modal_damping_matrix
+
+    rng = np.random.default_rng(11)
+    for trial in range(12):
+        n = (2, 3, 5, 7)[trial % 4]
+        M, K = _random_spd(rng, n, 2.0), _random_spd(rng, n, 3.5)
+        xi = rng.uniform(0.05, 0.95)
+        D = modal_damping_matrix(M, K, xi)
+        ref = _modal_damping_reference(M, K, xi)
+        np.testing.assert_allclose(D, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+        np.testing.assert_allclose(D, D.T, rtol=0, atol=1e-12 * np.abs(D).max())
+        assert np.linalg.eigvalsh(D).min() > 0
+        omega, zeta = _modal_damping_ratios(M, K, D)
+        np.testing.assert_allclose(omega, np.sqrt(np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)), rtol=1e-9)
+        np.testing.assert_allclose(zeta, xi, atol=1e-9)
+        # the controller's form: diagonal stiffness kappa and the Cholesky factor of M
+        kappa = np.exp(rng.uniform(1.0, 7.0, n))
+        L = np.linalg.cholesky(M)
+        Dk = modal_damping_diagonal_stiffness(L, np.linalg.inv(L), kappa, xi)
+        ref_k = _modal_damping_reference(M, np.diag(kappa), xi)
+        np.testing.assert_allclose(Dk, ref_k, rtol=0, atol=1e-10 * np.abs(ref_k).max())
+        np.testing.assert_allclose(_modal_damping_ratios(M, np.diag(kappa), Dk)[1], xi, atol=1e-9)
+
+
+@pytest.mark.parametrize("variant", ["esp", "esp+"])
+@pytest.mark.parametrize("full_K_P", [False, True])
+def test_controller_damping_is_the_modal_design_at_its_eta(variant, full_K_P):
+    """The D and K_D one controller evaluation uses are (85) with the link inertia M(q) (from the
+    plant, CalcMassMatrix) and kappa(eta - qt) at the eta it solved, and (86)-(87) with the motor
+    inertia B (ESP) or B_eta = A^T B A (ESP+) and kappa(eta - qt) + K_P: against the Denman-Beavers
+    route (a diagonal K_P has the closed form diag(2 xi sqrt(b (kappa + k_P))), a full one not)."""
+    from systems.elastic.springs import SpringSet
+
+    arm = ElasticJointArm(hasy_arm_params("medium"))
+    K = np.diag(K_P)
+    if full_K_P:
+        K = K + 0.3 * np.sqrt(np.outer(K_P, K_P)) * (np.ones((5, 5)) - np.eye(5)) / 4
+    damping = ModalDamping(xi_D=0.45, xi_KD=0.8)
+    ctrl = EspController(arm, variant, K_P=K, damping=damping, period=0.0, derivatives="stencil")
+    q = Q_D + np.array([0.1, -0.05, 0.2, 0.03, -0.1])
+    terms = ctrl.compute(q, np.array([0.4, -0.3, 0.2, 0.5, -0.6]), q + 0.02, np.array([0.1, 0.2, -0.3, 0.0, 0.4]),
+                         TRAJ.derivatives(0.2))
+    plant = arm.plant
+    pc = plant.CreateDefaultContext()
+    plant.SetPositions(pc, q)
+    M = plant.CalcMassMatrix(pc)
+    kappa_e = SpringSet(arm.params.springs).stiffness(terms.eta - terms.qtilde)
+    ref_D = _modal_damping_reference(M, np.diag(kappa_e), damping.xi_D)
+    np.testing.assert_allclose(terms.D, ref_D, rtol=0, atol=1e-9 * np.abs(ref_D).max())
+    B = arm.params.vector("B")
+    B_m = np.diag(B) if variant == "esp" else np.diag(terms.A * B * terms.A)
+    ref_KD = _modal_damping_reference(B_m, np.diag(kappa_e) + K, damping.xi_KD)
+    np.testing.assert_allclose(terms.K_D, ref_KD, rtol=0, atol=1e-9 * np.abs(ref_KD).max())
+    assert not full_K_P or np.abs(terms.K_D - np.diag(np.diag(terms.K_D))).max() > 1e-3 * np.abs(terms.K_D).max()
+    # damping ratio xi_D in every mode of the link-side model (84)
+    np.testing.assert_allclose(_modal_damping_ratios(M, np.diag(kappa_e), terms.D)[1], damping.xi_D, atol=1e-8)
