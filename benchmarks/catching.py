@@ -115,11 +115,13 @@ def main():
           "ceiling of the design |")
 
 
-def online_skeleton_rtf(cap: dict, span: float, project_steps: int):
-    """The real-time factor of the online trial's skeleton at the trial's step count, and its own
-    steps. ``cap``: ``captured_run`` of ``run_online_catch`` through ``_build``."""
-    from pydrake.systems.analysis import Simulator
-    from skeletons import ceiling_rtf, cloned_primitives, run, skeleton_of
+def online_skeleton(cap: dict):
+    """The online trial's skeleton (``benchmarks/skeletons.py``: camera, estimator and planner as
+    callbacks that do nothing, with the camera's capture and delivery and the planner's plan
+    updates as periodic unrestricted updates; the plant, scene graph and primitives rebuilt).
+    ``cap``: ``captured_run`` of ``run_online_catch`` through ``_build``. Returns ``(skeleton
+    diagram, set_start_state(context))``."""
+    from skeletons import cloned_primitives, skeleton_of
 
     from diagrams.catching.throw_and_catch import add_catch_plant, set_start_state
 
@@ -131,9 +133,22 @@ def online_skeleton_rtf(cap: dict, span: float, project_steps: int):
         handles["h"] = h
         return {plant.get_name(): plant, scene_graph.get_name(): scene_graph, **cloned_primitives(cap["diagram"], b)}
 
-    d, _ = skeleton_of(cap["diagram"], cap["sim"].get_context(), cpp)
-    _, steps, per_step = run(d, Simulator, span,
-                             prepare=lambda sim: set_start_state(handles["h"], sim.get_mutable_context(), rest, contact))
+    d = cap["diagram"]
+    cam, planner = d.GetSubsystemByName("camera"), d.GetSubsystemByName("online_planner")
+    h = cam.params.period
+    unrestricted = {"camera": [(h, 0.0), (h, cam.params.latency)], "online_planner": [(planner.plan_period, 0.0)]}
+    sk, _ = skeleton_of(d, cap["sim"].get_context(), cpp, unrestricted=unrestricted)
+    return sk, lambda context: set_start_state(handles["h"], context, rest, contact)
+
+
+def online_skeleton_rtf(cap: dict, span: float, project_steps: int):
+    """The real-time factor of the online trial's skeleton at the trial's step count, and its own
+    steps. ``cap``: ``captured_run`` of ``run_online_catch`` through ``_build``."""
+    from pydrake.systems.analysis import Simulator
+    from skeletons import ceiling_rtf, run
+
+    d, start = online_skeleton(cap)
+    _, steps, per_step = run(d, Simulator, span, prepare=lambda sim: start(sim.get_mutable_context()))
     return ceiling_rtf(span, project_steps, per_step), steps
 
 

@@ -4,8 +4,8 @@
    observer, seven loggers), 20 s simulated, one process, with the exact 1 kHz ball
    (``ExactBall1D``, the default) and with the continuous ``HybridBall1D``; and the skeleton of
    each design (``benchmarks/skeletons.py``: the same ports, rates, witness and loggers,
-   callbacks that do nothing), the ceiling of that design in pydrake. The exact design's
-   skeleton is ``skeleton_of`` the built diagram.
+   callbacks that do nothing), the ceiling of that design in pydrake: ``skeleton_of`` the built
+   diagram (``design_skeleton``).
 2. A 10 x 10 ``stability_region(method="poincare")`` grid (K_H = 200, A 0.01..0.40 m, T
    0.15..0.90 s) in one process, per point, and the Drake engine per point on a few points.
 3. Time of a 100 x 100 (A, T) stability map by the analytic route.
@@ -34,15 +34,32 @@ def _best(f, repeats):
     return best, out
 
 
+def design_skeleton(ball_model: str):
+    """The Fig. 20 diagram (``build_dribbling_1dof_diagram`` with the scenario's defaults and
+    ``ball_model``), a context of it, and its skeleton (``skeletons.skeleton_of``; the force
+    sensor's Gain rebuilt)."""
+    from pydrake.systems.primitives import Gain
+    from skeletons import skeleton_of
+
+    from diagrams.dribbling.one_dof import Dribble1DofScenario, build_dribbling_1dof_diagram
+    from systems.common.simulation import make_simulator
+
+    scen = Dribble1DofScenario()
+    d, _ = build_dribbling_1dof_diagram(scen.ball, scen.hand, gains=scen.simulate_kwargs()["gains"],
+                                        ball_model=ball_model)
+    ctx = make_simulator(d, max_step_size=1e-3).get_mutable_context()
+    sk, _ = skeleton_of(d, ctx, lambda b: {"force_sensor_sign": b.AddNamedSystem("force_sensor_sign", Gain(-1.0, 1))})
+    return d, ctx, sk
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="shorter runs (smoke test)")
     args = parser.parse_args()
 
-    from pydrake.systems.primitives import Gain
-    from skeletons import ceiling_rtf, dribbling_1dof_skeleton, run, skeleton_of
+    from skeletons import ceiling_rtf, run
 
-    from diagrams.dribbling.one_dof import Dribble1DofScenario, build_dribbling_1dof_diagram, simulate_dribbling_1dof
+    from diagrams.dribbling.one_dof import Dribble1DofScenario, simulate_dribbling_1dof
     from systems.common.simulation import make_simulator
     from systems.dribbling.ball1d import BallParams
     from systems.dribbling.cycle import poincare_eigenvalues, stability_region
@@ -58,13 +75,12 @@ def main():
     for model in ("exact", "hybrid"):
         wall, r = _best(lambda: simulate_dribbling_1dof(**dict(kw, duration=duration, ball_model=model)), repeats)
         rows[model] = (duration / wall, wall, r.metadata["integrator_steps"])
-    # ceilings: the exact design's skeleton from the built diagram; the hybrid design's skeleton
-    # (continuous ball, floor witness) at the hybrid diagram's step count
-    d, _ = build_dribbling_1dof_diagram(scen.ball, scen.hand, gains=kw["gains"], ball_model="exact")
-    ctx = make_simulator(d, max_step_size=1e-3).get_mutable_context()
-    sk, _ = skeleton_of(d, ctx, lambda b: {"force_sensor_sign": b.AddNamedSystem("force_sensor_sign", Gain(-1.0, 1))})
-    rtf_sk_exact = max(run(sk, lambda dd: make_simulator(dd, max_step_size=1e-3), duration)[0] for _ in range(repeats))
-    per_step = min(run(dribbling_1dof_skeleton(), lambda dd: make_simulator(dd, accuracy=1e-6, max_step_size=1e-3),
+    # ceilings: each design's skeleton from its built diagram; the hybrid design's (continuous
+    # ball, floor witness) at the hybrid diagram's step count
+    sk = {model: design_skeleton(model)[2] for model in ("exact", "hybrid")}
+    rtf_sk_exact = max(run(sk["exact"], lambda dd: make_simulator(dd, max_step_size=1e-3), duration)[0]
+                       for _ in range(repeats))
+    per_step = min(run(sk["hybrid"], lambda dd: make_simulator(dd, accuracy=1e-6, max_step_size=1e-3),
                        duration)[2] for _ in range(repeats))
     ceiling_hybrid = ceiling_rtf(duration, rows["hybrid"][2], per_step)
 

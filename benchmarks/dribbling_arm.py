@@ -61,15 +61,14 @@ def captured_arm_diagram(duration: float) -> dict:
     return captured_run(D, D.simulate_dribbling_arm, duration=duration)
 
 
-def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4) -> float:
-    """The full diagram's skeleton (``benchmarks/skeletons.py``) at the project's step count."""
+def arm_skeleton():
+    """The full diagram (``captured_arm_diagram(0.002)``) and its skeleton
+    (``benchmarks/skeletons.py``: the real plant and scene graph as ElasticJointArm makes them).
+    Returns ``(captured run, skeleton diagram, {"plant", "scene_graph"})``."""
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.systems.framework import EventStatus
-    from skeletons import ceiling_rtf, skeleton_of
+    from skeletons import skeleton_of
 
-    import diagrams.dribbling.arm as D
     from systems.common.models import add_model
-    from systems.common.simulation import make_simulator
     from systems.elastic.arm import _arm_joints
 
     captured = captured_arm_diagram(0.002)
@@ -84,6 +83,18 @@ def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4
         return {"plant": plant, "scene_graph": sg}
 
     d, parts = skeleton_of(captured["diagram"], captured["sim"].get_context(), cpp)
+    return captured, d, parts
+
+
+def arm_skeleton_rtf(duration: float, project_steps: int, accuracy: float = 1e-4) -> float:
+    """The full diagram's skeleton (``arm_skeleton``) at the project's step count."""
+    from pydrake.systems.framework import EventStatus
+    from skeletons import ceiling_rtf
+
+    import diagrams.dribbling.arm as D
+    from systems.common.simulation import make_simulator
+
+    _, d, parts = arm_skeleton()
     sim = make_simulator(d, accuracy=accuracy, max_step_size=1e-3)
     plant = parts["plant"]
     plant.SetPositions(plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), np.array(D.NOMINAL_POSTURE))

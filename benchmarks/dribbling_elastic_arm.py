@@ -29,15 +29,16 @@ def captured(duration: float, **kw) -> dict:
     return captured_run(E, E.simulate_elastic_arm_dribbling, duration=duration, sigma_deg=0.0, hand="fingers", **kw)
 
 
-def skeleton_rtf(duration: float, project_steps: int) -> float:
+def skeleton():
+    """The elastic-arm diagram (``captured(0.002)``) and its skeleton (``benchmarks/skeletons.py``:
+    the real plant, scene graph and hand-target gain). Returns ``(captured run, skeleton
+    diagram, parts)``."""
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.systems.framework import EventStatus
     from pydrake.systems.primitives import MatrixGain
-    from skeletons import ceiling_rtf, skeleton_of
+    from skeletons import skeleton_of
 
     from diagrams.dribbling.elastic_arm import MODEL
     from systems.common.models import add_model
-    from systems.common.simulation import make_simulator
     from systems.elastic.arm import _arm_joints
 
     cap = captured(0.002)
@@ -49,9 +50,19 @@ def skeleton_rtf(duration: float, project_steps: int) -> float:
         for j in _arm_joints(plant, inst):
             plant.AddJointActuator(f"{j.name()}_actuator", j)
         plant.Finalize()
-        return {"plant": plant, "scene_graph": sg, "hand_target": b.AddSystem(MatrixGain(gain.D()))}
+        return {"plant": plant, "scene_graph": sg, "hand_target": b.AddNamedSystem("hand_target", MatrixGain(gain.D()))}
 
     d, parts = skeleton_of(cap["diagram"], cap["sim"].get_context(), cpp)
+    return cap, d, parts
+
+
+def skeleton_rtf(duration: float, project_steps: int) -> float:
+    from pydrake.systems.framework import EventStatus
+    from skeletons import ceiling_rtf
+
+    from systems.common.simulation import make_simulator
+
+    _, d, _ = skeleton()
     sim = make_simulator(d, accuracy=1e-4, max_step_size=1e-3)
     sim.set_monitor(lambda c: EventStatus.Succeeded())
     sim.Initialize()

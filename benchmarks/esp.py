@@ -22,6 +22,37 @@ import numpy as np
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+def impact_skeleton(controller: str = "esp+", stiffness: str = "medium"):
+    """The impact experiment's diagram as ``run_impact_experiment`` builds it (2 ms simulated,
+    the arm at rest in ``IMPACT_POSE``) and its skeleton (``skeletons.skeleton_of``: the real
+    plant and scene graph; transmission, controller and sources as callbacks that do nothing,
+    their vector outputs held at their present values, so the joint torque holds the links).
+    Returns ``(captured run, skeleton diagram, {"plant", "scene_graph"})``."""
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from skeletons import captured_run, skeleton_of
+
+    from diagrams.esp import experiments as X
+    from systems.common.models import add_model
+    from systems.elastic.arm import hasy_arm_params
+
+    params = hasy_arm_params(stiffness)
+    cap = captured_run(X, X.run_impact_experiment, controller=controller, stiffness=stiffness, duration=0.002)
+
+    def cpp(b):   # the plant and scene graph as ElasticJointArm makes them
+        plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
+        inst = add_model(plant, params.model)[0]
+        if plant.num_actuators() == 0:
+            for i in plant.GetJointIndices(inst):
+                j = plant.get_joint(i)
+                if j.num_velocities() == 1:
+                    plant.AddJointActuator(f"{j.name()}_actuator", j)
+        plant.Finalize()
+        return {"plant": plant, "scene_graph": sg}
+
+    d, parts = skeleton_of(cap["diagram"], cap["sim"].get_context(), cpp, outputs="present")
+    return cap, d, parts
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
@@ -76,7 +107,7 @@ def main():
     # callbacks that do nothing; its joint torque holds the links), taken at the project's steps
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
-    from skeletons import ceiling_rtf, esp_closed_loop_skeleton, run
+    from skeletons import ceiling_rtf, run
 
     from systems.common.simulation import make_simulator
 
@@ -93,11 +124,12 @@ def main():
     rtf_bare, steps_bare, _ = run(b.Build(), lambda d: make_simulator(d, accuracy=1e-6, max_step_size=1e-3), dur,
                                   prepare=lambda sim: bare.set_state(sim.get_mutable_context(), q_d, np.zeros(5), th0,
                                                                      np.zeros(5)))
-    d_sk, plant, inst = esp_closed_loop_skeleton(params, q_d, holding_torque=g0)
+    _, d_sk, parts = impact_skeleton()
+    plant = parts["plant"]
 
     def hold(sim):
         pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-        plant.SetPositions(pc, inst, q_d)
+        plant.SetPositions(pc, q_d)
 
     rtf_sk, steps_sk, per_step_sk = run(d_sk, lambda d: make_simulator(d, accuracy=1e-6, max_step_size=1e-3), dur,
                                         prepare=hold)
