@@ -212,13 +212,70 @@ def test_release_map_round_trip():
                                [PATH.u_r, PATH.w_r, PATH.nu_r, PATH.alpha_r, PATH.t_r], atol=1e-12)
 
 
-def test_bad_estimator_arguments():
-    with pytest.raises(ValueError, match="prior"):
-        BallisticEstimator([0.0, 1.0, np.nan, 0.0, -0.5])
-    with pytest.raises(ValueError, match="min_measurements"):
-        BallisticEstimator(_true_release(), min_measurements=1)
-    with pytest.raises(ValueError, match="sigma"):
-        BallisticEstimator(_true_release(), sigma=-1.0)
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(prior=[0.0, 1.0, np.nan, 0.0, -0.5]), r"^prior = "), (dict(prior=[0.0, 1.0]), r"^prior = "),
+    (dict(min_measurements=1), r"^min_measurements = 1 "), (dict(sigma=-1.0), r"^sigma = -1.0 "),
+    (dict(g=0.0), r"^g = 0.0 "), (dict(period=0.0), r"^period = 0.0 "),
+    (dict(t_min=0.1, t_max=0.1), r"^t_min = 0.1 and t_max = 0.1 "),
+])
+def test_bad_estimator_arguments(kwargs, match):
+    args = dict(prior=_true_release()) | kwargs
+    with pytest.raises(ValueError, match=match):
+        BallisticEstimator(**args)
+
+
+def _step(est, ctx, measurement):
+    """One periodic update of ``est`` alone with ``measurement`` on its input."""
+    est.get_input_port().FixValue(ctx, np.asarray(measurement, float))
+    ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector().CopyToVector())
+
+
+def test_estimator_uses_each_valid_image_in_its_window_once():
+    """Images are used once (the camera holds its last image between deliveries), only when valid
+    and finite and only when taken in [t_min, t_max] (both ends included); the outputs stay at
+    the prior until exactly min_measurements images are in, then give the fit, which is exact
+    for noiseless images of the flight from min_measurements = 2 on."""
+    t_min, t_max = PATH.t_r + 0.01, PATH.t_r + 0.2
+
+    def image(t, valid=1.0):
+        u, w = PATH.position(t)
+        return [t, float(u), float(w), valid]
+
+    for n_min in (2, 3):
+        est = BallisticEstimator(_true_release() + [0.1, 0.1, 0.1, 0.1, 0.0], min_measurements=n_min,
+                                 t_min=t_min, t_max=t_max)
+        assert not est.HasAnyDirectFeedthrough()      # outputs are functions of the state alone
+        assert [(est.get_output_port(i).get_name(), est.get_output_port(i).size()) for i in range(3)] == [
+            ("release_estimate", 5), ("release_covariance", 25), ("valid", 1)]
+        assert est.get_input_port().get_name() == "measurement" and est.get_input_port().size() == 4
+        ctx = est.CreateDefaultContext()
+        valid = est.GetOutputPort("valid")
+        assert valid.Eval(ctx)[0] == 0.0 and est.measurement_count(ctx) == 0
+        # before the window, invalid, non-finite, after the window: all ignored
+        for m in (image(t_min - 1e-6), image(t_min + 0.01, 0.0), [np.nan, 0.0, 0.0, 1.0], image(t_max + 1e-6)):
+            _step(est, ctx, m)
+        assert est.measurement_count(ctx) == 0
+        used = [t_min, t_min + 0.05, t_max]               # the window's ends included
+        for k, t in enumerate(used):
+            _step(est, ctx, image(t))
+            _step(est, ctx, image(t))                     # the same image again: used once
+            assert est.measurement_count(ctx) == k + 1
+            assert valid.Eval(ctx)[0] == float(k + 1 >= n_min)
+            if k + 1 < n_min:
+                np.testing.assert_array_equal(est.GetOutputPort("release_estimate").Eval(ctx), est.prior)
+        np.testing.assert_allclose(est.GetOutputPort("release_estimate").Eval(ctx), _true_release(), atol=1e-9)
+
+
+def test_default_estimator_assumes_the_default_camera_noise():
+    """The default sigma is the default camera's, so the reported covariance of a default pair is
+    that of the least-squares fit of its images (sigma^2 S^-1 for u_r)."""
+    est, cam = BallisticEstimator(_true_release()), CameraParams()
+    assert est.sigma == cam.sigma and est.min_measurements == 3
+    times = PATH.t_r + 0.02 + np.arange(10) / cam.rate
+    _, _, cov = _fits(est, times, [0], cam.sigma)
+    tau = times - PATH.t_r
+    S = np.array([[tau.size, tau.sum()], [tau.sum(), (tau ** 2).sum()]])
+    assert cov[0, 0] == pytest.approx(cam.sigma ** 2 * np.linalg.inv(S)[0, 0], rel=1e-12)
 
 
 def test_camera_on_a_position_input_and_the_default_estimator():
