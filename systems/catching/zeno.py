@@ -122,7 +122,8 @@ def zeno_time_max(h, nu, rho, gamma_min, gamma_max):
     beta, sigma, delta = _beta_sigma_delta(rho, gmin, gmax)
     U_max = np.sqrt(nu * nu + 2 * gmax * h)
     U_min = np.sqrt(nu * nu + 2 * gmin * h)
-    nu_c = -np.sqrt(2 * gmin * h / (sigma * sigma - 1))
+    with np.errstate(divide="ignore"):    # rho = 0: sigma = 1, nu_c = -inf (the first case always)
+        nu_c = -np.sqrt(2 * gmin * h / (sigma * sigma - 1))
     z1 = (nu + sigma * U_min) / gmin
     z2 = (nu + U_max * (1 + beta * delta)) / gmax
     return _out(np.where(nu >= nu_c, z1, z2))
@@ -146,7 +147,12 @@ def most_unstable_flow(h, nu, t_end, rho, gamma_min, gamma_max, *, max_bounces: 
     gamma = p(nu) (Fig. 6: gamma_min while rising, gamma_max while falling), in closed form:
     rise to the apex h + nu^2/(2 gamma_min), fall to the impact speed sqrt(2 gamma_max h_apex),
     bounce with rho. Vectorised over (h, nu). Returns (h(t_end), nu(t_end), zeno_time) with
-    zeno_time = inf only if the iteration bound is reached without the (geometric) tail estimate.
+    zeno_time the Zeno time where the flow reaches it by ``t_end``, inf where ``t_end`` comes
+    first. After ``max_bounces`` impacts the rest is the geometric series of this pattern (each
+    cycle lasts v (1/gamma_min + 1/sqrt(gamma_min gamma_max)) and multiplies the speed v by
+    rho sqrt(gamma_max / gamma_min) < 1 under (20)): exact, not an estimate. Raises
+    ``ValueError`` when the bounces run out with (20) false (no Zeno point) or before a
+    ``t_end`` that precedes the Zeno time (the state there would need more bounces).
     Cross-checked against the simulated ``RelativeBouncingBall`` in the tests.
     """
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
@@ -200,10 +206,16 @@ def most_unstable_flow(h, nu, t_end, rho, gamma_min, gamma_max, *, max_bounces: 
     # rho sqrt(gmax/gmin) per cycle (< 1 under (20)).
     left = ~done
     if np.any(left):
-        q = rho * np.sqrt(gmax / gmin)
+        q = np.broadcast_to(rho * np.sqrt(gmax / gmin), h.shape)
+        if np.any(left & (q >= 1.0)):
+            raise ValueError(f"most_unstable_flow: still bouncing after max_bounces = {max_bounces} impacts and "
+                             "(20) rho^2 < gamma_min / gamma_max fails: the ball does not come to rest")
         tail = nu * (1 / gmin + 1 / np.sqrt(gmin * gmax)) / (1 - q)
         zeno = np.where(left, t + tail, zeno)
         over = left & (t + tail <= t_end)
+        if np.any(left & ~over):
+            raise ValueError(f"most_unstable_flow: t_end = {t_end!r} comes after max_bounces = {max_bounces} "
+                             "impacts and before the Zeno time: raise max_bounces")
         h = np.where(over, 0.0, h)
         nu = np.where(over, 0.0, nu)
     return _out(h), _out(nu), _out(zeno)
