@@ -7,7 +7,7 @@ OUT ?= out
 BIN := $(VENV)/bin
 PIP := $(BIN)/python -m pip install -c constraints.txt
 
-.PHONY: install install-test demo test lint notebooks benchmarks clean
+.PHONY: install install-test demo test lint notebooks benchmarks mutation clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,8 +31,24 @@ test: lint
 notebooks: install-test
 	MPLBACKEND=Agg $(BIN)/python notebooks/execute.py --out $(OUT)/notebooks
 
+# Mutation testing (docs/architecture.md, Sec. 6), not part of `make test`: mutmut mutates the
+# modules of [tool.mutmut] in pyproject.toml one at a time (one process: CPU heavy) and runs on
+# each mutant the tests of its own test file that execute the mutated function; prints the kill
+# rate per module and the survivors (`$(BIN)/mutmut show NAME` shows one).
+MUTATED := systems.catching.estimator systems.catching.zeno systems.elastic.hand_stiffness systems.dribbling.exact_flow
+
+mutation: install-test
+	$(PIP) -e ".[test,dev]"
+	rm -rf mutants
+	for m in $(MUTATED); do \
+		DRAKE_ALLOW_NETWORK=none MPLBACKEND=Agg $(BIN)/mutmut run --max-children 1 "$$m.*" > /dev/null || exit 1; \
+	done
+	$(BIN)/mutmut results --all true | awk -F': ' 'NF == 2 { m = $$1; gsub(/ /, "", m); sub(/\.x(_|[^a-zA-Z0-9_.]).*/, "", m); \
+		n[m]++; k[m] += ($$2 == "killed") } END { for (m in n) printf "%s: %d killed of %d mutants\n", m, k[m], n[m] }'
+	$(BIN)/mutmut results
+
 benchmarks: install
 	for b in benchmarks/*.py; do echo "== $$b"; MPLBACKEND=Agg $(BIN)/python $$b || exit 1; done
 
 clean:
-	rm -rf $(OUT) .pytest_cache
+	rm -rf $(OUT) .pytest_cache mutants

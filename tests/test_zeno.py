@@ -84,6 +84,9 @@ def test_zeno_time_max_closed_forms():
             nu_c = -np.sqrt(2 * gmin * hc / (sigma2 - 1))
             above, below = (zeno_time_max(hc, nu_c * (1 - s), rho, gmin, gmax) for s in (1e-9, -1e-9))
             assert abs(above - below) < 1e-9 * above
+            # no jump anywhere in nu (second differences of a smooth function on a 1e-4 grid)
+            zz = np.asarray(zeno_time_max(hc, np.linspace(-3.0, 1.0, 40001), rho, gmin, gmax))
+            assert np.abs(np.diff(zz, 2)).max() < 1e-6
         z = np.asarray(zeno_time_max(h, nu, rho, gmin, gmax))
         worst = np.asarray(most_unstable_flow(h, nu, 100.0, rho, gmin, gmax)[2])
         assert np.all(worst <= z * (1 + 1e-12)) and np.all(worst >= 0.8 * z)
@@ -96,7 +99,7 @@ def test_most_unstable_flow_tail_vectorisation_and_first_fall():
     of 200 (to 1e-12 s) and the rest state after it; the vectorised call equals the calls per
     state; inside the first fall from a falling start the state is the parabola at gamma_max;
     before the Zeno time the Zeno time is inf."""
-    h, nu = np.array([0.0, 0.01, 0.02, 0.0, 0.05]), np.array([0.9, -0.5, 0.3, -1.2, 0.0])
+    h, nu = np.array([0.0, 0.01, 0.02, 0.0, 0.05, 0.0]), np.array([0.9, -0.5, 0.3, -1.2, 0.0, 0.0])
     h_e, nu_e, zeno = most_unstable_flow(h, nu, 5.0, RHO, GMIN, GMAX)
     for k in range(h.size):
         np.testing.assert_array_equal([h_e[k], nu_e[k], zeno[k]], most_unstable_flow(h[k], nu[k], 5.0, RHO, GMIN, GMAX))
@@ -113,9 +116,11 @@ def test_most_unstable_flow_tail_vectorisation_and_first_fall():
     hf, vf, zf = most_unstable_flow(0.01, -0.5, s, RHO, GMIN, GMAX)
     assert hf == pytest.approx(0.01 - 0.5 * s - 0.5 * GMAX * s * s, abs=1e-15) and vf == pytest.approx(-0.5 - GMAX * s)
     assert zf == np.inf
-    with pytest.raises(ValueError, match="^most_unstable_flow: t_end = 0.14 comes after max_bounces = 1 "):
+    with pytest.raises(ValueError, match="^most_unstable_flow: t_end = 0.14 comes after max_bounces = 1 impacts and "
+                                         "before the Zeno time: raise max_bounces$"):
         most_unstable_flow(0.0, 0.9, 0.05 + 2 * 0.9 / GMIN, RHO, GMIN, GMAX, max_bounces=1)
-    with pytest.raises(ValueError, match="^most_unstable_flow: still bouncing"):
+    with pytest.raises(ValueError, match=r"^most_unstable_flow: still bouncing after max_bounces = 20 impacts and \(20\) "
+                                         r"rho\^2 < gamma_min / gamma_max fails: the ball does not come to rest$"):
         most_unstable_flow(0.0, 0.9, 100.0, 0.9, GMIN, GMAX, max_bounces=20)
     with pytest.raises(ValueError, match="^h = "):
         most_unstable_flow(-1e-3, 0.0, 1.0, RHO, GMIN, GMAX)
@@ -129,7 +134,8 @@ def test_lyapunov_is_invariant_at_jumps_and_decreases_along_flows():
     assert np.all(np.asarray(lyapunov_rate(h, v, g, RHO, GMIN, GMAX)) <= flow_decrease_bound(RHO, GMIN, GMAX) + 1e-12)
     # (23) is attained while rising at gamma_min (W constant there): the bound is -kappa gamma_min itself
     np.testing.assert_allclose(lyapunov_rate(h, np.abs(v) + 0.01, GMIN, RHO, GMIN, GMAX),
-                               -kappa(RHO, GMIN, GMAX) * GMIN, rtol=1e-12)
+                               flow_decrease_bound(RHO, GMIN, GMAX), rtol=1e-12)
+    assert flow_decrease_bound(RHO, GMIN, GMAX) == pytest.approx(-kappa(RHO, GMIN, GMAX) * GMIN, rel=1e-15)
     # and the rate matches a finite difference along the flow
     dt = 1e-7
     V0 = lyapunov(h, v, RHO, GMIN, GMAX)
@@ -168,7 +174,7 @@ def test_example1_most_unstable_zeno_time():
     assert X[0, k:].max() <= bound + 1e-9
 
 
-@pytest.mark.parametrize("x0", [(0.0, 0.9), (0.01, -0.5), (0.02, 0.3), (0.0, -1.2)])
+@pytest.mark.parametrize("x0", [(0.0, 0.9), (0.01, -0.5), (0.02, 0.3), (0.0, -1.2), (0.005, -1.5)])
 @pytest.mark.parametrize("kind", ["unstable", "sine"])
 def test_zeno_time_and_rebound_within_theorem_bounds(x0, kind):
     ball, ctx, t, X = _sim(x0, RHO, (GMIN, GMAX), kind=kind, T=1.0)
