@@ -1,4 +1,6 @@
 """Zeno theory (20)-(30) and the hybrid bouncing ball (3)-(8) against simulation."""
+import warnings
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -204,7 +206,10 @@ def test_robust_initial_velocity_maximises_the_admissible_height(rho):
 
     hs = np.array([h_on_contour(v) for v in nus[::20]])
     assert nus[::20][np.argmax(hs)] == pytest.approx(v_rob, abs=0.03) and v_rob < 0
-    assert robust_initial_velocity(0.0, GMIN, GMAX, Z) == -np.inf
+    with warnings.catch_warnings():      # rho = 0 (beta = 0) divides by zero on purpose, silently
+        warnings.simplefilter("error")
+        assert robust_initial_velocity(0.0, GMIN, GMAX, Z) == -np.inf
+        assert zeno_time_max(0.01, -0.5, 0.0, GMIN, GMAX) == pytest.approx((-0.5 + np.sqrt(0.25 + 0.4 * GMIN)) / GMIN)
 
 
 @pytest.mark.parametrize("Z_max", [0.0, -0.1, np.nan, np.inf])
