@@ -209,7 +209,7 @@ def test_robust_initial_velocity_maximises_the_admissible_height(rho):
     with warnings.catch_warnings():      # rho = 0 (beta = 0) divides by zero on purpose, silently
         warnings.simplefilter("error")
         assert robust_initial_velocity(0.0, GMIN, GMAX, Z) == -np.inf
-        assert zeno_time_max(0.01, -0.5, 0.0, GMIN, GMAX) == pytest.approx((-0.5 + np.sqrt(0.25 + 0.4 * GMIN)) / GMIN)
+        assert zeno_time_max(0.01, -0.5, 0.0, GMIN, GMAX) == pytest.approx((-0.5 + np.sqrt(0.25 + 0.02 * GMIN)) / GMIN)
 
 
 @pytest.mark.parametrize("Z_max", [0.0, -0.1, np.nan, np.inf])
