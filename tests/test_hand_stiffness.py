@@ -1,5 +1,7 @@
 """effective_hand_stiffness: the static closed-loop stiffness of ESP+ at the hand, checked
 against a static push on the simulated arm (issue 10, item 3)."""
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
@@ -9,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from systems.common.simulation import make_simulator
-from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs
+from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs, lwr_arm_params
 from systems.elastic.esp import PAPER_K_P, EspController
 from systems.elastic.hand_stiffness import HAND_TIP_H, HandStiffnessModel, effective_hand_stiffness
 from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource
@@ -99,7 +101,7 @@ def _series_push(model, q, sigma_deg, K_P, force_W, load_W=np.zeros(3)):
     h = 1e-6
     J = np.column_stack([(model.at(q + h * e, sigma_deg).point_W - model.at(q - h * e, sigma_deg).point_W) / (2 * h)
                          for e in np.eye(q.size)])
-    springs = hasy_springs(sigma_deg)
+    springs = hasy_springs(sigma_deg, q.size)
 
     def deflection(f):
         tau = J.T @ f
@@ -135,9 +137,39 @@ def test_cartesian_compliance_against_the_series_springs_and_forward_kinematics(
     assert hl.K_eff > 1.01 * h.K_eff
 
 
+def test_another_point_body_and_arm():
+    """The same independent route for a point on the forearm and for the 7-DoF LWR-class arm with
+    HASy springs (seven of them) at sigma = 5 deg: the vertical push gives F / K_eff."""
+    K_P = np.array(PAPER_K_P)
+    point, body = (0.0, 0.0, -0.1), "forearm"
+    h = effective_hand_stiffness(hasy_arm_params(), Q, 0.0, K_P, point_H=point, body=body)
+    dx, _ = _series_push(HandStiffnessModel(hasy_arm_params(), K_P, point_H=point, body=body), Q, 0.0, K_P,
+                         np.array([0.0, 0.0, 0.02]))
+    assert dx[2] == pytest.approx(0.02 / h.K_eff, rel=1e-5)
+    assert h.K_eff > 1.2 * float(effective_hand_stiffness(hasy_arm_params(), Q, 0.0, K_P))   # nearer the shoulder
+    q7 = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.6, 0.0])
+    h7 = effective_hand_stiffness(lwr_arm_params(), q7, 5.0, 1000.0)
+    assert h7.spring_stiffness.shape == (7,)
+    dx, _ = _series_push(HandStiffnessModel(lwr_arm_params(), 1000.0), q7, 5.0, 1000.0, np.array([0.0, 0.0, 0.02]))
+    assert dx[2] == pytest.approx(0.02 / h7.K_eff, rel=1e-5)
+
+
+def test_a_point_that_cannot_move_vertically_is_refused():
+    """With every joint at 0 the HASy arm hangs straight: the tip's vertical row of J is zero, so
+    C_x[2, 2] = 0 and no vertical stiffness exists."""
+    model = HandStiffnessModel(hasy_arm_params(), PAPER_K_P)
+    assert np.isfinite(model.at(np.array([0.0, 0.5, 0.0, 0.0, 0.0]), 0.0).K_eff)     # bent at the shoulder: fine
+    with pytest.raises(ValueError, match=r"^the hand point cannot move vertically at q = \[0.0, 0.0"):
+        model.at(np.zeros(5), 0.0)
+
+
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(sigma_deg=-1.0), "sigma_deg"), (dict(sigma_deg=10.5), "sigma_deg"),
-    (dict(q=np.zeros(4)), "q = "), (dict(K_P=-1.0), "K_P"), (dict(load_W=[0, 1]), "load_W"),
+    (dict(sigma_deg=-1.0), "^sigma_deg"), (dict(sigma_deg=10.5), "^sigma_deg"),
+    (dict(q=np.zeros(4)), "^q = "), (dict(K_P=-1.0), "^K_P "), (dict(load_W=[0, 1]), "^load_W = "),
+    (dict(arm_params=None), "^arm_params = None must be an ArmParams"), (dict(point_H=(0.0, 0.1)), "^point_H = "),
+    (dict(point_H=(0.0, 0.0, np.nan)), "^point_H = "), (dict(body="nope"), "^body = 'nope' is not a body of"),
+    (dict(arm_params=dataclasses.replace(hasy_arm_params(), model="lwr3_7dof.urdf")),
+     "^model 'lwr3_7dof.urdf' has 7 joints, ArmParams 5"),
 ])
 def test_bad_input(kwargs, match):
     args = dict(arm_params=hasy_arm_params(), q=Q, sigma_deg=0.0, K_P=PAPER_K_P) | kwargs
