@@ -275,3 +275,24 @@ def test_callers_handle_the_iteration_cap(monkeypatch):
         sim.AdvanceTo(1.0)
     res = poincare_eigenvalues(ball, FIG11, scan_speeds=2, scan_phases=2)
     assert not res.found and "iteration cap" in res.reason
+
+
+def test_phase_from_the_state_and_a_contact_that_starts_by_leaving():
+    """The phase of a state is contact exactly when the compression d = z_B + r_B - z(t) is
+    positive; a contact phase that starts on the hand's surface with the ball moving away from it
+    ends at once (CONTACT_END within 1e-12 s) and the ball follows the flight parabola (1)."""
+    ball = BallParams(K_H=500.0)
+    flow = BallFlow(ball, FIG11)
+    t = 0.13
+    z_s, v_h = flow.hand_z(t) - ball.r_B, flow.hand_zdot(t)
+    assert flow.phase_of(t, z_s + 1e-9, 0.0) == BallPhase.HAND_CONTACT
+    assert flow.phase_of(t, z_s - 1e-9, 0.0) == BallPhase.FREE_FLIGHT
+    assert flow.phase_of(t, z_s + 0.5, 0.0) == BallPhase.HAND_CONTACT      # deep in the hand: still contact
+    events = []
+    v0 = v_h - 0.3                                    # 0.3 m/s away from the hand (downwards)
+    s = 0.01
+    z, v, phase, *_ = flow.advance(t, z_s, v0, BallPhase.HAND_CONTACT, s, events)
+    assert events[0][1] == CONTACT_END and abs(events[0][0] - t) < 1e-12
+    assert phase == BallPhase.FREE_FLIGHT and CONTACT_START not in [k for _, k in events]
+    assert z == pytest.approx(z_s + v0 * s - 0.5 * ball.g * s * s, abs=1e-12)
+    assert v == pytest.approx(v0 - ball.g * s, abs=1e-12)
