@@ -158,7 +158,9 @@ def test_a_point_that_cannot_move_vertically_is_refused():
     """With every joint at 0 the HASy arm hangs straight: the tip's vertical row of J is zero, so
     C_x[2, 2] = 0 and no vertical stiffness exists."""
     model = HandStiffnessModel(hasy_arm_params(), PAPER_K_P)
-    assert np.isfinite(model.at(np.array([0.0, 0.5, 0.0, 0.0, 0.0]), 0.0).K_eff)     # bent at the shoulder: fine
+    planar = model.at(np.array([0.0, 0.5, 0.0, 0.0, 0.0]), 0.0)    # bent at the shoulder only: in the x-z plane
+    assert np.isfinite(planar.K_eff) and not planar.jacobian[1].any()  # ... it cannot move sideways:
+    assert planar.K_cartesian.shape == (3, 3) and np.all(np.isinf(planar.K_cartesian))   # C_x singular, no K_x
     with pytest.raises(ValueError, match=r"^the hand point cannot move vertically at q = \[0.0, 0.0"):
         model.at(np.zeros(5), 0.0)
 
