@@ -158,9 +158,11 @@ def test_a_point_that_cannot_move_vertically_is_refused():
     """With every joint at 0 the HASy arm hangs straight: the tip's vertical row of J is zero, so
     C_x[2, 2] = 0 and no vertical stiffness exists."""
     model = HandStiffnessModel(hasy_arm_params(), PAPER_K_P)
-    planar = model.at(np.array([0.0, 0.5, 0.0, 0.0, 0.0]), 0.0)    # bent at the shoulder only: in the x-z plane
-    assert np.isfinite(planar.K_eff) and not planar.jacobian[1].any()  # ... it cannot move sideways:
-    assert planar.K_cartesian.shape == (3, 3) and np.all(np.isinf(planar.K_cartesian))   # C_x singular, no K_x
+    for K_P in (PAPER_K_P, 1000.0):      # bent at the shoulder only: the tip moves in two directions
+        planar = HandStiffnessModel(hasy_arm_params(), K_P).at(np.array([0.0, 0.5, 0.0, 0.0, 0.0]), 0.0)
+        assert np.isfinite(planar.K_eff) and np.linalg.matrix_rank(planar.jacobian) == 2
+        assert planar.K_cartesian.shape == (3, 3) and np.all(np.isinf(planar.K_cartesian))   # no K_x
+    assert np.all(np.isfinite(model.at(Q, 0.0).K_cartesian))
     with pytest.raises(ValueError, match=r"^the hand point cannot move vertically at q = \[0.0, 0.0"):
         model.at(np.zeros(5), 0.0)
 

@@ -53,7 +53,7 @@ class HandStiffness:
 
     Attributes:
         K_eff: vertical stiffness 1 / C_x[2, 2] [N/m] (``float(self)`` returns it).
-        K_cartesian: K_x = C_x^-1 (3 x 3) [N/m] in {W}.
+        K_cartesian: K_x = C_x^-1 (3 x 3) [N/m] in {W}; inf where C_x is singular (cond > 1e12).
         C_cartesian: C_x = J_p C_q J_p^T (3 x 3) [m/N] in {W}.
         C_joint: C_q = K_P^-1 + diag(1/kappa(e_0)) (n x n) [rad/Nm].
         spring_stiffness: kappa(e_0) per joint [Nm/rad].
@@ -147,10 +147,9 @@ class HandStiffnessModel:
         C_x = J @ C_q @ J.T
         if C_x[2, 2] <= 0.0:
             raise ValueError(f"the hand point cannot move vertically at q = {q.tolist()} (singular)")
-        try:
-            K_x = np.linalg.inv(C_x)
-        except np.linalg.LinAlgError:
-            K_x = np.full((3, 3), np.inf)
+        # at a singular configuration (the point cannot move in some direction) there is no K_x:
+        # inf, whether C_x is singular exactly or only to round-off (inv would return 1e17 values)
+        K_x = np.linalg.inv(C_x) if np.linalg.cond(C_x) < 1e12 else np.full((3, 3), np.inf)
         return HandStiffness(K_eff=1.0 / C_x[2, 2], K_cartesian=K_x, C_cartesian=C_x, C_joint=C_q,
                              spring_stiffness=kappa, jacobian=J, point_W=point)
 
