@@ -12,7 +12,12 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import BallCamera, CameraParams, camera_sample
-from systems.catching.estimator import BallisticEstimator, least_squares_theta, release_from_theta
+from systems.catching.estimator import (
+    BallisticEstimator,
+    least_squares_theta,
+    release_from_theta,
+    release_jacobian,
+)
 from systems.common.simulation import make_simulator
 
 PATH = BallisticPath(u_r=-1.77, w_r=0.525, nu_r=4.5, alpha_r=np.radians(37.0), t_r=-0.534)
@@ -110,23 +115,31 @@ def test_estimate_is_exact_without_noise_despite_latency_and_dropouts():
     assert np.all(np.isfinite(rel))
 
 
-def test_noisy_estimate_has_the_least_squares_covariance():
-    """theta-hat = S^-1 A^T y is unbiased with covariance sigma^2 S^-1 per axis: checked over 400
-    seeds of the same 20 images against the closed form (and the reported covariance)."""
-    sigma, g = 0.003, 9.81
-    est = BallisticEstimator(_true_release(), sigma=sigma, g=g)
-    times = -0.5 + np.arange(20) / 200.0
+def _fits(est, times, seeds, sigma):
+    """theta-hat of the estimator's recursion and its reported (release, covariance) for the
+    images of ``PATH`` at ``times`` with camera noise ``sigma``, one row per seed."""
     u, w = PATH.position(times)
-    thetas, reported = [], None
-    for seed in range(400):
+    thetas, releases, reported = [], [], None
+    for seed in seeds:
         state = np.concatenate([np.zeros(7), [0.0, -np.inf]])
         for k, t in enumerate(times):
             um, wm, _ = camera_sample(CameraParams(sigma=sigma), seed, k, u[k], w[k])
             state = est.add_measurement(state, t, um, wm)
-        theta, Sinv = least_squares_theta(state[:7])
+        theta, _ = least_squares_theta(state[:7])
         thetas.append(theta)
-        reported = est.estimate(state)[1]
-    thetas = np.array(thetas)
+        release, reported, _ = est.estimate(state)
+        releases.append(release)
+    return np.array(thetas), np.array(releases), reported
+
+
+def test_noisy_estimate_has_the_least_squares_covariance():
+    """theta-hat = S^-1 A^T y is unbiased with covariance sigma^2 S^-1 per axis: checked over 400
+    seeds of the same 20 images against the closed form (and the reported covariance, all five
+    release rows: nu_r and alpha_r through the Jacobian of the release map)."""
+    sigma, g = 0.003, 9.81
+    est = BallisticEstimator(_true_release(), sigma=sigma, g=g)
+    times = -0.5 + np.arange(20) / 200.0
+    thetas, releases, reported = _fits(est, times, range(400), sigma)
     (u_r, w_r), (vu, vw) = PATH.position(PATH.t_r), PATH.velocity(PATH.t_r)
     theta_true = np.array([u_r, vu, w_r, vw], float)
     tau = times - PATH.t_r
@@ -142,11 +155,54 @@ def test_noisy_estimate_has_the_least_squares_covariance():
     # the reported release covariance is the same C mapped through the Jacobian (u_r, w_r rows)
     np.testing.assert_allclose(reported[0, 0], C[0, 0], rtol=1e-9)
     np.testing.assert_allclose(reported[1, 1], C[0, 0], rtol=1e-9)
-    # error shrinks like sigma / sqrt(n): four times the images on the same spacing and window start
-    times4 = -0.5 + np.arange(80) / 800.0
-    tau4 = times4 - PATH.t_r
-    S4 = np.array([[tau4.size, tau4.sum()], [tau4.sum(), (tau4 ** 2).sum()]])
-    assert np.sqrt(np.linalg.inv(S4)[0, 0] / np.linalg.inv(S)[0, 0]) == pytest.approx(0.5, rel=0.02)
+    # ... and the spread of the release estimates themselves, nu_r and alpha_r included (first
+    # order in sigma: the delta method is exact to about sigma / (nu_r * tau) = 1e-3 here)
+    emp = np.cov(releases[:, :4].T)
+    np.testing.assert_allclose(np.diag(emp), np.diag(reported)[:4], rtol=0.25)
+    corr = emp[2, 3] / np.sqrt(emp[2, 2] * emp[3, 3])
+    corr_reported = reported[2, 3] / np.sqrt(reported[2, 2] * reported[3, 3])
+    assert abs(corr - corr_reported) < 0.15        # standard error of a correlation: (1 - r^2) / 20
+    assert np.all(reported[4] == 0.0) and np.all(reported[:, 4] == 0.0)   # t_r is chosen
+
+
+def test_estimate_error_shrinks_like_sigma_over_root_n():
+    """Four times the images over the same window (800 Hz instead of 200 Hz): the estimator's
+    reported standard deviation of u_r halves as sigma^2 S^-1 says, and so does the spread of its
+    estimates over 400 seeds (each standard deviation has a sampling error of 3.5 %)."""
+    sigma = 0.003
+    est = BallisticEstimator(_true_release(), sigma=sigma)
+    spread, reported = [], []
+    for rate, n in ((200.0, 20), (800.0, 80)):
+        _, releases, cov = _fits(est, -0.5 + np.arange(n) / rate, range(400), sigma)
+        spread.append(releases[:, :2].std(axis=0, ddof=1))
+        reported.append(np.sqrt(np.diag(cov)[:2]))
+    tau = -0.5 + np.arange(80) / 800.0 - PATH.t_r
+    S4 = np.array([[tau.size, tau.sum()], [tau.sum(), (tau ** 2).sum()]])
+    np.testing.assert_allclose(reported[1], sigma * np.sqrt(np.linalg.inv(S4)[0, 0]), rtol=1e-9)
+    np.testing.assert_allclose(reported[1] / reported[0], 0.5, rtol=0.02)
+    np.testing.assert_allclose(spread[1] / spread[0], 0.5, rtol=0.12)
+    np.testing.assert_allclose(spread[1], reported[1], rtol=0.12)
+
+
+def test_release_jacobian_matches_central_differences():
+    """d[u_r, w_r, nu_r, alpha_r, t_r] / d[u0, v_u, w0, v_w] of ``release_jacobian`` against
+    central differences of ``release_from_theta`` (h = 1e-6, error ~1e-11) at throws in every
+    direction of the plane and at speeds from 0.3 to 12 m/s; the nu_r row is the unit velocity
+    vector and the alpha_r row is orthogonal to it with length 1 / nu_r."""
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        nu, alpha = rng.uniform(0.3, 12.0), rng.uniform(-0.97 * np.pi, 0.97 * np.pi)
+        theta = np.array([rng.normal(), nu * np.cos(alpha), rng.normal(), nu * np.sin(alpha)])
+        J = release_jacobian(theta)
+        fd = np.empty((5, 4))
+        for j in range(4):
+            h = np.zeros(4)
+            h[j] = 1e-6
+            fd[:, j] = (release_from_theta(theta + h, -0.5) - release_from_theta(theta - h, -0.5)) / 2e-6
+        np.testing.assert_allclose(J, fd, rtol=0.0, atol=1e-8 * max(1.0, 1.0 / nu ** 2))
+        vel = theta[[1, 3]]
+        np.testing.assert_allclose(J[2, [1, 3]], vel / nu, atol=1e-15)
+        assert abs(J[3, [1, 3]] @ vel) < 1e-12 and np.linalg.norm(J[3, [1, 3]]) == pytest.approx(1.0 / nu)
 
 
 def test_release_map_round_trip():
@@ -156,13 +212,70 @@ def test_release_map_round_trip():
                                [PATH.u_r, PATH.w_r, PATH.nu_r, PATH.alpha_r, PATH.t_r], atol=1e-12)
 
 
-def test_bad_estimator_arguments():
-    with pytest.raises(ValueError, match="prior"):
-        BallisticEstimator([0.0, 1.0, np.nan, 0.0, -0.5])
-    with pytest.raises(ValueError, match="min_measurements"):
-        BallisticEstimator(_true_release(), min_measurements=1)
-    with pytest.raises(ValueError, match="sigma"):
-        BallisticEstimator(_true_release(), sigma=-1.0)
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(prior=[0.0, 1.0, np.nan, 0.0, -0.5]), r"^prior = "), (dict(prior=[0.0, 1.0]), r"^prior = "),
+    (dict(min_measurements=1), r"^min_measurements = 1 "), (dict(sigma=-1.0), r"^sigma = -1.0 "),
+    (dict(g=0.0), r"^g = 0.0 "), (dict(period=0.0), r"^period = 0.0 "),
+    (dict(t_min=0.1, t_max=0.1), r"^t_min = 0.1 and t_max = 0.1 "),
+])
+def test_bad_estimator_arguments(kwargs, match):
+    args = dict(prior=_true_release()) | kwargs
+    with pytest.raises(ValueError, match=match):
+        BallisticEstimator(**args)
+
+
+def _step(est, ctx, measurement):
+    """One periodic update of ``est`` alone with ``measurement`` on its input."""
+    est.get_input_port().FixValue(ctx, np.asarray(measurement, float))
+    ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector().CopyToVector())
+
+
+def test_estimator_uses_each_valid_image_in_its_window_once():
+    """Images are used once (the camera holds its last image between deliveries), only when valid
+    and finite and only when taken in [t_min, t_max] (both ends included); the outputs stay at
+    the prior until exactly min_measurements images are in, then give the fit, which is exact
+    for noiseless images of the flight from min_measurements = 2 on."""
+    t_min, t_max = PATH.t_r + 0.01, PATH.t_r + 0.2
+
+    def image(t, valid=1.0):
+        u, w = PATH.position(t)
+        return [t, float(u), float(w), valid]
+
+    for n_min in (2, 3):
+        est = BallisticEstimator(_true_release() + [0.1, 0.1, 0.1, 0.1, 0.0], min_measurements=n_min,
+                                 t_min=t_min, t_max=t_max)
+        assert not est.HasAnyDirectFeedthrough()      # outputs are functions of the state alone
+        assert [(est.get_output_port(i).get_name(), est.get_output_port(i).size()) for i in range(3)] == [
+            ("release_estimate", 5), ("release_covariance", 25), ("valid", 1)]
+        assert est.get_input_port().get_name() == "measurement" and est.get_input_port().size() == 4
+        ctx = est.CreateDefaultContext()
+        valid = est.GetOutputPort("valid")
+        assert valid.Eval(ctx)[0] == 0.0 and est.measurement_count(ctx) == 0
+        # before the window, invalid, non-finite, after the window: all ignored
+        for m in (image(t_min - 1e-6), image(t_min + 0.01, 0.0), [np.nan, 0.0, 0.0, 1.0], image(t_max + 1e-6)):
+            _step(est, ctx, m)
+        assert est.measurement_count(ctx) == 0
+        used = [t_min, t_min + 0.05, t_max]               # the window's ends included
+        for k, t in enumerate(used):
+            _step(est, ctx, image(t))
+            _step(est, ctx, image(t))                     # the same image again: used once
+            assert est.measurement_count(ctx) == k + 1
+            assert valid.Eval(ctx)[0] == float(k + 1 >= n_min)
+            if k + 1 < n_min:
+                np.testing.assert_array_equal(est.GetOutputPort("release_estimate").Eval(ctx), est.prior)
+        np.testing.assert_allclose(est.GetOutputPort("release_estimate").Eval(ctx), _true_release(), atol=1e-9)
+
+
+def test_default_estimator_assumes_the_default_camera_noise():
+    """The default sigma is the default camera's, so the reported covariance of a default pair is
+    that of the least-squares fit of its images (sigma^2 S^-1 for u_r)."""
+    est, cam = BallisticEstimator(_true_release()), CameraParams()
+    assert est.sigma == cam.sigma and est.min_measurements == 3
+    times = PATH.t_r + 0.02 + np.arange(10) / cam.rate
+    _, _, cov = _fits(est, times, [0], cam.sigma)
+    tau = times - PATH.t_r
+    S = np.array([[tau.size, tau.sum()], [tau.sum(), (tau ** 2).sum()]])
+    assert cov[0, 0] == pytest.approx(cam.sigma ** 2 * np.linalg.inv(S)[0, 0], rel=1e-12)
 
 
 def test_camera_on_a_position_input_and_the_default_estimator():
