@@ -105,7 +105,7 @@ def test_full_route_reproducible_and_nominal_catch_succeeds():
     assert [r["success"] for r in a["e"]["results"]] == [r["success"] for r in b["e"]["results"]]
     assert len({r["d_speed"] for r in a["e"]["results"]}) == 2
     nominal = run_throw_and_catch(plan=full_route_plan("e"), wall_height=full_route_wall_height("e"))
-    assert nominal.success and nominal.failure is None and nominal.reason == ""
+    assert nominal.success and nominal.failure is None and nominal.reason is None
     # the cached plan is handed out as a copy: writing into one changes no later trial
     mine = full_route_plan("e")
     mine.p3.q[:] = 0.0

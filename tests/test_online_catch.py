@@ -11,6 +11,7 @@ from diagrams.catching.online import (
     nominal_plan,
     release_in_convention,
     run_online_catch,
+    throw_is_feasible,
 )
 from systems.catching.camera import CameraParams
 from systems.catching.estimator import release_from_theta
@@ -26,7 +27,7 @@ from systems.catching.joint_path import (
 from systems.catching.online_planner import OnlineCatchPlanner, SolveTimeModel, nominal_path
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
-from systems.common.failures import BALL_LOST
+from systems.common.failures import BALL_LOST, INFEASIBLE_THROW
 
 
 def test_quintic_meets_its_boundary_states_and_is_a_quintic():
@@ -264,7 +265,7 @@ def test_human_throw_missed_offline_caught_online():
     off = run_online_catch(throw=ThrowSpread(), replan=False, seed=1)
     on = run_online_catch(throw=ThrowSpread(), replan=True, seed=1)
     assert not off.success and on.success
-    assert off.failure == BALL_LOST and "solved" in off.reason and on.failure is None and on.reason == ""
+    assert off.failure == BALL_LOST and "solved" in off.reason and on.failure is None and on.reason is None
     assert [p for p in on.plans if p["success"]]
     model = SolveTimeModel()
     for p in on.plans:
@@ -388,6 +389,18 @@ def test_a_changed_plan_changes_no_other_run(plan):
 
 
 @pytest.mark.slow
+def test_an_infeasible_throw_is_named_so_even_when_a_re_plan_was_used():
+    """A human-like throw (the table's seed 2597619198) that no plan within the limits catches:
+    from the camera's noisy estimate (sigma 3 mm) one re-plan succeeds and is put into use, the
+    ball is not caught, and the trial is an infeasible throw, not a lost ball (the throw decides
+    first). Cross-check: P3 for the true release has no feasible solution."""
+    r = run_online_catch(throw=ThrowSpread(), camera=CameraParams(sigma=0.003), replan=True, seed=2597619198)
+    assert not r.success and any(p["success"] for p in r.plans)
+    assert r.failure == INFEASIBLE_THROW and "a re-plan was in use" in r.reason
+    assert throw_is_feasible(r.true_release, nominal_plan().p3)[0] is False
+
+
+@pytest.mark.slow
 def test_online_table_cells_are_the_runs_of_run_success_rates(tmp_path):
     """Each cell of the offline-vs-online table (its batches run round robin over the cells, in
     one journal) holds the trials run_success_rates gives for that spread and camera; the
@@ -409,3 +422,8 @@ def test_online_table_cells_are_the_runs_of_run_success_rates(tmp_path):
         assert row[key]["failures"] == direct["failures"] and set(direct["failures"]) == {"ok", *CATCHING}
     assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 1 + 2
     assert "lost, planner, infeasible" in table["markdown"]
+    # the failure cells count the trials not caught, one number per name (no "ok" among them)
+    cells = table["markdown"].splitlines()[2].strip("|").split("|")
+    for key, text in (("offline", cells[4]), ("online", cells[5])):
+        counts = [int(n) for n in text.split(",")]
+        assert len(counts) == len(CATCHING) and sum(counts) == row[key]["trials"] - row[key]["successes"]

@@ -30,7 +30,7 @@ def test_contact_restitution_is_calibrated_to_table_i():
 
 
 def test_full_throw_and_catch_succeeds(result):
-    assert result.success and result.failure is None and result.reason == ""
+    assert result.success and result.failure is None and result.reason is None
     r = TABLE_I["r"]
     assert -r <= result.ball_in_box[0] <= TABLE_I["q3_max"] + r
     assert result.ball_in_box[1] == pytest.approx(r, abs=2e-3)

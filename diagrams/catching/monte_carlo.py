@@ -51,7 +51,7 @@ from systems.catching.online_planner import LATENCIES
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.robot import TABLE_I
 from systems.catching.zeno import zeno_time_max
-from systems.common.failures import BALL_LOST, CATCHING, failure_counts, failure_summary
+from systems.common.failures import BALL_LOST, CATCHING, LABELS, failure_counts, failure_summary
 from systems.common.long_runs import open_journal, run_batches
 from systems.common.progress import progress_or_none
 from systems.common.simulation import make_simulator
@@ -458,16 +458,17 @@ def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABL
 
 def online_table_markdown(rows: list, *, latency: str = "modelled") -> str:
     """The offline-vs-online table of ``online_success_table``'s rows, with the failures by name."""
+    names = ", ".join(LABELS[name] for name in CATCHING)
     lines = ["| throw spread | camera sigma [mm] | offline (plan for the calibrated throw) | online (camera + re-planning, "
-             f"{latency} latency) | offline not caught: lost, planner, infeasible | online not caught: lost, planner, "
-             "infeasible |", "|---|---|---|---|---|---|"]
+             f"{latency} latency) | offline not caught: {names} | online not caught: {names} |",
+             "|---|---|---|---|---|---|"]
 
     def cell(r):
         lo, hi = r["ci95"]
         return f"{r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %, 95 % CI {100 * lo:.0f}-{100 * hi:.0f} %)"
 
     def fails(r):
-        return ", ".join(str(v) for v in r["failures"].values())
+        return ", ".join(str(r["failures"][name]) for name in CATCHING)
 
     for row in rows:
         lines.append(f"| {row['spread']} | {1e3 * row['sigma']:g} | {cell(row['offline'])} | {cell(row['online'])} | "

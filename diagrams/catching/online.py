@@ -97,7 +97,7 @@ class OnlineCatchResult:
     convention [u_r, w_r, nu_r, alpha_r, t_r]; ``peak_torque`` (2,) [N m] of the catcher;
     ``success``: the ball rests in the box at the end; ``failure``: None on success, else a name
     of ``systems.common.failures`` (ball lost, planner failed, infeasible throw); ``reason``:
-    the detail; ``latency``: the planner's latency mode. ``wall_time`` [s] (the simulation's
+    the detail (None on success); ``latency``: the planner's latency mode. ``wall_time`` [s] (the simulation's
     duration on this machine) is metadata: nothing is decided from it.
     """
 
@@ -111,7 +111,7 @@ class OnlineCatchResult:
     true_release: np.ndarray
     peak_torque: np.ndarray
     replan: bool
-    reason: str = ""
+    reason: str | None = None
     throw: dict = field(default_factory=dict)
     latency: str = "modelled"
     wall_time: float = float("nan")
@@ -175,8 +175,9 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
     the planner's latency mode ("modelled", the default: a re-plan is used after its modelled
     solve time, the same on any machine under any load; "measured": after its wall-clock solve
     time, for hardware-in-the-loop studies; ``OnlineCatchPlanner``). A ball not caught is named
-    (``failure``, ``systems.common.failures``): with no re-plan in use the true release is
-    planned offline (``throw_is_feasible``) to tell a planner failure from an infeasible throw."""
+    (``failure``, ``systems.common.failures``): the true release is planned offline
+    (``throw_is_feasible``); a throw no plan catches is an infeasible throw, else a lost ball (a
+    plan was followed) or a planner failure (no re-plan was put into use)."""
     if not isinstance(throw, ThrowSpread):
         raise ValueError(f"throw must be a ThrowSpread, got {type(throw).__name__}")
     if not isinstance(camera, CameraParams):
@@ -246,21 +247,18 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
         if Vd[k] > 0.5 and (not estimates or np.any(E[:, k] != estimates[-1][1])):
             estimates.append((float(est_log.sample_times()[k] + plan.t_start), E[:, k].copy(),
                               C[:, k].reshape(5, 5).copy()))
-    failure, reason = None, ""
+    failure, reason = None, None
     if not rests:
+        # the throw decides first: a throw no plan can catch is "infeasible_throw" whether or not a
+        # re-plan (made from a noisy estimate of it) was put into use
+        feasible, detail = throw_is_feasible(true_release, plan.p3)
         used = any(p["success"] for p in plans)   # a successful re-plan switches before P3
-        if replan and used:
-            failure, reason = BALL_LOST, "the ball is not at rest in the box at the end (a re-plan was in use)"
-        else:
-            feasible, detail = throw_is_feasible(true_release, plan.p3)
-            if not replan:
-                failure = BALL_LOST if feasible else INFEASIBLE_THROW
-                reason = f"the offline plan missed the ball; {detail}"
-            else:
-                failure = PLANNER_FAILED if feasible else INFEASIBLE_THROW
-                made = ("no re-plan was made (no valid estimate)" if not plans else
-                        "every re-plan failed: " + "; ".join(sorted({p["reason"] for p in plans})))
-                reason = f"{made}; {detail}"
+        made = ("the offline plan missed the ball" if not replan else
+                "a re-plan was in use and the ball is not at rest in the box at the end" if used else
+                "no re-plan was made (no valid estimate)" if not plans else
+                "every re-plan failed: " + "; ".join(sorted({p["reason"] for p in plans})))
+        failure = INFEASIBLE_THROW if not feasible else BALL_LOST if (used or not replan) else PLANNER_FAILED
+        reason = f"{made}; {detail}"
         _log.debug("online trial seed %d: %s (%s)", seed, failure, reason)
     return OnlineCatchResult(success=bool(rests), failure=failure, t=t, ball_position=ball[[4, 6]].T, box_position=box,
                              estimates=estimates, plans=plans, true_release=true_release,

@@ -412,7 +412,7 @@ class ThrowCatchResult:
     frame (``ball_in_box`` = [x, z]), the ball's speed relative to the box there, ``success``,
     ``failure`` (None on success, else ``systems.common.failures.BALL_LOST``: the plan is
     given, so a ball not at rest in the box is a lost ball; a phase that cannot be planned
-    raises in ``plan_throw_and_catch``), ``reason`` and timing (``wall_time`` [s] of the
+    raises in ``plan_throw_and_catch``), ``reason`` (None on success) and timing (``wall_time`` [s] of the
     simulation alone, ``real_time_factor``: metadata, never used in a decision)."""
 
     plan: ThrowCatchPlan
@@ -429,7 +429,7 @@ class ThrowCatchResult:
     ball_speed_in_box: float
     success: bool
     failure: str | None
-    reason: str
+    reason: str | None
     wall_time: float
     real_time_factor: float
 
@@ -486,7 +486,7 @@ def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool =
         catcher_tau=logs["catcher_torque"].data(), thrower_q=logs["thrower"].data()[:2],
         thrower_q_desired=logs["thrower_desired"].data()[:2], thrower_tau=logs["thrower_torque"].data(),
         ball_in_box=p_B, ball_speed_in_box=speed, success=rests, failure=None if rests else BALL_LOST,
-        reason="" if rests else (f"the ball is not at rest in the box at the end: at {np.round(1e3 * p_B, 1).tolist()} mm "
+        reason=None if rests else (f"the ball is not at rest in the box at the end: at {np.round(1e3 * p_B, 1).tolist()} mm "
                                  f"in the box frame, {speed:.3f} m/s relative to the box"), wall_time=wall,
         real_time_factor=(plan.t_end - plan.t_start) / wall)
 

@@ -16,9 +16,9 @@ Names:
     after a contact, or no first contact by the end of the ramp-in plus three cycles
     (``diagrams.dribbling.arm.lost_ball_monitor``); for the 1-DoF run also a ball that came to
     rest on the floor. The dribbling results keep ``ball_lost`` (True exactly for this failure).
-    Catching: a feasible plan was followed and the ball was not caught anyway (the offline plan
-    for a throw a plan could have caught, or an in-flight re-plan that was put into use): it
-    missed the box or bounced out. In the relative 1-D model (Table III of [C]): the impacts did
+    Catching: a throw that a plan could have caught (not ``"infeasible_throw"``) was not caught
+    although a plan was followed (the offline plan, or an in-flight re-plan that was put into
+    use): the ball missed the box or bounced out. In the relative 1-D model (Table III of [C]): the impacts did
     not accumulate within P3 (goal (29)), or the ball rose above h_max after P3.
 ``"controller"`` (``CONTROLLER``)
     The controller could not compute a command and the run stopped there: ESP / ESP+ did not
@@ -34,9 +34,11 @@ Names:
     No plan can catch this throw within the limits: P3 (42) for the true release has no solution
     within Table I's limits and Table II's bounds of [C]. Decided by the offline solver (SNOPT,
     IPOPT as fallback, ``systems.catching.settings.MAX_ITERATIONS`` iterations each), started from
-    the nominal plan and from the default initial guess: neither finds a feasible plan. Used for
-    the online route's trials (offline plan and re-planning alike) whose ball was not caught; the
-    Table III routes plan for the set's own x(0) and never have it.
+    the nominal plan and from the default initial guess: neither finds a feasible plan. Checked
+    for every trial of the online route (offline plan and re-planning alike) whose ball was not
+    caught, and it takes precedence: a re-plan made from a noisy estimate of such a throw may be
+    put into use, the ball is still counted here, not as lost. The Table III routes plan for the
+    set's own x(0) and never have it.
 
 Which result can end how (``DRIBBLING``, ``CATCHING``): the 1-DoF dribbling run
 (``diagrams.dribbling.one_dof``) and the ideal-hand and LWR arm runs (``diagrams.dribbling.arm``):
