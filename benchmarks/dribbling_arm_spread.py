@@ -24,6 +24,7 @@ Run: ``python benchmarks/dribbling_arm_spread.py [--save DIR] [--reference DIR] 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -39,9 +40,12 @@ FIELDS = ("t", "ball_position", "contact_wrench", "contact_flags")
 
 
 def run_variant(name: str, duration: float, save: str | None) -> dict:
-    from diagrams.dribbling.arm import simulate_dribbling_arm
+    from diagrams.dribbling.arm import SIMULATOR_CONFIG, simulate_dribbling_arm
 
-    r = simulate_dribbling_arm(duration=duration, **VARIANTS[name])
+    variant = dict(VARIANTS[name])
+    if "accuracy" in variant:
+        variant["simulator_config"] = dataclasses.replace(SIMULATOR_CONFIG, accuracy=variant.pop("accuracy"))
+    r = simulate_dribbling_arm(duration=duration, **variant)
     logs = {f: getattr(r, f) for f in FIELDS}
     if save:
         Path(save).mkdir(parents=True, exist_ok=True)

@@ -128,13 +128,14 @@ def _esp_gains(s: EspGainsScenario, out: Path, opts) -> None:
 
 def _esp_impact(s: EspImpactScenario, out: Path, opts) -> None:
     r = esp_figures.fig12_13_impact(out, controllers=s.controllers, stiffnesses=s.stiffnesses, duration=s.duration,
-                                    impact=s.impact)
+                                    impact=s.impact, simulator_config=s.simulator_config)
     print(r["table"])
     print(f"wrote fig12_impact.png, fig13_local_stiffness.png, impact_*.npz into {out}")
 
 
 def _esp_tracking(s: EspTrackingScenario, out: Path, opts) -> None:
-    r = esp_figures.fig14_15_tracking(out, controllers=s.controllers, stiffness=s.stiffness)
+    r = esp_figures.fig14_15_tracking(out, controllers=s.controllers, stiffness=s.stiffness,
+                                      simulator_config=s.simulator_config)
     for kind in ("tracking", "tracking_friction", "disturbance"):
         for c, res in r[kind].items():
             res.save(out / f"{kind}_{c.replace('+', 'plus')}_{s.stiffness}.npz")

@@ -33,7 +33,7 @@ def _run(x0, r, gstar, T=0.1):
     src = b.AddSystem(ConstantVectorSource([gstar]))
     b.Connect(src.get_output_port(), mg.get_input_port(0))
     log = LogVectorOutput(mg.GetOutputPort("end_effector_state"), b, 1e-3)
-    sim = make_simulator(b.Build(), accuracy=1e-11, integrator="runge_kutta5")
+    sim = make_simulator(b.Build(), accuracy=1e-11, integration_scheme="runge_kutta5")
     sim.AdvanceTo(T)
     L = log.FindLog(sim.get_context())
     return L.sample_times(), L.data()

@@ -47,7 +47,7 @@ def _flight_diagram(camera: CameraParams, *, seed=0, sigma_assumed=None, log=Tru
         logs["valid"] = LogVectorOutput(est.GetOutputPort("valid"), b, 1e-3)
         logs["release"] = LogVectorOutput(est.GetOutputPort("release_estimate"), b, 1e-3)
     d = b.Build()
-    sim = make_simulator(d, accuracy=1e-10, integrator="runge_kutta5", max_step_size=1e-3)
+    sim = make_simulator(d, accuracy=1e-10, integration_scheme="runge_kutta5", max_step_size=1e-3)
     ctx = sim.get_mutable_context()   # simulation time 0 is T0 on the catching clock
     pctx = plant.GetMyMutableContextFromRoot(ctx)
     u, w = PATH.position(T0)

@@ -124,7 +124,7 @@ def test_planner_motion_generator_matches_the_drake_system():
     mg = b.AddSystem(EndEffectorMotionGenerator(m.path, x0=(s.x1_0, s.x2_0), r=s.r))
     src = b.AddSystem(ConstantVectorSource([35.0]))
     b.Connect(src.get_output_port(), mg.get_input_port(0))
-    sim = make_simulator(b.Build(), accuracy=1e-12, integrator="runge_kutta5")
+    sim = make_simulator(b.Build(), accuracy=1e-12, integration_scheme="runge_kutta5")
     sim.AdvanceTo(0.12)
     np.testing.assert_allclose(xi[:, -1], sim.get_context().get_continuous_state_vector().CopyToVector(), atol=1e-9)
 

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from diagrams.dribbling.one_dof import Dribble1DofScenario, simulate_dribbling_1dof
+from systems.common.simulation import SimulatorSettings
 from systems.dribbling.ball1d import BallParams, BallPhase
 from systems.dribbling.cycle import analytic_cycle, energy_terms
 from systems.dribbling.hand import HandParams
@@ -69,7 +70,8 @@ def test_limit_cycle_energy_balance():
     cyc = analytic_cycle(ball, hand, onset="exact")
     # Simulate from the separation state of the (approximate) analytic cycle for several periods.
     r = simulate_dribbling_1dof(ball=ball, hand=hand.with_(t0=-cyc.t_separation), duration=12 * hand.T,
-                                ball_initial_state=cyc.z_BI, log_period=1e-4, accuracy=1e-9)
+                                ball_initial_state=cyc.z_BI, log_period=1e-4,
+                                simulator_config=SimulatorSettings(accuracy=1e-9, max_step_size=1e-3))
     k0 = np.searchsorted(r.t, 10 * hand.T)
     k1 = np.searchsorted(r.t, 11 * hand.T)
     e = energy_terms(ball, r.t[k0:k1 + 1], r.z_ball[k0:k1 + 1], r.zdot_ball[k0:k1 + 1],

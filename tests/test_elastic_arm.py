@@ -57,7 +57,7 @@ def test_derivatives_satisfy_eqs_1_and_2(arm):
 
 def test_energy_is_conserved_without_input(arm):
     """u = 0, no damping: link kinetic + gravity + spring potential + motor kinetic energy."""
-    sim = make_simulator(arm.diagram, accuracy=1e-9, integrator="runge_kutta5")
+    sim = make_simulator(arm.diagram, accuracy=1e-9, integration_scheme="runge_kutta5")
     ctx = sim.get_mutable_context()
     arm.diagram.GetInputPort("motor_torque").FixValue(ctx, np.zeros(5))
     arm.set_state(ctx, Q, np.array([0.5, -0.3, 0.2, 0.4, 1.0]), Q + 0.05, np.zeros(5))

@@ -32,7 +32,7 @@ def _loop(variant, damping=CONST, params=None, period=0.0, dt=2e-4, duration=0.4
     builder.Connect(ctrl.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
     logs = {k: LogVectorOutput(arm.ports[k], builder, dt) for k in ("link_state", "motor_state")}
     diagram = builder.Build()
-    sim = make_simulator(diagram, accuracy=1e-9, integrator="runge_kutta5", max_step_size=dt)
+    sim = make_simulator(diagram, accuracy=1e-9, integration_scheme="runge_kutta5", max_step_size=dt)
     ctx = sim.get_mutable_context()
     if tau_ext is not None:  # applied to the links and known to the controller
         arm.ports["external_generalized_force"].FixValue(arm.plant.GetMyMutableContextFromRoot(ctx), tau_ext)

@@ -27,7 +27,7 @@ def _hybrid(ball, hand, x0, ts, accuracy=1e-12):
     b = DiagramBuilder()
     bs, _ = add_ball_and_hand(b, ball, hand)
     d = b.Build()
-    sim = make_simulator(d, accuracy=accuracy, integrator="runge_kutta5", max_step_size=1e-3)
+    sim = make_simulator(d, accuracy=accuracy, integration_scheme="runge_kutta5", max_step_size=1e-3)
     ctx = sim.get_mutable_context()
     bctx = bs.GetMyMutableContextFromRoot(ctx)
     bs.set_ball_state(bctx, *x0)

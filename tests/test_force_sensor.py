@@ -107,7 +107,7 @@ def test_first_order_lag_closed_form():
     T = 1.0 / (2 * math.pi * 500.0)
     # the state is w / STATE_UNIT (error-control scaling): its rate is w_ss / (T STATE_UNIT)
     np.testing.assert_allclose(s.EvalTimeDerivatives(ctx).CopyToVector(), w_ss / (T * s.STATE_UNIT))
-    sim = make_simulator(s, context=ctx, accuracy=1e-10, integrator="runge_kutta5")
+    sim = make_simulator(s, context=ctx, accuracy=1e-10, integration_scheme="runge_kutta5")
     for t in (T, 3 * T):
         sim.AdvanceTo(t)
         np.testing.assert_allclose(s.GetOutputPort("wrench_S").Eval(ctx), w_ss * (1 - math.exp(-t / T)), rtol=1e-7)

@@ -35,7 +35,7 @@ def _sim(x0, rho, b1, b2=None, t_s=np.inf, kind="unstable", T=1.0, dt=2e-4):
     b.Connect(g.get_output_port(0), ball.get_input_port(0))
     log = LogVectorOutput(ball.get_output_port(0), b, dt)
     d = b.Build()
-    sim = make_simulator(d, accuracy=1e-10, integrator="runge_kutta5", max_step_size=1e-3)
+    sim = make_simulator(d, accuracy=1e-10, integration_scheme="runge_kutta5", max_step_size=1e-3)
     ctx = sim.get_mutable_context()
     ball.set_relative_state(ctx, *x0)
     sim.Initialize()

@@ -44,7 +44,7 @@ def simulate_relative_ball(x0, rho, bounds, *, kind="unstable", duration=0.5, lo
     b.Connect(pat.get_output_port(0), ball.get_input_port(0))
     lx = LogVectorOutput(ball.get_output_port(0), b, log_period)
     lg = LogVectorOutput(pat.get_output_port(0), b, log_period)
-    sim = make_simulator(b.Build(), accuracy=1e-10, integrator="runge_kutta5", max_step_size=1e-3)
+    sim = make_simulator(b.Build(), accuracy=1e-10, integration_scheme="runge_kutta5", max_step_size=1e-3)
     ctx = sim.get_mutable_context()
     ball.set_relative_state(ctx, *x0)
     sim.Initialize()
@@ -103,7 +103,7 @@ def example2(scenario: str, *, gamma_star: float | None = None, duration: float 
     src = b.AddSystem(ConstantVectorSource([gamma_star]))
     b.Connect(src.get_output_port(), gen.get_input_port(0))
     log = LogVectorOutput(gen.GetOutputPort("end_effector_kinematics"), b, time_step)
-    sim = make_simulator(b.Build(), accuracy=1e-10, integrator="runge_kutta5", max_step_size=time_step)
+    sim = make_simulator(b.Build(), accuracy=1e-10, integration_scheme="runge_kutta5", max_step_size=time_step)
     sim.AdvanceTo(duration + 2 * time_step)
     kin = log.FindLog(sim.get_context())
     tk, K = kin.sample_times(), kin.data()           # u_E, w_E, udot, wdot, alpha, gamma_E

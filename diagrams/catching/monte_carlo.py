@@ -157,7 +157,7 @@ def _relative_drake(h0, nu0, rho, prof):
     ball = b.AddSystem(RelativeBouncingBall(rho))
     acc = b.AddSystem(RandomAcceleration(prof))
     b.Connect(acc.get_output_port(0), ball.get_input_port(0))
-    sim = make_simulator(b.Build(), accuracy=1e-8, integrator="runge_kutta3", max_step_size=1e-3)
+    sim = make_simulator(b.Build(), accuracy=1e-8, integration_scheme="runge_kutta3", max_step_size=1e-3)
     ctx = sim.get_mutable_context()
     ball.set_relative_state(ctx, h0, nu0)
     sim.Initialize()

@@ -68,6 +68,7 @@ from systems.catching.phases import (
 from systems.catching.planner import plan_following_motion
 from systems.catching.robot import TABLE_I, CatchingRobot, add_catching_robot
 from systems.common.failures import BALL_LOST
+from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_positive, require_range
 
 K_P, K_D = 12000.0, 100.0
@@ -82,12 +83,26 @@ THROWER_POCKET = (1e-3, 0.009)
 LOW_EDGE = TABLE_I["r"]
 
 
+#: The simulator of the throw-and-catch runs: Drake's defaults for a ``Simulator`` (what a plain
+#: ``Simulator(diagram)`` uses); the diagram is discrete, so the integrator settings do not act.
+SIMULATOR_CONFIG = SimulatorSettings(integration_scheme="runge_kutta3", max_step_size=0.1, accuracy=1e-4)
+
+
 @dataclass(frozen=True)
 class BallContact:
-    """Ball and contact parameters (module docstring). ``dissipation`` is the Hunt-Crossley
-    constant [s/m] from ``calibrate_dissipation()``: restitution 0.35 at 0.68 m/s (0.55 at
-    0.3 m/s, 0.19 at 1.5 m/s: Hunt-Crossley restitution falls with impact speed; without
-    dissipation the discrete contact returns 0.91)."""
+    """Ball and contact parameters (module docstring).
+
+    Attributes:
+        mass: the ball's mass [kg], > 0.
+        radius: the ball's radius [m], > 0 (Table I: 0.015 m).
+        stiffness: point-contact stiffness of the ball [N/m], > 0.
+        dissipation: Hunt-Crossley dissipation [s/m], >= 0, from ``calibrate_dissipation()``:
+            restitution 0.35 at 0.68 m/s (0.55 at 0.3 m/s, 0.19 at 1.5 m/s: Hunt-Crossley
+            restitution falls with impact speed; without dissipation the discrete contact
+            returns 0.91).
+        friction: Coulomb friction coefficient of the contacts, >= 0.
+        time_step: time step of the discrete MultibodyPlant [s], > 0.
+    """
 
     mass: float = 0.03
     radius: float = TABLE_I["r"]
@@ -356,7 +371,8 @@ def add_catch_plant(b, u_T, contact, wall_height):
     return plant, scene_graph, _Handles(plant, ball, catcher, thrower)
 
 
-def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start, rest, log_period=None):
+def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start, rest, log_period=None,
+           simulator_config: SimulatorSettings | None = None):
     """The throw-and-catch diagram. ``thrower_desired``/``catcher_desired``: a trajectory of the
     desired [q; qdot] in simulation time, or a function ``(builder, plant, ball_body) -> port`` that
     adds the system producing it (the online catcher)."""
@@ -387,7 +403,7 @@ def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start,
         h.loggers["ball"] = LogVectorOutput(plant.get_state_output_port(plant.GetModelInstanceByName("ball")), b,
                                             log_period)
     diagram = b.Build()
-    sim = Simulator(diagram)
+    sim = make_simulator(diagram, simulator_config or SIMULATOR_CONFIG)
     set_start_state(h, sim.get_mutable_context(), rest, contact)
     sim.Initialize()
     return sim, h
@@ -455,17 +471,19 @@ def ball_in_catcher_box(h: _Handles, root_context, contact: BallContact, q3_max:
 
 def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool = True,
                         contact: BallContact = BallContact(), wall_height: float = LOW_EDGE,
-                        log_period: float = 1e-3, release_perturbation=None) -> ThrowCatchResult:
+                        log_period: float = 1e-3, release_perturbation=None,
+                        simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> ThrowCatchResult:
     """Simulate the whole throw, flight and catch (module docstring). ``release_perturbation``
     = (d_alpha [rad], d_speed_rel) turns and scales the ball's velocity 10 ms after release
-    (uncertainty U1 of the full Monte-Carlo route)."""
+    (uncertainty U1 of the full Monte-Carlo route); ``simulator_config`` the simulator of the run
+    (``SIMULATOR_CONFIG``; the diagram is discrete, so only its real-time rate and publishing act)."""
     contact.validate()
     require_positive("log_period", log_period)
     if not wall_height >= 0:
         raise ValueError(f"wall_height = {wall_height!r} must be >= 0 [m]")
     plan = plan or plan_throw_and_catch(calibrate=calibrate, contact=contact)
     sim, h = _build(plan.u_T, plan.thrower_desired, plan.catcher_desired, contact, wall_height, plan.t_start,
-                    REST_POSITION, log_period=log_period)
+                    REST_POSITION, log_period=log_period, simulator_config=simulator_config)
     t0 = time.perf_counter()
     if release_perturbation is not None:
         d_alpha, d_speed = (float(x) for x in release_perturbation)
@@ -493,18 +511,26 @@ def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool =
 
 @dataclass(frozen=True)
 class ThrowAndCatchScenario:
-    """The throw-and-catch run of the CLI ``throw-and-catch``: ``calibrate`` plans the catch
-    for the path measured in a throw-only run (the paper's one-off calibration) instead of the
-    nominal Table I path; ``contact`` the ball and its contact; ``wall_height`` [m] of the
-    catcher box."""
+    """The throw-and-catch run of the CLI ``throw-and-catch``.
+
+    Attributes:
+        calibrate: plan the catch for the path measured in a throw-only run (the paper's
+            one-off calibration) instead of the nominal Table I path.
+        contact: the ball and its contact.
+        wall_height: height of the catcher box's walls [m], >= 0.
+        simulator_config: the simulator of the run (the diagram is discrete, its step
+            ``contact.time_step``: only the real-time rate and publishing act).
+    """
 
     calibrate: bool = True
     contact: BallContact = BallContact()
     wall_height: float = LOW_EDGE
+    simulator_config: SimulatorSettings = SIMULATOR_CONFIG
 
     def __post_init__(self):
         check_fields(self)
         require_range("ThrowAndCatchScenario.wall_height", self.wall_height, 0.0, None)
 
     def run(self) -> ThrowCatchResult:
-        return run_throw_and_catch(calibrate=self.calibrate, contact=self.contact, wall_height=self.wall_height)
+        return run_throw_and_catch(calibrate=self.calibrate, contact=self.contact, wall_height=self.wall_height,
+                                   simulator_config=self.simulator_config)

@@ -28,7 +28,7 @@ from diagrams.dribbling.replay import dribbling_arm_replay
 from systems.common.failures import BALL_LOST, DRIBBLING, check_failure
 from systems.common.poses import pose_from_vector
 from systems.common.progress import Progress
-from systems.common.simulation import make_simulator
+from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrical_coordinates
@@ -200,13 +200,19 @@ def connect_ball_feedback(b, feedback, obs, ball_sys, ctrl):
     b.Connect(gv.get_output_port(), ctrl.GetInputPort("ball_velocity_estimate"))
 
 
+#: The simulator of the 6-DoF dribbling runs: Runge-Kutta 3, error controlled at accuracy 1e-4,
+#: steps of at most 1 ms (the controllers' period).
+SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-4, max_step_size=1e-3)
+
+
 def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: int = 0,
                               ball: Ball6DParams | None = None, contact: ContactParams | None = None,
                               controller: DribblingControllerParams | None = None,
                               observer: BallObserver3DParams | None = None,
                               ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
                               estimate_error=(0.0, -0.03, 0.05), feedback: str = "observer",
-                              accuracy: float = 1e-4, progress: bool = False) -> DribblingArmResult:
+                              simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
+                              progress: bool = False) -> DribblingArmResult:
     """Fig. 32: dribbling with the hand as an ideal position/velocity source (Sec. V-C).
 
     The ball is released below the hand at ``ball_start`` (world, in the y-z plane) with
@@ -252,7 +258,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                          "tilts": ctrl.GetOutputPort("tilts"),
                          "sp": sp.get_output_port()})
     diagram = b.Build()
-    sim = make_simulator(diagram, accuracy=accuracy, max_step_size=1e-3)
+    sim = make_simulator(diagram, simulator_config)
     root = sim.get_mutable_context()
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
     wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress)
@@ -394,7 +400,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                            sensor_noise=(0.0, 0.0), ball_start=(0.0, 0.65, 0.45),
                            ball_start_velocity=(0.0, 0.0, 3.5), estimate_error=(0.0, -0.03, 0.05),
                            acceleration_feedforward: bool = True, feedback: str = "observer",
-                           accuracy: float = 1e-4, html=None, progress: bool = False) -> DribblingArmResult:
+                           simulator_config: SimulatorSettings = SIMULATOR_CONFIG, html=None,
+                           progress: bool = False) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -500,7 +507,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     p0, R0 = pose_from_vector(DribblingController(ctrl_params).reference(
         0.0, est0, np.asarray(ball_start_velocity, float), np.zeros(2), sp.value(0.0))[0])
     q0 = hand_inverse_kinematics(plant, p0, R0)
-    sim = make_simulator(diagram, accuracy=accuracy, max_step_size=1e-3)
+    sim = make_simulator(diagram, simulator_config)
     root = sim.get_mutable_context()
     arm_sys.set_state(root, q0, np.zeros(7), arm_sys.static_equilibrium_motor_positions(q0), np.zeros(7))
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
@@ -530,15 +537,29 @@ class DribbleArmScenario:
     up into the hand, the 1-DoF Fig. 11 hand trajectory with a 0.5 s ramp-in, the LWR-III-class
     arm under Cartesian impedance control (full case).
 
-    Fields: ``duration`` [s] of each run; ``seed`` of the wrist-sensor noise; the model
-    parameters ``ball``, ``contact`` (floor, finger and their friction), ``controller`` (its
-    ``finger`` must equal ``contact.finger``: one hand), ``observer``, ``impedance``; ``k_O``
-    [1/s] and ``compensate_external_torque`` of the acceleration observer; ``sensor_noise``
-    (force std [N], torque std [Nm]); ``ball_start`` [m], ``ball_start_velocity`` [m/s],
-    ``estimate_error`` [m] of the observer's initial estimate; ``acceleration_feedforward``;
-    ``feedback`` ("observer" or the "truth" ablation); ``accuracy`` of the integrator; the
-    Fig. 35 step (``tracking_time`` [s], ``tracking_phi_deg`` [deg], ``tracking_d`` [m]) and
-    ``tracking_duration`` [s] of that run (default 14 s; more than 2 s beyond the step).
+    Attributes:
+        duration: simulated time of each run [s], > 0.
+        seed: seed of the wrist-sensor noise, integer >= 0.
+        ball: the ball (mass, radius, inertia).
+        contact: the floor, the finger and their friction.
+        controller: the dribbling controller (84)-(87); its ``finger`` must equal
+            ``contact.finger`` (one hand).
+        observer: the ball observer (64)-(65).
+        impedance: the arm's Cartesian impedance controller (88).
+        k_O: gain of the acceleration observer (66) [1/s], > 0.
+        compensate_external_torque: the acceleration observer compensates tau_ext (83).
+        sensor_noise: wrist-sensor noise std [force [N], torque [Nm]], >= 0.
+        ball_start: the ball's start position in the world [m]; z >= ball.r_B.
+        ball_start_velocity: the ball's start velocity in the world [m/s].
+        estimate_error: error of the observer's initial position estimate [m].
+        acceleration_feedforward: feed the vertical acceleration of (84) forward through the
+            impedance controller (without it (88) cannot follow the fast half-wave).
+        feedback: "observer" (the estimate reaches the controller) or "truth" (the ablation).
+        simulator_config: the simulator of every run.
+        tracking_time: time of the Fig. 35 set-point step [s], >= 0.
+        tracking_phi_deg: the step's new azimuth phi_des [deg].
+        tracking_d: the step's new distance d_des [m], > controller.finger.Delta_H.
+        tracking_duration: simulated time of the Fig. 35 run [s], > tracking_time + 2 s.
     """
 
     duration: float = 8.0
@@ -556,7 +577,7 @@ class DribbleArmScenario:
     estimate_error: tuple[float, ...] = (0.0, -0.03, 0.05)
     acceleration_feedforward: bool = True
     feedback: str = "observer"
-    accuracy: float = 1e-4
+    simulator_config: SimulatorSettings = SIMULATOR_CONFIG
     tracking_time: float = FIG35_SETPOINTS[1][0]
     tracking_phi_deg: float = 45.0
     tracking_d: float = FIG35_SETPOINTS[1][2]
@@ -579,7 +600,6 @@ class DribbleArmScenario:
         if self.feedback not in ("observer", "truth"):
             raise ValueError(f"DribbleArmScenario.feedback = {self.feedback!r} must be 'observer' or 'truth'")
         require_positive("DribbleArmScenario.k_O", self.k_O)
-        require_positive("DribbleArmScenario.accuracy", self.accuracy)
         require_vector("DribbleArmScenario.sensor_noise", self.sensor_noise, 2, 0.0, None)
         for name in ("ball_start", "ball_start_velocity", "estimate_error"):
             require_vector(f"DribbleArmScenario.{name}", getattr(self, name), 3)
@@ -592,7 +612,8 @@ class DribbleArmScenario:
     def _common(self) -> dict:
         return dict(seed=self.seed, ball=self.ball, contact=self.contact, controller=self.controller,
                     observer=self.observer, ball_start=self.ball_start, ball_start_velocity=self.ball_start_velocity,
-                    estimate_error=self.estimate_error, feedback=self.feedback, accuracy=self.accuracy)
+                    estimate_error=self.estimate_error, feedback=self.feedback,
+                    simulator_config=self.simulator_config)
 
     def planar_kwargs(self) -> dict:
         """Keyword arguments of ``simulate_dribbling_planar`` (Fig. 32)."""

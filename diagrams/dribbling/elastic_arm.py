@@ -60,7 +60,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, Matrix
 
 from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
 from systems.common.failures import BALL_LOST, CONTROLLER, DRIBBLING, check_failure
-from systems.common.simulation import make_simulator
+from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6DParams
@@ -97,6 +97,11 @@ ETA_MAX_ITER = 40
 COR_REFERENCE_SPEED = 4.0
 
 
+#: The simulator of the elastic-arm runs: Runge-Kutta 3, error controlled at accuracy 1e-4, steps
+#: of at most 1 ms (the controllers' period).
+SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-4, max_step_size=1e-3)
+
+
 @dataclass(frozen=True)
 class ElasticArmDribbleParams:
     """Everything of ``simulate_elastic_arm_dribbling`` besides its headline arguments.
@@ -117,16 +122,20 @@ class ElasticArmDribbleParams:
             by 5 ms, against ball contacts of about 0.1 s).
         feed_external_torque: give ESP+ the estimated tau_ext (its ``external_torque`` input);
             without it the static hand stiffness is 34 % below K_eff (``hand_stiffness``).
-        ball, contact (floor laws, hand friction), plate (the rigid plate), finger (the elastic
-            hand's geometry for ``hand="fingers"``).
-        ball_start [m], ball_start_velocity [m/s]: the ball's initial state when
-            ``ball_start_cycle_K_H`` is None (default: thrown up into the hand as in Fig. 20).
-        estimate_error [m]: the observer's initial position error.
+        ball: the ball (mass, radius, inertia).
+        contact: the floor laws and the hand friction.
+        plate: the rigid plate (``hand="plate"``).
+        finger: the elastic hand's geometry (``hand="fingers"``).
+        ball_start: the ball's initial position [m] when ``ball_start_cycle_K_H`` is None
+            (default: thrown up into the hand as in Fig. 20).
+        ball_start_velocity: the ball's initial velocity [m/s] when ``ball_start_cycle_K_H`` is None.
+        estimate_error: the observer's initial position error [m].
         joint_torque_noise: white noise std [Nm] on the measured joint torques (seeded).
-        accuracy: integrator accuracy.
-        eta_tol [rad], eta_max_iter: ESP+'s tolerance and iteration bound of the fixed point (38)
-            (``ETA_TOL``, ``ETA_MAX_ITER``); a step that cannot meet them ends the run with
-            ``failure="controller"``.
+        simulator_config: the simulator (Runge-Kutta 3, error controlled at accuracy 1e-4, steps
+            of at most 1 ms: ``SIMULATOR_CONFIG``).
+        eta_tol: ESP+'s tolerance of the fixed point (38) [rad] (``ETA_TOL``); a step that cannot
+            meet it within ``eta_max_iter`` iterations ends the run with ``failure="controller"``.
+        eta_max_iter: ESP+'s iteration bound of the fixed point (38) (``ETA_MAX_ITER``), >= 1.
         follow_omega: corner [rad/s] of the filter of the horizontal following (``TaskCorrectedTrajectory``).
         stop_when_lost: end the run when the hand has had no contact for two cycles.
         vsa_rate: the stiffness adjusters' rate [deg/s] for ``adapt_stiffness`` (20: the full
@@ -179,7 +188,7 @@ class ElasticArmDribbleParams:
     feedback: str = "observer"
     ball_cor_error: float = 0.0
     ball_push: tuple[float, ...] = ()
-    accuracy: float = 1e-4
+    simulator_config: SimulatorSettings = SIMULATOR_CONFIG
     eta_tol: float = ETA_TOL
     eta_max_iter: int = ETA_MAX_ITER
 
@@ -208,7 +217,6 @@ class ElasticArmDribbleParams:
         require_positive("ElasticArmDribbleParams.smoothing", self.smoothing)
         require_positive("ElasticArmDribbleParams.k_O", self.k_O)
         require_range("ElasticArmDribbleParams.joint_torque_noise", self.joint_torque_noise, 0.0, None)
-        require_positive("ElasticArmDribbleParams.accuracy", self.accuracy)
         for name in ("ball_start", "ball_start_velocity", "estimate_error"):
             v = getattr(self, name)
             if len(v) != 3 or not np.all(np.isfinite(v)):
@@ -553,7 +561,7 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     diagram = b.Build()
     diagram.set_name("elastic_arm_dribbling")
 
-    sim = make_simulator(diagram, accuracy=params.accuracy, max_step_size=1e-3)
+    sim = make_simulator(diagram, params.simulator_config)
     root = sim.get_mutable_context()
     if params.joint_torque_noise > 0:   # seeds the noise source; it also resets every state: set them after
         diagram.SetRandomContext(root, RandomGenerator(int(seed)))
@@ -626,7 +634,19 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
 class DribbleElasticArmScenario:
     """The CLI ``dribble-elastic-arm``: one run of ``duration`` s at ``sigma_deg`` with ``hand``
     ("fingers" or "plate") and ``seed``, and (``compare``) the 1-DoF prediction table at
-    ``compare_sigmas`` with runs of ``compare_duration`` s (``elastic_arm_study``)."""
+    ``compare_sigmas`` with runs of ``compare_duration`` s (``elastic_arm_study``).
+
+    Attributes:
+        duration: simulated time of the run [s], > 0.
+        sigma_deg: the stiffness setting sigma of the HASy springs [deg], in [0, 10].
+        hand: "fingers" (the elastic hand) or "plate" (a rigid plate).
+        seed: seed of the joint-torque noise, integer >= 0.
+        params: everything else of the run (``ElasticArmDribbleParams``).
+        compare: also compute the 1-DoF prediction table (one run per ``compare_sigmas``:
+            minutes).
+        compare_sigmas: the stiffness settings of the prediction table [deg], each in [0, 10].
+        compare_duration: simulated time of each run of the table [s], > 0.
+    """
 
     duration: float = 10.0
     sigma_deg: float = 0.0

@@ -4,8 +4,8 @@ sliding-mode observer (Fig. 18), and its runner ``simulate_dribbling_1dof`` (Fig
 Two ball models (``ball_model``): ``"exact"`` (default) is ``ExactBall1D``, the ball advanced by
 its exact closed-form flow for the known hand trajectory as a 1 kHz discrete system, so the
 diagram has no continuous state and no integrator; ``"hybrid"`` is ``HybridBall1D`` driven by
-the hand's output port and integrated (Runge-Kutta 3, error control at ``accuracy``, the floor
-witness). Both simulate (1)-(3); the exact one is about three times faster and exact at the
+the hand's output port and integrated (``simulator_config``: Runge-Kutta 3, error control at
+accuracy 1e-6 by default, the floor witness). Both simulate (1)-(3); the exact one is about three times faster and exact at the
 samples.
 
 Diagram::
@@ -31,7 +31,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSource
 
 from systems.common.failures import BALL_LOST, DRIBBLING, check_failure
-from systems.common.simulation import make_simulator
+from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range
 from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
 from systems.dribbling.exact_ball1d import ExactBall1D
@@ -216,11 +216,17 @@ def _ball_lost(t, phase, hand: HandParams, came_to_rest: bool, rest_time: float)
     return None, None
 
 
+#: The simulator of the 1-DoF diagram: Runge-Kutta 3, error controlled at accuracy 1e-6,
+#: steps of at most the observer period (1 ms).
+SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-6, max_step_size=OBSERVER_PERIOD)
+
+
 def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams = HandParams(),
                             duration: float, ball_initial_state, observer_initial_state=None,
                             force_noise_std: float = 0.0, seed: int = 0,
                             gains: ObserverGains | None = None, contact_threshold: float | None = None,
-                            log_period: float = OBSERVER_PERIOD, accuracy: float = 1e-6,
+                            log_period: float = OBSERVER_PERIOD,
+                            simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
                             ball_model: str = "exact") -> DribblingResult:
     """Simulate the 1-DoF dribbling diagram from t = 0 to ``duration``.
 
@@ -235,7 +241,9 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
         contact_threshold: force above which the observer declares contact [N]
             (default max(0.05, 5 force_noise_std)).
         log_period: sampling period of the returned arrays [s].
-        accuracy: integrator accuracy (Runge-Kutta 3, error controlled) of the "hybrid" ball.
+        simulator_config: the simulator's integrator settings (default ``SIMULATOR_CONFIG``:
+            Runge-Kutta 3, error controlled at accuracy 1e-6, steps of at most 1 ms); they act on
+            the "hybrid" ball (the "exact" one is discrete).
         ball_model: "exact" (``ExactBall1D``, default) or "hybrid" (``HybridBall1D``).
 
     A hand that never reaches the ball is not an error: the ball comes to rest on the floor
@@ -246,7 +254,8 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
     require_positive("duration", duration)
     require_range("force_noise_std", force_noise_std, 0.0, None)
     require_positive("log_period", log_period)
-    require_positive("accuracy", accuracy)
+    if not isinstance(simulator_config, SimulatorSettings):
+        raise ValueError(f"simulator_config = {simulator_config!r} must be a SimulatorSettings")
     x0 = np.asarray(ball_initial_state, dtype=float).ravel()
     if x0.size != 2 or not np.all(np.isfinite(x0)):
         raise ValueError(f"ball_initial_state = {ball_initial_state!r} must be two finite numbers [z_B, zdot_B]")
@@ -261,7 +270,7 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
     diagram, parts = build_dribbling_1dof_diagram(
         ball, hand, gains=gains, force_noise_std=force_noise_std,
         contact_threshold=contact_threshold, log_period=log_period, ball_model=ball_model)
-    simulator = make_simulator(diagram, accuracy=accuracy, max_step_size=OBSERVER_PERIOD)
+    simulator = make_simulator(diagram, simulator_config)
     context = simulator.get_mutable_context()
     diagram.SetRandomContext(context, RandomGenerator(int(seed)))
     ball_sys = parts["ball"]
@@ -345,10 +354,18 @@ class Dribble1DofScenario:
     thrown up into the hand at t = 0 (first contact after 10 ms, during the ramp); the observer
     starts at the true height with a +2.5 m/s velocity error.
 
-    Fields: ``ball``, ``hand`` (model), ``observer`` (gain design and contact threshold),
-    ``duration`` [s], ``ball_initial_state`` / ``observer_initial_state`` [m, m/s],
-    ``force_noise_std`` [N], ``seed``, ``accuracy`` (integrator of the hybrid ball),
-    ``ball_model`` ("exact": ``ExactBall1D``, "hybrid": ``HybridBall1D``).
+    Attributes:
+        ball: the ball and the hand spring (K_H [N/m]).
+        hand: the hand trajectory (22) and its ramp-in.
+        observer: what the observer gains are designed for, and its contact threshold.
+        duration: simulated time [s], > 0.
+        ball_initial_state: the ball's [z [m], zdot [m/s]] at t = 0, z >= r_B.
+        observer_initial_state: the observer's initial estimate [z [m], zdot [m/s]].
+        force_noise_std: standard deviation of the hand-force sensor noise [N], >= 0.
+        seed: seed of the sensor noise, integer >= 0.
+        simulator_config: the simulator (acts on the "hybrid" ball; the "exact" one is discrete).
+        ball_model: "exact" (``ExactBall1D``, closed-form flow at 1 kHz) or "hybrid"
+            (``HybridBall1D``, integrated with witness-located impacts).
     """
 
     ball: BallParams = BallParams(K_H=200.0)
@@ -359,7 +376,7 @@ class Dribble1DofScenario:
     observer_initial_state: tuple[float, ...] = (0.45, 6.0)
     force_noise_std: float = 0.0
     seed: int = 0
-    accuracy: float = 1e-6
+    simulator_config: SimulatorSettings = SIMULATOR_CONFIG
     ball_model: str = "exact"
 
     def __post_init__(self):
@@ -369,7 +386,6 @@ class Dribble1DofScenario:
         require_positive("Dribble1DofScenario.duration", self.duration)
         require_range("Dribble1DofScenario.force_noise_std", self.force_noise_std, 0.0, None)
         require_int("Dribble1DofScenario.seed", self.seed, 0)
-        require_positive("Dribble1DofScenario.accuracy", self.accuracy)
         for name in ("ball_initial_state", "observer_initial_state"):
             v = getattr(self, name)
             if len(v) != 2 or not all(math.isfinite(x) for x in v):
@@ -383,7 +399,8 @@ class Dribble1DofScenario:
         return dict(ball=self.ball, hand=self.hand, duration=self.duration,
                     ball_initial_state=self.ball_initial_state, observer_initial_state=self.observer_initial_state,
                     force_noise_std=self.force_noise_std, seed=self.seed, gains=self.observer.gains(self.ball),
-                    contact_threshold=self.observer.contact_threshold, accuracy=self.accuracy,
+                    contact_threshold=self.observer.contact_threshold,
+                    simulator_config=self.simulator_config,
                     ball_model=self.ball_model)
 
     def simulate(self) -> DribblingResult:

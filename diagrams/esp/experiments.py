@@ -27,7 +27,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from systems.common.failures import CONTROLLER, DRIBBLING, check_failure
-from systems.common.simulation import make_simulator
+from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range
 from systems.disturbances import ForcePulse
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params
@@ -50,11 +50,24 @@ BAND_DEG = 1.0
 MOTOR_FRICTION = dict(motor_viscous=(0.5, 0.5, 0.5, 0.5, 0.02), motor_coulomb=(0.3, 0.3, 0.3, 0.3, 0.02))
 #: Joint speeds of the tracking experiment (Fig. 14) [deg/s].
 PAPER_TRACKING_SPEEDS_DEG = np.array([218.0, 79.0, 117.0, 128.0, 329.0])
+#: The simulator of the experiments: Runge-Kutta 3, error controlled at accuracy 1e-6, steps of
+#: at most 1 ms (the controllers' period).
+SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-6, max_step_size=1e-3)
 
 
 @dataclass(frozen=True)
 class ImpactParams:
-    """The pendulum impact (see module docstring)."""
+    """The pendulum impact (see module docstring).
+
+    Attributes:
+        mass: the pendulum's mass [kg], > 0.
+        rope_length: its rope length [m], > 0.
+        release_angle_deg: its release angle from the vertical [deg], in (0, 90].
+        restitution: coefficient of restitution of the (padded) contact, in [0, 1].
+        duration: length of the half-sine force pulse [s], > 0.
+        time: time of the impact [s], >= 0.
+        point_below_elbow: where it hits the forearm, below the elbow [m], >= 0.
+    """
 
     mass: float = 3.0
     rope_length: float = 1.0
@@ -174,7 +187,7 @@ def _check(controller, stiffness, duration):
 
 
 def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_period=1e-3, friction=False,
-         esp_options=None):
+         esp_options=None, simulator_config: SimulatorSettings = SIMULATOR_CONFIG):
     """Simulate; returns ``(t, logs, meta)`` with ``meta["failure"]``, ``meta["reason"]`` (the
     run stops at an ``EtaSolverError``: failure "controller", the logs up to there)."""
     builder = DiagramBuilder()
@@ -195,7 +208,7 @@ def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_per
             for k in ("link_state", "motor_state", "applied_motor_torque", "joint_torque")}
     logs["desired"] = LogVectorOutput(src.get_output_port(), builder, log_period)
     diagram = builder.Build()
-    sim = make_simulator(diagram, accuracy=1e-6, max_step_size=1e-3)
+    sim = make_simulator(diagram, simulator_config)
     ctx = sim.get_mutable_context()
     th0 = arm.static_equilibrium_motor_positions(q0)
     arm.set_state(ctx, q0, trajectory.derivatives(0.0)[1], th0, trajectory.derivatives(0.0)[1])
@@ -246,18 +259,21 @@ def _result(t, d, meta, t_event) -> ExperimentResult:
 
 def run_impact_experiment(*, controller: str, stiffness: str, duration: float = 1.5, seed: int = 0,
                           impact: ImpactParams = ImpactParams(), friction: bool = False,
-                          esp_options: dict | None = None) -> ExperimentResult:
+                          esp_options: dict | None = None,
+                          simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> ExperimentResult:
     """Figs. 11-13: the arm holds ``IMPACT_POSE`` and is hit on the forearm (module docstring).
 
     ``seed`` is accepted for the public API; the experiment is deterministic (no noise model).
     ``friction`` adds the unmodelled motor friction ``MOTOR_FRICTION`` to the plant;
-    ``esp_options`` go to ``EspController`` (``make_controller``).
+    ``esp_options`` go to ``EspController`` (``make_controller``); ``simulator_config`` is the
+    simulator (default ``SIMULATOR_CONFIG``).
     """
     _check(controller, stiffness, duration)
     if not isinstance(seed, (int, np.integer)):
         raise ValueError(f"seed = {seed!r} must be an integer")
     t, d, meta = _run(controller, stiffness, ConstantTrajectory(IMPACT_POSE), duration, IMPACT_POSE,
-                      pulse=_impact_pulse(impact, IMPACT_POSE), friction=friction, esp_options=esp_options)
+                      pulse=_impact_pulse(impact, IMPACT_POSE), friction=friction, esp_options=esp_options,
+                      simulator_config=simulator_config)
     meta.update(controller=controller, stiffness=stiffness, duration=duration, seed=int(seed),
                 impact=asdict(impact), settle_from="end of the impact pulse", friction=friction)
     return _result(t, d, meta, impact.time + impact.duration)
@@ -275,13 +291,15 @@ def tracking_trajectory(q0=IMPACT_POSE, speeds_deg=PAPER_TRACKING_SPEEDS_DEG, mo
 
 
 def run_tracking_experiment(*, controller: str, stiffness: str, duration: float = 3.0,
-                            friction: bool = False, esp_options: dict | None = None) -> ExperimentResult:
+                            friction: bool = False, esp_options: dict | None = None,
+                            simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> ExperimentResult:
     """Fig. 14: out-and-back moves with the paper's peak joint speeds; ``settle_time`` is
     measured from the end of the return move. Without ``friction`` the plant equals the
     controller's model and ESP tracks exactly (up to integration error)."""
     _check(controller, stiffness, duration)
     traj = tracking_trajectory()
-    t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, friction=friction, esp_options=esp_options)
+    t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, friction=friction, esp_options=esp_options,
+                      simulator_config=simulator_config)
     t_end = 0.2 + 1.0 + 0.4 + 1.0
     e = d["q"] - d["q_desired"]
     meta.update(controller=controller, stiffness=stiffness, duration=duration, friction=friction,
@@ -294,7 +312,8 @@ def run_tracking_experiment(*, controller: str, stiffness: str, duration: float 
 def run_disturbance_experiment(*, controller: str, stiffness: str, duration: float = 3.0,
                                push_force: float = 40.0, push_time: float = 1.0,
                                push_duration: float = 0.15, friction: bool = False,
-                               esp_options: dict | None = None) -> ExperimentResult:
+                               esp_options: dict | None = None,
+                               simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> ExperimentResult:
     """Fig. 15: a push on the forearm (half-sine, ``push_force`` N peak) during a slower
     out-and-back move (half the Fig. 14 speeds); ``settle_time`` from the end of the push."""
     _check(controller, stiffness, duration)
@@ -306,7 +325,7 @@ def run_disturbance_experiment(*, controller: str, stiffness: str, duration: flo
                 dict(push_force=push_force, push_time=push_time, push_duration=push_duration))
 
     t, d, meta = _run(controller, stiffness, traj, duration, IMPACT_POSE, pulse=pulse, friction=friction,
-                      esp_options=esp_options)
+                      esp_options=esp_options, simulator_config=simulator_config)
     meta.update(controller=controller, stiffness=stiffness, duration=duration, settle_from="end of the push",
                 friction=friction)
     return _result(t, d, meta, push_time + push_duration)
@@ -320,7 +339,11 @@ def _check_names(owner: str, field_name: str, values, valid) -> None:
 @dataclass(frozen=True)
 class EspGainsScenario:
     """Figs. 5-6 (CLI ``esp-gains``): the gain maps over M in [0.01, 1.1] kg m^2 and K in
-    [40, 900] Nm/rad on an ``n`` x ``n`` grid."""
+    [40, 900] Nm/rad on an ``n`` x ``n`` grid.
+
+    Attributes:
+        n: points per axis of the (M, K) grid, integer >= 5.
+    """
 
     n: int = 60
 
@@ -332,12 +355,21 @@ class EspGainsScenario:
 @dataclass(frozen=True)
 class EspImpactScenario:
     """Figs. 12-13 (CLI ``esp-impact``): the pendulum impact on the forearm for each controller
-    and stiffness setting; ``duration`` [s] of each run."""
+    and stiffness setting.
+
+    Attributes:
+        stiffnesses: the stiffness settings to run, among soft, medium, stiff (sigma 0, 5, 10 deg).
+        controllers: the controllers to run, among esp, esp+, tomei.
+        duration: simulated time of each run [s], > 0.
+        impact: the pendulum impact.
+        simulator_config: the simulator of every run.
+    """
 
     stiffnesses: tuple[str, ...] = STIFFNESSES
     controllers: tuple[str, ...] = CONTROLLERS
     duration: float = 2.0
     impact: ImpactParams = ImpactParams()
+    simulator_config: SimulatorSettings = SIMULATOR_CONFIG
 
     def __post_init__(self):
         check_fields(self)
@@ -348,10 +380,18 @@ class EspImpactScenario:
 
 @dataclass(frozen=True)
 class EspTrackingScenario:
-    """Figs. 14-15 and the quasi-rigid limit (CLI ``esp-tracking``) at one stiffness setting."""
+    """Figs. 14-15 and the quasi-rigid limit (CLI ``esp-tracking``) at one stiffness setting.
+
+    Attributes:
+        stiffness: the stiffness setting: soft, medium or stiff (sigma 0, 5, 10 deg).
+        controllers: the controllers to run, among esp, esp+, tomei.
+        simulator_config: the simulator of the tracking and disturbance runs (the quasi-rigid
+            limit keeps its own, accuracy 1e-9).
+    """
 
     stiffness: str = "medium"
     controllers: tuple[str, ...] = CONTROLLERS
+    simulator_config: SimulatorSettings = SIMULATOR_CONFIG
 
     def __post_init__(self):
         check_fields(self)

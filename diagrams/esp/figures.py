@@ -12,6 +12,7 @@ import numpy as np
 from diagrams.esp.experiments import (
     CONTROLLERS,
     SETTLE_DWELL,
+    SIMULATOR_CONFIG,
     STIFFNESSES,
     ImpactParams,
     run_disturbance_experiment,
@@ -19,6 +20,7 @@ from diagrams.esp.experiments import (
     run_tracking_experiment,
 )
 from systems.common.failures import DRIBBLING, failure_counts
+from systems.common.simulation import SimulatorSettings
 from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import PDPlus
 from systems.elastic.esp import ConstantDamping, EspController
@@ -159,7 +161,8 @@ def draw_impact_figures(res, controllers, stiffnesses):
 
 
 def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, duration: float = 2.0,
-                    impact: ImpactParams = ImpactParams()) -> dict:
+                    impact: ImpactParams = ImpactParams(),
+                    simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> dict:
     """Figs. 12-13: impact experiment; link errors and motor torques per controller and stiffness,
     local spring stiffness over time; returns the results and a settle-time table."""
     plt = _plt()
@@ -169,7 +172,8 @@ def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, durat
     for s in stiffnesses:
         for c in controllers:
             _log(f"impact experiment: {c}, {s}")
-            res[(c, s)] = run_impact_experiment(controller=c, stiffness=s, duration=duration, impact=impact)
+            res[(c, s)] = run_impact_experiment(controller=c, stiffness=s, duration=duration, impact=impact,
+                                                simulator_config=simulator_config)
             res[(c, s)].save(out / f"impact_{c.replace('+', 'plus')}_{s}.npz")
     fig12, fig13 = draw_impact_figures(res, controllers, stiffnesses)
     fig12.savefig(out / "fig12_impact.png", dpi=100)
@@ -242,7 +246,8 @@ def draw_tracking_figures(track, track_f, dist, controllers):
     return fig, fig15
 
 
-def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium") -> dict:
+def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium",
+                      simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> dict:
     """Fig. 14 (tracking with the paper's joint speeds, ideal and with unmodelled motor friction)
     and Fig. 15 (push while moving)."""
     plt = _plt()
@@ -251,9 +256,10 @@ def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium") -
     track, track_f, dist = {}, {}, {}
     for c in controllers:
         _log(f"tracking / disturbance experiments: {c}, {stiffness}")
-        track[c] = run_tracking_experiment(controller=c, stiffness=stiffness)
-        track_f[c] = run_tracking_experiment(controller=c, stiffness=stiffness, friction=True)
-        dist[c] = run_disturbance_experiment(controller=c, stiffness=stiffness)
+        track[c] = run_tracking_experiment(controller=c, stiffness=stiffness, simulator_config=simulator_config)
+        track_f[c] = run_tracking_experiment(controller=c, stiffness=stiffness, friction=True,
+                                             simulator_config=simulator_config)
+        dist[c] = run_disturbance_experiment(controller=c, stiffness=stiffness, simulator_config=simulator_config)
     fig, fig15 = draw_tracking_figures(track, track_f, dist, controllers)
     fig.savefig(out / "fig14_tracking.png", dpi=100)
     fig15.savefig(out / "fig15_disturbance.png", dpi=100)

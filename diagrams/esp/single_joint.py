@@ -71,7 +71,7 @@ def simulate_single_joint(*, controller: str = "esp", K: float = 200.0, B: float
     logs = [LogVectorOutput(arm.ports[k], builder, 1e-3) for k in ("link_state", "motor_state")]
     logd = LogVectorOutput(src.get_output_port(), builder, 1e-3)
     diagram = builder.Build()
-    sim = make_simulator(diagram, accuracy=1e-9, integrator="runge_kutta5", max_step_size=1e-3)
+    sim = make_simulator(diagram, accuracy=1e-9, integration_scheme="runge_kutta5", max_step_size=1e-3)
     ctx = sim.get_mutable_context()
     arm.set_state(ctx, [x0[0]], [x0[1]], [x0[2]], [x0[3]])
     sim.AdvanceTo(duration)

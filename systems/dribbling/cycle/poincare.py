@@ -122,7 +122,7 @@ class _PeriodMap:
         builder = DiagramBuilder()
         self.ball_sys, _ = add_ball_and_hand(builder, ball, hand.with_(ramp_duration=0.0))
         self.diagram = builder.Build()
-        self.simulator = make_simulator(self.diagram, accuracy=accuracy, integrator="runge_kutta5",
+        self.simulator = make_simulator(self.diagram, accuracy=accuracy, integration_scheme="runge_kutta5",
                                         max_step_size=0.01)
         self.context = self.simulator.get_mutable_context()
         self.ball_context = self.ball_sys.GetMyMutableContextFromRoot(self.context)
@@ -540,7 +540,7 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
     log_b = LogVectorOutput(ball_sys.GetOutputPort("ball_state"), builder, dt)
     log_h = LogVectorOutput(hand_sys.get_output_port(), builder, dt)
     diagram = builder.Build()
-    sim = make_simulator(diagram, accuracy=accuracy, integrator="runge_kutta5", max_step_size=dt)
+    sim = make_simulator(diagram, accuracy=accuracy, integration_scheme="runge_kutta5", max_step_size=dt)
     ctx = sim.get_mutable_context()
     bctx = ball_sys.GetMyMutableContextFromRoot(ctx)
     t_start = result.section_time
