@@ -59,7 +59,17 @@ from systems.common.validation import check_fields
 class DemoScenario:
     """The main demo (``make demo``): one scenario per part, shortened where the full figure
     takes minutes (cycle maps on a 100 x 100 grid, the impact experiment at medium stiffness
-    only, 6 s 6-DoF runs)."""
+    only, 6 s 6-DoF runs).
+
+    Attributes:
+        dribble_1dof: the 1-DoF dribbling run (Fig. 20, ``dribble-1dof``).
+        dribble_cycle: the cycle analysis (``dribble-cycle``).
+        esp_gains: the ESP gain maps (``esp-gains``).
+        esp_impact: the impact experiment (``esp-impact``).
+        catch_theory: the catching theory figures (``catch-theory``).
+        throw_and_catch: the throw-and-catch run (``throw-and-catch``).
+        dribble_arm: the 6-DoF dribbling runs, planar case and observer study (``dribble-arm``).
+    """
 
     dribble_1dof: Dribble1DofScenario = Dribble1DofScenario()
     dribble_cycle: dribbling_figures.DribbleCycleScenario = dribbling_figures.DribbleCycleScenario(grid=100)
@@ -451,7 +461,10 @@ def _errors_text(errors: dict) -> str:
 
 
 def _demo(s: DemoScenario, out: Path, opts) -> None:
-    parts = ((_dribble_1dof, s.dribble_1dof, "dribbling_1dof", dict(html=True)),
+    """Every part into its folder; the 1-DoF replay only with ``--html`` (a Meshcat replay needs
+    Meshcat's local web server, which a batch run should not start unasked)."""
+    html = bool(getattr(opts, "html", False))
+    parts = ((_dribble_1dof, s.dribble_1dof, "dribbling_1dof", dict(html=html)),
              (_dribble_cycle, s.dribble_cycle, "dribbling_cycle", {}),
              (_esp_gains, s.esp_gains, "esp", {}),
              (_esp_impact, s.esp_impact, "esp", {}),
@@ -534,6 +547,19 @@ COMMANDS = (
 )
 
 
+#: The commands that write Meshcat HTML replays with ``--html`` (never without it).
+HTML_COMMANDS = ("dribble-1dof", "dribble-arm", "dribble-elastic-arm", "demo")
+
+
+def _check_html() -> None:
+    """``--html``: ``ScenarioError`` before anything runs if Drake may not start Meshcat's server
+    here (``DRAKE_ALLOW_NETWORK`` set without ``meshcat``)."""
+    allowed = os.environ.get("DRAKE_ALLOW_NETWORK")
+    if allowed is not None and "meshcat" not in allowed.split(":"):
+        raise ScenarioError(f"--html writes the replay through Meshcat's local web server, which "
+                            f"DRAKE_ALLOW_NETWORK={allowed!r} does not allow (add 'meshcat', or leave out --html)")
+
+
 def _scenario_value(field_type, text: str, flag: str):
     """A shortcut option's value, checked before any scenario is built."""
     if field_type is str:
@@ -604,8 +630,10 @@ def _parser() -> argparse.ArgumentParser:
             default = _get_path(defaults, opt.path)
             p.add_argument(*opt.flags, dest=opt.path, default=None, metavar=opt.path.split(".")[-1].upper(),
                            help=f"{opt.help} (default {default!r}: scenario field {opt.path})")
-        if cmd.name in ("dribble-1dof", "dribble-arm", "dribble-elastic-arm"):
-            p.add_argument("--html", action="store_true", default=False, help="also write Meshcat HTML replays")
+        if cmd.name in HTML_COMMANDS:
+            p.add_argument("--html", action="store_true", default=False,
+                           help="also write self-contained HTML replays (Meshcat: starts its local web server "
+                                "on a free port from 7000 while writing them)")
         if cmd.name in ("catch-monte-carlo", "catch-online-table"):
             p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
                            help="run on dask.distributed: a scheduler address, or 'local' for a LocalCluster of "
@@ -624,6 +652,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="PATH=VALUE", default=None, help="override a field")
     p.set_defaults(_command=None)
     return parser
+
+
+def scenario_text(cmd: _Command, scenario=None) -> str:
+    """The YAML text of ``scenario`` (default: the command's defaults) as ``python -m diagrams
+    scenario NAME`` prints it and the shipped files hold it: a header naming the command, then
+    every field with its meaning and unit in a comment above it."""
+    scenario = cmd.scenario() if scenario is None else scenario
+    header = (f"Scenario of `python -m diagrams {cmd.name}` ({type(scenario).__name__}): every field, with its "
+              f"meaning and unit above it.\n"
+              f"Run: python -m diagrams {cmd.name} --out DIR --scenario FILE [--set PATH=VALUE ...]\n"
+              f"Written by: python -m diagrams scenario {cmd.name} [--scenario FILE] [--set PATH=VALUE ...]")
+    return dump_scenario(scenario, header=header)
 
 
 def _get_path(obj, path: str):
@@ -655,7 +695,7 @@ def main(argv=None) -> int:
         cmd = next(c for c in COMMANDS if c.name == args.name)
         args_like = argparse.Namespace(scenario=args.scenario, set=args.set, **{o.path: None for o in cmd.options})
         try:
-            print(dump_scenario(_load(cmd, args_like)), end="")
+            print(scenario_text(cmd, _load(cmd, args_like)), end="")
         except ValueError as e:
             parser.exit(2, f"{parser.prog} scenario: error: {_one_line(e)}\n")
         return 0
@@ -670,6 +710,8 @@ def main(argv=None) -> int:
         scenario = _load(cmd, args)
         if getattr(args, "scheduler", None) is not None:
             args.scheduler = _check_scheduler(args.scheduler)
+        if getattr(args, "html", False):
+            _check_html()
     except ValueError as e:
         fail(e)
     out = Path(args.out)

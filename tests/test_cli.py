@@ -82,37 +82,13 @@ def test_html_replay(tmp_path, monkeypatch):
     assert "<html" in html.lower() and "animation" in html
 
 
-def test_esp_gains_cli(tmp_path):
-    assert main(["esp-gains", "--out", str(tmp_path)]) == 0
-    d = np.load(tmp_path / "fig05_06_gains.npz")
-    assert d["k_esp"].shape == d["k_fl"].shape and (tmp_path / "fig06_gain_cuts.png").exists()
+def test_help_lists_the_esp_commands():
     out = subprocess.run([sys.executable, "-m", "diagrams", "--help"], capture_output=True, text=True, check=True)
     for cmd in ("esp-gains", "esp-impact", "esp-tracking"):
         assert cmd in out.stdout
 
 
-def test_throw_and_catch_cli_writes_outputs(tmp_path):
-    assert main(["throw-and-catch", "--out", str(tmp_path)]) == 0
-    assert (tmp_path / "fig17_throw_and_catch.png").stat().st_size > 10_000
-    d = np.load(tmp_path / "throw_and_catch.npz")
-    assert d["ball_uw"].shape[0] == 2 and d["t"].size == d["ball_uw"].shape[1]
-
-
-def test_dribble_arm_cli_planar_and_observer(tmp_path):
-    assert main(["dribble-arm", "--out", str(tmp_path), "--case", "planar", "--duration", "1.0"]) == 0
-    assert (tmp_path / "fig32_planar.png").stat().st_size > 10_000
-    d = np.load(tmp_path / "fig32_planar.npz")
-    assert d["t"][-1] == pytest.approx(1.0, abs=2e-3) and d["ball_position"].shape[1] == 3
-    assert main(["dribble-arm", "--out", str(tmp_path), "--case", "observer"]) == 0
-    assert (tmp_path / "fig22_23_observer_study.png").stat().st_size > 10_000
-
-
-def test_dribble_elastic_arm_cli(tmp_path):
-    assert main(["dribble-elastic-arm", "--out", str(tmp_path), "--duration", "1.0", "--set", "compare=false"]) == 0
-    for name in ("elastic_arm_dribbling.png", "elastic_arm_dribbling.npz"):
-        assert (tmp_path / name).is_file()
-    data = np.load(tmp_path / "elastic_arm_dribbling.npz")
-    assert {"K_eff", "sigma_deg", "joint_torque", "motor_power", "scenario"} <= set(data.files)
+def test_dribble_elastic_arm_refuses_a_sigma_out_of_range(tmp_path):
     with pytest.raises(SystemExit):
         main(["dribble-elastic-arm", "--out", str(tmp_path), "--sigma", "12"])
 

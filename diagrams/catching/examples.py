@@ -190,8 +190,11 @@ def example2(scenario: str, *, gamma_star: float | None = None, duration: float 
 
 @dataclass(frozen=True)
 class CatchTheoryScenario:
-    """The theory figures of the CLI ``catch-theory`` (Figs. 7, 8, 9, 11, 15): restitution
-    ``rho`` of the relative ball (Table I: 0.35)."""
+    """The theory figures of the CLI ``catch-theory`` (Figs. 7, 8, 9, 11, 15).
+
+    Attributes:
+        rho: restitution of the relative ball, in (0, 1) (Table I: 0.35).
+    """
 
     rho: float = RHO
 
@@ -202,8 +205,12 @@ class CatchTheoryScenario:
 
 @dataclass(frozen=True)
 class CatchPlanScenario:
-    """The P3 plan of the CLI ``catch-plan`` (Example 3, Figs. 13-14): Table I, the Table II
-    bounds and the solver limits as ``CatchSettings`` (e.g. ``--set settings.nu_r=4.6``)."""
+    """The P3 plan of the CLI ``catch-plan`` (Example 3, Figs. 13-14).
+
+    Attributes:
+        settings: Table I, the Table II bounds and the solver limits (e.g. ``--set
+            settings.nu_r=4.6``).
+    """
 
     settings: CatchSettings = CatchSettings()
 

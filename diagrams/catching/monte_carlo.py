@@ -89,7 +89,12 @@ class EventSearchError(RuntimeError):
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """Bounds of U1-U3 (see module docstring)."""
+    """Bounds of U1-U3 (see module docstring).
+
+    Attributes:
+        release_angle_deg: U1, bound of the release-angle error [deg], >= 0.
+        release_speed_rel: U1, bound of the relative release-speed error, >= 0 (0.01: +-1 %).
+    """
 
     release_angle_deg: float = 0.5
     release_speed_rel: float = 0.01
@@ -547,13 +552,24 @@ def table_iii_markdown(rates: dict) -> str:
 
 @dataclass(frozen=True)
 class CatchMonteCarloScenario:
-    """Table III / Fig. 19 (CLI ``catch-monte-carlo``): ``trials`` per set (full route: about
-    2 s each), ``route`` "relative" (1-D relative ball, on ``engine`` "events" or "drake"),
-    "full" (throw-and-catch diagram) or "online" (camera, estimator and in-flight re-planning
-    with ``replan`` and the planner's ``latency`` "modelled" or "measured", throws of spread
-    ``throw`` seen by ``camera``; about 5 s per trial), ``sets`` among a-f (not online), the
-    seed, the release uncertainty U1, the number of ``workers`` (processes) and the trials per
-    journal batch ``batch_size`` (0: the route's default, ``BATCH_SIZES``)."""
+    """Table III / Fig. 19 (CLI ``catch-monte-carlo``).
+
+    Attributes:
+        trials: trials per set, integer >= 1 (full route: about 2 s each; online: about 5 s).
+        route: "relative" (1-D relative ball), "full" (the throw-and-catch diagram) or "online"
+            (camera, estimator and in-flight re-planning).
+        sets: the initial-state sets of Table III, among a-f (not used by the online route).
+        seed: seed of the trials' random draws, integer >= 0.
+        workers: worker processes, integer >= 1.
+        uncertainty: the release uncertainty U1 (relative and full routes).
+        engine: the relative route's engine: "events" (closed-form, event-driven) or "drake"
+            (the RelativeBouncingBall diagram).
+        replan: online route: re-plan in flight (true) or keep the offline plan (false).
+        latency: online route: the planner's latency, "modelled" or "measured".
+        throw: online route: the spread of the throws.
+        camera: online route: the camera that sees the ball.
+        batch_size: trials per journal batch, integer >= 0 (0: the route's default, BATCH_SIZES).
+    """
 
     trials: int = 80
     route: str = "relative"
@@ -587,10 +603,17 @@ class CatchMonteCarloScenario:
 
 @dataclass(frozen=True)
 class CatchOnlineTableScenario:
-    """The offline-vs-online table (CLI ``catch-online-table``): ``trials`` per cell, camera noise
-    ``sigmas`` [m] (the other camera settings from ``camera``), both throw spreads
-    (``TABLE_SPREADS``), the planner's ``latency`` ("modelled" or "measured"), the seed and the
-    number of ``workers``."""
+    """The offline-vs-online table (CLI ``catch-online-table``) over camera noise and both throw
+    spreads (``TABLE_SPREADS``).
+
+    Attributes:
+        trials: trials per cell, integer >= 1 (about 5 s each).
+        sigmas: the camera noise levels of the rows [m], each >= 0.
+        camera: the other camera settings (its own sigma is replaced by each of ``sigmas``).
+        latency: the planner's latency, "modelled" or "measured".
+        seed: seed of the trials' random draws, integer >= 0.
+        workers: worker processes, integer >= 1.
+    """
 
     trials: int = 100
     sigmas: tuple[float, ...] = TABLE_SIGMAS

@@ -58,9 +58,14 @@ PERTURB_DELAY = 0.01
 
 @dataclass(frozen=True)
 class ThrowSpread:
-    """Spread of a throw: each trial draws uniformly within +-``speed`` (relative), +-``angle_deg``
-    [deg] and +-``position`` [m] per axis (u, w). The defaults are a human-like spread;
-    ``ThrowSpread.paper()`` is U1 of the paper (+-1 %, +-0.5 deg)."""
+    """Spread of a throw: each trial draws uniformly within the bounds below. The defaults are a
+    human-like spread; ``ThrowSpread.paper()`` is U1 of the paper (+-1 %, +-0.5 deg).
+
+    Attributes:
+        speed: bound of the relative release-speed error, >= 0 (0.05: +-5 %).
+        angle_deg: bound of the release-angle error [deg], >= 0.
+        position: bound of the release-position error per axis (u, w) [m], >= 0.
+    """
 
     speed: float = 0.05
     angle_deg: float = 3.0

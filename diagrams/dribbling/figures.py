@@ -542,12 +542,19 @@ def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08,
 
 @dataclass(frozen=True)
 class DribbleCycleScenario:
-    """The cycle analysis of the CLI ``dribble-cycle``: Figs. 11, 13-14 for ``fig11_stiffnesses``
-    [N/m] with the Fig. 11 hand, the (A, T) maps of Figs. 15-16 and Table I for
-    ``table_stiffnesses`` on a ``grid`` x ``grid`` grid, Fig. 19 for the error bound
-    ``observer_eps`` [m], and, with ``poincare_grid`` > 0, a Poincare-route map of that many points
-    per axis (about 50-80 ms per point). The CLI keeps journals of the stiffness sweeps and of
-    the Poincare map in ``--out`` and continues them with ``--resume``."""
+    """The cycle analysis of the CLI ``dribble-cycle``: Figs. 11, 13-14 with the Fig. 11 hand,
+    the (A, T) maps of Figs. 15-16 and Table I, Fig. 19, and optionally a Poincare-route map.
+    The CLI keeps journals of the stiffness sweeps and of the Poincare map in ``--out`` and
+    continues them with ``--resume``.
+
+    Attributes:
+        grid: points per axis of the (A, T) maps of Figs. 15-16 and Table I, integer >= 10.
+        poincare_grid: points per axis of a Poincare-route map compared with the analytic
+            routes (about 50-80 ms per point), integer >= 0 (0: skip it).
+        fig11_stiffnesses: the hand stiffnesses K_H of Figs. 11, 13-14 [N/m], each > 0.
+        table_stiffnesses: the hand stiffnesses K_H of Figs. 15-16 and Table I [N/m], each > 0.
+        observer_eps: the observer's error bound epsilon of Fig. 19 [m], > 0.
+    """
 
     grid: int = 160
     poincare_grid: int = 0

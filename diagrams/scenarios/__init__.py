@@ -19,7 +19,14 @@ objects are built through their constructors, whose ``ValueError`` is prefixed w
 of the object that refused its value.
 
 The shipped scenarios are the ``*.yaml`` files of this folder (``scenario_files()``); each is the
-``yaml_dump_typed`` text of a scenario class's defaults.
+``yaml_dump_typed`` text of a scenario class's defaults, every field with a comment above it
+that gives its meaning and unit.
+
+Field documentation has one source: the ``Attributes:`` section (Google / napoleon style) of
+each scenario and parameter dataclass's docstring, one entry per field, ``name: meaning [unit],
+valid range``, continuation lines indented further. ``field_docs`` reads it; the YAML comments
+(``dump_scenario``) and the generated scenario reference use it, and a test requires an entry for
+every field of every scenario.
 """
 from __future__ import annotations
 
@@ -27,8 +34,10 @@ import dataclasses
 import difflib
 import functools
 import importlib.resources
+import inspect
 import math
 import re
+import textwrap
 import types
 import typing
 from pathlib import Path
@@ -37,7 +46,7 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-__all__ = ["ScenarioError", "load_scenario", "dump_scenario", "apply_overrides", "scenario_files"]
+__all__ = ["ScenarioError", "load_scenario", "dump_scenario", "apply_overrides", "scenario_files", "field_docs"]
 
 
 class ScenarioError(ValueError):
@@ -150,9 +159,93 @@ def from_twin(obj, cls, path: str = ""):
     return obj
 
 
-def dump_scenario(scenario) -> str:
-    """The YAML text of ``scenario`` (every field, as ``yaml_dump_typed`` writes it)."""
-    return yaml_dump_typed(to_twin(scenario))
+_ATTRIBUTES = re.compile(r"^Attributes:\s*$")
+_ENTRY = re.compile(r"^(\w+(?:\s*,\s*\w+)*)\s*:\s*(.*)$")
+
+
+@functools.lru_cache(maxsize=None)
+def field_docs(cls) -> dict:
+    """``{field: text}`` from the ``Attributes:`` section of dataclass ``cls``'s docstring: one
+    entry per field, ``name: text``, continuation lines (and blank lines within an entry)
+    indented deeper; the section ends at the first line indented no deeper than its heading.
+    An entry may name several fields (``b, h: width and thickness [m]``): each gets its text,
+    followed by the names it shares it with. A field without an entry is absent."""
+    lines = inspect.cleandoc(cls.__doc__ or "").splitlines()
+    entries, current, base = [], None, None
+    inside = False
+    for line in lines:
+        if not inside:
+            inside = bool(_ATTRIBUTES.match(line))
+            continue
+        if not line.strip():
+            continue
+        indent = len(line) - len(line.lstrip())
+        if indent == 0:   # the next section (or text) of the docstring
+            break
+        if base is None:
+            base = indent
+        m = _ENTRY.match(line.strip())
+        if indent == base and m:
+            current = [[n.strip() for n in m.group(1).split(",")], m.group(2).strip()]
+            entries.append(current)
+        elif indent > base and current is not None:
+            current[1] = f"{current[1]} {line.strip()}".strip()
+        else:
+            break
+    docs = {}
+    for names, text in entries:
+        for name in names:
+            docs[name] = text if len(names) == 1 else f"{text} ({', '.join(names)})"
+    return docs
+
+
+def _field_type(cls, name):
+    """The dataclass type of field ``name`` of ``cls`` (Optional unwrapped), else None."""
+    if not dataclasses.is_dataclass(cls):
+        return None
+    tp = typing.get_type_hints(cls).get(name)
+    if _is_union(tp):
+        inner = [a for a in typing.get_args(tp) if a is not type(None)]
+        tp = inner[0] if len(inner) == 1 else None
+    return tp if dataclasses.is_dataclass(tp) else None
+
+
+_KEY = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z_]\w*):(?: |$)")
+
+
+def _commented(text: str, schema, width: int = 100) -> str:
+    """``text`` (``yaml_dump_typed`` block YAML of ``schema``) with each key's ``field_docs`` as a
+    comment above it, at the key's indentation."""
+    out, stack = [], []   # stack: [(indent, class of the mapping at that indent)]
+    for line in text.splitlines():
+        m = _KEY.match(line)
+        if m:
+            indent = len(m.group("indent"))
+            while stack and stack[-1][0] >= indent:
+                stack.pop()
+            owner = stack[-1][1] if stack else schema
+            key = m.group("key")
+            doc = field_docs(owner).get(key) if dataclasses.is_dataclass(owner) else None
+            if doc:
+                prefix = " " * indent + "# "
+                out += textwrap.wrap(re.sub(r"``([^`]*)``", r"\1", doc), width=width, initial_indent=prefix, subsequent_indent=prefix,
+                                     break_on_hyphens=False, break_long_words=False)
+            child = _field_type(owner, key)
+            if child is not None:
+                stack.append((indent, child))
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
+def dump_scenario(scenario, *, comments: bool = True, header: str = "") -> str:
+    """The YAML text of ``scenario`` (every field, as ``yaml_dump_typed`` writes it), with
+    ``comments`` each field's meaning and unit from ``field_docs`` above it, after ``header``
+    (lines written as comments)."""
+    text = yaml_dump_typed(to_twin(scenario))
+    if comments:
+        text = _commented(text, type(scenario))
+    lead = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
+    return lead + text
 
 
 def _join(path: str, key) -> str:

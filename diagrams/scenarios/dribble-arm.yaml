@@ -1,103 +1,257 @@
-# Scenario of `python -m diagrams dribble-arm` (the defaults; DribbleArmScenario).
-# Run: python -m diagrams dribble-arm --out DIR --scenario dribble-arm.yaml [--set PATH=VALUE ...]
+# Scenario of `python -m diagrams dribble-arm` (DribbleArmScenario): every field, with its meaning and unit above it.
+# Run: python -m diagrams dribble-arm --out DIR --scenario FILE [--set PATH=VALUE ...]
+# Written by: python -m diagrams scenario dribble-arm [--scenario FILE] [--set PATH=VALUE ...]
+# simulated time of each run [s], > 0.
 duration: 8.0
+# seed of the wrist-sensor noise, integer >= 0.
 seed: 0
+# the ball (mass, radius, inertia).
 ball:
+  # ball mass [kg] (paper gives none; FIBA size-7 ball, 0.6 kg).
   m_B: 0.6
+  # ball radius [m] (0.121 m, size 7).
   r_B: 0.121
+  # gravity [m/s^2], > 0.
   g: 9.81
+  # I_B / (m_B r_B^2), in (0, 1]; 2/3 for a thin spherical shell (a basketball), the diagonal
+  # inertia of (4).
   inertia_factor: 0.6666666666666666
+# the floor, the finger and their friction.
 contact:
+  # the floor's normal contact (7).
   floor:
+    # stiffness [N/m], > 0.
     K: 35000.0
+    # Hunt-Crossley damping [Ns/m^2], >= 0.
     D: 1600.0
+  # the floor's LuGre friction (8)-(11), the paper's values (11).
   floor_friction:
+    # lumped rubber stiffness [1/m] > 0.
     sigma_0: 1000.0
+    # lumped rubber damping [s/m] >= 0.
     sigma_1: 100.0
+    # viscous relative damping [s/m] >= 0.
     sigma_2: 0.1
+    # normalised Coulomb friction > 0.
     mu_c: 0.8
+    # normalised static friction >= mu_c.
     mu_s: 0.9
+    # Stribeck velocity [m/s] > 0.
     v_s: 20.0
+    # steady-state shape exponent > 0.
     alpha: 1.0
+    # regularisation speed [m/s] > 0 of the force direction (not in the paper; 1 cm/s).
     v_reg: 0.01
+  # the elastic hand's geometry (13)-(17).
   finger:
+    # Young's modulus [N/m^2] (spring steel, 210000 N/mm^2).
     E: 210000000000.0
+    # finger cross-section width and thickness [m] (30 mm, 1 mm; Sec. V-C). (b, h)
     b: 0.03
+    # finger cross-section width and thickness [m] (30 mm, 1 mm; Sec. V-C). (b, h)
     h: 0.001
+    # free finger length L [m] (not stated; 0.30 m).
     length: 0.3
+    # lateral extent of the finger plane along y_EE [m] (0.10 m).
     width: 0.1
+    # finger plane x_EE = delta_x [m] (0.03 m: mounting plate and foam).
     delta_x: 0.03
+    # clamp position along z_EE [m] (0.05 m).
     delta_z: 0.05
+    # smallest lever arm [m] used in K(z_F) (K is capped near the clamp, where the mounting is
+    # rigid; 0.02 m).
     z_F_min: 0.02
+    # distance from the clamp to the intended contact point [m] (0.2 m; Delta_H = delta_z +
+    # nominal_contact is the offset of (85)).
     nominal_contact: 0.2
+  # the hand's LuGre friction.
   hand_friction:
+    # lumped rubber stiffness [1/m] > 0.
     sigma_0: 1000.0
+    # lumped rubber damping [s/m] >= 0.
     sigma_1: 1.0
+    # viscous relative damping [s/m] >= 0.
     sigma_2: 0.1
+    # normalised Coulomb friction > 0.
     mu_c: 0.8
+    # normalised static friction >= mu_c.
     mu_s: 0.9
+    # Stribeck velocity [m/s] > 0.
     v_s: 20.0
+    # steady-state shape exponent > 0.
     alpha: 1.0
+    # regularisation speed [m/s] > 0 of the force direction (not in the paper; 1 cm/s).
     v_reg: 0.01
+# the dribbling controller (84)-(87); its finger must equal contact.finger (one hand).
 controller:
+  # vertical trajectory (84) = (22) with p = 4/5 (A, z0, T, ramp); z is the height of the finger
+  # plane. Default: the Fig. 11 cycle (A 0.17 m, z0 0.6 m, T 0.52 s) with the 0.5 s ramp-in from
+  # rest at 0.6 m of the 1-DoF Fig. 20 scenario.
   hand:
+    # amplitude of the slow half-wave [m], > 0 (Fig. 11: 0.17 m).
     A: 0.17
+    # offset [m] (Fig. 11: 0.6 m).
     z0: 0.6
+    # period [s], > 0 (Fig. 11: 0.52 s).
     T: 0.52
+    # share of the period taken by the slow half-wave, in [0.5, 1) (paper: 4/5).
     p: 0.8
+    # time shift (21) [s].
     t0: 0.0
+    # length of the fifth-order ramp-in from rest [s]; 0 disables it.
     ramp_duration: 0.5
+    # hand height at rest at t = 0 when a ramp is used [m]; None means z0.
     z_start: 0.6
+  # hand geometry (delta_x, Delta_H).
   finger:
+    # Young's modulus [N/m^2] (spring steel, 210000 N/mm^2).
     E: 210000000000.0
+    # finger cross-section width and thickness [m] (30 mm, 1 mm; Sec. V-C). (b, h)
     b: 0.03
+    # finger cross-section width and thickness [m] (30 mm, 1 mm; Sec. V-C). (b, h)
     h: 0.001
+    # free finger length L [m] (not stated; 0.30 m).
     length: 0.3
+    # lateral extent of the finger plane along y_EE [m] (0.10 m).
     width: 0.1
+    # finger plane x_EE = delta_x [m] (0.03 m: mounting plate and foam).
     delta_x: 0.03
+    # clamp position along z_EE [m] (0.05 m).
     delta_z: 0.05
+    # smallest lever arm [m] used in K(z_F) (K is capped near the clamp, where the mounting is
+    # rigid; 0.02 m).
     z_F_min: 0.02
+    # distance from the clamp to the intended contact point [m] (0.2 m; Delta_H = delta_z +
+    # nominal_contact is the offset of (85)).
     nominal_contact: 0.2
+  # default set-point [rad, m] (the setpoint input overrides it). (phi_des, d_des)
   phi_des: 0.0
+  # default set-point [rad, m] (the setpoint input overrides it). (phi_des, d_des)
   d_des: 0.6
+  # PID gains of (86) [rad/m, rad/(m s), rad s/m]. (K_P_beta, K_I_beta, K_D_beta)
   K_P_beta: 0.15
+  # PID gains of (86) [rad/m, rad/(m s), rad s/m]. (K_P_beta, K_I_beta, K_D_beta)
   K_I_beta: 0.03
+  # PID gains of (86) [rad/m, rad/(m s), rad s/m]. (K_P_beta, K_I_beta, K_D_beta)
   K_D_beta: 0.15
+  # PID gains of (87) [1, 1/s, s]. (K_P_gamma, K_I_gamma, K_D_gamma)
   K_P_gamma: 0.09
+  # PID gains of (87) [1, 1/s, s]. (K_P_gamma, K_I_gamma, K_D_gamma)
   K_I_gamma: 0.003
+  # PID gains of (87) [1, 1/s, s]. (K_P_gamma, K_I_gamma, K_D_gamma)
   K_D_gamma: 0.1
+  # limit of |beta|, |gamma| [rad] (0.35 rad = 20 deg).
   max_tilt: 0.35
+  # rate limit [m/s] of the horizontal hand reference of (85) (not in the paper; 0.3 m/s, inf
+  # disables it). The observer's horizontal estimate can jump by a few cm when a contact begins;
+  # following such a jump at once slides the finger under the ball, and the finger's friction drags
+  # the ball along (measured in the arm simulation: 5 cm in 50 ms, then the ball is lost within 3
+  # s).
   max_follow_speed: 0.3
+  # anti-windup bound of the integrals (|K_I int| <= this) [rad].
   integral_limit: 0.1
+  # update period [s].
   period: 0.001
+# the ball observer (64)-(65).
 observer:
+  # corner of the second-order delay element (two equal first-order lags, critically damped) on the
+  # raw wrench [Hz] (Sec. IV-D: "second-order delay element"; the corner is not stated; 200 Hz keeps
+  # the group delay at 1.6 ms).
   pre_filter_hz: 200.0
+  # corner of the third-order delay element (three equal first-order lags) on the position estimate
+  # [Hz] (not stated; 25 Hz: group delay 19 ms).
   post_filter_hz: 25.0
+  # |F| [N] above which the hand is in contact (sliding mode); 3 N is above the wrench estimator's
+  # error out of contact in the arm simulation (1.4 N max).
   contact_threshold: 3.0
+  # |F| [N] below which only the vertical channel is corrected (10 N): the contact point of (64)
+  # moves by |Delta M| / |F| for a moment error Delta M of the estimated wrench; in the full arm
+  # simulation the horizontal error of (64)-(65) is up to 27 mm for |F| = 3-5 N, 17 mm for 8-12 N, 7
+  # mm for 12-20 N and 0.7 mm above 20 N.
   lateral_threshold: 10.0
+  # the horizontal channels are also off while |F| is below this share of the largest |F| of the
+  # current contact (0.6): the falling edge of a contact, where the load-compensation error is
+  # largest relative to |F|.
   lateral_fraction: 0.6
+  # equivalent-value filter of the horizontal channels [s] (0.1 s): their measurement (64) scatters
+  # by ~1 cm between samples at moderate forces, which the vertical channel's 20 ms filter would
+  # turn into velocity errors of ~0.5 m/s; the horizontal ball velocity changes slowly (only through
+  # the hand tilt).
   lateral_tau_eq: 0.1
+  # predict the ball's spin and its effect on the floor bounce (needs the hand_spatial_velocity
+  # input; see the class docstring). Not in the paper.
   spin_model: true
+  # remove the post filter's delay from the filtered outputs (not in the paper; its 19 ms at 3 m/s
+  # are a 6 cm error). Each sampled lag y[k] = y[k-1] + alpha (u[k] - y[k-1]) acts on smooth inputs
+  # as 1 - tau_e s + (tau_e h / 2 + tau_e^2) s^2 + ..., tau_e = h (1 - alpha) / alpha, so for a
+  # motion of constant acceleration a, with v3 = (y2 - y3) / tau_e, x = y3 + 3 tau_e v3 + 3 tau_e^2
+  # a,     xdot = v3 + (3 tau_e + h / 2) a exactly; a is the model acceleration of the last update
+  # (g in flight, g + F_n x_EE / m_B in contact). On in the elastic-arm diagram (estimate RMS 3.6 ->
+  # 1.4 cm); off by default: in the LWR diagram, whose raw estimate errs by 2-3 cm in contact, the
+  # lead passes those errors to the controller and the ball is lost at 4.1 s (RMS 4.2 cm without it,
+  # ball kept).
+  lag_compensation: false
+  # equivalent-value filter time constant [s] of the default gains (20 ms, the 1-DoF observer's
+  # recommendation with a noisy force: the contact point of (64) moves by |Delta M| / |F| for a
+  # moment error Delta M of the estimated wrench, and without the filter a 1 cm jump at the end of a
+  # contact becomes a 1 m/s velocity error).
   tau_eq: 0.02
+  # update period [s] (1 ms).
   period: 0.001
+# the arm's Cartesian impedance controller (88).
 impedance:
+  # Cartesian stiffness, 6 diagonal values or 6x6 SPD [N/m, Nm/rad] (translation first).
   K_x: [1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0]
+  # zeta of the default D_x, > 0.
   damping_ratio: 0.7
+  # m0 of the default D_x [kg], > 0.
   nominal_mass: 8.0
+  # I0 of the default D_x [kg m^2], > 0.
   nominal_inertia: 0.3
+  # d_null [Nm s/rad], >= 0.
   nullspace_damping: 5.0
+  # controller period [s], > 0.
   period: 0.001
+  # maximum fixed-point iterations for qbar, integer >= 1.
   static_iterations: 10
+# gain of the acceleration observer (66) [1/s], > 0.
 k_O: 50.0
+# the acceleration observer compensates tau_ext (83).
 compensate_external_torque: true
+# wrist-sensor noise std [force [N], torque [Nm]], >= 0.
 sensor_noise: [0.0, 0.0]
+# the ball's start position in the world [m]; z >= ball.r_B.
 ball_start: [0.0, 0.65, 0.45]
+# the ball's start velocity in the world [m/s].
 ball_start_velocity: [0.0, 0.0, 3.5]
+# error of the observer's initial position estimate [m].
 estimate_error: [0.0, -0.03, 0.05]
+# feed the vertical acceleration of (84) forward through the impedance controller (without it (88)
+# cannot follow the fast half-wave).
 acceleration_feedforward: true
+# "observer" (the estimate reaches the controller) or "truth" (the ablation).
 feedback: observer
-accuracy: 0.0001
+# the simulator of every run.
+simulator_config:
+  # Drake's integrator name (GetIntegrationSchemes()), e.g. runge_kutta3 (error-controlled, the
+  # default) or runge_kutta5.
+  integration_scheme: runge_kutta3
+  # largest integrator step [s], > 0.
+  max_step_size: 0.001
+  # target accuracy of the error-controlled integrator (relative, per unit of the state), > 0; also
+  # the context accuracy, to which witnesses are isolated.
+  accuracy: 0.0001
+  # true: steps adapt to reach accuracy; false: fixed steps of max_step_size.
+  use_error_control: true
+  # pace the simulation at this multiple of real time, >= 0 (0: as fast as possible).
+  target_realtime_rate: 0.0
+  # publish events (e.g. visualizers) after every step, not only at their own periods.
+  publish_every_time_step: false
+# time of the Fig. 35 set-point step [s], >= 0.
 tracking_time: 4.0
+# the step's new azimuth phi_des [deg].
 tracking_phi_deg: 45.0
+# the step's new distance d_des [m], > controller.finger.Delta_H.
 tracking_d: 0.67
+# simulated time of the Fig. 35 run [s], > tracking_time + 2 s.
 tracking_duration: 14.0

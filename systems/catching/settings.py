@@ -27,16 +27,35 @@ SOLVERS = ("snopt", "ipopt")
 class CatchSettings:
     """Table I and the planner's settings (all SI: m, s, rad, N m, W).
 
-    Robot: link lengths ``l1``, ``l2``; limits ``tau_max`` (per joint), ``qdot_max``, ``P_max``,
-    box orientation ``q_min`` <= q1 + q2 <= ``q_max``, virtual joint 0 <= q3 <= ``q3_max``, the
-    transition speed ``qdot_min`` at the end of P3, box height ``h_max``.
-    Ball and flight: restitution ``rho``, radius ``r``, gravity ``g``; release position ``u_r``,
-    ``w_r``, speed ``nu_r``, path angle ``alpha_r``, time ``t_r``; relative initial state
-    ``x1_0`` [m], ``x2_0`` [m/s] at the start of P3.
-    Program (42): band ``delta_gamma`` of the relative acceleration, ``N`` constraint samples,
-    Table II ``lower``/``upper`` bounds and the ``initial_guess`` of z = [p1..p4, t_f, gamma],
-    the ``solver`` tried first (the other is the fallback), the feasibility ``tolerance`` (of
-    each row's scale) and ``max_iterations`` per solver.
+    Attributes:
+        l1: length of the robot's first link [m] (Table I: 0.315).
+        l2: length of the robot's second link [m] (Table I: 0.32).
+        rho: restitution of the ball on the box, in (0, 1) (Table I: 0.35).
+        r: radius of the ball [m] (Table I: 0.015).
+        g: gravity [m/s^2].
+        delta_gamma: half-width of the band of the relative acceleration in P3 [m/s^2]: gamma +- delta_gamma.
+        alpha_r: angle of the ballistic path at release [rad] (Table I: 37 deg).
+        t_r: time of the release [s] (before the start of P3 at t = 0; Table I: -0.534).
+        u_r: horizontal release position [m] (Table I: -1.77).
+        w_r: vertical release position [m] (Table I: 0.525).
+        nu_r: release speed [m/s] (Table I: 4.5).
+        x1_0: relative distance h of ball and box at the start of P3 [m].
+        x2_0: relative velocity of ball and box at the start of P3 [m/s].
+        tau_max: torque limit of each joint [N m].
+        qdot_min: transition joint speed at the end of P3 [rad/s].
+        qdot_max: joint speed limit [rad/s].
+        P_max: power limit of each joint [W].
+        q_min: lower limit of the box orientation q1 + q2 [rad].
+        q_max: upper limit of the box orientation q1 + q2 [rad].
+        q3_max: upper limit of the virtual joint q3 (the ball's position in the box) [m].
+        h_max: height of the box [m].
+        N: constraint samples of the program (42), integer.
+        lower: Table II lower bounds of z = [p1, p2, p3, p4, t_f [s], gamma [m/s^2]].
+        upper: Table II upper bounds of z = [p1, p2, p3, p4, t_f [s], gamma [m/s^2]].
+        initial_guess: the solver's initial z = [p1, p2, p3, p4, t_f [s], gamma [m/s^2]].
+        solver: the solver tried first, snopt or ipopt (the other is the fallback).
+        tolerance: feasibility tolerance, relative to each constraint row's scale, > 0.
+        max_iterations: iteration limit of each solver, integer >= 1.
     """
 
     l1: float = TABLE_I["l1"]

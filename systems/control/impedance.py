@@ -88,7 +88,9 @@ def _sqrtm_spd(M):
 
 @dataclass(frozen=True)
 class ImpedanceParams:
-    """Attributes:
+    """Parameters of ``CartesianImpedanceController`` (88).
+
+    Attributes:
         K_x: Cartesian stiffness, 6 diagonal values or 6x6 SPD [N/m, Nm/rad] (translation first).
         D_x: Cartesian damping, 6 values or 6x6 SPD [N s/m, Nm s/rad]; None: from damping_ratio.
         damping_ratio: zeta of the default D_x, > 0.

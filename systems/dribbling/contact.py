@@ -69,7 +69,12 @@ from systems.common.vec3 import cross
 
 @dataclass(frozen=True)
 class HuntCrossleyParams:
-    """Floor normal contact (7): stiffness K [N/m] > 0 and Hunt-Crossley damping D [Ns/m^2] >= 0."""
+    """Floor normal contact (7).
+
+    Attributes:
+        K: stiffness [N/m], > 0.
+        D: Hunt-Crossley damping [Ns/m^2], >= 0.
+    """
 
     K: float = 35000.0
     D: float = 1600.0
@@ -209,6 +214,12 @@ class ContactParams:
     slow, lightly loaded finger contact it produced tangential forces of up to 6 |F_n| that
     oscillated in sign (about 30 |F_n| for 0.3 m/s sliding), which no foam-on-leather contact
     shows and which corrupts the solidification (64)-(65) the observer relies on.
+
+    Attributes:
+        floor: the floor's normal contact (7).
+        floor_friction: the floor's LuGre friction (8)-(11), the paper's values (11).
+        finger: the elastic hand's geometry (13)-(17).
+        hand_friction: the hand's LuGre friction.
     """
 
     floor: HuntCrossleyParams = HuntCrossleyParams()

@@ -117,10 +117,16 @@ class ObserverGains:
 @dataclass(frozen=True)
 class ObserverDesign:
     """What the observer gains are designed for (``ObserverGains.design``) and when it declares
-    contact: the error bound at the start of a contact (|e1| <= e1_max [m], |e2| <= e2_max
-    [m/s]), the required convergence time [s], the equivalent-value filter ``tau_eq`` [s] and
-    the contact threshold [N] (None: max(0.05, 5 x the force-noise std)). The defaults are the
-    module's: 5 cm, 3 m/s, 80 ms, no filter."""
+    contact. The defaults are the module's: 5 cm, 3 m/s, 80 ms, no filter.
+
+    Attributes:
+        e1_max: bound of the position error |e1| at the start of a contact [m], >= 0.
+        e2_max: bound of the velocity error |e2| at the start of a contact [m/s], > 0.
+        t_converge: the required convergence time of the sliding mode [s], > 0.
+        tau_eq: time constant of the equivalent-value filter [s], >= 0 (0: none).
+        contact_threshold: force above which the observer declares contact [N], > 0; None:
+            max(0.05, 5 x the force-noise std).
+    """
 
     e1_max: float = 0.05
     e2_max: float = 3.0

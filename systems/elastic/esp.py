@@ -75,7 +75,14 @@ class EtaSolverError(RuntimeError):
 
 @dataclass(frozen=True)
 class ModalDamping:
-    """Modal damping design (84)-(87) with damping factors in [0, 1]."""
+    """Modal damping design (84)-(87).
+
+    Attributes:
+        xi_D: damping factor of the link-side damping D (modes of the spring stiffness kappa(e)
+            with the link inertia M), in [0, 1] (paper: 0.5).
+        xi_KD: damping factor of K_D (modes of kappa(e) + K_P with the motor inertia), in
+            [0, 1] (paper: 0.7).
+    """
 
     xi_D: float = 0.5
     xi_KD: float = 0.7

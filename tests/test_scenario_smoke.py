@@ -1,0 +1,130 @@
+"""Every shipped scenario file runs (Drake's hardware_sim smoke-test pattern): each
+``diagrams/scenarios/*.yaml`` is loaded by its command, shortened with ``--set`` overrides (short
+durations, one trial, the coarsest grid) and run through the CLI into a temporary folder; every
+``.npz`` it writes must hold the scenario it ran. The files are found in the package, so a new
+file is covered without editing this test; a new command needs its shortening in ``SHORT``.
+
+Measured on 2 shared cores (``pytest --durations``): see ``SHORT``'s comments; the commands
+without a short form of their own (fixed theory figures, a whole throw, the online table's
+four trials) are marked slow.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from diagrams.cli import COMMANDS, main, scenario_text
+from diagrams.scenarios import ScenarioError, load_scenario, scenario_files
+
+#: ``--set`` overrides that make each command's scenario short. Keyed by command name.
+SHORT = {
+    "dribble-1dof": ["duration=0.2"],
+    "dribble-cycle": ["grid=10", "fig11_stiffnesses=[200.0]", "table_stiffnesses=[200.0]"],
+    "esp-gains": ["n=5"],
+    "esp-impact": ["duration=0.3", "stiffnesses=[medium]", "controllers=[esp+]"],
+    "esp-tracking": ["controllers=[esp]"],
+    "catch-theory": [],
+    "catch-plan": [],
+    "throw-and-catch": [],
+    "catch-monte-carlo": ["trials=1", "sets=[a]", "workers=1"],
+    "catch-online-table": ["trials=1", "sigmas=[0.003]", "workers=1"],
+    "dribble-elastic-arm": ["duration=0.2", "compare_sigmas=[0.0]", "compare_duration=0.2"],
+    "dribble-arm": ["duration=0.2", "tracking_time=0.0", "tracking_duration=2.01"],
+    "demo": ["dribble_1dof.duration=0.2", "dribble_cycle.grid=10", "dribble_cycle.fig11_stiffnesses=[200.0]",
+             "dribble_cycle.table_stiffnesses=[200.0]", "esp_gains.n=5", "esp_impact.duration=0.3",
+             "esp_impact.controllers=[esp+]", "dribble_arm.duration=0.2"],
+}
+#: The commands whose short form still takes more than about 10 s (fixed theory figures and
+#: Example 2 simulations, a whole throw and catch, four online trials, every part of the demo).
+SLOW = {"catch-theory", "throw-and-catch", "catch-online-table", "esp-tracking", "dribble-cycle", "demo"}
+
+# What a command's run must have written, beyond the ``scenario`` entry of every ``.npz``
+# (these replace the CLI tests that ran the same commands).
+
+def _check_esp_gains(out):
+    d = np.load(out / "fig05_06_gains.npz")
+    assert d["k_esp"].shape == d["k_fl"].shape == (5, 5, 4) and (out / "fig06_gain_cuts.png").is_file()
+
+
+def _check_throw_and_catch(out):
+    assert (out / "fig17_throw_and_catch.png").stat().st_size > 10_000
+    d = np.load(out / "throw_and_catch.npz")
+    assert d["ball_uw"].shape[0] == 2 and d["t"].size == d["ball_uw"].shape[1]
+
+
+def _check_dribble_arm(out):
+    for name in ("fig32_planar.png", "fig22_23_observer_study.png", "fig33_34_arm.png", "fig35_tracking.png"):
+        assert (out / name).stat().st_size > 10_000, name
+    d = np.load(out / "fig32_planar.npz")
+    assert d["t"][-1] == pytest.approx(0.2, abs=2e-3) and d["ball_position"].shape[1] == 3
+
+
+def _check_dribble_elastic_arm(out):
+    for name in ("elastic_arm_dribbling.png", "elastic_arm_prediction.png", "elastic_arm_prediction.md"):
+        assert (out / name).is_file(), name
+    data = np.load(out / "elastic_arm_dribbling.npz")
+    assert {"K_eff", "sigma_deg", "joint_torque", "motor_power", "scenario"} <= set(data.files)
+
+
+CHECKS = {"esp-gains": _check_esp_gains, "throw-and-catch": _check_throw_and_catch, "dribble-arm": _check_dribble_arm,
+          "dribble-elastic-arm": _check_dribble_elastic_arm}
+
+_BY_NAME = {c.name: c for c in COMMANDS}
+FILES = scenario_files()
+
+
+def test_every_shipped_file_is_a_command_with_a_short_form():
+    assert set(FILES) <= set(_BY_NAME), f"files without a command: {sorted(set(FILES) - set(_BY_NAME))}"
+    assert set(_BY_NAME) <= set(FILES), f"commands without a shipped file: {sorted(set(_BY_NAME) - set(FILES))}"
+    assert set(SHORT) == set(_BY_NAME), f"add the short form of {sorted(set(_BY_NAME) - set(SHORT))} to SHORT"
+
+
+@pytest.mark.parametrize("name", sorted(FILES))
+def test_shipped_file_is_the_commented_defaults(name):
+    """Each file is exactly what ``python -m diagrams scenario NAME`` prints (regenerate it with
+    that command after changing a default or a field's documentation)."""
+    cmd = _BY_NAME[name]
+    assert FILES[name].read_text() == scenario_text(cmd), (
+        f"regenerate: python -m diagrams scenario {name} > diagrams/scenarios/{name}.yaml")
+
+
+def _params(names):
+    return [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in sorted(names)]
+
+
+@pytest.mark.parametrize("name", _params(FILES))
+def test_shipped_scenario_file_runs_short(name, tmp_path, capsys):
+    cmd = _BY_NAME[name]
+    path = FILES[name]
+    sets = SHORT[name]
+    ran = load_scenario(cmd.scenario, path, sets)
+    assert ran != cmd.scenario() or not sets, "the short form must change the scenario"
+    out = tmp_path / "out"
+    argv = [name, "--out", str(out), "--scenario", str(path)] + [a for s in sets for a in ("--set", s)]
+    assert main(argv) == 0
+    written = [p for p in out.rglob("*") if p.is_file()]
+    assert any(p.suffix in (".png", ".md") for p in written), sorted(p.name for p in written)
+    parts = [getattr(ran, f.name) for f in dataclasses.fields(ran)] if name == "demo" else [ran]
+    for npz in (p for p in written if p.suffix == ".npz"):
+        (tmp_path / "ran.yaml").write_text(str(np.load(npz, allow_pickle=True)["scenario"]))
+        assert any(_loads_as(part, tmp_path / "ran.yaml") for part in parts), npz
+    if name in CHECKS:
+        CHECKS[name](out)
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def _loads_as(scenario, path) -> bool:
+    """The file at ``path`` is ``scenario`` (the demo's parts: one of them)."""
+    try:
+        return load_scenario(type(scenario), path) == scenario
+    except ScenarioError:
+        return False
+
+
+def test_short_forms_are_valid_paths():
+    """Every override of ``SHORT`` names a field (a typo would fail only in the slow runs)."""
+    for name, sets in SHORT.items():
+        s = load_scenario(_BY_NAME[name].scenario, overrides=sets)
+        assert dataclasses.is_dataclass(s)
