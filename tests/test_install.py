@@ -1,10 +1,18 @@
-"""``pip install .`` (not editable) gives a working package: the models are package data.
+"""The package as a user installs it: ``python -m build`` makes an sdist and a wheel (the wheel
+from the unpacked sdist, so the sdist is complete), and the wheel, installed into a clean
+virtual environment, works from outside the repository: the models and the scenario files are
+package data, the public API imports, a scenario from the package runs a short simulation and
+the CLI writes its figure.
 
-The project is installed with ``pip install --no-deps --target TMP .`` (its build backend the
-pinned setuptools, through ``--build-constraint``); a subprocess started in an empty folder,
-with only TMP in front of the test venv's own packages (drake, numpy), loads every URDF
-through the installed ``systems.common.models``, builds an arm, and reads a shipped scenario
-file.
+Offline and without a second drake: the build runs with ``--no-isolation`` (the test extra has
+``build`` and the backend's setuptools), and the clean venv (no pip, no packages) sees the
+dependencies already installed in the test environment through one ``.pth`` file that names a
+folder of links to them: every entry of the test environment's site-packages except this
+project's own (its editable install would map ``systems`` and ``diagrams`` back to the source
+tree). ``--system-site-packages`` would not do: it exposes the base interpreter's packages, not
+the test venv's, where drake is. The wheel is installed with ``pip --python VENV install
+--no-index``, so its declared dependencies must be satisfied by what is there; nothing is
+downloaded. In CI the test environment is the fresh venv of ``make test``, so the same holds.
 
 The packaging tells the truth (issue 17 item 9): ``requires-python`` is the lowest Python
 every pinned version supports, read offline from the installed distributions' metadata; the
@@ -17,10 +25,14 @@ import re
 import shutil
 import subprocess
 import sys
+import sysconfig
+import tarfile
 import textwrap
 import tomllib
+import zipfile
 from pathlib import Path
 
+import pytest
 from packaging.requirements import Requirement
 from packaging.specifiers import SpecifierSet
 from packaging.version import Version
@@ -118,26 +130,126 @@ CHECK = textwrap.dedent("""
 """)
 
 
-def test_non_editable_install_finds_models_and_scenarios(tmp_path):
-    # build from a copy: setuptools builds in the source folder (build/, *.egg-info)
-    src = tmp_path / "src"
-    src.mkdir()
+PROJECT = PYPROJECT["project"]["name"].replace("-", "_")
+
+SMOKE = textwrap.dedent("""
+    import subprocess, sys
+    from pathlib import Path
+    venv = Path(sys.argv[1]).resolve()
+    import diagrams, systems
+    for m in (diagrams, systems):
+        assert Path(m.__file__).resolve().is_relative_to(venv), m.__file__
+    # the public API (the names the README's examples use)
+    from diagrams.catching.monte_carlo import run_success_rates
+    from diagrams.catching.throw_and_catch import run_throw_and_catch
+    from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, simulate_elastic_arm_dribbling
+    from diagrams.dribbling.one_dof import Dribble1DofScenario, simulate_dribbling_1dof
+    from diagrams.esp.experiments import run_impact_experiment
+    from diagrams.scenarios import load_scenario, scenario_files
+    from systems.catching.planner import plan_following_motion
+    from systems.common.simulation import SimulatorSettings, make_simulator
+    from systems.dribbling.ball1d import BallParams, HybridBall1D
+    from systems.dribbling.cycle import analytic_cycle
+    from systems.elastic.esp import EspController
+    # a scenario from the package data, a short simulation
+    s = load_scenario(Dribble1DofScenario, scenario_files()["dribble-1dof"], ["duration=0.3"])
+    r = s.simulate()
+    assert abs(r.t[-1] - 0.3) < 2e-3 and r.n_floor_impacts + r.contact_start_times.size >= 1, r.t[-1]
+    c = analytic_cycle(BallParams(K_H=200.0), s.hand.with_(ramp_duration=0.0))
+    assert 0.0 < c.t_separation < s.hand.T
+    # the CLI, as a user runs it
+    out = Path(sys.argv[2])
+    subprocess.run([sys.executable, "-m", "diagrams", "dribble-1dof", "--out", str(out), "--duration", "0.2"],
+                   check=True, capture_output=True)
+    assert (out / "fig20_dribbling_1dof.png").stat().st_size > 10_000
+    print("ok")
+""")
+
+
+def _copy_source(dest: Path) -> Path:
+    """The files a release is built from (no build/, *.egg-info or caches in the work tree)."""
+    dest.mkdir()
     for name in ("pyproject.toml", "README.md", "LICENSE"):
-        shutil.copy(ROOT / name, src / name)
+        shutil.copy(ROOT / name, dest / name)
     for name in ("systems", "diagrams", "urdf"):
-        shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__"))
-    target = tmp_path / "site"
-    build = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--quiet", "--target", str(target),
-                            "--build-constraint", str(ROOT / "constraints.txt"), str(src)], capture_output=True, text=True)
-    assert build.returncode == 0, build.stderr[-2000:]
-    assert (target / "urdf" / "package.xml").is_file()
-    assert not (target / "tests").exists()
+        shutil.copytree(ROOT / name, dest / name, ignore=shutil.ignore_patterns("__pycache__"))
+    return dest
+
+
+def _dependency_view(dest: Path) -> Path:
+    """A folder of links to every entry of this environment's site-packages but this project's."""
+    dest.mkdir()
+    sites = dict.fromkeys(Path(sysconfig.get_paths()[k]) for k in ("purelib", "platlib"))
+    for site in sites:
+        for entry in site.iterdir():
+            lower = entry.name.lower()
+            if PROJECT in lower or lower.startswith(("__editable__", "_distutils_hack", "distutils-precedence")):
+                continue
+            if not (dest / entry.name).exists():
+                (dest / entry.name).symlink_to(entry)
+    return dest
+
+
+@pytest.fixture(scope="module")
+def release(tmp_path_factory):
+    """``(dist folder, python of a clean venv with the wheel installed)``."""
+    tmp = tmp_path_factory.mktemp("release")
+    src = _copy_source(tmp / "src")
+    dist = tmp / "dist"
+    build = subprocess.run([sys.executable, "-m", "build", "--no-isolation", "--outdir", str(dist), str(src)],
+                           capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, (build.stdout + build.stderr)[-3000:]
+    venv = tmp / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    python = venv / "bin" / "python"
+    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                               capture_output=True, text=True, check=True).stdout.strip())
+    (site / "shared_dependencies.pth").write_text(f"{_dependency_view(tmp / 'deps')}\n")
+    (wheel,) = dist.glob("*.whl")
+    install = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-index",
+                              "--quiet", str(wheel)], capture_output=True, text=True, timeout=600)
+    assert install.returncode == 0, install.stderr[-3000:]
+    return dist, python
+
+
+@pytest.mark.slow
+def test_build_makes_a_wheel_and_a_complete_sdist(release):
+    dist, _ = release
+    version = PYPROJECT["project"]["version"]
+    (sdist,) = dist.glob("*.tar.gz")
+    (wheel,) = dist.glob("*.whl")
+    assert sdist.name == f"{PROJECT}-{version}.tar.gz" and wheel.name.startswith(f"{PROJECT}-{version}-py3-none-any")
+    scenarios = sorted(p.name for p in (ROOT / "diagrams" / "scenarios").glob("*.yaml"))
+    with tarfile.open(sdist) as tar:
+        names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
+    assert {"pyproject.toml", "README.md", "LICENSE", "urdf/package.xml"} <= names
+    assert {f"diagrams/scenarios/{n}" for n in scenarios} <= names
+    with zipfile.ZipFile(wheel) as whl:
+        names = set(whl.namelist())
+    assert {f"diagrams/scenarios/{n}" for n in scenarios} | {"urdf/package.xml"} <= names
+    assert not any(n.startswith(("tests/", "benchmarks/", "notebooks/")) for n in names)
+
+
+@pytest.mark.slow
+def test_non_editable_install_finds_models_and_scenarios(release, tmp_path):
+    _, python = release
     work = tmp_path / "elsewhere"
     work.mkdir()
-    env = dict(os.environ, PYTHONPATH=str(target), DRAKE_ALLOW_NETWORK="none")
-    # -I would drop PYTHONPATH; -s drops the user site; the editable install's path hook maps
-    # the package names to the source tree, so the installed copy must come first on sys.path
-    run = subprocess.run([sys.executable, "-s", "-c", CHECK, str(target)], cwd=work, env=env,
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"DRAKE_ALLOW_NETWORK": "none"}
+    run = subprocess.run([str(python), "-I", "-c", CHECK, str(python.parent.parent)], cwd=work, env=env,
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-3000:]
     assert run.stdout.startswith("ok")
+
+
+@pytest.mark.slow
+def test_installed_wheel_runs_a_smoke_subset_from_outside_the_repository(release, tmp_path):
+    _, python = release
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"DRAKE_ALLOW_NETWORK": "none",
+                                                                       "MPLBACKEND": "Agg"}
+    run = subprocess.run([str(python), "-I", "-c", SMOKE, str(python.parent.parent), str(work / "out")], cwd=work,
+                         env=env, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert run.stdout.strip() == "ok"
