@@ -9,17 +9,35 @@ OUT ?= out
 BIN := $(VENV)/bin
 PIP := $(BIN)/python -m pip install -c constraints.txt --build-constraint constraints.txt
 
-.PHONY: install install-test demo test lint notebooks benchmarks mutation clean
+# The installs are stamp files in the venv: pip runs again only when pyproject.toml or
+# constraints.txt changed since (or the venv is new), not on every target (it printed 80 lines
+# of "Requirement already satisfied" each time). The editable install follows the source tree
+# by itself; `make install-test` after `make install` adds the test extra.
+INSTALLED := $(VENV)/.installed
+INSTALLED_TEST := $(VENV)/.installed-test
+
+.PHONY: install install-test demo test lint notebooks benchmarks mutation dist clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -c constraints.txt --upgrade pip
 
-install: $(BIN)/python
-	$(PIP) -e .
+$(INSTALLED): pyproject.toml constraints.txt | $(BIN)/python
+	$(PIP) --quiet -e .
+	touch $@
 
-install-test: $(BIN)/python
-	$(PIP) -e ".[test]"
+$(INSTALLED_TEST): pyproject.toml constraints.txt | $(BIN)/python
+	$(PIP) --quiet -e ".[test]"
+	touch $@ $(INSTALLED)
+
+install: $(INSTALLED)
+
+install-test: $(INSTALLED_TEST)
+
+# The sdist and the wheel (from the sdist) into $(OUT)/dist, built with the pinned setuptools of
+# the test extra (no isolated build environment to download).
+dist: install-test
+	$(BIN)/python -m build --no-isolation --outdir $(OUT)/dist .
 
 demo: install
 	MPLBACKEND=Agg $(BIN)/python -m diagrams demo --out $(OUT)
@@ -40,7 +58,7 @@ notebooks: install-test
 MUTATED := systems.catching.estimator systems.catching.zeno systems.elastic.hand_stiffness systems.dribbling.exact_flow
 
 mutation: install-test
-	$(PIP) -e ".[test,dev]"
+	$(PIP) --quiet -e ".[test,dev]"
 	rm -rf mutants
 	for m in $(MUTATED); do \
 		DRAKE_ALLOW_NETWORK=none MPLBACKEND=Agg $(BIN)/mutmut run --max-children 1 "$$m.*" > /dev/null || exit 1; \

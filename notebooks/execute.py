@@ -25,6 +25,7 @@ def execute(path: Path, out: Path, *, fast: bool = False, timeout: int = 1800):
     import nbclient
     import nbformat
 
+    out = Path(out).resolve()   # the kernel runs in ``out``: a relative NOTEBOOK_OUT would nest out/out
     out.mkdir(parents=True, exist_ok=True)
     saved = {k: os.environ.get(k) for k in ("NOTEBOOK_FAST", "NOTEBOOK_OUT", "MPLBACKEND")}
     os.environ.update(NOTEBOOK_OUT=str(out), MPLBACKEND="Agg")

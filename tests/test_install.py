@@ -28,6 +28,7 @@ import sys
 import sysconfig
 import tarfile
 import textwrap
+import time
 import tomllib
 import zipfile
 from pathlib import Path
@@ -253,3 +254,33 @@ def test_installed_wheel_runs_a_smoke_subset_from_outside_the_repository(release
                          env=env, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-3000:]
     assert run.stdout.strip() == "ok"
+
+
+def test_make_installs_only_when_the_requirements_change(tmp_path):
+    """``make install`` is a stamp file in the venv: it runs pip when the venv is new or
+    pyproject.toml / constraints.txt are newer than the last install, and not otherwise."""
+    if shutil.which("make") is None:
+        pytest.skip("no make")
+    for name in ("Makefile", "pyproject.toml", "constraints.txt"):
+        shutil.copy(ROOT / name, tmp_path / name)
+    venv = tmp_path / "venv"
+    (venv / "bin").mkdir(parents=True)
+    (venv / "bin" / "python").write_text("")
+
+    def plan(target):
+        return subprocess.run(["make", "-n", target, "VENV=venv"], cwd=tmp_path, capture_output=True, text=True,
+                              check=True).stdout
+
+    def age(path, seconds):
+        os.utime(path, (time.time() - seconds, time.time() - seconds))
+
+    for name in ("pyproject.toml", "constraints.txt", "venv/bin/python"):
+        age(tmp_path / name, 100)
+    assert "pip install" in plan("install") and "pip install" in plan("demo")   # never installed
+    (venv / ".installed").write_text("")
+    assert "pip install" not in plan("install") and "pip install" not in plan("demo")
+    assert "pip install" in plan("install-test")                              # the test extra is not
+    (venv / ".installed-test").write_text("")
+    assert "pip install" not in plan("lint")
+    os.utime(tmp_path / "constraints.txt")                                    # a new pin
+    assert "pip install" in plan("install") and "pip install" in plan("lint")
