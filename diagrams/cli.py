@@ -50,6 +50,7 @@ from diagrams.dribbling.replay import dribbling_1dof_replay, dribbling_arm_repla
 from diagrams.esp import figures as esp_figures
 from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
 from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
+from systems.catching.planner import excess_text, status_text
 from systems.common.failures import failure_summary
 from systems.common.long_runs import journal_part, process_pool
 from systems.common.validation import check_fields
@@ -179,10 +180,11 @@ def _catch_theory(s: CatchTheoryScenario, out: Path, opts) -> None:
 
 def _catch_plan(s: CatchPlanScenario, out: Path, opts) -> None:
     r = catching_figures.fig13_14_plan(out, s.settings)
-    print(f"P3 plan (Example 3): {r['status']}; kappa gamma_min t_f = {r['objective']:.3f} (paper 0.12), "
+    solved = f"solved by {r['solver'].upper()}" if r["success"] else f"not solved ({status_text(r['status'])})"
+    print(f"P3 plan (Example 3): {solved}; kappa gamma_min t_f = {r['objective']:.3f} (paper 0.12), "
           f"gamma* = {r['gamma']:.2f} m/s^2 (paper 39.5), t_f = {r['t_f']:.3f} s (paper 0.101), "
-          f"p = {np.round(r['p'], 4).tolist()} (paper [0.013, 0.003, -0.57, 0.055])")
-    print("standard kinematics, largest limit excess:", {k: round(v, 2) for k, v in r["sk_excess"].items() if v > 0})
+          f"p = [{', '.join(f'{x:.4f}' for x in r['p'])}] (paper [0.013, 0.003, -0.57, 0.055])")
+    print(f"the same gamma* and t_f with the standard kinematics (q3 = 0): {excess_text(r['sk_excess'])}")
     print(f"wrote fig13_torques.png, fig14_virtual_joint.png into {out}")
 
 
@@ -434,8 +436,12 @@ def _dribble_elastic_arm(s, out: Path, opts) -> None:
     if r.meta["plan_exceeded"]:
         print(f"  the plan exceeds the torque limits: {r.meta['plan_report']}")
     if s.compare:
+        print(f"prediction table: {len(s.compare_sigmas)} stiffness settings, each an arm run of "
+              f"{s.compare_duration:g} s with and one without the ball, and the 1-DoF prediction "
+              f"(--no-compare skips it)", flush=True)
         rows = S.prediction_table(s.compare_sigmas, hand=s.hand, duration=s.compare_duration, params=s.params,
-                                  journal=journal_path(out, "dribble-elastic-arm"), resume=opts.resume)
+                                  journal=journal_path(out, "dribble-elastic-arm"), resume=getattr(opts, "resume", False),
+                                  progress=True)
         table = S.format_table(rows)
         (out / "elastic_arm_prediction.md").write_text(table + "\n")
         S.plot_prediction(rows, out / "elastic_arm_prediction.png")
@@ -482,12 +488,14 @@ def _demo(s: DemoScenario, out: Path, opts) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class _Option:
-    """A shortcut option: ``flags`` set the scenario field ``path``."""
+    """A shortcut option: ``flags`` set the scenario field ``path`` (``type`` bool: a flag without
+    a value that sets the field to ``const``)."""
 
     flags: tuple
     path: str
     help: str
     type: type = float
+    const: object = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -533,8 +541,10 @@ COMMANDS = (
              (_Option(("--trials",), "trials", "trials per cell, integer >= 1 (about 5 s each)", int),
               _Option(("--workers",), "workers", "worker processes, integer >= 1", int)), resumable=True),
     _Command("dribble-elastic-arm", "dribbling with the elastic HASy-like arm under ESP+, sensed through its "
-             "joint torques, and the 1-DoF prediction table (issue 10)", DribbleElasticArmScenario, _dribble_elastic_arm,
+             "joint torques, and the 1-DoF prediction table", DribbleElasticArmScenario, _dribble_elastic_arm,
              (_Option(("--duration",), "duration", "simulated time [s], > 0"),
+              _Option(("--no-compare",), "compare", "skip the 1-DoF prediction table (one arm run with and one "
+                      "without the ball per stiffness setting: minutes)", bool, False),
               _Option(("--sigma",), "sigma_deg", "stiffness setting sigma [deg], in [0, 10]"),
               _Option(("--hand",), "hand", "fingers or plate", str),
               _Option(("--seed",), "seed", "noise seed, integer >= 0", int)), resumable=True),
@@ -577,7 +587,9 @@ def _load(cmd: _Command, args) -> object:
     sets = []
     for opt in cmd.options:
         raw = getattr(args, opt.path)
-        if raw is not None:
+        if raw is not None and opt.type is bool:
+            sets.append((opt.flags[0], f"{opt.path}={'true' if raw else 'false'}"))
+        elif raw is not None:
             value = _scenario_value(opt.type, raw, opt.flags[0])
             sets.append((f"{opt.flags[0]} {raw}", f"{opt.path}={value!r}" if opt.type is str else f"{opt.path}={value}"))
     return load_scenario(cmd.scenario, args.scenario, sets + list(args.set or []))
@@ -628,6 +640,11 @@ def _parser() -> argparse.ArgumentParser:
                             f"applied after --scenario and the options below")
         for opt in cmd.options:
             default = _get_path(defaults, opt.path)
+            if opt.type is bool:
+                p.add_argument(*opt.flags, dest=opt.path, action="store_const", const=opt.const, default=None,
+                               help=f"{opt.help} (sets scenario field {opt.path} to {str(opt.const).lower()}; "
+                                    f"default {str(default).lower()})")
+                continue
             p.add_argument(*opt.flags, dest=opt.path, default=None, metavar=opt.path.split(".")[-1].upper(),
                            help=f"{opt.help} (default {default!r}: scenario field {opt.path})")
         if cmd.name in HTML_COMMANDS:
@@ -673,14 +690,15 @@ def _get_path(obj, path: str):
 
 
 def _example_path(scenario_type) -> str:
-    obj = scenario_type()
-    for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
-        if dataclasses.is_dataclass(v):
-            g = dataclasses.fields(v)[0]
-            return f"{f.name}.{g.name}={getattr(v, g.name)!r}"
-    f = dataclasses.fields(obj)[0]
-    return f"{f.name}={getattr(obj, f.name)!r}"
+    """An example ``--set``: the first field of a nested group, down to a value (``ball.m_B=0.6``)."""
+    obj, path = scenario_type(), []
+    while True:
+        nested = [f for f in dataclasses.fields(obj) if dataclasses.is_dataclass(getattr(obj, f.name))]
+        if not nested:
+            f = dataclasses.fields(obj)[0]
+            return ".".join(path + [f.name]) + f"={getattr(obj, f.name)!r}"
+        path.append(nested[0].name)
+        obj = getattr(obj, nested[0].name)
 
 
 def _one_line(message) -> str:

@@ -1,5 +1,6 @@
 """CLI: subcommands exist, take --out, write PNG and NPZ there; figure helpers; HTML replay;
 bad arguments found by hand on a fresh clone end with one line and exit status 2."""
+import re
 import socket
 import subprocess
 import sys
@@ -193,3 +194,57 @@ def test_scheduler_that_never_answers_fails_within_the_timeout(tmp_path, capsys,
         elapsed = time.monotonic() - t0
     assert "did not complete dask's handshake within 1 s" in err and not out.exists()
     assert elapsed < 10.0
+
+
+# ---- what a new user tripped over ------------------------------------------------------------
+
+@pytest.mark.parametrize("argv", [[]] + [[c.name] for c in cli.COMMANDS] + [["scenario"]],
+                         ids=lambda a: a[0] if a else "main")
+def test_help_names_no_issue_numbers(argv, capsys):
+    with pytest.raises(SystemExit):
+        main(argv + ["--help"])
+    out = capsys.readouterr().out
+    assert "--help" in out or "COMMAND" in out
+    assert not re.search(r"\bissues? ?#?\d+", out, re.I), re.search(r".*\bissues? ?#?\d+.*", out, re.I).group(0)
+
+
+def test_catch_plan_prints_readable_text(tmp_path, capsys):
+    assert main(["catch-plan", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "solved by SNOPT" in out or "solved by IPOPT" in out
+    assert "SolutionResult" not in out and "{" not in out and "'" not in out
+    assert re.search(r"standard kinematics \(q3 = 0\): speed lower: [0-9.]+ rad/s beyond the limit", out), out
+
+
+def test_planner_status_and_excess_as_words():
+    from systems.catching.planner import excess_text, status_text
+
+    assert status_text("SolutionResult.kSolutionFound") == "solution found"
+    assert status_text("SolutionResult.kInfeasibleConstraints") == "infeasible constraints"
+    assert excess_text({"power": -1.0, "torque upper": 3.25, "reach": 0.01}) == (
+        "torque upper: 3.25 N m beyond the limit; reach: 0.01 m^2 beyond the limit")
+    assert excess_text({"power": -1.0}) == "no limit exceeded"
+
+
+def test_no_compare_skips_the_prediction_table(tmp_path, capsys):
+    assert main(["dribble-elastic-arm", "--out", str(tmp_path), "--duration", "0.2", "--no-compare"]) == 0
+    assert not (tmp_path / "elastic_arm_prediction.md").exists()
+    s = cli._load(next(c for c in cli.COMMANDS if c.name == "dribble-elastic-arm"),
+                  cli._parser().parse_args(["dribble-elastic-arm", "--out", "x", "--no-compare"]))
+    assert s.compare is False
+
+
+def test_the_prediction_table_reports_progress(tmp_path, capsys):
+    assert main(["dribble-elastic-arm", "--out", str(tmp_path), "--duration", "0.2", "--set", "compare_sigmas=[0.0, 5.0]",
+                 "--set", "compare_duration=0.2"]) == 0
+    captured = capsys.readouterr()
+    assert "prediction table: 2 stiffness settings" in captured.out and "--no-compare" in captured.out
+    assert "prediction table, stiffness settings: 1/2 (50 %)" in captured.err
+    assert "prediction table, stiffness settings: 2/2 (100 %)" in captured.err
+
+
+def test_html_where_meshcat_may_not_start_fails_before_anything_runs(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("DRAKE_ALLOW_NETWORK", "none")
+    out = tmp_path / "o"
+    err = _fails_with_one_line(["dribble-1dof", "--duration", "0.1", "--html", "--out", str(out)], capsys)
+    assert "--html" in err and "DRAKE_ALLOW_NETWORK='none'" in err and not out.exists()

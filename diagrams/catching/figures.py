@@ -227,8 +227,8 @@ def fig13_14_plan(out, settings: CatchSettings | None = None) -> dict:
     plt.close(fig14)
     np.savez(out / "fig13_14_plan.npz", t=plan.t, q=plan.q, qdot=plan.qdot, tau=plan.tau, q3=plan.q3, p=plan.p,
              t_f=plan.t_f, gamma=plan.gamma, objective=plan.objective, tau_standard=sk["tau"])
-    return dict(status=plan.status, success=plan.success, objective=plan.objective, gamma=plan.gamma, t_f=plan.t_f,
-                p=plan.p, sk_excess=sk["excess"], paper=PAPER_EXAMPLE_3)
+    return dict(status=plan.status, success=plan.success, solver=plan.solver, objective=plan.objective,
+                gamma=plan.gamma, t_f=plan.t_f, p=plan.p, sk_excess=sk["excess"], paper=PAPER_EXAMPLE_3)
 
 
 def fig19(out, rates: dict, route: str = "relative") -> Path:

@@ -53,6 +53,7 @@ from systems.catching.robot import TABLE_I
 from systems.catching.zeno import zeno_time_max
 from systems.common.failures import BALL_LOST, CATCHING, LABELS, failure_counts, failure_summary
 from systems.common.long_runs import open_journal, run_batches
+from systems.common.markdown import md_table
 from systems.common.progress import progress_or_none
 from systems.common.simulation import make_simulator
 from systems.common.validation import check_fields, require_int, require_range
@@ -464,9 +465,6 @@ def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABL
 def online_table_markdown(rows: list, *, latency: str = "modelled") -> str:
     """The offline-vs-online table of ``online_success_table``'s rows, with the failures by name."""
     names = ", ".join(LABELS[name] for name in CATCHING)
-    lines = ["| throw spread | camera sigma [mm] | offline (plan for the calibrated throw) | online (camera + re-planning, "
-             f"{latency} latency) | offline not caught: {names} | online not caught: {names} |",
-             "|---|---|---|---|---|---|"]
 
     def cell(r):
         lo, hi = r["ci95"]
@@ -475,10 +473,11 @@ def online_table_markdown(rows: list, *, latency: str = "modelled") -> str:
     def fails(r):
         return ", ".join(str(r["failures"][name]) for name in CATCHING)
 
-    for row in rows:
-        lines.append(f"| {row['spread']} | {1e3 * row['sigma']:g} | {cell(row['offline'])} | {cell(row['online'])} | "
-                     f"{fails(row['offline'])} | {fails(row['online'])} |")
-    return "\n".join(lines) + "\n"
+    header = ["throw spread", "camera sigma [mm]", "offline (plan for the calibrated throw)",
+              f"online (camera + re-planning, {latency} latency)", f"offline not caught: {names}",
+              f"online not caught: {names}"]
+    return md_table(header, [[row["spread"], f"{1e3 * row['sigma']:g}", cell(row["offline"]), cell(row["online"]),
+                              fails(row["offline"]), fails(row["online"])] for row in rows]) + "\n"
 
 
 # ---- full route: the throw-and-catch diagram ----------------------------------------------
@@ -539,15 +538,15 @@ def predicted_zeno_time(set_name: str, rho: float = 0.35) -> float:
 
 def table_iii_markdown(rates: dict) -> str:
     """Table III of ``run_success_rates`` (relative or full route), the failures by name."""
-    lines = ["| set | h(0) [m] | nu(0) [m/s] | h_max [m] | motion (t_f) | Z_max (27) [s] | project | not caught | paper |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    rows = []
     for name, r in rates.items():
         s = SETS[name]
         m = MOTIONS[s["motion"]]
-        lines.append(f"| {name} | {s['x0'][0]:.3f} | {s['x0'][1]:.2f} | {s['h_max']:.3f} | {s['motion']} ({m['t_f']} s) | "
-                     f"{predicted_zeno_time(name):.3f} | {r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %) | "
-                     f"{failure_summary(r['failures'])} | {PAPER_TABLE_III[name]}/80 ({100 * r['paper']:.0f} %) |")
-    return "\n".join(lines) + "\n"
+        rows.append([name, f"{s['x0'][0]:.3f}", f"{s['x0'][1]:.2f}", f"{s['h_max']:.3f}", f"{s['motion']} ({m['t_f']} s)",
+                     f"{predicted_zeno_time(name):.3f}", f"{r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %)",
+                     failure_summary(r["failures"]), f"{PAPER_TABLE_III[name]}/80 ({100 * r['paper']:.0f} %)"])
+    return md_table(["set", "h(0) [m]", "nu(0) [m/s]", "h_max [m]", "motion (t_f)", "Z_max (27) [s]", "project",
+                     "not caught", "paper"], rows) + "\n"
 
 
 @dataclass(frozen=True)

@@ -65,7 +65,7 @@ from systems.catching.phases import (
     throw_acceleration,
     thrower_base,
 )
-from systems.catching.planner import plan_following_motion
+from systems.catching.planner import plan_following_motion, status_text
 from systems.catching.robot import TABLE_I, CatchingRobot, add_catching_robot
 from systems.common.failures import BALL_LOST
 from systems.common.simulation import SimulatorSettings, make_simulator
@@ -338,7 +338,8 @@ def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallC
 
 def _require(result, name):
     if not result.success:
-        raise RuntimeError(f"{name} planning failed: {result.status}; violated: {result.violated_constraints}")
+        raise RuntimeError(f"{name} planning failed ({status_text(result.status)}); violated: "
+                           f"{', '.join(result.violated_constraints) or 'none reported'}")
 
 
 # ---- diagram -------------------------------------------------------------------------------

@@ -29,6 +29,8 @@ import numpy as np
 from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, predict_1dof, simulate_elastic_arm_dribbling
 from systems.common.failures import BALL_LOST, DRIBBLING, check_failure, failure_counts
 from systems.common.long_runs import identity_of, open_journal, run_batches
+from systems.common.markdown import md_table
+from systems.common.progress import progress_or_none
 from systems.dribbling.contact import finger_stiffness
 from systems.elastic.springs import SIGMA_RANGE_DEG
 
@@ -111,13 +113,14 @@ def _prediction_row(task) -> dict:
 
 def prediction_table(sigmas=PAPER_SIGMAS, *, hand: str = "fingers", duration: float = 10.0,
                      params: ElasticArmDribbleParams | None = None, journal=None,
-                     resume: bool = False) -> list[PredictionRow]:
+                     resume: bool = False, progress: bool = False) -> list[PredictionRow]:
     """Simulate the arm at each ``sigma_deg`` and predict it with the 1-DoF model (module docstring).
 
     ``journal``: a path where each finished setting is written as it finishes
     (``systems.common.long_runs``); ``resume=True`` continues the journal of an interrupted run
     with the same arguments and computes only the missing settings (the table equals that of
-    an uninterrupted run)."""
+    an uninterrupted run). ``progress=True`` reports the finished settings on stderr
+    (``systems.common.progress``: a bar on a terminal, a line per setting in a log)."""
     params = ElasticArmDribbleParams() if params is None else params
     lo, hi = SIGMA_RANGE_DEG
     for s in sigmas:
@@ -126,7 +129,13 @@ def prediction_table(sigmas=PAPER_SIGMAS, *, hand: str = "fingers", duration: fl
     j = open_journal(journal, dict(runner="prediction_table", sigmas=[float(s) for s in sigmas], hand=hand,
                                    duration=float(duration), params=identity_of(params)), resume=resume)
     tasks = [(k, (float(s), hand, float(duration), params)) for k, s in enumerate(sigmas)]
-    return [PredictionRow(**row) for row in run_batches(_prediction_row, tasks, journal=j)]
+    bar = progress_or_none(progress, len(tasks), "prediction table, stiffness settings")
+    try:
+        rows = run_batches(_prediction_row, tasks, journal=j, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    return [PredictionRow(**row) for row in rows]
 
 
 def without_ball(params: ElasticArmDribbleParams) -> ElasticArmDribbleParams:
@@ -188,17 +197,18 @@ def format_table(rows) -> str:
     """The comparison as a Markdown table (simulated / predicted per metric): the period of the
     arm's cycles beside the hand period T (the 1-DoF orbit has period T by construction), the
     contact duration and onset phase, apex, peak contact force and peak power, simulated / 1-DoF."""
-    lines = ["| sigma [deg] | K_H [N/m] | outcome | period [s] sim | contact [s] sim / 1-DoF | onset phase [s] "
-             "sim / 1-DoF | apex [m] | F_max [N] | P_max [W] (no ball) / 1-DoF P_S | 1-DoF verdict (|lambda|) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    header = ["sigma [deg]", "K_H [N/m]", "outcome", "period [s] sim", "contact [s] sim / 1-DoF",
+              "onset phase [s] sim / 1-DoF", "apex [m] sim / 1-DoF", "F_max [N] sim / 1-DoF",
+              "P_max [W] sim (no ball) / 1-DoF P_S", "1-DoF verdict (|lambda|)"]
+    cells = []
     for r in rows:
         s, p = r.simulated, r.predicted
-        lines.append(
-            f"| {r.sigma_deg:g} | {r.K_H:.0f} | {outcome_text(r.failure, r.reason)} | {s['period']:.3f} "
-            f"| {s['contact_duration']:.3f} / {p['contact_duration']:.3f} | {s['onset_phase']:.3f} / {p['onset_phase']:.3f} "
-            f"| {s['apex']:.3f} / {p['apex']:.3f} | {s['F_max']:.1f} / {p['F_max']:.1f} "
-            f"| {s['P_max']:.0f} ({r.P_max_no_ball:.0f}) / {p['P_max']:.1f} "
-            f"| {'stable' if p['stable'] else 'unstable/none'} ({p['spectral_radius']:.2f}) |")
+        cells.append([f"{r.sigma_deg:g}", f"{r.K_H:.0f}", outcome_text(r.failure, r.reason), f"{s['period']:.3f}",
+                      f"{s['contact_duration']:.3f} / {p['contact_duration']:.3f}",
+                      f"{s['onset_phase']:.3f} / {p['onset_phase']:.3f}", f"{s['apex']:.3f} / {p['apex']:.3f}",
+                      f"{s['F_max']:.1f} / {p['F_max']:.1f}", f"{s['P_max']:.0f} ({r.P_max_no_ball:.0f}) / {p['P_max']:.1f}",
+                      f"{'stable' if p['stable'] else 'unstable/none'} ({p['spectral_radius']:.2f})"])
+    lines = md_table(header, cells).splitlines()
     lines.append("")
     lines.append(f"Runs: {counts_text(r.failure for r in rows)}. Metrics are per-cycle means after 3 s; the "
                  "1-DoF orbit's period is the hand period by construction.")
@@ -311,12 +321,10 @@ def benefit_table(arms: dict, *, hand: str = "fingers", duration: float = 10.0,
 
 
 def format_benefit(rows) -> str:
-    lines = ["| arm | sigma [deg] | disturbance | outcome | peak motor power [W] | peak contact force [N] (largest) |",
-             "|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['arm']} | {r['sigma_deg']:g} | {r['disturbance']} | "
-                     f"{outcome_text(r['failure'], r['reason'], r['lost_time'])} | {r['P_max']:.0f} | "
-                     f"{r['F_max']:.1f} ({r['F_peak']:.1f}) |")
+    lines = md_table(["arm", "sigma [deg]", "disturbance", "outcome", "peak motor power [W]",
+                      "peak contact force [N] (largest)"],
+                     [[r["arm"], f"{r['sigma_deg']:g}", r["disturbance"], outcome_text(r["failure"], r["reason"], r["lost_time"]),
+                       f"{r['P_max']:.0f}", f"{r['F_max']:.1f} ({r['F_peak']:.1f})"] for r in rows]).splitlines()
     lines.append("")
     lines.append(f"Runs: {counts_text(r['failure'] for r in rows)}.")
     return "\n".join(lines)

@@ -390,9 +390,28 @@ class Dribble1DofScenario:
             v = getattr(self, name)
             if len(v) != 2 or not all(math.isfinite(x) for x in v):
                 raise ValueError(f"Dribble1DofScenario.{name} = {list(v)!r} must be [z [m], zdot [m/s]], finite")
+        self._check_observer_design()
         if self.ball_initial_state[0] < self.ball.r_B:
             raise ValueError(f"Dribble1DofScenario.ball_initial_state z = {self.ball_initial_state[0]!r} is below the "
                              f"floor; valid range [r_B = {self.ball.r_B}, inf)")
+
+    def _check_observer_design(self) -> None:
+        """The observer gains exist for this ball (``ObserverGains.design`` needs K_H / m_B and the
+        error bounds to allow the convergence time): else ValueError naming the fields, so a
+        scenario that loads also runs."""
+        try:
+            self.observer.gains(self.ball)
+        except ValueError as e:
+            try:
+                ObserverDesign().gains(self.ball)
+            except ValueError:
+                b = self.ball
+                raise ValueError(f"Dribble1DofScenario.ball.m_B = {b.m_B!r} with ball.K_H = {b.K_H!r} (K_H / m_B = "
+                                 f"{b.K_H / b.m_B:.3g} 1/s^2): no observer gains exist for this ball ({e})") from None
+            o = self.observer
+            raise ValueError(f"Dribble1DofScenario.observer.t_converge = {o.t_converge!r} s is too short for "
+                             f"observer.e1_max = {o.e1_max!r} m and observer.e2_max = {o.e2_max!r} m/s with this ball "
+                             f"({e})") from None
 
     def simulate_kwargs(self) -> dict:
         """The keyword arguments of ``simulate_dribbling_1dof`` for this scenario."""

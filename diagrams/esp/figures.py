@@ -20,6 +20,7 @@ from diagrams.esp.experiments import (
     run_tracking_experiment,
 )
 from systems.common.failures import DRIBBLING, failure_counts
+from systems.common.markdown import md_table
 from systems.common.simulation import SimulatorSettings
 from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import PDPlus
@@ -186,15 +187,16 @@ def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, durat
 
 
 def settle_table_markdown(res, controllers, stiffnesses) -> str:
-    lines = ["| stiffness | " + " | ".join(f"{c}: settle [s] / peak |u| joint 1-4 [Nm]" for c in controllers) + " |",
-             "|---|" + "---|" * len(controllers)]
+    rows = []
     for s in stiffnesses:
-        cells = []
+        cells = [s]
         for c in controllers:
             r = res[(c, s)]
             st = format_settle_time(r.settle_time, failure=r.failure)
             cells.append(f"{st} / {np.max(r.peak_torque[:4]):.1f}")
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+        rows.append(cells)
+    lines = md_table(["stiffness"] + [f"{c}: settle [s] / peak |u| joint 1-4 [Nm]" for c in controllers],
+                     rows).splitlines()
     runs = [res[(c, s)] for s in stiffnesses for c in controllers]
     counts = failure_counts((r.failure for r in runs), DRIBBLING)
     settled = sum(r.failure is None and r.settled for r in runs)

@@ -42,6 +42,7 @@ an infeasible trajectory as a plan (``PlanResult.success`` is False then).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,6 +78,30 @@ def kappa_cost(gamma, delta_gamma, rho):
     gmin, gmax = gamma - delta_gamma, gamma + delta_gamma
     kap = (1.0 / np.sqrt(2.0 * gmax) - rho / np.sqrt(2.0 * gmin)) / (1.0 + rho)
     return kap * gmin
+
+
+#: The unit of each named constraint of ``FollowingMotion.evaluate`` (its value is the excess over
+#: the limit: positive = violated).
+CONSTRAINT_UNITS = {"torque upper": "N m", "torque lower": "N m", "power": "W", "speed upper": "rad/s",
+                    "speed lower": "rad/s", "box orientation upper": "rad", "box orientation lower": "rad",
+                    "virtual joint lower": "m", "virtual joint upper": "m", "reach": "m^2",
+                    "transition speed upper": "rad/s", "transition speed lower": "rad/s"}
+
+
+def excess_text(excess: dict) -> str:
+    """``{constraint: largest excess}`` as text, the violated ones only: "speed lower: 2.46 rad/s
+    beyond the limit; transition speed upper: 0.292 rad/s beyond the limit" ("no limit
+    exceeded" when none is)."""
+    over = [f"{name}: {value:.3g} {CONSTRAINT_UNITS.get(name, '')}".rstrip() + " beyond the limit"
+            for name, value in excess.items() if value > 0]
+    return "; ".join(over) if over else "no limit exceeded"
+
+
+def status_text(status: str) -> str:
+    """A solver status such as ``SolutionResult.kSolutionFound`` as words: "solution found"."""
+    name = str(status).rsplit(".", 1)[-1]
+    name = name[1:] if len(name) > 1 and name[0] == "k" and name[1].isupper() else name
+    return " ".join(w.lower() for w in re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+", name)) or str(status)
 
 
 @dataclass
