@@ -40,6 +40,20 @@ def _plt():
 FIG7_COLOURS = {"sine": "C0", "unstable": "C1"}
 
 
+#: Window [s] over which Fig. 7 draws the range of the fast sine acceleration (its envelope).
+FIG7_ENVELOPE_WINDOW = 5e-3
+
+
+def _envelope(t, x, window: float):
+    """``(t_start, min, max)`` of ``x`` over consecutive windows of ``window`` s."""
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    edges = np.arange(t[0], t[-1] + window, window)
+    k = np.searchsorted(t, edges)
+    parts = [(t[a], x[a:b].min(), x[a:b].max()) for a, b in zip(k[:-1], k[1:]) if b > a]
+    t0, lo, hi = (np.array(v) for v in zip(*parts))
+    return np.append(t0, t[-1]), np.append(lo, lo[-1]), np.append(hi, hi[-1])
+
+
 def draw_fig7(res, rho: float = RHO):
     """The Fig. 7 matplotlib figure of ``fig7`` from its simulations ``res[kind]`` (not saved,
     not closed). Each pattern has one colour in all panels; its Corollary-1 bound is dashed in
@@ -58,14 +72,32 @@ def draw_fig7(res, rho: float = RHO):
         ax[0].plot(r["t"], 1e3 * np.minimum.accumulate(bound), "--", color=col, lw=0.8,
                    label=f"Corollary 1 bound, {k}")
         ax[1].plot(r["t"], V, style, color=col, label=k)
-        ax[2].plot(r["t"], r["gamma"], style, color=col, lw=lw_gamma, label=k,
-                   zorder=3 if k == "unstable" else 2)
+        if k == "sine":   # a 200 Hz sine fills the panel as a solid block: its envelope instead
+            t_env, g_lo, g_hi = _envelope(r["t"], r["gamma"], FIG7_ENVELOPE_WINDOW)
+            ax[2].fill_between(t_env, g_lo, g_hi, step="post", color=col, alpha=0.3, lw=0,
+                               label=f"sine: range over each {1e3 * FIG7_ENVELOPE_WINDOW:g} ms")
+        else:
+            ax[2].step(r["t"], r["gamma"], where="post", color=col, lw=lw_gamma, label=k, zorder=3)
+    t_all = res["sine"]["t"]
+    ax[2].step(t_all, np.where(t_all < 0.1, 30.0, 20.0), where="post", color="0.3", lw=0.8, ls="--",
+               label="bounds: [4, 30] in P3, [4, 20] in P4")
+    ax[2].axhline(4.0, color="0.3", lw=0.8, ls="--")
     ax[0].axhline(1e3 * TABLE_I["h_max"], color="0.5", lw=0.8, label=f"h_max = {1e3 * TABLE_I['h_max']:g} mm")
     ax[0].set_ylabel("h [mm]")
     ax[0].set_ylim(0, 40)
     ax[0].legend(fontsize=8, ncol=2)
-    ax[1].set_ylabel("V (21)")
+    ax[1].set_ylabel("Lyapunov V (21) [m^(1/2)]")
     ax[1].legend(fontsize=8)
+    ax[2].legend(fontsize=8, loc="upper center")
+    ax[2].set_ylim(0, 34)
+    # the sine itself, 30 ms of it (above the P4 band, after the unstable pattern's Zeno time)
+    r = res["sine"]
+    zoom = (r["t"] >= 0.40) & (r["t"] <= 0.43)
+    inset = ax[2].inset_axes([0.74, 0.64, 0.25, 0.33])
+    inset.plot(1e3 * r["t"][zoom], r["gamma"][zoom], color=FIG7_COLOURS["sine"], lw=0.8)
+    inset.set_title("sine, 30 ms", fontsize=7, pad=2)
+    inset.tick_params(labelsize=6)
+    inset.set_xlabel("t [ms]", fontsize=6, labelpad=1)
     ax[2].set_ylabel("gamma [m/s^2]")
     ax[2].set_xlabel("t [s]")
     for a in ax:
@@ -264,7 +296,7 @@ def fig9(out, scenarios=("a", "b", "c", "d")) -> dict:
         r = res[s]
         ax[0, j].plot(res["0"]["t"], res["0"]["gamma"], color="0.5", lw=0.6, ls="--", label="reference (0)")
         ax[0, j].plot(r["t"], r["gamma"], lw=0.8)
-        ax[0, j].axhspan(r["gamma_star"] - 5, r["gamma_star"] + 5, color="0.9", label="gamma* +- 5")
+        ax[0, j].axhspan(r["gamma_star"] - 5, r["gamma_star"] + 5, color="0.9", label="gamma* ± 5")
         ax[0, j].set_ylim(0, 60)
         ax[0, j].set_title(f"({s}) " + ("v_perp = %+.1f m/s" % EXAMPLE2_SCENARIOS[s]["v_perp"] if EXAMPLE2_SCENARIOS[s]["omega"] == 0
                                         else "omega = %g rad/s" % EXAMPLE2_SCENARIOS[s]["omega"]), fontsize=9)
@@ -380,7 +412,7 @@ def draw_online_catch(offline, online):
             b = ax[1 + k]
             err = (E[:, i] - online.true_release[i]) * scale
             sd = np.sqrt(np.maximum(C[:, i, i], 0.0)) * scale
-            b.fill_between(t, -2 * sd, 2 * sd, color="0.85", label="+-2 sigma (estimator)")
+            b.fill_between(t, -2 * sd, 2 * sd, color="0.85", label="±2 sigma (estimator)")
             b.plot(t, err, color="C2", label="estimate - truth")
             for p in online.plans:
                 b.axvline(p["switch_time"] if p["success"] else p["time"], color="C1" if p["success"] else "0.6",

@@ -167,32 +167,59 @@ def run_observer_study(*, q0, k_O=50.0, compensate=False, duration=0.1, pulse=PU
                                          pulse_window=tuple(pulse_window)))
 
 
+#: Acceleration errors below this [rad/s^2] are round-off (the q01 runs: about 2e-14): their
+#: panel says so instead of drawing the noise as a signal.
+ROUND_OFF = 1e-9
+
+
+def _pose_name(q0) -> str:
+    for name, q in (("q01", Q01), ("q02", Q02)):
+        if np.allclose(q0, q):
+            return name
+    return "q0"
+
+
 def plot_observer_study(results, path):
     """Acceleration errors of axes 2-4 (Fig. 23 top) and force estimates (Fig. 23 bottom), one
-    column per result (e.g. without / with compensation); saves a PNG at ``path``."""
+    column per result (e.g. without / with compensation); saves a PNG at ``path``. A panel whose
+    errors are round-off (below ``ROUND_OFF``) states their size instead of plotting them."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     results = list(results)
-    fig, ax = plt.subplots(2, len(results), figsize=(5 * len(results), 7), squeeze=False, sharex=True)
+    fig, ax = plt.subplots(2, len(results), figsize=(5 * len(results), 7.4), squeeze=False, sharex=True,
+                           layout="constrained")
     for j, r in enumerate(results):
         ms = 1e3 * r.t
         tk, _, _ = r.sampled()
         ea = r.sampled_acceleration_error
-        for i in (1, 2, 3):
-            ax[0, j].step(1e3 * tk, ea[:, i], where="post", label=f"axis {i + 1}")
-        ax[0, j].set_title(f"q0={np.round(r.q0, 2).tolist()}\nk_O={r.k_O:g}, compensation={'on' if r.compensate else 'off'}",
-                           fontsize=8)
+        q0 = ", ".join(f"{x:g}" for x in np.round(r.q0, 2))
+        ax[0, j].set_title(f"{_pose_name(r.q0)} = [{q0}] rad\nk_O = {r.k_O:g} 1/s, tau_ext compensation "
+                           f"{'on' if r.compensate else 'off'}", fontsize=10)
+        peak = float(np.max(np.abs(ea[:, 1:4])))
+        if peak < ROUND_OFF:
+            ax[0, j].axhline(0.0, color="0.4", lw=1)
+            ax[0, j].set_ylim(-1, 1)
+            ax[0, j].set_yticks([0.0])
+            ax[0, j].text(0.5, 0.5, f"axes 2-4: zero to round-off\n(max |error| = {peak:.1e} rad/s^2)",
+                          transform=ax[0, j].transAxes, ha="center", va="center", fontsize=10,
+                          bbox=dict(facecolor="white", edgecolor="0.7"))
+        else:
+            for i in (1, 2, 3):
+                ax[0, j].step(1e3 * tk, ea[:, i], where="post", label=f"axis {i + 1}")
+            ax[0, j].legend(fontsize=8)
         ax[0, j].set_ylabel("qddot_hat - qddot [rad/s^2]")
-        ax[0, j].legend(fontsize=7)
         for i, c in zip(range(3), "rgb"):
             ax[1, j].plot(ms, r.contact_wrench_true[:, i], c + "--", lw=1)
             ax[1, j].plot(ms, r.contact_wrench_estimate[:, i], c, label=f"F_{'xyz'[i]} est.")
         ax[1, j].set_ylabel("EE force [N] (dashed: true)")
         ax[1, j].set_xlabel("t [ms]")
-        ax[1, j].legend(fontsize=7)
-    fig.tight_layout()
+        ax[1, j].legend(fontsize=8)
+    f, (t0, t1) = np.asarray(PULSE)[:3], PULSE_WINDOW
+    fig.suptitle(f"Figs. 22-23: acceleration observer (66) and contact-wrench estimate (79)-(83); an external force "
+                 f"[{', '.join(f'{x:g}' for x in f)}] N on the hand ({{EE}}) from {1e3 * t0:g} to {1e3 * t1:g} ms",
+                 fontsize=12)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -57,7 +57,7 @@ def fig5_6_gains(out, n: int = 60) -> dict:
     MM, KK = np.meshgrid(M, K)
     kd = esp_gains(MM, KK)
     kf = fl_gains(MM, KK, fl_reference_gains())
-    fig, ax = plt.subplots(2, 4, figsize=(15, 6.5), layout="constrained")
+    fig, ax = plt.subplots(2, 4, figsize=(15, 7.5), layout="constrained", sharex=True, sharey=True)
     names = ("k1 (q) [Nm/rad]", "k2 (qdot) [Nm s/rad]", "k3 (qddot) [Nm s^2/rad]", "k4 (q^(3)) [Nm s^3/rad]")
     for i in range(4):
         for row, (kk, label) in enumerate(((kd, "ESP k^d"), (kf, "FL k^f"))):
@@ -69,9 +69,14 @@ def fig5_6_gains(out, n: int = 60) -> dict:
             a.set_yscale("log")
             a.plot(M_REF, K_REF, "wo", mec="k")
             a.set_title(f"{label}: {names[i]}", fontsize=9)
-            a.set_xlabel("M [kg m^2]")
-            a.set_ylabel("K [Nm/rad]")
-            fig.colorbar(pc, ax=a, label="log10 |gain|")
+            if row == 1:
+                a.set_xlabel("M [kg m^2]")
+            if i == 0:
+                a.set_ylabel("K [Nm/rad]")
+        # both rows of a column share the colour scale: one bar under the column, clear of its neighbours
+        unit = names[i][names[i].index("["):]
+        fig.colorbar(pc, ax=ax[:, i], location="bottom", shrink=0.9, aspect=30,
+                     label=f"log10 |k{i + 1}| (k{i + 1} in {unit[1:-1]})")
     fig.suptitle("Fig. 5: full-state-feedback gains, ESP vs feedback linearisation (equal at the white dot)")
     fig.savefig(out / "fig05_gains.png", dpi=110)
     plt.close(fig)
@@ -111,7 +116,10 @@ def format_settle_time(settle_time: float, unit: str = "", failure: str | None =
 
 
 def joint_labels(n: int) -> list[str]:
-    return [f"joint {k + 1}" for k in range(n)]
+    """The legend's joint names; the fifth joint of the HASy-like arm is its wrist, whose motor
+    (BAVS, 4 Nm) the tables leave out of their peak torques (joints 1-4, 65 Nm)."""
+    return [f"joint {k + 1}" + (" (wrist, 4 Nm motor: not in the table's peak |u|)" if k == 4 else "")
+            for k in range(n)]
 
 
 def _joint_legend(fig, lines, **kw):
@@ -142,7 +150,7 @@ def draw_impact_figures(res, controllers, stiffnesses):
     for a in ax[-1]:
         a.set_xlabel("t [s]")
     _joint_legend(fig, lines)
-    fig.suptitle("Fig. 12: impact on the forearm (3 kg pendulum); +-1 deg band shaded")
+    fig.suptitle("Fig. 12: impact on the forearm (3 kg pendulum); ±1 deg band shaded")
     # Fig. 13: local stiffness kappa(theta - q) of each joint (ESP+ runs)
     n = len(stiffnesses)
     fig13, ax = plt.subplots(1, n, figsize=(max(8.0, 5.0 * n), 4.8), squeeze=False, layout="constrained")
@@ -237,14 +245,14 @@ def draw_tracking_figures(track, track_f, dist, controllers):
         r = dist[c]
         lines = ax[0, j].plot(r.t, r.error_deg.T)
         ax[0, j].axhspan(-1, 1, color="0.9")
-        ax[0, j].set_title(f"{c}: back in +-1 deg after the push: {format_settle_time(r.settle_time, ' s', r.failure)}",
+        ax[0, j].set_title(f"{c}: back in ±1 deg after the push: {format_settle_time(r.settle_time, ' s', r.failure)}",
                            fontsize=9)
         ax[1, j].plot(r.t, r.joint_torque.T)
         ax[1, j].set_xlabel("t [s]")
     ax[0, 0].set_ylabel("q - q_d [deg]")
     ax[1, 0].set_ylabel("joint torque [Nm]")
     _joint_legend(fig15, lines)
-    fig15.suptitle("Fig. 15: push on the forearm while moving; +-1 deg band shaded")
+    fig15.suptitle("Fig. 15: push on the forearm while moving; ±1 deg band shaded")
     return fig, fig15
 
 
