@@ -321,32 +321,46 @@ def observer_errors(result: DribblingArmResult, *, after: float = 1.0) -> dict:
                 filtered_rms=float(np.sqrt(np.mean(filt ** 2))) if filt.size else float("nan"))
 
 
+#: A phi_B panel whose curves all stay within this [deg] of zero is left out of ``plot_dribbling``.
+FLAT_PHI_DEG = 1e-3
+
+
 def plot_dribbling(result: DribblingArmResult, path=None, *, title: str = "", forces: bool = False):
     """Figs. 32-35: d_B, phi_B and z_B of the ball (true, observed, set-point) and the hand;
-    with ``forces`` a fourth panel of the contact force in {EE} (Fig. 34)."""
+    with ``forces`` a fourth panel of the contact force in {EE} (Fig. 34). When phi_B, its
+    estimate and its set-point all stay within ``FLAT_PHI_DEG`` of zero (the planar case) the
+    phi_B panel is left out and the d_B panel says so."""
     import matplotlib.pyplot as plt
 
     t = result.t
     cyl, cyl_hat = result.ball_cylindrical, result.estimate_cylindrical
-    n = 4 if forces else 3
-    fig, ax = plt.subplots(n, 1, figsize=(11, 2.3 * n), sharex=True)
-    ax[0].plot(t, cyl[:, 1], label="ball d_B")
-    ax[0].plot(t, cyl_hat[:, 1], "--", label="observer")
-    ax[0].plot(t, result.setpoints[:, 1], "k:", label="set-point")
-    ax[0].plot(t, np.hypot(result.hand_pose[:, 0], result.hand_pose[:, 1]), alpha=0.6, label="hand {EE} origin")
-    ax[0].set_ylabel("d_B [m]")
-    ax[1].plot(t, np.degrees(cyl[:, 0]), label="ball phi_B")
-    ax[1].plot(t, np.degrees(cyl_hat[:, 0]), "--", label="observer")
-    ax[1].plot(t, np.degrees(result.setpoints[:, 0]), "k:", label="set-point")
-    ax[1].set_ylabel("phi_B [deg]")
-    ax[2].plot(t, cyl[:, 2], label="ball z_B")
-    ax[2].plot(t, cyl_hat[:, 2], "--", label="observer")
-    ax[2].plot(t, hand_contact_point_height(result), alpha=0.6, label="finger contact point")
-    ax[2].set_ylabel("z [m]")
+    phis = [np.degrees(cyl[:, 0]), np.degrees(cyl_hat[:, 0]), np.degrees(result.setpoints[:, 0])]
+    phi_peak = max(float(np.max(np.abs(p))) for p in phis)
+    show_phi = phi_peak >= FLAT_PHI_DEG
+    n = 2 + show_phi + bool(forces)
+    fig, ax = plt.subplots(n, 1, figsize=(11, 2.3 * n + 0.3), sharex=True)
+    ax_d, ax_z = ax[0], ax[1 + show_phi]
+    ax_d.plot(t, cyl[:, 1], label="ball d_B")
+    ax_d.plot(t, cyl_hat[:, 1], "--", label="observer")
+    ax_d.plot(t, result.setpoints[:, 1], "k:", label="set-point")
+    ax_d.plot(t, np.hypot(result.hand_pose[:, 0], result.hand_pose[:, 1]), alpha=0.6, label="hand {EE} origin")
+    ax_d.set_ylabel("d_B [m]")
+    if show_phi:
+        ax[1].plot(t, phis[0], label="ball phi_B")
+        ax[1].plot(t, phis[1], "--", label="observer")
+        ax[1].plot(t, phis[2], "k:", label="set-point")
+        ax[1].set_ylabel("phi_B [deg]")
+    else:
+        ax_d.set_title(f"phi_B (ball, estimate, set-point) stays 0 (max |phi_B| = {phi_peak:.1g} deg): no panel for it",
+                       fontsize=8, loc="right")
+    ax_z.plot(t, cyl[:, 2], label="ball z_B")
+    ax_z.plot(t, cyl_hat[:, 2], "--", label="observer")
+    ax_z.plot(t, hand_contact_point_height(result), alpha=0.6, label="finger contact point")
+    ax_z.set_ylabel("z [m]")
     if forces:
         for i, lab in enumerate("xyz"):
-            ax[3].plot(t, result.contact_wrench[:, i], label=f"F_{lab} (EE)")
-        ax[3].set_ylabel("contact force [N]")
+            ax[-1].plot(t, result.contact_wrench[:, i], label=f"F_{lab} (EE)")
+        ax[-1].set_ylabel("contact force [N]")
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)   # outside: no data hidden

@@ -252,27 +252,34 @@ def plot_elastic_arm(result, path=None, *, title: str = ""):
 
 
 def plot_prediction(rows, path=None):
-    """Simulated against predicted apex, peak contact force and peak power over the mapped K_H."""
+    """Simulated against predicted apex, peak contact force and peak power over the mapped K_H
+    (the arm's effective hand stiffness at each setting sigma, the x tick labels: K_H and sigma)."""
     import matplotlib.pyplot as plt
 
+    rows = sorted(rows, key=lambda r: r.K_H)
     K = np.array([r.K_H for r in rows])
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4.4), layout="constrained")
     for a, key, label in zip(ax, ("apex", "F_max", "P_max"), ("ball apex [m]", "peak contact force [N]",
                                                               "peak power [W]")):
         a.plot(K, [r.simulated[key] for r in rows], "o-", label="elastic arm (simulated)")
-        a.plot(K, [r.predicted[key] for r in rows], "s--", label="1-DoF, K_H := mapped")
+        a.plot(K, [r.predicted[key] for r in rows], "s--", label="1-DoF model at the arm's hand stiffness")
+        values = [r.simulated[key] for r in rows] + [r.predicted[key] for r in rows]
         if key == "P_max":
             a.plot(K, [r.P_max_no_ball for r in rows], "x:", label="arm, same plan, no ball")
-            a.set_yscale("log")
-        for r in rows:
-            a.annotate(f"{r.sigma_deg:g} deg", (r.K_H, r.simulated[key]), fontsize=7, xytext=(3, 3),
-                       textcoords="offset points")
-        a.set_xlabel("K_H [N/m]")
+            values += [r.P_max_no_ball for r in rows]
+            finite = np.array([v for v in values if np.isfinite(v) and v > 0])
+            if finite.size and finite.max() > 10 * finite.min():   # log only where it spans a decade
+                a.set_yscale("log")
+        # sigma with its K_H as the tick labels: labels never clip at the axes' edge
+        a.set_xticks(K, [f"{r.K_H:.0f}\n{r.sigma_deg:g} deg" for r in rows], fontsize=8)
+        a.margins(x=0.08)
+        a.set_xlabel("K_H [N/m] (above) at the stiffness setting sigma (below)")
         a.set_ylabel(label)
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
-    fig.suptitle("elastic arm vs 1-DoF prediction (annotations: stiffness setting sigma)")
-    fig.tight_layout()
+    missing = [f"{r.sigma_deg:g} deg" for r in rows if not np.isfinite(r.simulated["apex"])]
+    note = f"; no simulated cycles after 3 s at {', '.join(missing)}" if missing else ""
+    fig.suptitle(f"elastic arm vs the 1-DoF prediction at the mapped hand stiffness{note}")
     if path is not None:
         fig.savefig(path, dpi=110)
         plt.close(fig)

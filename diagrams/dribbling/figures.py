@@ -115,7 +115,11 @@ def draw_fig11_13(cycles, r_B: float | None = None):
             continue
         col = f"C{i}"
         ax[0].plot(o["t"], o["z_ball"], color=col, label=f"K_H = {K:g} N/m")
-        ax[1].plot(o["t"], o["E_total"], color=col, label=f"K_H = {K:g}")
+        # the energy up to the next floor impact (its last sample, at t = T, is before or after
+        # that impact depending on the event order) and the impact's loss as a drop at T for every K_H
+        t_c, E_c = np.asarray(o["t"]), np.asarray(o["E_total"])
+        ax[1].plot(t_c[:-1], E_c[:-1], color=col, label=f"K_H = {K:g}")
+        ax[1].plot([t_c[-1], t_c[-1]], [E_c[-2], E_c[0]], color=col, ls=":", lw=1.2)
         ax2[0].plot(o["t"], o["W_S"], color=col, label=f"K_H = {K:g}")
         ax2[1].plot(o["t"], o["P_S"], color=col, label=f"K_H = {K:g}")
         compression = np.asarray(o["z_ball"]) + r_B - np.asarray(o["z_hand"])
@@ -131,6 +135,8 @@ def draw_fig11_13(cycles, r_B: float | None = None):
                       label="hand contact (z_B + r_B > z_hand);\nstart/end dotted in the K_H colour")
     ax[0].set_ylabel("z_B [m]")
     ax[1].set_ylabel("E_B + E_S [J]")
+    ax[1].plot([], [], color="0.3", ls=":", lw=1.2, label="floor impact at t = T:\nthe energy falls back")
+    ax[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax[1].set_xlabel("t since floor impact [s]")
     ax[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax[0].set_title("Fig. 11: limit cycles for one hand trajectory and several stiffnesses")
@@ -477,10 +483,19 @@ def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_value
     ax.plot(arr["T"], arr["saltation"], "s-", label="exact impact map, exact onset")
     ax.plot(arr["T"], arr["poincare"], "k+", ms=10, label="Poincare multipliers (exact flow)")
     ax.axhline(1.0, color="0.5", ls=":", label="stability limit (spectral radius 1)")
+    cor = ball.COR
+    exact = np.concatenate([arr["saltation"], arr["poincare"]])
+    at_cor = np.isfinite(exact) & (np.abs(exact - cor) < 1e-6)
+    if at_cor.any():   # why the exact routes are flat: a complex pair of a map with det = COR^2
+        ax.axhline(cor, color="C1", lw=0.6, ls="--")
+        ax.annotate(f"|lambda| = COR = {cor:g} on the exact routes: the period map's Jacobian has\n"
+                    f"determinant COR^2 = {cor ** 2:.4g}, so a complex pair of multipliers has |lambda| = COR",
+                    xy=(0.02, cor), xycoords=("axes fraction", "data"), xytext=(0, 8), textcoords="offset points",
+                    fontsize=8, color="C1", va="bottom")
     ax.set_xlabel("T [s]")
-    ax.set_ylabel("spectral radius")
+    ax.set_ylabel("spectral radius |lambda|_max")
     ax.set_title(f"Stability routes, K_H = {K_H:g} N/m, A = {A} m, z0 = 0.6 m")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out / "stability_routes.png", dpi=120)
