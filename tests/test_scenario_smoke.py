@@ -4,9 +4,9 @@ durations, one trial, the coarsest grid) and run through the CLI into a temporar
 ``.npz`` it writes must hold the scenario it ran. The files are found in the package, so a new
 file is covered without editing this test; a new command needs its shortening in ``SHORT``.
 
-Measured on 2 shared cores (``pytest --durations``): see ``SHORT``'s comments; the commands
-without a short form of their own (fixed theory figures, a whole throw, the online table's
-four trials) are marked slow.
+Measured on 2 shared cores (``pytest --durations``): see ``SLOW``; the commands whose short
+form still takes more than about 10 s (fixed theory figures, a whole throw, the online table's
+four trials, drawing) are marked slow.
 """
 from __future__ import annotations
 
@@ -36,9 +36,12 @@ SHORT = {
              "dribble_cycle.table_stiffnesses=[200.0]", "esp_gains.n=5", "esp_impact.duration=0.3",
              "esp_impact.controllers=[esp+]", "dribble_arm.duration=0.2"],
 }
-#: The commands whose short form still takes more than about 10 s (fixed theory figures and
-#: Example 2 simulations, a whole throw and catch, four online trials, every part of the demo).
-SLOW = {"catch-theory", "throw-and-catch", "catch-online-table", "esp-tracking", "dribble-cycle", "demo"}
+#: The commands whose short form still takes more than about 10 s on 2 shared cores (measured:
+#: demo 74 s, catch-online-table 64 s (its four trials), dribble-cycle 29 s, dribble-arm 21 s
+#: (the observer study's four runs), esp-tracking 20 s, dribble-elastic-arm 14 s, catch-theory
+#: 12 s, throw-and-catch 11 s (a whole throw), esp-gains 11 s (drawing); the others 1-2 s).
+SLOW = {"demo", "catch-online-table", "dribble-cycle", "dribble-arm", "esp-tracking", "dribble-elastic-arm",
+        "catch-theory", "throw-and-catch", "esp-gains"}
 
 # What a command's run must have written, beyond the ``scenario`` entry of every ``.npz``
 # (these replace the CLI tests that ran the same commands).

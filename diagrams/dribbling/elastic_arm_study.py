@@ -273,7 +273,7 @@ def plot_prediction(rows, path=None):
         # sigma with its K_H as the tick labels: labels never clip at the axes' edge
         a.set_xticks(K, [f"{r.K_H:.0f}\n{r.sigma_deg:g} deg" for r in rows], fontsize=8)
         a.margins(x=0.08)
-        a.set_xlabel("K_H [N/m] (above) at the stiffness setting sigma (below)")
+        a.set_xlabel("mapped K_H [N/m] / stiffness setting sigma")
         a.set_ylabel(label)
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
