@@ -49,8 +49,16 @@ mutation: install-test
 		n[m]++; k[m] += ($$2 == "killed") } END { for (m in n) printf "%s: %d killed of %d mutants\n", m, k[m], n[m] }'
 	$(BIN)/mutmut results
 
+# Every benchmark script (docs/benchmarks.md) in turn, one process each: each prints its figures and
+# writes them to $(OUT)/benchmarks/<script>.json; then the figure $(OUT)/benchmarks/benchmarks.png
+# and the page $(OUT)/benchmarks/benchmarks.md from those records. (The docs' reference figures are
+# the committed benchmarks/results/*.json: copy new records there and run benchmarks/report.py.)
+BENCHMARKS := dribbling_1dof esp catching catching_latency dribbling_arm dribbling_arm_spread dribbling_elastic_arm
+
 benchmarks: install
-	for b in benchmarks/*.py; do echo "== $$b"; MPLBACKEND=Agg $(BIN)/python $$b || exit 1; done
+	for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; \
+		MPLBACKEND=Agg $(BIN)/python benchmarks/$$b.py --out $(OUT)/benchmarks || exit 1; done
+	MPLBACKEND=Agg $(BIN)/python benchmarks/report.py --results $(OUT)/benchmarks --out $(OUT)/benchmarks
 
 clean:
 	rm -rf $(OUT) .pytest_cache mutants

@@ -18,7 +18,9 @@
    ports, state, rates and feedthrough whose callbacks do nothing; the plant, scene graph, PD
    primitives, thrower source and loggers as they are), at the trial's step count.
 
-Each timing is the median of ``--repeat`` runs. Run: ``python benchmarks/catching.py [--quick]``.
+Each timing is the median of ``--repeat`` runs. Prints the figures and writes them to
+``--out``/catching.json (``benchmarks/record.py``).
+Run: ``python benchmarks/catching.py [--quick] [--repeat N] [--out DIR]``.
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ import statistics
 import time
 
 import numpy as np
+from record import RTF, Recorder, add_out_argument
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -46,7 +49,11 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--repeat", type=int, default=3)
+    add_out_argument(parser)
     args = parser.parse_args()
+    if args.repeat < 1:
+        raise ValueError(f"--repeat = {args.repeat} must be >= 1")
+    rec = Recorder("catching", vars(args))
     from diagrams.catching.monte_carlo import Uncertainty, _trial
     from systems.catching.planner import plan_following_motion
     from systems.catching.robot import TABLE_I
@@ -117,6 +124,30 @@ def main():
     print(f"| its skeleton (camera, estimator, planner: same ports, state, rates, callbacks that do nothing), at "
           f"the trial's {steps_online} steps | {rtf_online_sk:.2f}x real time ({steps_sk} steps of its own) | "
           "ceiling of the design |")
+
+    rec.add("p3_cold_solve", t_cold, "s", f"cold P3 solve (Example 3, {cold.solver})", target="<= 1 s",
+            status=cold.status.split('.')[-1], repeats=repeat)
+    rec.add("p3_warm_resolve", 1e3 * t_warm, "ms", "warm re-solve after nu_r +2 %", target="<= 100 ms",
+            status=warm.status.split('.')[-1], repeats=repeat)
+    rec.add("mc_relative_events", rate["events"], "trials/s", "relative-model Monte Carlo, event-driven closed form "
+            "(set e, one core)", target=">= 1000 trials/s", speedup_over_diagram=rate["events"] / rate["drake"])
+    rec.add("mc_relative_diagram", rate["drake"], "trials/s", "relative-model Monte Carlo, RelativeBouncingBall "
+            "diagram (set e, one core)")
+    rec.add("throw_and_catch_rtf", tc.real_time_factor, RTF, "throw-and-catch diagram (two plants, ball contact at "
+            "0.1 ms steps, 1 kHz PD, logging at 1 kHz)", target=">= 1x", simulated_s=tc_plan.t_end - tc_plan.t_start,
+            success=bool(tc.success))
+    rec.add("throw_and_catch_planning", t_plan, "s", "throw-and-catch planning (calibration throw, P1-P4)")
+    rec.add("online_trial", sim_on, "s", "online catching trial (camera + estimator + re-planning), human-like throw "
+            "seed 1, simulation only", target="<= 2x the offline trial", offline_s=sim_off, ratio=sim_on / sim_off,
+            caught=bool(online[True][1].success), whole_online_s=online[True][0], whole_offline_s=online[False][0])
+    if used:
+        rec.add("online_replan_solve", 1e3 * max(used), "ms", "slowest warm re-plan used in that trial (P3 + "
+                "closed-form P2/P4)", target="<= 50 ms", measured_ms=[round(1e3 * t, 1) for t in used],
+                modelled_ms=[round(1e3 * m, 1) for m in modelled])
+    rec.add("online_trial_rtf", rtf_online, RTF, "online catching diagram in that trial (camera, estimator, "
+            "planner; 0.1 ms discrete plant)", skeleton=rtf_online_sk, bare_plant=rtf_online_bare,
+            simulated_s=span, steps=steps_online, skeleton_own_steps=steps_sk)
+    rec.write(args.out)
 
 
 def online_skeleton(cap: dict):

@@ -6,7 +6,9 @@ times (the machine may be shared) by solve time = per_gradient x gradient evalua
 per_value x value evaluations (no constant; the constant's fit is printed too). Prints the fit,
 its R^2 and residuals, and the same fit to the wall clock. Usage:
 
-    PYTHONPATH=. python benchmarks/catching_latency.py [--human 6] [--paper 4] [--repeats 5]
+    PYTHONPATH=. python benchmarks/catching_latency.py [--human 6] [--paper 4] [--repeats 5] [--out DIR]
+
+The fitted costs per evaluation are written to ``--out``/catching_latency.json (``benchmarks/record.py``).
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import argparse
 import time
 
 import numpy as np
+from record import Recorder, add_out_argument
 
 import systems.catching.online_planner as planner_module
 from diagrams.catching.online import ThrowSpread, run_online_catch
@@ -32,7 +35,9 @@ def main() -> None:
     ap.add_argument("--human", type=int, default=6, help="human-like throws (seeds 11, 12, ...)")
     ap.add_argument("--paper", type=int, default=4, help="U1 throws (seeds 11, 12, ...)")
     ap.add_argument("--repeats", type=int, default=5)
+    add_out_argument(ap)
     args = ap.parse_args()
+    rec = Recorder("catching_latency", vars(args))
     calls = []
     solve = planner_module.plan_following_motion
 
@@ -67,7 +72,13 @@ def main() -> None:
               f"R^2 {r2:.3f}, |residual| median {100 * np.median(rel):.0f} %, largest {100 * rel.max():.0f} %; "
               f"with a constant: {1e3 * c1[0]:.1f} ms + {1e3 * c1[1]:.2f} / {1e3 * c1[2]:.2f} ms (R^2 {r21:.3f}); "
               f"spread between repeats (max/min) median {np.median(spread):.2f}")
+        key = "cpu" if name.startswith("thread") else "wall"
+        for j, what in enumerate(("gradient", "value")):
+            rec.add(f"{key}_per_{what}_evaluation", 1e3 * c[j], "ms", f"in-flight P3 solve, {name} per {what} "
+                    f"evaluation (least squares over the solves)", r2=float(r2), solves=len(rows),
+                    residual_median=float(np.median(rel)), residual_max=float(rel.max()))
     print(f"model in use: {planner_module.SolveTimeModel()}")
+    rec.write(args.out)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,8 @@
    0.15..0.90 s) in one process, per point, and the Drake engine per point on a few points.
 3. Time of a 100 x 100 (A, T) stability map by the analytic route.
 
-Run: ``python benchmarks/dribbling_1dof.py [--quick]``.
+Prints the figures and writes them to ``--out``/dribbling_1dof.json (``benchmarks/record.py``).
+Run: ``python benchmarks/dribbling_1dof.py [--quick] [--out DIR]``.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ import platform
 import time
 
 import numpy as np
+from record import RTF, Recorder, add_out_argument
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -55,7 +57,9 @@ def design_skeleton(ball_model: str):
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="shorter runs (smoke test)")
+    add_out_argument(parser)
     args = parser.parse_args()
+    rec = Recorder("dribbling_1dof", vars(args))
 
     from skeletons import ceiling_rtf, run
 
@@ -126,6 +130,22 @@ def main():
           f"{t_events * 1e3:.0f} ms / {t_drake:.2f} s | - |")
     print(f"| analytic 100 x 100 (A, T) stability map, K_H = 200 | {t_map:.2f} s ({t_map / n ** 2 * 1e6:.0f} us/point) "
           f"| <= 2 s |")
+
+    rec.add("fig20_exact_rtf", rtf_e, RTF, "Fig. 20 diagram, exact 1 kHz ball (ExactBall1D, default) + 1 kHz observer",
+            target=">= 35x", skeleton=rtf_sk_exact, simulated_s=duration, wall_s=wall_e, steps=steps_e,
+            repeats=repeats)
+    rec.add("fig20_hybrid_rtf", rtf_h, RTF, "Fig. 20 diagram, continuous HybridBall1D (ball_model=\"hybrid\")",
+            skeleton=ceiling_hybrid, simulated_s=duration, wall_s=wall_h, steps=steps_h, repeats=repeats)
+    rec.add("poincare_grid_10x10", t_grid, "s", "10 x 10 stability_region(method=\"poincare\"), K_H = 200, "
+            "A 0.01-0.40 m, T 0.15-0.90 s, one process", target="<= 30 s", per_point_ms=1e3 * t_grid / n_p ** 2,
+            orbits=int(reg.exists.sum()))
+    rec.add("poincare_point_events", 1e3 * t_events, "ms", "Poincare map at a point with an orbit, event engine",
+            points=len(picks))
+    rec.add("poincare_point_drake", t_drake, "s", "Poincare map at a point with an orbit, Drake engine",
+            points=len(picks))
+    rec.add("analytic_map_100x100", t_map, "s", "analytic 100 x 100 (A, T) stability map, K_H = 200",
+            target="<= 2 s", per_point_us=1e6 * t_map / n ** 2)
+    rec.write(args.out)
 
 
 if __name__ == "__main__":

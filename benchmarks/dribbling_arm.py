@@ -13,7 +13,8 @@
    observer, wrench estimator, ball observer, dribbling controller, impedance controller),
    timed on contexts of the full diagram, and their sum.
 
-Run: ``python benchmarks/dribbling_arm.py [--quick]``.
+Prints the figures and writes them to ``--out``/dribbling_arm.json (``benchmarks/record.py``).
+Run: ``python benchmarks/dribbling_arm.py [--quick] [--out DIR]``.
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import os
 import time
 
 import numpy as np
+from record import RTF, Recorder, add_out_argument
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -129,7 +131,9 @@ def tick_costs(n: int = 300) -> tuple[dict, dict]:
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
+    add_out_argument(parser)
     args = parser.parse_args()
+    rec = Recorder("dribbling_arm", vars(args))
     from diagrams.dribbling.arm import simulate_dribbling_arm, simulate_dribbling_planar
 
     T = 1.0 if args.quick else 3.0
@@ -152,6 +156,20 @@ def main():
     print("own cost per integrator stage [us]: " + ", ".join(f"{k} {v:.0f}" for k, v in stages.items())
           + f"; sum {sum(stages.values()):.0f} us"
           + (f" (x {stages_per_s:.0f} stages per simulated second)" if stages_per_s else ""))
+
+    rec.add("arm_full_rtf", rtf_full, RTF, "full 6-DoF dribbling diagram (flexible-joint LWR, ball, wrist sensor, "
+            "observers, estimator, controllers, 1 ms logging)", target=">= 0.6x", skeleton=rtf_skel,
+            bare_plant=rtf_bare, simulated_s=r.meta["simulated"], steps=r.meta["steps"])
+    rec.add("planar_rtf", rtf_planar, RTF, "planar dribbling diagram (Fig. 32, ideal hand)",
+            simulated_s=p.meta["simulated"])
+    for k, v in ticks.items():
+        rec.add(f"tick_{k}", v, "us", f"own cost per 1 ms tick, inputs fixed: {k.replace('_', ' ')}")
+    rec.add("tick_sum", sum(ticks.values()), "us", "own cost per 1 ms tick, sum of the 1 kHz systems")
+    for k, v in stages.items():
+        rec.add(f"stage_{k}", v, "us", f"own cost per integrator stage: {k.replace('_', ' ')}")
+    rec.add("stage_sum", sum(stages.values()), "us", "own cost per integrator stage, sum",
+            **({"stages_per_simulated_s": stages_per_s} if stages_per_s else {}))
+    rec.write(args.out)
 
 
 if __name__ == "__main__":

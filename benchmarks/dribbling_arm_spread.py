@@ -19,7 +19,10 @@ prints the reference's spread and the acceptance test of issue 12: |this nominal
 reference nominal mean| <= reference spread, metric by metric; and each perturbed variant
 against the reference's same variant, in units of the larger of the two versions' spreads.
 
-Run: ``python benchmarks/dribbling_arm_spread.py [--save DIR] [--reference DIR] [--workers 2]``.
+Writes each variant's real-time factor (its kept flag, steps and metric means in the details; the
+spread in the nominal run's) to ``--out``/dribbling_arm_spread.json (``benchmarks/record.py``).
+
+Run: ``python benchmarks/dribbling_arm_spread.py [--save DIR] [--reference DIR] [--workers 2] [--out DIR]``.
 """
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+from record import RTF, Recorder, add_out_argument
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -94,7 +98,9 @@ def main():
     parser.add_argument("--save", default=None)
     parser.add_argument("--reference", default=None)
     parser.add_argument("--workers", type=int, default=1)
+    add_out_argument(parser)
     args = parser.parse_args()
+    rec = Recorder("dribbling_arm_spread", vars(args))
     names = [v for v in args.variants.split(",") if v]
     for v in names:
         if v not in VARIANTS:
@@ -109,6 +115,16 @@ def main():
     if "nom" in stats and len(stats) > 1:
         print("spread (largest |perturbed mean - nominal mean|): "
               + ", ".join(f"{k} {v:.3g}" for k, v in spread(stats).items()))
+    what = {"nom": "nominal", "dz": "ball's initial height +1e-9 m", "dy": "ball's lateral position +1e-9 m",
+            "acc": "integrator accuracy 1e-5"}
+    for name, r in results.items():
+        extra = {f"mean_{k}": v[0] for k, v in stats[name].items() if k != "kept"}
+        if name == "nom" and len(stats) > 1:
+            extra.update({f"spread_{k}": v for k, v in spread(stats).items()})
+        rec.add(f"{name}_rtf", float(r["t"][-1]) / r["wall_time"], RTF,
+                f"6-DoF arm dribbling, {what[name]}, {float(r['t'][-1]):g} s", kept=stats[name]["kept"],
+                steps=int(r["steps"]), cycles=stats[name]["apex"][2], simulated_s=float(r["t"][-1]), **extra)
+    rec.write(args.out)
     if args.reference:
         ref = summary(load(args.reference))
         print_table(f"reference {args.reference}", ref)

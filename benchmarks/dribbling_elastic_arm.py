@@ -4,18 +4,23 @@
    >= 0.3x), of the same arm and plan without ball contacts (the ball resting below), and of the diagram's
    skeleton (``benchmarks/skeletons.py``: every Python system replaced by one with the same
    ports, states and rates whose callbacks do nothing; C++ plant, scene graph and gain kept) at
-   the project's integrator step count: the ceiling of the design in pydrake.
+   the project's integrator step count: the ceiling of the design in pydrake; and of the bare
+   plant (the elastic arm alone, held at the plan's start posture by constant motor torques,
+   started with a small velocity, the same integrator settings).
 2. Cost per 1 ms tick of each discrete Python system (ESP+, the hand-following correction, the
    joint-torque wrench estimator, the ball observer, the dribbling controller) and the ball's
    derivative per integrator stage, timed on contexts of the running diagram.
 
-Run: ``python benchmarks/dribbling_elastic_arm.py [--quick]``.
+Prints the figures and writes them to ``--out``/dribbling_elastic_arm.json (``benchmarks/record.py``).
+Run: ``python benchmarks/dribbling_elastic_arm.py [--quick] [--out DIR]``.
 """
 from __future__ import annotations
 
 import argparse
 import os
 import time
+
+from record import RTF, Recorder, add_out_argument
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -72,6 +77,36 @@ def skeleton_rtf(duration: float, project_steps: int) -> float:
     return ceiling_rtf(duration, project_steps, wall / max(sim.get_num_steps_taken(), 1))
 
 
+def bare_arm_rtf(duration: float) -> tuple[float, int]:
+    """(real-time factor, integrator steps) of the bare plant: the diagram's elastic arm
+    (``hasy_arm_params(sigma_deg=0, model=MODEL)``) held at the plan's start posture by its
+    static motor torques, started with 0.2 rad/s at every joint, at the diagram's integrator
+    settings (``ElasticArmDribbleParams().accuracy``, 1 ms largest step)."""
+    import numpy as np
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from diagrams.dribbling.elastic_arm import MODEL, ElasticArmDribbleParams, link_plan
+    from systems.common.simulation import make_simulator
+    from systems.elastic.arm import ElasticJointArm, hasy_arm_params
+
+    params = ElasticArmDribbleParams()
+    q0 = link_plan("fingers", params, duration=duration)[0].derivatives(0.0)[0]
+    b = DiagramBuilder()
+    arm = ElasticJointArm(hasy_arm_params(sigma_deg=0.0, model=MODEL), builder=b)
+    n = len(q0)
+    _, _, g = arm.link_dynamics_terms(arm.plant.CreateDefaultContext(), q0, np.zeros(n))
+    src = b.AddSystem(ConstantVectorSource(g))
+    b.Connect(src.get_output_port(), arm.ports["motor_torque"])
+    sim = make_simulator(b.Build(), accuracy=params.accuracy, max_step_size=1e-3)
+    arm.set_state(sim.get_mutable_context(), q0, 0.2 * np.ones(n), arm.static_equilibrium_motor_positions(q0),
+                  np.zeros(n))
+    sim.Initialize()
+    t0 = time.perf_counter()
+    sim.AdvanceTo(duration)
+    return duration / (time.perf_counter() - t0), sim.get_num_steps_taken()
+
+
 def tick_costs(n: int = 200) -> dict:
     from skeletons import discrete_update, tick_costs, time_derivatives
 
@@ -85,7 +120,9 @@ def tick_costs(n: int = 200) -> dict:
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
+    add_out_argument(parser)
     args = parser.parse_args()
+    rec = Recorder("dribbling_elastic_arm", vars(args))
     from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, simulate_elastic_arm_dribbling
     from diagrams.dribbling.elastic_arm_study import without_ball
 
@@ -98,14 +135,30 @@ def main():
     free = simulate_elastic_arm_dribbling(duration=T, sigma_deg=0.0, hand="fingers", params=far)
     rtf_free = free.meta["simulated"] / free.wall_time
     rtf_skel = skeleton_rtf(T, r.meta["steps"])
+    rtf_bare, steps_bare = bare_arm_rtf(T)
     costs = tick_costs(60 if args.quick else 200)
     print(f"elastic-arm dribbling (fingers, sigma 0): {rtf:.2f}x real time ({r.meta['steps']} steps for "
           f"{r.meta['simulated']:.1f} s; target >= 0.3x); ball lost: {r.ball_lost}")
     print(f"same arm, plan and controllers, no ball contact: {rtf_free:.2f}x real time ({free.meta['steps']} steps)")
     print(f"skeleton at the project's {r.meta['steps']} steps: {rtf_skel:.2f}x real time (the ceiling of the design)")
+    print(f"bare elastic arm, same integrator settings: {rtf_bare:.2f}x real time ({steps_bare} steps)")
     print("cost per call [us] (1 kHz updates; the ball per integrator stage): "
           + ", ".join(f"{k} {v:.0f}" for k, v in costs.items())
           + f"; 1 kHz sum {sum(v for k, v in costs.items() if k != 'ball'):.0f} us")
+
+    rec.add("elastic_arm_rtf", rtf, RTF, "elastic-arm dribbling (HASy-like arm, ESP+, fingers hand, sigma 0, "
+            "joint-torque sensing)", target=">= 0.3x", skeleton=rtf_skel, bare_plant=rtf_bare,
+            simulated_s=r.meta["simulated"], steps=r.meta["steps"], ball_lost=bool(r.ball_lost),
+            bare_plant_steps=steps_bare)
+    rec.add("elastic_arm_no_ball_rtf", rtf_free, RTF, "the same arm, plan and controllers without ball contacts",
+            simulated_s=free.meta["simulated"], steps=free.meta["steps"])
+    for k, v in costs.items():
+        per = "integrator stage" if k == "ball" else "1 ms tick"
+        rec.add(f"tick_{k}" if k != "ball" else "stage_ball", v, "us",
+                f"own cost per {per}, inputs fixed: {k.replace('_', ' ')}")
+    rec.add("tick_sum", sum(v for k, v in costs.items() if k != "ball"), "us",
+            "own cost per 1 ms tick, sum of the 1 kHz systems")
+    rec.write(args.out)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,8 @@
 
 Timings are the best of ``--repeat`` runs (other processes share the machine).
 
-Run: ``python benchmarks/esp.py [--quick]``.
+Prints the figures and writes them to ``--out``/esp.json (``benchmarks/record.py``).
+Run: ``python benchmarks/esp.py [--quick] [--repeat N] [--out DIR]``.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import platform
 import time
 
 import numpy as np
+from record import RTF, Recorder, add_out_argument
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -57,7 +59,11 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--repeat", type=int, default=3)
+    add_out_argument(parser)
     args = parser.parse_args()
+    if args.repeat < 1:
+        raise ValueError(f"--repeat = {args.repeat} must be >= 1")
+    rec = Recorder("esp", vars(args))
     from diagrams.esp import experiments as X
     from systems.elastic.arm import ElasticJointArm, hasy_arm_params
     from systems.elastic.baselines import TomeiMotorPD
@@ -150,6 +156,24 @@ def main():
           f"impact loop's {steps['impact', 'esp+']} steps | {ceiling:.2f}x real time ({rtf_sk:.1f}x over its own {steps_sk} steps) | "
           "ceiling |")
     print("(closed loops use the stencil route, as the experiments do)")
+
+    for k, v in per_tick.items():
+        key = k.lower().replace(" (", "_").replace(")", "").replace(" ", "_")
+        rec.add(f"tick_{key}", 1e6 * v, "us", f"controller evaluation per 1 ms tick, 5-DoF, nonlinear springs, {k}",
+                target="<= 200 us" if "stencil" in k else None, evaluations=n_eval)
+    names = {"esp": "ESP", "esp+": "ESP+", "tomei": "Tomei PD"}
+    for (exp, c), v in rtf.items():
+        impact = exp == "impact"
+        extra = {}
+        if impact and c != "tomei":   # the skeleton of the ESP / ESP+ impact loop, at this loop's steps
+            extra = dict(skeleton=ceiling_rtf(dur, steps[exp, c], per_step_sk), skeleton_own_rtf=rtf_sk,
+                           skeleton_own_steps=steps_sk)
+        if impact:
+            extra.update(bare_plant=rtf_bare, bare_plant_steps=steps_bare)
+        rec.add(f"{exp}_{c}_rtf", v, RTF, f"closed loop arm + {names[c]} at 1 kHz, {exp} experiment (medium stiffness)",
+                target=None if c == "tomei" else ">= 2x", simulated_s=dur if impact else 2 * dur,
+                steps=steps[exp, c], repeats=args.repeat, **extra)
+    rec.write(args.out)
 
 
 if __name__ == "__main__":
