@@ -2,9 +2,10 @@
 
 1. Real-time factor of the full diagram (``diagrams.dribbling.arm.simulate_dribbling_arm``:
    flexible-joint LWR, Ball6D, wrist sensor, acceleration observer, wrench estimator, ball
-   observer, dribbling and impedance controllers, 1 ms logging; target >= 1x on one core) and,
+   observer, dribbling and impedance controllers, 1 ms logging; target >= 0.6x on one core) and,
    with the same integrator settings, of the bare arm (``ElasticJointArm`` holding its static
-   equilibrium with constant motor torques), and their ratio.
+   equilibrium with constant motor torques) at the full diagram's integrator step count (its wall
+   time per step times the diagram's steps, as the skeleton's), and their ratio.
    The skeleton of the full diagram (``benchmarks/skeletons.py``: every Python system replaced by
    one with the same ports, states and rates whose callbacks do nothing), at the full diagram's
    integrator step count: the ceiling of the design in pydrake.
@@ -28,7 +29,9 @@ from record import RTF, Recorder, add_out_argument
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
-def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
+def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> tuple[float, int, float]:
+    """(real-time factor, integrator steps, wall time per step) of the bare LWR: constant motor
+    torques holding ``NOMINAL_POSTURE``, started with 0.2 rad/s at every joint."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -50,7 +53,9 @@ def bare_arm_rtf(duration: float, accuracy: float = 1e-4) -> float:
     arm.plant.SetVelocities(arm.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), 0.2 * np.ones(7))
     t0 = time.perf_counter()
     sim.AdvanceTo(duration)
-    return duration / (time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    steps = sim.get_num_steps_taken()
+    return duration / wall, steps, wall / max(steps, 1)
 
 
 def captured_arm_diagram(duration: float) -> dict:
@@ -139,14 +144,18 @@ def main():
     T = 1.0 if args.quick else 3.0
     r = simulate_dribbling_arm(duration=T)
     rtf_full = r.meta["simulated"] / r.wall_time
-    rtf_bare = bare_arm_rtf(T)
+    from skeletons import ceiling_rtf
+
+    rtf_bare_own, steps_bare, per_step_bare = bare_arm_rtf(T)
+    rtf_bare = ceiling_rtf(T, r.meta["steps"], per_step_bare)   # at the full diagram's steps
     rtf_skel = arm_skeleton_rtf(T, r.meta["steps"])
     p = simulate_dribbling_planar(duration=4 * T)
     rtf_planar = p.meta["simulated"] / p.wall_time
     ticks, stages = tick_costs(100 if args.quick else 300)
     print(f"full 6-DoF dribbling diagram: {rtf_full:.2f}x real time ({r.meta['steps']} steps for "
-          f"{r.meta['simulated']:.1f} s; target >= 1x)")
-    print(f"bare elastic LWR, same integrator: {rtf_bare:.2f}x real time; full / bare = {rtf_full / rtf_bare:.3f}")
+          f"{r.meta['simulated']:.1f} s; target >= 0.6x)")
+    print(f"bare elastic LWR, same integrator: {rtf_bare_own:.2f}x real time ({steps_bare} steps); at the full "
+          f"diagram's {r.meta['steps']} steps {rtf_bare:.2f}x; full / bare = {rtf_full / rtf_bare:.3f}")
     print(f"skeleton of the full diagram (same ports, rates, loggers; Python callbacks do nothing), at its "
           f"{r.meta['steps']} steps: {rtf_skel:.2f}x real time (the ceiling of the design)")
     print(f"planar diagram (Fig. 32, ideal hand): {rtf_planar:.2f}x real time")
@@ -159,7 +168,8 @@ def main():
 
     rec.add("arm_full_rtf", rtf_full, RTF, "full 6-DoF dribbling diagram (flexible-joint LWR, ball, wrist sensor, "
             "observers, estimator, controllers, 1 ms logging)", target=">= 0.6x", skeleton=rtf_skel,
-            bare_plant=rtf_bare, simulated_s=r.meta["simulated"], steps=r.meta["steps"])
+            bare_plant=rtf_bare, simulated_s=r.meta["simulated"], steps=r.meta["steps"], bare_plant_own_rtf=rtf_bare_own,
+            bare_plant_steps=steps_bare)
     rec.add("planar_rtf", rtf_planar, RTF, "planar dribbling diagram (Fig. 32, ideal hand)",
             simulated_s=p.meta["simulated"])
     for k, v in ticks.items():

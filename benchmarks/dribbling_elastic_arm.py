@@ -6,7 +6,8 @@
    ports, states and rates whose callbacks do nothing; C++ plant, scene graph and gain kept) at
    the project's integrator step count: the ceiling of the design in pydrake; and of the bare
    plant (the elastic arm alone, held at the plan's start posture by constant motor torques,
-   started with a small velocity, the same integrator settings).
+   started with a small velocity, the same integrator settings), likewise at the project's step
+   count.
 2. Cost per 1 ms tick of each discrete Python system (ESP+, the hand-following correction, the
    joint-torque wrench estimator, the ball observer, the dribbling controller) and the ball's
    derivative per integrator stage, timed on contexts of the running diagram.
@@ -77,8 +78,8 @@ def skeleton_rtf(duration: float, project_steps: int) -> float:
     return ceiling_rtf(duration, project_steps, wall / max(sim.get_num_steps_taken(), 1))
 
 
-def bare_arm_rtf(duration: float) -> tuple[float, int]:
-    """(real-time factor, integrator steps) of the bare plant: the diagram's elastic arm
+def bare_arm_rtf(duration: float) -> tuple[float, int, float]:
+    """(real-time factor, integrator steps, wall time per step) of the bare plant: the diagram's elastic arm
     (``hasy_arm_params(sigma_deg=0, model=MODEL)``) held at the plan's start posture by its
     static motor torques, started with 0.2 rad/s at every joint, at the diagram's integrator
     settings (``ElasticArmDribbleParams().accuracy``, 1 ms largest step)."""
@@ -104,7 +105,9 @@ def bare_arm_rtf(duration: float) -> tuple[float, int]:
     sim.Initialize()
     t0 = time.perf_counter()
     sim.AdvanceTo(duration)
-    return duration / (time.perf_counter() - t0), sim.get_num_steps_taken()
+    wall = time.perf_counter() - t0
+    steps = sim.get_num_steps_taken()
+    return duration / wall, steps, wall / max(steps, 1)
 
 
 def tick_costs(n: int = 200) -> dict:
@@ -135,13 +138,17 @@ def main():
     free = simulate_elastic_arm_dribbling(duration=T, sigma_deg=0.0, hand="fingers", params=far)
     rtf_free = free.meta["simulated"] / free.wall_time
     rtf_skel = skeleton_rtf(T, r.meta["steps"])
-    rtf_bare, steps_bare = bare_arm_rtf(T)
+    from skeletons import ceiling_rtf
+
+    rtf_bare_own, steps_bare, per_step_bare = bare_arm_rtf(T)
+    rtf_bare = ceiling_rtf(T, r.meta["steps"], per_step_bare)   # at the diagram's steps, as the skeleton
     costs = tick_costs(60 if args.quick else 200)
     print(f"elastic-arm dribbling (fingers, sigma 0): {rtf:.2f}x real time ({r.meta['steps']} steps for "
           f"{r.meta['simulated']:.1f} s; target >= 0.3x); ball lost: {r.ball_lost}")
     print(f"same arm, plan and controllers, no ball contact: {rtf_free:.2f}x real time ({free.meta['steps']} steps)")
     print(f"skeleton at the project's {r.meta['steps']} steps: {rtf_skel:.2f}x real time (the ceiling of the design)")
-    print(f"bare elastic arm, same integrator settings: {rtf_bare:.2f}x real time ({steps_bare} steps)")
+    print(f"bare elastic arm, same integrator settings: {rtf_bare_own:.2f}x real time ({steps_bare} steps); at the "
+          f"project's {r.meta['steps']} steps {rtf_bare:.2f}x")
     print("cost per call [us] (1 kHz updates; the ball per integrator stage): "
           + ", ".join(f"{k} {v:.0f}" for k, v in costs.items())
           + f"; 1 kHz sum {sum(v for k, v in costs.items() if k != 'ball'):.0f} us")
@@ -149,7 +156,7 @@ def main():
     rec.add("elastic_arm_rtf", rtf, RTF, "elastic-arm dribbling (HASy-like arm, ESP+, fingers hand, sigma 0, "
             "joint-torque sensing)", target=">= 0.3x", skeleton=rtf_skel, bare_plant=rtf_bare,
             simulated_s=r.meta["simulated"], steps=r.meta["steps"], ball_lost=bool(r.ball_lost),
-            bare_plant_steps=steps_bare)
+            bare_plant_own_rtf=rtf_bare_own, bare_plant_steps=steps_bare)
     rec.add("elastic_arm_no_ball_rtf", rtf_free, RTF, "the same arm, plan and controllers without ball contacts",
             simulated_s=free.meta["simulated"], steps=free.meta["steps"])
     for k, v in costs.items():

@@ -5,6 +5,8 @@
 2. Real-time factor of the full closed loop (arm + controller at 1 kHz, impact and tracking
    experiments, medium stiffness), same controllers; ratios to Tomei PD; the bare arm; and the
    skeleton of the closed loop (``benchmarks/skeletons.py``), the ceiling of the design in pydrake.
+   The record gives the skeleton and the bare arm at each impact loop's integrator step count
+   (their wall time per step times the loop's steps, ``skeletons.ceiling_rtf``).
 
 Timings are the best of ``--repeat`` runs (other processes share the machine).
 
@@ -127,7 +129,7 @@ def main():
     pulse, _ = X._impact_pulse(X.ImpactParams(), q_d)(bare)
     b.AddSystem(pulse)
     b.Connect(pulse.get_output_port(), bare.ports["external_spatial_force"])
-    rtf_bare, steps_bare, _ = run(b.Build(), lambda d: make_simulator(d, accuracy=1e-6, max_step_size=1e-3), dur,
+    rtf_bare, steps_bare, per_step_bare = run(b.Build(), lambda d: make_simulator(d, accuracy=1e-6, max_step_size=1e-3), dur,
                                   prepare=lambda sim: bare.set_state(sim.get_mutable_context(), q_d, np.zeros(5), th0,
                                                                      np.zeros(5)))
     _, d_sk, parts = impact_skeleton()
@@ -168,8 +170,9 @@ def main():
         if impact and c != "tomei":   # the skeleton of the ESP / ESP+ impact loop, at this loop's steps
             extra = dict(skeleton=ceiling_rtf(dur, steps[exp, c], per_step_sk), skeleton_own_rtf=rtf_sk,
                            skeleton_own_steps=steps_sk)
-        if impact:
-            extra.update(bare_plant=rtf_bare, bare_plant_steps=steps_bare)
+        if impact:   # the bare arm, likewise at this loop's steps
+            extra.update(bare_plant=ceiling_rtf(dur, steps[exp, c], per_step_bare), bare_plant_own_rtf=rtf_bare,
+                         bare_plant_steps=steps_bare)
         rec.add(f"{exp}_{c}_rtf", v, RTF, f"closed loop arm + {names[c]} at 1 kHz, {exp} experiment (medium stiffness)",
                 target=None if c == "tomei" else ">= 2x", simulated_s=dur if impact else 2 * dur,
                 steps=steps[exp, c], repeats=args.repeat, **extra)

@@ -154,6 +154,14 @@ def _detail(v):
     return v
 
 
+def _number(v):
+    """A figure as JSON holds it: a Python float (numpy scalars and ints converted), None kept,
+    anything else left for ``validate_figure`` to reject."""
+    if hasattr(v, "item") and not isinstance(v, (list, str)):
+        v = v.item()
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+
+
 class Recorder:
     """The figures of one benchmark run. ``benchmark``: the script's name (the file's stem);
     ``settings``: the options it ran with (``vars(args)`` without ``out``). The machine, the
@@ -175,10 +183,9 @@ class Recorder:
         """Add one figure (fields: module docstring); ``details``: further numbers of it. Returns it."""
         if any(f["name"] == name for f in self.figures):
             raise ValueError(f"name = {name!r} is already a figure of {self.benchmark!r}")
-        fig = {"name": name, "label": label, "value": float(value) if isinstance(value, (int, float)) else value,
-               "unit": unit, "target": target,
-               "skeleton": None if skeleton is None else float(skeleton),
-               "bare_plant": None if bare_plant is None else float(bare_plant),
+        value, skeleton, bare_plant = (_number(v) for v in (value, skeleton, bare_plant))
+        fig = {"name": name, "label": label, "value": value, "unit": unit, "target": target,
+               "skeleton": skeleton, "bare_plant": bare_plant,
                "details": {k: _detail(v) for k, v in details.items()},
                **self._run, "load_end": []}
         validate_figure(dict(fig, load_end=self._run["load_start"]))

@@ -124,7 +124,10 @@ def test_the_figure_is_drawn_from_the_records(docs, tmp_path):
 
 def test_the_writer_writes_what_it_was_given(tmp_path):
     rec = record.Recorder("demo_bench", {"quick": False, "repeat": 3, "out": str(tmp_path)})
-    rec.add("loop_rtf", 2.5, record.RTF, "a loop", target=">= 2x", skeleton=10.0, bare_plant=1.2, steps=2222)
+    import numpy as np
+
+    rec.add("loop_rtf", np.float64(2.5), record.RTF, "a loop", target=">= 2x", skeleton=np.float32(10.0),
+            bare_plant=1.2, steps=np.int64(2222))
     rec.add("tick", 185.0, "us", "a tick", mean_apex=float("nan"), solves=[1.5, 2.0])
     path = rec.write(tmp_path / "sub")
     assert path == tmp_path / "sub" / "demo_bench.json"
