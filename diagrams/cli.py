@@ -13,6 +13,9 @@ dotted path and the closest valid names), a ``--set`` of the wrong kind, an empt
 ``--scheduler`` that is not an address (``tcp://HOST:PORT``, ``HOST:PORT`` or ``local``) or
 where no scheduler answers within ``SCHEDULER_TIMEOUT_S``. All of them are checked before the
 ``--out`` folder is created.
+
+``python -m diagrams play NAME [--duration S] [--record FILE.html]`` is the live playground
+(``diagrams.playground``): no scenario and no ``--out``; it prints the Meshcat address to open.
 """
 from __future__ import annotations
 
@@ -20,6 +23,7 @@ import argparse
 import asyncio
 import contextlib
 import dataclasses
+import logging
 import math
 import os
 import re
@@ -49,6 +53,7 @@ from diagrams.dribbling.one_dof import Dribble1DofScenario, plot_dribbling
 from diagrams.dribbling.replay import dribbling_1dof_replay, dribbling_arm_replay
 from diagrams.esp import figures as esp_figures
 from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
+from diagrams.playground import PLAYGROUNDS
 from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
 from systems.common.failures import failure_summary
 from systems.common.long_runs import journal_part, process_pool
@@ -617,6 +622,16 @@ def _parser() -> argparse.ArgumentParser:
             p.add_argument("--case", default="all", choices=["all", "planar", "arm", "tracking", "observer"],
                            help="which runs")
         p.set_defaults(_command=cmd)
+    p = sub.add_parser("play", help="live playground in Meshcat: sliders and buttons act while the diagram runs at "
+                                    "real time", description=_PLAY_HELP, formatter_class=fmt)
+    p.add_argument("name", choices=list(PLAYGROUNDS), help="which diagram")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="end after S seconds of the playground's clock (default: run until its Stop button)")
+    p.add_argument("--record", default=None, metavar="FILE.html", help="save a self-contained HTML replay of the run")
+    p.add_argument("--realtime-rate", type=float, default=1.0, metavar="RATE",
+                   help="target real-time rate (1: real time, 0: as fast as it goes)")
+    p.add_argument("--port", type=int, default=None, help="Meshcat's port (default: the first free one from 7000)")
+    p.set_defaults(_command="play")
     p = sub.add_parser("scenario", help="print the default scenario of a command as YAML", formatter_class=fmt)
     p.add_argument("name", choices=[c.name for c in COMMANDS], help="command")
     p.add_argument("--scenario", metavar="FILE", default=None, help="start from this YAML file")
@@ -646,6 +661,62 @@ def _one_line(message) -> str:
     return " ".join(str(message).splitlines())
 
 
+_PLAY_HELP = ("Live playground: runs the diagram NAME at real time in Meshcat (open the address it prints in a "
+              "browser) with sliders and buttons that act while it runs: dribble-1dof (K_H, A, T, floor COR; the "
+              "stability multiplier |lambda| of the setting shown live), dribble-elastic-arm (stiffness setting "
+              "sigma, set-point), catch (throw speed and angle, camera noise; a Throw button). Its Stop button or "
+              "--duration ends it; it runs the same with no browser connected.")
+
+
+def _play(parser, args) -> int:
+    from pydrake.geometry import Meshcat
+
+    from diagrams.playground import play
+
+    def fail(message):
+        parser.exit(2, f"{parser.prog} play: error: {_one_line(message)}\n")
+
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        fail(f"--duration {args.duration!r} must be a finite number of seconds > 0")
+    if not (math.isfinite(args.realtime_rate) and args.realtime_rate >= 0):
+        fail(f"--realtime-rate {args.realtime_rate!r} must be a finite number >= 0")
+    if args.record is not None and Path(args.record).suffix.lower() != ".html":
+        fail(f"--record {args.record!r} must be a file name ending in .html")
+    if args.port is not None and not 1 <= args.port <= 65535:
+        fail(f"--port {args.port} is outside 1-65535")
+    try:
+        meshcat = Meshcat(args.port) if args.port is not None else Meshcat()
+    except RuntimeError as e:
+        fail(f"Meshcat could not start: {e}")
+    handler = logging.StreamHandler(sys.stdout)
+    handler.setFormatter(logging.Formatter("  %(message)s"))
+    log = logging.getLogger("diagrams.playground")
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    print(f"play {args.name}: open {meshcat.web_url()} in a browser; its Stop button "
+          f"{'or --duration ' if args.duration else ''}ends the run", flush=True)
+    try:
+        r = play(args.name, duration=args.duration, record=args.record, realtime_rate=args.realtime_rate,
+                 meshcat=meshcat)
+    except ValueError as e:
+        fail(e)
+    extra = "".join(f"; {k} {_format_value(v)}" for k, v in r.summary.items())
+    print(f"play {r.name}: ended by {r.ended_by}{f' ({r.reason})' if r.reason else ''} at {r.simulated:.2f} s "
+          f"after {r.wall_time:.1f} s ({r.realtime_factor:.2f}x real time){extra}")
+    if r.record is not None:
+        print(f"  wrote replay {r.record}")
+    return 0
+
+
+def _format_value(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, dict):
+        return "(" + ", ".join(f"{k} {_format_value(x)}" for k, x in v.items()) + ")"
+    return str(v)
+
+
 def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     parser = _parser()
@@ -658,6 +729,8 @@ def main(argv=None) -> int:
         except ValueError as e:
             parser.exit(2, f"{parser.prog} scenario: error: {_one_line(e)}\n")
         return 0
+    if args._command == "play":
+        return _play(parser, args)
     cmd = args._command
 
     def fail(message):

@@ -163,23 +163,45 @@ def release_in_convention(p, v, t_p: float, t_ref: float, g: float = TABLE_I["g"
     return release_from_theta(theta, t_ref)
 
 
-def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams = CameraParams(),
-                     replan: bool = True, seed: int = 0, contact: BallContact = BallContact(),
-                     wall_height: float = LOW_EDGE, budget: float = 0.1, tolerance: float = 2e-3,
-                     latency: str = "modelled", min_measurements: int = 10,
-                     log_period: float = 1e-3) -> OnlineCatchResult:
-    """One throw with the spread drawn from ``seed``, seen by ``camera`` (noise seeded by ``seed``),
-    caught with in-flight re-planning (``replan=True``) or on the offline plan. See the module
-    docstring; ``budget``/``tolerance`` are the ``OnlineCatchPlanner``'s, ``min_measurements`` the
-    estimator's (10 images: 50 ms of flight at 200 Hz before the first re-plan), ``latency``
-    the planner's latency mode ("modelled", the default: a re-plan is used after its modelled
-    solve time, the same on any machine under any load; "measured": after its wall-clock solve
-    time, for hardware-in-the-loop studies; ``OnlineCatchPlanner``). A ball not caught is named
-    (``failure``, ``systems.common.failures``): the true release is planned offline
-    (``throw_is_feasible``); a throw no plan catches is an infeasible throw, else a lost ball (a
-    plan was followed) or a planner failure (no re-plan was put into use)."""
-    if not isinstance(throw, ThrowSpread):
-        raise ValueError(f"throw must be a ThrowSpread, got {type(throw).__name__}")
+@dataclass
+class OnlineTrial:
+    """One online trial as built, before or while it runs (``build_online_trial``): the
+    ``simulator`` (simulation time s = t - ``plan.t_start``), the diagram's ``handles`` (plant,
+    ball, robots, loggers), its ``parts`` (camera, estimator, planner and their loggers), the
+    nominal ``plan``, ``t_perturb`` (global time [s] at which the throw is set, 10 ms after the
+    release) and the settings it was built with. ``true_release`` and ``throw`` are filled in
+    when the throw is set (``spread_throw`` or ``set_throw``)."""
+
+    simulator: object
+    handles: object
+    parts: dict
+    plan: ThrowCatchPlan
+    t_perturb: float
+    camera: CameraParams
+    replan: bool
+    seed: int
+    contact: BallContact
+    latency: str
+    true_release: np.ndarray | None = None
+    throw: dict = field(default_factory=dict)
+
+    @property
+    def duration(self) -> float:
+        """Simulation time [s] from the trial's start to its end (``plan.t_end``)."""
+        return self.plan.t_end - self.plan.t_start
+
+    @property
+    def throw_time(self) -> float:
+        """Simulation time [s] at which the throw is set (``t_perturb`` - ``plan.t_start``)."""
+        return self.t_perturb - self.plan.t_start
+
+
+def build_online_trial(*, camera: CameraParams = CameraParams(), replan: bool = True, seed: int = 0,
+                       contact: BallContact = BallContact(), wall_height: float = LOW_EDGE, budget: float = 0.1,
+                       tolerance: float = 2e-3, latency: str = "modelled", min_measurements: int = 10,
+                       log_period: float = 1e-3) -> OnlineTrial:
+    """The diagram of one online trial (``run_online_catch``'s arguments, the module docstring),
+    initialised at its start, the throw not yet set."""
     if not isinstance(camera, CameraParams):
         raise ValueError(f"camera must be a CameraParams, got {type(camera).__name__}")
     seed = require_int("seed", seed, 0)
@@ -217,22 +239,68 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
 
     sim, h = _build(plan.u_T, plan.thrower_desired, catcher_source, contact, wall_height, plan.t_start,
                     REST_POSITION, log_period=log_period)
-    wall = time.perf_counter()
-    # the throw's spread, 10 ms after the release
-    sim.AdvanceTo(t_perturb - plan.t_start)
-    d = throw.draw(seed)
-    ctx = h.plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    return OnlineTrial(simulator=sim, handles=h, parts=parts, plan=plan, t_perturb=t_perturb, camera=camera,
+                       replan=bool(replan), seed=seed, contact=contact, latency=latency)
+
+
+def _set_ball(trial: OnlineTrial, p_W, v_W) -> np.ndarray:
+    """Set the ball's position ``p_W`` and velocity ``v_W`` (world, 3) at ``t_perturb`` in the
+    plant's context (rotation and angular velocity kept); the true release (``set_throw``)."""
+    if abs(trial.simulator.get_context().get_time() - trial.throw_time) > 1e-9:
+        raise ValueError(f"the throw is set at t = {trial.throw_time:.4f} s of simulation time; the trial is at "
+                         f"{trial.simulator.get_context().get_time():.4f} s")
+    h = trial.handles
+    ctx = h.plant.GetMyMutableContextFromRoot(trial.simulator.get_mutable_context())
+    X = h.plant.EvalBodyPoseInWorld(ctx, h.ball)
+    V = h.plant.EvalBodySpatialVelocityInWorld(ctx, h.ball)
+    p_W, v_W = np.asarray(p_W, float), np.asarray(v_W, float)
+    h.plant.SetFreeBodyPose(ctx, h.ball, type(X)(X.rotation(), p_W))
+    h.plant.SetFreeBodySpatialVelocity(ctx, h.ball, SpatialVelocity(V.rotational(), v_W))
+    trial.true_release = release_in_convention(p_W[[0, 2]], v_W[[0, 2]], trial.t_perturb, float(TABLE_I["t_r"]),
+                                               CatchSettings().g)
+    return trial.true_release
+
+
+def set_throw(trial: OnlineTrial, speed: float, angle_deg: float) -> np.ndarray:
+    """Throw the ball of ``trial`` with ``speed`` [m/s] at ``angle_deg`` [deg] above the
+    horizontal towards the catcher (the plane of flight u, w), from where the thrower released
+    it, at ``t_perturb`` (10 ms after the release; the simulator must be there): the ball's
+    velocity in the plant's context (its state) is set, its position kept. Returns and keeps
+    (``trial.true_release``) the release [u_r, w_r, nu_r, alpha_r, t_r] of that flight in the
+    estimator's convention. ``ValueError`` for a speed outside (0, 20] m/s or an angle outside
+    (-90, 90) deg."""
+    speed, angle_deg = float(speed), float(angle_deg)
+    require_range("speed", speed, 0.0, 20.0, lo_open=True)
+    require_range("angle_deg", angle_deg, -90.0, 90.0, lo_open=True, hi_open=True)
+    h = trial.handles
+    ctx = h.plant.GetMyContextFromRoot(trial.simulator.get_context())
+    p = h.plant.EvalBodyPoseInWorld(ctx, h.ball).translation()
+    a = np.radians(angle_deg)
+    v = np.array([speed * np.cos(a), 0.0, speed * np.sin(a)])
+    trial.throw = dict(speed=speed, angle_deg=angle_deg)
+    return _set_ball(trial, p, v)
+
+
+def spread_throw(trial: OnlineTrial, d: dict) -> np.ndarray:
+    """Apply a throw's spread ``d`` (``ThrowSpread.draw``) to the ball of ``trial`` at
+    ``t_perturb``: its velocity turned by ``d_angle`` and scaled by (1 + ``d_speed``), its
+    position shifted by (``d_u``, ``d_w``); returns the true release (``set_throw``)."""
+    h = trial.handles
+    ctx = h.plant.GetMyContextFromRoot(trial.simulator.get_context())
     X = h.plant.EvalBodyPoseInWorld(ctx, h.ball)
     V = h.plant.EvalBodySpatialVelocityInWorld(ctx, h.ball)
     R = RotationMatrix.MakeYRotation(-d["d_angle"])     # turns x towards z by d_angle
     v_new = (1.0 + d["d_speed"]) * (R @ V.translational())
     p_new = X.translation() + np.array([d["d_u"], 0.0, d["d_w"]])
-    h.plant.SetFreeBodyPose(ctx, h.ball, type(X)(X.rotation(), p_new))
-    h.plant.SetFreeBodySpatialVelocity(ctx, h.ball, SpatialVelocity(V.rotational(), v_new))
-    true_release = release_in_convention(p_new[[0, 2]], v_new[[0, 2]], t_perturb, t_r, settings.g)
-    sim.AdvanceTo(plan.t_end - plan.t_start)
-    wall = time.perf_counter() - wall
-    root = sim.get_context()
+    trial.throw = dict(d)
+    return _set_ball(trial, p_new, v_new)
+
+
+def finish_online_trial(trial: OnlineTrial, wall_time: float = float("nan")) -> OnlineCatchResult:
+    """The ``OnlineCatchResult`` of ``trial`` at its present time (its end, ``plan.t_end``, for
+    ``run_online_catch``); ``wall_time`` [s] is metadata."""
+    h, parts, plan, contact, replan = trial.handles, trial.parts, trial.plan, trial.contact, trial.replan
+    root = trial.simulator.get_context()
     p_B, _, rests = ball_in_catcher_box(h, root, contact)
     logs = {k: lg.FindLog(root) for k, lg in h.loggers.items()}
     t = logs["ball"].sample_times() + plan.t_start
@@ -247,6 +315,9 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
         if Vd[k] > 0.5 and (not estimates or np.any(E[:, k] != estimates[-1][1])):
             estimates.append((float(est_log.sample_times()[k] + plan.t_start), E[:, k].copy(),
                               C[:, k].reshape(5, 5).copy()))
+    true_release = trial.true_release
+    if true_release is None:
+        raise ValueError("finish_online_trial: the trial's throw was never set (spread_throw or set_throw)")
     failure, reason = None, None
     if not rests:
         # the throw decides first: a throw no plan can catch is "infeasible_throw" whether or not a
@@ -259,8 +330,39 @@ def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams
                 "every re-plan failed: " + "; ".join(sorted({p["reason"] for p in plans})))
         failure = INFEASIBLE_THROW if not feasible else BALL_LOST if (used or not replan) else PLANNER_FAILED
         reason = f"{made}; {detail}"
-        _log.debug("online trial seed %d: %s (%s)", seed, failure, reason)
+        _log.debug("online trial seed %d: %s (%s)", trial.seed, failure, reason)
     return OnlineCatchResult(success=bool(rests), failure=failure, t=t, ball_position=ball[[4, 6]].T, box_position=box,
                              estimates=estimates, plans=plans, true_release=true_release,
                              peak_torque=np.max(np.abs(logs["catcher_torque"].data()), axis=1), replan=bool(replan),
-                             reason=reason, throw=d, latency=latency, wall_time=wall)
+                             reason=reason, throw=trial.throw, latency=trial.latency, wall_time=wall_time)
+
+
+def run_online_catch(*, throw: ThrowSpread = ThrowSpread(), camera: CameraParams = CameraParams(),
+                     replan: bool = True, seed: int = 0, contact: BallContact = BallContact(),
+                     wall_height: float = LOW_EDGE, budget: float = 0.1, tolerance: float = 2e-3,
+                     latency: str = "modelled", min_measurements: int = 10,
+                     log_period: float = 1e-3) -> OnlineCatchResult:
+    """One throw with the spread drawn from ``seed``, seen by ``camera`` (noise seeded by ``seed``),
+    caught with in-flight re-planning (``replan=True``) or on the offline plan. See the module
+    docstring; ``budget``/``tolerance`` are the ``OnlineCatchPlanner``'s, ``min_measurements`` the
+    estimator's (10 images: 50 ms of flight at 200 Hz before the first re-plan), ``latency``
+    the planner's latency mode ("modelled", the default: a re-plan is used after its modelled
+    solve time, the same on any machine under any load; "measured": after its wall-clock solve
+    time, for hardware-in-the-loop studies; ``OnlineCatchPlanner``). A ball not caught is named
+    (``failure``, ``systems.common.failures``): the true release is planned offline
+    (``throw_is_feasible``); a throw no plan catches is an infeasible throw, else a lost ball (a
+    plan was followed) or a planner failure (no re-plan was put into use). The steps are
+    ``build_online_trial``, ``spread_throw`` at ``t_perturb`` and ``finish_online_trial``."""
+    if not isinstance(throw, ThrowSpread):
+        raise ValueError(f"throw must be a ThrowSpread, got {type(throw).__name__}")
+    trial = build_online_trial(camera=camera, replan=replan, seed=seed, contact=contact, wall_height=wall_height,
+                               budget=budget, tolerance=tolerance, latency=latency,
+                               min_measurements=min_measurements, log_period=log_period)
+    sim = trial.simulator
+    wall = time.perf_counter()
+    # the throw's spread, 10 ms after the release
+    sim.AdvanceTo(trial.throw_time)
+    spread_throw(trial, throw.draw(trial.seed))
+    sim.AdvanceTo(trial.duration)
+    wall = time.perf_counter() - wall
+    return finish_online_trial(trial, wall)

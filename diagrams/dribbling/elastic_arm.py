@@ -56,7 +56,16 @@ from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, MatrixGain, RandomSource, VectorLogSink
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    FirstOrderLowPassFilter,
+    Gain,
+    MatrixGain,
+    PassThrough,
+    RandomSource,
+    VectorLogSink,
+)
 
 from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
 from systems.common.failures import BALL_LOST, CONTROLLER, DRIBBLING, check_failure
@@ -405,30 +414,51 @@ def link_plan(hand: str = "plate", params: ElasticArmDribbleParams | None = None
     return SmoothedSampledTrajectory(0.0, dt, q_all, params.smoothing), t_all, q_all
 
 
-def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str = "plate",
-                                   adapt_stiffness: bool = False, setpoints=None, seed: int = 0,
-                                   params: ElasticArmDribbleParams | None = None) -> ElasticArmDribbleResult:
-    """Dribble with the elastic arm (module docstring) for ``duration`` seconds at the HASy
-    stiffness setting ``sigma_deg`` in [0, 10] deg, with the rigid ``"plate"`` or the elastic
-    ``"fingers"`` hand.
+#: Time constant [s] of the stiffness adjusters when the setting is commanded through an input
+#: port (``build_elastic_arm_dribbling(inputs=True)``, the playground): a first-order lag whose
+#: largest rate, for a step over the whole range (10 deg), is the adjusters' 20 deg/s of
+#: ``ElasticArmDribbleParams.vsa_rate`` (an assumption, as that rate is).
+VSA_LAG = 0.5
 
-    ``seed`` seeds the joint-torque noise (``params.joint_torque_noise``). ESP+ receives the
-    tau_ext estimated from the joint torques (``params.feed_external_torque``). The run ends early with
-    ``ball_lost`` when the hand has had no contact for two cycles. ``setpoints``: a schedule
-    [(t, phi_des, d_des), ...] of the horizontal set-point of (85)-(87) (default the dribbling point).
 
-    ``adapt_stiffness``: the springs become variable (``hasy_springs`` at the setting sigma(t),
-    ``ElasticTransmission(spring_family=...)``, ESP+ with the same springs each tick) and a
-    ``StiffnessAdaptation`` searches, cycle by cycle, the sigma of least measured peak motor power
-    within the settings whose 1-DoF exact map (``limit_cycle`` at K_H(sigma), K_eff at the start
-    posture, in series with the fingers) has |lambda| <= 1 - ``params.stability_margin``;
-    ``sigma_deg`` is the start value. ``meta["admissible_sigma"]`` holds the interval,
-    ``meta["sigma_spectral_radius"]`` the map over the sigma grid and ``meta["adaptation"]`` the
-    search's outcome at the end of the run: ``sigma`` (its present target or result),
-    ``evaluations``, ``done`` (False: the run ended before the search did, ``sigma`` is no
-    optimum) and ``bound`` ("lo" / "hi" when the search closed in on an end of the admissible
-    interval: the optimum is at or beyond that end, a bound, not an interior minimum; else None).
-    """
+@dataclass
+class ElasticArmDribbling:
+    """The diagram of ``simulate_elastic_arm_dribbling`` as built (``build_elastic_arm_dribbling``),
+    its simulator initialised at t = 0 and the parts a runner reads: ``arm``, ``ball``,
+    ``observer``, ``adaptation`` (None without ``adapt_stiffness``), ``logs`` (name -> VectorLogSink
+    at 1 ms), ``stiffness`` (the ``HandStiffnessModel``), ``arm_params``, ``trajectory`` (the
+    link plan), ``plan`` (its torque report), ``K_eff0`` / ``K_hand0`` [N/m] at the start
+    posture, ``adaptation_meta``."""
+
+    diagram: object
+    simulator: object
+    arm: object
+    ball: object
+    observer: object
+    adaptation: object
+    logs: dict
+    stiffness: object
+    arm_params: object
+    trajectory: object
+    plan: object
+    K_eff0: float
+    K_hand0: float
+    adaptation_meta: dict
+
+
+def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str = "plate",
+                                adapt_stiffness: bool = False, setpoints=None, seed: int = 0,
+                                params: ElasticArmDribbleParams | None = None,
+                                inputs: bool = False, torque_check: float | None = None) -> ElasticArmDribbling:
+    """Build and initialise the diagram of ``simulate_elastic_arm_dribbling`` (same arguments;
+    ``duration`` [s] is the length of the link plan). ``inputs=True``: the springs are variable
+    (``hasy_springs``) and the diagram has two input ports instead of sources: ``stiffness_setting``
+    (1, the commanded sigma [deg], reaching the springs and ESP+ through the adjusters' lag
+    ``VSA_LAG``, which starts at ``sigma_deg``) and ``setpoint`` (2, [phi_des rad, d_des m] of the
+    dribbling controller (85)); a runner fixes them (``FixValue``) between its steps.
+    ``torque_check`` [s]: the plan is checked against the torque limits (``plan_torques``) over
+    [0, ``torque_check``] instead of the whole ``duration`` (the plan repeats after the ramp-in:
+    the ramp and a period cover it; a long plan costs about 5 ms per sampled ms otherwise)."""
     require_positive("duration", duration)
     require_range("sigma_deg", sigma_deg, *SIGMA_RANGE_DEG)
     if hand not in HANDS:
@@ -436,23 +466,29 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     params = ElasticArmDribbleParams() if params is None else params
     if not isinstance(params, ElasticArmDribbleParams):
         raise ValueError(f"params = {params!r} must be an ElasticArmDribbleParams")
+    if inputs and adapt_stiffness:
+        raise ValueError("inputs = True and adapt_stiffness = True exclude each other: the setting comes either "
+                         "from the input port or from the adaptation")
     trajectory, t_plan, _ = link_plan(hand, params, duration=duration)
     arm_params = hasy_arm_params(sigma_deg=sigma_deg, model=MODEL)
     if params.rigid_stiffness is not None:   # the quasi-rigid limit: stiff linear joints under PD+
         arm_params = dataclasses.replace(arm_params, springs=(LinearSpring(params.rigid_stiffness),) * arm_params.n)
-    plan = plan_torques(arm_params, trajectory, t_plan[t_plan <= duration])
+    if torque_check is not None:
+        require_positive("torque_check", torque_check)
+    plan = plan_torques(arm_params, trajectory, t_plan[t_plan <= min(duration, torque_check or duration)])
     if plan.exceeded:
         warnings.warn(f"the link-side plan exceeds the motor torque limits at joints {plan.exceeded} "
                       f"(the transmission saturates): {plan.report()}", stacklevel=2)
 
     b = DiagramBuilder()
-    arm = ElasticJointArm(arm_params, builder=b, spring_family=hasy_springs if adapt_stiffness else None)
+    variable = adapt_stiffness or inputs
+    arm = ElasticJointArm(arm_params, builder=b, spring_family=hasy_springs if variable else None)
     plant = arm.plant
     hand_body = plant.GetBodyByName("hand")
     esp = b.AddNamedSystem("esp_plus", EspController(
         arm, "esp+", K_P=np.array(params.K_P), damping=params.damping, derivatives="stencil",
         external_torque_input=True, eta_max_iter=params.eta_max_iter, eta_tol=params.eta_tol,
-        stiffness_input=adapt_stiffness))
+        stiffness_input=variable))
     src = b.AddNamedSystem("link_plan", DesiredTrajectorySource(trajectory))
     point_H = X_HAND_EE.multiply(_contact_point_EE(hand, params))
     normal_H = X_HAND_EE.rotation().matrix()[:, 0]
@@ -508,8 +544,12 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
                                             d_des=float(np.hypot(*params.dribble_point)))
     ctrl = b.AddNamedSystem("dribbling_controller", DribblingController(ctrl_params))
     connect_ball_feedback(b, params.feedback, obs, ball, ctrl)
-    sp = b.AddNamedSystem("setpoints", SetpointSchedule(
-        setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
+    if inputs:   # the set-point [phi_des, d_des] from the diagram's input port
+        sp = b.AddNamedSystem("setpoints", PassThrough(2))
+        b.ExportInput(sp.get_input_port(), "setpoint")
+    else:
+        sp = b.AddNamedSystem("setpoints", SetpointSchedule(
+            setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
     fp = ctrl_params.finger
     G = np.zeros((6, 12))
@@ -537,6 +577,12 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
         b.Connect(adapt.GetOutputPort("stiffness_setting"), arm.ports["stiffness_setting"])
         b.Connect(adapt.GetOutputPort("stiffness_setting"), esp.GetInputPort("stiffness_setting"))
         sigma_port = adapt.GetOutputPort("stiffness_setting")
+    elif inputs:   # the commanded setting from the diagram's input port, through the adjusters' lag
+        lag = b.AddNamedSystem("stiffness_adjusters", FirstOrderLowPassFilter(VSA_LAG, 1))
+        b.ExportInput(lag.get_input_port(), "stiffness_setting")
+        b.Connect(lag.get_output_port(), arm.ports["stiffness_setting"])
+        b.Connect(lag.get_output_port(), esp.GetInputPort("stiffness_setting"))
+        sigma_port = lag.get_output_port()
     else:
         sigma_port = b.AddNamedSystem("stiffness_setting", ConstantVectorSource([float(sigma_deg)])).get_output_port()
     ports = {"ball": ball.GetOutputPort("ball_state"), "sigma": sigma_port, "est": obs.GetOutputPort("ball_position_filtered"),
@@ -560,6 +606,44 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     d0 = trajectory.derivatives(0.0)
     arm.set_state(root, d0[0], d0[1], arm.static_equilibrium_motor_positions(d0[0]), d0[1])
     ball.set_ball_state(ball.GetMyMutableContextFromRoot(root), ball_p, velocity=ball_v)
+    if inputs:
+        lag.set_initial_output_value(lag.GetMyMutableContextFromRoot(root), [float(sigma_deg)])
+    return ElasticArmDribbling(diagram=diagram, simulator=sim, arm=arm, ball=ball, observer=obs,
+                               adaptation=adapt if adapt_stiffness else None, logs=logs, stiffness=stiffness,
+                               arm_params=arm_params, trajectory=trajectory, plan=plan, K_eff0=float(K_eff0),
+                               K_hand0=float(K_hand0), adaptation_meta=adaptation_meta)
+
+
+def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str = "plate",
+                                   adapt_stiffness: bool = False, setpoints=None, seed: int = 0,
+                                   params: ElasticArmDribbleParams | None = None) -> ElasticArmDribbleResult:
+    """Dribble with the elastic arm (module docstring) for ``duration`` seconds at the HASy
+    stiffness setting ``sigma_deg`` in [0, 10] deg, with the rigid ``"plate"`` or the elastic
+    ``"fingers"`` hand.
+
+    ``seed`` seeds the joint-torque noise (``params.joint_torque_noise``). ESP+ receives the
+    tau_ext estimated from the joint torques (``params.feed_external_torque``). The run ends early with
+    ``ball_lost`` when the hand has had no contact for two cycles. ``setpoints``: a schedule
+    [(t, phi_des, d_des), ...] of the horizontal set-point of (85)-(87) (default the dribbling point).
+
+    ``adapt_stiffness``: the springs become variable (``hasy_springs`` at the setting sigma(t),
+    ``ElasticTransmission(spring_family=...)``, ESP+ with the same springs each tick) and a
+    ``StiffnessAdaptation`` searches, cycle by cycle, the sigma of least measured peak motor power
+    within the settings whose 1-DoF exact map (``limit_cycle`` at K_H(sigma), K_eff at the start
+    posture, in series with the fingers) has |lambda| <= 1 - ``params.stability_margin``;
+    ``sigma_deg`` is the start value. ``meta["admissible_sigma"]`` holds the interval,
+    ``meta["sigma_spectral_radius"]`` the map over the sigma grid and ``meta["adaptation"]`` the
+    search's outcome at the end of the run: ``sigma`` (its present target or result),
+    ``evaluations``, ``done`` (False: the run ended before the search did, ``sigma`` is no
+    optimum) and ``bound`` ("lo" / "hi" when the search closed in on an end of the admissible
+    interval: the optimum is at or beyond that end, a bound, not an interior minimum; else None).
+    """
+    built = build_elastic_arm_dribbling(duration=duration, sigma_deg=sigma_deg, hand=hand,
+                                        adapt_stiffness=adapt_stiffness, setpoints=setpoints, seed=seed, params=params)
+    sim, root, ball, logs = built.simulator, built.simulator.get_mutable_context(), built.ball, built.logs
+    stiffness, arm_params, plan, adapt = built.stiffness, built.arm_params, built.plan, built.adaptation
+    K_eff0, K_hand0, adaptation_meta = built.K_eff0, built.K_hand0, built.adaptation_meta
+    params = ElasticArmDribbleParams() if params is None else params
     hp = params.hand_trajectory
     monitor, memory = lost_ball_monitor(ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T)
     if params.stop_when_lost:

@@ -27,17 +27,25 @@ from systems.common.models import add_model
 from systems.dribbling.contact import FingerParams
 
 
+def dribbling_1dof_scene(meshcat, r_B: float, *, hand_width: float = 0.3) -> None:
+    """The objects of a 1-DoF dribbling scene in ``meshcat``: the floor, the ball ``ball``
+    (orange, radius ``r_B`` [m]), the observer's estimate ``observer`` (translucent blue) and the
+    hand plate ``hand`` (grey, ``hand_width`` [m] square); place them with ``SetTransform`` at
+    the ball's, the estimate's and the spring anchor's height + 5 mm."""
+    meshcat.SetObject("floor", Box(1.0, 1.0, 0.01), Rgba(0.6, 0.6, 0.55, 1.0))
+    meshcat.SetTransform("floor", RigidTransform([0.0, 0.0, -0.005]))
+    meshcat.SetObject("ball", Sphere(r_B), Rgba(0.9, 0.45, 0.1, 1.0))
+    meshcat.SetObject("observer", Sphere(r_B * 1.02), Rgba(0.2, 0.4, 0.9, 0.3))
+    meshcat.SetObject("hand", Box(hand_width, hand_width, 0.01), Rgba(0.5, 0.5, 0.5, 0.8))
+
+
 def dribbling_1dof_replay(result, path, *, fps: float = 60.0, hand_width: float = 0.3) -> Path:
     """Write an HTML replay of a ``DribblingResult``: the ball (orange), the observer's estimate
     (translucent blue), the hand plate at the spring anchor height (grey) and the floor."""
     r_B = result.metadata.get("ball", {}).get("r_B", 0.121)
     meshcat = Meshcat()
     meshcat.Delete()
-    meshcat.SetObject("floor", Box(1.0, 1.0, 0.01), Rgba(0.6, 0.6, 0.55, 1.0))
-    meshcat.SetTransform("floor", RigidTransform([0.0, 0.0, -0.005]))
-    meshcat.SetObject("ball", Sphere(r_B), Rgba(0.9, 0.45, 0.1, 1.0))
-    meshcat.SetObject("observer", Sphere(r_B * 1.02), Rgba(0.2, 0.4, 0.9, 0.3))
-    meshcat.SetObject("hand", Box(hand_width, hand_width, 0.01), Rgba(0.5, 0.5, 0.5, 0.8))
+    dribbling_1dof_scene(meshcat, r_B, hand_width=hand_width)
     anim = MeshcatAnimation(frames_per_second=fps)
     times = np.arange(result.t[0], result.t[-1], 1.0 / fps)
     for k, t in enumerate(times):
@@ -64,6 +72,22 @@ def arm_replay_camera(result, distance: float = 2.0, direction=(1.0, 0.3, 0.45))
     target[2] = 0.5 * (float(np.min(ball[:, 2])) + float(np.max(np.concatenate([ball[:, 2], hand[:, 2]]))))
     d = np.asarray(direction, float)
     return target + distance * d / np.linalg.norm(d), target
+
+
+def dribbling_arm_scene(meshcat, r_B: float = 0.121, *, finger=None, draw_fingers: bool = True) -> None:
+    """The objects of a 6-DoF dribbling scene besides the arm: the floor, the ball ``ball`` (orange,
+    with a stripe so its spin shows), the observer's estimate ``observer`` (translucent blue) and,
+    with ``draw_fingers``, the finger plane ``fingers`` of ``finger`` (a ``FingerParams``; grey;
+    place ``fingers`` at the hand pose {EE})."""
+    fp = FingerParams() if finger is None else finger
+    meshcat.SetObject("floor", Box(2.0, 2.0, 0.01), Rgba(0.6, 0.6, 0.55, 1.0))
+    meshcat.SetTransform("floor", RigidTransform([0.0, 0.5, -0.005]))
+    meshcat.SetObject("ball/sphere", Sphere(r_B), Rgba(0.9, 0.45, 0.1, 1.0))
+    meshcat.SetObject("ball/stripe", Box(0.01, 2.02 * r_B, 0.02), Rgba(0.1, 0.1, 0.1, 1.0))
+    meshcat.SetObject("observer", Sphere(r_B * 1.02), Rgba(0.2, 0.4, 0.9, 0.3))
+    if draw_fingers:
+        meshcat.SetObject("fingers/plane", Box(0.004, fp.width, fp.length), Rgba(0.5, 0.5, 0.5, 0.8))
+        meshcat.SetTransform("fingers/plane", RigidTransform([fp.delta_x, 0.0, fp.delta_z + 0.5 * fp.length]))
 
 
 def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: float = 0.121,
@@ -98,14 +122,7 @@ def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: f
             vis.ForcedPublish(vis.GetMyContextFromRoot(ctx))
         vis.StopRecording()
         anim = rec
-    meshcat.SetObject("floor", Box(2.0, 2.0, 0.01), Rgba(0.6, 0.6, 0.55, 1.0))
-    meshcat.SetTransform("floor", RigidTransform([0.0, 0.5, -0.005]))
-    meshcat.SetObject("ball/sphere", Sphere(r_B), Rgba(0.9, 0.45, 0.1, 1.0))
-    meshcat.SetObject("ball/stripe", Box(0.01, 2.02 * r_B, 0.02), Rgba(0.1, 0.1, 0.1, 1.0))
-    meshcat.SetObject("observer", Sphere(r_B * 1.02), Rgba(0.2, 0.4, 0.9, 0.3))
-    if draw_fingers:
-        meshcat.SetObject("fingers/plane", Box(0.004, fp.width, fp.length), Rgba(0.5, 0.5, 0.5, 0.8))
-        meshcat.SetTransform("fingers/plane", RigidTransform([fp.delta_x, 0.0, fp.delta_z + 0.5 * fp.length]))
+    dribbling_arm_scene(meshcat, r_B, finger=fp, draw_fingers=draw_fingers)
     for k, i in enumerate(idx):
         q = result.ball_quaternion[i] if getattr(result, "ball_quaternion", None) is not None else [1, 0, 0, 0]
         R = RotationMatrix(Quaternion(np.asarray(q) / np.linalg.norm(q)))
