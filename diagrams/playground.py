@@ -131,8 +131,9 @@ class Playground:
         return self.meshcat.GetButtonClicks(STOP_BUTTON) > 0
 
     def _record_time(self, t: float):
-        """``time_in_recording`` for Meshcat calls: the clock while recording, else None."""
-        return float(t) if self.recording else None
+        """``time_in_recording`` for Meshcat calls while recording, else None: the clock, nudged
+        into its frame (Meshcat files a time under floor(t fps), and k / fps may fall below k)."""
+        return (round(float(t) * self.fps) + 1e-6) / self.fps if self.recording else None
 
     def summary(self) -> dict:
         return {}
