@@ -3,7 +3,9 @@
 The notebooks are committed without outputs; this writes executed copies (``DIR/<name>.ipynb``)
 and the figures they save (``NOTEBOOK_OUT=DIR``) into ``DIR``. ``--fast`` sets ``NOTEBOOK_FAST=1``
 (coarse grids, short runs: what the test suite runs). Open the executed copies with Jupyter or
-any notebook viewer.
+any notebook viewer. Under ``DRAKE_ALLOW_NETWORK=none`` (the test suite's setting) the notebooks
+run with ``DRAKE_ALLOW_NETWORK=meshcat``: their playground cells serve Meshcat on localhost; no
+other network use is allowed.
 """
 from __future__ import annotations
 
@@ -26,8 +28,10 @@ def execute(path: Path, out: Path, *, fast: bool = False, timeout: int = 1800):
     import nbformat
 
     out.mkdir(parents=True, exist_ok=True)
-    saved = {k: os.environ.get(k) for k in ("NOTEBOOK_FAST", "NOTEBOOK_OUT", "MPLBACKEND")}
+    saved = {k: os.environ.get(k) for k in ("NOTEBOOK_FAST", "NOTEBOOK_OUT", "MPLBACKEND", "DRAKE_ALLOW_NETWORK")}
     os.environ.update(NOTEBOOK_OUT=str(out), MPLBACKEND="Agg")
+    if os.environ.get("DRAKE_ALLOW_NETWORK") == "none":   # the playground cells serve Meshcat on localhost: only
+        os.environ["DRAKE_ALLOW_NETWORK"] = "meshcat"      # that is allowed (package downloads stay off)
     if fast:
         os.environ["NOTEBOOK_FAST"] = "1"
     else:
