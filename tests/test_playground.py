@@ -133,25 +133,39 @@ def _hand_z(pg) -> float:
 
 def test_reinitialising_with_the_same_setting_keeps_the_motion(meshcat):
     """The hand-over between cycles (new diagram, the ball's and the observer's discrete state
-    copied at the same time) leaves the motion as the uninterrupted Fig. 20 run has it."""
+    copied at the same time) leaves the motion as the uninterrupted Fig. 20 run has it: the
+    ball, the observer's estimate 50 ms after each hand-over and at the end, the floor-impact count."""
     from diagrams.dribbling.one_dof import simulate_dribbling_1dof
 
     pg = P.Dribble1DofPlayground(meshcat, realtime_rate=0.0)
+    samples = []
+
+    def sample():
+        ctx = pg.simulator.get_context()
+        ball, obs = pg.parts["ball"], pg.parts["observer"]
+        x = ball.ball_state(ball.GetMyContextFromRoot(ctx))
+        x_hat = obs.GetOutputPort("ball_state_estimate").Eval(obs.GetMyContextFromRoot(ctx))
+        samples.append((ctx.get_time(), *x, *x_hat))
+
     try:
         for k in range(1, 5):                       # hand over at four cycle boundaries
             pg.advance_to(0.52 * k)
             pg.reinitialise(pg.setting)
+            pg.advance_to(0.52 * k + 0.05)
+            sample()
         pg.advance_to(3.0)
-        ctx = pg.simulator.get_context()
-        x = pg.parts["ball"].ball_state(pg.parts["ball"].GetMyContextFromRoot(ctx))
-        x_hat = pg.parts["observer"].GetOutputPort("ball_state_estimate").Eval(
-            pg.parts["observer"].GetMyContextFromRoot(ctx))
+        sample()
+        ball = pg.parts["ball"]
+        _, n_impacts, _ = ball.floor_events(ball.GetMyContextFromRoot(pg.simulator.get_context()))
     finally:
         pg.close()
     ref = simulate_dribbling_1dof(**dict(pg.scenario.simulate_kwargs(), duration=3.0))
-    assert ref.n_floor_impacts >= 4
-    np.testing.assert_allclose(x, [ref.z_ball[-1], ref.zdot_ball[-1]], atol=1e-9)
-    np.testing.assert_allclose(x_hat, [ref.z_hat[-1], ref.zdot_hat[-1]], atol=1e-9)
+    assert n_impacts == ref.n_floor_impacts >= 4
+    for t, *values in samples:
+        i = int(np.argmin(np.abs(ref.t - t)))
+        assert abs(ref.t[i] - t) < 1e-9
+        np.testing.assert_allclose(values, [ref.z_ball[i], ref.zdot_ball[i], ref.z_hat[i], ref.zdot_hat[i]],
+                                   atol=1e-9, err_msg=f"t = {t}")
 
 
 def test_new_ball_button_and_stop_button(meshcat):
