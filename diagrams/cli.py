@@ -624,7 +624,7 @@ def _parser() -> argparse.ArgumentParser:
         p.set_defaults(_command=cmd)
     p = sub.add_parser("play", help="live playground in Meshcat: sliders and buttons act while the diagram runs at "
                                     "real time", description=_PLAY_HELP, formatter_class=fmt)
-    p.add_argument("name", choices=list(PLAYGROUNDS), help="which diagram")
+    p.add_argument("name", choices=list(PLAYGROUNDS), metavar="NAME", help=f"which diagram: {', '.join(PLAYGROUNDS)}")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="end after S seconds of the playground's clock (default: run until its Stop button)")
     p.add_argument("--record", default=None, metavar="FILE.html", help="save a self-contained HTML replay of the run")
@@ -668,7 +668,7 @@ _PLAY_HELP = ("Live playground: runs the diagram NAME at real time in Meshcat (o
               "--duration ends it; it runs the same with no browser connected.")
 
 
-def _play(parser, args) -> int:
+def _play(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     from pydrake.geometry import Meshcat
 
     from diagrams.playground import play

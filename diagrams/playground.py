@@ -53,6 +53,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role, Sphere
@@ -63,6 +64,13 @@ from pydrake.systems.framework import DiagramBuilder
 
 from systems.common.simulation import make_simulator
 from systems.common.validation import require_positive, require_range
+from systems.dribbling.ball1d import BallParams
+from systems.dribbling.hand import HandParams
+
+if TYPE_CHECKING:
+    from diagrams.catching.online import OnlineTrial
+    from diagrams.dribbling.elastic_arm import DribbleElasticArmScenario
+    from diagrams.dribbling.one_dof import Dribble1DofScenario
 
 _log = logging.getLogger(__name__)
 
@@ -162,15 +170,16 @@ class DribbleSetting:
     T: float
     COR: float
 
-    def ball(self, base):
+    def ball(self, base: BallParams) -> BallParams:
+        """``base`` with this setting's K_H and COR."""
         return base.with_(K_H=self.K_H, COR=self.COR)
 
-    def hand(self, base, t0: float = 0.0):
+    def hand(self, base: HandParams, t0: float = 0.0) -> HandParams:
         """The periodic hand of this setting whose cycle starts at ``t0`` (no ramp-in)."""
         return base.with_(A=self.A, T=self.T, t0=float(t0), ramp_duration=0.0, z_start=None)
 
 
-def dribble_stability(setting: DribbleSetting, ball_base, hand_base) -> float:
+def dribble_stability(setting: DribbleSetting, ball_base: BallParams, hand_base: HandParams) -> float:
     """|lambda| (spectral radius of the exact period map) of ``setting``; NaN where the exact
     route finds no dribbling orbit."""
     from systems.dribbling.cycle import poincare_eigenvalues
@@ -192,7 +201,7 @@ class Dribble1DofPlayground(Playground):
     LAMBDA = "|lambda| (-1: no orbit)"
     NEW_BALL = "New ball"
 
-    def __init__(self, meshcat: Meshcat, *, scenario=None, realtime_rate: float = 1.0):
+    def __init__(self, meshcat: Meshcat, *, scenario: Dribble1DofScenario | None = None, realtime_rate: float = 1.0):
         from diagrams.dribbling.one_dof import Dribble1DofScenario
         from diagrams.dribbling.replay import dribbling_1dof_scene
 
@@ -235,7 +244,7 @@ class Dribble1DofPlayground(Playground):
         self._draw()
 
     # -- the diagram of a setting and the hand-over between cycles --
-    def _build(self, ball, hand, *, t: float):
+    def _build(self, ball: BallParams, hand: HandParams, *, t: float) -> None:
         from diagrams.dribbling.one_dof import build_dribbling_1dof_diagram
         from systems.dribbling.observer1d import OBSERVER_PERIOD
 
@@ -409,7 +418,8 @@ class ElasticArmPlayground(Playground):
     SIGMA_SHOWN = "sigma in effect [deg]"
     K_EFF = "K_eff [N/m]"
 
-    def __init__(self, meshcat: Meshcat, *, scenario=None, horizon: float = ARM_HORIZON,
+    def __init__(self, meshcat: Meshcat, *, scenario: DribbleElasticArmScenario | None = None,
+                 horizon: float = ARM_HORIZON,
                  realtime_rate: float = 1.0):
         from diagrams.dribbling import elastic_arm as E
         from diagrams.dribbling.arm import lost_ball_monitor
@@ -606,7 +616,7 @@ class CatchPlayground(Playground):
         return float(m.GetSliderValue(self.SPEED)), float(m.GetSliderValue(self.ANGLE)), \
             1e-3 * float(m.GetSliderValue(self.NOISE))
 
-    def _draw_plant_state(self, trial) -> None:
+    def _draw_plant_state(self, trial: OnlineTrial | None) -> None:
         if trial is not None:
             src = trial.handles.plant
             q = src.GetPositions(src.GetMyContextFromRoot(trial.simulator.get_context()))
@@ -687,7 +697,7 @@ def make_playground(name: str, meshcat: Meshcat, *, realtime_rate: float = 1.0, 
     raise ValueError(f"playground name = {name!r} is not one of {PLAYGROUNDS}")
 
 
-def run_playground(pg: Playground, *, duration: float | None = None, record=None) -> PlayResult:
+def run_playground(pg: Playground, *, duration: float | None = None, record: str | Path | None = None) -> PlayResult:
     """Run ``pg`` until its stop button, its clock reaching ``duration`` [s] or a failure; with
     ``record`` (a path ending in .html) save the run as a self-contained HTML replay."""
     record = _check_record(record)
@@ -724,7 +734,7 @@ def run_playground(pg: Playground, *, duration: float | None = None, record=None
                       summary=pg.summary())
 
 
-def _check_record(record) -> Path | None:
+def _check_record(record: str | Path | None) -> Path | None:
     if record is None:
         return None
     path = Path(record)
@@ -733,7 +743,7 @@ def _check_record(record) -> Path | None:
     return path
 
 
-def play(name: str, *, duration: float | None = None, record=None, realtime_rate: float = 1.0,
+def play(name: str, *, duration: float | None = None, record: str | Path | None = None, realtime_rate: float = 1.0,
          meshcat: Meshcat | None = None, **options) -> PlayResult:
     """Run the playground ``name`` (one of ``PLAYGROUNDS``, the module docstring) in ``meshcat``
     (default: a new Meshcat server; open its address, which Drake logs and the result's ``url``
