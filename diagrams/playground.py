@@ -198,7 +198,7 @@ class Dribble1DofPlayground(Playground):
     fps = 60.0
     SLIDERS = (("K_H", "K_H [N/m]", 50.0, 5000.0, 10.0), ("A", "A [m]", 0.05, 0.30, 0.005),
                ("T", "T [s]", 0.30, 1.00, 0.01), ("COR", "floor COR", 0.30, 0.95, 0.01))
-    LAMBDA = "|lambda| (-1: no orbit)"
+    LAMBDA = "|lambda|"
     NEW_BALL = "New ball"
 
     def __init__(self, meshcat: Meshcat, *, scenario: Dribble1DofScenario | None = None, realtime_rate: float = 1.0):
