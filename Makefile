@@ -9,7 +9,7 @@ OUT ?= out
 BIN := $(VENV)/bin
 PIP := $(BIN)/python -m pip install -c constraints.txt --build-constraint constraints.txt
 
-.PHONY: install install-test demo test lint notebooks benchmarks mutation clean
+.PHONY: install install-test install-docs demo test lint docs docs-figures notebooks benchmarks mutation clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,9 @@ install: $(BIN)/python
 install-test: $(BIN)/python
 	$(PIP) -e ".[test]"
 
+install-docs: $(BIN)/python
+	$(PIP) -e ".[docs]"
+
 demo: install
 	MPLBACKEND=Agg $(BIN)/python -m diagrams demo --out $(OUT)
 
@@ -29,6 +32,16 @@ lint: install-test
 
 test: lint
 	$(BIN)/python -m pytest -q -n auto
+
+# The documentation site (docs/, Sphinx): out/docs/html/index.html. Offline; warnings are errors.
+# The figures it shows are committed PNGs; `make docs-figures` makes them again from the CLI.
+docs: install-docs
+	DRAKE_ALLOW_NETWORK=none MPLBACKEND=Agg $(BIN)/python -m sphinx -W --keep-going -q -b html \
+		-d $(OUT)/docs/doctrees docs $(OUT)/docs/html
+	@echo "documentation: $(OUT)/docs/html/index.html"
+
+docs-figures: install
+	$(BIN)/python docs/make_figures.py
 
 notebooks: install-test
 	MPLBACKEND=Agg $(BIN)/python notebooks/execute.py --out $(OUT)/notebooks

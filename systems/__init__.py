@@ -1,6 +1,7 @@
 """LeafSystems and the theory that belongs to them, grouped by subject.
 
-Subpackages:
+Subpackages::
+
     common     -- validation, pose layout, 3-vector helpers, model loading, simulator and solver
                   settings shared by all
     dribbling  -- hybrid dribbling balls, elastic hand, ball observers, cycle theory
@@ -11,5 +12,6 @@ Subpackages:
     control    -- Cartesian impedance control (88) (Haddadin et al.)
     catching   -- Zeno theory, relative ball, ballistic path, catch planning (Schill and Buss,
                   T-RO 2018)
+
 Module ``disturbances``: pulses and acceleration patterns shared by diagrams and tests.
 """

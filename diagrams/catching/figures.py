@@ -352,7 +352,7 @@ def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
 def draw_online_catch(offline, online):
     """Online catching (not in the paper): the ball and the box point in the plane of flight for
     the offline plan and with re-planning (left), the release estimate's error in speed and angle
-    with its 2-sigma band and the plan switch times (right). ``OnlineCatchResult``s of the same
+    with its 2-sigma band and the plan switch times (right). ``OnlineCatchResult`` objects of the same
     throw."""
     plt = _plt()
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.4), layout="constrained")

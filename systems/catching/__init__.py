@@ -1,7 +1,8 @@
 """Robust ballistic catching after Schill and Buss, "Robust Ballistic Catching: A Hybrid System
 Stabilization Problem", IEEE T-RO 2018.
 
-Modules:
+Modules::
+
     zeno             -- UZAS condition, Lyapunov function, rebound bound, maximal Zeno time (20)-(30),
                         closed-form most-unstable flow
     relative_ball    -- RelativeBouncingBall, the hybrid system (3)-(8) with Zeno completion

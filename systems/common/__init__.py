@@ -1,4 +1,6 @@
-"""Pieces every subject uses:
+"""Pieces every subject uses.
+
+Modules::
 
     validation  -- require_finite / require_range / require_positive: ValueError naming the
                    parameter, its value and the valid range

@@ -1,7 +1,8 @@
 """Wrist force/torque sensing, acceleration observer and contact wrench estimation after
 Haddadin et al., "Dribbling with an elastic..." T-RO 2018, Section IV-D (eqs. 66-83, Fig. 21).
 
-Modules:
+Modules::
+
     force_sensor          -- WristForceTorqueSensor: weld-joint reaction -> sensed wrench, (77)-(78)
     acceleration_observer -- AccelerationObserver: velocity disturbance observer (66), (76), (83)
     wrench_estimator      -- ContactWrenchEstimator: load and gravity compensation (79)-(81), (83)

@@ -1,5 +1,5 @@
 """Limit-cycle theory of 1-DoF elastic dribbling, Sections III and V-B of Haddadin et al.
-(T-RO 2018). This package's ``__init__`` is the public facade; each module holds one subject:
+(T-RO 2018). This package's ``__init__`` is the public facade; each module holds one subject::
 
     energy            energy_terms: E_B, E_S, W_S, P_S along a trajectory (46)-(49)
     error_map         partial maps (35), (40), (43), (44), their product (45), the exact
