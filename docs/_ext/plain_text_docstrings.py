@@ -125,6 +125,7 @@ def fix_indentation(lines: list) -> list:
                     out.append("")            # a block ends: reST needs the blank line
                     items = set()
                     start = True
+                    item = bool(ITEM.match(text))
             elif ind > p_ind:
                 if p_item and not FIELD.match(p_text):
                     target = p_ind + len(ITEM.match(p_text).group(0))
