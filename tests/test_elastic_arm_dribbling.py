@@ -254,7 +254,7 @@ def test_admissible_stiffness_follows_the_1dof_map():
     where the Fig. 11 cycle is gone. Checked against an independent route: K_H from the springs
     in series at the start posture (finite differences of the contact point's height and of the
     torque curves) and the spectral radius of the analytic cycle with the exact onset and the
-    exact impact map (the route the Poincare multipliers agree with to 2e-9, README), the floor
+    exact impact map (the route the Poincare multipliers agree with to 2e-9, docs/papers/dribbling.md), the floor
     restitution from the Hunt-Crossley law at the cycle's impact speed: the same admissible
     settings, spectral radii within 0.03."""
     from diagrams.dribbling.elastic_arm import admissible_stiffness, predict_1dof

@@ -35,7 +35,7 @@ def test_compensation_improves_acceleration_and_wrench(q02_runs):
         sel = (tk >= 0.01) & (tk < 0.04)
         rms[c] = np.sqrt(np.mean(r.sampled_acceleration_error[sel] ** 2, axis=0))
     # RMS over the pulse and its decay (the peak of axis 4 sits on a pulse edge, where the
-    # one-sample delay of the fed-back tau_ext_hat can make it larger; see README/report)
+    # one-sample delay of the fed-back tau_ext_hat can make it larger; see docs/papers/dribbling.md)
     assert np.all(rms[True][1:4] < 0.8 * rms[False][1:4])
     r0, r1 = q02_runs[False], q02_runs[True]
     during = (r0.t >= 0.013) & (r0.t < 0.03)

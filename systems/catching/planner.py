@@ -23,7 +23,7 @@ for torques, power and joint speeds along the motion, the squared arm length for
 for angles, lengths and the transition speeds, whose limit is 0.4 rad/s), so that 50 Nm of
 torque no longer outweighs 1 rad/s of speed in its feasibility measure; a row of the
 returned plan counts as violated when it exceeds ``tolerance`` times its scale (1e-6 of the
-limit). Scaling and the split rows cut the solve time several-fold (README, "Benchmarks"); the
+limit). Scaling and the split rows cut the solve time several-fold (docs/performance.md); the
 slow and failing cases are the fastest releases, which the robot cannot follow.
 
 Iteration limit. Each solver stops after ``max_iterations`` (default ``systems.catching.settings.MAX_ITERATIONS`` = 200
@@ -31,7 +31,7 @@ SNOPT major iterations, or IPOPT iterations; SNOPT first, IPOPT if SNOPT fails):
 cases need 13-60 constraint evaluations, while without the limit the releases the robot cannot
 follow wandered through near-singular arm configurations (torques of 1e11 Nm) for many
 thousands of evaluations before reporting failure; with it they fail quickly and the same cases
-are solved (measured figures in the README's benchmark section).
+are solved (measured figures in docs/performance.md).
 
 The constraint Jacobian is formed by central differences of the (double-precision) constraint
 evaluation inside an AutoDiffXd-aware wrapper (the 13 evaluations as one batch,

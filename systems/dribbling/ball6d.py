@@ -344,7 +344,7 @@ class ArmBall6D(Ball6D):
     applied-spatial-force input. The plant evaluates that force at every integrator stage; the
     hand kinematics are computed inside the contact cache (``BodyFrameKinematics``), which
     saves the three callbacks and four port evaluations of a separate kinematics system per
-    stage (README, "Benchmarks"). Its private plant context is set in full from ``plant_state``
+    stage (docs/performance.md). Its private plant context is set in full from ``plant_state``
     before each read, so no result depends on the order of evaluations (``BodyFrameKinematics``).
     """
 

@@ -222,7 +222,7 @@ class EspController(LeafSystem):
         eta_tol, eta_max_iter: fixed-point tolerance [rad] (the error left in eta is bounded by
             1e-3 eta_tol, ``_solve_eta``) and iteration bound for (38).
         derivatives: "autodiff" or "stencil", how ``LinkModel`` forms the model's time
-            derivatives (both model-based; "stencil" is several times cheaper per tick; README, "Benchmarks").
+            derivatives (both model-based; "stencil" is several times cheaper per tick; docs/performance.md).
         external_torque_input: declare an input ``external_torque`` (n) with a measured or
             estimated tau_ext that enters the model's qddot (footnote 13 assumes tau_ext = 0;
             with an unknown tau_ext the loop deviates from (65)-(66) by M^-1 tau_ext terms).

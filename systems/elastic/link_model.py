@@ -31,8 +31,7 @@ Two methods (``derivatives=``):
   F~(s) = F(q~, v~, a, w) with the centre F(q, v, a, w) plus C(q, qdddot) qdot_d for the
   qdddot s^2/2 term that v~ lacks (F is bilinear in (v, w)). Each offset costs one
   SetPositionsAndVelocities, one force-element evaluation (gravity, taken up by the inverse
-  dynamics) and three inverse dynamics calls (``_points``). Several times cheaper than "autodiff" (an AutoDiffXd plant call costs more than ten double ones; README,
-  "Benchmarks"). The ESP torques of the two routes agree to below 1e-9 Nm along the impact and
+  dynamics) and three inverse dynamics calls (``_points``). Several times cheaper than "autodiff" (an AutoDiffXd plant call costs more than ten double ones; docs/performance.md). The ESP torques of the two routes agree to below 1e-9 Nm along the impact and
   tracking experiments (tests check 1e-8 Nm along a closed-loop trajectory).
 
 ``trajectory_terms`` evaluates everything one controller tick needs with the fewest plant calls
