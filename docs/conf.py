@@ -42,6 +42,8 @@ autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
 autodoc_preserve_defaults = True
+# pydrake's docstrings of overridden framework methods (DoCalcTimeDerivatives ...) are not this API
+autodoc_inherit_docstrings = False
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_ivar = True       # "Attributes:" as fields of the class, not duplicate attribute entries

@@ -223,7 +223,8 @@ def recording(log: dict):
                     text = (f"{size} values" if size else "values")
                     if lo is not None or hi is not None:
                         text += " in " + _interval(lo, hi, kw.get("lo_open", False), kw.get("hi_open", False))
-                log.setdefault(key, text)
+                if log.get(key) in (None, "integer", "values"):   # check_fields' bare type check comes first
+                    log[key] = text
             depth[0] += 1
             try:
                 return fn(label, value, *args, **kw)
@@ -247,13 +248,45 @@ def recording(log: dict):
             setattr(mod, n, f)
 
 
+def _choices_by_probe(cls, name: str) -> str | None:
+    """The choices of a text field whose class checks them by hand: the class is built with a value
+    no choice has, and the choices are read from the ``ValueError`` ("... is not one of (...)")."""
+    import ast
+
+    try:
+        dataclasses.replace(cls(), **{name: "\u2400not-a-choice"})
+    except ValueError as e:
+        text = str(e)
+        m = re.search(r"(?:one of|selection of) (\(.*?\)|\[.*?\])", text)
+        if m:
+            try:
+                return "one of " + ", ".join(f"``{c}``" for c in ast.literal_eval(m.group(1)))
+            except (ValueError, SyntaxError):
+                return None
+        m = re.search(r"must be ((?:'[^']*'(?:, | or )?)+)$", text)   # must be 'a', 'b' or 'c'
+        if m:
+            return "one of " + ", ".join(f"``{c}``" for c in re.findall(r"'([^']*)'", m.group(1)))
+    except Exception:   # the class refuses the probe in another way: no choices to report
+        return None
+    return None
+
+
 def ranges_of(classes) -> dict:
-    """``{"Class.field": range text}`` recorded while each class is built with its defaults."""
+    """``{"Class.field": range text}`` recorded while each class is built with its defaults (text
+    fields checked by hand are probed for their choices)."""
     log = {}
     with recording(log):
         for cls in classes:
             if not is_drake_struct(cls):
                 cls()
+    for cls in classes:
+        if is_drake_struct(cls):
+            continue
+        for name, tp in fields_of(cls):
+            if _strip_optional(tp)[0] is str and f"{cls.__name__}.{name}" not in log:
+                found = _choices_by_probe(cls, name)
+                if found:
+                    log[f"{cls.__name__}.{name}"] = found
     return log
 
 
