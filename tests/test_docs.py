@@ -56,6 +56,12 @@ def _soup(path: Path):
     return BeautifulSoup(path.read_text(encoding="utf-8"), "html.parser")
 
 
+def _section(page, label: str):
+    """The section that the reST label ``label`` names (Sphinx puts the label's id on a span in it)."""
+    node = page.find(id=label)
+    return node if node is None or node.name == "section" else node.find_parent("section")
+
+
 def public_leaf_systems() -> list:
     """Every public LeafSystem class defined in ``systems/`` (as tests/test_system_docs.py finds them)."""
     found = []
@@ -117,10 +123,12 @@ def test_cli_reference_lists_every_subcommand_and_option(site):
     (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
     assert len(sub.choices) >= 14
     for name, subparser in sub.choices.items():
-        section = page.find(id=f"cli-{name}")
+        section = _section(page, f"cli-{name}")
         assert section is not None, f"subcommand {name} is not in the CLI reference"
         text = section.get_text()
         for action in subparser._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue   # --help is every command's
             for flag in action.option_strings:
                 assert flag in text, f"{name}: option {flag} is not in the CLI reference"
 
@@ -132,7 +140,7 @@ def test_scenario_reference_lists_every_field(site):
     html, _, _ = site
     page = _soup(html / "scenarios.html")
     for command in cli.COMMANDS:
-        section = page.find(id=f"scenario-{command.scenario.__name__}".lower())
+        section = _section(page, f"scenario-{command.scenario.__name__}".lower())
         assert section is not None, f"{command.name}: no table for {command.scenario.__name__}"
         cells = [td.get_text().strip() for td in section.find("table").select("tbody tr td:first-child")]
         assert cells == [f.name for f in dataclasses.fields(command.scenario) if f.init], command.name
