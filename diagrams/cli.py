@@ -519,7 +519,7 @@ COMMANDS = (
              (_Option(("--trials",), "trials", "trials per cell, integer >= 1 (about 5 s each)", int),
               _Option(("--workers",), "workers", "worker processes, integer >= 1", int)), resumable=True),
     _Command("dribble-elastic-arm", "dribbling with the elastic HASy-like arm under ESP+, sensed through its "
-             "joint torques, and the 1-DoF prediction table (issue 10)", DribbleElasticArmScenario, _dribble_elastic_arm,
+             "joint torques, and the 1-DoF prediction table", DribbleElasticArmScenario, _dribble_elastic_arm,
              (_Option(("--duration",), "duration", "simulated time [s], > 0"),
               _Option(("--sigma",), "sigma_deg", "stiffness setting sigma [deg], in [0, 10]"),
               _Option(("--hand",), "hand", "fingers or plate", str),

@@ -85,6 +85,20 @@ def test_site_builds_without_warnings(site):
 
 
 @pytest.mark.slow
+def test_built_pages_carry_no_history(site):
+    """Generated pages too: the API reference (docstrings), the CLI reference (help texts)."""
+    html, _, _ = site
+    found = []
+    for page in sorted(html.rglob("*.html")):
+        if page.name in ("genindex.html", "search.html", "py-modindex.html") or "_static" in page.parts:
+            continue
+        text = _soup(page).find("article").get_text(" ")
+        found += [f"{page.relative_to(html)}: ...{text[max(0, m.start() - 60):m.end() + 20]}..."
+                  for m in HISTORY.finditer(text)]
+    assert not found, "\n".join(found)
+
+
+@pytest.mark.slow
 def test_every_leaf_system_has_its_port_diagram(site):
     html, _, _ = site
     pages = {p: _soup(p) for p in sorted((html / "api" / "generated").glob("*.html"))}

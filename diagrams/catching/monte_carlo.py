@@ -176,8 +176,8 @@ def _root(f, lo, hi, tol=1e-14):
     """The single sign change of f(tau) = (value, slope) on [lo, hi] (f(lo) >= 0 >= f(hi)):
     Newton steps kept inside the bracket, a bisection whenever a step leaves it or shrinks it by
     less than half (near the root the value is rounding noise, and Newton steps can then wander
-    inside a bracket of 1e-13 s without closing it: before issue 17 the search stopped there
-    silently after 100 steps), until the bracket is below ``tol``. ``EventSearchError`` after
+    inside a bracket of 1e-13 s without closing it; a search with a plain step cap would stop
+    there silently), until the bracket is below ``tol``. ``EventSearchError`` after
     ``200`` steps without that (never met: the bisections alone halve a 1 s bracket to 1e-14 s
     in 47 steps)."""
     lo0, hi0 = lo, hi

@@ -1,5 +1,5 @@
 """Dribbling with an intrinsically elastic arm: the 5-DoF Hand Arm System-like arm under ESP+,
-its joint springs as the hand's elasticity, sensed through its joint torques (issue 10).
+its joint springs as the hand's elasticity, sensed through its joint torques.
 
 The dribbling paper interfaces a rigid LWR-III through Cartesian impedance control "in order to
 prepare future experiments with intrinsically elastic systems such as the DLR hand-arm system"

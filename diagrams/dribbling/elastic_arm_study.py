@@ -1,4 +1,4 @@
-"""The elastic arm against the 1-DoF theory (issue 10, item 4): map the arm to the 1-DoF model of
+"""The elastic arm against the 1-DoF theory: map the arm to the 1-DoF model of
 Haddadin et al. (T-RO 2018, Sec. III) with K_H := the hand stiffness the ball sees and the hand
 trajectory as commanded, and compare the contact duration and phase, apex, peak contact force,
 peak power and the exact-route stability verdict with the simulated arm (and the arm's cycle

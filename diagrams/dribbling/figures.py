@@ -334,7 +334,7 @@ def table_i_markdown(table) -> str:
 
     def circle(values, edge):
         """The circle's columns; where the grid edge limits the circle they are a bound of the
-        grid, not a result: marked so (issue 17, item 10)."""
+        grid, not a result: marked so."""
         cells = [fmt(v) for v in values]
         if edge:
             cells = [f"{c} (grid edge {'/'.join(edge)})" for c in cells]

@@ -37,7 +37,7 @@ A wall-clock fit on the same solves gave R^2 0.71 (its times spread 1.3x between
 times 1.2x); the evaluation count alone explains 0.76 (10.2 ms each). The warm solves that
 succeed take 5-30 gradient evaluations: 25-150 ms, the 35-110 ms measured on a quiet machine
 before; the hopeless ones (SNOPT and IPOPT both at the in-flight limit) about 1 s.
-``latency="measured"`` uses the solve's wall-clock time instead (the behaviour before issue 17):
+``latency="measured"`` uses the solve's wall-clock time instead:
 for hardware-in-the-loop studies, where the computer's real speed is the point; its runs depend
 on the machine and its load. Both times are logged with every plan (``plans``), with the CPU
 time, as metadata.

@@ -8,8 +8,8 @@ Search: golden section on [lo, hi] (unimodal objective assumed; each evaluation 
 passed). It stops when the bracket is shorter than ``tol`` and settles on the better of its two
 interior points. A minimum at an end of the interval is not bracketed: the search then closes
 in on that end and its result is a bound (the optimum is at or beyond the end, within ``tol``),
-which ``GoldenSectionSearch.bound`` and the system's ``adaptation_state`` say (issue 17, item
-10). The search has no iteration cap: each evaluation shrinks the bracket by 0.618, so it ends
+which ``GoldenSectionSearch.bound`` and the system's ``adaptation_state`` say. The
+search has no iteration cap: each evaluation shrinks the bracket by 0.618, so it ends
 after at most ceil(log(tol / (hi - lo)) / log(0.618)) + 1 evaluations. ``GoldenSectionSearch`` holds the arithmetic (tested on the 1-DoF peak-power
 curve, whose minimum is known); ``StiffnessAdaptation`` runs it as a 1 kHz Drake system whose
 discrete state is the search's state, the VSA's setting and the cycle's running peak.

@@ -19,7 +19,7 @@ from systems.dribbling.hand import HandParams
 _log = logging.getLogger(__name__)
 
 #: The (A [m], T [s]) ranges of the Table I maps (the paper states none). They enclose every
-#: stable region of the six stiffnesses on both maps (issue 17, item 10): no cycle exists beyond
+#: stable region of the six stiffnesses on both maps: no cycle exists beyond
 #: A = 0.79 m at any of them (the existence regions end at 0.61 m for K_H = 100 N/m ... 0.78 m for
 #: 5000 N/m), and the shortest stable period is 0.063 s (K_H = 5000 N/m, whose contact lasts about
 #: pi sqrt(m_B / K_H) = 34 ms). The former range [0.01, 0.40] m x [0.15, 0.90] s cut the exact

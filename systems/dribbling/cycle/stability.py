@@ -135,7 +135,7 @@ class Circle:
     limit it: the stable region runs into that edge of the grid, so the circle is not known to
     be inscribed (``domain_bounded=False``: it reaches beyond the grid, where nothing was
     computed) or is cut by the grid (``domain_bounded=True``: ``r_C`` is a lower bound). A
-    circle with an ``edge`` is a bound of the search range, not a result (issue 17, item 10).
+    circle with an ``edge`` is a bound of the search range, not a result.
     """
 
     A_C: float
