@@ -201,7 +201,9 @@ def test_three_readme_examples():
 
 # ---- no development history in user docs -----------------------------------------------------------
 
-HISTORY = re.compile(r"(?i)\bissue\s+\d+|\bbefore:|\b(?=[0-9a-f]*\d)(?=[0-9a-f]*[a-f])[0-9a-f]{7,40}\b")
+# "issue 12", "before:", and commit ids: 7-40 hex digits with a digit and a letter, standing alone
+# (not the mantissa of 2.027000e-01)
+HISTORY = re.compile(r"(?i)\bissue\s+\d+|\bbefore:|(?<![\w.])(?=[0-9a-f]*\d)(?=[0-9a-f]*[a-f])[0-9a-f]{7,40}(?![\w+-]|\.\d)")
 
 
 def user_pages() -> list:
@@ -219,4 +221,5 @@ def test_user_docs_carry_no_history():
 def test_history_pattern_finds_issue_numbers_and_commits():
     assert HISTORY.search("as before issue 17") and HISTORY.search("main at d1823d1")
     assert HISTORY.search("(before: 1.09x)")
-    assert not HISTORY.search("K_H = 1000 N/m, 1e100, dead beef, 0.5311")
+    assert HISTORY.search("merged at 2e811a2.") and HISTORY.search("(commit 2e811a2)")
+    assert not HISTORY.search("K_H = 1000 N/m, 1e100, dead beef, 0.5311, 2.027000e-01, 5.000000e+01")
