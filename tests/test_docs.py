@@ -80,7 +80,7 @@ def test_site_builds_without_warnings(site):
     for page in ("index", "getting-started", "papers/dribbling", "papers/esp", "papers/catching",
                  "capabilities/exact-stability", "capabilities/camera-catching",
                  "capabilities/elastic-arm-dribbling", "capabilities/dask-sweeps", "capabilities/long-runs",
-                 "cli", "scenarios", "output-files", "architecture", "performance", "api/index"):
+                 "cli", "scenarios", "output-files", "architecture", "benchmarks", "api/index"):
         assert (html / f"{page}.html").is_file(), page
 
 
