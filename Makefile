@@ -15,8 +15,9 @@ PIP := $(BIN)/python -m pip install -c constraints.txt --build-constraint constr
 # by itself; `make install-test` after `make install` adds the test extra.
 INSTALLED := $(VENV)/.installed
 INSTALLED_TEST := $(VENV)/.installed-test
+INSTALLED_DOCS := $(VENV)/.installed-docs
 
-.PHONY: install install-test demo test lint notebooks benchmarks mutation dist clean
+.PHONY: install install-test install-docs demo test lint docs docs-figures notebooks benchmarks mutation dist clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -39,6 +40,12 @@ install-test: $(INSTALLED_TEST)
 dist: install-test
 	$(BIN)/python -m build --no-isolation --outdir $(OUT)/dist .
 
+$(INSTALLED_DOCS): pyproject.toml constraints.txt | $(BIN)/python
+	$(PIP) --quiet -e ".[docs]"
+	touch $@ $(INSTALLED)
+
+install-docs: $(INSTALLED_DOCS)
+
 demo: install
 	MPLBACKEND=Agg $(BIN)/python -m diagrams demo --out $(OUT)
 
@@ -47,6 +54,16 @@ lint: install-test
 
 test: lint
 	$(BIN)/python -m pytest -q -n auto
+
+# The documentation site (docs/, Sphinx): out/docs/html/index.html. Offline; warnings are errors.
+# The figures it shows are committed PNGs; `make docs-figures` makes them again from the CLI.
+docs: install-docs
+	DRAKE_ALLOW_NETWORK=none MPLBACKEND=Agg $(BIN)/python -m sphinx -W --keep-going -q -b html \
+		-d $(OUT)/docs/doctrees docs $(OUT)/docs/html
+	@echo "documentation: $(OUT)/docs/html/index.html"
+
+docs-figures: install
+	$(BIN)/python docs/make_figures.py
 
 notebooks: install-test
 	MPLBACKEND=Agg $(BIN)/python notebooks/execute.py --out $(OUT)/notebooks
@@ -67,8 +84,16 @@ mutation: install-test
 		n[m]++; k[m] += ($$2 == "killed") } END { for (m in n) printf "%s: %d killed of %d mutants\n", m, k[m], n[m] }'
 	$(BIN)/mutmut results
 
+# Every benchmark script (docs/benchmarks.md) in turn, one process each: each prints its figures and
+# writes them to $(OUT)/benchmarks/<script>.json; then the figure $(OUT)/benchmarks/benchmarks.png
+# and the page $(OUT)/benchmarks/benchmarks.md from those records. (The docs' reference figures are
+# the committed benchmarks/results/*.json: copy new records there and run benchmarks/report.py.)
+BENCHMARKS := dribbling_1dof esp catching catching_latency dribbling_arm dribbling_arm_spread dribbling_elastic_arm
+
 benchmarks: install
-	for b in benchmarks/*.py; do echo "== $$b"; MPLBACKEND=Agg $(BIN)/python $$b || exit 1; done
+	for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; \
+		MPLBACKEND=Agg $(BIN)/python benchmarks/$$b.py --out $(OUT)/benchmarks || exit 1; done
+	MPLBACKEND=Agg $(BIN)/python benchmarks/report.py --results $(OUT)/benchmarks --out $(OUT)/benchmarks
 
 clean:
 	rm -rf $(OUT) .pytest_cache mutants
