@@ -278,9 +278,11 @@ def test_make_installs_only_when_the_requirements_change(tmp_path):
         age(tmp_path / name, 100)
     assert "pip install" in plan("install") and "pip install" in plan("demo")   # never installed
     (venv / ".installed").write_text("")
+    age(venv / ".installed", 50)           # stamps older than now, newer than the requirements
     assert "pip install" not in plan("install") and "pip install" not in plan("demo")
     assert "pip install" in plan("install-test")                              # the test extra is not
     (venv / ".installed-test").write_text("")
+    age(venv / ".installed-test", 50)
     assert "pip install" not in plan("lint")
-    os.utime(tmp_path / "constraints.txt")                                    # a new pin
+    os.utime(tmp_path / "constraints.txt")                                    # a new pin, now
     assert "pip install" in plan("install") and "pip install" in plan("lint")

@@ -4,9 +4,9 @@ durations, one trial, the coarsest grid) and run through the CLI into a temporar
 ``.npz`` it writes must hold the scenario it ran. The files are found in the package, so a new
 file is covered without editing this test; a new command needs its shortening in ``SHORT``.
 
-Measured on 2 shared cores (``pytest --durations``): see ``SLOW``; the commands whose short
-form still takes more than about 10 s (fixed theory figures, a whole throw, the online table's
-four trials, drawing) are marked slow.
+Measured (``pytest --durations``): see ``SLOW``; the commands whose short form still takes about
+10 s or more (every part of the demo, the online table's four trials, the cycle analysis's fixed
+figures, the observer study) are marked slow: about 100 s for all files together, one process.
 """
 from __future__ import annotations
 
@@ -36,12 +36,12 @@ SHORT = {
              "dribble_cycle.table_stiffnesses=[200.0]", "esp_gains.n=5", "esp_impact.duration=0.3",
              "esp_impact.controllers=[esp+]", "dribble_arm.duration=0.2"],
 }
-#: The commands whose short form still takes more than about 10 s on 2 shared cores (measured:
-#: demo 74 s, catch-online-table 64 s (its four trials), dribble-cycle 29 s, dribble-arm 21 s
-#: (the observer study's four runs), esp-tracking 20 s, dribble-elastic-arm 14 s, catch-theory
-#: 12 s, throw-and-catch 11 s (a whole throw), esp-gains 11 s (drawing); the others 1-2 s).
-SLOW = {"demo", "catch-online-table", "dribble-cycle", "dribble-arm", "esp-tracking", "dribble-elastic-arm",
-        "catch-theory", "throw-and-catch", "esp-gains"}
+#: The commands whose short form still takes about 10 s or more (measured on the 2-core machine,
+#: lightly loaded: demo 30 s (every part), catch-online-table 21 s (its four trials), dribble-cycle
+#: 12 s, dribble-arm 10 s (the observer study's four runs); catch-theory 6.6 s, throw-and-catch
+#: 6.1 s, esp-tracking 5.9 s, dribble-elastic-arm 5.3 s, esp-gains 3.8 s, the others about 1 s;
+#: under a load of 6 about 2.5x as long).
+SLOW = {"demo", "catch-online-table", "dribble-cycle", "dribble-arm"}
 
 # What a command's run must have written, beyond the ``scenario`` entry of every ``.npz``
 # (these replace the CLI tests that ran the same commands).
