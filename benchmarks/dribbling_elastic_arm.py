@@ -82,7 +82,7 @@ def bare_arm_rtf(duration: float) -> tuple[float, int, float]:
     """(real-time factor, integrator steps, wall time per step) of the bare plant: the diagram's elastic arm
     (``hasy_arm_params(sigma_deg=0, model=MODEL)``) held at the plan's start posture by its
     static motor torques, started with 0.2 rad/s at every joint, at the diagram's integrator
-    settings (``ElasticArmDribbleParams().accuracy``, 1 ms largest step)."""
+    settings (``ElasticArmDribbleParams().simulator_config``: accuracy 1e-4, 1 ms largest step)."""
     import numpy as np
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
@@ -99,7 +99,7 @@ def bare_arm_rtf(duration: float) -> tuple[float, int, float]:
     _, _, g = arm.link_dynamics_terms(arm.plant.CreateDefaultContext(), q0, np.zeros(n))
     src = b.AddSystem(ConstantVectorSource(g))
     b.Connect(src.get_output_port(), arm.ports["motor_torque"])
-    sim = make_simulator(b.Build(), accuracy=params.accuracy, max_step_size=1e-3)
+    sim = make_simulator(b.Build(), params.simulator_config)
     arm.set_state(sim.get_mutable_context(), q0, 0.2 * np.ones(n), arm.static_equilibrium_motor_positions(q0),
                   np.zeros(n))
     sim.Initialize()
