@@ -55,6 +55,7 @@ from diagrams.esp import figures as esp_figures
 from diagrams.esp.experiments import EspGainsScenario, EspImpactScenario, EspTrackingScenario
 from diagrams.playground import PLAYGROUNDS
 from diagrams.scenarios import ScenarioError, dump_scenario, load_scenario
+from systems.catching.planner import excess_text, status_text
 from systems.common.failures import failure_summary
 from systems.common.long_runs import journal_part, process_pool
 from systems.common.validation import check_fields
@@ -64,7 +65,17 @@ from systems.common.validation import check_fields
 class DemoScenario:
     """The main demo (``make demo``): one scenario per part, shortened where the full figure
     takes minutes (cycle maps on a 100 x 100 grid, the impact experiment at medium stiffness
-    only, 6 s 6-DoF runs)."""
+    only, 6 s 6-DoF runs).
+
+    Attributes:
+        dribble_1dof: the 1-DoF dribbling run (Fig. 20, ``dribble-1dof``).
+        dribble_cycle: the cycle analysis (``dribble-cycle``).
+        esp_gains: the ESP gain maps (``esp-gains``).
+        esp_impact: the impact experiment (``esp-impact``).
+        catch_theory: the catching theory figures (``catch-theory``).
+        throw_and_catch: the throw-and-catch run (``throw-and-catch``).
+        dribble_arm: the 6-DoF dribbling runs, planar case and observer study (``dribble-arm``).
+    """
 
     dribble_1dof: Dribble1DofScenario = Dribble1DofScenario()
     dribble_cycle: dribbling_figures.DribbleCycleScenario = dribbling_figures.DribbleCycleScenario(grid=100)
@@ -133,13 +144,14 @@ def _esp_gains(s: EspGainsScenario, out: Path, opts) -> None:
 
 def _esp_impact(s: EspImpactScenario, out: Path, opts) -> None:
     r = esp_figures.fig12_13_impact(out, controllers=s.controllers, stiffnesses=s.stiffnesses, duration=s.duration,
-                                    impact=s.impact)
+                                    impact=s.impact, simulator_config=s.simulator_config)
     print(r["table"])
     print(f"wrote fig12_impact.png, fig13_local_stiffness.png, impact_*.npz into {out}")
 
 
 def _esp_tracking(s: EspTrackingScenario, out: Path, opts) -> None:
-    r = esp_figures.fig14_15_tracking(out, controllers=s.controllers, stiffness=s.stiffness)
+    r = esp_figures.fig14_15_tracking(out, controllers=s.controllers, stiffness=s.stiffness,
+                                      simulator_config=s.simulator_config)
     for kind in ("tracking", "tracking_friction", "disturbance"):
         for c, res in r[kind].items():
             res.save(out / f"{kind}_{c.replace('+', 'plus')}_{s.stiffness}.npz")
@@ -173,10 +185,11 @@ def _catch_theory(s: CatchTheoryScenario, out: Path, opts) -> None:
 
 def _catch_plan(s: CatchPlanScenario, out: Path, opts) -> None:
     r = catching_figures.fig13_14_plan(out, s.settings)
-    print(f"P3 plan (Example 3): {r['status']}; kappa gamma_min t_f = {r['objective']:.3f} (paper 0.12), "
+    solved = f"solved by {r['solver'].upper()}" if r["success"] else f"not solved ({status_text(r['status'])})"
+    print(f"P3 plan (Example 3): {solved}; kappa gamma_min t_f = {r['objective']:.3f} (paper 0.12), "
           f"gamma* = {r['gamma']:.2f} m/s^2 (paper 39.5), t_f = {r['t_f']:.3f} s (paper 0.101), "
-          f"p = {np.round(r['p'], 4).tolist()} (paper [0.013, 0.003, -0.57, 0.055])")
-    print("standard kinematics, largest limit excess:", {k: round(v, 2) for k, v in r["sk_excess"].items() if v > 0})
+          f"p = [{', '.join(f'{x:.4f}' for x in r['p'])}] (paper [0.013, 0.003, -0.57, 0.055])")
+    print(f"the same gamma* and t_f with the standard kinematics (q3 = 0): {excess_text(r['sk_excess'])}")
     print(f"wrote fig13_torques.png, fig14_virtual_joint.png into {out}")
 
 
@@ -428,8 +441,12 @@ def _dribble_elastic_arm(s, out: Path, opts) -> None:
     if r.meta["plan_exceeded"]:
         print(f"  the plan exceeds the torque limits: {r.meta['plan_report']}")
     if s.compare:
+        print(f"prediction table: {len(s.compare_sigmas)} stiffness settings, each an arm run of "
+              f"{s.compare_duration:g} s with and one without the ball, and the 1-DoF prediction "
+              f"(--no-compare skips it)", flush=True)
         rows = S.prediction_table(s.compare_sigmas, hand=s.hand, duration=s.compare_duration, params=s.params,
-                                  journal=journal_path(out, "dribble-elastic-arm"), resume=opts.resume)
+                                  journal=journal_path(out, "dribble-elastic-arm"), resume=getattr(opts, "resume", False),
+                                  progress=True)
         table = S.format_table(rows)
         (out / "elastic_arm_prediction.md").write_text(table + "\n")
         S.plot_prediction(rows, out / "elastic_arm_prediction.png")
@@ -455,7 +472,10 @@ def _errors_text(errors: dict) -> str:
 
 
 def _demo(s: DemoScenario, out: Path, opts) -> None:
-    parts = ((_dribble_1dof, s.dribble_1dof, "dribbling_1dof", dict(html=True)),
+    """Every part into its folder; the 1-DoF replay only with ``--html`` (a Meshcat replay needs
+    Meshcat's local web server, which a batch run should not start unasked)."""
+    html = bool(getattr(opts, "html", False))
+    parts = ((_dribble_1dof, s.dribble_1dof, "dribbling_1dof", dict(html=html)),
              (_dribble_cycle, s.dribble_cycle, "dribbling_cycle", {}),
              (_esp_gains, s.esp_gains, "esp", {}),
              (_esp_impact, s.esp_impact, "esp", {}),
@@ -473,12 +493,14 @@ def _demo(s: DemoScenario, out: Path, opts) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class _Option:
-    """A shortcut option: ``flags`` set the scenario field ``path``."""
+    """A shortcut option: ``flags`` set the scenario field ``path`` (``type`` bool: a flag without
+    a value that sets the field to ``const``)."""
 
     flags: tuple
     path: str
     help: str
     type: type = float
+    const: object = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -526,6 +548,8 @@ COMMANDS = (
     _Command("dribble-elastic-arm", "dribbling with the elastic HASy-like arm under ESP+, sensed through its "
              "joint torques, and the 1-DoF prediction table", DribbleElasticArmScenario, _dribble_elastic_arm,
              (_Option(("--duration",), "duration", "simulated time [s], > 0"),
+              _Option(("--no-compare",), "compare", "skip the 1-DoF prediction table (one arm run with and one "
+                      "without the ball per stiffness setting: minutes)", bool, False),
               _Option(("--sigma",), "sigma_deg", "stiffness setting sigma [deg], in [0, 10]"),
               _Option(("--hand",), "hand", "fingers or plate", str),
               _Option(("--seed",), "seed", "noise seed, integer >= 0", int)), resumable=True),
@@ -536,6 +560,19 @@ COMMANDS = (
     _Command("demo", "the main demo: dribbling (1-DoF, cycle analysis, 6-DoF planar, observer study), ESP "
              "(gains, impact), catching theory, throw-and-catch", DemoScenario, _demo),
 )
+
+
+#: The commands that write Meshcat HTML replays with ``--html`` (never without it).
+HTML_COMMANDS = ("dribble-1dof", "dribble-arm", "dribble-elastic-arm", "demo")
+
+
+def _check_html() -> None:
+    """``--html``: ``ScenarioError`` before anything runs if Drake may not start Meshcat's server
+    here (``DRAKE_ALLOW_NETWORK`` set without ``meshcat``)."""
+    allowed = os.environ.get("DRAKE_ALLOW_NETWORK")
+    if allowed is not None and "meshcat" not in allowed.split(":"):
+        raise ScenarioError(f"--html writes the replay through Meshcat's local web server, which "
+                            f"DRAKE_ALLOW_NETWORK={allowed!r} does not allow (add 'meshcat', or leave out --html)")
 
 
 def _scenario_value(field_type, text: str, flag: str):
@@ -555,7 +592,9 @@ def _load(cmd: _Command, args) -> object:
     sets = []
     for opt in cmd.options:
         raw = getattr(args, opt.path)
-        if raw is not None:
+        if raw is not None and opt.type is bool:
+            sets.append((opt.flags[0], f"{opt.path}={'true' if raw else 'false'}"))
+        elif raw is not None:
             value = _scenario_value(opt.type, raw, opt.flags[0])
             sets.append((f"{opt.flags[0]} {raw}", f"{opt.path}={value!r}" if opt.type is str else f"{opt.path}={value}"))
     return load_scenario(cmd.scenario, args.scenario, sets + list(args.set or []))
@@ -606,10 +645,17 @@ def _parser() -> argparse.ArgumentParser:
                             f"applied after --scenario and the options below")
         for opt in cmd.options:
             default = _get_path(defaults, opt.path)
+            if opt.type is bool:
+                p.add_argument(*opt.flags, dest=opt.path, action="store_const", const=opt.const, default=None,
+                               help=f"{opt.help} (sets scenario field {opt.path} to {str(opt.const).lower()}; "
+                                    f"default {str(default).lower()})")
+                continue
             p.add_argument(*opt.flags, dest=opt.path, default=None, metavar=opt.path.split(".")[-1].upper(),
                            help=f"{opt.help} (default {default!r}: scenario field {opt.path})")
-        if cmd.name in ("dribble-1dof", "dribble-arm", "dribble-elastic-arm"):
-            p.add_argument("--html", action="store_true", default=False, help="also write Meshcat HTML replays")
+        if cmd.name in HTML_COMMANDS:
+            p.add_argument("--html", action="store_true", default=False,
+                           help="also write self-contained HTML replays (Meshcat: starts its local web server "
+                                "on a free port from 7000 while writing them)")
         if cmd.name in ("catch-monte-carlo", "catch-online-table"):
             p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
                            help="run on dask.distributed: a scheduler address, or 'local' for a LocalCluster of "
@@ -640,6 +686,18 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def scenario_text(cmd: _Command, scenario=None) -> str:
+    """The YAML text of ``scenario`` (default: the command's defaults) as ``python -m diagrams
+    scenario NAME`` prints it and the shipped files hold it: a header naming the command, then
+    every field with its meaning and unit in a comment above it."""
+    scenario = cmd.scenario() if scenario is None else scenario
+    header = (f"Scenario of `python -m diagrams {cmd.name}` ({type(scenario).__name__}): every field, with its "
+              f"meaning and unit above it.\n"
+              f"Run: python -m diagrams {cmd.name} --out DIR --scenario FILE [--set PATH=VALUE ...]\n"
+              f"Written by: python -m diagrams scenario {cmd.name} [--scenario FILE] [--set PATH=VALUE ...]")
+    return dump_scenario(scenario, header=header)
+
+
 def _get_path(obj, path: str):
     for key in path.split("."):
         obj = getattr(obj, key)
@@ -647,14 +705,15 @@ def _get_path(obj, path: str):
 
 
 def _example_path(scenario_type) -> str:
-    obj = scenario_type()
-    for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
-        if dataclasses.is_dataclass(v):
-            g = dataclasses.fields(v)[0]
-            return f"{f.name}.{g.name}={getattr(v, g.name)!r}"
-    f = dataclasses.fields(obj)[0]
-    return f"{f.name}={getattr(obj, f.name)!r}"
+    """An example ``--set``: the first field of a nested group, down to a value (``ball.m_B=0.6``)."""
+    obj, path = scenario_type(), []
+    while True:
+        nested = [f for f in dataclasses.fields(obj) if dataclasses.is_dataclass(getattr(obj, f.name))]
+        if not nested:
+            f = dataclasses.fields(obj)[0]
+            return ".".join(path + [f.name]) + f"={getattr(obj, f.name)!r}"
+        path.append(nested[0].name)
+        obj = getattr(obj, nested[0].name)
 
 
 def _one_line(message) -> str:
@@ -725,7 +784,7 @@ def main(argv=None) -> int:
         cmd = next(c for c in COMMANDS if c.name == args.name)
         args_like = argparse.Namespace(scenario=args.scenario, set=args.set, **{o.path: None for o in cmd.options})
         try:
-            print(dump_scenario(_load(cmd, args_like)), end="")
+            print(scenario_text(cmd, _load(cmd, args_like)), end="")
         except ValueError as e:
             parser.exit(2, f"{parser.prog} scenario: error: {_one_line(e)}\n")
         return 0
@@ -742,6 +801,8 @@ def main(argv=None) -> int:
         scenario = _load(cmd, args)
         if getattr(args, "scheduler", None) is not None:
             args.scheduler = _check_scheduler(args.scheduler)
+        if getattr(args, "html", False):
+            _check_html()
     except ValueError as e:
         fail(e)
     out = Path(args.out)

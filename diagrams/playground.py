@@ -246,12 +246,11 @@ class Dribble1DofPlayground(Playground):
     # -- the diagram of a setting and the hand-over between cycles --
     def _build(self, ball: BallParams, hand: HandParams, *, t: float) -> None:
         from diagrams.dribbling.one_dof import build_dribbling_1dof_diagram
-        from systems.dribbling.observer1d import OBSERVER_PERIOD
 
         s = self.scenario
         diagram, parts = build_dribbling_1dof_diagram(ball, hand, gains=s.observer.gains(ball),
                                                       contact_threshold=s.observer.contact_threshold)
-        sim = make_simulator(diagram, accuracy=s.accuracy, max_step_size=OBSERVER_PERIOD)
+        sim = make_simulator(diagram, s.simulator_config)
         sim.get_mutable_context().SetTime(float(t))
         sim.set_target_realtime_rate(self.realtime_rate)
         self.diagram, self.parts, self.simulator = diagram, parts, sim

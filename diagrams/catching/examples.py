@@ -44,7 +44,7 @@ def simulate_relative_ball(x0, rho, bounds, *, kind="unstable", duration=0.5, lo
     b.Connect(pat.get_output_port(0), ball.get_input_port(0))
     lx = LogVectorOutput(ball.get_output_port(0), b, log_period)
     lg = LogVectorOutput(pat.get_output_port(0), b, log_period)
-    sim = make_simulator(b.Build(), accuracy=1e-10, integrator="runge_kutta5", max_step_size=1e-3)
+    sim = make_simulator(b.Build(), accuracy=1e-10, integration_scheme="runge_kutta5", max_step_size=1e-3)
     ctx = sim.get_mutable_context()
     ball.set_relative_state(ctx, *x0)
     sim.Initialize()
@@ -103,7 +103,7 @@ def example2(scenario: str, *, gamma_star: float | None = None, duration: float 
     src = b.AddSystem(ConstantVectorSource([gamma_star]))
     b.Connect(src.get_output_port(), gen.get_input_port(0))
     log = LogVectorOutput(gen.GetOutputPort("end_effector_kinematics"), b, time_step)
-    sim = make_simulator(b.Build(), accuracy=1e-10, integrator="runge_kutta5", max_step_size=time_step)
+    sim = make_simulator(b.Build(), accuracy=1e-10, integration_scheme="runge_kutta5", max_step_size=time_step)
     sim.AdvanceTo(duration + 2 * time_step)
     kin = log.FindLog(sim.get_context())
     tk, K = kin.sample_times(), kin.data()           # u_E, w_E, udot, wdot, alpha, gamma_E
@@ -190,8 +190,11 @@ def example2(scenario: str, *, gamma_star: float | None = None, duration: float 
 
 @dataclass(frozen=True)
 class CatchTheoryScenario:
-    """The theory figures of the CLI ``catch-theory`` (Figs. 7, 8, 9, 11, 15): restitution
-    ``rho`` of the relative ball (Table I: 0.35)."""
+    """The theory figures of the CLI ``catch-theory`` (Figs. 7, 8, 9, 11, 15).
+
+    Attributes:
+        rho: restitution of the relative ball, in (0, 1) (Table I: 0.35).
+    """
 
     rho: float = RHO
 
@@ -202,8 +205,12 @@ class CatchTheoryScenario:
 
 @dataclass(frozen=True)
 class CatchPlanScenario:
-    """The P3 plan of the CLI ``catch-plan`` (Example 3, Figs. 13-14): Table I, the Table II
-    bounds and the solver limits as ``CatchSettings`` (e.g. ``--set settings.nu_r=4.6``)."""
+    """The P3 plan of the CLI ``catch-plan`` (Example 3, Figs. 13-14).
+
+    Attributes:
+        settings: Table I, the Table II bounds and the solver limits (e.g. ``--set
+            settings.nu_r=4.6``).
+    """
 
     settings: CatchSettings = CatchSettings()
 

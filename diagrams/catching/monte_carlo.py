@@ -53,6 +53,7 @@ from systems.catching.robot import TABLE_I
 from systems.catching.zeno import zeno_time_max
 from systems.common.failures import BALL_LOST, CATCHING, LABELS, failure_counts, failure_summary
 from systems.common.long_runs import open_journal, run_batches
+from systems.common.markdown import md_table
 from systems.common.progress import progress_or_none
 from systems.common.simulation import make_simulator
 from systems.common.validation import check_fields, require_int, require_range
@@ -89,7 +90,12 @@ class EventSearchError(RuntimeError):
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """Bounds of U1-U3 (see module docstring)."""
+    """Bounds of U1-U3 (see module docstring).
+
+    Attributes:
+        release_angle_deg: U1, bound of the release-angle error [deg], >= 0.
+        release_speed_rel: U1, bound of the relative release-speed error, >= 0 (0.01: +-1 %).
+    """
 
     release_angle_deg: float = 0.5
     release_speed_rel: float = 0.01
@@ -157,7 +163,7 @@ def _relative_drake(h0, nu0, rho, prof):
     ball = b.AddSystem(RelativeBouncingBall(rho))
     acc = b.AddSystem(RandomAcceleration(prof))
     b.Connect(acc.get_output_port(0), ball.get_input_port(0))
-    sim = make_simulator(b.Build(), accuracy=1e-8, integrator="runge_kutta3", max_step_size=1e-3)
+    sim = make_simulator(b.Build(), accuracy=1e-8, integration_scheme="runge_kutta3", max_step_size=1e-3)
     ctx = sim.get_mutable_context()
     ball.set_relative_state(ctx, h0, nu0)
     sim.Initialize()
@@ -459,9 +465,6 @@ def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABL
 def online_table_markdown(rows: list, *, latency: str = "modelled") -> str:
     """The offline-vs-online table of ``online_success_table``'s rows, with the failures by name."""
     names = ", ".join(LABELS[name] for name in CATCHING)
-    lines = ["| throw spread | camera sigma [mm] | offline (plan for the calibrated throw) | online (camera + re-planning, "
-             f"{latency} latency) | offline not caught: {names} | online not caught: {names} |",
-             "|---|---|---|---|---|---|"]
 
     def cell(r):
         lo, hi = r["ci95"]
@@ -470,10 +473,11 @@ def online_table_markdown(rows: list, *, latency: str = "modelled") -> str:
     def fails(r):
         return ", ".join(str(r["failures"][name]) for name in CATCHING)
 
-    for row in rows:
-        lines.append(f"| {row['spread']} | {1e3 * row['sigma']:g} | {cell(row['offline'])} | {cell(row['online'])} | "
-                     f"{fails(row['offline'])} | {fails(row['online'])} |")
-    return "\n".join(lines) + "\n"
+    header = ["throw spread", "camera sigma [mm]", "offline (plan for the calibrated throw)",
+              f"online (camera + re-planning, {latency} latency)", f"offline not caught: {names}",
+              f"online not caught: {names}"]
+    return md_table(header, [[row["spread"], f"{1e3 * row['sigma']:g}", cell(row["offline"]), cell(row["online"]),
+                              fails(row["offline"]), fails(row["online"])] for row in rows]) + "\n"
 
 
 # ---- full route: the throw-and-catch diagram ----------------------------------------------
@@ -534,26 +538,37 @@ def predicted_zeno_time(set_name: str, rho: float = 0.35) -> float:
 
 def table_iii_markdown(rates: dict) -> str:
     """Table III of ``run_success_rates`` (relative or full route), the failures by name."""
-    lines = ["| set | h(0) [m] | nu(0) [m/s] | h_max [m] | motion (t_f) | Z_max (27) [s] | project | not caught | paper |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    rows = []
     for name, r in rates.items():
         s = SETS[name]
         m = MOTIONS[s["motion"]]
-        lines.append(f"| {name} | {s['x0'][0]:.3f} | {s['x0'][1]:.2f} | {s['h_max']:.3f} | {s['motion']} ({m['t_f']} s) | "
-                     f"{predicted_zeno_time(name):.3f} | {r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %) | "
-                     f"{failure_summary(r['failures'])} | {PAPER_TABLE_III[name]}/80 ({100 * r['paper']:.0f} %) |")
-    return "\n".join(lines) + "\n"
+        rows.append([name, f"{s['x0'][0]:.3f}", f"{s['x0'][1]:.2f}", f"{s['h_max']:.3f}", f"{s['motion']} ({m['t_f']} s)",
+                     f"{predicted_zeno_time(name):.3f}", f"{r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %)",
+                     failure_summary(r["failures"]), f"{PAPER_TABLE_III[name]}/80 ({100 * r['paper']:.0f} %)"])
+    return md_table(["set", "h(0) [m]", "nu(0) [m/s]", "h_max [m]", "motion (t_f)", "Z_max (27) [s]", "project",
+                     "not caught", "paper"], rows) + "\n"
 
 
 @dataclass(frozen=True)
 class CatchMonteCarloScenario:
-    """Table III / Fig. 19 (CLI ``catch-monte-carlo``): ``trials`` per set (full route: about
-    2 s each), ``route`` "relative" (1-D relative ball, on ``engine`` "events" or "drake"),
-    "full" (throw-and-catch diagram) or "online" (camera, estimator and in-flight re-planning
-    with ``replan`` and the planner's ``latency`` "modelled" or "measured", throws of spread
-    ``throw`` seen by ``camera``; about 5 s per trial), ``sets`` among a-f (not online), the
-    seed, the release uncertainty U1, the number of ``workers`` (processes) and the trials per
-    journal batch ``batch_size`` (0: the route's default, ``BATCH_SIZES``)."""
+    """Table III / Fig. 19 (CLI ``catch-monte-carlo``).
+
+    Attributes:
+        trials: trials per set, integer >= 1 (full route: about 2 s each; online: about 5 s).
+        route: "relative" (1-D relative ball), "full" (the throw-and-catch diagram) or "online"
+            (camera, estimator and in-flight re-planning).
+        sets: the initial-state sets of Table III, among a-f (not used by the online route).
+        seed: seed of the trials' random draws, integer >= 0.
+        workers: worker processes, integer >= 1.
+        uncertainty: the release uncertainty U1 (relative and full routes).
+        engine: the relative route's engine: "events" (closed-form, event-driven) or "drake"
+            (the RelativeBouncingBall diagram).
+        replan: online route: re-plan in flight (true) or keep the offline plan (false).
+        latency: online route: the planner's latency, "modelled" or "measured".
+        throw: online route: the spread of the throws.
+        camera: online route: the camera that sees the ball.
+        batch_size: trials per journal batch, integer >= 0 (0: the route's default, BATCH_SIZES).
+    """
 
     trials: int = 80
     route: str = "relative"
@@ -587,10 +602,17 @@ class CatchMonteCarloScenario:
 
 @dataclass(frozen=True)
 class CatchOnlineTableScenario:
-    """The offline-vs-online table (CLI ``catch-online-table``): ``trials`` per cell, camera noise
-    ``sigmas`` [m] (the other camera settings from ``camera``), both throw spreads
-    (``TABLE_SPREADS``), the planner's ``latency`` ("modelled" or "measured"), the seed and the
-    number of ``workers``."""
+    """The offline-vs-online table (CLI ``catch-online-table``) over camera noise and both throw
+    spreads (``TABLE_SPREADS``).
+
+    Attributes:
+        trials: trials per cell, integer >= 1 (about 5 s each).
+        sigmas: the camera noise levels of the rows [m], each >= 0.
+        camera: the other camera settings (its own sigma is replaced by each of ``sigmas``).
+        latency: the planner's latency, "modelled" or "measured".
+        seed: seed of the trials' random draws, integer >= 0.
+        workers: worker processes, integer >= 1.
+    """
 
     trials: int = 100
     sigmas: tuple[float, ...] = TABLE_SIGMAS

@@ -12,6 +12,7 @@ import numpy as np
 from diagrams.esp.experiments import (
     CONTROLLERS,
     SETTLE_DWELL,
+    SIMULATOR_CONFIG,
     STIFFNESSES,
     ImpactParams,
     run_disturbance_experiment,
@@ -19,6 +20,8 @@ from diagrams.esp.experiments import (
     run_tracking_experiment,
 )
 from systems.common.failures import DRIBBLING, failure_counts
+from systems.common.markdown import md_table
+from systems.common.simulation import SimulatorSettings
 from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params
 from systems.elastic.baselines import PDPlus
 from systems.elastic.esp import ConstantDamping, EspController
@@ -54,7 +57,7 @@ def fig5_6_gains(out, n: int = 60) -> dict:
     MM, KK = np.meshgrid(M, K)
     kd = esp_gains(MM, KK)
     kf = fl_gains(MM, KK, fl_reference_gains())
-    fig, ax = plt.subplots(2, 4, figsize=(15, 6.5), layout="constrained")
+    fig, ax = plt.subplots(2, 4, figsize=(15, 7.5), layout="constrained", sharex=True, sharey=True)
     names = ("k1 (q) [Nm/rad]", "k2 (qdot) [Nm s/rad]", "k3 (qddot) [Nm s^2/rad]", "k4 (q^(3)) [Nm s^3/rad]")
     for i in range(4):
         for row, (kk, label) in enumerate(((kd, "ESP k^d"), (kf, "FL k^f"))):
@@ -66,9 +69,14 @@ def fig5_6_gains(out, n: int = 60) -> dict:
             a.set_yscale("log")
             a.plot(M_REF, K_REF, "wo", mec="k")
             a.set_title(f"{label}: {names[i]}", fontsize=9)
-            a.set_xlabel("M [kg m^2]")
-            a.set_ylabel("K [Nm/rad]")
-            fig.colorbar(pc, ax=a, label="log10 |gain|")
+            if row == 1:
+                a.set_xlabel("M [kg m^2]")
+            if i == 0:
+                a.set_ylabel("K [Nm/rad]")
+        # both rows of a column share the colour scale: one bar under the column, clear of its neighbours
+        unit = names[i][names[i].index("["):]
+        fig.colorbar(pc, ax=ax[:, i], location="bottom", shrink=0.9, aspect=30,
+                     label=f"log10 |k{i + 1}| (k{i + 1} in {unit[1:-1]})")
     fig.suptitle("Fig. 5: full-state-feedback gains, ESP vs feedback linearisation (equal at the white dot)")
     fig.savefig(out / "fig05_gains.png", dpi=110)
     plt.close(fig)
@@ -108,7 +116,10 @@ def format_settle_time(settle_time: float, unit: str = "", failure: str | None =
 
 
 def joint_labels(n: int) -> list[str]:
-    return [f"joint {k + 1}" for k in range(n)]
+    """The legend's joint names; the fifth joint of the HASy-like arm is its wrist, whose motor
+    (BAVS, 4 Nm) the tables leave out of their peak torques (joints 1-4, 65 Nm)."""
+    return [f"joint {k + 1}" + (" (wrist, 4 Nm motor: not in the table's peak |u|)" if k == 4 else "")
+            for k in range(n)]
 
 
 def _joint_legend(fig, lines, **kw):
@@ -139,7 +150,7 @@ def draw_impact_figures(res, controllers, stiffnesses):
     for a in ax[-1]:
         a.set_xlabel("t [s]")
     _joint_legend(fig, lines)
-    fig.suptitle("Fig. 12: impact on the forearm (3 kg pendulum); +-1 deg band shaded")
+    fig.suptitle("Fig. 12: impact on the forearm (3 kg pendulum); ±1 deg band shaded")
     # Fig. 13: local stiffness kappa(theta - q) of each joint (ESP+ runs)
     n = len(stiffnesses)
     fig13, ax = plt.subplots(1, n, figsize=(max(8.0, 5.0 * n), 4.8), squeeze=False, layout="constrained")
@@ -159,7 +170,8 @@ def draw_impact_figures(res, controllers, stiffnesses):
 
 
 def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, duration: float = 2.0,
-                    impact: ImpactParams = ImpactParams()) -> dict:
+                    impact: ImpactParams = ImpactParams(),
+                    simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> dict:
     """Figs. 12-13: impact experiment; link errors and motor torques per controller and stiffness,
     local spring stiffness over time; returns the results and a settle-time table."""
     plt = _plt()
@@ -169,7 +181,8 @@ def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, durat
     for s in stiffnesses:
         for c in controllers:
             _log(f"impact experiment: {c}, {s}")
-            res[(c, s)] = run_impact_experiment(controller=c, stiffness=s, duration=duration, impact=impact)
+            res[(c, s)] = run_impact_experiment(controller=c, stiffness=s, duration=duration, impact=impact,
+                                                simulator_config=simulator_config)
             res[(c, s)].save(out / f"impact_{c.replace('+', 'plus')}_{s}.npz")
     fig12, fig13 = draw_impact_figures(res, controllers, stiffnesses)
     fig12.savefig(out / "fig12_impact.png", dpi=100)
@@ -182,15 +195,16 @@ def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, durat
 
 
 def settle_table_markdown(res, controllers, stiffnesses) -> str:
-    lines = ["| stiffness | " + " | ".join(f"{c}: settle [s] / peak |u| joint 1-4 [Nm]" for c in controllers) + " |",
-             "|---|" + "---|" * len(controllers)]
+    rows = []
     for s in stiffnesses:
-        cells = []
+        cells = [s]
         for c in controllers:
             r = res[(c, s)]
             st = format_settle_time(r.settle_time, failure=r.failure)
             cells.append(f"{st} / {np.max(r.peak_torque[:4]):.1f}")
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+        rows.append(cells)
+    lines = md_table(["stiffness"] + [f"{c}: settle [s] / peak |u| joint 1-4 [Nm]" for c in controllers],
+                     rows).splitlines()
     runs = [res[(c, s)] for s in stiffnesses for c in controllers]
     counts = failure_counts((r.failure for r in runs), DRIBBLING)
     settled = sum(r.failure is None and r.settled for r in runs)
@@ -231,18 +245,19 @@ def draw_tracking_figures(track, track_f, dist, controllers):
         r = dist[c]
         lines = ax[0, j].plot(r.t, r.error_deg.T)
         ax[0, j].axhspan(-1, 1, color="0.9")
-        ax[0, j].set_title(f"{c}: back in +-1 deg after the push: {format_settle_time(r.settle_time, ' s', r.failure)}",
+        ax[0, j].set_title(f"{c}: back in ±1 deg after the push: {format_settle_time(r.settle_time, ' s', r.failure)}",
                            fontsize=9)
         ax[1, j].plot(r.t, r.joint_torque.T)
         ax[1, j].set_xlabel("t [s]")
     ax[0, 0].set_ylabel("q - q_d [deg]")
     ax[1, 0].set_ylabel("joint torque [Nm]")
     _joint_legend(fig15, lines)
-    fig15.suptitle("Fig. 15: push on the forearm while moving; +-1 deg band shaded")
+    fig15.suptitle("Fig. 15: push on the forearm while moving; ±1 deg band shaded")
     return fig, fig15
 
 
-def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium") -> dict:
+def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium",
+                      simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> dict:
     """Fig. 14 (tracking with the paper's joint speeds, ideal and with unmodelled motor friction)
     and Fig. 15 (push while moving)."""
     plt = _plt()
@@ -251,9 +266,10 @@ def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium") -
     track, track_f, dist = {}, {}, {}
     for c in controllers:
         _log(f"tracking / disturbance experiments: {c}, {stiffness}")
-        track[c] = run_tracking_experiment(controller=c, stiffness=stiffness)
-        track_f[c] = run_tracking_experiment(controller=c, stiffness=stiffness, friction=True)
-        dist[c] = run_disturbance_experiment(controller=c, stiffness=stiffness)
+        track[c] = run_tracking_experiment(controller=c, stiffness=stiffness, simulator_config=simulator_config)
+        track_f[c] = run_tracking_experiment(controller=c, stiffness=stiffness, friction=True,
+                                             simulator_config=simulator_config)
+        dist[c] = run_disturbance_experiment(controller=c, stiffness=stiffness, simulator_config=simulator_config)
     fig, fig15 = draw_tracking_figures(track, track_f, dist, controllers)
     fig.savefig(out / "fig14_tracking.png", dpi=100)
     fig15.savefig(out / "fig15_disturbance.png", dpi=100)
