@@ -46,8 +46,10 @@ $(INSTALLED_DOCS): pyproject.toml constraints.txt | $(BIN)/python
 
 install-docs: $(INSTALLED_DOCS)
 
+# The demo writes its plots, data and the 1-DoF HTML replay (--html: Meshcat's web server runs on
+# localhost while the replay is written; `python -m diagrams demo` without --html starts none).
 demo: install
-	MPLBACKEND=Agg $(BIN)/python -m diagrams demo --out $(OUT)
+	MPLBACKEND=Agg $(BIN)/python -m diagrams demo --out $(OUT) --html
 
 lint: install-test
 	$(BIN)/ruff check .
