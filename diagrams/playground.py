@@ -63,7 +63,7 @@ from pydrake.systems.analysis import SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
 
 from systems.common.simulation import make_simulator
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.hand import HandParams
 
@@ -169,6 +169,13 @@ class DribbleSetting:
     A: float
     T: float
     COR: float
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        require_positive("DribbleSetting.K_H", self.K_H)
+        require_positive("DribbleSetting.A", self.A)
+        require_positive("DribbleSetting.T", self.T)
+        require_range("DribbleSetting.COR", self.COR, 0.0, 1.0, lo_open=True, hi_open=True)
 
     def ball(self, base: BallParams) -> BallParams:
         """``base`` with this setting's K_H and COR."""

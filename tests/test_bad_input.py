@@ -81,6 +81,7 @@ def _examples() -> dict:
     """A valid instance of each parameter class that has no default constructor."""
     from pydrake.trajectories import PiecewisePolynomial
 
+    from diagrams.playground import DribbleSetting
     from systems.catching.joint_path import JointPath, Segment
     from systems.disturbances import AccelerationProfile
     from systems.elastic.arm import ArmParams, hasy_arm_params
@@ -99,6 +100,7 @@ def _examples() -> dict:
         LinearSpring: LinearSpring(100.0),
         ProgressiveSpring: ProgressiveSpring(10.0, 1.0, 0.1),
         HandLoad: HandLoad(1.0, (0.0, 0.0, 0.1), (1e-3, 0.0, 0.0, 0.0, 1e-3, 0.0, 0.0, 0.0, 1e-3)),
+        DribbleSetting: DribbleSetting(K_H=200.0, A=0.17, T=0.52, COR=0.9),
     }
 
 

@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests._processes import default_sigint
+
 ROOT = Path(__file__).resolve().parents[1]
 #: The fast relative route in one-trial batches: 6 sets x 40 trials = 240 journal lines.
 ARGS = ["catch-monte-carlo", "--route", "relative", "--trials", "40", "--seed", "3", "--workers", "1",
@@ -32,7 +34,8 @@ def _env():
 def _cli(out: Path, *extra, wait=True):
     cmd = [sys.executable, "-m", "diagrams", *ARGS, "--out", str(out), *extra]
     if not wait:
-        return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env(), cwd=ROOT)
+        return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env(), cwd=ROOT,
+                                preexec_fn=default_sigint)
     r = subprocess.run(cmd, capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     return r

@@ -97,10 +97,10 @@ def recorder(monkeypatch):
     """Patch the simulator factories of the given modules; returns (patch(modules), records)."""
     records = []
 
-    def make(diagram, **kw):
+    def make(diagram, config=None, **kw):
         context = kw.pop("context", None)
-        rec = _Recorded(_real_make_simulator(diagram, context=context, **kw), diagram,
-                        lambda c: _real_make_simulator(diagram, context=c, **kw))
+        rec = _Recorded(_real_make_simulator(diagram, config, context=context, **kw), diagram,
+                        lambda c: _real_make_simulator(diagram, config, context=c, **kw))
         records.append(rec)
         return rec
 

@@ -54,7 +54,8 @@ def test_impact_figures_name_the_joints_and_write_not_settled_like_the_table():
     fig12, fig13 = draw_impact_figures(res, controllers, stiffnesses)
     for fig in (fig12, fig13):
         labels = legend_texts(fig)
-        assert [f"joint {k}" for k in range(1, 6)] == labels
+        assert [f"joint {k}" for k in range(1, 5)] == labels[:4] and len(labels) == 5
+        assert labels[4].startswith("joint 5") and "not in the table" in labels[4]   # the wrist, outside the table
     titles = " ".join(all_titles(fig12))
     assert "not settled" in titles and "inf" not in titles and "0.255 s" in titles and "controller failed" in titles
     table = settle_table_markdown(res, controllers, stiffnesses)
@@ -90,10 +91,13 @@ def test_fig7_one_colour_per_pattern_in_every_panel():
            for k in ("sine", "unstable")}
     fig = draw_fig7(res)
     for kind, colour in FIG7_COLOURS.items():
-        for ax in fig.axes:
-            lines = [ln for ln in ax.get_lines() if ln.get_label().startswith(kind)]
-            assert lines, (kind, ax.get_ylabel())
-            assert {mcolors.to_hex(ln.get_color()) for ln in lines} == {mcolors.to_hex(colour)}
+        for ax in fig.axes[:3]:     # the three panels (the gamma panel's inset comes after them)
+            # the 200 Hz sine's gamma is drawn as its range over each window (a filled band)
+            artists = [a for a in (*ax.get_lines(), *ax.collections) if a.get_label().startswith(kind)]
+            assert artists, (kind, ax.get_ylabel())
+            colours = {mcolors.to_hex(a.get_color() if hasattr(a, "get_linestyle") and a in ax.get_lines()
+                                      else a.get_facecolor()[0]) for a in artists}
+            assert colours == {mcolors.to_hex(colour)}
         bound = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == f"Corollary 1 bound, {kind}"]
         assert len(bound) == 1 and bound[0].get_linestyle() == "--"
         assert mcolors.to_hex(bound[0].get_color()) == mcolors.to_hex(colour)

@@ -25,6 +25,7 @@ from systems.common.long_runs import (
     run_batches,
 )
 from systems.common.progress import Progress
+from tests._processes import default_sigint
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -208,7 +209,8 @@ def _run(script: Path, mode: str) -> str:
 def test_sigkill_half_way_then_resume_gives_the_uninterrupted_table_and_leaves_no_worker(tmp_path):
     script = _script(tmp_path)
     journal = tmp_path / "j.jsonl"
-    proc = subprocess.Popen([sys.executable, str(script), "new"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([sys.executable, str(script), "new"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=default_sigint)
     _wait_for_batches(journal, 6, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
@@ -229,7 +231,8 @@ def test_sigkill_half_way_then_resume_gives_the_uninterrupted_table_and_leaves_n
 def test_ctrl_c_leaves_a_valid_partial_journal(tmp_path):
     script = _script(tmp_path)
     journal = tmp_path / "j.jsonl"
-    proc = subprocess.Popen([sys.executable, str(script), "new"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([sys.executable, str(script), "new"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=default_sigint)
     _wait_for_batches(journal, 4, proc)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)

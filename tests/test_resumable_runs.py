@@ -14,6 +14,7 @@ import pytest
 
 from systems.common.long_runs import JournalMismatch
 from systems.dribbling.cycle import stability_region
+from tests._processes import default_sigint
 
 ROOT = Path(__file__).resolve().parents[1]
 A3, T3 = np.linspace(0.12, 0.24, 3), np.linspace(0.40, 0.52, 3)
@@ -41,7 +42,8 @@ def test_poincare_grid_resumed_from_a_partial_journal_equals_the_uninterrupted_g
 def _cli(out: Path, args, resume=False):
     cmd = [sys.executable, "-m", "diagrams", *args, "--out", str(out)] + (["--resume"] if resume else [])
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg", DRAKE_ALLOW_NETWORK="none")
-    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=default_sigint)
 
 
 def _lines(path: Path) -> int:
