@@ -6,18 +6,16 @@ field: its ``--set`` name, type, default, unit, valid range and description.
 
 * type and default: the dataclass itself (a nested class's default names the fields whose
   value in that scenario differs from the class's own default);
-* unit and description: the class docstring, either a Google ``Attributes:`` section
-  (``name: text [unit] ...``; ``a, b: ... [u1, u2]`` gives each name its unit) or prose that
-  writes ````name```` followed by ``[unit]``; a field whose docstring states no unit shows "–"
-  (and the page says how many do);
+* unit and description: the class docstring's ``Attributes:`` section as
+  ``diagrams.scenarios.field_docs`` reads it (the parser of the scenario files' comments: one
+  source, one parser); the unit is the entry's bracket (``name: text [unit] ...``; ``a, b: ...
+  [u1, u2]`` gives each name its unit); a field whose entry states no unit shows "–" (and the
+  page says how many do);
 * range: the validation itself. Each class is constructed once with its defaults while the
   checks of ``systems.common.validation`` (``require_range``, ``require_positive``,
   ``require_int``, ``require_choice``, ``require_vector``) record the bounds they are called with
   for ``Class.field``; a field no such check covers shows its type's rule only ("any" for a
   float: finite, magnitude within the bounds of ``check_fields``).
-
-Drake's own config structs (``SimulatorConfig``) are expanded too, with their fields and
-defaults, and linked to Drake's documentation.
 """
 from __future__ import annotations
 
@@ -36,19 +34,6 @@ from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 from sphinx.util.nodes import nested_parse_with_titles
 
-DRAKE_DOCS = "https://drake.mit.edu/pydrake/"
-#: Drake's config structs have no per-field docstrings in the wheel: their units, from Drake's docs
-DRAKE_FIELDS = {
-    "SimulatorConfig": {
-        "integration_scheme": ("–", "integrator name (e.g. runge_kutta3, implicit_euler)"),
-        "max_step_size": ("s", "largest integrator step"),
-        "accuracy": ("–", "relative accuracy of an error-controlled integrator"),
-        "use_error_control": ("–", "error control on (else fixed steps of max_step_size)"),
-        "start_time": ("s", "initial time"),
-        "target_realtime_rate": ("–", "pace of the simulation against the wall clock (0: as fast as possible)"),
-        "publish_every_time_step": ("–", "publish after every step"),
-    },
-}
 RECORDED = ("require_range", "require_positive", "require_int", "require_choice", "require_vector")
 
 
@@ -62,18 +47,12 @@ def _strip_optional(tp):
     return tp, False
 
 
-def is_drake_struct(tp) -> bool:
-    return isinstance(tp, type) and tp.__module__.startswith("pydrake") and hasattr(tp, "__fields__")
-
-
 def is_struct(tp) -> bool:
-    return (dataclasses.is_dataclass(tp) and isinstance(tp, type)) or is_drake_struct(tp)
+    return dataclasses.is_dataclass(tp) and isinstance(tp, type)
 
 
 def fields_of(cls) -> list:
-    """``[(name, type)]`` of a dataclass (init fields) or a Drake config struct."""
-    if is_drake_struct(cls):
-        return [(f.name, f.type) for f in cls.__fields__]
+    """``[(name, type)]`` of a dataclass (its init fields)."""
     hints = typing.get_type_hints(cls)
     return [(f.name, hints[f.name]) for f in dataclasses.fields(cls) if f.init]
 
@@ -134,49 +113,24 @@ def _units(text: str) -> list:
 
 
 def docstring_fields(cls) -> dict:
-    """``{field: (unit or None, description)}`` from the class docstring."""
-    doc = inspect.getdoc(cls) or ""
-    names = [n for n, _ in fields_of(cls)]
+    """``{field: (unit or None, description)}`` of dataclass ``cls``: the descriptions are
+    ``diagrams.scenarios.field_docs`` (the ``Attributes:`` section, read by the same parser as the
+    YAML comments), the units the bracketed ones of each description. An entry shared by several
+    fields (``field_docs`` appends their names, ``(a, b)``) whose one bracket lists a unit per
+    name (``[u1, u2]``) gives each field its own."""
+    from diagrams.scenarios import field_docs
+
     out = {}
-    lines = doc.splitlines()
-    # Google style: an "Attributes:" section of "name[, name]: text" entries
-    if "Attributes:" in lines or any(line.strip() == "Attributes:" for line in lines):
-        start = next(i for i, line in enumerate(lines) if line.strip() == "Attributes:") + 1
-        entries, current = [], None
-        base = None
-        for line in lines[start:]:
-            if not line.strip():
-                continue
-            indent = len(line) - len(line.lstrip())
-            if base is None:
-                base = indent
-            if indent < base:
-                break
-            m = re.match(r"\s*([\w ,]+?)(\s*\[[^\]]*\])?\s*:\s(.*)", line) if indent == base else None
-            if m and all(n.strip() in names for n in m.group(1).split(",")):
-                current = [[n.strip() for n in m.group(1).split(",")], (m.group(2) or "") + " " + m.group(3)]
-                entries.append(current)
-            elif current is not None:
-                current[1] += " " + line.strip()
-        for keys, text in entries:
-            text = " ".join(text.split())
-            units = _units(text)
-            if len(keys) > 1 and len(units) == 1 and len(units[0].split(",")) == len(keys):
-                per = [u.strip() for u in units[0].split(",")]
-            else:
-                per = [", ".join(units) if units else None] * len(keys)
-            for k, u in zip(keys, per):
-                out[k] = (u, text)
-    # prose: ``name`` [unit] (also ``a`` / ``b`` [unit] and ``a`` [u1], ``b`` [u2])
-    flat = " ".join(doc.split())
-    for name in names:
-        if name in out and out[name][0]:
-            continue
-        for m in re.finditer(rf"``{re.escape(name)}``((?:\s*/\s*``\w+``)*)\s*\[([^\]]+)\]", flat):
-            u = m.group(2).strip()
-            if _units(f"[{u}]"):
-                out[name] = (u, out.get(name, (None, ""))[1])
-                break
+    for name, text in field_docs(cls).items():
+        text = " ".join(text.split())
+        units = _units(text)
+        group = re.search(r"\(([\w, ]+)\)$", text)
+        keys = [k.strip() for k in group.group(1).split(",")] if group else [name]
+        if name in keys and len(keys) > 1 and len(units) == 1 and len(units[0].split(",")) == len(keys):
+            unit = units[0].split(",")[keys.index(name)].strip()
+        else:
+            unit = ", ".join(units) if units else None
+        out[name] = (unit, text)
     return out
 
 
@@ -277,11 +231,8 @@ def ranges_of(classes) -> dict:
     log = {}
     with recording(log):
         for cls in classes:
-            if not is_drake_struct(cls):
-                cls()
+            cls()
     for cls in classes:
-        if is_drake_struct(cls):
-            continue
         for name, tp in fields_of(cls):
             if _strip_optional(tp)[0] is str and f"{cls.__name__}.{name}" not in log:
                 found = _choices_by_probe(cls, name)
@@ -335,7 +286,7 @@ def _equal(a, b) -> bool:
 def class_table(cls, ranges: dict, cls_label, path_prefix: str = "") -> tuple[list, int, int]:
     """The field table of ``cls``; also (fields, fields without a unit)."""
     default = cls()
-    docs = DRAKE_FIELDS.get(cls.__name__, {}) if is_drake_struct(cls) else docstring_fields(cls)
+    docs = docstring_fields(cls)
     lines = [".. list-table::", "   :header-rows: 1", "   :widths: 16 12 20 9 14 29", "",
              "   * - field", "     - type", "     - default", "     - unit", "     - range", "     - description"]
     missing = 0
@@ -358,8 +309,6 @@ def class_table(cls, ranges: dict, cls_label, path_prefix: str = "") -> tuple[li
 
 
 def _summary(cls) -> str:
-    if is_drake_struct(cls):
-        return f"Drake's ``{cls.__module__}.{cls.__name__}`` (see `the pydrake documentation <{DRAKE_DOCS}>`__)."
     doc = inspect.getdoc(cls) or ""
     first = doc.split("\n\n")[0]
     return " ".join(first.split())
@@ -399,7 +348,7 @@ def reference_rst() -> list:
         title = f"``{cls.__name__}``"
         table, n, m = class_table(cls, ranges, label)
         n_fields, n_missing = n_fields + n, n_missing + m
-        where = "" if is_drake_struct(cls) else f" (``{cls.__module__}``)"
+        where = f" (``{cls.__module__}``)"
         body += [f".. _{label(cls)}:", "", title + where, "~" * len(title + where), "",
                  _cell(_summary(cls)), ""] + table
     head = [f"{len(classes)} classes, {n_fields} fields. Units and descriptions come from the class docstrings, "
@@ -414,7 +363,7 @@ class ScenarioReference(SphinxDirective):
     def run(self):
         for cls in scenario_classes()[1]:   # rebuild this page when a scenario's module changes
             path = getattr(sys.modules.get(cls.__module__), "__file__", None)
-            if path and not is_drake_struct(cls):
+            if path:
                 self.env.note_dependency(path)
         container = nodes.section()
         container.document = self.state.document
