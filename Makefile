@@ -17,7 +17,7 @@ INSTALLED := $(VENV)/.installed
 INSTALLED_TEST := $(VENV)/.installed-test
 INSTALLED_DOCS := $(VENV)/.installed-docs
 
-.PHONY: install install-test install-docs demo test lint docs docs-figures notebooks benchmarks mutation dist clean
+.PHONY: install install-test install-docs demo test lint docs docs-notebooks docs-figures notebooks benchmarks mutation dist clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -63,6 +63,13 @@ docs: install-docs
 	DRAKE_ALLOW_NETWORK=none MPLBACKEND=Agg $(BIN)/python -m sphinx -W --keep-going -q -b html \
 		-d $(OUT)/docs/doctrees docs $(OUT)/docs/html
 	@echo "documentation: $(OUT)/docs/html/index.html"
+
+# The site with the notebooks' outputs: executes the notebooks into $(OUT)/notebooks (minutes)
+# and renders their pages from those copies (`make docs` shows their source only).
+docs-notebooks: install-docs notebooks
+	DRAKE_ALLOW_NETWORK=none MPLBACKEND=Agg DOCS_NOTEBOOKS_EXECUTED=$(abspath $(OUT))/notebooks \
+		$(BIN)/python -m sphinx -W --keep-going -q -E -b html -d $(OUT)/docs/doctrees docs $(OUT)/docs/html
+	@echo "documentation with the notebooks' outputs: $(OUT)/docs/html/index.html"
 
 docs-figures: install
 	$(BIN)/python docs/make_figures.py

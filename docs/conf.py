@@ -1,7 +1,8 @@
 """Sphinx configuration of the documentation site (``make docs`` builds it into out/docs/html).
 
 Offline by design: no intersphinx (pydrake's inventory is not reachable without the network;
-pages link to https://drake.mit.edu/pydrake/ instead), no notebook execution, figures committed
+pages link to https://drake.mit.edu/pydrake/ instead), no notebook execution (the notebooks
+are pages of their source, or of executed copies made beforehand: ``notebook_pages.py``), figures committed
 under ``_static/figures/`` (``docs/make_figures.py`` regenerates them). Build warnings are errors
 (``-W --keep-going`` in the Makefile and in tests/test_docs.py).
 """
@@ -31,6 +32,7 @@ extensions = [
     "api_pages",
     "cli_reference",
     "scenario_reference",
+    "notebook_pages",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}

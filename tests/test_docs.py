@@ -80,7 +80,8 @@ def test_site_builds_without_warnings(site):
     for page in ("index", "getting-started", "papers/dribbling", "papers/esp", "papers/catching",
                  "capabilities/exact-stability", "capabilities/camera-catching",
                  "capabilities/elastic-arm-dribbling", "capabilities/dask-sweeps", "capabilities/long-runs",
-                 "cli", "scenarios", "output-files", "architecture", "benchmarks", "api/index"):
+                 "cli", "scenarios", "output-files", "architecture", "benchmarks", "api/index", "playground",
+                 "notebooks/index", *(f"notebooks/{nb.stem}" for nb in NOTEBOOKS)):
         assert (html / f"{page}.html").is_file(), page
 
 
@@ -160,6 +161,91 @@ def test_scenario_reference_lists_every_field(site):
         assert cells == [f.name for f in dataclasses.fields(command.scenario) if f.init], command.name
 
 
+# ---- the notebooks -------------------------------------------------------------------------------
+
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+
+
+def _notebook_pages():
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        return importlib.import_module("notebook_pages")
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+
+
+@pytest.mark.slow
+def test_every_notebook_is_a_page_with_every_cell(site):
+    """``make docs`` renders the committed notebooks (source only): every markdown heading and every
+    code cell is on its page; the notebook's link to its page is not."""
+    import nbformat
+
+    html, _, _ = site
+    assert len(NOTEBOOKS) == 5
+    index = _soup(html / "notebooks" / "index.html").find("article")
+    for path in NOTEBOOKS:
+        assert index.find("a", href=f"{path.stem}.html"), f"{path.stem}: not in the notebooks' index"
+        article = _soup(html / "notebooks" / f"{path.stem}.html").find("article")
+        code = [" ".join(pre.get_text().split()) for pre in article.select("div.highlight-python pre")]
+        cells = [c for c in nbformat.read(path, as_version=4).cells if c.source.strip()]
+        want = [" ".join(c.source.split()) for c in cells if c.cell_type == "code"]
+        assert code == want, f"{path.stem}: the page's code blocks are not the notebook's code cells"
+        headings = [h.get_text().rstrip("\u00b6#").strip().replace("\u2019", "'")   # Sphinx's smart quotes
+                    for h in article.find_all(["h1", "h2", "h3"])]
+        for c in cells:
+            for line in c.source.splitlines():
+                if c.cell_type == "markdown" and line.startswith("#"):
+                    assert line.lstrip("#").strip() in headings, f"{path.stem}: heading {line!r} missing"
+        assert "Documentation page:" not in article.get_text()
+
+
+def test_every_notebook_links_to_its_page():
+    import nbformat
+
+    for path in NOTEBOOKS:
+        first = nbformat.read(path, as_version=4).cells[0]
+        assert first.cell_type == "markdown"
+        (line,) = [x for x in first.source.splitlines() if x.startswith("Documentation page:")]
+        assert f"(../out/docs/html/notebooks/{path.stem}.html)" in line, path.stem
+
+
+def test_notebook_page_shows_the_outputs_of_an_executed_copy(tmp_path):
+    """With an executed copy, a page carries each cell's outputs (text, tracebacks, images);
+    a copy whose code differs from the notebook's is refused as stale."""
+    import base64
+
+    import nbformat
+    from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook, new_output
+
+    pages = _notebook_pages()
+    png = base64.b64decode("iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mNk+M9QDwADhgGAWjR9awAAAABJRU5ErkJggg==")
+    source = new_notebook(cells=[new_markdown_cell("# Title\n\nDocumentation page: a link"),
+                                 new_code_cell("print('hi')"), new_code_cell("1 + 1"), new_code_cell("plot()")])
+    run = nbformat.from_dict(source)
+    run.cells[1].outputs = [new_output("stream", name="stdout", text="hi\n")]
+    run.cells[2].outputs = [new_output("execute_result", data={"text/plain": "2"}, execution_count=2)]
+    run.cells[3].outputs = [new_output("display_data", data={"image/png": base64.b64encode(png).decode(),
+                                                             "text/plain": "<Figure>"})]
+    copy = tmp_path / "x.ipynb"
+    nbformat.write(run, copy)
+    used, problem = pages.executed_copy(source, copy)
+    assert problem is None
+    images = tmp_path / "_outputs"
+    images.mkdir()
+    text = pages.page(used, "x", images)
+    assert "```text\nhi\n```" in text and "```text\n2\n```" in text
+    assert "Documentation page" not in text and "<Figure>" not in text
+    (image,) = images.glob("*.png")
+    assert image.read_bytes() == png and f"](_outputs/{image.name})" in text
+    plain = pages.page(source, "x", None)
+    assert "```python\nprint('hi')\n```" in plain and "```text" not in plain
+
+    source.cells[1].source = "print('changed')"
+    used, problem = pages.executed_copy(source, copy)
+    assert used is None and "stale" in problem
+    assert pages.executed_copy(source, tmp_path / "missing.ipynb")[0] is None
+
+
 # ---- the README -----------------------------------------------------------------------------------
 
 def readme_examples() -> list:
@@ -207,8 +293,9 @@ HISTORY = re.compile(r"(?i)\bissue\s+\d+|\bbefore:|(?<![\w.])(?=[0-9a-f]*\d)(?=[
 
 
 def user_pages() -> list:
+    generated = (DOCS / "api" / "generated", DOCS / "notebooks")   # written by the build
     pages = [README] + sorted(p for p in DOCS.rglob("*") if p.suffix in (".md", ".rst")
-                              and "generated" not in p.parts and "_build" not in p.parts)
+                              and not any(p.is_relative_to(g) for g in generated) and "_build" not in p.parts)
     return [p for p in pages if p.is_file()]
 
 
