@@ -130,11 +130,11 @@ def write_pages(app) -> None:
     root.mkdir(parents=True, exist_ok=True)
     executed = app.config.notebooks_executed or os.environ.get("DOCS_NOTEBOOKS_EXECUTED", "")
     executed = Path(executed).resolve() if executed else None
-    images = root / "_outputs"
+    images = root / "_outputs"   # the executed copies' images: this build's only
+    for old in images.glob("*.png"):
+        old.unlink()
     if executed is not None:
         images.mkdir(exist_ok=True)
-        for old in images.glob("*.png"):
-            old.unlink()
     stems = []
     for path in sorted(source.glob("*.ipynb")):
         nb = nbformat.read(path, as_version=4)
