@@ -79,7 +79,7 @@ CATCHING = (BALL_LOST, PLANNER_FAILED, INFEASIBLE_THROW)
 LABELS = {BALL_LOST: "lost", CONTROLLER: "controller", PLANNER_FAILED: "planner", INFEASIBLE_THROW: "infeasible"}
 
 
-def check_failure(failure, names: Iterable = tuple(FAILURES)) -> str | None:
+def check_failure(failure: str | None, names: Iterable[str] = tuple(FAILURES)) -> str | None:
     """``failure`` if it is None or one of ``names`` (default: every documented name), else
     ``ValueError`` naming the valid ones."""
     names = tuple(names)

@@ -42,14 +42,18 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Mapping
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
 from pathlib import Path
 from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from systems.common.validation import require_int
+
+if TYPE_CHECKING:
+    from systems.common.progress import Progress
 
 _log = logging.getLogger(__name__)
 
@@ -63,7 +67,7 @@ class JournalMismatch(ValueError):
 
 # ---- encoding ------------------------------------------------------------------------------------
 
-def _encode(value, where: str = "value"):
+def _encode(value: Any, where: str = "value") -> Any:
     """``value`` as JSON-ready data; tuples and arrays tagged (see the module docstring)."""
     if value is None or isinstance(value, (bool, str)):
         return value
@@ -96,7 +100,7 @@ def _encode(value, where: str = "value"):
 _TAGS = ("__float__", "__tuple__", "__ndarray__")
 
 
-def _float(x: float):
+def _float(x: float) -> float | dict:
     return x if math.isfinite(x) else {"__float__": repr(x)}
 
 
@@ -115,16 +119,16 @@ def _decode(data):
     return data
 
 
-def _dumps(data) -> str:
+def _dumps(data: object) -> str:
     return json.dumps(data, allow_nan=False, separators=(",", ":"))
 
 
-def plain(value, where: str = "value"):
+def plain(value: object, where: str = "value") -> object:
     """``value`` as it reads back from a journal (the round trip every batch value makes)."""
     return _decode(json.loads(_dumps(_encode(value, where))))
 
 
-def identity_of(obj):
+def identity_of(obj: object) -> object:
     """A JSON-ready description of a run's arguments: dataclasses (parameter and scenario
     classes) as dicts of their fields, numpy values as lists, anything else by ``repr``."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
@@ -155,7 +159,7 @@ class RunJournal:
     missing file starts a new one) and one of another identity raises :class:`JournalMismatch`.
     """
 
-    def __init__(self, path, identity, *, resume: bool = False):
+    def __init__(self, path: str | os.PathLike[str], identity: object, *, resume: bool = False) -> None:
         self.path = Path(path)
         self.identity = plain(identity_of(identity), "identity")
         self._done: dict = {}
@@ -198,13 +202,13 @@ class RunJournal:
         """The finished batches: {key: value} (read-only)."""
         return MappingProxyType(self._done)
 
-    def __contains__(self, key) -> bool:
+    def __contains__(self, key: object) -> bool:
         return _key(key) in self._done
 
     def __len__(self) -> int:
         return len(self._done)
 
-    def record(self, key, value):
+    def record(self, key: object, value: object) -> object:
         """Append one finished batch (flushed and fsync'ed); returns the value as it reads back."""
         key = _key(key)
         data = _encode(value)
@@ -232,7 +236,7 @@ def _key(key):
     return int(key) if isinstance(key, (int, np.integer)) else key
 
 
-def _difference(a, b, path: str = "identity") -> str:
+def _difference(a: Any, b: Any, path: str = "identity") -> str:
     if isinstance(a, dict) and isinstance(b, dict):
         for k in sorted(set(a) | set(b)):
             if a.get(k, "<missing>") != b.get(k, "<missing>"):
@@ -246,7 +250,7 @@ def _difference(a, b, path: str = "identity") -> str:
 
 # ---- running batches -----------------------------------------------------------------------------
 
-def journal_part(path, part: str) -> Path | None:
+def journal_part(path: str | os.PathLike[str] | None, part: str) -> Path | None:
     """The journal of one sweep ``part`` of a runner that makes several (each sweep has its own
     identity): ``<path without .jsonl>.<part>.jsonl`` beside ``path``; None when ``path`` is None."""
     if path is None:
@@ -258,7 +262,8 @@ def journal_part(path, part: str) -> Path | None:
     return path.with_name(f"{stem}.{part}.jsonl")
 
 
-def open_journal(path, identity, *, resume: bool = False) -> RunJournal | None:
+def open_journal(path: str | os.PathLike[str] | None, identity: object, *,
+                 resume: bool = False) -> RunJournal | None:
     """``RunJournal(path, identity, resume=resume)``, or None when ``path`` is None (no journal)."""
     if path is None:
         if resume:
@@ -267,8 +272,10 @@ def open_journal(path, identity, *, resume: bool = False) -> RunJournal | None:
     return RunJournal(path, identity, resume=resume)
 
 
-def run_batches(fn, tasks, *, journal: RunJournal | None = None, executor=None, progress=None,
-                weight=None, max_pending: int | None = None) -> list:
+def run_batches(fn: Callable[[Any], object], tasks: Iterable[tuple[object, Any]], *,
+                journal: RunJournal | None = None, executor: Executor | None = None,
+                progress: Progress | None = None, weight: Callable[[Any], float] | None = None,
+                max_pending: int | None = None) -> list:
     """``[fn(task) for key, task in tasks]``, computed where ``journal`` holds no value for the
     key yet and recorded there as each batch finishes.
 
@@ -308,7 +315,7 @@ def run_batches(fn, tasks, *, journal: RunJournal | None = None, executor=None, 
     elif pending:
         limit = len(pending) if max_pending is None else require_int("max_pending", max_pending, 1)
         queue = list(reversed(pending))
-        running = {}
+        running: dict = {}
         try:
             while queue or running:
                 while queue and len(running) < limit:
@@ -349,7 +356,7 @@ def _die_with_parent(parent_pid: int) -> None:
 
 
 @contextlib.contextmanager
-def process_pool(workers: int):
+def process_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     """A ``ProcessPoolExecutor`` of ``workers`` processes that die with this process (SIGKILL
     included) and are terminated at once when the ``with`` block ends by an exception (Ctrl-C);
     on a normal exit it waits for them as usual."""

@@ -13,6 +13,8 @@ import os
 from pathlib import Path
 
 from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
 
 PACKAGE_NAME = "compliant_manipulation"
 #: The installed ``urdf`` package folder (a real directory: Drake's parser needs file paths).
@@ -28,7 +30,7 @@ def model_path(filename: str) -> Path:
     return path
 
 
-def require_model_file(name: str, value) -> str:
+def require_model_file(name: str, value: object) -> str:
     """``value`` if it names a model file of ``urdf/``; ``ValueError`` naming the parameter
     ``name`` and the available files otherwise (checked where the parameter is set, before a
     plant is built)."""
@@ -38,7 +40,7 @@ def require_model_file(name: str, value) -> str:
     return value
 
 
-def make_parser(plant):
+def make_parser(plant: MultibodyPlant) -> Parser:
     """A ``pydrake.multibody.parsing.Parser`` for ``plant`` that knows the project package.
 
     Drake's default package map registers the remote package ``drake_models``, and with
@@ -63,7 +65,7 @@ def make_parser(plant):
     return parser
 
 
-def add_model(plant, filename: str, model_name: str | None = None):
+def add_model(plant: MultibodyPlant, filename: str, model_name: str | None = None) -> list[ModelInstanceIndex]:
     """Load ``urdf/<filename>`` into ``plant``; returns the list of model instances."""
     parser = make_parser(plant)
     if model_name is not None:

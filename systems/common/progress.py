@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Any, TextIO
 
 
 class Progress:
     """``Progress(total, label)``; call ``advance(k)`` as work is done and ``close()`` at the end
     (or use it as a context manager)."""
 
-    def __init__(self, total: float, label: str, *, stream=None, unit: str = "", width: int = 30):
+    def __init__(self, total: float, label: str, *, stream: TextIO | None = None, unit: str = "", width: int = 30):
         self.total = float(total)
         self.label, self.unit, self.width = label, unit, width
         self.stream = sys.stderr if stream is None else stream
@@ -59,6 +60,6 @@ class Progress:
         return False
 
 
-def progress_or_none(enabled: bool, total: float, label: str, **kw):
+def progress_or_none(enabled: bool, total: float, label: str, **kw: Any) -> Progress | None:
     """A ``Progress`` when ``enabled``, else None (callers test ``if bar: bar.advance()``)."""
     return Progress(total, label, **kw) if enabled else None

@@ -23,6 +23,7 @@ The scenarios (``diagrams/scenarios/``) embed a ``SimulatorSettings`` as their f
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 from pydrake.systems.analysis import (
     ApplySimulatorConfig,
@@ -31,6 +32,7 @@ from pydrake.systems.analysis import (
     Simulator,
     SimulatorConfig,
 )
+from pydrake.systems.framework import Context, System
 
 from systems.common.validation import check_fields, require_choice, require_positive, require_range
 
@@ -88,8 +90,8 @@ class SimulatorSettings:
         return cls(**{f.name: getattr(config, f.name) for f in dataclasses.fields(cls)})
 
 
-def make_simulator(diagram, config: SimulatorSettings | SimulatorConfig | None = None, *, context=None,
-                   **fields) -> Simulator:
+def make_simulator(diagram: System, config: SimulatorSettings | SimulatorConfig | None = None, *,
+                   context: Context | None = None, **fields: Any) -> Simulator:
     """A ``Simulator`` for ``diagram`` configured by ``config`` (``SimulatorSettings``, or Drake's
     ``SimulatorConfig``, whose ``start_time`` is then ignored; default ``SimulatorSettings()``:
     error-controlled Runge-Kutta 3 at accuracy 1e-6, steps of at most 0.01 s) with the
@@ -118,7 +120,7 @@ def make_simulator(diagram, config: SimulatorSettings | SimulatorConfig | None =
     return simulator
 
 
-def restart(simulator) -> None:
+def restart(simulator: Simulator) -> None:
     """Initialize a used ``simulator`` for a new run from its context as it is (set the time and
     state first), with a new integrator of the same settings. ``Initialize`` alone keeps the
     integrator, whose carried-over step size makes the run differ from a new simulator's in the

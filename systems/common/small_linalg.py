@@ -20,7 +20,7 @@ try:  # the gufuncs numpy.linalg itself calls (UPLO="L" for eigh and cholesky)
 
     _EIGH, _CHOLESKY, _INV = _ul.eigh_lo, _ul.cholesky_lo, _ul.inv
 except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
-    _EIGH = _CHOLESKY = _INV = None
+    _EIGH = _CHOLESKY = _INV = None  # type: ignore[assignment]  # then numpy.linalg itself (_direct)
 
 
 def _direct(gufunc, fallback, a, out_index=None):
@@ -33,7 +33,7 @@ def _direct(gufunc, fallback, a, out_index=None):
     return r
 
 
-def eigh(a: np.ndarray):
+def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``numpy.linalg.eigh(a)`` (lower triangle): ascending eigenvalues w and eigenvectors V."""
     return _direct(_EIGH, np.linalg.eigh, a, 0)
 

@@ -22,18 +22,28 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import logging
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
-from pydrake.solvers import CommonSolverOption, IpoptSolver, SnoptSolver, SolverOptions
+from numpy.typing import ArrayLike
+from pydrake.solvers import (
+    CommonSolverOption,
+    IpoptSolver,
+    MathematicalProgram,
+    MathematicalProgramResult,
+    SnoptSolver,
+    SolverOptions,
+)
 
 SOLVERS = ("snopt", "ipopt")
 _log = logging.getLogger(__name__)
 
 #: Options that keep each solver silent (``verbose=False``); the caller's options come after them.
-QUIET_OPTIONS = {"snopt": {"Major print level": 0, "Minor print level": 0},
+QUIET_OPTIONS: dict[str, dict[str, object]] = {"snopt": {"Major print level": 0, "Minor print level": 0},
                  "ipopt": {"print_level": 0, "sb": "yes"}}
 
 
@@ -54,7 +64,7 @@ def _native_flushers() -> list:
     Fortran runtime SNOPT is built with (drake wheels bundle their libgfortran). Without them
     SNOPT's buffered lines would reach the terminal at the next flush or at exit, after fd 1 is
     restored."""
-    out = []
+    out: list[Callable[[], object]] = []
     with contextlib.suppress(OSError, AttributeError):
         libc = ctypes.CDLL(None)
         out.append(lambda: libc.fflush(None))
@@ -65,7 +75,7 @@ def _native_flushers() -> list:
         with contextlib.suppress(OSError, AttributeError):
             flush = ctypes.CDLL(str(lib))._gfortran_flush_i4
             flush.argtypes = [ctypes.c_void_p]
-            out.append(lambda f=flush: f(None))   # FLUSH of every unit
+            out.append(functools.partial(flush, None))   # FLUSH of every unit
             break
     return out
 
@@ -110,8 +120,9 @@ def _quiet_drake_log():
         drake_log.removeFilter(note)
 
 
-def solve_with_fallback(prog, initial_guess=None, *, prefer: str = "snopt", options: dict | None = None,
-                        verbose: bool = False):
+def solve_with_fallback(prog: MathematicalProgram, initial_guess: ArrayLike | None = None, *, prefer: str = "snopt",
+                        options: dict[str, dict[str, object]] | None = None,
+                        verbose: bool = False) -> tuple[MathematicalProgramResult, str | None]:
     """Solve ``prog`` with ``prefer`` and, if it fails, the other solver.
 
     Args:

@@ -6,12 +6,14 @@ import functools
 import math
 import types
 import typing
+from collections.abc import Container, Iterable
 from numbers import Integral, Real
+from typing import Any
 
 import numpy as np
 
 
-def require_finite(name: str, value) -> float:
+def require_finite(name: str, value: object) -> float:
     """``value`` as float; ``ValueError`` naming ``name`` when it is not a finite real number.
 
     A real number is an int or float (numpy's included) or a 0-d numeric array; booleans and
@@ -27,8 +29,9 @@ def require_finite(name: str, value) -> float:
     return value
 
 
-def require_range(name: str, value, lo=None, hi=None, *, lo_open=False, hi_open=False, lo_name=None,
-                  hi_name=None) -> float:
+def require_range(name: str, value: object, lo: float | None = None, hi: float | None = None, *,
+                  lo_open: bool = False, hi_open: bool = False, lo_name: str | None = None,
+                  hi_name: str | None = None) -> float:
     """Check ``lo <(=) value <(=) hi``; the error names the parameter, its value and the range.
 
     ``lo_name`` / ``hi_name`` name a bound that is another parameter (the range then reads
@@ -56,23 +59,23 @@ def require_range(name: str, value, lo=None, hi=None, *, lo_open=False, hi_open=
     return value
 
 
-def require_positive(name: str, value) -> float:
+def require_positive(name: str, value: object) -> float:
     return require_range(name, value, 0.0, None, lo_open=True)
 
 
-def require_int(name: str, value, lo=None, hi=None) -> int:
+def require_int(name: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
     """``value`` as int; ``ValueError`` naming ``name`` when it is not an integer in [lo, hi]."""
     if isinstance(value, bool) or not (isinstance(value, Integral) or (isinstance(value, Real) and float(value).is_integer())):
         raise ValueError(f"{name} = {value!r} must be an integer")
-    value = int(value)
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
+    n = int(typing.cast(typing.SupportsInt, value))   # an Integral or an integral Real (checked above)
+    if (lo is not None and n < lo) or (hi is not None and n > hi):
         lo_s = "-inf" if lo is None else str(lo)
         hi_s = "inf" if hi is None else str(hi)
-        raise ValueError(f"{name} = {value!r} is outside the valid range [{lo_s}, {hi_s}]")
-    return value
+        raise ValueError(f"{name} = {n!r} is outside the valid range [{lo_s}, {hi_s}]")
+    return n
 
 
-def require_bool(name: str, value) -> bool:
+def require_bool(name: str, value: object) -> bool:
     """``value`` as bool; ``ValueError`` naming ``name`` unless it is ``True`` or ``False``
     (no truthiness: ``"no"``, ``0`` or ``None`` are refused)."""
     if isinstance(value, (bool, np.bool_)):
@@ -80,7 +83,7 @@ def require_bool(name: str, value) -> bool:
     raise ValueError(f"{name} = {value!r} must be true or false")
 
 
-def require_choice(name: str, value, choices) -> str:
+def require_choice(name: str, value: object, choices: Iterable[str]) -> str:
     """``value`` if it is one of ``choices``; ``ValueError`` naming ``name`` and the choices otherwise."""
     choices = tuple(choices)
     if not isinstance(value, str) or value not in choices:
@@ -88,7 +91,7 @@ def require_choice(name: str, value, choices) -> str:
     return value
 
 
-def real_array(name: str, value) -> np.ndarray:
+def real_array(name: str, value: object) -> np.ndarray:
     """``value`` (a real number or a nesting of sequences of them) as a float array;
     ``ValueError`` naming ``name`` when it holds anything else: strings (also numeric ones),
     None, booleans, mappings, ragged nestings. Finiteness and shape are the caller's checks."""
@@ -103,8 +106,9 @@ def real_array(name: str, value) -> np.ndarray:
     return raw.astype(float)
 
 
-def require_vector(name: str, value, size=None, lo=None, hi=None, *, lo_open=False, hi_open=False,
-                   allow_inf=False) -> np.ndarray:
+def require_vector(name: str, value: object, size: int | None = None, lo: float | None = None,
+                   hi: float | None = None, *, lo_open: bool = False, hi_open: bool = False,
+                   allow_inf: bool = False) -> np.ndarray:
     """``value`` as a 1-D float array of ``size`` finite entries (any size if None) in the range
     ``lo <(=) v <(=) hi``; ``ValueError`` naming ``name``, the value and the valid range."""
     v = real_array(name, value)
@@ -137,7 +141,7 @@ def require_magnitude(name: str, value: float) -> float:
                          f"{MIN_MAGNITUDE:g} <= |value| <= {MAX_MAGNITUDE:g}, or 0")
     return value
 
-def _is_union(tp) -> bool:
+def _is_union(tp: object) -> bool:
     return typing.get_origin(tp) in (typing.Union, types.UnionType)
 
 
@@ -150,11 +154,11 @@ def _normal_sequence(value):
     return value
 
 
-def _is_sequence(value) -> bool:
+def _is_sequence(value: object) -> bool:
     return isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.ndim >= 1)
 
 
-def _check_value(name: str, tp, value, allow_inf: bool):
+def _check_value(name: str, tp: Any, value: Any, allow_inf: bool) -> Any:
     """``value`` checked against the annotation ``tp`` and normalised (see ``check_fields``)."""
     if _is_union(tp):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -184,15 +188,15 @@ def _check_value(name: str, tp, value, allow_inf: bool):
     if tp is tuple or origin is tuple:
         if not _is_sequence(value):
             raise ValueError(f"{name} = {value!r} must be a sequence (a tuple or list)")
-        args = typing.get_args(tp)
-        if not args:
+        targs = typing.get_args(tp)
+        if not targs:
             return _normal_sequence(value)
-        if len(args) == 2 and args[1] is Ellipsis:
-            elem = [args[0]] * len(value)
+        if len(targs) == 2 and targs[1] is Ellipsis:
+            elem = [targs[0]] * len(value)
         else:
-            if len(value) != len(args):
-                raise ValueError(f"{name} = {value!r} must have {len(args)} entries, has {len(value)}")
-            elem = list(args)
+            if len(value) != len(targs):
+                raise ValueError(f"{name} = {value!r} must have {len(targs)} entries, has {len(value)}")
+            elem = list(targs)
         if isinstance(value, np.ndarray):
             value = value.tolist()
         return tuple(_check_value(f"{name}[{i}]", t, v, allow_inf) for i, (t, v) in enumerate(zip(elem, value)))
@@ -204,12 +208,12 @@ def _check_value(name: str, tp, value, allow_inf: bool):
 
 
 @functools.lru_cache(maxsize=None)
-def _field_types(cls) -> tuple:
+def _field_types(cls: Any) -> tuple:
     hints = typing.get_type_hints(cls)
     return tuple((f.name, hints[f.name]) for f in dataclasses.fields(cls) if f.init)
 
 
-def check_fields(obj, *, allow_inf=()) -> None:
+def check_fields(obj: object, *, allow_inf: Container[str] = ()) -> None:
     """Check every field of the (frozen) dataclass instance ``obj`` against its annotation and
     store it normalised; ``ValueError`` naming ``Class.field``, the value and what is expected.
 
@@ -223,7 +227,7 @@ def check_fields(obj, *, allow_inf=()) -> None:
     annotations (``object``, arrays) are left to the class's own checks, which run after this
     one on the normalised values (ranges, lengths, relations between fields).
     """
-    cls = type(obj)
+    cls: type = type(obj)
     prefix = cls.__name__
     for fname, tp in _field_types(cls):
         value = getattr(obj, fname)

@@ -8,9 +8,11 @@ solidification). The per-stage contact laws of ``Ball6D`` go further and work on
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 
-def cross(a, b) -> np.ndarray:
+def cross(a: np.ndarray | Sequence[float], b: np.ndarray | Sequence[float]) -> np.ndarray:
     """a x b for two 3-vectors (equal to ``numpy.cross(a, b)``)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
