@@ -15,13 +15,16 @@ Spatial forces of the plant side are Drake's ``ExternallyAppliedSpatialForce`` (
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.validation import check_fields, require_positive, require_range
@@ -50,7 +53,8 @@ class WrenchPulse(LeafSystem):
     frame, i.e. the true contact wrench when ``body`` is the hand).
     """
 
-    def __init__(self, plant, body_name: str, wrench_B, window, *, period: float = 1e-3):
+    def __init__(self, plant: MultibodyPlant, body_name: str, wrench_B: ArrayLike, window: tuple[float, float], *,
+                 period: float = 1e-3) -> None:
         super().__init__()
         self._body = plant.GetBodyByName(body_name)
         self._idx = int(self._body.index())
@@ -96,7 +100,8 @@ class ForcePulse(LeafSystem):
     at the point ``p_BoBq_B`` of the body ``body_index``, no moment.
     """
 
-    def __init__(self, body_index, p_BoBq_B, direction_W, peak: float, t0: float, tau: float):
+    def __init__(self, body_index: BodyIndex, p_BoBq_B: ArrayLike, direction_W: ArrayLike, peak: float, t0: float,
+                 tau: float) -> None:
         super().__init__()
         self._body = body_index
         self._p = np.asarray(p_BoBq_B, float)
@@ -143,7 +148,7 @@ class AccelerationPattern(LeafSystem):
     ``gamma`` (1) [m/s^2].
     """
 
-    def __init__(self, bounds, kind: str = "unstable", freq: float = 150.0):
+    def __init__(self, bounds: Callable[[float], tuple[float, float]], kind: str = "unstable", freq: float = 150.0) -> None:
         super().__init__()
         if kind not in ("unstable", "sine"):
             raise ValueError(f"kind = {kind!r} is not one of ('unstable', 'sine')")
@@ -185,13 +190,13 @@ class AccelerationProfile:
     def phase(self, t: float) -> int:
         return 0 if t < self.t_f else 1
 
-    def centre_band(self, k: int):
+    def centre_band(self, k: int) -> tuple[float, float]:
         if k == 0:
             return self.centre, self.band
         lo, hi = P4_BAND
         return 0.5 * (lo + hi), 0.5 * (hi - lo)
 
-    def bounds(self, k: int):
+    def bounds(self, k: int) -> tuple[float, float]:
         c, b = self.centre_band(k)
         return c - b, c + b
 
@@ -202,7 +207,7 @@ class AccelerationProfile:
         c, b = self.centre_band(self.phase(t) if k is None else k)
         return c + b * self.signal(t)
 
-    def primitives(self, t: float, k: int):
+    def primitives(self, t: float, k: int) -> tuple[float, float]:
         """(S1, S2) of phase k's formula at t: S1' = gamma, S2' = S1."""
         c, b = self.centre_band(k)
         s1 = s2 = 0.0

@@ -12,11 +12,13 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 TYPED_PACKAGES = ("systems", "diagrams")
 # the parts annotated so far (pyproject.toml [tool.mypy]: the others are not yet checked)
-ANNOTATED = ("systems/common",)
+ANNOTATED = ("systems/common", "systems/control", "systems/sensing", "systems/disturbances.py")
 PUBLIC_DUNDERS = ("__init__", "__call__")
 
 
 def _public_modules(pkg: str) -> list[Path]:
+    if pkg.endswith(".py"):
+        return [ROOT / pkg]
     return sorted(f for f in (ROOT / pkg).rglob("*.py")
                   if not any(p.startswith("_") and p not in ("__init__.py", "__main__.py")
                              for p in f.relative_to(ROOT).parts))

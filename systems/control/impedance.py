@@ -51,8 +51,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Context, LeafSystem
 
 from systems.common import small_linalg
 from systems.common.poses import pose_vector  # noqa: F401  (the pose layout of desired_pose, re-exported)
@@ -136,7 +138,7 @@ class ImpedanceParams:
         return self.damping_ratio * (Ls @ Ks + Ks @ Ls)
 
 
-def quaternion_vector_part(R) -> np.ndarray:
+def quaternion_vector_part(R: np.ndarray) -> np.ndarray:
     """eps of the unit quaternion (eta, eps), eta >= 0, of rotation matrix R (Shepperd)."""
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, float).tolist()
     tr = r00 + r11 + r22
@@ -203,7 +205,7 @@ class CartesianImpedanceController(LeafSystem):
         self._dnull = float(params.nullspace_damping)
         self._iters = int(params.static_iterations)
         if all(isinstance(s, LinearSpring) for s in arm_params.springs):
-            Kj = np.array([s.K for s in arm_params.springs])
+            Kj = np.array([s.K for s in arm_params.springs if isinstance(s, LinearSpring)])   # all are
             self._psi_inv = lambda tau: tau / Kj
         else:
             ss = SpringSet(arm_params.springs)
@@ -231,16 +233,16 @@ class CartesianImpedanceController(LeafSystem):
         return self._D.copy()
 
     @property
-    def plant(self):
+    def plant(self) -> MultibodyPlant:
         return self._plant
 
     # ---- model pieces ---------------------------------------------------------------------------
-    def gravity(self, q) -> np.ndarray:
+    def gravity(self, q: ArrayLike) -> np.ndarray:
         """g(q) of (18) (= -Drake's tau_g)."""
         self._plant.SetPositions(self._pctx, q)
         return -self._plant.CalcGravityGeneralizedForces(self._pctx)
 
-    def static_equivalent(self, theta):
+    def static_equivalent(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray, int]:
         """qbar with theta = qbar + psi^-1(g(qbar)); returns (qbar, g(qbar), iterations used)."""
         theta = np.asarray(theta, float)
         qbar = theta.copy()
@@ -254,20 +256,20 @@ class CartesianImpedanceController(LeafSystem):
                 break
         return qbar, g, it
 
-    def ee_pose(self, q):
+    def ee_pose(self, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(p_WE, R_WE) of {EE} at q."""
         self._plant.SetPositions(self._pctx, q)
         X = self._plant.EvalBodyPoseInWorld(self._pctx, self._body)
         return X.translation().copy(), X.rotation().matrix().copy()
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """6 x n Jacobian of the {EE} origin in world, rows [v; omega] (translation first)."""
         self._plant.SetPositions(self._pctx, q)
         J = self._plant.CalcJacobianSpatialVelocity(self._pctx, JacobianWrtVariable.kV, self._F, np.zeros(3),
                                                     self._W, self._W)
         return np.vstack([J[3:], J[:3]])
 
-    def pseudo_inverse(self, J) -> np.ndarray:
+    def pseudo_inverse(self, J: np.ndarray) -> np.ndarray:
         """J^+ of the SVD pseudo-inverse with rcond 1e-6 (``numpy.linalg.pinv(J, rcond=1e-6)``),
         computed as J^T A^+ from the eigen-decomposition of A = J J^T (6 x 6): with
         J = U S W^T, A = U S^2 U^T, so J^T A^+ = W S^+ U^T, the singular values cut at
@@ -278,7 +280,8 @@ class CartesianImpedanceController(LeafSystem):
         inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
         return J.T @ ((U * inv) @ U.T)
 
-    def control(self, theta, thetadot, pose12, vel6, acc6=None):
+    def control(self, theta: ArrayLike, thetadot: np.ndarray, pose12: ArrayLike, vel6: np.ndarray,
+                acc6: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """u of (88) (+ nullspace damping, + the optional acceleration feed-forward) and qbar.
 
         ``vel6`` = [omega_d; v_d] and ``acc6`` = [alpha_d; a_d] in Drake's order (the ports'
@@ -300,6 +303,7 @@ class CartesianImpedanceController(LeafSystem):
         if self._dnull > 0.0 or acc6 is not None:
             Jp = self.pseudo_inverse(J)
         if self._dnull > 0.0:
+            assert Jp is not None
             u = u - self._dnull * (thetadot - Jp @ (J @ thetadot))     # (I - J^+ J) thetadot
         if acc6 is not None:
             # feed-forward (M(qbar) + B) qddot_d with qddot_d = J^+ (a_d - Jdot qdot): the rigid-
@@ -318,7 +322,7 @@ class CartesianImpedanceController(LeafSystem):
         u, qbar = self.control(x[:n], x[n:], self._pose_port.Eval(context), self._vel_port.Eval(context), acc)
         discrete_state.set_value(0, np.concatenate([u, qbar]))
 
-    def initialize(self, context, theta, thetadot=None):
+    def initialize(self, context: Context, theta: ArrayLike, thetadot: ArrayLike | None = None) -> None:
         """Fill the held output with u at (theta, thetadot) for the CURRENT inputs of
         ``context`` (avoids the zero torque before the first update at t = 0)."""
         n = self.n

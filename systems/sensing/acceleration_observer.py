@@ -51,9 +51,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from systems.common.models import add_model, require_model_file
 from systems.common.validation import check_fields, real_array, require_positive
@@ -96,7 +97,7 @@ class AccelerationObserverParams:
         return k
 
 
-def make_private_plant(model: str, *, gravity: bool = True):
+def make_private_plant(model: str, *, gravity: bool = True) -> tuple[MultibodyPlant, Context]:
     """A finalised continuous MultibodyPlant of ``model`` (for controllers/observers) and a
     context of it that the owning system reuses for every update.
 
@@ -140,7 +141,7 @@ class AccelerationObserver(LeafSystem):
     before every read (update, ``model_terms``, ``ee_acceleration``): order-independent.
     """
 
-    def __init__(self, k_O=50.0, *, compensate_external_torque: bool = False, period: float = 1e-3,
+    def __init__(self, k_O: float | ArrayLike = 50.0, *, compensate_external_torque: bool = False, period: float = 1e-3,
                  model: str = "lwr3_7dof.urdf", ee_body: str = "hand", params: AccelerationObserverParams | None = None):
         super().__init__()
         if params is None:
@@ -172,7 +173,7 @@ class AccelerationObserver(LeafSystem):
         self.DeclareVectorOutputPort("velocity_estimate", n, self._out(0, n), prerequisites_of_calc=deps)
 
     @property
-    def plant(self):
+    def plant(self) -> MultibodyPlant:
         """The observer's private model plant (read-only use)."""
         return self._plant
 
@@ -181,21 +182,21 @@ class AccelerationObserver(LeafSystem):
             output.SetFromVector(context.get_discrete_state(0).get_value()[a:b])
         return calc
 
-    def set_initial_velocity_estimate(self, context, qdot_hat):
+    def set_initial_velocity_estimate(self, context: Context, qdot_hat: ArrayLike) -> None:
         """qdot_hat at the first update (e.g. the measured initial velocity: no transient)."""
         x = np.zeros(2 * self.n + 6)
         x[: self.n] = qdot_hat
         context.SetDiscreteState(0, x)
 
     # ---- model terms (shared with tests) --------------------------------------------------
-    def model_terms(self, q, v):
+    def model_terms(self, q: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Mhat(q), nhat(q, v) = Chat v + ghat (Drake: C v - tau_g), from the private plant."""
         p, c = self._plant, self._pctx
         p.SetPositions(c, q)
         p.SetVelocities(c, v)
         return p.CalcMassMatrix(c), p.CalcBiasTerm(c) - p.CalcGravityGeneralizedForces(c)
 
-    def ee_acceleration(self, q, v, qddot) -> np.ndarray:
+    def ee_acceleration(self, q: ArrayLike, v: ArrayLike, qddot: ArrayLike) -> np.ndarray:
         """(76): Jdot v + J qddot of the {EE} origin in world, [alpha; a]."""
         p, c = self._plant, self._pctx
         p.SetPositions(c, q)

@@ -42,9 +42,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector, Context, ContinuousState, DiagramBuilder, LeafSystem
 
 from systems.common.validation import check_fields, require_positive, require_range
 
@@ -111,7 +113,7 @@ class WristForceTorqueSensor(LeafSystem):
     #: Unit of the lag state [N, Nm] (see the module docstring).
     STATE_UNIT = 10.0
 
-    def __init__(self, plant, *, joint_name: str = "wrist_sensor", params: ForceSensorParams = ForceSensorParams()):
+    def __init__(self, plant: MultibodyPlant, *, joint_name: str = "wrist_sensor", params: ForceSensorParams = ForceSensorParams()):
         super().__init__()
         if not isinstance(params, ForceSensorParams):
             raise ValueError(f"params must be a ForceSensorParams, got {type(params).__name__}")
@@ -142,7 +144,7 @@ class WristForceTorqueSensor(LeafSystem):
         self.DeclareVectorOutputPort("wrench_S_ideal", 6, self._calc_ideal)
 
     # ---- model ------------------------------------------------------------------------------
-    def ideal_wrench(self, reaction_forces) -> np.ndarray:
+    def ideal_wrench(self, reaction_forces: list[SpatialForce]) -> np.ndarray:
         """-F_CJc_Jc as [f; m]: the hand's wrench on the flange about So, in {S}."""
         c = reaction_forces[self._joint_index].get_coeffs()    # [m; f] (Drake's order)
         w = np.array((-c[3], -c[4], -c[5], -c[0], -c[1], -c[2]))
@@ -154,7 +156,7 @@ class WristForceTorqueSensor(LeafSystem):
         """The k-th held noise sample (deterministic in ``seed`` and k)."""
         return self._std * np.random.default_rng([self._seed, int(k)]).standard_normal(6)
 
-    def set_wrench(self, context, wrench_S):
+    def set_wrench(self, context: Context, wrench_S: ArrayLike) -> None:
         """Set the lag state (e.g. to the static reading, to start without a transient)."""
         context.SetContinuousState(np.asarray(wrench_S, float) / self.STATE_UNIT)
 
@@ -168,7 +170,7 @@ class WristForceTorqueSensor(LeafSystem):
             w = w + context.get_discrete_state(0).get_value()
         output.SetFromVector(w)
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         x = context.get_continuous_state_vector().CopyToVector()
         target = self.ideal_wrench(self._rf_port.Eval(context))
         derivatives.get_mutable_vector().SetFromVector(self._rate_gain * target - self._inv_T * x)
@@ -178,8 +180,8 @@ class WristForceTorqueSensor(LeafSystem):
         discrete_state.set_value(0, self.noise_sample(k))
 
 
-def add_wrist_sensor(builder, plant, *, joint_name: str = "wrist_sensor",
-                     params: ForceSensorParams = ForceSensorParams(), name: str = "wrist_ft_sensor"):
+def add_wrist_sensor(builder: DiagramBuilder, plant: MultibodyPlant, *, joint_name: str = "wrist_sensor",
+                     params: ForceSensorParams = ForceSensorParams(), name: str = "wrist_ft_sensor") -> WristForceTorqueSensor:
     """Add a ``WristForceTorqueSensor`` to ``builder`` and connect the plant's reaction forces."""
     sensor = builder.AddNamedSystem(name, WristForceTorqueSensor(plant, joint_name=joint_name, params=params))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))

@@ -35,6 +35,7 @@ input of ``BallObserver3D`` and its solidification (64).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
@@ -75,7 +76,8 @@ class JointTorqueWrenchEstimator(LeafSystem):
     bias and gravity terms; ``wrench`` sets q and reads only position kinematics. Order-independent.
     """
 
-    def __init__(self, k_O, *, model: str, ee_body: str = "hand", X_BodyEE=None, period: float = 1e-3):
+    def __init__(self, k_O: float | ArrayLike, *, model: str, ee_body: str = "hand",
+                 X_BodyEE: RigidTransform | None = None, period: float = 1e-3) -> None:
         super().__init__()
         self._plant, self._ctx = make_private_plant(model)
         n = self._plant.num_velocities()
@@ -100,7 +102,7 @@ class JointTorqueWrenchEstimator(LeafSystem):
             self.DeclareVectorOutputPort(name, b - a, lambda c, o, a=a, b=b: o.SetFromVector(
                 c.get_discrete_state(self._state).get_value()[a:b]), prerequisites_of_calc={self.xd_ticket()})
 
-    def momentum_terms(self, q, v, tau_J):
+    def momentum_terms(self, q: np.ndarray, v: np.ndarray, tau_J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(p, beta) = (M(q) qdot, tau_J + C^T qdot - g) of (i)."""
         plant, ctx = self._plant, self._ctx
         plant.SetPositions(ctx, q + MDOT_STEP * v)
@@ -114,7 +116,7 @@ class JointTorqueWrenchEstimator(LeafSystem):
         CT_v = Mdot_v - plant.CalcBiasTerm(ctx)
         return M @ v, tau_J + CT_v + plant.CalcGravityGeneralizedForces(ctx)
 
-    def wrench(self, q, tau_ext):
+    def wrench(self, q: ArrayLike, tau_ext: np.ndarray) -> tuple[np.ndarray, float]:
         """(wrench_EE (6), condition number) of the map in the module docstring at q (set here:
         the pose and the Jacobian depend on the positions only)."""
         plant, ctx = self._plant, self._ctx

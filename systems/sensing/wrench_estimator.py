@@ -45,9 +45,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 
 from systems.common.validation import check_fields, real_array, require_positive
 from systems.common.vec3 import cross
@@ -97,7 +99,7 @@ class HandLoad:
         return cls.from_plant(plant, ctx, body)
 
     @classmethod
-    def from_plant(cls, plant, context, body: str = "hand") -> "HandLoad":
+    def from_plant(cls, plant: MultibodyPlant, context: Context, body: str = "hand") -> HandLoad:
         M = plant.GetBodyByName(body).CalcSpatialInertiaInBodyFrame(context)
         c = M.get_com()
         Ic = M.Shift(c).CalcRotationalInertia().CopyToFullMatrix3()
@@ -182,11 +184,12 @@ class ContactWrenchEstimator(LeafSystem):
         self.DeclareVectorOutputPort("load_wrench_S", 6, lambda c, o: o.SetFromVector(self._load_cache.Eval(c)[0]),
                                      prerequisites_of_calc={self._load_cache.ticket()})
 
-    def estimate(self, wrench_S, q, v, qddot):
+    def estimate(self, wrench_S: ArrayLike, q: ArrayLike, v: ArrayLike,
+                 qddot: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(contact_wrench_EE, tau_ext_estimate, load_wrench_S) for given inputs."""
         return self._from_load(wrench_S, *self.load_terms(q, v, qddot))
 
-    def load_terms(self, q, v, qddot):
+    def load_terms(self, q: ArrayLike, v: ArrayLike, qddot: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(load_wrench_S, R_WB, J): the hand's gravity and inertia wrench on the sensor (81), in
         {S} about So as [f; m], with the hand's rotation and its spatial-velocity Jacobian
         ([w; v] rows, of the body origin in {W}) at (q, v, qddot)."""
