@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.common.validation import check_fields, require_finite, require_positive, require_range
 
@@ -42,30 +43,30 @@ class BallisticPath:
         require_positive("BallisticPath.g", self.g)
 
     # (9)-(10)
-    def position(self, t):
+    def position(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, float) - self.t_r
         return (self.u_r + self.nu_r * t * np.cos(self.alpha_r),
                 self.w_r + self.nu_r * t * np.sin(self.alpha_r) - 0.5 * self.g * t * t)
 
-    def velocity(self, t):
+    def velocity(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, float) - self.t_r
         return self.nu_r * np.cos(self.alpha_r) + 0 * t, self.nu_r * np.sin(self.alpha_r) - self.g * t
 
     # (11)-(16)
-    def time_of_u(self, u):
+    def time_of_u(self, u: ArrayLike) -> np.ndarray:
         return (np.asarray(u, float) - self.u_r) / (self.nu_r * np.cos(self.alpha_r)) + self.t_r
 
     def udot(self) -> float:
         return float(self.nu_r * np.cos(self.alpha_r))
 
-    def wdot_of_u(self, u):
+    def wdot_of_u(self, u: ArrayLike) -> np.ndarray:
         return self.nu_r * np.sin(self.alpha_r) - self.g * (np.asarray(u, float) - self.u_r) / (self.nu_r * np.cos(self.alpha_r))
 
-    def alpha_of_u(self, u):
+    def alpha_of_u(self, u: ArrayLike) -> np.ndarray:
         return np.arctan(self.wdot_of_u(u) / self.udot())
 
-    def gamma_O(self, u):
+    def gamma_O(self, u: ArrayLike) -> np.ndarray:
         return -self.g * np.sin(self.alpha_of_u(u))
 
-    def nu_O(self, u):
+    def nu_O(self, u: ArrayLike) -> np.ndarray:
         return np.sqrt(self.udot() ** 2 + self.wdot_of_u(u) ** 2)

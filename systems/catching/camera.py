@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.validation import check_fields, require_finite, require_int, require_positive, require_range
@@ -53,7 +54,7 @@ class CameraParams:
         return 1.0 / self.rate
 
 
-def camera_sample(params: CameraParams, seed: int, k: int, u: float, w: float):
+def camera_sample(params: CameraParams, seed: int, k: int, u: float, w: float) -> tuple[float, float, bool]:
     """Image ``k``'s measurement of a ball at (u, w): ``(u_meas, w_meas, valid)``."""
     rng = np.random.default_rng([int(seed), int(k)])
     noise = rng.normal(0.0, 1.0, 2) * params.sigma
@@ -92,7 +93,7 @@ class BallCamera(LeafSystem):
             clock_offset = t0, so the camera stamps in that clock.
     """
 
-    def __init__(self, params: CameraParams = CameraParams(), seed: int = 0, *, body_index=None,
+    def __init__(self, params: CameraParams = CameraParams(), seed: int = 0, *, body_index: BodyIndex | None = None,
                  clock_offset: float = 0.0):
         super().__init__()
         if not isinstance(params, CameraParams):

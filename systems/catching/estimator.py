@@ -25,8 +25,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 
 from systems.catching.camera import MEASUREMENT_SIZE
 from systems.catching.settings import CatchSettings
@@ -36,13 +37,13 @@ RELEASE_SIZE = 5  # [u_r, w_r, nu_r, alpha_r, t_r]
 _SUMS = 7  # S00, S01, S11, b_u0, b_u1, b_w0, b_w1
 
 
-def release_from_theta(theta, t_ref: float) -> np.ndarray:
+def release_from_theta(theta: np.ndarray, t_ref: float) -> np.ndarray:
     """[u_r, w_r, nu_r, alpha_r, t_r] from theta = [u0, v_u, w0, v_w] at t_ref."""
     u0, vu, w0, vw = (float(x) for x in theta)
     return np.array([u0, w0, math.hypot(vu, vw), math.atan2(vw, vu), float(t_ref)])
 
 
-def release_jacobian(theta) -> np.ndarray:
+def release_jacobian(theta: np.ndarray) -> np.ndarray:
     """d[u_r, w_r, nu_r, alpha_r, t_r] / d[u0, v_u, w0, v_w] (5 x 4)."""
     _, vu, _, vw = (float(x) for x in theta)
     nu2 = vu * vu + vw * vw
@@ -54,7 +55,7 @@ def release_jacobian(theta) -> np.ndarray:
                      [0.0, 0.0, 0.0, 0.0]])
 
 
-def least_squares_theta(sums):
+def least_squares_theta(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """theta = [u0, v_u, w0, v_w] and S^-1 from the accumulated sums (see the module docstring)."""
     S00, S01, S11, bu0, bu1, bw0, bw1 = sums
     S = np.array([[S00, S01], [S01, S11]])
@@ -104,7 +105,7 @@ class BallisticEstimator(LeafSystem):
             release, before it the ball moves with the thrower; it ends at the catch).
     """
 
-    def __init__(self, prior=None, *, sigma: float = 0.002, g: float = 9.81, min_measurements: int = 3,
+    def __init__(self, prior: ArrayLike | None = None, *, sigma: float = 0.002, g: float = 9.81, min_measurements: int = 3,
                  period: float = 1e-3, offset: float = 0.0, t_min: float = -np.inf, t_max: float = np.inf):
         super().__init__()
         prior = np.asarray(CatchSettings().release() if prior is None else prior, float).ravel()
@@ -138,7 +139,7 @@ class BallisticEstimator(LeafSystem):
                                      prerequisites_of_calc=deps)
 
     # ---- the recursion ------------------------------------------------------------------------
-    def add_measurement(self, x, t: float, u: float, w: float) -> np.ndarray:
+    def add_measurement(self, x: np.ndarray, t: float, u: float, w: float) -> np.ndarray:
         """The state ``x`` (9) after adding the measurement (t, u, w)."""
         x = np.array(x, float)
         tau = t - self.t_ref
@@ -157,7 +158,7 @@ class BallisticEstimator(LeafSystem):
         discrete_state.get_mutable_vector().SetFromVector(self.add_measurement(x, m[0], m[1], m[2]))
 
     # ---- estimates from the state --------------------------------------------------------------
-    def estimate(self, x):
+    def estimate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
         """(release (5), covariance (5 x 5), valid) for the state ``x``."""
         x = np.asarray(x, float)
         if x[_SUMS] < self.min_measurements:
@@ -172,6 +173,6 @@ class BallisticEstimator(LeafSystem):
     def _calc_estimate(self, context, value):
         value.set_value(self.estimate(context.get_discrete_state_vector().CopyToVector()))
 
-    def measurement_count(self, context) -> int:
+    def measurement_count(self, context: Context) -> int:
         """Valid measurements used so far."""
         return int(context.get_discrete_state_vector().GetAtIndex(_SUMS))

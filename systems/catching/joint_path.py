@@ -15,8 +15,10 @@ a limit is refused, never clipped.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.phases import relative_normal_acceleration
@@ -25,7 +27,8 @@ from systems.catching.settings import CatchSettings
 from systems.common.validation import check_fields, real_array, require_choice, require_positive
 
 
-def quintic_coefficients(x0, v0, a0, x1, v1, a1, T: float) -> np.ndarray:
+def quintic_coefficients(x0: ArrayLike, v0: ArrayLike, a0: ArrayLike, x1: ArrayLike, v1: ArrayLike, a1: ArrayLike,
+                         T: float) -> np.ndarray:
     """Coefficients c (6 x n) of x(s) = sum_k c_k s^k, s in [0, T], with x, xdot, xddot equal to
     (x0, v0, a0) at s = 0 and (x1, v1, a1) at s = T (per component)."""
     T = require_positive("T", T)
@@ -39,7 +42,7 @@ def quintic_coefficients(x0, v0, a0, x1, v1, a1, T: float) -> np.ndarray:
     return np.stack([x0, v0, 0.5 * a0, c3, c4, c5])
 
 
-def quintic_eval(c: np.ndarray, s):
+def quintic_eval(c: np.ndarray, s: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x, xdot, xddot) of the quintic ``c`` (6 x n) at s: arrays (n,) for a scalar s, (n, m)
     for m sample points."""
     s = np.asarray(s, float)
@@ -66,7 +69,7 @@ class Segment:
     t0: float
     t1: float
     kind: str
-    data: object
+    data: object   # by kind: the 6 x n quintic, (base, shift, quintic) or a PiecewisePolynomial of q
 
     def __post_init__(self):
         check_fields(self)
@@ -87,29 +90,31 @@ class Segment:
     def __deepcopy__(self, memo):
         return self   # immutable (its arrays are never written): copies of a state may share it
 
-    def state(self, t: float):
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        data: Any = self.data   # its type follows kind (see the field)
         if self.kind == "quintic":
-            return quintic_eval(self.data, t - self.t0)
+            return quintic_eval(data, t - self.t0)
         if self.kind == "corrected":  # (base with .state, time shift, quintic c): base(t - shift) + c(t - t0)
-            base, shift, c = self.data
+            base, shift, c = data
             q, qd, qdd = base.state(t - shift)
             dq, dqd, dqdd = quintic_eval(c, t - self.t0)
             return q + dq, qd + dqd, qdd + dqdd
         if self.kind == "trajectory":   # a PiecewisePolynomial of q (times relative to t0)
-            s = float(np.clip(t - self.t0, self.data.start_time(), self.data.end_time()))
-            return (self.data.value(s).ravel(), self.data.EvalDerivative(s, 1).ravel(),
-                    self.data.EvalDerivative(s, 2).ravel())
+            s = float(np.clip(t - self.t0, data.start_time(), data.end_time()))
+            return (data.value(s).ravel(), data.EvalDerivative(s, 1).ravel(),
+                    data.EvalDerivative(s, 2).ravel())
         raise ValueError(f"unknown segment kind {self.kind!r}")
 
     def breaks(self) -> np.ndarray:
         """The times in [t0, t1] where the motion's polynomial pieces meet (both ends included)."""
+        data: Any = self.data
         if self.kind == "quintic":
             inner = np.array([])
         elif self.kind == "corrected":
-            base, shift, _ = self.data
+            base, shift, _ = data
             inner = base.breaks() + shift
         elif self.kind == "trajectory":
-            inner = self.t0 + np.asarray(self.data.get_segment_times()) - self.data.start_time()
+            inner = self.t0 + np.asarray(data.get_segment_times()) - data.start_time()
         else:
             raise ValueError(f"unknown segment kind {self.kind!r}")
         inner = inner[(inner > self.t0) & (inner < self.t1)]
@@ -139,7 +144,7 @@ class JointPath:
     def t_end(self) -> float:
         return self.segments[-1].t1
 
-    def state(self, t: float):
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, qdot, qddot) at catching time ``t``."""
         segs = self.segments
         if t < segs[0].t0:
@@ -170,7 +175,8 @@ def trajectory_segment(traj: PiecewisePolynomial, t0: float) -> Segment:
     return Segment(float(t0), float(t0 + traj.end_time() - traj.start_time()), "trajectory", traj)
 
 
-def check_motion(robot: CatchingRobot, settings: CatchSettings, q, qd, qdd, *, gamma_min=None,
+def check_motion(robot: CatchingRobot, settings: CatchSettings, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, *,
+                 gamma_min: float | None = None,
                  q3: float = 0.0) -> list:
     """The limits of (43) violated by the sampled motion (names with the excess); [] if none.
     ``check_segment`` checks a whole segment between its samples too."""
@@ -230,7 +236,8 @@ def _cheb_state(coef, x, width: float):
             C.chebval(x, C.chebder(c, 2)) * (2.0 / width) ** 2)
 
 
-def check_segment(robot: CatchingRobot, settings: CatchSettings, seg, *, gamma_min=None, q3: float = 0.0,
+def check_segment(robot: CatchingRobot, settings: CatchSettings, seg: Segment, *, gamma_min: float | None = None,
+                  q3: float = 0.0,
                   samples_per_piece: int = 16, refine: int = 40) -> tuple:
     """The limits of (43) checked over the whole of ``seg`` (a ``Segment``), not at samples.
 
@@ -256,12 +263,12 @@ def check_segment(robot: CatchingRobot, settings: CatchSettings, seg, *, gamma_m
     # speed: exact, from the real roots of qddot on each piece
     speed = -np.inf
     for k in range(len(pieces)):
-        xs = [-1.0, 1.0]
+        ends = [-1.0, 1.0]
         for i in range(2):
             if np.any(P2[k, i]):
-                xs += [float(z.real) for z in np.atleast_1d(C.chebroots(P2[k, i]))
+                ends += [float(z.real) for z in np.atleast_1d(C.chebroots(P2[k, i]))
                        if abs(z.imag) < 1e-9 and -1.0 < z.real < 1.0]
-        speed = max(speed, float(np.max(np.abs(C.chebval(np.array(xs), P1[k].T)))))
+        speed = max(speed, float(np.max(np.abs(C.chebval(np.array(ends), P1[k].T)))))
     speed -= settings.qdot_max
 
     def values(idx, x):
@@ -279,14 +286,18 @@ def check_segment(robot: CatchingRobot, settings: CatchSettings, seg, *, gamma_m
     xs = np.linspace(-1.0, 1.0, m)
     ex = values(np.repeat(np.arange(n), m), np.tile(xs, n))
     names = list(ex)
-    kk, jj, ff = [], [], []
+    kl: list[np.ndarray] = []
+    jl: list[np.ndarray] = []
+    fl: list[np.ndarray] = []
     for fi, name in enumerate(names):
         F = ex[name].reshape(n, m)
         left = np.concatenate([np.full((n, 1), -np.inf), F[:, :-1]], axis=1)
         right = np.concatenate([F[:, 1:], np.full((n, 1), -np.inf)], axis=1)
-        k, j = np.nonzero((F >= left) & (F >= right))
-        kk.append(k), jj.append(j), ff.append(np.full(k.size, fi))
-    kk, jj, ff = (np.concatenate(v) for v in (kk, jj, ff))
+        kf, jf = np.nonzero((F >= left) & (F >= right))
+        kl.append(kf)
+        jl.append(jf)
+        fl.append(np.full(kf.size, fi))
+    kk, jj, ff = (np.concatenate(v) for v in (kl, jl, fl))
     pick = np.arange(kk.size)
 
     def f_at(x):
@@ -311,8 +322,10 @@ def check_segment(robot: CatchingRobot, settings: CatchSettings, seg, *, gamma_m
     return _violations(excess), excess
 
 
-def corrected_segment(robot: CatchingRobot, settings: CatchSettings, base, t0: float, t1: float, *,
-                      start_offset=None, end_offset=None, shift: float = 0.0, gamma_min=None, q3: float = 0.0):
+def corrected_segment(robot: CatchingRobot, settings: CatchSettings, base: Segment | JointPath, t0: float, t1: float,
+                      *, start_offset: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
+                      end_offset: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None, shift: float = 0.0,
+                      gamma_min: float | None = None, q3: float = 0.0) -> tuple[Segment | None, list[str]]:
     """``base`` (a ``Segment`` or ``JointPath``) shifted by ``shift`` in time, plus the quintic
     that takes the offset (dq, dqdot, dqddot) from ``start_offset`` at t0 to ``end_offset`` at t1
     (zeros when None): a re-planned segment that stays close to a feasible one when its boundary
@@ -321,7 +334,8 @@ def corrected_segment(robot: CatchingRobot, settings: CatchSettings, base, t0: f
     if not t1 > t0:
         return None, [f"no time left: t0 = {t0:.4f} s >= t1 = {t1:.4f} s"]
     zero = (np.zeros(2), np.zeros(2), np.zeros(2))
-    c = quintic_coefficients(*(start_offset or zero), *(end_offset or zero), t1 - t0)
+    (x0, v0, a0), (x1, v1, a1) = start_offset or zero, end_offset or zero
+    c = quintic_coefficients(x0, v0, a0, x1, v1, a1, t1 - t0)
     seg = Segment(float(t0), float(t1), "corrected", (base, float(shift), c))
     violated, _ = check_segment(robot, settings, seg, gamma_min=gamma_min, q3=q3)
     return seg, violated

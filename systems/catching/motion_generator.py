@@ -17,14 +17,16 @@ Ports: input ``gamma`` (1) = gamma*; outputs ``end_effector_state`` (3) = xi and
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
-from pydrake.systems.framework import BasicVector, ContinuousStateIndex, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, ContinuousState, ContinuousStateIndex, LeafSystem
 
 from systems.catching.ballistic import BallisticPath
 from systems.common.validation import require_range
 
 
-def initial_end_effector_state(path: BallisticPath, x0, r: float) -> np.ndarray:
+def initial_end_effector_state(path: BallisticPath, x0: Sequence[float] | np.ndarray, r: float) -> np.ndarray:
     """xi_0 of (18) for the initial relative state x0 = [h(0), nu(0)] and object radius r."""
     h0, nu0 = float(x0[0]), float(x0[1])
     u0, w0 = (float(v) for v in path.position(0.0))
@@ -52,7 +54,7 @@ class EndEffectorMotionGenerator(LeafSystem):
         r: object circumcircle radius [m] (>= 0).
     """
 
-    def __init__(self, path: BallisticPath, x0=(0.0, 0.0), r: float = 0.015):
+    def __init__(self, path: BallisticPath, x0: Sequence[float] | np.ndarray = (0.0, 0.0), r: float = 0.015) -> None:
         super().__init__()
         if not isinstance(path, BallisticPath):
             raise ValueError(f"path must be a BallisticPath, got {type(path).__name__}")
@@ -71,7 +73,7 @@ class EndEffectorMotionGenerator(LeafSystem):
         gE = float(self.path.gamma_O(xi[1])) - self._gamma.Eval(context)[0]
         return xi, a, gE
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         xi, a, gE = self._f(context)
         derivatives.get_mutable_vector().SetFromVector([gE, xi[0] * np.cos(a), xi[0] * np.sin(a)])
 

@@ -51,12 +51,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Context, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.estimator import RELEASE_SIZE
 from systems.catching.joint_path import JointPath, Segment, corrected_segment, trajectory_segment
-from systems.catching.phases import GAMMA_MIN_P14
+from systems.catching.phases import GAMMA_MIN_P14, PhaseResult
 from systems.catching.planner import PlanResult, plan_following_motion
 from systems.catching.robot import CatchingRobot
 from systems.catching.settings import CatchSettings
@@ -93,7 +93,7 @@ def p3_segment(p3: PlanResult) -> Segment:
     return trajectory_segment(PiecewisePolynomial.CubicHermite(p3.t, p3.q, p3.qdot), 0.0)
 
 
-def nominal_path(p2, p3: PlanResult, p4) -> JointPath:
+def nominal_path(p2: PhaseResult, p3: PlanResult, p4: PhaseResult) -> JointPath:
     """The offline plan as a ``JointPath``: P2 (its DirectCollocation trajectory) ending at t = 0,
     P3 on [0, t_f], P4 after it (``PhaseResult``s of ``systems.catching.phases``)."""
     def phase(res, t0):
@@ -184,7 +184,7 @@ class OnlineCatchPlanner(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update_output)
         self.DeclareStateOutputPort("desired_state", self._out)
 
-    def plans(self, context) -> tuple:
+    def plans(self, context: Context) -> tuple:
         """The plans made so far: dicts with ``time`` (estimate time t), ``solve_time`` [s] (the
         one used for the switch: modelled or measured, ``latency``), ``modelled_solve_time``,
         ``measured_solve_time`` (wall clock) and ``measured_cpu_time`` (this thread's CPU time)
@@ -193,7 +193,7 @@ class OnlineCatchPlanner(LeafSystem):
         nothing depends on them."""
         return context.get_abstract_state(int(self._plan_state)).get_value()["plans"]
 
-    def active_path(self, context) -> JointPath:
+    def active_path(self, context: Context) -> JointPath:
         return context.get_abstract_state(int(self._plan_state)).get_value()["active"]
 
     @staticmethod
@@ -245,7 +245,7 @@ class OnlineCatchPlanner(LeafSystem):
                      success=False, reason="")
         st = dict(st, estimate=np.array(est), last_attempt=float(t))
         if p3 is None or not p3.success:
-            entry["reason"] = f"P3: {error or p3.status}; violated: {[] if p3 is None else p3.violated_constraints}"
+            entry["reason"] = f"P3: {error if p3 is None else p3.status}; violated: {[] if p3 is None else p3.violated_constraints}"
         elif t_s >= 0.0:
             entry.update(t_f=p3.t_f, gamma=p3.gamma, reason=f"too late: the switch at {t_s:.3f} s is not before P3 (t = 0)")
         else:

@@ -30,8 +30,10 @@ beyond qdot_max = 6.5 rad/s).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.planning import DirectCollocation
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -39,6 +41,9 @@ from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
 from systems.common.solvers import solve_with_fallback
 from systems.common.validation import require_positive
+
+if TYPE_CHECKING:
+    from systems.catching.planner import PlanResult
 
 #: Rest position [rad] at the start of P1/P2 and the end of P4 (box bottom horizontal, open up).
 REST_POSITION = np.array([np.pi / 3, -np.pi / 3])
@@ -71,8 +76,8 @@ class PhaseResult:
     violated_constraints: list = field(default_factory=list)
 
 
-def relative_normal_acceleration(robot: CatchingRobot, q, qdot, qddot, *, q3: float = 0.0,
-                                 r: float = TABLE_I["r"], g: float = TABLE_I["g"]):
+def relative_normal_acceleration(robot: CatchingRobot, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, *,
+                                 q3: float = 0.0, r: float = TABLE_I["r"], g: float = TABLE_I["g"]) -> np.ndarray:
     """hddot = n . (g - a_P) of a ball (radius r) resting on the box bottom at distance q3 beyond
     the link-2 tip, with n = e_perp(q1 + q2) the box-bottom normal and a_P the acceleration of the
     box-fixed point at the ball centre p_P = l1 e(q1) + (l2 + q3) e(q1 + q2) + r n:
@@ -88,14 +93,15 @@ def relative_normal_acceleration(robot: CatchingRobot, q, qdot, qddot, *, q3: fl
             - L * (qdd[0] + qdd[1]) + r * (qd[0] + qd[1]) ** 2)
 
 
-def ball_centre(robot: CatchingRobot, q, q3: float = 0.0, r: float = TABLE_I["r"]):
+def ball_centre(robot: CatchingRobot, q: np.ndarray, q3: float = 0.0, r: float = TABLE_I["r"]) -> np.ndarray:
     """p_P of ``relative_normal_acceleration``: the ball centre for the ball resting on the box."""
     q = np.asarray(q, float)
     a12 = q[0] + q[1]
     return robot.contact_point(q, q3) + r * np.stack([-np.sin(a12), np.cos(a12)])
 
 
-def ball_centre_inverse_kinematics(robot: CatchingRobot, p, v, *, q3: float = 0.0, r: float = TABLE_I["r"]):
+def ball_centre_inverse_kinematics(robot: CatchingRobot, p: ArrayLike, v: ArrayLike, *, q3: float = 0.0,
+                                   r: float = TABLE_I["r"]) -> tuple[np.ndarray, np.ndarray]:
     """Joint state (q, qdot) that puts the resting ball's centre at p with velocity v (elbow-up
     branch): the centre is the tip of a 2R arm with second link sqrt((l2 + q3)^2 + r^2) turned by
     phi = atan2(r, l2 + q3), so q2 = q2' - phi."""
@@ -106,7 +112,8 @@ def ball_centre_inverse_kinematics(robot: CatchingRobot, p, v, *, q3: float = 0.
     return np.array([qp[0], qp[1] - phi]), qdot
 
 
-def release_state_in_thrower_frame(u_T: float, *, settings: CatchSettings | None = None):
+def release_state_in_thrower_frame(u_T: float, *,
+                                   settings: CatchSettings | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Ball centre position and velocity at release (u_r, w_r, nu_r, alpha_r of ``settings``,
     default Table I) in the frame of a thrower whose base is at (u_T, 0) with its x axis along
     -u (mirrored mounting)."""
@@ -136,8 +143,8 @@ def thrower_base(robot: CatchingRobot | None = None, *, settings: CatchSettings 
     return best_u
 
 
-def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GAMMA_MIN_P14,
-               duration=(0.2, 0.8), N: int = 21, robot: CatchingRobot | None = None,
+def plan_phase(phase: str, start: tuple, end: tuple, *, q3: float = 0.0, gamma_min: float = GAMMA_MIN_P14,
+               duration: tuple[float, float] = (0.2, 0.8), N: int = 21, robot: CatchingRobot | None = None,
                settings: CatchSettings | None = None, solver: str = "snopt") -> PhaseResult:
     """Solve (43) for ``phase`` in PHASES between the joint states ``start`` = (q, qdot) and
     ``end`` = (q, qdot); P1 and P4 add the pressing constraint hddot <= -gamma_min for a ball
@@ -222,7 +229,7 @@ def plan_phase(phase: str, start, end, *, q3: float = 0.0, gamma_min: float = GA
         excess["normal acceleration"] = np.max(hdd + gamma_min)
     violated = [f"{k}: max {v:.3g}" for k, v in excess.items() if v > 1e-5]
     cost = float(np.trapezoid(0.5 * np.sum(U**2, axis=0), t)) if hasattr(np, "trapezoid") else float(
-        np.trapz(0.5 * np.sum(U**2, axis=0), t))
+        np.trapz(0.5 * np.sum(U**2, axis=0), t))  # type: ignore[attr-defined]  # numpy < 2 only
     return PhaseResult(phase=phase, success=bool(result.is_success()) and not violated,
                        status=str(result.get_solution_result()), solver=used, duration=float(t[-1]), cost=cost,
                        t=t, q=q, qdot=qd, qddot=qdd, tau=U, normal_acceleration=hdd,
@@ -242,8 +249,8 @@ def _collocation_defect(robot, t, X, U) -> float:
     return float(np.max(np.abs(X[:, 1:] - X[:, :-1] - h / 6 * (F[:, :-1] + 4 * Fc + F[:, 1:]))))
 
 
-def throw_acceleration(*, u_T: float | None = None, rest=REST_POSITION, robot: CatchingRobot | None = None,
-                       **kw) -> PhaseResult:
+def throw_acceleration(*, u_T: float | None = None, rest: ArrayLike = REST_POSITION, robot: CatchingRobot | None = None,
+                       **kw: Any) -> PhaseResult:
     """P1: the thrower (base at (u_T, 0), mirrored; default ``thrower_base()``) accelerates from
     ``rest`` to the Table I release state, pressing the ball into its box throughout."""
     robot = robot or CatchingRobot()
@@ -253,12 +260,12 @@ def throw_acceleration(*, u_T: float | None = None, rest=REST_POSITION, robot: C
     return plan_phase("P1", (rest, np.zeros(2)), (q_r, qd_r), robot=robot, **kw)
 
 
-def catch_acceleration(plan, *, rest=REST_POSITION, **kw) -> PhaseResult:
+def catch_acceleration(plan: PlanResult, *, rest: ArrayLike = REST_POSITION, **kw: Any) -> PhaseResult:
     """P2: the catcher accelerates from ``rest`` to the start state of the P3 ``PlanResult``."""
     return plan_phase("P2", (rest, np.zeros(2)), (plan.q[:, 0], plan.qdot[:, 0]), **kw)
 
 
-def catch_deceleration(plan, *, rest=REST_POSITION, **kw) -> PhaseResult:
+def catch_deceleration(plan: PlanResult, *, rest: ArrayLike = REST_POSITION, **kw: Any) -> PhaseResult:
     """P4: from the end state of the P3 ``PlanResult`` to ``rest``, keeping the ball (at q3(t_f)
     on the box bottom) pressed: hddot <= -gamma_min."""
     return plan_phase("P4", (plan.q[:, -1], plan.qdot[:, -1]), (rest, np.zeros(2)), q3=float(plan.q3[-1]), **kw)

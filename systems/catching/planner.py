@@ -44,12 +44,14 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
 from pydrake.common.value import AbstractValue
 from pydrake.solvers import MathematicalProgram
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Context, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.catching.ballistic import BallisticPath
@@ -64,7 +66,7 @@ VARIABLES = ("p1", "p2", "p3", "p4", "t_f", "gamma")
 PAPER_EXAMPLE_3 = dict(objective=0.12, gamma=39.5, t_f=0.101, p=(0.013, 0.003, -0.57, 0.055))
 
 
-def hermite(t, t_f, p):
+def hermite(t: Any, t_f: Any, p: Any) -> tuple[Any, Any, Any]:
     """q3(t) of (36) and its first two derivatives (vectorised over t)."""
     p1, p2, p3, p4 = p
     a3 = (2 * p1 - 2 * p2 + t_f * p3 + t_f * p4) / t_f**3
@@ -73,7 +75,7 @@ def hermite(t, t_f, p):
     return a3 * t**3 + a2 * t**2 + p3 * t + p1, 3 * a3 * t**2 + 2 * a2 * t + p3, 6 * a3 * t + 2 * a2
 
 
-def kappa_cost(gamma, delta_gamma, rho):
+def kappa_cost(gamma: Any, delta_gamma: Any, rho: float) -> Any:
     """kappa (21) gamma_min with gamma_min/max = gamma -+ Delta_gamma (works on AutoDiffXd)."""
     gmin, gmax = gamma - delta_gamma, gamma + delta_gamma
     kap = (1.0 / np.sqrt(2.0 * gmax) - rho / np.sqrt(2.0 * gmin)) / (1.0 + rho)
@@ -153,7 +155,8 @@ class FollowingMotion:
         self.N = int(settings.N)
         self._cache: dict = {}
 
-    def end_effector(self, t_f: float, gamma: float, substeps: int = 1):
+    def end_effector(self, t_f: float, gamma: float,
+                     substeps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(17) from (18) with constant gamma: arrays t, xi (3 x N), pdot, pddot (2 x N).
         The last few results are cached: the finite-difference columns of p1..p4 share them."""
         key = (float(t_f), float(gamma), int(substeps))
@@ -199,14 +202,14 @@ class FollowingMotion:
         adot = -path.g * np.cos(a) ** 2 / path.udot() ** 2 * nu * np.cos(a)   # alpha'(u) udot_E
         return t, xi, nu * ea, nud * ea + nu * adot * ep
 
-    def evaluate(self, z, augmented: bool = True) -> dict:
+    def evaluate(self, z: ArrayLike, augmented: bool = True) -> dict:
         """Joint motion, torques and the named constraint values (<= 0 feasible) for z."""
         ev = self.evaluate_batch(np.asarray(z, float)[None, :], augmented)
         out = {k: (v[:, 0] if v.ndim == 3 else v[0]) for k, v in ev.items() if k != "constraints"}
         out["constraints"] = {k: v[0] for k, v in ev["constraints"].items()}
         return out
 
-    def evaluate_batch(self, Z, augmented: bool = True) -> dict:
+    def evaluate_batch(self, Z: ArrayLike, augmented: bool = True) -> dict:
         """``evaluate`` for the rows of Z (B x 6) at once: arrays (2, B, N) or (B, N), the
         constraints as (B, m) per name (the finite-difference Jacobian evaluates 13 rows)."""
         s, rb = self.s, self.robot
@@ -258,10 +261,10 @@ class FollowingMotion:
         sc = self.constraint_scales()
         return {k: v / sc.get(k, 1.0) for k, v in constraints.items()}
 
-    def constraint_vector(self, z, scaled: bool = False) -> np.ndarray:
+    def constraint_vector(self, z: ArrayLike, scaled: bool = False) -> np.ndarray:
         return self.constraint_matrix(np.asarray(z, float)[None, :], scaled)[0]
 
-    def constraint_matrix(self, Z, scaled: bool = False) -> np.ndarray:
+    def constraint_matrix(self, Z: ArrayLike, scaled: bool = False) -> np.ndarray:
         """Stacked constraint values (B x m) for the rows of Z (divided by the scales if
         ``scaled``: what the solver sees)."""
         cons = self.evaluate_batch(Z)["constraints"]
@@ -294,7 +297,7 @@ def _fd_constraint(motion: FollowingMotion, rel_step: float = 1e-6, counts: list
 
 
 def plan_following_motion(settings: CatchSettings | None = None, *, proximity: float = 0.0,
-                          **overrides) -> PlanResult:
+                          **overrides: Any) -> PlanResult:
     """Solve (42). With no arguments: Example 3 (Tables I and II). ``settings`` (default
     ``CatchSettings()``) with any setting overridden by name (e.g. ``nu_r=4.3``, ``upper=[...]``,
     ``solver="ipopt"``; ``ValueError`` for an unknown name or a refused value).
@@ -320,7 +323,7 @@ def plan_following_motion(settings: CatchSettings | None = None, *, proximity: f
     counts = [0, 0]
     prog.AddConstraint(_fd_constraint(motion, counts=counts), np.full(n_con, -np.inf), np.zeros(n_con), z)
     prog.SetInitialGuess(z, np.asarray(s.initial_guess))
-    options = {"snopt": {"Major feasibility tolerance": 0.1 * float(s.tolerance),
+    options: dict[str, dict[str, object]] = {"snopt": {"Major feasibility tolerance": 0.1 * float(s.tolerance),
                          "Major iterations limit": int(s.max_iterations)},
                "ipopt": {"max_iter": int(s.max_iterations)}}
     result, used = solve_with_fallback(prog, np.asarray(s.initial_guess), prefer=s.solver, options=options)
@@ -400,7 +403,7 @@ class CatchPlanner(LeafSystem):
         state.get_mutable_abstract_state(int(self._state)).set_value(
             {"estimate": est, "plan": plan, "plans": st["plans"] + 1})
 
-    def plan(self, context):
+    def plan(self, context: Context) -> tuple[PlanResult | None, int]:
         """The current ``PlanResult`` (or None) and the number of plans made so far."""
         st = context.get_abstract_state(int(self._state)).get_value()
         return st["plan"], st["plans"]

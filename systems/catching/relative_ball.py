@@ -21,9 +21,12 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import (
+    Context,
+    ContinuousState,
     ContinuousStateIndex,
     LeafSystem,
     UnrestrictedUpdateEvent,
+    WitnessFunction,
     WitnessFunctionDirection,
 )
 
@@ -88,7 +91,7 @@ class RelativeBouncingBall(LeafSystem):
     def _h(self, context) -> float:
         return context.get_continuous_state_vector().GetAtIndex(0)
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         v = derivatives.get_mutable_vector()
         if self._in_contact(context) > 0.5:
             v.SetFromVector([0.0, 0.0])
@@ -96,7 +99,7 @@ class RelativeBouncingBall(LeafSystem):
         x = context.get_continuous_state_vector()
         v.SetFromVector([x.GetAtIndex(1), -self._gamma.Eval(context)[0]])
 
-    def DoGetWitnessFunctions(self, context):
+    def DoGetWitnessFunctions(self, context: Context) -> list[WitnessFunction]:
         return [self._release] if self._in_contact(context) > 0.5 else [self._impact]
 
     def _reset(self, context, event, state):
@@ -126,15 +129,15 @@ class RelativeBouncingBall(LeafSystem):
         except RuntimeError:
             return context
 
-    def zeno_time(self, context):
+    def zeno_time(self, context: Context) -> float | None:
         """The recorded Zeno time [s], or None if the impacts have not accumulated (yet)."""
         z = self._own(context).get_discrete_state(self._d).GetAtIndex(_ZENO)
         return None if not np.isfinite(z) else float(z)
 
-    def num_impacts(self, context) -> int:
+    def num_impacts(self, context: Context) -> int:
         return int(self._own(context).get_discrete_state(self._d).GetAtIndex(_N))
 
-    def set_relative_state(self, context, h: float, nu: float) -> None:
+    def set_relative_state(self, context: Context, h: float, nu: float) -> None:
         """Set [h, nu] (h >= 0) and clear the contact flag, impact count and Zeno time.
 
         A state in the jump set D (h = 0, nu < 0) jumps first: it is stored as

@@ -22,9 +22,10 @@ per joint) set on the plant's joint actuators, so it is part of M in (35).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import MultibodyForces_
+from pydrake.multibody.tree import ModelInstanceIndex, MultibodyForces_
 
 from systems.common.models import add_model
 
@@ -37,8 +38,8 @@ ROTOR_INERTIA = 1e-5
 GEAR_RATIO = 100.0
 
 
-def add_catching_robot(plant, name: str | None = None, X_WB=None, *, rotor_inertia: float = ROTOR_INERTIA,
-                       gear_ratio: float = GEAR_RATIO):
+def add_catching_robot(plant: MultibodyPlant, name: str | None = None, X_WB: RigidTransform | None = None, *,
+                       rotor_inertia: float = ROTOR_INERTIA, gear_ratio: float = GEAR_RATIO) -> ModelInstanceIndex:
     """Add one robot of ``urdf/catching_robot_2dof.urdf`` to an unfinalised ``plant``: base
     welded at ``X_WB`` (a RigidTransform; identity by default), joint actuators with the
     reflected rotor inertia (rotor inertia x gear ratio^2). Returns the model instance."""
@@ -80,12 +81,12 @@ class CatchingRobot:
         self.base_parameters = self._identify_base_parameters()
 
     # ---- kinematics (37)-(39) ----------------------------------------------------------
-    def contact_point(self, q, q3=0.0):
+    def contact_point(self, q: ArrayLike, q3: ArrayLike = 0.0) -> np.ndarray:
         """p(q, q3) of (37); q has shape (2, ...)."""
         q = np.asarray(q, float)
         return self.l1 * _e(q[0]) + (self.l2 + np.asarray(q3, float)) * _e(q[0] + q[1])
 
-    def inverse_kinematics(self, p, q3=0.0):
+    def inverse_kinematics(self, p: ArrayLike, q3: ArrayLike = 0.0) -> np.ndarray:
         """Overarm (elbow-up) solution q of p(q, q3) = p; ``ValueError`` if out of reach."""
         p = np.asarray(p, float)
         L2 = self.l2 + np.asarray(q3, float)
@@ -97,7 +98,7 @@ class CatchingRobot:
         q1 = np.arctan2(p[1], p[0]) - np.arctan2(L2 * np.sin(q2), self.l1 + L2 * np.cos(q2))
         return np.stack([q1, q2])
 
-    def jacobian(self, q, q3=0.0):
+    def jacobian(self, q: ArrayLike, q3: ArrayLike = 0.0) -> np.ndarray:
         q = np.asarray(q, float)
         L2 = self.l2 + np.asarray(q3, float)
         a12 = q[0] + q[1]
@@ -105,7 +106,8 @@ class CatchingRobot:
         c1 = L2 * _e_perp(a12)
         return np.stack([c0, c1], axis=1)  # shape (2, 2, ...)
 
-    def differential_ik(self, q, q3, q3d, q3dd, pdot, pddot):
+    def differential_ik(self, q: ArrayLike, q3: ArrayLike, q3d: ArrayLike, q3dd: ArrayLike, pdot: ArrayLike,
+                        pddot: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """qdot (38) and qddot (39) for the augmented kinematics (vectorised over time)."""
         q = np.asarray(q, float)
         J = self.jacobian(q, q3)
@@ -120,7 +122,7 @@ class CatchingRobot:
         return qd, _solve2(J, rhs2)
 
     # ---- dynamics (35) -----------------------------------------------------------------
-    def inverse_dynamics(self, q, qdot, qddot):
+    def inverse_dynamics(self, q: ArrayLike, qdot: ArrayLike, qddot: ArrayLike) -> np.ndarray:
         """tau = M(q) qddot + C(q, qdot) qdot + G(q) (35), vectorised over samples (arrays of
         shape (2, ...); a single sample of shape (2,) gives shape (2, 1)): tau = Y(q, qdot,
         qddot) theta with the base parameters theta identified from the plant (see
@@ -130,7 +132,7 @@ class CatchingRobot:
         tau = np.tensordot(_regressor(q, qd, qdd), self.base_parameters, axes=([1], [0]))
         return tau.reshape(shape) if len(shape) > 1 else tau
 
-    def forward_dynamics(self, q, qdot, tau):
+    def forward_dynamics(self, q: ArrayLike, qdot: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """qddot = M(q)^-1 (tau - C(q, qdot) qdot - G(q)) of (35) in closed form from the base
         parameters: M11 = t1 + 2 beta, M12 = t4 + beta, M22 = t5, beta = t2 cos q2 - t3 sin q2.
         Elementwise over trailing axes; works on floats, AutoDiffXd and symbolic expressions."""
@@ -143,7 +145,7 @@ class CatchingRobot:
         det = M11 * M22 - M12 * M12
         return np.stack([(M22 * r0 - M12 * r1) / det, (-M12 * r0 + M11 * r1) / det])
 
-    def inverse_dynamics_plant(self, q, qdot, qddot):
+    def inverse_dynamics_plant(self, q: ArrayLike, qdot: ArrayLike, qddot: ArrayLike) -> np.ndarray:
         """(35) directly from ``MultibodyPlant.CalcInverseDynamics`` (M includes the reflected
         rotor inertias), one sample at a time: the reference route of ``inverse_dynamics``."""
         q, qd, qdd = (np.atleast_2d(np.asarray(a, float).reshape(2, -1)) for a in (q, qdot, qddot))
@@ -173,7 +175,7 @@ class CatchingRobot:
             raise RuntimeError(f"the plant's dynamics are not those of a planar 2R arm (residual {residual:.3g} N m)")
         return theta
 
-    def mass_matrix(self, q):
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         self.plant.SetPositions(self.context, np.asarray(q, float))
         return self.plant.CalcMassMatrix(self.context)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -113,7 +114,7 @@ class CatchSettings:
         if self.solver not in SOLVERS:
             raise ValueError(f"CatchSettings.solver = {self.solver!r} is not one of {SOLVERS}")
 
-    def with_(self, **changes) -> "CatchSettings":
+    def with_(self, **changes: Any) -> CatchSettings:
         """A copy with some settings replaced (validated); ``ValueError`` for unknown names."""
         valid = {f.name for f in fields(self)}
         unknown = sorted(set(changes) - valid)

@@ -42,39 +42,39 @@ def _out(x):
     return x.item() if x.ndim == 0 else x
 
 
-def uzas_holds(rho, gamma_min, gamma_max):
+def uzas_holds(rho: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> bool | np.ndarray:
     """Theorem 1, (20): uniform Zeno asymptotic stability iff rho^2 < gamma_min / gamma_max."""
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
     return _out(rho * rho < gmin / gmax)
 
 
-def p(nu, gamma_min, gamma_max):
+def p(nu: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> float | np.ndarray:
     """p(nu) of (21): gamma_max for nu <= 0, gamma_min for nu > 0 (the most unstable pattern)."""
     nu = np.asarray(nu, dtype=float)
     return _out(np.where(nu <= 0, np.asarray(gamma_max, float), np.asarray(gamma_min, float)))
 
 
-def kappa(rho, gamma_min, gamma_max):
+def kappa(rho: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> float | np.ndarray:
     """kappa of (21); positive exactly when (20) holds."""
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
     return _out((1 / np.sqrt(2 * gmax) - rho / np.sqrt(2 * gmin)) / (1 + rho))
 
 
-def W(h, nu, gamma_min, gamma_max):
+def W(h: float | np.ndarray, nu: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> float | np.ndarray:
     """W(x) = nu^2 / (2 p(nu)) + h of (21)."""
     h = np.asarray(h, dtype=float)
     nu = np.asarray(nu, dtype=float)
     return _out(nu * nu / (2 * np.asarray(p(nu, gamma_min, gamma_max))) + h)
 
 
-def lyapunov(h, nu, rho, gamma_min, gamma_max):
+def lyapunov(h: float | np.ndarray, nu: float | np.ndarray, rho: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> float | np.ndarray:
     """V(x) = kappa nu + sqrt(W(x)) of (21); continuous, V(g(x)) = V(x) on the jump set (22)."""
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
     k = np.asarray(kappa(rho, gmin, gmax))
     return _out(k * np.asarray(nu, float) + np.sqrt(np.asarray(W(h, nu, gmin, gmax))))
 
 
-def lyapunov_rate(h, nu, gamma, rho, gamma_min, gamma_max):
+def lyapunov_rate(h: float | np.ndarray, nu: float | np.ndarray, gamma: float | np.ndarray, rho: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> float | np.ndarray:
     """<grad V, f> along the flow f = [nu, -gamma]; <= -kappa gamma_min (23) for gamma in the bounds."""
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
     h = np.asarray(h, float)
@@ -87,13 +87,13 @@ def lyapunov_rate(h, nu, gamma, rho, gamma_min, gamma_max):
     return _out(-k * gamma + dW / (2 * np.sqrt(w)))
 
 
-def flow_decrease_bound(rho, gamma_min, gamma_max):
+def flow_decrease_bound(rho: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> float | np.ndarray:
     """The right-hand side -kappa gamma_min of (23)."""
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
     return _out(-np.asarray(kappa(rho, gmin, gmax)) * gmin)
 
 
-def rebound_bound(h, nu, rho, gamma_min, gamma_max):
+def rebound_bound(h: float | np.ndarray, nu: float | np.ndarray, rho: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> float | np.ndarray:
     """Corollary 1, (24): maximal rebound height after the state (h', nu')."""
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
     h = np.asarray(h, float)
@@ -110,7 +110,7 @@ def _beta_sigma_delta(rho, gmin, gmax):
     return beta, sigma, delta
 
 
-def zeno_time_max(h, nu, rho, gamma_min, gamma_max):
+def zeno_time_max(h: float | np.ndarray, nu: float | np.ndarray, rho: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray) -> float | np.ndarray:
     """Theorem 2, (27)-(28): maximal Zeno time from the state (h', nu') (requires (20))."""
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
     if not np.all(np.asarray(uzas_holds(rho, gmin, gmax))):
@@ -129,7 +129,7 @@ def zeno_time_max(h, nu, rho, gamma_min, gamma_max):
     return _out(np.where(nu >= nu_c, z1, z2))
 
 
-def robust_initial_velocity(rho, gamma_min, gamma_max, Z_max):
+def robust_initial_velocity(rho: float | np.ndarray, gamma_min: float | np.ndarray, gamma_max: float | np.ndarray, Z_max: float | np.ndarray) -> float | np.ndarray:
     """Corollary 2, (30): x2_rob(0) = -gamma_min Z_max / (2 beta + delta beta^2)."""
     rho, gmin, gmax = _check(rho, gamma_min, gamma_max)
     Z = np.asarray(Z_max, float)
@@ -142,7 +142,8 @@ def robust_initial_velocity(rho, gamma_min, gamma_max, Z_max):
         return _out(np.where(beta > 0, -gmin * Z / (2 * beta + delta * beta * beta), -np.inf))
 
 
-def most_unstable_flow(h, nu, t_end, rho, gamma_min, gamma_max, *, max_bounces: int = 200):
+def most_unstable_flow(h: float | np.ndarray, nu: float | np.ndarray, t_end: float, rho: float | np.ndarray, gamma_min: float | np.ndarray,
+                       gamma_max: float | np.ndarray, *, max_bounces: int = 200) -> tuple:
     """State [h, nu] at time ``t_end`` and the Zeno time under the most unstable acceleration
     gamma = p(nu) (Fig. 6: gamma_min while rising, gamma_max while falling), in closed form:
     rise to the apex h + nu^2/(2 gamma_min), fall to the impact speed sqrt(2 gamma_max h_apex),

@@ -122,7 +122,7 @@ def _quiet_drake_log():
 
 def solve_with_fallback(prog: MathematicalProgram, initial_guess: ArrayLike | None = None, *, prefer: str = "snopt",
                         options: dict[str, dict[str, object]] | None = None,
-                        verbose: bool = False) -> tuple[MathematicalProgramResult, str | None]:
+                        verbose: bool = False) -> tuple[MathematicalProgramResult, str]:
     """Solve ``prog`` with ``prefer`` and, if it fails, the other solver.
 
     Args:
@@ -161,6 +161,6 @@ def solve_with_fallback(prog: MathematicalProgram, initial_guess: ArrayLike | No
         _log.debug("%s: %s", name, result.get_solution_result())
         if result.is_success():
             break
-    if result is None:
+    if result is None or used is None:
         raise RuntimeError("neither SNOPT nor IPOPT is available in this Drake build")
     return result, used
