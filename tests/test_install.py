@@ -228,6 +228,7 @@ def test_build_makes_a_wheel_and_a_complete_sdist(release):
     with zipfile.ZipFile(wheel) as whl:
         names = set(whl.namelist())
     assert {f"diagrams/scenarios/{n}" for n in scenarios} | {"urdf/package.xml"} <= names
+    assert {"systems/py.typed", "diagrams/py.typed"} <= names   # typed packages (PEP 561)
     assert not any(n.startswith(("tests/", "benchmarks/", "notebooks/")) for n in names)
 
 

@@ -12,7 +12,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 TYPED_PACKAGES = ("systems", "diagrams")
 # the parts annotated so far (pyproject.toml [tool.mypy]: the others are not yet checked)
-ANNOTATED = ("systems/common", "systems/control", "systems/sensing", "systems/disturbances.py")
+ANNOTATED = ("systems/common", "systems/catching", "systems/control", "systems/elastic", "systems/sensing",
+             "systems/disturbances.py")
 PUBLIC_DUNDERS = ("__init__", "__call__")
 
 

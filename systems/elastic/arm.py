@@ -27,11 +27,23 @@ Diagram ports (``ElasticJointArm``):
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.framework import BasicVector, ContinuousStateIndex, DiagramBuilder, InputPort, LeafSystem
+from numpy.typing import ArrayLike
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    ContinuousState,
+    ContinuousStateIndex,
+    DiagramBuilder,
+    InputPort,
+    LeafSystem,
+)
 
 from systems.common.models import add_model, require_model_file
 from systems.common.validation import check_fields, real_array
@@ -40,6 +52,7 @@ from systems.elastic.springs import (
     FSJ_TORQUE_LIMIT,
     LinearSpring,
     SpringCharacteristic,
+    SpringFamily,
     SpringSet,
     bavs_joint,
     family_spring_set,
@@ -152,7 +165,7 @@ def hasy_springs(sigma_deg: float, n: int = 5) -> tuple:
     return tuple(floating_spring_joint(sigma_deg) for _ in range(n - 1)) + (bavs_joint(sigma_deg),)
 
 
-def hasy_arm_params(stiffness: str = "medium", *, sigma_deg: float | None = None, **overrides) -> ArmParams:
+def hasy_arm_params(stiffness: str = "medium", *, sigma_deg: float | None = None, **overrides: Any) -> ArmParams:
     """Parameters of the 5-DoF HASy-like arm: FSJ springs on joints 1-4 and a BAVS spring on
     joint 5 at the stiffness setting "soft" (sigma = 0), "medium" (5 deg) or "stiff" (10 deg),
     or at any ``sigma_deg`` in [0, 10] deg (which then replaces ``stiffness``)."""
@@ -161,17 +174,17 @@ def hasy_arm_params(stiffness: str = "medium", *, sigma_deg: float | None = None
             raise ValueError(f"stiffness = {stiffness!r} is not one of {tuple(STIFFNESS_SETTINGS)}")
         sigma_deg = STIFFNESS_SETTINGS[stiffness]
     springs = hasy_springs(sigma_deg)
-    kw = dict(springs=springs, B=HASY_MOTOR_INERTIA, torque_limits=HASY_TORQUE_LIMITS)
+    kw: dict[str, Any] = dict(springs=springs, B=HASY_MOTOR_INERTIA, torque_limits=HASY_TORQUE_LIMITS)
     kw.update(overrides)
     return ArmParams(**kw)
 
 
-def lwr_arm_params(**overrides) -> ArmParams:
+def lwr_arm_params(**overrides: Any) -> ArmParams:
     """Parameters of the 7-DoF LWR-III-class arm ``urdf/lwr3_7dof.urdf`` with linear joint
     springs, eqs. (18)-(20) of Haddadin et al. (T-RO 2018), plus joint damping and motor
     viscous + Coulomb friction (footnote 5). Values and their reasoning: the ``LWR_*``
     constants of this module. Any ``ArmParams`` field can be overridden."""
-    kw = dict(springs=tuple(LinearSpring(k) for k in LWR_JOINT_STIFFNESS), B=LWR_MOTOR_INERTIA,
+    kw: dict[str, Any] = dict(springs=tuple(LinearSpring(k) for k in LWR_JOINT_STIFFNESS), B=LWR_MOTOR_INERTIA,
               joint_damping=LWR_JOINT_DAMPING, motor_viscous=LWR_MOTOR_VISCOUS,
               motor_coulomb=LWR_MOTOR_COULOMB, torque_limits=LWR_TORQUE_LIMITS,
               model="lwr3_7dof.urdf", name="lwr")
@@ -205,7 +218,7 @@ class ElasticTransmission(LeafSystem):
     dynamics and energy are not modelled). Without it the springs of ``params`` are used.
     """
 
-    def __init__(self, params: ArmParams, *, spring_family=None):
+    def __init__(self, params: ArmParams, *, spring_family: SpringFamily | None = None) -> None:
         super().__init__()
         self.params = params
         n = params.n
@@ -218,10 +231,10 @@ class ElasticTransmission(LeafSystem):
         self._lim = params.vector("torque_limits")
         self._springs = params.springs
         try:
-            self._spring_set = SpringSet(params.springs)
+            self._spring_set: SpringSet | None = SpringSet(params.springs)
         except ValueError:
             self._spring_set = None  # other characteristics: evaluated joint by joint
-        self._K_linear = (np.array([sp.K for sp in params.springs])
+        self._K_linear = (np.array([sp.K for sp in params.springs if isinstance(sp, LinearSpring)])
                           if all(isinstance(sp, LinearSpring) for sp in params.springs) else None)
         self.DeclareContinuousState(n, n, 0)
         self._u_port = self.DeclareVectorInputPort("motor_torque", n)
@@ -244,20 +257,20 @@ class ElasticTransmission(LeafSystem):
         self._has_dJ = bool(np.any(self._dJ))
         self._has_friction = bool(np.any(self._fv) or np.any(self._fc))
 
-    def spring_torque(self, phi) -> np.ndarray:
+    def spring_torque(self, phi: np.ndarray) -> np.ndarray:
         """psi(phi) per joint."""
         if self._spring_set is not None:
             return self._spring_set.torque(phi)
         return np.array([s.torque(p) for s, p in zip(self._springs, phi)], dtype=float)
 
-    def spring_inverse(self, tau) -> np.ndarray:
+    def spring_inverse(self, tau: np.ndarray) -> np.ndarray:
         """psi^-1(tau) per joint."""
         if self._spring_set is not None:
             return self._spring_set.inverse(np.asarray(tau, float))
         return np.array([s.inverse(t) for s, t in zip(self._springs, tau)], dtype=float)
 
     @property
-    def spring_family(self):
+    def spring_family(self) -> SpringFamily | None:
         """The ``spring_family`` (sigma_deg -> springs) or None."""
         return self._family
 
@@ -291,7 +304,7 @@ class ElasticTransmission(LeafSystem):
     def _calc_applied(self, context, output: BasicVector):
         output.SetFromVector(self._applied(context))
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         """(2): B thetaddot = sat(u) - psi(phi) - d_J phidot - f_M(thetadot)."""
         n = self.n
         thd = context.get_continuous_state_vector().get_value()[n:]
@@ -321,8 +334,9 @@ class ElasticJointArm:
     ``ports`` (name -> port of the built diagram or of the subsystems).
     """
 
-    def __init__(self, params: ArmParams, *, gravity: bool = True, add_models=None, builder=None,
-                 spring_family=None):
+    def __init__(self, params: ArmParams, *, gravity: bool = True,
+                 add_models: Callable[[MultibodyPlant, SceneGraph], object] | None = None,
+                 builder: DiagramBuilder | None = None, spring_family: SpringFamily | None = None) -> None:
         if not isinstance(params, ArmParams):
             raise ValueError(f"params must be an ArmParams, got {type(params).__name__}")
         self.params = params
@@ -374,7 +388,8 @@ class ElasticJointArm:
             self.ports = internal
 
     # ---- model quantities used by controllers and tests --------------------------------
-    def link_dynamics_terms(self, plant_context, q, v):
+    def link_dynamics_terms(self, plant_context: Context, q: ArrayLike,
+                            v: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """M(q), C(q, v) v, g(q) of (1) (paper's sign: g appears as -g on the RHS)."""
         self.plant.SetPositions(plant_context, self.arm_instance, q)
         self.plant.SetVelocities(plant_context, self.arm_instance, v)
@@ -383,7 +398,8 @@ class ElasticJointArm:
         g = -self.plant.CalcGravityGeneralizedForces(plant_context)
         return M, Cv, g
 
-    def set_state(self, root_context, q, qdot, theta, thetadot):
+    def set_state(self, root_context: Context, q: ArrayLike, qdot: ArrayLike, theta: ArrayLike,
+                  thetadot: ArrayLike) -> None:
         """Set link and motor states in a context of the built diagram."""
         pc = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetPositions(pc, self.arm_instance, np.asarray(q, float))
@@ -391,7 +407,7 @@ class ElasticJointArm:
         tc = self.transmission.GetMyMutableContextFromRoot(root_context)
         tc.SetContinuousState(np.concatenate([np.asarray(theta, float), np.asarray(thetadot, float)]))
 
-    def static_equilibrium_motor_positions(self, q) -> np.ndarray:
+    def static_equilibrium_motor_positions(self, q: ArrayLike) -> np.ndarray:
         """theta with psi(theta - q) = g(q): the motor positions that hold the links at q."""
         ctx = self.plant.CreateDefaultContext()
         _, _, g = self.link_dynamics_terms(ctx, np.asarray(q, float), np.zeros(self.params.n))

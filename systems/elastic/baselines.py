@@ -20,7 +20,10 @@ Both read ``link_state`` [q, qdot] (PD+) or ``motor_state`` [theta, thetadot] (T
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.validation import real_array
@@ -28,10 +31,13 @@ from systems.elastic.gains import fl_reference_gains
 from systems.elastic.link_model import LinkModel
 from systems.elastic.springs import LinearSpring
 
+if TYPE_CHECKING:
+    from systems.elastic.arm import ElasticJointArm
+
 CONTROL_PERIOD = 1e-3
 
 
-def spd_matrix(name: str, value, n: int) -> np.ndarray:
+def spd_matrix(name: str, value: object, n: int) -> np.ndarray:
     """``value`` (scalar, length-n vector or n x n matrix) as a symmetric positive definite
     n x n matrix; ``ValueError`` naming ``name`` otherwise."""
     a = real_array(name, value)
@@ -89,17 +95,17 @@ class TomeiMotorPD(_GainController):
         period: control period [s].
     """
 
-    def __init__(self, arm, K_P, K_D, *, period: float = CONTROL_PERIOD):
+    def __init__(self, arm: ElasticJointArm, K_P: ArrayLike, K_D: ArrayLike, *, period: float = CONTROL_PERIOD) -> None:
         super().__init__(arm, K_P, K_D, period)
         self._inverse = arm.transmission.spring_inverse
         self._motor = self.DeclareVectorInputPort("motor_state", 2 * self.n)
 
-    def motor_setpoint(self, q_d):
+    def motor_setpoint(self, q_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """theta_d = q_d + psi^-1(g(q_d)) and g(q_d)."""
         g = self.model.terms(q_d, np.zeros(self.n))[2]
         return q_d + self._inverse(g), g
 
-    def control(self, theta, thetadot, q_d):
+    def control(self, theta: np.ndarray, thetadot: np.ndarray, q_d: np.ndarray) -> np.ndarray:
         """u = -K_P (theta - theta_d) - K_D thetadot + g(q_d)."""
         theta_d, g = self.motor_setpoint(q_d)
         return -self.K_P @ (theta - theta_d) - self.K_D @ thetadot + g
@@ -128,14 +134,15 @@ class PDPlus(_GainController):
         K_P, K_D: link-side gains (scalar, vector or SPD matrix).
     """
 
-    def __init__(self, arm, K_P, K_D, *, period: float = CONTROL_PERIOD, motor_inertia=None):
+    def __init__(self, arm: ElasticJointArm, K_P: ArrayLike, K_D: ArrayLike, *, period: float = CONTROL_PERIOD,
+                 motor_inertia: ArrayLike | None = None) -> None:
         super().__init__(arm, K_P, K_D, period)
         n = self.n
         # Optional reflected motor inertias added to M (the rigid limit of an elastic arm).
         self.motor_inertia = np.zeros(n) if motor_inertia is None else np.asarray(motor_inertia, float).reshape(n)
         self._link = self.DeclareVectorInputPort("link_state", 2 * n)
 
-    def control(self, q, qdot, desired):
+    def control(self, q: np.ndarray, qdot: np.ndarray, desired: np.ndarray) -> np.ndarray:
         """u = M qddot_d + C(q, qdot) qdot_d + g - K_P qtilde - K_D qtildedot."""
         q_d, qdot_d, qddot_d = desired[0], desired[1], desired[2]
         # g + M qddot_d + C(q, qdot) qdot_d is F of the link model, plus B qddot_d
@@ -170,7 +177,7 @@ class FeedbackLinearizationFSF(LeafSystem):
     The default gains k are matched to the ESP gains at (M_ref, K_ref) (``gains.fl_reference_gains``).
     """
 
-    def __init__(self, arm, k=None, *, period: float = CONTROL_PERIOD):
+    def __init__(self, arm: ElasticJointArm, k: ArrayLike | None = None, *, period: float = CONTROL_PERIOD) -> None:
         super().__init__()
         if arm.params.n != 1 or not isinstance(arm.params.springs[0], LinearSpring):
             raise ValueError("FeedbackLinearizationFSF needs a one-joint arm with a LinearSpring")
@@ -185,7 +192,7 @@ class FeedbackLinearizationFSF(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(float(period), 0.0, self._update)
         self.DeclareStateOutputPort("motor_torque", self._u)
 
-    def control(self, q, qdot, theta, thetadot) -> float:
+    def control(self, q: float, qdot: float, theta: float, thetadot: float) -> float:
         M, K, B = self.M, self.K, self.B
         x = np.array([q, qdot, K * (theta - q) / M, K * (thetadot - qdot) / M])
         return B * M / K * float(-self.k @ x) + (B + M) * x[2]

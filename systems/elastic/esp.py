@@ -54,8 +54,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.systems.framework import LeafSystem
 
 from systems.common import small_linalg
@@ -63,6 +65,9 @@ from systems.common.validation import check_fields, real_array, require_positive
 from systems.elastic.baselines import spd_matrix
 from systems.elastic.link_model import LinkModel
 from systems.elastic.springs import SpringSet, family_spring_set
+
+if TYPE_CHECKING:
+    from systems.elastic.arm import ElasticJointArm
 
 #: K_P of the experiments, Sec. VII-B.
 PAPER_K_P = (1000.0, 900.0, 750.0, 750.0, 750.0)
@@ -180,7 +185,8 @@ def modal_damping_diagonal_stiffness(L: np.ndarray, L_inv: np.ndarray, kappa: np
     return (W * r) @ W.T
 
 
-def modal_factors(L: np.ndarray, L_inv_scaled: np.ndarray, kappa: np.ndarray):
+def modal_factors(L: np.ndarray, L_inv_scaled: np.ndarray,
+                  kappa: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(W, r, V) of ``modal_damping_diagonal_stiffness`` with ``L_inv_scaled`` = 2 xi L^-1:
     (2 xi)^2 L^-1 diag(kappa) L^-T = V diag(r^2) V^T, W = L V, and D = W diag(r) W^T, so that
     D x = W (r * (W^T x)) costs two matrix-vector products instead of forming D."""
@@ -243,10 +249,11 @@ class EspController(LeafSystem):
     no setting is given; never changed); ``springs_at(sigma)``, the set at a setting.
     """
 
-    def __init__(self, arm, variant: str = "esp", K_P=None, damping=ModalDamping(), *,
+    def __init__(self, arm: ElasticJointArm, variant: str = "esp", K_P: ArrayLike | None = None,
+                 damping: ModalDamping | ConstantDamping = ModalDamping(), *,
                  period: float = 1e-3, eta_tol: float = 1e-9, eta_max_iter: int = 30,
                  derivatives: str = "autodiff", external_torque_input: bool = False,
-                 stiffness_input: bool = False):
+                 stiffness_input: bool = False) -> None:
         super().__init__()
         if variant not in VARIANTS:
             raise ValueError(f"variant = {variant!r} is not one of {VARIANTS}")
@@ -261,10 +268,10 @@ class EspController(LeafSystem):
         self.K_P = spd_matrix("K_P", K_P, n)
         K_P_diag = np.diag(self.K_P).copy()
         # diagonal K_P: the motor damping (86)-(87) has a closed form (diagonal motor inertia)
-        self._K_P_diag = K_P_diag if np.array_equal(self.K_P, np.diag(K_P_diag)) else None
+        self._K_P_diag: np.ndarray | None = K_P_diag if np.array_equal(self.K_P, np.diag(K_P_diag)) else None
         if isinstance(damping, ConstantDamping):
-            self._D_const = spd_matrix("D", damping.D, n)
-            self._KD_const = spd_matrix("K_D", damping.K_D, n)
+            self._D_const: np.ndarray | None = spd_matrix("D", damping.D, n)
+            self._KD_const: np.ndarray | None = spd_matrix("K_D", damping.K_D, n)
         elif isinstance(damping, ModalDamping):
             self._D_const = self._KD_const = None
             if damping.xi_D == 0.0:      # D = 0 whatever kappa: (38) is solved in one step
@@ -275,7 +282,8 @@ class EspController(LeafSystem):
         self.B = arm.params.vector("B")
         # modal K_D with a diagonal K_P: K_D = diag(c sqrt(kappa + K_P)) (ESP), A times that (ESP+),
         # c = 2 xi_KD sqrt(B) (_motor_damping_and_diagonal)
-        self._kd_coef = (2.0 * damping.xi_KD) * np.sqrt(self.B) if (
+        # (both None only for ModalDamping)
+        self._kd_coef = (2.0 * cast(ModalDamping, damping).xi_KD) * np.sqrt(self.B) if (
             self._KD_const is None and self._K_P_diag is not None) else None
         self.period = require_range("period", period, 0.0, None)
         self.eta_tol = require_positive("eta_tol", eta_tol)
@@ -309,7 +317,7 @@ class EspController(LeafSystem):
         """D of (84)-(85) from the Cholesky factor L of M (and L^-1) and kappa(e)."""
         if self._D_const is not None:
             return self._D_const
-        return modal_damping_diagonal_stiffness(L, L_inv, kappa_e, self.damping.xi_D)
+        return modal_damping_diagonal_stiffness(L, L_inv, kappa_e, cast(ModalDamping, self.damping).xi_D)
 
     def _motor_damping(self, kappa_e, A):
         """K_D of (86)-(87) with the motor inertia B (ESP) or B_eta = A^T B A (ESP+), both
@@ -326,10 +334,11 @@ class EspController(LeafSystem):
                 kd = A * kd
             return np.diag(kd), kd
         motor_mass = self.B if self.variant == "esp" else A * self.B * A
-        return modal_damping_matrix(np.diag(motor_mass), np.diag(kappa_e) + self.K_P, self.damping.xi_KD), None
+        return modal_damping_matrix(np.diag(motor_mass), np.diag(kappa_e) + self.K_P,
+                                    cast(ModalDamping, self.damping).xi_KD), None
 
     # ---- the control law -----------------------------------------------------------------
-    def springs_at(self, sigma=None) -> SpringSet:
+    def springs_at(self, sigma: float | None = None) -> SpringSet:
         """The springs of the law at the stiffness setting ``sigma`` [deg] (the arm's
         ``spring_family``), or the arm's own ``params.springs`` for None. A controller with
         ``stiffness_input`` needs the setting: its springs are those of the input's value."""
@@ -343,8 +352,9 @@ class EspController(LeafSystem):
                              "(the arm's springs are fixed)")
         return family_spring_set(self._family, sigma)
 
-    def compute(self, q, qdot, theta, thetadot, desired, eta_guess=None, tau_ext=None, *,
-                sigma=None) -> EspTerms:
+    def compute(self, q: np.ndarray, qdot: np.ndarray, theta: np.ndarray, thetadot: np.ndarray, desired: np.ndarray,
+                eta_guess: np.ndarray | None = None, tau_ext: np.ndarray | None = None, *,
+                sigma: float | None = None) -> EspTerms:
         """Evaluate the control law; ``desired`` is the (5, n) array [q_d, ..., q_d^(4)];
         ``eta_guess`` warm-starts the fixed point of (38) (default theta - q_d); ``tau_ext`` is
         the known external link torque (default 0), assumed constant over the tick; ``sigma``
@@ -417,7 +427,7 @@ class EspController(LeafSystem):
         if self._D_const is not None:     # constant D: one psi^-1 is exact
             e = S.inverse(rhs + self._D_const @ qtd, guess=e)
             return (e,) + tuple(S.torque_stiffness(e)) + (self._D_const, 1)
-        Lis = (2.0 * self.damping.xi_D) * Li
+        Lis = (2.0 * cast(ModalDamping, self.damping).xi_D) * Li   # no constant D: modal
         sigma = S.max_relative_stiffness_slope
         c_D = None      # c <= c_D kmax^1/2 / kmin, computed where needed
         tol, err_tol = self.eta_tol, 1e-3 * self.eta_tol
@@ -439,7 +449,7 @@ class EspController(LeafSystem):
             if it == 1 and step + newton_left <= err_tol:
                 break       # no contraction observed yet: c <= 1/2 taken, the error is then <= the step
             if c_D is None:
-                c_D = sigma * self.damping.xi_D * math.sqrt(float(np.trace(M)) * float(qtd @ qtd))
+                c_D = sigma * cast(ModalDamping, self.damping).xi_D * math.sqrt(float(np.trace(M)) * float(qtd @ qtd))
             c = c_D * math.sqrt(float(kap.max())) / float(kap.min())
             if step <= tol and it > 1:
                 c = min(c, step / last)
@@ -522,7 +532,7 @@ class EspController(LeafSystem):
         return self.B * (qddot_d + ndd / K) + nn - K_D @ etad - self.K_P @ eta
 
     # ---- system plumbing -----------------------------------------------------------------
-    def _inputs(self, context):
+    def _inputs(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         n = self.n
         xl = self._link.Eval(context)
         xm = self._motor.Eval(context)

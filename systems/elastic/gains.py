@@ -26,7 +26,10 @@ The paper does not state B for joint 1 of the DLR Hand Arm System; ``B_DEFAULT``
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.common.validation import require_positive, require_range
 
@@ -37,7 +40,8 @@ K_P_DEFAULT = 1000.0  # joint 1 in Sec. VII-B
 XI = 0.7
 
 
-def esp_gains(M, K, B: float = B_DEFAULT, K_P: float = K_P_DEFAULT, xi_1: float = XI, xi_2: float = XI):
+def esp_gains(M: ArrayLike, K: ArrayLike, B: float = B_DEFAULT, K_P: float = K_P_DEFAULT, xi_1: float = XI,
+              xi_2: float = XI) -> np.ndarray:
     """ESP full-state-feedback gains k^d (20)-(23) (vectorised over M and K); shape (..., 4)."""
     require_positive("B", B)
     require_positive("K_P", K_P)
@@ -60,7 +64,7 @@ def fl_reference_gains(B: float = B_DEFAULT, K_P: float = K_P_DEFAULT, M_ref: fl
     return K_ref / (B * M_ref) * (kd + np.array([0.0, 0.0, B + M_ref, 0.0]))
 
 
-def fl_gains(M, K, k, B: float = B_DEFAULT):
+def fl_gains(M: ArrayLike, K: ArrayLike, k: ArrayLike, B: float = B_DEFAULT) -> np.ndarray:
     """Feedback-linearisation FSF gains k^f of (28) for inertia M and stiffness K; shape (..., 4)."""
     require_positive("B", B)
     M = np.asarray(M, float)
@@ -70,7 +74,7 @@ def fl_gains(M, K, k, B: float = B_DEFAULT):
     return np.stack(np.broadcast_arrays(s * k[0], s * k[1], s * k[2] - (B + M), s * k[3]), axis=-1)
 
 
-def joint_closed_loop_matrix(M, K, B, gains) -> np.ndarray:
+def joint_closed_loop_matrix(M: float, K: float, B: float, gains: Sequence[float] | np.ndarray) -> np.ndarray:
     """State matrix of (6)-(7) with u = -gains . [q, qdot, qddot, q^(3)] in plant coordinates
     [q, qdot, theta, thetadot] (qddot = K (theta - q)/M, q^(3) = K (thetadot - qdot)/M)."""
     k1, k2, k3, k4 = gains

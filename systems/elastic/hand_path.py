@@ -19,9 +19,12 @@ below 1e-3 rad/s^2).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -29,6 +32,9 @@ from pydrake.solvers import Solve
 
 from systems.common.models import add_model
 from systems.elastic.arm import ArmParams
+
+if TYPE_CHECKING:
+    from systems.elastic.trajectory import Trajectory
 from systems.elastic.link_model import LinkModel
 from systems.elastic.springs import SpringInverseError, SpringSet
 
@@ -55,7 +61,7 @@ class HandPathIK:
     ``task`` sets the positions before reading position kinematics only. Order-independent.
     """
 
-    def __init__(self, model: str, body: str, point_B, normal_B):
+    def __init__(self, model: str, body: str, point_B: ArrayLike, normal_B: ArrayLike) -> None:
         plant = MultibodyPlant(0.0)
         add_model(plant, model)
         plant.Finalize()
@@ -73,7 +79,7 @@ class HandPathIK:
         base = plant.get_body(plant.GetBodyIndices(self.frame.model_instance())[0])  # welded to the world
         self.base_position = plant.EvalBodyPoseInWorld(self.context, base).translation()
 
-    def task(self, q):
+    def task(self, q: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p(q), n(q), J) with J the 6 x n Jacobian of [p; n]."""
         plant, ctx = self.plant, self.context
         plant.SetPositions(ctx, q)
@@ -84,7 +90,8 @@ class HandPathIK:
                                                plant.world_frame(), plant.world_frame())
         return p, nrm, np.vstack([Js[3:], -_skew(nrm) @ Js[:3]])
 
-    def first(self, point_W, normal_W, seeds, *, tol: float = 1e-9):
+    def first(self, point_W: ArrayLike, normal_W: ArrayLike, seeds: Sequence[ArrayLike], *,
+              tol: float = 1e-9) -> np.ndarray | None:
         """Drake ``InverseKinematics`` from each seed; the solution closest to the first seed."""
         ik = InverseKinematics(self.plant, self.plant.CreateDefaultContext())
         p = np.asarray(point_W, float)
@@ -102,7 +109,8 @@ class HandPathIK:
             return None
         return self.newton(best.GetSolution(ik.q()), point_W, normal_W)
 
-    def newton(self, q, point_W, normal_W, *, tol: float = 1e-10, max_iter: int = 20):
+    def newton(self, q: np.ndarray, point_W: ArrayLike, normal_W: ArrayLike, *, tol: float = 1e-10,
+               max_iter: int = 20) -> np.ndarray | None:
         """Gauss-Newton from ``q``; the solution or None if the residual stays above ``tol``."""
         q = np.array(q, float)
         pt, nt = np.asarray(point_W, float), np.asarray(normal_W, float)
@@ -114,7 +122,8 @@ class HandPathIK:
             q = q - np.linalg.lstsq(J, r, rcond=None)[0]
         return None
 
-    def path(self, times, points_W, normals_W, seeds) -> np.ndarray:
+    def path(self, times: ArrayLike, points_W: ArrayLike, normals_W: ArrayLike,
+             seeds: Sequence[ArrayLike]) -> np.ndarray:
         """Joint samples (N, n) along the path; ``HandPathError`` at the first unreachable sample.
 
         The continuation starts at an anchor sample solved by ``first`` from the seeds and 16
@@ -145,7 +154,7 @@ class HandPathIK:
                 out[k] = q
         return out
 
-    def _fail(self, t, p):
+    def _fail(self, t, p) -> NoReturn:
         dist = float(np.linalg.norm(np.asarray(p) - self.base_position))
         raise HandPathError(f"the hand path is out of reach at t = {t:.4f} s: target {np.round(p, 4).tolist()} m, "
                             f"{dist:.3f} m from the base of {self.model!r} at {np.round(self.base_position, 3).tolist()}")
@@ -176,7 +185,7 @@ class TorquePlan:
         return "; ".join(rows)
 
 
-def plan_torques(arm_params: ArmParams, trajectory, t) -> TorquePlan:
+def plan_torques(arm_params: ArmParams, trajectory: Trajectory, t: ArrayLike) -> TorquePlan:
     """Link, spring and motor torques of ``trajectory`` (with ``derivatives(t)``) at the times
     ``t`` for the arm ``arm_params`` (module docstring)."""
     t = np.asarray(t, float)

@@ -35,6 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
@@ -72,7 +73,7 @@ class HandStiffness:
     def __float__(self) -> float:
         return float(self.K_eff)
 
-    def deflection(self, force_W) -> np.ndarray:
+    def deflection(self, force_W: ArrayLike) -> np.ndarray:
         """Linear static displacement C_x F [m] of the point under a force F [N] in {W}."""
         return self.C_cartesian @ np.asarray(force_W, float)
 
@@ -88,7 +89,8 @@ class HandStiffnessModel:
         body: name of the body carrying the point (default "hand").
     """
 
-    def __init__(self, arm_params: ArmParams, K_P, *, point_H=HAND_TIP_H, body: str = "hand"):
+    def __init__(self, arm_params: ArmParams, K_P: ArrayLike, *, point_H: ArrayLike = HAND_TIP_H,
+                 body: str = "hand") -> None:
         if not isinstance(arm_params, ArmParams):
             raise ValueError(f"arm_params = {arm_params!r} must be an ArmParams")
         self.arm_params = arm_params
@@ -109,7 +111,7 @@ class HandStiffnessModel:
         self.plant = plant
         self.frame = plant.GetBodyByName(body).body_frame()
         self.context = plant.CreateDefaultContext()
-        self._springs = {}
+        self._springs: dict = {}
 
     def _spring_set(self, sigma_deg):
         key = None if sigma_deg is None else float(sigma_deg)
@@ -120,7 +122,7 @@ class HandStiffnessModel:
             self._springs[key] = SpringSet(springs)
         return self._springs[key]
 
-    def at(self, q, sigma_deg=None, *, load_W=None) -> HandStiffness:
+    def at(self, q: ArrayLike, sigma_deg: float | None = None, *, load_W: ArrayLike | None = None) -> HandStiffness:
         """The stiffness at configuration ``q`` [rad], stiffness setting ``sigma_deg`` [deg]
         (None: the ArmParams' springs), linearised at the static force ``load_W`` [N] on the
         point (default none)."""
@@ -154,8 +156,9 @@ class HandStiffnessModel:
                              spring_stiffness=kappa, jacobian=J, point_W=point)
 
 
-def effective_hand_stiffness(arm_params: ArmParams, q, sigma_deg, K_P, *, point_H=HAND_TIP_H,
-                             body: str = "hand", load_W=None) -> HandStiffness:
+def effective_hand_stiffness(arm_params: ArmParams, q: ArrayLike, sigma_deg: float | None, K_P: ArrayLike, *,
+                             point_H: ArrayLike = HAND_TIP_H, body: str = "hand",
+                             load_W: ArrayLike | None = None) -> HandStiffness:
     """Closed-loop Cartesian stiffness of an ESP / ESP+ arm at a hand point (module docstring).
 
     Args:

@@ -45,15 +45,19 @@ predicted trajectory.
 from __future__ import annotations
 
 import functools
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces_
 
 from systems.common import small_linalg
 from systems.common.models import add_model
+
+if TYPE_CHECKING:
+    from systems.elastic.arm import ElasticJointArm
 
 #: Step [s] of the central difference of the exact (AutoDiffXd) dF/dt for d^2F/dt^2.
 AUTODIFF_STEP = 1e-6
@@ -143,8 +147,8 @@ class LinkModel:
     read from in the same call, and the zero-force buffer is never written, so no result depends
     on the order of calls or on the contexts of earlier calls."""
 
-    def __init__(self, arm=None, *, model: str | None = None, gravity: bool | None = None,
-                 derivatives: str = "autodiff"):
+    def __init__(self, arm: ElasticJointArm | None = None, *, model: str | None = None, gravity: bool | None = None,
+                 derivatives: str = "autodiff") -> None:
         if derivatives not in ("autodiff", "stencil"):
             raise ValueError(f"derivatives = {derivatives!r} is not one of ('autodiff', 'stencil')")
         self.derivatives = derivatives
@@ -193,18 +197,18 @@ class LinkModel:
         self.plant.SetPositions(self.context, q)
         self.plant.SetVelocities(self.context, v)
 
-    def terms(self, q, v):
+    def terms(self, q: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """M(q), C(q, v) v, g(q) (g as in (1): M qddot + C qdot + g = tau)."""
         self._set(q, v)
         return (self.plant.CalcMassMatrix(self.context), self.plant.CalcBiasTerm(self.context),
                 -self.plant.CalcGravityGeneralizedForces(self.context))
 
-    def qddot(self, q, v, tau):
+    def qddot(self, q: ArrayLike, v: ArrayLike, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics qddot = M^-1 (tau - C v - g)."""
         M, Cv, g = self.terms(q, v)
         return np.linalg.solve(M, tau - Cv - g)
 
-    def F(self, q, v, a, w):
+    def F(self, q: ArrayLike, v: ArrayLike, a: ArrayLike, w: ArrayLike) -> np.ndarray:
         """g(q) + M(q) a + C(q, v) w (polarised inverse dynamics)."""
         self.plant.SetPositions(self.context, q)
         return self._F_here(v, a, w, -self.plant.CalcGravityGeneralizedForces(self.context))
@@ -218,7 +222,7 @@ class LinkModel:
         plant.SetVelocities(ctx, v - w)
         return 0.25 * (id1 - plant.CalcInverseDynamics(ctx, -2 * a, forces)) + g
 
-    def coriolis(self, q, v, w):
+    def coriolis(self, q: ArrayLike, v: ArrayLike, w: ArrayLike) -> np.ndarray:
         """C(q, v) w with the Christoffel-symbol C (C(q, v) v is the bias term)."""
         z = np.zeros(self.n)
         return self.F(q, v, z, w) - self.F(q, v, z, z)
@@ -236,7 +240,7 @@ class LinkModel:
         y = np.asarray(y)
         return ExtractValue(y).reshape(y.shape), ExtractGradient(y.reshape(-1)).reshape(y.shape)
 
-    def qdddot(self, q, v, qdd, tau_dot):
+    def qdddot(self, q: ArrayLike, v: ArrayLike, qdd: ArrayLike, tau_dot: np.ndarray) -> np.ndarray:
         """d/dt qddot along the trajectory: from M qddot + C v + g = tau,
         M qdddot = tau_dot - [Mdot qddot + d/dt (C v) + d/dt g] (AutoDiffXd, or the four-point
         stencil of H(s) = M(q(s)) qddot + C(q(s), v(s)) v(s) + g(q(s)), ``_points``)."""
@@ -254,7 +258,7 @@ class LinkModel:
         _, gd = self._split(g)
         return np.linalg.solve(M0, tau_dot - Md @ qdd - Cvd - gd)
 
-    def F_dot(self, x, xdot):
+    def F_dot(self, x: tuple, xdot: tuple) -> tuple[np.ndarray, np.ndarray]:
         """(F, dF/dt) at x = (q, v, a, w) moving with xdot = (qdot, vdot, adot, wdot)."""
         q, v, a, w = (self._ad(xi, xdi) for xi, xdi in zip(x, xdot))
         self.plant_ad.SetPositions(self.context_ad, q)
@@ -267,7 +271,8 @@ class LinkModel:
         Fa = 0.25 * (id1 - id2) + g
         return self._split(Fa)
 
-    def F_derivatives(self, q, v, qdd, qddd, des, h: float | None = None):
+    def F_derivatives(self, q: np.ndarray, v: np.ndarray, qdd: np.ndarray, qddd: np.ndarray, des: np.ndarray,
+                      h: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """F, dF/dt, d^2F/dt^2 with a = qddot_d, w = qdot_d along the model trajectory.
 
         ``des`` is the (5, n) desired-trajectory array [q_d, qdot_d, qddot_d, q_d3, q_d4]; ``h``
@@ -373,7 +378,8 @@ class LinkModel:
         plant.SetVelocities(ctx, qddd - w)
         return 0.25 * (id1 - plant.CalcInverseDynamics(ctx, self._zeros, forces))
 
-    def trajectory_terms(self, q, v, tau, tau_dot, des) -> ModelTerms:
+    def trajectory_terms(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, tau_dot: np.ndarray,
+                         des: np.ndarray) -> ModelTerms:
         """Everything a controller tick needs (footnote 13): M(q) = L L^T, qddot = M^-1 (tau - C v
         - g), qdddot (``qdddot``) for d/dt tau = ``tau_dot``, and F, dF/dt, d^2F/dt^2
         (``F_derivatives``) with a = qddot_d, w = qdot_d, ``des`` = [q_d, ..., q_d^(4)] (5, n).

@@ -30,9 +30,11 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.common.validation import check_fields, require_positive, require_range
 
@@ -65,28 +67,30 @@ class SpringCharacteristic:
     vectorise over numpy arrays.
     """
 
-    #: lower bound c of the local stiffness, (4)
-    min_stiffness: float
-
-    def derivatives(self, phi, order: int = 1) -> list:  # pragma: no cover - abstract
+    @property
+    def min_stiffness(self) -> float:  # pragma: no cover - abstract
+        """The lower bound c of the local stiffness, (4)."""
         raise NotImplementedError
 
-    def potential(self, phi):  # pragma: no cover - abstract
+    def derivatives(self, phi: ArrayLike, order: int = 1) -> list:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def potential(self, phi: ArrayLike) -> float | np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
     # Convenience accessors ---------------------------------------------------------------
-    def torque(self, phi):
+    def torque(self, phi: ArrayLike) -> float | np.ndarray:
         """psi(phi) (3) [Nm]."""
         return self.derivatives(phi, 0)[0]
 
-    def stiffness(self, phi):
+    def stiffness(self, phi: ArrayLike) -> float | np.ndarray:
         """kappa(phi) = dpsi/dphi (5) [Nm/rad]."""
         return self.derivatives(phi, 1)[1]
 
-    def __call__(self, phi):
+    def __call__(self, phi: ArrayLike) -> float | np.ndarray:
         return self.torque(phi)
 
-    def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 100):
+    def inverse(self, tau: ArrayLike, *, tol: float = 1e-10, max_iter: int = 100) -> float | np.ndarray:
         """phi = psi^-1(tau) by safeguarded Newton (rtsafe: bisection whenever the Newton step
         leaves the bracket or does not halve the previous step).
 
@@ -140,17 +144,17 @@ class LinearSpring(SpringCharacteristic):
     def min_stiffness(self) -> float:
         return float(self.K)
 
-    def derivatives(self, phi, order: int = 1) -> list:
+    def derivatives(self, phi: ArrayLike, order: int = 1) -> list:
         phi = np.asarray(phi, dtype=float)
         out = [self.K * phi, self.K + 0.0 * phi]
         out += [0.0 * phi] * max(0, order - 1)
         return out[: order + 1]
 
-    def potential(self, phi):
+    def potential(self, phi: ArrayLike) -> float | np.ndarray:
         phi = np.asarray(phi, dtype=float)
         return 0.5 * self.K * phi * phi
 
-    def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 100):
+    def inverse(self, tau: ArrayLike, *, tol: float = 1e-10, max_iter: int = 100) -> float | np.ndarray:
         tau_arr = np.asarray(tau, dtype=float)
         if not np.all(np.isfinite(tau_arr)):
             raise ValueError(f"tau = {tau!r} must be finite")
@@ -189,12 +193,16 @@ class ProgressiveSpring(SpringCharacteristic):
     def min_stiffness(self) -> float:
         return float(self.k0 + self.tau_c / self.phi_c)
 
-    def derivatives(self, phi, order: int = 1) -> list:
+    def derivatives(self, phi: ArrayLike, order: int = 1) -> list:
         return _progressive_derivatives(phi, self.k0, self.tau_c, self.phi_c, order)
 
-    def potential(self, phi):
+    def potential(self, phi: ArrayLike) -> float | np.ndarray:
         return _progressive_potential(phi, self.k0, self.tau_c, self.phi_c)
 
+
+#: A variable-stiffness spring family: the springs of every joint at the stiffness setting sigma [deg]
+#: (e.g. ``systems.elastic.arm.hasy_springs``).
+SpringFamily = Callable[[float], Sequence[SpringCharacteristic]]
 
 #: Torque limits of the DLR Hand Arm System motors (Sec. VII-B).
 FSJ_TORQUE_LIMIT = 65.0
@@ -245,16 +253,22 @@ class SpringSet:
     be shared between contexts and simulations (``family_spring_set`` caches them per setting).
     """
 
-    def __init__(self, springs):
+    def __init__(self, springs: Iterable[SpringCharacteristic]) -> None:
         springs = tuple(springs)
         if not springs:
             raise ValueError("SpringSet needs at least one spring")
-        k0, tc, pc = [], [], []
+        k0: list[float] = []
+        tc: list[float] = []
+        pc: list[float] = []
         for i, s in enumerate(springs):
             if isinstance(s, LinearSpring):
-                k0.append(s.K), tc.append(0.0), pc.append(1.0)
+                k0.append(s.K)
+                tc.append(0.0)
+                pc.append(1.0)
             elif isinstance(s, ProgressiveSpring):
-                k0.append(s.k0), tc.append(s.tau_c), pc.append(s.phi_c)
+                k0.append(s.k0)
+                tc.append(s.tau_c)
+                pc.append(s.phi_c)
             else:
                 raise ValueError(f"springs[{i}] = {s!r}: SpringSet supports LinearSpring and ProgressiveSpring")
         self.springs = springs
@@ -279,28 +293,29 @@ class SpringSet:
             raise AttributeError(f"SpringSet is immutable (cannot set {name!r})")
         object.__setattr__(self, name, value)
 
-    def derivatives(self, phi, order: int = 1) -> np.ndarray:
+    def derivatives(self, phi: ArrayLike, order: int = 1) -> np.ndarray:
         return np.array(_progressive_derivatives(phi, self._k0, self._tc, self._pc, order))
 
-    def torque(self, phi) -> np.ndarray:
+    def torque(self, phi: np.ndarray) -> np.ndarray:
         """psi(phi) (3)."""
         return self._k0 * phi + self._tc * np.sinh(phi / self._pc)
 
-    def stiffness(self, phi) -> np.ndarray:
+    def stiffness(self, phi: np.ndarray) -> np.ndarray:
         """kappa(phi) (5)."""
         return self._tc1 * np.cosh(phi / self._pc) + self._k0
 
-    def torque_stiffness(self, phi):
+    def torque_stiffness(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """psi, kappa = psi', kappa' = psi'' (3), (5) at phi: the rows of ``derivatives(phi, 2)``
         as three arrays, without building the stacked array."""
         s = phi / self._pc
         sh = np.sinh(s)
         return self._k0 * phi + self._tc * sh, self._tc1 * np.cosh(s) + self._k0, self._tc2 * sh
 
-    def potential(self, phi) -> np.ndarray:
+    def potential(self, phi: ArrayLike) -> np.ndarray:
         return _progressive_potential(phi, self._k0, self._tc, self._pc)
 
-    def inverse(self, tau, *, tol: float = 1e-10, max_iter: int = 50, guess=None) -> np.ndarray:
+    def inverse(self, tau: ArrayLike, *, tol: float = 1e-10, max_iter: int = 50,
+                guess: ArrayLike | None = None) -> np.ndarray:
         """Joint-wise psi^-1 by Newton on |tau| (psi is odd). The upper bound
         b = min(|tau|/k0, phi_c asinh(|tau|/tau_c)) >= |phi*| holds because both terms of psi are
         odd and increasing; on [0, b] psi is convex, so Newton from any start in [0, b] reaches
@@ -312,7 +327,8 @@ class SpringSet:
         Scalar math per joint: for n ~ 5 it is several times cheaper than numpy on arrays."""
         return self._inverse(tau, guess, tol, max_iter)[0]
 
-    def inverse_and_stiffness(self, tau, guess, *, tol: float = 1e-10, max_iter: int = 50):
+    def inverse_and_stiffness(self, tau: ArrayLike, guess: ArrayLike | None, *, tol: float = 1e-10,
+                              max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, float]:
         """(phi = ``inverse(tau, guess=guess)``, kappa(phi), max |phi - guess|) in one scalar pass:
         the step and the next stiffness of a fixed-point iteration over phi."""
         return self._inverse(tau, guess, tol, max_iter, True)
@@ -355,7 +371,7 @@ class SpringSet:
         return np.array(out), None, None
 
 
-def family_spring_set(family, sigma_deg: float) -> SpringSet:
+def family_spring_set(family: SpringFamily, sigma_deg: float) -> SpringSet:
     """``SpringSet(family(sigma_deg))`` for a spring family (a function sigma_deg -> springs, e.g.
     ``systems.elastic.arm.hasy_springs``), cached per (family, float(sigma_deg)).
 

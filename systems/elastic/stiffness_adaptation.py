@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.validation import require_int, require_positive
@@ -51,7 +52,7 @@ class GoldenSectionSearch:
         self.state = np.array([lo, hi, hi - GOLDEN * w, lo + GOLDEN * w, np.nan, np.nan, _C0, 0], float)
 
     @classmethod
-    def from_state(cls, state, tol: float) -> "GoldenSectionSearch":
+    def from_state(cls, state: ArrayLike, tol: float) -> GoldenSectionSearch:
         s = cls.__new__(cls)
         s.tol, s.state = float(tol), np.array(state, float)
         return s

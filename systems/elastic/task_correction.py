@@ -22,6 +22,7 @@ nominal plan and not delayed.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.validation import require_positive
@@ -48,7 +49,7 @@ def expm(M: np.ndarray) -> np.ndarray:
     return E
 
 
-def filter_discretisation(omega: float, h: float):
+def filter_discretisation(omega: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Ad, Bd, c4) of omega^4 / (s + omega)^4 in the state [y, y', y'', y'''] with zero-order
     hold over h; c4 is the row giving y'''' = c4 . [y, y', y'', y''', u]."""
     w = require_positive("omega", omega)
@@ -89,8 +90,8 @@ class TaskCorrectedTrajectory(LeafSystem):
     sets before every read (order-independent).
     """
 
-    def __init__(self, model: str, body: str, point_B, normal_B, *, omega: float = 20.0,
-                 mask=HORIZONTAL_AND_DIRECTION, max_correction: float = 0.5, period: float = 1e-3):
+    def __init__(self, model: str, body: str, point_B: ArrayLike, normal_B: ArrayLike, *, omega: float = 20.0,
+                 mask: ArrayLike = HORIZONTAL_AND_DIRECTION, max_correction: float = 0.5, period: float = 1e-3) -> None:
         super().__init__()
         self.ik = HandPathIK(model, body, point_B, normal_B)
         n = self.ik.n
@@ -107,7 +108,7 @@ class TaskCorrectedTrajectory(LeafSystem):
         self.DeclareVectorOutputPort("desired_trajectory", (N_DERIVATIVES + 1) * n, self._calc,
                                      prerequisites_of_calc={self._nominal.ticket(), self.xd_ticket()})
 
-    def correction(self, q_nominal, target) -> np.ndarray:
+    def correction(self, q_nominal: ArrayLike, target: ArrayLike) -> np.ndarray:
         """dq* = J^+ S ([p*; n*] - [p; n](q_nominal)), clipped to +-max_correction."""
         p, nrm, J = self.ik.task(np.asarray(q_nominal, float))
         delta = (np.asarray(target, float) - np.concatenate([p, nrm])) * self.mask

@@ -21,7 +21,10 @@ concatenated, [q_d, qdot_d, qddot_d, q_d3, q_d4].
 """
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.validation import require_positive
@@ -38,14 +41,23 @@ def _vector(name, value, n=None) -> np.ndarray:
     return v
 
 
+class Trajectory(Protocol):
+    """What the controllers and ``DesiredTrajectorySource`` read: ``n`` joints and
+    ``derivatives(t)``, the (5, n) array [q_d, ..., q_d^(4)] at time t."""
+
+    n: int
+
+    def derivatives(self, t: float) -> np.ndarray: ...
+
+
 class ConstantTrajectory:
     """q_d(t) = q (a pose to hold)."""
 
-    def __init__(self, q):
+    def __init__(self, q: ArrayLike) -> None:
         self.q = _vector("q", q)
         self.n = self.q.size
 
-    def derivatives(self, t) -> np.ndarray:
+    def derivatives(self, t: float) -> np.ndarray:
         out = np.zeros((N_DERIVATIVES + 1, self.n))
         out[0] = self.q
         return out
@@ -54,14 +66,14 @@ class ConstantTrajectory:
 class SinusoidTrajectory:
     """q_d(t) = q0 + amplitude * sin(omega t + phase) per joint (C^infinity)."""
 
-    def __init__(self, q0, amplitude, omega, phase=0.0):
+    def __init__(self, q0: ArrayLike, amplitude: ArrayLike, omega: ArrayLike, phase: ArrayLike = 0.0) -> None:
         self.q0 = _vector("q0", q0)
         self.n = self.q0.size
         self.amplitude = _vector("amplitude", np.broadcast_to(amplitude, (self.n,)), self.n)
         self.omega = _vector("omega", np.broadcast_to(omega, (self.n,)), self.n)
         self.phase = _vector("phase", np.broadcast_to(phase, (self.n,)), self.n)
 
-    def derivatives(self, t) -> np.ndarray:
+    def derivatives(self, t: float) -> np.ndarray:
         s = self.omega * t + self.phase
         a, w = self.amplitude, self.omega
         sn, cs = np.sin(s), np.cos(s)
@@ -94,14 +106,14 @@ class PointToPointTrajectory:
     ``t_start + duration``) with the ninth-order profile s(x), x = (t - t_start)/duration:
     C^4 everywhere, peak velocity 315/128 (q_goal - q_start)/duration at mid-move."""
 
-    def __init__(self, q_start, q_goal, t_start: float, duration: float):
+    def __init__(self, q_start: ArrayLike, q_goal: ArrayLike, t_start: float, duration: float) -> None:
         self.q_start = _vector("q_start", q_start)
         self.n = self.q_start.size
         self.q_goal = _vector("q_goal", q_goal, self.n)
         self.t_start = float(t_start)
         self.duration = require_positive("duration", duration)
 
-    def derivatives(self, t) -> np.ndarray:
+    def derivatives(self, t: float) -> np.ndarray:
         x = np.clip((t - self.t_start) / self.duration, 0.0, 1.0)
         inside = 0.0 < (t - self.t_start) / self.duration < 1.0
         d = _poly_derivs(_P9, x, N_DERIVATIVES if inside else 0)   # at rest: position only
@@ -117,12 +129,12 @@ class PointToPointTrajectory:
 class SumTrajectory:
     """The sum of two trajectories with the same number of joints."""
 
-    def __init__(self, a, b):
+    def __init__(self, a: Trajectory, b: Trajectory) -> None:
         if a.n != b.n:
             raise ValueError(f"trajectories have {a.n} and {b.n} joints")
         self.a, self.b, self.n = a, b, a.n
 
-    def derivatives(self, t) -> np.ndarray:
+    def derivatives(self, t: float) -> np.ndarray:
         return self.a.derivatives(t) + self.b.derivatives(t)
 
 
@@ -143,7 +155,7 @@ class SmoothedSampledTrajectory:
 
     CUT = 10.0
 
-    def __init__(self, t0: float, dt: float, samples, sigma: float):
+    def __init__(self, t0: float, dt: float, samples: ArrayLike, sigma: float) -> None:
         self.t0 = float(t0)
         self.dt = require_positive("dt", dt)
         q = np.asarray(samples, dtype=float)
@@ -159,7 +171,7 @@ class SmoothedSampledTrajectory:
         self._offset = self.m + 1
         self.t_end = self.t0 + (q.shape[0] - 1) * dt
 
-    def derivatives(self, t) -> np.ndarray:
+    def derivatives(self, t: float) -> np.ndarray:
         c = int(np.floor((float(t) - self.t0) / self.dt))
         j = np.arange(c - self.m, c + self.m + 2)
         s = (float(t) - (self.t0 + j * self.dt)) / self.sigma      # (t - t_j) / sigma
@@ -171,7 +183,7 @@ class SmoothedSampledTrajectory:
         return w @ self._q[np.clip(j + self._offset, 0, self._q.shape[0] - 1)]
 
 
-def check_trajectory(trajectory, n: int | None = None):
+def check_trajectory(trajectory: Trajectory, n: int | None = None) -> Trajectory:
     """``ValueError`` unless ``trajectory`` provides ``derivatives(t)`` of shape (5, n)."""
     if not hasattr(trajectory, "derivatives") or not hasattr(trajectory, "n"):
         raise ValueError(f"trajectory {trajectory!r} must provide .n and .derivatives(t) up to order 4")
@@ -194,7 +206,7 @@ class DesiredTrajectorySource(LeafSystem):
         - desired_trajectory
     """
 
-    def __init__(self, trajectory):
+    def __init__(self, trajectory: Trajectory) -> None:
         super().__init__()
         self.trajectory = check_trajectory(trajectory)
         n = trajectory.n
