@@ -12,8 +12,11 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 TYPED_PACKAGES = ("systems", "diagrams")
 # the parts annotated so far (pyproject.toml [tool.mypy]: the others are not yet checked)
-ANNOTATED = ("systems/common", "systems/catching", "systems/control", "systems/elastic", "systems/sensing",
-             "systems/disturbances.py")
+ANNOTATED = ("systems/__init__.py", "systems/common", "systems/catching", "systems/control", "systems/elastic",
+             "systems/sensing", "systems/disturbances.py",
+             *(f"systems/dribbling/{m}.py" for m in (
+                 "__init__", "ball1d", "ball6d", "contact", "controller", "exact_ball1d", "exact_flow", "hand",
+                 "hand_kinematics", "observer1d", "observer3d")))
 PUBLIC_DUNDERS = ("__init__", "__call__")
 
 

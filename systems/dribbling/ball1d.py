@@ -30,18 +30,24 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.systems.framework import (
+    Context,
+    ContinuousState,
     ContinuousStateIndex,
+    DiagramBuilder,
     LeafSystem,
     PublishEvent,
     UnrestrictedUpdateEvent,
+    WitnessFunction,
     WitnessFunctionDirection,
 )
 
 from systems.common.validation import check_fields, require_positive, require_range
-from systems.dribbling.hand import HAND_STATE_SIZE, HandTrajectory
+from systems.dribbling.hand import HAND_STATE_SIZE, HandParams, HandTrajectory
 
 #: Height above the floor [m] at which the ball is put after an impact reset.
 FLOOR_EPSILON = 1e-10
@@ -92,17 +98,17 @@ class BallParams:
         """c = sqrt(K_H / m_B) [rad/s], the natural frequency of the ball on the hand spring."""
         return float(np.sqrt(self.K_H / self.m_B))
 
-    def with_(self, **changes) -> "BallParams":
+    def with_(self, **changes: Any) -> BallParams:
         """A copy with some fields replaced (validated)."""
         return replace(self, **changes)
 
 
-def hand_compression(params: BallParams, z_ball, z_hand):
+def hand_compression(params: BallParams, z_ball: ArrayLike, z_hand: ArrayLike) -> np.ndarray:
     """Spring compression ``z_B + r_B - z`` [m] (positive in hand contact), vectorised."""
     return np.asarray(z_ball) + params.r_B - np.asarray(z_hand)
 
 
-def hand_force_on_ball(params: BallParams, z_ball, z_hand):
+def hand_force_on_ball(params: BallParams, z_ball: ArrayLike, z_hand: ArrayLike) -> np.ndarray:
     """Vertical force the elastic hand exerts on the ball [N], world +z: ``-K_H max(0, d)``.
 
     It is <= 0 (the hand pushes down) and zero out of contact; the force the ball exerts on
@@ -173,7 +179,7 @@ class HybridBall1D(LeafSystem):
         return self._hand_port.Eval(context)[0]
 
     # ---- dynamics ------------------------------------------------------------------------
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         v = derivatives.get_mutable_vector()
         if self._is_resting(context):
             v.SetFromVector([0.0, 0.0])
@@ -184,7 +190,7 @@ class HybridBall1D(LeafSystem):
         v.SetFromVector([x.GetAtIndex(1), acc])
 
     # ---- guards and resets ---------------------------------------------------------------
-    def DoGetWitnessFunctions(self, context):
+    def DoGetWitnessFunctions(self, context: Context) -> list[WitnessFunction]:
         if self._is_resting(context):
             return []
         return self._witnesses
@@ -229,7 +235,7 @@ class HybridBall1D(LeafSystem):
         output.SetAtIndex(0, float(phase))
 
     # ---- convenience ---------------------------------------------------------------------
-    def set_ball_state(self, context, z_ball: float, zdot_ball: float) -> None:
+    def set_ball_state(self, context: Context, z_ball: float, zdot_ball: float) -> None:
         """Set ``[z_B, zdot_B]`` in this system's context; rejects a ball below the floor."""
         pr = self.params
         z_ball = float(z_ball)
@@ -242,18 +248,19 @@ class HybridBall1D(LeafSystem):
         context.SetContinuousState([z_ball, zdot_ball])
         context.SetDiscreteState(self._discrete, np.array([0.0, 0.0, np.nan]))
 
-    def ball_state(self, context) -> np.ndarray:
+    def ball_state(self, context: Context) -> np.ndarray:
         """``[z_B, zdot_B]`` in ``context``."""
         return context.get_continuous_state_vector().CopyToVector()
 
-    def floor_events(self, context) -> tuple[bool, int, float]:
+    def floor_events(self, context: Context) -> tuple[bool, int, float]:
         """``(resting, n_floor_impacts, t_last_floor_impact)`` (NaN time before any impact)."""
         xd = context.get_discrete_state(self._discrete).CopyToVector()
         return (bool(xd[self.DISCRETE_RESTING] > 0.5), int(round(xd[self.DISCRETE_N_IMPACTS])),
                 float(xd[self.DISCRETE_T_IMPACT]))
 
 
-def add_ball_and_hand(builder, ball: BallParams, hand, *, localize_contact: bool = True):
+def add_ball_and_hand(builder: DiagramBuilder, ball: BallParams, hand: HandParams, *,
+                      localize_contact: bool = True) -> tuple[HybridBall1D, HandTrajectory]:
     """Add a ``HandTrajectory`` and a ``HybridBall1D`` to ``builder`` and connect them.
 
     Returns ``(ball_system, hand_system)``. Shared by the dribbling diagram and the Poincare

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Context, ContinuousState, LeafSystem, ValueProducer
 
 from systems.common.poses import POSE_SIZE
 from systems.common.validation import check_fields, require_positive, require_range
@@ -62,7 +64,7 @@ class Ball6DParams:
         """I_B = inertia_factor m_B r_B^2 [kg m^2]."""
         return self.inertia_factor * self.m_B * self.r_B ** 2
 
-    def with_(self, **changes) -> "Ball6DParams":
+    def with_(self, **changes: Any) -> Ball6DParams:
         """A copy with some fields replaced (validated)."""
         return replace(self, **changes)
 
@@ -73,7 +75,7 @@ _ZERO3.flags.writeable = False     # shared by every context: read-only
 BALL6D_STATE_SIZE = 13  # [x_B (3), xi_B (4, w x y z), xdot_B (3), omega_B (3)] in {W}
 
 
-def cylindrical_coordinates(x_B):
+def cylindrical_coordinates(x_B: ArrayLike) -> np.ndarray:
     """(5): [phi_B, d_B, z_B] = [atan2(-x_B, y_B), sqrt(x_B^2 + y_B^2), z_B], vectorised over rows."""
     x_B = np.asarray(x_B, float)
     return np.stack([np.arctan2(-x_B[..., 0], x_B[..., 1]), np.hypot(x_B[..., 0], x_B[..., 1]),
@@ -173,7 +175,7 @@ class Ball6D(LeafSystem):
         return self._pose_port.Eval(context).tolist(), self._vel_port.Eval(context).tolist()
 
     # ---- contact evaluation (one place for derivatives and outputs) ---------------------------
-    def contact_terms(self, x, hand_pose, hand_velocity) -> dict:
+    def contact_terms(self, x: ArrayLike, hand_pose: ArrayLike, hand_velocity: ArrayLike) -> dict[str, Any]:
         """Forces of (6)-(17) for ball state ``x`` (15) and hand pose/velocity; see the class doc.
 
         Returns a dict with ``force_W``, ``torque_W`` (on the ball), ``sdot`` (2), ``flags`` (2),
@@ -273,7 +275,7 @@ class Ball6D(LeafSystem):
         """``_contact`` of the context's state and inputs (cached)."""
         return self._terms_cache.Eval(context)
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         x = context.get_continuous_state_vector().CopyToVector().tolist()
         c = self._terms_cache.Eval(context)
         qw, qx, qy, qz = x[3:7]
@@ -305,8 +307,8 @@ class Ball6D(LeafSystem):
         output.SetFromVector(cylindrical_coordinates(context.get_continuous_state_vector().CopyToVector()[:3]))
 
     # ---- convenience -----------------------------------------------------------------------
-    def set_ball_state(self, context, position, velocity=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0),
-                       quaternion=(1.0, 0.0, 0.0, 0.0)) -> None:
+    def set_ball_state(self, context: Context, position: ArrayLike, velocity: ArrayLike = (0.0, 0.0, 0.0),
+                       omega: ArrayLike = (0.0, 0.0, 0.0), quaternion: ArrayLike = (1.0, 0.0, 0.0, 0.0)) -> None:
         """Set the ball's state (slips zero); rejects non-finite values and a ball below the floor."""
         parts = [np.asarray(v, float).ravel() for v in (position, quaternion, velocity, omega)]
         for name, v, n in zip(("position", "quaternion", "velocity", "omega"), parts, (3, 4, 3, 3)):

@@ -59,9 +59,12 @@ hand's LuGre law (8)-(11).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any, overload
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.common.validation import check_fields, require_positive, require_range
 from systems.common.vec3 import cross
@@ -176,7 +179,7 @@ class FingerParams:
         """Offset from {EE} to the intended contact point along z_EE [m] ((85))."""
         return self.delta_z + self.nominal_contact
 
-    def with_(self, **changes) -> "FingerParams":
+    def with_(self, **changes: Any) -> FingerParams:
         return replace(self, **changes)
 
 
@@ -236,7 +239,12 @@ class ContactParams:
 
 
 # ---- laws ---------------------------------------------------------------------------------
-def hunt_crossley_force(delta, delta_dot, p: HuntCrossleyParams = HuntCrossleyParams()):
+@overload
+def hunt_crossley_force(delta: float, delta_dot: float, p: HuntCrossleyParams = ...) -> float: ...
+@overload
+def hunt_crossley_force(delta: ArrayLike, delta_dot: ArrayLike, p: HuntCrossleyParams = ...) -> float | np.ndarray: ...
+def hunt_crossley_force(delta: ArrayLike, delta_dot: ArrayLike,
+                        p: HuntCrossleyParams = HuntCrossleyParams()) -> float | np.ndarray:
     """Normal force magnitude (7), dissipative sign: K delta + D delta deltadot, >= 0, 0 for delta <= 0.
 
     Vectorised over arrays; two Python floats take a scalar path (the per-integrator-stage
@@ -251,31 +259,33 @@ def hunt_crossley_force(delta, delta_dot, p: HuntCrossleyParams = HuntCrossleyPa
     return np.where(delta > 0.0, np.maximum(f, 0.0), 0.0)
 
 
-def lugre_g(speed, p: LuGreParams = LuGreParams()):
+def lugre_g(speed: ArrayLike, p: LuGreParams = LuGreParams()) -> np.ndarray:
     """Stribeck curve (10): g = mu_c + (mu_s - mu_c) exp(-|v/v_s|^alpha)."""
     return p.mu_c + (p.mu_s - p.mu_c) * np.exp(-np.abs(np.asarray(speed, float) / p.v_s) ** p.alpha)
 
 
-def lugre_slip_rate(s, speed, p: LuGreParams = LuGreParams()):
+def lugre_slip_rate(s: ArrayLike, speed: ArrayLike, p: LuGreParams = LuGreParams()) -> np.ndarray:
     """(8): sdot = |v_r| - sigma_0 |v_r| s / g(v_r)."""
-    speed = np.abs(np.asarray(speed, float))
-    return speed - p.sigma_0 * speed * np.asarray(s, float) / lugre_g(speed, p)
+    v = np.abs(np.asarray(speed, float))
+    return v - p.sigma_0 * v * np.asarray(s, float) / lugre_g(v, p)
 
 
-def lugre_force_magnitude(s, speed, normal_force, p: LuGreParams = LuGreParams()):
+def lugre_force_magnitude(s: ArrayLike, speed: ArrayLike, normal_force: ArrayLike,
+                          p: LuGreParams = LuGreParams()) -> np.ndarray:
     """(9): |F_t| = (sigma_0 s + sigma_1 sdot + sigma_2 |v_r|) |F_n| (may be < 0 in transients)."""
-    speed = np.abs(np.asarray(speed, float))
-    sdot = lugre_slip_rate(s, speed, p)
-    return (p.sigma_0 * np.asarray(s, float) + p.sigma_1 * sdot + p.sigma_2 * speed) * np.abs(normal_force)
+    v = np.abs(np.asarray(speed, float))
+    sdot = lugre_slip_rate(s, v, p)
+    return (p.sigma_0 * np.asarray(s, float) + p.sigma_1 * sdot + p.sigma_2 * v) * np.abs(normal_force)
 
 
-def lugre_steady_state(speed, p: LuGreParams = LuGreParams()):
+def lugre_steady_state(speed: ArrayLike, p: LuGreParams = LuGreParams()) -> tuple[np.ndarray, np.ndarray]:
     """Steady slip s = g / sigma_0 and friction coefficient g + sigma_2 |v| of (8)-(9)."""
     g = lugre_g(speed, p)
     return g / p.sigma_0, g + p.sigma_2 * np.abs(np.asarray(speed, float))
 
 
-def lugre_tangential_scale(s: float, speed: float, normal_force: float, p: LuGreParams = LuGreParams()):
+def lugre_tangential_scale(s: float, speed: float, normal_force: float,
+                           p: LuGreParams = LuGreParams()) -> tuple[float, float]:
     """The scalar core of (8)-(10) for a slip ``s`` and relative speed |v_r| = ``speed``:
     ``(c, sdot)`` with the tangential force F_t = c v_r (c <= 0 while the force magnitude (9)
     is positive; the direction regularised as v_r / max(|v_r|, v_reg)) and the slip rate (8)."""
@@ -285,7 +295,8 @@ def lugre_tangential_scale(s: float, speed: float, normal_force: float, p: LuGre
     return -mag / (speed if speed > p.v_reg else p.v_reg), sdot
 
 
-def lugre_tangential_force(s, v_r, normal_force, p: LuGreParams = LuGreParams()):
+def lugre_tangential_force(s: float, v_r: ArrayLike, normal_force: float,
+                           p: LuGreParams = LuGreParams()) -> tuple[np.ndarray, float]:
     """Tangential force vector (9) opposite to ``v_r`` and the slip rate (8): ``(F_t, sdot)``.
 
     The direction is ``v_r / max(|v_r|, v_reg)`` (regularised, see the module docstring);
@@ -296,7 +307,11 @@ def lugre_tangential_force(s, v_r, normal_force, p: LuGreParams = LuGreParams())
     return c * v_r, sdot
 
 
-def finger_stiffness(z_F, p: FingerParams = FingerParams()):
+@overload
+def finger_stiffness(z_F: float, p: FingerParams = ...) -> float: ...
+@overload
+def finger_stiffness(z_F: ArrayLike, p: FingerParams = ...) -> float | np.ndarray: ...
+def finger_stiffness(z_F: ArrayLike, p: FingerParams = FingerParams()) -> float | np.ndarray:
     """K(z_F) = 3 E I_y / z_F^3 (17, integrated from (15)-(16)); z_F clipped to [z_F_min, L].
     Vectorised; a Python float takes a scalar path and returns a float."""
     if type(z_F) is float:
@@ -306,12 +321,12 @@ def finger_stiffness(z_F, p: FingerParams = FingerParams()):
     return 3.0 * p.E * p.I_y / z ** 3
 
 
-def finger_stiffness_printed(z_F, p: FingerParams = FingerParams()):
+def finger_stiffness_printed(z_F: ArrayLike, p: FingerParams = FingerParams()) -> np.ndarray:
     """The printed (17), E I_y / (3 z_F^3), kept for comparison (9x softer than (15)-(16))."""
     return p.E * p.I_y / (3.0 * np.asarray(z_F, float) ** 3)
 
 
-def beam_deflection_numeric(F: float, z_F: float, p: FingerParams = FingerParams(), n: int = 2001):
+def beam_deflection_numeric(F: float, z_F: float, p: FingerParams = FingerParams(), n: int = 2001) -> float:
     """Deflection w(z_F) [m] of the cantilever under F at z_F by integrating (15) with (16).
 
     Independent of ``finger_stiffness``: trapezoidal double integration of -M_y / (E I_y)
@@ -325,7 +340,7 @@ def beam_deflection_numeric(F: float, z_F: float, p: FingerParams = FingerParams
     return float(w[-1])
 
 
-def finger_penetration(x: float, y: float, z: float, p: FingerParams, r_B: float):
+def finger_penetration(x: float, y: float, z: float, p: FingerParams, r_B: float) -> tuple[float, float]:
     """The scalar core of ``finger_contact`` for a ball centre (x, y, z) in {EE}: ``(d, z_F)``."""
     z_F = z - p.delta_z
     d = p.delta_x + r_B - x
@@ -334,7 +349,7 @@ def finger_penetration(x: float, y: float, z: float, p: FingerParams, r_B: float
     return d, z_F
 
 
-def finger_contact(ball_center_EE, p: FingerParams, r_B: float):
+def finger_contact(ball_center_EE: Sequence[float] | np.ndarray, p: FingerParams, r_B: float) -> tuple[float, np.ndarray, float]:
     """Geometry of the hand contact (13) for a ball centre in {EE}.
 
     Returns ``(d, r_C, z_F)``: penetration d = delta_x + r_B - x_B (> 0 in contact, 0 when the
@@ -354,7 +369,7 @@ def plate_penetration(x: float, y: float, z: float, p: PlateParams, r_B: float) 
     return d
 
 
-def plate_contact(ball_center_EE, p: PlateParams, r_B: float):
+def plate_contact(ball_center_EE: Sequence[float] | np.ndarray, p: PlateParams, r_B: float) -> tuple[float, np.ndarray]:
     """Geometry of the plate contact for a ball centre in {EE}: ``(d, r_C)`` with the
     penetration d = delta_x + r_B - x_B (> 0 in contact; 0 off the disk or behind it) and the
     contact point r_C = (delta_x, y_B, z_B) on the plate (in {EE})."""
@@ -362,7 +377,7 @@ def plate_contact(ball_center_EE, p: PlateParams, r_B: float):
     return plate_penetration(x, y, z, p, r_B), np.array([p.delta_x, y, z])
 
 
-def plate_ball_position_from_wrench(wrench_EE, p: PlateParams, r_B: float):
+def plate_ball_position_from_wrench(wrench_EE: ArrayLike, p: PlateParams, r_B: float) -> np.ndarray | None:
     """Ball centre in {EE} from the contact wrench on a plate hand: the contact point of the
     solidification (64) on the plane x_EE = delta_x, then r_B - d along the normal with the
     static Hunt-Crossley compression d = |F_n| / K (0.6 mm at 20 N). None without a contact point."""
@@ -373,7 +388,7 @@ def plate_ball_position_from_wrench(wrench_EE, p: PlateParams, r_B: float):
     return r_C + np.array([r_B - F_n / p.contact.K, 0.0, 0.0])
 
 
-def solidification_contact_point(wrench_EE, p):
+def solidification_contact_point(wrench_EE: ArrayLike, p: FingerParams | PlateParams) -> np.ndarray | None:
     """Contact point on the finger plane from a wrench (64): the line of action of the force
     ``r_S(lambda) = (F x M) / |F|^2 + lambda F`` intersected with x_EE = delta_x (``p``: the
     ``FingerParams`` or ``PlateParams`` whose ``delta_x`` places the plane).
@@ -391,7 +406,8 @@ def solidification_contact_point(wrench_EE, p):
     return r0 + lam * F
 
 
-def ball_position_from_wrench(wrench_EE, p: FingerParams, r_B: float, direction: str = "normal"):
+def ball_position_from_wrench(wrench_EE: ArrayLike, p: FingerParams, r_B: float,
+                              direction: str = "normal") -> np.ndarray | None:
     """Ball centre in {EE} from the contact wrench on the hand, (64)-(65).
 
     ``direction="force"`` is the printed (65):

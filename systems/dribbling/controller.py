@@ -33,6 +33,7 @@ set-point with the sampled velocity (first-order hold), so an ideal position/vel
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,12 +49,12 @@ R_0 = np.column_stack([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 R_0.flags.writeable = False
 
 
-def rot_y(a):
+def rot_y(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
-def rot_z(a):
+def rot_z(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
@@ -150,7 +151,7 @@ class DribblingController(LeafSystem):
     Discrete state: sampled pose (12) and velocity (6), sample time, integrals (2), tilts (2).
     """
 
-    def __init__(self, params: DribblingControllerParams | None = None):
+    def __init__(self, params: DribblingControllerParams | None = None) -> None:
         super().__init__()
         params = DribblingControllerParams() if params is None else params
         if not isinstance(params, DribblingControllerParams):
@@ -174,7 +175,9 @@ class DribblingController(LeafSystem):
         self.DeclareStateOutputPort("tilts", self._tilts)
 
     # ---- the control law, a pure function (used by the update and by tests) ------------------
-    def reference(self, t, x_B, xdot_B, integral, setpoint):
+    def reference(self, t: float, x_B: np.ndarray, xdot_B: np.ndarray, integral: np.ndarray,
+                  setpoint: Sequence[float] | np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(84)-(87) at time t for the observed ball; returns (pose (12), velocity (6), tilts, errors)."""
         pr = self.params
         fp = pr.finger
@@ -271,7 +274,7 @@ class SetpointSchedule(LeafSystem):
     ``setpoint`` (2): [phi_des, d_des], a function of time only.
     """
 
-    def __init__(self, schedule):
+    def __init__(self, schedule: Iterable[Sequence[float]]) -> None:
         super().__init__()
         rows = sorted((float(t), float(p), float(d)) for (t, p, d) in schedule)
         if not rows:

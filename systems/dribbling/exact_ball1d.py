@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Context, LeafSystem
 
 from systems.common.validation import require_positive
 from systems.dribbling.ball1d import BallParams, BallPhase
@@ -101,7 +101,7 @@ class ExactBall1D(LeafSystem):
             ev[0], ev[1], ev[2] = (1.0 if phase == RESTING else 0.0), ev[1] + n_imp, t_imp
 
     # ---- convenience ---------------------------------------------------------------------
-    def set_ball_state(self, context, z_ball: float, zdot_ball: float) -> None:
+    def set_ball_state(self, context: Context, z_ball: float, zdot_ball: float) -> None:
         """Set ``[z_B, zdot_B]`` at the context's time (set the time first); rejects a ball
         below the floor. The phase follows from the state (contact iff d > 0)."""
         pr = self.params
@@ -118,11 +118,11 @@ class ExactBall1D(LeafSystem):
         context.SetDiscreteState(self._phase, np.array([float(self.flow.phase_of(t, z_ball, zdot_ball))]))
         context.SetDiscreteState(self._events, np.array([0.0, 0.0, np.nan, t]))
 
-    def ball_state(self, context) -> np.ndarray:
+    def ball_state(self, context: Context) -> np.ndarray:
         """``[z_B, zdot_B]`` held in ``context`` (the ball at ``t_state``)."""
         return context.get_discrete_state(self._state).CopyToVector()
 
-    def floor_events(self, context) -> tuple[bool, int, float]:
+    def floor_events(self, context: Context) -> tuple[bool, int, float]:
         """``(resting, n_floor_impacts, t_last_floor_impact)`` (NaN time before any impact)."""
         ev = context.get_discrete_state(self._events).CopyToVector()
         return bool(ev[0] > 0.5), int(round(ev[1])), float(ev[2])

@@ -143,7 +143,8 @@ class BallFlow:
             tr = self._tr
             p2max = sum(abs(a) * tr ** k for k, a in enumerate(d2))
             p4max = sum(abs(a) * tr ** k for k, a in enumerate(d4))
-            self._ramp = (P, d1, xp, xpd, p2max, p4max)
+            self._ramp: tuple[list[float], list[float], list[float], list[float], float, float] | None = (
+                P, d1, xp, xpd, p2max, p4max)
         else:
             self._ramp = None
 
@@ -170,6 +171,7 @@ class BallFlow:
         if kind == _SINE:
             a = w * (t - tp)
             return self._z0 + B * math.sin(a), B * w * math.cos(a)
+        assert self._ramp is not None, "a ramp piece exists only with a ramp"
         P, d1 = self._ramp[0], self._ramp[1]
         z = P[0] + t * (P[1] + t * (P[2] + t * (P[3] + t * (P[4] + t * P[5]))))
         zd = d1[0] + t * (d1[1] + t * (d1[2] + t * (d1[3] + t * d1[4])))
@@ -220,12 +222,13 @@ class BallFlow:
                 return max(0.0, E0 + acc * L / c - self._g / c2)
 
             return at, dmax, acc
+        assert self._ramp is not None, "a ramp piece exists only with a ramp"
         _, _, xp, xpd, p2max, p4max = self._ramp
         xpa = xp[0] + ta * (xp[1] + ta * (xp[2] + ta * (xp[3] + ta * (xp[4] + ta * xp[5]))))
         xpda = xpd[0] + ta * (xpd[1] + ta * (xpd[2] + ta * (xpd[3] + ta * xpd[4])))
         y0, v0 = xa - xpa, va - xpda
 
-        def at(s):
+        def at_ramp(s):
             t = ta + s
             cs, sn = math.cos(c * s), math.sin(c * s)
             x = xp[0] + t * (xp[1] + t * (xp[2] + t * (xp[3] + t * (xp[4] + t * xp[5]))))
@@ -234,11 +237,14 @@ class BallFlow:
 
         R0 = math.sqrt(y0 * y0 + (v0 / c) ** 2)
         bound = R0 + p2max / c2 + p4max / (c2 * c2) + self._g / c2
-        return at, (lambda L: bound), p2max
+        return at_ramp, (lambda L: bound), p2max
 
     def _hand_acc_bound(self, piece):
         kind, _, _, B, w = piece
-        return abs(B) * w * w if kind == _SINE else self._ramp[4]
+        if kind == _SINE:
+            return abs(B) * w * w
+        assert self._ramp is not None, "a ramp piece exists only with a ramp"
+        return self._ramp[4]
 
     # ---- one phase on one piece ----------------------------------------------------------
     def _flight(self, piece, t, x, v, L):
@@ -301,7 +307,8 @@ class BallFlow:
         return L, at(L), None
 
     # ---- the hybrid flow ------------------------------------------------------------------
-    def advance(self, t: float, z: float, zdot: float, phase: int, duration: float, events=None):
+    def advance(self, t: float, z: float, zdot: float, phase: int, duration: float,
+                events: list[tuple[float, str]] | None = None) -> tuple[float, float, int, int, float, int]:
         """The ball ``duration`` after ``(t, z, zdot)`` in ``phase`` (a ``BallPhase`` value).
 
         Returns ``(z, zdot, phase, n_floor_impacts, t_last_floor_impact, n_contact_starts)``

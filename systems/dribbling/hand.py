@@ -24,8 +24,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.validation import check_fields, require_finite, require_positive, require_range
@@ -85,12 +87,12 @@ class HandParams:
         """Amplitude ratio q = w1 / w2 of the fast half-wave."""
         return self.omega1 / self.omega2
 
-    def with_(self, **changes) -> "HandParams":
+    def with_(self, **changes: Any) -> HandParams:
         """A copy with some fields replaced (validated)."""
         return replace(self, **changes)
 
 
-def periodic_hand_state(params: HandParams, t):
+def periodic_hand_state(params: HandParams, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position, velocity and acceleration of (22) at time(s) ``t`` (no ramp).
 
     Vectorised over ``t``; returns three arrays of ``t``'s shape.
@@ -124,7 +126,7 @@ def _quintic_coefficients(x0, xf, duration):
     return np.array([c0, c1, c2, c3, c4, c5])
 
 
-def ramp_coefficients(params: HandParams):
+def ramp_coefficients(params: HandParams) -> np.ndarray | None:
     """Coefficients c0..c5 (ascending powers of t) of the ramp-in quintic, or None without ramp."""
     if params.ramp_duration <= 0.0:
         return None
@@ -133,7 +135,7 @@ def ramp_coefficients(params: HandParams):
     return _quintic_coefficients((z_start, 0.0, 0.0), end, params.ramp_duration)
 
 
-def hand_state(params: HandParams, t):
+def hand_state(params: HandParams, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Hand state ``[z, zdot, zddot]`` at time(s) ``t`` including the optional ramp-in.
 
     Returns three arrays of ``t``'s shape.

@@ -15,8 +15,11 @@ entry that depends on the state alone.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.common.poses import POSE_SIZE
@@ -35,14 +38,14 @@ class BodyFrameKinematics:
     all of its positions and velocities (``SetPositionsAndVelocities``) before reading poses and
     velocities, which depend on nothing else, so no result depends on the order of calls."""
 
-    def __init__(self, plant, body, X_BodyEE=None):
+    def __init__(self, plant: MultibodyPlant, body: RigidBody, X_BodyEE: RigidTransform | None = None) -> None:
         self.plant, self.body = plant, body
         self.X_BodyEE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
         self._offset = not self.X_BodyEE.IsExactlyIdentity()
         self.num_states = plant.num_multibody_states()
         self._ctx = plant.CreateDefaultContext()
 
-    def __call__(self, plant_state) -> tuple:
+    def __call__(self, plant_state: ArrayLike) -> tuple[list[float], list[float]]:
         plant, ctx = self.plant, self._ctx
         plant.SetPositionsAndVelocities(ctx, plant_state)
         X = plant.EvalBodyPoseInWorld(ctx, self.body)
@@ -72,7 +75,7 @@ class HandKinematics(LeafSystem):
     ``X_BodyEE`` (a ``RigidTransform`` in the body frame); see ``BodyFrameKinematics``.
     """
 
-    def __init__(self, plant, body, X_BodyEE=None):
+    def __init__(self, plant: MultibodyPlant, body: RigidBody, X_BodyEE: RigidTransform | None = None) -> None:
         super().__init__()
         self.kinematics = BodyFrameKinematics(plant, body, X_BodyEE)
         self._state = self.DeclareVectorInputPort("plant_state", self.kinematics.num_states)

@@ -41,10 +41,12 @@ Also here: the error bound of Section IV-B, ``observer_error_map`` (58) and ``ob
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from numpy.typing import ArrayLike
+from pydrake.systems.framework import Context, LeafSystem
 
 from systems.common.validation import check_fields, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
@@ -148,7 +150,7 @@ class ObserverDesign:
         return ObserverGains.design(ball, self.e1_max, self.e2_max, self.t_converge, self.tau_eq)
 
 
-def measured_ball_position(ball: BallParams, force, z_hand):
+def measured_ball_position(ball: BallParams, force: ArrayLike, z_hand: ArrayLike) -> np.ndarray:
     """y_B of (54): ball position from the hand force F (>= 0, compressive) and hand position."""
     return np.asarray(force) / ball.K_H - ball.r_B + np.asarray(z_hand)
 
@@ -227,7 +229,7 @@ class SlidingModeBallObserver1D(LeafSystem):
 
     def __init__(self, ball: BallParams = BallParams(), gains: ObserverGains | None = None, *,
                  period: float = OBSERVER_PERIOD, contact_threshold: float = 0.05,
-                 initial_estimate=(0.5, 0.0)):
+                 initial_estimate: Sequence[float] | np.ndarray = (0.5, 0.0)) -> None:
         super().__init__()
         if not isinstance(ball, BallParams):
             raise ValueError(f"ball must be a BallParams, got {type(ball).__name__}")
@@ -250,7 +252,7 @@ class SlidingModeBallObserver1D(LeafSystem):
         self._lim2 = h * self.gains.m2
         self._alpha = 1.0 if self.gains.tau_eq == 0 else h / (self.gains.tau_eq + h)
 
-    def set_initial_estimate(self, context, z_hat: float, zdot_hat: float) -> None:
+    def set_initial_estimate(self, context: Context, z_hat: float, zdot_hat: float) -> None:
         """Set the estimate of x(t) at the context's time (mode flight, filter empty)."""
         context.SetDiscreteState(self._estimate, np.array([float(z_hat), float(zdot_hat)]))
         context.SetDiscreteState(self._mode, np.array([float(FLIGHT)]))

@@ -5,10 +5,13 @@ and per axis the sliding mode (51)-(55) of ``systems.dribbling.observer1d``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from numpy.typing import ArrayLike
+from pydrake.systems.framework import Context, LeafSystem
 
 from systems.common.poses import POSE_SIZE, pose_from_vector
 from systems.common.validation import check_fields, require_positive, require_range
@@ -166,8 +169,9 @@ class BallObserver3D(LeafSystem):
 
     FLOOR_SUBSTEPS = 8
 
-    def __init__(self, ball: Ball6DParams = Ball6DParams(), finger=None, params: BallObserver3DParams | None = None, *,
-                 floor=None, initial_estimate=((0.0, 0.6, 0.6), (0.0, 0.0, 0.0))):
+    def __init__(self, ball: Ball6DParams = Ball6DParams(), finger: FingerParams | PlateParams | None = None,
+                 params: BallObserver3DParams | None = None, *, floor: HuntCrossleyParams | None = None,
+                 initial_estimate: Sequence[ArrayLike] = ((0.0, 0.6, 0.6), (0.0, 0.0, 0.0))) -> None:
         super().__init__()
         self.floor = HuntCrossleyParams() if floor is None else floor
         if not isinstance(self.floor, HuntCrossleyParams):
@@ -182,18 +186,21 @@ class BallObserver3D(LeafSystem):
         if not isinstance(params, BallObserver3DParams):
             raise ValueError(f"params must be a BallObserver3DParams, got {type(params).__name__}")
         self.ball, self.finger, self.params = ball, finger, params
+        # the wrench -> ball-centre map (64)-(65) of the hand's contact surface
+        self._ball_from_wrench: Callable[[np.ndarray, Any, float], np.ndarray | None]
         if isinstance(finger, PlateParams):
             if params.gains is None:
                 raise ValueError("a plate hand needs BallObserver3DParams.gains (designed for the stiffness "
                                  "behind the plate, e.g. the arm's K_eff)")
             self._ball_from_wrench = plate_ball_position_from_wrench
+            self.gains = params.gains
         else:
             self._ball_from_wrench = ball_position_from_wrench
-        # default gains: designed for the 1-DoF model of the ball on the finger spring at its
-        # nominal contact point (K_H := the finger stiffness (17) there)
-        self.gains = params.gains or ObserverGains.design(
-            BallParams(m_B=ball.m_B, r_B=ball.r_B, g=ball.g,
-                       K_H=float(finger_stiffness(finger.nominal_contact, finger))), tau_eq=params.tau_eq)
+            # default gains: designed for the 1-DoF model of the ball on the finger spring at its
+            # nominal contact point (K_H := the finger stiffness (17) there)
+            self.gains = params.gains or ObserverGains.design(
+                BallParams(m_B=ball.m_B, r_B=ball.r_B, g=ball.g,
+                           K_H=float(finger_stiffness(finger.nominal_contact, finger))), tau_eq=params.tau_eq)
         x0 = np.concatenate([np.asarray(initial_estimate[0], float), np.asarray(initial_estimate[1], float)])
         if x0.size != 6 or not np.all(np.isfinite(x0)):
             raise ValueError(f"initial_estimate = {initial_estimate!r} must be (position (3), velocity (3)), finite")
@@ -230,7 +237,8 @@ class BallObserver3D(LeafSystem):
         self.DeclareVectorOutputPort("ball_velocity_filtered", 3, self._calc_vel, prerequisites_of_calc=deps)
         self.DeclareStateOutputPort("observer_mode", self._mode)
 
-    def set_initial_estimate(self, context, position, velocity=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0)) -> None:
+    def set_initial_estimate(self, context: Context, position: ArrayLike, velocity: ArrayLike = (0.0, 0.0, 0.0),
+                             omega: ArrayLike = (0.0, 0.0, 0.0)) -> None:
         """Estimate of the ball at the context's time (flight mode, filters at rest there;
         ``omega`` the spin estimate of the spin model)."""
         p = np.asarray(position, float)
