@@ -99,15 +99,13 @@ def bare_arm_rtf(duration: float) -> tuple[float, int, float]:
     _, _, g = arm.link_dynamics_terms(arm.plant.CreateDefaultContext(), q0, np.zeros(n))
     src = b.AddSystem(ConstantVectorSource(g))
     b.Connect(src.get_output_port(), arm.ports["motor_torque"])
-    sim = make_simulator(b.Build(), params.simulator_config)
-    arm.set_state(sim.get_mutable_context(), q0, 0.2 * np.ones(n), arm.static_equilibrium_motor_positions(q0),
-                  np.zeros(n))
-    sim.Initialize()
-    t0 = time.perf_counter()
-    sim.AdvanceTo(duration)
-    wall = time.perf_counter() - t0
-    steps = sim.get_num_steps_taken()
-    return duration / wall, steps, wall / max(steps, 1)
+    from skeletons import run
+
+    def start(sim):
+        arm.set_state(sim.get_mutable_context(), q0, 0.2 * np.ones(n), arm.static_equilibrium_motor_positions(q0),
+                      np.zeros(n))
+
+    return run(b.Build(), lambda d: make_simulator(d, params.simulator_config), duration, prepare=start)
 
 
 def tick_costs(n: int = 200) -> dict:

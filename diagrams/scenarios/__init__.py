@@ -284,6 +284,15 @@ def _parse(text: str, what: str):
         raise ScenarioError(f"{what}: not valid YAML: {' '.join(str(e).split())}") from None
 
 
+def _no_field(tp: type, path: str, key: str, fields: list, *, dotted: bool = False) -> str:
+    """The one message for a key that ``tp`` (at ``path``) has no field of: the closest field
+    names (as dotted paths from the root with ``dotted``) and every valid one."""
+    close = _closest(key, fields)
+    hint = f"did you mean {' or '.join(_join(path, c) if dotted else c for c in close)}? " if close else ""
+    owner = f"{path} ({tp.__name__})" if path else tp.__name__
+    return f"{owner} has no field {key!r}; {hint}valid: {', '.join(fields)}"
+
+
 def _closest(key, names) -> list:
     """Up to three of ``names`` closest to ``key`` (case-insensitive): the "did you mean" list."""
     lower = {n.lower(): n for n in names}
@@ -317,11 +326,7 @@ def _check(tp, node, path: str, what: str) -> None:
             if not path and isinstance(key, str) and key.startswith("_"):
                 continue   # Drake's reader drops private root keys (anchors, templates)
             if key not in fields:
-                close = _closest(key, fields)
-                hint = f"did you mean {' or '.join(close)}? " if close else ""
-                owner = f"{path} ({tp.__name__})" if path else tp.__name__
-                raise ScenarioError(f"{what}: {_join(path, key)}: {owner} has no field {key!r}; {hint}"
-                                    f"valid: {', '.join(fields)}")
+                raise ScenarioError(f"{what}: {_join(path, key)}: {_no_field(tp, path, key, fields)}")
             _check(hints[key], sub, _join(path, key), what)
         return
     origin = typing.get_origin(tp)
@@ -429,11 +434,8 @@ def _check_path(schema, keys, label: str) -> None:
             raise ScenarioError(f"{label}: unknown path {'.'.join(keys)}: {'.'.join(done)} is not a group of fields")
         fields = [f.name for f in dataclasses.fields(tp) if f.init]
         if key not in fields:
-            close = _closest(key, fields)
-            hint = f"did you mean {' or '.join(_join('.'.join(done), c) for c in close)}? " if close else ""
-            owner = f"{'.'.join(done)} ({tp.__name__})" if done else tp.__name__
-            raise ScenarioError(f"{label}: unknown path {'.'.join(keys)}: {owner} has no field {key!r}; {hint}"
-                                f"valid: {', '.join(fields)}")
+            raise ScenarioError(f"{label}: unknown path {'.'.join(keys)}: "
+                                f"{_no_field(tp, '.'.join(done), key, fields, dotted=True)}")
         done.append(key)
         hint_t = typing.get_type_hints(tp)[key]
         if _is_union(hint_t):
