@@ -157,9 +157,11 @@ def test_floor_bounce_with_spin_against_ball6d(spin_model):
 
 
 def test_lag_compensation_is_exact_on_a_parabola():
-    """The post filter (three lags) delays a parabola by 3 tau xdot - 6 tau^2 a; the lag
-    compensation p = y + 3 tau v + 3 tau^2 a, v = v3 + 3 tau a removes it (free flight, the
-    observer predicting from the true initial state)."""
+    """The post filter (three sampled lags, tau_e = h (1 - alpha) / alpha) delays a parabola by
+    3 tau_e xdot - 6 tau_e^2 a; the lag compensation p = y + 3 tau_e v + 3 tau_e^2 a,
+    v = v3 + (3 tau_e + h / 2) a removes it along gravity (free flight, the observer predicting
+    from the true initial state); horizontally the outputs keep the plain filter: the position
+    lags by exactly 3 tau_e xdot at constant velocity and the velocity is exact."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -186,7 +188,113 @@ def test_lag_compensation_is_exact_on_a_parabola():
         tp = t + 1e-3
         truth_p = p0 + v0 * tp + 0.5 * np.array([0, 0, -g]) * tp ** 2
         truth_v = v0 + np.array([0, 0, -g]) * tp
+        if comp:
+            a = 1.0 - np.exp(-2.0 * np.pi * obs.params.post_filter_hz * 1e-3)
+            tau_e = 1e-3 * (1.0 - a) / a
+            truth_p[:2] -= 3.0 * tau_e * v0[:2]
         errors[comp] = (np.linalg.norm(obs.GetOutputPort("ball_position_filtered").Eval(ctx) - truth_p),
                         np.linalg.norm(obs.GetOutputPort("ball_velocity_filtered").Eval(ctx) - truth_v))
     assert errors[False][0] > 0.01                     # 3 tau |v| = 19 ms x 2.1 m/s
     assert errors[True][0] < 1e-9 and errors[True][1] < 1e-8        # exact for the sampled lags
+
+
+def _two_lags(x, alpha):
+    """The pre-filter (two equal sampled first-order lags) on the rows of x."""
+    y1, y2 = np.zeros(x.shape[1:]), np.zeros(x.shape[1:])
+    out = np.empty_like(x)
+    for k in range(len(x)):
+        y1 += alpha * (x[k] - y1)
+        y2 += alpha * (y1 - y2)
+        out[k] = y2
+    return out
+
+
+@pytest.mark.parametrize("cutoff", [5.0, 50.0, 200.0, 450.0])
+def test_pre_filter_noise_gain_is_the_squared_sum_of_its_impulse_response(cutoff):
+    """alpha (1 + beta^2) / (1 + beta)^3 against the impulse response of the two lags summed."""
+    from systems.dribbling.observer3d import _pt1_alpha, pre_filter_noise_gain
+
+    a = _pt1_alpha(cutoff, 1e-3)
+    impulse = np.zeros((20000, 1))
+    impulse[0] = 1.0
+    h = _two_lags(impulse, a)[:, 0]
+    assert pre_filter_noise_gain(cutoff, 1e-3) == pytest.approx(float(h @ h), rel=1e-9)
+
+
+def test_pre_filter_corner_follows_the_stated_noise():
+    """The derived corner: 200 Hz without noise; with noise the one whose filtered noise moves the
+    (64)-(65) ball position by exactly the tolerance at |F| = lateral_threshold, falling as the
+    noise grows. Cross-check by Monte Carlo: white wrench noise on a 10 N contact at the nominal
+    contact point, filtered at the derived corner, scatters the ball position of
+    ``ball_position_from_wrench`` by the tolerance (to the linearisation's accuracy)."""
+    from systems.dribbling.contact import ball_position_from_wrench, finger_contact
+    from systems.dribbling.observer3d import (
+        PRE_FILTER_MAX_HZ,
+        _pt1_alpha,
+        hand_lever,
+        pre_filter_for_noise,
+        pre_filter_noise_gain,
+    )
+
+    fp, r_B = FingerParams(), Ball6DParams().r_B
+    p = BallObserver3DParams()
+    assert BallObserver3D(Ball6DParams(), fp, p).pre_filter_hz == PRE_FILTER_MAX_HZ
+    lever = hand_lever(fp)
+    assert lever == pytest.approx(np.hypot(fp.delta_x, fp.Delta_H))
+    corners = []
+    for scale in (1.0, 2.0, 4.0):
+        sF, sM = 0.5 * scale, 0.05 * scale
+        obs = BallObserver3D(Ball6DParams(), fp, BallObserver3DParams(wrench_noise=(sF, sM)))
+        f = obs.pre_filter_hz
+        corners.append(f)
+        G = pre_filter_noise_gain(f, 1e-3)
+        assert np.sqrt(G * (sM ** 2 + (lever * sF) ** 2)) / p.lateral_threshold == pytest.approx(p.noise_tolerance,
+                                                                                                  rel=1e-6)
+        assert f == pytest.approx(pre_filter_for_noise(sF, sM, lever=lever, force=p.lateral_threshold,
+                                                       stiffness=float(finger_stiffness(fp.nominal_contact, fp)),
+                                                       tolerance=p.noise_tolerance))
+    assert corners[0] > corners[1] > corners[2]
+    # Monte Carlo at the x1 noise (0.5 N, 0.05 Nm): the ball at the nominal contact point, 10 N
+    sF, sM, f = 0.5, 0.05, corners[0]
+    G_x1 = pre_filter_noise_gain(f, 1e-3)
+    K = float(finger_stiffness(fp.nominal_contact, fp))
+    F_n = p.lateral_threshold
+    c_E = np.array([fp.delta_x + r_B - F_n / K, 0.0, fp.Delta_H])
+    _, r_C, _ = finger_contact(c_E, fp, r_B)
+    F = np.array([-F_n, 0.0, 0.0])
+    w0 = np.concatenate([F, np.cross(r_C, F)])
+    rng = np.random.default_rng(7)
+    n = 40000
+    noisy = w0 + rng.standard_normal((n, 6)) * np.array([sF] * 3 + [sM] * 3)
+    filt = _two_lags(noisy - w0, _pt1_alpha(f, 1e-3)) + w0
+    pos = np.array([ball_position_from_wrench(w, fp, r_B) for w in filt[200:]])
+    std = pos.std(axis=0)
+    # along the finger the bound is tight (lever |r_C|: the normal force's noise tilts the line of
+    # action about the {EE} origin); across it the lever is delta_x only; along the normal the
+    # compression's noise and the stiffness K(z_F) ~ z_F^-3 at the scattered contact point
+    assert std[2] == pytest.approx(p.noise_tolerance, rel=0.1)
+    assert std[1] == pytest.approx(np.sqrt(G_x1 * (sM ** 2 + (fp.delta_x * sF) ** 2)) / F_n, rel=0.1)
+    d = F_n / K
+    assert std[0] == pytest.approx(np.hypot(np.sqrt(G_x1) * sF / K, 3 * d / fp.nominal_contact * std[2]), rel=0.1)
+
+
+@pytest.mark.parametrize("kwargs,field", [({"wrench_noise": (-0.1, 0.0)}, "wrench_noise"),
+                                          ({"wrench_noise": (0.5,)}, "wrench_noise"),
+                                          ({"wrench_noise": (float("nan"), 0.0)}, "wrench_noise"),
+                                          ({"noise_tolerance": 0.0}, "noise_tolerance"),
+                                          ({"pre_filter_hz": -5.0}, "pre_filter_hz")])
+def test_bad_noise_params(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        BallObserver3DParams(**kwargs)
+
+
+def test_with_wrench_noise_states_the_chain_noise_unless_given():
+    from systems.dribbling.observer3d import with_wrench_noise
+
+    assert with_wrench_noise(None, (0.5, 0.05)).wrench_noise == (0.5, 0.05)
+    own = BallObserver3DParams(wrench_noise=(2.0, 0.2))
+    assert with_wrench_noise(own, (0.5, 0.05)) is own
+    fixed = BallObserver3DParams(pre_filter_hz=50.0)
+    assert BallObserver3D(params=with_wrench_noise(fixed, (0.5, 0.05))).pre_filter_hz == 50.0
+    with pytest.raises(ValueError, match="BallObserver3DParams"):
+        with_wrench_noise({"pre_filter_hz": 50.0}, (0.5, 0.05))

@@ -35,7 +35,8 @@ from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrica
 from systems.dribbling.contact import ContactParams, FingerParams
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
-from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+from systems.dribbling.observer1d import OBSERVER_PERIOD
+from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams, with_wrench_noise
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
 from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
 
@@ -433,7 +434,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     the 1-DoF Fig. 20 scenario); the observer starts with ``estimate_error``; the arm starts at
     rest in static equilibrium at the IK solution of the controller's first set-point.
     ``setpoints``: optional schedule [(t, phi_des, d_des), ...] (Fig. 35). ``sensor_noise``:
-    (force std [N], torque std [Nm]) of the wrist sensor, seeded by ``seed``.
+    (force std [N], torque std [Nm]) per axis of the wrist sensor (white, 1 kHz), seeded by
+    ``seed``; the ball observer's wrench pre-filter follows it (``with_wrench_noise``: the
+    sensor's noise model becomes the observer's ``wrench_noise`` unless ``observer`` states one).
     ``acceleration_feedforward``: feed the vertical acceleration of (84) forward through the
     impedance controller's ``desired_acceleration`` input (see ``CartesianImpedanceController``;
     without it (88) cannot follow the fast half-wave). ``html``: path of a
@@ -473,8 +476,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, ball, contact))
     b.Connect(plant.get_state_output_port(), ball_sys.GetInputPort("plant_state"))
     b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
-    sensor = add_wrist_sensor(b, plant, params=ForceSensorParams(noise_std_force=float(noise[0]),
-                                                                 noise_std_torque=float(noise[1]), seed=int(seed)))
+    sensor_params = ForceSensorParams(noise_std_force=float(noise[0]), noise_std_torque=float(noise[1]), seed=int(seed))
+    sensor = add_wrist_sensor(b, plant, params=sensor_params)
     acc = b.AddNamedSystem("acceleration_observer", AccelerationObserver(
         k_O, compensate_external_torque=compensate_external_torque, model=arm_params.model))
     b.Connect(arm_sys.ports["link_state"], acc.GetInputPort("link_state"))
@@ -484,8 +487,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))
     b.Connect(est.GetOutputPort("tau_ext_estimate"), acc.GetInputPort("tau_ext_estimate"))
-    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, contact.finger, observer, floor=contact.floor,
-                                                           initial_estimate=(est0, ball_start_velocity)))
+    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, contact.finger, with_wrench_noise(
+        observer, sensor_params.white_noise_std(OBSERVER_PERIOD)), floor=contact.floor,
+        initial_estimate=(est0, ball_start_velocity)))
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
     b.Connect(kin.GetOutputPort("hand_spatial_velocity"), obs.GetInputPort("hand_spatial_velocity"))

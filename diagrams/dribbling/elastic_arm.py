@@ -540,8 +540,13 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
                                  tau_eq=BallObserver3DParams().tau_eq)
     ball_p, ball_v = _ball_start(params)
     est0 = ball_p + np.asarray(params.estimate_error, float)
+    # the observer's wrench noise model: the joint-torque noise through the momentum observer and
+    # the wrench map at the start posture (largest force and moment component)
+    w_std = est.wrench_noise_std(q0, params.joint_torque_noise)
     obs = b.AddNamedSystem("ball_observer", BallObserver3D(params.ball, finger_like, BallObserver3DParams(
-                                                               gains=gains, lag_compensation=params.lag_compensation),
+                                                               gains=gains, lag_compensation=params.lag_compensation,
+                                                               wrench_noise=(float(w_std[:3].max()),
+                                                                             float(w_std[3:].max()))),
                                                            floor=params.contact.floor,
                                                            initial_estimate=(est0, ball_v)))
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))

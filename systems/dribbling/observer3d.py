@@ -4,6 +4,7 @@ and per axis the sliding mode (51)-(55) of ``systems.dribbling.observer1d``.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -14,7 +15,7 @@ from numpy.typing import ArrayLike
 from pydrake.systems.framework import Context, LeafSystem
 
 from systems.common.poses import POSE_SIZE, pose_from_vector
-from systems.common.validation import check_fields, require_positive, require_range
+from systems.common.validation import check_fields, require_positive, require_range, require_vector
 from systems.common.vec3 import cross
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import Ball6DParams
@@ -35,6 +36,69 @@ def _pt1_alpha(cutoff_hz: float, h: float) -> float:
     return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * h)
 
 
+#: Corner of the wrench pre-filter without stated noise [Hz]: group delay 2 tau = 1.6 ms.
+PRE_FILTER_MAX_HZ = 200.0
+
+
+def pre_filter_noise_gain(cutoff_hz: float, period: float) -> float:
+    """Variance gain of the pre-filter (two equal sampled first-order lags of step factor alpha)
+    for white noise at ``period``: the impulse response is h_k = alpha^2 (k + 1) beta^k,
+    beta = 1 - alpha, and sum_k (k + 1)^2 x^k = (1 + x) / (1 - x)^3 gives
+
+        sum_k h_k^2 = alpha (1 + beta^2) / (1 + beta)^3      (1 at alpha = 1, ~alpha / 4 for small alpha).
+    """
+    a = _pt1_alpha(cutoff_hz, period)
+    b = 1.0 - a
+    return a * (1.0 + b * b) / (1.0 + b) ** 3
+
+
+def pre_filter_for_noise(force_std: float, torque_std: float, *, lever: float, force: float, stiffness: float | None,
+                         tolerance: float, period: float = OBSERVER_PERIOD, max_hz: float = PRE_FILTER_MAX_HZ) -> float:
+    """The pre-filter corner [Hz] that a stated wrench noise asks for: the highest corner up to
+    ``max_hz`` at which the filtered noise moves the ball position of (64)-(65) by at most
+    ``tolerance`` [m] (standard deviation per axis).
+
+    Noise of std sigma_F [N] per force axis and sigma_M [Nm] per moment axis, white at
+    ``period``, moves the contact point of (64), r_S = (F x M) / |F|^2 + lambda F on the hand
+    plane, by (delta M - r_C x delta F) / |F| across the force: at most
+    sqrt(sigma_M^2 + l^2 sigma_F^2) / |F| per axis (l = |r_C|, the ``lever`` from the {EE} origin
+    to the contact point; the bound is reached along the finger, where the normal force's noise
+    tilts the line of action about the {EE} origin; across it the lever is delta_x only), and
+    the compression |F_n| / K of (65) by sigma_F / K (``stiffness`` K [N/m]; None for a rigid
+    plate, whose compression the noise does not move measurably).
+    At |F| = ``force`` the filter's variance gain G (``pre_filter_noise_gain``) must therefore
+    satisfy G <= min((tol |F|)^2 / (sigma_M^2 + l^2 sigma_F^2), (tol K / sigma_F)^2). G is the
+    cubic -(1 + G) b^3 + (1 - 3G) b^2 - (1 + 3G) b + (1 - G) = 0 in b = 1 - alpha, solved in closed
+    form (``numpy.roots``) for its root in [0, 1); the corner is -ln(b) / (2 pi period)."""
+    for name, v in (("force_std", force_std), ("torque_std", torque_std)):
+        require_range(name, v, 0.0, None)
+    require_range("lever", lever, 0.0, None)
+    for name, v in (("force", force), ("tolerance", tolerance), ("period", period), ("max_hz", max_hz)):
+        require_positive(name, v)
+    if stiffness is not None:
+        require_positive("stiffness", stiffness)
+    tangential = torque_std ** 2 + (lever * force_std) ** 2
+    bounds = [1.0]
+    if tangential > 0.0:
+        bounds.append((tolerance * force) ** 2 / tangential)
+    if force_std > 0.0 and stiffness is not None:
+        bounds.append((tolerance * stiffness / force_std) ** 2)
+    G = min(bounds)
+    if G >= pre_filter_noise_gain(max_hz, period):
+        return float(max_hz)
+    roots = np.roots([-(1.0 + G), 1.0 - 3.0 * G, -(1.0 + 3.0 * G), 1.0 - G])
+    b = min(float(r.real) for r in roots if abs(r.imag) < 1e-9 and -1e-12 <= r.real < 1.0)
+    return float(-math.log(max(b, 1e-300)) / (2.0 * math.pi * period))
+
+
+def hand_lever(hand: FingerParams | PlateParams) -> float:
+    """Distance [m] from the {EE} origin to the hand's intended contact point: (delta_x, 0,
+    Delta_H) on the finger, the plate centre (delta_x, 0, 0)."""
+    if isinstance(hand, PlateParams):
+        return abs(hand.delta_x)
+    return math.hypot(hand.delta_x, hand.Delta_H)
+
+
 @dataclass(frozen=True)
 class BallObserver3DParams:
     """Parameters of ``BallObserver3D``.
@@ -42,7 +106,17 @@ class BallObserver3DParams:
     Attributes:
         pre_filter_hz: corner of the second-order delay element (two equal first-order lags,
             critically damped) on the raw wrench [Hz] (Sec. IV-D: "second-order delay
-            element"; the corner is not stated; 200 Hz keeps the group delay at 1.6 ms).
+            element"; the corner is not stated). None (default): derived from ``wrench_noise``
+            (``pre_filter_for_noise``): ``PRE_FILTER_MAX_HZ`` = 200 Hz without noise (group
+            delay 1.6 ms), lower as the stated noise grows.
+        wrench_noise: (force std [N], moment std [Nm]) per axis of the ``contact_wrench_EE``
+            input, white at ``period``: the noise model the pre-filter follows. The diagrams
+            state it from their sensing chain (``ForceSensorParams.white_noise_std``,
+            ``JointTorqueWrenchEstimator.wrench_noise_std``).
+        noise_tolerance: the scatter [m] (std per axis) that the filtered ``wrench_noise`` may
+            cause in the ball position of (64)-(65) at |F| = ``lateral_threshold``, the
+            weakest force whose (64) point is used in every axis (5 mm: a quarter of the
+            2 cm estimate budget).
         post_filter_hz: corner of the third-order delay element (three equal first-order
             lags) on the position estimate [Hz] (not stated; 25 Hz: group delay 19 ms).
         contact_threshold: |F| [N] above which the hand is in contact (sliding mode); 3 N is
@@ -57,19 +131,25 @@ class BallObserver3DParams:
             horizontal ball velocity changes slowly (only through the hand tilt).
         spin_model: predict the ball's spin and its effect on the floor bounce (needs the
             ``hand_spatial_velocity`` input; see the class docstring). Not in the paper.
-        lag_compensation: remove the post filter's delay from the filtered outputs (not in the
-            paper; its 19 ms at 3 m/s are a 6 cm error). Each sampled lag
-            y[k] = y[k-1] + alpha (u[k] - y[k-1]) acts on smooth inputs as
+        lag_compensation: remove the post filter's delay from the vertical (gravity-axis)
+            filtered outputs (not in the paper; its 19 ms at 4 m/s are an 8 cm error). Each
+            sampled lag y[k] = y[k-1] + alpha (u[k] - y[k-1]) acts on smooth inputs as
             1 - tau_e s + (tau_e h / 2 + tau_e^2) s^2 + ..., tau_e = h (1 - alpha) / alpha, so for a
             motion of constant acceleration a, with v3 = (y2 - y3) / tau_e,
 
                 x = y3 + 3 tau_e v3 + 3 tau_e^2 a,     xdot = v3 + (3 tau_e + h / 2) a
 
-            exactly; a is the model acceleration of the last update (g in flight,
-            g + F_n x_EE / m_B in contact). On in the elastic-arm diagram (estimate RMS 3.6 ->
-            1.4 cm); off by default: in the LWR diagram, whose raw estimate errs by 2-3 cm in
-            contact, the lead passes those errors to the controller and the ball is lost at 4.1 s
-            (RMS 4.2 cm without it, ball kept).
+            exactly. a is the model acceleration of each update (free fall, the floor law (7)
+            in flight, g + F_n x_EE / m_B in contact) passed through the same three lags, so
+            that the outputs stay as smooth as the post filter makes them (the raw a steps
+            by F_n / m_B ~ 40 m/s^2 when a contact begins, 0.8 m/s in xdot, and follows every
+            wrench error). Vertically the motion is the model's (free fall, the floor, the
+            normal force) and the lag is most of the filtered error (LWR diagram, RMS after
+            3 s: 4.1 of 4.3 cm); horizontally the ball moves at ~0.1 m/s (lag error 2 mm) and
+            its estimate moves mostly by the sliding-mode corrections, which the lead would
+            only sharpen (measured: horizontal RMS 4.4 -> 4.5 mm, and in the closed LWR loop
+            the ball lost at 2.1 s with the lead on all axes), so the horizontal outputs
+            keep the plain post filter. On by default.
         lateral_fraction: the horizontal channels are also off while |F| is below this share of
             the largest |F| of the current contact (0.6): the falling edge of a contact, where the
             load-compensation error is largest relative to |F|.
@@ -82,21 +162,26 @@ class BallObserver3DParams:
         period: update period [s] (1 ms).
     """
 
-    pre_filter_hz: float = 200.0
+    pre_filter_hz: float | None = None
+    wrench_noise: tuple[float, ...] = (0.0, 0.0)
+    noise_tolerance: float = 0.005
     post_filter_hz: float = 25.0
     contact_threshold: float = 3.0
     lateral_threshold: float = 10.0
     lateral_fraction: float = 0.6
     lateral_tau_eq: float = 0.1
     spin_model: bool = True
-    lag_compensation: bool = False
+    lag_compensation: bool = True
     gains: ObserverGains | None = None
     tau_eq: float = 0.02
     period: float = OBSERVER_PERIOD
 
     def __post_init__(self):
         check_fields(self)
-        require_positive("BallObserver3DParams.pre_filter_hz", self.pre_filter_hz)
+        if self.pre_filter_hz is not None:
+            require_positive("BallObserver3DParams.pre_filter_hz", self.pre_filter_hz)
+        require_vector("BallObserver3DParams.wrench_noise", self.wrench_noise, 2, 0.0, None)
+        require_positive("BallObserver3DParams.noise_tolerance", self.noise_tolerance)
         require_positive("BallObserver3DParams.post_filter_hz", self.post_filter_hz)
         require_range("BallObserver3DParams.contact_threshold", self.contact_threshold, 0.0, None, lo_open=True)
         require_range("BallObserver3DParams.lateral_threshold", self.lateral_threshold, 0.0, None)
@@ -106,11 +191,24 @@ class BallObserver3DParams:
         require_positive("BallObserver3DParams.period", self.period)
         nyquist = 0.5 / self.period
         for f in ("pre_filter_hz", "post_filter_hz"):
-            if getattr(self, f) >= nyquist:
+            if getattr(self, f) is not None and getattr(self, f) >= nyquist:
                 raise ValueError(f"BallObserver3DParams.{f} = {getattr(self, f)!r} must be below the "
                                  f"Nyquist frequency {nyquist:g} Hz of period {self.period!r} s")
         if self.gains is not None and not isinstance(self.gains, ObserverGains):
             raise ValueError(f"BallObserver3DParams.gains = {self.gains!r} must be an ObserverGains")
+
+
+def with_wrench_noise(params: BallObserver3DParams | None, noise: Sequence[float]) -> BallObserver3DParams:
+    """``params`` (default ``BallObserver3DParams()``) with ``wrench_noise`` = ``noise``, the
+    noise model (force std [N], moment std [Nm]) of the sensing chain that feeds the observer,
+    unless ``params`` already states a noise (a non-zero ``wrench_noise``): how a diagram makes
+    the observer's filters follow the sensor noise its scenario states."""
+    params = BallObserver3DParams() if params is None else params
+    if not isinstance(params, BallObserver3DParams):
+        raise ValueError(f"params must be a BallObserver3DParams, got {type(params).__name__}")
+    if any(float(v) > 0.0 for v in params.wrench_noise):
+        return params
+    return dataclasses.replace(params, wrench_noise=tuple(float(v) for v in noise))
 
 
 class BallObserver3D(LeafSystem):
@@ -206,7 +304,12 @@ class BallObserver3D(LeafSystem):
             raise ValueError(f"initial_estimate = {initial_estimate!r} must be (position (3), velocity (3)), finite")
         h = params.period
         self._h = h
-        self._a_pre = _pt1_alpha(params.pre_filter_hz, h)
+        #: the pre-filter corner in use [Hz]: the stated one, or derived from the stated noise
+        self.pre_filter_hz = params.pre_filter_hz if params.pre_filter_hz is not None else pre_filter_for_noise(
+            *params.wrench_noise, lever=hand_lever(finger), force=max(params.lateral_threshold, params.contact_threshold),
+            stiffness=None if isinstance(finger, PlateParams) else float(finger_stiffness(finger.nominal_contact, finger)),
+            tolerance=params.noise_tolerance, period=h)
+        self._a_pre = _pt1_alpha(self.pre_filter_hz, h)
         self._a_post = _pt1_alpha(params.post_filter_hz, h)
         self._tau_post = 1.0 / (2.0 * math.pi * params.post_filter_hz)
         self._lim1 = h * self.gains.m1
@@ -226,7 +329,10 @@ class BallObserver3D(LeafSystem):
         self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
         self._hvel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
         self._spin = self.DeclareDiscreteState(np.zeros(4))  # [omega_hat (3), on-floor flag]
-        self._acc = self.DeclareDiscreteState(self._gvec.copy())  # model acceleration of the last update
+        # the model acceleration of each update through the post filter's three lags (lag compensation)
+        self._acc = self.DeclareDiscreteState(np.tile(self._gvec, 3))
+        # the lag compensation acts along gravity only (see BallObserver3DParams.lag_compensation)
+        self._lead_mask = np.array([0.0, 0.0, 1.0])
         self._lead = 1.0 if params.lag_compensation else 0.0
         self._tau_e = h * (1.0 - self._a_post) / self._a_post   # the sampled lag's time constant
         self._k_roll = ball.inertia_factor / (1.0 + ball.inertia_factor)
@@ -249,7 +355,7 @@ class BallObserver3D(LeafSystem):
         context.SetDiscreteState(self._post, np.tile(p, 3))
         context.SetDiscreteState(self._peak, np.zeros(1))
         context.SetDiscreteState(self._spin, np.concatenate([np.asarray(omega, float), [0.0]]))
-        context.SetDiscreteState(self._acc, self._gvec.copy())
+        context.SetDiscreteState(self._acc, np.tile(self._gvec, 3))
 
     def _vertical_flight_step(self, z, v, h):
         """Vertical prediction over h: free flight (4) and, below z = r_B, the same Hunt-Crossley
@@ -278,15 +384,15 @@ class BallObserver3D(LeafSystem):
         p = y[6:9]
         if self._lead > 0.0:
             te = self._tau_e
-            a = context.get_discrete_state(self._acc).get_value()
-            p = p + 3.0 * (y[3:6] - y[6:9]) + 3.0 * te * te * a    # y3 + 3 tau_e v3 + 3 tau_e^2 a
+            a = context.get_discrete_state(self._acc).get_value()[6:9]
+            p = p + self._lead_mask * (3.0 * (y[3:6] - y[6:9]) + 3.0 * te * te * a)    # y3 + 3 tau_e v3 + 3 tau_e^2 a
         output.SetFromVector(p)
 
     def _calc_vel(self, context, output):
         y = context.get_discrete_state(self._post).get_value()
         if self._lead > 0.0:
-            a = context.get_discrete_state(self._acc).get_value()
-            output.SetFromVector((y[3:6] - y[6:9]) / self._tau_e + (3.0 * self._tau_e + 0.5 * self._h) * a)
+            a = context.get_discrete_state(self._acc).get_value()[6:9]
+            output.SetFromVector((y[3:6] - y[6:9]) / self._tau_e + self._lead_mask * (3.0 * self._tau_e + 0.5 * self._h) * a)
             return
         output.SetFromVector((y[3:6] - y[6:9]) / self._tau_post)
 
@@ -353,10 +459,11 @@ class BallObserver3D(LeafSystem):
                 omega = -cross(n, dv_t) / b.r_B + (omega @ n) * n
         else:
             mode = FLIGHT
-            acc = self._gvec
             w[:] = 0.0
             pos[:2] = pos[:2] + vel[:2] * h
+            vz = vel[2]
             pos[2], vel[2] = self._vertical_flight_step(pos[2], vel[2], h)
+            acc = np.array([0.0, 0.0, (vel[2] - vz) / h])   # -g, or the floor law's mean over the step
             if use_spin:
                 if pos[2] < b.r_B and not on_floor:
                     # floor bounce with friction (12): the contact point's horizontal velocity
@@ -372,9 +479,11 @@ class BallObserver3D(LeafSystem):
         post[0:3] += self._a_post * (pos - post[0:3])
         post[3:6] += self._a_post * (post[0:3] - post[3:6])
         post[6:9] += self._a_post * (post[3:6] - post[6:9])
+        acc_v[0:3] += self._a_post * (acc - acc_v[0:3])
+        acc_v[3:6] += self._a_post * (acc_v[0:3] - acc_v[3:6])
+        acc_v[6:9] += self._a_post * (acc_v[3:6] - acc_v[6:9])
         est_v[:3], est_v[3:] = pos, vel
         mode_v[0] = float(mode)
         w_v[:] = w
         peak_v[0] = peak if mode == CONTACT else 0.0
         spin_v[:3], spin_v[3] = omega, float(on_floor)
-        acc_v[:] = acc

@@ -86,6 +86,19 @@ class ForceSensorParams:
     def has_noise(self) -> bool:
         return self.noise_std_force > 0.0 or self.noise_std_torque > 0.0
 
+    def white_noise_std(self, period: float) -> tuple[float, float]:
+        """(force std [N], torque std [Nm]) of the white noise at ``period`` [s] with the same
+        low-frequency power as this sensor's noise, the noise model a consumer sampling at
+        ``period`` states (``BallObserver3DParams.wrench_noise``). A sample held for m =
+        1 / (rate period) >= 1 periods has m times the power density of white noise of the
+        same std at ``period`` (std x sqrt(m)); a faster noise sampled every ``period`` is white
+        with its own std. The sensor's 500 Hz lag is left out (it lowers the noise at the
+        pre-filter's corner by at most 1 - 1 / sqrt(1 + (f / 500 Hz)^2), 7 % at 200 Hz):
+        the stated noise is an upper bound."""
+        require_positive("period", period)
+        m = max(1.0, 1.0 / (self.noise_rate_hz * period))
+        return self.noise_std_force * math.sqrt(m), self.noise_std_torque * math.sqrt(m)
+
 
 class WristForceTorqueSensor(LeafSystem):
     """Wrist F/T sensor on the weld joint ``joint_name`` of ``plant`` (see module docstring).

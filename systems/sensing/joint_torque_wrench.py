@@ -129,6 +129,40 @@ class JointTorqueWrenchEstimator(LeafSystem):
         x = np.linalg.lstsq(A, tau_ext, rcond=None)[0]
         return np.array([x[0], x[1], x[2], 0.0, x[3], x[4]]), np.linalg.cond(A)
 
+    def residual_noise_gain(self) -> np.ndarray:
+        """Variance gain (per joint) from white noise on the measured tau_J to the residual r.
+        The noise n enters beta only, and r = K_O (p - p_0 - I) makes the trapezoidal update
+        the Tustin image of r' = K_O (tau_ext - r - n):
+
+            r_{k+1} (1 + c) = r_k (1 - c) - c (n_k + n_{k+1}),   c = K_O h / 2,
+
+        whose impulse response a, a (1 + b), a (1 + b) b, ... (a = c / (1 + c), b = (1 - c) /
+        (1 + c)) has the squared sum 2 a^2 / (1 - b) = c / (1 + c)."""
+        c = 0.5 * self.k_O * self._h
+        return c / (1.0 + c)
+
+    def wrench_noise_std(self, q: ArrayLike, tau_noise_std: float | ArrayLike) -> np.ndarray:
+        """Noise model (6, std of [F; M] in {EE}) of the ``contact_wrench_EE`` output at the
+        posture q for white joint-torque noise of std ``tau_noise_std`` [Nm] (scalar or per
+        joint) at the sampling period, as the std of the white noise with the same
+        low-frequency power (what ``BallObserver3DParams.wrench_noise`` states): the residual
+        passes the noise with DC gain 1 (a lag of corner K_O), so it is the least-squares map
+        of the module docstring applied to it, cov = A^+ diag(sigma^2) A^+^T (M_x = 0: none).
+        The output's own std is sqrt(``residual_noise_gain``) times this (the lag removes the
+        noise above K_O)."""
+        sig = np.broadcast_to(np.asarray(tau_noise_std, float), (self.n,))
+        if not np.all(np.isfinite(sig)) or np.any(sig < 0):
+            raise ValueError(f"tau_noise_std = {tau_noise_std!r} must be finite and >= 0 (scalar or {self.n} values)")
+        plant, ctx = self._plant, self._ctx
+        plant.SetPositions(ctx, np.asarray(q, float))
+        X_WE = self._frame.CalcPoseInWorld(ctx).multiply(self._X_BE)
+        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame, self._X_BE.translation(),
+                                              plant.world_frame(), plant.world_frame())
+        R = X_WE.rotation().matrix()
+        P = np.linalg.pinv(np.hstack([J[3:].T @ R, J[:3].T @ R[:, 1:3]]))
+        std = np.sqrt(np.clip(np.diag(P @ np.diag(sig ** 2) @ P.T), 0.0, None))
+        return np.array([std[0], std[1], std[2], 0.0, std[3], std[4]])
+
     def _update(self, context, discrete_state):
         n, h, K = self.n, self._h, self.k_O
         xl = self._x.Eval(context)
