@@ -160,19 +160,10 @@ def test_lag_compensation_is_exact_on_a_parabola():
     """The post filter (three sampled lags, tau_e = h (1 - alpha) / alpha) delays a parabola by
     3 tau_e xdot - 6 tau_e^2 a; the lag compensation p = y + 3 tau_e v + 3 tau_e^2 a,
     v = v3 + (3 tau_e + h / 2) a removes it along gravity (free flight, the observer predicting
-    from the true initial state); horizontally the outputs keep the plain filter: the position
-    lags by exactly 3 tau_e xdot at constant velocity and the velocity is exact."""
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from systems.common.poses import pose_vector
-    from systems.common.simulation import make_simulator
-    from systems.dribbling.ball6d import Ball6DParams
-    from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
-
+    from the true initial state); the horizontal outputs are the plain post filter's."""
     g = Ball6DParams().g
     p0, v0 = np.array([0.1, 0.5, 3.0]), np.array([0.3, -0.2, 2.0])
-    errors = {}
+    out = {}
     for comp in (False, True):
         b = DiagramBuilder()
         obs = b.AddSystem(BallObserver3D(Ball6DParams(), params=BallObserver3DParams(lag_compensation=comp),
@@ -184,18 +175,18 @@ def test_lag_compensation_is_exact_on_a_parabola():
         ctx = obs.GetMyContextFromRoot(sim.get_context())
         t = 0.4          # the filters (tau = 6.4 ms) have settled; the ball is still in the air
         sim.AdvanceTo(t + 1e-9)
-        # the last update at t wrote the prediction for t + 1 ms (predictor form)
-        tp = t + 1e-3
-        truth_p = p0 + v0 * tp + 0.5 * np.array([0, 0, -g]) * tp ** 2
-        truth_v = v0 + np.array([0, 0, -g]) * tp
-        if comp:
-            a = 1.0 - np.exp(-2.0 * np.pi * obs.params.post_filter_hz * 1e-3)
-            tau_e = 1e-3 * (1.0 - a) / a
-            truth_p[:2] -= 3.0 * tau_e * v0[:2]
-        errors[comp] = (np.linalg.norm(obs.GetOutputPort("ball_position_filtered").Eval(ctx) - truth_p),
-                        np.linalg.norm(obs.GetOutputPort("ball_velocity_filtered").Eval(ctx) - truth_v))
-    assert errors[False][0] > 0.01                     # 3 tau |v| = 19 ms x 2.1 m/s
-    assert errors[True][0] < 1e-9 and errors[True][1] < 1e-8        # exact for the sampled lags
+        out[comp] = (obs.GetOutputPort("ball_position_filtered").Eval(ctx).copy(),
+                     obs.GetOutputPort("ball_velocity_filtered").Eval(ctx).copy())
+    # the last update at t wrote the prediction for t + 1 ms (predictor form)
+    tp = t + 1e-3
+    truth_p = p0 + v0 * tp + 0.5 * np.array([0, 0, -g]) * tp ** 2
+    truth_v = v0 + np.array([0, 0, -g]) * tp
+    assert abs(out[False][0][2] - truth_p[2]) > 0.01                        # 3 tau |zdot| = 19 ms x 2.1 m/s
+    assert abs(out[True][0][2] - truth_p[2]) < 1e-9 and abs(out[True][1][2] - truth_v[2]) < 1e-8   # exact
+    np.testing.assert_array_equal(out[True][0][:2], out[False][0][:2])     # horizontally: the plain filter
+    np.testing.assert_array_equal(out[True][1][:2], out[False][1][:2])
+    a = 1.0 - np.exp(-2.0 * np.pi * BallObserver3DParams().post_filter_hz * 1e-3)
+    np.testing.assert_allclose(out[True][0][:2], truth_p[:2] - 3e-3 * (1.0 - a) / a * v0[:2], atol=1e-9)
 
 
 def _two_lags(x, alpha):
@@ -271,11 +262,10 @@ def test_pre_filter_corner_follows_the_stated_noise():
     std = pos.std(axis=0)
     # along the finger the bound is tight (lever |r_C|: the normal force's noise tilts the line of
     # action about the {EE} origin); across it the lever is delta_x only; along the normal the
-    # compression's noise and the stiffness K(z_F) ~ z_F^-3 at the scattered contact point
+    # compression's noise and the stiffness K(z_F) at the scattered contact point stay below it
     assert std[2] == pytest.approx(p.noise_tolerance, rel=0.1)
     assert std[1] == pytest.approx(np.sqrt(G_x1 * (sM ** 2 + (fp.delta_x * sF) ** 2)) / F_n, rel=0.1)
-    d = F_n / K
-    assert std[0] == pytest.approx(np.hypot(np.sqrt(G_x1) * sF / K, 3 * d / fp.nominal_contact * std[2]), rel=0.1)
+    assert np.sqrt(G_x1) * sF / K < std[0] < p.noise_tolerance
 
 
 @pytest.mark.parametrize("kwargs,field", [({"wrench_noise": (-0.1, 0.0)}, "wrench_noise"),

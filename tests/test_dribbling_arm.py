@@ -87,6 +87,29 @@ def test_full_arm_diagram_dribbles_from_force_only(arm_run):
     assert e["raw_contact"] < 0.1
 
 
+def test_arm_estimate_is_free_of_the_post_filter_lag_along_gravity(arm_run):
+    """The lag compensation along gravity: the post filter alone (three 25 Hz lags) delays the
+    TRUE vertical ball motion by ~19 ms, 4.1 cm RMS at the ball's 2-4 m/s; the filtered estimate
+    must beat that lag by far (measured after 1 s: 1.1 cm against 4.1 cm, the rest the raw
+    observer's convergence from the start error; 0.4 cm against 4.1 cm after 3 s)."""
+    import math
+
+    r = arm_run
+    a = 1.0 - math.exp(-2.0 * math.pi * 25.0 * 1e-3)
+    y = np.tile(r.ball_position[0], (3, 1))
+    lagged = np.empty_like(r.ball_position)
+    for k, p in enumerate(r.ball_position):   # the log at t_k holds the filter before its update at t_k
+        lagged[k] = y[2]
+        y[0] += a * (p - y[0])
+        y[1] += a * (y[0] - y[1])
+        y[2] += a * (y[1] - y[2])
+    sel = r.t >= 1.0
+    lag_rms = np.sqrt(np.mean((lagged - r.ball_position)[sel, 2] ** 2))
+    est_rms = np.sqrt(np.mean((r.ball_position_estimate - r.ball_position)[sel, 2] ** 2))
+    assert lag_rms > 0.03
+    assert est_rms < 0.4 * lag_rms
+
+
 def test_arm_diagram_rejects_bad_input():
     from diagrams.dribbling.arm import simulate_dribbling_arm
 

@@ -360,3 +360,48 @@ def test_prediction_matches_the_simulated_arm_where_the_1dof_model_applies():
     assert sim["apex"] == pytest.approx(pred["apex"], rel=0.03)
     assert pred["F_max"] < sim["F_max"] < 1.3 * pred["F_max"]
     assert 100.0 < row.K_H < 200.0
+
+
+def test_joint_torque_noise_reaches_the_wrench_as_its_closed_form():
+    """White noise of std sigma on tau_J at rest: the trapezoidal residual is the Tustin lag
+    r_{k+1} (1 + c) = r_k (1 - c) - c (n_k + n_{k+1}), c = K h / 2, so its variance is
+    sigma^2 c / (1 + c) (a tenth of sigma^2 at K = 200); the wrench output scatters as
+    ``wrench_noise_std`` (the DC-equivalent white noise through the map) times sqrt(c / (1 + c))."""
+    from pydrake.common import RandomDistribution, RandomGenerator
+    from pydrake.systems.primitives import Adder, Gain, RandomSource, VectorLogSink
+
+    K, h, sigma = 200.0, 1e-3, 0.05
+    est = JointTorqueWrenchEstimator(K, model=MODEL, X_BodyEE=X_HAND_EE)
+    q = np.array([np.pi / 2, 0.3, 0.0, -1.2, 0.0])
+    plant, ctx = est._plant, est._ctx
+    plant.SetPositions(ctx, q)
+    g = -plant.CalcGravityGeneralizedForces(ctx)
+    b = DiagramBuilder()
+    s = b.AddSystem(est)
+    b.Connect(b.AddSystem(ConstantVectorSource(np.concatenate([q, np.zeros(5)]))).get_output_port(),
+              s.GetInputPort("link_state"))
+    noise = b.AddSystem(RandomSource(RandomDistribution.kGaussian, 5, h))
+    gain = b.AddSystem(Gain(sigma, 5))
+    add = b.AddSystem(Adder(2, 5))
+    b.Connect(noise.get_output_port(), gain.get_input_port())
+    b.Connect(gain.get_output_port(), add.get_input_port(0))
+    b.Connect(b.AddSystem(ConstantVectorSource(g)).get_output_port(), add.get_input_port(1))
+    b.Connect(add.get_output_port(), s.GetInputPort("joint_torque"))
+    log_r = b.AddSystem(VectorLogSink(5, h))
+    log_w = b.AddSystem(VectorLogSink(6, h))
+    b.Connect(s.GetOutputPort("tau_ext_estimate"), log_r.get_input_port())
+    b.Connect(s.GetOutputPort("contact_wrench_EE"), log_w.get_input_port())
+    d = b.Build()
+    sim = make_simulator(d)
+    d.SetRandomContext(sim.get_mutable_context(), RandomGenerator(3))
+    sim.AdvanceTo(5.0)
+    r = log_r.FindLog(sim.get_context()).data()[:, 100:]
+    w = log_w.FindLog(sim.get_context()).data()[:, 100:]
+    c = K * h / 2
+    assert est.residual_noise_gain() == pytest.approx(c / (1 + c))
+    np.testing.assert_allclose(r.std(axis=1), sigma * np.sqrt(c / (1 + c)), rtol=0.1)   # ~500 independent samples
+    expect = est.wrench_noise_std(q, sigma) * np.sqrt(c / (1 + c))
+    np.testing.assert_allclose(w.std(axis=1)[[0, 1, 2, 4, 5]], expect[[0, 1, 2, 4, 5]], rtol=0.1)
+    assert w.std(axis=1)[3] == 0.0 and expect[3] == 0.0
+    with pytest.raises(ValueError, match="tau_noise_std"):
+        est.wrench_noise_std(q, -0.1)

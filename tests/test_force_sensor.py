@@ -188,3 +188,22 @@ def test_non_finite_reaction_raises(rig):
     s.GetInputPort("reaction_forces").FixValue(ctx, rf)
     with pytest.raises(RuntimeError, match="non-finite"):
         s.EvalTimeDerivatives(ctx)
+
+
+def test_white_noise_model_of_a_held_noise():
+    """A sample held for m = 1 / (rate period) consumer periods has m times the low-frequency
+    power of white noise of its std at the consumer's period: std x sqrt(m); a noise at or above
+    the consumer's rate is white there with its own std. Cross-check: the mean of m-sample
+    blocks of the held noise has the same variance as that of white noise of std x sqrt(m)."""
+    p = ForceSensorParams(noise_std_force=0.5, noise_std_torque=0.05, noise_rate_hz=250.0)
+    sF, sM = p.white_noise_std(1e-3)
+    assert (sF, sM) == pytest.approx((1.0, 0.1))
+    assert ForceSensorParams(noise_std_force=0.5, noise_rate_hz=1000.0).white_noise_std(1e-3) == (0.5, 0.0)
+    assert ForceSensorParams(noise_std_force=0.5, noise_rate_hz=4000.0).white_noise_std(1e-3) == (0.5, 0.0)
+    rng = np.random.default_rng(0)
+    held = np.repeat(rng.standard_normal(200000) * 0.5, 4)          # 250 Hz held, sampled at 1 kHz
+    block = held.reshape(-1, 64).mean(axis=1)                        # a 64 ms average (low frequencies)
+    white = (rng.standard_normal(held.size) * sF).reshape(-1, 64).mean(axis=1)
+    assert block.std() == pytest.approx(white.std(), rel=0.03)
+    with pytest.raises(ValueError, match="period"):
+        p.white_noise_std(0.0)

@@ -307,15 +307,16 @@ def cycle_metrics(result, *, after: float = 3.0) -> dict:
 def observer_errors(result: DribblingArmResult, *, after: float = 1.0) -> dict:
     """Errors of the observer against the truth after ``after`` seconds [m].
 
-    ``raw_contact``: max |raw estimate - truth| over samples in hand contact (the raw estimate
-    at t_k predicts t_k + 1 ms, so it is compared with the next sample); ``raw_all``: max
-    over all samples; ``filtered_rms``: RMS of the post-filtered estimate (includes the 3rd-order
-    filter's lag, ~19 ms at 25 Hz).
+    ``raw_contact``: max |raw estimate - truth| over samples in hand contact; ``raw_all``: max
+    over all samples; ``filtered_rms``: RMS of the post-filtered estimate. The raw estimate
+    written by the update at t_{k-1} is the prediction for t_k, and a 1 ms log at t_k records the
+    discrete state before the update at t_k (Drake publishes before the discrete update at the
+    same time): sample k of the log is compared with the truth at t_k.
     """
     t = result.t
-    sel = t[:-1] >= after
-    err = np.linalg.norm(result.observer_raw[:-1, :3] - result.ball_position[1:], axis=1)
-    contact = result.contact_flags[:-1, 1] > 0.5
+    sel = t >= after
+    err = np.linalg.norm(result.observer_raw[:, :3] - result.ball_position, axis=1)
+    contact = result.contact_flags[:, 1] > 0.5
     filt = np.linalg.norm(result.ball_position_estimate - result.ball_position, axis=1)[t >= after]
     return dict(raw_contact=float(err[sel & contact].max()) if np.any(sel & contact) else float("nan"),
                 raw_all=float(err[sel].max()) if np.any(sel) else float("nan"),

@@ -328,10 +328,14 @@ dribble_arm:
     period: 0.001
   # the ball observer (64)-(65).
   observer:
-    # corner of the second-order delay element (two equal first-order lags, critically damped) on
-    # the raw wrench [Hz] (Sec. IV-D: "second-order delay element"; the corner is not stated; 200 Hz
-    # keeps the group delay at 1.6 ms).
-    pre_filter_hz: 200.0
+    # (force std [N], moment std [Nm]) per axis of the contact_wrench_EE input, white at period: the
+    # noise model the pre-filter follows. The diagrams state it from their sensing chain
+    # (ForceSensorParams.white_noise_std, JointTorqueWrenchEstimator.wrench_noise_std).
+    wrench_noise: [0.0, 0.0]
+    # the scatter [m] (std per axis) that the filtered wrench_noise may cause in the ball position
+    # of (64)-(65) at |F| = lateral_threshold, the weakest force whose (64) point is used in every
+    # axis (5 mm: a quarter of the 2 cm estimate budget).
+    noise_tolerance: 0.005
     # corner of the third-order delay element (three equal first-order lags) on the position
     # estimate [Hz] (not stated; 25 Hz: group delay 19 ms).
     post_filter_hz: 25.0
@@ -355,16 +359,21 @@ dribble_arm:
     # predict the ball's spin and its effect on the floor bounce (needs the hand_spatial_velocity
     # input; see the class docstring). Not in the paper.
     spin_model: true
-    # remove the post filter's delay from the filtered outputs (not in the paper; its 19 ms at 3 m/s
-    # are a 6 cm error). Each sampled lag y[k] = y[k-1] + alpha (u[k] - y[k-1]) acts on smooth
-    # inputs as 1 - tau_e s + (tau_e h / 2 + tau_e^2) s^2 + ..., tau_e = h (1 - alpha) / alpha, so
-    # for a motion of constant acceleration a, with v3 = (y2 - y3) / tau_e, x = y3 + 3 tau_e v3 + 3
-    # tau_e^2 a,     xdot = v3 + (3 tau_e + h / 2) a exactly; a is the model acceleration of the
-    # last update (g in flight, g + F_n x_EE / m_B in contact). On in the elastic-arm diagram
-    # (estimate RMS 3.6 -> 1.4 cm); off by default: in the LWR diagram, whose raw estimate errs by
-    # 2-3 cm in contact, the lead passes those errors to the controller and the ball is lost at 4.1
-    # s (RMS 4.2 cm without it, ball kept).
-    lag_compensation: false
+    # remove the post filter's delay from the vertical (gravity-axis) filtered outputs (not in the
+    # paper; its 19 ms at 4 m/s are an 8 cm error). Each sampled lag y[k] = y[k-1] + alpha (u[k] -
+    # y[k-1]) acts on smooth inputs as 1 - tau_e s + (tau_e h / 2 + tau_e^2) s^2 + ..., tau_e = h (1
+    # - alpha) / alpha, so for a motion of constant acceleration a, with v3 = (y2 - y3) / tau_e, x =
+    # y3 + 3 tau_e v3 + 3 tau_e^2 a,     xdot = v3 + (3 tau_e + h / 2) a exactly. a is the model
+    # acceleration of each update (free fall, the floor law (7) in flight, g + F_n x_EE / m_B in
+    # contact) passed through the same three lags, so that the outputs stay as smooth as the post
+    # filter makes them (the raw a steps by F_n / m_B ~ 40 m/s^2 when a contact begins, 0.8 m/s in
+    # xdot, and follows every wrench error). Vertically the motion is the model's (free fall, the
+    # floor, the normal force) and the lag is most of the filtered error (LWR diagram, RMS after 3
+    # s: 4.1 of 4.3 cm); horizontally the ball moves at ~0.1 m/s (lag error 2 mm) and its estimate
+    # moves mostly by the sliding-mode corrections, which the lead would only sharpen (measured:
+    # horizontal RMS 4.4 -> 4.5 mm, and in the closed LWR loop the ball lost at 2.1 s with the lead
+    # on all axes), so the horizontal outputs keep the plain post filter. On by default.
+    lag_compensation: true
     # equivalent-value filter time constant [s] of the default gains (20 ms, the 1-DoF observer's
     # recommendation with a noisy force: the contact point of (64) moves by |Delta M| / |F| for a
     # moment error Delta M of the estimated wrench, and without the filter a 1 cm jump at the end of

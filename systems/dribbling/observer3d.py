@@ -331,8 +331,6 @@ class BallObserver3D(LeafSystem):
         self._spin = self.DeclareDiscreteState(np.zeros(4))  # [omega_hat (3), on-floor flag]
         # the model acceleration of each update through the post filter's three lags (lag compensation)
         self._acc = self.DeclareDiscreteState(np.tile(self._gvec, 3))
-        # the lag compensation acts along gravity only (see BallObserver3DParams.lag_compensation)
-        self._lead_mask = np.array([0.0, 0.0, 1.0])
         self._lead = 1.0 if params.lag_compensation else 0.0
         self._tau_e = h * (1.0 - self._a_post) / self._a_post   # the sampled lag's time constant
         self._k_roll = ball.inertia_factor / (1.0 + ball.inertia_factor)
@@ -385,14 +383,17 @@ class BallObserver3D(LeafSystem):
         if self._lead > 0.0:
             te = self._tau_e
             a = context.get_discrete_state(self._acc).get_value()[6:9]
-            p = p + self._lead_mask * (3.0 * (y[3:6] - y[6:9]) + 3.0 * te * te * a)    # y3 + 3 tau_e v3 + 3 tau_e^2 a
+            p = p.copy()
+            p[2] += 3.0 * (y[5] - y[8]) + 3.0 * te * te * a[2]    # y3 + 3 tau_e v3 + 3 tau_e^2 a, along gravity
         output.SetFromVector(p)
 
     def _calc_vel(self, context, output):
         y = context.get_discrete_state(self._post).get_value()
         if self._lead > 0.0:
             a = context.get_discrete_state(self._acc).get_value()[6:9]
-            output.SetFromVector((y[3:6] - y[6:9]) / self._tau_e + self._lead_mask * (3.0 * self._tau_e + 0.5 * self._h) * a)
+            v = (y[3:6] - y[6:9]) / self._tau_post        # the plain post filter (horizontal)
+            v[2] = (y[5] - y[8]) / self._tau_e + (3.0 * self._tau_e + 0.5 * self._h) * a[2]
+            output.SetFromVector(v)
             return
         output.SetFromVector((y[3:6] - y[6:9]) / self._tau_post)
 
