@@ -62,7 +62,63 @@ def camera_sample(params: CameraParams, seed: int, k: int, u: float, w: float) -
     return float(u + noise[0]), float(w + noise[1]), not lost
 
 
-class BallCamera(LeafSystem):
+class _SampledCamera(LeafSystem):
+    """The sampling and delivery of a camera (``BallCamera``, ``StereoBallCamera``): image k is
+    taken at simulation time k / rate, stamped t_k = k / rate + clock_offset and delivered at
+    t_k + latency (a periodic event with that offset); the images in flight live in abstract
+    state, the latest delivered one is the discrete state behind the ``measurement`` output
+    (``size`` entries, the last one ``valid``; before the first delivery NaN with valid = 0).
+    Both events read the state being updated, so a capture and a delivery at the same instant
+    (latency a multiple of the period) compose. A subclass gives ``_image(k, t, position)``,
+    the measurement tuple of image k of a ball at ``position`` (3, {W}) stamped t."""
+
+    def __init__(self, rate: float, latency: float, size: int, *, seed: int, body_index: BodyIndex | None,
+                 vector_input: tuple[str, int], clock_offset: float):
+        super().__init__()
+        self.seed = require_int("seed", seed, 0)
+        self.clock_offset = require_finite("clock_offset", clock_offset)
+        self._rate, self._latency = float(rate), float(latency)
+        if body_index is None:
+            self._idx = None
+            self._in = self.DeclareVectorInputPort(*vector_input)
+        else:
+            self._idx = int(body_index)
+            self._in = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._pending = self.DeclareAbstractState(AbstractValue.Make(()))
+        self._out = self.DeclareDiscreteState(np.concatenate([np.full(size - 1, np.nan), [0.0]]))
+        h = 1.0 / self._rate
+        self.DeclarePeriodicUnrestrictedUpdateEvent(h, 0.0, self._capture)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(h, self._latency, self._deliver)
+        self.DeclareStateOutputPort("measurement", self._out)
+
+    def _image(self, k: int, t: float, position: np.ndarray) -> tuple[float, ...]:
+        raise NotImplementedError
+
+    def _position(self, context):
+        if self._idx is None:
+            return np.asarray(self._in.Eval(context))[:3]
+        return self._in.Eval(context)[self._idx].translation()
+
+    def _capture(self, context, state):
+        t = context.get_time()
+        k = int(round(t * self._rate))
+        image = self._image(k, t + self.clock_offset, self._position(context))
+        # read what is being written: a delivery at the same instant shares this ``state``
+        slot = state.get_mutable_abstract_state(int(self._pending))
+        slot.set_value(slot.get_value() + (image,))
+
+    def _deliver(self, context, state):
+        t = context.get_time() + self.clock_offset
+        slot = state.get_mutable_abstract_state(int(self._pending))
+        pending = slot.get_value()
+        due = [m for m in pending if m[0] + self._latency <= t + 1e-9]
+        if not due:
+            return
+        slot.set_value(tuple(m for m in pending if m[0] + self._latency > t + 1e-9))
+        state.get_mutable_discrete_state(int(self._out)).SetFromVector(np.array(due[-1], float))
+
+
+class BallCamera(_SampledCamera):
     """Sampled, delayed, noisy measurement of the ball's position in the (u, w) = (x, z) plane.
 
     .. pydrake_system::
@@ -95,46 +151,12 @@ class BallCamera(LeafSystem):
 
     def __init__(self, params: CameraParams = CameraParams(), seed: int = 0, *, body_index: BodyIndex | None = None,
                  clock_offset: float = 0.0):
-        super().__init__()
         if not isinstance(params, CameraParams):
             raise ValueError(f"params must be a CameraParams, got {type(params).__name__}")
         self.params = params
-        self.seed = require_int("seed", seed, 0)
-        self.clock_offset = require_finite("clock_offset", clock_offset)
-        h = params.period
-        if body_index is None:
-            self._idx = None
-            self._in = self.DeclareVectorInputPort("ball_position", 3)
-        else:
-            self._idx = int(body_index)
-            self._in = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self._pending = self.DeclareAbstractState(AbstractValue.Make(()))
-        self._out = self.DeclareDiscreteState(np.array([np.nan, np.nan, np.nan, 0.0]))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(h, 0.0, self._capture)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(h, params.latency, self._deliver)
-        self.DeclareStateOutputPort("measurement", self._out)
+        super().__init__(params.rate, params.latency, MEASUREMENT_SIZE, seed=seed, body_index=body_index,
+                         vector_input=("ball_position", 3), clock_offset=clock_offset)
 
-    def _position(self, context):
-        if self._idx is None:
-            return self._in.Eval(context)
-        return self._in.Eval(context)[self._idx].translation()
-
-    def _capture(self, context, state):
-        t = context.get_time()
-        k = int(round(t * self.params.rate))
-        p = self._position(context)
-        u, w, valid = camera_sample(self.params, self.seed, k, p[0], p[2])
-        t += self.clock_offset
-        # read what is being written: a delivery at the same instant shares this ``state``
-        slot = state.get_mutable_abstract_state(int(self._pending))
-        slot.set_value(slot.get_value() + ((t, u, w, float(valid)),))
-
-    def _deliver(self, context, state):
-        t = context.get_time() + self.clock_offset
-        slot = state.get_mutable_abstract_state(int(self._pending))
-        pending = slot.get_value()
-        due = [m for m in pending if m[0] + self.params.latency <= t + 1e-9]
-        if not due:
-            return
-        slot.set_value(tuple(m for m in pending if m[0] + self.params.latency > t + 1e-9))
-        state.get_mutable_discrete_state(int(self._out)).SetFromVector(np.array(due[-1], float))
+    def _image(self, k: int, t: float, position: np.ndarray) -> tuple[float, ...]:
+        u, w, valid = camera_sample(self.params, self.seed, k, position[0], position[2])
+        return (t, u, w, float(valid))
