@@ -119,6 +119,25 @@ def test_triangulation_inverts_the_projection():
         np.testing.assert_allclose(q, p, atol=1e-12 * np.linalg.norm(p - params.rig_position) + 1e-13)
 
 
+def test_triangulation_minimises_the_reprojection_error():
+    """For noisy (inconsistent) pixels the triangulated point is the least-squares point of the
+    reprojection error: no nearby point reprojects closer (the maximum-likelihood point the
+    first-order covariance belongs to; the rectified closed form alone is not)."""
+    params = StereoParams()
+    rng = np.random.default_rng(2)
+
+    def reprojection(q, px):
+        return np.sum((project(params, q)[0] - px) ** 2)
+
+    for depth in (1.0, 3.0):
+        p = on_axis(params, depth, (0.3 * depth, -0.25 * depth))
+        px = project(params, p)[0] + rng.normal(0.0, 2.0, 4)
+        q, cov = triangulate(params, px)
+        best = reprojection(q, px)
+        for step in rng.normal(0.0, 1.0, (200, 3)) * np.sqrt(np.diag(cov)) * 0.05:
+            assert reprojection(q + step, px) >= best - 1e-12
+
+
 def test_points_outside_the_images_or_behind_the_rig_are_not_seen():
     params = StereoParams(pixel_sigma=0.0)
     behind = on_axis(params, -1.0)

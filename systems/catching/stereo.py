@@ -20,8 +20,8 @@ A 1280 x 1024 image with f = 1100 px sees 60 x 50 degrees: the whole flight.
 **Measurement.** Image pair k is taken at t_k = k / rate: the ball centre p projects to
 pixels (u, v) in each camera (u = f x_C / z_C + c_u, v = f y_C / z_C + c_v) with independent
 Gaussian noise of ``pixel_sigma`` per pixel coordinate; the position is the maximum-likelihood
-triangulation of the four noisy pixel coordinates (``triangulate``: Gauss-Newton on the
-reprojection error from the rectified closed form) and its covariance the first-order
+triangulation of the four noisy pixel coordinates (``triangulate``: for the rectified pair the
+closed form from the disparity) and its covariance the first-order
 propagation of the pixel noise, P = sigma^2 (J^T J)^-1 with J = d(u_L, v_L, u_R, v_R) / dp at the
 triangulated point. For a point on the rig's axis at depth Z this is
 
@@ -204,16 +204,15 @@ def project(params: StereoParams, position: ArrayLike) -> tuple[NDArray[np.float
     return np.array([u_l, v_l, u_r, v_r]), visible
 
 
-def _normal_matrix(params: StereoParams, q: tuple[float, float, float]) -> tuple[list[list[float]], list[list[float]]]:
-    """J (4 x 3, d pixels / d q) and J^T J at the rig-frame point q, as Python floats."""
+def _normal_matrix(params: StereoParams, q: tuple[float, float, float]) -> list[list[float]]:
+    """J^T J at the rig-frame point q (J = d pixels / d q, 4 x 3), as Python floats."""
     f, h = params.focal_length, 0.5 * params.baseline
     x, y, z = q
     J = []
     for xi in (x + h, x - h):
         J.append([f / z, 0.0, -f * xi / (z * z)])
         J.append([0.0, f / z, -f * y / (z * z)])
-    JtJ = [[sum(J[r][i] * J[r][j] for r in range(4)) for j in range(3)] for i in range(3)]
-    return J, JtJ
+    return [[sum(J[r][i] * J[r][j] for r in range(4)) for j in range(3)] for i in range(3)]
 
 
 def _inv3(a: list[list[float]]) -> list[list[float]]:
@@ -230,9 +229,13 @@ def _inv3(a: list[list[float]]) -> list[list[float]]:
 def triangulate(params: StereoParams, pixels: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The maximum-likelihood point [m, {W}] of the pixels (u_L, v_L, u_R, v_R) and its
     first-order covariance sigma^2 (J^T J)^-1 [m^2] (module docstring); ``ValueError`` for
-    pixels of no point in front of the rig (disparity u_L - u_R <= 0). Start: the rectified
-    closed form (depth f b / disparity, the mean of the two rays across); then Gauss-Newton on
-    the reprojection error (at most 10 steps, stopping below 1e-12 m)."""
+    pixels of no point in front of the rig (disparity u_L - u_R <= 0).
+
+    For the rectified pair the maximum-likelihood point is closed form: depth Z = f b / (u_L -
+    u_R), X = Z ((u_L + u_R) / 2 - c_u) / f, Y = Z ((v_L + v_R) / 2 - c_v) / f in the rig
+    frame reproject onto both u exactly and onto the mean row, and no point explains v_L - v_R
+    (the four residuals' least squares; tests check that no nearby point reprojects closer), so
+    its first-order covariance is that of the least squares."""
     px = [float(v) for v in np.asarray(pixels, float).reshape(4)]
     f, b, (cu, cv) = params.focal_length, params.baseline, _principal_point(params)
     disparity = px[0] - px[2]
@@ -240,19 +243,8 @@ def triangulate(params: StereoParams, pixels: ArrayLike) -> tuple[NDArray[np.flo
         raise ValueError(f"pixels = {px!r}: disparity {disparity!r} <= 0, no point in front of the rig")
     z = f * b / disparity
     q = (z * (0.5 * (px[0] + px[2]) - cu) / f, z * (0.5 * (px[1] + px[3]) - cv) / f, z)
-    for _ in range(10):
-        r = [m - o for m, o in zip(_to_pixels(params, q), px)]
-        J, JtJ = _normal_matrix(params, q)
-        Jtr = [sum(J[k][i] * r[k] for k in range(4)) for i in range(3)]
-        inv = _inv3(JtJ)
-        step = [-sum(inv[i][j] * Jtr[j] for j in range(3)) for i in range(3)]
-        q = (q[0] + step[0], q[1] + step[1], q[2] + step[2])
-        if not q[2] > 0.0:
-            raise ValueError(f"pixels = {px!r}: no point in front of the rig")
-        if math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < 1e-12:
-            break
     R, c = _rig_frame(params)
-    C_q = params.pixel_sigma ** 2 * np.array(_inv3(_normal_matrix(params, q)[1]))
+    C_q = params.pixel_sigma ** 2 * np.array(_inv3(_normal_matrix(params, q)))
     cov = R @ C_q @ R.T
     return c + R @ np.array(q), 0.5 * (cov + cov.T)
 
@@ -282,7 +274,7 @@ def stereo_sample(params: StereoParams, seed: int, k: int,
         return nothing
     try:
         p, cov = triangulate(params, pixels + noise)
-    except (ValueError, ZeroDivisionError):   # noise turned the disparity: no point
+    except ValueError:   # noise turned the disparity: no point in front
         return nothing
     if not (math.isfinite(float(p.sum())) and math.isfinite(float(cov.sum()))):
         return nothing
