@@ -9,12 +9,14 @@ import numpy as np
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import BallCamera
 from systems.catching.estimator import BallisticEstimator
+from systems.catching.estimator3d import BallisticEstimator3D
 from systems.catching.joint_path import JointPath, Segment, quintic_coefficients
 from systems.catching.motion_generator import EndEffectorMotionGenerator
 from systems.catching.online_planner import OnlineCatchPlanner
 from systems.catching.planner import CatchPlanner, plan_following_motion
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.settings import CatchSettings
+from systems.catching.stereo import StereoBallCamera, StereoParams
 from systems.control.impedance import CartesianImpedanceController
 from systems.disturbances import (
     AccelerationPattern,
@@ -86,6 +88,8 @@ FACTORIES = {
     "BallCamera": lambda: BallCamera(body_index=_hand().index()),
     "OnlineCatchPlanner": lambda: _online_planner(),
     "BallisticEstimator": lambda: BallisticEstimator([-1.77, 0.525, 4.5, 0.65, -0.534]),
+    "StereoBallCamera": lambda: StereoBallCamera(StereoParams(dropout=0.2, outlier_rate=0.05), seed=3),
+    "BallisticEstimator3D": lambda: BallisticEstimator3D(StereoParams(), min_measurements=3, init_window=4),
     "ElasticTransmission": lambda: ElasticTransmission(hasy_arm_params(), spring_family=hasy_springs),
     "EspController": lambda: EspController(ElasticJointArm(hasy_arm_params(), spring_family=hasy_springs),
                                            external_torque_input=True, stiffness_input=True),

@@ -25,6 +25,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
+from systems.catching.ballistic3d import MEASUREMENT3D_SIZE, pack_measurement
 from systems.catching.planner import plan_following_motion
 from systems.catching.settings import CatchSettings
 from systems.common.poses import pose_vector
@@ -222,6 +223,11 @@ def _input_value(system, port, variant: int, rng):
         return [2.0 + 6.0 * variant]
     if name == "estimate_valid":
         return [1.0]
+    if name == "measurement" and size == MEASUREMENT3D_SIZE:    # a stereo detection near the catch
+        return pack_measurement(0.02 + 0.01 * variant, [0.5, 0.0, 1.2] + rng.uniform(-0.1, 0.1, 3),
+                                np.diag([4e-6, 2e-7, 2e-7]), True)
+    if name == "ball_state":                                     # a ball in the stereo rig's view
+        return np.concatenate([[0.5, 0.0, 1.2] + rng.uniform(-0.2, 0.2, 3), rng.uniform(-4, 4, 3)])
     if name == "measurement":
         return [-0.3 + 0.01 * variant, 0.1 + rng.uniform(-0.1, 0.1), 0.3 + rng.uniform(-0.1, 0.1), 1.0]
     if name == "release_estimate":
@@ -268,6 +274,17 @@ def _set_state(name, system, ctx, variant, rng):
         return
     if name == "BallCamera":
         ctx.SetAbstractState(0, ((-0.005, 0.1, 0.2, 1.0),) if variant == 0 else ())
+        return
+    if name == "StereoBallCamera":
+        image = tuple(pack_measurement(-0.005, [0.5, 0.0, 1.2], 1e-6 * np.eye(3), True))
+        ctx.SetAbstractState(0, (image,) if variant == 0 else ())
+        return
+    if name == "BallisticEstimator3D" and variant == 1:     # B: after the fix (A: buffering)
+        x = ctx.get_discrete_state_vector().CopyToVector()
+        for k in range(4):
+            t = 0.005 * k
+            x = system.add_measurement(x, t, [0.5 - 3.0 * t, 0.0, 1.2 + 2.0 * t - 4.905 * t * t], 1e-6 * np.eye(3))
+        ctx.SetDiscreteState(x)
         return
     if name == "OnlineCatchPlanner":
         st = dict(ctx.get_abstract_state(0).get_value())

@@ -122,6 +122,7 @@ FEEDTHROUGH = {
     "BallCamera": {},                                          # delivered images are state
     "BallObserver3D": {},
     "BallisticEstimator": {},
+    "BallisticEstimator3D": {},                                # the estimate is a function of the state
     "CartesianImpedanceController": {},
     "CatchPlanner": {},                                        # the plan is abstract state
     # (79)-(83): the sensor reading minus the load (81); the load needs no sensor reading
@@ -149,6 +150,7 @@ FEEDTHROUGH = {
     "RelativeBouncingBall": {},
     "SetpointSchedule": {},
     "SlidingModeBallObserver1D": {},
+    "StereoBallCamera": {},                                    # delivered image pairs are state
     "StiffnessAdaptation": {},
     "TaskCorrectedTrajectory": {"desired_trajectory": {"nominal_trajectory"}},   # nominal + held dq
     "TomeiMotorPD": {},

@@ -15,6 +15,10 @@ Modules::
     settings         -- CatchSettings: Table I, Table II bounds, solver limits
     camera           -- BallCamera, CameraParams: sampled, delayed, noisy ball measurements (online catching)
     estimator        -- BallisticEstimator: recursive least-squares fit of the flight, release estimate
+    stereo           -- StereoBallCamera, StereoParams: a calibrated stereo pair, triangulated 3-D
+                        ball positions with their covariance, dropouts and spurious detections
+    estimator3d      -- BallisticEstimator3D: gated weighted least squares of the 3-D flight with a
+                        robust start
     joint_path       -- catcher motions as segments; quintic corrections checked against the limits of (43)
     online_planner   -- OnlineCatchPlanner: in-flight re-planning, each plan used after its solve time
 """
