@@ -7,9 +7,9 @@ the position at t_k by
     p(t_k) = A_k x + g tau_k^2 / 2,   A_k = [I, tau_k I],   tau_k = t_k - t0,
 
 linear in x. A measurement y_k (triangulated position) with covariance R_k (the camera's
-first-order triangulation covariance plus ``position_floor``^2 I, the unmodelled error such as
-calibration: it also keeps R_k invertible for a noise-free camera) enters the weighted least
-squares through its information,
+first-order triangulation covariance plus ``position_floor`` squared times I, the unmodelled
+error such as calibration: it also keeps R_k invertible for a noise-free camera) enters the
+weighted least squares through its information,
 
     Lambda = sum A_k^T R_k^-1 A_k,   eta = sum A_k^T R_k^-1 (y_k - g tau_k^2 / 2),
 
@@ -34,7 +34,9 @@ determine the flight exactly (6 equations, 6 unknowns); each measurement of the 
 the set is refitted from those that pass, up to three rounds; the pair whose set is largest
 (ties: smallest sum of d^2) wins. The fix is made when that set has at least
 ``min_measurements`` members; the buffer's others are counted as rejected. All pairs are tried
-in a fixed order: deterministic.
+in a fixed order: deterministic. A fixed track is not re-initialised: the flight model is
+exact, so measurements the gate keeps refusing are not the ball in free flight (a spurious
+object, or the ball after the catch: ``t_max``), and ``rejected_count`` says how many there were.
 
 **valid** is 1 from the fix on (``min_measurements`` mutually consistent measurements:
 determined, with one degree of redundancy per axis and measurement beyond two) whenever the
