@@ -178,8 +178,10 @@ def test_the_default_pixel_noise_gives_about_3_mm_at_the_catch_depth():
     # the inverse: the pixel noise of a stated depth noise
     assert pixel_sigma_for(params.depth_sigma(CATCH_DEPTH), CATCH_DEPTH) == pytest.approx(params.pixel_sigma)
     for mm in (1.0, 3.0, 10.0):
-        sigma = pixel_sigma_for(mm * 1e-3, CATCH_DEPTH)
+        sigma = pixel_sigma_for(mm * 1e-3)
         assert StereoParams(pixel_sigma=sigma).depth_sigma(CATCH_DEPTH) == pytest.approx(mm * 1e-3)
+    other = StereoParams(baseline=0.12, focal_length=800.0)
+    assert dataclasses.replace(other, pixel_sigma=pixel_sigma_for(0.01, 2.0, other)).depth_sigma(2.0) == pytest.approx(0.01)
     with pytest.raises(ValueError, match="depth"):
         pixel_sigma_for(0.003, 0.0)
 

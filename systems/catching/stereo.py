@@ -70,17 +70,6 @@ CATCH_DEPTH = 1.5
 _SCENE = 1e3
 
 
-def pixel_sigma_for(depth_sigma: float, depth: float, *, focal_length: float = 1100.0,
-                    baseline: float = 0.4) -> float:
-    """The pixel noise [px] that gives the depth standard deviation ``depth_sigma`` [m] at
-    ``depth`` [m] on the axis of a rig (module docstring: sigma = sigma_Z f b / (sqrt(2) Z^2))."""
-    depth_sigma = require_range("depth_sigma", depth_sigma, 0.0, None)
-    depth = require_positive("depth", depth)
-    focal_length = require_positive("focal_length", focal_length)
-    baseline = require_positive("baseline", baseline)
-    return depth_sigma * focal_length * baseline / (math.sqrt(2.0) * depth * depth)
-
-
 @dataclass(frozen=True)
 class StereoParams:
     """The stereo rig of the 3-D catching loop (module docstring: geometry, noise, defaults).
@@ -91,8 +80,8 @@ class StereoParams:
         pixel_sigma: noise standard deviation per pixel coordinate [px], in [0, 100] (0.4 px:
             about 3 mm at the catch depth of the default rig).
         baseline: distance between the two optical centres [m], in (0, 10].
-        dropout: probability that an image pair yields no detection, in [0, 1).
-        outlier_rate: probability that a detection is a spurious object, in [0, 1).
+        dropout: probability that an image pair yields no detection [1], in [0, 1).
+        outlier_rate: probability that a detection is a spurious object [1], in [0, 1).
         focal_length: [px], in [10, 1e5].
         image_size: (width, height) [px], integers in [2, 1e5].
         rig_position: midpoint of the optical centres in {W} [m], each coordinate in [-1e3, 1e3].
@@ -150,6 +139,18 @@ class StereoParams:
         """sigma_Z [m] at ``depth`` [m] on the rig's axis (module docstring)."""
         depth = require_positive("depth", depth)
         return math.sqrt(2.0) * depth * depth * self.pixel_sigma / (self.focal_length * self.baseline)
+
+
+def pixel_sigma_for(depth_sigma: float, depth: float = CATCH_DEPTH, params: StereoParams | None = None) -> float:
+    """The pixel noise [px] that gives the depth standard deviation ``depth_sigma`` [m] at
+    ``depth`` [m] on the axis of the rig ``params`` (default ``StereoParams()``): the inverse of
+    ``StereoParams.depth_sigma``, sigma = sigma_Z f b / (sqrt(2) Z^2) (module docstring)."""
+    depth_sigma = require_range("depth_sigma", depth_sigma, 0.0, None)
+    depth = require_positive("depth", depth)
+    params = StereoParams() if params is None else params
+    if not isinstance(params, StereoParams):
+        raise ValueError(f"params must be a StereoParams, got {type(params).__name__}")
+    return depth_sigma * params.focal_length * params.baseline / (math.sqrt(2.0) * depth * depth)
 
 
 @functools.lru_cache(maxsize=64)
