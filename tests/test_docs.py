@@ -310,3 +310,19 @@ def test_history_pattern_finds_issue_numbers_and_commits():
     assert HISTORY.search("(before: 1.09x)")
     assert HISTORY.search("merged at 2e811a2.") and HISTORY.search("(commit 2e811a2)")
     assert not HISTORY.search("K_H = 1000 N/m, 1e100, dead beef, 0.5311, 2.027000e-01, 5.000000e+01")
+
+
+def test_every_quantity_of_every_scenario_states_its_unit():
+    """A float field of any class a scenario reaches names its unit in its docstring entry
+    (``[m/s]``; ``[1]`` when dimensionless), so the scenario reference never shows a bare number."""
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        ref = importlib.import_module("scenario_reference")
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+    _, classes = ref.scenario_classes()
+    missing = [f"{cls.__module__}.{cls.__name__}.{name}" for cls in classes
+               for name, tp in ref.fields_of(cls)
+               if ref.is_quantity(tp) and not ref.docstring_fields(cls).get(name, (None, ""))[0]]
+    assert not missing, f"quantities without a unit in their docstring: {missing}"
+    assert ref._units("restitution [1], in (0, 1) [20]") == ["1"]

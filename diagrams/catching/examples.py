@@ -193,7 +193,7 @@ class CatchTheoryScenario:
     """The theory figures of the CLI ``catch-theory`` (Figs. 7, 8, 9, 11, 15).
 
     Attributes:
-        rho: restitution of the relative ball, in (0, 1) (Table I: 0.35).
+        rho: restitution of the relative ball [1], in (0, 1) (Table I: 0.35).
     """
 
     rho: float = RHO

@@ -94,7 +94,7 @@ class Uncertainty:
 
     Attributes:
         release_angle_deg: U1, bound of the release-angle error [deg], >= 0.
-        release_speed_rel: U1, bound of the relative release-speed error, >= 0 (0.01: +-1 %).
+        release_speed_rel: U1, bound of the relative release-speed error [1], >= 0 (0.01: +-1 %).
     """
 
     release_angle_deg: float = 0.5

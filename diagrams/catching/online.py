@@ -62,7 +62,7 @@ class ThrowSpread:
     human-like spread; ``ThrowSpread.paper()`` is U1 of the paper (+-1 %, +-0.5 deg).
 
     Attributes:
-        speed: bound of the relative release-speed error, >= 0 (0.05: +-5 %).
+        speed: bound of the relative release-speed error [1], >= 0 (0.05: +-5 %).
         angle_deg: bound of the release-angle error [deg], >= 0.
         position: bound of the release-position error per axis (u, w) [m], >= 0.
     """

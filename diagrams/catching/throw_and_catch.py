@@ -100,7 +100,7 @@ class BallContact:
             restitution 0.35 at 0.68 m/s (0.55 at 0.3 m/s, 0.19 at 1.5 m/s: Hunt-Crossley
             restitution falls with impact speed; without dissipation the discrete contact
             returns 0.91).
-        friction: Coulomb friction coefficient of the contacts, >= 0.
+        friction: Coulomb friction coefficient of the contacts [1], >= 0.
         time_step: time step of the discrete MultibodyPlant [s], > 0.
     """
 

@@ -151,7 +151,7 @@ class ElasticArmDribbleParams:
             range in 0.5 s; an assumption, the paper states none).
         adaptation_tol: bracket [deg] at which the golden-section search stops (1).
         adaptation_start: time [s] of the first cycle boundary of the adaptation (two periods).
-        stability_margin: admissible settings have a 1-DoF spectral radius <= 1 - margin (0.05).
+        stability_margin: admissible settings have a 1-DoF spectral radius <= 1 - margin [1] (0.05).
         feedback: "observer" (default: the dribbling controller follows the ball estimate from
             the joint torques) or "truth" (the ablation: it gets the true ball position and
             velocity; ESP+ still gets the estimated tau_ext).
@@ -160,7 +160,7 @@ class ElasticArmDribbleParams:
             the rigid arm as the stiffness grows (Sec. IV-F; ``diagrams.esp.figures.quasi_rigid_limit``).
             PD+ itself (``PDPlus``, link-side feedback through the stiff springs, 1 kHz) was
             unstable in this loop at 2e4 Nm/rad: joint errors of 2 rad within 1.3 s.
-        ball_cor_error: relative error of the true ball's floor restitution against the model
+        ball_cor_error: relative error [1] of the true ball's floor restitution against the model
             (-0.2: the ball bounces with 0.8 of the nominal COR at 4 m/s; the plan and the
             observer keep the nominal floor law).
         ball_push: (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by

@@ -63,7 +63,7 @@ class ImpactParams:
         mass: the pendulum's mass [kg], > 0.
         rope_length: its rope length [m], > 0.
         release_angle_deg: its release angle from the vertical [deg], in (0, 90].
-        restitution: coefficient of restitution of the (padded) contact, in [0, 1].
+        restitution: coefficient of restitution of the (padded) contact [1], in [0, 1].
         duration: length of the half-sine force pulse [s], > 0.
         time: time of the impact [s], >= 0.
         point_below_elbow: where it hits the forearm, below the elbow [m], >= 0.

@@ -97,15 +97,16 @@ def type_name(tp) -> str:
 
 # ---- units and descriptions from the docstring ------------------------------------------------------
 
-UNIT = re.compile(r"\[([^\[\]]*[A-Za-z][^\[\]]*)\]")
+UNIT = re.compile(r"\[(1|[^\[\]]*[A-Za-z][^\[\]]*)\]")
 
 
 def _units(text: str) -> list:
-    """The bracketed units of ``text`` (``[m/s]``; not citations ``[20]`` or ranges ``[0, 1]``)."""
+    """The bracketed units of ``text`` (``[m/s]``, and ``[1]`` for a dimensionless quantity, the SI
+    way of writing it; not citations ``[20]`` or ranges ``[0, 1]``)."""
     out = []
     for m in UNIT.finditer(text):
         u = m.group(1).strip()
-        if re.fullmatch(r"[\d\s.,+\-eE]*", u) or "``" in u:
+        if (u != "1" and re.fullmatch(r"[\d\s.,+\-eE]*", u)) or "``" in u:
             continue
         if u not in out:
             out.append(u)
@@ -283,8 +284,17 @@ def _equal(a, b) -> bool:
         return False
 
 
+def is_quantity(tp) -> bool:
+    """Whether a field of type ``tp`` holds a physical quantity that has a unit: a float or a list
+    of floats (a flag, a name, a count or a list of names has none)."""
+    tp, _ = _strip_optional(tp)
+    if typing.get_origin(tp) in (tuple, list):
+        return any(is_quantity(a) for a in typing.get_args(tp) if a is not Ellipsis)
+    return tp is float
+
+
 def class_table(cls, ranges: dict, cls_label, path_prefix: str = "") -> tuple[list, int, int]:
-    """The field table of ``cls``; also (fields, fields without a unit)."""
+    """The field table of ``cls``; also (fields, quantities whose docstring states no unit)."""
     default = cls()
     docs = docstring_fields(cls)
     lines = [".. list-table::", "   :header-rows: 1", "   :widths: 16 12 20 9 14 29", "",
@@ -297,7 +307,7 @@ def class_table(cls, ranges: dict, cls_label, path_prefix: str = "") -> tuple[li
             unit, rng = " ", " "
             tname = f":ref:`{inner.__name__} <{cls_label(inner)}>`"
         else:
-            if not unit:
+            if not unit and is_quantity(tp):
                 missing += 1
             rng = ranges.get(f"{cls.__name__}.{name}", {int: "integer", bool: "true or false", str: "text"}.get(
                 inner, "any"))
@@ -352,8 +362,8 @@ def reference_rst() -> list:
         body += [f".. _{label(cls)}:", "", title + where, "~" * len(title + where), "",
                  _cell(_summary(cls)), ""] + table
     head = [f"{len(classes)} classes, {n_fields} fields. Units and descriptions come from the class docstrings, "
-            f"ranges from the checks the classes run; {n_missing} fields state no unit in their docstring "
-            "(\"–\": dimensionless, a name or a count, or not stated).", ""]
+            f"ranges from the checks the classes run. Unit 1: a dimensionless quantity; \"–\": a flag, a name "
+            f"or a count. Quantities without a stated unit: {n_missing}.", ""]
     return head + body
 
 

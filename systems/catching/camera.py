@@ -34,7 +34,7 @@ class CameraParams:
         rate: image rate [Hz], > 0 (200 Hz: a common high-speed vision rate).
         latency: delay from capture to delivery [s], >= 0 (10 ms: exposure, transfer, detection).
         sigma: noise standard deviation per axis [m], >= 0 (2 mm).
-        dropout: probability that an image yields no measurement, in [0, 1).
+        dropout: probability that an image yields no measurement [1], in [0, 1).
     """
 
     rate: float = 200.0

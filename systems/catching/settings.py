@@ -31,7 +31,7 @@ class CatchSettings:
     Attributes:
         l1: length of the robot's first link [m] (Table I: 0.315).
         l2: length of the robot's second link [m] (Table I: 0.32).
-        rho: restitution of the ball on the box, in (0, 1) (Table I: 0.35).
+        rho: restitution of the ball on the box [1], in (0, 1) (Table I: 0.35).
         r: radius of the ball [m] (Table I: 0.015).
         g: gravity [m/s^2].
         delta_gamma: half-width of the band of the relative acceleration in P3 [m/s^2]: gamma +- delta_gamma.
@@ -55,7 +55,7 @@ class CatchSettings:
         upper: Table II upper bounds of z = [p1, p2, p3, p4, t_f [s], gamma [m/s^2]].
         initial_guess: the solver's initial z = [p1, p2, p3, p4, t_f [s], gamma [m/s^2]].
         solver: the solver tried first, snopt or ipopt (the other is the fallback).
-        tolerance: feasibility tolerance, relative to each constraint row's scale, > 0.
+        tolerance: feasibility tolerance [1], relative to each constraint row's scale, > 0.
         max_iterations: iteration limit of each solver, integer >= 1.
     """
 

@@ -55,11 +55,11 @@ class SimulatorSettings:
         integration_scheme: Drake's integrator name (``GetIntegrationSchemes()``), e.g.
             runge_kutta3 (error-controlled, the default) or runge_kutta5.
         max_step_size: largest integrator step [s], > 0.
-        accuracy: target accuracy of the error-controlled integrator (relative, per unit of
+        accuracy: target accuracy of the error-controlled integrator [1] (relative, per unit of
             the state), > 0; also the context accuracy, to which witnesses are isolated.
         use_error_control: true: steps adapt to reach ``accuracy``; false: fixed steps of
             ``max_step_size``.
-        target_realtime_rate: pace the simulation at this multiple of real time, >= 0 (0: as
+        target_realtime_rate: pace the simulation at this multiple of real time [1], >= 0 (0: as
             fast as possible).
         publish_every_time_step: publish events (e.g. visualizers) after every step, not only
             at their own periods.

@@ -95,7 +95,7 @@ class ImpedanceParams:
     Attributes:
         K_x: Cartesian stiffness, 6 diagonal values or 6x6 SPD [N/m, Nm/rad] (translation first).
         D_x: Cartesian damping, 6 values or 6x6 SPD [N s/m, Nm s/rad]; None: from damping_ratio.
-        damping_ratio: zeta of the default D_x, > 0.
+        damping_ratio: zeta of the default D_x [1], > 0.
         nominal_mass: m0 of the default D_x [kg], > 0.
         nominal_inertia: I0 of the default D_x [kg m^2], > 0.
         nullspace_damping: d_null [Nm s/rad], >= 0.

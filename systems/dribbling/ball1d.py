@@ -68,7 +68,7 @@ class BallParams:
     Attributes:
         m_B: ball mass [kg] (paper gives none; FIBA size-7 ball, 0.6 kg).
         r_B: ball radius [m] (0.121 m, size 7).
-        COR: coefficient of restitution (3), in (0, 1); 0.85 per the FIBA inflation rule [20].
+        COR: coefficient of restitution (3) [1], in (0, 1); 0.85 per the FIBA inflation rule [20].
         K_H: hand stiffness [N/m], > 0. The paper studies 50 ... 5000 N/m (Table I).
         g: gravity [m/s^2], > 0.
         v_rest: impact speed [m/s] below which the ball comes to rest (Zeno threshold), > 0.

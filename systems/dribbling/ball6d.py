@@ -40,7 +40,7 @@ class Ball6DParams:
         m_B: ball mass [kg] (paper gives none; FIBA size-7 ball, 0.6 kg).
         r_B: ball radius [m] (0.121 m, size 7).
         g: gravity [m/s^2], > 0.
-        inertia_factor: I_B / (m_B r_B^2), in (0, 1]; 2/3 for a thin spherical shell (a
+        inertia_factor: I_B / (m_B r_B^2) [1], in (0, 1]; 2/3 for a thin spherical shell (a
             basketball), the diagonal inertia of (4).
     """
 

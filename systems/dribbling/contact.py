@@ -96,10 +96,10 @@ class LuGreParams:
         sigma_0: lumped rubber stiffness [1/m] > 0.
         sigma_1: lumped rubber damping [s/m] >= 0.
         sigma_2: viscous relative damping [s/m] >= 0.
-        mu_c: normalised Coulomb friction > 0.
-        mu_s: normalised static friction >= mu_c.
+        mu_c: normalised Coulomb friction [1], > 0.
+        mu_s: normalised static friction [1], >= mu_c.
         v_s: Stribeck velocity [m/s] > 0.
-        alpha: steady-state shape exponent > 0.
+        alpha: steady-state shape exponent [1], > 0.
         v_reg: regularisation speed [m/s] > 0 of the force direction (not in the paper; 1 cm/s).
     """
 

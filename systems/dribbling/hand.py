@@ -43,7 +43,7 @@ class HandParams:
         A: amplitude of the slow half-wave [m], > 0 (Fig. 11: 0.17 m).
         z0: offset [m] (Fig. 11: 0.6 m).
         T: period [s], > 0 (Fig. 11: 0.52 s).
-        p: share of the period taken by the slow half-wave, in [0.5, 1) (paper: 4/5).
+        p: share of the period taken by the slow half-wave [1], in [0.5, 1) (paper: 4/5).
         t0: time shift (21) [s].
         ramp_duration: length of the fifth-order ramp-in from rest [s]; 0 disables it.
         z_start: hand height at rest at t = 0 when a ramp is used [m]; None means ``z0``.

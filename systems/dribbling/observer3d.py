@@ -70,7 +70,7 @@ class BallObserver3DParams:
             1.4 cm); off by default: in the LWR diagram, whose raw estimate errs by 2-3 cm in
             contact, the lead passes those errors to the controller and the ball is lost at 4.1 s
             (RMS 4.2 cm without it, ball kept).
-        lateral_fraction: the horizontal channels are also off while |F| is below this share of
+        lateral_fraction: the horizontal channels are also off while |F| is below this share [1] of
             the largest |F| of the current contact (0.6): the falling edge of a contact, where the
             load-compensation error is largest relative to |F|.
         gains: sliding-mode gains (m1, m2) per axis; default ``ObserverGains.design`` for the

@@ -83,9 +83,9 @@ class ModalDamping:
     """Modal damping design (84)-(87).
 
     Attributes:
-        xi_D: damping factor of the link-side damping D (modes of the spring stiffness kappa(e)
+        xi_D: damping factor [1] of the link-side damping D (modes of the spring stiffness kappa(e)
             with the link inertia M), in [0, 1] (paper: 0.5).
-        xi_KD: damping factor of K_D (modes of kappa(e) + K_P with the motor inertia), in
+        xi_KD: damping factor [1] of K_D (modes of kappa(e) + K_P with the motor inertia), in
             [0, 1] (paper: 0.7).
     """
 
