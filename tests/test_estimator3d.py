@@ -176,12 +176,12 @@ def test_noisy_estimates_are_unbiased_with_the_reported_covariance():
 
 def test_estimates_from_the_stereo_camera_are_unbiased_and_consistent():
     """The whole sensing chain: 150 seeds of the stereo camera's images over the last 0.15 s of
-    the flight (depth 1.5-2.6 m; triangulation, depth-dependent covariance): the error at t_ref
+    the flight (depth 1.5-1.9 m; triangulation, depth-dependent covariance): the error at t_ref
     has mean zero within 4 standard errors and a chi-square(6) normalised square (mean 6 within
     4 standard errors)."""
     params = StereoParams()
     est = BallisticEstimator3D(params)
-    times = 0.5 + np.arange(30) / 200.0
+    times = 0.45 + np.arange(30) / 200.0
     errs, nees = [], []
     for seed in range(150):
         err, n2 = error_and_nees(est, camera_fit(est, params, seed, times)[0])
@@ -195,15 +195,15 @@ def test_estimates_from_the_stereo_camera_are_unbiased_and_consistent():
 # ---- faults -------------------------------------------------------------------------------
 
 def test_outliers_at_5_percent_and_dropouts_at_20_percent_are_survived():
-    """30 seeds of the whole flight (0-0.645 s, 130 image pairs) with 20 % dropouts and 5 %
+    """30 seeds of the whole flight (0-0.595 s, 120 image pairs) with 20 % dropouts and 5 %
     spurious detections: every run is valid, every spurious detection far from the ball is
     refused (rejected >= spurious, and at most 2 good ones refused besides), the position error
-    at the catch (t = 0.65 s) stays below 3 mm and the normalised error squared below 27.86 (the
+    at the catch (t = 0.6 s) stays below 3 mm and the normalised error squared below 27.86 (the
     chi-square(6) 0.9999 quantile) in every run, with mean 6 within 4 standard errors. Without
     the gate (threshold inf) the same images give errors of decimetres."""
     params = StereoParams(dropout=0.2, outlier_rate=0.05)
     est = BallisticEstimator3D(params)
-    times = np.arange(130) / 200.0
+    times = np.arange(120) / 200.0
     worst, nees, refused_good = 0.0, [], []
     for seed in range(30):
         x, spurious = camera_fit(est, params, seed, times)

@@ -26,9 +26,11 @@ from systems.catching.stereo import (
 )
 from systems.common.simulation import make_simulator
 
-#: A throw of the default scene: released 3.2 m in front of the arm, caught near it after 0.65 s.
-X0 = np.array([3.0, 0.2, 1.2, -3.846, -0.308, 2.88])
-T_CATCH = 0.65
+#: The nominal throw of the default scene (stereo module docstring): released at (2.5, 0.25, 1.6) m,
+#: through (0.7, 0, 1.45) m after T_CATCH = 0.6 s (depth 3.3 m to 1.5 m from the rig).
+T_CATCH = 0.6
+X0 = np.concatenate([[2.5, 0.25, 1.6], (np.subtract([0.7, 0.0, 1.45], [2.5, 0.25, 1.6]) / T_CATCH
+                                        - 0.5 * GRAVITY * T_CATCH)])
 
 
 def on_axis(params: StereoParams, depth: float, across=(0.0, 0.0)) -> np.ndarray:

@@ -11,10 +11,10 @@ optical centres) is at ``rig_position`` ({W}, z up) and its optical axes point a
 ``rig_target - rig_position``; the cameras sit ``baseline / 2`` to either side along the rig's
 horizontal axis (x_C = axis x z_W normalised: "right" in the image), y_C = z_C x x_C points down
 in the image (the OpenCV convention: x right, y down, z forward). The default scene (the 3-D
-catching diagram places the rig where its scene needs it): the arm's base at the world origin,
-the thrower 2-4 m away along +x, the catch near the arm about 1.5 m in front of the rig; the rig
-stands behind the arm at (-1.0, 0, 1.5) m looking towards (2.5, 0, 1.0) m (tilted 8 degrees
-down), so the catch region is at depth ``CATCH_DEPTH`` = 1.5 m and the thrower at about 4 m.
+catching diagram may place the rig elsewhere): the arm's base at the world origin, a thrower
+2.5 m away along +x releasing at about (2.5, 0.25, 1.6) m, the ball arriving near (0.7, 0, 1.45)
+m after 0.6 s; the rig stands behind the arm at (-0.8, 0, 1.6) m looking towards (2.5, 0, 1.2) m
+(tilted 7 degrees down), so the arrival is at depth ``CATCH_DEPTH`` = 1.5 m, the release at 3.3 m.
 A 1280 x 1024 image with f = 1100 px sees 60 x 50 degrees: the whole flight.
 
 **Measurement.** Image pair k is taken at t_k = k / rate: the ball centre p projects to
@@ -32,7 +32,7 @@ the noise grows with the square of the depth (disparity f b / Z shrinks), across
 linearly. **Default pixel noise**: sigma = 0.4 px (a sub-pixel blob centroid of a high-speed
 camera) with f = 1100 px and b = 0.4 m gives sigma_Z = sqrt(2) 1.5^2 0.4 / (1100 0.4) = 2.89 mm
 at the catch depth of 1.5 m (sigma_X = sigma_Y = 0.39 mm: about 3 mm position noise in all),
-and 26 mm at the thrower (4.5 m). ``pixel_sigma_for`` inverts the formula (the camera noise of a
+and 14 mm at the release (3.3 m). ``pixel_sigma_for`` inverts the formula (the camera noise of a
 scenario given in millimetres at the catch).
 
 A pair with the ball outside either image (or behind a camera) yields no detection; a pair is
@@ -98,8 +98,8 @@ class StereoParams:
     outlier_rate: float = 0.0
     focal_length: float = 1100.0
     image_size: tuple[int, int] = (1280, 1024)
-    rig_position: tuple[float, float, float] = (-1.0, 0.0, 1.5)
-    rig_target: tuple[float, float, float] = (2.5, 0.0, 1.0)
+    rig_position: tuple[float, float, float] = (-0.8, 0.0, 1.6)
+    rig_target: tuple[float, float, float] = (2.5, 0.0, 1.2)
     outlier_depth: tuple[float, float] = (0.5, 6.0)
 
     def __post_init__(self) -> None:
