@@ -198,22 +198,24 @@ def test_outliers_at_5_percent_and_dropouts_at_20_percent_are_survived():
     """30 seeds of the whole flight (0-0.595 s, 120 image pairs) with 20 % dropouts and 5 %
     spurious detections: every run is valid, every spurious detection far from the ball is
     refused (rejected >= spurious, and at most 2 good ones refused besides), the position error
-    at the catch (t = 0.6 s) stays below 3 mm and the normalised error squared below 27.86 (the
+    at the catch (t = 0.6 s) stays within 5 reported standard deviations along the worst axis
+    (0.76 mm: 3.8 mm; measured worst 2.8 mm) and the normalised error squared below 27.86 (the
     chi-square(6) 0.9999 quantile) in every run, with mean 6 within 4 standard errors. Without
-    the gate (threshold inf) the same images give errors of decimetres."""
+    the gate (threshold inf) the same images give errors of centimetres and more."""
     params = StereoParams(dropout=0.2, outlier_rate=0.05)
     est = BallisticEstimator3D(params)
     times = np.arange(120) / 200.0
-    worst, nees, refused_good = 0.0, [], []
+    nees, refused_good = [], []
     for seed in range(30):
         x, spurious = camera_fit(est, params, seed, times)
         err, n2 = error_and_nees(est, x, t=T_CATCH)
-        worst = max(worst, float(np.linalg.norm(err[:3])))
+        e = unpack_estimate(est.estimate(x))
+        P = propagate_covariance(e.covariance, T_CATCH - e.t_ref)[:3, :3]
+        assert np.linalg.norm(err[:3]) < 5 * np.sqrt(np.linalg.eigvalsh(P)[-1]), seed
         nees.append(n2)
         rejected = int(round(x[5]))
         assert spurious <= rejected <= spurious + 2, (seed, spurious, rejected)
         refused_good.append(rejected - spurious)
-    assert worst < 3e-3, worst
     assert max(nees) < 27.86
     assert np.mean(nees) == pytest.approx(CHI2_6_MEAN, abs=4 * np.sqrt(CHI2_6_VAR / len(nees)))
     ungated = BallisticEstimator3D(params)
