@@ -28,13 +28,16 @@ refused); others are counted as rejected and dropped.
 **Robust start.** Before the first fix no gate exists, and one outlier among the first few
 measurements would set a wrong track that the gate then defends. So the first valid
 measurements are buffered (the latest ``init_window``, default 8) and, from ``min_measurements``
-(default 4) on, tried by a RANSAC-like consensus on every pair: the two measurements of a pair
+(default 3) on, tried by a RANSAC-like consensus on every pair: the two measurements of a pair
 determine the flight exactly (6 equations, 6 unknowns); each measurement of the buffer is gated
 (the same chi-square threshold) against the fit of the current set without it (leave-one-out),
 the set is refitted from those that pass, up to three rounds; the pair whose set is largest
 (ties: smallest sum of d^2) wins. The fix is made when that set has at least
-``min_measurements`` members; the buffer's others are counted as rejected. All pairs are tried
-in a fixed order: deterministic. A fixed track is not re-initialised: the flight model is
+``min_measurements`` members (with the default 3: a pair and one image that confirms it; a
+spurious object uniform over the image and 0.5-6 m deep falls inside a pair's prediction
+ellipsoid of centimetres too rarely to matter, and an outlier in the pair fits no third image,
+so the fix waits for the next good one); the buffer's others are counted as rejected. All pairs
+are tried in a fixed order: deterministic. A fixed track is not re-initialised: the flight model is
 exact, so measurements the gate keeps refusing are not the ball in free flight (a spurious
 object, or the ball after the catch: ``t_max``), and ``rejected_count`` says how many there were.
 
@@ -154,7 +157,7 @@ class BallisticEstimator3D(LeafSystem):
     """
 
     def __init__(self, camera: StereoParams = StereoParams(), *, gate_probability: float = 0.999,
-                 min_measurements: int = 4, init_window: int = 8, position_floor: float = 1e-6,
+                 min_measurements: int = 3, init_window: int = 8, position_floor: float = 1e-6,
                  t_min: float = -np.inf, t_max: float = np.inf, g: ArrayLike = GRAVITY,
                  prior: tuple[float, ArrayLike] | None = None):
         super().__init__()
