@@ -150,7 +150,7 @@ class BallObserver3DParams:
             only sharpen (measured: horizontal RMS 4.4 -> 4.5 mm, and in the closed LWR loop
             the ball lost at 2.1 s with the lead on all axes), so the horizontal outputs
             keep the plain post filter. On by default.
-        lateral_fraction: the horizontal channels are also off while |F| is below this share of
+        lateral_fraction: the horizontal channels are also off while |F| is below this share [1] of
             the largest |F| of the current contact (0.6): the falling edge of a contact, where the
             load-compensation error is largest relative to |F|.
         gains: sliding-mode gains (m1, m2) per axis; default ``ObserverGains.design`` for the
