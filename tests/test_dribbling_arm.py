@@ -137,7 +137,7 @@ def test_full_arm_dribbles_30_s_and_follows_a_setpoint_change():
     assert np.sum(np.diff(r.contact_flags[:, 1]) > 0.5) >= int(30.0 / 0.52) - 2  # one contact per cycle
     e = observer_errors(r, after=1.0)
     assert e["raw_contact"] < 0.05  # measured 0.020 m
-    assert e["filtered_rms"] < 0.08  # measured 0.042 m (includes the post-filter lag)
+    assert e["filtered_rms"] < 0.02  # the post filter's lag removed along gravity (0.042 m without)
     cyl = r.ball_cylindrical
     before = cyl[(r.t > 9.0) & (r.t < 12.0)]
     last = cyl[r.t > 26.0]

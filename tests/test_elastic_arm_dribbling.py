@@ -315,9 +315,11 @@ def test_thirty_seconds_from_joint_torques_and_the_adapted_stiffness_costs_less_
 
 @pytest.mark.slow
 def test_noise_targets_both_arms_keep_the_ball_thirty_seconds():
-    """White sensing noise at 1 kHz: 0.05 Nm on each joint torque of the elastic arm; 0.5 N /
-    0.05 Nm on the LWR's wrist sensor with the ball observer's pre-filter at 50 Hz (at the
-    default 200 Hz the LWR loses the ball at 6.2 s)."""
+    """White sensing noise at 1 kHz: 0.05 Nm on each joint torque of the elastic arm (its observer
+    follows the stated noise: pre-filter 191 Hz); 0.5 N / 0.05 Nm on the LWR's wrist sensor with
+    the ball observer's pre-filter set to 50 Hz (with the corner derived from the noise, 83 Hz,
+    the LWR loses the ball at 8.3 s; at 200 Hz at 6.2 s: the horizontal channels, not the
+    pre-filter, limit it)."""
     from diagrams.dribbling.arm import simulate_dribbling_arm
     from systems.dribbling.observer3d import BallObserver3DParams
     r = simulate_elastic_arm_dribbling(duration=30.0, sigma_deg=0.0, hand="fingers", seed=1,

@@ -165,9 +165,9 @@ class ElasticArmDribbleParams:
             observer keep the nominal floor law).
         ball_push: (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by
             (dv_x, dv_y) at t (a push); () for none.
-        lag_compensation: the ball observer's post-filter delay compensation
+        lag_compensation: the ball observer's post-filter delay compensation along gravity
             (``BallObserver3DParams.lag_compensation``; estimate RMS after 3 s at sigma = 0
-            with the fingers: 1.4 cm with it, 3.6 cm without).
+            with the fingers, 8 s run: 1.17 cm with it, 3.6 cm without).
     """
 
     hand_trajectory: HandParams = HandParams(t0=-0.208)   # -pT/2: start at the apex
