@@ -368,7 +368,7 @@ def test_joint_torque_noise_reaches_the_wrench_as_its_closed_form():
     """White noise of std sigma on tau_J at rest: the trapezoidal residual is the Tustin lag
     r_{k+1} (1 + c) = r_k (1 - c) - c (n_k + n_{k+1}), c = K h / 2, so its variance is
     sigma^2 c / (1 + c) (a tenth of sigma^2 at K = 200); the wrench output scatters as
-    ``wrench_noise_std`` (the DC-equivalent white noise through the map) times sqrt(c / (1 + c))."""
+    ``wrench_noise_std`` says (the residual's noise through the least-squares map)."""
     from pydrake.common import RandomDistribution, RandomGenerator
     from pydrake.systems.primitives import Adder, Gain, RandomSource, VectorLogSink
 
@@ -402,7 +402,7 @@ def test_joint_torque_noise_reaches_the_wrench_as_its_closed_form():
     c = K * h / 2
     assert est.residual_noise_gain() == pytest.approx(c / (1 + c))
     np.testing.assert_allclose(r.std(axis=1), sigma * np.sqrt(c / (1 + c)), rtol=0.1)   # ~500 independent samples
-    expect = est.wrench_noise_std(q, sigma) * np.sqrt(c / (1 + c))
+    expect = est.wrench_noise_std(q, sigma)
     np.testing.assert_allclose(w.std(axis=1)[[0, 1, 2, 4, 5]], expect[[0, 1, 2, 4, 5]], rtol=0.1)
     assert w.std(axis=1)[3] == 0.0 and expect[3] == 0.0
     with pytest.raises(ValueError, match="tau_noise_std"):

@@ -165,9 +165,12 @@ class ElasticArmDribbleParams:
             observer keep the nominal floor law).
         ball_push: (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by
             (dv_x, dv_y) at t (a push); () for none.
-        lag_compensation: the ball observer's post-filter delay compensation along gravity
-            (``BallObserver3DParams.lag_compensation``; estimate RMS after 3 s at sigma = 0
-            with the fingers, 8 s run: 1.17 cm with it, 3.6 cm without).
+        lag_compensation: the ball observer's post-filter delay compensation, along gravity
+            with the filtered model acceleration and horizontally with the raw one
+            (``BallObserver3DParams.lag_compensation`` and ``horizontal_lag_compensation``; the
+            horizontal loop of this diagram was built and measured with the latter: without it
+            the ball was lost at 4.4 s with 0.05 Nm joint-torque noise; estimate RMS after 3 s at
+            sigma = 0 with the fingers: 1.4 cm with the former all-axis lead, 3.6 cm without).
     """
 
     hand_trajectory: HandParams = HandParams(t0=-0.208)   # -pT/2: start at the apex
@@ -545,6 +548,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     w_std = est.wrench_noise_std(q0, params.joint_torque_noise)
     obs = b.AddNamedSystem("ball_observer", BallObserver3D(params.ball, finger_like, BallObserver3DParams(
                                                                gains=gains, lag_compensation=params.lag_compensation,
+                                                               horizontal_lag_compensation=params.lag_compensation,
                                                                wrench_noise=(float(w_std[:3].max()),
                                                                              float(w_std[3:].max()))),
                                                            floor=params.contact.floor,

@@ -150,6 +150,12 @@ class BallObserver3DParams:
             only sharpen (measured: horizontal RMS 4.4 -> 4.5 mm, and in the closed LWR loop
             the ball lost at 2.1 s with the lead on all axes), so the horizontal outputs
             keep the plain post filter. On by default.
+        horizontal_lag_compensation: the same compensation on the horizontal outputs too, with
+            the raw model acceleration of the last update (the former all-axis lead; not in the
+            paper). Off by default; on in the elastic-arm diagram, whose horizontal loop was
+            built and measured with it (with the noise of 0.05 Nm per joint torque it lost the
+            ball at 4.4 s without it). Independent of ``lag_compensation``, which then still
+            decides the vertical outputs.
         lateral_fraction: the horizontal channels are also off while |F| is below this share [1] of
             the largest |F| of the current contact (0.6): the falling edge of a contact, where the
             load-compensation error is largest relative to |F|.
@@ -172,6 +178,7 @@ class BallObserver3DParams:
     lateral_tau_eq: float = 0.1
     spin_model: bool = True
     lag_compensation: bool = True
+    horizontal_lag_compensation: bool = False
     gains: ObserverGains | None = None
     tau_eq: float = 0.02
     period: float = OBSERVER_PERIOD
@@ -330,8 +337,11 @@ class BallObserver3D(LeafSystem):
         self._hvel_port = self.DeclareVectorInputPort("hand_spatial_velocity", 6)
         self._spin = self.DeclareDiscreteState(np.zeros(4))  # [omega_hat (3), on-floor flag]
         # the model acceleration of each update through the post filter's three lags (lag compensation)
-        self._acc = self.DeclareDiscreteState(np.tile(self._gvec, 3))
-        self._lead = 1.0 if params.lag_compensation else 0.0
+        # [its three lags (9), the last update's own (3)]
+        self._acc = self.DeclareDiscreteState(np.tile(self._gvec, 4))
+        self._lead = 1.0 if (params.lag_compensation or params.horizontal_lag_compensation) else 0.0
+        self._lead_horizontal = bool(params.horizontal_lag_compensation)
+        self._lead_vertical = bool(params.lag_compensation)
         self._tau_e = h * (1.0 - self._a_post) / self._a_post   # the sampled lag's time constant
         self._k_roll = ball.inertia_factor / (1.0 + ball.inertia_factor)
         self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
@@ -353,7 +363,7 @@ class BallObserver3D(LeafSystem):
         context.SetDiscreteState(self._post, np.tile(p, 3))
         context.SetDiscreteState(self._peak, np.zeros(1))
         context.SetDiscreteState(self._spin, np.concatenate([np.asarray(omega, float), [0.0]]))
-        context.SetDiscreteState(self._acc, np.tile(self._gvec, 3))
+        context.SetDiscreteState(self._acc, np.tile(self._gvec, 4))
 
     def _vertical_flight_step(self, z, v, h):
         """Vertical prediction over h: free flight (4) and, below z = r_B, the same Hunt-Crossley
@@ -382,17 +392,24 @@ class BallObserver3D(LeafSystem):
         p = y[6:9]
         if self._lead > 0.0:
             te = self._tau_e
-            a = context.get_discrete_state(self._acc).get_value()[6:9]
+            acc = context.get_discrete_state(self._acc).get_value()
             p = p.copy()
-            p[2] += 3.0 * (y[5] - y[8]) + 3.0 * te * te * a[2]    # y3 + 3 tau_e v3 + 3 tau_e^2 a, along gravity
+            if self._lead_horizontal:   # the raw acceleration (see horizontal_lag_compensation)
+                p[:2] += 3.0 * (y[3:5] - y[6:8]) + 3.0 * te * te * acc[9:11]
+            if self._lead_vertical:
+                p[2] += 3.0 * (y[5] - y[8]) + 3.0 * te * te * acc[8]    # y3 + 3 tau_e v3 + 3 tau_e^2 a, along gravity
         output.SetFromVector(p)
 
     def _calc_vel(self, context, output):
         y = context.get_discrete_state(self._post).get_value()
         if self._lead > 0.0:
-            a = context.get_discrete_state(self._acc).get_value()[6:9]
+            acc = context.get_discrete_state(self._acc).get_value()
             v = (y[3:6] - y[6:9]) / self._tau_post        # the plain post filter (horizontal)
-            v[2] = (y[5] - y[8]) / self._tau_e + (3.0 * self._tau_e + 0.5 * self._h) * a[2]
+            lead = 3.0 * self._tau_e + 0.5 * self._h
+            if self._lead_horizontal:
+                v[:2] = (y[3:5] - y[6:8]) / self._tau_e + lead * acc[9:11]
+            if self._lead_vertical:
+                v[2] = (y[5] - y[8]) / self._tau_e + lead * acc[8]
             output.SetFromVector(v)
             return
         output.SetFromVector((y[3:6] - y[6:9]) / self._tau_post)
@@ -483,6 +500,7 @@ class BallObserver3D(LeafSystem):
         acc_v[0:3] += self._a_post * (acc - acc_v[0:3])
         acc_v[3:6] += self._a_post * (acc_v[0:3] - acc_v[3:6])
         acc_v[6:9] += self._a_post * (acc_v[3:6] - acc_v[6:9])
+        acc_v[9:12] = acc
         est_v[:3], est_v[3:] = pos, vel
         mode_v[0] = float(mode)
         w_v[:] = w

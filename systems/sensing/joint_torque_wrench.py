@@ -142,14 +142,14 @@ class JointTorqueWrenchEstimator(LeafSystem):
         return c / (1.0 + c)
 
     def wrench_noise_std(self, q: ArrayLike, tau_noise_std: float | ArrayLike) -> np.ndarray:
-        """Noise model (6, std of [F; M] in {EE}) of the ``contact_wrench_EE`` output at the
+        """Standard deviation (6, [F; M] in {EE}) of the ``contact_wrench_EE`` output at the
         posture q for white joint-torque noise of std ``tau_noise_std`` [Nm] (scalar or per
-        joint) at the sampling period, as the std of the white noise with the same
-        low-frequency power (what ``BallObserver3DParams.wrench_noise`` states): the residual
-        passes the noise with DC gain 1 (a lag of corner K_O), so it is the least-squares map
-        of the module docstring applied to it, cov = A^+ diag(sigma^2) A^+^T (M_x = 0: none).
-        The output's own std is sqrt(``residual_noise_gain``) times this (the lag removes the
-        noise above K_O)."""
+        joint) at the sampling period: the residual's noise (``residual_noise_gain``) through
+        the least-squares map of the module docstring, cov = A^+ diag(G sigma^2) A^+^T (M_x = 0:
+        none). The noise is confined below K_O (the residual is a lag of corner K_O), so a
+        filter with a corner above K_O / (2 pi) removes little of it; as a white-noise model
+        (``BallObserver3DParams.wrench_noise``) this std understates what reaches such a
+        filter's output by up to 1 / sqrt(its variance gain)."""
         sig = np.broadcast_to(np.asarray(tau_noise_std, float), (self.n,))
         if not np.all(np.isfinite(sig)) or np.any(sig < 0):
             raise ValueError(f"tau_noise_std = {tau_noise_std!r} must be finite and >= 0 (scalar or {self.n} values)")
@@ -160,7 +160,7 @@ class JointTorqueWrenchEstimator(LeafSystem):
                                               plant.world_frame(), plant.world_frame())
         R = X_WE.rotation().matrix()
         P = np.linalg.pinv(np.hstack([J[3:].T @ R, J[:3].T @ R[:, 1:3]]))
-        std = np.sqrt(np.clip(np.diag(P @ np.diag(sig ** 2) @ P.T), 0.0, None))
+        std = np.sqrt(np.clip(np.diag(P @ np.diag(self.residual_noise_gain() * sig ** 2) @ P.T), 0.0, None))
         return np.array([std[0], std[1], std[2], 0.0, std[3], std[4]])
 
     def _update(self, context, discrete_state):
