@@ -160,13 +160,15 @@ def test_lag_compensation_is_exact_on_a_parabola():
     """The post filter (three sampled lags, tau_e = h (1 - alpha) / alpha) delays a parabola by
     3 tau_e xdot - 6 tau_e^2 a; the lag compensation p = y + 3 tau_e v + 3 tau_e^2 a,
     v = v3 + (3 tau_e + h / 2) a removes it along gravity (free flight, the observer predicting
-    from the true initial state); the horizontal outputs are the plain post filter's."""
+    from the true initial state); the horizontal outputs are the plain post filter's, or exact too
+    with ``horizontal_lag_compensation`` (the constant velocity has no acceleration to lead)."""
     g = Ball6DParams().g
     p0, v0 = np.array([0.1, 0.5, 3.0]), np.array([0.3, -0.2, 2.0])
     out = {}
-    for comp in (False, True):
+    for comp in (False, True, "all"):
         b = DiagramBuilder()
-        obs = b.AddSystem(BallObserver3D(Ball6DParams(), params=BallObserver3DParams(lag_compensation=comp),
+        obs = b.AddSystem(BallObserver3D(Ball6DParams(), params=BallObserver3DParams(
+                              lag_compensation=bool(comp), horizontal_lag_compensation=comp == "all"),
                                          initial_estimate=(p0, v0)))
         b.Connect(b.AddSystem(ConstantVectorSource(np.zeros(6))).get_output_port(), obs.GetInputPort("contact_wrench_EE"))
         b.Connect(b.AddSystem(ConstantVectorSource(pose_vector([9, 9, 9], np.eye(3)))).get_output_port(),
@@ -187,6 +189,8 @@ def test_lag_compensation_is_exact_on_a_parabola():
     np.testing.assert_array_equal(out[True][1][:2], out[False][1][:2])
     a = 1.0 - np.exp(-2.0 * np.pi * BallObserver3DParams().post_filter_hz * 1e-3)
     np.testing.assert_allclose(out[True][0][:2], truth_p[:2] - 3e-3 * (1.0 - a) / a * v0[:2], atol=1e-9)
+    np.testing.assert_allclose(out["all"][0], truth_p, atol=1e-9)
+    np.testing.assert_allclose(out["all"][1], truth_v, atol=1e-8)
 
 
 def _two_lags(x, alpha):

@@ -374,6 +374,12 @@ dribble_arm:
     # horizontal RMS 4.4 -> 4.5 mm, and in the closed LWR loop the ball lost at 2.1 s with the lead
     # on all axes), so the horizontal outputs keep the plain post filter. On by default.
     lag_compensation: true
+    # the same compensation on the horizontal outputs too, with the raw model acceleration of the
+    # last update (the former all-axis lead; not in the paper). Off by default; on in the
+    # elastic-arm diagram, whose horizontal loop was built and measured with it (with the noise of
+    # 0.05 Nm per joint torque it lost the ball at 4.4 s without it). Independent of
+    # lag_compensation, which then still decides the vertical outputs.
+    horizontal_lag_compensation: false
     # equivalent-value filter time constant [s] of the default gains (20 ms, the 1-DoF observer's
     # recommendation with a noisy force: the contact point of (64) moves by |Delta M| / |F| for a
     # moment error Delta M of the estimated wrench, and without the filter a 1 cm jump at the end of

@@ -175,8 +175,11 @@ params:
   follow_omega: 20.0
   # end the run when the hand has had no contact for two cycles.
   stop_when_lost: true
-  # the ball observer's post-filter delay compensation (BallObserver3DParams.lag_compensation;
-  # estimate RMS after 3 s at sigma = 0 with the fingers: 1.4 cm with it, 3.6 cm without).
+  # the ball observer's post-filter delay compensation, along gravity with the filtered model
+  # acceleration and horizontally with the raw one (BallObserver3DParams.lag_compensation and
+  # horizontal_lag_compensation; the horizontal loop of this diagram was built and measured with the
+  # latter: without it the ball was lost at 4.4 s with 0.05 Nm joint-torque noise; estimate RMS
+  # after 3 s at sigma = 0 with the fingers: 1.4 cm with the former all-axis lead, 3.6 cm without).
   lag_compensation: true
   # the stiffness adjusters' rate [deg/s] for adapt_stiffness (20: the full range in 0.5 s; an
   # assumption, the paper states none).
