@@ -1,7 +1,8 @@
 """The typed API: both packages ship the ``py.typed`` marker (PEP 561) as package data, and every
 public function, method and class of ``systems/`` and ``diagrams/`` carries complete annotations
 (every parameter and the return), so a new unannotated public function fails this suite even where
-the type checker (mypy, run by ``make lint``) is skipped. Read from the source (``ast``): no import,
+the type checker (mypy, run by ``make lint``) is skipped. Exempt, until they are annotated: the
+modules of pyproject.toml's mypy override with ``ignore_errors`` (read from there). Read from the source (``ast``): no import,
 milliseconds. Public: a name without a leading underscore in a module without one, at module level
 or in a public class (``__init__`` and ``__call__`` count as public)."""
 import ast
@@ -11,21 +12,43 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 TYPED_PACKAGES = ("systems", "diagrams")
-# the parts annotated so far (pyproject.toml [tool.mypy]: the others are not yet checked)
-ANNOTATED = ("systems/__init__.py", "systems/common", "systems/catching", "systems/control", "systems/elastic",
-             "systems/sensing", "systems/disturbances.py",
-             *(f"systems/dribbling/{m}.py" for m in (
-                 "__init__", "ball1d", "ball6d", "contact", "controller", "exact_ball1d", "exact_flow", "hand",
-                 "hand_kinematics", "observer1d", "observer3d")))
 PUBLIC_DUNDERS = ("__init__", "__call__")
 
 
+def _not_yet_annotated() -> list[str]:
+    """The modules of pyproject.toml's mypy override with ``ignore_errors`` (the parts not yet
+    annotated and type-clean): the one list of them, which this suite and mypy both read. Names
+    as mypy takes them: ``a.b`` is the module, ``a.b.*`` it and every module below it."""
+    import tomllib
+    overrides = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"].get("overrides", [])
+    names = []
+    for o in overrides:
+        if o.get("ignore_errors"):
+            names += [o["module"]] if isinstance(o["module"], str) else list(o["module"])
+    return names
+
+
+def _module_of(f: Path) -> str:
+    parts = list(f.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _excluded(module: str, patterns: list[str]) -> bool:
+    return any(module == p or (p.endswith(".*") and (module == p[:-2] or module.startswith(p[:-1])))
+               for p in patterns)
+
+
 def _public_modules(pkg: str) -> list[Path]:
-    if pkg.endswith(".py"):
-        return [ROOT / pkg]
     return sorted(f for f in (ROOT / pkg).rglob("*.py")
                   if not any(p.startswith("_") and p not in ("__init__.py", "__main__.py")
                              for p in f.relative_to(ROOT).parts))
+
+
+def annotated_modules(pkg: str) -> list[Path]:
+    """The public modules of ``pkg`` that must be fully annotated: all but those not yet
+    annotated (``_not_yet_annotated``)."""
+    skip = _not_yet_annotated()
+    return [f for f in _public_modules(pkg) if not _excluded(_module_of(f), skip)]
 
 
 def _decorator_names(node: ast.FunctionDef | ast.AsyncFunctionDef) -> set[str]:
@@ -89,9 +112,29 @@ def test_the_check_finds_a_missing_annotation():
                                 "A.s['x']", "A.p['return']"]
 
 
-@pytest.mark.parametrize("pkg", ANNOTATED)
+def test_the_exclusions_name_modules_that_exist():
+    """Each module the override exempts is a module of the two packages (a renamed or deleted
+    module leaves no stale exemption behind), and no pattern exempts a whole package (``systems.*``
+    would silently exempt everything)."""
+    modules = {_module_of(f) for pkg in TYPED_PACKAGES for f in _public_modules(pkg)}
+    for name in _not_yet_annotated():
+        assert name.split(".")[0] in TYPED_PACKAGES and name not in {f"{p}.*" for p in TYPED_PACKAGES}, name
+        assert (name[:-2] if name.endswith(".*") else name) in modules, f"{name}: no such module"
+
+
+def test_the_exclusion_rule():
+    assert _excluded("diagrams.cli", ["diagrams.cli"])
+    assert not _excluded("diagrams.cli2", ["diagrams.cli"])
+    assert not _excluded("diagrams", ["diagrams.cli"])
+    assert _excluded("diagrams.dribbling.arm", ["diagrams.dribbling.*"])
+    assert _excluded("diagrams.dribbling", ["diagrams.dribbling.*"])
+    assert not _excluded("diagrams.dribblingx", ["diagrams.dribbling.*"])
+    assert _module_of(ROOT / "diagrams" / "dribbling" / "__init__.py") == "diagrams.dribbling"
+
+
+@pytest.mark.parametrize("pkg", TYPED_PACKAGES)
 def test_every_public_function_is_annotated(pkg):
-    found = {str(f.relative_to(ROOT)): u for f in _public_modules(pkg) if (u := unannotated(f.read_text()))}
+    found = {str(f.relative_to(ROOT)): u for f in annotated_modules(pkg) if (u := unannotated(f.read_text()))}
     assert not found, f"public functions without complete annotations: {found}"
 
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.cycle.energy import energy_terms
@@ -75,7 +76,7 @@ _CHECK_SAMPLES = 48
 _GEOM_TOL = 1e-6
 
 
-def parabola_fit(A, omega):
+def parabola_fit(A: ArrayLike, omega: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares parabola (27)-(28) of the slow half-wave ``A sin(w t) + z0`` on [0, pi/w].
 
     Returns ``(a - z0, b)`` so that ``z_appr = a + b (t - pi/(2 w))^2``; vectorised.
@@ -108,15 +109,23 @@ class CycleGrid:
     p: np.ndarray
 
     @property
-    def w1(self):
+    def w1(self) -> np.ndarray:
+        """Frequency of the slow half-wave pi / (p T) [rad/s]."""
         return np.pi / (self.p * self.T)
 
     @property
-    def c(self):
+    def c(self) -> np.ndarray:
+        """Contact frequency sqrt(K_H / m_B) [rad/s]."""
         return np.sqrt(self.K / self.m)
 
 
-def _period_map(x1, x2, P: CycleGrid, onset: str):
+#: What ``solve_cycles`` returns per grid element: ``(x1, x2, m, code, rho)`` = z_1BI, z_2BI, the
+#: intermediates of the period map by name, the failure code (``CONDITIONS``) and the spectral
+#: radius of the error map (inf where no valid cycle).
+CycleSolution = tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]
+
+
+def _period_map(x1: np.ndarray, x2: np.ndarray, P: CycleGrid, onset: str) -> dict[str, np.ndarray]:
     """The analytic cycle map z_BI -> z_HC(T) and its intermediates (vectorised).
 
     ``x1, x2`` are trial values of z_1BI, z_2BI. Returns a dict of arrays.
@@ -200,7 +209,8 @@ def _period_map(x1, x2, P: CycleGrid, onset: str):
                 den=den, a=a, b=b, F1=zT - x1, F2=vT - x2, onset_gap=onset_gap)
 
 
-def _newton(x1, x2, P: CycleGrid, onset: str):
+def _newton(x1: ArrayLike, x2: ArrayLike, P: CycleGrid,
+            onset: str) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """Vectorised damped Newton on F(z_BI) = z_HC(T) - z_BI with a finite-difference Jacobian.
 
     Works on 1-D arrays; converged points leave the active set, so each iteration only
@@ -242,7 +252,7 @@ def _newton(x1, x2, P: CycleGrid, onset: str):
     return x1, x2, m, capped
 
 
-def _exact_hand(P: CycleGrid, sigma_sep, t):
+def _exact_hand(P: CycleGrid, sigma_sep: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Exact hand (22) at cycle times ``t`` (t0 = 0 frame: slow wave k starts at -sigma_sep)."""
     ts = np.mod(sigma_sep + t, P.T)
     slow = ts <= P.p * P.T
@@ -253,12 +263,13 @@ def _exact_hand(P: CycleGrid, sigma_sep, t):
     return z
 
 
-def _classify(x1, x2, m, P: CycleGrid, onset: str, capped=None):
+def _classify(x1: np.ndarray, x2: np.ndarray, m: dict[str, np.ndarray], P: CycleGrid, onset: str,
+              capped: np.ndarray | None = None) -> np.ndarray:
     """Failure code per element (0 = valid) of the Newton results (``capped``: the points
     Newton left at its iteration cap)."""
     code = np.zeros(np.broadcast(x1, x2).shape, dtype=int)
 
-    def mark(cond, k):
+    def mark(cond: np.ndarray, k: int) -> None:
         nonlocal code
         code = np.where((code == 0) & cond, k, code)
 
@@ -302,7 +313,7 @@ def _classify(x1, x2, m, P: CycleGrid, onset: str, capped=None):
     return code
 
 
-def _initial_guesses(P: CycleGrid):
+def _initial_guesses(P: CycleGrid) -> list[tuple[np.ndarray, np.ndarray]]:
     """Starting points (z_1BI, z_2BI) for Newton: separation heights on the descending slow
     wave and ball speeds above the hand's, ordered by how often they converge to a valid cycle
     on the Fig. 15 grids."""
@@ -315,7 +326,7 @@ def _initial_guesses(P: CycleGrid):
     return guesses
 
 
-def solve_cycles(P: CycleGrid, onset: str, variant: str = "paper"):
+def solve_cycles(P: CycleGrid, onset: str, variant: str = "paper") -> tuple[CycleSolution, CycleGrid]:
     """Solve the cycle for every grid element: Newton from the first start, then from the next
     starts only where no valid cycle was found yet (distinct valid cycles from different starts
     occur at < 0.5 % of the Fig. 15 grid points; the first valid one is kept).
@@ -328,7 +339,7 @@ def solve_cycles(P: CycleGrid, onset: str, variant: str = "paper"):
     x1 = np.full(n, np.nan)
     x2 = np.full(n, np.nan)
     code = np.full(n, -1, dtype=int)
-    m_all = None
+    m_all: dict[str, np.ndarray] = {}
     todo = np.arange(n)
     for g1, g2 in _initial_guesses(flat):
         if todo.size == 0:
@@ -336,7 +347,7 @@ def solve_cycles(P: CycleGrid, onset: str, variant: str = "paper"):
         sub = CycleGrid(*[getattr(flat, f)[todo] for f in fields])
         y1, y2, m, capped = _newton(np.broadcast_to(g1, (n,))[todo], np.broadcast_to(g2, (n,))[todo], sub, onset)
         c = _classify(y1, y2, m, sub, onset, capped)
-        if m_all is None:
+        if not m_all:
             m_all = {k: np.full(n, np.nan) for k in m}
         # Keep valid results, and for still-invalid points the "most advanced" failure code.
         take = (c == VALID) | (c > code[todo])
@@ -353,8 +364,10 @@ def solve_cycles(P: CycleGrid, onset: str, variant: str = "paper"):
     return (x1.reshape(shape), x2.reshape(shape), m_out, code.reshape(shape), rho.reshape(shape)), Pb
 
 
-def cycle_grid(ball: BallParams, hand: HandParams, **overrides) -> CycleGrid:
-    vals = dict(m=ball.m_B, r=ball.r_B, COR=ball.COR, K=ball.K_H, g=ball.g,
+def cycle_grid(ball: BallParams, hand: HandParams, **overrides: ArrayLike) -> CycleGrid:
+    """The ``CycleGrid`` of ``ball`` and ``hand``, with ``overrides`` (field name -> array, e.g.
+    ``A=``, ``T=`` grids) in place of their values."""
+    vals: dict[str, ArrayLike] = dict(m=ball.m_B, r=ball.r_B, COR=ball.COR, K=ball.K_H, g=ball.g,
                 A=hand.A, z0=hand.z0, T=hand.T, p=hand.p)
     vals.update(overrides)
     return CycleGrid(**{k: np.asarray(v, dtype=float) for k, v in vals.items()})
@@ -388,23 +401,23 @@ class AnalyticCycle:
     z_BII_plus: np.ndarray
     z_BIII: np.ndarray
     z_BIV: np.ndarray
-    parabola: tuple
+    parabola: tuple[float, float]
     onset: str
-    _contact: dict = field(repr=False, default_factory=dict)
+    _contact: dict[str, float] = field(repr=False, default_factory=dict)
 
     @property
-    def states(self) -> dict:
+    def states(self) -> dict[str, np.ndarray]:
         """States at the instants of Fig. 8: keys "I", "II-", "II+", "III", "IV"."""
         return {"I": self.z_BI, "II-": self.z_BII_minus, "II+": self.z_BII_plus,
                 "III": self.z_BIII, "IV": self.z_BIV}
 
     @property
-    def times(self) -> dict:
+    def times(self) -> dict[str, float]:
         """Transition times of Fig. 8 (cycle time): t1 = 0, t2, t3, t4 = T."""
         return {"t1": 0.0, "t2": self.t2, "t3": self.t3, "t4": self.T}
 
     # ---- error map ----------------------------------------------------------------------
-    def partial_maps(self) -> dict:
+    def partial_maps(self) -> dict[str, np.ndarray]:
         """The partial maps ``{"35", "40", "40_saltation", "43", "44"}`` as 2x2 arrays."""
         m = dict(t2=np.float64(self.t2), t3=np.float64(self.t3), v2m=np.float64(self.z_BII_minus[1]))
         P = cycle_grid(self.ball, self.hand)
@@ -431,7 +444,7 @@ class AnalyticCycle:
         return self.spectral_radius(variant) < 1.0
 
     # ---- trajectories -------------------------------------------------------------------
-    def ball_state(self, t):
+    def ball_state(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Ball ``(z_B, zdot_B)`` of the analytic cycle at cycle times ``t`` in [0, T]."""
         t = np.asarray(t, dtype=float)
         b, x1, x2 = self.ball, self.z_BI[0], self.z_BI[1]
@@ -451,18 +464,18 @@ class AnalyticCycle:
         v = np.where(f1, x2 - g * t, np.where(f2, v2p - g * tau, vc))
         return z, v
 
-    def hand_state(self, t):
+    def hand_state(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Exact hand (22) ``(z, zdot, zddot)`` at cycle times ``t``."""
         return periodic_hand_state(self.hand, self.t_separation + np.asarray(t, dtype=float))
 
-    def sample(self, n: int = 1001) -> dict:
+    def sample(self, n: int = 1001) -> dict[str, np.ndarray]:
         """Arrays over one cycle: t, z_ball, zdot_ball, z_hand, zdot_hand (exact sine hand)."""
         t = np.linspace(0.0, self.T, int(n))
         z, v = self.ball_state(t)
         zh, zhd, _ = self.hand_state(t)
         return dict(t=t, z_ball=z, zdot_ball=v, z_hand=zh, zdot_hand=zhd)
 
-    def energy(self, n: int = 2001) -> dict:
+    def energy(self, n: int = 2001) -> dict[str, np.ndarray]:
         """E_B, E_S, W_S, P_S along the cycle, eqs. (46)-(49) (see ``energy_terms``)."""
         s = self.sample(n)
         out = energy_terms(self.ball, s["t"], s["z_ball"], s["zdot_ball"], s["z_hand"], s["zdot_hand"])
@@ -489,20 +502,20 @@ def analytic_cycle(ball: BallParams = BallParams(), hand: HandParams = HandParam
     """
     if not isinstance(ball, BallParams) or not isinstance(hand, HandParams):
         raise ValueError("analytic_cycle(ball, hand) needs a BallParams and a HandParams")
-    (x1, x2, m, code, rho), P = solve_cycles(cycle_grid(ball, hand), onset)
-    code = int(code)
+    (x1, x2, m, codes, rho), P = solve_cycles(cycle_grid(ball, hand), onset)
+    code = int(codes)
     if code != VALID:
         name, text = CONDITIONS[code]
         raise NoCycleError(
             name, f"no valid dribbling cycle for K_H={ball.K_H:g} N/m, A={hand.A:g} m, "
                   f"z0={hand.z0:g} m, T={hand.T:g} s, p={hand.p:g}: {text}")
     f = {k: float(np.asarray(v)) for k, v in m.items()}
-    x1, x2 = float(x1), float(x2)
+    z1, z2 = float(x1), float(x2)
     t_sep = hand.t0 + f["sigma_sep"]
     t2, t3 = f["t2"], f["t3"]
     return AnalyticCycle(
         ball=ball, hand=hand, t2=t2, t3=t3, T=hand.T, t_off=f["t_off"], t_separation=t_sep,
-        z_BI=np.array([x1, x2]),
+        z_BI=np.array([z1, z2]),
         z_BII_minus=np.array([ball.r_B, f["v2m"]]),
         z_BII_plus=np.array([ball.r_B, f["v2p"]]),
         z_BIII=np.array([f["z3"], f["v3"]]),

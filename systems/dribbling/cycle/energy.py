@@ -2,11 +2,13 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.dribbling.ball1d import BallParams
 
 
-def energy_terms(ball: BallParams, t, z_ball, zdot_ball, z_hand, zdot_hand) -> dict:
+def energy_terms(ball: BallParams, t: ArrayLike, z_ball: ArrayLike, zdot_ball: ArrayLike, z_hand: ArrayLike,
+                 zdot_hand: ArrayLike) -> dict[str, np.ndarray]:
     """Energy bookkeeping (46)-(49) along sampled trajectories.
 
     E_B = m g z_B + m zdot_B^2 / 2 (47); E_S = K_H d^2 / 2 with the compression

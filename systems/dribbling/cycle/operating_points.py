@@ -6,14 +6,24 @@ of Table I.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
+from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.common.validation import require_positive, require_range
 from systems.dribbling.ball1d import BallParams
-from systems.dribbling.cycle.analytic import VALID, NoCycleError, analytic_cycle, cycle_grid, solve_cycles
+from systems.dribbling.cycle.analytic import (
+    VALID,
+    AnalyticCycle,
+    NoCycleError,
+    analytic_cycle,
+    cycle_grid,
+    solve_cycles,
+)
 from systems.dribbling.cycle.poincare import limit_cycle
-from systems.dribbling.cycle.stability import inscribed_circle, stability_region
+from systems.dribbling.cycle.stability import StabilityRegion, inscribed_circle, stability_region
 from systems.dribbling.hand import HandParams
 
 _log = logging.getLogger(__name__)
@@ -29,18 +39,18 @@ TABLE_I_A_RANGE = (0.01, 0.80)
 TABLE_I_T_RANGE = (0.05, 0.90)
 
 
-def cycle_energy(ball: BallParams, hand: HandParams, *, n: int = 4001, onset: str = "parabola") -> dict:
+def cycle_energy(ball: BallParams, hand: HandParams, *, n: int = 4001, onset: str = "parabola") -> dict[str, Any]:
     """E_B, E_S, W_S, P_S (46)-(49) over one analytic cycle, plus ``P_max`` and ``F_max``."""
     cyc = analytic_cycle(ball, hand, onset=onset)
-    e = cyc.energy(n)
+    e: dict[str, Any] = cyc.energy(n)
     e["P_max"] = float(np.max(e["P_S"]))
     e["F_max"] = float(np.max(e["F"]))
     e["cycle"] = cyc
     return e
 
 
-def peak_power_curve(K_H_values, hand: HandParams = HandParams(), *, ball: BallParams | None = None,
-                     onset: str = "parabola", route: str = "analytic") -> dict:
+def peak_power_curve(K_H_values: ArrayLike, hand: HandParams = HandParams(), *, ball: BallParams | None = None,
+                     onset: str = "parabola", route: str = "analytic") -> dict[str, Any]:
     """Peak power P_max (and F_max) over hand stiffness for a fixed hand trajectory (Fig. 14).
 
     ``route="analytic"`` uses the analytic cycle (24)-(31); ``route="simulation"`` the
@@ -75,7 +85,8 @@ def peak_power_curve(K_H_values, hand: HandParams = HandParams(), *, ball: BallP
     return dict(K_H=K, P_max=Pm, F_max=Fm, K_H_opt=K_opt, K_H_opt_bound=bound)
 
 
-def grid_minimum(x, y, *, log: bool = False, refine: bool = True):
+def grid_minimum(x: ArrayLike, y: ArrayLike, *, log: bool = False,
+                 refine: bool = True) -> tuple[float, Literal["lo", "hi"] | None]:
     """``(x_min, bound)``: where ``y`` (NaN: no value) is smallest over the sorted grid ``x``,
     refined by a parabola through the minimum and its two neighbours (in log x with ``log``)
     when both have values and it opens upwards. ``bound`` is None for an interior minimum, and
@@ -99,8 +110,9 @@ def grid_minimum(x, y, *, log: bool = False, refine: bool = True):
     return x_opt, None
 
 
-def same_energy_cycles(E_target: float, K_H_values, *, A: float = 0.17, z0: float = 0.6, p: float = 0.8,
-                       T_bounds=(0.2, 1.0), ball: BallParams | None = None) -> list:
+def same_energy_cycles(E_target: float, K_H_values: ArrayLike, *, A: float = 0.17, z0: float = 0.6, p: float = 0.8,
+                       T_bounds: tuple[float, float] = (0.2, 1.0),
+                       ball: BallParams | None = None) -> list[AnalyticCycle | None]:
     """Dribbling at the same energy level with different stiffnesses (Fig. 17).
 
     For each K_H, the hand period T (amplitude ``A`` and offset ``z0`` fixed) is found by
@@ -111,12 +123,12 @@ def same_energy_cycles(E_target: float, K_H_values, *, A: float = 0.17, z0: floa
     ball = ball or BallParams()
     require_positive("E_target", E_target)
 
-    def energy(b, T):
+    def energy(b: BallParams, T: ArrayLike) -> np.ndarray:
         (x1, x2, m, code, rho), _ = solve_cycles(cycle_grid(b, HandParams(A=A, z0=z0, p=p), T=np.asarray(T, float)),
                                            "parabola")
         return np.where(code == VALID, b.m_B * b.g * x1 + 0.5 * b.m_B * x2 * x2, np.nan)
 
-    out = []
+    out: list[AnalyticCycle | None] = []
     for k in np.atleast_1d(K_H_values):
         b = ball.with_(K_H=float(k))
         Ts = np.linspace(T_bounds[0], T_bounds[1], 161)
@@ -157,11 +169,12 @@ PAPER_TABLE_I = np.array([
 TABLE_I_COLUMNS = ("K_H", "A_C", "T_C", "f_C", "r_C", "zdot_Cmax", "zddot_Cmax", "P_max", "F_max")
 
 
-def operating_point_table(K_H_values=(50, 100, 200, 500, 1000, 5000), z0: float = 0.6, *,
-                          A_values=None, T_values=None, p: float = 0.8,
+def operating_point_table(K_H_values: Sequence[float] | np.ndarray = (50, 100, 200, 500, 1000, 5000),
+                          z0: float = 0.6, *, A_values: ArrayLike | None = None, T_values: ArrayLike | None = None,
+                          p: float = 0.8,
                           fig11_hand: HandParams = HandParams(A=0.17, z0=0.6, T=0.52),
                           ball: BallParams | None = None, variant: str = "paper",
-                          simulate: bool = False) -> dict:
+                          simulate: bool = False) -> dict[str, Any]:
     """Table I: robust operating point per stiffness and the Fig. 11 peak power and force.
 
     For each K_H: the analytic stability region (``stability_region``) on the grid
@@ -185,10 +198,11 @@ def operating_point_table(K_H_values=(50, 100, 200, 500, 1000, 5000), z0: float 
     require_range("p", p, 0.5, 1.0, hi_open=True)
     A_values = np.linspace(*TABLE_I_A_RANGE, 160) if A_values is None else np.asarray(A_values, float)
     T_values = np.linspace(*TABLE_I_T_RANGE, 160) if T_values is None else np.asarray(T_values, float)
-    cols = {k: [] for k in TABLE_I_COLUMNS}
+    cols: dict[str, list[float]] = {k: [] for k in TABLE_I_COLUMNS}
     cols["zddot_Cmax_fast"] = []
     cols["f_cycle"] = []
-    regions, edges = [], []
+    regions: list[StabilityRegion] = []
+    edges: list[tuple[str, ...] | None] = []
     for K in K_H_values:
         reg = stability_region(K, z0, A_values, T_values, ball=ball, p=p, variant=variant)
         regions.append(reg)
@@ -209,7 +223,7 @@ def operating_point_table(K_H_values=(50, 100, 200, 500, 1000, 5000), z0: float 
                      ("P_max", Pm), ("F_max", Fm), ("zddot_Cmax_fast", circ.A_C * w1 * w2),
                      ("f_cycle", 1 / circ.T_C)):
             cols[k].append(float(v))
-    out = {k: np.array(v) for k, v in cols.items()}
+    out: dict[str, Any] = {k: np.array(v) for k, v in cols.items()}
     out["circle_edge"] = edges
     out["regions"] = regions
     if simulate:

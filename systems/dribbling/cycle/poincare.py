@@ -33,10 +33,13 @@ start gives an orbit the ``reason`` says so.
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder
+from numpy.typing import ArrayLike, DTypeLike
+from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from systems.common.simulation import make_simulator, restart
@@ -87,19 +90,19 @@ class PoincareResult:
     def eigenvalues(self) -> np.ndarray:
         return self.multipliers
 
-    def __array__(self, dtype=None, copy=None):
+    def __array__(self, dtype: DTypeLike | None = None, copy: bool | None = None) -> np.ndarray:
         return np.asarray(self.multipliers, dtype=dtype)
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.multipliers)
 
-    def __getitem__(self, i):
+    def __getitem__(self, i: Any) -> Any:
         return self.multipliers[i]
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[complex]:
         return iter(self.multipliers)
 
-    def as_plain(self) -> dict:
+    def as_plain(self) -> dict[str, Any]:
         """The fields as plain data (complex multipliers as real and imaginary parts), e.g. for
         a ``systems.common.long_runs`` journal; ``from_plain`` rebuilds the result exactly."""
         out = {f: getattr(self, f) for f in self.__dataclass_fields__ if f != "multipliers"}
@@ -108,11 +111,13 @@ class PoincareResult:
         return out
 
     @classmethod
-    def from_plain(cls, data: dict) -> "PoincareResult":
+    def from_plain(cls, data: Mapping[str, Any]) -> PoincareResult:
         d = dict(data)
         m = np.asarray(d.pop("multipliers_re"), float) + 1j * np.asarray(d.pop("multipliers_im"), float)
-        return cls(multipliers=m, **{k: (np.asarray(v, float) if k in ("jacobian", "fixed_point") else v)
-                                     for k, v in d.items()})
+        for k in ("jacobian", "fixed_point"):
+            if k in d:
+                d[k] = np.asarray(d[k], float)
+        return cls(multipliers=m, **d)
 
 
 class _PeriodMap:
@@ -129,15 +134,16 @@ class _PeriodMap:
         self.T = hand.T
         self.r_B = ball.r_B
         self.phase_port = self.ball_sys.GetOutputPort("phase")
-        self._record = None
+        self._record: list[tuple[float, int]] | None = None
         self.simulator.set_monitor(self._monitor)
 
-    def _monitor(self, root_context):
+    def _monitor(self, root_context: Context) -> None:
         if self._record is not None:
             self._record.append((root_context.get_time(), int(self.phase_port.Eval(self.ball_context)[0])))
         return None
 
-    def run(self, t_start: float, x, duration: float, record: bool = False):
+    def run(self, t_start: float, x: np.ndarray, duration: float,
+            record: bool = False) -> tuple[np.ndarray, np.ndarray, list[tuple[float, int]] | None]:
         """Simulate from ``(t_start, x)`` for ``duration``; returns final state (and events)."""
         self.context.SetTime(t_start)
         self.ball_sys.set_ball_state(self.ball_context, x[0], x[1])
@@ -149,11 +155,11 @@ class _PeriodMap:
         rec, self._record = self._record, None
         return xf, xd, rec
 
-    def __call__(self, t_start, x):
+    def __call__(self, t_start: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xf, xd, _ = self.run(t_start, x, self.T)
         return xf, xd
 
-    def flight_section(self, t_start: float, x):
+    def flight_section(self, t_start: float, x: np.ndarray) -> _Section:
         return _flight_section(self, t_start, x)
 
 
@@ -165,14 +171,16 @@ class _EventPeriodMap:
         self.r_B = ball.r_B
         self.T = hand.T
 
-    def run(self, t_start: float, x, duration: float, record: bool = False):
+    def run(self, t_start: float, x: np.ndarray, duration: float,
+            record: bool = False) -> tuple[np.ndarray, np.ndarray, list[tuple[float, int]] | None]:
         """From ``(t_start, x)`` (phase from the state) for ``duration``: final state,
         ``[resting, n_floor_impacts, t_last_floor_impact]`` and, with ``record``, the list
         ``[(t, phase from t on)]`` from ``t_start`` over every event to the end."""
         flow = self.flow
         phase0 = flow.phase_of(t_start, x[0], x[1])
-        events = [] if record else None
-        z, v, phase, n, t_imp, _ = flow.advance(t_start, float(x[0]), float(x[1]), phase0, duration, events)
+        events: list[tuple[float, str]] = []
+        z, v, phase, n, t_imp, _ = flow.advance(t_start, float(x[0]), float(x[1]), phase0, duration,
+                                                events if record else None)
         xd = np.array([1.0 if phase == int(BallPhase.RESTING) else 0.0, float(n), t_imp])
         rec = None
         if record:
@@ -186,18 +194,19 @@ class _EventPeriodMap:
             rec.append((t_start + duration, phase))
         return np.array([z, v]), xd, rec
 
-    def __call__(self, t_start, x):
+    def __call__(self, t_start: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xf, xd, _ = self.run(t_start, x, self.T)
         return xf, xd
 
-    def flight_section(self, t_start: float, x):
+    def flight_section(self, t_start: float, x: np.ndarray) -> _Section:
         """As ``_flight_section``: the middle of the longest free flight between two events."""
         xf, xd, rec = self.run(t_start, x, self.T, record=True)
-        if xd[0] > 0.5:
+        if xd[0] > 0.5 or rec is None:
             return None
         if _count_contacts(rec) == 0:
             return "no_contact"
-        best, best_len = None, 0.0
+        best: float | None = None
+        best_len = 0.0
         for (ta, ph), (tb, _) in zip(rec[:-1], rec[1:]):
             if ph == int(BallPhase.FREE_FLIGHT) and tb - ta > best_len:
                 best, best_len = 0.5 * (ta + tb), tb - ta
@@ -207,7 +216,15 @@ class _EventPeriodMap:
         return best, xs
 
 
-def _make_period_map(ball, hand, engine, accuracy):
+#: ``flight_section``'s answer: ``(t, x)`` in the middle of the longest free flight, None if the
+#: ball rests or never flies freely, "no_contact" if it never meets the hand.
+_Section = tuple[float, np.ndarray] | Literal["no_contact"] | None
+_AnyPeriodMap = _PeriodMap | _EventPeriodMap
+#: One start of the search: ``(t, x, transient periods, gated)``.
+_Start = tuple[float, np.ndarray, int, bool]
+
+
+def _make_period_map(ball: BallParams, hand: HandParams, engine: str, accuracy: float) -> _AnyPeriodMap:
     if engine == "events":
         return _EventPeriodMap(ball, hand)
     if engine == "drake":
@@ -215,8 +232,9 @@ def _make_period_map(ball, hand, engine, accuracy):
     raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
 
 
-def _count_contacts(rec) -> int:
-    phases = np.array([p for _, p in rec])
+def _count_contacts(rec: list[tuple[float, int]] | None) -> int:
+    """Hand-contact intervals in the record ``[(t, phase from t on)]`` (0 for no record)."""
+    phases = np.array([p for _, p in rec or []])
     if phases.size == 0:
         return 0
     contact = phases == int(BallPhase.HAND_CONTACT)
@@ -226,7 +244,7 @@ def _count_contacts(rec) -> int:
     return int(starts)
 
 
-def _flight_section(pmap: _PeriodMap, t_start: float, x):
+def _flight_section(pmap: _PeriodMap, t_start: float, x: np.ndarray) -> _Section:
     """Simulate one period and return a section (time, state) in the middle of the longest
     free-flight interval; None if the ball rests, "no_contact" if it never meets the hand."""
     xf, xd, rec = pmap.run(t_start, x, pmap.T, record=True)
@@ -237,7 +255,8 @@ def _flight_section(pmap: _PeriodMap, t_start: float, x):
     t = np.array([r[0] for r in rec])
     ph = np.array([r[1] for r in rec])
     flight = ph == int(BallPhase.FREE_FLIGHT)
-    best, best_len, i = None, 0.0, 0
+    best: tuple[float, float] | None = None
+    best_len, i = 0.0, 0
     while i < len(t):
         if flight[i]:
             j = i
@@ -261,11 +280,11 @@ def _flight_section(pmap: _PeriodMap, t_start: float, x):
 
 
 def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = HandParams(), *,
-                         initial_state=None, initial_time: float = 0.0, accuracy: float = 1e-10,
+                         initial_state: ArrayLike | None = None, initial_time: float = 0.0, accuracy: float = 1e-10,
                          fd_step: float = 1e-6, max_iterations: int = 15, tol: float = 1e-9,
                          transient_periods: int = 12, engine: str = "events",
                          scan_periods: int = 30, scan_phases: int = 24, scan_speeds: int = 15,
-                         analytic_guess=None) -> PoincareResult:
+                         analytic_guess: tuple[float, ArrayLike] | Literal[False] | None = None) -> PoincareResult:
     """Floquet multipliers of the attracting dribbling orbit of the ball + hand model (1)-(3),
     (22); an unstable orbit only if no attracting one is found (module docstring: the search).
 
@@ -299,7 +318,7 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
     if not isinstance(ball, BallParams) or not isinstance(hand, HandParams):
         raise ValueError("poincare_eigenvalues(ball, hand) needs a BallParams and a HandParams")
     pmap = _make_period_map(ball, hand, engine, accuracy)
-    starts = []
+    starts: list[_Start] = []
     if initial_state is not None:
         x0 = np.asarray(initial_state, float).reshape(2)
         starts.append((float(initial_time), x0, 2, False))
@@ -311,8 +330,8 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
                 except NoCycleError:
                     continue
                 tm = 0.5 * cyc.t2
-                z, v = cyc.ball_state(tm)
-                starts.append((cyc.t_separation + tm, np.array([float(z), float(v)]), 1, False))
+                zm, vm = cyc.ball_state(tm)
+                starts.append((cyc.t_separation + tm, np.array([float(zm), float(vm)]), 1, False))
                 break
         elif analytic_guess is not False:
             t_g, x_g = analytic_guess
@@ -326,18 +345,18 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
     if orbit is not None and (initial_state is not None or orbit.spectral_radius < 1.0):
         return orbit
     if initial_state is None and engine == "events" and not reason.startswith("the ball never reaches"):
-        reasons = []
+        reasons: list[str] = []
 
-        def try_seed(t, x):
+        def try_seed(t: float, x: np.ndarray) -> PoincareResult | str:
             res = _search(pmap, [(t, x, 0, True)], fd_step, max_iterations, tol, False)
             if isinstance(res, str):
                 reasons.append(res)
             return res
 
         stable, unstable, n_settled = _scan(pmap, ball, hand, scan_periods, scan_phases, scan_speeds, try_seed)
-        for res in (stable, unstable):
-            if res is not None and (orbit is None or res.spectral_radius < orbit.spectral_radius):
-                orbit = res
+        for found in (stable, unstable):
+            if found is not None and (orbit is None or found.spectral_radius < orbit.spectral_radius):
+                orbit = found
         if n_settled and reasons:
             reason = reasons[-1]
     if orbit is not None:
@@ -349,7 +368,8 @@ def poincare_eigenvalues(ball: BallParams = BallParams(), hand: HandParams = Han
     return PoincareResult(found=False, reason=reason)
 
 
-def analytic_guesses(ball: BallParams, hand: HandParams, A, T):
+def analytic_guesses(ball: BallParams, hand: HandParams, A: ArrayLike,
+                     T: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The first start of ``poincare_eigenvalues`` for every point of a grid at once: the
     analytic cycle (24)-(31) (exact onset, else the parabola) solved vectorised over the arrays
     ``A``, ``T`` (one shape), and on it the middle of the flight from separation to the floor.
@@ -369,7 +389,7 @@ def analytic_guesses(ball: BallParams, hand: HandParams, A, T):
     return t, z, v
 
 
-def _out_of_reach(ball, hand, x) -> bool:
+def _out_of_reach(ball: BallParams, hand: HandParams, x: np.ndarray) -> bool:
     """A ball in free flight whose energy g (z_B - r_B) + zdot_B^2 / 2 is below what reaching the
     hand's lowest point z0 - q A needs never touches the hand again: it comes to rest."""
     z_low = hand.z0 - hand.q * hand.A
@@ -377,14 +397,17 @@ def _out_of_reach(ball, hand, x) -> bool:
             ball.g * (x[0] - ball.r_B) + 0.5 * x[1] * x[1] < ball.g * (z_low - 2.0 * ball.r_B))
 
 
-def _scan(pmap, ball, hand, periods, n_phase, n_speed, try_seed):
+def _scan(pmap: _AnyPeriodMap, ball: BallParams, hand: HandParams, periods: int, n_phase: int, n_speed: int,
+          try_seed: Callable[[float, np.ndarray], PoincareResult | str],
+          ) -> tuple[PoincareResult | None, PoincareResult | None, int]:
     """Post-impact states (floor, speeds x phases) simulated ``periods`` periods; each that
     settles (|P(x) - x| < 1e-2) goes to ``try_seed(t, x)``, and the scan stops at the first
     attracting orbit it returns. Returns (attracting orbit or None, least unstable orbit or
     None, number of seeds that settled)."""
     T, g, r = hand.T, ball.g, ball.r_B
     v_lo = np.sqrt(2 * g * max(hand.z0 - hand.q * hand.A - 2 * r, 0.01))
-    unstable, n_settled = None, 0
+    unstable: PoincareResult | None = None
+    n_settled = 0
     for v in v_lo + np.linspace(0.0, 3.5, n_speed):
         for k in range(n_phase):
             t, x, prev = k * T / n_phase, np.array([r, float(v)]), None
@@ -409,12 +432,13 @@ def _scan(pmap, ball, hand, periods, n_phase, n_speed, try_seed):
     return None, unstable, n_settled
 
 
-def _search(pmap, starts, fd_step, max_iterations, tol, continuation):
+def _search(pmap: _AnyPeriodMap, starts: list[_Start], fd_step: float, max_iterations: int, tol: float,
+            continuation: bool) -> PoincareResult | str:
     """Transient + section + Newton from each start; the first attracting orbit (or, with
     ``continuation``, the first orbit), else the least unstable orbit, else the last reason."""
     T = pmap.T
     last_reason = "no initial guess settles into dribbling"
-    unstable = None
+    unstable: PoincareResult | None = None
     for t_start, x, n_transient, gated in starts:
         try:
             # Transient: periods towards the attracting orbit (helps Newton's basin).
@@ -456,7 +480,7 @@ def _search(pmap, starts, fd_step, max_iterations, tol, continuation):
     return unstable if unstable is not None else last_reason
 
 
-def _jacobian(pmap: _PeriodMap, t_sec, x, h):
+def _jacobian(pmap: _AnyPeriodMap, t_sec: float, x: np.ndarray, h: float) -> np.ndarray:
     J = np.zeros((2, 2))
     scales = np.array([1.0, 1.0])
     for k in range(2):
@@ -468,7 +492,8 @@ def _jacobian(pmap: _PeriodMap, t_sec, x, h):
     return J
 
 
-def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResult:
+def _newton(pmap: _AnyPeriodMap, t_sec: float, x: np.ndarray, h: float, max_iterations: int,
+            tol: float) -> PoincareResult:
     it = 0
     converged = False
     for it in range(1, max_iterations + 1):
@@ -504,9 +529,9 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
     contacts = _count_contacts(rec)
     resting = xd[HybridBall1D.DISCRETE_RESTING] > 0.5
     mult = np.linalg.eigvals(J)
-    base = dict(multipliers=mult, spectral_radius=float(np.max(np.abs(mult))), jacobian=J,
-                fixed_point=x, section_time=float(t_sec), residual=resid, iterations=it, capped=capped,
-                floor_impacts=impacts, hand_contacts=contacts)
+    base: dict[str, Any] = dict(multipliers=mult, spectral_radius=float(np.max(np.abs(mult))), jacobian=J,
+                                fixed_point=x, section_time=float(t_sec), residual=resid, iterations=it,
+                                capped=capped, floor_impacts=impacts, hand_contacts=contacts)
     if resting:
         return PoincareResult(found=False, reason="converged to the ball at rest", **base)
     if impacts != 1 or contacts != 1:
@@ -519,7 +544,7 @@ def _newton(pmap: _PeriodMap, t_sec, x, h, max_iterations, tol) -> PoincareResul
 
 def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult, *, dt: float = 2e-4,
                      start_at_floor_impact: bool = True, accuracy: float = 1e-10,
-                     engine: str = "events") -> dict:
+                     engine: str = "events") -> dict[str, np.ndarray]:
     """Sample one period of the orbit found by ``poincare_eigenvalues``.
 
     Returns arrays ``t`` (from 0 to T), ``t_abs`` (hand clock), ``z_ball, zdot_ball, z_hand,
@@ -569,7 +594,8 @@ def orbit_trajectory(ball: BallParams, hand: HandParams, result: PoincareResult,
                 z_hand=lh.data()[0], zdot_hand=lh.data()[1])
 
 
-def _orbit_by_events(ball, hand, result, dt, start_at_floor_impact):
+def _orbit_by_events(ball: BallParams, hand: HandParams, result: PoincareResult, dt: float,
+                     start_at_floor_impact: bool) -> dict[str, np.ndarray]:
     pmap = _EventPeriodMap(ball, hand)
     flow = pmap.flow
     t_start, x = result.section_time, np.asarray(result.fixed_point, float)
@@ -593,7 +619,7 @@ def _orbit_by_events(ball, hand, result, dt, start_at_floor_impact):
 
 
 def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult | None = None,
-                dt: float = 2e-4, engine: str = "events") -> dict | None:
+                dt: float = 2e-4, engine: str = "events") -> dict[str, Any] | None:
     """The attracting dribbling cycle of the Drake diagram over one period from the floor
     impact, with the energy terms (46)-(49) (``systems.dribbling.cycle.energy.energy_terms``), its
     ``PoincareResult`` (key ``poincare``), ``stable``, ``P_max`` and ``F_max``; None if there
@@ -619,12 +645,12 @@ def limit_cycle(ball: BallParams, hand: HandParams, *, previous: PoincareResult 
 
 
 def cycle_of_orbit(ball: BallParams, hand: HandParams, res: PoincareResult, *, dt: float = 2e-4,
-                   engine: str = "events") -> dict:
+                   engine: str = "events") -> dict[str, Any]:
     """``limit_cycle``'s dict for the orbit ``res`` found by ``poincare_eigenvalues``: the period
     from the floor impact (``orbit_trajectory``), the energy terms (46)-(49), ``poincare``,
     ``spectral_radius``, ``stable``, ``P_max``, ``F_max``. A function of ``res``'s fixed point and
     section time alone (how a journal of limit cycles rebuilds them, bit for bit)."""
-    o = orbit_trajectory(ball, hand, res, dt=dt, engine=engine)
+    o: dict[str, Any] = dict(orbit_trajectory(ball, hand, res, dt=dt, engine=engine))
     o.update(energy_terms(ball, o["t"], o["z_ball"], o["zdot_ball"], o["z_hand"], o["zdot_hand"]))
     o["poincare"] = res
     o["spectral_radius"] = res.spectral_radius

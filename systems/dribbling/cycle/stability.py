@@ -4,9 +4,13 @@ or the exact route (Poincare multipliers of the attracting orbit, ``poincare_eig
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import Executor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.common.long_runs import identity_of, open_journal, run_batches
 from systems.common.progress import progress_or_none
@@ -44,11 +48,11 @@ class StabilityRegion:
             return self.exists & (np.nan_to_num(self.spectral_radius, nan=np.inf) < 1.0)
 
     @property
-    def edges(self) -> tuple:
+    def edges(self) -> tuple[str, ...]:
         return region_edges(self)
 
 
-def _poincare_point(args) -> dict:
+def _poincare_point(args: tuple[BallParams, float, float, float, float, str, Any]) -> dict[str, Any]:
     """One grid point of the Poincare route (module level so that process executors can pickle
     it), as plain data (a journal batch)."""
     ball, A, z0, T, p, engine, guess = args
@@ -57,10 +61,11 @@ def _poincare_point(args) -> dict:
                 reason=res.reason)
 
 
-def stability_region(K_H, z0, A_values, T_values, method: str = "analytic", *,
+def stability_region(K_H: float, z0: float, A_values: ArrayLike, T_values: ArrayLike, method: str = "analytic", *,
                      ball: BallParams | None = None, p: float = 0.8, variant: str = "paper",
-                     onset: str = "parabola", progress: bool = False, executor=None,
-                     engine: str = "events", journal=None, resume: bool = False) -> StabilityRegion:
+                     onset: str = "parabola", progress: bool = False, executor: Executor | None = None,
+                     engine: str = "events", journal: str | os.PathLike[str] | None = None,
+                     resume: bool = False) -> StabilityRegion:
     """Cycle existence and spectral radius over a grid of hand amplitudes and periods (Fig. 15).
 
     Args:
@@ -141,10 +146,10 @@ class Circle:
     A_C: float
     T_C: float
     r_C: float
-    edge: tuple | None = None
+    edge: tuple[str, ...] | None = None
 
 
-def region_edges(region) -> tuple:
+def region_edges(region: StabilityRegion) -> tuple[str, ...]:
     """The grid edges (``GRID_EDGES``) that the stable region of ``region`` touches."""
     st = region.stable
     if not st.any():
@@ -153,7 +158,8 @@ def region_edges(region) -> tuple:
     return tuple(name for name, t in zip(GRID_EDGES, touch) if t)
 
 
-def inscribed_circle(region, T_values=None, stable=None, *, domain_bounded: bool = False) -> Circle:
+def inscribed_circle(region: StabilityRegion | ArrayLike, T_values: ArrayLike | None = None,
+                     stable: ArrayLike | None = None, *, domain_bounded: bool = False) -> Circle:
     """The largest circle inside the stable region (Fig. 16), centre on a grid point.
 
     Call with a ``StabilityRegion``, or with ``(A_values, T_values, stable)`` where ``stable``
