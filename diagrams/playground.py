@@ -53,19 +53,21 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.analysis import SimulatorStatus
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.analysis import Simulator, SimulatorStatus
+from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from systems.common.simulation import make_simulator
 from systems.common.validation import check_fields, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.hand import HandParams
+from systems.elastic.arm import ArmParams
+from systems.elastic.hand_stiffness import HandStiffnessModel
 
 if TYPE_CHECKING:
     from diagrams.catching.online import OnlineTrial
@@ -98,7 +100,7 @@ class PlayResult:
     reason: str | None = None
     record: Path | None = None
     url: str = ""
-    summary: dict = field(default_factory=dict)
+    summary: dict[str, Any] = field(default_factory=dict)
 
 
 class Playground:
@@ -136,14 +138,16 @@ class Playground:
             self.step(t)
 
     def stop_requested(self) -> bool:
+        """The stop button was clicked."""
         return self.meshcat.GetButtonClicks(STOP_BUTTON) > 0
 
-    def _record_time(self, t: float):
+    def _record_time(self, t: float) -> float | None:
         """``time_in_recording`` for Meshcat calls while recording, else None: the clock, nudged
         into its frame (Meshcat files a time under floor(t fps), and k / fps may fall below k)."""
         return (round(float(t) * self.fps) + 1e-6) / self.fps if self.recording else None
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
+        """What the run did, per playground (``PlayResult.summary``)."""
         return {}
 
     def close(self) -> None:
@@ -229,10 +233,10 @@ class Dribble1DofPlayground(Playground):
         meshcat.SetTransform("lamp", RigidTransform([0.0, -0.4, 1.2]))
         meshcat.SetCameraPose([1.6, -1.6, 1.1], [0.0, 0.0, 0.5])
         self._executor = concurrent.futures.ThreadPoolExecutor(max_workers=1)
-        self._stability: dict = {}       # setting -> Future of |lambda|
-        self._shown = None               # the setting whose |lambda| is displayed
+        self._stability: dict[DribbleSetting, concurrent.futures.Future[float]] = {}   # |lambda| per setting
+        self._shown: tuple[DribbleSetting, bool] | None = None   # the setting whose |lambda| is displayed
         self._new_ball_clicks = 0
-        self.cycles: list = []
+        self.cycles: list[dict[str, Any]] = []
         self.setting = start
         self.requested = start
         self._build(s.ball, s.hand, t=0.0)
@@ -352,7 +356,7 @@ class Dribble1DofPlayground(Playground):
     def time(self) -> float:
         return self.simulator.get_context().get_time()
 
-    def _state(self):
+    def _state(self) -> tuple[float, float, float]:
         ctx = self.simulator.get_context()
         p = self.parts
         z_ball = p["ball"].ball_state(p["ball"].GetMyContextFromRoot(ctx))[0]
@@ -396,7 +400,7 @@ class Dribble1DofPlayground(Playground):
             self._poll()
             self._draw()
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         done = self.cycles
         return dict(cycles=len(done), setting=dataclasses.asdict(self.setting),
                     spectral_radius=self.stability(self.setting),
@@ -444,20 +448,24 @@ class ElasticArmPlayground(Playground):
                                                    seed=s.seed, params=p, inputs=True,
                                                    torque_check=hp.ramp_duration + 2 * hp.T + 20 * p.smoothing)
         b = self.built
-        self.simulator = b.simulator
+        # the build's fields are typed ``object`` (diagrams.dribbling.elastic_arm is not annotated yet)
+        self.simulator = cast(Simulator, b.simulator)
+        self._arm_params = cast(ArmParams, b.arm_params)
+        self._stiffness_model = cast(HandStiffnessModel, b.stiffness)
+        diagram = cast(Diagram, b.diagram)
         self.simulator.set_target_realtime_rate(self.realtime_rate)
         monitor, self._lost = lost_ball_monitor(b.ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T)
         self.simulator.set_monitor(monitor)
         phi0 = float(np.degrees(np.arctan2(-p.dribble_point[0], p.dribble_point[1])))
-        d0 = float(np.hypot(*p.dribble_point))
+        d0 = float(np.hypot(p.dribble_point[0], p.dribble_point[1]))
         meshcat.AddSlider(self.SIGMA, SIGMA_RANGE_DEG[0], SIGMA_RANGE_DEG[1], 0.1, s.sigma_deg)
         meshcat.AddSlider(self.PHI, phi0 - 20.0, phi0 + 20.0, 0.5, phi0)
         meshcat.AddSlider(self.D, d0 - 0.1, d0 + 0.1, 0.005, d0)
         meshcat.AddSlider(self.SIGMA_SHOWN, SIGMA_RANGE_DEG[0], SIGMA_RANGE_DEG[1], 0.01, s.sigma_deg)
         meshcat.AddSlider(self.K_EFF, 0.0, 5000.0, 1.0, b.K_eff0)
-        self._sigma_port = b.diagram.GetInputPort("stiffness_setting")
-        self._setpoint_port = b.diagram.GetInputPort("setpoint")
-        self._inputs = None
+        self._sigma_port = diagram.GetInputPort("stiffness_setting")
+        self._setpoint_port = diagram.GetInputPort("setpoint")
+        self._inputs: tuple[float, float, float] | None = None
         self._apply(self.read_controls())
         # the drawing: a plant of the arm's model (as the replays draw it), the ball, the estimate
         db = DiagramBuilder()
@@ -472,18 +480,18 @@ class ElasticArmPlayground(Playground):
         target = np.array([p.dribble_point[0], p.dribble_point[1], 0.5])
         d = np.array([1.0, 0.3, 0.45])
         meshcat.SetCameraPose(target + 2.0 * d / np.linalg.norm(d), target)
-        self.history: list = []
+        self.history: list[tuple[float, ...]] = []
         self._frames = 0
         self.simulator.Initialize()
         self._draw()
 
-    def read_controls(self) -> tuple:
+    def read_controls(self) -> tuple[float, float, float]:
         """(sigma [deg], phi_des [rad], d_des [m]) of the sliders now."""
         m = self.meshcat
         return (float(m.GetSliderValue(self.SIGMA)), float(np.radians(m.GetSliderValue(self.PHI))),
                 float(m.GetSliderValue(self.D)))
 
-    def _apply(self, inputs: tuple) -> None:
+    def _apply(self, inputs: tuple[float, float, float]) -> None:
         if inputs == self._inputs:
             return
         root = self.simulator.get_mutable_context()
@@ -505,11 +513,11 @@ class ElasticArmPlayground(Playground):
 
     def K_eff(self) -> float:
         """The arm's vertical stiffness at the hand's contact point now [N/m] (at sigma in effect)."""
-        n = self.built.arm_params.n
-        return float(self.built.stiffness.at(self._value("x")[:n], self.sigma_in_effect()).K_eff)
+        n = self._arm_params.n
+        return float(self._stiffness_model.at(self._value("x")[:n], self.sigma_in_effect()).K_eff)
 
     def _draw(self) -> None:
-        n = self.built.arm_params.n
+        n = self._arm_params.n
         q = self._value("x")[:n]
         ball = self._value("ball")[:3]
         est = self._value("est")
@@ -524,7 +532,9 @@ class ElasticArmPlayground(Playground):
         R = RotationMatrix(pose[3:12].reshape(3, 3, order="F"))
         self.meshcat.SetTransform("fingers", RigidTransform(R, pose[:3]), tr)
         sigma = self.sigma_in_effect()
-        self.history.append((t, self._inputs[0], sigma, self._inputs[1], self._inputs[2], float(ball[2])))
+        assert self._inputs is not None   # set by _apply in __init__
+        sigma_cmd, phi_des, d_des = self._inputs
+        self.history.append((t, sigma_cmd, sigma, phi_des, d_des, float(ball[2])))
         if self._frames % 6 == 0:
             self.meshcat.SetSliderValue(self.SIGMA_SHOWN, sigma)
             self.meshcat.SetSliderValue(self.K_EFF, self.K_eff())
@@ -549,7 +559,7 @@ class ElasticArmPlayground(Playground):
         if self.time >= self.horizon - 1e-9 and self.failure is None:
             self.failure, self.reason = "plan horizon", f"the link plan ends at {self.horizon:g} s"
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         h = np.array(self.history) if self.history else np.zeros((0, 6))
         return dict(sigma_commanded=float(h[-1, 1]) if h.size else float("nan"),
                     sigma_in_effect=float(h[-1, 2]) if h.size else float("nan"),
@@ -604,8 +614,8 @@ class CatchPlayground(Playground):
         self._draw_plant = plant
         u_mid = 0.5 * self.plan.u_T
         meshcat.SetCameraPose([u_mid, -2.2, 0.6], [u_mid, 0.0, 0.3])
-        self.throws: list = []
-        self.trial = None
+        self.throws: list[dict[str, Any]] = []
+        self.trial: OnlineTrial | None = None
         self._clock = 0.0
         self._start = 0.0
         self._clicks = 0
@@ -616,7 +626,7 @@ class CatchPlayground(Playground):
     def time(self) -> float:
         return self._clock
 
-    def read_throw(self) -> tuple:
+    def read_throw(self) -> tuple[float, float, float]:
         """(speed [m/s], angle [deg], camera noise [m]) of the sliders now."""
         m = self.meshcat
         return float(m.GetSliderValue(self.SPEED)), float(m.GetSliderValue(self.ANGLE)), \
@@ -639,10 +649,10 @@ class CatchPlayground(Playground):
         trial.simulator.set_target_realtime_rate(self.realtime_rate)
         self.trial, self._start, self._latched = trial, self._clock, (speed, angle, sigma)
 
-    def _finish_throw(self) -> None:
+    def _finish_throw(self, trial: OnlineTrial) -> None:
         from diagrams.catching.online import finish_online_trial
 
-        r = finish_online_trial(self.trial)
+        r = finish_online_trial(trial)
         speed, angle, sigma = self._latched
         self.throws.append(dict(start=self._start, speed=speed, angle_deg=angle, camera_sigma=sigma,
                                 release=r.true_release.tolist(), success=r.success, failure=r.failure,
@@ -679,9 +689,9 @@ class CatchPlayground(Playground):
         self._clock = self._start + target
         self._draw_plant_state(trial)
         if target >= trial.duration - 1e-12:
-            self._finish_throw()
+            self._finish_throw(trial)
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         return dict(throws=len(self.throws), caught=sum(x["success"] for x in self.throws),
                     outcomes=[("caught" if x["success"] else x["failure"]) for x in self.throws])
 
@@ -689,7 +699,7 @@ class CatchPlayground(Playground):
 # ---- running ---------------------------------------------------------------------------------
 
 def make_playground(name: str, meshcat: Meshcat, *, realtime_rate: float = 1.0, duration: float | None = None,
-                    **options) -> Playground:
+                    **options: Any) -> Playground:
     """The playground ``name`` (one of ``PLAYGROUNDS``) in ``meshcat``. ``options`` go to its
     class (``scenario=...`` for the dribblers, ``first_throw=`` for ``catch``); for the elastic
     arm ``duration`` sets the plan's length (default ``ARM_HORIZON``)."""
@@ -750,7 +760,7 @@ def _check_record(record: str | Path | None) -> Path | None:
 
 
 def play(name: str, *, duration: float | None = None, record: str | Path | None = None, realtime_rate: float = 1.0,
-         meshcat: Meshcat | None = None, **options) -> PlayResult:
+         meshcat: Meshcat | None = None, **options: Any) -> PlayResult:
     """Run the playground ``name`` (one of ``PLAYGROUNDS``, the module docstring) in ``meshcat``
     (default: a new Meshcat server; open its address, which Drake logs and the result's ``url``
     holds, in a browser) at ``realtime_rate`` (1: real time; 0: as fast as it goes), until "Stop",

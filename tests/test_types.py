@@ -2,9 +2,10 @@
 public function, method and class of ``systems/`` and ``diagrams/`` carries complete annotations
 (every parameter and the return), so a new unannotated public function fails this suite even where
 the type checker (mypy, run by ``make lint``) is skipped. Exempt, until they are annotated: the
-modules of pyproject.toml's mypy override with ``ignore_errors`` (read from there). Read from the source (``ast``): no import,
-milliseconds. Public: a name without a leading underscore in a module without one, at module level
-or in a public class (``__init__`` and ``__call__`` count as public)."""
+modules of pyproject.toml's mypy override with ``ignore_errors`` (read from there, the one list of
+them). Read from the source (``ast``): no import, milliseconds. Public: a name without a leading
+underscore in a module without one, at module level or in a public class (``__init__`` and
+``__call__`` count as public)."""
 import ast
 from pathlib import Path
 

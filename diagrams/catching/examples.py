@@ -8,7 +8,9 @@ Restitution rho = 0.35; Example 1 bounds gamma in [20, 30] m/s^2 during P3 (t_f 
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -34,9 +36,11 @@ from systems.disturbances import AccelerationPattern
 RHO = 0.35
 
 
-def simulate_relative_ball(x0, rho, bounds, *, kind="unstable", duration=0.5, log_period=2e-4):
+def simulate_relative_ball(x0: Sequence[float], rho: float, bounds: Callable[[float], tuple[float, float]], *,
+                           kind: str = "unstable", duration: float = 0.5, log_period: float = 2e-4) -> dict[str, Any]:
     """Simulate ``RelativeBouncingBall`` under ``AccelerationPattern``; returns a dict of arrays
-    t, h, nu, gamma and the Zeno time."""
+    t, h, nu, gamma and the Zeno time. ``x0`` = (h, nu) at t = 0; ``bounds(t)`` the
+    acceleration interval (gamma_min, gamma_max) at time t (e.g. ``example1_bounds``)."""
     b = DiagramBuilder()
     ball = b.AddSystem(RelativeBouncingBall(rho))
     pat = b.AddSystem(AccelerationPattern(bounds, kind))
@@ -53,7 +57,7 @@ def simulate_relative_ball(x0, rho, bounds, *, kind="unstable", duration=0.5, lo
     return dict(t=X.sample_times(), h=X.data()[0], nu=X.data()[1], gamma=G.data()[0], zeno_time=ball.zeno_time(ctx))
 
 
-def example1_bounds(t):
+def example1_bounds(t: float) -> tuple[float, float]:
     """Example 1: gamma in [20, 30] in P3 (t < 0.1 s), [4, 20] in P4."""
     return (20.0, 30.0) if t < 0.1 else (4.0, 20.0)
 
@@ -64,12 +68,12 @@ def example1_bounds(t):
 #: 40 rad/s (c, d). Not stated, our choices: h(0) = 20 mm, path angle -37 deg at t = 0 (the Table I
 #: catch), a 30 mm / 0.05 kg cube face-on to the surface, 0.1 s (the P3 of Example 1). Scenario
 #: "0" (neither) is the reference.
-EXAMPLE2 = dict(gamma=25.0, nu_O=3.5, nu0=-0.3, h0=0.02, alpha0=np.radians(-37.0), edge=0.03, mass=0.05, duration=0.1)
+EXAMPLE2: dict[str, float] = dict(gamma=25.0, nu_O=3.5, nu0=-0.3, h0=0.02, alpha0=np.radians(-37.0), edge=0.03, mass=0.05, duration=0.1)
 EXAMPLE2_SCENARIOS = {"0": dict(v_perp=0.0, omega=0.0), "a": dict(v_perp=1.4, omega=0.0), "b": dict(v_perp=-1.4, omega=0.0),
                       "c": dict(v_perp=0.0, omega=20.0), "d": dict(v_perp=0.0, omega=40.0)}
 
 
-def _example2_path(nu_O, alpha0, t_r=-0.3, g=9.81):
+def _example2_path(nu_O: float, alpha0: float, t_r: float = -0.3, g: float = 9.81) -> BallisticPath:
     """The ballistic path whose state at t = 0 is (0, 0.5) m with speed nu_O at angle alpha0."""
     vx, vz0 = nu_O * np.cos(alpha0), nu_O * np.sin(alpha0)
     vz_r = vz0 - g * t_r
@@ -78,7 +82,7 @@ def _example2_path(nu_O, alpha0, t_r=-0.3, g=9.81):
 
 
 def example2(scenario: str, *, gamma_star: float | None = None, duration: float | None = None,
-             time_step: float = 1e-4) -> dict:
+             time_step: float = 1e-4) -> dict[str, Any]:
     """Example 2 (Fig. 9) with MultibodyPlant contact: the end-effector (a plate on x-z-theta
     joints, implicit PD with stiff gains tracking the motion generator (17)-(18) for constant
     gamma*, surface normal -e_alpha) and a free cube, initially face-on and h(0) above it.
@@ -198,7 +202,7 @@ class CatchTheoryScenario:
 
     rho: float = RHO
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         require_range("CatchTheoryScenario.rho", self.rho, 0.0, 1.0, lo_open=True, hi_open=True)
 
@@ -214,5 +218,5 @@ class CatchPlanScenario:
 
     settings: CatchSettings = CatchSettings()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)

@@ -12,17 +12,26 @@ t_f = 0.101 s.
 """
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from diagrams.catching.examples import EXAMPLE2_SCENARIOS, RHO, example1_bounds, example2, simulate_relative_ball
 from diagrams.catching.monte_carlo import PAPER_TABLE_III
 from diagrams.catching.throw_and_catch import K_D, K_P, ThrowCatchResult
-from systems.catching.planner import PAPER_EXAMPLE_3, plan_following_motion, standard_kinematics_violations
+from systems.catching.planner import PAPER_EXAMPLE_3, PlanResult, plan_following_motion, standard_kinematics_violations
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
 from systems.catching.zeno import lyapunov, most_unstable_flow, rebound_bound, robust_initial_velocity, zeno_time_max
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from diagrams.catching.online import OnlineCatchResult
 
 X1_RANGE = (0.0, 0.03)
 X2_RANGE = (-1.5, 1.5)
@@ -44,7 +53,7 @@ FIG7_COLOURS = {"sine": "C0", "unstable": "C1"}
 FIG7_ENVELOPE_WINDOW = 5e-3
 
 
-def _envelope(t, x, window: float):
+def _envelope(t: ArrayLike, x: ArrayLike, window: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(t_start, min, max)`` of ``x`` over consecutive windows of ``window`` s."""
     t, x = np.asarray(t, float), np.asarray(x, float)
     edges = np.arange(t[0], t[-1] + window, window)
@@ -54,7 +63,7 @@ def _envelope(t, x, window: float):
     return np.append(t0, t[-1]), np.append(lo, lo[-1]), np.append(hi, hi[-1])
 
 
-def draw_fig7(res, rho: float = RHO):
+def draw_fig7(res: Mapping[str, Mapping[str, Any]], rho: float = RHO) -> Figure:
     """The Fig. 7 matplotlib figure of ``fig7`` from its simulations ``res[kind]`` (not saved,
     not closed). Each pattern has one colour in all panels; its Corollary-1 bound is dashed in
     the same colour."""
@@ -106,7 +115,7 @@ def draw_fig7(res, rho: float = RHO):
     return fig
 
 
-def fig7(out, rho: float = RHO) -> dict:
+def fig7(out: str | os.PathLike[str], rho: float = RHO) -> dict[str, Any]:
     """Example 1 / Fig. 7: noisy (fast sine) and most unstable accelerations from x(0) = [0, 0.9];
     height with the Corollary-1 bounds, Lyapunov value (21) with the P3 and P4 bounds."""
     plt = _plt()
@@ -117,18 +126,19 @@ def fig7(out, rho: float = RHO) -> dict:
     fig = draw_fig7(res, rho)
     fig.savefig(out / "fig07_example1.png", dpi=110)
     plt.close(fig)
-    np.savez(out / "fig07_example1.npz", **{f"{k}_{q}": v for k, r in res.items() for q, v in r.items() if isinstance(v, np.ndarray)})
+    np.savez(out / "fig07_example1.npz", allow_pickle=True, **{f"{k}_{q}": v for k, r in res.items() for q, v in r.items() if isinstance(v, np.ndarray)})
     return {k: r["zeno_time"] for k, r in res.items()}
 
 
-def _grid(n):
+def _grid(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     x1 = np.linspace(*X1_RANGE, n)
     x2 = np.linspace(*X2_RANGE, n)
-    return x1, x2, *np.meshgrid(x1, x2)
+    X1, X2 = np.meshgrid(x1, x2)
+    return x1, x2, X1, X2
 
 
-def zeno_contours(out, name: str, gmin: float, gmax: float, t_f: float, *, rho: float = RHO,
-                  rho_trend: float = 0.2, n: int = 161, title: str = "") -> dict:
+def zeno_contours(out: str | os.PathLike[str], name: str, gmin: float, gmax: float, t_f: float, *, rho: float = RHO,
+                  rho_trend: float = 0.2, n: int = 161, title: str = "") -> dict[str, Any]:
     """Contours of the maximal Zeno time (27) over x(0) (Figs. 8 and 15): solid Z_max = t_f, and
     the same contour for a smaller restitution (dash-dotted); marks Corollary 2's x2_rob."""
     plt = _plt()
@@ -160,17 +170,19 @@ def zeno_contours(out, name: str, gmin: float, gmax: float, t_f: float, *, rho: 
                 admissible_fraction=float(np.mean(Z < t_f)))
 
 
-def fig8(out, **kw) -> dict:
+def fig8(out: str | os.PathLike[str], **kw: Any) -> dict[str, Any]:
+    """Fig. 8: ``zeno_contours`` for Example 1 (gamma in [20, 30] m/s^2, t_f = 0.1 s)."""
     return zeno_contours(out, "fig08_zeno_contours", 20.0, 30.0, 0.1,
                          title="Fig. 8: Z_max (27), gamma in [20, 30], rho = 0.35; solid: Z_max = 0.1 s", **kw)
 
 
-def fig15(out, **kw) -> dict:
+def fig15(out: str | os.PathLike[str], **kw: Any) -> dict[str, Any]:
+    """Fig. 15: ``zeno_contours`` for Example 3 (gamma in [29.5, 49.5] m/s^2, t_f = 0.101 s)."""
     return zeno_contours(out, "fig15_zeno_contours_example3", 29.5, 49.5, 0.101,
                          title="Fig. 15: Z_max (27), gamma in [29.5, 49.5], rho = 0.35; solid: Z_max = 0.101 s", **kw)
 
 
-def fig11(out, rho: float = RHO, t_f: float = 0.1, n: int = 121) -> dict:
+def fig11(out: str | os.PathLike[str], rho: float = RHO, t_f: float = 0.1, n: int = 121) -> dict[str, Any]:
     """Fig. 11: maximal rebound height (24) at the end of P3 (t' = t_f) over x(0), with the state
     at t_f from the most unstable acceleration in [20, 30] m/s^2 (closed form); contours 0 mm
     (contact established in P3) and 5 mm."""
@@ -197,7 +209,7 @@ def fig11(out, rho: float = RHO, t_f: float = 0.1, n: int = 121) -> dict:
     return dict(x1=x1, x2=x2, rebound_mm=R, zero_fraction=float(np.mean(R <= 1e-6)))
 
 
-def draw_fig13_14(plan, sk):
+def draw_fig13_14(plan: PlanResult, sk: Mapping[str, Any]) -> tuple[Figure, Figure]:
     """The Fig. 13 and Fig. 14 matplotlib figures of ``fig13_14_plan`` from the plan and the
     standard-kinematics comparison (not saved, not closed): ``(fig13, fig14)``. The arm frames
     are drawn in the robot's plane of motion u-w (world x-z, base at the origin) and coloured
@@ -244,7 +256,7 @@ def draw_fig13_14(plan, sk):
     return fig, fig14
 
 
-def fig13_14_plan(out, settings: CatchSettings | None = None) -> dict:
+def fig13_14_plan(out: str | os.PathLike[str], settings: CatchSettings | None = None) -> dict[str, Any]:
     """Figs. 13-14: the Example 3 plan (P3): joint torques with the augmented kinematics against
     the standard kinematics (q3 = 0) at the same gamma, t_f, and the virtual joint q3(t)."""
     plt = _plt()
@@ -263,7 +275,7 @@ def fig13_14_plan(out, settings: CatchSettings | None = None) -> dict:
                 gamma=plan.gamma, t_f=plan.t_f, p=plan.p, sk_excess=sk["excess"], paper=PAPER_EXAMPLE_3)
 
 
-def fig19(out, rates: dict, route: str = "relative") -> Path:
+def fig19(out: str | os.PathLike[str], rates: Mapping[str, Mapping[str, Any]], route: str = "relative") -> Path:
     """Fig. 19: successful trials per set (project, ``route``) beside Table III."""
     plt = _plt()
     out = Path(out)
@@ -284,7 +296,7 @@ def fig19(out, rates: dict, route: str = "relative") -> Path:
     return path
 
 
-def fig9(out, scenarios=("a", "b", "c", "d")) -> dict:
+def fig9(out: str | os.PathLike[str], scenarios: Sequence[str] = ("a", "b", "c", "d")) -> dict[str, dict[str, Any]]:
     """Fig. 9: relative acceleration gamma(t) (in flight) and distance h(t) for the Example 2
     scenarios, with the unperturbed reference "0" dashed."""
     plt = _plt()
@@ -311,13 +323,13 @@ def fig9(out, scenarios=("a", "b", "c", "d")) -> dict:
     return res
 
 
-def format_ball_in_box(ball_in_box) -> str:
+def format_ball_in_box(ball_in_box: ArrayLike) -> str:
     """The ball position [x, z] in the box frame [m] as "(x, z) mm" with 0.1 mm resolution."""
     x, z = (float(v) for v in np.ravel(ball_in_box)[:2])
     return f"({1e3 * x:.1f}, {1e3 * z:.1f}) mm"
 
 
-def draw_throw_and_catch(result: ThrowCatchResult):
+def draw_throw_and_catch(result: ThrowCatchResult) -> Figure:
     """The Fig. 17 matplotlib figure of ``plot_throw_and_catch`` (not saved, not closed): left
     the snapshots of both robots and the ball in the plane u-w (legend below the axes), right
     the catcher's joint errors [mrad] and the workspace error of the box point [mm] during P3
@@ -350,17 +362,17 @@ def draw_throw_and_catch(result: ThrowCatchResult):
     a.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=4,
              title="lines: ball; markers and arms: snapshot at time t", title_fontsize=8)
     a.grid(alpha=0.3)
-    i = (result.t >= 0) & (result.t <= plan.p3.t_f)
-    err = result.catcher_q[:, i] - result.catcher_q_desired[:, i]
-    b.plot(result.t[i], 1e3 * err[0], label="joint 1")
-    b.plot(result.t[i], 1e3 * err[1], label="joint 2")
+    p3_mask = (result.t >= 0) & (result.t <= plan.p3.t_f)
+    err = result.catcher_q[:, p3_mask] - result.catcher_q_desired[:, p3_mask]
+    b.plot(result.t[p3_mask], 1e3 * err[0], label="joint 1")
+    b.plot(result.t[p3_mask], 1e3 * err[1], label="joint 2")
     b.set_ylabel("joint error q - q_d [mrad]")
     b.set_title(f"P3 tracking, PD K_P = {K_P:g}, K_D = {K_D:g} at 1 kHz", fontsize=10)
     b.legend(fontsize=8)
     b.tick_params(labelbottom=False)
-    p = rb.contact_point(result.catcher_q[:, i])
-    pd = rb.contact_point(result.catcher_q_desired[:, i])
-    w.plot(result.t[i], 1e3 * np.linalg.norm(p - pd, axis=0), "k-", label="box point |p - p_d|")
+    p = rb.contact_point(result.catcher_q[:, p3_mask])
+    pd = rb.contact_point(result.catcher_q_desired[:, p3_mask])
+    w.plot(result.t[p3_mask], 1e3 * np.linalg.norm(p - pd, axis=0), "k-", label="box point |p - p_d|")
     w.set_ylabel("workspace error [mm]")
     w.set_xlabel("t [s] (P3)")
     w.set_ylim(bottom=0.0)
@@ -372,7 +384,7 @@ def draw_throw_and_catch(result: ThrowCatchResult):
     return fig
 
 
-def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
+def plot_throw_and_catch(result: ThrowCatchResult, path: str | os.PathLike[str]) -> None:
     """Fig. 17-like snapshots of both robots and the ball path, and Fig. 20-like catcher joint
     errors during P3 (workspace error of the box point too)."""
     plt = _plt()
@@ -381,7 +393,7 @@ def plot_throw_and_catch(result: ThrowCatchResult, path) -> None:
     plt.close(fig)
 
 
-def draw_online_catch(offline, online):
+def draw_online_catch(offline: OnlineCatchResult, online: OnlineCatchResult) -> Figure:
     """Online catching (not in the paper): the ball and the box point in the plane of flight for
     the offline plan and with re-planning (left), the release estimate's error in speed and angle
     with its 2-sigma band and the plan switch times (right). ``OnlineCatchResult`` objects of the same
@@ -429,7 +441,7 @@ def draw_online_catch(offline, online):
     return fig
 
 
-def plot_online_catch(offline, online, path) -> Path:
+def plot_online_catch(offline: OnlineCatchResult, online: OnlineCatchResult, path: str | os.PathLike[str]) -> Path:
     """``draw_online_catch`` saved to ``path``."""
     plt = _plt()
     fig = draw_online_catch(offline, online)

@@ -25,11 +25,18 @@ from __future__ import annotations
 import copy
 import logging
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import RigidBody
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput
 
 from diagrams.catching.throw_and_catch import (
@@ -37,6 +44,7 @@ from diagrams.catching.throw_and_catch import (
     BallContact,
     ThrowCatchPlan,
     _build,
+    _Handles,
     ball_in_catcher_box,
     plan_throw_and_catch,
 )
@@ -44,7 +52,7 @@ from systems.catching.camera import BallCamera, CameraParams
 from systems.catching.estimator import BallisticEstimator, release_from_theta, update_offset
 from systems.catching.online_planner import LATENCIES, OnlineCatchPlanner, nominal_path
 from systems.catching.phases import REST_POSITION
-from systems.catching.planner import plan_following_motion
+from systems.catching.planner import PlanResult, plan_following_motion
 from systems.catching.robot import TABLE_I, CatchingRobot
 from systems.catching.settings import CatchSettings
 from systems.common.failures import BALL_LOST, INFEASIBLE_THROW, PLANNER_FAILED
@@ -71,17 +79,18 @@ class ThrowSpread:
     angle_deg: float = 3.0
     position: float = 0.02
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         require_range("ThrowSpread.speed", self.speed, 0.0, 1.0, hi_open=True)
         require_range("ThrowSpread.angle_deg", self.angle_deg, 0.0, 45.0)
         require_range("ThrowSpread.position", self.position, 0.0, None)
 
     @classmethod
-    def paper(cls) -> "ThrowSpread":
+    def paper(cls) -> ThrowSpread:
+        """U1 of the paper: +-1 % speed, +-0.5 deg angle, no position error."""
         return cls(speed=0.01, angle_deg=0.5, position=0.0)
 
-    def draw(self, seed: int) -> dict:
+    def draw(self, seed: int) -> dict[str, float]:
         """One throw's deviation: ``d_speed`` (relative), ``d_angle`` [rad], ``d_u``, ``d_w`` [m]."""
         rng = np.random.default_rng([int(seed), 1])
         a, b, c, d = rng.uniform(-1.0, 1.0, 4)
@@ -111,18 +120,18 @@ class OnlineCatchResult:
     t: np.ndarray
     ball_position: np.ndarray
     box_position: np.ndarray
-    estimates: list
-    plans: list
+    estimates: list[tuple[float, np.ndarray, np.ndarray]]
+    plans: list[dict[str, Any]]
     true_release: np.ndarray
     peak_torque: np.ndarray
     replan: bool
     reason: str | None = None
-    throw: dict = field(default_factory=dict)
+    throw: dict[str, float] = field(default_factory=dict)
     latency: str = "modelled"
     wall_time: float = float("nan")
 
 
-_PLAN_CACHE: dict = {}
+_PLAN_CACHE: dict[BallContact, ThrowCatchPlan] = {}
 #: P4 of the nominal plan presses with at least this [m/s^2]; in flight P4 is checked against the
 #: paper's 4 m/s^2 (``GAMMA_MIN_P14``): the margin lets corrected P4s stay feasible.
 NOMINAL_P4_GAMMA_MIN = 6.0
@@ -139,7 +148,7 @@ def nominal_plan(contact: BallContact = BallContact()) -> ThrowCatchPlan:
     return copy.deepcopy(_PLAN_CACHE[contact])
 
 
-def throw_is_feasible(release, nominal_p3) -> tuple:
+def throw_is_feasible(release: Sequence[float] | np.ndarray, nominal_p3: PlanResult) -> tuple[bool, str]:
     """Whether P3 (42) has a feasible plan for the release [u_r, w_r, nu_r, alpha_r, t_r] within
     Table I's limits and Table II's bounds, as the offline solver finds it (SNOPT, IPOPT as
     fallback, ``MAX_ITERATIONS`` each) from the nominal plan's solution and, failing that, from
@@ -161,10 +170,11 @@ def throw_is_feasible(release, nominal_p3) -> tuple:
     return False, "P3 for the true release has no feasible solution (" + "; ".join(details) + ")"
 
 
-def release_in_convention(p, v, t_p: float, t_ref: float, g: float = TABLE_I["g"]) -> np.ndarray:
+def release_in_convention(p: ArrayLike, v: ArrayLike, t_p: float, t_ref: float, g: float = TABLE_I["g"]) -> np.ndarray:
     """[u_r, w_r, nu_r, alpha_r, t_r = t_ref] of the ballistic flight through (p, v) at t_p ((u, w))."""
     dt = t_ref - t_p
-    theta = (p[0] + v[0] * dt, v[0], p[1] + v[1] * dt - 0.5 * g * dt * dt, v[1] - g * dt)
+    p, v = np.asarray(p, float), np.asarray(v, float)
+    theta = np.array([p[0] + v[0] * dt, v[0], p[1] + v[1] * dt - 0.5 * g * dt * dt, v[1] - g * dt])
     return release_from_theta(theta, t_ref)
 
 
@@ -177,9 +187,9 @@ class OnlineTrial:
     release) and the settings it was built with. ``true_release`` and ``throw`` are filled in
     when the throw is set (``spread_throw`` or ``set_throw``)."""
 
-    simulator: object
-    handles: object
-    parts: dict
+    simulator: Simulator
+    handles: _Handles
+    parts: dict[str, Any]
     plan: ThrowCatchPlan
     t_perturb: float
     camera: CameraParams
@@ -188,7 +198,7 @@ class OnlineTrial:
     contact: BallContact
     latency: str
     true_release: np.ndarray | None = None
-    throw: dict = field(default_factory=dict)
+    throw: dict[str, float] = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
@@ -219,9 +229,9 @@ def build_online_trial(*, camera: CameraParams = CameraParams(), replan: bool = 
     nominal = nominal_path(plan.p2, plan.p3, plan.p4)
     prior = release_in_convention((plan.path.u_r, plan.path.w_r), plan.path.velocity(plan.path.t_r),
                                   plan.path.t_r, t_r)
-    parts = {}
+    parts: dict[str, Any] = {}
 
-    def catcher_source(b, plant, ball):
+    def catcher_source(b: DiagramBuilder, plant: MultibodyPlant, ball: RigidBody) -> OutputPort:
         cam = b.AddNamedSystem("camera", BallCamera(camera, body_index=ball.index(), seed=seed,
                                                     clock_offset=plan.t_start))
         est = b.AddNamedSystem("estimator", BallisticEstimator(prior, sigma=camera.sigma, g=settings.g,
@@ -248,7 +258,7 @@ def build_online_trial(*, camera: CameraParams = CameraParams(), replan: bool = 
                        replan=bool(replan), seed=seed, contact=contact, latency=latency)
 
 
-def _set_ball(trial: OnlineTrial, p_W, v_W) -> np.ndarray:
+def _set_ball(trial: OnlineTrial, p_W: ArrayLike, v_W: ArrayLike) -> np.ndarray:
     """Set the ball's position ``p_W`` and velocity ``v_W`` (world, 3) at ``t_perturb`` in the
     plant's context (rotation and angular velocity kept); the true release (``set_throw``)."""
     if abs(trial.simulator.get_context().get_time() - trial.throw_time) > 1e-9:
@@ -286,7 +296,7 @@ def set_throw(trial: OnlineTrial, speed: float, angle_deg: float) -> np.ndarray:
     return _set_ball(trial, p, v)
 
 
-def spread_throw(trial: OnlineTrial, d: dict) -> np.ndarray:
+def spread_throw(trial: OnlineTrial, d: Mapping[str, float]) -> np.ndarray:
     """Apply a throw's spread ``d`` (``ThrowSpread.draw``) to the ball of ``trial`` at
     ``t_perturb``: its velocity turned by ``d_angle`` and scaled by (1 + ``d_speed``), its
     position shifted by (``d_u``, ``d_w``); returns the true release (``set_throw``)."""
@@ -314,7 +324,7 @@ def finish_online_trial(trial: OnlineTrial, wall_time: float = float("nan")) -> 
     box = CatchingRobot().contact_point(q_c).T
     plans = list(parts["planner"].plans(parts["planner"].GetMyContextFromRoot(root)))
     est_log, cov_log, valid_log = (parts[k].FindLog(root) for k in ("log_est", "log_cov", "log_valid"))
-    estimates = []
+    estimates: list[tuple[float, np.ndarray, np.ndarray]] = []
     E, C, Vd = est_log.data(), cov_log.data(), valid_log.data()[0]
     for k in range(E.shape[1]):
         if Vd[k] > 0.5 and (not estimates or np.any(E[:, k] != estimates[-1][1])):

@@ -36,16 +36,19 @@ milliseconds, which real drives would clip.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any, TypeAlias
 
 import numpy as np
-from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, Sphere
+from numpy.typing import ArrayLike
+from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, SceneGraph, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
-from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
-from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import ModelInstanceIndex, RigidBody, SpatialInertia, UnitInertia
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (
     Adder,
     Gain,
@@ -60,12 +63,13 @@ from systems.catching.ballistic import BallisticPath
 from systems.catching.phases import (
     GAMMA_MIN_P14,
     REST_POSITION,
+    PhaseResult,
     catch_acceleration,
     catch_deceleration,
     throw_acceleration,
     thrower_base,
 )
-from systems.catching.planner import plan_following_motion, status_text
+from systems.catching.planner import PlanResult, plan_following_motion, status_text
 from systems.catching.robot import TABLE_I, CatchingRobot, add_catching_robot
 from systems.common.failures import BALL_LOST
 from systems.common.simulation import SimulatorSettings, make_simulator
@@ -111,11 +115,12 @@ class BallContact:
     friction: float = 0.5
     time_step: float = 1e-4
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         self.validate()
 
-    def validate(self):
+    def validate(self) -> BallContact:
+        """Raise ValueError naming the first field out of its range; returns ``self``."""
         for name in ("mass", "radius", "stiffness", "time_step"):
             require_positive(f"BallContact.{name}", getattr(self, name))
         require_range("BallContact.dissipation", self.dissipation, 0.0, None)
@@ -131,12 +136,12 @@ def contact_properties(c: BallContact) -> ProximityProperties:
     return props
 
 
-def _make_plant(builder, c: BallContact):
+def _make_plant(builder: DiagramBuilder, c: BallContact) -> tuple[MultibodyPlant, SceneGraph]:
     cfg = MultibodyPlantConfig(time_step=c.time_step, contact_model="point", discrete_contact_approximation="lagged")
     return AddMultibodyPlant(cfg, builder)
 
 
-def add_ball(plant, c: BallContact):
+def add_ball(plant: MultibodyPlant, c: BallContact) -> RigidBody:
     """A free sphere body ``ball`` with collision geometry; returns the body."""
     inertia = SpatialInertia(c.mass, np.zeros(3), UnitInertia.SolidSphere(c.radius))
     inst = plant.AddModelInstance("ball")
@@ -145,8 +150,8 @@ def add_ball(plant, c: BallContact):
     return ball
 
 
-def add_box_collision(plant, body, c: BallContact, *, wall_height: float = TABLE_I["h_max"],
-                      q3_max: float = TABLE_I["q3_max"], X_BF=None):
+def add_box_collision(plant: MultibodyPlant, body: RigidBody, c: BallContact, *, wall_height: float = TABLE_I["h_max"],
+                      q3_max: float = TABLE_I["q3_max"], X_BF: RigidTransform | None = None) -> None:
     """Box end-effector geometry on ``body`` (frame F = the box frame: x along link 2 from its
     tip, z the box-bottom normal, bottom surface at z = 0): plate over x in [-r, q3_max + r] and
     walls of ``wall_height`` at both ends (none if 0)."""
@@ -218,11 +223,11 @@ class ThrowCatchPlan:
 
     u_T: float
     t_r: float
-    path: object
-    p1: object
-    p2: object
-    p3: object
-    p4: object
+    path: BallisticPath
+    p1: PhaseResult
+    p2: PhaseResult
+    p3: PlanResult
+    p4: PhaseResult
     t_start: float
     t_end: float
     thrower_desired: PiecewisePolynomial
@@ -230,7 +235,11 @@ class ThrowCatchPlan:
     calibrated: bool
 
 
-def _desired_samples(t_grid, segments, rest):
+#: A stretch of a desired trajectory: ``(t_begin, t_end, t -> [q; qdot])``.
+_Segment = tuple[float, float, Callable[[float], np.ndarray]]
+
+
+def _desired_samples(t_grid: np.ndarray, segments: Sequence[_Segment], rest: ArrayLike) -> np.ndarray:
     """[q; qdot] (4 x len(t_grid)) from consecutive (t_begin, t_end, fn(t) -> 4-vector)
     segments: the rest position before the first; after a segment (and before the next) its end
     position with zero velocity (the paper's stop at release: desired velocities reset to zero,
@@ -248,17 +257,17 @@ def _desired_samples(t_grid, segments, rest):
     return X
 
 
-def _p3_state(p3):
+def _p3_state(p3: PlanResult) -> Callable[[float], np.ndarray]:
     q = PiecewisePolynomial.CubicHermite(p3.t, p3.q, p3.qdot)
     qd = q.derivative(1)
     return lambda t: np.r_[q.value(t).ravel(), qd.value(t).ravel()]
 
 
-def _phase_fn(result, t_begin):
+def _phase_fn(result: PhaseResult, t_begin: float) -> Callable[[float], np.ndarray]:
     return lambda t: result.state_trajectory.value(float(np.clip(t - t_begin, 0.0, result.duration))).ravel()
 
 
-def _trajectory(t_grid, X, t_start):
+def _trajectory(t_grid: np.ndarray, X: np.ndarray, t_start: float) -> PiecewisePolynomial:
     return PiecewisePolynomial.FirstOrderHold(t_grid - t_start, X)
 
 
@@ -268,13 +277,14 @@ class Throw:
     the flight ``path`` (catcher frame) the catcher plans for: measured or nominal."""
 
     u_T: float
-    p1: object
+    p1: PhaseResult
     t1: float
     t_start: float
-    path: object
+    path: BallisticPath
     calibrated: bool
 
-    def segments(self):
+    def segments(self) -> list[_Segment]:
+        """The thrower's desired trajectory: P1 from ``t1`` to the release."""
         return [(self.t1, float(TABLE_I["t_r"]), _phase_fn(self.p1, self.t1))]
 
 
@@ -306,7 +316,8 @@ def measure_throw(*, calibrate: bool = True, contact: BallContact = BallContact(
 
 
 def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallContact(), throw: Throw | None = None,
-                         t_after: float = 0.3, p4_gamma_min: float = GAMMA_MIN_P14, **p3_overrides) -> ThrowCatchPlan:
+                         t_after: float = 0.3, p4_gamma_min: float = GAMMA_MIN_P14,
+                         **p3_overrides: Any) -> ThrowCatchPlan:
     """P1 for the thrower (base at ``thrower_base()``), then P3 (42), P2 and P4 (43) for the
     catcher for the flight path of ``throw`` (default ``measure_throw(calibrate=...)``, module
     docstring). ``p3_overrides`` go to ``plan_following_motion`` (e.g. ``x1_0``, ``x2_0``);
@@ -336,7 +347,7 @@ def plan_throw_and_catch(*, calibrate: bool = True, contact: BallContact = BallC
                           calibrated=throw.calibrated)
 
 
-def _require(result, name):
+def _require(result: PhaseResult | PlanResult, name: str) -> None:
     if not result.success:
         raise RuntimeError(f"{name} planning failed ({status_text(result.status)}); violated: "
                            f"{', '.join(result.violated_constraints) or 'none reported'}")
@@ -345,19 +356,20 @@ def _require(result, name):
 # ---- diagram -------------------------------------------------------------------------------
 @dataclass
 class _Handles:
-    plant: object
-    ball: object
-    catcher: object
-    thrower: object
-    loggers: dict = field(default_factory=dict)
+    plant: MultibodyPlant
+    ball: RigidBody
+    catcher: ModelInstanceIndex
+    thrower: ModelInstanceIndex
+    loggers: dict[str, Any] = field(default_factory=dict)
 
-    def ball_position_velocity(self, root_context):
+    def ball_position_velocity(self, root_context: Context) -> tuple[np.ndarray, np.ndarray]:
         ctx = self.plant.GetMyContextFromRoot(root_context)
         return (self.plant.EvalBodyPoseInWorld(ctx, self.ball).translation(),
                 self.plant.EvalBodySpatialVelocityInWorld(ctx, self.ball).translational())
 
 
-def add_catch_plant(b, u_T, contact, wall_height):
+def add_catch_plant(b: DiagramBuilder, u_T: float, contact: BallContact,
+                    wall_height: float) -> tuple[MultibodyPlant, SceneGraph, _Handles]:
     """The diagram's plant (and scene graph) in builder ``b``: both robots, the thrower at u_T
     facing the catcher, their boxes' collision geometry, the ball; finalized. Returns
     (plant, scene_graph, handles)."""
@@ -372,8 +384,14 @@ def add_catch_plant(b, u_T, contact, wall_height):
     return plant, scene_graph, _Handles(plant, ball, catcher, thrower)
 
 
-def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start, rest, log_period=None,
-           simulator_config: SimulatorSettings | None = None):
+#: A desired [q; qdot] of one robot: a trajectory in simulation time, or a function
+#: ``(builder, plant, ball_body) -> port`` adding the system that produces it.
+_Desired: TypeAlias = PiecewisePolynomial | Callable[[DiagramBuilder, MultibodyPlant, RigidBody], OutputPort]
+
+
+def _build(u_T: float, thrower_desired: _Desired, catcher_desired: _Desired, contact: BallContact,
+           wall_height: float, t_start: float, rest: ArrayLike, log_period: float | None = None,
+           simulator_config: SimulatorSettings | None = None) -> tuple[Simulator, _Handles]:
     """The throw-and-catch diagram. ``thrower_desired``/``catcher_desired``: a trajectory of the
     desired [q; qdot] in simulation time, or a function ``(builder, plant, ball_body) -> port`` that
     adds the system producing it (the online catcher)."""
@@ -410,7 +428,7 @@ def _build(u_T, thrower_desired, catcher_desired, contact, wall_height, t_start,
     return sim, h
 
 
-def set_start_state(h: _Handles, root_context, rest, contact: BallContact):
+def set_start_state(h: _Handles, root_context: Context, rest: ArrayLike, contact: BallContact) -> None:
     """Both robots at ``rest``, the ball resting in the thrower's box."""
     plant = h.plant
     ctx = plant.GetMyMutableContextFromRoot(root_context)
@@ -451,7 +469,8 @@ class ThrowCatchResult:
     real_time_factor: float
 
 
-def ball_in_catcher_box(h: _Handles, root_context, contact: BallContact, q3_max: float = TABLE_I["q3_max"]):
+def ball_in_catcher_box(h: _Handles, root_context: Context, contact: BallContact,
+                        q3_max: float = TABLE_I["q3_max"]) -> tuple[np.ndarray, float, bool]:
     """Ball centre [x, z] in the catcher's box frame, its speed relative to the box point there,
     and whether it rests in the box: centre over the plate and within 2 mm of the resting height
     r (in contact with the bottom; a ball in a resting box may still roll slowly between the
@@ -472,7 +491,7 @@ def ball_in_catcher_box(h: _Handles, root_context, contact: BallContact, q3_max:
 
 def run_throw_and_catch(*, plan: ThrowCatchPlan | None = None, calibrate: bool = True,
                         contact: BallContact = BallContact(), wall_height: float = LOW_EDGE,
-                        log_period: float = 1e-3, release_perturbation=None,
+                        log_period: float = 1e-3, release_perturbation: Sequence[float] | None = None,
                         simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> ThrowCatchResult:
     """Simulate the whole throw, flight and catch (module docstring). ``release_perturbation``
     = (d_alpha [rad], d_speed_rel) turns and scales the ball's velocity 10 ms after release
@@ -528,7 +547,7 @@ class ThrowAndCatchScenario:
     wall_height: float = LOW_EDGE
     simulator_config: SimulatorSettings = SIMULATOR_CONFIG
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         require_range("ThrowAndCatchScenario.wall_height", self.wall_height, 0.0, None)
 

@@ -11,10 +11,15 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from systems.common.long_runs import identity_of, journal_part, open_journal
 from systems.common.validation import check_fields, require_int, require_positive
@@ -33,8 +38,15 @@ from systems.dribbling.cycle import (
 )
 from systems.dribbling.cycle.operating_points import TABLE_I_A_RANGE, TABLE_I_T_RANGE, grid_minimum
 from systems.dribbling.cycle.poincare import PoincareResult, cycle_of_orbit
+from systems.dribbling.cycle.stability import StabilityRegion
 from systems.dribbling.hand import HandParams
 from systems.dribbling.observer1d import observer_delta, observer_error_map
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: Limit cycles by hand stiffness K_H [N/m] (``limit_cycle``'s dicts; None: no dribbling orbit).
+Cycles = Mapping[float, Mapping[str, Any] | None]
 
 FIG11_HAND = HandParams(A=0.17, z0=0.6, T=0.52, p=0.8)
 FIG11_STIFFNESSES = (50.0, 100.0, 200.0, 500.0)
@@ -53,12 +65,13 @@ def _plt():
 _logger = logging.getLogger(__name__)
 
 
-def _log(msg):
+def _log(msg: str) -> None:
     _logger.info(msg)
 
 
-def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams | None = None, *,
-                     journal=None, resume: bool = False) -> dict:
+def simulated_cycles(K_values: Sequence[float] | np.ndarray, hand: HandParams = FIG11_HAND,
+                     ball: BallParams | None = None, *, journal: str | os.PathLike[str] | None = None,
+                     resume: bool = False) -> dict[float, dict[str, Any] | None]:
     """Drake limit cycles (``systems.dribbling.cycle.poincare.limit_cycle``, continuation in K_H)
     keyed by K_H; None where there is no dribbling orbit. Progress in the module's log.
 
@@ -69,7 +82,7 @@ def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams |
     ball = ball or BallParams()
     j = open_journal(journal, dict(runner="simulated_cycles", K_values=[float(K) for K in K_values],
                                    hand=identity_of(hand), ball=identity_of(ball)), resume=resume)
-    out = {}
+    out: dict[float, dict[str, Any] | None] = {}
     prev = None
     for K in K_values:
         b, key = ball.with_(K_H=float(K)), ("K_H", repr(float(K)))
@@ -89,7 +102,7 @@ def simulated_cycles(K_values, hand: HandParams = FIG11_HAND, ball: BallParams |
     return out
 
 
-def contact_intervals(t, in_contact) -> list[tuple[float, float]]:
+def contact_intervals(t: ArrayLike, in_contact: ArrayLike) -> list[tuple[float, float]]:
     """[(t_start, t_end), ...] of the runs of True in the sampled boolean ``in_contact`` (the
     sample times where the run starts and ends; a run open at either end is closed there)."""
     t = np.asarray(t, float)
@@ -101,7 +114,7 @@ def contact_intervals(t, in_contact) -> list[tuple[float, float]]:
     return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends)]
 
 
-def draw_fig11_13(cycles, r_B: float | None = None):
+def draw_fig11_13(cycles: Cycles, r_B: float | None = None) -> tuple[Figure, Figure]:
     """The Fig. 11 and Fig. 13 matplotlib figures of ``fig11_13_14`` from the limit cycles
     ``cycles[K_H]`` (None: no orbit); returns ``(fig11, fig13)``, not saved, not closed. In
     Fig. 11 the hand-contact interval of each cycle (spring compression z_B + r_B - z_hand > 0)
@@ -152,7 +165,9 @@ def draw_fig11_13(cycles, r_B: float | None = None):
     return fig, fig2
 
 
-def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None, *, journal=None, resume: bool = False) -> dict:
+def fig11_13_14(out: str | os.PathLike[str], K_values: Sequence[float] | np.ndarray = FIG11_STIFFNESSES,
+                K_curve: Sequence[float] | np.ndarray | None = None, *, journal: str | os.PathLike[str] | None = None,
+                resume: bool = False) -> dict[str, Any]:
     """Fig. 11 (ball trajectory and energy per stiffness), Fig. 13 (work, power), Fig. 14
     (peak power over K_H) for the hand A = 0.17 m, z0 = 0.6 m, T = 0.52 s.
 
@@ -197,7 +212,7 @@ def fig11_13_14(out, K_values=FIG11_STIFFNESSES, K_curve=None, *, journal=None, 
     fig.savefig(out / "fig14_peak_power.png", dpi=120)
     plt.close(fig)
     np.savez(out / "fig14_peak_power.npz", K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt, K_H_opt_bound=K_bound or "")
-    np.savez(out / "fig11_13_cycles.npz", **{f"{k}_{int(K)}": v for K, o in cycles.items() if o is not None
+    np.savez(out / "fig11_13_cycles.npz", allow_pickle=True, **{f"{k}_{int(K)}": v for K, o in cycles.items() if o is not None
                                             for k, v in o.items() if isinstance(v, np.ndarray) and v.ndim == 1})
     return dict(cycles=cycles, K_H=Ks, P_max=P, F_max=F, K_H_opt=K_opt, K_H_opt_bound=K_bound)
 
@@ -209,7 +224,7 @@ FIG15_STABLE_PAPER = "magenta"
 FIG15_STABLE_EXACT = "k"
 
 
-def draw_fig15(regions, regions_saltation):
+def draw_fig15(regions: Sequence[StabilityRegion], regions_saltation: Sequence[StabilityRegion]) -> Figure:
     """The Fig. 15 matplotlib figure of ``fig15_16_table1`` (not saved, not closed): per stiffness
     the spectral radius where a cycle exists (viridis; grey: no cycle), the paper's stable
     region (40) hatched and outlined in magenta, the exact impact map's stable region outlined black dashed;
@@ -256,7 +271,8 @@ def draw_fig15(regions, regions_saltation):
     return fig
 
 
-def draw_fig16(regions, A, T):
+def draw_fig16(regions: Sequence[StabilityRegion], A: Sequence[float] | np.ndarray,
+               T: Sequence[float] | np.ndarray) -> Figure:
     """The Fig. 16 matplotlib figure (inscribed circles of the paper-map stable regions), not
     saved, not closed."""
     plt = _plt()
@@ -283,7 +299,9 @@ def draw_fig16(regions, A, T):
     return fig
 
 
-def fig15_16_table1(out, n_grid: int = 160, K_values=TABLE_I_STIFFNESSES, fig11_cycles=None) -> dict:
+def fig15_16_table1(out: str | os.PathLike[str], n_grid: int = 160,
+                    K_values: Sequence[float] | np.ndarray = TABLE_I_STIFFNESSES,
+                    fig11_cycles: Cycles | None = None) -> dict[str, Any]:
     """Figs. 15-16 and Table I: analytic stability regions (paper's error map, and the exact
     impact map as contours) on ``n_grid`` x ``n_grid`` points of ``TABLE_I_A_RANGE`` x
     ``TABLE_I_T_RANGE`` (they enclose every region; a circle limited by the grid edge is marked
@@ -307,17 +325,16 @@ def fig15_16_table1(out, n_grid: int = 160, K_values=TABLE_I_STIFFNESSES, fig11_
     # route (Drake limit cycle) where an orbit exists.
     if fig11_cycles is None:
         fig11_cycles = simulated_cycles(K_values)
-    P_sim = np.array([np.nan if fig11_cycles.get(float(K)) is None else fig11_cycles[float(K)]["P_max"]
-                      for K in K_values])
-    F_sim = np.array([np.nan if fig11_cycles.get(float(K)) is None else fig11_cycles[float(K)]["F_max"]
-                      for K in K_values])
+    found = [fig11_cycles.get(float(K)) for K in K_values]
+    P_sim = np.array([np.nan if o is None else o["P_max"] for o in found])
+    F_sim = np.array([np.nan if o is None else o["F_max"] for o in found])
     table = dict(paper=PAPER_TABLE_I, project={k: tab[k] for k in TABLE_I_COLUMNS},
                  project_saltation={k: tab_s[k] for k in TABLE_I_COLUMNS},
                  edges=tab["circle_edge"], edges_saltation=tab_s["circle_edge"], grid=(A, T),
                  P_max_sim=P_sim, F_max_sim=F_sim, zddot_Cmax_fast=tab["zddot_Cmax_fast"])
     md = table_i_markdown(table)
     (out / "table_I.md").write_text(md)
-    np.savez(out / "table_I.npz", paper=PAPER_TABLE_I,
+    np.savez(out / "table_I.npz", allow_pickle=True, paper=PAPER_TABLE_I,
              **{f"project_{k}": v for k, v in table["project"].items()},
              **{f"saltation_{k}": v for k, v in table["project_saltation"].items()},
              project_circle_edge=np.array([",".join(e or ()) for e in tab["circle_edge"]]),
@@ -327,7 +344,7 @@ def fig15_16_table1(out, n_grid: int = 160, K_values=TABLE_I_STIFFNESSES, fig11_
     return dict(table=table, markdown=md, regions=tab["regions"], regions_saltation=tab_s["regions"])
 
 
-def table_i_markdown(table) -> str:
+def table_i_markdown(table: Mapping[str, Any]) -> str:
     """Table I of the paper beside the project's, row by row (markdown)."""
     paper = table["paper"]
     proj = table["project"]
@@ -335,10 +352,10 @@ def table_i_markdown(table) -> str:
     lines = ["| K_H | source | A_C [m] | T_C [s] | f_C [Hz] | r_C | zdot_Cmax [m/s] | zddot_Cmax [m/s^2] | P_max [W] | F_max [N] |",
              "|---|---|---|---|---|---|---|---|---|---|"]
 
-    def fmt(v):
+    def fmt(v: float) -> str:
         return "n/a" if not np.isfinite(v) else f"{v:.4g}"
 
-    def circle(values, edge):
+    def circle(values: Sequence[float], edge: Sequence[str] | None) -> str:
         """The circle's columns; where the grid edge limits the circle they are a bound of the
         grid, not a result: marked so."""
         cells = [fmt(v) for v in values]
@@ -372,7 +389,8 @@ def table_i_markdown(table) -> str:
     return "\n".join(lines) + "\n"
 
 
-def fig17(out, E_target: float | None = None, K_pair=(200.0, 500.0), A: float = 0.17) -> dict:
+def fig17(out: str | os.PathLike[str], E_target: float | None = None, K_pair: Sequence[float] = (200.0, 500.0),
+          A: float = 0.17) -> dict[str, Any]:
     """Fig. 17: two analytic cycles with the same ball energy and different stiffnesses."""
     plt = _plt()
     out = Path(out)
@@ -383,16 +401,16 @@ def fig17(out, E_target: float | None = None, K_pair=(200.0, 500.0), A: float = 
         E_target = ball.m_B * ball.g * c.z_BI[0] + 0.5 * ball.m_B * c.z_BI[1] ** 2
     cycles = same_energy_cycles(E_target, K_pair, A=A)
     fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    data = {}
-    for i, (K, c) in enumerate(zip(K_pair, cycles)):
-        if c is None:
+    data: dict[float, dict[str, Any]] = {}
+    for i, (K, cyc) in enumerate(zip(K_pair, cycles)):
+        if cyc is None:
             continue
-        e = c.energy(1501)
+        e = cyc.energy(1501)
         col = f"C{i}"
-        ax[0].plot(e["t"], e["z_ball"], color=col, label=f"ball, K_H = {K:g}, T = {c.T:.3f} s")
+        ax[0].plot(e["t"], e["z_ball"], color=col, label=f"ball, K_H = {K:g}, T = {cyc.T:.3f} s")
         ax[0].plot(e["t"], e["z_hand"] - ball.r_B, "--", color=col, lw=1, label=f"hand - r_B, K_H = {K:g}")
         ax[1].plot(e["t"], e["E_B"], color=col, label=f"E_B, K_H = {K:g}")
-        data[K] = dict(T=c.T, t=e["t"], z_ball=e["z_ball"], E_B=e["E_B"])
+        data[K] = dict(T=cyc.T, t=e["t"], z_ball=e["z_ball"], E_B=e["E_B"])
     ax[0].set_ylabel("z [m]")
     ax[1].set_ylabel("E_B [J]")
     ax[1].set_xlabel("cycle time [s]")
@@ -403,12 +421,12 @@ def fig17(out, E_target: float | None = None, K_pair=(200.0, 500.0), A: float = 
     fig.tight_layout()
     fig.savefig(out / "fig17_same_energy.png", dpi=120)
     plt.close(fig)
-    np.savez(out / "fig17_same_energy.npz", E_target=E_target,
+    np.savez(out / "fig17_same_energy.npz", E_target=E_target, allow_pickle=True,
              **{f"T_{int(K)}": d["T"] for K, d in data.items()})
     return dict(E_target=E_target, cycles=cycles)
 
 
-def fig19(out, eps: float = 1.0, K_H: float = 200.0) -> dict:
+def fig19(out: str | os.PathLike[str], eps: float = 1.0, K_H: float = 200.0) -> dict[str, Any]:
     """Fig. 19: epsilon-delta regions (57)-(63) of the observer for the Fig. 11 cycle."""
     plt = _plt()
     out = Path(out)
@@ -447,7 +465,8 @@ def fig19(out, eps: float = 1.0, K_H: float = 200.0) -> dict:
     return dict(eps=eps, delta=delta, t3=c.t3, max_forward_norm=float(np.max(np.linalg.norm(fwd, axis=0))))
 
 
-def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_values=None) -> dict:
+def stability_route_comparison(out: str | os.PathLike[str], K_H: float = 200.0, A: float = 0.17,
+                               T_values: Sequence[float] | np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Spectral radius along T (A fixed): paper's error map (45), the exact impact map, and the
     Poincare multipliers of the Drake diagram; where and by how much they disagree."""
     plt = _plt()
@@ -468,7 +487,7 @@ def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_value
                 row[key] = analytic_cycle(ball, hand, onset=onset).spectral_radius(variant)
             except NoCycleError:
                 pass
-        kw = {} if prev is None else dict(initial_state=prev.fixed_point, initial_time=prev.section_time)
+        kw: dict[str, Any] = {} if prev is None else dict(initial_state=prev.fixed_point, initial_time=prev.section_time)
         res = poincare_eigenvalues(ball, hand, **kw)
         if not res.found and prev is not None:
             res = poincare_eigenvalues(ball, hand)
@@ -500,13 +519,14 @@ def stability_route_comparison(out, K_H: float = 200.0, A: float = 0.17, T_value
     fig.tight_layout()
     fig.savefig(out / "stability_routes.png", dpi=120)
     plt.close(fig)
-    np.savez(out / "stability_routes.npz", **arr)
+    np.savez(out / "stability_routes.npz", allow_pickle=True, **arr)
     return arr
 
 
-def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08, 0.32),
-                             T_range=(0.32, 0.60), *, journal=None, resume: bool = False,
-                             executor=None) -> dict:
+def stability_map_comparison(out: str | os.PathLike[str], K_H: float = 200.0, n: int = 8,
+                             A_range: tuple[float, float] = (0.08, 0.32), T_range: tuple[float, float] = (0.32, 0.60),
+                             *, journal: str | os.PathLike[str] | None = None, resume: bool = False,
+                             executor: Executor | None = None) -> dict[str, Any]:
     """Where the routes disagree in the (A, T) plane: on an n x n grid, the classification
     (no cycle / stable / unstable) by the paper's error map, by the exact impact map, and by
     the Poincare multipliers of the Drake diagram, with the disagreement counts, and the grid
@@ -527,7 +547,7 @@ def stability_map_comparison(out, K_H: float = 200.0, n: int = 8, A_range=(0.08,
     poinc = stability_region(K_H, 0.6, A, T, method="poincare", progress=True, journal=journal, resume=resume,
                              executor=executor)
 
-    def cls(reg):
+    def cls(reg: StabilityRegion) -> np.ndarray:
         return np.where(~reg.exists, 0, np.where(reg.stable, 1, 2))
 
     c_p, c_e, c_s = cls(paper), cls(exact), cls(poinc)
@@ -577,7 +597,7 @@ class DribbleCycleScenario:
     table_stiffnesses: tuple[float, ...] = TABLE_I_STIFFNESSES
     observer_eps: float = 1.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         require_int("DribbleCycleScenario.grid", self.grid, 10)
         require_int("DribbleCycleScenario.poincare_grid", self.poincare_grid, 0)

@@ -23,17 +23,21 @@ no iterative controller (the impedance law (88) is explicit), so its result has 
 from __future__ import annotations
 
 import logging
+import os
 import sys
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder
+from numpy.typing import ArrayLike
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from systems.common.simulation import make_simulator
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams, pose_vector
 from systems.disturbances import WrenchPulse
-from systems.elastic.arm import ElasticJointArm, lwr_arm_params
+from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
 from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
 
 Q01 = np.zeros(7)
@@ -46,6 +50,10 @@ _log = logging.getLogger(__name__)
 
 @dataclass
 class ObserverStudyResult:
+    """The logs of ``run_observer_study`` (module docstring) and its settings: the pose ``q0``,
+    the observer gain ``k_O`` [1/s] (the mean of per-joint gains), ``compensate`` and ``meta``
+    (integrator steps, the pulse and its window)."""
+
     t: np.ndarray
     qddot: np.ndarray
     qddot_hat: np.ndarray
@@ -54,14 +62,14 @@ class ObserverStudyResult:
     q0: np.ndarray
     k_O: float
     compensate: bool
-    meta: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     @property
     def acceleration_error(self) -> np.ndarray:
         """qddot_hat - qddot on the fine log grid (the held estimate against the current truth)."""
         return self.qddot_hat - self.qddot
 
-    def sampled(self, period: float = 1e-3):
+    def sampled(self, period: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(t_k, qddot(t_k), qddot_hat[k]) on the observer's sample grid: qddot_hat[k] is the
         estimate computed at t_k (read one log sample after t_k, where it is held), compared
         with the plant's acceleration at t_k. Removes the zero-order-hold lag from the errors."""
@@ -79,7 +87,7 @@ class ObserverStudyResult:
     def wrench_error(self) -> np.ndarray:
         return self.contact_wrench_estimate - self.contact_wrench_true
 
-    def summary(self, settle: float = 2e-3) -> dict:
+    def summary(self, settle: float = 2e-3) -> dict[str, np.ndarray]:
         """Peak errors: accelerations on the sample grid (``sampled``), wrench on the log grid,
         and the wrench error excluding ``settle`` seconds after each pulse edge (sensor lag)."""
         ea = np.abs(self.sampled_acceleration_error)
@@ -91,15 +99,18 @@ class ObserverStudyResult:
                     settled_peak_force_error=ew[keep, :3].max(axis=0),
                     settled_peak_moment_error=ew[keep, 3:].max(axis=0))
 
-    def save(self, path):
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """The arrays and the settings as an ``.npz``."""
         np.savez(path, t=self.t, qddot=self.qddot, qddot_hat=self.qddot_hat,
                  contact_wrench_true=self.contact_wrench_true, contact_wrench_estimate=self.contact_wrench_estimate,
                  q0=self.q0, k_O=self.k_O, compensate=self.compensate)
 
 
-def build_observer_study(*, q0, k_O=50.0, compensate=False, pulse=PULSE, pulse_window=PULSE_WINDOW,
-                         arm_params=None, impedance=ImpedanceParams(), sensor=ForceSensorParams(),
-                         log_period=1e-4):
+def build_observer_study(*, q0: ArrayLike, k_O: float | ArrayLike = 50.0, compensate: bool = False,
+                         pulse: Sequence[float] | np.ndarray = PULSE, pulse_window: tuple[float, float] = PULSE_WINDOW,
+                         arm_params: ArmParams | None = None, impedance: ImpedanceParams = ImpedanceParams(),
+                         sensor: ForceSensorParams = ForceSensorParams(),
+                         log_period: float = 1e-4) -> tuple[Diagram, dict[str, Any]]:
     """The Diagram of the study and its parts (dict); see the module docstring."""
     arm_params = arm_params or lwr_arm_params()
     b = DiagramBuilder()
@@ -137,7 +148,7 @@ def build_observer_study(*, q0, k_O=50.0, compensate=False, pulse=PULSE, pulse_w
     return diagram, dict(arm=arm, controller=ctrl, observer=obs, estimator=est, sensor=sens, pulse=pul, logs=logs)
 
 
-def initialize_at_rest(diagram, parts, context, q0):
+def initialize_at_rest(diagram: Diagram, parts: dict[str, Any], context: Context, q0: ArrayLike) -> None:
     """Static equilibrium at q0: link at rest, theta holding q0, sensor at its static reading."""
     arm, sens = parts["arm"], parts["sensor"]
     q0 = np.asarray(q0, float)
@@ -147,9 +158,12 @@ def initialize_at_rest(diagram, parts, context, q0):
     sens.set_wrench(sc, sens.GetOutputPort("wrench_S_ideal").Eval(sc))
 
 
-def run_observer_study(*, q0, k_O=50.0, compensate=False, duration=0.1, pulse=PULSE, pulse_window=PULSE_WINDOW,
-                       log_period=1e-4, accuracy=1e-6, **kw) -> ObserverStudyResult:
-    """Simulate the study (see module docstring) and return the logged arrays."""
+def run_observer_study(*, q0: ArrayLike, k_O: float | ArrayLike = 50.0, compensate: bool = False,
+                       duration: float = 0.1, pulse: Sequence[float] | np.ndarray = PULSE,
+                       pulse_window: tuple[float, float] = PULSE_WINDOW, log_period: float = 1e-4,
+                       accuracy: float = 1e-6, **kw: Any) -> ObserverStudyResult:
+    """Simulate the study (see module docstring) and return the logged arrays; ``kw`` go to
+    ``build_observer_study`` (``arm_params``, ``impedance``, ``sensor``)."""
     diagram, parts = build_observer_study(q0=q0, k_O=k_O, compensate=compensate, pulse=pulse,
                                           pulse_window=pulse_window, log_period=log_period, **kw)
     sim = make_simulator(diagram, accuracy=accuracy, max_step_size=1e-3)
@@ -162,7 +176,7 @@ def run_observer_study(*, q0, k_O=50.0, compensate=False, duration=0.1, pulse=PU
     return ObserverStudyResult(t=t, qddot=L["qddot"].data().T, qddot_hat=L["qddot_hat"].data().T,
                                contact_wrench_true=L["wrench_true"].data().T,
                                contact_wrench_estimate=L["wrench_est"].data().T,
-                               q0=np.asarray(q0, float), k_O=float(np.mean(k_O)), compensate=bool(compensate),
+                               q0=np.asarray(q0, float), k_O=float(np.mean(np.asarray(k_O, float))), compensate=bool(compensate),
                                meta=dict(steps=sim.get_num_steps_taken(), pulse=tuple(pulse),
                                          pulse_window=tuple(pulse_window)))
 
@@ -172,14 +186,15 @@ def run_observer_study(*, q0, k_O=50.0, compensate=False, duration=0.1, pulse=PU
 ROUND_OFF = 1e-9
 
 
-def _pose_name(q0) -> str:
+def _pose_name(q0: ArrayLike) -> str:
     for name, q in (("q01", Q01), ("q02", Q02)):
         if np.allclose(q0, q):
             return name
     return "q0"
 
 
-def plot_observer_study(results, path):
+def plot_observer_study(results: Iterable[ObserverStudyResult],
+                        path: str | os.PathLike[str]) -> str | os.PathLike[str]:
     """Acceleration errors of axes 2-4 (Fig. 23 top) and force estimates (Fig. 23 bottom), one
     column per result (e.g. without / with compensation); saves a PNG at ``path``. A panel whose
     errors are round-off (below ``ROUND_OFF``) states their size instead of plotting them."""
@@ -225,7 +240,9 @@ def plot_observer_study(results, path):
     return path
 
 
-def main(out="observer_study_out"):
+def main(out: str | os.PathLike[str] = "observer_study_out") -> None:
+    """Both poses (q01, q02), three observer settings each: the ``.npz`` of every run and one
+    figure per pose into ``out``."""
     from pathlib import Path
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -22,12 +22,15 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common import RandomDistribution, RandomGenerator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, LogVectorOutput, RandomSource
 
 from systems.common.failures import BALL_LOST, DRIBBLING, check_failure
@@ -37,6 +40,9 @@ from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
 from systems.dribbling.exact_ball1d import ExactBall1D
 from systems.dribbling.hand import HandParams, HandTrajectory
 from systems.dribbling.observer1d import OBSERVER_PERIOD, ObserverDesign, ObserverGains, SlidingModeBallObserver1D
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 @dataclass
@@ -76,9 +82,9 @@ class DribblingResult:
     rest_time: float
     failure: str | None = None
     reason: str | None = None
-    metadata: dict = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_failure(self.failure, DRIBBLING)
 
     @property
@@ -86,11 +92,11 @@ class DribblingResult:
         return self.failure == BALL_LOST
 
     @property
-    def event_times(self) -> dict:
+    def event_times(self) -> dict[str, np.ndarray]:
         return dict(floor_impact=self.floor_impact_times, contact_start=self.contact_start_times,
                     contact_end=self.contact_end_times)
 
-    def save(self, path) -> Path:
+    def save(self, path: str | os.PathLike[str]) -> Path:
         """Write all arrays, ``failure`` and ``reason`` ("" on success) and the metadata (JSON
         string) to an ``.npz`` file."""
         path = Path(path)
@@ -99,7 +105,7 @@ class DribblingResult:
         np.savez(path, failure=self.failure or "", reason=self.reason or "",
                  came_to_rest=self.came_to_rest, rest_time=self.rest_time,
                  n_floor_impacts=self.n_floor_impacts,
-                 metadata=json.dumps(self.metadata), **arrays)
+                 metadata=json.dumps(self.metadata), allow_pickle=True, **arrays)
         return path
 
 
@@ -120,7 +126,8 @@ def exact_ball_period(log_period: float) -> float:
 
 def build_dribbling_1dof_diagram(ball: BallParams, hand: HandParams, *, gains: ObserverGains | None = None,
                                  force_noise_std: float = 0.0, contact_threshold: float | None = None,
-                                 log_period: float = OBSERVER_PERIOD, ball_model: str = "exact"):
+                                 log_period: float = OBSERVER_PERIOD,
+                                 ball_model: str = "exact") -> tuple[Diagram, dict[str, Any]]:
     """Build the diagram; returns ``(diagram, systems)`` with ``systems`` a dict of the parts
     and loggers (keys: ball, hand, observer, and ``log_<name>``). ``ball_model`` is "exact"
     (``ExactBall1D``, 1 kHz) or "hybrid" (``HybridBall1D``, continuous)."""
@@ -164,7 +171,7 @@ def build_dribbling_1dof_diagram(ball: BallParams, hand: HandParams, *, gains: O
     return diagram, parts
 
 
-def _gap_crossings(t, gap, gap_rate, rising: bool):
+def _gap_crossings(t: ArrayLike, gap: ArrayLike, gap_rate: ArrayLike, rising: bool) -> np.ndarray:
     """Zero crossings of the sampled contact gap, located on the cubic Hermite interpolant of
     (gap, gap_rate) between samples (error O(h^4) for a smooth gap)."""
     t, g, d = (np.asarray(a, float) for a in (t, gap, gap_rate))
@@ -186,7 +193,7 @@ def _gap_crossings(t, gap, gap_rate, rising: bool):
     return t[idx] + s * h
 
 
-def _floor_impacts(ball: BallParams, t, z, v, phase):
+def _floor_impacts(ball: BallParams, t: ArrayLike, z: ArrayLike, v: ArrayLike, phase: ArrayLike) -> np.ndarray:
     """Floor impact times from the logs: a velocity jump from down to up between two samples in
     free flight; the exact time follows from the free-flight parabola of the earlier sample."""
     t, z, v = (np.asarray(a, float) for a in (t, z, v))
@@ -200,7 +207,8 @@ def _floor_impacts(ball: BallParams, t, z, v, phase):
     return (t[idx] + tau)[ok]
 
 
-def _ball_lost(t, phase, hand: HandParams, came_to_rest: bool, rest_time: float):
+def _ball_lost(t: np.ndarray, phase: np.ndarray, hand: HandParams, came_to_rest: bool,
+               rest_time: float) -> tuple[str, str] | tuple[None, None]:
     """(failure, reason) of a 1-DoF run from its logs (``DribblingResult``'s outcome rule)."""
     if came_to_rest:
         return BALL_LOST, f"the ball came to rest on the floor at t = {rest_time:.3f} s"
@@ -222,7 +230,8 @@ SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-6, max_step_size=OBSERVER_PERIO
 
 
 def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams = HandParams(),
-                            duration: float, ball_initial_state, observer_initial_state=None,
+                            duration: float, ball_initial_state: ArrayLike,
+                            observer_initial_state: ArrayLike | None = None,
                             force_noise_std: float = 0.0, seed: int = 0,
                             gains: ObserverGains | None = None, contact_threshold: float | None = None,
                             log_period: float = OBSERVER_PERIOD,
@@ -282,7 +291,7 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
     simulator.Initialize()
     simulator.AdvanceTo(float(duration))
 
-    def log(name):
+    def log(name: str) -> Any:
         return parts["log_" + name].FindLog(context)
 
     lb = log("ball_state")
@@ -313,7 +322,8 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
         **dict(zip(("failure", "reason"), _ball_lost(t, phase, hand, came_to_rest, rest_time))))
 
 
-def plot_dribbling(result: DribblingResult, path=None, *, title: str | None = None):
+def plot_dribbling(result: DribblingResult, path: str | os.PathLike[str] | None = None, *,
+                   title: str | None = None) -> Figure:
     """Fig. 20 style plot: hand (shifted by -r_B), ball and observer position and velocity; the
     hand-contact intervals (``phase`` == HAND_CONTACT) shaded, legends outside the axes."""
     import matplotlib.pyplot as plt
@@ -379,7 +389,7 @@ class Dribble1DofScenario:
     simulator_config: SimulatorSettings = SIMULATOR_CONFIG
     ball_model: str = "exact"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         if self.ball_model not in BALL_MODELS:
             raise ValueError(f"Dribble1DofScenario.ball_model = {self.ball_model!r} is not one of {BALL_MODELS}")
@@ -413,7 +423,7 @@ class Dribble1DofScenario:
                              f"observer.e1_max = {o.e1_max!r} m and observer.e2_max = {o.e2_max!r} m/s with this ball "
                              f"({e})") from None
 
-    def simulate_kwargs(self) -> dict:
+    def simulate_kwargs(self) -> dict[str, Any]:
         """The keyword arguments of ``simulate_dribbling_1dof`` for this scenario."""
         return dict(ball=self.ball, hand=self.hand, duration=self.duration,
                     ball_initial_state=self.ball_initial_state, observer_initial_state=self.observer_initial_state,

@@ -5,9 +5,13 @@ file that opens in any browser without the server.
 """
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.geometry import (
     Box,
@@ -26,8 +30,24 @@ from pydrake.systems.framework import DiagramBuilder
 from systems.common.models import add_model
 from systems.dribbling.contact import FingerParams
 
+if TYPE_CHECKING:
+    from diagrams.dribbling.one_dof import DribblingResult
 
-def dribbling_1dof_scene(meshcat, r_B: float, *, hand_width: float = 0.3) -> None:
+
+class ArmRunLogs(Protocol):
+    """What ``dribbling_arm_replay`` reads from a 6-DoF run (``DribblingArmResult``,
+    ``ElasticArmDribbleResult``): sample times ``t`` (N,), ``ball_position`` and
+    ``ball_position_estimate`` (N, 3) [m], ``hand_pose`` (N, 12: position, then the rotation
+    matrix column by column); an ``arm_q`` (N, n) and a ``ball_quaternion`` (N, 4) attribute are
+    used when present."""
+
+    t: np.ndarray
+    ball_position: np.ndarray
+    ball_position_estimate: np.ndarray
+    hand_pose: np.ndarray
+
+
+def dribbling_1dof_scene(meshcat: Meshcat, r_B: float, *, hand_width: float = 0.3) -> None:
     """The objects of a 1-DoF dribbling scene in ``meshcat``: the floor, the ball ``ball``
     (orange, radius ``r_B`` [m]), the observer's estimate ``observer`` (translucent blue) and the
     hand plate ``hand`` (grey, ``hand_width`` [m] square); place them with ``SetTransform`` at
@@ -39,7 +59,7 @@ def dribbling_1dof_scene(meshcat, r_B: float, *, hand_width: float = 0.3) -> Non
     meshcat.SetObject("hand", Box(hand_width, hand_width, 0.01), Rgba(0.5, 0.5, 0.5, 0.8))
 
 
-def dribbling_1dof_replay(result, path, *, fps: float = 60.0, hand_width: float = 0.3) -> Path:
+def dribbling_1dof_replay(result: DribblingResult, path: str | os.PathLike[str], *, fps: float = 60.0, hand_width: float = 0.3) -> Path:
     """Write an HTML replay of a ``DribblingResult``: the ball (orange), the observer's estimate
     (translucent blue), the hand plate at the spring anchor height (grey) and the floor."""
     r_B = result.metadata.get("ball", {}).get("r_B", 0.121)
@@ -60,7 +80,8 @@ def dribbling_1dof_replay(result, path, *, fps: float = 60.0, hand_width: float 
     return path
 
 
-def arm_replay_camera(result, distance: float = 2.0, direction=(1.0, 0.3, 0.45)):
+def arm_replay_camera(result: ArmRunLogs, distance: float = 2.0,
+                      direction: Sequence[float] = (1.0, 0.3, 0.45)) -> tuple[np.ndarray, np.ndarray]:
     """Default camera of ``dribbling_arm_replay``: ``(camera_in_world, target_in_world)`` [m].
     The target is the middle of the ball's and the hand's mean positions at the middle height
     of the ball's path (so the hand, the bouncing ball and the arm between the base and the
@@ -74,7 +95,8 @@ def arm_replay_camera(result, distance: float = 2.0, direction=(1.0, 0.3, 0.45))
     return target + distance * d / np.linalg.norm(d), target
 
 
-def dribbling_arm_scene(meshcat, r_B: float = 0.121, *, finger=None, draw_fingers: bool = True) -> None:
+def dribbling_arm_scene(meshcat: Meshcat, r_B: float = 0.121, *, finger: FingerParams | None = None,
+                        draw_fingers: bool = True) -> None:
     """The objects of a 6-DoF dribbling scene besides the arm: the floor, the ball ``ball`` (orange,
     with a stripe so its spin shows), the observer's estimate ``observer`` (translucent blue) and,
     with ``draw_fingers``, the finger plane ``fingers`` of ``finger`` (a ``FingerParams``; grey;
@@ -90,8 +112,9 @@ def dribbling_arm_scene(meshcat, r_B: float = 0.121, *, finger=None, draw_finger
         meshcat.SetTransform("fingers/plane", RigidTransform([fp.delta_x, 0.0, fp.delta_z + 0.5 * fp.length]))
 
 
-def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: float = 0.121,
-                         arm_model: str = "lwr3_7dof.urdf", arm_q=None, draw_fingers: bool = True) -> Path:
+def dribbling_arm_replay(result: ArmRunLogs, path: str | os.PathLike[str], *, fps: float = 60.0,
+                         finger: FingerParams | None = None, r_B: float = 0.121, arm_model: str = "lwr3_7dof.urdf",
+                         arm_q: ArrayLike | None = None, draw_fingers: bool = True) -> Path:
     """HTML replay of a 6-DoF dribbling run (``diagrams.dribbling.arm.DribblingArmResult``):
     the ball (orange, with a stripe so its spin shows), the observer's estimate (translucent
     blue), the finger plane (grey) from the logged hand pose, the floor and, for the full case
@@ -123,8 +146,9 @@ def dribbling_arm_replay(result, path, *, fps: float = 60.0, finger=None, r_B: f
         vis.StopRecording()
         anim = rec
     dribbling_arm_scene(meshcat, r_B, finger=fp, draw_fingers=draw_fingers)
+    quaternions = getattr(result, "ball_quaternion", None)
     for k, i in enumerate(idx):
-        q = result.ball_quaternion[i] if getattr(result, "ball_quaternion", None) is not None else [1, 0, 0, 0]
+        q = quaternions[i] if quaternions is not None else [1, 0, 0, 0]
         R = RotationMatrix(Quaternion(np.asarray(q) / np.linalg.norm(q)))
         anim.SetTransform(k, "ball", RigidTransform(R, result.ball_position[i]))
         anim.SetTransform(k, "observer", RigidTransform(result.ball_position_estimate[i]))

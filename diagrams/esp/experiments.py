@@ -18,10 +18,14 @@ contact the springs decouple the links from the motors, hence the link-side effe
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Callable, Collection, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
@@ -38,6 +42,7 @@ from systems.elastic.trajectory import (
     DesiredTrajectorySource,
     PointToPointTrajectory,
     SumTrajectory,
+    Trajectory,
 )
 
 CONTROLLERS = ("esp", "esp+", "tomei")
@@ -47,7 +52,7 @@ IMPACT_POSE = np.array([0.0, 0.5, 0.0, 1.2, 0.0])
 BAND_DEG = 1.0
 #: Unmodelled motor friction for ``friction=True`` (the paper's robot ran without friction
 #: compensation; its values are not given): viscous [Nm s/rad] and Coulomb [Nm] per joint.
-MOTOR_FRICTION = dict(motor_viscous=(0.5, 0.5, 0.5, 0.5, 0.02), motor_coulomb=(0.3, 0.3, 0.3, 0.3, 0.02))
+MOTOR_FRICTION: dict[str, Any] = dict(motor_viscous=(0.5, 0.5, 0.5, 0.5, 0.02), motor_coulomb=(0.3, 0.3, 0.3, 0.3, 0.02))
 #: Joint speeds of the tracking experiment (Fig. 14) [deg/s].
 PAPER_TRACKING_SPEEDS_DEG = np.array([218.0, 79.0, 117.0, 128.0, 329.0])
 #: The simulator of the experiments: Runge-Kutta 3, error controlled at accuracy 1e-6, steps of
@@ -77,7 +82,7 @@ class ImpactParams:
     time: float = 0.2
     point_below_elbow: float = 0.2
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         for name in ("mass", "rope_length", "duration"):
             require_positive(f"ImpactParams.{name}", getattr(self, name))
@@ -115,9 +120,9 @@ class ExperimentResult:
     peak_torque: np.ndarray
     failure: str | None = None
     reason: str | None = None
-    metadata: dict = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_failure(self.failure, DRIBBLING)
 
     @property
@@ -129,14 +134,14 @@ class ExperimentResult:
         """The errors entered the band and stayed there (a finite ``settle_time``)."""
         return bool(np.isfinite(self.settle_time))
 
-    def save(self, path) -> Path:
+    def save(self, path: str | os.PathLike[str]) -> Path:
         """All arrays, ``settle_time``, ``failure`` and ``reason`` ("" on success) and the
         metadata (JSON string) as an ``.npz``."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: v for k, v in asdict(self).items() if isinstance(v, np.ndarray)}
         np.savez(path, settle_time=self.settle_time, failure=self.failure or "", reason=self.reason or "",
-                 metadata=json.dumps(self.metadata, default=str), **arrays)
+                 metadata=json.dumps(self.metadata, default=str), allow_pickle=True, **arrays)
         return path
 
 
@@ -147,7 +152,7 @@ class ExperimentResult:
 SETTLE_DWELL = 0.1
 
 
-def settle_time(t, error_rad, t_event: float, band_deg: float = BAND_DEG, *, dwell: float = SETTLE_DWELL) -> float:
+def settle_time(t: ArrayLike, error_rad: ArrayLike, t_event: float, band_deg: float = BAND_DEG, *, dwell: float = SETTLE_DWELL) -> float:
     """Time after ``t_event`` from which every joint error stays within +-band; inf (not
     settled) when that time is less than ``dwell`` seconds before the last sample."""
     t = np.asarray(t)
@@ -162,7 +167,8 @@ def settle_time(t, error_rad, t_event: float, band_deg: float = BAND_DEG, *, dwe
     return float(t[last + 1] - t_event)
 
 
-def make_controller(name: str, arm, *, period: float = 1e-3, esp_options: dict | None = None):
+def make_controller(name: str, arm: ElasticJointArm, *, period: float = 1e-3,
+                    esp_options: dict[str, Any] | None = None) -> EspController | TomeiMotorPD:
     """The experiment's controller ``name`` in {"esp", "esp+", "tomei"} for ``arm``;
     ``esp_options``: further keyword arguments of ``EspController`` (e.g. ``eta_tol``,
     ``eta_max_iter``), for "esp" and "esp+" only."""
@@ -178,7 +184,7 @@ def make_controller(name: str, arm, *, period: float = 1e-3, esp_options: dict |
     raise ValueError(f"controller = {name!r} is not one of {CONTROLLERS}")
 
 
-def _check(controller, stiffness, duration):
+def _check(controller: str, stiffness: str, duration: float) -> None:
     if controller not in CONTROLLERS:
         raise ValueError(f"controller = {controller!r} is not one of {CONTROLLERS}")
     if stiffness not in STIFFNESSES:
@@ -186,8 +192,14 @@ def _check(controller, stiffness, duration):
     require_positive("duration", duration)
 
 
-def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_period=1e-3, friction=False,
-         esp_options=None, simulator_config: SimulatorSettings = SIMULATOR_CONFIG):
+#: Makes the experiment's disturbance for the arm: ``(system, metadata)``.
+_PulseMaker = Callable[[ElasticJointArm], tuple[ForcePulse, dict[str, Any]]]
+
+
+def _run(controller: str, stiffness: str, trajectory: Trajectory, duration: float, q0: ArrayLike, *,
+         pulse: _PulseMaker | None = None, log_period: float = 1e-3, friction: bool = False,
+         esp_options: dict[str, Any] | None = None, simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
+         ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any]]:
     """Simulate; returns ``(t, logs, meta)`` with ``meta["failure"]``, ``meta["reason"]`` (the
     run stops at an ``EtaSolverError``: failure "controller", the logs up to there)."""
     builder = DiagramBuilder()
@@ -199,7 +211,7 @@ def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_per
         if ctrl.HasInputPort(name):
             builder.Connect(arm.ports[name], ctrl.GetInputPort(name))
     builder.Connect(ctrl.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
-    meta = {}
+    meta: dict[str, Any] = {}
     if pulse is not None:
         pulse_sys, meta = pulse(arm)
         builder.AddNamedSystem("impact", pulse_sys)
@@ -226,8 +238,8 @@ def _run(controller, stiffness, trajectory, duration, q0, *, pulse=None, log_per
                    q_desired=L["desired"].data()[:n]), meta
 
 
-def _impact_pulse(impact: ImpactParams, q_pose):
-    def make(arm):
+def _impact_pulse(impact: ImpactParams, q_pose: ArrayLike) -> _PulseMaker:
+    def make(arm: ElasticJointArm) -> tuple[ForcePulse, dict[str, Any]]:
         plant = arm.plant
         ctx = plant.CreateDefaultContext()
         plant.SetPositions(ctx, arm.arm_instance, q_pose)
@@ -250,7 +262,7 @@ def _impact_pulse(impact: ImpactParams, q_pose):
     return make
 
 
-def _result(t, d, meta, t_event) -> ExperimentResult:
+def _result(t: np.ndarray, d: dict[str, np.ndarray], meta: dict[str, Any], t_event: float) -> ExperimentResult:
     failure, reason = meta.pop("failure"), meta.pop("reason")
     st = float("nan") if failure else settle_time(t, d["q"] - d["q_desired"], t_event)
     return ExperimentResult(t=t, settle_time=st, peak_torque=np.max(np.abs(d["u"]), axis=1), failure=failure,
@@ -259,7 +271,7 @@ def _result(t, d, meta, t_event) -> ExperimentResult:
 
 def run_impact_experiment(*, controller: str, stiffness: str, duration: float = 1.5, seed: int = 0,
                           impact: ImpactParams = ImpactParams(), friction: bool = False,
-                          esp_options: dict | None = None,
+                          esp_options: dict[str, Any] | None = None,
                           simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> ExperimentResult:
     """Figs. 11-13: the arm holds ``IMPACT_POSE`` and is hit on the forearm (module docstring).
 
@@ -279,8 +291,8 @@ def run_impact_experiment(*, controller: str, stiffness: str, duration: float = 
     return _result(t, d, meta, impact.time + impact.duration)
 
 
-def tracking_trajectory(q0=IMPACT_POSE, speeds_deg=PAPER_TRACKING_SPEEDS_DEG, move_time: float = 1.0,
-                        t_start: float = 0.2, pause: float = 0.4):
+def tracking_trajectory(q0: ArrayLike = IMPACT_POSE, speeds_deg: ArrayLike = PAPER_TRACKING_SPEEDS_DEG,
+                        move_time: float = 1.0, t_start: float = 0.2, pause: float = 0.4) -> SumTrajectory:
     """Out-and-back ninth-order moves whose peak joint speeds are ``speeds_deg`` (Fig. 14):
     amplitude Delta = v T 128 / 315 per joint."""
     delta = np.radians(speeds_deg) * move_time * 128.0 / 315.0
@@ -291,7 +303,7 @@ def tracking_trajectory(q0=IMPACT_POSE, speeds_deg=PAPER_TRACKING_SPEEDS_DEG, mo
 
 
 def run_tracking_experiment(*, controller: str, stiffness: str, duration: float = 3.0,
-                            friction: bool = False, esp_options: dict | None = None,
+                            friction: bool = False, esp_options: dict[str, Any] | None = None,
                             simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> ExperimentResult:
     """Fig. 14: out-and-back moves with the paper's peak joint speeds; ``settle_time`` is
     measured from the end of the return move. Without ``friction`` the plant equals the
@@ -312,14 +324,14 @@ def run_tracking_experiment(*, controller: str, stiffness: str, duration: float 
 def run_disturbance_experiment(*, controller: str, stiffness: str, duration: float = 3.0,
                                push_force: float = 40.0, push_time: float = 1.0,
                                push_duration: float = 0.15, friction: bool = False,
-                               esp_options: dict | None = None,
+                               esp_options: dict[str, Any] | None = None,
                                simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> ExperimentResult:
     """Fig. 15: a push on the forearm (half-sine, ``push_force`` N peak) during a slower
     out-and-back move (half the Fig. 14 speeds); ``settle_time`` from the end of the push."""
     _check(controller, stiffness, duration)
     traj = tracking_trajectory(speeds_deg=0.5 * PAPER_TRACKING_SPEEDS_DEG, move_time=1.2)
 
-    def pulse(arm):
+    def pulse(arm: ElasticJointArm) -> tuple[ForcePulse, dict[str, Any]]:
         fore = arm.plant.GetBodyByName("forearm", arm.arm_instance)
         return (ForcePulse(fore.index(), [0.0, 0.0, -0.2], [0.0, 1.0, 0.0], push_force, push_time, push_duration),
                 dict(push_force=push_force, push_time=push_time, push_duration=push_duration))
@@ -331,7 +343,7 @@ def run_disturbance_experiment(*, controller: str, stiffness: str, duration: flo
     return _result(t, d, meta, push_time + push_duration)
 
 
-def _check_names(owner: str, field_name: str, values, valid) -> None:
+def _check_names(owner: str, field_name: str, values: Collection[str], valid: Iterable[str]) -> None:
     if not values or any(v not in valid for v in values):
         raise ValueError(f"{owner}.{field_name} = {list(values)!r} must be a non-empty selection of {list(valid)}")
 
@@ -347,7 +359,7 @@ class EspGainsScenario:
 
     n: int = 60
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         require_int("EspGainsScenario.n", self.n, 5)
 
@@ -371,7 +383,7 @@ class EspImpactScenario:
     impact: ImpactParams = ImpactParams()
     simulator_config: SimulatorSettings = SIMULATOR_CONFIG
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         _check_names("EspImpactScenario", "stiffnesses", self.stiffnesses, STIFFNESSES)
         _check_names("EspImpactScenario", "controllers", self.controllers, CONTROLLERS)
@@ -393,7 +405,7 @@ class EspTrackingScenario:
     controllers: tuple[str, ...] = CONTROLLERS
     simulator_config: SimulatorSettings = SIMULATOR_CONFIG
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_fields(self)
         _check_names("EspTrackingScenario", "stiffness", (self.stiffness,), STIFFNESSES)
         _check_names("EspTrackingScenario", "controllers", self.controllers, CONTROLLERS)

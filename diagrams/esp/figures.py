@@ -5,7 +5,10 @@ the settle-time table. Each function writes PNG and NPZ files into ``out`` and r
 from __future__ import annotations
 
 import logging
+import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,6 +17,7 @@ from diagrams.esp.experiments import (
     SETTLE_DWELL,
     SIMULATOR_CONFIG,
     STIFFNESSES,
+    ExperimentResult,
     ImpactParams,
     run_disturbance_experiment,
     run_impact_experiment,
@@ -29,6 +33,9 @@ from systems.elastic.gains import K_REF, M_REF, esp_gains, fl_gains, fl_referenc
 from systems.elastic.springs import LinearSpring, SpringSet
 from systems.elastic.trajectory import SinusoidTrajectory
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 
 def _plt():
     import matplotlib
@@ -42,11 +49,11 @@ def _plt():
 _logger = logging.getLogger(__name__)
 
 
-def _log(msg):
+def _log(msg: str) -> None:
     _logger.info(msg)
 
 
-def fig5_6_gains(out, n: int = 60) -> dict:
+def fig5_6_gains(out: str | os.PathLike[str], n: int = 60) -> dict[str, Any]:
     """Figs. 5-6: ESP gains k^d and FL gains k^f over M in [0.01, 1.1] kg m^2 and
     K in [40, 900] Nm/rad (log colour scale), and cuts through (M_ref, K_ref)."""
     plt = _plt()
@@ -129,7 +136,8 @@ def _joint_legend(fig, lines, **kw):
     return fig.legend(lines, joint_labels(len(lines)), ncol=len(lines), fontsize=8, **kw)
 
 
-def draw_impact_figures(res, controllers, stiffnesses):
+def draw_impact_figures(res: dict[tuple[str, str], ExperimentResult], controllers: Sequence[str],
+                        stiffnesses: Sequence[str]) -> tuple[Figure, Figure]:
     """The Fig. 12 and Fig. 13 matplotlib figures of ``fig12_13_impact`` from its results
     ``res[(controller, stiffness)]``; returns ``(fig12, fig13)`` (not saved, not closed)."""
     plt = _plt()
@@ -169,15 +177,16 @@ def draw_impact_figures(res, controllers, stiffnesses):
     return fig, fig13
 
 
-def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, duration: float = 2.0,
+def fig12_13_impact(out: str | os.PathLike[str], controllers: Sequence[str] = CONTROLLERS,
+                    stiffnesses: Sequence[str] = STIFFNESSES, duration: float = 2.0,
                     impact: ImpactParams = ImpactParams(),
-                    simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> dict:
+                    simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> dict[str, Any]:
     """Figs. 12-13: impact experiment; link errors and motor torques per controller and stiffness,
     local spring stiffness over time; returns the results and a settle-time table."""
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    res = {}
+    res: dict[tuple[str, str], ExperimentResult] = {}
     for s in stiffnesses:
         for c in controllers:
             _log(f"impact experiment: {c}, {s}")
@@ -194,7 +203,10 @@ def fig12_13_impact(out, controllers=CONTROLLERS, stiffnesses=STIFFNESSES, durat
     return dict(results=res, table=table)
 
 
-def settle_table_markdown(res, controllers, stiffnesses) -> str:
+def settle_table_markdown(res: dict[tuple[str, str], ExperimentResult], controllers: Sequence[str],
+                          stiffnesses: Sequence[str]) -> str:
+    """The settle-time table of ``fig12_13_impact`` (markdown): settle time and peak |u| of joints
+    1-4 per stiffness and controller, and the run counts."""
     rows = []
     for s in stiffnesses:
         cells = [s]
@@ -217,7 +229,8 @@ def settle_table_markdown(res, controllers, stiffnesses) -> str:
     return "\n".join(lines) + "\n"
 
 
-def draw_tracking_figures(track, track_f, dist, controllers):
+def draw_tracking_figures(track: dict[str, ExperimentResult], track_f: dict[str, ExperimentResult],
+                          dist: dict[str, ExperimentResult], controllers: Sequence[str]) -> tuple[Figure, Figure]:
     """The Fig. 14 and Fig. 15 matplotlib figures of ``fig14_15_tracking`` (not saved, not
     closed): ``(fig14, fig15)``."""
     plt = _plt()
@@ -256,14 +269,16 @@ def draw_tracking_figures(track, track_f, dist, controllers):
     return fig, fig15
 
 
-def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium",
-                      simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> dict:
+def fig14_15_tracking(out: str | os.PathLike[str], controllers: Sequence[str] = CONTROLLERS, stiffness: str = "medium",
+                      simulator_config: SimulatorSettings = SIMULATOR_CONFIG) -> dict[str, Any]:
     """Fig. 14 (tracking with the paper's joint speeds, ideal and with unmodelled motor friction)
     and Fig. 15 (push while moving)."""
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    track, track_f, dist = {}, {}, {}
+    track: dict[str, ExperimentResult] = {}
+    track_f: dict[str, ExperimentResult] = {}
+    dist: dict[str, ExperimentResult] = {}
     for c in controllers:
         _log(f"tracking / disturbance experiments: {c}, {stiffness}")
         track[c] = run_tracking_experiment(controller=c, stiffness=stiffness, simulator_config=simulator_config)
@@ -278,21 +293,22 @@ def fig14_15_tracking(out, controllers=CONTROLLERS, stiffness: str = "medium",
     return dict(tracking=track, tracking_friction=track_f, disturbance=dist)
 
 
-def quasi_rigid_limit(out, stiffnesses=(1e3, 1e4, 1e5, 1e6)) -> dict:
+def quasi_rigid_limit(out: str | os.PathLike[str], stiffnesses: Sequence[float] = (1e3, 1e4, 1e5, 1e6)) -> dict[str, Any]:
     """Sec. IV-F: max |u_ESP - u_PD+| along a tracking trajectory as the (linear) joint
     stiffness grows; PD+ on the rigid robot with motor inertias, gains K_P and D + K_D."""
     plt = _plt()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    B = np.array([0.3, 0.3, 0.3, 0.3, 0.02])
+    B = (0.3, 0.3, 0.3, 0.3, 0.02)
     K_P = np.array([300.0, 300.0, 200.0, 200.0, 20.0])
-    damp = ConstantDamping(D=np.diag([3.0, 3.0, 1.0, 1.5, 0.2]), K_D=np.diag([20.0, 20.0, 15.0, 15.0, 2.0]))
+    D, K_D = np.diag([3.0, 3.0, 1.0, 1.5, 0.2]), np.diag([20.0, 20.0, 15.0, 15.0, 2.0])
+    damp = ConstantDamping(D=D, K_D=K_D)
     traj = SinusoidTrajectory([0.3, 0.9, -0.2, 1.0, 0.2], 0.2, 2.0)
     diffs = []
     for K in stiffnesses:
         arm = ElasticJointArm(ArmParams(springs=(LinearSpring(K),) * 5, B=B))
         esp = EspController(arm, "esp", K_P=K_P, damping=damp, period=0.0, derivatives="stencil")
-        pdp = PDPlus(arm, K_P=K_P, K_D=damp.D + damp.K_D, motor_inertia=B)
+        pdp = PDPlus(arm, K_P=K_P, K_D=D + K_D, motor_inertia=B)
         worst = 0.0
         for t in np.linspace(0, 2.0, 21):
             des = traj.derivatives(t)

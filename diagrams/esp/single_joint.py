@@ -9,6 +9,7 @@ reduces to (12)+(15) (regulation) and (31)+(34) (tracking).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +22,7 @@ from systems.elastic.baselines import FeedbackLinearizationFSF
 from systems.elastic.esp import ConstantDamping, EspController
 from systems.elastic.gains import B_DEFAULT, K_P_DEFAULT, XI
 from systems.elastic.springs import LinearSpring
-from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource
+from systems.elastic.trajectory import ConstantTrajectory, DesiredTrajectorySource, Trajectory
 
 M_JOINT = 0.1  # link inertia of urdf/single_elastic_joint.urdf
 
@@ -42,11 +43,12 @@ class SingleJointResult:
     thetadot: np.ndarray
     q_desired: np.ndarray
     V: np.ndarray
-    gains: dict
+    gains: dict[str, float]
 
 
 def simulate_single_joint(*, controller: str = "esp", K: float = 200.0, B: float = B_DEFAULT,
-                          K_P: float = K_P_DEFAULT, trajectory=None, x0=(0.2, 0.0, 0.2, 0.0),
+                          K_P: float = K_P_DEFAULT, trajectory: Trajectory | None = None,
+                          x0: Sequence[float] = (0.2, 0.0, 0.2, 0.0),
                           duration: float = 2.0, period: float = 1e-3, xi: float = XI) -> SingleJointResult:
     """Simulate the single joint under ESP ("esp") or feedback linearisation ("fl", regulation
     to 0 with the gains matched at M_ref, K_ref). ``x0`` = (q, qdot, theta, thetadot)."""

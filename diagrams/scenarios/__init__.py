@@ -36,11 +36,14 @@ import functools
 import importlib.resources
 import inspect
 import math
+import os
 import re
 import textwrap
 import types
 import typing
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any, TypeGuard, TypeVar
 
 import numpy as np
 import yaml
@@ -53,13 +56,24 @@ class ScenarioError(ValueError):
     """A scenario file or a ``--set`` override that cannot be applied (the message says why)."""
 
 
-def _is_union(tp) -> bool:
+#: The scenario class of a ``load_scenario`` call.
+_S = TypeVar("_S")
+#: An override: ``"path=value"``, or ``(label, "path=value")`` with ``label`` naming it in errors.
+Override = str | tuple[str, str]
+
+
+def _is_union(tp: object) -> bool:
     return typing.get_origin(tp) in (typing.Union, types.UnionType)
 
 
-def _twin_type(tp):
+def _is_dataclass_type(tp: object) -> TypeGuard[type]:
+    """``tp`` is a dataclass (the class; field types are classes, never instances)."""
+    return isinstance(tp, type) and dataclasses.is_dataclass(tp)
+
+
+def _twin_type(tp: Any) -> Any:
     """The YAML-readable type standing for field type ``tp``."""
-    if dataclasses.is_dataclass(tp):
+    if _is_dataclass_type(tp):
         return twin(tp)
     origin = typing.get_origin(tp)
     if _is_union(tp):
@@ -67,18 +81,20 @@ def _twin_type(tp):
         if len(args) != 1:
             raise TypeError(f"only Optional[...] unions are supported in scenarios, got {tp!r}")
         return typing.Optional[_twin_type(args[0])]
+    # list[elem] spelt as the GenericAlias it is (the element type is computed); the builtin list:
+    # Drake cannot instantiate typing.List in an Optional
     if tp is tuple or origin is tuple:
         args = [a for a in typing.get_args(tp) if a is not Ellipsis]
         elem = args[0] if args and all(a == args[0] for a in args) else float
-        return list[_twin_type(elem)]   # builtin list: Drake cannot instantiate typing.List in an Optional
+        return types.GenericAlias(list, (_twin_type(elem),))
     if tp is list or origin is list:
-        args = typing.get_args(tp)
-        return list[_twin_type(args[0]) if args else float]
+        list_args = typing.get_args(tp)
+        return types.GenericAlias(list, (_twin_type(list_args[0]) if list_args else float,))
     return tp
 
 
 @functools.lru_cache(maxsize=None)
-def twin(cls):
+def twin(cls: type) -> type:
     """The mutable dataclass with the fields of dataclass ``cls`` (types resolved, tuples as lists)."""
     hints = typing.get_type_hints(cls)
     default = cls()
@@ -92,8 +108,8 @@ def twin(cls):
     return dataclasses.make_dataclass(f"{cls.__name__}Yaml", fields)
 
 
-def _copy(value):
-    if dataclasses.is_dataclass(value):
+def _copy(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return dataclasses.replace(value)
     if isinstance(value, list):
         return [_copy(v) for v in value]
@@ -102,7 +118,7 @@ def _copy(value):
     return value
 
 
-def to_twin(obj):
+def to_twin(obj: Any) -> Any:
     """A scenario object as its YAML twin (recursively)."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         t = twin(type(obj))
@@ -114,13 +130,14 @@ def to_twin(obj):
     return obj
 
 
-def _failed_path(path: str, cls, message: str) -> str:
+def _failed_path(path: str, cls: type, message: str) -> str:
     """The dotted path of the field of ``cls`` (at ``path``) that an error message names first
     (``Class.field`` or ``Class.group.field``, the project's convention), else ``path`` itself."""
     for m in re.finditer(rf"\b{re.escape(cls.__name__)}((?:\.\w+)+)", message):
-        keys, tp = [], cls
+        keys: list[str] = []
+        tp: Any = cls
         for key in m.group(1).split(".")[1:]:
-            if not (dataclasses.is_dataclass(tp) and key in {f.name for f in dataclasses.fields(tp)}):
+            if not (_is_dataclass_type(tp) and key in {f.name for f in dataclasses.fields(tp)}):
                 break
             keys.append(key)
             tp = typing.get_type_hints(tp)[key]
@@ -132,7 +149,7 @@ def _failed_path(path: str, cls, message: str) -> str:
     return path or "(the scenario)"
 
 
-def from_twin(obj, cls, path: str = ""):
+def from_twin(obj: Any, cls: Any, path: str = "") -> Any:
     """Build the real (validated) object of type ``cls`` from its twin ``obj``; a constructor's
     ``ValueError`` becomes a ``ScenarioError`` that starts with the dotted path of the field."""
     if obj is None:
@@ -140,7 +157,7 @@ def from_twin(obj, cls, path: str = ""):
     if _is_union(cls):
         (inner,) = [a for a in typing.get_args(cls) if a is not type(None)]
         return from_twin(obj, inner, path)
-    if dataclasses.is_dataclass(cls):
+    if _is_dataclass_type(cls):
         hints = typing.get_type_hints(cls)
         kwargs = {f.name: from_twin(getattr(obj, f.name), hints[f.name], _join(path, f.name))
                   for f in dataclasses.fields(cls) if f.init}
@@ -154,8 +171,8 @@ def from_twin(obj, cls, path: str = ""):
         elem = args[0] if args else None
         return tuple(from_twin(v, elem) if elem is not None else v for v in obj)
     if cls is list or origin is list:
-        args = typing.get_args(cls)
-        return [from_twin(v, args[0]) if args else v for v in obj]
+        list_args = typing.get_args(cls)
+        return [from_twin(v, list_args[0]) if list_args else v for v in obj]
     return obj
 
 
@@ -164,14 +181,16 @@ _ENTRY = re.compile(r"^(\w+(?:\s*,\s*\w+)*)\s*:\s*(.*)$")
 
 
 @functools.lru_cache(maxsize=None)
-def field_docs(cls) -> dict:
+def field_docs(cls: type) -> dict[str, str]:
     """``{field: text}`` from the ``Attributes:`` section of dataclass ``cls``'s docstring: one
     entry per field, ``name: text``, continuation lines (and blank lines within an entry)
     indented deeper; the section ends at the first line indented no deeper than its heading.
     An entry may name several fields (``b, h: width and thickness [m]``): each gets its text,
     followed by the names it shares it with. A field without an entry is absent."""
     lines = inspect.cleandoc(cls.__doc__ or "").splitlines()
-    entries, current, base = [], None, None
+    entries: list[list[Any]] = []   # [[names], text]
+    current: list[Any] | None = None
+    base: int | None = None
     inside = False
     for line in lines:
         if not inside:
@@ -192,31 +211,32 @@ def field_docs(cls) -> dict:
             current[1] = f"{current[1]} {line.strip()}".strip()
         else:
             break
-    docs = {}
+    docs: dict[str, str] = {}
     for names, text in entries:
         for name in names:
             docs[name] = text if len(names) == 1 else f"{text} ({', '.join(names)})"
     return docs
 
 
-def _field_type(cls, name):
+def _field_type(cls: Any, name: str) -> type | None:
     """The dataclass type of field ``name`` of ``cls`` (Optional unwrapped), else None."""
-    if not dataclasses.is_dataclass(cls):
+    if not _is_dataclass_type(cls):
         return None
     tp = typing.get_type_hints(cls).get(name)
     if _is_union(tp):
         inner = [a for a in typing.get_args(tp) if a is not type(None)]
         tp = inner[0] if len(inner) == 1 else None
-    return tp if dataclasses.is_dataclass(tp) else None
+    return tp if _is_dataclass_type(tp) else None
 
 
 _KEY = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z_]\w*):(?: |$)")
 
 
-def _commented(text: str, schema, width: int = 100) -> str:
+def _commented(text: str, schema: type, width: int = 100) -> str:
     """``text`` (``yaml_dump_typed`` block YAML of ``schema``) with each key's ``field_docs`` as a
     comment above it, at the key's indentation."""
-    out, stack = [], []   # stack: [(indent, class of the mapping at that indent)]
+    out: list[str] = []
+    stack: list[tuple[int, type]] = []   # (indent, class of the mapping at that indent)
     for line in text.splitlines():
         m = _KEY.match(line)
         if m:
@@ -225,7 +245,7 @@ def _commented(text: str, schema, width: int = 100) -> str:
                 stack.pop()
             owner = stack[-1][1] if stack else schema
             key = m.group("key")
-            doc = field_docs(owner).get(key) if dataclasses.is_dataclass(owner) else None
+            doc = field_docs(owner).get(key) if _is_dataclass_type(owner) else None
             if doc:
                 prefix = " " * indent + "# "
                 out += textwrap.wrap(re.sub(r"``([^`]*)``", r"\1", doc), width=width, initial_indent=prefix, subsequent_indent=prefix,
@@ -237,7 +257,7 @@ def _commented(text: str, schema, width: int = 100) -> str:
     return "\n".join(out) + "\n"
 
 
-def dump_scenario(scenario, *, comments: bool = True, header: str = "") -> str:
+def dump_scenario(scenario: object, *, comments: bool = True, header: str = "") -> str:
     """The YAML text of ``scenario`` (every field, as ``yaml_dump_typed`` writes it), with
     ``comments`` each field's meaning and unit from ``field_docs`` above it, after ``header``
     (lines written as comments)."""
@@ -248,7 +268,7 @@ def dump_scenario(scenario, *, comments: bool = True, header: str = "") -> str:
     return lead + text
 
 
-def _join(path: str, key) -> str:
+def _join(path: str, key: object) -> str:
     return f"{path}.{key}" if path else str(key)
 
 
@@ -256,8 +276,8 @@ class _StrictLoader(yaml.SafeLoader):
     """PyYAML's safe loader that refuses duplicate keys (PyYAML keeps the last one silently)."""
 
 
-def _construct_mapping(loader, node, deep=False):
-    seen = {}
+def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+    seen: dict[Any, int] = {}
     for key_node, _ in node.value:
         key = loader.construct_object(key_node, deep=deep)
         if isinstance(key, typing.Hashable) and key in seen:
@@ -271,7 +291,7 @@ def _construct_mapping(loader, node, deep=False):
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
-def _parse(text: str, what: str):
+def _parse(text: str, what: str) -> Any:
     """The YAML ``text`` parsed (plain data); ``ScenarioError`` with line and column if it is not YAML."""
     try:
         return yaml.load(text, Loader=_StrictLoader)
@@ -284,7 +304,7 @@ def _parse(text: str, what: str):
         raise ScenarioError(f"{what}: not valid YAML: {' '.join(str(e).split())}") from None
 
 
-def _no_field(tp: type, path: str, key: str, fields: list, *, dotted: bool = False) -> str:
+def _no_field(tp: type, path: str, key: str, fields: list[str], *, dotted: bool = False) -> str:
     """The one message for a key that ``tp`` (at ``path``) has no field of: the closest field
     names (as dotted paths from the root with ``dotted``) and every valid one."""
     close = _closest(key, fields)
@@ -293,13 +313,13 @@ def _no_field(tp: type, path: str, key: str, fields: list, *, dotted: bool = Fal
     return f"{owner} has no field {key!r}; {hint}valid: {', '.join(fields)}"
 
 
-def _closest(key, names) -> list:
+def _closest(key: object, names: Iterable[str]) -> list[str]:
     """Up to three of ``names`` closest to ``key`` (case-insensitive): the "did you mean" list."""
     lower = {n.lower(): n for n in names}
     return [lower[h] for h in difflib.get_close_matches(str(key).lower(), list(lower), n=3, cutoff=0.5)]
 
 
-def _kind(value) -> str:
+def _kind(value: object) -> str:
     if value is None:
         return "null"
     if isinstance(value, dict):
@@ -309,14 +329,14 @@ def _kind(value) -> str:
     return repr(value)
 
 
-def _check(tp, node, path: str, what: str) -> None:
+def _check(tp: Any, node: Any, path: str, what: str) -> None:
     """Check the parsed YAML ``node`` against the field type ``tp`` (the real class's hint) at
     ``path``; ``ScenarioError`` naming the dotted path and what was expected."""
     if _is_union(tp):
         if node is None:
             return
         (tp,) = [a for a in typing.get_args(tp) if a is not type(None)]
-    if dataclasses.is_dataclass(tp):
+    if _is_dataclass_type(tp):
         if not isinstance(node, dict):
             raise ScenarioError(f"{what}: {path or 'the root'}: expected a mapping of {tp.__name__} fields, "
                                 f"got {_kind(node)}")
@@ -367,7 +387,7 @@ def _check(tp, node, path: str, what: str) -> None:
             raise ScenarioError(f"{what}: {path}: expected a string, got {_kind(node)}")
 
 
-def _read(schema, document, default, what: str):
+def _read(schema: type, document: Any, default: Any, what: str) -> Any:
     """Merge the parsed, checked ``document`` (a mapping) into the twin ``default``."""
     _check(schema, document, "", what)
     try:
@@ -376,16 +396,16 @@ def _read(schema, document, default, what: str):
         raise ScenarioError(f"{what}: {' '.join(str(e).split())}") from None
 
 
-def _build(schema, value, what: str):
+def _build(schema: type, value: Any, what: str) -> Any:
     try:
         return from_twin(value, schema)
     except ScenarioError as e:
         raise ScenarioError(f"{what}: {e}") from None
 
 
-def _field_paths(cls, prefix: str = "") -> list:
+def _field_paths(cls: type, prefix: str = "") -> list[str]:
     hints = typing.get_type_hints(cls)
-    out = []
+    out: list[str] = []
     for f in dataclasses.fields(cls):
         if not f.init:
             continue
@@ -393,14 +413,14 @@ def _field_paths(cls, prefix: str = "") -> list:
         if _is_union(tp):
             inner = [a for a in typing.get_args(tp) if a is not type(None)]
             tp = inner[0] if len(inner) == 1 else tp
-        if dataclasses.is_dataclass(tp):
+        if _is_dataclass_type(tp):
             out += _field_paths(tp, f"{prefix}{f.name}.")
         else:
             out.append(f"{prefix}{f.name}")
     return out
 
 
-def apply_overrides(schema, value, overrides) -> object:
+def apply_overrides(schema: type, value: Any, overrides: Iterable[Override]) -> Any:
     """Apply ``["path=value", ...]`` to the twin ``value`` of ``schema``; returns the new twin,
     checked by building the scenario after each override (an error names that override).
 
@@ -424,12 +444,13 @@ def apply_overrides(schema, value, overrides) -> object:
     return value
 
 
-def _check_path(schema, keys, label: str) -> None:
+def _check_path(schema: type, keys: list[str], label: str) -> None:
     """``ScenarioError`` unless ``keys`` is a field path of ``schema``; names the first wrong key,
     its parent and the closest valid names."""
-    cls, done = schema, []
+    cls: Any = schema
+    done: list[str] = []
     for key in keys:
-        tp = cls if dataclasses.is_dataclass(cls) else None
+        tp = cls if _is_dataclass_type(cls) else None
         if tp is None:
             raise ScenarioError(f"{label}: unknown path {'.'.join(keys)}: {'.'.join(done)} is not a group of fields")
         fields = [f.name for f in dataclasses.fields(tp) if f.init]
@@ -444,7 +465,8 @@ def _check_path(schema, keys, label: str) -> None:
         cls = hint_t
 
 
-def load_scenario(schema, path=None, overrides=()):
+def load_scenario(schema: type[_S], path: str | os.PathLike[str] | None = None,
+                  overrides: Iterable[Override] = ()) -> _S:
     """The scenario of type ``schema``: its defaults, then the YAML file ``path`` (fields it sets
     replace the defaults), then the ``overrides`` (``"path=value"`` strings), validated.
 
@@ -474,7 +496,7 @@ def load_scenario(schema, path=None, overrides=()):
     return _build(schema, value, "scenario")
 
 
-def scenario_files() -> dict:
+def scenario_files() -> dict[str, Path]:
     """The shipped scenario files ``{name: path}`` of this package folder."""
     root = Path(str(importlib.resources.files(__name__)))
     return {p.stem: p for p in sorted(root.glob("*.yaml"))}

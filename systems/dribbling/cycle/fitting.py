@@ -135,7 +135,7 @@ SOLVER_OPTIONS: dict[str, dict[str, object]] = {"snopt": {"Major optimality tole
 
 def fit_hand_model(t: ArrayLike, z_ball: ArrayLike, T: float, free: Sequence[str] = ("K_H", "z0"),
                    bounds: Mapping[str, tuple[float, float]] | None = None, *, ball: BallParams | None = None,
-                   initial: dict | None = None, t0: float = 0.0, p: float = 0.8, K_H: float = 200.0,
+                   initial: Mapping[str, float] | None = None, t0: float = 0.0, p: float = 0.8, K_H: float = 200.0,
                    z0: float = 0.7, max_substep: float = 1e-3, ic_tolerance: float = 0.05,
                    solver: str = "snopt") -> FitResult:
     """Fit hand stiffness and trajectory parameters to a measured ball trajectory (Table II).
