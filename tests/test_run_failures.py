@@ -4,12 +4,14 @@ import numpy as np
 import pytest
 
 from systems.common.failures import (
+    ARM_CATCHING,
     BALL_LOST,
     CATCHING,
     CONTROLLER,
     DRIBBLING,
     FAILURES,
     INFEASIBLE_THROW,
+    LABELS,
     PLANNER_FAILED,
     check_failure,
     failure_counts,
@@ -22,7 +24,10 @@ BALL_ON_FLOOR = dict(ball_start_cycle_K_H=None, ball_start=(0.0, 0.4, 0.121), ba
 
 
 def test_the_failure_names_are_one_documented_set():
-    assert set(FAILURES) == {BALL_LOST, CONTROLLER, PLANNER_FAILED, INFEASIBLE_THROW} == {*DRIBBLING, *CATCHING}
+    assert set(FAILURES) == {BALL_LOST, CONTROLLER, PLANNER_FAILED, INFEASIBLE_THROW, *ARM_CATCHING} == {
+        *DRIBBLING, *CATCHING, *ARM_CATCHING}
+    assert set(ARM_CATCHING) == {"unreachable", "planner", "bounced_out", "dropped"}
+    assert len(set(LABELS.values())) == len(LABELS) == len(FAILURES)   # one label per name, no two alike
     assert check_failure(None) is None and check_failure("controller") == "controller"
     with pytest.raises(ValueError, match="ball_lost"):
         check_failure("lost")

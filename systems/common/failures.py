@@ -40,6 +40,23 @@ Names:
     put into use, the ball is still counted here, not as lost. The Table III routes plan for the
     set's own x(0) and never have it.
 
+``"unreachable"`` (``UNREACHABLE``)
+    3-D arm catch: no point of the predicted ball path can be caught by the 7-DoF arm within its
+    workspace and its joint position, velocity, acceleration and torque limits (the arm planner's
+    verdict, ``systems.catching.arm_planner``). Reported before the ball arrives; the arm is not
+    sent after the ball.
+``"planner"`` (``PLANNER``)
+    3-D arm catch: a reachable catch point exists but the arm planner's program (P2-P3-P4) did
+    not solve (its solver status and violated constraints are the reason) and no plan was in use
+    when the ball arrived.
+``"bounced_out"`` (``BOUNCED_OUT``)
+    3-D arm catch: the ball touched the box while a plan was followed but left it over a wall or
+    the rim before coming to rest: the bounces did not settle (the Zeno goal (29) of [C] failed).
+``"dropped"`` (``DROPPED``)
+    3-D arm catch: a plan was followed and the ball did not bounce out, yet it does not rest in
+    the box at the end: it missed the box altogether (no contact), or it came to rest and then
+    left the box while the box decelerated (P4) or afterwards.
+
 Which result can end how (``DRIBBLING``, ``CATCHING``): the 1-DoF dribbling run
 (``diagrams.dribbling.one_dof``) and the ideal-hand and LWR arm runs (``diagrams.dribbling.arm``):
 ``"ball_lost"``; the elastic-arm run (``diagrams.dribbling.elastic_arm``): ``"ball_lost"`` or
@@ -47,6 +64,8 @@ Which result can end how (``DRIBBLING``, ``CATCHING``): the 1-DoF dribbling run
 acceleration-observer study (``diagrams.dribbling.observer_study``) has no ball and no iterative
 controller: it cannot fail. ``OnlineCatchResult`` (``diagrams.catching.online``) and the online
 Monte Carlo route: ``"ball_lost"``, ``"planner_failed"`` or ``"infeasible_throw"``;
+``ArmCatchResult`` (``diagrams.catching.arm3d``): ``"unreachable"``, ``"planner"``,
+``"bounced_out"`` or ``"dropped"`` (``ARM_CATCHING``);
 ``ThrowCatchResult`` (``diagrams.catching.throw_and_catch``) and the relative and full Monte Carlo
 routes (``diagrams.catching.monte_carlo``): ``"ball_lost"``.
 
@@ -61,6 +80,10 @@ BALL_LOST = "ball_lost"
 CONTROLLER = "controller"
 PLANNER_FAILED = "planner_failed"
 INFEASIBLE_THROW = "infeasible_throw"
+UNREACHABLE = "unreachable"
+PLANNER = "planner"
+BOUNCED_OUT = "bounced_out"
+DROPPED = "dropped"
 
 #: Every failure name with what it means (module docstring), in the order tables list them.
 FAILURES = {
@@ -69,14 +92,21 @@ FAILURES = {
     CONTROLLER: "the controller could not compute a command (ESP's fixed point (38) not solved); the run stopped",
     PLANNER_FAILED: "the catch planner put no plan into use although a feasible plan exists for the throw",
     INFEASIBLE_THROW: "no plan within the limits can catch this throw",
+    UNREACHABLE: "no point of the predicted ball path is within the 7-DoF arm's reach and limits (3-D catch)",
+    PLANNER: "a reachable catch exists but the arm planner's program did not solve (3-D catch)",
+    BOUNCED_OUT: "the ball touched the box and left it before coming to rest (3-D catch)",
+    DROPPED: "the ball missed the box, or rested in it and fell out during or after braking (3-D catch)",
 }
 
-#: The names a dribbling or ESP run can end with, and those of a catching run.
+#: The names a dribbling or ESP run can end with, and those of a (planar) catching run.
 DRIBBLING = (BALL_LOST, CONTROLLER)
 CATCHING = (BALL_LOST, PLANNER_FAILED, INFEASIBLE_THROW)
+#: The names a 3-D arm catch (``diagrams.catching.arm3d``) can end with.
+ARM_CATCHING = (UNREACHABLE, PLANNER, BOUNCED_OUT, DROPPED)
 
 #: Short labels of the table columns.
-LABELS = {BALL_LOST: "lost", CONTROLLER: "controller", PLANNER_FAILED: "planner", INFEASIBLE_THROW: "infeasible"}
+LABELS = {BALL_LOST: "lost", CONTROLLER: "controller", PLANNER_FAILED: "planner", INFEASIBLE_THROW: "infeasible",
+          UNREACHABLE: "unreachable", PLANNER: "arm planner", BOUNCED_OUT: "bounced out", DROPPED: "dropped"}
 
 
 def check_failure(failure: str | None, names: Iterable[str] = tuple(FAILURES)) -> str | None:
