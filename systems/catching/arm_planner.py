@@ -1,0 +1,1056 @@
+"""Catch planning for the 7-DoF LWR in 3-D: the phases P2-P4 of Schill and Buss (T-RO 2018) as a
+MathematicalProgram on the rigid ``MultibodyPlant`` of ``urdf/lwr3_7dof.urdf`` with the catching
+box (``systems.catching.catch_box.CatchBox3D``) welded to its hand, re-planned in flight.
+
+Catch point. From a flight estimate (``Estimate3D``: the ball's state x_ref at t_ref and its
+covariance) the predicted path is p_b(t) = p_ref + v_ref (t - t_ref) + g (t - t_ref)^2 / 2
+(``ballistic3d.flight_state``). Candidate catch times t_c lie on a grid between the earliest
+approach (``min_approach`` after the switch time) and the ball's fall below ``min_height``. A
+cheap reachability test comes first (the box point within the arm's reach sphere around the
+shoulder), then the inverse kinematics of the box pose at t_c: the ball's resting point P (the
+box-fixed point ``ball_radius`` above the centre of the box bottom) on the path ``h0`` ahead of
+the ball and the box normal n opposite the path direction e (the paper's equality form of (41)
+for more than two actuated DoF: n = -e(alpha(u_E))), joint limits respected (damped least
+squares, seeded from the current posture and a few fixed postures). Of the reachable candidates
+the planner takes the one whose approach is least demanding (the largest joint displacement per
+available time and joint speed limit). No reachable candidate: failure ``"unreachable"``,
+before the ball arrives, nothing attempted. A warm re-plan keeps the catch time of the plan it
+refines (and re-solves the rest), so that re-plans of a converging estimate converge.
+
+P3, following (17)-(18), in 3-D. The flight of a ball is planar (the vertical plane of its
+velocity), so the paper's path parameterisation (9)-(16) carries over: the box point P moves on
+the ball's path with the 1-D speed nu_E, nu_E' = gamma_O(u_E) - gamma (17) with gamma_O = g . e
+the path component of gravity (15) at the box, starting h0 ahead of the ball with
+nu_E(0) = nu_O(t_c) + nu0 (18). The normal follows n = -e(path at P). The relative normal
+acceleration of the ball in the box is then gamma(t) = n . (a_P - g) = gamma (constant, as in the
+paper). The joint motion comes from the acceleration-resolved inverse kinematics of this 5-D
+task (position of P, direction of n; the rotation about n and the arm's two redundant DoF are
+resolved by the minimum-norm solution with a null-space pull to the catch posture, a documented
+choice in place of the paper's virtual joint (36)), integrated with semi-implicit Euler steps of
+``step`` seconds, with task feedback so that the integrated motion stays on the path.
+
+P2 (approach) is the quintic from the start state (the current arm state for the first plan, the
+active plan's state at the switch time for a re-plan) to the P3 start state (q, qdot, qddot) at
+t_c; P4 (braking) is the minimum-jerk stop from the P3 end state, the quartic with zero
+end velocity and acceleration (its rest posture q_f + qdot_f T4 / 2 + qddot_f T4^2 / 12 follows).
+The paper plans P2 and P4 with (43); the quintics are the closed forms the 2-D online route uses
+in flight (``systems.catching.joint_path``).
+
+The program (42). Decision variables z = [gamma, t_f, nu0, T4]. Cost -kappa gamma_min t_f
+(kappa of (21), gamma_min/max = gamma -+ delta_gamma), plus a small proximity term to the warm
+start. Constraints, evaluated at every integration step of P3 and at ``phase_samples`` instants
+of P2 and P4, each row scaled by its limit:
+
+* (40) and the datasheet: |tau_i| <= tau_max_i (torques by the plant's inverse dynamics (35),
+  ``CalcInverseDynamics`` with gravity, the box's mass included), |qdot_i| <= qdot_max_i,
+  |qddot_i| <= qddot_max_i, q_min_i <= q_i <= q_max_i, all phases, each limit shrunk by
+  ``margin`` (so that the dense check of the interpolated plan holds);
+* (41) in 3-D: the tracking of the path and of the normal (|P - p_path| <= ``tracking_tolerance``,
+  angle(n, -e) <= ``normal_tolerance_deg``) and the relative normal acceleration measured on the
+  arm's motion, n . (a_P - g) in [gamma_min, gamma_max] (a_P = J qddot + Jdot qdot of the plant);
+* the walls: the largest rebound after the first impact, (24) with x(0) = (h0, nu0) at the worst
+  corner of the estimate's 2-sigma box, stays below the walls (wall_height - ball_radius), and
+  the ball's lateral offset from the box axis stays within the box's play;
+* the Zeno bound: the maximal Zeno time (27)-(28) from the same corners is at most t_f, i.e. the
+  ball is at rest in the box by the end of P3 (29) (which needs UZAS (20): gamma's lower bound
+  keeps rho^2 < gamma_min / gamma_max);
+* P4, h^(1,4) of (43): the ball stays pressed, n . (a_P - g) >= ``gamma_min_p4``.
+
+Solved by SNOPT (IPOPT as fallback, ``systems.common.solvers``), gradients by forward
+differences of the constraint evaluation. The returned plan is the cubic spline with continuous
+second derivatives through the samples of all three phases; ``check_plan`` re-evaluates it
+densely (position, speed, acceleration, torque limits, the acceleration band and the pressing
+bound) through the plant, independent of the program's variables, and a plan that violates any
+of them, or whose solve did not succeed, is returned with ``success`` False, failure
+``"planner"``, the solver status and the violated constraints, never as a plan.
+
+``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
+latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
+"""
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces, SpatialInertia, UnitInertia
+from pydrake.solvers import MathematicalProgram
+from pydrake.systems.framework import Context, LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
+
+from systems.catching import zeno
+from systems.catching.ballistic3d import (
+    ESTIMATE3D_SIZE,
+    GRAVITY,
+    Estimate3D,
+    flight_state,
+    propagate_covariance,
+    unpack_estimate,
+)
+from systems.catching.catch_box import CatchBox3D
+from systems.catching.joint_path import quintic_coefficients, quintic_eval
+from systems.catching.online_planner import SolveTimeModel
+from systems.catching.phases import GAMMA_MIN_P14
+from systems.catching.planner import kappa_cost, status_text
+from systems.catching.robot import TABLE_I
+from systems.common.failures import PLANNER, UNREACHABLE
+from systems.common.models import add_model
+from systems.common.solvers import SOLVERS, solve_with_fallback
+from systems.common.validation import check_fields, require_range
+from systems.elastic.arm import LWR_TORQUE_LIMITS
+
+_log = logging.getLogger(__name__)
+
+#: The LWR model of the planner.
+ARM_MODEL = "lwr3_7dof.urdf"
+NQ = 7
+#: Joint acceleration limits [rad/s^2] (not in the LWR datasheet or the urdf; our choice: a bound
+#: that keeps the reflected motor inertia's torque and the joint springs' deflection moderate).
+ACCELERATION_LIMITS = (30.0, 30.0, 30.0, 30.0, 40.0, 40.0, 40.0)
+#: A ready posture of the LWR (elbow bent, hand in front of the robot, tool axis pointing along -x
+#: horizontally): the default rest posture and a seed of the catch inverse kinematics.
+READY_POSTURE = (0.0, 0.5, 0.0, -1.4, 0.0, -0.6, 0.0)
+#: Decision variables of the program (42).
+VARIABLES = ("gamma", "t_f", "nu0", "T4")
+
+
+@dataclass(frozen=True)
+class ArmPlannerParams:
+    """Settings of the arm catch planner (module docstring); SI units.
+
+    Attributes:
+        box: the catching box (``CatchBox3D``: geometry, rho, ball radius, pose on the hand).
+        delta_gamma: half-width of the relative acceleration band [m/s^2] (Table I: 10).
+        gamma_bounds: (lower, upper) bound of gamma [m/s^2] (Table II: 15, 45).
+        t_f_bounds: (lower, upper) bound of the P3 duration [s] (Table II: 0.05, 0.25).
+        T4_bounds: (lower, upper) bound of the P4 duration [s].
+        h0: distance of the ball ahead of its resting point at the start of P3 [m] (x1(0)).
+        min_approach: least P2 duration [s]; min_height: lowest catch point (world z) [m].
+        candidates: catch times tried on the predicted path (grid), integer >= 2.
+        p3_steps: integration steps of P3 (each a constraint instant), integer >= 2;
+        phase_samples: constraint instants of P2 and P4; spline_step: sample spacing of the
+            returned trajectory in P2 and P4 [s]; check_rate: samples per second of the dense
+            check of the returned plan (``check_plan``).
+        margin: fraction by which the program shrinks every limit, in [0, 0.5).
+        tracking_tolerance: largest distance of P from the path in P3 [m].
+        normal_tolerance_deg: largest angle between n and -e in P3 [deg].
+        gamma_min_p4: least relative normal acceleration in P4 [m/s^2] (the 2-D phases' 4).
+        sigmas: the estimate's uncertainty box (+- sigmas standard deviations) of x(0).
+        max_position_sigma: largest standard deviation [m] of the predicted catch point for which
+            a plan is made (else the current plan stays).
+        acceleration_limits: joint acceleration limits [rad/s^2] (7).
+        rest: the arm's rest posture [rad] (7; the start of the first plan when no arm state is
+            given, and the output before any plan).
+        solver: "snopt" or "ipopt" (tried first); cold_iterations / warm_iterations: iteration
+            limit of each solver for a cold plan / a warm re-plan.
+        proximity: weight of the distance to the warm start in the cost.
+    """
+
+    box: CatchBox3D = field(default_factory=CatchBox3D)
+    delta_gamma: float = TABLE_I["delta_gamma"]
+    gamma_bounds: tuple[float, float] = (15.0, 45.0)
+    t_f_bounds: tuple[float, float] = (0.05, 0.25)
+    T4_bounds: tuple[float, float] = (0.25, 1.0)
+    h0: float = 0.01
+    min_approach: float = 0.1
+    min_height: float = 0.5
+    candidates: int = 24
+    p3_steps: int = 30
+    phase_samples: int = 12
+    spline_step: float = 0.005
+    check_rate: float = 1000.0
+    margin: float = 0.05
+    tracking_tolerance: float = 0.002
+    normal_tolerance_deg: float = 2.0
+    gamma_min_p4: float = GAMMA_MIN_P14
+    sigmas: float = 2.0
+    max_position_sigma: float = 0.02
+    acceleration_limits: tuple[float, ...] = ACCELERATION_LIMITS
+    rest: tuple[float, ...] = READY_POSTURE
+    solver: str = "snopt"
+    cold_iterations: int = 200
+    warm_iterations: int = 40
+    proximity: float = 1e-3
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if not isinstance(self.box, CatchBox3D):
+            raise ValueError(f"ArmPlannerParams.box must be a CatchBox3D, got {type(self.box).__name__}")
+        require_range("ArmPlannerParams.delta_gamma", self.delta_gamma, 0.0, None)
+        for name in ("gamma_bounds", "t_f_bounds", "T4_bounds"):
+            lo, hi = getattr(self, name)
+            if not (len(getattr(self, name)) == 2 and 0.0 < lo <= hi):
+                raise ValueError(f"ArmPlannerParams.{name} = {getattr(self, name)!r} must be (lower, upper) "
+                                 "with 0 < lower <= upper")
+        rho2 = self.box.rho ** 2
+        uzas = self.delta_gamma * (1 + rho2) / (1 - rho2)
+        if self.gamma_bounds[0] <= uzas:
+            raise ValueError(f"ArmPlannerParams.gamma_bounds = {self.gamma_bounds!r}: the lower bound must exceed "
+                             f"{uzas:.4g} m/s^2, where (20) rho^2 < gamma_min / gamma_max holds for delta_gamma = "
+                             f"{self.delta_gamma} and rho = {self.box.rho}")
+        require_range("ArmPlannerParams.h0", self.h0, 0.0, self.box.wall_height - self.box.ball_radius,
+                      hi_name="box.wall_height - box.ball_radius")
+        for name in ("min_approach", "spline_step", "check_rate", "tracking_tolerance", "normal_tolerance_deg", "gamma_min_p4",
+                     "sigmas", "max_position_sigma", "proximity"):
+            require_range(f"ArmPlannerParams.{name}", getattr(self, name), 0.0, None,
+                          lo_open=name not in ("sigmas", "proximity"))
+        require_range("ArmPlannerParams.min_height", self.min_height)
+        require_range("ArmPlannerParams.margin", self.margin, 0.0, 0.5, hi_open=True)
+        if self.candidates < 2:
+            raise ValueError(f"ArmPlannerParams.candidates = {self.candidates!r} must be >= 2")
+        if self.p3_steps < 2:
+            raise ValueError(f"ArmPlannerParams.p3_steps = {self.p3_steps!r} must be >= 2")
+        if self.phase_samples < 3:
+            raise ValueError(f"ArmPlannerParams.phase_samples = {self.phase_samples!r} must be >= 3")
+        for name in ("cold_iterations", "warm_iterations"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"ArmPlannerParams.{name} = {getattr(self, name)!r} must be >= 1")
+        if len(self.acceleration_limits) != NQ or min(self.acceleration_limits) <= 0:
+            raise ValueError(f"ArmPlannerParams.acceleration_limits = {self.acceleration_limits!r} must be "
+                             f"{NQ} positive values [rad/s^2]")
+        if len(self.rest) != NQ:
+            raise ValueError(f"ArmPlannerParams.rest = {self.rest!r} must have {NQ} joint angles [rad]")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"ArmPlannerParams.solver = {self.solver!r} is not one of {SOLVERS}")
+
+    def with_(self, **changes: Any) -> ArmPlannerParams:
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class ArmCatchPlan:
+    """One plan of ``plan_arm_catch``.
+
+    ``success``: a plan within every limit (checked densely, ``check_plan``); ``failure``: None,
+    ``"unreachable"`` or ``"planner"``; ``status``: the solver's result code (or why no program
+    was solved) and ``solver``; ``violated_constraints``: names with their largest excess;
+    ``t_catch`` [s] and ``p_catch`` (3) [m]: the start of P3 and the ball's resting point P there
+    (on the predicted path); ``trajectory``: q(t) over [t_start, t_end] (a cubic spline with
+    continuous second derivatives; None when no plan was made); ``phase_times``: {"P2": (t0, t1),
+    "P3": ..., "P4": ...}; ``gamma``, ``gamma_min``, ``gamma_max`` [m/s^2], ``t_f`` [s], ``nu0``
+    [m/s] (x2(0)), ``h0`` [m] (x1(0)), ``T4`` [s], ``zeno_time_max`` [s] ((27) at the worst corner),
+    ``objective`` (kappa gamma_min t_f), ``q_catch`` (7): the P3 start posture; the work of the
+    solve (``gradient_evaluations``, ``value_evaluations``: the base of the modelled latency) and
+    ``estimate_time`` (t_ref of the estimate planned for)."""
+
+    success: bool
+    failure: str | None
+    status: str
+    solver: str = ""
+    violated_constraints: tuple[str, ...] = ()
+    t_catch: float = math.nan
+    p_catch: NDArray[np.float64] = field(default_factory=lambda: np.full(3, np.nan))
+    trajectory: PiecewisePolynomial | None = None
+    phase_times: dict = field(default_factory=dict)
+    gamma: float = math.nan
+    gamma_min: float = math.nan
+    gamma_max: float = math.nan
+    t_f: float = math.nan
+    nu0: float = math.nan
+    h0: float = math.nan
+    T4: float = math.nan
+    zeno_time_max: float = math.nan
+    objective: float = math.nan
+    q_catch: NDArray[np.float64] = field(default_factory=lambda: np.full(NQ, np.nan))
+    gradient_evaluations: int = 0
+    value_evaluations: int = 0
+    estimate_time: float = math.nan
+
+    @property
+    def t_start(self) -> float:
+        return self.phase_times["P2"][0] if self.phase_times else math.nan
+
+    @property
+    def t_end(self) -> float:
+        return self.phase_times["P4"][1] if self.phase_times else math.nan
+
+    def state(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(q, qdot, qddot) of the plan at t (held at the ends: at rest after P4)."""
+        if self.trajectory is None:
+            raise ValueError("this plan has no trajectory (success is False)")
+        tt = min(max(float(t), self.t_start), self.t_end)
+        q = self.trajectory.value(tt).ravel()
+        if float(t) > self.t_end or float(t) < self.t_start:
+            return q, np.zeros(NQ), np.zeros(NQ)
+        return q, self.trajectory.EvalDerivative(tt, 1).ravel(), self.trajectory.EvalDerivative(tt, 2).ravel()
+
+
+class ArmModel:
+    """The rigid LWR with the box on its hand (the planner's plant) and the kinematic quantities
+    of the box's resting point P and normal n."""
+
+    def __init__(self, box: CatchBox3D | None = None):
+        self.box = box or CatchBox3D()
+        plant = MultibodyPlant(0.0)
+        instance = add_model(plant, ARM_MODEL)[0]
+        b = self.box
+        outer = b.inner_size + 2 * b.thickness
+        body = plant.AddRigidBody(f"{b.name}_body", instance, SpatialInertia(
+            b.mass, np.zeros(3), UnitInertia.SolidBox(outer, outer, b.wall_height + b.thickness)))
+        hand = plant.GetBodyByName(b.body)
+        plant.WeldFrames(hand.body_frame(), body.body_frame(), b.X_HB())
+        plant.Finalize()
+        self.plant = plant
+        self.context = plant.CreateDefaultContext()
+        self.forces = MultibodyForces(plant)
+        self.frame = hand.body_frame()
+        X_HB = b.X_HB()
+        self.p_HP = X_HB.multiply(np.array([0.0, 0.0, b.ball_radius]))
+        self.n_H = b.normal_in_body()
+        self.q_lower = plant.GetPositionLowerLimits()
+        self.q_upper = plant.GetPositionUpperLimits()
+        self.v_max = plant.GetVelocityUpperLimits()
+        self.tau_max = np.asarray(LWR_TORQUE_LIMITS, float)
+        self.shoulder = plant.CalcRelativeTransform(
+            self.context, plant.world_frame(), plant.GetBodyByName("link2").body_frame()).translation()
+        # the spherical wrist: joints 5-7 intersect at the origin of link6's joint (W); P lies
+        # ``wrist_offset`` along the tool axis (= n for the default mounting) beyond W, and |W - S|
+        # (S the shoulder, joint 2) ranges over the elbow's (joint 4) angles
+        W = lambda q: plant.CalcRelativeTransform(self.context, plant.world_frame(),  # noqa: E731
+                                                  plant.GetBodyByName("link6").body_frame()).translation()
+        q0 = np.zeros(NQ)
+        plant.SetPositions(self.context, q0)
+        P0, n0 = self.pose(q0)
+        self.wrist_offset = float(np.linalg.norm(P0 - W(q0)))
+        self.tool_is_normal = bool(np.allclose(np.cross(P0 - W(q0), n0), 0.0, atol=1e-9))
+        radii = []
+        for q4 in (0.0, float(self.q_upper[3])):
+            q = q0.copy()
+            q[3] = q4
+            plant.SetPositions(self.context, q)
+            radii.append(float(np.linalg.norm(W(q) - self.shoulder)))
+        self.reach_range = (min(radii), max(radii))
+
+    def within_reach(self, P: ArrayLike, n: ArrayLike) -> bool:
+        """The cheap reachability test: the wrist centre of the box pose (P, n) within the shell of
+        radii the elbow allows around the shoulder (exact for the position; orientation and the
+        other joint limits are left to the inverse kinematics). True when the mounting does not
+        put P on the tool axis (no shortcut then)."""
+        if not self.tool_is_normal:
+            return True
+        d = float(np.linalg.norm(np.asarray(P) - self.wrist_offset * np.asarray(n) - self.shoulder))
+        return self.reach_range[0] - 1e-9 <= d <= self.reach_range[1] + 1e-9
+
+    def pose(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(P, n) in the world for the joint angles q."""
+        self.plant.SetPositions(self.context, np.asarray(q, float))
+        X = self.plant.CalcRelativeTransform(self.context, self.plant.world_frame(), self.frame)
+        return X.multiply(self.p_HP), X.rotation().multiply(self.n_H)
+
+    def kinematics(self, q: ArrayLike, v: ArrayLike) -> tuple:
+        """(P, n, J (6 x 7: rows angular, translational of P), bias (6): Jdot v)."""
+        plant, ctx, W = self.plant, self.context, self.plant.world_frame()
+        plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
+        X = plant.CalcRelativeTransform(ctx, W, self.frame)
+        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self.frame, self.p_HP, W, W)
+        A = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, self.frame, self.p_HP, W, W)
+        return X.multiply(self.p_HP), X.rotation().multiply(self.n_H), J, np.concatenate(
+            [A.rotational(), A.translational()])
+
+    def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
+        """tau = M(q) a + C(q, v) v - tau_g(q) of (35) (``CalcInverseDynamics``, gravity included)."""
+        self.plant.SetPositionsAndVelocities(self.context, np.concatenate([q, v]))
+        self.plant.CalcForceElementsContribution(self.context, self.forces)
+        out: NDArray[np.float64] = self.plant.CalcInverseDynamics(self.context, np.asarray(a, float), self.forces)
+        return out
+
+    def normal_acceleration(self, q, v, a) -> float:
+        """gamma = n . (a_P - g): the relative normal acceleration of a ball resting at P."""
+        _, n, J, bias = self.kinematics(q, v)
+        aP = J[3:] @ a + bias[3:]
+        return float(n @ (aP - GRAVITY))
+
+    def speed_capacity(self, q: ArrayLike, e: ArrayLike) -> float:
+        """The largest speed [m/s] of the box point along e, normal held, within the joint speed
+        limits (the joint velocity of the 5-D task of least norm weighted by the speed limits, scaled to the first limit)."""
+        _, n, J, _ = self.kinematics(np.asarray(q, float), np.zeros(NQ))
+        A, _ = _Problem._task_rows(J, n)
+        W = self.v_max ** 2
+        u = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([np.asarray(e, float), np.zeros(2)])))
+        return float(1.0 / max(np.max(np.abs(u) / self.v_max), 1e-12))
+
+    def inverse_kinematics(self, P: ArrayLike, n: ArrayLike, seed: ArrayLike, *, iterations: int = 60,
+                           tol: float = 1e-5) -> tuple[NDArray[np.float64], bool]:
+        """Joint angles within the limits that put the box point at P with normal n (damped least
+        squares from ``seed``, the rotation about n left free); (q, converged)."""
+        q = np.clip(np.asarray(seed, float).copy(), self.q_lower, self.q_upper)
+        P, n = np.asarray(P, float), np.asarray(n, float)
+        lam = 1e-3
+        history: list[float] = []
+        for _ in range(iterations):
+            p, nn, J, _ = self.kinematics(q, np.zeros(NQ))
+            e_p = P - p
+            e_r = _cross(nn, n)
+            err = np.concatenate([e_r, e_p])
+            if np.linalg.norm(e_p) < tol and np.linalg.norm(e_r) < tol:
+                return q, True
+            history.append(float(np.linalg.norm(err)))
+            if len(history) > 6 and history[-1] > 0.9 * history[-6]:
+                break   # stuck (at a joint limit or out of reach)
+            dq = J.T @ np.linalg.solve(J @ J.T + lam * np.eye(6), err)
+            q = np.clip(q + dq, self.q_lower, self.q_upper)
+        p, nn = self.pose(q)
+        return q, bool(np.linalg.norm(P - p) < 10 * tol and np.linalg.norm(_cross(nn, n)) < 10 * tol)
+
+
+@functools.lru_cache(maxsize=4)
+def arm_model(box: CatchBox3D = CatchBox3D()) -> ArmModel:
+    """The planner's ``ArmModel`` for ``box`` (built once per box: the plant is read-only after)."""
+    return ArmModel(box)
+
+
+# ---- the ball's path and the box point's motion on it, (9)-(18) in 3-D -------------------------
+def _unit(v):
+    return v / math.sqrt(float(v @ v))
+
+
+def _cross(a, b):
+    """a x b of two 3-vectors (numpy's cross costs ten times as much for one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+class _Path:
+    """The predicted path p_b(tau) of the estimate and the path frame quantities at tau."""
+
+    def __init__(self, x_ref: NDArray[np.float64], t_ref: float):
+        self.x, self.t_ref = np.asarray(x_ref, float), float(t_ref)
+
+    def at(self, tau: float):
+        dt = tau - self.t_ref
+        p = self.x[:3] + self.x[3:] * dt + 0.5 * GRAVITY * dt * dt
+        v = self.x[3:] + GRAVITY * dt
+        return p, v
+
+    def speed(self, tau: float) -> float:
+        dt = tau - self.t_ref
+        vx, vy, vz = self.x[3], self.x[4], self.x[5] + GRAVITY[2] * dt
+        return math.sqrt(vx * vx + vy * vy + vz * vz)
+
+    def gravity_along(self, tau: float) -> float:
+        """gamma_O of (15): the path component g . e of gravity at path time tau."""
+        dt = tau - self.t_ref
+        return GRAVITY[2] * (self.x[5] + GRAVITY[2] * dt) / self.speed(tau)
+
+    def box_target(self, tau: float, nu: float, nudot: float):
+        """Target of P and n for the box point at path time tau moving with speed nu (accel nudot):
+        (p, pdot, pddot, n, ndot, nddot, taudot)."""
+        p, v = self.at(tau)
+        s = float(np.linalg.norm(v))
+        e = v / s
+        ge = float(GRAVITY @ e)
+        e1 = (GRAVITY - ge * e) / s                        # de/dtau
+        ge1 = float(GRAVITY @ e1)
+        e2 = (-ge1 * e - 2.0 * ge * e1) / s                 # d2e/dtau2
+        taud = nu / s
+        taudd = (nudot * s - nu * ge * taud) / (s * s)
+        pd = nu * e
+        pdd = nudot * e + nu * taud * e1
+        return p, pd, pdd, -e, -e1 * taud, -(e2 * taud * taud + e1 * taudd), taud
+
+
+# ---- the program --------------------------------------------------------------------------------
+@dataclass
+class _Start:
+    t: float
+    q: NDArray[np.float64]
+    v: NDArray[np.float64]
+    a: NDArray[np.float64]
+
+
+class _Problem:
+    """Evaluation of one plan's motion and constraints for z = [gamma, t_f, nu0, T4]."""
+
+    KP, KD, KN, DN = 2500.0, 100.0, 25.0, 10.0     # task feedback; null-space pull and damping
+
+    def __init__(self, model: ArmModel, params: ArmPlannerParams, path: _Path, start: _Start, t_c: float,
+                 q_catch: NDArray[np.float64], sigma_s: float, sigma_v: float):
+        self.m, self.s, self.path, self.start, self.t_c, self.q_catch = model, params, path, start, t_c, q_catch
+        _, v_c = path.at(t_c)
+        self.nu_O = float(np.linalg.norm(v_c))
+        self.tau0 = t_c + params.h0 / self.nu_O            # P is h0 ahead of the ball at t_c
+        self.sigma_s, self.sigma_v = sigma_s, sigma_v
+        m = 1.0 - params.margin
+        inset = params.margin * 0.05            # rad, of the joint range
+        self.lim = dict(q_lo=model.q_lower + inset, q_hi=model.q_upper - inset, v=model.v_max * m, tau=model.tau_max * m,
+                        a=np.asarray(params.acceleration_limits) * m)
+        self.evaluations = 0
+        self._cache: dict = {}
+
+    # -- P3 motion ---------------------------------------------------------------------------
+    def p3(self, gamma: float, t_f: float, nu0: float) -> dict:
+        """The P3 joint motion for (gamma, t_f, nu0): ``p3_steps`` semi-implicit Euler steps of the
+        acceleration-resolved inverse kinematics (module docstring), samples at every step."""
+        key = (gamma, t_f, nu0)
+        if key in self._cache:
+            return self._cache[key]
+        if len(self._cache) > 64:
+            self._cache.clear()
+        m, path = self.m, self.path
+        n_steps = self.s.p3_steps
+        h = t_f / n_steps
+        tau, nu = self.tau0, self.nu_O + nu0
+        q = self.q_catch.copy()
+        # start velocity: the minimum-norm joint speed of the task velocity
+        tgt = path.box_target(tau, nu, path.gravity_along(tau) - gamma)
+        _, n, J, _ = m.kinematics(q, np.zeros(NQ))
+        A, B = self._task_rows(J, n)
+        W = m.v_max ** 2                                    # joint weights: each joint's speed limit
+        w = _cross(tgt[3], tgt[4])                          # angular velocity of the normal
+        v = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([tgt[1], B @ w])))
+        N1 = n_steps + 1
+        Q, V, Acc = np.empty((N1, NQ)), np.empty((N1, NQ)), np.empty((N1, NQ))
+        P, PT, Nn, NT, AP = (np.empty((N1, 3)) for _ in range(5))
+        KP, KD, KN, DN = self.KP, self.KD, self.KN, self.DN
+        for k in range(N1):
+            nud = path.gravity_along(tau) - gamma
+            pt, pdt, pddt, nt, ndt, nddt, _ = path.box_target(tau, nu, nud)
+            p, n, J, bias = m.kinematics(q, v)
+            A, B = self._task_rows(J, n)
+            pd, w_act = J[3:] @ v, J[:3] @ v
+            ndot = _cross(w_act, n)
+            a_lin = pddt + KD * (pdt - pd) + KP * (pt - p)
+            b = nddt + KD * (ndt - ndot) + KP * (nt - n) - _cross(w_act, ndot)
+            alpha = _cross(n, b)
+            rhs = np.concatenate([a_lin - bias[3:], B @ (alpha - bias[:3])])
+            AWAt = (A * W) @ A.T
+            a = W * (A.T @ np.linalg.solve(AWAt, rhs))
+            k_null = KN * (self.q_catch - q) - DN * v
+            a += k_null - W * (A.T @ np.linalg.solve(AWAt, A @ k_null))
+            Q[k], V[k], Acc[k], P[k], PT[k], Nn[k], NT[k] = q, v, a, p, pt, n, nt
+            AP[k] = J[3:] @ a + bias[3:]
+            if k == n_steps:
+                break
+            # the path point and speed: RK4 of (17) in (nu_E, tau_E)
+            k1 = (path.gravity_along(tau) - gamma, nu / path.speed(tau))
+            k2n, k2t = nu + 0.5 * h * k1[0], tau + 0.5 * h * k1[1]
+            k2 = (path.gravity_along(k2t) - gamma, k2n / path.speed(k2t))
+            k3n, k3t = nu + 0.5 * h * k2[0], tau + 0.5 * h * k2[1]
+            k3 = (path.gravity_along(k3t) - gamma, k3n / path.speed(k3t))
+            k4n, k4t = nu + h * k3[0], tau + h * k3[1]
+            k4 = (path.gravity_along(k4t) - gamma, k4n / path.speed(k4t))
+            nu += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            tau += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+            q = q + h * v + 0.5 * h * h * a     # constant acceleration over the step
+            v = v + h * a
+        out = dict(t=self.t_c + h * np.arange(N1), q=Q, v=V, a=Acc, P=P, P_target=PT, n=Nn, n_target=NT, aP=AP)
+        self._cache[key] = out
+        return out
+
+    @staticmethod
+    def _task_rows(J, n):
+        """The 5 x 7 task Jacobian [J_v (P); b_i^T J_w] (b_1, b_2 perpendicular to n) and B."""
+        t = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        b1 = _unit(_cross(n, t))
+        b2 = _cross(n, b1)
+        B = np.vstack([b1, b2])
+        return np.vstack([J[3:], B @ J[:3]]), B
+
+    # -- P2, P4 ------------------------------------------------------------------------------
+    def p2_coefficients(self, m3: dict) -> NDArray[np.float64]:
+        st = self.start
+        return quintic_coefficients(st.q, st.v, st.a, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - st.t)
+
+    def p4_coefficients(self, m3: dict, T4: float) -> NDArray[np.float64]:
+        """P4: the quintic from the P3 end state to rest at the posture that puts P at the
+        Cartesian minimum-jerk stop point P_f + Pdot_f T4 / 2 + Pddot_f T4^2 / 12 with the box
+        turned half-way to upright (n_rest along n_f + z: gravity presses the ball at rest)."""
+        q, v, a = m3["q"][-1], m3["v"][-1], m3["a"][-1]
+        key = ("P4", float(T4), id(m3))
+        if key not in self._cache:
+            _, _, J, bias = self.m.kinematics(q, v)
+            P_stop = m3["P"][-1] + 0.5 * T4 * (J[3:] @ v) + T4 * T4 / 12.0 * m3["aP"][-1]
+            n_rest = _unit(m3["n"][-1] + np.array([0.0, 0.0, 1.0]))
+            # a fixed number of Gauss-Newton steps (no early exit, no clipping): a smooth function
+            # of z, as the finite differences of the program need (the limits are constraints)
+            q_rest = q + 0.5 * T4 * v
+            for _ in range(4):
+                p_, n_, J_, _ = self.m.kinematics(q_rest, np.zeros(NQ))
+                err = np.concatenate([_cross(n_, n_rest), P_stop - p_])
+                q_rest = q_rest + J_.T @ np.linalg.solve(J_ @ J_.T + 1e-6 * np.eye(6), err)
+            self._cache[key] = q_rest
+        return quintic_coefficients(q, v, a, self._cache[key], np.zeros(NQ), np.zeros(NQ), T4)
+
+    def phase_samples(self, c, T):
+        s = np.linspace(0.0, T, self.s.phase_samples)
+        q, v, a = quintic_eval(c, s)
+        return s, q.T, v.T, a.T
+
+    # -- constraints -------------------------------------------------------------------------
+    def corners(self, nu0: float):
+        k = self.s.sigmas
+        hs = np.maximum(self.s.h0 + np.array([-1, -1, 0, 1, 1]) * k * self.sigma_s, 0.0)
+        nus = nu0 + np.array([-1, 1, 0, -1, 1]) * k * self.sigma_v
+        return hs, np.minimum(nus, 0.0)
+
+    def constraints(self, z: NDArray[np.float64]) -> dict:
+        """Named constraint rows g(z) <= 0, each divided by its scale."""
+        self.evaluations += 1
+        gamma, t_f, nu0, T4 = (float(x) for x in z)
+        m, lim, b = self.m, self.lim, self.s.box
+        m3 = self.p3(gamma, t_f, nu0)
+        _, q2, v2, a2 = self.phase_samples(self.p2_coefficients(m3), self.t_c - self.start.t)
+        _, q4, v4, a4 = self.phase_samples(self.p4_coefficients(m3, T4), T4)
+        Q = np.vstack([q2[1:], m3["q"], q4[1:]])
+        V = np.vstack([v2[1:], m3["v"], v4[1:]])
+        A = np.vstack([a2[1:], m3["a"], a4[1:]])
+        tau = np.array([m.inverse_dynamics(q, v, a) for q, v, a in zip(Q, V, A)])
+        gmin, gmax = gamma - self.s.delta_gamma, gamma + self.s.delta_gamma
+        g3 = np.einsum("ij,ij->i", m3["n"], m3["aP"] - GRAVITY)
+        g4 = np.array([m.normal_acceleration(q, v, a) for q, v, a in zip(q4[1:], v4[1:], a4[1:])])
+        hs, nus = self.corners(nu0)
+        rho = b.rho
+        z_max = np.asarray(zeno.zeno_time_max(hs, nus, rho, gmin, gmax))
+        rebound = rho * rho * (nus ** 2 + 2 * gmax * hs) / (2 * gmin)
+        top = b.wall_height - b.ball_radius
+        # lateral offset of the free-flying ball from the box axis over P3 (the walls)
+        pb = flight_state(self.path.x, self.path.t_ref, m3["t"])[:, :3]
+        d = pb - m3["P"]
+        lateral = np.linalg.norm(d - np.einsum("ij,ij->i", d, m3["n"])[:, None] * m3["n"], axis=1)
+        cos_n = np.einsum("ij,ij->i", m3["n"], m3["n_target"])
+        return {
+            "joint position upper": ((Q - lim["q_hi"]) / np.pi).ravel(),
+            "joint position lower": ((lim["q_lo"] - Q) / np.pi).ravel(),
+            "joint speed": (np.abs(V) / lim["v"] - 1.0).ravel(),
+            "joint acceleration": (np.abs(A) / lim["a"] - 1.0).ravel(),
+            "torque": (np.abs(tau) / lim["tau"] - 1.0).ravel(),
+            "P4 rest posture upper": (q4[-1] - lim["q_hi"]) / np.pi,
+            "P4 rest posture lower": (lim["q_lo"] - q4[-1]) / np.pi,
+            "path tracking": np.linalg.norm(m3["P"] - m3["P_target"], axis=1) / self.s.tracking_tolerance - 1.0,
+            "box normal": (math.cos(math.radians(self.s.normal_tolerance_deg)) - cos_n) * 100.0,
+            "relative acceleration lower": (gmin - g3) / self.s.delta_gamma if self.s.delta_gamma > 0 else gmin - g3,
+            "relative acceleration upper": (g3 - gmax) / max(self.s.delta_gamma, 1.0),
+            "P4 pressing": (self.s.gamma_min_p4 * (1 + self.s.margin) - g4) / self.s.gamma_min_p4,
+            "zeno bound (29)": (z_max - t_f) / t_f,
+            "walls (24)": rebound / top - 1.0,
+            "walls lateral": lateral / b.play - 1.0,
+        }
+
+    def vector(self, z) -> NDArray[np.float64]:
+        return np.concatenate(list(self.constraints(z).values()))
+
+
+def _check_estimate(estimate: Estimate3D) -> None:
+    if not isinstance(estimate, Estimate3D):
+        raise ValueError(f"estimate must be an Estimate3D, got {type(estimate).__name__}")
+    if not (math.isfinite(estimate.t_ref) and np.all(np.isfinite(estimate.x_ref))
+            and np.all(np.isfinite(estimate.covariance))):
+        raise ValueError("estimate has non-finite entries (t_ref, x_ref or covariance)")
+
+
+def catch_uncertainty(estimate: Estimate3D, t: float) -> tuple[float, float, float]:
+    """Standard deviations of the predicted ball at t: (largest of the position [m], along the path
+    [m], of the speed along the path [m/s])."""
+    P = propagate_covariance(estimate.covariance, t - estimate.t_ref)
+    P = 0.5 * (P + P.T)
+    v = flight_state(estimate.x_ref, estimate.t_ref, t)[3:]
+    e = _unit(v)
+    big = float(np.sqrt(max(np.linalg.eigvalsh(P[:3, :3]).max(), 0.0)))
+    return big, float(np.sqrt(max(e @ P[:3, :3] @ e, 0.0))), float(np.sqrt(max(e @ P[3:, 3:] @ e, 0.0)))
+
+
+def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, params: ArmPlannerParams,
+                 model: ArmModel | None = None) -> list[tuple[float, NDArray[np.float64]]]:
+    """The reachable catch candidates on the predicted path, best first: (t_c, q_catch) with the
+    box pose of the module docstring ("Catch point"); [] if none is reachable. A candidate passes
+    when the box pose is within reach (IK) and two necessary conditions of a catch hold: the box
+    can run along the path at the speed the walls require at the start of P3 (the ball's speed
+    less the fastest relative impact of (24) at gamma's upper bound; ``ArmModel.speed_capacity``)
+    and the approach fits the time (a minimum-jerk move within the joint speeds). Ordered by the
+    smaller of the two margins, largest first."""
+    model = model or arm_model(params.box)
+    path = _Path(estimate.x_ref, estimate.t_ref)
+    # the ball's fall below min_height bounds the candidates
+    p0, v0 = path.at(start_time)
+    g = -GRAVITY[2]
+    disc = v0[2] ** 2 + 2 * g * (p0[2] - params.min_height)
+    if disc < 0:
+        return []
+    t_low = start_time + (v0[2] + math.sqrt(disc)) / g
+    t0 = start_time + params.min_approach
+    if t_low <= t0:
+        return []
+    q_start = np.asarray(q_start, float)
+    seeds = [q_start, np.asarray(params.rest, float)]
+    box, dg = params.box, params.delta_gamma
+    g_hi = params.gamma_bounds[1]
+    # the fastest relative impact the walls allow ((24) at gamma's upper bound)
+    nu_walls = math.sqrt(max(2 * (g_hi - dg) * (box.wall_height - box.ball_radius) / box.rho ** 2
+                             - 2 * (g_hi + dg) * params.h0, 0.0))
+    out = []
+    last = None
+    for t_c in np.linspace(t0, t_low, params.candidates):
+        p_b, v = path.at(t_c)
+        e = _unit(v)
+        P = p_b + params.h0 * e
+        if not model.within_reach(P, -e):
+            continue
+        ok = False
+        for seed in ([last] if last is not None else []) + seeds:
+            q, ok = model.inverse_kinematics(P, -e, seed)
+            if ok:
+                break
+        if not ok:
+            continue
+        last = q
+        # the box must run at least at nu_O - nu_walls along the path at the start of P3 and the
+        # approach (a minimum-jerk quintic peaks at 1.875 times its mean speed) must fit the time
+        speed = model.speed_capacity(q, e) / max(float(np.linalg.norm(v)) - nu_walls, 1e-3)
+        approach = float(np.min(model.v_max * (t_c - start_time) / (1.875 * np.abs(q - q_start) + 1e-12)))
+        score = min(speed, approach)
+        if score >= 1.0:
+            out.append((-score, float(t_c), q))
+    out.sort(key=lambda x: x[0])
+    return [(t, q) for _, t, q in out]
+
+
+def _initial_guess(prob: _Problem) -> NDArray[np.float64]:
+    """A cold start for (42): on a grid of (gamma, nu0), t_f just above the Zeno bound (29), the
+    walls (24) held; of those, the one whose box speed along the path (at the start of P3 and,
+    with constant deceleration gamma - gamma_O, at its end) is smallest. The arm is not
+    evaluated (analytic, cheap); without any such pair the middle of the bounds."""
+    s, b = prob.s, prob.s.box
+    lo_t, hi_t = s.t_f_bounds
+    gamma_O = prob.path.gravity_along(prob.tau0)
+    best, z0 = np.inf, None
+    top = b.wall_height - b.ball_radius
+    for gamma in np.linspace(*s.gamma_bounds, 9):
+        gmin, gmax = gamma - s.delta_gamma, gamma + s.delta_gamma
+        for nu0 in np.linspace(-prob.nu_O, 0.0, 21)[1:-1]:
+            hs, nus = prob.corners(float(nu0))
+            if np.max(b.rho ** 2 * (nus ** 2 + 2 * gmax * hs) / (2 * gmin)) > top:
+                continue
+            t_f = max(1.05 * float(np.max(zeno.zeno_time_max(hs, nus, b.rho, gmin, gmax))), lo_t)
+            if t_f > hi_t:
+                continue
+            v0 = prob.nu_O + nu0
+            v1 = v0 - (gamma - gamma_O) * t_f
+            score = max(abs(v0), abs(v1)) + 3.0 * max(-v1, 0.0)   # braking presses only a box moving on
+            if score < best:
+                best, z0 = score, np.array([gamma, t_f, nu0, max(s.T4_bounds[0], min(0.3 + abs(v1), s.T4_bounds[1]))])
+    if z0 is None:
+        z0 = np.array([np.mean(s.gamma_bounds), np.mean(s.t_f_bounds), -0.5 * prob.nu_O, np.mean(s.T4_bounds)])
+    return z0
+
+
+def _plan_trajectory(prob: _Problem, z) -> tuple[PiecewisePolynomial, dict]:
+    gamma, t_f, nu0, T4 = (float(x) for x in z)
+    m3 = prob.p3(gamma, t_f, nu0)
+    T2 = prob.t_c - prob.start.t
+    n2 = max(4, int(math.ceil(T2 / prob.s.spline_step)))
+    n4 = max(4, int(math.ceil(T4 / prob.s.spline_step)))
+    q2 = quintic_eval(prob.p2_coefficients(m3), np.linspace(0.0, T2, n2 + 1))[0].T
+    q4 = quintic_eval(prob.p4_coefficients(m3, T4), np.linspace(0.0, T4, n4 + 1))[0].T
+    t3 = m3["t"]
+    breaks = np.concatenate([prob.start.t + np.linspace(0.0, T2, n2 + 1)[:-1], t3,
+                             t3[-1] + np.linspace(0.0, T4, n4 + 1)[1:]])
+    samples = np.vstack([q2[:-1], m3["q"], q4[1:]]).T
+    traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+        breaks, samples, prob.start.v.reshape(-1, 1), np.zeros((NQ, 1)))
+    phases = {"P2": (float(prob.start.t), float(prob.t_c)), "P3": (float(prob.t_c), float(t3[-1])),
+              "P4": (float(t3[-1]), float(t3[-1] + T4))}
+    return traj, phases
+
+
+def check_plan(plan: ArmCatchPlan, params: ArmPlannerParams, *, samples_per_second: float = 2000.0,
+               model: ArmModel | None = None) -> dict:
+    """Dense re-evaluation of a plan's trajectory through the plant: the largest excess over each
+    limit (positive = violated; joint limits in their units, the band and the pressing bound in
+    m/s^2), at ``samples_per_second`` instants per second of each phase."""
+    model = model or arm_model(params.box)
+    traj = plan.trajectory
+    out: dict[str, float] = {}
+    for name, (t0, t1) in plan.phase_times.items():
+        t = np.linspace(t0, t1, max(3, int((t1 - t0) * samples_per_second)))
+        q = np.hstack([traj.value(x) for x in t]).T
+        v = np.hstack([traj.EvalDerivative(x, 1) for x in t]).T
+        a = np.hstack([traj.EvalDerivative(x, 2) for x in t]).T
+        tau = np.array([model.inverse_dynamics(*x) for x in zip(q, v, a)])
+
+        def put(key, value):
+            out[key] = max(out.get(key, -np.inf), float(np.max(value)))
+
+        put("joint position", np.maximum(q - model.q_upper, model.q_lower - q))
+        put("joint speed", np.abs(v) - model.v_max)
+        put("joint acceleration", np.abs(a) - np.asarray(params.acceleration_limits))
+        put("torque", np.abs(tau) - model.tau_max)
+        if name in ("P3", "P4"):
+            g = np.array([model.normal_acceleration(*x) for x in zip(q, v, a)])
+            if name == "P3":
+                put("relative acceleration band", np.maximum(plan.gamma_min - g, g - plan.gamma_max))
+            else:
+                put("P4 pressing", params.gamma_min_p4 - g)
+    return out
+
+
+def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams | None = None, *,
+                   warm: ArmCatchPlan | None = None, model: ArmModel | None = None) -> ArmCatchPlan:
+    """Solve one catch plan (module docstring) from ``estimate`` (``Estimate3D``) for an arm whose
+    plan starts at ``start`` = (t, q, qdot, qddot) (the switch time and the state there).
+    ``warm``: the plan this one refines (its catch time and solution start the solve; a warm
+    re-plan). Returns an ``ArmCatchPlan`` (failure ``"unreachable"`` or ``"planner"`` when it is
+    not a plan)."""
+    s = ArmPlannerParams() if params is None else params
+    if not isinstance(s, ArmPlannerParams):
+        raise ValueError(f"params must be an ArmPlannerParams, got {type(s).__name__}")
+    _check_estimate(estimate)
+    t_s = float(start[0])
+    q_s, v_s, a_s = (np.asarray(x, float).reshape(NQ) for x in start[1:4])
+    if not (math.isfinite(t_s) and np.all(np.isfinite(q_s)) and np.all(np.isfinite(v_s)) and np.all(np.isfinite(a_s))):
+        raise ValueError("start = (t, q, qdot, qddot) has non-finite entries")
+    model = model or arm_model(s.box)
+    st = _Start(t_s, q_s, v_s, a_s)
+    path = _Path(estimate.x_ref, estimate.t_ref)
+    if warm is not None and warm.success and warm.t_catch - t_s >= s.min_approach:
+        p_b, v = path.at(warm.t_catch)
+        e = _unit(v)
+        q_c, ok = model.inverse_kinematics(p_b + s.h0 * e, -e, warm.q_catch)
+        candidates = [(warm.t_catch, q_c)] if ok else []
+        z0 = np.array([warm.gamma, warm.t_f, warm.nu0, warm.T4])
+        iterations = s.warm_iterations
+    else:
+        warm = None
+    if warm is None:
+        candidates = choose_catch(estimate, t_s, q_s, s, model)[:1]
+        iterations = s.cold_iterations
+    if not candidates:
+        return ArmCatchPlan(success=False, failure=UNREACHABLE, estimate_time=estimate.t_ref,
+                            status="no point of the predicted path within reach (inverse kinematics of the box "
+                                   "pose with its normal along the path, joint limits)")
+    t_c, q_c = candidates[0]
+    _, sig_s, sig_v = catch_uncertainty(estimate, t_c)
+    prob = _Problem(model, s, path, st, t_c, q_c, sig_s, sig_v)
+    if warm is None:
+        z0 = _initial_guess(prob)
+    lower = np.array([s.gamma_bounds[0], s.t_f_bounds[0], -prob.nu_O, s.T4_bounds[0]])
+    upper = np.array([s.gamma_bounds[1], s.t_f_bounds[1], 0.0, s.T4_bounds[1]])
+    z0 = np.clip(z0, lower, upper)
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(4, "z")
+    prog.AddBoundingBoxConstraint(lower, upper, z)
+    dg, rho = s.delta_gamma, s.box.rho
+    prog.AddCost(lambda x: -kappa_cost(x[0], dg, rho) * x[1], z)
+    if s.proximity > 0:
+        width = upper - lower
+        prog.AddQuadraticErrorCost(2.0 * s.proximity * np.diag(1.0 / width ** 2), z0, z)
+    counts = [0, 0]
+    step = 1e-5 * (upper - lower)
+
+    def g(x):
+        if x.dtype == object:
+            counts[0] += 1
+            xv = ExtractValue(x).ravel()
+            base = prob.vector(xv)
+            J = np.empty((base.size, 4))
+            for i in range(4):
+                xp = xv.copy()
+                h = step[i] if xv[i] + step[i] <= upper[i] else -step[i]
+                xp[i] += h
+                J[:, i] = (prob.vector(xp) - base) / h
+            return InitializeAutoDiff(base, J @ ExtractGradient(x))
+        counts[1] += 1
+        return prob.vector(x)
+
+    g0 = prob.vector(z0)
+    counts[1] += 1
+    if warm is not None and np.max(g0) <= 0.0:
+        # the warm start is feasible for the new estimate: kept (no iteration; the solver would
+        # stop at once at a feasible point whose cost (42) it already minimised)
+        zs, used, solved = z0, "warm start", True
+        status = "warm start feasible for the new estimate (kept)"
+    else:
+        prog.AddConstraint(g, np.full(g0.size, -np.inf), np.zeros(g0.size), z)
+        options: dict[str, dict[str, object]] = {
+            "snopt": {"Major iterations limit": int(iterations), "Major feasibility tolerance": 1e-6,
+                      "Major optimality tolerance": 1e-4},
+            "ipopt": {"max_iter": int(iterations)}}
+        result, used = solve_with_fallback(prog, z0, prefer=s.solver, options=options)
+        zs = np.clip(result.GetSolution(z), lower, upper)
+        status = status_text(str(result.get_solution_result()))
+        solved = bool(result.is_success())
+    cons = prob.constraints(zs)
+    violated = [f"{k}: {np.max(v):.3g} (scaled excess)" for k, v in cons.items() if np.max(v) > 1e-4]
+    gamma, t_f, nu0, T4 = (float(x) for x in zs)
+    gmin, gmax = gamma - dg, gamma + dg
+    hs, nus = prob.corners(nu0)
+    common = dict(solver=used, status=status, t_catch=float(t_c), gamma=gamma, gamma_min=gmin, gamma_max=gmax,
+                  t_f=t_f, nu0=nu0, h0=s.h0, T4=T4, q_catch=q_c,
+                  zeno_time_max=float(np.max(zeno.zeno_time_max(hs, nus, rho, gmin, gmax))),
+                  objective=float(kappa_cost(gamma, dg, rho) * t_f), gradient_evaluations=counts[0],
+                  value_evaluations=counts[1], estimate_time=float(estimate.t_ref))
+    m3 = prob.p3(gamma, t_f, nu0)
+    p_catch = m3["P_target"][0]
+    if not np.all(np.isfinite(zs)):
+        return ArmCatchPlan(success=False, failure=PLANNER, violated_constraints=("non-finite solution",),
+                            p_catch=p_catch, **common)
+    traj, phases = _plan_trajectory(prob, zs)
+    plan = ArmCatchPlan(success=False, failure=PLANNER, violated_constraints=tuple(violated), p_catch=p_catch,
+                        trajectory=traj, phase_times=phases, **common)
+    dense = check_plan(plan, s, model=model, samples_per_second=s.check_rate)
+    violated += [f"{k} (dense check): {v:.3g} beyond the limit" for k, v in dense.items() if v > 1e-6]
+    ok = solved and not violated
+    if not ok:
+        return replace(plan, trajectory=None, violated_constraints=tuple(violated))
+    return replace(plan, success=True, failure=None)
+
+
+#: Modelled duration of an arm plan's solve from its work (``SolveTimeModel``): per gradient
+#: evaluation (five evaluations of the motion and constraints: the forward differences) and per
+#: value-only evaluation, thread CPU time measured by ``benchmarks/arm_catch_planner.py``.
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.0, per_gradient=0.030, per_value=0.006)
+#: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
+LATENCIES = ("modelled", "measured")
+
+
+class ArmCatchPlanner(LeafSystem):
+    """The arm's desired joint motion from in-flight catch plans (module docstring).
+
+    .. pydrake_system::
+
+        name: ArmCatchPlanner
+        input_ports:
+        - estimate
+        - arm_state
+        output_ports:
+        - q_desired
+        - v_desired
+        - a_desired
+        - plan
+
+    Inputs: ``estimate`` (44, ``ballistic3d.pack_estimate``: t_ref, x_ref, covariance, valid) and
+    ``arm_state`` (14: q, v of the LWR). Outputs ``q_desired``, ``v_desired``, ``a_desired`` (7
+    each): the plan in force at the last ``period`` update (the rest posture before the first
+    plan); ``plan``: the ``ArmCatchPlan`` in force (None before the first). All outputs depend on
+    state only.
+
+    Schedule. Every ``replan_period`` (a periodic unrestricted update) the planner reads the
+    estimate; an invalid one, one with a non-finite entry (NaN never reaches the solver) or one
+    whose predicted catch point is uncertain by more than ``max_position_sigma`` (one standard
+    deviation, largest axis) is skipped and the current plan stays. Otherwise it plans from the
+    switch time t_s = t + budget (``cold_budget`` for the first plan, ``warm_budget`` for a
+    re-plan): the first plan from the measured arm state (held over the budget), a re-plan from
+    the active plan's state at t_s, warm-started from it (``plan_arm_catch(..., warm=...)``).
+    The solve's duration is modelled (``latency="modelled"``, ``solve_time_model`` of its work:
+    the result is the same on any machine) or measured (wall clock); a plan whose solve outlasts
+    its budget is refused (its switch would come after the motion it starts from), so is a failed
+    plan; the active plan stays. Re-plans stop once t_s would come later than ``min_lead`` before
+    the catch. Every attempt is logged (``plans(context)``).
+    """
+
+    def __init__(self, params: ArmPlannerParams | None = None, *, replan: bool = True, period: float = 1e-3,
+                 replan_period: float = 0.025, cold_budget: float = 0.15, warm_budget: float = 0.05,
+                 min_lead: float = 0.05, latency: str = "modelled",
+                 solve_time_model: SolveTimeModel = ARM_SOLVE_TIME_MODEL):
+        super().__init__()
+        s = ArmPlannerParams() if params is None else params
+        if not isinstance(s, ArmPlannerParams):
+            raise ValueError(f"params must be an ArmPlannerParams, got {type(s).__name__}")
+        self.params, self.replan = s, bool(replan)
+        self.period = require_range("period", period, 0.0, None, lo_open=True)
+        self.replan_period = require_range("replan_period", replan_period, 0.0, None, lo_open=True)
+        self.cold_budget = require_range("cold_budget", cold_budget, 0.0, None, lo_open=True)
+        self.warm_budget = require_range("warm_budget", warm_budget, 0.0, None, lo_open=True)
+        self.min_lead = require_range("min_lead", min_lead, 0.0, None)
+        if latency not in LATENCIES:
+            raise ValueError(f"latency = {latency!r} is not one of {LATENCIES}")
+        if not isinstance(solve_time_model, SolveTimeModel):
+            raise ValueError(f"solve_time_model must be a SolveTimeModel, got {type(solve_time_model).__name__}")
+        self.latency, self.solve_time_model = latency, solve_time_model
+        self._est = self.DeclareVectorInputPort("estimate", ESTIMATE3D_SIZE)
+        self._arm = self.DeclareVectorInputPort("arm_state", 2 * NQ)
+        self._st = self.DeclareAbstractState(AbstractValue.Make(dict(active=None, pending=None, plans=())))
+        rest = np.asarray(s.rest, float)
+        self._out = self.DeclareDiscreteState(np.concatenate([rest, np.zeros(2 * NQ)]))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self.replan_period, 0.0, self._update_plan)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update_output)
+        xd = {self.xd_ticket()}
+        for i, name in enumerate(("q_desired", "v_desired", "a_desired")):
+            self.DeclareVectorOutputPort(name, NQ, functools.partial(self._calc_out, i), prerequisites_of_calc=xd)
+        self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(None), self._calc_plan,
+                                       prerequisites_of_calc={self.abstract_state_ticket(self._st)})
+
+    # ---- queries -------------------------------------------------------------------------
+    def plans(self, context: Context) -> tuple:
+        """Every plan attempt: dicts with ``time``, ``switch_time``, ``solve_time`` (the one used),
+        ``modelled_solve_time``, ``measured_solve_time`` (wall clock, metadata), ``warm``,
+        ``accepted``, ``reason`` and ``plan`` (the ``ArmCatchPlan``)."""
+        return context.get_abstract_state(int(self._st)).get_value()["plans"]
+
+    @staticmethod
+    def _in_force(st: dict, t: float) -> ArmCatchPlan | None:
+        if st["pending"] is not None and t >= st["pending"][0] - 1e-9:
+            return st["pending"][1]
+        return st["active"]
+
+    def _calc_out(self, i, context, output):
+        output.SetFromVector(context.get_discrete_state(self._out).value()[i * NQ:(i + 1) * NQ])
+
+    def _calc_plan(self, context, output):
+        st = context.get_abstract_state(int(self._st)).get_value()
+        output.set_value(self._in_force(st, context.get_time()))
+
+    def _update_output(self, context, discrete_state):
+        t = context.get_time()
+        plan = self._in_force(context.get_abstract_state(int(self._st)).get_value(), t)
+        if plan is None:
+            return
+        q, v, a = plan.state(t)
+        discrete_state.get_mutable_vector(int(self._out)).SetFromVector(np.concatenate([q, v, a]))
+
+    def _update_plan(self, context, state):
+        t = context.get_time()
+        old = context.get_abstract_state(int(self._st)).get_value()
+        st = dict(old)
+        if st["pending"] is not None and t >= st["pending"][0] - 1e-9:
+            st["active"], st["pending"] = st["pending"][1], None
+        if self.replan or st["active"] is None:
+            if st["pending"] is None:
+                st = self._attempt(context, t, st)
+        if any(st[k] is not old[k] for k in st):
+            state.get_mutable_abstract_state(int(self._st)).set_value(st)
+
+    def _attempt(self, context, t: float, st: dict) -> dict:
+        vec = np.asarray(self._est.Eval(context), float)
+        if vec[-1] < 0.5 or not np.all(np.isfinite(vec)):
+            return st
+        est = unpack_estimate(vec)
+        active = st["active"]
+        warm = active is not None and active.success
+        t_s = t + (self.warm_budget if warm else self.cold_budget)
+        if warm and t_s > active.t_catch - self.min_lead:
+            return st
+        # the uncertainty of the predicted catch point (the active plan's, else 0.3 s ahead)
+        t_pred = active.t_catch if warm else t_s + 0.3
+        if catch_uncertainty(est, t_pred)[0] > self.params.max_position_sigma:
+            return st
+        if warm:
+            q0, v0, a0 = active.state(t_s)
+        else:
+            arm = np.asarray(self._arm.Eval(context), float)
+            if not np.all(np.isfinite(arm)):
+                return st
+            q0, v0, a0 = arm[:NQ], np.zeros(NQ), np.zeros(NQ)
+        wall = time.perf_counter()
+        plan = plan_arm_catch(est, (t_s, q0, v0, a0), self.params, warm=active if warm else None)
+        wall = time.perf_counter() - wall
+        modelled = self.solve_time_model.seconds(plan.gradient_evaluations, plan.value_evaluations)
+        solve = modelled if self.latency == "modelled" else wall
+        budget = t_s - t
+        accepted = plan.success and solve <= budget
+        reason = None if accepted else (f"{plan.failure}: {plan.status}; " + "; ".join(plan.violated_constraints)
+                                        if not plan.success else f"late: solve {solve:.3f} s > budget {budget:.3f} s")
+        if reason:
+            _log.debug("arm plan at t = %.3f refused: %s", t, reason)
+        entry = dict(time=float(t), switch_time=float(t_s), solve_time=float(solve), modelled_solve_time=float(modelled),
+                     measured_solve_time=float(wall), warm=bool(warm), accepted=bool(accepted), reason=reason, plan=plan)
+        st = dict(st, plans=st["plans"] + (entry,))
+        if accepted:
+            st["pending"] = (t_s, plan)
+        return st

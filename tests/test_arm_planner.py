@@ -1,0 +1,245 @@
+"""The 7-DoF arm catch planner (``systems.catching.arm_planner``): the plan checked against the
+plant independently of the program (relative normal acceleration by finite differences of the
+plant's box frame, torques by the mass matrix and bias terms, limits densely), the box normal at
+the catch, the Zeno bound, unreachable throws, warm re-plans, bad input, and the LeafSystem's
+schedule with modelled latency."""
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import MultibodyForces
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from systems.catching import zeno
+from systems.catching.arm_planner import (
+    ArmCatchPlan,
+    ArmCatchPlanner,
+    ArmPlannerParams,
+    arm_model,
+    check_plan,
+    plan_arm_catch,
+)
+from systems.catching.ballistic3d import GRAVITY, Estimate3D, flight_state, pack_estimate
+from systems.catching.catch_box import CatchBox3D
+from systems.catching.online_planner import SolveTimeModel
+
+#: A gentle toss that arrives beside the arm near the apex of its flight (1.8 m/s at 0.5 s):
+#: within the LWR's speed capacity for the walls and Zeno conditions (see the report of the
+#: planner; faster throws need box speeds beyond the LWR's joint speed limits).
+CATCH_POINT = np.array([0.15, 0.6, 1.4])
+RELEASE = np.array([0.9, 0.65, 0.174])
+FLIGHT = 0.5
+REST = (1.86, 1.06, -0.42, 1.42, 1.43, -1.75, -2.06)
+#: A narrower acceleration band than Table I's (delta_gamma 3 instead of 10) and a P4 pressing
+#: bound of 2 m/s^2: what the LWR holds for this toss.
+PARAMS = ArmPlannerParams(rest=REST, delta_gamma=3.0, gamma_bounds=(5.0, 45.0), gamma_min_p4=2.0, p3_steps=16,
+                          phase_samples=8)
+T0 = 0.15
+
+
+def flight(catch=CATCH_POINT, release=RELEASE, T=FLIGHT) -> np.ndarray:
+    v0 = (np.asarray(catch) - release - 0.5 * GRAVITY * T * T) / T
+    return np.concatenate([release, v0])
+
+
+def estimate(x=None, sigma=1e-3) -> Estimate3D:
+    return Estimate3D(0.0, flight() if x is None else x, np.eye(6) * sigma ** 2, True)
+
+
+@functools.cache
+def cold_plan() -> ArmCatchPlan:
+    return plan_arm_catch(estimate(), (T0, np.array(REST), np.zeros(7), np.zeros(7)), PARAMS)
+
+
+def _dense(plan, phase, n=400):
+    t0, t1 = plan.phase_times[phase]
+    t = np.linspace(t0, t1, n)
+    q = np.hstack([plan.trajectory.value(x) for x in t]).T
+    return t, q
+
+
+def test_cold_plan_succeeds_and_spans_the_phases():
+    plan = cold_plan()
+    assert plan.success, (plan.status, plan.violated_constraints)
+    assert plan.failure is None
+    assert plan.phase_times["P2"][0] == pytest.approx(T0)
+    assert plan.phase_times["P2"][1] == pytest.approx(plan.t_catch)
+    assert plan.phase_times["P3"][1] - plan.phase_times["P3"][0] == pytest.approx(plan.t_f)
+    assert plan.trajectory.start_time() == pytest.approx(plan.t_start)
+    assert plan.trajectory.end_time() == pytest.approx(plan.t_end)
+    # the catch point is on the predicted path, h0 ahead of the ball at t_catch
+    p, v = flight_state(flight(), 0.0, plan.t_catch).reshape(2, 3)
+    assert np.linalg.norm(plan.p_catch - p) == pytest.approx(PARAMS.h0, rel=0.05)
+    # starts from the given state, ends at rest
+    q0, v0, _ = plan.state(T0)
+    assert np.allclose(q0, REST, atol=1e-9) and np.allclose(v0, 0.0, atol=1e-9)
+    assert np.allclose(plan.trajectory.EvalDerivative(plan.t_end, 1).ravel(), 0.0, atol=1e-6)
+
+
+def test_relative_normal_acceleration_in_band_by_plant_kinematics():
+    """gamma(t) = n . (a_P - g) along P3 from the plant's box frame at dense samples, a_P by
+    central differences of P(t) (not the program's variables, not the plant's Jacobians)."""
+    plan, model = cold_plan(), arm_model(PARAMS.box)
+    t, q = _dense(plan, "P3", 300)
+    h = 2e-4
+    gam = []
+    for ti in t[1:-1]:
+        P = [model.pose(plan.trajectory.value(ti + d).ravel())[0] for d in (-h, 0.0, h)]
+        n = model.pose(plan.trajectory.value(ti).ravel())[1]
+        aP = (P[0] - 2 * P[1] + P[2]) / h ** 2
+        gam.append(n @ (aP - GRAVITY))
+    gam = np.array(gam)
+    assert plan.gamma_min == pytest.approx(plan.gamma - PARAMS.delta_gamma)
+    assert np.all(gam >= plan.gamma_min - 0.05) and np.all(gam <= plan.gamma_max + 0.05), (gam.min(), gam.max())
+    # and the band is the one of a UZAS-stable bouncing ball (20)
+    assert zeno.uzas_holds(PARAMS.box.rho, plan.gamma_min, plan.gamma_max)
+
+
+def test_torques_are_inverse_dynamics_and_limits_hold_densely():
+    plan, model = cold_plan(), arm_model(PARAMS.box)
+    plant = model.plant
+    ctx = plant.CreateDefaultContext()
+    forces = MultibodyForces(plant)
+    acc_lim = np.asarray(PARAMS.acceleration_limits)
+    for phase in ("P2", "P3", "P4"):
+        t, q = _dense(plan, phase, 300)
+        for ti, qi in zip(t, q):
+            v = plan.trajectory.EvalDerivative(ti, 1).ravel()
+            a = plan.trajectory.EvalDerivative(ti, 2).ravel()
+            plant.SetPositionsAndVelocities(ctx, np.concatenate([qi, v]))
+            # (35) by M(q) a + C(q, v) v - tau_g(q), a second route to CalcInverseDynamics
+            tau = plant.CalcMassMatrix(ctx) @ a + plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
+            plant.CalcForceElementsContribution(ctx, forces)
+            assert np.allclose(tau, plant.CalcInverseDynamics(ctx, a, forces), atol=1e-8)
+            assert np.all(np.abs(tau) <= model.tau_max + 1e-6), (phase, ti, tau)
+            assert np.all(np.abs(v) <= model.v_max + 1e-6), (phase, ti, v)
+            assert np.all(np.abs(a) <= acc_lim + 1e-6), (phase, ti, a)
+            assert np.all(qi <= model.q_upper + 1e-9) and np.all(qi >= model.q_lower - 1e-9)
+    # the planner's own dense check agrees: nothing beyond a limit
+    assert max(check_plan(plan, PARAMS).values()) <= 1e-6
+
+
+def test_box_normal_along_the_path_at_the_catch_and_zeno_bound():
+    plan, model = cold_plan(), arm_model(PARAMS.box)
+    P, n = model.pose(plan.trajectory.value(plan.t_catch).ravel())
+    tau0 = plan.t_catch + PARAMS.h0 / np.linalg.norm(flight_state(flight(), 0.0, plan.t_catch)[3:])
+    p_path, v_path = flight_state(flight(), 0.0, tau0).reshape(2, 3)
+    e = v_path / np.linalg.norm(v_path)
+    assert math.degrees(math.acos(min(1.0, float(-n @ e)))) <= PARAMS.normal_tolerance_deg
+    assert np.linalg.norm(P - p_path) <= PARAMS.tracking_tolerance
+    # (29): the ball is at rest in the box by the end of P3, checked by the closed-form most
+    # unstable flow (an independent route to (27))
+    assert plan.zeno_time_max <= plan.t_f + 1e-9
+    _, _, z = zeno.most_unstable_flow(plan.h0, plan.nu0, plan.t_f, PARAMS.box.rho, plan.gamma_min, plan.gamma_max)
+    assert z <= plan.zeno_time_max + 1e-9
+    # the first rebound stays below the walls (24)
+    top = PARAMS.box.wall_height - PARAMS.box.ball_radius
+    assert zeno.rebound_bound(0.0, -abs(plan.nu0), PARAMS.box.rho, plan.gamma_min, plan.gamma_max) < top
+
+
+def test_warm_replan_is_cheaper_and_catches_at_the_same_point():
+    cold = cold_plan()
+    x = flight() + np.array([0.002, -0.001, 0.001, 0.005, 0.0, -0.005])
+    t_s = 0.25
+    q, v, a = cold.state(t_s)
+    warm = plan_arm_catch(estimate(x), (t_s, q, v, a), PARAMS, warm=cold)
+    assert warm.success, (warm.status, warm.violated_constraints)
+    assert warm.t_catch == cold.t_catch
+    # the catch point moves with the predicted ball (to 1 mm), nothing else
+    shift = flight_state(x, 0.0, cold.t_catch)[:3] - flight_state(flight(), 0.0, cold.t_catch)[:3]
+    assert np.linalg.norm(warm.p_catch - cold.p_catch - shift) < 1e-3
+    assert abs(warm.gamma - cold.gamma) < 3.0 and abs(warm.t_f - cold.t_f) < 0.03
+    model = SolveTimeModel(per_gradient=1.0, per_value=0.2)
+    assert (model.seconds(warm.gradient_evaluations, warm.value_evaluations)
+            < model.seconds(cold.gradient_evaluations, cold.value_evaluations))
+    # the re-plan starts where the active plan is at the switch: continuous in q, v, a
+    q1, v1, a1 = warm.state(t_s)
+    assert np.allclose(q1, q, atol=1e-9) and np.allclose(v1, v, atol=1e-6)
+
+
+def test_unreachable_throw_is_reported_before_the_ball_arrives():
+    # a throw landing 2.5 m in front of the robot, never within reach
+    x = flight(catch=np.array([2.5, -1.5, 0.9]), release=np.array([5.0, -1.5, 1.2]), T=0.7)
+    plan = plan_arm_catch(estimate(x), (T0, np.array(REST), np.zeros(7), np.zeros(7)), PARAMS)
+    assert not plan.success and plan.failure == "unreachable"
+    assert plan.trajectory is None and plan.gradient_evaluations == 0
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="ArmPlannerParams.delta_gamma"):
+        ArmPlannerParams(delta_gamma=-1.0)
+    with pytest.raises(ValueError, match="ArmPlannerParams.gamma_bounds"):
+        ArmPlannerParams(gamma_bounds=(11.0, 45.0))     # (20) fails at the lower bound for delta_gamma 10
+    with pytest.raises(ValueError, match="ArmPlannerParams.h0"):
+        ArmPlannerParams(h0=0.05)
+    with pytest.raises(ValueError, match="ArmPlannerParams.box"):
+        ArmPlannerParams(box="box")
+    with pytest.raises(ValueError, match="ArmPlannerParams.margin"):
+        ArmPlannerParams(margin=0.7)
+    with pytest.raises(ValueError, match="ArmPlannerParams.acceleration_limits"):
+        ArmPlannerParams(acceleration_limits=(1.0, 2.0))
+    with pytest.raises(ValueError, match="latency"):
+        ArmCatchPlanner(latency="fast")
+    with pytest.raises(ValueError, match="replan_period"):
+        ArmCatchPlanner(replan_period=0.0)
+    bad = Estimate3D(0.0, np.full(6, np.nan), np.eye(6), True)
+    with pytest.raises(ValueError, match="non-finite"):
+        plan_arm_catch(bad, (0.0, np.zeros(7), np.zeros(7), np.zeros(7)))
+    assert CatchBox3D().rho == ArmPlannerParams().box.rho
+
+
+def _run_system(est_vector, t_end, **kw):
+    builder = DiagramBuilder()
+    planner = builder.AddSystem(ArmCatchPlanner(PARAMS, **kw))
+    src = builder.AddSystem(ConstantVectorSource(est_vector))
+    arm = builder.AddSystem(ConstantVectorSource(np.concatenate([REST, np.zeros(7)])))
+    builder.Connect(src.get_output_port(), planner.GetInputPort("estimate"))
+    builder.Connect(arm.get_output_port(), planner.GetInputPort("arm_state"))
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(t_end)
+    ctx = planner.GetMyContextFromRoot(sim.get_context())
+    return planner, ctx
+
+
+def test_system_ignores_invalid_nan_and_uncertain_estimates():
+    for vec in (pack_estimate(0.0, flight(), np.eye(6) * 1e-6, False),
+                pack_estimate(0.0, np.r_[flight()[:5], np.nan], np.eye(6) * 1e-6, True),
+                pack_estimate(0.0, flight(), np.eye(6) * 0.05 ** 2, True)):     # 5 cm > max_position_sigma
+        planner, ctx = _run_system(vec, 0.06)
+        assert planner.plans(ctx) == ()
+        assert planner.GetOutputPort("plan").Eval(ctx) is None
+        assert np.allclose(planner.GetOutputPort("q_desired").Eval(ctx), REST)
+
+
+def test_system_replans_on_schedule_with_modelled_latency():
+    model = SolveTimeModel(per_gradient=1e-4, per_value=1e-5)
+    vec = pack_estimate(0.0, flight(), np.eye(6) * 1e-6, True)
+    planner, ctx = _run_system(vec, T0 + 0.06, replan_period=0.05, cold_budget=T0, warm_budget=0.05,
+                               solve_time_model=model)
+    log = planner.plans(ctx)
+    assert [e["time"] for e in log] == pytest.approx([0.0, 0.15][:len(log)])
+    first = log[0]
+    assert first["accepted"] and not first["warm"]
+    assert first["switch_time"] == pytest.approx(T0)
+    assert first["solve_time"] == pytest.approx(model.seconds(first["plan"].gradient_evaluations,
+                                                              first["plan"].value_evaluations))
+    assert len(log) == 2 and log[1]["warm"]
+    # the outputs follow the plan in force
+    plan = planner.GetOutputPort("plan").Eval(ctx)
+    assert plan is first["plan"]
+    t = ctx.get_time()
+    q, v, a = plan.state(math.floor(t / 1e-3 + 1e-9) * 1e-3)
+    assert np.allclose(planner.GetOutputPort("q_desired").Eval(ctx), q)
+    assert np.allclose(planner.GetOutputPort("v_desired").Eval(ctx), v)
+    # a solve that outlasts its budget is refused (late), the active plan stays
+    slow = SolveTimeModel(per_gradient=10.0)
+    planner, ctx = _run_system(vec, 0.01, replan_period=0.05, cold_budget=T0, solve_time_model=slow)
+    (entry,) = planner.plans(ctx)
+    assert not entry["accepted"] and entry["reason"].startswith("late")
+    assert planner.GetOutputPort("plan").Eval(ctx) is None
