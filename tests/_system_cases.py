@@ -6,6 +6,7 @@ import functools
 
 import numpy as np
 
+from systems.catching.arm_planner import ArmCatchPlanner
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import BallCamera
 from systems.catching.estimator import BallisticEstimator
@@ -85,6 +86,7 @@ FACTORIES = {
     "CatchPlanner": lambda: CatchPlanner(),
     "BallCamera": lambda: BallCamera(body_index=_hand().index()),
     "OnlineCatchPlanner": lambda: _online_planner(),
+    "ArmCatchPlanner": lambda: ArmCatchPlanner(),
     "BallisticEstimator": lambda: BallisticEstimator([-1.77, 0.525, 4.5, 0.65, -0.534]),
     "ElasticTransmission": lambda: ElasticTransmission(hasy_arm_params(), spring_family=hasy_springs),
     "EspController": lambda: EspController(ElasticJointArm(hasy_arm_params(), spring_family=hasy_springs),

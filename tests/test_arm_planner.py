@@ -218,28 +218,39 @@ def test_system_ignores_invalid_nan_and_uncertain_estimates():
 
 
 def test_system_replans_on_schedule_with_modelled_latency():
-    model = SolveTimeModel(per_gradient=1e-4, per_value=1e-5)
-    vec = pack_estimate(0.0, flight(), np.eye(6) * 1e-6, True)
-    planner, ctx = _run_system(vec, T0 + 0.06, replan_period=0.05, cold_budget=T0, warm_budget=0.05,
+    """On the nominal (offline) plan, warm re-plans every replan_period from an estimate of a
+    slightly different throw; each used from its switch time t + warm_budget, its solve time
+    modelled from its work; a late solve is refused."""
+    model = SolveTimeModel(per_gradient=1e-3, per_value=1e-3)
+    x = flight() + np.array([0.003, 0.0, -0.002, 0.0, 0.01, 0.0])
+    vec = pack_estimate(0.0, x, np.eye(6) * 1e-6, True)
+    planner, ctx = _run_system(vec, 0.26, nominal=cold_plan(), replan_period=0.05, warm_budget=0.05,
                                solve_time_model=model)
     log = planner.plans(ctx)
-    assert [e["time"] for e in log] == pytest.approx([0.0, 0.15][:len(log)])
-    first = log[0]
-    assert first["accepted"] and not first["warm"]
-    assert first["switch_time"] == pytest.approx(T0)
-    assert first["solve_time"] == pytest.approx(model.seconds(first["plan"].gradient_evaluations,
-                                                              first["plan"].value_evaluations))
-    assert len(log) == 2 and log[1]["warm"]
-    # the outputs follow the plan in force
+    # attempts at 0 (switch 0.05), then at each tick once the pending plan is in force
+    assert [e["time"] for e in log] == pytest.approx([0.0, 0.05, 0.1, 0.15, 0.2, 0.25])
+    assert [e["switch_time"] for e in log] == pytest.approx([0.05, 0.1, 0.15, 0.2, 0.25, 0.3])
+    for e in log:
+        assert e["warm"] and e["accepted"], e["reason"]
+        assert e["solve_time"] == pytest.approx(model.seconds(e["plan"].gradient_evaluations,
+                                                              e["plan"].value_evaluations))
+        assert e["plan"].t_catch == cold_plan().t_catch
+    # the outputs follow the plan in force (the re-plan of 0.2, in force from 0.25)
     plan = planner.GetOutputPort("plan").Eval(ctx)
-    assert plan is first["plan"]
-    t = ctx.get_time()
-    q, v, a = plan.state(math.floor(t / 1e-3 + 1e-9) * 1e-3)
+    assert plan is log[4]["plan"]
+    q, v, a = plan.state(0.26)
     assert np.allclose(planner.GetOutputPort("q_desired").Eval(ctx), q)
     assert np.allclose(planner.GetOutputPort("v_desired").Eval(ctx), v)
-    # a solve that outlasts its budget is refused (late), the active plan stays
-    slow = SolveTimeModel(per_gradient=10.0)
-    planner, ctx = _run_system(vec, 0.01, replan_period=0.05, cold_budget=T0, solve_time_model=slow)
+    assert np.allclose(planner.GetOutputPort("a_desired").Eval(ctx), a)
+    # the re-plan moved the catch point with the estimate
+    shift = flight_state(x, 0.0, plan.t_catch)[:3] - flight_state(flight(), 0.0, plan.t_catch)[:3]
+    assert np.linalg.norm(plan.p_catch - cold_plan().p_catch - shift) < 1e-3
+    # a solve that outlasts its budget is refused (late): the nominal plan stays in force
+    slow = SolveTimeModel(overhead=1.0)
+    planner, ctx = _run_system(vec, 0.01, nominal=cold_plan(), replan_period=0.05, solve_time_model=slow)
     (entry,) = planner.plans(ctx)
     assert not entry["accepted"] and entry["reason"].startswith("late")
-    assert planner.GetOutputPort("plan").Eval(ctx) is None
+    assert planner.GetOutputPort("plan").Eval(ctx) is cold_plan()
+    # replan False: the nominal plan throughout, nothing attempted
+    planner, ctx = _run_system(vec, 0.06, nominal=cold_plan(), replan=False)
+    assert planner.plans(ctx) == () and planner.GetOutputPort("plan").Eval(ctx) is cold_plan()

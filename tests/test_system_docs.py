@@ -144,6 +144,7 @@ FEEDTHROUGH = {
     "HybridBall1D": {"contact_force": {"hand_state"}, "phase": {"hand_state"}},   # the hand spring
     "JointTorqueWrenchEstimator": {},
     "OnlineCatchPlanner": {},
+    "ArmCatchPlanner": {},
     "PDPlus": {},
     "RandomAcceleration": {},
     "RelativeBouncingBall": {},

@@ -362,10 +362,10 @@ class ArmModel:
         out: NDArray[np.float64] = self.plant.CalcInverseDynamics(self.context, np.asarray(a, float), self.forces)
         return out
 
-    def normal_acceleration(self, q, v, a) -> float:
+    def normal_acceleration(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> float:
         """gamma = n . (a_P - g): the relative normal acceleration of a ball resting at P."""
-        _, n, J, bias = self.kinematics(q, v)
-        aP = J[3:] @ a + bias[3:]
+        _, n, J, bias = self.kinematics(np.asarray(q, float), np.asarray(v, float))
+        aP = J[3:] @ np.asarray(a, float) + bias[3:]
         return float(n @ (aP - GRAVITY))
 
     def speed_capacity(self, q: ArrayLike, e: ArrayLike) -> float:
@@ -596,15 +596,27 @@ class _Problem:
         gamma, t_f, nu0, T4 = (float(x) for x in z)
         m, lim, b = self.m, self.lim, self.s.box
         m3 = self.p3(gamma, t_f, nu0)
-        _, q2, v2, a2 = self.phase_samples(self.p2_coefficients(m3), self.t_c - self.start.t)
+        if "P23" not in m3:     # P2 and P3 do not depend on T4: once per P3 motion
+            _, q2, v2, a2 = self.phase_samples(self.p2_coefficients(m3), self.t_c - self.start.t)
+            Q23, V23, A23 = np.vstack([q2[1:], m3["q"]]), np.vstack([v2[1:], m3["v"]]), np.vstack([a2[1:], m3["a"]])
+            m3["P23"] = (Q23, V23, A23, np.array([m.inverse_dynamics(q, v, a) for q, v, a in zip(Q23, V23, A23)]))
+        Q23, V23, A23, tau23 = m3["P23"]
         _, q4, v4, a4 = self.phase_samples(self.p4_coefficients(m3, T4), T4)
-        Q = np.vstack([q2[1:], m3["q"], q4[1:]])
-        V = np.vstack([v2[1:], m3["v"], v4[1:]])
-        A = np.vstack([a2[1:], m3["a"], a4[1:]])
-        tau = np.array([m.inverse_dynamics(q, v, a) for q, v, a in zip(Q, V, A)])
+        Q, V, A = np.vstack([Q23, q4[1:]]), np.vstack([V23, v4[1:]]), np.vstack([A23, a4[1:]])
+        tau = np.vstack([tau23, [m.inverse_dynamics(q, v, a) for q, v, a in zip(q4[1:], v4[1:], a4[1:])]])
         gmin, gmax = gamma - self.s.delta_gamma, gamma + self.s.delta_gamma
         g3 = np.einsum("ij,ij->i", m3["n"], m3["aP"] - GRAVITY)
         g4 = np.array([m.normal_acceleration(q, v, a) for q, v, a in zip(q4[1:], v4[1:], a4[1:])])
+        # the joint limits of P2 and P4 densely (the quintics are cheap to sample; the torques,
+        # which need the plant, at the phase samples above)
+        if "P2 dense" not in m3:
+            c2 = self.p2_coefficients(m3)
+            m3["P2 dense"] = quintic_eval(c2, np.linspace(0.0, self.t_c - self.start.t, 8 * self.s.phase_samples))
+        q4d, v4d, a4d = quintic_eval(self.p4_coefficients(m3, T4), np.linspace(0.0, T4, 8 * self.s.phase_samples))
+        q2d, v2d, a2d = m3["P2 dense"]
+        Q = np.vstack([Q, q2d.T, q4d.T])
+        V = np.vstack([V, v2d.T, v4d.T])
+        A = np.vstack([A, a2d.T, a4d.T])
         hs, nus = self.corners(nu0)
         rho = b.rho
         z_max = np.asarray(zeno.zeno_time_max(hs, nus, rho, gmin, gmax))
@@ -766,6 +778,8 @@ def check_plan(plan: ArmCatchPlan, params: ArmPlannerParams, *, samples_per_seco
     m/s^2), at ``samples_per_second`` instants per second of each phase."""
     model = model or arm_model(params.box)
     traj = plan.trajectory
+    if traj is None:
+        raise ValueError("check_plan needs a plan with a trajectory")
     out: dict[str, float] = {}
     for name, (t0, t1) in plan.phase_times.items():
         t = np.linspace(t0, t1, max(3, int((t1 - t0) * samples_per_second)))
@@ -880,7 +894,7 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
     gamma, t_f, nu0, T4 = (float(x) for x in zs)
     gmin, gmax = gamma - dg, gamma + dg
     hs, nus = prob.corners(nu0)
-    common = dict(solver=used, status=status, t_catch=float(t_c), gamma=gamma, gamma_min=gmin, gamma_max=gmax,
+    common: dict[str, Any] = dict(solver=used, status=status, t_catch=float(t_c), gamma=gamma, gamma_min=gmin, gamma_max=gmax,
                   t_f=t_f, nu0=nu0, h0=s.h0, T4=T4, q_catch=q_c,
                   zeno_time_max=float(np.max(zeno.zeno_time_max(hs, nus, rho, gmin, gmax))),
                   objective=float(kappa_cost(gamma, dg, rho) * t_f), gradient_evaluations=counts[0],
@@ -924,6 +938,10 @@ class ArmCatchPlanner(LeafSystem):
         - a_desired
         - plan
 
+    ``nominal``: a plan made before the throw for the expected flight (the offline plan; the 2-D
+    online loop starts on one too), in force from the start; without it the first plan is made
+    in flight (a cold plan). ``replan`` False follows the nominal plan throughout.
+
     Inputs: ``estimate`` (44, ``ballistic3d.pack_estimate``: t_ref, x_ref, covariance, valid) and
     ``arm_state`` (14: q, v of the LWR). Outputs ``q_desired``, ``v_desired``, ``a_desired`` (7
     each): the plan in force at the last ``period`` update (the rest posture before the first
@@ -944,7 +962,8 @@ class ArmCatchPlanner(LeafSystem):
     the catch. Every attempt is logged (``plans(context)``).
     """
 
-    def __init__(self, params: ArmPlannerParams | None = None, *, replan: bool = True, period: float = 1e-3,
+    def __init__(self, params: ArmPlannerParams | None = None, *, nominal: ArmCatchPlan | None = None,
+                 replan: bool = True, period: float = 1e-3,
                  replan_period: float = 0.025, cold_budget: float = 0.15, warm_budget: float = 0.05,
                  min_lead: float = 0.05, latency: str = "modelled",
                  solve_time_model: SolveTimeModel = ARM_SOLVE_TIME_MODEL):
@@ -965,9 +984,12 @@ class ArmCatchPlanner(LeafSystem):
         self.latency, self.solve_time_model = latency, solve_time_model
         self._est = self.DeclareVectorInputPort("estimate", ESTIMATE3D_SIZE)
         self._arm = self.DeclareVectorInputPort("arm_state", 2 * NQ)
-        self._st = self.DeclareAbstractState(AbstractValue.Make(dict(active=None, pending=None, plans=())))
-        rest = np.asarray(s.rest, float)
-        self._out = self.DeclareDiscreteState(np.concatenate([rest, np.zeros(2 * NQ)]))
+        if nominal is not None and not (isinstance(nominal, ArmCatchPlan) and nominal.success):
+            raise ValueError("nominal must be a successful ArmCatchPlan (plan_arm_catch for the expected throw)")
+        self._st = self.DeclareAbstractState(AbstractValue.Make(dict(active=nominal, pending=None, plans=())))
+        out0 = np.concatenate([np.asarray(s.rest, float), np.zeros(2 * NQ)]) if nominal is None else np.concatenate(
+            nominal.state(nominal.t_start))
+        self._out = self.DeclareDiscreteState(out0)
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.replan_period, 0.0, self._update_plan)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update_output)
         xd = {self.xd_ticket()}
