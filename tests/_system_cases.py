@@ -8,6 +8,7 @@ import numpy as np
 
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import BallCamera
+from systems.catching.catch_box import ArmBoxBall3D, BoxBall3D
 from systems.catching.estimator import BallisticEstimator
 from systems.catching.joint_path import JointPath, Segment, quintic_coefficients
 from systems.catching.motion_generator import EndEffectorMotionGenerator
@@ -16,6 +17,7 @@ from systems.catching.planner import CatchPlanner, plan_following_motion
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.settings import CatchSettings
 from systems.control.impedance import CartesianImpedanceController
+from systems.control.joint_impedance import JointImpedanceController
 from systems.disturbances import (
     AccelerationPattern,
     AccelerationProfile,
@@ -110,6 +112,9 @@ FACTORIES = {
     "WristForceTorqueSensor": lambda: WristForceTorqueSensor(_lwr().plant),
     "AccelerationObserver": lambda: AccelerationObserver(),
     "CartesianImpedanceController": lambda: CartesianImpedanceController(lwr_arm_params()),
+    "JointImpedanceController": lambda: JointImpedanceController(lwr_arm_params()),
+    "BoxBall3D": lambda: BoxBall3D(),
+    "ArmBoxBall3D": lambda: ArmBoxBall3D(_lwr().plant),
     "WrenchPulse": lambda: WrenchPulse(_lwr().plant, "hand", [1.0, 2.0, 3.0, 0.1, 0.2, 0.3], (0.0, 0.1)),
     "ForcePulse": lambda: ForcePulse(_hand().index(), np.zeros(3), [0.0, 0.0, 1.0], 10.0, 0.0, 0.1),
     "AccelerationPattern": lambda: AccelerationPattern(lambda t: (20.0, 30.0)),

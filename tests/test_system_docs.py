@@ -119,6 +119,10 @@ FEEDTHROUGH = {
     # the contact laws read the hand's pose and twist at this instant (a plant state for ArmBall6D)
     "ArmBall6D": {out: {"plant_state"} for out in ("contact_wrench_EE", "contact_flags", "hand_spatial_force")},
     "Ball6D": {out: {"hand_pose", "hand_spatial_velocity"} for out in ("contact_wrench_EE", "contact_flags")},
+    # the ball-box contact reads the box's pose and twist at this instant (a plant state for ArmBoxBall3D)
+    "BoxBall3D": {out: {"box_pose", "box_spatial_velocity"} for out in ("box_force", "in_contact")},
+    "ArmBoxBall3D": {out: {"plant_state"} for out in ("box_force", "in_contact", "box_pose", "hand_spatial_force")},
+    "JointImpedanceController": {},
     "BallCamera": {},                                          # delivered images are state
     "BallObserver3D": {},
     "BallisticEstimator": {},

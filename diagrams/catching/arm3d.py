@@ -1,0 +1,212 @@
+"""Catching in 3-D with the 7-DoF LWR: the scene, the throws and (once wired) the run.
+
+Scene (``build_arm_scene``): the flexible-joint LWR of the dribbling diagram
+(``ElasticJointArm(lwr_arm_params())``, ``urdf/lwr3_7dof.urdf``, eqs. (18)-(20) of Haddadin et
+al., T-RO 2018) under joint impedance control (``systems.control.joint_impedance``) tracking
+``q_desired`` / ``v_desired`` / ``a_desired``; the catching box (``CatchBox3D``) welded to its
+hand; a ball in full 3-D (``ArmBoxBall3D``: free flight under gravity and a linear spring-dashpot
+contact with the box's bottom and walls whose restitution is Table I's rho = 0.35 at every impact
+speed, regularised Coulomb friction; the force acts back on the hand). Schill and Buss (T-RO
+2018) catch with a planar 2-DoF robot; the phases and the box goal are theirs, the arm and the
+3-D scene are ours.
+
+Throws (``ThrowSpread3D``): a human-like thrower 3 m in front of the arm's base releases the ball
+at ``NOMINAL_RELEASE_POSITION`` = (3.0, 0.3, 1.6) m (about shoulder height of a standing adult,
+slightly to the side) so that it passes through ``NOMINAL_ARRIVAL`` = (0.8, 0.0, 1.3) m, within
+the arm's workspace (0.8 m in front of the base, 0.19 m above the shoulder joint J2), after
+``NOMINAL_FLIGHT_TIME`` = 0.6 s: release speed 4.43 m/s, elevation 33.4 deg, azimuth -172.2 deg
+(towards the arm; the ball arrives at 4.9 m/s, 43 deg below the horizontal). Table I's robot throw
+is 4.5 m/s at 37 deg. Each trial draws the release speed (relative), azimuth, elevation and
+position (per axis) uniformly within +- the spread's bounds around the nominal throw.
+``READY_POSTURE`` is where the arm waits: the box at the nominal arrival point, open against the
+arriving ball.
+
+Time: t = 0 at the release (the thrower is not simulated: the ball starts in flight).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
+
+from systems.catching.ballistic3d import GRAVITY, flight_state
+from systems.catching.catch_box import ArmBoxBall3D, BallBoxContact, CatchBox3D, add_catch_box
+from systems.common.validation import check_fields, require_int, require_range, require_vector
+from systems.control.joint_impedance import JointImpedanceController, JointImpedanceParams
+from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
+
+#: Where the nominal throw leaves the thrower's hand [m] (world, z up; the arm's base at the origin).
+NOMINAL_RELEASE_POSITION = (3.0, 0.3, 1.6)
+#: Where the nominal throw passes through the arm's workspace [m].
+NOMINAL_ARRIVAL = (0.8, 0.0, 1.3)
+#: Time of flight from the release to ``NOMINAL_ARRIVAL`` [s].
+NOMINAL_FLIGHT_TIME = 0.6
+#: The arm's posture before the throw [rad]: the box centre at ``NOMINAL_ARRIVAL`` minus one ball
+#: radius along the box normal, the normal against the nominal arrival velocity (IK of the rigid
+#: model with the box; joint-limit margin 0.93 rad).
+READY_POSTURE = (-0.190109, 1.003761, 0.388536, 0.932063, -0.342688, -1.060865, 1.571237)
+#: Log period of the scene's signals [s].
+LOG_PERIOD = 1e-3
+
+
+def nominal_release_velocity() -> NDArray[np.float64]:
+    """The release velocity [m/s] that carries the ball from ``NOMINAL_RELEASE_POSITION`` to
+    ``NOMINAL_ARRIVAL`` in ``NOMINAL_FLIGHT_TIME`` under gravity: (p_a - p_r) / T - g T / 2."""
+    T = NOMINAL_FLIGHT_TIME
+    out: NDArray[np.float64] = (np.subtract(NOMINAL_ARRIVAL, NOMINAL_RELEASE_POSITION) / T - 0.5 * GRAVITY * T)
+    return out
+
+
+def speed_azimuth_elevation(v: NDArray[np.float64]) -> tuple[float, float, float]:
+    """(|v| [m/s], azimuth [rad] of the horizontal part about z from x, elevation [rad] above the
+    horizontal) of a velocity."""
+    v = np.asarray(v, float)
+    return float(np.linalg.norm(v)), float(math.atan2(v[1], v[0])), float(math.atan2(v[2], math.hypot(v[0], v[1])))
+
+
+def velocity_from(speed: float, azimuth: float, elevation: float) -> NDArray[np.float64]:
+    """Inverse of ``speed_azimuth_elevation``."""
+    ce = math.cos(elevation)
+    return speed * np.array([ce * math.cos(azimuth), ce * math.sin(azimuth), math.sin(elevation)])
+
+
+@dataclass(frozen=True)
+class ThrowSpread3D:
+    """Spread of a human-like throw around the nominal throw (module docstring): each trial draws
+    uniformly within +- the four bounds around the centre (d_speed, d_azimuth_deg,
+    d_elevation_deg, d_position), zero by default; ``ThrowSpread3D.fixed(...)`` is one exact throw.
+
+    Attributes:
+        speed: bound of the relative release-speed deviation, in [0, 1) (0.05: +-5 %).
+        azimuth_deg: bound of the azimuth deviation [deg], in [0, 45].
+        elevation_deg: bound of the elevation deviation [deg], in [0, 45].
+        position: bound of the release-position deviation per axis (x, y, z) [m], in [0, 1].
+        d_speed: centre of the relative speed deviation; |d_speed| + speed < 1.
+        d_azimuth_deg: centre of the azimuth deviation [deg], in [-180, 180].
+        d_elevation_deg: centre of the elevation deviation [deg]; the nominal elevation plus
+            d_elevation_deg +- elevation_deg stays within (-90, 90) deg.
+        d_position: centre of the release-position deviation (x, y, z) [m], each in [-1, 1].
+    """
+
+    speed: float = 0.05
+    azimuth_deg: float = 3.0
+    elevation_deg: float = 3.0
+    position: float = 0.02
+    d_speed: float = 0.0
+    d_azimuth_deg: float = 0.0
+    d_elevation_deg: float = 0.0
+    d_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        require_range("ThrowSpread3D.speed", self.speed, 0.0, 1.0, hi_open=True)
+        require_range("ThrowSpread3D.azimuth_deg", self.azimuth_deg, 0.0, 45.0)
+        require_range("ThrowSpread3D.elevation_deg", self.elevation_deg, 0.0, 45.0)
+        require_range("ThrowSpread3D.position", self.position, 0.0, 1.0)
+        require_range("ThrowSpread3D.d_speed", self.d_speed, -1.0 + self.speed, 1.0 - self.speed,
+                      lo_open=True, hi_open=True, lo_name="-1 + speed", hi_name="1 - speed")
+        require_range("ThrowSpread3D.d_azimuth_deg", self.d_azimuth_deg, -180.0, 180.0)
+        el0 = math.degrees(speed_azimuth_elevation(nominal_release_velocity())[2])
+        lo, hi = -90.0 - el0 + self.elevation_deg, 90.0 - el0 - self.elevation_deg
+        require_range("ThrowSpread3D.d_elevation_deg", self.d_elevation_deg, lo, hi, lo_open=True, hi_open=True,
+                      lo_name="-90 deg - nominal elevation + elevation_deg",
+                      hi_name="90 deg - nominal elevation - elevation_deg")
+        require_vector("ThrowSpread3D.d_position", self.d_position, 3, -1.0, 1.0)
+
+    @classmethod
+    def fixed(cls, d_speed: float = 0.0, d_azimuth_deg: float = 0.0, d_elevation_deg: float = 0.0,
+              d_position: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ThrowSpread3D:
+        """One exact throw: the nominal throw with these deviations, the same for every seed."""
+        return cls(speed=0.0, azimuth_deg=0.0, elevation_deg=0.0, position=0.0, d_speed=d_speed,
+                   d_azimuth_deg=d_azimuth_deg, d_elevation_deg=d_elevation_deg, d_position=d_position)
+
+    def draw(self, seed: int) -> dict[str, Any]:
+        """One throw's deviation for ``seed``: ``d_speed`` (relative), ``d_azimuth``,
+        ``d_elevation`` [rad], ``d_position`` (3,) [m]; seeded (``numpy`` generator of
+        [seed, 20]) and independent of the spread's bounds' values for the uniform draws."""
+        seed = require_int("seed", seed, 0)
+        a = np.random.default_rng([seed, 20]).uniform(-1.0, 1.0, 6)
+        return dict(d_speed=float(self.d_speed + a[0] * self.speed),
+                    d_azimuth=float(math.radians(self.d_azimuth_deg + a[1] * self.azimuth_deg)),
+                    d_elevation=float(math.radians(self.d_elevation_deg + a[2] * self.elevation_deg)),
+                    d_position=np.asarray(self.d_position, float) + a[3:] * self.position)
+
+    def release(self, seed: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The drawn throw's release position and velocity (world) for ``seed``."""
+        d = self.draw(seed)
+        speed, az, el = speed_azimuth_elevation(nominal_release_velocity())
+        p = np.asarray(NOMINAL_RELEASE_POSITION, float) + d["d_position"]
+        v = velocity_from(speed * (1.0 + d["d_speed"]), az + d["d_azimuth"], el + d["d_elevation"])
+        return p, v
+
+
+def nominal_flight(t: float | NDArray[np.float64]) -> NDArray[np.float64]:
+    """The nominal throw's state (p, v) at time ``t`` after the release (``flight_state``)."""
+    x0 = np.concatenate([NOMINAL_RELEASE_POSITION, nominal_release_velocity()])
+    return flight_state(x0, 0.0, t)
+
+
+# ==== the scene =====================================================================================
+
+@dataclass
+class ArmScene:
+    """The parts of a built scene (``build_arm_scene``): ``arm`` (``ElasticJointArm``: ``plant``,
+    ``ports``), ``ball`` (``ArmBoxBall3D``), ``controller`` (``JointImpedanceController``, whose
+    inputs ``q_desired``, ``v_desired``, ``a_desired`` the caller connects), ``logs`` (name ->
+    ``VectorLogSink``: ``ball`` (6), ``box_pose`` (12), ``arm`` (14: q, v), ``torque`` (7: the
+    applied motor torque), ``contact`` (1)), ``box``, ``contact``."""
+
+    arm: ElasticJointArm
+    ball: ArmBoxBall3D
+    controller: JointImpedanceController
+    logs: dict[str, VectorLogSink]
+    box: CatchBox3D
+    contact: BallBoxContact
+
+
+def build_arm_scene(builder: DiagramBuilder, *, box: CatchBox3D = CatchBox3D(),
+                    contact: BallBoxContact = BallBoxContact(), arm: ArmParams | None = None,
+                    impedance: JointImpedanceParams = JointImpedanceParams(),
+                    log_period: float = LOG_PERIOD) -> ArmScene:
+    """Add the scene of the module docstring to ``builder``: the flexible-joint LWR with the box on
+    its hand, the ball, the joint impedance controller (its desired-trajectory inputs left for the
+    caller) and 1 ms logs."""
+    arm_params = lwr_arm_params() if arm is None else arm
+    if not isinstance(box, CatchBox3D):
+        raise ValueError(f"box = {box!r} must be a CatchBox3D")
+    require_range("log_period", log_period, 0.0, None, lo_open=True)
+    arm_sys = ElasticJointArm(arm_params, builder=builder, add_models=lambda plant, _sg: add_catch_box(plant, box))
+    plant = arm_sys.plant
+    ball = builder.AddNamedSystem("ball", ArmBoxBall3D(plant, box, contact))
+    builder.Connect(plant.get_state_output_port(), ball.GetInputPort("plant_state"))
+    builder.Connect(ball.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
+    ctrl = builder.AddNamedSystem("joint_impedance", JointImpedanceController(
+        arm_params, impedance, payload=lambda p: add_catch_box(p, box)))
+    builder.Connect(arm_sys.ports["motor_state"], ctrl.GetInputPort("motor_state"))
+    builder.Connect(ctrl.GetOutputPort("motor_torque"), arm_sys.ports["motor_torque"])
+    logs = {}
+    for name, port in (("ball", ball.GetOutputPort("ball_state")), ("box_pose", ball.GetOutputPort("box_pose")),
+                       ("arm", arm_sys.ports["link_state"]), ("torque", arm_sys.ports["applied_motor_torque"]),
+                       ("contact", ball.GetOutputPort("in_contact"))):
+        sink = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), log_period))
+        builder.Connect(port, sink.get_input_port())
+        logs[name] = sink
+    return ArmScene(arm=arm_sys, ball=ball, controller=ctrl, logs=logs, box=box, contact=contact)
+
+
+def set_scene_state(scene: ArmScene, diagram: Diagram, root_context: Any, q: Any, ball_position: Any,
+                    ball_velocity: Any) -> None:
+    """The arm at rest at ``q`` in static equilibrium (motors at the positions whose springs carry
+    gravity), the controller's held torque computed for that state and its current inputs, and
+    the ball at ``ball_position`` with ``ball_velocity`` (world)."""
+    q = require_vector("q", q, scene.arm.params.n)
+    arm = scene.arm
+    theta = arm.static_equilibrium_motor_positions(q)
+    arm.set_state(root_context, q, np.zeros(q.size), theta, np.zeros(q.size))
+    scene.ball.set_ball_state(scene.ball.GetMyMutableContextFromRoot(root_context), ball_position, ball_velocity)
+    scene.controller.initialize(scene.controller.GetMyMutableContextFromRoot(root_context), theta)

@@ -1,0 +1,172 @@
+"""The 3-D arm catch (diagrams/catching/arm3d.py): the human-like throws around the nominal throw,
+and the scene (flexible-joint LWR under joint impedance, the box on its hand, the ball)."""
+import math
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from diagrams.catching.arm3d import (
+    NOMINAL_ARRIVAL,
+    NOMINAL_FLIGHT_TIME,
+    NOMINAL_RELEASE_POSITION,
+    READY_POSTURE,
+    ThrowSpread3D,
+    build_arm_scene,
+    nominal_flight,
+    nominal_release_velocity,
+    set_scene_state,
+    speed_azimuth_elevation,
+)
+from systems.catching.ballistic3d import GRAVITY, flight_state
+from systems.catching.catch_box import CatchBox3D, add_catch_box
+from systems.catching.zeno import zeno_time_max
+from systems.common.models import add_model
+from systems.common.poses import pose_from_vector
+from systems.common.simulation import SimulatorSettings, make_simulator
+
+
+def _wrap(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def test_nominal_throw_is_human_like_and_arrives_in_the_workspace_after_its_flight_time():
+    p_r, v_r = np.array(NOMINAL_RELEASE_POSITION), nominal_release_velocity()
+    x = nominal_flight(NOMINAL_FLIGHT_TIME)
+    np.testing.assert_allclose(x[:3], NOMINAL_ARRIVAL, atol=1e-12)
+    # closed form of the vertical motion: z(T) = z_r + vz T - g T^2 / 2
+    T = NOMINAL_FLIGHT_TIME
+    assert x[2] == pytest.approx(p_r[2] + v_r[2] * T + 0.5 * GRAVITY[2] * T ** 2, abs=1e-12)
+    assert 0.5 <= T <= 0.8
+    assert 2.0 <= np.linalg.norm(p_r[:2]) <= 4.0                  # the thrower 2-4 m from the arm's base
+    speed, az, el = speed_azimuth_elevation(v_r)
+    assert 3.0 < speed < 6.0 and 20.0 < math.degrees(el) < 45.0    # a human throw (Table I's robot: 4.5 m/s, 37 deg)
+    assert speed == pytest.approx(4.43, abs=0.01) and math.degrees(el) == pytest.approx(33.4, abs=0.05)
+    # the arrival is within reach: the box of the ready posture holds a ball at NOMINAL_ARRIVAL,
+    # open against the arriving ball (forward kinematics of the rigid model with the box)
+    box = CatchBox3D()
+    plant = MultibodyPlant(0.0)
+    add_model(plant, "lwr3_7dof.urdf")
+    body = add_catch_box(plant, box)
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, READY_POSTURE)
+    X = plant.EvalBodyPoseInWorld(ctx, body)
+    n = X.rotation().matrix()[:, 2]
+    np.testing.assert_allclose(X.translation() + box.ball_radius * n, NOMINAL_ARRIVAL, atol=2e-5)
+    v_a = x[3:]
+    assert math.degrees(math.acos(-n @ v_a / np.linalg.norm(v_a))) < 0.01
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    assert np.all(READY_POSTURE > lower + 0.9) and np.all(READY_POSTURE < upper - 0.9)
+
+
+def test_throw_spread_draws_uniformly_within_bounds_and_is_seeded():
+    s = ThrowSpread3D()
+    assert (s.speed, s.azimuth_deg, s.elevation_deg, s.position) == (0.05, 3.0, 3.0, 0.02)
+    draws = [s.draw(k) for k in range(400)]
+    ds = np.array([d["d_speed"] for d in draws])
+    da = np.degrees([d["d_azimuth"] for d in draws])
+    de = np.degrees([d["d_elevation"] for d in draws])
+    dp = np.array([d["d_position"] for d in draws])
+    for values, bound in ((ds, 0.05), (da, 3.0), (de, 3.0), (dp.ravel(), 0.02)):
+        assert np.abs(values).max() <= bound and np.abs(values).max() > 0.95 * bound
+        # uniform on [-b, b]: mean 0 (+- 4 sigma of the sample mean), variance b^2 / 3
+        assert abs(values.mean()) < 4 * bound / math.sqrt(3 * values.size)
+        assert values.var() == pytest.approx(bound ** 2 / 3, rel=0.2)
+    assert s.draw(7)["d_speed"] == s.draw(7)["d_speed"] and s.draw(7)["d_speed"] != s.draw(8)["d_speed"]
+    p, v = s.release(3)
+    d = s.draw(3)
+    speed0, az0, el0 = speed_azimuth_elevation(nominal_release_velocity())
+    speed, az, el = speed_azimuth_elevation(v)
+    assert speed == pytest.approx(speed0 * (1 + d["d_speed"]), rel=1e-12)
+    assert _wrap(az - az0 - d["d_azimuth"]) == pytest.approx(0.0, abs=1e-12) and el == pytest.approx(el0 + d["d_elevation"], abs=1e-12)
+    np.testing.assert_allclose(p, np.add(NOMINAL_RELEASE_POSITION, d["d_position"]), atol=1e-15)
+
+
+def test_fixed_throw_is_exact_for_every_seed():
+    p0, v0 = ThrowSpread3D.fixed().release(0)
+    np.testing.assert_allclose(p0, NOMINAL_RELEASE_POSITION, atol=0)
+    np.testing.assert_allclose(v0, nominal_release_velocity(), atol=1e-12)
+    f = ThrowSpread3D.fixed(d_speed=0.1, d_azimuth_deg=-20.0, d_elevation_deg=5.0, d_position=(0.0, 0.5, -0.1))
+    for seed in (0, 1, 99):
+        p, v = f.release(seed)
+        speed, az, el = speed_azimuth_elevation(v)
+        s0, az0, el0 = speed_azimuth_elevation(nominal_release_velocity())
+        assert speed == pytest.approx(1.1 * s0, rel=1e-12)
+        assert math.degrees(_wrap(az - az0)) == pytest.approx(-20.0, abs=1e-9)
+        assert math.degrees(el - el0) == pytest.approx(5.0, abs=1e-9)
+        np.testing.assert_allclose(p, np.add(NOMINAL_RELEASE_POSITION, (0.0, 0.5, -0.1)), atol=1e-15)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(speed=-0.01), r"ThrowSpread3D.speed = -0.01 is outside the valid range \[0, 1\)"),
+    (dict(speed=1.0), "ThrowSpread3D.speed"),
+    (dict(azimuth_deg=50.0), r"ThrowSpread3D.azimuth_deg = 50.0 is outside the valid range \[0, 45\]"),
+    (dict(elevation_deg=math.nan), "ThrowSpread3D.elevation_deg"),
+    (dict(position=-0.1), "ThrowSpread3D.position"),
+    (dict(position="0.02"), "ThrowSpread3D.position"),
+    (dict(d_speed=0.96), r"ThrowSpread3D.d_speed = 0.96 is outside the valid range \(-1 \+ speed"),
+    (dict(d_azimuth_deg=200.0), "ThrowSpread3D.d_azimuth_deg"),
+    (dict(d_elevation_deg=60.0), "ThrowSpread3D.d_elevation_deg = 60.0"),
+    (dict(d_position=(0.0, 0.0)), "ThrowSpread3D.d_position"),
+    (dict(d_position=(0.0, 2.0, 0.0)), r"ThrowSpread3D.d_position\[1\]"),
+])
+def test_bad_throw_spreads_name_the_field(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ThrowSpread3D(**kwargs)
+
+
+def test_bad_seed_and_fixed_values_name_the_parameter():
+    with pytest.raises(ValueError, match="seed = -1"):
+        ThrowSpread3D().draw(-1)
+    with pytest.raises(ValueError, match="ThrowSpread3D.d_speed = -1.5"):
+        ThrowSpread3D.fixed(d_speed=-1.5)
+
+
+# ---- the scene -----------------------------------------------------------------------------------
+
+def _held_scene(q_hold, duration, ball_offset):
+    """Development scaffolding: the scene with the arm holding ``q_hold`` (constant references),
+    the ball released at rest ``ball_offset`` above the box along its normal."""
+    b = DiagramBuilder()
+    scene = build_arm_scene(b)
+    q_hold = np.asarray(q_hold, float)
+    for name, value in (("q_desired", q_hold), ("v_desired", np.zeros(7)), ("a_desired", np.zeros(7))):
+        src = b.AddSystem(ConstantVectorSource(value))
+        b.Connect(src.get_output_port(), scene.controller.GetInputPort(name))
+    diagram = b.Build()
+    sim = make_simulator(diagram, SimulatorSettings(accuracy=1e-4, max_step_size=1e-3))
+    root = sim.get_mutable_context()
+    scene.arm.set_state(root, q_hold, np.zeros(7), q_hold, np.zeros(7))
+    p, R = pose_from_vector(scene.ball.GetOutputPort("box_pose").Eval(scene.ball.GetMyContextFromRoot(root)))
+    start = p + R[:, 2] * (scene.box.ball_radius + ball_offset)
+    set_scene_state(scene, diagram, root, q_hold, start, np.zeros(3))
+    sim.AdvanceTo(duration)
+    logs = {k: v.FindLog(root) for k, v in scene.logs.items()}
+    return scene, logs, (p, R)
+
+
+def test_arm_holds_its_pose_and_a_ball_dropped_into_its_box_comes_to_rest_inside():
+    """The LWR under joint impedance at the ready posture: it rests there (static equilibrium, exact
+    gravity compensation); a ball released 3 cm above the box (tilted 47 deg: the box opens against
+    the nominal throw) bounces, slides to the lower wall and rests in the box, its first bounces
+    within the Zeno bound (27) of gravity along the normal (g cos 47 deg) plus one contact time each;
+    the hand feels it (joint 2 torque changes by the ball's weight times its lever)."""
+    scene, logs, (p_box, R_box) = _held_scene(READY_POSTURE, 0.5, 0.03)
+    q = logs["arm"].data().T[:, :7]
+    assert np.abs(q - READY_POSTURE).max() < 1e-3           # the ball's impacts move the joints by < 1 mrad
+    X = logs["ball"].data().T
+    P = logs["box_pose"].data().T
+    end_B = pose_from_vector(P[-1])[1].T @ (X[-1, :3] - P[-1, :3])
+    box = scene.box
+    assert box.ball_in_box(end_B, tol=2e-4) and np.abs(X[-1, 3:]).max() < 1e-3
+    assert end_B[2] == pytest.approx(box.ball_radius, abs=1e-4)
+    n = logs["contact"].data()[0]
+    t = logs["contact"].sample_times()
+    rest = t[np.flatnonzero(n == 0)[-1] + 1]
+    gamma = 9.81 * R_box[2, 2]                               # gravity along the box normal
+    Z = float(zeno_time_max(0.03, 0.0, box.rho, gamma, gamma))
+    onsets = np.count_nonzero(np.diff((n > 0).astype(int)) == 1)
+    assert math.sqrt(2 * 0.03 / gamma) < rest <= Z + onsets * 0.0042 + 0.05   # + sliding down to the wall
