@@ -170,3 +170,86 @@ def test_arm_holds_its_pose_and_a_ball_dropped_into_its_box_comes_to_rest_inside
     Z = float(zeno_time_max(0.03, 0.0, box.rho, gamma, gamma))
     onsets = np.count_nonzero(np.diff((n > 0).astype(int)) == 1)
     assert math.sqrt(2 * 0.03 / gamma) < rest <= Z + onsets * 0.0042 + 0.05   # + sliding down to the wall
+
+
+# ---- the trial's classification and machinery ------------------------------------------------------
+
+class _Plan:
+    def __init__(self, failure, status="solver status", planned_at=0.1):
+        self.failure, self.status, self.planned_at = failure, status, planned_at
+
+
+def _samples(z_B, contact=None, x_B=0.0):
+    t = np.arange(len(z_B)) * 1e-3
+    p_B = np.column_stack([np.full(len(z_B), x_B), np.zeros(len(z_B)), z_B])
+    return t, p_B, np.asarray(contact if contact is not None else (np.asarray(z_B) < 0.0151), float)
+
+
+def test_classify_catch_names_every_outcome():
+    from diagrams.catching.arm3d import classify_catch
+    box = CatchBox3D()
+    r = box.ball_radius
+    rest = np.full(300, r)
+    t, p_B, c = _samples(np.concatenate([np.linspace(0.2, r, 100), rest[:200]]))
+    assert classify_catch(box, t, p_B, c, [_Plan(None)], 0.15) == (None, None)
+    # no plan in use: the planner's verdict, or "planner" with no plan at all
+    assert classify_catch(box, t, p_B, c, [_Plan("unreachable")], None)[0] == "unreachable"
+    assert classify_catch(box, t, p_B, c, [_Plan("planner")], None)[0] == "planner"
+    assert classify_catch(box, t, p_B, c, [], None)[0] == "planner"
+    # missed: never touched
+    t, p_B, c = _samples(np.linspace(0.2, -0.5, 300), contact=np.zeros(300))
+    assert classify_catch(box, t, p_B, c, [_Plan(None)], 0.15)[0] == "dropped"
+    # touched, never at rest (one sample at the resting height within an impact is no rest)
+    z = np.concatenate([np.linspace(0.1, r, 50), np.linspace(r, 0.2, 250)])
+    t, p_B, c = _samples(z)
+    assert classify_catch(box, t, p_B, c, [_Plan(None)], 0.15)[0] == "bounced_out"
+    # at rest for 100 ms, then out of the box during P4
+    z = np.concatenate([np.linspace(0.1, r, 50), np.full(100, r), np.linspace(r, 0.3, 150)])
+    t, p_B, c = _samples(z)
+    failure, reason = classify_catch(box, t, p_B, c, [_Plan(None)], 0.25)
+    assert failure == "dropped" and "came to rest" in reason
+    # at the resting height beyond the play is not in the box: touched it, never rested in it
+    t, p_B, c = _samples(rest, contact=np.ones(300), x_B=box.play + 0.01)
+    assert classify_catch(box, t, p_B, c, [_Plan(None)], 0.1)[0] == "bounced_out"
+    t, p_B, c = _samples(rest, x_B=box.play - 0.001)
+    assert classify_catch(box, t, p_B, c, [_Plan(None)], 0.1) == (None, None)
+
+
+class _HoldPlanner:
+    """A stand-in with the planner's ports that holds the ready posture (a static box)."""
+
+    def __new__(cls, box, replan):
+        from pydrake.systems.framework import LeafSystem
+
+        class Hold(LeafSystem):
+            def __init__(self):
+                super().__init__()
+                self.DeclareVectorInputPort("estimate", 44)
+                self.DeclareVectorInputPort("arm_state", 14)
+                q = np.array(READY_POSTURE)
+                self.DeclareVectorOutputPort("q_desired", 7, lambda c, o: o.SetFromVector(q))
+                self.DeclareVectorOutputPort("v_desired", 7, lambda c, o: o.SetFromVector(np.zeros(7)))
+                self.DeclareVectorOutputPort("a_desired", 7, lambda c, o: o.SetFromVector(np.zeros(7)))
+        return Hold()
+
+
+def test_a_static_box_at_the_arrival_point_does_not_catch_and_the_estimate_converges():
+    """The paper's point for nonprehensile catching (Sec. VI-A: "any static catching approach would
+    result in a success rate of 0 %"): the box held still at the nominal arrival point, open against
+    the ball, is hit at 4.9 m/s and the ball bounces out. The stereo estimate of the flight just
+    before the impact matches the true flight within 3 of its own standard deviations."""
+    from diagrams.catching.arm3d import build_arm_trial, finish_arm_trial
+    from systems.catching.stereo import StereoParams
+
+    trial = build_arm_trial(throw=ThrowSpread3D.fixed(), cameras=StereoParams(), replan=True, seed=0,
+                            planner_factory=_HoldPlanner)
+    trial.simulator.AdvanceTo(0.8)
+    result = finish_arm_trial(trial, [_Plan(None)], 0.7)
+    assert result.failure == "bounced_out" and not result.success
+    assert result.ball_position.shape == (result.t.size, 3) and result.box_pose.shape == (result.t.size, 12)
+    assert result.q.shape == (result.t.size, 7) and result.peak_torque.shape == (7,)
+    time_, t_ref, x_ref, P = result.estimates[-1]
+    assert time_ < NOMINAL_FLIGHT_TIME + 0.05 and x_ref.shape == (6,) and P.shape == (6, 6)
+    err = x_ref - flight_state(result.true_release, 0.0, t_ref)
+    assert np.all(np.abs(err) <= 3 * np.sqrt(np.diag(P)) + 1e-9)
+    assert np.abs(err[:3]).max() < 0.005

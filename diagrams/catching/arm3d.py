@@ -26,7 +26,7 @@ Time: t = 0 at the release (the thrower is not simulated: the ball starts in fli
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,9 +34,13 @@ from numpy.typing import NDArray
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
-from systems.catching.ballistic3d import GRAVITY, flight_state
+from systems.catching.ballistic3d import GRAVITY, flight_state, unpack_estimate
 from systems.catching.catch_box import ArmBoxBall3D, BallBoxContact, CatchBox3D, add_catch_box
-from systems.common.validation import check_fields, require_int, require_range, require_vector
+from systems.catching.estimator3d import BallisticEstimator3D
+from systems.catching.stereo import StereoBallCamera, StereoParams
+from systems.common.failures import ARM_CATCHING, BOUNCED_OUT, DROPPED, PLANNER, UNREACHABLE, check_failure
+from systems.common.simulation import SimulatorSettings, make_simulator
+from systems.common.validation import check_fields, require_bool, require_int, require_range, require_vector
 from systems.control.joint_impedance import JointImpedanceController, JointImpedanceParams
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
 
@@ -210,3 +214,213 @@ def set_scene_state(scene: ArmScene, diagram: Diagram, root_context: Any, q: Any
     arm.set_state(root_context, q, np.zeros(q.size), theta, np.zeros(q.size))
     scene.ball.set_ball_state(scene.ball.GetMyMutableContextFromRoot(root_context), ball_position, ball_velocity)
     scene.controller.initialize(scene.controller.GetMyMutableContextFromRoot(root_context), theta)
+
+
+# ==== one trial: throw, stereo cameras, estimator, planner, arm =====================================
+
+#: After the end of P4 the ball must stay in the box this long [s] ("and stays there").
+HOLD = 0.3
+#: Longest simulated time of a trial [s] (a caught ball is at rest in the box well before).
+HORIZON = 2.0
+#: A ball centre within this of the resting height r above the bottom (and over it, clear of the
+#: walls) rests in the box [m]: above the compliance (m g / k = 15 um, 60 um pressed by P4) and
+#: below any bounce that matters.
+REST_TOLERANCE = 1e-3
+#: A ball that rests in the box this long [s] has come to rest (not one sample of an impact).
+REST_DWELL = 0.02
+#: The simulator of the trials: error-controlled Runge-Kutta 3 at accuracy 1e-4, steps of at most
+#: 1 ms (the controllers' and loggers' period), as the 6-DoF dribbling runs.
+SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-4, max_step_size=1e-3)
+
+
+@dataclass
+class ArmCatchResult:
+    """Outcome of ``run_arm_catch`` (1 ms samples; time t = 0 at the release).
+
+    Attributes:
+        success: the ball rests in the box at the end of P4 and stays there for ``HOLD``.
+        failure: None on success, else one of ``systems.common.failures.ARM_CATCHING``
+            ("unreachable", "planner", "bounced_out", "dropped").
+        t (N,) [s]; ball_position (N, 3) [m] (world, z up); box_pose (N, 12): p_WB and R_WB
+            column-major of the box frame (``CatchBox3D``); q (N, 7) [rad] the arm's link positions.
+        estimates: list of (time [s], t_ref [s], x_ref (6) [m, m/s], covariance (6, 6)) at each
+            change of the flight estimate while valid.
+        plans: the planner's plans (``ArmCatchPlan``) in the order they were made, with the times
+            they were made at (``planned_at``).
+        true_release (6): the ball's position and velocity at the release (t = 0).
+        peak_torque (7,) [N m]: the largest applied motor torque of each joint.
+        reason: the failure in words (None on success); throw: the throw's deviation
+            (``ThrowSpread3D.draw``); wall_time [s]: metadata, nothing is decided from it.
+    """
+
+    success: bool
+    failure: str | None
+    t: NDArray[np.float64]
+    ball_position: NDArray[np.float64]
+    box_pose: NDArray[np.float64]
+    q: NDArray[np.float64]
+    estimates: list[tuple[float, float, NDArray[np.float64], NDArray[np.float64]]]
+    plans: list[Any]
+    true_release: NDArray[np.float64]
+    peak_torque: NDArray[np.float64]
+    reason: str | None = None
+    throw: dict[str, Any] = field(default_factory=dict)
+    wall_time: float = float("nan")
+
+    def __post_init__(self) -> None:
+        check_failure(self.failure, ARM_CATCHING)
+        if self.success != (self.failure is None):
+            raise ValueError(f"success = {self.success} contradicts failure = {self.failure!r}")
+
+
+def ball_in_box_frame(ball_position: NDArray[np.float64], box_pose: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The ball centres (N, 3) in the box frame B from world positions (N, 3) and box poses (N, 12)."""
+    R = box_pose[:, 3:12].reshape(-1, 3, 3, order="F")
+    out: NDArray[np.float64] = np.einsum("nji,nj->ni", R, ball_position - box_pose[:, :3])
+    return out
+
+
+def resting_in_box(box: CatchBox3D, p_B: NDArray[np.float64], tol: float = REST_TOLERANCE) -> NDArray[np.bool_]:
+    """Per sample: the ball centre ``p_B`` (N, 3, box frame) is over the bottom clear of the walls
+    (``CatchBox3D.ball_in_box`` with ``tol``) at the resting height r (within ``tol``)."""
+    return np.array([box.ball_in_box(p, tol=tol) and abs(p[2] - box.ball_radius) <= tol for p in p_B], dtype=bool)
+
+
+def _settled(t: NDArray[np.float64], rests: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Per sample: the ball rests from here for at least ``REST_DWELL`` (a sample within an impact's
+    compression is not a rest)."""
+    out = np.zeros(rests.size, dtype=bool)
+    run_end = len(t)
+    for k in range(len(t) - 1, -1, -1):
+        if not rests[k]:
+            run_end = k
+            continue
+        out[k] = t[run_end - 1] - t[k] >= REST_DWELL - 1e-9
+    return out
+
+
+def classify_catch(box: CatchBox3D, t: NDArray[np.float64], p_B: NDArray[np.float64], contact: NDArray[np.float64],
+                   plans: list[Any], t_end_p4: float | None) -> tuple[str | None, str | None]:
+    """(failure, reason) of a trial from its samples: ``t``, the ball in the box frame ``p_B``,
+    the number of touching box parts ``contact``, the plans made and the end of P4 of the plan in
+    use (None when no plan was put into use). Success (None, None): the ball rests in the box
+    (``resting_in_box``) at the end of P4 and at every sample after it. Otherwise: no plan in use
+    -> the last plan's failure ("unreachable" or "planner"; "planner" when no plan was made at
+    all); the ball never touched the box, or came to rest in it (for ``REST_DWELL``) and left it
+    -> "dropped"; touched it and never came to rest -> "bounced_out"."""
+    if t_end_p4 is None:
+        if not plans:
+            return PLANNER, "no plan was made (no valid flight estimate)"
+        last = plans[-1]
+        failure = last.failure if last.failure in (UNREACHABLE, PLANNER) else PLANNER
+        return failure, f"no plan was put into use; the last plan (t = {getattr(last, 'planned_at', math.nan):.3f} s): " \
+                        f"{last.status}"
+    rests = resting_in_box(box, p_B)
+    after = t >= t_end_p4 - 1e-9
+    if not np.any(after):
+        return DROPPED, f"the trial ended at t = {t[-1]:.3f} s, before the end of P4 ({t_end_p4:.3f} s)"
+    if np.all(rests[after]):
+        return None, None
+    touched = contact > 0
+    if not np.any(touched):
+        return DROPPED, "the ball never touched the box (missed it)"
+    first = int(np.argmax(touched))
+    settled = _settled(t, rests)
+    if np.any(settled[first:]):
+        k = first + int(np.argmax(settled[first:]))
+        lost = k + int(np.argmax(~rests[k:]))
+        return DROPPED, (f"the ball came to rest in the box at t = {t[k]:.3f} s and left it at t = {t[lost]:.3f} s "
+                         f"(P4 ends at {t_end_p4:.3f} s)")
+    return BOUNCED_OUT, (f"the ball touched the box at t = {t[first]:.3f} s and never came to rest in it; at the end "
+                         f"it is at {np.round(p_B[-1], 4).tolist()} m in the box frame")
+
+
+@dataclass
+class ArmCatchTrial:
+    """A built trial (``build_arm_trial``): ``simulator``, ``scene`` (``ArmScene``), ``camera``,
+    ``estimator``, ``planner``, the estimate's log ``estimate_log``, ``true_release`` (6),
+    ``throw`` (the deviation drawn), ``seed``."""
+
+    simulator: Any
+    scene: ArmScene
+    camera: StereoBallCamera
+    estimator: BallisticEstimator3D
+    planner: Any
+    estimate_log: VectorLogSink
+    true_release: NDArray[np.float64]
+    throw: dict[str, Any]
+    seed: int
+
+
+def build_arm_trial(*, throw: ThrowSpread3D, cameras: StereoParams, replan: bool, seed: int,
+                    planner_factory: Any, box: CatchBox3D = CatchBox3D(),
+                    contact: BallBoxContact = BallBoxContact()) -> ArmCatchTrial:
+    """The scene with the stereo camera (``StereoBallCamera``, seeded by ``seed``) on the ball's
+    state, the estimator (``BallisticEstimator3D``) and the planner ``planner_factory(box, replan)``
+    (a LeafSystem with inputs ``estimate`` (44), ``arm_state`` (14) and outputs ``q_desired``,
+    ``v_desired``, ``a_desired``) driving the joint impedance; the arm at rest at
+    ``READY_POSTURE``, the ball at the release drawn from ``throw`` for ``seed``."""
+    if not isinstance(throw, ThrowSpread3D):
+        raise ValueError(f"throw must be a ThrowSpread3D, got {type(throw).__name__}")
+    if not isinstance(cameras, StereoParams):
+        raise ValueError(f"cameras must be a StereoParams, got {type(cameras).__name__}")
+    seed = require_int("seed", seed, 0)
+    replan = require_bool("replan", replan)
+    b = DiagramBuilder()
+    scene = build_arm_scene(b, box=box, contact=contact)
+    camera = b.AddNamedSystem("stereo_camera", StereoBallCamera(cameras, seed))
+    b.Connect(scene.ball.GetOutputPort("ball_state"), camera.GetInputPort("ball_state"))
+    estimator = b.AddNamedSystem("estimator", BallisticEstimator3D(cameras))
+    b.Connect(camera.GetOutputPort("measurement"), estimator.GetInputPort("measurement"))
+    planner = b.AddNamedSystem("planner", planner_factory(box, replan))
+    b.Connect(estimator.GetOutputPort("estimate"), planner.GetInputPort("estimate"))
+    b.Connect(scene.arm.ports["link_state"], planner.GetInputPort("arm_state"))
+    for name in ("q_desired", "v_desired", "a_desired"):
+        b.Connect(planner.GetOutputPort(name), scene.controller.GetInputPort(name))
+    est_port = estimator.GetOutputPort("estimate")
+    est_log = b.AddNamedSystem("log_estimate", VectorLogSink(est_port.size(), cameras.period))
+    b.Connect(est_port, est_log.get_input_port())
+    diagram = b.Build()
+    diagram.set_name("arm_catch")
+    sim = make_simulator(diagram, SIMULATOR_CONFIG)
+    root = sim.get_mutable_context()
+    draw = throw.draw(seed)
+    p_r, v_r = throw.release(seed)
+    set_scene_state(scene, diagram, root, READY_POSTURE, p_r, v_r)
+    return ArmCatchTrial(simulator=sim, scene=scene, camera=camera, estimator=estimator, planner=planner,
+                         estimate_log=est_log, true_release=np.concatenate([p_r, v_r]), throw=draw, seed=seed)
+
+
+def trial_estimates(trial: ArmCatchTrial) -> list[tuple[float, float, NDArray[np.float64], NDArray[np.float64]]]:
+    """The estimator's valid estimates at each change: (time, t_ref, x_ref (6), covariance (6, 6))."""
+    log = trial.estimate_log.FindLog(trial.simulator.get_context())
+    out: list[tuple[float, float, NDArray[np.float64], NDArray[np.float64]]] = []
+    last = None
+    for t, col in zip(log.sample_times(), log.data().T):
+        e = unpack_estimate(col)
+        if not e.valid:
+            continue
+        key = (e.t_ref, *e.x_ref.tolist())
+        if key != last:
+            out.append((float(t), float(e.t_ref), e.x_ref.copy(), e.covariance.copy()))
+            last = key
+    return out
+
+
+def finish_arm_trial(trial: ArmCatchTrial, plans: list[Any], t_end_p4: float | None,
+                     wall_time: float = float("nan")) -> ArmCatchResult:
+    """The ``ArmCatchResult`` of ``trial`` at its present time, given the plans made and the end of
+    P4 of the plan in use (None if none was put into use): logs to arrays, the estimates, the
+    classification (``classify_catch``)."""
+    root = trial.simulator.get_context()
+    logs = {k: v.FindLog(root) for k, v in trial.scene.logs.items()}
+    t = logs["ball"].sample_times()
+    ball = logs["ball"].data().T
+    pose = logs["box_pose"].data().T
+    q = logs["arm"].data().T[:, :7]
+    p_B = ball_in_box_frame(ball[:, :3], pose)
+    failure, reason = classify_catch(trial.scene.box, t, p_B, logs["contact"].data()[0], plans, t_end_p4)
+    return ArmCatchResult(success=failure is None, failure=failure, t=t, ball_position=ball[:, :3], box_pose=pose, q=q,
+                          estimates=trial_estimates(trial), plans=list(plans), true_release=trial.true_release,
+                          peak_torque=np.abs(logs["torque"].data()).max(axis=1), reason=reason, throw=trial.throw,
+                          wall_time=wall_time)

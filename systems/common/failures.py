@@ -50,8 +50,9 @@ Names:
     not solve (its solver status and violated constraints are the reason) and no plan was in use
     when the ball arrived.
 ``"bounced_out"`` (``BOUNCED_OUT``)
-    3-D arm catch: the ball touched the box while a plan was followed but left it over a wall or
-    the rim before coming to rest: the bounces did not settle (the Zeno goal (29) of [C] failed).
+    3-D arm catch: the ball touched the box while a plan was followed but never came to rest in
+    it: it left over a wall or the rim, or was still bouncing at the end of P4 (the Zeno goal
+    (29) of [C] failed).
 ``"dropped"`` (``DROPPED``)
     3-D arm catch: a plan was followed and the ball did not bounce out, yet it does not rest in
     the box at the end: it missed the box altogether (no contact), or it came to rest and then
@@ -94,7 +95,7 @@ FAILURES = {
     INFEASIBLE_THROW: "no plan within the limits can catch this throw",
     UNREACHABLE: "no point of the predicted ball path is within the 7-DoF arm's reach and limits (3-D catch)",
     PLANNER: "a reachable catch exists but the arm planner's program did not solve (3-D catch)",
-    BOUNCED_OUT: "the ball touched the box and left it before coming to rest (3-D catch)",
+    BOUNCED_OUT: "the ball touched the box and never came to rest in it (3-D catch)",
     DROPPED: "the ball missed the box, or rested in it and fell out during or after braking (3-D catch)",
 }
 
