@@ -400,13 +400,14 @@ class ArmBoxBall3D(BoxBall3D):
         - hand_spatial_force
 
     Args:
-        plant: the finalised plant that carries the box (``box.body``).
+        plant: the finalised plant that carries the box: its own body ``box.name``
+            (``add_catch_box``), else the body ``box.body`` (the box frame at ``X_HB`` on it).
         box, contact: as ``BoxBall3D``.
 
     Input ``plant_state``: the plant's ``get_state_output_port()``. Outputs: those of
     ``BoxBall3D``, ``box_pose`` (12) and ``hand_spatial_force`` (abstract): minus the box's force on
-    the ball, as an ``ExternallyAppliedSpatialForce`` on ``box.body`` at the contact point, for the
-    plant's applied-spatial-force input. The box kinematics come from a ``BodyFrameKinematics``
+    the ball, as an ``ExternallyAppliedSpatialForce`` on the box's body at the contact point (an
+    empty list without contact), for the plant's applied-spatial-force input. The box kinematics come from a ``BodyFrameKinematics``
     (its private plant context is set in full before each read: order-independent).
     """
 
@@ -414,12 +415,14 @@ class ArmBoxBall3D(BoxBall3D):
                  contact: BallBoxContact = BallBoxContact()) -> None:
         LeafSystem.__init__(self)
         self._init_ball(box, contact)
-        if not plant.HasBodyNamed(box.body):
+        if plant.HasBodyNamed(box.name):    # the box's own body (add_catch_box): its frame is B
+            body, X = plant.GetBodyByName(box.name), RigidTransform()
+        elif plant.HasBodyNamed(box.body):
+            body, X = plant.GetBodyByName(box.body), box.X_HB()
+        else:
             raise ValueError(f"CatchBox3D.body = {box.body!r} is not a body of the plant")
-        body = plant.GetBodyByName(box.body)
-        self.kinematics = BodyFrameKinematics(plant, body, box.X_HB())
+        self.kinematics = BodyFrameKinematics(plant, body, X)
         self._body_index = body.index()
-        X = box.X_HB()
         self._R_HB, self._p_HB = X.rotation().matrix(), X.translation()
         self._state_port = self.DeclareVectorInputPort("plant_state", self.kinematics.num_states)
         self._init_outputs({self._state_port.ticket()})
@@ -434,7 +437,10 @@ class ArmBoxBall3D(BoxBall3D):
         return self.kinematics(self._state_port.Eval(context))
 
     def _calc_spatial_force(self, context: Context, output: AbstractValue) -> None:
-        force, point_B, _, _ = self._terms.Eval(context)
+        force, point_B, touching, _ = self._terms.Eval(context)
+        if not touching:
+            output.set_value([])
+            return
         f = ExternallyAppliedSpatialForce()     # a new one per evaluation (no state on self)
         f.body_index = self._body_index
         f.p_BoBq_B = self._R_HB @ point_B + self._p_HB
