@@ -157,7 +157,7 @@ def test_dropped_ball_comes_to_rest_in_the_box_within_the_zeno_bound():
 
 @pytest.mark.parametrize("wall_height, stays", [(CatchBox3D().wall_height, True), (0.005, False)])
 def test_walls_keep_a_sliding_ball_table_i_walls_do_not(wall_height, stays):
-    """A ball sliding on the bottom at 3 m/s towards a wall: the 2 r walls return it (it ends at
+    """A ball sliding on the bottom at 3 m/s towards a wall: the default walls return it (it ends at
     rest in the box), Table I's 5 mm wall (h_max) lets it hop over the edge."""
     box = CatchBox3D(wall_height=wall_height)
     t, X, n = _drop(box, BOX_ORIGIN + [0.0, 0.0, box.ball_radius - 1e-5], [3.0, 0.6, 0.0], 0.6, period=1e-3)

@@ -12,9 +12,15 @@ patch of the box bottom whose size is set by the in-flight estimate of the catch
 stereo noise gives a predicted catch point uncertain by several mm, a 3-sigma patch of 1-2 cm
 in each tangential direction) plus the tracking error of the flexible-joint arm under joint
 impedance (mm to cm at the P3 speeds). ``inner_size`` = 0.10 m (square bottom) leaves the ball's
-centre +-0.035 m of play in both tangential directions. The walls are 0.03 m = 2 r high: the
-throw-and-catch diagram found that with Table I's 5 mm walls a ball that lands off-centre rolls out
-during P3/P4, and a wall of 2 r holds a ball whose centre reaches it at the resting height r.
+centre +-0.035 m of play in both tangential directions. The walls are 0.05 m high (3.3 r), ten
+times Table I's h_max: the paper's robot moves its box at nearly the ball's speed in P3 (it
+turns at up to 6.5 rad/s, Table I), so the ball lands at 0.68 m/s relative to the box; the LWR's
+joints turn at 1.96-3.93 rad/s (datasheet), about 2-2.5 m/s at the box, against the ball's
+4.9 m/s arrival, so the ball lands at 2.5-4 m/s relative to the box. By Corollary 1 (24) the first
+rebound then rises (rho nu)^2 / (2 gamma_min) = 16-28 mm at gamma_min = 35 m/s^2 (Table II's
+upper gamma less Table I's delta_gamma) for nu = 3-4 m/s: walls of 0.05 m hold it (the ball's
+centre, at r above the bottom, stays below their top). The throw-and-catch diagram also found
+that with Table I's 5 mm walls a ball that lands off-centre rolls out during P3/P4.
 
 Frames: B is the box frame, origin at the centre of the inner bottom surface, z the bottom's
 normal pointing out of the box's opening, x and y along the walls. The box is welded to the
@@ -56,8 +62,8 @@ class CatchBox3D:
     Attributes:
         inner_size: inner side length of the square bottom [m], > 2 ball_radius (default 0.10:
             larger than Table I's 0.015 m landing range; the module docstring says why).
-        wall_height: height of the walls above the inner bottom surface [m], > 0 (default 0.03 =
-            2 ball_radius).
+        wall_height: height of the walls above the inner bottom surface [m], > 0 (default 0.05:
+            ten times Table I's h_max, for the LWR's slower box; the module docstring says why).
         rho: coefficient of restitution of the ball on the box, in (0, 1) (Table I: 0.35).
         ball_radius: radius of the ball [m], > 0 (Table I: 0.015).
         thickness: thickness of the bottom and the walls [m], > 0.
@@ -71,7 +77,7 @@ class CatchBox3D:
     """
 
     inner_size: float = 0.10
-    wall_height: float = 0.03
+    wall_height: float = 0.05
     rho: float = TABLE_I["rho"]
     ball_radius: float = TABLE_I["r"]
     thickness: float = 0.003
