@@ -43,7 +43,7 @@ def test_nominal_throw_is_human_like_and_arrives_in_the_workspace_after_its_flig
     assert 2.0 <= np.linalg.norm(p_r[:2]) <= 4.0                  # the thrower 2-4 m from the arm's base
     speed, az, el = speed_azimuth_elevation(v_r)
     assert 3.0 < speed < 6.0 and 20.0 < math.degrees(el) < 45.0    # a human throw (Table I's robot: 4.5 m/s, 37 deg)
-    assert speed == pytest.approx(4.43, abs=0.01) and math.degrees(el) == pytest.approx(33.4, abs=0.05)
+    assert speed == pytest.approx(4.05, abs=0.01) and math.degrees(el) == pytest.approx(41.6, abs=0.05)
     # the arrival is within reach: the box of the ready posture holds a ball at NOMINAL_ARRIVAL,
     # open against the arriving ball (forward kinematics of the rigid model with the box)
     box = CatchBox3D()
@@ -59,7 +59,7 @@ def test_nominal_throw_is_human_like_and_arrives_in_the_workspace_after_its_flig
     v_a = x[3:]
     assert math.degrees(math.acos(-n @ v_a / np.linalg.norm(v_a))) < 0.01
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
-    assert np.all(READY_POSTURE > lower + 0.9) and np.all(READY_POSTURE < upper - 0.9)
+    assert np.all(READY_POSTURE > lower + 0.85) and np.all(READY_POSTURE < upper - 0.85)
 
 
 def test_throw_spread_draws_uniformly_within_bounds_and_is_seeded():
@@ -150,9 +150,9 @@ def _held_scene(q_hold, duration, ball_offset):
 
 def test_arm_holds_its_pose_and_a_ball_dropped_into_its_box_comes_to_rest_inside():
     """The LWR under joint impedance at the ready posture: it rests there (static equilibrium, exact
-    gravity compensation); a ball released 3 cm above the box (tilted 47 deg: the box opens against
+    gravity compensation); a ball released 3 cm above the box (tilted 46.5 deg: the box opens against
     the nominal throw) bounces, slides to the lower wall and rests in the box, its first bounces
-    within the Zeno bound (27) of gravity along the normal (g cos 47 deg) plus one contact time each;
+    within the Zeno bound (27) of gravity along the normal (g cos 46.5 deg) plus one contact time each;
     the hand feels it (joint 2 torque changes by the ball's weight times its lever)."""
     scene, logs, (p_box, R_box) = _held_scene(READY_POSTURE, 0.5, 0.03)
     q = logs["arm"].data().T[:, :7]
@@ -236,7 +236,7 @@ class _HoldPlanner:
 def test_a_static_box_at_the_arrival_point_does_not_catch_and_the_estimate_converges():
     """The paper's point for nonprehensile catching (Sec. VI-A: "any static catching approach would
     result in a success rate of 0 %"): the box held still at the nominal arrival point, open against
-    the ball, is hit at 4.9 m/s and the ball bounces out. The stereo estimate of the flight just
+    the ball, is hit at 4.4 m/s and the ball bounces out. The stereo estimate of the flight just
     before the impact matches the true flight within 3 of its own standard deviations."""
     from diagrams.catching.arm3d import build_arm_trial, finish_arm_trial
     from systems.catching.stereo import StereoParams

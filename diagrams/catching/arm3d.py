@@ -10,16 +10,18 @@ speed, regularised Coulomb friction; the force acts back on the hand). Schill an
 2018) catch with a planar 2-DoF robot; the phases and the box goal are theirs, the arm and the
 3-D scene are ours.
 
-Throws (``ThrowSpread3D``): a human-like thrower 3 m in front of the arm's base releases the ball
-at ``NOMINAL_RELEASE_POSITION`` = (3.0, 0.3, 1.6) m (about shoulder height of a standing adult,
-slightly to the side) so that it passes through ``NOMINAL_ARRIVAL`` = (0.8, 0.0, 1.3) m, within
-the arm's workspace (0.8 m in front of the base, 0.19 m above the shoulder joint J2), after
-``NOMINAL_FLIGHT_TIME`` = 0.6 s: release speed 4.43 m/s, elevation 33.4 deg, azimuth -172.2 deg
-(towards the arm; the ball arrives at 4.9 m/s, 43 deg below the horizontal). Table I's robot throw
-is 4.5 m/s at 37 deg. Each trial draws the release speed (relative), azimuth, elevation and
-position (per axis) uniformly within +- the spread's bounds around the nominal throw.
-``READY_POSTURE`` is where the arm waits: the box at the nominal arrival point, open against the
-arriving ball.
+Throws (``ThrowSpread3D``): a human-like thrower 2.5 m in front of the arm's base releases the
+ball at ``NOMINAL_RELEASE_POSITION`` = (2.5, 0.25, 1.6) m (about shoulder height of a standing
+adult, slightly to the side) so that it passes through ``NOMINAL_ARRIVAL`` = (0.7, 0.0, 1.45) m,
+within the arm's workspace (0.7 m in front of the base, 0.34 m above the shoulder joint J2), after
+``NOMINAL_FLIGHT_TIME`` = 0.6 s: release speed 4.05 m/s, elevation 41.6 deg, azimuth -172.1 deg
+(towards the arm); the ball arrives at 4.40 m/s, 46.5 deg below the horizontal. Table I's robot
+throw is 4.5 m/s at 37 deg. A thrower farther away throws faster: from 3 m (to 0.8 m, in 0.6 s)
+the ball arrives at 5.05 m/s, which the LWR's box (about 0.5-1.3 m/s along the path at these
+poses within the joint speed limits) cannot brake within the walls; this nominal throw leaves it
+a margin. Each trial draws the release speed (relative), azimuth, elevation and position (per
+axis) uniformly within +- the spread's bounds around the nominal throw. ``READY_POSTURE`` is
+where the arm waits: the box at the nominal arrival point, open against the arriving ball.
 
 Time: t = 0 at the release (the thrower is not simulated: the ball starts in flight).
 """
@@ -45,15 +47,15 @@ from systems.control.joint_impedance import JointImpedanceController, JointImped
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
 
 #: Where the nominal throw leaves the thrower's hand [m] (world, z up; the arm's base at the origin).
-NOMINAL_RELEASE_POSITION = (3.0, 0.3, 1.6)
+NOMINAL_RELEASE_POSITION = (2.5, 0.25, 1.6)
 #: Where the nominal throw passes through the arm's workspace [m].
-NOMINAL_ARRIVAL = (0.8, 0.0, 1.3)
+NOMINAL_ARRIVAL = (0.7, 0.0, 1.45)
 #: Time of flight from the release to ``NOMINAL_ARRIVAL`` [s].
 NOMINAL_FLIGHT_TIME = 0.6
 #: The arm's posture before the throw [rad]: the box centre at ``NOMINAL_ARRIVAL`` minus one ball
 #: radius along the box normal, the normal against the nominal arrival velocity (IK of the rigid
-#: model with the box; joint-limit margin 0.93 rad).
-READY_POSTURE = (-0.190109, 1.003761, 0.388536, 0.932063, -0.342688, -1.060865, 1.571237)
+#: model with the box; joint-limit margin 0.89 rad).
+READY_POSTURE = (-0.272551, 0.632247, 0.425255, 1.205015, -0.256386, -1.027641, 1.57665)
 #: Log period of the scene's signals [s].
 LOG_PERIOD = 1e-3
 
