@@ -152,8 +152,8 @@ def test_arm_holds_its_pose_and_a_ball_dropped_into_its_box_comes_to_rest_inside
     """The LWR under joint impedance at the ready posture: it rests there (static equilibrium, exact
     gravity compensation); a ball released 3 cm above the box (tilted 46.5 deg: the box opens against
     the nominal throw) bounces, slides to the lower wall and rests in the box, its first bounces
-    within the Zeno bound (27) of gravity along the normal (g cos 46.5 deg) plus one contact time each;
-    the hand feels it (joint 2 torque changes by the ball's weight times its lever)."""
+    within the Zeno bound (27) of gravity along the normal (g cos 46.5 deg) plus one contact time each
+    (and 50 ms for the slide down to the wall)."""
     scene, logs, (p_box, R_box) = _held_scene(READY_POSTURE, 0.5, 0.03)
     q = logs["arm"].data().T[:, :7]
     assert np.abs(q - READY_POSTURE).max() < 1e-3           # the ball's impacts move the joints by < 1 mrad
