@@ -56,6 +56,10 @@ of P2 and P4, each row scaled by its limit:
   keeps rho^2 < gamma_min / gamma_max);
 * P4, h^(1,4) of (43): the ball stays pressed, n . (a_P - g) >= ``gamma_min_p4``.
 
+The joint position, speed and acceleration limits of P2 and P4 are also sampled at eight times
+as many instants (the quintics are cheap to sample): a re-plan's approach from a moving state
+peaks between the phase samples.
+
 Solved by SNOPT (IPOPT as fallback, ``systems.common.solvers``), gradients by forward
 differences of the constraint evaluation. The returned plan is the cubic spline with continuous
 second derivatives through the samples of all three phases; ``check_plan`` re-evaluates it
@@ -63,6 +67,21 @@ densely (position, speed, acceleration, torque limits, the acceleration band and
 bound) through the plant, independent of the program's variables, and a plan that violates any
 of them, or whose solve did not succeed, is returned with ``success`` False, failure
 ``"planner"``, the solver status and the violated constraints, never as a plan.
+
+Warm re-plans (in flight) keep the catch time of the plan they refine and start from its
+solution z; when that z already meets every constraint for the new estimate it is kept without
+an iteration (status "warm start feasible ... (kept)"); otherwise SNOPT runs at most
+``warm_iterations`` major iterations, and a point within every constraint at that limit is
+accepted (status "... (feasible: kept)": feasible, (42)'s cost not fully minimised). Either way
+the dense check decides.
+
+Speed (measured, ``benchmarks/arm_catch_planner.py``, on the project's shared 2-core machine at a
+load average of 12-14, thread CPU time): one evaluation of the motion and constraints takes about
+10 ms (P3's 16 integration steps through the plant, the inverse dynamics at the samples), a
+gradient five evaluations (forward differences); a cold plan 2-4 s (45-75 gradient
+evaluations), a warm re-plan 0.07 s when the warm start is kept and about 1 s (22 gradient
+evaluations) when SNOPT iterates. The targets (cold <= 1 s, warm median <= 50 ms) are not met:
+the evaluation is Python around the plant, and the finite differences multiply it by five.
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
@@ -82,7 +101,7 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces, SpatialInertia, UnitInertia
-from pydrake.solvers import MathematicalProgram
+from pydrake.solvers import MathematicalProgram, SolutionResult
 from pydrake.systems.framework import Context, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -177,7 +196,7 @@ class ArmPlannerParams:
     rest: tuple[float, ...] = READY_POSTURE
     solver: str = "snopt"
     cold_iterations: int = 200
-    warm_iterations: int = 40
+    warm_iterations: int = 10
     proximity: float = 1e-3
 
     def __post_init__(self) -> None:
@@ -723,6 +742,9 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
     return [(t, q) for _, t, q in out]
 
 
+_MARGINED = ("joint", "torque", "P4")
+
+
 def _initial_guess(prob: _Problem) -> NDArray[np.float64]:
     """A cold start for (42): on a grid of (gamma, nu0), t_f just above the Zeno bound (29), the
     walls (24) held; of those, the one whose box speed along the path (at the start of P3 and,
@@ -888,9 +910,18 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
         result, used = solve_with_fallback(prog, z0, prefer=s.solver, options=options)
         zs = np.clip(result.GetSolution(z), lower, upper)
         status = status_text(str(result.get_solution_result()))
-        solved = bool(result.is_success())
+        # a point within every constraint at the iteration limit is a plan (feasible, the cost
+        # (42) not fully minimised: in flight a feasible plan in time beats an optimal one late)
+        solved = bool(result.is_success()) or (
+            result.get_solution_result() == SolutionResult.kIterationLimit
+            and float(np.max(prob.vector(np.clip(result.GetSolution(z), lower, upper)))) <= 0.0)
+        if solved and not result.is_success():
+            status += " (feasible: kept)"
     cons = prob.constraints(zs)
-    violated = [f"{k}: {np.max(v):.3g} (scaled excess)" for k, v in cons.items() if np.max(v) > 1e-4]
+    # rows whose limits the program already shrinks by ``margin`` (the dense check below holds
+    # the true limits) at 1e-3 of their scale, the others (path, normal, band, Zeno, walls) at 1e-5
+    violated = [f"{k}: {np.max(v):.3g} (scaled excess)" for k, v in cons.items()
+                if np.max(v) > (1e-3 if k.startswith(_MARGINED) else 1e-5)]
     gamma, t_f, nu0, T4 = (float(x) for x in zs)
     gmin, gmax = gamma - dg, gamma + dg
     hs, nus = prob.corners(nu0)
@@ -916,9 +947,10 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 
 
 #: Modelled duration of an arm plan's solve from its work (``SolveTimeModel``): per gradient
-#: evaluation (five evaluations of the motion and constraints: the forward differences) and per
-#: value-only evaluation, thread CPU time measured by ``benchmarks/arm_catch_planner.py``.
-ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.0, per_gradient=0.030, per_value=0.006)
+#: evaluation (five evaluations of the motion and constraints: the forward differences), per
+#: value-only evaluation and, as the overhead, the catch-point IK and the dense check of the plan;
+#: thread CPU times measured by ``benchmarks/arm_catch_planner.py`` (module docstring, "Speed").
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.03, per_gradient=0.05, per_value=0.01)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
 
@@ -964,7 +996,7 @@ class ArmCatchPlanner(LeafSystem):
 
     def __init__(self, params: ArmPlannerParams | None = None, *, nominal: ArmCatchPlan | None = None,
                  replan: bool = True, period: float = 1e-3,
-                 replan_period: float = 0.025, cold_budget: float = 0.15, warm_budget: float = 0.05,
+                 replan_period: float = 0.025, cold_budget: float = 0.15, warm_budget: float = 0.1,
                  min_lead: float = 0.05, latency: str = "modelled",
                  solve_time_model: SolveTimeModel = ARM_SOLVE_TIME_MODEL):
         super().__init__()
