@@ -193,6 +193,12 @@ def test_bad_input():
     assert CatchBox3D().rho == ArmPlannerParams().box.rho
 
 
+def _same(a, b) -> bool:
+    """The same plan (the abstract output port hands out a copy)."""
+    return (a.t_catch, a.gamma, a.t_f, a.nu0, a.T4, a.estimate_time) == (b.t_catch, b.gamma, b.t_f, b.nu0, b.T4,
+                                                                         b.estimate_time)
+
+
 def _run_system(est_vector, t_end, **kw):
     builder = DiagramBuilder()
     planner = builder.AddSystem(ArmCatchPlanner(PARAMS, **kw))
@@ -237,7 +243,7 @@ def test_system_replans_on_schedule_with_modelled_latency():
         assert e["plan"].t_catch == cold_plan().t_catch
     # the outputs follow the plan in force (the re-plan of 0.05, in force from 0.1)
     plan = planner.GetOutputPort("plan").Eval(ctx)
-    assert plan is log[1]["plan"]
+    assert _same(plan, log[1]["plan"])
     # the last 1 ms output update before the simulation's end time
     q, v, a = plan.state(0.109)
     assert np.allclose(planner.GetOutputPort("q_desired").Eval(ctx), q, rtol=0, atol=1e-12)
@@ -251,7 +257,7 @@ def test_system_replans_on_schedule_with_modelled_latency():
     planner, ctx = _run_system(vec, 0.01, nominal=cold_plan(), replan_period=0.05, solve_time_model=slow)
     (entry,) = planner.plans(ctx)
     assert not entry["accepted"] and entry["reason"].startswith("late")
-    assert planner.GetOutputPort("plan").Eval(ctx) is cold_plan()
+    assert _same(planner.GetOutputPort("plan").Eval(ctx), cold_plan())
     # replan False: the nominal plan throughout, nothing attempted
     planner, ctx = _run_system(vec, 0.06, nominal=cold_plan(), replan=False)
-    assert planner.plans(ctx) == () and planner.GetOutputPort("plan").Eval(ctx) is cold_plan()
+    assert planner.plans(ctx) == () and _same(planner.GetOutputPort("plan").Eval(ctx), cold_plan())
