@@ -174,9 +174,8 @@ def test_arm_holds_its_pose_and_a_ball_dropped_into_its_box_comes_to_rest_inside
 
 # ---- the trial's classification and machinery ------------------------------------------------------
 
-class _Plan:
-    def __init__(self, failure, status="solver status", planned_at=0.1):
-        self.failure, self.status, self.planned_at = failure, status, planned_at
+def _Plan(failure, status="solver status", made=0.1):
+    return (made, failure, status)
 
 
 def _samples(z_B, contact=None, x_B=0.0):
@@ -238,18 +237,45 @@ def test_a_static_box_at_the_arrival_point_does_not_catch_and_the_estimate_conve
     result in a success rate of 0 %"): the box held still at the nominal arrival point, open against
     the ball, is hit at 4.4 m/s and the ball bounces out. The stereo estimate of the flight just
     before the impact matches the true flight within 3 of its own standard deviations."""
-    from diagrams.catching.arm3d import build_arm_trial, finish_arm_trial
+    from diagrams.catching.arm3d import (
+        ball_in_box_frame,
+        build_arm_trial,
+        classify_catch,
+        trial_estimates,
+        trial_samples,
+    )
     from systems.catching.stereo import StereoParams
 
     trial = build_arm_trial(throw=ThrowSpread3D.fixed(), cameras=StereoParams(), replan=True, seed=0,
                             planner_factory=_HoldPlanner)
     trial.simulator.AdvanceTo(0.8)
-    result = finish_arm_trial(trial, [_Plan(None)], 0.7)
-    assert result.failure == "bounced_out" and not result.success
-    assert result.ball_position.shape == (result.t.size, 3) and result.box_pose.shape == (result.t.size, 12)
-    assert result.q.shape == (result.t.size, 7) and result.peak_torque.shape == (7,)
-    time_, t_ref, x_ref, P = result.estimates[-1]
+    t, ball, pose, q, contact, torque = trial_samples(trial)
+    assert ball.shape == (t.size, 3) and pose.shape == (t.size, 12) and q.shape == (t.size, 7)
+    failure, _ = classify_catch(trial.scene.box, t, ball_in_box_frame(ball, pose), contact, [_Plan(None)], 0.7)
+    assert failure == "bounced_out"
+    time_, t_ref, x_ref, P = trial_estimates(trial)[-1]
     assert time_ < NOMINAL_FLIGHT_TIME + 0.05 and x_ref.shape == (6,) and P.shape == (6, 6)
-    err = x_ref - flight_state(result.true_release, 0.0, t_ref)
+    err = x_ref - flight_state(trial.true_release, 0.0, t_ref)
     assert np.all(np.abs(err) <= 3 * np.sqrt(np.diag(P)) + 1e-9)
     assert np.abs(err[:3]).max() < 0.005
+
+
+# ---- run_arm_catch ---------------------------------------------------------------------------------
+
+def test_a_throw_far_to_the_side_is_unreachable_before_the_ball_arrives():
+    """30 deg off in azimuth the ball passes more than a metre beside the arm: the planner reports
+    "unreachable" from its first estimate, long before the ball passes, and the arm stays at rest."""
+    from diagrams.catching.arm3d import run_arm_catch
+
+    r = run_arm_catch(throw=ThrowSpread3D.fixed(d_azimuth_deg=30.0), seed=1)
+    assert not r.success and r.failure == "unreachable"
+    # the ball's closest approach to the shoulder (J2 at 1.11 m above the base)
+    k = int(np.argmin(np.linalg.norm(r.ball_position - [0.0, 0.0, 1.11], axis=1)))
+    assert np.linalg.norm(r.ball_position[k] - [0.0, 0.0, 1.11]) > 1.0
+    first = min(e["time"] for e in r.plans if e["plan"].failure == "unreachable")
+    assert first < r.t[k] - 0.2
+    assert not any(e["accepted"] for e in r.plans)
+    assert np.abs(r.q - READY_POSTURE).max() < 1e-3
+    assert r.ball_position.shape == (r.t.size, 3) and r.box_pose.shape == (r.t.size, 12)
+    assert r.q.shape == (r.t.size, 7) and r.peak_torque.shape == (7,) and r.true_release.shape == (6,)
+    assert all(len(e) == 4 and e[2].shape == (6,) and e[3].shape == (6, 6) for e in r.estimates)

@@ -28,14 +28,16 @@ Time: t = 0 at the release (the thrower is not simulated: the ball starts in fli
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import VectorLogSink
 
+from systems.catching.arm_planner import ArmCatchPlanner, ArmPlannerParams
 from systems.catching.ballistic3d import GRAVITY, flight_state, unpack_estimate
 from systems.catching.catch_box import ArmBoxBall3D, BallBoxContact, CatchBox3D, add_catch_box
 from systems.catching.estimator3d import BallisticEstimator3D
@@ -247,8 +249,9 @@ class ArmCatchResult:
             column-major of the box frame (``CatchBox3D``); q (N, 7) [rad] the arm's link positions.
         estimates: list of (time [s], t_ref [s], x_ref (6) [m, m/s], covariance (6, 6)) at each
             change of the flight estimate while valid.
-        plans: the planner's plans (``ArmCatchPlan``) in the order they were made, with the times
-            they were made at (``planned_at``).
+        plans: the planner's attempts in the order they were made (``ArmCatchPlanner.plans``:
+            dicts with ``time``, ``switch_time``, ``solve_time``, ``accepted``, ``reason`` and
+            ``plan``, the ``ArmCatchPlan``).
         true_release (6): the ball's position and velocity at the release (t = 0).
         peak_torque (7,) [N m]: the largest applied motor torque of each joint.
         reason: the failure in words (None on success); throw: the throw's deviation
@@ -302,21 +305,20 @@ def _settled(t: NDArray[np.float64], rests: NDArray[np.bool_]) -> NDArray[np.boo
 
 
 def classify_catch(box: CatchBox3D, t: NDArray[np.float64], p_B: NDArray[np.float64], contact: NDArray[np.float64],
-                   plans: list[Any], t_end_p4: float | None) -> tuple[str | None, str | None]:
+                   attempts: list[tuple[float, str | None, str]], t_end_p4: float | None) -> tuple[str | None, str | None]:
     """(failure, reason) of a trial from its samples: ``t``, the ball in the box frame ``p_B``,
-    the number of touching box parts ``contact``, the plans made and the end of P4 of the plan in
-    use (None when no plan was put into use). Success (None, None): the ball rests in the box
+    the number of touching box parts ``contact``, the plan attempts (time made, the plan's failure,
+    why it was not used) and the end of P4 of the plan in use (None when no plan was put into use). Success (None, None): the ball rests in the box
     (``resting_in_box``) at the end of P4 and at every sample after it. Otherwise: no plan in use
     -> the last plan's failure ("unreachable" or "planner"; "planner" when no plan was made at
     all); the ball never touched the box, or came to rest in it (for ``REST_DWELL``) and left it
     -> "dropped"; touched it and never came to rest -> "bounced_out"."""
     if t_end_p4 is None:
-        if not plans:
+        if not attempts:
             return PLANNER, "no plan was made (no valid flight estimate)"
-        last = plans[-1]
-        failure = last.failure if last.failure in (UNREACHABLE, PLANNER) else PLANNER
-        return failure, f"no plan was put into use; the last plan (t = {getattr(last, 'planned_at', math.nan):.3f} s): " \
-                        f"{last.status}"
+        made, last_failure, why = attempts[-1]
+        failure = last_failure if last_failure in (UNREACHABLE, PLANNER) else PLANNER
+        return failure, f"no plan was put into use; the last attempt (t = {made:.3f} s): {why}"
     rests = resting_in_box(box, p_B)
     after = t >= t_end_p4 - 1e-9
     if not np.any(after):
@@ -409,20 +411,74 @@ def trial_estimates(trial: ArmCatchTrial) -> list[tuple[float, float, NDArray[np
     return out
 
 
-def finish_arm_trial(trial: ArmCatchTrial, plans: list[Any], t_end_p4: float | None,
-                     wall_time: float = float("nan")) -> ArmCatchResult:
-    """The ``ArmCatchResult`` of ``trial`` at its present time, given the plans made and the end of
-    P4 of the plan in use (None if none was put into use): logs to arrays, the estimates, the
-    classification (``classify_catch``)."""
+def trial_samples(trial: ArmCatchTrial) -> tuple[NDArray[np.float64], ...]:
+    """The logs of ``trial`` so far: t (N,), ball position (N, 3), box pose (N, 12), q (N, 7), the
+    number of touching box parts (N,), the applied motor torque (N, 7)."""
     root = trial.simulator.get_context()
     logs = {k: v.FindLog(root) for k, v in trial.scene.logs.items()}
-    t = logs["ball"].sample_times()
-    ball = logs["ball"].data().T
-    pose = logs["box_pose"].data().T
-    q = logs["arm"].data().T[:, :7]
-    p_B = ball_in_box_frame(ball[:, :3], pose)
-    failure, reason = classify_catch(trial.scene.box, t, p_B, logs["contact"].data()[0], plans, t_end_p4)
-    return ArmCatchResult(success=failure is None, failure=failure, t=t, ball_position=ball[:, :3], box_pose=pose, q=q,
-                          estimates=trial_estimates(trial), plans=list(plans), true_release=trial.true_release,
-                          peak_torque=np.abs(logs["torque"].data()).max(axis=1), reason=reason, throw=trial.throw,
+    return (logs["ball"].sample_times(), logs["ball"].data().T[:, :3].copy(), logs["box_pose"].data().T.copy(),
+            logs["arm"].data().T[:, :7].copy(), logs["contact"].data()[0].copy(), logs["torque"].data().T.copy())
+
+
+def finish_arm_trial(trial: ArmCatchTrial, wall_time: float = float("nan")) -> ArmCatchResult:
+    """The ``ArmCatchResult`` of ``trial`` at its present time: logs to arrays, the estimates, the
+    planner's attempts and the plan in force, the classification (``classify_catch``)."""
+    root = trial.simulator.get_context()
+    t, ball, pose, q, contact, torque = trial_samples(trial)
+    p_B = ball_in_box_frame(ball, pose)
+    pctx = trial.planner.GetMyContextFromRoot(root)
+    entries = list(trial.planner.plans(pctx))
+    attempts = [(e["time"], e["plan"].failure, e["reason"] or "accepted") for e in entries]
+    in_force = trial.planner.GetOutputPort("plan").Eval(pctx)
+    t_end_p4 = float(in_force.t_end) if in_force is not None else None
+    failure, reason = classify_catch(trial.scene.box, t, p_B, contact, attempts, t_end_p4)
+    return ArmCatchResult(success=failure is None, failure=failure, t=t, ball_position=ball, box_pose=pose, q=q,
+                          estimates=trial_estimates(trial), plans=entries, true_release=trial.true_release,
+                          peak_torque=np.abs(torque).max(axis=0), reason=reason, throw=trial.throw,
                           wall_time=wall_time)
+
+
+def arm_planner(box: CatchBox3D, replan: bool) -> ArmCatchPlanner:
+    """The trial's planner: ``ArmCatchPlanner`` for ``box`` resting at ``READY_POSTURE``, its first
+    plan made in flight from the estimate; re-planning in flight (``replan``) or keeping that first
+    plan. (The offline route of the success tables, a plan for the nominal throw made before it,
+    is ``ArmCatchPlanner(nominal=...)``; not part of a single trial.)"""
+    return ArmCatchPlanner(ArmPlannerParams(box=box, rest=READY_POSTURE), replan=replan)
+
+
+def _trial_monitor(trial: ArmCatchTrial, check_period: float = 0.01) -> Any:
+    """Simulator monitor: stop ``HOLD`` after the end of P4 of the plan in force, or when the ball
+    has fallen below the floor (z < 0: it was not caught), checked every ``check_period``."""
+    planner, ball = trial.planner, trial.scene.ball
+    memory = {"next": 0.0}
+
+    def monitor(root: Any) -> EventStatus:
+        t = root.get_time()
+        if t < memory["next"]:
+            return EventStatus.Succeeded()
+        memory["next"] = (math.floor(t / check_period + 1e-9) + 1.0) * check_period
+        plan = planner.GetOutputPort("plan").Eval(planner.GetMyContextFromRoot(root))
+        if plan is not None and t >= plan.t_end + HOLD:
+            return EventStatus.ReachedTermination(None, "held for HOLD after the end of P4")
+        if ball.GetOutputPort("ball_state").Eval(ball.GetMyContextFromRoot(root))[2] < 0.0:
+            return EventStatus.ReachedTermination(None, "the ball is on the floor")
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def run_arm_catch(*, throw: ThrowSpread3D = ThrowSpread3D(), cameras: StereoParams = StereoParams(),
+                  replan: bool = True, seed: int = 0) -> ArmCatchResult:
+    """One throw (``throw`` drawn for ``seed``) seen by the stereo cameras (noise, dropouts and
+    outliers seeded by ``seed``), estimated in flight (``BallisticEstimator3D``) and caught by the
+    LWR with in-flight re-planning (``replan=True``, ``ArmCatchPlanner``) or on its first plan.
+    The trial runs until ``HOLD`` after the end of P4 of the plan in force (or ``HORIZON``, or
+    until the ball is on the floor). Success: the ball rests in the box at the end of P4 and stays
+    (``classify_catch``); the failures are named (``systems.common.failures.ARM_CATCHING``)."""
+    trial = build_arm_trial(throw=throw, cameras=cameras, replan=replan, seed=seed, planner_factory=arm_planner)
+    sim = trial.simulator
+    sim.set_monitor(_trial_monitor(trial))
+    wall = time.perf_counter()
+    sim.AdvanceTo(HORIZON)
+    wall = time.perf_counter() - wall
+    return finish_arm_trial(trial, wall)
