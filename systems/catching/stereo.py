@@ -11,17 +11,17 @@ optical centres) is at ``rig_position`` ({W}, z up) and its optical axes point a
 ``rig_target - rig_position``; the cameras sit ``baseline / 2`` to either side along the rig's
 horizontal axis (x_C = axis x z_W normalised: "right" in the image), y_C = z_C x x_C points down
 in the image (the OpenCV convention: x right, y down, z forward). The default scene (the 3-D
-catching diagram places the rig where its scene needs it): the arm's base at the world origin,
-the thrower 2-4 m away along +x, the catch near the arm about 1.5 m in front of the rig; the rig
-stands behind the arm at (-1.0, 0, 1.5) m looking towards (2.5, 0, 1.0) m (tilted 8 degrees
-down), so the catch region is at depth ``CATCH_DEPTH`` = 1.5 m and the thrower at about 4 m.
+catching diagram may place the rig elsewhere): the arm's base at the world origin, a thrower
+2.5 m away along +x releasing at about (2.5, 0.25, 1.6) m, the ball arriving near (0.7, 0, 1.45)
+m after 0.6 s; the rig stands behind the arm at (-0.8, 0, 1.6) m looking towards (2.5, 0, 1.2) m
+(tilted 7 degrees down), so the arrival is at depth ``CATCH_DEPTH`` = 1.5 m, the release at 3.3 m.
 A 1280 x 1024 image with f = 1100 px sees 60 x 50 degrees: the whole flight.
 
 **Measurement.** Image pair k is taken at t_k = k / rate: the ball centre p projects to
 pixels (u, v) in each camera (u = f x_C / z_C + c_u, v = f y_C / z_C + c_v) with independent
 Gaussian noise of ``pixel_sigma`` per pixel coordinate; the position is the maximum-likelihood
-triangulation of the four noisy pixel coordinates (``triangulate``: Gauss-Newton on the
-reprojection error from the rectified closed form) and its covariance the first-order
+triangulation of the four noisy pixel coordinates (``triangulate``: for the rectified pair the
+closed form from the disparity) and its covariance the first-order
 propagation of the pixel noise, P = sigma^2 (J^T J)^-1 with J = d(u_L, v_L, u_R, v_R) / dp at the
 triangulated point. For a point on the rig's axis at depth Z this is
 
@@ -32,7 +32,7 @@ the noise grows with the square of the depth (disparity f b / Z shrinks), across
 linearly. **Default pixel noise**: sigma = 0.4 px (a sub-pixel blob centroid of a high-speed
 camera) with f = 1100 px and b = 0.4 m gives sigma_Z = sqrt(2) 1.5^2 0.4 / (1100 0.4) = 2.89 mm
 at the catch depth of 1.5 m (sigma_X = sigma_Y = 0.39 mm: about 3 mm position noise in all),
-and 26 mm at the thrower (4.5 m). ``pixel_sigma_for`` inverts the formula (the camera noise of a
+and 14 mm at the release (3.3 m). ``pixel_sigma_for`` inverts the formula (the camera noise of a
 scenario given in millimetres at the catch).
 
 A pair with the ball outside either image (or behind a camera) yields no detection; a pair is
@@ -70,17 +70,6 @@ CATCH_DEPTH = 1.5
 _SCENE = 1e3
 
 
-def pixel_sigma_for(depth_sigma: float, depth: float, *, focal_length: float = 1100.0,
-                    baseline: float = 0.4) -> float:
-    """The pixel noise [px] that gives the depth standard deviation ``depth_sigma`` [m] at
-    ``depth`` [m] on the axis of a rig (module docstring: sigma = sigma_Z f b / (sqrt(2) Z^2))."""
-    depth_sigma = require_range("depth_sigma", depth_sigma, 0.0, None)
-    depth = require_positive("depth", depth)
-    focal_length = require_positive("focal_length", focal_length)
-    baseline = require_positive("baseline", baseline)
-    return depth_sigma * focal_length * baseline / (math.sqrt(2.0) * depth * depth)
-
-
 @dataclass(frozen=True)
 class StereoParams:
     """The stereo rig of the 3-D catching loop (module docstring: geometry, noise, defaults).
@@ -91,8 +80,8 @@ class StereoParams:
         pixel_sigma: noise standard deviation per pixel coordinate [px], in [0, 100] (0.4 px:
             about 3 mm at the catch depth of the default rig).
         baseline: distance between the two optical centres [m], in (0, 10].
-        dropout: probability that an image pair yields no detection, in [0, 1).
-        outlier_rate: probability that a detection is a spurious object, in [0, 1).
+        dropout: probability that an image pair yields no detection [1], in [0, 1).
+        outlier_rate: probability that a detection is a spurious object [1], in [0, 1).
         focal_length: [px], in [10, 1e5].
         image_size: (width, height) [px], integers in [2, 1e5].
         rig_position: midpoint of the optical centres in {W} [m], each coordinate in [-1e3, 1e3].
@@ -109,8 +98,8 @@ class StereoParams:
     outlier_rate: float = 0.0
     focal_length: float = 1100.0
     image_size: tuple[int, int] = (1280, 1024)
-    rig_position: tuple[float, float, float] = (-1.0, 0.0, 1.5)
-    rig_target: tuple[float, float, float] = (2.5, 0.0, 1.0)
+    rig_position: tuple[float, float, float] = (-0.8, 0.0, 1.6)
+    rig_target: tuple[float, float, float] = (2.5, 0.0, 1.2)
     outlier_depth: tuple[float, float] = (0.5, 6.0)
 
     def __post_init__(self) -> None:
@@ -150,6 +139,18 @@ class StereoParams:
         """sigma_Z [m] at ``depth`` [m] on the rig's axis (module docstring)."""
         depth = require_positive("depth", depth)
         return math.sqrt(2.0) * depth * depth * self.pixel_sigma / (self.focal_length * self.baseline)
+
+
+def pixel_sigma_for(depth_sigma: float, depth: float = CATCH_DEPTH, params: StereoParams | None = None) -> float:
+    """The pixel noise [px] that gives the depth standard deviation ``depth_sigma`` [m] at
+    ``depth`` [m] on the axis of the rig ``params`` (default ``StereoParams()``): the inverse of
+    ``StereoParams.depth_sigma``, sigma = sigma_Z f b / (sqrt(2) Z^2) (module docstring)."""
+    depth_sigma = require_range("depth_sigma", depth_sigma, 0.0, None)
+    depth = require_positive("depth", depth)
+    params = StereoParams() if params is None else params
+    if not isinstance(params, StereoParams):
+        raise ValueError(f"params must be a StereoParams, got {type(params).__name__}")
+    return depth_sigma * params.focal_length * params.baseline / (math.sqrt(2.0) * depth * depth)
 
 
 @functools.lru_cache(maxsize=64)
@@ -204,16 +205,15 @@ def project(params: StereoParams, position: ArrayLike) -> tuple[NDArray[np.float
     return np.array([u_l, v_l, u_r, v_r]), visible
 
 
-def _normal_matrix(params: StereoParams, q: tuple[float, float, float]) -> tuple[list[list[float]], list[list[float]]]:
-    """J (4 x 3, d pixels / d q) and J^T J at the rig-frame point q, as Python floats."""
+def _normal_matrix(params: StereoParams, q: tuple[float, float, float]) -> list[list[float]]:
+    """J^T J at the rig-frame point q (J = d pixels / d q, 4 x 3), as Python floats."""
     f, h = params.focal_length, 0.5 * params.baseline
     x, y, z = q
     J = []
     for xi in (x + h, x - h):
         J.append([f / z, 0.0, -f * xi / (z * z)])
         J.append([0.0, f / z, -f * y / (z * z)])
-    JtJ = [[sum(J[r][i] * J[r][j] for r in range(4)) for j in range(3)] for i in range(3)]
-    return J, JtJ
+    return [[sum(J[r][i] * J[r][j] for r in range(4)) for j in range(3)] for i in range(3)]
 
 
 def _inv3(a: list[list[float]]) -> list[list[float]]:
@@ -230,9 +230,13 @@ def _inv3(a: list[list[float]]) -> list[list[float]]:
 def triangulate(params: StereoParams, pixels: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The maximum-likelihood point [m, {W}] of the pixels (u_L, v_L, u_R, v_R) and its
     first-order covariance sigma^2 (J^T J)^-1 [m^2] (module docstring); ``ValueError`` for
-    pixels of no point in front of the rig (disparity u_L - u_R <= 0). Start: the rectified
-    closed form (depth f b / disparity, the mean of the two rays across); then Gauss-Newton on
-    the reprojection error (at most 10 steps, stopping below 1e-12 m)."""
+    pixels of no point in front of the rig (disparity u_L - u_R <= 0).
+
+    For the rectified pair the maximum-likelihood point is closed form: depth Z = f b / (u_L -
+    u_R), X = Z ((u_L + u_R) / 2 - c_u) / f, Y = Z ((v_L + v_R) / 2 - c_v) / f in the rig
+    frame reproject onto both u exactly and onto the mean row, and no point explains v_L - v_R
+    (the four residuals' least squares; tests check that no nearby point reprojects closer), so
+    its first-order covariance is that of the least squares."""
     px = [float(v) for v in np.asarray(pixels, float).reshape(4)]
     f, b, (cu, cv) = params.focal_length, params.baseline, _principal_point(params)
     disparity = px[0] - px[2]
@@ -240,19 +244,8 @@ def triangulate(params: StereoParams, pixels: ArrayLike) -> tuple[NDArray[np.flo
         raise ValueError(f"pixels = {px!r}: disparity {disparity!r} <= 0, no point in front of the rig")
     z = f * b / disparity
     q = (z * (0.5 * (px[0] + px[2]) - cu) / f, z * (0.5 * (px[1] + px[3]) - cv) / f, z)
-    for _ in range(10):
-        r = [m - o for m, o in zip(_to_pixels(params, q), px)]
-        J, JtJ = _normal_matrix(params, q)
-        Jtr = [sum(J[k][i] * r[k] for k in range(4)) for i in range(3)]
-        inv = _inv3(JtJ)
-        step = [-sum(inv[i][j] * Jtr[j] for j in range(3)) for i in range(3)]
-        q = (q[0] + step[0], q[1] + step[1], q[2] + step[2])
-        if not q[2] > 0.0:
-            raise ValueError(f"pixels = {px!r}: no point in front of the rig")
-        if math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < 1e-12:
-            break
     R, c = _rig_frame(params)
-    C_q = params.pixel_sigma ** 2 * np.array(_inv3(_normal_matrix(params, q)[1]))
+    C_q = params.pixel_sigma ** 2 * np.array(_inv3(_normal_matrix(params, q)))
     cov = R @ C_q @ R.T
     return c + R @ np.array(q), 0.5 * (cov + cov.T)
 
@@ -282,7 +275,7 @@ def stereo_sample(params: StereoParams, seed: int, k: int,
         return nothing
     try:
         p, cov = triangulate(params, pixels + noise)
-    except (ValueError, ZeroDivisionError):   # noise turned the disparity: no point
+    except ValueError:   # noise turned the disparity: no point in front
         return nothing
     if not (math.isfinite(float(p.sum())) and math.isfinite(float(cov.sum()))):
         return nothing
