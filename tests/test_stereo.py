@@ -26,9 +26,11 @@ from systems.catching.stereo import (
 )
 from systems.common.simulation import make_simulator
 
-#: A throw of the default scene: released 3.2 m in front of the arm, caught near it after 0.65 s.
-X0 = np.array([3.0, 0.2, 1.2, -3.846, -0.308, 2.88])
-T_CATCH = 0.65
+#: The nominal throw of the default scene (stereo module docstring): released at (2.5, 0.25, 1.6) m,
+#: through (0.7, 0, 1.45) m after T_CATCH = 0.6 s (depth 3.3 m to 1.5 m from the rig).
+T_CATCH = 0.6
+X0 = np.concatenate([[2.5, 0.25, 1.6], (np.subtract([0.7, 0.0, 1.45], [2.5, 0.25, 1.6]) / T_CATCH
+                                        - 0.5 * GRAVITY * T_CATCH)])
 
 
 def on_axis(params: StereoParams, depth: float, across=(0.0, 0.0)) -> np.ndarray:
@@ -119,6 +121,25 @@ def test_triangulation_inverts_the_projection():
         np.testing.assert_allclose(q, p, atol=1e-12 * np.linalg.norm(p - params.rig_position) + 1e-13)
 
 
+def test_triangulation_minimises_the_reprojection_error():
+    """For noisy (inconsistent) pixels the triangulated point is the least-squares point of the
+    reprojection error: no nearby point reprojects closer (the maximum-likelihood point the
+    first-order covariance belongs to; the rectified closed form alone is not)."""
+    params = StereoParams()
+    rng = np.random.default_rng(2)
+
+    def reprojection(q, px):
+        return np.sum((project(params, q)[0] - px) ** 2)
+
+    for depth in (1.0, 3.0):
+        p = on_axis(params, depth, (0.3 * depth, -0.25 * depth))
+        px = project(params, p)[0] + rng.normal(0.0, 2.0, 4)
+        q, cov = triangulate(params, px)
+        best = reprojection(q, px)
+        for step in rng.normal(0.0, 1.0, (200, 3)) * np.sqrt(np.diag(cov)) * 0.05:
+            assert reprojection(q + step, px) >= best - 1e-12
+
+
 def test_points_outside_the_images_or_behind_the_rig_are_not_seen():
     params = StereoParams(pixel_sigma=0.0)
     behind = on_axis(params, -1.0)
@@ -159,8 +180,10 @@ def test_the_default_pixel_noise_gives_about_3_mm_at_the_catch_depth():
     # the inverse: the pixel noise of a stated depth noise
     assert pixel_sigma_for(params.depth_sigma(CATCH_DEPTH), CATCH_DEPTH) == pytest.approx(params.pixel_sigma)
     for mm in (1.0, 3.0, 10.0):
-        sigma = pixel_sigma_for(mm * 1e-3, CATCH_DEPTH)
+        sigma = pixel_sigma_for(mm * 1e-3)
         assert StereoParams(pixel_sigma=sigma).depth_sigma(CATCH_DEPTH) == pytest.approx(mm * 1e-3)
+    other = StereoParams(baseline=0.12, focal_length=800.0)
+    assert dataclasses.replace(other, pixel_sigma=pixel_sigma_for(0.01, 2.0, other)).depth_sigma(2.0) == pytest.approx(0.01)
     with pytest.raises(ValueError, match="depth"):
         pixel_sigma_for(0.003, 0.0)
 
