@@ -949,8 +949,10 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 #: Modelled duration of an arm plan's solve from its work (``SolveTimeModel``): per gradient
 #: evaluation (five evaluations of the motion and constraints: the forward differences), per
 #: value-only evaluation and, as the overhead, the catch-point IK and the dense check of the plan;
-#: thread CPU times measured by ``benchmarks/arm_catch_planner.py`` (module docstring, "Speed").
-ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.03, per_gradient=0.05, per_value=0.01)
+#: thread CPU times measured by ``benchmarks/arm_catch_planner.py`` (module docstring, "Speed"):
+#: 57 ms per gradient evaluation (least squares over a cold plan and four warm re-plans), and a
+#: kept warm start (one value evaluation, the catch IK, the dense check) 64 ms.
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.055, per_gradient=0.057, per_value=0.009)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
 
