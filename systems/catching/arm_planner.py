@@ -77,11 +77,19 @@ the dense check decides.
 
 Speed (measured, ``benchmarks/arm_catch_planner.py``, on the project's shared 2-core machine at a
 load average of 12-14, thread CPU time): one evaluation of the motion and constraints takes about
-10 ms (P3's 16 integration steps through the plant, the inverse dynamics at the samples), a
-gradient five evaluations (forward differences); a cold plan 2-4 s (45-75 gradient
-evaluations), a warm re-plan 0.07 s when the warm start is kept and about 1 s (22 gradient
-evaluations) when SNOPT iterates. The targets (cold <= 1 s, warm median <= 50 ms) are not met:
-the evaluation is Python around the plant, and the finite differences multiply it by five.
+11 ms (P3's 16 integration steps through the plant, the inverse dynamics at the samples), a
+gradient evaluation five of them (forward differences), 57 ms; a cold plan 2.9 s (50 gradient
+evaluations), warm re-plans 64 ms when the warm start is kept and 0.3-0.9 s (5-17 gradient
+evaluations) when SNOPT iterates (median of four: 344 ms). The targets (cold <= 1 s, warm median
+<= 50 ms) are not met: the evaluation is Python around the plant, and the finite differences
+multiply it by five.
+
+What the LWR can catch. The box's speed along the ball's path is bounded by the joint speed
+limits (1.96-3.93 rad/s): 1.4-2.2 m/s at the best points of the workspace
+(``ArmModel.speed_capacity``). The walls (24) cap the relative impact speed |nu0|, and the Zeno
+bound (29) then needs the box to change its speed by about beta |nu0| + h0 terms within P3. With
+Table I's band (delta_gamma = 10 m/s^2) and 3 cm walls no plan was found for throws arriving
+faster than about 2 m/s; the tests plan a 1.8 m/s toss with delta_gamma = 3 m/s^2.
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
