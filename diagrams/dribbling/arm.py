@@ -32,7 +32,7 @@ from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrical_coordinates
-from systems.dribbling.contact import ContactParams, FingerParams
+from systems.dribbling.contact import ContactParams, FingerParams, floor_with_cor_error
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
@@ -139,25 +139,78 @@ def add_logs(b, ports: dict) -> dict:
     return logs
 
 
-def _run(sim, ball_sys, ctrl_params, duration, progress=False):
-    """Advance with the lost-ball monitor; returns (wall time [s], ball_lost). With ``progress``
-    the run advances in 0.5 s pieces and reports each (the piece ends are extra integrator step
-    ends, so the trajectory differs from an uninterrupted run at round-off level)."""
+def check_ball_push(name: str, push) -> tuple[float, ...]:
+    """A horizontal push of the ball, ``(t [s], dv_x, dv_y [m/s])`` with t >= 0 (its horizontal
+    velocity in {W} changes by (dv_x, dv_y) at t), or ``()`` for none; returned as a tuple of
+    floats. ``ValueError`` naming ``name`` otherwise."""
+    push = tuple(push)
+    if not push:
+        return ()
+    try:
+        values = np.asarray(push, float)
+    except (TypeError, ValueError):
+        values = np.full(1, np.nan)
+    if values.shape != (3,) or not np.all(np.isfinite(values)) or values[0] < 0:
+        raise ValueError(f"{name} = {push!r} must be (t >= 0, dv_x, dv_y) (finite, s and m/s) or () for none")
+    return tuple(float(v) for v in values)
+
+
+def push_ball(ball_sys, root_context, dv_xy) -> None:
+    """Add ``dv_xy`` (2) [m/s] to the horizontal velocity of ``ball_sys`` (a ``Ball6D``) in the
+    root context: an impulsive horizontal push, everything else of the ball state kept."""
+    bc = ball_sys.GetMyMutableContextFromRoot(root_context)
+    x = bc.get_continuous_state_vector().CopyToVector()
+    x[7:9] += np.asarray(dv_xy, float)
+    bc.SetContinuousState(x)
+
+
+def advance_with_push(sim, ball_sys, duration: float, push=(), *, pieces=(), on_piece=None):
+    """``sim.AdvanceTo(duration)`` through the times ``pieces`` (< duration) and the push time,
+    applying ``push`` = (t, dv_x, dv_y) (``check_ball_push``) to ``ball_sys`` at t when t <
+    duration; ``on_piece(t)`` after each piece. Stops at a termination (the monitor) and returns
+    the last ``SimulatorStatus``. The push time is an extra integrator step end."""
+    push = check_ball_push("ball_push", push)
+    ends = {float(t) for t in pieces if t < duration} | {float(duration)}
+    if push and push[0] < duration:
+        ends.add(push[0])
+    status = None
+    for t_end in sorted(ends):
+        status = sim.AdvanceTo(t_end)
+        if on_piece is not None:
+            on_piece(sim.get_context().get_time())
+        if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            break
+        if push and t_end == push[0]:
+            push_ball(ball_sys, sim.get_mutable_context(), push[1:3])
+    return status
+
+
+def ball_disturbances(contact: ContactParams, ball: Ball6DParams, ball_push=(), ball_cor_error: float = 0.0,
+                      prefix: str = "") -> tuple[tuple[float, ...], ContactParams]:
+    """The checked push (``check_ball_push``) and the true ball's contact laws: ``contact`` with
+    the floor restitution for ``ball`` off by ``ball_cor_error`` (``floor_with_cor_error``).
+    ``prefix`` prefixes the names in the errors (e.g. ``"DribbleArmScenario."``)."""
+    push = check_ball_push(f"{prefix}ball_push", ball_push)
+    floor = floor_with_cor_error(contact.floor, ball_cor_error, m_B=ball.m_B, g=ball.g, name=f"{prefix}ball_cor_error")
+    return push, contact if floor is contact.floor else dataclasses.replace(contact, floor=floor)
+
+
+def _run(sim, ball_sys, ctrl_params, duration, progress=False, push=()):
+    """Advance with the lost-ball monitor (and the ``push`` of ``advance_with_push``); returns
+    (wall time [s], ball_lost). With ``progress`` the run advances in 0.5 s pieces and reports
+    each (the piece ends are extra integrator step ends, so the trajectory differs from an
+    uninterrupted run at round-off level)."""
     hand = ctrl_params.hand
     monitor, memory = lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T)
     sim.set_monitor(monitor)
     wall = _time.perf_counter()
     if progress:
         bar = Progress(duration, "dribbling arm, simulated", unit=" s")
-        ends = list(np.arange(0.5, duration, 0.5)) + [duration]
-        for t_end in ends:
-            status = sim.AdvanceTo(t_end)
-            bar.update(sim.get_context().get_time())
-            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                break
+        status = advance_with_push(sim, ball_sys, duration, push, pieces=np.arange(0.5, duration, 0.5),
+                                   on_piece=bar.update)
         bar.close()
     else:
-        status = sim.AdvanceTo(duration)
+        status = advance_with_push(sim, ball_sys, duration, push)
     wall = _time.perf_counter() - wall
     lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
     return wall, bool(lost)
@@ -212,7 +265,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                               ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
                               estimate_error=(0.0, -0.03, 0.05), feedback: str = "observer",
                               simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
-                              progress: bool = False) -> DribblingArmResult:
+                              progress: bool = False, ball_push=(), ball_cor_error: float = 0.0) -> DribblingArmResult:
     """Fig. 32: dribbling with the hand as an ideal position/velocity source (Sec. V-C).
 
     The ball is released below the hand at ``ball_start`` (world, in the y-z plane) with
@@ -220,7 +273,8 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     ``setpoints``: optional schedule [(t, phi_des, d_des), ...]. ``seed`` is unused here
     (no noise in the ideal case) and kept for the common signature. ``feedback="truth"``
     feeds the true ball position/velocity to the controller instead of the observer's
-    estimate (an ablation; the observer still runs and is logged).
+    estimate (an ablation; the observer still runs and is logged). ``ball_push`` and
+    ``ball_cor_error``: the disturbances of ``simulate_dribbling_arm``.
     """
     if feedback not in ("observer", "truth"):
         raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
@@ -233,8 +287,9 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     start = np.asarray(ball_start, float)
     if start.shape != (3,) or start[2] < ball.r_B:
         raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
+    push, true_contact = ball_disturbances(contact, ball, ball_push, ball_cor_error)
     b = DiagramBuilder()
-    ball_sys = b.AddNamedSystem("ball", Ball6D(ball, contact))
+    ball_sys = b.AddNamedSystem("ball", Ball6D(ball, true_contact))
     obs = b.AddNamedSystem("observer", BallObserver3D(ball, contact.finger, observer,
                                                       initial_estimate=(start + np.asarray(estimate_error, float),
                                                                         ball_start_velocity)))
@@ -261,8 +316,9 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     sim = make_simulator(diagram, simulator_config)
     root = sim.get_mutable_context()
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
-    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress)
-    return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed)
+    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress, push)
+    return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed,
+                   ball_push=push, ball_cor_error=float(ball_cor_error))
 
 
 def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.ndarray:
@@ -415,7 +471,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                            ball_start_velocity=(0.0, 0.0, 3.5), estimate_error=(0.0, -0.03, 0.05),
                            acceleration_feedforward: bool = True, feedback: str = "observer",
                            simulator_config: SimulatorSettings = SIMULATOR_CONFIG, html=None,
-                           progress: bool = False) -> DribblingArmResult:
+                           progress: bool = False, ball_push=(), ball_cor_error: float = 0.0) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -441,6 +497,12 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     ``contact_wrench`` the true wrench on the hand, ``meta["contact_wrench_estimate"]`` the
     estimator's, and ``arm_q``. The run stops early with ``ball_lost`` when the hand has no
     contact for more than two nominal cycles.
+
+    Disturbances of the true ball (the controller, the observer and the plan keep the nominal
+    model): ``ball_push`` = (t [s], dv_x, dv_y [m/s]) changes the ball's horizontal velocity in
+    {W} by (dv_x, dv_y) at t (``()``: none); ``ball_cor_error`` is the relative error of the
+    floor's restitution at ``COR_REFERENCE_SPEED`` (-0.1: the ball bounces with 0.9 of the
+    nominal COR; ``floor_with_cor_error``). Both as in ``ElasticArmDribbleParams``.
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
@@ -463,6 +525,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     if start.shape != (3,) or start[2] < ball.r_B:
         raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
     est0 = start + np.asarray(estimate_error, float)
+    push, true_contact = ball_disturbances(contact, ball, ball_push, ball_cor_error)
 
     b = DiagramBuilder()
     arm_sys = ElasticJointArm(arm_params, builder=b)
@@ -470,7 +533,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     hand = plant.GetBodyByName("hand")
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
-    ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, ball, contact))
+    ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, ball, true_contact))
     b.Connect(plant.get_state_output_port(), ball_sys.GetInputPort("plant_state"))
     b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
     sensor = add_wrist_sensor(b, plant, params=ForceSensorParams(noise_std_force=float(noise[0]),
@@ -528,14 +591,15 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     # the sensor's lag starts at the static reading (the arm has been resting with its hand)
     sctx = sensor.GetMyMutableContextFromRoot(root)
     sensor.set_wrench(sctx, sensor.GetOutputPort("wrench_S_ideal").Eval(sctx))
-    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress)
+    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress, push)
 
     def data(name):
         return logs[name].FindLog(root).data().T
 
     result = _result(logs, root, sim, wall, lost, case="arm", duration=duration, seed=seed,
                      contact_wrench_estimate=data("wrench_hat"), q0=q0, hand_pose_desired=data("pose_des"),
-                     motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque)
+                     motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque,
+                     ball_push=push, ball_cor_error=float(ball_cor_error))
     if html is not None:
         dribbling_arm_replay(result, html)
     return result
@@ -574,6 +638,9 @@ class DribbleArmScenario:
         tracking_phi_deg: the step's new azimuth phi_des [deg].
         tracking_d: the step's new distance d_des [m], > controller.finger.Delta_H.
         tracking_duration: simulated time of the Fig. 35 run [s], > tracking_time + 2 s.
+        ball_push: a horizontal push of the true ball, (t [s], dv_x, dv_y [m/s]); [] for none.
+        ball_cor_error: relative error of the true floor restitution at 4 m/s (-0.1: 10 % less
+            than the model's); the controller and the observer keep the nominal floor.
     """
 
     duration: float = 8.0
@@ -596,10 +663,13 @@ class DribbleArmScenario:
     tracking_phi_deg: float = 45.0
     tracking_d: float = FIG35_SETPOINTS[1][2]
     tracking_duration: float = 14.0
+    ball_push: tuple[float, ...] = ()
+    ball_cor_error: float = 0.0
 
     def __post_init__(self):
         check_fields(self)
         require_positive("DribbleArmScenario.duration", self.duration)
+        ball_disturbances(self.contact, self.ball, self.ball_push, self.ball_cor_error, prefix="DribbleArmScenario.")
         require_range("DribbleArmScenario.tracking_time", self.tracking_time, 0.0, None)
         if not self.tracking_duration > self.tracking_time + 2.0:
             raise ValueError(f"DribbleArmScenario.tracking_duration = {self.tracking_duration!r} must exceed "
@@ -627,7 +697,8 @@ class DribbleArmScenario:
         return dict(seed=self.seed, ball=self.ball, contact=self.contact, controller=self.controller,
                     observer=self.observer, ball_start=self.ball_start, ball_start_velocity=self.ball_start_velocity,
                     estimate_error=self.estimate_error, feedback=self.feedback,
-                    simulator_config=self.simulator_config)
+                    simulator_config=self.simulator_config, ball_push=self.ball_push,
+                    ball_cor_error=self.ball_cor_error)
 
     def planar_kwargs(self) -> dict:
         """Keyword arguments of ``simulate_dribbling_planar`` (Fig. 32)."""

@@ -67,13 +67,25 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
-from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
+from diagrams.dribbling.arm import (
+    LOG_PERIOD,
+    advance_with_push,
+    ball_disturbances,
+    connect_ball_feedback,
+    lost_ball_monitor,
+)
 from systems.common.failures import BALL_LOST, CONTROLLER, DRIBBLING, check_failure
 from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6DParams
-from systems.dribbling.contact import ContactParams, FingerParams, HuntCrossleyParams, PlateParams, finger_stiffness
+from systems.dribbling.contact import (
+    ContactParams,
+    FingerParams,
+    PlateParams,
+    finger_stiffness,
+    hunt_crossley_restitution,
+)
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.cycle import analytic_cycle, limit_cycle
 from systems.dribbling.hand import HandParams, hand_state
@@ -102,8 +114,6 @@ Q_SEED = (np.pi / 2, 0.3, 0.0, -1.2, 0.0)
 #: all, and ``EspController`` finishes (38) with its damped Newton after ``ETA_MAX_ITER`` steps.
 ETA_TOL = 1e-9
 ETA_MAX_ITER = 40
-#: Impact speed [m/s] at which ``ball_cor_error`` scales the floor restitution (the cycle's ~4 m/s).
-COR_REFERENCE_SPEED = 4.0
 
 
 #: The simulator of the elastic-arm runs: Runge-Kutta 3, error controlled at accuracy 1e-4, steps
@@ -161,8 +171,8 @@ class ElasticArmDribbleParams:
             PD+ itself (``PDPlus``, link-side feedback through the stiff springs, 1 kHz) was
             unstable in this loop at 2e4 Nm/rad: joint errors of 2 rad within 1.3 s.
         ball_cor_error: relative error of the true ball's floor restitution against the model
-            (-0.2: the ball bounces with 0.8 of the nominal COR at 4 m/s; the plan and the
-            observer keep the nominal floor law).
+            (-0.2: the ball bounces with 0.8 of the nominal COR at 4 m/s, ``floor_with_cor_error``;
+            the plan and the observer keep the nominal floor law).
         ball_push: (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by
             (dv_x, dv_y) at t (a push); () for none.
         lag_compensation: the ball observer's post-filter delay compensation
@@ -209,16 +219,13 @@ class ElasticArmDribbleParams:
             require_positive("ElasticArmDribbleParams.ball_start_cycle_K_H", self.ball_start_cycle_K_H)
         require_vector("ElasticArmDribbleParams.K_P", self.K_P, len(PAPER_K_P), 0.0, None, lo_open=True)
         require_positive("ElasticArmDribbleParams.follow_omega", self.follow_omega)
-        require_range("ElasticArmDribbleParams.ball_cor_error", self.ball_cor_error, -0.9, 0.1)
+        ball_disturbances(self.contact, self.ball, self.ball_push, self.ball_cor_error, prefix="ElasticArmDribbleParams.")
         require_positive("ElasticArmDribbleParams.vsa_rate", self.vsa_rate)
         if self.feedback not in ("observer", "truth"):
             raise ValueError(f"ElasticArmDribbleParams.feedback = {self.feedback!r} must be 'observer' or 'truth'")
         require_positive("ElasticArmDribbleParams.adaptation_tol", self.adaptation_tol)
         require_range("ElasticArmDribbleParams.adaptation_start", self.adaptation_start, 0.0, None)
         require_range("ElasticArmDribbleParams.stability_margin", self.stability_margin, 0.0, 1.0, hi_open=True)
-        if self.ball_push and (len(self.ball_push) != 3 or not np.all(np.isfinite(self.ball_push))
-                               or self.ball_push[0] < 0):
-            raise ValueError(f"ElasticArmDribbleParams.ball_push = {self.ball_push!r} must be (t >= 0, dv_x, dv_y) or ()")
         require_positive("ElasticArmDribbleParams.eta_tol", self.eta_tol)
         require_int("ElasticArmDribbleParams.eta_max_iter", self.eta_max_iter, 1)
         if len(self.dribble_point) != 2 or not np.all(np.isfinite(self.dribble_point)):
@@ -299,17 +306,6 @@ def _contact_point_EE(hand: str, params: ElasticArmDribbleParams) -> np.ndarray:
     return np.array([params.finger.delta_x, 0.0, params.finger.Delta_H])
 
 
-def _floor_with_cor_error(floor: HuntCrossleyParams, error: float) -> HuntCrossleyParams:
-    """The floor law whose Hunt-Crossley restitution 1 - 2 D v / (3 K) at the reference impact
-    speed ``COR_REFERENCE_SPEED`` is (1 + error) times that of ``floor`` (D changed, K kept)."""
-    v = COR_REFERENCE_SPEED
-    e0 = 1.0 - 2.0 * floor.D * v / (3.0 * floor.K)
-    e1 = (1.0 + error) * e0
-    if not 0.0 < e1 < 1.0:
-        raise ValueError(f"ball_cor_error = {error!r} gives a restitution {e1:.3f} outside (0, 1)")
-    return HuntCrossleyParams(K=floor.K, D=3.0 * floor.K * (1.0 - e1) / (2.0 * v))
-
-
 def _ball_start(params: ElasticArmDribbleParams):
     """Initial ball position and velocity ({W}) of the run (``ball_start_cycle_K_H``)."""
     x, y = params.dribble_point
@@ -342,7 +338,7 @@ def predict_1dof(K_H: float, params: ElasticArmDribbleParams | None = None) -> d
         if orbit is None:
             break
         v = float(np.sqrt(2 * b.g * max(np.max(orbit["z_ball"]) - b.r_B, 0.0)))
-        cor = float(np.clip(1.0 - 2.0 * hc.D * v / (3.0 * hc.K), 0.05, 0.99))
+        cor = float(np.clip(hunt_crossley_restitution(v, hc), 0.05, 0.99))
     if orbit is None:
         return dict(contact_duration=np.nan, onset_phase=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan,
                     stable=False, spectral_radius=np.nan, COR=cor, K_H=float(K_H))
@@ -510,8 +506,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand_body, X_BodyEE=X_HAND_EE))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
     contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=params.finger)
-    if params.ball_cor_error:
-        contact = dataclasses.replace(contact, floor=_floor_with_cor_error(params.contact.floor, params.ball_cor_error))
+    _, contact = ball_disturbances(contact, params.ball, params.ball_push, params.ball_cor_error, prefix="ElasticArmDribbleParams.")
     ball = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, params.ball, contact,
                                               plate=params.plate if hand == "plate" else None))
     b.Connect(plant.get_state_output_port(), ball.GetInputPort("plant_state"))
@@ -659,16 +654,7 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     wall = _time.perf_counter()
     failure = reason = None
     try:
-        status = None
-        if params.ball_push and params.ball_push[0] < duration:   # a horizontal push on the ball
-            status = sim.AdvanceTo(params.ball_push[0])
-            if status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                bc = ball.GetMyMutableContextFromRoot(root)
-                x = bc.get_continuous_state_vector().CopyToVector()
-                x[7:9] += np.asarray(params.ball_push[1:3], float)
-                bc.SetContinuousState(x)
-        if status is None or status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-            status = sim.AdvanceTo(duration)
+        status = advance_with_push(sim, ball, duration, params.ball_push)
         if memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
             failure, reason = BALL_LOST, f"no hand contact for more than two cycles (detected at t = {root.get_time():.3f} s)"
     except EtaSolverError as err:     # the controller cannot solve (38): the run ends there, the ball is not lost

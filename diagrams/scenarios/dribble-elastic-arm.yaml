@@ -192,7 +192,8 @@ params:
   # estimated tau_ext).
   feedback: observer
   # relative error of the true ball's floor restitution against the model (-0.2: the ball bounces
-  # with 0.8 of the nominal COR at 4 m/s; the plan and the observer keep the nominal floor law).
+  # with 0.8 of the nominal COR at 4 m/s, floor_with_cor_error; the plan and the observer keep the
+  # nominal floor law).
   ball_cor_error: 0.0
   # (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by (dv_x, dv_y) at t (a push);
   # () for none.

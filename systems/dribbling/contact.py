@@ -66,7 +66,7 @@ from typing import Any, overload
 import numpy as np
 from numpy.typing import ArrayLike
 
-from systems.common.validation import check_fields, require_positive, require_range
+from systems.common.validation import check_fields, require_finite, require_positive, require_range
 from systems.common.vec3 import cross
 
 
@@ -257,6 +257,114 @@ def hunt_crossley_force(delta: ArrayLike, delta_dot: ArrayLike,
     delta = np.asarray(delta, float)
     f = p.K * delta + p.D * delta * np.asarray(delta_dot, float)
     return np.where(delta > 0.0, np.maximum(f, 0.0), 0.0)
+
+
+#: Impact speed [m/s] at which a relative restitution error of the floor is stated (the dribbling
+#: cycle's ~4 m/s floor impact; ``floor_with_cor_error``).
+COR_REFERENCE_SPEED = 4.0
+
+
+def hunt_crossley_restitution(v: float, p: HuntCrossleyParams = HuntCrossleyParams()) -> float:
+    """Hunt and Crossley's restitution of (7) at impact speed ``v`` [m/s]: 1 - 2 D v / (3 K)
+    (first order in D v / K; 0.878 for the paper's floor at 4 m/s)."""
+    return 1.0 - 2.0 * p.D * float(v) / (3.0 * p.K)
+
+
+def floor_restitution(v: float, floor: HuntCrossleyParams = HuntCrossleyParams(), m_B: float = 0.6,
+                      g: float = 9.81) -> float:
+    """The restitution of the floor law (7) as ``Ball6D`` applies it: rebound speed over impact
+    speed ``v`` [m/s] of a ball of mass ``m_B`` [kg] falling on the floor under gravity ``g``,
+    the clipped Hunt-Crossley force max(0, K delta + D delta deltadot) integrated over the
+    contact (the penetration delta from 0 back to 0; classical Runge-Kutta, 4000 steps per
+    undamped half period, the exit located by the last step's cubic Hermite interpolant).
+    Accurate to about 1e-7 where ``hunt_crossley_restitution`` is first order (0.889 against
+    0.878 for the paper's floor and ball at 4 m/s)."""
+    v = require_positive("v", v)
+    m_B = require_positive("m_B", m_B)
+    g = require_range("g", g, 0.0, None)
+    K, D = floor.K, floor.D
+    h = math.pi * math.sqrt(m_B / K) / 4000.0
+
+    def acc(d: float, dd: float) -> float:
+        f = K * d + D * d * dd
+        return g - (f if f > 0.0 else 0.0) / m_B
+
+    d, dd = 0.0, v
+    for _ in range(4_000_000):
+        k1d, k1v = dd, acc(d, dd)
+        k2d, k2v = dd + 0.5 * h * k1v, acc(d + 0.5 * h * k1d, dd + 0.5 * h * k1v)
+        k3d, k3v = dd + 0.5 * h * k2v, acc(d + 0.5 * h * k2d, dd + 0.5 * h * k2v)
+        k4d, k4v = dd + h * k3v, acc(d + h * k3d, dd + h * k3v)
+        d1 = d + h * (k1d + 2 * k2d + 2 * k3d + k4d) / 6.0
+        dd1 = dd + h * (k1v + 2 * k2v + 2 * k3v + k4v) / 6.0
+        if d1 <= 0.0 and dd1 < 0.0:   # left the floor within this step: the root of the Hermite cubic
+            lo, hi = 0.0, 1.0
+            for _ in range(60):
+                s = 0.5 * (lo + hi)
+                h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+                if h00 * d + h10 * h * dd + h01 * d1 + h11 * h * dd1 > 0.0:
+                    lo = s
+                else:
+                    hi = s
+            s = 0.5 * (lo + hi)
+            vel = ((6 * s**2 - 6 * s) * d + (3 * s**2 - 4 * s + 1) * h * dd + (-6 * s**2 + 6 * s) * d1
+                   + (3 * s**2 - 2 * s) * h * dd1) / h
+            return float(-vel / v)
+        d, dd = d1, dd1
+    raise ValueError(f"floor_restitution: the ball does not leave the floor (K = {K}, D = {D}, v = {v})")
+
+
+def cor_error_range(floor: HuntCrossleyParams, v: float = COR_REFERENCE_SPEED, m_B: float = 0.6,
+                    g: float = 9.81) -> tuple[float, float]:
+    """The open interval of relative restitution errors ``e`` for which (1 + e) times the
+    restitution of ``floor`` at ``v`` (``floor_restitution``) stays in (0, 1): (-1, 1 / e0 - 1)."""
+    return -1.0, 1.0 / floor_restitution(v, floor, m_B, g) - 1.0
+
+
+def floor_with_cor_error(floor: HuntCrossleyParams, error: float, *, m_B: float = 0.6, g: float = 9.81,
+                         name: str = "ball_cor_error", v: float = COR_REFERENCE_SPEED) -> HuntCrossleyParams:
+    """The floor law whose restitution at the impact speed ``v`` (``COR_REFERENCE_SPEED``) for a
+    ball of mass ``m_B`` is (1 + ``error``) times that of ``floor`` (``floor_restitution``,
+    exact, the ball as ``Ball6D`` simulates it): D changed (root of the monotone restitution
+    in D, bracketed), K kept, so the contact's stiffness stays and only its dissipation
+    differs (a model error of the floor's COR). ``ValueError`` naming ``name`` when the
+    restitution would leave (0, 1) (``cor_error_range``); ``error`` 0 returns ``floor``."""
+    error = require_finite(name, error)
+    if error == 0.0:
+        return floor
+    e0 = floor_restitution(v, floor, m_B, g)
+    lo, hi = -1.0, 1.0 / e0 - 1.0
+    require_range(name, error, lo, hi, lo_open=True, hi_open=True)
+    target = (1.0 + error) * e0
+
+    def gap(D: float) -> float:
+        return floor_restitution(v, HuntCrossleyParams(K=floor.K, D=D), m_B, g) - target
+    if error > 0.0:
+        D_lo, D_hi = 0.0, floor.D
+    else:
+        D_lo, D_hi = floor.D, max(floor.D, 1.0) * 2.0
+        while gap(D_hi) > 0.0:
+            D_lo, D_hi = D_hi, 2.0 * D_hi
+            if D_hi > 1e9 * max(floor.D, 1.0):
+                raise ValueError(f"{name} = {error!r}: no floor damping reaches the restitution {target:.4g}")
+    g_lo, g_hi = gap(D_lo), gap(D_hi)      # gap decreases in D: g_lo >= 0 >= g_hi
+    side = 0
+    for _ in range(100):                    # Illinois regula falsi
+        D = (D_lo * g_hi - D_hi * g_lo) / (g_hi - g_lo)
+        gD = gap(D)
+        if abs(gD) < 1e-9 or D_hi - D_lo < 1e-12 * D_hi:
+            break
+        if gD > 0.0:
+            D_lo, g_lo = D, gD
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
+        else:
+            D_hi, g_hi = D, gD
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
+    return HuntCrossleyParams(K=floor.K, D=float(D))
 
 
 def lugre_g(speed: ArrayLike, p: LuGreParams = LuGreParams()) -> np.ndarray:
