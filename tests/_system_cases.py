@@ -31,6 +31,7 @@ from systems.dribbling.hand import HandTrajectory
 from systems.dribbling.hand_kinematics import BodyFrameKinematics, HandKinematics
 from systems.dribbling.observer1d import SlidingModeBallObserver1D
 from systems.dribbling.observer3d import BallObserver3D
+from systems.dribbling.safe_hold import BallLossSupervisor, HoldingTrajectory
 from systems.elastic.arm import (
     ArmParams,
     ElasticJointArm,
@@ -96,6 +97,8 @@ FACTORIES = {
     "Ball6D": lambda: Ball6D(),
     "ArmBall6D": lambda: ArmBall6D(BodyFrameKinematics(_lwr().plant, _hand())),
     "DribblingController": lambda: DribblingController(),
+    "BallLossSupervisor": lambda: BallLossSupervisor(),
+    "HoldingTrajectory": lambda: HoldingTrajectory(np.zeros(5), np.ones(5)),
     "SetpointSchedule": lambda: SetpointSchedule([(0.0, 0.0, 0.6), (5e-4, 0.1, 0.5)]),
     "SlidingModeBallObserver1D": lambda: SlidingModeBallObserver1D(),
     "HandTrajectory": lambda: HandTrajectory(),

@@ -130,6 +130,8 @@ FEEDTHROUGH = {
                                "load_wrench_S": {"link_state", "joint_acceleration"}},
     "DesiredTrajectorySource": {},
     "DribblingController": {},
+    "BallLossSupervisor": {},
+    "HoldingTrajectory": {"desired_trajectory": {"desired_trajectory"}},   # the pass-through before a hold
     # psi(theta - q) reads the link state (and the setting), never the motor torque; sat(u) is
     # the motor torque itself
     "ElasticTransmission": {"joint_torque": {"link_state", "stiffness_setting"},

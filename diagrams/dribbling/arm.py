@@ -36,6 +36,7 @@ from systems.dribbling.contact import ContactParams, FingerParams, floor_with_co
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+from systems.dribbling.safe_hold import HOLD_REASONS, BallLossSupervisor, SafeHoldParams, safe_hold_params_for
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
 from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
 
@@ -102,18 +103,24 @@ class DribblingArmResult:
                  wall_time=self.wall_time, **arrays)
 
 
-def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD):
-    """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact).
+def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD, hold_duration: float = 0.0):
+    """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact),
+    or ``hold_duration`` [s] after that (the arm's safe hold then runs on; ``memory["lost_time"]``
+    is when the loss was detected).
 
     The hand-contact flag is read at the first step end at or after each multiple of
     ``check_period`` (1 ms, the log period), not after every integrator step (about 3 per ms):
     reading it costs one evaluation of the contact laws and the hand kinematics at the step's
     end state, which the next step does not reuse. A contact lasts about 0.1 s, so none is
     missed; the monitor never changes the trajectory."""
-    memory = {"last": None, "lost": False, "next": 0.0}
+    memory = {"last": None, "lost": False, "next": 0.0, "lost_time": None}
 
     def monitor(root_context):
         t = root_context.get_time()
+        if memory["lost"]:
+            if t >= memory["lost_time"] + hold_duration - 1e-12:
+                return EventStatus.ReachedTermination(None, "ball lost: no hand contact for more than two cycles")
+            return EventStatus.Succeeded()
         if t < memory["next"]:
             return EventStatus.Succeeded()
         memory["next"] = (math.floor(t / check_period + 1e-9) + 1.0) * check_period
@@ -122,11 +129,50 @@ def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD)
             memory["last"] = t
         last = memory["last"]
         if (last is None and t > t_first_contact_max) or (last is not None and t - last > 2.0 * T):
-            memory["lost"] = True
-            return EventStatus.ReachedTermination(None, "ball lost: no hand contact for more than two cycles")
+            memory["lost"], memory["lost_time"] = True, t
+            if hold_duration <= 0.0:
+                return EventStatus.ReachedTermination(None, "ball lost: no hand contact for more than two cycles")
         return EventStatus.Succeeded()
 
     return monitor, memory
+
+
+def add_loss_supervisor(b, params: SafeHoldParams, observer, setpoint_port):
+    """A ``BallLossSupervisor`` fed by the ball observer's mode and filtered estimate and the
+    set-point; returns it (its ``hold`` goes to the arm's controller)."""
+    sup = b.AddNamedSystem("ball_loss_supervisor", BallLossSupervisor(params))
+    b.Connect(observer.GetOutputPort("observer_mode"), sup.GetInputPort("observer_mode"))
+    b.Connect(observer.GetOutputPort("ball_position_filtered"), sup.GetInputPort("ball_position_estimate"))
+    b.Connect(setpoint_port, sup.GetInputPort("setpoint"))
+    return sup
+
+
+def safe_hold_report(t, hold_state, *, motor_torque, joint_speed, hand_position) -> dict:
+    """The safe hold of a run from its 1 ms logs: ``onset`` [s] (None: no hold) and ``reason``
+    (``HOLD_REASONS``), ``held`` [s] (logged time from the onset to the run's end), ``peak_motor_torque``
+    (n, max |u| after the onset) against ``peak_motor_torque_before`` (n, before it),
+    ``peak_joint_speed`` [rad/s] (n) and ``peak_hand_speed`` [m/s] after the onset (the hand's
+    speed by differences of the logged position) with ``..._before`` the same before it, and
+    ``final_hand_speed`` [m/s] (the last 0.1 s, mean) and ``final_joint_speed`` [rad/s] (max |qdot|
+    over the last 0.1 s)."""
+    t = np.asarray(t, float)
+    hs = np.asarray(hold_state, float)
+    on = np.where(hs[:, 0] > 0.5)[0]
+    speed = np.r_[0.0, np.linalg.norm(np.diff(hand_position, axis=0), axis=1) / np.maximum(np.diff(t), 1e-12)]
+    u, qd = np.abs(np.asarray(motor_torque, float)), np.abs(np.asarray(joint_speed, float))
+    if on.size == 0:
+        return dict(onset=None, reason=None, held=0.0, peak_motor_torque_before=u.max(axis=0).tolist(),
+                    peak_hand_speed_before=float(speed.max()))
+    k = int(on[0])
+    onset = float(hs[k, 1])
+    last = t >= t[-1] - 0.1
+    before = slice(0, max(k, 1))
+    return dict(onset=onset, reason=HOLD_REASONS[int(round(hs[k, 2]))],
+                held=float(max(0.0, t[-1] - onset)),
+                peak_motor_torque=u[k:].max(axis=0).tolist(), peak_motor_torque_before=u[before].max(axis=0).tolist(),
+                peak_joint_speed=qd[k:].max(axis=0).tolist(), peak_joint_speed_before=qd[before].max(axis=0).tolist(),
+                peak_hand_speed=float(speed[k:].max()), peak_hand_speed_before=float(speed[before].max()),
+                final_hand_speed=float(speed[last].mean()), final_joint_speed=float(qd[last].max()))
 
 
 def add_logs(b, ports: dict) -> dict:
@@ -195,13 +241,14 @@ def ball_disturbances(contact: ContactParams, ball: Ball6DParams, ball_push=(), 
     return push, contact if floor is contact.floor else dataclasses.replace(contact, floor=floor)
 
 
-def _run(sim, ball_sys, ctrl_params, duration, progress=False, push=()):
+def _run(sim, ball_sys, ctrl_params, duration, progress=False, push=(), hold_duration=0.0):
     """Advance with the lost-ball monitor (and the ``push`` of ``advance_with_push``); returns
     (wall time [s], ball_lost). With ``progress`` the run advances in 0.5 s pieces and reports
     each (the piece ends are extra integrator step ends, so the trajectory differs from an
     uninterrupted run at round-off level)."""
     hand = ctrl_params.hand
-    monitor, memory = lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T)
+    monitor, memory = lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T,
+                                        hold_duration=hold_duration)
     sim.set_monitor(monitor)
     wall = _time.perf_counter()
     if progress:
@@ -213,10 +260,11 @@ def _run(sim, ball_sys, ctrl_params, duration, progress=False, push=()):
         status = advance_with_push(sim, ball_sys, duration, push)
     wall = _time.perf_counter() - wall
     lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
-    return wall, bool(lost)
+    lost_time = memory["lost_time"] if memory["lost_time"] is not None else sim.get_context().get_time()
+    return wall, bool(lost), float(lost_time)
 
 
-def _result(logs, root, sim, wall, lost, **meta) -> DribblingArmResult:
+def _result(logs, root, sim, wall, lost, lost_time=None, **meta) -> DribblingArmResult:
     """The common result fields from the logs ``ball, est, raw, mode, pose, wrench, flags, tilts, sp``."""
     def data(name):
         return logs[name].FindLog(root).data().T
@@ -231,7 +279,8 @@ def _result(logs, root, sim, wall, lost, **meta) -> DribblingArmResult:
         ball_velocity=ball_log[:, 7:10], ball_quaternion=ball_log[:, 3:7], observer_raw=data("raw"),
         observer_mode=data("mode")[:, 0], arm_q=data("x")[:, :7] if "x" in logs else None,
         failure=BALL_LOST if lost else None,
-        reason=f"no hand contact for more than two cycles (detected at t = {root.get_time():.3f} s)" if lost else None,
+        reason=f"no hand contact for more than two cycles (detected at t = "
+               f"{root.get_time() if lost_time is None else lost_time:.3f} s)" if lost else None,
         meta=meta)
 
 
@@ -316,8 +365,8 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     sim = make_simulator(diagram, simulator_config)
     root = sim.get_mutable_context()
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
-    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress, push)
-    return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed,
+    wall, lost, lost_time = _run(sim, ball_sys, ctrl_params, duration, progress, push)
+    return _result(logs, root, sim, wall, lost, lost_time, case="planar", duration=duration, seed=seed,
                    ball_push=push, ball_cor_error=float(ball_cor_error))
 
 
@@ -471,7 +520,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                            ball_start_velocity=(0.0, 0.0, 3.5), estimate_error=(0.0, -0.03, 0.05),
                            acceleration_feedforward: bool = True, feedback: str = "observer",
                            simulator_config: SimulatorSettings = SIMULATOR_CONFIG, html=None,
-                           progress: bool = False, ball_push=(), ball_cor_error: float = 0.0) -> DribblingArmResult:
+                           progress: bool = False, ball_push=(), ball_cor_error: float = 0.0,
+                           safe_hold: SafeHoldParams | None = None, hold_duration: float = 0.0) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -503,6 +553,13 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     {W} by (dv_x, dv_y) at t (``()``: none); ``ball_cor_error`` is the relative error of the
     floor's restitution at ``COR_REFERENCE_SPEED`` (-0.1: the ball bounces with 0.9 of the
     nominal COR; ``floor_with_cor_error``). Both as in ``ElasticArmDribbleParams``.
+
+    Losing gracefully (``systems.dribbling.safe_hold``): a ``BallLossSupervisor`` (``safe_hold``,
+    default ``safe_hold_params_for(controller.hand)``) decides from the observer's contact mode
+    and estimate that the ball is lost (no estimated contact for two cycles, or the estimate out
+    of reach) and the dribbling controller stops the hand and holds it. ``hold_duration`` [s]:
+    the run goes on this long after the (true) loss is detected, so the hold is simulated
+    (0: it stops there). ``meta["safe_hold"]`` reports the hold (``safe_hold_report``).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
@@ -526,6 +583,10 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
         raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
     est0 = start + np.asarray(estimate_error, float)
     push, true_contact = ball_disturbances(contact, ball, ball_push, ball_cor_error)
+    require_range("hold_duration", hold_duration, 0.0, None)
+    hold_params = safe_hold_params_for(ctrl_params.hand) if safe_hold is None else safe_hold
+    if not isinstance(hold_params, SafeHoldParams):
+        raise ValueError(f"safe_hold = {safe_hold!r} must be a SafeHoldParams")
 
     b = DiagramBuilder()
     arm_sys = ElasticJointArm(arm_params, builder=b)
@@ -557,6 +618,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     sp = b.AddNamedSystem("setpoints", SetpointSchedule(
         setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
+    supervisor = add_loss_supervisor(b, hold_params, obs, sp.get_output_port())
+    b.Connect(supervisor.GetOutputPort("hold"), ctrl.GetInputPort("hold"))
     imp = b.AddNamedSystem("impedance_controller", CartesianImpedanceController(arm_params, imp_params))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), imp.GetInputPort("desired_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), imp.GetInputPort("desired_velocity"))
@@ -576,6 +639,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                          "flags": ball_sys.GetOutputPort("contact_flags"),
                          "tilts": ctrl.GetOutputPort("tilts"),
                          "sp": sp.get_output_port(),
+                         "hold": supervisor.GetOutputPort("hold_state"),
                          "x": arm_sys.ports["link_state"]})
     diagram = b.Build()
     diagram.set_name("dribbling_arm")
@@ -591,12 +655,16 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     # the sensor's lag starts at the static reading (the arm has been resting with its hand)
     sctx = sensor.GetMyMutableContextFromRoot(root)
     sensor.set_wrench(sctx, sensor.GetOutputPort("wrench_S_ideal").Eval(sctx))
-    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress, push)
+    wall, lost, lost_time = _run(sim, ball_sys, ctrl_params, duration, progress, push, hold_duration)
 
     def data(name):
         return logs[name].FindLog(root).data().T
 
-    result = _result(logs, root, sim, wall, lost, case="arm", duration=duration, seed=seed,
+    x_log = data("x")
+    pose = data("pose")
+    hold = safe_hold_report(logs["x"].FindLog(root).sample_times(), data("hold"), motor_torque=data("u"),
+                            joint_speed=x_log[:, 7:14], hand_position=pose[:, :3])
+    result = _result(logs, root, sim, wall, lost, lost_time, case="arm", safe_hold=hold, duration=duration, seed=seed,
                      contact_wrench_estimate=data("wrench_hat"), q0=q0, hand_pose_desired=data("pose_des"),
                      motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque,
                      ball_push=push, ball_cor_error=float(ball_cor_error))

@@ -69,10 +69,12 @@ from pydrake.systems.primitives import (
 
 from diagrams.dribbling.arm import (
     LOG_PERIOD,
+    add_loss_supervisor,
     advance_with_push,
     ball_disturbances,
     connect_ball_feedback,
     lost_ball_monitor,
+    safe_hold_report,
 )
 from systems.common.failures import BALL_LOST, CONTROLLER, DRIBBLING, check_failure
 from systems.common.simulation import SimulatorSettings, make_simulator
@@ -92,6 +94,7 @@ from systems.dribbling.hand import HandParams, hand_state
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.observer1d import ObserverGains
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+from systems.dribbling.safe_hold import HoldingTrajectory, safe_hold_params_for
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs
 from systems.elastic.esp import PAPER_K_P, EspController, EtaSolverError, ModalDamping
 from systems.elastic.hand_path import HandPathIK, plan_torques
@@ -156,7 +159,10 @@ class ElasticArmDribbleParams:
             meet it within ``eta_max_iter`` iterations ends the run with ``failure="controller"``.
         eta_max_iter: ESP+'s iteration bound of the fixed point (38) (``ETA_MAX_ITER``), >= 1.
         follow_omega: corner [rad/s] of the filter of the horizontal following (``TaskCorrectedTrajectory``).
-        stop_when_lost: end the run when the hand has had no contact for two cycles.
+        stop_when_lost: end the run when the hand has had no contact for two cycles (or
+            ``hold_duration`` after that).
+        hold_duration: with ``stop_when_lost``, simulate this long [s] after the loss is detected,
+            so the safe hold (``HoldingTrajectory``) is simulated and reported (0: stop there), >= 0.
         vsa_rate: the stiffness adjusters' rate [deg/s] for ``adapt_stiffness`` (20: the full
             range in 0.5 s; an assumption, the paper states none).
         adaptation_tol: bracket [deg] at which the golden-section search stops (1).
@@ -198,6 +204,7 @@ class ElasticArmDribbleParams:
     joint_torque_noise: float = 0.0
     follow_omega: float = 20.0
     stop_when_lost: bool = True
+    hold_duration: float = 0.0
     lag_compensation: bool = True
     rigid_stiffness: float | None = None
     vsa_rate: float = 20.0
@@ -221,6 +228,7 @@ class ElasticArmDribbleParams:
         require_positive("ElasticArmDribbleParams.follow_omega", self.follow_omega)
         ball_disturbances(self.contact, self.ball, self.ball_push, self.ball_cor_error, prefix="ElasticArmDribbleParams.")
         require_positive("ElasticArmDribbleParams.vsa_rate", self.vsa_rate)
+        require_range("ElasticArmDribbleParams.hold_duration", self.hold_duration, 0.0, None)
         if self.feedback not in ("observer", "truth"):
             raise ValueError(f"ElasticArmDribbleParams.feedback = {self.feedback!r} must be 'observer' or 'truth'")
         require_positive("ElasticArmDribbleParams.adaptation_tol", self.adaptation_tol)
@@ -473,7 +481,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     if inputs and adapt_stiffness:
         raise ValueError("inputs = True and adapt_stiffness = True exclude each other: the setting comes either "
                          "from the input port or from the adaptation")
-    trajectory, t_plan, _ = link_plan(hand, params, duration=duration)
+    trajectory, t_plan, q_plan_samples = link_plan(hand, params, duration=duration)
     arm_params = hasy_arm_params(sigma_deg=sigma_deg, model=MODEL)
     if params.rigid_stiffness is not None:   # the quasi-rigid limit: stiff linear joints under PD+
         arm_params = dataclasses.replace(arm_params, springs=(LinearSpring(params.rigid_stiffness),) * arm_params.n)
@@ -499,7 +507,12 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     follow = b.AddNamedSystem("hand_following", TaskCorrectedTrajectory(MODEL, "hand", point_H, normal_H,
                                                                           omega=params.follow_omega))
     b.Connect(src.get_output_port(), follow.GetInputPort("nominal_trajectory"))
-    b.Connect(follow.GetOutputPort("desired_trajectory"), esp.GetInputPort("desired_trajectory"))
+    # the safe hold: once the supervisor (below) declares the ball lost, the plan stops at its start posture
+    plan_speed = np.abs(np.diff(q_plan_samples, axis=0)).max(axis=0) / LOG_PERIOD
+    holding = b.AddNamedSystem("safe_hold", HoldingTrajectory(trajectory.derivatives(0.0)[0], plan_speed,
+                                                              DribblingControllerParams().hold_stop_duration))
+    b.Connect(follow.GetOutputPort("desired_trajectory"), holding.GetInputPort("desired_trajectory"))
+    b.Connect(holding.GetOutputPort("desired_trajectory"), esp.GetInputPort("desired_trajectory"))
     b.Connect(arm.ports["link_state"], esp.GetInputPort("link_state"))
     b.Connect(arm.ports["motor_state"], esp.GetInputPort("motor_state"))
     b.Connect(esp.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
@@ -554,6 +567,9 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         sp = b.AddNamedSystem("setpoints", SetpointSchedule(
             setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
+    supervisor = add_loss_supervisor(b, safe_hold_params_for(params.hand_trajectory), obs, sp.get_output_port())
+    b.Connect(supervisor.GetOutputPort("hold"), ctrl.GetInputPort("hold"))
+    b.Connect(supervisor.GetOutputPort("hold"), holding.GetInputPort("hold"))
     fp = ctrl_params.finger
     G = np.zeros((6, 12))
     G[0:3, 0:3] = np.eye(3)                      # p_C = p_WE + delta_x x_EE + Delta_H z_EE (85)
@@ -592,7 +608,8 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
              "pose": kin.GetOutputPort("hand_pose"), "x": arm.ports["link_state"], "m": arm.ports["motor_state"],
              "tau": arm.ports["joint_torque"], "u": arm.ports["applied_motor_torque"],
              "flags": ball.GetOutputPort("contact_flags"), "wrench": ball.GetOutputPort("contact_wrench_EE"),
-             "wrench_hat": est.GetOutputPort("contact_wrench_EE"), "qd": follow.GetOutputPort("desired_trajectory"),
+             "wrench_hat": est.GetOutputPort("contact_wrench_EE"), "qd": holding.GetOutputPort("desired_trajectory"),
+             "hold": supervisor.GetOutputPort("hold_state"),
              "sp": sp.get_output_port()}
     logs = {}
     for name, port in ports.items():
@@ -648,7 +665,8 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     K_eff0, K_hand0, adaptation_meta = built.K_eff0, built.K_hand0, built.adaptation_meta
     params = ElasticArmDribbleParams() if params is None else params
     hp = params.hand_trajectory
-    monitor, memory = lost_ball_monitor(ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T)
+    monitor, memory = lost_ball_monitor(ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T,
+                                        hold_duration=params.hold_duration)
     if params.stop_when_lost:
         sim.set_monitor(monitor)
     wall = _time.perf_counter()
@@ -656,7 +674,8 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     try:
         status = advance_with_push(sim, ball, duration, params.ball_push)
         if memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-            failure, reason = BALL_LOST, f"no hand contact for more than two cycles (detected at t = {root.get_time():.3f} s)"
+            lost_at = memory["lost_time"] if memory["lost_time"] is not None else root.get_time()
+            failure, reason = BALL_LOST, f"no hand contact for more than two cycles (detected at t = {lost_at:.3f} s)"
     except EtaSolverError as err:     # the controller cannot solve (38): the run ends there, the ball is not lost
         failure, reason = CONTROLLER, f"ESP+ failed at t = {root.get_time():.3f} s: {err}"
     wall = _time.perf_counter() - wall
@@ -690,13 +709,15 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
                 K_hand_nominal=float(K_hand0), adapt_stiffness=bool(adapt_stiffness),
                 **adaptation_meta,
                 ball_drift=float(np.max(np.hypot(ball_pos[:, 0] - params.dribble_point[0],
-                                                  ball_pos[:, 1] - params.dribble_point[1]))))
+                                                  ball_pos[:, 1] - params.dribble_point[1]))),
+                safe_hold=safe_hold_report(t, data("hold"), motor_torque=u, joint_speed=x[:, n:], hand_position=pose[:, :3]))
     return ElasticArmDribbleResult(
         t=t, ball_position=ball_pos, ball_position_estimate=data("est"), hand_pose=pose, q=x[:, :n],
         theta=m[:, :n], q_desired=data("qd")[:, :n], joint_torque=data("tau"), motor_torque=u,
         motor_power=np.sum(u * m[:, n:], axis=1), contact_force=force_W, contact_flags=data("flags"),
         contact_wrench_estimate=data("wrench_hat"), sigma_deg=sigma_t, K_eff=K_eff,
-        ball_lost=lost, lost_time=float(root.get_time()) if lost else float("nan"), wall_time=wall,
+        ball_lost=lost, lost_time=float(memory["lost_time"] if memory["lost_time"] is not None else root.get_time())
+        if lost else float("nan"), wall_time=wall,
         failure=failure, reason=reason, meta=meta)
 
 

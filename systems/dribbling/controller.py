@@ -29,6 +29,15 @@ d_B and positive gamma towards larger phi_B. Tilts are limited to +-``max_tilt``
 The controller is a 1 kHz discrete system. Between samples its outputs extrapolate the sampled
 set-point with the sampled velocity (first-order hold), so an ideal position/velocity source
 (Sec. V-C) moves smoothly; an impedance controller reads them at its own 1 kHz samples.
+
+Safe hold (not in the paper; ``systems.dribbling.safe_hold``): once the optional ``hold`` input
+is 1 the controller stops following the ball. From the sample at the switch, the hand position
+leaves (84)-(85) on the quintic ``stop_polynomial`` (m = 3) that matches the position, the
+velocity and the vertical acceleration there and comes to rest within ``hold_stop_duration`` at
+the same horizontal position with the finger plane at the rest height ``hand.z_start`` (``z0``
+when None; the pose the arm ramped in from); the orientation stays that of the switch. Where that quintic would move
+the hand faster than (84) ever does (A 5 pi / (4 T), the peak speed of both half-waves, or the
+speed at the switch if higher) it is stretched in time until it does not (``bounded_stop``).
 """
 from __future__ import annotations
 
@@ -39,6 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from systems.common.hermite import bounded_stop, polynomial_derivatives
 from systems.common.poses import pose_vector
 from systems.common.validation import check_fields, require_finite, require_positive, require_range
 from systems.dribbling.contact import FingerParams
@@ -83,6 +93,7 @@ class DribblingControllerParams:
             the ball, and the finger's friction drags the ball along (measured in the arm
             simulation: 5 cm in 50 ms, then the ball is lost within 3 s).
         integral_limit: anti-windup bound of the integrals (|K_I int| <= this) [rad].
+        hold_stop_duration: time [s] in which the hand comes to rest after ``hold`` (0.5 s).
         period: update period [s].
     """
 
@@ -99,6 +110,7 @@ class DribblingControllerParams:
     max_tilt: float = 0.35
     max_follow_speed: float = 0.3
     integral_limit: float = 0.1
+    hold_stop_duration: float = 0.5
     period: float = CONTROL_PERIOD
 
     def __post_init__(self):
@@ -120,6 +132,7 @@ class DribblingControllerParams:
         if not (self.max_follow_speed > 0):
             raise ValueError(f"DribblingControllerParams.max_follow_speed = {self.max_follow_speed!r} "
                              "is outside the valid range (0, inf]")
+        require_positive("DribblingControllerParams.hold_stop_duration", self.hold_stop_duration)
         require_positive("DribblingControllerParams.period", self.period)
 
 
@@ -133,6 +146,7 @@ class DribblingController(LeafSystem):
         - ball_position_estimate
         - ball_velocity_estimate
         - setpoint
+        - hold
         output_ports:
         - desired_hand_pose
         - desired_hand_velocity
@@ -143,12 +157,15 @@ class DribblingController(LeafSystem):
         ``ball_position_estimate`` (3), ``ball_velocity_estimate`` (3): observed ball in {W}
             (``BallObserver3D`` filtered outputs); never the true ball.
         ``setpoint`` (2, optional): [phi_B_des, d_B_des]; unconnected -> the params' values.
+        ``hold`` (1, optional): 1 -> stop and hold (module docstring; ``BallLossSupervisor``);
+            unconnected -> never.
     Output ports:
         ``desired_hand_pose`` (12): p_WE, R_WE column-major (first-order hold between samples).
         ``desired_hand_velocity`` (6): [omega_WE, v_WE] (Drake order).
         ``desired_hand_acceleration`` (6): [alpha, a], only the vertical zddot(t) of (84).
         ``tilts`` (2): [beta, gamma] [rad].
-    Discrete state: sampled pose (12) and velocity (6), sample time, integrals (2), tilts (2).
+    Discrete state: sampled pose (12) and velocity (6), sample time, integrals (2), tilts (2),
+    the hold (20: switch time, -1 before; the stop's duration; its quintic's coefficients, 6 x 3).
     """
 
     def __init__(self, params: DribblingControllerParams | None = None) -> None:
@@ -164,9 +181,11 @@ class DribblingController(LeafSystem):
         self._sample = self.DeclareDiscreteState(np.concatenate([p0, v0, [-1.0]]))
         self._integral = self.DeclareDiscreteState(np.zeros(2))
         self._tilts = self.DeclareDiscreteState(np.zeros(2))
+        self._hold = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0], np.zeros(18)]))
         self._pos_port = self.DeclareVectorInputPort("ball_position_estimate", 3)
         self._vel_port = self.DeclareVectorInputPort("ball_velocity_estimate", 3)
         self._sp_port = self.DeclareVectorInputPort("setpoint", 2)
+        self._hold_port = self.DeclareVectorInputPort("hold", 1)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
         deps = {self.time_ticket(), self.xd_ticket()}  # no direct feedthrough (no algebraic loops)
         self.DeclareVectorOutputPort("desired_hand_pose", 12, self._calc_pose, prerequisites_of_calc=deps)
@@ -213,7 +232,45 @@ class DribblingController(LeafSystem):
             return self._sp_port.Eval(context)
         return (self.params.phi_des, self.params.d_des)
 
+    def _holding(self, context, discrete_state) -> bool:
+        """The hold (module docstring): True when the hold is (or becomes) active; the sample
+        then holds the stop quintic at t."""
+        h = context.get_discrete_state(self._hold).get_value()
+        if h[0] < 0 and not (self._hold_port.HasValue(context) and self._hold_port.Eval(context)[0] > 0.5):
+            return False
+        t = context.get_time()
+        prev = context.get_discrete_state(self._sample).get_value()
+        if h[0] < 0:     # the switch: the stop starts from the sample extrapolated to t
+            p0 = prev[0:3] + prev[15:18] * (t - prev[18]) if prev[18] >= 0 else prev[0:3]
+            zdd = self._hand_reference(t)[2]
+            fp = self.params.finger
+            R = prev[3:12].reshape(3, 3, order="F")
+            hp = self.params.hand
+            z_rest = hp.z0 if hp.z_start is None else hp.z_start
+            p1 = np.array([p0[0], p0[1], z_rest - float(R[2] @ np.array([fp.delta_x, 0.0, fp.Delta_H]))])
+            c, D = bounded_stop(np.vstack([p0, prev[15:18], [0.0, 0.0, float(zdd)]]), p1, self.params.hold_stop_duration,
+                                hp.A * 5.0 * math.pi / (4.0 * hp.T), euclidean=True)
+            h = np.concatenate([[t, D], c.ravel()])
+            discrete_state.get_mutable_vector(self._hold).SetFromVector(h)
+        x, v = self._stop(h, t)[:2]
+        pose = prev[:12].copy()
+        pose[:3] = x
+        discrete_state.get_mutable_vector(self._sample).SetFromVector(np.concatenate([pose, [0.0, 0.0, 0.0], v, [t]]))
+        return True
+
+    def _stop(self, h: np.ndarray, t: float) -> np.ndarray:
+        """[x, v, a] (3, 3) of the stop quintic of the hold state ``h`` at t (at rest after it)."""
+        c = h[2:].reshape(6, 3)
+        s = t - h[0]
+        if s >= h[1]:
+            out = np.zeros((3, 3))
+            out[0] = polynomial_derivatives(c, h[1], 0)[0]
+            return out
+        return polynomial_derivatives(c, s, 2)
+
     def _update(self, context, discrete_state):
+        if self._holding(context, discrete_state):
+            return
         t = context.get_time()
         integral = context.get_discrete_state(self._integral).get_value().copy()
         pose, vel, tilts, err = self.reference(t, self._pos_port.Eval(context), self._vel_port.Eval(context),
@@ -252,6 +309,10 @@ class DribblingController(LeafSystem):
     def _calc_acc(self, context, output):
         """[alpha; a] = [0, 0, 0, 0, 0, zddot(t)]: the vertical acceleration of (84) (the
         horizontal following (85) and the tilts change slowly and are not fed forward)."""
+        h = context.get_discrete_state(self._hold).get_value()
+        if h[0] >= 0:   # the hold's quintic
+            output.SetFromVector(np.concatenate([np.zeros(3), self._stop(h, context.get_time())[2]]))
+            return
         zdd = self._hand_reference(context.get_time())[2]
         output.SetFromVector([0.0, 0.0, 0.0, 0.0, 0.0, zdd])
 
