@@ -89,19 +89,3 @@ def test_lwr_push_and_cor_error_reach_the_true_ball():
         assert measured == pytest.approx(floor_restitution(speed[0], bad, b.m_B, b.g), abs=2e-3)
         assert measured < floor_restitution(speed[0], floor, b.m_B, b.g) - 0.05
 
-
-def test_following_lead_cancels_the_filter_ramp_lag():
-    """The lead of the elastic arm's horizontal following (``follow_lead``): the correction
-    filter omega^4 / (s + omega)^4 of ``TaskCorrectedTrajectory`` (exact zero-order-hold
-    discretisation) follows a ramp v t with the lag 4 v / omega; the target led by 4 / omega
-    times the ramp's rate is followed without lag (but for the zero-order hold's half sample)."""
-    from systems.elastic.task_correction import filter_discretisation
-
-    w, h, v = 20.0, 1e-3, 0.2
-    Ad, Bd, _ = filter_discretisation(w, h)
-    for lead in (0.0, 4.0 / w):
-        x = np.zeros(4)
-        for k in range(3000):                      # 3 s: the transient has decayed (e^-60)
-            x = Ad @ x + Bd * (v * (k * h) + v * lead)
-        lag = v * (3000 * h) - x[0]
-        assert lag == pytest.approx(4.0 * v / w - v * lead + v * h / 2, abs=1e-9)   # + the hold's h / 2

@@ -159,11 +159,6 @@ class ElasticArmDribbleParams:
             meet it within ``eta_max_iter`` iterations ends the run with ``failure="controller"``.
         eta_max_iter: ESP+'s iteration bound of the fixed point (38) (``ETA_MAX_ITER``), >= 1.
         follow_omega: corner [rad/s] of the filter of the horizontal following (``TaskCorrectedTrajectory``).
-        follow_lead: lead the horizontal target of the following by the filter's lag: the filter
-            omega^4 / (s + omega)^4 follows a ramp 4 / omega behind (0.2 s at 20 rad/s: 4 cm
-            for a ball drifting at 0.2 m/s, a third of the finger's width), so the target is
-            the controller's hand position plus 4 / omega times its horizontal velocity (85),
-            which cancels that lag for a ball drifting at constant velocity.
         stop_when_lost: end the run when the hand has had no contact for two cycles (or
             ``hold_duration`` after that).
         hold_duration: with ``stop_when_lost``, simulate this long [s] after the loss is detected,
@@ -208,7 +203,6 @@ class ElasticArmDribbleParams:
     estimate_error: tuple[float, ...] = (0.0, -0.03, 0.05)
     joint_torque_noise: float = 0.0
     follow_omega: float = 20.0
-    follow_lead: bool = True
     stop_when_lost: bool = True
     hold_duration: float = 0.0
     lag_compensation: bool = True
@@ -584,17 +578,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     G[3:6, 3:6] = np.eye(3)                      # the push direction x_EE, tilted by (86)-(87)
     target = b.AddNamedSystem("hand_target", MatrixGain(G))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), target.get_input_port())
-    if params.follow_lead:   # + (4 / omega) [v_x, v_y] of the hand reference: the filter's ramp lag
-        L = np.zeros((6, 6))
-        L[0:2, 3:5] = 4.0 / params.follow_omega * np.eye(2)
-        lead = b.AddNamedSystem("hand_target_lead", MatrixGain(L))
-        b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), lead.get_input_port())
-        led = b.AddNamedSystem("hand_target_led", Adder(2, 6))
-        b.Connect(target.get_output_port(), led.get_input_port(0))
-        b.Connect(lead.get_output_port(), led.get_input_port(1))
-        b.Connect(led.get_output_port(), follow.GetInputPort("task_target"))
-    else:
-        b.Connect(target.get_output_port(), follow.GetInputPort("task_target"))
+    b.Connect(target.get_output_port(), follow.GetInputPort("task_target"))
     if params.feed_external_torque:
         b.Connect(est.GetOutputPort("tau_ext_estimate"), esp.GetInputPort("external_torque"))
     else:

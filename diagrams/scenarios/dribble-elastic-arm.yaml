@@ -173,12 +173,6 @@ params:
   joint_torque_noise: 0.0
   # corner [rad/s] of the filter of the horizontal following (TaskCorrectedTrajectory).
   follow_omega: 20.0
-  # lead the horizontal target of the following by the filter's lag: the filter omega^4 / (s +
-  # omega)^4 follows a ramp 4 / omega behind (0.2 s at 20 rad/s: 4 cm for a ball drifting at 0.2
-  # m/s, a third of the finger's width), so the target is the controller's hand position plus 4 /
-  # omega times its horizontal velocity (85), which cancels that lag for a ball drifting at constant
-  # velocity.
-  follow_lead: true
   # end the run when the hand has had no contact for two cycles (or hold_duration after that).
   stop_when_lost: true
   # with stop_when_lost, simulate this long [s] after the loss is detected, so the safe hold
