@@ -150,6 +150,8 @@ controller:
   max_follow_speed: 0.3
   # anti-windup bound of the integrals (|K_I int| <= this) [rad].
   integral_limit: 0.1
+  # time [s] in which the hand comes to rest after hold (0.5 s).
+  hold_stop_duration: 0.5
   # update period [s].
   period: 0.001
 # the ball observer (64)-(65).
@@ -270,3 +272,8 @@ tracking_phi_deg: 45.0
 tracking_d: 0.67
 # simulated time of the Fig. 35 run [s], > tracking_time + 2 s.
 tracking_duration: 14.0
+# a horizontal push of the true ball, (t [s], dv_x, dv_y [m/s]); [] for none.
+ball_push: []
+# relative error [1] of the true floor restitution at 4 m/s (-0.1: 10 % less than the model's); the
+# controller and the observer keep the nominal floor.
+ball_cor_error: 0.0

@@ -173,8 +173,11 @@ params:
   joint_torque_noise: 0.0
   # corner [rad/s] of the filter of the horizontal following (TaskCorrectedTrajectory).
   follow_omega: 20.0
-  # end the run when the hand has had no contact for two cycles.
+  # end the run when the hand has had no contact for two cycles (or hold_duration after that).
   stop_when_lost: true
+  # with stop_when_lost, simulate this long [s] after the loss is detected, so the safe hold
+  # (HoldingTrajectory) is simulated and reported (0: stop there), >= 0.
+  hold_duration: 0.0
   # the ball observer's post-filter delay compensation, along gravity with the filtered model
   # acceleration and horizontally with the raw one (BallObserver3DParams.lag_compensation and
   # horizontal_lag_compensation; the horizontal loop of this diagram was built and measured with the
@@ -195,8 +198,8 @@ params:
   # estimated tau_ext).
   feedback: observer
   # relative error [1] of the true ball's floor restitution against the model (-0.2: the ball
-  # bounces with 0.8 of the nominal COR at 4 m/s; the plan and the observer keep the nominal floor
-  # law).
+  # bounces with 0.8 of the nominal COR at 4 m/s, floor_with_cor_error; the plan and the observer
+  # keep the nominal floor law).
   ball_cor_error: 0.0
   # (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by (dv_x, dv_y) at t (a push);
   # () for none.
