@@ -48,6 +48,7 @@ from systems.elastic.trajectory import DesiredTrajectorySource, SinusoidTrajecto
 from systems.sensing.acceleration_observer import AccelerationObserver
 from systems.sensing.force_sensor import WristForceTorqueSensor
 from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
+from systems.sensing.sensor_faults import SensorFault, SensorFaultParams
 from systems.sensing.wrench_estimator import ContactWrenchEstimator
 
 
@@ -109,6 +110,8 @@ FACTORIES = {
     "TaskCorrectedTrajectory": lambda: TaskCorrectedTrajectory("hasy_arm_5dof.urdf", "hand", [0, 0, -0.1], [1, 0, 0]),
     "WristForceTorqueSensor": lambda: WristForceTorqueSensor(_lwr().plant),
     "AccelerationObserver": lambda: AccelerationObserver(),
+    "SensorFault": lambda: SensorFault(2, SensorFaultParams(latency=2e-3, dropout=0.3, bias=(0.1, -0.2),
+                                                            noise_std=(0.05, 0.0), seed=3)),
     "CartesianImpedanceController": lambda: CartesianImpedanceController(lwr_arm_params()),
     "WrenchPulse": lambda: WrenchPulse(_lwr().plant, "hand", [1.0, 2.0, 3.0, 0.1, 0.2, 0.3], (0.0, 0.1)),
     "ForcePulse": lambda: ForcePulse(_hand().index(), np.zeros(3), [0.0, 0.0, 1.0], 10.0, 0.0, 0.1),

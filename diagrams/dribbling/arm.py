@@ -22,11 +22,12 @@ from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import MatrixGain, VectorLogSink
+from pydrake.systems.primitives import Adder, MatrixGain, TrajectorySource, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.dribbling.replay import dribbling_arm_replay
 from systems.common.failures import BALL_LOST, DRIBBLING, check_failure
-from systems.common.poses import pose_from_vector
+from systems.common.poses import POSE_SIZE, pose_from_vector
 from systems.common.progress import Progress
 from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
@@ -35,9 +36,17 @@ from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrica
 from systems.dribbling.contact import ContactParams, FingerParams
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
+from systems.dribbling.model_errors import ModelErrors, floor_with_cor_error, same_geometry
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
-from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
+from systems.sensing import (
+    AccelerationObserver,
+    ContactWrenchEstimator,
+    ForceSensorParams,
+    SensorFault,
+    SensorFaultParams,
+    add_wrist_sensor,
+)
 
 LOG_PERIOD = 1e-3
 
@@ -139,27 +148,59 @@ def add_logs(b, ports: dict) -> dict:
     return logs
 
 
-def _run(sim, ball_sys, ctrl_params, duration, progress=False):
-    """Advance with the lost-ball monitor; returns (wall time [s], ball_lost). With ``progress``
-    the run advances in 0.5 s pieces and reports each (the piece ends are extra integrator step
-    ends, so the trajectory differs from an uninterrupted run at round-off level)."""
+def _stopped(status) -> bool:
+    return status is not None and status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+
+
+def apply_ball_push(sim, ball_sys, push) -> object:
+    """Advance ``sim`` to the push time ``push[0]`` and add (dv_x, dv_y) = ``push[1:3]`` [m/s] to
+    the ball's horizontal velocity there (a horizontal push of the ball); returns the status of
+    that advance (None without a push: ``push == ()``). A run that stopped before the push is
+    not pushed."""
+    if not push:
+        return None
+    status = sim.AdvanceTo(float(push[0]))
+    if not _stopped(status):
+        bc = ball_sys.GetMyMutableContextFromRoot(sim.get_mutable_context())
+        x = bc.get_continuous_state_vector().CopyToVector()
+        x[7:9] += np.asarray(push[1:3], float)
+        bc.SetContinuousState(x)
+    return status
+
+
+def check_ball_push(name: str, push) -> tuple:
+    """``push`` as a tuple (t >= 0, dv_x, dv_y) of floats or (); ``ValueError`` naming ``name``."""
+    push = tuple(push)
+    if push and (len(push) != 3 or not np.all(np.isfinite(np.asarray(push, float))) or push[0] < 0):
+        raise ValueError(f"{name} = {push!r} must be (t >= 0, dv_x, dv_y) or ()")
+    return tuple(float(v) for v in push)
+
+
+def _run(sim, ball_sys, ctrl_params, duration, progress=False, push=()):
+    """Advance with the lost-ball monitor (and the ball push ``push``, see ``apply_ball_push``);
+    returns (wall time [s], ball_lost). With ``progress`` the run advances in 0.5 s pieces and
+    reports each (the piece ends are extra integrator step ends, so the trajectory differs from
+    an uninterrupted run at round-off level)."""
     hand = ctrl_params.hand
     monitor, memory = lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T)
     sim.set_monitor(monitor)
     wall = _time.perf_counter()
-    if progress:
-        bar = Progress(duration, "dribbling arm, simulated", unit=" s")
-        ends = list(np.arange(0.5, duration, 0.5)) + [duration]
-        for t_end in ends:
-            status = sim.AdvanceTo(t_end)
-            bar.update(sim.get_context().get_time())
-            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                break
-        bar.close()
-    else:
-        status = sim.AdvanceTo(duration)
+    status = apply_ball_push(sim, ball_sys, push) if push and push[0] < duration else None
+    if not _stopped(status):
+        if progress:
+            bar = Progress(duration, "dribbling arm, simulated", unit=" s")
+            t_now = sim.get_context().get_time()
+            ends = [t for t in np.arange(0.5, duration, 0.5) if t > t_now] + [duration]
+            for t_end in ends:
+                status = sim.AdvanceTo(t_end)
+                bar.update(sim.get_context().get_time())
+                if _stopped(status):
+                    break
+            bar.close()
+        else:
+            status = sim.AdvanceTo(duration)
     wall = _time.perf_counter() - wall
-    lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+    lost = memory["lost"] or _stopped(status)
     return wall, bool(lost)
 
 
@@ -205,6 +246,33 @@ def connect_ball_feedback(b, feedback, obs, ball_sys, ctrl):
 SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-4, max_step_size=1e-3)
 
 
+#: How far [m] a missed contact lifts the ideal hand above its command (``missed_contacts``):
+#: more than the ball's apex rises above the hand's low point, so the ball cannot reach it.
+MISSED_CONTACT_LIFT = 0.5
+
+
+def _lift_hand(b, pose_port, starts, period):
+    """The hand pose ``pose_port`` (12: p_WE, R_WE) with p_WE raised by ``MISSED_CONTACT_LIFT`` on
+    [t, t + period) for each t of ``starts``: a zero-order-hold offset (a function of time)
+    added to the pose."""
+    starts = np.sort(np.asarray(starts, float))
+    breaks, values = [0.0], [0.0]
+    for t in starts:
+        breaks += [float(t), float(t) + period]
+        values += [MISSED_CONTACT_LIFT, 0.0]
+    breaks.append(breaks[-1] + 1.0)
+    if np.any(np.diff(breaks) <= 0):
+        raise ValueError(f"missed_contacts = {starts.tolist()!r} must lie at least one hand period "
+                         f"({period:g} s) apart and after t = 0")
+    offsets = np.zeros((POSE_SIZE, len(breaks)))
+    offsets[2, :-1] = values
+    src = b.AddNamedSystem("missed_contact_lift", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(breaks, offsets)))
+    add = b.AddNamedSystem("lifted_hand_pose", Adder(2, POSE_SIZE))
+    b.Connect(pose_port, add.get_input_port(0))
+    b.Connect(src.get_output_port(), add.get_input_port(1))
+    return add.get_output_port()
+
+
 def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: int = 0,
                               ball: Ball6DParams | None = None, contact: ContactParams | None = None,
                               controller: DribblingControllerParams | None = None,
@@ -212,7 +280,9 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                               ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
                               estimate_error=(0.0, -0.03, 0.05), feedback: str = "observer",
                               simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
-                              progress: bool = False) -> DribblingArmResult:
+                              progress: bool = False, sensor_fault: SensorFaultParams | None = None,
+                              model_errors: ModelErrors | None = None, ball_cor_error: float = 0.0,
+                              ball_push=(), missed_contacts: tuple[float, ...] = ()) -> DribblingArmResult:
     """Fig. 32: dribbling with the hand as an ideal position/velocity source (Sec. V-C).
 
     The ball is released below the hand at ``ball_start`` (world, in the y-z plane) with
@@ -221,6 +291,18 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     (no noise in the ideal case) and kept for the common signature. ``feedback="truth"``
     feeds the true ball position/velocity to the controller instead of the observer's
     estimate (an ablation; the observer still runs and is logged).
+
+    Faults (the fault campaign, ``diagrams.dribbling.faults``): ``sensor_fault`` puts a
+    ``SensorFault`` (dropouts, latency, bias, noise; force first, N and Nm) between the contact
+    wrench and the observer. ``model_errors``: the simulated ball and finger differ from the
+    model (``ModelErrors``; the observer and the controller keep ``ball`` and
+    ``controller.finger``, ``contact.finger`` must have the controller's geometry and may differ
+    in its stiffness). ``ball_cor_error``: relative error of the true floor restitution
+    (``floor_with_cor_error``; the observer keeps its floor). ``ball_push``: (t [s], dv_x, dv_y
+    [m/s]), the ball's horizontal velocity jumps by (dv_x, dv_y) at t. ``missed_contacts``: start
+    times [s] of windows of one hand period in which the hand is lifted ``MISSED_CONTACT_LIFT``
+    above its command, so it skips that period's contact (the hand's pose seen by the observer
+    is the lifted one: the hand really was there).
     """
     if feedback not in ("observer", "truth"):
         raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
@@ -228,21 +310,38 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     ball = Ball6DParams() if ball is None else ball
     contact = ContactParams() if contact is None else contact
     ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
-    if ctrl_params.finger != contact.finger:
-        raise ValueError("controller.finger must equal contact.finger (one hand geometry)")
+    errors = ModelErrors() if model_errors is None else model_errors
+    if not isinstance(errors, ModelErrors):
+        raise ValueError(f"model_errors = {model_errors!r} must be a ModelErrors or None")
+    if not same_geometry(ctrl_params.finger, contact.finger):
+        raise ValueError("controller.finger must equal contact.finger but for the stiffness E (one hand geometry)")
     start = np.asarray(ball_start, float)
     if start.shape != (3,) or start[2] < ball.r_B:
         raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
+    require_range("ball_cor_error", ball_cor_error, -0.9, 0.1)
+    push = check_ball_push("ball_push", ball_push)
+    misses = require_vector("missed_contacts", missed_contacts, None, 0.0, None)
+    true_contact = dataclasses.replace(contact, finger=errors.finger(contact.finger))
+    if ball_cor_error:
+        true_contact = dataclasses.replace(true_contact, floor=floor_with_cor_error(contact.floor, ball_cor_error))
     b = DiagramBuilder()
-    ball_sys = b.AddNamedSystem("ball", Ball6D(ball, contact))
-    obs = b.AddNamedSystem("observer", BallObserver3D(ball, contact.finger, observer,
+    ball_sys = b.AddNamedSystem("ball", Ball6D(errors.ball6d(ball), true_contact))
+    obs = b.AddNamedSystem("observer", BallObserver3D(ball, ctrl_params.finger, observer,
                                                       initial_estimate=(start + np.asarray(estimate_error, float),
                                                                         ball_start_velocity)))
     ctrl = b.AddNamedSystem("controller", DribblingController(ctrl_params))
-    b.Connect(ctrl.GetOutputPort("desired_hand_pose"), ball_sys.GetInputPort("hand_pose"))
+    pose_port = ctrl.GetOutputPort("desired_hand_pose")
+    if misses.size:   # the hand lifted for one period from each start time (it skips a contact)
+        pose_port = _lift_hand(b, pose_port, misses, ctrl_params.hand.T)
+    b.Connect(pose_port, ball_sys.GetInputPort("hand_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))
-    b.Connect(ball_sys.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
-    b.Connect(ctrl.GetOutputPort("desired_hand_pose"), obs.GetInputPort("hand_pose"))
+    wrench_port = ball_sys.GetOutputPort("contact_wrench_EE")
+    if sensor_fault is not None:
+        fault = b.AddNamedSystem("wrench_fault", SensorFault(6, sensor_fault))
+        b.Connect(wrench_port, fault.get_input_port())
+        wrench_port = fault.get_output_port()
+    b.Connect(wrench_port, obs.GetInputPort("contact_wrench_EE"))
+    b.Connect(pose_port, obs.GetInputPort("hand_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), obs.GetInputPort("hand_spatial_velocity"))
     connect_ball_feedback(b, feedback, obs, ball_sys, ctrl)
     sp = b.AddNamedSystem("setpoints", SetpointSchedule(
@@ -252,7 +351,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                          "est": obs.GetOutputPort("ball_position_filtered"),
                          "raw": obs.GetOutputPort("ball_state_estimate"),
                          "mode": obs.GetOutputPort("observer_mode"),
-                         "pose": ctrl.GetOutputPort("desired_hand_pose"),
+                         "pose": pose_port,
                          "wrench": ball_sys.GetOutputPort("contact_wrench_EE"),
                          "flags": ball_sys.GetOutputPort("contact_flags"),
                          "tilts": ctrl.GetOutputPort("tilts"),
@@ -261,7 +360,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     sim = make_simulator(diagram, simulator_config)
     root = sim.get_mutable_context()
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
-    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress)
+    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress, push)
     return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed)
 
 
@@ -415,7 +514,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                            ball_start_velocity=(0.0, 0.0, 3.5), estimate_error=(0.0, -0.03, 0.05),
                            acceleration_feedforward: bool = True, feedback: str = "observer",
                            simulator_config: SimulatorSettings = SIMULATOR_CONFIG, html=None,
-                           progress: bool = False) -> DribblingArmResult:
+                           progress: bool = False, sensor_fault: SensorFaultParams | None = None,
+                           model_errors: ModelErrors | None = None) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -441,6 +541,13 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     ``contact_wrench`` the true wrench on the hand, ``meta["contact_wrench_estimate"]`` the
     estimator's, and ``arm_q``. The run stops early with ``ball_lost`` when the hand has no
     contact for more than two nominal cycles.
+
+    Faults (``diagrams.dribbling.faults``): ``sensor_fault`` puts a ``SensorFault`` (dropouts,
+    latency, bias, noise; force first, N and Nm) between the wrist sensor and the wrench
+    estimator; ``model_errors`` (``ModelErrors``): the simulated ball, finger and motor torque
+    limits differ from the model (the observer, the controllers and the IK keep ``ball``,
+    ``controller.finger`` and ``arm``; ``contact.finger`` may differ from the controller's in
+    its stiffness only).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
@@ -448,8 +555,11 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     ball = Ball6DParams() if ball is None else ball
     contact = ContactParams() if contact is None else contact
     ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
-    if ctrl_params.finger != contact.finger:
-        raise ValueError("controller.finger must equal contact.finger (one hand geometry)")
+    if not same_geometry(ctrl_params.finger, contact.finger):
+        raise ValueError("controller.finger must equal contact.finger but for the stiffness E (one hand geometry)")
+    errors = ModelErrors() if model_errors is None else model_errors
+    if not isinstance(errors, ModelErrors):
+        raise ValueError(f"model_errors = {model_errors!r} must be a ModelErrors or None")
     arm_params = lwr_arm_params() if arm is None else arm
     if not isinstance(arm_params, ArmParams):
         raise ValueError(f"arm = {arm!r} must be an ArmParams (e.g. lwr_arm_params())")
@@ -465,12 +575,13 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     est0 = start + np.asarray(estimate_error, float)
 
     b = DiagramBuilder()
-    arm_sys = ElasticJointArm(arm_params, builder=b)
+    arm_sys = ElasticJointArm(errors.arm(arm_params), builder=b)   # the true motors' torque limits
     plant = arm_sys.plant
     hand = plant.GetBodyByName("hand")
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
-    ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, ball, contact))
+    true_contact = dataclasses.replace(contact, finger=errors.finger(contact.finger))
+    ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, errors.ball6d(ball), true_contact))
     b.Connect(plant.get_state_output_port(), ball_sys.GetInputPort("plant_state"))
     b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
     sensor = add_wrist_sensor(b, plant, params=ForceSensorParams(noise_std_force=float(noise[0]),
@@ -480,11 +591,16 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     b.Connect(arm_sys.ports["link_state"], acc.GetInputPort("link_state"))
     b.Connect(arm_sys.ports["joint_torque"], acc.GetInputPort("joint_torque"))
     est = b.AddNamedSystem("wrench_estimator", ContactWrenchEstimator(model=arm_params.model))
-    b.Connect(sensor.GetOutputPort("wrench_S"), est.GetInputPort("wrench_S"))
+    wrench_port = sensor.GetOutputPort("wrench_S")
+    if sensor_fault is not None:
+        fault = b.AddNamedSystem("wrench_fault", SensorFault(6, sensor_fault))
+        b.Connect(wrench_port, fault.get_input_port())
+        wrench_port = fault.get_output_port()
+    b.Connect(wrench_port, est.GetInputPort("wrench_S"))
     b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))
     b.Connect(est.GetOutputPort("tau_ext_estimate"), acc.GetInputPort("tau_ext_estimate"))
-    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, contact.finger, observer, floor=contact.floor,
+    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, ctrl_params.finger, observer, floor=contact.floor,
                                                            initial_estimate=(est0, ball_start_velocity)))
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
@@ -513,7 +629,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                          "flags": ball_sys.GetOutputPort("contact_flags"),
                          "tilts": ctrl.GetOutputPort("tilts"),
                          "sp": sp.get_output_port(),
-                         "x": arm_sys.ports["link_state"]})
+                         "x": arm_sys.ports["link_state"],
+                         "m": arm_sys.ports["motor_state"],
+                         "u_applied": arm_sys.ports["applied_motor_torque"]})
     diagram = b.Build()
     diagram.set_name("dribbling_arm")
 
@@ -535,7 +653,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
 
     result = _result(logs, root, sim, wall, lost, case="arm", duration=duration, seed=seed,
                      contact_wrench_estimate=data("wrench_hat"), q0=q0, hand_pose_desired=data("pose_des"),
-                     motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque)
+                     motor_torque=data("u"), k_O=k_O,
+                     compensate_external_torque=compensate_external_torque,
+                     motor_power=np.sum(data("u_applied") * data("m")[:, 7:], axis=1))
     if html is not None:
         dribbling_arm_replay(result, html)
     return result

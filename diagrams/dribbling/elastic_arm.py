@@ -67,17 +67,24 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
-from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
+from diagrams.dribbling.arm import (
+    LOG_PERIOD,
+    apply_ball_push,
+    check_ball_push,
+    connect_ball_feedback,
+    lost_ball_monitor,
+)
 from systems.common.failures import BALL_LOST, CONTROLLER, DRIBBLING, check_failure
 from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6DParams
-from systems.dribbling.contact import ContactParams, FingerParams, HuntCrossleyParams, PlateParams, finger_stiffness
+from systems.dribbling.contact import ContactParams, FingerParams, PlateParams, finger_stiffness
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.cycle import analytic_cycle, limit_cycle
 from systems.dribbling.hand import HandParams, hand_state
 from systems.dribbling.hand_kinematics import HandKinematics
+from systems.dribbling.model_errors import ModelErrors, floor_with_cor_error
 from systems.dribbling.observer1d import ObserverGains
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs
@@ -89,6 +96,7 @@ from systems.elastic.stiffness_adaptation import StiffnessAdaptation
 from systems.elastic.task_correction import TaskCorrectedTrajectory
 from systems.elastic.trajectory import DesiredTrajectorySource, SmoothedSampledTrajectory
 from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
+from systems.sensing.sensor_faults import SensorFault, SensorFaultParams
 
 MODEL = "hasy_arm_5dof_dribbling.urdf"
 HANDS = ("plate", "fingers")
@@ -102,8 +110,6 @@ Q_SEED = (np.pi / 2, 0.3, 0.0, -1.2, 0.0)
 #: all, and ``EspController`` finishes (38) with its damped Newton after ``ETA_MAX_ITER`` steps.
 ETA_TOL = 1e-9
 ETA_MAX_ITER = 40
-#: Impact speed [m/s] at which ``ball_cor_error`` scales the floor restitution (the cycle's ~4 m/s).
-COR_REFERENCE_SPEED = 4.0
 
 
 #: The simulator of the elastic-arm runs: Runge-Kutta 3, error controlled at accuracy 1e-4, steps
@@ -165,6 +171,11 @@ class ElasticArmDribbleParams:
             observer keep the nominal floor law).
         ball_push: (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by
             (dv_x, dv_y) at t (a push); () for none.
+        sensor_fault: faults of the joint-torque measurement (``SensorFault`` between the joint
+            torques and the wrench estimator: dropouts, extra latency, bias, noise; per joint, Nm),
+            None for none.
+        model_errors: the simulated plant's errors against the model (``ModelErrors``: the true
+            ball mass, the finger stiffness, the motor torque limits), None for none.
         lag_compensation: the ball observer's post-filter delay compensation
             (``BallObserver3DParams.lag_compensation``; estimate RMS after 3 s at sigma = 0
             with the fingers: 1.4 cm with it, 3.6 cm without).
@@ -197,6 +208,8 @@ class ElasticArmDribbleParams:
     feedback: str = "observer"
     ball_cor_error: float = 0.0
     ball_push: tuple[float, ...] = ()
+    sensor_fault: SensorFaultParams | None = None
+    model_errors: ModelErrors | None = None
     simulator_config: SimulatorSettings = SIMULATOR_CONFIG
     eta_tol: float = ETA_TOL
     eta_max_iter: int = ETA_MAX_ITER
@@ -216,9 +229,7 @@ class ElasticArmDribbleParams:
         require_positive("ElasticArmDribbleParams.adaptation_tol", self.adaptation_tol)
         require_range("ElasticArmDribbleParams.adaptation_start", self.adaptation_start, 0.0, None)
         require_range("ElasticArmDribbleParams.stability_margin", self.stability_margin, 0.0, 1.0, hi_open=True)
-        if self.ball_push and (len(self.ball_push) != 3 or not np.all(np.isfinite(self.ball_push))
-                               or self.ball_push[0] < 0):
-            raise ValueError(f"ElasticArmDribbleParams.ball_push = {self.ball_push!r} must be (t >= 0, dv_x, dv_y) or ()")
+        check_ball_push("ElasticArmDribbleParams.ball_push", self.ball_push)
         require_positive("ElasticArmDribbleParams.eta_tol", self.eta_tol)
         require_int("ElasticArmDribbleParams.eta_max_iter", self.eta_max_iter, 1)
         if len(self.dribble_point) != 2 or not np.all(np.isfinite(self.dribble_point)):
@@ -297,17 +308,6 @@ def _contact_point_EE(hand: str, params: ElasticArmDribbleParams) -> np.ndarray:
     if hand == "plate":
         return np.array([params.plate.delta_x, 0.0, 0.0])
     return np.array([params.finger.delta_x, 0.0, params.finger.Delta_H])
-
-
-def _floor_with_cor_error(floor: HuntCrossleyParams, error: float) -> HuntCrossleyParams:
-    """The floor law whose Hunt-Crossley restitution 1 - 2 D v / (3 K) at the reference impact
-    speed ``COR_REFERENCE_SPEED`` is (1 + error) times that of ``floor`` (D changed, K kept)."""
-    v = COR_REFERENCE_SPEED
-    e0 = 1.0 - 2.0 * floor.D * v / (3.0 * floor.K)
-    e1 = (1.0 + error) * e0
-    if not 0.0 < e1 < 1.0:
-        raise ValueError(f"ball_cor_error = {error!r} gives a restitution {e1:.3f} outside (0, 1)")
-    return HuntCrossleyParams(K=floor.K, D=3.0 * floor.K * (1.0 - e1) / (2.0 * v))
 
 
 def _ball_start(params: ElasticArmDribbleParams):
@@ -488,9 +488,14 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         warnings.warn(f"the link-side plan exceeds the motor torque limits at joints {plan.exceeded} "
                       f"(the transmission saturates): {plan.report()}", stacklevel=2)
 
+    errors = ModelErrors() if params.model_errors is None else params.model_errors
+    if hand == "plate" and errors.finger_stiffness != 0.0:
+        raise ValueError(f"ElasticArmDribbleParams.model_errors.finger_stiffness = {errors.finger_stiffness!r}: the "
+                         "rigid plate has no finger stiffness (hand = 'fingers' has)")
     b = DiagramBuilder()
     variable = adapt_stiffness or inputs
-    arm = ElasticJointArm(arm_params, builder=b, spring_family=hasy_springs if variable else None)
+    # the plant's motors saturate at the true limits (``model_errors.torque_limit``); plan and ESP+ keep the model
+    arm = ElasticJointArm(errors.arm(arm_params), builder=b, spring_family=hasy_springs if variable else None)
     plant = arm.plant
     hand_body = plant.GetBodyByName("hand")
     esp = b.AddNamedSystem("esp_plus", EspController(
@@ -509,10 +514,11 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     b.Connect(esp.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand_body, X_BodyEE=X_HAND_EE))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
-    contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=params.finger)
+    # the true plant: the model's ball, fingers and floor with ``model_errors`` and ``ball_cor_error``
+    contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=errors.finger(params.finger))
     if params.ball_cor_error:
-        contact = dataclasses.replace(contact, floor=_floor_with_cor_error(params.contact.floor, params.ball_cor_error))
-    ball = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, params.ball, contact,
+        contact = dataclasses.replace(contact, floor=floor_with_cor_error(params.contact.floor, params.ball_cor_error))
+    ball = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, errors.ball6d(params.ball), contact,
                                               plate=params.plate if hand == "plate" else None))
     b.Connect(plant.get_state_output_port(), ball.GetInputPort("plant_state"))
     b.Connect(ball.GetOutputPort("hand_spatial_force"), arm.ports["external_spatial_force"])
@@ -526,6 +532,10 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         b.Connect(tau_meas, add.get_input_port(0))
         b.Connect(scale.get_output_port(), add.get_input_port(1))
         tau_meas = add.get_output_port()
+    if params.sensor_fault is not None:
+        fault = b.AddNamedSystem("joint_torque_fault", SensorFault(arm_params.n, params.sensor_fault))
+        b.Connect(tau_meas, fault.get_input_port())
+        tau_meas = fault.get_output_port()
     est = b.AddNamedSystem("wrench_from_joint_torques", JointTorqueWrenchEstimator(params.k_O, model=MODEL,
                                                                                       X_BodyEE=X_HAND_EE))
     b.Connect(arm.ports["link_state"], est.GetInputPort("link_state"))
@@ -661,12 +671,7 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     try:
         status = None
         if params.ball_push and params.ball_push[0] < duration:   # a horizontal push on the ball
-            status = sim.AdvanceTo(params.ball_push[0])
-            if status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                bc = ball.GetMyMutableContextFromRoot(root)
-                x = bc.get_continuous_state_vector().CopyToVector()
-                x[7:9] += np.asarray(params.ball_push[1:3], float)
-                bc.SetContinuousState(x)
+            status = apply_ball_push(sim, ball, params.ball_push)
         if status is None or status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
             status = sim.AdvanceTo(duration)
         if memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:

@@ -36,7 +36,9 @@ from systems.common.validation import check_fields, require_int, require_positiv
 from systems.dribbling.ball1d import BallParams, BallPhase, add_ball_and_hand
 from systems.dribbling.exact_ball1d import ExactBall1D
 from systems.dribbling.hand import HandParams, HandTrajectory
+from systems.dribbling.model_errors import ModelErrors, ball1d_with_cor_error
 from systems.dribbling.observer1d import OBSERVER_PERIOD, ObserverDesign, ObserverGains, SlidingModeBallObserver1D
+from systems.sensing.sensor_faults import SensorFault, SensorFaultParams
 
 
 @dataclass
@@ -120,16 +122,20 @@ def exact_ball_period(log_period: float) -> float:
 
 def build_dribbling_1dof_diagram(ball: BallParams, hand: HandParams, *, gains: ObserverGains | None = None,
                                  force_noise_std: float = 0.0, contact_threshold: float | None = None,
-                                 log_period: float = OBSERVER_PERIOD, ball_model: str = "exact"):
+                                 log_period: float = OBSERVER_PERIOD, ball_model: str = "exact",
+                                 true_ball: BallParams | None = None, sensor_fault: SensorFaultParams | None = None):
     """Build the diagram; returns ``(diagram, systems)`` with ``systems`` a dict of the parts
     and loggers (keys: ball, hand, observer, and ``log_<name>``). ``ball_model`` is "exact"
-    (``ExactBall1D``, 1 kHz) or "hybrid" (``HybridBall1D``, continuous)."""
+    (``ExactBall1D``, 1 kHz) or "hybrid" (``HybridBall1D``, continuous). ``true_ball``: the
+    simulated ball and hand spring when they differ from the observer's model ``ball`` (default
+    ``ball``); ``sensor_fault``: a ``SensorFault`` between the force sensor and the observer."""
     builder = DiagramBuilder()
+    plant_ball = ball if true_ball is None else true_ball
     if ball_model == "hybrid":
-        ball_sys, hand_sys = add_ball_and_hand(builder, ball, hand, localize_contact=False)
+        ball_sys, hand_sys = add_ball_and_hand(builder, plant_ball, hand, localize_contact=False)
     elif ball_model == "exact":
         hand_sys = builder.AddNamedSystem("hand", HandTrajectory(hand))
-        ball_sys = builder.AddNamedSystem("ball", ExactBall1D(ball, hand, period=exact_ball_period(log_period)))
+        ball_sys = builder.AddNamedSystem("ball", ExactBall1D(plant_ball, hand, period=exact_ball_period(log_period)))
     else:
         raise ValueError(f"ball_model = {ball_model!r} is not one of {BALL_MODELS}")
     if contact_threshold is None:
@@ -148,6 +154,10 @@ def build_dribbling_1dof_diagram(ball: BallParams, hand: HandParams, *, gains: O
         builder.Connect(force_port, add.get_input_port(0))
         builder.Connect(scale.get_output_port(), add.get_input_port(1))
         force_port = add.get_output_port()
+    if sensor_fault is not None:
+        fault = builder.AddNamedSystem("force_fault", SensorFault(1, sensor_fault))
+        builder.Connect(force_port, fault.get_input_port())
+        force_port = fault.get_output_port()
     builder.Connect(force_port, observer.GetInputPort("hand_force"))
     builder.Connect(hand_sys.get_output_port(), observer.GetInputPort("hand_state"))
     parts = dict(ball=ball_sys, hand=hand_sys, observer=observer)
@@ -227,7 +237,8 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
                             gains: ObserverGains | None = None, contact_threshold: float | None = None,
                             log_period: float = OBSERVER_PERIOD,
                             simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
-                            ball_model: str = "exact") -> DribblingResult:
+                            ball_model: str = "exact", sensor_fault: SensorFaultParams | None = None,
+                            model_errors: ModelErrors | None = None, ball_cor_error: float = 0.0) -> DribblingResult:
     """Simulate the 1-DoF dribbling diagram from t = 0 to ``duration``.
 
     Args:
@@ -245,6 +256,12 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
             Runge-Kutta 3, error controlled at accuracy 1e-6, steps of at most 1 ms); they act on
             the "hybrid" ball (the "exact" one is discrete).
         ball_model: "exact" (``ExactBall1D``, default) or "hybrid" (``HybridBall1D``).
+        sensor_fault: faults of the force measurement (``SensorFault`` between the sensor and
+            the observer: dropouts, latency, bias, noise [N]), None for none.
+        model_errors: the simulated ball's mass and hand spring K_H differ from the observer's
+            model ``ball`` (``ModelErrors``: ``ball_mass``, ``finger_stiffness``; the hand is a
+            trajectory, so ``torque_limit`` must be 0).
+        ball_cor_error: relative error of the simulated ball's COR (3) against ``ball.COR``.
 
     A hand that never reaches the ball is not an error: the ball comes to rest on the floor
     and the result says so (``came_to_rest``, ``rest_time``, ``failure="ball_lost"``).
@@ -266,10 +283,19 @@ def simulate_dribbling_1dof(*, ball: BallParams = BallParams(), hand: HandParams
         raise ValueError(f"observer_initial_state = {observer_initial_state!r} must be two finite numbers")
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed = {seed!r} must be a non-negative integer")
+    errors = ModelErrors() if model_errors is None else model_errors
+    if not isinstance(errors, ModelErrors):
+        raise ValueError(f"model_errors = {model_errors!r} must be a ModelErrors or None")
+    if errors.torque_limit != 0.0:
+        raise ValueError(f"model_errors.torque_limit = {errors.torque_limit!r}: the 1-DoF hand is a trajectory "
+                         "with no motor; valid value 0")
+    require_range("ball_cor_error", ball_cor_error, -0.9, 0.1)
+    true_ball = ball1d_with_cor_error(errors.ball1d(ball), ball_cor_error) if ball_cor_error else errors.ball1d(ball)
 
     diagram, parts = build_dribbling_1dof_diagram(
         ball, hand, gains=gains, force_noise_std=force_noise_std,
-        contact_threshold=contact_threshold, log_period=log_period, ball_model=ball_model)
+        contact_threshold=contact_threshold, log_period=log_period, ball_model=ball_model,
+        true_ball=None if true_ball == ball else true_ball, sensor_fault=sensor_fault)
     simulator = make_simulator(diagram, simulator_config)
     context = simulator.get_mutable_context()
     diagram.SetRandomContext(context, RandomGenerator(int(seed)))

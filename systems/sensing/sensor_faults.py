@@ -1,0 +1,201 @@
+"""Faults of a sampled sensor: lost packets (last value held), extra latency, bias and noise.
+
+Not in the dribbling paper (Haddadin et al., T-RO 2018), whose sensors are ideal apart from the
+wrist sensor's 500 Hz lag (Sec. IV-D); this is the fault model of the fault campaign
+(``diagrams.dribbling.faults``). ``SensorFault`` sits between a sensor and its reader (the
+hand-force sensor and the sliding-mode observer of Fig. 18, the wrist sensor (77)-(78) and the
+wrench estimator (79)-(83), the joint torques and the joint-torque wrench estimator) and passes
+the measurement on as packets of period ``period`` (1 ms, the controllers' rate):
+
+* packet k covers t in [t_k, t_{k+1}), t_k = k ``period``;
+* latency L = m ``period`` (m >= 0 an integer): packet k carries the measurement sampled at
+  t_k - L (m samples kept in the state), zero-order held over the packet; with L = 0 the packet
+  carries the measurement itself (no sampling: a fault-free ``SensorFault`` is a pass-through);
+* dropout p: packet k is lost with probability p, and the reader keeps the value of the last
+  packet delivered (as it was at that packet's start, t_i for the last delivered i < k);
+* bias b: a constant offset added to every delivered value;
+* noise sigma: independent Gaussian noise of standard deviation sigma per channel, one draw per
+  packet (held over it).
+
+The dropout and the noise of packet k are functions of (seed, k) only
+(``numpy.random.default_rng([seed, k])``, like ``systems.catching.camera.camera_sample``): the same
+seed gives the same faults whatever else the diagram does, and nothing random lives on the
+system. Before the first packet of the run (t = 0, before the update) the measurement itself
+passes, as it does before the m-th sample when the latency has no older sample yet (the sensor
+"has read" the initial value).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
+
+#: The largest extra latency [s] a ``SensorFaultParams`` accepts (0.1 s: a fifth of a dribbling
+#: cycle; beyond it no loop of this library is meant to close).
+MAX_LATENCY = 0.1
+
+
+@dataclass(frozen=True)
+class SensorFaultParams:
+    """Faults of one sampled sensor (module docstring).
+
+    Attributes:
+        period: packet period [s], > 0 (1 ms: the controllers' rate).
+        latency: extra delay [s] in [0, ``MAX_LATENCY``], an integer multiple of ``period``.
+        dropout: probability that a packet is lost (the last delivered value is held), in [0, 1).
+        bias: offset added to every channel [the sensor's units]: () for none, else one finite
+            value per channel.
+        noise_std: standard deviation of the added Gaussian noise per channel, >= 0: () for
+            none, else one value per channel.
+        seed: seed of the dropouts and the noise, integer >= 0.
+    """
+
+    period: float = 1e-3
+    latency: float = 0.0
+    dropout: float = 0.0
+    bias: tuple[float, ...] = ()
+    noise_std: tuple[float, ...] = ()
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        require_positive("SensorFaultParams.period", self.period)
+        require_range("SensorFaultParams.latency", self.latency, 0.0, MAX_LATENCY)
+        m = self.latency / self.period
+        if abs(m - round(m)) > 1e-6 * max(1.0, m):
+            raise ValueError(f"SensorFaultParams.latency = {self.latency!r} must be an integer multiple of "
+                             f"SensorFaultParams.period = {self.period!r} (the packets' grid)")
+        require_range("SensorFaultParams.dropout", self.dropout, 0.0, 1.0, hi_open=True)
+        require_vector("SensorFaultParams.bias", self.bias)
+        require_vector("SensorFaultParams.noise_std", self.noise_std, None, 0.0, None)
+        require_int("SensorFaultParams.seed", self.seed, 0)
+
+    @property
+    def latency_samples(self) -> int:
+        """m = latency / period."""
+        return int(round(self.latency / self.period))
+
+    @property
+    def is_null(self) -> bool:
+        """No fault at all: the system would pass the measurement through unchanged."""
+        return (self.latency_samples == 0 and self.dropout == 0.0 and not any(self.bias)
+                and not any(self.noise_std))
+
+
+def fault_sample(params: SensorFaultParams, k: int, size: int) -> tuple[bool, np.ndarray]:
+    """Packet ``k``'s faults: ``(lost, noise)`` with ``noise`` the (size,) noise added to it
+    (zeros without ``noise_std``); a function of (``params.seed``, k) only."""
+    if params.dropout == 0.0 and not any(params.noise_std):
+        return False, np.zeros(size)
+    rng = np.random.default_rng([int(params.seed), int(k)])
+    lost = bool(rng.uniform() < params.dropout)
+    std = np.asarray(params.noise_std, float) if params.noise_std else np.zeros(size)
+    return lost, std * rng.standard_normal(size)
+
+
+class SensorFault(LeafSystem):
+    """A sensor's measurement with dropouts, extra latency, bias and noise (module docstring).
+
+    .. pydrake_system::
+
+        name: SensorFault
+        input_ports:
+        - measurement
+        output_ports:
+        - measurement_faulty
+
+    Input ``measurement`` (size) and output ``measurement_faulty`` (size), in the sensor's
+    units. Discrete state [k_last, samples, held_valid, held (size), buffer ((m + 1) size)],
+    updated at every packet start: the index of the last packet, the number of samples in the
+    buffer (at most m + 1), whether a packet has been delivered, the last delivered value and
+    the last m + 1 samples of the measurement (newest first). The output reads time, state and
+    (with L = 0, and before the buffer holds the sample it needs) the input.
+
+    Args:
+        size: number of channels, >= 1.
+        params: ``SensorFaultParams`` (``bias`` and ``noise_std`` of length ``size`` or empty).
+    """
+
+    def __init__(self, size: int, params: SensorFaultParams = SensorFaultParams()) -> None:
+        super().__init__()
+        self.size = require_int("size", size, 1)
+        if not isinstance(params, SensorFaultParams):
+            raise ValueError(f"params must be a SensorFaultParams, got {type(params).__name__}")
+        for name in ("bias", "noise_std"):
+            v = getattr(params, name)
+            if v and len(v) != self.size:
+                raise ValueError(f"SensorFaultParams.{name} = {v!r} must have {self.size} entries (one per "
+                                 "channel) or none")
+        self.params = params
+        self._m = params.latency_samples
+        self._h = float(params.period)
+        self._bias = np.asarray(params.bias, float) if params.bias else np.zeros(self.size)
+        n = self.size
+        self._held = slice(3, 3 + n)
+        self._buf = slice(3 + n, 3 + n + (self._m + 1) * n)
+        x0 = np.zeros(3 + n + (self._m + 1) * n)
+        x0[0] = -1.0
+        self._in = self.DeclareVectorInputPort("measurement", n)
+        self._xd = self.DeclareDiscreteState(x0)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        self.DeclareVectorOutputPort("measurement_faulty", n, self._calc,
+                                     prerequisites_of_calc={self.time_ticket(), self.xd_ticket(), self._in.ticket()})
+
+    # ---- model ------------------------------------------------------------------------------
+    def packet_index(self, t: float) -> int:
+        """k with t in [t_k, t_{k+1}) (to within 1e-6 of a period)."""
+        return int(math.floor(t / self._h + 1e-6))
+
+    def _live(self, x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
+        """Packet k's value from the state ``x`` (before or after the update at t_k) and the input."""
+        lost, noise = fault_sample(self.params, k, self.size)
+        del lost
+        n_samples = int(x[1])
+        if self._m == 0 or n_samples == 0:
+            value = u
+        else:
+            idx = min(self._m - (k - int(x[0])), n_samples - 1)
+            value = x[self._buf][idx * self.size:(idx + 1) * self.size]
+        return value + self._bias + noise
+
+    def _output(self, x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
+        lost, _ = fault_sample(self.params, k, self.size)
+        if lost and x[2] > 0.5:
+            return x[self._held].copy()
+        return self._live(x, u, k)
+
+    # ---- Drake ------------------------------------------------------------------------------
+    def _calc(self, context: Context, output: BasicVector) -> None:
+        x = context.get_discrete_state(0).get_value()
+        output.SetFromVector(self._output(x, self._in.Eval(context), self.packet_index(context.get_time())))
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        x = context.get_discrete_state(0).get_value().copy()
+        u = np.asarray(self._in.Eval(context), float)
+        k = self.packet_index(context.get_time())
+        n = self.size
+        buf = x[self._buf].copy()
+        buf[n:] = buf[:-n]          # shift: newest first
+        buf[:n] = u
+        x[self._buf] = buf
+        x[1] = min(x[1] + 1.0, self._m + 1.0)
+        x[0] = float(k)
+        lost, _ = fault_sample(self.params, k, n)
+        if not lost:
+            x[self._held] = self._live(x, u, k)
+            x[2] = 1.0
+        discrete_state.set_value(0, x)
+
+    def set_initial_measurement(self, context: Context, value: ArrayLike) -> None:
+        """Start as if the sensor had read ``value`` for the last m + 1 packets (no start-up gap)."""
+        v = require_vector("value", value, self.size)
+        x = context.get_discrete_state(0).get_value().copy()
+        x[self._buf] = np.tile(v, self._m + 1)
+        x[1] = self._m + 1.0
+        x[0] = -1.0
+        context.SetDiscreteState(0, x)
