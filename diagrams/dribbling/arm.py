@@ -352,6 +352,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                          "raw": obs.GetOutputPort("ball_state_estimate"),
                          "mode": obs.GetOutputPort("observer_mode"),
                          "pose": pose_port,
+                         "vel": ctrl.GetOutputPort("desired_hand_velocity"),
                          "wrench": ball_sys.GetOutputPort("contact_wrench_EE"),
                          "flags": ball_sys.GetOutputPort("contact_flags"),
                          "tilts": ctrl.GetOutputPort("tilts"),
@@ -361,7 +362,8 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     root = sim.get_mutable_context()
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
     wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress, push)
-    return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed)
+    return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed,
+                   hand_spatial_velocity=logs["vel"].FindLog(root).data().T)
 
 
 def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.ndarray:

@@ -220,13 +220,14 @@ def _last_contact(r: Any) -> float:
 
 
 def _ideal_hand_power(result: Any) -> float:
-    """max |f_W . v_E|: the power the ideal hand puts into the ball (hand velocity by central
-    differences of the logged 1 ms hand positions)."""
-    p = result.hand_pose[:, :3]
-    v = np.gradient(p, result.t, axis=0)
+    """max |P| with P = -(f . v_E + m . omega_E): the power the ideal hand puts into the ball,
+    from the contact wrench [f; m] of the ball on the hand about the {EE} origin and the hand's
+    commanded twist [omega_E; v_E] (both rotated into {W})."""
     R = result.hand_pose[:, 3:12].reshape(-1, 3, 3, order="F")
-    f_W = -np.einsum("kij,kj->ki", R, result.contact_wrench[:, :3])   # the hand's force on the ball
-    return float(np.max(np.abs(np.sum(f_W * v, axis=1))))
+    f_W = np.einsum("kij,kj->ki", R, result.contact_wrench[:, :3])
+    m_W = np.einsum("kij,kj->ki", R, result.contact_wrench[:, 3:])
+    V = result.meta["hand_spatial_velocity"]
+    return float(np.max(np.abs(np.sum(f_W * V[:, 3:], axis=1) + np.sum(m_W * V[:, :3], axis=1))))
 
 
 def _arm_row(r: Any, duration: float, power: float) -> dict:
