@@ -12,8 +12,8 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import Ball6DParams
-from systems.dribbling.contact import FingerParams, HuntCrossleyParams, finger_stiffness
-from systems.dribbling.model_errors import ModelErrors, ball1d_with_cor_error, floor_with_cor_error, same_geometry
+from systems.dribbling.contact import FingerParams, finger_stiffness
+from systems.dribbling.model_errors import ModelErrors, ball1d_with_cor_error, same_geometry
 from systems.elastic.arm import LWR_TORQUE_LIMITS, ElasticTransmission, lwr_arm_params
 from systems.sensing.sensor_faults import SensorFault, SensorFaultParams, fault_sample
 
@@ -195,13 +195,6 @@ def test_model_errors_change_the_plant_by_the_stated_factors():
     b = e.ball1d(BallParams())
     assert (b.m_B, b.K_H) == pytest.approx((1.1 * BallParams().m_B, 0.8 * BallParams().K_H), rel=1e-15)
     assert ball1d_with_cor_error(BallParams(), -0.1).COR == pytest.approx(0.9 * BallParams().COR, rel=1e-15)
-    floor = HuntCrossleyParams()
-    v = 4.0
-
-    def cor(f):   # Hunt and Crossley's restitution 1 - 2 D v / (3 K)
-        return 1.0 - 2.0 * f.D * v / (3.0 * f.K)
-
-    assert cor(floor_with_cor_error(floor, 0.1)) == pytest.approx(1.1 * cor(floor), rel=1e-12)
     for bad in (dict(ball_mass=-0.95), dict(torque_limit=-1.0), dict(finger_stiffness=1.5)):
         with pytest.raises(ValueError, match="ModelErrors." + next(iter(bad))):
             ModelErrors(**bad)

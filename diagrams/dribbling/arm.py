@@ -33,10 +33,10 @@ from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrical_coordinates
-from systems.dribbling.contact import ContactParams, FingerParams
+from systems.dribbling.contact import ContactParams, FingerParams, floor_with_cor_error
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
-from systems.dribbling.model_errors import ModelErrors, floor_with_cor_error, same_geometry
+from systems.dribbling.model_errors import ModelErrors, same_geometry
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
 from systems.sensing import (
@@ -148,59 +148,80 @@ def add_logs(b, ports: dict) -> dict:
     return logs
 
 
-def _stopped(status) -> bool:
-    return status is not None and status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
-
-
-def apply_ball_push(sim, ball_sys, push) -> object:
-    """Advance ``sim`` to the push time ``push[0]`` and add (dv_x, dv_y) = ``push[1:3]`` [m/s] to
-    the ball's horizontal velocity there (a horizontal push of the ball); returns the status of
-    that advance (None without a push: ``push == ()``). A run that stopped before the push is
-    not pushed."""
+def check_ball_push(name: str, push) -> tuple[float, ...]:
+    """A horizontal push of the ball, ``(t [s], dv_x, dv_y [m/s])`` with t >= 0 (its horizontal
+    velocity in {W} changes by (dv_x, dv_y) at t), or ``()`` for none; returned as a tuple of
+    floats. ``ValueError`` naming ``name`` otherwise."""
+    push = tuple(push)
     if not push:
-        return None
-    status = sim.AdvanceTo(float(push[0]))
-    if not _stopped(status):
-        bc = ball_sys.GetMyMutableContextFromRoot(sim.get_mutable_context())
-        x = bc.get_continuous_state_vector().CopyToVector()
-        x[7:9] += np.asarray(push[1:3], float)
-        bc.SetContinuousState(x)
+        return ()
+    try:
+        values = np.asarray(push, float)
+    except (TypeError, ValueError):
+        values = np.full(1, np.nan)
+    if values.shape != (3,) or not np.all(np.isfinite(values)) or values[0] < 0:
+        raise ValueError(f"{name} = {push!r} must be (t >= 0, dv_x, dv_y) (finite, s and m/s) or () for none")
+    return tuple(float(v) for v in values)
+
+
+def push_ball(ball_sys, root_context, dv_xy) -> None:
+    """Add ``dv_xy`` (2) [m/s] to the horizontal velocity of ``ball_sys`` (a ``Ball6D``) in the
+    root context: an impulsive horizontal push, everything else of the ball state kept."""
+    bc = ball_sys.GetMyMutableContextFromRoot(root_context)
+    x = bc.get_continuous_state_vector().CopyToVector()
+    x[7:9] += np.asarray(dv_xy, float)
+    bc.SetContinuousState(x)
+
+
+def advance_with_push(sim, ball_sys, duration: float, push=(), *, pieces=(), on_piece=None):
+    """``sim.AdvanceTo(duration)`` through the times ``pieces`` (< duration) and the push time,
+    applying ``push`` = (t, dv_x, dv_y) (``check_ball_push``) to ``ball_sys`` at t when t <
+    duration; ``on_piece(t)`` after each piece. Stops at a termination (the monitor) and returns
+    the last ``SimulatorStatus``. The push time is an extra integrator step end."""
+    push = check_ball_push("ball_push", push)
+    ends = {float(t) for t in pieces if t < duration} | {float(duration)}
+    if push and push[0] < duration:
+        ends.add(push[0])
+    status = None
+    for t_end in sorted(ends):
+        status = sim.AdvanceTo(t_end)
+        if on_piece is not None:
+            on_piece(sim.get_context().get_time())
+        if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            break
+        if push and t_end == push[0]:
+            push_ball(ball_sys, sim.get_mutable_context(), push[1:3])
     return status
 
 
-def check_ball_push(name: str, push) -> tuple:
-    """``push`` as a tuple (t >= 0, dv_x, dv_y) of floats or (); ``ValueError`` naming ``name``."""
-    push = tuple(push)
-    if push and (len(push) != 3 or not np.all(np.isfinite(np.asarray(push, float))) or push[0] < 0):
-        raise ValueError(f"{name} = {push!r} must be (t >= 0, dv_x, dv_y) or ()")
-    return tuple(float(v) for v in push)
+def ball_disturbances(contact: ContactParams, ball: Ball6DParams, ball_push=(), ball_cor_error: float = 0.0,
+                      prefix: str = "") -> tuple[tuple[float, ...], ContactParams]:
+    """The checked push (``check_ball_push``) and the true ball's contact laws: ``contact`` with
+    the floor restitution for ``ball`` off by ``ball_cor_error`` (``floor_with_cor_error``).
+    ``prefix`` prefixes the names in the errors (e.g. ``"DribbleArmScenario."``)."""
+    push = check_ball_push(f"{prefix}ball_push", ball_push)
+    floor = floor_with_cor_error(contact.floor, ball_cor_error, m_B=ball.m_B, g=ball.g, name=f"{prefix}ball_cor_error")
+    return push, contact if floor is contact.floor else dataclasses.replace(contact, floor=floor)
 
 
 def _run(sim, ball_sys, ctrl_params, duration, progress=False, push=()):
-    """Advance with the lost-ball monitor (and the ball push ``push``, see ``apply_ball_push``);
-    returns (wall time [s], ball_lost). With ``progress`` the run advances in 0.5 s pieces and
-    reports each (the piece ends are extra integrator step ends, so the trajectory differs from
-    an uninterrupted run at round-off level)."""
+    """Advance with the lost-ball monitor (and the ``push`` of ``advance_with_push``); returns
+    (wall time [s], ball_lost). With ``progress`` the run advances in 0.5 s pieces and reports
+    each (the piece ends are extra integrator step ends, so the trajectory differs from an
+    uninterrupted run at round-off level)."""
     hand = ctrl_params.hand
     monitor, memory = lost_ball_monitor(ball_sys, hand.T, t_first_contact_max=hand.ramp_duration + 3 * hand.T)
     sim.set_monitor(monitor)
     wall = _time.perf_counter()
-    status = apply_ball_push(sim, ball_sys, push) if push and push[0] < duration else None
-    if not _stopped(status):
-        if progress:
-            bar = Progress(duration, "dribbling arm, simulated", unit=" s")
-            t_now = sim.get_context().get_time()
-            ends = [t for t in np.arange(0.5, duration, 0.5) if t > t_now] + [duration]
-            for t_end in ends:
-                status = sim.AdvanceTo(t_end)
-                bar.update(sim.get_context().get_time())
-                if _stopped(status):
-                    break
-            bar.close()
-        else:
-            status = sim.AdvanceTo(duration)
+    if progress:
+        bar = Progress(duration, "dribbling arm, simulated", unit=" s")
+        status = advance_with_push(sim, ball_sys, duration, push, pieces=np.arange(0.5, duration, 0.5),
+                                   on_piece=bar.update)
+        bar.close()
+    else:
+        status = advance_with_push(sim, ball_sys, duration, push)
     wall = _time.perf_counter() - wall
-    lost = memory["lost"] or _stopped(status)
+    lost = memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
     return wall, bool(lost)
 
 
@@ -280,9 +301,9 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                               ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
                               estimate_error=(0.0, -0.03, 0.05), feedback: str = "observer",
                               simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
-                              progress: bool = False, sensor_fault: SensorFaultParams | None = None,
-                              model_errors: ModelErrors | None = None, ball_cor_error: float = 0.0,
-                              ball_push=(), missed_contacts: tuple[float, ...] = ()) -> DribblingArmResult:
+                              progress: bool = False, ball_push=(), ball_cor_error: float = 0.0,
+                              sensor_fault: SensorFaultParams | None = None, model_errors: ModelErrors | None = None,
+                              missed_contacts: tuple[float, ...] = ()) -> DribblingArmResult:
     """Fig. 32: dribbling with the hand as an ideal position/velocity source (Sec. V-C).
 
     The ball is released below the hand at ``ball_start`` (world, in the y-z plane) with
@@ -290,19 +311,18 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     ``setpoints``: optional schedule [(t, phi_des, d_des), ...]. ``seed`` is unused here
     (no noise in the ideal case) and kept for the common signature. ``feedback="truth"``
     feeds the true ball position/velocity to the controller instead of the observer's
-    estimate (an ablation; the observer still runs and is logged).
+    estimate (an ablation; the observer still runs and is logged). ``ball_push`` and
+    ``ball_cor_error``: the disturbances of ``simulate_dribbling_arm``.
 
     Faults (the fault campaign, ``diagrams.dribbling.faults``): ``sensor_fault`` puts a
     ``SensorFault`` (dropouts, latency, bias, noise; force first, N and Nm) between the contact
     wrench and the observer. ``model_errors``: the simulated ball and finger differ from the
     model (``ModelErrors``; the observer and the controller keep ``ball`` and
     ``controller.finger``, ``contact.finger`` must have the controller's geometry and may differ
-    in its stiffness). ``ball_cor_error``: relative error of the true floor restitution
-    (``floor_with_cor_error``; the observer keeps its floor). ``ball_push``: (t [s], dv_x, dv_y
-    [m/s]), the ball's horizontal velocity jumps by (dv_x, dv_y) at t. ``missed_contacts``: start
-    times [s] of windows of one hand period in which the hand is lifted ``MISSED_CONTACT_LIFT``
-    above its command, so it skips that period's contact (the hand's pose seen by the observer
-    is the lifted one: the hand really was there).
+    in its stiffness). ``missed_contacts``: start times [s] of windows of one hand period in
+    which the hand is lifted ``MISSED_CONTACT_LIFT`` above its command, so it skips that
+    period's contact (the hand's pose seen by the observer is the lifted one: the hand really
+    was there).
     """
     if feedback not in ("observer", "truth"):
         raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
@@ -318,14 +338,12 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     start = np.asarray(ball_start, float)
     if start.shape != (3,) or start[2] < ball.r_B:
         raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
-    require_range("ball_cor_error", ball_cor_error, -0.9, 0.1)
-    push = check_ball_push("ball_push", ball_push)
     misses = require_vector("missed_contacts", missed_contacts, None, 0.0, None)
-    true_contact = dataclasses.replace(contact, finger=errors.finger(contact.finger))
-    if ball_cor_error:
-        true_contact = dataclasses.replace(true_contact, floor=floor_with_cor_error(contact.floor, ball_cor_error))
+    true_ball = errors.ball6d(ball)
+    push, true_contact = ball_disturbances(contact, true_ball, ball_push, ball_cor_error)
+    true_contact = dataclasses.replace(true_contact, finger=errors.finger(contact.finger))
     b = DiagramBuilder()
-    ball_sys = b.AddNamedSystem("ball", Ball6D(errors.ball6d(ball), true_contact))
+    ball_sys = b.AddNamedSystem("ball", Ball6D(true_ball, true_contact))
     obs = b.AddNamedSystem("observer", BallObserver3D(ball, ctrl_params.finger, observer,
                                                       initial_estimate=(start + np.asarray(estimate_error, float),
                                                                         ball_start_velocity)))
@@ -363,6 +381,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
     wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress, push)
     return _result(logs, root, sim, wall, lost, case="planar", duration=duration, seed=seed,
+                   ball_push=push, ball_cor_error=float(ball_cor_error),
                    hand_spatial_velocity=logs["vel"].FindLog(root).data().T)
 
 
@@ -516,7 +535,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                            ball_start_velocity=(0.0, 0.0, 3.5), estimate_error=(0.0, -0.03, 0.05),
                            acceleration_feedforward: bool = True, feedback: str = "observer",
                            simulator_config: SimulatorSettings = SIMULATOR_CONFIG, html=None,
-                           progress: bool = False, sensor_fault: SensorFaultParams | None = None,
+                           progress: bool = False, ball_push=(), ball_cor_error: float = 0.0,
+                           sensor_fault: SensorFaultParams | None = None,
                            model_errors: ModelErrors | None = None) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
@@ -543,6 +563,12 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     ``contact_wrench`` the true wrench on the hand, ``meta["contact_wrench_estimate"]`` the
     estimator's, and ``arm_q``. The run stops early with ``ball_lost`` when the hand has no
     contact for more than two nominal cycles.
+
+    Disturbances of the true ball (the controller, the observer and the plan keep the nominal
+    model): ``ball_push`` = (t [s], dv_x, dv_y [m/s]) changes the ball's horizontal velocity in
+    {W} by (dv_x, dv_y) at t (``()``: none); ``ball_cor_error`` is the relative error of the
+    floor's restitution at ``COR_REFERENCE_SPEED`` (-0.1: the ball bounces with 0.9 of the
+    nominal COR; ``floor_with_cor_error``). Both as in ``ElasticArmDribbleParams``.
 
     Faults (``diagrams.dribbling.faults``): ``sensor_fault`` puts a ``SensorFault`` (dropouts,
     latency, bias, noise; force first, N and Nm) between the wrist sensor and the wrench
@@ -575,6 +601,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     if start.shape != (3,) or start[2] < ball.r_B:
         raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
     est0 = start + np.asarray(estimate_error, float)
+    push, true_contact = ball_disturbances(contact, errors.ball6d(ball), ball_push, ball_cor_error)
+    true_contact = dataclasses.replace(true_contact, finger=errors.finger(contact.finger))
 
     b = DiagramBuilder()
     arm_sys = ElasticJointArm(errors.arm(arm_params), builder=b)   # the true motors' torque limits
@@ -582,7 +610,6 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     hand = plant.GetBodyByName("hand")
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
-    true_contact = dataclasses.replace(contact, finger=errors.finger(contact.finger))
     ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, errors.ball6d(ball), true_contact))
     b.Connect(plant.get_state_output_port(), ball_sys.GetInputPort("plant_state"))
     b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
@@ -648,15 +675,15 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     # the sensor's lag starts at the static reading (the arm has been resting with its hand)
     sctx = sensor.GetMyMutableContextFromRoot(root)
     sensor.set_wrench(sctx, sensor.GetOutputPort("wrench_S_ideal").Eval(sctx))
-    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress)
+    wall, lost = _run(sim, ball_sys, ctrl_params, duration, progress, push)
 
     def data(name):
         return logs[name].FindLog(root).data().T
 
     result = _result(logs, root, sim, wall, lost, case="arm", duration=duration, seed=seed,
                      contact_wrench_estimate=data("wrench_hat"), q0=q0, hand_pose_desired=data("pose_des"),
-                     motor_torque=data("u"), k_O=k_O,
-                     compensate_external_torque=compensate_external_torque,
+                     motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque,
+                     ball_push=push, ball_cor_error=float(ball_cor_error),
                      motor_power=np.sum(data("u_applied") * data("m")[:, 7:], axis=1))
     if html is not None:
         dribbling_arm_replay(result, html)
@@ -696,6 +723,9 @@ class DribbleArmScenario:
         tracking_phi_deg: the step's new azimuth phi_des [deg].
         tracking_d: the step's new distance d_des [m], > controller.finger.Delta_H.
         tracking_duration: simulated time of the Fig. 35 run [s], > tracking_time + 2 s.
+        ball_push: a horizontal push of the true ball, (t [s], dv_x, dv_y [m/s]); [] for none.
+        ball_cor_error: relative error of the true floor restitution at 4 m/s (-0.1: 10 % less
+            than the model's); the controller and the observer keep the nominal floor.
     """
 
     duration: float = 8.0
@@ -718,10 +748,13 @@ class DribbleArmScenario:
     tracking_phi_deg: float = 45.0
     tracking_d: float = FIG35_SETPOINTS[1][2]
     tracking_duration: float = 14.0
+    ball_push: tuple[float, ...] = ()
+    ball_cor_error: float = 0.0
 
     def __post_init__(self):
         check_fields(self)
         require_positive("DribbleArmScenario.duration", self.duration)
+        ball_disturbances(self.contact, self.ball, self.ball_push, self.ball_cor_error, prefix="DribbleArmScenario.")
         require_range("DribbleArmScenario.tracking_time", self.tracking_time, 0.0, None)
         if not self.tracking_duration > self.tracking_time + 2.0:
             raise ValueError(f"DribbleArmScenario.tracking_duration = {self.tracking_duration!r} must exceed "
@@ -749,7 +782,8 @@ class DribbleArmScenario:
         return dict(seed=self.seed, ball=self.ball, contact=self.contact, controller=self.controller,
                     observer=self.observer, ball_start=self.ball_start, ball_start_velocity=self.ball_start_velocity,
                     estimate_error=self.estimate_error, feedback=self.feedback,
-                    simulator_config=self.simulator_config)
+                    simulator_config=self.simulator_config, ball_push=self.ball_push,
+                    ball_cor_error=self.ball_cor_error)
 
     def planar_kwargs(self) -> dict:
         """Keyword arguments of ``simulate_dribbling_planar`` (Fig. 32)."""

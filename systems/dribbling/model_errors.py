@@ -5,7 +5,8 @@ observer (64)-(65) and the controllers (84)-(88) of Haddadin et al. (T-RO 2018) 
 finger stiffness (15)-(17), or the 1-DoF hand spring K_H of (1)) and of the motors' torque
 limits; the loops keep their nominal parameters for the observer, the gains and the plan and
 give the perturbed ones to the plant alone. The floor restitution has its own argument
-(``ball_cor_error``, the same name and meaning in every loop) and the push too (``ball_push``).
+(``ball_cor_error``: ``systems.dribbling.contact.floor_with_cor_error`` for the 6-DoF ball,
+``ball1d_with_cor_error`` for the 1-DoF one) and the push too (``ball_push``).
 """
 from __future__ import annotations
 
@@ -17,12 +18,8 @@ import numpy as np
 from systems.common.validation import check_fields, require_range
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import Ball6DParams
-from systems.dribbling.contact import FingerParams, HuntCrossleyParams
+from systems.dribbling.contact import FingerParams
 from systems.elastic.arm import ArmParams
-
-#: Impact speed [m/s] at which ``ball_cor_error`` scales a Hunt-Crossley floor's restitution
-#: (the dribbling cycle's ~4 m/s).
-COR_REFERENCE_SPEED = 4.0
 
 
 @dataclass(frozen=True)
@@ -75,17 +72,6 @@ def same_geometry(a: FingerParams, b: FingerParams) -> bool:
     """The fingers ``a`` and ``b`` differ at most in their stiffness (Young's modulus E): one hand,
     possibly with a stiffness error."""
     return dataclasses.replace(a, E=b.E) == b
-
-
-def floor_with_cor_error(floor: HuntCrossleyParams, error: float) -> HuntCrossleyParams:
-    """The floor law whose Hunt-Crossley restitution 1 - 2 D v / (3 K) at the reference impact
-    speed ``COR_REFERENCE_SPEED`` is (1 + error) times that of ``floor`` (D changed, K kept)."""
-    v = COR_REFERENCE_SPEED
-    e0 = 1.0 - 2.0 * floor.D * v / (3.0 * floor.K)
-    e1 = (1.0 + error) * e0
-    if not 0.0 < e1 < 1.0:
-        raise ValueError(f"ball_cor_error = {error!r} gives a restitution {e1:.3f} outside (0, 1)")
-    return HuntCrossleyParams(K=floor.K, D=3.0 * floor.K * (1.0 - e1) / (2.0 * v))
 
 
 def ball1d_with_cor_error(ball: BallParams, error: float) -> BallParams:
