@@ -97,7 +97,7 @@ LOOP_FAULTS: dict[str, tuple[str, ...]] = {
     "one_dof": ("noise", "dropout", "latency", "bias", "ball_mass", "floor_cor", "finger_stiffness"),
     "planar": ("noise", "dropout", "latency", "bias", "ball_mass", "floor_cor", "finger_stiffness", "push",
                "missed_bounce"),
-    "lwr": ("noise", "dropout", "latency", "bias", "torque_limit", "ball_mass", "finger_stiffness"),
+    "lwr": ("noise", "dropout", "latency", "bias", "torque_limit", "ball_mass", "floor_cor", "finger_stiffness", "push"),
     "elastic": ("noise", "dropout", "latency", "bias", "torque_limit", "ball_mass", "floor_cor",
                 "finger_stiffness", "push"),
 }
@@ -274,6 +274,10 @@ def _run_lwr(fault: str, level: float, seed: int, duration: float) -> dict:
     else:
         kw["sensor_fault"] = _sensor_fault(fault, level, seed, 6, _WRENCH_REFERENCE)
     kw["model_errors"] = _model_errors(fault, level)
+    if fault == "floor_cor":
+        kw["ball_cor_error"] = level
+    if fault == "push":
+        kw["ball_push"] = (0.5 * duration, level, 0.0)
     r = simulate_dribbling_arm(**kw)
     return _arm_row(r, duration, float(np.max(np.abs(r.meta["motor_power"]))))
 
