@@ -46,6 +46,7 @@ from diagrams.catching.monte_carlo import (
 )
 from diagrams.catching.throw_and_catch import ThrowAndCatchScenario
 from diagrams.dribbling import arm as dribbling_arm
+from diagrams.dribbling import faults as dribbling_faults
 from diagrams.dribbling import figures as dribbling_figures
 from diagrams.dribbling.elastic_arm import DribbleElasticArmScenario
 from diagrams.dribbling.observer_study import Q01, Q02, plot_observer_study, run_observer_study
@@ -455,6 +456,33 @@ def _dribble_elastic_arm(s, out: Path, opts) -> None:
     print(f"wrote {sorted(p.name for p in out.iterdir())} into {out}")
 
 
+def _fault_campaign(s, out: Path, opts) -> None:
+    journal, resume = journal_path(out, "fault-campaign"), bool(getattr(opts, "resume", False))
+    rows: list = []
+    with _executor(getattr(opts, "scheduler", None), s.workers) as ex:
+        for loop in s.loops:
+            pairs = s.faults_of(loop)
+            if not pairs:
+                print(f"{loop}: none of the faults {list(s.faults)} is a fault of this loop; skipped")
+                continue
+            t0 = time.perf_counter()
+            part = dribbling_faults.run_fault_campaign(loop, pairs, seeds=s.seeds, duration=s.duration, executor=ex,
+                                                       journal=journal_part(journal, loop), resume=resume)
+            kept = sum(r["kept"] for r in part)
+            print(f"{loop}: {kept}/{len(part)} runs kept the ball ({time.perf_counter() - t0:.0f} s)")
+            rows += part
+    if not rows:
+        raise ScenarioError("fault-campaign: no loop of the scenario has any of its faults")
+    md = ("## Survival (share of the runs that kept the ball)\n\n" + dribbling_faults.survival_table(rows)
+          + "\n## Runs\n\n" + dribbling_faults.markdown_table(rows))
+    (out / "fault_campaign.md").write_text(md)
+    dribbling_faults.plot_survival(rows, out / "fault_campaign_survival.png")
+    np.savez(out / "fault_campaign.npz",
+             **{k: np.array([r[k] if r[k] is not None else "" for r in rows]) for k in dribbling_faults.ROW_KEYS})
+    print(md)
+    print(f"wrote fault_campaign.md / _survival.png / .npz into {out}")
+
+
 def journal_path(out: Path, command: str) -> Path:
     """Where a resumable command keeps the journal of its finished batches (``--resume`` reads it)."""
     return out / f"{command}.journal.jsonl"
@@ -557,6 +585,12 @@ COMMANDS = (
              "observer study (Figs. 22-23)", dribbling_arm.DribbleArmScenario, _dribble_arm,
              (_Option(("--duration",), "duration", "simulated time of each run [s], > 0"),
               _Option(("--seed",), "seed", "sensor-noise seed, integer >= 0", int))),
+    _Command("fault-campaign", "fault campaign of the dribbling loops (1-DoF, planar, LWR, elastic arm): sensor "
+             "noise, dropouts, latency, bias, torque limit, model errors, pushes, a missed bounce; survival table and "
+             "heat map", dribbling_faults.FaultCampaignScenario, _fault_campaign,
+             (_Option(("--duration",), "duration", "simulated time of each run [s], > 0", float),
+              _Option(("--levels",), "levels", "first or all", str),
+              _Option(("--workers",), "workers", "worker processes, integer >= 1", int)), resumable=True),
     _Command("demo", "the main demo: dribbling (1-DoF, cycle analysis, 6-DoF planar, observer study), ESP "
              "(gains, impact), catching theory, throw-and-catch", DemoScenario, _demo),
 )
@@ -656,7 +690,7 @@ def _parser() -> argparse.ArgumentParser:
             p.add_argument("--html", action="store_true", default=False,
                            help="also write self-contained HTML replays (Meshcat: starts its local web server "
                                 "on a free port from 7000 while writing them)")
-        if cmd.name in ("catch-monte-carlo", "catch-online-table"):
+        if cmd.name in ("catch-monte-carlo", "catch-online-table", "fault-campaign"):
             p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
                            help="run on dask.distributed: a scheduler address, or 'local' for a LocalCluster of "
                                 "--workers processes (default: a local process pool)")

@@ -79,7 +79,7 @@ def test_site_builds_without_warnings(site):
     assert warnings.strip() == "", warnings
     for page in ("index", "getting-started", "papers/dribbling", "papers/esp", "papers/catching",
                  "capabilities/exact-stability", "capabilities/camera-catching",
-                 "capabilities/elastic-arm-dribbling", "capabilities/dask-sweeps", "capabilities/long-runs",
+                 "capabilities/elastic-arm-dribbling", "capabilities/fault-campaign", "capabilities/dask-sweeps", "capabilities/long-runs",
                  "cli", "scenarios", "output-files", "architecture", "benchmarks", "api/index", "playground",
                  "notebooks/index", *(f"notebooks/{nb.stem}" for nb in NOTEBOOKS)):
         assert (html / f"{page}.html").is_file(), page

@@ -32,6 +32,7 @@ SHORT = {
     "catch-online-table": ["trials=1", "sigmas=[0.003]", "workers=1"],
     "dribble-elastic-arm": ["duration=0.2", "compare_sigmas=[0.0]", "compare_duration=0.2"],
     "dribble-arm": ["duration=0.2", "tracking_time=0.0", "tracking_duration=2.01"],
+    "fault-campaign": ["loops=[one_dof]", "faults=[dropout, ball_mass]", "duration=1.0", "workers=1"],
     "demo": ["dribble_1dof.duration=0.2", "dribble_cycle.grid=10", "dribble_cycle.fig11_stiffnesses=[200.0]",
              "dribble_cycle.table_stiffnesses=[200.0]", "esp_gains.n=5", "esp_impact.duration=0.3",
              "esp_impact.controllers=[esp+]", "dribble_arm.duration=0.2"],
@@ -71,7 +72,14 @@ def _check_dribble_elastic_arm(out):
     assert {"K_eff", "sigma_deg", "joint_torque", "motor_power", "scenario"} <= set(data.files)
 
 
-CHECKS = {"esp-gains": _check_esp_gains, "throw-and-catch": _check_throw_and_catch, "dribble-arm": _check_dribble_arm,
+def _check_fault_campaign(out):
+    d = np.load(out / "fault_campaign.npz")
+    assert list(d["fault"]) == ["dropout", "dropout", "ball_mass", "ball_mass"] and set(d["loop"]) == {"one_dof"}
+    assert (out / "fault_campaign_survival.png").stat().st_size > 10_000
+    assert "| one_dof |" in (out / "fault_campaign.md").read_text()
+
+
+CHECKS = {"fault-campaign": _check_fault_campaign, "esp-gains": _check_esp_gains, "throw-and-catch": _check_throw_and_catch, "dribble-arm": _check_dribble_arm,
           "dribble-elastic-arm": _check_dribble_elastic_arm}
 
 _BY_NAME = {c.name: c for c in COMMANDS}

@@ -16,7 +16,7 @@ ANNOTATED = ("systems/__init__.py", "systems/common", "systems/catching", "syste
              "systems/sensing", "systems/disturbances.py",
              *(f"systems/dribbling/{m}.py" for m in (
                  "__init__", "ball1d", "ball6d", "contact", "controller", "exact_ball1d", "exact_flow", "hand",
-                 "hand_kinematics", "observer1d", "observer3d")))
+                 "hand_kinematics", "model_errors", "observer1d", "observer3d")))
 PUBLIC_DUNDERS = ("__init__", "__call__")
 
 

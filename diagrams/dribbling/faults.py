@@ -49,13 +49,14 @@ import logging
 import math
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from systems.common.long_runs import open_journal, run_batches
-from systems.common.validation import require_int, require_positive, require_range
+from systems.common.validation import check_fields, require_choice, require_int, require_positive, require_range
 from systems.dribbling.hand import hand_state
 from systems.dribbling.model_errors import ModelErrors
 from systems.sensing.sensor_faults import MAX_LATENCY, SensorFaultParams
@@ -415,3 +416,50 @@ def plot_survival(rows: Iterable[dict], path: str | Path | None = None) -> Any:
         fig.savefig(path, dpi=120)
         plt.close(fig)
     return fig
+
+
+# ---- the CLI scenario ----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FaultCampaignScenario:
+    """The CLI ``fault-campaign``: every loop of ``loops`` under each of its faults (module
+    docstring), one run per (fault, level, seed).
+
+    Attributes:
+        loops: the closed loops, among one_dof, planar, lwr and elastic.
+        faults: the faults to run (names of ``FAULTS``); a loop runs those it has; empty: every
+            fault of each loop.
+        levels: "first" (each fault's first level: its smallest magnitude, both signs where it
+            has two) or "all" (every level of ``FAULTS``).
+        seeds: the seeds of each (fault, level), integers >= 0 (the sensor faults' draws).
+        duration: simulated time of each run [s], > 0 (the arms: minutes per run).
+        workers: worker processes, integer >= 1.
+    """
+
+    loops: tuple[str, ...] = LOOPS
+    faults: tuple[str, ...] = ()
+    levels: str = "first"
+    seeds: tuple[int, ...] = (0,)
+    duration: float = 10.0
+    workers: int = 2
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if not self.loops:
+            raise ValueError("FaultCampaignScenario.loops = [] must name at least one loop")
+        for lp in self.loops:
+            require_choice("FaultCampaignScenario.loops[i]", lp, LOOPS)
+        for f in self.faults:
+            require_choice("FaultCampaignScenario.faults[i]", f, tuple(FAULTS))
+        require_choice("FaultCampaignScenario.levels", self.levels, ("first", "all"))
+        if not self.seeds:
+            raise ValueError("FaultCampaignScenario.seeds = [] must name at least one seed")
+        for sd in self.seeds:
+            require_int("FaultCampaignScenario.seeds[i]", sd, 0)
+        require_positive("FaultCampaignScenario.duration", self.duration)
+        require_int("FaultCampaignScenario.workers", self.workers, 1)
+
+    def faults_of(self, loop: str) -> list[tuple[str, float]]:
+        """The (fault, level) pairs this scenario runs on ``loop``."""
+        pairs = first_levels(loop) if self.levels == "first" else all_levels(loop)
+        return [p for p in pairs if not self.faults or p[0] in self.faults]
