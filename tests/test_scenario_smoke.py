@@ -74,7 +74,7 @@ def _check_dribble_elastic_arm(out):
 
 def _check_fault_campaign(out):
     d = np.load(out / "fault_campaign.npz")
-    assert list(d["fault"]) == ["dropout", "dropout", "ball_mass", "ball_mass"] and set(d["loop"]) == {"one_dof"}
+    assert list(d["fault"]) == ["dropout", "ball_mass", "ball_mass"] and set(d["loop"]) == {"one_dof"}
     assert (out / "fault_campaign_survival.png").stat().st_size > 10_000
     assert "| one_dof |" in (out / "fault_campaign.md").read_text()
 

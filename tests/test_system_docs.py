@@ -147,6 +147,7 @@ FEEDTHROUGH = {
     "PDPlus": {},
     "RandomAcceleration": {},
     "RelativeBouncingBall": {},
+    "SensorFault": {"faulty_signal": {"signal"}},          # with no latency the packet is the signal itself
     "SetpointSchedule": {},
     "SlidingModeBallObserver1D": {},
     "StiffnessAdaptation": {},

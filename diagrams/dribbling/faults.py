@@ -401,8 +401,7 @@ def plot_survival(rows: Iterable[dict], path: str | Path | None = None) -> Any:
         for j, f in enumerate(faults):
             M[i, j] = surv.get((lp, f), np.nan)
     fig, ax = plt.subplots(figsize=(1.0 * len(faults) + 2.5, 0.7 * len(loops) + 1.8))
-    cmap = plt.get_cmap("RdYlGn").copy()
-    cmap.set_bad("0.85")
+    cmap = plt.get_cmap("RdYlGn").with_extremes(bad="0.85")
     im = ax.imshow(np.ma.masked_invalid(M), cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto")
     for i in range(len(loops)):
         for j in range(len(faults)):

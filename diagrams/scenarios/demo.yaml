@@ -429,3 +429,8 @@ dribble_arm:
   tracking_d: 0.67
   # simulated time of the Fig. 35 run [s], > tracking_time + 2 s.
   tracking_duration: 14.0
+  # a horizontal push of the true ball, (t [s], dv_x, dv_y [m/s]); [] for none.
+  ball_push: []
+  # relative error of the true floor restitution at 4 m/s (-0.1: 10 % less than the model's); the
+  # controller and the observer keep the nominal floor.
+  ball_cor_error: 0.0

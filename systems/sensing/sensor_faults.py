@@ -105,12 +105,12 @@ class SensorFault(LeafSystem):
 
         name: SensorFault
         input_ports:
-        - measurement
+        - signal
         output_ports:
-        - measurement_faulty
+        - faulty_signal
 
-    Input ``measurement`` (size) and output ``measurement_faulty`` (size), in the sensor's
-    units. Discrete state [k_last, samples, held_valid, held (size), buffer ((m + 1) size)],
+    Input ``signal`` (size, the sensor's measurement) and output ``faulty_signal`` (size), in
+    the sensor's units. Discrete state [k_last, samples, held_valid, held (size), buffer ((m + 1) size)],
     updated at every packet start: the index of the last packet, the number of samples in the
     buffer (at most m + 1), whether a packet has been delivered, the last delivered value and
     the last m + 1 samples of the measurement (newest first). The output reads time, state and
@@ -140,10 +140,10 @@ class SensorFault(LeafSystem):
         self._buf = slice(3 + n, 3 + n + (self._m + 1) * n)
         x0 = np.zeros(3 + n + (self._m + 1) * n)
         x0[0] = -1.0
-        self._in = self.DeclareVectorInputPort("measurement", n)
+        self._in = self.DeclareVectorInputPort("signal", n)
         self._xd = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
-        self.DeclareVectorOutputPort("measurement_faulty", n, self._calc,
+        self.DeclareVectorOutputPort("faulty_signal", n, self._calc,
                                      prerequisites_of_calc={self.time_ticket(), self.xd_ticket(), self._in.ticket()})
 
     # ---- model ------------------------------------------------------------------------------
