@@ -724,7 +724,7 @@ class DribbleArmScenario:
         tracking_d: the step's new distance d_des [m], > controller.finger.Delta_H.
         tracking_duration: simulated time of the Fig. 35 run [s], > tracking_time + 2 s.
         ball_push: a horizontal push of the true ball, (t [s], dv_x, dv_y [m/s]); [] for none.
-        ball_cor_error: relative error of the true floor restitution at 4 m/s (-0.1: 10 % less
+        ball_cor_error: relative error [1] of the true floor restitution at 4 m/s (-0.1: 10 % less
             than the model's); the controller and the observer keep the nominal floor.
     """
 

@@ -13,7 +13,7 @@ ball:
   r_B: 0.121
   # gravity [m/s^2], > 0.
   g: 9.81
-  # I_B / (m_B r_B^2), in (0, 1]; 2/3 for a thin spherical shell (a basketball), the diagonal
+  # I_B / (m_B r_B^2) [1], in (0, 1]; 2/3 for a thin spherical shell (a basketball), the diagonal
   # inertia of (4).
   inertia_factor: 0.6666666666666666
 # the floor, the finger and their friction.
@@ -32,13 +32,13 @@ contact:
     sigma_1: 100.0
     # viscous relative damping [s/m] >= 0.
     sigma_2: 0.1
-    # normalised Coulomb friction > 0.
+    # normalised Coulomb friction [1], > 0.
     mu_c: 0.8
-    # normalised static friction >= mu_c.
+    # normalised static friction [1], >= mu_c.
     mu_s: 0.9
     # Stribeck velocity [m/s] > 0.
     v_s: 20.0
-    # steady-state shape exponent > 0.
+    # steady-state shape exponent [1], > 0.
     alpha: 1.0
     # regularisation speed [m/s] > 0 of the force direction (not in the paper; 1 cm/s).
     v_reg: 0.01
@@ -72,13 +72,13 @@ contact:
     sigma_1: 1.0
     # viscous relative damping [s/m] >= 0.
     sigma_2: 0.1
-    # normalised Coulomb friction > 0.
+    # normalised Coulomb friction [1], > 0.
     mu_c: 0.8
-    # normalised static friction >= mu_c.
+    # normalised static friction [1], >= mu_c.
     mu_s: 0.9
     # Stribeck velocity [m/s] > 0.
     v_s: 20.0
-    # steady-state shape exponent > 0.
+    # steady-state shape exponent [1], > 0.
     alpha: 1.0
     # regularisation speed [m/s] > 0 of the force direction (not in the paper; 1 cm/s).
     v_reg: 0.01
@@ -94,7 +94,7 @@ controller:
     z0: 0.6
     # period [s], > 0 (Fig. 11: 0.52 s).
     T: 0.52
-    # share of the period taken by the slow half-wave, in [0.5, 1) (paper: 4/5).
+    # share of the period taken by the slow half-wave [1], in [0.5, 1) (paper: 4/5).
     p: 0.8
     # time shift (21) [s].
     t0: 0.0
@@ -169,7 +169,7 @@ observer:
   # simulation the horizontal error of (64)-(65) is up to 27 mm for |F| = 3-5 N, 17 mm for 8-12 N, 7
   # mm for 12-20 N and 0.7 mm above 20 N.
   lateral_threshold: 10.0
-  # the horizontal channels are also off while |F| is below this share of the largest |F| of the
+  # the horizontal channels are also off while |F| is below this share [1] of the largest |F| of the
   # current contact (0.6): the falling edge of a contact, where the load-compensation error is
   # largest relative to |F|.
   lateral_fraction: 0.6
@@ -202,7 +202,7 @@ observer:
 impedance:
   # Cartesian stiffness, 6 diagonal values or 6x6 SPD [N/m, Nm/rad] (translation first).
   K_x: [1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0]
-  # zeta of the default D_x, > 0.
+  # zeta of the default D_x [1], > 0.
   damping_ratio: 0.7
   # m0 of the default D_x [kg], > 0.
   nominal_mass: 8.0
@@ -238,12 +238,12 @@ simulator_config:
   integration_scheme: runge_kutta3
   # largest integrator step [s], > 0.
   max_step_size: 0.001
-  # target accuracy of the error-controlled integrator (relative, per unit of the state), > 0; also
-  # the context accuracy, to which witnesses are isolated.
+  # target accuracy of the error-controlled integrator [1] (relative, per unit of the state), > 0;
+  # also the context accuracy, to which witnesses are isolated.
   accuracy: 0.0001
   # true: steps adapt to reach accuracy; false: fixed steps of max_step_size.
   use_error_control: true
-  # pace the simulation at this multiple of real time, >= 0 (0: as fast as possible).
+  # pace the simulation at this multiple of real time [1], >= 0 (0: as fast as possible).
   target_realtime_rate: 0.0
   # publish events (e.g. visualizers) after every step, not only at their own periods.
   publish_every_time_step: false
@@ -257,6 +257,6 @@ tracking_d: 0.67
 tracking_duration: 14.0
 # a horizontal push of the true ball, (t [s], dv_x, dv_y [m/s]); [] for none.
 ball_push: []
-# relative error of the true floor restitution at 4 m/s (-0.1: 10 % less than the model's); the
+# relative error [1] of the true floor restitution at 4 m/s (-0.1: 10 % less than the model's); the
 # controller and the observer keep the nominal floor.
 ball_cor_error: 0.0

@@ -27,10 +27,10 @@ class ModelErrors:
     """Relative errors of the simulated plant against the model (module docstring).
 
     Attributes:
-        ball_mass: true ball mass / nominal - 1, in (-0.9, 1] (+0.1: 10 % heavier).
-        finger_stiffness: true hand stiffness / nominal - 1, in (-0.9, 1]: the finger's Young's
+        ball_mass: true ball mass / nominal - 1 [1], in (-0.9, 1] (+0.1: 10 % heavier).
+        finger_stiffness: true hand stiffness / nominal - 1 [1], in (-0.9, 1]: the finger's Young's
             modulus E (the stiffness (17) is linear in E) or the 1-DoF hand spring K_H.
-        torque_limit: true motor torque limits / nominal - 1, in (-1, 1] (-0.2: 20 % less).
+        torque_limit: true motor torque limits / nominal - 1 [1], in (-1, 1] (-0.2: 20 % less).
     """
 
     ball_mass: float = 0.0

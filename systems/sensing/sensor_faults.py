@@ -47,11 +47,11 @@ class SensorFaultParams:
     Attributes:
         period: packet period [s], > 0 (1 ms: the controllers' rate).
         latency: extra delay [s] in [0, ``MAX_LATENCY``], an integer multiple of ``period``.
-        dropout: probability that a packet is lost (the last delivered value is held), in [0, 1).
+        dropout: probability [1] that a packet is lost (the last delivered value is held), in [0, 1).
         bias: offset added to every channel [the sensor's units]: () for none, else one finite
             value per channel.
-        noise_std: standard deviation of the added Gaussian noise per channel, >= 0: () for
-            none, else one value per channel.
+        noise_std: standard deviation of the added Gaussian noise per channel [the sensor's units],
+            >= 0: () for none, else one value per channel.
         seed: seed of the dropouts and the noise, integer >= 0.
     """
 
