@@ -6,8 +6,10 @@ import functools
 
 import numpy as np
 
+from systems.catching.arm_planner import ArmCatchPlanner
 from systems.catching.ballistic import BallisticPath
 from systems.catching.camera import BallCamera
+from systems.catching.catch_box import ArmBoxBall3D, BoxBall3D
 from systems.catching.estimator import BallisticEstimator
 from systems.catching.estimator3d import BallisticEstimator3D
 from systems.catching.joint_path import JointPath, Segment, quintic_coefficients
@@ -18,6 +20,7 @@ from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.settings import CatchSettings
 from systems.catching.stereo import StereoBallCamera, StereoParams
 from systems.control.impedance import CartesianImpedanceController
+from systems.control.joint_impedance import JointImpedanceController
 from systems.disturbances import (
     AccelerationPattern,
     AccelerationProfile,
@@ -33,6 +36,7 @@ from systems.dribbling.hand import HandTrajectory
 from systems.dribbling.hand_kinematics import BodyFrameKinematics, HandKinematics
 from systems.dribbling.observer1d import SlidingModeBallObserver1D
 from systems.dribbling.observer3d import BallObserver3D
+from systems.dribbling.safe_hold import BallLossSupervisor, HoldingTrajectory
 from systems.elastic.arm import (
     ArmParams,
     ElasticJointArm,
@@ -88,6 +92,7 @@ FACTORIES = {
     "CatchPlanner": lambda: CatchPlanner(),
     "BallCamera": lambda: BallCamera(body_index=_hand().index()),
     "OnlineCatchPlanner": lambda: _online_planner(),
+    "ArmCatchPlanner": lambda: ArmCatchPlanner(),
     "BallisticEstimator": lambda: BallisticEstimator([-1.77, 0.525, 4.5, 0.65, -0.534]),
     "StereoBallCamera": lambda: StereoBallCamera(StereoParams(dropout=0.2, outlier_rate=0.05), seed=3),
     "BallisticEstimator3D": lambda: BallisticEstimator3D(StereoParams(), min_measurements=3, init_window=4),
@@ -101,6 +106,8 @@ FACTORIES = {
     "Ball6D": lambda: Ball6D(),
     "ArmBall6D": lambda: ArmBall6D(BodyFrameKinematics(_lwr().plant, _hand())),
     "DribblingController": lambda: DribblingController(),
+    "BallLossSupervisor": lambda: BallLossSupervisor(),
+    "HoldingTrajectory": lambda: HoldingTrajectory(np.zeros(5), np.ones(5)),
     "SetpointSchedule": lambda: SetpointSchedule([(0.0, 0.0, 0.6), (5e-4, 0.1, 0.5)]),
     "SlidingModeBallObserver1D": lambda: SlidingModeBallObserver1D(),
     "HandTrajectory": lambda: HandTrajectory(),
@@ -117,6 +124,9 @@ FACTORIES = {
     "SensorFault": lambda: SensorFault(2, SensorFaultParams(latency=2e-3, dropout=0.3, bias=(0.1, -0.2),
                                                             noise_std=(0.05, 0.0), seed=3)),
     "CartesianImpedanceController": lambda: CartesianImpedanceController(lwr_arm_params()),
+    "JointImpedanceController": lambda: JointImpedanceController(lwr_arm_params()),
+    "BoxBall3D": lambda: BoxBall3D(),
+    "ArmBoxBall3D": lambda: ArmBoxBall3D(_lwr().plant),
     "WrenchPulse": lambda: WrenchPulse(_lwr().plant, "hand", [1.0, 2.0, 3.0, 0.1, 0.2, 0.3], (0.0, 0.1)),
     "ForcePulse": lambda: ForcePulse(_hand().index(), np.zeros(3), [0.0, 0.0, 1.0], 10.0, 0.0, 0.1),
     "AccelerationPattern": lambda: AccelerationPattern(lambda t: (20.0, 30.0)),

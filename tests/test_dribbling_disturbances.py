@@ -88,3 +88,4 @@ def test_lwr_push_and_cor_error_reach_the_true_ball():
         measured = speed[1] / speed[0]
         assert measured == pytest.approx(floor_restitution(speed[0], bad, b.m_B, b.g), abs=2e-3)
         assert measured < floor_restitution(speed[0], floor, b.m_B, b.g) - 0.05
+

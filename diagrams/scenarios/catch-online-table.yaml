@@ -13,7 +13,7 @@ camera:
   latency: 0.01
   # noise standard deviation per axis [m], >= 0 (2 mm).
   sigma: 0.002
-  # probability that an image yields no measurement, in [0, 1).
+  # probability that an image yields no measurement [1], in [0, 1).
   dropout: 0.0
 # the planner's latency, "modelled" or "measured".
 latency: modelled

@@ -150,6 +150,8 @@ controller:
   max_follow_speed: 0.3
   # anti-windup bound of the integrals (|K_I int| <= this) [rad].
   integral_limit: 0.1
+  # time [s] in which the hand comes to rest after hold (0.5 s).
+  hold_stop_duration: 0.5
   # update period [s].
   period: 0.001
 # the ball observer (64)-(65).

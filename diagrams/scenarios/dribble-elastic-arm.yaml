@@ -20,7 +20,7 @@ params:
     z0: 0.6
     # period [s], > 0 (Fig. 11: 0.52 s).
     T: 0.52
-    # share of the period taken by the slow half-wave, in [0.5, 1) (paper: 4/5).
+    # share of the period taken by the slow half-wave [1], in [0.5, 1) (paper: 4/5).
     p: 0.8
     # time shift (21) [s].
     t0: -0.208
@@ -38,10 +38,10 @@ params:
   K_P: [1000.0, 900.0, 750.0, 750.0, 750.0]
   # ModalDamping (xi_D 0.5, xi_KD 0.7, Sec. VII-B).
   damping:
-    # damping factor of the link-side damping D (modes of the spring stiffness kappa(e) with the
+    # damping factor [1] of the link-side damping D (modes of the spring stiffness kappa(e) with the
     # link inertia M), in [0, 1] (paper: 0.5).
     xi_D: 0.5
-    # damping factor of K_D (modes of kappa(e) + K_P with the motor inertia), in [0, 1] (paper:
+    # damping factor [1] of K_D (modes of kappa(e) + K_P with the motor inertia), in [0, 1] (paper:
     # 0.7).
     xi_KD: 0.7
   # gain of the joint-torque momentum observer [1/s] (200: the estimate lags tau_ext by 5 ms,
@@ -58,7 +58,7 @@ params:
     r_B: 0.121
     # gravity [m/s^2], > 0.
     g: 9.81
-    # I_B / (m_B r_B^2), in (0, 1]; 2/3 for a thin spherical shell (a basketball), the diagonal
+    # I_B / (m_B r_B^2) [1], in (0, 1]; 2/3 for a thin spherical shell (a basketball), the diagonal
     # inertia of (4).
     inertia_factor: 0.6666666666666666
   # the floor laws and the hand friction.
@@ -77,13 +77,13 @@ params:
       sigma_1: 100.0
       # viscous relative damping [s/m] >= 0.
       sigma_2: 0.1
-      # normalised Coulomb friction > 0.
+      # normalised Coulomb friction [1], > 0.
       mu_c: 0.8
-      # normalised static friction >= mu_c.
+      # normalised static friction [1], >= mu_c.
       mu_s: 0.9
       # Stribeck velocity [m/s] > 0.
       v_s: 20.0
-      # steady-state shape exponent > 0.
+      # steady-state shape exponent [1], > 0.
       alpha: 1.0
       # regularisation speed [m/s] > 0 of the force direction (not in the paper; 1 cm/s).
       v_reg: 0.01
@@ -117,13 +117,13 @@ params:
       sigma_1: 1.0
       # viscous relative damping [s/m] >= 0.
       sigma_2: 0.1
-      # normalised Coulomb friction > 0.
+      # normalised Coulomb friction [1], > 0.
       mu_c: 0.8
-      # normalised static friction >= mu_c.
+      # normalised static friction [1], >= mu_c.
       mu_s: 0.9
       # Stribeck velocity [m/s] > 0.
       v_s: 20.0
-      # steady-state shape exponent > 0.
+      # steady-state shape exponent [1], > 0.
       alpha: 1.0
       # regularisation speed [m/s] > 0 of the force direction (not in the paper; 1 cm/s).
       v_reg: 0.01
@@ -173,8 +173,11 @@ params:
   joint_torque_noise: 0.0
   # corner [rad/s] of the filter of the horizontal following (TaskCorrectedTrajectory).
   follow_omega: 20.0
-  # end the run when the hand has had no contact for two cycles.
+  # end the run when the hand has had no contact for two cycles (or hold_duration after that).
   stop_when_lost: true
+  # with stop_when_lost, simulate this long [s] after the loss is detected, so the safe hold
+  # (HoldingTrajectory) is simulated and reported (0: stop there), >= 0.
+  hold_duration: 0.0
   # the ball observer's post-filter delay compensation (BallObserver3DParams.lag_compensation;
   # estimate RMS after 3 s at sigma = 0 with the fingers: 1.4 cm with it, 3.6 cm without).
   lag_compensation: true
@@ -185,15 +188,15 @@ params:
   adaptation_tol: 1.0
   # time [s] of the first cycle boundary of the adaptation (two periods).
   adaptation_start: 1.04
-  # admissible settings have a 1-DoF spectral radius <= 1 - margin (0.05).
+  # admissible settings have a 1-DoF spectral radius <= 1 - margin [1] (0.05).
   stability_margin: 0.05
   # "observer" (default: the dribbling controller follows the ball estimate from the joint torques)
   # or "truth" (the ablation: it gets the true ball position and velocity; ESP+ still gets the
   # estimated tau_ext).
   feedback: observer
-  # relative error of the true ball's floor restitution against the model (-0.2: the ball bounces
-  # with 0.8 of the nominal COR at 4 m/s, floor_with_cor_error; the plan and the observer keep the
-  # nominal floor law).
+  # relative error [1] of the true ball's floor restitution against the model (-0.2: the ball
+  # bounces with 0.8 of the nominal COR at 4 m/s, floor_with_cor_error; the plan and the observer
+  # keep the nominal floor law).
   ball_cor_error: 0.0
   # (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by (dv_x, dv_y) at t (a push);
   # () for none.
@@ -206,12 +209,12 @@ params:
     integration_scheme: runge_kutta3
     # largest integrator step [s], > 0.
     max_step_size: 0.001
-    # target accuracy of the error-controlled integrator (relative, per unit of the state), > 0;
+    # target accuracy of the error-controlled integrator [1] (relative, per unit of the state), > 0;
     # also the context accuracy, to which witnesses are isolated.
     accuracy: 0.0001
     # true: steps adapt to reach accuracy; false: fixed steps of max_step_size.
     use_error_control: true
-    # pace the simulation at this multiple of real time, >= 0 (0: as fast as possible).
+    # pace the simulation at this multiple of real time [1], >= 0 (0: as fast as possible).
     target_realtime_rate: 0.0
     # publish events (e.g. visualizers) after every step, not only at their own periods.
     publish_every_time_step: false

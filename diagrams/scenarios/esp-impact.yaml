@@ -15,7 +15,7 @@ impact:
   rope_length: 1.0
   # its release angle from the vertical [deg], in (0, 90].
   release_angle_deg: 30.0
-  # coefficient of restitution of the (padded) contact, in [0, 1].
+  # coefficient of restitution of the (padded) contact [1], in [0, 1].
   restitution: 0.5
   # length of the half-sine force pulse [s], > 0.
   duration: 0.01
@@ -30,12 +30,12 @@ simulator_config:
   integration_scheme: runge_kutta3
   # largest integrator step [s], > 0.
   max_step_size: 0.001
-  # target accuracy of the error-controlled integrator (relative, per unit of the state), > 0; also
-  # the context accuracy, to which witnesses are isolated.
+  # target accuracy of the error-controlled integrator [1] (relative, per unit of the state), > 0;
+  # also the context accuracy, to which witnesses are isolated.
   accuracy: 1.0e-06
   # true: steps adapt to reach accuracy; false: fixed steps of max_step_size.
   use_error_control: true
-  # pace the simulation at this multiple of real time, >= 0 (0: as fast as possible).
+  # pace the simulation at this multiple of real time [1], >= 0 (0: as fast as possible).
   target_realtime_rate: 0.0
   # publish events (e.g. visualizers) after every step, not only at their own periods.
   publish_every_time_step: false
