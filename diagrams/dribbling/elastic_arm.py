@@ -92,6 +92,7 @@ from systems.dribbling.controller import DribblingController, DribblingControlle
 from systems.dribbling.cycle import analytic_cycle, limit_cycle
 from systems.dribbling.hand import HandParams, hand_state
 from systems.dribbling.hand_kinematics import HandKinematics
+from systems.dribbling.model_errors import ModelErrors
 from systems.dribbling.observer1d import ObserverGains
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
 from systems.dribbling.safe_hold import HoldingTrajectory, safe_hold_params_for
@@ -104,6 +105,7 @@ from systems.elastic.stiffness_adaptation import StiffnessAdaptation
 from systems.elastic.task_correction import TaskCorrectedTrajectory
 from systems.elastic.trajectory import DesiredTrajectorySource, SmoothedSampledTrajectory
 from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
+from systems.sensing.sensor_faults import SensorFault, SensorFaultParams
 
 MODEL = "hasy_arm_5dof_dribbling.urdf"
 HANDS = ("plate", "fingers")
@@ -181,6 +183,11 @@ class ElasticArmDribbleParams:
             the plan and the observer keep the nominal floor law).
         ball_push: (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by
             (dv_x, dv_y) at t (a push); () for none.
+        sensor_fault: faults of the joint-torque measurement (``SensorFault`` between the joint
+            torques and the wrench estimator: dropouts, extra latency, bias, noise; per joint, Nm),
+            None for none.
+        model_errors: the simulated plant's errors against the model (``ModelErrors``: the true
+            ball mass, the finger stiffness, the motor torque limits), None for none.
         lag_compensation: the ball observer's post-filter delay compensation
             (``BallObserver3DParams.lag_compensation``; estimate RMS after 3 s at sigma = 0
             with the fingers: 1.4 cm with it, 3.6 cm without).
@@ -214,6 +221,8 @@ class ElasticArmDribbleParams:
     feedback: str = "observer"
     ball_cor_error: float = 0.0
     ball_push: tuple[float, ...] = ()
+    sensor_fault: SensorFaultParams | None = None
+    model_errors: ModelErrors | None = None
     simulator_config: SimulatorSettings = SIMULATOR_CONFIG
     eta_tol: float = ETA_TOL
     eta_max_iter: int = ETA_MAX_ITER
@@ -492,9 +501,14 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         warnings.warn(f"the link-side plan exceeds the motor torque limits at joints {plan.exceeded} "
                       f"(the transmission saturates): {plan.report()}", stacklevel=2)
 
+    errors = ModelErrors() if params.model_errors is None else params.model_errors
+    if hand == "plate" and errors.finger_stiffness != 0.0:
+        raise ValueError(f"ElasticArmDribbleParams.model_errors.finger_stiffness = {errors.finger_stiffness!r}: the "
+                         "rigid plate has no finger stiffness (hand = 'fingers' has)")
     b = DiagramBuilder()
     variable = adapt_stiffness or inputs
-    arm = ElasticJointArm(arm_params, builder=b, spring_family=hasy_springs if variable else None)
+    # the plant's motors saturate at the true limits (``model_errors.torque_limit``); plan and ESP+ keep the model
+    arm = ElasticJointArm(errors.arm(arm_params), builder=b, spring_family=hasy_springs if variable else None)
     plant = arm.plant
     hand_body = plant.GetBodyByName("hand")
     esp = b.AddNamedSystem("esp_plus", EspController(
@@ -518,9 +532,11 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     b.Connect(esp.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand_body, X_BodyEE=X_HAND_EE))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
-    contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=params.finger)
-    _, contact = ball_disturbances(contact, params.ball, params.ball_push, params.ball_cor_error, prefix="ElasticArmDribbleParams.")
-    ball = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, params.ball, contact,
+    # the true plant: the model's ball, fingers and floor with ``model_errors`` and ``ball_cor_error``
+    contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=errors.finger(params.finger))
+    _, contact = ball_disturbances(contact, errors.ball6d(params.ball), params.ball_push, params.ball_cor_error,
+                                   prefix="ElasticArmDribbleParams.")
+    ball = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, errors.ball6d(params.ball), contact,
                                               plate=params.plate if hand == "plate" else None))
     b.Connect(plant.get_state_output_port(), ball.GetInputPort("plant_state"))
     b.Connect(ball.GetOutputPort("hand_spatial_force"), arm.ports["external_spatial_force"])
@@ -534,6 +550,10 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         b.Connect(tau_meas, add.get_input_port(0))
         b.Connect(scale.get_output_port(), add.get_input_port(1))
         tau_meas = add.get_output_port()
+    if params.sensor_fault is not None:
+        fault = b.AddNamedSystem("joint_torque_fault", SensorFault(arm_params.n, params.sensor_fault))
+        b.Connect(tau_meas, fault.get_input_port())
+        tau_meas = fault.get_output_port()
     est = b.AddNamedSystem("wrench_from_joint_torques", JointTorqueWrenchEstimator(params.k_O, model=MODEL,
                                                                                       X_BodyEE=X_HAND_EE))
     b.Connect(arm.ports["link_state"], est.GetInputPort("link_state"))

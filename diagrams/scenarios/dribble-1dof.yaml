@@ -7,7 +7,7 @@ ball:
   m_B: 0.6
   # ball radius [m] (0.121 m, size 7).
   r_B: 0.121
-  # coefficient of restitution (3), in (0, 1); 0.85 per the FIBA inflation rule [20].
+  # coefficient of restitution (3) [1], in (0, 1); 0.85 per the FIBA inflation rule [20].
   COR: 0.85
   # hand stiffness [N/m], > 0. The paper studies 50 ... 5000 N/m (Table I).
   K_H: 200.0
@@ -23,7 +23,7 @@ hand:
   z0: 0.6
   # period [s], > 0 (Fig. 11: 0.52 s).
   T: 0.52
-  # share of the period taken by the slow half-wave, in [0.5, 1) (paper: 4/5).
+  # share of the period taken by the slow half-wave [1], in [0.5, 1) (paper: 4/5).
   p: 0.8
   # time shift (21) [s].
   t0: 0.0
@@ -58,12 +58,12 @@ simulator_config:
   integration_scheme: runge_kutta3
   # largest integrator step [s], > 0.
   max_step_size: 0.001
-  # target accuracy of the error-controlled integrator (relative, per unit of the state), > 0; also
-  # the context accuracy, to which witnesses are isolated.
+  # target accuracy of the error-controlled integrator [1] (relative, per unit of the state), > 0;
+  # also the context accuracy, to which witnesses are isolated.
   accuracy: 1.0e-06
   # true: steps adapt to reach accuracy; false: fixed steps of max_step_size.
   use_error_control: true
-  # pace the simulation at this multiple of real time, >= 0 (0: as fast as possible).
+  # pace the simulation at this multiple of real time [1], >= 0 (0: as fast as possible).
   target_realtime_rate: 0.0
   # publish events (e.g. visualizers) after every step, not only at their own periods.
   publish_every_time_step: false

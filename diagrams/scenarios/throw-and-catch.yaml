@@ -16,7 +16,7 @@ contact:
   # m/s (0.55 at 0.3 m/s, 0.19 at 1.5 m/s: Hunt-Crossley restitution falls with impact speed;
   # without dissipation the discrete contact returns 0.91).
   dissipation: 3.52
-  # Coulomb friction coefficient of the contacts, >= 0.
+  # Coulomb friction coefficient of the contacts [1], >= 0.
   friction: 0.5
   # time step of the discrete MultibodyPlant [s], > 0.
   time_step: 0.0001
@@ -30,12 +30,12 @@ simulator_config:
   integration_scheme: runge_kutta3
   # largest integrator step [s], > 0.
   max_step_size: 0.1
-  # target accuracy of the error-controlled integrator (relative, per unit of the state), > 0; also
-  # the context accuracy, to which witnesses are isolated.
+  # target accuracy of the error-controlled integrator [1] (relative, per unit of the state), > 0;
+  # also the context accuracy, to which witnesses are isolated.
   accuracy: 0.0001
   # true: steps adapt to reach accuracy; false: fixed steps of max_step_size.
   use_error_control: true
-  # pace the simulation at this multiple of real time, >= 0 (0: as fast as possible).
+  # pace the simulation at this multiple of real time [1], >= 0 (0: as fast as possible).
   target_realtime_rate: 0.0
   # publish events (e.g. visualizers) after every step, not only at their own periods.
   publish_every_time_step: false
