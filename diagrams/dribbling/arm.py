@@ -22,11 +22,12 @@ from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import MatrixGain, VectorLogSink
+from pydrake.systems.primitives import Adder, MatrixGain, TrajectorySource, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.dribbling.replay import dribbling_arm_replay
 from systems.common.failures import BALL_LOST, DRIBBLING, check_failure
-from systems.common.poses import pose_from_vector
+from systems.common.poses import POSE_SIZE, pose_from_vector
 from systems.common.progress import Progress
 from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
@@ -35,11 +36,19 @@ from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrica
 from systems.dribbling.contact import ContactParams, FingerParams, floor_with_cor_error
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
+from systems.dribbling.model_errors import ModelErrors, same_geometry
 from systems.dribbling.observer1d import OBSERVER_PERIOD
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams, with_wrench_noise
 from systems.dribbling.safe_hold import HOLD_REASONS, BallLossSupervisor, SafeHoldParams, safe_hold_params_for
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
-from systems.sensing import AccelerationObserver, ContactWrenchEstimator, ForceSensorParams, add_wrist_sensor
+from systems.sensing import (
+    AccelerationObserver,
+    ContactWrenchEstimator,
+    ForceSensorParams,
+    SensorFault,
+    SensorFaultParams,
+    add_wrist_sensor,
+)
 
 LOG_PERIOD = 1e-3
 
@@ -308,6 +317,33 @@ def connect_ball_feedback(b, feedback, obs, ball_sys, ctrl):
 SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-4, max_step_size=1e-3)
 
 
+#: How far [m] a missed contact lifts the ideal hand above its command (``missed_contacts``):
+#: more than the ball's apex rises above the hand's low point, so the ball cannot reach it.
+MISSED_CONTACT_LIFT = 0.5
+
+
+def _lift_hand(b, pose_port, starts, period):
+    """The hand pose ``pose_port`` (12: p_WE, R_WE) with p_WE raised by ``MISSED_CONTACT_LIFT`` on
+    [t, t + period) for each t of ``starts``: a zero-order-hold offset (a function of time)
+    added to the pose."""
+    starts = np.sort(np.asarray(starts, float))
+    breaks, values = [0.0], [0.0]
+    for t in starts:
+        breaks += [float(t), float(t) + period]
+        values += [MISSED_CONTACT_LIFT, 0.0]
+    breaks.append(breaks[-1] + 1.0)
+    if np.any(np.diff(breaks) <= 0):
+        raise ValueError(f"missed_contacts = {starts.tolist()!r} must lie at least one hand period "
+                         f"({period:g} s) apart and after t = 0")
+    offsets = np.zeros((POSE_SIZE, len(breaks)))
+    offsets[2, :-1] = values
+    src = b.AddNamedSystem("missed_contact_lift", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(breaks, offsets)))
+    add = b.AddNamedSystem("lifted_hand_pose", Adder(2, POSE_SIZE))
+    b.Connect(pose_port, add.get_input_port(0))
+    b.Connect(src.get_output_port(), add.get_input_port(1))
+    return add.get_output_port()
+
+
 def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: int = 0,
                               ball: Ball6DParams | None = None, contact: ContactParams | None = None,
                               controller: DribblingControllerParams | None = None,
@@ -315,7 +351,9 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                               ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
                               estimate_error=(0.0, -0.03, 0.05), feedback: str = "observer",
                               simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
-                              progress: bool = False, ball_push=(), ball_cor_error: float = 0.0) -> DribblingArmResult:
+                              progress: bool = False, ball_push=(), ball_cor_error: float = 0.0,
+                              sensor_fault: SensorFaultParams | None = None, model_errors: ModelErrors | None = None,
+                              missed_contacts: tuple[float, ...] = ()) -> DribblingArmResult:
     """Fig. 32: dribbling with the hand as an ideal position/velocity source (Sec. V-C).
 
     The ball is released below the hand at ``ball_start`` (world, in the y-z plane) with
@@ -325,6 +363,16 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     feeds the true ball position/velocity to the controller instead of the observer's
     estimate (an ablation; the observer still runs and is logged). ``ball_push`` and
     ``ball_cor_error``: the disturbances of ``simulate_dribbling_arm``.
+
+    Faults (the fault campaign, ``diagrams.dribbling.faults``): ``sensor_fault`` puts a
+    ``SensorFault`` (dropouts, latency, bias, noise; force first, N and Nm) between the contact
+    wrench and the observer. ``model_errors``: the simulated ball and finger differ from the
+    model (``ModelErrors``; the observer and the controller keep ``ball`` and
+    ``controller.finger``, ``contact.finger`` must have the controller's geometry and may differ
+    in its stiffness). ``missed_contacts``: start times [s] of windows of one hand period in
+    which the hand is lifted ``MISSED_CONTACT_LIFT`` above its command, so it skips that
+    period's contact (the hand's pose seen by the observer is the lifted one: the hand really
+    was there).
     """
     if feedback not in ("observer", "truth"):
         raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
@@ -332,22 +380,36 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     ball = Ball6DParams() if ball is None else ball
     contact = ContactParams() if contact is None else contact
     ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
-    if ctrl_params.finger != contact.finger:
-        raise ValueError("controller.finger must equal contact.finger (one hand geometry)")
+    errors = ModelErrors() if model_errors is None else model_errors
+    if not isinstance(errors, ModelErrors):
+        raise ValueError(f"model_errors = {model_errors!r} must be a ModelErrors or None")
+    if not same_geometry(ctrl_params.finger, contact.finger):
+        raise ValueError("controller.finger must equal contact.finger but for the stiffness E (one hand geometry)")
     start = np.asarray(ball_start, float)
     if start.shape != (3,) or start[2] < ball.r_B:
         raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
-    push, true_contact = ball_disturbances(contact, ball, ball_push, ball_cor_error)
+    misses = require_vector("missed_contacts", missed_contacts, None, 0.0, None)
+    true_ball = errors.ball6d(ball)
+    push, true_contact = ball_disturbances(contact, true_ball, ball_push, ball_cor_error)
+    true_contact = dataclasses.replace(true_contact, finger=errors.finger(contact.finger))
     b = DiagramBuilder()
-    ball_sys = b.AddNamedSystem("ball", Ball6D(ball, true_contact))
-    obs = b.AddNamedSystem("observer", BallObserver3D(ball, contact.finger, observer,
+    ball_sys = b.AddNamedSystem("ball", Ball6D(true_ball, true_contact))
+    obs = b.AddNamedSystem("observer", BallObserver3D(ball, ctrl_params.finger, observer,
                                                       initial_estimate=(start + np.asarray(estimate_error, float),
                                                                         ball_start_velocity)))
     ctrl = b.AddNamedSystem("controller", DribblingController(ctrl_params))
-    b.Connect(ctrl.GetOutputPort("desired_hand_pose"), ball_sys.GetInputPort("hand_pose"))
+    pose_port = ctrl.GetOutputPort("desired_hand_pose")
+    if misses.size:   # the hand lifted for one period from each start time (it skips a contact)
+        pose_port = _lift_hand(b, pose_port, misses, ctrl_params.hand.T)
+    b.Connect(pose_port, ball_sys.GetInputPort("hand_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))
-    b.Connect(ball_sys.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
-    b.Connect(ctrl.GetOutputPort("desired_hand_pose"), obs.GetInputPort("hand_pose"))
+    wrench_port = ball_sys.GetOutputPort("contact_wrench_EE")
+    if sensor_fault is not None:
+        fault = b.AddNamedSystem("wrench_fault", SensorFault(6, sensor_fault))
+        b.Connect(wrench_port, fault.get_input_port())
+        wrench_port = fault.get_output_port()
+    b.Connect(wrench_port, obs.GetInputPort("contact_wrench_EE"))
+    b.Connect(pose_port, obs.GetInputPort("hand_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), obs.GetInputPort("hand_spatial_velocity"))
     connect_ball_feedback(b, feedback, obs, ball_sys, ctrl)
     sp = b.AddNamedSystem("setpoints", SetpointSchedule(
@@ -357,7 +419,8 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                          "est": obs.GetOutputPort("ball_position_filtered"),
                          "raw": obs.GetOutputPort("ball_state_estimate"),
                          "mode": obs.GetOutputPort("observer_mode"),
-                         "pose": ctrl.GetOutputPort("desired_hand_pose"),
+                         "pose": pose_port,
+                         "vel": ctrl.GetOutputPort("desired_hand_velocity"),
                          "wrench": ball_sys.GetOutputPort("contact_wrench_EE"),
                          "flags": ball_sys.GetOutputPort("contact_flags"),
                          "tilts": ctrl.GetOutputPort("tilts"),
@@ -368,7 +431,8 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
     ball_sys.set_ball_state(ball_sys.GetMyMutableContextFromRoot(root), start, velocity=ball_start_velocity)
     wall, lost, lost_time = _run(sim, ball_sys, ctrl_params, duration, progress, push)
     return _result(logs, root, sim, wall, lost, lost_time, case="planar", duration=duration, seed=seed,
-                   ball_push=push, ball_cor_error=float(ball_cor_error))
+                   ball_push=push, ball_cor_error=float(ball_cor_error),
+                   hand_spatial_velocity=logs["vel"].FindLog(root).data().T)
 
 
 def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.ndarray:
@@ -523,7 +587,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                            acceleration_feedforward: bool = True, feedback: str = "observer",
                            simulator_config: SimulatorSettings = SIMULATOR_CONFIG, html=None,
                            progress: bool = False, ball_push=(), ball_cor_error: float = 0.0,
-                           safe_hold: SafeHoldParams | None = None, hold_duration: float = 0.0) -> DribblingArmResult:
+                           safe_hold: SafeHoldParams | None = None, hold_duration: float = 0.0,
+                           sensor_fault: SensorFaultParams | None = None,
+                           model_errors: ModelErrors | None = None) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -564,6 +630,13 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     of reach) and the dribbling controller stops the hand and holds it. ``hold_duration`` [s]:
     the run goes on this long after the (true) loss is detected, so the hold is simulated
     (0: it stops there). ``meta["safe_hold"]`` reports the hold (``safe_hold_report``).
+
+    Faults (``diagrams.dribbling.faults``): ``sensor_fault`` puts a ``SensorFault`` (dropouts,
+    latency, bias, noise; force first, N and Nm) between the wrist sensor and the wrench
+    estimator; ``model_errors`` (``ModelErrors``): the simulated ball, finger and motor torque
+    limits differ from the model (the observer, the controllers and the IK keep ``ball``,
+    ``controller.finger`` and ``arm``; ``contact.finger`` may differ from the controller's in
+    its stiffness only).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
@@ -571,8 +644,11 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     ball = Ball6DParams() if ball is None else ball
     contact = ContactParams() if contact is None else contact
     ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
-    if ctrl_params.finger != contact.finger:
-        raise ValueError("controller.finger must equal contact.finger (one hand geometry)")
+    if not same_geometry(ctrl_params.finger, contact.finger):
+        raise ValueError("controller.finger must equal contact.finger but for the stiffness E (one hand geometry)")
+    errors = ModelErrors() if model_errors is None else model_errors
+    if not isinstance(errors, ModelErrors):
+        raise ValueError(f"model_errors = {model_errors!r} must be a ModelErrors or None")
     arm_params = lwr_arm_params() if arm is None else arm
     if not isinstance(arm_params, ArmParams):
         raise ValueError(f"arm = {arm!r} must be an ArmParams (e.g. lwr_arm_params())")
@@ -586,19 +662,20 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     if start.shape != (3,) or start[2] < ball.r_B:
         raise ValueError(f"ball_start = {ball_start!r} must be 3 values with z >= r_B = {ball.r_B}")
     est0 = start + np.asarray(estimate_error, float)
-    push, true_contact = ball_disturbances(contact, ball, ball_push, ball_cor_error)
+    push, true_contact = ball_disturbances(contact, errors.ball6d(ball), ball_push, ball_cor_error)
+    true_contact = dataclasses.replace(true_contact, finger=errors.finger(contact.finger))
     require_range("hold_duration", hold_duration, 0.0, None)
     hold_params = safe_hold_params_for(ctrl_params.hand) if safe_hold is None else safe_hold
     if not isinstance(hold_params, SafeHoldParams):
         raise ValueError(f"safe_hold = {safe_hold!r} must be a SafeHoldParams")
 
     b = DiagramBuilder()
-    arm_sys = ElasticJointArm(arm_params, builder=b)
+    arm_sys = ElasticJointArm(errors.arm(arm_params), builder=b)   # the true motors' torque limits
     plant = arm_sys.plant
     hand = plant.GetBodyByName("hand")
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
-    ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, ball, true_contact))
+    ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, errors.ball6d(ball), true_contact))
     b.Connect(plant.get_state_output_port(), ball_sys.GetInputPort("plant_state"))
     b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
     sensor_params = ForceSensorParams(noise_std_force=float(noise[0]), noise_std_torque=float(noise[1]), seed=int(seed))
@@ -608,11 +685,16 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     b.Connect(arm_sys.ports["link_state"], acc.GetInputPort("link_state"))
     b.Connect(arm_sys.ports["joint_torque"], acc.GetInputPort("joint_torque"))
     est = b.AddNamedSystem("wrench_estimator", ContactWrenchEstimator(model=arm_params.model))
-    b.Connect(sensor.GetOutputPort("wrench_S"), est.GetInputPort("wrench_S"))
+    wrench_port = sensor.GetOutputPort("wrench_S")
+    if sensor_fault is not None:
+        fault = b.AddNamedSystem("wrench_fault", SensorFault(6, sensor_fault))
+        b.Connect(wrench_port, fault.get_input_port())
+        wrench_port = fault.get_output_port()
+    b.Connect(wrench_port, est.GetInputPort("wrench_S"))
     b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))
     b.Connect(est.GetOutputPort("tau_ext_estimate"), acc.GetInputPort("tau_ext_estimate"))
-    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, contact.finger, with_wrench_noise(
+    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, ctrl_params.finger, with_wrench_noise(
         observer, sensor_params.white_noise_std(OBSERVER_PERIOD)), floor=contact.floor,
         initial_estimate=(est0, ball_start_velocity)))
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
@@ -645,7 +727,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
                          "tilts": ctrl.GetOutputPort("tilts"),
                          "sp": sp.get_output_port(),
                          "hold": supervisor.GetOutputPort("hold_state"),
-                         "x": arm_sys.ports["link_state"]})
+                         "x": arm_sys.ports["link_state"],
+                         "m": arm_sys.ports["motor_state"],
+                         "u_applied": arm_sys.ports["applied_motor_torque"]})
     diagram = b.Build()
     diagram.set_name("dribbling_arm")
 
@@ -672,7 +756,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     result = _result(logs, root, sim, wall, lost, lost_time, case="arm", safe_hold=hold, duration=duration, seed=seed,
                      contact_wrench_estimate=data("wrench_hat"), q0=q0, hand_pose_desired=data("pose_des"),
                      motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque,
-                     ball_push=push, ball_cor_error=float(ball_cor_error))
+                     ball_push=push, ball_cor_error=float(ball_cor_error),
+                     motor_power=np.sum(data("u_applied") * data("m")[:, 7:], axis=1))
     if html is not None:
         dribbling_arm_replay(result, html)
     return result

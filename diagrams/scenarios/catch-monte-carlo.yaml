@@ -16,7 +16,7 @@ workers: 2
 uncertainty:
   # U1, bound of the release-angle error [deg], >= 0.
   release_angle_deg: 0.5
-  # U1, bound of the relative release-speed error, >= 0 (0.01: +-1 %).
+  # U1, bound of the relative release-speed error [1], >= 0 (0.01: +-1 %).
   release_speed_rel: 0.01
 # the relative route's engine: "events" (closed-form, event-driven) or "drake" (the
 # RelativeBouncingBall diagram).
@@ -27,7 +27,7 @@ replan: true
 latency: modelled
 # online route: the spread of the throws.
 throw:
-  # bound of the relative release-speed error, >= 0 (0.05: +-5 %).
+  # bound of the relative release-speed error [1], >= 0 (0.05: +-5 %).
   speed: 0.05
   # bound of the release-angle error [deg], >= 0.
   angle_deg: 3.0
@@ -41,7 +41,7 @@ camera:
   latency: 0.01
   # noise standard deviation per axis [m], >= 0 (2 mm).
   sigma: 0.002
-  # probability that an image yields no measurement, in [0, 1).
+  # probability that an image yields no measurement [1], in [0, 1).
   dropout: 0.0
 # trials per journal batch, integer >= 0 (0: the route's default, BATCH_SIZES).
 batch_size: 0

@@ -7,7 +7,7 @@ settings:
   l1: 0.315
   # length of the robot's second link [m] (Table I: 0.32).
   l2: 0.32
-  # restitution of the ball on the box, in (0, 1) (Table I: 0.35).
+  # restitution of the ball on the box [1], in (0, 1) (Table I: 0.35).
   rho: 0.35
   # radius of the ball [m] (Table I: 0.015).
   r: 0.015
@@ -55,7 +55,7 @@ settings:
   initial_guess: [0.0075, 0.0075, 0.0, 0.0, 0.1, 30.0]
   # the solver tried first, snopt or ipopt (the other is the fallback).
   solver: snopt
-  # feasibility tolerance, relative to each constraint row's scale, > 0.
+  # feasibility tolerance [1], relative to each constraint row's scale, > 0.
   tolerance: 1.0e-06
   # iteration limit of each solver, integer >= 1.
   max_iterations: 200
