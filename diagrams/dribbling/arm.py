@@ -37,7 +37,8 @@ from systems.dribbling.contact import ContactParams, FingerParams, floor_with_co
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.model_errors import ModelErrors, same_geometry
-from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+from systems.dribbling.observer1d import OBSERVER_PERIOD
+from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams, with_wrench_noise
 from systems.dribbling.safe_hold import HOLD_REASONS, BallLossSupervisor, SafeHoldParams, safe_hold_params_for
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
 from systems.sensing import (
@@ -475,15 +476,16 @@ def cycle_metrics(result, *, after: float = 3.0) -> dict:
 def observer_errors(result: DribblingArmResult, *, after: float = 1.0) -> dict:
     """Errors of the observer against the truth after ``after`` seconds [m].
 
-    ``raw_contact``: max |raw estimate - truth| over samples in hand contact (the raw estimate
-    at t_k predicts t_k + 1 ms, so it is compared with the next sample); ``raw_all``: max
-    over all samples; ``filtered_rms``: RMS of the post-filtered estimate (includes the 3rd-order
-    filter's lag, ~19 ms at 25 Hz).
+    ``raw_contact``: max |raw estimate - truth| over samples in hand contact; ``raw_all``: max
+    over all samples; ``filtered_rms``: RMS of the post-filtered estimate. The raw estimate
+    written by the update at t_{k-1} is the prediction for t_k, and a 1 ms log at t_k records the
+    discrete state before the update at t_k (Drake publishes before the discrete update at the
+    same time): sample k of the log is compared with the truth at t_k.
     """
     t = result.t
-    sel = t[:-1] >= after
-    err = np.linalg.norm(result.observer_raw[:-1, :3] - result.ball_position[1:], axis=1)
-    contact = result.contact_flags[:-1, 1] > 0.5
+    sel = t >= after
+    err = np.linalg.norm(result.observer_raw[:, :3] - result.ball_position, axis=1)
+    contact = result.contact_flags[:, 1] > 0.5
     filt = np.linalg.norm(result.ball_position_estimate - result.ball_position, axis=1)[t >= after]
     return dict(raw_contact=float(err[sel & contact].max()) if np.any(sel & contact) else float("nan"),
                 raw_all=float(err[sel].max()) if np.any(sel) else float("nan"),
@@ -605,7 +607,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     the 1-DoF Fig. 20 scenario); the observer starts with ``estimate_error``; the arm starts at
     rest in static equilibrium at the IK solution of the controller's first set-point.
     ``setpoints``: optional schedule [(t, phi_des, d_des), ...] (Fig. 35). ``sensor_noise``:
-    (force std [N], torque std [Nm]) of the wrist sensor, seeded by ``seed``.
+    (force std [N], torque std [Nm]) per axis of the wrist sensor (white, 1 kHz), seeded by
+    ``seed``; the ball observer's wrench pre-filter follows it (``with_wrench_noise``: the
+    sensor's noise model becomes the observer's ``wrench_noise`` unless ``observer`` states one).
     ``acceleration_feedforward``: feed the vertical acceleration of (84) forward through the
     impedance controller's ``desired_acceleration`` input (see ``CartesianImpedanceController``;
     without it (88) cannot follow the fast half-wave). ``html``: path of a
@@ -674,8 +678,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     ball_sys = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, errors.ball6d(ball), true_contact))
     b.Connect(plant.get_state_output_port(), ball_sys.GetInputPort("plant_state"))
     b.Connect(ball_sys.GetOutputPort("hand_spatial_force"), arm_sys.ports["external_spatial_force"])
-    sensor = add_wrist_sensor(b, plant, params=ForceSensorParams(noise_std_force=float(noise[0]),
-                                                                 noise_std_torque=float(noise[1]), seed=int(seed)))
+    sensor_params = ForceSensorParams(noise_std_force=float(noise[0]), noise_std_torque=float(noise[1]), seed=int(seed))
+    sensor = add_wrist_sensor(b, plant, params=sensor_params)
     acc = b.AddNamedSystem("acceleration_observer", AccelerationObserver(
         k_O, compensate_external_torque=compensate_external_torque, model=arm_params.model))
     b.Connect(arm_sys.ports["link_state"], acc.GetInputPort("link_state"))
@@ -690,8 +694,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
     b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))
     b.Connect(est.GetOutputPort("tau_ext_estimate"), acc.GetInputPort("tau_ext_estimate"))
-    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, ctrl_params.finger, observer, floor=contact.floor,
-                                                           initial_estimate=(est0, ball_start_velocity)))
+    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, ctrl_params.finger, with_wrench_noise(
+        observer, sensor_params.white_noise_std(OBSERVER_PERIOD)), floor=contact.floor,
+        initial_estimate=(est0, ball_start_velocity)))
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
     b.Connect(kin.GetOutputPort("hand_spatial_velocity"), obs.GetInputPort("hand_spatial_velocity"))

@@ -188,9 +188,12 @@ class ElasticArmDribbleParams:
             None for none.
         model_errors: the simulated plant's errors against the model (``ModelErrors``: the true
             ball mass, the finger stiffness, the motor torque limits), None for none.
-        lag_compensation: the ball observer's post-filter delay compensation
-            (``BallObserver3DParams.lag_compensation``; estimate RMS after 3 s at sigma = 0
-            with the fingers: 1.4 cm with it, 3.6 cm without).
+        lag_compensation: the ball observer's post-filter delay compensation, along gravity
+            with the filtered model acceleration and horizontally with the raw one
+            (``BallObserver3DParams.lag_compensation`` and ``horizontal_lag_compensation``; the
+            horizontal loop of this diagram was built and measured with the latter: without it
+            the ball was lost at 4.4 s with 0.05 Nm joint-torque noise; estimate RMS after 3 s at
+            sigma = 0 with the fingers: 1.4 cm with the former all-axis lead, 3.6 cm without).
     """
 
     hand_trajectory: HandParams = HandParams(t0=-0.208)   # -pT/2: start at the apex
@@ -568,8 +571,14 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
                                  tau_eq=BallObserver3DParams().tau_eq)
     ball_p, ball_v = _ball_start(params)
     est0 = ball_p + np.asarray(params.estimate_error, float)
+    # the observer's wrench noise model: the joint-torque noise through the momentum observer and
+    # the wrench map at the start posture (largest force and moment component)
+    w_std = est.wrench_noise_std(q0, params.joint_torque_noise)
     obs = b.AddNamedSystem("ball_observer", BallObserver3D(params.ball, finger_like, BallObserver3DParams(
-                                                               gains=gains, lag_compensation=params.lag_compensation),
+                                                               gains=gains, lag_compensation=params.lag_compensation,
+                                                               horizontal_lag_compensation=params.lag_compensation,
+                                                               wrench_noise=(float(w_std[:3].max()),
+                                                                             float(w_std[3:].max()))),
                                                            floor=params.contact.floor,
                                                            initial_estimate=(est0, ball_v)))
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
