@@ -219,3 +219,14 @@ def test_online_catching_skeleton():
     np.testing.assert_allclose(s["camera"]["event_times"], expected, atol=1e-12)
     plans = np.array(s["online_planner"]["event_times"])
     assert s["online_planner"]["discrete_update"] == (1e-3, 0.0) and np.allclose(plans, np.round(plans, 3))
+
+
+def test_arm3d_catching_skeleton():
+    """The 3-D arm catch's skeleton (a throw the arm cannot reach: no plan solve, a short run):
+    camera (capture and delivery), estimator, planner (1 ms output, 25 ms plans), joint impedance,
+    transmission and ball with the same ports, states and event times."""
+    from catching_arm3d import captured_trial, trial_skeleton
+
+    cap = captured_trial(30.0)
+    sk, _ = trial_skeleton(cap)
+    assert_same_structure(cap["diagram"], cap["sim"].get_context(), sk)
