@@ -13,8 +13,9 @@
 3. The trial with the planner's solves taken out: the same trial's wall time less the measured
    wall time of its plan solves (``measured_solve_time``): what the simulation costs.
 
-Prints the figures and writes them to ``--out``/catching_arm3d.json (``benchmarks/record.py``).
-Run: ``python benchmarks/catching_arm3d.py [--d-azimuth-deg DEG] [--out DIR]``.
+Prints the figures (no record yet: ``benchmarks/record.py``'s reference records and the docs'
+tables are made together once the 3-D catch's benchmarks are settled).
+Run: ``python benchmarks/catching_arm3d.py [--d-azimuth-deg DEG]``.
 """
 from __future__ import annotations
 
@@ -23,7 +24,6 @@ import os
 import time
 
 import numpy as np
-from record import RTF, Recorder, add_out_argument
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -98,9 +98,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--d-azimuth-deg", type=float, default=0.0,
                         help="turn the nominal throw by this azimuth [deg] (30: a throw the arm cannot reach)")
-    add_out_argument(parser)
     args = parser.parse_args()
-    rec = Recorder("catching_arm3d", vars(args))
     cap = captured_trial(args.d_azimuth_deg)
     r, sim = cap["result"], cap["sim"]
     span, steps = float(sim.get_context().get_time()), sim.get_num_steps_taken()
@@ -109,19 +107,13 @@ def main():
     rtf_sim = span / max(r.wall_time - solves, 1e-9)
     rtf_sk, steps_sk = skeleton_rtf(cap, span, steps)
     ratio = rtf_sk / rtf
-    print(f"one 3-D arm catch (nominal throw turned by {args.d_azimuth_deg:g} deg, seed 0; {r.failure or 'caught'}): {r.wall_time:.2f} s wall for "
-          f"{span:.3f} s simulated ({steps} steps), {rtf:.3f}x real time; {len(r.plans)} plan attempts, their "
+    print(f"one 3-D arm catch (nominal throw turned by {args.d_azimuth_deg:g} deg, seed 0; {r.failure or 'caught'}): "
+          f"{r.wall_time:.2f} s wall for {span:.3f} s simulated ({steps} steps), {rtf:.3f}x real time; {len(r.plans)} plan attempts, their "
           f"solves {solves:.2f} s wall")
-    print(f"without the plan solves: {rtf_sim:.3f}x real time")
+    print(f"without the plan solves: {rtf_sim:.3f}x real time; trial without solves / skeleton = "
+          f"{rtf_sk / rtf_sim:.2f}")
     print(f"its skeleton (same ports, states, rates; Python callbacks do nothing) at {steps} steps: {rtf_sk:.3f}x "
           f"real time ({steps_sk} own steps); trial / skeleton = {ratio:.2f} (target <= 3)")
-    rec.add("arm3d_trial_rtf", rtf, RTF, "one 3-D arm catch (flexible-joint LWR, ball in the box, stereo camera, "
-            "estimator, in-flight arm planner; nominal throw)", target=">= 1/3 of the skeleton", skeleton=rtf_sk,
-            simulated_s=span, steps=steps, skeleton_own_steps=steps_sk, plan_attempts=len(r.plans),
-            plan_solves_wall_s=solves, trial_over_skeleton=ratio, success=bool(r.success))
-    rec.add("arm3d_trial_rtf_without_solves", rtf_sim, RTF, "the same trial, the wall time of its plan solves taken "
-            "out (the simulation's own cost)", skeleton=rtf_sk, simulated_s=span, steps=steps)
-    rec.write(args.out)
 
 
 if __name__ == "__main__":
