@@ -279,3 +279,17 @@ def test_a_throw_far_to_the_side_is_unreachable_before_the_ball_arrives():
     assert r.ball_position.shape == (r.t.size, 3) and r.box_pose.shape == (r.t.size, 12)
     assert r.q.shape == (r.t.size, 7) and r.peak_torque.shape == (7,) and r.true_release.shape == (6,)
     assert all(len(e) == 4 and e[2].shape == (6,) and e[3].shape == (6, 6) for e in r.estimates)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(throw="nominal"), "throw must be a ThrowSpread3D"),
+    (dict(cameras=None), "cameras must be a StereoParams"),
+    (dict(seed=-1), "seed = -1"),
+    (dict(seed=1.5), "seed = 1.5"),
+    (dict(replan="yes"), "replan = 'yes'"),
+])
+def test_run_arm_catch_refuses_bad_input_before_simulating(kwargs, match):
+    from diagrams.catching.arm3d import run_arm_catch
+
+    with pytest.raises(ValueError, match=match):
+        run_arm_catch(**kwargs)
