@@ -67,19 +67,34 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
-from diagrams.dribbling.arm import LOG_PERIOD, connect_ball_feedback, lost_ball_monitor
+from diagrams.dribbling.arm import (
+    LOG_PERIOD,
+    add_loss_supervisor,
+    advance_with_push,
+    ball_disturbances,
+    connect_ball_feedback,
+    lost_ball_monitor,
+    safe_hold_report,
+)
 from systems.common.failures import BALL_LOST, CONTROLLER, DRIBBLING, check_failure
 from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6DParams
-from systems.dribbling.contact import ContactParams, FingerParams, HuntCrossleyParams, PlateParams, finger_stiffness
+from systems.dribbling.contact import (
+    ContactParams,
+    FingerParams,
+    PlateParams,
+    finger_stiffness,
+    hunt_crossley_restitution,
+)
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.cycle import analytic_cycle, limit_cycle
 from systems.dribbling.hand import HandParams, hand_state
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.observer1d import ObserverGains
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
+from systems.dribbling.safe_hold import HoldingTrajectory, safe_hold_params_for
 from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs
 from systems.elastic.esp import PAPER_K_P, EspController, EtaSolverError, ModalDamping
 from systems.elastic.hand_path import HandPathIK, plan_torques
@@ -102,8 +117,6 @@ Q_SEED = (np.pi / 2, 0.3, 0.0, -1.2, 0.0)
 #: all, and ``EspController`` finishes (38) with its damped Newton after ``ETA_MAX_ITER`` steps.
 ETA_TOL = 1e-9
 ETA_MAX_ITER = 40
-#: Impact speed [m/s] at which ``ball_cor_error`` scales the floor restitution (the cycle's ~4 m/s).
-COR_REFERENCE_SPEED = 4.0
 
 
 #: The simulator of the elastic-arm runs: Runge-Kutta 3, error controlled at accuracy 1e-4, steps
@@ -146,7 +159,10 @@ class ElasticArmDribbleParams:
             meet it within ``eta_max_iter`` iterations ends the run with ``failure="controller"``.
         eta_max_iter: ESP+'s iteration bound of the fixed point (38) (``ETA_MAX_ITER``), >= 1.
         follow_omega: corner [rad/s] of the filter of the horizontal following (``TaskCorrectedTrajectory``).
-        stop_when_lost: end the run when the hand has had no contact for two cycles.
+        stop_when_lost: end the run when the hand has had no contact for two cycles (or
+            ``hold_duration`` after that).
+        hold_duration: with ``stop_when_lost``, simulate this long [s] after the loss is detected,
+            so the safe hold (``HoldingTrajectory``) is simulated and reported (0: stop there), >= 0.
         vsa_rate: the stiffness adjusters' rate [deg/s] for ``adapt_stiffness`` (20: the full
             range in 0.5 s; an assumption, the paper states none).
         adaptation_tol: bracket [deg] at which the golden-section search stops (1).
@@ -161,8 +177,8 @@ class ElasticArmDribbleParams:
             PD+ itself (``PDPlus``, link-side feedback through the stiff springs, 1 kHz) was
             unstable in this loop at 2e4 Nm/rad: joint errors of 2 rad within 1.3 s.
         ball_cor_error: relative error [1] of the true ball's floor restitution against the model
-            (-0.2: the ball bounces with 0.8 of the nominal COR at 4 m/s; the plan and the
-            observer keep the nominal floor law).
+            (-0.2: the ball bounces with 0.8 of the nominal COR at 4 m/s, ``floor_with_cor_error``;
+            the plan and the observer keep the nominal floor law).
         ball_push: (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by
             (dv_x, dv_y) at t (a push); () for none.
         lag_compensation: the ball observer's post-filter delay compensation
@@ -188,6 +204,7 @@ class ElasticArmDribbleParams:
     joint_torque_noise: float = 0.0
     follow_omega: float = 20.0
     stop_when_lost: bool = True
+    hold_duration: float = 0.0
     lag_compensation: bool = True
     rigid_stiffness: float | None = None
     vsa_rate: float = 20.0
@@ -209,16 +226,14 @@ class ElasticArmDribbleParams:
             require_positive("ElasticArmDribbleParams.ball_start_cycle_K_H", self.ball_start_cycle_K_H)
         require_vector("ElasticArmDribbleParams.K_P", self.K_P, len(PAPER_K_P), 0.0, None, lo_open=True)
         require_positive("ElasticArmDribbleParams.follow_omega", self.follow_omega)
-        require_range("ElasticArmDribbleParams.ball_cor_error", self.ball_cor_error, -0.9, 0.1)
+        ball_disturbances(self.contact, self.ball, self.ball_push, self.ball_cor_error, prefix="ElasticArmDribbleParams.")
         require_positive("ElasticArmDribbleParams.vsa_rate", self.vsa_rate)
+        require_range("ElasticArmDribbleParams.hold_duration", self.hold_duration, 0.0, None)
         if self.feedback not in ("observer", "truth"):
             raise ValueError(f"ElasticArmDribbleParams.feedback = {self.feedback!r} must be 'observer' or 'truth'")
         require_positive("ElasticArmDribbleParams.adaptation_tol", self.adaptation_tol)
         require_range("ElasticArmDribbleParams.adaptation_start", self.adaptation_start, 0.0, None)
         require_range("ElasticArmDribbleParams.stability_margin", self.stability_margin, 0.0, 1.0, hi_open=True)
-        if self.ball_push and (len(self.ball_push) != 3 or not np.all(np.isfinite(self.ball_push))
-                               or self.ball_push[0] < 0):
-            raise ValueError(f"ElasticArmDribbleParams.ball_push = {self.ball_push!r} must be (t >= 0, dv_x, dv_y) or ()")
         require_positive("ElasticArmDribbleParams.eta_tol", self.eta_tol)
         require_int("ElasticArmDribbleParams.eta_max_iter", self.eta_max_iter, 1)
         if len(self.dribble_point) != 2 or not np.all(np.isfinite(self.dribble_point)):
@@ -299,17 +314,6 @@ def _contact_point_EE(hand: str, params: ElasticArmDribbleParams) -> np.ndarray:
     return np.array([params.finger.delta_x, 0.0, params.finger.Delta_H])
 
 
-def _floor_with_cor_error(floor: HuntCrossleyParams, error: float) -> HuntCrossleyParams:
-    """The floor law whose Hunt-Crossley restitution 1 - 2 D v / (3 K) at the reference impact
-    speed ``COR_REFERENCE_SPEED`` is (1 + error) times that of ``floor`` (D changed, K kept)."""
-    v = COR_REFERENCE_SPEED
-    e0 = 1.0 - 2.0 * floor.D * v / (3.0 * floor.K)
-    e1 = (1.0 + error) * e0
-    if not 0.0 < e1 < 1.0:
-        raise ValueError(f"ball_cor_error = {error!r} gives a restitution {e1:.3f} outside (0, 1)")
-    return HuntCrossleyParams(K=floor.K, D=3.0 * floor.K * (1.0 - e1) / (2.0 * v))
-
-
 def _ball_start(params: ElasticArmDribbleParams):
     """Initial ball position and velocity ({W}) of the run (``ball_start_cycle_K_H``)."""
     x, y = params.dribble_point
@@ -342,7 +346,7 @@ def predict_1dof(K_H: float, params: ElasticArmDribbleParams | None = None) -> d
         if orbit is None:
             break
         v = float(np.sqrt(2 * b.g * max(np.max(orbit["z_ball"]) - b.r_B, 0.0)))
-        cor = float(np.clip(1.0 - 2.0 * hc.D * v / (3.0 * hc.K), 0.05, 0.99))
+        cor = float(np.clip(hunt_crossley_restitution(v, hc), 0.05, 0.99))
     if orbit is None:
         return dict(contact_duration=np.nan, onset_phase=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan,
                     stable=False, spectral_radius=np.nan, COR=cor, K_H=float(K_H))
@@ -477,7 +481,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     if inputs and adapt_stiffness:
         raise ValueError("inputs = True and adapt_stiffness = True exclude each other: the setting comes either "
                          "from the input port or from the adaptation")
-    trajectory, t_plan, _ = link_plan(hand, params, duration=duration)
+    trajectory, t_plan, q_plan_samples = link_plan(hand, params, duration=duration)
     arm_params = hasy_arm_params(sigma_deg=sigma_deg, model=MODEL)
     if params.rigid_stiffness is not None:   # the quasi-rigid limit: stiff linear joints under PD+
         arm_params = dataclasses.replace(arm_params, springs=(LinearSpring(params.rigid_stiffness),) * arm_params.n)
@@ -503,15 +507,19 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     follow = b.AddNamedSystem("hand_following", TaskCorrectedTrajectory(MODEL, "hand", point_H, normal_H,
                                                                           omega=params.follow_omega))
     b.Connect(src.get_output_port(), follow.GetInputPort("nominal_trajectory"))
-    b.Connect(follow.GetOutputPort("desired_trajectory"), esp.GetInputPort("desired_trajectory"))
+    # the safe hold: once the supervisor (below) declares the ball lost, the plan stops at its start posture
+    plan_speed = np.abs(np.diff(q_plan_samples, axis=0)).max(axis=0) / LOG_PERIOD
+    holding = b.AddNamedSystem("safe_hold", HoldingTrajectory(trajectory.derivatives(0.0)[0], plan_speed,
+                                                              DribblingControllerParams().hold_stop_duration))
+    b.Connect(follow.GetOutputPort("desired_trajectory"), holding.GetInputPort("desired_trajectory"))
+    b.Connect(holding.GetOutputPort("desired_trajectory"), esp.GetInputPort("desired_trajectory"))
     b.Connect(arm.ports["link_state"], esp.GetInputPort("link_state"))
     b.Connect(arm.ports["motor_state"], esp.GetInputPort("motor_state"))
     b.Connect(esp.GetOutputPort("motor_torque"), arm.ports["motor_torque"])
     kin = b.AddNamedSystem("hand_kinematics", HandKinematics(plant, hand_body, X_BodyEE=X_HAND_EE))
     b.Connect(plant.get_state_output_port(), kin.GetInputPort("plant_state"))
     contact = params.contact if hand == "plate" else dataclasses.replace(params.contact, finger=params.finger)
-    if params.ball_cor_error:
-        contact = dataclasses.replace(contact, floor=_floor_with_cor_error(params.contact.floor, params.ball_cor_error))
+    _, contact = ball_disturbances(contact, params.ball, params.ball_push, params.ball_cor_error, prefix="ElasticArmDribbleParams.")
     ball = b.AddNamedSystem("ball", ArmBall6D(kin.kinematics, params.ball, contact,
                                               plate=params.plate if hand == "plate" else None))
     b.Connect(plant.get_state_output_port(), ball.GetInputPort("plant_state"))
@@ -559,6 +567,9 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         sp = b.AddNamedSystem("setpoints", SetpointSchedule(
             setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
+    supervisor = add_loss_supervisor(b, safe_hold_params_for(params.hand_trajectory), obs, sp.get_output_port())
+    b.Connect(supervisor.GetOutputPort("hold"), ctrl.GetInputPort("hold"))
+    b.Connect(supervisor.GetOutputPort("hold"), holding.GetInputPort("hold"))
     fp = ctrl_params.finger
     G = np.zeros((6, 12))
     G[0:3, 0:3] = np.eye(3)                      # p_C = p_WE + delta_x x_EE + Delta_H z_EE (85)
@@ -597,7 +608,8 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
              "pose": kin.GetOutputPort("hand_pose"), "x": arm.ports["link_state"], "m": arm.ports["motor_state"],
              "tau": arm.ports["joint_torque"], "u": arm.ports["applied_motor_torque"],
              "flags": ball.GetOutputPort("contact_flags"), "wrench": ball.GetOutputPort("contact_wrench_EE"),
-             "wrench_hat": est.GetOutputPort("contact_wrench_EE"), "qd": follow.GetOutputPort("desired_trajectory"),
+             "wrench_hat": est.GetOutputPort("contact_wrench_EE"), "qd": holding.GetOutputPort("desired_trajectory"),
+             "hold": supervisor.GetOutputPort("hold_state"),
              "sp": sp.get_output_port()}
     logs = {}
     for name, port in ports.items():
@@ -653,24 +665,17 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
     K_eff0, K_hand0, adaptation_meta = built.K_eff0, built.K_hand0, built.adaptation_meta
     params = ElasticArmDribbleParams() if params is None else params
     hp = params.hand_trajectory
-    monitor, memory = lost_ball_monitor(ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T)
+    monitor, memory = lost_ball_monitor(ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T,
+                                        hold_duration=params.hold_duration)
     if params.stop_when_lost:
         sim.set_monitor(monitor)
     wall = _time.perf_counter()
     failure = reason = None
     try:
-        status = None
-        if params.ball_push and params.ball_push[0] < duration:   # a horizontal push on the ball
-            status = sim.AdvanceTo(params.ball_push[0])
-            if status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                bc = ball.GetMyMutableContextFromRoot(root)
-                x = bc.get_continuous_state_vector().CopyToVector()
-                x[7:9] += np.asarray(params.ball_push[1:3], float)
-                bc.SetContinuousState(x)
-        if status is None or status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-            status = sim.AdvanceTo(duration)
+        status = advance_with_push(sim, ball, duration, params.ball_push)
         if memory["lost"] or status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-            failure, reason = BALL_LOST, f"no hand contact for more than two cycles (detected at t = {root.get_time():.3f} s)"
+            lost_at = memory["lost_time"] if memory["lost_time"] is not None else root.get_time()
+            failure, reason = BALL_LOST, f"no hand contact for more than two cycles (detected at t = {lost_at:.3f} s)"
     except EtaSolverError as err:     # the controller cannot solve (38): the run ends there, the ball is not lost
         failure, reason = CONTROLLER, f"ESP+ failed at t = {root.get_time():.3f} s: {err}"
     wall = _time.perf_counter() - wall
@@ -704,13 +709,15 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
                 K_hand_nominal=float(K_hand0), adapt_stiffness=bool(adapt_stiffness),
                 **adaptation_meta,
                 ball_drift=float(np.max(np.hypot(ball_pos[:, 0] - params.dribble_point[0],
-                                                  ball_pos[:, 1] - params.dribble_point[1]))))
+                                                  ball_pos[:, 1] - params.dribble_point[1]))),
+                safe_hold=safe_hold_report(t, data("hold"), motor_torque=u, joint_speed=x[:, n:], hand_position=pose[:, :3]))
     return ElasticArmDribbleResult(
         t=t, ball_position=ball_pos, ball_position_estimate=data("est"), hand_pose=pose, q=x[:, :n],
         theta=m[:, :n], q_desired=data("qd")[:, :n], joint_torque=data("tau"), motor_torque=u,
         motor_power=np.sum(u * m[:, n:], axis=1), contact_force=force_W, contact_flags=data("flags"),
         contact_wrench_estimate=data("wrench_hat"), sigma_deg=sigma_t, K_eff=K_eff,
-        ball_lost=lost, lost_time=float(root.get_time()) if lost else float("nan"), wall_time=wall,
+        ball_lost=lost, lost_time=float(memory["lost_time"] if memory["lost_time"] is not None else root.get_time())
+        if lost else float("nan"), wall_time=wall,
         failure=failure, reason=reason, meta=meta)
 
 
