@@ -13,15 +13,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time as _time
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.math import RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
-from pydrake.systems.analysis import SimulatorStatus
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.analysis import Simulator, SimulatorStatus
+from pydrake.systems.framework import Context, DiagramBuilder, EventStatus, OutputPort
 from pydrake.systems.primitives import Adder, MatrixGain, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -49,6 +54,9 @@ from systems.sensing import (
     SensorFaultParams,
     add_wrist_sensor,
 )
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 LOG_PERIOD = 1e-3
 
@@ -102,7 +110,7 @@ class DribblingArmResult:
     def estimate_cylindrical(self) -> np.ndarray:
         return cylindrical_coordinates(self.ball_position_estimate)
 
-    def save(self, path) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Every array field, ``failure`` and ``reason`` ("" on success), ``ball_lost``,
         ``wall_time`` and the array-valued ``meta`` entries (prefixed ``meta_``, e.g.
         ``meta_contact_wrench_estimate`` of the arm case)."""
@@ -113,7 +121,9 @@ class DribblingArmResult:
                  wall_time=self.wall_time, **arrays)
 
 
-def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD, hold_duration: float = 0.0):
+def lost_ball_monitor(ball: Ball6D | ArmBall6D, T: float, t_first_contact_max: float = 3.0,
+                      check_period: float = LOG_PERIOD, hold_duration: float = 0.0
+                      ) -> tuple[Callable[[Context], EventStatus], dict[str, Any]]:
     """Simulator monitor: stop when no hand contact for longer than 2 T (after a first contact),
     or ``hold_duration`` [s] after that (the arm's safe hold then runs on; ``memory["lost_time"]``
     is when the loss was detected).
@@ -123,7 +133,7 @@ def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD,
     reading it costs one evaluation of the contact laws and the hand kinematics at the step's
     end state, which the next step does not reuse. A contact lasts about 0.1 s, so none is
     missed; the monitor never changes the trajectory."""
-    memory = {"last": None, "lost": False, "next": 0.0, "lost_time": None}
+    memory: dict[str, Any] = {"last": None, "lost": False, "next": 0.0, "lost_time": None}
 
     def monitor(root_context):
         t = root_context.get_time()
@@ -147,7 +157,8 @@ def lost_ball_monitor(ball, T, t_first_contact_max=3.0, check_period=LOG_PERIOD,
     return monitor, memory
 
 
-def add_loss_supervisor(b, params: SafeHoldParams, observer, setpoint_port):
+def add_loss_supervisor(b: DiagramBuilder, params: SafeHoldParams, observer: BallObserver3D,
+                        setpoint_port: OutputPort) -> BallLossSupervisor:
     """A ``BallLossSupervisor`` fed by the ball observer's mode and filtered estimate and the
     set-point; returns it (its ``hold`` goes to the arm's controller)."""
     sup = b.AddNamedSystem("ball_loss_supervisor", BallLossSupervisor(params))
@@ -157,7 +168,8 @@ def add_loss_supervisor(b, params: SafeHoldParams, observer, setpoint_port):
     return sup
 
 
-def safe_hold_report(t, hold_state, *, motor_torque, joint_speed, hand_position) -> dict:
+def safe_hold_report(t: ArrayLike, hold_state: ArrayLike, *, motor_torque: ArrayLike, joint_speed: ArrayLike,
+                     hand_position: ArrayLike) -> dict:
     """The safe hold of a run from its 1 ms logs: ``onset`` [s] (None: no hold) and ``reason``
     (``HOLD_REASONS``), ``held`` [s] (logged time from the onset to the run's end), ``peak_motor_torque``
     (n, max |u| after the onset) against ``peak_motor_torque_before`` (n, before it),
@@ -185,7 +197,7 @@ def safe_hold_report(t, hold_state, *, motor_torque, joint_speed, hand_position)
                 final_hand_speed=float(speed[last].mean()), final_joint_speed=float(qd[last].max()))
 
 
-def add_logs(b, ports: dict) -> dict:
+def add_logs(b: DiagramBuilder, ports: dict[str, OutputPort]) -> dict[str, VectorLogSink]:
     """A 1 ms ``VectorLogSink`` per named output port."""
     logs = {}
     for name, port in ports.items():
@@ -195,23 +207,23 @@ def add_logs(b, ports: dict) -> dict:
     return logs
 
 
-def check_ball_push(name: str, push) -> tuple[float, ...]:
+def check_ball_push(name: str, push: Iterable[float]) -> tuple[float, ...]:
     """A horizontal push of the ball, ``(t [s], dv_x, dv_y [m/s])`` with t >= 0 (its horizontal
     velocity in {W} changes by (dv_x, dv_y) at t), or ``()`` for none; returned as a tuple of
     floats. ``ValueError`` naming ``name`` otherwise."""
-    push = tuple(push)
-    if not push:
+    given = tuple(push)
+    if not given:
         return ()
     try:
-        values = np.asarray(push, float)
+        values = np.asarray(given, float)
     except (TypeError, ValueError):
         values = np.full(1, np.nan)
     if values.shape != (3,) or not np.all(np.isfinite(values)) or values[0] < 0:
-        raise ValueError(f"{name} = {push!r} must be (t >= 0, dv_x, dv_y) (finite, s and m/s) or () for none")
+        raise ValueError(f"{name} = {given!r} must be (t >= 0, dv_x, dv_y) (finite, s and m/s) or () for none")
     return tuple(float(v) for v in values)
 
 
-def push_ball(ball_sys, root_context, dv_xy) -> None:
+def push_ball(ball_sys: Ball6D | ArmBall6D, root_context: Context, dv_xy: ArrayLike) -> None:
     """Add ``dv_xy`` (2) [m/s] to the horizontal velocity of ``ball_sys`` (a ``Ball6D``) in the
     root context: an impulsive horizontal push, everything else of the ball state kept."""
     bc = ball_sys.GetMyMutableContextFromRoot(root_context)
@@ -220,15 +232,17 @@ def push_ball(ball_sys, root_context, dv_xy) -> None:
     bc.SetContinuousState(x)
 
 
-def advance_with_push(sim, ball_sys, duration: float, push=(), *, pieces=(), on_piece=None):
+def advance_with_push(sim: Simulator, ball_sys: Ball6D | ArmBall6D, duration: float, push: Iterable[float] = (), *,
+                      pieces: Iterable[float] = (), on_piece: Callable[[float], object] | None = None
+                      ) -> SimulatorStatus:
     """``sim.AdvanceTo(duration)`` through the times ``pieces`` (< duration) and the push time,
     applying ``push`` = (t, dv_x, dv_y) (``check_ball_push``) to ``ball_sys`` at t when t <
     duration; ``on_piece(t)`` after each piece. Stops at a termination (the monitor) and returns
     the last ``SimulatorStatus``. The push time is an extra integrator step end."""
-    push = check_ball_push("ball_push", push)
+    kick = check_ball_push("ball_push", push)
     ends = {float(t) for t in pieces if t < duration} | {float(duration)}
-    if push and push[0] < duration:
-        ends.add(push[0])
+    if kick and kick[0] < duration:
+        ends.add(kick[0])
     status = None
     for t_end in sorted(ends):
         status = sim.AdvanceTo(t_end)
@@ -236,12 +250,12 @@ def advance_with_push(sim, ball_sys, duration: float, push=(), *, pieces=(), on_
             on_piece(sim.get_context().get_time())
         if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
             break
-        if push and t_end == push[0]:
-            push_ball(ball_sys, sim.get_mutable_context(), push[1:3])
+        if kick and t_end == kick[0]:
+            push_ball(ball_sys, sim.get_mutable_context(), kick[1:3])
     return status
 
 
-def ball_disturbances(contact: ContactParams, ball: Ball6DParams, ball_push=(), ball_cor_error: float = 0.0,
+def ball_disturbances(contact: ContactParams, ball: Ball6DParams, ball_push: Iterable[float] = (), ball_cor_error: float = 0.0,
                       prefix: str = "") -> tuple[tuple[float, ...], ContactParams]:
     """The checked push (``check_ball_push``) and the true ball's contact laws: ``contact`` with
     the floor restitution for ``ball`` off by ``ball_cor_error`` (``floor_with_cor_error``).
@@ -294,7 +308,8 @@ def _result(logs, root, sim, wall, lost, lost_time=None, **meta) -> DribblingArm
         meta=meta)
 
 
-def connect_ball_feedback(b, feedback, obs, ball_sys, ctrl):
+def connect_ball_feedback(b: DiagramBuilder, feedback: str, obs: BallObserver3D, ball_sys: Ball6D | ArmBall6D,
+                          ctrl: DribblingController) -> None:
     """Observer estimate -> controller, or (ablation ``feedback="truth"``) the true ball state."""
     if feedback == "observer":
         b.Connect(obs.GetOutputPort("ball_position_filtered"), ctrl.GetInputPort("ball_position_estimate"))
@@ -344,14 +359,14 @@ def _lift_hand(b, pose_port, starts, period):
     return add.get_output_port()
 
 
-def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: int = 0,
+def simulate_dribbling_planar(*, duration: float = 10.0, setpoints: Iterable[Sequence[float]] | None = None, seed: int = 0,
                               ball: Ball6DParams | None = None, contact: ContactParams | None = None,
                               controller: DribblingControllerParams | None = None,
                               observer: BallObserver3DParams | None = None,
-                              ball_start=(0.0, 0.65, 0.45), ball_start_velocity=(0.0, 0.0, 3.5),
-                              estimate_error=(0.0, -0.03, 0.05), feedback: str = "observer",
+                              ball_start: ArrayLike = (0.0, 0.65, 0.45), ball_start_velocity: ArrayLike = (0.0, 0.0, 3.5),
+                              estimate_error: ArrayLike = (0.0, -0.03, 0.05), feedback: str = "observer",
                               simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
-                              progress: bool = False, ball_push=(), ball_cor_error: float = 0.0,
+                              progress: bool = False, ball_push: Iterable[float] = (), ball_cor_error: float = 0.0,
                               sensor_fault: SensorFaultParams | None = None, model_errors: ModelErrors | None = None,
                               missed_contacts: tuple[float, ...] = ()) -> DribblingArmResult:
     """Fig. 32: dribbling with the hand as an ideal position/velocity source (Sec. V-C).
@@ -435,7 +450,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints=None, seed: i
                    hand_spatial_velocity=logs["vel"].FindLog(root).data().T)
 
 
-def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.ndarray:
+def hand_contact_point_height(result: DribblingArmResult, finger: FingerParams | None = None) -> np.ndarray:
     """Height of the intended contact point (delta_x, 0, Delta_H) of {EE} in {W} (the finger
     plane's height above the ball), from the logged hand pose."""
     fp = FingerParams() if finger is None else finger
@@ -447,7 +462,7 @@ def hand_contact_point_height(result: DribblingArmResult, finger=None) -> np.nda
 CYCLE_METRICS = ("apex", "peak_force", "d_B", "phi_B")
 
 
-def cycle_metrics(result, *, after: float = 3.0) -> dict:
+def cycle_metrics(result: Any, *, after: float = 3.0) -> dict[str, np.ndarray]:
     """Per-cycle metrics of a dribbling run after ``after`` seconds, a cycle running from one
     onset of hand contact to the next: ``apex`` [m] (highest ball centre), ``peak_force`` [N]
     (largest |contact force| on the hand), ``d_B`` [m] and ``phi_B`` [rad] (means of (5) over
@@ -482,6 +497,8 @@ def observer_errors(result: DribblingArmResult, *, after: float = 1.0) -> dict:
     discrete state before the update at t_k (Drake publishes before the discrete update at the
     same time): sample k of the log is compared with the truth at t_k.
     """
+    if result.observer_raw is None:
+        raise ValueError("result.observer_raw = None: observer_errors needs the run's unfiltered observer log")
     t = result.t
     sel = t >= after
     err = np.linalg.norm(result.observer_raw[:, :3] - result.ball_position, axis=1)
@@ -496,7 +513,8 @@ def observer_errors(result: DribblingArmResult, *, after: float = 1.0) -> dict:
 FLAT_PHI_DEG = 1e-3
 
 
-def plot_dribbling(result: DribblingArmResult, path=None, *, title: str = "", forces: bool = False):
+def plot_dribbling(result: DribblingArmResult, path: str | os.PathLike[str] | None = None, *, title: str = "",
+                   forces: bool = False) -> Figure:
     """Figs. 32-35: d_B, phi_B and z_B of the ball (true, observed, set-point) and the hand;
     with ``forces`` a fourth panel of the contact force in {EE} (Fig. 34). When phi_B, its
     estimate and its set-point all stay within ``FLAT_PHI_DEG`` of zero (the planar case) the
@@ -552,7 +570,8 @@ def plot_dribbling(result: DribblingArmResult, path=None, *, title: str = "", fo
 NOMINAL_POSTURE = (np.pi / 2, 1.555, 0.0, 1.663, 0.0, -0.077, 0.0)
 
 
-def hand_inverse_kinematics(plant, p_WE, R_WE, *, q_nominal=NOMINAL_POSTURE, tol: float = 1e-6):
+def hand_inverse_kinematics(plant: MultibodyPlant, p_WE: ArrayLike, R_WE: ArrayLike, *,
+                            q_nominal: ArrayLike = NOMINAL_POSTURE, tol: float = 1e-6) -> np.ndarray:
     """Arm configuration q with the hand frame at (p_WE, R_WE): Drake's InverseKinematics with
     exact position/orientation constraints (tolerance ``tol``) and the cost |q - q_nominal|^2
     (the 7th DoF). ``ValueError`` with the solver status when no solution is found."""
@@ -572,21 +591,24 @@ def hand_inverse_kinematics(plant, p_WE, R_WE, *, q_nominal=NOMINAL_POSTURE, tol
         if res.is_success() and (best is None or res.get_optimal_cost() < best.get_optimal_cost()):
             best = res
     if best is None:
-        raise ValueError(f"hand pose p_WE = {np.round(p_WE, 4).tolist()} is not reachable "
+        raise ValueError(f"hand pose p_WE = {np.round(np.asarray(p_WE, float), 4).tolist()} is not reachable "
                          f"(IK from {len(seeds)} seeds: {res.get_solution_result()})")
     return best.GetSolution(q)
 
 
-def simulate_dribbling_arm(*, duration: float, setpoints=None, seed: int = 0,
+def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[float]] | None = None, seed: int = 0,
                            ball: Ball6DParams | None = None, contact: ContactParams | None = None,
                            controller: DribblingControllerParams | None = None,
-                           observer: BallObserver3DParams | None = None, impedance=None, arm=None,
+                           observer: BallObserver3DParams | None = None,
+                           impedance: ImpedanceParams | None = None, arm: ArmParams | None = None,
                            k_O: float = 50.0, compensate_external_torque: bool = True,
-                           sensor_noise=(0.0, 0.0), ball_start=(0.0, 0.65, 0.45),
-                           ball_start_velocity=(0.0, 0.0, 3.5), estimate_error=(0.0, -0.03, 0.05),
+                           sensor_noise: ArrayLike = (0.0, 0.0), ball_start: ArrayLike = (0.0, 0.65, 0.45),
+                           ball_start_velocity: ArrayLike = (0.0, 0.0, 3.5),
+                           estimate_error: ArrayLike = (0.0, -0.03, 0.05),
                            acceleration_feedforward: bool = True, feedback: str = "observer",
-                           simulator_config: SimulatorSettings = SIMULATOR_CONFIG, html=None,
-                           progress: bool = False, ball_push=(), ball_cor_error: float = 0.0,
+                           simulator_config: SimulatorSettings = SIMULATOR_CONFIG,
+                           html: str | os.PathLike[str] | None = None, progress: bool = False,
+                           ball_push: Iterable[float] = (), ball_cor_error: float = 0.0,
                            safe_hold: SafeHoldParams | None = None, hold_duration: float = 0.0,
                            sensor_fault: SensorFaultParams | None = None,
                            model_errors: ModelErrors | None = None) -> DribblingArmResult:
