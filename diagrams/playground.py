@@ -53,21 +53,19 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.analysis import Simulator, SimulatorStatus
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.analysis import SimulatorStatus
+from pydrake.systems.framework import DiagramBuilder
 
 from systems.common.simulation import make_simulator
 from systems.common.validation import check_fields, require_positive, require_range
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.hand import HandParams
-from systems.elastic.arm import ArmParams
-from systems.elastic.hand_stiffness import HandStiffnessModel
 
 if TYPE_CHECKING:
     from diagrams.catching.online import OnlineTrial
@@ -448,11 +446,10 @@ class ElasticArmPlayground(Playground):
                                                    seed=s.seed, params=p, inputs=True,
                                                    torque_check=hp.ramp_duration + 2 * hp.T + 20 * p.smoothing)
         b = self.built
-        # the build's fields are typed ``object`` (diagrams.dribbling.elastic_arm is not annotated yet)
-        self.simulator = cast(Simulator, b.simulator)
-        self._arm_params = cast(ArmParams, b.arm_params)
-        self._stiffness_model = cast(HandStiffnessModel, b.stiffness)
-        diagram = cast(Diagram, b.diagram)
+        self.simulator = b.simulator
+        self._arm_params = b.arm_params
+        self._stiffness_model = b.stiffness
+        diagram = b.diagram
         self.simulator.set_target_realtime_rate(self.realtime_rate)
         monitor, self._lost = lost_ball_monitor(b.ball, hp.T, t_first_contact_max=hp.ramp_duration + 3 * hp.T)
         self.simulator.set_monitor(monitor)

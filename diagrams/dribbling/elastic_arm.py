@@ -47,15 +47,18 @@ saturates, nothing is silently changed).
 from __future__ import annotations
 
 import dataclasses
+import os
 import time as _time
 import warnings
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.analysis import SimulatorStatus
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.analysis import Simulator, SimulatorStatus
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
@@ -96,9 +99,9 @@ from systems.dribbling.model_errors import ModelErrors
 from systems.dribbling.observer1d import ObserverGains
 from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
 from systems.dribbling.safe_hold import HoldingTrajectory, safe_hold_params_for
-from systems.elastic.arm import ElasticJointArm, hasy_arm_params, hasy_springs
+from systems.elastic.arm import ArmParams, ElasticJointArm, hasy_arm_params, hasy_springs
 from systems.elastic.esp import PAPER_K_P, EspController, EtaSolverError, ModalDamping
-from systems.elastic.hand_path import HandPathIK, plan_torques
+from systems.elastic.hand_path import HandPathIK, TorquePlan, plan_torques
 from systems.elastic.hand_stiffness import HandStiffnessModel
 from systems.elastic.springs import SIGMA_RANGE_DEG, LinearSpring
 from systems.elastic.stiffness_adaptation import StiffnessAdaptation
@@ -309,7 +312,7 @@ class ElasticArmDribbleResult:
         if self.ball_lost != (self.failure == BALL_LOST):
             raise ValueError(f"ball_lost = {self.ball_lost} contradicts failure = {self.failure!r}")
 
-    def save(self, path) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Every array field, ``failure`` and ``reason`` ("" on success), ``ball_lost``,
         ``lost_time`` and ``wall_time`` as an ``.npz``."""
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
@@ -326,7 +329,7 @@ def _contact_point_EE(hand: str, params: ElasticArmDribbleParams) -> np.ndarray:
     return np.array([params.finger.delta_x, 0.0, params.finger.Delta_H])
 
 
-def _ball_start(params: ElasticArmDribbleParams):
+def _ball_start(params: ElasticArmDribbleParams) -> tuple[np.ndarray, np.ndarray]:
     """Initial ball position and velocity ({W}) of the run (``ball_start_cycle_K_H``)."""
     x, y = params.dribble_point
     if params.ball_start_cycle_K_H is None:
@@ -371,7 +374,8 @@ def predict_1dof(K_H: float, params: ElasticArmDribbleParams | None = None) -> d
                 stable=orbit["stable"], spectral_radius=float(orbit["spectral_radius"]), COR=cor, K_H=float(K_H))
 
 
-def admissible_stiffness(hand: str, params: ElasticArmDribbleParams, q, grid=None):
+def admissible_stiffness(hand: str, params: ElasticArmDribbleParams, q: ArrayLike, grid: ArrayLike | None = None
+                         ) -> tuple[float, float, np.ndarray, np.ndarray]:
     """(lo, hi, grid, spectral radius): the settings sigma whose 1-DoF exact map at
     K_H(sigma) (K_eff at ``q``, in series with the fingers for ``hand="fingers"``) has
     |lambda| <= 1 - stability_margin; the longest run of admissible grid points.
@@ -380,13 +384,13 @@ def admissible_stiffness(hand: str, params: ElasticArmDribbleParams, q, grid=Non
     grid = np.linspace(SIGMA_RANGE_DEG[0], SIGMA_RANGE_DEG[1], 11) if grid is None else np.asarray(grid, float)
     model = HandStiffnessModel(hasy_arm_params(model=MODEL), params.K_P,
                                point_H=X_HAND_EE.multiply(_contact_point_EE(hand, params)))
-    rho = []
+    radii = []
     for s in grid:
         K = model.at(np.asarray(q, float), float(s)).K_eff
         if hand == "fingers":
             K = 1.0 / (1.0 / K + 1.0 / float(finger_stiffness(params.finger.nominal_contact, params.finger)))
-        rho.append(predict_1dof(K, params)["spectral_radius"])
-    rho = np.array(rho)
+        radii.append(predict_1dof(K, params)["spectral_radius"])
+    rho = np.array(radii)
     ok = np.isfinite(rho) & (rho <= 1.0 - params.stability_margin)
     best, start = (0, -1), None
     for i, flag in enumerate(list(ok) + [False]):
@@ -406,7 +410,7 @@ def admissible_stiffness(hand: str, params: ElasticArmDribbleParams, q, grid=Non
 
 
 def link_plan(hand: str = "plate", params: ElasticArmDribbleParams | None = None, *, duration: float,
-              model: str = MODEL):
+              model: str = MODEL) -> tuple[SmoothedSampledTrajectory, np.ndarray, np.ndarray]:
     """IK of the hand path over [0, duration] and its blended C^infinity link trajectory.
 
     Returns ``(trajectory, samples_t, samples_q)``. The path is periodic after the ramp, so one
@@ -454,25 +458,25 @@ class ElasticArmDribbling:
     link plan), ``plan`` (its torque report), ``K_eff0`` / ``K_hand0`` [N/m] at the start
     posture, ``adaptation_meta``."""
 
-    diagram: object
-    simulator: object
-    arm: object
-    ball: object
-    observer: object
-    adaptation: object
-    logs: dict
-    stiffness: object
-    arm_params: object
-    trajectory: object
-    plan: object
+    diagram: Diagram
+    simulator: Simulator
+    arm: ElasticJointArm
+    ball: ArmBall6D
+    observer: BallObserver3D
+    adaptation: StiffnessAdaptation | None
+    logs: dict[str, VectorLogSink]
+    stiffness: HandStiffnessModel
+    arm_params: ArmParams
+    trajectory: SmoothedSampledTrajectory
+    plan: TorquePlan
     K_eff0: float
     K_hand0: float
     adaptation_meta: dict
 
 
 def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str = "plate",
-                                adapt_stiffness: bool = False, setpoints=None, seed: int = 0,
-                                params: ElasticArmDribbleParams | None = None,
+                                adapt_stiffness: bool = False, setpoints: Iterable[Sequence[float]] | None = None,
+                                seed: int = 0, params: ElasticArmDribbleParams | None = None,
                                 inputs: bool = False, torque_check: float | None = None) -> ElasticArmDribbling:
     """Build and initialise the diagram of ``simulate_elastic_arm_dribbling`` (same arguments;
     ``duration`` [s] is the length of the link plan). ``inputs=True``: the springs are variable
@@ -586,7 +590,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     b.Connect(kin.GetOutputPort("hand_spatial_velocity"), obs.GetInputPort("hand_spatial_velocity"))
     # (85)-(87): the dribbling controller's hand reference -> target of the contact point and normal
     ctrl_params = DribblingControllerParams(phi_des=float(np.arctan2(-params.dribble_point[0], params.dribble_point[1])),
-                                            d_des=float(np.hypot(*params.dribble_point)))
+                                            d_des=float(np.hypot(params.dribble_point[0], params.dribble_point[1])))
     ctrl = b.AddNamedSystem("dribbling_controller", DribblingController(ctrl_params))
     connect_ball_feedback(b, params.feedback, obs, ball, ctrl)
     if inputs:   # the set-point [phi_des, d_des] from the diagram's input port
@@ -664,8 +668,8 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
 
 
 def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str = "plate",
-                                   adapt_stiffness: bool = False, setpoints=None, seed: int = 0,
-                                   params: ElasticArmDribbleParams | None = None) -> ElasticArmDribbleResult:
+                                   adapt_stiffness: bool = False, setpoints: Iterable[Sequence[float]] | None = None,
+                                   seed: int = 0, params: ElasticArmDribbleParams | None = None) -> ElasticArmDribbleResult:
     """Dribble with the elastic arm (module docstring) for ``duration`` seconds at the HASy
     stiffness setting ``sigma_deg`` in [0, 10] deg, with the rigid ``"plate"`` or the elastic
     ``"fingers"`` hand.
@@ -727,7 +731,7 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
         K_eff = np.array([stiffness.at(qq).K_eff for qq in x[::10, :n]])
     K_eff = np.interp(t, t[::10], K_eff)
     ball_pos = data("ball")[:, :3]
-    if adapt_stiffness:   # the search's outcome: a result at an end of the interval is a bound
+    if adapt is not None:   # (adapt_stiffness) the search's outcome: a result at an end of the interval is a bound
         st = adapt.GetOutputPort("adaptation_state").Eval(adapt.GetMyContextFromRoot(root))
         adaptation_meta["adaptation"] = dict(sigma=float(st[0]), evaluations=int(st[2]), done=bool(st[3] > 0.5),
                                              bound={-1.0: "lo", 1.0: "hi"}.get(float(st[4])))
