@@ -22,17 +22,29 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, predict_1dof, simulate_elastic_arm_dribbling
+from diagrams.dribbling.elastic_arm import (
+    ElasticArmDribbleParams,
+    ElasticArmDribbleResult,
+    predict_1dof,
+    simulate_elastic_arm_dribbling,
+)
 from systems.common.failures import BALL_LOST, DRIBBLING, check_failure, failure_counts
 from systems.common.long_runs import identity_of, open_journal, run_batches
 from systems.common.markdown import md_table
 from systems.common.progress import progress_or_none
 from systems.dribbling.contact import finger_stiffness
+from systems.dribbling.hand import HandParams
 from systems.elastic.springs import SIGMA_RANGE_DEG
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 _log = logging.getLogger(__name__)
 
@@ -40,7 +52,8 @@ PAPER_SIGMAS = (0.0, 2.5, 5.0, 10.0)
 METRICS = ("period", "contact_duration", "onset_phase", "apex", "F_max", "P_max")
 
 
-def cycle_metrics(result, *, after: float = 3.0, hand=None) -> dict:
+def cycle_metrics(result: ElasticArmDribbleResult, *, after: float = 3.0,
+                  hand: HandParams | None = None) -> dict[str, float]:
     """Per-cycle means of a run after ``after`` seconds: ``period`` [s] (between hand-contact
     onsets), ``contact_duration`` [s] (hand-contact samples per cycle), ``onset_phase`` [s] (the
     onsets as phases t - t0 mod T of the hand trajectory ``hand`` (a ``HandParams``), circular
@@ -51,8 +64,8 @@ def cycle_metrics(result, *, after: float = 3.0, hand=None) -> dict:
     t = result.t
     onset = np.where(np.diff(result.contact_flags[:, 1]) > 0.5)[0] + 1
     onset = onset[t[onset] >= after]
-    out = dict(period=np.nan, contact_duration=np.nan, onset_phase=np.nan, apex=np.nan, F_max=np.nan, P_max=np.nan,
-               K_eff=np.nan, cycles=0)
+    out: dict[str, float] = dict(period=np.nan, contact_duration=np.nan, onset_phase=np.nan, apex=np.nan,
+                                 F_max=np.nan, P_max=np.nan, K_eff=np.nan, cycles=0)
     if onset.size < 3:
         return out
     spans = list(zip(onset[:-1], onset[1:]))
@@ -111,8 +124,8 @@ def _prediction_row(task) -> dict:
                 K_H=float(K_H), predicted=predict_1dof(K_H, params))
 
 
-def prediction_table(sigmas=PAPER_SIGMAS, *, hand: str = "fingers", duration: float = 10.0,
-                     params: ElasticArmDribbleParams | None = None, journal=None,
+def prediction_table(sigmas: Iterable[float] = PAPER_SIGMAS, *, hand: str = "fingers", duration: float = 10.0,
+                     params: ElasticArmDribbleParams | None = None, journal: str | os.PathLike[str] | None = None,
                      resume: bool = False, progress: bool = False) -> list[PredictionRow]:
     """Simulate the arm at each ``sigma_deg`` and predict it with the 1-DoF model (module docstring).
 
@@ -147,7 +160,7 @@ def without_ball(params: ElasticArmDribbleParams) -> ElasticArmDribbleParams:
                                stop_when_lost=False)
 
 
-def cycle_metrics_free(result, T: float, *, after: float = 3.0) -> float:
+def cycle_metrics_free(result: ElasticArmDribbleResult, T: float, *, after: float = 3.0) -> float:
     """Peak motor power per period of a run without ball contacts (mean over whole periods after ``after``)."""
     t = result.t
     peaks = []
@@ -159,7 +172,7 @@ def cycle_metrics_free(result, T: float, *, after: float = 3.0) -> float:
     return float(np.mean(peaks)) if peaks else float("nan")
 
 
-def save_prediction(rows, path) -> None:
+def save_prediction(rows: Sequence[PredictionRow], path: str | os.PathLike[str]) -> None:
     """The prediction table as an ``.npz``: ``sigma_deg``, ``K_H``, ``failure`` ("" where the run
     kept the ball) and ``reason`` per row, ``sim_<metric>`` and ``pred_<metric>`` arrays (NaN
     where missing), ``P_max_no_ball``, ``pred_stable``, ``pred_spectral_radius``, and the counts of
@@ -174,10 +187,10 @@ def save_prediction(rows, path) -> None:
         if k != "period":
             arrays[f"pred_{k}"] = np.array([r.predicted[k] for r in rows], float)
     arrays.update({f"count_{k}": v for k, v in failure_counts((r.failure for r in rows), DRIBBLING).items()})
-    np.savez(path, **arrays)
+    np.savez(path, allow_pickle=True, **arrays)
 
 
-def outcome_text(failure, reason=None, lost_time=float("nan")) -> str:
+def outcome_text(failure: str | None, reason: str | None = None, lost_time: float = float("nan")) -> str:
     """A run's outcome in a table cell: "kept", "lost at 4.2 s" or "controller failed at 0.31 s"."""
     if failure is None:
         return "kept"
@@ -187,13 +200,13 @@ def outcome_text(failure, reason=None, lost_time=float("nan")) -> str:
     return f"{failure} failed" + (f" at {at} s" if at else "")
 
 
-def counts_text(failures) -> str:
+def counts_text(failures: Iterable[str | None]) -> str:
     """The outcomes of a table's runs, each failure name counted on its own."""
     c = failure_counts(failures, DRIBBLING)
     return ", ".join(f"{v} {'kept' if k == 'ok' else k.replace('_', ' ')}" for k, v in c.items())
 
 
-def format_table(rows) -> str:
+def format_table(rows: Sequence[PredictionRow]) -> str:
     """The comparison as a Markdown table (simulated / predicted per metric): the period of the
     arm's cycles beside the hand period T (the 1-DoF orbit has period T by construction), the
     contact duration and onset phase, apex, peak contact force and peak power, simulated / 1-DoF."""
@@ -215,7 +228,8 @@ def format_table(rows) -> str:
     return "\n".join(lines)
 
 
-def plot_elastic_arm(result, path=None, *, title: str = ""):
+def plot_elastic_arm(result: ElasticArmDribbleResult, path: str | os.PathLike[str] | None = None, *,
+                     title: str = "") -> Figure:
     """The run over time: ball and hand contact-point height, the contact force (true and from
     the joint torques), the joint torques psi(theta - q), the motor power and K_eff."""
     import matplotlib.pyplot as plt
@@ -251,7 +265,7 @@ def plot_elastic_arm(result, path=None, *, title: str = ""):
     return fig
 
 
-def plot_prediction(rows, path=None):
+def plot_prediction(rows: Iterable[PredictionRow], path: str | os.PathLike[str] | None = None) -> Figure:
     """Simulated against predicted apex, peak contact force and peak power over the mapped K_H
     (the arm's effective hand stiffness at each setting sigma, the x tick labels: K_H and sigma)."""
     import matplotlib.pyplot as plt
@@ -288,7 +302,7 @@ def plot_prediction(rows, path=None):
 
 #: Item 6's disturbances: none, the ball's floor restitution 20 % / 10 % below the model, a
 #: horizontal push of 0.5 m/s / 0.2 m/s on the ball at t = 5 s.
-DISTURBANCES = {"nominal": {}, "COR -20 %": dict(ball_cor_error=-0.2), "COR -10 %": dict(ball_cor_error=-0.1),
+DISTURBANCES: dict[str, dict[str, Any]] = {"nominal": {}, "COR -20 %": dict(ball_cor_error=-0.2), "COR -10 %": dict(ball_cor_error=-0.1),
                 "push 0.5 m/s": dict(ball_push=(5.0, 0.5, 0.0)), "push 0.2 m/s": dict(ball_push=(5.0, 0.2, 0.0))}
 
 
@@ -302,8 +316,9 @@ def _benefit_row(task) -> dict:
                 F_peak=float(np.linalg.norm(r.contact_force, axis=1).max()), wall=r.wall_time)
 
 
-def benefit_table(arms: dict, *, hand: str = "fingers", duration: float = 10.0,
-                  params: ElasticArmDribbleParams | None = None, disturbances=None, journal=None,
+def benefit_table(arms: Mapping[str, tuple[float, Mapping[str, Any]]], *, hand: str = "fingers",
+                  duration: float = 10.0, params: ElasticArmDribbleParams | None = None,
+                  disturbances: Iterable[str] | None = None, journal: str | os.PathLike[str] | None = None,
                   resume: bool = False) -> list[dict]:
     """Same ball and hand trajectory for each arm in ``arms`` (name -> (sigma_deg, params
     overrides), e.g. {"elastic": (2.5, {}), "stiff": (10.0, {}), "quasi-rigid": (10.0,
@@ -327,7 +342,7 @@ def benefit_table(arms: dict, *, hand: str = "fingers", duration: float = 10.0,
     return run_batches(_benefit_row, tasks, journal=j)
 
 
-def format_benefit(rows) -> str:
+def format_benefit(rows: Sequence[Mapping[str, Any]]) -> str:
     lines = md_table(["arm", "sigma [deg]", "disturbance", "outcome", "peak motor power [W]",
                       "peak contact force [N] (largest)"],
                      [[r["arm"], f"{r['sigma_deg']:g}", r["disturbance"], outcome_text(r["failure"], r["reason"], r["lost_time"]),
