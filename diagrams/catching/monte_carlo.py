@@ -32,7 +32,11 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import os
+from collections.abc import Iterable, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, replace
+from typing import TypedDict
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
@@ -40,6 +44,7 @@ from pydrake.systems.framework import DiagramBuilder
 from diagrams.catching.online import ThrowSpread, run_online_catch
 from diagrams.catching.throw_and_catch import (
     BallContact,
+    ThrowCatchPlan,
     calibrate_dissipation,
     measure_throw,
     plan_throw_and_catch,
@@ -59,14 +64,36 @@ from systems.common.simulation import make_simulator
 from systems.common.validation import check_fields, require_int, require_range
 from systems.disturbances import AccelerationProfile, RandomAcceleration
 
-MOTIONS = {"example1": dict(gamma=25.0, band=5.0, t_f=0.1), "example3": dict(gamma=39.5, band=10.0, t_f=0.101)}
-SETS = {
-    "a": dict(x0=(0.020, -0.46), h_max=0.0, motion="example1", rho=(0.25, 0.35)),
-    "b": dict(x0=(0.035, -0.46), h_max=0.0, motion="example1", rho=(0.25, 0.35)),
-    "c": dict(x0=(0.020, 0.00), h_max=0.0, motion="example1", rho=(0.25, 0.35)),
-    "d": dict(x0=(0.035, -0.46), h_max=0.005, motion="example1", rho=(0.25, 0.35)),
-    "e": dict(x0=(0.020, -0.68), h_max=0.0, motion="example3", rho=(0.25, 0.35)),
-    "f": dict(x0=(0.020, -0.68), h_max=0.0, motion="example3", rho=(0.25, 0.45)),
+
+class Motion(TypedDict):
+    """A catcher motion of ``MOTIONS``: the relative acceleration gamma* [m/s^2], its band
+    (gamma in [gamma* - band, gamma* + band]) and the end t_f [s] of the first phase."""
+
+    gamma: float
+    band: float
+    t_f: float
+
+
+class InitialSet(TypedDict):
+    """A set of Table III (``SETS``): the nominal x(0) = (h [m], nu [m/s]), the largest rebound
+    ``h_max`` [m] counted a success (0: Zeno completion before t_f required), the ``motion``
+    (a key of ``MOTIONS``) and the range of the restitution rho drawn (U3)."""
+
+    x0: tuple[float, float]
+    h_max: float
+    motion: str
+    rho: tuple[float, float]
+
+
+MOTIONS: dict[str, Motion] = {"example1": Motion(gamma=25.0, band=5.0, t_f=0.1),
+                              "example3": Motion(gamma=39.5, band=10.0, t_f=0.101)}
+SETS: dict[str, InitialSet] = {
+    "a": InitialSet(x0=(0.020, -0.46), h_max=0.0, motion="example1", rho=(0.25, 0.35)),
+    "b": InitialSet(x0=(0.035, -0.46), h_max=0.0, motion="example1", rho=(0.25, 0.35)),
+    "c": InitialSet(x0=(0.020, 0.00), h_max=0.0, motion="example1", rho=(0.25, 0.35)),
+    "d": InitialSet(x0=(0.035, -0.46), h_max=0.005, motion="example1", rho=(0.25, 0.35)),
+    "e": InitialSet(x0=(0.020, -0.68), h_max=0.0, motion="example3", rho=(0.25, 0.35)),
+    "f": InitialSet(x0=(0.020, -0.68), h_max=0.0, motion="example3", rho=(0.25, 0.45)),
 }
 PAPER_TABLE_III = {"a": 75, "b": 38, "c": 43, "d": 75, "e": 80, "f": 78}
 #: End of a trial [s] if the impacts have not accumulated.
@@ -106,7 +133,8 @@ class Uncertainty:
         require_range("Uncertainty.release_speed_rel", self.release_speed_rel, 0.0, 1.0, hi_open=True)
 
 
-def perturbed_initial_state(x0, d_alpha, d_speed_rel, path: BallisticPath | None = None):
+def perturbed_initial_state(x0: Sequence[float], d_alpha: float, d_speed_rel: float,
+                            path: BallisticPath | None = None) -> tuple[float, float]:
     """U1 mapped to the initial relative state: the perturbed ball at t = 0 against the nominal
     one, projected on the nominal flight direction."""
     T = TABLE_I
@@ -204,7 +232,8 @@ def _root(f, lo, hi, tol=1e-14):
                            f"(bracket [{lo!r}, {hi!r}])")
 
 
-def relative_events(h0, nu0, rho, profile: AccelerationProfile, *, v_zeno: float = 1e-4, t_end: float = 0.6):
+def relative_events(h0: float, nu0: float, rho: float, profile: AccelerationProfile, *, v_zeno: float = 1e-4,
+                    t_end: float = 0.6) -> tuple[float | None, float]:
     """Event-driven closed-form route of the relative ball (3)-(8) for an ``AccelerationProfile``:
     between impacts h and nu are closed form through the primitives of gamma; with gamma in
     [gamma_min, gamma_max], gamma_min > 0, h is concave, so each flight from h >= 0 has exactly
@@ -265,12 +294,12 @@ def relative_events(h0, nu0, rho, profile: AccelerationProfile, *, v_zeno: float
     return None, peak
 
 
-def run_success_rates(*, sets=("a", "b", "c", "d", "e", "f"), trials: int = 80, route: str = "relative",
-                      seed: int = 0, executor=None, uncertainty: Uncertainty = Uncertainty(),
+def run_success_rates(*, sets: Iterable[str] = ("a", "b", "c", "d", "e", "f"), trials: int = 80,
+                      route: str = "relative", seed: int = 0, executor: Executor | None = None, uncertainty: Uncertainty = Uncertainty(),
                       engine: str = "events", progress: bool = False, replan: bool = True,
                       throw: ThrowSpread | None = None, camera: CameraParams | None = None,
                       budget: float = 0.1, latency: str = "modelled", batch_size: int | None = None,
-                      journal=None, resume: bool = False) -> dict:
+                      journal: str | os.PathLike[str] | None = None, resume: bool = False) -> dict:
     """Success rates, reproducible for a given seed (trial seeds are derived from it) whatever the
     executor (a ``concurrent.futures`` executor or dask.distributed's ``Client.get_executor()``;
     None runs in this process) and however often the run was interrupted and resumed.
@@ -425,10 +454,11 @@ TABLE_SPREADS = (("paper U1 (+-1 %, +-0.5 deg)", ThrowSpread.paper()), ("human-l
 TABLE_SIGMAS = (0.001, 0.003, 0.01)
 
 
-def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABLE_SPREADS, seed: int = 0,
-                         executor=None, progress: bool = False, camera: CameraParams = CameraParams(),
+def online_success_table(*, trials: int = 100, sigmas: Iterable[float] = TABLE_SIGMAS,
+                         spreads: Iterable[tuple[str, ThrowSpread]] = TABLE_SPREADS, seed: int = 0,
+                         executor: Executor | None = None, progress: bool = False, camera: CameraParams = CameraParams(),
                          budget: float = 0.1, latency: str = "modelled", batch_size: int = BATCH_SIZES["online"],
-                         journal=None, resume: bool = False) -> dict:
+                         journal: str | os.PathLike[str] | None = None, resume: bool = False) -> dict:
     """Success rate offline vs online for each throw spread and camera noise ``sigmas`` [m]
     (the other camera settings from ``camera``), ``trials`` per cell, with 95 % intervals and
     the failures counted by name (``systems.common.failures``). The offline route does not use
@@ -443,7 +473,7 @@ def online_success_table(*, trials: int = 100, sigmas=TABLE_SIGMAS, spreads=TABL
     sigmas = tuple(float(x) for x in sigmas)
     identity = dict(runner="online_success_table", trials=trials, sigmas=sigmas, spreads=spreads, seed=int(seed),
                     camera=camera, budget=float(budget), latency=latency, batch_size=batch_size)
-    cells = {}
+    cells: dict[tuple[str | int, ...], list] = {}
     for i, (_, spread) in enumerate(spreads):
         _check_online(spread, camera, budget, latency)
         cells[("offline", i)] = _online_tasks(("offline", i), seed, trials, batch_size, spread, camera, False, budget,
@@ -499,7 +529,7 @@ def full_route_wall_height(set_name: str) -> float:
 _FULL_CACHE: dict = {}
 
 
-def full_route_plan(set_name: str):
+def full_route_plan(set_name: str) -> ThrowCatchPlan:
     """The calibrated throw and the catch planned for the set's x(0), planned once per set and
     process; every call returns its own deep copy (a caller that changes it changes no other run)."""
     if "throw" not in _FULL_CACHE:
