@@ -30,6 +30,7 @@ import re
 import socket
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -177,7 +178,7 @@ def _catch_theory(s: CatchTheoryScenario, out: Path, opts) -> None:
           f"(paper: 0.28 s -> 0.22 s); Corollary 2 x2_rob = {r8['v_rob']:.3f} / {r15['v_rob']:.3f} m/s")
     print(f"Fig. 11: {100 * r11['zero_fraction']:.0f} % of the grid is in contact at t_f")
     r9 = C.fig9(out)
-    np.savez(out / "fig09_example2.npz", **{f"{k}_{q}": v for k, r in r9.items() for q, v in r.items()
+    np.savez(out / "fig09_example2.npz", allow_pickle=True, **{f"{k}_{q}": v for k, r in r9.items() for q, v in r.items()
                                              if isinstance(v, np.ndarray)})
     print("Example 2 (Fig. 9), gamma before the first impact [m/s^2] (gamma* = 25): " + ", ".join(
         f"({k}) {lo:.1f}..{hi:.1f}" for k, (lo, hi) in ((k, v["gamma_range_before_impact"]) for k, v in r9.items())))
@@ -316,7 +317,7 @@ def _catch_monte_carlo(s: CatchMonteCarloScenario, out: Path, opts) -> None:
     md = table_iii_markdown(rates)
     catching_figures.fig19(out, rates, route=s.route)
     (out / f"table_III_{s.route}.md").write_text(md)
-    np.savez(out / f"table_III_{s.route}.npz",
+    np.savez(out / f"table_III_{s.route}.npz", allow_pickle=True,
              **{k: np.array([r["success"] for r in v["results"]]) for k, v in rates.items()},
              **{f"{k}_failure": _failure_array(v["results"]) for k, v in rates.items()})
     print(md)
@@ -345,7 +346,7 @@ def _catch_online_table(s: CatchOnlineTableScenario, out: Path, opts) -> None:
         for name in ("solve_times", "modelled_solve_times", "measured_solve_times", "solve_times_used"):
             arrays[f"row{k}_online_{name}"] = np.array([t for x in on for t in x[name]])
         arrays[f"row{k}_sigma"] = np.array(row["sigma"])
-    np.savez(out / "online_table.npz", **arrays)
+    np.savez(out / "online_table.npz", allow_pickle=True, **arrays)
     print(table["markdown"])
     rows = range(len(table["rows"]))
     solve = np.concatenate([arrays[f"row{k}_online_solve_times"] for k in rows])
@@ -477,7 +478,7 @@ def _fault_campaign(s, out: Path, opts) -> None:
           + "\n## Runs\n\n" + dribbling_faults.markdown_table(rows))
     (out / "fault_campaign.md").write_text(md)
     dribbling_faults.plot_survival(rows, out / "fault_campaign_survival.png")
-    np.savez(out / "fault_campaign.npz",
+    np.savez(out / "fault_campaign.npz", allow_pickle=True,
              **{k: np.array([r[k] if r[k] is not None else "" for r in rows]) for k in dribbling_faults.ROW_KEYS})
     print(md)
     print(f"wrote fault_campaign.md / _survival.png / .npz into {out}")
@@ -503,7 +504,8 @@ def _demo(s: DemoScenario, out: Path, opts) -> None:
     """Every part into its folder; the 1-DoF replay only with ``--html`` (a Meshcat replay needs
     Meshcat's local web server, which a batch run should not start unasked)."""
     html = bool(getattr(opts, "html", False))
-    parts = ((_dribble_1dof, s.dribble_1dof, "dribbling_1dof", dict(html=html)),
+    parts: tuple[tuple[Callable[..., object], object, str, dict[str, object]], ...] = (
+             (_dribble_1dof, s.dribble_1dof, "dribbling_1dof", dict(html=html)),
              (_dribble_cycle, s.dribble_cycle, "dribbling_cycle", {}),
              (_esp_gains, s.esp_gains, "esp", {}),
              (_esp_impact, s.esp_impact, "esp", {}),
@@ -720,7 +722,7 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def scenario_text(cmd: _Command, scenario=None) -> str:
+def scenario_text(cmd: _Command, scenario: object | None = None) -> str:
     """The YAML text of ``scenario`` (default: the command's defaults) as ``python -m diagrams
     scenario NAME`` prints it and the shipped files hold it: a header naming the command, then
     every field with its meaning and unit in a comment above it."""
@@ -740,7 +742,8 @@ def _get_path(obj, path: str):
 
 def _example_path(scenario_type) -> str:
     """An example ``--set``: the first field of a nested group, down to a value (``ball.m_B=0.6``)."""
-    obj, path = scenario_type(), []
+    obj = scenario_type()
+    path: list[str] = []
     while True:
         nested = [f for f in dataclasses.fields(obj) if dataclasses.is_dataclass(getattr(obj, f.name))]
         if not nested:
@@ -810,7 +813,7 @@ def _format_value(v) -> str:
     return str(v)
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     parser = _parser()
     args = parser.parse_args(argv)
