@@ -37,7 +37,7 @@ def docs():
 
 def test_the_scripts_that_write_records_are_the_benchmarks():
     assert set(SCRIPTS) == {"dribbling_1dof", "esp", "catching", "catching_latency", "dribbling_arm",
-                            "dribbling_arm_spread", "dribbling_elastic_arm"}
+                            "dribbling_arm_spread", "dribbling_elastic_arm", "arm_catch_planner"}
 
 
 def test_every_benchmark_script_has_a_committed_record_from_its_normal_settings(docs):
