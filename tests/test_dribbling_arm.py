@@ -177,3 +177,16 @@ def test_cycle_metrics_of_a_synthetic_run():
     np.testing.assert_allclose(np.abs(m["phi_B"]), np.pi, atol=1e-3)
     assert cycle_metrics(SimpleNamespace(t=t, ball_position=pos, contact_wrench=F, contact_flags=flags),
                          after=9.8)["apex"].size == 0
+
+
+def test_observer_errors_of_a_result_without_the_raw_observer_log_name_the_field():
+    """A result without ``observer_raw`` (the field is optional) cannot give the raw errors:
+    ``ValueError`` naming the field, not an error from indexing None."""
+    from diagrams.dribbling.arm import DribblingArmResult
+
+    n = 5
+    r = DribblingArmResult(t=np.arange(n) * 1e-3, ball_position=np.zeros((n, 3)), ball_position_estimate=np.zeros((n, 3)),
+                           hand_pose=np.zeros((n, 12)), contact_wrench=np.zeros((n, 6)), contact_flags=np.zeros((n, 2)),
+                           tilts=np.zeros((n, 2)), setpoints=np.zeros((n, 2)), ball_lost=False, wall_time=0.0)
+    with pytest.raises(ValueError, match="observer_raw"):
+        observer_errors(r, after=0.0)
