@@ -51,7 +51,8 @@ PROPERTY = settings(max_examples=budget(40), deadline=None, derandomize=True, da
 #: parameters. HandStiffness may hold inf (a singular C_x) by design.
 RESULTS = {"HandStiffness": "the output of effective_hand_stiffness",
            "Throw": "the thrower's plan and the measured flight (diagrams.catching.throw_and_catch)",
-           "ThrowCatchPlan": "the plans of all phases (diagrams.catching.throw_and_catch)"}
+           "ThrowCatchPlan": "the plans of all phases (diagrams.catching.throw_and_catch)",
+           "ArmCatchPlan": "a solved plan of the 7-DoF arm catch (systems.catching.arm_planner)"}
 
 #: The only numbers that may be +inf in a valid object (documented as "inf: no limit").
 MAY_BE_INF = {"DribblingControllerParams.max_follow_speed", "ArmParams.torque_limits"}

@@ -71,7 +71,14 @@ class JointImpedanceParams:
     def __post_init__(self) -> None:
         check_fields(self)
         require_vector("JointImpedanceParams.stiffness", self.stiffness, None, 0.0, None, lo_open=True)
-        require_vector("JointImpedanceParams.damping", self.damping, len(self.stiffness), 0.0, None)
+        if len(self.stiffness) == 0:
+            raise ValueError(f"JointImpedanceParams.stiffness = {self.stiffness!r} must have one entry per joint "
+                             "(at least one)")
+        require_vector("JointImpedanceParams.damping", self.damping, None, 0.0, None)
+        if len(self.damping) != len(self.stiffness):
+            raise ValueError(f"JointImpedanceParams.damping = {self.damping!r} must have as many entries as "
+                             f"JointImpedanceParams.stiffness = {self.stiffness!r} ({len(self.stiffness)}: one per "
+                             f"joint), has {len(self.damping)}")
         require_bool("JointImpedanceParams.friction_feedforward", self.friction_feedforward)
         require_positive("JointImpedanceParams.period", self.period)
 
