@@ -157,3 +157,42 @@ def test_elastic_arm_holds_at_its_start_posture_after_the_ball_is_knocked_away()
     assert np.all(np.array(h["peak_motor_torque"]) <= limits + 1e-9)
     assert h["final_joint_speed"] < 1e-3 and h["final_hand_speed"] < 1e-3
     np.testing.assert_allclose(r.q[-1], r.q_desired[0], atol=0.02)     # at the plan's start posture
+
+
+def test_a_commanded_set_point_change_is_not_a_lost_ball():
+    """The Fig. 35 change (45 deg in phi_B, 0.6 -> 0.67 m: the goal moves 0.49 m) leaves the ball
+    in reach while it is on the set-point's path (the arc from the old to the new set-point), and
+    out of reach when it leaves that path by more than reach_radius."""
+    p = SafeHoldParams(cycle=0.5, reach_radius=0.25)
+    sup = BallLossSupervisor(p)
+    old, new = (0.0, 0.6), (np.radians(45.0), 0.67)
+    memory = sup.remember(sup.remember(np.full(4, np.nan), old), new)
+    np.testing.assert_array_equal(memory, [*old, *new])
+    np.testing.assert_array_equal(sup.remember(memory, new), memory)       # unchanged set-point: kept
+    s = np.array([0.0, -1.0, 0.0, 0.95])                                   # a contact at 0.95 s
+    at_old = np.array([0.0, 0.6, 0.5])                                     # the ball still at the old goal
+    assert BallLossSupervisor.distance_to_path(at_old, new) > 0.45         # 0.49 m from the new goal ...
+    assert sup.decide(1.0, s, True, at_old, new, previous_setpoint=memory[:2])[0] == 0   # ... but in reach
+    assert sup.decide(1.0, s, True, at_old, new)[2] == 2                  # (the old rule: out of reach)
+    half = (np.radians(22.5), 0.635)                                      # half-way along the arc
+    mid = np.array([-0.635 * np.sin(half[0]), 0.635 * np.cos(half[0]), 0.5])
+    assert BallLossSupervisor.distance_to_path(mid, new, old) < 1e-3
+    off = mid + np.array([0.0, 0.3, 0.0])                                 # 0.3 m off the path
+    assert sup.decide(1.0, s, True, off, new, previous_setpoint=old)[2] == 2
+
+
+def test_the_supervisor_in_a_diagram_remembers_the_previous_set_point():
+    sup = BallLossSupervisor(SafeHoldParams(cycle=0.5, first_contact_time=10.0, reach_radius=0.25))
+    ctx = sup.CreateDefaultContext()
+    sup.GetInputPort("observer_mode").FixValue(ctx, [1.0])
+    sup.GetInputPort("ball_position_estimate").FixValue(ctx, [0.0, 0.6, 0.5])
+    sp = sup.GetInputPort("setpoint")
+    sp.FixValue(ctx, [0.0, 0.6])
+    sim = Simulator(sup, ctx)
+    sim.AdvanceTo(0.01)
+    sp.FixValue(ctx, [np.radians(45.0), 0.67])                           # the goal jumps 0.5 m
+    sim.AdvanceTo(0.02)
+    assert sup.GetOutputPort("hold").Eval(ctx)[0] == 0
+    sup.GetInputPort("ball_position_estimate").FixValue(ctx, [0.6, 0.6, 0.5])   # 0.6 m to the side
+    sim.AdvanceTo(0.03)
+    assert sup.GetOutputPort("hold").Eval(ctx)[0] == 1

@@ -7,8 +7,12 @@ is lost:
 * no contact: no hand contact for ``no_contact_cycles`` (2) hand periods T after the last one,
   or none at all by ``first_contact_time`` (the ramp-in and three periods), the same rule as the
   simulations' lost-ball monitor but on the estimated contact, not the true one;
-* out of reach: the ball estimate more than ``reach_radius`` horizontally from the set-point
-  position (d_des, phi_des) of (85) (the hand would have to chase it out of its workspace).
+* out of reach: the ball estimate more than ``reach_radius`` horizontally from the set-point's
+  path: the arc in (phi_des, d_des) of (85) from the previous set-point to the present one (just
+  the present one before the first change). A commanded set-point change (Fig. 35: 45 deg in
+  phi_B, 0.49 m away) moves the goal, not the ball; while the following of (85)-(87) steers the
+  ball along that arc it is in reach, and out of it only when it leaves the region the hand is
+  commanded through (the hand would have to chase it out of its workspace).
 
 The decision latches: the output ``hold`` switches to 1 and stays. The arm controllers then stop
 chasing (``DribblingController``'s ``hold`` input for the Cartesian LWR loop, ``HoldingTrajectory``
@@ -23,7 +27,6 @@ defaults are this library's choices.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,8 +51,8 @@ class SafeHoldParams:
             (2), > 0.
         first_contact_time: time [s] by which the first contact must have come (2.06: the
             0.5 s ramp-in and three periods), >= 0.
-        reach_radius: horizontal distance [m] of the ball estimate from the set-point position
-            beyond which the ball is out of reach (0.25 m: twice the nominal drift bound of the
+        reach_radius: horizontal distance [m] of the ball estimate from the set-point's path
+            (module docstring) beyond which the ball is out of reach (0.25 m: twice the nominal drift bound of the
             elastic arm, 0.12 m; the LWR's hand stays within 0.4 m of its nominal posture), > 0.
         period: update period [s] (1 ms).
 
@@ -100,7 +103,8 @@ class BallLossSupervisor(LeafSystem):
         ``hold`` (1): 1 once the ball is lost, else 0.
         ``hold_state`` (4): [hold, onset time (-1 before), reason (``HOLD_REASONS``), last
             contact time (-1 before the first)].
-    Discrete state (4): ``hold_state``.
+    Discrete state: ``hold_state`` (4) and the set-point memory (4): [phi, d] of the previous
+    and of the present set-point (NaN before the first update).
     """
 
     def __init__(self, params: SafeHoldParams | None = None) -> None:
@@ -110,6 +114,7 @@ class BallLossSupervisor(LeafSystem):
             raise ValueError(f"params must be a SafeHoldParams, got {type(params).__name__}")
         self.params = params
         self._state = self.DeclareDiscreteState(np.array([0.0, -1.0, 0.0, -1.0]))
+        self._memory = self.DeclareDiscreteState(np.full(4, np.nan))
         self._mode = self.DeclareVectorInputPort("observer_mode", 1)
         self._pos = self.DeclareVectorInputPort("ball_position_estimate", 3)
         self._sp = self.DeclareVectorInputPort("setpoint", 2)
@@ -118,8 +123,35 @@ class BallLossSupervisor(LeafSystem):
                                      prerequisites_of_calc={self.xd_ticket()})
         self.DeclareStateOutputPort("hold_state", self._state)
 
-    def decide(self, t: float, state: ArrayLike, in_contact: bool, x_B: ArrayLike, setpoint: ArrayLike) -> np.ndarray:
-        """The next ``hold_state`` from the present one (a pure function, also for tests)."""
+    @staticmethod
+    def remember(memory: ArrayLike, setpoint: ArrayLike) -> np.ndarray:
+        """The next set-point memory [previous phi, d, present phi, d] (a pure function)."""
+        m = np.array(memory, float)
+        sp = np.asarray(setpoint, float)
+        if np.isnan(m[2]):
+            return np.concatenate([sp, sp])
+        if not np.array_equal(m[2:], sp):
+            return np.concatenate([m[2:], sp])
+        return m
+
+    @staticmethod
+    def distance_to_path(x_B: ArrayLike, setpoint: ArrayLike, previous: ArrayLike | None = None,
+                         samples: int = 33) -> float:
+        """Horizontal distance [m] of ``x_B`` from the set-point positions (-d sin(phi), d cos(phi))
+        along the arc from ``previous`` to ``setpoint`` (linear in phi and d; the set-point alone
+        when ``previous`` is None), sampled at ``samples`` points."""
+        x = np.asarray(x_B, float)
+        a = np.asarray(setpoint, float)
+        b = a if previous is None else np.asarray(previous, float)
+        s = np.linspace(0.0, 1.0, samples)[:, None]
+        phi_d = b + s * (a - b)
+        pts = np.column_stack([-phi_d[:, 1] * np.sin(phi_d[:, 0]), phi_d[:, 1] * np.cos(phi_d[:, 0])])
+        return float(np.min(np.hypot(pts[:, 0] - x[0], pts[:, 1] - x[1])))
+
+    def decide(self, t: float, state: ArrayLike, in_contact: bool, x_B: ArrayLike, setpoint: ArrayLike,
+               previous_setpoint: ArrayLike | None = None) -> np.ndarray:
+        """The next ``hold_state`` from the present one (a pure function, also for tests);
+        ``previous_setpoint`` starts the set-point's path (module docstring)."""
         p = self.params
         s = np.array(state, float)
         x_B = np.asarray(x_B, float)
@@ -133,17 +165,20 @@ class BallLossSupervisor(LeafSystem):
         if (last < 0 and t > p.first_contact_time) or (last >= 0 and t - last > p.no_contact_cycles * p.cycle):
             reason = 1
         else:
-            phi, d = float(setpoint[0]), float(setpoint[1])
-            if math.hypot(x_B[0] + d * math.sin(phi), x_B[1] - d * math.cos(phi)) > p.reach_radius:
+            if self.distance_to_path(x_B, setpoint, previous_setpoint) > p.reach_radius:
                 reason = 2
         if reason:
             s[0], s[1], s[2] = 1.0, t, float(reason)
         return s
 
     def _update(self, context, discrete_state):
+        setpoint = self._sp.Eval(context)
+        memory = self.remember(context.get_discrete_state(self._memory).get_value(), setpoint)
         s = self.decide(context.get_time(), context.get_discrete_state(self._state).get_value(),
-                        bool(self._mode.Eval(context)[0] > 0.5), self._pos.Eval(context), self._sp.Eval(context))
+                        bool(self._mode.Eval(context)[0] > 0.5), self._pos.Eval(context), setpoint,
+                        previous_setpoint=memory[:2])
         discrete_state.get_mutable_vector(self._state).SetFromVector(s)
+        discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
 
 
 class HoldingTrajectory(LeafSystem):
