@@ -50,10 +50,10 @@ from systems.sensing import (
     AccelerationObserver,
     ContactWrenchEstimator,
     ForceSensorParams,
-    SensorFault,
     SensorFaultParams,
     add_wrist_sensor,
 )
+from systems.sensing.sensor_faults import insert_sensor_fault
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -419,10 +419,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints: Iterable[Seq
     b.Connect(pose_port, ball_sys.GetInputPort("hand_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), ball_sys.GetInputPort("hand_spatial_velocity"))
     wrench_port = ball_sys.GetOutputPort("contact_wrench_EE")
-    if sensor_fault is not None:
-        fault = b.AddNamedSystem("wrench_fault", SensorFault(6, sensor_fault))
-        b.Connect(wrench_port, fault.get_input_port())
-        wrench_port = fault.get_output_port()
+    wrench_port = insert_sensor_fault(b, wrench_port, sensor_fault, "wrench_fault")
     b.Connect(wrench_port, obs.GetInputPort("contact_wrench_EE"))
     b.Connect(pose_port, obs.GetInputPort("hand_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), obs.GetInputPort("hand_spatial_velocity"))
@@ -708,10 +705,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     b.Connect(arm_sys.ports["joint_torque"], acc.GetInputPort("joint_torque"))
     est = b.AddNamedSystem("wrench_estimator", ContactWrenchEstimator(model=arm_params.model))
     wrench_port = sensor.GetOutputPort("wrench_S")
-    if sensor_fault is not None:
-        fault = b.AddNamedSystem("wrench_fault", SensorFault(6, sensor_fault))
-        b.Connect(wrench_port, fault.get_input_port())
-        wrench_port = fault.get_output_port()
+    wrench_port = insert_sensor_fault(b, wrench_port, sensor_fault, "wrench_fault")
     b.Connect(wrench_port, est.GetInputPort("wrench_S"))
     b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))

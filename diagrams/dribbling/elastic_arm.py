@@ -108,7 +108,7 @@ from systems.elastic.stiffness_adaptation import StiffnessAdaptation
 from systems.elastic.task_correction import TaskCorrectedTrajectory
 from systems.elastic.trajectory import DesiredTrajectorySource, SmoothedSampledTrajectory
 from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
-from systems.sensing.sensor_faults import SensorFault, SensorFaultParams
+from systems.sensing.sensor_faults import SensorFaultParams, insert_sensor_fault
 
 MODEL = "hasy_arm_5dof_dribbling.urdf"
 HANDS = ("plate", "fingers")
@@ -557,10 +557,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         b.Connect(tau_meas, add.get_input_port(0))
         b.Connect(scale.get_output_port(), add.get_input_port(1))
         tau_meas = add.get_output_port()
-    if params.sensor_fault is not None:
-        fault = b.AddNamedSystem("joint_torque_fault", SensorFault(arm_params.n, params.sensor_fault))
-        b.Connect(tau_meas, fault.get_input_port())
-        tau_meas = fault.get_output_port()
+    tau_meas = insert_sensor_fault(b, tau_meas, params.sensor_fault, "joint_torque_fault")
     est = b.AddNamedSystem("wrench_from_joint_torques", JointTorqueWrenchEstimator(params.k_O, model=MODEL,
                                                                                       X_BodyEE=X_HAND_EE))
     b.Connect(arm.ports["link_state"], est.GetInputPort("link_state"))

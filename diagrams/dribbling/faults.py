@@ -180,6 +180,17 @@ def _model_errors(fault: str, level: float) -> ModelErrors | None:
     return None
 
 
+def _plant_faults(fault: str, level: float, duration: float) -> dict[str, Any]:
+    """The keyword arguments of a run for the plant faults (model errors, floor COR, a push at
+    half the run), shared by every loop (a loop's fault list keeps out what it cannot take)."""
+    kw: dict[str, Any] = {"model_errors": _model_errors(fault, level)}
+    if fault == "floor_cor":
+        kw["ball_cor_error"] = level
+    if fault == "push":
+        kw["ball_push"] = (0.5 * duration, level, 0.0)
+    return kw
+
+
 _WRENCH_REFERENCE = (NOISE_REFERENCE["force"],) * 3 + (NOISE_REFERENCE["torque"],) * 3
 
 
@@ -199,9 +210,7 @@ def _run_one_dof(fault: str, level: float, seed: int, duration: float) -> dict:
     if fault == "noise":
         kw["force_noise_std"] = level * NOISE_REFERENCE["force"]
     kw["sensor_fault"] = None if fault == "noise" else _sensor_fault(fault, level, seed, 1, (NOISE_REFERENCE["force"],))
-    kw["model_errors"] = _model_errors(fault, level)
-    if fault == "floor_cor":
-        kw["ball_cor_error"] = level
+    kw.update(_plant_faults(fault, level, duration))
     r = simulate_dribbling_1dof(**kw)
     hand = kw["hand"]
     lost_time = float("nan")
@@ -255,11 +264,7 @@ def _run_planar(fault: str, level: float, seed: int, duration: float) -> dict:
     s = DribbleArmScenario(duration=duration, seed=seed)
     kw = s.planar_kwargs()
     kw["sensor_fault"] = _sensor_fault(fault, level, seed, 6, _WRENCH_REFERENCE)
-    kw["model_errors"] = _model_errors(fault, level)
-    if fault == "floor_cor":
-        kw["ball_cor_error"] = level
-    if fault == "push":
-        kw["ball_push"] = (0.5 * duration, level, 0.0)
+    kw.update(_plant_faults(fault, level, duration))
     if fault == "missed_bounce":
         kw["missed_contacts"] = _missed_contact_starts(s.controller.hand, level, duration)
     r = simulate_dribbling_planar(**kw)
@@ -274,11 +279,7 @@ def _run_lwr(fault: str, level: float, seed: int, duration: float) -> dict:
         kw["sensor_noise"] = (level * NOISE_REFERENCE["force"], level * NOISE_REFERENCE["torque"])
     else:
         kw["sensor_fault"] = _sensor_fault(fault, level, seed, 6, _WRENCH_REFERENCE)
-    kw["model_errors"] = _model_errors(fault, level)
-    if fault == "floor_cor":
-        kw["ball_cor_error"] = level
-    if fault == "push":
-        kw["ball_push"] = (0.5 * duration, level, 0.0)
+    kw.update(_plant_faults(fault, level, duration))
     r = simulate_dribbling_arm(**kw)
     return _arm_row(r, duration, float(np.max(np.abs(r.meta["motor_power"]))))
 
@@ -293,11 +294,7 @@ def _run_elastic(fault: str, level: float, seed: int, duration: float) -> dict:
         changes["joint_torque_noise"] = level * NOISE_REFERENCE["joint_torque"]
     else:
         changes["sensor_fault"] = _sensor_fault(fault, level, seed, n, (NOISE_REFERENCE["joint_torque"],) * n)
-    changes["model_errors"] = _model_errors(fault, level)
-    if fault == "floor_cor":
-        changes["ball_cor_error"] = level
-    if fault == "push":
-        changes["ball_push"] = (0.5 * duration, level, 0.0)
+    changes.update(_plant_faults(fault, level, duration))
     params = dataclasses.replace(s.params, **changes)
     r = simulate_elastic_arm_dribbling(duration=duration, sigma_deg=s.sigma_deg, hand=s.hand, seed=seed, params=params)
     sel = _rms_window(r.t, duration)

@@ -41,7 +41,7 @@ from systems.dribbling.exact_ball1d import ExactBall1D
 from systems.dribbling.hand import HandParams, HandTrajectory
 from systems.dribbling.model_errors import ModelErrors, ball1d_with_cor_error
 from systems.dribbling.observer1d import OBSERVER_PERIOD, ObserverDesign, ObserverGains, SlidingModeBallObserver1D
-from systems.sensing.sensor_faults import SensorFault, SensorFaultParams
+from systems.sensing.sensor_faults import SensorFaultParams, insert_sensor_fault
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -161,10 +161,7 @@ def build_dribbling_1dof_diagram(ball: BallParams, hand: HandParams, *, gains: O
         builder.Connect(force_port, add.get_input_port(0))
         builder.Connect(scale.get_output_port(), add.get_input_port(1))
         force_port = add.get_output_port()
-    if sensor_fault is not None:
-        fault = builder.AddNamedSystem("force_fault", SensorFault(1, sensor_fault))
-        builder.Connect(force_port, fault.get_input_port())
-        force_port = fault.get_output_port()
+    force_port = insert_sensor_fault(builder, force_port, sensor_fault, "force_fault")
     builder.Connect(force_port, observer.GetInputPort("hand_force"))
     builder.Connect(hand_sys.get_output_port(), observer.GetInputPort("hand_state"))
     parts = dict(ball=ball_sys, hand=hand_sys, observer=observer)

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, DiscreteValues, LeafSystem, OutputPort
 
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 
@@ -199,3 +199,14 @@ class SensorFault(LeafSystem):
         x[1] = self._m + 1.0
         x[0] = -1.0
         context.SetDiscreteState(0, x)
+
+
+def insert_sensor_fault(builder: DiagramBuilder, port: OutputPort, params: SensorFaultParams | None,
+                        name: str) -> OutputPort:
+    """``port`` passed through a ``SensorFault`` named ``name`` added to ``builder`` (``port``
+    itself when ``params`` is None): the one way every dribbling diagram inserts its sensor fault."""
+    if params is None:
+        return port
+    fault = builder.AddNamedSystem(name, SensorFault(port.size(), params))
+    builder.Connect(port, fault.get_input_port())
+    return fault.get_output_port()
