@@ -26,6 +26,15 @@ same numbers regardless of the executor.
 Full route (``route="full"``): the throw-and-catch diagram (``diagrams.catching.throw_and_catch``) per
 trial, with U1 applied to the physical release and U3 to the contact (``_full_trial``); the catch
 is planned once per set and process for the set's x(0) (``full_route_plan``).
+
+Arm route (``route="arm3d"``, ``arm_success_table``): the 7-DoF LWR catching in 3-D
+(``diagrams.catching.arm3d.run_arm_catch``: stereo cameras, ``BallisticEstimator3D``,
+``ArmCatchPlanner``), online (re-planned in flight from the estimate) or offline (the paper's
+way: one plan made before the throw for the nominal throw, ``nominal_arm_plan``, followed open
+loop; the cameras are not used). The grid crosses three throw spreads (``ARM_TABLE_SPREADS``:
+the paper-U1 analogue, human-like ``ThrowSpread3D()`` and twice that) with the camera noise at
+the catch depth (``ARM_TABLE_SIGMAS``: 1, 3, 10 mm, turned into the rig's pixel noise by
+``arm_pixel_sigma``).
 """
 from __future__ import annotations
 
@@ -33,6 +42,7 @@ import copy
 import logging
 import math
 import os
+import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
@@ -41,6 +51,7 @@ from typing import TypedDict
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.catching import arm3d
 from diagrams.catching.online import ThrowSpread, run_online_catch
 from diagrams.catching.throw_and_catch import (
     BallContact,
@@ -50,13 +61,17 @@ from diagrams.catching.throw_and_catch import (
     plan_throw_and_catch,
     run_throw_and_catch,
 )
+from systems.catching.arm_planner import ArmCatchPlan, ArmCatchPlanner, plan_arm_catch
 from systems.catching.ballistic import BallisticPath
+from systems.catching.ballistic3d import Estimate3D
 from systems.catching.camera import CameraParams
+from systems.catching.catch_box import CatchBox3D
 from systems.catching.online_planner import LATENCIES
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.robot import TABLE_I
+from systems.catching.stereo import StereoParams, pixel_sigma_for
 from systems.catching.zeno import zeno_time_max
-from systems.common.failures import BALL_LOST, CATCHING, LABELS, failure_counts, failure_summary
+from systems.common.failures import ARM_CATCHING, BALL_LOST, CATCHING, LABELS, failure_counts, failure_summary
 from systems.common.long_runs import open_journal, run_batches
 from systems.common.markdown import md_table
 from systems.common.progress import progress_or_none
@@ -99,10 +114,11 @@ PAPER_TABLE_III = {"a": 75, "b": 38, "c": 43, "d": 75, "e": 80, "f": 78}
 #: End of a trial [s] if the impacts have not accumulated.
 T_END = 0.6
 #: The routes of ``run_success_rates``.
-ROUTES = ("relative", "full", "online")
+ROUTES = ("relative", "full", "online", "arm3d")
 #: Trials per batch (one journal line, one executor task) per route when ``batch_size`` is None:
-#: a relative trial takes about a millisecond, a full one about 2 s, an online one about 5 s.
-BATCH_SIZES = {"relative": 50, "full": 1, "online": 5}
+#: a relative trial takes about a millisecond, a full one about 2 s, an online one about 5 s, an
+#: arm trial 2-10 s.
+BATCH_SIZES = {"relative": 50, "full": 1, "online": 5, "arm3d": 2}
 #: Most impacts ``relative_events`` follows in one trial (Zeno completion ends a trial after a
 #: few dozen; more means the event search is not converging, which raises ``EventSearchError``).
 MAX_EVENTS = 10_000
@@ -297,9 +313,10 @@ def relative_events(h0: float, nu0: float, rho: float, profile: AccelerationProf
 def run_success_rates(*, sets: Iterable[str] = ("a", "b", "c", "d", "e", "f"), trials: int = 80,
                       route: str = "relative", seed: int = 0, executor: Executor | None = None, uncertainty: Uncertainty = Uncertainty(),
                       engine: str = "events", progress: bool = False, replan: bool = True,
-                      throw: ThrowSpread | None = None, camera: CameraParams | None = None,
+                      throw: ThrowSpread | arm3d.ThrowSpread3D | None = None, camera: CameraParams | None = None,
                       budget: float = 0.1, latency: str = "modelled", batch_size: int | None = None,
-                      journal: str | os.PathLike[str] | None = None, resume: bool = False) -> dict:
+                      journal: str | os.PathLike[str] | None = None, resume: bool = False,
+                      cameras: StereoParams | None = None) -> dict:
     """Success rates, reproducible for a given seed (trial seeds are derived from it) whatever the
     executor (a ``concurrent.futures`` executor or dask.distributed's ``Client.get_executor()``;
     None runs in this process) and however often the run was interrupted and resumed.
@@ -316,6 +333,13 @@ def run_success_rates(*, sets: Iterable[str] = ("a", "b", "c", "d", "e", "f"), t
     offline plan; returns {"online" or "offline": dict(successes, trials, rate, ci95 (Wilson),
     failures, results)}.
 
+    ``route="arm3d"``: ``trials`` throws of spread ``throw`` (default ``ThrowSpread3D()``,
+    human-like) caught by the 7-DoF LWR (``arm3d.run_arm_catch``), seen by the stereo ``cameras``
+    (default ``StereoParams()``) and re-planned in flight (``replan=True``), or followed open loop
+    on the plan made before the throw for the nominal throw (``replan=False``, the offline route;
+    ``nominal_arm_plan``; the cameras are not used); returns {"online" or "offline": dict(successes,
+    trials, rate, ci95 (Wilson), failures (``ARM_CATCHING``), results)}.
+
     ``failures`` counts each failure name of ``systems.common.failures`` (``failure_counts``).
     The trials go to the executor in batches of ``batch_size`` (default ``BATCH_SIZES[route]``);
     with ``journal`` (a path) each finished batch is appended there (``systems.common.long_runs``)
@@ -326,6 +350,18 @@ def run_success_rates(*, sets: Iterable[str] = ("a", "b", "c", "d", "e", "f"), t
         raise ValueError(f"route = {route!r} is not one of {ROUTES}")
     trials = require_int("trials", trials, 1)
     batch_size = require_int("batch_size", BATCH_SIZES[route] if batch_size is None else batch_size, 1)
+    if route == "arm3d":
+        throw = arm3d.ThrowSpread3D() if throw is None else throw
+        cameras = StereoParams() if cameras is None else cameras
+        _check_arm(throw, cameras, replan)
+        identity = dict(runner="run_success_rates", route=route, trials=trials, seed=int(seed), replan=bool(replan),
+                        throw=throw, cameras=cameras, batch_size=batch_size)
+        key = "online" if replan else "offline"
+        tasks = _arm_tasks((key,), seed, trials, batch_size, throw, cameras, bool(replan))
+        bar = progress_or_none(progress, trials, f"arm catching ({'re-planning' if replan else 'offline plan'}), "
+                                                 "trials")
+        values = _run(tasks, identity, journal, resume, executor, bar)
+        return {key: _online_summary([r for batch in values for r in batch], ARM_CATCHING)}
     if route == "online":
         throw = ThrowSpread() if throw is None else throw
         camera = CameraParams() if camera is None else camera
@@ -381,8 +417,8 @@ def _run(tasks, identity, journal, resume, executor, bar) -> list:
 def _batch(task) -> list:
     """One batch of trials (one executor task, one journal line): ``(route, jobs)``."""
     route, jobs = task
-    fn = {"relative": _trial, "full": _full_trial, "online": _online_batch}[route]
-    if route == "online":
+    fn = {"relative": _trial, "full": _full_trial, "online": _online_batch, "arm3d": _arm_batch}[route]
+    if route in ("online", "arm3d"):
         return fn(jobs)
     out = []
     for job in jobs:
@@ -395,7 +431,7 @@ def _batch(task) -> list:
 
 def _batch_weight(task) -> int:
     route, jobs = task
-    return len(jobs[0]) if route == "online" else len(jobs)
+    return len(jobs[0]) if route in ("online", "arm3d") else len(jobs)
 
 
 def _check_online(throw, camera, budget, latency) -> None:
@@ -443,10 +479,13 @@ def _online_tasks(prefix: tuple, seed, trials, batch_size, throw, camera, replan
             for k in range(0, len(seeds), batch_size)]
 
 
-def _online_summary(results: list) -> dict:
+def _online_summary(results: list, names: tuple[str, ...] = CATCHING) -> dict:
+    """A cell of a success table: successes, trials, rate, its Wilson 95 % interval, the
+    failures counted by each of ``names`` and the trials' ``results``."""
     n_ok = sum(r["success"] for r in results)
     return dict(successes=n_ok, trials=len(results), rate=n_ok / len(results),
-                ci95=wilson_interval(n_ok, len(results)), failures=failure_counts((r["failure"] for r in results), CATCHING), results=results)
+                ci95=wilson_interval(n_ok, len(results)), failures=failure_counts((r["failure"] for r in results), names),
+                results=results)
 
 
 #: The throw spreads of the online table: the paper's U1 and a human-like throw.
@@ -482,32 +521,221 @@ def online_success_table(*, trials: int = 100, sigmas: Iterable[float] = TABLE_S
             cam = replace(camera, sigma=sigma)
             cells[("online", i, j)] = _online_tasks(("online", i, j), seed, trials, batch_size, spread, cam, True,
                                                     budget, latency)
-    # round robin over the cells: an interrupted run has about as many trials in every cell
-    tasks = [c[k] for k in range(max(len(c) for c in cells.values())) for c in cells.values() if k < len(c)]
-    bar = progress_or_none(progress, len(cells) * trials, "offline-vs-online table, trials")
-    values = dict(zip((key for key, _ in tasks), _run(tasks, identity, journal, resume, executor, bar)))
-    summary = {cell: _online_summary([r for key, _ in part for r in values[key]]) for cell, part in cells.items()}
-    rows = [dict(spread=name, sigma=sigma, offline=summary[("offline", i)], online=summary[("online", i, j)])
-            for i, (name, _) in enumerate(spreads) for j, sigma in enumerate(sigmas)]
+    rows = _grid_rows(cells, spreads, sigmas, trials, identity, journal, resume, executor, progress,
+                      "offline-vs-online table, trials", CATCHING)
     return dict(rows=rows, markdown=online_table_markdown(rows, latency=latency))
 
 
-def online_table_markdown(rows: list, *, latency: str = "modelled") -> str:
-    """The offline-vs-online table of ``online_success_table``'s rows, with the failures by name."""
-    names = ", ".join(LABELS[name] for name in CATCHING)
+def _grid_rows(cells: dict, spreads: tuple, sigmas: tuple, trials: int, identity: dict, journal, resume, executor,
+               progress: bool, title: str, names: tuple[str, ...]) -> list:
+    """Run the batches of an offline-vs-online grid (``cells``: key -> its batches; keys
+    ("offline", i) and ("online", i, j) for spread i and camera noise j) round robin over the
+    cells (an interrupted run has about as many trials in every cell) in one journal; the rows
+    (spread, sigma, offline, online) of the table, each cell an ``_online_summary``."""
+    tasks = [c[k] for k in range(max(len(c) for c in cells.values())) for c in cells.values() if k < len(c)]
+    bar = progress_or_none(progress, len(cells) * trials, title)
+    values = dict(zip((key for key, _ in tasks), _run(tasks, identity, journal, resume, executor, bar)))
+    summary = {cell: _online_summary([r for key, _ in part for r in values[key]], names) for cell, part in cells.items()}
+    return [dict(spread=name, sigma=sigma, offline=summary[("offline", i)], online=summary[("online", i, j)])
+            for i, (name, _) in enumerate(spreads) for j, sigma in enumerate(sigmas)]
+
+
+def _grid_markdown(rows: list, names: tuple[str, ...], offline: str, online: str) -> str:
+    """An offline-vs-online table (``_grid_rows``): each cell with its Wilson 95 % interval, the
+    trials not caught counted by each failure of ``names``."""
+    labels = ", ".join(LABELS[name] for name in names)
 
     def cell(r):
         lo, hi = r["ci95"]
         return f"{r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %, 95 % CI {100 * lo:.0f}-{100 * hi:.0f} %)"
 
     def fails(r):
-        return ", ".join(str(r["failures"][name]) for name in CATCHING)
+        return ", ".join(str(r["failures"][name]) for name in names)
 
-    header = ["throw spread", "camera sigma [mm]", "offline (plan for the calibrated throw)",
-              f"online (camera + re-planning, {latency} latency)", f"offline not caught: {names}",
-              f"online not caught: {names}"]
+    header = ["throw spread", "camera sigma [mm]", offline, online, f"offline not caught: {labels}",
+              f"online not caught: {labels}"]
     return md_table(header, [[row["spread"], f"{1e3 * row['sigma']:g}", cell(row["offline"]), cell(row["online"]),
                               fails(row["offline"]), fails(row["online"])] for row in rows]) + "\n"
+
+
+def online_table_markdown(rows: list, *, latency: str = "modelled") -> str:
+    """The offline-vs-online table of ``online_success_table``'s rows, with the failures by name."""
+    return _grid_markdown(rows, CATCHING, "offline (plan for the calibrated throw)",
+                          f"online (camera + re-planning, {latency} latency)")
+
+
+# ---- arm route: the 7-DoF LWR catching in 3-D (diagrams.catching.arm3d) ---------------------------
+#: The paper-U1 analogue of the 3-D throw: the paper's robot throw is repeatable and its bounds
+#: are not given (Sec. II, U1; Sec. VI: the release angle's offset, about 3 deg, "does not differ
+#: notably in-between trials" and is calibrated out); the project's 2-D U1 (``ThrowSpread.paper()``,
+#: ``Uncertainty``) takes +-1 % speed and +-0.5 deg, here in both azimuth and elevation, with no
+#: release-position error.
+ARM_PAPER_U1 = arm3d.ThrowSpread3D(speed=0.01, azimuth_deg=0.5, elevation_deg=0.5, position=0.0)
+#: The throw spreads of the arm table: the paper-U1 analogue, human-like (``ThrowSpread3D()``)
+#: and twice human-like.
+ARM_TABLE_SPREADS = (("paper U1 (+-1 %, +-0.5 deg)", ARM_PAPER_U1),
+                     ("human-like (+-5 %, +-3 deg, +-2 cm)", arm3d.ThrowSpread3D()),
+                     ("2x human-like (+-10 %, +-6 deg, +-4 cm)",
+                      arm3d.ThrowSpread3D(speed=0.1, azimuth_deg=6.0, elevation_deg=6.0, position=0.04)))
+#: Camera noise of the arm table [m]: the depth standard deviation at the catch depth.
+ARM_TABLE_SIGMAS = (0.001, 0.003, 0.01)
+
+
+def catch_depth(cameras: StereoParams) -> float:
+    """Depth [m] of the nominal arrival point (``arm3d.NOMINAL_ARRIVAL``, where the box meets the
+    ball) along the optical axis of the rig ``cameras`` (1.51 m for ``StereoParams()``)."""
+    (R, left), (_, right) = cameras.camera_poses()
+    return float((np.asarray(arm3d.NOMINAL_ARRIVAL) - 0.5 * (left + right)) @ R[:, 2])
+
+
+def arm_pixel_sigma(sigma: float, cameras: StereoParams) -> float:
+    """The pixel noise [px] that gives the depth standard deviation ``sigma`` [m] at the catch
+    depth (``catch_depth``) of the rig ``cameras``: sigma_Z = sqrt(2) Z^2 sigma_px / (f b) inverted
+    (``stereo.pixel_sigma_for``; the closed form of a point on the rig's axis)."""
+    return pixel_sigma_for(sigma, catch_depth(cameras), cameras)
+
+
+_ARM_CACHE: dict[str, ArmCatchPlan] = {}
+
+
+def nominal_arm_plan() -> ArmCatchPlan:
+    """The offline plan: ``plan_arm_catch`` for the nominal throw (its exact release state at
+    t_ref = 0, zero covariance: the plan of a calibrated throw; its robustness to the spread is
+    the program's own, walls and Zeno bound, as in the paper), from the arm at rest at
+    ``arm3d.READY_POSTURE`` at the release, with the trial planner's settings
+    (``arm3d.arm_planner``). Planned once per process; the plan is frozen and shared (returned
+    whether or not it succeeded: an offline route without a plan catches nothing)."""
+    if "nominal" not in _ARM_CACHE:
+        params = arm3d.arm_planner(CatchBox3D(), False).params
+        x0 = np.concatenate([arm3d.NOMINAL_RELEASE_POSITION, arm3d.nominal_release_velocity()])
+        q0 = np.asarray(arm3d.READY_POSTURE, float)
+        _ARM_CACHE["nominal"] = plan_arm_catch(Estimate3D(0.0, x0, np.zeros((6, 6)), True),
+                                               (0.0, q0, np.zeros(q0.size), np.zeros(q0.size)), params)
+    return _ARM_CACHE["nominal"]
+
+
+def run_arm_catch_offline(*, throw: arm3d.ThrowSpread3D, seed: int, cameras: StereoParams | None = None) -> \
+        arm3d.ArmCatchResult | None:
+    """One trial of the offline route: the throw ``throw`` drawn for ``seed``, the arm following
+    ``nominal_arm_plan`` from the release without re-planning (``ArmCatchPlanner(nominal=...,
+    replan=False)``; the cameras and the estimator run but are not used); the same scene, stop
+    rule and classification as ``arm3d.run_arm_catch``. None if the nominal plan failed (nothing
+    to follow)."""
+    plan = nominal_arm_plan()
+    if not plan.success:
+        return None
+
+    def factory(box, replan):
+        return ArmCatchPlanner(arm3d.arm_planner(box, False).params, nominal=plan, replan=False)
+
+    trial = arm3d.build_arm_trial(throw=throw, cameras=StereoParams() if cameras is None else cameras, replan=False,
+                                  seed=seed, planner_factory=factory)
+    # the stop rule of run_arm_catch (arm3d keeps it private; one place for it)
+    trial.simulator.set_monitor(arm3d._trial_monitor(trial))
+    wall = time.perf_counter()
+    trial.simulator.AdvanceTo(arm3d.HORIZON)
+    return arm3d.finish_arm_trial(trial, time.perf_counter() - wall)
+
+
+def _arm_record(seed: int, r: arm3d.ArmCatchResult) -> dict:
+    """The journal record of one arm trial (plain data)."""
+    plans = r.plans
+    return dict(seed=int(seed), success=bool(r.success), failure=r.failure, reason=r.reason, plans=len(plans),
+                plans_ok=sum(bool(e["accepted"]) for e in plans),
+                solve_times=[float(e["solve_time"]) for e in plans],
+                modelled_solve_times=[float(e.get("modelled_solve_time", e["solve_time"])) for e in plans],
+                measured_solve_times=[float(e.get("measured_solve_time", math.nan)) for e in plans],
+                solve_times_used=[float(e["solve_time"]) for e in plans if e["accepted"]],
+                switch_times=[float(e["switch_time"]) for e in plans],
+                throw={k: (np.asarray(v, float) if k == "d_position" else float(v)) for k, v in r.throw.items()},
+                true_release=np.asarray(r.true_release, float), peak_torque=np.asarray(r.peak_torque, float),
+                sim_time=float(r.t[-1]) if r.t.size else 0.0, wall_time=float(r.wall_time))
+
+
+def _arm_batch(args) -> list:
+    """Trials of the arm route (one task): the seeds with the common throw spread, cameras and
+    route (online: ``run_arm_catch(replan=True)``; offline: ``run_arm_catch_offline``)."""
+    seeds, throw, cameras, replan = args
+    out = []
+    for s in seeds:
+        if replan:
+            out.append(_arm_record(s, arm3d.run_arm_catch(throw=throw, cameras=cameras, replan=True, seed=int(s))))
+            continue
+        r = run_arm_catch_offline(throw=throw, seed=int(s), cameras=cameras)
+        if r is not None:
+            out.append(_arm_record(s, r))
+            continue
+        plan = nominal_arm_plan()
+        p, v = throw.release(int(s))
+        d = throw.draw(int(s))
+        out.append(dict(seed=int(s), success=False, failure=plan.failure, plans=0, plans_ok=0,
+                        reason=f"no offline plan for the nominal throw: {plan.failure}: {plan.status}; "
+                               + "; ".join(plan.violated_constraints),
+                        solve_times=[], modelled_solve_times=[], measured_solve_times=[], solve_times_used=[],
+                        switch_times=[], throw={k: (np.asarray(x, float) if k == "d_position" else float(x))
+                                                for k, x in d.items()},
+                        true_release=np.concatenate([p, v]), peak_torque=np.zeros(7), sim_time=0.0, wall_time=0.0))
+    return out
+
+
+def _arm_tasks(prefix: tuple, seed, trials, batch_size, throw, cameras, replan) -> list:
+    """The batches of one arm cell: keys prefix + (batch index,), the same seeds in every cell."""
+    seeds = [int(x) for x in np.random.SeedSequence(int(seed)).generate_state(int(trials))]
+    return [(prefix + (k // batch_size,), ("arm3d", (tuple(seeds[k:k + batch_size]), throw, cameras, bool(replan))))
+            for k in range(0, len(seeds), batch_size)]
+
+
+def _check_arm(throw, cameras, replan) -> None:
+    if not isinstance(throw, arm3d.ThrowSpread3D):
+        raise ValueError(f"throw must be a ThrowSpread3D for route 'arm3d', got {type(throw).__name__}")
+    if not isinstance(cameras, StereoParams):
+        raise ValueError(f"cameras must be a StereoParams, got {type(cameras).__name__}")
+    if not isinstance(replan, bool):
+        raise ValueError(f"replan = {replan!r} must be True or False")
+
+
+def arm_success_table(*, trials: int = 100, sigmas: Iterable[float] = ARM_TABLE_SIGMAS,
+                      spreads: Iterable[tuple[str, arm3d.ThrowSpread3D]] = ARM_TABLE_SPREADS, seed: int = 0,
+                      executor: Executor | None = None, progress: bool = False, cameras: StereoParams = StereoParams(),
+                      batch_size: int = BATCH_SIZES["arm3d"], journal: str | os.PathLike[str] | None = None,
+                      resume: bool = False) -> dict:
+    """The arm's success rate offline vs online for each throw spread and camera noise ``sigmas``
+    [m] (the depth standard deviation at the catch depth, ``arm_pixel_sigma``; the other rig
+    settings from ``cameras``), ``trials`` per cell, with Wilson 95 % intervals and the failures
+    counted by name (``ARM_CATCHING``). The offline route does not use the cameras: one cell per
+    spread. Every cell throws the same seeds, so offline and online see the same throws. All
+    cells go to the executor as one list of batches (``batch_size`` trials each), round robin;
+    ``journal``/``resume`` as ``run_success_rates``. Returns ``rows`` (spread, sigma, offline,
+    online) and ``markdown``."""
+    trials = require_int("trials", trials, 1)
+    batch_size = require_int("batch_size", batch_size, 1)
+    spreads = tuple((str(name), spread) for name, spread in spreads)
+    sigmas = tuple(float(x) for x in sigmas)
+    if not spreads:
+        raise ValueError("spreads must name at least one (name, ThrowSpread3D)")
+    if not sigmas or any(not (math.isfinite(x) and x >= 0) for x in sigmas):
+        raise ValueError(f"sigmas = {list(sigmas)!r} must be camera noise levels >= 0 [m]")
+    for _, spread in spreads:
+        _check_arm(spread, cameras, True)
+    identity = dict(runner="arm_success_table", trials=trials, sigmas=sigmas, spreads=spreads, seed=int(seed),
+                    cameras=cameras, batch_size=batch_size)
+    cells: dict[tuple[str | int, ...], list] = {}
+    for i, (_, spread) in enumerate(spreads):
+        cells[("offline", i)] = _arm_tasks(("offline", i), seed, trials, batch_size, spread, cameras, False)
+        for j, sigma in enumerate(sigmas):
+            cam = replace(cameras, pixel_sigma=arm_pixel_sigma(sigma, cameras))
+            cells[("online", i, j)] = _arm_tasks(("online", i, j), seed, trials, batch_size, spread, cam, True)
+    rows = _grid_rows(cells, spreads, sigmas, trials, identity, journal, resume, executor, progress,
+                      "arm catching table, trials", ARM_CATCHING)
+    return dict(rows=rows, markdown=arm_table_markdown(rows))
+
+
+def arm_table_markdown(rows: list) -> str:
+    """The offline-vs-online table of ``arm_success_table``'s rows, with the failures by name."""
+    return _grid_markdown(rows, ARM_CATCHING, "offline (one plan for the nominal throw)",
+                          "online (stereo cameras + re-planning, modelled latency)")
+
+
 
 
 # ---- full route: the throw-and-catch diagram ----------------------------------------------

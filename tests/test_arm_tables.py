@@ -1,0 +1,127 @@
+"""Success tables of the 7-DoF arm catch (route "arm3d" of run_success_rates, arm_success_table):
+batching on any executor, the journal, the camera-noise conversion, bad input.
+
+The structural tests throw 30 deg off in azimuth: the ball passes more than a metre beside the arm
+and the planner names the throw "unreachable" from its first estimate (about 2 s per trial).
+"""
+import numpy as np
+import pytest
+
+from diagrams.catching.arm3d import NOMINAL_ARRIVAL, ThrowSpread3D
+from diagrams.catching.monte_carlo import (
+    ARM_PAPER_U1,
+    ARM_TABLE_SPREADS,
+    arm_pixel_sigma,
+    arm_table_markdown,
+    catch_depth,
+    run_success_rates,
+    wilson_interval,
+)
+from diagrams.catching.online import ThrowSpread
+from systems.catching.camera import CameraParams
+from systems.catching.stereo import StereoParams, project, triangulate
+from systems.common.failures import ARM_CATCHING
+
+#: A spread of throws that all pass far beside the arm.
+ASIDE = ThrowSpread3D(speed=0.01, azimuth_deg=1.0, elevation_deg=1.0, position=0.0, d_azimuth_deg=30.0)
+
+
+def _record(r):
+    return {k: v for k, v in r.items() if k not in ("wall_time", "measured_solve_times")}
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        x, y = _record(x), _record(y)
+        assert x.keys() == y.keys()
+        for k in x:
+            if isinstance(x[k], np.ndarray):
+                np.testing.assert_array_equal(x[k], y[k])
+            elif k == "throw":
+                assert x[k].keys() == y[k].keys()
+                for kk in x[k]:
+                    np.testing.assert_array_equal(x[k][kk], y[k][kk])
+            else:
+                assert x[k] == y[k], k
+
+
+def test_arm_route_gives_the_serial_result_on_a_dask_cluster_and_names_the_failures():
+    distributed = pytest.importorskip("dask.distributed")
+    kw = dict(route="arm3d", trials=2, seed=3, throw=ASIDE, batch_size=1)
+    serial = run_success_rates(**kw)["online"]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl, \
+            distributed.Client(cl) as client:
+        parallel = run_success_rates(**kw, executor=client.get_executor())["online"]
+    _same(serial["results"], parallel["results"])
+    assert serial["trials"] == 2 and serial["successes"] == 0 and serial["rate"] == 0.0
+    assert set(serial["failures"]) == {"ok", *ARM_CATCHING}
+    assert serial["failures"]["unreachable"] == 2 and serial["failures"]["ok"] == 0
+    assert serial["ci95"] == wilson_interval(0, 2)
+    # the two trials are two different throws of the spread, drawn from the seed
+    r0, r1 = serial["results"]
+    assert r0["seed"] != r1["seed"] and not np.array_equal(r0["true_release"], r1["true_release"])
+    assert all(r["plans"] >= 1 and r["plans_ok"] == 0 for r in serial["results"])
+
+
+def test_arm_route_resumes_its_journal(tmp_path):
+    journal = tmp_path / "arm.jsonl"
+    kw = dict(route="arm3d", trials=2, seed=4, throw=ASIDE, batch_size=1, journal=journal)
+    full = run_success_rates(**kw)["online"]
+    lines = journal.read_text().splitlines()
+    assert len(lines) == 1 + 2
+    journal.write_text("\n".join(lines[:2]) + "\n")   # interrupted after the first batch
+    resumed = run_success_rates(**kw, resume=True)["online"]
+    _same(full["results"], resumed["results"])
+    assert len(journal.read_text().splitlines()) == 1 + 2
+
+
+def test_camera_noise_at_the_catch_depth_is_the_rigs_triangulation_noise():
+    """arm_pixel_sigma inverts the on-axis closed form at the catch depth; the triangulation
+    covariance at the nominal arrival point (first-order propagation, J^T J) gives back that depth
+    noise within 2 % (the point is 0.15 m off the rig's axis)."""
+    rig = StereoParams()
+    (R, left), (_, right) = rig.camera_poses()
+    axis = np.subtract(rig.rig_target, rig.rig_position)
+    depth = float(np.subtract(NOMINAL_ARRIVAL, rig.rig_position) @ axis / np.linalg.norm(axis))
+    assert catch_depth(rig) == pytest.approx(depth, rel=1e-12) and 1.4 < depth < 1.6
+    for sigma in (0.001, 0.003, 0.01):
+        px = arm_pixel_sigma(sigma, rig)
+        cam = StereoParams(pixel_sigma=px)
+        assert cam.depth_sigma(catch_depth(rig)) == pytest.approx(sigma, rel=1e-12)
+        pixels, visible = project(cam, NOMINAL_ARRIVAL)
+        assert visible
+        p, P = triangulate(cam, pixels)
+        np.testing.assert_allclose(p, NOMINAL_ARRIVAL, atol=1e-9)
+        assert np.sqrt(np.linalg.eigvalsh(P).max()) == pytest.approx(sigma, rel=0.02)
+    # the default rig's 0.4 px: about 3 mm at the catch
+    assert arm_pixel_sigma(0.003, rig) == pytest.approx(0.4, rel=0.05)
+
+
+def test_table_spreads_are_the_u1_analogue_human_like_and_twice_that():
+    (_, u1), (_, human), (_, double) = ARM_TABLE_SPREADS
+    assert u1 == ARM_PAPER_U1 and human == ThrowSpread3D()
+    assert (u1.speed, u1.azimuth_deg, u1.elevation_deg, u1.position) == (0.01, 0.5, 0.5, 0.0)
+    for name in ("speed", "azimuth_deg", "elevation_deg", "position"):
+        assert getattr(double, name) == pytest.approx(2 * getattr(human, name))
+
+
+def test_arm_table_markdown_counts_every_failure_by_name():
+    cell = dict(successes=1, trials=4, rate=0.25, ci95=wilson_interval(1, 4),
+                failures={"ok": 1, "unreachable": 2, "planner": 0, "bounced_out": 1, "dropped": 0})
+    md = arm_table_markdown([dict(spread="s", sigma=0.003, offline=cell, online=cell)])
+    assert "unreachable, arm planner, bounced out, dropped" in md
+    row = md.splitlines()[2].strip("|").split("|")
+    assert row[1].strip() == "3" and "1/4 (25 %" in row[2]
+    assert [int(n) for n in row[4].split(",")] == [2, 0, 1, 0]
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(throw=ThrowSpread()), "throw must be a ThrowSpread3D"),
+    (dict(cameras=CameraParams()), "cameras must be a StereoParams"),
+    (dict(trials=0), "trials = 0"),
+    (dict(batch_size=0), "batch_size = 0"),
+])
+def test_arm_route_refuses_bad_input_before_any_trial(kw, match):
+    with pytest.raises(ValueError, match=match):
+        run_success_rates(route="arm3d", **kw)
