@@ -35,12 +35,16 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.catching import arm_figures
 from diagrams.catching import figures as catching_figures
+from diagrams.catching.arm3d import run_arm_catch
 from diagrams.catching.examples import CatchPlanScenario, CatchTheoryScenario
 from diagrams.catching.monte_carlo import (
     T_END,
+    ArmCatchTableScenario,
     CatchMonteCarloScenario,
     CatchOnlineTableScenario,
+    arm_success_table,
     online_success_table,
     run_success_rates,
     table_iii_markdown,
@@ -369,6 +373,67 @@ def _catch_online_table(s: CatchOnlineTableScenario, out: Path, opts) -> None:
           f"on {s.workers} workers; wrote online_table.md / .npz into {out}")
 
 
+def _catch_arm(s: arm_figures.ArmCatchScenario, out: Path, opts) -> None:
+    r = run_arm_catch(throw=s.throw, cameras=s.cameras, replan=s.replan, seed=s.seed)
+    arm_figures.plot_arm_catch(r, out / "arm_catch.png")
+    arm_figures.plot_arm_estimate(r, out / "arm_catch_estimate.png")
+    e = arm_figures.estimate_errors(r)
+    used = arm_figures.accepted_plans(r)
+    np.savez(out / "arm_catch.npz", t=r.t, ball_position=r.ball_position, box_pose=r.box_pose, q=r.q,
+             peak_torque=r.peak_torque, true_release=r.true_release, success=r.success, failure=r.failure or "",
+             reason=r.reason or "", estimate_time=e.time, estimate_error=e.error, estimate_sigma=e.sigma,
+             t_catch=e.t_catch, plan_time=np.array([p["time"] for p in r.plans]),
+             plan_accepted=np.array([p["accepted"] for p in r.plans], dtype=bool),
+             plan_solve_time=np.array([p["solve_time"] for p in r.plans]))
+    wrote = "arm_catch.png, arm_catch_estimate.png, arm_catch.npz"
+    if getattr(opts, "html", False):
+        arm_figures.arm_catch_replay(r, out / "arm_catch_replay.html", settings=s.replay)
+        wrote += ", arm_catch_replay.html"
+    err = f"{1e3 * float(np.linalg.norm(e.error[-1])):.1f} mm" if e.time.size else "n/a"
+    print(f"catch-arm: {'caught' if r.success else 'not caught: ' + str(r.failure)}"
+          f"{'' if r.reason is None else ' (' + r.reason + ')'}; {len(r.plans)} plan attempts, {len(used)} used; "
+          f"last estimate's error at the catch (t_c = {e.t_catch:.3f} s): {err}; {r.t[-1]:.2f} s simulated in "
+          f"{r.wall_time:.1f} s")
+    print(f"wrote {wrote} into {out}")
+
+
+def _catch_arm_table(s: ArmCatchTableScenario, out: Path, opts) -> None:
+    with _executor(getattr(opts, "scheduler", None), s.workers) as ex:
+        t0 = time.perf_counter()
+        table = arm_success_table(trials=s.trials, sigmas=s.sigmas, spreads=s.table_spreads(), cameras=s.cameras,
+                                  seed=s.seed, executor=ex, progress=True, batch_size=s.batch_size, offline=s.offline,
+                                  journal=journal_path(out, "catch-arm-table"),
+                                  resume=bool(getattr(opts, "resume", False)))
+        wall = time.perf_counter() - t0
+    (out / "arm_table.md").write_text(table["markdown"])
+    arm_figures.plot_arm_table(table["rows"], out / "arm_table.png")
+    arrays = {}
+    for k, row in enumerate(table["rows"]):
+        for route in ("offline", "online") if s.offline else ("online",):
+            res = row[route]["results"]
+            arrays[f"row{k}_{route}_success"] = np.array([x["success"] for x in res])
+            arrays[f"row{k}_{route}_failure"] = _failure_array(res)
+            arrays[f"row{k}_{route}_seed"] = np.array([x["seed"] for x in res])
+            arrays[f"row{k}_{route}_wall_time"] = np.array([x["wall_time"] for x in res])
+        arrays[f"row{k}_online_solve_times"] = np.array([t for x in row["online"]["results"] for t in x["solve_times"]])
+        arrays[f"row{k}_sigma"] = np.array(row["sigma"])
+        arrays[f"row{k}_spread"] = np.array(row["spread"])
+    np.savez(out / "arm_table.npz", **arrays)
+    print(table["markdown"])
+    rows = range(len(table["rows"]))
+    on = np.concatenate([arrays[f"row{k}_online_wall_time"] for k in rows])
+    off = np.concatenate([arrays[f"row{k}_offline_wall_time"] for k in rows[::len(s.sigmas)]]) if s.offline \
+        else np.zeros(0)
+    solve = np.concatenate([arrays[f"row{k}_online_solve_times"] for k in rows])
+    if solve.size:
+        print(f"online plan attempts: {solve.size}, modelled solve time median {1e3 * np.median(solve):.0f} ms, "
+              f"90 % {1e3 * np.quantile(solve, 0.9):.0f} ms")
+    off_text = f"{np.median(off):.1f} s" if off.size else "n/a"
+    print(f"per trial (wall clock, metadata): online median {np.median(on):.1f} s, offline median {off_text}; "
+          f"{on.size} online and {off.size} offline trials in {wall / 60:.1f} min on {s.workers} workers; "
+          f"wrote arm_table.md / .png / .npz into {out}")
+
+
 def _dribble_arm(s, out: Path, opts) -> None:
     D = dribbling_arm
     case = getattr(opts, "case", "all")
@@ -575,6 +640,16 @@ COMMANDS = (
              "intervals over camera noise and throw spread", CatchOnlineTableScenario, _catch_online_table,
              (_Option(("--trials",), "trials", "trials per cell, integer >= 1 (about 5 s each)", int),
               _Option(("--workers",), "workers", "worker processes, integer >= 1", int)), resumable=True),
+    _Command("catch-arm", "one throw caught by the 7-DoF arm in 3-D: stereo cameras, flight estimate, in-flight "
+             "re-planning; plots, data and (--html) a 3-D replay", arm_figures.ArmCatchScenario, _catch_arm,
+             (_Option(("--seed",), "seed", "seed of the throw and the camera noise, integer >= 0", int),
+              _Option(("--no-replan",), "replan", "keep the first plan made in flight (no re-plans)", bool,
+                      False))),
+    _Command("catch-arm-table", "7-DoF arm catching, offline (one plan for the nominal throw) vs online (stereo "
+             "cameras + re-planning): success rates with 95 % intervals over throw spread and camera noise",
+             ArmCatchTableScenario, _catch_arm_table,
+             (_Option(("--trials",), "trials", "trials per cell, integer >= 1 (2-10 s each)", int),
+              _Option(("--workers",), "workers", "worker processes, integer >= 1", int)), resumable=True),
     _Command("dribble-elastic-arm", "dribbling with the elastic HASy-like arm under ESP+, sensed through its "
              "joint torques, and the 1-DoF prediction table", DribbleElasticArmScenario, _dribble_elastic_arm,
              (_Option(("--duration",), "duration", "simulated time [s], > 0"),
@@ -599,7 +674,7 @@ COMMANDS = (
 
 
 #: The commands that write Meshcat HTML replays with ``--html`` (never without it).
-HTML_COMMANDS = ("dribble-1dof", "dribble-arm", "dribble-elastic-arm", "demo")
+HTML_COMMANDS = ("dribble-1dof", "dribble-arm", "dribble-elastic-arm", "catch-arm", "demo")
 
 
 def _check_html() -> None:
@@ -692,7 +767,7 @@ def _parser() -> argparse.ArgumentParser:
             p.add_argument("--html", action="store_true", default=False,
                            help="also write self-contained HTML replays (Meshcat: starts its local web server "
                                 "on a free port from 7000 while writing them)")
-        if cmd.name in ("catch-monte-carlo", "catch-online-table", "fault-campaign"):
+        if cmd.name in ("catch-monte-carlo", "catch-online-table", "catch-arm-table", "fault-campaign"):
             p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
                            help="run on dask.distributed: a scheduler address, or 'local' for a LocalCluster of "
                                 "--workers processes (default: a local process pool)")

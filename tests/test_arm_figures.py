@@ -75,7 +75,8 @@ def test_replay_settings_refuse_bad_values():
         F.ReplaySettings(sigmas=0.0)
 
 
-def test_arm_catch_replay_writes_html(noisy, tmp_path, monkeypatch):
+def _meshcat_or_skip(monkeypatch):
+    """Meshcat needs its localhost server (only that is allowed); skip only if it cannot start."""
     monkeypatch.setenv("DRAKE_ALLOW_NETWORK", "meshcat")
     from pydrake.geometry import Meshcat
 
@@ -85,5 +86,19 @@ def test_arm_catch_replay_writes_html(noisy, tmp_path, monkeypatch):
         if str(err).startswith("Meshcat failed to open a websocket port"):
             pytest.skip(f"Meshcat unavailable: {err}")
         raise
+
+
+def test_arm_catch_replay_writes_html(noisy, tmp_path, monkeypatch):
+    _meshcat_or_skip(monkeypatch)
     html = F.arm_catch_replay(noisy, tmp_path / "replay.html", settings=F.ReplaySettings(fps=20)).read_text()
     assert "<html" in html.lower() and "animation" in html
+
+
+def test_catch_arm_command_writes_the_replay_with_html(tmp_path, monkeypatch):
+    from diagrams.cli import main
+
+    _meshcat_or_skip(monkeypatch)
+    assert main(["catch-arm", "--out", str(tmp_path), "--set", "throw.d_azimuth_deg=30.0", "--set",
+                 "replay.fps=10", "--html"]) == 0
+    assert "<html" in (tmp_path / "arm_catch_replay.html").read_text().lower()
+    assert (tmp_path / "arm_catch.png").is_file() and (tmp_path / "arm_catch.npz").is_file()

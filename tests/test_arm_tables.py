@@ -125,3 +125,8 @@ def test_arm_table_markdown_counts_every_failure_by_name():
 def test_arm_route_refuses_bad_input_before_any_trial(kw, match):
     with pytest.raises(ValueError, match=match):
         run_success_rates(route="arm3d", **kw)
+
+
+def test_camera_noise_needs_the_catch_point_in_front_of_the_rig():
+    with pytest.raises(ValueError, match="in front of the rig"):
+        arm_pixel_sigma(0.003, StereoParams(rig_target=(-3.0, 0.0, 1.6)))

@@ -30,6 +30,11 @@ SHORT = {
     "throw-and-catch": [],
     "catch-monte-carlo": ["trials=1", "sets=[a]", "workers=1"],
     "catch-online-table": ["trials=1", "sigmas=[0.003]", "workers=1"],
+    # a throw 30 deg off in azimuth: "unreachable" at the first estimate (the planner is not run)
+    "catch-arm": ["throw.d_azimuth_deg=30.0"],
+    # a blind rig (99.9 % of the image pairs lost): no estimate, no plan ("planner"); no offline cells
+    "catch-arm-table": ["trials=1", "sigmas=[0.003]", "spreads=[paper_u1]", "offline=false", "workers=1",
+                        "cameras.dropout=0.999"],
     "dribble-elastic-arm": ["duration=0.2", "compare_sigmas=[0.0]", "compare_duration=0.2"],
     "dribble-arm": ["duration=0.2", "tracking_time=0.0", "tracking_duration=2.01"],
     "fault-campaign": ["loops=[one_dof]", "faults=[dropout, ball_mass]", "duration=1.0", "workers=1"],
@@ -79,7 +84,24 @@ def _check_fault_campaign(out):
     assert "| one_dof |" in (out / "fault_campaign.md").read_text()
 
 
-CHECKS = {"fault-campaign": _check_fault_campaign, "esp-gains": _check_esp_gains, "throw-and-catch": _check_throw_and_catch, "dribble-arm": _check_dribble_arm,
+def _check_catch_arm(out):
+    for name in ("arm_catch.png", "arm_catch_estimate.png"):
+        assert (out / name).stat().st_size > 10_000, name
+    d = np.load(out / "arm_catch.npz")
+    assert str(d["failure"]) == "unreachable" and not d["success"]
+    assert d["ball_position"].shape == (d["t"].size, 3) and d["q"].shape == (d["t"].size, 7)
+    assert d["estimate_error"].shape == (d["estimate_time"].size, 3) and d["estimate_time"].size > 50
+
+
+def _check_catch_arm_table(out):
+    md = (out / "arm_table.md").read_text()
+    assert "| paper U1" in md and "not run" in md
+    d = np.load(out / "arm_table.npz")
+    assert list(d["row0_online_failure"]) == ["planner"] and "row0_offline_success" not in d.files
+    assert (out / "arm_table.png").stat().st_size > 10_000
+
+
+CHECKS = {"catch-arm": _check_catch_arm, "catch-arm-table": _check_catch_arm_table, "fault-campaign": _check_fault_campaign, "esp-gains": _check_esp_gains, "throw-and-catch": _check_throw_and_catch, "dribble-arm": _check_dribble_arm,
           "dribble-elastic-arm": _check_dribble_elastic_arm}
 
 _BY_NAME = {c.name: c for c in COMMANDS}

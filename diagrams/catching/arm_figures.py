@@ -21,9 +21,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from diagrams.catching.arm3d import NOMINAL_ARRIVAL, READY_POSTURE, ArmCatchResult
+from diagrams.catching.arm3d import NOMINAL_ARRIVAL, READY_POSTURE, ArmCatchResult, ThrowSpread3D
 from systems.catching.ballistic3d import flight_state, propagate_covariance
 from systems.catching.catch_box import CatchBox3D
+from systems.catching.stereo import StereoParams
 from systems.common.failures import ARM_CATCHING, LABELS
 from systems.common.validation import check_fields, require_int, require_range
 
@@ -118,13 +119,62 @@ def plot_arm_estimate(result: ArmCatchResult, path: str | os.PathLike[str], t_ca
     return _save(draw_arm_estimate(result, t_catch), path)
 
 
+def box_point_path(result: ArmCatchResult, box: CatchBox3D = CatchBox3D()) -> NDArray[np.float64]:
+    """The box's resting point P (the ball centre at rest on the bottom, ``ball_radius`` above its
+    centre) in the world per sample (N, 3), from the logged box poses."""
+    R = result.box_pose[:, 3:12].reshape(-1, 3, 3, order="F")
+    out: NDArray[np.float64] = result.box_pose[:, :3] + R[:, :, 2] * box.ball_radius
+    return out
+
+
+def draw_arm_catch(result: ArmCatchResult, box: CatchBox3D = CatchBox3D()) -> Figure:
+    """One arm trial: the ball and the box's resting point seen from the side (x-z) and from
+    above (x-y), the plans put into use marked at their catch points, and the ball's height
+    above the box bottom in the box frame (the walls dashed) against time."""
+    from diagrams.catching.arm3d import ball_in_box_frame
+
+    plt = _plt()
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2), layout="constrained")
+    P = box_point_path(result, box)
+    for a, (i, j, name) in zip(ax[:2], ((0, 2, "z"), (0, 1, "y"))):
+        a.plot(result.ball_position[:, i], result.ball_position[:, j], color="C0", lw=1.0, label="ball")
+        a.plot(P[:, i], P[:, j], color="C3", lw=1.4, label="box resting point")
+        for plan in accepted_plans(result):
+            a.plot(plan.p_catch[i], plan.p_catch[j], "x", color="C1", ms=5)
+        a.plot([], [], "x", color="C1", label="planned catch points")
+        a.set_xlabel("x [m]")
+        a.set_ylabel(f"{name} [m]")
+        a.set_aspect("equal", adjustable="datalim")
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize=7)
+    ax[0].set_title("side view", fontsize=9)
+    ax[1].set_title("top view (arm base at the origin)", fontsize=9)
+    p_B = ball_in_box_frame(result.ball_position, result.box_pose)
+    ax[2].plot(result.t, 1e3 * (p_B[:, 2] - box.ball_radius), color="C0", lw=1.0)
+    ax[2].axhline(1e3 * (box.wall_height - box.ball_radius), color="k", ls="--", lw=0.8, label="wall top")
+    ax[2].set_ylim(-20, 1e3 * 4 * box.wall_height)
+    ax[2].set_xlabel("t [s] (0: release)")
+    ax[2].set_ylabel("ball above its resting height, box frame [mm]")
+    ax[2].grid(alpha=0.3)
+    ax[2].legend(fontsize=7)
+    outcome = "caught" if result.success else f"not caught: {result.failure}"
+    fig.suptitle(f"7-DoF arm catch ({outcome}); peak torque {np.round(result.peak_torque, 1).tolist()} N m",
+                 fontsize=9)
+    return fig
+
+
+def plot_arm_catch(result: ArmCatchResult, path: str | os.PathLike[str], box: CatchBox3D = CatchBox3D()) -> Path:
+    """``draw_arm_catch`` saved to ``path``."""
+    return _save(draw_arm_catch(result, box), path)
+
+
 #: Colours of the failure parts of the success-table bars (success: green).
 FAILURE_COLOURS = {"unreachable": "0.6", "planner": "C1", "bounced_out": "C3", "dropped": "C4"}
 
 
 def draw_arm_table(rows: Sequence[dict]) -> Figure:
     """The success table (``monte_carlo.arm_success_table``'s rows) as stacked bars: per throw
-    spread the offline cell and the online cell of each camera noise, the caught fraction (green)
+    spread the offline cell (when run) and the online cell of each camera noise, the caught fraction (green)
     with its Wilson 95 % interval, then each failure name stacked on it up to 100 %."""
     plt = _plt()
     spreads = list(dict.fromkeys(r["spread"] for r in rows))
@@ -133,7 +183,8 @@ def draw_arm_table(rows: Sequence[dict]) -> Figure:
     pos = 0.0
     for s in spreads:
         sub = [r for r in rows if r["spread"] == s]
-        cells = [("offline", sub[0]["offline"])] + [(f"{1e3 * r['sigma']:g} mm", r["online"]) for r in sub]
+        cells = [("offline", sub[0]["offline"])] if sub[0]["offline"] is not None else []
+        cells += [(f"{1e3 * r['sigma']:g} mm", r["online"]) for r in sub]
         for name, c in cells:
             n = c["trials"]
             bottom = 100.0 * c["rate"]
@@ -312,3 +363,28 @@ def arm_catch_replay(result: ArmCatchResult, path: str | os.PathLike[str], *, bo
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())
     return path
+
+
+@dataclass(frozen=True)
+class ArmCatchScenario:
+    """One throw caught by the 7-DoF arm in 3-D (CLI ``catch-arm``, ``arm3d.run_arm_catch``).
+
+    Attributes:
+        throw: the spread the throw is drawn from (``ThrowSpread3D.fixed(...)``: one exact throw).
+        cameras: the stereo rig that sees the ball.
+        replan: re-plan in flight (true) or keep the first plan made in flight (false).
+        seed: seed of the throw's draw and of the cameras' noise, integer >= 0.
+        replay: settings of the HTML replay (``--html``).
+    """
+
+    throw: ThrowSpread3D = ThrowSpread3D()
+    cameras: StereoParams = StereoParams()
+    replan: bool = True
+    seed: int = 0
+    replay: ReplaySettings = ReplaySettings()
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        require_int("ArmCatchScenario.seed", self.seed, 0)
+        if not isinstance(self.replan, bool):
+            raise ValueError(f"ArmCatchScenario.replan = {self.replan!r} must be true or false")

@@ -531,12 +531,13 @@ def _grid_rows(cells: dict, spreads: tuple, sigmas: tuple, trials: int, identity
     """Run the batches of an offline-vs-online grid (``cells``: key -> its batches; keys
     ("offline", i) and ("online", i, j) for spread i and camera noise j) round robin over the
     cells (an interrupted run has about as many trials in every cell) in one journal; the rows
-    (spread, sigma, offline, online) of the table, each cell an ``_online_summary``."""
+    (spread, sigma, offline, online) of the table, each cell an ``_online_summary`` (offline None
+    for a spread without an offline cell)."""
     tasks = [c[k] for k in range(max(len(c) for c in cells.values())) for c in cells.values() if k < len(c)]
     bar = progress_or_none(progress, len(cells) * trials, title)
     values = dict(zip((key for key, _ in tasks), _run(tasks, identity, journal, resume, executor, bar)))
     summary = {cell: _online_summary([r for key, _ in part for r in values[key]], names) for cell, part in cells.items()}
-    return [dict(spread=name, sigma=sigma, offline=summary[("offline", i)], online=summary[("online", i, j)])
+    return [dict(spread=name, sigma=sigma, offline=summary.get(("offline", i)), online=summary[("online", i, j)])
             for i, (name, _) in enumerate(spreads) for j, sigma in enumerate(sigmas)]
 
 
@@ -546,11 +547,13 @@ def _grid_markdown(rows: list, names: tuple[str, ...], offline: str, online: str
     labels = ", ".join(LABELS[name] for name in names)
 
     def cell(r):
+        if r is None:
+            return "not run"
         lo, hi = r["ci95"]
         return f"{r['successes']}/{r['trials']} ({100 * r['rate']:.0f} %, 95 % CI {100 * lo:.0f}-{100 * hi:.0f} %)"
 
     def fails(r):
-        return ", ".join(str(r["failures"][name]) for name in names)
+        return "" if r is None else ", ".join(str(r["failures"][name]) for name in names)
 
     header = ["throw spread", "camera sigma [mm]", offline, online, f"offline not caught: {labels}",
               f"online not caught: {labels}"]
@@ -583,9 +586,15 @@ ARM_TABLE_SIGMAS = (0.001, 0.003, 0.01)
 
 def catch_depth(cameras: StereoParams) -> float:
     """Depth [m] of the nominal arrival point (``arm3d.NOMINAL_ARRIVAL``, where the box meets the
-    ball) along the optical axis of the rig ``cameras`` (1.51 m for ``StereoParams()``)."""
+    ball) along the optical axis of the rig ``cameras`` (1.51 m for ``StereoParams()``);
+    ``ValueError`` if it is not in front of the rig."""
     (R, left), (_, right) = cameras.camera_poses()
-    return float((np.asarray(arm3d.NOMINAL_ARRIVAL) - 0.5 * (left + right)) @ R[:, 2])
+    depth = float((np.asarray(arm3d.NOMINAL_ARRIVAL) - 0.5 * (left + right)) @ R[:, 2])
+    if depth <= 0.0:
+        raise ValueError(f"cameras: the catch point {arm3d.NOMINAL_ARRIVAL} is at depth {depth:.3g} m along the rig's "
+                         f"axis (rig_position {cameras.rig_position}, rig_target {cameras.rig_target}); it must be in "
+                         "front of the rig (depth > 0)")
+    return depth
 
 
 def arm_pixel_sigma(sigma: float, cameras: StereoParams) -> float:
@@ -698,12 +707,12 @@ def arm_success_table(*, trials: int = 100, sigmas: Iterable[float] = ARM_TABLE_
                       spreads: Iterable[tuple[str, arm3d.ThrowSpread3D]] = ARM_TABLE_SPREADS, seed: int = 0,
                       executor: Executor | None = None, progress: bool = False, cameras: StereoParams = StereoParams(),
                       batch_size: int = BATCH_SIZES["arm3d"], journal: str | os.PathLike[str] | None = None,
-                      resume: bool = False) -> dict:
+                      resume: bool = False, offline: bool = True) -> dict:
     """The arm's success rate offline vs online for each throw spread and camera noise ``sigmas``
     [m] (the depth standard deviation at the catch depth, ``arm_pixel_sigma``; the other rig
     settings from ``cameras``), ``trials`` per cell, with Wilson 95 % intervals and the failures
     counted by name (``ARM_CATCHING``). The offline route does not use the cameras: one cell per
-    spread. Every cell throws the same seeds, so offline and online see the same throws. All
+    spread (``offline=False`` leaves these cells out: their rows' ``offline`` is None). Every cell throws the same seeds, so offline and online see the same throws. All
     cells go to the executor as one list of batches (``batch_size`` trials each), round robin;
     ``journal``/``resume`` as ``run_success_rates``. Returns ``rows`` (spread, sigma, offline,
     online) and ``markdown``."""
@@ -717,11 +726,14 @@ def arm_success_table(*, trials: int = 100, sigmas: Iterable[float] = ARM_TABLE_
         raise ValueError(f"sigmas = {list(sigmas)!r} must be camera noise levels >= 0 [m]")
     for _, spread in spreads:
         _check_arm(spread, cameras, True)
+    if not isinstance(offline, bool):
+        raise ValueError(f"offline = {offline!r} must be True or False")
     identity = dict(runner="arm_success_table", trials=trials, sigmas=sigmas, spreads=spreads, seed=int(seed),
-                    cameras=cameras, batch_size=batch_size)
+                    cameras=cameras, batch_size=batch_size, offline=offline)
     cells: dict[tuple[str | int, ...], list] = {}
     for i, (_, spread) in enumerate(spreads):
-        cells[("offline", i)] = _arm_tasks(("offline", i), seed, trials, batch_size, spread, cameras, False)
+        if offline:
+            cells[("offline", i)] = _arm_tasks(("offline", i), seed, trials, batch_size, spread, cameras, False)
         for j, sigma in enumerate(sigmas):
             cam = replace(cameras, pixel_sigma=arm_pixel_sigma(sigma, cameras))
             cells[("online", i, j)] = _arm_tasks(("online", i, j), seed, trials, batch_size, spread, cam, True)
@@ -888,3 +900,56 @@ class CatchOnlineTableScenario:
         require_int("CatchOnlineTableScenario.seed", self.seed, 0)
         if not self.sigmas or any(not (math.isfinite(x) and x >= 0) for x in self.sigmas):
             raise ValueError(f"CatchOnlineTableScenario.sigmas = {list(self.sigmas)!r} must be camera noise levels >= 0 [m]")
+
+
+#: The throw spreads of ``ARM_TABLE_SPREADS`` by scenario name.
+ARM_SPREAD_NAMES = ("paper_u1", "human", "human_x2")
+
+
+@dataclass(frozen=True)
+class ArmCatchTableScenario:
+    """The arm's offline-vs-online table (CLI ``catch-arm-table``, ``arm_success_table``) over
+    throw spread and camera noise.
+
+    Attributes:
+        trials: trials per cell, integer >= 1 (2-10 s each).
+        sigmas: the camera noise levels of the online columns [m]: the depth standard deviation
+            at the catch depth, each >= 0 (the rig's pixel noise follows, ``arm_pixel_sigma``).
+        spreads: the throw spreads of the rows, among "paper_u1" (+-1 %, +-0.5 deg), "human"
+            (ThrowSpread3D()) and "human_x2" (twice human-like).
+        cameras: the other stereo-rig settings (its pixel noise is replaced per column).
+        offline: also run the offline cells (one plan made before the throw for the nominal
+            throw, followed open loop; one cell per spread).
+        seed: seed of the trials' random draws, integer >= 0.
+        workers: worker processes, integer >= 1.
+        batch_size: trials per journal batch, integer >= 1.
+    """
+
+    trials: int = 100
+    sigmas: tuple[float, ...] = ARM_TABLE_SIGMAS
+    spreads: tuple[str, ...] = ARM_SPREAD_NAMES
+    cameras: StereoParams = StereoParams()
+    offline: bool = True
+    seed: int = 0
+    workers: int = 2
+    batch_size: int = BATCH_SIZES["arm3d"]
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        require_int("ArmCatchTableScenario.trials", self.trials, 1)
+        require_int("ArmCatchTableScenario.workers", self.workers, 1)
+        require_int("ArmCatchTableScenario.seed", self.seed, 0)
+        require_int("ArmCatchTableScenario.batch_size", self.batch_size, 1)
+        if not isinstance(self.offline, bool):
+            raise ValueError(f"ArmCatchTableScenario.offline = {self.offline!r} must be true or false")
+        if not self.sigmas or any(not (math.isfinite(x) and x >= 0) for x in self.sigmas):
+            raise ValueError(f"ArmCatchTableScenario.sigmas = {list(self.sigmas)!r} must be camera noise levels "
+                             ">= 0 [m]")
+        if not self.spreads or any(s not in ARM_SPREAD_NAMES for s in self.spreads) or \
+                len(set(self.spreads)) != len(self.spreads):
+            raise ValueError(f"ArmCatchTableScenario.spreads = {list(self.spreads)!r} must be a non-empty selection "
+                             f"of {list(ARM_SPREAD_NAMES)} without repeats")
+
+    def table_spreads(self) -> tuple[tuple[str, arm3d.ThrowSpread3D], ...]:
+        """The (name, ThrowSpread3D) rows of ``spreads``."""
+        return tuple(ARM_TABLE_SPREADS[ARM_SPREAD_NAMES.index(s)] for s in self.spreads)
