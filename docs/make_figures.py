@@ -37,6 +37,7 @@ RUNS = (
     ("catch-plan", ()),
     ("throw-and-catch", ()),
     ("catch-monte-carlo", ("--trials", "80")),
+    ("catch-arm", ("--set", "throw.d_azimuth_deg=30.0")),
     ("dribble-arm", ("--case", "all")),
     ("dribble-elastic-arm", ()),
 )

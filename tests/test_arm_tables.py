@@ -130,3 +130,24 @@ def test_arm_route_refuses_bad_input_before_any_trial(kw, match):
 def test_camera_noise_needs_the_catch_point_in_front_of_the_rig():
     with pytest.raises(ValueError, match="in front of the rig"):
         arm_pixel_sigma(0.003, StereoParams(rig_target=(-3.0, 0.0, 1.6)))
+
+
+def test_arm_table_cells_are_the_runs_of_run_success_rates(tmp_path):
+    """Each online cell of the grid (its batches round robin over the cells, one journal) holds
+    the trials run_success_rates gives for that spread and camera noise, with the rig's pixel
+    noise for that depth noise at the catch."""
+    from diagrams.catching.monte_carlo import arm_success_table
+
+    table = arm_success_table(trials=1, sigmas=(0.001, 0.01), spreads=(("aside", ASIDE),), seed=7, batch_size=1,
+                              offline=False, journal=tmp_path / "j.jsonl")
+    assert [r["sigma"] for r in table["rows"]] == [0.001, 0.01] and all(r["offline"] is None for r in table["rows"])
+    for row in table["rows"]:
+        cam = StereoParams(pixel_sigma=arm_pixel_sigma(row["sigma"], StereoParams()))
+        direct = run_success_rates(route="arm3d", replan=True, throw=ASIDE, cameras=cam, trials=1, seed=7)["online"]
+        _same(row["online"]["results"], direct["results"])
+        assert row["online"]["failures"] == direct["failures"]
+    # different camera noise, the same throw
+    a, b = (r["online"]["results"][0] for r in table["rows"])
+    np.testing.assert_array_equal(a["true_release"], b["true_release"])
+    assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 1 + 2
+    assert "not run" in table["markdown"]

@@ -138,7 +138,8 @@ def draw_arm_catch(result: ArmCatchResult, box: CatchBox3D = CatchBox3D()) -> Fi
     P = box_point_path(result, box)
     for a, (i, j, name) in zip(ax[:2], ((0, 2, "z"), (0, 1, "y"))):
         a.plot(result.ball_position[:, i], result.ball_position[:, j], color="C0", lw=1.0, label="ball")
-        a.plot(P[:, i], P[:, j], color="C3", lw=1.4, label="box resting point")
+        a.plot(P[:, i], P[:, j], color="C3", lw=1.4, label="box resting point (square: at the release)")
+        a.plot(P[0, i], P[0, j], "s", color="C3", ms=4)
         for plan in accepted_plans(result):
             a.plot(plan.p_catch[i], plan.p_catch[j], "x", color="C1", ms=5)
         a.plot([], [], "x", color="C1", label="planned catch points")
@@ -237,8 +238,8 @@ class ReplaySettings:
     """Settings of ``arm_catch_replay``.
 
     Attributes:
-        fps: frames per second of the replay, in [1, 240].
-        sigmas: the uncertainty ellipsoid's half-axes in standard deviations, in (0, 10].
+        fps: frames per second of the replay [1/s], in [1, 240].
+        sigmas: the uncertainty ellipsoid's half-axes in standard deviations [1], in (0, 10].
         path_samples: points of each planned box path drawn, integer in [2, 2000].
     """
 

@@ -52,9 +52,9 @@ replan: true
 seed: 0
 # settings of the HTML replay (--html).
 replay:
-  # frames per second of the replay, in [1, 240].
+  # frames per second of the replay [1/s], in [1, 240].
   fps: 60.0
-  # the uncertainty ellipsoid's half-axes in standard deviations, in (0, 10].
+  # the uncertainty ellipsoid's half-axes in standard deviations [1], in (0, 10].
   sigmas: 2.0
   # points of each planned box path drawn, integer in [2, 2000].
   path_samples: 200
