@@ -1,10 +1,13 @@
 """Solve times of the 7-DoF arm catch planner (``systems.catching.arm_planner``): cold plans and
 warm in-flight re-plans.
 
-A cold plan: the catch point search and the program (42) from the analytic initial guess, from the
-arm at rest ``--lead`` seconds after the release. Warm re-plans: ``--replans`` estimates of the
-same throw perturbed within ``--sigma`` (position [m]; velocity 5 sigma per second), each
-re-planned from the cold plan's state 0.1 s later, warm-started from it. Each solve is repeated
+The nominal throw of ``diagrams.catching.arm3d`` with the scene's planner settings
+(``arm_planner_params``). A cold plan: the catch point choice, the structured search over the
+analytic P3 region and, if it finds no feasible point, the bounded repair by SNOPT, from the arm at
+rest at ``READY_POSTURE`` ``--lead`` seconds after the release, for an estimate with the
+covariance of ``NOMINAL_PLAN_SIGMAS``. Warm re-plans: ``--replans`` estimates of the same throw
+perturbed within ``--sigma`` (position [m]; velocity 5 sigma per second), each re-planned from
+the cold plan's state 0.1 s later, warm-started from it. Each solve is repeated
 ``--repeats`` times; the least thread CPU time and the least wall-clock time of the repeats are
 kept (the machine may be shared). Prints the medians beside the targets (warm <= 50 ms, cold <= 1 s)
 and the calibration of the modelled latency (thread CPU time per gradient / value evaluation,
@@ -22,14 +25,19 @@ import time
 import numpy as np
 from record import Recorder, add_out_argument
 
-from systems.catching.arm_planner import ARM_SOLVE_TIME_MODEL, ArmPlannerParams, plan_arm_catch
-from systems.catching.ballistic3d import GRAVITY, Estimate3D
+from diagrams.catching.arm3d import (
+    NOMINAL_PLAN_SIGMAS,
+    NOMINAL_PLAN_START,
+    NOMINAL_RELEASE_POSITION,
+    READY_POSTURE,
+    arm_planner_params,
+    nominal_release_velocity,
+)
+from systems.catching.arm_planner import ARM_SOLVE_TIME_MODEL, arm_model, plan_arm_catch
+from systems.catching.ballistic3d import Estimate3D
 
-#: The gentle toss of tests/test_arm_planner.py and the settings the LWR holds for it.
-CATCH, RELEASE, FLIGHT = np.array([0.15, 0.6, 1.4]), np.array([0.9, 0.65, 0.174]), 0.5
-REST = (1.86, 1.06, -0.42, 1.42, 1.43, -1.75, -2.06)
-PARAMS = ArmPlannerParams(rest=REST, delta_gamma=3.0, gamma_bounds=(5.0, 45.0), gamma_min_p4=2.0, p3_steps=16,
-                          phase_samples=8)
+REST = READY_POSTURE
+PARAMS = arm_planner_params()
 
 
 def _timed(fn, repeats):
@@ -47,15 +55,17 @@ def main() -> None:
     ap.add_argument("--replans", type=int, default=8)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sigma", type=float, default=0.003)
-    ap.add_argument("--lead", type=float, default=0.15)
+    ap.add_argument("--lead", type=float, default=NOMINAL_PLAN_START)
     add_out_argument(ap)
     args = ap.parse_args()
     rec = Recorder("arm_catch_planner", vars(args))
-    v0 = (CATCH - RELEASE - 0.5 * GRAVITY * FLIGHT ** 2) / FLIGHT
-    x = np.concatenate([RELEASE, v0])
+    x = np.concatenate([NOMINAL_RELEASE_POSITION, nominal_release_velocity()])
+    sp, sv = NOMINAL_PLAN_SIGMAS
+    cov = np.diag([sp * sp] * 3 + [sv * sv] * 3)
+    arm_model(PARAMS.box)      # the plant, built once per process (not part of a plan)
     start = (args.lead, np.array(REST), np.zeros(7), np.zeros(7))
-    cold, cold_cpu, cold_wall = _timed(lambda: plan_arm_catch(Estimate3D(0.0, x, np.eye(6) * 1e-6, True), start,
-                                                              PARAMS), args.repeats)
+    cold, cold_cpu, cold_wall = _timed(lambda: plan_arm_catch(Estimate3D(0.0, x, cov, True), start, PARAMS),
+                                       args.repeats)
     print(f"cold plan: success {cold.success} ({cold.status}), {cold.gradient_evaluations} gradient / "
           f"{cold.value_evaluations} value evaluations, CPU {1e3 * cold_cpu:.0f} ms, wall {1e3 * cold_wall:.0f} ms "
           "(target <= 1 s)")
@@ -66,7 +76,7 @@ def main() -> None:
     warm_cpu, warm_wall, ok = [], [], 0
     for _ in range(args.replans):
         dx = np.concatenate([rng.uniform(-1, 1, 3) * args.sigma, rng.uniform(-1, 1, 3) * 5 * args.sigma])
-        est = Estimate3D(0.0, x + dx, np.eye(6) * args.sigma ** 2, True)
+        est = Estimate3D(0.0, x + dx, cov, True)
         plan, c, w = _timed(lambda est=est: plan_arm_catch(est, (t_s, q, v, a), PARAMS, warm=cold), args.repeats)
         ok += plan.success
         warm_cpu.append(c)

@@ -15,6 +15,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from diagrams.catching.arm3d import (
+    NOMINAL_ARRIVAL,
+    NOMINAL_FLIGHT_TIME,
+    NOMINAL_PLAN_SIGMAS,
+    NOMINAL_PLAN_START,
+    NOMINAL_RELEASE_POSITION,
+    READY_POSTURE,
+    arm_planner_params,
+)
 from systems.catching import zeno
 from systems.catching.arm_planner import (
     ArmCatchPlan,
@@ -22,24 +31,24 @@ from systems.catching.arm_planner import (
     ArmPlannerParams,
     arm_model,
     check_plan,
+    least_capacity,
+    p3_region,
     plan_arm_catch,
 )
 from systems.catching.ballistic3d import GRAVITY, Estimate3D, flight_state, pack_estimate
 from systems.catching.catch_box import CatchBox3D
 from systems.catching.online_planner import SolveTimeModel
 
-#: A gentle toss that arrives beside the arm near the apex of its flight (1.8 m/s at 0.5 s):
-#: within the LWR's speed capacity for the walls and Zeno conditions (see the report of the
-#: planner; faster throws need box speeds beyond the LWR's joint speed limits).
-CATCH_POINT = np.array([0.15, 0.6, 1.4])
-RELEASE = np.array([0.9, 0.65, 0.174])
-FLIGHT = 0.5
-REST = (1.86, 1.06, -0.42, 1.42, 1.43, -1.75, -2.06)
-#: A narrower acceleration band than Table I's (delta_gamma 3 instead of 10) and a P4 pressing
-#: bound of 2 m/s^2: what the LWR holds for this toss.
-PARAMS = ArmPlannerParams(rest=REST, delta_gamma=3.0, gamma_bounds=(5.0, 45.0), gamma_min_p4=2.0, p3_steps=16,
-                          phase_samples=8)
-T0 = 0.15
+#: The nominal human-like throw of the 3-D scene (``diagrams.catching.arm3d``: 4.61 m/s arriving
+#: beside the arm), planned from the ready posture with the scene's settings (delta_gamma 5 m/s^2,
+#: the planner's module docstring says why).
+RELEASE = np.array(NOMINAL_RELEASE_POSITION)
+FLIGHT = NOMINAL_FLIGHT_TIME
+CATCH_POINT = np.array(NOMINAL_ARRIVAL)
+REST = READY_POSTURE
+PARAMS = arm_planner_params()
+T0 = NOMINAL_PLAN_START
+SIGMA_P, SIGMA_V = NOMINAL_PLAN_SIGMAS
 
 
 def flight(catch=CATCH_POINT, release=RELEASE, T=FLIGHT) -> np.ndarray:
@@ -47,8 +56,8 @@ def flight(catch=CATCH_POINT, release=RELEASE, T=FLIGHT) -> np.ndarray:
     return np.concatenate([release, v0])
 
 
-def estimate(x=None, sigma=1e-3) -> Estimate3D:
-    return Estimate3D(0.0, flight() if x is None else x, np.eye(6) * sigma ** 2, True)
+def estimate(x=None, sigma_p=SIGMA_P, sigma_v=SIGMA_V) -> Estimate3D:
+    return Estimate3D(0.0, flight() if x is None else x, np.diag([sigma_p ** 2] * 3 + [sigma_v ** 2] * 3), True)
 
 
 @functools.cache
@@ -145,7 +154,7 @@ def test_box_normal_along_the_path_at_the_catch_and_zeno_bound():
 def test_warm_replan_is_cheaper_and_catches_at_the_same_point():
     cold = cold_plan()
     x = flight() + np.array([0.002, -0.001, 0.001, 0.005, 0.0, -0.005])
-    t_s = 0.25
+    t_s = 0.35
     q, v, a = cold.state(t_s)
     warm = plan_arm_catch(estimate(x), (t_s, q, v, a), PARAMS, warm=cold)
     assert warm.success, (warm.status, warm.violated_constraints)
@@ -174,7 +183,7 @@ def test_bad_input():
     with pytest.raises(ValueError, match="ArmPlannerParams.delta_gamma"):
         ArmPlannerParams(delta_gamma=-1.0)
     with pytest.raises(ValueError, match="ArmPlannerParams.gamma_bounds"):
-        ArmPlannerParams(gamma_bounds=(11.0, 45.0))     # (20) fails at the lower bound for delta_gamma 10
+        ArmPlannerParams(gamma_bounds=(6.0, 45.0))      # (20) fails at the lower bound for delta_gamma 5
     with pytest.raises(ValueError, match="ArmPlannerParams.h0"):
         ArmPlannerParams(h0=0.05)
     with pytest.raises(ValueError, match="ArmPlannerParams.box"):
@@ -199,7 +208,7 @@ def _same(a, b) -> bool:
                                                                          b.estimate_time)
 
 
-def _run_system(est_vector, t_end, **kw):
+def _run_system(est_vector, t_end, t0=0.0, **kw):
     builder = DiagramBuilder()
     planner = builder.AddSystem(ArmCatchPlanner(PARAMS, **kw))
     src = builder.AddSystem(ConstantVectorSource(est_vector))
@@ -208,14 +217,16 @@ def _run_system(est_vector, t_end, **kw):
     builder.Connect(arm.get_output_port(), planner.GetInputPort("arm_state"))
     diagram = builder.Build()
     sim = Simulator(diagram)
-    sim.AdvanceTo(t_end)
+    sim.get_mutable_context().SetTime(t0)
+    sim.Initialize()
+    sim.AdvanceTo(t0 + t_end)
     ctx = planner.GetMyContextFromRoot(sim.get_context())
     return planner, ctx
 
 
 def test_system_ignores_invalid_nan_and_uncertain_estimates():
-    for vec in (pack_estimate(0.0, flight(), np.eye(6) * 1e-6, False),
-                pack_estimate(0.0, np.r_[flight()[:5], np.nan], np.eye(6) * 1e-6, True),
+    for vec in (pack_estimate(0.0, flight(), estimate().covariance, False),
+                pack_estimate(0.0, np.r_[flight()[:5], np.nan], estimate().covariance, True),
                 pack_estimate(0.0, flight(), np.eye(6) * 0.05 ** 2, True)):     # 5 cm > max_position_sigma
         planner, ctx = _run_system(vec, 0.06)
         assert planner.plans(ctx) == ()
@@ -229,13 +240,14 @@ def test_system_replans_on_schedule_with_modelled_latency():
     modelled from its work; a late solve is refused."""
     model = SolveTimeModel(per_gradient=1e-4, per_value=1e-4)
     x = flight() + np.array([0.003, 0.0, -0.002, 0.0, 0.01, 0.0])
-    vec = pack_estimate(0.0, x, np.eye(6) * 1e-6, True)
-    planner, ctx = _run_system(vec, 0.11, nominal=cold_plan(), replan_period=0.05, warm_budget=0.05,
+    vec = pack_estimate(0.0, x, estimate().covariance, True)
+    t0 = 0.3      # in P2 of the nominal plan (the arm moving)
+    planner, ctx = _run_system(vec, 0.11, t0, nominal=cold_plan(), replan_period=0.05, warm_budget=0.05,
                                solve_time_model=model)
     log = planner.plans(ctx)
-    # attempts at 0 (switch 0.05), then at each tick once the pending plan is in force
-    assert [e["time"] for e in log] == pytest.approx([0.0, 0.05, 0.1])
-    assert [e["switch_time"] for e in log] == pytest.approx([0.05, 0.1, 0.15])
+    # attempts at t0 (switch t0 + 0.05), then at each tick once the pending plan is in force
+    assert [e["time"] for e in log] == pytest.approx([t0, t0 + 0.05, t0 + 0.1])
+    assert [e["switch_time"] for e in log] == pytest.approx([t0 + 0.05, t0 + 0.1, t0 + 0.15])
     for e in log:
         assert e["warm"] and e["accepted"], e["reason"]
         assert e["solve_time"] == pytest.approx(model.seconds(e["plan"].gradient_evaluations,
@@ -245,7 +257,7 @@ def test_system_replans_on_schedule_with_modelled_latency():
     plan = planner.GetOutputPort("plan").Eval(ctx)
     assert _same(plan, log[1]["plan"])
     # the last 1 ms output update before the simulation's end time
-    q, v, a = plan.state(0.109)
+    q, v, a = plan.state(t0 + 0.109)
     assert np.allclose(planner.GetOutputPort("q_desired").Eval(ctx), q, rtol=0, atol=1e-12)
     assert np.allclose(planner.GetOutputPort("v_desired").Eval(ctx), v, rtol=0, atol=1e-12)
     assert np.allclose(planner.GetOutputPort("a_desired").Eval(ctx), a, rtol=0, atol=1e-12)
@@ -254,10 +266,58 @@ def test_system_replans_on_schedule_with_modelled_latency():
     assert np.linalg.norm(plan.p_catch - cold_plan().p_catch - shift) < 1e-3
     # a solve that outlasts its budget is refused (late): the nominal plan stays in force
     slow = SolveTimeModel(overhead=1.0)
-    planner, ctx = _run_system(vec, 0.01, nominal=cold_plan(), replan_period=0.05, solve_time_model=slow)
+    planner, ctx = _run_system(vec, 0.01, t0, nominal=cold_plan(), replan_period=0.05, solve_time_model=slow)
     (entry,) = planner.plans(ctx)
     assert not entry["accepted"] and entry["reason"].startswith("late")
     assert _same(planner.GetOutputPort("plan").Eval(ctx), cold_plan())
     # replan False: the nominal plan throughout, nothing attempted
     planner, ctx = _run_system(vec, 0.06, nominal=cold_plan(), replan=False)
     assert planner.plans(ctx) == () and _same(planner.GetOutputPort("plan").Eval(ctx), cold_plan())
+
+
+def test_p3_region_rows_meet_the_closed_form_conditions_and_capacity_bounds_it():
+    """Every row of the analytic P3 region meets (20), (24), (29) and the box speeds (17) at the
+    worst corner, checked by the Zeno module's own functions; below ``least_capacity`` it is empty,
+    above it not, and a slower box needs a wider band: Table I's delta_gamma = 10 needs more box
+    speed than delta_gamma = 5 (the module docstring's feasibility region)."""
+    nu_O, gamma_O, sig_s, sig_v = 4.6, 7.4, 0.003, 0.005
+    rows = p3_region(nu_O, gamma_O, 1.9, PARAMS, sigma_s=sig_s, sigma_v=sig_v)
+    assert rows.shape[0] > 0
+    b, k = PARAMS.box, PARAMS.sigmas
+    for gamma, t_f, nu0, _T4, _score in rows:
+        gmin, gmax = gamma - PARAMS.delta_gamma, gamma + PARAMS.delta_gamma
+        assert zeno.uzas_holds(b.rho, gmin, gmax)
+        for dh in (-1, 0, 1):
+            for dv in (-1, 0, 1):
+                h, nu = max(PARAMS.h0 + dh * k * sig_s, 0.0), min(nu0 + dv * k * sig_v, 0.0)
+                assert zeno.rebound_bound(h, nu, b.rho, gmin, gmax) <= b.wall_height - b.ball_radius + 1e-12
+                assert zeno.zeno_time_max(h, nu, b.rho, gmin, gmax) <= t_f + 1e-12
+        v0 = nu_O + nu0
+        assert v0 <= 1.9 + 1e-12 and v0 - (gamma - gamma_O) * t_f >= -1.9 - 1e-12
+    c5 = least_capacity(nu_O, gamma_O, PARAMS)
+    assert p3_region(nu_O, gamma_O, 0.98 * c5, PARAMS).size == 0
+    assert p3_region(nu_O, gamma_O, 1.02 * c5, PARAMS).size > 0
+    c10 = least_capacity(nu_O, gamma_O, PARAMS.with_(delta_gamma=10.0, gamma_bounds=(13.0, 45.0)))
+    assert c10 > c5 + 0.2
+    # the throw that passes in front of the base heading at it (4.4 m/s, 46.5 deg down): the box
+    # reaches at most 1.07 m/s along that path (200 IK seeds per point), below what P3 needs
+    assert least_capacity(4.40, 7.12, PARAMS) > 1.07
+
+
+def test_a_cold_plan_is_bounded_by_counts():
+    """An infeasible but reachable throw (the nominal one 8 % faster from the same place, and the
+    planner's band widened to Table I's): "planner" (or "unreachable") after at most
+    catch_tries x cold_evaluations search evaluations and the repair's cold_iterations, never an
+    unbounded search; the same counts on every call (no wall clock)."""
+    x = flight()
+    x[3:] *= 1.08
+    params = PARAMS.with_(delta_gamma=10.0, gamma_bounds=(13.0, 45.0))
+    plans = [plan_arm_catch(estimate(x), (T0, np.array(REST), np.zeros(7), np.zeros(7)), params) for _ in range(2)]
+    for plan in plans:
+        assert not plan.success and plan.failure in ("planner", "unreachable") and plan.trajectory is None
+        # the search's evaluations, the repair's (SNOPT: a few values per major iteration) and
+        # its gradients (one per major iteration at most, plus the line searches)
+        assert plan.value_evaluations <= params.catch_tries * params.cold_evaluations + 5 * params.cold_iterations + 2
+        assert plan.gradient_evaluations <= 3 * params.cold_iterations
+    assert (plans[0].value_evaluations, plans[0].gradient_evaluations) == (plans[1].value_evaluations,
+                                                                           plans[1].gradient_evaluations)

@@ -10,23 +10,28 @@ speed, regularised Coulomb friction; the force acts back on the hand). Schill an
 2018) catch with a planar 2-DoF robot; the phases and the box goal are theirs, the arm and the
 3-D scene are ours.
 
-Throws (``ThrowSpread3D``): a human-like thrower 2.5 m in front of the arm's base releases the
-ball at ``NOMINAL_RELEASE_POSITION`` = (2.5, 0.25, 1.6) m (about shoulder height of a standing
-adult, slightly to the side) so that it passes through ``NOMINAL_ARRIVAL`` = (0.7, 0.0, 1.45) m,
-within the arm's workspace (0.7 m in front of the base, 0.34 m above the shoulder joint J2), after
-``NOMINAL_FLIGHT_TIME`` = 0.6 s: release speed 4.05 m/s, elevation 41.6 deg, azimuth -172.1 deg
-(towards the arm); the ball arrives at 4.40 m/s, 46.5 deg below the horizontal. Table I's robot
-throw is 4.5 m/s at 37 deg. A thrower farther away throws faster: from 3 m (to 0.8 m, in 0.6 s)
-the ball arrives at 5.05 m/s, which the LWR's box (about 0.5-1.3 m/s along the path at these
-poses within the joint speed limits) cannot brake within the walls; this nominal throw leaves it
-a margin. Each trial draws the release speed (relative), azimuth, elevation and position (per
-axis) uniformly within +- the spread's bounds around the nominal throw. ``READY_POSTURE`` is
-where the arm waits: the box at the nominal arrival point, open against the arriving ball.
+Throws (``ThrowSpread3D``): a human-like thrower 2.1 m in front of the arm's base, 0.55 m to its
+side, releases the ball at ``NOMINAL_RELEASE_POSITION`` = (2.0, 0.55, 1.6) m (about shoulder
+height of a standing adult) so that it passes through ``NOMINAL_ARRIVAL`` = (0.1, 0.6, 1.35) m
+beside the arm (0.6 m to the side of the base, 0.04 m above the shoulder joint J2) after
+``NOMINAL_FLIGHT_TIME`` = 0.62 s: release speed 4.04 m/s, elevation 40.7 deg, azimuth 178.5 deg
+(towards the arm); the ball arrives at 4.61 m/s, 48.3 deg below the horizontal. Table I's robot
+throw is 4.5 m/s at 37 deg. Why beside the arm: the box must run along the ball's path at the
+start of P3 (``systems.catching.arm_planner``, "What the LWR can catch": for a ball arriving at
+4.4-4.9 m/s the box needs 1.6-1.8 m/s along the path at delta_gamma = 5 m/s^2). A throw that
+passes in front of the base heading at it (the earlier nominal (2.5, 0.25, 1.6) -> (0.7, 0, 1.45)
+m) moves radially, where only the elbow moves the box along the path: at most 1.07 m/s on its
+reachable part (200 IK seeds per point), so no P3 exists; beside the arm the path is tangential
+to the base and shoulder rotations and the box reaches 2.0-2.2 m/s. Each trial draws the release
+speed (relative), azimuth, elevation and position (per axis) uniformly within +- the spread's
+bounds around the nominal throw. ``READY_POSTURE`` (``systems.catching.arm_planner``) is where
+the arm waits: the box at the nominal arrival point, open against the arriving ball.
 
 Time: t = 0 at the release (the thrower is not simulated: the ball starts in flight).
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -37,8 +42,8 @@ from numpy.typing import NDArray
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import VectorLogSink
 
-from systems.catching.arm_planner import ArmCatchPlanner, ArmPlannerParams
-from systems.catching.ballistic3d import GRAVITY, flight_state, unpack_estimate
+from systems.catching.arm_planner import READY_POSTURE, ArmCatchPlan, ArmCatchPlanner, ArmPlannerParams, plan_arm_catch
+from systems.catching.ballistic3d import GRAVITY, Estimate3D, flight_state, unpack_estimate
 from systems.catching.catch_box import ArmBoxBall3D, BallBoxContact, CatchBox3D, add_catch_box
 from systems.catching.estimator3d import BallisticEstimator3D
 from systems.catching.stereo import StereoBallCamera, StereoParams
@@ -49,15 +54,11 @@ from systems.control.joint_impedance import JointImpedanceController, JointImped
 from systems.elastic.arm import ArmParams, ElasticJointArm, lwr_arm_params
 
 #: Where the nominal throw leaves the thrower's hand [m] (world, z up; the arm's base at the origin).
-NOMINAL_RELEASE_POSITION = (2.5, 0.25, 1.6)
+NOMINAL_RELEASE_POSITION = (2.0, 0.55, 1.6)
 #: Where the nominal throw passes through the arm's workspace [m].
-NOMINAL_ARRIVAL = (0.7, 0.0, 1.45)
+NOMINAL_ARRIVAL = (0.1, 0.6, 1.35)
 #: Time of flight from the release to ``NOMINAL_ARRIVAL`` [s].
-NOMINAL_FLIGHT_TIME = 0.6
-#: The arm's posture before the throw [rad]: the box centre at ``NOMINAL_ARRIVAL`` minus one ball
-#: radius along the box normal, the normal against the nominal arrival velocity (IK of the rigid
-#: model with the box; joint-limit margin 0.89 rad).
-READY_POSTURE = (-0.272551, 0.632247, 0.425255, 1.205015, -0.256386, -1.027641, 1.57665)
+NOMINAL_FLIGHT_TIME = 0.62
 #: Log period of the scene's signals [s].
 LOG_PERIOD = 1e-3
 
@@ -438,12 +439,43 @@ def finish_arm_trial(trial: ArmCatchTrial, wall_time: float = float("nan")) -> A
                           wall_time=wall_time)
 
 
+#: Standard deviations of the estimate the nominal plan is made for: 3 mm in position, 0.02 m/s
+#: in velocity per axis (the stereo estimate of the 3 mm cameras after about 0.3 s of flight).
+NOMINAL_PLAN_SIGMAS = (0.003, 0.005)
+#: When the nominal plan leaves ``READY_POSTURE`` [s after the release] (the approach P2 from
+#: rest at the catch posture backs the box up its path and brings it up to speed: 0.35-0.4 s).
+NOMINAL_PLAN_START = 0.25
+
+
+def arm_planner_params(box: CatchBox3D = CatchBox3D()) -> ArmPlannerParams:
+    """The planner settings of the trials: ``ArmPlannerParams`` for ``box``, resting at
+    ``READY_POSTURE``, which also seeds the catch inverse kinematics."""
+    return ArmPlannerParams(box=box, rest=READY_POSTURE, catch_seeds=(READY_POSTURE,))
+
+
+@functools.lru_cache(maxsize=4)
+def nominal_arm_plan(box: CatchBox3D = CatchBox3D()) -> ArmCatchPlan:
+    """The plan for the nominal throw made before it (the offline plan; the 2-D online loop starts
+    on one too): from the arm at rest at ``READY_POSTURE`` at the release (t = 0), for the nominal
+    flight with the covariance of ``NOMINAL_PLAN_SIGMAS``. Computed once per box (a cold plan,
+    ``plan_arm_catch``); ValueError if it fails (the nominal throw must be catchable)."""
+    sp, sv = NOMINAL_PLAN_SIGMAS
+    x0 = np.concatenate([NOMINAL_RELEASE_POSITION, nominal_release_velocity()])
+    est = Estimate3D(0.0, x0, np.diag([sp * sp] * 3 + [sv * sv] * 3), True)
+    q0 = np.asarray(READY_POSTURE, float)
+    plan = plan_arm_catch(est, (NOMINAL_PLAN_START, q0, np.zeros(q0.size), np.zeros(q0.size)), arm_planner_params(box))
+    if not plan.success:
+        raise ValueError(f"no plan for the nominal throw with box {box!r}: {plan.failure}: {plan.status}; "
+                         + "; ".join(plan.violated_constraints))
+    return plan
+
+
 def arm_planner(box: CatchBox3D, replan: bool) -> ArmCatchPlanner:
-    """The trial's planner: ``ArmCatchPlanner`` for ``box`` resting at ``READY_POSTURE``, its first
-    plan made in flight from the estimate; re-planning in flight (``replan``) or keeping that first
-    plan. (The offline route of the success tables, a plan for the nominal throw made before it,
-    is ``ArmCatchPlanner(nominal=...)``; not part of a single trial.)"""
-    return ArmCatchPlanner(ArmPlannerParams(box=box, rest=READY_POSTURE), replan=replan)
+    """The trial's planner: ``ArmCatchPlanner`` for ``box`` resting at ``READY_POSTURE`` and
+    starting on the nominal plan (``nominal_arm_plan``, made before the throw); re-planning in
+    flight from the estimate (``replan``: warm re-plans of the plan in force, modelled latency)
+    or following the nominal plan throughout (the offline route)."""
+    return ArmCatchPlanner(arm_planner_params(box), nominal=nominal_arm_plan(box), replan=replan)
 
 
 def _trial_monitor(trial: ArmCatchTrial, check_period: float = 0.01) -> Any:

@@ -50,7 +50,8 @@ of P2 and P4, each row scaled by its limit:
   arm's motion, n . (a_P - g) in [gamma_min, gamma_max] (a_P = J qddot + Jdot qdot of the plant);
 * the walls: the largest rebound after the first impact, (24) with x(0) = (h0, nu0) at the worst
   corner of the estimate's 2-sigma box, stays below the walls (wall_height - ball_radius), and
-  the ball's lateral offset from the box axis stays within the box's play;
+  the ball's lateral offset from the box axis stays within the box's play until it lands (the
+  first P3 sample at which the free ball has reached the bottom);
 * the Zeno bound: the maximal Zeno time (27)-(28) from the same corners is at most t_f, i.e. the
   ball is at rest in the box by the end of P3 (29) (which needs UZAS (20): gamma's lower bound
   keeps rho^2 < gamma_min / gamma_max);
@@ -108,8 +109,8 @@ from numpy.typing import ArrayLike, NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces, SpatialInertia, UnitInertia
-from pydrake.solvers import MathematicalProgram, SolutionResult
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolutionResult
 from pydrake.systems.framework import Context, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -122,12 +123,10 @@ from systems.catching.ballistic3d import (
     propagate_covariance,
     unpack_estimate,
 )
-from systems.catching.catch_box import CatchBox3D
+from systems.catching.catch_box import CatchBox3D, add_catch_box
 from systems.catching.joint_path import quintic_coefficients, quintic_eval
 from systems.catching.online_planner import SolveTimeModel
-from systems.catching.phases import GAMMA_MIN_P14
 from systems.catching.planner import kappa_cost, status_text
-from systems.catching.robot import TABLE_I
 from systems.common.failures import PLANNER, UNREACHABLE
 from systems.common.models import add_model
 from systems.common.solvers import SOLVERS, solve_with_fallback
@@ -142,9 +141,25 @@ NQ = 7
 #: Joint acceleration limits [rad/s^2] (not in the LWR datasheet or the urdf; our choice: a bound
 #: that keeps the reflected motor inertia's torque and the joint springs' deflection moderate).
 ACCELERATION_LIMITS = (30.0, 30.0, 30.0, 30.0, 40.0, 40.0, 40.0)
-#: A ready posture of the LWR (elbow bent, hand in front of the robot, tool axis pointing along -x
-#: horizontally): the default rest posture and a seed of the catch inverse kinematics.
-READY_POSTURE = (0.0, 0.5, 0.0, -1.4, 0.0, -0.6, 0.0)
+#: The ready posture of the LWR (the one source: the scene of ``diagrams.catching.arm3d`` waits in
+#: it): the box's resting point at that module's nominal arrival point (0.1, 0.6, 1.35) m, its
+#: normal against the nominal arrival velocity (4.61 m/s, 48.3 deg below the horizontal), and of
+#: the inverse kinematics solutions there (200 seeds) the one whose box can run fastest along the
+#: path (``ArmModel.speed_capacity``: 2.15 m/s; joint-limit margin 0.43 rad): the default rest
+#: posture and a seed of the catch inverse kinematics.
+READY_POSTURE = (-2.189961, -1.625835, 2.014412, -1.346407, 1.939803, -1.662417, -1.265755)
+#: Half-width of the relative acceleration band [m/s^2] of the arm's plans (module docstring,
+#: "What the LWR can catch": with Table I's 10 m/s^2 no P3 exists within the LWR's box speeds for
+#: the throws arriving at 4.4-4.9 m/s; with 5 m/s^2 it does). Not a bound on the tracking: in the
+#: nominal trial the realised n . (a_P - g) of the flexible-joint arm under joint impedance spans
+#: 11.1-27.5 m/s^2 in P3 around the planned 20.3 (1 ms box poses, differentiated twice, impacts
+#: included); UZAS (20) still holds for that band and the simulated ball rests 0.12 s into P3,
+#: within the planned Zeno bound of 0.23 s.
+DELTA_GAMMA = 5.0
+#: The least relative normal acceleration in P4 [m/s^2] (the arm's; the 2-D phases hold 4: a
+#: braking box running back up the path keeps less pressure, 2 m/s^2 = 0.2 g keeps the ball on
+#: the bottom with margin for the tracking error).
+GAMMA_MIN_P4 = 2.0
 #: Decision variables of the program (42).
 VARIABLES = ("gamma", "t_f", "nu0", "T4")
 
@@ -176,35 +191,43 @@ class ArmPlannerParams:
         acceleration_limits: joint acceleration limits [rad/s^2] (7).
         rest: the arm's rest posture [rad] (7; the start of the first plan when no arm state is
             given, and the output before any plan).
+        catch_seeds: further seeds (7 joint angles each) of the catch inverse kinematics (after the
+            start state and ``rest``): e.g. the posture of the expected catch.
         solver: "snopt" or "ipopt" (tried first); cold_iterations / warm_iterations: iteration
             limit of each solver for a cold plan / a warm re-plan.
         proximity: weight of the distance to the warm start in the cost.
     """
 
     box: CatchBox3D = field(default_factory=CatchBox3D)
-    delta_gamma: float = TABLE_I["delta_gamma"]
-    gamma_bounds: tuple[float, float] = (15.0, 45.0)
+    delta_gamma: float = DELTA_GAMMA
+    gamma_bounds: tuple[float, float] = (6.6, 45.0)
     t_f_bounds: tuple[float, float] = (0.05, 0.25)
     T4_bounds: tuple[float, float] = (0.25, 1.0)
+    T4_grid: tuple[float, ...] = (0.5, 0.4, 0.6)
+    p4_upright: float = 1.0
     h0: float = 0.01
     min_approach: float = 0.1
     min_height: float = 0.5
     candidates: int = 24
-    p3_steps: int = 30
+    p3_steps: int = 16
     phase_samples: int = 12
     spline_step: float = 0.005
     check_rate: float = 1000.0
     margin: float = 0.05
     tracking_tolerance: float = 0.002
     normal_tolerance_deg: float = 2.0
-    gamma_min_p4: float = GAMMA_MIN_P14
+    gamma_min_p4: float = GAMMA_MIN_P4
     sigmas: float = 2.0
     max_position_sigma: float = 0.02
     acceleration_limits: tuple[float, ...] = ACCELERATION_LIMITS
     rest: tuple[float, ...] = READY_POSTURE
+    catch_seeds: tuple[tuple[float, ...], ...] = ()
     solver: str = "snopt"
-    cold_iterations: int = 200
-    warm_iterations: int = 10
+    catch_tries: int = 3
+    cold_evaluations: int = 8
+    warm_evaluations: int = 4
+    cold_iterations: int = 10
+    warm_iterations: int = 0
     proximity: float = 1e-3
 
     def __post_init__(self) -> None:
@@ -237,12 +260,18 @@ class ArmPlannerParams:
             raise ValueError(f"ArmPlannerParams.p3_steps = {self.p3_steps!r} must be >= 2")
         if self.phase_samples < 3:
             raise ValueError(f"ArmPlannerParams.phase_samples = {self.phase_samples!r} must be >= 3")
-        for name in ("cold_iterations", "warm_iterations"):
+        for name in ("catch_tries", "cold_evaluations", "warm_evaluations"):
             if getattr(self, name) < 1:
                 raise ValueError(f"ArmPlannerParams.{name} = {getattr(self, name)!r} must be >= 1")
+        for name in ("cold_iterations", "warm_iterations"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"ArmPlannerParams.{name} = {getattr(self, name)!r} must be >= 0")
         if len(self.acceleration_limits) != NQ or min(self.acceleration_limits) <= 0:
             raise ValueError(f"ArmPlannerParams.acceleration_limits = {self.acceleration_limits!r} must be "
                              f"{NQ} positive values [rad/s^2]")
+        for q in self.catch_seeds:
+            if len(q) != NQ or not all(math.isfinite(float(x)) for x in q):
+                raise ValueError(f"ArmPlannerParams.catch_seeds: {q!r} must be {NQ} finite joint angles [rad]")
         if len(self.rest) != NQ:
             raise ValueError(f"ArmPlannerParams.rest = {self.rest!r} must have {NQ} joint angles [rad]")
         if self.solver not in SOLVERS:
@@ -319,11 +348,8 @@ class ArmModel:
         plant = MultibodyPlant(0.0)
         instance = add_model(plant, ARM_MODEL)[0]
         b = self.box
-        outer = b.inner_size + 2 * b.thickness
-        body = plant.AddRigidBody(f"{b.name}_body", instance, SpatialInertia(
-            b.mass, np.zeros(3), UnitInertia.SolidBox(outer, outer, b.wall_height + b.thickness)))
-        hand = plant.GetBodyByName(b.body)
-        plant.WeldFrames(hand.body_frame(), body.body_frame(), b.X_HB())
+        add_catch_box(plant, b)     # the one box body of the scene (``catch_box.add_catch_box``)
+        hand = plant.GetBodyByName(b.body, instance)
         plant.Finalize()
         self.plant = plant
         self.context = plant.CreateDefaultContext()
@@ -395,13 +421,20 @@ class ArmModel:
         aP = J[3:] @ np.asarray(a, float) + bias[3:]
         return float(n @ (aP - GRAVITY))
 
-    def speed_capacity(self, q: ArrayLike, e: ArrayLike) -> float:
-        """The largest speed [m/s] of the box point along e, normal held, within the joint speed
-        limits (the joint velocity of the 5-D task of least norm weighted by the speed limits, scaled to the first limit)."""
+    def path_velocity(self, q: ArrayLike, e: ArrayLike) -> NDArray[np.float64]:
+        """The joint velocity [rad/s] that moves the box point along e at 1 m/s, normal held: the
+        joint velocity of the 5-D task of least norm weighted by the joint speed limits."""
         _, n, J, _ = self.kinematics(np.asarray(q, float), np.zeros(NQ))
         A, _ = _Problem._task_rows(J, n)
         W = self.v_max ** 2
-        u = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([np.asarray(e, float), np.zeros(2)])))
+        out: NDArray[np.float64] = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate(
+            [np.asarray(e, float), np.zeros(2)])))
+        return out
+
+    def speed_capacity(self, q: ArrayLike, e: ArrayLike) -> float:
+        """The largest speed [m/s] of the box point along e, normal held, within the joint speed
+        limits (``path_velocity`` scaled to the first limit)."""
+        u = self.path_velocity(q, e)
         return float(1.0 / max(np.max(np.abs(u) / self.v_max), 1e-12))
 
     def inverse_kinematics(self, P: ArrayLike, n: ArrayLike, seed: ArrayLike, *, iterations: int = 60,
@@ -511,6 +544,12 @@ class _Problem:
         self.evaluations = 0
         self._cache: dict = {}
 
+    def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The bounds (lower, upper) of z = [gamma, t_f, nu0, T4]."""
+        s = self.s
+        return (np.array([s.gamma_bounds[0], s.t_f_bounds[0], -self.nu_O, s.T4_bounds[0]]),
+                np.array([s.gamma_bounds[1], s.t_f_bounds[1], 0.0, s.T4_bounds[1]]))
+
     # -- P3 motion ---------------------------------------------------------------------------
     def p3(self, gamma: float, t_f: float, nu0: float) -> dict:
         """The P3 joint motion for (gamma, t_f, nu0): ``p3_steps`` semi-implicit Euler steps of the
@@ -594,14 +633,17 @@ class _Problem:
         if key not in self._cache:
             _, _, J, bias = self.m.kinematics(q, v)
             P_stop = m3["P"][-1] + 0.5 * T4 * (J[3:] @ v) + T4 * T4 / 12.0 * m3["aP"][-1]
-            n_rest = _unit(m3["n"][-1] + np.array([0.0, 0.0, 1.0]))
-            # a fixed number of Gauss-Newton steps (no early exit, no clipping): a smooth function
-            # of z, as the finite differences of the program need (the limits are constraints)
-            q_rest = q + 0.5 * T4 * v
+            n_rest = _unit(m3["n"][-1] + self.s.p4_upright * np.array([0.0, 0.0, 1.0]))
+            # a fixed number of damped Gauss-Newton steps (no early exit, no clipping: a smooth
+            # function of z, as the finite differences of the repair need; the limits are
+            # constraints) from the joint-space minimum-jerk stop q + qdot T4 / 2 + qddot T4^2 / 12
+            # (a start near the answer: the undamped steps from q + qdot T4 / 2 diverged near
+            # the joint limits, measured)
+            q_rest = q + 0.5 * T4 * v + T4 * T4 / 12.0 * a
             for _ in range(4):
                 p_, n_, J_, _ = self.m.kinematics(q_rest, np.zeros(NQ))
                 err = np.concatenate([_cross(n_, n_rest), P_stop - p_])
-                q_rest = q_rest + J_.T @ np.linalg.solve(J_ @ J_.T + 1e-6 * np.eye(6), err)
+                q_rest = q_rest + J_.T @ np.linalg.solve(J_ @ J_.T + 0.1 * np.eye(6), err)
             self._cache[key] = q_rest
         return quintic_coefficients(q, v, a, self._cache[key], np.zeros(NQ), np.zeros(NQ), T4)
 
@@ -649,10 +691,15 @@ class _Problem:
         z_max = np.asarray(zeno.zeno_time_max(hs, nus, rho, gmin, gmax))
         rebound = rho * rho * (nus ** 2 + 2 * gmax * hs) / (2 * gmin)
         top = b.wall_height - b.ball_radius
-        # lateral offset of the free-flying ball from the box axis over P3 (the walls)
+        # lateral offset of the free-flying ball from the box axis (the walls) until it lands: up to
+        # the first P3 sample at which it has reached the bottom (its height over P along n <= 0;
+        # after that the ball is in the box, no longer in free flight)
         pb = flight_state(self.path.x, self.path.t_ref, m3["t"])[:, :3]
         d = pb - m3["P"]
-        lateral = np.linalg.norm(d - np.einsum("ij,ij->i", d, m3["n"])[:, None] * m3["n"], axis=1)
+        height = np.einsum("ij,ij->i", d, m3["n"])
+        landed = np.flatnonzero(height <= 0.0)
+        k_land = int(landed[0]) + 1 if landed.size else height.size
+        lateral = np.linalg.norm(d - height[:, None] * m3["n"], axis=1)[:k_land]
         cos_n = np.einsum("ij,ij->i", m3["n"], m3["n_target"])
         return {
             "joint position upper": ((Q - lim["q_hi"]) / np.pi).ravel(),
@@ -696,7 +743,7 @@ def catch_uncertainty(estimate: Estimate3D, t: float) -> tuple[float, float, flo
 
 
 def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, params: ArmPlannerParams,
-                 model: ArmModel | None = None) -> list[tuple[float, NDArray[np.float64]]]:
+                 model: ArmModel | None = None, v_start: ArrayLike | None = None) -> list[tuple[float, NDArray[np.float64]]]:
     """The reachable catch candidates on the predicted path, best first: (t_c, q_catch) with the
     box pose of the module docstring ("Catch point"); [] if none is reachable. A candidate passes
     when the box pose is within reach (IK) and two necessary conditions of a catch hold: the box
@@ -717,12 +764,9 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
     if t_low <= t0:
         return []
     q_start = np.asarray(q_start, float)
-    seeds = [q_start, np.asarray(params.rest, float)]
-    box, dg = params.box, params.delta_gamma
-    g_hi = params.gamma_bounds[1]
-    # the fastest relative impact the walls allow ((24) at gamma's upper bound)
-    nu_walls = math.sqrt(max(2 * (g_hi - dg) * (box.wall_height - box.ball_radius) / box.rho ** 2
-                             - 2 * (g_hi + dg) * params.h0, 0.0))
+    v_start = np.zeros(NQ) if v_start is None else np.asarray(v_start, float)
+    seeds = [q_start, np.asarray(params.rest, float)] + [np.asarray(q, float) for q in params.catch_seeds]
+    cap = 1.0 - 2.0 * params.margin      # the capacity of the catch pose, less two margins (P3 moves off it)
     out = []
     last = None
     for t_c in np.linspace(t0, t_low, params.candidates):
@@ -739,15 +783,86 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
         if not ok:
             continue
         last = q
-        # the box must run at least at nu_O - nu_walls along the path at the start of P3 and the
-        # approach (a minimum-jerk quintic peaks at 1.875 times its mean speed) must fit the time
-        speed = model.speed_capacity(q, e) / max(float(np.linalg.norm(v)) - nu_walls, 1e-3)
-        approach = float(np.min(model.v_max * (t_c - start_time) / (1.875 * np.abs(q - q_start) + 1e-12)))
-        score = min(speed, approach)
-        if score >= 1.0:
-            out.append((-score, float(t_c), q))
+        # the P3 region for the box's speed capacity here (``p3_region``: walls, Zeno bound, box
+        # speeds) and the approach (a minimum-jerk quintic peaks at 1.875 times its mean speed)
+        _, sig_s, sig_v = catch_uncertainty(estimate, float(t_c))
+        rows = p3_region(float(np.linalg.norm(v)), float(GRAVITY @ e), cap * model.speed_capacity(q, e), params,
+                         sigma_s=sig_s, sigma_v=sig_v)
+        if rows.size == 0:
+            continue
+        # the approach: the P2 quintic from the start state to the P3 start of the best region
+        # point (the box at nu_E(0) along the path), its joint speeds sampled
+        u = model.path_velocity(q, e)
+        c2 = quintic_coefficients(q_start, v_start, np.zeros(NQ), q, u * (float(np.linalg.norm(v)) + rows[0, 2]),
+                                  np.zeros(NQ), t_c - start_time)
+        qd = quintic_eval(c2, np.linspace(0.0, t_c - start_time, 16))[1]
+        approach = float(1.0 / max(np.max(np.abs(qd).T / model.v_max), 1e-12))
+        if approach >= 1.0:
+            out.append((-min(1.0 / rows[0, 4], approach), float(t_c), q))
     out.sort(key=lambda x: x[0])
     return [(t, q) for _, t, q in out]
+
+
+# ---- the closed-form feasibility region of P3 (module docstring, "What the LWR can catch") -----
+def p3_region(nu_O: float, gamma_O: float, capacity: float, params: ArmPlannerParams, *,
+              sigma_s: float = 0.0, sigma_v: float = 0.0, n_gamma: int = 17, n_nu: int = 24) -> NDArray[np.float64]:
+    """The analytic P3 candidates for a catch point where the ball moves at ``nu_O`` along its path,
+    gravity's path component is ``gamma_O`` (15) and the box can run at ``capacity`` [m/s] along
+    the path: rows (gamma, t_f, nu0, T4, score) on a (gamma, nu0) grid that meet, from the worst
+    corner of the estimate's box (``sigma_s``, ``sigma_v`` along the path, ``params.sigmas``):
+
+    * UZAS (20): rho^2 gamma_max < gamma_min;
+    * the walls (24): rho^2 (nu0^2 + 2 gamma_max h0) / (2 gamma_min) <= wall_height - ball_radius;
+    * the Zeno bound (29): t_f = max(t_f's lower bound, (1 + margin) Z_max) with Z_max of (27)-(28),
+      within t_f's bounds;
+    * the box speeds (17) along the path: nu_E(0) = nu_O + nu0 <= capacity and, with the constant
+      path acceleration gamma_O - gamma, nu_E(t_f) = nu_E(0) - (gamma - gamma_O) t_f >= -capacity.
+
+    ``score`` (smaller is better): the larger box speed of the two ends over the capacity, plus
+    twice the reversed speed -nu_E(t_f) > 0 over it (P4 brakes a box running back up the path while
+    it has to keep the ball pressed: harder). Sorted by score; T4 from the end speed
+    (0.3 s + |nu_E(t_f)| [s/(m/s)], within its bounds). Empty when no grid point meets them: the
+    catch point is outside the region."""
+    s, b = params, params.box
+    dg, rho, top = s.delta_gamma, b.rho, b.wall_height - b.ball_radius
+    lo_t, hi_t = s.t_f_bounds
+    g = np.linspace(*s.gamma_bounds, n_gamma)[:, None]
+    nu0 = -np.linspace(0.0, nu_O, n_nu + 2)[None, 1:-1]
+    G, N0 = np.broadcast_arrays(g, nu0)
+    gmin, gmax = G - dg, G + dg
+    k = s.sigmas
+    ok = rho * rho * gmax < gmin
+    rebound = np.zeros(G.shape)
+    zmax = np.zeros(G.shape)
+    for dh, dv in ((-1, -1), (-1, 1), (0, 0), (1, -1), (1, 1)):
+        h = max(s.h0 + dh * k * sigma_s, 0.0)
+        nu = np.minimum(N0 + dv * k * sigma_v, 0.0)
+        rebound = np.maximum(rebound, rho * rho * (nu * nu + 2 * gmax * h) / (2 * np.where(ok, gmin, 1.0)))
+        safe_min, safe_max = np.where(ok, gmin, 1.0), np.where(ok, gmax, 1.0)
+        zmax = np.maximum(zmax, np.asarray(zeno.zeno_time_max(h, nu, rho, safe_min, safe_max)))
+    t_f = np.maximum(lo_t, (1.0 + s.margin) * zmax)
+    v0 = nu_O + N0
+    v1 = v0 - (G - gamma_O) * t_f
+    ok &= (rebound <= top) & (t_f <= hi_t) & (v0 <= capacity) & (v1 >= -capacity)
+    score = np.maximum(np.abs(v0), np.abs(v1)) / capacity + 2.0 * np.maximum(-v1, 0.0) / capacity
+    T4 = np.clip(0.3 + np.abs(v1), *s.T4_bounds)
+    rows = np.column_stack([G[ok], t_f[ok], N0[ok], T4[ok], score[ok]])
+    return rows[np.argsort(rows[:, 4], kind="stable")]
+
+
+def least_capacity(nu_O: float, gamma_O: float, params: ArmPlannerParams) -> float:
+    """The least box speed capacity [m/s] along the path for which ``p3_region`` is not empty (an
+    exact estimate: bisection on the capacity, the grid of ``p3_region``); inf above 20 m/s."""
+    lo, hi = 0.0, 20.0
+    if p3_region(nu_O, gamma_O, hi, params).size == 0:
+        return math.inf
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if p3_region(nu_O, gamma_O, mid, params).size:
+            hi = mid
+        else:
+            lo = mid
+    return hi
 
 
 _MARGINED = ("joint", "torque", "P4")
@@ -811,11 +926,12 @@ def check_plan(plan: ArmCatchPlan, params: ArmPlannerParams, *, samples_per_seco
     if traj is None:
         raise ValueError("check_plan needs a plan with a trajectory")
     out: dict[str, float] = {}
+    d1, d2 = traj.MakeDerivative(1), traj.MakeDerivative(2)
     for name, (t0, t1) in plan.phase_times.items():
         t = np.linspace(t0, t1, max(3, int((t1 - t0) * samples_per_second)))
-        q = np.hstack([traj.value(x) for x in t]).T
-        v = np.hstack([traj.EvalDerivative(x, 1) for x in t]).T
-        a = np.hstack([traj.EvalDerivative(x, 2) for x in t]).T
+        q = traj.vector_values(t).T
+        v = d1.vector_values(t).T
+        a = d2.vector_values(t).T
         tau = np.array([model.inverse_dynamics(*x) for x in zip(q, v, a)])
 
         def put(key, value):
@@ -832,6 +948,65 @@ def check_plan(plan: ArmCatchPlan, params: ArmPlannerParams, *, samples_per_seco
             else:
                 put("P4 pressing", params.gamma_min_p4 - g)
     return out
+
+
+def _worst(cons: dict, slack: float) -> float:
+    """The largest scaled excess of the named constraint rows ``cons``, the rows of the margined
+    limits (joints, torques, P4) less ``slack``."""
+    return max(float(np.max(v)) - (slack if k.startswith(_MARGINED) else 0.0) for k, v in cons.items())
+
+
+def _repair(*, prob: _Problem, z0: NDArray[np.float64], iterations: int, counts: list[int]) -> tuple:
+    """(42) as a MathematicalProgram from ``z0`` (SNOPT, IPOPT as fallback, forward-difference
+    gradients), at most ``iterations`` major iterations; (z, prob, solver, status, solved)."""
+    s = prob.s
+    lower, upper = prob.bounds()
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(4, "z")
+    prog.AddBoundingBoxConstraint(lower, upper, z)
+    dg, rho = s.delta_gamma, s.box.rho
+    prog.AddCost(lambda x: -kappa_cost(x[0], dg, rho) * x[1], z)
+    if s.proximity > 0:
+        width = upper - lower
+        prog.AddQuadraticErrorCost(2.0 * s.proximity * np.diag(1.0 / width ** 2), z0, z)
+    step = 1e-5 * (upper - lower)
+
+    def g(x):
+        if x.dtype == object:
+            counts[0] += 1
+            xv = ExtractValue(x).ravel()
+            base = prob.vector(xv)
+            J = np.empty((base.size, 4))
+            for i in range(4):
+                xp = xv.copy()
+                h = step[i] if xv[i] + step[i] <= upper[i] else -step[i]
+                xp[i] += h
+                J[:, i] = (prob.vector(xp) - base) / h
+            return InitializeAutoDiff(base, J @ ExtractGradient(x))
+        counts[1] += 1
+        return prob.vector(x)
+
+    n_rows = prob.vector(z0).size
+    prog.AddConstraint(g, np.full(n_rows, -np.inf), np.zeros(n_rows), z)
+    options: dict[str, dict[str, object]] = {
+        "snopt": {"Major iterations limit": int(iterations), "Major feasibility tolerance": 1e-6,
+                  "Major optimality tolerance": 1e-4, "Iterations limit": 20 * int(iterations)},
+        "ipopt": {"max_iter": int(iterations)}}
+    # one solver only (``s.solver``; the other if it is not available): a fallback after an
+    # iteration limit would double the work the budget allows
+    order = [s.solver] + [x for x in SOLVERS if x != s.solver]
+    name = next((x for x in order if (SnoptSolver() if x == "snopt" else IpoptSolver()).available()), s.solver)
+    result, used = solve_with_fallback(prog, z0, prefer=name, options=options, only=True)
+    zs = np.clip(result.GetSolution(z), lower, upper)
+    status = status_text(str(result.get_solution_result()))
+    # a point within every constraint at the iteration limit is a plan (feasible, the cost (42)
+    # not fully minimised: in flight a feasible plan in time beats an optimal one late)
+    counts[1] += 1
+    solved = bool(result.is_success()) or (
+        result.get_solution_result() == SolutionResult.kIterationLimit and float(np.max(prob.vector(zs))) <= 0.0)
+    if solved and not result.is_success():
+        status += " (feasible: kept)"
+    return zs, prob, used, "repair: " + status, solved
 
 
 def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams | None = None, *,
@@ -857,79 +1032,79 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
         e = _unit(v)
         q_c, ok = model.inverse_kinematics(p_b + s.h0 * e, -e, warm.q_catch)
         candidates = [(warm.t_catch, q_c)] if ok else []
-        z0 = np.array([warm.gamma, warm.t_f, warm.nu0, warm.T4])
-        iterations = s.warm_iterations
+        if not ok:
+            warm = None   # the kept catch point is out of reach: a cold choice of the catch point
     else:
         warm = None
     if warm is None:
-        candidates = choose_catch(estimate, t_s, q_s, s, model)[:1]
-        iterations = s.cold_iterations
+        candidates = choose_catch(estimate, t_s, q_s, s, model, v_s)
     if not candidates:
         return ArmCatchPlan(success=False, failure=UNREACHABLE, estimate_time=estimate.t_ref,
                             status="no point of the predicted path within reach (inverse kinematics of the box "
                                    "pose with its normal along the path, joint limits)")
-    t_c, q_c = candidates[0]
-    _, sig_s, sig_v = catch_uncertainty(estimate, t_c)
-    prob = _Problem(model, s, path, st, t_c, q_c, sig_s, sig_v)
-    if warm is None:
-        z0 = _initial_guess(prob)
-    lower = np.array([s.gamma_bounds[0], s.t_f_bounds[0], -prob.nu_O, s.T4_bounds[0]])
-    upper = np.array([s.gamma_bounds[1], s.t_f_bounds[1], 0.0, s.T4_bounds[1]])
-    z0 = np.clip(z0, lower, upper)
-    prog = MathematicalProgram()
-    z = prog.NewContinuousVariables(4, "z")
-    prog.AddBoundingBoxConstraint(lower, upper, z)
-    dg, rho = s.delta_gamma, s.box.rho
-    prog.AddCost(lambda x: -kappa_cost(x[0], dg, rho) * x[1], z)
-    if s.proximity > 0:
-        width = upper - lower
-        prog.AddQuadraticErrorCost(2.0 * s.proximity * np.diag(1.0 / width ** 2), z0, z)
+    # the structured search (module docstring, "Solving"): per catch candidate (at most
+    # ``catch_tries``), the warm start and the analytic points of ``p3_region``, best first, each
+    # evaluated once through the plant (at most ``evaluations`` per candidate); the first within
+    # every constraint is the plan
+    evaluations = s.warm_evaluations if warm is not None else s.cold_evaluations
+    # a warm re-plan may use half of the margin by which the program shrinks the joint, torque
+    # and P4 limits (the reserve the cold plan leaves; the dense check holds the true limits)
+    slack = 0.5 * s.margin / (1.0 - s.margin) if warm is not None else 0.0
     counts = [0, 0]
-    step = 1e-5 * (upper - lower)
-
-    def g(x):
-        if x.dtype == object:
-            counts[0] += 1
-            xv = ExtractValue(x).ravel()
-            base = prob.vector(xv)
-            J = np.empty((base.size, 4))
-            for i in range(4):
-                xp = xv.copy()
-                h = step[i] if xv[i] + step[i] <= upper[i] else -step[i]
-                xp[i] += h
-                J[:, i] = (prob.vector(xp) - base) / h
-            return InitializeAutoDiff(base, J @ ExtractGradient(x))
-        counts[1] += 1
-        return prob.vector(x)
-
-    g0 = prob.vector(z0)
-    counts[1] += 1
-    if warm is not None and np.max(g0) <= 0.0:
-        # the warm start is feasible for the new estimate: kept (no iteration; the solver would
-        # stop at once at a feasible point whose cost (42) it already minimised)
-        zs, used, solved = z0, "warm start", True
-        status = "warm start feasible for the new estimate (kept)"
+    best: tuple[float, Any, Any] | None = None       # (largest excess, z, problem) of the least violating
+    found = None
+    for t_c, q_c in candidates[:s.catch_tries]:
+        _, sig_s, sig_v = catch_uncertainty(estimate, t_c)
+        prob = _Problem(model, s, path, st, t_c, q_c, sig_s, sig_v)
+        lower, upper = prob.bounds()
+        trial = []
+        if warm is not None:
+            # the warm start, then with the box entering P3 slower by 5 and 10 % (the joint speeds
+            # and accelerations fall with it: a warm start on a speed limit, as the solved (42)
+            # leaves it, moves inside; the relative impact speed grows, the walls and Zeno rows
+            # are evaluated)
+            zw = np.array([warm.gamma, warm.t_f, warm.nu0, warm.T4])
+            v_box = prob.nu_O + warm.nu0
+            trial += [np.clip(zw + np.array([0.0, 0.0, -f * v_box, 0.0]), lower, upper) for f in (0.0, 0.05, 0.1)]
+        _, v_c = path.at(t_c)
+        e_c = _unit(v_c)
+        rows = p3_region(prob.nu_O, float(GRAVITY @ e_c), (1.0 - 2.0 * s.margin) * model.speed_capacity(q_c, e_c), s,
+                         sigma_s=sig_s, sigma_v=sig_v)
+        # each P3 point with the P4 durations ``T4_grid`` (P2 and P3 evaluated once per point)
+        trial += [np.clip(np.array([*r[:3], T4]), lower, upper) for r in rows for T4 in s.T4_grid]
+        for z in trial[:evaluations]:
+            counts[1] += 1
+            worst = _worst(prob.constraints(z), slack)
+            if best is None or worst < best[0]:
+                best = (worst, z, prob)
+            if worst <= 0.0:
+                found = (z, prob)
+                break
+        if found is not None:
+            break
+    iterations = s.warm_iterations if warm is not None else s.cold_iterations
+    if found is not None:
+        zs, prob = found
+        used, solved = "search", True
+        status = ("warm start feasible for the new estimate (kept)" if warm is not None and counts[1] == 1
+                  else f"feasible point of the structured search ({counts[1]} evaluations)")
+    elif best is not None and iterations > 0:
+        # repair: SNOPT (IPOPT as fallback) from the least violating point, at most ``iterations``
+        # major iterations of (42)
+        zs, prob, used, status, solved = _repair(prob=best[2], z0=best[1], iterations=iterations, counts=counts)
+    elif best is not None:
+        zs, prob = best[1], best[2]
+        used, solved, status = "search", False, f"no feasible point in {counts[1]} evaluations (no repair)"
     else:
-        prog.AddConstraint(g, np.full(g0.size, -np.inf), np.zeros(g0.size), z)
-        options: dict[str, dict[str, object]] = {
-            "snopt": {"Major iterations limit": int(iterations), "Major feasibility tolerance": 1e-6,
-                      "Major optimality tolerance": 1e-4},
-            "ipopt": {"max_iter": int(iterations)}}
-        result, used = solve_with_fallback(prog, z0, prefer=s.solver, options=options)
-        zs = np.clip(result.GetSolution(z), lower, upper)
-        status = status_text(str(result.get_solution_result()))
-        # a point within every constraint at the iteration limit is a plan (feasible, the cost
-        # (42) not fully minimised: in flight a feasible plan in time beats an optimal one late)
-        solved = bool(result.is_success()) or (
-            result.get_solution_result() == SolutionResult.kIterationLimit
-            and float(np.max(prob.vector(np.clip(result.GetSolution(z), lower, upper)))) <= 0.0)
-        if solved and not result.is_success():
-            status += " (feasible: kept)"
+        return ArmCatchPlan(success=False, failure=PLANNER, estimate_time=estimate.t_ref,
+                            status="no candidate evaluated")
+    t_c, q_c = prob.t_c, prob.q_catch
+    dg, rho = s.delta_gamma, s.box.rho
     cons = prob.constraints(zs)
     # rows whose limits the program already shrinks by ``margin`` (the dense check below holds
     # the true limits) at 1e-3 of their scale, the others (path, normal, band, Zeno, walls) at 1e-5
     violated = [f"{k}: {np.max(v):.3g} (scaled excess)" for k, v in cons.items()
-                if np.max(v) > (1e-3 if k.startswith(_MARGINED) else 1e-5)]
+                if np.max(v) > (1e-3 + slack if k.startswith(_MARGINED) else 1e-5)]
     gamma, t_f, nu0, T4 = (float(x) for x in zs)
     gmin, gmax = gamma - dg, gamma + dg
     hs, nus = prob.corners(nu0)
@@ -1117,4 +1292,9 @@ class ArmCatchPlanner(LeafSystem):
         st = dict(st, plans=st["plans"] + (entry,))
         if accepted:
             st["pending"] = (t_s, plan)
+        elif plan.failure == UNREACHABLE and active is not None and t < active.t_start:
+            # the throw cannot be caught anywhere within reach: the plan in force (the nominal
+            # one), not yet moving the arm, is dropped (the arm stays at rest, nothing attempted
+            # blindly)
+            st["active"] = None
         return st

@@ -122,8 +122,8 @@ def _quiet_drake_log():
 
 def solve_with_fallback(prog: MathematicalProgram, initial_guess: ArrayLike | None = None, *, prefer: str = "snopt",
                         options: dict[str, dict[str, object]] | None = None,
-                        verbose: bool = False) -> tuple[MathematicalProgramResult, str]:
-    """Solve ``prog`` with ``prefer`` and, if it fails, the other solver.
+                        verbose: bool = False, only: bool = False) -> tuple[MathematicalProgramResult, str]:
+    """Solve ``prog`` with ``prefer`` and, if it fails, the other solver (not with ``only``).
 
     Args:
         prog: a ``MathematicalProgram``.
@@ -132,6 +132,7 @@ def solve_with_fallback(prog: MathematicalProgram, initial_guess: ArrayLike | No
         options: ``{"snopt": {name: value}, "ipopt": {name: value}}``, options per solver.
         verbose: print the solvers' logs to the console (default: nothing is printed, see the
             module docstring).
+        only: try ``prefer`` alone (no fallback: a bounded solve).
 
     Returns ``(result, solver_name)``: the first successful result, else the last one tried.
     ``RuntimeError`` if neither solver is available in this Drake build.
@@ -142,7 +143,7 @@ def solve_with_fallback(prog: MathematicalProgram, initial_guess: ArrayLike | No
     unknown = set(options) - set(SOLVERS)
     if unknown:
         raise ValueError(f"options has keys {sorted(unknown)}; valid keys {SOLVERS}")
-    order = [prefer] + [s for s in SOLVERS if s != prefer]
+    order = [prefer] + ([] if only else [s for s in SOLVERS if s != prefer])
     result, used = None, None
     for name in order:
         solver = SnoptSolver() if name == "snopt" else IpoptSolver()
