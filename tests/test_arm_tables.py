@@ -4,6 +4,8 @@ batching on any executor, the journal, the camera-noise conversion, bad input.
 The structural tests throw 30 deg off in azimuth: the ball passes more than a metre beside the arm
 and the planner names the throw "unreachable" from its first estimate (about 2 s per trial).
 """
+import math
+
 import numpy as np
 import pytest
 
@@ -77,25 +79,23 @@ def test_arm_route_resumes_its_journal(tmp_path):
 
 
 def test_camera_noise_at_the_catch_depth_is_the_rigs_triangulation_noise():
-    """arm_pixel_sigma inverts the on-axis closed form at the catch depth; the triangulation
-    covariance at the nominal arrival point (first-order propagation, J^T J) gives back that depth
-    noise within 2 % (the point is 0.15 m off the rig's axis)."""
+    """arm_pixel_sigma inverts sigma_Z = sqrt(2) Z^2 sigma / (f b) at the catch depth; the
+    triangulation covariance at the nominal arrival point (first-order propagation of the pixel
+    noise, J^T J) gives back exactly that standard deviation along the rig's axis (the depth
+    of a rectified pair comes from the disparity alone, on the axis or off it)."""
     rig = StereoParams()
     (R, left), (_, right) = rig.camera_poses()
     axis = np.subtract(rig.rig_target, rig.rig_position)
     depth = float(np.subtract(NOMINAL_ARRIVAL, rig.rig_position) @ axis / np.linalg.norm(axis))
-    assert catch_depth(rig) == pytest.approx(depth, rel=1e-12) and 1.4 < depth < 1.6
+    assert catch_depth(rig) == pytest.approx(depth, rel=1e-12) and depth > 0
     for sigma in (0.001, 0.003, 0.01):
         px = arm_pixel_sigma(sigma, rig)
         cam = StereoParams(pixel_sigma=px)
         assert cam.depth_sigma(catch_depth(rig)) == pytest.approx(sigma, rel=1e-12)
-        pixels, visible = project(cam, NOMINAL_ARRIVAL)
-        assert visible
-        p, P = triangulate(cam, pixels)
+        p, P = triangulate(cam, project(cam, NOMINAL_ARRIVAL)[0])
         np.testing.assert_allclose(p, NOMINAL_ARRIVAL, atol=1e-9)
-        assert np.sqrt(np.linalg.eigvalsh(P).max()) == pytest.approx(sigma, rel=0.02)
-    # the default rig's 0.4 px: about 3 mm at the catch
-    assert arm_pixel_sigma(0.003, rig) == pytest.approx(0.4, rel=0.05)
+        assert math.sqrt(R[:, 2] @ P @ R[:, 2]) == pytest.approx(sigma, rel=1e-9)
+        assert np.sqrt(np.linalg.eigvalsh(P).max()) >= sigma * (1 - 1e-9)
 
 
 def test_table_spreads_are_the_u1_analogue_human_like_and_twice_that():

@@ -30,8 +30,8 @@ is planned once per set and process for the set's x(0) (``full_route_plan``).
 Arm route (``route="arm3d"``, ``arm_success_table``): the 7-DoF LWR catching in 3-D
 (``diagrams.catching.arm3d.run_arm_catch``: stereo cameras, ``BallisticEstimator3D``,
 ``ArmCatchPlanner``), online (re-planned in flight from the estimate) or offline (the paper's
-way: one plan made before the throw for the nominal throw, ``nominal_arm_plan``, followed open
-loop; the cameras are not used). The grid crosses three throw spreads (``ARM_TABLE_SPREADS``:
+way: the plan made before the throw for the nominal throw, ``arm3d.nominal_arm_plan``, followed
+open loop; the cameras run but are not used). The grid crosses three throw spreads (``ARM_TABLE_SPREADS``:
 the paper-U1 analogue, human-like ``ThrowSpread3D()`` and twice that) with the camera noise at
 the catch depth (``ARM_TABLE_SIGMAS``: 1, 3, 10 mm, turned into the rig's pixel noise by
 ``arm_pixel_sigma``).
@@ -42,7 +42,6 @@ import copy
 import logging
 import math
 import os
-import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
@@ -61,11 +60,8 @@ from diagrams.catching.throw_and_catch import (
     plan_throw_and_catch,
     run_throw_and_catch,
 )
-from systems.catching.arm_planner import ArmCatchPlan, ArmCatchPlanner, plan_arm_catch
 from systems.catching.ballistic import BallisticPath
-from systems.catching.ballistic3d import Estimate3D
 from systems.catching.camera import CameraParams
-from systems.catching.catch_box import CatchBox3D
 from systems.catching.online_planner import LATENCIES
 from systems.catching.relative_ball import RelativeBouncingBall
 from systems.catching.robot import TABLE_I
@@ -337,7 +333,7 @@ def run_success_rates(*, sets: Iterable[str] = ("a", "b", "c", "d", "e", "f"), t
     human-like) caught by the 7-DoF LWR (``arm3d.run_arm_catch``), seen by the stereo ``cameras``
     (default ``StereoParams()``) and re-planned in flight (``replan=True``), or followed open loop
     on the plan made before the throw for the nominal throw (``replan=False``, the offline route;
-    ``nominal_arm_plan``; the cameras are not used); returns {"online" or "offline": dict(successes,
+    ``arm3d.nominal_arm_plan``; the cameras are not used); returns {"online" or "offline": dict(successes,
     trials, rate, ci95 (Wilson), failures (``ARM_CATCHING``), results)}.
 
     ``failures`` counts each failure name of ``systems.common.failures`` (``failure_counts``).
@@ -586,7 +582,7 @@ ARM_TABLE_SIGMAS = (0.001, 0.003, 0.01)
 
 def catch_depth(cameras: StereoParams) -> float:
     """Depth [m] of the nominal arrival point (``arm3d.NOMINAL_ARRIVAL``, where the box meets the
-    ball) along the optical axis of the rig ``cameras`` (1.51 m for ``StereoParams()``);
+    ball) along the optical axis of the rig ``cameras`` (0.92 m for ``StereoParams()``);
     ``ValueError`` if it is not in front of the rig."""
     (R, left), (_, right) = cameras.camera_poses()
     depth = float((np.asarray(arm3d.NOMINAL_ARRIVAL) - 0.5 * (left + right)) @ R[:, 2])
@@ -600,50 +596,11 @@ def catch_depth(cameras: StereoParams) -> float:
 def arm_pixel_sigma(sigma: float, cameras: StereoParams) -> float:
     """The pixel noise [px] that gives the depth standard deviation ``sigma`` [m] at the catch
     depth (``catch_depth``) of the rig ``cameras``: sigma_Z = sqrt(2) Z^2 sigma_px / (f b) inverted
-    (``stereo.pixel_sigma_for``; the closed form of a point on the rig's axis)."""
+    (``stereo.pixel_sigma_for``). For a rectified pair the depth comes from the disparity alone,
+    so this is the triangulation noise along the rig's axis at any point of depth Z; across the
+    axis it is smaller, and off the axis the largest axis of the noise ellipsoid is oblique and
+    somewhat larger (1.21 sigma at the default rig's catch point, 0.6 m off its axis)."""
     return pixel_sigma_for(sigma, catch_depth(cameras), cameras)
-
-
-_ARM_CACHE: dict[str, ArmCatchPlan] = {}
-
-
-def nominal_arm_plan() -> ArmCatchPlan:
-    """The offline plan: ``plan_arm_catch`` for the nominal throw (its exact release state at
-    t_ref = 0, zero covariance: the plan of a calibrated throw; its robustness to the spread is
-    the program's own, walls and Zeno bound, as in the paper), from the arm at rest at
-    ``arm3d.READY_POSTURE`` at the release, with the trial planner's settings
-    (``arm3d.arm_planner``). Planned once per process; the plan is frozen and shared (returned
-    whether or not it succeeded: an offline route without a plan catches nothing)."""
-    if "nominal" not in _ARM_CACHE:
-        params = arm3d.arm_planner(CatchBox3D(), False).params
-        x0 = np.concatenate([arm3d.NOMINAL_RELEASE_POSITION, arm3d.nominal_release_velocity()])
-        q0 = np.asarray(arm3d.READY_POSTURE, float)
-        _ARM_CACHE["nominal"] = plan_arm_catch(Estimate3D(0.0, x0, np.zeros((6, 6)), True),
-                                               (0.0, q0, np.zeros(q0.size), np.zeros(q0.size)), params)
-    return _ARM_CACHE["nominal"]
-
-
-def run_arm_catch_offline(*, throw: arm3d.ThrowSpread3D, seed: int, cameras: StereoParams | None = None) -> \
-        arm3d.ArmCatchResult | None:
-    """One trial of the offline route: the throw ``throw`` drawn for ``seed``, the arm following
-    ``nominal_arm_plan`` from the release without re-planning (``ArmCatchPlanner(nominal=...,
-    replan=False)``; the cameras and the estimator run but are not used); the same scene, stop
-    rule and classification as ``arm3d.run_arm_catch``. None if the nominal plan failed (nothing
-    to follow)."""
-    plan = nominal_arm_plan()
-    if not plan.success:
-        return None
-
-    def factory(box, replan):
-        return ArmCatchPlanner(arm3d.arm_planner(box, False).params, nominal=plan, replan=False)
-
-    trial = arm3d.build_arm_trial(throw=throw, cameras=StereoParams() if cameras is None else cameras, replan=False,
-                                  seed=seed, planner_factory=factory)
-    # the stop rule of run_arm_catch (arm3d keeps it private; one place for it)
-    trial.simulator.set_monitor(arm3d._trial_monitor(trial))
-    wall = time.perf_counter()
-    trial.simulator.AdvanceTo(arm3d.HORIZON)
-    return arm3d.finish_arm_trial(trial, time.perf_counter() - wall)
 
 
 def _arm_record(seed: int, r: arm3d.ArmCatchResult) -> dict:
@@ -663,28 +620,9 @@ def _arm_record(seed: int, r: arm3d.ArmCatchResult) -> dict:
 
 def _arm_batch(args) -> list:
     """Trials of the arm route (one task): the seeds with the common throw spread, cameras and
-    route (online: ``run_arm_catch(replan=True)``; offline: ``run_arm_catch_offline``)."""
+    route (``arm3d.run_arm_catch``: online ``replan=True``, offline ``replan=False``)."""
     seeds, throw, cameras, replan = args
-    out = []
-    for s in seeds:
-        if replan:
-            out.append(_arm_record(s, arm3d.run_arm_catch(throw=throw, cameras=cameras, replan=True, seed=int(s))))
-            continue
-        r = run_arm_catch_offline(throw=throw, seed=int(s), cameras=cameras)
-        if r is not None:
-            out.append(_arm_record(s, r))
-            continue
-        plan = nominal_arm_plan()
-        p, v = throw.release(int(s))
-        d = throw.draw(int(s))
-        out.append(dict(seed=int(s), success=False, failure=plan.failure, plans=0, plans_ok=0,
-                        reason=f"no offline plan for the nominal throw: {plan.failure}: {plan.status}; "
-                               + "; ".join(plan.violated_constraints),
-                        solve_times=[], modelled_solve_times=[], measured_solve_times=[], solve_times_used=[],
-                        switch_times=[], throw={k: (np.asarray(x, float) if k == "d_position" else float(x))
-                                                for k, x in d.items()},
-                        true_release=np.concatenate([p, v]), peak_torque=np.zeros(7), sim_time=0.0, wall_time=0.0))
-    return out
+    return [_arm_record(s, arm3d.run_arm_catch(throw=throw, cameras=cameras, replan=replan, seed=int(s))) for s in seeds]
 
 
 def _arm_tasks(prefix: tuple, seed, trials, batch_size, throw, cameras, replan) -> list:
