@@ -151,3 +151,16 @@ def test_arm_table_cells_are_the_runs_of_run_success_rates(tmp_path):
     np.testing.assert_array_equal(a["true_release"], b["true_release"])
     assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 1 + 2
     assert "not run" in table["markdown"]
+
+
+def test_offline_route_follows_the_nominal_plan_without_re_planning():
+    """replan=False: the arm follows the plan made before the throw for the nominal throw and
+    never re-plans; a throw 30 deg aside is then missed ("dropped": the ball never touches the
+    box), where the online route names it "unreachable"."""
+    off = run_success_rates(route="arm3d", replan=False, trials=1, seed=3, throw=ASIDE)
+    assert set(off) == {"offline"}
+    (r,) = off["offline"]["results"]
+    assert r["plans"] == 0 and r["failure"] == "dropped" and off["offline"]["failures"]["dropped"] == 1
+    on = run_success_rates(route="arm3d", replan=True, trials=1, seed=3, throw=ASIDE)["online"]["results"][0]
+    np.testing.assert_array_equal(r["true_release"], on["true_release"])
+    assert on["failure"] == "unreachable"
