@@ -11,9 +11,10 @@ shoulder), then the inverse kinematics of the box pose at t_c: the ball's restin
 box-fixed point ``ball_radius`` above the centre of the box bottom) on the path ``h0`` ahead of
 the ball and the box normal n opposite the path direction e (the paper's equality form of (41)
 for more than two actuated DoF: n = -e(alpha(u_E))), joint limits respected (damped least
-squares, seeded from the current posture and a few fixed postures). Of the reachable candidates
-the planner takes the one whose approach is least demanding (the largest joint displacement per
-available time and joint speed limit). No reachable candidate: failure ``"unreachable"``,
+squares, seeded from the current posture, the rest posture and ``catch_seeds``). A reachable
+candidate passes when the closed-form P3 region ("What the LWR can catch") is not empty for the
+box's speed capacity there (less two ``margin``) and the approach P2 to its best region point fits
+the joint speeds; candidates are ranked by the smaller of the two margins. No reachable candidate: failure ``"unreachable"``,
 before the ball arrives, nothing attempted. A warm re-plan keeps the catch time of the plan it
 refines (and re-solves the rest), so that re-plans of a converging estimate converge.
 
@@ -61,36 +62,80 @@ The joint position, speed and acceleration limits of P2 and P4 are also sampled 
 as many instants (the quintics are cheap to sample): a re-plan's approach from a moving state
 peaks between the phase samples.
 
-Solved by SNOPT (IPOPT as fallback, ``systems.common.solvers``), gradients by forward
-differences of the constraint evaluation. The returned plan is the cubic spline with continuous
-second derivatives through the samples of all three phases; ``check_plan`` re-evaluates it
-densely (position, speed, acceleration, torque limits, the acceleration band and the pressing
-bound) through the plant, independent of the program's variables, and a plan that violates any
-of them, or whose solve did not succeed, is returned with ``success`` False, failure
-``"planner"``, the solver status and the violated constraints, never as a plan.
+Solving. (42) is solved in two steps, each bounded by a count (never the wall clock):
 
-Warm re-plans (in flight) keep the catch time of the plan they refine and start from its
-solution z; when that z already meets every constraint for the new estimate it is kept without
-an iteration (status "warm start feasible ... (kept)"); otherwise SNOPT runs at most
-``warm_iterations`` major iterations, and a point within every constraint at that limit is
-accepted (status "... (feasible: kept)": feasible, (42)'s cost not fully minimised). Either way
-the dense check decides.
+1. The structured search. The closed-form region of P3 (``p3_region``, below) gives, for the
+   catch point and the box's speed capacity there, the points (gamma, t_f, nu0) that meet UZAS,
+   the walls, the Zeno bound and the box speeds, best first; each is evaluated with the P4
+   durations ``T4_grid`` (one P2/P3 motion per point, P4 re-evaluated) through the plant, at most
+   ``cold_evaluations`` per catch candidate and ``catch_tries`` candidates. The first point
+   within every constraint is the plan (status "feasible point of the structured search").
+2. The repair: if none is, SNOPT (``solver``; the other solver only when it is not available,
+   never both: IPOPT spent 43 s of CPU in one 10-iteration repair of these 1300 rows, measured)
+   from the least violating point, at most ``cold_iterations`` major iterations (and 20 times
+   as many minor ones), gradients by forward differences; a point within every constraint at
+   the iteration limit is accepted ("... (feasible: kept)").
 
-Speed (measured, ``benchmarks/arm_catch_planner.py``, on the project's shared 2-core machine at a
-load average of 12-14, thread CPU time): one evaluation of the motion and constraints takes about
-11 ms (P3's 16 integration steps through the plant, the inverse dynamics at the samples), a
-gradient evaluation five of them (forward differences), 57 ms; a cold plan 2.9 s (50 gradient
-evaluations), warm re-plans 64 ms when the warm start is kept and 0.3-0.9 s (5-17 gradient
-evaluations) when SNOPT iterates (median of four: 344 ms). The targets (cold <= 1 s, warm median
-<= 50 ms) are not met: the evaluation is Python around the plant, and the finite differences
-multiply it by five.
+The returned plan is the cubic spline with continuous second derivatives through the samples of
+all three phases; ``check_plan`` re-evaluates it densely (position, speed, acceleration, torque
+limits, the acceleration band and the pressing bound) through the plant, independent of the
+program's variables, and a plan that violates any of them, or whose solve did not succeed, is
+returned with ``success`` False, failure ``"planner"``, the solver status and the violated
+constraints, never as a plan.
 
-What the LWR can catch. The box's speed along the ball's path is bounded by the joint speed
-limits (1.96-3.93 rad/s): 1.4-2.2 m/s at the best points of the workspace
-(``ArmModel.speed_capacity``). The walls (24) cap the relative impact speed |nu0|, and the Zeno
-bound (29) then needs the box to change its speed by about beta |nu0| + h0 terms within P3. With
-Table I's band (delta_gamma = 10 m/s^2) and 3 cm walls no plan was found for throws arriving
-faster than about 2 m/s; the tests plan a 1.8 m/s toss with delta_gamma = 3 m/s^2.
+Warm re-plans (in flight) keep the catch time of the plan they refine (a cold choice of the catch
+point when its inverse kinematics fails for the new estimate) and evaluate, within
+``warm_evaluations``: its solution z, z with the box entering P3 5 and 10 % slower, then the
+region's points; the joint, torque and P4 rows may use half of ``margin`` (the reserve the cold
+plan leaves; the dense check holds the true limits); ``warm_iterations`` (default 0) SNOPT
+iterations after that.
+
+Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
+``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time): one
+evaluation of the motion and constraints about 7 ms (16 P3 steps, 12 samples in P2 and P4, the
+inverse dynamics at each), the dense check about 40 ms; a cold plan 442-560 ms (17 evaluations
+and a 7-gradient repair; target <= 1 s), warm re-plans 47-74 ms when the warm start is kept and
+65-90 ms when the search runs out of its 4 evaluations (median of eight: 55 ms at a load average
+of 2, 65 ms at 11; target 50 ms, not met: the dense check at 1000 samples per second costs most
+of it). Of the eight re-plans (3 mm, 15 mm/s perturbations) four succeed. Before the search (SNOPT
+from an analytic guess, IPOPT as fallback): 2.9 s cold, 552 ms warm median, and minutes for a
+reachable throw outside the region.
+
+What the LWR can catch: the P3 region in closed form (``p3_region``). In the path coordinates of
+(17) the ball lands at the relative speed v = -nu0 > 0 on a box running at nu_E(0) = nu_O - v
+along the path; the box then changes its speed at the constant rate gamma_O - gamma, gamma_O =
+g . e (15). With h0 ~ 0, gamma_min/max = gamma -+ delta_gamma and H = wall_height - ball_radius:
+
+* (24) walls: rho^2 v^2 / (2 gamma_min) <= H;
+* (29) Zeno: t_f >= Z_max = beta(delta) v / gamma_min ((27)-(28) at h = 0), beta(delta) =
+  2 rho (1 + rho) / (1 - rho^2 delta), delta = gamma_max / gamma_min < 1 / rho^2 (20);
+* the box speeds within the capacity C along the path (``ArmModel.speed_capacity``, the joint
+  speed limits): nu_O - v <= C and nu_O - v - (gamma - gamma_O) t_f >= -C.
+
+The best choice is v = nu_O - C (the box at its capacity at the impact), and then a P3 exists iff
+beta(delta) (nu_O - C) (1 + (delta_gamma - gamma_O) / gamma_min) <= 2 C for some gamma_min within
+the walls' and t_f's bounds. Since Table I's delta_gamma = 10 m/s^2 exceeds g, the last factor is
+> 1 at every catch point; a steeply descending point (gamma_O close to g) and a narrow band help.
+The least capacity C this needs (``least_capacity``; the defaults, 2-sigma corners of 0, walls
+0.05 m):
+
+    ball along the path nu_O, gamma_O      delta_gamma 10    5        3   [m/s^2]
+    4.40 m/s, 7.12 m/s^2 (46.5 deg down)   1.94        1.59     1.49 m/s
+    4.61 m/s, 7.33 m/s^2 (48.3 deg down)   2.03        1.66     1.50
+    4.87 m/s, 7.59 m/s^2 (51 deg down)     2.14        1.75     1.63
+
+Taller walls (0.10 m) change these by at most 0.08 m/s: t_f's bound (0.25 s, Table II) and the
+box speeds bind, not the walls, so the box keeps Table I's size class (0.10 m bottom, 0.05 m
+walls; ``catch_box``). The LWR's capacity along a throw that passes in front of its base heading
+at it is at most 1.07 m/s (200 IK seeds per point): no P3 at any delta_gamma; beside the arm
+(|y| ~ 0.6 m, x in [-0.1, 0.3] m, z in [1.1, 1.5] m) the path is tangential to the base and
+shoulder rotations and the capacity reaches 2.0-2.2 m/s. The scene's nominal throw arrives there
+(``diagrams.catching.arm3d``) and is planned with ``DELTA_GAMMA`` = 5 m/s^2 (its docstring: the
+realised band of the simulated arm is wider). At that capacity the box ends P3 running back up
+the path at about 1 m/s; P4 brakes it with the ball pressed at >= ``gamma_min_p4`` = 2 m/s^2.
+The throws of the human-like spread lie at the region's edge: of eight drawn throws (seeds 1-8)
+a cold plan knowing the throw exactly succeeds for one at delta_gamma = 5 (two of four at 3); the
+failures are joint speeds 1-4 % and the Zeno bound 2-8 % beyond their limits.
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
@@ -746,11 +791,12 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
                  model: ArmModel | None = None, v_start: ArrayLike | None = None) -> list[tuple[float, NDArray[np.float64]]]:
     """The reachable catch candidates on the predicted path, best first: (t_c, q_catch) with the
     box pose of the module docstring ("Catch point"); [] if none is reachable. A candidate passes
-    when the box pose is within reach (IK) and two necessary conditions of a catch hold: the box
-    can run along the path at the speed the walls require at the start of P3 (the ball's speed
-    less the fastest relative impact of (24) at gamma's upper bound; ``ArmModel.speed_capacity``)
-    and the approach fits the time (a minimum-jerk move within the joint speeds). Ordered by the
-    smaller of the two margins, largest first."""
+    when the box pose is within reach (IK) and two necessary conditions of a catch hold: the P3
+    region (``p3_region``) is not empty for the box's speed capacity there
+    (``ArmModel.speed_capacity`` less two ``margin``), and the approach from (q_start, v_start)
+    to its best point (the P2 quintic, sampled) stays within the joint speeds. Ordered by the
+    smaller of the two margins (capacity over the region's best score, joint speed limit over
+    the approach's peak), largest first."""
     model = model or arm_model(params.box)
     path = _Path(estimate.x_ref, estimate.t_ref)
     # the ball's fall below min_height bounds the candidates
@@ -1130,12 +1176,12 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 
 
 #: Modelled duration of an arm plan's solve from its work (``SolveTimeModel``): per gradient
-#: evaluation (five evaluations of the motion and constraints: the forward differences), per
-#: value-only evaluation and, as the overhead, the catch-point IK and the dense check of the plan;
-#: thread CPU times measured by ``benchmarks/arm_catch_planner.py`` (module docstring, "Speed"):
-#: 57 ms per gradient evaluation (least squares over a cold plan and four warm re-plans), and a
-#: kept warm start (one value evaluation, the catch IK, the dense check) 64 ms.
-ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.055, per_gradient=0.057, per_value=0.009)
+#: evaluation of the repair (five evaluations of the motion and constraints: the forward
+#: differences), per value-only evaluation (the structured search's, the warm start's) and, as
+#: the overhead, the catch-point IK and the dense check of the plan; thread CPU times measured by
+#: ``benchmarks/arm_catch_planner.py`` (least squares over a cold plan and eight warm re-plans of
+#: the nominal throw, module docstring "Speed"): 44 ms + 40 ms per gradient + 6.9 ms per value.
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.044, per_gradient=0.040, per_value=0.0069)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
 
