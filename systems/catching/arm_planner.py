@@ -91,13 +91,16 @@ plan leaves; the dense check holds the true limits); ``warm_iterations`` (defaul
 iterations after that.
 
 Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
-``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time): one
-evaluation of the motion and constraints about 7 ms (16 P3 steps, 12 samples in P2 and P4, the
-inverse dynamics at each), the dense check about 40 ms; a cold plan 442-560 ms (17 evaluations
-and a 7-gradient repair; target <= 1 s), warm re-plans 47-74 ms when the warm start is kept and
-65-90 ms when the search runs out of its 4 evaluations (median of eight: 55 ms at a load average
-of 2, 65 ms at 11; target 50 ms, not met: the dense check at 1000 samples per second costs most
-of it). Of the eight re-plans (3 mm, 15 mm/s perturbations) four succeed. Before the search (SNOPT
+``diagrams.catching.arm3d``, on the project's shared 2-core machine at a load average of 11,
+thread CPU time): one evaluation of the motion and constraints about 5 ms (16 P3 steps, 12
+samples in P2 and P4, the inverse dynamics at each), the dense check 28-37 ms (the plant's
+translational Jacobian and bias only for n . (a_P - g), the spline's derivatives evaluated in one
+call per phase: 55 ms before); a cold plan 383-623 ms (17 evaluations and a 7-gradient repair;
+target <= 1 s), the median of eight warm re-plans 34-58 ms (target 50 ms: met in one of three
+runs; the same work measures 1.6 times slower in thread CPU time when the other jobs of the
+machine crowd it; a kept warm start is one evaluation, the IK and the dense check; a failed one
+returns without the dense check). Of the eight re-plans (3 mm, 15 mm/s perturbations) four
+succeed. Before the search (SNOPT
 from an analytic guess, IPOPT as fallback): 2.9 s cold, 552 ms warm median, and minutes for a
 reachable throw outside the region.
 
@@ -450,8 +453,8 @@ class ArmModel:
         X = plant.CalcRelativeTransform(ctx, W, self.frame)
         J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self.frame, self.p_HP, W, W)
         A = plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, self.frame, self.p_HP, W, W)
-        return X.multiply(self.p_HP), X.rotation().multiply(self.n_H), J, np.concatenate(
-            [A.rotational(), A.translational()])
+        R = X.rotation().matrix()
+        return X.translation() + R @ self.p_HP, R @ self.n_H, J, A.get_coeffs()
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
         """tau = M(q) a + C(q, v) v - tau_g(q) of (35) (``CalcInverseDynamics``, gravity included)."""
@@ -461,10 +464,14 @@ class ArmModel:
         return out
 
     def normal_acceleration(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> float:
-        """gamma = n . (a_P - g): the relative normal acceleration of a ball resting at P."""
-        _, n, J, bias = self.kinematics(np.asarray(q, float), np.asarray(v, float))
-        aP = J[3:] @ np.asarray(a, float) + bias[3:]
-        return float(n @ (aP - GRAVITY))
+        """gamma = n . (a_P - g): the relative normal acceleration of a ball resting at P (the
+        translational Jacobian and bias of P only: half the cost of ``kinematics``)."""
+        plant, ctx, W, F = self.plant, self.context, self.plant.world_frame(), self.frame
+        plant.SetPositionsAndVelocities(ctx, np.concatenate([np.asarray(q, float), np.asarray(v, float)]))
+        n = plant.CalcRelativeRotationMatrix(ctx, W, F).matrix() @ self.n_H
+        Jv = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, F, self.p_HP, W, W)
+        bias = plant.CalcBiasTranslationalAcceleration(ctx, JacobianWrtVariable.kV, F, self.p_HP, W, W).ravel()
+        return float(n @ (Jv @ np.asarray(a, float) + bias - GRAVITY))
 
     def path_velocity(self, q: ArrayLike, e: ArrayLike) -> NDArray[np.float64]:
         """The joint velocity [rad/s] that moves the box point along e at 1 m/s, normal held: the
@@ -1164,6 +1171,10 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
     if not np.all(np.isfinite(zs)):
         return ArmCatchPlan(success=False, failure=PLANNER, violated_constraints=("non-finite solution",),
                             p_catch=p_catch, **common)
+    if not solved or violated:
+        # not a plan: no trajectory, no dense check (a failed in-flight attempt costs no more)
+        return ArmCatchPlan(success=False, failure=PLANNER, violated_constraints=tuple(violated), p_catch=p_catch,
+                            **common)
     traj, phases = _plan_trajectory(prob, zs)
     plan = ArmCatchPlan(success=False, failure=PLANNER, violated_constraints=tuple(violated), p_catch=p_catch,
                         trajectory=traj, phase_times=phases, **common)
@@ -1177,11 +1188,13 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 
 #: Modelled duration of an arm plan's solve from its work (``SolveTimeModel``): per gradient
 #: evaluation of the repair (five evaluations of the motion and constraints: the forward
-#: differences), per value-only evaluation (the structured search's, the warm start's) and, as
-#: the overhead, the catch-point IK and the dense check of the plan; thread CPU times measured by
-#: ``benchmarks/arm_catch_planner.py`` (least squares over a cold plan and eight warm re-plans of
-#: the nominal throw, module docstring "Speed"): 44 ms + 40 ms per gradient + 6.9 ms per value.
-ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.044, per_gradient=0.040, per_value=0.0069)
+#: differences, and SNOPT's own work), per value-only evaluation (the structured search's, the
+#: warm start's) and, as the overhead, the catch-point IK and the dense check of the plan; from
+#: the thread CPU times of ``benchmarks/arm_catch_planner.py`` (module docstring "Speed"): a kept
+#: warm start (one evaluation) 34 ms, one evaluation 5 ms, a cold plan of 17 evaluations and 7
+#: gradients 383 ms. (The script's least-squares fit is ill-conditioned: in these solves the two
+#: counts rise together.)
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.029, per_gradient=0.038, per_value=0.005)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
 
