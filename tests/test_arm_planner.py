@@ -321,3 +321,13 @@ def test_a_cold_plan_is_bounded_by_counts():
         assert plan.gradient_evaluations <= 3 * params.cold_iterations
     assert (plans[0].value_evaluations, plans[0].gradient_evaluations) == (plans[1].value_evaluations,
                                                                            plans[1].gradient_evaluations)
+
+
+def test_a_too_fast_throw_is_unreachable_without_a_solve():
+    """The nominal throw to the nominal arrival point in 0.45 s instead of 0.62 (flatter, 4.9-5.0
+    m/s where the box could meet it): the path passes within reach (12 of 24 candidates have an
+    inverse kinematics solution) but the box cannot run fast enough along it there (the P3 region
+    is empty at every one), so the planner says "unreachable" at once, no program solved."""
+    plan = plan_arm_catch(estimate(flight(T=0.45)), (T0, np.array(REST), np.zeros(7), np.zeros(7)), PARAMS)
+    assert not plan.success and plan.failure == "unreachable"
+    assert plan.gradient_evaluations == 0 and plan.value_evaluations == 0 and plan.trajectory is None
