@@ -331,3 +331,24 @@ def test_a_too_fast_throw_is_unreachable_without_a_solve():
     plan = plan_arm_catch(estimate(flight(T=0.45)), (T0, np.array(REST), np.zeros(7), np.zeros(7)), PARAMS)
     assert not plan.success and plan.failure == "unreachable"
     assert plan.gradient_evaluations == 0 and plan.value_evaluations == 0 and plan.trajectory is None
+
+
+@pytest.mark.parametrize("q_catch", [np.zeros(7), np.array([0.0, 0.01, 0.0, 0.01, 0.0, 0.01, 0.0])])
+def test_a_diverging_p3_motion_is_infeasible_not_a_crash(q_catch):
+    """P3 from a stretched arm (the task Jacobian singular, or nearly: the integrated joint speeds
+    grow to hundreds of rad/s): the motion is held at its last finite state and the row
+    "P3 integration" marks it infeasible; the plant never sees a non-finite state (it aborts the
+    process's simulation on one: a trial of the spread ran into this)."""
+    from systems.catching.arm_planner import _Path, _Problem, _Start
+
+    prob = _Problem(arm_model(PARAMS.box), PARAMS, _Path(flight(), 0.0),
+                    _Start(T0, np.array(REST), np.zeros(7), np.zeros(7)), 0.63, q_catch, 1e-3, 1e-3)
+    cons = prob.constraints(np.array([20.0, 0.2, -2.7, 0.5]))
+    assert cons["P3 integration"][0] == 1.0
+    assert all(np.all(np.isfinite(v)) for v in cons.values())
+    # a regular catch posture integrates: the row is satisfied
+    ok = _Problem(arm_model(PARAMS.box), PARAMS, _Path(flight(), 0.0),
+                  _Start(T0, np.array(REST), np.zeros(7), np.zeros(7)), cold_plan().t_catch, cold_plan().q_catch,
+                  1e-3, 1e-3)
+    assert ok.constraints(np.array([cold_plan().gamma, cold_plan().t_f, cold_plan().nu0, cold_plan().T4]))[
+        "P3 integration"][0] == -1.0

@@ -622,43 +622,73 @@ class _Problem:
         A, B = self._task_rows(J, n)
         W = m.v_max ** 2                                    # joint weights: each joint's speed limit
         w = _cross(tgt[3], tgt[4])                          # angular velocity of the normal
-        v = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([tgt[1], B @ w])))
+        try:
+            v = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([tgt[1], B @ w])))
+            singular = False
+        except np.linalg.LinAlgError:      # a singular task Jacobian at the catch posture
+            v, singular = np.zeros(NQ), True
         N1 = n_steps + 1
         Q, V, Acc = np.empty((N1, NQ)), np.empty((N1, NQ)), np.empty((N1, NQ))
         P, PT, Nn, NT, AP = (np.empty((N1, 3)) for _ in range(5))
         KP, KD, KN, DN = self.KP, self.KD, self.KN, self.DN
-        for k in range(N1):
-            nud = path.gravity_along(tau) - gamma
-            pt, pdt, pddt, nt, ndt, nddt, _ = path.box_target(tau, nu, nud)
-            p, n, J, bias = m.kinematics(q, v)
-            A, B = self._task_rows(J, n)
-            pd, w_act = J[3:] @ v, J[:3] @ v
-            ndot = _cross(w_act, n)
-            a_lin = pddt + KD * (pdt - pd) + KP * (pt - p)
-            b = nddt + KD * (ndt - ndot) + KP * (nt - n) - _cross(w_act, ndot)
-            alpha = _cross(n, b)
-            rhs = np.concatenate([a_lin - bias[3:], B @ (alpha - bias[:3])])
-            AWAt = (A * W) @ A.T
-            a = W * (A.T @ np.linalg.solve(AWAt, rhs))
-            k_null = KN * (self.q_catch - q) - DN * v
-            a += k_null - W * (A.T @ np.linalg.solve(AWAt, A @ k_null))
-            Q[k], V[k], Acc[k], P[k], PT[k], Nn[k], NT[k] = q, v, a, p, pt, n, nt
-            AP[k] = J[3:] @ a + bias[3:]
-            if k == n_steps:
-                break
-            # the path point and speed: RK4 of (17) in (nu_E, tau_E)
-            k1 = (path.gravity_along(tau) - gamma, nu / path.speed(tau))
-            k2n, k2t = nu + 0.5 * h * k1[0], tau + 0.5 * h * k1[1]
-            k2 = (path.gravity_along(k2t) - gamma, k2n / path.speed(k2t))
-            k3n, k3t = nu + 0.5 * h * k2[0], tau + 0.5 * h * k2[1]
-            k3 = (path.gravity_along(k3t) - gamma, k3n / path.speed(k3t))
-            k4n, k4t = nu + h * k3[0], tau + h * k3[1]
-            k4 = (path.gravity_along(k4t) - gamma, k4n / path.speed(k4t))
-            nu += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            tau += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            q = q + h * v + 0.5 * h * h * a     # constant acceleration over the step
-            v = v + h * a
-        out = dict(t=self.t_c + h * np.arange(N1), q=Q, v=V, a=Acc, P=P, P_target=PT, n=Nn, n_target=NT, aP=AP)
+        diverged = False
+        last = -1
+        try:
+            if singular:
+                raise np.linalg.LinAlgError("singular task Jacobian")
+            for k in range(N1):
+                nud = path.gravity_along(tau) - gamma
+                pt, pdt, pddt, nt, ndt, nddt, _ = path.box_target(tau, nu, nud)
+                p, n, J, bias = m.kinematics(q, v)
+                A, B = self._task_rows(J, n)
+                pd, w_act = J[3:] @ v, J[:3] @ v
+                ndot = _cross(w_act, n)
+                a_lin = pddt + KD * (pdt - pd) + KP * (pt - p)
+                b = nddt + KD * (ndt - ndot) + KP * (nt - n) - _cross(w_act, ndot)
+                alpha = _cross(n, b)
+                rhs = np.concatenate([a_lin - bias[3:], B @ (alpha - bias[:3])])
+                AWAt = (A * W) @ A.T
+                a = W * (A.T @ np.linalg.solve(AWAt, rhs))
+                k_null = KN * (self.q_catch - q) - DN * v
+                a += k_null - W * (A.T @ np.linalg.solve(AWAt, A @ k_null))
+                Q[k], V[k], Acc[k], P[k], PT[k], Nn[k], NT[k] = q, v, a, p, pt, n, nt
+                AP[k] = J[3:] @ a + bias[3:]
+                last = k
+                if k == n_steps:
+                    break
+                # the path point and speed: RK4 of (17) in (nu_E, tau_E)
+                k1 = (path.gravity_along(tau) - gamma, nu / path.speed(tau))
+                k2n, k2t = nu + 0.5 * h * k1[0], tau + 0.5 * h * k1[1]
+                k2 = (path.gravity_along(k2t) - gamma, k2n / path.speed(k2t))
+                k3n, k3t = nu + 0.5 * h * k2[0], tau + 0.5 * h * k2[1]
+                k3 = (path.gravity_along(k3t) - gamma, k3n / path.speed(k3t))
+                k4n, k4t = nu + h * k3[0], tau + h * k3[1]
+                k4 = (path.gravity_along(k4t) - gamma, k4n / path.speed(k4t))
+                nu += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+                tau += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+                q_next = q + h * v + 0.5 * h * h * a     # constant acceleration over the step
+                v_next = v + h * a
+                if not (np.all(np.isfinite(q_next)) and np.all(np.abs(v_next) <= _DIVERGED * m.v_max)):
+                    # the task feedback diverged (far beyond every joint limit): the rest of P3 holds
+                    # the last state, and the row "P3 integration" marks the motion infeasible (the
+                    # plant is never evaluated at non-finite states)
+                    for j in range(k + 1, N1):
+                        Q[j], V[j], Acc[j], P[j], PT[j], Nn[j], NT[j], AP[j] = Q[k], V[k], Acc[k], P[k], PT[k], Nn[k], NT[k], AP[k]
+                    diverged = True
+                    break
+                q, v = q_next, v_next
+        except np.linalg.LinAlgError:
+            # a singular task Jacobian (a stretched arm): as a diverged integration
+            diverged = True
+            k0 = max(last, 0)
+            if last < 0:
+                Q[0], V[0], Acc[0] = q, v, np.zeros(NQ)
+                P[0], Nn[0] = m.pose(q)
+                PT[0], NT[0], AP[0] = P[0], Nn[0], np.zeros(3)
+            for j in range(k0 + 1, N1):
+                Q[j], V[j], Acc[j], P[j], PT[j], Nn[j], NT[j], AP[j] = Q[k0], V[k0], Acc[k0], P[k0], PT[k0], Nn[k0], NT[k0], AP[k0]
+        out = dict(t=self.t_c + h * np.arange(N1), q=Q, v=V, a=Acc, P=P, P_target=PT, n=Nn, n_target=NT, aP=AP,
+                   diverged=diverged)
         self._cache[key] = out
         return out
 
@@ -769,6 +799,7 @@ class _Problem:
             "zeno bound (29)": (z_max - t_f) / t_f,
             "walls (24)": rebound / top - 1.0,
             "walls lateral": lateral / b.play - 1.0,
+            "P3 integration": np.array([1.0 if m3["diverged"] else -1.0]),
         }
 
     def vector(self, z) -> NDArray[np.float64]:
@@ -919,6 +950,8 @@ def least_capacity(nu_O: float, gamma_O: float, params: ArmPlannerParams) -> flo
 
 
 _MARGINED = ("joint", "torque", "P4")
+#: A P3 joint speed beyond this many times its limit is a diverged integration (``_Problem.p3``).
+_DIVERGED = 20.0
 
 
 def _initial_guess(prob: _Problem) -> NDArray[np.float64]:
