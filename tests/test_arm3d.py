@@ -203,6 +203,10 @@ def test_classify_catch_names_every_outcome():
     # missed: never touched
     t, p_B, c = _samples(np.linspace(0.2, -0.5, 300), contact=np.zeros(300))
     assert classify_catch(box, t, p_B, c, [_Plan(None)], 0.15)[0] == "dropped"
+    # missed on a plan made for an earlier estimate, the last re-plan failed: the planner's verdict
+    failure, reason = classify_catch(box, t, p_B, c, [_Plan(None, "accepted"), _Plan("planner", made=0.3)], 0.15)
+    assert failure == "planner" and "missed" in reason
+    assert classify_catch(box, t, p_B, c, [_Plan("planner"), _Plan(None, "accepted", 0.3)], 0.15)[0] == "dropped"
     # touched, never at rest (one sample at the resting height within an impact is no rest)
     z = np.concatenate([np.linspace(0.1, r, 50), np.linspace(r, 0.2, 250)])
     t, p_B, c = _samples(z)

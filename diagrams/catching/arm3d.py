@@ -312,8 +312,10 @@ def classify_catch(box: CatchBox3D, t: NDArray[np.float64], p_B: NDArray[np.floa
     why it was not used) and the end of P4 of the plan in use (None when no plan was put into use). Success (None, None): the ball rests in the box
     (``resting_in_box``) at the end of P4 and at every sample after it. Otherwise: no plan in use
     -> the last plan's failure ("unreachable" or "planner"; "planner" when no plan was made at
-    all); the ball never touched the box, or came to rest in it (for ``REST_DWELL``) and left it
-    -> "dropped"; touched it and never came to rest -> "bounced_out"."""
+    all); the ball never touched the box while the last re-plan had failed -> that re-plan's
+    failure (the plan in force was made for an earlier estimate); the ball never touched the box
+    otherwise, or came to rest in it (for ``REST_DWELL``) and left it -> "dropped"; touched it and
+    never came to rest -> "bounced_out"."""
     if t_end_p4 is None:
         if not attempts:
             return PLANNER, "no plan was made (no valid flight estimate)"
@@ -328,6 +330,12 @@ def classify_catch(box: CatchBox3D, t: NDArray[np.float64], p_B: NDArray[np.floa
         return None, None
     touched = contact > 0
     if not np.any(touched):
+        made, last_failure, why = attempts[-1] if attempts else (0.0, None, "accepted")
+        if last_failure in (UNREACHABLE, PLANNER) and why != "accepted":
+            # the plan in force was made for an earlier estimate (the nominal plan) and every
+            # later re-plan for the throw as seen failed: the planner's verdict, not a drop
+            return last_failure, (f"the ball missed the box of the plan in force (made for an earlier estimate); "
+                                  f"the last re-plan (t = {made:.3f} s) failed: {why}")
         return DROPPED, "the ball never touched the box (missed it)"
     first = int(np.argmax(touched))
     settled = _settled(t, rests)

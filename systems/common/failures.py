@@ -48,14 +48,16 @@ Names:
 ``"planner"`` (``PLANNER``)
     3-D arm catch: a reachable catch point exists but the arm planner's program (P2-P3-P4) did
     not solve (its solver status and violated constraints are the reason) and no plan was in use
-    when the ball arrived.
+    when the ball arrived, or the plan in use was made for an earlier estimate (the nominal plan)
+    and missed the ball while every later re-plan for the throw as seen failed.
 ``"bounced_out"`` (``BOUNCED_OUT``)
     3-D arm catch: the ball touched the box while a plan was followed but never came to rest in
     it: it left over a wall or the rim, or was still bouncing at the end of P4 (the Zeno goal
     (29) of [C] failed).
 ``"dropped"`` (``DROPPED``)
     3-D arm catch: a plan was followed and the ball did not bounce out, yet it does not rest in
-    the box at the end: it missed the box altogether (no contact), or it came to rest and then
+    the box at the end: it missed the box altogether (no contact) though the last re-plan had
+    succeeded, or it came to rest and then
     left the box while the box decelerated (P4) or afterwards.
 
 Which result can end how (``DRIBBLING``, ``CATCHING``): the 1-DoF dribbling run
