@@ -2,7 +2,8 @@
 batching on any executor, the journal, the camera-noise conversion, bad input.
 
 The structural tests throw 30 deg off in azimuth: the ball passes more than a metre beside the arm
-and the planner names the throw "unreachable" from its first estimate (about 2 s per trial).
+and the planner names the throw "unreachable" from its first estimate (about 5 s per trial on the
+loaded 2-core machine; the dask and grid tests run 4 and 3 trials: slow-marked).
 """
 import math
 
@@ -48,6 +49,7 @@ def _same(a, b):
                 assert x[k] == y[k], k
 
 
+@pytest.mark.slow
 def test_arm_route_gives_the_serial_result_on_a_dask_cluster_and_names_the_failures():
     distributed = pytest.importorskip("dask.distributed")
     kw = dict(route="arm3d", trials=2, seed=3, throw=ASIDE, batch_size=1)
@@ -132,6 +134,7 @@ def test_camera_noise_needs_the_catch_point_in_front_of_the_rig():
         arm_pixel_sigma(0.003, StereoParams(rig_target=(-3.0, 0.0, 1.6)))
 
 
+@pytest.mark.slow
 def test_arm_table_cells_are_the_runs_of_run_success_rates(tmp_path):
     """Each online cell of the grid (its batches round robin over the cells, one journal) holds
     the trials run_success_rates gives for that spread and camera noise, with the rig's pixel

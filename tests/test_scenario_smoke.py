@@ -17,6 +17,7 @@ import pytest
 
 from diagrams.cli import COMMANDS, main, scenario_text
 from diagrams.scenarios import ScenarioError, load_scenario, scenario_files
+from systems.common.failures import ARM_CATCHING
 
 #: ``--set`` overrides that make each command's scenario short. Keyed by command name.
 SHORT = {
@@ -32,7 +33,8 @@ SHORT = {
     "catch-online-table": ["trials=1", "sigmas=[0.003]", "workers=1"],
     # a throw 30 deg off in azimuth: "unreachable" at the first estimate (the planner is not run)
     "catch-arm": ["throw.d_azimuth_deg=30.0"],
-    # a blind rig (99.9 % of the image pairs lost): no estimate, no plan ("planner"); no offline cells
+    # a blind rig (99.9 % of the image pairs lost): no estimate, no re-plan, the nominal plan only;
+    # no offline cells
     "catch-arm-table": ["trials=1", "sigmas=[0.003]", "spreads=[paper_u1]", "offline=false", "workers=1",
                         "cameras.dropout=0.999"],
     "dribble-elastic-arm": ["duration=0.2", "compare_sigmas=[0.0]", "compare_duration=0.2"],
@@ -43,11 +45,12 @@ SHORT = {
              "esp_impact.controllers=[esp+]", "dribble_arm.duration=0.2"],
 }
 #: The commands whose short form still takes about 10 s or more (measured on the 2-core machine,
-#: lightly loaded: demo 30 s (every part), catch-online-table 21 s (its four trials), dribble-cycle
+#: lightly loaded: demo 30 s (every part), catch-online-table 21 s (its four trials), catch-arm-table
+#: 19 s at a load of 11 (one trial caught on the nominal plan), dribble-cycle
 #: 12 s, dribble-arm 10 s (the observer study's four runs); catch-theory 6.6 s, throw-and-catch
 #: 6.1 s, esp-tracking 5.9 s, dribble-elastic-arm 5.3 s, esp-gains 3.8 s, the others about 1 s;
 #: under a load of 6 about 2.5x as long).
-SLOW = {"demo", "catch-online-table", "dribble-cycle", "dribble-arm"}
+SLOW = {"demo", "catch-online-table", "catch-arm-table", "dribble-cycle", "dribble-arm"}
 
 # What a command's run must have written, beyond the ``scenario`` entry of every ``.npz``
 # (these replace the CLI tests that ran the same commands).
@@ -97,7 +100,8 @@ def _check_catch_arm_table(out):
     md = (out / "arm_table.md").read_text()
     assert "| paper U1" in md and "not run" in md
     d = np.load(out / "arm_table.npz")
-    assert list(d["row0_online_failure"]) == ["planner"] and "row0_offline_success" not in d.files
+    assert d["row0_online_failure"].shape == (1,) and "row0_offline_success" not in d.files
+    assert set(d["row0_online_failure"]) <= {"", *ARM_CATCHING} and d["row0_online_solve_times"].size == 0
     assert (out / "arm_table.png").stat().st_size > 10_000
 
 
