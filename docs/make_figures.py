@@ -38,6 +38,7 @@ RUNS = (
     ("throw-and-catch", ()),
     ("catch-monte-carlo", ("--trials", "80")),
     ("catch-arm", ("--set", "throw.d_azimuth_deg=30.0")),
+    ("catch-arm-table", ("--trials", "20")),
     ("dribble-arm", ("--case", "all")),
     ("dribble-elastic-arm", ()),
 )
