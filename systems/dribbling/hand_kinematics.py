@@ -42,6 +42,7 @@ class BodyFrameKinematics:
         self.plant, self.body = plant, body
         self.X_BodyEE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
         self._offset = not self.X_BodyEE.IsExactlyIdentity()
+        self._p_BE = tuple(self.X_BodyEE.translation().tolist())
         self.num_states = plant.num_multibody_states()
         self._ctx = plant.CreateDefaultContext()
 
@@ -49,12 +50,20 @@ class BodyFrameKinematics:
         plant, ctx = self.plant, self._ctx
         plant.SetPositionsAndVelocities(ctx, plant_state)
         X = plant.EvalBodyPoseInWorld(ctx, self.body)
-        V = plant.EvalBodySpatialVelocityInWorld(ctx, self.body)
-        if self._offset:
-            V = V.Shift(X.rotation().multiply(self.X_BodyEE.translation()))
-            X = X.multiply(self.X_BodyEE)
-        m = X.GetAsMatrix34().ravel(order="F").tolist()     # [R[:, 0], R[:, 1], R[:, 2], p]
-        return m[9:] + m[:9], V.get_coeffs().tolist()
+        twist = plant.EvalBodySpatialVelocityInWorld(ctx, self.body).get_coeffs().tolist()
+        if not self._offset:
+            m = X.GetAsMatrix34().ravel(order="F").tolist()     # [R[:, 0], R[:, 1], R[:, 2], p]
+            return m[9:] + m[:9], twist
+        # v_E = v_B + omega x (R_WB p_BE) in plain floats (RotationMatrix.multiply of a vector
+        # costs a Python shape wrapper, several us, at every integrator stage)
+        r00, r10, r20, r01, r11, r21, r02, r12, r22 = X.GetAsMatrix34()[:, :3].ravel(order="F").tolist()
+        px, py, pz = self._p_BE
+        ox = r00 * px + r01 * py + r02 * pz
+        oy = r10 * px + r11 * py + r12 * pz
+        oz = r20 * px + r21 * py + r22 * pz
+        wx, wy, wz, vx, vy, vz = twist
+        m = X.multiply(self.X_BodyEE).GetAsMatrix34().ravel(order="F").tolist()
+        return m[9:] + m[:9], [wx, wy, wz, vx + (wy * oz - wz * oy), vy + (wz * ox - wx * oz), vz + (wx * oy - wy * ox)]
 
 
 class HandKinematics(LeafSystem):
