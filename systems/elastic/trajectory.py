@@ -170,17 +170,36 @@ class SmoothedSampledTrajectory:
         self._q = np.concatenate([np.repeat(q[:1], self.m + 1, 0), q, np.repeat(q[-1:], self.m + 1, 0)])
         self._offset = self.m + 1
         self.t_end = self.t0 + (q.shape[0] - 1) * dt
+        # constants of ``derivatives``: t_j = t0 + j dt of every padded sample (read by slices),
+        # the Gaussian's factor and sigma^k (the same expressions as evaluated per call before)
+        self._t_j = self.t0 + np.arange(-self._offset, self._q.shape[0] - self._offset) * self.dt
+        self._norm = self.dt / (self.sigma * np.sqrt(2.0 * np.pi))
+        self._scale = (self.sigma ** np.arange(N_DERIVATIVES + 1))[:, None]
+        for a in (self._q, self._t_j, self._scale):
+            a.flags.writeable = False
 
     def derivatives(self, t: float) -> np.ndarray:
-        c = int(np.floor((float(t) - self.t0) / self.dt))
-        j = np.arange(c - self.m, c + self.m + 2)
-        s = (float(t) - (self.t0 + j * self.dt)) / self.sigma      # (t - t_j) / sigma
-        g = np.exp(-0.5 * s * s) * (self.dt / (self.sigma * np.sqrt(2.0 * np.pi)))
-        w = np.stack([g, -s * g, (s * s - 1.0) * g, (3.0 * s - s ** 3) * g,
-                      (s ** 4 - 6.0 * s * s + 3.0) * g])
-        w /= (self.sigma ** np.arange(N_DERIVATIVES + 1))[:, None]
-        # indices beyond the padding repeat the end values: the hold extends indefinitely
-        return w @ self._q[np.clip(j + self._offset, 0, self._q.shape[0] - 1)]
+        t = float(t)
+        c = int(np.floor((t - self.t0) / self.dt))
+        lo, hi = c - self.m + self._offset, c + self.m + 2 + self._offset    # samples j = c - m ... c + m + 1
+        if lo >= 0 and hi <= self._q.shape[0]:
+            t_j, q = self._t_j[lo:hi], self._q[lo:hi]
+        else:   # indices beyond the padding repeat the end values: the hold extends indefinitely
+            j = np.arange(c - self.m, c + self.m + 2)
+            t_j, q = self.t0 + j * self.dt, self._q[np.clip(j + self._offset, 0, self._q.shape[0] - 1)]
+        s = (t - t_j) / self.sigma      # (t - t_j) / sigma
+        s2 = s * s
+        g = np.exp(-0.5 * s2) * self._norm
+        w = np.empty((N_DERIVATIVES + 1, s.size))
+        w[0] = g
+        np.multiply(-s, g, out=w[1])
+        np.multiply(s2 - 1.0, g, out=w[2])
+        # the Hermite polynomials 3 s - s^3 and s^4 - 6 s^2 + 3 in Horner form (numpy's s ** 3
+        # and s ** 4 call pow per element: most of the cost; the same values to round-off)
+        np.multiply(s * (3.0 - s2), g, out=w[3])
+        np.multiply(s2 * (s2 - 6.0) + 3.0, g, out=w[4])
+        w /= self._scale
+        return w @ q
 
 
 def check_trajectory(trajectory: Trajectory, n: int | None = None) -> Trajectory:
