@@ -19,6 +19,20 @@ def test_bitwise_equal_to_numpy_linalg(order):
         L = small_linalg.cholesky(S)
         np.testing.assert_array_equal(L, np.linalg.cholesky(S))
         np.testing.assert_array_equal(small_linalg.inv(L), np.linalg.inv(L))
+        for a in (np.asarray(A, order=order), np.asarray(rng.normal(size=(6, 5)), order=order),
+                  np.asarray(rng.normal(size=(5, 7)), order=order)):
+            b = rng.normal(size=a.shape[0])
+            np.testing.assert_array_equal(small_linalg.lstsq(a, b), np.linalg.lstsq(a, b, rcond=None)[0])
+            assert small_linalg.cond(a) == np.linalg.cond(a)
+
+
+def test_rank_deficient_least_squares_and_singular_condition():
+    """A rank-deficient system gets numpy's least-norm solution; a singular matrix has cond inf."""
+    J = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+    b = np.array([1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(small_linalg.lstsq(J, b), np.linalg.lstsq(J, b, rcond=None)[0])
+    np.testing.assert_array_equal(small_linalg.lstsq(J, b), [1.0, 2.0, 0.0])
+    assert small_linalg.cond(J) == np.inf
 
 
 def test_failures_raise_as_numpy_linalg_does():

@@ -76,6 +76,7 @@ class HandPathIK:
         if self.point_B.shape != (3,) or nb.shape != (3,) or not np.isfinite(nb).all() or np.linalg.norm(nb) == 0:
             raise ValueError("point_B and normal_B must be 3 finite values (normal_B non-zero)")
         self.normal_B = nb / np.linalg.norm(nb)
+        self._point_B, self._normal_B = tuple(self.point_B.tolist()), tuple(self.normal_B.tolist())
         base = plant.get_body(plant.GetBodyIndices(self.frame.model_instance())[0])  # welded to the world
         self.base_position = plant.EvalBodyPoseInWorld(self.context, base).translation()
 
@@ -83,9 +84,15 @@ class HandPathIK:
         """(p(q), n(q), J) with J the 6 x n Jacobian of [p; n]."""
         plant, ctx = self.plant, self.context
         plant.SetPositions(ctx, q)
-        X = self.frame.CalcPoseInWorld(ctx)
-        p = X.multiply(self.point_B)
-        nrm = X.rotation().multiply(self.normal_B)
+        # X p_B and R n_B in plain floats (RigidTransform.multiply of a vector costs a Python
+        # shape wrapper, several us, per 1 ms tick of TaskCorrectedTrajectory)
+        r00, r10, r20, r01, r11, r21, r02, r12, r22, x, y, z = \
+            self.frame.CalcPoseInWorld(ctx).GetAsMatrix34().ravel(order="F").tolist()
+        a, b, c = self._point_B
+        p = np.array([x + (r00 * a + r01 * b + r02 * c), y + (r10 * a + r11 * b + r12 * c),
+                      z + (r20 * a + r21 * b + r22 * c)])
+        a, b, c = self._normal_B
+        nrm = np.array([r00 * a + r01 * b + r02 * c, r10 * a + r11 * b + r12 * c, r20 * a + r21 * b + r22 * c])
         Js = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self.frame, self.point_B,
                                                plant.world_frame(), plant.world_frame())
         return p, nrm, np.vstack([Js[3:], -_skew(nrm) @ Js[:3]])

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.systems.framework import LeafSystem
 
+from systems.common import small_linalg
 from systems.common.validation import require_positive
 from systems.elastic.hand_path import HandPathIK
 from systems.elastic.trajectory import N_DERIVATIVES
@@ -112,8 +113,8 @@ class TaskCorrectedTrajectory(LeafSystem):
         """dq* = J^+ S ([p*; n*] - [p; n](q_nominal)), clipped to +-max_correction."""
         p, nrm, J = self.ik.task(np.asarray(q_nominal, float))
         delta = (np.asarray(target, float) - np.concatenate([p, nrm])) * self.mask
-        dq = np.linalg.lstsq(J * self.mask[:, None], delta, rcond=None)[0]
-        return np.clip(dq, -self.max_correction, self.max_correction)
+        dq = small_linalg.lstsq(J * self.mask[:, None], delta)
+        return np.minimum(np.maximum(dq, -self.max_correction), self.max_correction)   # clip, bitwise
 
     def _update(self, context, discrete_state):
         n = self.n

@@ -40,6 +40,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
+from systems.common import small_linalg
 from systems.common.validation import require_positive
 from systems.sensing.acceleration_observer import make_private_plant
 
@@ -73,7 +74,9 @@ class JointTorqueWrenchEstimator(LeafSystem):
 
     Its private plant context (``make_private_plant``) is set before each read:
     ``momentum_terms`` sets the positions of each mass-matrix evaluation and q, qdot before the
-    bias and gravity terms; ``wrench`` sets q and reads only position kinematics. Order-independent.
+    bias and gravity terms (and leaves them at q); ``wrench`` sets q and reads only position
+    kinematics; the update reads the wrench right after ``momentum_terms``, at the q it set.
+    Order-independent.
     """
 
     def __init__(self, k_O: float | ArrayLike, *, model: str, ee_body: str = "hand",
@@ -119,15 +122,19 @@ class JointTorqueWrenchEstimator(LeafSystem):
     def wrench(self, q: ArrayLike, tau_ext: np.ndarray) -> tuple[np.ndarray, float]:
         """(wrench_EE (6), condition number) of the map in the module docstring at q (set here:
         the pose and the Jacobian depend on the positions only)."""
+        self._plant.SetPositions(self._ctx, q)
+        return self._wrench_here(tau_ext)
+
+    def _wrench_here(self, tau_ext: np.ndarray) -> tuple[np.ndarray, float]:
+        """``wrench`` at the positions already set in the private context."""
         plant, ctx = self._plant, self._ctx
-        plant.SetPositions(ctx, q)
         X_WE = self._frame.CalcPoseInWorld(ctx).multiply(self._X_BE)
         J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame, self._X_BE.translation(),
                                               plant.world_frame(), plant.world_frame())
         R = X_WE.rotation().matrix()
-        A = np.hstack([J[3:].T @ R, J[:3].T @ R[:, 1:3]])
-        x = np.linalg.lstsq(A, tau_ext, rcond=None)[0]
-        return np.array([x[0], x[1], x[2], 0.0, x[3], x[4]]), np.linalg.cond(A)
+        A = np.concatenate((J[3:].T @ R, J[:3].T @ R[:, 1:3]), axis=1)
+        x = small_linalg.lstsq(A, np.asarray(tau_ext, float))
+        return np.array([x[0], x[1], x[2], 0.0, x[3], x[4]]), small_linalg.cond(A)
 
     def residual_noise_gain(self) -> np.ndarray:
         """Variance gain (per joint) from white noise on the measured tau_J to the residual r.
@@ -175,6 +182,6 @@ class JointTorqueWrenchEstimator(LeafSystem):
         else:
             r_new = K * (p - p0 - I - 0.5 * h * (f + beta)) / (1.0 + 0.5 * h * K)
             I_new = I + 0.5 * h * (f + beta + r_new)
-        w, cond = self.wrench(q, r_new)
+        w, cond = self._wrench_here(r_new)    # momentum_terms left the positions at q
         out = np.concatenate([r_new, I_new, beta + r_new, p0, [1.0], w, [cond]])
         discrete_state.get_mutable_vector(self._state).SetFromVector(out)
