@@ -194,10 +194,12 @@ class SmoothedSampledTrajectory:
         w[0] = g
         np.multiply(-s, g, out=w[1])
         np.multiply(s2 - 1.0, g, out=w[2])
-        # the Hermite polynomials 3 s - s^3 and s^4 - 6 s^2 + 3 in Horner form (numpy's s ** 3
-        # and s ** 4 call pow per element: most of the cost; the same values to round-off)
-        np.multiply(s * (3.0 - s2), g, out=w[3])
-        np.multiply(s2 * (s2 - 6.0) + 3.0, g, out=w[4])
+        # s ** 3 and s ** 4 (numpy calls pow per element: most of the remaining cost) stay: a
+        # Horner form changes the third and fourth derivatives by round-off (5e-14 relative),
+        # and the error-controlled integrator turns any round-off change into other step sizes
+        # (1e-5 rad after 3 s of dribbling); the values here are bitwise those of the sum above
+        np.multiply(3.0 * s - s ** 3, g, out=w[3])
+        np.multiply(s ** 4 - 6.0 * s * s + 3.0, g, out=w[4])
         w /= self._scale
         return w @ q
 
