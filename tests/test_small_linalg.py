@@ -24,6 +24,8 @@ def test_bitwise_equal_to_numpy_linalg(order):
             b = rng.normal(size=a.shape[0])
             np.testing.assert_array_equal(small_linalg.lstsq(a, b), np.linalg.lstsq(a, b, rcond=None)[0])
             assert small_linalg.cond(a) == np.linalg.cond(a)
+        b = rng.normal(size=5)
+        np.testing.assert_array_equal(small_linalg.solve(S, b), np.linalg.solve(S, b))
 
 
 def test_rank_deficient_least_squares_and_singular_condition():
@@ -40,3 +42,5 @@ def test_failures_raise_as_numpy_linalg_does():
         small_linalg.cholesky(-np.eye(3))
     with pytest.warns(RuntimeWarning), pytest.raises(np.linalg.LinAlgError):
         small_linalg.inv(np.zeros((3, 3)))
+    with pytest.warns(RuntimeWarning), pytest.raises(np.linalg.LinAlgError):
+        small_linalg.solve(np.zeros((3, 3)), np.ones(3))

@@ -20,9 +20,9 @@ try:  # the gufuncs numpy.linalg itself calls (UPLO="L" for eigh and cholesky)
     from numpy.linalg import _umath_linalg as _ul
 
     _EIGH, _CHOLESKY, _INV = _ul.eigh_lo, _ul.cholesky_lo, _ul.inv
-    _LSTSQ, _SVD_VALUES = _ul.lstsq, _ul.svd
+    _LSTSQ, _SVD_VALUES, _SOLVE1 = _ul.lstsq, _ul.svd, _ul.solve1
 except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
-    _EIGH = _CHOLESKY = _INV = _LSTSQ = _SVD_VALUES = None  # type: ignore[assignment]  # then numpy.linalg itself
+    _EIGH = _CHOLESKY = _INV = _LSTSQ = _SVD_VALUES = _SOLVE1 = None  # type: ignore[assignment]  # numpy.linalg then
 
 
 def _direct(gufunc, fallback, a, out_index=None):
@@ -72,3 +72,13 @@ def cond(a: np.ndarray) -> float:
     if s[0] != s[0]:           # NaN: LAPACK failed (or the input held NaN)
         return float(np.linalg.cond(a))
     return float(s[0] / s[-1]) if s[-1] != 0.0 else float("inf")
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` for a square ``a`` and a 1-D ``b`` (LU with partial pivoting)."""
+    if _SOLVE1 is None:  # pragma: no cover
+        return np.linalg.solve(a, b)
+    x = _SOLVE1(a, b, signature="dd->d")
+    if x.size and x[0] != x[0]:    # NaN: singular (or the input held NaN)
+        return np.linalg.solve(a, b)
+    return x

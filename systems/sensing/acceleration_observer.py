@@ -56,6 +56,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
+from systems.common import small_linalg
 from systems.common.models import add_model, require_model_file
 from systems.common.validation import check_fields, real_array, require_positive
 
@@ -218,7 +219,7 @@ class AccelerationObserver(LeafSystem):
         rhs = self._tau_port.Eval(context) - p.CalcBiasTerm(c) + p.CalcGravityGeneralizedForces(c)
         if self._comp:
             rhs = rhs + self._ext_port.Eval(context)
-        qdh_next = np.linalg.solve(M + self._hK, M @ qdh + h * (rhs + K * v))
+        qdh_next = small_linalg.solve(M + self._hK, M @ qdh + h * (rhs + K * v))
         qdd = (qdh_next - qdh) / h
         out[:n] = qdh_next
         out[n:2 * n] = qdd
