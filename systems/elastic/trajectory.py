@@ -182,6 +182,8 @@ class SmoothedSampledTrajectory:
         t = float(t)
         c = int(np.floor((t - self.t0) / self.dt))
         lo, hi = c - self.m + self._offset, c + self.m + 2 + self._offset    # samples j = c - m ... c + m + 1
+        t_j: np.ndarray
+        q: np.ndarray
         if lo >= 0 and hi <= self._q.shape[0]:
             t_j, q = self._t_j[lo:hi], self._q[lo:hi]
         else:   # indices beyond the padding repeat the end values: the hold extends indefinitely
