@@ -25,7 +25,8 @@ def test_bitwise_equal_to_numpy_linalg(order):
             np.testing.assert_array_equal(small_linalg.lstsq(a, b), np.linalg.lstsq(a, b, rcond=None)[0])
             assert small_linalg.cond(a) == np.linalg.cond(a)
         b = rng.normal(size=5)
-        np.testing.assert_array_equal(small_linalg.solve(S, b), np.linalg.solve(S, b))
+        for a in (S, np.asarray(A, order=order)):     # symmetric and not
+            np.testing.assert_array_equal(small_linalg.solve(a, b), np.linalg.solve(a, b))
 
 
 def test_rank_deficient_least_squares_and_singular_condition():
@@ -35,6 +36,8 @@ def test_rank_deficient_least_squares_and_singular_condition():
     np.testing.assert_array_equal(small_linalg.lstsq(J, b), np.linalg.lstsq(J, b, rcond=None)[0])
     np.testing.assert_array_equal(small_linalg.lstsq(J, b), [1.0, 2.0, 0.0])
     assert small_linalg.cond(J) == np.inf
+    J[2, 2] = 1e-17     # below numpy's default cut eps max(m, n): treated as zero as well
+    np.testing.assert_array_equal(small_linalg.lstsq(J, b), [1.0, 2.0, 0.0])
 
 
 def test_failures_raise_as_numpy_linalg_does():
