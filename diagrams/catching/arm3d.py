@@ -324,18 +324,18 @@ def classify_catch(box: CatchBox3D, t: NDArray[np.float64], p_B: NDArray[np.floa
         return failure, f"no plan was put into use; the last attempt (t = {made:.3f} s): {why}"
     rests = resting_in_box(box, p_B)
     after = t >= t_end_p4 - 1e-9
+    touched = contact > 0
+    made, last_failure, why = attempts[-1] if attempts else (0.0, None, "accepted")
+    if not np.any(touched) and last_failure in (UNREACHABLE, PLANNER) and why != "accepted":
+        # the plan in force was made for an earlier estimate (the nominal plan) and every later
+        # re-plan for the throw as seen failed: the planner's verdict, not a drop
+        return last_failure, (f"the ball missed the box of the plan in force (made for an earlier estimate); "
+                              f"the last re-plan (t = {made:.3f} s) failed: {why}")
     if not np.any(after):
         return DROPPED, f"the trial ended at t = {t[-1]:.3f} s, before the end of P4 ({t_end_p4:.3f} s)"
     if np.all(rests[after]):
         return None, None
-    touched = contact > 0
     if not np.any(touched):
-        made, last_failure, why = attempts[-1] if attempts else (0.0, None, "accepted")
-        if last_failure in (UNREACHABLE, PLANNER) and why != "accepted":
-            # the plan in force was made for an earlier estimate (the nominal plan) and every
-            # later re-plan for the throw as seen failed: the planner's verdict, not a drop
-            return last_failure, (f"the ball missed the box of the plan in force (made for an earlier estimate); "
-                                  f"the last re-plan (t = {made:.3f} s) failed: {why}")
         return DROPPED, "the ball never touched the box (missed it)"
     first = int(np.argmax(touched))
     settled = _settled(t, rests)

@@ -1268,7 +1268,8 @@ class ArmCatchPlanner(LeafSystem):
     the result is the same on any machine) or measured (wall clock); a plan whose solve outlasts
     its budget is refused (its switch would come after the motion it starts from), so is a failed
     plan; the active plan stays. Re-plans stop once t_s would come later than ``min_lead`` before
-    the catch. Every attempt is logged (``plans(context)``).
+    the catch (or ``params.min_approach``, the least P2 a re-plan needs, if larger). Every attempt
+    is logged (``plans(context)``).
     """
 
     def __init__(self, params: ArmPlannerParams | None = None, *, nominal: ArmCatchPlan | None = None,
@@ -1355,7 +1356,8 @@ class ArmCatchPlanner(LeafSystem):
         active = st["active"]
         warm = active is not None and active.success
         t_s = t + (self.warm_budget if warm else self.cold_budget)
-        if warm and t_s > active.t_catch - self.min_lead:
+        if warm and t_s > active.t_catch - max(self.min_lead, self.params.min_approach):
+            # (a re-plan needs ``min_approach`` of P2 before the kept catch time)
             return st
         # the uncertainty of the predicted catch point (the active plan's, else 0.3 s ahead)
         t_pred = active.t_catch if warm else t_s + 0.3
