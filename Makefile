@@ -56,7 +56,7 @@ lint: install-test
 	$(BIN)/python -m mypy
 
 test: lint
-	$(BIN)/python -m pytest -q -n auto --maxschedchunk 1
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder
 
 # The documentation site (docs/, Sphinx): out/docs/html/index.html. Offline; warnings are errors.
 # The figures it shows are committed PNGs; `make docs-figures` makes them again from the CLI.
