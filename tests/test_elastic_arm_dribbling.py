@@ -314,17 +314,22 @@ def test_thirty_seconds_from_joint_torques_and_the_adapted_stiffness_costs_less_
 
 
 @pytest.mark.slow
-def test_noise_targets_both_arms_keep_the_ball_thirty_seconds():
-    """White sensing noise at 1 kHz: 0.05 Nm on each joint torque of the elastic arm (its observer
-    follows the stated noise: pre-filter 191 Hz); 0.5 N / 0.05 Nm on the LWR's wrist sensor with
-    the ball observer's pre-filter set to 50 Hz (with the corner derived from the noise, 83 Hz,
-    the LWR loses the ball at 8.3 s; at 200 Hz at 6.2 s: the horizontal channels, not the
-    pre-filter, limit it)."""
-    from diagrams.dribbling.arm import simulate_dribbling_arm
-    from systems.dribbling.observer3d import BallObserver3DParams
+def test_joint_torque_noise_elastic_arm_keeps_the_ball_thirty_seconds():
+    """White joint-torque noise at 1 kHz, 0.05 Nm on each joint of the elastic arm: with its
+    observer following the stated noise (pre-filter 191 Hz) the ball is kept 30 s."""
     r = simulate_elastic_arm_dribbling(duration=30.0, sigma_deg=0.0, hand="fingers", seed=1,
                                        params=ElasticArmDribbleParams(joint_torque_noise=0.05))
     assert not r.ball_lost
+
+
+@pytest.mark.slow
+def test_wrist_sensor_noise_lwr_keeps_the_ball_thirty_seconds_with_a_50_hz_pre_filter():
+    """White wrist-sensor noise at 1 kHz, 0.5 N / 0.05 Nm per axis on the LWR, with the ball
+    observer's pre-filter set to 50 Hz: the ball is kept 30 s (with the corner derived from the
+    noise, 83 Hz, the LWR loses the ball at 8.3 s; at 200 Hz at 6.2 s: the horizontal channels,
+    not the pre-filter, limit it)."""
+    from diagrams.dribbling.arm import simulate_dribbling_arm
+    from systems.dribbling.observer3d import BallObserver3DParams
     lwr = simulate_dribbling_arm(duration=30.0, sensor_noise=(0.5, 0.05), seed=1,
                                  observer=BallObserver3DParams(pre_filter_hz=50.0))
     assert not lwr.ball_lost

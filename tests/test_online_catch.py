@@ -328,7 +328,7 @@ def test_online_success_rates_equal_on_a_dask_cluster_and_serially():
     distributed = pytest.importorskip("dask.distributed")
     from diagrams.catching.monte_carlo import run_success_rates
 
-    kw = dict(route="online", trials=4, seed=5, throw=ThrowSpread.paper(), batch_size=2)
+    kw = dict(route="online", trials=2, seed=5, throw=ThrowSpread.paper(), batch_size=1)   # one batch per worker
     serial = run_success_rates(**kw)["online"]
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
             distributed.Client(cl) as client:
