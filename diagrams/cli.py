@@ -32,6 +32,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -407,7 +408,7 @@ def _catch_arm_table(s: ArmCatchTableScenario, out: Path, opts) -> None:
         wall = time.perf_counter() - t0
     (out / "arm_table.md").write_text(table["markdown"])
     arm_figures.plot_arm_table(table["rows"], out / "arm_table.png")
-    arrays = {}
+    arrays: dict[str, Any] = {}
     for k, row in enumerate(table["rows"]):
         for route in ("offline", "online") if s.offline else ("online",):
             res = row[route]["results"]
