@@ -16,6 +16,15 @@ least squares over the solves). Usage:
     PYTHONPATH=. python benchmarks/arm_catch_planner.py [--replans 8] [--repeats 3] [--out DIR]
 
 Writes ``--out``/arm_catch_planner.json (``benchmarks/record.py``).
+
+``--margin-map N`` instead maps where the throws of the human-like spread (``ThrowSpread3D()``,
+seeds 0..N-1) sit relative to what the arm can catch: for each throw, the cold plan that knows
+it exactly (from rest at ``READY_POSTURE`` at ``--lead``), the P3 region's capacity margin
+C / C_min - 1 (``ArmModel.speed_capacity`` at the catch posture less two ``margin``, over
+``least_capacity``) at the planned catch point and at the best point of the path (the
+planner's IK seeds; and ``--ik-seeds`` further random seeds, which explore the arm's
+redundancy, the box's rotation about its normal included), and the largest joint speed over
+its limit in P2, P3 and P4 at the region's first point (the structured search's first try).
 """
 from __future__ import annotations
 
@@ -30,11 +39,23 @@ from diagrams.catching.arm3d import (
     NOMINAL_PLAN_START,
     NOMINAL_RELEASE_POSITION,
     READY_POSTURE,
+    ThrowSpread3D,
     arm_planner_params,
     nominal_release_velocity,
 )
-from systems.catching.arm_planner import ARM_SOLVE_TIME_MODEL, arm_model, plan_arm_catch
-from systems.catching.ballistic3d import Estimate3D
+from systems.catching.arm_planner import (
+    ARM_SOLVE_TIME_MODEL,
+    _Path,
+    _Problem,
+    _Start,
+    arm_model,
+    catch_uncertainty,
+    choose_catch,
+    least_capacity,
+    p3_region,
+    plan_arm_catch,
+)
+from systems.catching.ballistic3d import GRAVITY, Estimate3D
 
 REST = READY_POSTURE
 PARAMS = arm_planner_params()
@@ -50,15 +71,89 @@ def _timed(fn, repeats):
     return out, min(cpu), min(wall)
 
 
+def _margin(model, q, t_c, path) -> tuple[float, np.ndarray]:
+    """(C / C_min - 1, e) at catch time t_c for the catch posture q (module docstring)."""
+    _, v = path.at(t_c)
+    e = v / np.linalg.norm(v)
+    need = least_capacity(float(np.linalg.norm(v)), float(GRAVITY @ e), PARAMS) / (1.0 - 2.0 * PARAMS.margin)
+    return model.speed_capacity(q, e) / need - 1.0, e
+
+
+def margin_map(n: int, ik_seeds: int, lead: float) -> dict:
+    """The ``--margin-map`` table (module docstring), printed; returns its summary counts."""
+    model = arm_model(PARAMS.box)
+    sp, sv = NOMINAL_PLAN_SIGMAS
+    cov = np.diag([sp * sp] * 3 + [sv * sv] * 3)
+    q0 = np.array(REST)
+    rng = np.random.default_rng(0)
+    lo, hi = model.q_lower, model.q_upper
+    extra = [lo + (hi - lo) * rng.uniform(0.1, 0.9, 7) for _ in range(ik_seeds)]
+    seeds = [q0, *[np.asarray(q) for q in PARAMS.catch_seeds]]
+    outcome: dict[str, int] = {}
+    print("seed  cold plan    t_c    margin at t_c  best (planner seeds / +random)  "
+          "peak |qdot|/limit P2 P3 P4 (first region point)")
+    for k in range(n):
+        p, v = ThrowSpread3D().release(k)
+        est = Estimate3D(0.0, np.concatenate([p, v]), cov, True)
+        plan = plan_arm_catch(est, (lead, q0, np.zeros(7), np.zeros(7)), PARAMS)
+        outcome[plan.failure or "ok"] = outcome.get(plan.failure or "ok", 0) + 1
+        path = _Path(est.x_ref, est.t_ref)
+        at_plan = _margin(model, plan.q_catch, plan.t_catch, path)[0] if np.isfinite(plan.t_catch) else np.nan
+        best_s, best_any = -np.inf, -np.inf
+        p0, v0 = path.at(lead)
+        g = -GRAVITY[2]
+        t_low = lead + (v0[2] + np.sqrt(v0[2] ** 2 + 2 * g * (p0[2] - PARAMS.min_height))) / g
+        for t_c in np.linspace(lead + PARAMS.min_approach, t_low, PARAMS.candidates):
+            pb, vb = path.at(t_c)
+            e = vb / np.linalg.norm(vb)
+            P = pb + PARAMS.h0 * e
+            if not model.within_reach(P, -e):
+                continue
+            for i, s in enumerate(seeds + extra):
+                q, ok = model.inverse_kinematics(P, -e, s)
+                if ok:
+                    m = _margin(model, q, t_c, path)[0]
+                    best_any = max(best_any, m)
+                    if i < len(seeds):
+                        best_s = max(best_s, m)
+        peaks = "  -    -    -"
+        cands = choose_catch(est, lead, q0, PARAMS, model)
+        if cands:
+            t_c, q_c = cands[0]
+            _, ss, svv = catch_uncertainty(est, t_c)
+            prob = _Problem(model, PARAMS, path, _Start(lead, q0, np.zeros(7), np.zeros(7)), t_c, q_c, ss, svv)
+            _, vc = path.at(t_c)
+            e = vc / np.linalg.norm(vc)
+            rows = p3_region(prob.nu_O, float(GRAVITY @ e), (1 - 2 * PARAMS.margin) * model.speed_capacity(q_c, e),
+                             PARAMS, sigma_s=ss, sigma_v=svv)
+            if rows.size:
+                r = rows[0]
+                m3 = prob.p3(*r[:3])
+                v2 = prob.phase_samples(prob.p2_coefficients(m3), t_c - lead)[2]
+                v4 = prob.phase_samples(prob.p4_coefficients(m3, PARAMS.T4_grid[0]), PARAMS.T4_grid[0])[2]
+                peaks = " ".join(f"{np.max(np.abs(x) / model.v_max):.2f}" for x in (v2, m3["v"], v4))
+        print(f"{k:4d}  {plan.failure or 'ok':11s} {plan.t_catch:6.3f}  {at_plan:+13.3f}  {best_s:+12.3f} / {best_any:+.3f}"
+              f"       {peaks}", flush=True)
+    print("cold plans knowing the throw:", outcome)
+    return outcome
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--replans", type=int, default=8)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sigma", type=float, default=0.003)
     ap.add_argument("--lead", type=float, default=NOMINAL_PLAN_START)
+    ap.add_argument("--margin-map", type=int, default=0, metavar="N",
+                    help="map the human-like spread's seeds 0..N-1 instead (module docstring)")
+    ap.add_argument("--ik-seeds", type=int, default=10, help="random IK seeds of --margin-map")
     add_out_argument(ap)
     args = ap.parse_args()
-    rec = Recorder("arm_catch_planner", vars(args))
+    if args.margin_map:
+        margin_map(args.margin_map, args.ik_seeds, args.lead)
+        return
+    # the record's settings: the timing run's (the margin map writes no record)
+    rec = Recorder("arm_catch_planner", {k: v for k, v in vars(args).items() if k not in ("margin_map", "ik_seeds")})
     x = np.concatenate([NOMINAL_RELEASE_POSITION, nominal_release_velocity()])
     sp, sv = NOMINAL_PLAN_SIGMAS
     cov = np.diag([sp * sp] * 3 + [sv * sv] * 3)

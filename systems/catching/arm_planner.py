@@ -136,9 +136,33 @@ shoulder rotations and the capacity reaches 2.0-2.2 m/s. The scene's nominal thr
 (``diagrams.catching.arm3d``) and is planned with ``DELTA_GAMMA`` = 5 m/s^2 (its docstring: the
 realised band of the simulated arm is wider). At that capacity the box ends P3 running back up
 the path at about 1 m/s; P4 brakes it with the ball pressed at >= ``gamma_min_p4`` = 2 m/s^2.
-The throws of the human-like spread lie at the region's edge: of eight drawn throws (seeds 1-8)
-a cold plan knowing the throw exactly succeeds for one at delta_gamma = 5 (two of four at 3); the
-failures are joint speeds 1-4 % and the Zeno bound 2-8 % beyond their limits.
+Where the human-like spread fails (measured, ``benchmarks/arm_catch_planner.py --margin-map 30``,
+``ThrowSpread3D()`` seeds 0-29, a cold plan that knows the throw exactly, from rest at
+``READY_POSTURE`` 0.25 s after the release): 7 of 30 plans succeed, 18 fail ("planner"), 5 find
+no candidate ("unreachable"). The P3 region is not what binds: at the chosen catch point the box's
+capacity (less two margins) exceeds the region's least capacity by 2-21 % (25 planned throws), the
+best point of the path is within 0-4 points of the chosen one, and 10 random IK seeds (the arm's
+redundancy, the box's rotation about its normal included) add 0-5 points there (9-13 % exist at
+points of the five "unreachable" throws whose seeded IK fails or whose approach is too fast). At
+the region's first point the P3 joint speeds reach 0.80-0.96 of their limits, the P2 approach
+0.82-1.15 (beyond in 8 of 25) and the P4 braking 0.95-1.58 (beyond in 20 of 25): the phases
+around P3 bind. P4, physically: P3 ends with the box running back up the path at |nu_E(t_f)|
+~ 1.4 m/s and accelerating along n at gamma - gamma_O ~ 14 m/s^2 (17); braking with the ball
+pressed, n . (a_P - g) >= ``gamma_min_p4``, decelerates along n by at most gamma_O -
+gamma_min_p4 ~ 5 m/s^2 (more as the box turns upright), while the quintic stop from that state
+(1-D, to P4's stop point P_f + Pdot T4 / 2 + Pddot T4^2 / 12) peaks at 2.0-2.3 m/s for
+T4 = 0.4-0.6 s and brakes at 7.8-9.4 m/s^2 (a 40 % shorter stop: 1.7-1.9 m/s, 8.6-10 m/s^2):
+at or beyond the capacity of 2.0-2.2 m/s. P2: the
+approach ends at the P3 start state, decelerating along the path at gamma - gamma_O, so its
+speed peaks above nu_E(0) (1-D quintic from rest: 6 % above for 0.36 s; more for a longer
+approach). Measured without effect on the 20 first seeds (3 of 20 cold plans each): 30 instead
+of 8 search evaluations (with T4 up to 1 s), 40 SNOPT iterations, the P3 region on a 4 times
+finer nu0 grid, t_f up to 0.35 s, a region ranking by the 1-D P4 stop's peak speed and braking;
+worse: the approach starting at 0.1, 0.175 or 0.3 s (0 of 20) or 0.35 s (1 of 20), the
+``margin`` 0.03 (1 of 20); other nominal arrival points (z 1.45 m, x -0.1-0.2 m, y 0.5-0.7 m)
+lower the capacity over the least capacity (1.29 at the nominal point; 0.92-1.26 there);
+better: delta_gamma = 3 (8 of 20 cold plans, 4 of 20 online), not adopted (the simulated arm's
+band is wider still, ``DELTA_GAMMA``).
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
@@ -202,7 +226,11 @@ READY_POSTURE = (-2.189961, -1.625835, 2.014412, -1.346407, 1.939803, -1.662417,
 #: nominal trial the realised n . (a_P - g) of the flexible-joint arm under joint impedance spans
 #: 11.1-27.5 m/s^2 in P3 around the planned 20.3 (1 ms box poses, differentiated twice, impacts
 #: included); UZAS (20) still holds for that band and the simulated ball rests 0.12 s into P3,
-#: within the planned Zeno bound of 0.23 s.
+#: within the planned Zeno bound of 0.23 s. So the value is a planning choice, not a tracking
+#: bound: the Zeno bound (27)-(28) of the realised band (gamma_min 11.1, gamma_max 27.5) at the
+#: nominal plan's impact (nu0 = -2.78 m/s, h0 = 0.01 m) is 0.35 s, beyond its t_f = 0.25 s. A narrower band (3 m/s^2) catches more
+#: of the human-like spread (module docstring) but departs further from what the arm tracks: not
+#: used.
 DELTA_GAMMA = 5.0
 #: The least relative normal acceleration in P4 [m/s^2] (the arm's; the 2-D phases hold 4: a
 #: braking box running back up the path keeps less pressure, 2 m/s^2 = 0.2 g keeps the ball on
