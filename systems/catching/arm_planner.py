@@ -160,7 +160,10 @@ of 8 search evaluations (with T4 up to 1 s), 40 SNOPT iterations, the P3 region 
 finer nu0 grid, t_f up to 0.35 s, a region ranking by the 1-D P4 stop's peak speed and braking;
 worse: the approach starting at 0.1, 0.175 or 0.3 s (0 of 20) or 0.35 s (1 of 20), the
 ``margin`` 0.03 (1 of 20); other nominal arrival points (z 1.45 m, x -0.1-0.2 m, y 0.5-0.7 m)
-lower the capacity over the least capacity (1.29 at the nominal point; 0.92-1.26 there);
+lower the capacity over the least capacity (1.29 at the nominal point; 0.92-1.26 there); lower
+releases or longer flights (release height 1.3-1.6 m, 0.62-0.75 s) raise it to 1.30-1.38, but
+from the ready posture of the fastest box there 0-2 of 20 cold plans succeed (the region's
+ratio does not predict the plan: P2 and P4 bind);
 better: delta_gamma = 3 (8 of 20 cold plans, 4 of 20 online), not adopted (the simulated arm's
 band is wider still, ``DELTA_GAMMA``).
 
