@@ -165,7 +165,12 @@ releases or longer flights (release height 1.3-1.6 m, 0.62-0.75 s) raise it to 1
 from the ready posture of the fastest box there 0-2 of 20 cold plans succeed (the region's
 ratio does not predict the plan: P2 and P4 bind);
 better: delta_gamma = 3 (8 of 20 cold plans, 4 of 20 online), not adopted (the simulated arm's
-band is wider still, ``DELTA_GAMMA``).
+band is wider still, ``DELTA_GAMMA``). The headroom, by ablation (the program's rows of a phase
+and the dense check dropped, seeds 0-19): without P4's rows 9 of 20 cold plans succeed, without
+P2's 7, without both 12 (4 "unreachable": the approach test of ``choose_catch``; 4 fail on P3's
+joint accelerations, the walls and the Zeno bound). So even a P2 and a P4 that never bind would
+leave the exact-throw plans at about 60 % of this spread: the 90 % target needs a faster box
+than the LWR gives along this path at this band (or a slower throw), not a better search.
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
