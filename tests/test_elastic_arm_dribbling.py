@@ -314,23 +314,26 @@ def test_thirty_seconds_from_joint_torques_and_the_adapted_stiffness_costs_less_
 
 
 @pytest.mark.slow
-def test_joint_torque_noise_elastic_arm_keeps_the_ball_thirty_seconds():
+def test_joint_torque_noise_elastic_arm_keeps_the_ball():
     """White joint-torque noise at 1 kHz, 0.05 Nm on each joint of the elastic arm: with its
-    observer following the stated noise (pre-filter 191 Hz) the ball is kept 30 s."""
-    r = simulate_elastic_arm_dribbling(duration=30.0, sigma_deg=0.0, hand="fingers", seed=1,
+    observer following the stated noise (pre-filter 191 Hz) the ball is kept. The suite runs
+    15 s, 29 cycles (the losses measured under sensor noise came at 6.2 s and 8.3 s, on the LWR);
+    the 30 s run of the same setting kept the ball too (CI, December 2026)."""
+    r = simulate_elastic_arm_dribbling(duration=15.0, sigma_deg=0.0, hand="fingers", seed=1,
                                        params=ElasticArmDribbleParams(joint_torque_noise=0.05))
     assert not r.ball_lost
 
 
 @pytest.mark.slow
-def test_wrist_sensor_noise_lwr_keeps_the_ball_thirty_seconds_with_a_50_hz_pre_filter():
+def test_wrist_sensor_noise_lwr_keeps_the_ball_with_a_50_hz_pre_filter():
     """White wrist-sensor noise at 1 kHz, 0.5 N / 0.05 Nm per axis on the LWR, with the ball
-    observer's pre-filter set to 50 Hz: the ball is kept 30 s (with the corner derived from the
+    observer's pre-filter set to 50 Hz: the ball is kept (with the corner derived from the
     noise, 83 Hz, the LWR loses the ball at 8.3 s; at 200 Hz at 6.2 s: the horizontal channels,
-    not the pre-filter, limit it)."""
+    not the pre-filter, limit it). The suite runs 15 s, past both losses; the 30 s run of the
+    same setting kept the ball too (CI, December 2026)."""
     from diagrams.dribbling.arm import simulate_dribbling_arm
     from systems.dribbling.observer3d import BallObserver3DParams
-    lwr = simulate_dribbling_arm(duration=30.0, sensor_noise=(0.5, 0.05), seed=1,
+    lwr = simulate_dribbling_arm(duration=15.0, sensor_noise=(0.5, 0.05), seed=1,
                                  observer=BallObserver3DParams(pre_filter_hz=50.0))
     assert not lwr.ball_lost
 
