@@ -278,7 +278,17 @@ def floor_restitution(v: float, floor: HuntCrossleyParams = HuntCrossleyParams()
     contact (the penetration delta from 0 back to 0; classical Runge-Kutta, 4000 steps per
     undamped half period, the exit located by the last step's cubic Hermite interpolant).
     Accurate to about 1e-7 where ``hunt_crossley_restitution`` is first order (0.889 against
-    0.878 for the paper's floor and ball at 4 m/s)."""
+    0.878 for the paper's floor and ball at 4 m/s). ``floor_bounce`` gives the contact's
+    duration as well."""
+    return floor_bounce(v, floor, m_B, g)[0]
+
+
+def floor_bounce(v: float, floor: HuntCrossleyParams = HuntCrossleyParams(), m_B: float = 0.6,
+                 g: float = 9.81) -> tuple[float, float]:
+    """(restitution, duration [s]) of one bounce on the floor law (7) at impact speed ``v``
+    (``floor_restitution``'s integration): the rebound speed over ``v`` and the time from the
+    touch (penetration 0, moving down) to the exit (penetration 0, moving up), about 13 ms for
+    the paper's floor and ball at 4 m/s."""
     v = require_positive("v", v)
     m_B = require_positive("m_B", m_B)
     g = require_range("g", g, 0.0, None)
@@ -290,7 +300,7 @@ def floor_restitution(v: float, floor: HuntCrossleyParams = HuntCrossleyParams()
         return g - (f if f > 0.0 else 0.0) / m_B
 
     d, dd = 0.0, v
-    for _ in range(4_000_000):
+    for k in range(4_000_000):
         k1d, k1v = dd, acc(d, dd)
         k2d, k2v = dd + 0.5 * h * k1v, acc(d + 0.5 * h * k1d, dd + 0.5 * h * k1v)
         k3d, k3v = dd + 0.5 * h * k2v, acc(d + 0.5 * h * k2d, dd + 0.5 * h * k2v)
@@ -309,7 +319,7 @@ def floor_restitution(v: float, floor: HuntCrossleyParams = HuntCrossleyParams()
             s = 0.5 * (lo + hi)
             vel = ((6 * s**2 - 6 * s) * d + (3 * s**2 - 4 * s + 1) * h * dd + (-6 * s**2 + 6 * s) * d1
                    + (3 * s**2 - 2 * s) * h * dd1) / h
-            return float(-vel / v)
+            return float(-vel / v), float((k + s) * h)
         d, dd = d1, dd1
     raise ValueError(f"floor_restitution: the ball does not leave the floor (K = {K}, D = {D}, v = {v})")
 
