@@ -31,6 +31,7 @@ from systems.disturbances import (
 from systems.dribbling.ball1d import HybridBall1D
 from systems.dribbling.ball6d import ArmBall6D, Ball6D
 from systems.dribbling.controller import DribblingController, SetpointSchedule
+from systems.dribbling.energy_regulation import AmplitudeScaledTrajectory, CorEnergyRegulator
 from systems.dribbling.exact_ball1d import ExactBall1D
 from systems.dribbling.hand import HandTrajectory
 from systems.dribbling.hand_kinematics import BodyFrameKinematics, HandKinematics
@@ -106,6 +107,8 @@ FACTORIES = {
     "Ball6D": lambda: Ball6D(),
     "ArmBall6D": lambda: ArmBall6D(BodyFrameKinematics(_lwr().plant, _hand())),
     "DribblingController": lambda: DribblingController(),
+    "CorEnergyRegulator": lambda: CorEnergyRegulator(),
+    "AmplitudeScaledTrajectory": lambda: AmplitudeScaledTrajectory(np.zeros(5), 0.17),
     "BallLossSupervisor": lambda: BallLossSupervisor(),
     "HoldingTrajectory": lambda: HoldingTrajectory(np.zeros(5), np.ones(5)),
     "SetpointSchedule": lambda: SetpointSchedule([(0.0, 0.0, 0.6), (5e-4, 0.1, 0.5)]),

@@ -134,7 +134,9 @@ FEEDTHROUGH = {
                                "tau_ext_estimate": {"wrench_S", "link_state", "joint_acceleration"},
                                "load_wrench_S": {"link_state", "joint_acceleration"}},
     "DesiredTrajectorySource": {},
-    "DribblingController": {},
+    "DribblingController": {"desired_hand_acceleration": {"hand_amplitude"}},   # (84) at t with the input's A
+    "CorEnergyRegulator": {},
+    "AmplitudeScaledTrajectory": {"desired_trajectory": {"nominal_trajectory"}},   # nominal scaled by the held k
     "BallLossSupervisor": {},
     "HoldingTrajectory": {"desired_trajectory": {"desired_trajectory"}},   # the pass-through before a hold
     # psi(theta - q) reads the link state (and the setting), never the motor torque; sat(u) is

@@ -38,6 +38,15 @@ the same horizontal position with the finger plane at the rest height ``hand.z_s
 when None; the pose the arm ramped in from); the orientation stays that of the switch. Where that quintic would move
 the hand faster than (84) ever does (A 5 pi / (4 T), the peak speed of both half-waves, or the
 speed at the switch if higher) it is stretched in time until it does not (``bounded_stop``).
+
+Amplitude correction (not in the paper; ``systems.dribbling.energy_regulation``): the optional
+``hand_amplitude`` input [A, Adot] replaces the amplitude of (84). (22) is z = z0 + A s(t) with
+a unit shape s, so with k = A / A_nom the finger plane follows (the ramp-in's deviation from z0
+scaled alike, so an amplitude identified during the ramp acts on its last contact)
+
+    z = z0 + k (z_nom - z0),   zdot = k zdot_nom + kdot (z_nom - z0),   zddot = k zddot_nom + 2 kdot zdot_nom
+
+(kddot = 0: the input's A is rate limited, piecewise linear).
 """
 from __future__ import annotations
 
@@ -147,6 +156,7 @@ class DribblingController(LeafSystem):
         - ball_velocity_estimate
         - setpoint
         - hold
+        - hand_amplitude
         output_ports:
         - desired_hand_pose
         - desired_hand_velocity
@@ -159,6 +169,8 @@ class DribblingController(LeafSystem):
         ``setpoint`` (2, optional): [phi_B_des, d_B_des]; unconnected -> the params' values.
         ``hold`` (1, optional): 1 -> stop and hold (module docstring; ``BallLossSupervisor``);
             unconnected -> never.
+        ``hand_amplitude`` (2, optional): [A [m], Adot [m/s]] of (84) (module
+            docstring; ``CorEnergyRegulator``); unconnected -> ``hand.A``.
     Output ports:
         ``desired_hand_pose`` (12): p_WE, R_WE column-major (first-order hold between samples).
         ``desired_hand_velocity`` (6): [omega_WE, v_WE] (Drake order).
@@ -186,18 +198,35 @@ class DribblingController(LeafSystem):
         self._vel_port = self.DeclareVectorInputPort("ball_velocity_estimate", 3)
         self._sp_port = self.DeclareVectorInputPort("setpoint", 2)
         self._hold_port = self.DeclareVectorInputPort("hold", 1)
+        self._amp_port = self.DeclareVectorInputPort("hand_amplitude", 2)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
         deps = {self.time_ticket(), self.xd_ticket()}  # no direct feedthrough (no algebraic loops)
         self.DeclareVectorOutputPort("desired_hand_pose", 12, self._calc_pose, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("desired_hand_velocity", 6, self._calc_vel, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("desired_hand_acceleration", 6, self._calc_acc, prerequisites_of_calc=deps)
+        # the acceleration of (84) at t reads the amplitude input (a state output of the regulator)
+        self.DeclareVectorOutputPort("desired_hand_acceleration", 6, self._calc_acc, prerequisites_of_calc=deps | {
+            self.input_port_ticket(self._amp_port.get_index())})
         self.DeclareStateOutputPort("tilts", self._tilts)
 
     # ---- the control law, a pure function (used by the update and by tests) ------------------
+    def hand_height(self, t: float, amplitude: Sequence[float] | np.ndarray | None = None) -> tuple[float, float, float]:
+        """(z, zdot, zddot) of the finger plane (84) at t, with ``amplitude`` = [A, Adot] replacing
+        the amplitude (module docstring); None: the nominal (22)."""
+        z, zd, zdd = self._hand_reference(t)
+        hp = self.params.hand
+        if amplitude is None:
+            return z, zd, zdd
+        k, kd = float(amplitude[0]) / hp.A, float(amplitude[1]) / hp.A
+        return hp.z0 + k * (z - hp.z0), k * zd + kd * (z - hp.z0), k * zdd + 2.0 * kd * zd
+
+    def _amplitude(self, context) -> np.ndarray | None:
+        return self._amp_port.Eval(context) if self._amp_port.HasValue(context) else None
+
     def reference(self, t: float, x_B: np.ndarray, xdot_B: np.ndarray, integral: np.ndarray,
-                  setpoint: Sequence[float] | np.ndarray
+                  setpoint: Sequence[float] | np.ndarray, amplitude: Sequence[float] | np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(84)-(87) at time t for the observed ball; returns (pose (12), velocity (6), tilts, errors)."""
+        """(84)-(87) at time t for the observed ball; returns (pose (12), velocity (6), tilts, errors).
+        ``amplitude``: [A, Adot] of (84) (``hand_height``), None for ``hand.A``."""
         pr = self.params
         fp = pr.finger
         phi_des, d_des = float(setpoint[0]), float(setpoint[1])
@@ -216,7 +245,7 @@ class DribblingController(LeafSystem):
         beta = min(max(beta, -pr.max_tilt), pr.max_tilt)
         gamma = min(max(gamma, -pr.max_tilt), pr.max_tilt)
         R = hand_rotation(phi_B, beta, gamma)
-        z, zd, _ = self._hand_reference(t)
+        z, zd, _ = self.hand_height(t, amplitude)
         rho = d_B - fp.Delta_H  # (85)
         s, c = math.sin(phi_B), math.cos(phi_B)
         # (85) with the finger plane at z(t): the intended contact point r_C = (delta_x, 0,
@@ -242,7 +271,7 @@ class DribblingController(LeafSystem):
         prev = context.get_discrete_state(self._sample).get_value()
         if h[0] < 0:     # the switch: the stop starts from the sample extrapolated to t
             p0 = prev[0:3] + prev[15:18] * (t - prev[18]) if prev[18] >= 0 else prev[0:3]
-            zdd = self._hand_reference(t)[2]
+            zdd = self.hand_height(t, self._amplitude(context))[2]
             fp = self.params.finger
             R = prev[3:12].reshape(3, 3, order="F")
             hp = self.params.hand
@@ -274,7 +303,7 @@ class DribblingController(LeafSystem):
         t = context.get_time()
         integral = context.get_discrete_state(self._integral).get_value().copy()
         pose, vel, tilts, err = self.reference(t, self._pos_port.Eval(context), self._vel_port.Eval(context),
-                                               integral, self._setpoint(context))
+                                               integral, self._setpoint(context), self._amplitude(context))
         pr = self.params
         integral += pr.period * err
         lim = pr.integral_limit
@@ -313,7 +342,7 @@ class DribblingController(LeafSystem):
         if h[0] >= 0:   # the hold's quintic
             output.SetFromVector(np.concatenate([np.zeros(3), self._stop(h, context.get_time())[2]]))
             return
-        zdd = self._hand_reference(context.get_time())[2]
+        zdd = self.hand_height(context.get_time(), self._amplitude(context))[2]
         output.SetFromVector([0.0, 0.0, 0.0, 0.0, 0.0, zdd])
 
     def _calc_vel(self, context, output):

@@ -1,0 +1,388 @@
+"""Vertical energy regulation against a floor-restitution error: identify the floor's COR per
+cycle from the ball observer and correct the amplitude of the hand trajectory (22)/(84) from the
+1-DoF cycle map, Sections III-A to III-C of Haddadin et al. (T-RO 2018). Not in the paper (its
+footnote 3 only says the scheme "allows also to adjust the dribbling frequency and amplitude").
+
+Identification (one value per floor bounce). The observer is blind in flight: its flight state
+is the model's prediction, with the model's floor. What it measures is the contact with the
+hand, so the COR is identified from the flight between two hand contacts:
+
+* release (t1, z1, v1): the observer's estimate of the ball (``ball_state_estimate``, vertical
+  position and velocity) at the first sample after its contact mode ends (the estimate then has
+  followed the measured contact for a whole contact phase);
+* catch (t3, z3): the time at which the observer detects the next contact (its mode switches to
+  contact; minus ``detection_delay``, the pre-filter's group delay) and the ball's height then,
+  from the hand pose: the ball touches the hand's plane, compressed by ``onset_compression``
+  (the contact threshold over the hand stiffness), so its centre lies r_B - onset_compression
+  from the plane through the hand's contact point with normal x_EE (``catch_height``).
+
+Between them the ball falls freely to the floor (4), bounces once on the floor law (7), whose
+contact lasts ``floor_contact_time`` (the model floor's, ``contact.floor_bounce``) and returns
+with e v_d, and flies freely up to z3:
+
+    v_d = sqrt(v1^2 + 2 g (z1 - r_B)),   t_d = (v_d + v1) / g        (v1 < 0 downwards)
+    tau = t3 - t1 - t_d - floor_contact_time                         (the rising flight)
+    z3 - r_B = u tau - g tau^2 / 2   =>   u = (z3 - r_B + g tau^2 / 2) / tau,   e = u / v_d.
+
+``identify_restitution`` is this closed form; it is exact for a ball that follows the model
+between the two contacts. Each identification passes a per-cycle first-order filter
+(``filter_gain``; the first one is taken as it is) and is refused when it is not a single
+bounce (tau <= 0, or e outside ``restitution_range``).
+
+Correction from the 1-DoF cycle map. For the 1-DoF ball on the hand spring K_H (the finger's
+stiffness at its nominal contact point) under the hand (22) of amplitude A, the analytic cycle
+(24)-(31) and its error map (45) give the cycle's spectral radius rho(A, e) (``analytic``). The
+amplitude whose cycle is the most stable, A_opt(e) = argmin_A rho(A, e) (the Fig. 15 stability
+region's deepest point along A at the period T; ``most_stable_amplitude``), moves with the COR:
+for the Fig. 11 cycle on the finger (K_H = 197 N/m) from 0.18 m at the model floor's e = 0.889 to
+0.22 m at e = 0.80 and to 0.16 m at e = 0.978 (a lower COR needs more energy from the hand each
+cycle). The regulator commands the nominal amplitude shifted by that move,
+
+    A = A_nom + A_opt(e_hat) - A_opt(e_model(v_d)),
+
+with e_model(v_d) the model floor's restitution at the identified impact speed, so that the
+nominal run (e_hat = e_model) keeps its amplitude, clipped to ``amplitude_range`` times A_nom and
+rate limited to ``max_rate``. A_opt is tabulated at construction on ``COR_GRID`` x
+``amplitude_grid`` (one vectorised solve) and interpolated linearly in e.
+
+Outputs: ``hand_amplitude`` (2) [A [m], Adot [m/s]] (Adot the rate-limited slope, so a consumer
+can differentiate A s(t) exactly) and ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
+identification, number of identifications].
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+from pydrake.systems.framework import LeafSystem
+
+from systems.common.poses import POSE_SIZE
+from systems.common.validation import check_fields, require_positive, require_range, require_vector
+from systems.dribbling.ball1d import BallParams
+from systems.dribbling.contact import HuntCrossleyParams, floor_bounce
+from systems.dribbling.cycle.analytic import VALID, cycle_grid, solve_cycles
+from systems.dribbling.hand import HandParams
+from systems.dribbling.observer1d import CONTACT, OBSERVER_PERIOD
+
+#: The restitutions at which ``amplitude_table`` tabulates A_opt.
+COR_GRID = tuple(float(x) for x in np.round(np.arange(0.60, 0.9951, 0.005), 4))
+
+
+def identify_restitution(t1: float, z1: float, v1: float, t3: float, z3: float, *, r_B: float, g: float,
+                         floor_contact_time: float) -> tuple[float, float]:
+    """(e, v_d): the floor's restitution and the impact speed [m/s] of one bounce between a
+    release (t1 [s], z1 [m], v1 [m/s], vertical, v1 < 0 down) and the next catch at (t3, z3)
+    (module docstring, closed form). NaN for e when the times admit no single bounce."""
+    v_d = math.sqrt(max(v1 * v1 + 2.0 * g * (z1 - r_B), 0.0))
+    t_d = (v_d + v1) / g
+    tau = t3 - t1 - t_d - floor_contact_time
+    if not (tau > 0.0) or v_d <= 0.0:
+        return float("nan"), v_d
+    u = (z3 - r_B + 0.5 * g * tau * tau) / tau
+    return float(u / v_d), v_d
+
+
+def catch_height(hand_pose: ArrayLike, ball_xy: ArrayLike, contact_point_EE: ArrayLike, r_B: float,
+                 compression: float) -> float:
+    """Height [m] of the centre of a ball at horizontal position ``ball_xy`` that touches the
+    hand's plane (through the {EE} point ``contact_point_EE``, normal x_EE) compressed by
+    ``compression`` [m]: n . (c - p_C) = r_B - compression with n = x_EE, solved for c_z
+    (``hand_pose`` = p_WE, R_WE column-major)."""
+    pose = np.asarray(hand_pose, float)
+    R = pose[3:12].reshape(3, 3, order="F")
+    p_C = pose[:3] + R @ np.asarray(contact_point_EE, float)
+    n = R[:, 0]
+    if abs(n[2]) < 1e-6:
+        return float("nan")
+    xy = np.asarray(ball_xy, float)
+    rhs = (r_B - compression) - n[0] * (xy[0] - p_C[0]) - n[1] * (xy[1] - p_C[1])
+    return float(p_C[2] + rhs / n[2])
+
+
+def most_stable_amplitude(ball: BallParams, hand: HandParams, cor: ArrayLike,
+                          amplitudes: ArrayLike) -> np.ndarray:
+    """A_opt per restitution of ``cor``: the amplitude of ``amplitudes`` (a grid [m]) whose analytic
+    1-DoF cycle (24)-(31) for ``ball`` (its COR replaced) under ``hand`` (its A replaced) has the
+    smallest spectral radius of the error map (45), refined by the parabola through the grid
+    minimum and its neighbours; NaN where no amplitude of the grid has a stable cycle."""
+    cor = np.atleast_1d(np.asarray(cor, float))
+    A = np.asarray(amplitudes, float)
+    (_, _, _, code, rho), _ = solve_cycles(cycle_grid(ball, hand, COR=cor[:, None], A=A[None, :]), "parabola")
+    rho = np.where(code == VALID, rho, np.inf)
+    out = np.full(cor.shape, np.nan)
+    for i in range(cor.size):
+        k = int(np.argmin(rho[i]))
+        if not rho[i, k] < 1.0:
+            continue
+        a_k = A[k]
+        if 0 < k < A.size - 1 and np.all(np.isfinite(rho[i, k - 1:k + 2])):
+            y0, y1, y2 = rho[i, k - 1], rho[i, k], rho[i, k + 1]
+            den = y0 - 2.0 * y1 + y2
+            if den > 0.0:
+                a_k = A[k] + 0.5 * (y0 - y2) / den * (A[k + 1] - A[k])
+        out[i] = a_k
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def amplitude_table(ball: BallParams, hand: HandParams, amplitudes: tuple[float, ...]) -> np.ndarray:
+    """A_opt (``most_stable_amplitude``) on ``COR_GRID``; NaN rows left out by the interpolation."""
+    return most_stable_amplitude(ball, hand, COR_GRID, amplitudes)
+
+
+@dataclass(frozen=True)
+class CorRegulatorParams:
+    """Parameters of ``CorEnergyRegulator`` (module docstring).
+
+    Attributes:
+        hand: the nominal hand trajectory (22) (A_nom, z0, T, p; its ramp-in unused).
+        K_H: the 1-DoF hand stiffness of the cycle map [N/m], > 0 (the finger's at its nominal
+            contact point, or the arm's effective stiffness in series with it).
+        m_B, r_B, g: the model ball [kg, m, m/s^2], > 0.
+        floor: the model's floor law (7).
+        contact_point_EE: the hand's intended contact point in {EE} [m] (on the finger plane
+            x_EE = delta_x: (delta_x, 0, Delta_H)).
+        onset_compression: the ball's compression of the hand when the observer detects the
+            contact [m], >= 0 (its contact threshold over the hand's stiffness).
+        detection_delay: how much later than the threshold crossing the observer detects it [s],
+            >= 0 (its pre-filter's group delay).
+        filter_gain: weight of a new identification in the per-cycle filter, in (0, 1].
+        restitution_range: identifications outside (lo, hi) are refused, 0 < lo < hi <= 1.
+        amplitude_range: the commanded amplitude stays within (lo, hi) times A_nom.
+        amplitude_grid: the amplitudes [m] on which A_opt is searched (> 0, increasing).
+        max_rate: the commanded amplitude's rate limit [m/s], > 0.
+        period: update period [s] (the observer's 1 ms).
+    """
+
+    hand: HandParams = field(default_factory=HandParams)
+    K_H: float = 196.875
+    m_B: float = 0.6
+    r_B: float = 0.121
+    g: float = 9.81
+    floor: HuntCrossleyParams = field(default_factory=HuntCrossleyParams)
+    contact_point_EE: tuple[float, ...] = (0.0, 0.0, 0.0)
+    onset_compression: float = 0.0
+    detection_delay: float = 0.0
+    filter_gain: float = 0.5
+    restitution_range: tuple[float, ...] = (0.5, 1.0)
+    amplitude_range: tuple[float, ...] = (0.6, 1.5)
+    amplitude_grid: tuple[float, ...] = tuple(float(a) for a in np.round(np.arange(0.06, 0.3501, 0.0025), 4))
+    max_rate: float = 1.0
+    period: float = OBSERVER_PERIOD
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        for f in ("K_H", "m_B", "r_B", "g", "max_rate", "period"):
+            require_positive(f"CorRegulatorParams.{f}", getattr(self, f))
+        require_vector("CorRegulatorParams.contact_point_EE", self.contact_point_EE, 3)
+        require_range("CorRegulatorParams.onset_compression", self.onset_compression, 0.0, self.r_B, hi_open=True)
+        require_range("CorRegulatorParams.detection_delay", self.detection_delay, 0.0, 0.1)
+        require_range("CorRegulatorParams.filter_gain", self.filter_gain, 0.0, 1.0, lo_open=True)
+        lo, hi = require_vector("CorRegulatorParams.restitution_range", self.restitution_range, 2, 0.0, 1.0)
+        if not 0.0 < lo < hi:
+            raise ValueError(f"CorRegulatorParams.restitution_range = {self.restitution_range!r} must be (lo, hi) "
+                             "with 0 < lo < hi <= 1")
+        lo, hi = require_vector("CorRegulatorParams.amplitude_range", self.amplitude_range, 2, 0.0, None)
+        if not 0.0 < lo <= 1.0 <= hi:
+            raise ValueError(f"CorRegulatorParams.amplitude_range = {self.amplitude_range!r} must be (lo, hi) "
+                             "with 0 < lo <= 1 <= hi")
+        grid = require_vector("CorRegulatorParams.amplitude_grid", self.amplitude_grid, None, 0.0, None)
+        if grid.size < 3 or np.any(np.diff(grid) <= 0) or grid[0] <= 0:
+            raise ValueError(f"CorRegulatorParams.amplitude_grid must hold >= 3 increasing amplitudes > 0, "
+                             f"got {self.amplitude_grid!r}")
+
+    def ball1d(self, cor: float = 0.85) -> BallParams:
+        """The 1-DoF ball of the cycle map (COR ``cor``)."""
+        return BallParams(m_B=self.m_B, r_B=self.r_B, g=self.g, K_H=self.K_H, COR=cor)
+
+
+# the regulator's state vector
+_A, _ADOT, _A_TARGET, _E_HAT, _E_MODEL, _N, _PREV_MODE, _T1, _Z1, _V1, _HAVE_RELEASE = range(11)
+_STATE_SIZE = 11
+
+
+class CorEnergyRegulator(LeafSystem):
+    """Per-cycle identification of the floor's COR and the hand amplitude from the 1-DoF cycle
+    map (module docstring).
+
+    .. pydrake_system::
+
+        name: CorEnergyRegulator
+        input_ports:
+        - ball_state_estimate
+        - observer_mode
+        - hand_pose
+        output_ports:
+        - hand_amplitude
+        - cor_estimate
+
+    Input ports: ``ball_state_estimate`` (6) [x, xdot] and ``observer_mode`` (1) of
+    ``BallObserver3D`` (its raw estimate and mode); ``hand_pose`` (12) the measured hand pose
+    p_WE, R_WE. Output ports (functions of the state): ``hand_amplitude`` (2) [A, Adot],
+    ``cor_estimate`` (3) [e_hat, e_model, identifications]. Discrete state (11): A, Adot, the
+    target A, e_hat, e_model, the count, the previous mode and the last release (t1, z1, v1, valid).
+    """
+
+    def __init__(self, params: CorRegulatorParams | None = None) -> None:
+        super().__init__()
+        params = CorRegulatorParams() if params is None else params
+        if not isinstance(params, CorRegulatorParams):
+            raise ValueError(f"params must be a CorRegulatorParams, got {type(params).__name__}")
+        self.params = params
+        self.A_nom = float(params.hand.A)
+        hand = HandParams(A=params.hand.A, z0=params.hand.z0, T=params.hand.T, p=params.hand.p)
+        table = amplitude_table(params.ball1d(), hand, params.amplitude_grid)
+        ok = np.isfinite(table)
+        if ok.sum() < 2:
+            raise ValueError("CorRegulatorParams: the 1-DoF cycle map has a stable cycle for fewer than two "
+                             f"restitutions of COR_GRID (K_H = {params.K_H}, hand {hand})")
+        self._cor = np.asarray(COR_GRID)[ok]
+        self._a_opt = table[ok]
+        self._floor_time = floor_bounce(4.0, params.floor, params.m_B, params.g)[1]
+        speeds = np.linspace(1.0, 8.0, 29)
+        self._speeds = speeds
+        self._e_floor = np.array([floor_bounce(float(v), params.floor, params.m_B, params.g)[0] for v in speeds])
+        x0 = np.zeros(_STATE_SIZE)
+        x0[_A] = x0[_A_TARGET] = self.A_nom
+        x0[_E_HAT] = x0[_E_MODEL] = float(np.interp(4.0, speeds, self._e_floor))
+        x0[_PREV_MODE] = -1.0
+        self._state = self.DeclareDiscreteState(x0)
+        self._ball_port = self.DeclareVectorInputPort("ball_state_estimate", 6)
+        self._mode_port = self.DeclareVectorInputPort("observer_mode", 1)
+        self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
+        deps = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("hand_amplitude", 2, self._calc_amplitude, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("cor_estimate", 3, self._calc_cor, prerequisites_of_calc=deps)
+
+    # ---- the maps, pure functions ---------------------------------------------------------------
+    def a_opt(self, cor: float) -> float:
+        """A_opt(e) [m] of the tabulated 1-DoF cycle map (linear in e, clamped to the table)."""
+        return float(np.interp(cor, self._cor, self._a_opt))
+
+    def model_restitution(self, v: float) -> float:
+        """The model floor's restitution at impact speed ``v`` [m/s] (tabulated ``floor_bounce``)."""
+        return float(np.interp(v, self._speeds, self._e_floor))
+
+    def amplitude_for(self, cor: float, v_d: float) -> float:
+        """The commanded amplitude [m] for an identified COR at impact speed v_d (before the rate limit)."""
+        pr = self.params
+        A = self.A_nom + self.a_opt(cor) - self.a_opt(self.model_restitution(v_d))
+        return float(min(max(A, pr.amplitude_range[0] * self.A_nom), pr.amplitude_range[1] * self.A_nom))
+
+    @property
+    def floor_contact_time(self) -> float:
+        """The model floor's contact duration [s] at 4 m/s (``floor_bounce``)."""
+        return self._floor_time
+
+    # ---- the system -----------------------------------------------------------------------------
+    def _update(self, context, discrete_state):
+        pr = self.params
+        s = context.get_discrete_state(self._state).get_value().copy()
+        t = context.get_time()
+        mode = int(round(self._mode_port.Eval(context)[0]))
+        prev = int(s[_PREV_MODE])
+        if prev == CONTACT and mode != CONTACT:          # release: the estimate after the contact
+            x = self._ball_port.Eval(context)
+            s[_T1], s[_Z1], s[_V1], s[_HAVE_RELEASE] = t, x[2], x[5], 1.0
+        elif prev != CONTACT and prev >= 0 and mode == CONTACT and s[_HAVE_RELEASE] > 0.5:
+            x = self._ball_port.Eval(context)
+            t3 = t - pr.period - pr.detection_delay       # the mode was decided at the previous sample
+            z3 = catch_height(self._pose_port.Eval(context), x[:2], pr.contact_point_EE, pr.r_B,
+                              pr.onset_compression)
+            e, v_d = identify_restitution(s[_T1], s[_Z1], s[_V1], t3, z3, r_B=pr.r_B, g=pr.g,
+                                          floor_contact_time=self._floor_time)
+            s[_HAVE_RELEASE] = 0.0
+            if math.isfinite(e) and pr.restitution_range[0] < e < pr.restitution_range[1]:
+                s[_E_HAT] = e if s[_N] == 0 else s[_E_HAT] + pr.filter_gain * (e - s[_E_HAT])
+                s[_E_MODEL] = self.model_restitution(v_d)
+                s[_N] += 1
+                s[_A_TARGET] = self.amplitude_for(s[_E_HAT], v_d)
+        s[_PREV_MODE] = mode
+        step = pr.max_rate * pr.period
+        dA = min(max(s[_A_TARGET] - s[_A], -step), step)
+        s[_A] += dA
+        s[_ADOT] = dA / pr.period
+        discrete_state.get_mutable_vector(self._state).SetFromVector(s)
+
+    def _calc_amplitude(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector([s[_A], s[_ADOT]])
+
+    def _calc_cor(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector([s[_E_HAT], s[_E_MODEL], s[_N]])
+
+
+class AmplitudeScaledTrajectory(LeafSystem):
+    """A joint-space plan of the dribbling hand with its amplitude scaled: the elastic arm's
+    route for the ``CorEnergyRegulator`` amplitude, whose plan holds the vertical motion (22)
+    (``diagrams.dribbling.elastic_arm``).
+
+    With q_ref the plan's configuration at the hand's mean height z0 and k = A / A_nom,
+
+        q_d = q_ref + k (q_plan - q_ref),   q_d^(m) = sum_j binom(m, j) k^(j) (q_plan - q_ref)^(m - j),
+
+    which scales the hand's height about z0 by k to first order in the joint motion (the
+    horizontal position and the palm direction are constant along the plan, so they stay, to
+    first order). k passes the critically damped fourth-order low-pass omega^4 / (s + omega)^4
+    of ``systems.elastic.task_correction`` (``filter_discretisation``), so q_d keeps four
+    continuous derivatives (ESP+ needs q_d in C^4, Assumption 3 of Keppler et al.).
+
+    .. pydrake_system::
+
+        name: AmplitudeScaledTrajectory
+        input_ports:
+        - nominal_trajectory
+        - hand_amplitude
+        output_ports:
+        - desired_trajectory
+
+    ``nominal_trajectory`` ((N_DERIVATIVES + 1) n) [q, qdot, ..., q^(4)]; ``hand_amplitude`` (2)
+    [A, Adot] (``CorEnergyRegulator``; unconnected: A_nom); ``desired_trajectory`` the scaled plan.
+    Discrete state: the filter of k - 1 (4) and its held input (1).
+    """
+
+    def __init__(self, q_ref: ArrayLike, A_nom: float, *, omega: float = 20.0, period: float = OBSERVER_PERIOD) -> None:
+        super().__init__()
+        from systems.elastic.task_correction import filter_discretisation
+        from systems.elastic.trajectory import N_DERIVATIVES
+
+        self.q_ref = require_vector("q_ref", q_ref, None)
+        self.n = n = self.q_ref.size
+        self.A_nom = require_positive("A_nom", A_nom)
+        self._nd = N_DERIVATIVES
+        self._Ad, self._Bd, self._c4 = filter_discretisation(omega, period)
+        self._binom = [[math.comb(m, j) for j in range(m + 1)] for m in range(N_DERIVATIVES + 1)]
+        self._nominal = self.DeclareVectorInputPort("nominal_trajectory", (N_DERIVATIVES + 1) * n)
+        self._amp = self.DeclareVectorInputPort("hand_amplitude", 2)
+        self._state = self.DeclareDiscreteState(5)
+        self.DeclarePeriodicDiscreteUpdateEvent(require_positive("period", period), 0.0, self._update)
+        self.DeclareVectorOutputPort("desired_trajectory", (N_DERIVATIVES + 1) * n, self._calc,
+                                     prerequisites_of_calc={self._nominal.ticket(), self.xd_ticket()})
+
+    def _update(self, context, discrete_state):
+        s = context.get_discrete_state(self._state).get_value()
+        u = float(self._amp.Eval(context)[0]) / self.A_nom - 1.0 if self._amp.HasValue(context) else 0.0
+        x = self._Ad @ s[:4] + self._Bd * u
+        discrete_state.get_mutable_vector(self._state).SetFromVector(np.concatenate([x, [u]]))
+
+    def scaled(self, nominal: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The scaled plan (N_DERIVATIVES + 1, n) from the nominal one and [k - 1, k', k'', k''', k'''']."""
+        D = np.asarray(nominal, float).reshape(self._nd + 1, self.n).copy()
+        D[0] -= self.q_ref
+        k = np.concatenate([[1.0 + y[0]], y[1:]])
+        out = np.zeros_like(D)
+        for m in range(self._nd + 1):
+            for j in range(m + 1):
+                out[m] += self._binom[m][j] * k[j] * D[m - j]
+        out[0] += self.q_ref
+        return out
+
+    def _calc(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        y = np.concatenate([s[:4], [self._c4[:4] @ s[:4] + self._c4[4] * s[4]]])
+        output.SetFromVector(self.scaled(self._nominal.Eval(context), y).ravel())
