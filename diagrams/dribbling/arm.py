@@ -38,8 +38,16 @@ from systems.common.simulation import SimulatorSettings, make_simulator
 from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrical_coordinates
-from systems.dribbling.contact import ContactParams, FingerParams, floor_with_cor_error
+from systems.dribbling.contact import (
+    ContactParams,
+    FingerParams,
+    HuntCrossleyParams,
+    finger_stiffness,
+    floor_with_cor_error,
+)
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
+from systems.dribbling.energy_regulation import CorEnergyRegulator, CorRegulatorParams
+from systems.dribbling.hand import HandParams
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.model_errors import ModelErrors, same_geometry
 from systems.dribbling.observer1d import OBSERVER_PERIOD
@@ -166,6 +174,29 @@ def add_loss_supervisor(b: DiagramBuilder, params: SafeHoldParams, observer: Bal
     b.Connect(observer.GetOutputPort("ball_position_filtered"), sup.GetInputPort("ball_position_estimate"))
     b.Connect(setpoint_port, sup.GetInputPort("setpoint"))
     return sup
+
+
+def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_port: OutputPort, *, hand: HandParams,
+                      contact_point_EE: ArrayLike, K_H: float, surface_stiffness: float | None,
+                      floor: HuntCrossleyParams) -> CorEnergyRegulator:
+    """A ``CorEnergyRegulator`` (``systems.dribbling.energy_regulation``) fed by the ball observer's
+    raw estimate and mode and the measured hand pose ({EE}, x_EE the palm normal); the caller
+    connects its ``hand_amplitude``. Its model: the observer's ball, the model ``floor``, the
+    hand trajectory ``hand`` (22), the hand's contact point ``contact_point_EE`` in {EE}, the
+    1-DoF map's stiffness ``K_H`` [N/m]; the ball's compression at detection is the observer's
+    contact threshold over ``surface_stiffness`` (the finger's (17) at its nominal contact; None:
+    a rigid plate, no compression), the detection delay the observer's pre-filter group delay 2 tau."""
+    ball = observer.ball
+    compression = 0.0 if surface_stiffness is None else observer.params.contact_threshold / float(surface_stiffness)
+    params = CorRegulatorParams(
+        hand=HandParams(A=hand.A, z0=hand.z0, T=hand.T, p=hand.p), K_H=float(K_H), m_B=ball.m_B, r_B=ball.r_B,
+        g=ball.g, floor=floor, contact_point_EE=tuple(float(v) for v in np.asarray(contact_point_EE, float)),
+        onset_compression=compression, detection_delay=2.0 / (2.0 * math.pi * observer.pre_filter_hz))
+    reg = b.AddNamedSystem("cor_regulator", CorEnergyRegulator(params))
+    b.Connect(observer.GetOutputPort("ball_state_estimate"), reg.GetInputPort("ball_state_estimate"))
+    b.Connect(observer.GetOutputPort("observer_mode"), reg.GetInputPort("observer_mode"))
+    b.Connect(hand_pose_port, reg.GetInputPort("hand_pose"))
+    return reg
 
 
 def safe_hold_report(t: ArrayLike, hold_state: ArrayLike, *, motor_torque: ArrayLike, joint_speed: ArrayLike,
@@ -608,7 +639,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                            ball_push: Iterable[float] = (), ball_cor_error: float = 0.0,
                            safe_hold: SafeHoldParams | None = None, hold_duration: float = 0.0,
                            sensor_fault: SensorFaultParams | None = None,
-                           model_errors: ModelErrors | None = None) -> DribblingArmResult:
+                           model_errors: ModelErrors | None = None, cor_regulation: bool = False) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -656,6 +687,11 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     limits differ from the model (the observer, the controllers and the IK keep ``ball``,
     ``controller.finger`` and ``arm``; ``contact.finger`` may differ from the controller's in
     its stiffness only).
+
+    ``cor_regulation``: the vertical energy regulation (``add_cor_regulator``): the floor's COR
+    identified per cycle from the observer, the amplitude of (84) corrected from the 1-DoF cycle
+    map (``systems.dribbling.energy_regulation``); ``meta["cor_estimate"]`` (N, 3) and
+    ``meta["hand_amplitude"]`` (N, 2) log it. False: the fixed amplitude of ``controller.hand``.
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
@@ -723,6 +759,14 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
     supervisor = add_loss_supervisor(b, hold_params, obs, sp.get_output_port())
     b.Connect(supervisor.GetOutputPort("hold"), ctrl.GetInputPort("hold"))
+    regulator = None
+    if cor_regulation:   # the vertical energy regulation: the amplitude of (84) from the identified COR
+        fp = ctrl_params.finger
+        K_f = float(finger_stiffness(fp.nominal_contact, fp))
+        regulator = add_cor_regulator(b, obs, kin.GetOutputPort("hand_pose"), hand=ctrl_params.hand,
+                                      contact_point_EE=(fp.delta_x, 0.0, fp.Delta_H), K_H=K_f, surface_stiffness=K_f,
+                                      floor=contact.floor)
+        b.Connect(regulator.GetOutputPort("hand_amplitude"), ctrl.GetInputPort("hand_amplitude"))
     imp = b.AddNamedSystem("impedance_controller", CartesianImpedanceController(arm_params, imp_params))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), imp.GetInputPort("desired_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), imp.GetInputPort("desired_velocity"))
@@ -746,6 +790,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                          "x": arm_sys.ports["link_state"],
                          "m": arm_sys.ports["motor_state"],
                          "u_applied": arm_sys.ports["applied_motor_torque"]})
+    reg_logs = {} if regulator is None else add_logs(b, {"cor": regulator.GetOutputPort("cor_estimate"),
+                                                          "amp": regulator.GetOutputPort("hand_amplitude")})
     diagram = b.Build()
     diagram.set_name("dribbling_arm")
 
@@ -773,7 +819,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                      contact_wrench_estimate=data("wrench_hat"), q0=q0, hand_pose_desired=data("pose_des"),
                      motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque,
                      ball_push=push, ball_cor_error=float(ball_cor_error),
-                     motor_power=np.sum(data("u_applied") * data("m")[:, 7:], axis=1))
+                     motor_power=np.sum(data("u_applied") * data("m")[:, 7:], axis=1),
+                     **{k: reg_logs[s].FindLog(root).data().T for k, s in (("cor_estimate", "cor"), ("hand_amplitude", "amp"))
+                        if s in reg_logs})
     if html is not None:
         dribbling_arm_replay(result, html)
     return result

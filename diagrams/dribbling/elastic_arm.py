@@ -72,6 +72,7 @@ from pydrake.systems.primitives import (
 
 from diagrams.dribbling.arm import (
     LOG_PERIOD,
+    add_cor_regulator,
     add_loss_supervisor,
     advance_with_push,
     ball_disturbances,
@@ -93,6 +94,7 @@ from systems.dribbling.contact import (
 )
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
 from systems.dribbling.cycle import analytic_cycle, limit_cycle
+from systems.dribbling.energy_regulation import AmplitudeScaledTrajectory
 from systems.dribbling.hand import HandParams, hand_state
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.model_errors import ModelErrors
@@ -197,6 +199,12 @@ class ElasticArmDribbleParams:
             horizontal loop of this diagram was built and measured with the latter: without it
             the ball was lost at 4.4 s with 0.05 Nm joint-torque noise; estimate RMS after 3 s at
             sigma = 0 with the fingers: 1.4 cm with the former all-axis lead, 3.6 cm without).
+        cor_regulation: the vertical energy regulation (``diagrams.dribbling.arm.add_cor_regulator``,
+            ``systems.dribbling.energy_regulation``): the floor's COR identified per cycle, the
+            plan's amplitude scaled about z0 (``AmplitudeScaledTrajectory``) from the 1-DoF cycle
+            map at K_H = the hand's nominal stiffness; ``meta["cor_estimate"]`` (N, 3) and
+            ``meta["hand_amplitude"]`` (N, 2) log it. Off by default (measured: it does not keep
+            the ball under a COR error of +-10 % and loses the nominal LWR run; see the module).
     """
 
     hand_trajectory: HandParams = HandParams(t0=-0.208)   # -pT/2: start at the apex
@@ -230,6 +238,7 @@ class ElasticArmDribbleParams:
     sensor_fault: SensorFaultParams | None = None
     model_errors: ModelErrors | None = None
     simulator_config: SimulatorSettings = SIMULATOR_CONFIG
+    cor_regulation: bool = False
     eta_tol: float = ETA_TOL
     eta_max_iter: int = ETA_MAX_ITER
 
@@ -527,7 +536,15 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     normal_H = X_HAND_EE.rotation().matrix()[:, 0]
     follow = b.AddNamedSystem("hand_following", TaskCorrectedTrajectory(MODEL, "hand", point_H, normal_H,
                                                                           omega=params.follow_omega))
-    b.Connect(src.get_output_port(), follow.GetInputPort("nominal_trajectory"))
+    scaler = None
+    if params.cor_regulation:   # the plan's amplitude about z0 from the COR regulator (below)
+        hp = params.hand_trajectory
+        t_ref = hp.t0 + np.ceil((hp.ramp_duration + hp.T - hp.t0) / hp.T) * hp.T   # a phase of (22) at z0
+        scaler = b.AddNamedSystem("amplitude_scaling", AmplitudeScaledTrajectory(trajectory.derivatives(t_ref)[0], hp.A))
+        b.Connect(src.get_output_port(), scaler.GetInputPort("nominal_trajectory"))
+        b.Connect(scaler.GetOutputPort("desired_trajectory"), follow.GetInputPort("nominal_trajectory"))
+    else:
+        b.Connect(src.get_output_port(), follow.GetInputPort("nominal_trajectory"))
     # the safe hold: once the supervisor (below) declares the ball lost, the plan stops at its start posture
     plan_speed = np.abs(np.diff(q_plan_samples, axis=0)).max(axis=0) / LOG_PERIOD
     holding = b.AddNamedSystem("safe_hold", HoldingTrajectory(trajectory.derivatives(0.0)[0], plan_speed,
@@ -598,6 +615,13 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
             setpoints if setpoints is not None else [(0.0, ctrl_params.phi_des, ctrl_params.d_des)]))
     b.Connect(sp.get_output_port(), ctrl.GetInputPort("setpoint"))
     supervisor = add_loss_supervisor(b, safe_hold_params_for(params.hand_trajectory), obs, sp.get_output_port())
+    regulator = None
+    if scaler is not None:
+        K_surface = None if hand == "plate" else float(finger_stiffness(params.finger.nominal_contact, params.finger))
+        regulator = add_cor_regulator(b, obs, kin.GetOutputPort("hand_pose"), hand=params.hand_trajectory,
+                                      contact_point_EE=_contact_point_EE(hand, params), K_H=float(K_hand0),
+                                      surface_stiffness=K_surface, floor=params.contact.floor)
+        b.Connect(regulator.GetOutputPort("hand_amplitude"), scaler.GetInputPort("hand_amplitude"))
     b.Connect(supervisor.GetOutputPort("hold"), ctrl.GetInputPort("hold"))
     b.Connect(supervisor.GetOutputPort("hold"), holding.GetInputPort("hold"))
     fp = ctrl_params.finger
@@ -641,6 +665,8 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
              "wrench_hat": est.GetOutputPort("contact_wrench_EE"), "qd": holding.GetOutputPort("desired_trajectory"),
              "hold": supervisor.GetOutputPort("hold_state"),
              "sp": sp.get_output_port()}
+    if regulator is not None:
+        ports.update(cor=regulator.GetOutputPort("cor_estimate"), amp=regulator.GetOutputPort("hand_amplitude"))
     logs = {}
     for name, port in ports.items():
         sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), LOG_PERIOD))
@@ -740,7 +766,8 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
                 **adaptation_meta,
                 ball_drift=float(np.max(np.hypot(ball_pos[:, 0] - params.dribble_point[0],
                                                   ball_pos[:, 1] - params.dribble_point[1]))),
-                safe_hold=safe_hold_report(t, data("hold"), motor_torque=u, joint_speed=x[:, n:], hand_position=pose[:, :3]))
+                safe_hold=safe_hold_report(t, data("hold"), motor_torque=u, joint_speed=x[:, n:], hand_position=pose[:, :3]),
+                **({"cor_estimate": data("cor"), "hand_amplitude": data("amp")} if "cor" in logs else {}))
     return ElasticArmDribbleResult(
         t=t, ball_position=ball_pos, ball_position_estimate=data("est"), hand_pose=pose, q=x[:, :n],
         theta=m[:, :n], q_desired=data("qd")[:, :n], joint_torque=data("tau"), motor_torque=u,
