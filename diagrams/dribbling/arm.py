@@ -691,7 +691,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     ``cor_regulation``: the vertical energy regulation (``add_cor_regulator``): the floor's COR
     identified per cycle from the observer, the amplitude of (84) corrected from the 1-DoF cycle
     map (``systems.dribbling.energy_regulation``); ``meta["cor_estimate"]`` (N, 3) and
-    ``meta["hand_amplitude"]`` (N, 2) log it. False: the fixed amplitude of ``controller.hand``.
+    ``meta["hand_amplitude"]`` (N, 2) log it. Off by default (False: the fixed amplitude of
+    ``controller.hand``): measured, it kept the ball neither under a COR error of -10 % nor of
+    +10 % and lost the nominal run (the figures in ``systems.dribbling.energy_regulation``).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):

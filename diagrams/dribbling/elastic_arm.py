@@ -204,7 +204,8 @@ class ElasticArmDribbleParams:
             plan's amplitude scaled about z0 (``AmplitudeScaledTrajectory``) from the 1-DoF cycle
             map at K_H = the hand's nominal stiffness; ``meta["cor_estimate"]`` (N, 3) and
             ``meta["hand_amplitude"]`` (N, 2) log it. Off by default (measured: it does not keep
-            the ball under a COR error of +-10 % and loses the nominal LWR run; see the module).
+            the ball under a COR error of +-10 % and loses the nominal LWR run; the figures in
+            ``systems.dribbling.energy_regulation``).
     """
 
     hand_trajectory: HandParams = HandParams(t0=-0.208)   # -pT/2: start at the apex

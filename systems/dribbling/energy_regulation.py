@@ -45,6 +45,22 @@ nominal run (e_hat = e_model) keeps its amplitude, clipped to ``amplitude_range`
 rate limited to ``max_rate``. A_opt is tabulated at construction on ``COR_GRID`` x
 ``amplitude_grid`` (one vectorised solve) and interpolated linearly in e.
 
+Measured (10 s runs, seed 0, the LWR diagram ``simulate_dribbling_arm(cor_regulation=True)`` and
+the elastic arm at sigma = 0 deg with the fingers, ``ElasticArmDribbleParams(cor_regulation=True)``).
+The identification: on the LWR, e_hat 0.789 at the first catch for a true 0.793 (COR -10 %),
+0.978 for 0.969 (+10 %), and 0.876-0.922 against the model's 0.881-0.915 in the nominal run (the
+scatter of the catch's detection and of the release estimate); on the elastic arm 0.769 / 0.793
+(filtered) for 0.806 and 0.913 / 0.936 for 0.985. The correction did not keep the ball: LWR
+COR -10 % lost at 1.57 s and +10 % at 3.22 s (1.57 and 3.22 s without it), elastic -10 % lost at
+2.35 s (2.34 s) and +10 % at 3.10 s (without: ESP+ stopped, fixed point (38) not solved); the
+nominal LWR run was lost at 6.2 s (kept 10 s without), the amplitude following the
+identification's scatter (0.164-0.177 m). Why, for -10 % on the LWR: the first identification
+comes at the first catch (0.42 s), which lies in the ramp-in; the ball leaves that contact with
+its apex at 0.446 m, below the reach of the hand (whose finger plane the impedance loop brings
+only to 0.61 m against the commanded 0.58 m), so it is never touched again, whatever the
+amplitude of the later cycles. The 1-DoF map's steady state (A = 0.22 m) is not reached from this
+start. The diagrams therefore leave the regulation off by default.
+
 Outputs: ``hand_amplitude`` (2) [A [m], Adot [m/s]] (Adot the rate-limited slope, so a consumer
 can differentiate A s(t) exactly) and ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
 identification, number of identifications].
