@@ -135,3 +135,19 @@ def test_planar_push_and_missed_contact_act_on_the_plant():
     assert np.allclose(dz[inside], MISSED_CONTACT_LIFT, atol=5e-3) and np.allclose(dz[t < 0.15 - 1e-9], 0.0, atol=1e-9)
     assert np.all(r.contact_flags[inside, 1] == 0.0)
     assert np.any(nominal.contact_flags[inside, 1] > 0.5)    # the nominal hand touched the ball there
+
+
+def test_planar_sensor_fault_noise_is_stated_to_the_observer():
+    """A noisy SensorFault on the planar loop's wrench sets the observer's noise model: its
+    pre-filter is the one derived from that noise (``pre_filter_for_noise``), 200 Hz without."""
+    from systems.dribbling.contact import FingerParams
+    from systems.dribbling.observer3d import PRE_FILTER_MAX_HZ, BallObserver3D, with_wrench_noise
+    from systems.sensing.sensor_faults import SensorFaultParams
+
+    noisy = SensorFaultParams(noise_std=(0.5, 0.5, 0.5, 0.05, 0.05, 0.05), seed=1)
+    r = simulate_dribbling_planar(duration=0.01, sensor_fault=noisy)
+    expected = BallObserver3D(finger=FingerParams(), params=with_wrench_noise(None, (0.5, 0.05))).pre_filter_hz
+    assert expected < 0.5 * PRE_FILTER_MAX_HZ
+    assert r.meta["observer_pre_filter_hz"] == pytest.approx(expected, rel=1e-12)
+    quiet = simulate_dribbling_planar(duration=0.01, sensor_fault=SensorFaultParams(dropout=0.1, seed=1))
+    assert quiet.meta["observer_pre_filter_hz"] == PRE_FILTER_MAX_HZ

@@ -412,7 +412,8 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints: Iterable[Seq
 
     Faults (the fault campaign, ``diagrams.dribbling.faults``): ``sensor_fault`` puts a
     ``SensorFault`` (dropouts, latency, bias, noise; force first, N and Nm) between the contact
-    wrench and the observer. ``model_errors``: the simulated ball and finger differ from the
+    wrench and the observer; its noise is stated to the observer (``with_wrench_noise``: the
+    pre-filter follows it unless ``observer`` states a noise). ``model_errors``: the simulated ball and finger differ from the
     model (``ModelErrors``; the observer and the controller keep ``ball`` and
     ``controller.finger``, ``contact.finger`` must have the controller's geometry and may differ
     in its stiffness). ``missed_contacts``: start times [s] of windows of one hand period in
@@ -440,6 +441,10 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints: Iterable[Seq
     true_contact = dataclasses.replace(true_contact, finger=errors.finger(contact.finger))
     b = DiagramBuilder()
     ball_sys = b.AddNamedSystem("ball", Ball6D(true_ball, true_contact))
+    if sensor_fault is not None and np.any(np.asarray(sensor_fault.noise_std, float) > 0):
+        # the fault's noise is the wrench noise this scenario states: the pre-filter follows it
+        std = np.broadcast_to(np.asarray(sensor_fault.noise_std, float), (6,))
+        observer = with_wrench_noise(observer, (float(std[:3].max()), float(std[3:].max())))
     obs = b.AddNamedSystem("observer", BallObserver3D(ball, ctrl_params.finger, observer,
                                                       initial_estimate=(start + np.asarray(estimate_error, float),
                                                                         ball_start_velocity)))
@@ -475,7 +480,7 @@ def simulate_dribbling_planar(*, duration: float = 10.0, setpoints: Iterable[Seq
     wall, lost, lost_time = _run(sim, ball_sys, ctrl_params, duration, progress, push)
     return _result(logs, root, sim, wall, lost, lost_time, case="planar", duration=duration, seed=seed,
                    ball_push=push, ball_cor_error=float(ball_cor_error),
-                   hand_spatial_velocity=logs["vel"].FindLog(root).data().T)
+                   hand_spatial_velocity=logs["vel"].FindLog(root).data().T, observer_pre_filter_hz=obs.pre_filter_hz)
 
 
 def hand_contact_point_height(result: DribblingArmResult, finger: FingerParams | None = None) -> np.ndarray:
