@@ -91,11 +91,11 @@ class ThrowSpread3D:
     d_elevation_deg, d_position), zero by default; ``ThrowSpread3D.fixed(...)`` is one exact throw.
 
     Attributes:
-        speed: bound of the relative release-speed deviation, in [0, 1) (0.05: +-5 %).
+        speed: bound of the relative release-speed deviation [1], in [0, 1) (0.05: +-5 %).
         azimuth_deg: bound of the azimuth deviation [deg], in [0, 45].
         elevation_deg: bound of the elevation deviation [deg], in [0, 45].
         position: bound of the release-position deviation per axis (x, y, z) [m], in [0, 1].
-        d_speed: centre of the relative speed deviation; |d_speed| + speed < 1.
+        d_speed: centre of the relative speed deviation [1]; |d_speed| + speed < 1.
         d_azimuth_deg: centre of the azimuth deviation [deg], in [-180, 180].
         d_elevation_deg: centre of the elevation deviation [deg]; the nominal elevation plus
             d_elevation_deg +- elevation_deg stays within (-90, 90) deg.

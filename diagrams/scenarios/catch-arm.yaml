@@ -3,7 +3,7 @@
 # Written by: python -m diagrams scenario catch-arm [--scenario FILE] [--set PATH=VALUE ...]
 # the spread the throw is drawn from (ThrowSpread3D.fixed(...): one exact throw).
 throw:
-  # bound of the relative release-speed deviation, in [0, 1) (0.05: +-5 %).
+  # bound of the relative release-speed deviation [1], in [0, 1) (0.05: +-5 %).
   speed: 0.05
   # bound of the azimuth deviation [deg], in [0, 45].
   azimuth_deg: 3.0
@@ -11,7 +11,7 @@ throw:
   elevation_deg: 3.0
   # bound of the release-position deviation per axis (x, y, z) [m], in [0, 1].
   position: 0.02
-  # centre of the relative speed deviation; |d_speed| + speed < 1.
+  # centre of the relative speed deviation [1]; |d_speed| + speed < 1.
   d_speed: 0.0
   # centre of the azimuth deviation [deg], in [-180, 180].
   d_azimuth_deg: 0.0

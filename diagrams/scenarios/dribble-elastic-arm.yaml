@@ -221,6 +221,13 @@ params:
     target_realtime_rate: 0.0
     # publish events (e.g. visualizers) after every step, not only at their own periods.
     publish_every_time_step: false
+  # the vertical energy regulation (diagrams.dribbling.arm.add_cor_regulator,
+  # systems.dribbling.energy_regulation): the floor's COR identified per cycle, the plan's amplitude
+  # scaled about z0 (AmplitudeScaledTrajectory) from the 1-DoF cycle map at K_H = the hand's nominal
+  # stiffness; meta["cor_estimate"] (N, 3) and meta["hand_amplitude"] (N, 2) log it. Off by default
+  # (measured: it does not keep the ball under a COR error of +-10 % and loses the nominal LWR run;
+  # the figures in systems.dribbling.energy_regulation).
+  cor_regulation: false
   # ESP+'s tolerance of the fixed point (38) [rad] (ETA_TOL); a step that cannot meet it within
   # eta_max_iter iterations ends the run with failure="controller".
   eta_tol: 1.0e-09
