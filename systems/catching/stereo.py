@@ -15,7 +15,10 @@ catching diagram may place the rig elsewhere): the arm's base at the world origi
 2.5 m away along +x releasing at about (2.5, 0.25, 1.6) m, the ball arriving near (0.7, 0, 1.45)
 m after 0.6 s; the rig stands behind the arm at (-0.8, 0, 1.6) m looking towards (2.5, 0, 1.2) m
 (tilted 7 degrees down), so the arrival is at depth ``CATCH_DEPTH`` = 1.5 m, the release at 3.3 m.
-A 1280 x 1024 image with f = 1100 px sees 60 x 50 degrees: the whole flight.
+A 1280 x 1024 image with f = 1100 px sees 60 x 50 degrees: the whole flight of that throw. The
+3-D catching diagram's nominal throw now passes beside the arm (``diagrams.catching.arm3d``:
+(2.0, 0.55, 1.6) -> (0.1, 0.6, 1.35) m); with this default rig its arrival is 34 degrees off the
+axis, outside the image: the cameras lose the ball at about 0.46 s, 0.16 s before the catch.
 
 **Measurement.** Image pair k is taken at t_k = k / rate: the ball centre p projects to
 pixels (u, v) in each camera (u = f x_C / z_C + c_u, v = f y_C / z_C + c_v) with independent
