@@ -178,10 +178,11 @@ def add_loss_supervisor(b: DiagramBuilder, params: SafeHoldParams, observer: Bal
 
 def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_port: OutputPort, *, hand: HandParams,
                       contact_point_EE: ArrayLike, K_H: float, surface_stiffness: float | None,
-                      floor: HuntCrossleyParams) -> CorEnergyRegulator:
+                      floor: HuntCrossleyParams, desired_pose_port: OutputPort | None = None) -> CorEnergyRegulator:
     """A ``CorEnergyRegulator`` (``systems.dribbling.energy_regulation``) fed by the ball observer's
     raw estimate and mode and the measured hand pose ({EE}, x_EE the palm normal); the caller
-    connects its ``hand_amplitude``. Its model: the observer's ball, the model ``floor``, the
+    connects its ``hand_amplitude`` (and its ``hand_offset``, the catch offset, when it passes the
+    commanded pose ``desired_pose_port``, from which the regulator measures the hand's lag). Its model: the observer's ball, the model ``floor``, the
     hand trajectory ``hand`` (22), the hand's contact point ``contact_point_EE`` in {EE}, the
     1-DoF map's stiffness ``K_H`` [N/m]; the ball's compression at detection is the observer's
     contact threshold over ``surface_stiffness`` (the finger's (17) at its nominal contact; None:
@@ -196,6 +197,8 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_por
     b.Connect(observer.GetOutputPort("ball_state_estimate"), reg.GetInputPort("ball_state_estimate"))
     b.Connect(observer.GetOutputPort("observer_mode"), reg.GetInputPort("observer_mode"))
     b.Connect(hand_pose_port, reg.GetInputPort("hand_pose"))
+    if desired_pose_port is not None:
+        b.Connect(desired_pose_port, reg.GetInputPort("desired_hand_pose"))
     return reg
 
 
@@ -772,8 +775,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
         K_f = float(finger_stiffness(fp.nominal_contact, fp))
         regulator = add_cor_regulator(b, obs, kin.GetOutputPort("hand_pose"), hand=ctrl_params.hand,
                                       contact_point_EE=(fp.delta_x, 0.0, fp.Delta_H), K_H=K_f, surface_stiffness=K_f,
-                                      floor=contact.floor)
+                                      floor=contact.floor, desired_pose_port=ctrl.GetOutputPort("desired_hand_pose"))
         b.Connect(regulator.GetOutputPort("hand_amplitude"), ctrl.GetInputPort("hand_amplitude"))
+        b.Connect(regulator.GetOutputPort("hand_offset"), ctrl.GetInputPort("hand_offset"))
     imp = b.AddNamedSystem("impedance_controller", CartesianImpedanceController(arm_params, imp_params))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), imp.GetInputPort("desired_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), imp.GetInputPort("desired_velocity"))
@@ -798,7 +802,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                          "m": arm_sys.ports["motor_state"],
                          "u_applied": arm_sys.ports["applied_motor_torque"]})
     reg_logs = {} if regulator is None else add_logs(b, {"cor": regulator.GetOutputPort("cor_estimate"),
-                                                          "amp": regulator.GetOutputPort("hand_amplitude")})
+                                                          "amp": regulator.GetOutputPort("hand_amplitude"),
+                                                          "offset": regulator.GetOutputPort("hand_offset")})
     diagram = b.Build()
     diagram.set_name("dribbling_arm")
 
@@ -827,7 +832,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                      motor_torque=data("u"), k_O=k_O, compensate_external_torque=compensate_external_torque,
                      ball_push=push, ball_cor_error=float(ball_cor_error),
                      motor_power=np.sum(data("u_applied") * data("m")[:, 7:], axis=1),
-                     **{k: reg_logs[s].FindLog(root).data().T for k, s in (("cor_estimate", "cor"), ("hand_amplitude", "amp"))
+                     **{k: reg_logs[s].FindLog(root).data().T for k, s in (("cor_estimate", "cor"), ("hand_amplitude", "amp"),
+                                                                                 ("hand_offset", "offset"))
                         if s in reg_logs})
     if html is not None:
         dribbling_arm_replay(result, html)

@@ -47,6 +47,10 @@ scaled alike, so an amplitude identified during the ramp acts on its last contac
     z = z0 + k (z_nom - z0),   zdot = k zdot_nom + kdot (z_nom - z0),   zddot = k zddot_nom + 2 kdot zdot_nom
 
 (kddot = 0: the input's A is rate limited, piecewise linear).
+
+Catch offset (not in the paper; ``systems.dribbling.energy_regulation``): the optional
+``hand_offset`` input [dz, dzdot] shifts the finger plane's trajectory by dz (z + dz, zdot +
+dzdot; dz rate limited, so no acceleration), which lowers the hand to meet an under-energised ball.
 """
 from __future__ import annotations
 
@@ -157,6 +161,7 @@ class DribblingController(LeafSystem):
         - setpoint
         - hold
         - hand_amplitude
+        - hand_offset
         output_ports:
         - desired_hand_pose
         - desired_hand_velocity
@@ -171,6 +176,8 @@ class DribblingController(LeafSystem):
             unconnected -> never.
         ``hand_amplitude`` (2, optional): [A [m], Adot [m/s]] of (84) (module
             docstring; ``CorEnergyRegulator``); unconnected -> ``hand.A``.
+        ``hand_offset`` (2, optional): [dz [m], dzdot [m/s]] of the finger plane (module
+            docstring; ``CorEnergyRegulator``); unconnected -> 0.
     Output ports:
         ``desired_hand_pose`` (12): p_WE, R_WE column-major (first-order hold between samples).
         ``desired_hand_velocity`` (6): [omega_WE, v_WE] (Drake order).
@@ -199,6 +206,7 @@ class DribblingController(LeafSystem):
         self._sp_port = self.DeclareVectorInputPort("setpoint", 2)
         self._hold_port = self.DeclareVectorInputPort("hold", 1)
         self._amp_port = self.DeclareVectorInputPort("hand_amplitude", 2)
+        self._offset_port = self.DeclareVectorInputPort("hand_offset", 2)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
         deps = {self.time_ticket(), self.xd_ticket()}  # no direct feedthrough (no algebraic loops)
         self.DeclareVectorOutputPort("desired_hand_pose", 12, self._calc_pose, prerequisites_of_calc=deps)
@@ -209,24 +217,31 @@ class DribblingController(LeafSystem):
         self.DeclareStateOutputPort("tilts", self._tilts)
 
     # ---- the control law, a pure function (used by the update and by tests) ------------------
-    def hand_height(self, t: float, amplitude: Sequence[float] | np.ndarray | None = None) -> tuple[float, float, float]:
+    def hand_height(self, t: float, amplitude: Sequence[float] | np.ndarray | None = None,
+                    offset: Sequence[float] | np.ndarray | None = None) -> tuple[float, float, float]:
         """(z, zdot, zddot) of the finger plane (84) at t, with ``amplitude`` = [A, Adot] replacing
-        the amplitude (module docstring); None: the nominal (22)."""
+        the amplitude and ``offset`` = [dz, dzdot] shifting it (module docstring); None: the nominal (22)."""
         z, zd, zdd = self._hand_reference(t)
         hp = self.params.hand
-        if amplitude is None:
-            return z, zd, zdd
-        k, kd = float(amplitude[0]) / hp.A, float(amplitude[1]) / hp.A
-        return hp.z0 + k * (z - hp.z0), k * zd + kd * (z - hp.z0), k * zdd + 2.0 * kd * zd
+        if amplitude is not None:
+            k, kd = float(amplitude[0]) / hp.A, float(amplitude[1]) / hp.A
+            z, zd, zdd = hp.z0 + k * (z - hp.z0), k * zd + kd * (z - hp.z0), k * zdd + 2.0 * kd * zd
+        if offset is not None:
+            z, zd = z + float(offset[0]), zd + float(offset[1])
+        return z, zd, zdd
 
     def _amplitude(self, context) -> np.ndarray | None:
         return self._amp_port.Eval(context) if self._amp_port.HasValue(context) else None
 
+    def _offset(self, context) -> np.ndarray | None:
+        return self._offset_port.Eval(context) if self._offset_port.HasValue(context) else None
+
     def reference(self, t: float, x_B: np.ndarray, xdot_B: np.ndarray, integral: np.ndarray,
-                  setpoint: Sequence[float] | np.ndarray, amplitude: Sequence[float] | np.ndarray | None = None
+                  setpoint: Sequence[float] | np.ndarray, amplitude: Sequence[float] | np.ndarray | None = None,
+                  offset: Sequence[float] | np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(84)-(87) at time t for the observed ball; returns (pose (12), velocity (6), tilts, errors).
-        ``amplitude``: [A, Adot] of (84) (``hand_height``), None for ``hand.A``."""
+        ``amplitude``: [A, Adot] of (84), ``offset``: [dz, dzdot] (``hand_height``), None: nominal."""
         pr = self.params
         fp = pr.finger
         phi_des, d_des = float(setpoint[0]), float(setpoint[1])
@@ -245,7 +260,7 @@ class DribblingController(LeafSystem):
         beta = min(max(beta, -pr.max_tilt), pr.max_tilt)
         gamma = min(max(gamma, -pr.max_tilt), pr.max_tilt)
         R = hand_rotation(phi_B, beta, gamma)
-        z, zd, _ = self.hand_height(t, amplitude)
+        z, zd, _ = self.hand_height(t, amplitude, offset)
         rho = d_B - fp.Delta_H  # (85)
         s, c = math.sin(phi_B), math.cos(phi_B)
         # (85) with the finger plane at z(t): the intended contact point r_C = (delta_x, 0,
@@ -303,7 +318,8 @@ class DribblingController(LeafSystem):
         t = context.get_time()
         integral = context.get_discrete_state(self._integral).get_value().copy()
         pose, vel, tilts, err = self.reference(t, self._pos_port.Eval(context), self._vel_port.Eval(context),
-                                               integral, self._setpoint(context), self._amplitude(context))
+                                               integral, self._setpoint(context), self._amplitude(context),
+                                               self._offset(context))
         pr = self.params
         integral += pr.period * err
         lim = pr.integral_limit

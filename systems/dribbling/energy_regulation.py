@@ -171,6 +171,12 @@ class CorRegulatorParams:
         amplitude_grid: the amplitudes [m] on which A_opt is searched (> 0, increasing).
         max_rate: the commanded amplitude's rate limit [m/s], > 0.
         period: update period [s] (the observer's 1 ms).
+        dead_band: the amplitude stays A_nom while |e_hat - e_model(v_d)| <= dead_band, >= 0 (the
+            identification's scatter on a nominal floor, which the correction must not follow).
+        catch_depth: the catch offset's target overlap [m], >= 0: the next apex's ball top must
+            rise this far above the lowest finger plane the hand reaches (``hand_offset``).
+        max_offset: the catch offset's bound [m], >= 0 (0: no offset).
+        offset_rate: the catch offset's rate limit [m/s], > 0.
     """
 
     hand: HandParams = field(default_factory=HandParams)
@@ -188,15 +194,22 @@ class CorRegulatorParams:
     amplitude_grid: tuple[float, ...] = tuple(float(a) for a in np.round(np.arange(0.06, 0.3501, 0.0025), 4))
     max_rate: float = 1.0
     period: float = OBSERVER_PERIOD
+    dead_band: float = 0.03
+    catch_depth: float = 0.02
+    max_offset: float = 0.1
+    offset_rate: float = 0.3
 
     def __post_init__(self) -> None:
         check_fields(self)
-        for f in ("K_H", "m_B", "r_B", "g", "max_rate", "period"):
+        for f in ("K_H", "m_B", "r_B", "g", "max_rate", "period", "offset_rate"):
             require_positive(f"CorRegulatorParams.{f}", getattr(self, f))
         require_vector("CorRegulatorParams.contact_point_EE", self.contact_point_EE, 3)
         require_range("CorRegulatorParams.onset_compression", self.onset_compression, 0.0, self.r_B, hi_open=True)
         require_range("CorRegulatorParams.detection_delay", self.detection_delay, 0.0, 0.1)
         require_range("CorRegulatorParams.filter_gain", self.filter_gain, 0.0, 1.0, lo_open=True)
+        require_range("CorRegulatorParams.dead_band", self.dead_band, 0.0, 0.5)
+        require_range("CorRegulatorParams.catch_depth", self.catch_depth, 0.0, self.r_B)
+        require_range("CorRegulatorParams.max_offset", self.max_offset, 0.0, self.hand.z0)
         lo, hi = require_vector("CorRegulatorParams.restitution_range", self.restitution_range, 2, 0.0, 1.0)
         if not 0.0 < lo < hi:
             raise ValueError(f"CorRegulatorParams.restitution_range = {self.restitution_range!r} must be (lo, hi) "
@@ -216,8 +229,10 @@ class CorRegulatorParams:
 
 
 # the regulator's state vector
-_A, _ADOT, _A_TARGET, _E_HAT, _E_MODEL, _N, _PREV_MODE, _T1, _Z1, _V1, _HAVE_RELEASE = range(11)
-_STATE_SIZE = 11
+(_A, _ADOT, _A_TARGET, _E_HAT, _E_MODEL, _N, _PREV_MODE, _T1, _Z1, _V1, _HAVE_RELEASE,
+ _DZ, _DZDOT, _DZ_TARGET, _LOW_MEAS, _LOW_CMD, _LAG) = range(17)
+_STATE_SIZE = 17
+_NO_LOW = 1e9     # "no sample yet" of the running minima
 
 
 class CorEnergyRegulator(LeafSystem):
@@ -231,15 +246,20 @@ class CorEnergyRegulator(LeafSystem):
         - ball_state_estimate
         - observer_mode
         - hand_pose
+        - desired_hand_pose
         output_ports:
         - hand_amplitude
         - cor_estimate
+        - hand_offset
 
     Input ports: ``ball_state_estimate`` (6) [x, xdot] and ``observer_mode`` (1) of
     ``BallObserver3D`` (its raw estimate and mode); ``hand_pose`` (12) the measured hand pose
-    p_WE, R_WE. Output ports (functions of the state): ``hand_amplitude`` (2) [A, Adot],
-    ``cor_estimate`` (3) [e_hat, e_model, identifications]. Discrete state (11): A, Adot, the
-    target A, e_hat, e_model, the count, the previous mode and the last release (t1, z1, v1, valid).
+    p_WE, R_WE; ``desired_hand_pose`` (12, optional) the commanded one (the hand's lag at its
+    low point; unconnected: no lag). Output ports (functions of the state): ``hand_amplitude``
+    (2) [A, Adot], ``cor_estimate`` (3) [e_hat, e_model, identifications], ``hand_offset`` (2)
+    [dz, dzdot] the catch offset. Discrete state (17): A, Adot, the target A, e_hat, e_model,
+    the count, the previous mode, the last release (t1, z1, v1, valid), dz, dzdot, the target
+    dz, the running minima of the measured and commanded reach and the last cycle's lag.
     """
 
     def __init__(self, params: CorRegulatorParams | None = None) -> None:
@@ -265,14 +285,17 @@ class CorEnergyRegulator(LeafSystem):
         x0[_A] = x0[_A_TARGET] = self.A_nom
         x0[_E_HAT] = x0[_E_MODEL] = float(np.interp(4.0, speeds, self._e_floor))
         x0[_PREV_MODE] = -1.0
+        x0[_LOW_MEAS] = x0[_LOW_CMD] = _NO_LOW
         self._state = self.DeclareDiscreteState(x0)
         self._ball_port = self.DeclareVectorInputPort("ball_state_estimate", 6)
         self._mode_port = self.DeclareVectorInputPort("observer_mode", 1)
         self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
+        self._desired_port = self.DeclareVectorInputPort("desired_hand_pose", POSE_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
         deps = {self.xd_ticket()}
         self.DeclareVectorOutputPort("hand_amplitude", 2, self._calc_amplitude, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("cor_estimate", 3, self._calc_cor, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("hand_offset", 2, self._calc_offset, prerequisites_of_calc=deps)
 
     # ---- the maps, pure functions ---------------------------------------------------------------
     def a_opt(self, cor: float) -> float:
@@ -286,8 +309,34 @@ class CorEnergyRegulator(LeafSystem):
     def amplitude_for(self, cor: float, v_d: float) -> float:
         """The commanded amplitude [m] for an identified COR at impact speed v_d (before the rate limit)."""
         pr = self.params
-        A = self.A_nom + self.a_opt(cor) - self.a_opt(self.model_restitution(v_d))
+        e_model = self.model_restitution(v_d)
+        if abs(cor - e_model) <= pr.dead_band:      # within the identification's scatter: nominal
+            return self.A_nom
+        A = self.A_nom + self.a_opt(cor) - self.a_opt(e_model)
         return float(min(max(A, pr.amplitude_range[0] * self.A_nom), pr.amplitude_range[1] * self.A_nom))
+
+    def next_apex(self, z1: float, v1: float, cor: float) -> float:
+        """The ball centre's apex [m] after the floor bounce that follows a release at height z1
+        [m] with vertical velocity v1 [m/s] on a floor of restitution ``cor``: the free fall (4)
+        to r_B at v_d = sqrt(v1^2 + 2 g (z1 - r_B)), the bounce to cor v_d, the free rise,
+        z_apex = r_B + (cor v_d)^2 / (2 g)."""
+        pr = self.params
+        v_d2 = max(v1 * v1 + 2.0 * pr.g * (z1 - pr.r_B), 0.0)
+        return float(pr.r_B + cor * cor * v_d2 / (2.0 * pr.g))
+
+    def lowest_plane(self, A: float, lag: float) -> float:
+        """The lowest height [m] the hand's finger plane reaches in a period of (22) at amplitude
+        A [m] without an offset: the commanded z0 - q A plus the hand's measured lag [m]."""
+        hp = self.params.hand
+        return float(hp.z0 - hp.q * A + lag)
+
+    def offset_for(self, apex: float, A: float, lag: float) -> float:
+        """The catch offset [m] (<= 0) that lowers the hand's trajectory until the ball top at the
+        next apex (centre ``apex``) overlaps the lowest reachable finger plane by ``catch_depth``:
+        min(0, apex + r_B - catch_depth - lowest_plane(A, lag)), bounded by ``max_offset``."""
+        pr = self.params
+        dz = apex + pr.r_B - pr.catch_depth - self.lowest_plane(A, lag)
+        return float(min(0.0, max(dz, -pr.max_offset)))
 
     @property
     def floor_contact_time(self) -> float:
@@ -301,11 +350,22 @@ class CorEnergyRegulator(LeafSystem):
         t = context.get_time()
         mode = int(round(self._mode_port.Eval(context)[0]))
         prev = int(s[_PREV_MODE])
+        x = self._ball_port.Eval(context)
+        if self._desired_port.HasValue(context):       # the reach (ball centre touching the plane)
+            pose = self._pose_port.Eval(context)
+            s[_LOW_MEAS] = min(s[_LOW_MEAS], catch_height(pose, x[:2], pr.contact_point_EE, pr.r_B, 0.0))
+            s[_LOW_CMD] = min(s[_LOW_CMD], catch_height(self._desired_port.Eval(context), x[:2],
+                                                        pr.contact_point_EE, pr.r_B, 0.0))
         if prev == CONTACT and mode != CONTACT:          # release: the estimate after the contact
-            x = self._ball_port.Eval(context)
             s[_T1], s[_Z1], s[_V1], s[_HAVE_RELEASE] = t, x[2], x[5], 1.0
+            if s[_LOW_MEAS] < _NO_LOW and s[_LOW_CMD] < _NO_LOW:
+                s[_LAG] = max(0.0, s[_LOW_MEAS] - s[_LOW_CMD])
+            s[_LOW_MEAS] = s[_LOW_CMD] = _NO_LOW
+            if pr.max_offset > 0.0:                    # meet the next apex (module docstring)
+                e = s[_E_HAT] if s[_N] > 0 else self.model_restitution(
+                    math.sqrt(max(x[5] ** 2 + 2.0 * pr.g * (x[2] - pr.r_B), 0.0)))
+                s[_DZ_TARGET] = self.offset_for(self.next_apex(x[2], x[5], e), s[_A_TARGET], s[_LAG])
         elif prev != CONTACT and prev >= 0 and mode == CONTACT and s[_HAVE_RELEASE] > 0.5:
-            x = self._ball_port.Eval(context)
             t3 = t - pr.period - pr.detection_delay       # the mode was decided at the previous sample
             z3 = catch_height(self._pose_port.Eval(context), x[:2], pr.contact_point_EE, pr.r_B,
                               pr.onset_compression)
@@ -322,6 +382,10 @@ class CorEnergyRegulator(LeafSystem):
         dA = min(max(s[_A_TARGET] - s[_A], -step), step)
         s[_A] += dA
         s[_ADOT] = dA / pr.period
+        step = pr.offset_rate * pr.period
+        dz = min(max(s[_DZ_TARGET] - s[_DZ], -step), step)
+        s[_DZ] += dz
+        s[_DZDOT] = dz / pr.period
         discrete_state.get_mutable_vector(self._state).SetFromVector(s)
 
     def _calc_amplitude(self, context, output):
@@ -331,6 +395,10 @@ class CorEnergyRegulator(LeafSystem):
     def _calc_cor(self, context, output):
         s = context.get_discrete_state(self._state).get_value()
         output.SetFromVector([s[_E_HAT], s[_E_MODEL], s[_N]])
+
+    def _calc_offset(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector([s[_DZ], s[_DZDOT]])
 
 
 class AmplitudeScaledTrajectory(LeafSystem):
