@@ -178,7 +178,8 @@ def add_loss_supervisor(b: DiagramBuilder, params: SafeHoldParams, observer: Bal
 
 def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_port: OutputPort, *, hand: HandParams,
                       contact_point_EE: ArrayLike, K_H: float, surface_stiffness: float | None,
-                      floor: HuntCrossleyParams, desired_pose_port: OutputPort | None = None) -> CorEnergyRegulator:
+                      floor: HuntCrossleyParams, desired_pose_port: OutputPort | None = None,
+                      dead_band: float | None = None) -> CorEnergyRegulator:
     """A ``CorEnergyRegulator`` (``systems.dribbling.energy_regulation``) fed by the ball observer's
     raw estimate and mode and the measured hand pose ({EE}, x_EE the palm normal); the caller
     connects its ``hand_amplitude`` (and its ``hand_offset``, the catch offset, when it passes the
@@ -186,13 +187,17 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_por
     hand trajectory ``hand`` (22), the hand's contact point ``contact_point_EE`` in {EE}, the
     1-DoF map's stiffness ``K_H`` [N/m]; the ball's compression at detection is the observer's
     contact threshold over ``surface_stiffness`` (the finger's (17) at its nominal contact; None:
-    a rigid plate, no compression), the detection delay the observer's pre-filter group delay 2 tau."""
+    a rigid plate, no compression), the detection delay the observer's pre-filter group delay 2 tau.
+    ``dead_band``: the amplitude's dead band (``CorRegulatorParams.dead_band``; None: its default);
+    without ``desired_pose_port`` the catch offset is off (``max_offset`` 0)."""
     ball = observer.ball
     compression = 0.0 if surface_stiffness is None else observer.params.contact_threshold / float(surface_stiffness)
     params = CorRegulatorParams(
         hand=HandParams(A=hand.A, z0=hand.z0, T=hand.T, p=hand.p), K_H=float(K_H), m_B=ball.m_B, r_B=ball.r_B,
         g=ball.g, floor=floor, contact_point_EE=tuple(float(v) for v in np.asarray(contact_point_EE, float)),
-        onset_compression=compression, detection_delay=2.0 / (2.0 * math.pi * observer.pre_filter_hz))
+        onset_compression=compression, detection_delay=2.0 / (2.0 * math.pi * observer.pre_filter_hz),
+        **({} if dead_band is None else {"dead_band": float(dead_band)}),
+        **({} if desired_pose_port is not None else {"max_offset": 0.0}))
     reg = b.AddNamedSystem("cor_regulator", CorEnergyRegulator(params))
     b.Connect(observer.GetOutputPort("ball_state_estimate"), reg.GetInputPort("ball_state_estimate"))
     b.Connect(observer.GetOutputPort("observer_mode"), reg.GetInputPort("observer_mode"))
@@ -698,10 +703,13 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
 
     ``cor_regulation``: the vertical energy regulation (``add_cor_regulator``): the floor's COR
     identified per cycle from the observer, the amplitude of (84) corrected from the 1-DoF cycle
-    map (``systems.dribbling.energy_regulation``); ``meta["cor_estimate"]`` (N, 3) and
-    ``meta["hand_amplitude"]`` (N, 2) log it. Off by default (False: the fixed amplitude of
-    ``controller.hand``): measured, it kept the ball neither under a COR error of -10 % nor of
-    +10 % and lost the nominal run (the figures in ``systems.dribbling.energy_regulation``).
+    map outside the identification's dead band, and the catch offset that lowers the hand when
+    the predicted next apex lies below its measured reach (``systems.dribbling.energy_regulation``);
+    ``meta["cor_estimate"]`` (N, 3), ``meta["hand_amplitude"]`` (N, 2) and ``meta["hand_offset"]``
+    (N, 2) log it. Off by default (False: the fixed amplitude of ``controller.hand``): measured,
+    it leaves the nominal run unchanged but keeps the ball neither under a COR error of -10 %
+    (lost at 2.06 s instead of 1.57 s) nor of +10 % (3.22 s; the figures and the why in
+    ``systems.dribbling.energy_regulation``).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):

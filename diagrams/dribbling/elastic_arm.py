@@ -117,6 +117,11 @@ HANDS = ("plate", "fingers")
 #: {EE} in the hand body frame: 0.10 m down the hand axis, x_EE = x_H (the palm normal, towards
 #: the ball), z_EE = -z_H (along the hand, outwards), y_EE = -y_H.
 X_HAND_EE = RigidTransform(RotationMatrix(np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])), [0.0, 0.0, -0.10])
+#: The COR regulator's amplitude dead band on this arm (``CorRegulatorParams.dead_band``): its
+#: identification from the joint torques scatters by -0.053 to -0.002 about the model floor's COR
+#: in the nominal run (fingers, sigma = 0 deg, 10 s, seed 0), twice the LWR's, which the default
+#: 0.03 would follow (the nominal run was then lost at 5.9 s).
+ELASTIC_COR_DEAD_BAND = 0.06
 #: The IK seed: shoulder turned towards +y, upper arm raised, elbow bent, palm down.
 Q_SEED = (np.pi / 2, 0.3, 0.0, -1.2, 0.0)
 #: Tolerance and iteration bound of the fixed point (38) over the modal damping D(q, eta); after
@@ -202,10 +207,11 @@ class ElasticArmDribbleParams:
         cor_regulation: the vertical energy regulation (``diagrams.dribbling.arm.add_cor_regulator``,
             ``systems.dribbling.energy_regulation``): the floor's COR identified per cycle, the
             plan's amplitude scaled about z0 (``AmplitudeScaledTrajectory``) from the 1-DoF cycle
-            map at K_H = the hand's nominal stiffness; ``meta["cor_estimate"]`` (N, 3) and
-            ``meta["hand_amplitude"]`` (N, 2) log it. Off by default (measured: it does not keep
-            the ball under a COR error of +-10 % and loses the nominal LWR run; the figures in
-            ``systems.dribbling.energy_regulation``).
+            map at K_H = the hand's nominal stiffness, outside the dead band
+            ``ELASTIC_COR_DEAD_BAND`` (no catch offset: the plan is in joint space);
+            ``meta["cor_estimate"]`` (N, 3) and ``meta["hand_amplitude"]`` (N, 2) log it. Off by
+            default (measured: it does not keep the ball under a COR error of +-10 %; the figures
+            in ``systems.dribbling.energy_regulation``).
     """
 
     hand_trajectory: HandParams = HandParams(t0=-0.208)   # -pT/2: start at the apex
@@ -621,7 +627,8 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         K_surface = None if hand == "plate" else float(finger_stiffness(params.finger.nominal_contact, params.finger))
         regulator = add_cor_regulator(b, obs, kin.GetOutputPort("hand_pose"), hand=params.hand_trajectory,
                                       contact_point_EE=_contact_point_EE(hand, params), K_H=float(K_hand0),
-                                      surface_stiffness=K_surface, floor=params.contact.floor)
+                                      surface_stiffness=K_surface, floor=params.contact.floor,
+                                      dead_band=ELASTIC_COR_DEAD_BAND)
         b.Connect(regulator.GetOutputPort("hand_amplitude"), scaler.GetInputPort("hand_amplitude"))
     b.Connect(supervisor.GetOutputPort("hold"), ctrl.GetInputPort("hold"))
     b.Connect(supervisor.GetOutputPort("hold"), holding.GetInputPort("hold"))

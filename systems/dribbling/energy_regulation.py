@@ -45,25 +45,62 @@ nominal run (e_hat = e_model) keeps its amplitude, clipped to ``amplitude_range`
 rate limited to ``max_rate``. A_opt is tabulated at construction on ``COR_GRID`` x
 ``amplitude_grid`` (one vectorised solve) and interpolated linearly in e.
 
+Dead band. The identification scatters about the model floor's COR in a nominal run (LWR
+-0.018 to +0.006, 10 s; elastic arm -0.053 to -0.002), and an amplitude that follows that scatter
+lost the nominal LWR run at 6.2 s (A 0.164-0.177 m). Within ``dead_band`` of e_model(v_d) the
+amplitude therefore stays A_nom (exactly: the nominal run is unchanged); outside it the map above
+applies in full.
+
+Catch offset (``hand_offset``, dz <= 0). At each release the regulator predicts the ball's next
+apex, z_apex = r_B + (e v_d)^2 / (2 g) (``next_apex``, e = e_hat, the model's before the first
+identification), and compares the ball's top z_apex + r_B with the lowest finger plane the hand
+reaches, z0 - q A + lag (``lowest_plane``; q = (1 - p)/p of (22), lag the hand's measured shortfall:
+the lowest measured minus the lowest commanded reach between the last two releases, from
+``hand_pose`` and ``desired_hand_pose``). When the overlap is less than ``catch_depth`` the whole
+trajectory is lowered until it is (``offset_for``), within ``max_offset``, rate limited to
+``offset_rate``, and held until the next release.
+
 Measured (10 s runs, seed 0, the LWR diagram ``simulate_dribbling_arm(cor_regulation=True)`` and
-the elastic arm at sigma = 0 deg with the fingers, ``ElasticArmDribbleParams(cor_regulation=True)``).
-The identification: on the LWR, e_hat 0.789 at the first catch for a true 0.793 (COR -10 %),
-0.978 for 0.969 (+10 %), and 0.876-0.922 against the model's 0.881-0.915 in the nominal run (the
-scatter of the catch's detection and of the release estimate); on the elastic arm 0.769 / 0.793
-(filtered) for 0.806 and 0.913 / 0.936 for 0.985. The correction did not keep the ball: LWR
-COR -10 % lost at 1.57 s and +10 % at 3.22 s (1.57 and 3.22 s without it), elastic -10 % lost at
-2.35 s (2.34 s) and +10 % at 3.10 s (without: ESP+ stopped, fixed point (38) not solved); the
-nominal LWR run was lost at 6.2 s (kept 10 s without), the amplitude following the
-identification's scatter (0.164-0.177 m). Why, for -10 % on the LWR: the first identification
-comes at the first catch (0.42 s), which lies in the ramp-in; the ball leaves that contact with
-its apex at 0.446 m, below the reach of the hand (whose finger plane the impedance loop brings
-only to 0.61 m against the commanded 0.58 m), so it is never touched again, whatever the
-amplitude of the later cycles. The 1-DoF map's steady state (A = 0.22 m) is not reached from this
-start. The diagrams therefore leave the regulation off by default.
+the elastic arm at sigma = 0 deg with the fingers,
+``ElasticArmDribbleParams(cor_regulation=True)``). The identification: on the LWR, e_hat 0.789 at
+the first catch for a true 0.793 (COR -10 %), 0.978 for 0.969 (+10 %); on the elastic arm 0.769 /
+0.793 (filtered) for 0.806 and 0.913 / 0.937 for 0.985. Nominal runs: the LWR keeps the ball with A
+= A_nom and dz = 0 throughout (estimate RMS after 3 s 0.401 cm, as without the regulation); the
+elastic arm with ``ELASTIC_COR_DEAD_BAND`` (0.06) keeps A_nom (estimate RMS after 3 s 1.145 cm,
+1.145 without; with the LWR's 0.03 it lost the ball at 5.9 s). COR errors, LWR: -10 % lost at 2.06
+s (1.57 s without the regulation), +10 % at 3.22 s (3.22 s); elastic arm (amplitude only, no catch
+offset: its plan is in joint space): -10 % at 2.35 s (2.34 s), +10 % at 3.15 s (3.15 s; its
+identification, +0.02 and +0.05, stays within the dead band). So the targets (COR +-10 % kept) are
+not met, and the diagrams leave the regulation off.
+
+Why, for -10 % on the LWR. The ramp-in's last catch (0.41-0.53 s) releases the ball late in the
+period (t* = 0.01 s of 0.52; the nominal orbit releases at t* = 0.37 s) with its next apex at
+0.449 m (top 0.570 m); the hand's finger plane comes down only to 0.580 m there (commanded 0.557
+m, lag 2.3 cm), so without an offset the ball misses the hand by 1.0 cm at 0.98 s and is never
+touched again. The catch offset (-0.058 m) makes that contact happen (0.936-1.024 s), but at the
+phase of the hand's fast half-wave (t* = 0.42-0.50 s, where the hand turns at its lowest point),
+not of the orbit's onset (t* = 0.20-0.24 s, followed by the slow half-wave's descent): the soft
+finger (K_H 197 N/m) is pushed for 0.09 s only and releases the ball at 1.04 m/s (the
+ramp-in's catch: 1.24 m/s) instead of the orbit's 2.6-3.4 m/s, so the next apex is lower still
+(0.373 m) and the ball is lost at 2.06 s. By the contact's invariance under a shift in height
+(the 1-DoF contact (30) depends on the ball's position relative to the hand only), meeting the
+ball as the orbit (e_hat, A_opt) does needs a height shift equal to the apex deficit, z_apex -
+(z_3 + v_3^2 / (2 g)) of the orbit's onset state (0.449 - 0.731 = -0.28 m), and a phase shift of
+the hand's clock to the ball's apex time (+0.12 s); after such a contact the deficit would
+contract by e^2 per cycle. Tried with the height shift alone (max_offset 0.15-0.3 m, not kept in
+the code): the first shifted contact released the ball at 3.50 m/s, the orbit's 3.40 m/s, but at
+0.22 m (0.10 m above its floor contact); the phase error remained, the next contacts released it
+at 1.5-2.2 m/s, and the ball was lost at 2.5-3.6 s.
+
+On the elastic arm (-10 %, without the regulation) the apexes fall 0.556, 0.496, 0.414, 0.342 m
+and the contact onsets come later in the hand's period each cycle (t* = 0.32, 0.35, 0.39 s against
+the orbit's 0.20-0.24 s); the apex times stay within 0.04 s of the orbit's (would-be apex at t* =
+0.34 s) but 0.17-0.31 m below it: there the height shift alone is what is missing, through a
+joint-space route for the offset (not built).
 
 Outputs: ``hand_amplitude`` (2) [A [m], Adot [m/s]] (Adot the rate-limited slope, so a consumer
-can differentiate A s(t) exactly) and ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
-identification, number of identifications].
+can differentiate A s(t) exactly), ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
+identification, number of identifications] and ``hand_offset`` (2) [dz [m], dzdot [m/s]].
 """
 from __future__ import annotations
 
