@@ -90,7 +90,9 @@ the hand's clock to the ball's apex time (+0.12 s); after such a contact the def
 contract by e^2 per cycle. Tried with the height shift alone (max_offset 0.15-0.3 m, not kept in
 the code): the first shifted contact released the ball at 3.50 m/s, the orbit's 3.40 m/s, but at
 0.22 m (0.10 m above its floor contact); the phase error remained, the next contacts released it
-at 1.5-2.2 m/s, and the ball was lost at 2.5-3.6 s.
+at 1.5-2.2 m/s, and the ball was lost at 2.5-3.6 s. With the phase shift as well (the hand's clock
+shifted at 0.4 s/s, 30 ms after each release; not kept either) the hand still touched the ball at
+6 s, but its apex had fallen to 0.22 m with the offset at its 0.3 m bound: no orbit regained.
 
 On the elastic arm (-10 %, without the regulation) the apexes fall 0.556, 0.496, 0.414, 0.342 m
 and the contact onsets come later in the hand's period each cycle (t* = 0.32, 0.35, 0.39 s against
