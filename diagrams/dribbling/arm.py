@@ -196,8 +196,8 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_por
         hand=HandParams(A=hand.A, z0=hand.z0, T=hand.T, p=hand.p), K_H=float(K_H), m_B=ball.m_B, r_B=ball.r_B,
         g=ball.g, floor=floor, contact_point_EE=tuple(float(v) for v in np.asarray(contact_point_EE, float)),
         onset_compression=compression, detection_delay=2.0 / (2.0 * math.pi * observer.pre_filter_hz),
-        **({} if dead_band is None else {"dead_band": float(dead_band)}),
-        **({} if desired_pose_port is not None else {"max_offset": 0.0}))
+        dead_band=CorRegulatorParams.dead_band if dead_band is None else float(dead_band),
+        max_offset=CorRegulatorParams.max_offset if desired_pose_port is not None else 0.0)
     reg = b.AddNamedSystem("cor_regulator", CorEnergyRegulator(params))
     b.Connect(observer.GetOutputPort("ball_state_estimate"), reg.GetInputPort("ball_state_estimate"))
     b.Connect(observer.GetOutputPort("observer_mode"), reg.GetInputPort("observer_mode"))
