@@ -45,25 +45,64 @@ nominal run (e_hat = e_model) keeps its amplitude, clipped to ``amplitude_range`
 rate limited to ``max_rate``. A_opt is tabulated at construction on ``COR_GRID`` x
 ``amplitude_grid`` (one vectorised solve) and interpolated linearly in e.
 
+Dead band. The identification scatters about the model floor's COR in a nominal run (LWR
+-0.018 to +0.006, 10 s; elastic arm -0.053 to -0.002), and an amplitude that follows that scatter
+lost the nominal LWR run at 6.2 s (A 0.164-0.177 m). Within ``dead_band`` of e_model(v_d) the
+amplitude therefore stays A_nom (exactly: the nominal run is unchanged); outside it the map above
+applies in full.
+
+Catch offset (``hand_offset``, dz <= 0). At each release the regulator predicts the ball's next
+apex, z_apex = r_B + (e v_d)^2 / (2 g) (``next_apex``, e = e_hat, the model's before the first
+identification), and compares the ball's top z_apex + r_B with the lowest finger plane the hand
+reaches, z0 - q A + lag (``lowest_plane``; q = (1 - p)/p of (22), lag the hand's measured shortfall:
+the lowest measured minus the lowest commanded reach between the last two releases, from
+``hand_pose`` and ``desired_hand_pose``). When the overlap is less than ``catch_depth`` the whole
+trajectory is lowered until it is (``offset_for``), within ``max_offset``, rate limited to
+``offset_rate``, and held until the next release.
+
 Measured (10 s runs, seed 0, the LWR diagram ``simulate_dribbling_arm(cor_regulation=True)`` and
-the elastic arm at sigma = 0 deg with the fingers, ``ElasticArmDribbleParams(cor_regulation=True)``).
-The identification: on the LWR, e_hat 0.789 at the first catch for a true 0.793 (COR -10 %),
-0.978 for 0.969 (+10 %), and 0.876-0.922 against the model's 0.881-0.915 in the nominal run (the
-scatter of the catch's detection and of the release estimate); on the elastic arm 0.769 / 0.793
-(filtered) for 0.806 and 0.913 / 0.936 for 0.985. The correction did not keep the ball: LWR
-COR -10 % lost at 1.57 s and +10 % at 3.22 s (1.57 and 3.22 s without it), elastic -10 % lost at
-2.35 s (2.34 s) and +10 % at 3.10 s (without: ESP+ stopped, fixed point (38) not solved); the
-nominal LWR run was lost at 6.2 s (kept 10 s without), the amplitude following the
-identification's scatter (0.164-0.177 m). Why, for -10 % on the LWR: the first identification
-comes at the first catch (0.42 s), which lies in the ramp-in; the ball leaves that contact with
-its apex at 0.446 m, below the reach of the hand (whose finger plane the impedance loop brings
-only to 0.61 m against the commanded 0.58 m), so it is never touched again, whatever the
-amplitude of the later cycles. The 1-DoF map's steady state (A = 0.22 m) is not reached from this
-start. The diagrams therefore leave the regulation off by default.
+the elastic arm at sigma = 0 deg with the fingers,
+``ElasticArmDribbleParams(cor_regulation=True)``). The identification: on the LWR, e_hat 0.789 at
+the first catch for a true 0.793 (COR -10 %), 0.978 for 0.969 (+10 %); on the elastic arm 0.769 /
+0.793 (filtered) for 0.806 and 0.913 / 0.937 for 0.985. Nominal runs: the LWR keeps the ball with A
+= A_nom and dz = 0 throughout (estimate RMS after 3 s 0.401 cm, as without the regulation); the
+elastic arm with ``ELASTIC_COR_DEAD_BAND`` (0.06) keeps A_nom (estimate RMS after 3 s 1.145 cm,
+1.145 without; with the LWR's 0.03 it lost the ball at 5.9 s). COR errors, LWR: -10 % lost at 2.06
+s (1.57 s without the regulation), +10 % at 3.22 s (3.22 s); elastic arm (amplitude only, no catch
+offset: its plan is in joint space): -10 % at 2.35 s (2.34 s), +10 % at 3.15 s (3.15 s; its
+identification, +0.02 and +0.05, stays within the dead band). So the targets (COR +-10 % kept) are
+not met, and the diagrams leave the regulation off.
+
+Why, for -10 % on the LWR. The ramp-in's last catch (0.41-0.53 s) releases the ball late in the
+period (t* = 0.01 s of 0.52; the nominal orbit releases at t* = 0.37 s) with its next apex at
+0.449 m (top 0.570 m); the hand's finger plane comes down only to 0.580 m there (commanded 0.557
+m, lag 2.3 cm), so without an offset the ball misses the hand by 1.0 cm at 0.98 s and is never
+touched again. The catch offset (-0.058 m) makes that contact happen (0.936-1.024 s), but at the
+phase of the hand's fast half-wave (t* = 0.42-0.50 s, where the hand turns at its lowest point),
+not of the orbit's onset (t* = 0.20-0.24 s, followed by the slow half-wave's descent): the soft
+finger (K_H 197 N/m) is pushed for 0.09 s only and releases the ball at 1.04 m/s (the
+ramp-in's catch: 1.24 m/s) instead of the orbit's 2.6-3.4 m/s, so the next apex is lower still
+(0.373 m) and the ball is lost at 2.06 s. By the contact's invariance under a shift in height
+(the 1-DoF contact (30) depends on the ball's position relative to the hand only), meeting the
+ball as the orbit (e_hat, A_opt) does needs a height shift equal to the apex deficit, z_apex -
+(z_3 + v_3^2 / (2 g)) of the orbit's onset state (0.449 - 0.731 = -0.28 m), and a phase shift of
+the hand's clock to the ball's apex time (+0.12 s); after such a contact the deficit would
+contract by e^2 per cycle. Tried with the height shift alone (max_offset 0.15-0.3 m, not kept in
+the code): the first shifted contact released the ball at 3.50 m/s, the orbit's 3.40 m/s, but at
+0.22 m (0.10 m above its floor contact); the phase error remained, the next contacts released it
+at 1.5-2.2 m/s, and the ball was lost at 2.5-3.6 s. With the phase shift as well (the hand's clock
+shifted at 0.4 s/s, 30 ms after each release; not kept either) the hand still touched the ball at
+6 s, but its apex had fallen to 0.22 m with the offset at its 0.3 m bound: no orbit regained.
+
+On the elastic arm (-10 %, without the regulation) the apexes fall 0.556, 0.496, 0.414, 0.342 m
+and the contact onsets come later in the hand's period each cycle (t* = 0.32, 0.35, 0.39 s against
+the orbit's 0.20-0.24 s); the apex times stay within 0.04 s of the orbit's (would-be apex at t* =
+0.34 s) but 0.17-0.31 m below it: there the height shift alone is what is missing, through a
+joint-space route for the offset (not built).
 
 Outputs: ``hand_amplitude`` (2) [A [m], Adot [m/s]] (Adot the rate-limited slope, so a consumer
-can differentiate A s(t) exactly) and ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
-identification, number of identifications].
+can differentiate A s(t) exactly), ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
+identification, number of identifications] and ``hand_offset`` (2) [dz [m], dzdot [m/s]].
 """
 from __future__ import annotations
 
@@ -171,6 +210,12 @@ class CorRegulatorParams:
         amplitude_grid: the amplitudes [m] on which A_opt is searched (> 0, increasing).
         max_rate: the commanded amplitude's rate limit [m/s], > 0.
         period: update period [s] (the observer's 1 ms).
+        dead_band: the amplitude stays A_nom while |e_hat - e_model(v_d)| <= dead_band, >= 0 (the
+            identification's scatter on a nominal floor, which the correction must not follow).
+        catch_depth: the catch offset's target overlap [m], >= 0: the next apex's ball top must
+            rise this far above the lowest finger plane the hand reaches (``hand_offset``).
+        max_offset: the catch offset's bound [m], >= 0 (0: no offset).
+        offset_rate: the catch offset's rate limit [m/s], > 0.
     """
 
     hand: HandParams = field(default_factory=HandParams)
@@ -188,15 +233,22 @@ class CorRegulatorParams:
     amplitude_grid: tuple[float, ...] = tuple(float(a) for a in np.round(np.arange(0.06, 0.3501, 0.0025), 4))
     max_rate: float = 1.0
     period: float = OBSERVER_PERIOD
+    dead_band: float = 0.03
+    catch_depth: float = 0.02
+    max_offset: float = 0.1
+    offset_rate: float = 0.3
 
     def __post_init__(self) -> None:
         check_fields(self)
-        for f in ("K_H", "m_B", "r_B", "g", "max_rate", "period"):
+        for f in ("K_H", "m_B", "r_B", "g", "max_rate", "period", "offset_rate"):
             require_positive(f"CorRegulatorParams.{f}", getattr(self, f))
         require_vector("CorRegulatorParams.contact_point_EE", self.contact_point_EE, 3)
         require_range("CorRegulatorParams.onset_compression", self.onset_compression, 0.0, self.r_B, hi_open=True)
         require_range("CorRegulatorParams.detection_delay", self.detection_delay, 0.0, 0.1)
         require_range("CorRegulatorParams.filter_gain", self.filter_gain, 0.0, 1.0, lo_open=True)
+        require_range("CorRegulatorParams.dead_band", self.dead_band, 0.0, 0.5)
+        require_range("CorRegulatorParams.catch_depth", self.catch_depth, 0.0, self.r_B)
+        require_range("CorRegulatorParams.max_offset", self.max_offset, 0.0, self.hand.z0)
         lo, hi = require_vector("CorRegulatorParams.restitution_range", self.restitution_range, 2, 0.0, 1.0)
         if not 0.0 < lo < hi:
             raise ValueError(f"CorRegulatorParams.restitution_range = {self.restitution_range!r} must be (lo, hi) "
@@ -216,8 +268,10 @@ class CorRegulatorParams:
 
 
 # the regulator's state vector
-_A, _ADOT, _A_TARGET, _E_HAT, _E_MODEL, _N, _PREV_MODE, _T1, _Z1, _V1, _HAVE_RELEASE = range(11)
-_STATE_SIZE = 11
+(_A, _ADOT, _A_TARGET, _E_HAT, _E_MODEL, _N, _PREV_MODE, _T1, _Z1, _V1, _HAVE_RELEASE,
+ _DZ, _DZDOT, _DZ_TARGET, _LOW_MEAS, _LOW_CMD, _LAG) = range(17)
+_STATE_SIZE = 17
+_NO_LOW = 1e9     # "no sample yet" of the running minima
 
 
 class CorEnergyRegulator(LeafSystem):
@@ -231,15 +285,20 @@ class CorEnergyRegulator(LeafSystem):
         - ball_state_estimate
         - observer_mode
         - hand_pose
+        - desired_hand_pose
         output_ports:
         - hand_amplitude
         - cor_estimate
+        - hand_offset
 
     Input ports: ``ball_state_estimate`` (6) [x, xdot] and ``observer_mode`` (1) of
     ``BallObserver3D`` (its raw estimate and mode); ``hand_pose`` (12) the measured hand pose
-    p_WE, R_WE. Output ports (functions of the state): ``hand_amplitude`` (2) [A, Adot],
-    ``cor_estimate`` (3) [e_hat, e_model, identifications]. Discrete state (11): A, Adot, the
-    target A, e_hat, e_model, the count, the previous mode and the last release (t1, z1, v1, valid).
+    p_WE, R_WE; ``desired_hand_pose`` (12, optional) the commanded one (the hand's lag at its
+    low point; unconnected: no lag). Output ports (functions of the state): ``hand_amplitude``
+    (2) [A, Adot], ``cor_estimate`` (3) [e_hat, e_model, identifications], ``hand_offset`` (2)
+    [dz, dzdot] the catch offset. Discrete state (17): A, Adot, the target A, e_hat, e_model,
+    the count, the previous mode, the last release (t1, z1, v1, valid), dz, dzdot, the target
+    dz, the running minima of the measured and commanded reach and the last cycle's lag.
     """
 
     def __init__(self, params: CorRegulatorParams | None = None) -> None:
@@ -265,14 +324,17 @@ class CorEnergyRegulator(LeafSystem):
         x0[_A] = x0[_A_TARGET] = self.A_nom
         x0[_E_HAT] = x0[_E_MODEL] = float(np.interp(4.0, speeds, self._e_floor))
         x0[_PREV_MODE] = -1.0
+        x0[_LOW_MEAS] = x0[_LOW_CMD] = _NO_LOW
         self._state = self.DeclareDiscreteState(x0)
         self._ball_port = self.DeclareVectorInputPort("ball_state_estimate", 6)
         self._mode_port = self.DeclareVectorInputPort("observer_mode", 1)
         self._pose_port = self.DeclareVectorInputPort("hand_pose", POSE_SIZE)
+        self._desired_port = self.DeclareVectorInputPort("desired_hand_pose", POSE_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
         deps = {self.xd_ticket()}
         self.DeclareVectorOutputPort("hand_amplitude", 2, self._calc_amplitude, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("cor_estimate", 3, self._calc_cor, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("hand_offset", 2, self._calc_offset, prerequisites_of_calc=deps)
 
     # ---- the maps, pure functions ---------------------------------------------------------------
     def a_opt(self, cor: float) -> float:
@@ -286,8 +348,34 @@ class CorEnergyRegulator(LeafSystem):
     def amplitude_for(self, cor: float, v_d: float) -> float:
         """The commanded amplitude [m] for an identified COR at impact speed v_d (before the rate limit)."""
         pr = self.params
-        A = self.A_nom + self.a_opt(cor) - self.a_opt(self.model_restitution(v_d))
+        e_model = self.model_restitution(v_d)
+        if abs(cor - e_model) <= pr.dead_band:      # within the identification's scatter: nominal
+            return self.A_nom
+        A = self.A_nom + self.a_opt(cor) - self.a_opt(e_model)
         return float(min(max(A, pr.amplitude_range[0] * self.A_nom), pr.amplitude_range[1] * self.A_nom))
+
+    def next_apex(self, z1: float, v1: float, cor: float) -> float:
+        """The ball centre's apex [m] after the floor bounce that follows a release at height z1
+        [m] with vertical velocity v1 [m/s] on a floor of restitution ``cor``: the free fall (4)
+        to r_B at v_d = sqrt(v1^2 + 2 g (z1 - r_B)), the bounce to cor v_d, the free rise,
+        z_apex = r_B + (cor v_d)^2 / (2 g)."""
+        pr = self.params
+        v_d2 = max(v1 * v1 + 2.0 * pr.g * (z1 - pr.r_B), 0.0)
+        return float(pr.r_B + cor * cor * v_d2 / (2.0 * pr.g))
+
+    def lowest_plane(self, A: float, lag: float) -> float:
+        """The lowest height [m] the hand's finger plane reaches in a period of (22) at amplitude
+        A [m] without an offset: the commanded z0 - q A plus the hand's measured lag [m]."""
+        hp = self.params.hand
+        return float(hp.z0 - hp.q * A + lag)
+
+    def offset_for(self, apex: float, A: float, lag: float) -> float:
+        """The catch offset [m] (<= 0) that lowers the hand's trajectory until the ball top at the
+        next apex (centre ``apex``) overlaps the lowest reachable finger plane by ``catch_depth``:
+        min(0, apex + r_B - catch_depth - lowest_plane(A, lag)), bounded by ``max_offset``."""
+        pr = self.params
+        dz = apex + pr.r_B - pr.catch_depth - self.lowest_plane(A, lag)
+        return float(min(0.0, max(dz, -pr.max_offset)))
 
     @property
     def floor_contact_time(self) -> float:
@@ -301,11 +389,22 @@ class CorEnergyRegulator(LeafSystem):
         t = context.get_time()
         mode = int(round(self._mode_port.Eval(context)[0]))
         prev = int(s[_PREV_MODE])
+        x = self._ball_port.Eval(context)
+        if self._desired_port.HasValue(context):       # the reach (ball centre touching the plane)
+            pose = self._pose_port.Eval(context)
+            s[_LOW_MEAS] = min(s[_LOW_MEAS], catch_height(pose, x[:2], pr.contact_point_EE, pr.r_B, 0.0))
+            s[_LOW_CMD] = min(s[_LOW_CMD], catch_height(self._desired_port.Eval(context), x[:2],
+                                                        pr.contact_point_EE, pr.r_B, 0.0))
         if prev == CONTACT and mode != CONTACT:          # release: the estimate after the contact
-            x = self._ball_port.Eval(context)
             s[_T1], s[_Z1], s[_V1], s[_HAVE_RELEASE] = t, x[2], x[5], 1.0
+            if s[_LOW_MEAS] < _NO_LOW and s[_LOW_CMD] < _NO_LOW:
+                s[_LAG] = max(0.0, s[_LOW_MEAS] - s[_LOW_CMD])
+            s[_LOW_MEAS] = s[_LOW_CMD] = _NO_LOW
+            if pr.max_offset > 0.0:                    # meet the next apex (module docstring)
+                e = s[_E_HAT] if s[_N] > 0 else self.model_restitution(
+                    math.sqrt(max(x[5] ** 2 + 2.0 * pr.g * (x[2] - pr.r_B), 0.0)))
+                s[_DZ_TARGET] = self.offset_for(self.next_apex(x[2], x[5], e), s[_A_TARGET], s[_LAG])
         elif prev != CONTACT and prev >= 0 and mode == CONTACT and s[_HAVE_RELEASE] > 0.5:
-            x = self._ball_port.Eval(context)
             t3 = t - pr.period - pr.detection_delay       # the mode was decided at the previous sample
             z3 = catch_height(self._pose_port.Eval(context), x[:2], pr.contact_point_EE, pr.r_B,
                               pr.onset_compression)
@@ -322,6 +421,10 @@ class CorEnergyRegulator(LeafSystem):
         dA = min(max(s[_A_TARGET] - s[_A], -step), step)
         s[_A] += dA
         s[_ADOT] = dA / pr.period
+        step = pr.offset_rate * pr.period
+        dz = min(max(s[_DZ_TARGET] - s[_DZ], -step), step)
+        s[_DZ] += dz
+        s[_DZDOT] = dz / pr.period
         discrete_state.get_mutable_vector(self._state).SetFromVector(s)
 
     def _calc_amplitude(self, context, output):
@@ -331,6 +434,10 @@ class CorEnergyRegulator(LeafSystem):
     def _calc_cor(self, context, output):
         s = context.get_discrete_state(self._state).get_value()
         output.SetFromVector([s[_E_HAT], s[_E_MODEL], s[_N]])
+
+    def _calc_offset(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector([s[_DZ], s[_DZDOT]])
 
 
 class AmplitudeScaledTrajectory(LeafSystem):
