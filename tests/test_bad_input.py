@@ -52,7 +52,8 @@ PROPERTY = settings(max_examples=budget(40), deadline=None, derandomize=True, da
 RESULTS = {"HandStiffness": "the output of effective_hand_stiffness",
            "Throw": "the thrower's plan and the measured flight (diagrams.catching.throw_and_catch)",
            "ThrowCatchPlan": "the plans of all phases (diagrams.catching.throw_and_catch)",
-           "ArmCatchPlan": "a solved plan of the 7-DoF arm catch (systems.catching.arm_planner)"}
+           "ArmCatchPlan": "a solved plan of the 7-DoF arm catch (systems.catching.arm_planner)",
+           "EstimateErrors": "the estimates of an arm catch trial at the catch time (diagrams.catching.arm_figures)"}
 
 #: The only numbers that may be +inf in a valid object (documented as "inf: no limit").
 MAY_BE_INF = {"DribblingControllerParams.max_follow_speed", "ArmParams.torque_limits"}

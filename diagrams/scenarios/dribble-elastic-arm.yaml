@@ -224,9 +224,10 @@ params:
   # the vertical energy regulation (diagrams.dribbling.arm.add_cor_regulator,
   # systems.dribbling.energy_regulation): the floor's COR identified per cycle, the plan's amplitude
   # scaled about z0 (AmplitudeScaledTrajectory) from the 1-DoF cycle map at K_H = the hand's nominal
-  # stiffness; meta["cor_estimate"] (N, 3) and meta["hand_amplitude"] (N, 2) log it. Off by default
-  # (measured: it does not keep the ball under a COR error of +-10 % and loses the nominal LWR run;
-  # the figures in systems.dribbling.energy_regulation).
+  # stiffness, outside the dead band ELASTIC_COR_DEAD_BAND (no catch offset: the plan is in joint
+  # space); meta["cor_estimate"] (N, 3) and meta["hand_amplitude"] (N, 2) log it. Off by default
+  # (measured: it does not keep the ball under a COR error of +-10 %; the figures in
+  # systems.dribbling.energy_regulation).
   cor_regulation: false
   # ESP+'s tolerance of the fixed point (38) [rad] (ETA_TOL); a step that cannot meet it within
   # eta_max_iter iterations ends the run with failure="controller".
