@@ -296,21 +296,11 @@ def arm_catch_replay(result: ArmCatchResult, path: str | os.PathLike[str], *, bo
     its ``settings.sigmas`` uncertainty ellipsoid (translucent; a unit sphere scaled along the
     covariance's eigenvectors), every plan put into use as the path of the box's resting point
     (the last one green, earlier ones grey) and the floor."""
-    from pydrake.geometry import (
-        Box,
-        Meshcat,
-        MeshcatVisualizer,
-        MeshcatVisualizerParams,
-        Rgba,
-        Role,
-        Sphere,
-    )
+    from pydrake.geometry import Box, Meshcat, Rgba, Sphere
     from pydrake.math import RigidTransform, RotationMatrix
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.systems.framework import DiagramBuilder
 
+    from diagrams.dribbling.replay import record_arm_motion
     from systems.catching.catch_box import add_catch_box
-    from systems.common.models import add_model
 
     if not isinstance(settings, ReplaySettings):
         raise ValueError(f"settings must be a ReplaySettings, got {type(settings).__name__}")
@@ -319,22 +309,8 @@ def arm_catch_replay(result: ArmCatchResult, path: str | os.PathLike[str], *, bo
     fps = settings.fps
     times = np.arange(result.t[0], result.t[-1], 1.0 / fps)
     idx = np.minimum(np.searchsorted(result.t, times), result.t.size - 1)
-    b = DiagramBuilder()
-    plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
-    add_model(plant, "lwr3_7dof.urdf")
-    add_catch_box(plant, box)
-    plant.Finalize()
-    vis = MeshcatVisualizer.AddToBuilder(b, sg, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
-    diagram = b.Build()
-    ctx = diagram.CreateDefaultContext()
-    pc = plant.GetMyMutableContextFromRoot(ctx)
-    anim = vis.StartRecording(set_transforms_while_recording=False)
     q = result.q if result.q.size else np.tile(READY_POSTURE, (result.t.size, 1))
-    for k, i in enumerate(idx):
-        ctx.SetTime(k / fps)
-        plant.SetPositions(pc, q[i])
-        vis.ForcedPublish(vis.GetMyContextFromRoot(ctx))
-    vis.StopRecording()
+    anim = record_arm_motion(meshcat, "lwr3_7dof.urdf", q[idx], fps, add_bodies=lambda plant: add_catch_box(plant, box))
     r = box.ball_radius
     meshcat.SetObject("floor", Box(4.0, 2.0, 0.01), Rgba(0.6, 0.6, 0.55, 1.0))
     meshcat.SetTransform("floor", RigidTransform([1.2, 0.0, -0.005]))

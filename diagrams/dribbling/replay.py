@@ -6,7 +6,7 @@ file that opens in any browser without the server.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
@@ -24,7 +24,7 @@ from pydrake.geometry import (
     Sphere,
 )
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from systems.common.models import add_model
@@ -112,6 +112,31 @@ def dribbling_arm_scene(meshcat: Meshcat, r_B: float = 0.121, *, finger: FingerP
         meshcat.SetTransform("fingers/plane", RigidTransform([fp.delta_x, 0.0, fp.delta_z + 0.5 * fp.length]))
 
 
+def record_arm_motion(meshcat: Meshcat, model: str, q_frames: ArrayLike, fps: float,
+                      add_bodies: Callable[[MultibodyPlant], object] | None = None) -> MeshcatAnimation:
+    """The Meshcat animation of an arm (``urdf/<model>``, drawn by a MeshcatVisualizer in its
+    illustration role) taking the joint positions ``q_frames[k]`` at frame k (``fps`` frames per
+    second); ``add_bodies(plant)`` welds more bodies before the plant is finalised (the catching
+    box). Further objects of the scene are animated on the returned animation."""
+    b = DiagramBuilder()
+    plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
+    add_model(plant, model)
+    if add_bodies is not None:
+        add_bodies(plant)
+    plant.Finalize()
+    vis = MeshcatVisualizer.AddToBuilder(b, sg, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+    diagram = b.Build()
+    ctx = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(ctx)
+    anim = vis.StartRecording(set_transforms_while_recording=False)
+    for k, q in enumerate(np.asarray(q_frames, float)):
+        ctx.SetTime(k / fps)
+        plant.SetPositions(pc, q)
+        vis.ForcedPublish(vis.GetMyContextFromRoot(ctx))
+    vis.StopRecording()
+    return anim
+
+
 def dribbling_arm_replay(result: ArmRunLogs, path: str | os.PathLike[str], *, fps: float = 60.0,
                          finger: FingerParams | None = None, r_B: float = 0.121, arm_model: str = "lwr3_7dof.urdf",
                          arm_q: ArrayLike | None = None, draw_fingers: bool = True) -> Path:
@@ -130,21 +155,7 @@ def dribbling_arm_replay(result: ArmRunLogs, path: str | os.PathLike[str], *, fp
     anim = MeshcatAnimation(frames_per_second=fps)
     arm_q = getattr(result, "arm_q", None) if arm_q is None else np.asarray(arm_q)
     if arm_q is not None:
-        b = DiagramBuilder()
-        plant, sg = AddMultibodyPlantSceneGraph(b, 0.0)
-        add_model(plant, arm_model)
-        plant.Finalize()
-        vis = MeshcatVisualizer.AddToBuilder(b, sg, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
-        diagram = b.Build()
-        ctx = diagram.CreateDefaultContext()
-        pc = plant.GetMyMutableContextFromRoot(ctx)
-        rec = vis.StartRecording(set_transforms_while_recording=False)
-        for k, i in enumerate(idx):
-            ctx.SetTime(k / fps)
-            plant.SetPositions(pc, arm_q[i])
-            vis.ForcedPublish(vis.GetMyContextFromRoot(ctx))
-        vis.StopRecording()
-        anim = rec
+        anim = record_arm_motion(meshcat, arm_model, np.asarray(arm_q)[idx], fps)
     dribbling_arm_scene(meshcat, r_B, finger=fp, draw_fingers=draw_fingers)
     quaternions = getattr(result, "ball_quaternion", None)
     for k, i in enumerate(idx):
