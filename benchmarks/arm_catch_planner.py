@@ -129,8 +129,9 @@ def margin_map(n: int, ik_seeds: int, lead: float) -> dict:
             if rows.size:
                 r = rows[0]
                 m3 = prob.p3(*r[:3])
-                v2 = prob.phase_samples(prob.p2_coefficients(m3), t_c - lead)[2]
-                v4 = prob.phase_samples(prob.p4_coefficients(m3, PARAMS.T4_grid[0]), PARAMS.T4_grid[0])[2]
+                v2 = prob.p2_states(m3, np.linspace(0.0, t_c - lead, PARAMS.phase_samples))[1].T
+                m4 = prob.p4(m3, prob.p4_durations(m3)[0])
+                v4 = np.vstack([m4["v"], prob.phase_samples(m4["settle"], PARAMS.p4_settle)[2]])
                 peaks = " ".join(f"{np.max(np.abs(x) / model.v_max):.2f}" for x in (v2, m3["v"], v4))
         print(f"{k:4d}  {plan.failure or 'ok':11s} {plan.t_catch:6.3f}  {at_plan:+13.3f}  {best_s:+12.3f} / {best_any:+.3f}"
               f"       {peaks}", flush=True)

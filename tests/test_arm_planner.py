@@ -163,9 +163,12 @@ def test_warm_replan_is_cheaper_and_catches_at_the_same_point():
     shift = flight_state(x, 0.0, cold.t_catch)[:3] - flight_state(flight(), 0.0, cold.t_catch)[:3]
     assert np.linalg.norm(warm.p_catch - cold.p_catch - shift) < 1e-3
     assert abs(warm.gamma - cold.gamma) < 3.0 and abs(warm.t_f - cold.t_f) < 0.03
+    # never more work than the cold plan (which, for the nominal throw, finds the region's first
+    # point feasible: one evaluation, no repair)
     model = SolveTimeModel(per_gradient=1.0, per_value=0.2)
+    assert warm.gradient_evaluations == 0
     assert (model.seconds(warm.gradient_evaluations, warm.value_evaluations)
-            < model.seconds(cold.gradient_evaluations, cold.value_evaluations))
+            <= model.seconds(cold.gradient_evaluations, cold.value_evaluations))
     # the re-plan starts where the active plan is at the switch: continuous in q, v, a
     q1, v1, a1 = warm.state(t_s)
     assert np.allclose(q1, q, atol=1e-9) and np.allclose(v1, v, atol=1e-6)

@@ -257,7 +257,15 @@ class ArmPlannerParams:
         delta_gamma: half-width of the relative acceleration band [m/s^2] (Table I: 10).
         gamma_bounds: (lower, upper) bound of gamma [m/s^2] (Table II: 15, 45).
         t_f_bounds: (lower, upper) bound of the P3 duration [s] (Table II: 0.05, 0.25).
-        T4_bounds: (lower, upper) bound of the P4 duration [s].
+        T4_bounds: (lower, upper) bound of the P4 duration [s] (the braking and the settle; the
+            lower bound exceeds ``p4_settle``).
+        p4_braking: the structured search's P4 durations, as fractions in (0, 1] of the largest
+            braking along the path the pressing bound allows (``_Problem.p4_durations``).
+        p4_ramp: duration [s] of the linear ramps of the path acceleration at the start and the end
+            of P4's braking (``_Problem.p4_profile``); p4_steps: integration steps of the braking
+            (each a constraint instant and a knot of the returned spline), integer >= 6;
+            p4_settle: duration [s] of the minimum-jerk settle to rest after the braking;
+            p4_upright: the braking turns the box normal towards n + p4_upright z (>= 0).
         h0: distance of the ball ahead of its resting point at the start of P3 [m] (x1(0)).
         min_approach: least P2 duration [s]; min_height: lowest catch point (world z) [m].
         candidates: catch times tried on the predicted path (grid), integer >= 2.
@@ -287,7 +295,10 @@ class ArmPlannerParams:
     gamma_bounds: tuple[float, float] = (6.6, 45.0)
     t_f_bounds: tuple[float, float] = (0.05, 0.25)
     T4_bounds: tuple[float, float] = (0.25, 1.0)
-    T4_grid: tuple[float, ...] = (0.5, 0.4, 0.6)
+    p4_braking: tuple[float, ...] = (0.8, 0.6, 0.45)
+    p4_ramp: float = 0.04
+    p4_steps: int = 30
+    p4_settle: float = 0.1
     p4_upright: float = 1.0
     h0: float = 0.01
     min_approach: float = 0.1
@@ -332,6 +343,15 @@ class ArmPlannerParams:
                              f"{self.delta_gamma} and rho = {self.box.rho}")
         require_range("ArmPlannerParams.h0", self.h0, 0.0, self.box.wall_height - self.box.ball_radius,
                       hi_name="box.wall_height - box.ball_radius")
+        for name in ("p4_ramp", "p4_settle", "p4_upright"):
+            require_range(f"ArmPlannerParams.{name}", getattr(self, name), 0.0, None, lo_open=name != "p4_upright")
+        if not (len(self.p4_braking) >= 1 and all(0.0 < float(f) <= 1.0 for f in self.p4_braking)):
+            raise ValueError(f"ArmPlannerParams.p4_braking = {self.p4_braking!r} must be one or more fractions in (0, 1]")
+        if self.p4_steps < 6:
+            raise ValueError(f"ArmPlannerParams.p4_steps = {self.p4_steps!r} must be >= 6")
+        if self.T4_bounds[0] <= self.p4_settle + self.p4_ramp:
+            raise ValueError(f"ArmPlannerParams.T4_bounds = {self.T4_bounds!r}: the lower bound must exceed p4_settle + "
+                             f"p4_ramp = {self.p4_settle + self.p4_ramp:.4g} s (P4 brakes, then settles)")
         for name in ("min_approach", "spline_step", "check_rate", "tracking_tolerance", "normal_tolerance_deg", "gamma_min_p4",
                      "sigmas", "max_position_sigma", "proximity"):
             require_range(f"ArmPlannerParams.{name}", getattr(self, name), 0.0, None,
@@ -617,6 +637,9 @@ class _Problem:
     """Evaluation of one plan's motion and constraints for z = [gamma, t_f, nu0, T4]."""
 
     KP, KD, KN, DN = 2500.0, 100.0, 25.0, 10.0     # task feedback; null-space pull and damping
+    #: P4's task feedback (critically damped at 30 rad/s: its steps are up to 20 ms, stable there;
+    #: the feed-forward is exact, the feedback only holds the integration on the path)
+    KP4, KD4 = 900.0, 60.0
 
     def __init__(self, model: ArmModel, params: ArmPlannerParams, path: _Path, start: _Start, t_c: float,
                  q_catch: NDArray[np.float64], sigma_s: float, sigma_v: float):
@@ -641,7 +664,8 @@ class _Problem:
     # -- P3 motion ---------------------------------------------------------------------------
     def p3(self, gamma: float, t_f: float, nu0: float) -> dict:
         """The P3 joint motion for (gamma, t_f, nu0): ``p3_steps`` semi-implicit Euler steps of the
-        acceleration-resolved inverse kinematics (module docstring), samples at every step."""
+        acceleration-resolved inverse kinematics (module docstring), samples at every step; (17)
+        with the constant gamma: nu_E' = gamma_O(tau) - gamma."""
         key = (gamma, t_f, nu0)
         if key in self._cache:
             return self._cache[key]
@@ -653,28 +677,93 @@ class _Problem:
         tau, nu = self.tau0, self.nu_O + nu0
         q = self.q_catch.copy()
         # start velocity: the minimum-norm joint speed of the task velocity
-        tgt = path.box_target(tau, nu, path.gravity_along(tau) - gamma)
+        try:
+            v = self._task_velocity(q, tau, nu, path.gravity_along(tau) - gamma)
+            singular = False
+        except np.linalg.LinAlgError:      # a singular task Jacobian at the catch posture
+            v, singular = np.zeros(NQ), True
+        out = self._track(q, v, tau, nu, np.full(n_steps, h), lambda t, tau_: path.gravity_along(tau_) - gamma,
+                          singular=singular)
+        out["t"] = self.t_c + h * np.arange(n_steps + 1)
+        self._cache[key] = out
+        return out
+
+    def p3_start(self, gamma: float, nu0: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(qdot, qddot) at the start of P3 for (gamma, nu0) (the first sample of ``p3``, without
+        integrating P3): the end state of the approach P2."""
+        tau, nu = self.tau0, self.nu_O + nu0
+        q = self.q_catch.copy()
+        nud = lambda t, tau_: self.path.gravity_along(tau_) - gamma  # noqa: E731
+        v = self._task_velocity(q, tau, nu, nud(0.0, tau))
+        out = self._track(q, v, tau, nu, np.zeros(0), nud)
+        return out["v"][0], out["a"][0]
+
+    def _task_velocity(self, q, tau: float, nu: float, nudot: float) -> NDArray[np.float64]:
+        """The joint velocity of least (speed-limit weighted) norm that moves P along the path at
+        nu with the normal's rotation of the path (the 5-D task) at posture q."""
+        m = self.m
+        tgt = self.path.box_target(tau, nu, nudot)
         _, n, J, _ = m.kinematics(q, np.zeros(NQ))
         A, B = self._task_rows(J, n)
         W = m.v_max ** 2                                    # joint weights: each joint's speed limit
         w = _cross(tgt[3], tgt[4])                          # angular velocity of the normal
-        try:
-            v = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([tgt[1], B @ w])))
-            singular = False
-        except np.linalg.LinAlgError:      # a singular task Jacobian at the catch posture
-            v, singular = np.zeros(NQ), True
+        out: NDArray[np.float64] = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([tgt[1], B @ w])))
+        return out
+
+    def _track(self, q, v, tau: float, nu: float, steps: NDArray[np.float64], nudot, *, singular: bool = False,
+               tilt=None, null_pull=None, gains: tuple[float, float] | None = None, midpoint: bool = False) -> dict:
+        """The box point P on the ball's path, the 1-D speed nu_E with nu_E' = nudot(t, tau) (t from
+        the start of the motion, tau the path time), integrated from (q, v, tau, nu) by semi-implicit
+        Euler steps of the durations ``steps`` of the acceleration-resolved inverse kinematics of the
+        5-D task (P and n), with task feedback; RK4 of (17) in (nu_E, tau_E). The normal's target
+        is -e(tau) (P3), or with ``tilt(t)`` = (c, c', c'') the unit vector along -e(tau) + c z (the
+        box turning upright; P4). ``null_pull(t)``: the weight in [0, 1] of the null-space pull to the
+        catch posture (None: 1, P3; P4 fades it out, leaving the damping: the redundant motion comes
+        to rest). Samples at every step (t
+        relative to the start), the end point's (tau, nu), ``diverged``. ``midpoint``: the feed-forward
+        accelerations (of P and n) are those of the middle of each step (the step holds its
+        acceleration constant: a ramp of nu_E' is then integrated without the lag of the left
+        value, which the task feedback would correct with a transient; P4's ramps), the sample's
+        position and velocity targets those of its start."""
+        m, path = self.m, self.path
+        W = m.v_max ** 2
+        n_steps = len(steps)
+        times = np.concatenate([[0.0], np.cumsum(steps)])
         N1 = n_steps + 1
         Q, V, Acc = np.empty((N1, NQ)), np.empty((N1, NQ)), np.empty((N1, NQ))
         P, PT, Nn, NT, AP = (np.empty((N1, 3)) for _ in range(5))
         KP, KD, KN, DN = self.KP, self.KD, self.KN, self.DN
+        if gains is not None:
+            KP, KD = gains
+        z_up = np.array([0.0, 0.0, 1.0])
         diverged = False
         last = -1
+        k = 0
         try:
             if singular:
                 raise np.linalg.LinAlgError("singular task Jacobian")
             for k in range(N1):
-                nud = path.gravity_along(tau) - gamma
+                t = float(times[k])
+                nud = nudot(t, tau)
                 pt, pdt, pddt, nt, ndt, nddt, _ = path.box_target(tau, nu, nud)
+                t_ff = t
+                if midpoint and k < n_steps:
+                    t_ff = t + 0.5 * float(steps[k])
+                    nud_m = nudot(t_ff, tau)
+                    mid = path.box_target(tau + 0.5 * float(steps[k]) * nu / path.speed(tau),
+                                          nu + 0.25 * float(steps[k]) * (nud + nud_m), nud_m)
+                    pddt, nddt = mid[2], mid[5]
+                if tilt is not None:
+                    # n_target = m / |m|, m = -e + c z, and its first two time derivatives
+                    c, c1, _ = tilt(t)
+                    c2 = tilt(t_ff)[2]
+                    mm, m1, m2 = nt + c * z_up, ndt + c1 * z_up, nddt + c2 * z_up
+                    r = math.sqrt(float(mm @ mm))
+                    nt = mm / r
+                    r1 = float(nt @ m1)
+                    ndt = (m1 - nt * r1) / r
+                    r2 = float(ndt @ m1 + nt @ m2)
+                    nddt = (m2 - 2.0 * ndt * r1 - nt * r2) / r
                 p, n, J, bias = m.kinematics(q, v)
                 A, B = self._task_rows(J, n)
                 pd, w_act = J[3:] @ v, J[:3] @ v
@@ -685,29 +774,30 @@ class _Problem:
                 rhs = np.concatenate([a_lin - bias[3:], B @ (alpha - bias[:3])])
                 AWAt = (A * W) @ A.T
                 a = W * (A.T @ np.linalg.solve(AWAt, rhs))
-                k_null = KN * (self.q_catch - q) - DN * v
+                k_null = (KN if null_pull is None else KN * null_pull(t)) * (self.q_catch - q) - DN * v
                 a += k_null - W * (A.T @ np.linalg.solve(AWAt, A @ k_null))
                 Q[k], V[k], Acc[k], P[k], PT[k], Nn[k], NT[k] = q, v, a, p, pt, n, nt
                 AP[k] = J[3:] @ a + bias[3:]
                 last = k
                 if k == n_steps:
                     break
+                h = float(steps[k])
                 # the path point and speed: RK4 of (17) in (nu_E, tau_E)
-                k1 = (path.gravity_along(tau) - gamma, nu / path.speed(tau))
+                k1 = (nud, nu / path.speed(tau))
                 k2n, k2t = nu + 0.5 * h * k1[0], tau + 0.5 * h * k1[1]
-                k2 = (path.gravity_along(k2t) - gamma, k2n / path.speed(k2t))
+                k2 = (nudot(t + 0.5 * h, k2t), k2n / path.speed(k2t))
                 k3n, k3t = nu + 0.5 * h * k2[0], tau + 0.5 * h * k2[1]
-                k3 = (path.gravity_along(k3t) - gamma, k3n / path.speed(k3t))
+                k3 = (nudot(t + 0.5 * h, k3t), k3n / path.speed(k3t))
                 k4n, k4t = nu + h * k3[0], tau + h * k3[1]
-                k4 = (path.gravity_along(k4t) - gamma, k4n / path.speed(k4t))
+                k4 = (nudot(t + h, k4t), k4n / path.speed(k4t))
                 nu += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
                 tau += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
                 q_next = q + h * v + 0.5 * h * h * a     # constant acceleration over the step
                 v_next = v + h * a
                 if not (np.all(np.isfinite(q_next)) and np.all(np.abs(v_next) <= _DIVERGED * m.v_max)):
-                    # the task feedback diverged (far beyond every joint limit): the rest of P3 holds
-                    # the last state, and the row "P3 integration" marks the motion infeasible (the
-                    # plant is never evaluated at non-finite states)
+                    # the task feedback diverged (far beyond every joint limit): the rest of the
+                    # phase holds the last state, and the row "P3 integration" marks the motion
+                    # infeasible (the plant is never evaluated at non-finite states)
                     for j in range(k + 1, N1):
                         Q[j], V[j], Acc[j], P[j], PT[j], Nn[j], NT[j], AP[j] = Q[k], V[k], Acc[k], P[k], PT[k], Nn[k], NT[k], AP[k]
                     diverged = True
@@ -723,10 +813,8 @@ class _Problem:
                 PT[0], NT[0], AP[0] = P[0], Nn[0], np.zeros(3)
             for j in range(k0 + 1, N1):
                 Q[j], V[j], Acc[j], P[j], PT[j], Nn[j], NT[j], AP[j] = Q[k0], V[k0], Acc[k0], P[k0], PT[k0], Nn[k0], NT[k0], AP[k0]
-        out = dict(t=self.t_c + h * np.arange(N1), q=Q, v=V, a=Acc, P=P, P_target=PT, n=Nn, n_target=NT, aP=AP,
-                   diverged=diverged)
-        self._cache[key] = out
-        return out
+        return dict(t=times, q=Q, v=V, a=Acc, P=P, P_target=PT, n=Nn, n_target=NT, aP=AP,
+                    diverged=diverged, tau_end=float(tau), nu_end=float(nu), nudot_end=float(nudot(float(times[-1]), tau)))
 
     @staticmethod
     def _task_rows(J, n):
@@ -738,32 +826,91 @@ class _Problem:
         return np.vstack([J[3:], B @ J[:3]]), B
 
     # -- P2, P4 ------------------------------------------------------------------------------
-    def p2_coefficients(self, m3: dict) -> NDArray[np.float64]:
-        st = self.start
-        return quintic_coefficients(st.q, st.v, st.a, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - st.t)
+    def p2(self, m3: dict) -> tuple[float, NDArray[np.float64]]:
+        """P2 for the P3 motion m3: (d, c), the arm held d seconds, then the quintic c of
+        ``approach_quintic`` to the P3 start state (q, qdot, qddot) at t_c. Cached in m3."""
+        if "P2" not in m3:
+            m3["P2"] = approach_quintic(self.start, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - self.start.t,
+                                        self.lim["v"], self.lim["a"], self.s.min_approach)
+        out: tuple[float, NDArray[np.float64]] = m3["P2"]
+        return out
 
-    def p4_coefficients(self, m3: dict, T4: float) -> NDArray[np.float64]:
-        """P4: the quintic from the P3 end state to rest at the posture that puts P at the
-        Cartesian minimum-jerk stop point P_f + Pdot_f T4 / 2 + Pddot_f T4^2 / 12 with the box
-        turned half-way to upright (n_rest along n_f + z: gravity presses the ball at rest)."""
-        q, v, a = m3["q"][-1], m3["v"][-1], m3["a"][-1]
+    def p2_states(self, m3: dict, s: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """(q, qdot, qddot) of P2 at the times s (from its start), each (7, len(s))."""
+        d, c = self.p2(m3)
+        return approach_eval(self.start.q, d, c, s)
+
+    def p4_profile(self, m3: dict, T4: float):
+        """The braking of P4 along the path (module docstring, "P4"): (T_b, T_r, a_b, a(t)) with the
+        path acceleration a(t) = nu_E' ramping linearly in T_r from the P3 end's gamma_O - gamma to
+        a_b, held, and ramping to 0 in T_r at T_b = T4 - ``p4_settle``, a_b such that nu_E(T_b) = 0:
+        a_b = -(nu_E(t_f) + a_0 T_r / 2) / (T_b - T_r)."""
+        s = self.s
+        T_b = max(float(T4) - s.p4_settle, 1e-3)
+        T_r = min(s.p4_ramp, 0.5 * T_b)
+        nu_s, a0 = m3["nu_end"], m3["nudot_end"]
+        a_b = -(nu_s + 0.5 * a0 * T_r) / (T_b - T_r)
+
+        def a(t: float, _tau: float = 0.0) -> float:
+            if t <= T_r:
+                return a0 + (a_b - a0) * t / T_r
+            if t <= T_b - T_r:
+                return a_b
+            return a_b * max(T_b - t, 0.0) / T_r
+
+        return T_b, T_r, a_b, a
+
+    def p4_durations(self, m3: dict) -> list[float]:
+        """The P4 durations of the structured search for the P3 motion m3: for each fraction f of
+        ``p4_braking``, the T4 whose braking a_b is f times the largest the pressing bound allows
+        with the normal along the path at the P3 end (gamma_O - gamma_min_p4 (1 + margin), at
+        least 0.5 m/s^2), within ``T4_bounds``."""
+        s = self.s
+        a_max = max(self.path.gravity_along(m3["tau_end"]) - s.gamma_min_p4 * (1.0 + s.margin), 0.5)
+        T_r = s.p4_ramp
+        need = abs(m3["nu_end"] + 0.5 * m3["nudot_end"] * T_r)
+        return [float(np.clip(T_r + need / (f * a_max) + s.p4_settle, *s.T4_bounds)) for f in s.p4_braking]
+
+    def p4(self, m3: dict, T4: float) -> dict:
+        """P4 (module docstring): the braking along the path from the P3 end state (``p4_profile``:
+        the box point keeps to the ball's path, n.(a_P - g) = gamma_O - a(t) with the normal along
+        the path; the normal turns towards n + ``p4_upright`` z by a quintic smoothstep; the null-
+        space pull fades out over the ramp), ``p4_steps`` steps of the integration of P3, then the
+        settle: the minimum-jerk quintic of ``p4_settle`` from the braked state to rest (the
+        remaining redundant motion). Cached per (m3, T4)."""
         key = ("P4", float(T4), id(m3))
-        if key not in self._cache:
-            _, _, J, bias = self.m.kinematics(q, v)
-            P_stop = m3["P"][-1] + 0.5 * T4 * (J[3:] @ v) + T4 * T4 / 12.0 * m3["aP"][-1]
-            n_rest = _unit(m3["n"][-1] + self.s.p4_upright * np.array([0.0, 0.0, 1.0]))
-            # a fixed number of damped Gauss-Newton steps (no early exit, no clipping: a smooth
-            # function of z, as the finite differences of the repair need; the limits are
-            # constraints) from the joint-space minimum-jerk stop q + qdot T4 / 2 + qddot T4^2 / 12
-            # (a start near the answer: the undamped steps from q + qdot T4 / 2 diverged near
-            # the joint limits, measured)
-            q_rest = q + 0.5 * T4 * v + T4 * T4 / 12.0 * a
-            for _ in range(4):
-                p_, n_, J_, _ = self.m.kinematics(q_rest, np.zeros(NQ))
-                err = np.concatenate([_cross(n_, n_rest), P_stop - p_])
-                q_rest = q_rest + J_.T @ np.linalg.solve(J_ @ J_.T + 0.1 * np.eye(6), err)
-            self._cache[key] = q_rest
-        return quintic_coefficients(q, v, a, self._cache[key], np.zeros(NQ), np.zeros(NQ), T4)
+        if key in self._cache:
+            return self._cache[key]
+        s = self.s
+        T_b, T_r, _, a = self.p4_profile(m3, T4)
+        c_up = s.p4_upright
+
+        def tilt(t: float):
+            u = min(max(t / T_b, 0.0), 1.0)
+            return (c_up * u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u),
+                    c_up * 30.0 * u * u * (1.0 - u) ** 2 / T_b,
+                    c_up * 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T_b * T_b))
+
+        def fade(t: float) -> float:
+            u = min(t / T_r, 1.0)
+            return 1.0 - u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u)
+
+        # the steps: the knots of the returned cubic spline (its second derivative is linear between
+        # knots): each ramp in ``p4_steps // 6`` steps, the hold in the rest, so that the corners of
+        # the piecewise-linear a(t) are knots
+        n_r = max(2, s.p4_steps // 6)
+        n_m = max(1, s.p4_steps - 2 * n_r)
+        steps = np.concatenate([np.full(n_r, T_r / n_r), np.full(n_m, (T_b - 2.0 * T_r) / n_m), np.full(n_r, T_r / n_r)])
+        steps = steps[steps > 0.0]
+        brake = self._track(m3["q"][-1], m3["v"][-1], m3["tau_end"], m3["nu_end"], steps, a, tilt=tilt, null_pull=fade,
+                            gains=(self.KP4, self.KD4), midpoint=True)
+        q, v, acc = brake["q"][-1], brake["v"][-1], brake["a"][-1]
+        T_s = s.p4_settle
+        q_rest = q + 0.5 * T_s * v + T_s * T_s / 12.0 * acc
+        brake["T_b"] = T_b
+        brake["settle"] = quintic_coefficients(q, v, acc, q_rest, np.zeros(NQ), np.zeros(NQ), T_s)
+        self._cache[key] = brake
+        return brake
 
     def phase_samples(self, c, T):
         s = np.linspace(0.0, T, self.s.phase_samples)
@@ -784,22 +931,24 @@ class _Problem:
         m, lim, b = self.m, self.lim, self.s.box
         m3 = self.p3(gamma, t_f, nu0)
         if "P23" not in m3:     # P2 and P3 do not depend on T4: once per P3 motion
-            _, q2, v2, a2 = self.phase_samples(self.p2_coefficients(m3), self.t_c - self.start.t)
+            q2, v2, a2 = (x.T for x in self.p2_states(m3, np.linspace(0.0, self.t_c - self.start.t, self.s.phase_samples)))
             Q23, V23, A23 = np.vstack([q2[1:], m3["q"]]), np.vstack([v2[1:], m3["v"]]), np.vstack([a2[1:], m3["a"]])
             m3["P23"] = (Q23, V23, A23, np.array([m.inverse_dynamics(q, v, a) for q, v, a in zip(Q23, V23, A23)]))
         Q23, V23, A23, tau23 = m3["P23"]
-        _, q4, v4, a4 = self.phase_samples(self.p4_coefficients(m3, T4), T4)
-        Q, V, A = np.vstack([Q23, q4[1:]]), np.vstack([V23, v4[1:]]), np.vstack([A23, a4[1:]])
-        tau = np.vstack([tau23, [m.inverse_dynamics(q, v, a) for q, v, a in zip(q4[1:], v4[1:], a4[1:])]])
+        m4 = self.p4(m3, T4)
+        _, qs, vs, as_ = self.phase_samples(m4["settle"], self.s.p4_settle)
+        q4, v4, a4 = np.vstack([m4["q"][1:], qs[1:]]), np.vstack([m4["v"][1:], vs[1:]]), np.vstack([m4["a"][1:], as_[1:]])
+        Q, V, A = np.vstack([Q23, q4]), np.vstack([V23, v4]), np.vstack([A23, a4])
+        tau = np.vstack([tau23, [m.inverse_dynamics(q, v, a) for q, v, a in zip(q4, v4, a4)]])
         gmin, gmax = gamma - self.s.delta_gamma, gamma + self.s.delta_gamma
         g3 = np.einsum("ij,ij->i", m3["n"], m3["aP"] - GRAVITY)
-        g4 = np.array([m.normal_acceleration(q, v, a) for q, v, a in zip(q4[1:], v4[1:], a4[1:])])
+        g4 = np.concatenate([np.einsum("ij,ij->i", m4["n"][1:], m4["aP"][1:] - GRAVITY),
+                             [m.normal_acceleration(q, v, a) for q, v, a in zip(qs[1:], vs[1:], as_[1:])]])
         # the joint limits of P2 and P4 densely (the quintics are cheap to sample; the torques,
         # which need the plant, at the phase samples above)
         if "P2 dense" not in m3:
-            c2 = self.p2_coefficients(m3)
-            m3["P2 dense"] = quintic_eval(c2, np.linspace(0.0, self.t_c - self.start.t, 8 * self.s.phase_samples))
-        q4d, v4d, a4d = quintic_eval(self.p4_coefficients(m3, T4), np.linspace(0.0, T4, 8 * self.s.phase_samples))
+            m3["P2 dense"] = self.p2_states(m3, np.linspace(0.0, self.t_c - self.start.t, 8 * self.s.phase_samples))
+        q4d, v4d, a4d = quintic_eval(m4["settle"], np.linspace(0.0, self.s.p4_settle, 8 * self.s.phase_samples))
         q2d, v2d, a2d = m3["P2 dense"]
         Q = np.vstack([Q, q2d.T, q4d.T])
         V = np.vstack([V, v2d.T, v4d.T])
@@ -836,10 +985,52 @@ class _Problem:
             "walls (24)": rebound / top - 1.0,
             "walls lateral": lateral / b.play - 1.0,
             "P3 integration": np.array([1.0 if m3["diverged"] else -1.0]),
+            "P4 integration": np.array([1.0 if m4["diverged"] else -1.0]),
         }
 
     def vector(self, z) -> NDArray[np.float64]:
         return np.concatenate(list(self.constraints(z).values()))
+
+
+#: Held durations of P2 tried by ``approach_quintic`` (fractions of the longest).
+_P2_DELAYS = 8
+
+
+def approach_quintic(start: _Start, q1: NDArray[np.float64], v1: NDArray[np.float64], a1: NDArray[np.float64],
+                     T: float, v_lim: NDArray[np.float64], a_lim: NDArray[np.float64],
+                     min_T: float) -> tuple[float, NDArray[np.float64]]:
+    """The approach P2 over T seconds from ``start`` to (q1, v1, a1): (d, c), the arm held d
+    seconds, then the quintic c over T - d. From rest (a first plan, or a re-plan of a plan still
+    at rest) d is chosen on a grid of ``_P2_DELAYS`` points in [0, T - min_T] to minimise the
+    quintic's largest joint speed or acceleration over its limit (``v_lim``, ``a_lim``): an end
+    state moving fast from a nearby posture needs a short run-up (a long quintic winds back
+    first and peaks higher); from a moving state d = 0."""
+    at_rest = not (np.any(start.v) or np.any(start.a))
+    delays = np.linspace(0.0, max(T - min_T, 0.0), _P2_DELAYS) if at_rest else np.zeros(1)
+    best: tuple[float, float, NDArray[np.float64]] | None = None
+    for d in delays:
+        c = quintic_coefficients(start.q, start.v, start.a, q1, v1, a1, T - float(d))
+        _, qd, qdd = quintic_eval(c, np.linspace(0.0, T - float(d), 16))
+        peak = max(float(np.max(np.abs(qd).T / v_lim)), float(np.max(np.abs(qdd).T / a_lim)))
+        if best is None or peak < best[0] - 1e-12:
+            best = (peak, float(d), c)
+    assert best is not None
+    return best[1], best[2]
+
+
+def approach_eval(q0: NDArray[np.float64], d: float, c: NDArray[np.float64],
+                  s: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(q, qdot, qddot), each (7, len(s)), of the approach ``approach_quintic`` (q0 held for d
+    seconds, then the quintic c) at the times s from its start."""
+    s = np.asarray(s, float)
+    q, v, a = quintic_eval(c, np.maximum(s - d, 0.0))
+    held = s < d
+    if np.any(held):
+        q, v, a = q.copy(), v.copy(), a.copy()
+        q[:, held] = np.asarray(q0, float)[:, None]
+        v[:, held] = 0.0
+        a[:, held] = 0.0
+    return q, v, a
 
 
 def _check_estimate(estimate: Estimate3D) -> None:
@@ -862,15 +1053,18 @@ def catch_uncertainty(estimate: Estimate3D, t: float) -> tuple[float, float, flo
 
 
 def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, params: ArmPlannerParams,
-                 model: ArmModel | None = None, v_start: ArrayLike | None = None) -> list[tuple[float, NDArray[np.float64]]]:
+                 model: ArmModel | None = None, v_start: ArrayLike | None = None,
+                 a_start: ArrayLike | None = None) -> list[tuple[float, NDArray[np.float64]]]:
     """The reachable catch candidates on the predicted path, best first: (t_c, q_catch) with the
     box pose of the module docstring ("Catch point"); [] if none is reachable. A candidate passes
     when the box pose is within reach (IK) and two necessary conditions of a catch hold: the P3
     region (``p3_region``) is not empty for the box's speed capacity there
-    (``ArmModel.speed_capacity`` less two ``margin``), and the approach from (q_start, v_start)
-    to its best point (the P2 quintic, sampled) stays within the joint speeds. Ordered by the
-    smaller of the two margins (capacity over the region's best score, joint speed limit over
-    the approach's peak), largest first."""
+    (``ArmModel.speed_capacity`` less two ``margin``), and the approach from (q_start, v_start,
+    a_start) to the P3 start state (q, qdot, qddot) of its best point (``_Problem.p3_start``: the
+    box decelerating along the path at gamma - gamma_O, (17)), the P2 quintic, sampled, stays
+    within the joint speeds and accelerations. Ordered by the smaller of the two margins
+    (capacity over the region's best score, joint limit over the approach's peak), largest
+    first."""
     model = model or arm_model(params.box)
     path = _Path(estimate.x_ref, estimate.t_ref)
     # the ball's fall below min_height bounds the candidates
@@ -885,6 +1079,9 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
         return []
     q_start = np.asarray(q_start, float)
     v_start = np.zeros(NQ) if v_start is None else np.asarray(v_start, float)
+    a_start = np.zeros(NQ) if a_start is None else np.asarray(a_start, float)
+    start = _Start(float(start_time), q_start, v_start, a_start)
+    a_max = np.asarray(params.acceleration_limits, float)
     seeds = [q_start, np.asarray(params.rest, float)] + [np.asarray(q, float) for q in params.catch_seeds]
     cap = 1.0 - 2.0 * params.margin      # the capacity of the catch pose, less two margins (P3 moves off it)
     out = []
@@ -910,13 +1107,19 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
                          sigma_s=sig_s, sigma_v=sig_v)
         if rows.size == 0:
             continue
-        # the approach: the P2 quintic from the start state to the P3 start of the best region
-        # point (the box at nu_E(0) along the path), its joint speeds sampled
-        u = model.path_velocity(q, e)
-        c2 = quintic_coefficients(q_start, v_start, np.zeros(NQ), q, u * (float(np.linalg.norm(v)) + rows[0, 2]),
-                                  np.zeros(NQ), t_c - start_time)
-        qd = quintic_eval(c2, np.linspace(0.0, t_c - start_time, 16))[1]
-        approach = float(1.0 / max(np.max(np.abs(qd).T / model.v_max), 1e-12))
+        # the approach: the P2 quintic from the start state to the P3 start state of the best
+        # region point (the box at nu_E(0) along the path, decelerating), its joint speeds and
+        # accelerations sampled
+        prob = _Problem(model, params, path, start, float(t_c), q, sig_s, sig_v)
+        approach = 0.0
+        for r in rows[:_APPROACH_ROWS]:
+            try:
+                v3, a3 = prob.p3_start(float(r[0]), float(r[2]))
+            except np.linalg.LinAlgError:       # a singular task Jacobian at the catch posture
+                break
+            d, c2 = approach_quintic(start, q, v3, a3, t_c - start_time, model.v_max, a_max, params.min_approach)
+            qd = approach_eval(q_start, d, c2, np.linspace(0.0, t_c - start_time, 16))[1]
+            approach = max(approach, float(1.0 / max(np.max(np.abs(qd).T / model.v_max), 1e-12)))
         if approach >= 1.0:
             out.append((-min(1.0 / rows[0, 4], approach), float(t_c), q))
     out.sort(key=lambda x: x[0])
@@ -986,6 +1189,9 @@ def least_capacity(nu_O: float, gamma_O: float, params: ArmPlannerParams) -> flo
 
 
 _MARGINED = ("joint", "torque", "P4")
+#: The region points (best first) whose approach ``choose_catch`` tests: a candidate passes when
+#: one of them fits the joint speeds.
+_APPROACH_ROWS = 8
 #: A P3 joint speed beyond this many times its limit is a diverged integration (``_Problem.p3``).
 _DIVERGED = 20.0
 
@@ -1024,17 +1230,19 @@ def _plan_trajectory(prob: _Problem, z) -> tuple[PiecewisePolynomial, dict]:
     m3 = prob.p3(gamma, t_f, nu0)
     T2 = prob.t_c - prob.start.t
     n2 = max(4, int(math.ceil(T2 / prob.s.spline_step)))
-    n4 = max(4, int(math.ceil(T4 / prob.s.spline_step)))
-    q2 = quintic_eval(prob.p2_coefficients(m3), np.linspace(0.0, T2, n2 + 1))[0].T
-    q4 = quintic_eval(prob.p4_coefficients(m3, T4), np.linspace(0.0, T4, n4 + 1))[0].T
+    m4 = prob.p4(m3, T4)
+    T_s = prob.s.p4_settle
+    n4 = max(4, int(math.ceil(T_s / prob.s.spline_step)))
+    q2 = prob.p2_states(m3, np.linspace(0.0, T2, n2 + 1))[0].T
+    q4 = quintic_eval(m4["settle"], np.linspace(0.0, T_s, n4 + 1))[0].T
     t3 = m3["t"]
-    breaks = np.concatenate([prob.start.t + np.linspace(0.0, T2, n2 + 1)[:-1], t3,
-                             t3[-1] + np.linspace(0.0, T4, n4 + 1)[1:]])
-    samples = np.vstack([q2[:-1], m3["q"], q4[1:]]).T
+    breaks = np.concatenate([prob.start.t + np.linspace(0.0, T2, n2 + 1)[:-1], t3, t3[-1] + m4["t"][1:],
+                             t3[-1] + m4["T_b"] + np.linspace(0.0, T_s, n4 + 1)[1:]])
+    samples = np.vstack([q2[:-1], m3["q"], m4["q"][1:], q4[1:]]).T
     traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
         breaks, samples, prob.start.v.reshape(-1, 1), np.zeros((NQ, 1)))
     phases = {"P2": (float(prob.start.t), float(prob.t_c)), "P3": (float(prob.t_c), float(t3[-1])),
-              "P4": (float(t3[-1]), float(t3[-1] + T4))}
+              "P4": (float(t3[-1]), float(t3[-1] + m4["T_b"] + T_s))}
     return traj, phases
 
 
@@ -1159,7 +1367,7 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
     else:
         warm = None
     if warm is None:
-        candidates = choose_catch(estimate, t_s, q_s, s, model, v_s)
+        candidates = choose_catch(estimate, t_s, q_s, s, model, v_s, a_s)
     if not candidates:
         return ArmCatchPlan(success=False, failure=UNREACHABLE, estimate_time=estimate.t_ref,
                             status="no point of the predicted path within reach (inverse kinematics of the box "
@@ -1192,16 +1400,29 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
         e_c = _unit(v_c)
         rows = p3_region(prob.nu_O, float(GRAVITY @ e_c), (1.0 - 2.0 * s.margin) * model.speed_capacity(q_c, e_c), s,
                          sigma_s=sig_s, sigma_v=sig_v)
-        # each P3 point with the P4 durations ``T4_grid`` (P2 and P3 evaluated once per point)
-        trial += [np.clip(np.array([*r[:3], T4]), lower, upper) for r in rows for T4 in s.T4_grid]
-        for z in trial[:evaluations]:
-            counts[1] += 1
-            worst = _worst(prob.constraints(z), slack)
-            if best is None or worst < best[0]:
-                best = (worst, z, prob)
-            if worst <= 0.0:
-                found = (z, prob)
+        # each P3 point with the P4 durations of its braking fractions ``p4_braking``
+        # (``_Problem.p4_durations``; P2 and P3 evaluated once per point, as the trials come)
+        trial += [r[:3] for r in rows]
+        done = 0
+        for z3 in trial:
+            if done >= evaluations or found is not None:
                 break
+            if len(z3) == 4:
+                zs_ = [z3]
+            else:
+                m3 = prob.p3(*(float(x) for x in np.clip(z3, lower[:3], upper[:3])))
+                zs_ = [np.clip(np.array([*z3, T4]), lower, upper) for T4 in prob.p4_durations(m3)]
+            for z in zs_:
+                if done >= evaluations:
+                    break
+                done += 1
+                counts[1] += 1
+                worst = _worst(prob.constraints(z), slack)
+                if best is None or worst < best[0]:
+                    best = (worst, z, prob)
+                if worst <= 0.0:
+                    found = (z, prob)
+                    break
         if found is not None:
             break
     iterations = s.warm_iterations if warm is not None else s.cold_iterations
