@@ -297,7 +297,7 @@ class ArmPlannerParams:
     T4_bounds: tuple[float, float] = (0.25, 1.0)
     p4_braking: tuple[float, ...] = (0.8, 0.6, 0.45)
     p4_ramp: float = 0.04
-    p4_steps: int = 30
+    p4_steps: int = 20
     p4_settle: float = 0.1
     p4_upright: float = 1.0
     h0: float = 0.01
@@ -637,9 +637,9 @@ class _Problem:
     """Evaluation of one plan's motion and constraints for z = [gamma, t_f, nu0, T4]."""
 
     KP, KD, KN, DN = 2500.0, 100.0, 25.0, 10.0     # task feedback; null-space pull and damping
-    #: P4's task feedback (critically damped at 30 rad/s: its steps are up to 20 ms, stable there;
+    #: P4's task feedback (critically damped at 20 rad/s: its steps are up to 30 ms, stable there;
     #: the feed-forward is exact, the feedback only holds the integration on the path)
-    KP4, KD4 = 900.0, 60.0
+    KP4, KD4 = 400.0, 40.0
 
     def __init__(self, model: ArmModel, params: ArmPlannerParams, path: _Path, start: _Start, t_c: float,
                  q_catch: NDArray[np.float64], sigma_s: float, sigma_v: float):
@@ -1005,7 +1005,8 @@ def approach_quintic(start: _Start, q1: NDArray[np.float64], v1: NDArray[np.floa
     quintic's largest joint speed or acceleration over its limit (``v_lim``, ``a_lim``): an end
     state moving fast from a nearby posture needs a short run-up (a long quintic winds back
     first and peaks higher); from a moving state d = 0."""
-    at_rest = not (np.any(start.v) or np.any(start.a))
+    # at rest: a first plan, or a plan held in its P2 (its spline's speed there is 0 to rounding)
+    at_rest = bool(np.max(np.abs(start.v)) <= 1e-6 and np.max(np.abs(start.a)) <= 1e-4)
     delays = np.linspace(0.0, max(T - min_T, 0.0), _P2_DELAYS) if at_rest else np.zeros(1)
     best: tuple[float, float, NDArray[np.float64]] | None = None
     for d in delays:
