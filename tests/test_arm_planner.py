@@ -133,6 +133,69 @@ def test_torques_are_inverse_dynamics_and_limits_hold_densely():
     assert max(check_plan(plan, PARAMS).values()) <= 1e-6
 
 
+def _box_speed_and_pressing(plan, model, t, h=2e-4):
+    """|Pdot| and n . (a_P - g) of the box point at the times t by central differences of the
+    plant's box frame (not the program's variables, not the plant's Jacobians)."""
+    speed, press = [], []
+    for ti in t:
+        P = [model.pose(plan.trajectory.value(ti + d).ravel())[0] for d in (-h, 0.0, h)]
+        n = model.pose(plan.trajectory.value(ti).ravel())[1]
+        speed.append(np.linalg.norm(P[2] - P[0]) / (2 * h))
+        press.append(n @ ((P[0] - 2 * P[1] + P[2]) / h ** 2 - GRAVITY))
+    return np.array(speed), np.array(press)
+
+
+def test_p4_brakes_the_run_back_at_once_with_the_ball_pressed():
+    """P4 starts decelerating the box's run-back up the path at once: the box point's speed
+    never exceeds its speed at the end of P3 by more than the ramp of the path acceleration
+    from gamma_O - gamma (17) to the braking allows (|gamma_O - gamma| p4_ramp / 2, the area of
+    the ramp's triangle), falls monotonically after the ramp and is zero at the end; the ball is
+    pressed, n . (a_P - g) >= gamma_min_p4, throughout (h^(1,4) of (43))."""
+    plan, model = cold_plan(), arm_model(PARAMS.box)
+    t3, t4 = plan.phase_times["P4"]
+    h = 2e-4
+    t = np.linspace(t3 + h, t4 - h, 400)
+    speed, press = _box_speed_and_pressing(plan, model, t, h)
+    s0 = _box_speed_and_pressing(plan, model, [t3 - h], h)[0][0]
+    n3 = model.pose(plan.trajectory.value(t3).ravel())[1]
+    a0 = float(GRAVITY @ -n3) - plan.gamma          # nu_E' at the end of P3, (17) with e = -n
+    assert a0 < 0.0 and s0 > 0.5                      # the box runs back up the path, speeding up
+    assert speed.max() <= s0 + 0.5 * abs(a0) * PARAMS.p4_ramp + 0.02, (speed.max(), s0, a0)
+    after = speed[t >= t3 + PARAMS.p4_ramp]
+    assert np.all(np.diff(after) <= 2e-3), np.diff(after).max()
+    assert speed[-1] < 0.01
+    assert press.min() >= PARAMS.gamma_min_p4 - 0.05, press.min()
+
+
+def test_approach_holds_then_meets_the_p3_start_state():
+    """P2 (``approach_quintic``): from rest the arm is held for d, then the quintic reaches the
+    P3 start state (q, qdot, qddot) at T exactly; the held start never peaks above the quintic
+    over the whole approach (d = 0 is on the grid); from a moving state d = 0."""
+    from systems.catching.arm_planner import _Start, approach_eval, approach_quintic
+    model = arm_model(PARAMS.box)
+    rng = np.random.default_rng(3)
+    q0 = np.array(REST)
+    q1 = q0 + rng.uniform(-0.05, 0.05, 7)
+    v1, a1 = rng.uniform(-1.5, 1.5, 7), rng.uniform(-10.0, 10.0, 7)
+    T, a_lim = 0.38, np.asarray(PARAMS.acceleration_limits)
+    d, c = approach_quintic(_Start(0.0, q0, np.zeros(7), np.zeros(7)), q1, v1, a1, T, model.v_max, a_lim,
+                            PARAMS.min_approach)
+    assert 0.0 <= d <= T - PARAMS.min_approach + 1e-12
+    s = np.linspace(0.0, T, 801)
+    q, v, a = approach_eval(q0, d, c, s)
+    assert np.allclose(q[:, s < d], q0[:, None]) and np.all(v[:, s < d] == 0.0)
+    qe, ve, ae = approach_eval(q0, d, c, np.array([T]))
+    assert np.allclose(qe.ravel(), q1, atol=1e-9) and np.allclose(ve.ravel(), v1, atol=1e-8)
+    assert np.allclose(ae.ravel(), a1, atol=1e-6)
+    qd0 = approach_eval(q0, 0.0, approach_quintic(_Start(0.0, q0, np.zeros(7), np.zeros(7)), q1, v1, a1, T,
+                                                   model.v_max, a_lim, T)[1], s)
+    def peak(v_, a_):
+        return max(np.max(np.abs(v_).T / model.v_max), np.max(np.abs(a_).T / a_lim))
+    assert peak(v, a) <= peak(qd0[1], qd0[2]) * (1 + 0.02)
+    moving = _Start(0.0, q0, 0.1 * np.ones(7), np.zeros(7))
+    assert approach_quintic(moving, q1, v1, a1, T, model.v_max, a_lim, PARAMS.min_approach)[0] == 0.0
+
+
 def test_box_normal_along_the_path_at_the_catch_and_zeno_bound():
     plan, model = cold_plan(), arm_model(PARAMS.box)
     P, n = model.pose(plan.trajectory.value(plan.t_catch).ravel())
@@ -195,6 +258,14 @@ def test_bad_input():
         ArmPlannerParams(margin=0.7)
     with pytest.raises(ValueError, match="ArmPlannerParams.acceleration_limits"):
         ArmPlannerParams(acceleration_limits=(1.0, 2.0))
+    with pytest.raises(ValueError, match="ArmPlannerParams.p4_braking"):
+        ArmPlannerParams(p4_braking=(0.8, 1.5))
+    with pytest.raises(ValueError, match="ArmPlannerParams.p4_steps"):
+        ArmPlannerParams(p4_steps=3)
+    with pytest.raises(ValueError, match="ArmPlannerParams.p4_ramp"):
+        ArmPlannerParams(p4_ramp=0.0)
+    with pytest.raises(ValueError, match="ArmPlannerParams.T4_bounds"):
+        ArmPlannerParams(p4_settle=0.3)     # the braking needs more than the settle within T4's lower bound
     with pytest.raises(ValueError, match="latency"):
         ArmCatchPlanner(latency="fast")
     with pytest.raises(ValueError, match="replan_period"):

@@ -671,7 +671,7 @@ class _Problem:
             return self._cache[key]
         if len(self._cache) > 64:
             self._cache.clear()
-        m, path = self.m, self.path
+        path = self.path
         n_steps = self.s.p3_steps
         h = t_f / n_steps
         tau, nu = self.tau0, self.nu_O + nu0
