@@ -193,8 +193,11 @@ def main() -> None:
             success=bool(cold.success))
     rec.add("warm_replan_cpu_median", 1e3 * med_cpu, "ms", "warm in-flight re-plan, median thread CPU",
             target="<= 50 ms", wall_ms=1e3 * med_wall, succeeded=ok, replans=args.replans)
-    rec.add("model_per_gradient", 1e3 * coef[1], "ms", "CPU per gradient evaluation (least squares)",
-            overhead_ms=1e3 * coef[0], per_value_ms=1e3 * coef[2])
+    if ng.max() > 0 and coef[1] > 0:
+        rec.add("model_per_gradient", 1e3 * coef[1], "ms", "CPU per gradient evaluation (least squares)",
+                overhead_ms=1e3 * coef[0], per_value_ms=1e3 * coef[2])
+    else:
+        print("  (no solve of this run used gradients: the per-gradient cost is not fitted)")
     rec.write(args.out)
 
 

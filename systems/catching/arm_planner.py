@@ -297,7 +297,7 @@ class ArmPlannerParams:
     T4_bounds: tuple[float, float] = (0.25, 1.0)
     p4_braking: tuple[float, ...] = (0.8, 0.6, 0.45)
     p4_ramp: float = 0.04
-    p4_steps: int = 20
+    p4_steps: int = 14
     p4_settle: float = 0.1
     p4_upright: float = 1.0
     h0: float = 0.01
@@ -1121,6 +1121,8 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
             d, c2 = approach_quintic(start, q, v3, a3, t_c - start_time, model.v_max, a_max, params.min_approach)
             qd = approach_eval(q_start, d, c2, np.linspace(0.0, t_c - start_time, 16))[1]
             approach = max(approach, float(1.0 / max(np.max(np.abs(qd).T / model.v_max), 1e-12)))
+            if approach >= 1.0 / rows[0, 4]:
+                break       # the ranking below saturates here
         if approach >= 1.0:
             out.append((-min(1.0 / rows[0, 4], approach), float(t_c), q))
     out.sort(key=lambda x: x[0])
@@ -1481,11 +1483,13 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 #: evaluation of the repair (five evaluations of the motion and constraints: the forward
 #: differences, and SNOPT's own work), per value-only evaluation (the structured search's, the
 #: warm start's) and, as the overhead, the catch-point IK and the dense check of the plan; from
-#: the thread CPU times of ``benchmarks/arm_catch_planner.py`` (module docstring "Speed"): a kept
-#: warm start (one evaluation) 34 ms, one evaluation 5 ms, a cold plan of 17 evaluations and 7
-#: gradients 383 ms. (The script's least-squares fit is ill-conditioned: in these solves the two
-#: counts rise together.)
-ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.029, per_gradient=0.038, per_value=0.005)
+#: the thread CPU times of ``benchmarks/arm_catch_planner.py`` and of cold plans of the human-like
+#: spread (module docstring "Speed", load average 4-5): a kept warm start (one evaluation) 38 ms,
+#: one evaluation 7 ms (P4's braking integrated: 5 ms before), cold plans with 8-11 gradients
+#: 0.52-0.70 s (46-67 ms per gradient after the values). Cold plans with 3 gradients measure
+#: 0.37-0.46 s, about twice this model (SNOPT's own work on the ~7300 rows dominates there). (The
+#: script's least-squares fit is ill-conditioned: in these solves the two counts rise together.)
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.031, per_gradient=0.06, per_value=0.007)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
 
