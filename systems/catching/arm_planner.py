@@ -13,9 +13,11 @@ the ball and the box normal n opposite the path direction e (the paper's equalit
 for more than two actuated DoF: n = -e(alpha(u_E))), joint limits respected (damped least
 squares, seeded from the current posture, the rest posture and ``catch_seeds``). A reachable
 candidate passes when the closed-form P3 region ("What the LWR can catch") is not empty for the
-box's speed capacity there (less two ``margin``) and the approach P2 to its best region point fits
-the joint speeds; candidates are ranked by the smaller of the two margins. No reachable candidate: failure ``"unreachable"``,
-before the ball arrives, nothing attempted. A warm re-plan keeps the catch time of the plan it
+box's speed capacity there (less two ``margin``) and the approach P2 (below: held, then the
+quintic) to the P3 start state (q, qdot, qddot) of one of the region's first eight points fits
+the joint speeds (the P3 start acceleration included: the box arrives decelerating along the path
+at gamma - gamma_O, (17)); candidates are ranked by the smaller of the two margins. No reachable
+candidate: failure ``"unreachable"``, before the ball arrives, nothing attempted. A warm re-plan keeps the catch time of the plan it
 refines (and re-solves the rest), so that re-plans of a converging estimate converge.
 
 P3, following (17)-(18), in 3-D. The flight of a ball is planar (the vertical plane of its
@@ -30,12 +32,37 @@ resolved by the minimum-norm solution with a null-space pull to the catch postur
 choice in place of the paper's virtual joint (36)), integrated with semi-implicit Euler steps of
 ``step`` seconds, with task feedback so that the integrated motion stays on the path.
 
-P2 (approach) is the quintic from the start state (the current arm state for the first plan, the
-active plan's state at the switch time for a re-plan) to the P3 start state (q, qdot, qddot) at
-t_c; P4 (braking) is the minimum-jerk stop from the P3 end state, the quartic with zero
-end velocity and acceleration (its rest posture q_f + qdot_f T4 / 2 + qddot_f T4^2 / 12 follows).
-The paper plans P2 and P4 with (43); the quintics are the closed forms the 2-D online route uses
-in flight (``systems.catching.joint_path``).
+P2 (approach, ``approach_quintic``) is the quintic from the start state (the current arm state
+for the first plan, the active plan's state at the switch time for a re-plan) to the P3 start
+state (q, qdot, qddot) at t_c. From rest (a first plan, or a re-plan of a plan still held in its
+P2) the arm is first held for d, chosen on a grid of eight points in [0, T2 - min_approach] to
+minimise the quintic's largest joint speed or acceleration over its limit: the P3 start moves fast
+(the box at nu_E(0) along the path) from a posture near the ready one, and a quintic over the
+whole approach winds back first and peaks higher (the measured earlier start times 0.1-0.35 s for
+every throw were worse; here d is chosen per P3 motion).
+
+P4 (braking, ``_Problem.p4``), physically: P3 ends with the box running back up the path at
+|nu_E(t_f)| ~ 1.2-1.8 m/s and accelerating that way at gamma - gamma_O ~ 13-18 m/s^2 (17). The
+braking starts decelerating this run-back at once, in the path coordinate of P3: the box point
+keeps to the ball's path (the same acceleration-resolved inverse kinematics with task feedback,
+``p4_steps`` steps, the feed-forward of each step's middle), the path acceleration a(t) = nu_E'
+ramps linearly in ``p4_ramp`` from gamma_O - gamma to the braking a_b, holds it, and ramps to 0 at
+T_b = T4 - ``p4_settle``, a_b = -(nu_E(t_f) + a_0 T_r / 2) / (T_b - T_r) such that nu_E(T_b) = 0
+(``p4_profile``). With the normal along the path, n . (a_P - g) = gamma_O - a(t): (17) continued
+with gamma(t) falling from gamma to gamma_O - a_b, which the pressing bound h^(1,4) of (43) holds
+above ``gamma_min_p4`` (the search's T4 from a_b = ``p4_braking`` fractions of gamma_O -
+gamma_min_p4 (1 + margin), ``p4_durations``); meanwhile the normal turns towards n + ``p4_upright``
+z (a quintic smoothstep: gravity presses the ball harder as the box turns, and the box rests half
+upright) and the null-space pull fades out over the ramp. The box's speed then exceeds its P3 end
+speed by at most |a_0| T_r / 2 (the ramp's triangle), against 2.0-2.3 m/s for the joint-space
+minimum-jerk quartic stop used before (which kept accelerating the run-back). A minimum-jerk
+quintic of ``p4_settle`` takes the braked arm (the redundant motion's remainder) to rest. Why the
+path coordinate and not a joint-space stop: the stop's shape is the braking's, the pressing bound
+is linear in it, and its one number (T4) stays a decision variable of (42). Its limit: the box
+runs back 0.1-0.3 m up the path, away from the shoulder; where the arm is near its reach there
+(3 of the 30 throws of the margin map below) the braking diverges at the stretched elbow and is
+infeasible ("P4 integration"). The paper plans P2 and P4 with (43); the quintics are the closed
+forms the 2-D online route uses in flight (``systems.catching.joint_path``).
 
 The program (42). Decision variables z = [gamma, t_f, nu0, T4]. Cost -kappa gamma_min t_f
 (kappa of (21), gamma_min/max = gamma -+ delta_gamma), plus a small proximity term to the warm
@@ -56,18 +83,20 @@ of P2 and P4, each row scaled by its limit:
 * the Zeno bound: the maximal Zeno time (27)-(28) from the same corners is at most t_f, i.e. the
   ball is at rest in the box by the end of P3 (29) (which needs UZAS (20): gamma's lower bound
   keeps rho^2 < gamma_min / gamma_max);
-* P4, h^(1,4) of (43): the ball stays pressed, n . (a_P - g) >= ``gamma_min_p4``.
+* P4, h^(1,4) of (43): the ball stays pressed, n . (a_P - g) >= ``gamma_min_p4``, at every step of
+  the braking and the settle's samples.
 
-The joint position, speed and acceleration limits of P2 and P4 are also sampled at eight times
-as many instants (the quintics are cheap to sample): a re-plan's approach from a moving state
-peaks between the phase samples.
+The joint position, speed and acceleration limits of P2 and of P4's settle are also sampled at
+eight times as many instants (the quintics are cheap to sample): a re-plan's approach from a
+moving state peaks between the phase samples.
 
 Solving. (42) is solved in two steps, each bounded by a count (never the wall clock):
 
 1. The structured search. The closed-form region of P3 (``p3_region``, below) gives, for the
    catch point and the box's speed capacity there, the points (gamma, t_f, nu0) that meet UZAS,
    the walls, the Zeno bound and the box speeds, best first; each is evaluated with the P4
-   durations ``T4_grid`` (one P2/P3 motion per point, P4 re-evaluated) through the plant, at most
+   durations of its braking fractions ``p4_braking`` (``p4_durations``: one P2/P3 motion per point,
+   P4 re-evaluated) through the plant, at most
    ``cold_evaluations`` per catch candidate and ``catch_tries`` candidates. The first point
    within every constraint is the plan (status "feasible point of the structured search").
 2. The repair: if none is, SNOPT (``solver``; the other solver only when it is not available,
@@ -91,18 +120,17 @@ plan leaves; the dense check holds the true limits); ``warm_iterations`` (defaul
 iterations after that.
 
 Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
-``diagrams.catching.arm3d``, on the project's shared 2-core machine at a load average of 11,
-thread CPU time): one evaluation of the motion and constraints about 5 ms (16 P3 steps, 12
-samples in P2 and P4, the inverse dynamics at each), the dense check 28-37 ms (the plant's
-translational Jacobian and bias only for n . (a_P - g), the spline's derivatives evaluated in one
-call per phase: 55 ms before); a cold plan 383-623 ms (17 evaluations and a 7-gradient repair;
-target <= 1 s), the median of eight warm re-plans 34-58 ms (target 50 ms: met in one of three
-runs; the same work measures 1.6 times slower in thread CPU time when the other jobs of the
-machine crowd it; a kept warm start is one evaluation, the IK and the dense check; a failed one
-returns without the dense check). Of the eight re-plans (3 mm, 15 mm/s perturbations) four
-succeed. Before the search (SNOPT
-from an analytic guess, IPOPT as fallback): 2.9 s cold, 552 ms warm median, and minutes for a
-reachable throw outside the region.
+``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time): one
+evaluation of the motion and constraints about 7 ms at a load average of 4-5 (16 P3 steps, 14 P4
+braking steps, 12 samples in P2 and the settle, the inverse dynamics at each; 5 ms with the
+quartic P4 before, 9-10 ms with 20-30 braking steps), the dense check 28-37 ms; the nominal cold
+plan 74-76 ms (its region's first point is feasible: one evaluation; 383-623 ms with a 7-gradient
+repair before), cold plans of the human-like spread with a repair 0.37-0.70 s (9 throws, 3-11
+gradients; target <= 1 s), the median of eight warm re-plans 38 ms (target 50 ms; a kept warm
+start is one evaluation, the IK and the dense check; a failed one returns without the dense
+check). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed (four before the
+braking along the path). Before the search (SNOPT from an analytic guess, IPOPT as fallback):
+2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
 
 What the LWR can catch: the P3 region in closed form (``p3_region``). In the path coordinates of
 (17) the ball lands at the relative speed v = -nu0 > 0 on a box running at nu_E(0) = nu_O - v
@@ -138,39 +166,48 @@ realised band of the simulated arm is wider). At that capacity the box ends P3 r
 the path at about 1 m/s; P4 brakes it with the ball pressed at >= ``gamma_min_p4`` = 2 m/s^2.
 Where the human-like spread fails (measured, ``benchmarks/arm_catch_planner.py --margin-map 30``,
 ``ThrowSpread3D()`` seeds 0-29, a cold plan that knows the throw exactly, from rest at
-``READY_POSTURE`` 0.25 s after the release): 7 of 30 plans succeed, 18 fail ("planner"), 5 find
-no candidate ("unreachable"). The P3 region is not what binds: at the chosen catch point the box's
-capacity (less two margins) exceeds the region's least capacity by 2-21 % (25 planned throws), the
-best point of the path is within 0-4 points of the chosen one, and 10 random IK seeds (the arm's
-redundancy, the box's rotation about its normal included) add 0-5 points there (9-13 % exist at
-points of the five "unreachable" throws whose seeded IK fails or whose approach is too fast). At
-the region's first point the P3 joint speeds reach 0.80-0.96 of their limits, the P2 approach
-0.82-1.15 (beyond in 8 of 25) and the P4 braking 0.95-1.58 (beyond in 20 of 25): the phases
-around P3 bind. P4, physically: P3 ends with the box running back up the path at |nu_E(t_f)|
-~ 1.4 m/s and accelerating along n at gamma - gamma_O ~ 14 m/s^2 (17); braking with the ball
-pressed, n . (a_P - g) >= ``gamma_min_p4``, decelerates along n by at most gamma_O -
-gamma_min_p4 ~ 5 m/s^2 (more as the box turns upright), while the quintic stop from that state
-(1-D, to P4's stop point P_f + Pdot T4 / 2 + Pddot T4^2 / 12) peaks at 2.0-2.3 m/s for
-T4 = 0.4-0.6 s and brakes at 7.8-9.4 m/s^2 (a 40 % shorter stop: 1.7-1.9 m/s, 8.6-10 m/s^2):
-at or beyond the capacity of 2.0-2.2 m/s. P2: the
-approach ends at the P3 start state, decelerating along the path at gamma - gamma_O, so its
-speed peaks above nu_E(0) (1-D quintic from rest: 6 % above for 0.36 s; more for a longer
-approach). Measured without effect on the 20 first seeds (3 of 20 cold plans each): 30 instead
-of 8 search evaluations (with T4 up to 1 s), 40 SNOPT iterations, the P3 region on a 4 times
-finer nu0 grid, t_f up to 0.35 s, a region ranking by the 1-D P4 stop's peak speed and braking;
-worse: the approach starting at 0.1, 0.175 or 0.3 s (0 of 20) or 0.35 s (1 of 20), the
-``margin`` 0.03 (1 of 20); other nominal arrival points (z 1.45 m, x -0.1-0.2 m, y 0.5-0.7 m)
-lower the capacity over the least capacity (1.29 at the nominal point; 0.92-1.26 there); lower
-releases or longer flights (release height 1.3-1.6 m, 0.62-0.75 s) raise it to 1.30-1.38, but
-from the ready posture of the fastest box there 0-2 of 20 cold plans succeed (the region's
-ratio does not predict the plan: P2 and P4 bind);
-better: delta_gamma = 3 (8 of 20 cold plans, 4 of 20 online), not adopted (the simulated arm's
-band is wider still, ``DELTA_GAMMA``). The headroom, by ablation (the program's rows of a phase
-and the dense check dropped, seeds 0-19): without P4's rows 9 of 20 cold plans succeed, without
-P2's 7, without both 12 (4 "unreachable": the approach test of ``choose_catch``; 4 fail on P3's
-joint accelerations, the walls and the Zeno bound). So even a P2 and a P4 that never bind would
-leave the exact-throw plans at about 60 % of this spread: the 90 % target needs a faster box
-than the LWR gives along this path at this band (or a slower throw), not a better search.
+``READY_POSTURE`` 0.25 s after the release): 14 of 30 plans succeed, 7 fail ("planner"), 9 find
+no candidate ("unreachable"). With the joint-space quartic P4 and the unheld P2 quintic before:
+7 succeeded, 18 failed, 5 were "unreachable". The four throws "unreachable" now (0, 12, 16, 24)
+failed as "planner" before: the approach test now uses the P3 start state's acceleration, and
+their approach exceeds the joint speeds for each of the region's first eight points. The P3
+region is not what binds: at the chosen catch point the box's capacity (less two margins)
+exceeds the region's least capacity by 2-21 % (25 planned throws before), the best point of the
+path is within 0-4 points of the chosen one, and 10 random IK seeds (the arm's redundancy, the
+box's rotation about its normal included) add 0-5 points there (9-13 % exist at points of the
+"unreachable" throws whose seeded IK fails or whose approach is too fast). At the region's first
+point (21 throws with a candidate) the P3 joint speeds reach 0.80-0.96 of their limits, the held
+P2 approach 0.82-0.97 (before, unheld, to a P3 start without its acceleration: 0.82-1.15, beyond
+in 8 of 25) and the P4 braking 0.72-0.94 in 16, 1.02-1.06 in 2 and diverged in 3 (the box running
+back out of the arm's reach, module docstring "P4"; the quartic before: 0.95-1.58, beyond in 20 of
+25). The failures that remain: the braking out of reach (3: seeds 1, 5, 7) and P3's joint
+accelerations with the walls and the Zeno bound at the repair's end (4: 10, 14, 25, 28; 0.2-25 %
+beyond). Measured before, without effect on the 20 first seeds (3 of 20 cold plans each): 30
+instead of 8 search evaluations (with T4 up to 1 s), 40 SNOPT iterations, the P3 region on a 4
+times finer nu0 grid, t_f up to 0.35 s, a region ranking by the 1-D P4 stop's peak speed and
+braking; worse: the approach starting at 0.1, 0.175 or 0.3 s for every throw (0 of 20) or 0.35 s
+(1 of 20), the ``margin`` 0.03 (1 of 20); other nominal arrival points (z 1.45 m, x -0.1-0.2 m, y
+0.5-0.7 m) lower the capacity over the least capacity (1.29 at the nominal point; 0.92-1.26 there);
+lower releases or longer flights (release height 1.3-1.6 m, 0.62-0.75 s) raise it to 1.30-1.38,
+but from the ready posture of the fastest box there 0-2 of 20 cold plans succeed (the region's
+ratio does not predict the plan: P2 and P4 bind); better: delta_gamma = 3 (8 of 20 cold plans,
+4 of 20 online), not adopted (the simulated arm's band is wider still, ``DELTA_GAMMA``). The
+headroom, by ablation before (the program's rows of a phase and the dense check dropped, seeds
+0-19): without P4's rows 9 of 20 cold plans succeeded, without P2's 7, without both 12; the held
+approach and the braking along the path give 8 of these 20 (3 before). So even a P2 and a P4 that
+never bind would leave the exact-throw plans at about 60 % of this spread: the 90 % target needs a
+faster box than the LWR gives along this path at this band (or a slower throw), not a better
+search.
+
+In flight (``run_arm_catch(throw=ThrowSpread3D(), seed=k)``, k = 0-19, 3 mm cameras, the scene's
+stereo rig as of this measurement): 3 of 20 caught (2 of 20 with the quartic P4 on the same
+scene; 15 "planner", 2 "dropped"). The exact-throw plans above do not carry over because the
+in-flight re-plans keep the catch time of the plan they refine (the nominal one, made before the
+throw): for most throws of the spread no feasible point exists at that time within the four
+warm evaluations, and the arm follows the nominal plan past the ball. A cold choice of the catch
+point in flight (tried: after a failed warm re-plan, or when the P3 region at the kept catch point
+is empty) finds no candidate whose approach fits the joint speeds from the in-flight start (the
+switch 0.275 s or later after the release): 15 of 20 "unreachable", 2 caught; not adopted.
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
@@ -396,7 +433,7 @@ class ArmCatchPlan:
     (on the predicted path); ``trajectory``: q(t) over [t_start, t_end] (a cubic spline with
     continuous second derivatives; None when no plan was made); ``phase_times``: {"P2": (t0, t1),
     "P3": ..., "P4": ...}; ``gamma``, ``gamma_min``, ``gamma_max`` [m/s^2], ``t_f`` [s], ``nu0``
-    [m/s] (x2(0)), ``h0`` [m] (x1(0)), ``T4`` [s], ``zeno_time_max`` [s] ((27) at the worst corner),
+    [m/s] (x2(0)), ``h0`` [m] (x1(0)), ``T4`` [s] (P4: the braking and the settle), ``zeno_time_max`` [s] ((27) at the worst corner),
     ``objective`` (kappa gamma_min t_f), ``q_catch`` (7): the P3 start posture; the work of the
     solve (``gradient_evaluations``, ``value_evaluations``: the base of the modelled latency) and
     ``estimate_time`` (t_ref of the estimate planned for)."""
@@ -1374,7 +1411,8 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
     if not candidates:
         return ArmCatchPlan(success=False, failure=UNREACHABLE, estimate_time=estimate.t_ref,
                             status="no point of the predicted path within reach (inverse kinematics of the box "
-                                   "pose with its normal along the path, joint limits)")
+                                   "pose with its normal along the path, joint limits) with a P3 region and an "
+                                   "approach within the joint speeds")
     # the structured search (module docstring, "Solving"): per catch candidate (at most
     # ``catch_tries``), the warm start and the analytic points of ``p3_region``, best first, each
     # evaluated once through the plant (at most ``evaluations`` per candidate); the first within
