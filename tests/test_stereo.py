@@ -14,6 +14,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from diagrams.catching.arm3d import NOMINAL_FLIGHT_TIME, NOMINAL_RELEASE_POSITION, nominal_release_velocity
 from systems.catching.ballistic3d import GRAVITY, MEASUREMENT3D_SIZE, flight_state, unpack_measurement
 from systems.catching.stereo import (
     CATCH_DEPTH,
@@ -26,11 +27,11 @@ from systems.catching.stereo import (
 )
 from systems.common.simulation import make_simulator
 
-#: The nominal throw of the default scene (stereo module docstring): released at (2.5, 0.25, 1.6) m,
-#: through (0.7, 0, 1.45) m after T_CATCH = 0.6 s (depth 3.3 m to 1.5 m from the rig).
-T_CATCH = 0.6
-X0 = np.concatenate([[2.5, 0.25, 1.6], (np.subtract([0.7, 0.0, 1.45], [2.5, 0.25, 1.6]) / T_CATCH
-                                        - 0.5 * GRAVITY * T_CATCH)])
+#: The nominal throw of the 3-D catching scene the default rig is placed for (stereo module
+#: docstring): released at (2.0, 0.55, 1.6) m, through (0.1, 0.6, 1.35) m after T_CATCH = 0.62 s
+#: (depth 3.4 m to 1.53 m from the rig).
+T_CATCH = NOMINAL_FLIGHT_TIME
+X0 = np.concatenate([NOMINAL_RELEASE_POSITION, nominal_release_velocity()])
 
 
 def on_axis(params: StereoParams, depth: float, across=(0.0, 0.0)) -> np.ndarray:
@@ -150,6 +151,20 @@ def test_points_outside_the_images_or_behind_the_rig_are_not_seen():
         assert not valid
     with pytest.raises(ValueError, match="disparity"):
         triangulate(params, [600.0, 500.0, 610.0, 500.0])
+
+
+def test_the_default_rig_sees_the_whole_nominal_flight_and_the_catch_at_the_catch_depth():
+    """The default rig is placed for the 3-D catching scene: every point of the nominal flight
+    from the release to the catch projects into both images, and the catch point lies on the
+    rig's axis side at about ``CATCH_DEPTH`` (the depth the default noise is stated at)."""
+    params = StereoParams(pixel_sigma=0.0)
+    for t in np.linspace(0.0, T_CATCH, 63):
+        p = flight_state(X0, 0.0, t)[:3]
+        assert project(params, p)[1], f"the nominal ball at t = {t:.3f} s is outside the default images"
+    (R, _), _ = params.camera_poses()
+    q = R.T @ (flight_state(X0, 0.0, T_CATCH)[:3] - np.asarray(params.rig_position))
+    assert q[2] == pytest.approx(CATCH_DEPTH, rel=0.05)
+    assert np.degrees(np.arctan2(np.hypot(q[0], q[1]), q[2])) < 20.0      # well inside the 30-degree half view
 
 
 # ---- covariance ---------------------------------------------------------------------------

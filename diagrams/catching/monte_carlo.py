@@ -582,7 +582,7 @@ ARM_TABLE_SIGMAS = (0.001, 0.003, 0.01)
 
 def catch_depth(cameras: StereoParams) -> float:
     """Depth [m] of the nominal arrival point (``arm3d.NOMINAL_ARRIVAL``, where the box meets the
-    ball) along the optical axis of the rig ``cameras`` (0.92 m for ``StereoParams()``);
+    ball) along the optical axis of the rig ``cameras`` (1.53 m for ``StereoParams()``);
     ``ValueError`` if it is not in front of the rig."""
     (R, left), (_, right) = cameras.camera_poses()
     depth = float((np.asarray(arm3d.NOMINAL_ARRIVAL) - 0.5 * (left + right)) @ R[:, 2])

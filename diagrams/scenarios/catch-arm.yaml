@@ -40,10 +40,10 @@ cameras:
   # (width, height) [px], integers in [2, 1e5].
   image_size: [1280, 1024]
   # midpoint of the optical centres in {W} [m], each coordinate in [-1e3, 1e3].
-  rig_position: [-0.8, 0.0, 1.6]
+  rig_position: [-1.4, 0.6, 1.75]
   # a point on the rig's optical axis [m] (same range), not straight above or below rig_position
   # (the image's horizontal follows the world's).
-  rig_target: [2.5, 0.0, 1.2]
+  rig_target: [2.5, 0.55, 1.41]
   # (near, far) depth range of spurious objects [m], 0 < near < far <= 1e3.
   outlier_depth: [0.5, 6.0]
 # re-plan in flight (true) or keep the first plan made in flight (false).

@@ -10,15 +10,18 @@ calibrated, rectified pair) with parallel optical axes. The rig's centre (the mi
 optical centres) is at ``rig_position`` ({W}, z up) and its optical axes point along
 ``rig_target - rig_position``; the cameras sit ``baseline / 2`` to either side along the rig's
 horizontal axis (x_C = axis x z_W normalised: "right" in the image), y_C = z_C x x_C points down
-in the image (the OpenCV convention: x right, y down, z forward). The default scene (the 3-D
-catching diagram may place the rig elsewhere): the arm's base at the world origin, a thrower
-2.5 m away along +x releasing at about (2.5, 0.25, 1.6) m, the ball arriving near (0.7, 0, 1.45)
-m after 0.6 s; the rig stands behind the arm at (-0.8, 0, 1.6) m looking towards (2.5, 0, 1.2) m
-(tilted 7 degrees down), so the arrival is at depth ``CATCH_DEPTH`` = 1.5 m, the release at 3.3 m.
-A 1280 x 1024 image with f = 1100 px sees 60 x 50 degrees: the whole flight of that throw. The
-3-D catching diagram's nominal throw now passes beside the arm (``diagrams.catching.arm3d``:
-(2.0, 0.55, 1.6) -> (0.1, 0.6, 1.35) m); with this default rig its arrival is 34 degrees off the
-axis, outside the image: the cameras lose the ball at about 0.46 s, 0.16 s before the catch.
+in the image (the OpenCV convention: x right, y down, z forward). The default rig is placed for
+the 3-D catching scene of ``diagrams.catching.arm3d`` (the arm's base at the world origin; a
+thrower releasing at (2.0, 0.55, 1.6) m, the ball passing beside the arm through (0.1, 0.6,
+1.35) m after 0.62 s): the rig stands 1.5 m behind the catch point in the vertical plane of the
+throw, at (-1.4, 0.6, 1.75) m (a tripod at head height behind the robot), looking towards (2.5,
+0.55, 1.41) m, tilted 5 degrees down. A 1280 x 1024 image with f = 1100 px sees 60 x 50
+degrees: the whole flight, from the release (depth 3.4 m) to the arrival (depth 1.53 m;
+``CATCH_DEPTH`` = 1.5 m is the round figure the noise is stated at); of the human-like spread's
+throws (``ThrowSpread3D()``, 200 seeds) it sees at least 99 % of the flight above 1.1 m (twice
+that spread: 96 %). The rig that looked along +x from (-0.8, 0, 1.6) m saw 56-68 % of it and
+lost the nominal ball at 0.46 s, 0.16 s before the catch. Occlusion of the ball by the arm or
+the box is not modelled.
 
 **Measurement.** Image pair k is taken at t_k = k / rate: the ball centre p projects to
 pixels (u, v) in each camera (u = f x_C / z_C + c_u, v = f y_C / z_C + c_v) with independent
@@ -35,7 +38,7 @@ the noise grows with the square of the depth (disparity f b / Z shrinks), across
 linearly. **Default pixel noise**: sigma = 0.4 px (a sub-pixel blob centroid of a high-speed
 camera) with f = 1100 px and b = 0.4 m gives sigma_Z = sqrt(2) 1.5^2 0.4 / (1100 0.4) = 2.89 mm
 at the catch depth of 1.5 m (sigma_X = sigma_Y = 0.39 mm: about 3 mm position noise in all),
-and 14 mm at the release (3.3 m). ``pixel_sigma_for`` inverts the formula (the camera noise of a
+and 15 mm at the release (3.4 m). ``pixel_sigma_for`` inverts the formula (the camera noise of a
 scenario given in millimetres at the catch).
 
 A pair with the ball outside either image (or behind a camera) yields no detection; a pair is
@@ -101,8 +104,8 @@ class StereoParams:
     outlier_rate: float = 0.0
     focal_length: float = 1100.0
     image_size: tuple[int, int] = (1280, 1024)
-    rig_position: tuple[float, float, float] = (-0.8, 0.0, 1.6)
-    rig_target: tuple[float, float, float] = (2.5, 0.0, 1.2)
+    rig_position: tuple[float, float, float] = (-1.4, 0.6, 1.75)
+    rig_target: tuple[float, float, float] = (2.5, 0.55, 1.41)
     outlier_depth: tuple[float, float] = (0.5, 6.0)
 
     def __post_init__(self) -> None:
