@@ -199,15 +199,18 @@ never bind would leave the exact-throw plans at about 60 % of this spread: the 9
 faster box than the LWR gives along this path at this band (or a slower throw), not a better
 search.
 
-In flight (``run_arm_catch(throw=ThrowSpread3D(), seed=k)``, k = 0-19, 3 mm cameras, the scene's
-stereo rig as of this measurement): 3 of 20 caught (2 of 20 with the quartic P4 on the same
-scene; 15 "planner", 2 "dropped"). The exact-throw plans above do not carry over because the
-in-flight re-plans keep the catch time of the plan they refine (the nominal one, made before the
-throw): for most throws of the spread no feasible point exists at that time within the four
-warm evaluations, and the arm follows the nominal plan past the ball. A cold choice of the catch
-point in flight (tried: after a failed warm re-plan, or when the P3 region at the kept catch point
-is empty) finds no candidate whose approach fits the joint speeds from the in-flight start (the
-switch 0.275 s or later after the release): 15 of 20 "unreachable", 2 caught; not adopted.
+In flight (``run_arm_catch(throw=ThrowSpread3D(), seed=k)``, k = 0-19, 3 mm cameras): with the
+re-aimed default stereo rig 2 of 20 caught, the same two throws as with the quartic P4 (16
+"planner", 2 "dropped" both); with the rig before it 3 of 20. The exact-throw plans above do not
+carry over because the in-flight re-plans keep the catch time of the plan they refine (the
+nominal one, made before the throw): for most throws of the spread the P3 region is empty at that
+time, no feasible point exists within the four warm evaluations, and the arm follows the nominal
+plan past the ball. A cold choice of the catch point in flight (tried: after a failed warm
+re-plan, or when the P3 region at the kept catch point is empty) finds no candidate whose
+approach fits the joint speeds from the in-flight start (the switch 0.275 s or later after the
+release, against 0.25 s from rest for the plans above): 15 of 20 "unreachable", 2 caught; not
+adopted. What binds in flight is the approach time left after the first usable estimate, not P3
+or P4.
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
