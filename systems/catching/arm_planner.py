@@ -39,7 +39,9 @@ P2) the arm is first held for d, chosen on a grid of eight points in [0, T2 - mi
 minimise the quintic's largest joint speed or acceleration over its limit: the P3 start moves fast
 (the box at nu_E(0) along the path) from a posture near the ready one, and a quintic over the
 whole approach winds back first and peaks higher (the measured earlier start times 0.1-0.35 s for
-every throw were worse; here d is chosen per P3 motion).
+every throw were worse; here d is chosen per P3 motion). Tried and not adopted: a held time per
+joint (each joint's own least peak): 11 instead of 14 of the 30 exact-throw cold plans of the
+margin map below, as the per-joint choices jump with z and the repair's finite differences stall.
 
 P4 (braking, ``_Problem.p4``), physically: P3 ends with the box running back up the path at
 |nu_E(t_f)| ~ 1.2-1.8 m/s and accelerating that way at gamma - gamma_O ~ 13-18 m/s^2 (17). The
