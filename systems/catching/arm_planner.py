@@ -211,8 +211,13 @@ plan past the ball. A cold choice of the catch point in flight (tried: after a f
 re-plan, or when the P3 region at the kept catch point is empty) finds no candidate whose
 approach fits the joint speeds from the in-flight start (the switch 0.275 s or later after the
 release, against 0.25 s from rest for the plans above): 15 of 20 "unreachable", 2 caught; not
-adopted. What binds in flight is the approach time left after the first usable estimate, not P3
-or P4.
+adopted. At the first in-flight attempt (t = 0.2 s, the switch at 0.3 s; seeds 11, 13, 17, 21, 22,
+whose exact-throw plans from rest at 0.25 s succeed) the estimate's standard deviations along the
+path are 12 mm and 22 mm/s, the P3 region at the kept catch point has 0-5 points, a cold plan from
+the nominal plan's state at the switch succeeds for 2 of the 5 and only by the SNOPT repair
+(beyond a warm budget), and so does the cold plan for the exact throw from there: the later start
+alone loses 3 of the 5. What binds in flight is the approach time left after the first usable
+estimate (and its uncertainty), not P3 or P4.
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
