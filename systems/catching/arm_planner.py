@@ -924,10 +924,12 @@ class _Problem:
         the path; the normal turns towards n + ``p4_upright`` z by a quintic smoothstep; the null-
         space pull fades out over the ramp), ``p4_steps`` steps of the integration of P3, then the
         settle: the minimum-jerk quintic of ``p4_settle`` from the braked state to rest (the
-        remaining redundant motion). Cached per (m3, T4)."""
-        key = ("P4", float(T4), id(m3))
-        if key in self._cache:
-            return self._cache[key]
+        remaining redundant motion). Cached per T4 in m3 itself (its lifetime: an id-keyed entry
+        could outlive m3 and be found again by a new motion at the same address)."""
+        cache = m3.setdefault("p4_cache", {})
+        key = float(T4)
+        if key in cache:
+            return cache[key]
         s = self.s
         T_b, T_r, _, a = self.p4_profile(m3, T4)
         c_up = s.p4_upright
@@ -956,7 +958,7 @@ class _Problem:
         q_rest = q + 0.5 * T_s * v + T_s * T_s / 12.0 * acc
         brake["T_b"] = T_b
         brake["settle"] = quintic_coefficients(q, v, acc, q_rest, np.zeros(NQ), np.zeros(NQ), T_s)
-        self._cache[key] = brake
+        cache[key] = brake
         return brake
 
     def phase_samples(self, c, T):
