@@ -98,7 +98,8 @@ mutation: install-test
 # writes them to $(OUT)/benchmarks/<script>.json; then the figure $(OUT)/benchmarks/benchmarks.png
 # and the page $(OUT)/benchmarks/benchmarks.md from those records. (The docs' reference figures are
 # the committed benchmarks/results/*.json: copy new records there and run benchmarks/report.py.)
-BENCHMARKS := dribbling_1dof esp catching catching_latency dribbling_arm dribbling_arm_spread dribbling_elastic_arm
+BENCHMARKS := dribbling_1dof esp catching catching_latency dribbling_arm dribbling_arm_spread \
+	dribbling_elastic_arm arm_catch_planner catching_arm3d
 
 benchmarks: install
 	for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; \

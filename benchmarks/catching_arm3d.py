@@ -13,9 +13,9 @@
 3. The trial with the planner's solves taken out: the same trial's wall time less the measured
    wall time of its plan solves (``measured_solve_time``): what the simulation costs.
 
-Prints the figures (no record yet: ``benchmarks/record.py``'s reference records and the docs'
-tables are made together once the 3-D catch's benchmarks are settled).
-Run: ``python benchmarks/catching_arm3d.py [--d-azimuth-deg DEG]``.
+Prints the figures and writes them as a record (``benchmarks/record.py``; the committed reference
+is ``benchmarks/results/catching_arm3d.json``, rendered by ``benchmarks/report.py``).
+Run: ``python benchmarks/catching_arm3d.py [--d-azimuth-deg DEG] [--out DIR]``.
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ import os
 import time
 
 import numpy as np
+from record import RTF, Recorder, add_out_argument
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -98,7 +99,9 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--d-azimuth-deg", type=float, default=0.0,
                         help="turn the nominal throw by this azimuth [deg] (30: a throw the arm cannot reach)")
+    add_out_argument(parser)
     args = parser.parse_args()
+    rec = Recorder("catching_arm3d", {"d_azimuth_deg": args.d_azimuth_deg})
     cap = captured_trial(args.d_azimuth_deg)
     r, sim = cap["result"], cap["sim"]
     span, steps = float(sim.get_context().get_time()), sim.get_num_steps_taken()
@@ -114,6 +117,13 @@ def main():
           f"{rtf_sk / rtf_sim:.2f}")
     print(f"its skeleton (same ports, states, rates; Python callbacks do nothing) at {steps} steps: {rtf_sk:.3f}x "
           f"real time ({steps_sk} own steps); trial / skeleton = {ratio:.2f} (target <= 3)")
+    rec.add("arm_catch_trial_rtf", rtf, RTF, "one 3-D arm catch trial (stereo camera, estimator, in-flight arm "
+            "planner, flexible-joint LWR, ball in the box)", target="<= 3x its skeleton", skeleton=rtf_sk,
+            ratio=ratio, wall_s=r.wall_time, simulated_s=span, steps=steps, plan_attempts=len(r.plans),
+            solves_s=solves, caught=r.success)
+    rec.add("arm_catch_trial_no_solves_rtf", rtf_sim, RTF, "the same trial less its plan solves' wall time",
+            skeleton=rtf_sk, ratio=rtf_sk / rtf_sim)
+    rec.write(args.out)
 
 
 if __name__ == "__main__":

@@ -36,8 +36,13 @@ def docs():
 
 
 def test_the_scripts_that_write_records_are_the_benchmarks():
+    """Every script that writes a record is one ``make benchmarks`` runs (the Makefile's list), and
+    the other way round."""
     assert set(SCRIPTS) == {"dribbling_1dof", "esp", "catching", "catching_latency", "dribbling_arm",
-                            "dribbling_arm_spread", "dribbling_elastic_arm", "arm_catch_planner"}
+                            "dribbling_arm_spread", "dribbling_elastic_arm", "arm_catch_planner", "catching_arm3d"}
+    make = (ROOT / "Makefile").read_text().replace("\\\n", " ")
+    listed = re.search(r"^BENCHMARKS := (.*)$", make, re.M).group(1).split()
+    assert sorted(listed) == SCRIPTS
 
 
 def test_every_benchmark_script_has_a_committed_record_from_its_normal_settings(docs):
