@@ -169,9 +169,9 @@ the path at about 1 m/s; P4 brakes it with the ball pressed at >= ``gamma_min_p4
 Where the human-like spread fails (measured, ``benchmarks/arm_catch_planner.py --margin-map 30``,
 ``ThrowSpread3D()`` seeds 0-29, a cold plan that knows the throw exactly, from rest at
 ``READY_POSTURE`` 0.25 s after the release): 14 of 30 plans succeed, 7 fail ("planner"), 9 find
-no candidate ("unreachable"). With the joint-space quartic P4 and the unheld P2 quintic before:
-7 succeeded, 18 failed, 5 were "unreachable". The four throws "unreachable" now (0, 12, 16, 24)
-failed as "planner" before: the approach test now uses the P3 start state's acceleration, and
+no candidate ("unreachable"). With a joint-space quartic P4 and an unheld P2 quintic instead:
+7 succeed, 18 fail, 5 are "unreachable". The four throws "unreachable" here (0, 12, 16, 24)
+fail as "planner" with those: the approach test uses the P3 start state's acceleration, and
 their approach exceeds the joint speeds for each of the region's first eight points. The P3
 region is not what binds: at the chosen catch point the box's capacity (less two margins)
 exceeds the region's least capacity by 2-21 % (25 planned throws before), the best point of the
@@ -181,7 +181,7 @@ box's rotation about its normal included) add 0-5 points there (9-13 % exist at 
 point (21 throws with a candidate) the P3 joint speeds reach 0.80-0.96 of their limits, the held
 P2 approach 0.82-0.97 (before, unheld, to a P3 start without its acceleration: 0.82-1.15, beyond
 in 8 of 25) and the P4 braking 0.72-0.94 in 16, 1.02-1.06 in 2 and diverged in 3 (the box running
-back out of the arm's reach, module docstring "P4"; the quartic before: 0.95-1.58, beyond in 20 of
+back out of the arm's reach, module docstring "P4"; with the quartic: 0.95-1.58, beyond in 20 of
 25). The failures that remain: the braking out of reach (3: seeds 1, 5, 7) and P3's joint
 accelerations with the walls and the Zeno bound at the repair's end (4: 10, 14, 25, 28; 0.2-25 %
 beyond). Measured before, without effect on the 20 first seeds (3 of 20 cold plans each): 30
