@@ -134,7 +134,7 @@ FEEDTHROUGH = {
                                "tau_ext_estimate": {"wrench_S", "link_state", "joint_acceleration"},
                                "load_wrench_S": {"link_state", "joint_acceleration"}},
     "DesiredTrajectorySource": {},
-    "DribblingController": {"desired_hand_acceleration": {"hand_amplitude"}},   # (84) at t with the input's A
+    "DribblingController": {"desired_hand_acceleration": {"hand_amplitude", "hand_shift"}},   # (84) at t, the inputs' A and shift
     "CorEnergyRegulator": {},
     "AmplitudeScaledTrajectory": {"desired_trajectory": {"nominal_trajectory"}},   # nominal scaled by the held k
     "BallLossSupervisor": {},

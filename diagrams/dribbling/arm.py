@@ -179,7 +179,7 @@ def add_loss_supervisor(b: DiagramBuilder, params: SafeHoldParams, observer: Bal
 def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_port: OutputPort, *, hand: HandParams,
                       contact_point_EE: ArrayLike, K_H: float, surface_stiffness: float | None,
                       floor: HuntCrossleyParams, desired_pose_port: OutputPort | None = None,
-                      dead_band: float | None = None) -> CorEnergyRegulator:
+                      dead_band: float | None = None, reentry_start: float | None = None) -> CorEnergyRegulator:
     """A ``CorEnergyRegulator`` (``systems.dribbling.energy_regulation``) fed by the ball observer's
     raw estimate and mode and the measured hand pose ({EE}, x_EE the palm normal); the caller
     connects its ``hand_amplitude`` (and its ``hand_offset``, the catch offset, when it passes the
@@ -189,7 +189,9 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_por
     contact threshold over ``surface_stiffness`` (the finger's (17) at its nominal contact; None:
     a rigid plate, no compression), the detection delay the observer's pre-filter group delay 2 tau.
     ``dead_band``: the amplitude's dead band (``CorRegulatorParams.dead_band``; None: its default);
-    without ``desired_pose_port`` the catch offset is off (``max_offset`` 0)."""
+    without ``desired_pose_port`` the catch offset is off (``max_offset`` 0). ``reentry_start`` [s]: the
+    re-entry to the orbit from that time on instead of the catch offset (``CorRegulatorParams.reentry``;
+    the caller connects ``hand_shift``); None: off."""
     ball = observer.ball
     compression = 0.0 if surface_stiffness is None else observer.params.contact_threshold / float(surface_stiffness)
     params = CorRegulatorParams(
@@ -197,7 +199,8 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_por
         g=ball.g, floor=floor, contact_point_EE=tuple(float(v) for v in np.asarray(contact_point_EE, float)),
         onset_compression=compression, detection_delay=2.0 / (2.0 * math.pi * observer.pre_filter_hz),
         dead_band=CorRegulatorParams.dead_band if dead_band is None else float(dead_band),
-        max_offset=CorRegulatorParams.max_offset if desired_pose_port is not None else 0.0)
+        max_offset=CorRegulatorParams.max_offset if desired_pose_port is not None else 0.0,
+        reentry=reentry_start is not None, reentry_start=0.0 if reentry_start is None else float(reentry_start))
     reg = b.AddNamedSystem("cor_regulator", CorEnergyRegulator(params))
     b.Connect(observer.GetOutputPort("ball_state_estimate"), reg.GetInputPort("ball_state_estimate"))
     b.Connect(observer.GetOutputPort("observer_mode"), reg.GetInputPort("observer_mode"))
@@ -652,7 +655,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                            ball_push: Iterable[float] = (), ball_cor_error: float = 0.0,
                            safe_hold: SafeHoldParams | None = None, hold_duration: float = 0.0,
                            sensor_fault: SensorFaultParams | None = None,
-                           model_errors: ModelErrors | None = None, cor_regulation: bool = False) -> DribblingArmResult:
+                           model_errors: ModelErrors | None = None, cor_regulation: bool = False,
+                           cycle_feedback: bool = False) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -710,6 +714,13 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     it leaves the nominal run unchanged but keeps the ball neither under a COR error of -10 %
     (lost at 2.06 s instead of 1.57 s) nor of +10 % (3.22 s; the figures and the why in
     ``systems.dribbling.energy_regulation``).
+
+    ``cycle_feedback``: the cycle-to-cycle re-entry to the 1-DoF orbit (``systems.dribbling.cycle.reentry``)
+    through the same regulator (with its COR identification and amplitude correction; the re-entry
+    replaces the catch offset): after each release from the end of the ramp-in on, the hand's
+    trajectory (84) is shifted in time and height so that its next contact is the orbit's;
+    ``meta["hand_shift"]`` (N, 6) logs the shift [tau, taudot, tauddot, dz, dzdot, dzddot]. Off by default (measured figures in
+    docs/capabilities/fault-campaign.md).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
@@ -778,14 +789,17 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     supervisor = add_loss_supervisor(b, hold_params, obs, sp.get_output_port())
     b.Connect(supervisor.GetOutputPort("hold"), ctrl.GetInputPort("hold"))
     regulator = None
-    if cor_regulation:   # the vertical energy regulation: the amplitude of (84) from the identified COR
+    if cor_regulation or cycle_feedback:   # the vertical energy regulation of (84) (and the re-entry)
         fp = ctrl_params.finger
         K_f = float(finger_stiffness(fp.nominal_contact, fp))
         regulator = add_cor_regulator(b, obs, kin.GetOutputPort("hand_pose"), hand=ctrl_params.hand,
                                       contact_point_EE=(fp.delta_x, 0.0, fp.Delta_H), K_H=K_f, surface_stiffness=K_f,
-                                      floor=contact.floor, desired_pose_port=ctrl.GetOutputPort("desired_hand_pose"))
+                                      floor=contact.floor, desired_pose_port=ctrl.GetOutputPort("desired_hand_pose"),
+                                      reentry_start=ctrl_params.hand.ramp_duration if cycle_feedback else None)
         b.Connect(regulator.GetOutputPort("hand_amplitude"), ctrl.GetInputPort("hand_amplitude"))
         b.Connect(regulator.GetOutputPort("hand_offset"), ctrl.GetInputPort("hand_offset"))
+        if cycle_feedback:
+            b.Connect(regulator.GetOutputPort("hand_shift"), ctrl.GetInputPort("hand_shift"))
     imp = b.AddNamedSystem("impedance_controller", CartesianImpedanceController(arm_params, imp_params))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), imp.GetInputPort("desired_pose"))
     b.Connect(ctrl.GetOutputPort("desired_hand_velocity"), imp.GetInputPort("desired_velocity"))
@@ -811,7 +825,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                          "u_applied": arm_sys.ports["applied_motor_torque"]})
     reg_logs = {} if regulator is None else add_logs(b, {"cor": regulator.GetOutputPort("cor_estimate"),
                                                           "amp": regulator.GetOutputPort("hand_amplitude"),
-                                                          "offset": regulator.GetOutputPort("hand_offset")})
+                                                          "offset": regulator.GetOutputPort("hand_offset"),
+                                                          "shift": regulator.GetOutputPort("hand_shift")})
     diagram = b.Build()
     diagram.set_name("dribbling_arm")
 
@@ -841,7 +856,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                      ball_push=push, ball_cor_error=float(ball_cor_error),
                      motor_power=np.sum(data("u_applied") * data("m")[:, 7:], axis=1),
                      **{k: reg_logs[s].FindLog(root).data().T for k, s in (("cor_estimate", "cor"), ("hand_amplitude", "amp"),
-                                                                                 ("hand_offset", "offset"))
+                                                                                 ("hand_offset", "offset"),
+                                                                                 ("hand_shift", "shift"))
                         if s in reg_logs})
     if html is not None:
         dribbling_arm_replay(result, html)

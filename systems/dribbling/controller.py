@@ -51,6 +51,15 @@ scaled alike, so an amplitude identified during the ramp acts on its last contac
 Catch offset (not in the paper; ``systems.dribbling.energy_regulation``): the optional
 ``hand_offset`` input [dz, dzdot] shifts the finger plane's trajectory by dz (z + dz, zdot +
 dzdot; dz rate limited, so no acceleration), which lowers the hand to meet an under-energised ball.
+
+Re-entry shift (not in the paper; ``systems.dribbling.cycle.reentry``): the optional
+``hand_shift`` input [tau, taudot, tauddot, dz, dzdot, dzddot] runs (84) on the shifted clock
+s = t - tau and raises it by dz: with sdot = 1 - taudot,
+
+    z = z_nom(s) + dz,   zdot = sdot z_nom'(s) + dzdot,   zddot = sdot^2 z_nom''(s) - tauddot z_nom'(s) + dzddot
+
+(the amplitude scaling above acting on z_nom(s)), so that the hand's next contact is the 1-DoF
+orbit's.
 """
 from __future__ import annotations
 
@@ -162,6 +171,7 @@ class DribblingController(LeafSystem):
         - hold
         - hand_amplitude
         - hand_offset
+        - hand_shift
         output_ports:
         - desired_hand_pose
         - desired_hand_velocity
@@ -178,6 +188,9 @@ class DribblingController(LeafSystem):
             docstring; ``CorEnergyRegulator``); unconnected -> ``hand.A``.
         ``hand_offset`` (2, optional): [dz [m], dzdot [m/s]] of the finger plane (module
             docstring; ``CorEnergyRegulator``); unconnected -> 0.
+        ``hand_shift`` (6, optional): [tau [s], taudot, tauddot [1/s], dz [m], dzdot, dzddot] the
+            re-entry shift of (84) (module docstring; ``CorEnergyRegulator`` with ``reentry``);
+            unconnected -> 0.
     Output ports:
         ``desired_hand_pose`` (12): p_WE, R_WE column-major (first-order hold between samples).
         ``desired_hand_velocity`` (6): [omega_WE, v_WE] (Drake order).
@@ -207,27 +220,37 @@ class DribblingController(LeafSystem):
         self._hold_port = self.DeclareVectorInputPort("hold", 1)
         self._amp_port = self.DeclareVectorInputPort("hand_amplitude", 2)
         self._offset_port = self.DeclareVectorInputPort("hand_offset", 2)
+        self._clock_port = self.DeclareVectorInputPort("hand_shift", 6)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
         deps = {self.time_ticket(), self.xd_ticket()}  # no direct feedthrough (no algebraic loops)
         self.DeclareVectorOutputPort("desired_hand_pose", 12, self._calc_pose, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("desired_hand_velocity", 6, self._calc_vel, prerequisites_of_calc=deps)
         # the acceleration of (84) at t reads the amplitude input (a state output of the regulator)
         self.DeclareVectorOutputPort("desired_hand_acceleration", 6, self._calc_acc, prerequisites_of_calc=deps | {
-            self.input_port_ticket(self._amp_port.get_index())})
+            self.input_port_ticket(self._amp_port.get_index()), self.input_port_ticket(self._clock_port.get_index())})
         self.DeclareStateOutputPort("tilts", self._tilts)
 
     # ---- the control law, a pure function (used by the update and by tests) ------------------
     def hand_height(self, t: float, amplitude: Sequence[float] | np.ndarray | None = None,
-                    offset: Sequence[float] | np.ndarray | None = None) -> tuple[float, float, float]:
+                    offset: Sequence[float] | np.ndarray | None = None,
+                    clock: Sequence[float] | np.ndarray | None = None) -> tuple[float, float, float]:
         """(z, zdot, zddot) of the finger plane (84) at t, with ``amplitude`` = [A, Adot] replacing
-        the amplitude and ``offset`` = [dz, dzdot] shifting it (module docstring); None: the nominal (22)."""
-        z, zd, zdd = self._hand_reference(t)
+        the amplitude, ``offset`` = [dz, dzdot] shifting it and ``clock`` = [tau, taudot, tauddot,
+        dz, dzdot, dzddot] the re-entry shift (module docstring); None: the nominal (22)."""
+        if clock is None:
+            z, zd, zdd = self._hand_reference(t)
+        else:
+            sd = 1.0 - float(clock[1])
+            z, zd, zdd = self._hand_reference(t - float(clock[0]))
+            zd, zdd = sd * zd, sd * sd * zdd - float(clock[2]) * zd   # zd still z_nom'(s) on the right
         hp = self.params.hand
         if amplitude is not None:
             k, kd = float(amplitude[0]) / hp.A, float(amplitude[1]) / hp.A
             z, zd, zdd = hp.z0 + k * (z - hp.z0), k * zd + kd * (z - hp.z0), k * zdd + 2.0 * kd * zd
         if offset is not None:
             z, zd = z + float(offset[0]), zd + float(offset[1])
+        if clock is not None:
+            z, zd, zdd = z + float(clock[3]), zd + float(clock[4]), zdd + float(clock[5])
         return z, zd, zdd
 
     def _amplitude(self, context) -> np.ndarray | None:
@@ -236,12 +259,17 @@ class DribblingController(LeafSystem):
     def _offset(self, context) -> np.ndarray | None:
         return self._offset_port.Eval(context) if self._offset_port.HasValue(context) else None
 
+    def _clock(self, context) -> np.ndarray | None:
+        return self._clock_port.Eval(context) if self._clock_port.HasValue(context) else None
+
     def reference(self, t: float, x_B: np.ndarray, xdot_B: np.ndarray, integral: np.ndarray,
                   setpoint: Sequence[float] | np.ndarray, amplitude: Sequence[float] | np.ndarray | None = None,
-                  offset: Sequence[float] | np.ndarray | None = None
+                  offset: Sequence[float] | np.ndarray | None = None,
+                  clock: Sequence[float] | np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(84)-(87) at time t for the observed ball; returns (pose (12), velocity (6), tilts, errors).
-        ``amplitude``: [A, Adot] of (84), ``offset``: [dz, dzdot] (``hand_height``), None: nominal."""
+        ``amplitude``: [A, Adot] of (84), ``offset``: [dz, dzdot], ``clock``: [tau, taudot]
+        (``hand_height``), None: nominal."""
         pr = self.params
         fp = pr.finger
         phi_des, d_des = float(setpoint[0]), float(setpoint[1])
@@ -260,7 +288,7 @@ class DribblingController(LeafSystem):
         beta = min(max(beta, -pr.max_tilt), pr.max_tilt)
         gamma = min(max(gamma, -pr.max_tilt), pr.max_tilt)
         R = hand_rotation(phi_B, beta, gamma)
-        z, zd, _ = self.hand_height(t, amplitude, offset)
+        z, zd, _ = self.hand_height(t, amplitude, offset, clock)
         rho = d_B - fp.Delta_H  # (85)
         s, c = math.sin(phi_B), math.cos(phi_B)
         # (85) with the finger plane at z(t): the intended contact point r_C = (delta_x, 0,
@@ -286,7 +314,7 @@ class DribblingController(LeafSystem):
         prev = context.get_discrete_state(self._sample).get_value()
         if h[0] < 0:     # the switch: the stop starts from the sample extrapolated to t
             p0 = prev[0:3] + prev[15:18] * (t - prev[18]) if prev[18] >= 0 else prev[0:3]
-            zdd = self.hand_height(t, self._amplitude(context))[2]
+            zdd = self.hand_height(t, self._amplitude(context), None, self._clock(context))[2]
             fp = self.params.finger
             R = prev[3:12].reshape(3, 3, order="F")
             hp = self.params.hand
@@ -319,7 +347,7 @@ class DribblingController(LeafSystem):
         integral = context.get_discrete_state(self._integral).get_value().copy()
         pose, vel, tilts, err = self.reference(t, self._pos_port.Eval(context), self._vel_port.Eval(context),
                                                integral, self._setpoint(context), self._amplitude(context),
-                                               self._offset(context))
+                                               self._offset(context), self._clock(context))
         pr = self.params
         integral += pr.period * err
         lim = pr.integral_limit
@@ -358,7 +386,7 @@ class DribblingController(LeafSystem):
         if h[0] >= 0:   # the hold's quintic
             output.SetFromVector(np.concatenate([np.zeros(3), self._stop(h, context.get_time())[2]]))
             return
-        zdd = self.hand_height(context.get_time(), self._amplitude(context))[2]
+        zdd = self.hand_height(context.get_time(), self._amplitude(context), None, self._clock(context))[2]
         output.SetFromVector([0.0, 0.0, 0.0, 0.0, 0.0, zdd])
 
     def _calc_vel(self, context, output):

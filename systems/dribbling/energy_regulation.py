@@ -100,9 +100,23 @@ the orbit's 0.20-0.24 s); the apex times stay within 0.04 s of the orbit's (woul
 0.34 s) but 0.17-0.31 m below it: there the height shift alone is what is missing, through a
 joint-space route for the offset (not built).
 
+Re-entry (``reentry``; replaces the catch offset): at each release from ``reentry_start`` on,
+the regulator predicts the ball's next free-flight apex from the release estimate
+(``systems.dribbling.cycle.reentry.flight_apex``, with e_hat, the model's before the first
+identification) and shifts the hand's trajectory in time and height (``hand_shift``: tau, dz;
+``reentry_shift`` with ``reentry_dead_band``) so that its next contact is the contact of the 1-DoF
+analytic orbit (24)-(31) (``orbit_apex``) of the finger stiffness K_H, the commanded amplitude A
+and the restitution e_hat (the model floor's at 4 m/s while e_hat stays within ``dead_band`` of
+the model's). tau and dz are bounded (``reentry_max_shift``, ``reentry_max_offset``) and reached
+within ``reentry_blend`` after the release, before the next contact, on the quintic
+(``systems.common.hermite.stop_polynomial``) from their current value, rate and acceleration
+(so the hand stays C^2). The why and the law: ``systems.dribbling.cycle.reentry``.
+
 Outputs: ``hand_amplitude`` (2) [A [m], Adot [m/s]] (Adot the rate-limited slope, so a consumer
 can differentiate A s(t) exactly), ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
-identification, number of identifications] and ``hand_offset`` (2) [dz [m], dzdot [m/s]].
+identification, number of identifications], ``hand_offset`` (2) [dz [m], dzdot [m/s]] (the catch
+offset) and ``hand_shift`` (6) [tau [s], taudot [1], tauddot [1/s], dz [m], dzdot [m/s], dzddot
+[m/s^2]] (the re-entry; 0 without ``reentry``).
 """
 from __future__ import annotations
 
@@ -114,11 +128,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.systems.framework import LeafSystem
 
+from systems.common.hermite import polynomial_derivatives, stop_polynomial
 from systems.common.poses import POSE_SIZE
 from systems.common.validation import check_fields, require_positive, require_range, require_vector
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.contact import HuntCrossleyParams, floor_bounce
-from systems.dribbling.cycle.analytic import VALID, cycle_grid, solve_cycles
+from systems.dribbling.cycle.analytic import VALID, NoCycleError, cycle_grid, solve_cycles
+from systems.dribbling.cycle.reentry import dead_zone, flight_apex, orbit_apex, reentry_shift
 from systems.dribbling.hand import HandParams
 from systems.dribbling.observer1d import CONTACT, OBSERVER_PERIOD
 
@@ -215,7 +231,18 @@ class CorRegulatorParams:
         catch_depth: the catch offset's target overlap [m], >= 0: the next apex's ball top must
             rise this far above the lowest finger plane the hand reaches (``hand_offset``).
         max_offset: the catch offset's bound [m], >= 0 (0: no offset).
-        offset_rate: the catch offset's rate limit [m/s], > 0.
+        offset_rate: the catch offset's (and the re-entry offset's) rate limit [m/s], > 0.
+        reentry: the re-entry to the orbit (module docstring) instead of the catch offset.
+        reentry_start: the re-entry acts on releases from this time on [s], >= 0 (after the
+            hand's ramp-in).
+        reentry_dead_band: (height [m], time [s]) dead zones of the re-entry shift, >= 0.
+        reentry_max_offset: bound of |dz| of the re-entry [m], >= 0.
+        reentry_max_shift: bound of |tau| of the re-entry [s], in [0, T/2].
+        reentry_blend: time [s] after a release in which tau and dz reach their new values, > 0
+            (before the next contact, about 0.35 s after the release on the orbit); shortened to
+            end ``reentry_lead`` before the predicted apex (not below half of it).
+        reentry_lead: how long before the ball's predicted apex the blend ends [s], >= 0 (the
+            orbit's contact begins 0.125 s before its apex).
     """
 
     hand: HandParams = field(default_factory=HandParams)
@@ -237,6 +264,13 @@ class CorRegulatorParams:
     catch_depth: float = 0.02
     max_offset: float = 0.1
     offset_rate: float = 0.3
+    reentry: bool = False
+    reentry_start: float = 0.0
+    reentry_dead_band: tuple[float, ...] = (0.02, 0.02)
+    reentry_max_offset: float = 0.1
+    reentry_max_shift: float = 0.1
+    reentry_blend: float = 0.3
+    reentry_lead: float = 0.17
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -249,6 +283,12 @@ class CorRegulatorParams:
         require_range("CorRegulatorParams.dead_band", self.dead_band, 0.0, 0.5)
         require_range("CorRegulatorParams.catch_depth", self.catch_depth, 0.0, self.r_B)
         require_range("CorRegulatorParams.max_offset", self.max_offset, 0.0, self.hand.z0)
+        require_range("CorRegulatorParams.reentry_start", self.reentry_start, 0.0, None)
+        require_vector("CorRegulatorParams.reentry_dead_band", self.reentry_dead_band, 2, 0.0, None)
+        require_range("CorRegulatorParams.reentry_max_offset", self.reentry_max_offset, 0.0, self.hand.z0)
+        require_range("CorRegulatorParams.reentry_max_shift", self.reentry_max_shift, 0.0, 0.5 * self.hand.T)
+        require_range("CorRegulatorParams.reentry_blend", self.reentry_blend, 0.0, self.hand.T, lo_open=True)
+        require_range("CorRegulatorParams.reentry_lead", self.reentry_lead, 0.0, self.hand.T)
         lo, hi = require_vector("CorRegulatorParams.restitution_range", self.restitution_range, 2, 0.0, 1.0)
         if not 0.0 < lo < hi:
             raise ValueError(f"CorRegulatorParams.restitution_range = {self.restitution_range!r} must be (lo, hi) "
@@ -269,8 +309,9 @@ class CorRegulatorParams:
 
 # the regulator's state vector
 (_A, _ADOT, _A_TARGET, _E_HAT, _E_MODEL, _N, _PREV_MODE, _T1, _Z1, _V1, _HAVE_RELEASE,
- _DZ, _DZDOT, _DZ_TARGET, _LOW_MEAS, _LOW_CMD, _LAG) = range(17)
-_STATE_SIZE = 17
+ _DZ, _DZDOT, _DZ_TARGET, _LOW_MEAS, _LOW_CMD, _LAG, _SH_T0, _SH_D) = range(19)
+_SH_C = 19      # the re-entry blend's quintic coefficients (6 x 2: tau, dz), row-major
+_STATE_SIZE = _SH_C + 12
 _NO_LOW = 1e9     # "no sample yet" of the running minima
 
 
@@ -290,15 +331,18 @@ class CorEnergyRegulator(LeafSystem):
         - hand_amplitude
         - cor_estimate
         - hand_offset
+        - hand_shift
 
     Input ports: ``ball_state_estimate`` (6) [x, xdot] and ``observer_mode`` (1) of
     ``BallObserver3D`` (its raw estimate and mode); ``hand_pose`` (12) the measured hand pose
     p_WE, R_WE; ``desired_hand_pose`` (12, optional) the commanded one (the hand's lag at its
     low point; unconnected: no lag). Output ports (functions of the state): ``hand_amplitude``
     (2) [A, Adot], ``cor_estimate`` (3) [e_hat, e_model, identifications], ``hand_offset`` (2)
-    [dz, dzdot] the catch offset. Discrete state (17): A, Adot, the target A, e_hat, e_model,
-    the count, the previous mode, the last release (t1, z1, v1, valid), dz, dzdot, the target
-    dz, the running minima of the measured and commanded reach and the last cycle's lag.
+    [dz, dzdot] the catch offset, ``hand_shift`` (6) [tau, taudot, tauddot, dz, dzdot, dzddot] the
+    re-entry's shift (a function of the state and time). Discrete state (31): A, Adot, the target
+    A, e_hat, e_model, the count, the previous mode, the last release (t1, z1, v1, valid), dz,
+    dzdot, the target dz, the running minima of the measured and commanded reach, the last
+    cycle's lag, the re-entry blend's start and duration and its quintic (6 x 2).
     """
 
     def __init__(self, params: CorRegulatorParams | None = None) -> None:
@@ -335,6 +379,8 @@ class CorEnergyRegulator(LeafSystem):
         self.DeclareVectorOutputPort("hand_amplitude", 2, self._calc_amplitude, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("cor_estimate", 3, self._calc_cor, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("hand_offset", 2, self._calc_offset, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("hand_shift", 6, self._calc_shift, prerequisites_of_calc=deps | {self.time_ticket()})
+        self._e_orbit_nominal = self.model_restitution(4.0)
 
     # ---- the maps, pure functions ---------------------------------------------------------------
     def a_opt(self, cor: float) -> float:
@@ -358,10 +404,30 @@ class CorEnergyRegulator(LeafSystem):
         """The ball centre's apex [m] after the floor bounce that follows a release at height z1
         [m] with vertical velocity v1 [m/s] on a floor of restitution ``cor``: the free fall (4)
         to r_B at v_d = sqrt(v1^2 + 2 g (z1 - r_B)), the bounce to cor v_d, the free rise,
-        z_apex = r_B + (cor v_d)^2 / (2 g)."""
+        z_apex = r_B + (cor v_d)^2 / (2 g) (``flight_apex``)."""
         pr = self.params
-        v_d2 = max(v1 * v1 + 2.0 * pr.g * (z1 - pr.r_B), 0.0)
-        return float(pr.r_B + cor * cor * v_d2 / (2.0 * pr.g))
+        return flight_apex(0.0, z1, v1, cor=cor, r_B=pr.r_B, g=pr.g, floor_contact_time=0.0)[1]
+
+    def orbit_target(self, cor: float, A: float) -> tuple[float, float] | None:
+        """(phi*, z*) of the analytic orbit (``orbit_apex``) at restitution ``cor`` and amplitude A
+        [m] (rounded to 1e-3 and 1e-4 for the cache); None when there is no valid cycle."""
+        return _orbit_target(self.params.ball1d(round(float(cor), 3)), self.params.hand.with_(A=round(float(A), 4)))
+
+    def reentry_targets(self, t1: float, z1: float, v1: float, cor: float, cor_orbit: float, A: float,
+                        tau_now: float) -> tuple[float, float, float] | None:
+        """(tau, dz, t_a) of the re-entry (module docstring) after a release (t1, z1, v1) for the
+        floor restitution ``cor`` of the prediction and ``cor_orbit`` of the orbit at amplitude A,
+        the clock shift wrapped to the period nearest ``tau_now``, bounded, and the predicted
+        apex time t_a [s]; None: no orbit."""
+        pr = self.params
+        target = self.orbit_target(cor_orbit, A)
+        if target is None:
+            return None
+        t_a, z_a = flight_apex(t1, z1, v1, cor=cor, r_B=pr.r_B, g=pr.g, floor_contact_time=self._floor_time)
+        step, dz = reentry_shift(t_a - tau_now, z_a, target[0], target[1], pr.hand.T)   # tau - tau_now
+        tau, dz = dead_zone(tau_now + step, pr.reentry_dead_band[1]), dead_zone(dz, pr.reentry_dead_band[0])
+        m_t, m_z = pr.reentry_max_shift, pr.reentry_max_offset
+        return float(min(max(tau, -m_t), m_t)), float(min(max(dz, -m_z), m_z)), float(t_a)
 
     def lowest_plane(self, A: float, lag: float) -> float:
         """The lowest height [m] the hand's finger plane reaches in a period of (22) at amplitude
@@ -400,7 +466,18 @@ class CorEnergyRegulator(LeafSystem):
             if s[_LOW_MEAS] < _NO_LOW and s[_LOW_CMD] < _NO_LOW:
                 s[_LAG] = max(0.0, s[_LOW_MEAS] - s[_LOW_CMD])
             s[_LOW_MEAS] = s[_LOW_CMD] = _NO_LOW
-            if pr.max_offset > 0.0:                    # meet the next apex (module docstring)
+            v_d = math.sqrt(max(x[5] ** 2 + 2.0 * pr.g * (x[2] - pr.r_B), 0.0))
+            if pr.reentry:                              # the re-entry to the orbit (module docstring)
+                if t >= pr.reentry_start:
+                    e = s[_E_HAT] if s[_N] > 0 else self.model_restitution(v_d)
+                    e_orbit = e if s[_N] > 0 and abs(s[_E_HAT] - s[_E_MODEL]) > pr.dead_band else self._e_orbit_nominal
+                    now = self.shift(s, t)
+                    got = self.reentry_targets(t, x[2], x[5], e, e_orbit, s[_A_TARGET], float(now[0, 0]))
+                    if got is not None:      # the blend ends reentry_lead before the predicted apex
+                        D = min(pr.reentry_blend, max(got[2] - pr.reentry_lead - t, 0.5 * pr.reentry_blend))
+                        s[_SH_T0], s[_SH_D] = t, D
+                        s[_SH_C:] = stop_polynomial(now, got[:2], D).ravel()
+            elif pr.max_offset > 0.0:                    # meet the next apex (module docstring)
                 e = s[_E_HAT] if s[_N] > 0 else self.model_restitution(
                     math.sqrt(max(x[5] ** 2 + 2.0 * pr.g * (x[2] - pr.r_B), 0.0)))
                 s[_DZ_TARGET] = self.offset_for(self.next_apex(x[2], x[5], e), s[_A_TARGET], s[_LAG])
@@ -438,6 +515,32 @@ class CorEnergyRegulator(LeafSystem):
     def _calc_offset(self, context, output):
         s = context.get_discrete_state(self._state).get_value()
         output.SetFromVector([s[_DZ], s[_DZDOT]])
+
+    @staticmethod
+    def shift(s: np.ndarray, t: float) -> np.ndarray:
+        """The re-entry shift (3, 2) [[tau, dz], [taudot, dzdot], [tauddot, dzddot]] at t of the
+        regulator state ``s`` (its blend quintic; at rest after it, 0 before any)."""
+        if s[_SH_D] <= 0.0:
+            return np.zeros((3, 2))
+        c = s[_SH_C:].reshape(6, 2)
+        u = t - s[_SH_T0]
+        if u >= s[_SH_D]:
+            out = np.zeros((3, 2))
+            out[0] = polynomial_derivatives(c, s[_SH_D], 0)[0]
+            return out
+        return polynomial_derivatives(c, max(u, 0.0), 2)
+
+    def _calc_shift(self, context, output):
+        sh = self.shift(context.get_discrete_state(self._state).get_value(), context.get_time())
+        output.SetFromVector(np.concatenate([sh[:, 0], sh[:, 1]]))
+
+
+@functools.lru_cache(maxsize=256)
+def _orbit_target(ball: BallParams, hand: HandParams) -> tuple[float, float] | None:
+    try:
+        return orbit_apex(ball, hand)
+    except NoCycleError:
+        return None
 
 
 class AmplitudeScaledTrajectory(LeafSystem):
