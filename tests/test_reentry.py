@@ -114,7 +114,7 @@ def test_controller_shift_input_is_the_shifted_reference():
 def test_regulator_blends_to_the_reentry_shift():
     """A synthetic release off the orbit: within ``reentry_blend`` the regulator's shift reaches
     ``reentry_targets`` of that release, at rest, through a C^2 quintic."""
-    pr = CorRegulatorParams(K_H=BALL.K_H, reentry=True, reentry_start=0.0)
+    pr = CorRegulatorParams(K_H=BALL.K_H, reentry=True, reentry_start=0.0, reentry_gain=(1.0, 1.0))
     reg = CorEnergyRegulator(pr)
     sim = Simulator(reg)
     ctx = sim.get_mutable_context()

@@ -900,6 +900,8 @@ class DribbleArmScenario:
         ball_push: a horizontal push of the true ball, (t [s], dv_x, dv_y [m/s]); [] for none.
         ball_cor_error: relative error [1] of the true floor restitution at 4 m/s (-0.1: 10 % less
             than the model's); the controller and the observer keep the nominal floor.
+        cycle_feedback: the re-entry to the 1-DoF orbit (``simulate_dribbling_arm(cycle_feedback=)``,
+            the full arm only).
     """
 
     duration: float = 8.0
@@ -924,6 +926,7 @@ class DribbleArmScenario:
     tracking_duration: float = 14.0
     ball_push: tuple[float, ...] = ()
     ball_cor_error: float = 0.0
+    cycle_feedback: bool = False
 
     def __post_init__(self):
         check_fields(self)
@@ -973,4 +976,4 @@ class DribbleArmScenario:
         """Keyword arguments of ``simulate_dribbling_arm`` (Figs. 33-34)."""
         return dict(self._common(), duration=self.duration, impedance=self.impedance, k_O=self.k_O,
                     compensate_external_torque=self.compensate_external_torque, sensor_noise=self.sensor_noise,
-                    acceleration_feedforward=self.acceleration_feedforward)
+                    acceleration_feedforward=self.acceleration_feedforward, cycle_feedback=self.cycle_feedback)

@@ -236,8 +236,13 @@ class CorRegulatorParams:
         reentry_start: the re-entry acts on releases from this time on [s], >= 0 (after the
             hand's ramp-in).
         reentry_dead_band: (height [m], time [s]) dead zones of the re-entry shift, >= 0.
+        reentry_gain: (height, time) gains of the re-entry shift, in [0, 1] (1: the full shift of
+            ``reentry_shift``; less: a partial one, for a loop whose contact is not the 1-DoF
+            orbit's, e.g. an arm that lags its command).
         reentry_max_offset: bound of |dz| of the re-entry [m], >= 0.
-        reentry_max_shift: bound of |tau| of the re-entry [s], in [0, T/2].
+        reentry_max_shift: bound of the change of tau at one release [s], in [0, T/2] (tau itself
+            is not bounded: a loop whose contact takes longer than the orbit's keeps shifting the
+            hand's clock, the hand then runs at its own period).
         reentry_blend: time [s] after a release in which tau and dz reach their new values, > 0
             (before the next contact, about 0.35 s after the release on the orbit); shortened to
             end ``reentry_lead`` before the predicted apex (not below half of it).
@@ -266,8 +271,9 @@ class CorRegulatorParams:
     offset_rate: float = 0.3
     reentry: bool = False
     reentry_start: float = 0.0
-    reentry_dead_band: tuple[float, ...] = (0.02, 0.02)
-    reentry_max_offset: float = 0.1
+    reentry_dead_band: tuple[float, ...] = (0.03, 0.02)
+    reentry_gain: tuple[float, ...] = (0.5, 1.0)
+    reentry_max_offset: float = 0.15
     reentry_max_shift: float = 0.1
     reentry_blend: float = 0.3
     reentry_lead: float = 0.17
@@ -285,6 +291,7 @@ class CorRegulatorParams:
         require_range("CorRegulatorParams.max_offset", self.max_offset, 0.0, self.hand.z0)
         require_range("CorRegulatorParams.reentry_start", self.reentry_start, 0.0, None)
         require_vector("CorRegulatorParams.reentry_dead_band", self.reentry_dead_band, 2, 0.0, None)
+        require_vector("CorRegulatorParams.reentry_gain", self.reentry_gain, 2, 0.0, 1.0)
         require_range("CorRegulatorParams.reentry_max_offset", self.reentry_max_offset, 0.0, self.hand.z0)
         require_range("CorRegulatorParams.reentry_max_shift", self.reentry_max_shift, 0.0, 0.5 * self.hand.T)
         require_range("CorRegulatorParams.reentry_blend", self.reentry_blend, 0.0, self.hand.T, lo_open=True)
@@ -425,9 +432,10 @@ class CorEnergyRegulator(LeafSystem):
             return None
         t_a, z_a = flight_apex(t1, z1, v1, cor=cor, r_B=pr.r_B, g=pr.g, floor_contact_time=self._floor_time)
         step, dz = reentry_shift(t_a - tau_now, z_a, target[0], target[1], pr.hand.T)   # tau - tau_now
-        tau, dz = dead_zone(tau_now + step, pr.reentry_dead_band[1]), dead_zone(dz, pr.reentry_dead_band[0])
+        step = pr.reentry_gain[1] * dead_zone(step, pr.reentry_dead_band[1])
+        dz = pr.reentry_gain[0] * dead_zone(dz, pr.reentry_dead_band[0])
         m_t, m_z = pr.reentry_max_shift, pr.reentry_max_offset
-        return float(min(max(tau, -m_t), m_t)), float(min(max(dz, -m_z), m_z)), float(t_a)
+        return float(tau_now + min(max(step, -m_t), m_t)), float(min(max(dz, -m_z), m_z)), float(t_a)
 
     def lowest_plane(self, A: float, lag: float) -> float:
         """The lowest height [m] the hand's finger plane reaches in a period of (22) at amplitude
