@@ -142,3 +142,18 @@ def test_regulator_blends_to_the_reentry_shift():
     assert np.abs(np.diff(s[:, [0, 3]], axis=0)).max() < 1e-3 * 2.0 * max(map(abs, target)) / D
     assert np.abs(np.diff(s[:, [1, 4]], axis=0)).max() < 0.05    # the rate continuous
     assert reg.GetOutputPort("hand_offset").Eval(ctx) == pytest.approx([0.0, 0.0])   # no catch offset
+
+
+def test_reentry_targets_fall_back_to_the_model_orbit():
+    """Where the analytic orbit of (e_hat, A) does not exist, the re-entry aims at the model floor's
+    orbit at A_nom rather than not acting."""
+    reg = CorEnergyRegulator(CorRegulatorParams(K_H=BALL.K_H, reentry=True))
+    assert reg.orbit_target(0.7, 0.17) is None          # no analytic cycle this far below the model floor
+    e_nom = reg.model_restitution(4.0)
+    got = reg.reentry_targets(0.53, 0.50, -1.24, 0.789, 0.7, 0.17, 0.0)
+    assert got == reg.reentry_targets(0.53, 0.50, -1.24, 0.789, e_nom, reg.A_nom, 0.0)
+    phase, height = reg.orbit_target(e_nom, reg.A_nom)
+    t_a, z_a = flight_apex(0.53, 0.50, -1.24, cor=0.789, r_B=reg.params.r_B, g=reg.params.g,
+                           floor_contact_time=reg.floor_contact_time)
+    gain, band = reg.params.reentry_gain[0], reg.params.reentry_dead_band[0]
+    assert got[1] == pytest.approx(max(-reg.params.reentry_max_offset, gain * dead_zone(z_a - height, band)), abs=1e-12)

@@ -277,3 +277,5 @@ ball_push: []
 # relative error [1] of the true floor restitution at 4 m/s (-0.1: 10 % less than the model's); the
 # controller and the observer keep the nominal floor.
 ball_cor_error: 0.0
+# the re-entry to the 1-DoF orbit (simulate_dribbling_arm(cycle_feedback=), the full arm only).
+cycle_feedback: false

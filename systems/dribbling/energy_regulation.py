@@ -425,9 +425,12 @@ class CorEnergyRegulator(LeafSystem):
         """(tau, dz, t_a) of the re-entry (module docstring) after a release (t1, z1, v1) for the
         floor restitution ``cor`` of the prediction and ``cor_orbit`` of the orbit at amplitude A,
         the clock shift wrapped to the period nearest ``tau_now``, bounded, and the predicted
-        apex time t_a [s]; None: no orbit."""
+        apex time t_a [s]; the orbit of the model floor at A_nom where (``cor_orbit``, A) has none;
+        None: no orbit at all."""
         pr = self.params
         target = self.orbit_target(cor_orbit, A)
+        if target is None:     # no analytic orbit there (e.g. e 0.789 at A 0.2266): the model floor's
+            target = self.orbit_target(self._e_orbit_nominal, self.A_nom)
         if target is None:
             return None
         t_a, z_a = flight_apex(t1, z1, v1, cor=cor, r_B=pr.r_B, g=pr.g, floor_contact_time=self._floor_time)
