@@ -719,8 +719,10 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     through the same regulator (with its COR identification and amplitude correction; the re-entry
     replaces the catch offset): after each release from the end of the ramp-in on, the hand's
     trajectory (84) is shifted in time and height so that its next contact is the orbit's;
-    ``meta["hand_shift"]`` (N, 6) logs the shift [tau, taudot, tauddot, dz, dzdot, dzddot]. Off by default (measured figures in
-    docs/capabilities/fault-campaign.md).
+    ``meta["hand_shift"]`` (N, 6) logs the shift [tau, taudot, tauddot, dz, dzdot, dzddot]. Off by
+    default: measured (10 s, seed 0) it keeps the ball under 9 of the fault campaign's 12 first
+    levels against 5 without, but the nominal estimate RMS after 3 s rises from 0.40 to 2.3 cm
+    (docs/capabilities/fault-campaign.md).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):

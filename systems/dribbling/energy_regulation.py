@@ -104,13 +104,26 @@ Re-entry (``reentry``; replaces the catch offset): at each release from ``reentr
 the regulator predicts the ball's next free-flight apex from the release estimate
 (``systems.dribbling.cycle.reentry.flight_apex``, with e_hat, the model's before the first
 identification) and shifts the hand's trajectory in time and height (``hand_shift``: tau, dz;
-``reentry_shift`` with ``reentry_dead_band``) so that its next contact is the contact of the 1-DoF
-analytic orbit (24)-(31) (``orbit_apex``) of the finger stiffness K_H, the commanded amplitude A
-and the restitution e_hat (the model floor's at 4 m/s while e_hat stays within ``dead_band`` of
-the model's). tau and dz are bounded (``reentry_max_shift``, ``reentry_max_offset``) and reached
+``reentry_shift`` with ``reentry_dead_band``, scaled by ``reentry_gain``) so that its next contact
+is the contact of the 1-DoF analytic orbit (24)-(31) (``orbit_apex``) of the finger stiffness K_H,
+the commanded amplitude A and the restitution e_hat (the model floor's at 4 m/s while e_hat stays
+within ``dead_band`` of the model's; the model floor's orbit at A_nom where that orbit does not
+exist). The step of tau per release and dz are bounded (``reentry_max_shift``,
+``reentry_max_offset``; tau itself is not) and reached
 within ``reentry_blend`` after the release, before the next contact, on the quintic
 (``systems.common.hermite.stop_polynomial``) from their current value, rate and acceleration
 (so the hand stays C^2). The why and the law: ``systems.dribbling.cycle.reentry``.
+
+Measured with the re-entry (the LWR, ``simulate_dribbling_arm(cycle_feedback=True)``, 10 s, seed
+0; the fault campaign's first levels): the figures and the losses are in
+docs/capabilities/fault-campaign.md. Choices made on 5 s runs: at full height gain the nominal run
+settled on a low orbit with dz at its 0.1 m bound (the LWR's contact under a lowered hand gives less
+than the 1-DoF orbit's energy), hence the height gain 0.5 beyond a 3 cm dead zone; tau bounded at
+0.1 s saturated with the ball 10 % heavier (its contacts last longer each cycle) and lost it at
+4.1 s, hence the bound on tau's step only; rate limits (0.3 m/s, 0.3 s/s) were still moving the
+hand at the next contact, and a quintic of 0.2 s drove the nominal run's peak motor torque to 860
+Nm (lost at 2.9 s), hence the quintic of 0.3 s that ends 0.17 s before the predicted apex. The re-entry is off by default: the
+nominal estimate RMS after 3 s is 2.3 cm instead of 0.40 cm.
 
 Outputs: ``hand_amplitude`` (2) [A [m], Adot [m/s]] (Adot the rate-limited slope, so a consumer
 can differentiate A s(t) exactly), ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
