@@ -129,8 +129,9 @@ def margin_map(n: int, ik_seeds: int, lead: float) -> dict:
             if rows.size:
                 r = rows[0]
                 m3 = prob.p3(*r[:3])
-                v2 = prob.phase_samples(prob.p2_coefficients(m3), t_c - lead)[2]
-                v4 = prob.phase_samples(prob.p4_coefficients(m3, PARAMS.T4_grid[0]), PARAMS.T4_grid[0])[2]
+                v2 = prob.p2_states(m3, np.linspace(0.0, t_c - lead, PARAMS.phase_samples))[1].T
+                m4 = prob.p4(m3, prob.p4_durations(m3)[0])
+                v4 = np.vstack([m4["v"], prob.phase_samples(m4["settle"], PARAMS.p4_settle)[2]])
                 peaks = " ".join(f"{np.max(np.abs(x) / model.v_max):.2f}" for x in (v2, m3["v"], v4))
         print(f"{k:4d}  {plan.failure or 'ok':11s} {plan.t_catch:6.3f}  {at_plan:+13.3f}  {best_s:+12.3f} / {best_any:+.3f}"
               f"       {peaks}", flush=True)
@@ -192,8 +193,11 @@ def main() -> None:
             success=bool(cold.success))
     rec.add("warm_replan_cpu_median", 1e3 * med_cpu, "ms", "warm in-flight re-plan, median thread CPU",
             target="<= 50 ms", wall_ms=1e3 * med_wall, succeeded=ok, replans=args.replans)
-    rec.add("model_per_gradient", 1e3 * coef[1], "ms", "CPU per gradient evaluation (least squares)",
-            overhead_ms=1e3 * coef[0], per_value_ms=1e3 * coef[2])
+    if ng.max() > 0 and coef[1] > 0:
+        rec.add("model_per_gradient", 1e3 * coef[1], "ms", "CPU per gradient evaluation (least squares)",
+                overhead_ms=1e3 * coef[0], per_value_ms=1e3 * coef[2])
+    else:
+        print("  (no solve of this run used gradients: the per-gradient cost is not fitted)")
     rec.write(args.out)
 
 

@@ -13,9 +13,11 @@ the ball and the box normal n opposite the path direction e (the paper's equalit
 for more than two actuated DoF: n = -e(alpha(u_E))), joint limits respected (damped least
 squares, seeded from the current posture, the rest posture and ``catch_seeds``). A reachable
 candidate passes when the closed-form P3 region ("What the LWR can catch") is not empty for the
-box's speed capacity there (less two ``margin``) and the approach P2 to its best region point fits
-the joint speeds; candidates are ranked by the smaller of the two margins. No reachable candidate: failure ``"unreachable"``,
-before the ball arrives, nothing attempted. A warm re-plan keeps the catch time of the plan it
+box's speed capacity there (less two ``margin``) and the approach P2 (below: held, then the
+quintic) to the P3 start state (q, qdot, qddot) of one of the region's first eight points fits
+the joint speeds (the P3 start acceleration included: the box arrives decelerating along the path
+at gamma - gamma_O, (17)); candidates are ranked by the smaller of the two margins. No reachable
+candidate: failure ``"unreachable"``, before the ball arrives, nothing attempted. A warm re-plan keeps the catch time of the plan it
 refines (and re-solves the rest), so that re-plans of a converging estimate converge.
 
 P3, following (17)-(18), in 3-D. The flight of a ball is planar (the vertical plane of its
@@ -30,12 +32,39 @@ resolved by the minimum-norm solution with a null-space pull to the catch postur
 choice in place of the paper's virtual joint (36)), integrated with semi-implicit Euler steps of
 ``step`` seconds, with task feedback so that the integrated motion stays on the path.
 
-P2 (approach) is the quintic from the start state (the current arm state for the first plan, the
-active plan's state at the switch time for a re-plan) to the P3 start state (q, qdot, qddot) at
-t_c; P4 (braking) is the minimum-jerk stop from the P3 end state, the quartic with zero
-end velocity and acceleration (its rest posture q_f + qdot_f T4 / 2 + qddot_f T4^2 / 12 follows).
-The paper plans P2 and P4 with (43); the quintics are the closed forms the 2-D online route uses
-in flight (``systems.catching.joint_path``).
+P2 (approach, ``approach_quintic``) is the quintic from the start state (the current arm state
+for the first plan, the active plan's state at the switch time for a re-plan) to the P3 start
+state (q, qdot, qddot) at t_c. From rest (a first plan, or a re-plan of a plan still held in its
+P2) the arm is first held for d, chosen on a grid of eight points in [0, T2 - min_approach] to
+minimise the quintic's largest joint speed or acceleration over its limit: the P3 start moves fast
+(the box at nu_E(0) along the path) from a posture near the ready one, and a quintic over the
+whole approach winds back first and peaks higher (the measured earlier start times 0.1-0.35 s for
+every throw were worse; here d is chosen per P3 motion). Tried and not adopted: a held time per
+joint (each joint's own least peak): 11 instead of 14 of the 30 exact-throw cold plans of the
+margin map below, as the per-joint choices jump with z and the repair's finite differences stall.
+
+P4 (braking, ``_Problem.p4``), physically: P3 ends with the box running back up the path at
+|nu_E(t_f)| ~ 1.2-1.8 m/s and accelerating that way at gamma - gamma_O ~ 13-18 m/s^2 (17). The
+braking starts decelerating this run-back at once, in the path coordinate of P3: the box point
+keeps to the ball's path (the same acceleration-resolved inverse kinematics with task feedback,
+``p4_steps`` steps, the feed-forward of each step's middle), the path acceleration a(t) = nu_E'
+ramps linearly in ``p4_ramp`` from gamma_O - gamma to the braking a_b, holds it, and ramps to 0 at
+T_b = T4 - ``p4_settle``, a_b = -(nu_E(t_f) + a_0 T_r / 2) / (T_b - T_r) such that nu_E(T_b) = 0
+(``p4_profile``). With the normal along the path, n . (a_P - g) = gamma_O - a(t): (17) continued
+with gamma(t) falling from gamma to gamma_O - a_b, which the pressing bound h^(1,4) of (43) holds
+above ``gamma_min_p4`` (the search's T4 from a_b = ``p4_braking`` fractions of gamma_O -
+gamma_min_p4 (1 + margin), ``p4_durations``); meanwhile the normal turns towards n + ``p4_upright``
+z (a quintic smoothstep: gravity presses the ball harder as the box turns, and the box rests half
+upright) and the null-space pull fades out over the ramp. The box's speed then exceeds its P3 end
+speed by at most |a_0| T_r / 2 (the ramp's triangle), against 2.0-2.3 m/s for the joint-space
+minimum-jerk quartic stop used before (which kept accelerating the run-back). A minimum-jerk
+quintic of ``p4_settle`` takes the braked arm (the redundant motion's remainder) to rest. Why the
+path coordinate and not a joint-space stop: the stop's shape is the braking's, the pressing bound
+is linear in it, and its one number (T4) stays a decision variable of (42). Its limit: the box
+runs back 0.1-0.3 m up the path, away from the shoulder; where the arm is near its reach there
+(3 of the 30 throws of the margin map below) the braking diverges at the stretched elbow and is
+infeasible ("P4 integration"). The paper plans P2 and P4 with (43); the quintics are the closed
+forms the 2-D online route uses in flight (``systems.catching.joint_path``).
 
 The program (42). Decision variables z = [gamma, t_f, nu0, T4]. Cost -kappa gamma_min t_f
 (kappa of (21), gamma_min/max = gamma -+ delta_gamma), plus a small proximity term to the warm
@@ -56,18 +85,20 @@ of P2 and P4, each row scaled by its limit:
 * the Zeno bound: the maximal Zeno time (27)-(28) from the same corners is at most t_f, i.e. the
   ball is at rest in the box by the end of P3 (29) (which needs UZAS (20): gamma's lower bound
   keeps rho^2 < gamma_min / gamma_max);
-* P4, h^(1,4) of (43): the ball stays pressed, n . (a_P - g) >= ``gamma_min_p4``.
+* P4, h^(1,4) of (43): the ball stays pressed, n . (a_P - g) >= ``gamma_min_p4``, at every step of
+  the braking and the settle's samples.
 
-The joint position, speed and acceleration limits of P2 and P4 are also sampled at eight times
-as many instants (the quintics are cheap to sample): a re-plan's approach from a moving state
-peaks between the phase samples.
+The joint position, speed and acceleration limits of P2 and of P4's settle are also sampled at
+eight times as many instants (the quintics are cheap to sample): a re-plan's approach from a
+moving state peaks between the phase samples.
 
 Solving. (42) is solved in two steps, each bounded by a count (never the wall clock):
 
 1. The structured search. The closed-form region of P3 (``p3_region``, below) gives, for the
    catch point and the box's speed capacity there, the points (gamma, t_f, nu0) that meet UZAS,
    the walls, the Zeno bound and the box speeds, best first; each is evaluated with the P4
-   durations ``T4_grid`` (one P2/P3 motion per point, P4 re-evaluated) through the plant, at most
+   durations of its braking fractions ``p4_braking`` (``p4_durations``: one P2/P3 motion per point,
+   P4 re-evaluated) through the plant, at most
    ``cold_evaluations`` per catch candidate and ``catch_tries`` candidates. The first point
    within every constraint is the plan (status "feasible point of the structured search").
 2. The repair: if none is, SNOPT (``solver``; the other solver only when it is not available,
@@ -91,18 +122,17 @@ plan leaves; the dense check holds the true limits); ``warm_iterations`` (defaul
 iterations after that.
 
 Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
-``diagrams.catching.arm3d``, on the project's shared 2-core machine at a load average of 11,
-thread CPU time): one evaluation of the motion and constraints about 5 ms (16 P3 steps, 12
-samples in P2 and P4, the inverse dynamics at each), the dense check 28-37 ms (the plant's
-translational Jacobian and bias only for n . (a_P - g), the spline's derivatives evaluated in one
-call per phase: 55 ms before); a cold plan 383-623 ms (17 evaluations and a 7-gradient repair;
-target <= 1 s), the median of eight warm re-plans 34-58 ms (target 50 ms: met in one of three
-runs; the same work measures 1.6 times slower in thread CPU time when the other jobs of the
-machine crowd it; a kept warm start is one evaluation, the IK and the dense check; a failed one
-returns without the dense check). Of the eight re-plans (3 mm, 15 mm/s perturbations) four
-succeed. Before the search (SNOPT
-from an analytic guess, IPOPT as fallback): 2.9 s cold, 552 ms warm median, and minutes for a
-reachable throw outside the region.
+``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time): one
+evaluation of the motion and constraints about 7 ms at a load average of 4-5 (16 P3 steps, 14 P4
+braking steps, 12 samples in P2 and the settle, the inverse dynamics at each; 5 ms with the
+quartic P4 before, 9-10 ms with 20-30 braking steps), the dense check 28-37 ms; the nominal cold
+plan 74-76 ms (its region's first point is feasible: one evaluation; 383-623 ms with a 7-gradient
+repair before), cold plans of the human-like spread with a repair 0.37-0.70 s (9 throws, 3-11
+gradients; target <= 1 s), the median of eight warm re-plans 38 ms (target 50 ms; a kept warm
+start is one evaluation, the IK and the dense check; a failed one returns without the dense
+check). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed (four before the
+braking along the path). Before the search (SNOPT from an analytic guess, IPOPT as fallback):
+2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
 
 What the LWR can catch: the P3 region in closed form (``p3_region``). In the path coordinates of
 (17) the ball lands at the relative speed v = -nu0 > 0 on a box running at nu_E(0) = nu_O - v
@@ -138,39 +168,56 @@ realised band of the simulated arm is wider). At that capacity the box ends P3 r
 the path at about 1 m/s; P4 brakes it with the ball pressed at >= ``gamma_min_p4`` = 2 m/s^2.
 Where the human-like spread fails (measured, ``benchmarks/arm_catch_planner.py --margin-map 30``,
 ``ThrowSpread3D()`` seeds 0-29, a cold plan that knows the throw exactly, from rest at
-``READY_POSTURE`` 0.25 s after the release): 7 of 30 plans succeed, 18 fail ("planner"), 5 find
-no candidate ("unreachable"). The P3 region is not what binds: at the chosen catch point the box's
-capacity (less two margins) exceeds the region's least capacity by 2-21 % (25 planned throws), the
-best point of the path is within 0-4 points of the chosen one, and 10 random IK seeds (the arm's
-redundancy, the box's rotation about its normal included) add 0-5 points there (9-13 % exist at
-points of the five "unreachable" throws whose seeded IK fails or whose approach is too fast). At
-the region's first point the P3 joint speeds reach 0.80-0.96 of their limits, the P2 approach
-0.82-1.15 (beyond in 8 of 25) and the P4 braking 0.95-1.58 (beyond in 20 of 25): the phases
-around P3 bind. P4, physically: P3 ends with the box running back up the path at |nu_E(t_f)|
-~ 1.4 m/s and accelerating along n at gamma - gamma_O ~ 14 m/s^2 (17); braking with the ball
-pressed, n . (a_P - g) >= ``gamma_min_p4``, decelerates along n by at most gamma_O -
-gamma_min_p4 ~ 5 m/s^2 (more as the box turns upright), while the quintic stop from that state
-(1-D, to P4's stop point P_f + Pdot T4 / 2 + Pddot T4^2 / 12) peaks at 2.0-2.3 m/s for
-T4 = 0.4-0.6 s and brakes at 7.8-9.4 m/s^2 (a 40 % shorter stop: 1.7-1.9 m/s, 8.6-10 m/s^2):
-at or beyond the capacity of 2.0-2.2 m/s. P2: the
-approach ends at the P3 start state, decelerating along the path at gamma - gamma_O, so its
-speed peaks above nu_E(0) (1-D quintic from rest: 6 % above for 0.36 s; more for a longer
-approach). Measured without effect on the 20 first seeds (3 of 20 cold plans each): 30 instead
-of 8 search evaluations (with T4 up to 1 s), 40 SNOPT iterations, the P3 region on a 4 times
-finer nu0 grid, t_f up to 0.35 s, a region ranking by the 1-D P4 stop's peak speed and braking;
-worse: the approach starting at 0.1, 0.175 or 0.3 s (0 of 20) or 0.35 s (1 of 20), the
-``margin`` 0.03 (1 of 20); other nominal arrival points (z 1.45 m, x -0.1-0.2 m, y 0.5-0.7 m)
-lower the capacity over the least capacity (1.29 at the nominal point; 0.92-1.26 there); lower
-releases or longer flights (release height 1.3-1.6 m, 0.62-0.75 s) raise it to 1.30-1.38, but
-from the ready posture of the fastest box there 0-2 of 20 cold plans succeed (the region's
-ratio does not predict the plan: P2 and P4 bind);
-better: delta_gamma = 3 (8 of 20 cold plans, 4 of 20 online), not adopted (the simulated arm's
-band is wider still, ``DELTA_GAMMA``). The headroom, by ablation (the program's rows of a phase
-and the dense check dropped, seeds 0-19): without P4's rows 9 of 20 cold plans succeed, without
-P2's 7, without both 12 (4 "unreachable": the approach test of ``choose_catch``; 4 fail on P3's
-joint accelerations, the walls and the Zeno bound). So even a P2 and a P4 that never bind would
-leave the exact-throw plans at about 60 % of this spread: the 90 % target needs a faster box
-than the LWR gives along this path at this band (or a slower throw), not a better search.
+``READY_POSTURE`` 0.25 s after the release): 14 of 30 plans succeed, 7 fail ("planner"), 9 find
+no candidate ("unreachable"). With the joint-space quartic P4 and the unheld P2 quintic before:
+7 succeeded, 18 failed, 5 were "unreachable". The four throws "unreachable" now (0, 12, 16, 24)
+failed as "planner" before: the approach test now uses the P3 start state's acceleration, and
+their approach exceeds the joint speeds for each of the region's first eight points. The P3
+region is not what binds: at the chosen catch point the box's capacity (less two margins)
+exceeds the region's least capacity by 2-21 % (25 planned throws before), the best point of the
+path is within 0-4 points of the chosen one, and 10 random IK seeds (the arm's redundancy, the
+box's rotation about its normal included) add 0-5 points there (9-13 % exist at points of the
+"unreachable" throws whose seeded IK fails or whose approach is too fast). At the region's first
+point (21 throws with a candidate) the P3 joint speeds reach 0.80-0.96 of their limits, the held
+P2 approach 0.82-0.97 (before, unheld, to a P3 start without its acceleration: 0.82-1.15, beyond
+in 8 of 25) and the P4 braking 0.72-0.94 in 16, 1.02-1.06 in 2 and diverged in 3 (the box running
+back out of the arm's reach, module docstring "P4"; the quartic before: 0.95-1.58, beyond in 20 of
+25). The failures that remain: the braking out of reach (3: seeds 1, 5, 7) and P3's joint
+accelerations with the walls and the Zeno bound at the repair's end (4: 10, 14, 25, 28; 0.2-25 %
+beyond). Measured before, without effect on the 20 first seeds (3 of 20 cold plans each): 30
+instead of 8 search evaluations (with T4 up to 1 s), 40 SNOPT iterations, the P3 region on a 4
+times finer nu0 grid, t_f up to 0.35 s, a region ranking by the 1-D P4 stop's peak speed and
+braking; worse: the approach starting at 0.1, 0.175 or 0.3 s for every throw (0 of 20) or 0.35 s
+(1 of 20), the ``margin`` 0.03 (1 of 20); other nominal arrival points (z 1.45 m, x -0.1-0.2 m, y
+0.5-0.7 m) lower the capacity over the least capacity (1.29 at the nominal point; 0.92-1.26 there);
+lower releases or longer flights (release height 1.3-1.6 m, 0.62-0.75 s) raise it to 1.30-1.38,
+but from the ready posture of the fastest box there 0-2 of 20 cold plans succeed (the region's
+ratio does not predict the plan: P2 and P4 bind); better: delta_gamma = 3 (8 of 20 cold plans,
+4 of 20 online), not adopted (the simulated arm's band is wider still, ``DELTA_GAMMA``). The
+headroom, by ablation before (the program's rows of a phase and the dense check dropped, seeds
+0-19): without P4's rows 9 of 20 cold plans succeeded, without P2's 7, without both 12; the held
+approach and the braking along the path give 8 of these 20 (3 before). So even a P2 and a P4 that
+never bind would leave the exact-throw plans at about 60 % of this spread: the 90 % target needs a
+faster box than the LWR gives along this path at this band (or a slower throw), not a better
+search.
+
+In flight (``run_arm_catch(throw=ThrowSpread3D(), seed=k)``, k = 0-19, 3 mm cameras): with the
+re-aimed default stereo rig 2 of 20 caught, the same two throws as with the quartic P4 (16
+"planner", 2 "dropped" both); with the rig before it 3 of 20. The exact-throw plans above do not
+carry over because the in-flight re-plans keep the catch time of the plan they refine (the
+nominal one, made before the throw): for most throws of the spread the P3 region is empty at that
+time, no feasible point exists within the four warm evaluations, and the arm follows the nominal
+plan past the ball. A cold choice of the catch point in flight (tried: after a failed warm
+re-plan, or when the P3 region at the kept catch point is empty) finds no candidate whose
+approach fits the joint speeds from the in-flight start (the switch 0.275 s or later after the
+release, against 0.25 s from rest for the plans above): 15 of 20 "unreachable", 2 caught; not
+adopted. At the first in-flight attempt (t = 0.2 s, the switch at 0.3 s; seeds 11, 13, 17, 21, 22,
+whose exact-throw plans from rest at 0.25 s succeed) the estimate's standard deviations along the
+path are 12 mm and 22 mm/s, the P3 region at the kept catch point has 0-5 points, a cold plan from
+the nominal plan's state at the switch succeeds for 2 of the 5 and only by the SNOPT repair
+(beyond a warm budget), and so does the cold plan for the exact throw from there: the later start
+alone loses 3 of the 5. What binds in flight is the approach time left after the first usable
+estimate (and its uncertainty), not P3 or P4.
 
 ``ArmCatchPlanner`` is the in-flight loop (LeafSystem): periodic re-plans from the estimate,
 latency modelled as in the 2-D online loop (``SolveTimeModel``), the plan in abstract state.
@@ -257,7 +304,15 @@ class ArmPlannerParams:
         delta_gamma: half-width of the relative acceleration band [m/s^2] (Table I: 10).
         gamma_bounds: (lower, upper) bound of gamma [m/s^2] (Table II: 15, 45).
         t_f_bounds: (lower, upper) bound of the P3 duration [s] (Table II: 0.05, 0.25).
-        T4_bounds: (lower, upper) bound of the P4 duration [s].
+        T4_bounds: (lower, upper) bound of the P4 duration [s] (the braking and the settle; the
+            lower bound exceeds ``p4_settle``).
+        p4_braking: the structured search's P4 durations, as fractions in (0, 1] of the largest
+            braking along the path the pressing bound allows (``_Problem.p4_durations``).
+        p4_ramp: duration [s] of the linear ramps of the path acceleration at the start and the end
+            of P4's braking (``_Problem.p4_profile``); p4_steps: integration steps of the braking
+            (each a constraint instant and a knot of the returned spline), integer >= 6;
+            p4_settle: duration [s] of the minimum-jerk settle to rest after the braking;
+            p4_upright: the braking turns the box normal towards n + p4_upright z (>= 0).
         h0: distance of the ball ahead of its resting point at the start of P3 [m] (x1(0)).
         min_approach: least P2 duration [s]; min_height: lowest catch point (world z) [m].
         candidates: catch times tried on the predicted path (grid), integer >= 2.
@@ -287,7 +342,10 @@ class ArmPlannerParams:
     gamma_bounds: tuple[float, float] = (6.6, 45.0)
     t_f_bounds: tuple[float, float] = (0.05, 0.25)
     T4_bounds: tuple[float, float] = (0.25, 1.0)
-    T4_grid: tuple[float, ...] = (0.5, 0.4, 0.6)
+    p4_braking: tuple[float, ...] = (0.8, 0.6, 0.45)
+    p4_ramp: float = 0.04
+    p4_steps: int = 14
+    p4_settle: float = 0.1
     p4_upright: float = 1.0
     h0: float = 0.01
     min_approach: float = 0.1
@@ -332,6 +390,15 @@ class ArmPlannerParams:
                              f"{self.delta_gamma} and rho = {self.box.rho}")
         require_range("ArmPlannerParams.h0", self.h0, 0.0, self.box.wall_height - self.box.ball_radius,
                       hi_name="box.wall_height - box.ball_radius")
+        for name in ("p4_ramp", "p4_settle", "p4_upright"):
+            require_range(f"ArmPlannerParams.{name}", getattr(self, name), 0.0, None, lo_open=name != "p4_upright")
+        if not (len(self.p4_braking) >= 1 and all(0.0 < float(f) <= 1.0 for f in self.p4_braking)):
+            raise ValueError(f"ArmPlannerParams.p4_braking = {self.p4_braking!r} must be one or more fractions in (0, 1]")
+        if self.p4_steps < 6:
+            raise ValueError(f"ArmPlannerParams.p4_steps = {self.p4_steps!r} must be >= 6")
+        if self.T4_bounds[0] <= self.p4_settle + self.p4_ramp:
+            raise ValueError(f"ArmPlannerParams.T4_bounds = {self.T4_bounds!r}: the lower bound must exceed p4_settle + "
+                             f"p4_ramp = {self.p4_settle + self.p4_ramp:.4g} s (P4 brakes, then settles)")
         for name in ("min_approach", "spline_step", "check_rate", "tracking_tolerance", "normal_tolerance_deg", "gamma_min_p4",
                      "sigmas", "max_position_sigma", "proximity"):
             require_range(f"ArmPlannerParams.{name}", getattr(self, name), 0.0, None,
@@ -376,7 +443,7 @@ class ArmCatchPlan:
     (on the predicted path); ``trajectory``: q(t) over [t_start, t_end] (a cubic spline with
     continuous second derivatives; None when no plan was made); ``phase_times``: {"P2": (t0, t1),
     "P3": ..., "P4": ...}; ``gamma``, ``gamma_min``, ``gamma_max`` [m/s^2], ``t_f`` [s], ``nu0``
-    [m/s] (x2(0)), ``h0`` [m] (x1(0)), ``T4`` [s], ``zeno_time_max`` [s] ((27) at the worst corner),
+    [m/s] (x2(0)), ``h0`` [m] (x1(0)), ``T4`` [s] (P4: the braking and the settle), ``zeno_time_max`` [s] ((27) at the worst corner),
     ``objective`` (kappa gamma_min t_f), ``q_catch`` (7): the P3 start posture; the work of the
     solve (``gradient_evaluations``, ``value_evaluations``: the base of the modelled latency) and
     ``estimate_time`` (t_ref of the estimate planned for)."""
@@ -617,6 +684,9 @@ class _Problem:
     """Evaluation of one plan's motion and constraints for z = [gamma, t_f, nu0, T4]."""
 
     KP, KD, KN, DN = 2500.0, 100.0, 25.0, 10.0     # task feedback; null-space pull and damping
+    #: P4's task feedback (critically damped at 20 rad/s: its steps are up to 30 ms, stable there;
+    #: the feed-forward is exact, the feedback only holds the integration on the path)
+    KP4, KD4 = 400.0, 40.0
 
     def __init__(self, model: ArmModel, params: ArmPlannerParams, path: _Path, start: _Start, t_c: float,
                  q_catch: NDArray[np.float64], sigma_s: float, sigma_v: float):
@@ -641,40 +711,106 @@ class _Problem:
     # -- P3 motion ---------------------------------------------------------------------------
     def p3(self, gamma: float, t_f: float, nu0: float) -> dict:
         """The P3 joint motion for (gamma, t_f, nu0): ``p3_steps`` semi-implicit Euler steps of the
-        acceleration-resolved inverse kinematics (module docstring), samples at every step."""
+        acceleration-resolved inverse kinematics (module docstring), samples at every step; (17)
+        with the constant gamma: nu_E' = gamma_O(tau) - gamma."""
         key = (gamma, t_f, nu0)
         if key in self._cache:
             return self._cache[key]
         if len(self._cache) > 64:
             self._cache.clear()
-        m, path = self.m, self.path
+        path = self.path
         n_steps = self.s.p3_steps
         h = t_f / n_steps
         tau, nu = self.tau0, self.nu_O + nu0
         q = self.q_catch.copy()
         # start velocity: the minimum-norm joint speed of the task velocity
-        tgt = path.box_target(tau, nu, path.gravity_along(tau) - gamma)
+        try:
+            v = self._task_velocity(q, tau, nu, path.gravity_along(tau) - gamma)
+            singular = False
+        except np.linalg.LinAlgError:      # a singular task Jacobian at the catch posture
+            v, singular = np.zeros(NQ), True
+        out = self._track(q, v, tau, nu, np.full(n_steps, h), lambda t, tau_: path.gravity_along(tau_) - gamma,
+                          singular=singular)
+        out["t"] = self.t_c + h * np.arange(n_steps + 1)
+        self._cache[key] = out
+        return out
+
+    def p3_start(self, gamma: float, nu0: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(qdot, qddot) at the start of P3 for (gamma, nu0) (the first sample of ``p3``, without
+        integrating P3): the end state of the approach P2."""
+        tau, nu = self.tau0, self.nu_O + nu0
+        q = self.q_catch.copy()
+        nud = lambda t, tau_: self.path.gravity_along(tau_) - gamma  # noqa: E731
+        v = self._task_velocity(q, tau, nu, nud(0.0, tau))
+        out = self._track(q, v, tau, nu, np.zeros(0), nud)
+        return out["v"][0], out["a"][0]
+
+    def _task_velocity(self, q, tau: float, nu: float, nudot: float) -> NDArray[np.float64]:
+        """The joint velocity of least (speed-limit weighted) norm that moves P along the path at
+        nu with the normal's rotation of the path (the 5-D task) at posture q."""
+        m = self.m
+        tgt = self.path.box_target(tau, nu, nudot)
         _, n, J, _ = m.kinematics(q, np.zeros(NQ))
         A, B = self._task_rows(J, n)
         W = m.v_max ** 2                                    # joint weights: each joint's speed limit
         w = _cross(tgt[3], tgt[4])                          # angular velocity of the normal
-        try:
-            v = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([tgt[1], B @ w])))
-            singular = False
-        except np.linalg.LinAlgError:      # a singular task Jacobian at the catch posture
-            v, singular = np.zeros(NQ), True
+        out: NDArray[np.float64] = W * (A.T @ np.linalg.solve((A * W) @ A.T, np.concatenate([tgt[1], B @ w])))
+        return out
+
+    def _track(self, q, v, tau: float, nu: float, steps: NDArray[np.float64], nudot, *, singular: bool = False,
+               tilt=None, null_pull=None, gains: tuple[float, float] | None = None, midpoint: bool = False) -> dict:
+        """The box point P on the ball's path, the 1-D speed nu_E with nu_E' = nudot(t, tau) (t from
+        the start of the motion, tau the path time), integrated from (q, v, tau, nu) by semi-implicit
+        Euler steps of the durations ``steps`` of the acceleration-resolved inverse kinematics of the
+        5-D task (P and n), with task feedback; RK4 of (17) in (nu_E, tau_E). The normal's target
+        is -e(tau) (P3), or with ``tilt(t)`` = (c, c', c'') the unit vector along -e(tau) + c z (the
+        box turning upright; P4). ``null_pull(t)``: the weight in [0, 1] of the null-space pull to the
+        catch posture (None: 1, P3; P4 fades it out, leaving the damping: the redundant motion comes
+        to rest). Samples at every step (t
+        relative to the start), the end point's (tau, nu), ``diverged``. ``midpoint``: the feed-forward
+        accelerations (of P and n) are those of the middle of each step (the step holds its
+        acceleration constant: a ramp of nu_E' is then integrated without the lag of the left
+        value, which the task feedback would correct with a transient; P4's ramps), the sample's
+        position and velocity targets those of its start."""
+        m, path = self.m, self.path
+        W = m.v_max ** 2
+        n_steps = len(steps)
+        times = np.concatenate([[0.0], np.cumsum(steps)])
         N1 = n_steps + 1
         Q, V, Acc = np.empty((N1, NQ)), np.empty((N1, NQ)), np.empty((N1, NQ))
         P, PT, Nn, NT, AP = (np.empty((N1, 3)) for _ in range(5))
         KP, KD, KN, DN = self.KP, self.KD, self.KN, self.DN
+        if gains is not None:
+            KP, KD = gains
+        z_up = np.array([0.0, 0.0, 1.0])
         diverged = False
         last = -1
+        k = 0
         try:
             if singular:
                 raise np.linalg.LinAlgError("singular task Jacobian")
             for k in range(N1):
-                nud = path.gravity_along(tau) - gamma
+                t = float(times[k])
+                nud = nudot(t, tau)
                 pt, pdt, pddt, nt, ndt, nddt, _ = path.box_target(tau, nu, nud)
+                t_ff = t
+                if midpoint and k < n_steps:
+                    t_ff = t + 0.5 * float(steps[k])
+                    nud_m = nudot(t_ff, tau)
+                    mid = path.box_target(tau + 0.5 * float(steps[k]) * nu / path.speed(tau),
+                                          nu + 0.25 * float(steps[k]) * (nud + nud_m), nud_m)
+                    pddt, nddt = mid[2], mid[5]
+                if tilt is not None:
+                    # n_target = m / |m|, m = -e + c z, and its first two time derivatives
+                    c, c1, _ = tilt(t)
+                    c2 = tilt(t_ff)[2]
+                    mm, m1, m2 = nt + c * z_up, ndt + c1 * z_up, nddt + c2 * z_up
+                    r = math.sqrt(float(mm @ mm))
+                    nt = mm / r
+                    r1 = float(nt @ m1)
+                    ndt = (m1 - nt * r1) / r
+                    r2 = float(ndt @ m1 + nt @ m2)
+                    nddt = (m2 - 2.0 * ndt * r1 - nt * r2) / r
                 p, n, J, bias = m.kinematics(q, v)
                 A, B = self._task_rows(J, n)
                 pd, w_act = J[3:] @ v, J[:3] @ v
@@ -685,29 +821,30 @@ class _Problem:
                 rhs = np.concatenate([a_lin - bias[3:], B @ (alpha - bias[:3])])
                 AWAt = (A * W) @ A.T
                 a = W * (A.T @ np.linalg.solve(AWAt, rhs))
-                k_null = KN * (self.q_catch - q) - DN * v
+                k_null = (KN if null_pull is None else KN * null_pull(t)) * (self.q_catch - q) - DN * v
                 a += k_null - W * (A.T @ np.linalg.solve(AWAt, A @ k_null))
                 Q[k], V[k], Acc[k], P[k], PT[k], Nn[k], NT[k] = q, v, a, p, pt, n, nt
                 AP[k] = J[3:] @ a + bias[3:]
                 last = k
                 if k == n_steps:
                     break
+                h = float(steps[k])
                 # the path point and speed: RK4 of (17) in (nu_E, tau_E)
-                k1 = (path.gravity_along(tau) - gamma, nu / path.speed(tau))
+                k1 = (nud, nu / path.speed(tau))
                 k2n, k2t = nu + 0.5 * h * k1[0], tau + 0.5 * h * k1[1]
-                k2 = (path.gravity_along(k2t) - gamma, k2n / path.speed(k2t))
+                k2 = (nudot(t + 0.5 * h, k2t), k2n / path.speed(k2t))
                 k3n, k3t = nu + 0.5 * h * k2[0], tau + 0.5 * h * k2[1]
-                k3 = (path.gravity_along(k3t) - gamma, k3n / path.speed(k3t))
+                k3 = (nudot(t + 0.5 * h, k3t), k3n / path.speed(k3t))
                 k4n, k4t = nu + h * k3[0], tau + h * k3[1]
-                k4 = (path.gravity_along(k4t) - gamma, k4n / path.speed(k4t))
+                k4 = (nudot(t + h, k4t), k4n / path.speed(k4t))
                 nu += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
                 tau += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
                 q_next = q + h * v + 0.5 * h * h * a     # constant acceleration over the step
                 v_next = v + h * a
                 if not (np.all(np.isfinite(q_next)) and np.all(np.abs(v_next) <= _DIVERGED * m.v_max)):
-                    # the task feedback diverged (far beyond every joint limit): the rest of P3 holds
-                    # the last state, and the row "P3 integration" marks the motion infeasible (the
-                    # plant is never evaluated at non-finite states)
+                    # the task feedback diverged (far beyond every joint limit): the rest of the
+                    # phase holds the last state, and the row "P3 integration" marks the motion
+                    # infeasible (the plant is never evaluated at non-finite states)
                     for j in range(k + 1, N1):
                         Q[j], V[j], Acc[j], P[j], PT[j], Nn[j], NT[j], AP[j] = Q[k], V[k], Acc[k], P[k], PT[k], Nn[k], NT[k], AP[k]
                     diverged = True
@@ -723,10 +860,8 @@ class _Problem:
                 PT[0], NT[0], AP[0] = P[0], Nn[0], np.zeros(3)
             for j in range(k0 + 1, N1):
                 Q[j], V[j], Acc[j], P[j], PT[j], Nn[j], NT[j], AP[j] = Q[k0], V[k0], Acc[k0], P[k0], PT[k0], Nn[k0], NT[k0], AP[k0]
-        out = dict(t=self.t_c + h * np.arange(N1), q=Q, v=V, a=Acc, P=P, P_target=PT, n=Nn, n_target=NT, aP=AP,
-                   diverged=diverged)
-        self._cache[key] = out
-        return out
+        return dict(t=times, q=Q, v=V, a=Acc, P=P, P_target=PT, n=Nn, n_target=NT, aP=AP,
+                    diverged=diverged, tau_end=float(tau), nu_end=float(nu), nudot_end=float(nudot(float(times[-1]), tau)))
 
     @staticmethod
     def _task_rows(J, n):
@@ -738,32 +873,93 @@ class _Problem:
         return np.vstack([J[3:], B @ J[:3]]), B
 
     # -- P2, P4 ------------------------------------------------------------------------------
-    def p2_coefficients(self, m3: dict) -> NDArray[np.float64]:
-        st = self.start
-        return quintic_coefficients(st.q, st.v, st.a, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - st.t)
+    def p2(self, m3: dict) -> tuple[float, NDArray[np.float64]]:
+        """P2 for the P3 motion m3: (d, c), the arm held d seconds, then the quintic c of
+        ``approach_quintic`` to the P3 start state (q, qdot, qddot) at t_c. Cached in m3."""
+        if "P2" not in m3:
+            m3["P2"] = approach_quintic(self.start, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - self.start.t,
+                                        self.lim["v"], self.lim["a"], self.s.min_approach)
+        out: tuple[float, NDArray[np.float64]] = m3["P2"]
+        return out
 
-    def p4_coefficients(self, m3: dict, T4: float) -> NDArray[np.float64]:
-        """P4: the quintic from the P3 end state to rest at the posture that puts P at the
-        Cartesian minimum-jerk stop point P_f + Pdot_f T4 / 2 + Pddot_f T4^2 / 12 with the box
-        turned half-way to upright (n_rest along n_f + z: gravity presses the ball at rest)."""
-        q, v, a = m3["q"][-1], m3["v"][-1], m3["a"][-1]
-        key = ("P4", float(T4), id(m3))
-        if key not in self._cache:
-            _, _, J, bias = self.m.kinematics(q, v)
-            P_stop = m3["P"][-1] + 0.5 * T4 * (J[3:] @ v) + T4 * T4 / 12.0 * m3["aP"][-1]
-            n_rest = _unit(m3["n"][-1] + self.s.p4_upright * np.array([0.0, 0.0, 1.0]))
-            # a fixed number of damped Gauss-Newton steps (no early exit, no clipping: a smooth
-            # function of z, as the finite differences of the repair need; the limits are
-            # constraints) from the joint-space minimum-jerk stop q + qdot T4 / 2 + qddot T4^2 / 12
-            # (a start near the answer: the undamped steps from q + qdot T4 / 2 diverged near
-            # the joint limits, measured)
-            q_rest = q + 0.5 * T4 * v + T4 * T4 / 12.0 * a
-            for _ in range(4):
-                p_, n_, J_, _ = self.m.kinematics(q_rest, np.zeros(NQ))
-                err = np.concatenate([_cross(n_, n_rest), P_stop - p_])
-                q_rest = q_rest + J_.T @ np.linalg.solve(J_ @ J_.T + 0.1 * np.eye(6), err)
-            self._cache[key] = q_rest
-        return quintic_coefficients(q, v, a, self._cache[key], np.zeros(NQ), np.zeros(NQ), T4)
+    def p2_states(self, m3: dict, s: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """(q, qdot, qddot) of P2 at the times s (from its start), each (7, len(s))."""
+        d, c = self.p2(m3)
+        return approach_eval(self.start.q, d, c, s)
+
+    def p4_profile(self, m3: dict, T4: float):
+        """The braking of P4 along the path (module docstring, "P4"): (T_b, T_r, a_b, a(t)) with the
+        path acceleration a(t) = nu_E' ramping linearly in T_r from the P3 end's gamma_O - gamma to
+        a_b, held, and ramping to 0 in T_r at T_b = T4 - ``p4_settle``, a_b such that nu_E(T_b) = 0:
+        a_b = -(nu_E(t_f) + a_0 T_r / 2) / (T_b - T_r)."""
+        s = self.s
+        T_b = max(float(T4) - s.p4_settle, 1e-3)
+        T_r = min(s.p4_ramp, 0.5 * T_b)
+        nu_s, a0 = m3["nu_end"], m3["nudot_end"]
+        a_b = -(nu_s + 0.5 * a0 * T_r) / (T_b - T_r)
+
+        def a(t: float, _tau: float = 0.0) -> float:
+            if t <= T_r:
+                return a0 + (a_b - a0) * t / T_r
+            if t <= T_b - T_r:
+                return a_b
+            return a_b * max(T_b - t, 0.0) / T_r
+
+        return T_b, T_r, a_b, a
+
+    def p4_durations(self, m3: dict) -> list[float]:
+        """The P4 durations of the structured search for the P3 motion m3: for each fraction f of
+        ``p4_braking``, the T4 whose braking a_b is f times the largest the pressing bound allows
+        with the normal along the path at the P3 end (gamma_O - gamma_min_p4 (1 + margin), at
+        least 0.5 m/s^2), within ``T4_bounds``."""
+        s = self.s
+        a_max = max(self.path.gravity_along(m3["tau_end"]) - s.gamma_min_p4 * (1.0 + s.margin), 0.5)
+        T_r = s.p4_ramp
+        need = abs(m3["nu_end"] + 0.5 * m3["nudot_end"] * T_r)
+        return [float(np.clip(T_r + need / (f * a_max) + s.p4_settle, *s.T4_bounds)) for f in s.p4_braking]
+
+    def p4(self, m3: dict, T4: float) -> dict:
+        """P4 (module docstring): the braking along the path from the P3 end state (``p4_profile``:
+        the box point keeps to the ball's path, n.(a_P - g) = gamma_O - a(t) with the normal along
+        the path; the normal turns towards n + ``p4_upright`` z by a quintic smoothstep; the null-
+        space pull fades out over the ramp), ``p4_steps`` steps of the integration of P3, then the
+        settle: the minimum-jerk quintic of ``p4_settle`` from the braked state to rest (the
+        remaining redundant motion). Cached per T4 in m3 itself (its lifetime: an id-keyed entry
+        could outlive m3 and be found again by a new motion at the same address)."""
+        cache = m3.setdefault("p4_cache", {})
+        key = float(T4)
+        if key in cache:
+            return cache[key]
+        s = self.s
+        T_b, T_r, _, a = self.p4_profile(m3, T4)
+        c_up = s.p4_upright
+
+        def tilt(t: float):
+            u = min(max(t / T_b, 0.0), 1.0)
+            return (c_up * u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u),
+                    c_up * 30.0 * u * u * (1.0 - u) ** 2 / T_b,
+                    c_up * 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T_b * T_b))
+
+        def fade(t: float) -> float:
+            u = min(t / T_r, 1.0)
+            return 1.0 - u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u)
+
+        # the steps: the knots of the returned cubic spline (its second derivative is linear between
+        # knots): each ramp in ``p4_steps // 6`` steps, the hold in the rest, so that the corners of
+        # the piecewise-linear a(t) are knots
+        n_r = max(2, s.p4_steps // 6)
+        n_m = max(1, s.p4_steps - 2 * n_r)
+        steps = np.concatenate([np.full(n_r, T_r / n_r), np.full(n_m, (T_b - 2.0 * T_r) / n_m), np.full(n_r, T_r / n_r)])
+        steps = steps[steps > 0.0]
+        brake = self._track(m3["q"][-1], m3["v"][-1], m3["tau_end"], m3["nu_end"], steps, a, tilt=tilt, null_pull=fade,
+                            gains=(self.KP4, self.KD4), midpoint=True)
+        q, v, acc = brake["q"][-1], brake["v"][-1], brake["a"][-1]
+        T_s = s.p4_settle
+        q_rest = q + 0.5 * T_s * v + T_s * T_s / 12.0 * acc
+        brake["T_b"] = T_b
+        brake["settle"] = quintic_coefficients(q, v, acc, q_rest, np.zeros(NQ), np.zeros(NQ), T_s)
+        cache[key] = brake
+        return brake
 
     def phase_samples(self, c, T):
         s = np.linspace(0.0, T, self.s.phase_samples)
@@ -784,22 +980,24 @@ class _Problem:
         m, lim, b = self.m, self.lim, self.s.box
         m3 = self.p3(gamma, t_f, nu0)
         if "P23" not in m3:     # P2 and P3 do not depend on T4: once per P3 motion
-            _, q2, v2, a2 = self.phase_samples(self.p2_coefficients(m3), self.t_c - self.start.t)
+            q2, v2, a2 = (x.T for x in self.p2_states(m3, np.linspace(0.0, self.t_c - self.start.t, self.s.phase_samples)))
             Q23, V23, A23 = np.vstack([q2[1:], m3["q"]]), np.vstack([v2[1:], m3["v"]]), np.vstack([a2[1:], m3["a"]])
             m3["P23"] = (Q23, V23, A23, np.array([m.inverse_dynamics(q, v, a) for q, v, a in zip(Q23, V23, A23)]))
         Q23, V23, A23, tau23 = m3["P23"]
-        _, q4, v4, a4 = self.phase_samples(self.p4_coefficients(m3, T4), T4)
-        Q, V, A = np.vstack([Q23, q4[1:]]), np.vstack([V23, v4[1:]]), np.vstack([A23, a4[1:]])
-        tau = np.vstack([tau23, [m.inverse_dynamics(q, v, a) for q, v, a in zip(q4[1:], v4[1:], a4[1:])]])
+        m4 = self.p4(m3, T4)
+        _, qs, vs, as_ = self.phase_samples(m4["settle"], self.s.p4_settle)
+        q4, v4, a4 = np.vstack([m4["q"][1:], qs[1:]]), np.vstack([m4["v"][1:], vs[1:]]), np.vstack([m4["a"][1:], as_[1:]])
+        Q, V, A = np.vstack([Q23, q4]), np.vstack([V23, v4]), np.vstack([A23, a4])
+        tau = np.vstack([tau23, [m.inverse_dynamics(q, v, a) for q, v, a in zip(q4, v4, a4)]])
         gmin, gmax = gamma - self.s.delta_gamma, gamma + self.s.delta_gamma
         g3 = np.einsum("ij,ij->i", m3["n"], m3["aP"] - GRAVITY)
-        g4 = np.array([m.normal_acceleration(q, v, a) for q, v, a in zip(q4[1:], v4[1:], a4[1:])])
+        g4 = np.concatenate([np.einsum("ij,ij->i", m4["n"][1:], m4["aP"][1:] - GRAVITY),
+                             [m.normal_acceleration(q, v, a) for q, v, a in zip(qs[1:], vs[1:], as_[1:])]])
         # the joint limits of P2 and P4 densely (the quintics are cheap to sample; the torques,
         # which need the plant, at the phase samples above)
         if "P2 dense" not in m3:
-            c2 = self.p2_coefficients(m3)
-            m3["P2 dense"] = quintic_eval(c2, np.linspace(0.0, self.t_c - self.start.t, 8 * self.s.phase_samples))
-        q4d, v4d, a4d = quintic_eval(self.p4_coefficients(m3, T4), np.linspace(0.0, T4, 8 * self.s.phase_samples))
+            m3["P2 dense"] = self.p2_states(m3, np.linspace(0.0, self.t_c - self.start.t, 8 * self.s.phase_samples))
+        q4d, v4d, a4d = quintic_eval(m4["settle"], np.linspace(0.0, self.s.p4_settle, 8 * self.s.phase_samples))
         q2d, v2d, a2d = m3["P2 dense"]
         Q = np.vstack([Q, q2d.T, q4d.T])
         V = np.vstack([V, v2d.T, v4d.T])
@@ -836,10 +1034,53 @@ class _Problem:
             "walls (24)": rebound / top - 1.0,
             "walls lateral": lateral / b.play - 1.0,
             "P3 integration": np.array([1.0 if m3["diverged"] else -1.0]),
+            "P4 integration": np.array([1.0 if m4["diverged"] else -1.0]),
         }
 
     def vector(self, z) -> NDArray[np.float64]:
         return np.concatenate(list(self.constraints(z).values()))
+
+
+#: Held durations of P2 tried by ``approach_quintic`` (fractions of the longest).
+_P2_DELAYS = 8
+
+
+def approach_quintic(start: _Start, q1: NDArray[np.float64], v1: NDArray[np.float64], a1: NDArray[np.float64],
+                     T: float, v_lim: NDArray[np.float64], a_lim: NDArray[np.float64],
+                     min_T: float) -> tuple[float, NDArray[np.float64]]:
+    """The approach P2 over T seconds from ``start`` to (q1, v1, a1): (d, c), the arm held d
+    seconds, then the quintic c over T - d. From rest (a first plan, or a re-plan of a plan still
+    at rest) d is chosen on a grid of ``_P2_DELAYS`` points in [0, T - min_T] to minimise the
+    quintic's largest joint speed or acceleration over its limit (``v_lim``, ``a_lim``): an end
+    state moving fast from a nearby posture needs a short run-up (a long quintic winds back
+    first and peaks higher); from a moving state d = 0."""
+    # at rest: a first plan, or a plan held in its P2 (its spline's speed there is 0 to rounding)
+    at_rest = bool(np.max(np.abs(start.v)) <= 1e-6 and np.max(np.abs(start.a)) <= 1e-4)
+    delays = np.linspace(0.0, max(T - min_T, 0.0), _P2_DELAYS) if at_rest else np.zeros(1)
+    best: tuple[float, float, NDArray[np.float64]] | None = None
+    for d in delays:
+        c = quintic_coefficients(start.q, start.v, start.a, q1, v1, a1, T - float(d))
+        _, qd, qdd = quintic_eval(c, np.linspace(0.0, T - float(d), 16))
+        peak = max(float(np.max(np.abs(qd).T / v_lim)), float(np.max(np.abs(qdd).T / a_lim)))
+        if best is None or peak < best[0] - 1e-12:
+            best = (peak, float(d), c)
+    assert best is not None
+    return best[1], best[2]
+
+
+def approach_eval(q0: NDArray[np.float64], d: float, c: NDArray[np.float64],
+                  s: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(q, qdot, qddot), each (7, len(s)), of the approach ``approach_quintic`` (q0 held for d
+    seconds, then the quintic c) at the times s from its start."""
+    s = np.asarray(s, float)
+    q, v, a = quintic_eval(c, np.maximum(s - d, 0.0))
+    held = s < d
+    if np.any(held):
+        q, v, a = q.copy(), v.copy(), a.copy()
+        q[:, held] = np.asarray(q0, float)[:, None]
+        v[:, held] = 0.0
+        a[:, held] = 0.0
+    return q, v, a
 
 
 def _check_estimate(estimate: Estimate3D) -> None:
@@ -862,15 +1103,18 @@ def catch_uncertainty(estimate: Estimate3D, t: float) -> tuple[float, float, flo
 
 
 def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, params: ArmPlannerParams,
-                 model: ArmModel | None = None, v_start: ArrayLike | None = None) -> list[tuple[float, NDArray[np.float64]]]:
+                 model: ArmModel | None = None, v_start: ArrayLike | None = None,
+                 a_start: ArrayLike | None = None) -> list[tuple[float, NDArray[np.float64]]]:
     """The reachable catch candidates on the predicted path, best first: (t_c, q_catch) with the
     box pose of the module docstring ("Catch point"); [] if none is reachable. A candidate passes
     when the box pose is within reach (IK) and two necessary conditions of a catch hold: the P3
     region (``p3_region``) is not empty for the box's speed capacity there
-    (``ArmModel.speed_capacity`` less two ``margin``), and the approach from (q_start, v_start)
-    to its best point (the P2 quintic, sampled) stays within the joint speeds. Ordered by the
-    smaller of the two margins (capacity over the region's best score, joint speed limit over
-    the approach's peak), largest first."""
+    (``ArmModel.speed_capacity`` less two ``margin``), and the approach from (q_start, v_start,
+    a_start) to the P3 start state (q, qdot, qddot) of its best point (``_Problem.p3_start``: the
+    box decelerating along the path at gamma - gamma_O, (17)), the P2 quintic, sampled, stays
+    within the joint speeds and accelerations. Ordered by the smaller of the two margins
+    (capacity over the region's best score, joint limit over the approach's peak), largest
+    first."""
     model = model or arm_model(params.box)
     path = _Path(estimate.x_ref, estimate.t_ref)
     # the ball's fall below min_height bounds the candidates
@@ -885,6 +1129,9 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
         return []
     q_start = np.asarray(q_start, float)
     v_start = np.zeros(NQ) if v_start is None else np.asarray(v_start, float)
+    a_start = np.zeros(NQ) if a_start is None else np.asarray(a_start, float)
+    start = _Start(float(start_time), q_start, v_start, a_start)
+    a_max = np.asarray(params.acceleration_limits, float)
     seeds = [q_start, np.asarray(params.rest, float)] + [np.asarray(q, float) for q in params.catch_seeds]
     cap = 1.0 - 2.0 * params.margin      # the capacity of the catch pose, less two margins (P3 moves off it)
     out = []
@@ -910,13 +1157,21 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
                          sigma_s=sig_s, sigma_v=sig_v)
         if rows.size == 0:
             continue
-        # the approach: the P2 quintic from the start state to the P3 start of the best region
-        # point (the box at nu_E(0) along the path), its joint speeds sampled
-        u = model.path_velocity(q, e)
-        c2 = quintic_coefficients(q_start, v_start, np.zeros(NQ), q, u * (float(np.linalg.norm(v)) + rows[0, 2]),
-                                  np.zeros(NQ), t_c - start_time)
-        qd = quintic_eval(c2, np.linspace(0.0, t_c - start_time, 16))[1]
-        approach = float(1.0 / max(np.max(np.abs(qd).T / model.v_max), 1e-12))
+        # the approach: the P2 quintic from the start state to the P3 start state of the best
+        # region point (the box at nu_E(0) along the path, decelerating), its joint speeds and
+        # accelerations sampled
+        prob = _Problem(model, params, path, start, float(t_c), q, sig_s, sig_v)
+        approach = 0.0
+        for r in rows[:_APPROACH_ROWS]:
+            try:
+                v3, a3 = prob.p3_start(float(r[0]), float(r[2]))
+            except np.linalg.LinAlgError:       # a singular task Jacobian at the catch posture
+                break
+            d, c2 = approach_quintic(start, q, v3, a3, t_c - start_time, model.v_max, a_max, params.min_approach)
+            qd = approach_eval(q_start, d, c2, np.linspace(0.0, t_c - start_time, 16))[1]
+            approach = max(approach, float(1.0 / max(np.max(np.abs(qd).T / model.v_max), 1e-12)))
+            if approach >= 1.0 / rows[0, 4]:
+                break       # the ranking below saturates here
         if approach >= 1.0:
             out.append((-min(1.0 / rows[0, 4], approach), float(t_c), q))
     out.sort(key=lambda x: x[0])
@@ -986,6 +1241,9 @@ def least_capacity(nu_O: float, gamma_O: float, params: ArmPlannerParams) -> flo
 
 
 _MARGINED = ("joint", "torque", "P4")
+#: The region points (best first) whose approach ``choose_catch`` tests: a candidate passes when
+#: one of them fits the joint speeds.
+_APPROACH_ROWS = 8
 #: A P3 joint speed beyond this many times its limit is a diverged integration (``_Problem.p3``).
 _DIVERGED = 20.0
 
@@ -1024,17 +1282,19 @@ def _plan_trajectory(prob: _Problem, z) -> tuple[PiecewisePolynomial, dict]:
     m3 = prob.p3(gamma, t_f, nu0)
     T2 = prob.t_c - prob.start.t
     n2 = max(4, int(math.ceil(T2 / prob.s.spline_step)))
-    n4 = max(4, int(math.ceil(T4 / prob.s.spline_step)))
-    q2 = quintic_eval(prob.p2_coefficients(m3), np.linspace(0.0, T2, n2 + 1))[0].T
-    q4 = quintic_eval(prob.p4_coefficients(m3, T4), np.linspace(0.0, T4, n4 + 1))[0].T
+    m4 = prob.p4(m3, T4)
+    T_s = prob.s.p4_settle
+    n4 = max(4, int(math.ceil(T_s / prob.s.spline_step)))
+    q2 = prob.p2_states(m3, np.linspace(0.0, T2, n2 + 1))[0].T
+    q4 = quintic_eval(m4["settle"], np.linspace(0.0, T_s, n4 + 1))[0].T
     t3 = m3["t"]
-    breaks = np.concatenate([prob.start.t + np.linspace(0.0, T2, n2 + 1)[:-1], t3,
-                             t3[-1] + np.linspace(0.0, T4, n4 + 1)[1:]])
-    samples = np.vstack([q2[:-1], m3["q"], q4[1:]]).T
+    breaks = np.concatenate([prob.start.t + np.linspace(0.0, T2, n2 + 1)[:-1], t3, t3[-1] + m4["t"][1:],
+                             t3[-1] + m4["T_b"] + np.linspace(0.0, T_s, n4 + 1)[1:]])
+    samples = np.vstack([q2[:-1], m3["q"], m4["q"][1:], q4[1:]]).T
     traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
         breaks, samples, prob.start.v.reshape(-1, 1), np.zeros((NQ, 1)))
     phases = {"P2": (float(prob.start.t), float(prob.t_c)), "P3": (float(prob.t_c), float(t3[-1])),
-              "P4": (float(t3[-1]), float(t3[-1] + T4))}
+              "P4": (float(t3[-1]), float(t3[-1] + m4["T_b"] + T_s))}
     return traj, phases
 
 
@@ -1159,11 +1419,12 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
     else:
         warm = None
     if warm is None:
-        candidates = choose_catch(estimate, t_s, q_s, s, model, v_s)
+        candidates = choose_catch(estimate, t_s, q_s, s, model, v_s, a_s)
     if not candidates:
         return ArmCatchPlan(success=False, failure=UNREACHABLE, estimate_time=estimate.t_ref,
                             status="no point of the predicted path within reach (inverse kinematics of the box "
-                                   "pose with its normal along the path, joint limits)")
+                                   "pose with its normal along the path, joint limits) with a P3 region and an "
+                                   "approach within the joint speeds")
     # the structured search (module docstring, "Solving"): per catch candidate (at most
     # ``catch_tries``), the warm start and the analytic points of ``p3_region``, best first, each
     # evaluated once through the plant (at most ``evaluations`` per candidate); the first within
@@ -1192,16 +1453,29 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
         e_c = _unit(v_c)
         rows = p3_region(prob.nu_O, float(GRAVITY @ e_c), (1.0 - 2.0 * s.margin) * model.speed_capacity(q_c, e_c), s,
                          sigma_s=sig_s, sigma_v=sig_v)
-        # each P3 point with the P4 durations ``T4_grid`` (P2 and P3 evaluated once per point)
-        trial += [np.clip(np.array([*r[:3], T4]), lower, upper) for r in rows for T4 in s.T4_grid]
-        for z in trial[:evaluations]:
-            counts[1] += 1
-            worst = _worst(prob.constraints(z), slack)
-            if best is None or worst < best[0]:
-                best = (worst, z, prob)
-            if worst <= 0.0:
-                found = (z, prob)
+        # each P3 point with the P4 durations of its braking fractions ``p4_braking``
+        # (``_Problem.p4_durations``; P2 and P3 evaluated once per point, as the trials come)
+        trial += [r[:3] for r in rows]
+        done = 0
+        for z3 in trial:
+            if done >= evaluations or found is not None:
                 break
+            if len(z3) == 4:
+                zs_ = [z3]
+            else:
+                m3 = prob.p3(*(float(x) for x in np.clip(z3, lower[:3], upper[:3])))
+                zs_ = [np.clip(np.array([*z3, T4]), lower, upper) for T4 in prob.p4_durations(m3)]
+            for z in zs_:
+                if done >= evaluations:
+                    break
+                done += 1
+                counts[1] += 1
+                worst = _worst(prob.constraints(z), slack)
+                if best is None or worst < best[0]:
+                    best = (worst, z, prob)
+                if worst <= 0.0:
+                    found = (z, prob)
+                    break
         if found is not None:
             break
     iterations = s.warm_iterations if warm is not None else s.cold_iterations
@@ -1259,11 +1533,13 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 #: evaluation of the repair (five evaluations of the motion and constraints: the forward
 #: differences, and SNOPT's own work), per value-only evaluation (the structured search's, the
 #: warm start's) and, as the overhead, the catch-point IK and the dense check of the plan; from
-#: the thread CPU times of ``benchmarks/arm_catch_planner.py`` (module docstring "Speed"): a kept
-#: warm start (one evaluation) 34 ms, one evaluation 5 ms, a cold plan of 17 evaluations and 7
-#: gradients 383 ms. (The script's least-squares fit is ill-conditioned: in these solves the two
-#: counts rise together.)
-ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.029, per_gradient=0.038, per_value=0.005)
+#: the thread CPU times of ``benchmarks/arm_catch_planner.py`` and of cold plans of the human-like
+#: spread (module docstring "Speed", load average 4-5): a kept warm start (one evaluation) 38 ms,
+#: one evaluation 7 ms (P4's braking integrated: 5 ms before), cold plans with 8-11 gradients
+#: 0.52-0.70 s (46-67 ms per gradient after the values). Cold plans with 3 gradients measure
+#: 0.37-0.46 s, about twice this model (SNOPT's own work on the ~7300 rows dominates there). (The
+#: script's least-squares fit is ill-conditioned: in these solves the two counts rise together.)
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.031, per_gradient=0.06, per_value=0.007)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
 
