@@ -51,6 +51,7 @@ from systems.elastic.esp import EspController
 from systems.elastic.springs import LinearSpring
 from systems.elastic.stiffness_adaptation import StiffnessAdaptation
 from systems.elastic.task_correction import TaskCorrectedTrajectory
+from systems.elastic.torque_filter import ExternalTorqueFilter
 from systems.elastic.trajectory import DesiredTrajectorySource, SinusoidTrajectory
 from systems.sensing.acceleration_observer import AccelerationObserver
 from systems.sensing.force_sensor import WristForceTorqueSensor
@@ -101,6 +102,7 @@ FACTORIES = {
     "EspController": lambda: EspController(ElasticJointArm(hasy_arm_params(), spring_family=hasy_springs),
                                            external_torque_input=True, stiffness_input=True),
     "DesiredTrajectorySource": lambda: DesiredTrajectorySource(SinusoidTrajectory(np.zeros(5), 0.1, 3.0)),
+    "ExternalTorqueFilter": lambda: ExternalTorqueFilter([0.0, 0.5, 0.99]),
     "TomeiMotorPD": lambda: TomeiMotorPD(_hasy(), K_P=200.0, K_D=10.0),
     "PDPlus": lambda: PDPlus(_hasy(), K_P=300.0, K_D=20.0),
     "FeedbackLinearizationFSF": lambda: FeedbackLinearizationFSF(_one_joint()),

@@ -146,6 +146,7 @@ FEEDTHROUGH = {
     "EndEffectorMotionGenerator": {"end_effector_kinematics": {"gamma"}},   # gamma_E of (17)
     "EspController": {},                                       # period 1 ms: held torque
     "ExactBall1D": {},
+    "ExternalTorqueFilter": {"tau_ext_filtered": {"tau_ext_estimate"}},   # a s + (1 - a) x of the present sample
     "FeedbackLinearizationFSF": {},
     "ForcePulse": {},
     "HandKinematics": {"hand_pose": {"plant_state"}, "hand_spatial_velocity": {"plant_state"}},

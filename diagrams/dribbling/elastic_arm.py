@@ -108,6 +108,7 @@ from systems.elastic.hand_stiffness import HandStiffnessModel
 from systems.elastic.springs import SIGMA_RANGE_DEG, LinearSpring
 from systems.elastic.stiffness_adaptation import StiffnessAdaptation
 from systems.elastic.task_correction import TaskCorrectedTrajectory
+from systems.elastic.torque_filter import NOISE_BUDGET, ExternalTorqueFilter, noise_budget_poles, pole_corner
 from systems.elastic.trajectory import DesiredTrajectorySource, SmoothedSampledTrajectory
 from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
 from systems.sensing.sensor_faults import SensorFaultParams, insert_sensor_fault
@@ -156,6 +157,13 @@ class ElasticArmDribbleParams:
             by 5 ms, against ball contacts of about 0.1 s).
         feed_external_torque: give ESP+ the estimated tau_ext (its ``external_torque`` input);
             without it the static hand stiffness is 34 % below K_eff (``hand_stiffness``).
+        external_torque_noise_budget: with a stated joint-torque noise (``joint_torque_noise``,
+            ``sensor_fault.noise_std``) the tau_ext that ESP+ reads passes an
+            ``ExternalTorqueFilter`` whose per-joint poles keep the motor-torque noise each
+            channel causes within this share of the torque limits (``noise_budget_poles``, the
+            sensitivity du/dtau_ext at the start posture); > 0 (default ``NOISE_BUDGET``, 5 %).
+            Without stated noise no filter is built. ``meta["external_torque_filter_corners"]``
+            [rad/s] reports the corners (inf: unfiltered).
         ball: the ball (mass, radius, inertia).
         contact: the floor laws and the hand friction.
         plate: the rigid plate (``hand="plate"``).
@@ -222,6 +230,7 @@ class ElasticArmDribbleParams:
     damping: ModalDamping = ModalDamping(0.5, 0.7)
     k_O: float = 200.0
     feed_external_torque: bool = True
+    external_torque_noise_budget: float = NOISE_BUDGET
     ball: Ball6DParams = Ball6DParams()
     contact: ContactParams = ContactParams()
     plate: PlateParams = PlateParams()
@@ -271,6 +280,7 @@ class ElasticArmDribbleParams:
             raise ValueError(f"ElasticArmDribbleParams.dribble_point = {self.dribble_point!r} must be (x, y) [m]")
         require_positive("ElasticArmDribbleParams.smoothing", self.smoothing)
         require_positive("ElasticArmDribbleParams.k_O", self.k_O)
+        require_positive("ElasticArmDribbleParams.external_torque_noise_budget", self.external_torque_noise_budget)
         require_range("ElasticArmDribbleParams.joint_torque_noise", self.joint_torque_noise, 0.0, None)
         for name in ("ball_start", "ball_start_velocity", "estimate_error"):
             v = getattr(self, name)
@@ -335,6 +345,14 @@ class ElasticArmDribbleResult:
                   if isinstance(getattr(self, f.name), np.ndarray)}
         np.savez(path, failure=self.failure or "", reason=self.reason or "", ball_lost=self.ball_lost,
                  lost_time=self.lost_time, wall_time=self.wall_time, **arrays)
+
+
+def _stated_joint_torque_noise(params: ElasticArmDribbleParams, n: int) -> np.ndarray:
+    """The white noise std per joint [Nm] the scenario states on the measured joint torques:
+    ``joint_torque_noise`` and the ``sensor_fault``'s ``noise_std`` (independent: in quadrature)."""
+    fault = params.sensor_fault
+    extra = np.asarray(fault.noise_std, float) if fault is not None and fault.noise_std else np.zeros(n)
+    return np.sqrt(params.joint_torque_noise ** 2 + extra ** 2)
 
 
 def _contact_point_EE(hand: str, params: ElasticArmDribbleParams) -> np.ndarray:
@@ -488,6 +506,7 @@ class ElasticArmDribbling:
     K_eff0: float
     K_hand0: float
     adaptation_meta: dict
+    external_torque_poles: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str = "plate",
@@ -641,8 +660,21 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     target = b.AddNamedSystem("hand_target", MatrixGain(G))
     b.Connect(ctrl.GetOutputPort("desired_hand_pose"), target.get_input_port())
     b.Connect(target.get_output_port(), follow.GetInputPort("task_target"))
+    d0 = trajectory.derivatives(0.0)
+    torque_poles = np.zeros(arm_params.n)
     if params.feed_external_torque:
-        b.Connect(est.GetOutputPort("tau_ext_estimate"), esp.GetInputPort("external_torque"))
+        tau_ext_port = est.GetOutputPort("tau_ext_estimate")
+        noise_std = _stated_joint_torque_noise(params, arm_params.n)
+        if np.any(noise_std > 0):   # the noise budget of ESP+'s tau_ext (``systems.elastic.torque_filter``)
+            G = esp.external_torque_gain(d0[0], d0[1], arm.static_equilibrium_motor_positions(d0[0]), d0[1],
+                                         np.asarray(d0[:5]), sigma=float(sigma_deg) if variable else None)
+            torque_poles = noise_budget_poles(G, noise_std, arm_params.vector("torque_limits"), k_O=params.k_O,
+                                              period=esp.period, budget=params.external_torque_noise_budget)
+        if np.any(torque_poles > 0):
+            filt = b.AddNamedSystem("external_torque_filter", ExternalTorqueFilter(torque_poles, esp.period))
+            b.Connect(tau_ext_port, filt.get_input_port())
+            tau_ext_port = filt.get_output_port()
+        b.Connect(tau_ext_port, esp.GetInputPort("external_torque"))
     else:
         zero = b.AddNamedSystem("no_external_torque", ConstantVectorSource(np.zeros(arm_params.n)))
         b.Connect(zero.get_output_port(), esp.GetInputPort("external_torque"))
@@ -687,7 +719,6 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     root = sim.get_mutable_context()
     if params.joint_torque_noise > 0:   # seeds the noise source; it also resets every state: set them after
         diagram.SetRandomContext(root, RandomGenerator(int(seed)))
-    d0 = trajectory.derivatives(0.0)
     arm.set_state(root, d0[0], d0[1], arm.static_equilibrium_motor_positions(d0[0]), d0[1])
     ball.set_ball_state(ball.GetMyMutableContextFromRoot(root), ball_p, velocity=ball_v)
     if inputs:
@@ -695,7 +726,8 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     return ElasticArmDribbling(diagram=diagram, simulator=sim, arm=arm, ball=ball, observer=obs,
                                adaptation=adapt if adapt_stiffness else None, logs=logs, stiffness=stiffness,
                                arm_params=arm_params, trajectory=trajectory, plan=plan, K_eff0=float(K_eff0),
-                               K_hand0=float(K_hand0), adaptation_meta=adaptation_meta)
+                               K_hand0=float(K_hand0), adaptation_meta=adaptation_meta,
+                               external_torque_poles=torque_poles)
 
 
 def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str = "plate",
@@ -771,6 +803,7 @@ def simulate_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: s
                 plan_peak_ratio=plan.peak_ratio.tolist(), plan_link_peak_ratio=plan.link_peak_ratio.tolist(),
                 plan_exceeded=plan.exceeded, plan_report=plan.report(), K_eff_nominal=float(K_eff0),
                 K_hand_nominal=float(K_hand0), adapt_stiffness=bool(adapt_stiffness),
+                external_torque_filter_corners=pole_corner(built.external_torque_poles, LOG_PERIOD).tolist(),
                 **adaptation_meta,
                 ball_drift=float(np.max(np.hypot(ball_pos[:, 0] - params.dribble_point[0],
                                                   ball_pos[:, 1] - params.dribble_point[1]))),

@@ -403,6 +403,25 @@ class EspController(LeafSystem):
                         ndot=nd, nddot=ndd, qddot=qdd, qdddot=qddd, iterations=it,
                         extra=dict(thetaddot_eta0=thdd0, psi_e=psi_e))
 
+    def external_torque_gain(self, q: np.ndarray, qdot: np.ndarray, theta: np.ndarray, thetadot: np.ndarray,
+                             desired: np.ndarray, tau_ext: np.ndarray | None = None, *, eta_guess: np.ndarray | None = None,
+                             sigma: float | None = None, step: float = 1e-2) -> np.ndarray:
+        """G = du/dtau_ext (n x n) of ``compute`` at its arguments: how the known external torque
+        moves the motor torque through the model's qddot = M^-1 (psi + tau_ext - C qdot - g) and
+        from there ndot, nddot (39)-(40), etadot and thetaddot (44) ((38) itself does not contain
+        qddot). u is a quadratic function of tau_ext (qddot and qdddot are affine in it, ESP+'s
+        adot has the products kappa'(e) (etadot - qtdot)^2), so the central difference of ``step``
+        [Nm] is exact up to round-off."""
+        t0 = np.zeros(self.n) if tau_ext is None else np.asarray(tau_ext, float)
+        G = np.empty((self.n, self.n))
+        for k in range(self.n):
+            d = np.zeros(self.n)
+            d[k] = step
+            up = self.compute(q, qdot, theta, thetadot, desired, eta_guess, t0 + d, sigma=sigma).u
+            down = self.compute(q, qdot, theta, thetadot, desired, eta_guess, t0 - d, sigma=sigma).u
+            G[:, k] = (up - down) / (2.0 * step)
+        return G
+
     def _solve_eta(self, S, e, psi_e, kap_e, qtd, rhs, M, L, Li):
         """e = eta - qt from (38) for the springs ``S``, psi(e) = psi(theta - q) - F0 + D(kappa(e)) qtd (``rhs`` = psi(theta
         - q) - F0), by a fixed point over D: each iteration takes D at the current e and one
@@ -508,9 +527,21 @@ class EspController(LeafSystem):
             step = float(np.max(np.abs(lam * de)))
             if step <= self.eta_tol:
                 return e
+        # where Newton stalls short of a root (a local minimum of |H|) the relation has folded: its
+        # Jacobian, scaled by diag(kappa)^-1 (1 at qtdot = 0), has lost its positive determinant
+        # (Assumption 4), the branch of the warm start has ended
+        r = H(e)
+        for j in range(self.n):
+            d = np.zeros(self.n)
+            d[j] = h
+            J[:, j] = (H(e + d) - H(e - d)) / (2.0 * h)
+        det = float(np.linalg.det(J / S.stiffness(e)[:, None]))
+        fold = (f"; the relation folds (Assumption 4 lost: det(diag(kappa)^-1 dH/de) = {det:.3f} at the last iterate, "
+                f"|H| = {float(np.max(np.abs(r))):.2e} Nm) under the damping term D(kappa(e)) qtdot, "
+                f"|qtdot| = {float(np.max(np.abs(qtd))):.1f} rad/s") if det < 0.1 else ""
         raise EtaSolverError(f"eta relation (38) not solved: the fixed point stopped after {self.eta_max_iter} "
                              f"iterations (step {last_step:.3e} rad) and Newton after {max_iter} "
-                             f"(step {step:.3e} rad > tol {self.eta_tol:.1e})")
+                             f"(step {step:.3e} rad > tol {self.eta_tol:.1e}){fold}")
 
     def _linear_law(self, q, qdot, theta, thetadot, desired) -> np.ndarray:
         """Fig. 9: the linear-spring form (requires linear springs and ConstantDamping)."""
