@@ -50,6 +50,13 @@ params:
   # give ESP+ the estimated tau_ext (its external_torque input); without it the static hand
   # stiffness is 34 % below K_eff (hand_stiffness).
   feed_external_torque: true
+  # with a stated joint-torque noise (joint_torque_noise, sensor_fault.noise_std) the tau_ext that
+  # ESP+ reads passes an ExternalTorqueFilter whose per-joint poles keep the motor-torque noise each
+  # channel causes within this share of the torque limits (noise_budget_poles, the sensitivity
+  # du/dtau_ext at the start posture); > 0 (default NOISE_BUDGET, 5 %). Without stated noise no
+  # filter is built. meta["external_torque_filter_corners"] [rad/s] reports the corners (inf:
+  # unfiltered).
+  external_torque_noise_budget: 0.05
   # the ball (mass, radius, inertia).
   ball:
     # ball mass [kg] (paper gives none; FIBA size-7 ball, 0.6 kg).
