@@ -316,14 +316,15 @@ def test_thirty_seconds_from_joint_torques_and_the_adapted_stiffness_costs_less_
 @pytest.mark.slow
 def test_joint_torque_noise_elastic_arm_keeps_the_ball():
     """White joint-torque noise at 1 kHz, 0.05 Nm on each joint of the elastic arm: with its
-    observer following the stated noise (pre-filter 191 Hz) the ball is kept. The suite runs
-    15 s, 29 cycles (the losses measured under sensor noise came at 6.2 s and 8.3 s, on the LWR);
-    the 30 s run of the same setting kept the ball too (CI, December 2026). Not every seed: with
-    seed 0 (the fault campaign's noise x1, 10 s) ESP+'s fixed point (38) went unsolved and the
-    run stopped with failure "controller" (docs/capabilities/fault-campaign.md)."""
-    r = simulate_elastic_arm_dribbling(duration=15.0, sigma_deg=0.0, hand="fingers", seed=1,
+    observer following the stated noise (pre-filter 191 Hz) and ESP+'s tau_ext filtered within its
+    noise budget (joint 5 at 4.4 rad/s) the ball is kept. The suite runs 15 s, 29 cycles, with
+    seed 0, the fault campaign's noise x1: before the filter that run stopped at 7.03 s (the
+    forearm motor saturated under the noise ESP+ read from tau_ext, the arm diverged and (38)
+    folded, ``failure="controller"``); the 30 s run keeps the ball (RMS 1.93 cm, December 2026)."""
+    r = simulate_elastic_arm_dribbling(duration=15.0, sigma_deg=0.0, hand="fingers", seed=0,
                                        params=ElasticArmDribbleParams(joint_torque_noise=0.05))
-    assert not r.ball_lost
+    assert r.meta["external_torque_filter_corners"][4] < 10.0
+    assert r.failure is None
 
 
 @pytest.mark.slow

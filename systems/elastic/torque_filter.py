@@ -7,7 +7,7 @@ M^-1 (psi(theta - q) + tau_ext - C qdot - g), and from there into ndot (39)-(40)
 thetaddot (44): u is (at most quadratic, so locally) linear in tau_ext, u = u_0 + G tau_ext
 (``EspController.external_torque_gain``). On the HASy-like arm the forearm rotation has a link
 inertia of 1e-3 kg m^2 behind a 4 Nm motor: G_55 = -86 Nm/Nm at the dribbling posture, against
--6 ... -15 on the shoulder and elbow joints with their 65 Nm motors. White joint-torque noise of
+-5 ... -15 on the shoulder, upper-arm and elbow joints with their 65 Nm motors. White joint-torque noise of
 0.05 Nm through the momentum observer (residual noise std 0.05 sqrt(0.091) = 0.015 Nm at
 K_O = 200 1/s) then puts 1.3 Nm of noise (std) on joint 5's motor torque, a third of its limit.
 
