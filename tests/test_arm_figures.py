@@ -102,3 +102,17 @@ def test_catch_arm_command_writes_the_replay_with_html(tmp_path, monkeypatch):
                  "replay.fps=10", "--html"]) == 0
     assert "<html" in (tmp_path / "arm_catch_replay.html").read_text().lower()
     assert (tmp_path / "arm_catch.png").is_file() and (tmp_path / "arm_catch.npz").is_file()
+
+
+@pytest.mark.parametrize("trials", [1, 7, 20, 100, 1000])
+def test_the_wilson_interval_contains_the_rate_and_the_table_figure_draws_every_cell(trials):
+    """The interval holds k / n for every k (exactly 1 at n / n, 0 at 0 / n), so the figure's error
+    bars are never negative: the 100/100 cell of the 100-trial table once raised in matplotlib."""
+    for k in range(trials + 1):
+        lo, hi = wilson_interval(k, trials)
+        assert 0.0 <= lo <= k / trials <= hi <= 1.0
+    assert wilson_interval(trials, trials)[1] == 1.0 and wilson_interval(0, trials)[0] == 0.0
+    cells = [dict(successes=k, trials=trials, rate=k / trials, ci95=wilson_interval(k, trials),
+                  failures={"planner": trials - k}) for k in (0, trials)]
+    rows = [dict(spread="s", sigma=0.003, offline=cells[0], online=cells[1])]
+    F.draw_arm_table(rows)

@@ -441,11 +441,14 @@ def _check_online(throw, camera, budget, latency) -> None:
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple:
-    """The Wilson score interval of a success rate (95 % for z = 1.96)."""
+    """The Wilson score interval of a success rate (95 % for z = 1.96). It always contains the
+    observed rate p = successes / trials and ends at exactly 1 (0) when every (no) trial succeeded;
+    the bounds are clamped to that, since the closed form's rounding can leave the upper bound of
+    100/100 at 1 - 1e-16, below p."""
     n, p = float(trials), successes / float(trials)
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    return min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
 
 
 def _online_batch(args) -> list:
