@@ -168,32 +168,59 @@ def test_p4_brakes_the_run_back_at_once_with_the_ball_pressed():
 
 
 def test_approach_holds_then_meets_the_p3_start_state():
-    """P2 (``approach_quintic``): from rest the arm is held for d, then the quintic reaches the
-    P3 start state (q, qdot, qddot) at T exactly; the held start never peaks above the quintic
-    over the whole approach (d = 0 is on the grid); from a moving state d = 0."""
-    from systems.catching.arm_planner import _Start, approach_eval, approach_quintic
+    """P2 (``approach_motion``): from rest the arm is held for d, then the shaped septic reaches
+    the P3 start state (q, qdot, qddot) at T exactly; it never peaks above the plain quintic
+    through the same end states for any held time of the grid (the bumps' zero amplitudes and
+    d = 0 are on the grids); from a moving state d = 0 and the start state is met."""
+    from systems.catching.arm_planner import _P2_DELAYS, _Start, approach_eval, approach_motion
+    from systems.catching.joint_path import quintic_coefficients, quintic_eval
     model = arm_model(PARAMS.box)
     rng = np.random.default_rng(3)
     q0 = np.array(REST)
-    q1 = q0 + rng.uniform(-0.05, 0.05, 7)
-    v1, a1 = rng.uniform(-1.5, 1.5, 7), rng.uniform(-10.0, 10.0, 7)
-    T, a_lim = 0.38, np.asarray(PARAMS.acceleration_limits)
-    d, c = approach_quintic(_Start(0.0, q0, np.zeros(7), np.zeros(7)), q1, v1, a1, T, model.v_max, a_lim,
-                            PARAMS.min_approach)
-    assert 0.0 <= d <= T - PARAMS.min_approach + 1e-12
-    s = np.linspace(0.0, T, 801)
-    q, v, a = approach_eval(q0, d, c, s)
-    assert np.allclose(q[:, s < d], q0[:, None]) and np.all(v[:, s < d] == 0.0)
-    qe, ve, ae = approach_eval(q0, d, c, np.array([T]))
-    assert np.allclose(qe.ravel(), q1, atol=1e-9) and np.allclose(ve.ravel(), v1, atol=1e-8)
-    assert np.allclose(ae.ravel(), a1, atol=1e-6)
-    qd0 = approach_eval(q0, 0.0, approach_quintic(_Start(0.0, q0, np.zeros(7), np.zeros(7)), q1, v1, a1, T,
-                                                   model.v_max, a_lim, T)[1], s)
+    a_lim = np.asarray(PARAMS.acceleration_limits)
+
     def peak(v_, a_):
         return max(np.max(np.abs(v_).T / model.v_max), np.max(np.abs(a_).T / a_lim))
-    assert peak(v, a) <= peak(qd0[1], qd0[2]) * (1 + 0.02)
+
+    T = 0.38
+    s = np.linspace(0.0, T, 801)
+    for spread in (0.05, 0.6):
+        q1 = q0 + rng.uniform(-spread, spread, 7)
+        v1, a1 = rng.uniform(-1.5, 1.5, 7), rng.uniform(-10.0, 10.0, 7)
+        d, c = approach_motion(_Start(0.0, q0, np.zeros(7), np.zeros(7)), q1, v1, a1, T, model.v_max, a_lim,
+                               PARAMS.min_approach)
+        assert 0.0 <= d <= T - PARAMS.min_approach + 1e-12
+        q, v, a = approach_eval(q0, d, c, s)
+        assert np.allclose(q[:, s < d], q0[:, None]) and np.all(v[:, s < d] == 0.0)
+        qe, ve, ae = approach_eval(q0, d, c, np.array([T]))
+        assert np.allclose(qe.ravel(), q1, atol=1e-9) and np.allclose(ve.ravel(), v1, atol=1e-8)
+        assert np.allclose(ae.ravel(), a1, atol=1e-6)
+        quintic = []
+        for dd in np.linspace(0.0, T - PARAMS.min_approach, _P2_DELAYS):
+            _, vq, aq = quintic_eval(quintic_coefficients(q0, 0 * q0, 0 * q0, q1, v1, a1, T - dd), np.maximum(s - dd, 0))
+            vq[:, s < dd], aq[:, s < dd] = 0.0, 0.0
+            quintic.append(peak(vq, aq))
+        assert peak(v, a) <= min(quintic) * (1 + 0.02), (peak(v, a), min(quintic))
     moving = _Start(0.0, q0, 0.1 * np.ones(7), np.zeros(7))
-    assert approach_quintic(moving, q1, v1, a1, T, model.v_max, a_lim, PARAMS.min_approach)[0] == 0.0
+    d, c = approach_motion(moving, q1, v1, a1, T, model.v_max, a_lim, PARAMS.min_approach)
+    assert d == 0.0
+    qs, vs, as_ = approach_eval(q0, d, c, np.array([0.0]))
+    assert np.allclose(qs.ravel(), q0) and np.allclose(vs.ravel(), 0.1) and np.allclose(as_.ravel(), 0.0, atol=1e-9)
+
+
+def test_shaped_approach_flattens_the_quintic_speed_bell():
+    """The shaping bumps of ``approach_motion``: a rest-to-rest move of D in T with the
+    acceleration not binding peaks at 1.875 D / T as the quintic (its closed form); the septic of
+    least peak speed lies between the mean speed D / T (no motion does better) and 1.875 D / T,
+    measurably below the quintic (1.39 D / T)."""
+    from systems.catching.arm_planner import _Start, approach_eval, approach_motion
+    q0, D, T = np.array(REST), 0.5, 1.0
+    d, c = approach_motion(_Start(0.0, q0, np.zeros(7), np.zeros(7)), q0 + D, np.zeros(7), np.zeros(7), T,
+                           np.full(7, 10.0), np.full(7, 1e6), T)
+    assert d == 0.0
+    _, v, _ = approach_eval(q0, d, c, np.linspace(0.0, T, 4001))
+    ratio = np.max(np.abs(v), axis=1) / (D / T)
+    assert np.all(ratio >= 1.0) and np.all(ratio <= 0.8 * 1.875), ratio
 
 
 def test_box_normal_along_the_path_at_the_catch_and_zeno_bound():

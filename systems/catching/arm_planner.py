@@ -32,7 +32,7 @@ resolved by the minimum-norm solution with a null-space pull to the catch postur
 choice in place of the paper's virtual joint (36)), integrated with semi-implicit Euler steps of
 ``step`` seconds, with task feedback so that the integrated motion stays on the path.
 
-P2 (approach, ``approach_quintic``) is the quintic from the start state (the current arm state
+P2 (approach, ``approach_motion``) is the quintic from the start state (the current arm state
 for the first plan, the active plan's state at the switch time for a re-plan) to the P3 start
 state (q, qdot, qddot) at t_c. From rest (a first plan, or a re-plan of a plan still held in its
 P2) the arm is first held for d, chosen on a grid of eight points in [0, T2 - min_approach] to
@@ -251,7 +251,7 @@ from systems.catching.ballistic3d import (
     unpack_estimate,
 )
 from systems.catching.catch_box import CatchBox3D, add_catch_box
-from systems.catching.joint_path import quintic_coefficients, quintic_eval
+from systems.catching.joint_path import polynomial_eval, quintic_coefficients, quintic_eval
 from systems.catching.online_planner import SolveTimeModel
 from systems.catching.planner import kappa_cost, status_text
 from systems.common.failures import PLANNER, UNREACHABLE
@@ -875,9 +875,9 @@ class _Problem:
     # -- P2, P4 ------------------------------------------------------------------------------
     def p2(self, m3: dict) -> tuple[float, NDArray[np.float64]]:
         """P2 for the P3 motion m3: (d, c), the arm held d seconds, then the quintic c of
-        ``approach_quintic`` to the P3 start state (q, qdot, qddot) at t_c. Cached in m3."""
+        ``approach_motion`` to the P3 start state (q, qdot, qddot) at t_c. Cached in m3."""
         if "P2" not in m3:
-            m3["P2"] = approach_quintic(self.start, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - self.start.t,
+            m3["P2"] = approach_motion(self.start, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - self.start.t,
                                         self.lim["v"], self.lim["a"], self.s.min_approach)
         out: tuple[float, NDArray[np.float64]] = m3["P2"]
         return out
@@ -1041,39 +1041,98 @@ class _Problem:
         return np.concatenate(list(self.constraints(z).values()))
 
 
-#: Held durations of P2 tried by ``approach_quintic`` (fractions of the longest).
+#: Held durations of P2 tried by ``approach_motion`` (fractions of the longest).
 _P2_DELAYS = 8
 
 
-def approach_quintic(start: _Start, q1: NDArray[np.float64], v1: NDArray[np.float64], a1: NDArray[np.float64],
-                     T: float, v_lim: NDArray[np.float64], a_lim: NDArray[np.float64],
-                     min_T: float) -> tuple[float, NDArray[np.float64]]:
+#: The shaping bumps of the approach (``approach_motion``) in the normalised time u in [0, 1]:
+#: u^3 (1 - u)^3 and u^3 (1 - u)^3 (2 u - 1), each scaled to a largest value of 1; both vanish with
+#: their first two derivatives at u = 0 and 1 (the end states are kept), the first moves the
+#: speed towards the start or the end, the second flattens (or sharpens) the speed's bell.
+def _bump(*roots: float) -> NDArray[np.float64]:
+    c = np.zeros(8)
+    p = np.polynomial.polynomial.polyfromroots(roots)
+    c[:p.size] = p
+    out: NDArray[np.float64] = c / np.max(np.abs(np.polynomial.polynomial.polyval(np.linspace(0.0, 1.0, 2001), c)))
+    return out
+
+
+_BUMPS = np.stack([_bump(0, 0, 0, 1, 1, 1), _bump(0, 0, 0, 1, 1, 1, 0.5)], axis=1)      # (8, 2)
+#: Holds of ``approach_motion`` shaped (those whose quintic peaks least).
+_SHAPED_DELAYS = 3
+#: Grid of each bump's amplitude (fractions of the joint's travel scale) in the two refinement
+#: stages of ``approach_motion``.
+_SHAPE_GRID = np.linspace(-1.0, 1.0, 9)
+
+
+def approach_motion(start: _Start, q1: NDArray[np.float64], v1: NDArray[np.float64], a1: NDArray[np.float64],
+                    T: float, v_lim: NDArray[np.float64], a_lim: NDArray[np.float64],
+                    min_T: float) -> tuple[float, NDArray[np.float64]]:
     """The approach P2 over T seconds from ``start`` to (q1, v1, a1): (d, c), the arm held d
-    seconds, then the quintic c over T - d. From rest (a first plan, or a re-plan of a plan still
-    at rest) d is chosen on a grid of ``_P2_DELAYS`` points in [0, T - min_T] to minimise the
-    quintic's largest joint speed or acceleration over its limit (``v_lim``, ``a_lim``): an end
-    state moving fast from a nearby posture needs a short run-up (a long quintic winds back
-    first and peaks higher); from a moving state d = 0."""
+    seconds, then the polynomial c (8 x 7, a septic in the time s from the hold's end) over
+    T - d. From rest (a first plan, or a re-plan of a plan still at rest) d is chosen on a grid of
+    ``_P2_DELAYS`` points in [0, T - min_T] to minimise the motion's largest joint speed or
+    acceleration over its limit (``v_lim``, ``a_lim``): an end state moving fast from a nearby
+    posture needs a short run-up (a long motion winds back first and peaks higher); from a
+    moving state d = 0. The motion is the quintic through the two end states (position, speed,
+    acceleration) plus, per joint, two shaping bumps (``_BUMPS``) that keep the end states: their
+    amplitudes minimise that joint's largest speed or acceleration over its limit (a grid, then a
+    finer grid around its best; per joint, as the limits are). Why: the quintic alone peaks at
+    1.875 times the mean speed of a joint that travels far, and the P3 start state moves fast
+    (the box at nu_E(0) along the path) and decelerates (gamma - gamma_O), so its speed peaks in
+    P2, above the P3 start speed; the bumps flatten that peak towards the joint's mean speed where
+    its acceleration allows (a septic of least peak, the amplitudes 0 being the quintic)."""
     # at rest: a first plan, or a plan held in its P2 (its spline's speed there is 0 to rounding)
     at_rest = bool(np.max(np.abs(start.v)) <= 1e-6 and np.max(np.abs(start.a)) <= 1e-4)
     delays = np.linspace(0.0, max(T - min_T, 0.0), _P2_DELAYS) if at_rest else np.zeros(1)
-    best: tuple[float, float, NDArray[np.float64]] | None = None
-    for d in delays:
-        c = quintic_coefficients(start.q, start.v, start.a, q1, v1, a1, T - float(d))
-        _, qd, qdd = quintic_eval(c, np.linspace(0.0, T - float(d), 16))
-        peak = max(float(np.max(np.abs(qd).T / v_lim)), float(np.max(np.abs(qdd).T / a_lim)))
-        if best is None or peak < best[0] - 1e-12:
-            best = (peak, float(d), c)
-    assert best is not None
-    return best[1], best[2]
+    u = np.linspace(0.0, 1.0, 32)
+    k = np.arange(8)[:, None]
+    # the bumps' speed and acceleration per unit amplitude in u: (2, 32)
+    P1 = k * np.vstack([np.zeros_like(u), (u[None, :] ** k)[:-1]])
+    P2 = k * (k - 1) * np.vstack([np.zeros((2, u.size)), (u[None, :] ** k)[:-2]])
+    bv, ba = _BUMPS.T @ P1, _BUMPS.T @ P2
+    Td = T - delays                                                          # (D,)
+    # the quintic through the end states after each hold: speeds and accelerations (D, 7, 32)
+    cq = np.stack([quintic_coefficients(start.q, start.v, start.a, q1, v1, a1, float(x)) for x in Td])   # (D, 6, 7)
+    k6 = np.arange(6)
+    su = u[None, :] * Td[:, None]                                                # (D, 32)
+    pw = su[:, None, :] ** k6[None, :, None]                                     # (D, 6, 32)
+    d1 = k6[None, :, None] * np.concatenate([np.zeros((Td.size, 1, u.size)), pw[:, :-1]], axis=1)
+    d2 = (k6 * (k6 - 1))[None, :, None] * np.concatenate([np.zeros((Td.size, 2, u.size)), pw[:, :-2]], axis=1)
+    qd = np.einsum("dkj,dku->dju", cq, d1)
+    qdd = np.einsum("dkj,dku->dju", cq, d2)
+    # the shaping for the holds whose quintic peaks least (``_SHAPED_DELAYS`` of them)
+    keep = np.argsort(np.maximum(np.max(np.abs(qd), axis=2) / v_lim, np.max(np.abs(qdd), axis=2) / a_lim).max(axis=1),
+                      kind="stable")[:_SHAPED_DELAYS]
+    keep.sort()
+    delays, Td, cq, qd, qdd = delays[keep], Td[keep], cq[keep], qd[keep], qdd[keep]
+    scale = np.abs(q1 - start.q)[None, :] + (np.abs(start.v) + np.abs(v1))[None, :] * Td[:, None] + 1e-6   # (D, 7)
+    grid = np.stack(np.meshgrid(_SHAPE_GRID, _SHAPE_GRID, indexing="ij"), axis=-1).reshape(-1, 2)      # (G, 2)
+    center = np.zeros((Td.size, NQ, 2))
+    width = scale
+    peak_j = np.zeros((Td.size, NQ))
+    for _stage in range(2):
+        amps = center[:, :, None, :] + width[:, :, None, None] * grid[None, None]         # (D, 7, G, 2)
+        v = qd[:, :, None, :] + (amps @ bv) / Td[:, None, None, None]
+        a = qdd[:, :, None, :] + (amps @ ba) / (Td * Td)[:, None, None, None]
+        peak = np.maximum(np.max(np.abs(v), axis=3) / v_lim[None, :, None], np.max(np.abs(a), axis=3) / a_lim[None, :, None])
+        i = np.argmin(peak, axis=2)                                                      # (D, 7)
+        center = np.take_along_axis(amps, i[:, :, None, None], axis=2)[:, :, 0, :]
+        peak_j = np.take_along_axis(peak, i[:, :, None], axis=2)[:, :, 0]
+        width = width / 4.0
+    worst = np.max(peak_j, axis=1)
+    n = int(np.argmin(worst))            # the first of equal peaks: the shortest hold
+    # the septic: the quintic's coefficients plus the bumps' (in u) converted to s
+    cs = np.vstack([cq[n], np.zeros((2, NQ))]) + (_BUMPS @ center[n].T) / (Td[n] ** np.arange(8))[:, None]
+    return float(delays[n]), cs
 
 
 def approach_eval(q0: NDArray[np.float64], d: float, c: NDArray[np.float64],
                   s: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """(q, qdot, qddot), each (7, len(s)), of the approach ``approach_quintic`` (q0 held for d
-    seconds, then the quintic c) at the times s from its start."""
+    """(q, qdot, qddot), each (7, len(s)), of the approach ``approach_motion`` (q0 held for d
+    seconds, then the polynomial c) at the times s from its start."""
     s = np.asarray(s, float)
-    q, v, a = quintic_eval(c, np.maximum(s - d, 0.0))
+    q, v, a = polynomial_eval(c, np.maximum(s - d, 0.0))
     held = s < d
     if np.any(held):
         q, v, a = q.copy(), v.copy(), a.copy()
@@ -1167,7 +1226,7 @@ def choose_catch(estimate: Estimate3D, start_time: float, q_start: ArrayLike, pa
                 v3, a3 = prob.p3_start(float(r[0]), float(r[2]))
             except np.linalg.LinAlgError:       # a singular task Jacobian at the catch posture
                 break
-            d, c2 = approach_quintic(start, q, v3, a3, t_c - start_time, model.v_max, a_max, params.min_approach)
+            d, c2 = approach_motion(start, q, v3, a3, t_c - start_time, model.v_max, a_max, params.min_approach)
             qd = approach_eval(q_start, d, c2, np.linspace(0.0, t_c - start_time, 16))[1]
             approach = max(approach, float(1.0 / max(np.max(np.abs(qd).T / model.v_max), 1e-12)))
             if approach >= 1.0 / rows[0, 4]:

@@ -339,3 +339,14 @@ def corrected_segment(robot: CatchingRobot, settings: CatchSettings, base: Segme
     seg = Segment(float(t0), float(t1), "corrected", (base, float(shift), c))
     violated, _ = check_segment(robot, settings, seg, gamma_min=gamma_min, q3=q3)
     return seg, violated
+
+
+def polynomial_eval(c: np.ndarray, s: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, xdot, xddot) of the polynomial x(s) = sum_k c_k s^k of any degree (``c``: (K, n)) at
+    the sample points s: arrays (n, m) (``quintic_eval`` for K = 6)."""
+    s = np.atleast_1d(np.asarray(s, float))
+    k = np.arange(c.shape[0])[:, None]
+    P = s[None, :] ** k
+    D1 = k * np.vstack([np.zeros_like(s), P[:-1]])
+    D2 = k * (k - 1) * np.vstack([np.zeros((2, s.size)), P[:-2]])
+    return c.T @ P, c.T @ D1, c.T @ D2
