@@ -211,11 +211,17 @@ def test_classify_catch_names_every_outcome():
     z = np.concatenate([np.linspace(0.1, r, 50), np.linspace(r, 0.2, 250)])
     t, p_B, c = _samples(z)
     assert classify_catch(box, t, p_B, c, [_Plan(None)], 0.15)[0] == "bounced_out"
+    # ... on a plan made for an earlier estimate whose last re-plan failed: the planner's verdict
+    failure, reason = classify_catch(box, t, p_B, c, [_Plan(None, "accepted"), _Plan("planner", made=0.3)], 0.15)
+    assert failure == "planner" and "never came to rest" in reason
     # at rest for 100 ms, then out of the box during P4
     z = np.concatenate([np.linspace(0.1, r, 50), np.full(100, r), np.linspace(r, 0.3, 150)])
     t, p_B, c = _samples(z)
     failure, reason = classify_catch(box, t, p_B, c, [_Plan(None)], 0.25)
     assert failure == "dropped" and "came to rest" in reason
+    # (a failed last re-plan does not make a ball that came to rest and left the planner's)
+    failure, _ = classify_catch(box, t, p_B, c, [_Plan(None, "accepted"), _Plan("planner", made=0.3)], 0.25)
+    assert failure == "dropped"
     # at the resting height beyond the play is not in the box: touched it, never rested in it
     t, p_B, c = _samples(rest, contact=np.ones(300), x_B=box.play + 0.01)
     assert classify_catch(box, t, p_B, c, [_Plan(None)], 0.1)[0] == "bounced_out"

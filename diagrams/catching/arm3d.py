@@ -313,9 +313,11 @@ def classify_catch(box: CatchBox3D, t: NDArray[np.float64], p_B: NDArray[np.floa
     (``resting_in_box``) at the end of P4 and at every sample after it. Otherwise: no plan in use
     -> the last plan's failure ("unreachable" or "planner"; "planner" when no plan was made at
     all); the ball never touched the box while the last re-plan had failed -> that re-plan's
-    failure (the plan in force was made for an earlier estimate); the ball never touched the box
-    otherwise, or came to rest in it (for ``REST_DWELL``) and left it -> "dropped"; touched it and
-    never came to rest -> "bounced_out"."""
+    failure (the plan in force was made for an earlier estimate); the ball never came to rest in
+    the box (for ``REST_DWELL``) while the last re-plan had failed -> that re-plan's failure too
+    (touched or not: a box placed for an earlier estimate is met at its rim, 4-6 cm off its axis,
+    in every such trial measured); the ball never touched the box otherwise, or came to rest in it
+    and left it -> "dropped"; touched it and never came to rest -> "bounced_out"."""
     if t_end_p4 is None:
         if not attempts:
             return PLANNER, "no plan was made (no valid flight estimate)"
@@ -326,10 +328,13 @@ def classify_catch(box: CatchBox3D, t: NDArray[np.float64], p_B: NDArray[np.floa
     after = t >= t_end_p4 - 1e-9
     touched = contact > 0
     made, last_failure, why = attempts[-1] if attempts else (0.0, None, "accepted")
-    if not np.any(touched) and last_failure in (UNREACHABLE, PLANNER) and why != "accepted":
+    replan_failed = last_failure in (UNREACHABLE, PLANNER) and why != "accepted"
+    if replan_failed and not np.any(_settled(t, rests)):
         # the plan in force was made for an earlier estimate (the nominal plan) and every later
-        # re-plan for the throw as seen failed: the planner's verdict, not a drop
-        return last_failure, (f"the ball missed the box of the plan in force (made for an earlier estimate); "
+        # re-plan for the throw as seen failed; the ball missed the box, or glanced off its rim
+        # and walls, and never came to rest in it: the planner's verdict, not a drop or a bounce
+        contact_note = "missed the box" if not np.any(touched) else "never came to rest in the box"
+        return last_failure, (f"the ball {contact_note} of the plan in force (made for an earlier estimate); "
                               f"the last re-plan (t = {made:.3f} s) failed: {why}")
     if not np.any(after):
         return DROPPED, f"the trial ended at t = {t[-1]:.3f} s, before the end of P4 ({t_end_p4:.3f} s)"
