@@ -25,7 +25,12 @@ reachable part (200 IK seeds per point), so no P3 exists; beside the arm the pat
 to the base and shoulder rotations and the box reaches 2.0-2.2 m/s. Each trial draws the release
 speed (relative), azimuth, elevation and position (per axis) uniformly within +- the spread's
 bounds around the nominal throw. ``READY_POSTURE`` (``systems.catching.arm_planner``) is where
-the arm waits: the box at the nominal arrival point, open against the arriving ball.
+the arm waits: the box at the nominal arrival point, open against the arriving ball. The flight
+time is a choice within the 0.5-0.8 s of a human throw over this distance, not fitted to the
+success rate: with the throw known exactly and planned from rest at 0.25 s, 15 of the spread's
+first 30 throws have a plan at 0.62 s, 1 at 0.55 s and 9 at 0.70 s (the same arrival point, the
+ready posture re-solved for the arrival direction; ``systems.catching.arm_planner``, "Where the
+human-like spread fails").
 
 Time: t = 0 at the release (the thrower is not simulated: the ball starts in flight).
 """

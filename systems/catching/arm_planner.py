@@ -32,16 +32,30 @@ resolved by the minimum-norm solution with a null-space pull to the catch postur
 choice in place of the paper's virtual joint (36)), integrated with semi-implicit Euler steps of
 ``step`` seconds, with task feedback so that the integrated motion stays on the path.
 
-P2 (approach, ``approach_motion``) is the quintic from the start state (the current arm state
-for the first plan, the active plan's state at the switch time for a re-plan) to the P3 start
-state (q, qdot, qddot) at t_c. From rest (a first plan, or a re-plan of a plan still held in its
-P2) the arm is first held for d, chosen on a grid of eight points in [0, T2 - min_approach] to
-minimise the quintic's largest joint speed or acceleration over its limit: the P3 start moves fast
-(the box at nu_E(0) along the path) from a posture near the ready one, and a quintic over the
-whole approach winds back first and peaks higher (the measured earlier start times 0.1-0.35 s for
-every throw were worse; here d is chosen per P3 motion). Tried and not adopted: a held time per
-joint (each joint's own least peak): 11 instead of 14 of the 30 exact-throw cold plans of the
-margin map below, as the per-joint choices jump with z and the repair's finite differences stall.
+P2 (approach, ``approach_motion``) goes from the start state (the current arm state for the first
+plan, the active plan's state at the switch time for a re-plan) to the P3 start state (q, qdot,
+qddot) at t_c. From rest (a first plan, or a re-plan of a plan still held in its P2) the arm is
+first held for d, chosen on a grid of eight points in [0, T2 - min_approach] to minimise the
+motion's largest joint speed or acceleration over its limit: the P3 start moves fast (the box at
+nu_E(0) along the path) from a posture near the ready one, and a motion over the whole approach
+winds back first and peaks higher (the measured earlier start times 0.1-0.35 s for every throw
+were worse; here d is chosen per P3 motion). After the hold the motion is the quintic through the
+two end states plus, per joint, two shaping bumps u^3 (1 - u)^3 and u^3 (1 - u)^3 (2 u - 1) (u the
+normalised time; both vanish with their first two derivatives at both ends, so the end states
+stay exact) whose amplitudes minimise that joint's largest speed or acceleration over its limit
+(two grids of 9 x 9): a septic. Why: the P3 start state decelerates along the path (gamma -
+gamma_O, (17)), so the approach's speed peaks before t_c, and a quintic peaks at 1.875 times the
+mean speed of a joint that travels far; the bumps flatten that bell (a rest-to-rest move: 1.39
+times the mean speed) where the joint's acceleration allows. Measured on the margin map below
+(the 30 exact throws): 15 instead of 14 cold plans, 7 instead of 9 "unreachable" (the approach
+of seeds 0 and 12 now fits); in flight 14 instead of 12 of 40 (below). Tried and not adopted: a
+held time per joint (each joint's own least peak): 11 instead of 14 of the 30 exact-throw cold
+plans of the margin map below, as the per-joint choices jump with z and the repair's finite
+differences stall; a re-plan's approach as the correction of the active plan's approach (that
+approach plus a septic from rest to the change of the P3 start state, ``joint_path``'s
+corrected segment in 3-D): for the first in-flight re-plans its peak exceeded the fresh motion's
+(the catch point of the kept catch time moves 9-16 cm for the throws of the spread, the P3 start
+joint speeds 0.2-2 rad/s), no change on 40 trials.
 
 P4 (braking, ``_Problem.p4``), physically: P3 ends with the box running back up the path at
 |nu_E(t_f)| ~ 1.2-1.8 m/s and accelerating that way at gamma - gamma_O ~ 13-18 m/s^2 (17). The
@@ -168,23 +182,34 @@ realised band of the simulated arm is wider). At that capacity the box ends P3 r
 the path at about 1 m/s; P4 brakes it with the ball pressed at >= ``gamma_min_p4`` = 2 m/s^2.
 Where the human-like spread fails (measured, ``benchmarks/arm_catch_planner.py --margin-map 30``,
 ``ThrowSpread3D()`` seeds 0-29, a cold plan that knows the throw exactly, from rest at
-``READY_POSTURE`` 0.25 s after the release): 14 of 30 plans succeed, 7 fail ("planner"), 9 find
-no candidate ("unreachable"). With a joint-space quartic P4 and an unheld P2 quintic instead:
-7 succeed, 18 fail, 5 are "unreachable". The four throws "unreachable" here (0, 12, 16, 24)
-fail as "planner" with those: the approach test uses the P3 start state's acceleration, and
-their approach exceeds the joint speeds for each of the region's first eight points. The P3
-region is not what binds: at the chosen catch point the box's capacity (less two margins)
-exceeds the region's least capacity by 2-21 % (25 planned throws before), the best point of the
-path is within 0-4 points of the chosen one, and 10 random IK seeds (the arm's redundancy, the
-box's rotation about its normal included) add 0-5 points there (9-13 % exist at points of the
-"unreachable" throws whose seeded IK fails or whose approach is too fast). At the region's first
-point (21 throws with a candidate) the P3 joint speeds reach 0.80-0.96 of their limits, the held
-P2 approach 0.82-0.97 (before, unheld, to a P3 start without its acceleration: 0.82-1.15, beyond
-in 8 of 25) and the P4 braking 0.72-0.94 in 16, 1.02-1.06 in 2 and diverged in 3 (the box running
-back out of the arm's reach, module docstring "P4"; with the quartic: 0.95-1.58, beyond in 20 of
-25). The failures that remain: the braking out of reach (3: seeds 1, 5, 7) and P3's joint
-accelerations with the walls and the Zeno bound at the repair's end (4: 10, 14, 25, 28; 0.2-25 %
-beyond). Measured before, without effect on the 20 first seeds (3 of 20 cold plans each): 30
+``READY_POSTURE`` 0.25 s after the release): 15 of 30 plans succeed, 8 fail ("planner"), 7 find
+no candidate ("unreachable"); with the plain quintic P2 14, 7 and 9. With a joint-space quartic
+P4 and an unheld P2 quintic instead: 7 succeed, 18 fail, 5 are "unreachable". What binds the 7
+"unreachable" throws (2, 9, 10, 15, 16, 18, 27): for 6 no point of the path has a P3 region at
+the planner's IK solutions (13-19 of the 24 candidate times have no IK solution, the others a
+box capacity below the region's least capacity), while 5 random IK seeds per point find points
+whose capacity exceeds it by 7-8 % (the arm's redundancy, but far from the ready posture, so no
+approach); for 1 (16) the approach exceeds the elbow J4's speed limit by 11 % (15 % with the
+plain quintic; the P3 start itself needs 0.95 of it). These throws are the spread's edges: the
+azimuth 2.4-3 deg (the path 8-10 cm nearer the base or farther out) or the speed +-4-5 %. The P3
+region is not what binds the others: at the chosen catch point the box's capacity (less two
+margins) exceeds the region's least capacity by 5-21 %, the best point of the path is within
+0-4 points of the chosen one, and 10 random IK seeds (the box's rotation about its normal
+included) add 0-4 points there. At the region's first point (23 throws with a candidate) the P3
+joint speeds reach 0.80-0.95 of their limits, the shaped P2 approach 0.81-0.95 (its peak is the
+P3 start's: the held, unshaped quintic reached 0.82-0.97) and the P4 braking 0.72-0.89 in 17,
+1.02-1.21 in 3 and diverged in 4 (the box running back out of the arm's reach, module docstring
+"P4"). The failures that remain: the braking out of reach (4: seeds 1, 5, 7, 24) and P3's joint
+accelerations with the walls and the Zeno bound at the repair's end (4: 0, 14, 25, 28; 1-16 %
+beyond). The waiting posture, measured on the same 30 throws (the rest posture and a seed of
+the catch IK): the box at the nominal catch point moved 0.1, 0.15 or 0.2 m back up the path (a
+run-up; the box's capacity there 2.03, 1.91, 1.48 m/s against 2.15): 15, 13, 10 of 30 with the
+plain quintic; the mean P3 start posture of the successful plans, or of all planned ones: 12, 14;
+none adopted (the ready posture's speed reserve towards the catch matters less than the box's
+capacity at it). The nominal flight time (the same arrival point, the ready posture re-solved by
+IK for the arrival direction, from rest at 0.25 s): 0.55 s 1 of 30 (the ball arrives 42 deg
+down, flatter, the P3 region empty at most points), 0.62 s 15, 0.70 s 9 (54 deg down, the box's
+capacity 1.94 m/s). Measured before, without effect on the 20 first seeds (3 of 20 cold plans each): 30
 instead of 8 search evaluations (with T4 up to 1 s), 40 SNOPT iterations, the P3 region on a 4
 times finer nu0 grid, t_f up to 0.35 s, a region ranking by the 1-D P4 stop's peak speed and
 braking; worse: the approach starting at 0.1, 0.175 or 0.3 s for every throw (0 of 20) or 0.35 s
@@ -201,17 +226,30 @@ never bind would leave the exact-throw plans at about 60 % of this spread: the 9
 faster box than the LWR gives along this path at this band (or a slower throw), not a better
 search.
 
-In flight (``run_arm_catch(throw=ThrowSpread3D(), seed=k)``, k = 0-19, 3 mm cameras): with the
-re-aimed default stereo rig 2 of 20 caught, the same two throws as with the quartic P4 (16
-"planner", 2 "dropped" both); with the rig before it 3 of 20. The exact-throw plans above do not
-carry over because the in-flight re-plans keep the catch time of the plan they refine (the
-nominal one, made before the throw): for most throws of the spread the P3 region is empty at that
-time, no feasible point exists within the four warm evaluations, and the arm follows the nominal
-plan past the ball. A cold choice of the catch point in flight (tried: after a failed warm
+In flight (``run_arm_catch``, ``ThrowSpread3D()``, 3 mm cameras, the first 40 seeds of the success
+table's cells, ``numpy.random.SeedSequence(0)``): 14 of 40 caught (12 with the plain quintic
+P2), 26 "planner"; with the plain quintic 7 of the 28 failures were "dropped" before the
+classification of ``diagrams.catching.arm3d.classify_catch`` named them: in all seven no
+in-flight plan was accepted (each of the ten re-plans refused), the arm ran the nominal plan, and
+the ball met its box at the rim (4.3-6.1 cm off its axis, against the 5 cm inner half-width, at
+the walls' top) and fell, never within 7.5 cm of the resting point: not the tracking of the
+flexible arm (no plan made for the throw was run), the planner's failure. The exact-throw plans
+above do not carry over because the in-flight re-plans keep the catch time of the plan they
+refine (the nominal one, made before the throw): at that time the catch point of the throws of
+the spread lies 9-16 cm from the nominal one (6-12 cm at the path's closest point to it: the
+azimuth moves the path sideways), the first re-plans (t = 0.2-0.25 s) miss the joint speeds and
+accelerations by 3-15 % (the later ones, with the arm on the nominal approach, by 70-260 %), and
+the arm follows the nominal plan past the ball. Tried and not adopted, on the first attempt's
+exact throw or on the 40 trials: the catch time re-chosen within +-0.06 s of the kept one
+(steps of 10 ms, 8 evaluations, 9 failing throws, with either P2: none feasible); with the plain
+quintic P2, 8 instead of 4 warm evaluations (12 of 40, no change) and the warm re-plan using the
+whole ``margin`` instead of half (13 of 40, one throw). A cold choice of the catch point in flight (tried: after a failed warm
 re-plan, or when the P3 region at the kept catch point is empty) finds no candidate whose
 approach fits the joint speeds from the in-flight start (the switch 0.275 s or later after the
-release, against 0.25 s from rest for the plans above): 15 of 20 "unreachable", 2 caught; not
-adopted. At the first in-flight attempt (t = 0.2 s, the switch at 0.3 s; seeds 11, 13, 17, 21, 22,
+release, against 0.25 s from rest for the plans above): 15 of 20 "unreachable", 2 caught; with
+the in-flight estimates of 7 failing throws, cold plans from the nominal's state 0.1 s after
+each of the first four attempts succeed for 2 of the throws, all but one by the repair (modelled
+0.57-0.99 s, beyond any warm budget; the one 38 ms). At the first in-flight attempt (t = 0.2 s, the switch at 0.3 s; seeds 11, 13, 17, 21, 22,
 whose exact-throw plans from rest at 0.25 s succeed) the estimate's standard deviations along the
 path are 12 mm and 22 mm/s, the P3 region at the kept catch point has 0-5 points, a cold plan from
 the nominal plan's state at the switch succeeds for 2 of the 5 and only by the SNOPT repair

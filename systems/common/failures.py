@@ -48,11 +48,12 @@ Names:
 ``"planner"`` (``PLANNER``)
     3-D arm catch: a reachable catch point exists but the arm planner's program (P2-P3-P4) did
     not solve (its solver status and violated constraints are the reason) and no plan was in use
-    when the ball arrived, or the plan in use was made for an earlier estimate (the nominal plan)
-    and missed the ball while every later re-plan for the throw as seen failed.
+    when the ball arrived, or the plan in use was made for an earlier estimate (the nominal plan),
+    the last re-plan for the throw as seen failed, and the ball never came to rest in that plan's
+    box (missed it, or met its rim or walls and fell or bounced off).
 ``"bounced_out"`` (``BOUNCED_OUT``)
-    3-D arm catch: the ball touched the box while a plan was followed but never came to rest in
-    it: it left over a wall or the rim, or was still bouncing at the end of P4 (the Zeno goal
+    3-D arm catch: the ball touched the box while a plan was followed (the last re-plan, if any,
+    accepted) but never came to rest in it: it left over a wall or the rim, or was still bouncing at the end of P4 (the Zeno goal
     (29) of [C] failed).
 ``"dropped"`` (``DROPPED``)
     3-D arm catch: a plan was followed and the ball did not bounce out, yet it does not rest in
