@@ -320,8 +320,8 @@ def classify_catch(box: CatchBox3D, t: NDArray[np.float64], p_B: NDArray[np.floa
     all); the ball never touched the box while the last re-plan had failed -> that re-plan's
     failure (the plan in force was made for an earlier estimate); the ball never came to rest in
     the box (for ``REST_DWELL``) while the last re-plan had failed -> that re-plan's failure too
-    (touched or not: a box placed for an earlier estimate is met at its rim, 4-6 cm off its axis,
-    in every such trial measured); the ball never touched the box otherwise, or came to rest in it
+    (touched or not: in the five such trials examined the box placed for an earlier estimate was
+    met at its rim, 4-6 cm off its axis); the ball never touched the box otherwise, or came to rest in it
     and left it -> "dropped"; touched it and never came to rest -> "bounced_out"."""
     if t_end_p4 is None:
         if not attempts:

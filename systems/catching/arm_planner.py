@@ -48,7 +48,7 @@ gamma_O, (17)), so the approach's speed peaks before t_c, and a quintic peaks at
 mean speed of a joint that travels far; the bumps flatten that bell (a rest-to-rest move: 1.39
 times the mean speed) where the joint's acceleration allows. Measured on the margin map below
 (the 30 exact throws): 15 instead of 14 cold plans, 7 instead of 9 "unreachable" (the approach
-of seeds 0 and 12 now fits); in flight 14 instead of 12 of 40 (below). Tried and not adopted: a
+of seeds 0 and 12 now fits); in flight 26 instead of 19 of 80 (below). Tried and not adopted: a
 held time per joint (each joint's own least peak): 11 instead of 14 of the 30 exact-throw cold
 plans of the margin map below, as the per-joint choices jump with z and the repair's finite
 differences stall; a re-plan's approach as the correction of the active plan's approach (that
@@ -226,13 +226,14 @@ never bind would leave the exact-throw plans at about 60 % of this spread: the 9
 faster box than the LWR gives along this path at this band (or a slower throw), not a better
 search.
 
-In flight (``run_arm_catch``, ``ThrowSpread3D()``, 3 mm cameras, the first 40 seeds of the success
-table's cells, ``numpy.random.SeedSequence(0)``): 14 of 40 caught (12 with the plain quintic
-P2), 26 "planner"; with the plain quintic 7 of the 28 failures were "dropped" before the
-classification of ``diagrams.catching.arm3d.classify_catch`` named them: in all seven no
-in-flight plan was accepted (each of the ten re-plans refused), the arm ran the nominal plan, and
-the ball met its box at the rim (4.3-6.1 cm off its axis, against the 5 cm inner half-width, at
-the walls' top) and fell, never within 7.5 cm of the resting point: not the tracking of the
+In flight (``run_arm_catch``, ``ThrowSpread3D()``, 3 mm cameras, the first 80 seeds of the success
+table's cells, ``numpy.random.SeedSequence(0)``): 26 of 80 caught (19 with the plain quintic P2:
+9 throws gained, 2 lost; an in-flight plan accepted in 19 trials against 8), 54 "planner"; with
+the plain quintic 15 of the 61 failures were "dropped" before the classification of
+``diagrams.catching.arm3d.classify_catch`` named them: in all fifteen no
+in-flight plan was accepted (every re-plan refused), the arm ran the nominal plan, and
+the ball met its box at the rim (4.3-6.1 cm off its axis in the five examined, against the 5 cm
+inner half-width, at the walls' top) and fell, never within 7.5 cm of the resting point: not the tracking of the
 flexible arm (no plan made for the throw was run), the planner's failure. The exact-throw plans
 above do not carry over because the in-flight re-plans keep the catch time of the plan they
 refine (the nominal one, made before the throw): at that time the catch point of the throws of
