@@ -443,8 +443,7 @@ class ElasticArmPlayground(Playground):
         s, p = self.scenario, self.scenario.params
         hp = p.hand_trajectory
         self.built = E.build_elastic_arm_dribbling(duration=self.horizon, sigma_deg=s.sigma_deg, hand=s.hand,
-                                                   seed=s.seed, params=p, inputs=True,
-                                                   torque_check=hp.ramp_duration + 2 * hp.T + 20 * p.smoothing)
+                                                   seed=s.seed, params=p, inputs=True)
         b = self.built
         self.simulator = b.simulator
         self._arm_params = b.arm_params

@@ -476,6 +476,23 @@ def link_plan(hand: str = "plate", params: ElasticArmDribbleParams | None = None
     return SmoothedSampledTrajectory(0.0, dt, q_all, params.smoothing), t_all, q_all
 
 
+def plan_check_window(params: ElasticArmDribbleParams | None = None) -> float:
+    """The length [s] of the start of ``link_plan``'s trajectory that holds every value it takes.
+
+    The samples repeat with the period T after the ramp-in (``link_plan``) and the blend at t
+    reads the samples within m + 1 steps of t (m = ceil(CUT sigma_t / dt),
+    ``SmoothedSampledTrajectory``), so q_d(t + T) = q_d(t) (and its derivatives, and with them the
+    plan's torques) for t >= ramp + (m + 1) dt. [0, ramp + (m + 2) dt + T] then holds one whole
+    period of that periodic part (one step more for the stencil of ``plan_torques``): checking
+    the plan's torques there checks them for any duration. 0.73 s at the defaults (T = 0.52 s,
+    sigma_t = 20 ms, no ramp), against 30 s for a 30 s run, where the check cost more than the
+    simulation's first seconds."""
+    params = ElasticArmDribbleParams() if params is None else params
+    hp, dt = params.hand_trajectory, LOG_PERIOD
+    m = int(np.ceil(SmoothedSampledTrajectory.CUT * params.smoothing / dt))
+    return hp.ramp_duration + (m + 2) * dt + hp.T
+
+
 #: Time constant [s] of the stiffness adjusters when the setting is commanded through an input
 #: port (``build_elastic_arm_dribbling(inputs=True)``, the playground): a first-order lag whose
 #: largest rate, for a step over the whole range (10 deg), is the adjusters' 20 deg/s of
@@ -520,8 +537,8 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     ``VSA_LAG``, which starts at ``sigma_deg``) and ``setpoint`` (2, [phi_des rad, d_des m] of the
     dribbling controller (85)); a runner fixes them (``FixValue``) between its steps.
     ``torque_check`` [s]: the plan is checked against the torque limits (``plan_torques``) over
-    [0, ``torque_check``] instead of the whole ``duration`` (the plan repeats after the ramp-in:
-    the ramp and a period cover it; a long plan costs about 5 ms per sampled ms otherwise)."""
+    [0, ``torque_check``]; None (the default) checks [0, ``plan_check_window(params)``] (at most
+    ``duration``), which holds every value the plan takes (the plan is periodic after its ramp-in)."""
     require_positive("duration", duration)
     require_range("sigma_deg", sigma_deg, *SIGMA_RANGE_DEG)
     if hand not in HANDS:
@@ -536,9 +553,10 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     arm_params = hasy_arm_params(sigma_deg=sigma_deg, model=MODEL)
     if params.rigid_stiffness is not None:   # the quasi-rigid limit: stiff linear joints under PD+
         arm_params = dataclasses.replace(arm_params, springs=(LinearSpring(params.rigid_stiffness),) * arm_params.n)
-    if torque_check is not None:
-        require_positive("torque_check", torque_check)
-    plan = plan_torques(arm_params, trajectory, t_plan[t_plan <= min(duration, torque_check or duration)])
+    if torque_check is None:
+        torque_check = plan_check_window(params)
+    require_positive("torque_check", torque_check)
+    plan = plan_torques(arm_params, trajectory, t_plan[t_plan <= min(duration, torque_check)])
     if plan.exceeded:
         warnings.warn(f"the link-side plan exceeds the motor torque limits at joints {plan.exceeded} "
                       f"(the transmission saturates): {plan.report()}", stacklevel=2)
