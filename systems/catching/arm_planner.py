@@ -199,9 +199,10 @@ included) add 0-4 points there. At the region's first point (23 throws with a ca
 joint speeds reach 0.80-0.95 of their limits, the shaped P2 approach 0.81-0.95 (its peak is the
 P3 start's: the held, unshaped quintic reached 0.82-0.97) and the P4 braking 0.72-0.89 in 17,
 1.02-1.21 in 3 and diverged in 4 (the box running back out of the arm's reach, module docstring
-"P4"). The failures that remain: the braking out of reach (4: seeds 1, 5, 7, 24) and P3's joint
-accelerations with the walls and the Zeno bound at the repair's end (4: 0, 14, 25, 28; 1-16 %
-beyond). The waiting posture, measured on the same 30 throws (the rest posture and a seed of
+"P4"). The failures that remain: the braking out of reach (4: seeds 1, 5, 7, 24; a harder
+braking, ``p4_braking`` = (1.0, 0.8, 0.6), or four fractions with 12 search evaluations, leaves
+the 30 plans at 15) and P3's joint accelerations with the walls and the Zeno bound at the
+repair's end (4: 0, 14, 25, 28; 1-16 % beyond). The waiting posture, measured on the same 30 throws (the rest posture and a seed of
 the catch IK): the box at the nominal catch point moved 0.1, 0.15 or 0.2 m back up the path (a
 run-up; the box's capacity there 2.03, 1.91, 1.48 m/s against 2.15): 15, 13, 10 of 30 with the
 plain quintic; the mean P3 start posture of the successful plans, or of all planned ones: 12, 14;
