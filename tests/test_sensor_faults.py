@@ -28,12 +28,12 @@ def _run(params, source, size=1, duration=0.05, reader=False):
     f = b.AddSystem(SensorFault(size, params))
     b.Connect(src.get_output_port(0), f.get_input_port())
     logs = {}
-    for name, port in (("u", src.get_output_port(0)), ("y", f.get_output_port())):
+    for name, port in (("u", src.get_output_port(0)), ("y", f.GetOutputPort("faulty_signal"))):
         logs[name] = b.AddSystem(VectorLogSink(size, H))
         b.Connect(port, logs[name].get_input_port())
     if reader:
         d = b.AddSystem(DiscreteTimeDelay(H, 1, size))
-        b.Connect(f.get_output_port(), d.get_input_port())
+        b.Connect(f.GetOutputPort("faulty_signal"), d.get_input_port())
         logs["r"] = b.AddSystem(VectorLogSink(size, H))
         b.Connect(d.get_output_port(), logs["r"].get_input_port())
     sim = Simulator(b.Build())
@@ -75,11 +75,11 @@ def _stepped(params, u, n_packets, size=1):
         t = k * H
         ctx.SetTime(t)
         port.FixValue(ctx, u(t))
-        before.append(f.get_output_port().Eval(ctx).copy())
+        before.append(f.GetOutputPort("faulty_signal").Eval(ctx).copy())
         ctx.SetDiscreteState(f.EvalUniquePeriodicDiscreteUpdate(ctx))
         ctx.SetTime(t + 0.5 * H)
         port.FixValue(ctx, u(t + 0.5 * H))
-        between.append(f.get_output_port().Eval(ctx).copy())
+        between.append(f.GetOutputPort("faulty_signal").Eval(ctx).copy())
     return np.array(before)[:, 0], np.array(between)[:, 0]
 
 

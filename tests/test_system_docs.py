@@ -158,7 +158,7 @@ FEEDTHROUGH = {
     "PDPlus": {},
     "RandomAcceleration": {},
     "RelativeBouncingBall": {},
-    "SensorFault": {"faulty_signal": {"signal"}},          # with no latency the packet is the signal itself
+    "SensorFault": {"faulty_signal": {"signal"}},          # with no latency the packet is the signal itself (its time stamp is state and time)
     "SetpointSchedule": {},
     "SlidingModeBallObserver1D": {},
     "StereoBallCamera": {},                                    # delivered image pairs are state

@@ -203,7 +203,14 @@ class ElasticArmDribbleParams:
             (dv_x, dv_y) at t (a push); () for none.
         sensor_fault: faults of the joint-torque measurement (``SensorFault`` between the joint
             torques and the wrench estimator: dropouts, extra latency, bias, noise; per joint, Nm),
-            None for none.
+            None for none. Its latency is stated to the wrench estimator (it keeps that long a
+            history of the link state, ``max_sample_delay``).
+        time_stamped_joint_torques: with a ``sensor_fault``, the wrench estimator reads the
+            packets' sample times (``SensorFault``'s ``sample_time``) and pairs each joint-torque
+            packet with the link state of its sample time, skipping held packets
+            (``JointTorqueWrenchEstimator``); False: it takes every packet as sampled at its tick
+            (the former reader: with 1 ms of latency the residual is off by L tau_J', 0.6 Nm on
+            the shoulder, and the ball was lost at 1.3 s).
         model_errors: the simulated plant's errors against the model (``ModelErrors``: the true
             ball mass, the finger stiffness, the motor torque limits), None for none.
         lag_compensation: the ball observer's post-filter delay compensation, along gravity
@@ -252,6 +259,7 @@ class ElasticArmDribbleParams:
     ball_cor_error: float = 0.0
     ball_push: tuple[float, ...] = ()
     sensor_fault: SensorFaultParams | None = None
+    time_stamped_joint_torques: bool = True
     model_errors: ModelErrors | None = None
     simulator_config: SimulatorSettings = SIMULATOR_CONFIG
     cor_regulation: bool = False
@@ -601,10 +609,16 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         b.Connect(scale.get_output_port(), add.get_input_port(1))
         tau_meas = add.get_output_port()
     tau_meas = insert_sensor_fault(b, tau_meas, params.sensor_fault, "joint_torque_fault")
-    est = b.AddNamedSystem("wrench_from_joint_torques", JointTorqueWrenchEstimator(params.k_O, model=MODEL,
-                                                                                      X_BodyEE=X_HAND_EE))
+    # the packets' time stamps pair each tau_J with the link state of its sample time (the
+    # residual of time-consistent samples; the stated latency sizes the link-state buffer)
+    est = b.AddNamedSystem("wrench_from_joint_torques", JointTorqueWrenchEstimator(
+        params.k_O, model=MODEL, X_BodyEE=X_HAND_EE,
+        max_sample_delay=0.0 if params.sensor_fault is None else params.sensor_fault.latency))
     b.Connect(arm.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(tau_meas, est.GetInputPort("joint_torque"))
+    if params.sensor_fault is not None and params.time_stamped_joint_torques:
+        b.Connect(b.GetSubsystemByName("joint_torque_fault").GetOutputPort("sample_time"),
+                  est.GetInputPort("joint_torque_sample_time"))
     stiffness = HandStiffnessModel(arm_params, params.K_P, point_H=X_HAND_EE.multiply(_contact_point_EE(hand, params)))
     q0 = trajectory.derivatives(0.0)[0]
     K_eff0 = stiffness.at(q0).K_eff

@@ -18,6 +18,22 @@ sampled with the trapezoidal rule (second order, A-stable for every K_O h):
     I_{k+1} = I_k + h/2 (f_k + f_{k+1}),   f = beta + r,   beta = tau_J + C^T qdot - g
     r_{k+1} (1 + K_O h / 2) = K_O (p_{k+1} - p_0 - I_k - h/2 (f_k + beta_{k+1})).
 
+Time-stamped packets (a sampled sensor with latency or lost packets, ``SensorFault``). The
+residual (i) is exact only when tau_J, q and qdot are of the same instant: a tau_J packet L late
+against the present q, qdot leaves an error of about L tau_J' in r (the step's torque change;
+1 ms at the elastic arm's 620 Nm/s on the shoulder: 0.6 Nm), and a held packet one of h tau_J'
+on that step. With the packets' sample times (input ``joint_torque_sample_time``) the update
+pairs each packet with the link state of its sample time (kept for ``max_sample_delay``) and
+skips a packet it has already used (a held one); the next new packet closes the gap with one
+trapezoidal step of length dt = (its sample index - the last one) h:
+
+    r_new (1 + K_O dt / 2) = K_O (p_new - p_0 - I - dt/2 (f_last + beta_new)),
+
+so the residual is that of the fault-free sensor at the packets' sample times (delayed by the
+latency; across a gap of g packets the trapezoidal rule over g h, error O((g h)^3) in the
+integral), and the outputs hold during a gap. Unconnected, every packet is taken as sampled at
+its tick (the former update, bitwise).
+
 C^T qdot = Mdot qdot - C qdot, with Mdot qdot the central difference of M along qdot
 (M(q + eps qdot) - M(q - eps qdot)) qdot / (2 eps) and C qdot Drake's bias term.
 
@@ -34,6 +50,8 @@ input of ``BallObserver3D`` and its solidification (64).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.math import RigidTransform
@@ -41,7 +59,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
 from systems.common import small_linalg
-from systems.common.validation import require_positive
+from systems.common.validation import require_positive, require_range
 from systems.sensing.acceleration_observer import make_private_plant
 
 MDOT_STEP = 1e-6
@@ -56,21 +74,28 @@ class JointTorqueWrenchEstimator(LeafSystem):
         input_ports:
         - link_state
         - joint_torque
+        - joint_torque_sample_time
         output_ports:
         - tau_ext_estimate
         - contact_wrench_EE
         - condition_number
 
     Inputs: ``link_state`` (2n) [q, qdot] measured; ``joint_torque`` (n) tau_J = psi(theta - q)
-    (measured, e.g. with noise). Outputs: ``tau_ext_estimate`` (n) r of (i); ``contact_wrench_EE``
+    (measured, e.g. with noise); optional ``joint_torque_sample_time`` (1) [s], the time at which
+    the present tau_J packet was sampled (``SensorFault``'s ``sample_time``; unconnected: the
+    tick itself). Outputs: ``tau_ext_estimate`` (n) r of (i); ``contact_wrench_EE``
     (6) [F; M] on the hand at the {EE} origin in {EE}, M_x = 0; ``condition_number`` (1) of
     the 5-column map. Discrete (``period``): state [r (n), I (n), f (n), p_0 (n), started (1),
-    wrench (6), condition (1)]; the outputs are state, so none has direct feedthrough.
+    wrench (6), condition (1), last sample index (1), stored link states (1), link-state
+    buffer ((D + 1) 2n, newest first)]; the outputs are state, so none has direct feedthrough.
 
     Args:
         k_O: observer gain K_O [1/s] (scalar or per joint): the estimate lags tau_ext by 1/K_O.
         model: URDF of the arm; ee_body: the hand body; X_BodyEE: {EE} in the body frame.
         period: sampling period [s] (1 ms).
+        max_sample_delay: the largest age [s] of a tau_J packet the reader pairs with the link
+            state of its sample time (the sensor's stated latency; D = max_sample_delay / period
+            link states are kept), >= 0. An older packet is paired with the oldest link state kept.
 
     Its private plant context (``make_private_plant``) is set before each read:
     ``momentum_terms`` sets the positions of each mass-matrix evaluation and q, qdot before the
@@ -80,7 +105,8 @@ class JointTorqueWrenchEstimator(LeafSystem):
     """
 
     def __init__(self, k_O: float | ArrayLike, *, model: str, ee_body: str = "hand",
-                 X_BodyEE: RigidTransform | None = None, period: float = 1e-3) -> None:
+                 X_BodyEE: RigidTransform | None = None, period: float = 1e-3,
+                 max_sample_delay: float = 0.0) -> None:
         super().__init__()
         self._plant, self._ctx = make_private_plant(model)
         n = self._plant.num_velocities()
@@ -95,9 +121,14 @@ class JointTorqueWrenchEstimator(LeafSystem):
         self._h = require_positive("period", period)
         self._frame = self._plant.GetBodyByName(ee_body).body_frame()
         self._X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
+        require_range("max_sample_delay", max_sample_delay, 0.0, None)
+        self.buffer_samples = int(math.ceil(max_sample_delay / self._h - 1e-6))
         self._x = self.DeclareVectorInputPort("link_state", 2 * n)
         self._tau = self.DeclareVectorInputPort("joint_torque", n)
-        self._state = self.DeclareDiscreteState(4 * n + 8)
+        self._ts = self.DeclareVectorInputPort("joint_torque_sample_time", 1)
+        self._k_last = 4 * n + 8
+        self._link = slice(4 * n + 10, 4 * n + 10 + (self.buffer_samples + 1) * 2 * n)
+        self._state = self.DeclareDiscreteState(self._link.stop)
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
         lo = 4 * n + 1
         for name, a, b in (("tau_ext_estimate", 0, n), ("contact_wrench_EE", lo, lo + 6),
@@ -172,16 +203,34 @@ class JointTorqueWrenchEstimator(LeafSystem):
 
     def _update(self, context, discrete_state):
         n, h, K = self.n, self._h, self.k_O
-        xl = self._x.Eval(context)
-        q, v = xl[:n], xl[n:]
         s = context.get_discrete_state(self._state).get_value()
+        xl = np.asarray(self._x.Eval(context), float)
+        k = int(math.floor(context.get_time() / h + 0.5))
+        k_s = int(math.floor(float(self._ts.Eval(context)[0]) / h + 0.5)) if self._ts.HasValue(context) else k
+        m = 2 * n
+        link = s[self._link].copy()           # the link states of the last ticks, newest first
+        link[m:] = link[:-m]
+        link[:m] = xl
+        stored = min(int(s[self._k_last + 1]) + 1, self.buffer_samples + 1)
         I, f, p0, started = s[n:2 * n], s[2 * n:3 * n], s[3 * n:4 * n], s[4 * n] > 0.5
+        gap = k_s - int(s[self._k_last])
+        out = s.copy()
+        out[self._k_last + 1] = stored
+        out[self._link] = link
+        if started and gap <= 0:              # a held packet: nothing new to integrate
+            discrete_state.get_mutable_vector(self._state).SetFromVector(out)
+            return
+        age = min(max(k - k_s, 0), stored - 1)
+        xs = link[age * m:(age + 1) * m]      # the link state at the packet's sample time
+        q, v = xs[:n], xs[n:]
         p, beta = self.momentum_terms(q, v, self._tau.Eval(context))
         if not started:           # the first sample defines p(0); r = 0 there
             r_new, I_new, p0 = np.zeros(n), np.zeros(n), p
         else:
-            r_new = K * (p - p0 - I - 0.5 * h * (f + beta)) / (1.0 + 0.5 * h * K)
-            I_new = I + 0.5 * h * (f + beta + r_new)
+            dt = gap * h
+            r_new = K * (p - p0 - I - 0.5 * dt * (f + beta)) / (1.0 + 0.5 * dt * K)
+            I_new = I + 0.5 * dt * (f + beta + r_new)
         w, cond = self._wrench_here(r_new)    # momentum_terms left the positions at q
-        out = np.concatenate([r_new, I_new, beta + r_new, p0, [1.0], w, [cond]])
+        out[:self._k_last] = np.concatenate([r_new, I_new, beta + r_new, p0, [1.0], w, [cond]])
+        out[self._k_last] = k_s
         discrete_state.get_mutable_vector(self._state).SetFromVector(out)

@@ -17,6 +17,12 @@ the measurement on as packets of period ``period`` (1 ms, the controllers' rate)
 * noise sigma: independent Gaussian noise of standard deviation sigma per channel, one draw per
   packet (held over it).
 
+Every packet carries its sample time (output ``sample_time``, as the time stamp of a real
+sensor's packet): t_k - L for a packet delivered at t_k (t itself with L = 0: the measurement
+passes live), and for a lost packet the sample time of the held value. A reader that pairs the
+packet with other signals (``JointTorqueWrenchEstimator``: the link state of the same instant)
+reads it; the faults are not stated to it otherwise.
+
 The dropout and the noise of packet k are functions of (seed, k) only
 (``numpy.random.default_rng([seed, k])``, like ``systems.catching.camera.camera_sample``): the same
 seed gives the same faults whatever else the diagram does, and nothing random lives on the
@@ -108,13 +114,17 @@ class SensorFault(LeafSystem):
         - signal
         output_ports:
         - faulty_signal
+        - sample_time
 
-    Input ``signal`` (size, the sensor's measurement) and output ``faulty_signal`` (size), in
-    the sensor's units. Discrete state [k_last, samples, held_valid, held (size), buffer ((m + 1) size)],
-    updated at every packet start: the index of the last packet, the number of samples in the
-    buffer (at most m + 1), whether a packet has been delivered, the last delivered value and
-    the last m + 1 samples of the measurement (newest first). The output reads time, state and
-    (with L = 0, and before the buffer holds the sample it needs) the input.
+    Input ``signal`` (size, the sensor's measurement) and outputs ``faulty_signal`` (size), in
+    the sensor's units, and ``sample_time`` (1) [s], the time at which the delivered value was
+    measured (module docstring). Discrete state [k_last, samples, held_valid, held (size),
+    buffer ((m + 1) size), held_time], updated at every packet start: the index of the last
+    packet, the number of samples in the buffer (at most m + 1), whether a packet has been
+    delivered, the last delivered value, the last m + 1 samples of the measurement (newest
+    first) and the sample time of the held value. ``faulty_signal`` reads time, state and (with
+    L = 0, and before the buffer holds the sample it needs) the input; ``sample_time`` reads
+    time and state only.
 
     Args:
         size: number of channels, >= 1.
@@ -138,28 +148,44 @@ class SensorFault(LeafSystem):
         n = self.size
         self._held = slice(3, 3 + n)
         self._buf = slice(3 + n, 3 + n + (self._m + 1) * n)
-        x0 = np.zeros(3 + n + (self._m + 1) * n)
+        self._held_time = 3 + n + (self._m + 1) * n
+        x0 = np.zeros(self._held_time + 1)
         x0[0] = -1.0
         self._in = self.DeclareVectorInputPort("signal", n)
         self._xd = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
         self.DeclareVectorOutputPort("faulty_signal", n, self._calc,
                                      prerequisites_of_calc={self.time_ticket(), self.xd_ticket(), self._in.ticket()})
+        self.DeclareVectorOutputPort("sample_time", 1, self._calc_time,
+                                     prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
 
     # ---- model ------------------------------------------------------------------------------
     def packet_index(self, t: float) -> int:
         """k with t in [t_k, t_{k+1}) (to within 1e-6 of a period)."""
         return int(math.floor(t / self._h + 1e-6))
 
+    def _live_index(self, x: np.ndarray, k: int) -> int | None:
+        """Buffer index of packet k's sample in the state ``x`` (before or after the update at
+        t_k); None when the measurement itself passes (L = 0, or an empty buffer)."""
+        n_samples = int(x[1])
+        if self._m == 0 or n_samples == 0:
+            return None
+        return min(self._m - (k - int(x[0])), n_samples - 1)
+
+    def _live_time(self, x: np.ndarray, k: int, t: float) -> float:
+        """The sample time of packet k's live value: t for the measurement itself, else the
+        time t_{k_last - idx} of its buffer sample."""
+        idx = self._live_index(x, k)
+        return float(t) if idx is None else self._h * (x[0] - idx)
+
     def _live(self, x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
         """Packet k's value from the state ``x`` (before or after the update at t_k) and the input."""
         lost, noise = fault_sample(self.params, k, self.size)
         del lost
-        n_samples = int(x[1])
-        if self._m == 0 or n_samples == 0:
+        idx = self._live_index(x, k)
+        if idx is None:
             value = u
         else:
-            idx = min(self._m - (k - int(x[0])), n_samples - 1)
             value = x[self._buf][idx * self.size:(idx + 1) * self.size]
         return value + self._bias + noise
 
@@ -169,10 +195,22 @@ class SensorFault(LeafSystem):
             return x[self._held].copy()
         return self._live(x, u, k)
 
+    def _sample_time(self, x: np.ndarray, k: int, t: float) -> float:
+        """The sample time of the value ``_output`` delivers in packet k at time t."""
+        lost, _ = fault_sample(self.params, k, self.size)
+        if lost and x[2] > 0.5:
+            return float(x[self._held_time])
+        return self._live_time(x, k, t)
+
     # ---- Drake ------------------------------------------------------------------------------
     def _calc(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(0).get_value()
         output.SetFromVector(self._output(x, self._in.Eval(context), self.packet_index(context.get_time())))
+
+    def _calc_time(self, context: Context, output: BasicVector) -> None:
+        x = context.get_discrete_state(0).get_value()
+        t = context.get_time()
+        output.SetAtIndex(0, self._sample_time(x, self.packet_index(t), t))
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(0).get_value().copy()
@@ -188,6 +226,7 @@ class SensorFault(LeafSystem):
         lost, _ = fault_sample(self.params, k, n)
         if not lost:
             x[self._held] = self._live(x, u, k)
+            x[self._held_time] = self._live_time(x, k, k * self._h)
             x[2] = 1.0
         discrete_state.set_value(0, x)
 
@@ -198,15 +237,17 @@ class SensorFault(LeafSystem):
         x[self._buf] = np.tile(v, self._m + 1)
         x[1] = self._m + 1.0
         x[0] = -1.0
+        x[self._held_time] = -self._h * (self._m + 1)
         context.SetDiscreteState(0, x)
 
 
 def insert_sensor_fault(builder: DiagramBuilder, port: OutputPort, params: SensorFaultParams | None,
                         name: str) -> OutputPort:
     """``port`` passed through a ``SensorFault`` named ``name`` added to ``builder`` (``port``
-    itself when ``params`` is None): the one way every dribbling diagram inserts its sensor fault."""
+    itself when ``params`` is None): the one way every dribbling diagram inserts its sensor fault.
+    The packets' time stamps are the fault's ``sample_time`` output (``builder.GetSubsystemByName(name)``)."""
     if params is None:
         return port
     fault = builder.AddNamedSystem(name, SensorFault(port.size(), params))
     builder.Connect(port, fault.get_input_port())
-    return fault.get_output_port()
+    return fault.GetOutputPort("faulty_signal")
