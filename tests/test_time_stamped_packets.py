@@ -129,3 +129,25 @@ def test_unconnected_stamps_keep_the_former_residual_bitwise():
 def test_max_sample_delay_is_checked():
     with pytest.raises(ValueError, match="max_sample_delay"):
         JointTorqueWrenchEstimator(200.0, model=MODEL, max_sample_delay=-1e-3)
+
+
+def test_elastic_arm_first_contact_with_one_millisecond_of_latency():
+    """The elastic arm (the campaign's fingers at sigma = 0) with 1 ms of joint-torque latency,
+    through its first contact (0.11-0.26 s): with the packets' time stamps the ball estimate
+    leaves the contact within 3 cm of the ball (the fault-free run: 2.0 cm at 0.3 s); taking the
+    late packets as present put the contact point of (64) 3.6 cm off along the finger and the
+    estimate 12.7 cm off at 0.3 s (measured; the ball was then lost at 1.3 s)."""
+    import dataclasses
+
+    from diagrams.dribbling.elastic_arm import DribbleElasticArmScenario, simulate_elastic_arm_dribbling
+
+    s = DribbleElasticArmScenario(duration=0.3)
+    errors = {}
+    for stamped in (True, False):
+        params = dataclasses.replace(s.params, sensor_fault=SensorFaultParams(latency=1e-3),
+                                     time_stamped_joint_torques=stamped)
+        r = simulate_elastic_arm_dribbling(duration=0.3, sigma_deg=s.sigma_deg, hand=s.hand, params=params)
+        assert r.failure is None
+        errors[stamped] = np.linalg.norm(r.ball_position_estimate[-1] - r.ball_position[-1])
+    assert errors[True] < 0.03
+    assert errors[False] > 0.08
