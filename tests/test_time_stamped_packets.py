@@ -99,7 +99,9 @@ def test_stamped_dropouts_leave_the_residual_of_the_delivered_packets_exact():
     (r = tau_ext + B0 / K_O), which the trapezoidal step integrates exactly whatever its length:
     after the start transient (e^{-K_O t}) the stamped reader's residual at every delivered
     packet is the fault-free one, and it holds its last value over a gap. The reader that takes a
-    held packet as new is off by about c/(1 + c) b h (c = K_O h / 2) after each lost packet."""
+    held packet as new takes tau_J b h low for one tick: through r_{k+1} (1 + c) = r_k (1 - c)
+    - c (n_k + n_{k+1}) (c = K_O h / 2) its residual is off by c/(1 + c) b h at that tick and
+    2 c/(1 + c)^2 b h at the next (asserted: above half the first)."""
     k_O = 200.0
     params = SensorFaultParams(dropout=0.2, seed=3)
     clean = _residual(None, stamped=False, k_O=k_O)
