@@ -121,7 +121,7 @@ FACTORIES = {
     "HybridBall1D": lambda: HybridBall1D(),
     "ExactBall1D": lambda: ExactBall1D(),
     "ContactWrenchEstimator": lambda: ContactWrenchEstimator(),
-    "JointTorqueWrenchEstimator": lambda: JointTorqueWrenchEstimator(50.0, model="hasy_arm_5dof.urdf"),
+    "JointTorqueWrenchEstimator": lambda: JointTorqueWrenchEstimator(50.0, model="hasy_arm_5dof.urdf", max_sample_delay=2e-3),
     "StiffnessAdaptation": lambda: StiffnessAdaptation(5, 0.0, 0.0, 10.0, cycle=0.52),
     "TaskCorrectedTrajectory": lambda: TaskCorrectedTrajectory("hasy_arm_5dof.urdf", "hand", [0, 0, -0.1], [1, 0, 0]),
     "WristForceTorqueSensor": lambda: WristForceTorqueSensor(_lwr().plant),
