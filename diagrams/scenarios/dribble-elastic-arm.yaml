@@ -211,6 +211,12 @@ params:
   # (t [s], dv_x, dv_y [m/s]): the ball's horizontal velocity changes by (dv_x, dv_y) at t (a push);
   # () for none.
   ball_push: []
+  # with a sensor_fault, the wrench estimator reads the packets' sample times (SensorFault's
+  # sample_time) and pairs each joint-torque packet with the link state of its sample time, skipping
+  # held packets (JointTorqueWrenchEstimator); False: it takes every packet as sampled at its tick
+  # (the former reader: with 1 ms of latency the residual is off by L tau_J', 0.6 Nm on the
+  # shoulder, and the ball was lost at 1.3 s).
+  time_stamped_joint_torques: true
   # the simulator (Runge-Kutta 3, error controlled at accuracy 1e-4, steps of at most 1 ms:
   # SIMULATOR_CONFIG).
   simulator_config:
