@@ -191,7 +191,15 @@ box capacity below the region's least capacity), while 5 random IK seeds per poi
 whose capacity exceeds it by 7-8 % (the arm's redundancy, but far from the ready posture, so no
 approach); for 1 (16) the approach exceeds the elbow J4's speed limit by 11 % (15 % with the
 plain quintic; the P3 start itself needs 0.95 of it). These throws are the spread's edges: the
-azimuth 2.4-3 deg (the path 8-10 cm nearer the base or farther out) or the speed +-4-5 %. The P3
+azimuth 2.4-3 deg (the path 8-10 cm nearer the base or farther out) or the speed +-4-5 %. Their
+redundancy measured: at 11 of the 24 candidate times (19 for seed 9) the wrist centre is beyond
+the elbow's reach around the shoulder; where postures with enough box speed exist (120 random IK
+seeds at the best catch time: 3.4-7.9 % spare) they lie 1.25-1.47 s of full-speed joint travel
+from the ready posture, against an approach of 0.34-0.38 s. Tried and not adopted: a walk on the
+catch pose's 2-D self-motion manifold from the IK posture up the box's speed capacity: 16 of 30
+(seed 5 newly planned; 16 and 18 then fail as "planner"), online the same trials caught (21 of
+80), the cold plans' median CPU 0.074 -> 0.105 s and a second one over 1 s; the nearest posture
+by Drake's ``InverseKinematics`` with a speed-scaled posture cost: 14 of 30, 8 "unreachable". The P3
 region is not what binds the others: at the chosen catch point the box's capacity (less two
 margins) exceeds the region's least capacity by 5-21 %, the best point of the path is within
 0-4 points of the chosen one, and 10 random IK seeds (the box's rotation about its normal
