@@ -36,7 +36,7 @@ from systems.dribbling.exact_ball1d import ExactBall1D
 from systems.dribbling.hand import HandTrajectory
 from systems.dribbling.hand_kinematics import BodyFrameKinematics, HandKinematics
 from systems.dribbling.observer1d import SlidingModeBallObserver1D
-from systems.dribbling.observer3d import BallObserver3D
+from systems.dribbling.observer3d import BallObserver3D, BallObserver3DParams
 from systems.dribbling.safe_hold import BallLossSupervisor, HoldingTrajectory
 from systems.elastic.arm import (
     ArmParams,
@@ -117,7 +117,7 @@ FACTORIES = {
     "SlidingModeBallObserver1D": lambda: SlidingModeBallObserver1D(),
     "HandTrajectory": lambda: HandTrajectory(),
     "HandKinematics": lambda: HandKinematics(_lwr().plant, _hand()),
-    "BallObserver3D": lambda: BallObserver3D(),
+    "BallObserver3D": lambda: BallObserver3D(params=BallObserver3DParams(lateral_update="kalman")),
     "HybridBall1D": lambda: HybridBall1D(),
     "ExactBall1D": lambda: ExactBall1D(),
     "ContactWrenchEstimator": lambda: ContactWrenchEstimator(),

@@ -91,6 +91,8 @@ def test_flight_prediction_matches_ball6d_including_floor_bounce():
 
 @pytest.mark.parametrize("field,value", [("pre_filter_hz", 0.0), ("post_filter_hz", 600.0),
                                          ("contact_threshold", 0.0), ("lateral_threshold", -1.0),
+                                         ("lateral_update", "median"), ("lateral_model_error", -1.0),
+                                         ("lateral_process_noise", (1e-3, -1.0)), ("lateral_initial_std", (0.0, 0.1)),
                                          ("period", 0.0), ("gains", 3)])
 def test_bad_params(field, value):
     with pytest.raises(ValueError, match=field):

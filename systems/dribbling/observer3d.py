@@ -1,6 +1,8 @@
 """Hybrid 3-D ball observer from the contact wrench only, Sec. IV-D (Fig. 24 Sigma_Fil,
 Sigma_Obs) of Haddadin et al. (T-RO 2018): solidification (64), the ball from the wrench (65),
-and per axis the sliding mode (51)-(55) of ``systems.dribbling.observer1d``.
+and per axis the sliding mode (51)-(55) of ``systems.dribbling.observer1d``; or, horizontally, a
+per-axis Kalman update with the (64)-(65) point's variance R(F_n) in the normal force F_n
+(``BallObserver3DParams.lateral_update = "kalman"``; not in the paper).
 """
 from __future__ import annotations
 
@@ -99,6 +101,71 @@ def hand_lever(hand: FingerParams | PlateParams) -> float:
     return math.hypot(hand.delta_x, hand.Delta_H)
 
 
+def lateral_measurement_variance(force: float, wrench_noise: Sequence[float], *, lever: float,
+                                 model_error: float) -> float:
+    """Variance R(F_n) [m^2] per horizontal axis of the ball position of (64)-(65), as the
+    measurement of the horizontal Kalman update of ``BallObserver3D``, at the normal force
+    ``force`` F_n = -F_x [N] (the hand's push on the ball along its plane normal x_EE):
+
+        R(F_n) = (sigma_0^2 + sigma_M^2 + l^2 sigma_F^2) / F_n^2.
+
+    The contact point of (64) moves by (delta M - r_C x delta F) / |F| for a wrench error
+    (delta F, delta M) across the line of action, at most sqrt(delta M^2 + l^2 delta F^2) / |F|
+    along the finger (l = |r_C|, the ``lever`` of ``hand_lever``; see ``pre_filter_for_noise``),
+    and the line meets the plane x_EE = delta_x at the slope |F| / |F_n|: on the plane the point
+    moves by that over F_n. (A wrench nearly parallel to the plane, F_n -> 0, puts the point
+    arbitrarily far; measured on the LWR with a finger 20 % softer than the model: F_n = 1.9 N at
+    |F| = 6.8 N put it 21 m off, which the former sliding mode's 1 cm step clipped.) (sigma_F [N], sigma_M [Nm]) =
+    ``wrench_noise``, the stated white noise of the wrench at the observer's period, enter
+    unfiltered: the pre-filter lowers the per-sample scatter by its variance gain but makes the
+    samples correlated over its group delay, and an average over many samples sees the
+    noise's power at low frequency, which the pre-filter (DC gain 1) keeps; so the unfiltered
+    variance is the one an update that treats the samples as independent must use.
+    ``model_error`` sigma_0 [Nm] is the sensing chain's own moment error without noise (the
+    wrench estimator's load compensation, the finger model), also as 1 / F_n. ``force`` > 0.
+    """
+    require_positive("force", force)
+    require_vector("wrench_noise", wrench_noise, 2, 0.0, None)
+    require_range("lever", lever, 0.0, None)
+    require_range("model_error", model_error, 0.0, None)
+    s_F, s_M = float(wrench_noise[0]), float(wrench_noise[1])
+    return (model_error ** 2 + s_M ** 2 + (lever * s_F) ** 2) / (force * force)
+
+
+def kalman_predict(x: np.ndarray, P: np.ndarray, a: ArrayLike, h: float, q: float) -> None:
+    """Per-axis constant-velocity prediction over h [s], in place: the states ``x`` (n, 2)
+    [position, velocity] with the known acceleration ``a`` (n,), and their covariances ``P``
+    (n, 3) [P_pp, P_pv, P_vv] under white acceleration noise of power spectral density ``q``
+    [m^2/s^3]: P <- A P A^T + q [[h^3/3, h^2/2], [h^2/2, h]], A = [[1, h], [0, 1]]."""
+    a = np.asarray(a, float)
+    x[:, 0] += x[:, 1] * h + 0.5 * a * h * h
+    x[:, 1] += a * h
+    pp, pv, vv = P[:, 0].copy(), P[:, 1].copy(), P[:, 2].copy()
+    P[:, 0] = pp + 2.0 * h * pv + h * h * vv + q * h ** 3 / 3.0
+    P[:, 1] = pv + h * vv + q * h * h / 2.0
+    P[:, 2] = vv + q * h
+
+
+def kalman_update(x: np.ndarray, P: np.ndarray, y: ArrayLike, R: float) -> np.ndarray:
+    """Per-axis Kalman update with a position measurement ``y`` (n,) of variance ``R`` [m^2],
+    in place on ``x`` (n, 2) and ``P`` (n, 3) (``kalman_predict``): the gain K = P H^T / (P_pp +
+    R), H = [1, 0], x <- x + K (y - x_p), P <- (I - K H) P. Returns the position gains K_p (n,)."""
+    pp, pv, vv = P[:, 0].copy(), P[:, 1].copy(), P[:, 2].copy()
+    S = pp + R
+    kp, kv = pp / S, pv / S
+    e = np.asarray(y, float) - x[:, 0]
+    x[:, 0] += kp * e
+    x[:, 1] += kv * e
+    P[:, 0] = pp - kp * pp
+    P[:, 1] = pv - kp * pv
+    P[:, 2] = vv - kv * pv
+    return kp
+
+
+#: The horizontal corrections of ``BallObserver3D`` (``BallObserver3DParams.lateral_update``).
+LATERAL_UPDATES = ("sliding", "kalman")
+
+
 @dataclass(frozen=True)
 class BallObserver3DParams:
     """Parameters of ``BallObserver3D``.
@@ -129,6 +196,36 @@ class BallObserver3DParams:
             measurement (64) scatters by ~1 cm between samples at moderate forces, which the
             vertical channel's 20 ms filter would turn into velocity errors of ~0.5 m/s; the
             horizontal ball velocity changes slowly (only through the hand tilt).
+        lateral_update: the horizontal channels' correction: "sliding" (default) the sliding
+            mode (51)-(55) per axis, gated by ``lateral_threshold``; "kalman" a per-axis Kalman
+            update of position and velocity (``kalman_update``, not in the paper) with the
+            (64)-(65) point as measurement of variance R(F_n) (``lateral_measurement_variance``)
+            and no force gate (``lateral_threshold`` then only sets the pre-filter's reference
+            force): weak contacts correct by their small gain, and the covariance keeps the
+            memory of the earlier ones (the sliding mode steps to the latest point, up to 1 cm
+            per sample). Measured, LWR diagram (10 s, seed 0): nominal RMS 0.401 -> 0.394 cm;
+            under the wrist noise 0.5 N / 0.05 Nm kept (1.90 / 1.55 / 1.63 cm, seeds 0-2) where
+            "sliding" loses the ball at 9.33 / 8.28 / 4.64 s (the weak contacts' lock-out under
+            the gate, docs/architecture.md). Not the default: on the elastic arm, whose (64)
+            points at 3-5 N are biased by 28 mm (0.11 Nm / |F|, a bias the variance model does
+            not hold), the nominal RMS rises 1.145 -> 1.866 cm, and on the LWR the estimate
+            along gravity in the ramp-in (1-2 s) rises 1.1 -> 2.3 cm (the hand follows another
+            horizontal estimate; the contacts move on the finger).
+        lateral_model_error: sigma_0 [Nm] of ``lateral_measurement_variance`` ("kalman"): the
+            sensing chain's moment error without noise (0.03 Nm: on the LWR diagram, nominal,
+            the per-sample horizontal error of (64)-(65) times |F| is 0.002-0.016 Nm for 3-15 N
+            and 0.029 Nm for 15-20 N on a contact's rising edge and peak; 0.035-0.06 Nm on its
+            falling edge).
+        lateral_process_noise: (q_flight, q_contact) [m^2/s^3] ("kalman"), the power spectral
+            density of the white horizontal acceleration the constant-velocity model leaves out,
+            in flight and in contact. Measured on the LWR diagram (nominal, 10 s; the true ball
+            against the model): the finger's tangential (friction) force changes the horizontal
+            velocity by 0.024-0.032 m/s RMS per 145 ms contact beyond the normal force's share,
+            q_contact = 0.03^2 / 0.15 = 6e-3; the floor's friction by 0.012 m/s RMS per 0.36 s
+            flight, q_flight = 0.012^2 / 0.36 = 4e-4.
+        lateral_initial_std: (position [m], velocity [m/s]) standard deviations per horizontal
+            axis of the initial estimate ("kalman"; ``initial_estimate``,
+            ``set_initial_estimate``): (5 cm, 0.1 m/s), the diagrams' initial estimate errors of 3 cm.
         spin_model: predict the ball's spin and its effect on the floor bounce (needs the
             ``hand_spatial_velocity`` input; see the class docstring). Not in the paper.
         lag_compensation: remove the post filter's delay from the vertical (gravity-axis)
@@ -176,6 +273,10 @@ class BallObserver3DParams:
     lateral_threshold: float = 10.0
     lateral_fraction: float = 0.6
     lateral_tau_eq: float = 0.1
+    lateral_update: str = "sliding"
+    lateral_model_error: float = 0.03
+    lateral_process_noise: tuple[float, ...] = (4e-4, 6e-3)
+    lateral_initial_std: tuple[float, ...] = (0.05, 0.1)
     spin_model: bool = True
     lag_compensation: bool = True
     horizontal_lag_compensation: bool = False
@@ -194,6 +295,15 @@ class BallObserver3DParams:
         require_range("BallObserver3DParams.lateral_threshold", self.lateral_threshold, 0.0, None)
         require_range("BallObserver3DParams.lateral_fraction", self.lateral_fraction, 0.0, 1.0)
         require_range("BallObserver3DParams.lateral_tau_eq", self.lateral_tau_eq, 0.0, None)
+        if self.lateral_update not in LATERAL_UPDATES:
+            raise ValueError(f"BallObserver3DParams.lateral_update = {self.lateral_update!r} is not one of "
+                             f"{LATERAL_UPDATES}")
+        require_range("BallObserver3DParams.lateral_model_error", self.lateral_model_error, 0.0, None)
+        require_vector("BallObserver3DParams.lateral_process_noise", self.lateral_process_noise, 2, 0.0, None)
+        require_vector("BallObserver3DParams.lateral_initial_std", self.lateral_initial_std, 2, 0.0, None)
+        if self.lateral_initial_std[0] <= 0.0:
+            raise ValueError(f"BallObserver3DParams.lateral_initial_std = {self.lateral_initial_std!r}: its "
+                             "position std must be > 0 (a zero prior covariance ignores every measurement)")
         require_range("BallObserver3DParams.tau_eq", self.tau_eq, 0.0, None)
         require_positive("BallObserver3DParams.period", self.period)
         nyquist = 0.5 / self.period
@@ -240,7 +350,8 @@ class BallObserver3D(LeafSystem):
          the ball centre from (65) (``systems.dribbling.contact.ball_position_from_wrench``),
          mapped to {W} with the hand pose; each translation gets the sliding-mode correction of
          (51)-(55) (implicit sign discretisation, equivalent value as the velocity
-         correction), then the model (4) predicts the next sample with the measured normal
+         correction; with ``lateral_update = "kalman"`` the horizontal ones get a Kalman update
+         of position and velocity with the point's variance R(F_n) instead), then the model (4) predicts the next sample with the measured normal
          force: xddot = g + max(-F_x, 0) x_EE / m_B (the finger pushes the ball along +x_EE with
          minus the wrench's normal component; its tangential part is not used, see ``_update``);
       3. in flight the model predicts: free flight and the plant's Hunt-Crossley floor law (7)
@@ -326,9 +437,17 @@ class BallObserver3D(LeafSystem):
         self._lateral_threshold2 = params.lateral_threshold ** 2
         a_lat = h / (params.lateral_tau_eq + h)
         self._alpha_eq_axes = np.array([a_lat, a_lat, self._alpha_eq])
+        self._kalman = params.lateral_update == "kalman"
+        #: the horizontal measurement variance R(F_n) = this / F_n^2 [m^2] ("kalman",
+        #: ``lateral_measurement_variance``)
+        self.lateral_variance_at_1N = lateral_measurement_variance(
+            1.0, params.wrench_noise, lever=hand_lever(finger), model_error=params.lateral_model_error)
+        self._P0 = np.tile(np.array([params.lateral_initial_std[0] ** 2, 0.0, params.lateral_initial_std[1] ** 2]), 2)
         self._est = self.DeclareDiscreteState(x0)
         self._mode = self.DeclareDiscreteState(np.array([float(FLIGHT)]))
         self._w = self.DeclareDiscreteState(np.zeros(3))
+        # "kalman": the covariances of the horizontal update per world axis x, y [P_pp, P_pv, P_vv]
+        self._cov = self.DeclareDiscreteState(self._P0.copy()) if self._kalman else None
         self._pre = self.DeclareDiscreteState(np.zeros(12))
         self._post = self.DeclareDiscreteState(np.tile(x0[:3], 3))
         self._peak = self.DeclareDiscreteState(np.zeros(1))  # largest |F| of the current contact
@@ -359,6 +478,8 @@ class BallObserver3D(LeafSystem):
         context.SetDiscreteState(self._est, np.concatenate([p, np.asarray(velocity, float)]))
         context.SetDiscreteState(self._mode, np.array([float(FLIGHT)]))
         context.SetDiscreteState(self._w, np.zeros(3))
+        if self._cov is not None:
+            context.SetDiscreteState(self._cov, self._P0.copy())
         context.SetDiscreteState(self._pre, np.zeros(12))
         context.SetDiscreteState(self._post, np.tile(p, 3))
         context.SetDiscreteState(self._peak, np.zeros(1))
@@ -423,6 +544,11 @@ class BallObserver3D(LeafSystem):
         pos, vel = est_v[:3].copy(), est_v[3:].copy()
         was_contact = mode_v[0] == CONTACT
         w = w_v.copy()
+        kalman = self._cov is not None
+        if kalman:   # the horizontal Kalman state per world axis x, y: [position, velocity]
+            cov_v = get(self._cov)
+            xh = np.column_stack([est_v[:2], est_v[3:5]])
+            Ph = cov_v.reshape(2, 3).copy()
         raw = self._wrench_port.Eval(context)
         p_WE, R_WE = pose_from_vector(self._pose_port.Eval(context))
         h, b = self._h, self.ball
@@ -465,6 +591,17 @@ class BallObserver3D(LeafSystem):
             acc = self._gvec + max(-float(wrench[0]), 0.0) * R_WE[:, 0] / b.m_B
             pos = pos + vel * h + 0.5 * acc * h * h
             vel = vel + acc * h
+            if kalman:
+                # horizontally the Kalman update replaces the sliding mode's (computed above with
+                # the vertical one's vector step): the (64)-(65) point of variance R(F_n), off on the
+                # falling edge (lateral_fraction) and where the wrench pulls the ball towards the
+                # hand (F_n <= 0: no contact point, R infinite); then the model (4) prediction
+                F_n = -float(wrench[0])
+                if F_abs >= self.params.lateral_fraction * peak and F_n > 0.0:
+                    kalman_update(xh, Ph, y[:2], self.lateral_variance_at_1N / (F_n * F_n))
+                kalman_predict(xh, Ph, acc[:2], h, self.params.lateral_process_noise[1])
+                pos[:2], vel[:2] = xh[:, 0], xh[:, 1]
+                w[:2] = 0.0
             if use_spin:
                 # spin model: the ball rolls on (sticks to) the finger, so its surface point at
                 # the contact moves with the finger: r n x omega = (v_finger - v_ball)_t, i.e.
@@ -478,6 +615,8 @@ class BallObserver3D(LeafSystem):
         else:
             mode = FLIGHT
             w[:] = 0.0
+            if kalman:   # the constant-velocity prediction's covariance (its mean is the line below)
+                kalman_predict(xh, Ph, np.zeros(2), h, self.params.lateral_process_noise[0])
             pos[:2] = pos[:2] + vel[:2] * h
             vz = vel[2]
             pos[2], vel[2] = self._vertical_flight_step(pos[2], vel[2], h)
@@ -489,6 +628,9 @@ class BallObserver3D(LeafSystem):
                     # k / (1 + k) of it as a change of its velocity, k = I / (m r^2)
                     v_c = np.array([vel[0] - b.r_B * omega[1], vel[1] + b.r_B * omega[0]])
                     vel[:2] -= self._k_roll * v_c
+                    if kalman:   # v+ = (1 - k_roll) v- + k_roll r omega-terms: the velocity's rows scale
+                        Ph[:, 1] *= 1.0 - self._k_roll
+                        Ph[:, 2] *= (1.0 - self._k_roll) ** 2
                     omega[0], omega[1] = -vel[1] / b.r_B, vel[0] / b.r_B
                     on_floor = True
                 elif pos[2] >= b.r_B:
@@ -504,5 +646,7 @@ class BallObserver3D(LeafSystem):
         est_v[:3], est_v[3:] = pos, vel
         mode_v[0] = float(mode)
         w_v[:] = w
+        if kalman:
+            cov_v[:] = Ph.reshape(6)
         peak_v[0] = peak if mode == CONTACT else 0.0
         spin_v[:3], spin_v[3] = omega, float(on_floor)
