@@ -13,6 +13,7 @@ from systems.dribbling.observer3d import (
     BallObserver3D,
     BallObserver3DParams,
     hand_lever,
+    kalman_horizontal_acceleration,
     kalman_predict,
     kalman_update,
     lateral_measurement_variance,
@@ -203,7 +204,65 @@ def test_the_variance_grows_with_the_slope_of_the_line_of_action():
     s0 = BallObserver3DParams(lateral_update="kalman").lateral_initial_std[0] ** 2
     obs, est, start, y = _one_update((-1.0, 0.0, 5.0))
     K = s0 / (s0 + obs.lateral_variance_at_1N / 1.0)
-    np.testing.assert_allclose(est[:2] - start[:2], K * (y[:2] - start[:2]), rtol=1e-9, atol=1e-15)
+    # then the prediction over h with the whole force on the ball (kalman_horizontal_acceleration)
+    a = kalman_horizontal_acceleration((-1.0, 0.0, 5.0), R_UP, Ball6DParams().m_B)
+    np.testing.assert_allclose(a, [5.0 / Ball6DParams().m_B, 0.0], rtol=1e-14)   # z_EE = -x_W, ball pushed by -F
+    np.testing.assert_allclose(est[:2] - start[:2], K * (y[:2] - start[:2]) + 0.5 * a * H * H, rtol=1e-9, atol=1e-15)
     assert K < 0.8 * s0 / (s0 + obs.lateral_variance_at_1N / 26.0)
     _, est, start, _ = _one_update((2.0, 0.0, 5.0))
     np.testing.assert_allclose(est[:2], start[:2], atol=1e-15)
+
+
+def _rolling_under_friction(params, F_t=1.0, t_end=0.3):
+    """A ball on the horizontal finger (|F_n| = m g) pushed along it by a constant tangential
+    (friction) force F_t [N]: x(t) = x0 + a t^2 / 2 along z_EE, a = F_t / m_B. The observer gets
+    the exact wrench of each sample (the moment about {EE} through the ball's contact point) and
+    starts at the true state: the errors of its raw velocity estimate along the finger [m/s]
+    over the run, and a t_end."""
+    ball, fp = Ball6DParams(), FingerParams()
+    m, g, r = ball.m_B, ball.g, ball.r_B
+    a = F_t / m
+    p_WE = np.array([0.1, 0.2, 0.4])
+    K = float(finger_stiffness(0.15, fp))
+    c0 = np.array([fp.delta_x + r - m * g / K, 0.0, fp.delta_z + 0.12])
+    F = np.array([-m * g, 0.0, -F_t])            # on the hand: the ball is pushed by -F, +z_EE by F_t
+    obs = BallObserver3D(ball, fp, params, initial_estimate=(p_WE + R_UP @ c0, (0.0, 0.0, 0.0)))
+    ctx = obs.CreateDefaultContext()
+    obs.GetInputPort("hand_pose").FixValue(ctx, pose_vector(p_WE, R_UP))
+    port = obs.GetInputPort("contact_wrench_EE")
+    sim = Simulator(obs, ctx)
+    errs = []
+    n = int(round(t_end / H))
+    for k in range(n):
+        t = k * H
+        c = c0 + np.array([0.0, 0.0, 0.5 * a * t * t])
+        _, r_C, _ = finger_contact(c, fp, r)
+        w = np.concatenate([F, np.cross(r_C, F)])
+        if k == 0:   # the pre-filter at rest on the contact's wrench
+            ctx.get_mutable_discrete_state(obs._pre).set_value(np.tile(w, 2))
+        port.FixValue(ctx, w)
+        sim.AdvanceTo(t)
+        v_true = R_UP @ np.array([0.0, 0.0, a * t])
+        errs.append(obs.GetOutputPort("ball_state_estimate").Eval(ctx)[3] - v_true[0])
+    return np.array(errs), a * t_end
+
+
+def test_the_prediction_carries_the_fingers_tangential_force():
+    """Newton for the ball's centre in contact, m xddot = m g - R_WE F: the horizontal Kalman
+    prediction takes the finger's tangential (friction) force too. Under a constant 1 N
+    friction force (1.7 m/s^2 along the finger, 0.5 m/s after 0.3 s) the velocity estimate
+    stays on the truth (error < 1 % of the reached speed, against the constant-velocity model's
+    bias a / k_v of the steady gains, which a normal-force-only prediction leaves: > 5 % here)."""
+    p = BallObserver3DParams(lateral_update="kalman")
+    errs, v_end = _rolling_under_friction(p)
+    assert np.max(np.abs(errs[100:])) < 0.01 * v_end
+    # the same run without the force in the model: the same ball seen through (64)-(65) only
+    # (the constant-velocity model with the measured process noise) lags by the bias above
+    import systems.dribbling.observer3d as o3
+    orig = o3.kalman_horizontal_acceleration
+    try:
+        o3.kalman_horizontal_acceleration = lambda F, R, m: np.zeros(2)
+        errs0, _ = _rolling_under_friction(p)
+    finally:
+        o3.kalman_horizontal_acceleration = orig
+    assert np.mean(np.abs(errs0[-50:])) > 0.05 * v_end

@@ -162,6 +162,19 @@ def kalman_update(x: np.ndarray, P: np.ndarray, y: ArrayLike, R: float) -> np.nd
     return kp
 
 
+def kalman_horizontal_acceleration(force_EE: ArrayLike, R_WE: np.ndarray, m_B: float) -> np.ndarray:
+    """The ball's horizontal acceleration [m/s^2] (world x, y) in contact from the estimated
+    contact force ``force_EE`` (the ball on the hand, in {EE}) as the known input of the
+    horizontal Kalman prediction (``kalman_predict``): Newton's law for the ball's centre,
+    xddot = g - R_WE F / m_B, with the whole force, normal part and the finger's tangential
+    (friction) part, as the ball takes both. g has no horizontal part. A wrench that pulls the
+    ball towards the hand (F_n = -F_x <= 0) has no contact and no friction: zero."""
+    F = np.asarray(force_EE, float)
+    if -float(F[0]) <= 0.0:
+        return np.zeros(2)
+    return -(R_WE @ F)[:2] / m_B
+
+
 #: The horizontal corrections of ``BallObserver3D`` (``BallObserver3DParams.lateral_update``).
 LATERAL_UPDATES = ("sliding", "kalman")
 
@@ -222,7 +235,11 @@ class BallObserver3DParams:
             against the model): the finger's tangential (friction) force changes the horizontal
             velocity by 0.024-0.032 m/s RMS per 145 ms contact beyond the normal force's share,
             q_contact = 0.03^2 / 0.15 = 6e-3; the floor's friction by 0.012 m/s RMS per 0.36 s
-            flight, q_flight = 0.012^2 / 0.36 = 4e-4.
+            flight, q_flight = 0.012^2 / 0.36 = 4e-4. The contact prediction now carries the
+            estimated tangential force (``kalman_horizontal_acceleration``), so what it leaves
+            out is that force's estimation error: measured (LWR, 2 s, per contact) 0.004-0.022
+            m/s against the true impulse, where the normal force alone missed 0.017-0.127 m/s;
+            q_contact is kept at the friction's 6e-3, an upper bound (not re-measured over 10 s).
         lateral_initial_std: (position [m], velocity [m/s]) standard deviations per horizontal
             axis of the initial estimate ("kalman"; ``initial_estimate``,
             ``set_initial_estimate``): (5 cm, 0.1 m/s), the diagrams' initial estimate errors of 3 cm.
@@ -353,7 +370,9 @@ class BallObserver3D(LeafSystem):
          correction; with ``lateral_update = "kalman"`` the horizontal ones get a Kalman update
          of position and velocity with the point's variance R(F_n) instead), then the model (4) predicts the next sample with the measured normal
          force: xddot = g + max(-F_x, 0) x_EE / m_B (the finger pushes the ball along +x_EE with
-         minus the wrench's normal component; its tangential part is not used, see ``_update``);
+         minus the wrench's normal component; its tangential part is not used, see ``_update``;
+         the horizontal Kalman prediction of ``lateral_update = "kalman"`` takes the whole
+         force, ``kalman_horizontal_acceleration``);
       3. in flight the model predicts: free flight and the plant's Hunt-Crossley floor law (7)
          vertically (``floor``), constant horizontal velocity (the observer knows no spin, so the floor's
          friction on the horizontal motion is left to the next contact's correction);
@@ -587,7 +606,10 @@ class BallObserver3D(LeafSystem):
             w -= dv
             # model (4) driven by the measured normal force (the finger pushes along +x_EE);
             # the tangential part of an estimated wrench is mostly load-compensation error
-            # (~1 N in the arm simulation, i.e. 1.7 m/s^2 of spurious lateral acceleration)
+            # (~1 N in the arm simulation, i.e. 1.7 m/s^2 of spurious lateral acceleration) for
+            # the sliding mode, whose clipped steps cannot weigh it; the Kalman prediction below
+            # takes it (kalman_horizontal_acceleration: on the LWR the estimated tangential
+            # impulse per contact is within 0.02 m/s of the true one, the friction's 0.02-0.13)
             acc = self._gvec + max(-float(wrench[0]), 0.0) * R_WE[:, 0] / b.m_B
             pos = pos + vel * h + 0.5 * acc * h * h
             vel = vel + acc * h
@@ -595,11 +617,13 @@ class BallObserver3D(LeafSystem):
                 # horizontally the Kalman update replaces the sliding mode's (computed above with
                 # the vertical one's vector step): the (64)-(65) point of variance R(F_n), off on the
                 # falling edge (lateral_fraction) and where the wrench pulls the ball towards the
-                # hand (F_n <= 0: no contact point, R infinite); then the model (4) prediction
+                # hand (F_n <= 0: no contact point, R infinite); then the prediction with the
+                # whole estimated force on the ball, the finger's friction included
                 F_n = -float(wrench[0])
                 if F_abs >= self.params.lateral_fraction * peak and F_n > 0.0:
                     kalman_update(xh, Ph, y[:2], self.lateral_variance_at_1N / (F_n * F_n))
-                kalman_predict(xh, Ph, acc[:2], h, self.params.lateral_process_noise[1])
+                kalman_predict(xh, Ph, kalman_horizontal_acceleration(wrench[:3], R_WE, b.m_B), h,
+                               self.params.lateral_process_noise[1])
                 pos[:2], vel[:2] = xh[:, 0], xh[:, 1]
                 w[:2] = 0.0
             if use_spin:
