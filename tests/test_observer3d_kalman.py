@@ -12,6 +12,7 @@ from systems.dribbling.contact import FingerParams, ball_position_from_wrench, f
 from systems.dribbling.observer3d import (
     BallObserver3D,
     BallObserver3DParams,
+    compression_at_estimate,
     hand_lever,
     kalman_horizontal_acceleration,
     kalman_predict,
@@ -266,3 +267,57 @@ def test_the_prediction_carries_the_fingers_tangential_force():
     finally:
         o3.kalman_horizontal_acceleration = orig
     assert np.mean(np.abs(errs0[-50:])) > 0.05 * v_end
+
+
+def _falling_edge(update, dz_64=0.03):
+    """A ball at rest on the finger, first at 15 N (exact wrench, 0.3 s: the estimates settle),
+    then at 4 N (a contact's falling edge, below lateral_fraction of its peak) for 30 ms with a
+    moment error that puts the (64) point ``dz_64`` [m] off along the finger. The true centre
+    is the quasi-static one of each force at the same place: the vertical estimate's error at
+    the end [m], the (65) centre's vertical error from the (64) point, and the estimate's
+    horizontal error [m]."""
+    ball, fp = Ball6DParams(), FingerParams()
+    p_WE = np.array([0.1, 0.2, 0.4])
+    z_C = fp.delta_z + 0.17
+    K = float(finger_stiffness(z_C - fp.delta_z, fp))
+
+    def state(F_n, dz):
+        c_E = np.array([fp.delta_x + ball.r_B - F_n / K, 0.0, z_C])
+        _, r_C, _ = finger_contact(c_E, fp, ball.r_B)
+        F = np.array([-F_n, 0.0, 0.0])
+        return p_WE + R_UP @ c_E, np.concatenate([F, np.cross(r_C + [0.0, 0.0, dz], F)])
+
+    c0, w0 = state(15.0, 0.0)
+    obs = BallObserver3D(ball, fp, BallObserver3DParams(lateral_update=update), initial_estimate=(c0, (0.0, 0.0, 0.0)))
+    ctx = obs.CreateDefaultContext()
+    obs.GetInputPort("hand_pose").FixValue(ctx, pose_vector(p_WE, R_UP))
+    port = obs.GetInputPort("contact_wrench_EE")
+    port.FixValue(ctx, w0)
+    ctx.get_mutable_discrete_state(obs._pre).set_value(np.tile(w0, 2))
+    sim = Simulator(obs, ctx)
+    sim.AdvanceTo(0.3)
+    c1, w1 = state(4.0, dz_64)
+    port.FixValue(ctx, w1)
+    sim.AdvanceTo(0.33)
+    est = obs.GetOutputPort("ball_state_estimate").Eval(ctx)
+    y = p_WE + R_UP @ ball_position_from_wrench(w1, fp, ball.r_B)
+    return est[2] - c1[2], y[2] - c1[2], np.linalg.norm(est[:2] - c1[:2])
+
+
+def test_the_compression_is_taken_at_the_estimates_place_on_the_finger():
+    """(65)'s compression |F_n| / K(z) at the horizontal estimate's place on the finger
+    (``compression_at_estimate``): on a falling edge whose (64) point is 3 cm off along the
+    finger (4 N, K ~ z_F^-3: the (65) centre 4 mm off vertically), the "kalman" observer's
+    height stays on the truth (< 0.3 mm), the "sliding" one's follows the (64) point; the
+    closed form: at z_C = the (64) point's own z it is the identity, and elsewhere the shift
+    |F_x| (1 / K(z_64) - 1 / K(z_C)) along the normal."""
+    ez_k, ey, eh = _falling_edge("kalman")
+    ez_s, _, _ = _falling_edge("sliding")
+    assert abs(ey) > 3e-3                         # the (64)-(65) point is off by the K(z) error
+    assert abs(ez_k) < 3e-4 and eh < 1e-3        # kalman: at the true height, the place kept
+    assert abs(ez_s) > 0.7 * abs(ey)             # sliding: the vertical channel follows the point
+    fp = FingerParams()
+    r = np.array([0.1, 0.0, 0.2])
+    np.testing.assert_allclose(compression_at_estimate(r, -5.0, 0.2, fp), r, rtol=0, atol=1e-15)
+    Ka, Kb = finger_stiffness(0.2 - fp.delta_z, fp), finger_stiffness(0.23 - fp.delta_z, fp)
+    np.testing.assert_allclose(compression_at_estimate(r, -5.0, 0.23, fp), r + [5.0 / Ka - 5.0 / Kb, 0, 0], rtol=1e-14)

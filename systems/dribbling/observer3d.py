@@ -175,6 +175,27 @@ def kalman_horizontal_acceleration(force_EE: ArrayLike, R_WE: np.ndarray, m_B: f
     return -(R_WE @ F)[:2] / m_B
 
 
+def compression_at_estimate(r_EB: ArrayLike, F_x: float, z_C: float, finger: FingerParams) -> np.ndarray:
+    """The ball centre ``r_EB`` in {EE} of (64)-(65) (``contact.ball_position_from_wrench``,
+    r_C + (r_B - |F_n| / K(z_C(64))) e_x) with the finger's compression |F_n| / K evaluated at
+    ``z_C`` [m], the estimate's place along the finger (z_EE), instead of at the (64) point's
+    own z: r_EB + |F_x| (1 / K(z_(64)) - 1 / K(z_C)) e_x, K of (17) (``finger_stiffness``).
+
+    Why ("kalman" observer): at small |F| the (64) point scatters along the finger by
+    |Delta M| / |F| (the load-compensation error on a contact's falling edge), and K ~ z_F^-3
+    turns a shift Delta z into a compression error of about 3 d Delta z / z_F, straight into
+    the ball's height. Measured on the LWR (2 s, the contact released at -2.9 m/s): the (64)
+    point 0.3 -> 41 mm off along the finger as |F| falls 8.7 -> 3.2 N, the compression 0.2 ->
+    9.9 mm off, the vertical velocity estimate at release 0.29 m/s off. The horizontal Kalman
+    estimate keeps the place to a few mm (its update is off on the falling edge,
+    ``lateral_fraction``). ``F_x`` the wrench's normal component [N]."""
+    r = np.array(r_EB, float)
+    Fn = abs(float(F_x))
+    r[0] += Fn / float(finger_stiffness(float(r[2]) - finger.delta_z, finger)) - Fn / float(
+        finger_stiffness(float(z_C) - finger.delta_z, finger))
+    return r
+
+
 #: The horizontal corrections of ``BallObserver3D`` (``BallObserver3DParams.lateral_update``).
 LATERAL_UPDATES = ("sliding", "kalman")
 
@@ -579,6 +600,11 @@ class BallObserver3D(LeafSystem):
         F2 = float(wrench[:3] @ wrench[:3])
         if F2 > self.params.contact_threshold ** 2:
             r_EB = self._ball_from_wrench(wrench, self.finger, b.r_B)  # (64)-(65)
+            if kalman and r_EB is not None and isinstance(self.finger, FingerParams):
+                # (65)'s compression at the estimate's place on the finger, not at this sample's
+                # (64) point (compression_at_estimate)
+                r_EB = compression_at_estimate(r_EB, float(wrench[0]), float(R_WE[:, 2] @ (pos - p_WE)),
+                                               self.finger)
         peak = peak_v[0]
         omega, on_floor = spin_v[:3].copy(), spin_v[3] > 0.5
         use_spin = self.params.spin_model and self._hvel_port.HasValue(context)
