@@ -237,14 +237,18 @@ class BallObserver3DParams:
             and no force gate (``lateral_threshold`` then only sets the pre-filter's reference
             force): weak contacts correct by their small gain, and the covariance keeps the
             memory of the earlier ones (the sliding mode steps to the latest point, up to 1 cm
-            per sample). Measured, LWR diagram (10 s, seed 0): nominal RMS 0.401 -> 0.394 cm;
-            under the wrist noise 0.5 N / 0.05 Nm kept (1.90 / 1.55 / 1.63 cm, seeds 0-2) where
-            "sliding" loses the ball at 9.33 / 8.28 / 4.64 s (the weak contacts' lock-out under
-            the gate, docs/architecture.md). Not the default: on the elastic arm, whose (64)
-            points at 3-5 N are biased by 28 mm (0.11 Nm / |F|, a bias the variance model does
-            not hold), the nominal RMS rises 1.145 -> 1.866 cm, and on the LWR the estimate
-            along gravity in the ramp-in (1-2 s) rises 1.1 -> 2.3 cm (the hand follows another
-            horizontal estimate; the contacts move on the finger).
+            per sample). In contact the prediction takes the whole estimated force, the finger's
+            friction included (``kalman_horizontal_acceleration``), and (65)'s compression is
+            taken at the estimate's place on the finger (``compression_at_estimate``).
+            Measured, LWR diagram (10 s, seed 0, RMS after 3 s): nominal 0.401 ("sliding") ->
+            0.338 cm; under the wrist noise 0.5 N / 0.05 Nm kept, 0.86 cm (seed 0), where
+            "sliding" loses the ball at 9.33 / 8.28 / 4.64 s (seeds 0-2; the weak contacts'
+            lock-out under the gate, docs/architecture.md); 2 s run, vertical RMS after 1 s
+            0.54 cm ("sliding" 0.74). Not the default: on the elastic arm, whose (64) points at
+            3-5 N are biased by 28 mm (0.11 Nm / |F|, a bias the variance model does not hold),
+            the nominal RMS rose 1.145 -> 1.866 cm (before the two changes above, not
+            re-measured), and on the LWR with the re-entry (``cycle_feedback``) and a ball 10 %
+            heavier the releases after 1 s stay at 2.06-2.85 m/s (2.38-2.65 with "sliding").
         lateral_model_error: sigma_0 [Nm] of ``lateral_measurement_variance`` ("kalman"): the
             sensing chain's moment error without noise (0.03 Nm: on the LWR diagram, nominal,
             the per-sample horizontal error of (64)-(65) times |F| is 0.002-0.016 Nm for 3-15 N
