@@ -108,28 +108,6 @@ def test_bad_constructor_arguments():
         BallObserver3D(floor=1.0)
 
 
-def test_weak_contact_corrects_only_the_vertical_channel():
-    """Below lateral_threshold the horizontal estimate is left to the model (documented)."""
-    ball, fp = Ball6DParams(), FingerParams()
-    m, g, r = ball.m_B, ball.g, ball.r_B
-    p_WE = np.array([0.1, 0.2, 0.4])
-    K = float(finger_stiffness(0.15, fp))
-    c_E = np.array([fp.delta_x + r - m * g / K, 0.01, fp.delta_z + 0.15])
-    c_W = p_WE + R_UP @ c_E
-    _, r_C, _ = finger_contact(c_E, fp, r)
-    F = np.array([-m * g, 0.0, 0.0])
-    start = c_W + [0.03, -0.02, 0.03]
-    obs = BallObserver3D(ball, fp, initial_estimate=(start, (0.0, 0.0, 0.0)))
-    ctx = obs.CreateDefaultContext()
-    obs.GetInputPort("contact_wrench_EE").FixValue(ctx, np.concatenate([F, np.cross(r_C, F)]))
-    obs.GetInputPort("hand_pose").FixValue(ctx, pose_vector(p_WE, R_UP))
-    Simulator(obs, ctx).AdvanceTo(0.5)
-    est = obs.GetOutputPort("ball_state_estimate").Eval(ctx)
-    # R_UP maps world x, y to the finger plane: those stay at the start; world z converges
-    assert np.allclose(est[:2], start[:2], atol=1e-9)
-    assert est[2] == pytest.approx(c_W[2], abs=1e-6)
-
-
 @pytest.mark.parametrize("spin_model", [True, False])
 def test_floor_bounce_with_spin_against_ball6d(spin_model):
     """A spinning ball bouncing on the floor (Ball6D with LuGre friction) and the observer's

@@ -120,6 +120,16 @@ def _weak_contact(params=None, t_end=0.5, settled_pre_filter=False):
     return obs, ctx, c_W, start, m * g
 
 
+def test_sliding_default_corrects_only_the_vertical_channel_at_a_weak_contact():
+    """The default "sliding" channel: below lateral_threshold (10 N) the horizontal estimate is
+    left to the model, so at 5.9 N world x, y stay at the start while world z converges."""
+    obs, ctx, c_W, start, _ = _weak_contact(BallObserver3DParams(), t_end=0.5)
+    est = obs.GetOutputPort("ball_state_estimate").Eval(ctx)
+    # R_UP maps world x, y to the finger plane: those stay at the start; world z converges
+    assert np.allclose(est[:2], start[:2], atol=1e-9)
+    assert est[2] == pytest.approx(c_W[2], abs=1e-6)
+
+
 def test_a_weak_contact_moves_the_estimate_by_the_gains_share():
     """One update on a 5.9 N contact (under the former 10 N gate) from the prior covariance
     diag(sigma_p^2, sigma_v^2): the horizontal estimate moves by K = sigma_p^2 / (sigma_p^2 + R(|F|))
