@@ -244,11 +244,12 @@ class BallObserver3DParams:
             0.338 cm; under the wrist noise 0.5 N / 0.05 Nm kept, 0.86 cm (seed 0), where
             "sliding" loses the ball at 9.33 / 8.28 / 4.64 s (seeds 0-2; the weak contacts'
             lock-out under the gate, docs/architecture.md); 2 s run, vertical RMS after 1 s
-            0.54 cm ("sliding" 0.74). Not the default: on the elastic arm, whose (64) points at
-            3-5 N are biased by 28 mm (0.11 Nm / |F|, a bias the variance model does not hold),
-            the nominal RMS rose 1.145 -> 1.866 cm (before the two changes above, not
-            re-measured), and on the LWR with the re-entry (``cycle_feedback``) and a ball 10 %
-            heavier the releases after 1 s stay at 2.06-2.85 m/s (2.38-2.65 with "sliding").
+            0.54 cm ("sliding" 0.74); the fault campaign's first levels 9/12 (5/12). Not the
+            default: on the elastic arm, whose (64) points at 3-5 N are biased by 28 mm
+            (0.11 Nm / |F|, a bias the variance model does not hold), the nominal 10 s run
+            loses the ball at 2.32 s (1.866 cm RMS, kept, before the two changes above), and on
+            the LWR with the re-entry (``cycle_feedback``) and a ball 10 % heavier the releases
+            after 1 s stay at 2.06-2.85 m/s (2.38-2.65 with "sliding").
         lateral_model_error: sigma_0 [Nm] of ``lateral_measurement_variance`` ("kalman"): the
             sensing chain's moment error without noise (0.03 Nm: on the LWR diagram, nominal,
             the per-sample horizontal error of (64)-(65) times |F| is 0.002-0.016 Nm for 3-15 N
