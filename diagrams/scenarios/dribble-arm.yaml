@@ -184,6 +184,44 @@ observer:
   # turn into velocity errors of ~0.5 m/s; the horizontal ball velocity changes slowly (only through
   # the hand tilt).
   lateral_tau_eq: 0.1
+  # the horizontal channels' correction: "sliding" (default) the sliding mode (51)-(55) per axis,
+  # gated by lateral_threshold; "kalman" a per-axis Kalman update of position and velocity
+  # (kalman_update, not in the paper) with the (64)-(65) point as measurement of variance R(F_n)
+  # (lateral_measurement_variance) and no force gate (lateral_threshold then only sets the
+  # pre-filter's reference force): weak contacts correct by their small gain, and the covariance
+  # keeps the memory of the earlier ones (the sliding mode steps to the latest point, up to 1 cm per
+  # sample). In contact the prediction takes the whole estimated force, the finger's friction
+  # included (kalman_horizontal_acceleration), and (65)'s compression is taken at the estimate's
+  # place on the finger (compression_at_estimate). Measured, LWR diagram (10 s, seed 0, RMS after 3
+  # s): nominal 0.401 ("sliding") -> 0.338 cm; under the wrist noise 0.5 N / 0.05 Nm kept, 0.86 cm
+  # (seed 0), where "sliding" loses the ball at 9.33 / 8.28 / 4.64 s (seeds 0-2; the weak contacts'
+  # lock-out under the gate, docs/architecture.md); 2 s run, vertical RMS after 1 s 0.54 cm
+  # ("sliding" 0.74); the fault campaign's first levels 9/12 (5/12). Not the default: on the elastic
+  # arm, whose (64) points at 3-5 N are biased by 28 mm (0.11 Nm / |F|, a bias the variance model
+  # does not hold), the nominal 10 s run loses the ball at 2.32 s (1.866 cm RMS, kept, before the
+  # two changes above), and on the LWR with the re-entry (cycle_feedback) and a ball 10 % heavier
+  # the releases after 1 s stay at 2.06-2.85 m/s (2.38-2.65 with "sliding").
+  lateral_update: sliding
+  # sigma_0 [Nm] of lateral_measurement_variance ("kalman"): the sensing chain's moment error
+  # without noise (0.03 Nm: on the LWR diagram, nominal, the per-sample horizontal error of
+  # (64)-(65) times |F| is 0.002-0.016 Nm for 3-15 N and 0.029 Nm for 15-20 N on a contact's rising
+  # edge and peak; 0.035-0.06 Nm on its falling edge).
+  lateral_model_error: 0.03
+  # (q_flight, q_contact) [m^2/s^3] ("kalman"), the power spectral density of the white horizontal
+  # acceleration the constant-velocity model leaves out, in flight and in contact. Measured on the
+  # LWR diagram (nominal, 10 s; the true ball against the model): the finger's tangential (friction)
+  # force changes the horizontal velocity by 0.024-0.032 m/s RMS per 145 ms contact beyond the
+  # normal force's share, q_contact = 0.03^2 / 0.15 = 6e-3; the floor's friction by 0.012 m/s RMS
+  # per 0.36 s flight, q_flight = 0.012^2 / 0.36 = 4e-4. The contact prediction now carries the
+  # estimated tangential force (kalman_horizontal_acceleration), so what it leaves out is that
+  # force's estimation error: measured (LWR, 2 s, per contact) 0.004-0.022 m/s against the true
+  # impulse, where the normal force alone missed 0.017-0.127 m/s; q_contact is kept at the
+  # friction's 6e-3, an upper bound (not re-measured over 10 s).
+  lateral_process_noise: [0.0004, 0.006]
+  # (position [m], velocity [m/s]) standard deviations per horizontal axis of the initial estimate
+  # ("kalman"; initial_estimate, set_initial_estimate): (5 cm, 0.1 m/s), the diagrams' initial
+  # estimate errors of 3 cm.
+  lateral_initial_std: [0.05, 0.1]
   # predict the ball's spin and its effect on the floor bounce (needs the hand_spatial_velocity
   # input; see the class docstring). Not in the paper.
   spin_model: true
