@@ -142,9 +142,11 @@ braking steps, 12 samples in P2 and the settle, the inverse dynamics at each; 5 
 quartic P4 before, 9-10 ms with 20-30 braking steps), the dense check 28-37 ms; the nominal cold
 plan 74-76 ms (its region's first point is feasible: one evaluation; 383-623 ms with a 7-gradient
 repair before), cold plans of the human-like spread with a repair 0.37-0.70 s (9 throws, 3-11
-gradients; target <= 1 s), the median of eight warm re-plans 38 ms (target 50 ms; a kept warm
-start is one evaluation, the IK and the dense check; a failed one returns without the dense
-check). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed (four before the
+gradients; target <= 1 s), the median of eight warm re-plans 38 ms with the plain quintic
+approach and 48.6-53.7 ms with the shaped one on the quiet machine (load 0.5; two runs of
+``benchmarks/arm_catch_planner.py``, the nominal cold plan 83-96 ms there; target 50 ms: at its
+edge; a kept warm start is one evaluation, the IK and the dense check; a failed one returns
+without the dense check). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed (four before the
 braking along the path). Before the search (SNOPT from an analytic guess, IPOPT as fallback):
 2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
 
