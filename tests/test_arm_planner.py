@@ -453,3 +453,28 @@ def test_a_diverging_p3_motion_is_infeasible_not_a_crash(q_catch):
                   1e-3, 1e-3)
     assert ok.constraints(np.array([cold_plan().gamma, cold_plan().t_f, cold_plan().nu0, cold_plan().T4]))[
         "P3 integration"][0] == -1.0
+
+
+def test_vectorised_dynamics_equal_the_plants_calls():
+    """``ArmModel.dynamics`` (one vectorised Newton-Euler pass over the samples, read from the
+    plant) equals the plant's per-sample ``CalcInverseDynamics`` (35) and the box point's
+    n . (a_P - g) by the plant's Jacobian and bias, to rounding, over the joint ranges at up to
+    the speed and acceleration limits; a sample's result does not depend on the others."""
+    model = arm_model(PARAMS.box)
+    rng = np.random.default_rng(3)
+    n = 60
+    Q = rng.uniform(model.q_lower, model.q_upper, (n, 7))
+    V = rng.uniform(-1.0, 1.0, (n, 7)) * model.v_max
+    A = rng.uniform(-1.0, 1.0, (n, 7)) * np.asarray(PARAMS.acceleration_limits)
+    tau, gamma = model.dynamics(Q, V, A)
+    assert model.chain is not None and tau.shape == (n, 7) and gamma.shape == (n,)
+    ref_tau = np.array([model.inverse_dynamics(*x) for x in zip(Q, V, A)])
+    ref_gamma = np.array([model.normal_acceleration(*x) for x in zip(Q, V, A)])
+    assert np.max(np.abs(tau - ref_tau)) <= 1e-10 * np.max(np.abs(ref_tau))
+    assert np.max(np.abs(gamma - ref_gamma)) <= 1e-10 * np.max(np.abs(ref_gamma))
+    one_tau, one_gamma = model.dynamics(Q[7], V[7], A[7])
+    assert np.allclose(one_tau[0], tau[7], rtol=0, atol=1e-12) and abs(one_gamma[0] - gamma[7]) <= 1e-12
+    # at rest the torques hold the arm against gravity and the box feels -g along its normal
+    t0, g0 = model.dynamics(Q, np.zeros((n, 7)), np.zeros((n, 7)))
+    n_world = np.array([model.pose(q)[1] for q in Q])
+    assert np.allclose(g0, -(n_world @ GRAVITY), atol=1e-12)

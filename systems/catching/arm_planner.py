@@ -285,8 +285,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+from pydrake.multibody.tree import JacobianWrtVariable, JointActuatorIndex, JointIndex, MultibodyForces, SpatialInertia
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolutionResult
 from pydrake.systems.framework import Context, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
@@ -540,6 +541,153 @@ class ArmCatchPlan:
         return q, self.trajectory.EvalDerivative(tt, 1).ravel(), self.trajectory.EvalDerivative(tt, 2).ravel()
 
 
+class _ChainDynamics:
+    """The plant's inverse dynamics (35) and the relative normal acceleration n . (a_P - g) of the
+    box point, vectorised over N samples (numpy over the samples at once, one pass of the
+    recursive Newton-Euler algorithm): the dense check and the program's rows need them at
+    hundreds of instants, where one ``CalcInverseDynamics`` call per sample costs about 18 us
+    and one ``normal_acceleration`` call 30 us. The kinematic tree, joint axes, fixed frames and
+    spatial inertias are read from the finalised ``MultibodyPlant`` (not from the urdf): the
+    same model, so the results equal the plant's to rounding (tested against
+    ``CalcInverseDynamics`` and ``normal_acceleration``). Gravity enters as the world's
+    acceleration -g (so tau = M(q) a + C(q, v) v - tau_g(q) and a_P - g come out of one pass).
+    ``build`` returns None for a plant it does not cover (a joint other than revolute or weld,
+    joint damping, reflected rotor inertia, a force element other than gravity): the caller then
+    uses the plant's per-sample calls."""
+
+    def __init__(self, bodies: list, gravity: NDArray[np.float64], nv: int, hand: int, p_HP: NDArray[np.float64],
+                 n_H: NDArray[np.float64]):
+        # the moving bodies (welded bodies merged into them) in topological order: (parent slot,
+        # R_PF, p_PF, joint axis in F, velocity index, R_MB, p_MB, mass, com in B, rotational
+        # inertia about Bo in B); slot 0 is the world
+        self.bodies, self.g, self.nv, self.hand, self.p_HP, self.n_H = bodies, gravity, nv, hand, p_HP, n_H
+
+    @classmethod
+    def build(cls, plant: MultibodyPlant, frame: Any, p_HP: NDArray[np.float64],
+              n_H: NDArray[np.float64]) -> _ChainDynamics | None:
+        if plant.num_force_elements() != 1 or plant.num_velocities() != plant.num_positions():
+            return None
+        for i in range(plant.num_actuators()):
+            if plant.get_joint_actuator(JointActuatorIndex(i)).default_reflected_inertia() != 0.0:
+                return None
+        joints = {}
+        for i in range(plant.num_joints()):
+            j = plant.get_joint(JointIndex(i))
+            if j.type_name() not in ("revolute", "weld"):
+                return None
+            if j.num_velocities() and np.any(np.asarray(j.default_damping_vector()) != 0.0):
+                return None
+            joints[int(j.child_body().index())] = j
+        world = int(plant.world_body().index())
+        # a body welded to its parent joins the parent's slot (its inertia added there): each slot
+        # is one moving body of the recursion; where[b] = (slot, X_SB, the pose of b in the slot)
+        where = {world: (0, RigidTransform())}
+        inertia: list = [SpatialInertia.Zero()]
+        rows: list = []           # per moving slot: (parent slot, X_SF, axis, velocity index, X_MB)
+        frontier = [world]
+        while frontier:
+            parent = frontier.pop(0)
+            for child, j in sorted(joints.items()):
+                if int(j.parent_body().index()) != parent or child in where:
+                    continue
+                ps, X_SP = where[parent]
+                X_SF = X_SP.multiply(j.frame_on_parent().GetFixedPoseInBodyFrame())
+                X_MB = j.frame_on_child().GetFixedPoseInBodyFrame().inverse()
+                if j.type_name() == "weld":
+                    where[child] = (ps, X_SF.multiply(j.X_FM()).multiply(X_MB))
+                else:
+                    rows.append((ps, X_SF, np.asarray(j.revolute_axis(), float), int(j.velocity_start()), X_MB))
+                    inertia.append(SpatialInertia.Zero())
+                    where[child] = (len(rows), RigidTransform())
+                slot, X_SB = where[child]
+                M_BBo_B = plant.get_body(j.child_body().index()).default_spatial_inertia()
+                # the body's inertia about the slot's origin, in the slot's frame
+                inertia[slot] += M_BBo_B.ReExpress(X_SB.rotation()).Shift(-X_SB.translation())
+                frontier.append(child)
+        if len(where) != plant.num_bodies():
+            return None
+        bodies = []
+        for k, (ps, X_SF, axis, index, X_MB) in enumerate(rows, start=1):
+            M = inertia[k]
+            bodies.append((ps, X_SF.rotation().matrix(), X_SF.translation(), axis, index, X_MB.rotation().matrix(),
+                           X_MB.translation(), float(M.get_mass()), np.asarray(M.get_com(), float),
+                           M.CalcRotationalInertia().CopyToFullMatrix3()))
+        if not frame.GetFixedPoseInBodyFrame().IsExactlyIdentity():
+            return None
+        hand, X_SH = where[int(frame.body().index())]
+        p_HP = X_SH.multiply(np.asarray(p_HP, float))
+        n_H = X_SH.rotation().multiply(np.asarray(n_H, float))
+        g = np.asarray(plant.gravity_field().gravity_vector(), float)
+        return cls(bodies, g, plant.num_velocities(), hand, p_HP, n_H)
+
+    def evaluate(self, Q: ArrayLike, V: ArrayLike, A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(tau (N x nv), gamma (N,)) at the N samples (rows of Q, V, A): tau = M(q) a + C(q, v) v
+        - tau_g(q) of (35) and n . (a_P - g) of the box point P."""
+        Q, V, A = (np.atleast_2d(np.asarray(x, float)) for x in (Q, V, A))
+        N = Q.shape[0]
+
+        def cross(a, b):        # row-wise a x b of (N, 3) arrays
+            a0, a1, a2, b0, b1, b2 = a[:, 0], a[:, 1], a[:, 2], b[:, 0], b[:, 1], b[:, 2]
+            return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+
+        def rmul(R, C):         # R C for (N, 3, 3) R and a constant 3 x 3 C (one matrix product)
+            return (R.reshape(3 * N, 3) @ C).reshape(N, 3, 3)
+
+        def rvec(R, x):         # R x for (N, 3, 3) R and (N, 3) or constant (3,) x
+            return (R.reshape(3 * N, 3) @ x).reshape(N, 3) if x.ndim == 1 else np.einsum("nij,nj->ni", R, x)
+
+        R = [np.broadcast_to(np.eye(3), (N, 3, 3)).copy()]
+        p = [np.zeros((N, 3))]
+        w = [np.zeros((N, 3))]
+        al = [np.zeros((N, 3))]
+        acc = [np.broadcast_to(-self.g, (N, 3)).copy()]      # gravity as the world's acceleration
+        pF, kW = [], []
+        for (par, R_PF, p_PF, axis, index, R_MB, p_MB, _, _, _) in self.bodies:
+            R_WF = rmul(R[par], R_PF)
+            r_PF = rvec(R[par], p_PF)
+            p_WF = p[par] + r_PF
+            wp, alp = w[par], al[par]
+            a_F = acc[par] + cross(alp, r_PF) + cross(wp, cross(wp, r_PF))
+            k = rvec(R_WF, axis)                                           # (N, 3)
+            K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+            s, c = np.sin(Q[:, index])[:, None, None], np.cos(Q[:, index])[:, None, None]
+            R_WM = R_WF + s * rmul(R_WF, K) + (1.0 - c) * rmul(R_WF, K @ K)         # Rodrigues
+            wj = k * V[:, index, None]
+            wb = wp + wj
+            alb = alp + k * A[:, index, None] + cross(wp, wj)
+            r_FB = rvec(R_WM, p_MB)
+            R.append(rmul(R_WM, R_MB))
+            p.append(p_WF + r_FB)
+            w.append(wb)
+            al.append(alb)
+            acc.append(a_F + cross(alb, r_FB) + cross(wb, cross(wb, r_FB)))
+            pF.append(p_WF)
+            kW.append(k)
+        # the backward pass: each body's inertial force and moment about its origin, accumulated
+        # towards the root; a revolute joint's torque is the axis component about the joint's origin
+        n_b = len(self.bodies)
+        f = [np.zeros((N, 3)) for _ in range(n_b + 1)]
+        mo = [np.zeros((N, 3)) for _ in range(n_b + 1)]
+        tau = np.zeros((N, self.nv))
+        for i in range(n_b, 0, -1):
+            par, _, _, _, index, _, _, m, com, I_B = self.bodies[i - 1]
+            Rb, wi, ai = R[i], w[i], al[i]
+            c = rvec(Rb, com)
+            # I_W x = R_B I_B R_B^T x (I_B about the body origin, in B)
+            Iw_w = rvec(Rb, np.einsum("nji,nj->ni", Rb, wi) @ I_B.T)
+            Iw_a = rvec(Rb, np.einsum("nji,nj->ni", Rb, ai) @ I_B.T)
+            f[i] = f[i] + m * (acc[i] + cross(ai, c) + cross(wi, cross(wi, c)))
+            mo[i] = mo[i] + Iw_a + cross(wi, Iw_w) + m * cross(c, acc[i])
+            tau[:, index] = np.einsum("ni,ni->n", kW[i - 1], mo[i] + cross(p[i] - pF[i - 1], f[i]))
+            f[par] = f[par] + f[i]
+            mo[par] = mo[par] + mo[i] + cross(p[i] - p[par], f[i])
+        h = self.hand
+        Rh = R[h]
+        r = rvec(Rh, self.p_HP)
+        a_P = acc[h] + cross(al[h], r) + cross(w[h], cross(w[h], r))    # a_P - g (the world's -g)
+        gamma = np.einsum("ni,ni->n", rvec(Rh, self.n_H), a_P)
+        return tau, gamma
+
 class ArmModel:
     """The rigid LWR with the box on its hand (the planner's plant) and the kinematic quantities
     of the box's resting point P and normal n."""
@@ -582,6 +730,7 @@ class ArmModel:
             plant.SetPositions(self.context, q)
             radii.append(float(np.linalg.norm(W(q) - self.shoulder)))
         self.reach_range = (min(radii), max(radii))
+        self.chain = _ChainDynamics.build(plant, self.frame, self.p_HP, self.n_H)
 
     def within_reach(self, P: ArrayLike, n: ArrayLike) -> bool:
         """The cheap reachability test: the wrist centre of the box pose (P, n) within the shell of
@@ -615,6 +764,16 @@ class ArmModel:
         self.plant.CalcForceElementsContribution(self.context, self.forces)
         out: NDArray[np.float64] = self.plant.CalcInverseDynamics(self.context, np.asarray(a, float), self.forces)
         return out
+
+    def dynamics(self, Q: ArrayLike, V: ArrayLike, A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(tau (N x 7), gamma (N,)) at N samples (rows of Q, V, A): the inverse dynamics (35)
+        (``inverse_dynamics``) and n . (a_P - g) (``normal_acceleration``) at once, vectorised over
+        the samples (``_ChainDynamics``; the plant's per-sample calls where it does not apply)."""
+        Q, V, A = (np.atleast_2d(np.asarray(x, float)) for x in (Q, V, A))
+        if self.chain is not None:
+            return self.chain.evaluate(Q, V, A)
+        tau = np.array([self.inverse_dynamics(*x) for x in zip(Q, V, A)]).reshape(-1, NQ)
+        return tau, np.array([self.normal_acceleration(*x) for x in zip(Q, V, A)])
 
     def normal_acceleration(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> float:
         """gamma = n . (a_P - g): the relative normal acceleration of a ball resting at P (the
@@ -751,6 +910,7 @@ class _Problem:
                         a=np.asarray(params.acceleration_limits) * m)
         self.evaluations = 0
         self._cache: dict = {}
+        self._last: tuple | None = None
 
     def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The bounds (lower, upper) of z = [gamma, t_f, nu0, T4]."""
@@ -1024,9 +1184,13 @@ class _Problem:
         return hs, np.minimum(nus, 0.0)
 
     def constraints(self, z: NDArray[np.float64]) -> dict:
-        """Named constraint rows g(z) <= 0, each divided by its scale."""
+        """Named constraint rows g(z) <= 0, each divided by its scale (the last z's kept: the
+        plan's final rows are those of the point the search accepted, not evaluated twice)."""
+        key = tuple(float(x) for x in z)
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
         self.evaluations += 1
-        gamma, t_f, nu0, T4 = (float(x) for x in z)
+        gamma, t_f, nu0, T4 = key
         m, lim, b = self.m, self.lim, self.s.box
         m3 = self.p3(gamma, t_f, nu0)
         if "P23" not in m3:     # P2 and P3 do not depend on T4: once per P3 motion
@@ -1067,7 +1231,7 @@ class _Problem:
         k_land = int(landed[0]) + 1 if landed.size else height.size
         lateral = np.linalg.norm(d - height[:, None] * m3["n"], axis=1)[:k_land]
         cos_n = np.einsum("ij,ij->i", m3["n"], m3["n_target"])
-        return {
+        rows = {
             "joint position upper": ((Q - lim["q_hi"]) / np.pi).ravel(),
             "joint position lower": ((lim["q_lo"] - Q) / np.pi).ravel(),
             "joint speed": (np.abs(V) / lim["v"] - 1.0).ravel(),
@@ -1086,6 +1250,8 @@ class _Problem:
             "P3 integration": np.array([1.0 if m3["diverged"] else -1.0]),
             "P4 integration": np.array([1.0 if m4["diverged"] else -1.0]),
         }
+        self._last = (key, rows)
+        return rows
 
     def vector(self, z) -> NDArray[np.float64]:
         return np.concatenate(list(self.constraints(z).values()))
@@ -1418,26 +1584,27 @@ def check_plan(plan: ArmCatchPlan, params: ArmPlannerParams, *, samples_per_seco
         raise ValueError("check_plan needs a plan with a trajectory")
     out: dict[str, float] = {}
     d1, d2 = traj.MakeDerivative(1), traj.MakeDerivative(2)
-    for name, (t0, t1) in plan.phase_times.items():
-        t = np.linspace(t0, t1, max(3, int((t1 - t0) * samples_per_second)))
-        q = traj.vector_values(t).T
-        v = d1.vector_values(t).T
-        a = d2.vector_values(t).T
-        tau = np.array([model.inverse_dynamics(*x) for x in zip(q, v, a)])
+    names = list(plan.phase_times)
+    times = [np.linspace(t0, t1, max(3, int((t1 - t0) * samples_per_second))) for t0, t1 in plan.phase_times.values()]
+    t_all = np.concatenate(times)
+    Q, V, A = (x.vector_values(t_all).T for x in (traj, d1, d2))
+    # the torques and n . (a_P - g) of every sample in one vectorised pass (``ArmModel.dynamics``)
+    TAU, G = model.dynamics(Q, V, A)
+    ends = np.cumsum([0] + [t.size for t in times])
 
-        def put(key, value):
-            out[key] = max(out.get(key, -np.inf), float(np.max(value)))
+    def put(key, value):
+        out[key] = max(out.get(key, -np.inf), float(np.max(value)))
 
+    for name, i0, i1 in zip(names, ends[:-1], ends[1:]):
+        q, v, a, tau, g = Q[i0:i1], V[i0:i1], A[i0:i1], TAU[i0:i1], G[i0:i1]
         put("joint position", np.maximum(q - model.q_upper, model.q_lower - q))
         put("joint speed", np.abs(v) - model.v_max)
         put("joint acceleration", np.abs(a) - np.asarray(params.acceleration_limits))
         put("torque", np.abs(tau) - model.tau_max)
-        if name in ("P3", "P4"):
-            g = np.array([model.normal_acceleration(*x) for x in zip(q, v, a)])
-            if name == "P3":
-                put("relative acceleration band", np.maximum(plan.gamma_min - g, g - plan.gamma_max))
-            else:
-                put("P4 pressing", params.gamma_min_p4 - g)
+        if name == "P3":
+            put("relative acceleration band", np.maximum(plan.gamma_min - g, g - plan.gamma_max))
+        elif name == "P4":
+            put("P4 pressing", params.gamma_min_p4 - g)
     return out
 
 
