@@ -478,3 +478,34 @@ def test_vectorised_dynamics_equal_the_plants_calls():
     t0, g0 = model.dynamics(Q, np.zeros((n, 7)), np.zeros((n, 7)))
     n_world = np.array([model.pose(q)[1] for q in Q])
     assert np.allclose(g0, -(n_world @ GRAVITY), atol=1e-12)
+
+
+def test_repair_budget_bounds_the_gradients_and_keeps_the_feasible_set():
+    """The repair stops at ``repair_gradients`` gradient evaluations (a count, not the clock:
+    the same plan on every call), and says so in the failed plan's status; the rows it hands
+    to SNOPT (``_RepairRows``: the near-active rows one by one, the largest of the others)
+    are within their limits exactly when every row of (42) is. The throw: seed 0 of the
+    human-like spread, whose exact-throw cold plan goes to the repair and fails there (its P3
+    joint accelerations with the walls and the Zeno bound, module docstring)."""
+    from diagrams.catching.arm3d import ThrowSpread3D
+    from systems.catching.arm_planner import _RepairRows
+
+    p, v = ThrowSpread3D().release(0)
+    est = Estimate3D(0.0, np.concatenate([p, v]), np.diag([SIGMA_P ** 2] * 3 + [SIGMA_V ** 2] * 3), True)
+    params = PARAMS.with_(repair_gradients=3)
+    start = (T0, np.array(REST), np.zeros(7), np.zeros(7))
+    plans = [plan_arm_catch(est, start, params) for _ in range(2)]
+    for plan in plans:
+        assert not plan.success and plan.failure == "planner" and plan.trajectory is None
+        assert plan.status == "repair: gradient budget of 3 reached" and plan.gradient_evaluations == 3
+        assert plan.violated_constraints
+    assert (plans[0].gradient_evaluations, plans[0].value_evaluations, plans[0].gamma) == (
+        plans[1].gradient_evaluations, plans[1].value_evaluations, plans[1].gamma)
+    rng = np.random.default_rng(5)
+    cons0 = {"a": rng.uniform(-1.0, 0.2, 300), "b": rng.uniform(-1.0, -0.5, 40), "c": np.array([-0.1])}
+    rows = _RepairRows(cons0)
+    assert rows.size == np.sum(cons0["a"] > -0.25) + 1 + 1 + 1 and rows(cons0).size == rows.size
+    for _ in range(200):
+        cons = {k: v + rng.normal(0.0, 0.4, v.size) for k, v in cons0.items()}
+        flat = np.concatenate(list(cons.values()))
+        assert np.max(rows(cons)) == np.max(flat)

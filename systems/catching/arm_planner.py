@@ -384,7 +384,10 @@ class ArmPlannerParams:
         catch_seeds: further seeds (7 joint angles each) of the catch inverse kinematics (after the
             start state and ``rest``): e.g. the posture of the expected catch.
         solver: "snopt" or "ipopt" (tried first); cold_iterations / warm_iterations: iteration
-            limit of each solver for a cold plan / a warm re-plan.
+            limit of each solver for a cold plan / a warm re-plan; repair_gradients: the most
+            gradient evaluations of one repair (SNOPT's line searches evaluate gradients too, up
+            to twice per major iteration: a bound on the work, module docstring "Solving"),
+            integer >= 1.
         proximity: weight of the distance to the warm start in the cost.
     """
 
@@ -421,6 +424,7 @@ class ArmPlannerParams:
     warm_evaluations: int = 4
     cold_iterations: int = 10
     warm_iterations: int = 0
+    repair_gradients: int = 14
     proximity: float = 1e-3
 
     def __post_init__(self) -> None:
@@ -462,7 +466,7 @@ class ArmPlannerParams:
             raise ValueError(f"ArmPlannerParams.p3_steps = {self.p3_steps!r} must be >= 2")
         if self.phase_samples < 3:
             raise ValueError(f"ArmPlannerParams.phase_samples = {self.phase_samples!r} must be >= 3")
-        for name in ("catch_tries", "cold_evaluations", "warm_evaluations"):
+        for name in ("catch_tries", "cold_evaluations", "warm_evaluations", "repair_gradients"):
             if getattr(self, name) < 1:
                 raise ValueError(f"ArmPlannerParams.{name} = {getattr(self, name)!r} must be >= 1")
         for name in ("cold_iterations", "warm_iterations"):
@@ -1614,6 +1618,41 @@ def _worst(cons: dict, slack: float) -> float:
     return max(float(np.max(v)) - (slack if k.startswith(_MARGINED) else 0.0) for k, v in cons.items())
 
 
+class _GradientBudget(Exception):
+    """Raised in the repair's constraint function when ``ArmPlannerParams.repair_gradients`` is
+    used up (Drake stops SNOPT at an exception in a callback and re-raises it)."""
+
+
+#: The repair's rows kept one by one: those within this much (scaled) of their limit at the
+#: repair's start point (``_RepairRows``).
+_REPAIR_BAND = 0.25
+
+
+class _RepairRows:
+    """The rows of (42) that the repair hands to SNOPT: per named constraint, the rows within
+    ``_REPAIR_BAND`` of their limit at the start point z0 one by one (those that can become active
+    in the repair's few iterations), and the largest of the others as one row (so that the
+    feasible set stays that of every row: max_i g_i <= 0 iff all g_i <= 0). Why: of the ~7300
+    rows (the joint limits of P2 and the settle sampled densely) about 1 % lie within 0.1 of
+    their limit, and SNOPT's own work grows with the row count (measured: 4 variables, 7300
+    rows, about 48 ms per major iteration outside the function evaluations; 1000 rows 2.5 ms);
+    with the rows far from their limit folded into one, SNOPT solves the same program (the
+    inactive rows carry no multiplier) at a fraction of the cost."""
+
+    def __init__(self, cons0: dict):
+        self.keep = {k: np.flatnonzero(v > -_REPAIR_BAND) for k, v in cons0.items()}
+        self.rest = {k: np.flatnonzero(v <= -_REPAIR_BAND) for k, v in cons0.items()}
+        self.size = sum(i.size + (j.size > 0) for i, j in zip(self.keep.values(), self.rest.values()))
+
+    def __call__(self, cons: dict) -> NDArray[np.float64]:
+        parts = []
+        for k, v in cons.items():
+            parts.append(v[self.keep[k]])
+            if self.rest[k].size:
+                parts.append(np.max(v[self.rest[k]], keepdims=True))
+        return np.concatenate(parts)
+
+
 def _repair(*, prob: _Problem, z0: NDArray[np.float64], iterations: int, counts: list[int]) -> tuple:
     """(42) as a MathematicalProgram from ``z0`` (SNOPT, IPOPT as fallback, forward-difference
     gradients), at most ``iterations`` major iterations; (z, prob, solver, status, solved)."""
@@ -1628,23 +1667,45 @@ def _repair(*, prob: _Problem, z0: NDArray[np.float64], iterations: int, counts:
         width = upper - lower
         prog.AddQuadraticErrorCost(2.0 * s.proximity * np.diag(1.0 / width ** 2), z0, z)
     step = 1e-5 * (upper - lower)
+    rows = _RepairRows(prob.constraints(z0))
+    width = upper - lower
+
+    def objective(x):
+        return float(-kappa_cost(x[0], dg, rho) * x[1] + s.proximity * np.sum(((x - z0) / width) ** 2))
+
+    # the points SNOPT evaluated: the best within every row, else the least violating, kept for a
+    # stop at the gradient budget (``ArmPlannerParams.repair_gradients``)
+    seen: dict[str, Any] = {"feasible": None, "least": None}
+
+    def note(x, values):
+        worst = float(np.max(values))
+        if worst <= 0.0 and (seen["feasible"] is None or objective(x) < seen["feasible"][0]):
+            seen["feasible"] = (objective(x), x.copy())
+        if seen["least"] is None or worst < seen["least"][0]:
+            seen["least"] = (worst, x.copy())
 
     def g(x):
         if x.dtype == object:
+            if counts[0] - gradients0 >= s.repair_gradients:
+                raise _GradientBudget()
             counts[0] += 1
             xv = ExtractValue(x).ravel()
-            base = prob.vector(xv)
+            base = rows(prob.constraints(xv))
+            note(xv, base)
             J = np.empty((base.size, 4))
             for i in range(4):
                 xp = xv.copy()
                 h = step[i] if xv[i] + step[i] <= upper[i] else -step[i]
                 xp[i] += h
-                J[:, i] = (prob.vector(xp) - base) / h
+                J[:, i] = (rows(prob.constraints(xp)) - base) / h
             return InitializeAutoDiff(base, J @ ExtractGradient(x))
         counts[1] += 1
-        return prob.vector(x)
+        values = rows(prob.constraints(x))
+        note(np.asarray(x, float), values)
+        return values
 
-    n_rows = prob.vector(z0).size
+    gradients0 = counts[0]
+    n_rows = rows.size
     prog.AddConstraint(g, np.full(n_rows, -np.inf), np.zeros(n_rows), z)
     options: dict[str, dict[str, object]] = {
         "snopt": {"Major iterations limit": int(iterations), "Major feasibility tolerance": 1e-6,
@@ -1654,7 +1715,18 @@ def _repair(*, prob: _Problem, z0: NDArray[np.float64], iterations: int, counts:
     # iteration limit would double the work the budget allows
     order = [s.solver] + [x for x in SOLVERS if x != s.solver]
     name = next((x for x in order if (SnoptSolver() if x == "snopt" else IpoptSolver()).available()), s.solver)
-    result, used = solve_with_fallback(prog, z0, prefer=name, options=options, only=True)
+    try:
+        result, used = solve_with_fallback(prog, z0, prefer=name, options=options, only=True)
+    except RuntimeError as err:
+        # the solver stopped by the gradient budget (the exception raised in ``g``): the best
+        # evaluated point within every row is kept (as at the iteration limit), else it fails
+        if counts[0] - gradients0 < s.repair_gradients or "_GradientBudget" not in str(err):
+            raise
+        budget = f"gradient budget of {s.repair_gradients} reached"
+        if seen["feasible"] is not None:
+            return np.clip(seen["feasible"][1], lower, upper), prob, name, f"repair: {budget} (feasible: kept)", True
+        zl = seen["least"][1] if seen["least"] is not None else z0
+        return np.clip(zl, lower, upper), prob, name, f"repair: {budget}", False
     zs = np.clip(result.GetSolution(z), lower, upper)
     status = status_text(str(result.get_solution_result()))
     # a point within every constraint at the iteration limit is a plan (feasible, the cost (42)
