@@ -17,6 +17,12 @@ least squares over the solves). Usage:
 
 Writes ``--out``/arm_catch_planner.json (``benchmarks/record.py``).
 
+``--cold-spread N`` also times the cold plans that know the throw exactly for the human-like
+spread's seeds 0..N-1 (``ThrowSpread3D()``, from rest at ``READY_POSTURE`` at ``--lead``: the
+plans of ``--margin-map``; those that go to the repair are the slowest) and prints their largest
+and median thread CPU time beside the target (every cold plan <= 1 s); their counts join the
+latency model's fit.
+
 ``--margin-map N`` instead maps where the throws of the human-like spread (``ThrowSpread3D()``,
 seeds 0..N-1) sit relative to what the arm can catch: for each throw, the cold plan that knows
 it exactly (from rest at ``READY_POSTURE`` at ``--lead``), the P3 region's capacity margin
@@ -148,6 +154,8 @@ def main() -> None:
     ap.add_argument("--margin-map", type=int, default=0, metavar="N",
                     help="map the human-like spread's seeds 0..N-1 instead (module docstring)")
     ap.add_argument("--ik-seeds", type=int, default=10, help="random IK seeds of --margin-map")
+    ap.add_argument("--cold-spread", type=int, default=0, metavar="N",
+                    help="also time the exact-throw cold plans of the spread's seeds 0..N-1 (module docstring)")
     add_out_argument(ap)
     args = ap.parse_args()
     if args.margin_map:
@@ -181,6 +189,21 @@ def main() -> None:
         print(f"  warm: success {plan.success} ({plan.status}), {plan.gradient_evaluations} / {plan.value_evaluations} "
               f"evaluations, CPU {1e3 * c:.1f} ms, wall {1e3 * w:.1f} ms")
     med_cpu, med_wall = float(np.median(warm_cpu)), float(np.median(warm_wall))
+    spread = []
+    for k in range(args.cold_spread):
+        p, v = ThrowSpread3D().release(k)
+        est = Estimate3D(0.0, np.concatenate([p, v]), cov, True)
+        plan, c, w = _timed(lambda est=est: plan_arm_catch(est, start, PARAMS), args.repeats)
+        spread.append((c, w, k, plan))
+        rows.append((plan.gradient_evaluations, plan.value_evaluations, c))
+        print(f"  cold, spread seed {k:2d}: {plan.failure or 'ok':11s} {plan.gradient_evaluations:2d} / "
+              f"{plan.value_evaluations:2d} evaluations, CPU {1e3 * c:6.1f} ms  ({plan.status[:60]})")
+    if spread:
+        worst = max(spread, key=lambda x: x[0])
+        print(f"cold plans of the spread (seeds 0-{args.cold_spread - 1}): {sum(p.success for *_, p in spread)} "
+              f"succeed; CPU median {1e3 * float(np.median([x[0] for x in spread])):.0f} ms, largest "
+              f"{1e3 * worst[0]:.0f} ms (seed {worst[2]}, {worst[3].gradient_evaluations} gradients; target <= 1 s "
+              "for every cold plan)")
     print(f"warm re-plans: {ok}/{args.replans} succeeded, median CPU {1e3 * med_cpu:.1f} ms, wall {1e3 * med_wall:.1f} ms "
           "(target <= 50 ms, moonshot 10 ms)")
     ng, nv, cpu = (np.array(c, float) for c in zip(*rows))
@@ -193,6 +216,13 @@ def main() -> None:
             success=bool(cold.success))
     rec.add("warm_replan_cpu_median", 1e3 * med_cpu, "ms", "warm in-flight re-plan, median thread CPU",
             target="<= 50 ms", wall_ms=1e3 * med_wall, succeeded=ok, replans=args.replans)
+    if spread:
+        worst = max(spread, key=lambda x: x[0])
+        rec.add("cold_spread_cpu_max", 1e3 * worst[0], "ms", "the slowest exact-throw cold plan of the human-like "
+                f"spread (seeds 0-{args.cold_spread - 1}), thread CPU", target="<= 1000 ms", wall_ms=1e3 * worst[1],
+                seed=worst[2], gradient_evaluations=worst[3].gradient_evaluations,
+                median_ms=1e3 * float(np.median([x[0] for x in spread])),
+                succeeded=int(sum(p.success for *_, p in spread)), plans=len(spread))
     if ng.max() > 0 and coef[1] > 0:
         rec.add("model_per_gradient", 1e3 * coef[1], "ms", "CPU per gradient evaluation (least squares)",
                 overhead_ms=1e3 * coef[0], per_value_ms=1e3 * coef[2])

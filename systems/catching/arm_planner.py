@@ -871,7 +871,7 @@ class _Path:
         """Target of P and n for the box point at path time tau moving with speed nu (accel nudot):
         (p, pdot, pddot, n, ndot, nddot, taudot)."""
         p, v = self.at(tau)
-        s = float(np.linalg.norm(v))
+        s = math.sqrt(float(v @ v))       # |v| (as numpy's norm computes it)
         e = v / s
         ge = float(GRAVITY @ e)
         e1 = (GRAVITY - ge * e) / s                        # de/dtau
@@ -915,6 +915,7 @@ class _Problem:
         self.evaluations = 0
         self._cache: dict = {}
         self._last: tuple | None = None
+        self._approach: dict = {}
 
     def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The bounds (lower, upper) of z = [gamma, t_f, nu0, T4]."""
@@ -1055,7 +1056,7 @@ class _Problem:
                 tau += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
                 q_next = q + h * v + 0.5 * h * h * a     # constant acceleration over the step
                 v_next = v + h * a
-                if not (np.all(np.isfinite(q_next)) and np.all(np.abs(v_next) <= _DIVERGED * m.v_max)):
+                if not (np.isfinite(q_next).all() and (np.abs(v_next) <= _DIVERGED * m.v_max).all()):
                     # the task feedback diverged (far beyond every joint limit): the rest of the
                     # phase holds the last state, and the row "P3 integration" marks the motion
                     # infeasible (the plant is never evaluated at non-finite states)
@@ -1091,8 +1092,16 @@ class _Problem:
         """P2 for the P3 motion m3: (d, c), the arm held d seconds, then the quintic c of
         ``approach_motion`` to the P3 start state (q, qdot, qddot) at t_c. Cached in m3."""
         if "P2" not in m3:
-            m3["P2"] = approach_motion(self.start, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - self.start.t,
-                                        self.lim["v"], self.lim["a"], self.s.min_approach)
+            # the approach depends on the P3 start state only (not on t_f: a forward difference in
+            # t_f reuses it); keyed by its exact bytes
+            key = b"".join(m3[k][0].tobytes() for k in ("q", "v", "a"))
+            if key not in self._approach:
+                if len(self._approach) > 16:
+                    self._approach.clear()
+                self._approach[key] = approach_motion(self.start, m3["q"][0], m3["v"][0], m3["a"][0],
+                                                      self.t_c - self.start.t, self.lim["v"], self.lim["a"],
+                                                      self.s.min_approach)
+            m3["P2"] = self._approach[key]
         out: tuple[float, NDArray[np.float64]] = m3["P2"]
         return out
 
