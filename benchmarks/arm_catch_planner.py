@@ -189,6 +189,8 @@ def main() -> None:
         print(f"  warm: success {plan.success} ({plan.status}), {plan.gradient_evaluations} / {plan.value_evaluations} "
               f"evaluations, CPU {1e3 * c:.1f} ms, wall {1e3 * w:.1f} ms")
     med_cpu, med_wall = float(np.median(warm_cpu)), float(np.median(warm_wall))
+    print(f"warm re-plans: {ok}/{args.replans} succeeded, median CPU {1e3 * med_cpu:.1f} ms, wall {1e3 * med_wall:.1f} ms "
+          "(target <= 50 ms, moonshot 10 ms)")
     spread = []
     for k in range(args.cold_spread):
         p, v = ThrowSpread3D().release(k)
@@ -204,8 +206,6 @@ def main() -> None:
               f"succeed; CPU median {1e3 * float(np.median([x[0] for x in spread])):.0f} ms, largest "
               f"{1e3 * worst[0]:.0f} ms (seed {worst[2]}, {worst[3].gradient_evaluations} gradients; target <= 1 s "
               "for every cold plan)")
-    print(f"warm re-plans: {ok}/{args.replans} succeeded, median CPU {1e3 * med_cpu:.1f} ms, wall {1e3 * med_wall:.1f} ms "
-          "(target <= 50 ms, moonshot 10 ms)")
     ng, nv, cpu = (np.array(c, float) for c in zip(*rows))
     A = np.column_stack([np.ones_like(ng), ng, nv])
     coef, *_ = np.linalg.lstsq(A, cpu, rcond=None)

@@ -118,8 +118,15 @@ Solving. (42) is solved in two steps, each bounded by a count (never the wall cl
 2. The repair: if none is, SNOPT (``solver``; the other solver only when it is not available,
    never both: IPOPT spent 43 s of CPU in one 10-iteration repair of these 1300 rows, measured)
    from the least violating point, at most ``cold_iterations`` major iterations (and 20 times
-   as many minor ones), gradients by forward differences; a point within every constraint at
-   the iteration limit is accepted ("... (feasible: kept)").
+   as many minor ones) and ``repair_gradients`` gradient evaluations (SNOPT's line searches
+   evaluate gradients too: 17 in the 10 major iterations of one repair, measured; Drake stops
+   SNOPT at the callback's exception), gradients by forward differences; a point within every
+   constraint at the iteration limit, or the best evaluated one at the gradient budget, is
+   accepted ("... (feasible: kept)"). SNOPT gets, per named constraint, the rows within 0.25
+   (scaled) of their limit at the start point one by one and the largest of the others as one
+   row (``_RepairRows``: the same feasible set; of the ~7300 rows about 1 % lie within 0.1 of
+   their limit, and SNOPT's own work grows with the row count: 48 ms per major iteration for
+   7300 rows and 4 variables, 2.5 ms for 1000, measured).
 
 The returned plan is the cubic spline with continuous second derivatives through the samples of
 all three phases; ``check_plan`` re-evaluates it densely (position, speed, acceleration, torque
@@ -137,18 +144,22 @@ iterations after that.
 
 Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
 ``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time): one
-evaluation of the motion and constraints about 7 ms at a load average of 4-5 (16 P3 steps, 14 P4
-braking steps, 12 samples in P2 and the settle, the inverse dynamics at each; 5 ms with the
-quartic P4 before, 9-10 ms with 20-30 braking steps), the dense check 28-37 ms; the nominal cold
-plan 74-76 ms (its region's first point is feasible: one evaluation; 383-623 ms with a 7-gradient
-repair before), cold plans of the human-like spread with a repair 0.37-0.70 s (9 throws, 3-11
-gradients; target <= 1 s), the median of eight warm re-plans 38 ms with the plain quintic
-approach and 48.6-53.7 ms with the shaped one on the quiet machine (load 0.5; two runs of
-``benchmarks/arm_catch_planner.py``, the nominal cold plan 83-96 ms there; target 50 ms: at its
-edge; a kept warm start is one evaluation, the IK and the dense check; a failed one returns
-without the dense check). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed (four before the
-braking along the path). Before the search (SNOPT from an analytic guess, IPOPT as fallback):
-2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
+evaluation of the motion and constraints 6-12 ms (16 P3 steps, 14 P4 braking steps, 12 samples
+in P2 and the settle, the inverse dynamics at each; at a load average of 2-9: P3 4 ms, the
+shaped approach 3.4 ms, P4 5 ms), the dense check 8-9 ms for its ~1100 samples (the torques and
+n . (a_P - g) in one vectorised pass, ``_ChainDynamics``; 28-37 ms by the plant's per-sample
+calls before, which gave the same figures to 1e-13); the nominal cold plan 73-87 ms (its
+region's first point is feasible: one evaluation), the median of eight warm re-plans 27-28 ms
+(load 3-8; 53.7 ms before on the quiet machine, load 0.5: target 50 ms met, moonshot 10 ms
+not; a kept warm start is one evaluation, the IK, the spline and the dense check; a failed one
+returns without the dense check). The cold plans that know the throw of the human-like spread
+(seeds 0-29, ``--cold-spread 30``, load 8.5, least of 5 repeats): median 61 ms, the ten that
+go to the repair 0.27-0.95 s (3-14 gradients; before the repair's row folding and gradient
+budget 0.42-1.68 s, load 0.5-5, seed 0: 17 gradients), target <= 1 s for every cold plan: met
+at that load, with 5 % to spare for the slowest (seed 4, 13 gradients: its repair reaches a
+point within every row only at its last iterations). Of the eight re-plans (3 mm, 15 mm/s
+perturbations) all eight succeed. Before the search (SNOPT from an analytic guess, IPOPT as
+fallback): 2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
 
 What the LWR can catch: the P3 region in closed form (``p3_region``). In the path coordinates of
 (17) the ball lands at the relative speed v = -nu0 > 0 on a box running at nu_E(0) = nu_O - v
@@ -1892,10 +1903,17 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 #: warm start's) and, as the overhead, the catch-point IK and the dense check of the plan; from
 #: the thread CPU times of ``benchmarks/arm_catch_planner.py`` and of cold plans of the human-like
 #: spread (module docstring "Speed", load average 4-5): a kept warm start (one evaluation) 38 ms,
-#: one evaluation 7 ms (P4's braking integrated: 5 ms before), cold plans with 8-11 gradients
-#: 0.52-0.70 s (46-67 ms per gradient after the values). Cold plans with 3 gradients measure
-#: 0.37-0.46 s, about twice this model (SNOPT's own work on the ~7300 rows dominates there). (The
-#: script's least-squares fit is ill-conditioned: in these solves the two counts rise together.)
+#: one evaluation 7 ms, cold plans with 8-11 gradients 0.52-0.70 s. Checked after the vectorised
+#: dense check and the repair's row folding (``--cold-spread 30``, load 8.5; the fit there 37 ms
+#: + 56 ms per gradient + 6.7 ms per value): the repairs of the spread (3-14 gradients) measure
+#: 0.24-0.95 s, this model 0-31 % above (seeds 0 and 4, 13-14 gradients: within 1 %; the 3-4
+#: gradient repairs, twice the model before, now 0.24-0.29 s against 0.28-0.32 s); a kept warm
+#: start 26-30 ms (the model 38 ms: the dense check got cheaper), the nominal cold plan of one
+#: evaluation 85 ms, of nine 123 ms (the model 38 and 94 ms: the cold choice of the catch point's
+#: IK is not in it). For every solve measured here the model and the measurement fall on the same
+#: side of ``ArmCatchPlanner``'s budgets (0.1 s warm, 0.15 s cold), so the constants are kept (the
+#: in-flight results do not move). (The script's least-squares fit is ill-conditioned: in these
+#: solves the two counts rise together.)
 ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.031, per_gradient=0.06, per_value=0.007)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
