@@ -296,7 +296,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, JointActuatorIndex, JointIndex, MultibodyForces, SpatialInertia
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolutionResult
@@ -572,9 +572,9 @@ class _ChainDynamics:
 
     def __init__(self, bodies: list, gravity: NDArray[np.float64], nv: int, hand: int, p_HP: NDArray[np.float64],
                  n_H: NDArray[np.float64]):
-        # the moving bodies (welded bodies merged into them) in topological order: (parent slot,
-        # R_PF, p_PF, joint axis in F, velocity index, R_MB, p_MB, mass, com in B, rotational
-        # inertia about Bo in B); slot 0 is the world
+        # the moving bodies (welded bodies merged into them) in topological order, each in the
+        # frame of its joint turned so that z is the axis: (parent slot, R_PF, p_PF, velocity
+        # index, mass, com, rotational inertia about the joint's origin); slot 0 is the world
         self.bodies, self.g, self.nv, self.hand, self.p_HP, self.n_H = bodies, gravity, nv, hand, p_HP, n_H
 
     @classmethod
@@ -598,7 +598,7 @@ class _ChainDynamics:
         # is one moving body of the recursion; where[b] = (slot, X_SB, the pose of b in the slot)
         where = {world: (0, RigidTransform())}
         inertia: list = [SpatialInertia.Zero()]
-        rows: list = []           # per moving slot: (parent slot, X_SF, axis, velocity index, X_MB)
+        rows: list = []           # per moving slot: (parent slot, X_SF' (z the axis), velocity index)
         frontier = [world]
         while frontier:
             parent = frontier.pop(0)
@@ -611,9 +611,13 @@ class _ChainDynamics:
                 if j.type_name() == "weld":
                     where[child] = (ps, X_SF.multiply(j.X_FM()).multiply(X_MB))
                 else:
-                    rows.append((ps, X_SF, np.asarray(j.revolute_axis(), float), int(j.velocity_start()), X_MB))
+                    # the slot's frame is the joint's child frame M turned by R_a, whose z is the
+                    # joint axis (X_F'M'(q) = R_z(q), F' = F R_a): its origin is the joint's, its z
+                    # the axis (so the recursion rotates two columns and has no offset)
+                    R_a = RotationMatrix.MakeFromOneVector(np.asarray(j.revolute_axis(), float), 2)
+                    rows.append((ps, X_SF.multiply(RigidTransform(R_a)), int(j.velocity_start())))
                     inertia.append(SpatialInertia.Zero())
-                    where[child] = (len(rows), RigidTransform())
+                    where[child] = (len(rows), RigidTransform(R_a.inverse()).multiply(X_MB))
                 slot, X_SB = where[child]
                 M_BBo_B = plant.get_body(j.child_body().index()).default_spatial_inertia()
                 # the body's inertia about the slot's origin, in the slot's frame
@@ -622,11 +626,10 @@ class _ChainDynamics:
         if len(where) != plant.num_bodies():
             return None
         bodies = []
-        for k, (ps, X_SF, axis, index, X_MB) in enumerate(rows, start=1):
+        for k, (ps, X_SF, index) in enumerate(rows, start=1):
             M = inertia[k]
-            bodies.append((ps, X_SF.rotation().matrix(), X_SF.translation(), axis, index, X_MB.rotation().matrix(),
-                           X_MB.translation(), float(M.get_mass()), np.asarray(M.get_com(), float),
-                           M.CalcRotationalInertia().CopyToFullMatrix3()))
+            bodies.append((ps, X_SF.rotation().matrix(), X_SF.translation(), index, float(M.get_mass()),
+                           np.asarray(M.get_com(), float), M.CalcRotationalInertia().CopyToFullMatrix3()))
         if not frame.GetFixedPoseInBodyFrame().IsExactlyIdentity():
             return None
         hand, X_SH = where[int(frame.body().index())]
@@ -656,36 +659,30 @@ class _ChainDynamics:
         w = [np.zeros((N, 3))]
         al = [np.zeros((N, 3))]
         acc = [np.broadcast_to(-self.g, (N, 3)).copy()]      # gravity as the world's acceleration
-        pF, kW = [], []
-        for (par, R_PF, p_PF, axis, index, R_MB, p_MB, _, _, _) in self.bodies:
+        kW = []
+        for (par, R_PF, p_PF, index, _, _, _) in self.bodies:
             R_WF = rmul(R[par], R_PF)
             r_PF = rvec(R[par], p_PF)
-            p_WF = p[par] + r_PF
             wp, alp = w[par], al[par]
-            a_F = acc[par] + cross(alp, r_PF) + cross(wp, cross(wp, r_PF))
-            k = rvec(R_WF, axis)                                           # (N, 3)
-            K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-            s, c = np.sin(Q[:, index])[:, None, None], np.cos(Q[:, index])[:, None, None]
-            R_WM = R_WF + s * rmul(R_WF, K) + (1.0 - c) * rmul(R_WF, K @ K)         # Rodrigues
+            k = R_WF[:, :, 2]                                      # the joint axis (z of F')
+            s, c = np.sin(Q[:, index])[:, None], np.cos(Q[:, index])[:, None]
+            F0, F1 = R_WF[:, :, 0], R_WF[:, :, 1]
+            R_WF[:, :, 0], R_WF[:, :, 1] = c * F0 + s * F1, c * F1 - s * F0     # R_WF R_z(q)
             wj = k * V[:, index, None]
-            wb = wp + wj
-            alb = alp + k * A[:, index, None] + cross(wp, wj)
-            r_FB = rvec(R_WM, p_MB)
-            R.append(rmul(R_WM, R_MB))
-            p.append(p_WF + r_FB)
-            w.append(wb)
-            al.append(alb)
-            acc.append(a_F + cross(alb, r_FB) + cross(wb, cross(wb, r_FB)))
-            pF.append(p_WF)
-            kW.append(k)
-        # the backward pass: each body's inertial force and moment about its origin, accumulated
-        # towards the root; a revolute joint's torque is the axis component about the joint's origin
+            R.append(R_WF)
+            p.append(p[par] + r_PF)
+            w.append(wp + wj)
+            al.append(alp + k * A[:, index, None] + cross(wp, wj))
+            acc.append(acc[par] + cross(alp, r_PF) + cross(wp, cross(wp, r_PF)))
+            kW.append(k.copy())
+        # the backward pass: each body's inertial force and moment about its joint's origin,
+        # accumulated towards the root; the joint torque is the moment's component along the axis
         n_b = len(self.bodies)
         f = [np.zeros((N, 3)) for _ in range(n_b + 1)]
         mo = [np.zeros((N, 3)) for _ in range(n_b + 1)]
         tau = np.zeros((N, self.nv))
         for i in range(n_b, 0, -1):
-            par, _, _, _, index, _, _, m, com, I_B = self.bodies[i - 1]
+            par, _, _, index, m, com, I_B = self.bodies[i - 1]
             Rb, wi, ai = R[i], w[i], al[i]
             c = rvec(Rb, com)
             # I_W x = R_B I_B R_B^T x (I_B about the body origin, in B)
@@ -693,7 +690,7 @@ class _ChainDynamics:
             Iw_a = rvec(Rb, np.einsum("nji,nj->ni", Rb, ai) @ I_B.T)
             f[i] = f[i] + m * (acc[i] + cross(ai, c) + cross(wi, cross(wi, c)))
             mo[i] = mo[i] + Iw_a + cross(wi, Iw_w) + m * cross(c, acc[i])
-            tau[:, index] = np.einsum("ni,ni->n", kW[i - 1], mo[i] + cross(p[i] - pF[i - 1], f[i]))
+            tau[:, index] = np.einsum("ni,ni->n", kW[i - 1], mo[i])
             f[par] = f[par] + f[i]
             mo[par] = mo[par] + mo[i] + cross(p[i] - p[par], f[i])
         h = self.hand
