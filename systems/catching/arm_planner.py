@@ -143,21 +143,22 @@ plan leaves; the dense check holds the true limits); ``warm_iterations`` (defaul
 iterations after that.
 
 Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
-``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time): one
-evaluation of the motion and constraints 6-12 ms (16 P3 steps, 14 P4 braking steps, 12 samples
-in P2 and the settle, the inverse dynamics at each; at a load average of 2-9: P3 4 ms, the
-shaped approach 3.4 ms, P4 5 ms), the dense check 8-9 ms for its ~1100 samples (the torques and
-n . (a_P - g) in one vectorised pass, ``_ChainDynamics``; 28-37 ms by the plant's per-sample
-calls before, which gave the same figures to 1e-13); the nominal cold plan 73-87 ms (its
-region's first point is feasible: one evaluation), the median of eight warm re-plans 27-28 ms
-(load 3-8; 53.7 ms before on the quiet machine, load 0.5: target 50 ms met, moonshot 10 ms
-not; a kept warm start is one evaluation, the IK, the spline and the dense check; a failed one
-returns without the dense check). The cold plans that know the throw of the human-like spread
-(seeds 0-29, ``--cold-spread 30``, load 8.5, least of 5 repeats): median 61 ms, the ten that
-go to the repair 0.27-0.95 s (3-14 gradients; before the repair's row folding and gradient
-budget 0.42-1.68 s, load 0.5-5, seed 0: 17 gradients), target <= 1 s for every cold plan: met
-at that load, with 5 % to spare for the slowest (seed 4, 13 gradients: its repair reaches a
-point within every row only at its last iterations). Of the eight re-plans (3 mm, 15 mm/s
+``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time, which
+moves little with the load: the previous code's warm median measured 53.9 ms at a load average
+of 11.5 and 53.7 ms at 0.5): one evaluation of the motion and constraints 10-12 ms (16 P3
+steps 4 ms, 14 P4 braking steps 4-5 ms, the shaped approach 1-3.4 ms, 12 samples in P2 and the
+settle with the inverse dynamics at each); the dense check 10 ms for its ~1100 samples (the
+torques and n . (a_P - g) in one vectorised pass, ``_ChainDynamics``, 7 ms; 50 ms by the plant's
+per-sample calls before, which gave the same figures to 1e-13); the nominal cold plan 70-85 ms
+(103 ms before; its region's first point is feasible: one evaluation), the median of eight warm
+re-plans 24-28 ms (53.7-53.9 ms before: target 50 ms met, moonshot 10 ms not; a kept warm start
+is one evaluation, the IK, the spline and the dense check; a failed one returns without the
+dense check). The cold plans that know the throw of the human-like spread (seeds 0-29,
+``--cold-spread 30``, least of 5 repeats, load 8.5): median 61 ms, the ten that go to the repair
+0.24-0.95 s (3-14 gradients; 0.42-1.68 s before the repair's row folding and gradient budget,
+seed 0 17 gradients); target <= 1 s for every cold plan: met, with 5 % to spare for the slowest
+(seed 4, 13 gradients: its repair reaches a point within every row only at its last
+iterations; seed 0 stops at the budget, 0.93 s). Of the eight re-plans (3 mm, 15 mm/s
 perturbations) all eight succeed. Before the search (SNOPT from an analytic guess, IPOPT as
 fallback): 2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
 
@@ -262,7 +263,12 @@ refine (the nominal one, made before the throw): at that time the catch point of
 the spread lies 9-16 cm from the nominal one (6-12 cm at the path's closest point to it: the
 azimuth moves the path sideways), the first re-plans (t = 0.2-0.25 s) miss the joint speeds and
 accelerations by 3-15 % (the later ones, with the arm on the nominal approach, by 70-260 %), and
-the arm follows the nominal plan past the ball. Tried and not adopted, on the first attempt's
+the arm follows the nominal plan past the ball. Measured on 20 of these trials (7 caught) and
+not adopted: the first attempt 25 ms earlier (``max_position_sigma`` 0.03: at t = 0.175 s), and
+eight warm evaluations with gamma raised by 3-9 m/s^2 and the box 5-15 % slower (the walls (24)
+and the joint speeds of the kept point were 1-9 % and 6-7 % beyond at the first attempts of the
+failing trial examined): 7 of 20 each, the same trials; the kept point stays the least
+violating. Tried and not adopted, on the first attempt's
 exact throw or on the 40 trials: the catch time re-chosen within +-0.06 s of the kept one
 (steps of 10 ms, 8 evaluations, 9 failing throws, with either P2: none feasible); with the plain
 quintic P2, 8 instead of 4 warm evaluations (12 of 40, no change) and the warm re-plan using the
@@ -1905,8 +1911,8 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 #: + 56 ms per gradient + 6.7 ms per value): the repairs of the spread (3-14 gradients) measure
 #: 0.24-0.95 s, this model 0-31 % above (seeds 0 and 4, 13-14 gradients: within 1 %; the 3-4
 #: gradient repairs, twice the model before, now 0.24-0.29 s against 0.28-0.32 s); a kept warm
-#: start 26-30 ms (the model 38 ms: the dense check got cheaper), the nominal cold plan of one
-#: evaluation 85 ms, of nine 123 ms (the model 38 and 94 ms: the cold choice of the catch point's
+#: start 24-30 ms (the model 38 ms: the dense check got cheaper), the nominal cold plan of one
+#: evaluation 70-85 ms, of nine 123 ms (the model 38 and 94 ms: the cold choice of the catch point's
 #: IK is not in it). For every solve measured here the model and the measurement fall on the same
 #: side of ``ArmCatchPlanner``'s budgets (0.1 s warm, 0.15 s cold), so the constants are kept (the
 #: in-flight results do not move). (The script's least-squares fit is ill-conditioned: in these
