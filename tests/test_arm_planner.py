@@ -509,3 +509,40 @@ def test_repair_budget_bounds_the_gradients_and_keeps_the_feasible_set():
         cons = {k: v + rng.normal(0.0, 0.4, v.size) for k, v in cons0.items()}
         flat = np.concatenate(list(cons.values()))
         assert np.max(rows(cons)) == np.max(flat)
+
+
+class _TwoRowProblem:
+    """A stand-in for the program (42) in ``_repair``: two rows, gamma <= 40 and t_f >= 0.1."""
+
+    def __init__(self, params):
+        self.s = params
+
+    def bounds(self):
+        s = self.s
+        return (np.array([s.gamma_bounds[0], s.t_f_bounds[0], -4.0, s.T4_bounds[0]]),
+                np.array([s.gamma_bounds[1], s.t_f_bounds[1], 0.0, s.T4_bounds[1]]))
+
+    def constraints(self, z):
+        return {"rows": np.array([(z[0] - 40.0) / 10.0, (0.1 - z[1]) / 0.1])}
+
+    def vector(self, z):
+        return np.concatenate(list(self.constraints(z).values()))
+
+
+@pytest.mark.parametrize("z0, feasible", [((20.0, 0.12, -1.0, 0.5), True), ((44.0, 0.06, -1.0, 0.5), False)])
+def test_repair_at_its_gradient_budget_keeps_the_best_point_within_every_row(z0, feasible):
+    """At the gradient budget the repair returns the best evaluated point within every row (as
+    at SNOPT's iteration limit: "(feasible: kept)", solved), else the least violating one, not
+    solved; never more gradient evaluations than the budget."""
+    from systems.catching.arm_planner import _repair
+
+    prob = _TwoRowProblem(PARAMS.with_(repair_gradients=1))
+    counts = [0, 0]
+    z, _, _, status, solved = _repair(prob=prob, z0=np.array(z0), iterations=10, counts=counts)
+    assert counts[0] == 1 and status.startswith("repair: gradient budget of 1 reached")
+    assert solved == feasible and status.endswith("(feasible: kept)") == feasible
+    assert (np.max(prob.vector(z)) <= 0.0) == feasible
+    # with the budget out of the way SNOPT solves the two rows (gamma to its cap, t_f to its bound)
+    prob = _TwoRowProblem(PARAMS)
+    z, _, _, status, solved = _repair(prob=prob, z0=np.array(z0), iterations=10, counts=[0, 0])
+    assert solved and np.max(prob.vector(z)) <= 1e-6, status
