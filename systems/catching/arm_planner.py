@@ -143,9 +143,9 @@ plan leaves; the dense check holds the true limits); ``warm_iterations`` (defaul
 iterations after that.
 
 Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
-``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time, which
-moves little with the load: the previous code's warm median measured 53.9 ms at a load average
-of 11.5 and 53.7 ms at 0.5): one evaluation of the motion and constraints 10-12 ms (16 P3
+``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time, the least
+of the repeats; medians move little with the load, single plans more: the previous code's warm
+median measured 53.9 ms at a load average of 11.5 and 53.7 ms at 0.5): one evaluation of the motion and constraints 10-12 ms (16 P3
 steps 4 ms, 14 P4 braking steps 4-5 ms, the shaped approach 1-3.4 ms, 12 samples in P2 and the
 settle with the inverse dynamics at each); the dense check 10 ms for its ~1100 samples (the
 torques and n . (a_P - g) in one vectorised pass, ``_ChainDynamics``, 7 ms; 50 ms by the plant's
@@ -154,12 +154,16 @@ per-sample calls before, which gave the same figures to 1e-13); the nominal cold
 re-plans 24-28 ms (53.7-53.9 ms before: target 50 ms met, moonshot 10 ms not; a kept warm start
 is one evaluation, the IK, the spline and the dense check; a failed one returns without the
 dense check). The cold plans that know the throw of the human-like spread (seeds 0-29,
-``--cold-spread 30``, least of 5 repeats, load 8.5): median 61 ms, the ten that go to the repair
-0.24-0.95 s (3-14 gradients; 0.42-1.68 s before the repair's row folding and gradient budget,
-seed 0 17 gradients); target <= 1 s for every cold plan: met, with 5 % to spare for the slowest
-(seed 4, 13 gradients: its repair reaches a point within every row only at its last
-iterations; seed 0 stops at the budget, 0.93 s). Of the eight re-plans (3 mm, 15 mm/s
-perturbations) all eight succeed. Before the search (SNOPT from an analytic guess, IPOPT as
+``--cold-spread 30``, least of 5 repeats): median 61-79 ms, the ten that go to the repair
+0.24-0.95 s at a load of 8.5 and 0.31-1.10 s in a second run at 10.5 (3-14 gradients; 0.42-1.68 s
+before the repair's row folding and gradient budget, load 0.5-5, seed 0 17 gradients). The
+target, <= 1 s for every cold plan, is met in the first run and missed by 10 % in the second by
+the slowest (seed 4, 13 gradients: its repair reaches a point within every row only at its
+last iterations; seed 0 stops at the budget, 0.93-1.01 s): at that load one plan's thread CPU
+varies by up to 40 % between back-to-back runs (the previous code's seed 4: 0.78 and 1.35 s).
+From the counts, 13 gradients of five evaluations (8 ms each, SNOPT's own work now about 5 ms
+per gradient instead of 48) and 20 values, about 0.85 s are expected on a quiet machine. Of
+the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed. Before the search (SNOPT from an analytic guess, IPOPT as
 fallback): 2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
 
 What the LWR can catch: the P3 region in closed form (``p3_region``). In the path coordinates of
