@@ -142,29 +142,25 @@ region's points; the joint, torque and P4 rows may use half of ``margin`` (the r
 plan leaves; the dense check holds the true limits); ``warm_iterations`` (default 0) SNOPT
 iterations after that.
 
-Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
-``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time, the least
-of the repeats; medians move little with the load, single plans more: the previous code's warm
-median measured 53.9 ms at a load average of 11.5 and 53.7 ms at 0.5): one evaluation of the motion and constraints 10-12 ms (16 P3
-steps 4 ms, 14 P4 braking steps 4-5 ms, the shaped approach 1-3.4 ms, 12 samples in P2 and the
-settle with the inverse dynamics at each); the dense check 10 ms for its ~1100 samples (the
-torques and n . (a_P - g) in one vectorised pass, ``_ChainDynamics``, 7 ms; 50 ms by the plant's
-per-sample calls before, which gave the same figures to 1e-13); the nominal cold plan 70-85 ms
-(103 ms before; its region's first point is feasible: one evaluation), the median of eight warm
-re-plans 24-28 ms (53.7-53.9 ms before: target 50 ms met, moonshot 10 ms not; a kept warm start
-is one evaluation, the IK, the spline and the dense check; a failed one returns without the
-dense check). The cold plans that know the throw of the human-like spread (seeds 0-29,
-``--cold-spread 30``, least of 5 repeats): median 61-79 ms, the ten that go to the repair
-0.24-0.95 s at a load of 8.5 and 0.31-1.10 s in a second run at 10.5 (3-14 gradients; 0.42-1.68 s
-before the repair's row folding and gradient budget, load 0.5-5, seed 0 17 gradients). The
-target, <= 1 s for every cold plan, is met in the first run and missed by 10 % in the second by
-the slowest (seed 4, 13 gradients: its repair reaches a point within every row only at its
-last iterations; seed 0 stops at the budget, 0.93-1.01 s): at that load one plan's thread CPU
-varies by up to 40 % between back-to-back runs (the previous code's seed 4: 0.78 and 1.35 s).
-From the counts, 13 gradients of five evaluations (8 ms each, SNOPT's own work now about 5 ms
-per gradient instead of 48) and 20 values, about 0.85 s are expected on a quiet machine. Of
-the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed. Before the search (SNOPT from an analytic guess, IPOPT as
-fallback): 2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
+Speed (measured, ``benchmarks/arm_catch_planner.py --repeats 5 --cold-spread 30``, the nominal
+throw of ``diagrams.catching.arm3d``, thread CPU time, the least of the repeats, on the project's
+2-core machine at a load of 0.9-1.2, the previous code measured in the same minutes): the median
+of eight warm re-plans 14.6 ms (39.8 ms before; target 50 ms met, moonshot 10 ms not; a kept
+warm start is one evaluation, the IK, the spline and the dense check; a failed one returns
+without the dense check), the nominal cold plan 38 ms (95 ms; its region's first point is
+feasible: one evaluation), the cold plans that know the throw of the human-like spread (seeds
+0-29) median 37 ms (57), the slowest 0.52 s (seed 0, stopped at the gradient budget of 14;
+1.17 s before with 17 gradients: target <= 1 s for every cold plan met), seed 4 0.50 s (13
+gradients; 0.66 s), seed 12 0.34 s (0.60 s). One evaluation of the motion and constraints 8 ms
+(16 P3 steps, 14 P4 braking steps, the shaped approach, 12 samples in P2 and the settle with the
+inverse dynamics at each), the dense check 6-6.6 ms for its ~1100 samples (the torques and
+n . (a_P - g) in one vectorised pass, ``_ChainDynamics``, 4.2-4.4 ms; the plant's per-sample
+calls before, which gave the same figures to 1e-13, took 28-32 ms; load 2). The load moves these
+twofold: at 8.5-11.5 the warm median measured 24-28 ms (54 ms before) and the slowest cold plan
+0.95 and 1.10 s in two runs (one plan's CPU varies by up to 40 % between back-to-back runs
+there). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed. Before the
+search (SNOPT from an analytic guess, IPOPT as fallback): 2.9 s cold, 552 ms warm median, and
+minutes for a reachable throw outside the region.
 
 What the LWR can catch: the P3 region in closed form (``p3_region``). In the path coordinates of
 (17) the ball lands at the relative speed v = -nu0 > 0 on a box running at nu_E(0) = nu_O - v
@@ -1907,21 +1903,20 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 #: Modelled duration of an arm plan's solve from its work (``SolveTimeModel``): per gradient
 #: evaluation of the repair (five evaluations of the motion and constraints: the forward
 #: differences, and SNOPT's own work), per value-only evaluation (the structured search's, the
-#: warm start's) and, as the overhead, the catch-point IK and the dense check of the plan; from
-#: the thread CPU times of ``benchmarks/arm_catch_planner.py`` and of cold plans of the human-like
-#: spread (module docstring "Speed", load average 4-5): a kept warm start (one evaluation) 38 ms,
-#: one evaluation 7 ms, cold plans with 8-11 gradients 0.52-0.70 s. Checked after the vectorised
-#: dense check and the repair's row folding (``--cold-spread 30``, load 8.5; the fit there 37 ms
-#: + 56 ms per gradient + 6.7 ms per value): the repairs of the spread (3-14 gradients) measure
-#: 0.24-0.95 s, this model 0-31 % above (seeds 0 and 4, 13-14 gradients: within 1 %; the 3-4
-#: gradient repairs, twice the model before, now 0.24-0.29 s against 0.28-0.32 s); a kept warm
-#: start 24-30 ms (the model 38 ms: the dense check got cheaper), the nominal cold plan of one
-#: evaluation 70-85 ms, of nine 123 ms (the model 38 and 94 ms: the cold choice of the catch point's
-#: IK is not in it). For every solve measured here the model and the measurement fall on the same
-#: side of ``ArmCatchPlanner``'s budgets (0.1 s warm, 0.15 s cold), so the constants are kept (the
-#: in-flight results do not move). (The script's least-squares fit is ill-conditioned: in these
-#: solves the two counts rise together.)
-ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.031, per_gradient=0.06, per_value=0.007)
+#: warm start's) and, as the overhead, the catch-point IK and the dense check of the plan. From
+#: the thread CPU times of ``benchmarks/arm_catch_planner.py --repeats 5 --cold-spread 30`` on the
+#: quiet machine (load 0.9-1.2, least of the repeats): a kept warm start (one evaluation) 14.6 ms
+#: (the median of eight), one full evaluation of the motion and constraints 8.0 ms (a new P3
+#: motion; least of 7 passes over 15 points), the repairs of the spread 32-39 ms per gradient
+#: (seeds 0, 4, 12: 14, 13, 10 gradients; 0.52, 0.50, 0.34 s in all, this model 9-24 % above).
+#: The cold choice of the catch point (its IK over the candidate times, about 25 ms) is not in
+#: it: the nominal cold plan of one evaluation measures 38 ms, this model 15 ms. Before the
+#: vectorised dense check and the repair's row folding the same runs measured 39.8 ms, 61 ms per
+#: gradient and 95 ms (the constants were 31 ms + 60 ms per gradient + 7 ms per value). (The
+#: script's least-squares fit, 22 ms + 32 ms per gradient + 3.1 ms per value here, is
+#: ill-conditioned: in these solves the two counts rise together.) In flight only the cold
+#: budget's side moves: a cold re-plan with one gradient and up to 13 values now fits in 0.15 s.
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.007, per_gradient=0.035, per_value=0.008)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
 
