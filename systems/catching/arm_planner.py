@@ -125,8 +125,9 @@ Solving. (42) is solved in two steps, each bounded by a count (never the wall cl
    accepted ("... (feasible: kept)"). SNOPT gets, per named constraint, the rows within 0.25
    (scaled) of their limit at the start point one by one and the largest of the others as one
    row (``_RepairRows``: the same feasible set; of the ~7300 rows about 1 % lie within 0.1 of
-   their limit, and SNOPT's own work grows with the row count: 48 ms per major iteration for
-   7300 rows and 4 variables, 2.5 ms for 1000, measured).
+   their limit, and the work outside the function evaluations (SNOPT's, and Drake's handling of
+   the autodiff rows) grows with the row count: 48 ms per gradient evaluation for 7300 rows and 4
+   variables, 2.5 ms for 1000, measured).
 
 The returned plan is the cubic spline with continuous second derivatives through the samples of
 all three phases; ``check_plan`` re-evaluates it densely (position, speed, acceleration, torque
@@ -1657,8 +1658,8 @@ class _RepairRows:
     in the repair's few iterations), and the largest of the others as one row (so that the
     feasible set stays that of every row: max_i g_i <= 0 iff all g_i <= 0). Why: of the ~7300
     rows (the joint limits of P2 and the settle sampled densely) about 1 % lie within 0.1 of
-    their limit, and SNOPT's own work grows with the row count (measured: 4 variables, 7300
-    rows, about 48 ms per major iteration outside the function evaluations; 1000 rows 2.5 ms);
+    their limit, and the work outside the function evaluations grows with the row count
+    (measured: 4 variables, 7300 rows, about 48 ms per gradient evaluation; 1000 rows 2.5 ms);
     with the rows far from their limit folded into one, SNOPT solves the same program (the
     inactive rows carry no multiplier) at a fraction of the cost."""
 
