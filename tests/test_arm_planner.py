@@ -453,3 +453,96 @@ def test_a_diverging_p3_motion_is_infeasible_not_a_crash(q_catch):
                   1e-3, 1e-3)
     assert ok.constraints(np.array([cold_plan().gamma, cold_plan().t_f, cold_plan().nu0, cold_plan().T4]))[
         "P3 integration"][0] == -1.0
+
+
+def test_vectorised_dynamics_equal_the_plants_calls():
+    """``ArmModel.dynamics`` (one vectorised Newton-Euler pass over the samples, read from the
+    plant) equals the plant's per-sample ``CalcInverseDynamics`` (35) and the box point's
+    n . (a_P - g) by the plant's Jacobian and bias, to rounding, over the joint ranges at up to
+    the speed and acceleration limits; a sample's result does not depend on the others."""
+    model = arm_model(PARAMS.box)
+    rng = np.random.default_rng(3)
+    n = 60
+    Q = rng.uniform(model.q_lower, model.q_upper, (n, 7))
+    V = rng.uniform(-1.0, 1.0, (n, 7)) * model.v_max
+    A = rng.uniform(-1.0, 1.0, (n, 7)) * np.asarray(PARAMS.acceleration_limits)
+    tau, gamma = model.dynamics(Q, V, A)
+    assert model.chain is not None and tau.shape == (n, 7) and gamma.shape == (n,)
+    ref_tau = np.array([model.inverse_dynamics(*x) for x in zip(Q, V, A)])
+    ref_gamma = np.array([model.normal_acceleration(*x) for x in zip(Q, V, A)])
+    assert np.max(np.abs(tau - ref_tau)) <= 1e-10 * np.max(np.abs(ref_tau))
+    assert np.max(np.abs(gamma - ref_gamma)) <= 1e-10 * np.max(np.abs(ref_gamma))
+    one_tau, one_gamma = model.dynamics(Q[7], V[7], A[7])
+    assert np.allclose(one_tau[0], tau[7], rtol=0, atol=1e-12) and abs(one_gamma[0] - gamma[7]) <= 1e-12
+    # at rest the torques hold the arm against gravity and the box feels -g along its normal
+    t0, g0 = model.dynamics(Q, np.zeros((n, 7)), np.zeros((n, 7)))
+    n_world = np.array([model.pose(q)[1] for q in Q])
+    assert np.allclose(g0, -(n_world @ GRAVITY), atol=1e-12)
+
+
+def test_repair_budget_bounds_the_gradients_and_keeps_the_feasible_set():
+    """The repair stops at ``repair_gradients`` gradient evaluations (a count, not the clock:
+    the same plan on every call), and says so in the failed plan's status; the rows it hands
+    to SNOPT (``_RepairRows``: the near-active rows one by one, the largest of the others)
+    are within their limits exactly when every row of (42) is. The throw: seed 0 of the
+    human-like spread, whose exact-throw cold plan goes to the repair and fails there (its P3
+    joint accelerations with the walls and the Zeno bound, module docstring)."""
+    from diagrams.catching.arm3d import ThrowSpread3D
+    from systems.catching.arm_planner import _RepairRows
+
+    p, v = ThrowSpread3D().release(0)
+    est = Estimate3D(0.0, np.concatenate([p, v]), np.diag([SIGMA_P ** 2] * 3 + [SIGMA_V ** 2] * 3), True)
+    params = PARAMS.with_(repair_gradients=3)
+    start = (T0, np.array(REST), np.zeros(7), np.zeros(7))
+    plans = [plan_arm_catch(est, start, params) for _ in range(2)]
+    for plan in plans:
+        assert not plan.success and plan.failure == "planner" and plan.trajectory is None
+        assert plan.status == "repair: gradient budget of 3 reached" and plan.gradient_evaluations == 3
+        assert plan.violated_constraints
+    assert (plans[0].gradient_evaluations, plans[0].value_evaluations, plans[0].gamma) == (
+        plans[1].gradient_evaluations, plans[1].value_evaluations, plans[1].gamma)
+    rng = np.random.default_rng(5)
+    cons0 = {"a": rng.uniform(-1.0, 0.2, 300), "b": rng.uniform(-1.0, -0.5, 40), "c": np.array([-0.1])}
+    rows = _RepairRows(cons0)
+    assert rows.size == np.sum(cons0["a"] > -0.25) + 1 + 1 + 1 and rows(cons0).size == rows.size
+    for _ in range(200):
+        cons = {k: v + rng.normal(0.0, 0.4, v.size) for k, v in cons0.items()}
+        flat = np.concatenate(list(cons.values()))
+        assert np.max(rows(cons)) == np.max(flat)
+
+
+class _TwoRowProblem:
+    """A stand-in for the program (42) in ``_repair``: two rows, gamma <= 40 and t_f >= 0.1."""
+
+    def __init__(self, params):
+        self.s = params
+
+    def bounds(self):
+        s = self.s
+        return (np.array([s.gamma_bounds[0], s.t_f_bounds[0], -4.0, s.T4_bounds[0]]),
+                np.array([s.gamma_bounds[1], s.t_f_bounds[1], 0.0, s.T4_bounds[1]]))
+
+    def constraints(self, z):
+        return {"rows": np.array([(z[0] - 40.0) / 10.0, (0.1 - z[1]) / 0.1])}
+
+    def vector(self, z):
+        return np.concatenate(list(self.constraints(z).values()))
+
+
+@pytest.mark.parametrize("z0, feasible", [((20.0, 0.12, -1.0, 0.5), True), ((44.0, 0.06, -1.0, 0.5), False)])
+def test_repair_at_its_gradient_budget_keeps_the_best_point_within_every_row(z0, feasible):
+    """At the gradient budget the repair returns the best evaluated point within every row (as
+    at SNOPT's iteration limit: "(feasible: kept)", solved), else the least violating one, not
+    solved; never more gradient evaluations than the budget."""
+    from systems.catching.arm_planner import _repair
+
+    prob = _TwoRowProblem(PARAMS.with_(repair_gradients=1))
+    counts = [0, 0]
+    z, _, _, status, solved = _repair(prob=prob, z0=np.array(z0), iterations=10, counts=counts)
+    assert counts[0] == 1 and status.startswith("repair: gradient budget of 1 reached")
+    assert solved == feasible and status.endswith("(feasible: kept)") == feasible
+    assert (np.max(prob.vector(z)) <= 0.0) == feasible
+    # with the budget out of the way SNOPT solves the two rows (gamma to its cap, t_f to its bound)
+    prob = _TwoRowProblem(PARAMS)
+    z, _, _, status, solved = _repair(prob=prob, z0=np.array(z0), iterations=10, counts=[0, 0])
+    assert solved and np.max(prob.vector(z)) <= 1e-6, status

@@ -118,8 +118,16 @@ Solving. (42) is solved in two steps, each bounded by a count (never the wall cl
 2. The repair: if none is, SNOPT (``solver``; the other solver only when it is not available,
    never both: IPOPT spent 43 s of CPU in one 10-iteration repair of these 1300 rows, measured)
    from the least violating point, at most ``cold_iterations`` major iterations (and 20 times
-   as many minor ones), gradients by forward differences; a point within every constraint at
-   the iteration limit is accepted ("... (feasible: kept)").
+   as many minor ones) and ``repair_gradients`` gradient evaluations (SNOPT's line searches
+   evaluate gradients too: 17 in the 10 major iterations of one repair, measured; Drake stops
+   SNOPT at the callback's exception), gradients by forward differences; a point within every
+   constraint at the iteration limit, or the best evaluated one at the gradient budget, is
+   accepted ("... (feasible: kept)"). SNOPT gets, per named constraint, the rows within 0.25
+   (scaled) of their limit at the start point one by one and the largest of the others as one
+   row (``_RepairRows``: the same feasible set; of the ~7300 rows about 1 % lie within 0.1 of
+   their limit, and the work outside the function evaluations (SNOPT's, and Drake's handling of
+   the autodiff rows) grows with the row count: 48 ms per gradient evaluation for 7300 rows and 4
+   variables, 2.5 ms for 1000, measured).
 
 The returned plan is the cubic spline with continuous second derivatives through the samples of
 all three phases; ``check_plan`` re-evaluates it densely (position, speed, acceleration, torque
@@ -135,20 +143,25 @@ region's points; the joint, torque and P4 rows may use half of ``margin`` (the r
 plan leaves; the dense check holds the true limits); ``warm_iterations`` (default 0) SNOPT
 iterations after that.
 
-Speed (measured, ``benchmarks/arm_catch_planner.py``, the nominal throw of
-``diagrams.catching.arm3d``, on the project's shared 2-core machine, thread CPU time): one
-evaluation of the motion and constraints about 7 ms at a load average of 4-5 (16 P3 steps, 14 P4
-braking steps, 12 samples in P2 and the settle, the inverse dynamics at each; 5 ms with the
-quartic P4 before, 9-10 ms with 20-30 braking steps), the dense check 28-37 ms; the nominal cold
-plan 74-76 ms (its region's first point is feasible: one evaluation; 383-623 ms with a 7-gradient
-repair before), cold plans of the human-like spread with a repair 0.37-0.70 s (9 throws, 3-11
-gradients; target <= 1 s), the median of eight warm re-plans 38 ms with the plain quintic
-approach and 48.6-53.7 ms with the shaped one on the quiet machine (load 0.5; two runs of
-``benchmarks/arm_catch_planner.py``, the nominal cold plan 83-96 ms there; target 50 ms: at its
-edge; a kept warm start is one evaluation, the IK and the dense check; a failed one returns
-without the dense check). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed (four before the
-braking along the path). Before the search (SNOPT from an analytic guess, IPOPT as fallback):
-2.9 s cold, 552 ms warm median, and minutes for a reachable throw outside the region.
+Speed (measured, ``benchmarks/arm_catch_planner.py --repeats 5 --cold-spread 30``, the nominal
+throw of ``diagrams.catching.arm3d``, thread CPU time, the least of the repeats, on the project's
+2-core machine at a load of 0.9-1.2, the previous code measured in the same minutes): the median
+of eight warm re-plans 14.6 ms (39.8 ms before; target 50 ms met, moonshot 10 ms not; a kept
+warm start is one evaluation, the IK, the spline and the dense check; a failed one returns
+without the dense check), the nominal cold plan 38 ms (95 ms; its region's first point is
+feasible: one evaluation), the cold plans that know the throw of the human-like spread (seeds
+0-29) median 37 ms (57), the slowest 0.52 s (seed 0, stopped at the gradient budget of 14;
+1.17 s before with 17 gradients: target <= 1 s for every cold plan met), seed 4 0.50 s (13
+gradients; 0.66 s), seed 12 0.34 s (0.60 s). One evaluation of the motion and constraints 8 ms
+(16 P3 steps, 14 P4 braking steps, the shaped approach, 12 samples in P2 and the settle with the
+inverse dynamics at each), the dense check 6-6.6 ms for its ~1100 samples (the torques and
+n . (a_P - g) in one vectorised pass, ``_ChainDynamics``, 4.2-4.4 ms; the plant's per-sample
+calls before, which gave the same figures to 1e-13, took 28-32 ms; load 2). The load moves these
+twofold: at 8.5-11.5 the warm median measured 24-28 ms (54 ms before) and the slowest cold plan
+0.95 and 1.10 s in two runs (one plan's CPU varies by up to 40 % between back-to-back runs
+there). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed. Before the
+search (SNOPT from an analytic guess, IPOPT as fallback): 2.9 s cold, 552 ms warm median, and
+minutes for a reachable throw outside the region.
 
 What the LWR can catch: the P3 region in closed form (``p3_region``). In the path coordinates of
 (17) the ball lands at the relative speed v = -nu0 > 0 on a box running at nu_E(0) = nu_O - v
@@ -251,7 +264,12 @@ refine (the nominal one, made before the throw): at that time the catch point of
 the spread lies 9-16 cm from the nominal one (6-12 cm at the path's closest point to it: the
 azimuth moves the path sideways), the first re-plans (t = 0.2-0.25 s) miss the joint speeds and
 accelerations by 3-15 % (the later ones, with the arm on the nominal approach, by 70-260 %), and
-the arm follows the nominal plan past the ball. Tried and not adopted, on the first attempt's
+the arm follows the nominal plan past the ball. Measured on 20 of these trials (7 caught) and
+not adopted: the first attempt 25 ms earlier (``max_position_sigma`` 0.03: at t = 0.175 s), and
+eight warm evaluations with gamma raised by 3-9 m/s^2 and the box 5-15 % slower (the walls (24)
+and the joint speeds of the kept point were 1-9 % and 6-7 % beyond at the first attempts of the
+failing trial examined): 7 of 20 each, the same trials; the kept point stays the least
+violating. Tried and not adopted, on the first attempt's
 exact throw or on the 40 trials: the catch time re-chosen within +-0.06 s of the kept one
 (steps of 10 ms, 8 evaluations, 9 failing throws, with either P2: none feasible); with the plain
 quintic P2, 8 instead of 4 warm evaluations (12 of 40, no change) and the warm re-plan using the
@@ -285,8 +303,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+from pydrake.multibody.tree import JacobianWrtVariable, JointActuatorIndex, JointIndex, MultibodyForces, SpatialInertia
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolutionResult
 from pydrake.systems.framework import Context, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
@@ -383,7 +402,10 @@ class ArmPlannerParams:
         catch_seeds: further seeds (7 joint angles each) of the catch inverse kinematics (after the
             start state and ``rest``): e.g. the posture of the expected catch.
         solver: "snopt" or "ipopt" (tried first); cold_iterations / warm_iterations: iteration
-            limit of each solver for a cold plan / a warm re-plan.
+            limit of each solver for a cold plan / a warm re-plan; repair_gradients: the most
+            gradient evaluations of one repair (SNOPT's line searches evaluate gradients too, up
+            to twice per major iteration: a bound on the work, module docstring "Solving"),
+            integer >= 1.
         proximity: weight of the distance to the warm start in the cost.
     """
 
@@ -420,6 +442,7 @@ class ArmPlannerParams:
     warm_evaluations: int = 4
     cold_iterations: int = 10
     warm_iterations: int = 0
+    repair_gradients: int = 14
     proximity: float = 1e-3
 
     def __post_init__(self) -> None:
@@ -461,7 +484,7 @@ class ArmPlannerParams:
             raise ValueError(f"ArmPlannerParams.p3_steps = {self.p3_steps!r} must be >= 2")
         if self.phase_samples < 3:
             raise ValueError(f"ArmPlannerParams.phase_samples = {self.phase_samples!r} must be >= 3")
-        for name in ("catch_tries", "cold_evaluations", "warm_evaluations"):
+        for name in ("catch_tries", "cold_evaluations", "warm_evaluations", "repair_gradients"):
             if getattr(self, name) < 1:
                 raise ValueError(f"ArmPlannerParams.{name} = {getattr(self, name)!r} must be >= 1")
         for name in ("cold_iterations", "warm_iterations"):
@@ -540,6 +563,150 @@ class ArmCatchPlan:
         return q, self.trajectory.EvalDerivative(tt, 1).ravel(), self.trajectory.EvalDerivative(tt, 2).ravel()
 
 
+class _ChainDynamics:
+    """The plant's inverse dynamics (35) and the relative normal acceleration n . (a_P - g) of the
+    box point, vectorised over N samples (numpy over the samples at once, one pass of the
+    recursive Newton-Euler algorithm): the dense check and the program's rows need them at
+    hundreds of instants, where one ``CalcInverseDynamics`` call per sample costs about 18 us
+    and one ``normal_acceleration`` call 30 us. The kinematic tree, joint axes, fixed frames and
+    spatial inertias are read from the finalised ``MultibodyPlant`` (not from the urdf): the
+    same model, so the results equal the plant's to rounding (tested against
+    ``CalcInverseDynamics`` and ``normal_acceleration``). Gravity enters as the world's
+    acceleration -g (so tau = M(q) a + C(q, v) v - tau_g(q) and a_P - g come out of one pass).
+    ``build`` returns None for a plant it does not cover (a joint other than revolute or weld,
+    joint damping, reflected rotor inertia, a force element other than gravity): the caller then
+    uses the plant's per-sample calls."""
+
+    def __init__(self, bodies: list, gravity: NDArray[np.float64], nv: int, hand: int, p_HP: NDArray[np.float64],
+                 n_H: NDArray[np.float64]):
+        # the moving bodies (welded bodies merged into them) in topological order, each in the
+        # frame of its joint turned so that z is the axis: (parent slot, R_PF, p_PF, velocity
+        # index, mass, com, rotational inertia about the joint's origin); slot 0 is the world
+        self.bodies, self.g, self.nv, self.hand, self.p_HP, self.n_H = bodies, gravity, nv, hand, p_HP, n_H
+
+    @classmethod
+    def build(cls, plant: MultibodyPlant, frame: Any, p_HP: NDArray[np.float64],
+              n_H: NDArray[np.float64]) -> _ChainDynamics | None:
+        if plant.num_force_elements() != 1 or plant.num_velocities() != plant.num_positions():
+            return None
+        for i in range(plant.num_actuators()):
+            if plant.get_joint_actuator(JointActuatorIndex(i)).default_reflected_inertia() != 0.0:
+                return None
+        joints = {}
+        for i in range(plant.num_joints()):
+            j = plant.get_joint(JointIndex(i))
+            if j.type_name() not in ("revolute", "weld"):
+                return None
+            if j.num_velocities() and np.any(np.asarray(j.default_damping_vector()) != 0.0):
+                return None
+            joints[int(j.child_body().index())] = j
+        world = int(plant.world_body().index())
+        # a body welded to its parent joins the parent's slot (its inertia added there): each slot
+        # is one moving body of the recursion; where[b] = (slot, X_SB, the pose of b in the slot)
+        where = {world: (0, RigidTransform())}
+        inertia: list = [SpatialInertia.Zero()]
+        rows: list = []           # per moving slot: (parent slot, X_SF' (z the axis), velocity index)
+        frontier = [world]
+        while frontier:
+            parent = frontier.pop(0)
+            for child, j in sorted(joints.items()):
+                if int(j.parent_body().index()) != parent or child in where:
+                    continue
+                ps, X_SP = where[parent]
+                X_SF = X_SP.multiply(j.frame_on_parent().GetFixedPoseInBodyFrame())
+                X_MB = j.frame_on_child().GetFixedPoseInBodyFrame().inverse()
+                if j.type_name() == "weld":
+                    where[child] = (ps, X_SF.multiply(j.X_FM()).multiply(X_MB))
+                else:
+                    # the slot's frame is the joint's child frame M turned by R_a, whose z is the
+                    # joint axis (X_F'M'(q) = R_z(q), F' = F R_a): its origin is the joint's, its z
+                    # the axis (so the recursion rotates two columns and has no offset)
+                    R_a = RotationMatrix.MakeFromOneVector(np.asarray(j.revolute_axis(), float), 2)
+                    rows.append((ps, X_SF.multiply(RigidTransform(R_a)), int(j.velocity_start())))
+                    inertia.append(SpatialInertia.Zero())
+                    where[child] = (len(rows), RigidTransform(R_a.inverse()).multiply(X_MB))
+                slot, X_SB = where[child]
+                M_BBo_B = plant.get_body(j.child_body().index()).default_spatial_inertia()
+                # the body's inertia about the slot's origin, in the slot's frame
+                inertia[slot] += M_BBo_B.ReExpress(X_SB.rotation()).Shift(-X_SB.translation())
+                frontier.append(child)
+        if len(where) != plant.num_bodies():
+            return None
+        bodies = []
+        for k, (ps, X_SF, index) in enumerate(rows, start=1):
+            M = inertia[k]
+            bodies.append((ps, X_SF.rotation().matrix(), X_SF.translation(), index, float(M.get_mass()),
+                           np.asarray(M.get_com(), float), M.CalcRotationalInertia().CopyToFullMatrix3()))
+        if not frame.GetFixedPoseInBodyFrame().IsExactlyIdentity():
+            return None
+        hand, X_SH = where[int(frame.body().index())]
+        p_HP = X_SH.multiply(np.asarray(p_HP, float))
+        n_H = X_SH.rotation().multiply(np.asarray(n_H, float))
+        g = np.asarray(plant.gravity_field().gravity_vector(), float)
+        return cls(bodies, g, plant.num_velocities(), hand, p_HP, n_H)
+
+    def evaluate(self, Q: ArrayLike, V: ArrayLike, A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(tau (N x nv), gamma (N,)) at the N samples (rows of Q, V, A): tau = M(q) a + C(q, v) v
+        - tau_g(q) of (35) and n . (a_P - g) of the box point P."""
+        Q, V, A = (np.atleast_2d(np.asarray(x, float)) for x in (Q, V, A))
+        N = Q.shape[0]
+
+        def cross(a, b):        # row-wise a x b of (N, 3) arrays
+            a0, a1, a2, b0, b1, b2 = a[:, 0], a[:, 1], a[:, 2], b[:, 0], b[:, 1], b[:, 2]
+            return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+
+        def rmul(R, C):         # R C for (N, 3, 3) R and a constant 3 x 3 C (one matrix product)
+            return (R.reshape(3 * N, 3) @ C).reshape(N, 3, 3)
+
+        def rvec(R, x):         # R x for (N, 3, 3) R and (N, 3) or constant (3,) x
+            return (R.reshape(3 * N, 3) @ x).reshape(N, 3) if x.ndim == 1 else np.einsum("nij,nj->ni", R, x)
+
+        R = [np.broadcast_to(np.eye(3), (N, 3, 3)).copy()]
+        p = [np.zeros((N, 3))]
+        w = [np.zeros((N, 3))]
+        al = [np.zeros((N, 3))]
+        acc = [np.broadcast_to(-self.g, (N, 3)).copy()]      # gravity as the world's acceleration
+        kW = []
+        for (par, R_PF, p_PF, index, _, _, _) in self.bodies:
+            R_WF = rmul(R[par], R_PF)
+            r_PF = rvec(R[par], p_PF)
+            wp, alp = w[par], al[par]
+            k = R_WF[:, :, 2]                                      # the joint axis (z of F')
+            s, c = np.sin(Q[:, index])[:, None], np.cos(Q[:, index])[:, None]
+            F0, F1 = R_WF[:, :, 0], R_WF[:, :, 1]
+            R_WF[:, :, 0], R_WF[:, :, 1] = c * F0 + s * F1, c * F1 - s * F0     # R_WF R_z(q)
+            wj = k * V[:, index, None]
+            R.append(R_WF)
+            p.append(p[par] + r_PF)
+            w.append(wp + wj)
+            al.append(alp + k * A[:, index, None] + cross(wp, wj))
+            acc.append(acc[par] + cross(alp, r_PF) + cross(wp, cross(wp, r_PF)))
+            kW.append(k.copy())
+        # the backward pass: each body's inertial force and moment about its joint's origin,
+        # accumulated towards the root; the joint torque is the moment's component along the axis
+        n_b = len(self.bodies)
+        f = [np.zeros((N, 3)) for _ in range(n_b + 1)]
+        mo = [np.zeros((N, 3)) for _ in range(n_b + 1)]
+        tau = np.zeros((N, self.nv))
+        for i in range(n_b, 0, -1):
+            par, _, _, index, m, com, I_B = self.bodies[i - 1]
+            Rb, wi, ai = R[i], w[i], al[i]
+            c = rvec(Rb, com)
+            # I_W x = R_B I_B R_B^T x (I_B about the body origin, in B)
+            Iw_w = rvec(Rb, np.einsum("nji,nj->ni", Rb, wi) @ I_B.T)
+            Iw_a = rvec(Rb, np.einsum("nji,nj->ni", Rb, ai) @ I_B.T)
+            f[i] = f[i] + m * (acc[i] + cross(ai, c) + cross(wi, cross(wi, c)))
+            mo[i] = mo[i] + Iw_a + cross(wi, Iw_w) + m * cross(c, acc[i])
+            tau[:, index] = np.einsum("ni,ni->n", kW[i - 1], mo[i])
+            f[par] = f[par] + f[i]
+            mo[par] = mo[par] + mo[i] + cross(p[i] - p[par], f[i])
+        h = self.hand
+        Rh = R[h]
+        r = rvec(Rh, self.p_HP)
+        a_P = acc[h] + cross(al[h], r) + cross(w[h], cross(w[h], r))    # a_P - g (the world's -g)
+        gamma = np.einsum("ni,ni->n", rvec(Rh, self.n_H), a_P)
+        return tau, gamma
+
 class ArmModel:
     """The rigid LWR with the box on its hand (the planner's plant) and the kinematic quantities
     of the box's resting point P and normal n."""
@@ -582,6 +749,7 @@ class ArmModel:
             plant.SetPositions(self.context, q)
             radii.append(float(np.linalg.norm(W(q) - self.shoulder)))
         self.reach_range = (min(radii), max(radii))
+        self.chain = _ChainDynamics.build(plant, self.frame, self.p_HP, self.n_H)
 
     def within_reach(self, P: ArrayLike, n: ArrayLike) -> bool:
         """The cheap reachability test: the wrist centre of the box pose (P, n) within the shell of
@@ -615,6 +783,16 @@ class ArmModel:
         self.plant.CalcForceElementsContribution(self.context, self.forces)
         out: NDArray[np.float64] = self.plant.CalcInverseDynamics(self.context, np.asarray(a, float), self.forces)
         return out
+
+    def dynamics(self, Q: ArrayLike, V: ArrayLike, A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(tau (N x 7), gamma (N,)) at N samples (rows of Q, V, A): the inverse dynamics (35)
+        (``inverse_dynamics``) and n . (a_P - g) (``normal_acceleration``) at once, vectorised over
+        the samples (``_ChainDynamics``; the plant's per-sample calls where it does not apply)."""
+        Q, V, A = (np.atleast_2d(np.asarray(x, float)) for x in (Q, V, A))
+        if self.chain is not None:
+            return self.chain.evaluate(Q, V, A)
+        tau = np.array([self.inverse_dynamics(*x) for x in zip(Q, V, A)]).reshape(-1, NQ)
+        return tau, np.array([self.normal_acceleration(*x) for x in zip(Q, V, A)])
 
     def normal_acceleration(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> float:
         """gamma = n . (a_P - g): the relative normal acceleration of a ball resting at P (the
@@ -708,7 +886,7 @@ class _Path:
         """Target of P and n for the box point at path time tau moving with speed nu (accel nudot):
         (p, pdot, pddot, n, ndot, nddot, taudot)."""
         p, v = self.at(tau)
-        s = float(np.linalg.norm(v))
+        s = math.sqrt(float(v @ v))       # |v| (as numpy's norm computes it)
         e = v / s
         ge = float(GRAVITY @ e)
         e1 = (GRAVITY - ge * e) / s                        # de/dtau
@@ -751,6 +929,8 @@ class _Problem:
                         a=np.asarray(params.acceleration_limits) * m)
         self.evaluations = 0
         self._cache: dict = {}
+        self._last: tuple | None = None
+        self._approach: dict = {}
 
     def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The bounds (lower, upper) of z = [gamma, t_f, nu0, T4]."""
@@ -891,7 +1071,7 @@ class _Problem:
                 tau += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
                 q_next = q + h * v + 0.5 * h * h * a     # constant acceleration over the step
                 v_next = v + h * a
-                if not (np.all(np.isfinite(q_next)) and np.all(np.abs(v_next) <= _DIVERGED * m.v_max)):
+                if not (np.isfinite(q_next).all() and (np.abs(v_next) <= _DIVERGED * m.v_max).all()):
                     # the task feedback diverged (far beyond every joint limit): the rest of the
                     # phase holds the last state, and the row "P3 integration" marks the motion
                     # infeasible (the plant is never evaluated at non-finite states)
@@ -927,8 +1107,16 @@ class _Problem:
         """P2 for the P3 motion m3: (d, c), the arm held d seconds, then the quintic c of
         ``approach_motion`` to the P3 start state (q, qdot, qddot) at t_c. Cached in m3."""
         if "P2" not in m3:
-            m3["P2"] = approach_motion(self.start, m3["q"][0], m3["v"][0], m3["a"][0], self.t_c - self.start.t,
-                                        self.lim["v"], self.lim["a"], self.s.min_approach)
+            # the approach depends on the P3 start state only (not on t_f: a forward difference in
+            # t_f reuses it); keyed by its exact bytes
+            key = b"".join(m3[k][0].tobytes() for k in ("q", "v", "a"))
+            if key not in self._approach:
+                if len(self._approach) > 16:
+                    self._approach.clear()
+                self._approach[key] = approach_motion(self.start, m3["q"][0], m3["v"][0], m3["a"][0],
+                                                      self.t_c - self.start.t, self.lim["v"], self.lim["a"],
+                                                      self.s.min_approach)
+            m3["P2"] = self._approach[key]
         out: tuple[float, NDArray[np.float64]] = m3["P2"]
         return out
 
@@ -1024,9 +1212,13 @@ class _Problem:
         return hs, np.minimum(nus, 0.0)
 
     def constraints(self, z: NDArray[np.float64]) -> dict:
-        """Named constraint rows g(z) <= 0, each divided by its scale."""
+        """Named constraint rows g(z) <= 0, each divided by its scale (the last z's kept: the
+        plan's final rows are those of the point the search accepted, not evaluated twice)."""
+        key = tuple(float(x) for x in z)
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
         self.evaluations += 1
-        gamma, t_f, nu0, T4 = (float(x) for x in z)
+        gamma, t_f, nu0, T4 = key
         m, lim, b = self.m, self.lim, self.s.box
         m3 = self.p3(gamma, t_f, nu0)
         if "P23" not in m3:     # P2 and P3 do not depend on T4: once per P3 motion
@@ -1067,7 +1259,7 @@ class _Problem:
         k_land = int(landed[0]) + 1 if landed.size else height.size
         lateral = np.linalg.norm(d - height[:, None] * m3["n"], axis=1)[:k_land]
         cos_n = np.einsum("ij,ij->i", m3["n"], m3["n_target"])
-        return {
+        rows = {
             "joint position upper": ((Q - lim["q_hi"]) / np.pi).ravel(),
             "joint position lower": ((lim["q_lo"] - Q) / np.pi).ravel(),
             "joint speed": (np.abs(V) / lim["v"] - 1.0).ravel(),
@@ -1086,6 +1278,8 @@ class _Problem:
             "P3 integration": np.array([1.0 if m3["diverged"] else -1.0]),
             "P4 integration": np.array([1.0 if m4["diverged"] else -1.0]),
         }
+        self._last = (key, rows)
+        return rows
 
     def vector(self, z) -> NDArray[np.float64]:
         return np.concatenate(list(self.constraints(z).values()))
@@ -1418,26 +1612,27 @@ def check_plan(plan: ArmCatchPlan, params: ArmPlannerParams, *, samples_per_seco
         raise ValueError("check_plan needs a plan with a trajectory")
     out: dict[str, float] = {}
     d1, d2 = traj.MakeDerivative(1), traj.MakeDerivative(2)
-    for name, (t0, t1) in plan.phase_times.items():
-        t = np.linspace(t0, t1, max(3, int((t1 - t0) * samples_per_second)))
-        q = traj.vector_values(t).T
-        v = d1.vector_values(t).T
-        a = d2.vector_values(t).T
-        tau = np.array([model.inverse_dynamics(*x) for x in zip(q, v, a)])
+    names = list(plan.phase_times)
+    times = [np.linspace(t0, t1, max(3, int((t1 - t0) * samples_per_second))) for t0, t1 in plan.phase_times.values()]
+    t_all = np.concatenate(times)
+    Q, V, A = (x.vector_values(t_all).T for x in (traj, d1, d2))
+    # the torques and n . (a_P - g) of every sample in one vectorised pass (``ArmModel.dynamics``)
+    TAU, G = model.dynamics(Q, V, A)
+    ends = np.cumsum([0] + [t.size for t in times])
 
-        def put(key, value):
-            out[key] = max(out.get(key, -np.inf), float(np.max(value)))
+    def put(key, value):
+        out[key] = max(out.get(key, -np.inf), float(np.max(value)))
 
+    for name, i0, i1 in zip(names, ends[:-1], ends[1:]):
+        q, v, a, tau, g = Q[i0:i1], V[i0:i1], A[i0:i1], TAU[i0:i1], G[i0:i1]
         put("joint position", np.maximum(q - model.q_upper, model.q_lower - q))
         put("joint speed", np.abs(v) - model.v_max)
         put("joint acceleration", np.abs(a) - np.asarray(params.acceleration_limits))
         put("torque", np.abs(tau) - model.tau_max)
-        if name in ("P3", "P4"):
-            g = np.array([model.normal_acceleration(*x) for x in zip(q, v, a)])
-            if name == "P3":
-                put("relative acceleration band", np.maximum(plan.gamma_min - g, g - plan.gamma_max))
-            else:
-                put("P4 pressing", params.gamma_min_p4 - g)
+        if name == "P3":
+            put("relative acceleration band", np.maximum(plan.gamma_min - g, g - plan.gamma_max))
+        elif name == "P4":
+            put("P4 pressing", params.gamma_min_p4 - g)
     return out
 
 
@@ -1445,6 +1640,41 @@ def _worst(cons: dict, slack: float) -> float:
     """The largest scaled excess of the named constraint rows ``cons``, the rows of the margined
     limits (joints, torques, P4) less ``slack``."""
     return max(float(np.max(v)) - (slack if k.startswith(_MARGINED) else 0.0) for k, v in cons.items())
+
+
+class _GradientBudget(Exception):
+    """Raised in the repair's constraint function when ``ArmPlannerParams.repair_gradients`` is
+    used up (Drake stops SNOPT at an exception in a callback and re-raises it)."""
+
+
+#: The repair's rows kept one by one: those within this much (scaled) of their limit at the
+#: repair's start point (``_RepairRows``).
+_REPAIR_BAND = 0.25
+
+
+class _RepairRows:
+    """The rows of (42) that the repair hands to SNOPT: per named constraint, the rows within
+    ``_REPAIR_BAND`` of their limit at the start point z0 one by one (those that can become active
+    in the repair's few iterations), and the largest of the others as one row (so that the
+    feasible set stays that of every row: max_i g_i <= 0 iff all g_i <= 0). Why: of the ~7300
+    rows (the joint limits of P2 and the settle sampled densely) about 1 % lie within 0.1 of
+    their limit, and the work outside the function evaluations grows with the row count
+    (measured: 4 variables, 7300 rows, about 48 ms per gradient evaluation; 1000 rows 2.5 ms);
+    with the rows far from their limit folded into one, SNOPT solves the same program (the
+    inactive rows carry no multiplier) at a fraction of the cost."""
+
+    def __init__(self, cons0: dict):
+        self.keep = {k: np.flatnonzero(v > -_REPAIR_BAND) for k, v in cons0.items()}
+        self.rest = {k: np.flatnonzero(v <= -_REPAIR_BAND) for k, v in cons0.items()}
+        self.size = sum(i.size + (j.size > 0) for i, j in zip(self.keep.values(), self.rest.values()))
+
+    def __call__(self, cons: dict) -> NDArray[np.float64]:
+        parts = []
+        for k, v in cons.items():
+            parts.append(v[self.keep[k]])
+            if self.rest[k].size:
+                parts.append(np.max(v[self.rest[k]], keepdims=True))
+        return np.concatenate(parts)
 
 
 def _repair(*, prob: _Problem, z0: NDArray[np.float64], iterations: int, counts: list[int]) -> tuple:
@@ -1461,23 +1691,45 @@ def _repair(*, prob: _Problem, z0: NDArray[np.float64], iterations: int, counts:
         width = upper - lower
         prog.AddQuadraticErrorCost(2.0 * s.proximity * np.diag(1.0 / width ** 2), z0, z)
     step = 1e-5 * (upper - lower)
+    rows = _RepairRows(prob.constraints(z0))
+    width = upper - lower
+
+    def objective(x):
+        return float(-kappa_cost(x[0], dg, rho) * x[1] + s.proximity * np.sum(((x - z0) / width) ** 2))
+
+    # the points SNOPT evaluated: the best within every row, else the least violating, kept for a
+    # stop at the gradient budget (``ArmPlannerParams.repair_gradients``)
+    seen: dict[str, Any] = {"feasible": None, "least": None}
+
+    def note(x, values):
+        worst = float(np.max(values))
+        if worst <= 0.0 and (seen["feasible"] is None or objective(x) < seen["feasible"][0]):
+            seen["feasible"] = (objective(x), x.copy())
+        if seen["least"] is None or worst < seen["least"][0]:
+            seen["least"] = (worst, x.copy())
 
     def g(x):
         if x.dtype == object:
+            if counts[0] - gradients0 >= s.repair_gradients:
+                raise _GradientBudget()
             counts[0] += 1
             xv = ExtractValue(x).ravel()
-            base = prob.vector(xv)
+            base = rows(prob.constraints(xv))
+            note(xv, base)
             J = np.empty((base.size, 4))
             for i in range(4):
                 xp = xv.copy()
                 h = step[i] if xv[i] + step[i] <= upper[i] else -step[i]
                 xp[i] += h
-                J[:, i] = (prob.vector(xp) - base) / h
+                J[:, i] = (rows(prob.constraints(xp)) - base) / h
             return InitializeAutoDiff(base, J @ ExtractGradient(x))
         counts[1] += 1
-        return prob.vector(x)
+        values = rows(prob.constraints(x))
+        note(np.asarray(x, float), values)
+        return values
 
-    n_rows = prob.vector(z0).size
+    gradients0 = counts[0]
+    n_rows = rows.size
     prog.AddConstraint(g, np.full(n_rows, -np.inf), np.zeros(n_rows), z)
     options: dict[str, dict[str, object]] = {
         "snopt": {"Major iterations limit": int(iterations), "Major feasibility tolerance": 1e-6,
@@ -1487,7 +1739,18 @@ def _repair(*, prob: _Problem, z0: NDArray[np.float64], iterations: int, counts:
     # iteration limit would double the work the budget allows
     order = [s.solver] + [x for x in SOLVERS if x != s.solver]
     name = next((x for x in order if (SnoptSolver() if x == "snopt" else IpoptSolver()).available()), s.solver)
-    result, used = solve_with_fallback(prog, z0, prefer=name, options=options, only=True)
+    try:
+        result, used = solve_with_fallback(prog, z0, prefer=name, options=options, only=True)
+    except RuntimeError as err:
+        # the solver stopped by the gradient budget (the exception raised in ``g``): the best
+        # evaluated point within every row is kept (as at the iteration limit), else it fails
+        if counts[0] - gradients0 < s.repair_gradients or "_GradientBudget" not in str(err):
+            raise
+        budget = f"gradient budget of {s.repair_gradients} reached"
+        if seen["feasible"] is not None:
+            return np.clip(seen["feasible"][1], lower, upper), prob, name, f"repair: {budget} (feasible: kept)", True
+        zl = seen["least"][1] if seen["least"] is not None else z0
+        return np.clip(zl, lower, upper), prob, name, f"repair: {budget}", False
     zs = np.clip(result.GetSolution(z), lower, upper)
     status = status_text(str(result.get_solution_result()))
     # a point within every constraint at the iteration limit is a plan (feasible, the cost (42)
@@ -1641,14 +1904,20 @@ def plan_arm_catch(estimate: Estimate3D, start: tuple, params: ArmPlannerParams 
 #: Modelled duration of an arm plan's solve from its work (``SolveTimeModel``): per gradient
 #: evaluation of the repair (five evaluations of the motion and constraints: the forward
 #: differences, and SNOPT's own work), per value-only evaluation (the structured search's, the
-#: warm start's) and, as the overhead, the catch-point IK and the dense check of the plan; from
-#: the thread CPU times of ``benchmarks/arm_catch_planner.py`` and of cold plans of the human-like
-#: spread (module docstring "Speed", load average 4-5): a kept warm start (one evaluation) 38 ms,
-#: one evaluation 7 ms (P4's braking integrated: 5 ms before), cold plans with 8-11 gradients
-#: 0.52-0.70 s (46-67 ms per gradient after the values). Cold plans with 3 gradients measure
-#: 0.37-0.46 s, about twice this model (SNOPT's own work on the ~7300 rows dominates there). (The
-#: script's least-squares fit is ill-conditioned: in these solves the two counts rise together.)
-ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.031, per_gradient=0.06, per_value=0.007)
+#: warm start's) and, as the overhead, the catch-point IK and the dense check of the plan. From
+#: the thread CPU times of ``benchmarks/arm_catch_planner.py --repeats 5 --cold-spread 30`` on the
+#: quiet machine (load 0.9-1.2, least of the repeats): a kept warm start (one evaluation) 14.6 ms
+#: (the median of eight), one full evaluation of the motion and constraints 8.0 ms (a new P3
+#: motion; least of 7 passes over 15 points), the repairs of the spread 32-39 ms per gradient
+#: (seeds 0, 4, 12: 14, 13, 10 gradients; 0.52, 0.50, 0.34 s in all, this model 9-24 % above).
+#: The cold choice of the catch point (its IK over the candidate times, about 25 ms) is not in
+#: it: the nominal cold plan of one evaluation measures 38 ms, this model 15 ms. Before the
+#: vectorised dense check and the repair's row folding the same runs measured 39.8 ms, 61 ms per
+#: gradient and 95 ms (the constants were 31 ms + 60 ms per gradient + 7 ms per value). (The
+#: script's least-squares fit, 22 ms + 32 ms per gradient + 3.1 ms per value here, is
+#: ill-conditioned: in these solves the two counts rise together.) In flight only the cold
+#: budget's side moves: a cold re-plan with one gradient and up to 13 values now fits in 0.15 s.
+ARM_SOLVE_TIME_MODEL = SolveTimeModel(overhead=0.007, per_gradient=0.035, per_value=0.008)
 #: The two latency modes of ``ArmCatchPlanner`` (as ``OnlineCatchPlanner``'s).
 LATENCIES = ("modelled", "measured")
 
