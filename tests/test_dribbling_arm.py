@@ -136,14 +136,14 @@ def test_full_arm_dribbles_30_s_and_follows_a_setpoint_change():
     assert not r.ball_lost and r.t[-1] == pytest.approx(30.0, abs=2e-3)
     assert np.sum(np.diff(r.contact_flags[:, 1]) > 0.5) >= int(30.0 / 0.52) - 2  # one contact per cycle
     e = observer_errors(r, after=1.0)
-    assert e["raw_contact"] < 0.05  # measured 0.020 m
+    assert e["raw_contact"] < 0.05  # measured 0.011 m (0.020 m with the sliding-mode channel)
     assert e["filtered_rms"] < 0.02  # the post filter's lag removed along gravity (0.042 m without)
     cyl = r.ball_cylindrical
     before = cyl[(r.t > 9.0) & (r.t < 12.0)]
     last = cyl[r.t > 26.0]
     assert abs(np.degrees(before[:, 0]).mean()) < 1.0
-    assert abs(np.degrees(last[:, 0]).mean() - 45.0) < 8.0  # measured 50 deg (overshoot decaying)
-    assert last[:, 1].mean() - before[:, 1].mean() > 0.035  # measured +0.065 m of the 0.07 m step
+    assert abs(np.degrees(last[:, 0]).mean() - 45.0) < 8.0  # measured 49.8 deg (overshoot decaying)
+    assert last[:, 1].mean() - before[:, 1].mean() > 0.035  # measured +0.069 m of the 0.07 m step
     # contact force in the cycle (paper: about 20 N along x of EE)
     F = np.abs(r.contact_wrench[r.t > 3.0, 0])
     assert 8.0 < F.max() < 25.0

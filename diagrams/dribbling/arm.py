@@ -68,6 +68,18 @@ if TYPE_CHECKING:
 
 LOG_PERIOD = 1e-3
 
+#: The LWR diagram's ball observer (``simulate_dribbling_arm``, ``DribbleArmScenario.arm_observer``, the fault
+#: campaign's ``lwr`` loop): (64)-(65) with the horizontal Kalman update
+#: (``BallObserver3DParams.lateral_update = "kalman"``) in place of the sliding mode gated at 10 N, whose weak
+#: contacts lock the horizontal estimate out under the wrist-sensor noise. Measured (seed 0 unless stated, RMS
+#: after 3 s; "kalman" against "sliding"): nominal 30 s 0.326 against 0.382 cm; noise x1 (0.5 N / 0.05 Nm) 30
+#: s kept, 0.80 cm, against lost at 9.33 s (10 s); x1 10 s seeds 1-2 kept, 0.76 / 0.98 cm, against lost at
+#: 8.28 / 4.64 s; noise x2 30 s kept, 2.15 cm, against lost at 6.22 s (10 s); x2 10 s seeds 1-2 kept, 2.18 /
+#: 2.38 cm, against 5.97 / 4.69 cm. The ideal hand and the elastic arm keep the class default, the sliding
+#: mode (the elastic arm loses its ball with the Kalman update: its weak contacts' (64) points carry a bias,
+#: which the update's variance model does not hold).
+LWR_BALL_OBSERVER = BallObserver3DParams(lateral_update="kalman")
+
 
 @dataclass
 class DribblingArmResult:
@@ -665,8 +677,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     ``hand`` body) ->
     plant weld reaction -> ``WristForceTorqueSensor`` (500 Hz lag, optional noise) ->
     ``ContactWrenchEstimator`` (79)-(83) with ``AccelerationObserver`` (66), (76) (k_O, optional
-    tau_ext compensation (83)) -> ``BallObserver3D`` (64)-(65) + sliding mode ->
+    tau_ext compensation (83)) -> ``BallObserver3D`` (64)-(65) (horizontally a Kalman update) ->
     ``DribblingController`` (84)-(87) -> ``CartesianImpedanceController`` (88) at 1 kHz -> motors.
+    ``observer``: None (default) is ``LWR_BALL_OBSERVER``, the horizontal Kalman update.
     Only the estimated contact wrench and the arm's own kinematics reach the observer and the
     controller; no ball state does.
 
@@ -729,6 +742,9 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
         raise ValueError(f"feedback = {feedback!r} must be 'observer' or 'truth'")
     ball = Ball6DParams() if ball is None else ball
     contact = ContactParams() if contact is None else contact
+    observer = LWR_BALL_OBSERVER if observer is None else observer
+    if not isinstance(observer, BallObserver3DParams):
+        raise ValueError(f"observer = {observer!r} must be a BallObserver3DParams or None (LWR_BALL_OBSERVER)")
     ctrl_params = DribblingControllerParams(finger=contact.finger) if controller is None else controller
     if not same_geometry(ctrl_params.finger, contact.finger):
         raise ValueError("controller.finger must equal contact.finger but for the stiffness E (one hand geometry)")
@@ -883,7 +899,9 @@ class DribbleArmScenario:
         contact: the floor, the finger and their friction.
         controller: the dribbling controller (84)-(87); its ``finger`` must equal
             ``contact.finger`` (one hand).
-        observer: the ball observer (64)-(65).
+        observer: the ball observer (64)-(65) of the ideal-hand runs (Figs. 32, 35; the sliding mode).
+        arm_observer: the ball observer of the LWR run (Figs. 33-34): ``LWR_BALL_OBSERVER``, the
+            horizontal Kalman update.
         impedance: the arm's Cartesian impedance controller (88).
         k_O: gain of the acceleration observer (66) [1/s], > 0.
         compensate_external_torque: the acceleration observer compensates tau_ext (83).
@@ -912,6 +930,7 @@ class DribbleArmScenario:
     contact: ContactParams = ContactParams()
     controller: DribblingControllerParams = DribblingControllerParams()
     observer: BallObserver3DParams = BallObserver3DParams()
+    arm_observer: BallObserver3DParams = LWR_BALL_OBSERVER
     impedance: ImpedanceParams = ImpedanceParams()
     k_O: float = 50.0
     compensate_external_torque: bool = True
@@ -976,6 +995,6 @@ class DribbleArmScenario:
 
     def arm_kwargs(self) -> dict:
         """Keyword arguments of ``simulate_dribbling_arm`` (Figs. 33-34)."""
-        return dict(self._common(), duration=self.duration, impedance=self.impedance, k_O=self.k_O,
+        return dict(self._common(), duration=self.duration, observer=self.arm_observer, impedance=self.impedance, k_O=self.k_O,
                     compensate_external_torque=self.compensate_external_torque, sensor_noise=self.sensor_noise,
                     acceleration_feedforward=self.acceleration_feedforward, cycle_feedback=self.cycle_feedback)

@@ -328,7 +328,7 @@ dribble_arm:
     hold_stop_duration: 0.5
     # update period [s].
     period: 0.001
-  # the ball observer (64)-(65).
+  # the ball observer (64)-(65) of the ideal-hand runs (Figs. 32, 35; the sliding mode).
   observer:
     # (force std [N], moment std [Nm]) per axis of the contact_wrench_EE input, white at period: the
     # noise model the pre-filter follows. The diagrams state it from their sensing chain
@@ -358,9 +358,10 @@ dribble_arm:
     # filter would turn into velocity errors of ~0.5 m/s; the horizontal ball velocity changes
     # slowly (only through the hand tilt).
     lateral_tau_eq: 0.1
-    # the horizontal channels' correction: "sliding" (default) the sliding mode (51)-(55) per axis,
-    # gated by lateral_threshold; "kalman" a per-axis Kalman update of position and velocity
-    # (kalman_update, not in the paper) with the (64)-(65) point as measurement of variance R(F_n)
+    # the horizontal channels' correction: "sliding" (the class default; the ideal hand's and the
+    # elastic arm's) the sliding mode (51)-(55) per axis, gated by lateral_threshold; "kalman" (the
+    # LWR diagram's) a per-axis Kalman update of position and velocity (kalman_update, not in the
+    # paper) with the (64)-(65) point as measurement of variance R(F_n)
     # (lateral_measurement_variance) and no force gate (lateral_threshold then only sets the
     # pre-filter's reference force): weak contacts correct by their small gain, and the covariance
     # keeps the memory of the earlier ones (the sliding mode steps to the latest point, up to 1 cm
@@ -370,12 +371,112 @@ dribble_arm:
     # 3 s): nominal 0.401 ("sliding") -> 0.338 cm; under the wrist noise 0.5 N / 0.05 Nm kept, 0.86
     # cm (seed 0), where "sliding" loses the ball at 9.33 / 8.28 / 4.64 s (seeds 0-2; the weak
     # contacts' lock-out under the gate, docs/architecture.md); 2 s run, vertical RMS after 1 s 0.54
-    # cm ("sliding" 0.74); the fault campaign's first levels 9/12 (5/12). Not the default: on the
-    # elastic arm, whose (64) points at 3-5 N are biased by 28 mm (0.11 Nm / |F|, a bias the
-    # variance model does not hold), the nominal 10 s run loses the ball at 2.32 s (1.866 cm RMS,
-    # kept, before the two changes above), and on the LWR with the re-entry (cycle_feedback) and a
-    # ball 10 % heavier the releases after 1 s stay at 2.06-2.85 m/s (2.38-2.65 with "sliding").
+    # cm ("sliding" 0.74); the fault campaign's first levels 9/12 (5/12). The LWR diagram's default
+    # (diagrams.dribbling.arm.LWR_BALL_OBSERVER). Not the class default: on the elastic arm, whose
+    # (64) points at 3-5 N are biased by 28 mm (0.11 Nm / |F|, a bias the variance model does not
+    # hold), the nominal 10 s run loses the ball at 2.32 s (1.866 cm RMS, kept, before the two
+    # changes above).
     lateral_update: sliding
+    # sigma_0 [Nm] of lateral_measurement_variance ("kalman"): the sensing chain's moment error
+    # without noise (0.03 Nm: on the LWR diagram, nominal, the per-sample horizontal error of
+    # (64)-(65) times |F| is 0.002-0.016 Nm for 3-15 N and 0.029 Nm for 15-20 N on a contact's
+    # rising edge and peak; 0.035-0.06 Nm on its falling edge).
+    lateral_model_error: 0.03
+    # (q_flight, q_contact) [m^2/s^3] ("kalman"), the power spectral density of the white horizontal
+    # acceleration the constant-velocity model leaves out, in flight and in contact. Measured on the
+    # LWR diagram (nominal, 10 s; the true ball against the model): the finger's tangential
+    # (friction) force changes the horizontal velocity by 0.024-0.032 m/s RMS per 145 ms contact
+    # beyond the normal force's share, q_contact = 0.03^2 / 0.15 = 6e-3; the floor's friction by
+    # 0.012 m/s RMS per 0.36 s flight, q_flight = 0.012^2 / 0.36 = 4e-4. The contact prediction now
+    # carries the estimated tangential force (kalman_horizontal_acceleration), so what it leaves out
+    # is that force's estimation error: measured (LWR, 2 s, per contact) 0.004-0.022 m/s against the
+    # true impulse, where the normal force alone missed 0.017-0.127 m/s; q_contact is kept at the
+    # friction's 6e-3, an upper bound (not re-measured over 10 s).
+    lateral_process_noise: [0.0004, 0.006]
+    # (position [m], velocity [m/s]) standard deviations per horizontal axis of the initial estimate
+    # ("kalman"; initial_estimate, set_initial_estimate): (5 cm, 0.1 m/s), the diagrams' initial
+    # estimate errors of 3 cm.
+    lateral_initial_std: [0.05, 0.1]
+    # predict the ball's spin and its effect on the floor bounce (needs the hand_spatial_velocity
+    # input; see the class docstring). Not in the paper.
+    spin_model: true
+    # remove the post filter's delay from the vertical (gravity-axis) filtered outputs (not in the
+    # paper; its 19 ms at 4 m/s are an 8 cm error). Each sampled lag y[k] = y[k-1] + alpha (u[k] -
+    # y[k-1]) acts on smooth inputs as 1 - tau_e s + (tau_e h / 2 + tau_e^2) s^2 + ..., tau_e = h (1
+    # - alpha) / alpha, so for a motion of constant acceleration a, with v3 = (y2 - y3) / tau_e, x =
+    # y3 + 3 tau_e v3 + 3 tau_e^2 a,     xdot = v3 + (3 tau_e + h / 2) a exactly. a is the model
+    # acceleration of each update (free fall, the floor law (7) in flight, g + F_n x_EE / m_B in
+    # contact) passed through the same three lags, so that the outputs stay as smooth as the post
+    # filter makes them (the raw a steps by F_n / m_B ~ 40 m/s^2 when a contact begins, 0.8 m/s in
+    # xdot, and follows every wrench error). Vertically the motion is the model's (free fall, the
+    # floor, the normal force) and the lag is most of the filtered error (LWR diagram, RMS after 3
+    # s: 4.1 of 4.3 cm); horizontally the ball moves at ~0.1 m/s (lag error 2 mm) and its estimate
+    # moves mostly by the sliding-mode corrections, which the lead would only sharpen (measured:
+    # horizontal RMS 4.4 -> 4.5 mm, and in the closed LWR loop the ball lost at 2.1 s with the lead
+    # on all axes), so the horizontal outputs keep the plain post filter. On by default.
+    lag_compensation: true
+    # the same compensation on the horizontal outputs too, with the raw model acceleration of the
+    # last update (the former all-axis lead; not in the paper). Off by default; on in the
+    # elastic-arm diagram, whose horizontal loop was built and measured with it (with the noise of
+    # 0.05 Nm per joint torque it lost the ball at 4.4 s without it). Independent of
+    # lag_compensation, which then still decides the vertical outputs.
+    horizontal_lag_compensation: false
+    # equivalent-value filter time constant [s] of the default gains (20 ms, the 1-DoF observer's
+    # recommendation with a noisy force: the contact point of (64) moves by |Delta M| / |F| for a
+    # moment error Delta M of the estimated wrench, and without the filter a 1 cm jump at the end of
+    # a contact becomes a 1 m/s velocity error).
+    tau_eq: 0.02
+    # update period [s] (1 ms).
+    period: 0.001
+  # the ball observer of the LWR run (Figs. 33-34): LWR_BALL_OBSERVER, the horizontal Kalman update.
+  arm_observer:
+    # (force std [N], moment std [Nm]) per axis of the contact_wrench_EE input, white at period: the
+    # noise model the pre-filter follows. The diagrams state it from their sensing chain
+    # (ForceSensorParams.white_noise_std, JointTorqueWrenchEstimator.wrench_noise_std).
+    wrench_noise: [0.0, 0.0]
+    # the scatter [m] (std per axis) that the filtered wrench_noise may cause in the ball position
+    # of (64)-(65) at |F| = lateral_threshold, the weakest force whose (64) point is used in every
+    # axis (5 mm: a quarter of the 2 cm estimate budget).
+    noise_tolerance: 0.005
+    # corner of the third-order delay element (three equal first-order lags) on the position
+    # estimate [Hz] (not stated; 25 Hz: group delay 19 ms).
+    post_filter_hz: 25.0
+    # |F| [N] above which the hand is in contact (sliding mode); 3 N is above the wrench estimator's
+    # error out of contact in the arm simulation (1.4 N max).
+    contact_threshold: 3.0
+    # |F| [N] below which only the vertical channel is corrected (10 N): the contact point of (64)
+    # moves by |Delta M| / |F| for a moment error Delta M of the estimated wrench; in the full arm
+    # simulation the horizontal error of (64)-(65) is up to 27 mm for |F| = 3-5 N, 17 mm for 8-12 N,
+    # 7 mm for 12-20 N and 0.7 mm above 20 N.
+    lateral_threshold: 10.0
+    # the horizontal channels are also off while |F| is below this share [1] of the largest |F| of
+    # the current contact (0.6): the falling edge of a contact, where the load-compensation error is
+    # largest relative to |F|.
+    lateral_fraction: 0.6
+    # equivalent-value filter of the horizontal channels [s] (0.1 s): their measurement (64)
+    # scatters by ~1 cm between samples at moderate forces, which the vertical channel's 20 ms
+    # filter would turn into velocity errors of ~0.5 m/s; the horizontal ball velocity changes
+    # slowly (only through the hand tilt).
+    lateral_tau_eq: 0.1
+    # the horizontal channels' correction: "sliding" (the class default; the ideal hand's and the
+    # elastic arm's) the sliding mode (51)-(55) per axis, gated by lateral_threshold; "kalman" (the
+    # LWR diagram's) a per-axis Kalman update of position and velocity (kalman_update, not in the
+    # paper) with the (64)-(65) point as measurement of variance R(F_n)
+    # (lateral_measurement_variance) and no force gate (lateral_threshold then only sets the
+    # pre-filter's reference force): weak contacts correct by their small gain, and the covariance
+    # keeps the memory of the earlier ones (the sliding mode steps to the latest point, up to 1 cm
+    # per sample). In contact the prediction takes the whole estimated force, the finger's friction
+    # included (kalman_horizontal_acceleration), and (65)'s compression is taken at the estimate's
+    # place on the finger (compression_at_estimate). Measured, LWR diagram (10 s, seed 0, RMS after
+    # 3 s): nominal 0.401 ("sliding") -> 0.338 cm; under the wrist noise 0.5 N / 0.05 Nm kept, 0.86
+    # cm (seed 0), where "sliding" loses the ball at 9.33 / 8.28 / 4.64 s (seeds 0-2; the weak
+    # contacts' lock-out under the gate, docs/architecture.md); 2 s run, vertical RMS after 1 s 0.54
+    # cm ("sliding" 0.74); the fault campaign's first levels 9/12 (5/12). The LWR diagram's default
+    # (diagrams.dribbling.arm.LWR_BALL_OBSERVER). Not the class default: on the elastic arm, whose
+    # (64) points at 3-5 N are biased by 28 mm (0.11 Nm / |F|, a bias the variance model does not
+    # hold), the nominal 10 s run loses the ball at 2.32 s (1.866 cm RMS, kept, before the two
+    # changes above).
+    lateral_update: kalman
     # sigma_0 [Nm] of lateral_measurement_variance ("kalman"): the sensing chain's moment error
     # without noise (0.03 Nm: on the LWR diagram, nominal, the per-sample horizontal error of
     # (64)-(65) times |F| is 0.002-0.016 Nm for 3-15 N and 0.029 Nm for 15-20 N on a contact's

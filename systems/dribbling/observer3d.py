@@ -230,8 +230,9 @@ class BallObserver3DParams:
             measurement (64) scatters by ~1 cm between samples at moderate forces, which the
             vertical channel's 20 ms filter would turn into velocity errors of ~0.5 m/s; the
             horizontal ball velocity changes slowly (only through the hand tilt).
-        lateral_update: the horizontal channels' correction: "sliding" (default) the sliding
-            mode (51)-(55) per axis, gated by ``lateral_threshold``; "kalman" a per-axis Kalman
+        lateral_update: the horizontal channels' correction: "sliding" (the class default; the
+            ideal hand's and the elastic arm's) the sliding mode (51)-(55) per axis, gated by
+            ``lateral_threshold``; "kalman" (the LWR diagram's) a per-axis Kalman
             update of position and velocity (``kalman_update``, not in the paper) with the
             (64)-(65) point as measurement of variance R(F_n) (``lateral_measurement_variance``)
             and no force gate (``lateral_threshold`` then only sets the pre-filter's reference
@@ -244,12 +245,11 @@ class BallObserver3DParams:
             0.338 cm; under the wrist noise 0.5 N / 0.05 Nm kept, 0.86 cm (seed 0), where
             "sliding" loses the ball at 9.33 / 8.28 / 4.64 s (seeds 0-2; the weak contacts'
             lock-out under the gate, docs/architecture.md); 2 s run, vertical RMS after 1 s
-            0.54 cm ("sliding" 0.74); the fault campaign's first levels 9/12 (5/12). Not the
+            0.54 cm ("sliding" 0.74); the fault campaign's first levels 9/12 (5/12). The LWR
+            diagram's default (``diagrams.dribbling.arm.LWR_BALL_OBSERVER``). Not the class
             default: on the elastic arm, whose (64) points at 3-5 N are biased by 28 mm
             (0.11 Nm / |F|, a bias the variance model does not hold), the nominal 10 s run
-            loses the ball at 2.32 s (1.866 cm RMS, kept, before the two changes above), and on
-            the LWR with the re-entry (``cycle_feedback``) and a ball 10 % heavier the releases
-            after 1 s stay at 2.06-2.85 m/s (2.38-2.65 with "sliding").
+            loses the ball at 2.32 s (1.866 cm RMS, kept, before the two changes above).
         lateral_model_error: sigma_0 [Nm] of ``lateral_measurement_variance`` ("kalman"): the
             sensing chain's moment error without noise (0.03 Nm: on the LWR diagram, nominal,
             the per-sample horizontal error of (64)-(65) times |F| is 0.002-0.016 Nm for 3-15 N
