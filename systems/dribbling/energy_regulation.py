@@ -60,8 +60,8 @@ the lowest measured minus the lowest commanded reach between the last two releas
 trajectory is lowered until it is (``offset_for``), within ``max_offset``, rate limited to
 ``offset_rate``, and held until the next release.
 
-Measured (10 s runs, seed 0, the LWR diagram ``simulate_dribbling_arm(cor_regulation=True)`` and
-the elastic arm at sigma = 0 deg with the fingers,
+Measured (10 s runs, seed 0, the LWR diagram ``simulate_dribbling_arm(cor_regulation=True)`` with
+its ball observer's sliding-mode horizontal channel, and the elastic arm at sigma = 0 deg with the fingers,
 ``ElasticArmDribbleParams(cor_regulation=True)``). The identification: on the LWR, e_hat 0.789 at
 the first catch for a true 0.793 (COR -10 %), 0.978 for 0.969 (+10 %); on the elastic arm 0.769 /
 0.793 (filtered) for 0.806 and 0.913 / 0.937 for 0.985. Nominal runs: the LWR keeps the ball with A
@@ -70,8 +70,10 @@ elastic arm with ``ELASTIC_COR_DEAD_BAND`` (0.06) keeps A_nom (estimate RMS afte
 1.145 without; with the LWR's 0.03 it lost the ball at 5.9 s). COR errors, LWR: -10 % lost at 2.06
 s (1.57 s without the regulation), +10 % at 3.22 s (3.22 s); elastic arm (amplitude only, no catch
 offset: its plan is in joint space): -10 % at 2.35 s (2.34 s), +10 % at 3.15 s (3.15 s; its
-identification, +0.02 and +0.05, stays within the dead band). So the targets (COR +-10 % kept) are
-not met, and the diagrams leave the regulation off.
+identification, +0.02 and +0.05, stays within the dead band). With the LWR's horizontal Kalman
+channel (its default, ``diagrams.dribbling.arm.LWR_BALL_OBSERVER``): -10 % lost at 2.06 s (2.03 s
+without the regulation), +10 % at 3.70 s (3.73 s). So the targets (COR +-10 % kept) are not met,
+and the diagrams leave the regulation off.
 
 Why, for -10 % on the LWR. The ramp-in's last catch (0.41-0.53 s) releases the ball late in the
 period (t* = 0.01 s of 0.52; the nominal orbit releases at t* = 0.37 s) with its next apex at
@@ -122,8 +124,10 @@ than the 1-DoF orbit's energy), hence the height gain 0.5 beyond a 3 cm dead zon
 0.1 s saturated with the ball 10 % heavier (its contacts last longer each cycle) and lost it at
 4.1 s, hence the bound on tau's step only; rate limits (0.3 m/s, 0.3 s/s) were still moving the
 hand at the next contact, and a quintic of 0.2 s drove the nominal run's peak motor torque to 860
-Nm (lost at 2.9 s), hence the quintic of 0.3 s that ends 0.17 s before the predicted apex. The re-entry is off by default: the
-nominal estimate RMS after 3 s is 2.3 cm instead of 0.40 cm.
+Nm (lost at 2.9 s), hence the quintic of 0.3 s that ends 0.17 s before the predicted apex (these
+choices with the sliding-mode channel). The re-entry is off by default: the nominal estimate RMS
+after 3 s is 0.51 cm instead of 0.34 cm with the LWR's Kalman channel (2.3 cm instead of 0.40 cm
+with the sliding mode).
 
 Outputs: ``hand_amplitude`` (2) [A [m], Adot [m/s]] (Adot the rate-limited slope, so a consumer
 can differentiate A s(t) exactly), ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
