@@ -123,6 +123,8 @@ def test_arm_diagram_rejects_bad_input():
         simulate_dribbling_arm(duration=1.0, feedback="vision")
     with pytest.raises(ValueError, match="impedance"):
         simulate_dribbling_arm(duration=1.0, impedance={"K_x": 1})
+    with pytest.raises(ValueError, match="observer = 'kalman' must be a BallObserver3DParams"):
+        simulate_dribbling_arm(duration=1.0, observer="kalman")
 
 
 @pytest.mark.slow

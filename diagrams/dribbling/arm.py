@@ -723,19 +723,21 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     map outside the identification's dead band, and the catch offset that lowers the hand when
     the predicted next apex lies below its measured reach (``systems.dribbling.energy_regulation``);
     ``meta["cor_estimate"]`` (N, 3), ``meta["hand_amplitude"]`` (N, 2) and ``meta["hand_offset"]``
-    (N, 2) log it. Off by default (False: the fixed amplitude of ``controller.hand``): measured,
-    it leaves the nominal run unchanged but keeps the ball neither under a COR error of -10 %
-    (lost at 2.06 s instead of 1.57 s) nor of +10 % (3.22 s; the figures and the why in
-    ``systems.dribbling.energy_regulation``).
+    (N, 2) log it. Off by default (False: the fixed amplitude of ``controller.hand``): measured
+    (10 s, seed 0), it keeps the ball neither under a COR error of -10 % (lost at 2.06 s instead
+    of 2.03 s without it) nor of +10 % (3.70 s instead of 3.73 s); with the sliding-mode
+    channel 2.06 s (1.57 s) and 3.22 s (3.22 s), the nominal run unchanged (the figures and the
+    why in ``systems.dribbling.energy_regulation``).
 
     ``cycle_feedback``: the cycle-to-cycle re-entry to the 1-DoF orbit (``systems.dribbling.cycle.reentry``)
     through the same regulator (with its COR identification and amplitude correction; the re-entry
     replaces the catch offset): after each release from the end of the ramp-in on, the hand's
     trajectory (84) is shifted in time and height so that its next contact is the orbit's;
     ``meta["hand_shift"]`` (N, 6) logs the shift [tau, taudot, tauddot, dz, dzdot, dzddot]. Off by
-    default: measured (10 s, seed 0) it keeps the ball under 9 of the fault campaign's 12 first
-    levels against 5 without, but the nominal estimate RMS after 3 s rises from 0.40 to 2.3 cm
-    (docs/capabilities/fault-campaign.md).
+    default: measured (10 s, seed 0) it adds the floor COR +10 % to the fault campaign's first
+    levels kept but loses the torque limit -20 % (at most 9 of the 12, as without it), and the
+    nominal estimate RMS after 3 s rises from 0.34 to 0.51 cm (with the sliding-mode channel 9/12
+    against 5/12, 0.40 -> 2.3 cm; docs/capabilities/fault-campaign.md).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
