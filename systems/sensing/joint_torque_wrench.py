@@ -50,8 +50,6 @@ input of ``BallObserver3D`` and its solidification (64).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.math import RigidTransform
@@ -59,8 +57,9 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
 from systems.common import small_linalg
-from systems.common.validation import require_positive, require_range
+from systems.common.validation import require_positive
 from systems.sensing.acceleration_observer import make_private_plant
+from systems.sensing.sensor_faults import SampleHistory, sample_index
 
 MDOT_STEP = 1e-6
 
@@ -121,13 +120,13 @@ class JointTorqueWrenchEstimator(LeafSystem):
         self._h = require_positive("period", period)
         self._frame = self._plant.GetBodyByName(ee_body).body_frame()
         self._X_BE = RigidTransform() if X_BodyEE is None else RigidTransform(X_BodyEE)
-        require_range("max_sample_delay", max_sample_delay, 0.0, None)
-        self.buffer_samples = int(math.ceil(max_sample_delay / self._h - 1e-6))
+        self._history = SampleHistory(2 * n, max_sample_delay, self._h)   # the link states, newest first
+        self.buffer_samples = self._history.samples
         self._x = self.DeclareVectorInputPort("link_state", 2 * n)
         self._tau = self.DeclareVectorInputPort("joint_torque", n)
         self._ts = self.DeclareVectorInputPort("joint_torque_sample_time", 1)
         self._k_last = 4 * n + 8
-        self._link = slice(4 * n + 10, 4 * n + 10 + (self.buffer_samples + 1) * 2 * n)
+        self._link = slice(4 * n + 9, 4 * n + 9 + self._history.size)    # [stored, link-state buffer]
         self._state = self.DeclareDiscreteState(self._link.stop)
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
         lo = 4 * n + 1
@@ -205,23 +204,18 @@ class JointTorqueWrenchEstimator(LeafSystem):
         n, h, K = self.n, self._h, self.k_O
         s = context.get_discrete_state(self._state).get_value()
         xl = np.asarray(self._x.Eval(context), float)
-        k = int(math.floor(context.get_time() / h + 0.5))
-        k_s = int(math.floor(float(self._ts.Eval(context)[0]) / h + 0.5)) if self._ts.HasValue(context) else k
-        m = 2 * n
-        link = s[self._link].copy()           # the link states of the last ticks, newest first
-        link[m:] = link[:-m]
-        link[:m] = xl
-        stored = min(int(s[self._k_last + 1]) + 1, self.buffer_samples + 1)
+        k = sample_index(context.get_time(), h)
+        k_s = sample_index(float(self._ts.Eval(context)[0]), h) if self._ts.HasValue(context) else k
+        link = self._history.push(s[self._link], xl)   # the link states of the last ticks, newest first
         I, f, p0, started = s[n:2 * n], s[2 * n:3 * n], s[3 * n:4 * n], s[4 * n] > 0.5
         gap = k_s - int(s[self._k_last])
         out = s.copy()
-        out[self._k_last + 1] = stored
         out[self._link] = link
         if started and gap <= 0:              # a held packet: nothing new to integrate
             discrete_state.get_mutable_vector(self._state).SetFromVector(out)
             return
-        age = min(max(k - k_s, 0), stored - 1)
-        xs = link[age * m:(age + 1) * m]      # the link state at the packet's sample time
+        xs = self._history.at_age(link, k - k_s)   # the link state at the packet's sample time
+        assert xs is not None                  # this tick's state was pushed above
         q, v = xs[:n], xs[n:]
         p, beta = self.momentum_terms(q, v, self._tau.Eval(context))
         if not started:           # the first sample defines p(0); r = 0 there

@@ -251,3 +251,58 @@ def insert_sensor_fault(builder: DiagramBuilder, port: OutputPort, params: Senso
     fault = builder.AddNamedSystem(name, SensorFault(port.size(), params))
     builder.Connect(port, fault.get_input_port())
     return fault.GetOutputPort("faulty_signal")
+
+
+def sample_index(t: float, period: float) -> int:
+    """The packet grid index of a sample time (or a tick) ``t``: round(t / period)."""
+    return int(math.floor(t / period + 0.5))
+
+
+class SampleHistory:
+    """The last D + 1 per-tick samples of a signal, newest first, kept in a slice of a reader's
+    discrete state: what a reader of time-stamped packets (``SensorFault``'s ``sample_time``)
+    needs to pair a packet that is up to ``max_sample_delay`` old with the signal's value at the
+    packet's sample time (``JointTorqueWrenchEstimator``: the link state; ``ContactWrenchEstimator``:
+    the inputs of the hand's load (81)).
+
+    Layout of the ``size`` = 1 + (D + 1) ``width`` values: [stored (1), samples ((D + 1) width),
+    newest first], D = ceil(``max_sample_delay`` / ``period``); ``stored`` counts the samples
+    pushed (at most D + 1). Pure functions of the slice: nothing lives on the object but its
+    sizes.
+
+    Args:
+        width: the signal's size, >= 1.
+        max_sample_delay: the largest packet age [s] to cover, >= 0.
+        period: the packets' (and the reader's ticks') period [s], > 0.
+    """
+
+    def __init__(self, width: int, max_sample_delay: float, period: float) -> None:
+        self.width = require_int("width", width, 1)
+        h = require_positive("period", period)
+        require_range("max_sample_delay", max_sample_delay, 0.0, None)
+        #: D: the number of ticks the oldest kept sample lies behind the newest
+        self.samples = int(math.ceil(max_sample_delay / h - 1e-6))
+        self.size = 1 + (self.samples + 1) * self.width
+
+    def push(self, segment: np.ndarray, value: ArrayLike) -> np.ndarray:
+        """The slice after pushing this tick's ``value`` (a new array; the oldest sample drops out)."""
+        w = self.width
+        out = np.array(segment, dtype=float, copy=True)
+        buf = out[1:]
+        buf[w:] = buf[:-w]
+        buf[:w] = value
+        out[0] = min(int(segment[0]) + 1, self.samples + 1)
+        return out
+
+    def stored(self, segment: np.ndarray) -> int:
+        """The number of samples kept."""
+        return int(segment[0])
+
+    def at_age(self, segment: np.ndarray, age: int) -> np.ndarray | None:
+        """The sample ``age`` >= 0 ticks older than the newest (the oldest kept when ``age`` reaches
+        beyond it); None when nothing has been pushed."""
+        stored = int(segment[0])
+        if stored == 0:
+            return None
+        a = min(max(int(age), 0), stored - 1)
+        return segment[1 + a * self.width:1 + (a + 1) * self.width]
