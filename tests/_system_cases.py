@@ -120,7 +120,7 @@ FACTORIES = {
     "BallObserver3D": lambda: BallObserver3D(params=BallObserver3DParams(lateral_update="kalman")),
     "HybridBall1D": lambda: HybridBall1D(),
     "ExactBall1D": lambda: ExactBall1D(),
-    "ContactWrenchEstimator": lambda: ContactWrenchEstimator(),
+    "ContactWrenchEstimator": lambda: ContactWrenchEstimator(max_sample_delay=2e-3),
     "JointTorqueWrenchEstimator": lambda: JointTorqueWrenchEstimator(50.0, model="hasy_arm_5dof.urdf", max_sample_delay=2e-3),
     "StiffnessAdaptation": lambda: StiffnessAdaptation(5, 0.0, 0.0, 10.0, cycle=0.52),
     "TaskCorrectedTrajectory": lambda: TaskCorrectedTrajectory("hasy_arm_5dof.urdf", "hand", [0, 0, -0.1], [1, 0, 0]),

@@ -129,10 +129,11 @@ FEEDTHROUGH = {
     "BallisticEstimator3D": {},                                # the estimate is a function of the state
     "CartesianImpedanceController": {},
     "CatchPlanner": {},                                        # the plan is abstract state
-    # (79)-(83): the sensor reading minus the load (81); the load needs no sensor reading
-    "ContactWrenchEstimator": {"contact_wrench_EE": {"wrench_S", "link_state", "joint_acceleration"},
-                               "tau_ext_estimate": {"wrench_S", "link_state", "joint_acceleration"},
-                               "load_wrench_S": {"link_state", "joint_acceleration"}},
+    # (79)-(83): the sensor reading minus the load (81) of the reading's sample time; the load
+    # needs no sensor reading
+    "ContactWrenchEstimator": {"contact_wrench_EE": {"wrench_S", "link_state", "joint_acceleration", "wrench_sample_time"},
+                               "tau_ext_estimate": {"wrench_S", "link_state", "joint_acceleration", "wrench_sample_time"},
+                               "load_wrench_S": {"link_state", "joint_acceleration", "wrench_sample_time"}},
     "DesiredTrajectorySource": {},
     "DribblingController": {"desired_hand_acceleration": {"hand_amplitude", "hand_shift"}},   # (84) at t, the inputs' A and shift
     "CorEnergyRegulator": {},

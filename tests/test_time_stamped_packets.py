@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
@@ -153,3 +153,115 @@ def test_elastic_arm_first_contact_with_one_millisecond_of_latency():
         errors[stamped] = np.linalg.norm(r.ball_position_estimate[-1] - r.ball_position[-1])
     assert errors[True] < 0.03
     assert errors[False] > 0.08
+
+
+# ---- the LWR's wrist-sensor reader: ContactWrenchEstimator (79)-(83) on time-stamped packets ----
+Q7 = np.array([0.3, 1.0, -0.2, 1.2, 0.4, 0.8, 0.1])
+
+
+def _wrist_signals(duration):
+    """Smooth inputs of the wrench estimator on a 1 ms grid: the link state [q, qdot] of a hand
+    swinging at 3 Hz, its acceleration and a wrist reading with a 0-25 N force pulse."""
+    T = np.arange(0.0, duration + 0.05, 1e-3)
+    w = 2 * np.pi * 3.0
+    amp = np.array([0.2, 0.3, -0.2, 0.4, 0.5, 0.6, 0.3])
+    q = Q7[:, None] + amp[:, None] * np.sin(w * T)
+    v = amp[:, None] * w * np.cos(w * T)
+    a = -amp[:, None] * w * w * np.sin(w * T)
+    pulse = 25.0 * np.sin(np.pi * np.clip(T / 0.2, 0.0, 1.0)) ** 2
+    wS = np.vstack([0.2 * pulse, -0.1 * pulse, -pulse + 9.0, 0.01 * pulse, 0.02 * pulse, -0.003 * pulse])
+    return T, np.vstack([q, v, a]), wS
+
+
+def _wrist_estimates(fault, *, stamped, duration=0.25):
+    """Rows (after each update, 1 ms): [contact_wrench_EE (6), tau_ext_estimate (7), load_wrench_S
+    (6), the packet's sample time (1)] of the LWR's wrench estimator fed through ``fault`` (None:
+    no fault; ``stamped``: its ``sample_time`` connected)."""
+    from systems.sensing.wrench_estimator import ContactWrenchEstimator
+
+    T, xa, wS = _wrist_signals(duration)
+    b = DiagramBuilder()
+    delay = 0.0 if fault is None else fault.latency
+    est = b.AddSystem(ContactWrenchEstimator(max_sample_delay=delay))
+    src = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(T, xa)))
+    dmx = b.AddSystem(Demultiplexer([14, 7]))
+    b.Connect(src.get_output_port(), dmx.get_input_port())
+    b.Connect(dmx.get_output_port(0), est.GetInputPort("link_state"))
+    b.Connect(dmx.get_output_port(1), est.GetInputPort("joint_acceleration"))
+    port = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(T, wS))).get_output_port()
+    stamp = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(T[[0, -1]], T[None, [0, -1]]))).get_output_port()
+    if fault is not None:
+        f = b.AddSystem(SensorFault(6, fault))
+        b.Connect(port, f.get_input_port())
+        port, stamp = f.GetOutputPort("faulty_signal"), f.GetOutputPort("sample_time")
+        if stamped:
+            b.Connect(stamp, est.GetInputPort("wrench_sample_time"))
+    b.Connect(port, est.GetInputPort("wrench_S"))
+    logs = []
+    for p in (est.GetOutputPort("contact_wrench_EE"), est.GetOutputPort("tau_ext_estimate"),
+              est.GetOutputPort("load_wrench_S"), stamp):
+        log = b.AddSystem(VectorLogSink(p.size(), H))
+        b.Connect(p, log.get_input_port())
+        logs.append(log)
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(duration)
+    return np.hstack([log.FindLog(sim.get_context()).data().T for log in logs])
+
+
+def test_wrist_reader_compensates_a_late_packet_with_the_load_of_its_sample_time():
+    """(79) with a reading m packets late: with the stamps every output (the contact wrench, tau_ext
+    (83), the load (81)) is the fault-free one of m ticks before, bit for bit (the same reading,
+    the same load inputs); the reader without them subtracts the present load from the late
+    reading: its load is the fault-free one undelayed, and its contact wrench is off by the
+    load's change over L (here up to several N: the swinging hand's inertia)."""
+    m = 3
+    clean = _wrist_estimates(None, stamped=False)
+    late = _wrist_estimates(SensorFaultParams(latency=m * H), stamped=True)
+    plain = _wrist_estimates(SensorFaultParams(latency=m * H), stamped=False)
+    k = np.arange(clean.shape[0])
+    np.testing.assert_allclose(late[m:, 19], k[:-m] * H, rtol=0, atol=1e-12)       # stamped m ticks back
+    np.testing.assert_array_equal(late[m:, :19], clean[:-m, :19])
+    np.testing.assert_array_equal(plain[m:, 13:19], clean[m:, 13:19])             # the present load
+    load_change = np.linalg.norm(clean[m:, 13:16] - clean[:-m, 13:16], axis=1)
+    force_error = np.linalg.norm(plain[m:, :3] - clean[:-m, :3], axis=1)
+    np.testing.assert_allclose(force_error, load_change, rtol=1e-9, atol=1e-9)     # {S} = {EE}: a rotation-free shift
+    assert load_change.max() > 1.0
+
+
+def test_wrist_reader_holds_a_lost_packet_with_its_own_compensation():
+    """Dropouts (alone and with latency): a held reading is compensated with the load inputs of its
+    own sample time, however long the gap, so at every tick the stamped reader's outputs are the
+    fault-free ones of the packet's sample time, bit for bit; over a gap they hold. The reader
+    without the stamps compensates the held reading with the present load (off at the gaps)."""
+    clean = _wrist_estimates(None, stamped=False)
+    for params in (SensorFaultParams(dropout=0.3, seed=2), SensorFaultParams(latency=2 * H, dropout=0.3, seed=5)):
+        stamped = _wrist_estimates(params, stamped=True)
+        plain = _wrist_estimates(params, stamped=False)
+        k_s = np.rint(stamped[:, 19] / H).astype(int)
+        ok = k_s >= 0
+        np.testing.assert_array_equal(stamped[ok, :19], clean[k_s[ok], :19])
+        k = np.arange(clean.shape[0])
+        lost = np.array([fault_sample(params, int(i), 6)[0] for i in k])
+        held = np.where(lost[1:] & ok[1:])[0] + 1
+        assert held.size > 10
+        np.testing.assert_array_equal(stamped[held, :19], stamped[held - 1, :19])   # held over the gap
+        assert np.max(np.abs(plain[held, :3] - stamped[held, :3])) > 0.1
+
+
+def test_wrist_reader_fault_free_stamps_keep_the_former_estimate_bitwise():
+    """A fault-free ``SensorFault`` with its stamps connected and no ``SensorFault`` at all give the
+    same estimates, bit for bit (each reading is of the present time: the present load)."""
+    np.testing.assert_array_equal(_wrist_estimates(SensorFaultParams(), stamped=True)[:, :19],
+                                  _wrist_estimates(None, stamped=False)[:, :19])
+
+
+def test_wrist_reader_max_sample_delay_and_the_diagram_flag_are_checked():
+    from diagrams.dribbling.arm import simulate_dribbling_arm
+    from systems.sensing.wrench_estimator import ContactWrenchEstimator
+
+    with pytest.raises(ValueError, match="max_sample_delay"):
+        ContactWrenchEstimator(max_sample_delay=-1e-3)
+    with pytest.raises(ValueError, match="period"):
+        ContactWrenchEstimator(period=0.0)
+    with pytest.raises(ValueError, match="time_stamped_wrench"):
+        simulate_dribbling_arm(duration=0.1, time_stamped_wrench="yes")

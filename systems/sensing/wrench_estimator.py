@@ -29,6 +29,20 @@ inertial sign); here signs follow the physics of the chosen convention.
 The external joint torque (83) is tau_ext_hat = J^T EE_F_ext_hat, with J the {EE}-origin
 Jacobian (no link contacts, (82)).
 
+Time-stamped packets (a sampled sensor with latency or lost packets, ``SensorFault``). (79) is
+exact only when the sensor reading and the load (81) are of the same instant: a reading L late,
+compensated with the present q, qdot, qddot_hat, is off by the change of the load over L,
+S_F_load,g_hat(t - L) - S_F_load,g_hat(t) (on the LWR's dribbling hand, 5 ms late: 20.7 N RMS,
+87 N at most in contact, where the late contact wrench itself differs from the present one by
+6.0 N RMS), and a held reading by the load's change since it was taken. With the packets'
+sample times (input ``wrench_sample_time``) the estimator pairs each reading with the link state
+and qddot_hat of its sample time (kept for ``max_sample_delay``, ``SampleHistory``), and a
+held reading with those of its own sample time (the last new packet's, kept whatever the gap):
+the estimate is then the fault-free estimate of the packet's sample time, so a latency delays it
+and a lost packet holds it, and tau_ext_hat (83) is that instant's (its J). A reading stamped
+with the present time (no latency, a delivered packet) or an unconnected stamp is compensated
+with the present inputs (the former estimator, bitwise).
+
 Ports:
     input  ``wrench_S`` (6): [f; m] from the sensor, hand on flange, about So, in {S}.
     input  ``link_state`` (2n): [q, qdot].
@@ -37,8 +51,13 @@ Ports:
     output ``contact_wrench_EE`` (6): [f; m], the wrench the environment (ball) exerts ON THE
            HAND, about the EE origin, expressed in {EE}.
     output ``tau_ext_estimate`` (n): J^T EE_F_ext_hat (83) [Nm].
-    output ``load_wrench_S`` (6): S_F_load,g_hat, [f; m] in {S} (diagnostics).
-Stateless, direct feedthrough; per evaluation one kinematics pass of a private plant.
+    input  ``wrench_sample_time`` (1, optional): the sample time [s] of the present ``wrench_S``
+           packet (``SensorFault``'s ``sample_time``; unconnected: the present time).
+    output ``load_wrench_S`` (6): S_F_load,g_hat, [f; m] in {S} (diagnostics), of the packet's
+           sample time.
+Direct feedthrough; per evaluation one kinematics pass of a private plant. Discrete state (1 ms
+ticks, ``period``): the inputs of the load (q, qdot, qddot_hat) of the last ticks and those of the
+last new packet's sample time.
 """
 from __future__ import annotations
 
@@ -49,11 +68,12 @@ from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import Context, LeafSystem, ValueProducer
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, ValueProducer
 
 from systems.common.validation import check_fields, real_array, require_positive
 from systems.common.vec3 import cross
 from systems.sensing.acceleration_observer import make_private_plant
+from systems.sensing.sensor_faults import SampleHistory, sample_index
 
 
 @dataclass(frozen=True)
@@ -120,12 +140,16 @@ class ContactWrenchEstimator(LeafSystem):
         - wrench_S
         - link_state
         - joint_acceleration
+        - wrench_sample_time
         output_ports:
         - contact_wrench_EE
         - tau_ext_estimate
         - load_wrench_S
 
-    Port layouts: see the module docstring.
+    Port layouts: see the module docstring. Discrete state, updated every ``period`` from the
+    inputs at the tick: [k_last (1), held valid (1), held sample index (1), held inputs (3n),
+    ``SampleHistory`` of the inputs [q, qdot, qddot_hat] ((D + 1) 3n + 1)]; the outputs read the
+    state only for a reading whose stamp is not the present time.
 
     Args:
         load: ``HandLoad`` used for compensation; default: the ``ee_body`` of ``model`` (pass
@@ -133,14 +157,20 @@ class ContactWrenchEstimator(LeafSystem):
         model: URDF in ``urdf/`` for the kinematics (and the default load).
         ee_body: the hand body, whose frame is {EE}.
         sensor_joint: weld joint of the sensor; its child frame is {S}.
+        period: the packets' period and the ticks at which the load's inputs are kept [s], > 0
+            (1 ms, ``SensorFaultParams.period``).
+        max_sample_delay: the largest age [s] of a reading that is paired with the inputs of its
+            sample time (the sensor's stated latency; D = max_sample_delay / period ticks are
+            kept), >= 0. An older reading is paired with the oldest inputs kept.
 
     Its private plant context (``make_private_plant``) is set to [q; qdot] in full
     (``SetPositionsAndVelocities``) at the start of every ``estimate``: order-independent.
     """
 
     def __init__(self, load: HandLoad | None = None, *, model: str = "lwr3_7dof.urdf", ee_body: str = "hand",
-                 sensor_joint: str = "wrist_sensor"):
+                 sensor_joint: str = "wrist_sensor", period: float = 1e-3, max_sample_delay: float = 0.0):
         super().__init__()
+        self._h = require_positive("period", period)
         self._plant, self._pctx = make_private_plant(model)
         p = self._plant
         if not p.HasBodyNamed(ee_body):
@@ -170,11 +200,21 @@ class ContactWrenchEstimator(LeafSystem):
         self._w_port = self.DeclareVectorInputPort("wrench_S", 6)
         self._x_port = self.DeclareVectorInputPort("link_state", 2 * n)
         self._a_port = self.DeclareVectorInputPort("joint_acceleration", n)
-        # the hand's load (81) per change of the kinematics, the estimate per change of the load or
-        # the sensor: load_wrench_S has no direct feedthrough from wrench_S
+        self._ts_port = self.DeclareVectorInputPort("wrench_sample_time", 1)
+        self._history = SampleHistory(3 * n, max_sample_delay, self._h)
+        self._held = slice(3, 3 + 3 * n)
+        self._hist = slice(3 + 3 * n, 3 + 3 * n + self._history.size)
+        x0 = np.zeros(self._hist.stop)
+        x0[0] = -1.0
+        self._xd = self.DeclareDiscreteState(x0)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        # the hand's load (81) per change of the kinematics (or of the packet's sample time), the
+        # estimate per change of the load or the sensor: load_wrench_S has no direct feedthrough
+        # from wrench_S
         self._load_cache = self.DeclareCacheEntry(
             "load", ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_load),
-            {self._x_port.ticket(), self._a_port.ticket()})
+            {self._x_port.ticket(), self._a_port.ticket(), self._ts_port.ticket(), self.time_ticket(),
+             self.xd_ticket()})
         self._estimate_cache = self.DeclareCacheEntry(
             "estimate", ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_estimate),
             {self._w_port.ticket(), self._load_cache.ticket()})
@@ -219,10 +259,50 @@ class ContactWrenchEstimator(LeafSystem):
         tau = J[:3].T @ (R_WB @ m_B) + J[3:].T @ (R_WB @ f_B)             # (83)
         return np.concatenate([f_B, m_B]), tau, load_S
 
+    def _stamped_inputs(self, context: Context) -> np.ndarray | None:
+        """[q, qdot, qddot_hat] of the present reading's sample time from the state; None when
+        the reading is of the present time (or unstamped, or nothing is kept yet): the inputs."""
+        if not self._ts_port.HasValue(context):
+            return None
+        t = context.get_time()
+        t_s = float(self._ts_port.Eval(context)[0])
+        if abs(t_s - t) <= 1e-9 * self._h:
+            return None
+        s = context.get_discrete_state(self._xd).get_value()
+        k_s = sample_index(t_s, self._h)
+        if s[1] > 0.5 and k_s == int(s[2]):          # a held reading: its own sample time's inputs
+            return s[self._held]
+        age = int(s[0]) - k_s
+        if age < 0:
+            return None
+        return self._history.at_age(s[self._hist], age)
+
     def _calc_load(self, context, value):
-        x = self._x_port.Eval(context)
         n = self.n
-        value.set_value(self.load_terms(x[:n], x[n:], self._a_port.Eval(context)))
+        kept = self._stamped_inputs(context)
+        if kept is None:
+            x = self._x_port.Eval(context)
+            value.set_value(self.load_terms(x[:n], x[n:], self._a_port.Eval(context)))
+        else:
+            value.set_value(self.load_terms(kept[:n], kept[n:2 * n], kept[2 * n:]))
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        """Keep this tick's load inputs and, for a new packet, those of its sample time."""
+        s = context.get_discrete_state(self._xd).get_value().copy()
+        t = context.get_time()
+        k = sample_index(t, self._h)
+        entry = np.concatenate([self._x_port.Eval(context), self._a_port.Eval(context)])
+        hist = self._history.push(s[self._hist], entry)
+        if self._ts_port.HasValue(context):
+            t_s = float(self._ts_port.Eval(context)[0])
+            k_s = k if abs(t_s - t) <= 1e-9 * self._h else sample_index(t_s, self._h)
+            if s[1] < 0.5 or k_s > int(s[2]):        # a new packet
+                kept = self._history.at_age(hist, k - k_s)
+                s[self._held] = entry if kept is None or k_s >= k else kept
+                s[1], s[2] = 1.0, float(k_s)
+        s[0] = float(k)
+        s[self._hist] = hist
+        discrete_state.set_value(self._xd, s)
 
     def _calc_estimate(self, context, value):
         value.set_value(self._from_load(self._w_port.Eval(context), *self._load_cache.Eval(context)))
