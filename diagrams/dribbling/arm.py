@@ -35,7 +35,14 @@ from systems.common.failures import BALL_LOST, DRIBBLING, check_failure
 from systems.common.poses import POSE_SIZE, pose_from_vector
 from systems.common.progress import Progress
 from systems.common.simulation import SimulatorSettings, make_simulator
-from systems.common.validation import check_fields, require_int, require_positive, require_range, require_vector
+from systems.common.validation import (
+    check_fields,
+    require_bool,
+    require_int,
+    require_positive,
+    require_range,
+    require_vector,
+)
 from systems.control.impedance import CartesianImpedanceController, ImpedanceParams
 from systems.dribbling.ball6d import ArmBall6D, Ball6D, Ball6DParams, cylindrical_coordinates
 from systems.dribbling.contact import (
@@ -656,7 +663,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                            safe_hold: SafeHoldParams | None = None, hold_duration: float = 0.0,
                            sensor_fault: SensorFaultParams | None = None,
                            model_errors: ModelErrors | None = None, cor_regulation: bool = False,
-                           cycle_feedback: bool = False) -> DribblingArmResult:
+                           cycle_feedback: bool = False, time_stamped_wrench: bool = True) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -700,7 +707,12 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
 
     Faults (``diagrams.dribbling.faults``): ``sensor_fault`` puts a ``SensorFault`` (dropouts,
     latency, bias, noise; force first, N and Nm) between the wrist sensor and the wrench
-    estimator; ``model_errors`` (``ModelErrors``): the simulated ball, finger and motor torque
+    estimator; with ``time_stamped_wrench`` (default) the estimator reads the packets' sample
+    times (``SensorFault``'s ``sample_time``) and compensates each reading with the hand's load
+    (81) of its sample time (it keeps the stated latency's link states and accelerations,
+    ``ContactWrenchEstimator(max_sample_delay=)``; a held reading keeps its own), False: with the
+    present load (the former reader: 5 ms late, the load's change put 20.7 N RMS of error on the
+    contact force and the ball was lost at 1.57 s); ``model_errors`` (``ModelErrors``): the simulated ball, finger and motor torque
     limits differ from the model (the observer, the controllers and the IK keep ``ball``,
     ``controller.finger`` and ``arm``; ``contact.finger`` may differ from the controller's in
     its stiffness only).
@@ -751,6 +763,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     push, true_contact = ball_disturbances(contact, errors.ball6d(ball), ball_push, ball_cor_error)
     true_contact = dataclasses.replace(true_contact, finger=errors.finger(contact.finger))
     require_range("hold_duration", hold_duration, 0.0, None)
+    require_bool("time_stamped_wrench", time_stamped_wrench)
     hold_params = safe_hold_params_for(ctrl_params.hand) if safe_hold is None else safe_hold
     if not isinstance(hold_params, SafeHoldParams):
         raise ValueError(f"safe_hold = {safe_hold!r} must be a SafeHoldParams")
@@ -770,10 +783,16 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
         k_O, compensate_external_torque=compensate_external_torque, model=arm_params.model))
     b.Connect(arm_sys.ports["link_state"], acc.GetInputPort("link_state"))
     b.Connect(arm_sys.ports["joint_torque"], acc.GetInputPort("joint_torque"))
-    est = b.AddNamedSystem("wrench_estimator", ContactWrenchEstimator(model=arm_params.model))
+    # the packets' time stamps pair each wrist reading with the hand's load (81) of its sample
+    # time (the stated latency sizes the buffer of link states and accelerations)
+    est = b.AddNamedSystem("wrench_estimator", ContactWrenchEstimator(
+        model=arm_params.model, max_sample_delay=0.0 if sensor_fault is None else sensor_fault.latency))
     wrench_port = sensor.GetOutputPort("wrench_S")
     wrench_port = insert_sensor_fault(b, wrench_port, sensor_fault, "wrench_fault")
     b.Connect(wrench_port, est.GetInputPort("wrench_S"))
+    if sensor_fault is not None and time_stamped_wrench:
+        b.Connect(b.GetSubsystemByName("wrench_fault").GetOutputPort("sample_time"),
+                  est.GetInputPort("wrench_sample_time"))
     b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))
     b.Connect(est.GetOutputPort("tau_ext_estimate"), acc.GetInputPort("tau_ext_estimate"))
