@@ -265,3 +265,25 @@ def test_wrist_reader_max_sample_delay_and_the_diagram_flag_are_checked():
         ContactWrenchEstimator(period=0.0)
     with pytest.raises(ValueError, match="time_stamped_wrench"):
         simulate_dribbling_arm(duration=0.1, time_stamped_wrench="yes")
+
+
+def test_lwr_first_contact_with_five_milliseconds_of_wrist_latency():
+    """The LWR (the campaign's scenario) with its wrist readings 5 ms late, through the first
+    contact (0.01-0.19 s): with the packets' time stamps the estimated contact force is the true
+    one of 5 ms before to 1.3 N RMS (measured; the sensor's 500 Hz lag and the acceleration
+    observer's errors remain); the reader that compensates the late reading with the present load
+    is off by the load's change over 5 ms, 22.5 N RMS (measured; the ball was then lost at 1.57 s)."""
+    from diagrams.dribbling.arm import DribbleArmScenario, simulate_dribbling_arm
+
+    kw = DribbleArmScenario(duration=0.25).arm_kwargs()
+    m = 5
+    errors = {}
+    for stamped in (True, False):
+        r = simulate_dribbling_arm(**kw, sensor_fault=SensorFaultParams(latency=m * H), time_stamped_wrench=stamped)
+        W, W_hat = r.contact_wrench, r.meta["contact_wrench_estimate"]
+        i = np.flatnonzero(np.linalg.norm(W[:, :3], axis=1) > 3.0)
+        i = i[i >= m]
+        assert i.size > 100
+        errors[stamped] = np.sqrt(np.mean(np.sum((W_hat[i, :3] - W[i - m, :3]) ** 2, axis=1)))
+    assert errors[True] < 3.0
+    assert errors[False] > 10.0
