@@ -287,3 +287,72 @@ def test_lwr_first_contact_with_five_milliseconds_of_wrist_latency():
         errors[stamped] = np.sqrt(np.mean(np.sum((W_hat[i, :3] - W[i - m, :3]) ** 2, axis=1)))
     assert errors[True] < 3.0
     assert errors[False] > 10.0
+
+
+def _observer_outputs(latency, *, wrapped, duration=0.3):
+    """Rows (1 ms, after each update): [ball_state_estimate (6), ball_position_filtered (3),
+    ball_velocity_filtered (3), observer_mode (1)] of the LWR's ball observer under a synthetic
+    contact: a hand moving up at 0.8 m/s with a 60 ms force pulse on its finger; the wrench
+    ``latency`` late (``SensorFault``), the observer ``wrapped`` on the packets' clock or plain with
+    its pose and twist delayed by the same ``SensorFault`` latency."""
+    from diagrams.dribbling.arm import observer_on_packet_clock
+    from systems.common.poses import pose_vector
+    from systems.dribbling.ball6d import Ball6DParams
+    from systems.dribbling.controller import DribblingControllerParams
+    from systems.dribbling.observer3d import BallObserver3D
+
+    finger = DribblingControllerParams().finger
+    T = np.arange(0.0, duration + 0.05, 1e-3)
+    p = np.column_stack([0.0 * T, 0.6 + 0.0 * T, 0.5 + 0.8 * T])
+    R = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])    # x_EE (the palm normal) up
+    poses = np.column_stack([pose_vector(pi, R) for pi in p])
+    twist = np.vstack([np.zeros((3, T.size)), np.zeros((2, T.size)), 0.8 * np.ones((1, T.size))])
+    F = 12.0 * np.sin(np.pi * np.clip((T - 0.05) / 0.06, 0.0, 1.0)) ** 2
+    wrench = np.vstack([-F, 0.0 * F, 0.0 * F, 0.0 * F, -F * (finger.Delta_H + 0.01), 0.0 * F])
+    obs = BallObserver3D(Ball6DParams(), finger, initial_estimate=((0.0, 0.6, 0.62), (0.0, 0.0, 0.8)))
+    b = DiagramBuilder()
+    params = SensorFaultParams(latency=latency)
+    sys_ = b.AddSystem(observer_on_packet_clock(obs, latency) if wrapped else obs)
+    src = {"contact_wrench_EE": wrench, "hand_pose": poses, "hand_spatial_velocity": twist}
+    for name, data in src.items():
+        port = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(T, data))).get_output_port()
+        if name == "contact_wrench_EE" or not wrapped:
+            f = b.AddSystem(SensorFault(data.shape[0], params))
+            b.Connect(port, f.get_input_port())
+            port = f.GetOutputPort("faulty_signal")
+        b.Connect(port, sys_.GetInputPort(name))
+    logs = []
+    for name in ("ball_state_estimate", "ball_position_filtered", "ball_velocity_filtered", "observer_mode"):
+        port = sys_.GetOutputPort(name)
+        log = b.AddSystem(VectorLogSink(port.size(), H))
+        b.Connect(port, log.get_input_port())
+        logs.append(log)
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(duration)
+    return np.hstack([log.FindLog(sim.get_context()).data().T for log in logs])
+
+
+def test_observer_on_the_packet_clock_is_the_delayed_world_extrapolated_over_the_latency():
+    """With the wrench 5 ms late, the observer on the packets' clock is the observer of the world
+    of t - L (pose and twist delayed as the wrench) with its positions moved ahead by L xdot:
+    raw and filtered positions x + L xdot, velocities and mode unchanged (to rounding); the
+    contact's samples reach the contact mode, and the extrapolation is not zero."""
+    L = 5 * H
+    wrapped = _observer_outputs(L, wrapped=True)
+    plain = _observer_outputs(L, wrapped=False)
+    np.testing.assert_allclose(wrapped[:, :3], plain[:, :3] + L * plain[:, 3:6], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(wrapped[:, 6:9], plain[:, 6:9] + L * plain[:, 9:12], rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(wrapped[:, 3:6], plain[:, 3:6])
+    np.testing.assert_array_equal(wrapped[:, 9:13], plain[:, 9:13])
+    assert np.any(plain[:, 12] > 0.5)
+    assert np.max(np.abs(L * plain[:, 3:6])) > 1e-3
+
+
+def test_observer_on_the_packet_clock_checks_its_latency():
+    from diagrams.dribbling.arm import observer_on_packet_clock
+    from systems.dribbling.observer3d import BallObserver3D
+
+    with pytest.raises(ValueError, match="latency"):
+        observer_on_packet_clock(BallObserver3D(), -1e-3)
+    with pytest.raises(ValueError, match="latency"):
+        observer_on_packet_clock(BallObserver3D(), 1.5e-3)

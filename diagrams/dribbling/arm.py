@@ -26,8 +26,8 @@ from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator, SimulatorStatus
-from pydrake.systems.framework import Context, DiagramBuilder, EventStatus, OutputPort
-from pydrake.systems.primitives import Adder, MatrixGain, TrajectorySource, VectorLogSink
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus, OutputPort
+from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.dribbling.replay import dribbling_arm_replay
@@ -68,7 +68,7 @@ from systems.sensing import (
     SensorFaultParams,
     add_wrist_sensor,
 )
-from systems.sensing.sensor_faults import insert_sensor_fault
+from systems.sensing.sensor_faults import SensorFault, insert_sensor_fault
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -172,7 +172,52 @@ def lost_ball_monitor(ball: Ball6D | ArmBall6D, T: float, t_first_contact_max: f
     return monitor, memory
 
 
-def add_loss_supervisor(b: DiagramBuilder, params: SafeHoldParams, observer: BallObserver3D,
+def observer_on_packet_clock(observer: BallObserver3D, latency: float) -> Diagram:
+    """``observer`` on the clock of wrench packets ``latency`` [s] late: a Diagram with the
+    observer's ports (the same names) in which its ``hand_pose`` and ``hand_spatial_velocity``
+    pass a ``SensorFault`` of the same latency, so that each wrench packet meets the hand's pose
+    and twist of its sample time (the solidification (64), the ball from the wrench (65) and the
+    contact model (4) of one instant: the observer estimates the ball at t - L), and whose position
+    outputs are extrapolated over the latency at the estimated velocity, x(t) = x(t - L) + L
+    xdot(t - L) (``ball_state_estimate`` [x, xdot] and ``ball_position_filtered`` with
+    ``ball_velocity_filtered``; the velocities and ``observer_mode`` are those of t - L, the
+    extrapolation neglects the acceleration: L^2 g / 2 = 0.12 mm at 5 ms).
+
+    Why (the LWR, wrist readings 5 ms late, their load compensated at their sample time): the
+    observer took each late contact as present, its contact and release 5 ms late; at the falling
+    edge the late, larger force drove the model (4) on after the release (the raw estimate 2.0-2.7
+    cm and 0.14-0.26 m/s vertically off 30 ms after each release, against 0.2-0.7 cm and 0.1 m/s
+    without latency), the horizontal following drifted and the contacts weakened under the
+    observer's lateral threshold: lost at 6.73 s. On the packets' clock: kept 10 s.
+
+    ``latency``: in [0, ``MAX_LATENCY``], a multiple of the 1 ms packet period (``SensorFaultParams``)."""
+    params = SensorFaultParams(latency=latency)
+    L = float(params.latency)
+    b = DiagramBuilder()
+    obs = b.AddNamedSystem("ball_observer_3d", observer)
+    b.ExportInput(obs.GetInputPort("contact_wrench_EE"), "contact_wrench_EE")
+    for name, size in (("hand_pose", POSE_SIZE), ("hand_spatial_velocity", 6)):
+        delay = b.AddNamedSystem(f"{name}_on_packet_clock", SensorFault(size, params))
+        b.ExportInput(delay.get_input_port(), name)
+        b.Connect(delay.GetOutputPort("faulty_signal"), obs.GetInputPort(name))
+    ahead = np.block([[np.eye(3), L * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])   # [x, xdot] -> [x + L xdot, xdot]
+    raw = b.AddNamedSystem("ball_state_ahead", MatrixGain(ahead))
+    b.Connect(obs.GetOutputPort("ball_state_estimate"), raw.get_input_port())
+    b.ExportOutput(raw.get_output_port(), "ball_state_estimate")
+    mux = b.AddNamedSystem("ball_filtered_state", Multiplexer([3, 3]))
+    b.Connect(obs.GetOutputPort("ball_position_filtered"), mux.get_input_port(0))
+    b.Connect(obs.GetOutputPort("ball_velocity_filtered"), mux.get_input_port(1))
+    pos = b.AddNamedSystem("ball_position_ahead", MatrixGain(ahead[:3]))
+    b.Connect(mux.get_output_port(), pos.get_input_port())
+    b.ExportOutput(pos.get_output_port(), "ball_position_filtered")
+    b.ExportOutput(obs.GetOutputPort("ball_velocity_filtered"), "ball_velocity_filtered")
+    b.ExportOutput(obs.GetOutputPort("observer_mode"), "observer_mode")
+    diagram = b.Build()
+    diagram.set_name("ball_observer_on_packet_clock")
+    return diagram
+
+
+def add_loss_supervisor(b: DiagramBuilder, params: SafeHoldParams, observer: BallObserver3D | Diagram,
                         setpoint_port: OutputPort) -> BallLossSupervisor:
     """A ``BallLossSupervisor`` fed by the ball observer's mode and filtered estimate and the
     set-point; returns it (its ``hold`` goes to the arm's controller)."""
@@ -183,7 +228,8 @@ def add_loss_supervisor(b: DiagramBuilder, params: SafeHoldParams, observer: Bal
     return sup
 
 
-def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D, hand_pose_port: OutputPort, *, hand: HandParams,
+def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D | Diagram, hand_pose_port: OutputPort, *,
+                      hand: HandParams,
                       contact_point_EE: ArrayLike, K_H: float, surface_stiffness: float | None,
                       floor: HuntCrossleyParams, desired_pose_port: OutputPort | None = None,
                       dead_band: float | None = None, reentry_start: float | None = None) -> CorEnergyRegulator:
@@ -357,7 +403,7 @@ def _result(logs, root, sim, wall, lost, lost_time=None, **meta) -> DribblingArm
         meta=meta)
 
 
-def connect_ball_feedback(b: DiagramBuilder, feedback: str, obs: BallObserver3D, ball_sys: Ball6D | ArmBall6D,
+def connect_ball_feedback(b: DiagramBuilder, feedback: str, obs: BallObserver3D | Diagram, ball_sys: Ball6D | ArmBall6D,
                           ctrl: DribblingController) -> None:
     """Observer estimate -> controller, or (ablation ``feedback="truth"``) the true ball state."""
     if feedback == "observer":
@@ -710,9 +756,12 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     estimator; with ``time_stamped_wrench`` (default) the estimator reads the packets' sample
     times (``SensorFault``'s ``sample_time``) and compensates each reading with the hand's load
     (81) of its sample time (it keeps the stated latency's link states and accelerations,
-    ``ContactWrenchEstimator(max_sample_delay=)``; a held reading keeps its own), False: with the
-    present load (the former reader: 5 ms late, the load's change put 20.7 N RMS of error on the
-    contact force and the ball was lost at 1.57 s); ``model_errors`` (``ModelErrors``): the simulated ball, finger and motor torque
+    ``ContactWrenchEstimator(max_sample_delay=)``; a held reading keeps its own), and with a
+    latency the ball observer runs on the late readings' clock (``observer_on_packet_clock``: the
+    hand pose it pairs with a reading is that of its sample time, its estimate is extrapolated
+    over the latency); False: the present load and the observer as without faults (the former
+    readers: 5 ms late, the load's change put 20.7 N RMS of error on the contact force and the
+    ball was lost at 1.57 s); ``model_errors`` (``ModelErrors``): the simulated ball, finger and motor torque
     limits differ from the model (the observer, the controllers and the IK keep ``ball``,
     ``controller.finger`` and ``arm``; ``contact.finger`` may differ from the controller's in
     its stiffness only).
@@ -796,9 +845,12 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))
     b.Connect(est.GetOutputPort("tau_ext_estimate"), acc.GetInputPort("tau_ext_estimate"))
-    obs = b.AddNamedSystem("ball_observer", BallObserver3D(ball, ctrl_params.finger, with_wrench_noise(
+    obs_sys: BallObserver3D | Diagram = BallObserver3D(ball, ctrl_params.finger, with_wrench_noise(
         observer, sensor_params.white_noise_std(OBSERVER_PERIOD)), floor=contact.floor,
-        initial_estimate=(est0, ball_start_velocity)))
+        initial_estimate=(est0, ball_start_velocity))
+    if sensor_fault is not None and time_stamped_wrench and sensor_fault.latency_samples > 0:
+        obs_sys = observer_on_packet_clock(obs_sys, sensor_fault.latency)   # the late wrench's clock
+    obs = b.AddNamedSystem("ball_observer", obs_sys)
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
     b.Connect(kin.GetOutputPort("hand_spatial_velocity"), obs.GetInputPort("hand_spatial_velocity"))
