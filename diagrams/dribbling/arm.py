@@ -188,7 +188,9 @@ def observer_on_packet_clock(observer: BallObserver3D, latency: float) -> Diagra
     edge the late, larger force drove the model (4) on after the release (the raw estimate 2.0-2.7
     cm and 0.14-0.26 m/s vertically off 30 ms after each release, against 0.2-0.7 cm and 0.1 m/s
     without latency), the horizontal following drifted and the contacts weakened under the
-    observer's lateral threshold: lost at 6.73 s. On the packets' clock: kept 10 s.
+    observer's lateral threshold: lost at 6.73 s. On the packets' clock: kept 10 s (0.51 cm RMS
+    after 3 s) and 30 s; at +1 ms it lost the ball at 4.13 s, which the load fix alone kept (the
+    default "sliding" channel's horizontal lock-out; docs/capabilities/fault-campaign.md).
 
     ``latency``: in [0, ``MAX_LATENCY``], a multiple of the 1 ms packet period (``SensorFaultParams``)."""
     params = SensorFaultParams(latency=latency)

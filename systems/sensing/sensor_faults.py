@@ -20,8 +20,9 @@ the measurement on as packets of period ``period`` (1 ms, the controllers' rate)
 Every packet carries its sample time (output ``sample_time``, as the time stamp of a real
 sensor's packet): t_k - L for a packet delivered at t_k (t itself with L = 0: the measurement
 passes live), and for a lost packet the sample time of the held value. A reader that pairs the
-packet with other signals (``JointTorqueWrenchEstimator``: the link state of the same instant)
-reads it; the faults are not stated to it otherwise.
+packet with other signals (``JointTorqueWrenchEstimator``: the link state of the same instant;
+``ContactWrenchEstimator``: the hand load's inputs of the same instant) reads it, keeping the
+signals of the last ticks in a ``SampleHistory``; the faults are not stated to it otherwise.
 
 The dropout and the noise of packet k are functions of (seed, k) only
 (``numpy.random.default_rng([seed, k])``, like ``systems.catching.camera.camera_sample``): the same
