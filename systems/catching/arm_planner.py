@@ -161,7 +161,10 @@ twofold: at 8.5-11.5 the warm median measured 24-28 ms (54 ms before) and the sl
 0.95 and 1.10 s in two runs (one plan's CPU varies by up to 40 % between back-to-back runs
 there). Of the eight re-plans (3 mm, 15 mm/s perturbations) all eight succeed. Before the
 search (SNOPT from an analytic guess, IPOPT as fallback): 2.9 s cold, 552 ms warm median, and
-minutes for a reachable throw outside the region.
+minutes for a reachable throw outside the region. The recorded benchmark
+(``benchmarks/results/arm_catch_planner.json``, load 0.7-1, a later run of the same code): warm
+median 20.7 ms, nominal cold plan 62 ms, the spread's cold plans median 38 ms and at most 0.60 s
+(seed 0).
 
 What the LWR can catch: the P3 region in closed form (``p3_region``). In the path coordinates of
 (17) the ball lands at the relative speed v = -nu0 > 0 on a box running at nu_E(0) = nu_O - v
