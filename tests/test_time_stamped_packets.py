@@ -356,3 +356,17 @@ def test_observer_on_the_packet_clock_checks_its_latency():
         observer_on_packet_clock(BallObserver3D(), -1e-3)
     with pytest.raises(ValueError, match="latency"):
         observer_on_packet_clock(BallObserver3D(), 1.5e-3)
+
+
+def test_energy_regulation_reads_the_wrapped_observer_under_latency():
+    """With a latency the ball observer is a Diagram around the BallObserver3D
+    (observer_on_packet_clock); the COR regulator's model (its ball, the detection threshold and
+    the pre-filter's delay) comes from the wrapped observer, so the regulated loop builds and
+    starts at the model's COR and the nominal amplitude."""
+    from diagrams.dribbling.arm import simulate_dribbling_arm
+    from systems.dribbling.controller import DribblingControllerParams
+
+    r = simulate_dribbling_arm(duration=0.2, sensor_fault=SensorFaultParams(latency=0.005), cor_regulation=True)
+    hand = DribblingControllerParams().hand
+    np.testing.assert_allclose(r.meta["hand_amplitude"][:, 0], hand.A)
+    assert np.all(np.isfinite(r.meta["cor_estimate"]))

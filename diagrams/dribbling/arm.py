@@ -246,7 +246,8 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D | Diagram, han
                       hand: HandParams,
                       contact_point_EE: ArrayLike, K_H: float, surface_stiffness: float | None,
                       floor: HuntCrossleyParams, desired_pose_port: OutputPort | None = None,
-                      dead_band: float | None = None, reentry_start: float | None = None) -> CorEnergyRegulator:
+                      dead_band: float | None = None, reentry_start: float | None = None,
+                      observer_model: BallObserver3D | None = None) -> CorEnergyRegulator:
     """A ``CorEnergyRegulator`` (``systems.dribbling.energy_regulation``) fed by the ball observer's
     raw estimate and mode and the measured hand pose ({EE}, x_EE the palm normal); the caller
     connects its ``hand_amplitude`` (and its ``hand_offset``, the catch offset, when it passes the
@@ -258,13 +259,19 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D | Diagram, han
     ``dead_band``: the amplitude's dead band (``CorRegulatorParams.dead_band``; None: its default);
     without ``desired_pose_port`` the catch offset is off (``max_offset`` 0). ``reentry_start`` [s]: the
     re-entry to the orbit from that time on instead of the catch offset (``CorRegulatorParams.reentry``;
-    the caller connects ``hand_shift``); None: off."""
-    ball = observer.ball
-    compression = 0.0 if surface_stiffness is None else observer.params.contact_threshold / float(surface_stiffness)
+    the caller connects ``hand_shift``); None: off. ``observer_model``: the ``BallObserver3D`` whose
+    ball, contact threshold and pre-filter the model takes when ``observer`` is a Diagram around
+    one (``observer_on_packet_clock``); None: ``observer`` itself."""
+    model = observer if observer_model is None else observer_model
+    if not isinstance(model, BallObserver3D):
+        raise ValueError(f"observer_model = {observer_model!r} must be the BallObserver3D that the observer "
+                         f"{type(observer).__name__} wraps")
+    ball = model.ball
+    compression = 0.0 if surface_stiffness is None else model.params.contact_threshold / float(surface_stiffness)
     params = CorRegulatorParams(
         hand=HandParams(A=hand.A, z0=hand.z0, T=hand.T, p=hand.p), K_H=float(K_H), m_B=ball.m_B, r_B=ball.r_B,
         g=ball.g, floor=floor, contact_point_EE=tuple(float(v) for v in np.asarray(contact_point_EE, float)),
-        onset_compression=compression, detection_delay=2.0 / (2.0 * math.pi * observer.pre_filter_hz),
+        onset_compression=compression, detection_delay=2.0 / (2.0 * math.pi * model.pre_filter_hz),
         dead_band=CorRegulatorParams.dead_band if dead_band is None else float(dead_band),
         max_offset=CorRegulatorParams.max_offset if desired_pose_port is not None else 0.0,
         reentry=reentry_start is not None, reentry_start=0.0 if reentry_start is None else float(reentry_start))
@@ -865,11 +872,12 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     b.Connect(arm_sys.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(acc.GetOutputPort("joint_acceleration"), est.GetInputPort("joint_acceleration"))
     b.Connect(est.GetOutputPort("tau_ext_estimate"), acc.GetInputPort("tau_ext_estimate"))
-    obs_sys: BallObserver3D | Diagram = BallObserver3D(ball, ctrl_params.finger, with_wrench_noise(
+    obs_leaf = BallObserver3D(ball, ctrl_params.finger, with_wrench_noise(
         observer, sensor_params.white_noise_std(OBSERVER_PERIOD)), floor=contact.floor,
         initial_estimate=(est0, ball_start_velocity))
+    obs_sys: BallObserver3D | Diagram = obs_leaf
     if sensor_fault is not None and time_stamped_wrench and sensor_fault.latency_samples > 0:
-        obs_sys = observer_on_packet_clock(obs_sys, sensor_fault.latency)   # the late wrench's clock
+        obs_sys = observer_on_packet_clock(obs_leaf, sensor_fault.latency)   # the late wrench's clock
     obs = b.AddNamedSystem("ball_observer", obs_sys)
     b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
@@ -888,7 +896,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
         regulator = add_cor_regulator(b, obs, kin.GetOutputPort("hand_pose"), hand=ctrl_params.hand,
                                       contact_point_EE=(fp.delta_x, 0.0, fp.Delta_H), K_H=K_f, surface_stiffness=K_f,
                                       floor=contact.floor, desired_pose_port=ctrl.GetOutputPort("desired_hand_pose"),
-                                      reentry_start=ctrl_params.hand.ramp_duration if cycle_feedback else None)
+                                      reentry_start=ctrl_params.hand.ramp_duration if cycle_feedback else None,
+                                      observer_model=obs_leaf)
         b.Connect(regulator.GetOutputPort("hand_amplitude"), ctrl.GetInputPort("hand_amplitude"))
         b.Connect(regulator.GetOutputPort("hand_offset"), ctrl.GetInputPort("hand_offset"))
         if cycle_feedback:
