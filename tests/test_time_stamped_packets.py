@@ -17,6 +17,18 @@ from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
 from systems.sensing.sensor_faults import SensorFault, SensorFaultParams, fault_sample
 
 H = 1e-3
+
+
+def _simulate_logged(b, ports, duration):
+    """Log ``ports`` every H, build, simulate ``duration`` s; the logs side by side (samples x values)."""
+    logs = []
+    for port in ports:
+        log = b.AddSystem(VectorLogSink(port.size(), H))
+        b.Connect(port, log.get_input_port())
+        logs.append(log)
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(duration)
+    return np.hstack([log.FindLog(sim.get_context()).data().T for log in logs])
 MODEL = "hasy_arm_5dof.urdf"
 Q = np.array([0.3, -0.4, 0.2, -1.0, 0.5])
 A0 = np.array([0.5, -1.0, 0.3, 0.2, -0.1])       # tau_J - g(q) = A0 + B0 t  [Nm], [Nm/s]
@@ -197,15 +209,8 @@ def _wrist_estimates(fault, *, stamped, duration=0.25):
         if stamped:
             b.Connect(stamp, est.GetInputPort("wrench_sample_time"))
     b.Connect(port, est.GetInputPort("wrench_S"))
-    logs = []
-    for p in (est.GetOutputPort("contact_wrench_EE"), est.GetOutputPort("tau_ext_estimate"),
-              est.GetOutputPort("load_wrench_S"), stamp):
-        log = b.AddSystem(VectorLogSink(p.size(), H))
-        b.Connect(p, log.get_input_port())
-        logs.append(log)
-    sim = Simulator(b.Build())
-    sim.AdvanceTo(duration)
-    return np.hstack([log.FindLog(sim.get_context()).data().T for log in logs])
+    return _simulate_logged(b, (est.GetOutputPort("contact_wrench_EE"), est.GetOutputPort("tau_ext_estimate"),
+                                est.GetOutputPort("load_wrench_S"), stamp), duration)
 
 
 def test_wrist_reader_compensates_a_late_packet_with_the_load_of_its_sample_time():
@@ -321,15 +326,8 @@ def _observer_outputs(latency, *, wrapped, duration=0.3):
             b.Connect(port, f.get_input_port())
             port = f.GetOutputPort("faulty_signal")
         b.Connect(port, sys_.GetInputPort(name))
-    logs = []
-    for name in ("ball_state_estimate", "ball_position_filtered", "ball_velocity_filtered", "observer_mode"):
-        port = sys_.GetOutputPort(name)
-        log = b.AddSystem(VectorLogSink(port.size(), H))
-        b.Connect(port, log.get_input_port())
-        logs.append(log)
-    sim = Simulator(b.Build())
-    sim.AdvanceTo(duration)
-    return np.hstack([log.FindLog(sim.get_context()).data().T for log in logs])
+    return _simulate_logged(b, [sys_.GetOutputPort(name) for name in (
+        "ball_state_estimate", "ball_position_filtered", "ball_velocity_filtered", "observer_mode")], duration)
 
 
 def test_observer_on_the_packet_clock_is_the_delayed_world_extrapolated_over_the_latency():
