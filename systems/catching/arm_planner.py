@@ -1690,15 +1690,16 @@ def _repair(*, prob: _Problem, z0: NDArray[np.float64], iterations: int, counts:
     prog.AddBoundingBoxConstraint(lower, upper, z)
     dg, rho = s.delta_gamma, s.box.rho
     prog.AddCost(lambda x: -kappa_cost(x[0], dg, rho) * x[1], z)
-    if s.proximity > 0:
-        width = upper - lower
-        prog.AddQuadraticErrorCost(2.0 * s.proximity * np.diag(1.0 / width ** 2), z0, z)
-    step = 1e-5 * (upper - lower)
-    rows = _RepairRows(prob.constraints(z0))
     width = upper - lower
+    # the proximity term (z - z0)^T W (z - z0) (Drake's quadratic error cost has no factor 1/2)
+    w_prox = 2.0 * s.proximity / width ** 2
+    if s.proximity > 0:
+        prog.AddQuadraticErrorCost(np.diag(w_prox), z0, z)
+    step = 1e-5 * width
+    rows = _RepairRows(prob.constraints(z0))
 
-    def objective(x):
-        return float(-kappa_cost(x[0], dg, rho) * x[1] + s.proximity * np.sum(((x - z0) / width) ** 2))
+    def objective(x):   # the program's cost, as SNOPT minimises it
+        return float(-kappa_cost(x[0], dg, rho) * x[1] + np.sum(w_prox * (x - z0) ** 2))
 
     # the points SNOPT evaluated: the best within every row, else the least violating, kept for a
     # stop at the gradient budget (``ArmPlannerParams.repair_gradients``)
