@@ -308,7 +308,8 @@ def test_the_nominal_throw_is_caught_and_the_ball_rests_within_the_zeno_bound(re
     """``ThrowSpread3D.fixed()``, seed 0, on the nominal plan (``replan`` False: the offline route)
     and with warm re-plans in flight: the ball rests in the box at the end of P4 and stays (the
     classification), it came to rest (``REST_DWELL``) within the plan's Zeno bound after the start
-    of P3 (29), the box never left it, and the motor torques stayed within the datasheet's."""
+    of P3 (29), the box never left it, and the motors never reached their saturation (the logged
+    torque is the applied one, clipped at the datasheet's limits: measured peak 0.60 of a limit)."""
     from diagrams.catching.arm3d import REST_DWELL, _settled, ball_in_box_frame, resting_in_box
     from systems.elastic.arm import LWR_TORQUE_LIMITS
 
@@ -326,10 +327,29 @@ def test_the_nominal_throw_is_caught_and_the_ball_rests_within_the_zeno_bound(re
     assert settled.any() and t3 < t_rest <= t3 + plan.zeno_time_max + REST_DWELL, (t_rest, t3, plan.zeno_time_max)
     after = r.t >= t_rest
     assert all(box.ball_in_box(p, tol=1e-3) for p in p_B[after])
-    assert np.all(r.peak_torque <= np.asarray(LWR_TORQUE_LIMITS) + 1e-6)
+    assert np.all(r.peak_torque <= 0.9 * np.asarray(LWR_TORQUE_LIMITS)), r.peak_torque / np.asarray(LWR_TORQUE_LIMITS)
     assert r.t[-1] >= plan.t_end + 0.29     # held for HOLD after the end of P4
     if not replan:
         assert r.plans == []
+
+
+def test_the_nominal_throw_is_caught_through_20_percent_dropouts_and_5_percent_outliers():
+    """The cameras lose 20 % of their frames and 5 % of the rest are spurious detections drawn
+    uniformly in the image: the estimator gates the outliers on their innovation, so every valid
+    estimate stays consistent with its covariance (the 6-D error at its t_ref within the 99.9 %
+    chi-square bound, 22.46; an accepted outlier, up to metres off, breaks it), the last ten lie
+    within 3 mm of the true flight (measured 1.1 mm, as without the faults), and the warm re-plans
+    catch the ball."""
+    from diagrams.catching.arm3d import run_arm_catch
+    from systems.catching.stereo import StereoParams
+
+    r = run_arm_catch(throw=ThrowSpread3D.fixed(), cameras=StereoParams(dropout=0.2, outlier_rate=0.05), seed=0)
+    assert r.success and r.failure is None, r.reason
+    e = [(x - flight_state(r.true_release, 0.0, t_ref), P) for _, t_ref, x, P in r.estimates]
+    d2 = np.array([d @ np.linalg.solve(P, d) for d, P in e])
+    err = np.array([np.linalg.norm(d[:3]) for d, _ in e])
+    assert len(e) > 20 and d2.max() < 22.46, d2.max()
+    assert err[-10:].max() < 0.003, err[-10:]
 
 
 @pytest.mark.parametrize("kwargs, match", [

@@ -546,3 +546,28 @@ def test_repair_at_its_gradient_budget_keeps_the_best_point_within_every_row(z0,
     prob = _TwoRowProblem(PARAMS)
     z, _, _, status, solved = _repair(prob=prob, z0=np.array(z0), iterations=10, counts=[0, 0])
     assert solved and np.max(prob.vector(z)) <= 1e-6, status
+
+
+def test_a_binding_torque_limit_is_named_and_never_returned_as_a_plan():
+    """The datasheet's torques are far from binding on the nominal throw (its plan needs at most
+    47 % of a limit), so the torque rows are tested on an arm whose joint 2 is rated at 90 % of
+    the nominal plan's peak: the dense check of the nominal plan against that arm reports the
+    excess (peak - limit, a tenth of the peak), and the planner, whose approach and P3 have no
+    freedom to spread that load, returns no plan: failure ``planner`` with the torque row named."""
+    from systems.catching.arm_planner import ArmModel
+
+    plan, model = cold_plan(), arm_model(PARAMS.box)
+    d1, d2 = plan.trajectory.MakeDerivative(1), plan.trajectory.MakeDerivative(2)
+    t = np.linspace(plan.t_start, plan.t_end, 4000)
+    tau, _ = model.dynamics(*(x.vector_values(t).T for x in (plan.trajectory, d1, d2)))
+    peak = np.abs(tau).max(axis=0)
+    assert np.all(peak <= 0.5 * model.tau_max)
+    weak = ArmModel(PARAMS.box)
+    weak.tau_max = model.tau_max.copy()
+    weak.tau_max[1] = 0.9 * peak[1]
+    excess = check_plan(plan, PARAMS, model=weak)
+    assert excess["torque"] == pytest.approx(0.1 * peak[1], rel=0.02)
+    assert check_plan(plan, PARAMS)["torque"] < 0
+    weak_plan = plan_arm_catch(estimate(), (T0, np.array(REST), np.zeros(7), np.zeros(7)), PARAMS, model=weak)
+    assert not weak_plan.success and weak_plan.failure == "planner", weak_plan
+    assert any(c.startswith("torque") for c in weak_plan.violated_constraints), weak_plan.violated_constraints
