@@ -644,7 +644,7 @@ COMMANDS = (
     _Command("catch-arm", "one throw caught by the 7-DoF arm in 3-D: stereo cameras, flight estimate, in-flight "
              "re-planning; plots, data and (--html) a 3-D replay", arm_figures.ArmCatchScenario, _catch_arm,
              (_Option(("--seed",), "seed", "seed of the throw and the camera noise, integer >= 0", int),
-              _Option(("--no-replan",), "replan", "keep the first plan made in flight (no re-plans)", bool,
+              _Option(("--no-replan",), "replan", "follow the nominal plan made before the throw (no plans in flight)", bool,
                       False))),
     _Command("catch-arm-table", "7-DoF arm catching, offline (one plan for the nominal throw) vs online (stereo "
              "cameras + re-planning): success rates with 95 % intervals over throw spread and camera noise",

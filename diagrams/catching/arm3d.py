@@ -521,7 +521,8 @@ def run_arm_catch(*, throw: ThrowSpread3D = ThrowSpread3D(), cameras: StereoPara
                   replan: bool = True, seed: int = 0) -> ArmCatchResult:
     """One throw (``throw`` drawn for ``seed``) seen by the stereo cameras (noise, dropouts and
     outliers seeded by ``seed``), estimated in flight (``BallisticEstimator3D``) and caught by the
-    LWR with in-flight re-planning (``replan=True``, ``ArmCatchPlanner``) or on its first plan.
+    LWR with in-flight re-planning (``replan=True``, ``ArmCatchPlanner``) or on the nominal plan
+    made before the throw (``replan=False``: the offline route).
     The trial runs until ``HOLD`` after the end of P4 of the plan in force (or ``HORIZON``, or
     until the ball is on the floor). Success: the ball rests in the box at the end of P4 and stays
     (``classify_catch``); the failures are named (``systems.common.failures.ARM_CATCHING``)."""

@@ -349,7 +349,7 @@ class ArmCatchScenario:
     Attributes:
         throw: the spread the throw is drawn from (``ThrowSpread3D.fixed(...)``: one exact throw).
         cameras: the stereo rig that sees the ball.
-        replan: re-plan in flight (true) or keep the first plan made in flight (false).
+        replan: re-plan in flight (true) or follow the nominal plan made before the throw (false).
         seed: seed of the throw's draw and of the cameras' noise, integer >= 0.
         replay: settings of the HTML replay (``--html``).
     """

@@ -46,7 +46,7 @@ cameras:
   rig_target: [2.5, 0.55, 1.41]
   # (near, far) depth range of spurious objects [m], 0 < near < far <= 1e3.
   outlier_depth: [0.5, 6.0]
-# re-plan in flight (true) or keep the first plan made in flight (false).
+# re-plan in flight (true) or follow the nominal plan made before the throw (false).
 replan: true
 # seed of the throw's draw and of the cameras' noise, integer >= 0.
 seed: 0
