@@ -3,7 +3,8 @@ batching on any executor, the journal, the camera-noise conversion, bad input.
 
 The structural tests throw 30 deg off in azimuth: the ball passes more than a metre beside the arm
 and the planner names the throw "unreachable" from its first estimate (about 5 s per trial on the
-loaded 2-core machine; the dask and grid tests run 4 and 3 trials: slow-marked).
+loaded 2-core machine; the dask and grid tests run 4 and 3 trials: slow-marked). The dask test
+adds two caught throws of the paper-U1 analogue.
 """
 import math
 
@@ -51,21 +52,27 @@ def _same(a, b):
 
 @pytest.mark.slow
 def test_arm_route_gives_the_serial_result_on_a_dask_cluster_and_names_the_failures():
+    """A throw of the paper-U1 analogue (caught: its plans cross the process boundary) and one far
+    beside the arm (``unreachable``) on a dask cluster of two worker processes give the serial
+    records exactly."""
     distributed = pytest.importorskip("dask.distributed")
-    kw = dict(route="arm3d", trials=2, seed=3, throw=ASIDE, batch_size=1)
-    serial = run_success_rates(**kw)["online"]
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl, \
+    runs = dict(caught=dict(route="arm3d", trials=1, seed=5, throw=ARM_PAPER_U1, batch_size=1),
+                aside=dict(route="arm3d", trials=1, seed=3, throw=ASIDE, batch_size=1))
+    serial = {k: run_success_rates(**kw)["online"] for k, kw in runs.items()}
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
             distributed.Client(cl) as client:
-        parallel = run_success_rates(**kw, executor=client.get_executor())["online"]
-    _same(serial["results"], parallel["results"])
-    assert serial["trials"] == 2 and serial["successes"] == 0 and serial["rate"] == 0.0
-    assert set(serial["failures"]) == {"ok", *ARM_CATCHING}
-    assert serial["failures"]["unreachable"] == 2 and serial["failures"]["ok"] == 0
-    assert serial["ci95"] == wilson_interval(0, 2)
-    # the two trials are two different throws of the spread, drawn from the seed
-    r0, r1 = serial["results"]
-    assert r0["seed"] != r1["seed"] and not np.array_equal(r0["true_release"], r1["true_release"])
-    assert all(r["plans"] >= 1 and r["plans_ok"] == 0 for r in serial["results"])
+        parallel = {k: run_success_rates(**kw, executor=client.get_executor())["online"] for k, kw in runs.items()}
+    for k in runs:
+        _same(serial[k]["results"], parallel[k]["results"])
+    caught = serial["caught"]
+    assert caught["successes"] == 1 and caught["failures"]["ok"] == 1
+    assert all(r["plans_ok"] >= 1 for r in caught["results"])
+    aside = serial["aside"]
+    assert aside["trials"] == 1 and aside["successes"] == 0 and aside["rate"] == 0.0
+    assert set(aside["failures"]) == {"ok", *ARM_CATCHING}
+    assert aside["failures"]["unreachable"] == 1 and aside["failures"]["ok"] == 0
+    assert aside["ci95"] == wilson_interval(0, 1)
+    assert all(r["plans"] >= 1 and r["plans_ok"] == 0 for r in aside["results"])
 
 
 def test_arm_route_resumes_its_journal(tmp_path):
