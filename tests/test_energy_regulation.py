@@ -77,19 +77,24 @@ def test_catch_height_of_a_palm_down_and_a_tilted_hand():
 
 
 def test_most_stable_amplitude_is_the_argmin_of_the_analytic_cycles_spectral_radius():
-    """The vectorised map against scalar analytic_cycle calls on a 1 mm grid (an independent route
-    through the public facade) for the finger's K_H at three restitutions."""
+    """The vectorised map against scalar analytic_cycle calls (an independent route through the
+    public facade) for the finger's K_H at three restitutions: the argmin on a 5 mm grid over
+    0.10-0.30 m, refined on a 1 mm grid within 5 mm of it."""
     hand = HandParams()
+
+    def rho(A):
+        try:
+            return analytic_cycle(ball, hand.with_(A=float(A))).spectral_radius()
+        except NoCycleError:
+            return np.inf
+
+    def argmin(grid):
+        return grid[int(np.argmin([rho(A) for A in grid]))]
+
     for cor in (0.80, 0.889, 0.95):
         ball = BallParams(K_H=196.875, COR=cor)
-        A_fine = np.arange(0.10, 0.30, 0.001)
-        rho = []
-        for A in A_fine:
-            try:
-                rho.append(analytic_cycle(ball, hand.with_(A=float(A))).spectral_radius())
-            except NoCycleError:
-                rho.append(np.inf)
-        A_ref = A_fine[int(np.argmin(rho))]
+        A_coarse = argmin(np.arange(0.10, 0.30, 0.005))
+        A_ref = argmin(np.arange(A_coarse - 0.005, A_coarse + 0.0051, 0.001))
         A_opt = most_stable_amplitude(ball, hand, [cor], np.arange(0.06, 0.3501, 0.0025))[0]
         assert A_opt == pytest.approx(A_ref, abs=1.5e-3), cor
     # a lower COR needs more energy from the hand each cycle: a larger most stable amplitude
