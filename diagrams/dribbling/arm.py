@@ -53,7 +53,7 @@ from systems.dribbling.contact import (
     floor_with_cor_error,
 )
 from systems.dribbling.controller import DribblingController, DribblingControllerParams, SetpointSchedule
-from systems.dribbling.energy_regulation import CorEnergyRegulator, CorRegulatorParams
+from systems.dribbling.energy_regulation import APEX_FEEDBACK, CorEnergyRegulator, CorRegulatorParams
 from systems.dribbling.hand import HandParams
 from systems.dribbling.hand_kinematics import HandKinematics
 from systems.dribbling.model_errors import ModelErrors, same_geometry
@@ -247,7 +247,7 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D | Diagram, han
                       contact_point_EE: ArrayLike, K_H: float, surface_stiffness: float | None,
                       floor: HuntCrossleyParams, desired_pose_port: OutputPort | None = None,
                       dead_band: float | None = None, reentry_start: float | None = None,
-                      observer_model: BallObserver3D | None = None) -> CorEnergyRegulator:
+                      observer_model: BallObserver3D | None = None, apex_feedback: bool = False) -> CorEnergyRegulator:
     """A ``CorEnergyRegulator`` (``systems.dribbling.energy_regulation``) fed by the ball observer's
     raw estimate and mode and the measured hand pose ({EE}, x_EE the palm normal); the caller
     connects its ``hand_amplitude`` (and its ``hand_offset``, the catch offset, when it passes the
@@ -261,7 +261,8 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D | Diagram, han
     re-entry to the orbit from that time on instead of the catch offset (``CorRegulatorParams.reentry``;
     the caller connects ``hand_shift``); None: off. ``observer_model``: the ``BallObserver3D`` whose
     ball, contact threshold and pre-filter the model takes when ``observer`` is a Diagram around
-    one (``observer_on_packet_clock``); None: ``observer`` itself."""
+    one (``observer_on_packet_clock``); None: ``observer`` itself. ``apex_feedback``: the re-entry with
+    the apex-energy feedback (``APEX_FEEDBACK``; needs ``reentry_start``)."""
     model = observer if observer_model is None else observer_model
     if not isinstance(model, BallObserver3D):
         raise ValueError(f"observer_model = {observer_model!r} must be the BallObserver3D that the observer "
@@ -274,7 +275,8 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D | Diagram, han
         onset_compression=compression, detection_delay=2.0 / (2.0 * math.pi * model.pre_filter_hz),
         dead_band=CorRegulatorParams.dead_band if dead_band is None else float(dead_band),
         max_offset=CorRegulatorParams.max_offset if desired_pose_port is not None else 0.0,
-        reentry=reentry_start is not None, reentry_start=0.0 if reentry_start is None else float(reentry_start))
+        reentry_start=0.0 if reentry_start is None else float(reentry_start),
+        **(dict(APEX_FEEDBACK) if apex_feedback else dict(reentry=reentry_start is not None)))
     reg = b.AddNamedSystem("cor_regulator", CorEnergyRegulator(params))
     b.Connect(observer.GetOutputPort("ball_state_estimate"), reg.GetInputPort("ball_state_estimate"))
     b.Connect(observer.GetOutputPort("observer_mode"), reg.GetInputPort("observer_mode"))
@@ -730,7 +732,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                            safe_hold: SafeHoldParams | None = None, hold_duration: float = 0.0,
                            sensor_fault: SensorFaultParams | None = None,
                            model_errors: ModelErrors | None = None, cor_regulation: bool = False,
-                           cycle_feedback: bool = False, time_stamped_wrench: bool = True) -> DribblingArmResult:
+                           cycle_feedback: bool = False, time_stamped_wrench: bool = True,
+                           apex_feedback: bool = False) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -808,6 +811,12 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     levels kept but loses the torque limit -20 % (at most 9 of the 12, as without it), and the
     nominal estimate RMS after 3 s rises from 0.34 to 0.51 cm (with the sliding-mode channel 9/12
     against 5/12, 0.40 -> 2.3 cm; docs/capabilities/fault-campaign.md).
+
+    ``apex_feedback``: the apex-energy feedback (``systems.dribbling.cycle.reentry.apex_energy_command``)
+    with the re-entry (implies ``cycle_feedback``): integral action of the amplitude of (84) on the
+    predicted apex's error to the model orbit's, the re-entry's clock shift at full gain and its height
+    shift only beyond 10 cm (``systems.dribbling.energy_regulation.APEX_FEEDBACK``);
+    ``meta["apex_error"]`` (N, 2) logs [eps, I].
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
@@ -840,6 +849,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     true_contact = dataclasses.replace(true_contact, finger=errors.finger(contact.finger))
     require_range("hold_duration", hold_duration, 0.0, None)
     require_bool("time_stamped_wrench", time_stamped_wrench)
+    require_bool("apex_feedback", apex_feedback)
+    cycle_feedback = cycle_feedback or apex_feedback
     hold_params = safe_hold_params_for(ctrl_params.hand) if safe_hold is None else safe_hold
     if not isinstance(hold_params, SafeHoldParams):
         raise ValueError(f"safe_hold = {safe_hold!r} must be a SafeHoldParams")
@@ -897,7 +908,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                                       contact_point_EE=(fp.delta_x, 0.0, fp.Delta_H), K_H=K_f, surface_stiffness=K_f,
                                       floor=contact.floor, desired_pose_port=ctrl.GetOutputPort("desired_hand_pose"),
                                       reentry_start=ctrl_params.hand.ramp_duration if cycle_feedback else None,
-                                      observer_model=obs_leaf)
+                                      observer_model=obs_leaf, apex_feedback=apex_feedback)
         b.Connect(regulator.GetOutputPort("hand_amplitude"), ctrl.GetInputPort("hand_amplitude"))
         b.Connect(regulator.GetOutputPort("hand_offset"), ctrl.GetInputPort("hand_offset"))
         if cycle_feedback:
@@ -928,7 +939,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     reg_logs = {} if regulator is None else add_logs(b, {"cor": regulator.GetOutputPort("cor_estimate"),
                                                           "amp": regulator.GetOutputPort("hand_amplitude"),
                                                           "offset": regulator.GetOutputPort("hand_offset"),
-                                                          "shift": regulator.GetOutputPort("hand_shift")})
+                                                          "shift": regulator.GetOutputPort("hand_shift"),
+                                                          "apex": regulator.GetOutputPort("apex_error")})
     diagram = b.Build()
     diagram.set_name("dribbling_arm")
 
@@ -959,7 +971,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                      motor_power=np.sum(data("u_applied") * data("m")[:, 7:], axis=1),
                      **{k: reg_logs[s].FindLog(root).data().T for k, s in (("cor_estimate", "cor"), ("hand_amplitude", "amp"),
                                                                                  ("hand_offset", "offset"),
-                                                                                 ("hand_shift", "shift"))
+                                                                                 ("hand_shift", "shift"),
+                                                                                 ("apex_error", "apex"))
                         if s in reg_logs})
     if html is not None:
         dribbling_arm_replay(result, html)
@@ -1006,6 +1019,8 @@ class DribbleArmScenario:
             than the model's); the controller and the observer keep the nominal floor.
         cycle_feedback: the re-entry to the 1-DoF orbit (``simulate_dribbling_arm(cycle_feedback=)``,
             the full arm only).
+        apex_feedback: the apex-energy feedback with the re-entry (``simulate_dribbling_arm(apex_feedback=)``,
+            the full arm only).
     """
 
     duration: float = 8.0
@@ -1032,6 +1047,7 @@ class DribbleArmScenario:
     ball_push: tuple[float, ...] = ()
     ball_cor_error: float = 0.0
     cycle_feedback: bool = False
+    apex_feedback: bool = False
 
     def __post_init__(self):
         check_fields(self)
@@ -1081,4 +1097,5 @@ class DribbleArmScenario:
         """Keyword arguments of ``simulate_dribbling_arm`` (Figs. 33-34)."""
         return dict(self._common(), duration=self.duration, observer=self.arm_observer, impedance=self.impedance, k_O=self.k_O,
                     compensate_external_torque=self.compensate_external_torque, sensor_noise=self.sensor_noise,
-                    acceleration_feedforward=self.acceleration_feedforward, cycle_feedback=self.cycle_feedback)
+                    acceleration_feedforward=self.acceleration_feedforward, cycle_feedback=self.cycle_feedback,
+                    apex_feedback=self.apex_feedback)

@@ -140,6 +140,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -151,7 +152,14 @@ from systems.common.validation import check_fields, require_positive, require_ra
 from systems.dribbling.ball1d import BallParams
 from systems.dribbling.contact import HuntCrossleyParams, floor_bounce
 from systems.dribbling.cycle.analytic import VALID, NoCycleError, cycle_grid, solve_cycles
-from systems.dribbling.cycle.reentry import dead_zone, flight_apex, orbit_apex, reentry_shift
+from systems.dribbling.cycle.reentry import (
+    apex_energy_command,
+    apex_sensitivity,
+    dead_zone,
+    flight_apex,
+    orbit_apex,
+    reentry_shift,
+)
 from systems.dribbling.hand import HandParams
 from systems.dribbling.observer1d import CONTACT, OBSERVER_PERIOD
 
@@ -265,6 +273,13 @@ class CorRegulatorParams:
             end ``reentry_lead`` before the predicted apex (not below half of it).
         reentry_lead: how long before the ball's predicted apex the blend ends [s], >= 0 (the
             orbit's contact begins 0.125 s before its apex).
+        apex_feedback: the apex-energy feedback (``systems.dribbling.cycle.reentry``,
+            ``apex_energy_command``) on the re-entry (needs ``reentry``): at each re-entry release
+            the amplitude of (84) is A_nom + dA from the integral action on the predicted apex's
+            error to the model orbit's (e of the model floor at 4 m/s, A_nom), in place of the COR
+            map's amplitude correction; the re-entry then aims at that fixed orbit.
+        apex_gains: (g_P, g_I) of the apex-energy feedback, >= 0.
+        apex_dead_band: dead zone of the apex error [m], >= 0.
     """
 
     hand: HandParams = field(default_factory=HandParams)
@@ -294,6 +309,9 @@ class CorRegulatorParams:
     reentry_max_shift: float = 0.1
     reentry_blend: float = 0.3
     reentry_lead: float = 0.17
+    apex_feedback: bool = False
+    apex_gains: tuple[float, ...] = (0.0, 0.5)
+    apex_dead_band: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -313,6 +331,11 @@ class CorRegulatorParams:
         require_range("CorRegulatorParams.reentry_max_shift", self.reentry_max_shift, 0.0, 0.5 * self.hand.T)
         require_range("CorRegulatorParams.reentry_blend", self.reentry_blend, 0.0, self.hand.T, lo_open=True)
         require_range("CorRegulatorParams.reentry_lead", self.reentry_lead, 0.0, self.hand.T)
+        require_vector("CorRegulatorParams.apex_gains", self.apex_gains, 2, 0.0, None)
+        require_range("CorRegulatorParams.apex_dead_band", self.apex_dead_band, 0.0, self.hand.z0)
+        if self.apex_feedback and not self.reentry:
+            raise ValueError("CorRegulatorParams.apex_feedback = True needs reentry = True (the feedback acts "
+                             "at the re-entry's releases, on its clock shift)")
         lo, hi = require_vector("CorRegulatorParams.restitution_range", self.restitution_range, 2, 0.0, 1.0)
         if not 0.0 < lo < hi:
             raise ValueError(f"CorRegulatorParams.restitution_range = {self.restitution_range!r} must be (lo, hi) "
@@ -331,11 +354,23 @@ class CorRegulatorParams:
         return BallParams(m_B=self.m_B, r_B=self.r_B, g=self.g, K_H=self.K_H, COR=cor)
 
 
+#: The regulator's settings of the apex-energy feedback on an arm (``CorRegulatorParams`` fields; the
+#: LWR's ``simulate_dribbling_arm(apex_feedback=True)``): the re-entry's clock shift at full gain, its
+#: height shift at full gain beyond a 10 cm dead zone (what a displaced start needs: the exact 1-DoF flow
+#: with the aligned clock contracts an apex deficit of up to 10 cm by itself and expands one of 20 cm,
+#: ``systems.dribbling.cycle.reentry``), the amplitude within 0.8-1.3 A_nom (at 1.3 x 0.17 m the hand's
+#: peak speed A 5 pi / (4 T) is 1.34 m/s, its fast half-wave's acceleration 4 A (5 pi / (4 T))^2 52
+#: m/s^2), reached at 0.25 m/s (a 5 cm change within 0.2 s of a release, before the next contact).
+APEX_FEEDBACK = MappingProxyType(dict(apex_feedback=True, reentry=True, reentry_gain=(1.0, 1.0),
+                                      reentry_dead_band=(0.1, 0.02), amplitude_range=(0.8, 1.3), max_rate=0.25))
+
 # the regulator's state vector
 (_A, _ADOT, _A_TARGET, _E_HAT, _E_MODEL, _N, _PREV_MODE, _T1, _Z1, _V1, _HAVE_RELEASE,
  _DZ, _DZDOT, _DZ_TARGET, _LOW_MEAS, _LOW_CMD, _LAG, _SH_T0, _SH_D) = range(19)
 _SH_C = 19      # the re-entry blend's quintic coefficients (6 x 2: tau, dz), row-major
-_STATE_SIZE = _SH_C + 12
+_EPS = _SH_C + 12   # the apex-energy feedback: the last apex error and its integral
+_INT = _EPS + 1
+_STATE_SIZE = _INT + 1
 _NO_LOW = 1e9     # "no sample yet" of the running minima
 
 
@@ -356,6 +391,7 @@ class CorEnergyRegulator(LeafSystem):
         - cor_estimate
         - hand_offset
         - hand_shift
+        - apex_error
 
     Input ports: ``ball_state_estimate`` (6) [x, xdot] and ``observer_mode`` (1) of
     ``BallObserver3D`` (its raw estimate and mode); ``hand_pose`` (12) the measured hand pose
@@ -363,10 +399,12 @@ class CorEnergyRegulator(LeafSystem):
     low point; unconnected: no lag). Output ports (functions of the state): ``hand_amplitude``
     (2) [A, Adot], ``cor_estimate`` (3) [e_hat, e_model, identifications], ``hand_offset`` (2)
     [dz, dzdot] the catch offset, ``hand_shift`` (6) [tau, taudot, tauddot, dz, dzdot, dzddot] the
-    re-entry's shift (a function of the state and time). Discrete state (31): A, Adot, the target
-    A, e_hat, e_model, the count, the previous mode, the last release (t1, z1, v1, valid), dz,
-    dzdot, the target dz, the running minima of the measured and commanded reach, the last
-    cycle's lag, the re-entry blend's start and duration and its quintic (6 x 2).
+    re-entry's shift (a function of the state and time), ``apex_error`` (2) [eps [m], I [m]] the
+    apex-energy feedback's last apex error and its integral (0 without ``apex_feedback``).
+    Discrete state (33): A, Adot, the target A, e_hat, e_model, the count, the previous mode, the
+    last release (t1, z1, v1, valid), dz, dzdot, the target dz, the running minima of the measured
+    and commanded reach, the last cycle's lag, the re-entry blend's start and duration and its
+    quintic (6 x 2), the apex error and its integral.
     """
 
     def __init__(self, params: CorRegulatorParams | None = None) -> None:
@@ -404,7 +442,17 @@ class CorEnergyRegulator(LeafSystem):
         self.DeclareVectorOutputPort("cor_estimate", 3, self._calc_cor, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("hand_offset", 2, self._calc_offset, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("hand_shift", 6, self._calc_shift, prerequisites_of_calc=deps | {self.time_ticket()})
+        self.DeclareVectorOutputPort("apex_error", 2, self._calc_apex, prerequisites_of_calc=deps)
         self._e_orbit_nominal = self.model_restitution(4.0)
+        #: beta of the apex-energy feedback [m/m] (``apex_sensitivity`` at the model orbit; nan: off)
+        self.apex_sensitivity = float("nan")
+        if params.apex_feedback:
+            ball = params.ball1d(round(self._e_orbit_nominal, 3))
+            beta = apex_sensitivity(ball, hand)[1]
+            if not beta > 0.0:
+                raise ValueError(f"CorRegulatorParams.apex_feedback: the model orbit's apex does not rise with the "
+                                 f"amplitude (beta = {beta:.4g} m/m <= 0; K_H = {params.K_H}, hand {hand})")
+            self.apex_sensitivity = beta
 
     # ---- the maps, pure functions ---------------------------------------------------------------
     def a_opt(self, cor: float) -> float:
@@ -499,12 +547,16 @@ class CorEnergyRegulator(LeafSystem):
                 if t >= pr.reentry_start:
                     e = s[_E_HAT] if s[_N] > 0 else self.model_restitution(v_d)
                     e_orbit = e if s[_N] > 0 and abs(s[_E_HAT] - s[_E_MODEL]) > pr.dead_band else self._e_orbit_nominal
+                    A_orbit = s[_A_TARGET]
+                    if pr.apex_feedback:                # the fixed model orbit, and the amplitude from its apex
+                        e_orbit, A_orbit = self._e_orbit_nominal, self.A_nom
+                        self._apex_step(s, x[2], x[5], e)
                     now = self.shift(s, t)
-                    got = self.reentry_targets(t, x[2], x[5], e, e_orbit, s[_A_TARGET], float(now[0, 0]))
+                    got = self.reentry_targets(t, x[2], x[5], e, e_orbit, A_orbit, float(now[0, 0]))
                     if got is not None:      # the blend ends reentry_lead before the predicted apex
                         D = min(pr.reentry_blend, max(got[2] - pr.reentry_lead - t, 0.5 * pr.reentry_blend))
                         s[_SH_T0], s[_SH_D] = t, D
-                        s[_SH_C:] = stop_polynomial(now, got[:2], D).ravel()
+                        s[_SH_C:_EPS] = stop_polynomial(now, got[:2], D).ravel()
             elif pr.max_offset > 0.0:                    # meet the next apex (module docstring)
                 e = s[_E_HAT] if s[_N] > 0 else self.model_restitution(
                     math.sqrt(max(x[5] ** 2 + 2.0 * pr.g * (x[2] - pr.r_B), 0.0)))
@@ -520,7 +572,8 @@ class CorEnergyRegulator(LeafSystem):
                 s[_E_HAT] = e if s[_N] == 0 else s[_E_HAT] + pr.filter_gain * (e - s[_E_HAT])
                 s[_E_MODEL] = self.model_restitution(v_d)
                 s[_N] += 1
-                s[_A_TARGET] = self.amplitude_for(s[_E_HAT], v_d)
+                if not pr.apex_feedback:
+                    s[_A_TARGET] = self.amplitude_for(s[_E_HAT], v_d)
         s[_PREV_MODE] = mode
         step = pr.max_rate * pr.period
         dA = min(max(s[_A_TARGET] - s[_A], -step), step)
@@ -531,6 +584,26 @@ class CorEnergyRegulator(LeafSystem):
         s[_DZ] += dz
         s[_DZDOT] = dz / pr.period
         discrete_state.get_mutable_vector(self._state).SetFromVector(s)
+
+    def _apex_step(self, s: np.ndarray, z1: float, v1: float, cor: float) -> None:
+        """The apex-energy feedback at a release (z1 [m], v1 [m/s]) for the floor restitution
+        ``cor`` of the prediction: the apex error to the model orbit's, its integral and the
+        target amplitude in the state ``s`` (``apex_energy_command``; bounds ``amplitude_range``)."""
+        pr = self.params
+        target = self.orbit_target(self._e_orbit_nominal, self.A_nom)
+        if target is None:
+            return
+        z_a = flight_apex(0.0, z1, v1, cor=cor, r_B=pr.r_B, g=pr.g, floor_contact_time=0.0)[1]
+        lo, hi = pr.amplitude_range
+        dA, s[_INT] = apex_energy_command(z_a - target[1], s[_INT], gains=(pr.apex_gains[0], pr.apex_gains[1]),
+                                          sensitivity=self.apex_sensitivity, band=pr.apex_dead_band,
+                                          bounds=((lo - 1.0) * self.A_nom, (hi - 1.0) * self.A_nom))
+        s[_EPS] = z_a - target[1]
+        s[_A_TARGET] = self.A_nom + dA
+
+    def _calc_apex(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector([s[_EPS], s[_INT]])
 
     def _calc_amplitude(self, context, output):
         s = context.get_discrete_state(self._state).get_value()
@@ -550,7 +623,7 @@ class CorEnergyRegulator(LeafSystem):
         regulator state ``s`` (its blend quintic; at rest after it, 0 before any)."""
         if s[_SH_D] <= 0.0:
             return np.zeros((3, 2))
-        c = s[_SH_C:].reshape(6, 2)
+        c = s[_SH_C:_EPS].reshape(6, 2)
         u = t - s[_SH_T0]
         if u >= s[_SH_D]:
             out = np.zeros((3, 2))
