@@ -1,6 +1,6 @@
-"""The re-entry on the flexible-joint LWR (simulate_dribbling_arm(cycle_feedback=True)), ball 10 %
-heavier than the model, one 3.5 s run at the diagram's defaults (the ball observer's horizontal
-Kalman update, ``LWR_BALL_OBSERVER``).
+"""The re-entry alone on the flexible-joint LWR (simulate_dribbling_arm(cycle_feedback=True,
+apex_feedback=False)), ball 10 % heavier than the model, one 3.5 s run at the diagram's defaults
+otherwise (the ball observer's horizontal Kalman update, ``LWR_BALL_OBSERVER``).
 
 What the re-entry does (``systems.dribbling.cycle.reentry``): at each release it predicts the ball's
 next free-flight apex (t_a, z_a) from the observer's release estimate (``flight_apex``: the fall
@@ -21,7 +21,8 @@ from systems.dribbling.model_errors import ModelErrors
 
 @pytest.fixture(scope="module")
 def heavier_ball_run():
-    return simulate_dribbling_arm(duration=3.5, model_errors=ModelErrors(ball_mass=0.1), cycle_feedback=True)
+    return simulate_dribbling_arm(duration=3.5, model_errors=ModelErrors(ball_mass=0.1), cycle_feedback=True,
+                                  apex_feedback=False)
 
 
 def _regulator() -> CorEnergyRegulator:

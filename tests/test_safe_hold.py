@@ -121,16 +121,19 @@ def test_lwr_holds_safely_after_the_ball_is_knocked_away():
     """The LWR loop with the ball knocked away in flight (3 m/s sideways at 0.6 s): the
     supervisor detects the missing contacts from the estimated force, the hand stops and holds;
     after the hold's onset no joint moves faster, and no motor needs more torque, than while
-    dribbling, the hand stays within the (84) speed envelope, and it ends at rest."""
+    dribbling, the hand stays within the (84) speed envelope, and it ends at rest. The hold is
+    simulated for 1.5 s: with the apex-energy feedback (the LWR's default) the hand dribbles at a
+    larger amplitude (0.20 m at the onset), and 1.0 s after the onset the flexible joints still
+    turned at 0.058 rad/s (0.030 rad/s without the feedback), 1.5 s after it at 0.009 rad/s."""
     from diagrams.dribbling.arm import simulate_dribbling_arm
 
     pr = DribblingControllerParams()
-    r = simulate_dribbling_arm(duration=4.0, ball_push=(0.6, 3.0, 0.0), hold_duration=1.0)
+    r = simulate_dribbling_arm(duration=4.0, ball_push=(0.6, 3.0, 0.0), hold_duration=1.5)
     h = r.meta["safe_hold"]
     assert r.ball_lost and h["reason"] == "no_contact"
     last_contact = r.t[np.where(r.contact_flags[:, 1] > 0.5)[0][-1]]
     assert h["onset"] == pytest.approx(last_contact + 2 * pr.hand.T, abs=0.02)
-    assert r.t[-1] == pytest.approx(float(r.reason.split("t = ")[1].split(" s")[0]) + 1.0, abs=2e-3)
+    assert r.t[-1] == pytest.approx(float(r.reason.split("t = ")[1].split(" s")[0]) + 1.5, abs=2e-3)
     before = np.array(h["peak_motor_torque_before"])   # joints 1, 3, 5, 7 carry ~1e-4 Nm (a planar motion)
     assert np.all(np.array(h["peak_motor_torque"]) <= before + 1e-3 * before.max())
     before = np.array(h["peak_joint_speed_before"])

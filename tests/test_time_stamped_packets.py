@@ -364,7 +364,8 @@ def test_energy_regulation_reads_the_wrapped_observer_under_latency():
     from diagrams.dribbling.arm import simulate_dribbling_arm
     from systems.dribbling.controller import DribblingControllerParams
 
-    r = simulate_dribbling_arm(duration=0.2, sensor_fault=SensorFaultParams(latency=0.005), cor_regulation=True)
+    r = simulate_dribbling_arm(duration=0.2, sensor_fault=SensorFaultParams(latency=0.005), cor_regulation=True,
+                               apex_feedback=False)
     hand = DribblingControllerParams().hand
     np.testing.assert_allclose(r.meta["hand_amplitude"][:, 0], hand.A)
     assert np.all(np.isfinite(r.meta["cor_estimate"]))

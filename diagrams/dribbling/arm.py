@@ -286,6 +286,17 @@ def add_cor_regulator(b: DiagramBuilder, observer: BallObserver3D | Diagram, han
     return reg
 
 
+def check_feedback_choice(apex_feedback: bool, cor_regulation: bool, cycle_feedback: bool, prefix: str = "") -> None:
+    """The LWR's cycle feedback is one of: the apex-energy feedback (``apex_feedback``, the default; it
+    contains the re-entry), the re-entry alone (``cycle_feedback`` with ``apex_feedback`` False), the COR
+    regulation alone (``cor_regulation`` with ``apex_feedback`` False), none. ``ValueError`` when an
+    earlier regulator is asked for with the apex-energy feedback on (it would be replaced silently)."""
+    for name, on in (("cor_regulation", cor_regulation), ("cycle_feedback", cycle_feedback)):
+        if on and apex_feedback:
+            raise ValueError(f"{prefix}{name} = True selects that regulator without the apex-energy feedback, but "
+                             f"{prefix}apex_feedback = True (the default): set {prefix}apex_feedback = False")
+
+
 def safe_hold_report(t: ArrayLike, hold_state: ArrayLike, *, motor_torque: ArrayLike, joint_speed: ArrayLike,
                      hand_position: ArrayLike) -> dict:
     """The safe hold of a run from its 1 ms logs: ``onset`` [s] (None: no hold) and ``reason``
@@ -733,7 +744,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
                            sensor_fault: SensorFaultParams | None = None,
                            model_errors: ModelErrors | None = None, cor_regulation: bool = False,
                            cycle_feedback: bool = False, time_stamped_wrench: bool = True,
-                           apex_feedback: bool = False) -> DribblingArmResult:
+                           apex_feedback: bool = True) -> DribblingArmResult:
     """Figs. 33-35: blind 6-DoF dribbling with the flexible-joint 7-DoF arm (Sec. V-D).
 
     Diagram (Fig. 24 with the robot of Sec. II-B4 and IV-F):
@@ -796,7 +807,8 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     map outside the identification's dead band, and the catch offset that lowers the hand when
     the predicted next apex lies below its measured reach (``systems.dribbling.energy_regulation``);
     ``meta["cor_estimate"]`` (N, 3), ``meta["hand_amplitude"]`` (N, 2) and ``meta["hand_offset"]``
-    (N, 2) log it. Off by default (False: the fixed amplitude of ``controller.hand``): measured
+    (N, 2) log it. Off by default (it needs ``apex_feedback=False``; both False: the fixed amplitude of
+    ``controller.hand``): measured
     (10 s, seed 0), it keeps the ball neither under a COR error of -10 % (lost at 2.06 s instead
     of 2.03 s without it) nor of +10 % (3.70 s instead of 3.73 s); with the sliding-mode
     channel 2.06 s (1.57 s) and 3.22 s (3.22 s), the nominal run unchanged (the figures and the
@@ -806,17 +818,23 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     through the same regulator (with its COR identification and amplitude correction; the re-entry
     replaces the catch offset): after each release from the end of the ramp-in on, the hand's
     trajectory (84) is shifted in time and height so that its next contact is the orbit's;
-    ``meta["hand_shift"]`` (N, 6) logs the shift [tau, taudot, tauddot, dz, dzdot, dzddot]. Off by
-    default: measured (10 s, seed 0) it adds the floor COR +10 % to the fault campaign's first
+    ``meta["hand_shift"]`` (N, 6) logs the shift [tau, taudot, tauddot, dz, dzdot, dzddot]. Alone (with
+    ``apex_feedback=False``) at half height gain beyond a 3 cm dead zone; measured (10 s, seed 0) it adds the floor COR +10 % to the fault campaign's first
     levels kept but loses the torque limit -20 % (at most 9 of the 12, as without it), and the
     nominal estimate RMS after 3 s rises from 0.34 to 0.51 cm (with the sliding-mode channel 9/12
     against 5/12, 0.40 -> 2.3 cm; docs/capabilities/fault-campaign.md).
 
-    ``apex_feedback``: the apex-energy feedback (``systems.dribbling.cycle.reentry.apex_energy_command``)
-    with the re-entry (implies ``cycle_feedback``): integral action of the amplitude of (84) on the
-    predicted apex's error to the model orbit's, the re-entry's clock shift at full gain and its height
-    shift only beyond 10 cm (``systems.dribbling.energy_regulation.APEX_FEEDBACK``);
-    ``meta["apex_error"]`` (N, 2) logs [eps, I].
+    ``apex_feedback`` (default True): the apex-energy feedback
+    (``systems.dribbling.cycle.reentry.apex_energy_command``) through the same regulator, with the
+    re-entry: after each release from the end of the ramp-in on, integral action of the amplitude of
+    (84) (0.8-1.3 A_nom) on the error of the ball's next apex, predicted from the observer's release
+    estimate, to the model orbit's; the re-entry's clock shift at full gain, its height shift only
+    beyond 10 cm (``systems.dribbling.energy_regulation.APEX_FEEDBACK``); the COR identification
+    only for the prediction. ``meta["apex_error"]`` (N, 2) logs [eps, I], and ``hand_amplitude``,
+    ``hand_shift``, ``cor_estimate`` as above. Measured (10 s, seed 0): the fault campaign's first
+    levels 11 of 12 kept (all but the floor COR -10 %; without it 9 of 12), the nominal estimate RMS
+    after 3 s 0.31 cm (0.34 cm without it; docs/capabilities/fault-campaign.md). False with
+    ``cor_regulation`` and ``cycle_feedback`` False: the open-loop hand trajectory (84).
     """
     require_positive("duration", duration)
     if feedback not in ("observer", "truth"):
@@ -849,7 +867,7 @@ def simulate_dribbling_arm(*, duration: float, setpoints: Iterable[Sequence[floa
     true_contact = dataclasses.replace(true_contact, finger=errors.finger(contact.finger))
     require_range("hold_duration", hold_duration, 0.0, None)
     require_bool("time_stamped_wrench", time_stamped_wrench)
-    require_bool("apex_feedback", apex_feedback)
+    check_feedback_choice(require_bool("apex_feedback", apex_feedback), cor_regulation, cycle_feedback)
     cycle_feedback = cycle_feedback or apex_feedback
     hold_params = safe_hold_params_for(ctrl_params.hand) if safe_hold is None else safe_hold
     if not isinstance(hold_params, SafeHoldParams):
@@ -1017,10 +1035,10 @@ class DribbleArmScenario:
         ball_push: a horizontal push of the true ball, (t [s], dv_x, dv_y [m/s]); [] for none.
         ball_cor_error: relative error [1] of the true floor restitution at 4 m/s (-0.1: 10 % less
             than the model's); the controller and the observer keep the nominal floor.
-        cycle_feedback: the re-entry to the 1-DoF orbit (``simulate_dribbling_arm(cycle_feedback=)``,
-            the full arm only).
-        apex_feedback: the apex-energy feedback with the re-entry (``simulate_dribbling_arm(apex_feedback=)``,
-            the full arm only).
+        cycle_feedback: the re-entry to the 1-DoF orbit alone (``simulate_dribbling_arm(cycle_feedback=)``,
+            the full arm only; needs apex_feedback false).
+        apex_feedback: the apex-energy feedback on the measured apex, with the re-entry's clock shift
+            (``simulate_dribbling_arm(apex_feedback=)``, the full arm only; default true).
     """
 
     duration: float = 8.0
@@ -1047,7 +1065,7 @@ class DribbleArmScenario:
     ball_push: tuple[float, ...] = ()
     ball_cor_error: float = 0.0
     cycle_feedback: bool = False
-    apex_feedback: bool = False
+    apex_feedback: bool = True
 
     def __post_init__(self):
         check_fields(self)
@@ -1067,6 +1085,7 @@ class DribbleArmScenario:
         if self.feedback not in ("observer", "truth"):
             raise ValueError(f"DribbleArmScenario.feedback = {self.feedback!r} must be 'observer' or 'truth'")
         require_positive("DribbleArmScenario.k_O", self.k_O)
+        check_feedback_choice(self.apex_feedback, False, self.cycle_feedback, prefix="DribbleArmScenario.")
         require_vector("DribbleArmScenario.sensor_noise", self.sensor_noise, 2, 0.0, None)
         for name in ("ball_start", "ball_start_velocity", "estimate_error"):
             require_vector(f"DribbleArmScenario.{name}", getattr(self, name), 3)

@@ -590,5 +590,9 @@ dribble_arm:
   # relative error [1] of the true floor restitution at 4 m/s (-0.1: 10 % less than the model's);
   # the controller and the observer keep the nominal floor.
   ball_cor_error: 0.0
-  # the re-entry to the 1-DoF orbit (simulate_dribbling_arm(cycle_feedback=), the full arm only).
+  # the re-entry to the 1-DoF orbit alone (simulate_dribbling_arm(cycle_feedback=), the full arm
+  # only; needs apex_feedback false).
   cycle_feedback: false
+  # the apex-energy feedback on the measured apex, with the re-entry's clock shift
+  # (simulate_dribbling_arm(apex_feedback=), the full arm only; default true).
+  apex_feedback: true

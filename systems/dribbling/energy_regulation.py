@@ -129,11 +129,22 @@ choices with the sliding-mode channel). The re-entry is off by default: the nomi
 after 3 s is 0.51 cm instead of 0.34 cm with the LWR's Kalman channel (2.3 cm instead of 0.40 cm
 with the sliding mode).
 
+Apex-energy feedback (``apex_feedback``, with ``reentry``; ``systems.dribbling.cycle.reentry``,
+``apex_energy_command``): at each re-entry release the amplitude target is A_nom + dA from integral
+action on the error of the predicted apex (``flight_apex`` with e_hat) to the apex of the fixed
+model orbit (the model floor at 4 m/s, A_nom), within ``amplitude_range``, moved at ``max_rate``;
+the re-entry aims at that orbit, and the COR map's amplitude correction is off (the
+identification serves the prediction). ``APEX_FEEDBACK`` holds the settings of the LWR, whose
+default it is (``simulate_dribbling_arm(apex_feedback=True)``): the fault campaign's first levels
+11/12 kept against 9/12 without it, the nominal estimate RMS 0.31 cm against 0.34 cm
+(docs/capabilities/fault-campaign.md).
+
 Outputs: ``hand_amplitude`` (2) [A [m], Adot [m/s]] (Adot the rate-limited slope, so a consumer
 can differentiate A s(t) exactly), ``cor_estimate`` (3) [e_hat, e_model(v_d) of the last
 identification, number of identifications], ``hand_offset`` (2) [dz [m], dzdot [m/s]] (the catch
 offset) and ``hand_shift`` (6) [tau [s], taudot [1], tauddot [1/s], dz [m], dzdot [m/s], dzddot
-[m/s^2]] (the re-entry; 0 without ``reentry``).
+[m/s^2]] (the re-entry; 0 without ``reentry``), ``apex_error`` (2) [eps [m], I [m]] (the apex-energy
+feedback's last apex error and its integral; 0 without ``apex_feedback``).
 """
 from __future__ import annotations
 
@@ -358,9 +369,11 @@ class CorRegulatorParams:
 #: LWR's ``simulate_dribbling_arm(apex_feedback=True)``): the re-entry's clock shift at full gain, its
 #: height shift at full gain beyond a 10 cm dead zone (what a displaced start needs: the exact 1-DoF flow
 #: with the aligned clock contracts an apex deficit of up to 10 cm by itself and expands one of 20 cm,
-#: ``systems.dribbling.cycle.reentry``), the amplitude within 0.8-1.3 A_nom (at 1.3 x 0.17 m the hand's
-#: peak speed A 5 pi / (4 T) is 1.34 m/s, its fast half-wave's acceleration 4 A (5 pi / (4 T))^2 52
-#: m/s^2), reached at 0.25 m/s (a 5 cm change within 0.2 s of a release, before the next contact).
+#: ``systems.dribbling.cycle.reentry``), the amplitude within 0.8-1.3 A_nom (a choice, not derived from
+#: the motors' limits: at 1.3 x 0.17 m the hand's peak speed A 5 pi / (4 T) is 1.67 m/s, its fast
+#: half-wave's peak acceleration A omega_1 omega_2 50.4 m/s^2, against 1.28 m/s and 38.8 m/s^2 at A_nom;
+#: the nominal LWR run settles at 1.21 A_nom), reached at 0.25 m/s (a 5 cm change within 0.2 s of a
+#: release, before the next contact).
 APEX_FEEDBACK = MappingProxyType(dict(apex_feedback=True, reentry=True, reentry_gain=(1.0, 1.0),
                                       reentry_dead_band=(0.1, 0.02), amplitude_range=(0.8, 1.3), max_rate=0.25))
 
