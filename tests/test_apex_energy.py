@@ -134,3 +134,16 @@ def test_apex_feedback_needs_the_reentry():
         CorRegulatorParams(apex_feedback=True)
     with pytest.raises(ValueError, match="apex_gains"):
         CorRegulatorParams(reentry=True, apex_feedback=True, apex_gains=(0.0, -1.0))
+
+
+def test_lwr_feedback_choice_is_explicit():
+    """The apex-energy feedback is the LWR's default; asking for the earlier regulators alone with it
+    on raises (naming the field) before anything is built, instead of replacing them silently."""
+    from diagrams.dribbling.arm import DribbleArmScenario, simulate_dribbling_arm
+
+    with pytest.raises(ValueError, match="cor_regulation = True .* apex_feedback = False"):
+        simulate_dribbling_arm(duration=0.1, cor_regulation=True)
+    with pytest.raises(ValueError, match="DribbleArmScenario.cycle_feedback"):
+        DribbleArmScenario(cycle_feedback=True)
+    assert DribbleArmScenario().apex_feedback and DribbleArmScenario(cycle_feedback=True, apex_feedback=False).arm_kwargs()[
+        "cycle_feedback"]
