@@ -3,7 +3,7 @@
 Loops (``LOOPS``): ``"one_dof"`` (Fig. 20, ``simulate_dribbling_1dof`` with the
 ``Dribble1DofScenario`` defaults), ``"planar"`` (Fig. 32, ``simulate_dribbling_planar``, the ideal
 hand), ``"lwr"`` (Figs. 33-34, ``simulate_dribbling_arm``, the flexible-joint LWR under Cartesian
-impedance control) and ``"elastic"`` (``simulate_elastic_arm_dribbling`` at sigma = 0 deg with the
+impedance control, with its default apex-energy feedback on the hand trajectory (84)) and ``"elastic"`` (``simulate_elastic_arm_dribbling`` at sigma = 0 deg with the
 elastic fingers, the ``DribbleElasticArmScenario`` defaults) of Haddadin et al. (T-RO 2018).
 
 Faults (``FAULTS``) and their levels, a level being the fault's size in these units:
