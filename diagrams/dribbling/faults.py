@@ -28,7 +28,7 @@ Faults (``FAULTS``) and their levels, a level being the fault's size in these un
 Which loop supports which fault: ``LOOP_FAULTS`` (no motor in the 1-DoF and ideal-hand loops,
 no push along x in the 1-DoF one; the arms' hands are not lifted: a lift of the arm's
 commanded pose would be an impulse through the impedance or ESP+ controller, not a missed
-contact). A fault unknown to a loop, or a level out of its range (``LEVEL_RANGES``), raises
+contact; nor is the 1-DoF hand, the time-fixed (84) inside ``ExactBall1D``'s closed-form flow). A fault unknown to a loop, or a level out of its range (``LEVEL_RANGES``), raises
 ``ValueError`` before anything runs.
 
 Outcome per run (``run_fault_campaign``'s rows): ``kept`` (the run ended without a failure),
