@@ -418,3 +418,54 @@ def test_joint_torque_noise_reaches_the_wrench_as_its_closed_form():
     assert w.std(axis=1)[3] == 0.0 and expect[3] == 0.0
     with pytest.raises(ValueError, match="tau_noise_std"):
         est.wrench_noise_std(q, -0.1)
+
+
+def test_sensing_ablation_gives_one_consumer_a_fault_free_joint_torque_reader():
+    """The measured joint torques reach ESP+ (tau_ext) and the ball observer (the wrench) through
+    one momentum observer. ``sensing_ablation`` gives one of them a second, fault-free reader,
+    and each consumer's filter follows the noise it reads: the observer's wrench noise model
+    (also for a ``sensor_fault``'s per-joint noise, the same model as ``joint_torque_noise``) and
+    ESP+'s ``ExternalTorqueFilter`` (built only for a noisy tau_ext). During the first flight
+    (no contact, t < 0.11 s) the wrench the observer reads steps from sample to sample by the
+    Tustin residual's increments of the noise through the wrench map (closed form from the
+    residual's impulse response), or, from the fault-free reader, by less than a tenth of that."""
+    from diagrams.dribbling.elastic_arm import DribbleElasticArmScenario, build_elastic_arm_dribbling
+    from systems.elastic.torque_filter import momentum_residual_impulse
+    from systems.sensing.sensor_faults import SensorFaultParams
+
+    s = DribbleElasticArmScenario(duration=0.1)
+    sigma = 0.1
+
+    def build(**kw):
+        return build_elastic_arm_dribbling(duration=0.1, sigma_deg=s.sigma_deg, hand=s.hand, seed=0,
+                                           params=ElasticArmDribbleParams(**kw))
+
+    both = build(joint_torque_noise=sigma)
+    w = np.array(both.observer.params.wrench_noise)
+    assert np.all(w > 0) and both.external_torque_poles[4] > 0
+    fault = build(sensor_fault=SensorFaultParams(noise_std=(sigma,) * 5))
+    np.testing.assert_allclose(fault.observer.params.wrench_noise, w, rtol=1e-12)
+    clean_obs = build(joint_torque_noise=sigma, sensing_ablation="clean_observer")
+    assert clean_obs.observer.params.wrench_noise == (0.0, 0.0)
+    np.testing.assert_array_equal(clean_obs.external_torque_poles, both.external_torque_poles)
+    clean_esp = build(joint_torque_noise=sigma, sensing_ablation="clean_esp")
+    np.testing.assert_allclose(clean_esp.observer.params.wrench_noise, w, rtol=1e-12)
+    assert not np.any(clean_esp.external_torque_poles)
+
+    imp = momentum_residual_impulse(ElasticArmDribbleParams().k_O, 1e-3)
+    step_ratio = np.sqrt(np.sum(np.diff(np.r_[0.0, imp]) ** 2) / np.sum(imp ** 2))   # std(r_k+1 - r_k) / std(r)
+    q0 = both.trajectory.derivatives(0.0)[0]
+    from systems.sensing.joint_torque_wrench import JointTorqueWrenchEstimator
+    expect = JointTorqueWrenchEstimator(200.0, model=MODEL, X_BodyEE=X_HAND_EE).wrench_noise_std(q0, sigma)[:3] * step_ratio
+
+    def force_steps(built):
+        built.simulator.AdvanceTo(0.1)
+        F = built.logs["wrench_hat"].FindLog(built.simulator.get_context()).data()[:3, 10:100]
+        return np.diff(F, axis=1).std(axis=1)
+
+    noisy = force_steps(both)
+    np.testing.assert_allclose(noisy, expect, rtol=0.25)           # 89 near-independent steps
+    assert np.all(force_steps(clean_obs) < 0.1 * noisy)
+    np.testing.assert_allclose(force_steps(clean_esp), expect, rtol=0.25)
+    with pytest.raises(ValueError, match="sensing_ablation"):
+        ElasticArmDribbleParams(sensing_ablation="clean_ball")

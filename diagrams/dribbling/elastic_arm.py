@@ -132,6 +132,10 @@ ETA_TOL = 1e-9
 ETA_MAX_ITER = 40
 
 
+#: ``ElasticArmDribbleParams.sensing_ablation``: which consumer of the joint-torque reader gets a
+#: fault-free one (none; the ball observer; ESP+).
+SENSING_ABLATIONS = ("none", "clean_observer", "clean_esp")
+
 #: The simulator of the elastic-arm runs: Runge-Kutta 3, error controlled at accuracy 1e-4, steps
 #: of at most 1 ms (the controllers' period).
 SIMULATOR_CONFIG = SimulatorSettings(accuracy=1e-4, max_step_size=1e-3)
@@ -178,6 +182,14 @@ class ElasticArmDribbleParams:
         eta_tol: ESP+'s tolerance of the fixed point (38) [rad] (``ETA_TOL``); a step that cannot
             meet it within ``eta_max_iter`` iterations ends the run with ``failure="controller"``.
         eta_max_iter: ESP+'s iteration bound of the fixed point (38) (``ETA_MAX_ITER``), >= 1.
+        sensing_ablation: which consumer of the measured joint torques sees the noise and the
+            ``sensor_fault`` (the ablation that locates the channel a sensor fault acts through):
+            "none" (default) both; "clean_observer": the ball observer reads the wrench of a
+            second, fault-free ``JointTorqueWrenchEstimator`` (noise, faults reach ESP+'s tau_ext
+            only); "clean_esp": ESP+ reads that reader's tau_ext (they reach the ball observer
+            only). Each consumer's filter follows the noise it reads: the observer's wrench noise
+            model and ESP+'s ``ExternalTorqueFilter`` (not built for a fault-free reading).
+            ``contact_wrench_estimate`` logs the wrench the observer reads.
         follow_omega: corner [rad/s] of the filter of the horizontal following (``TaskCorrectedTrajectory``).
         stop_when_lost: end the run when the hand has had no contact for two cycles (or
             ``hold_duration`` after that).
@@ -265,9 +277,13 @@ class ElasticArmDribbleParams:
     cor_regulation: bool = False
     eta_tol: float = ETA_TOL
     eta_max_iter: int = ETA_MAX_ITER
+    sensing_ablation: str = "none"
 
     def __post_init__(self):
         check_fields(self)
+        if self.sensing_ablation not in SENSING_ABLATIONS:
+            raise ValueError(f"ElasticArmDribbleParams.sensing_ablation = {self.sensing_ablation!r} must be one of "
+                             f"{SENSING_ABLATIONS}")
         if self.rigid_stiffness is not None:
             require_positive("ElasticArmDribbleParams.rigid_stiffness", self.rigid_stiffness)
         if self.ball_start_cycle_K_H is not None:
@@ -627,6 +643,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         b.Connect(scale.get_output_port(), add.get_input_port(1))
         tau_meas = add.get_output_port()
     tau_meas = insert_sensor_fault(b, tau_meas, params.sensor_fault, "joint_torque_fault")
+    noise_std = _stated_joint_torque_noise(params, arm_params.n)
     # the packets' time stamps pair each tau_J with the link state of its sample time (the
     # residual of time-consistent samples; the stated latency sizes the link-state buffer)
     est = b.AddNamedSystem("wrench_from_joint_torques", JointTorqueWrenchEstimator(
@@ -634,6 +651,18 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
         max_sample_delay=0.0 if params.sensor_fault is None else params.sensor_fault.latency))
     b.Connect(arm.ports["link_state"], est.GetInputPort("link_state"))
     b.Connect(tau_meas, est.GetInputPort("joint_torque"))
+    # ``sensing_ablation``: one consumer reads a second, fault-free reader of psi(theta - q)
+    est_obs, est_esp = est, est
+    noise_obs, noise_esp = noise_std, noise_std
+    if params.sensing_ablation != "none":
+        clean = b.AddNamedSystem("fault_free_wrench_from_joint_torques", JointTorqueWrenchEstimator(
+            params.k_O, model=MODEL, X_BodyEE=X_HAND_EE))
+        b.Connect(arm.ports["link_state"], clean.GetInputPort("link_state"))
+        b.Connect(arm.ports["joint_torque"], clean.GetInputPort("joint_torque"))
+        if params.sensing_ablation == "clean_observer":
+            est_obs, noise_obs = clean, np.zeros(arm_params.n)
+        else:
+            est_esp, noise_esp = clean, np.zeros(arm_params.n)
     if params.sensor_fault is not None and params.time_stamped_joint_torques:
         b.Connect(b.GetSubsystemByName("joint_torque_fault").GetOutputPort("sample_time"),
                   est.GetInputPort("joint_torque_sample_time"))
@@ -647,9 +676,10 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
                                  tau_eq=BallObserver3DParams().tau_eq)
     ball_p, ball_v = _ball_start(params)
     est0 = ball_p + np.asarray(params.estimate_error, float)
-    # the observer's wrench noise model: the joint-torque noise through the momentum observer and
-    # the wrench map at the start posture (largest force and moment component)
-    w_std = est.wrench_noise_std(q0, params.joint_torque_noise)
+    # the observer's wrench noise model: the stated joint-torque noise (``joint_torque_noise`` and
+    # the ``sensor_fault``'s) through the momentum observer and the wrench map at the start
+    # posture (largest force and moment component)
+    w_std = est_obs.wrench_noise_std(q0, noise_obs)
     obs = b.AddNamedSystem("ball_observer", BallObserver3D(params.ball, finger_like, BallObserver3DParams(
                                                                gains=gains, lag_compensation=params.lag_compensation,
                                                                horizontal_lag_compensation=params.lag_compensation,
@@ -657,7 +687,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
                                                                              float(w_std[3:].max()))),
                                                            floor=params.contact.floor,
                                                            initial_estimate=(est0, ball_v)))
-    b.Connect(est.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
+    b.Connect(est_obs.GetOutputPort("contact_wrench_EE"), obs.GetInputPort("contact_wrench_EE"))
     b.Connect(kin.GetOutputPort("hand_pose"), obs.GetInputPort("hand_pose"))
     b.Connect(kin.GetOutputPort("hand_spatial_velocity"), obs.GetInputPort("hand_spatial_velocity"))
     # (85)-(87): the dribbling controller's hand reference -> target of the contact point and normal
@@ -695,12 +725,11 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
     d0 = trajectory.derivatives(0.0)
     torque_poles = np.zeros(arm_params.n)
     if params.feed_external_torque:
-        tau_ext_port = est.GetOutputPort("tau_ext_estimate")
-        noise_std = _stated_joint_torque_noise(params, arm_params.n)
-        if np.any(noise_std > 0):   # the noise budget of ESP+'s tau_ext (``systems.elastic.torque_filter``)
+        tau_ext_port = est_esp.GetOutputPort("tau_ext_estimate")
+        if np.any(noise_esp > 0):   # the noise budget of ESP+'s tau_ext (``systems.elastic.torque_filter``)
             G = esp.external_torque_gain(d0[0], d0[1], arm.static_equilibrium_motor_positions(d0[0]), d0[1],
                                          np.asarray(d0[:5]), sigma=float(sigma_deg) if variable else None)
-            torque_poles = noise_budget_poles(G, noise_std, arm_params.vector("torque_limits"), k_O=params.k_O,
+            torque_poles = noise_budget_poles(G, noise_esp, arm_params.vector("torque_limits"), k_O=params.k_O,
                                               period=esp.period, budget=params.external_torque_noise_budget)
         if np.any(torque_poles > 0):
             filt = b.AddNamedSystem("external_torque_filter", ExternalTorqueFilter(torque_poles, esp.period))
@@ -734,7 +763,7 @@ def build_elastic_arm_dribbling(*, duration: float, sigma_deg: float, hand: str 
              "pose": kin.GetOutputPort("hand_pose"), "x": arm.ports["link_state"], "m": arm.ports["motor_state"],
              "tau": arm.ports["joint_torque"], "u": arm.ports["applied_motor_torque"],
              "flags": ball.GetOutputPort("contact_flags"), "wrench": ball.GetOutputPort("contact_wrench_EE"),
-             "wrench_hat": est.GetOutputPort("contact_wrench_EE"), "qd": holding.GetOutputPort("desired_trajectory"),
+             "wrench_hat": est_obs.GetOutputPort("contact_wrench_EE"), "qd": holding.GetOutputPort("desired_trajectory"),
              "hold": supervisor.GetOutputPort("hold_state"),
              "sp": sp.get_output_port()}
     if regulator is not None:
