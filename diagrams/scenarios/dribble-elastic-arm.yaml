@@ -247,6 +247,14 @@ params:
   eta_tol: 1.0e-09
   # ESP+'s iteration bound of the fixed point (38) (ETA_MAX_ITER), >= 1.
   eta_max_iter: 40
+  # which consumer of the measured joint torques sees the noise and the sensor_fault (the ablation
+  # that locates the channel a sensor fault acts through): "none" (default) both; "clean_observer":
+  # the ball observer reads the wrench of a second, fault-free JointTorqueWrenchEstimator (noise,
+  # faults reach ESP+'s tau_ext only); "clean_esp": ESP+ reads that reader's tau_ext (they reach the
+  # ball observer only). Each consumer's filter follows the noise it reads: the observer's wrench
+  # noise model and ESP+'s ExternalTorqueFilter (not built for a fault-free reading).
+  # contact_wrench_estimate logs the wrench the observer reads.
+  sensing_ablation: none
 # also compute the 1-DoF prediction table (one run per compare_sigmas: minutes).
 compare: true
 # the stiffness settings of the prediction table [deg], each in [0, 10].
