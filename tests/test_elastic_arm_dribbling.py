@@ -328,17 +328,18 @@ def test_joint_torque_noise_elastic_arm_keeps_the_ball():
 
 
 @pytest.mark.slow
-def test_wrist_sensor_noise_lwr_keeps_the_ball_with_a_50_hz_pre_filter():
-    """White wrist-sensor noise at 1 kHz, 0.5 N / 0.05 Nm per axis on the LWR, with the ball
-    observer's pre-filter set to 50 Hz: the ball is kept (with the corner derived from the
-    noise, 83 Hz, the LWR loses the ball at 8.3 s; at 200 Hz at 6.2 s: the horizontal channels,
-    not the pre-filter, limit it). The suite runs 15 s, past both losses; the 30 s run of the
-    same setting kept the ball too (CI, December 2026)."""
+def test_wrist_sensor_noise_lwr_keeps_the_ball_at_twice_the_stated_noise_with_the_defaults():
+    """White wrist-sensor noise at 1 kHz, twice the stated 0.5 N / 0.05 Nm per axis, on the LWR
+    with its defaults (nothing tuned by the user: the observer's pre-filter derived from the
+    noise, the horizontal Kalman update, the apex-energy feedback): the ball is kept with an
+    estimate RMS after 3 s within 3 cm (15 s, seed 1: 1.96 cm; at the stated noise 0.68 cm).
+    Before the Kalman update the defaults lost it at 6.2 s at the stated noise and needed a
+    50 Hz pre-filter set by hand."""
     from diagrams.dribbling.arm import simulate_dribbling_arm
-    from systems.dribbling.observer3d import BallObserver3DParams
-    lwr = simulate_dribbling_arm(duration=15.0, sensor_noise=(0.5, 0.05), seed=1,
-                                 observer=BallObserver3DParams(pre_filter_hz=50.0))
-    assert not lwr.ball_lost
+    lwr = simulate_dribbling_arm(duration=10.0, sensor_noise=(1.0, 0.1), seed=1)
+    assert not lwr.ball_lost and lwr.failure is None
+    err = np.linalg.norm(lwr.ball_position_estimate - lwr.ball_position, axis=1)[lwr.t >= 3.0]
+    assert np.sqrt(np.mean(err ** 2)) <= 0.03
 
 
 def test_truth_ablation_runs_the_same_loop_with_the_true_ball():
