@@ -146,9 +146,11 @@ def test_lwr_holds_safely_after_the_ball_is_knocked_away():
 def test_elastic_arm_holds_at_its_start_posture_after_the_ball_is_knocked_away():
     """The elastic arm (sigma 1.8 deg, the fingers) with the ball knocked away at 1 s: the
     supervisor's hold takes the link plan on the C^4 stop to the start posture, where the arm
-    comes to rest; the motors stay within their torque limits (measured: 1.80 s onset; after it
-    the peak joint speeds are up to 1.3 times those of dribbling, the ESP+ transient of a
-    0.5 s stop through the springs, and joint 1 needs 35 Nm against 22 Nm while dribbling)."""
+    comes to rest; no motor saturates during the hold (the logged torque is the applied one,
+    clipped at the limits, so the bound is 90 % of each: measured at most 0.81, joint 2, which
+    reached its limit while dribbling; 1.80 s onset; after it the peak joint speeds are up to 1.3
+    times those of dribbling, the ESP+ transient of a 0.5 s stop through the springs, and joint 1
+    needs 35 Nm against 22 Nm while dribbling)."""
     from diagrams.dribbling.elastic_arm import ElasticArmDribbleParams, simulate_elastic_arm_dribbling
     from systems.elastic.arm import hasy_arm_params
 
@@ -157,7 +159,7 @@ def test_elastic_arm_holds_at_its_start_posture_after_the_ball_is_knocked_away()
     h = r.meta["safe_hold"]
     assert r.ball_lost and h["reason"] == "no_contact" and h["held"] >= 1.5
     limits = np.array(hasy_arm_params().torque_limits, float)
-    assert np.all(np.array(h["peak_motor_torque"]) <= limits + 1e-9)
+    assert np.all(np.array(h["peak_motor_torque"]) <= 0.9 * limits), np.array(h["peak_motor_torque"]) / limits
     assert h["final_joint_speed"] < 1e-3 and h["final_hand_speed"] < 1e-3
     np.testing.assert_allclose(r.q[-1], r.q_desired[0], atol=0.02)     # at the plan's start posture
 
